@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""One script for every job, called by the README and by CI alike.
+
+    python3 dev.py demo     set up .venv if needed, run the demo
+    python3 dev.py test     set up .venv if needed, run the whole test suite
+    python3 dev.py bench    set up .venv if needed, run the benchmarks
+    python3 dev.py lint     ruff and mypy
+
+Needs nothing but python3: it makes a virtual environment in .venv and
+installs the package (editable) with its test extras from PyPI.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+PY = VENV / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
+STAMP = VENV / ".installed"
+
+
+def run(*cmd: str | os.PathLike[str]) -> int:
+    return subprocess.call([str(c) for c in cmd], cwd=ROOT)
+
+
+def setup(extra: str = "dev") -> None:
+    """Create .venv and install the package, once per pyproject.toml change."""
+    want = hashlib.sha256((ROOT / "pyproject.toml").read_bytes() + extra.encode()).hexdigest()
+    if STAMP.exists() and STAMP.read_text() == want and PY.exists():
+        return
+    if not PY.exists():
+        print(f"setting up {VENV.name} ...", flush=True)
+        subprocess.check_call([sys.executable, "-m", "venv", str(VENV)])
+    pip = [str(PY), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
+    subprocess.check_call([*pip, "--upgrade", "pip"])
+    subprocess.check_call([*pip, "-e", f".[{extra}]"], cwd=ROOT)
+    STAMP.write_text(want)
+
+
+def main(argv: list[str]) -> int:
+    job = argv[0] if argv else "help"
+    rest = argv[1:]
+    if job == "demo":
+        setup()
+        return run(PY, "-m", "gough_design", "demo", *rest)
+    if job == "test":
+        setup()
+        return run(PY, "-m", "pytest", *rest)
+    if job == "bench":
+        setup()
+        status = 0
+        for script in sorted((ROOT / "bench").glob("bench_*.py")):
+            print(f"== {script.name}", flush=True)
+            status |= run(PY, script, *rest)
+        return status
+    if job == "lint":
+        setup()
+        return run(PY, "-m", "ruff", "check", "src", "tests", "bench") or run(
+            PY, "-m", "mypy", "src/gough_design"
+        )
+    print(__doc__)
+    return 0 if job == "help" else 2
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

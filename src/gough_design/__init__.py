@@ -1,0 +1,49 @@
+"""gough-design: the correct regions of parallel-robot design planes.
+
+The public surface is what ``__all__`` names; everything else may change.
+"""
+
+from __future__ import annotations
+
+from .demo import demo_problem
+from .errors import GoughDesignError, OutputError, ProblemError, UnsupportedError
+from .evaluate import check
+from .load import load_problem, parse_problem
+from .problem import (
+    Box,
+    DesignPlane,
+    Joint,
+    JointAngle,
+    LegLength,
+    LegVelocity,
+    Planes,
+    Problem,
+    Robot,
+    Segment,
+)
+from .region import correct_region
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Box",
+    "DesignPlane",
+    "GoughDesignError",
+    "Joint",
+    "JointAngle",
+    "LegLength",
+    "LegVelocity",
+    "OutputError",
+    "Planes",
+    "Problem",
+    "ProblemError",
+    "Robot",
+    "Segment",
+    "UnsupportedError",
+    "__version__",
+    "check",
+    "correct_region",
+    "demo_problem",
+    "load_problem",
+    "parse_problem",
+]

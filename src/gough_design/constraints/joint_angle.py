@@ -1,0 +1,74 @@
+"""``kind = "joint_angle"``: the angle between ``A_iB_i`` and an axis at most ``max_deg``.
+
+The angle is ``arccos(g)`` with ``g = AB.a / |AB|`` (seed section 4 bounds
+``|g|``; the contract bounds the angle itself, so the worst case is the
+*minimum* of ``g``, not the maximum of ``|g|``).  The axis is fixed in the
+base frame, or in the platform frame and turned by the pose's rotation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import Joint, JointAngle, Problem
+from .base import LegPose, as_points, cos_carriers, cos_extremes, leg_poses
+
+Array = NDArray[np.float64]
+
+
+def _axis(c: JointAngle, lp: LegPose) -> Array:
+    return c.axis if c.joint is Joint.BASE else lp.piece.rotation @ c.axis
+
+
+def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Array]:
+    if c.max_deg >= 180:
+        return []
+    level = abs(math.cos(math.radians(c.max_deg)))
+    if c.max_deg == 90:
+        level = 0.0
+    out: list[Array] = []
+    for lp in leg_poses(problem, leg):
+        out += cos_carriers(lp, _axis(c, lp), level)
+    return out
+
+
+def _worst(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, list[Any]]:
+    """Smallest cosine (N,) and, for one point, (piece, where) of it."""
+    best = np.full(R1.shape, np.inf)
+    where: list[Any] = [None]
+    for lp in leg_poses(problem, leg):
+        _, _, gmin, wmin = cos_extremes(lp, _axis(c, lp), R1, r1)
+        upd = gmin < best
+        best = np.where(upd, gmin, best)
+        if R1.size == 1 and upd[0]:
+            where = [(lp.piece, wmin[0])]
+    return best, where
+
+
+def _degrees(cosine: Array) -> Array:
+    return np.asarray(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))), dtype=float)
+
+
+def feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+    R1, r1 = as_points(R1, r1)
+    gmin, _ = _worst(c, problem, leg, R1, r1)
+    return np.asarray(_degrees(gmin) <= c.max_deg, dtype=bool)
+
+
+def report(c: JointAngle, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
+    rows = [_worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)]
+    angles = [float(_degrees(g)[0]) for g, _ in rows]
+    leg = int(np.argmax(angles))
+    piece, where = rows[leg][1][0]
+    return {
+        "kind": c.kind,
+        "ok": angles[leg] <= c.max_deg,
+        "joint": c.joint.value,
+        "max_angle_deg": angles[leg],
+        "leg": leg + 1,
+        "pose": piece.describe(where),
+    }

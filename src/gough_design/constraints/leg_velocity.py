@@ -1,0 +1,70 @@
+"""``kind = "leg_velocity"``: ``|rho_dot_i| <= max_i`` for every pose and velocity.
+
+``rho_dot = AB.V / |AB| = |V| g`` with ``g`` the cosine of the leg with
+``V``: the bound holds everywhere iff ``max |g| <= max_i / |V|`` over the
+workspace, and it always holds when ``max_i >= |V|``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import LegVelocity, Problem
+from .base import as_points, cos_carriers, cos_extremes, leg_poses
+
+Array = NDArray[np.float64]
+
+
+def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
+    out: list[Array] = []
+    for V in c.velocities:
+        speed = float(np.linalg.norm(V))
+        level = c.bound(leg) / speed
+        if level >= 1:
+            continue
+        for lp in leg_poses(problem, leg):
+            out += cos_carriers(lp, V / speed, level)
+    return out
+
+
+def _worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, list[Any]]:
+    """Largest |leg speed| (N,) and, per point, (piece, where, velocity index)."""
+    best = np.full(R1.shape, -np.inf)
+    where: list[Any] = [None] * R1.size
+    for j, V in enumerate(c.velocities):
+        speed = float(np.linalg.norm(V))
+        for lp in leg_poses(problem, leg):
+            gmax, wmax, gmin, wmin = cos_extremes(lp, V / speed, R1, r1)
+            s = speed * np.maximum(gmax, -gmin)
+            upd = s > best
+            best = np.where(upd, s, best)
+            if R1.size == 1 and upd[0]:
+                w = wmax if gmax[0] >= -gmin[0] else wmin
+                where = [(lp.piece, w[0], j)]
+    return best, where
+
+
+def feasible(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+    R1, r1 = as_points(R1, r1)
+    speed, _ = _worst(c, problem, leg, R1, r1)
+    return np.asarray(speed <= c.bound(leg), dtype=bool)
+
+
+def report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
+    rows = [_worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)]
+    speeds = [float(speed[0]) for speed, _ in rows]
+    ratios = [s / c.bound(leg) for leg, s in enumerate(speeds)]
+    leg = int(np.argmax(ratios))
+    piece, where, j = rows[leg][1][0]
+    return {
+        "kind": c.kind,
+        "ok": ratios[leg] <= 1.0,
+        "max_speed": max(speeds),
+        "max_ratio": ratios[leg],
+        "leg": leg + 1,
+        "pose": piece.describe(where),
+        "velocity": j + 1,
+    }

@@ -1,0 +1,63 @@
+"""The exact worst case of one design: the ``check`` answer."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .constraints.base import kind_of
+from .errors import ProblemError
+from .problem import Problem
+
+__all__ = ["check"]
+
+
+def _per_leg(value: float | Sequence[float], legs: int, name: str) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.size not in (1, legs):
+        raise ProblemError(name, f"give one value or one per leg ({legs})")
+    if not np.all(np.isfinite(arr)):
+        raise ProblemError(name, "NaN or infinite number")
+    return np.broadcast_to(arr, (legs,)).copy()
+
+
+def check(problem: Problem, R1: float | Sequence[float], r1: float | Sequence[float]) -> dict[str, Any]:
+    """Evaluate one design exactly: every constraint's worst case over the workspace.
+
+    Parameters
+    ----------
+    problem : Problem
+    R1, r1 : float, or one per leg
+        The design; per-leg values for ``planes = "per_leg"`` (one value is
+        used for every leg).
+
+    Returns
+    -------
+    dict
+        ``{"feasible": bool, "design": ..., "constraints": [...]}`` as in the
+        contract; legs count from 1, poses name their segment (and lambda) or
+        box (and point).
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> answer = check(demo_problem(), 0.5, 0.5)
+    >>> answer["feasible"], answer["constraints"][0]["kind"]
+    (True, 'leg_velocity')
+    >>> round(answer["constraints"][0]["max_ratio"], 4)
+    0.9538
+    """
+    legs = problem.robot.legs
+    R1v = _per_leg(R1, legs, "R1")
+    r1v = _per_leg(r1, legs, "r1")
+    rows = [kind_of(c).report(c, problem, R1v, r1v) for c in problem.constraints]
+    for row in rows:
+        row["ok"] = bool(row["ok"])
+    design: dict[str, Any] = (
+        {"R1": float(R1v[0]), "r1": float(r1v[0])}
+        if np.all(R1v == R1v[0]) and np.all(r1v == r1v[0])
+        else {"R1": R1v.tolist(), "r1": r1v.tolist()}
+    )
+    return {"feasible": all(r["ok"] for r in rows), "design": design, "constraints": rows}

@@ -1,0 +1,258 @@
+"""Leg vectors and their extremes over a segment or a box, in closed form.
+
+For a design point ``x = (R1, r1, 1)`` and a pose (``OC = P``, rotation ``Rot``)
+the leg vector is linear in ``x``::
+
+    AB = P + r1 w - R1 u = M x,   M = [-u | w | P],   w = Rot v.
+
+Two functions of ``AB`` carry every constraint of the contract:
+
+* ``g = AB . a / |AB|`` for a unit direction ``a``: the leg speed for the
+  platform velocity ``|V| a``, the cosine of a joint angle for the axis ``a``;
+* ``|AB|``, the leg length.
+
+On a segment ``AB(lambda) = X0 + lambda d`` (derivation in docs/derivation.md):
+
+* ``dg/dlambda`` has the sign of ``c0 + c1 lambda``: one critical point at
+  most; its value is ``+-|a_P|``, the norm of the projection of ``a`` onto
+  the plane of the leg's line, i.e. ``|a x n|`` with ``n = X0 x d / |X0 x d|``;
+* ``|AB|^2`` is convex: the maximum is at an end, the minimum at an end or at
+  the foot of the perpendicular, where ``|AB| = |X0 x d| / |d|``.
+
+On a box (C anywhere in it): with ``A' = R1 u - r1 w`` the leg vector is
+``P - A'`` for ``P`` in the box.  ``g`` has no critical point inside the box
+or a face except where ``AB`` is parallel to ``+-a``, i.e. where the line
+through A along ``a`` meets the translated box; elsewhere the extremes are on
+the 12 edges.  The length extremes are the distance from ``A'`` to the box and
+the largest distance to a corner.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "box_cos_extremes",
+    "box_length_extremes",
+    "cross_matrix",
+    "leg_matrix",
+    "ray_meets_box",
+    "segment_cos_extremes",
+    "segment_length_extremes",
+]
+
+Array = NDArray[np.float64]
+
+
+def leg_matrix(u: Array, w: Array, P: Array) -> Array:
+    """``M`` with ``AB = M @ (R1, r1, 1)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> M = leg_matrix(np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 2.0]))
+    >>> M @ [0.5, 0.25, 1.0]   # AB = P + r1 w - R1 u
+    array([-0.5 ,  0.25,  2.  ])
+    """
+    return np.column_stack([-np.asarray(u, float), np.asarray(w, float), np.asarray(P, float)])
+
+
+def cross_matrix(d: Array) -> Array:
+    """``[d]_x`` with ``[d]_x @ y = d x y``."""
+    return np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+
+
+def _dot(a: Array, b: Array) -> Array:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def segment_cos_extremes(X0: Array, d: Array, a: Array) -> tuple[Array, Array, Array, Array]:
+    """Extremes of ``g(lambda) = X(lambda).a / |X(lambda)|`` for lambda in [0, 1].
+
+    Parameters
+    ----------
+    X0 : (..., 3) leg vectors at lambda = 0
+    d : (3,) or (..., 3) displacement of the segment
+    a : (3,) unit direction
+
+    Returns
+    -------
+    gmax, lam_max, gmin, lam_min : arrays of shape ``X0.shape[:-1]``
+
+    Examples
+    --------
+    The leg turns from along x to along y: ``g`` for a = x goes from 1 to 0.
+
+    >>> import numpy as np
+    >>> X0 = np.array([[1.0, 0, 0]]); d = np.array([-1.0, 1, 0])
+    >>> [float(v[0]) for v in segment_cos_extremes(X0, d, np.array([1.0, 0, 0]))]
+    [1.0, 0.0, 0.0, 1.0]
+    """
+    X0 = np.asarray(X0, float)
+    d = np.broadcast_to(np.asarray(d, float), X0.shape)
+    X1 = X0 + d
+    n0 = np.sqrt(_dot(X0, X0))
+    n1 = np.sqrt(_dot(X1, X1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g0 = np.where(n0 > 0, _dot(X0, a) / n0, 0.0)
+        g1 = np.where(n1 > 0, _dot(X1, a) / n1, 0.0)
+        # g'(lambda) |X|^3 = c0 + c1 lambda  (derivation in docs/derivation.md)
+        da, dd, x0a, x0d, x0x0 = _dot(d, a), _dot(d, d), _dot(X0, a), _dot(X0, d), _dot(X0, X0)
+        c0 = da * x0x0 - x0a * x0d
+        c1 = da * x0d - x0a * dd
+        lam = np.where(c1 != 0, -c0 / c1, -1.0)
+        inside = (lam > 0) & (lam < 1)
+        Xs = X0 + np.clip(lam, 0, 1)[..., None] * d
+        ns = np.sqrt(_dot(Xs, Xs))
+        gs = np.where(inside & (ns > 0), _dot(Xs, a) / ns, g0)
+    candidates = np.stack([g0, g1, gs], axis=-1)
+    lams = np.stack([np.zeros_like(g0), np.ones_like(g0), np.where(inside, lam, 0.0)], axis=-1)
+    imax = np.argmax(candidates, axis=-1)[..., None]
+    imin = np.argmin(candidates, axis=-1)[..., None]
+    take = np.take_along_axis
+    return (
+        take(candidates, imax, -1)[..., 0],
+        take(lams, imax, -1)[..., 0],
+        take(candidates, imin, -1)[..., 0],
+        take(lams, imin, -1)[..., 0],
+    )
+
+
+def segment_length_extremes(X0: Array, d: Array) -> tuple[Array, Array, Array, Array]:
+    """Extremes of ``|X0 + lambda d|`` over lambda in [0, 1].
+
+    Returns
+    -------
+    lmin, lam_min, lmax, lam_max
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X0 = np.array([[-1.0, 1, 0]]); d = np.array([2.0, 0, 0])
+    >>> [float(v[0]) for v in segment_length_extremes(X0, d)]
+    [1.0, 0.5, 1.4142135623730951, 0.0]
+    """
+    X0 = np.asarray(X0, float)
+    d = np.broadcast_to(np.asarray(d, float), X0.shape)
+    dd = _dot(d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        foot = np.clip(np.where(dd > 0, -_dot(X0, d) / dd, 0.0), 0.0, 1.0)
+    Xf = X0 + foot[..., None] * d
+    lmin = np.sqrt(_dot(Xf, Xf))
+    n0 = np.sqrt(_dot(X0, X0))
+    X1 = X0 + d
+    n1 = np.sqrt(_dot(X1, X1))
+    lmax = np.maximum(n0, n1)
+    lam_max = np.where(n1 > n0, 1.0, 0.0)
+    return lmin, foot, lmax, lam_max
+
+
+def ray_meets_box(origin: Array, a: Array, lo: Array, hi: Array, *, both_ways: bool) -> Array:
+    """Does the ray ``origin + t a`` (t >= 0, or any t) meet the closed box?
+
+    Slab test, vectorised over origins ``(..., 3)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> o = np.array([[0.0, 0, -2], [3.0, 0, -2]])
+    >>> ray_meets_box(o, np.array([0, 0, 1.0]), -np.ones(3), np.ones(3), both_ways=False)
+    array([ True, False])
+    """
+    origin = np.asarray(origin, float)
+    tlo = np.full(origin.shape[:-1], -np.inf if both_ways else 0.0)
+    thi = np.full(origin.shape[:-1], np.inf)
+    ok = np.ones(origin.shape[:-1], bool)
+    for j in range(3):
+        if a[j] == 0:
+            ok &= (origin[..., j] >= lo[j]) & (origin[..., j] <= hi[j])
+            continue
+        t1 = (lo[j] - origin[..., j]) / a[j]
+        t2 = (hi[j] - origin[..., j]) / a[j]
+        tlo = np.maximum(tlo, np.minimum(t1, t2))
+        thi = np.minimum(thi, np.maximum(t1, t2))
+    return np.asarray(ok & (tlo <= thi), dtype=bool)
+
+
+def box_cos_extremes(
+    Ap: Array, lo: Array, hi: Array, a: Array
+) -> tuple[Array, Array, Array, Array]:
+    """Extremes of ``g = (P - A').a / |P - A'|`` for P in the box [lo, hi].
+
+    Returns
+    -------
+    gmax, P_max, gmin, P_min
+        values (...,) and the points of the box (..., 3) where they occur.
+
+    Examples
+    --------
+    A' under the box looks at it along +z: g reaches 1, and its minimum is at
+    a corner.
+
+    >>> import numpy as np
+    >>> gmax, pmax, gmin, pmin = box_cos_extremes(
+    ...     np.array([[0.0, 0, -1]]), -np.ones(3) / 2, np.ones(3) / 2, np.array([0, 0, 1.0]))
+    >>> float(gmax[0]), round(float(gmin[0]), 6)
+    (1.0, 0.301511)
+    """
+    Ap = np.asarray(Ap, float)
+    corners = np.where(((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1, hi, lo)
+    best_max = np.full(Ap.shape[:-1], -np.inf)
+    best_min = np.full(Ap.shape[:-1], np.inf)
+    pmax = np.zeros(Ap.shape)
+    pmin = np.zeros(Ap.shape)
+    for j in range(3):
+        for k in range(8):
+            if k & (1 << j):
+                continue
+            c0 = corners[k]
+            d = corners[k | (1 << j)] - c0
+            gx, lx, gn, ln = segment_cos_extremes(c0 - Ap, d, a)
+            upd = gx > best_max
+            best_max = np.where(upd, gx, best_max)
+            pmax = np.where(upd[..., None], c0 + lx[..., None] * d, pmax)
+            upd = gn < best_min
+            best_min = np.where(upd, gn, best_min)
+            pmin = np.where(upd[..., None], c0 + ln[..., None] * d, pmin)
+    # Inside a face g is critical only where P - A' is parallel to +-a.
+    hit_plus = ray_meets_box(Ap, a, lo, hi, both_ways=False)
+    hit_minus = ray_meets_box(Ap, -a, lo, hi, both_ways=False)
+    best_max = np.where(hit_plus, 1.0, best_max)
+    best_min = np.where(hit_minus, -1.0, best_min)
+    pmax = np.where(hit_plus[..., None], _ray_point(Ap, a, lo, hi), pmax)
+    pmin = np.where(hit_minus[..., None], _ray_point(Ap, -a, lo, hi), pmin)
+    return best_max, pmax, best_min, pmin
+
+
+def _ray_point(origin: Array, a: Array, lo: Array, hi: Array) -> Array:
+    """A point where the ray meets the box (the entry point), where it does."""
+    tlo = np.zeros(origin.shape[:-1])
+    for j in range(3):
+        if a[j] != 0:
+            t1 = (lo[j] - origin[..., j]) / a[j]
+            t2 = (hi[j] - origin[..., j]) / a[j]
+            tlo = np.maximum(tlo, np.minimum(t1, t2))
+    return np.clip(origin + tlo[..., None] * a, lo, hi)
+
+
+def box_length_extremes(Ap: Array, lo: Array, hi: Array) -> tuple[Array, Array, Array, Array]:
+    """Extremes of ``|P - A'|`` for P in the box: distance and farthest corner.
+
+    Returns
+    -------
+    lmin, P_min, lmax, P_max
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lmin, _, lmax, _ = box_length_extremes(np.array([[0.0, 0, 3]]), -np.ones(3), np.ones(3))
+    >>> float(lmin[0]), round(float(lmax[0]), 6)
+    (2.0, 4.358899)
+    """
+    Ap = np.asarray(Ap, float)
+    near = np.clip(Ap, lo, hi)
+    lmin = np.sqrt(_dot(near - Ap, near - Ap))
+    far = np.where(np.abs(Ap - lo) > np.abs(Ap - hi), lo, hi)
+    lmax = np.sqrt(_dot(far - Ap, far - Ap))
+    return lmin, near, lmax, far

@@ -1,0 +1,312 @@
+"""Read a problem file (TOML, format 1) into a validated :class:`Problem`.
+
+Every rejection is a :class:`~gough_design.errors.ProblemError` whose message
+names the key, counted the way a user reads the file: ``constraint[2].max``
+is the max of the second ``[[constraint]]`` table.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from .errors import ProblemError, TomlSyntaxError
+from .problem import (
+    Box,
+    Constraint,
+    DesignPlane,
+    JointAngle,
+    LegLength,
+    LegVelocity,
+    Problem,
+    Robot,
+    Segment,
+)
+
+__all__ = ["load_problem", "parse_problem"]
+
+_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint"}
+_ROBOT = {"base_angles_deg", "platform_angles_deg", "base_dirs", "platform_dirs", "planes"}
+_PLANE = {"R1", "r1"}
+_SEGMENT = {"from", "to", "euler_deg", "euler_seq"}
+_BOX = {"min", "max", "euler_deg", "euler_seq"}
+_KINDS: dict[str, set[str]] = {
+    "leg_velocity": {"kind", "max", "velocities"},
+    "leg_length": {"kind", "min", "max"},
+    "joint_angle": {"kind", "joint", "axis", "max_deg"},
+}
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file in the format of ``docs/format.md``.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ProblemError
+        The message names the offending key or line.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> text = '''
+    ... [robot]
+    ... base_angles_deg = [0]
+    ... platform_angles_deg = [0]
+    ... [plane]
+    ... R1 = [0.0, 1.0]
+    ... r1 = [0.0, 1.0]
+    ... [[segment]]
+    ... from = [0, 0, 1]
+    ... to = [0.2, 0, 1]
+    ... [[constraint]]
+    ... kind = "leg_velocity"
+    ... max = 0.5
+    ... velocities = [[1, 0, 0]]
+    ... '''
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = pathlib.Path(d, "p.toml")
+    ...     _ = p.write_text(text)
+    ...     problem = load_problem(p)
+    >>> problem.robot.legs, len(problem.segments)
+    (1, 1)
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ProblemError(str(path), f"cannot read: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise TomlSyntaxError(str(path), f"not UTF-8 text ({exc.reason})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise TomlSyntaxError(str(path), f"malformed TOML: {exc}") from None
+    return parse_problem(data)
+
+
+def parse_problem(data: Mapping[str, Any]) -> Problem:
+    """Validate a problem given as a mapping (the parsed TOML document).
+
+    Examples
+    --------
+    >>> parse_problem({"robot": {}})
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: robot: give base_angles_deg or base_dirs
+    """
+    _keys(data, _TOP, "")
+    fmt = data.get("format", 1)
+    if type(fmt) is not int or fmt != 1:
+        raise ProblemError("format", f"unknown format {fmt!r}; only 1 exists")
+    title = data.get("title", "")
+    if not isinstance(title, str):
+        raise ProblemError("title", "expected a string")
+    robot = _robot(_table(data, "robot", required=True))
+    plane = _plane(_table(data, "plane", required=True))
+    segments = tuple(
+        _segment(t, f"segment[{i}]") for i, t in enumerate(_tables(data, "segment"), start=1)
+    )
+    boxes = tuple(_box(t, f"box[{i}]") for i, t in enumerate(_tables(data, "box"), start=1))
+    constraints = tuple(
+        _constraint(t, f"constraint[{i}]", robot.legs)
+        for i, t in enumerate(_tables(data, "constraint"), start=1)
+    )
+    return Problem(robot, plane, segments, boxes, constraints, title)
+
+
+# --- sections -----------------------------------------------------------------
+
+
+def _robot(t: Mapping[str, Any]) -> Robot:
+    _keys(t, _ROBOT, "robot")
+    base = _dirs(t, "base", "robot")
+    platform = _dirs(t, "platform", "robot")
+    if len(base) != len(platform):
+        name = "platform_angles_deg" if "platform_angles_deg" in t else "platform_dirs"
+        raise ProblemError(
+            f"robot.{name}",
+            f"{len(platform)} platform joints for {len(base)} base joints; give one per leg",
+        )
+    planes = t.get("planes", "shared")
+    return _build(lambda: Robot(base, platform, planes), "robot")
+
+
+def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
+    angles_key, dirs_key = f"{which}_angles_deg", f"{which}_dirs"
+    if angles_key in t and dirs_key in t:
+        raise ProblemError(f"{where}.{dirs_key}", f"give {angles_key} or {dirs_key}, not both")
+    if angles_key in t:
+        angles = _numbers(t[angles_key], f"{where}.{angles_key}", length=None)
+        return [[math.cos(math.radians(a)), math.sin(math.radians(a)), 0.0] for a in angles]
+    if dirs_key in t:
+        rows = _list(t[dirs_key], f"{where}.{dirs_key}")
+        if not rows:
+            raise ProblemError(f"{where}.{dirs_key}", "expected at least one direction")
+        out = []
+        for i, row in enumerate(rows):
+            vec = _numbers(row, f"{where}.{dirs_key}[{i}]", length=3)
+            if not any(vec):
+                raise ProblemError(f"{where}.{dirs_key}[{i}]", "zero vector")
+            out.append(vec)
+        return out
+    raise ProblemError(where, f"give {angles_key} or {dirs_key}")
+
+
+def _plane(t: Mapping[str, Any]) -> DesignPlane:
+    _keys(t, _PLANE, "plane")
+    ranges = {}
+    for name in ("R1", "r1"):
+        key = f"plane.{name}"
+        lo, hi = _numbers(_required(t, name, "plane"), key, length=2)
+        if not lo < hi:
+            raise ProblemError(key, f"empty range: lo = {lo} must be < hi = {hi}")
+        ranges[name] = (lo, hi)
+    return DesignPlane(ranges["R1"], ranges["r1"])
+
+
+def _orientation(t: Mapping[str, Any], where: str) -> tuple[list[float], str]:
+    euler = _numbers(t.get("euler_deg", [0.0, 0.0, 0.0]), f"{where}.euler_deg", length=3)
+    seq = t.get("euler_seq", "xyz")
+    if not isinstance(seq, str):
+        raise ProblemError(f"{where}.euler_seq", "expected a string such as \"xyz\"")
+    return euler, seq
+
+
+def _segment(t: Mapping[str, Any], where: str) -> Segment:
+    _keys(t, _SEGMENT, where)
+    start = _numbers(_required(t, "from", where), f"{where}.from", length=3)
+    end = _numbers(_required(t, "to", where), f"{where}.to", length=3)
+    euler, seq = _orientation(t, where)
+    return _build(lambda: Segment(start, end, euler, seq), where, prefix="segment.")
+
+
+def _box(t: Mapping[str, Any], where: str) -> Box:
+    _keys(t, _BOX, where)
+    lo = _numbers(_required(t, "min", where), f"{where}.min", length=3)
+    hi = _numbers(_required(t, "max", where), f"{where}.max", length=3)
+    euler, seq = _orientation(t, where)
+    return _build(lambda: Box(lo, hi, euler, seq), where, prefix="box.")
+
+
+def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
+    kind = _required(t, "kind", where)
+    if kind not in _KINDS:
+        valid = ", ".join(repr(k) for k in _KINDS)
+        raise ProblemError(f"{where}.kind", f"unknown kind {kind!r}; expected one of {valid}")
+    _keys(t, _KINDS[kind], where)
+    if kind == "leg_velocity":
+        raw_max = _required(t, "max", where)
+        if isinstance(raw_max, list):
+            bound: float | list[float] = _numbers(raw_max, f"{where}.max", length=None)
+            if len(bound) not in (1, legs):
+                raise ProblemError(
+                    f"{where}.max", f"{len(bound)} bounds for {legs} legs; give one or one per leg"
+                )
+        else:
+            bound = _number(raw_max, f"{where}.max")
+        rows = _list(_required(t, "velocities", where), f"{where}.velocities")
+        if not rows:
+            raise ProblemError(f"{where}.velocities", "expected at least one velocity")
+        vels = [_numbers(r, f"{where}.velocities[{i}]", length=3) for i, r in enumerate(rows)]
+        return _build(lambda: LegVelocity(bound, vels), where)
+    if kind == "leg_length":
+        lo = _number(t["min"], f"{where}.min") if "min" in t else None
+        hi = _number(t["max"], f"{where}.max") if "max" in t else None
+        return _build(lambda: LegLength(lo, hi), where)
+    joint = _required(t, "joint", where)
+    axis = _numbers(_required(t, "axis", where), f"{where}.axis", length=3)
+    max_deg = _number(_required(t, "max_deg", where), f"{where}.max_deg")
+    return _build(lambda: JointAngle(joint, axis, max_deg), where)
+
+
+# --- helpers --------------------------------------------------------------------
+
+
+def _build(make: Callable[[], Any], where: str, prefix: str = "") -> Any:
+    """Run a dataclass constructor, re-keying its error to the file's key."""
+    try:
+        return make()
+    except ProblemError as exc:
+        key = exc.key
+        if prefix and key.startswith(prefix):
+            key = key[len(prefix) :]
+        # segment.from -> segment[2].from ; max -> constraint[1].max
+        key = (
+            _FILE_KEYS.get(key, key)
+            if where == "robot"
+            else f"{where}.{_FILE_KEYS.get(key, key)}"
+        )
+        raise ProblemError(key, exc.message) from None
+
+
+# Dataclass field names that differ from the file's keys.
+_FILE_KEYS = {"lo": "min", "hi": "max", "start": "from", "end": "to"}
+
+
+def _keys(t: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    for key in t:
+        if key not in allowed:
+            name = f"{where}.{key}" if where else key
+            what = "section" if isinstance(t[key], (dict, list)) and not where else "key"
+            valid = ", ".join(sorted(allowed))
+            raise ProblemError(name, f"unknown {what}; expected one of {valid}")
+
+
+def _required(t: Mapping[str, Any], key: str, where: str) -> Any:
+    if key not in t:
+        raise ProblemError(f"{where}.{key}", "missing required key")
+    return t[key]
+
+
+def _table(data: Mapping[str, Any], key: str, *, required: bool) -> Mapping[str, Any]:
+    if key not in data:
+        if required:
+            raise ProblemError(key, f"missing required section [{key}]")
+        return {}
+    value = data[key]
+    if not isinstance(value, dict):
+        raise ProblemError(key, f"expected a table [{key}]")
+    return value
+
+
+def _tables(data: Mapping[str, Any], key: str) -> list[Mapping[str, Any]]:
+    value = data.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise ProblemError(key, f"expected an array of tables [[{key}]]")
+    return value
+
+
+def _list(value: Any, key: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise ProblemError(key, f"expected a list, got {type(value).__name__}")
+    return value
+
+
+def _number(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProblemError(key, f"expected a number, got {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ProblemError(key, "NaN or infinite number")
+    return number
+
+
+def _numbers(value: Any, key: str, *, length: int | None) -> list[float]:
+    items = _list(value, key)
+    if length is not None and len(items) != length:
+        raise ProblemError(key, f"expected {length} numbers, got {len(items)}")
+    if length is None and not items:
+        raise ProblemError(key, "expected at least one number")
+    return [_number(v, f"{key}[{i}]") for i, v in enumerate(items)]

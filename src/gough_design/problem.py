@@ -1,0 +1,458 @@
+"""The validated design problem: robot, design plane, workspace, constraints.
+
+Every value here is a frozen dataclass checked in ``__post_init__``; a
+:class:`~gough_design.errors.ProblemError` names the offending field.  The
+conventions are those of the problem-file contract (``docs/format.md``):
+
+* base joint of leg i: ``OA_i = R1 * u_i``;
+* platform joint: ``OB_i = OC + Rot @ (r1 * v_i)``;
+* leg vector ``AB_i = OC + Rot @ (r1 * v_i) - R1 * u_i``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from .errors import ProblemError
+
+__all__ = [
+    "Box",
+    "DesignPlane",
+    "Joint",
+    "JointAngle",
+    "LegLength",
+    "LegVelocity",
+    "Planes",
+    "Problem",
+    "Robot",
+    "Segment",
+    "Constraint",
+    "rotation_matrix",
+]
+
+Vec = NDArray[np.float64]
+
+
+class ParamEnum(enum.Enum):
+    """A string option; an unknown value is an error listing the valid ones."""
+
+    @classmethod
+    def parse(cls, value: object, key: str) -> ParamEnum:
+        for member in cls:
+            if member.value == value:
+                return member
+        valid = ", ".join(repr(m.value) for m in cls)
+        raise ProblemError(key, f"unknown value {value!r}; expected one of {valid}")
+
+
+class Planes(ParamEnum):
+    """How the legs share design parameters."""
+
+    SHARED = "shared"  #: one design plane, every leg on the same two circles
+    PER_LEG = "per_leg"  #: one design plane (R1_i, r1_i) per leg
+
+
+class Joint(ParamEnum):
+    """Which passive joint a joint-angle constraint bounds."""
+
+    BASE = "base"  #: axis fixed in the base frame
+    PLATFORM = "platform"  #: axis fixed in the platform frame, turned by Rot
+
+
+def _vector(value: object, key: str, *, nonzero: bool = False) -> Vec:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,):
+        raise ProblemError(key, f"expected a vector of three numbers, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ProblemError(key, "NaN or infinite number")
+    if nonzero and not np.any(arr):
+        raise ProblemError(key, "zero vector")
+    arr.setflags(write=False)
+    return arr
+
+
+def _finite(value: float, key: str) -> float:
+    if not math.isfinite(value):
+        raise ProblemError(key, "NaN or infinite number")
+    return float(value)
+
+
+_EULER_AXES = set("xyz")
+
+
+def check_euler_seq(seq: str, key: str) -> str:
+    """Validate a SciPy Euler sequence: three axes, all lower or all upper case."""
+    ok = (
+        isinstance(seq, str)
+        and len(seq) == 3
+        and (seq.islower() or seq.isupper())
+        and set(seq.lower()) <= _EULER_AXES
+        and seq[0].lower() != seq[1].lower()
+        and seq[1].lower() != seq[2].lower()
+    )
+    if not ok:
+        raise ProblemError(
+            key,
+            f"unknown Euler sequence {seq!r}; expected three of x, y, z "
+            "(lower case: extrinsic, upper case: intrinsic), no axis twice in a row",
+        )
+    return seq
+
+
+def rotation_matrix(euler_deg: Sequence[float], euler_seq: str = "xyz") -> Vec:
+    """The rotation matrix of a pose orientation, in the contract's convention.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(rotation_matrix([0, 0, 90]) @ [1.0, 0.0, 0.0], 12)
+    array([0., 1., 0.])
+    """
+    return np.asarray(
+        Rotation.from_euler(euler_seq, np.asarray(euler_deg, float), degrees=True).as_matrix(),
+        dtype=float,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """Joint directions of a Gough-type robot with joints on known lines.
+
+    Attributes
+    ----------
+    base_dirs : (n, 3) array
+        Unit directions ``u_i`` of the lines through O carrying the base joints.
+    platform_dirs : (n, 3) array
+        Unit directions ``v_i``, in the platform frame, of the lines through C
+        carrying the platform joints.
+    planes : Planes
+        ``SHARED``: one (R1, r1) for every leg; ``PER_LEG``: one per leg.
+    """
+
+    base_dirs: Vec
+    platform_dirs: Vec
+    planes: Planes = Planes.SHARED
+
+    def __post_init__(self) -> None:
+        for name in ("base_dirs", "platform_dirs"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
+                raise ProblemError(f"robot.{name}", "expected one vector of three numbers per leg")
+            if not np.all(np.isfinite(arr)):
+                raise ProblemError(f"robot.{name}", "NaN or infinite number")
+            norms = np.linalg.norm(arr, axis=1)
+            if np.any(norms == 0):
+                raise ProblemError(f"robot.{name}[{int(np.argmin(norms))}]", "zero vector")
+            arr = arr / norms[:, None]
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        if self.base_dirs.shape != self.platform_dirs.shape:
+            raise ProblemError(
+                "robot.platform_dirs",
+                f"{len(self.platform_dirs)} platform joints for {len(self.base_dirs)} base joints",
+            )
+        if not isinstance(self.planes, Planes):
+            object.__setattr__(self, "planes", Planes.parse(self.planes, "robot.planes"))
+
+    @property
+    def legs(self) -> int:
+        """Number of legs."""
+        return int(self.base_dirs.shape[0])
+
+    @classmethod
+    def from_angles(
+        cls,
+        base_angles_deg: Sequence[float],
+        platform_angles_deg: Sequence[float],
+        planes: Planes | str = Planes.SHARED,
+    ) -> Robot:
+        """Joints on two circles: ``u_i = (cos a_i, sin a_i, 0)``, likewise ``v_i``.
+
+        Examples
+        --------
+        >>> robot = Robot.from_angles([0, 120, 240], [60, 180, 300])
+        >>> robot.legs
+        3
+        """
+
+        def dirs(angles: Sequence[float], key: str) -> Vec:
+            a = np.radians(np.asarray(angles, dtype=float))
+            if a.ndim != 1 or a.size < 1:
+                raise ProblemError(key, "expected a list of at least one angle")
+            if not np.all(np.isfinite(a)):
+                raise ProblemError(key, "NaN or infinite number")
+            return np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
+
+        plane_kind = planes if isinstance(planes, Planes) else Planes.parse(planes, "robot.planes")
+        return cls(
+            dirs(base_angles_deg, "robot.base_angles_deg"),
+            dirs(platform_angles_deg, "robot.platform_angles_deg"),
+            plane_kind,
+        )
+
+
+@dataclass(frozen=True)
+class DesignPlane:
+    """The rectangle of the design plane searched for correct designs.
+
+    Attributes
+    ----------
+    R1 : (lo, hi)
+        Range of the base joint radius (distance O to A along u).
+    r1 : (lo, hi)
+        Range of the platform joint radius (distance C to B along v).
+    """
+
+    R1: tuple[float, float]
+    r1: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        for name in ("R1", "r1"):
+            value = getattr(self, name)
+            key = f"plane.{name}"
+            if len(value) != 2:
+                raise ProblemError(key, "expected [lo, hi]")
+            lo, hi = (_finite(float(v), key) for v in value)
+            if not lo < hi:
+                raise ProblemError(key, f"empty range: lo = {lo} must be < hi = {hi}")
+            object.__setattr__(self, name, (lo, hi))
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(R1_lo, r1_lo, R1_hi, r1_hi)``, shapely's bounds order."""
+        return (self.R1[0], self.r1[0], self.R1[1], self.r1[1])
+
+    @property
+    def diagonal(self) -> float:
+        """Length of the rectangle's diagonal."""
+        return math.hypot(self.R1[1] - self.R1[0], self.r1[1] - self.r1[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Segment:
+    """The platform centre C moving on a segment at constant orientation.
+
+    Attributes
+    ----------
+    start, end : (3,) arrays
+        ``OC`` at ``lambda = 0`` and ``lambda = 1``.
+    euler_deg : (3,) array
+        Orientation angles in degrees.
+    euler_seq : str
+        SciPy Euler sequence (``"xyz"``: extrinsic).
+    """
+
+    start: Vec
+    end: Vec
+    euler_deg: Vec = field(default_factory=lambda: np.zeros(3))
+    euler_seq: str = "xyz"
+    rotation: Vec = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _vector(self.start, "segment.from"))
+        object.__setattr__(self, "end", _vector(self.end, "segment.to"))
+        object.__setattr__(self, "euler_deg", _vector(self.euler_deg, "segment.euler_deg"))
+        check_euler_seq(self.euler_seq, "segment.euler_seq")
+        object.__setattr__(self, "rotation", rotation_matrix(self.euler_deg, self.euler_seq))
+
+    def point(self, lam: float | Vec) -> Vec:
+        """``OC`` at parameter ``lambda``."""
+        lam = np.asarray(lam, dtype=float)
+        return self.start + lam[..., None] * (self.end - self.start)
+
+
+@dataclass(frozen=True, eq=False)
+class Box:
+    """C anywhere in an axis-aligned box at constant orientation.
+
+    Attributes
+    ----------
+    lo, hi : (3,) arrays
+        Opposite corners, ``lo <= hi`` component-wise (equal: a flat box).
+    euler_deg, euler_seq
+        As for :class:`Segment`.
+    """
+
+    lo: Vec
+    hi: Vec
+    euler_deg: Vec = field(default_factory=lambda: np.zeros(3))
+    euler_seq: str = "xyz"
+    rotation: Vec = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lo", _vector(self.lo, "box.min"))
+        object.__setattr__(self, "hi", _vector(self.hi, "box.max"))
+        if np.any(self.lo > self.hi):
+            axis = "xyz"[int(np.argmax(self.lo > self.hi))]
+            raise ProblemError("box.max", f"min > max on axis {axis}")
+        object.__setattr__(self, "euler_deg", _vector(self.euler_deg, "box.euler_deg"))
+        check_euler_seq(self.euler_seq, "box.euler_seq")
+        object.__setattr__(self, "rotation", rotation_matrix(self.euler_deg, self.euler_seq))
+
+    @property
+    def corners(self) -> Vec:
+        """The 8 corners, (8, 3); corner k has bit j of k set where axis j is at ``hi``."""
+        k = np.arange(8)
+        bits = (k[:, None] >> np.arange(3)) & 1
+        return np.where(bits == 1, self.hi, self.lo)
+
+    @property
+    def edges(self) -> tuple[tuple[int, int], ...]:
+        """The 12 edges as pairs of corner indices (see :attr:`corners`)."""
+        return tuple((k, k | (1 << j)) for j in range(3) for k in range(8) if not k & (1 << j))
+
+
+@dataclass(frozen=True, eq=False)
+class LegVelocity:
+    """``|rho_dot_i| <= max_i`` for every pose and every platform velocity.
+
+    Attributes
+    ----------
+    max : (n_legs,) array or float
+        The top leg speed, one number for all legs or one per leg (> 0).
+    velocities : (k, 3) array
+        Platform translation velocities ``V`` (non-zero).
+    """
+
+    max: Vec | float
+    velocities: Vec
+    kind: str = field(default="leg_velocity", init=False)
+
+    def __post_init__(self) -> None:
+        m = np.atleast_1d(np.asarray(self.max, dtype=float))
+        if m.ndim != 1 or m.size < 1:
+            raise ProblemError("max", "expected a number or one number per leg")
+        if not np.all(np.isfinite(m)):
+            raise ProblemError("max", "NaN or infinite number")
+        if np.any(m <= 0):
+            raise ProblemError("max", "speed bound must be > 0")
+        m.setflags(write=False)
+        object.__setattr__(self, "max", m)
+        v = np.asarray(self.velocities, dtype=float)
+        if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] < 1:
+            raise ProblemError("velocities", "expected a list of vectors of three numbers")
+        for j, vel in enumerate(v):
+            _vector(vel, f"velocities[{j}]", nonzero=True)
+        v.setflags(write=False)
+        object.__setattr__(self, "velocities", v)
+
+    def bound(self, leg: int) -> float:
+        """The speed bound of leg ``leg`` (counted from 0)."""
+        return float(self.max[leg] if self.max.size > 1 else self.max[0])
+
+
+@dataclass(frozen=True)
+class LegLength:
+    """``min <= rho_i <= max`` for every pose; either bound may be ``None``."""
+
+    min: float | None = None
+    max: float | None = None
+    kind: str = field(default="leg_length", init=False)
+
+    def __post_init__(self) -> None:
+        if self.min is None and self.max is None:
+            raise ProblemError("min", "give min, max or both")
+        for name in ("min", "max"):
+            value = getattr(self, name)
+            if value is not None:
+                value = _finite(float(value), name)
+                if value < 0:
+                    raise ProblemError(name, "a leg length cannot be negative")
+                object.__setattr__(self, name, value)
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ProblemError("max", f"min = {self.min} > max = {self.max}")
+        if self.max == 0:
+            raise ProblemError("max", "max must be > 0")
+
+
+@dataclass(frozen=True, eq=False)
+class JointAngle:
+    """Angle between ``A_iB_i`` and an axis at most ``max_deg`` for every pose.
+
+    Attributes
+    ----------
+    joint : Joint
+        ``BASE``: the axis is fixed in the base frame; ``PLATFORM``: it is
+        given in the platform frame and turned by the pose's ``Rot``.
+    axis : (3,) array
+        The axis (normalised).
+    max_deg : float
+        Largest angle allowed, in ``(0, 180]`` degrees.
+    """
+
+    joint: Joint
+    axis: Vec
+    max_deg: float
+    kind: str = field(default="joint_angle", init=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.joint, Joint):
+            object.__setattr__(self, "joint", Joint.parse(self.joint, "joint"))
+        axis = _vector(self.axis, "axis", nonzero=True)
+        axis = axis / np.linalg.norm(axis)
+        axis.setflags(write=False)
+        object.__setattr__(self, "axis", axis)
+        deg = _finite(float(self.max_deg), "max_deg")
+        if not 0 < deg <= 180:
+            raise ProblemError("max_deg", f"must be in (0, 180], got {deg}")
+        object.__setattr__(self, "max_deg", deg)
+
+
+Constraint = Union[LegVelocity, LegLength, JointAngle]
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A whole design problem: find every (R1, r1) meeting every constraint.
+
+    Attributes
+    ----------
+    robot : Robot
+    plane : DesignPlane
+    segments : tuple of Segment
+    boxes : tuple of Box
+    constraints : tuple of constraints
+        :class:`LegVelocity`, :class:`LegLength` or :class:`JointAngle`.
+    title : str
+    """
+
+    robot: Robot
+    plane: DesignPlane
+    segments: tuple[Segment, ...] = ()
+    boxes: tuple[Box, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
+    title: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "segments", tuple(self.segments))
+        object.__setattr__(self, "boxes", tuple(self.boxes))
+        object.__setattr__(self, "constraints", tuple(self.constraints))
+        if not self.segments and not self.boxes:
+            raise ProblemError("segment", "the workspace needs at least one [[segment]] or [[box]]")
+        if not self.constraints:
+            raise ProblemError("constraint", "at least one [[constraint]] is required")
+        for j, c in enumerate(self.constraints):
+            if isinstance(c, LegVelocity) and c.max.size not in (1, self.robot.legs):
+                raise ProblemError(
+                    f"constraint[{j}].max",
+                    f"{c.max.size} bounds for {self.robot.legs} legs; give one or one per leg",
+                )
+
+    @property
+    def plane_keys(self) -> tuple[int | None, ...]:
+        """Keys of the design planes: ``(None,)`` if shared, else legs 1..n."""
+        if self.robot.planes is Planes.SHARED:
+            return (None,)
+        return tuple(range(1, self.robot.legs + 1))
+
+    def legs_of(self, key: int | None) -> tuple[int, ...]:
+        """Legs (counted from 0) whose joints a design plane places."""
+        return tuple(range(self.robot.legs)) if key is None else (key - 1,)

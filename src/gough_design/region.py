@@ -1,0 +1,168 @@
+"""The correct region: curves -> arrangement -> classified faces -> region.
+
+Why an arrangement rather than the seed's chain of booleans
+-----------------------------------------------------------
+Every constraint's worst case is a continuous function of the design whose
+level set lies on known conics (ends of segments, interior critical points,
+box edges and faces).  So the boundary of the whole design region lies on the
+union of those curves, and the feasibility of the design is constant on each
+face of their arrangement.  We draw every curve once (shared conics are
+de-duplicated, so consecutive segments and legs on common circles leave no
+slivers), node them with the rectangle, and decide each face by the exact
+closed-form worst case at one interior point.  The seed's ``Z_n`` regions
+(where the critical lambda lies in [0, 1]) are never needed: their edges are
+not part of the boundary.
+
+The error is in plane units: every vertex lies on a true curve and every
+chord is within ``tolerance / 2`` of it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from .conics import conic_key, polylines
+from .constraints.base import kind_of
+from .problem import Problem
+
+__all__ = ["DEFAULT_RELATIVE_TOLERANCE", "correct_region", "design_curves", "feasible"]
+
+#: Default tolerance, as a share of the rectangle's diagonal.
+DEFAULT_RELATIVE_TOLERANCE = 1e-6
+
+Array = NDArray[np.float64]
+
+
+def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
+    """The tolerance in plane units (default: 1e-6 of the diagonal)."""
+    if tolerance is None:
+        return DEFAULT_RELATIVE_TOLERANCE * problem.plane.diagonal
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
+    return float(tolerance)
+
+
+def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
+    """Distinct conics whose union holds the boundary of the legs' region."""
+    seen: dict[bytes, Array] = {}
+    for leg in legs:
+        for c in problem.constraints:
+            for Q in kind_of(c).carriers(c, problem, leg):
+                k = conic_key(Q)
+                if k is not None and k not in seen:
+                    seen[k] = Q
+    return list(seen.values())
+
+
+def feasible(problem: Problem, legs: Iterable[int], R1: Array, r1: Array) -> NDArray[np.bool_]:
+    """Exact pointwise verdict at designs: every constraint, for the given legs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gough_design import demo_problem
+    >>> feasible(demo_problem(), range(6), np.array([0.1, 1.9]), np.array([0.1, 0.1])).tolist()
+    [True, False]
+    """
+    R1 = np.asarray(R1, float)
+    r1 = np.asarray(r1, float)
+    ok = np.ones(R1.shape, bool)
+    for leg in legs:
+        for c in problem.constraints:
+            if not ok.any():
+                return ok
+            ok &= kind_of(c).feasible(c, problem, leg, R1, r1)
+    return ok
+
+
+def _faces(lines: Sequence[Array], bounds: Sequence[float]) -> NDArray[np.object_]:
+    """Faces of the arrangement of ``lines`` inside the rectangle."""
+    rect = shapely.box(*bounds)
+    if not lines:
+        return np.array([rect], dtype=object)
+    coords = np.concatenate(lines)
+    index = np.repeat(np.arange(len(lines)), [len(line) for line in lines])
+    curves = shapely.linestrings(coords, indices=index)
+    edge = shapely.linestrings(np.asarray(rect.exterior.coords))
+    noded = shapely.node(shapely.multilinestrings(np.append(curves, edge)))
+    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
+    return np.asarray(faces, dtype=object)
+
+
+def legs_region(problem: Problem, legs: Sequence[int], tolerance: float) -> BaseGeometry:
+    """The region where every constraint holds for the given legs."""
+    bounds = problem.plane.bounds
+    faces = _faces(polylines(design_curves(problem, legs), bounds, tolerance), bounds)
+    xy = shapely.get_coordinates(shapely.point_on_surface(faces))
+    # Curves run past the rectangle: keep the faces inside it.
+    x0, y0, x1, y1 = bounds
+    inside = (xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)
+    faces, xy = faces[inside], xy[inside]
+    ok = feasible(problem, legs, xy[:, 0], xy[:, 1])
+    return _as_multipolygon(faces[ok])
+
+
+def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeometry:
+    """The correct region of one design plane: the legs' regions intersected."""
+    region: BaseGeometry | None = None
+    for leg in problem.legs_of(key):
+        part = legs_region(problem, (leg,), tolerance)
+        region = part if region is None else shapely.intersection(region, part)
+        if region.is_empty:
+            return shapely.MultiPolygon()
+    assert region is not None
+    return _as_multipolygon(shapely.get_parts(region)) if region.geom_type != "Polygon" else region
+
+
+def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:
+    faces = list(faces)
+    if not faces:
+        return shapely.MultiPolygon()
+    merged = shapely.coverage_union_all(faces)
+    if merged.geom_type == "Polygon":
+        return merged
+    return shapely.MultiPolygon(list(shapely.get_parts(merged)))
+
+
+def correct_region(
+    problem: Problem, tolerance: float | None = None
+) -> dict[int | None, BaseGeometry]:
+    """The correct region of every design plane.
+
+    Parameters
+    ----------
+    problem : Problem
+    tolerance : float, optional
+        Largest distance, in plane units, between the answer's boundary and
+        the true boundary; default 1e-6 of the rectangle's diagonal.
+
+    Returns
+    -------
+    dict
+        ``None`` -> region for a shared plane, or leg number (from 1) ->
+        region for per-leg planes; each a shapely Polygon or MultiPolygon
+        (empty MultiPolygon when no design is correct).
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> region = correct_region(demo_problem())[None]
+    >>> region.geom_type, round(region.area, 3)
+    ('Polygon', 0.791)
+
+    An impossible task gives an empty region:
+
+    >>> import dataclasses
+    >>> from gough_design import LegLength
+    >>> p = dataclasses.replace(demo_problem(), constraints=(LegLength(max=0.01),))
+    >>> correct_region(p)[None].is_empty
+    True
+    """
+    tol = resolve_tolerance(problem, tolerance)
+    return {key: plane_region(problem, key, tol) for key in problem.plane_keys}

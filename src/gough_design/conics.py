@@ -132,7 +132,21 @@ class _Frame:
 #   branch            -1 or +1 (see _branch_e1)
 #   a, b              the e2 interval
 #   mode              0: plain, 1: turning point at a, 2: at b, 3: at both, 4: a line
-_PIECE_FIELDS = ("l1", "l2", "g1", "g2", "f", "e1x", "e1y", "e2x", "e2y", "branch", "a", "b", "mode")
+_PIECE_FIELDS = (
+    "l1",
+    "l2",
+    "g1",
+    "g2",
+    "f",
+    "e1x",
+    "e1y",
+    "e2x",
+    "e2y",
+    "branch",
+    "a",
+    "b",
+    "mode",
+)
 
 
 def _roots(A: float, B: float, C: float) -> list[float]:
@@ -153,7 +167,9 @@ def _roots(A: float, B: float, C: float) -> list[float]:
     return out
 
 
-def _branch_e1(l1: Array, l2: Array, g1: Array, g2: Array, f: Array, e2: Array, branch: Array) -> Array:
+def _branch_e1(
+    l1: Array, l2: Array, g1: Array, g2: Array, f: Array, e2: Array, branch: Array
+) -> Array:
     """e1 on a branch: the two roots of ``l1 e1^2 + 2 g1 e1 + c(e2) = 0``.
 
     Branch -1 is ``-(g1 + s sqrt D) / l1`` (the root far from the axis when
@@ -170,7 +186,9 @@ def _branch_e1(l1: Array, l2: Array, g1: Array, g2: Array, f: Array, e2: Array, 
     return np.where(branch < 0, far, near)
 
 
-def _branch_e1_scalar(l1: float, l2: float, g1: float, g2: float, f: float, e2: float, branch: float) -> float:
+def _branch_e1_scalar(
+    l1: float, l2: float, g1: float, g2: float, f: float, e2: float, branch: float
+) -> float:
     """Scalar twin of :func:`_branch_e1`, for the few points cut-finding needs."""
     c = (l2 * e2 + 2 * g2) * e2 + f
     q = -(g1 + math.copysign(math.sqrt(max(g1 * g1 - l1 * c, 0.0)), g1 if g1 != 0 else 1.0))
@@ -212,7 +230,7 @@ def _pieces(N: Array, half: Array) -> list[tuple[float, ...]]:
         cuts.add(px * e2x + py * e2y)
     params = sorted(cuts)
     out: list[tuple[float, ...]] = []
-    for lo, hi in zip(params[:-1], params[1:]):
+    for lo, hi in zip(params[:-1], params[1:], strict=True):
         if hi - lo < 1e-15:
             continue
         mid = 0.5 * (lo + hi)
@@ -254,7 +272,9 @@ def _points(table: dict[str, Array], idx: Array, s: Array) -> Array:
     )
     line = mode == 4
     e1 = np.where(
-        line, 1.0, _branch_e1(col["l1"], col["l2"], col["g1"], col["g2"], col["f"], e2, col["branch"])
+        line,
+        1.0,
+        _branch_e1(col["l1"], col["l2"], col["g1"], col["g2"], col["f"], e2, col["branch"]),
     )
     # Both branches reach a turning point at e1 = -g1/l1: make them meet exactly.
     with np.errstate(divide="ignore", invalid="ignore"):

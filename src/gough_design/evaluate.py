@@ -10,6 +10,7 @@ import numpy as np
 from .constraints.base import kind_of
 from .errors import ProblemError
 from .problem import Problem
+from .region import require_exact
 
 __all__ = ["check"]
 
@@ -23,7 +24,9 @@ def _per_leg(value: float | Sequence[float], legs: int, name: str) -> np.ndarray
     return np.broadcast_to(arr, (legs,)).copy()
 
 
-def check(problem: Problem, R1: float | Sequence[float], r1: float | Sequence[float]) -> dict[str, Any]:
+def check(
+    problem: Problem, R1: float | Sequence[float], r1: float | Sequence[float]
+) -> dict[str, Any]:
     """Evaluate one design exactly: every constraint's worst case over the workspace.
 
     Parameters
@@ -43,12 +46,15 @@ def check(problem: Problem, R1: float | Sequence[float], r1: float | Sequence[fl
     Examples
     --------
     >>> from gough_design import demo_problem
-    >>> answer = check(demo_problem(), 0.5, 0.5)
+    >>> answer = check(demo_problem(), 1.8, 0.3)
     >>> answer["feasible"], answer["constraints"][0]["kind"]
     (True, 'leg_velocity')
     >>> round(answer["constraints"][0]["max_ratio"], 4)
-    0.9538
+    0.9365
+    >>> check(demo_problem(), 0.5, 0.5)["feasible"]   # legs too upright
+    False
     """
+    require_exact(problem)
     legs = problem.robot.legs
     R1v = _per_leg(R1, legs, "R1")
     r1v = _per_leg(r1, legs, "r1")

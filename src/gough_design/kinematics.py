@@ -187,14 +187,14 @@ def box_cos_extremes(
 
     Examples
     --------
-    A' under the box looks at it along +z: g reaches 1, and its minimum is at
-    a corner.
+    A' under the box looks at it along +z: g reaches 1; its minimum is at the
+    corners of the near face, ``0.5 / sqrt(0.75)``.
 
     >>> import numpy as np
     >>> gmax, pmax, gmin, pmin = box_cos_extremes(
     ...     np.array([[0.0, 0, -1]]), -np.ones(3) / 2, np.ones(3) / 2, np.array([0, 0, 1.0]))
     >>> float(gmax[0]), round(float(gmin[0]), 6)
-    (1.0, 0.301511)
+    (1.0, 0.57735)
     """
     Ap = np.asarray(Ap, float)
     corners = np.where(((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1, hi, lo)
@@ -248,7 +248,7 @@ def box_length_extremes(Ap: Array, lo: Array, hi: Array) -> tuple[Array, Array, 
     >>> import numpy as np
     >>> lmin, _, lmax, _ = box_length_extremes(np.array([[0.0, 0, 3]]), -np.ones(3), np.ones(3))
     >>> float(lmin[0]), round(float(lmax[0]), 6)
-    (2.0, 4.358899)
+    (2.0, 4.242641)
     """
     Ap = np.asarray(Ap, float)
     near = np.clip(Ap, lo, hi)

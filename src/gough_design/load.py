@@ -13,6 +13,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
     Box,
@@ -22,6 +24,7 @@ from .problem import (
     LegLength,
     LegVelocity,
     Problem,
+    RailStroke,
     Robot,
     Segment,
 )
@@ -29,15 +32,27 @@ from .problem import (
 __all__ = ["load_problem", "parse_problem"]
 
 _TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint"}
-_ROBOT = {"base_angles_deg", "platform_angles_deg", "base_dirs", "platform_dirs", "planes"}
+_ROBOT = {
+    "base_angles_deg",
+    "platform_angles_deg",
+    "base_dirs",
+    "platform_dirs",
+    "planes",
+    "kind",
+    "leg_length",
+    "rail_dirs",
+    "rail_branch",
+}
 _PLANE = {"R1", "r1"}
-_SEGMENT = {"from", "to", "euler_deg", "euler_seq"}
-_BOX = {"min", "max", "euler_deg", "euler_seq"}
+_SEGMENT = {"from", "to", "euler_deg", "euler_seq", "euler_range_deg"}
+_BOX = {"min", "max", "euler_deg", "euler_seq", "euler_range_deg"}
 _KINDS: dict[str, set[str]] = {
-    "leg_velocity": {"kind", "max", "velocities"},
+    "leg_velocity": {"kind", "max", "velocities", "twists"},
     "leg_length": {"kind", "min", "max"},
     "joint_angle": {"kind", "joint", "axis", "max_deg"},
+    "rail_stroke": {"kind", "min", "max"},
 }
+_TWIST = {"v", "omega_deg_s"}
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -140,7 +155,23 @@ def _robot(t: Mapping[str, Any]) -> Robot:
             f"{len(platform)} platform joints for {len(base)} base joints; give one per leg",
         )
     planes = t.get("planes", "shared")
-    return _build(lambda: Robot(base, platform, planes), "robot")
+    kind = t.get("kind", "gough")
+    length: float | list[float] | None = None
+    if "leg_length" in t:
+        raw = t["leg_length"]
+        length = (
+            _numbers(raw, "robot.leg_length", length=None)
+            if isinstance(raw, list)
+            else _number(raw, "robot.leg_length")
+        )
+    rails = None
+    if "rail_dirs" in t:
+        rows = _list(t["rail_dirs"], "robot.rail_dirs")
+        rails = [_numbers(r, f"robot.rail_dirs[{i}]", length=3) for i, r in enumerate(rows)]
+        if len(rails) != len(base):
+            raise ProblemError("robot.rail_dirs", f"{len(rails)} rails for {len(base)} legs")
+    branch = t.get("rail_branch", "low")
+    return _build(lambda: Robot(base, platform, planes, kind, length, rails, branch), "robot")
 
 
 def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
@@ -176,28 +207,41 @@ def _plane(t: Mapping[str, Any]) -> DesignPlane:
     return DesignPlane(ranges["R1"], ranges["r1"])
 
 
-def _orientation(t: Mapping[str, Any], where: str) -> tuple[list[float], str]:
+def _orientation(
+    t: Mapping[str, Any], where: str
+) -> tuple[list[float], str, list[list[float]] | None]:
     euler = _numbers(t.get("euler_deg", [0.0, 0.0, 0.0]), f"{where}.euler_deg", length=3)
     seq = t.get("euler_seq", "xyz")
     if not isinstance(seq, str):
-        raise ProblemError(f"{where}.euler_seq", "expected a string such as \"xyz\"")
-    return euler, seq
+        raise ProblemError(f"{where}.euler_seq", 'expected a string such as "xyz"')
+    ranges = None
+    if "euler_range_deg" in t:
+        if "euler_deg" in t:
+            raise ProblemError(
+                f"{where}.euler_range_deg", "give euler_deg or euler_range_deg, not both"
+            )
+        key = f"{where}.euler_range_deg"
+        rows = _list(t["euler_range_deg"], key)
+        if len(rows) != 3:
+            raise ProblemError(key, f"expected three [lo, hi] pairs, got {len(rows)}")
+        ranges = [_numbers(r, f"{key}[{i}]", length=2) for i, r in enumerate(rows)]
+    return euler, seq, ranges
 
 
 def _segment(t: Mapping[str, Any], where: str) -> Segment:
     _keys(t, _SEGMENT, where)
     start = _numbers(_required(t, "from", where), f"{where}.from", length=3)
     end = _numbers(_required(t, "to", where), f"{where}.to", length=3)
-    euler, seq = _orientation(t, where)
-    return _build(lambda: Segment(start, end, euler, seq), where, prefix="segment.")
+    euler, seq, ranges = _orientation(t, where)
+    return _build(lambda: Segment(start, end, euler, seq, ranges), where, prefix="segment.")
 
 
 def _box(t: Mapping[str, Any], where: str) -> Box:
     _keys(t, _BOX, where)
     lo = _numbers(_required(t, "min", where), f"{where}.min", length=3)
     hi = _numbers(_required(t, "max", where), f"{where}.max", length=3)
-    euler, seq = _orientation(t, where)
-    return _build(lambda: Box(lo, hi, euler, seq), where, prefix="box.")
+    euler, seq, ranges = _orientation(t, where)
+    return _build(lambda: Box(lo, hi, euler, seq, ranges), where, prefix="box.")
 
 
 def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
@@ -216,19 +260,41 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
                 )
         else:
             bound = _number(raw_max, f"{where}.max")
-        rows = _list(_required(t, "velocities", where), f"{where}.velocities")
-        if not rows:
+        if "velocities" not in t and "twists" not in t:
+            raise ProblemError(f"{where}.velocities", "missing required key")
+        rows = _list(t.get("velocities", []), f"{where}.velocities")
+        if "velocities" in t and not rows:
             raise ProblemError(f"{where}.velocities", "expected at least one velocity")
         vels = [_numbers(r, f"{where}.velocities[{i}]", length=3) for i, r in enumerate(rows)]
-        return _build(lambda: LegVelocity(bound, vels), where)
-    if kind == "leg_length":
+        twists = [
+            _twist(tw, f"{where}.twists[{i}]")
+            for i, tw in enumerate(_list(t.get("twists", []), f"{where}.twists"))
+        ]
+        if "twists" in t and not twists:
+            raise ProblemError(f"{where}.twists", "expected at least one twist")
+        return _build(
+            lambda: LegVelocity(bound, vels or np.zeros((0, 3)), twists or np.zeros((0, 6))), where
+        )
+    if kind in ("leg_length", "rail_stroke"):
         lo = _number(t["min"], f"{where}.min") if "min" in t else None
         hi = _number(t["max"], f"{where}.max") if "max" in t else None
-        return _build(lambda: LegLength(lo, hi), where)
+        cls = LegLength if kind == "leg_length" else RailStroke
+        return _build(lambda: cls(lo, hi), where)
     joint = _required(t, "joint", where)
     axis = _numbers(_required(t, "axis", where), f"{where}.axis", length=3)
     max_deg = _number(_required(t, "max_deg", where), f"{where}.max_deg")
     return _build(lambda: JointAngle(joint, axis, max_deg), where)
+
+
+def _twist(t: Any, where: str) -> list[float]:
+    if not isinstance(t, dict):
+        raise ProblemError(where, "expected a table {v = [...], omega_deg_s = [...]}")
+    _keys(t, _TWIST, where)
+    v = _numbers(t.get("v", [0.0, 0.0, 0.0]), f"{where}.v", length=3)
+    omega = _numbers(t.get("omega_deg_s", [0.0, 0.0, 0.0]), f"{where}.omega_deg_s", length=3)
+    if not any(v) and not any(omega):
+        raise ProblemError(where, "zero twist")
+    return v + omega
 
 
 # --- helpers --------------------------------------------------------------------
@@ -244,9 +310,7 @@ def _build(make: Callable[[], Any], where: str, prefix: str = "") -> Any:
             key = key[len(prefix) :]
         # segment.from -> segment[2].from ; max -> constraint[1].max
         key = (
-            _FILE_KEYS.get(key, key)
-            if where == "robot"
-            else f"{where}.{_FILE_KEYS.get(key, key)}"
+            _FILE_KEYS.get(key, key) if where == "robot" else f"{where}.{_FILE_KEYS.get(key, key)}"
         )
         raise ProblemError(key, exc.message) from None
 

@@ -15,7 +15,6 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +24,7 @@ from .errors import ProblemError
 
 __all__ = [
     "Box",
+    "Branch",
     "DesignPlane",
     "Joint",
     "JointAngle",
@@ -32,7 +32,9 @@ __all__ = [
     "LegVelocity",
     "Planes",
     "Problem",
+    "RailStroke",
     "Robot",
+    "RobotKind",
     "Segment",
     "Constraint",
     "rotation_matrix",
@@ -58,6 +60,20 @@ class Planes(ParamEnum):
 
     SHARED = "shared"  #: one design plane, every leg on the same two circles
     PER_LEG = "per_leg"  #: one design plane (R1_i, r1_i) per leg
+
+
+class RobotKind(ParamEnum):
+    """The family of robot."""
+
+    GOUGH = "gough"  #: legs of variable length between the joints
+    SLIDING = "sliding"  #: legs of fixed length, base joints sliding on rails
+
+
+class Branch(ParamEnum):
+    """Which solution of ``|A_iB_i| = L`` a sliding robot works on."""
+
+    LOW = "low"  #: the smaller rail coordinate s_i
+    HIGH = "high"  #: the larger one
 
 
 class Joint(ParamEnum):
@@ -107,6 +123,21 @@ def check_euler_seq(seq: str, key: str) -> str:
     return seq
 
 
+def _euler_range(value: object, key: str) -> Vec | None:
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3, 2):
+        raise ProblemError(key, "expected three [lo, hi] pairs, one per Euler angle")
+    if not np.all(np.isfinite(arr)):
+        raise ProblemError(key, "NaN or infinite number")
+    if np.any(arr[:, 0] > arr[:, 1]):
+        j = int(np.argmax(arr[:, 0] > arr[:, 1]))
+        raise ProblemError(f"{key}[{j}]", f"lo = {arr[j, 0]} > hi = {arr[j, 1]}")
+    arr.setflags(write=False)
+    return arr
+
+
 def rotation_matrix(euler_deg: Sequence[float], euler_seq: str = "xyz") -> Vec:
     """The rotation matrix of a pose orientation, in the contract's convention.
 
@@ -135,11 +166,24 @@ class Robot:
         carrying the platform joints.
     planes : Planes
         ``SHARED``: one (R1, r1) for every leg; ``PER_LEG``: one per leg.
+    kind : RobotKind
+        ``GOUGH`` (default) or ``SLIDING`` (seed section 5).
+    leg_length : (n,) array or None
+        Sliding robots: the fixed length ``L_i`` of each leg.
+    rail_dirs : (n, 3) array or None
+        Sliding robots: unit direction ``e_i`` of the rail through ``R1 u_i``;
+        base joint ``A_i = R1 u_i + s_i e_i``.
+    rail_branch : Branch
+        Sliding robots: the solution ``s_i`` of ``|A_iB_i| = L_i`` used.
     """
 
     base_dirs: Vec
     platform_dirs: Vec
     planes: Planes = Planes.SHARED
+    kind: RobotKind = RobotKind.GOUGH
+    leg_length: Vec | None = None
+    rail_dirs: Vec | None = None
+    rail_branch: Branch = Branch.LOW
 
     def __post_init__(self) -> None:
         for name in ("base_dirs", "platform_dirs"):
@@ -161,6 +205,43 @@ class Robot:
             )
         if not isinstance(self.planes, Planes):
             object.__setattr__(self, "planes", Planes.parse(self.planes, "robot.planes"))
+        if not isinstance(self.kind, RobotKind):
+            object.__setattr__(self, "kind", RobotKind.parse(self.kind, "robot.kind"))
+        if not isinstance(self.rail_branch, Branch):
+            object.__setattr__(
+                self, "rail_branch", Branch.parse(self.rail_branch, "robot.rail_branch")
+            )
+        n = self.legs
+        if self.kind is RobotKind.SLIDING:
+            if self.leg_length is None:
+                raise ProblemError("robot.leg_length", "missing required key for a sliding robot")
+            L = np.atleast_1d(np.asarray(self.leg_length, dtype=float))
+            if L.ndim != 1 or L.size not in (1, n):
+                raise ProblemError("robot.leg_length", f"give one length or one per leg ({n})")
+            if not np.all(np.isfinite(L)):
+                raise ProblemError("robot.leg_length", "NaN or infinite number")
+            if np.any(L <= 0):
+                raise ProblemError("robot.leg_length", "a leg length must be > 0")
+            L = np.broadcast_to(L, (n,)).copy()
+            L.setflags(write=False)
+            object.__setattr__(self, "leg_length", L)
+            if self.rail_dirs is None:
+                raise ProblemError("robot.rail_dirs", "missing required key for a sliding robot")
+            e = np.asarray(self.rail_dirs, dtype=float)
+            if e.shape != (n, 3):
+                raise ProblemError("robot.rail_dirs", f"expected {n} vectors of three numbers")
+            if not np.all(np.isfinite(e)):
+                raise ProblemError("robot.rail_dirs", "NaN or infinite number")
+            norms = np.linalg.norm(e, axis=1)
+            if np.any(norms == 0):
+                raise ProblemError(f"robot.rail_dirs[{int(np.argmin(norms))}]", "zero vector")
+            e = e / norms[:, None]
+            e.setflags(write=False)
+            object.__setattr__(self, "rail_dirs", e)
+        else:
+            for name in ("leg_length", "rail_dirs"):
+                if getattr(self, name) is not None:
+                    raise ProblemError(f"robot.{name}", 'only for kind = "sliding"')
 
     @property
     def legs(self) -> int:
@@ -248,12 +329,16 @@ class Segment:
         Orientation angles in degrees.
     euler_seq : str
         SciPy Euler sequence (``"xyz"``: extrinsic).
+    euler_range_deg : (3, 2) array or None
+        Instead of a fixed orientation, every orientation whose Euler angles
+        lie in these ``[lo, hi]`` ranges (then ``euler_deg`` is their middle).
     """
 
     start: Vec
     end: Vec
     euler_deg: Vec = field(default_factory=lambda: np.zeros(3))
     euler_seq: str = "xyz"
+    euler_range_deg: Vec | None = None
     rotation: Vec = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -261,6 +346,11 @@ class Segment:
         object.__setattr__(self, "end", _vector(self.end, "segment.to"))
         object.__setattr__(self, "euler_deg", _vector(self.euler_deg, "segment.euler_deg"))
         check_euler_seq(self.euler_seq, "segment.euler_seq")
+        rng = _euler_range(self.euler_range_deg, "segment.euler_range_deg")
+        object.__setattr__(self, "euler_range_deg", rng)
+        if rng is not None:
+            # The nominal orientation of a range is its middle.
+            object.__setattr__(self, "euler_deg", np.asarray(rng.mean(axis=1)))
         object.__setattr__(self, "rotation", rotation_matrix(self.euler_deg, self.euler_seq))
 
     def point(self, lam: float | Vec) -> Vec:
@@ -277,7 +367,7 @@ class Box:
     ----------
     lo, hi : (3,) arrays
         Opposite corners, ``lo <= hi`` component-wise (equal: a flat box).
-    euler_deg, euler_seq
+    euler_deg, euler_seq, euler_range_deg
         As for :class:`Segment`.
     """
 
@@ -285,6 +375,7 @@ class Box:
     hi: Vec
     euler_deg: Vec = field(default_factory=lambda: np.zeros(3))
     euler_seq: str = "xyz"
+    euler_range_deg: Vec | None = None
     rotation: Vec = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -295,6 +386,11 @@ class Box:
             raise ProblemError("box.max", f"min > max on axis {axis}")
         object.__setattr__(self, "euler_deg", _vector(self.euler_deg, "box.euler_deg"))
         check_euler_seq(self.euler_seq, "box.euler_seq")
+        rng = _euler_range(self.euler_range_deg, "box.euler_range_deg")
+        object.__setattr__(self, "euler_range_deg", rng)
+        if rng is not None:
+            # The nominal orientation of a range is its middle.
+            object.__setattr__(self, "euler_deg", np.asarray(rng.mean(axis=1)))
         object.__setattr__(self, "rotation", rotation_matrix(self.euler_deg, self.euler_seq))
 
     @property
@@ -314,16 +410,23 @@ class Box:
 class LegVelocity:
     """``|rho_dot_i| <= max_i`` for every pose and every platform velocity.
 
+    For a sliding robot the bound is on the rail speed ``|s_dot_i|``.
+
     Attributes
     ----------
     max : (n_legs,) array or float
         The top leg speed, one number for all legs or one per leg (> 0).
     velocities : (k, 3) array
-        Platform translation velocities ``V`` (non-zero).
+        Platform translation velocities ``V`` (non-zero); may be empty when
+        ``twists`` are given.
+    twists : (t, 6) array
+        Platform twists ``(v, omega)``, omega in degrees per second; the leg
+        speed is ``n . (v + omega x CB)`` with omega in rad/s.
     """
 
     max: Vec | float
-    velocities: Vec
+    velocities: Vec = field(default_factory=lambda: np.zeros((0, 3)))
+    twists: Vec = field(default_factory=lambda: np.zeros((0, 6)))
     kind: str = field(default="leg_velocity", init=False)
 
     def __post_init__(self) -> None:
@@ -336,17 +439,44 @@ class LegVelocity:
             raise ProblemError("max", "speed bound must be > 0")
         m.setflags(write=False)
         object.__setattr__(self, "max", m)
-        v = np.asarray(self.velocities, dtype=float)
-        if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] < 1:
-            raise ProblemError("velocities", "expected a list of vectors of three numbers")
+        v = (
+            np.asarray(self.velocities, dtype=float).reshape(-1, 3)
+            if np.size(self.velocities)
+            else np.zeros((0, 3))
+        )
         for j, vel in enumerate(v):
             _vector(vel, f"velocities[{j}]", nonzero=True)
         v.setflags(write=False)
         object.__setattr__(self, "velocities", v)
+        t = (
+            np.asarray(self.twists, dtype=float).reshape(-1, 6)
+            if np.size(self.twists)
+            else np.zeros((0, 6))
+        )
+        for j, tw in enumerate(t):
+            _vector(tw[:3], f"twists[{j}].v")
+            _vector(tw[3:], f"twists[{j}].omega_deg_s")
+            if not np.any(tw):
+                raise ProblemError(f"twists[{j}]", "zero twist")
+        t.setflags(write=False)
+        object.__setattr__(self, "twists", t)
+        if len(v) == 0 and len(t) == 0:
+            raise ProblemError("velocities", "give at least one velocity or twist")
 
     def bound(self, leg: int) -> float:
         """The speed bound of leg ``leg`` (counted from 0)."""
         return float(self.max[leg] if self.max.size > 1 else self.max[0])
+
+    @property
+    def translations(self) -> Vec:
+        """Every pure translation: the velocities and the twists without omega."""
+        pure = self.twists[~np.any(self.twists[:, 3:], axis=1), :3]
+        return np.concatenate([self.velocities, pure]) if len(pure) else self.velocities
+
+    @property
+    def rotating_twists(self) -> Vec:
+        """The twists with a non-zero angular velocity, (t, 6), omega in deg/s."""
+        return self.twists[np.any(self.twists[:, 3:], axis=1)]
 
 
 @dataclass(frozen=True)
@@ -406,7 +536,26 @@ class JointAngle:
         object.__setattr__(self, "max_deg", deg)
 
 
-Constraint = Union[LegVelocity, LegLength, JointAngle]
+@dataclass(frozen=True)
+class RailStroke:
+    """Sliding robots: ``min <= s_i <= max`` for every pose; either may be ``None``."""
+
+    min: float | None = None
+    max: float | None = None
+    kind: str = field(default="rail_stroke", init=False)
+
+    def __post_init__(self) -> None:
+        if self.min is None and self.max is None:
+            raise ProblemError("min", "give min, max or both")
+        for name in ("min", "max"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _finite(float(value), name))
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ProblemError("max", f"min = {self.min} > max = {self.max}")
+
+
+Constraint = LegVelocity | LegLength | JointAngle | RailStroke
 
 
 @dataclass(frozen=True, eq=False)
@@ -439,12 +588,28 @@ class Problem:
             raise ProblemError("segment", "the workspace needs at least one [[segment]] or [[box]]")
         if not self.constraints:
             raise ProblemError("constraint", "at least one [[constraint]] is required")
+        sliding = self.robot.kind is RobotKind.SLIDING
         for j, c in enumerate(self.constraints):
+            if sliding and not isinstance(c, (LegVelocity, RailStroke)):
+                raise ProblemError(
+                    f"constraint[{j + 1}].kind",
+                    f"{c.kind!r} is not defined for a sliding robot; "
+                    'use "leg_velocity" or "rail_stroke"',
+                )
+            if not sliding and isinstance(c, RailStroke):
+                raise ProblemError(
+                    f"constraint[{j + 1}].kind", '"rail_stroke" is only for kind = "sliding"'
+                )
             if isinstance(c, LegVelocity) and c.max.size not in (1, self.robot.legs):
                 raise ProblemError(
-                    f"constraint[{j}].max",
+                    f"constraint[{j + 1}].max",
                     f"{c.max.size} bounds for {self.robot.legs} legs; give one or one per leg",
                 )
+
+    @property
+    def has_orientation_ranges(self) -> bool:
+        """Whether some piece of the workspace spans a range of orientations."""
+        return any(p.euler_range_deg is not None for p in (*self.segments, *self.boxes))
 
     @property
     def plane_keys(self) -> tuple[int | None, ...]:

@@ -29,7 +29,8 @@ from shapely.geometry.base import BaseGeometry
 
 from .conics import conic_key, polylines
 from .constraints.base import kind_of
-from .problem import Problem
+from .errors import UnsupportedError
+from .problem import LegVelocity, Problem, RobotKind
 
 __all__ = ["DEFAULT_RELATIVE_TOLERANCE", "correct_region", "design_curves", "feasible"]
 
@@ -37,6 +38,32 @@ __all__ = ["DEFAULT_RELATIVE_TOLERANCE", "correct_region", "design_curves", "fea
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
 
 Array = NDArray[np.float64]
+
+
+def require_exact(problem: Problem) -> None:
+    """Reject what the closed-form (conic) engine cannot solve exactly.
+
+    Raises
+    ------
+    UnsupportedError
+        Orientation ranges, twists with an angular velocity and sliding
+        robots: their worst cases are not conics; ``gough-design verify`` and
+        ``gough-design pave`` (the certified engine) solve them.
+    """
+    hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
+    if problem.robot.kind is not RobotKind.GOUGH:
+        raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
+    for kind, items in (("segment", problem.segments), ("box", problem.boxes)):
+        for k, piece in enumerate(items, start=1):
+            if piece.euler_range_deg is not None:
+                raise UnsupportedError(
+                    f"{kind}[{k}].euler_range_deg: orientation ranges have no exact region{hint}"
+                )
+    for j, c in enumerate(problem.constraints, start=1):
+        if isinstance(c, LegVelocity) and len(c.rotating_twists):
+            raise UnsupportedError(
+                f"constraint[{j}].twists: rotating twists have no exact region{hint}"
+            )
 
 
 def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
@@ -68,7 +95,7 @@ def feasible(problem: Problem, legs: Iterable[int], R1: Array, r1: Array) -> NDA
     >>> import numpy as np
     >>> from gough_design import demo_problem
     >>> feasible(demo_problem(), range(6), np.array([0.1, 1.9]), np.array([0.1, 0.1])).tolist()
-    [True, False]
+    [False, True]
     """
     R1 = np.asarray(R1, float)
     r1 = np.asarray(r1, float)
@@ -153,8 +180,8 @@ def correct_region(
     --------
     >>> from gough_design import demo_problem
     >>> region = correct_region(demo_problem())[None]
-    >>> region.geom_type, round(region.area, 3)
-    ('Polygon', 0.791)
+    >>> region.geom_type, len(region.geoms), round(region.area, 3)
+    ('MultiPolygon', 2, 0.634)
 
     An impossible task gives an empty region:
 
@@ -164,5 +191,6 @@ def correct_region(
     >>> correct_region(p)[None].is_empty
     True
     """
+    require_exact(problem)
     tol = resolve_tolerance(problem, tolerance)
     return {key: plane_region(problem, key, tol) for key in problem.plane_keys}

@@ -179,7 +179,9 @@ def length_extremes(lp: LegPose, R1: Array, r1: Array) -> tuple[Array, Any, Arra
 
 def as_points(R1: Array | float, r1: Array | float) -> tuple[Array, Array]:
     """Design coordinates as two float arrays of the same shape (N,)."""
-    R1a, r1a = np.broadcast_arrays(np.atleast_1d(np.asarray(R1, float)), np.atleast_1d(np.asarray(r1, float)))
+    R1a, r1a = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(R1, float)), np.atleast_1d(np.asarray(r1, float))
+    )
     return R1a, r1a
 
 
@@ -188,5 +190,3 @@ def kind_of(constraint: object) -> ModuleType:
     from . import KINDS
 
     return KINDS[type(constraint)]
-
-

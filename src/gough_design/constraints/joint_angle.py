@@ -36,7 +36,9 @@ def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Array]:
     return out
 
 
-def _worst(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, list[Any]]:
+def _worst(
+    c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array
+) -> tuple[Array, list[Any]]:
     """Smallest cosine (N,) and, for one point, (piece, where) of it."""
     best = np.full(R1.shape, np.inf)
     where: list[Any] = [None]
@@ -60,7 +62,9 @@ def feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) ->
 
 
 def report(c: JointAngle, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
-    rows = [_worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)]
+    rows = [
+        _worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
+    ]
     angles = [float(_degrees(g)[0]) for g, _ in rows]
     leg = int(np.argmax(angles))
     piece, where = rows[leg][1][0]

@@ -29,7 +29,9 @@ def carriers(c: LegLength, problem: Problem, leg: int) -> list[Array]:
     return out
 
 
-def _extremes(problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, Array, list[Any], list[Any]]:
+def _extremes(
+    problem: Problem, leg: int, R1: Array, r1: Array
+) -> tuple[Array, Array, list[Any], list[Any]]:
     lo = np.full(R1.shape, np.inf)
     hi = np.full(R1.shape, -np.inf)
     wlo: list[Any] = [None]
@@ -58,7 +60,9 @@ def feasible(c: LegLength, problem: Problem, leg: int, R1: Array, r1: Array) -> 
 
 
 def report(c: LegLength, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
-    rows = [_extremes(problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)]
+    rows = [
+        _extremes(problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
+    ]
     mins = [float(r[0][0]) for r in rows]
     maxs = [float(r[1][0]) for r in rows]
     kmin, kmax = int(np.argmin(mins)), int(np.argmax(maxs))

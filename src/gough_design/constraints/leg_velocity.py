@@ -20,7 +20,7 @@ Array = NDArray[np.float64]
 
 def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
     out: list[Array] = []
-    for V in c.velocities:
+    for V in c.translations:
         speed = float(np.linalg.norm(V))
         level = c.bound(leg) / speed
         if level >= 1:
@@ -30,11 +30,13 @@ def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
     return out
 
 
-def _worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, list[Any]]:
+def _worst(
+    c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
+) -> tuple[Array, list[Any]]:
     """Largest |leg speed| (N,) and, per point, (piece, where, velocity index)."""
     best = np.full(R1.shape, -np.inf)
     where: list[Any] = [None] * R1.size
-    for j, V in enumerate(c.velocities):
+    for j, V in enumerate(c.translations):
         speed = float(np.linalg.norm(V))
         for lp in leg_poses(problem, leg):
             gmax, wmax, gmin, wmin = cos_extremes(lp, V / speed, R1, r1)
@@ -54,7 +56,9 @@ def feasible(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -
 
 
 def report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
-    rows = [_worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)]
+    rows = [
+        _worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
+    ]
     speeds = [float(speed[0]) for speed, _ in rows]
     ratios = [s / c.bound(leg) for leg, s in enumerate(speeds)]
     leg = int(np.argmax(ratios))

@@ -1,0 +1,617 @@
+"""Figures of correct regions: the pipeline's picture at the edge of the package.
+
+One axes per design plane, drawn with the object-oriented matplotlib API on a
+bare :class:`matplotlib.figure.Figure` (no pyplot state, no window), so it
+works headless and in threads.  The conventions follow the seed paper's
+figures: the correct region filled grey (figures 5, 6, 8), the curves used by
+the algorithm in thin lines (figures 6, 7), another constraint's region
+outlined with a dashed line (figure 9).
+
+Nothing here computes geometry that the rest of the package does not: the
+regions come from :func:`~gough_design.region.correct_region`, the curves
+from :func:`~gough_design.region.design_curves` and
+:func:`~gough_design.conics.polylines`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import shapely
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection, PolyCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, PathPatch, Rectangle
+from matplotlib.path import Path
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+from shapely.geometry.polygon import orient
+
+from .conics import polylines
+from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
+from .region import correct_region, design_curves
+
+__all__ = [
+    "DISPLAY_RELATIVE_TOLERANCE",
+    "PAVING_CLASSES",
+    "constraint_label",
+    "figure",
+    "region_path",
+]
+
+Array = NDArray[np.float64]
+Key = int | None
+PavingBox = tuple[tuple[float, float, float, float], str]
+
+#: The classes a paving box may have.
+PAVING_CLASSES = ("inner", "boundary", "outer")
+
+# Okabe & Ito's palette: distinguishable with every common colour-vision
+# deficiency, and in greyscale print.
+_PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#56B4E9", "#E69F00", "#000000")
+_REGION_FACE = "#BDBDBD"
+_REGION_EDGE = "#333333"
+_PAVING_FACE = {"inner": _REGION_FACE, "boundary": "#E69F00", "outer": "#F2F2F2"}
+# Box edges a shade darker than the faces show the paving's subdivision.
+_PAVING_EDGE = {"inner": "#A6A6A6", "boundary": "#B87800", "outer": "#E4E4E4"}
+_PAVING_ALPHA = {"inner": 1.0, "boundary": 0.55, "outer": 1.0}
+_PAVING_LABEL = {"inner": "inner boxes", "boundary": "boundary boxes", "outer": "outer boxes"}
+# Seed figure 9 draws the workspace (leg length) region dashed.
+_CONIC_COLOUR, _CONIC_WIDTH, _CONIC_ALPHA = "0.1", 0.4, 0.6
+_OUTLINE_WIDTH = 1.6
+_KIND_STYLE = {"leg_velocity": "-", "leg_length": (0, (5, 2.5)), "joint_angle": (0, (6, 2, 1.5, 2))}
+
+#: Tolerance of the drawn curves, as a share of the rectangle's diagonal:
+#: well below a pixel at report sizes, and cheap.
+DISPLAY_RELATIVE_TOLERANCE = 1e-3
+# Margin around the design rectangle, as a share of its sides.
+_MARGIN = 0.03
+_SINGLE_SIZE = (6.0, 6.0)
+_CELL_SIZE = 3.4
+_XLABEL = "R1 (base joint radius)"
+_YLABEL = "r1 (platform joint radius)"
+_EMPTY_TEXT = "no correct design"
+
+
+def figure(
+    problem: Problem,
+    *,
+    regions: Mapping[Key, BaseGeometry] | None = None,
+    conics: bool = False,
+    tolerance: float | None = None,
+    paving: Mapping[Key, Sequence[PavingBox]] | None = None,
+    title: str | None = None,
+) -> Figure:
+    """A figure of the correct region of every design plane.
+
+    Parameters
+    ----------
+    problem : Problem
+    regions : mapping, optional
+        Design plane key (``None`` for a shared plane, else the leg from 1)
+        -> region, as :func:`~gough_design.correct_region` returns.  Computed
+        when missing, unless a ``paving`` is given.
+    conics : bool
+        Also draw every curve the algorithm used, in thin lines (seed
+        figures 6 and 7), clipped to the design rectangle.  They are drawn
+        within ``1e-3`` of the rectangle's diagonal, which is invisible.
+    tolerance : float, optional
+        Passed to :func:`~gough_design.correct_region` for the regions this
+        function computes (the final one and, with several constraints, each
+        constraint's own).
+    paving : mapping, optional
+        Design plane key -> sequence of ``((R1_lo, r1_lo, R1_hi, r1_hi), cls)``
+        with ``cls`` one of ``"inner"``, ``"boundary"``, ``"outer"``: inner
+        boxes are drawn grey, boundary boxes orange, outer boxes very light.
+        A region given with a paving is outlined, not filled, so the boxes
+        stay visible.
+    title : str, optional
+        Default: the problem's title, else ``"correct region"``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per design plane (a grid titled ``"leg i"`` for per-leg
+        planes).  With more than one constraint, each constraint's own region
+        is outlined in its colour, and a legend below the axes names them.
+
+    Raises
+    ------
+    ValueError
+        A paving key that is not a design plane of the problem, or a box
+        class outside :data:`PAVING_CLASSES`.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> from gough_design.plotting import figure
+    >>> fig = figure(demo_problem(), conics=True)
+    >>> len(fig.axes), fig.axes[0].get_xlabel()
+    (1, 'R1 (base joint radius)')
+
+    An empty region still gives a figure, which says so:
+
+    >>> import shapely
+    >>> fig = figure(demo_problem(), regions={None: shapely.MultiPolygon()})
+    >>> [t.get_text() for t in fig.axes[0].texts]
+    ['no correct design']
+    """
+    keys = problem.plane_keys
+    boxes = _check_paving(paving, keys) if paving is not None else None
+    if regions is None and boxes is None:
+        regions = correct_region(problem, tolerance)
+    if regions is not None:
+        missing = [k for k in keys if k not in regions]
+        if missing:
+            raise ValueError(f"regions has no design plane {missing[0]!r}")
+    # Each constraint's own region, styled, when there is more than one.
+    overlays = _overlays(problem, tolerance) if regions is not None else []
+    title = title or problem.title or "correct region"
+
+    fig, axes = _layout(problem)
+    bounds = problem.plane.bounds
+    display_tol = DISPLAY_RELATIVE_TOLERANCE * problem.plane.diagonal
+    for key, ax in zip(keys, axes, strict=True):
+        if key is not None:
+            ax.set_title(f"leg {key}", fontsize=10)
+        if boxes is not None and key in boxes:
+            _draw_paving(ax, *boxes[key])
+        if conics:
+            lines = polylines(design_curves(problem, problem.legs_of(key)), bounds, display_tol)
+            _draw_conics(ax, lines, bounds)
+        for overlay in overlays:
+            _draw_outline(ax, overlay.regions[key], bounds, overlay.colour, overlay.style)
+        if regions is not None:
+            region = regions[key]
+            _draw_region(ax, region, bounds, filled=boxes is None)
+        _draw_frame(ax, bounds)
+        _annotate(
+            ax,
+            regions[key] if regions is not None else None,
+            boxes.get(key) if boxes else None,
+            bounds,
+            small=len(keys) > 1,
+        )
+
+    if len(keys) == 1:
+        axes[0].set_title(title, fontsize=12)
+    else:
+        fig.suptitle(title, fontsize=12)
+    handles = _legend_handles(problem, regions, boxes, conics, overlays)
+    if handles:
+        fig.legend(
+            handles=handles,
+            loc="outside lower center",
+            ncols=min(len(handles), 2 if len(keys) == 1 else 4),
+            fontsize=9,
+            frameon=False,
+        )
+    return fig
+
+
+# --- layout -----------------------------------------------------------------
+
+
+def _layout(problem: Problem) -> tuple[Figure, list[Axes]]:
+    """The figure and one axes per design plane, labelled and framed."""
+    n = len(problem.plane_keys)
+    ncols = math.ceil(math.sqrt(n))
+    nrows = math.ceil(n / ncols)
+    size = _SINGLE_SIZE if n == 1 else (_CELL_SIZE * ncols, _CELL_SIZE * nrows + 0.6)
+    fig = Figure(figsize=size, layout="constrained")
+    x0, y0, x1, y1 = problem.plane.bounds
+    mx, my = _MARGIN * (x1 - x0), _MARGIN * (y1 - y0)
+    axes: list[Axes] = []
+    for i in range(n):
+        ax = fig.add_subplot(nrows, ncols, i + 1)
+        ax.set_xlim(x0 - mx, x1 + mx)
+        ax.set_ylim(y0 - my, y1 + my)
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(False)
+        ax.tick_params(labelsize=8 if n > 1 else 9)
+        # Planes share one rectangle: label the outer edges of the grid only.
+        if i + ncols >= n:
+            ax.set_xlabel(_XLABEL, fontsize=9 if n > 1 else 10)
+        if i % ncols == 0:
+            ax.set_ylabel(_YLABEL, fontsize=9 if n > 1 else 10)
+        axes.append(ax)
+    return fig, axes
+
+
+def _draw_frame(ax: Axes, bounds: Sequence[float]) -> None:
+    x0, y0, x1, y1 = bounds
+    ax.add_patch(
+        Rectangle(
+            (x0, y0),
+            x1 - x0,
+            y1 - y0,
+            fill=False,
+            edgecolor="black",
+            linewidth=0.8,
+            zorder=4,
+            gid="design-rectangle",
+        )
+    )
+
+
+# --- regions ----------------------------------------------------------------
+
+
+def region_path(region: BaseGeometry) -> Path:
+    """A compound path of a region's polygons, holes as holes.
+
+    Exteriors run counter-clockwise and holes clockwise, so the path fills
+    the same set under both the even-odd and the non-zero winding rules.
+
+    Examples
+    --------
+    >>> import shapely
+    >>> ring = shapely.box(0, 0, 3, 3).difference(shapely.box(1, 1, 2, 2))
+    >>> path = region_path(ring)
+    >>> len(path.vertices), [shapely.LinearRing(xy).is_ccw for xy in path.to_polygons()]
+    (10, [True, False])
+    >>> len(region_path(shapely.MultiPolygon()).vertices)
+    0
+    """
+    verts: list[Array] = []
+    codes: list[NDArray[np.uint8]] = []
+    for poly in _polygons(region):
+        poly = orient(poly, 1.0)
+        for ring in (poly.exterior, *poly.interiors):
+            xy = np.asarray(ring.coords, dtype=float)
+            c = np.full(len(xy), Path.LINETO, dtype=np.uint8)
+            c[0], c[-1] = Path.MOVETO, Path.CLOSEPOLY
+            verts.append(xy)
+            codes.append(c)
+    if not verts:
+        return Path(np.zeros((0, 2)))
+    return Path(np.concatenate(verts), np.concatenate(codes))
+
+
+def _polygons(region: BaseGeometry) -> list[shapely.Polygon]:
+    """The non-empty polygons of a (multi)polygon or collection."""
+    out = []
+    for part in shapely.get_parts(region):
+        if part.geom_type == "Polygon" and not part.is_empty:
+            out.append(part)
+        elif part.geom_type in ("MultiPolygon", "GeometryCollection"):
+            out.extend(_polygons(part))
+    return out
+
+
+def _draw_region(ax: Axes, region: BaseGeometry, bounds: Sequence[float], *, filled: bool) -> None:
+    if region.is_empty:
+        return
+    if filled:
+        ax.add_patch(
+            PathPatch(
+                region_path(region),
+                facecolor=_REGION_FACE,
+                edgecolor=_REGION_EDGE,
+                linewidth=0.8,
+                zorder=2,
+                gid="correct-region",
+            )
+        )
+    else:
+        _draw_lines(ax, _curved_boundary(region, bounds), "black", "-", 1.2, "correct-region")
+
+
+def _annotate(
+    ax: Axes,
+    region: BaseGeometry | None,
+    boxes: tuple[Array, Array] | None,
+    bounds: Sequence[float],
+    *,
+    small: bool,
+) -> None:
+    """The area (for a paving alone, its bounds), or "no correct design"."""
+    if region is not None and region.is_empty:
+        ax.text(
+            0.5,
+            0.5,
+            _EMPTY_TEXT,
+            transform=ax.transAxes,
+            ha="center",
+            va="center",
+            fontsize=12,
+            color="0.2",
+            zorder=6,
+            gid="empty-region",
+            bbox=dict(boxstyle="round,pad=0.4", facecolor="white", edgecolor="0.6"),
+        )
+        return
+    if region is not None:
+        parts = len(_polygons(region))
+        label = f"area {region.area:.4g}" + (f" ({parts} parts)" if parts > 1 else "")
+        covered = region
+    elif boxes is not None:
+        xy, cls = boxes
+        areas = (xy[:, 2] - xy[:, 0]) * (xy[:, 3] - xy[:, 1])
+        inner = float(areas[cls == "inner"].sum())
+        upper = inner + float(areas[cls == "boundary"].sum())
+        label = f"area in [{inner:.4g}, {upper:.4g}]"
+        keep = cls != "outer"
+        covered = shapely.union_all(shapely.box(*xy[keep].T)) if keep.any() else None
+    else:
+        return
+    # The corner of the rectangle the region leaves most free, inset a little.
+    x0, y0, x1, y1 = bounds
+    w, h = 0.35 * (x1 - x0), 0.08 * (y1 - y0)
+    corners = [
+        (x1, y1, "right", "top"),
+        (x0, y1, "left", "top"),
+        (x1, y0, "right", "bottom"),
+        (x0, y0, "left", "bottom"),
+    ]
+
+    def overlap(corner: tuple[float, float, str, str]) -> float:
+        x, y, ha, va = corner
+        cell = shapely.box(
+            x - w if ha == "right" else x,
+            y - h if va == "top" else y,
+            x if ha == "right" else x + w,
+            y if va == "top" else y + h,
+        )
+        return 0.0 if covered is None else float(shapely.intersection(cell, covered).area)
+
+    x, y, ha, va = min(corners, key=overlap)
+    dx, dy = 0.02 * (x1 - x0), 0.02 * (y1 - y0)
+    ax.text(
+        x - dx if ha == "right" else x + dx,
+        y - dy if va == "top" else y + dy,
+        label,
+        ha=ha,
+        va=va,
+        fontsize=8 if small else 9,
+        zorder=6,
+        gid="area",
+        bbox=dict(boxstyle="round,pad=0.25", facecolor="white", edgecolor="none", alpha=0.85),
+    )
+
+
+# --- curves -----------------------------------------------------------------
+
+
+def _clip(lines: Sequence[Array], bounds: Sequence[float]) -> list[Array]:
+    """The parts of polylines inside the rectangle."""
+    if not lines:
+        return []
+    clipped = shapely.intersection(
+        np.array([shapely.LineString(line) for line in lines], dtype=object), shapely.box(*bounds)
+    )
+    out = []
+    for part in shapely.get_parts(clipped):
+        for line in shapely.get_parts(part) if part.geom_type != "LineString" else [part]:
+            if line.geom_type == "LineString" and not line.is_empty and line.length > 0:
+                out.append(np.asarray(line.coords, dtype=float))
+    return out
+
+
+def _draw_conics(ax: Axes, lines: Sequence[Array], bounds: Sequence[float]) -> None:
+    ax.add_collection(
+        LineCollection(
+            _clip(lines, bounds),
+            colors=_CONIC_COLOUR,
+            linewidths=_CONIC_WIDTH,
+            alpha=_CONIC_ALPHA,
+            zorder=2.5,
+            gid="conics",
+        ),
+        autolim=False,
+    )
+
+
+# --- constraints ------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class _Overlay:
+    """One constraint's own region, with its legend label and line style."""
+
+    label: str
+    colour: str
+    style: Any
+    regions: Mapping[Key, BaseGeometry]
+
+
+def _overlays(problem: Problem, tolerance: float | None) -> list[_Overlay]:
+    if len(problem.constraints) < 2:
+        return []
+    return [
+        _Overlay(
+            constraint_label(c),
+            _PALETTE[j % len(_PALETTE)],
+            _KIND_STYLE.get(c.kind, "-"),
+            correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance),
+        )
+        for j, c in enumerate(problem.constraints)
+    ]
+
+
+def constraint_label(c: Constraint) -> str:
+    """A short legend label for a constraint, in the problem file's words.
+
+    Examples
+    --------
+    >>> from gough_design import LegLength
+    >>> constraint_label(LegLength(min=0.6, max=1.4))
+    'leg length in [0.6, 1.4]'
+    """
+    if isinstance(c, LegVelocity):
+        m = np.atleast_1d(c.max)
+        bound = f"{m[0]:g}" if np.all(m == m[0]) else "per-leg bounds"
+        return f"leg velocity ≤ {bound}"
+    if isinstance(c, LegLength):
+        if c.min is not None and c.max is not None:
+            return f"leg length in [{c.min:g}, {c.max:g}]"
+        return f"leg length ≥ {c.min:g}" if c.min is not None else f"leg length ≤ {c.max:g}"
+    if isinstance(c, JointAngle):
+        return f"{c.joint.value} joint angle ≤ {c.max_deg:g}°"
+    return str(getattr(c, "kind", type(c).__name__)).replace("_", " ")
+
+
+def _draw_outline(
+    ax: Axes, region: BaseGeometry, bounds: Sequence[float], colour: str, style: Any
+) -> None:
+    """A constraint's own region: its curved boundary and a faint tint."""
+    if region.is_empty:
+        return
+    # A faint tint tells which side of the outline the constraint allows.
+    ax.add_patch(
+        PathPatch(
+            region_path(region),
+            facecolor=colour,
+            alpha=0.05,
+            edgecolor="none",
+            zorder=1.5,
+            gid="constraint-tint",
+        )
+    )
+    lines = _curved_boundary(region, bounds)
+    _draw_lines(ax, lines, colour, style, _OUTLINE_WIDTH, "constraint-outline")
+
+
+def _curved_boundary(region: BaseGeometry, bounds: Sequence[float]) -> list[Array]:
+    """A region's boundary less the rectangle's edges, which the frame draws."""
+    x0, y0, x1, y1 = bounds
+    frame = shapely.box(*bounds).exterior.buffer(1e-9 * math.hypot(x1 - x0, y1 - y0))
+    rest = shapely.line_merge(shapely.difference(region.boundary, frame))
+    return [
+        np.asarray(g.coords, dtype=float)
+        for g in shapely.get_parts(rest)
+        if g.geom_type == "LineString" and not g.is_empty
+    ]
+
+
+def _draw_lines(
+    ax: Axes, lines: list[Array], colour: str, style: Any, width: float, gid: str
+) -> None:
+    if lines:
+        ax.add_collection(
+            LineCollection(
+                lines,
+                colors=colour,
+                linestyles=[style],
+                linewidths=width,
+                zorder=3,
+                capstyle="butt",
+                gid=gid,
+            ),
+            autolim=False,
+        )
+
+
+# --- paving -----------------------------------------------------------------
+
+
+def _check_paving(
+    paving: Mapping[Key, Sequence[PavingBox]], keys: Sequence[Key]
+) -> dict[Key, tuple[Array, Array]]:
+    """Paving as arrays: (n, 4) box bounds and (n,) classes, per plane."""
+    out: dict[Key, tuple[Array, Array]] = {}
+    for key, items in paving.items():
+        if key not in keys:
+            raise ValueError(f"paving has a design plane {key!r}; the problem has {list(keys)}")
+        items = list(items)
+        xy = np.array([b for b, _ in items], dtype=float).reshape(-1, 4)
+        cls = np.array([c for _, c in items], dtype=object).astype(str)
+        bad = ~np.isin(cls, PAVING_CLASSES)
+        if bad.any():
+            raise ValueError(
+                f"unknown paving box class {cls[bad][0]!r}; expected one of "
+                + ", ".join(repr(c) for c in PAVING_CLASSES)
+            )
+        out[key] = (xy, cls)
+    return out
+
+
+def _draw_paving(ax: Axes, xy: Array, cls: Array) -> None:
+    """One collection per class, so thousands of boxes are three artists."""
+    for name in PAVING_CLASSES:
+        b = xy[cls == name]
+        if not len(b):
+            continue
+        x0, y0, x1, y1 = b.T
+        quads = np.stack([np.c_[x0, y0], np.c_[x1, y0], np.c_[x1, y1], np.c_[x0, y1]], axis=1)
+        ax.add_collection(
+            PolyCollection(
+                # An (n, 4, 2) array takes matplotlib's fast path; the stubs
+                # only name sequences.
+                quads,  # type: ignore[arg-type]
+                facecolors=_PAVING_FACE[name],
+                edgecolors=_PAVING_EDGE[name],
+                linewidths=0.2,
+                alpha=_PAVING_ALPHA[name],
+                zorder=0.5,
+                gid=f"paving-{name}",
+            ),
+            autolim=False,
+        )
+
+
+# --- legend -----------------------------------------------------------------
+
+
+def _legend_handles(
+    problem: Problem,
+    regions: Mapping[Key, BaseGeometry] | None,
+    boxes: Mapping[Key, tuple[Array, Array]] | None,
+    conics: bool,
+    overlays: Sequence[_Overlay],
+) -> list[Any]:
+    """Legend entries, only when the picture has more than one kind of mark."""
+
+    def empty(region_of: Mapping[Key, BaseGeometry]) -> str:
+        return " (empty)" if all(g.is_empty for g in region_of.values()) else ""
+
+    handles: list[Any] = []
+    if boxes:
+        present = {c for _, cls in boxes.values() for c in np.unique(cls)}
+        handles += [
+            Patch(
+                facecolor=_PAVING_FACE[n],
+                edgecolor=_PAVING_EDGE[n],
+                alpha=_PAVING_ALPHA[n],
+                linewidth=0.5,
+                label=_PAVING_LABEL[n],
+            )
+            for n in PAVING_CLASSES
+            if n in present
+        ]
+    for o in overlays:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=o.colour,
+                linestyle=o.style,
+                linewidth=_OUTLINE_WIDTH,
+                label=o.label + empty(o.regions),
+            )
+        )
+    if handles and regions is not None:
+        label = "correct region" + empty(regions)
+        if boxes:
+            handles.insert(0, Line2D([], [], color="black", linewidth=1.2, label=label))
+        else:
+            handles.insert(
+                0, Patch(facecolor=_REGION_FACE, edgecolor=_REGION_EDGE, linewidth=0.8, label=label)
+            )
+    if handles and conics:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=_CONIC_COLOUR,
+                alpha=_CONIC_ALPHA,
+                linewidth=_CONIC_WIDTH,
+                label="curves of the algorithm",
+            )
+        )
+    return handles

@@ -30,13 +30,15 @@ all conics at once in numpy arrays.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
 
-__all__ = ["conic_key", "evaluate", "polylines", "quadratic_form"]
+__all__ = ["conic_key", "evaluate", "polylines", "polylines_by_conic", "quadratic_form"]
 
 Array = NDArray[np.float64]
 
@@ -85,19 +87,23 @@ def evaluate(Q: Array, R1: Array, r1: Array) -> Array:
 
 
 def conic_key(Q: Array) -> bytes | None:
-    """A hashable key equal for conics equal up to a non-zero factor.
+    """A hashable key, equal for conics computed from the same data.
 
-    ``None`` for the zero matrix (no curve).  Conics computed from the same
-    data get the same key, so a curve shared by two constraints or by two
-    consecutive segments is discretised once.
+    ``None`` for the zero matrix (no curve).  Consecutive segments share an end
+    pose bit for bit, so the conic of that pose gets the same key from both
+    and is discretised once; drawing it twice would leave slivers between two
+    nearly equal polylines.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> conic_key(np.eye(3)) == conic_key(np.eye(3)), conic_key(np.zeros((3, 3)))
+    (True, None)
     """
-    scale = float(np.max(np.abs(Q)))
-    if scale == 0.0 or not math.isfinite(scale):
+    Q = np.ascontiguousarray(Q, dtype=float)
+    if not Q.any():
         return None
-    N = Q / scale
-    flat = N[np.triu_indices(3)]
-    first = flat[np.flatnonzero(np.abs(flat) > 1e-12)[0]]
-    return bytes(np.round(N * math.copysign(1.0, first), 14).tobytes())
+    return Q.tobytes()
 
 
 @dataclass(frozen=True)
@@ -117,53 +123,42 @@ class _Frame:
         return cls(centre, scale, half)
 
     def normalise(self, Q: Array) -> Array:
+        """Conics (k, 3, 3) in the disc frame, each scaled to largest entry 1."""
         T = np.array(
             [[self.scale, 0, self.centre[0]], [0, self.scale, self.centre[1]], [0, 0, 1.0]]
         )
-        N = T.T @ Q @ T
-        norm = float(np.max(np.abs(N)))
-        return N / norm if norm > 0 else N
+        N = np.einsum("ji,kjl,lm->kim", T, Q, T)
+        norm = np.max(np.abs(N), axis=(1, 2), keepdims=True)
+        return np.asarray(N / np.where(norm > 0, norm, 1.0), dtype=float)
 
 
-# A piece is one branch of one conic over one parameter interval.  Columns of
-# the piece table (all float arrays of the same length):
-#   l1, l2, g1, g2, f  normalised eigenframe coefficients
-#   e1x, e1y, e2x, e2y eigenvectors in the disc frame
-#   branch            -1 or +1 (see _branch_e1)
-#   a, b              the e2 interval
-#   mode              0: plain, 1: turning point at a, 2: at b, 3: at both, 4: a line
-_PIECE_FIELDS = (
-    "l1",
-    "l2",
-    "g1",
-    "g2",
-    "f",
-    "e1x",
-    "e1y",
-    "e2x",
-    "e2y",
-    "branch",
-    "a",
-    "b",
-    "mode",
-)
+# A piece is one branch of one conic over one parameter interval: one row of
+# the piece table, with these columns.
+_L1, _L2, _G1, _G2, _F, _E1X, _E1Y, _E2X, _E2Y, _BRANCH, _A, _B, _MODE, _OWNER = range(14)
+# _L1.._F      normalised eigenframe coefficients
+# _E1X.._E2Y   eigenvectors in the disc frame (a line: its point and direction)
+# _BRANCH      -1 or +1 (see _branch_e1)
+# _A, _B       the e2 interval
+# _MODE        0: plain, 1: turning point at a, 2: at b, 3: at both, 4: a line
+# _OWNER       index of the conic
 
 
-def _roots(A: float, B: float, C: float) -> list[float]:
-    """Real roots of ``A t^2 + 2 B t + C``, without cancellation."""
-    scale = max(abs(A), abs(B), abs(C))
-    if scale == 0:
-        return []
+def _roots(A: Array, B: Array, C: Array) -> Array:
+    """Real roots of ``A t^2 + 2 B t + C`` without cancellation, (K, 2), NaN if none."""
+    scale = np.maximum(np.maximum(np.abs(A), np.abs(B)), np.abs(C))
+    scale = np.where(scale > 0, scale, 1.0)
     A, B, C = A / scale, B / scale, C / scale
-    if abs(A) < _TINY:
-        return [] if abs(B) < _TINY else [-C / (2 * B)]
-    disc = B * B - A * C
-    if disc < 0:
-        return [] if disc < -1e-15 else [-B / A]
-    q = -(B + math.copysign(math.sqrt(disc), B))
-    out = [q / A]
-    if q != 0:
-        out.append(C / q)
+    out = np.full(A.shape + (2,), np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        linear = np.abs(A) < _TINY
+        out[..., 0] = np.where(linear & (np.abs(B) >= _TINY), -C / (2 * B), np.nan)
+        disc = B * B - A * C
+        double = ~linear & (disc < 0) & (disc >= -1e-15)
+        out[..., 0] = np.where(double, -B / A, out[..., 0])
+        real = ~linear & (disc >= 0)
+        q = -(B + np.where(B >= 0, 1.0, -1.0) * np.sqrt(np.maximum(disc, 0.0)))
+        out[..., 0] = np.where(real, q / A, out[..., 0])
+        out[..., 1] = np.where(real & (q != 0), C / q, np.nan)
     return out
 
 
@@ -186,80 +181,106 @@ def _branch_e1(
     return np.where(branch < 0, far, near)
 
 
-def _branch_e1_scalar(
-    l1: float, l2: float, g1: float, g2: float, f: float, e2: float, branch: float
-) -> float:
-    """Scalar twin of :func:`_branch_e1`, for the few points cut-finding needs."""
-    c = (l2 * e2 + 2 * g2) * e2 + f
-    q = -(g1 + math.copysign(math.sqrt(max(g1 * g1 - l1 * c, 0.0)), g1 if g1 != 0 else 1.0))
-    if branch < 0:
-        return q / l1
-    return c / q if q != 0 else -q / l1
+def _pieces(N: Array, half: Array) -> Array:
+    """Cut normalised conics (K, 3, 3) into branch pieces inside the enlarged rectangle.
 
-
-def _pieces(N: Array, half: Array) -> list[tuple[float, ...]]:
-    """Cut a normalised conic into branch pieces inside the enlarged rectangle."""
-    b0, b1, f = float(N[0, 2]), float(N[1, 2]), float(N[2, 2])
-    w, V = np.linalg.eigh(N[:2, :2])
-    if abs(w[0]) > abs(w[1]):
-        l1, l2 = float(w[0]), float(w[1])
-        e1x, e1y, e2x, e2y = float(V[0, 0]), float(V[1, 0]), float(V[0, 1]), float(V[1, 1])
-    else:
-        l1, l2 = float(w[1]), float(w[0])
-        e1x, e1y, e2x, e2y = float(V[0, 1]), float(V[1, 1]), float(V[0, 0]), float(V[1, 0])
+    Returns the piece table, one row per piece (columns ``_L1`` ... ``_OWNER``).
+    """
+    K = len(N)
     hx, hy = float(half[0]) + _MARGIN, float(half[1]) + _MARGIN
     radius = math.hypot(hx, hy) * 1.001
-    if abs(l1) < _TINY:
-        # A line 2 b.p + f = 0 (the quadratic part is round-off).
-        nb = math.hypot(b0, b1)
-        if nb < _TINY:
-            return []
+    b0, b1, f = N[:, 0, 2], N[:, 1, 2], N[:, 2, 2]
+    w, V = np.linalg.eigh(N[:, :2, :2])
+    first = np.abs(w[:, 0]) > np.abs(w[:, 1])
+    l1 = np.where(first, w[:, 0], w[:, 1])
+    l2 = np.where(first, w[:, 1], w[:, 0])
+    e1 = np.where(first[:, None], V[:, :, 0], V[:, :, 1])
+    e2 = np.where(first[:, None], V[:, :, 1], V[:, :, 0])
+    owner = np.arange(K, dtype=float)
+    tables = []
+
+    # Lines 2 b.p + f = 0 (the quadratic part is round-off): a point and a direction.
+    nb = np.hypot(b0, b1)
+    with np.errstate(divide="ignore", invalid="ignore"):
         px, py = -f * b0 / (2 * nb * nb), -f * b1 / (2 * nb * nb)
-        if math.hypot(px, py) > radius:
-            return []
-        # A line piece: parameter along (-b1, b0)/|b| from -radius to radius.
-        return [(0.0, 0.0, 0.0, 0.0, 0.0, px, py, -b1 / nb, b0 / nb, 0.0, -radius, radius, 4.0)]
-    g1, g2 = e1x * b0 + e1y * b1, e2x * b0 + e2y * b1
-    if abs(l2) < _TINY * abs(l1):
-        l2 = 0.0
-    # D(e2) = -l1 l2 e2^2 - 2 l1 g2 e2 + (g1^2 - l1 f)
-    dA, dB, dC = -l1 * l2, -l1 * g2, g1 * g1 - l1 * f
-    turning = sorted(r for r in _roots(dA, dB, dC) if -radius < r < radius)
-    cuts = {-radius, radius, *turning}
-    for px, py in _edge_crossings(N, hx, hy):
-        cuts.add(px * e2x + py * e2y)
-    params = sorted(cuts)
-    out: list[tuple[float, ...]] = []
-    for lo, hi in zip(params[:-1], params[1:], strict=True):
-        if hi - lo < 1e-15:
-            continue
+        line = (np.abs(l1) < _TINY) & (nb >= _TINY) & (np.hypot(px, py) <= radius)
+        if line.any():
+            k = np.flatnonzero(line)
+            rows = np.zeros((k.size, 14))
+            rows[:, _E1X], rows[:, _E1Y] = px[k], py[k]
+            rows[:, _E2X], rows[:, _E2Y] = -b1[k] / nb[k], b0[k] / nb[k]
+            rows[:, _A], rows[:, _B], rows[:, _MODE], rows[:, _OWNER] = -radius, radius, 4, k
+            tables.append(rows)
+
+    conic = np.abs(l1) >= _TINY
+    if conic.any():
+        k = np.flatnonzero(conic)
+        l1, l2, f = l1[k], l2[k], f[k]
+        e1, e2, Nk = e1[k], e2[k], N[k]
+        g1 = e1[:, 0] * b0[k] + e1[:, 1] * b1[k]
+        g2 = e2[:, 0] * b0[k] + e2[:, 1] * b1[k]
+        l2 = np.where(np.abs(l2) < _TINY * np.abs(l1), 0.0, l2)
+        # D(e2) = -l1 l2 e2^2 - 2 l1 g2 e2 + (g1^2 - l1 f) >= 0 where the curve is real.
+        dA, dB, dC = -l1 * l2, -l1 * g2, g1 * g1 - l1 * f
+        turning = _roots(dA, dB, dC)
+        turning = np.where(np.abs(turning) < radius, turning, np.nan)
+        cuts = np.concatenate(
+            [np.full((k.size, 2), [-radius, radius]), turning, _edge_crossings(Nk, e2, hx, hy)],
+            axis=1,
+        )
+        cuts.sort(axis=1)  # NaN last
+        lo, hi = cuts[:, :-1], cuts[:, 1:]
         mid = 0.5 * (lo + hi)
-        if (dA * mid + 2 * dB) * mid + dC < 0:
-            continue  # no real curve over this interval
-        mode = (1 if lo in turning else 0) + (2 if hi in turning else 0)
+        with np.errstate(invalid="ignore"):
+            real = (hi - lo > 1e-15) & (
+                ((dA[:, None] * mid + 2 * dB[:, None]) * mid + dC[:, None]) >= 0
+            )
+        mode = (
+            np.any(lo[..., None] == turning[:, None, :], axis=2) * 1
+            + np.any(hi[..., None] == turning[:, None, :], axis=2) * 2
+        )
         for branch in (-1.0, 1.0):
-            e1m = _branch_e1_scalar(l1, l2, g1, g2, f, mid, branch)
-            if abs(e1m * e1x + mid * e2x) <= hx and abs(e1m * e1y + mid * e2y) <= hy:
-                out.append((l1, l2, g1, g2, f, e1x, e1y, e2x, e2y, branch, lo, hi, float(mode)))
-    return out
+            col = [np.broadcast_to(v[:, None], mid.shape) for v in (l1, l2, g1, g2, f)]
+            e1m = _branch_e1(*col, mid, np.full(mid.shape, branch))
+            x = e1m * e1[:, 0, None] + mid * e2[:, 0, None]
+            y = e1m * e1[:, 1, None] + mid * e2[:, 1, None]
+            keep = real & (np.abs(x) <= hx) & (np.abs(y) <= hy)
+            ci, ii = np.nonzero(keep)
+            rows = np.empty((ci.size, 14))
+            for c_, v in ((_L1, l1), (_L2, l2), (_G1, g1), (_G2, g2), (_F, f)):
+                rows[:, c_] = v[ci]
+            rows[:, _E1X], rows[:, _E1Y] = e1[ci, 0], e1[ci, 1]
+            rows[:, _E2X], rows[:, _E2Y] = e2[ci, 0], e2[ci, 1]
+            rows[:, _BRANCH] = branch
+            rows[:, _A], rows[:, _B] = lo[ci, ii], hi[ci, ii]
+            rows[:, _MODE] = mode[ci, ii]
+            rows[:, _OWNER] = owner[k][ci]
+            tables.append(rows)
+    if not tables:
+        return np.zeros((0, 14))
+    table = np.concatenate(tables)
+    # Pieces in order along each branch, so that a conic's polylines come out
+    # in a stable order.
+    return table[np.lexsort((table[:, _A], table[:, _BRANCH], table[:, _OWNER]))]
 
 
-def _edge_crossings(N: Array, hx: float, hy: float) -> list[tuple[float, float]]:
-    """Points where the conic crosses the enlarged rectangle's edges."""
-    a, b, c = float(N[0, 0]), float(N[0, 1]), float(N[1, 1])
-    d, e, f = float(N[0, 2]), float(N[1, 2]), float(N[2, 2])
+def _edge_crossings(N: Array, e2: Array, hx: float, hy: float) -> Array:
+    """The e2 parameter of every crossing of the enlarged rectangle's edges, (K, 8)."""
+    a, b, c = N[:, 0, 0], N[:, 0, 1], N[:, 1, 1]
+    d, e, f = N[:, 0, 2], N[:, 1, 2], N[:, 2, 2]
     out = []
     for y in (-hy, hy):  # a x^2 + 2 (b y + d) x + (c y^2 + 2 e y + f) = 0
-        out += [(x, y) for x in _roots(a, b * y + d, (c * y + 2 * e) * y + f) if abs(x) <= hx]
+        x = _roots(a, b * y + d, (c * y + 2 * e) * y + f)
+        out.append(np.where(np.abs(x) <= hx, x * e2[:, 0, None] + y * e2[:, 1, None], np.nan))
     for x in (-hx, hx):
-        out += [(x, y) for y in _roots(c, b * x + e, (a * x + 2 * d) * x + f) if abs(y) <= hy]
-    return out
+        y = _roots(c, b * x + e, (a * x + 2 * d) * x + f)
+        out.append(np.where(np.abs(y) <= hy, x * e2[:, 0, None] + y * e2[:, 1, None], np.nan))
+    return np.concatenate(out, axis=1)
 
 
-def _points(table: dict[str, Array], idx: Array, s: Array) -> Array:
-    """Disc-frame points of pieces ``idx`` at parameters ``s`` in [0, 1]."""
-    col = {k: v[idx] for k, v in table.items()}
-    a, b, mode = col["a"], col["b"], col["mode"]
+def _points(rows: Array, s: Array) -> Array:
+    """Disc-frame points of pieces ``rows`` (m, 14) at parameters ``s`` in [0, 1]."""
+    a, b, mode = rows[:, _A], rows[:, _B], rows[:, _MODE]
     # Turning points get e2 = r + h s^2 so that sqrt(D) is smooth in s.
     e2 = np.where(
         mode == 1,
@@ -270,60 +291,114 @@ def _points(table: dict[str, Array], idx: Array, s: Array) -> Array:
             np.where(mode == 3, a + (b - a) * (1 - np.cos(np.pi * s)) / 2, a + (b - a) * s),
         ),
     )
-    line = mode == 4
-    e1 = np.where(
-        line,
-        1.0,
-        _branch_e1(col["l1"], col["l2"], col["g1"], col["g2"], col["f"], e2, col["branch"]),
-    )
+    l1, g1 = rows[:, _L1], rows[:, _G1]
+    e1 = _branch_e1(l1, rows[:, _L2], g1, rows[:, _G2], rows[:, _F], e2, rows[:, _BRANCH])
     # Both branches reach a turning point at e1 = -g1/l1: make them meet exactly.
     with np.errstate(divide="ignore", invalid="ignore"):
-        apex = -col["g1"] / col["l1"]
+        apex = -g1 / l1
     at_turn = ((mode == 1) | (mode == 3)) & (s == 0) | ((mode == 2) | (mode == 3)) & (s == 1)
-    e1 = np.where(at_turn, apex, e1)
-    x = e1 * col["e1x"] + e2 * col["e2x"]
-    y = e1 * col["e1y"] + e2 * col["e2y"]
+    e1 = np.where(mode == 4, 1.0, np.where(at_turn, apex, e1))
+    x = e1 * rows[:, _E1X] + e2 * rows[:, _E2X]
+    y = e1 * rows[:, _E1Y] + e2 * rows[:, _E2Y]
     return np.stack([x, y], axis=1)
 
 
-def _sample(table: dict[str, Array], tol: float) -> tuple[Array, Array]:
-    """Refine parameters of every piece until each chord is within ``tol``."""
-    n = len(table["a"])
-    if n == 0:
-        return np.zeros(0, int), np.zeros((0, 2))
-    lines = table["mode"] == 4
-    start = np.where(lines, 1, 16)
-    idx = np.repeat(np.arange(n), start + 1)
-    offs = np.arange(len(idx)) - np.repeat(np.cumsum(start + 1) - (start + 1), start + 1)
-    s = offs / np.repeat(start, start + 1)
-    pts = _points(table, idx, s)
+def _refine(
+    table: Array, tol: float, piece: Array, s0: Array, s1: Array, p0: Array, p1: Array
+) -> tuple[Array, ...]:
+    """Split intervals until each chord's middle is within ``tol`` of its curve.
+
+    Intervals are refined only while their own midpoint test fails, so each
+    point is computed once.  Returns the accepted intervals, unordered.
+    """
+    out: list[tuple[Array, ...]] = []
     for _ in range(60):
-        same = idx[1:] == idx[:-1]
-        i0 = np.flatnonzero(same)
-        if i0.size == 0:
+        if piece.size == 0:
             break
-        sm = 0.5 * (s[i0] + s[i0 + 1])
-        pm = _points(table, idx[i0], sm)
-        p0, p1 = pts[i0], pts[i0 + 1]
+        pm = _points(table[piece], 0.5 * (s0 + s1))
         dev = _distance_to_chord(pm, p0, p1)
         bad = dev > tol
-        if not np.any(bad):
+        out.append(tuple(v[~bad] for v in (piece, s0, s1, p0, p1)))
+        piece, s0, s1, p0, p1, dev = (v[bad] for v in (piece, s0, s1, p0, p1, dev))
+        if piece.size == 0:
             break
-        j = i0[bad]
-        # For a smooth arc the deviation falls as the step squared: split
-        # into as many parts as that predicts, at least two.
-        parts = np.clip(np.ceil(np.sqrt(dev[bad] / tol) * 1.2), 2, 256).astype(int)
-        new_idx = np.repeat(idx[j], parts - 1)
-        k = np.arange(new_idx.size) - np.repeat(np.cumsum(parts - 1) - (parts - 1), parts - 1)
-        frac = (k + 1) / np.repeat(parts, parts - 1)
-        new_s = np.repeat(s[j], parts - 1) + frac * np.repeat(s[j + 1] - s[j], parts - 1)
-        new_p = _points(table, new_idx, new_s)
-        idx = np.concatenate([idx, new_idx])
-        s = np.concatenate([s, new_s])
-        pts = np.concatenate([pts, new_p])
-        order = np.lexsort((s, idx))
-        idx, s, pts = idx[order], s[order], pts[order]
-    return idx, pts
+        # For a smooth arc the deviation falls as the step squared: split into
+        # as many parts as that predicts, at least two.
+        parts = np.clip(np.ceil(np.sqrt(dev / tol) * 1.2), 2, 256).astype(int)
+        rep = np.repeat(np.arange(piece.size), parts)
+        k = np.arange(rep.size) - np.repeat(np.cumsum(parts) - parts, parts)
+        last = k + 1 == parts[rep]
+        h = (s1 - s0)[rep] / parts[rep]
+        new_s0 = s0[rep] + k * h
+        new_s1 = np.where(last, s1[rep], s0[rep] + (k + 1) * h)
+        new_p1 = np.empty((rep.size, 2))
+        new_p1[last] = p1
+        new_p1[~last] = _points(table[piece[rep[~last]]], new_s1[~last])
+        new_p0 = np.empty((rep.size, 2))
+        first = k == 0
+        new_p0[first] = p0
+        new_p0[~first] = new_p1[np.flatnonzero(~first) - 1]
+        piece, s0, s1, p0, p1 = piece[rep], new_s0, new_s1, new_p0, new_p1
+    out.append((piece, s0, s1, p0, p1))
+    return tuple(np.concatenate(col) for col in zip(*out, strict=True))
+
+
+def _sample(
+    table: Array,
+    tol: float,
+    keep: Callable[[Array, Array, float], NDArray[np.bool_]] | None = None,
+) -> tuple[Array, Array]:
+    """Sample every piece until each chord is within ``tol`` of its curve.
+
+    With ``keep``, the curves are first drawn at a coarse tolerance and only
+    the chords for which ``keep(p0, p1, coarse)`` holds are refined further;
+    the others are dropped (``keep`` must accept every chord that comes
+    within ``coarse`` of where the curves are needed).
+
+    Returns
+    -------
+    run : (m,) int, the run (a polyline) of each vertex
+    points : (m, 2), the vertices, in order along each run
+    run_piece : (runs,) int, the piece each run belongs to
+    """
+    n = len(table)
+    if n == 0:
+        return np.zeros(0, int), np.zeros((0, 2)), np.zeros(0, int)
+    parts = np.where(table[:, _MODE] == 4, 1, 8)
+    piece = np.repeat(np.arange(n), parts)
+    k = np.arange(piece.size) - np.repeat(np.cumsum(parts) - parts, parts)
+    s0 = k / parts[piece]
+    s1 = (k + 1) / parts[piece]
+    p0 = _points(table[piece], s0)
+    p1 = np.empty_like(p0)
+    last = np.r_[piece[1:] != piece[:-1], True]
+    p1[~last] = p0[1:][~last[:-1]]
+    p1[last] = _points(table[piece[last]], s1[last])
+    intervals = (piece, s0, s1, p0, p1)
+    coarse = 1e-3
+    if keep is not None and tol < coarse:
+        intervals = _refine(table, coarse, *intervals)
+        mask = keep(intervals[3], intervals[4], coarse)
+        intervals = tuple(v[mask] for v in intervals)
+    return _runs(*_refine(table, tol, *intervals))
+
+
+def _runs(piece: Array, s0: Array, s1: Array, p0: Array, p1: Array) -> tuple[Array, Array, Array]:
+    """Order accepted intervals into runs of vertices, labelled by run."""
+    if piece.size == 0:
+        return np.zeros(0, int), np.zeros((0, 2)), np.zeros(0, int)
+    order = np.lexsort((s0, piece))
+    piece, s0, s1, p0, p1 = piece[order], s0[order], s1[order], p0[order], p1[order]
+    # A run ends where the next interval is of another piece or does not start
+    # where this one ends.
+    end = np.r_[(piece[1:] != piece[:-1]) | (s0[1:] != s1[:-1]), True]
+    run = np.cumsum(np.r_[True, end[:-1]]) - 1
+    # Each interval gives its start point; each run also gives its last end.
+    pts = np.concatenate([p0, p1[end]])
+    label = np.concatenate([run, run[end]])
+    rank = np.concatenate([np.arange(len(p0)), np.flatnonzero(end) + 0.5])
+    order = np.lexsort((rank, label))
+    return label[order], pts[order], piece[end]
 
 
 def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
@@ -335,21 +410,7 @@ def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
 
 
 def polylines(conics: Iterable[Array], bounds: Sequence[float], tol: float) -> list[Array]:
-    """Polylines of every conic within ``tol`` of the curve, inside the rectangle.
-
-    The curves run a little past the rectangle's edges (1% of its
-    half-diagonal) so that the assembly can node them against it.
-
-    Parameters
-    ----------
-    conics : iterable of (3, 3) arrays
-    bounds : (R1_lo, r1_lo, R1_hi, r1_hi)
-    tol : float
-        Largest distance, in plane units, between a chord and the curve.
-
-    Returns
-    -------
-    list of (k, 2) arrays, vertices on the curves.
+    """Polylines of every conic within ``tol`` of the curve (see :func:`polylines_by_conic`).
 
     Examples
     --------
@@ -365,15 +426,71 @@ def polylines(conics: Iterable[Array], bounds: Sequence[float], tol: float) -> l
     >>> len(polylines([pair], (-1, -1, 1, 1), 1e-4)) >= 2
     True
     """
+    return [line for lines in polylines_by_conic(conics, bounds, tol) for line in lines]
+
+
+def polylines_by_conic(
+    conics: Iterable[Array],
+    bounds: Sequence[float],
+    tol: float,
+    within: BaseGeometry | None = None,
+) -> list[list[Array]]:
+    """Polylines of every conic within ``tol`` of the curve, inside the rectangle.
+
+    The curves run a little past the rectangle's edges (1% of its
+    half-diagonal) so that the assembly can node them against it.
+
+    Parameters
+    ----------
+    conics : iterable of (3, 3) arrays
+    bounds : (R1_lo, r1_lo, R1_hi, r1_hi)
+    tol : float
+        Largest distance, in plane units, between a chord and the curve.
+    within : shapely geometry, optional
+        Only the parts of the curves near this region are needed: the rest is
+        drawn coarsely and dropped.  Every part that enters the region is
+        kept, and runs on until it is out of it.
+
+    Returns
+    -------
+    list, one entry per conic, of lists of (k, 2) arrays: vertices on the curve.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> hyperbola = np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, -0.01]])
+    >>> [len(lines) for lines in polylines_by_conic([hyperbola, np.eye(3)], (-1, -1, 1, 1), 1e-3)]
+    [2, 0]
+    """
     frame = _Frame.of(bounds)
-    rows: list[tuple[float, ...]] = []
-    for Q in conics:
-        rows.extend(_pieces(frame.normalise(np.asarray(Q, float)), frame.half))
-    if not rows:
-        return []
-    data = np.array(rows, dtype=float)
-    table = {k: data[:, j] for j, k in enumerate(_PIECE_FIELDS)}
-    idx, pts = _sample(table, tol / frame.scale * 0.5)
+    conics = [np.asarray(Q, float) for Q in conics]
+    out: list[list[Array]] = [[] for _ in conics]
+    if not conics:
+        return out
+    table = _pieces(frame.normalise(np.stack(conics)), frame.half)
+    if not len(table):
+        return out
+    keep = None
+    if within is not None:
+        shapely.prepare(within)
+
+        def keep(p0: Array, p1: Array, slack: float) -> NDArray[np.bool_]:
+            # A chord within ``slack`` of its arc: the arc lies in the chord's
+            # box grown by ``slack``.
+            lo = frame.centre + frame.scale * (np.minimum(p0, p1) - slack)
+            hi = frame.centre + frame.scale * (np.maximum(p0, p1) + slack)
+            boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+            return np.asarray(shapely.intersects(boxes, within), dtype=bool)
+
+    # Vertices lie on the curve; the midpoint test estimates the largest
+    # chord deviation (exact for circular arcs), with a 20% margin.
+    run, pts, run_piece = _sample(table, tol / frame.scale * 0.8, keep)
+    if not len(run):
+        return out
     pts = frame.centre + frame.scale * pts
-    cuts = np.flatnonzero(idx[1:] != idx[:-1]) + 1
-    return [p for p in np.split(pts, cuts) if len(p) >= 2]
+    cuts = np.flatnonzero(run[1:] != run[:-1]) + 1
+    owner = table[run_piece, _OWNER].astype(int)
+    for r, line in zip(run[np.r_[0, cuts]], np.split(pts, cuts), strict=True):
+        if len(line) >= 2:
+            out[owner[r]].append(line)
+    return out

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     "box_cos_extremes",
+    "box_edges",
     "box_length_extremes",
     "cross_matrix",
     "leg_matrix",
@@ -197,24 +198,17 @@ def box_cos_extremes(
     (1.0, 0.57735)
     """
     Ap = np.asarray(Ap, float)
-    corners = np.where(((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1, hi, lo)
-    best_max = np.full(Ap.shape[:-1], -np.inf)
-    best_min = np.full(Ap.shape[:-1], np.inf)
-    pmax = np.zeros(Ap.shape)
-    pmin = np.zeros(Ap.shape)
-    for j in range(3):
-        for k in range(8):
-            if k & (1 << j):
-                continue
-            c0 = corners[k]
-            d = corners[k | (1 << j)] - c0
-            gx, lx, gn, ln = segment_cos_extremes(c0 - Ap, d, a)
-            upd = gx > best_max
-            best_max = np.where(upd, gx, best_max)
-            pmax = np.where(upd[..., None], c0 + lx[..., None] * d, pmax)
-            upd = gn < best_min
-            best_min = np.where(upd, gn, best_min)
-            pmin = np.where(upd[..., None], c0 + ln[..., None] * d, pmin)
+    starts, disp = box_edges(lo, hi)
+    # All 12 edges at once: X0 has shape (12, ..., 3).
+    X0 = starts.reshape((12,) + (1,) * (Ap.ndim - 1) + (3,)) - Ap
+    D = np.broadcast_to(disp.reshape((12,) + (1,) * (Ap.ndim - 1) + (3,)), X0.shape)
+    gx, lx, gn, ln = segment_cos_extremes(X0, D, a)
+    kmax = np.argmax(gx, axis=0)
+    kmin = np.argmin(gn, axis=0)
+    best_max = np.take_along_axis(gx, kmax[None], 0)[0]
+    best_min = np.take_along_axis(gn, kmin[None], 0)[0]
+    pmax = starts[kmax] + np.take_along_axis(lx, kmax[None], 0)[0][..., None] * disp[kmax]
+    pmin = starts[kmin] + np.take_along_axis(ln, kmin[None], 0)[0][..., None] * disp[kmin]
     # Inside a face g is critical only where P - A' is parallel to +-a.
     hit_plus = ray_meets_box(Ap, a, lo, hi, both_ways=False)
     hit_minus = ray_meets_box(Ap, -a, lo, hi, both_ways=False)
@@ -234,6 +228,23 @@ def _ray_point(origin: Array, a: Array, lo: Array, hi: Array) -> Array:
             t2 = (hi[j] - origin[..., j]) / a[j]
             tlo = np.maximum(tlo, np.minimum(t1, t2))
     return np.clip(origin + tlo[..., None] * a, lo, hi)
+
+
+def box_edges(lo: Array, hi: Array) -> tuple[Array, Array]:
+    """Start points and displacements of a box's 12 edges, (12, 3) each.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> starts, disp = box_edges(np.zeros(3), np.array([1.0, 2.0, 3.0]))
+    >>> sorted(set(np.linalg.norm(disp, axis=1).round(6).tolist()))
+    [1.0, 2.0, 3.0]
+    """
+    corners = np.where(((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1, hi, lo)
+    pairs = [(k, k | (1 << j)) for j in range(3) for k in range(8) if not k & (1 << j)]
+    starts = np.array([corners[i] for i, _ in pairs])
+    ends = np.array([corners[k] for _, k in pairs])
+    return starts, ends - starts
 
 
 def box_length_extremes(Ap: Array, lo: Array, hi: Array) -> tuple[Array, Array, Array, Array]:

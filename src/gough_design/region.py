@@ -14,20 +14,21 @@ closed-form worst case at one interior point.  The seed's ``Z_n`` regions
 not part of the boundary.
 
 The error is in plane units: every vertex lies on a true curve and every
-chord is within ``tolerance / 2`` of it.
+chord is within ``0.8 tolerance`` of it at the chord's middle parameter.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from functools import partial
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .conics import conic_key, polylines
+from .conics import conic_key, polylines_by_conic
 from .constraints.base import kind_of
 from .errors import UnsupportedError
 from .problem import LegVelocity, Problem, RobotKind
@@ -108,43 +109,88 @@ def feasible(problem: Problem, legs: Iterable[int], R1: Array, r1: Array) -> NDA
     return ok
 
 
-def _faces(lines: Sequence[Array], bounds: Sequence[float]) -> NDArray[np.object_]:
-    """Faces of the arrangement of ``lines`` inside the rectangle."""
-    rect = shapely.box(*bounds)
-    if not lines:
-        return np.array([rect], dtype=object)
-    coords = np.concatenate(lines)
-    index = np.repeat(np.arange(len(lines)), [len(line) for line in lines])
-    curves = shapely.linestrings(coords, indices=index)
-    edge = shapely.linestrings(np.asarray(rect.exterior.coords))
-    noded = shapely.node(shapely.multilinestrings(np.append(curves, edge)))
-    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(noded)))
-    return np.asarray(faces, dtype=object)
+class _Curves:
+    """Polylines of the plane's conics, each conic drawn once and reused."""
+
+    def __init__(self, tolerance: float, rectangle: BaseGeometry) -> None:
+        self.tolerance = tolerance
+        self.rectangle = rectangle
+        self._drawn: dict[bytes, list[Array]] = {}
+
+    def of(self, conics: Iterable[Array], region: BaseGeometry) -> list[Array]:
+        """Polylines of ``conics`` wherever they cross ``region`` (drawn there if new).
+
+        The region only shrinks, so a conic drawn for a larger region still
+        covers a later, smaller one; reusing it keeps shared curves
+        bit-identical and leaves no slivers.
+        """
+        keys: list[bytes] = []
+        new: dict[bytes, Array] = {}
+        for Q in conics:
+            k = conic_key(Q)
+            if k is None or k in keys:
+                continue
+            keys.append(k)
+            if k not in self._drawn:
+                new[k] = Q
+        if new:
+            within = None if region.equals(self.rectangle) else region
+            drawn = polylines_by_conic(new.values(), region.bounds, self.tolerance, within)
+            self._drawn.update(zip(new, drawn, strict=True))
+        return [line for k in keys for line in self._drawn[k]]
 
 
-def legs_region(problem: Problem, legs: Sequence[int], tolerance: float) -> BaseGeometry:
-    """The region where every constraint holds for the given legs."""
-    bounds = problem.plane.bounds
-    faces = _faces(polylines(design_curves(problem, legs), bounds, tolerance), bounds)
+def _restrict(
+    region: BaseGeometry,
+    lines: Sequence[Array],
+    verdict: Callable[[Array, Array], NDArray[np.bool_]],
+) -> BaseGeometry:
+    """The part of ``region`` where ``verdict`` holds, its boundary on ``lines``.
+
+    ``lines`` hold every boundary of the verdict's set; the faces they cut
+    ``region`` into are kept or dropped by the verdict at an interior point.
+    """
+    shapely.prepare(region)
+    if lines:
+        coords = np.concatenate(lines)
+        index = np.repeat(np.arange(len(lines)), [len(line) for line in lines])
+        curves = shapely.linestrings(coords, indices=index)
+        curves = curves[shapely.intersects(curves, region)]
+    else:
+        curves = np.array([], dtype=object)
+    if len(curves) == 0:
+        faces = np.asarray(shapely.get_parts(region), dtype=object)
+    else:
+        edges = shapely.get_parts(region.boundary)
+        noded = shapely.node(shapely.multilinestrings(np.concatenate([curves, edges])))
+        faces = np.asarray(shapely.get_parts(shapely.polygonize([noded])), dtype=object)
     xy = shapely.get_coordinates(shapely.point_on_surface(faces))
-    # Curves run past the rectangle: keep the faces inside it.
-    x0, y0, x1, y1 = bounds
-    inside = (xy[:, 0] > x0) & (xy[:, 0] < x1) & (xy[:, 1] > y0) & (xy[:, 1] < y1)
-    faces, xy = faces[inside], xy[inside]
-    ok = feasible(problem, legs, xy[:, 0], xy[:, 1])
+    if len(curves):
+        # Polygonize also returns the faces between the curves and the outside.
+        inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1])
+        faces, xy = faces[inside], xy[inside]
+    ok = verdict(xy[:, 0], xy[:, 1])
     return _as_multipolygon(faces[ok])
 
 
 def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeometry:
-    """The correct region of one design plane: the legs' regions intersected."""
-    region: BaseGeometry | None = None
+    """The correct region of one design plane.
+
+    Starting from the rectangle, each (leg, constraint) in turn cuts the
+    current region by its own curves and keeps the faces where it holds; so
+    every later step works only inside what is still correct, and its curves
+    are drawn only over the region's bounding box.
+    """
+    region: BaseGeometry = shapely.box(*problem.plane.bounds)
+    curves = _Curves(tolerance, region)
     for leg in problem.legs_of(key):
-        part = legs_region(problem, (leg,), tolerance)
-        region = part if region is None else shapely.intersection(region, part)
-        if region.is_empty:
-            return shapely.MultiPolygon()
-    assert region is not None
-    return _as_multipolygon(shapely.get_parts(region)) if region.geom_type != "Polygon" else region
+        for c in problem.constraints:
+            kind = kind_of(c)
+            lines = curves.of(kind.carriers(c, problem, leg), region)
+            region = _restrict(region, lines, partial(kind.feasible, c, problem, leg))
+            if region.is_empty:
+                return shapely.MultiPolygon()
+    return region
 
 
 def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .kinematics import box_edges
 from .problem import Box, Problem, Segment
 
 __all__ = ["Piece", "pieces"]
@@ -38,12 +39,13 @@ class Piece:
         if self.kind == "segment":
             yield self.start, self.displacement
             return
-        lo, hi = self.start, self.end
-        corners = np.where(((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1, hi, lo)
-        for j in range(3):
-            for k in range(8):
-                if not k & (1 << j):
-                    yield corners[k], corners[k | (1 << j)] - corners[k]
+        yield from zip(*box_edges(self.start, self.end), strict=True)
+
+    def edge_arrays(self) -> tuple[Array, Array]:
+        """Starts and displacements of :meth:`edges`, as (e, 3) arrays."""
+        if self.kind == "segment":
+            return self.start[None, :], self.displacement[None, :]
+        return box_edges(self.start, self.end)
 
     def corners(self) -> Array:
         """End points of a segment, or the 8 corners of a box."""

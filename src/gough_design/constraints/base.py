@@ -14,7 +14,7 @@ A kind is a module with three functions, registered in :data:`KINDS`:
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
@@ -22,12 +22,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..conics import quadratic_form
 from ..kinematics import (
     box_cos_extremes,
     box_length_extremes,
-    cross_matrix,
-    leg_matrix,
     segment_cos_extremes,
     segment_length_extremes,
 )
@@ -86,43 +83,53 @@ def leg_poses(problem: Problem, leg: int) -> Iterator[LegPose]:
         yield LegPose(leg, piece, u, piece.rotation @ v)
 
 
+def _leg_matrices(lp: LegPose, P: Array) -> Array:
+    """``M = [-u | w | P]`` for many points P (k, 3): shape (k, 3, 3)."""
+    M = np.empty((len(P), 3, 3))
+    M[:, :, 0] = -lp.u
+    M[:, :, 1] = lp.w
+    M[:, :, 2] = P
+    return M
+
+
+def _forms(M: Array, S: Array) -> list[Array]:
+    """The conics ``M_k^T S M_k``, symmetrised."""
+    Q = np.einsum("kji,jl,klm->kim", M, S, M)
+    return list(0.5 * (Q + Q.transpose(0, 2, 1)))
+
+
+def _normals(lp: LegPose) -> Array:
+    """``B`` with ``N = X0 x d = B x`` for each edge of non-zero length: (e, 3, 3)."""
+    starts, disp = lp.piece.edge_arrays()
+    keep = np.any(disp != 0, axis=1)
+    starts, disp = starts[keep], disp[keep]
+    M = _leg_matrices(lp, starts)
+    # -[d]_x M, row by row: (d x M column) for each column of M.
+    return -np.cross(disp[:, :, None], M, axis=1)
+
+
 def cos_carriers(lp: LegPose, a: Array, c: float) -> list[Array]:
     """Curves bounding ``|AB.a| / |AB| <= c`` (a unit, 0 <= c < 1) on a piece.
 
     On a segment: ``c^2 |X|^2 - (X.a)^2 = 0`` at both ends, and at the
     interior critical point ``(1 - c^2)|N|^2 - (N.a)^2 = 0`` with
-    ``N = X0 x d``.  A box adds, for each edge, the designs whose line
-    through A along ``a`` touches that edge, and the face planes (where the
-    ray's origin enters the box).
+    ``N = X0 x d``.  On a box, the same for each of its 12 edges.
+
+    A box needs nothing more.  Where the line through A along ``a`` meets a
+    face, ``|g| = 1 > c`` there, and the worst case over the box is continuous
+    in the design; so its level set ``{worst = c}`` only meets maxima on edges
+    and corners.  The designs whose line crosses a face form a polygon that
+    the edge curves cut into faces, and the exact classification (which does
+    the line test) rejects those faces even where every edge is under the
+    bound.
     """
-    out: list[Array] = []
-    end_form = c * c * np.eye(3) - np.outer(a, a)
-    mid_form = (1 - c * c) * np.eye(3) - np.outer(a, a)
-    for P0, d in lp.piece.edges():
-        for P in (P0, P0 + d):
-            M = leg_matrix(lp.u, lp.w, P)
-            if c == 0:
-                ell = M.T @ a  # AB.a = 0 is a line
-                out.append(linear_conic(*ell))
-            else:
-                out.append(quadratic_form(M, end_form))
-        if np.any(d):
-            B = -cross_matrix(d) @ leg_matrix(lp.u, lp.w, P0)
-            out.append(quadratic_form(B, mid_form))
-    if lp.piece.kind == "box":
-        out += _box_lines(lp, a)
-    return out
-
-
-def _box_lines(lp: LegPose, a: Array) -> list[Array]:
-    out = []
-    for c0, e in lp.piece.edges():
-        n = np.cross(a, e)
-        if np.any(n):
-            # n . (A' - c0) = 0 with A' = R1 u - r1 w
-            out.append(linear_conic(n @ lp.u, -(n @ lp.w), -(n @ c0)))
-    out += _face_lines(lp, 0.0)
-    return out
+    M = _leg_matrices(lp, lp.piece.corners())
+    if c == 0:
+        # AB.a = 0 is a line: ell . x = 0 with ell = M^T a.
+        out = [linear_conic(*ell) for ell in np.einsum("kji,j->ki", M, a)]
+    else:
+        out = _forms(M, c * c * np.eye(3) - np.outer(a, a))
+    return out + _forms(_normals(lp), (1 - c * c) * np.eye(3) - np.outer(a, a))
 
 
 def _face_lines(lp: LegPose, offset: float) -> list[Array]:
@@ -143,15 +150,14 @@ def length_carriers(lp: LegPose, length: float, *, minimum: bool) -> list[Array]
     conic ``|X0 x d|^2 = length^2 |d|^2`` and, for a box, the face planes
     moved out by ``length``.
     """
-    out: list[Array] = []
     L2 = length * length * np.outer(E3, E3)
-    for P in lp.piece.corners():
-        out.append(quadratic_form(leg_matrix(lp.u, lp.w, P), np.eye(3)) - L2)
+    out = [Q - L2 for Q in _forms(_leg_matrices(lp, lp.piece.corners()), np.eye(3))]
     if minimum:
-        for P0, d in lp.piece.edges():
-            if np.any(d):
-                B = -cross_matrix(d) @ leg_matrix(lp.u, lp.w, P0)
-                out.append(quadratic_form(B, np.eye(3)) - (d @ d) * L2)
+        _, disp = lp.piece.edge_arrays()
+        sq = np.einsum("ij,ij->i", disp, disp)
+        out += [
+            Q - d2 * L2 for Q, d2 in zip(_forms(_normals(lp), np.eye(3)), sq[sq > 0], strict=True)
+        ]
         if lp.piece.kind == "box":
             out += _face_lines(lp, length)
     return out
@@ -167,6 +173,45 @@ def cos_extremes(lp: LegPose, a: Array, R1: Array, r1: Array) -> tuple[Array, An
     if lp.piece.kind == "segment":
         return segment_cos_extremes(lp.piece.start - Ap, lp.piece.displacement, a)
     return box_cos_extremes(Ap, lp.piece.start, lp.piece.end, a)
+
+
+def workspace_cos_range(
+    problem: Problem,
+    leg: int,
+    axes: Callable[[Piece], Array],
+    R1: Array,
+    r1: Array,
+) -> tuple[Array, Array]:
+    """Max and min of ``AB.a / |AB|`` over the whole workspace, per direction.
+
+    ``axes(piece)`` gives the (k, 3) unit directions on that piece.  All
+    segments are done in one vectorised call per direction (the hot path of
+    face classification).  Returns ``gmax, gmin`` of shape (k, N).
+    """
+    lps = list(leg_poses(problem, leg))
+    k = len(axes(lps[0].piece))
+    gmax = np.full((k, R1.size), -np.inf)
+    gmin = np.full((k, R1.size), np.inf)
+    segs = [lp for lp in lps if lp.piece.kind == "segment"]
+    if segs:
+        W = np.stack([lp.w for lp in segs])[:, None, :]
+        X0 = np.stack([lp.piece.start for lp in segs])[:, None, :] - (
+            R1[None, :, None] * lps[0].u - r1[None, :, None] * W
+        )
+        D = np.stack([lp.piece.displacement for lp in segs])[:, None, :]
+        A = np.stack([axes(lp.piece) for lp in segs])
+        for j in range(k):
+            hi, _, lo, _ = segment_cos_extremes(X0, D, A[:, None, j, :])
+            gmax[j] = np.maximum(gmax[j], hi.max(axis=0))
+            gmin[j] = np.minimum(gmin[j], lo.min(axis=0))
+    for lp in lps:
+        if lp.piece.kind == "box":
+            Ap = lp.origin(R1, r1)
+            for j, a in enumerate(axes(lp.piece)):
+                hi, _, lo, _ = box_cos_extremes(Ap, lp.piece.start, lp.piece.end, a)
+                gmax[j] = np.maximum(gmax[j], hi)
+                gmin[j] = np.minimum(gmin[j], lo)
+    return gmax, gmin
 
 
 def length_extremes(lp: LegPose, R1: Array, r1: Array) -> tuple[Array, Any, Array, Any]:

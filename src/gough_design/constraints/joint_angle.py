@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import Joint, JointAngle, Problem
-from .base import LegPose, as_points, cos_carriers, cos_extremes, leg_poses
+from ..workspace import Piece
+from .base import LegPose, as_points, cos_carriers, cos_extremes, leg_poses, workspace_cos_range
 
 Array = NDArray[np.float64]
 
@@ -57,8 +58,13 @@ def _degrees(cosine: Array) -> Array:
 
 def feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
     R1, r1 = as_points(R1, r1)
-    gmin, _ = _worst(c, problem, leg, R1, r1)
-    return np.asarray(_degrees(gmin) <= c.max_deg, dtype=bool)
+    axis = c.axis if c.joint is Joint.BASE else None
+
+    def axes(piece: Piece) -> Array:
+        return (axis if axis is not None else piece.rotation @ c.axis)[None, :]
+
+    _, gmin = workspace_cos_range(problem, leg, axes, R1, r1)
+    return np.asarray(_degrees(gmin[0]) <= c.max_deg, dtype=bool)
 
 
 def report(c: JointAngle, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:

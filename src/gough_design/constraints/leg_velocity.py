@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import LegVelocity, Problem
-from .base import as_points, cos_carriers, cos_extremes, leg_poses
+from .base import as_points, cos_carriers, cos_extremes, leg_poses, workspace_cos_range
 
 Array = NDArray[np.float64]
 
@@ -51,8 +51,11 @@ def _worst(
 
 def feasible(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
     R1, r1 = as_points(R1, r1)
-    speed, _ = _worst(c, problem, leg, R1, r1)
-    return np.asarray(speed <= c.bound(leg), dtype=bool)
+    V = c.translations
+    speed = np.linalg.norm(V, axis=1)
+    gmax, gmin = workspace_cos_range(problem, leg, lambda _: V / speed[:, None], R1, r1)
+    worst = np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0)
+    return np.asarray(worst <= c.bound(leg), dtype=bool)
 
 
 def report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:

@@ -1,0 +1,512 @@
+"""The command line, in process through ``main(argv)`` and once as a real process."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import shapely
+from shapely.geometry import shape
+
+# tests/ is on sys.path (conftest.py, and pytest itself: no __init__.py); the small
+# problems and the bad-input table live in test_load.
+from test_load import (
+    ANGLE,
+    BOX,
+    LENGTH,
+    ROBOT,
+    SEGMENT,
+    VELOCITY,
+    bad_input_params,
+    problem_text,
+    write,
+)
+
+import gough_design
+from gough_design import UnsupportedError, cli, load_problem
+from gough_design.cli import COMMANDS, Command, build_parser, main
+from gough_design.region import correct_region
+
+ALL_KINDS = problem_text(workspace=SEGMENT + BOX, constraints=VELOCITY + LENGTH + ANGLE)
+PER_LEG = problem_text(robot=ROBOT + 'planes = "per_leg"\n')
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str | Path) -> tuple[int, str, str]:
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def assert_one_line_error(err: str, *needles: str) -> None:
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert err.endswith("\n")
+    assert lines[0].startswith("gough-design: error: ")
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0]
+
+
+def files_in(directory: Path) -> list[str]:
+    return sorted(p.name for p in directory.iterdir())
+
+
+# --- region -------------------------------------------------------------------------
+
+
+def test_region_writes_geojson_matching_the_region(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    problem_path = write(tmp_path, problem_text())
+    out = tmp_path / "region.geojson"
+    status, stdout, stderr = run(capsys, "region", problem_path, "-o", out, "--tolerance", "1e-4")
+    assert status == 0
+    assert stdout == ""
+    assert len(stderr.splitlines()) == 1 and "area" in stderr and str(out) in stderr
+    fc = json.loads(out.read_text(encoding="utf-8"))
+    assert fc["type"] == "FeatureCollection"
+    [feature] = fc["features"]
+    assert feature["type"] == "Feature"
+    assert feature["geometry"]["type"] in ("Polygon", "MultiPolygon")
+    assert feature["properties"]["leg"] is None
+    assert feature["properties"]["tolerance"] == 1e-4
+    region = correct_region(load_problem(problem_path), tolerance=1e-4)[None]
+    assert feature["properties"]["area"] == pytest.approx(region.area, rel=1e-12)
+    drawn = shape(feature["geometry"])
+    assert drawn.area == pytest.approx(region.area, rel=1e-9)
+    assert shapely.symmetric_difference(drawn, region).area < 1e-9
+    assert files_in(tmp_path) == ["problem.toml", "region.geojson"]
+
+
+def test_region_per_leg_has_one_feature_per_leg(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    status, _, stderr = run(capsys, "region", write(tmp_path, PER_LEG), "-o", tmp_path / "r.json")
+    assert status == 0
+    assert "leg 1" in stderr and "leg 3" in stderr
+    fc = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))
+    assert [f["properties"]["leg"] for f in fc["features"]] == [1, 2, 3]
+
+
+def test_region_to_stdout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status, stdout, stderr = run(capsys, "region", write(tmp_path, problem_text()), "-o", "-")
+    assert status == 0
+    assert json.loads(stdout)["type"] == "FeatureCollection"
+    assert "standard output" in stderr
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+def test_empty_region_is_empty_multipolygon(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    impossible = '[[constraint]]\nkind = "leg_length"\nmax = 0.01\n'
+    path = write(tmp_path, problem_text(constraints=impossible))
+    status, _, _ = run(capsys, "region", path, "-o", tmp_path / "r.geojson")
+    assert status == 0
+    feature = json.loads((tmp_path / "r.geojson").read_text())["features"][0]
+    assert feature["geometry"] == {"type": "MultiPolygon", "coordinates": []}
+    assert feature["properties"]["area"] == 0.0
+
+
+# --- check --------------------------------------------------------------------------
+
+POSE_KEYS = ({"segment", "lambda"}, {"box", "point"})
+
+
+def assert_pose(pose: dict[str, Any]) -> None:
+    assert set(pose) in POSE_KEYS
+    if "box" in pose:
+        assert len(pose["point"]) == 3
+
+
+def test_check_json_has_the_contract_keys(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write(tmp_path, ALL_KINDS)
+    status, stdout, stderr = run(capsys, "check", path, "--R1", "0.8", "--r1", "0.6", "--json")
+    assert status == 0 and stderr == ""
+    answer = json.loads(stdout)
+    assert {"feasible", "constraints"} <= set(answer)
+    assert isinstance(answer["feasible"], bool)
+    velocity, length, angle = answer["constraints"]
+    assert velocity["kind"] == "leg_velocity"
+    assert {"ok", "max_speed", "max_ratio", "leg", "pose"} <= set(velocity)
+    assert length["kind"] == "leg_length"
+    assert {"ok", "min_length", "max_length", "min_leg", "min_pose", "max_leg", "max_pose"} <= set(
+        length
+    )
+    assert angle["kind"] == "joint_angle"
+    assert {"ok", "max_angle_deg", "leg", "pose"} <= set(angle)
+    for row in (velocity, angle):
+        assert 1 <= row["leg"] <= 3
+        assert_pose(row["pose"])
+    assert_pose(length["min_pose"])
+    assert_pose(length["max_pose"])
+    assert answer["feasible"] == all(r["ok"] for r in answer["constraints"])
+    # max_ratio is max_speed over the bound (one bound for all legs here)
+    assert velocity["max_ratio"] == pytest.approx(velocity["max_speed"] / 0.5, rel=1e-12)
+
+
+def test_check_table_one_row_per_constraint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = write(tmp_path, ALL_KINDS)
+    status, stdout, _ = run(capsys, "check", path, "--R1", "0.8", "--r1", "0.6")
+    assert status == 0
+    lines = stdout.splitlines()
+    assert lines[0].startswith("design R1 = 0.8, r1 = 0.6: ")
+    assert lines[1].split() == ["#", "kind", "ok", "worst", "leg", "pose"]
+    assert [line.split()[1] for line in lines[2:]] == ["leg_velocity", "leg_length", "joint_angle"]
+    assert len(lines) == 5
+
+
+def test_check_exits_0_for_an_infeasible_design(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    impossible = '[[constraint]]\nkind = "leg_length"\nmax = 0.01\n'
+    path = write(tmp_path, problem_text(constraints=impossible))
+    status, stdout, _ = run(capsys, "check", path, "--R1", "1", "--r1", "1", "--json")
+    assert status == 0
+    assert json.loads(stdout)["feasible"] is False
+    status, stdout, _ = run(capsys, "check", path, "--R1", "1", "--r1", "1")
+    assert status == 0 and "NOT feasible" in stdout
+
+
+def test_check_per_leg_values(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, PER_LEG)
+    status, stdout, _ = run(capsys, "check", path, "--R1", "0.5,0.6,0.7", "--r1=-0.1", "--json")
+    assert status == 0
+    assert json.loads(stdout)["design"] == {"R1": [0.5, 0.6, 0.7], "r1": [-0.1, -0.1, -0.1]}
+
+
+@pytest.mark.parametrize(
+    ("text", "R1", "needle"),
+    [
+        (PER_LEG, "0.5,0.6", "--R1: 2 values for 3 legs"),
+        (problem_text(), "0.5,0.6,0.7", "--R1: 3 values for a shared design plane"),
+        (problem_text(), "abc", "argument --R1"),
+        (problem_text(), "nan", "argument --R1"),
+        (problem_text(), "0.5,,0.6", "argument --R1"),
+    ],
+    ids=["per-leg-count", "shared-list", "not-a-number", "nan", "empty-item"],
+)
+def test_check_bad_design_values(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, R1: str, needle: str
+) -> None:
+    status, stdout, stderr = run(capsys, "check", write(tmp_path, text), f"--R1={R1}", "--r1", "1")
+    assert status == 2 and stdout == ""
+    assert_one_line_error(stderr, needle)
+
+
+# --- plot ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("suffix", [".png", ".svg"])
+def test_plot_writes_a_figure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], suffix: str
+) -> None:
+    out = tmp_path / f"figure{suffix}"
+    status, _, stderr = run(
+        capsys,
+        "plot",
+        write(tmp_path, problem_text()),
+        "-o",
+        out,
+        "--conics",
+        "--tolerance",
+        "1e-3",
+    )
+    assert status == 0, stderr
+    magic = b"\x89PNG" if suffix == ".png" else b"<?xml"
+    assert out.read_bytes().startswith(magic)
+    assert files_in(tmp_path) == sorted(["problem.toml", out.name])
+
+
+def test_plot_calls_figure_with_regions_and_options(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import matplotlib
+
+    from gough_design import plotting
+
+    seen: dict[str, Any] = {}
+    real = plotting.figure
+
+    def spy(problem: Any, **options: Any) -> Any:
+        seen.update(options, backend=matplotlib.get_backend())
+        return real(problem, **options)
+
+    monkeypatch.setattr(plotting, "figure", spy)
+    path = write(tmp_path, problem_text())
+    status, _, _ = run(capsys, "plot", path, "-o", tmp_path / "f.svg", "--tolerance", "0.01")
+    assert status == 0
+    assert seen["conics"] is False and seen["tolerance"] == 0.01
+    assert seen["backend"].lower() == "agg"
+    region = correct_region(load_problem(path), tolerance=0.01)[None]
+    assert seen["regions"][None].equals(region)
+
+
+def test_plot_unknown_suffix_fails_before_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def never(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("computed a region for an unwritable figure")
+
+    monkeypatch.setattr(cli, "correct_region", never)
+    path = write(tmp_path, problem_text())
+    status, _, stderr = run(capsys, "plot", path, "-o", tmp_path / "figure.jpg")
+    assert status == 2
+    assert_one_line_error(stderr, "figure.jpg", "unknown figure format '.jpg'")
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+# --- demo ---------------------------------------------------------------------------
+
+
+def test_demo_writes_problem_region_and_figure_in_default_dir(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    status, stdout, stderr = run(capsys, "demo")
+    assert status == 0, stderr
+    directory = tmp_path / "gough-design-demo"
+    assert files_in(directory) == ["demo.png", "demo.toml", "region.geojson"]
+    assert (directory / "demo.png").read_bytes().startswith(b"\x89PNG")
+    assert "gough-design-demo/demo.png" in stdout
+    assert "area" in stdout and " s" in stdout
+    # The written problem is the demo, and the region file answers it.
+    problem = load_problem(directory / "demo.toml")
+    assert problem.title == gough_design.demo_problem().title
+    fc = json.loads((directory / "region.geojson").read_text())
+    assert fc["features"][0]["properties"]["area"] == pytest.approx(
+        correct_region(problem)[None].area, rel=1e-12
+    )
+    # Again into an explicit, nested directory: created, and rerunning overwrites.
+    status, stdout, _ = run(capsys, "demo", "-o", tmp_path / "a" / "b")
+    assert status == 0
+    assert files_in(tmp_path / "a" / "b") == ["demo.png", "demo.toml", "region.geojson"]
+
+
+def test_demo_into_a_file_fails_cleanly(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "taken").write_text("x")
+    status, _, stderr = run(capsys, "demo", "-o", tmp_path / "taken")
+    assert status == 2
+    assert_one_line_error(stderr, "taken", "cannot create directory")
+    assert (tmp_path / "taken").read_text() == "x"
+
+
+# --- bad input: the contract's list -----------------------------------------------------
+
+
+@pytest.mark.parametrize(("text", "key"), bad_input_params())
+def test_bad_input_is_one_line_exit_2_and_no_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, key: str
+) -> None:
+    problem_path = write(tmp_path, text)
+    out = tmp_path / "region.geojson"
+    status, stdout, stderr = run(capsys, "region", problem_path, "-o", out)
+    assert status == 2
+    assert stdout == ""
+    assert_one_line_error(stderr, f"gough-design: error: {problem_path}: ", key)
+    assert not out.exists()
+    assert files_in(tmp_path) == ["problem.toml"]  # no temporary file either
+
+
+@pytest.mark.parametrize("command", ["check", "plot"])
+def test_bad_input_in_other_commands(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
+) -> None:
+    path = write(tmp_path, problem_text(constraints=VELOCITY.replace("0.5", "-1")))
+    extra = ["--R1", "1", "--r1", "1"] if command == "check" else ["-o", tmp_path / "f.png"]
+    status, stdout, stderr = run(capsys, command, path, *extra)
+    assert status == 2 and stdout == ""
+    assert_one_line_error(stderr, f"{path}: constraint[1].max: ")
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+def test_missing_problem_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    missing = tmp_path / "missing.toml"
+    status, _, stderr = run(capsys, "region", missing, "-o", tmp_path / "r.geojson")
+    assert status == 2
+    # The file is named once: the key of a read error is the file itself.
+    assert_one_line_error(stderr, f"gough-design: error: {missing}: cannot read")
+    assert stderr.count(str(missing)) == 1
+    assert files_in(tmp_path) == []
+
+
+# --- usage errors, output errors, interrupts ---------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        ([], "COMMAND"),
+        (["pave"], "invalid choice"),
+        (["region", "p.toml"], "-o"),
+        (["region", "p.toml", "-o", "r.geojson", "--tolerance", "-1"], "--tolerance"),
+        (["region", "p.toml", "-o", "r.geojson", "--tolerance", "0"], "--tolerance"),
+        (["region", "p.toml", "-o", "r.geojson", "--tolerance", "nan"], "--tolerance"),
+        (["region", "p.toml", "-o", "r.geojson", "--tolerance", "fine"], "--tolerance"),
+        (["region", "p.toml", "-o", "r.geojson", "--tol", "1"], "--tol"),
+        (["check", "p.toml", "--R1", "1"], "--r1"),
+        (["plot", "p.toml", "-o", "f.png", "--colour"], "--colour"),
+    ],
+    ids=[
+        "no-command",
+        "unknown-command",
+        "missing-output",
+        "negative-tolerance",
+        "zero-tolerance",
+        "nan-tolerance",
+        "word-tolerance",
+        "abbreviated-option",
+        "missing-r1",
+        "unknown-option",
+    ],
+)
+def test_usage_errors(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    argv: list[str],
+    needle: str,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    write(tmp_path, problem_text(), "p.toml")
+    status, stdout, stderr = run(capsys, *argv)
+    assert status == 2 and stdout == ""
+    assert_one_line_error(stderr, needle)
+    assert files_in(tmp_path) == ["p.toml"]
+
+
+def test_version_and_help(capsys: pytest.CaptureFixture[str]) -> None:
+    status, stdout, _ = run(capsys, "--version")
+    assert status == 0 and stdout == f"gough-design {gough_design.__version__}\n"
+    status, stdout, _ = run(capsys, "--help")
+    assert status == 0
+    for command in ("region", "check", "plot", "demo"):
+        assert command in stdout
+    status, stdout, _ = run(capsys, "check", "--help")
+    assert status == 0 and "--R1" in stdout and "whether or not" in stdout
+
+
+@pytest.mark.parametrize("where", ["missing-dir", "is-a-dir"])
+def test_unwritable_output(tmp_path: Path, capsys: pytest.CaptureFixture[str], where: str) -> None:
+    path = write(tmp_path, problem_text())
+    out = tmp_path / "nowhere" / "r.geojson" if where == "missing-dir" else tmp_path
+    status, _, stderr = run(capsys, "region", path, "-o", out)
+    assert status == 2
+    assert_one_line_error(stderr, str(out), "cannot write")
+    assert stderr.count(str(path)) == 0  # an output error names the output, not the problem
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+def test_keyboard_interrupt_exits_130_quietly(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def interrupted(*args: Any, **kwargs: Any) -> Any:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "correct_region", interrupted)
+    path = write(tmp_path, problem_text())
+    status, stdout, stderr = run(capsys, "region", path, "-o", tmp_path / "r.geojson")
+    assert (status, stdout, stderr) == (130, "", "")
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+def test_unsupported_problem_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def unsupported(*args: Any, **kwargs: Any) -> Any:
+        raise UnsupportedError("robot: a degenerate robot this version cannot solve\n(sorry)")
+
+    monkeypatch.setattr(cli, "correct_region", unsupported)
+    path = write(tmp_path, problem_text())
+    status, _, stderr = run(capsys, "region", path, "-o", tmp_path / "r.geojson")
+    assert status == 2
+    assert_one_line_error(stderr, f"{path}: robot: a degenerate robot")
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+# --- adding commands --------------------------------------------------------------------
+
+
+def test_a_registered_command_runs(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def add_arguments(parser: argparse.ArgumentParser) -> None:
+        cli.add_problem_argument(parser)
+        cli.add_tolerance_argument(parser)
+
+    def run_hello(args: argparse.Namespace) -> int:
+        print(f"hello {args.problem} {args.tolerance}")
+        return 0
+
+    hello = Command("hello", "say hello", add_arguments, run_hello)
+    monkeypatch.setattr(cli, "COMMANDS", [*COMMANDS, hello])
+    status, stdout, _ = run(capsys, "hello", "p.toml", "--tolerance", "0.5")
+    assert (status, stdout) == (0, "hello p.toml 0.5\n")
+    assert "hello" in build_parser([hello]).format_help()
+
+
+# --- as a real process --------------------------------------------------------------------
+
+SCRIPT = Path(sys.executable).with_name("gough-design")
+
+
+@pytest.mark.parametrize(
+    "launcher",
+    [
+        pytest.param(
+            [str(SCRIPT)],
+            id="console-script",
+            marks=pytest.mark.skipif(not SCRIPT.exists(), reason="console script not installed"),
+        ),
+        pytest.param([sys.executable, "-m", "gough_design"], id="python-m"),
+    ],
+)
+def test_subprocess(tmp_path: Path, launcher: list[str]) -> None:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["MPLBACKEND"] = "tkagg"  # must be overridden: no display is needed
+    good = write(tmp_path, problem_text(), "good.toml")
+    out = tmp_path / "region.geojson"
+    done = subprocess.run(
+        [*launcher, "region", str(good), "-o", str(out), "--tolerance", "1e-3"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(out.read_text())["type"] == "FeatureCollection"
+
+    figure = tmp_path / "figure.png"
+    done = subprocess.run(
+        [*launcher, "plot", str(good), "-o", str(figure), "--tolerance", "1e-3"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert figure.read_bytes().startswith(b"\x89PNG")
+
+    bad = write(tmp_path, problem_text(constraints=VELOCITY.replace("0.5", "nan")), "bad.toml")
+    out.unlink()
+    done = subprocess.run(
+        [*launcher, "region", str(bad), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert done.stdout == ""
+    assert_one_line_error(done.stderr, f"{bad}: constraint[1].max: NaN or infinite number")
+    assert not out.exists()

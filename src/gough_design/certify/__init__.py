@@ -1,0 +1,1 @@
+"""The certified engine: interval enclosures, verification at a design, pavings."""

@@ -1,0 +1,669 @@
+"""Interval enclosures of every bounded quantity, for Gough and sliding robots.
+
+The certified engine bounds functions of the design (R1, r1) and of the
+pose: the position parameter of a segment (``lambda``) or the point of a box,
+and the Euler angles.  One *target* is one such function: a constraint's
+quantity for one leg, on one piece of the workspace, for one velocity or
+twist, with a sign (the engine always maximises, so a minimum is the maximum
+of the opposite).  A batch of *items* (target, box) is evaluated at once.
+
+Variables
+---------
+Every item is a box of eight variables, in this order:
+
+``R1, r1``
+    the design; thin in ``verify``, a box of the design plane in ``pave``;
+``t1, t2, t3``
+    the position: ``lambda`` in ``[0, 1]`` on a segment (``t2 = t3 = 0``),
+    the point of C itself in a box;
+``a1, a2, a3``
+    the Euler angles in degrees (thin for a fixed orientation).
+
+Functions (seed and contract notation, legs dropped)
+---------------------------------------------------
+With ``w = Rot(a) v`` and ``P`` the position of C:
+
+* Gough leg vector ``AB = P + r1 w - R1 u``; leg speed for a translation
+  ``V``: ``AB.V / |AB|``; for a twist ``(V, omega)``: ``AB.(V + omega x r1 w)
+  / |AB|`` (omega in rad/s); length ``|AB|``; joint cosine ``AB.a / |AB|``
+  with ``a`` the axis (turned by ``Rot`` for a platform joint).
+* Sliding robot (seed section 5), ``D = P + r1 w - R1 u`` (``OB - R1 u``):
+  discriminant ``L^2 - |e x D|^2`` (``= (e.D)^2 - |D|^2 + L^2`` without the
+  cancellation), rail coordinate ``s = e.D -+ sqrt(disc)``, joint velocity
+  ``s_dot = AB.V' / (e.AB)`` with ``AB = D - s e``, ``e.AB = +-sqrt(disc)``
+  and ``V'`` the velocity of B.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import (
+    Box,
+    Branch,
+    Joint,
+    JointAngle,
+    LegLength,
+    LegVelocity,
+    Problem,
+    RailStroke,
+    RobotKind,
+    Segment,
+)
+from .gradient import Gradient, centered
+from .intervals import DEG, Interval, cos, down, sin, sqr, sqrt, up
+
+__all__ = [
+    "NVAR",
+    "Evaluation",
+    "Model",
+    "Quantity",
+    "Targets",
+    "build",
+]
+
+Array = NDArray[np.float64]
+Num = Any  # float array, Interval or Gradient
+
+#: Number of variables of an item box: R1, r1, t1, t2, t3, a1, a2, a3.
+NVAR = 8
+DESIGN = (0, 1)
+POSITION = (2, 3, 4)
+ANGLES = (5, 6, 7)
+
+
+# --- the targets -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One reported worst value of one constraint (``max_speed``, ``min_length``...).
+
+    ``transform`` maps the maximum of the targets' objective onto the
+    reported value: ``"max"`` (itself), ``"min"`` (its opposite: the targets
+    maximise ``-f``), ``"angle"`` (``arccos(-max)`` in degrees: the targets
+    maximise ``-cos``).
+    """
+
+    constraint: int  #: index of the constraint (from 0); -1 for reachability
+    name: str
+    transform: str
+
+
+@dataclass
+class Targets:
+    """The static table of targets: one row each, columns as arrays."""
+
+    quantity: NDArray[np.int64]
+    group: NDArray[np.int64]
+    leg: NDArray[np.int64]
+    piece: NDArray[np.int64]
+    motion: NDArray[np.int64]  #: velocity index (>= 0), twist index (< 0: -1 - j), or 0
+    sign: Array
+    divisor: Array  #: the objective is sign * f / divisor
+    thr_lo: Array  #: satisfied where the objective is <= thr_lo (< if strict)
+    thr_hi: Array  #: violated where the objective is > thr_hi (>= if strict)
+    strict: NDArray[np.bool_]
+    box_lo: Array  #: (T, 8) the target's whole box (design columns unused)
+    box_hi: Array
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.quantity.size)
+
+
+@dataclass(frozen=True)
+class Group:
+    """Targets evaluated by one code path."""
+
+    family: str
+    piece_kind: str  #: "segment" or "box"
+    ranged: bool  #: orientation range (else the rotation is precomputed)
+    seq: str
+
+
+@dataclass
+class Evaluation:
+    """What one evaluation of a batch of items returns (objective = sign f / divisor).
+
+    ``lo, hi``: enclosure over the box (natural intersected with centered);
+    ``grad_lo, grad_hi``: (N, 8) gradient enclosure over the box (zero for
+    variables not varied); ``mid``: (N, 8) the centre used; ``mid_lo,
+    mid_hi``: enclosure of the objective at the centre.
+    """
+
+    lo: Array
+    hi: Array
+    grad_lo: Array
+    grad_hi: Array
+    mid: Array
+    mid_lo: Array
+    mid_hi: Array
+
+
+# --- kinematics, generic over floats, intervals and gradients -------------------------
+
+
+def _axis_index(letter: str) -> int:
+    return "xyz".index(letter.lower())
+
+
+def rotate(x: Sequence[Num], ang: Sequence[Num], seq: str) -> tuple[Num, Num, Num]:
+    """``Rot(ang) @ x`` with SciPy's Euler convention (angles in degrees).
+
+    Lower case: extrinsic, ``Rot = R3 R2 R1`` (R1 applied first); upper
+    case: intrinsic, ``Rot = R1 R2 R3`` (R3 applied first).
+    """
+    order = (0, 1, 2) if seq.islower() else (2, 1, 0)
+    X, Y, Z = x
+    for k in order:
+        rad = ang[k] * DEG
+        c, s = cos(rad), sin(rad)
+        axis = _axis_index(seq[k])
+        if axis == 0:
+            Y, Z = c * Y - s * Z, s * Y + c * Z
+        elif axis == 1:
+            X, Z = c * X + s * Z, c * Z - s * X
+        else:
+            X, Y = c * X - s * Y, s * X + c * Y
+    return X, Y, Z
+
+
+def _dot(a: Sequence[Num], b: Sequence[Num]) -> Num:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a: Sequence[Num], b: Sequence[Num]) -> tuple[Num, Num, Num]:
+    return (
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    )
+
+
+def _norm(a: Sequence[Num]) -> Num:
+    return sqrt(sqr(a[0]) + sqr(a[1]) + sqr(a[2]))
+
+
+def _col(arr: Array, k: int) -> Array:
+    return np.ascontiguousarray(arr[:, k])
+
+
+class _Ctx:
+    """What a family function sees: the numbers of one batch of one group."""
+
+    def __init__(
+        self,
+        p: dict[str, Any],
+        R1: Num,
+        r1: Num,
+        P: tuple[Num, Num, Num],
+        w: tuple[Num, Num, Num],
+        ang: tuple[Num, Num, Num],
+        group: Group,
+        branch: Branch,
+    ) -> None:
+        self.p, self.R1, self.r1, self.P, self.w, self.ang = p, R1, r1, P, w, ang
+        self.group, self.branch = group, branch
+
+    def vec(self, name: str) -> tuple[Any, Any, Any]:
+        a = self.p[name]
+        if isinstance(a, Interval):
+            return a[:, 0], a[:, 1], a[:, 2]
+        return _col(a, 0), _col(a, 1), _col(a, 2)
+
+    def leg_vector(self) -> tuple[Num, Num, Num]:
+        """``P + r1 w - R1 u``: the Gough leg, the sliding robot's ``D``."""
+        u = self.vec("u")
+        return tuple(self.P[k] + self.r1 * self.w[k] - self.R1 * u[k] for k in range(3))  # type: ignore[return-value]
+
+    def point_velocity(self) -> tuple[Num, Num, Num]:
+        """Velocity of B: ``V`` or ``V + omega x (r1 w)``."""
+        V = self.vec("V")
+        if self.group.family.endswith("twist"):
+            turn = _cross(self.vec("omega"), self.w)
+            return tuple(V[k] + self.r1 * turn[k] for k in range(3))  # type: ignore[return-value]
+        return V
+
+
+def _clip(f: Num, m: Num) -> Num:
+    """``f`` known to lie in ``[-m, m]`` (Cauchy-Schwarz): tighten its value enclosure.
+
+    Where the maximum is reached on a whole curve of poses (the leg parallel
+    to the velocity) no subdivision tightens the enclosure; this bound does.
+    """
+    bound = m.v.hi if isinstance(m, Gradient) else _as_iv(m).hi
+    if isinstance(f, Gradient):
+        return Gradient(_clip(f.v, m), f.d)
+    f = _as_iv(f)
+    return Interval(np.maximum(f.lo, -bound), np.minimum(f.hi, bound))
+
+
+def _gough_speed(c: _Ctx) -> Num:
+    AB = c.leg_vector()
+    Vp = c.point_velocity()
+    return _clip(_dot(AB, Vp) / _norm(AB), _norm(Vp))
+
+
+def _gough_length(c: _Ctx) -> Num:
+    return _norm(c.leg_vector())
+
+
+def _gough_cos(c: _Ctx) -> Num:
+    AB = c.leg_vector()
+    axis = c.vec("axis")
+    if c.group.family == "cos_platform":
+        axis = c.vec("axis_turned") if not c.group.ranged else rotate(axis, c.ang, c.group.seq)
+    return _clip(_dot(AB, axis) / _norm(AB), 1.0)
+
+
+def _disc(c: _Ctx, D: Sequence[Num]) -> Num:
+    exd = _cross(c.vec("e"), D)
+    return c.p["L2"] - (sqr(exd[0]) + sqr(exd[1]) + sqr(exd[2]))
+
+
+def _slide_disc(c: _Ctx) -> Num:
+    return _disc(c, c.leg_vector())
+
+
+def _slide_s(c: _Ctx) -> Num:
+    D = c.leg_vector()
+    root = sqrt(_disc(c, D))
+    eD = _dot(c.vec("e"), D)
+    return eD - root if c.branch is Branch.LOW else eD + root
+
+
+def _slide_speed(c: _Ctx) -> Num:
+    D = c.leg_vector()
+    e = c.vec("e")
+    root = sqrt(_disc(c, D))
+    eD = _dot(e, D)
+    Vp = c.point_velocity()
+    if c.branch is Branch.LOW:
+        s, eAB = eD - root, root  # e.AB = e.D - s
+    else:
+        s, eAB = eD + root, -root
+    return (_dot(D, Vp) - s * _dot(e, Vp)) / eAB
+
+
+_FAMILIES: dict[str, Callable[[_Ctx], Num]] = {
+    "speed": _gough_speed,
+    "twist": _gough_speed,
+    "length": _gough_length,
+    "cos_base": _gough_cos,
+    "cos_platform": _gough_cos,
+    "s_disc": _slide_disc,
+    "s_stroke": _slide_s,
+    "s_speed": _slide_speed,
+    "s_twist": _slide_speed,
+}
+
+
+# --- building the targets of a problem ------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Piece:
+    kind: str
+    number: int  #: from 1 within its kind
+    item: Segment | Box
+
+
+def pieces(problem: Problem) -> list[_Piece]:
+    """Segments then boxes, in file order."""
+    out = [_Piece("segment", k, s) for k, s in enumerate(problem.segments, start=1)]
+    out += [_Piece("box", k, b) for k, b in enumerate(problem.boxes, start=1)]
+    return out
+
+
+def _piece_box(pc: _Piece) -> tuple[Array, Array]:
+    lo = np.zeros(NVAR)
+    hi = np.zeros(NVAR)
+    it = pc.item
+    if isinstance(it, Segment):
+        hi[2] = 1.0
+    else:
+        lo[2:5] = it.lo
+        hi[2:5] = it.hi
+    if it.euler_range_deg is not None:
+        lo[5:8] = it.euler_range_deg[:, 0]
+        hi[5:8] = it.euler_range_deg[:, 1]
+    else:
+        lo[5:8] = hi[5:8] = it.euler_deg
+    return lo, hi
+
+
+class _Rows:
+    """Collects target rows, then stacks them into :class:`Targets`."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict[str, Any]] = []
+
+    def add(self, **row: Any) -> None:
+        self.rows.append(row)
+
+
+def build(
+    problem: Problem, legs: Sequence[int], *, for_pave: bool
+) -> tuple[Targets, list[Group], list[Quantity]]:
+    """Every target of the problem's constraints for the given legs.
+
+    ``for_pave``: thresholds are the constraints' bounds and only bounded
+    sides are kept; otherwise (``verify``) every reported quantity gets its
+    targets.
+    """
+    rows = _Rows()
+    quantities: list[Quantity] = []
+    sliding = problem.robot.kind is RobotKind.SLIDING
+    pcs = pieces(problem)
+
+    def quantity(j: int, name: str, transform: str) -> int:
+        quantities.append(Quantity(j, name, transform))
+        return len(quantities) - 1
+
+    def each_pose(q: int, family: str, sign: float, thr: tuple[float, float], **extra: Any) -> None:
+        for leg in legs:
+            for pi in range(len(pcs)):
+                rows.add(quantity=q, family=family, leg=leg, piece=pi, sign=sign, thr=thr, **extra)
+
+    if sliding:
+        q = quantity(-1, "min_discriminant", "min")
+        each_pose(q, "s_disc", -1.0, (0.0, 0.0), strict=True)
+    for j, c in enumerate(problem.constraints):
+        if isinstance(c, LegVelocity):
+            fam_v, fam_t = ("s_speed", "s_twist") if sliding else ("speed", "twist")
+            uniform = c.max.size == 1 or bool(np.all(c.max == c.max[0]))
+            names = (
+                [("max_speed", False)]
+                if for_pave or uniform
+                else [
+                    ("max_speed", False),
+                    ("max_ratio", True),
+                ]
+            )
+            for name, ratio in names:
+                q = quantity(j, name, "max")
+                for leg in legs:
+                    b = c.bound(leg)
+                    thr = (b, b) if for_pave else (np.inf, np.inf)
+                    div = b if ratio else 1.0
+                    for pi in range(len(pcs)):
+                        for k, V in enumerate(c.velocities):
+                            for sign in (1.0, -1.0):
+                                rows.add(
+                                    quantity=q,
+                                    family=fam_v,
+                                    leg=leg,
+                                    piece=pi,
+                                    sign=sign,
+                                    thr=thr,
+                                    motion=k,
+                                    V=V,
+                                    divisor=div,
+                                )
+                        for k, tw in enumerate(c.twists):
+                            for sign in (1.0, -1.0):
+                                rows.add(
+                                    quantity=q,
+                                    family=fam_t,
+                                    leg=leg,
+                                    piece=pi,
+                                    sign=sign,
+                                    thr=thr,
+                                    motion=-1 - k,
+                                    V=tw[:3],
+                                    omega_deg=tw[3:],
+                                    divisor=div,
+                                )
+        elif isinstance(c, (LegLength, RailStroke)):
+            fam = "length" if isinstance(c, LegLength) else "s_stroke"
+            lo_name, hi_name = (
+                ("min_length", "max_length") if isinstance(c, LegLength) else ("min_s", "max_s")
+            )
+            if not for_pave or c.min is not None:
+                q = quantity(j, lo_name, "min")
+                m = -c.min if (for_pave and c.min is not None) else np.inf
+                each_pose(q, fam, -1.0, (m, m))
+            if not for_pave or c.max is not None:
+                q = quantity(j, hi_name, "max")
+                m = c.max if (for_pave and c.max is not None) else np.inf
+                each_pose(q, fam, 1.0, (m, m))
+        elif isinstance(c, JointAngle):
+            q = quantity(j, "max_angle_deg", "angle")
+            fam = "cos_base" if c.joint is Joint.BASE else "cos_platform"
+            if for_pave and c.max_deg < 180:
+                cm = (Interval(c.max_deg) * DEG).cos()
+                thr = (float(-cm.hi), float(-cm.lo))
+            else:
+                thr = (np.inf, np.inf)
+            each_pose(q, fam, -1.0, thr, axis=c.axis)
+        else:  # pragma: no cover - the problem model admits no other kind
+            raise TypeError(f"unknown constraint {c!r}")
+    targets, groups = _stack(problem, rows.rows, pcs)
+    return targets, groups, quantities
+
+
+def _stack(
+    problem: Problem, rows: list[dict[str, Any]], pcs: list[_Piece]
+) -> tuple[Targets, list[Group]]:
+    robot = problem.robot
+    T = len(rows)
+    groups: dict[Group, int] = {}
+    gid = np.zeros(T, np.int64)
+    box_lo = np.zeros((T, NVAR))
+    box_hi = np.zeros((T, NVAR))
+    pboxes = [_piece_box(pc) for pc in pcs]
+    for i, r in enumerate(rows):
+        pc = pcs[r["piece"]]
+        g = Group(r["family"], pc.kind, pc.item.euler_range_deg is not None, pc.item.euler_seq)
+        gid[i] = groups.setdefault(g, len(groups))
+        box_lo[i], box_hi[i] = pboxes[r["piece"]]
+    legs = np.array([r["leg"] for r in rows], np.int64)
+    piece = np.array([r["piece"] for r in rows], np.int64)
+
+    def vecs(name: str, default: Sequence[float] = (0.0, 0.0, 0.0)) -> Array:
+        return np.array([r.get(name, default) for r in rows], float).reshape(T, 3)
+
+    start = np.array(
+        [pcs[k].item.start if pcs[k].kind == "segment" else np.zeros(3) for k in piece]
+    )
+    end = np.array([pcs[k].item.end if pcs[k].kind == "segment" else np.zeros(3) for k in piece])
+    start = start.reshape(T, 3)
+    end = end.reshape(T, 3)
+    omega = Interval(vecs("omega_deg")) * DEG
+    fixed_ang = tuple(box_lo[:, 5 + k] for k in range(3))
+    v = robot.platform_dirs[legs] if T else np.zeros((0, 3))
+    seqs = [pcs[k].item.euler_seq for k in piece]
+    # Fixed orientations: turn v and the platform axes once, as thin intervals.
+    w = _turn_by_seq(v, fixed_ang, seqs)
+    axis = vecs("axis")
+    params: dict[str, Any] = {
+        "u": robot.base_dirs[legs] if T else np.zeros((0, 3)),
+        "v": v,
+        "w_fixed": w,
+        "start": start,
+        "disp": Interval(end) - start,
+        "V": vecs("V"),
+        "omega": omega,
+        "axis": axis,
+        "axis_turned": _turn_by_seq(axis, fixed_ang, seqs),
+    }
+    if robot.kind is RobotKind.SLIDING:
+        assert robot.leg_length is not None and robot.rail_dirs is not None
+        params["e"] = robot.rail_dirs[legs]
+        params["L2"] = Interval(robot.leg_length[legs]).sqr()
+    thr = np.array([r["thr"] for r in rows], float).reshape(T, 2)
+    targets = Targets(
+        quantity=np.array([r["quantity"] for r in rows], np.int64),
+        group=gid,
+        leg=legs,
+        piece=piece,
+        motion=np.array([r.get("motion", 0) for r in rows], np.int64),
+        sign=np.array([r["sign"] for r in rows], float),
+        divisor=np.array([r.get("divisor", 1.0) for r in rows], float),
+        thr_lo=thr[:, 0],
+        thr_hi=thr[:, 1],
+        strict=np.array([r.get("strict", False) for r in rows], bool),
+        box_lo=box_lo,
+        box_hi=box_hi,
+        params=params,
+    )
+    return targets, sorted(groups, key=groups.__getitem__)
+
+
+def _turn_by_seq(x: Array, ang: tuple[Array, Array, Array], seqs: list[str]) -> Interval:
+    """``Rot x`` row by row for thin angles, grouped by Euler sequence."""
+    T = len(x)
+    lo = np.zeros((T, 3))
+    hi = np.zeros((T, 3))
+    for seq in set(seqs):
+        sel = np.array([s == seq for s in seqs], bool)
+        a = tuple(Interval(ak[sel]) for ak in ang)
+        r = rotate((x[sel, 0], x[sel, 1], x[sel, 2]), a, seq)
+        for k in range(3):
+            rk = r[k] if isinstance(r[k], Interval) else Interval(r[k])
+            lo[sel, k] = rk.lo
+            hi[sel, k] = rk.hi
+    return Interval(lo, hi)
+
+
+# --- evaluating items -------------------------------------------------------------------
+
+
+class Model:
+    """Evaluates items (target, box) of one problem's targets.
+
+    Parameters
+    ----------
+    problem : Problem
+    legs : sequence of int
+        Legs (from 0) whose targets are built.
+    for_pave : bool
+        Thresholds of the constraints (``pave``) or reporting (``verify``).
+    """
+
+    def __init__(self, problem: Problem, legs: Sequence[int], *, for_pave: bool) -> None:
+        self.problem = problem
+        self.targets, self.groups, self.quantities = build(problem, legs, for_pave=for_pave)
+        self.pieces = pieces(problem)
+        self.branch = problem.robot.rail_branch
+        #: number of item evaluations so far (for the benches)
+        self.evaluations = 0
+
+    def _params(self, tgt: NDArray[np.int64]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in self.targets.params.items():
+            out[k] = v[tgt]
+        return out
+
+    def _numbers(
+        self, g: Group, p: dict[str, Any], x: list[Num]
+    ) -> tuple[Num, Num, tuple[Num, Num, Num], tuple[Num, Num, Num], tuple[Num, Num, Num]]:
+        R1, r1 = x[0], x[1]
+        if g.piece_kind == "segment":
+            lam = x[2]
+            disp = p["disp"]
+            P = tuple(lam * disp[:, k] + _col(p["start"], k) for k in range(3))
+        else:
+            P = (x[2], x[3], x[4])
+        ang = (x[5], x[6], x[7])
+        if g.ranged:
+            v = p["v"]
+            w = rotate((_col(v, 0), _col(v, 1), _col(v, 2)), ang, g.seq)
+        else:
+            wf = p["w_fixed"]
+            w = (wf[:, 0], wf[:, 1], wf[:, 2])
+        return R1, r1, P, w, ang  # type: ignore[return-value]
+
+    def _objective(self, g: Group, tgt: NDArray[np.int64], x: list[Num]) -> Num:
+        p = self._params(tgt)
+        R1, r1, P, w, ang = self._numbers(g, p, x)
+        f = _FAMILIES[g.family](_Ctx(p, R1, r1, P, w, ang, g, self.branch))
+        sign = self.targets.sign[tgt]
+        div = self.targets.divisor[tgt]
+        if np.any(sign < 0):
+            f = f * sign  # exact, but one ulp wider: only where needed
+        if np.any(div != 1.0):
+            f = f / div
+        return f
+
+    def points(self, tgt: NDArray[np.int64], x: Array) -> Interval:
+        """Enclosure of the objective at points ``x`` (N, 8)."""
+        return self.natural(tgt, x, x)
+
+    def natural(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Interval:
+        """The natural interval extension of the objective over boxes (no gradient)."""
+        tgt = np.asarray(tgt, np.int64)
+        out_lo = np.empty(len(tgt))
+        out_hi = np.empty(len(tgt))
+        groups = self.targets.group[tgt]
+        for gi in np.unique(groups):
+            sel = np.flatnonzero(groups == gi)
+            g = self.groups[gi]
+            xs = [Interval(lo[sel, j], hi[sel, j]) for j in range(NVAR)]
+            f = _as_iv(self._objective(g, tgt[sel], xs))
+            out_lo[sel] = _nan_to(f.lo, -np.inf)
+            out_hi[sel] = _nan_to(f.hi, np.inf)
+        return Interval(out_lo, out_hi)
+
+    def evaluate(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Evaluation:
+        """Enclosures over item boxes ``[lo, hi]`` (N, 8) of targets ``tgt`` (N,)."""
+        tgt = np.asarray(tgt, np.int64)
+        N = len(tgt)
+        self.evaluations += N
+        out = Evaluation(
+            lo=np.empty(N),
+            hi=np.empty(N),
+            grad_lo=np.zeros((N, NVAR)),
+            grad_hi=np.zeros((N, NVAR)),
+            mid=np.empty((N, NVAR)),
+            mid_lo=np.empty(N),
+            mid_hi=np.empty(N),
+        )
+        mid = Interval(lo, hi).mid
+        out.mid[:] = mid
+        groups = self.targets.group[tgt]
+        for gi in np.unique(groups):
+            sel = np.flatnonzero(groups == gi)
+            g = self.groups[gi]
+            glo, ghi, gmid = lo[sel], hi[sel], mid[sel]
+            active = [j for j in range(NVAR) if np.any(glo[:, j] < ghi[:, j])]
+            at_mid = self._objective(g, tgt[sel], [Interval(gmid[:, j]) for j in range(NVAR)])
+            at_mid = at_mid if isinstance(at_mid, Interval) else Interval(at_mid)
+            if active:
+                box = Interval(glo[:, active].T, ghi[:, active].T)
+                seeds = Gradient.variables(box)
+                xs: list[Num] = [Interval(glo[:, j]) for j in range(NVAR)]
+                for k, j in enumerate(active):
+                    xs[j] = seeds[k]
+                f = self._objective(g, tgt[sel], xs)
+                if not isinstance(f, Gradient):  # the function ignores the varied inputs
+                    f = Gradient(_as_iv(f), Interval(np.zeros((len(active), len(sel)))))
+                enc = centered(f, at_mid, glo[:, active].T, ghi[:, active].T, gmid[:, active].T)
+                out.grad_lo[np.ix_(sel, active)] = _nan_to(f.d.lo.T, -np.inf)
+                out.grad_hi[np.ix_(sel, active)] = _nan_to(f.d.hi.T, np.inf)
+            else:
+                enc = at_mid
+            out.lo[sel] = _nan_to(enc.lo, -np.inf)
+            out.hi[sel] = _nan_to(enc.hi, np.inf)
+            out.mid_lo[sel] = _nan_to(at_mid.lo, -np.inf)
+            out.mid_hi[sel] = _nan_to(at_mid.hi, np.inf)
+        return out
+
+
+def _as_iv(f: Any) -> Interval:
+    return f if isinstance(f, Interval) else Interval(f)
+
+
+def _nan_to(a: Array, value: float) -> Array:
+    return np.where(np.isnan(a), value, a)
+
+
+def widen(lo: float, hi: float) -> tuple[float, float]:
+    """One float outward on each side."""
+    return float(down(lo)), float(up(hi))

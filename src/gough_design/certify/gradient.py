@@ -20,7 +20,7 @@ Examples
 >>> natural = f.v
 >>> mid = Interval(np.array([1.0])) * Interval(np.array([1.0])) - 2.0 * Interval(np.array([1.0]))
 >>> cen = centered(f, mid, np.array([[0.9]]), np.array([[1.1]]), np.array([[1.0]]))
->>> float(natural.hi - natural.lo) > 0.7, float(cen.hi - cen.lo) < 0.05
+>>> bool(natural.hi[0] - natural.lo[0] > 0.7), bool(cen.hi[0] - cen.lo[0] < 0.05)
 (True, True)
 """
 

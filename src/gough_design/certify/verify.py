@@ -1,0 +1,313 @@
+"""``verify``: certified enclosures of every constraint's worst value at one design.
+
+For a design (R1, r1) every constraint's worst value over the whole
+workspace (every segment point or box point, every orientation of an
+orientation range, every velocity and twist, every leg) is enclosed in an
+interval ``[lower, upper]`` at most ``eps`` wide, by branch and bound with
+interval arithmetic (:mod:`.bnb`).  ``lower`` is reached: it is a rigorous
+lower bound of the value at the *witness* pose reported with it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ProblemError
+from ..problem import JointAngle, LegLength, LegVelocity, Problem, RailStroke, RobotKind
+from .bnb import Bound, maximize
+from .intervals import down, up
+from .models import Model, Quantity
+
+__all__ = ["DEFAULT_RELATIVE_EPS", "verify"]
+
+#: Default width of an enclosure, relative to the value's magnitude.
+DEFAULT_RELATIVE_EPS = 1e-6
+# Below this magnitude the default (relative) width is taken as absolute.
+_TINY = 1e-12
+
+Array = NDArray[np.float64]
+
+
+def _per_leg(value: float | Sequence[float], legs: int, name: str) -> Array:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.size not in (1, legs):
+        raise ProblemError(name, f"give one value or one per leg ({legs})")
+    if not np.all(np.isfinite(arr)):
+        raise ProblemError(name, "NaN or infinite number")
+    return np.broadcast_to(arr, (legs,)).copy()
+
+
+def reported(q: Quantity, L: float, U: float) -> tuple[float, float]:
+    """The reported interval of a quantity from the enclosure of its maximum objective."""
+    if q.transform == "max":
+        return L, U
+    if q.transform == "min":
+        return -U, -L
+    # angle: the targets maximise -cos; the largest angle is arccos(-max).
+    lo = math.degrees(math.acos(min(1.0, max(-1.0, -L))))
+    hi = math.degrees(math.acos(min(1.0, max(-1.0, -U))))
+    # acos and degrees are within an ulp or two: step four floats outward.
+    for _ in range(4):
+        lo, hi = float(down(lo)), float(up(hi))
+    return max(lo, 0.0), min(hi, 180.0)
+
+
+def _floors(problem: Problem, model: Model, R1: Array, r1: Array) -> list[float]:
+    """The magnitude below which each quantity's default tolerance is absolute.
+
+    Relative widths mean nothing at a value of 0 (a leg along a joint axis
+    everywhere: angle 0).  The floor is a thousandth of the quantity's
+    natural scale (the velocity's norm, the size of robot and workspace),
+    and 10 degrees for angles: near 0 an angle is known from its cosine to
+    ``sqrt(2 ulp)`` only, about 1e-6 degree.
+    """
+    corners = [p.start for p in problem.segments] + [p.end for p in problem.segments]
+    corners += [b.lo for b in problem.boxes] + [b.hi for b in problem.boxes]
+    size = max(float(np.linalg.norm(c)) for c in corners) + float(np.max(np.abs(R1)))
+    size += float(np.max(np.abs(r1)))
+    if problem.robot.leg_length is not None:
+        size += float(np.max(problem.robot.leg_length))
+    out = []
+    for q in model.quantities:
+        if q.name == "max_angle_deg":
+            out.append(10.0)
+            continue
+        elif q.name in ("max_speed", "max_ratio"):
+            c = problem.constraints[q.constraint]
+            assert isinstance(c, LegVelocity)
+            motion = [float(np.linalg.norm(V)) for V in c.velocities]
+            motion += [
+                float(
+                    np.linalg.norm(t[:3]) + np.linalg.norm(np.radians(t[3:])) * np.max(np.abs(r1))
+                )
+                for t in c.twists
+            ]
+            m = max(motion)
+            scale = m / float(np.min(c.max)) if q.name == "max_ratio" else m
+        elif q.name == "min_discriminant":
+            scale = size * size
+        else:
+            scale = size
+        out.append(1e-3 * scale)
+    return out
+
+
+def _tolerance(eps: float | None, floor: float) -> Any:
+    def width_ok(lo: float, hi: float) -> bool:
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            return False
+        magnitude = max(abs(lo), abs(hi), floor, _TINY)
+        tol = eps if eps is not None else DEFAULT_RELATIVE_EPS * magnitude
+        return hi - lo <= tol
+
+    return width_ok
+
+
+def verify(
+    problem: Problem,
+    R1: float | Sequence[float],
+    r1: float | Sequence[float],
+    eps: float | None = None,
+) -> dict[str, Any]:
+    """Certified worst values of every constraint at one design.
+
+    Parameters
+    ----------
+    problem : Problem
+        Any problem: Gough or sliding robot, fixed orientations or ranges,
+        translation velocities or twists.
+    R1, r1 : float, or one per leg
+        The design (per-leg values for ``planes = "per_leg"``).
+    eps : float, optional
+        Largest width of each enclosure, in the quantity's unit (speed,
+        length, degrees, rail coordinate).  Default: ``1e-6`` of the value's
+        magnitude; below a floor (a thousandth of the quantity's natural
+        scale: the velocity's norm, the size of robot and workspace; 10
+        degrees for angles) ``1e-6`` of the floor.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``verdict`` (``"feasible"``: proved; ``"infeasible"``:
+        proved; ``"undecided"``: a bound lies inside an enclosure of width
+        ``eps``), ``feasible`` (true, false or null), ``design``, ``eps`` and
+        one record per constraint with its enclosures, witnesses and
+        verdict; sliding robots add ``reachability`` (the smallest
+        discriminant of ``|A_iB_i| = L_i``, which must be positive).
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem, check
+    >>> answer = verify(demo_problem(), 1.8, 0.3)
+    >>> answer["verdict"]
+    'feasible'
+    >>> speed = answer["constraints"][0]["max_speed"]
+    >>> exact = check(demo_problem(), 1.8, 0.3)["constraints"][0]["max_speed"]
+    >>> speed["lower"] <= exact <= speed["upper"], speed["upper"] - speed["lower"] <= 1e-6 * exact
+    (True, True)
+    >>> speed["witness"]["leg"], speed["witness"]["pose"]
+    (2, {'segment': 1, 'lambda': 0.0})
+    """
+    if eps is not None and not (math.isfinite(eps) and eps > 0):
+        raise ProblemError("eps", f"must be a positive number, got {eps!r}")
+    legs = problem.robot.legs
+    R1v = _per_leg(R1, legs, "R1")
+    r1v = _per_leg(r1, legs, "r1")
+    model = Model(problem, range(legs), for_pave=False)
+    T = model.targets
+    qs = model.quantities
+    checks = [_tolerance(eps, f) for f in _floors(problem, model, R1v, r1v)]
+
+    def done(q: int, L: float, U: float) -> bool:
+        return bool(checks[q](*reported(qs[q], L, U)))
+
+    lo = T.box_lo.copy()
+    hi = T.box_hi.copy()
+    lo[:, 0] = hi[:, 0] = R1v[T.leg]
+    lo[:, 1] = hi[:, 1] = r1v[T.leg]
+    bounds: dict[int, Bound] = {}
+    sliding = problem.robot.kind is RobotKind.SLIDING
+    reach_q = [i for i, q in enumerate(qs) if q.constraint == -1]
+    reachable: bool | None = True
+    if sliding:
+        sel = np.flatnonzero(np.isin(T.quantity, reach_q))
+        bounds.update(maximize(model, sel, lo[sel], hi[sel], done))
+        rlo, rhi = reported(qs[reach_q[0]], bounds[reach_q[0]].lower, bounds[reach_q[0]].upper)
+        reachable = True if rlo > 0 else (False if rhi < 0 else None)
+    if reachable:
+        sel = np.flatnonzero(~np.isin(T.quantity, reach_q))
+        if len(sel):
+            bounds.update(maximize(model, sel, lo[sel], hi[sel], done))
+    records = [
+        _record(problem, model, j, c, bounds, reachable) for j, c in enumerate(problem.constraints)
+    ]
+    out: dict[str, Any] = {}
+    verdicts = [r["verdict"] for r in records]
+    if sliding:
+        q = reach_q[0]
+        rec = _quantity(model, q, bounds[q])
+        rec["verdict"] = {True: "feasible", False: "infeasible", None: "undecided"}[reachable]
+        out["reachability"] = rec
+        verdicts.append(rec["verdict"])
+    verdict = (
+        "infeasible"
+        if "infeasible" in verdicts
+        else ("undecided" if "undecided" in verdicts else "feasible")
+    )
+    design: dict[str, Any] = (
+        {"R1": float(R1v[0]), "r1": float(r1v[0])}
+        if np.all(R1v == R1v[0]) and np.all(r1v == r1v[0])
+        else {"R1": R1v.tolist(), "r1": r1v.tolist()}
+    )
+    head = {
+        "verdict": verdict,
+        "feasible": {"feasible": True, "infeasible": False}.get(verdict),
+        "design": design,
+        "eps": eps if eps is not None else {"relative": DEFAULT_RELATIVE_EPS},
+        "constraints": records,
+    }
+    head.update(out)
+    return head
+
+
+def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
+    T = model.targets
+    pc = model.pieces[int(T.piece[target])]
+    rec: dict[str, Any] = {"leg": int(T.leg[target]) + 1}
+    if pc.kind == "segment":
+        rec["pose"] = {"segment": pc.number, "lambda": float(x[2])}
+    else:
+        rec["pose"] = {"box": pc.number, "point": [float(v) for v in x[2:5]]}
+    rec["euler_deg"] = [float(v) for v in x[5:8]]
+    rec["euler_seq"] = pc.item.euler_seq
+    m = int(T.motion[target])
+    family = model.groups[int(T.group[target])].family
+    if family in ("speed", "s_speed"):
+        rec["velocity"] = m + 1
+    elif family in ("twist", "s_twist"):
+        rec["twist"] = -m
+    return rec
+
+
+def _quantity(model: Model, q: int, b: Bound) -> dict[str, Any]:
+    quantity = model.quantities[q]
+    lo, hi = reported(quantity, b.lower, b.upper)
+    vlo, vhi = reported(quantity, *b.witness_value)
+    witness = _pose(model, b.witness_target, b.witness_point)
+    witness["value"] = [vlo, vhi]
+    return {
+        "lower": lo,
+        "upper": hi,
+        "width": hi - lo,
+        "converged": b.converged,
+        "witness": witness,
+    }
+
+
+def _record(
+    problem: Problem,
+    model: Model,
+    j: int,
+    c: Any,
+    bounds: dict[int, Bound],
+    reachable: bool | None,
+) -> dict[str, Any]:
+    rec: dict[str, Any] = {"kind": c.kind}
+    names = {q.name: i for i, q in enumerate(model.quantities) if q.constraint == j}
+    if not reachable:
+        rec["verdict"] = "infeasible" if reachable is False else "undecided"
+        rec["ok"] = False if reachable is False else None
+        rec["reason"] = "some pose is unreachable" if reachable is False else "reachability"
+        return rec
+    for name, q in names.items():
+        rec[name] = _quantity(model, q, bounds[q])
+
+    def side(name: str) -> tuple[float, float]:
+        return rec[name]["lower"], rec[name]["upper"]
+
+    feasible: bool | None
+    if isinstance(c, LegVelocity):
+        rec["max"] = c.max.tolist() if c.max.size > 1 else float(c.max[0])
+        if "max_ratio" in rec:
+            lo, hi = side("max_ratio")
+            feasible = True if hi <= 1.0 else (False if lo > 1.0 else None)
+        else:
+            lo, hi = side("max_speed")
+            b = float(c.max[0])
+            feasible = True if hi <= b else (False if lo > b else None)
+            rec["max_ratio"] = {"lower": float(down(lo / b)), "upper": float(up(hi / b))}
+    elif isinstance(c, (LegLength, RailStroke)):
+        lo_name, hi_name = (
+            ("min_length", "max_length")
+            if isinstance(c, LegLength)
+            else (
+                "min_s",
+                "max_s",
+            )
+        )
+        ok_all, bad_any = True, False
+        if c.min is not None:
+            mlo, mhi = side(lo_name)
+            ok_all &= mlo >= c.min
+            bad_any |= mhi < c.min
+        if c.max is not None:
+            mlo, mhi = side(hi_name)
+            ok_all &= mhi <= c.max
+            bad_any |= mlo > c.max
+        feasible = False if bad_any else (True if ok_all else None)
+        rec["min"], rec["max"] = c.min, c.max
+    elif isinstance(c, JointAngle):
+        lo, hi = side("max_angle_deg")
+        feasible = True if hi <= c.max_deg else (False if lo > c.max_deg else None)
+        rec["joint"] = c.joint.value
+        rec["max_deg"] = c.max_deg
+    else:  # pragma: no cover
+        raise TypeError(c)
+    rec["verdict"] = {True: "feasible", False: "infeasible", None: "undecided"}[feasible]
+    rec["ok"] = feasible
+    return rec

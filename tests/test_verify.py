@@ -1,0 +1,260 @@
+"""``verify``: the enclosures hold the exact worst values and are as narrow as asked.
+
+Truths come from elsewhere: the exact engine (:func:`gough_design.check`)
+where the orientation is fixed and velocities are translations, and dense
+sampling with SciPy's rotations (written here) for orientation ranges and
+twists.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from fixtures import demo, problems
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from gough_design import (
+    DesignPlane,
+    JointAngle,
+    LegLength,
+    LegVelocity,
+    Problem,
+    ProblemError,
+    Robot,
+    Segment,
+    check,
+    demo_problem,
+)
+from gough_design.certify import verify
+
+# check() computes in floats: its value may sit a few ulps outside a rigorous enclosure.
+ROUNDOFF = 1e-12
+
+
+def _within(value: float, q: dict, tol: float = ROUNDOFF) -> bool:
+    scale = max(1.0, abs(value))
+    return q["lower"] - tol * scale <= value <= q["upper"] + tol * scale
+
+
+def _narrow(q: dict, floor: float = 1e-3) -> bool:
+    """The default width: 1e-6 of the value, of ``floor`` below it (10 for degrees)."""
+    return q["upper"] - q["lower"] <= 1e-6 * max(abs(q["lower"]), abs(q["upper"]), floor)
+
+
+@settings(max_examples=25)
+@given(
+    problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
+    st.floats(0, 1),
+    st.floats(0, 1),
+)
+def test_encloses_the_exact_worst_case(problem: Problem, fx: float, fy: float) -> None:
+    (x0, x1), (y0, y1) = problem.plane.R1, problem.plane.r1
+    R1, r1 = x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)
+    exact = check(problem, R1, r1)
+    answer = verify(problem, R1, r1)
+    for want, got in zip(exact["constraints"], answer["constraints"], strict=True):
+        assert want["kind"] == got["kind"]
+        if want["kind"] == "leg_velocity":
+            names = [("max_speed", "max_speed"), ("max_ratio", "max_ratio")]
+        elif want["kind"] == "leg_length":
+            names = [("min_length", "min_length"), ("max_length", "max_length")]
+        else:
+            names = [("max_angle_deg", "max_angle_deg")]
+        for exact_name, name in names:
+            q = got[name]
+            assert _within(want[exact_name], q, 1e-9 if name == "max_angle_deg" else ROUNDOFF), (
+                name,
+                want[exact_name],
+                q,
+            )
+            if "converged" in q:
+                assert q["converged"] and _narrow(q, 10.0 if "angle" in name else 1e-3), q
+                assert q["witness"]["value"][1] >= q["lower"] or name.startswith("min")
+        if got["verdict"] != "undecided":
+            assert got["ok"] == want["ok"]
+    if answer["verdict"] != "undecided":
+        assert answer["feasible"] == exact["feasible"]
+
+
+def test_demo_record() -> None:
+    answer = verify(demo_problem(), 1.8, 0.3)
+    assert answer["verdict"] == "feasible" and answer["feasible"] is True
+    rec = answer["constraints"][0]
+    assert rec["kind"] == "leg_velocity" and rec["verdict"] == "feasible"
+    w = rec["max_speed"]["witness"]
+    assert w["leg"] == 2 and w["pose"] == {"segment": 1, "lambda": 0.0} and w["velocity"] == 2
+    assert w["euler_deg"] == [0.0, 0.0, 0.0]
+    assert verify(demo_problem(), 0.5, 0.5)["verdict"] == "infeasible"
+
+
+def test_absolute_eps() -> None:
+    answer = verify(demo(), 1.0, 0.7, eps=1e-3)
+    q = answer["constraints"][0]["max_speed"]
+    assert q["upper"] - q["lower"] <= 1e-3
+    assert answer["eps"] == 1e-3
+
+
+@pytest.mark.parametrize("eps", [0.0, -1.0, math.nan, math.inf])
+def test_bad_eps(eps: float) -> None:
+    with pytest.raises(ProblemError, match="eps"):
+        verify(demo_problem(), 1.0, 1.0, eps=eps)
+
+
+def test_bad_design() -> None:
+    with pytest.raises(ProblemError, match="R1"):
+        verify(demo_problem(), [1.0, 2.0], 1.0)
+    with pytest.raises(ProblemError, match="r1"):
+        verify(demo_problem(), 1.0, math.nan)
+
+
+def test_per_leg_design() -> None:
+    p = demo_problem()
+    R1 = [1.8, 1.7, 1.9, 1.8, 1.6, 1.8]
+    answer = verify(p, R1, 0.3)
+    exact = check(p, R1, 0.3)["constraints"][0]["max_speed"]
+    assert _within(exact, answer["constraints"][0]["max_speed"])
+    assert answer["design"] == {"R1": R1, "r1": [0.3] * 6}
+
+
+# --- orientation ranges and twists: dense sampling ------------------------------------
+
+
+def _ranged_problem() -> Problem:
+    robot = Robot.from_angles([-15, 15, 105], [-45, 45, 75])
+    segs = (
+        Segment([-0.3, -0.2, 1.0], [0.3, -0.2, 1.1], euler_range_deg=[[-5, 5], [-5, 5], [-5, 5]]),
+        Segment(
+            [0.3, -0.2, 1.1],
+            [0.3, 0.3, 1.2],
+            euler_range_deg=[[0, 8], [-4, 0], [5, 15]],
+            euler_seq="ZYX",
+        ),
+    )
+    speed = LegVelocity(
+        0.4,
+        velocities=[[0.0, 0.0, 0.4]],
+        twists=[[0.3, 0.2, 0.0, 0.0, 0.0, 20.0], [0.0, 0.1, 0.1, 15.0, -10.0, 5.0]],
+    )
+    return Problem(
+        robot,
+        DesignPlane((0.0, 2.0), (0.0, 2.0)),
+        segments=segs,
+        constraints=(speed, LegLength(0.8, 1.6), JointAngle("platform", [0, 0.2, 1], 40.0)),
+    )
+
+
+def _samples(problem: Problem, R1: float, r1: float, n: int = 9) -> dict[str, list]:
+    """Every quantity at a grid of poses: (value, leg, segment, lambda, angles, motion)."""
+    out: dict[str, list] = {"speed": [], "length": [], "angle": []}
+    robot = problem.robot
+    g = np.linspace(0, 1, n)
+    for k, seg in enumerate(problem.segments, start=1):
+        rng = seg.euler_range_deg
+        grids = [rng[i, 0] + g * (rng[i, 1] - rng[i, 0]) for i in range(3)]
+        angles = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, 3)
+        rots = Rotation.from_euler(seg.euler_seq, angles, degrees=True).as_matrix()
+        lam = np.linspace(0, 1, 4 * n + 1)
+        P = seg.start + lam[:, None] * (seg.end - seg.start)
+        for leg in range(robot.legs):
+            CB = r1 * np.einsum("aij,j->ai", rots, robot.platform_dirs[leg])
+            AB = P[:, None, :] + CB[None] - R1 * robot.base_dirs[leg]
+            rho = np.linalg.norm(AB, axis=-1)
+            n_ = AB / rho[..., None]
+            c = problem.constraints
+            for j, V in enumerate(c[0].velocities):
+                s = np.abs(n_ @ V)
+                out["speed"].append((s.max(), leg, k, None, None, ("velocity", j + 1)))
+            for j, tw in enumerate(c[0].twists):
+                Vp = tw[:3] + np.cross(np.radians(tw[3:]), CB)
+                s = np.abs(np.einsum("lai,ai->la", n_, Vp))
+                out["speed"].append((s.max(), leg, k, None, None, ("twist", j + 1)))
+            out["length"].append((rho.min(), rho.max()))
+            axis = np.einsum("aij,j->ai", rots, c[2].axis)
+            cosines = np.einsum("lai,ai->la", n_, axis)
+            out["angle"].append(np.degrees(np.arccos(np.clip(cosines.min(), -1, 1))))
+    return out
+
+
+def _pose_speed(problem: Problem, R1: float, r1: float, w: dict) -> float:
+    seg = problem.segments[w["pose"]["segment"] - 1]
+    rot = Rotation.from_euler(seg.euler_seq, w["euler_deg"], degrees=True).as_matrix()
+    leg = w["leg"] - 1
+    CB = r1 * rot @ problem.robot.platform_dirs[leg]
+    AB = seg.point(w["pose"]["lambda"]) + CB - R1 * problem.robot.base_dirs[leg]
+    c = problem.constraints[0]
+    if "velocity" in w:
+        Vp = c.velocities[w["velocity"] - 1]
+    else:
+        tw = c.twists[w["twist"] - 1]
+        Vp = tw[:3] + np.cross(np.radians(tw[3:]), CB)
+    return float(abs(AB @ Vp) / np.linalg.norm(AB))
+
+
+@pytest.mark.parametrize("design", [(1.8, 0.3), (0.9, 1.1), (0.4, 0.2)])
+def test_ranges_and_twists_against_sampling(design: tuple[float, float]) -> None:
+    problem = _ranged_problem()
+    R1, r1 = design
+    answer = verify(problem, R1, r1)
+    speed, length, angle = (c for c in answer["constraints"])
+    samples = _samples(problem, R1, r1)
+    q = speed["max_speed"]
+    assert _narrow(q) and q["converged"]
+    sampled = max(s[0] for s in samples["speed"])
+    # The maximum lies between the densest sample and the enclosure's top.
+    assert sampled <= q["upper"] + 1e-12
+    assert q["lower"] >= sampled - 0.02  # the grid misses little on +-5 degrees
+    # The witness pose really reaches the lower end (recomputed with SciPy).
+    assert _pose_speed(problem, R1, r1, q["witness"]) >= q["lower"] - 1e-12
+    lmin = min(s[0] for s in samples["length"])
+    lmax = max(s[1] for s in samples["length"])
+    assert length["min_length"]["lower"] <= lmin + 1e-12
+    assert length["max_length"]["upper"] >= lmax - 1e-12
+    assert _narrow(length["min_length"]) and _narrow(length["max_length"])
+    assert angle["max_angle_deg"]["upper"] >= max(samples["angle"]) - 1e-9
+    assert _narrow(angle["max_angle_deg"], 10.0)
+
+
+def test_twist_at_fixed_orientation_is_a_translation() -> None:
+    """At a fixed orientation the twist moves B with V' = v + omega x CB: use check per leg."""
+    base = _ranged_problem()
+    segs = tuple(
+        Segment(s.start, s.end, euler_deg=[3.0, -2.0, 7.0], euler_seq=s.euler_seq)
+        for s in base.segments
+    )
+    tw = np.array([[0.3, 0.2, 0.0, 10.0, 0.0, 20.0]])
+    problem = Problem(
+        base.robot, base.plane, segments=segs, constraints=(LegVelocity(0.4, twists=tw),)
+    )
+    R1, r1 = 1.1, 0.7
+    got = verify(problem, R1, r1)["constraints"][0]["max_speed"]
+    best = 0.0
+    for leg in range(problem.robot.legs):
+        for seg in segs:
+            CB = r1 * seg.rotation @ problem.robot.platform_dirs[leg]
+            Vp = tw[0, :3] + np.cross(np.radians(tw[0, 3:]), CB)
+            one = Problem(
+                Robot(
+                    problem.robot.base_dirs[leg : leg + 1],
+                    problem.robot.platform_dirs[leg : leg + 1],
+                ),
+                problem.plane,
+                segments=(seg,),
+                constraints=(LegVelocity(10.0, velocities=[Vp]),),
+            )
+            best = max(best, check(one, R1, r1)["constraints"][0]["max_speed"])
+    assert _within(best, got)
+    assert _narrow(got)
+
+
+def test_degenerate_maximum_on_a_curve() -> None:
+    """The leg parallel to V on a curve of poses: the bound |V| closes the gap."""
+    problem = dataclasses.replace(
+        _ranged_problem(), constraints=(LegVelocity(0.3, velocities=[[0.0, 0.0, 0.4]]),)
+    )
+    q = verify(problem, 0.4, 0.2)["constraints"][0]["max_speed"]
+    assert q["converged"] and q["upper"] <= 0.4 * (1 + 1e-15) and _narrow(q)

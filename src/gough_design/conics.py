@@ -47,6 +47,9 @@ Array = NDArray[np.float64]
 _MARGIN = 0.01
 # Relative size below which a normalised coefficient is taken as zero.
 _TINY = 1e-13
+# D(e2) this far below zero is round-off on a double line (D == 0 exactly):
+# drawing a double line, or a pair of complex lines that close, costs nothing.
+_DOUBLE = 1e-12
 
 
 def quadratic_form(M: Array, S: Array) -> Array:
@@ -145,8 +148,9 @@ _L1, _L2, _G1, _G2, _F, _E1X, _E1Y, _E2X, _E2Y, _BRANCH, _A, _B, _MODE, _OWNER =
 
 def _roots(A: Array, B: Array, C: Array) -> Array:
     """Real roots of ``A t^2 + 2 B t + C`` without cancellation, (K, 2), NaN if none."""
-    scale = np.maximum(np.maximum(np.abs(A), np.abs(B)), np.abs(C))
-    scale = np.where(scale > 0, scale, 1.0)
+    # Inputs come from conics normalised to largest entry 1: coefficients far
+    # below 1 are round-off, and must not be blown up into roots.
+    scale = np.maximum(np.maximum(np.maximum(np.abs(A), np.abs(B)), np.abs(C)), 1.0)
     A, B, C = A / scale, B / scale, C / scale
     out = np.full(A.shape + (2,), np.nan)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -233,7 +237,7 @@ def _pieces(N: Array, half: Array) -> Array:
         mid = 0.5 * (lo + hi)
         with np.errstate(invalid="ignore"):
             real = (hi - lo > 1e-15) & (
-                ((dA[:, None] * mid + 2 * dB[:, None]) * mid + dC[:, None]) >= 0
+                ((dA[:, None] * mid + 2 * dB[:, None]) * mid + dC[:, None]) >= -_DOUBLE
             )
         mode = (
             np.any(lo[..., None] == turning[:, None, :], axis=2) * 1
@@ -291,6 +295,9 @@ def _points(rows: Array, s: Array) -> Array:
             np.where(mode == 3, a + (b - a) * (1 - np.cos(np.pi * s)) / 2, a + (b - a) * s),
         ),
     )
+    # Pieces of a branch that meet at a cut must share the end point bit for
+    # bit, or the arrangement sees a gap there.
+    e2 = np.where(s == 0, a, np.where(s == 1, b, e2))
     l1, g1 = rows[:, _L1], rows[:, _G1]
     e1 = _branch_e1(l1, rows[:, _L2], g1, rows[:, _G2], rows[:, _F], e2, rows[:, _BRANCH])
     # Both branches reach a turning point at e1 = -g1/l1: make them meet exactly.

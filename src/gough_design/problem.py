@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -301,7 +302,10 @@ class DesignPlane:
             key = f"plane.{name}"
             if len(value) != 2:
                 raise ProblemError(key, "expected [lo, hi]")
+            # Sub-normal bounds are flushed to zero: GEOS's overlay and noding
+            # mis-handle coordinates that small, and no design is that exact.
             lo, hi = (_finite(float(v), key) for v in value)
+            lo, hi = (0.0 if abs(v) < sys.float_info.min else v for v in (lo, hi))
             if not lo < hi:
                 raise ProblemError(key, f"empty range: lo = {lo} must be < hi = {hi}")
             object.__setattr__(self, name, (lo, hi))

@@ -124,13 +124,13 @@ class _Curves:
         covers a later, smaller one; reusing it keeps shared curves
         bit-identical and leaves no slivers.
         """
-        keys: list[bytes] = []
+        keys: dict[bytes, None] = {}
         new: dict[bytes, Array] = {}
         for Q in conics:
             k = conic_key(Q)
             if k is None or k in keys:
                 continue
-            keys.append(k)
+            keys[k] = None
             if k not in self._drawn:
                 new[k] = Q
         if new:
@@ -181,8 +181,9 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
     every later step works only inside what is still correct, and its curves
     are drawn only over the region's bounding box.
     """
-    region: BaseGeometry = shapely.box(*problem.plane.bounds)
-    curves = _Curves(tolerance, region)
+    rectangle = shapely.box(*problem.plane.bounds)
+    region: BaseGeometry = rectangle
+    curves = _Curves(tolerance, rectangle)
     for leg in problem.legs_of(key):
         for c in problem.constraints:
             kind = kind_of(c)
@@ -190,6 +191,13 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
             region = _restrict(region, lines, partial(kind.feasible, c, problem, leg))
             if region.is_empty:
                 return shapely.MultiPolygon()
+    x0, y0, x1, y1 = region.bounds
+    X0, Y0, X1, Y1 = problem.plane.bounds
+    if x0 < X0 or y0 < Y0 or x1 > X1 or y1 > Y1:
+        # Round-off in noding (seen with sub-normal bounds, where GEOS's
+        # overlay gets it wrong too) can leave a face poking out of the
+        # rectangle by the curves' margin; clipping by the box is exact.
+        region = _as_multipolygon(shapely.get_parts(shapely.clip_by_rect(region, X0, Y0, X1, Y1)))
     return region
 
 

@@ -129,7 +129,31 @@ def cos_carriers(lp: LegPose, a: Array, c: float) -> list[Array]:
         out = [linear_conic(*ell) for ell in np.einsum("kji,j->ki", M, a)]
     else:
         out = _forms(M, c * c * np.eye(3) - np.outer(a, a))
-    return out + _forms(_normals(lp), (1 - c * c) * np.eye(3) - np.outer(a, a))
+    out += _forms(_normals(lp), (1 - c * c) * np.eye(3) - np.outer(a, a))
+    out += _critical_at_ends(lp, a)
+    return out
+
+
+def _critical_at_ends(lp: LegPose, a: Array) -> list[Array]:
+    """Designs whose interior critical point sits at an end of an edge.
+
+    ``g'(lambda)`` has the sign of ``(d.a)|X|^2 - (X.a)(X.d)`` at ``X =
+    X(lambda)``; its zero set at ``lambda = 0`` and ``1`` bounds where the
+    critical point lies inside the edge.  These curves never carry the exact
+    boundary (there the interior value equals the end value), but the end
+    and interior curves touch where they cross them: without them, two
+    polylines drawn within the tolerance can leave a gap at that pinch point
+    and merge a face where the critical point is inside with one where it is
+    not.
+    """
+    starts, disp = lp.piece.edge_arrays()
+    out: list[Array] = []
+    for P0, d in zip(starts, disp, strict=True):
+        if not np.any(d):
+            continue
+        S = (d @ a) * np.eye(3) - 0.5 * (np.outer(a, d) + np.outer(d, a))
+        out += _forms(_leg_matrices(lp, np.stack([P0, P0 + d])), S)
+    return out
 
 
 def _face_lines(lp: LegPose, offset: float) -> list[Array]:
@@ -153,7 +177,14 @@ def length_carriers(lp: LegPose, length: float, *, minimum: bool) -> list[Array]
     L2 = length * length * np.outer(E3, E3)
     out = [Q - L2 for Q in _forms(_leg_matrices(lp, lp.piece.corners()), np.eye(3))]
     if minimum:
-        _, disp = lp.piece.edge_arrays()
+        starts, disp = lp.piece.edge_arrays()
+        # Where the foot of the perpendicular reaches an end (X.d = 0 there):
+        # the end and foot-point curves touch on these lines (see
+        # _critical_at_ends).
+        for P0, d in zip(starts, disp, strict=True):
+            if np.any(d):
+                for P in (P0, P0 + d):
+                    out.append(linear_conic(-(lp.u @ d), lp.w @ d, P @ d))
         sq = np.einsum("ij,ij->i", disp, disp)
         out += [
             Q - d2 * L2 for Q, d2 in zip(_forms(_normals(lp), np.eye(3)), sq[sq > 0], strict=True)

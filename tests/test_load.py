@@ -504,10 +504,7 @@ def test_flat_box_and_one_sided_length(tmp_path: Path) -> None:
 
 
 #: Cases load.py gets wrong today: id -> reason. Strict xfail, so a fix shows up.
-KNOWN_BUGS = {
-    "kind-not-string": "load.py tests `kind in _KINDS` before checking it is a string: "
-    "a list raises TypeError (unhashable)",
-}
+KNOWN_BUGS: dict[str, str] = {}
 
 
 def bad_input_params() -> list[pytest.ParameterSet]:

@@ -152,7 +152,8 @@ def _robot(t: Mapping[str, Any]) -> Robot:
         name = "platform_angles_deg" if "platform_angles_deg" in t else "platform_dirs"
         raise ProblemError(
             f"robot.{name}",
-            f"{len(platform)} platform joints for {len(base)} base joints; give one per leg",
+            f"{_count(len(platform), 'platform joint')} for {_count(len(base), 'base joint')}; "
+            "give one per leg",
         )
     planes = t.get("planes", "shared")
     kind = t.get("kind", "gough")
@@ -167,7 +168,9 @@ def _robot(t: Mapping[str, Any]) -> Robot:
     rails = None
     if "rail_dirs" in t:
         rows = _list(t["rail_dirs"], "robot.rail_dirs")
-        rails = [_numbers(r, f"robot.rail_dirs[{i}]", length=3) for i, r in enumerate(rows)]
+        rails = [
+            _numbers(r, f"robot.rail_dirs[{i}]", length=3) for i, r in enumerate(rows, start=1)
+        ]
         if len(rails) != len(base):
             raise ProblemError("robot.rail_dirs", f"{len(rails)} rails for {len(base)} legs")
     branch = t.get("rail_branch", "low")
@@ -186,7 +189,7 @@ def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
         if not rows:
             raise ProblemError(f"{where}.{dirs_key}", "expected at least one direction")
         out = []
-        for i, row in enumerate(rows):
+        for i, row in enumerate(rows, start=1):
             vec = _numbers(row, f"{where}.{dirs_key}[{i}]", length=3)
             if not any(vec):
                 raise ProblemError(f"{where}.{dirs_key}[{i}]", "zero vector")
@@ -224,7 +227,7 @@ def _orientation(
         rows = _list(t["euler_range_deg"], key)
         if len(rows) != 3:
             raise ProblemError(key, f"expected three [lo, hi] pairs, got {len(rows)}")
-        ranges = [_numbers(r, f"{key}[{i}]", length=2) for i, r in enumerate(rows)]
+        ranges = [_numbers(r, f"{key}[{i}]", length=2) for i, r in enumerate(rows, start=1)]
     return euler, seq, ranges
 
 
@@ -246,7 +249,7 @@ def _box(t: Mapping[str, Any], where: str) -> Box:
 
 def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
     kind = _required(t, "kind", where)
-    if kind not in _KINDS:
+    if not isinstance(kind, str) or kind not in _KINDS:
         valid = ", ".join(repr(k) for k in _KINDS)
         raise ProblemError(f"{where}.kind", f"unknown kind {kind!r}; expected one of {valid}")
     _keys(t, _KINDS[kind], where)
@@ -265,10 +268,12 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
         rows = _list(t.get("velocities", []), f"{where}.velocities")
         if "velocities" in t and not rows:
             raise ProblemError(f"{where}.velocities", "expected at least one velocity")
-        vels = [_numbers(r, f"{where}.velocities[{i}]", length=3) for i, r in enumerate(rows)]
+        vels = [
+            _numbers(r, f"{where}.velocities[{i}]", length=3) for i, r in enumerate(rows, start=1)
+        ]
         twists = [
             _twist(tw, f"{where}.twists[{i}]")
-            for i, tw in enumerate(_list(t.get("twists", []), f"{where}.twists"))
+            for i, tw in enumerate(_list(t.get("twists", []), f"{where}.twists"), start=1)
         ]
         if "twists" in t and not twists:
             raise ProblemError(f"{where}.twists", "expected at least one twist")
@@ -297,7 +302,11 @@ def _twist(t: Any, where: str) -> list[float]:
     return v + omega
 
 
-# --- helpers --------------------------------------------------------------------
+# --- helpers ---
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
 
 
 def _build(make: Callable[[], Any], where: str, prefix: str = "") -> Any:
@@ -373,4 +382,4 @@ def _numbers(value: Any, key: str, *, length: int | None) -> list[float]:
         raise ProblemError(key, f"expected {length} numbers, got {len(items)}")
     if length is None and not items:
         raise ProblemError(key, "expected at least one number")
-    return [_number(v, f"{key}[{i}]") for i, v in enumerate(items)]
+    return [_number(v, f"{key}[{i}]") for i, v in enumerate(items, start=1)]

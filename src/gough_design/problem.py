@@ -134,7 +134,7 @@ def _euler_range(value: object, key: str) -> Vec | None:
         raise ProblemError(key, "NaN or infinite number")
     if np.any(arr[:, 0] > arr[:, 1]):
         j = int(np.argmax(arr[:, 0] > arr[:, 1]))
-        raise ProblemError(f"{key}[{j}]", f"lo = {arr[j, 0]} > hi = {arr[j, 1]}")
+        raise ProblemError(f"{key}[{j + 1}]", f"lo = {arr[j, 0]} > hi = {arr[j, 1]}")
     arr.setflags(write=False)
     return arr
 
@@ -195,7 +195,7 @@ class Robot:
                 raise ProblemError(f"robot.{name}", "NaN or infinite number")
             norms = np.linalg.norm(arr, axis=1)
             if np.any(norms == 0):
-                raise ProblemError(f"robot.{name}[{int(np.argmin(norms))}]", "zero vector")
+                raise ProblemError(f"robot.{name}[{int(np.argmin(norms)) + 1}]", "zero vector")
             arr = arr / norms[:, None]
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -235,7 +235,7 @@ class Robot:
                 raise ProblemError("robot.rail_dirs", "NaN or infinite number")
             norms = np.linalg.norm(e, axis=1)
             if np.any(norms == 0):
-                raise ProblemError(f"robot.rail_dirs[{int(np.argmin(norms))}]", "zero vector")
+                raise ProblemError(f"robot.rail_dirs[{int(np.argmin(norms)) + 1}]", "zero vector")
             e = e / norms[:, None]
             e.setflags(write=False)
             object.__setattr__(self, "rail_dirs", e)
@@ -448,7 +448,7 @@ class LegVelocity:
             if np.size(self.velocities)
             else np.zeros((0, 3))
         )
-        for j, vel in enumerate(v):
+        for j, vel in enumerate(v, start=1):
             _vector(vel, f"velocities[{j}]", nonzero=True)
         v.setflags(write=False)
         object.__setattr__(self, "velocities", v)
@@ -457,7 +457,7 @@ class LegVelocity:
             if np.size(self.twists)
             else np.zeros((0, 6))
         )
-        for j, tw in enumerate(t):
+        for j, tw in enumerate(t, start=1):
             _vector(tw[:3], f"twists[{j}].v")
             _vector(tw[3:], f"twists[{j}].omega_deg_s")
             if not np.any(tw):

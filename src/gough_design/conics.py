@@ -38,7 +38,14 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-__all__ = ["conic_key", "evaluate", "polylines", "polylines_by_conic", "quadratic_form"]
+__all__ = [
+    "conic_key",
+    "crossings",
+    "evaluate",
+    "polylines",
+    "polylines_by_conic",
+    "quadratic_form",
+]
 
 Array = NDArray[np.float64]
 
@@ -414,6 +421,94 @@ def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.clip(np.where(L2 > 0, np.einsum("ij,ij->i", p - a, d) / L2, 0.0), 0.0, 1.0)
     return np.asarray(np.hypot(*(p - a - t[:, None] * d).T), dtype=float)
+
+
+def _gradient(Q: Array, xy: Array) -> Array:
+    """Gradients of ``x^T Q x`` at points, for conics ``Q`` (k, 3, 3) and points (k, 2)."""
+    h = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
+    return 2 * np.einsum("kij,kj->ki", Q[:, :2, :], h)
+
+
+def _densify(line: Array, step: float) -> Array:
+    """The polyline with extra vertices on its chords, none longer than ``step``.
+
+    A coarse polyline (a line has two vertices) can step over two crossings
+    at once; this only looks for sign changes more closely.
+    """
+    seg = np.hypot(*np.diff(line, axis=0).T)
+    parts = np.maximum(np.ceil(seg / step).astype(int), 1)
+    if np.all(parts == 1):
+        return line
+    t = np.concatenate([np.arange(n) / n for n in parts])
+    i = np.repeat(np.arange(len(seg)), parts)
+    pts = line[i] + t[:, None] * (line[i + 1] - line[i])
+    return np.concatenate([pts, line[-1:]])
+
+
+def crossings(
+    pairs: Sequence[tuple[Array, Array]], bounds: Sequence[float], coarse: float
+) -> tuple[Array, Array]:
+    """Points where the first conic of each pair crosses the second.
+
+    The first conic is drawn at the tolerance ``coarse``; sign changes of the
+    second along it give starting points, which Newton's method on both
+    equations takes to full precision.  Tangential contacts are not found.
+
+    Returns
+    -------
+    points : (k, 2) crossing points inside the rectangle
+    tangents : (k, 2) unit tangents of the first conic there
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> circle = np.diag([1.0, 1.0, -1.0])
+    >>> line = np.array([[0, 0, 0.5], [0, 0, 0], [0.5, 0, -0.5]])  # R1 = 0.5
+    >>> pts, _ = crossings([(circle, line)], (-2, -2, 2, 2), 1e-3)
+    >>> np.round(pts[np.argsort(pts[:, 1])], 12)
+    array([[ 0.5      , -0.8660254],
+           [ 0.5      ,  0.8660254]])
+    """
+    empty = np.zeros((0, 2)), np.zeros((0, 2))
+    if not pairs:
+        return empty
+    A = np.stack([a for a, _ in pairs])
+    B = np.stack([b for _, b in pairs])
+    starts, owners = [], []
+    step = math.hypot(bounds[2] - bounds[0], bounds[3] - bounds[1]) / 256
+    for k, lines in enumerate(polylines_by_conic(list(A), bounds, coarse)):
+        for line in lines:
+            line = _densify(line, step)
+            v = evaluate(B[k], line[:, 0], line[:, 1])
+            i = np.flatnonzero(np.sign(v[:-1]) != np.sign(v[1:]))
+            if i.size:
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    t = np.nan_to_num(v[i] / (v[i] - v[i + 1]), nan=0.5)
+                starts.append(line[i] + t[:, None] * (line[i + 1] - line[i]))
+                owners.append(np.full(i.size, k))
+    if not starts:
+        return empty
+    x = np.concatenate(starts)
+    own = np.concatenate(owners)
+    Qa, Qb = A[own], B[own]
+    for _ in range(8):
+        h = np.concatenate([x, np.ones((len(x), 1))], axis=1)
+        F = np.stack([np.einsum("ki,kij,kj->k", h, Qa, h), np.einsum("ki,kij,kj->k", h, Qb, h)], 1)
+        J = np.stack([_gradient(Qa, x), _gradient(Qb, x)], axis=1)
+        det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+        ok = np.abs(det) > 1e-300
+        step = np.zeros_like(x)
+        step[ok] = np.linalg.solve(J[ok], F[ok][:, :, None])[:, :, 0]
+        x = x - step
+    x0, y0, x1, y1 = bounds
+    inside = np.all(np.isfinite(x), axis=1) & (x[:, 0] >= x0) & (x[:, 0] <= x1)
+    inside &= (x[:, 1] >= y0) & (x[:, 1] <= y1)
+    x, Qa = x[inside], Qa[inside]
+    g = _gradient(Qa, x)
+    norm = np.hypot(g[:, 0], g[:, 1])
+    keep = norm > 0
+    tangents = np.stack([-g[keep, 1], g[keep, 0]], axis=1) / norm[keep, None]
+    return x[keep], tangents
 
 
 def polylines(conics: Iterable[Array], bounds: Sequence[float], tol: float) -> list[Array]:

@@ -28,7 +28,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .conics import conic_key, polylines_by_conic
+from .conics import conic_key, crossings, polylines_by_conic
 from .constraints.base import kind_of
 from .errors import UnsupportedError
 from .problem import LegVelocity, Problem, RobotKind
@@ -140,10 +140,49 @@ class _Curves:
         return [line for k in keys for line in self._drawn[k]]
 
 
+def _separators(
+    pairs: Sequence[tuple[Array, Array]], region: BaseGeometry, tolerance: float
+) -> list[Array]:
+    """Short segments through the pinch points of a constraint's carriers.
+
+    At a pinch point two carriers touch and the verdict changes across a
+    third curve through the point (see ``constraints.base.cos_pinches``).
+    A segment along that curve's tangent, long enough to cross both carriers'
+    polylines (which are within the tolerance of the point there), keeps the
+    faces on either side apart; everything else is decided by the exact
+    classification.
+    """
+    if not pairs:
+        return []
+    x0, y0, x1, y1 = region.bounds
+    size = math.hypot(x1 - x0, y1 - y0)
+    points, tangents = crossings(pairs, region.bounds, max(1e-3 * size, tolerance))
+    if not len(points):
+        return []
+    half = max(1e-3 * size, 20 * tolerance)
+    return list(np.stack([points - half * tangents, points + half * tangents], axis=1))
+
+
+def _node(lines: NDArray[np.object_], tolerance: float) -> BaseGeometry:
+    """Node line strings: split them at every crossing.
+
+    GEOS's fast iterated noder can fail to converge where many curves meet
+    at nearly one point (they do, at the pinch points of the carriers); then
+    snap-rounding on a grid far below the tolerance is robust, and moves no
+    vertex by more than a thousandth of it.
+    """
+    merged = shapely.multilinestrings(lines)
+    try:
+        return shapely.node(merged)
+    except shapely.errors.GEOSException:
+        return shapely.union_all(shapely.get_parts(merged), grid_size=tolerance * 1e-3)
+
+
 def _restrict(
     region: BaseGeometry,
     lines: Sequence[Array],
     verdict: Callable[[Array, Array], NDArray[np.bool_]],
+    tolerance: float,
 ) -> BaseGeometry:
     """The part of ``region`` where ``verdict`` holds, its boundary on ``lines``.
 
@@ -162,7 +201,7 @@ def _restrict(
         faces = np.asarray(shapely.get_parts(region), dtype=object)
     else:
         edges = shapely.get_parts(region.boundary)
-        noded = shapely.node(shapely.multilinestrings(np.concatenate([curves, edges])))
+        noded = _node(np.concatenate([curves, edges]), tolerance)
         faces = np.asarray(shapely.get_parts(shapely.polygonize([noded])), dtype=object)
     xy = shapely.get_coordinates(shapely.point_on_surface(faces))
     if len(curves):
@@ -188,7 +227,9 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
         for c in problem.constraints:
             kind = kind_of(c)
             lines = curves.of(kind.carriers(c, problem, leg), region)
-            region = _restrict(region, lines, partial(kind.feasible, c, problem, leg))
+            lines += _separators(kind.pinches(c, problem, leg), region, tolerance)
+            verdict = partial(kind.feasible, c, problem, leg)
+            region = _restrict(region, lines, verdict, tolerance)
             if region.is_empty:
                 return shapely.MultiPolygon()
     x0, y0, x1, y1 = region.bounds

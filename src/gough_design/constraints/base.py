@@ -6,6 +6,10 @@ A kind is a module with three functions, registered in :data:`KINDS`:
     Curves of the design plane that contain the boundary of the kind's
     correct region for that leg over the whole workspace.  Extra curves are
     harmless (they only split faces); a missing one is a bug.
+``pinches(constraint, problem, leg) -> list of (conic, conic)``
+    Pairs of curves whose crossings are pinch points: where two carriers
+    touch and the verdict changes across a third curve through the point
+    (see :func:`cos_pinches`).
 ``feasible(constraint, problem, leg, R1, r1) -> bool array``
     The exact pointwise verdict at design points (closed-form worst case).
 ``report(constraint, problem, R1, r1) -> dict``
@@ -129,30 +133,49 @@ def cos_carriers(lp: LegPose, a: Array, c: float) -> list[Array]:
         out = [linear_conic(*ell) for ell in np.einsum("kji,j->ki", M, a)]
     else:
         out = _forms(M, c * c * np.eye(3) - np.outer(a, a))
-    out += _forms(_normals(lp), (1 - c * c) * np.eye(3) - np.outer(a, a))
-    out += _critical_at_ends(lp, a)
-    return out
+    return out + _forms(_normals(lp), (1 - c * c) * np.eye(3) - np.outer(a, a))
 
 
-def _critical_at_ends(lp: LegPose, a: Array) -> list[Array]:
-    """Designs whose interior critical point sits at an end of an edge.
+def cos_pinches(lp: LegPose, a: Array, c: float) -> list[tuple[Array, Array]]:
+    """Pinch points of :func:`cos_carriers`, as pairs of conics that cross there.
 
     ``g'(lambda)`` has the sign of ``(d.a)|X|^2 - (X.a)(X.d)`` at ``X =
-    X(lambda)``; its zero set at ``lambda = 0`` and ``1`` bounds where the
-    critical point lies inside the edge.  These curves never carry the exact
-    boundary (there the interior value equals the end value), but the end
-    and interior curves touch where they cross them: without them, two
-    polylines drawn within the tolerance can leave a gap at that pinch point
-    and merge a face where the critical point is inside with one where it is
-    not.
+    X(lambda)``; its zero set at an end of an edge bounds where the critical
+    point lies inside the edge.  That curve never carries the exact boundary
+    (there the interior value equals the end value), but where it crosses the
+    end curve, the end and interior curves touch: two polylines drawn within
+    the tolerance can leave a gap at that pinch point, and a face where the
+    critical point is inside merges with one where it is not.  Each pair is
+    (critical-at-end curve, end curve); the assembly puts a short separator
+    through their crossings.
     """
     starts, disp = lp.piece.edge_arrays()
-    out: list[Array] = []
+    out: list[tuple[Array, Array]] = []
+    end_form = c * c * np.eye(3) - np.outer(a, a)
     for P0, d in zip(starts, disp, strict=True):
         if not np.any(d):
             continue
         S = (d @ a) * np.eye(3) - 0.5 * (np.outer(a, d) + np.outer(d, a))
-        out += _forms(_leg_matrices(lp, np.stack([P0, P0 + d])), S)
+        M = _leg_matrices(lp, np.stack([P0, P0 + d]))
+        out += zip(_forms(M, S), _forms(M, end_form), strict=True)
+    return out
+
+
+def length_pinches(lp: LegPose, length: float) -> list[tuple[Array, Array]]:
+    """Pinch points of the minimum-length curves (see :func:`cos_pinches`).
+
+    The foot of the perpendicular reaches an end where ``X.d = 0`` there (a
+    line); on it the end curve ``|X| = length`` touches the foot-point curve.
+    """
+    starts, disp = lp.piece.edge_arrays()
+    L2 = length * length * np.outer(E3, E3)
+    out: list[tuple[Array, Array]] = []
+    for P0, d in zip(starts, disp, strict=True):
+        if np.any(d):
+            for P in (P0, P0 + d):
+                foot = linear_conic(-(lp.u @ d), lp.w @ d, P @ d)
+                end = _forms(_leg_matrices(lp, P[None, :]), np.eye(3))[0] - L2
+                out.append((foot, end))
     return out
 
 
@@ -177,14 +200,7 @@ def length_carriers(lp: LegPose, length: float, *, minimum: bool) -> list[Array]
     L2 = length * length * np.outer(E3, E3)
     out = [Q - L2 for Q in _forms(_leg_matrices(lp, lp.piece.corners()), np.eye(3))]
     if minimum:
-        starts, disp = lp.piece.edge_arrays()
-        # Where the foot of the perpendicular reaches an end (X.d = 0 there):
-        # the end and foot-point curves touch on these lines (see
-        # _critical_at_ends).
-        for P0, d in zip(starts, disp, strict=True):
-            if np.any(d):
-                for P in (P0, P0 + d):
-                    out.append(linear_conic(-(lp.u @ d), lp.w @ d, P @ d))
+        _, disp = lp.piece.edge_arrays()
         sq = np.einsum("ij,ij->i", disp, disp)
         out += [
             Q - d2 * L2 for Q, d2 in zip(_forms(_normals(lp), np.eye(3)), sq[sq > 0], strict=True)

@@ -16,7 +16,15 @@ from numpy.typing import NDArray
 
 from ..problem import Joint, JointAngle, Problem
 from ..workspace import Piece
-from .base import LegPose, as_points, cos_carriers, cos_extremes, leg_poses, workspace_cos_range
+from .base import (
+    LegPose,
+    as_points,
+    cos_carriers,
+    cos_extremes,
+    cos_pinches,
+    leg_poses,
+    workspace_cos_range,
+)
 
 Array = NDArray[np.float64]
 
@@ -34,6 +42,16 @@ def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Array]:
     out: list[Array] = []
     for lp in leg_poses(problem, leg):
         out += cos_carriers(lp, _axis(c, lp), level)
+    return out
+
+
+def pinches(c: JointAngle, problem: Problem, leg: int) -> list[tuple[Array, Array]]:
+    if c.max_deg >= 180:
+        return []
+    level = 0.0 if c.max_deg == 90 else abs(math.cos(math.radians(c.max_deg)))
+    out: list[tuple[Array, Array]] = []
+    for lp in leg_poses(problem, leg):
+        out += cos_pinches(lp, _axis(c, lp), level)
     return out
 
 

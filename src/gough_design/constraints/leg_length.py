@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import LegLength, Problem
-from .base import as_points, leg_poses, length_carriers, length_extremes
+from .base import as_points, leg_poses, length_carriers, length_extremes, length_pinches
 
 Array = NDArray[np.float64]
 
@@ -27,6 +27,12 @@ def carriers(c: LegLength, problem: Problem, leg: int) -> list[Array]:
         if c.max is not None:
             out += length_carriers(lp, c.max, minimum=False)
     return out
+
+
+def pinches(c: LegLength, problem: Problem, leg: int) -> list[tuple[Array, Array]]:
+    if c.min is None or c.min <= 0:
+        return []
+    return [pair for lp in leg_poses(problem, leg) for pair in length_pinches(lp, c.min)]
 
 
 def _extremes(

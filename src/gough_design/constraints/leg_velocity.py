@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import LegVelocity, Problem
-from .base import as_points, cos_carriers, cos_extremes, leg_poses, workspace_cos_range
+from .base import as_points, cos_carriers, cos_extremes, cos_pinches, leg_poses, workspace_cos_range
 
 Array = NDArray[np.float64]
 
@@ -27,6 +27,17 @@ def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
             continue
         for lp in leg_poses(problem, leg):
             out += cos_carriers(lp, V / speed, level)
+    return out
+
+
+def pinches(c: LegVelocity, problem: Problem, leg: int) -> list[tuple[Array, Array]]:
+    out: list[tuple[Array, Array]] = []
+    for V in c.translations:
+        speed = float(np.linalg.norm(V))
+        level = c.bound(leg) / speed
+        if level < 1:
+            for lp in leg_poses(problem, leg):
+                out += cos_pinches(lp, V / speed, level)
     return out
 
 

@@ -8,6 +8,7 @@ engine cannot: orientation ranges, twists and sliding robots.
 
 from __future__ import annotations
 
+from .pave import Paving, pave
 from .verify import verify
 
-__all__ = ["verify"]
+__all__ = ["Paving", "pave", "verify"]

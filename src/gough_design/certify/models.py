@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -307,6 +308,11 @@ _FAMILIES: dict[str, Callable[[_Ctx], Num]] = {
 # --- building the targets of a problem ------------------------------------------------
 
 
+def _never_exceeds(V: Array, bound: float) -> bool:
+    """``|V| <= bound`` exactly (rational arithmetic: no rounding at equality)."""
+    return sum(Fraction(float(x)) ** 2 for x in V) <= Fraction(float(bound)) ** 2
+
+
 @dataclass(frozen=True)
 class _Piece:
     kind: str
@@ -394,6 +400,8 @@ def build(
                     div = b if ratio else 1.0
                     for pi in range(len(pcs)):
                         for k, V in enumerate(c.velocities):
+                            if for_pave and _never_exceeds(V, b):
+                                continue  # |rho_dot| <= |V| <= bound everywhere
                             for sign in (1.0, -1.0):
                                 rows.add(
                                     quantity=q,

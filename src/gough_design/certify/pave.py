@@ -1,0 +1,376 @@
+"""``pave``: boxes of the design plane proved correct, proved wrong, or undecided.
+
+For each design plane, a box X of designs is
+
+* ``inner`` when every constraint holds at every design of X and every pose
+  (its enclosure over X and the workspace lies within the bounds);
+* ``outer`` when one pose violates a constraint at every design of X (the
+  midpoint test: the enclosure over X at one pose lies beyond the bound);
+* ``boundary`` when neither is proved and X is no wider than ``eps``.
+
+How (branch and bound over the design box and the workspace together)
+-------------------------------------------------------------------------
+Each box X carries the *items* still open for it: a target (a constraint's
+function for one leg, piece, velocity and sign, see :mod:`.models`) and a
+box of its pose variables.  Each round evaluates every open item over
+X x pose box (centered form and gradient, one vectorised batch):
+
+1. an item whose enclosure is within the bound is closed for X and for
+   every part of X;
+2. an item whose enclosure at the pose box's centre, over all of X (the
+   centered form in the design variables only), is beyond the bound proves
+   X outer;
+3. where a derivative in a pose variable has one sign, the pose box
+   collapses onto the face holding the maximum (monotonicity);
+4. an item whose width comes more from its pose box than from X
+   (``|df/dz| * width`` summed) has its pose box bisected; when no item of X
+   needs that, X is bisected and its halves inherit the open items.
+
+X is inner when no item is left open.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ProblemError
+from ..problem import Problem
+from .bnb import contributions
+from .intervals import Interval, down, up
+from .models import Model
+
+__all__ = ["CLASSES", "Paving", "PavingBox", "pave"]
+
+Array = NDArray[np.float64]
+Key = int | None
+PavingBox = tuple[tuple[float, float, float, float], str]
+Progress = Callable[[float, str], None]
+
+#: Box classes, in the order of their codes.
+CLASSES = ("inner", "boundary", "outer")
+INNER, BOUNDARY, OUTER = 0, 1, 2
+
+#: Items evaluated in one vectorised batch (bounds the memory).
+CHUNK = 16384
+_POSE = np.arange(2, 8)
+_DESIGN = np.arange(0, 2)
+
+
+@dataclass
+class PlanePaving:
+    """The boxes of one design plane: (n, 4) bounds ``(R1_lo, r1_lo, R1_hi, r1_hi)``, classes."""
+
+    boxes: Array
+    classes: NDArray[np.int8]
+
+    def area(self, cls: str) -> float:
+        b = self.boxes[self.classes == CLASSES.index(cls)]
+        return float(np.sum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])))
+
+
+@dataclass
+class Paving(Mapping[Key, list[PavingBox]]):
+    """A paving of every design plane of a problem.
+
+    A mapping: plane key (``None`` for a shared plane, else the leg number
+    from 1) -> list of ``((R1_lo, r1_lo, R1_hi, r1_hi), cls)``, ``cls`` in
+    ``"inner"``, ``"boundary"``, ``"outer"``; what
+    ``plotting.figure(problem, paving=...)`` draws.
+    """
+
+    problem: Problem
+    eps: float
+    planes: dict[Key, PlanePaving]
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, key: Key) -> list[PavingBox]:
+        p = self.planes[key]
+        return [
+            ((float(b[0]), float(b[1]), float(b[2]), float(b[3])), CLASSES[c])
+            for b, c in zip(p.boxes, p.classes, strict=True)
+        ]
+
+    def __iter__(self) -> Iterator[Key]:
+        return iter(self.planes)
+
+    def __len__(self) -> int:
+        return len(self.planes)
+
+    def area(self, key: Key, cls: str) -> float:
+        """Total area of the boxes of one class in one plane."""
+        return self.planes[key].area(cls)
+
+    def to_geojson(self, *, include_outer: bool = False) -> dict[str, Any]:
+        """One GeoJSON ``FeatureCollection``: a ``Polygon`` feature per box.
+
+        Properties: ``class``, ``leg`` (``None`` for a shared plane, else the
+        leg number), ``eps``.  Outer boxes are left out unless asked for.
+
+        Examples
+        --------
+        >>> from gough_design import demo_problem
+        >>> paving = pave(demo_problem(), 0.0625)
+        >>> fc = paving.to_geojson()
+        >>> fc["type"], sorted({f["properties"]["class"] for f in fc["features"]})
+        ('FeatureCollection', ['boundary', 'inner'])
+        >>> ring = fc["features"][0]["geometry"]["coordinates"][0]
+        >>> len(ring), ring[0] == ring[-1]
+        (5, True)
+        """
+        features = []
+        for key, p in self.planes.items():
+            for b, c in zip(p.boxes, p.classes, strict=True):
+                if c == OUTER and not include_outer:
+                    continue
+                x0, y0, x1, y1 = (float(v) for v in b)
+                ring = [[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]]  # counter-clockwise
+                features.append(
+                    {
+                        "type": "Feature",
+                        "geometry": {"type": "Polygon", "coordinates": [ring]},
+                        "properties": {"class": CLASSES[c], "leg": key, "eps": self.eps},
+                    }
+                )
+        return {
+            "type": "FeatureCollection",
+            "features": features,
+            "properties": {
+                "title": self.problem.title,
+                "eps": self.eps,
+                "R1": list(self.problem.plane.R1),
+                "r1": list(self.problem.plane.r1),
+            },
+        }
+
+
+def pave(problem: Problem, eps: float, progress: Progress | None = None) -> Paving:
+    """Pave every design plane: inner, boundary and outer boxes.
+
+    Parameters
+    ----------
+    problem : Problem
+        Any problem (Gough or sliding, orientation ranges, twists).
+    eps : float
+        Boundary boxes are at most this wide (plane units, larger side).
+    progress : callable, optional
+        Called now and then with the share of the plane's area decided so
+        far (0 to 1, over all planes) and a short text.
+
+    Returns
+    -------
+    Paving
+
+    Raises
+    ------
+    ProblemError
+        ``eps`` is not a positive number.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> paving = pave(demo_problem(), 0.125)
+    >>> list(paving)
+    [None]
+    >>> inner = paving.area(None, "inner")
+    >>> boundary = paving.area(None, "boundary")
+    >>> inner <= 0.634 <= inner + boundary   # the exact region's area is 0.634
+    True
+
+    A problem no design solves has no inner box:
+
+    >>> import dataclasses
+    >>> from gough_design import LegLength
+    >>> p = dataclasses.replace(demo_problem(), constraints=(LegLength(max=0.01),))
+    >>> pave(p, 0.5).area(None, "inner")
+    0.0
+    """
+    if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
+        raise ProblemError("eps", f"must be a positive number, got {eps!r}")
+    keys = problem.plane_keys
+    planes: dict[Key, PlanePaving] = {}
+    stats: dict[str, Any] = {"evaluations": 0, "rounds": 0, "peak_items": 0}
+    for n, key in enumerate(keys):
+
+        def report(share: float, text: str, n: int = n) -> None:
+            if progress is not None:
+                progress((n + share) / len(keys), text)
+
+        planes[key] = _pave_plane(problem, key, float(eps), report, stats)
+    if progress is not None:
+        progress(1.0, "done")
+    return Paving(problem, float(eps), planes, stats)
+
+
+def _pave_plane(
+    problem: Problem,
+    key: Key,
+    eps: float,
+    report: Callable[[float, str], None],
+    stats: dict[str, Any],
+) -> PlanePaving:
+    model = Model(problem, problem.legs_of(key), for_pave=True)
+    T = model.targets
+    x0, y0, x1, y1 = problem.plane.bounds
+    total_area = (x1 - x0) * (y1 - y0)
+    done_boxes: list[Array] = []
+    done_classes: list[NDArray[np.int8]] = []
+    decided = 0.0
+    cap = max(64, 4 * len(T))
+
+    nodes = np.array([[x0, y0, x1, y1]], float)
+    item_node = np.zeros(len(T), np.int64)
+    tg = np.arange(len(T), dtype=np.int64)
+    lo, hi = T.box_lo.copy(), T.box_hi.copy()
+
+    def finish(boxes: Array, cls: int) -> None:
+        nonlocal decided
+        if len(boxes):
+            done_boxes.append(boxes)
+            done_classes.append(np.full(len(boxes), cls, np.int8))
+            decided += float(np.sum((boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])))
+
+    while len(nodes):
+        stats["rounds"] += 1
+        stats["peak_items"] = max(stats["peak_items"], len(tg))
+        lo[:, 0], hi[:, 0] = nodes[item_node, 0], nodes[item_node, 2]
+        lo[:, 1], hi[:, 1] = nodes[item_node, 1], nodes[item_node, 3]
+        ev_hi, out_lo, glo, ghi, mid = _evaluate(model, tg, lo, hi)
+        stats["evaluations"] += len(tg)
+        strict = T.strict[tg]
+        thr_lo = T.thr_lo[tg]
+        satisfied = np.where(strict, ev_hi < thr_lo, ev_hi <= thr_lo)
+        violated = out_lo > T.thr_hi[tg]
+        n_nodes = len(nodes)
+        outer = np.bincount(item_node[violated], minlength=n_nodes) > 0
+        open_ = ~satisfied & ~outer[item_node]
+        count = np.bincount(item_node[open_], minlength=n_nodes)
+        inner = (count == 0) & ~outer
+        finish(nodes[outer], OUTER)
+        finish(nodes[inner], INNER)
+
+        # What is left: open items of undecided boxes.
+        tg, lo, hi = tg[open_], lo[open_], hi[open_]
+        item_node, glo, ghi, mid = item_node[open_], glo[open_], ghi[open_], mid[open_]
+        _collapse(lo, hi, glo, ghi)
+        cw = contributions(lo, hi, glo, ghi, _POSE)
+        cx = np.maximum(contributions(lo, hi, glo, ghi, _DESIGN), 0.0).sum(axis=1)
+        pose_split = (cw.max(axis=1) > cx) & (count[item_node] < cap)
+        wants_pose = np.bincount(item_node[pose_split], minlength=n_nodes) > 0
+        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
+        undecided = ~outer & ~inner
+        small = widths <= eps
+        boundary = undecided & ~wants_pose & small
+        split_node = undecided & ~wants_pose & ~small
+        finish(nodes[boundary], BOUNDARY)
+
+        # Items of boxes that stay: bisect the pose boxes that need it.
+        stay = wants_pose[item_node]
+        ps = pose_split & stay
+        new_tg, new_lo, new_hi, new_node = _bisect_pose(
+            tg[ps], lo[ps], hi[ps], glo[ps], ghi[ps], cw[ps], item_node[ps]
+        )
+        keep_same = stay & ~ps
+        # Items of boxes that split: one copy per half.
+        moving = split_node[item_node]
+        halves, child_of = _split_nodes(nodes, split_node)
+        a, b = child_of[:, item_node[moving]]
+        staying_nodes = np.flatnonzero(wants_pose)
+        renumber = np.full(n_nodes, -1, np.int64)
+        renumber[staying_nodes] = np.arange(len(staying_nodes))
+        offset = len(staying_nodes)
+        nodes = np.concatenate([nodes[staying_nodes], halves])
+        tg = np.concatenate([tg[keep_same], new_tg, tg[moving], tg[moving]])
+        lo = np.concatenate([lo[keep_same], new_lo, lo[moving], lo[moving]])
+        hi = np.concatenate([hi[keep_same], new_hi, hi[moving], hi[moving]])
+        item_node = np.concatenate(
+            [renumber[item_node[keep_same]], renumber[new_node], a + offset, b + offset]
+        )
+        report(decided / total_area, f"{len(nodes)} boxes open, {len(tg)} items")
+    boxes = np.concatenate(done_boxes) if done_boxes else np.zeros((0, 4))
+    classes = np.concatenate(done_classes) if done_classes else np.zeros(0, np.int8)
+    return PlanePaving(boxes, classes)
+
+
+def _evaluate(
+    model: Model, tg: NDArray[np.int64], lo: Array, hi: Array
+) -> tuple[Array, Array, Array, Array, Array]:
+    """Upper enclosure over the box, lower enclosure at the pose centre over X, gradients."""
+    n = len(tg)
+    ev_hi = np.empty(n)
+    out_lo = np.empty(n)
+    glo = np.empty((n, 8))
+    ghi = np.empty((n, 8))
+    mid = np.empty((n, 8))
+    for s in range(0, n, CHUNK):
+        e = slice(s, min(n, s + CHUNK))
+        ev = model.evaluate(tg[e], lo[e], hi[e])
+        ev_hi[e] = ev.hi
+        glo[e], ghi[e], mid[e] = ev.grad_lo, ev.grad_hi, ev.mid
+        # f(X, pose centre) in f(centre) + grad_X f . (X - centre): the gradient
+        # over X x pose box holds the one over X x {pose centre}.
+        acc = Interval(ev.mid_lo, ev.mid_hi)
+        for j in (0, 1):
+            dev = Interval(down(lo[e, j] - ev.mid[:, j]), up(hi[e, j] - ev.mid[:, j]))
+            acc = acc + Interval(ev.grad_lo[:, j], ev.grad_hi[:, j]) * dev
+        out_lo[e] = np.where(np.isnan(acc.lo), -np.inf, acc.lo)
+    return ev_hi, out_lo, glo, ghi, mid
+
+
+def _collapse(lo: Array, hi: Array, glo: Array, ghi: Array) -> None:
+    for j in _POSE:
+        wide = lo[:, j] < hi[:, j]
+        inc = wide & (glo[:, j] >= 0)
+        dec = wide & (ghi[:, j] <= 0) & ~inc
+        lo[inc, j] = hi[inc, j]
+        hi[dec, j] = lo[dec, j]
+
+
+def _bisect_pose(
+    tg: NDArray[np.int64],
+    lo: Array,
+    hi: Array,
+    glo: Array,
+    ghi: Array,
+    cw: Array,
+    node: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], Array, Array, NDArray[np.int64]]:
+    j = _POSE[np.argmax(cw, axis=1)]
+    r = np.arange(len(tg))
+    cut = 0.5 * (lo[r, j] + hi[r, j])
+    lo2, hi1 = lo.copy(), hi.copy()
+    hi1[r, j] = cut
+    lo2[r, j] = cut
+    return (
+        np.concatenate([tg, tg]),
+        np.concatenate([lo, lo2]),
+        np.concatenate([hi1, hi]),
+        np.concatenate([node, node]),
+    )
+
+
+def _split_nodes(nodes: Array, which: NDArray[np.bool_]) -> tuple[Array, NDArray[np.int64]]:
+    """Halve the chosen boxes across their longer side; child numbers per old box."""
+    idx = np.flatnonzero(which)
+    b = nodes[idx]
+    wide_x = (b[:, 2] - b[:, 0]) >= (b[:, 3] - b[:, 1])
+    mx = 0.5 * (b[:, 0] + b[:, 2])
+    my = 0.5 * (b[:, 1] + b[:, 3])
+    first = b.copy()
+    second = b.copy()
+    first[wide_x, 2] = mx[wide_x]
+    second[wide_x, 0] = mx[wide_x]
+    first[~wide_x, 3] = my[~wide_x]
+    second[~wide_x, 1] = my[~wide_x]
+    halves = np.empty((2 * len(idx), 4))
+    halves[0::2] = first
+    halves[1::2] = second
+    child = np.full((2, len(nodes)), -1, np.int64)
+    child[0, idx] = 2 * np.arange(len(idx))
+    child[1, idx] = 2 * np.arange(len(idx)) + 1
+    return halves, child

@@ -79,14 +79,18 @@ max_deg = 57
 TARGET_S = 0.100
 
 
-def median_time(fn: Callable[[], object], runs: int) -> float:
+def timings(fn: Callable[[], object], runs: int) -> list[float]:
     fn()  # warm-up
     times = []
     for _ in range(runs):
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    return times
+
+
+def median_time(fn: Callable[[], object], runs: int) -> float:
+    return statistics.median(timings(fn, runs))
 
 
 def describe(region: shapely.Geometry) -> tuple[int, int, int]:
@@ -109,11 +113,19 @@ def main() -> None:
         f"{len(problem.boxes)} boxes, {len(problem.constraints)} constraints"
     )
 
-    t = median_time(lambda: gough_design.correct_region(problem), runs=9)
-    region = gough_design.correct_region(problem)[None]
+    try:
+        region = gough_design.correct_region(problem)[None]
+    except Exception as exc:  # a failure of the package is a finding: say it, exit 1
+        print(f"    correct_region FAILED: {type(exc).__name__}: {exc}")
+        raise SystemExit(1) from None
+    times = timings(lambda: gough_design.correct_region(problem), runs=9)
+    t = statistics.median(times)
     parts, holes, verts = describe(region)
     share = region.area / rect
-    print(f"    correct_region, default tolerance: {t * 1e3:.2f} ms (median of 9, after a warm-up)")
+    print(
+        f"    correct_region, default tolerance: {t * 1e3:.2f} ms (median of 9 after a warm-up;"
+        f" fastest {min(times) * 1e3:.2f} ms)"
+    )
     print(
         f"      area {region.area:.6f} = {share:.1%} of the rectangle;"
         f" {parts} polygons, {holes} holes, {verts} vertices"

@@ -146,14 +146,18 @@ def cell_centres(lo: float, hi: float, n: int) -> Array:
 # --- timing ---------------------------------------------------------------------------
 
 
-def median_time(fn: Callable[[], object], runs: int) -> float:
+def timings(fn: Callable[[], object], runs: int) -> list[float]:
     fn()  # warm-up: imports, caches
     times = []
     for _ in range(runs):
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
-    return statistics.median(times)
+    return times
+
+
+def median_time(fn: Callable[[], object], runs: int) -> float:
+    return statistics.median(timings(fn, runs))
 
 
 def ms(seconds: float) -> str:
@@ -177,7 +181,8 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
     )
 
     # The region at the default tolerance (1e-6 of the diagonal).
-    t_region = median_time(lambda: gough_design.correct_region(problem), runs=15)
+    region_times = timings(lambda: gough_design.correct_region(problem), runs=15)
+    t_region = statistics.median(region_times)
     region = gough_design.correct_region(problem)[None]
     tol = 1e-6 * diag
 
@@ -205,7 +210,10 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
     t_block = statistics.median(block_times)
     t_fine = t_block * blocks
 
-    print(f"    correct_region, default tolerance {tol:.3g}: {ms(t_region)}  (median of 15)")
+    print(
+        f"    correct_region, default tolerance {tol:.3g}: {ms(t_region)}  (median of 15;"
+        f" fastest {ms(min(region_times)).strip()})"
+    )
     print(f"      area {region.area:.6f}, {vertices(region)} vertices")
     print(f"    grid {n} x {n}:                     {ms(t_grid)}  (median of 7)")
     print(f"      ratio grid / region: {t_grid / t_region:8.1f}x")

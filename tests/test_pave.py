@@ -149,3 +149,77 @@ def test_ranges_and_twists_agree_with_verify() -> None:
         assert verify(problem, R1, r1, eps=1e-4)["verdict"] == want, (box, cls)
         counts[cls] += 1
     assert counts["inner"] and counts["outer"]
+
+
+# --- command line ------------------------------------------------------------------------
+
+
+def test_cli_pave(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from gough_design.cli import main
+    from gough_design.demo import DEMO_TOML
+
+    problem = tmp_path / "demo.toml"
+    problem.write_text(DEMO_TOML)
+    out = tmp_path / "paving.geojson"
+    assert main(["pave", str(problem), "--eps", "0.25", "-o", str(out)]) == 0
+    fc = json.loads(out.read_text())
+    assert fc["type"] == "FeatureCollection"
+    assert {f["properties"]["class"] for f in fc["features"]} <= {"inner", "boundary"}
+    assert "inner" in capsys.readouterr().err
+    assert main(["pave", str(problem), "--eps", "0.25", "-o", str(out), "--all"]) == 0
+    assert "outer" in {f["properties"]["class"] for f in json.loads(out.read_text())["features"]}
+    capsys.readouterr()
+    # Bad input writes nothing.
+    bad = tmp_path / "bad.toml"
+    bad.write_text(DEMO_TOML.replace("max = 0.32", "max = -1"))
+    target = tmp_path / "none.geojson"
+    assert main(["pave", str(bad), "--eps", "0.25", "-o", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "constraint[1].max" in err
+    assert not target.exists() and sorted(p.name for p in tmp_path.iterdir()) == [
+        "bad.toml",
+        "demo.toml",
+        "paving.geojson",
+    ]
+    assert main(["pave", str(problem), "--eps", "0", "-o", str(target)]) == 2
+    assert main(["pave", str(problem), "--eps", "1", "-o", str(tmp_path / "no" / "x.geojson")]) == 2
+
+
+def test_cli_pave_subprocess(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Once through ``python -m``: stdout carries the GeoJSON, stderr the summary."""
+    import json
+    import subprocess
+    import sys
+
+    from gough_design.demo import DEMO_TOML
+
+    problem = tmp_path / "demo.toml"
+    problem.write_text(DEMO_TOML)
+    run = subprocess.run(
+        [sys.executable, "-m", "gough_design", "pave", str(problem), "--eps", "0.5", "-o", "-"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["type"] == "FeatureCollection"
+    assert "boxes" in run.stderr and "\r" not in run.stderr  # no bar off a terminal
+
+
+def test_progress_bar() -> None:
+    import io
+
+    from gough_design.certify.progress import ProgressBar
+
+    stream = io.StringIO()
+    with ProgressBar("pave", stream, delay=0.0, force=True) as bar:
+        bar(0.25, "a")
+        bar(1.0, "b")
+    text = stream.getvalue()
+    assert text.startswith("\rpave [") and "100.0%" in text and text.endswith("\n")
+    quiet = io.StringIO()
+    with ProgressBar("pave", quiet) as bar:
+        bar(0.5)
+    assert quiet.getvalue() == ""

@@ -258,3 +258,29 @@ def test_degenerate_maximum_on_a_curve() -> None:
     )
     q = verify(problem, 0.4, 0.2)["constraints"][0]["max_speed"]
     assert q["converged"] and q["upper"] <= 0.4 * (1 + 1e-15) and _narrow(q)
+
+
+# --- command line ------------------------------------------------------------------------
+
+
+def test_cli_verify(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from gough_design.cli import main
+    from gough_design.demo import DEMO_TOML
+
+    path = tmp_path / "demo.toml"
+    path.write_text(DEMO_TOML)
+    assert main(["verify", str(path), "--R1", "1.8", "--r1", "0.3", "--json"]) == 0
+    answer = json.loads(capsys.readouterr().out)
+    assert answer["verdict"] == "feasible"
+    assert main(["verify", str(path), "--R1", "0.5", "--r1", "0.5", "--eps", "1e-3"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("design R1 = 0.5, r1 = 0.5: NOT feasible (proved)")
+    assert "max_speed" in out and "leg " in out
+    # Bad input: one line on stderr, status 2.
+    assert main(["verify", str(path), "--R1", "1,2", "--r1", "0.3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--R1" in err
+    assert main(["verify", str(path), "--R1", "1", "--r1", "0.3", "--eps", "-1"]) == 2
+    assert "--eps" in capsys.readouterr().err

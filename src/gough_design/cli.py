@@ -6,6 +6,8 @@
     gough-design check  PROBLEM --R1 X --r1 Y [--json]
     gough-design plot   PROBLEM -o figure.png [--conics] [--tolerance T]
     gough-design demo   [-o DIR]
+    gough-design verify PROBLEM --R1 X --r1 Y [--eps E] [--json]
+    gough-design pave   PROBLEM --eps E -o paving.geojson [--all]
 
 Exit status: 0 on success (``check`` included, whether or not the design is
 feasible: read its ``feasible`` answer), 2 for bad input, a bad option or a
@@ -40,6 +42,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
+from .certify import commands as certified
 from .demo import DEMO_TOML, demo_problem
 from .errors import GoughDesignError, OutputError, ProblemError
 from .evaluate import check
@@ -431,6 +434,21 @@ COMMANDS: list[Command] = [
         "solve the built-in example and write its problem file, region and figure",
         _demo_arguments,
         _demo,
+    ),
+    Command(
+        "verify",
+        certified.VERIFY_HELP,
+        certified.verify_arguments,
+        certified.run_verify,
+        "Enclose every constraint's worst value at one design, by interval branch and "
+        "bound (orientation ranges, twists and sliding robots included). Exits 0 whatever "
+        "the verdict; the answer says it.",
+    ),
+    Command(
+        "pave",
+        certified.PAVE_HELP,
+        certified.pave_arguments,
+        certified.run_pave,
     ),
 ]
 

@@ -289,7 +289,13 @@ def _slide_speed(c: _Ctx) -> Num:
         s, eAB = eD - root, root  # e.AB = e.D - s
     else:
         s, eAB = eD + root, -root
-    return (_dot(D, Vp) - s * _dot(e, Vp)) / eAB
+    # With V' = (V'.e) e + V'_perp, s_dot = V'.e + AB.V'_perp / (e.AB): a velocity
+    # along the rail moves every base joint at V'.e, whatever the pose, and a
+    # constant maximum is one no subdivision would pin down otherwise.
+    Vp = tuple(x if isinstance(x, (Interval, Gradient)) else Interval(x) for x in Vp)
+    ve = _dot(e, Vp)  # intervals: e and a translation V are both exact floats
+    perp = tuple(Vp[k] - ve * e[k] for k in range(3))
+    return ve + (_dot(D, perp) - s * _dot(e, perp)) / eAB
 
 
 _FAMILIES: dict[str, Callable[[_Ctx], Num]] = {

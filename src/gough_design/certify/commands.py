@@ -1,0 +1,266 @@
+"""The ``verify`` and ``pave`` subcommands (registered in :mod:`gough_design.cli`).
+
+::
+
+    gough-design verify PROBLEM --R1 X --r1 Y [--eps E] [--json]
+    gough-design pave   PROBLEM --eps E -o paving.geojson [--all]
+
+The shared command-line pieces come from :mod:`gough_design.cli`, imported
+when a command runs (the CLI imports this module to register the commands).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import Any
+
+from ..output import check_output_path, json_text, write_json
+from ..problem import Planes, Problem
+from .pave import Paving, pave
+from .progress import ProgressBar
+from .verify import verify
+
+__all__ = [
+    "PAVE_HELP",
+    "VERIFY_HELP",
+    "pave_arguments",
+    "pave_summary",
+    "run_pave",
+    "run_verify",
+    "verify_arguments",
+    "verify_table",
+]
+
+VERIFY_HELP = "certified enclosures of every constraint's worst value at one design"
+PAVE_HELP = "pave the design plane with boxes proved correct, proved wrong or undecided"
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _numbers(text: str) -> list[float]:
+    values = []
+    for item in text.split(","):
+        try:
+            value = float(item)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a number or comma-separated numbers, got {text!r}"
+            ) from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"NaN or infinite number in {text!r}")
+        values.append(value)
+    return values
+
+
+# --- verify --------------------------------------------------------------------------
+
+
+def verify_arguments(parser: argparse.ArgumentParser) -> None:
+    """``PROBLEM --R1 X --r1 Y [--eps E] [--json]``."""
+    from ..cli import add_problem_argument
+
+    add_problem_argument(parser)
+    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
+        parser.add_argument(
+            f"--{name}",
+            required=True,
+            type=_numbers,
+            metavar="X[,X...]",
+            help=f'the design\'s {what}: one number, or (planes = "per_leg") one per '
+            f"leg, comma-separated; write --{name}=-0.5,... when a list starts with a minus",
+        )
+    parser.add_argument(
+        "--eps",
+        type=_positive,
+        metavar="E",
+        help="largest width of each enclosure, in the quantity's unit (default: 1e-6 of the value)",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print the answer as JSON instead of a table"
+    )
+
+
+def _design(values: list[float], problem: Problem, option: str) -> float | list[float]:
+    from ..cli import UsageError
+
+    if len(values) == 1:
+        return values[0]
+    if problem.robot.planes is Planes.SHARED:
+        raise UsageError(
+            option,
+            f"{len(values)} values for a shared design plane; give one number "
+            '(one per leg needs planes = "per_leg")',
+        )
+    if len(values) != problem.robot.legs:
+        raise UsageError(
+            option, f"{len(values)} values for {problem.robot.legs} legs; give one or one per leg"
+        )
+    return values
+
+
+def run_verify(args: argparse.Namespace) -> int:
+    """Print the enclosures; exit 0 whatever the verdict (the answer says it)."""
+    from ..cli import load
+
+    problem = load(args)
+    answer = verify(
+        problem, _design(args.R1, problem, "--R1"), _design(args.r1, problem, "--r1"), args.eps
+    )
+    sys.stdout.write(json_text(answer) if args.json else verify_table(answer))
+    return 0
+
+
+def _g(x: float | None) -> str:
+    return "-" if x is None else f"{x:.10g}"
+
+
+def _witness(w: dict[str, Any]) -> str:
+    pose = w["pose"]
+    where = (
+        f"segment {pose['segment']}, lambda {pose['lambda']:.6g}"
+        if "segment" in pose
+        else "box {} at ({})".format(pose["box"], ", ".join(f"{v:.6g}" for v in pose["point"]))
+    )
+    euler = ", ".join(f"{v:.6g}" for v in w["euler_deg"])
+    motion = f", velocity {w['velocity']}" if "velocity" in w else ""
+    motion += f", twist {w['twist']}" if "twist" in w else ""
+    return f"leg {w['leg']}, {where}, euler ({euler}) deg{motion}"
+
+
+def verify_table(answer: dict[str, Any]) -> str:
+    """The ``verify`` answer as a table: one row per enclosed quantity.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> print(verify_table(verify(demo_problem(), 1.8, 0.3)), end="")  # doctest: +ELLIPSIS
+    design R1 = 1.8, r1 = 0.3: feasible (proved)
+      #  kind          verdict   quantity   lower ... upper ... width ... witness
+      1  leg_velocity  feasible  max_speed  0.29969124... leg 2, segment 1, lambda 0, ...
+    """
+    d = answer["design"]
+    verdict = answer["verdict"]
+    words = {
+        "feasible": "feasible (proved)",
+        "infeasible": "NOT feasible (proved)",
+        "undecided": "undecided within eps",
+    }[verdict]
+    lines = [f"design R1 = {d['R1']}, r1 = {d['r1']}: {words}"]
+    rows = [("#", "kind", "verdict", "quantity", "lower", "upper", "width", "witness")]
+    records = list(enumerate(answer["constraints"], start=1))
+    if "reachability" in answer:
+        records.append(
+            (
+                "-",
+                {
+                    "kind": "reachability",
+                    "verdict": answer["reachability"]["verdict"],
+                    "min_discriminant": answer["reachability"],
+                },
+            )
+        )
+    for i, rec in records:
+        names = [k for k, v in rec.items() if isinstance(v, dict) and "witness" in v]
+        if not names:
+            rows.append(
+                (str(i), rec["kind"], rec["verdict"], "-", "-", "-", "-", rec.get("reason", ""))
+            )
+        for name in names:
+            q = rec[name]
+            rows.append(
+                (
+                    str(i),
+                    rec["kind"],
+                    rec["verdict"],
+                    name,
+                    _g(q["lower"]),
+                    _g(q["upper"]),
+                    f"{q['width']:.2g}" + ("" if q["converged"] else " (eps not reached)"),
+                    _witness(q["witness"]),
+                )
+            )
+            i = ""  # type: ignore[assignment]
+    widths = [max(len(r[j]) for r in rows) for j in range(len(rows[0]))]
+    for r in rows:
+        cells = [r[0].rjust(widths[0])] + [
+            c.ljust(w) for c, w in zip(r[1:], widths[1:], strict=True)
+        ]
+        lines.append(("  " + "  ".join(cells)).rstrip())
+    return "\n".join(lines) + "\n"
+
+
+# --- pave ----------------------------------------------------------------------------
+
+
+def pave_arguments(parser: argparse.ArgumentParser) -> None:
+    """``PROBLEM --eps E -o FILE [--all]``."""
+    from ..cli import add_problem_argument
+
+    add_problem_argument(parser)
+    parser.add_argument(
+        "--eps",
+        required=True,
+        type=_positive,
+        metavar="E",
+        help="largest side of a boundary box, in plane units",
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="FILE",
+        help="GeoJSON file to write ('-': standard output)",
+    )
+    parser.add_argument(
+        "--all", action="store_true", help="also write the outer boxes (proved wrong)"
+    )
+
+
+def pave_summary(paving: Paving) -> str:
+    """``"inner 1.99 (49.7 %), boundary 0.035, outer 1.98; 8123 boxes"``, per plane."""
+    lo_R1, lo_r1, hi_R1, hi_r1 = paving.problem.plane.bounds
+    rectangle = (hi_R1 - lo_R1) * (hi_r1 - lo_r1)
+    parts = []
+    for key in paving:
+        inner = paving.area(key, "inner")
+        text = (
+            f"inner {inner:.4g} ({100 * inner / rectangle:.1f} %), "
+            f"boundary {paving.area(key, 'boundary'):.4g}, outer {paving.area(key, 'outer'):.4g}; "
+            f"{len(paving[key])} boxes"
+        )
+        parts.append(text if key is None else f"leg {key}: {text}")
+    return "; ".join(parts)
+
+
+def run_pave(args: argparse.Namespace) -> int:
+    """Compute the paving, then write it (atomically) and a summary on stderr."""
+    from ..cli import load
+
+    to_stdout = args.output == "-"
+    if not to_stdout:
+        check_output_path(args.output)
+    problem = load(args)
+    started = time.perf_counter()
+    with ProgressBar("pave") as bar:
+        paving = pave(problem, args.eps, progress=bar)
+    elapsed = time.perf_counter() - started
+    collection = paving.to_geojson(include_outer=args.all)
+    if to_stdout:
+        sys.stdout.write(json_text(collection))
+        sys.stdout.flush()
+    else:
+        write_json(collection, args.output)
+    where = "standard output" if to_stdout else args.output
+    print(f"{pave_summary(paving)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
+    return 0

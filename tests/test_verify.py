@@ -284,3 +284,18 @@ def test_cli_verify(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert err.count("\n") == 1 and "--R1" in err
     assert main(["verify", str(path), "--R1", "1", "--r1", "0.3", "--eps", "-1"]) == 2
     assert "--eps" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["orientation_ranges", "twists", "sliding"])
+def test_documented_examples(name: str) -> None:
+    """docs/certified.md's example files load, verify and pave."""
+    from pathlib import Path
+
+    from gough_design import load_problem
+    from gough_design.certify import pave
+
+    problem = load_problem(Path(__file__).parents[1] / "docs" / "examples" / f"{name}.toml")
+    answer = verify(problem, 1.2, 0.5)
+    assert answer["verdict"] in ("feasible", "infeasible")
+    paving = pave(problem, 0.25)
+    assert paving.area(None, "inner") > 0 and paving.area(None, "outer") > 0

@@ -158,7 +158,7 @@ def verify_table(answer: dict[str, Any]) -> str:
     }[verdict]
     lines = [f"design R1 = {d['R1']}, r1 = {d['r1']}: {words}"]
     rows = [("#", "kind", "verdict", "quantity", "lower", "upper", "width", "witness")]
-    records = list(enumerate(answer["constraints"], start=1))
+    records: list[tuple[Any, dict[str, Any]]] = list(enumerate(answer["constraints"], start=1))
     if "reachability" in answer:
         records.append(
             (

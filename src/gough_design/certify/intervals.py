@@ -74,7 +74,11 @@ _PERIOD_SLACK = 1.0e-9
 
 
 def down(x: ArrayLike) -> Array:
-    """The next float below ``x`` (element-wise)."""
+    """The next float below ``x`` (element-wise).
+
+    Stepping below ``-max`` gives ``-inf`` with numpy's overflow warning;
+    the engine's entry points silence it (``np.errstate``).
+    """
     return np.nextafter(x, -_INF)
 
 
@@ -152,7 +156,7 @@ class Interval:
         """``max |x|`` over the interval."""
         return np.maximum(np.abs(self.lo), np.abs(self.hi))
 
-    def contains(self, x: ArrayLike) -> NDArray[np.bool_]:
+    def contains(self, x: Array | float) -> NDArray[np.bool_]:
         """Whether ``x`` lies in the interval (element-wise)."""
         return np.asarray((self.lo <= x) & (x <= self.hi), dtype=bool)
 
@@ -217,16 +221,17 @@ class Interval:
         with np.errstate(over="ignore", under="ignore"):
             l2 = self.lo * self.lo
             h2 = self.hi * self.hi
-        hi = up(np.maximum(l2, h2))
-        lo = np.where(self.lo > 0, l2, np.where(self.hi < 0, h2, 0.0))
-        return Interval(np.maximum(down(lo), 0.0), hi)
+            hi = up(np.maximum(l2, h2))
+            lo = np.where(self.lo > 0, l2, np.where(self.hi < 0, h2, 0.0))
+            return Interval(np.maximum(down(lo), 0.0), hi)
 
     def sqrt(self) -> Interval:
         """``sqrt`` over the non-negative part (see the module notes)."""
         lo = np.sqrt(np.maximum(self.lo, 0.0))
         hi = np.sqrt(np.maximum(self.hi, 0.0))
         # sqrt(0) = 0 is exact: keep the empty domain's answer [0, 0].
-        return Interval(np.maximum(down(lo), 0.0), np.where(hi > 0, up(hi), 0.0))
+        with np.errstate(over="ignore"):
+            return Interval(np.maximum(down(lo), 0.0), np.where(hi > 0, up(hi), 0.0))
 
     def sin(self) -> Interval:
         """``sin`` (radians), extrema located by period reduction."""
@@ -243,26 +248,26 @@ def _mul(alo: Any, ahi: Any, blo: Any, bhi: Any) -> Interval:
         p2 = alo * bhi
         p3 = ahi * blo
         p4 = ahi * bhi
-    # fmin/fmax skip the NaN of 0 * inf: the other corner products bound the set.
-    lo = np.fmin(np.fmin(p1, p2), np.fmin(p3, p4))
-    hi = np.fmax(np.fmax(p1, p2), np.fmax(p3, p4))
-    if np.isnan(lo).any():
-        # [0, 0] * [-inf, inf]: every corner is 0 * inf.
-        lo = np.where(np.isnan(lo), 0.0, lo)
-        hi = np.where(np.isnan(hi), 0.0, hi)
-    return Interval(down(lo), up(hi))
+        # fmin/fmax skip the NaN of 0 * inf: the other corner products bound the set.
+        lo = np.fmin(np.fmin(p1, p2), np.fmin(p3, p4))
+        hi = np.fmax(np.fmax(p1, p2), np.fmax(p3, p4))
+        if np.isnan(lo).any():
+            # [0, 0] * [-inf, inf]: every corner is 0 * inf.
+            lo = np.where(np.isnan(lo), 0.0, lo)
+            hi = np.where(np.isnan(hi), 0.0, hi)
+        return Interval(down(lo), up(hi))
 
 
 def _scale(lo: Array, hi: Array, c: Any) -> Interval:
     with np.errstate(invalid="ignore", over="ignore", under="ignore"):
         p1 = lo * c
         p2 = hi * c
-    a = np.fmin(p1, p2)
-    b = np.fmax(p1, p2)
-    if np.isnan(a).any():
-        a = np.where(np.isnan(a), 0.0, a)
-        b = np.where(np.isnan(b), 0.0, b)
-    return Interval(down(a), up(b))
+        a = np.fmin(p1, p2)
+        b = np.fmax(p1, p2)
+        if np.isnan(a).any():
+            a = np.where(np.isnan(a), 0.0, a)
+            b = np.where(np.isnan(b), 0.0, b)
+        return Interval(down(a), up(b))
 
 
 def _div(alo: Any, ahi: Any, blo: Any, bhi: Any) -> Interval:
@@ -271,14 +276,14 @@ def _div(alo: Any, ahi: Any, blo: Any, bhi: Any) -> Interval:
         q2 = alo / bhi
         q3 = ahi / blo
         q4 = ahi / bhi
-    lo = np.fmin(np.fmin(q1, q2), np.fmin(q3, q4))
-    hi = np.fmax(np.fmax(q1, q2), np.fmax(q3, q4))
-    zero = (np.asarray(blo) <= 0) & (np.asarray(bhi) >= 0)
-    # inf / inf would be NaN: finite denominators bounded away from 0 cannot
-    # give it unless the numerator is infinite, and then the quotient is too.
-    bad = zero | np.isnan(lo) | np.isnan(hi)
-    lo = np.where(bad, -_INF, down(lo))
-    hi = np.where(bad, _INF, up(hi))
+        lo = np.fmin(np.fmin(q1, q2), np.fmin(q3, q4))
+        hi = np.fmax(np.fmax(q1, q2), np.fmax(q3, q4))
+        zero = (np.asarray(blo) <= 0) & (np.asarray(bhi) >= 0)
+        # inf / inf would be NaN: finite denominators bounded away from 0 cannot
+        # give it unless the numerator is infinite, and then the quotient is too.
+        bad = zero | np.isnan(lo) | np.isnan(hi)
+        lo = np.where(bad, -_INF, down(lo))
+        hi = np.where(bad, _INF, up(hi))
     return Interval(lo, hi)
 
 

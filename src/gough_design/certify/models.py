@@ -292,9 +292,9 @@ def _slide_speed(c: _Ctx) -> Num:
     # With V' = (V'.e) e + V'_perp, s_dot = V'.e + AB.V'_perp / (e.AB): a velocity
     # along the rail moves every base joint at V'.e, whatever the pose, and a
     # constant maximum is one no subdivision would pin down otherwise.
-    Vp = tuple(x if isinstance(x, (Interval, Gradient)) else Interval(x) for x in Vp)
-    ve = _dot(e, Vp)  # intervals: e and a translation V are both exact floats
-    perp = tuple(Vp[k] - ve * e[k] for k in range(3))
+    Vi = [x if isinstance(x, (Interval, Gradient)) else Interval(x) for x in Vp]
+    ve = _dot(e, Vi)  # intervals: e and a translation V are both exact floats
+    perp = [Vi[k] - ve * e[k] for k in range(3)]
     return ve + (_dot(D, perp) - s * _dot(e, perp)) / eAB
 
 
@@ -389,7 +389,8 @@ def build(
     for j, c in enumerate(problem.constraints):
         if isinstance(c, LegVelocity):
             fam_v, fam_t = ("s_speed", "s_twist") if sliding else ("speed", "twist")
-            uniform = c.max.size == 1 or bool(np.all(c.max == c.max[0]))
+            maxes = np.atleast_1d(np.asarray(c.max, float))
+            uniform = maxes.size == 1 or bool(np.all(maxes == maxes[0]))
             names = (
                 [("max_speed", False)]
                 if for_pave or uniform
@@ -490,7 +491,7 @@ def _stack(
     start = start.reshape(T, 3)
     end = end.reshape(T, 3)
     omega = Interval(vecs("omega_deg")) * DEG
-    fixed_ang = tuple(box_lo[:, 5 + k] for k in range(3))
+    fixed_ang = (box_lo[:, 5], box_lo[:, 6], box_lo[:, 7])
     v = robot.platform_dirs[legs] if T else np.zeros((0, 3))
     seqs = [pcs[k].item.euler_seq for k in piece]
     # Fixed orientations: turn v and the platform axes once, as thin intervals.
@@ -566,8 +567,10 @@ class Model:
         self.targets, self.groups, self.quantities = build(problem, legs, for_pave=for_pave)
         self.pieces = pieces(problem)
         self.branch = problem.robot.rail_branch
-        #: number of item evaluations so far (for the benches)
+        #: boxes evaluated with gradient and centered form so far (for the benches)
         self.evaluations = 0
+        #: boxes or points evaluated without gradient so far
+        self.point_evaluations = 0
 
     def _params(self, tgt: NDArray[np.int64]) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -612,7 +615,12 @@ class Model:
 
     def natural(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Interval:
         """The natural interval extension of the objective over boxes (no gradient)."""
+        with quiet():
+            return self._natural(tgt, lo, hi)
+
+    def _natural(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Interval:
         tgt = np.asarray(tgt, np.int64)
+        self.point_evaluations += len(tgt)
         out_lo = np.empty(len(tgt))
         out_hi = np.empty(len(tgt))
         groups = self.targets.group[tgt]
@@ -627,6 +635,10 @@ class Model:
 
     def evaluate(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Evaluation:
         """Enclosures over item boxes ``[lo, hi]`` (N, 8) of targets ``tgt`` (N,)."""
+        with quiet():
+            return self._evaluate(tgt, lo, hi)
+
+    def _evaluate(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Evaluation:
         tgt = np.asarray(tgt, np.int64)
         N = len(tgt)
         self.evaluations += N
@@ -646,10 +658,10 @@ class Model:
             sel = np.flatnonzero(groups == gi)
             g = self.groups[gi]
             glo, ghi, gmid = lo[sel], hi[sel], mid[sel]
-            active = [j for j in range(NVAR) if np.any(glo[:, j] < ghi[:, j])]
+            active = np.array([j for j in range(NVAR) if np.any(glo[:, j] < ghi[:, j])], np.intp)
             at_mid = self._objective(g, tgt[sel], [Interval(gmid[:, j]) for j in range(NVAR)])
             at_mid = at_mid if isinstance(at_mid, Interval) else Interval(at_mid)
-            if active:
+            if len(active):
                 box = Interval(glo[:, active].T, ghi[:, active].T)
                 seeds = Gradient.variables(box)
                 xs: list[Num] = [Interval(glo[:, j]) for j in range(NVAR)]
@@ -668,6 +680,11 @@ class Model:
             out.mid_lo[sel] = _nan_to(at_mid.lo, -np.inf)
             out.mid_hi[sel] = _nan_to(at_mid.hi, np.inf)
         return out
+
+
+def quiet() -> Any:
+    """Overflow to infinity and 0 * inf are part of interval arithmetic, not errors."""
+    return np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore")
 
 
 def _as_iv(f: Any) -> Interval:

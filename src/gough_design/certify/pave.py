@@ -43,7 +43,7 @@ from ..errors import ProblemError
 from ..problem import Problem
 from .bnb import contributions
 from .intervals import Interval, down, up
-from .models import Model
+from .models import Model, quiet
 
 __all__ = ["CLASSES", "Paving", "PavingBox", "pave"]
 
@@ -201,7 +201,8 @@ def pave(problem: Problem, eps: float, progress: Progress | None = None) -> Pavi
             if progress is not None:
                 progress((n + share) / len(keys), text)
 
-        planes[key] = _pave_plane(problem, key, float(eps), report, stats)
+        with quiet():
+            planes[key] = _pave_plane(problem, key, float(eps), report, stats)
     if progress is not None:
         progress(1.0, "done")
     return Paving(problem, float(eps), planes, stats)

@@ -21,7 +21,7 @@ from ..errors import ProblemError
 from ..problem import JointAngle, LegLength, LegVelocity, Problem, RailStroke, RobotKind
 from .bnb import Bound, maximize
 from .intervals import down, up
-from .models import Model, Quantity
+from .models import Model, Quantity, quiet
 
 __all__ = ["DEFAULT_RELATIVE_EPS", "verify"]
 
@@ -155,6 +155,16 @@ def verify(
     """
     if eps is not None and not (math.isfinite(eps) and eps > 0):
         raise ProblemError("eps", f"must be a positive number, got {eps!r}")
+    with quiet():
+        return _verify(problem, R1, r1, eps)
+
+
+def _verify(
+    problem: Problem,
+    R1: float | Sequence[float],
+    r1: float | Sequence[float],
+    eps: float | None,
+) -> dict[str, Any]:
     legs = problem.robot.legs
     R1v = _per_leg(R1, legs, "R1")
     r1v = _per_leg(r1, legs, "r1")
@@ -212,6 +222,7 @@ def verify(
         "constraints": records,
     }
     head.update(out)
+    head["stats"] = {"evaluations": model.evaluations, "point_evaluations": model.point_evaluations}
     return head
 
 
@@ -272,13 +283,14 @@ def _record(
 
     feasible: bool | None
     if isinstance(c, LegVelocity):
-        rec["max"] = c.max.tolist() if c.max.size > 1 else float(c.max[0])
+        maxes = np.atleast_1d(np.asarray(c.max, float))
+        rec["max"] = maxes.tolist() if maxes.size > 1 else float(maxes[0])
         if "max_ratio" in rec:
             lo, hi = side("max_ratio")
             feasible = True if hi <= 1.0 else (False if lo > 1.0 else None)
         else:
             lo, hi = side("max_speed")
-            b = float(c.max[0])
+            b = float(maxes[0])
             feasible = True if hi <= b else (False if lo > b else None)
             rec["max_ratio"] = {"lower": float(down(lo / b)), "upper": float(up(hi / b))}
     elif isinstance(c, (LegLength, RailStroke)):

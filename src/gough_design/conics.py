@@ -188,7 +188,11 @@ def _branch_e1(
     q = -(g1 + s * np.sqrt(D))
     with np.errstate(divide="ignore", invalid="ignore"):
         far = q / l1
-        near = np.where(q != 0, c / q, -q / l1)
+        # c / q loses nothing to cancellation unless q itself is round-off
+        # (g1 and D both ~0, at a point conic); then the plain formula is exact
+        # enough.
+        plain = (-g1 + s * np.sqrt(D)) / l1
+        near = np.where(np.abs(q) > 1e-8 * np.abs(l1), c / q, plain)
     return np.where(branch < 0, far, near)
 
 
@@ -243,7 +247,9 @@ def _pieces(N: Array, half: Array) -> Array:
         lo, hi = cuts[:, :-1], cuts[:, 1:]
         mid = 0.5 * (lo + hi)
         with np.errstate(invalid="ignore"):
-            real = (hi - lo > 1e-15) & (
+            # An interval this short is a point (a double root of D: a point
+            # conic, or a tangency); it bounds nothing.
+            real = (hi - lo > 1e-12) & (
                 ((dA[:, None] * mid + 2 * dB[:, None]) * mid + dC[:, None]) >= -_DOUBLE
             )
         mode = (
@@ -331,7 +337,8 @@ def _refine(
             break
         pm = _points(table[piece], 0.5 * (s0 + s1))
         dev = _distance_to_chord(pm, p0, p1)
-        bad = dev > tol
+        # Intervals this short in the parameter are round-off, not curve.
+        bad = (dev > tol) & (s1 - s0 > 1e-12)
         out.append(tuple(v[~bad] for v in (piece, s0, s1, p0, p1)))
         piece, s0, s1, p0, p1, dev = (v[bad] for v in (piece, s0, s1, p0, p1, dev))
         if piece.size == 0:

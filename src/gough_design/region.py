@@ -28,7 +28,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .conics import conic_key, crossings, polylines_by_conic
+from .conics import conic_key, polylines_by_conic
 from .constraints.base import kind_of
 from .errors import UnsupportedError
 from .problem import LegVelocity, Problem, RobotKind
@@ -116,6 +116,13 @@ class _Curves:
         self.tolerance = tolerance
         self.rectangle = rectangle
         self._drawn: dict[bytes, list[Array]] = {}
+        self._conics: dict[bytes, Array] = {}
+
+    def conics(self) -> Array:
+        """Every conic drawn so far, (n, 3, 3)."""
+        if not self._conics:
+            return np.zeros((0, 3, 3))
+        return np.stack(list(self._conics.values()))
 
     def of(self, conics: Iterable[Array], region: BaseGeometry) -> list[Array]:
         """Polylines of ``conics`` wherever they cross ``region`` (drawn there if new).
@@ -133,6 +140,7 @@ class _Curves:
             keys[k] = None
             if k not in self._drawn:
                 new[k] = Q
+                self._conics[k] = Q
         if new:
             within = None if region.equals(self.rectangle) else region
             drawn = polylines_by_conic(new.values(), region.bounds, self.tolerance, within)
@@ -141,7 +149,7 @@ class _Curves:
 
 
 def _separators(
-    pairs: Sequence[tuple[Array, Array]], region: BaseGeometry, tolerance: float
+    pinches: tuple[Array, Array], region: BaseGeometry, tolerance: float
 ) -> list[Array]:
     """Short segments through the pinch points of a constraint's carriers.
 
@@ -150,17 +158,18 @@ def _separators(
     A segment along that curve's tangent, long enough to cross both carriers'
     polylines (which are within the tolerance of the point there), keeps the
     faces on either side apart; everything else is decided by the exact
-    classification.
+    classification.  Only pinch points inside the region matter.
     """
-    if not pairs:
-        return []
-    x0, y0, x1, y1 = region.bounds
-    size = math.hypot(x1 - x0, y1 - y0)
-    points, tangents = crossings(pairs, region.bounds, max(1e-3 * size, tolerance))
+    points, directions = pinches
     if not len(points):
         return []
-    half = max(1e-3 * size, 20 * tolerance)
-    return list(np.stack([points - half * tangents, points + half * tangents], axis=1))
+    x0, y0, x1, y1 = region.bounds
+    inside = (
+        (points[:, 0] >= x0) & (points[:, 0] <= x1) & (points[:, 1] >= y0) & (points[:, 1] <= y1)
+    )
+    points, directions = points[inside], directions[inside]
+    half = max(1e-3 * math.hypot(x1 - x0, y1 - y0), 20 * tolerance)
+    return list(np.stack([points - half * directions, points + half * directions], axis=1))
 
 
 def _node(lines: NDArray[np.object_], tolerance: float) -> BaseGeometry:
@@ -239,7 +248,79 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
         # overlay gets it wrong too) can leave a face poking out of the
         # rectangle by the curves' margin; clipping by the box is exact.
         region = _as_multipolygon(shapely.get_parts(shapely.clip_by_rect(region, X0, Y0, X1, Y1)))
-    return region
+    return _sharpen(region, curves.conics(), tolerance)
+
+
+# A corner sharper than this (angle between the two edges, degrees) is moved
+# onto the exact crossing of its two curves.
+_SHARP_DEG = 60.0
+
+
+def _sharpen(region: BaseGeometry, conics: Array, tolerance: float) -> BaseGeometry:
+    """Move sharp corners of the region onto the exact crossing of their curves.
+
+    Where two curves cross at an angle theta, their polylines (each within
+    the tolerance of its curve) cross up to ``tolerance / sin(theta / 2)``
+    away from the true crossing, along the wedge: at a sharp tip that is
+    further than the tolerance from the true boundary.  Such a corner lies on
+    two curves (within the tolerance); Newton's method on their two
+    equations finds the true crossing, and the corner moves there.
+    """
+    if region.is_empty or not len(conics):
+        return region
+    xy = shapely.get_coordinates(region)
+    rings = shapely.get_rings(shapely.get_parts(region))
+    sizes = shapely.get_num_coordinates(rings)
+    start = np.r_[0, np.cumsum(sizes)[:-1]]
+    sharp_idx: list[int] = []
+    for s0, n in zip(start, sizes, strict=True):
+        ring = xy[s0 : s0 + n - 1]  # the last point repeats the first
+        if len(ring) < 3:
+            continue
+        a = np.roll(ring, 1, axis=0) - ring
+        b = np.roll(ring, -1, axis=0) - ring
+        cos = np.einsum("ij,ij->i", a, b) / np.maximum(
+            np.hypot(*a.T) * np.hypot(*b.T), np.finfo(float).tiny
+        )
+        sharp_idx += (s0 + np.flatnonzero(cos > math.cos(math.radians(_SHARP_DEG)))).tolist()
+    if not sharp_idx:
+        return region
+    idx = np.array(sharp_idx)
+    V = xy[idx]
+    h = np.concatenate([V, np.ones((len(V), 1))], axis=1)
+    q = np.einsum("ki,nij,kj->kn", h, conics, h)
+    g = 2 * np.einsum("nij,kj->kni", conics[:, :2, :], h)
+    dist = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
+    moved = xy.copy()
+    for k, i in enumerate(idx):
+        near = np.argsort(dist[k])[:2]
+        if len(near) < 2 or dist[k, near[1]] > 3 * tolerance:
+            continue
+        x = _crossing(conics[near[0]], conics[near[1]], V[k])
+        if x is not None and np.hypot(*(x - V[k])) < 50 * tolerance:
+            moved[i] = x
+    # Keep rings closed: a ring's last point is its first.
+    for s0, n in zip(start, sizes, strict=True):
+        moved[s0 + n - 1] = moved[s0]
+    out = shapely.set_coordinates(shapely.from_wkb(shapely.to_wkb(region)), moved)
+    return out if out.is_valid else region
+
+
+def _crossing(A: Array, B: Array, x: Array) -> Array | None:
+    """Newton's method for the crossing of two conics near ``x``."""
+    x = x.astype(float).copy()
+    for _ in range(12):
+        h = np.array([x[0], x[1], 1.0])
+        F = np.array([h @ A @ h, h @ B @ h])
+        J = 2 * np.array([(A @ h)[:2], (B @ h)[:2]])
+        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+        if abs(det) < 1e-300:
+            return None
+        x -= np.array([J[1, 1] * F[0] - J[0, 1] * F[1], J[0, 0] * F[1] - J[1, 0] * F[0]]) / det
+    h = np.array([x[0], x[1], 1.0])
+    if not np.all(np.isfinite(x)):
+        return None
+    return x
 
 
 def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:

@@ -6,10 +6,10 @@ A kind is a module with three functions, registered in :data:`KINDS`:
     Curves of the design plane that contain the boundary of the kind's
     correct region for that leg over the whole workspace.  Extra curves are
     harmless (they only split faces); a missing one is a bug.
-``pinches(constraint, problem, leg) -> list of (conic, conic)``
-    Pairs of curves whose crossings are pinch points: where two carriers
-    touch and the verdict changes across a third curve through the point
-    (see :func:`cos_pinches`).
+``pinches(constraint, problem, leg) -> (points, directions)``
+    Pinch points: where two carriers touch and the verdict changes across a
+    third curve through the point, with that curve's direction there (see
+    :func:`cos_pinches`).
 ``feasible(constraint, problem, leg, R1, r1) -> bool array``
     The exact pointwise verdict at design points (closed-form worst case).
 ``report(constraint, problem, R1, r1) -> dict``
@@ -136,47 +136,118 @@ def cos_carriers(lp: LegPose, a: Array, c: float) -> list[Array]:
     return out + _forms(_normals(lp), (1 - c * c) * np.eye(3) - np.outer(a, a))
 
 
-def cos_pinches(lp: LegPose, a: Array, c: float) -> list[tuple[Array, Array]]:
-    """Pinch points of :func:`cos_carriers`, as pairs of conics that cross there.
+Pinches = tuple[Array, Array]  #: pinch points (k, 2) and separator directions (k, 2)
 
-    ``g'(lambda)`` has the sign of ``(d.a)|X|^2 - (X.a)(X.d)`` at ``X =
-    X(lambda)``; its zero set at an end of an edge bounds where the critical
-    point lies inside the edge.  That curve never carries the exact boundary
-    (there the interior value equals the end value), but where it crosses the
-    end curve, the end and interior curves touch: two polylines drawn within
-    the tolerance can leave a gap at that pinch point, and a face where the
-    critical point is inside merges with one where it is not.  Each pair is
-    (critical-at-end curve, end curve); the assembly puts a short separator
-    through their crossings.
+
+def _no_pinches() -> Pinches:
+    return np.zeros((0, 2)), np.zeros((0, 2))
+
+
+def join_pinches(parts: list[Pinches]) -> Pinches:
+    """Concatenate pinch points of several pieces."""
+    if not parts:
+        return _no_pinches()
+    return np.concatenate([p for p, _ in parts]), np.concatenate([t for _, t in parts])
+
+
+def cos_pinches(lp: LegPose, a: Array, c: float) -> Pinches:
+    """Pinch points of :func:`cos_carriers`, and the separator direction at each.
+
+    ``g'(lambda)`` has the sign of ``(d.a)|X|^2 - (X.a)(X.d)``; its zero set
+    at an end of an edge bounds where the critical point lies inside the
+    edge.  That curve never carries the exact boundary (there the interior
+    value equals the end value), but where it meets the end curve
+    ``|g| = c``, the end and interior curves touch: two polylines drawn
+    within the tolerance can leave a gap at that pinch point, and a face
+    where the critical point is inside merges with one where it is not.
+
+    The pinch points have a closed form.  With ``k = a.d^``, the leg
+    direction there satisfies ``X^.a = c`` and ``X^.d^ = k / c``: at most two
+    unit vectors (up to sign), ``alpha a + beta d^ +- gamma n``.  The design
+    puts the end of the leg on that line: ``P + r1 w - R1 u = rho X^``, three
+    linear equations in ``(R1, r1, rho)``.  The separator runs along the
+    critical-at-end curve, whose gradient is taken from its conic.
     """
+    if c <= 0:
+        return _no_pinches()
     starts, disp = lp.piece.edge_arrays()
-    out: list[tuple[Array, Array]] = []
-    end_form = c * c * np.eye(3) - np.outer(a, a)
-    for P0, d in zip(starts, disp, strict=True):
-        if not np.any(d):
-            continue
-        S = (d @ a) * np.eye(3) - 0.5 * (np.outer(a, d) + np.outer(d, a))
-        M = _leg_matrices(lp, np.stack([P0, P0 + d]))
-        out += zip(_forms(M, S), _forms(M, end_form), strict=True)
-    return out
+    length = np.linalg.norm(disp, axis=1)
+    keep = length > 0
+    starts, disp, length = starts[keep], disp[keep], length[keep]
+    dh = disp / length[:, None]
+    k = dh @ a
+    keep = np.abs(k) < 1 - 1e-12
+    starts, disp, dh, k = starts[keep], disp[keep], dh[keep], k[keep]
+    det = 1 - k * k
+    alpha = (c - k * k / c) / det
+    beta = (k / c - k * c) / det
+    v = alpha[:, None] * a + beta[:, None] * dh
+    gamma2 = 1 - np.einsum("ij,ij->i", v, v)
+    keep = gamma2 >= 0
+    if not keep.any():
+        return _no_pinches()
+    starts, disp, dh, k, v, gamma2 = (x[keep] for x in (starts, disp, dh, k, v, gamma2))
+    n = np.cross(a, dh)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    # Every (edge, end, sign): the end P, the direction X^, and S for the edge.
+    P = np.concatenate([starts, starts + disp, starts, starts + disp])
+    sign = np.repeat([1.0, 1.0, -1.0, -1.0], len(k))[:, None]
+    Xh = np.tile(v, (4, 1)) + sign * np.sqrt(np.tile(gamma2, 4))[:, None] * np.tile(n, (4, 1))
+    kk, dd = np.tile(k, 4), np.tile(dh, (4, 1))
+    S = kk[:, None, None] * np.eye(3) - 0.5 * (
+        a[None, :, None] * dd[:, None, :] + dd[:, :, None] * a[None, None, :]
+    )
+    A = np.stack([np.broadcast_to(-lp.u, Xh.shape), np.broadcast_to(lp.w, Xh.shape), -Xh], axis=2)
+    ok = np.abs(np.linalg.det(A)) > 1e-12
+    if not ok.any():
+        return _no_pinches()
+    P, S, A = P[ok], S[ok], A[ok]
+    x = np.linalg.solve(A, -P[:, :, None])[:, :2, 0]
+    M = _leg_matrices(lp, P)
+    Q = np.einsum("kji,kjl,klm->kim", M, S, M)
+    h = np.concatenate([x, np.ones((len(x), 1))], axis=1)
+    grad = np.einsum("kij,kj->ki", Q[:, :2, :] + Q.transpose(0, 2, 1)[:, :2, :], h)
+    norm = np.hypot(grad[:, 0], grad[:, 1])
+    good = norm > 0
+    return x[good], np.stack([-grad[good, 1], grad[good, 0]], axis=1) / norm[good, None]
 
 
-def length_pinches(lp: LegPose, length: float) -> list[tuple[Array, Array]]:
+def length_pinches(lp: LegPose, length: float) -> Pinches:
     """Pinch points of the minimum-length curves (see :func:`cos_pinches`).
 
-    The foot of the perpendicular reaches an end where ``X.d = 0`` there (a
-    line); on it the end curve ``|X| = length`` touches the foot-point curve.
+    The foot of the perpendicular reaches an end where ``X.d = 0`` there, a
+    line of designs; on it the end curve ``|X| = length`` touches the
+    foot-point curve, at the (at most two) designs of that line where
+    ``|X| = length``.  The separator runs along the line.
     """
     starts, disp = lp.piece.edge_arrays()
-    L2 = length * length * np.outer(E3, E3)
-    out: list[tuple[Array, Array]] = []
-    for P0, d in zip(starts, disp, strict=True):
-        if np.any(d):
-            for P in (P0, P0 + d):
-                foot = linear_conic(-(lp.u @ d), lp.w @ d, P @ d)
-                end = _forms(_leg_matrices(lp, P[None, :]), np.eye(3))[0] - L2
-                out.append((foot, end))
-    return out
+    ud, wd = disp @ lp.u, disp @ lp.w
+    norm = np.hypot(ud, wd)
+    keep = norm > 0
+    if not keep.any():
+        return _no_pinches()
+    starts, disp, ud, wd, norm = (x[keep] for x in (starts, disp, ud, wd, norm))
+    P = np.concatenate([starts, starts + disp])
+    d = np.tile(disp, (2, 1))
+    ud, wd, norm = np.tile(ud, 2), np.tile(wd, 2), np.tile(norm, 2)
+    t = np.stack([wd, ud], axis=1) / norm[:, None]  # along X.d = 0
+    # X(x) = P - R1 u + r1 w; X.d = P.d - R1 (u.d) + r1 (w.d) = 0 at x0 + s t.
+    x0 = (np.einsum("ij,ij->i", P, d) / norm**2)[:, None] * np.stack([ud, -wd], axis=1)
+    X0 = P - x0[:, :1] * lp.u + x0[:, 1:] * lp.w
+    Xt = -t[:, :1] * lp.u + t[:, 1:] * lp.w
+    # |X0 + s Xt|^2 = length^2
+    qa = np.einsum("ij,ij->i", Xt, Xt)
+    qb = np.einsum("ij,ij->i", X0, Xt)
+    qc = np.einsum("ij,ij->i", X0, X0) - length**2
+    disc = qb * qb - qa * qc
+    ok = (qa > 0) & (disc >= 0)
+    root = np.sqrt(np.where(ok, disc, 0.0))
+    qa = np.where(ok, qa, 1.0)
+    points = np.concatenate(
+        [x0 + ((-qb + root) / qa)[:, None] * t, x0 + ((-qb - root) / qa)[:, None] * t]
+    )
+    ok2 = np.tile(ok, 2)
+    return points[ok2], np.tile(t, (2, 1))[ok2]
 
 
 def _face_lines(lp: LegPose, offset: float) -> list[Array]:

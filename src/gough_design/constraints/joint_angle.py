@@ -18,10 +18,12 @@ from ..problem import Joint, JointAngle, Problem
 from ..workspace import Piece
 from .base import (
     LegPose,
+    Pinches,
     as_points,
     cos_carriers,
     cos_extremes,
     cos_pinches,
+    join_pinches,
     leg_poses,
     workspace_cos_range,
 )
@@ -45,14 +47,11 @@ def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Array]:
     return out
 
 
-def pinches(c: JointAngle, problem: Problem, leg: int) -> list[tuple[Array, Array]]:
-    if c.max_deg >= 180:
-        return []
-    level = 0.0 if c.max_deg == 90 else abs(math.cos(math.radians(c.max_deg)))
-    out: list[tuple[Array, Array]] = []
-    for lp in leg_poses(problem, leg):
-        out += cos_pinches(lp, _axis(c, lp), level)
-    return out
+def pinches(c: JointAngle, problem: Problem, leg: int) -> Pinches:
+    if c.max_deg >= 180 or c.max_deg == 90:
+        return join_pinches([])
+    level = abs(math.cos(math.radians(c.max_deg)))
+    return join_pinches([cos_pinches(lp, _axis(c, lp), level) for lp in leg_poses(problem, leg)])
 
 
 def _worst(

@@ -14,7 +14,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import LegLength, Problem
-from .base import as_points, leg_poses, length_carriers, length_extremes, length_pinches
+from .base import (
+    Pinches,
+    as_points,
+    join_pinches,
+    leg_poses,
+    length_carriers,
+    length_extremes,
+    length_pinches,
+)
 
 Array = NDArray[np.float64]
 
@@ -29,10 +37,10 @@ def carriers(c: LegLength, problem: Problem, leg: int) -> list[Array]:
     return out
 
 
-def pinches(c: LegLength, problem: Problem, leg: int) -> list[tuple[Array, Array]]:
+def pinches(c: LegLength, problem: Problem, leg: int) -> Pinches:
     if c.min is None or c.min <= 0:
-        return []
-    return [pair for lp in leg_poses(problem, leg) for pair in length_pinches(lp, c.min)]
+        return join_pinches([])
+    return join_pinches([length_pinches(lp, c.min) for lp in leg_poses(problem, leg)])
 
 
 def _extremes(

@@ -13,7 +13,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import LegVelocity, Problem
-from .base import as_points, cos_carriers, cos_extremes, cos_pinches, leg_poses, workspace_cos_range
+from .base import (
+    Pinches,
+    as_points,
+    cos_carriers,
+    cos_extremes,
+    cos_pinches,
+    join_pinches,
+    leg_poses,
+    workspace_cos_range,
+)
 
 Array = NDArray[np.float64]
 
@@ -30,15 +39,14 @@ def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
     return out
 
 
-def pinches(c: LegVelocity, problem: Problem, leg: int) -> list[tuple[Array, Array]]:
-    out: list[tuple[Array, Array]] = []
+def pinches(c: LegVelocity, problem: Problem, leg: int) -> Pinches:
+    parts = []
     for V in c.translations:
         speed = float(np.linalg.norm(V))
         level = c.bound(leg) / speed
         if level < 1:
-            for lp in leg_poses(problem, leg):
-                out += cos_pinches(lp, V / speed, level)
-    return out
+            parts += [cos_pinches(lp, V / speed, level) for lp in leg_poses(problem, leg)]
+    return join_pinches(parts)
 
 
 def _worst(

@@ -75,6 +75,7 @@ def maximize(
     max_rounds: int = 200,
     max_boxes: int = 100_000,
     free: NDArray[np.int64] = WORKSPACE,
+    seeds: tuple[NDArray[np.int64], Array] | None = None,
 ) -> dict[int, Bound]:
     """Enclose ``max`` of the objective over each quantity's targets.
 
@@ -86,6 +87,7 @@ def maximize(
     done : callable ``(quantity, L, U) -> bool``
         Whether the enclosure ``[L, U]`` of the quantity's maximum is tight enough.
     free : variables refined (the others must be thin).
+    seeds : optional ``(targets, points)`` evaluated first for ``L`` (closed forms).
 
     Returns
     -------
@@ -107,9 +109,12 @@ def maximize(
                 wit[int(q)] = (int(tg[k]), x[k].copy(), (float(vlo[k]), float(vhi[k])))
 
     # Seed L with the vertices and centres of every target's box.
-    seeds = [corner_points(lo[i], hi[i], free) for i in range(len(targets))]
-    sx = np.concatenate(seeds)
-    st = np.repeat(targets, [len(s) for s in seeds])
+    corners = [corner_points(lo[i], hi[i], free) for i in range(len(targets))]
+    sx = np.concatenate(corners)
+    st = np.repeat(targets, [len(c) for c in corners])
+    if seeds is not None and len(seeds[0]):
+        st = np.concatenate([st, seeds[0]])
+        sx = np.concatenate([sx, seeds[1]])
     sv = model.points(st, sx)
     raise_lower(st, sx, sv.lo, sv.hi)
 

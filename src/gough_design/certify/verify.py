@@ -18,7 +18,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ProblemError
-from ..problem import JointAngle, LegLength, LegVelocity, Problem, RailStroke, RobotKind
+from ..kinematics import segment_cos_extremes, segment_length_extremes
+from ..problem import (
+    JointAngle,
+    LegLength,
+    LegVelocity,
+    Problem,
+    RailStroke,
+    RobotKind,
+    Segment,
+)
 from .bnb import Bound, maximize
 from .intervals import down, up
 from .models import Model, Quantity, quiet
@@ -192,7 +201,8 @@ def _verify(
     if reachable:
         sel = np.flatnonzero(~np.isin(T.quantity, reach_q))
         if len(sel):
-            bounds.update(maximize(model, sel, lo[sel], hi[sel], done))
+            seeds = closed_form_seeds(model, sel, lo)
+            bounds.update(maximize(model, sel, lo[sel], hi[sel], done, seeds=seeds))
     records = [
         _record(problem, model, j, c, bounds, reachable) for j, c in enumerate(problem.constraints)
     ]
@@ -224,6 +234,59 @@ def _verify(
     head.update(out)
     head["stats"] = {"evaluations": model.evaluations, "point_evaluations": model.point_evaluations}
     return head
+
+
+def closed_form_seeds(
+    model: Model, targets: NDArray[np.int64], lo: Array
+) -> tuple[NDArray[np.int64], Array]:
+    """The exact worst ``lambda`` of fixed-orientation segments, as starting points.
+
+    At a fixed orientation the velocity of B (a translation, or a twist:
+    ``v + omega x CB`` does not depend on lambda) and the joint axes are
+    constant along a segment, so the worst cosine is at lambda in
+    ``{0, 1, lambda*}`` and the shortest leg at the foot of the perpendicular
+    (:mod:`gough_design.kinematics`).  Computed in floats: these only seed the
+    rigorous lower bound, which evaluates them in interval arithmetic.
+    """
+    T = model.targets
+    robot = model.problem.robot
+    out_t: list[int] = []
+    out_x: list[Array] = []
+    for t in targets:
+        g = model.groups[int(T.group[t])]
+        if g.piece_kind != "segment" or g.ranged:
+            continue
+        if g.family not in ("speed", "twist", "length", "cos_base", "cos_platform"):
+            continue
+        seg = model.pieces[int(T.piece[t])].item
+        assert isinstance(seg, Segment)
+        leg = int(T.leg[t])
+        R1, r1 = lo[t, 0], lo[t, 1]
+        w = seg.rotation @ robot.platform_dirs[leg]
+        X0 = (seg.start - (R1 * robot.base_dirs[leg] - r1 * w))[None]
+        d = seg.end - seg.start
+        if g.family == "length":
+            lmin, foot, _, lam_max = segment_length_extremes(X0, d)
+            lam = float(foot[0] if T.sign[t] < 0 else lam_max[0])
+        else:
+            if g.family == "cos_base":
+                a = T.params["axis"][t]
+            elif g.family == "cos_platform":
+                a = seg.rotation @ T.params["axis"][t]
+            else:
+                a = T.params["V"][t].copy()
+                if g.family == "twist":
+                    a = a + np.cross(T.params["omega"].mid[t], r1 * w)  # rad/s
+            norm = float(np.linalg.norm(a))
+            if not norm > 0:
+                continue
+            _, lam_max, _, lam_min = segment_cos_extremes(X0, d, a / norm)
+            lam = float(lam_max[0] if T.sign[t] > 0 else lam_min[0])
+        x = lo[t].copy()
+        x[2] = min(max(lam, 0.0), 1.0)
+        out_t.append(int(t))
+        out_x.append(x)
+    return np.array(out_t, np.int64), np.array(out_x).reshape(-1, lo.shape[1])
 
 
 def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:

@@ -150,8 +150,8 @@ def join_pinches(parts: list[Pinches]) -> Pinches:
     return np.concatenate([p for p, _ in parts]), np.concatenate([t for _, t in parts])
 
 
-def cos_pinches(lp: LegPose, a: Array, c: float) -> Pinches:
-    """Pinch points of :func:`cos_carriers`, and the separator direction at each.
+def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
+    """Pinch points of :func:`cos_carriers` for (leg pose, unit axis, level) items.
 
     ``g'(lambda)`` has the sign of ``(d.a)|X|^2 - (X.a)(X.d)``; its zero set
     at an end of an edge bounds where the critical point lies inside the
@@ -168,48 +168,75 @@ def cos_pinches(lp: LegPose, a: Array, c: float) -> Pinches:
     linear equations in ``(R1, r1, rho)``.  The separator runs along the
     critical-at-end curve, whose gradient is taken from its conic.
     """
-    if c <= 0:
+    rows = [(lp, a, c) for lp, a, c in items if c > 0]
+    if not rows:
         return _no_pinches()
-    starts, disp = lp.piece.edge_arrays()
-    length = np.linalg.norm(disp, axis=1)
+    edges = [lp.piece.edge_arrays() for lp, _, _ in rows]
+    count = np.array([len(e[0]) for e in edges])
+    starts = np.concatenate([e[0] for e in edges])
+    disp = np.concatenate([e[1] for e in edges])
+    a = np.repeat(np.stack([r[1] for r in rows]), count, axis=0)
+    c = np.repeat(np.array([r[2] for r in rows]), count)
+    u = np.repeat(np.stack([r[0].u for r in rows]), count, axis=0)
+    w = np.repeat(np.stack([r[0].w for r in rows]), count, axis=0)
+    length = np.sqrt(_rowdot(disp, disp))
     keep = length > 0
-    starts, disp, length = starts[keep], disp[keep], length[keep]
-    dh = disp / length[:, None]
-    k = dh @ a
-    keep = np.abs(k) < 1 - 1e-12
-    starts, disp, dh, k = starts[keep], disp[keep], dh[keep], k[keep]
+    dh = disp[keep] / length[keep, None]
+    k = _rowdot(dh, a[keep])
+    keep[keep] = np.abs(k) < 1 - 1e-12
+    starts, disp, a, c, u, w = (x[keep] for x in (starts, disp, a, c, u, w))
+    dh = disp / np.sqrt(_rowdot(disp, disp))[:, None]
+    k = _rowdot(dh, a)
     det = 1 - k * k
     alpha = (c - k * k / c) / det
     beta = (k / c - k * c) / det
     v = alpha[:, None] * a + beta[:, None] * dh
-    gamma2 = 1 - np.einsum("ij,ij->i", v, v)
+    gamma2 = 1 - _rowdot(v, v)
     keep = gamma2 >= 0
     if not keep.any():
         return _no_pinches()
-    starts, disp, dh, k, v, gamma2 = (x[keep] for x in (starts, disp, dh, k, v, gamma2))
-    n = np.cross(a, dh)
-    n /= np.linalg.norm(n, axis=1)[:, None]
+    starts, disp, a, u, w, dh, k, v, gamma2 = (
+        x[keep] for x in (starts, disp, a, u, w, dh, k, v, gamma2)
+    )
+    n = _rowcross(a, dh)
+    n /= np.sqrt(_rowdot(n, n))[:, None]
     # Every (edge, end, sign): the end P, the direction X^, and S for the edge.
+    four = lambda x: np.concatenate([x, x, x, x])  # noqa: E731
     P = np.concatenate([starts, starts + disp, starts, starts + disp])
     sign = np.repeat([1.0, 1.0, -1.0, -1.0], len(k))[:, None]
-    Xh = np.tile(v, (4, 1)) + sign * np.sqrt(np.tile(gamma2, 4))[:, None] * np.tile(n, (4, 1))
-    kk, dd = np.tile(k, 4), np.tile(dh, (4, 1))
-    S = kk[:, None, None] * np.eye(3) - 0.5 * (
-        a[None, :, None] * dd[:, None, :] + dd[:, :, None] * a[None, None, :]
+    Xh = four(v) + sign * four(np.sqrt(gamma2)[:, None] * n)
+    a4, d4, u4, w4 = four(a), four(dh), four(u), four(w)
+    S = four(k)[:, None, None] * np.eye(3) - 0.5 * (
+        a4[:, :, None] * d4[:, None, :] + d4[:, :, None] * a4[:, None, :]
     )
-    A = np.stack([np.broadcast_to(-lp.u, Xh.shape), np.broadcast_to(lp.w, Xh.shape), -Xh], axis=2)
+    A = np.stack([-u4, w4, -Xh], axis=2)
     ok = np.abs(np.linalg.det(A)) > 1e-12
     if not ok.any():
         return _no_pinches()
-    P, S, A = P[ok], S[ok], A[ok]
+    P, S, A, u4, w4 = P[ok], S[ok], A[ok], u4[ok], w4[ok]
     x = np.linalg.solve(A, -P[:, :, None])[:, :2, 0]
-    M = _leg_matrices(lp, P)
-    Q = np.einsum("kji,kjl,klm->kim", M, S, M)
-    h = np.concatenate([x, np.ones((len(x), 1))], axis=1)
-    grad = np.einsum("kij,kj->ki", Q[:, :2, :] + Q.transpose(0, 2, 1)[:, :2, :], h)
+    # The gradient of X^T S X with X = M (R1, r1, 1): 2 M[:, :2]^T S X.
+    X = P - x[:, :1] * u4 + x[:, 1:] * w4
+    SX = np.einsum("kij,kj->ki", S, X)
+    grad = 2 * np.stack([-_rowdot(u4, SX), _rowdot(w4, SX)], axis=1)
     norm = np.hypot(grad[:, 0], grad[:, 1])
     good = norm > 0
     return x[good], np.stack([-grad[good, 1], grad[good, 0]], axis=1) / norm[good, None]
+
+
+def _rowdot(x: Array, y: Array) -> Array:
+    return np.einsum("ij,ij->i", x, y)
+
+
+def _rowcross(x: Array, y: Array) -> Array:
+    return np.stack(
+        [
+            x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1],
+            x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2],
+            x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0],
+        ],
+        axis=1,
+    )
 
 
 def length_pinches(lp: LegPose, length: float) -> Pinches:

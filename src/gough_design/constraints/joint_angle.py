@@ -23,7 +23,6 @@ from .base import (
     cos_carriers,
     cos_extremes,
     cos_pinches,
-    join_pinches,
     leg_poses,
     workspace_cos_range,
 )
@@ -49,9 +48,9 @@ def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Array]:
 
 def pinches(c: JointAngle, problem: Problem, leg: int) -> Pinches:
     if c.max_deg >= 180 or c.max_deg == 90:
-        return join_pinches([])
+        return cos_pinches([])
     level = abs(math.cos(math.radians(c.max_deg)))
-    return join_pinches([cos_pinches(lp, _axis(c, lp), level) for lp in leg_poses(problem, leg)])
+    return cos_pinches([(lp, _axis(c, lp), level) for lp in leg_poses(problem, leg)])
 
 
 def _worst(

@@ -19,7 +19,6 @@ from .base import (
     cos_carriers,
     cos_extremes,
     cos_pinches,
-    join_pinches,
     leg_poses,
     workspace_cos_range,
 )
@@ -40,13 +39,13 @@ def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
 
 
 def pinches(c: LegVelocity, problem: Problem, leg: int) -> Pinches:
-    parts = []
+    items = []
     for V in c.translations:
         speed = float(np.linalg.norm(V))
         level = c.bound(leg) / speed
         if level < 1:
-            parts += [cos_pinches(lp, V / speed, level) for lp in leg_poses(problem, leg)]
-    return join_pinches(parts)
+            items += [(lp, V / speed, level) for lp in leg_poses(problem, leg)]
+    return cos_pinches(items)
 
 
 def _worst(

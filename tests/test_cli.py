@@ -347,7 +347,7 @@ def test_missing_problem_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     ("argv", "needle"),
     [
         ([], "COMMAND"),
-        (["pave"], "invalid choice"),
+        (["tesselate"], "invalid choice"),
         (["region", "p.toml"], "-o"),
         (["region", "p.toml", "-o", "r.geojson", "--tolerance", "-1"], "--tolerance"),
         (["region", "p.toml", "-o", "r.geojson", "--tolerance", "0"], "--tolerance"),

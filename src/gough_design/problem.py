@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import enum
 import math
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -302,10 +301,13 @@ class DesignPlane:
             key = f"plane.{name}"
             if len(value) != 2:
                 raise ProblemError(key, "expected [lo, hi]")
-            # Sub-normal bounds are flushed to zero: GEOS's overlay and noding
-            # mis-handle coordinates that small, and no design is that exact.
             lo, hi = (_finite(float(v), key) for v in value)
-            lo, hi = (0.0 if abs(v) < sys.float_info.min else v for v in (lo, hi))
+            # A bound within 1e-12 of the range from zero is zero: GEOS's
+            # noding and overlay mis-handle coordinates that tiny next to
+            # ones of order 1 (a strip along such an edge went missing), and
+            # the change is a million times below the default tolerance.
+            size = abs(hi - lo) if math.isfinite(hi - lo) else abs(hi)
+            lo, hi = (0.0 if abs(v) < 1e-12 * size else v for v in (lo, hi))
             if not lo < hi:
                 raise ProblemError(key, f"empty range: lo = {lo} must be < hi = {hi}")
             object.__setattr__(self, name, (lo, hi))

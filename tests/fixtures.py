@@ -356,8 +356,10 @@ def problems(
         platform = [draw(_angle) for _ in range(legs)]
     planes = draw(st.sampled_from(["shared", "per_leg"]))
     robot = Robot.from_angles(base, platform, planes)
-    R1lo = draw(_floats(-1.0, 1.0))
-    r1lo = draw(_floats(-1.0, 0.8))
+    # Bounds below 1e-300 in size snap to 0: such bounds have a test of their own
+    # (test_region.py::test_tiny_rectangle_bound_is_like_zero, a known bug).
+    R1lo = draw(_floats(-1.0, 1.0).map(lambda x: 0.0 if abs(x) < 1e-300 else x))
+    r1lo = draw(_floats(-1.0, 0.8).map(lambda x: 0.0 if abs(x) < 1e-300 else x))
     plane = DesignPlane(
         (R1lo, R1lo + draw(_floats(0.3, 2.0))), (r1lo, min(1.6, r1lo + draw(_floats(0.3, 2.0))))
     )

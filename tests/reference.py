@@ -664,11 +664,16 @@ def region_mismatches(
     theta = 2 * np.pi * np.arange(180) / 180
     rho = radius * tol * np.linspace(0.1, 1.0, 10)
     disc = (rho[:, None, None] * np.stack([np.cos(theta), np.sin(theta)], -1)[None]).reshape(-1, 2)
+
+    # A margin within 1e-11 of zero is on the boundary as far as the reference can tell.
+    def both_signs(m: Array) -> bool:
+        return bool(np.any(m <= 1e-11) and np.any(m > -1e-11))
+
     for p, row in zip(cand[picks], m, strict=True):
-        if np.any(row <= 0) and np.any(row > 0):
+        if both_signs(row):
             continue
         dense = slack(problem, key, p[0] + disc[:, 0], p[1] + disc[:, 1])
-        if np.any(dense <= 0) and np.any(dense > 0):
+        if both_signs(dense):
             continue
         out.append(
             f"boundary point ({float(p[0])!r}, {float(p[1])!r}): reference margins within "

@@ -63,11 +63,14 @@ def assert_check_matches(problem: Problem, R1, r1) -> None:
                 if bound is not None and abs(v - bound) <= RTOL * bound:
                     near_bound = True
         else:
-            assert_allclose(g["max_angle_deg"], w["max_angle_deg"], rtol=RTOL, atol=1e-9)
+            # arccos near 0 or 180 degrees turns a cosine's round-off (1e-16)
+            # into 1e-6 degrees: below 0.01 degree compare absolutely.
+            atol = 2e-6 if min(w["max_angle_deg"], 180 - w["max_angle_deg"]) < 0.01 else 0.0
+            assert_allclose(g["max_angle_deg"], w["max_angle_deg"], rtol=RTOL, atol=atol)
             leg = g["leg"]
             assert_pose_in_workspace(problem, g["pose"])
             at_pose = ref.angle_at(problem, c, leg, *design_of(problem, R1, r1, leg), g["pose"])
-            assert_allclose(at_pose, g["max_angle_deg"], rtol=RTOL, atol=1e-9)
+            assert_allclose(at_pose, g["max_angle_deg"], rtol=RTOL, atol=atol)
             value, bound = w["max_angle_deg"], c.max_deg
         if value is not None and abs(value - bound) <= RTOL * bound:
             near_bound = True

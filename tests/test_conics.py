@@ -68,13 +68,20 @@ def project(Q: Array, p: Array, steps: int = 80) -> Array:
     moving; callers check ``q`` at the feet.
     """
     x = np.asarray(p, np.longdouble).copy()
+    active = np.ones(len(x), bool)
     for _ in range(steps):
-        g = grad_of(Q, x[:, 0], x[:, 1])
+        xa = x[active]
+        g = grad_of(Q, xa[:, 0], xa[:, 1])
         n2 = g[0] ** 2 + g[1] ** 2
-        qv = q_of(Q, x[:, 0], x[:, 1])
+        qv = q_of(Q, xa[:, 0], xa[:, 1])
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where(n2 > 0, qv / n2, 0.0)
-        x -= (step * g).T
+        move = (step * g).T
+        x[active] = xa - move
+        still = np.abs(move).max(axis=1) > 1e-19 * (1 + np.abs(xa).max(axis=1))
+        active[np.flatnonzero(active)[~still]] = False
+        if not active.any():
+            break
     return np.asarray(x, float)
 
 
@@ -84,30 +91,33 @@ def ray_distance(Q: Array, p: Array, rays: int = 1440) -> Array:
     The nearest point of the curve lies on the ray from p towards it, so the
     smallest root ``|t|`` of ``q(p + t d(theta)) = 0`` over directions is the
     distance; it is refined by a golden-section search in theta.  Robust where
-    Newton projection is not (saddles, singular points).
+    Newton projection is not (saddles, singular points).  In long double: at
+    a crossing of two lines q(p) is round-off, whose square root would
+    otherwise pass for a distance.
     """
-    p = np.atleast_2d(np.asarray(p, float))
-    Q2, b = Q[:2, :2], Q[:2, 2]
+    p = np.atleast_2d(np.asarray(p, float)).astype(np.longdouble)
+    Q2, b = Q[:2, :2].astype(np.longdouble), Q[:2, 2].astype(np.longdouble)
+    C0 = q_of(Q, p[:, 0], p[:, 1])[:, None]
+    Pb = p @ Q2 + b
 
     def nearest_root(theta: Array) -> Array:
         d = np.stack([np.cos(theta), np.sin(theta)], axis=-1)  # (N, K, 2)
         A = np.einsum("nki,ij,nkj->nk", d, Q2, d)
-        B = np.einsum("nki,nk...i->nk", d, (p @ Q2 + b)[:, None, :])
-        C = np.asarray(q_of(Q, p[:, 0], p[:, 1]), float)[:, None] * np.ones_like(A)
+        B = np.einsum("nki,ni->nk", d, Pb)
+        C = C0 * np.ones_like(A)
         disc = B * B - A * C
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             s = np.sqrt(np.maximum(disc, 0.0))
             qq = -(B + np.where(B >= 0, s, -s))
             r1 = np.where(np.abs(A) > 0, qq / A, np.inf)
             r2 = np.where(qq != 0, C / qq, np.where(C == 0, 0.0, np.inf))
-        t = np.where(
-            disc >= 0,
-            np.minimum(np.where(r1 >= 0, r1, np.inf), np.where(r2 >= 0, r2, np.inf)),
-            np.inf,
-        )
-        return np.nan_to_num(t, nan=np.inf)
+        pos1 = np.where(r1 >= 0, r1, np.inf)
+        pos2 = np.where(r2 >= 0, r2, np.inf)
+        t = np.where(disc >= 0, np.minimum(pos1, pos2), np.inf)
+        return np.asarray(np.nan_to_num(np.minimum(t, 1e300), nan=np.inf), float)
 
     theta = np.linspace(0, 2 * np.pi, rays, endpoint=False)[None, :] * np.ones((len(p), 1))
+    theta = theta.astype(np.longdouble)
     t = nearest_root(theta)
     k = np.argmin(t, axis=1)
     best = t[np.arange(len(p)), k]
@@ -131,7 +141,7 @@ def distance_to_curve(Q: Array, p: Array, scale: float, bound: float) -> Array:
     """
     p = np.atleast_2d(np.asarray(p, float))
     foot = project(Q, p)
-    qs = np.abs(np.asarray(q_of(Q, foot[:, 0], foot[:, 1]), float))
+    qs = np.asarray(np.minimum(np.abs(q_of(Q, foot[:, 0], foot[:, 1])), 1e300), float)
     g = np.asarray(grad_of(Q, foot[:, 0], foot[:, 1]), float)
     on = (
         qs
@@ -142,6 +152,12 @@ def distance_to_curve(Q: Array, p: Array, scale: float, bound: float) -> Array:
     if redo.any():
         d[redo] = np.minimum(d[redo], ray_distance(Q, p[redo]))
     return d
+
+
+def backward_stable(Q: Array, p: Array) -> Array:
+    """Points on the curve of a conic within 1e-14 of Q (relative, at their scale)."""
+    scale = np.max(np.abs(Q)) * (1 + np.hypot(*np.asarray(p).T)) ** 2
+    return np.asarray(np.abs(q_of(Q, p[:, 0], p[:, 1])), float) <= 1e-14 * scale
 
 
 def curve_points(Q: Array, bounds: tuple[float, float, float, float], n: int = 1500) -> Array:
@@ -192,6 +208,9 @@ def assert_drawn(
     x0, y0, x1, y1 = bounds
     diag = math.hypot(x1 - x0, y1 - y0)
     lines = polylines([Q], bounds, tol)
+    # The truth is computed from Q / max|Q| (the same curve): no underflow.
+    if np.any(Q):
+        Q = Q / np.max(np.abs(Q))
     assert all(line.ndim == 2 and line.shape[1] == 2 and len(line) >= 2 for line in lines)
     verts = np.concatenate(lines) if lines else np.zeros((0, 2))
     assert np.all(np.isfinite(verts))
@@ -200,19 +219,25 @@ def assert_drawn(
         centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
         assert np.all(np.hypot(*(verts - centre).T) <= 1.5 * diag)
         g = grad_of(Q, verts[:, 0], verts[:, 1])
+        qv = np.abs(q_of(Q, verts[:, 0], verts[:, 1]))
         with np.errstate(divide="ignore", invalid="ignore"):
-            first_order = np.abs(q_of(Q, verts[:, 0], verts[:, 1])) / np.hypot(g[0], g[1])
+            first_order = qv / np.hypot(g[0], g[1])
         off = ~(first_order < 1e-9 * diag)
         if off.any():
             d = distance_to_curve(Q, verts[off], diag, 1e-9 * diag)
-            assert np.all(d < 1e-9 * diag), (
-                f"vertices off the curve: {verts[off][d >= 1e-9 * diag][:5]}"
+            # Near a singular point (the crossing of a line pair, a double
+            # line, the apex of a nearly degenerate hyperbola) the curve moves
+            # by sqrt(eps) under round-off of Q: there a vertex must lie on the
+            # curve of a conic within 1e-14 of Q instead (backward error).
+            bad = ~((d < 1e-9 * diag) | backward_stable(Q, verts[off]))
+            assert not bad.any(), (
+                f"vertices off the curve: {verts[off][bad][:5].tolist()}, distances {d[bad][:5]}"
             )
     # Chords within tolerance of the curve.
     for line in lines:
         for t in (0.25, 0.5, 0.75):
             p = (1 - t) * line[:-1] + t * line[1:]
-            d = distance_to_curve(Q, p, diag, tol)
+            d = np.where(backward_stable(Q, p), 0.0, distance_to_curve(Q, p, diag, tol))
             worst = int(np.argmax(d))
             assert d[worst] <= tol, f"chord point {p[worst]} at {d[worst]:.3e} > tol {tol:.3e}"
     # No missing piece.
@@ -295,6 +320,7 @@ CASES: dict[str, tuple[Array, tuple[float, float, float, float], Callable[[], Ar
     "lines_crossing_at_the_centre": (product((1, -1, 0), (1, 1, 0)), UNIT, None),
     "lines_parallel": (product((1, 1, -0.5), (1, 1, 0.3)), UNIT, None),
     "lines_crossing_at_a_corner": (product((0, 1, 1), (1, 0, 1)), UNIT, None),
+    "lines_nearly_parallel_1e-6_apart": (product((0, 1.14, 0), (1e-6, 2, 1e-6)), UNIT, None),
     "double_line": (
         product((1, -0.3, -0.1), (1, -0.3, -0.1)),
         UNIT,
@@ -307,6 +333,11 @@ CASES: dict[str, tuple[Array, tuple[float, float, float, float], Callable[[], Ar
     "point_conic_off_centre": (conic(1, 0, 2, -0.2, -0.6, 0.04 + 0.18), UNIT, None),
     "near_degenerate_crossing": (
         product((1, -1, 0), (1, 2, -0.3)) + 1e-15 * np.diag([0, 0, 1.0]),
+        UNIT,
+        None,
+    ),
+    "near_degenerate_crossing_at_the_centre": (
+        product((-0.156, -0.425, 0), (-0.156, -0.156, 0)) + 1e-15 * np.diag([0, 0, 1.0]),
         UNIT,
         None,
     ),
@@ -348,20 +379,22 @@ CASES: dict[str, tuple[Array, tuple[float, float, float, float], Callable[[], Ar
 # Known bugs of the module (see the report of the test suite): strict, so that a
 # fix shows up as an unexpected pass.
 KNOWN_BUGS = {
-    "double_line": "polylines draws nothing for a double line such as "
-    "(R1 - 0.3 r1 - 0.1)^2 = 0 (harmless for regions: q keeps its sign across it)",
-    "near_degenerate_crossing": "at the crossing of a line pair perturbed into a hyperbola "
-    "(+1e-15) the turning point is snapped to the crossing, 2e-8 off the curve",
-    "lines_crossing_at_a_corner": "vertices of the line pair (r1 + 1)(R1 + 1) = 0 near "
-    "its crossing at the rectangle's corner are 1.5e-8 off the lines",
+    "lines_nearly_parallel_1e-6_apart": "vertices of the line pair r1 (2 r1 + 1e-6 R1 + 1e-6) = 0 "
+    "(two lines 1e-6 apart) are up to 2.5e-7 off the lines (conditioning allows 1e-10)",
+    "near_degenerate_crossing_at_the_centre": "a line pair crossing at the centre, perturbed into "
+    "a hyperbola by 1e-15: the turning points are snapped to the crossing, 4.7e-7 off the curve",
+}
+# Known bugs that only a tolerance below the default shows.
+KNOWN_TIGHT_BUGS = {
+    **KNOWN_BUGS,
+    "double_line": "the double line (R1 - 0.3 r1 - 0.1)^2 = 0 is drawn with a gap of 7e-9 "
+    "at tolerance 2.8e-9",
 }
 
 
-def cases(names: list[str]) -> list:
+def cases(names: list[str], known: dict[str, str] = KNOWN_BUGS) -> list:
     return [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=KNOWN_BUGS[n]))
-        if n in KNOWN_BUGS
-        else n
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=known[n])) if n in known else n
         for n in names
     ]
 
@@ -377,6 +410,9 @@ def test_polylines(name: str, share: float) -> None:
 
 TIGHT = [
     "circle",
+    "double_line",
+    "lines_nearly_parallel_1e-6_apart",
+    "near_degenerate_crossing_at_the_centre",
     "ellipse_crossing",
     "hyperbola_two_branches",
     "lines_crossing",
@@ -387,12 +423,23 @@ TIGHT = [
 ]
 
 
-@pytest.mark.parametrize("name", cases(TIGHT))
+@pytest.mark.parametrize("name", cases(TIGHT, KNOWN_TIGHT_BUGS))
 def test_polylines_at_a_tight_tolerance(name: str) -> None:
     # 1e-9 of the diagonal: a user may ask for it (correct_region's tolerance).
     Q, bounds, known = CASES[name]
     x0, y0, x1, y1 = bounds
     assert_drawn(Q, bounds, 1e-9 * math.hypot(x1 - x0, y1 - y0), known=known() if known else None)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a subnormal coefficient makes polylines overflow in a division "
+    "(RuntimeWarning, an error under the package's warning filter)",
+)
+def test_subnormal_coefficient() -> None:
+    # The circle R1^2 + (r1 - 2.2e-313)^2 = 1: a subnormal linear coefficient.
+    Q = conic(1, 0, 1, 0, -2.2250738585e-313, -1.0)
+    assert_drawn(Q, UNIT, 1e-5)
 
 
 def test_no_real_point_draws_nothing() -> None:
@@ -444,11 +491,11 @@ def test_random_line_pairs_and_their_perturbations(l1, l2, eps: float) -> None:
 
 
 @given(
-    st.floats(-0.8, 0.8),
-    st.floats(-0.8, 0.8),
+    st.floats(-0.8, 0.8, allow_subnormal=False),
+    st.floats(-0.8, 0.8, allow_subnormal=False),
     st.floats(0.05, 1.5),
     st.floats(0.05, 1.5),
-    st.floats(0.0, 180.0),
+    st.floats(0.0, 180.0, allow_subnormal=False),
 )
 def test_random_ellipses(cx: float, cy: float, a: float, b: float, degrees: float) -> None:
     Q = rot(

@@ -14,7 +14,15 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.integrate import quad
 
-from gough_design import DesignPlane, LegLength, Problem, Robot, Segment, correct_region
+from gough_design import (
+    DesignPlane,
+    JointAngle,
+    LegLength,
+    Problem,
+    Robot,
+    Segment,
+    correct_region,
+)
 
 
 def relative_tol(problem: Problem, share: float = 1e-6) -> float:
@@ -167,3 +175,42 @@ def test_random_mixed_problems_match_reference(problem: Problem, seed: int) -> N
 def test_coarse_tolerance_is_honoured(problem: Problem, seed: int, share: float) -> None:
     tol = share * problem.plane.diagonal
     assert_matches_reference(problem, seed, tolerance=tol)
+
+
+def test_default_tolerance_is_a_millionth_of_the_diagonal() -> None:
+    problem = fx.demo()
+    default = correct_region(problem)[None]
+    explicit = correct_region(problem, 1e-6 * problem.plane.diagonal)[None]
+    assert default.equals_exact(explicit, 0.0)
+    coarse = correct_region(problem, 1e-2 * problem.plane.diagonal)[None]
+    assert shapely.get_num_coordinates(coarse) < shapely.get_num_coordinates(default)
+
+
+@pytest.mark.parametrize(
+    "lo",
+    [
+        pytest.param(
+            2.2250738585072014e-308,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="a rectangle bound of 2.2e-308 (or 1e-307) drops a wedge of the "
+                "region along that edge (1e-300 and subnormals are fine)",
+            ),
+        ),
+        2.2250738585e-313,
+        1e-300,
+    ],
+)
+def test_tiny_rectangle_bound_is_like_zero(lo: float) -> None:
+    def problem(r1_lo: float) -> Problem:
+        return Problem(
+            Robot.from_angles([0.0], [0.0]),
+            DesignPlane((0.0, 0.90625), (r1_lo, 1.0)),
+            segments=(Segment([0.0, 0.0, 1.125], [0.0, 0.0, 1.125]),),
+            constraints=(JointAngle("base", [0.95782629, 0.0, 0.28734789], 110.0),),
+        )
+
+    tiny, zero = correct_region(problem(lo))[None], correct_region(problem(0.0))[None]
+    tol = relative_tol(problem(0.0))
+    assert tiny.symmetric_difference(zero).area <= 2 * (tiny.length + zero.length) * tol
+    assert_matches_reference(problem(lo), seed=5)

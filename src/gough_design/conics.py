@@ -30,7 +30,7 @@ all conics at once in numpy arrays.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 __all__ = [
+    "CurveSet",
     "conic_key",
     "crossings",
     "evaluate",
@@ -364,27 +365,9 @@ def _refine(
     return tuple(np.concatenate(col) for col in zip(*out, strict=True))
 
 
-def _sample(
-    table: Array,
-    tol: float,
-    keep: Callable[[Array, Array, float], NDArray[np.bool_]] | None = None,
-) -> tuple[Array, Array]:
-    """Sample every piece until each chord is within ``tol`` of its curve.
-
-    With ``keep``, the curves are first drawn at a coarse tolerance and only
-    the chords for which ``keep(p0, p1, coarse)`` holds are refined further;
-    the others are dropped (``keep`` must accept every chord that comes
-    within ``coarse`` of where the curves are needed).
-
-    Returns
-    -------
-    run : (m,) int, the run (a polyline) of each vertex
-    points : (m, 2), the vertices, in order along each run
-    run_piece : (runs,) int, the piece each run belongs to
-    """
+def _initial(table: Array) -> tuple[Array, ...]:
+    """Eight equal parameter intervals per piece (one for a line), with end points."""
     n = len(table)
-    if n == 0:
-        return np.zeros(0, int), np.zeros((0, 2)), np.zeros(0, int)
     parts = np.where(table[:, _MODE] == 4, 1, 8)
     piece = np.repeat(np.arange(n), parts)
     k = np.arange(piece.size) - np.repeat(np.cumsum(parts) - parts, parts)
@@ -395,13 +378,85 @@ def _sample(
     last = np.r_[piece[1:] != piece[:-1], True]
     p1[~last] = p0[1:][~last[:-1]]
     p1[last] = _points(table[piece[last]], s1[last])
-    intervals = (piece, s0, s1, p0, p1)
-    coarse = 1e-3
-    if keep is not None and tol < coarse:
-        intervals = _refine(table, coarse, *intervals)
-        mask = keep(intervals[3], intervals[4], coarse)
-        intervals = tuple(v[mask] for v in intervals)
-    return _runs(*_refine(table, tol, *intervals))
+    return piece, s0, s1, p0, p1
+
+
+# Chord tolerance, in disc units, of the coarse drawing that decides which
+# parts of the curves are drawn finely.
+_COARSE = 1e-3
+
+
+class CurveSet:
+    """Conics prepared for drawing, in parts, near changing regions.
+
+    Cutting the conics into pieces and a coarse drawing of every piece are
+    done once, for all conics of a design plane; :meth:`polylines` then
+    refines only the chosen conics, and only near a region.  Vertices lie on
+    the curves; the midpoint test bounds each chord's deviation (exact for
+    circular arcs) at 0.8 of the tolerance.
+
+    Examples
+    --------
+    >>> import numpy as np, shapely
+    >>> circles = [np.diag([1.0, 1.0, -0.25]), np.diag([1.0, 1.0, -0.64])]
+    >>> curves = CurveSet(circles, (-1, -1, 1, 1), 1e-6)
+    >>> near = shapely.box(0.4, -0.1, 1.0, 0.1)    # only the right end of both
+    >>> lines = curves.polylines([0, 1], near)
+    >>> [len(ls) > 0 for ls in lines]
+    [True, True]
+    >>> pts = np.vstack(lines[0])
+    >>> bool(pts[:, 0].min() > 0)    # the far side of the circle was not drawn
+    True
+    """
+
+    def __init__(self, conics: Sequence[Array], bounds: Sequence[float], tol: float) -> None:
+        self.frame = _Frame.of(bounds)
+        self.count = len(conics)
+        self.tol = tol / self.frame.scale * 0.8
+        if not self.count:
+            self.table = np.zeros((0, 14))
+        else:
+            self.table = _pieces(self.frame.normalise(np.stack(conics)), self.frame.half)
+        self.coarse = len(self.table) > 0 and self.tol < _COARSE
+        intervals = _initial(self.table) if len(self.table) else (np.zeros(0, int),) * 5
+        if self.coarse:
+            intervals = _refine(self.table, _COARSE, *intervals)
+        self.intervals = intervals
+        self.owner = self.table[:, _OWNER].astype(int)
+
+    def polylines(
+        self, which: Sequence[int], within: BaseGeometry | None = None
+    ) -> list[list[Array]]:
+        """Polylines of conics ``which``, one list per conic, near ``within`` if given."""
+        out: list[list[Array]] = [[] for _ in which]
+        if not len(self.table) or not len(which):
+            return out
+        slot = np.full(self.count, -1)
+        slot[np.asarray(which)] = np.arange(len(which))
+        piece = self.intervals[0]
+        mask = slot[self.owner[piece]] >= 0
+        if within is not None and self.coarse:
+            mask[mask] = self._near(self.intervals[3][mask], self.intervals[4][mask], within)
+        intervals = tuple(v[mask] for v in self.intervals)
+        run, pts, run_piece = _runs(*_refine(self.table, self.tol, *intervals))
+        if not len(run):
+            return out
+        pts = self.frame.centre + self.frame.scale * pts
+        cuts = np.flatnonzero(run[1:] != run[:-1]) + 1
+        owner = slot[self.owner[run_piece]]
+        for r, line in zip(run[np.r_[0, cuts]], np.split(pts, cuts), strict=True):
+            if len(line) >= 2:
+                out[owner[r]].append(line)
+        return out
+
+    def _near(self, p0: Array, p1: Array, within: BaseGeometry) -> NDArray[np.bool_]:
+        # A coarse chord is within _COARSE of its arc: the arc lies in the
+        # chord's box grown by that much.
+        shapely.prepare(within)
+        lo = self.frame.centre + self.frame.scale * (np.minimum(p0, p1) - _COARSE)
+        hi = self.frame.centre + self.frame.scale * (np.maximum(p0, p1) + _COARSE)
+        boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+        return np.asarray(shapely.intersects(boxes, within), dtype=bool)
 
 
 def _runs(piece: Array, s0: Array, s1: Array, p0: Array, p1: Array) -> tuple[Array, Array, Array]:
@@ -571,35 +626,5 @@ def polylines_by_conic(
     >>> [len(lines) for lines in polylines_by_conic([hyperbola, np.eye(3)], (-1, -1, 1, 1), 1e-3)]
     [2, 0]
     """
-    frame = _Frame.of(bounds)
     conics = [np.asarray(Q, float) for Q in conics]
-    out: list[list[Array]] = [[] for _ in conics]
-    if not conics:
-        return out
-    table = _pieces(frame.normalise(np.stack(conics)), frame.half)
-    if not len(table):
-        return out
-    keep = None
-    if within is not None:
-        shapely.prepare(within)
-
-        def keep(p0: Array, p1: Array, slack: float) -> NDArray[np.bool_]:
-            # A chord within ``slack`` of its arc: the arc lies in the chord's
-            # box grown by ``slack``.
-            lo = frame.centre + frame.scale * (np.minimum(p0, p1) - slack)
-            hi = frame.centre + frame.scale * (np.maximum(p0, p1) + slack)
-            boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-            return np.asarray(shapely.intersects(boxes, within), dtype=bool)
-
-    # Vertices lie on the curve; the midpoint test estimates the largest
-    # chord deviation (exact for circular arcs), with a 20% margin.
-    run, pts, run_piece = _sample(table, tol / frame.scale * 0.8, keep)
-    if not len(run):
-        return out
-    pts = frame.centre + frame.scale * pts
-    cuts = np.flatnonzero(run[1:] != run[:-1]) + 1
-    owner = table[run_piece, _OWNER].astype(int)
-    for r, line in zip(run[np.r_[0, cuts]], np.split(pts, cuts), strict=True):
-        if len(line) >= 2:
-            out[owner[r]].append(line)
-    return out
+    return CurveSet(conics, bounds, tol).polylines(range(len(conics)), within)

@@ -28,7 +28,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .conics import conic_key, polylines_by_conic
+from .conics import CurveSet, conic_key
 from .constraints.base import kind_of
 from .errors import UnsupportedError
 from .problem import LegVelocity, Problem, RobotKind
@@ -110,42 +110,46 @@ def feasible(problem: Problem, legs: Iterable[int], R1: Array, r1: Array) -> NDA
 
 
 class _Curves:
-    """Polylines of the plane's conics, each conic drawn once and reused."""
+    """Polylines of a design plane's conics, each conic drawn once and reused.
 
-    def __init__(self, tolerance: float, rectangle: BaseGeometry) -> None:
-        self.tolerance = tolerance
+    All conics of the plane are cut into pieces and drawn coarsely together
+    (:class:`~gough_design.conics.CurveSet`); each is drawn finely when a
+    step first needs it, near the region of that step.  The region only
+    shrinks, so a conic drawn for a larger region still covers a later,
+    smaller one; reusing it keeps shared curves bit-identical and leaves no
+    slivers.
+    """
+
+    def __init__(
+        self, groups: Sequence[Sequence[Array]], tolerance: float, rectangle: BaseGeometry
+    ) -> None:
         self.rectangle = rectangle
-        self._drawn: dict[bytes, list[Array]] = {}
-        self._conics: dict[bytes, Array] = {}
+        self._index: dict[bytes, int] = {}
+        self._groups: list[list[int]] = []
+        conics: list[Array] = []
+        for group in groups:
+            members: dict[int, None] = {}
+            for Q in group:
+                k = conic_key(Q)
+                if k is None:
+                    continue
+                if k not in self._index:
+                    self._index[k] = len(conics)
+                    conics.append(np.asarray(Q, float))
+                members[self._index[k]] = None
+            self._groups.append(list(members))
+        self.conics = np.stack(conics) if conics else np.zeros((0, 3, 3))
+        self._set = CurveSet(conics, rectangle.bounds, tolerance)
+        self._drawn: dict[int, list[Array]] = {}
 
-    def conics(self) -> Array:
-        """Every conic drawn so far, (n, 3, 3)."""
-        if not self._conics:
-            return np.zeros((0, 3, 3))
-        return np.stack(list(self._conics.values()))
-
-    def of(self, conics: Iterable[Array], region: BaseGeometry) -> list[Array]:
-        """Polylines of ``conics`` wherever they cross ``region`` (drawn there if new).
-
-        The region only shrinks, so a conic drawn for a larger region still
-        covers a later, smaller one; reusing it keeps shared curves
-        bit-identical and leaves no slivers.
-        """
-        keys: dict[bytes, None] = {}
-        new: dict[bytes, Array] = {}
-        for Q in conics:
-            k = conic_key(Q)
-            if k is None or k in keys:
-                continue
-            keys[k] = None
-            if k not in self._drawn:
-                new[k] = Q
-                self._conics[k] = Q
+    def of(self, group: int, region: BaseGeometry) -> list[Array]:
+        """Polylines of group ``group``'s conics wherever they cross ``region``."""
+        members = self._groups[group]
+        new = [i for i in members if i not in self._drawn]
         if new:
             within = None if region.equals(self.rectangle) else region
-            drawn = polylines_by_conic(new.values(), region.bounds, self.tolerance, within)
-            self._drawn.update(zip(new, drawn, strict=True))
-        return [line for k in keys for line in self._drawn[k]]
+            self._drawn.update(zip(new, self._set.polylines(new, within), strict=True))
+        return [line for i in members for line in self._drawn[i]]
 
 
 def _separators(
@@ -231,16 +235,18 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
     """
     rectangle = shapely.box(*problem.plane.bounds)
     region: BaseGeometry = rectangle
-    curves = _Curves(tolerance, rectangle)
-    for leg in problem.legs_of(key):
-        for c in problem.constraints:
-            kind = kind_of(c)
-            lines = curves.of(kind.carriers(c, problem, leg), region)
-            lines += _separators(kind.pinches(c, problem, leg), region, tolerance)
-            verdict = partial(kind.feasible, c, problem, leg)
-            region = _restrict(region, lines, verdict, tolerance)
-            if region.is_empty:
-                return shapely.MultiPolygon()
+    steps = [(leg, c) for leg in problem.legs_of(key) for c in problem.constraints]
+    curves = _Curves(
+        [kind_of(c).carriers(c, problem, leg) for leg, c in steps], tolerance, rectangle
+    )
+    for step, (leg, c) in enumerate(steps):
+        kind = kind_of(c)
+        lines = curves.of(step, region)
+        lines += _separators(kind.pinches(c, problem, leg), region, tolerance)
+        verdict = partial(kind.feasible, c, problem, leg)
+        region = _restrict(region, lines, verdict, tolerance)
+        if region.is_empty:
+            return shapely.MultiPolygon()
     x0, y0, x1, y1 = region.bounds
     X0, Y0, X1, Y1 = problem.plane.bounds
     if x0 < X0 or y0 < Y0 or x1 > X1 or y1 > Y1:
@@ -248,7 +254,7 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
         # overlay gets it wrong too) can leave a face poking out of the
         # rectangle by the curves' margin; clipping by the box is exact.
         region = _as_multipolygon(shapely.get_parts(shapely.clip_by_rect(region, X0, Y0, X1, Y1)))
-    return _sharpen(region, curves.conics(), tolerance)
+    return _sharpen(region, curves.conics, tolerance)
 
 
 # A corner sharper than this (angle between the two edges, degrees) is moved

@@ -452,11 +452,23 @@ class CurveSet:
     def _near(self, p0: Array, p1: Array, within: BaseGeometry) -> NDArray[np.bool_]:
         # A coarse chord is within _COARSE of its arc: the arc lies in the
         # chord's box grown by that much.
-        shapely.prepare(within)
         lo = self.frame.centre + self.frame.scale * (np.minimum(p0, p1) - _COARSE)
         hi = self.frame.centre + self.frame.scale * (np.maximum(p0, p1) + _COARSE)
-        boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-        return np.asarray(shapely.intersects(boxes, within), dtype=bool)
+        # Boxes clear of every part's bounding box are out, without GEOS.
+        parts = shapely.bounds(shapely.get_parts(within))
+        maybe = np.any(
+            (lo[:, None, 0] <= parts[None, :, 2])
+            & (hi[:, None, 0] >= parts[None, :, 0])
+            & (lo[:, None, 1] <= parts[None, :, 3])
+            & (hi[:, None, 1] >= parts[None, :, 1]),
+            axis=1,
+        )
+        if maybe.any():
+            shapely.prepare(within)
+            i = np.flatnonzero(maybe)
+            boxes = shapely.box(lo[i, 0], lo[i, 1], hi[i, 0], hi[i, 1])
+            maybe[i] = shapely.intersects(boxes, within)
+        return maybe
 
 
 def _runs(piece: Array, s0: Array, s1: Array, p0: Array, p1: Array) -> tuple[Array, Array, Array]:

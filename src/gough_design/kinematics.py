@@ -34,12 +34,14 @@ from numpy.typing import NDArray
 
 __all__ = [
     "box_cos_extremes",
+    "box_cos_range",
     "box_edges",
     "box_length_extremes",
     "cross_matrix",
     "leg_matrix",
     "ray_meets_box",
     "segment_cos_extremes",
+    "segment_cos_range",
     "segment_length_extremes",
 ]
 
@@ -118,6 +120,60 @@ def segment_cos_extremes(X0: Array, d: Array, a: Array) -> tuple[Array, Array, A
         take(candidates, imin, -1)[..., 0],
         take(lams, imin, -1)[..., 0],
     )
+
+
+def segment_cos_range(X0: Array, d: Array, a: Array) -> tuple[Array, Array]:
+    """Max and min of ``g(lambda)`` on [0, 1], as :func:`segment_cos_extremes`, without where.
+
+    The hot path of face classification: everything comes from five dot
+    products, since ``X(lambda) = X0 + lambda d``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X0 = np.array([[1.0, 0, 0]]); d = np.array([-1.0, 1, 0])
+    >>> [float(v[0]) for v in segment_cos_range(X0, d, np.array([1.0, 0, 0]))]
+    [1.0, 0.0]
+    """
+    x0a = _dot(X0, a)
+    x0d = _dot(X0, d)
+    x0x0 = _dot(X0, X0)
+    da = _dot(d, a)
+    dd = _dot(d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g0 = np.where(x0x0 > 0, x0a / np.sqrt(x0x0), 0.0)
+        x1x1 = x0x0 + 2 * x0d + dd
+        g1 = np.where(x1x1 > 0, (x0a + da) / np.sqrt(x1x1), 0.0)
+        c0 = da * x0x0 - x0a * x0d
+        c1 = da * x0d - x0a * dd
+        lam = np.where(c1 != 0, -c0 / c1, -1.0)
+        inside = (lam > 0) & (lam < 1)
+        lam = np.where(inside, lam, 0.0)
+        xsxs = x0x0 + lam * (2 * x0d + lam * dd)
+        gs = np.where(inside & (xsxs > 0), (x0a + lam * da) / np.sqrt(xsxs), g0)
+    return np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)
+
+
+def box_cos_range(Ap: Array, lo: Array, hi: Array, a: Array) -> tuple[Array, Array]:
+    """Max and min of ``g`` over the box, as :func:`box_cos_extremes`, without where.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> gmax, gmin = box_cos_range(
+    ...     np.array([[0.0, 0, -1]]), -np.ones(3) / 2, np.ones(3) / 2, np.array([0, 0, 1.0]))
+    >>> float(gmax[0]), round(float(gmin[0]), 6)
+    (1.0, 0.57735)
+    """
+    Ap = np.asarray(Ap, float)
+    starts, disp = box_edges(lo, hi)
+    X0 = starts[:, None, :] - Ap[None, :, :]
+    gmax, gmin = segment_cos_range(X0, disp[:, None, :], a)
+    gmax, gmin = gmax.max(axis=0), gmin.min(axis=0)
+    # Inside a face g is critical only where P - A' is parallel to +-a.
+    gmax = np.where(ray_meets_box(Ap, a, lo, hi, both_ways=False), 1.0, gmax)
+    gmin = np.where(ray_meets_box(Ap, -a, lo, hi, both_ways=False), -1.0, gmin)
+    return gmax, gmin
 
 
 def segment_length_extremes(X0: Array, d: Array) -> tuple[Array, Array, Array, Array]:

@@ -28,8 +28,10 @@ from numpy.typing import NDArray
 
 from ..kinematics import (
     box_cos_extremes,
+    box_cos_range,
     box_length_extremes,
     segment_cos_extremes,
+    segment_cos_range,
     segment_length_extremes,
 )
 from ..problem import Problem
@@ -346,14 +348,14 @@ def workspace_cos_range(
         D = np.stack([lp.piece.displacement for lp in segs])[:, None, :]
         A = np.stack([axes(lp.piece) for lp in segs])
         for j in range(k):
-            hi, _, lo, _ = segment_cos_extremes(X0, D, A[:, None, j, :])
+            hi, lo = segment_cos_range(X0, D, A[:, None, j, :])
             gmax[j] = np.maximum(gmax[j], hi.max(axis=0))
             gmin[j] = np.minimum(gmin[j], lo.min(axis=0))
     for lp in lps:
         if lp.piece.kind == "box":
             Ap = lp.origin(R1, r1)
             for j, a in enumerate(axes(lp.piece)):
-                hi, _, lo, _ = box_cos_extremes(Ap, lp.piece.start, lp.piece.end, a)
+                hi, lo = box_cos_range(Ap, lp.piece.start, lp.piece.end, a)
                 gmax[j] = np.maximum(gmax[j], hi)
                 gmin[j] = np.minimum(gmin[j], lo)
     return gmax, gmin

@@ -450,25 +450,27 @@ class CurveSet:
         return out
 
     def _near(self, p0: Array, p1: Array, within: BaseGeometry) -> NDArray[np.bool_]:
-        # A coarse chord is within _COARSE of its arc: the arc lies in the
-        # chord's box grown by that much.
-        lo = self.frame.centre + self.frame.scale * (np.minimum(p0, p1) - _COARSE)
-        hi = self.frame.centre + self.frame.scale * (np.maximum(p0, p1) + _COARSE)
-        # Boxes clear of every part's bounding box are out, without GEOS.
-        parts = shapely.bounds(shapely.get_parts(within))
-        maybe = np.any(
-            (lo[:, None, 0] <= parts[None, :, 2])
-            & (hi[:, None, 0] >= parts[None, :, 0])
-            & (lo[:, None, 1] <= parts[None, :, 3])
-            & (hi[:, None, 1] >= parts[None, :, 1]),
-            axis=1,
-        )
-        if maybe.any():
-            shapely.prepare(within)
-            i = np.flatnonzero(maybe)
-            boxes = shapely.box(lo[i, 0], lo[i, 1], hi[i, 0], hi[i, 1])
-            maybe[i] = shapely.intersects(boxes, within)
-        return maybe
+        """Coarse chords whose arc may come into ``within``.
+
+        A coarse chord is within ``_COARSE`` of its arc, so the arc lies in
+        the chord's box grown by that much.  The arc may enter the region if
+        an end of the chord is inside it, or if the box overlaps the bounding
+        box of a boundary segment (an envelope test, conservative and fast).
+        """
+        P0 = self.frame.centre + self.frame.scale * p0
+        P1 = self.frame.centre + self.frame.scale * p1
+        keep = shapely.contains_xy(within, P0[:, 0], P0[:, 1])
+        keep |= shapely.contains_xy(within, P1[:, 0], P1[:, 1])
+        rest = np.flatnonzero(~keep)
+        if rest.size:
+            slack = self.frame.scale * _COARSE
+            lo = np.minimum(P0[rest], P1[rest]) - slack
+            hi = np.maximum(P0[rest], P1[rest]) + slack
+            boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+            tree = shapely.STRtree(_segments(within))
+            hit = tree.query(boxes)[0]
+            keep[rest[np.unique(hit)]] = True
+        return keep
 
 
 def _runs(piece: Array, s0: Array, s1: Array, p0: Array, p1: Array) -> tuple[Array, Array, Array]:
@@ -583,6 +585,15 @@ def crossings(
     keep = norm > 0
     tangents = np.stack([-g[keep, 1], g[keep, 0]], axis=1) / norm[keep, None]
     return x[keep], tangents
+
+
+def _segments(geometry: BaseGeometry) -> NDArray[np.object_]:
+    """The boundary of a polygonal geometry as two-point line strings."""
+    rings = shapely.get_rings(shapely.get_parts(geometry))
+    coords, ring = shapely.get_coordinates(rings, return_index=True)
+    same = ring[1:] == ring[:-1]
+    pairs = np.stack([coords[:-1][same], coords[1:][same]], axis=1)
+    return np.asarray(shapely.linestrings(pairs), dtype=object)
 
 
 def polylines(conics: Iterable[Array], bounds: Sequence[float], tol: float) -> list[Array]:

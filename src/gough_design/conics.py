@@ -57,7 +57,7 @@ _MARGIN = 0.01
 _TINY = 1e-13
 # D(e2) this far below zero is round-off on a double line (D == 0 exactly):
 # drawing a double line, or a pair of complex lines that close, costs nothing.
-_DOUBLE = 1e-12
+_DOUBLE = 1e-15
 
 
 def quadratic_form(M: Array, S: Array) -> Array:

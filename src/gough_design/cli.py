@@ -384,8 +384,8 @@ def _demo(args: argparse.Namespace) -> int:
     problem = demo_problem()
     started = time.perf_counter()
     regions = correct_region(problem)
+    elapsed = time.perf_counter() - started  # the region alone, not the figure
     fig = _figure(problem, regions, conics=True)
-    elapsed = time.perf_counter() - started
     collection = region_feature_collection(regions, problem)
     ensure_directory(directory)
     toml_path, region_path, figure_path = (
@@ -398,7 +398,9 @@ def _demo(args: argparse.Namespace) -> int:
     save_figure(fig, figure_path)
     print(f"{PROG} demo: {problem.title}")
     print(f"  problem  {toml_path}")
-    print(f"  region   {region_path}: {_areas(regions, problem)}, computed in {elapsed:.2f} s")
+    print(
+        f"  region   {region_path}: {_areas(regions, problem)}, computed in {1e3 * elapsed:.0f} ms"
+    )
     print(f"  figure   {figure_path}")
     region = regions[None]
     if not region.is_empty:

@@ -110,8 +110,16 @@ def _normals(lp: LegPose) -> Array:
     keep = np.any(disp != 0, axis=1)
     starts, disp = starts[keep], disp[keep]
     M = _leg_matrices(lp, starts)
-    # -[d]_x M, row by row: (d x M column) for each column of M.
-    return -np.cross(disp[:, :, None], M, axis=1)
+    # -[d]_x M: minus d crossed with each column of M.
+    d = disp[:, :, None]
+    return -np.stack(
+        [
+            d[:, 1] * M[:, 2] - d[:, 2] * M[:, 1],
+            d[:, 2] * M[:, 0] - d[:, 0] * M[:, 2],
+            d[:, 0] * M[:, 1] - d[:, 1] * M[:, 0],
+        ],
+        axis=1,
+    )
 
 
 def cos_carriers(lp: LegPose, a: Array, c: float) -> list[Array]:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import reference as ref
 from hypothesis import strategies as st
 
 from gough_design import (
@@ -29,11 +30,14 @@ from gough_design import (
     Problem,
     Robot,
     Segment,
+    correct_region,
     demo_problem,
 )
 
 __all__ = [
     "HAND_MADE",
+    "assert_matches_reference",
+    "relative_tol",
     "boxes_velocity",
     "boxes_length",
     "box_face_trap",
@@ -255,6 +259,34 @@ HAND_MADE = {
 }
 
 
+# --- comparing with the reference -------------------------------------------------------
+
+
+def relative_tol(problem: Problem, share: float = 1e-6) -> float:
+    return share * problem.plane.diagonal
+
+
+def assert_matches_reference(
+    problem: Problem, seed: int, *, tolerance: float | None = None, **kw: int
+) -> dict:
+    """correct_region agrees with the reference on every design plane.
+
+    ``kw`` go to :func:`reference.region_mismatches` (numbers of points).
+    Returns the regions.
+    """
+    tol = tolerance if tolerance is not None else relative_tol(problem)
+    regions = correct_region(problem, tolerance)
+    assert list(regions) == ref.plane_keys(problem)
+    rng = np.random.default_rng(seed)
+    problems = []
+    for key, region in regions.items():
+        problems += [
+            f"plane {key}: {m}" for m in ref.region_mismatches(problem, key, region, tol, rng, **kw)
+        ]
+    assert not problems, "\n".join(problems[:12]) + f"\n({len(problems)} disagreements)"
+    return regions
+
+
 # --- random problems -----------------------------------------------------------------
 
 
@@ -356,10 +388,8 @@ def problems(
         platform = [draw(_angle) for _ in range(legs)]
     planes = draw(st.sampled_from(["shared", "per_leg"]))
     robot = Robot.from_angles(base, platform, planes)
-    # Bounds below 1e-300 in size snap to 0: such bounds have a test of their own
-    # (test_region.py::test_tiny_rectangle_bound_is_like_zero, a known bug).
-    R1lo = draw(_floats(-1.0, 1.0).map(lambda x: 0.0 if abs(x) < 1e-300 else x))
-    r1lo = draw(_floats(-1.0, 0.8).map(lambda x: 0.0 if abs(x) < 1e-300 else x))
+    R1lo = draw(_floats(-1.0, 1.0))
+    r1lo = draw(_floats(-1.0, 0.8))
     plane = DesignPlane(
         (R1lo, R1lo + draw(_floats(0.3, 2.0))), (r1lo, min(1.6, r1lo + draw(_floats(0.3, 2.0))))
     )

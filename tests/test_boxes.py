@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 import reference as ref
 import shapely
+from fixtures import assert_matches_reference, relative_tol
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
-from test_region import assert_matches_reference, relative_tol
 
 from gough_design import Box, Problem, Segment, check, correct_region
 

@@ -186,9 +186,11 @@ def test_ray_meets_box(origin, a, box, both_ways) -> None:
         gap, bounds=(-20.0 if both_ways else 0.0, 20.0), method="bounded", options={"xatol": 1e-13}
     )
     nearest = min(res.fun, gap(0.0) if not both_ways else res.fun)
-    assume(nearest < 1e-12 or nearest > 1e-6)
+    # A hit leaves no gap at all where the ray is inside the box; only a flat
+    # box can leave round-off there, and a near miss a tiny gap: skip both.
+    assume(nearest == 0.0 or nearest > 1e-6)
     got = bool(ray_meets_box(origin[None], a, lo, hi, both_ways=both_ways)[0])
-    assert got == (nearest < 1e-12)
+    assert got == (nearest == 0.0)
 
 
 @pytest.mark.xfail(

@@ -7,8 +7,8 @@ import dataclasses
 import fixtures as fx
 import numpy as np
 import pytest
-import reference as ref
 import shapely
+from fixtures import assert_matches_reference, relative_tol
 from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -23,28 +23,6 @@ from gough_design import (
     Segment,
     correct_region,
 )
-
-
-def relative_tol(problem: Problem, share: float = 1e-6) -> float:
-    return share * problem.plane.diagonal
-
-
-def assert_matches_reference(
-    problem: Problem, seed: int, *, tolerance: float | None = None, **kw: int
-) -> dict:
-    """correct_region agrees with the reference on every design plane."""
-    tol = tolerance if tolerance is not None else relative_tol(problem)
-    regions = correct_region(problem, tolerance)
-    assert list(regions) == ref.plane_keys(problem)
-    rng = np.random.default_rng(seed)
-    problems = []
-    for key, region in regions.items():
-        problems += [
-            f"plane {key}: {m}" for m in ref.region_mismatches(problem, key, region, tol, rng, **kw)
-        ]
-    assert not problems, "\n".join(problems[:12]) + f"\n({len(problems)} disagreements)"
-    return regions
-
 
 # --- hand-made problems ------------------------------------------------------------------
 
@@ -186,21 +164,7 @@ def test_default_tolerance_is_a_millionth_of_the_diagonal() -> None:
     assert shapely.get_num_coordinates(coarse) < shapely.get_num_coordinates(default)
 
 
-@pytest.mark.parametrize(
-    "lo",
-    [
-        pytest.param(
-            2.2250738585072014e-308,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="a rectangle bound of 2.2e-308 (or 1e-307) drops a wedge of the "
-                "region along that edge (1e-300 and subnormals are fine)",
-            ),
-        ),
-        2.2250738585e-313,
-        1e-300,
-    ],
-)
+@pytest.mark.parametrize("lo", [2.2250738585072014e-308, 1e-307, 2.2250738585e-313, 1e-300])
 def test_tiny_rectangle_bound_is_like_zero(lo: float) -> None:
     def problem(r1_lo: float) -> Problem:
         return Problem(

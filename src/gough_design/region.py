@@ -172,8 +172,13 @@ def _separators(
         (points[:, 0] >= x0) & (points[:, 0] <= x1) & (points[:, 1] >= y0) & (points[:, 1] <= y1)
     )
     points, directions = points[inside], directions[inside]
+    if not len(points):
+        return []
     half = max(1e-3 * math.hypot(x1 - x0, y1 - y0), 20 * tolerance)
-    return list(np.stack([points - half * directions, points + half * directions], axis=1))
+    segments = np.stack([points - half * directions, points + half * directions], axis=1)
+    shapely.prepare(region)
+    meets = shapely.intersects(shapely.linestrings(segments), region)
+    return list(segments[meets])
 
 
 def _node(lines: NDArray[np.object_], tolerance: float) -> BaseGeometry:

@@ -454,8 +454,7 @@ class CurveSet:
 
         A coarse chord is within ``_COARSE`` of its arc, so the arc lies in
         the chord's box grown by that much.  The arc may enter the region if
-        an end of the chord is inside it, or if the box overlaps the bounding
-        box of a boundary segment (an envelope test, conservative and fast).
+        an end of the chord is inside it, or if the box meets its boundary.
         """
         P0 = self.frame.centre + self.frame.scale * p0
         P1 = self.frame.centre + self.frame.scale * p1
@@ -467,9 +466,8 @@ class CurveSet:
             lo = np.minimum(P0[rest], P1[rest]) - slack
             hi = np.maximum(P0[rest], P1[rest]) + slack
             boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-            tree = shapely.STRtree(_segments(within))
-            hit = tree.query(boxes)[0]
-            keep[rest[np.unique(hit)]] = True
+            hit = shapely.STRtree(boxes).query(within.boundary, predicate="intersects")
+            keep[rest[hit]] = True
         return keep
 
 
@@ -585,15 +583,6 @@ def crossings(
     keep = norm > 0
     tangents = np.stack([-g[keep, 1], g[keep, 0]], axis=1) / norm[keep, None]
     return x[keep], tangents
-
-
-def _segments(geometry: BaseGeometry) -> NDArray[np.object_]:
-    """The boundary of a polygonal geometry as two-point line strings."""
-    rings = shapely.get_rings(shapely.get_parts(geometry))
-    coords, ring = shapely.get_coordinates(rings, return_index=True)
-    same = ring[1:] == ring[:-1]
-    pairs = np.stack([coords[:-1][same], coords[1:][same]], axis=1)
-    return np.asarray(shapely.linestrings(pairs), dtype=object)
 
 
 def polylines(conics: Iterable[Array], bounds: Sequence[float], tol: float) -> list[Array]:

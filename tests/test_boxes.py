@@ -22,7 +22,17 @@ from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from gough_design import Box, Problem, Segment, check, correct_region
+from gough_design import (
+    Box,
+    DesignPlane,
+    JointAngle,
+    LegLength,
+    Problem,
+    Robot,
+    Segment,
+    check,
+    correct_region,
+)
 
 
 def edges_only(problem: Problem) -> Problem:
@@ -99,8 +109,6 @@ def test_edges_only_answer_accepts_too_short_legs() -> None:
 
 def test_box_with_joint_angle_bound() -> None:
     base = fx.box_face_trap()
-    from gough_design import JointAngle
-
     problem = dataclasses.replace(
         base, constraints=(JointAngle("platform", [0.3, 0.0, 1.0], 25.0),)
     )
@@ -146,3 +154,34 @@ def test_random_box_velocity_problems_match_reference(problem: Problem, seed: in
 )
 def test_random_box_length_and_angle_problems_match_reference(problem: Problem, seed: int) -> None:
     assert_matches_reference(problem, seed, points=60, boundary=8)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a spurious carrier ends inside the region and is left in the answer as a "
+    "zero-width slit from the left edge to (-0.475, 0.455): designs on it are feasible "
+    "but outside the region",
+)
+def test_box_length_bound_that_always_holds_gives_the_whole_rectangle() -> None:
+    # Found by test_random_box_length_and_angle_problems_match_reference.  A' =
+    # (R1 - r1, ~0, 0) (v turned onto u up to 6e-17): the box is at least
+    # 1.2287 away, more than the minimum 0.996, for every design.
+    problem = Problem(
+        Robot.from_angles([0.0], [90.0]),
+        DesignPlane(
+            (-0.8745218413418376, 0.12647815865816225), (-0.8119430765031412, 0.6914354044445157)
+        ),
+        boxes=(
+            Box(
+                [0.065900254637372702, 0.0, 1.2286603472367177],
+                [0.2659002546373727, 0.2, 1.4286603472367176],
+                [0.0, 0.0, -90.0],
+            ),
+        ),
+        constraints=(LegLength(min=0.9960440427897213),),
+    )
+    region = correct_region(problem)[None]
+    rect = shapely.box(*problem.plane.bounds)
+    assert check(problem, -0.7200838311947542, 0.2100599569575945)["feasible"]
+    assert region.contains(shapely.Point(-0.7200838311947542, 0.2100599569575945))
+    assert shapely.hausdorff_distance(region.boundary, rect.boundary) <= relative_tol(problem)

@@ -15,9 +15,10 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Self
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .errors import ProblemError
@@ -47,7 +48,7 @@ class ParamEnum(enum.Enum):
     """A string option; an unknown value is an error listing the valid ones."""
 
     @classmethod
-    def parse(cls, value: object, key: str) -> ParamEnum:
+    def parse(cls, value: object, key: str) -> Self:
         for member in cls:
             if member.value == value:
                 return member
@@ -138,7 +139,7 @@ def _euler_range(value: object, key: str) -> Vec | None:
     return arr
 
 
-def rotation_matrix(euler_deg: Sequence[float], euler_seq: str = "xyz") -> Vec:
+def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     """The rotation matrix of a pose orientation, in the contract's convention.
 
     Examples
@@ -420,8 +421,9 @@ class LegVelocity:
 
     Attributes
     ----------
-    max : (n_legs,) array or float
-        The top leg speed, one number for all legs or one per leg (> 0).
+    max : (n_legs,) or (1,) array
+        The top leg speed, one number for all legs or one per leg (> 0); a
+        plain number is accepted and stored as a one-element array.
     velocities : (k, 3) array
         Platform translation velocities ``V`` (non-zero); may be empty when
         ``twists`` are given.
@@ -430,7 +432,7 @@ class LegVelocity:
         speed is ``n . (v + omega x CB)`` with omega in rad/s.
     """
 
-    max: Vec | float
+    max: Vec
     velocities: Vec = field(default_factory=lambda: np.zeros((0, 3)))
     twists: Vec = field(default_factory=lambda: np.zeros((0, 6)))
     kind: str = field(default="leg_velocity", init=False)
@@ -615,7 +617,8 @@ class Problem:
     @property
     def has_orientation_ranges(self) -> bool:
         """Whether some piece of the workspace spans a range of orientations."""
-        return any(p.euler_range_deg is not None for p in (*self.segments, *self.boxes))
+        pieces: tuple[Segment | Box, ...] = (*self.segments, *self.boxes)
+        return any(p.euler_range_deg is not None for p in pieces)
 
     @property
     def plane_keys(self) -> tuple[int | None, ...]:

@@ -31,7 +31,7 @@ from shapely.geometry.base import BaseGeometry
 from .conics import CurveSet, conic_key
 from .constraints.base import kind_of
 from .errors import UnsupportedError
-from .problem import LegVelocity, Problem, RobotKind
+from .problem import Box, LegVelocity, Problem, RobotKind, Segment
 
 __all__ = ["DEFAULT_RELATIVE_TOLERANCE", "correct_region", "design_curves", "feasible"]
 
@@ -54,7 +54,11 @@ def require_exact(problem: Problem) -> None:
     hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
     if problem.robot.kind is not RobotKind.GOUGH:
         raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
-    for kind, items in (("segment", problem.segments), ("box", problem.boxes)):
+    pieces: tuple[tuple[str, tuple[Segment | Box, ...]], ...] = (
+        ("segment", problem.segments),
+        ("box", problem.boxes),
+    )
+    for kind, items in pieces:
         for k, piece in enumerate(items, start=1):
             if piece.euler_range_deg is not None:
                 raise UnsupportedError(

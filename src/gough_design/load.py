@@ -11,9 +11,10 @@ import math
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
@@ -53,6 +54,8 @@ _KINDS: dict[str, set[str]] = {
     "rail_stroke": {"kind", "min", "max"},
 }
 _TWIST = {"v", "omega_deg_s"}
+
+_T = TypeVar("_T")
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -174,7 +177,18 @@ def _robot(t: Mapping[str, Any]) -> Robot:
         if len(rails) != len(base):
             raise ProblemError("robot.rail_dirs", f"{len(rails)} rails for {len(base)} legs")
     branch = t.get("rail_branch", "low")
-    return _build(lambda: Robot(base, platform, planes, kind, length, rails, branch), "robot")
+    return _build(
+        lambda: Robot(
+            _floats(base),
+            _floats(platform),
+            planes,
+            kind,
+            None if length is None else _floats(length),
+            None if rails is None else _floats(rails),
+            branch,
+        ),
+        "robot",
+    )
 
 
 def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
@@ -236,7 +250,17 @@ def _segment(t: Mapping[str, Any], where: str) -> Segment:
     start = _numbers(_required(t, "from", where), f"{where}.from", length=3)
     end = _numbers(_required(t, "to", where), f"{where}.to", length=3)
     euler, seq, ranges = _orientation(t, where)
-    return _build(lambda: Segment(start, end, euler, seq, ranges), where, prefix="segment.")
+    return _build(
+        lambda: Segment(
+            _floats(start),
+            _floats(end),
+            _floats(euler),
+            seq,
+            None if ranges is None else _floats(ranges),
+        ),
+        where,
+        prefix="segment.",
+    )
 
 
 def _box(t: Mapping[str, Any], where: str) -> Box:
@@ -244,7 +268,17 @@ def _box(t: Mapping[str, Any], where: str) -> Box:
     lo = _numbers(_required(t, "min", where), f"{where}.min", length=3)
     hi = _numbers(_required(t, "max", where), f"{where}.max", length=3)
     euler, seq, ranges = _orientation(t, where)
-    return _build(lambda: Box(lo, hi, euler, seq, ranges), where, prefix="box.")
+    return _build(
+        lambda: Box(
+            _floats(lo),
+            _floats(hi),
+            _floats(euler),
+            seq,
+            None if ranges is None else _floats(ranges),
+        ),
+        where,
+        prefix="box.",
+    )
 
 
 def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
@@ -256,13 +290,13 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
     if kind == "leg_velocity":
         raw_max = _required(t, "max", where)
         if isinstance(raw_max, list):
-            bound: float | list[float] = _numbers(raw_max, f"{where}.max", length=None)
-            if len(bound) not in (1, legs):
+            bounds = _numbers(raw_max, f"{where}.max", length=None)
+            if len(bounds) not in (1, legs):
                 raise ProblemError(
-                    f"{where}.max", f"{len(bound)} bounds for {legs} legs; give one or one per leg"
+                    f"{where}.max", f"{len(bounds)} bounds for {legs} legs; give one or one per leg"
                 )
         else:
-            bound = _number(raw_max, f"{where}.max")
+            bounds = [_number(raw_max, f"{where}.max")]
         if "velocities" not in t and "twists" not in t:
             raise ProblemError(f"{where}.velocities", "missing required key")
         rows = _list(t.get("velocities", []), f"{where}.velocities")
@@ -278,7 +312,12 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
         if "twists" in t and not twists:
             raise ProblemError(f"{where}.twists", "expected at least one twist")
         return _build(
-            lambda: LegVelocity(bound, vels or np.zeros((0, 3)), twists or np.zeros((0, 6))), where
+            lambda: LegVelocity(
+                _floats(bounds),
+                _floats(vels) if vels else np.zeros((0, 3)),
+                _floats(twists) if twists else np.zeros((0, 6)),
+            ),
+            where,
         )
     if kind in ("leg_length", "rail_stroke"):
         lo = _number(t["min"], f"{where}.min") if "min" in t else None
@@ -288,7 +327,7 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
     joint = _required(t, "joint", where)
     axis = _numbers(_required(t, "axis", where), f"{where}.axis", length=3)
     max_deg = _number(_required(t, "max_deg", where), f"{where}.max_deg")
-    return _build(lambda: JointAngle(joint, axis, max_deg), where)
+    return _build(lambda: JointAngle(joint, _floats(axis), max_deg), where)
 
 
 def _twist(t: Any, where: str) -> list[float]:
@@ -309,7 +348,7 @@ def _count(n: int, what: str) -> str:
     return f"{n} {what}" + ("" if n == 1 else "s")
 
 
-def _build(make: Callable[[], Any], where: str, prefix: str = "") -> Any:
+def _build(make: Callable[[], _T], where: str, prefix: str = "") -> _T:
     """Run a dataclass constructor, re-keying its error to the file's key."""
     try:
         return make()
@@ -374,6 +413,12 @@ def _number(value: Any, key: str) -> float:
     if not math.isfinite(number):
         raise ProblemError(key, "NaN or infinite number")
     return number
+
+
+def _floats(numbers: float | list[float] | list[list[float]]) -> NDArray[np.float64]:
+    # The dataclasses store arrays; they would convert lists themselves, but
+    # their fields are typed as the arrays they hold.
+    return np.asarray(numbers, dtype=float)
 
 
 def _numbers(value: Any, key: str, *, length: int | None) -> list[float]:

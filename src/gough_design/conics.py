@@ -49,6 +49,9 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+# Parameter intervals of pieces being drawn: the piece (a row of the piece
+# table), the interval's ends s0 and s1, and its end points p0 and p1, (k, 2).
+Intervals = tuple[NDArray[np.intp], Array, Array, Array, Array]
 
 # Share of the rectangle's half-diagonal by which curves run past its edges, so
 # that noding against the rectangle always finds a proper crossing.
@@ -258,8 +261,10 @@ def _pieces(N: Array, half: Array) -> Array:
             + np.any(hi[..., None] == turning[:, None, :], axis=2) * 2
         )
         for branch in (-1.0, 1.0):
-            col = [np.broadcast_to(v[:, None], mid.shape) for v in (l1, l2, g1, g2, f)]
-            e1m = _branch_e1(*col, mid, np.full(mid.shape, branch))
+            l1m, l2m, g1m, g2m, fm = (
+                np.broadcast_to(v[:, None], mid.shape) for v in (l1, l2, g1, g2, f)
+            )
+            e1m = _branch_e1(l1m, l2m, g1m, g2m, fm, mid, np.full(mid.shape, branch))
             x = e1m * e1[:, 0, None] + mid * e2[:, 0, None]
             y = e1m * e1[:, 1, None] + mid * e2[:, 1, None]
             keep = real & (np.abs(x) <= hx) & (np.abs(y) <= hy)
@@ -288,11 +293,11 @@ def _edge_crossings(N: Array, e2: Array, hx: float, hy: float) -> Array:
     d, e, f = N[:, 0, 2], N[:, 1, 2], N[:, 2, 2]
     out = []
     for y in (-hy, hy):  # a x^2 + 2 (b y + d) x + (c y^2 + 2 e y + f) = 0
-        x = _roots(a, b * y + d, (c * y + 2 * e) * y + f)
-        out.append(np.where(np.abs(x) <= hx, x * e2[:, 0, None] + y * e2[:, 1, None], np.nan))
+        xs = _roots(a, b * y + d, (c * y + 2 * e) * y + f)
+        out.append(np.where(np.abs(xs) <= hx, xs * e2[:, 0, None] + y * e2[:, 1, None], np.nan))
     for x in (-hx, hx):
-        y = _roots(c, b * x + e, (a * x + 2 * d) * x + f)
-        out.append(np.where(np.abs(y) <= hy, x * e2[:, 0, None] + y * e2[:, 1, None], np.nan))
+        ys = _roots(c, b * x + e, (a * x + 2 * d) * x + f)
+        out.append(np.where(np.abs(ys) <= hy, x * e2[:, 0, None] + ys * e2[:, 1, None], np.nan))
     return np.concatenate(out, axis=1)
 
 
@@ -325,14 +330,20 @@ def _points(rows: Array, s: Array) -> Array:
 
 
 def _refine(
-    table: Array, tol: float, piece: Array, s0: Array, s1: Array, p0: Array, p1: Array
-) -> tuple[Array, ...]:
+    table: Array,
+    tol: float,
+    piece: NDArray[np.intp],
+    s0: Array,
+    s1: Array,
+    p0: Array,
+    p1: Array,
+) -> Intervals:
     """Split intervals until each chord's middle is within ``tol`` of its curve.
 
     Intervals are refined only while their own midpoint test fails, so each
     point is computed once.  Returns the accepted intervals, unordered.
     """
-    out: list[tuple[Array, ...]] = []
+    out: list[Intervals] = []
     for _ in range(60):
         if piece.size == 0:
             break
@@ -340,8 +351,9 @@ def _refine(
         dev = _distance_to_chord(pm, p0, p1)
         # Intervals this short in the parameter are round-off, not curve.
         bad = (dev > tol) & (s1 - s0 > 1e-12)
-        out.append(tuple(v[~bad] for v in (piece, s0, s1, p0, p1)))
-        piece, s0, s1, p0, p1, dev = (v[bad] for v in (piece, s0, s1, p0, p1, dev))
+        good = ~bad
+        out.append((piece[good], s0[good], s1[good], p0[good], p1[good]))
+        piece, s0, s1, p0, p1, dev = piece[bad], s0[bad], s1[bad], p0[bad], p1[bad], dev[bad]
         if piece.size == 0:
             break
         # For a smooth arc the deviation falls as the step squared: split into
@@ -362,10 +374,11 @@ def _refine(
         new_p0[~first] = new_p1[np.flatnonzero(~first) - 1]
         piece, s0, s1, p0, p1 = piece[rep], new_s0, new_s1, new_p0, new_p1
     out.append((piece, s0, s1, p0, p1))
-    return tuple(np.concatenate(col) for col in zip(*out, strict=True))
+    piece, s0, s1, p0, p1 = (np.concatenate(col) for col in zip(*out, strict=True))
+    return piece, s0, s1, p0, p1
 
 
-def _initial(table: Array) -> tuple[Array, ...]:
+def _initial(table: Array) -> Intervals:
     """Eight equal parameter intervals per piece (one for a line), with end points."""
     n = len(table)
     parts = np.where(table[:, _MODE] == 4, 1, 8)
@@ -418,7 +431,7 @@ class CurveSet:
         else:
             self.table = _pieces(self.frame.normalise(np.stack(conics)), self.frame.half)
         self.coarse = len(self.table) > 0 and self.tol < _COARSE
-        intervals = _initial(self.table) if len(self.table) else (np.zeros(0, int),) * 5
+        intervals: Intervals = _initial(self.table) if len(self.table) else (np.zeros(0, int),) * 5
         if self.coarse:
             intervals = _refine(self.table, _COARSE, *intervals)
         self.intervals = intervals
@@ -433,12 +446,14 @@ class CurveSet:
             return out
         slot = np.full(self.count, -1)
         slot[np.asarray(which)] = np.arange(len(which))
-        piece = self.intervals[0]
+        piece, s0, s1, p0, p1 = self.intervals
         mask = slot[self.owner[piece]] >= 0
         if within is not None and self.coarse:
-            mask[mask] = self._near(self.intervals[3][mask], self.intervals[4][mask], within)
-        intervals = tuple(v[mask] for v in self.intervals)
-        run, pts, run_piece = _runs(*_refine(self.table, self.tol, *intervals))
+            mask[mask] = self._near(p0[mask], p1[mask], within)
+        accepted = _refine(
+            self.table, self.tol, piece[mask], s0[mask], s1[mask], p0[mask], p1[mask]
+        )
+        run, pts, run_piece = _runs(*accepted)
         if not len(run):
             return out
         pts = self.frame.centre + self.frame.scale * pts
@@ -471,7 +486,9 @@ class CurveSet:
         return keep
 
 
-def _runs(piece: Array, s0: Array, s1: Array, p0: Array, p1: Array) -> tuple[Array, Array, Array]:
+def _runs(
+    piece: NDArray[np.intp], s0: Array, s1: Array, p0: Array, p1: Array
+) -> tuple[NDArray[np.intp], Array, NDArray[np.intp]]:
     """Order accepted intervals into runs of vertices, labelled by run."""
     if piece.size == 0:
         return np.zeros(0, int), np.zeros((0, 2)), np.zeros(0, int)
@@ -571,9 +588,9 @@ def crossings(
         J = np.stack([_gradient(Qa, x), _gradient(Qb, x)], axis=1)
         det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
         ok = np.abs(det) > 1e-300
-        step = np.zeros_like(x)
-        step[ok] = np.linalg.solve(J[ok], F[ok][:, :, None])[:, :, 0]
-        x = x - step
+        delta = np.zeros_like(x)
+        delta[ok] = np.linalg.solve(J[ok], F[ok][:, :, None])[:, :, 0]
+        x = x - delta
     x0, y0, x1, y1 = bounds
     inside = np.all(np.isfinite(x), axis=1) & (x[:, 0] >= x0) & (x[:, 0] <= x1)
     inside &= (x[:, 1] >= y0) & (x[:, 1] <= y1)

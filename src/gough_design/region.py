@@ -226,9 +226,17 @@ def _restrict(
         noded = _node(np.concatenate([curves, edges]), tolerance)
         faces = np.asarray(shapely.get_parts(shapely.polygonize([noded])), dtype=object)
     xy = shapely.get_coordinates(shapely.point_on_surface(faces))
+    # GEOS may put the "interior" point of a zero-width sliver (between two
+    # nearly equal curves) on its edge, outside the region: dropping the face
+    # would leave a slit.  A face smaller than a tolerance square is judged
+    # at its centroid and never dropped as outside (at worst it adds that
+    # much area within the tolerance of the boundary).
+    tiny = shapely.area(faces) <= tolerance**2
+    if tiny.any():
+        xy[tiny] = shapely.get_coordinates(shapely.centroid(faces[tiny]))
     if len(curves):
         # Polygonize also returns the faces between the curves and the outside.
-        inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1])
+        inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny
         faces, xy = faces[inside], xy[inside]
     ok = verdict(xy[:, 0], xy[:, 1])
     return _as_multipolygon(faces[ok])

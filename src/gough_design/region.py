@@ -234,6 +234,18 @@ def _restrict(
     tiny = shapely.area(faces) <= tolerance**2
     if tiny.any():
         xy[tiny] = shapely.get_coordinates(shapely.centroid(faces[tiny]))
+    # A face's verdict is taken at one point, which is only reliable more than
+    # the curves' error (the tolerance) from its edges: a long thin face
+    # (between two curves that touch at one end) may be narrower than that
+    # where GEOS puts its interior point.  Such faces are judged at the
+    # interior point of the face shrunk by twice the tolerance, if any is left.
+    points = shapely.points(xy)
+    near = ~tiny & (shapely.distance(points, shapely.boundary(faces)) < 3 * tolerance)
+    if near.any():
+        index = np.flatnonzero(near)
+        core = shapely.buffer(faces[index], -2 * tolerance, quad_segs=1)
+        keep = ~shapely.is_empty(core)
+        xy[index[keep]] = shapely.get_coordinates(shapely.point_on_surface(core[keep]))
     if len(curves):
         # Polygonize also returns the faces between the curves and the outside.
         inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny

@@ -175,8 +175,10 @@ def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
     direction there satisfies ``X^.a = c`` and ``X^.d^ = k / c``: at most two
     unit vectors (up to sign), ``alpha a + beta d^ +- gamma n``.  The design
     puts the end of the leg on that line: ``P + r1 w - R1 u = rho X^``, three
-    linear equations in ``(R1, r1, rho)``.  The separator runs along the
-    critical-at-end curve, whose gradient is taken from its conic.
+    linear equations in ``(R1, r1, rho)``.  The separator runs across the
+    end curve (along its gradient): there the two touching curves are within
+    a sliver of each other, so a segment a few tolerances long crosses both
+    polylines whatever the angle of the critical-at-end curve.
     """
     rows = [(lp, a, c) for lp, a, c in items if c > 0]
     if not rows:
@@ -205,8 +207,8 @@ def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
     keep = gamma2 >= 0
     if not keep.any():
         return _no_pinches()
-    starts, disp, a, u, w, dh, k, v, gamma2 = (
-        x[keep] for x in (starts, disp, a, u, w, dh, k, v, gamma2)
+    starts, disp, a, c, u, w, dh, k, v, gamma2 = (
+        x[keep] for x in (starts, disp, a, c, u, w, dh, k, v, gamma2)
     )
     n = _rowcross(a, dh)
     n /= np.sqrt(_rowdot(n, n))[:, None]
@@ -215,23 +217,21 @@ def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
     P = np.concatenate([starts, starts + disp, starts, starts + disp])
     sign = np.repeat([1.0, 1.0, -1.0, -1.0], len(k))[:, None]
     Xh = four(v) + sign * four(np.sqrt(gamma2)[:, None] * n)
-    a4, d4, u4, w4 = four(a), four(dh), four(u), four(w)
-    S = four(k)[:, None, None] * np.eye(3) - 0.5 * (
-        a4[:, :, None] * d4[:, None, :] + d4[:, :, None] * a4[:, None, :]
-    )
+    a4, u4, w4 = four(a), four(u), four(w)
     A = np.stack([-u4, w4, -Xh], axis=2)
     ok = np.abs(np.linalg.det(A)) > 1e-12
     if not ok.any():
         return _no_pinches()
-    P, S, A, u4, w4 = P[ok], S[ok], A[ok], u4[ok], w4[ok]
+    P, A, u4, w4, a4, c4 = P[ok], A[ok], u4[ok], w4[ok], a4[ok], four(c)[ok]
     x = np.linalg.solve(A, -P[:, :, None])[:, :2, 0]
-    # The gradient of X^T S X with X = M (R1, r1, 1): 2 M[:, :2]^T S X.
+    # The gradient of the end curve X^T (c^2 I - a a^T) X, X = M (R1, r1, 1):
+    # 2 M[:, :2]^T (c^2 X - a (a.X)).
     X = P - x[:, :1] * u4 + x[:, 1:] * w4
-    SX = np.einsum("kij,kj->ki", S, X)
-    grad = 2 * np.stack([-_rowdot(u4, SX), _rowdot(w4, SX)], axis=1)
+    EX = c4[:, None] ** 2 * X - a4 * _rowdot(a4, X)[:, None]
+    grad = 2 * np.stack([-_rowdot(u4, EX), _rowdot(w4, EX)], axis=1)
     norm = np.hypot(grad[:, 0], grad[:, 1])
     good = norm > 0
-    return x[good], np.stack([-grad[good, 1], grad[good, 0]], axis=1) / norm[good, None]
+    return x[good], grad[good] / norm[good, None]
 
 
 def _rowdot(x: Array, y: Array) -> Array:
@@ -255,7 +255,8 @@ def length_pinches(lp: LegPose, length: float) -> Pinches:
     The foot of the perpendicular reaches an end where ``X.d = 0`` there, a
     line of designs; on it the end curve ``|X| = length`` touches the
     foot-point curve, at the (at most two) designs of that line where
-    ``|X| = length``.  The separator runs along the line.
+    ``|X| = length``.  The separator runs across the end curve, as in
+    :func:`cos_pinches`.
     """
     starts, disp = lp.piece.edge_arrays()
     ud, wd = disp @ lp.u, disp @ lp.w
@@ -284,7 +285,13 @@ def length_pinches(lp: LegPose, length: float) -> Pinches:
         [x0 + ((-qb + root) / qa)[:, None] * t, x0 + ((-qb - root) / qa)[:, None] * t]
     )
     ok2 = np.tile(ok, 2)
-    return points[ok2], np.tile(t, (2, 1))[ok2]
+    points, P2 = points[ok2], np.tile(P, (2, 1))[ok2]
+    # The gradient of |X|^2 - length^2: 2 (-u.X, w.X).
+    X = P2 - points[:, :1] * lp.u + points[:, 1:] * lp.w
+    grad = np.stack([-(X @ lp.u), X @ lp.w], axis=1)
+    norm = np.hypot(grad[:, 0], grad[:, 1])
+    good = norm > 0
+    return points[good], grad[good] / norm[good, None]
 
 
 def _face_lines(lp: LegPose, offset: float) -> list[Array]:

@@ -156,12 +156,6 @@ def test_random_box_length_and_angle_problems_match_reference(problem: Problem, 
     assert_matches_reference(problem, seed, points=60, boundary=8)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a spurious carrier ends inside the region and is left in the answer as a "
-    "zero-width slit from the left edge to (-0.475, 0.455): designs on it are feasible "
-    "but outside the region",
-)
 def test_box_length_bound_that_always_holds_gives_the_whole_rectangle() -> None:
     # Found by test_random_box_length_and_angle_problems_match_reference.  A' =
     # (R1 - r1, ~0, 0) (v turned onto u up to 6e-17): the box is at least

@@ -437,11 +437,6 @@ def test_polylines_at_a_tight_tolerance(name: str) -> None:
     assert_drawn(Q, bounds, 1e-9 * math.hypot(x1 - x0, y1 - y0), known=known() if known else None)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a subnormal coefficient makes polylines overflow in a division "
-    "(RuntimeWarning, an error under the package's warning filter)",
-)
 def test_subnormal_coefficient() -> None:
     # The circle R1^2 + (r1 - 2.2e-313)^2 = 1: a subnormal linear coefficient.
     Q = conic(1, 0, 1, 0, -2.2250738585e-313, -1.0)

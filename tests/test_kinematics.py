@@ -193,11 +193,6 @@ def test_ray_meets_box(origin, a, box, both_ways) -> None:
     assert got == (nearest == 0.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ray_meets_box divides by a subnormal component: RuntimeWarning (overflow), "
-    "an error under the package's warning filter",
-)
 def test_ray_meets_box_with_a_subnormal_direction_component() -> None:
     # A velocity such as (0, 1, 1e-310) is valid input: the slab test must not
     # overflow (RuntimeWarnings from the package are errors in this suite).

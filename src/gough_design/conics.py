@@ -143,7 +143,10 @@ class _Frame:
         )
         N = np.einsum("ji,kjl,lm->kim", T, Q, T)
         norm = np.max(np.abs(N), axis=(1, 2), keepdims=True)
-        return np.asarray(N / np.where(norm > 0, norm, 1.0), dtype=float)
+        N = N / np.where(norm > 0, norm, 1.0)
+        # Entries 1e-30 of the largest move nothing, and sub-normal ones would
+        # overflow the divisions of the cutting.
+        return np.asarray(np.where(np.abs(N) < 1e-30, 0.0, N), dtype=float)
 
 
 # A piece is one branch of one conic over one parameter interval: one row of

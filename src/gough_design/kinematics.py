@@ -225,8 +225,10 @@ def ray_meets_box(origin: Array, a: Array, lo: Array, hi: Array, *, both_ways: b
         if a[j] == 0:
             ok &= (origin[..., j] >= lo[j]) & (origin[..., j] <= hi[j])
             continue
-        t1 = (lo[j] - origin[..., j]) / a[j]
-        t2 = (hi[j] - origin[..., j]) / a[j]
+        # A tiny component sends the slab's ends to +-inf, which is right.
+        with np.errstate(over="ignore"):
+            t1 = (lo[j] - origin[..., j]) / a[j]
+            t2 = (hi[j] - origin[..., j]) / a[j]
         tlo = np.maximum(tlo, np.minimum(t1, t2))
         thi = np.minimum(thi, np.maximum(t1, t2))
     return np.asarray(ok & (tlo <= thi), dtype=bool)
@@ -280,10 +282,13 @@ def _ray_point(origin: Array, a: Array, lo: Array, hi: Array) -> Array:
     tlo = np.zeros(origin.shape[:-1])
     for j in range(3):
         if a[j] != 0:
-            t1 = (lo[j] - origin[..., j]) / a[j]
-            t2 = (hi[j] - origin[..., j]) / a[j]
+            with np.errstate(over="ignore"):
+                t1 = (lo[j] - origin[..., j]) / a[j]
+                t2 = (hi[j] - origin[..., j]) / a[j]
             tlo = np.maximum(tlo, np.minimum(t1, t2))
-    return np.clip(origin + tlo[..., None] * a, lo, hi)
+    with np.errstate(invalid="ignore", over="ignore"):
+        point = origin + np.where(np.isfinite(tlo), tlo, 0.0)[..., None] * a
+    return np.clip(point, lo, hi)
 
 
 def box_edges(lo: Array, hi: Array) -> tuple[Array, Array]:

@@ -1,7 +1,10 @@
 """Test configuration: hypothesis profiles.
 
-``default`` keeps the suite fast (a few seconds per property); set
-``HYPOTHESIS_PROFILE=thorough`` for a long hunt before a release.
+``default`` keeps the suite fast (a few seconds per property) and
+deterministic: the same examples on every run, so CI cannot turn red on a
+draw nobody can reproduce.  Set ``HYPOTHESIS_PROFILE=thorough`` for a long,
+random hunt before a release (failures it finds become fixtures or
+``@example``s).
 No deadline: the first call of a test warms caches and numpy, and timings
 belong in bench/, not in tests.
 """
@@ -21,6 +24,8 @@ settings.register_profile(
     "default",
     deadline=None,
     max_examples=12,
+    derandomize=True,
+    database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 settings.register_profile(

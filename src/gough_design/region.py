@@ -13,8 +13,12 @@ closed-form worst case at one interior point.  The seed's ``Z_n`` regions
 (where the critical lambda lies in [0, 1]) are never needed: their edges are
 not part of the boundary.
 
-The error is in plane units: every vertex lies on a true curve and every
-chord is within ``0.8 tolerance`` of it at the chord's middle parameter.
+The error is in plane units.  Every sampled vertex lies on a true curve and
+every chord is within 0.8 of the tolerance of it (checked at the chord's
+middle parameter); the crossings that noding adds lie on chords, and sharp
+corners are moved onto the exact crossing of their two curves.  Faces are
+judged at a point at least twice the tolerance inside them where they have
+one, and pinch points (where two carriers touch) get a separator.
 """
 
 from __future__ import annotations

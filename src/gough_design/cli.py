@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
+from .argtypes import numbers, positive_number
 from .certify import commands as certified
 from .demo import DEMO_TOML, demo_problem
 from .errors import GoughDesignError, OutputError, ProblemError
@@ -112,32 +113,6 @@ class _Parser(argparse.ArgumentParser):
 # --- shared arguments -----------------------------------------------------------------
 
 
-def _tolerance(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
-def _numbers(text: str) -> list[float]:
-    """``"0.5"`` or ``"0.5,0.6,..."``: one value or one per leg."""
-    values = []
-    for item in text.split(","):
-        try:
-            value = float(item)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected a number or comma-separated numbers, got {text!r}"
-            ) from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"NaN or infinite number in {text!r}")
-        values.append(value)
-    return values
-
-
 def add_problem_argument(parser: argparse.ArgumentParser) -> None:
     """The positional ``PROBLEM`` file (``args.problem``)."""
     parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
@@ -147,7 +122,7 @@ def add_tolerance_argument(parser: argparse.ArgumentParser) -> None:
     """``--tolerance T`` (``args.tolerance``, ``None`` for the default)."""
     parser.add_argument(
         "--tolerance",
-        type=_tolerance,
+        type=positive_number,
         metavar="T",
         help="largest distance, in plane units, between the computed and the true "
         "boundary (default: 1e-6 of the design rectangle's diagonal)",
@@ -212,7 +187,7 @@ def _check_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
             f"--{name}",
             required=True,
-            type=_numbers,
+            type=numbers,
             metavar="X[,X...]",
             help=f'the design\'s {what}: one number, or (planes = "per_leg") one per '
             f"leg, comma-separated; write --{name}=-0.5,... when a list starts with a minus",

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .constraints.base import kind_of
 from .errors import ProblemError
@@ -15,7 +16,8 @@ from .region import require_exact
 __all__ = ["check"]
 
 
-def _per_leg(value: float | Sequence[float], legs: int, name: str) -> np.ndarray:
+def per_leg(value: float | Sequence[float], legs: int, name: str) -> NDArray[np.float64]:
+    """A design coordinate as one value per leg (one value is for every leg)."""
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     if arr.ndim != 1 or arr.size not in (1, legs):
         raise ProblemError(name, f"give one value or one per leg ({legs})")
@@ -56,8 +58,8 @@ def check(
     """
     require_exact(problem)
     legs = problem.robot.legs
-    R1v = _per_leg(R1, legs, "R1")
-    r1v = _per_leg(r1, legs, "r1")
+    R1v = per_leg(R1, legs, "R1")
+    r1v = per_leg(r1, legs, "r1")
     rows = [kind_of(c).report(c, problem, R1v, r1v) for c in problem.constraints]
     for row in rows:
         row["ok"] = bool(row["ok"])

@@ -12,11 +12,11 @@ when a command runs (the CLI imports this module to register the commands).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from typing import Any
 
+from ..argtypes import numbers, positive_number
 from ..output import check_output_path, json_text, write_json
 from ..problem import Planes, Problem
 from .pave import Paving, pave
@@ -38,31 +38,6 @@ VERIFY_HELP = "certified enclosures of every constraint's worst value at one des
 PAVE_HELP = "pave the design plane with boxes proved correct, proved wrong or undecided"
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
-def _numbers(text: str) -> list[float]:
-    values = []
-    for item in text.split(","):
-        try:
-            value = float(item)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected a number or comma-separated numbers, got {text!r}"
-            ) from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"NaN or infinite number in {text!r}")
-        values.append(value)
-    return values
-
-
 # --- verify --------------------------------------------------------------------------
 
 
@@ -75,14 +50,14 @@ def verify_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
             f"--{name}",
             required=True,
-            type=_numbers,
+            type=numbers,
             metavar="X[,X...]",
             help=f'the design\'s {what}: one number, or (planes = "per_leg") one per '
             f"leg, comma-separated; write --{name}=-0.5,... when a list starts with a minus",
         )
     parser.add_argument(
         "--eps",
-        type=_positive,
+        type=positive_number,
         metavar="E",
         help="largest width of each enclosure, in the quantity's unit (default: 1e-6 of the value)",
     )
@@ -211,7 +186,7 @@ def pave_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--eps",
         required=True,
-        type=_positive,
+        type=positive_number,
         metavar="E",
         help="largest side of a boundary box, in plane units",
     )

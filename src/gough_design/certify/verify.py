@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ProblemError
+from ..evaluate import per_leg
 from ..kinematics import segment_cos_extremes, segment_length_extremes
 from ..problem import (
     JointAngle,
@@ -40,15 +41,6 @@ DEFAULT_RELATIVE_EPS = 1e-6
 _TINY = 1e-12
 
 Array = NDArray[np.float64]
-
-
-def _per_leg(value: float | Sequence[float], legs: int, name: str) -> Array:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.ndim != 1 or arr.size not in (1, legs):
-        raise ProblemError(name, f"give one value or one per leg ({legs})")
-    if not np.all(np.isfinite(arr)):
-        raise ProblemError(name, "NaN or infinite number")
-    return np.broadcast_to(arr, (legs,)).copy()
 
 
 def reported(q: Quantity, L: float, U: float) -> tuple[float, float]:
@@ -175,8 +167,8 @@ def _verify(
     eps: float | None,
 ) -> dict[str, Any]:
     legs = problem.robot.legs
-    R1v = _per_leg(R1, legs, "R1")
-    r1v = _per_leg(r1, legs, "r1")
+    R1v = per_leg(R1, legs, "R1")
+    r1v = per_leg(r1, legs, "r1")
     model = Model(problem, range(legs), for_pave=False)
     T = model.targets
     qs = model.quantities

@@ -1,0 +1,51 @@
+"""Argument types shared by the command-line subcommands (``argparse`` ``type=``)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+__all__ = ["numbers", "positive_number"]
+
+
+def positive_number(text: str) -> float:
+    """A finite number > 0.
+
+    Examples
+    --------
+    >>> positive_number("1e-3")
+    0.001
+    >>> positive_number("0")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: must be a positive number, got '0'
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def numbers(text: str) -> list[float]:
+    """``"0.5"`` or ``"0.5,0.6,..."``: one value or one per leg.
+
+    Examples
+    --------
+    >>> numbers("0.5,1")
+    [0.5, 1.0]
+    """
+    values = []
+    for item in text.split(","):
+        try:
+            value = float(item)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a number or comma-separated numbers, got {text!r}"
+            ) from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"NaN or infinite number in {text!r}")
+        values.append(value)
+    return values

@@ -496,17 +496,7 @@ class LegLength:
     kind: str = field(default="leg_length", init=False)
 
     def __post_init__(self) -> None:
-        if self.min is None and self.max is None:
-            raise ProblemError("min", "give min, max or both")
-        for name in ("min", "max"):
-            value = getattr(self, name)
-            if value is not None:
-                value = _finite(float(value), name)
-                if value < 0:
-                    raise ProblemError(name, "a leg length cannot be negative")
-                object.__setattr__(self, name, value)
-        if self.min is not None and self.max is not None and self.min > self.max:
-            raise ProblemError("max", f"min = {self.min} > max = {self.max}")
+        _check_range(self, "a leg length")
         if self.max == 0:
             raise ProblemError("max", "max must be > 0")
 
@@ -553,14 +543,22 @@ class RailStroke:
     kind: str = field(default="rail_stroke", init=False)
 
     def __post_init__(self) -> None:
-        if self.min is None and self.max is None:
-            raise ProblemError("min", "give min, max or both")
-        for name in ("min", "max"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, _finite(float(value), name))
-        if self.min is not None and self.max is not None and self.min > self.max:
-            raise ProblemError("max", f"min = {self.min} > max = {self.max}")
+        _check_range(self, None)
+
+
+def _check_range(bounds: LegLength | RailStroke, nonnegative: str | None) -> None:
+    """Validate optional ``min``/``max`` fields in place (``nonnegative``: what they bound)."""
+    if bounds.min is None and bounds.max is None:
+        raise ProblemError("min", "give min, max or both")
+    for name in ("min", "max"):
+        value = getattr(bounds, name)
+        if value is not None:
+            value = _finite(float(value), name)
+            if nonnegative and value < 0:
+                raise ProblemError(name, f"{nonnegative} cannot be negative")
+            object.__setattr__(bounds, name, value)
+    if bounds.min is not None and bounds.max is not None and bounds.min > bounds.max:
+        raise ProblemError("max", f"min = {bounds.min} > max = {bounds.max}")
 
 
 Constraint = LegVelocity | LegLength | JointAngle | RailStroke

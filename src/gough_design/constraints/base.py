@@ -122,8 +122,11 @@ def _normals(lp: LegPose) -> Array:
     )
 
 
-def cos_carriers(lp: LegPose, a: Array, c: float) -> list[Array]:
+def cos_carriers(lp: LegPose, a: Array, c: float | Array) -> list[Array]:
     """Curves bounding ``|AB.a| / |AB| <= c`` (a unit, 0 <= c < 1) on a piece.
+
+    ``a`` may be several directions (k, 3) with levels ``c`` (k,): the leg
+    matrices of the piece are then built once for all of them.
 
     On a segment: ``c^2 |X|^2 - (X.a)^2 = 0`` at both ends, and at the
     interior critical point ``(1 - c^2)|N|^2 - (N.a)^2 = 0`` with
@@ -138,12 +141,17 @@ def cos_carriers(lp: LegPose, a: Array, c: float) -> list[Array]:
     bound.
     """
     M = _leg_matrices(lp, lp.piece.corners())
-    if c == 0:
-        # AB.a = 0 is a line: ell . x = 0 with ell = M^T a.
-        out = [linear_conic(*ell) for ell in np.einsum("kji,j->ki", M, a)]
-    else:
-        out = _forms(M, c * c * np.eye(3) - np.outer(a, a))
-    return out + _forms(_normals(lp), (1 - c * c) * np.eye(3) - np.outer(a, a))
+    B = _normals(lp)
+    out: list[Array] = []
+    for ak, ck in zip(np.atleast_2d(a), np.atleast_1d(np.asarray(c, float)), strict=True):
+        aa = np.outer(ak, ak)
+        if ck == 0:
+            # AB.a = 0 is a line: ell . x = 0 with ell = M^T a.
+            out += [linear_conic(*ell) for ell in np.einsum("kji,j->ki", M, ak)]
+        else:
+            out += _forms(M, ck * ck * np.eye(3) - aa)
+        out += _forms(B, (1 - ck * ck) * np.eye(3) - aa)
+    return out
 
 
 Pinches = tuple[Array, Array]  #: pinch points (k, 2) and separator directions (k, 2)

@@ -27,15 +27,14 @@ Array = NDArray[np.float64]
 
 
 def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
-    out: list[Array] = []
-    for V in c.translations:
-        speed = float(np.linalg.norm(V))
-        level = c.bound(leg) / speed
-        if level >= 1:
-            continue
-        for lp in leg_poses(problem, leg):
-            out += cos_carriers(lp, V / speed, level)
-    return out
+    V = c.translations
+    speed = np.linalg.norm(V, axis=1)
+    level = c.bound(leg) / speed
+    fast = level < 1  # the others never bind: |leg speed| <= |V|
+    if not fast.any():
+        return []
+    axes = V[fast] / speed[fast, None]
+    return [Q for lp in leg_poses(problem, leg) for Q in cos_carriers(lp, axes, level[fast])]
 
 
 def pinches(c: LegVelocity, problem: Problem, leg: int) -> Pinches:

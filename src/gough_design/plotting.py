@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -152,6 +153,8 @@ def figure(
     # Each constraint's own region, styled, when there is more than one.
     overlays = _overlays(problem, tolerance) if regions is not None else []
     title = title or problem.title or "correct region"
+    # A long title would run off a 6-inch figure: wrap it.
+    title = "\n".join(textwrap.wrap(title, width=56)) or title
 
     fig, axes = _layout(problem)
     bounds = problem.plane.bounds

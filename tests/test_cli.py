@@ -228,6 +228,45 @@ def test_plot_writes_a_figure(
     assert files_in(tmp_path) == sorted(["problem.toml", out.name])
 
 
+def test_plot_draws_a_paving_written_by_pave(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    problem = write(tmp_path, problem_text())
+    paving = tmp_path / "paving.geojson"
+    status, _, stderr = run(capsys, "pave", problem, "--eps", "0.1", "--all", "-o", paving)
+    assert status == 0, stderr
+    boxes = json.loads(paving.read_text())["features"]
+    seen: dict[str, Any] = {}
+    from gough_design import plotting
+
+    real = plotting.figure
+    monkeypatch.setattr(
+        plotting, "figure", lambda problem, **kw: (seen.update(kw), real(problem, **kw))[1]
+    )
+    out = tmp_path / "paving.png"
+    status, _, stderr = run(capsys, "plot", problem, "--paving", paving, "-o", out)
+    assert status == 0, stderr
+    assert out.read_bytes().startswith(b"\x89PNG")
+    assert seen["regions"] is None
+    drawn = [box for key in seen["paving"] for box in seen["paving"][key]]
+    assert len(drawn) == len(boxes)
+    assert {cls for _, cls in drawn} == {f["properties"]["class"] for f in boxes}
+
+
+def test_plot_rejects_a_file_that_is_not_a_paving(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.geojson"
+    bad.write_text('{"type": "FeatureCollection"}')
+    out = tmp_path / "x.png"
+    status, _, stderr = run(
+        capsys, "plot", write(tmp_path, problem_text()), "--paving", bad, "-o", out
+    )
+    assert status == 2
+    assert len(stderr.strip().splitlines()) == 1 and "bad.geojson" in stderr
+    assert not out.exists()
+
+
 def test_plot_calls_figure_with_regions_and_options(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -32,6 +32,7 @@ into the one-line message.  :func:`add_problem_argument`,
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -314,10 +315,42 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--conics", action="store_true", help="also draw the curves the region is built from"
     )
+    parser.add_argument(
+        "--paving",
+        metavar="FILE",
+        help="draw this paving (GeoJSON written by 'pave') instead of the exact region: "
+        "inner boxes grey, boundary boxes orange",
+    )
     add_tolerance_argument(parser)
 
 
-def _figure(problem: Problem, regions: dict[int | None, Any], **options: Any) -> Any:
+def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
+    """Boxes of a paving file, per plane key, as ``plotting.figure`` takes them."""
+    try:
+        document = json.loads(Path(path).read_text(encoding="utf-8"))
+        features = document["features"]
+        boxes: dict[int | None, list[Any]] = {key: [] for key in problem.plane_keys}
+        for feature in features:
+            props = feature["properties"]
+            ring = feature["geometry"]["coordinates"][0]
+            xs = [float(p[0]) for p in ring]
+            ys = [float(p[1]) for p in ring]
+            key = props["leg"]
+            if key not in boxes:
+                raise ProblemError(
+                    path, f"a box of leg {key!r}, which this problem has no plane for"
+                )
+            boxes[key].append(((min(xs), min(ys), max(xs), max(ys)), str(props["class"])))
+    except OSError as exc:
+        raise ProblemError(path, f"cannot read: {exc.strerror or exc}") from None
+    except (ValueError, KeyError, IndexError, TypeError) as exc:
+        raise ProblemError(
+            path, f"not a paving written by 'pave' ({type(exc).__name__}: {exc})"
+        ) from None
+    return boxes
+
+
+def _figure(problem: Problem, regions: dict[int | None, Any] | None, **options: Any) -> Any:
     import matplotlib
 
     # No display: a command line run must work over ssh and in CI.
@@ -331,6 +364,12 @@ def _plot(args: argparse.Namespace) -> int:
     figure_format(args.output)  # an unknown suffix fails before any work
     check_output_path(args.output)
     problem = load(args)
+    if args.paving:
+        paving = _read_paving(args.paving, problem)
+        save_figure(_figure(problem, None, paving=paving), args.output)
+        count = sum(len(b) for b in paving.values())
+        print(f"{count} boxes -> {args.output}", file=sys.stderr)
+        return 0
     started = time.perf_counter()
     regions = correct_region(problem, args.tolerance)
     fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance)

@@ -67,7 +67,9 @@ __all__ = [
     "Command",
     "UsageError",
     "add_problem_argument",
+    "add_design_arguments",
     "add_tolerance_argument",
+    "design",
     "build_parser",
     "load",
     "main",
@@ -182,8 +184,8 @@ def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
 # --- check --------------------------------------------------------------------------
 
 
-def _check_arguments(parser: argparse.ArgumentParser) -> None:
-    add_problem_argument(parser)
+def add_design_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--R1 X[,X...] --r1 Y[,Y...]``: one design (read back with :func:`design`)."""
     for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
         parser.add_argument(
             f"--{name}",
@@ -193,9 +195,21 @@ def _check_arguments(parser: argparse.ArgumentParser) -> None:
             help=f'the design\'s {what}: one number, or (planes = "per_leg") one per '
             f"leg, comma-separated; write --{name}=-0.5,... when a list starts with a minus",
         )
+
+
+def _check_arguments(parser: argparse.ArgumentParser) -> None:
+    add_problem_argument(parser)
+    add_design_arguments(parser)
     parser.add_argument(
         "--json", action="store_true", help="print the answer as JSON instead of a table"
     )
+
+
+def design(
+    args: argparse.Namespace, problem: Problem
+) -> tuple[float | list[float], float | list[float]]:
+    """``(R1, r1)`` from :func:`add_design_arguments`, checked against the problem."""
+    return _design_value(args.R1, problem, "--R1"), _design_value(args.r1, problem, "--r1")
 
 
 def _design_value(values: list[float], problem: Problem, option: str) -> float | list[float]:
@@ -215,8 +229,7 @@ def _design_value(values: list[float], problem: Problem, option: str) -> float |
 
 def _check(args: argparse.Namespace) -> int:
     problem = load(args)
-    R1 = _design_value(args.R1, problem, "--R1")
-    r1 = _design_value(args.r1, problem, "--r1")
+    R1, r1 = design(args, problem)
     answer = check(problem, R1, r1)
     sys.stdout.write(json_text(answer) if args.json else check_table(answer, problem))
     return 0

@@ -16,9 +16,8 @@ import sys
 import time
 from typing import Any
 
-from ..argtypes import numbers, positive_number
+from ..argtypes import positive_number
 from ..output import check_output_path, json_text, write_json
-from ..problem import Planes, Problem
 from .pave import Paving, pave
 from .progress import ProgressBar
 from .verify import verify
@@ -43,18 +42,10 @@ PAVE_HELP = "pave the design plane with boxes proved correct, proved wrong or un
 
 def verify_arguments(parser: argparse.ArgumentParser) -> None:
     """``PROBLEM --R1 X --r1 Y [--eps E] [--json]``."""
-    from ..cli import add_problem_argument
+    from ..cli import add_design_arguments, add_problem_argument
 
     add_problem_argument(parser)
-    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
-        parser.add_argument(
-            f"--{name}",
-            required=True,
-            type=numbers,
-            metavar="X[,X...]",
-            help=f'the design\'s {what}: one number, or (planes = "per_leg") one per '
-            f"leg, comma-separated; write --{name}=-0.5,... when a list starts with a minus",
-        )
+    add_design_arguments(parser)
     parser.add_argument(
         "--eps",
         type=positive_number,
@@ -66,32 +57,13 @@ def verify_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _design(values: list[float], problem: Problem, option: str) -> float | list[float]:
-    from ..cli import UsageError
-
-    if len(values) == 1:
-        return values[0]
-    if problem.robot.planes is Planes.SHARED:
-        raise UsageError(
-            option,
-            f"{len(values)} values for a shared design plane; give one number "
-            '(one per leg needs planes = "per_leg")',
-        )
-    if len(values) != problem.robot.legs:
-        raise UsageError(
-            option, f"{len(values)} values for {problem.robot.legs} legs; give one or one per leg"
-        )
-    return values
-
-
 def run_verify(args: argparse.Namespace) -> int:
     """Print the enclosures; exit 0 whatever the verdict (the answer says it)."""
-    from ..cli import load
+    from ..cli import design, load
 
     problem = load(args)
-    answer = verify(
-        problem, _design(args.R1, problem, "--R1"), _design(args.r1, problem, "--r1"), args.eps
-    )
+    R1, r1 = design(args, problem)
+    answer = verify(problem, R1, r1, args.eps)
     sys.stdout.write(json_text(answer) if args.json else verify_table(answer))
     return 0
 

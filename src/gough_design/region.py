@@ -39,6 +39,10 @@ from .problem import Box, LegVelocity, Problem, RobotKind, Segment
 
 __all__ = ["DEFAULT_RELATIVE_TOLERANCE", "correct_region", "design_curves", "feasible"]
 
+
+# Up to this many curves a step on average, later steps are drawn in one batch.
+_SMALL_STEP = 24
+
 #: Default tolerance, as a share of the rectangle's diagonal.
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
 
@@ -149,6 +153,15 @@ class _Curves:
         self.conics = np.stack(conics) if conics else np.zeros((0, 3, 3))
         self._set = CurveSet(conics, rectangle.bounds, tolerance)
         self._drawn: dict[int, list[Array]] = {}
+        #: Whether the steps have few curves each (see ``plane_region``).
+        self.small = bool(self._groups) and np.mean([len(g) for g in self._groups]) <= _SMALL_STEP
+
+    def prefetch(self, groups: Iterable[int], region: BaseGeometry) -> None:
+        """Draw the conics of several later groups near ``region`` in one batch."""
+        new = sorted({i for g in groups for i in self._groups[g] if i not in self._drawn})
+        if new:
+            within = None if region.equals(self.rectangle) else region
+            self._drawn.update(zip(new, self._set.polylines(new, within), strict=True))
 
     def of(self, group: int, region: BaseGeometry) -> list[Array]:
         """Polylines of group ``group``'s conics wherever they cross ``region``."""
@@ -280,6 +293,10 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
         region = _restrict(region, lines, verdict, tolerance)
         if region.is_empty:
             return shapely.MultiPolygon()
+        if step == 0 and curves.small:
+            # Few curves per step: one batch for all the later steps, near
+            # the region after the first, costs less than a batch per step.
+            curves.prefetch(range(1, len(steps)), region)
     x0, y0, x1, y1 = region.bounds
     X0, Y0, X1, Y1 = problem.plane.bounds
     if x0 < X0 or y0 < Y0 or x1 > X1 or y1 > Y1:

@@ -13,12 +13,11 @@ from __future__ import annotations
 import dataclasses
 import platform
 import statistics
-import time
 import tomllib
-from collections.abc import Callable
 
 import numpy as np
 import shapely
+from bench_region import median_time, timings  # the same timing rules in every bench
 
 import gough_design
 
@@ -77,20 +76,6 @@ max_deg = 57
 """
 
 TARGET_S = 0.100
-
-
-def timings(fn: Callable[[], object], runs: int) -> list[float]:
-    fn()  # warm-up
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return times
-
-
-def median_time(fn: Callable[[], object], runs: int) -> float:
-    return statistics.median(timings(fn, runs))
 
 
 def describe(region: shapely.Geometry) -> tuple[int, int, int]:

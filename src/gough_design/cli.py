@@ -70,6 +70,7 @@ __all__ = [
     "add_design_arguments",
     "add_tolerance_argument",
     "design",
+    "write_answer",
     "build_parser",
     "load",
     "main",
@@ -153,22 +154,26 @@ def _region_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _region(args: argparse.Namespace) -> int:
-    to_stdout = args.output == "-"
-    if not to_stdout:
+    if args.output != "-":
         check_output_path(args.output)
     problem = load(args)
     started = time.perf_counter()
     regions = correct_region(problem, args.tolerance)
     elapsed = time.perf_counter() - started
     collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
-    if to_stdout:
-        sys.stdout.write(json_text(collection))
-        sys.stdout.flush()
-    else:
-        write_json(collection, args.output)
-    where = "standard output" if to_stdout else args.output
+    where = write_answer(collection, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
     return 0
+
+
+def write_answer(collection: dict[str, Any], output: str) -> str:
+    """Write a JSON answer to ``output`` (atomically) or, for ``-``, to stdout; say where."""
+    if output == "-":
+        sys.stdout.write(json_text(collection))
+        sys.stdout.flush()
+        return "standard output"
+    write_json(collection, output)
+    return output
 
 
 def _areas(regions: dict[int | None, Any], problem: Problem) -> str:

@@ -17,7 +17,7 @@ import time
 from typing import Any
 
 from ..argtypes import positive_number
-from ..output import check_output_path, json_text, write_json
+from ..output import check_output_path, json_text
 from .pave import Paving, pave
 from .progress import ProgressBar
 from .verify import verify
@@ -192,22 +192,15 @@ def pave_summary(paving: Paving) -> str:
 
 def run_pave(args: argparse.Namespace) -> int:
     """Compute the paving, then write it (atomically) and a summary on stderr."""
-    from ..cli import load
+    from ..cli import load, write_answer
 
-    to_stdout = args.output == "-"
-    if not to_stdout:
+    if args.output != "-":
         check_output_path(args.output)
     problem = load(args)
     started = time.perf_counter()
     with ProgressBar("pave") as bar:
         paving = pave(problem, args.eps, progress=bar)
     elapsed = time.perf_counter() - started
-    collection = paving.to_geojson(include_outer=args.all)
-    if to_stdout:
-        sys.stdout.write(json_text(collection))
-        sys.stdout.flush()
-    else:
-        write_json(collection, args.output)
-    where = "standard output" if to_stdout else args.output
+    where = write_answer(paving.to_geojson(include_outer=args.all), args.output)
     print(f"{pave_summary(paving)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
     return 0

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from .conics import CurveSet, conic_key
-from .constraints.base import kind_of
+from .constraints.base import Carrier, Span, kind_of, span_params
 from .errors import UnsupportedError
 from .problem import Box, LegVelocity, Problem, RobotKind, Segment
 
@@ -93,7 +93,7 @@ def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
     seen: dict[bytes, Array] = {}
     for leg in legs:
         for c in problem.constraints:
-            for Q in kind_of(c).carriers(c, problem, leg):
+            for Q, _ in kind_of(c).carriers(c, problem, leg):
                 k = conic_key(Q)
                 if k is not None and k not in seen:
                     seen[k] = Q
@@ -133,22 +133,34 @@ class _Curves:
     """
 
     def __init__(
-        self, groups: Sequence[Sequence[Array]], tolerance: float, rectangle: BaseGeometry
+        self, groups: Sequence[Sequence[Carrier]], tolerance: float, rectangle: BaseGeometry
     ) -> None:
         self.rectangle = rectangle
+        #: How far cut curves run past their span (a separator's half length).
+        self.reach = _reach(rectangle, tolerance)
         self._index: dict[bytes, int] = {}
         self._groups: list[list[int]] = []
         conics: list[Array] = []
+        # Where each conic can carry a boundary: None anywhere, or a list of
+        # (span, edge), any of which keeps a vertex.
+        self._spans: list[list[Span] | None] = []
         for group in groups:
             members: dict[int, None] = {}
-            for Q in group:
+            for Q, span in group:
                 k = conic_key(Q)
                 if k is None:
                     continue
                 if k not in self._index:
                     self._index[k] = len(conics)
                     conics.append(np.asarray(Q, float))
-                members[self._index[k]] = None
+                    self._spans.append([])
+                i = self._index[k]
+                spans = self._spans[i]
+                if span is None:
+                    self._spans[i] = None
+                elif spans is not None:
+                    spans.append(span)
+                members[i] = None
             self._groups.append(list(members))
         self.conics = np.stack(conics) if conics else np.zeros((0, 3, 3))
         self._set = CurveSet(conics, rectangle.bounds, tolerance)
@@ -159,18 +171,121 @@ class _Curves:
     def prefetch(self, groups: Iterable[int], region: BaseGeometry) -> None:
         """Draw the conics of several later groups near ``region`` in one batch."""
         new = sorted({i for g in groups for i in self._groups[g] if i not in self._drawn})
-        if new:
-            within = None if region.equals(self.rectangle) else region
-            self._drawn.update(zip(new, self._set.polylines(new, within), strict=True))
+        self._draw(new, region)
 
     def of(self, group: int, region: BaseGeometry) -> list[Array]:
         """Polylines of group ``group``'s conics wherever they cross ``region``."""
         members = self._groups[group]
-        new = [i for i in members if i not in self._drawn]
-        if new:
-            within = None if region.equals(self.rectangle) else region
-            self._drawn.update(zip(new, self._set.polylines(new, within), strict=True))
+        self._draw([i for i in members if i not in self._drawn], region)
         return [line for i in members for line in self._drawn[i]]
+
+    def _draw(self, new: list[int], region: BaseGeometry) -> None:
+        if not new:
+            return
+        within = None if region.equals(self.rectangle) else region
+        cut: list[tuple[int, int]] = []  # (conic, polyline) of the curves with spans
+        flat: list[Array] = []
+        for i, lines in zip(new, self._set.polylines(new, within), strict=True):
+            if self._spans[i] is None:
+                self._drawn[i] = lines
+            else:
+                self._drawn[i] = []
+                cut += [(i, k) for k in range(len(lines))]
+                flat += lines
+        spans = [self._spans[i] or [] for i, _ in cut]
+        for (i, _), parts in zip(cut, _cut(flat, spans, self.reach), strict=True):
+            self._drawn[i] += parts
+
+
+def _cut(
+    lines: Sequence[Array], spans: Sequence[Sequence[Span]], reach: float
+) -> list[list[Array]]:
+    """The parts of edge and face curves' polylines where they can carry a boundary.
+
+    ``lines[k]`` is a polyline of a curve with spans ``spans[k]`` (any of
+    which keeps a part; each holds when all its rows do).  A span's lambdas
+    are affine in the design along these curves (on a cosine's interior
+    curve lambda is the projection of ``A'`` onto the edge along a fixed
+    direction; a foot's is affine everywhere), so each chord is cut exactly
+    where they leave [0, 1] when the chord is straight, and within the
+    tolerance on arcs.  Each kept part runs on by ``reach`` past that point,
+    the pinch point, and so crosses the separator there (see
+    :class:`~gough_design.constraints.base.Span`).  Returns, per polyline,
+    its kept parts.
+    """
+    if not lines:
+        return []
+    sizes = np.array([len(line) for line in lines])
+    V = np.concatenate(lines)
+    vstart = np.r_[0, np.cumsum(sizes)[:-1]]
+    cstart = vstart - np.arange(len(lines))  # chord g of line k is vertex g + k
+    nchords = int((sizes - 1).sum())
+    # One block per (polyline, span, row): the polyline's vertices.
+    blocks = [
+        (k, e, row)
+        for k, line_spans in enumerate(spans)
+        for e, span in enumerate(line_spans)
+        for row in span.rows
+    ]
+    owner = np.array([k for k, _, _ in blocks])
+    rows = np.array([row for _, _, row in blocks])
+    # Each (polyline, span) pair, numbered in order: the blocks of its rows.
+    ke = np.array([(k, e) for k, e, _ in blocks])
+    entry = np.cumsum(np.r_[True, np.any(ke[1:] != ke[:-1], axis=1)]) - 1
+    line_of = np.repeat(np.arange(len(lines)), sizes - 1)
+    n = sizes[owner]
+    elem_block = np.repeat(np.arange(len(blocks)), n)
+    within = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    vert = vstart[owner][elem_block] + within
+    lam = span_params(rows[elem_block], V[vert, 0], V[vert, 1])
+    chord = within < n[elem_block] - 1  # elements that start a chord
+    a = lam[:-1][chord[:-1]]
+    dp = (lam[1:] - lam[:-1])[chord[:-1]]
+    g = (cstart[owner][elem_block] + within)[:-1][chord[:-1]]  # global chord index
+    eid = entry[elem_block][:-1][chord[:-1]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta, tb = -a / dp, (1 - a) / dp
+    flat = dp == 0
+    inside = (a >= 0) & (a <= 1)
+    lo = np.where(flat, np.where(inside, 0.0, np.inf), np.minimum(ta, tb))
+    hi = np.where(flat, np.where(inside, 1.0, -np.inf), np.maximum(ta, tb))
+    # All rows of a span: intersect their intervals, per (span, chord).
+    key = eid * nchords + g
+    ukey, slot = np.unique(key, return_inverse=True)
+    LO = np.full(len(ukey), -np.inf)
+    HI = np.full(len(ukey), np.inf)
+    np.maximum.at(LO, slot, lo)
+    np.minimum.at(HI, slot, hi)
+    gk = ukey % nchords
+    v0 = gk + line_of[gk]
+    seg = np.hypot(*(V[v0 + 1] - V[v0]).T)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        grow = np.where(seg > 0, reach / seg, np.inf)
+    LO, HI = np.clip(LO - grow, 0, 1), np.clip(HI + grow, 0, 1)
+    hit = LO < HI
+    # Any span: the hull of their kept intervals, per chord.
+    t0 = np.ones(nchords)
+    t1 = np.zeros(nchords)
+    np.minimum.at(t0, gk[hit], LO[hit])
+    np.maximum.at(t1, gk[hit], HI[hit])
+    kept = t0 < t1
+    same = line_of[1:] == line_of[:-1]
+    joined = same & kept[:-1] & kept[1:] & (t1[:-1] == 1) & (t0[1:] == 0)
+    starts = np.flatnonzero(kept & ~np.r_[False, joined])
+    ends = np.flatnonzero(kept & ~np.r_[joined, False])
+    vs, ve = starts + line_of[starts], ends + line_of[ends]  # first vertex of each chord
+    first = V[vs] + t0[starts, None] * (V[vs + 1] - V[vs])
+    last = V[ve] + t1[ends, None] * (V[ve + 1] - V[ve])
+    out: list[list[Array]] = [[] for _ in lines]
+    for k, i, j, p0, p1 in zip(line_of[starts], vs, ve, first, last, strict=True):
+        out[k].append(np.vstack([p0, V[i + 1 : j + 1], p1]))
+    return out
+
+
+def _reach(region: BaseGeometry, tolerance: float) -> float:
+    """Half the length of a separator: a thousandth of the diagonal, or 20 tolerances."""
+    x0, y0, x1, y1 = region.bounds
+    return max(1e-3 * math.hypot(x1 - x0, y1 - y0), 20 * tolerance)
 
 
 def _separators(
@@ -195,7 +310,7 @@ def _separators(
     points, directions = points[inside], directions[inside]
     if not len(points):
         return []
-    half = max(1e-3 * math.hypot(x1 - x0, y1 - y0), 20 * tolerance)
+    half = _reach(region, tolerance)
     segments = np.stack([points - half * directions, points + half * directions], axis=1)
     shapely.prepare(region)
     meets = shapely.intersects(shapely.linestrings(segments), region)

@@ -2,10 +2,12 @@
 
 A kind is a module with three functions, registered in :data:`KINDS`:
 
-``carriers(constraint, problem, leg) -> list of 3x3 conics``
-    Curves of the design plane that contain the boundary of the kind's
-    correct region for that leg over the whole workspace.  Extra curves are
-    harmless (they only split faces); a missing one is a bug.
+``carriers(constraint, problem, leg) -> list of Carrier``
+    Curves of the design plane (3x3 conics) that contain the boundary of the
+    kind's correct region for that leg over the whole workspace, each with
+    the :class:`Span` of designs where it can carry that boundary (``None``:
+    anywhere).  Extra curves are harmless (they only split faces); a missing
+    one is a bug.
 ``pinches(constraint, problem, leg) -> (points, directions)``
     Pinch points: where two carriers touch and the verdict changes across a
     third curve through the point, with that curve's direction there (see
@@ -21,7 +23,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import ModuleType
-from typing import Any
+from typing import Any, NamedTuple
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,7 +42,9 @@ from ..problem import Problem
 from ..workspace import Piece, pieces
 
 __all__ = [
+    "Carrier",
     "LegPose",
+    "Span",
     "cos_carriers",
     "length_carriers",
     "leg_poses",
@@ -89,6 +95,77 @@ def leg_poses(problem: Problem, leg: int) -> Iterator[LegPose]:
         yield LegPose(leg, piece, u, piece.rotation @ v)
 
 
+@dataclass(frozen=True, eq=False)
+class Span:
+    """Where an edge's (or a face's) curve can carry a boundary.
+
+    An interior curve of an edge (critical point of the cosine, or foot of
+    the perpendicular) holds the designs whose extreme *on the edge's line*
+    reaches the bound; it is part of a boundary only where that extreme lies
+    on the edge itself, ``0 <= lambda <= 1``.  Elsewhere the edge's extreme
+    is at an end, on the end curves.  Where lambda crosses 0 or 1 on the
+    curve, it touches an end curve: a pinch point, which gets a separator
+    (:func:`cos_pinches`, :func:`length_pinches`), so a curve cut there a
+    little past the crossing still closes its faces.
+
+    A box face's plane moved out by the minimum length is the distance to
+    the box only where ``A'`` projects into the face: the feet on the two
+    edge directions of the face both in [0, 1] (:func:`face_pinches` puts
+    the separators where they leave it).
+
+    Each row is one condition, all of which must hold:
+    ``[critical, start (3), displacement (3), a (3), u (3), w (3)]``.
+    """
+
+    rows: Array
+
+    @classmethod
+    def edge(cls, lp: LegPose, start: Array, disp: Array, a: Array | None = None) -> Span:
+        """lambda of the critical point of ``AB.a / |AB|`` (``a`` given) or of the foot."""
+        crit = 0.0 if a is None else 1.0
+        axis = np.zeros(3) if a is None else a
+        return cls(np.concatenate([[crit], start, disp, axis, lp.u, lp.w])[None])
+
+    @classmethod
+    def face(cls, lp: LegPose, axes: tuple[int, int]) -> Span:
+        """The feet of ``A'`` on the box's edge directions ``axes`` (a face's other two)."""
+        lo, hi = lp.piece.start, lp.piece.end
+        rows = []
+        for k in axes:
+            e = np.zeros(3)
+            e[k] = 1.0
+            rows.append(cls.edge(lp, lo[k] * e, (hi[k] - lo[k]) * e).rows[0])
+        return cls(np.array(rows))
+
+
+def span_params(rows: Array, R1: Array, r1: Array) -> Array:
+    """lambda of each condition row (n, 16) at its own design (n,): shape (n,).
+
+    Where the critical point is undefined (``c1 = 0``, or a flat edge) the
+    value is 0.5, inside the span: such designs are kept.
+    """
+    S, d, a, u, w = rows[:, 1:4], rows[:, 4:7], rows[:, 7:10], rows[:, 10:13], rows[:, 13:16]
+    X0 = S - R1[:, None] * u + r1[:, None] * w
+
+    def dot(x: Array, y: Array) -> Array:
+        return np.einsum("ij,ij->i", x, y)
+
+    x0d, dd = dot(X0, d), dot(d, d)
+    da, x0a = dot(d, a), dot(X0, a)
+    c0 = da * dot(X0, X0) - x0a * x0d
+    c1 = da * x0d - x0a * dd
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = np.where(rows[:, 0] > 0, -c0 / c1, -x0d / dd)
+    return np.asarray(np.where(np.isfinite(lam), lam, 0.5), dtype=float)
+
+
+class Carrier(NamedTuple):
+    """A curve that may carry a boundary, and where (see :class:`Span`)."""
+
+    Q: Array
+    span: Span | None = None
+
+
 def _leg_matrices(lp: LegPose, P: Array) -> Array:
     """``M = [-u | w | P]`` for many points P (k, 3): shape (k, 3, 3)."""
     M = np.empty((len(P), 3, 3))
@@ -104,11 +181,16 @@ def _forms(M: Array, S: Array) -> list[Array]:
     return list(0.5 * (Q + Q.transpose(0, 2, 1)))
 
 
-def _normals(lp: LegPose) -> Array:
-    """``B`` with ``N = X0 x d = B x`` for each edge of non-zero length: (e, 3, 3)."""
+def _edges(lp: LegPose) -> tuple[Array, Array]:
+    """Starts and displacements of the piece's edges of non-zero length."""
     starts, disp = lp.piece.edge_arrays()
     keep = np.any(disp != 0, axis=1)
-    starts, disp = starts[keep], disp[keep]
+    return starts[keep], disp[keep]
+
+
+def _normals(lp: LegPose) -> Array:
+    """``B`` with ``N = X0 x d = B x`` for each edge of non-zero length: (e, 3, 3)."""
+    starts, disp = _edges(lp)
     M = _leg_matrices(lp, starts)
     # -[d]_x M: minus d crossed with each column of M.
     d = disp[:, :, None]
@@ -122,7 +204,9 @@ def _normals(lp: LegPose) -> Array:
     )
 
 
-def cos_carriers(lp: LegPose, a: Array, c: float | Array) -> list[Array]:
+def cos_carriers(
+    lp: LegPose, a: Array, c: float | Array, *, interior: bool = True
+) -> list[Carrier]:
     """Curves bounding ``|AB.a| / |AB| <= c`` (a unit, 0 <= c < 1) on a piece.
 
     ``a`` may be several directions (k, 3) with levels ``c`` (k,): the leg
@@ -130,7 +214,9 @@ def cos_carriers(lp: LegPose, a: Array, c: float | Array) -> list[Array]:
 
     On a segment: ``c^2 |X|^2 - (X.a)^2 = 0`` at both ends, and at the
     interior critical point ``(1 - c^2)|N|^2 - (N.a)^2 = 0`` with
-    ``N = X0 x d``.  On a box, the same for each of its 12 edges.
+    ``N = X0 x d``.  On a box, the same for each of its 12 edges.  With
+    ``interior=False`` only the ends (corners) are given: enough when the
+    set bounded is convex in ``AB`` (see ``joint_angle.carriers``).
 
     A box needs nothing more.  Where the line through A along ``a`` meets a
     face, ``|g| = 1 > c`` there, and the worst case over the box is continuous
@@ -142,15 +228,20 @@ def cos_carriers(lp: LegPose, a: Array, c: float | Array) -> list[Array]:
     """
     M = _leg_matrices(lp, lp.piece.corners())
     B = _normals(lp)
-    out: list[Array] = []
+    starts, disp = _edges(lp)
+    out: list[Carrier] = []
     for ak, ck in zip(np.atleast_2d(a), np.atleast_1d(np.asarray(c, float)), strict=True):
         aa = np.outer(ak, ak)
         if ck == 0:
             # AB.a = 0 is a line: ell . x = 0 with ell = M^T a.
-            out += [linear_conic(*ell) for ell in np.einsum("kji,j->ki", M, ak)]
+            out += [Carrier(linear_conic(*ell)) for ell in np.einsum("kji,j->ki", M, ak)]
         else:
-            out += _forms(M, ck * ck * np.eye(3) - aa)
-        out += _forms(B, (1 - ck * ck) * np.eye(3) - aa)
+            out += [Carrier(Q) for Q in _forms(M, ck * ck * np.eye(3) - aa)]
+        if interior:
+            Qs = _forms(B, (1 - ck * ck) * np.eye(3) - aa)
+            out += [
+                Carrier(Q, Span.edge(lp, s0, d, ak)) for Q, s0, d in zip(Qs, starts, disp, strict=True)
+            ]
     return out
 
 
@@ -302,18 +393,52 @@ def length_pinches(lp: LegPose, length: float) -> Pinches:
     return points[good], grad[good] / norm[good, None]
 
 
-def _face_lines(lp: LegPose, offset: float) -> list[Array]:
+def _face_lines(lp: LegPose, offset: float) -> list[Carrier]:
     """Designs with ``A'`` on a face plane of the box moved out by ``offset``."""
     out = []
     for j in range(3):
         if lp.u[j] == 0 and lp.w[j] == 0:
             continue
+        span = Span.face(lp, ((j + 1) % 3, (j + 2) % 3))
         for value in (lp.piece.start[j] - offset, lp.piece.end[j] + offset):
-            out.append(linear_conic(lp.u[j], -lp.w[j], -value))
+            out.append(Carrier(linear_conic(lp.u[j], -lp.w[j], -value), span))
     return out
 
 
-def length_carriers(lp: LegPose, length: float, *, minimum: bool) -> list[Array]:
+def face_pinches(lp: LegPose, length: float) -> Pinches:
+    """Where a face plane moved out by ``length`` touches an edge's cylinder (box only).
+
+    That is where ``A'`` is on the moved plane and its projection on the face
+    reaches the face's border, ``A'_k = lo_k`` or ``hi_k``: two lines of
+    designs, which cross at one point.  The separator runs across the face
+    line, which is tangent to the cylinder's curve there.
+    """
+    if lp.piece.kind != "box":
+        return _no_pinches()
+    lo, hi, u, w = lp.piece.start, lp.piece.end, lp.u, lp.w
+    points, dirs = [], []
+    for j in range(3):
+        normal = np.array([u[j], -w[j]])
+        size = math.hypot(*normal)
+        if size == 0:
+            continue
+        for value in (lo[j] - length, hi[j] + length):
+            for k in range(3):
+                if k == j:
+                    continue
+                A = np.array([normal, [u[k], -w[k]]])
+                det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+                if not abs(det) > 1e-12 * size * math.hypot(u[k], w[k]):
+                    continue  # the face line runs along the border line: no crossing
+                for bound in (lo[k], hi[k]):
+                    points.append(np.linalg.solve(A, [value, bound]))
+                    dirs.append(normal / size)
+    if not points:
+        return _no_pinches()
+    return np.array(points), np.array(dirs)
+
+
+def length_carriers(lp: LegPose, length: float, *, minimum: bool) -> list[Carrier]:
     """Curves bounding ``|AB| = length`` on a piece.
 
     Ends (corners of a box) always; for a minimum also each edge's foot-point
@@ -321,12 +446,14 @@ def length_carriers(lp: LegPose, length: float, *, minimum: bool) -> list[Array]
     moved out by ``length``.
     """
     L2 = length * length * np.outer(E3, E3)
-    out = [Q - L2 for Q in _forms(_leg_matrices(lp, lp.piece.corners()), np.eye(3))]
+    out = [Carrier(Q - L2) for Q in _forms(_leg_matrices(lp, lp.piece.corners()), np.eye(3))]
     if minimum:
-        _, disp = lp.piece.edge_arrays()
+        starts, disp = _edges(lp)
         sq = np.einsum("ij,ij->i", disp, disp)
+        Qs = _forms(_normals(lp), np.eye(3))
         out += [
-            Q - d2 * L2 for Q, d2 in zip(_forms(_normals(lp), np.eye(3)), sq[sq > 0], strict=True)
+            Carrier(Q - d2 * L2, Span.edge(lp, s0, d))
+            for Q, d2, s0, d in zip(Qs, sq, starts, disp, strict=True)
         ]
         if lp.piece.kind == "box":
             out += _face_lines(lp, length)

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from ..problem import Joint, JointAngle, Problem
 from ..workspace import Piece
 from .base import (
+    Carrier,
     LegPose,
     Pinches,
     as_points,
@@ -34,20 +35,31 @@ def _axis(c: JointAngle, lp: LegPose) -> Array:
     return c.axis if c.joint is Joint.BASE else lp.piece.rotation @ c.axis
 
 
-def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Array]:
+def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Carrier]:
+    """End (corner) curves, and for ``max_deg > 90`` the interior ones too.
+
+    Up to 90 degrees the allowed leg directions form a convex cone ``K``
+    (``AB.a >= |AB| cos max_deg``).  ``AB = P - A'`` is affine in the pose
+    ``P``, so if ``AB`` lies in ``K`` at the ends of a segment (the corners
+    of a box) it lies in ``K`` all along it (all through the box): the
+    worst case is always at an end, and the interior critical curves carry
+    no boundary.  Beyond 90 degrees the forbidden cone is the convex one and
+    the interior curves are needed.
+    """
     if c.max_deg >= 180:
         return []
     level = abs(math.cos(math.radians(c.max_deg)))
     if c.max_deg == 90:
         level = 0.0
-    out: list[Array] = []
+    out: list[Carrier] = []
     for lp in leg_poses(problem, leg):
-        out += cos_carriers(lp, _axis(c, lp), level)
+        out += cos_carriers(lp, _axis(c, lp), level, interior=c.max_deg > 90)
     return out
 
 
 def pinches(c: JointAngle, problem: Problem, leg: int) -> Pinches:
-    if c.max_deg >= 180 or c.max_deg == 90:
+    # Pinch points are where interior curves touch end curves: none up to 90.
+    if c.max_deg >= 180 or c.max_deg <= 90:
         return cos_pinches([])
     level = abs(math.cos(math.radians(c.max_deg)))
     return cos_pinches([(lp, _axis(c, lp), level) for lp in leg_poses(problem, leg)])

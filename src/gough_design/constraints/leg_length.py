@@ -15,8 +15,10 @@ from numpy.typing import NDArray
 
 from ..problem import LegLength, Problem
 from .base import (
+    Carrier,
     Pinches,
     as_points,
+    face_pinches,
     join_pinches,
     leg_poses,
     length_carriers,
@@ -27,8 +29,8 @@ from .base import (
 Array = NDArray[np.float64]
 
 
-def carriers(c: LegLength, problem: Problem, leg: int) -> list[Array]:
-    out: list[Array] = []
+def carriers(c: LegLength, problem: Problem, leg: int) -> list[Carrier]:
+    out: list[Carrier] = []
     for lp in leg_poses(problem, leg):
         if c.min is not None and c.min > 0:
             out += length_carriers(lp, c.min, minimum=True)
@@ -40,7 +42,13 @@ def carriers(c: LegLength, problem: Problem, leg: int) -> list[Array]:
 def pinches(c: LegLength, problem: Problem, leg: int) -> Pinches:
     if c.min is None or c.min <= 0:
         return join_pinches([])
-    return join_pinches([length_pinches(lp, c.min) for lp in leg_poses(problem, leg)])
+    return join_pinches(
+        [
+            part
+            for lp in leg_poses(problem, leg)
+            for part in (length_pinches(lp, c.min), face_pinches(lp, c.min))
+        ]
+    )
 
 
 def _extremes(

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from ..problem import LegVelocity, Problem
 from .base import (
+    Carrier,
     Pinches,
     as_points,
     cos_carriers,
@@ -26,7 +27,7 @@ from .base import (
 Array = NDArray[np.float64]
 
 
-def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Array]:
+def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Carrier]:
     V = c.translations
     speed = np.linalg.norm(V, axis=1)
     level = c.bound(leg) / speed

@@ -476,14 +476,22 @@ class CurveSet:
         """
         P0 = self.frame.centre + self.frame.scale * p0
         P1 = self.frame.centre + self.frame.scale * p1
-        keep = shapely.contains_xy(within, P0[:, 0], P0[:, 1])
-        keep |= shapely.contains_xy(within, P1[:, 0], P1[:, 1])
-        rest = np.flatnonzero(~keep)
+        slack = self.frame.scale * _COARSE
+        lo = np.minimum(P0, P1) - slack
+        hi = np.maximum(P0, P1) + slack
+        # Boxes clear of the region's bounding box: no shapely call needed.
+        x0, y0, x1, y1 = within.bounds
+        keep = (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
+        test = np.flatnonzero(keep)
+        if not test.size:
+            return keep
+        shapely.prepare(within)
+        inside = shapely.contains_xy(within, P0[test, 0], P0[test, 1])
+        inside |= shapely.contains_xy(within, P1[test, 0], P1[test, 1])
+        rest = test[~inside]
+        keep[rest] = False
         if rest.size:
-            slack = self.frame.scale * _COARSE
-            lo = np.minimum(P0[rest], P1[rest]) - slack
-            hi = np.maximum(P0[rest], P1[rest]) + slack
-            boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+            boxes = shapely.box(lo[rest, 0], lo[rest, 1], hi[rest, 0], hi[rest, 1])
             hit = shapely.STRtree(boxes).query(within.boundary, predicate="intersects")
             keep[rest[hit]] = True
         return keep

@@ -91,9 +91,10 @@ def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
 def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
     """Distinct conics whose union holds the boundary of the legs' region."""
     seen: dict[bytes, Array] = {}
-    for leg in legs:
-        for c in problem.constraints:
-            for Q, _ in kind_of(c).carriers(c, problem, leg):
+    legs = list(legs)
+    for c in problem.constraints:
+        for group in kind_of(c).carriers(c, problem, legs):
+            for Q, _ in group:
                 k = conic_key(Q)
                 if k is not None and k not in seen:
                     seen[k] = Q
@@ -396,15 +397,17 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
     """
     rectangle = shapely.box(*problem.plane.bounds)
     region: BaseGeometry = rectangle
-    steps = [(leg, c) for leg in problem.legs_of(key) for c in problem.constraints]
-    curves = _Curves(
-        [kind_of(c).carriers(c, problem, leg) for leg, c in steps], tolerance, rectangle
-    )
-    for step, (leg, c) in enumerate(steps):
-        kind = kind_of(c)
+    legs = list(problem.legs_of(key))
+    # Per constraint, every leg's curves and pinch points in one batch.
+    carriers = [kind_of(c).carriers(c, problem, legs) for c in problem.constraints]
+    pinches = [kind_of(c).pinches(c, problem, legs) for c in problem.constraints]
+    steps = [(k, j) for k in range(len(legs)) for j in range(len(problem.constraints))]
+    curves = _Curves([carriers[j][k] for k, j in steps], tolerance, rectangle)
+    for step, (k, j) in enumerate(steps):
+        c = problem.constraints[j]
         lines = curves.of(step, region)
-        lines += _separators(kind.pinches(c, problem, leg), region, tolerance)
-        verdict = partial(kind.feasible, c, problem, leg)
+        lines += _separators(pinches[j][k], region, tolerance)
+        verdict = partial(kind_of(c).feasible, c, problem, legs[k])
         region = _restrict(region, lines, verdict, tolerance)
         if region.is_empty:
             return shapely.MultiPolygon()

@@ -2,16 +2,17 @@
 
 A kind is a module with three functions, registered in :data:`KINDS`:
 
-``carriers(constraint, problem, leg) -> list of Carrier``
+``carriers(constraint, problem, legs) -> per leg, a list of Carrier``
     Curves of the design plane (3x3 conics) that contain the boundary of the
-    kind's correct region for that leg over the whole workspace, each with
+    kind's correct region for each leg over the whole workspace, each with
     the :class:`Span` of designs where it can carry that boundary (``None``:
     anywhere).  Extra curves are harmless (they only split faces); a missing
     one is a bug.
-``pinches(constraint, problem, leg) -> (points, directions)``
+``pinches(constraint, problem, legs) -> per leg, (points, directions)``
     Pinch points: where two carriers touch and the verdict changes across a
     third curve through the point, with that curve's direction there (see
-    :func:`cos_pinches`).
+    :func:`cos_pinches`).  Both take all legs at once: the numpy work is
+    done in one batch.
 ``feasible(constraint, problem, leg, R1, r1) -> bool array``
     The exact pointwise verdict at design points (closed-form worst case).
 ``report(constraint, problem, R1, r1) -> dict``
@@ -20,12 +21,10 @@ A kind is a module with three functions, registered in :data:`KINDS`:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, NamedTuple
-
-import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -120,22 +119,23 @@ class Span:
     rows: Array
 
     @classmethod
-    def edge(cls, lp: LegPose, start: Array, disp: Array, a: Array | None = None) -> Span:
-        """lambda of the critical point of ``AB.a / |AB|`` (``a`` given) or of the foot."""
-        crit = 0.0 if a is None else 1.0
-        axis = np.zeros(3) if a is None else a
-        return cls(np.concatenate([[crit], start, disp, axis, lp.u, lp.w])[None])
+    def edges(cls, lp: LegPose, starts: Array, disp: Array, a: Array | None = None) -> list[Span]:
+        """Per edge: lambda of the critical point of ``AB.a / |AB|`` (``a`` given) or the foot."""
+        rows = np.zeros((len(starts), 16))
+        rows[:, 0] = a is not None
+        rows[:, 1:4], rows[:, 4:7] = starts, disp
+        if a is not None:
+            rows[:, 7:10] = a
+        rows[:, 10:13], rows[:, 13:16] = lp.u, lp.w
+        return [cls(rows[k : k + 1]) for k in range(len(rows))]
 
     @classmethod
     def face(cls, lp: LegPose, axes: tuple[int, int]) -> Span:
         """The feet of ``A'`` on the box's edge directions ``axes`` (a face's other two)."""
         lo, hi = lp.piece.start, lp.piece.end
-        rows = []
-        for k in axes:
-            e = np.zeros(3)
-            e[k] = 1.0
-            rows.append(cls.edge(lp, lo[k] * e, (hi[k] - lo[k]) * e).rows[0])
-        return cls(np.array(rows))
+        E = np.eye(3)[list(axes)]
+        starts, disp = E * lo, E * (hi - lo)
+        return cls(np.concatenate([s.rows for s in cls.edges(lp, starts, disp)]))
 
 
 def span_params(rows: Array, R1: Array, r1: Array) -> Array:
@@ -166,21 +166,6 @@ class Carrier(NamedTuple):
     span: Span | None = None
 
 
-def _leg_matrices(lp: LegPose, P: Array) -> Array:
-    """``M = [-u | w | P]`` for many points P (k, 3): shape (k, 3, 3)."""
-    M = np.empty((len(P), 3, 3))
-    M[:, :, 0] = -lp.u
-    M[:, :, 1] = lp.w
-    M[:, :, 2] = P
-    return M
-
-
-def _forms(M: Array, S: Array) -> list[Array]:
-    """The conics ``M_k^T S M_k``, symmetrised."""
-    Q = np.einsum("kji,jl,klm->kim", M, S, M)
-    return list(0.5 * (Q + Q.transpose(0, 2, 1)))
-
-
 def _edges(lp: LegPose) -> tuple[Array, Array]:
     """Starts and displacements of the piece's edges of non-zero length."""
     starts, disp = lp.piece.edge_arrays()
@@ -188,12 +173,31 @@ def _edges(lp: LegPose) -> tuple[Array, Array]:
     return starts[keep], disp[keep]
 
 
-def _normals(lp: LegPose) -> Array:
-    """``B`` with ``N = X0 x d = B x`` for each edge of non-zero length: (e, 3, 3)."""
-    starts, disp = _edges(lp)
-    M = _leg_matrices(lp, starts)
-    # -[d]_x M: minus d crossed with each column of M.
-    d = disp[:, :, None]
+CosItem = tuple[LegPose, Array, float]  #: a leg pose, a unit axis ``a`` and a level ``c``
+
+
+def _corner_rows(lps: Sequence[LegPose]) -> tuple[Array, NDArray[np.intp]]:
+    """Ends (corners) of every pose's piece, stacked, and the pose of each."""
+    corners = [lp.piece.corners() for lp in lps]
+    owner = np.repeat(np.arange(len(lps)), [len(c) for c in corners])
+    return np.concatenate(corners), owner
+
+
+def _edge_rows(lps: Sequence[LegPose]) -> tuple[Array, Array, NDArray[np.intp]]:
+    """Edges of non-zero length of every pose's piece, stacked, and the pose of each."""
+    edges = [_edges(lp) for lp in lps]
+    owner = np.repeat(np.arange(len(lps)), [len(e[0]) for e in edges])
+    return np.concatenate([e[0] for e in edges]), np.concatenate([e[1] for e in edges]), owner
+
+
+def _matrices(U: Array, W: Array, P: Array) -> Array:
+    """``M = [-u | w | P]`` row by row: shape (k, 3, 3)."""
+    return np.stack([-U, W, P], axis=2)
+
+
+def _cross_matrices(d: Array, M: Array) -> Array:
+    """``-[d]_x M``: minus d crossed with each column of M, row by row."""
+    d = d[:, :, None]
     return -np.stack(
         [
             d[:, 1] * M[:, 2] - d[:, 2] * M[:, 1],
@@ -204,13 +208,21 @@ def _normals(lp: LegPose) -> Array:
     )
 
 
-def cos_carriers(
-    lp: LegPose, a: Array, c: float | Array, *, interior: bool = True
-) -> list[Carrier]:
-    """Curves bounding ``|AB.a| / |AB| <= c`` (a unit, 0 <= c < 1) on a piece.
+def _row_forms(M: Array, S: Array) -> Array:
+    """The conics ``M_k^T S_k M_k``, symmetrised: (k, 3, 3)."""
+    Q = np.einsum("kji,kjl,klm->kim", M, S, M)
+    return np.asarray(0.5 * (Q + Q.transpose(0, 2, 1)), dtype=float)
 
-    ``a`` may be several directions (k, 3) with levels ``c`` (k,): the leg
-    matrices of the piece are then built once for all of them.
+
+def _split(values: Array, owner: NDArray[np.intp], n: int) -> list[Array]:
+    """Rows of ``values`` grouped by ``owner`` (sorted), one array per group 0 .. n-1."""
+    return np.split(values, np.searchsorted(owner, np.arange(1, n)))
+
+
+def cos_carriers(items: Sequence[CosItem], *, interior: bool = True) -> list[list[Carrier]]:
+    """Curves bounding ``|AB.a| / |AB| <= c`` (a unit, 0 <= c < 1), per item.
+
+    All items (leg poses with their axis and level) are done in one batch.
 
     On a segment: ``c^2 |X|^2 - (X.a)^2 = 0`` at both ends, and at the
     interior critical point ``(1 - c^2)|N|^2 - (N.a)^2 = 0`` with
@@ -226,41 +238,76 @@ def cos_carriers(
     the line test) rejects those faces even where every edge is under the
     bound.
     """
-    M = _leg_matrices(lp, lp.piece.corners())
-    B = _normals(lp)
-    starts, disp = _edges(lp)
-    out: list[Carrier] = []
-    for ak, ck in zip(np.atleast_2d(a), np.atleast_1d(np.asarray(c, float)), strict=True):
-        aa = np.outer(ak, ak)
-        if ck == 0:
-            # AB.a = 0 is a line: ell . x = 0 with ell = M^T a.
-            out += [Carrier(linear_conic(*ell)) for ell in np.einsum("kji,j->ki", M, ak)]
-        else:
-            out += [Carrier(Q) for Q in _forms(M, ck * ck * np.eye(3) - aa)]
-        if interior:
-            Qs = _forms(B, (1 - ck * ck) * np.eye(3) - aa)
-            out += [
-                Carrier(Q, Span.edge(lp, s0, d, ak)) for Q, s0, d in zip(Qs, starts, disp, strict=True)
-            ]
+    n = len(items)
+    if not n:
+        return []
+    lps = [lp for lp, _, _ in items]
+    U = np.array([lp.u for lp in lps])
+    W = np.array([lp.w for lp in lps])
+    a = np.array([ai for _, ai, _ in items], dtype=float)
+    c = np.array([ci for _, _, ci in items], dtype=float)
+    aa = a[:, :, None] * a[:, None, :]
+    eye = np.eye(3)
+    P, po = _corner_rows(lps)
+    M = _matrices(U[po], W[po], P)
+    ends = _row_forms(M, (c * c)[po, None, None] * eye - aa[po])
+    zero = c[po] == 0
+    if zero.any():
+        # AB.a = 0 is a line: ell . x = 0 with ell = M^T a.
+        ell = np.einsum("kji,kj->ki", M[zero], a[po][zero])
+        ends[zero] = 0.0
+        ends[zero, 0, 2] = ends[zero, 2, 0] = ell[:, 0] / 2
+        ends[zero, 1, 2] = ends[zero, 2, 1] = ell[:, 1] / 2
+        ends[zero, 2, 2] = ell[:, 2]
+    out = [[Carrier(Q) for Q in group] for group in _split(ends, po, n)]
+    if interior:
+        starts, disp, eo = _edge_rows(lps)
+        B = _cross_matrices(disp, _matrices(U[eo], W[eo], starts))
+        inner = _row_forms(B, (1 - c * c)[eo, None, None] * eye - aa[eo])
+        rows = np.zeros((len(eo), 16))
+        rows[:, 0] = 1.0
+        rows[:, 1:4], rows[:, 4:7], rows[:, 7:10] = starts, disp, a[eo]
+        rows[:, 10:13], rows[:, 13:16] = U[eo], W[eo]
+        for k, (Qs, R) in enumerate(zip(_split(inner, eo, n), _split(rows, eo, n), strict=True)):
+            out[k] += [Carrier(Q, Span(R[e : e + 1])) for e, Q in enumerate(Qs)]
     return out
 
 
 Pinches = tuple[Array, Array]  #: pinch points (k, 2) and separator directions (k, 2)
 
 
-def _no_pinches() -> Pinches:
-    return np.zeros((0, 2)), np.zeros((0, 2))
+#: Pinch points, directions, and the item (of the batch asked for) of each.
+Owned = tuple[Array, Array, NDArray[np.intp]]
 
 
-def join_pinches(parts: list[Pinches]) -> Pinches:
-    """Concatenate pinch points of several pieces."""
+def _no_owned() -> Owned:
+    return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.intp)
+
+
+def join_owned(parts: Sequence[Owned]) -> Owned:
+    """Concatenate batches of pinch points."""
     if not parts:
-        return _no_pinches()
-    return np.concatenate([p for p, _ in parts]), np.concatenate([t for _, t in parts])
+        return _no_owned()
+    return (
+        np.concatenate([p for p, _, _ in parts]),
+        np.concatenate([t for _, t, _ in parts]),
+        np.concatenate([o for _, _, o in parts]),
+    )
 
 
-def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
+def by_group(owned: Owned, group: Sequence[int], n: int) -> list[Pinches]:
+    """Pinch points of a batch, per group 0 .. n-1 (``group[item]``)."""
+    points, dirs, item = owned
+    g = np.asarray(group, dtype=np.intp)[item] if len(item) else np.zeros(0, np.intp)
+    order = np.argsort(g, kind="stable")
+    g = g[order]
+    return list(zip(_split(points[order], g, n), _split(dirs[order], g, n), strict=True))
+
+
+def cos_pinches(items: Sequence[CosItem]) -> Owned:
     """Pinch points of :func:`cos_carriers` for (leg pose, unit axis, level) items.
+
+    Returns the points, the separators' directions and the item of each.
 
     ``g'(lambda)`` has the sign of ``(d.a)|X|^2 - (X.a)(X.d)``; its zero set
     at an end of an edge bounds where the critical point lies inside the
@@ -279,23 +326,21 @@ def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
     a sliver of each other, so a segment a few tolerances long crosses both
     polylines whatever the angle of the critical-at-end curve.
     """
-    rows = [(lp, a, c) for lp, a, c in items if c > 0]
-    if not rows:
-        return _no_pinches()
-    edges = [lp.piece.edge_arrays() for lp, _, _ in rows]
-    count = np.array([len(e[0]) for e in edges])
-    starts = np.concatenate([e[0] for e in edges])
-    disp = np.concatenate([e[1] for e in edges])
-    a = np.repeat(np.stack([r[1] for r in rows]), count, axis=0)
-    c = np.repeat(np.array([r[2] for r in rows]), count)
-    u = np.repeat(np.stack([r[0].u for r in rows]), count, axis=0)
-    w = np.repeat(np.stack([r[0].w for r in rows]), count, axis=0)
+    live = [i for i, (_, _, c) in enumerate(items) if c > 0]
+    if not live:
+        return _no_owned()
+    lps = [items[i][0] for i in live]
+    starts, disp, eo = _edge_rows(lps)
+    a = np.array([items[i][1] for i in live], dtype=float)[eo]
+    c = np.array([items[i][2] for i in live], dtype=float)[eo]
+    u = np.array([lp.u for lp in lps])[eo]
+    w = np.array([lp.w for lp in lps])[eo]
+    item = np.asarray(live)[eo]
     length = np.sqrt(_rowdot(disp, disp))
-    keep = length > 0
-    dh = disp[keep] / length[keep, None]
-    k = _rowdot(dh, a[keep])
-    keep[keep] = np.abs(k) < 1 - 1e-12
-    starts, disp, a, c, u, w = (x[keep] for x in (starts, disp, a, c, u, w))
+    dh = disp / length[:, None]
+    k = _rowdot(dh, a)
+    keep = np.abs(k) < 1 - 1e-12
+    starts, disp, a, c, u, w, item = (x[keep] for x in (starts, disp, a, c, u, w, item))
     dh = disp / np.sqrt(_rowdot(disp, disp))[:, None]
     k = _rowdot(dh, a)
     det = 1 - k * k
@@ -305,9 +350,9 @@ def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
     gamma2 = 1 - _rowdot(v, v)
     keep = gamma2 >= 0
     if not keep.any():
-        return _no_pinches()
-    starts, disp, a, c, u, w, dh, k, v, gamma2 = (
-        x[keep] for x in (starts, disp, a, c, u, w, dh, k, v, gamma2)
+        return _no_owned()
+    starts, disp, a, c, u, w, dh, k, v, gamma2, item = (
+        x[keep] for x in (starts, disp, a, c, u, w, dh, k, v, gamma2, item)
     )
     n = _rowcross(a, dh)
     n /= np.sqrt(_rowdot(n, n))[:, None]
@@ -320,8 +365,9 @@ def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
     A = np.stack([-u4, w4, -Xh], axis=2)
     ok = np.abs(np.linalg.det(A)) > 1e-12
     if not ok.any():
-        return _no_pinches()
+        return _no_owned()
     P, A, u4, w4, a4, c4 = P[ok], A[ok], u4[ok], w4[ok], a4[ok], four(c)[ok]
+    item4 = four(item)[ok]
     x = np.linalg.solve(A, -P[:, :, None])[:, :2, 0]
     # The gradient of the end curve X^T (c^2 I - a a^T) X, X = M (R1, r1, 1):
     # 2 M[:, :2]^T (c^2 X - a (a.X)).
@@ -330,7 +376,7 @@ def cos_pinches(items: list[tuple[LegPose, Array, float]]) -> Pinches:
     grad = 2 * np.stack([-_rowdot(u4, EX), _rowdot(w4, EX)], axis=1)
     norm = np.hypot(grad[:, 0], grad[:, 1])
     good = norm > 0
-    return x[good], grad[good] / norm[good, None]
+    return x[good], grad[good] / norm[good, None], item4[good]
 
 
 def _rowdot(x: Array, y: Array) -> Array:
@@ -348,8 +394,8 @@ def _rowcross(x: Array, y: Array) -> Array:
     )
 
 
-def length_pinches(lp: LegPose, length: float) -> Pinches:
-    """Pinch points of the minimum-length curves (see :func:`cos_pinches`).
+def length_pinches(items: Sequence[tuple[LegPose, float]]) -> Owned:
+    """Pinch points of the minimum-length curves (see :func:`cos_pinches`), per item.
 
     The foot of the perpendicular reaches an end where ``X.d = 0`` there, a
     line of designs; on it the end curve ``|X| = length`` touches the
@@ -357,25 +403,33 @@ def length_pinches(lp: LegPose, length: float) -> Pinches:
     ``|X| = length``.  The separator runs across the end curve, as in
     :func:`cos_pinches`.
     """
-    starts, disp = lp.piece.edge_arrays()
-    ud, wd = disp @ lp.u, disp @ lp.w
+    if not items:
+        return _no_owned()
+    lps = [lp for lp, _ in items]
+    starts, disp, eo = _edge_rows(lps)
+    u = np.array([lp.u for lp in lps])[eo]
+    w = np.array([lp.w for lp in lps])[eo]
+    L = np.array([length for _, length in items], dtype=float)[eo]
+    ud, wd = _rowdot(disp, u), _rowdot(disp, w)
     norm = np.hypot(ud, wd)
     keep = norm > 0
     if not keep.any():
-        return _no_pinches()
-    starts, disp, ud, wd, norm = (x[keep] for x in (starts, disp, ud, wd, norm))
+        return _no_owned()
+    starts, disp, ud, wd, norm, u, w, L = (x[keep] for x in (starts, disp, ud, wd, norm, u, w, L))
+    eo = eo[keep]
+    two = lambda x: np.concatenate([x, x])  # noqa: E731
     P = np.concatenate([starts, starts + disp])
-    d = np.tile(disp, (2, 1))
-    ud, wd, norm = np.tile(ud, 2), np.tile(wd, 2), np.tile(norm, 2)
+    d, u, w, L, eo = two(disp), two(u), two(w), two(L), two(eo)
+    ud, wd, norm = two(ud), two(wd), two(norm)
     t = np.stack([wd, ud], axis=1) / norm[:, None]  # along X.d = 0
     # X(x) = P - R1 u + r1 w; X.d = P.d - R1 (u.d) + r1 (w.d) = 0 at x0 + s t.
-    x0 = (np.einsum("ij,ij->i", P, d) / norm**2)[:, None] * np.stack([ud, -wd], axis=1)
-    X0 = P - x0[:, :1] * lp.u + x0[:, 1:] * lp.w
-    Xt = -t[:, :1] * lp.u + t[:, 1:] * lp.w
+    x0 = (_rowdot(P, d) / norm**2)[:, None] * np.stack([ud, -wd], axis=1)
+    X0 = P - x0[:, :1] * u + x0[:, 1:] * w
+    Xt = -t[:, :1] * u + t[:, 1:] * w
     # |X0 + s Xt|^2 = length^2
-    qa = np.einsum("ij,ij->i", Xt, Xt)
-    qb = np.einsum("ij,ij->i", X0, Xt)
-    qc = np.einsum("ij,ij->i", X0, X0) - length**2
+    qa = _rowdot(Xt, Xt)
+    qb = _rowdot(X0, Xt)
+    qc = _rowdot(X0, X0) - L**2
     disc = qb * qb - qa * qc
     ok = (qa > 0) & (disc >= 0)
     root = np.sqrt(np.where(ok, disc, 0.0))
@@ -383,14 +437,14 @@ def length_pinches(lp: LegPose, length: float) -> Pinches:
     points = np.concatenate(
         [x0 + ((-qb + root) / qa)[:, None] * t, x0 + ((-qb - root) / qa)[:, None] * t]
     )
-    ok2 = np.tile(ok, 2)
-    points, P2 = points[ok2], np.tile(P, (2, 1))[ok2]
+    ok2 = two(ok)
+    points, P2, u2, w2, owner = points[ok2], two(P)[ok2], two(u)[ok2], two(w)[ok2], two(eo)[ok2]
     # The gradient of |X|^2 - length^2: 2 (-u.X, w.X).
-    X = P2 - points[:, :1] * lp.u + points[:, 1:] * lp.w
-    grad = np.stack([-(X @ lp.u), X @ lp.w], axis=1)
+    X = P2 - points[:, :1] * u2 + points[:, 1:] * w2
+    grad = np.stack([-_rowdot(X, u2), _rowdot(X, w2)], axis=1)
     norm = np.hypot(grad[:, 0], grad[:, 1])
     good = norm > 0
-    return points[good], grad[good] / norm[good, None]
+    return points[good], grad[good] / norm[good, None], owner[good]
 
 
 def _face_lines(lp: LegPose, offset: float) -> list[Carrier]:
@@ -405,58 +459,78 @@ def _face_lines(lp: LegPose, offset: float) -> list[Carrier]:
     return out
 
 
-def face_pinches(lp: LegPose, length: float) -> Pinches:
-    """Where a face plane moved out by ``length`` touches an edge's cylinder (box only).
+def face_pinches(items: Sequence[tuple[LegPose, float]]) -> Owned:
+    """Where a face plane moved out by the length touches an edge's cylinder (boxes).
 
     That is where ``A'`` is on the moved plane and its projection on the face
     reaches the face's border, ``A'_k = lo_k`` or ``hi_k``: two lines of
     designs, which cross at one point.  The separator runs across the face
     line, which is tangent to the cylinder's curve there.
     """
-    if lp.piece.kind != "box":
-        return _no_pinches()
-    lo, hi, u, w = lp.piece.start, lp.piece.end, lp.u, lp.w
-    points, dirs = [], []
-    for j in range(3):
-        normal = np.array([u[j], -w[j]])
-        size = math.hypot(*normal)
-        if size == 0:
+    rows = []  # item, face line (alpha, beta, value), border line (alpha, beta, bound)
+    for i, (lp, length) in enumerate(items):
+        if lp.piece.kind != "box":
             continue
-        for value in (lo[j] - length, hi[j] + length):
-            for k in range(3):
-                if k == j:
-                    continue
-                A = np.array([normal, [u[k], -w[k]]])
-                det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-                if not abs(det) > 1e-12 * size * math.hypot(u[k], w[k]):
-                    continue  # the face line runs along the border line: no crossing
-                for bound in (lo[k], hi[k]):
-                    points.append(np.linalg.solve(A, [value, bound]))
-                    dirs.append(normal / size)
-    if not points:
-        return _no_pinches()
-    return np.array(points), np.array(dirs)
+        lo, hi, u, w = lp.piece.start, lp.piece.end, lp.u, lp.w
+        for j in range(3):
+            for value in (lo[j] - length, hi[j] + length):
+                for k in ((j + 1) % 3, (j + 2) % 3):
+                    for bound in (lo[k], hi[k]):
+                        rows.append((i, u[j], -w[j], value, u[k], -w[k], bound))
+    if not rows:
+        return _no_owned()
+    item, a0, b0, v0, a1, b1, v1 = np.array(rows).T
+    size = np.hypot(a0, b0)
+    det = a0 * b1 - b0 * a1
+    # No crossing where the face line runs along the border line.
+    ok = (size > 0) & (np.abs(det) > 1e-12 * size * np.hypot(a1, b1))
+    if not ok.any():
+        return _no_owned()
+    item, a0, b0, v0, a1, b1, v1, size, det = (
+        x[ok] for x in (item, a0, b0, v0, a1, b1, v1, size, det)
+    )
+    points = np.stack([(v0 * b1 - b0 * v1) / det, (a0 * v1 - v0 * a1) / det], axis=1)
+    return points, np.stack([a0, b0], axis=1) / size[:, None], item.astype(np.intp)
 
 
-def length_carriers(lp: LegPose, length: float, *, minimum: bool) -> list[Carrier]:
-    """Curves bounding ``|AB| = length`` on a piece.
+def length_carriers(items: Sequence[tuple[LegPose, float, bool]]) -> list[list[Carrier]]:
+    """Curves bounding ``|AB| = length``, per (leg pose, length, minimum) item.
 
     Ends (corners of a box) always; for a minimum also each edge's foot-point
     conic ``|X0 x d|^2 = length^2 |d|^2`` and, for a box, the face planes
     moved out by ``length``.
     """
-    L2 = length * length * np.outer(E3, E3)
-    out = [Carrier(Q - L2) for Q in _forms(_leg_matrices(lp, lp.piece.corners()), np.eye(3))]
-    if minimum:
-        starts, disp = _edges(lp)
-        sq = np.einsum("ij,ij->i", disp, disp)
-        Qs = _forms(_normals(lp), np.eye(3))
-        out += [
-            Carrier(Q - d2 * L2, Span.edge(lp, s0, d))
-            for Q, d2, s0, d in zip(Qs, sq, starts, disp, strict=True)
-        ]
-        if lp.piece.kind == "box":
-            out += _face_lines(lp, length)
+    n = len(items)
+    if not n:
+        return []
+    lps = [lp for lp, _, _ in items]
+    U = np.array([lp.u for lp in lps])
+    W = np.array([lp.w for lp in lps])
+    lengths = np.array([length for _, length, _ in items], dtype=float)
+    L2 = lengths**2
+    e33 = np.outer(E3, E3)
+    eye = np.broadcast_to(np.eye(3), (1, 3, 3))
+    P, po = _corner_rows(lps)
+    M = _matrices(U[po], W[po], P)
+    ends = _row_forms(M, np.broadcast_to(eye, M.shape)) - L2[po, None, None] * e33
+    out = [[Carrier(Q) for Q in group] for group in _split(ends, po, n)]
+    low = [k for k, (_, _, minimum) in enumerate(items) if minimum]
+    if not low:
+        return out
+    sub = [lps[k] for k in low]
+    starts, disp, eo = _edge_rows(sub)
+    item = np.asarray(low)[eo]
+    B = _cross_matrices(disp, _matrices(U[item], W[item], starts))
+    feet = _row_forms(B, np.broadcast_to(eye, B.shape))
+    feet -= (_rowdot(disp, disp) * L2[item])[:, None, None] * e33
+    rows = np.zeros((len(eo), 16))
+    rows[:, 1:4], rows[:, 4:7] = starts, disp
+    rows[:, 10:13], rows[:, 13:16] = U[item], W[item]
+    groups = zip(_split(feet, eo, len(low)), _split(rows, eo, len(low)), strict=True)
+    for k, (Qs, R) in zip(low, groups, strict=True):
+        out[k] += [Carrier(Q, Span(R[e : e + 1])) for e, Q in enumerate(Qs)]
+        if lps[k].piece.kind == "box":
+            out[k] += _face_lines(lps[k], float(lengths[k]))
     return out
 
 

@@ -9,6 +9,7 @@ base frame, or in the platform frame and turned by the pose's rotation.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -18,9 +19,11 @@ from ..problem import Joint, JointAngle, Problem
 from ..workspace import Piece
 from .base import (
     Carrier,
+    CosItem,
     LegPose,
     Pinches,
     as_points,
+    by_group,
     cos_carriers,
     cos_extremes,
     cos_pinches,
@@ -35,7 +38,21 @@ def _axis(c: JointAngle, lp: LegPose) -> Array:
     return c.axis if c.joint is Joint.BASE else lp.piece.rotation @ c.axis
 
 
-def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Carrier]:
+def _level(c: JointAngle) -> float:
+    return 0.0 if c.max_deg == 90 else abs(math.cos(math.radians(c.max_deg)))
+
+
+def _items(c: JointAngle, problem: Problem, legs: Sequence[int]) -> tuple[list[CosItem], list[int]]:
+    items: list[CosItem] = []
+    slot: list[int] = []
+    for k, leg in enumerate(legs):
+        for lp in leg_poses(problem, leg):
+            items.append((lp, _axis(c, lp), _level(c)))
+            slot.append(k)
+    return items, slot
+
+
+def carriers(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
     """End (corner) curves, and for ``max_deg > 90`` the interior ones too.
 
     Up to 90 degrees the allowed leg directions form a convex cone ``K``
@@ -46,23 +63,21 @@ def carriers(c: JointAngle, problem: Problem, leg: int) -> list[Carrier]:
     no boundary.  Beyond 90 degrees the forbidden cone is the convex one and
     the interior curves are needed.
     """
+    out: list[list[Carrier]] = [[] for _ in legs]
     if c.max_deg >= 180:
-        return []
-    level = abs(math.cos(math.radians(c.max_deg)))
-    if c.max_deg == 90:
-        level = 0.0
-    out: list[Carrier] = []
-    for lp in leg_poses(problem, leg):
-        out += cos_carriers(lp, _axis(c, lp), level, interior=c.max_deg > 90)
+        return out
+    items, slot = _items(c, problem, legs)
+    for k, curves in zip(slot, cos_carriers(items, interior=c.max_deg > 90), strict=True):
+        out[k] += curves
     return out
 
 
-def pinches(c: JointAngle, problem: Problem, leg: int) -> Pinches:
+def pinches(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
     # Pinch points are where interior curves touch end curves: none up to 90.
     if c.max_deg >= 180 or c.max_deg <= 90:
-        return cos_pinches([])
-    level = abs(math.cos(math.radians(c.max_deg)))
-    return cos_pinches([(lp, _axis(c, lp), level) for lp in leg_poses(problem, leg)])
+        return by_group(cos_pinches([]), [], len(legs))
+    items, slot = _items(c, problem, legs)
+    return by_group(cos_pinches(items), slot, len(legs))
 
 
 def _worst(

@@ -8,6 +8,7 @@ a segment, or the distance from ``A' = R1 u - r1 w`` to the box.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -16,10 +17,12 @@ from numpy.typing import NDArray
 from ..problem import LegLength, Problem
 from .base import (
     Carrier,
+    LegPose,
     Pinches,
     as_points,
+    by_group,
     face_pinches,
-    join_pinches,
+    join_owned,
     leg_poses,
     length_carriers,
     length_extremes,
@@ -29,26 +32,29 @@ from .base import (
 Array = NDArray[np.float64]
 
 
-def carriers(c: LegLength, problem: Problem, leg: int) -> list[Carrier]:
-    out: list[Carrier] = []
-    for lp in leg_poses(problem, leg):
-        if c.min is not None and c.min > 0:
-            out += length_carriers(lp, c.min, minimum=True)
-        if c.max is not None:
-            out += length_carriers(lp, c.max, minimum=False)
+def carriers(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+    items: list[tuple[LegPose, float, bool]] = []
+    slot: list[int] = []
+    for k, leg in enumerate(legs):
+        for lp in leg_poses(problem, leg):
+            if c.min is not None and c.min > 0:
+                items.append((lp, c.min, True))
+                slot.append(k)
+            if c.max is not None:
+                items.append((lp, c.max, False))
+                slot.append(k)
+    out: list[list[Carrier]] = [[] for _ in legs]
+    for k, curves in zip(slot, length_carriers(items), strict=True):
+        out[k] += curves
     return out
 
 
-def pinches(c: LegLength, problem: Problem, leg: int) -> Pinches:
+def pinches(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
     if c.min is None or c.min <= 0:
-        return join_pinches([])
-    return join_pinches(
-        [
-            part
-            for lp in leg_poses(problem, leg)
-            for part in (length_pinches(lp, c.min), face_pinches(lp, c.min))
-        ]
-    )
+        return by_group(join_owned([]), [], len(legs))
+    items = [(lp, c.min) for leg in legs for lp in leg_poses(problem, leg)]
+    slot = [k for k, leg in enumerate(legs) for _ in leg_poses(problem, leg)]
+    return by_group(join_owned([length_pinches(items), face_pinches(items)]), slot, len(legs))
 
 
 def _extremes(

@@ -7,6 +7,7 @@ workspace, and it always holds when ``max_i >= |V|``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -15,8 +16,10 @@ from numpy.typing import NDArray
 from ..problem import LegVelocity, Problem
 from .base import (
     Carrier,
+    CosItem,
     Pinches,
     as_points,
+    by_group,
     cos_carriers,
     cos_extremes,
     cos_pinches,
@@ -27,25 +30,34 @@ from .base import (
 Array = NDArray[np.float64]
 
 
-def carriers(c: LegVelocity, problem: Problem, leg: int) -> list[Carrier]:
+def _items(
+    c: LegVelocity, problem: Problem, legs: Sequence[int]
+) -> tuple[list[CosItem], list[int]]:
+    """(pose, axis, level) items of every leg's binding velocities, and each item's leg slot."""
     V = c.translations
     speed = np.linalg.norm(V, axis=1)
-    level = c.bound(leg) / speed
-    fast = level < 1  # the others never bind: |leg speed| <= |V|
-    if not fast.any():
-        return []
-    axes = V[fast] / speed[fast, None]
-    return [Q for lp in leg_poses(problem, leg) for Q in cos_carriers(lp, axes, level[fast])]
-
-
-def pinches(c: LegVelocity, problem: Problem, leg: int) -> Pinches:
-    items = []
-    for V in c.translations:
-        speed = float(np.linalg.norm(V))
+    items: list[CosItem] = []
+    slot: list[int] = []
+    for k, leg in enumerate(legs):
         level = c.bound(leg) / speed
-        if level < 1:
-            items += [(lp, V / speed, level) for lp in leg_poses(problem, leg)]
-    return cos_pinches(items)
+        fast = np.flatnonzero(level < 1)  # the others never bind: |leg speed| <= |V|
+        for lp in leg_poses(problem, leg):
+            items += [(lp, V[j] / speed[j], float(level[j])) for j in fast]
+            slot += [k] * len(fast)
+    return items, slot
+
+
+def carriers(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+    items, slot = _items(c, problem, legs)
+    out: list[list[Carrier]] = [[] for _ in legs]
+    for k, curves in zip(slot, cos_carriers(items), strict=True):
+        out[k] += curves
+    return out
+
+
+def pinches(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+    items, slot = _items(c, problem, legs)
+    return by_group(cos_pinches(items), slot, len(legs))
 
 
 def _worst(

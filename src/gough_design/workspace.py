@@ -6,8 +6,10 @@ A segment is one piece; a box is one piece too, whose extremes come from its
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,16 +44,34 @@ class Piece:
         yield from zip(*box_edges(self.start, self.end), strict=True)
 
     def edge_arrays(self) -> tuple[Array, Array]:
-        """Starts and displacements of :meth:`edges`, as (e, 3) arrays."""
+        """Starts and displacements of :meth:`edges`, as (e, 3) arrays (read-only)."""
+        return self._edge_arrays
+
+    @cached_property
+    def _edge_arrays(self) -> tuple[Array, Array]:
         if self.kind == "segment":
-            return self.start[None, :], self.displacement[None, :]
-        return box_edges(self.start, self.end)
+            starts, disp = self.start[None, :], self.displacement[None, :]
+        else:
+            starts, disp = box_edges(self.start, self.end)
+        return _frozen(starts), _frozen(disp)
+
+    @cached_property
+    def proper_edges(self) -> tuple[Array, Array]:
+        """:meth:`edge_arrays` without the edges of zero length (read-only)."""
+        starts, disp = self._edge_arrays
+        keep = np.any(disp != 0, axis=1)
+        return _frozen(starts[keep]), _frozen(disp[keep])
 
     def corners(self) -> Array:
-        """End points of a segment, or the 8 corners of a box."""
+        """End points of a segment, or the 8 corners of a box (read-only)."""
+        return self._corners
+
+    @cached_property
+    def _corners(self) -> Array:
         if self.kind == "segment":
-            return np.stack([self.start, self.end])
-        return np.where(((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1, self.end, self.start)
+            return _frozen(np.stack([self.start, self.end]))
+        bits = ((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1
+        return _frozen(np.where(bits, self.end, self.start))
 
     def describe(self, where: Array | float) -> dict[str, object]:
         """The contract's pose record: segment number and lambda, or box and point."""
@@ -60,8 +80,25 @@ class Piece:
         return {"box": self.number, "point": [float(v) for v in np.ravel(where)]}
 
 
-def pieces(problem: Problem) -> list[Piece]:
+def _frozen(a: Array) -> Array:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+# A problem is immutable: its pieces are built once.
+_PIECES: weakref.WeakKeyDictionary[Problem, tuple[Piece, ...]] = weakref.WeakKeyDictionary()
+
+
+def pieces(problem: Problem) -> tuple[Piece, ...]:
     """Every piece of the workspace, segments first, in file order."""
+    cached = _PIECES.get(problem)
+    if cached is None:
+        cached = _PIECES[problem] = tuple(_pieces(problem))
+    return cached
+
+
+def _pieces(problem: Problem) -> list[Piece]:
     out = [
         Piece("segment", k, s.rotation, s.start, s.end)
         for k, s in enumerate(problem.segments, start=1)

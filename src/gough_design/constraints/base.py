@@ -21,7 +21,8 @@ A kind is a module with three functions, registered in :data:`KINDS`:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+import weakref
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, NamedTuple
@@ -86,12 +87,20 @@ class LegPose:
         return np.asarray(R1, float)[:, None] * self.u - np.asarray(r1, float)[:, None] * self.w
 
 
-def leg_poses(problem: Problem, leg: int) -> Iterator[LegPose]:
+# A problem is immutable: each leg's poses are built once.
+_POSES: weakref.WeakKeyDictionary[Problem, dict[int, tuple[LegPose, ...]]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def leg_poses(problem: Problem, leg: int) -> tuple[LegPose, ...]:
     """The leg in every piece of the workspace."""
-    u = problem.robot.base_dirs[leg]
-    v = problem.robot.platform_dirs[leg]
-    for piece in pieces(problem):
-        yield LegPose(leg, piece, u, piece.rotation @ v)
+    legs = _POSES.setdefault(problem, {})
+    if leg not in legs:
+        u = problem.robot.base_dirs[leg]
+        v = problem.robot.platform_dirs[leg]
+        legs[leg] = tuple(LegPose(leg, piece, u, piece.rotation @ v) for piece in pieces(problem))
+    return legs[leg]
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,13 +175,6 @@ class Carrier(NamedTuple):
     span: Span | None = None
 
 
-def _edges(lp: LegPose) -> tuple[Array, Array]:
-    """Starts and displacements of the piece's edges of non-zero length."""
-    starts, disp = lp.piece.edge_arrays()
-    keep = np.any(disp != 0, axis=1)
-    return starts[keep], disp[keep]
-
-
 CosItem = tuple[LegPose, Array, float]  #: a leg pose, a unit axis ``a`` and a level ``c``
 
 
@@ -185,7 +187,7 @@ def _corner_rows(lps: Sequence[LegPose]) -> tuple[Array, NDArray[np.intp]]:
 
 def _edge_rows(lps: Sequence[LegPose]) -> tuple[Array, Array, NDArray[np.intp]]:
     """Edges of non-zero length of every pose's piece, stacked, and the pose of each."""
-    edges = [_edges(lp) for lp in lps]
+    edges = [lp.piece.proper_edges for lp in lps]
     owner = np.repeat(np.arange(len(lps)), [len(e[0]) for e in edges])
     return np.concatenate([e[0] for e in edges]), np.concatenate([e[1] for e in edges]), owner
 

@@ -508,3 +508,31 @@ def test_random_ellipses(cx: float, cy: float, a: float, b: float, degrees: floa
         (cx, cy),
     )
     assert_drawn(Q, UNIT, 1e-5)
+
+
+@given(
+    st.integers(0, 2**31 - 1),
+    st.floats(0.001, 0.3),
+)
+def test_boundary_cells_never_miss_a_box_that_meets_the_boundary(seed: int, size: float) -> None:
+    """The raster behind the near test is conservative: shapely is the judge."""
+    from gough_design.conics import _BoundaryCells
+
+    rng = np.random.default_rng(seed)
+    # A region with a hole and a second part, some edges long, some tiny.
+    angles = np.sort(rng.uniform(0, 2 * math.pi, 40))
+    radii = rng.uniform(0.3, 1.0, 40)
+    outer = shapely.Polygon(np.c_[radii * np.cos(angles), radii * np.sin(angles)])
+    region = shapely.union(
+        shapely.difference(outer.buffer(0), shapely.box(-0.1, -0.1, 0.1, 0.1)),
+        shapely.box(1.5, -0.5, 1.6, 2.0),
+    )
+    lo = rng.uniform(-1.2, 1.8, (400, 2))
+    hi = lo + rng.uniform(0, size, (400, 2))
+    boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+    truth = shapely.intersects(boxes, region.boundary)
+    found = _BoundaryCells(region).meets(lo, hi)
+    assert not np.any(truth & ~found)
+    # And it is a filter worth having: most boxes clear of the boundary are dropped.
+    if (~truth).sum() > 100:
+        assert (found & ~truth).sum() < 0.5 * (~truth).sum()

@@ -489,12 +489,57 @@ class CurveSet:
         inside = shapely.contains_xy(within, P0[test, 0], P0[test, 1])
         inside |= shapely.contains_xy(within, P1[test, 0], P1[test, 1])
         rest = test[~inside]
-        keep[rest] = False
         if rest.size:
-            boxes = shapely.box(lo[rest, 0], lo[rest, 1], hi[rest, 0], hi[rest, 1])
-            hit = shapely.STRtree(boxes).query(within.boundary, predicate="intersects")
-            keep[rest[hit]] = True
+            keep[rest] = _BoundaryCells(within).meets(lo[rest], hi[rest])
         return keep
+
+
+class _BoundaryCells:
+    """The grid cells a region's boundary passes through, for box queries.
+
+    A conservative raster: every cell that a boundary segment touches is
+    marked (segments are first cut into pieces shorter than half a cell, so
+    a piece's bounding box spans at most 2 x 2 cells, those of its ends'
+    coordinates), so a box that meets the boundary meets a marked cell.
+    A summed-area table answers each box in four look-ups.
+    """
+
+    N = 128
+
+    def __init__(self, region: BaseGeometry) -> None:
+        rings = shapely.get_rings(shapely.get_parts(region))
+        xy, ring = shapely.get_coordinates(rings, return_index=True)
+        join = ring[1:] == ring[:-1]
+        a, b = xy[:-1][join], xy[1:][join]
+        x0, y0, x1, y1 = region.bounds
+        self.origin = np.array([x0, y0])
+        self.cell = np.maximum(np.array([x1 - x0, y1 - y0]) / self.N, np.finfo(float).tiny)
+        # Pieces no longer than half a cell along either axis.
+        span = np.abs(b - a) / self.cell
+        parts = np.maximum(np.ceil(2 * span.max(axis=1, initial=0)).astype(int), 1)
+        k = np.repeat(np.arange(len(a)), parts)
+        n = parts[k]
+        t = (np.arange(k.size) - np.repeat(np.cumsum(parts) - parts, parts)) / n
+        p = a[k] + t[:, None] * (b - a)[k]
+        q = a[k] + np.minimum(t + 1 / n, 1)[:, None] * (b - a)[k]
+        ip, iq = self._index(p), self._index(q)
+        marked = np.zeros((self.N, self.N), bool)
+        for i in (ip[:, 0], iq[:, 0]):
+            for j in (ip[:, 1], iq[:, 1]):
+                marked[i, j] = True
+        self.table = np.zeros((self.N + 1, self.N + 1), np.int32)
+        self.table[1:, 1:] = marked.astype(np.int32).cumsum(axis=0).cumsum(axis=1)
+
+    def _index(self, xy: Array) -> NDArray[np.intp]:
+        cells = np.floor((xy - self.origin) / self.cell).astype(np.intp)
+        return np.clip(cells, 0, self.N - 1)
+
+    def meets(self, lo: Array, hi: Array) -> NDArray[np.bool_]:
+        """Whether each box [lo, hi] (k, 2) meets a marked cell."""
+        i0, i1 = self._index(lo), self._index(hi) + 1
+        T = self.table
+        count = T[i1[:, 0], i1[:, 1]] - T[i0[:, 0], i1[:, 1]] - T[i1[:, 0], i0[:, 1]]
+        return np.asarray(count + T[i0[:, 0], i0[:, 1]] > 0)
 
 
 def _runs(

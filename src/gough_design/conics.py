@@ -30,7 +30,7 @@ all conics at once in numpy arrays.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +52,8 @@ Array = NDArray[np.float64]
 # Parameter intervals of pieces being drawn: the piece (a row of the piece
 # table), the interval's ends s0 and s1, and its end points p0 and p1, (k, 2).
 Intervals = tuple[NDArray[np.intp], Array, Array, Array, Array]
+# Which coarse chords to draw: (conic, P0, P1, deviation) -> mask (see CurveSet.polylines).
+Keep = Callable[[NDArray[np.intp], Array, Array, float], NDArray[np.bool_]]
 
 # Share of the rectangle's half-diagonal by which curves run past its edges, so
 # that noding against the rectangle always finds a proper crossing.
@@ -441,9 +443,17 @@ class CurveSet:
         self.owner = self.table[:, _OWNER].astype(int)
 
     def polylines(
-        self, which: Sequence[int], within: BaseGeometry | None = None
+        self,
+        which: Sequence[int],
+        within: BaseGeometry | None = None,
+        keep: Keep | None = None,
     ) -> list[list[Array]]:
-        """Polylines of conics ``which``, one list per conic, near ``within`` if given."""
+        """Polylines of conics ``which``, one list per conic, near ``within`` if given.
+
+        ``keep(conic, P0, P1, deviation)`` may drop coarse chords (plane
+        units, with the largest distance of their arcs from them) whose arcs
+        the caller does not need; it must keep every chord whose arc it may.
+        """
         out: list[list[Array]] = [[] for _ in which]
         if not len(self.table) or not len(which):
             return out
@@ -453,6 +463,11 @@ class CurveSet:
         mask = slot[self.owner[piece]] >= 0
         if within is not None and self.coarse:
             mask[mask] = self._near(p0[mask], p1[mask], within)
+        if keep is not None and self.coarse:
+            P0 = self.frame.centre + self.frame.scale * p0[mask]
+            P1 = self.frame.centre + self.frame.scale * p1[mask]
+            deviation = 2 * _COARSE * self.frame.scale  # twice: the midpoint test is not a bound
+            mask[mask] = keep(self.owner[piece[mask]], P0, P1, deviation)
         accepted = _refine(
             self.table, self.tol, piece[mask], s0[mask], s1[mask], p0[mask], p1[mask]
         )

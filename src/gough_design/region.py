@@ -47,6 +47,7 @@ _SMALL_STEP = 24
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
 
 Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
 
 
 def require_exact(problem: Problem) -> None:
@@ -164,6 +165,8 @@ class _Curves:
                 members[i] = None
             self._groups.append(list(members))
         self.conics = np.stack(conics) if conics else np.zeros((0, 3, 3))
+        # Every span's rows, conic by conic: the table behind ``_keep``.
+        self._rows, self._row_entry, self._row_start, self._row_count = _span_table(self._spans)
         self._set = CurveSet(conics, rectangle.bounds, tolerance)
         self._drawn: dict[int, list[Array]] = {}
         #: Whether the steps have few curves each (see ``plane_region``).
@@ -186,7 +189,7 @@ class _Curves:
         within = None if region.equals(self.rectangle) else region
         cut: list[tuple[int, int]] = []  # (conic, polyline) of the curves with spans
         flat: list[Array] = []
-        for i, lines in zip(new, self._set.polylines(new, within), strict=True):
+        for i, lines in zip(new, self._set.polylines(new, within, self._keep), strict=True):
             if self._spans[i] is None:
                 self._drawn[i] = lines
             else:
@@ -196,6 +199,71 @@ class _Curves:
         spans = [self._spans[i] or [] for i, _ in cut]
         for (i, _), parts in zip(cut, _cut(flat, spans, self.reach), strict=True):
             self._drawn[i] += parts
+
+
+    def _keep(self, conic: NDArray[np.intp], P0: Array, P1: Array, deviation: float) -> Mask:
+        """Coarse chords of curves with spans that may hold a part :func:`_cut` keeps.
+
+        A chord is dropped when, on every span of its curve, some row's lambda
+        stays out of [0, 1] along the whole arc, with room for ``_cut``'s
+        reach: lambda is affine along the curve, so along the arc it lies
+        within its values at the chord's ends, widened by its slope times the
+        reach, plus (for a foot, whose curve may be an arc) its gradient
+        times the arc's deviation from the chord.  A cosine's interior curve
+        is a pair of lines, drawn exactly.
+        """
+        keep = np.ones(len(conic), bool)
+        count = self._row_count[conic]
+        has = np.flatnonzero(count > 0)
+        if not has.size:
+            return keep
+        n = count[has]
+        item = np.repeat(has, n)
+        row = np.repeat(self._row_start[conic[has]], n) + (
+            np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+        )
+        R = self._rows[row]
+        lam0 = span_params(R, P0[item, 0], P0[item, 1])
+        lam1 = span_params(R, P1[item, 0], P1[item, 1])
+        length = np.hypot(*(P1 - P0)[item].T)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = np.where(length > 0, np.abs(lam1 - lam0) / length, 0.0)
+        d, u, w = R[:, 4:7], R[:, 10:13], R[:, 13:16]
+        dd = np.einsum("ij,ij->i", d, d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            grad = np.where(
+                (R[:, 0] == 0) & (dd > 0),
+                np.hypot(np.einsum("ij,ij->i", u, d), np.einsum("ij,ij->i", w, d)) / dd,
+                0.0,
+            )
+        pad = slope * self.reach + grad * deviation
+        ok = (np.maximum(lam0, lam1) + pad >= -1e-9) & (np.minimum(lam0, lam1) - pad <= 1 + 1e-9)
+        # All rows of an entry (a span) must pass; any entry keeps the chord.
+        key = item * (self._row_entry.max() + 1) + self._row_entry[row]
+        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        entry_ok = np.logical_and.reduceat(ok, starts)
+        entry_item = item[starts]
+        first = np.flatnonzero(np.r_[True, entry_item[1:] != entry_item[:-1]])
+        keep[entry_item[first]] = np.logical_or.reduceat(entry_ok, first)
+        return keep
+
+
+def _span_table(
+    spans: Sequence[list[Span] | None],
+) -> tuple[Array, NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
+    """Rows of every conic's spans, stacked: rows, entry of each row, start and count per conic."""
+    rows: list[Array] = []
+    entry: list[NDArray[np.intp]] = []
+    count = np.zeros(len(spans), np.intp)
+    for i, conic_spans in enumerate(spans):
+        for e, span in enumerate(conic_spans or []):
+            rows.append(span.rows)
+            entry.append(np.full(len(span.rows), e, np.intp))
+            count[i] += len(span.rows)
+    start = np.r_[0, np.cumsum(count)[:-1]].astype(np.intp)
+    if not rows:
+        return np.zeros((0, 16)), np.zeros(0, np.intp), start, count
+    return np.concatenate(rows), np.concatenate(entry), start, count
 
 
 def _cut(

@@ -34,7 +34,6 @@ from numpy.typing import NDArray
 
 __all__ = [
     "box_cos_extremes",
-    "box_cos_range",
     "box_edges",
     "box_length_extremes",
     "cross_matrix",
@@ -152,28 +151,6 @@ def segment_cos_range(X0: Array, d: Array, a: Array) -> tuple[Array, Array]:
         xsxs = x0x0 + lam * (2 * x0d + lam * dd)
         gs = np.where(inside & (xsxs > 0), (x0a + lam * da) / np.sqrt(xsxs), g0)
     return np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)
-
-
-def box_cos_range(Ap: Array, lo: Array, hi: Array, a: Array) -> tuple[Array, Array]:
-    """Max and min of ``g`` over the box, as :func:`box_cos_extremes`, without where.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> gmax, gmin = box_cos_range(
-    ...     np.array([[0.0, 0, -1]]), -np.ones(3) / 2, np.ones(3) / 2, np.array([0, 0, 1.0]))
-    >>> float(gmax[0]), round(float(gmin[0]), 6)
-    (1.0, 0.57735)
-    """
-    Ap = np.asarray(Ap, float)
-    starts, disp = box_edges(lo, hi)
-    X0 = starts[:, None, :] - Ap[None, :, :]
-    gmax, gmin = segment_cos_range(X0, disp[:, None, :], a)
-    gmax, gmin = gmax.max(axis=0), gmin.min(axis=0)
-    # Inside a face g is critical only where P - A' is parallel to +-a.
-    gmax = np.where(ray_meets_box(Ap, a, lo, hi, both_ways=False), 1.0, gmax)
-    gmin = np.where(ray_meets_box(Ap, -a, lo, hi, both_ways=False), -1.0, gmin)
-    return gmax, gmin
 
 
 def segment_length_extremes(X0: Array, d: Array) -> tuple[Array, Array, Array, Array]:

@@ -200,7 +200,6 @@ class _Curves:
         for (i, _), parts in zip(cut, _cut(flat, spans, self.reach), strict=True):
             self._drawn[i] += parts
 
-
     def _keep(self, conic: NDArray[np.intp], P0: Array, P1: Array, deviation: float) -> Mask:
         """Coarse chords of curves with spans that may hold a part :func:`_cut` keeps.
 

@@ -32,8 +32,8 @@ from numpy.typing import NDArray
 
 from ..kinematics import (
     box_cos_extremes,
-    box_cos_range,
     box_length_extremes,
+    ray_meets_box,
     segment_cos_extremes,
     segment_cos_range,
     segment_length_extremes,
@@ -561,29 +561,33 @@ def workspace_cos_range(
     segments are done in one vectorised call per direction (the hot path of
     face classification).  Returns ``gmax, gmin`` of shape (k, N).
     """
-    lps = list(leg_poses(problem, leg))
-    k = len(axes(lps[0].piece))
-    gmax = np.full((k, R1.size), -np.inf)
-    gmin = np.full((k, R1.size), np.inf)
-    segs = [lp for lp in lps if lp.piece.kind == "segment"]
-    if segs:
-        W = np.stack([lp.w for lp in segs])[:, None, :]
-        X0 = np.stack([lp.piece.start for lp in segs])[:, None, :] - (
-            R1[None, :, None] * lps[0].u - r1[None, :, None] * W
-        )
-        D = np.stack([lp.piece.displacement for lp in segs])[:, None, :]
-        A = np.stack([axes(lp.piece) for lp in segs])
-        for j in range(k):
-            hi, lo = segment_cos_range(X0, D, A[:, None, j, :])
-            gmax[j] = np.maximum(gmax[j], hi.max(axis=0))
-            gmin[j] = np.minimum(gmin[j], lo.min(axis=0))
-    for lp in lps:
+    lps = leg_poses(problem, leg)
+    A = [np.atleast_2d(axes(lp.piece)) for lp in lps]
+    k = len(A[0])
+    # Every edge of every piece (a segment is its own edge) in one call per
+    # direction; inside a box's faces g is critical only where P - A' is
+    # parallel to +-a, which the ray tests add.
+    edges = [lp.piece.edge_arrays() for lp in lps]
+    count = [len(e[0]) for e in edges]
+    starts = np.concatenate([e[0] for e in edges])
+    D = np.concatenate([e[1] for e in edges])[:, None, :]
+    W = np.repeat(np.array([lp.w for lp in lps]), count, axis=0)[:, None, :]
+    X0 = starts[:, None, :] - (R1[None, :, None] * lps[0].u - r1[None, :, None] * W)
+    axis = np.repeat(np.array(A), count, axis=0)
+    gmax = np.empty((k, R1.size))
+    gmin = np.empty((k, R1.size))
+    for j in range(k):
+        hi, lo = segment_cos_range(X0, D, axis[:, None, j, :])
+        gmax[j], gmin[j] = hi.max(axis=0), lo.min(axis=0)
+    for lp, a in zip(lps, A, strict=True):
         if lp.piece.kind == "box":
             Ap = lp.origin(R1, r1)
-            for j, a in enumerate(axes(lp.piece)):
-                hi, lo = box_cos_range(Ap, lp.piece.start, lp.piece.end, a)
-                gmax[j] = np.maximum(gmax[j], hi)
-                gmin[j] = np.minimum(gmin[j], lo)
+            lo_, hi_ = lp.piece.start, lp.piece.end
+            for j in range(k):
+                gmax[j] = np.where(ray_meets_box(Ap, a[j], lo_, hi_, both_ways=False), 1.0, gmax[j])
+                gmin[j] = np.where(
+                    ray_meets_box(Ap, -a[j], lo_, hi_, both_ways=False), -1.0, gmin[j]
+                )
     return gmax, gmin
 
 

@@ -376,13 +376,9 @@ def _separators(
         (points[:, 0] >= x0) & (points[:, 0] <= x1) & (points[:, 1] >= y0) & (points[:, 1] <= y1)
     )
     points, directions = points[inside], directions[inside]
-    if not len(points):
-        return []
     half = _reach(region, tolerance)
-    segments = np.stack([points - half * directions, points + half * directions], axis=1)
-    shapely.prepare(region)
-    meets = shapely.intersects(shapely.linestrings(segments), region)
-    return list(segments[meets])
+    # Those that miss the region are dropped with the curves (see _restrict).
+    return list(np.stack([points - half * directions, points + half * directions], axis=1))
 
 
 def _node(lines: NDArray[np.object_], tolerance: float) -> BaseGeometry:

@@ -574,11 +574,9 @@ def workspace_cos_range(
     W = np.repeat(np.array([lp.w for lp in lps]), count, axis=0)[:, None, :]
     X0 = starts[:, None, :] - (R1[None, :, None] * lps[0].u - r1[None, :, None] * W)
     axis = np.repeat(np.array(A), count, axis=0)
-    gmax = np.empty((k, R1.size))
-    gmin = np.empty((k, R1.size))
-    for j in range(k):
-        hi, lo = segment_cos_range(X0, D, axis[:, None, j, :])
-        gmax[j], gmin[j] = hi.max(axis=0), lo.min(axis=0)
+    # Shapes (edge, direction, point): all directions in one call.
+    hi, lo = segment_cos_range(X0[:, None], D[:, None], axis[:, :, None, :])
+    gmax, gmin = hi.max(axis=0), lo.min(axis=0)
     for lp, a in zip(lps, A, strict=True):
         if lp.piece.kind == "box":
             Ap = lp.origin(R1, r1)

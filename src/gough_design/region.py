@@ -447,6 +447,9 @@ def _restrict(
         inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny
         faces, xy = faces[inside], xy[inside]
     ok = verdict(xy[:, 0], xy[:, 1])
+    if ok.all():
+        # Nothing to cut: the region as it was, without the noded vertices.
+        return region
     return _as_multipolygon(faces[ok])
 
 

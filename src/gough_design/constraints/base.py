@@ -197,6 +197,18 @@ def _matrices(U: Array, W: Array, P: Array) -> Array:
     return np.stack([-U, W, P], axis=2)
 
 
+def _end_matrices(
+    items: Sequence[tuple[Any, ...]],
+) -> tuple[list[LegPose], Array, Array, Array, NDArray[np.intp]]:
+    """The items' poses (first field), their ``u`` and ``w``, and ``M = [-u | w | P]``
+    at every end (corner) of their pieces, with the item of each."""
+    lps: list[LegPose] = [item[0] for item in items]
+    U = np.array([lp.u for lp in lps])
+    W = np.array([lp.w for lp in lps])
+    P, po = _corner_rows(lps)
+    return lps, U, W, _matrices(U[po], W[po], P), po
+
+
 def _cross_matrices(d: Array, M: Array) -> Array:
     """``-[d]_x M``: minus d crossed with each column of M, row by row."""
     d = d[:, :, None]
@@ -243,15 +255,11 @@ def cos_carriers(items: Sequence[CosItem], *, interior: bool = True) -> list[lis
     n = len(items)
     if not n:
         return []
-    lps = [lp for lp, _, _ in items]
-    U = np.array([lp.u for lp in lps])
-    W = np.array([lp.w for lp in lps])
+    lps, U, W, M, po = _end_matrices(items)
     a = np.array([ai for _, ai, _ in items], dtype=float)
     c = np.array([ci for _, _, ci in items], dtype=float)
     aa = a[:, :, None] * a[:, None, :]
     eye = np.eye(3)
-    P, po = _corner_rows(lps)
-    M = _matrices(U[po], W[po], P)
     ends = _row_forms(M, (c * c)[po, None, None] * eye - aa[po])
     zero = c[po] == 0
     if zero.any():
@@ -505,15 +513,11 @@ def length_carriers(items: Sequence[tuple[LegPose, float, bool]]) -> list[list[C
     n = len(items)
     if not n:
         return []
-    lps = [lp for lp, _, _ in items]
-    U = np.array([lp.u for lp in lps])
-    W = np.array([lp.w for lp in lps])
+    lps, U, W, M, po = _end_matrices(items)
     lengths = np.array([length for _, length, _ in items], dtype=float)
     L2 = lengths**2
     e33 = np.outer(E3, E3)
     eye = np.broadcast_to(np.eye(3), (1, 3, 3))
-    P, po = _corner_rows(lps)
-    M = _matrices(U[po], W[po], P)
     ends = _row_forms(M, np.broadcast_to(eye, M.shape)) - L2[po, None, None] * e33
     out = [[Carrier(Q) for Q in group] for group in _split(ends, po, n)]
     low = [k for k, (_, _, minimum) in enumerate(items) if minimum]

@@ -18,6 +18,7 @@ from gough_design import (
     DesignPlane,
     JointAngle,
     LegLength,
+    LegVelocity,
     Problem,
     Robot,
     Segment,
@@ -92,6 +93,25 @@ def test_parallel_up_to_roundoff_matches_exactly_parallel() -> None:
     a, b = correct_region(problem)[None], correct_region(twin)[None]
     tol = relative_tol(problem)
     assert a.area > 0.1
+    assert a.symmetric_difference(b).area <= 2 * (a.length + b.length) * tol
+
+
+def test_segment_of_sub_normal_length_is_its_one_pose() -> None:
+    # Found by the thorough profile: an edge 1.8e-274 long, whose length
+    # squares to zero.  It is one pose, and the region is that of the pose.
+    pose = np.array([0.0, 0.0, 1.0])
+    base = Problem(
+        Robot.from_angles([0.0], [0.0]),
+        DesignPlane((0.0, 1.0), (0.0, 1.0)),
+        segments=(Segment(pose, pose),),
+        constraints=(LegVelocity(0.9, [[0.0, 0.0, 1.0]]),),
+    )
+    tiny = dataclasses.replace(base, segments=(Segment(pose, pose + [1.77904009e-274, 0, 0]),))
+    a, b = correct_region(base)[None], correct_region(tiny)[None]
+    tol = relative_tol(base)
+    # |g| = 1 / sqrt(1 + (R1 - r1)^2) <= 0.9: two corner triangles.
+    side = 1 - np.sqrt(1 / 0.81 - 1)
+    assert_allclose(a.area, side**2, rtol=1e-4)
     assert a.symmetric_difference(b).area <= 2 * (a.length + b.length) * tol
 
 

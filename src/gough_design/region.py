@@ -11,7 +11,10 @@ de-duplicated, so consecutive segments and legs on common circles leave no
 slivers), node them with the rectangle, and decide each face by the exact
 closed-form worst case at one interior point.  The seed's ``Z_n`` regions
 (where the critical lambda lies in [0, 1]) are never needed: their edges are
-not part of the boundary.
+not part of the boundary.  An edge's interior curve is only drawn where its
+extreme lies on the edge, and a box face's moved plane only where ``A'``
+projects into the face (:func:`_cut`); they run on past those points to
+cross the separators there.
 
 The error is in plane units.  Every sampled vertex lies on a true curve and
 every chord is within 0.8 of the tolerance of it (checked at the chord's

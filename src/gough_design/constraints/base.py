@@ -346,10 +346,11 @@ def cos_pinches(items: Sequence[CosItem]) -> Owned:
     u = np.array([lp.u for lp in lps])[eo]
     w = np.array([lp.w for lp in lps])[eo]
     item = np.asarray(live)[eo]
-    length = np.sqrt(_rowdot(disp, disp))
-    dh = disp / length[:, None]
-    k = _rowdot(dh, a)
-    keep = np.abs(k) < 1 - 1e-12
+    length = np.sqrt(_rowdot(disp, disp))  # 0 for a sub-normal edge
+    keep = length > 0
+    k = np.zeros(len(length))
+    k[keep] = _rowdot(disp[keep] / length[keep, None], a[keep])
+    keep &= np.abs(k) < 1 - 1e-12
     starts, disp, a, c, u, w, item = (x[keep] for x in (starts, disp, a, c, u, w, item))
     dh = disp / np.sqrt(_rowdot(disp, disp))[:, None]
     k = _rowdot(dh, a)

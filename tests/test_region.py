@@ -115,6 +115,33 @@ def test_segment_of_sub_normal_length_is_its_one_pose() -> None:
     assert a.symmetric_difference(b).area <= 2 * (a.length + b.length) * tol
 
 
+def test_length_bound_reached_only_on_a_double_line_leaves_nothing() -> None:
+    # Found by the thorough profile.  u = w, so |AB|^2 = (R1 - r1)^2 + 1 and
+    # |AB| <= 1 only on the line R1 = r1, a double line whose two branches
+    # coincide: at most a sliver within the tolerance of it.
+    pose = [0.0, 0.0, 1.0]
+    problem = Problem(
+        Robot.from_angles([0.0], [0.0]),
+        DesignPlane((0.0, 1.0), (0.0, 1.6)),
+        segments=(Segment(pose, pose),),
+        constraints=(LegLength(max=1.0),),
+    )
+    region = correct_region(problem)[None]
+    assert region.area <= 2 * region.length * relative_tol(problem)
+
+
+def test_minimum_length_over_a_sub_normal_edge() -> None:
+    # Found by the thorough profile: an edge whose projection squares to zero.
+    problem = Problem(
+        Robot.from_angles([0.0], [0.0]),
+        DesignPlane((0.0, 1.0), (0.0, 1.0)),
+        segments=(Segment([0.0, 0.0, 1.0], [9.14846148e-181, 0.0, 1.0]),),
+        constraints=(LegLength(min=1.0),),
+    )
+    # |AB|^2 = (R1 - r1)^2 + 1 >= 1: every design.
+    assert_allclose(correct_region(problem)[None].area, 1.0, rtol=1e-12)
+
+
 def test_per_leg_planes_are_the_one_leg_problems() -> None:
     problem = fx.per_leg_planes()
     regions = correct_region(problem)

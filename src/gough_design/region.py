@@ -567,10 +567,22 @@ def _crossing(A: Array, B: Array, x: Array) -> Array | None:
 
 
 def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:
-    faces = list(faces)
-    if not faces:
+    """The union of faces that tile part of the plane, as a Polygon or MultiPolygon.
+
+    Faces of zero area (polygonize returns them along a double line, drawn
+    as two coinciding branches, where the correct set is that line alone)
+    add nothing and would overlap: they are dropped.
+    """
+    faces = np.asarray(list(faces), dtype=object)
+    faces = faces[shapely.area(faces) > 0] if len(faces) else faces
+    if not len(faces):
         return shapely.MultiPolygon()
-    merged = shapely.coverage_union_all(faces)
+    try:
+        merged = shapely.coverage_union_all(faces)
+    except shapely.errors.GEOSException:
+        # Faces that are not a clean coverage (round-off in noding): the
+        # general union is slower and does not need one.
+        merged = shapely.union_all(faces)
     if merged.geom_type == "Polygon":
         return merged
     return shapely.MultiPolygon(list(shapely.get_parts(merged)))

@@ -423,7 +423,7 @@ def length_pinches(items: Sequence[tuple[LegPose, float]]) -> Owned:
     L = np.array([length for _, length in items], dtype=float)[eo]
     ud, wd = _rowdot(disp, u), _rowdot(disp, w)
     norm = np.hypot(ud, wd)
-    keep = norm > 0
+    keep = norm * norm > 0  # not where it squares to zero (a sub-normal edge)
     if not keep.any():
         return _no_owned()
     starts, disp, ud, wd, norm, u, w, L = (x[keep] for x in (starts, disp, ud, wd, norm, u, w, L))

@@ -43,6 +43,7 @@ __all__ = [
     "conic_key",
     "crossings",
     "evaluate",
+    "newton_crossings",
     "polylines",
     "polylines_by_conic",
     "quadratic_form",
@@ -607,6 +608,25 @@ def _densify(line: Array, step: float) -> Array:
     return np.concatenate([pts, line[-1:]])
 
 
+def newton_crossings(Qa: Array, Qb: Array, x: Array, steps: int = 8) -> Array:
+    """Newton's method on both equations for crossings of conics ``Qa[k]``, ``Qb[k]`` near ``x[k]``.
+
+    Rows whose Jacobian becomes singular stop moving there; rows that leave
+    the finite numbers come back as NaN.
+    """
+    x = np.array(x, dtype=float)
+    for _ in range(steps):
+        h = np.concatenate([x, np.ones((len(x), 1))], axis=1)
+        F = np.stack([np.einsum("ki,kij,kj->k", h, Qa, h), np.einsum("ki,kij,kj->k", h, Qb, h)], 1)
+        J = np.stack([_gradient(Qa, x), _gradient(Qb, x)], axis=1)
+        det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+        ok = np.isfinite(det) & (np.abs(det) > 1e-300)
+        delta = np.zeros_like(x)
+        delta[ok] = np.linalg.solve(J[ok], F[ok][:, :, None])[:, :, 0]
+        x = x - delta
+    return np.where(np.isfinite(x), x, np.nan)
+
+
 def crossings(
     pairs: Sequence[tuple[Array, Array]], bounds: Sequence[float], coarse: float
 ) -> tuple[Array, Array]:
@@ -653,15 +673,7 @@ def crossings(
     x = np.concatenate(starts)
     own = np.concatenate(owners)
     Qa, Qb = A[own], B[own]
-    for _ in range(8):
-        h = np.concatenate([x, np.ones((len(x), 1))], axis=1)
-        F = np.stack([np.einsum("ki,kij,kj->k", h, Qa, h), np.einsum("ki,kij,kj->k", h, Qb, h)], 1)
-        J = np.stack([_gradient(Qa, x), _gradient(Qb, x)], axis=1)
-        det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
-        ok = np.abs(det) > 1e-300
-        delta = np.zeros_like(x)
-        delta[ok] = np.linalg.solve(J[ok], F[ok][:, :, None])[:, :, 0]
-        x = x - delta
+    x = newton_crossings(Qa, Qb, x)
     x0, y0, x1, y1 = bounds
     inside = np.all(np.isfinite(x), axis=1) & (x[:, 0] >= x0) & (x[:, 0] <= x1)
     inside &= (x[:, 1] >= y0) & (x[:, 1] <= y1)

@@ -35,7 +35,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .conics import CurveSet, conic_key
+from .conics import CurveSet, conic_key, newton_crossings
 from .constraints.base import Carrier, Span, kind_of, span_params
 from .errors import UnsupportedError
 from .problem import Box, LegVelocity, Problem, RobotKind, Segment
@@ -535,35 +535,19 @@ def _sharpen(region: BaseGeometry, conics: Array, tolerance: float) -> BaseGeome
     g = 2 * np.einsum("nij,kj->kni", conics[:, :2, :], h)
     dist = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
     moved = xy.copy()
-    for k, i in enumerate(idx):
-        near = np.argsort(dist[k])[:2]
-        if len(near) < 2 or dist[k, near[1]] > 3 * tolerance:
-            continue
-        x = _crossing(conics[near[0]], conics[near[1]], V[k])
-        if x is not None and np.hypot(*(x - V[k])) < 50 * tolerance:
-            moved[i] = x
+    if len(conics) >= 2:
+        near = np.argsort(dist, axis=1)[:, :2]
+        # On two curves (within the tolerance): Newton for their crossing.
+        on_two = np.take_along_axis(dist, near[:, 1:], axis=1)[:, 0] <= 3 * tolerance
+        k = np.flatnonzero(on_two)
+        x = newton_crossings(conics[near[k, 0]], conics[near[k, 1]], V[k], steps=12)
+        close = np.hypot(*(x - V[k]).T) < 50 * tolerance  # False where NaN
+        moved[idx[k[close]]] = x[close]
     # Keep rings closed: a ring's last point is its first.
     for s0, n in zip(start, sizes, strict=True):
         moved[s0 + n - 1] = moved[s0]
     out = shapely.set_coordinates(shapely.from_wkb(shapely.to_wkb(region)), moved)
     return out if out.is_valid else region
-
-
-def _crossing(A: Array, B: Array, x: Array) -> Array | None:
-    """Newton's method for the crossing of two conics near ``x``."""
-    x = x.astype(float).copy()
-    for _ in range(12):
-        h = np.array([x[0], x[1], 1.0])
-        F = np.array([h @ A @ h, h @ B @ h])
-        J = 2 * np.array([(A @ h)[:2], (B @ h)[:2]])
-        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-        if abs(det) < 1e-300:
-            return None
-        x -= np.array([J[1, 1] * F[0] - J[0, 1] * F[1], J[0, 0] * F[1] - J[1, 0] * F[0]]) / det
-    h = np.array([x[0], x[1], 1.0])
-    if not np.all(np.isfinite(x)):
-        return None
-    return x
 
 
 def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:

@@ -615,15 +615,21 @@ def newton_crossings(Qa: Array, Qb: Array, x: Array, steps: int = 8) -> Array:
     the finite numbers come back as NaN.
     """
     x = np.array(x, dtype=float)
-    for _ in range(steps):
-        h = np.concatenate([x, np.ones((len(x), 1))], axis=1)
-        F = np.stack([np.einsum("ki,kij,kj->k", h, Qa, h), np.einsum("ki,kij,kj->k", h, Qb, h)], 1)
-        J = np.stack([_gradient(Qa, x), _gradient(Qb, x)], axis=1)
-        det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
-        ok = np.isfinite(det) & (np.abs(det) > 1e-300)
-        delta = np.zeros_like(x)
-        delta[ok] = np.linalg.solve(J[ok], F[ok][:, :, None])[:, :, 0]
-        x = x - delta
+    h = np.ones((len(x), 3))
+    with np.errstate(all="ignore"):
+        for _ in range(steps):
+            h[:, :2] = x
+            Ah, Bh = np.einsum("kij,kj->ki", Qa, h), np.einsum("kij,kj->ki", Qb, h)
+            fa, fb = np.einsum("ki,ki->k", h, Ah), np.einsum("ki,ki->k", h, Bh)
+            # J = 2 [Ah[:2]; Bh[:2]]; delta = J^-1 F by Cramer's rule.
+            det = 2 * (Ah[:, 0] * Bh[:, 1] - Ah[:, 1] * Bh[:, 0])
+            ok = np.isfinite(det) & (np.abs(det) > 1e-300)
+            det = np.where(ok, det, 1.0)
+            dx = np.where(ok, (Bh[:, 1] * fa - Ah[:, 1] * fb) / det, 0.0)
+            dy = np.where(ok, (Ah[:, 0] * fb - Bh[:, 0] * fa) / det, 0.0)
+            x = x - np.stack([dx, dy], axis=1)
+            if not np.any(np.abs(dx) + np.abs(dy) > 1e-15 * (1 + np.abs(x).sum(axis=1))):
+                break
     return np.where(np.isfinite(x), x, np.nan)
 
 

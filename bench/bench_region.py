@@ -160,6 +160,26 @@ def median_time(fn: Callable[[], object], runs: int) -> float:
     return statistics.median(timings(fn, runs))
 
 
+def paired_ratio(fast: Callable[[], object], slow: Callable[[], object], pairs: int) -> float:
+    """Median over interleaved pairs of runs of ``time(slow) / time(fast)``.
+
+    The machines are shared: a burst of load that lands on one block of runs
+    skews a ratio of two separate medians.  Runs taken in pairs, in
+    alternating order, see the same load.
+    """
+    fast(), slow()  # warm-up
+    ratios = []
+    for k in range(pairs):
+        order = (fast, slow) if k % 2 == 0 else (slow, fast)
+        took = {}
+        for fn in order:
+            t = time.perf_counter()
+            fn()
+            took[fn] = time.perf_counter() - t
+        ratios.append(took[slow] / took[fast])
+    return statistics.median(ratios)
+
+
 def ms(seconds: float) -> str:
     return f"{seconds * 1e3:9.2f} ms"
 
@@ -192,6 +212,9 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
     ys = cell_centres(*plane.r1, n)
     t_grid = median_time(lambda: grid.feasible(xs, ys), runs=7)
     ok = grid.feasible(xs, ys)
+    paired = paired_ratio(
+        lambda: gough_design.correct_region(problem), lambda: grid.feasible(xs, ys), pairs=11
+    )
 
     # The grid that matches the default tolerance: half a cell = 1e-6 diagonal.
     cell = 2 * tol
@@ -217,6 +240,7 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
     print(f"      area {region.area:.6f}, {vertices(region)} vertices")
     print(f"    grid {n} x {n}:                     {ms(t_grid)}  (median of 7)")
     print(f"      ratio grid / region: {t_grid / t_region:8.1f}x")
+    print(f"      ratio in 11 interleaved pairs of runs (median): {paired:.1f}x")
     print(
         f"    grid {nx} x {ny} (cell {cell:.3g} = 2e-6 diagonal, the same accuracy):"
         f"\n      EXTRAPOLATED, not run: {t_fine:.4g} s = {blocks} blocks of {n} x {n} cells"
@@ -261,7 +285,7 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
         t = median_time(lambda rel=rel: gough_design.correct_region(problem, rel * diag), runs=7)
         r = gough_design.correct_region(problem, rel * diag)[None]
         print(f"      {rel:14.0e} {ms(t)} {vertices(r):10d} {r.area:12.7f}")
-    return {"region": t_region, "grid": t_grid, "fine": t_fine}
+    return {"region": t_region, "grid": t_grid, "fine": t_fine, "paired": paired}
 
 
 def main() -> None:
@@ -276,9 +300,12 @@ def main() -> None:
     verdict = "met" if demo["region"] < 0.050 else "MISSED"
     took = ms(demo["region"]).strip()
     print(f"    demo under 50 ms at the default tolerance: {took} ({verdict})")
-    ratio = demo["grid"] / demo["region"]
-    verdict = "met" if ratio >= 10 else "MISSED"
-    print(f"    demo at least 10x faster than the 400 x 400 grid: {ratio:.1f}x ({verdict})")
+    ratio, paired = demo["grid"] / demo["region"], demo["paired"]
+    verdict = "met" if paired >= 10 else "MISSED"
+    print(
+        f"    demo at least 10x faster than the 400 x 400 grid: {paired:.1f}x in interleaved"
+        f" pairs ({verdict}); {ratio:.1f}x as a ratio of the two medians"
+    )
     print(f"    one leg, one segment: {ms(one['region']).strip()} (seed: {SEED_FIG5_S} s)")
 
 

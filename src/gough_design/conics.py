@@ -364,7 +364,7 @@ def _refine(
             break
         # For a smooth arc the deviation falls as the step squared: split into
         # as many parts as that predicts, at least two.
-        parts = np.clip(np.ceil(np.sqrt(dev / tol) * 1.2), 2, 256).astype(int)
+        parts = np.clip(np.ceil(np.sqrt(dev / tol) * 1.1), 2, 256).astype(int)
         rep = np.repeat(np.arange(piece.size), parts)
         k = np.arange(rep.size) - np.repeat(np.cumsum(parts) - parts, parts)
         last = k + 1 == parts[rep]

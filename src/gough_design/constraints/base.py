@@ -553,44 +553,70 @@ def cos_extremes(lp: LegPose, a: Array, R1: Array, r1: Array) -> tuple[Array, An
     return box_cos_extremes(Ap, lp.piece.start, lp.piece.end, a)
 
 
+@dataclass(frozen=True, eq=False)
+class _CosPlan:
+    """A leg's edges and directions over the whole workspace, stacked once."""
+
+    u: Array
+    starts: Array  #: (E, 1, 1, 3) every edge of every piece (a segment is its own)
+    disp: Array  #: (E, 1, 1, 3)
+    w: Array  #: (E, 1, 1, 3) the platform direction on the edge's piece
+    axis: Array  #: (E, k, 1, 3)
+    boxes: tuple[tuple[LegPose, Array], ...]  #: box poses and their (k, 3) directions
+
+
+_PLANS: weakref.WeakKeyDictionary[Problem, dict[object, _CosPlan]] = weakref.WeakKeyDictionary()
+
+
+def _cos_plan(problem: Problem, leg: int, axes: Callable[[Piece], Array]) -> _CosPlan:
+    lps = leg_poses(problem, leg)
+    A = [np.atleast_2d(axes(lp.piece)) for lp in lps]
+    edges = [lp.piece.edge_arrays() for lp in lps]
+    count = [len(e[0]) for e in edges]
+    W = np.repeat(np.array([lp.w for lp in lps]), count, axis=0)
+    return _CosPlan(
+        u=lps[0].u,
+        starts=np.concatenate([e[0] for e in edges])[:, None, None, :],
+        disp=np.concatenate([e[1] for e in edges])[:, None, None, :],
+        w=W[:, None, None, :],
+        axis=np.repeat(np.array(A), count, axis=0)[:, :, None, :],
+        boxes=tuple((lp, a) for lp, a in zip(lps, A, strict=True) if lp.piece.kind == "box"),
+    )
+
+
 def workspace_cos_range(
     problem: Problem,
     leg: int,
     axes: Callable[[Piece], Array],
     R1: Array,
     r1: Array,
+    key: object = None,
 ) -> tuple[Array, Array]:
     """Max and min of ``AB.a / |AB|`` over the whole workspace, per direction.
 
-    ``axes(piece)`` gives the (k, 3) unit directions on that piece.  All
-    segments are done in one vectorised call per direction (the hot path of
-    face classification).  Returns ``gmax, gmin`` of shape (k, N).
+    ``axes(piece)`` gives the (k, 3) unit directions on that piece.  Every
+    edge of every piece and every direction go in one vectorised call (the
+    hot path of face classification); inside a box's faces ``g`` is critical
+    only where ``P - A'`` is parallel to ``+-a``, which the ray tests add.
+    With a ``key`` (the same axes each time), the stacked edges are kept
+    with the problem.  Returns ``gmax, gmin`` of shape (k, N).
     """
-    lps = leg_poses(problem, leg)
-    A = [np.atleast_2d(axes(lp.piece)) for lp in lps]
-    k = len(A[0])
-    # Every edge of every piece (a segment is its own edge) in one call per
-    # direction; inside a box's faces g is critical only where P - A' is
-    # parallel to +-a, which the ray tests add.
-    edges = [lp.piece.edge_arrays() for lp in lps]
-    count = [len(e[0]) for e in edges]
-    starts = np.concatenate([e[0] for e in edges])
-    D = np.concatenate([e[1] for e in edges])[:, None, :]
-    W = np.repeat(np.array([lp.w for lp in lps]), count, axis=0)[:, None, :]
-    X0 = starts[:, None, :] - (R1[None, :, None] * lps[0].u - r1[None, :, None] * W)
-    axis = np.repeat(np.array(A), count, axis=0)
-    # Shapes (edge, direction, point): all directions in one call.
-    hi, lo = segment_cos_range(X0[:, None], D[:, None], axis[:, :, None, :])
+    plans = _PLANS.setdefault(problem, {}) if key is not None else {}
+    plan = plans.get((leg, key))
+    if plan is None:
+        plan = plans[(leg, key)] = _cos_plan(problem, leg, axes)
+    # Shapes (edge, direction, point, 3).
+    X0 = plan.starts - (R1[:, None] * plan.u - r1[:, None] * plan.w)
+    hi, lo = segment_cos_range(X0, plan.disp, plan.axis)
     gmax, gmin = hi.max(axis=0), lo.min(axis=0)
-    for lp, a in zip(lps, A, strict=True):
-        if lp.piece.kind == "box":
-            Ap = lp.origin(R1, r1)
-            lo_, hi_ = lp.piece.start, lp.piece.end
-            for j in range(k):
-                gmax[j] = np.where(ray_meets_box(Ap, a[j], lo_, hi_, both_ways=False), 1.0, gmax[j])
-                gmin[j] = np.where(
-                    ray_meets_box(Ap, -a[j], lo_, hi_, both_ways=False), -1.0, gmin[j]
-                )
+    for lp, a in plan.boxes:
+        Ap = lp.origin(R1, r1)
+        box = lp.piece.start, lp.piece.end
+        for j in range(len(a)):
+            up = ray_meets_box(Ap, a[j], *box, both_ways=False)
+            down = ray_meets_box(Ap, -a[j], *box, both_ways=False)
+            gmax[j] = np.where(up, 1.0, gmax[j])
+            gmin[j] = np.where(down, -1.0, gmin[j])
     return gmax, gmin
 
 

@@ -106,7 +106,7 @@ def feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) ->
     def axes(piece: Piece) -> Array:
         return (axis if axis is not None else piece.rotation @ c.axis)[None, :]
 
-    _, gmin = workspace_cos_range(problem, leg, axes, R1, r1)
+    _, gmin = workspace_cos_range(problem, leg, axes, R1, r1, key=c)
     return np.asarray(_degrees(gmin[0]) <= c.max_deg, dtype=bool)
 
 

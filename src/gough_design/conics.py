@@ -311,25 +311,30 @@ def _points(rows: Array, s: Array) -> Array:
     """Disc-frame points of pieces ``rows`` (m, 14) at parameters ``s`` in [0, 1]."""
     a, b, mode = rows[:, _A], rows[:, _B], rows[:, _MODE]
     # Turning points get e2 = r + h s^2 so that sqrt(D) is smooth in s.
-    e2 = np.where(
-        mode == 1,
-        a + (b - a) * s * s,
-        np.where(
-            mode == 2,
-            b - (b - a) * (1 - s) ** 2,
-            np.where(mode == 3, a + (b - a) * (1 - np.cos(np.pi * s)) / 2, a + (b - a) * s),
-        ),
-    )
+    e2 = a + (b - a) * s
+    turn = np.flatnonzero((mode >= 1) & (mode <= 3))
+    if turn.size:
+        at, bt, st, mt = a[turn], b[turn], s[turn], mode[turn]
+        e2[turn] = np.where(
+            mt == 1,
+            at + (bt - at) * st * st,
+            np.where(
+                mt == 2,
+                bt - (bt - at) * (1 - st) ** 2,
+                at + (bt - at) * (1 - np.cos(np.pi * st)) / 2,
+            ),
+        )
     # Pieces of a branch that meet at a cut must share the end point bit for
     # bit, or the arrangement sees a gap there.
     e2 = np.where(s == 0, a, np.where(s == 1, b, e2))
     l1, g1 = rows[:, _L1], rows[:, _G1]
     e1 = _branch_e1(l1, rows[:, _L2], g1, rows[:, _G2], rows[:, _F], e2, rows[:, _BRANCH])
-    # Both branches reach a turning point at e1 = -g1/l1: make them meet exactly.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        apex = -g1 / l1
-    at_turn = ((mode == 1) | (mode == 3)) & (s == 0) | ((mode == 2) | (mode == 3)) & (s == 1)
-    e1 = np.where(mode == 4, 1.0, np.where(at_turn, apex, e1))
+    if turn.size:
+        # Both branches reach a turning point at e1 = -g1/l1: make them meet exactly.
+        mt, st = mode[turn], s[turn]
+        at_turn = (mt != 2) & (st == 0) | (mt != 1) & (st == 1)
+        e1[turn[at_turn]] = -g1[turn[at_turn]] / l1[turn[at_turn]]
+    e1 = np.where(mode == 4, 1.0, e1)
     x = e1 * rows[:, _E1X] + e2 * rows[:, _E2X]
     y = e1 * rows[:, _E1Y] + e2 * rows[:, _E2Y]
     return np.stack([x, y], axis=1)

@@ -42,6 +42,7 @@ __all__ = [
     "CurveSet",
     "conic_key",
     "crossings",
+    "distinct",
     "evaluate",
     "newton_crossings",
     "polylines",
@@ -121,6 +122,38 @@ def conic_key(Q: Array) -> bytes | None:
     if not Q.any():
         return None
     return Q.tobytes()
+
+
+def distinct(conics: Sequence[Array]) -> tuple[Array, NDArray[np.intp]]:
+    """The distinct conics, in order of first appearance, and each input's index among them.
+
+    Equal means equal bit for bit, as :func:`conic_key`; the zero matrix (no
+    curve) gets index -1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> unique, index = distinct([np.eye(3), np.zeros((3, 3)), 2 * np.eye(3), np.eye(3)])
+    >>> len(unique), index.tolist()
+    (2, [0, -1, 1, 0])
+    """
+    if not len(conics):
+        return np.zeros((0, 3, 3)), np.zeros(0, np.intp)
+    Q = np.ascontiguousarray(np.stack(conics), dtype=float).reshape(len(conics), 9)
+    keys = Q.view(np.dtype((np.void, Q.itemsize * 9)))[:, 0]
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # the distinct keys in order of first appearance
+    rank = np.empty(len(first), np.intp)
+    rank[order] = np.arange(len(first))
+    index = rank[inverse.ravel()]
+    unique = Q[first[order]].reshape(-1, 3, 3)
+    zero: NDArray[np.bool_] = np.asarray(~unique.any(axis=(1, 2)))
+    if zero.any():
+        # Drop the zero matrix and renumber the rest.
+        shift: NDArray[np.intp] = np.cumsum(zero) - zero
+        index = np.where(zero[index], -1, index - shift[index])
+        unique = unique[~zero]
+    return unique, index.astype(np.intp)
 
 
 @dataclass(frozen=True)

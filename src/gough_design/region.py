@@ -35,7 +35,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .conics import CurveSet, conic_key, newton_crossings
+from .conics import CurveSet, distinct, newton_crossings
 from .constraints.base import Carrier, Span, kind_of, span_params
 from .errors import UnsupportedError
 from .problem import Box, LegVelocity, Problem, RobotKind, Segment
@@ -94,15 +94,14 @@ def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
 
 def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
     """Distinct conics whose union holds the boundary of the legs' region."""
-    seen: dict[bytes, Array] = {}
     legs = list(legs)
-    for c in problem.constraints:
-        for group in kind_of(c).carriers(c, problem, legs):
-            for Q, _ in group:
-                k = conic_key(Q)
-                if k is not None and k not in seen:
-                    seen[k] = Q
-    return list(seen.values())
+    curves = [
+        Q
+        for c in problem.constraints
+        for group in kind_of(c).carriers(c, problem, legs)
+        for Q, _ in group
+    ]
+    return list(distinct(curves)[0])
 
 
 def feasible(problem: Problem, legs: Iterable[int], R1: Array, r1: Array) -> NDArray[np.bool_]:
@@ -143,31 +142,26 @@ class _Curves:
         self.rectangle = rectangle
         #: How far cut curves run past their span (a separator's half length).
         self.reach = _reach(rectangle, tolerance)
-        self._index: dict[bytes, int] = {}
-        self._groups: list[list[int]] = []
-        conics: list[Array] = []
-        # Where each conic can carry a boundary: None anywhere, or a list of
-        # (span, edge), any of which keeps a vertex.
-        self._spans: list[list[Span] | None] = []
-        for group in groups:
-            members: dict[int, None] = {}
-            for Q, span in group:
-                k = conic_key(Q)
-                if k is None:
-                    continue
-                if k not in self._index:
-                    self._index[k] = len(conics)
-                    conics.append(np.asarray(Q, float))
-                    self._spans.append([])
-                i = self._index[k]
-                spans = self._spans[i]
-                if span is None:
-                    self._spans[i] = None
-                elif spans is not None:
-                    spans.append(span)
-                members[i] = None
-            self._groups.append(list(members))
-        self.conics = np.stack(conics) if conics else np.zeros((0, 3, 3))
+        flat = [carrier for group in groups for carrier in group]
+        unique, index = distinct([Q for Q, _ in flat])
+        conics = list(unique)
+        self.conics = unique
+        bounds = np.cumsum([0] + [len(group) for group in groups])
+        self._groups: list[list[int]] = [
+            list(dict.fromkeys(int(i) for i in index[a:b] if i >= 0))
+            for a, b in zip(bounds[:-1], bounds[1:], strict=True)
+        ]
+        # Where each conic can carry a boundary: None anywhere, or the spans of
+        # its edges, any of which keeps a part.
+        self._spans: list[list[Span] | None] = [[] for _ in conics]
+        for i, (_, span) in zip(index, flat, strict=True):
+            if i < 0:
+                continue
+            spans = self._spans[i]
+            if span is None:
+                self._spans[i] = None
+            elif spans is not None:
+                spans.append(span)
         # Every span's rows, conic by conic: the table behind ``_keep``.
         self._rows, self._row_entry, self._row_start, self._row_count = _span_table(self._spans)
         self._set = CurveSet(conics, rectangle.bounds, tolerance)

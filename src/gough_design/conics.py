@@ -40,7 +40,6 @@ from shapely.geometry.base import BaseGeometry
 
 __all__ = [
     "CurveSet",
-    "conic_key",
     "crossings",
     "distinct",
     "evaluate",
@@ -104,31 +103,13 @@ def evaluate(Q: Array, R1: Array, r1: Array) -> Array:
     )
 
 
-def conic_key(Q: Array) -> bytes | None:
-    """A hashable key, equal for conics computed from the same data.
-
-    ``None`` for the zero matrix (no curve).  Consecutive segments share an end
-    pose bit for bit, so the conic of that pose gets the same key from both
-    and is discretised once; drawing it twice would leave slivers between two
-    nearly equal polylines.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> conic_key(np.eye(3)) == conic_key(np.eye(3)), conic_key(np.zeros((3, 3)))
-    (True, None)
-    """
-    Q = np.ascontiguousarray(Q, dtype=float)
-    if not Q.any():
-        return None
-    return Q.tobytes()
-
-
 def distinct(conics: Sequence[Array]) -> tuple[Array, NDArray[np.intp]]:
     """The distinct conics, in order of first appearance, and each input's index among them.
 
-    Equal means equal bit for bit, as :func:`conic_key`; the zero matrix (no
-    curve) gets index -1.
+    Equal means equal bit for bit; the zero matrix (no curve) gets index -1.
+    Consecutive segments share an end pose bit for bit, so the conic of that
+    pose is the same from both and is discretised once; drawing it twice
+    would leave slivers between two nearly equal polylines.
 
     Examples
     --------

@@ -589,12 +589,17 @@ def _runs(
     # where this one ends.
     end = np.r_[(piece[1:] != piece[:-1]) | (s0[1:] != s1[:-1]), True]
     run = np.cumsum(np.r_[True, end[:-1]]) - 1
-    # Each interval gives its start point; each run also gives its last end.
-    pts = np.concatenate([p0, p1[end]])
-    label = np.concatenate([run, run[end]])
-    rank = np.concatenate([np.arange(len(p0)), np.flatnonzero(end) + 0.5])
-    order = np.lexsort((rank, label))
-    return label[order], pts[order], piece[end]
+    # Each interval gives its start point; each run also gives its last end,
+    # right after its intervals: every earlier run has shifted it by one.
+    n, last = len(p0), np.flatnonzero(end)
+    count = len(last)
+    pts = np.empty((n + count, 2))
+    label = np.empty(n + count, dtype=run.dtype)
+    at = np.arange(n) + run
+    pts[at], label[at] = p0, run
+    at = last + np.arange(count) + 1
+    pts[at], label[at] = p1[end], np.arange(count)
+    return label, pts, piece[end]
 
 
 def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:

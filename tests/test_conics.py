@@ -478,7 +478,17 @@ coef = st.floats(-2.0, 2.0, allow_nan=False, allow_subnormal=False)
 
 @given(st.tuples(coef, coef, coef, coef, coef, coef))
 def test_random_conics(c: tuple[float, ...]) -> None:
+    # Entries below 1e-30 of the largest are taken as zero, by design (they
+    # move the curve by far less than any tolerance): x^2 + y^2 = 6e-189, a
+    # circle of radius 8e-95, is the point conic x^2 + y^2 = 0, which bounds
+    # nothing and is not drawn.  Found by the thorough profile.
+    big = max(abs(v) for v in c)
+    assume(all(v == 0 or abs(v) >= 1e-30 * big for v in c))
     assert_drawn(conic(*c), UNIT, 1e-5)
+
+
+def test_circle_far_below_the_tolerance_is_not_drawn() -> None:
+    assert polylines([conic(-1.0, 0.0, -1.0, 0.0, 0.0, 5.781132235610452e-189)], UNIT, 1e-5) == []
 
 
 @given(

@@ -165,14 +165,17 @@ def paired_ratio(fast: Callable[[], object], slow: Callable[[], object], pairs: 
 
     The machines are shared: a burst of load that lands on one block of runs
     skews a ratio of two separate medians.  Runs taken in pairs, in
-    alternating order, see the same load.
+    alternating order, see the same load.  Each timed run follows an untimed
+    run of the same function: right after the grid (160 000 points, arrays
+    of megabytes) the region would start with cold caches, about 15% slower,
+    which says nothing about either method.
     """
-    fast(), slow()  # warm-up
     ratios = []
     for k in range(pairs):
         order = (fast, slow) if k % 2 == 0 else (slow, fast)
         took = {}
         for fn in order:
+            fn()  # warm-up: the caches as this function leaves them
             t = time.perf_counter()
             fn()
             took[fn] = time.perf_counter() - t

@@ -169,6 +169,10 @@ class _Curves:
         #: Whether the steps have few curves each (see ``plane_region``).
         self.small = bool(self._groups) and np.mean([len(g) for g in self._groups]) <= _SMALL_STEP
 
+    def reorder(self, order: Sequence[int]) -> None:
+        """Renumber the groups: group ``i`` becomes the old group ``order[i]``."""
+        self._groups = [self._groups[i] for i in order]
+
     def prefetch(self, groups: Iterable[int], region: BaseGeometry) -> None:
         """Draw the conics of several later groups near ``region`` in one batch."""
         new = sorted({i for g in groups for i in self._groups[g] if i not in self._drawn})
@@ -450,6 +454,15 @@ def _restrict(
     return _as_multipolygon(faces[ok])
 
 
+def _most_restrictive(problem: Problem, legs: Sequence[int]) -> int:
+    """Index in ``legs`` of the leg that is correct at fewest of 8 x 8 sample designs."""
+    x0, y0, x1, y1 = problem.plane.bounds
+    t = (np.arange(8) + 0.5) / 8
+    X, Y = np.meshgrid(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t)
+    kept = [np.count_nonzero(feasible(problem, [leg], X.ravel(), Y.ravel())) for leg in legs]
+    return int(np.argmin(kept))
+
+
 def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeometry:
     """The correct region of one design plane.
 
@@ -466,6 +479,15 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
     pinches = [kind_of(c).pinches(c, problem, legs) for c in problem.constraints]
     steps = [(k, j) for k in range(len(legs)) for j in range(len(problem.constraints))]
     curves = _Curves([carriers[j][k] for k, j in steps], tolerance, rectangle)
+    if curves.small and len(legs) > 1:
+        # All later curves are drawn near the region after the first leg:
+        # start with the leg that keeps least of the plane (judged on a grid
+        # of sample designs; the order changes the work, not the answer).
+        first = _most_restrictive(problem, legs)
+        order = [s for s, (k, _) in enumerate(steps) if k == first]
+        order += [s for s, (k, _) in enumerate(steps) if k != first]
+        curves.reorder(order)
+        steps = [steps[s] for s in order]
     for step, (k, j) in enumerate(steps):
         c = problem.constraints[j]
         lines = curves.of(step, region)

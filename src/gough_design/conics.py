@@ -447,14 +447,17 @@ class CurveSet:
     True
     """
 
-    def __init__(self, conics: Sequence[Array], bounds: Sequence[float], tol: float) -> None:
+    def __init__(
+        self, conics: Sequence[Array] | Array, bounds: Sequence[float], tol: float
+    ) -> None:
         self.frame = _Frame.of(bounds)
         self.count = len(conics)
         self.tol = tol / self.frame.scale * 0.8
         if not self.count:
             self.table = np.zeros((0, 14))
         else:
-            self.table = _pieces(self.frame.normalise(np.stack(conics)), self.frame.half)
+            stacked = np.asarray(conics, dtype=float).reshape(-1, 3, 3)
+            self.table = _pieces(self.frame.normalise(stacked), self.frame.half)
         self.coarse = len(self.table) > 0 and self.tol < _COARSE
         intervals: Intervals = _initial(self.table) if len(self.table) else (np.zeros(0, int),) * 5
         if self.coarse:

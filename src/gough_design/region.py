@@ -143,9 +143,7 @@ class _Curves:
         #: How far cut curves run past their span (a separator's half length).
         self.reach = _reach(rectangle, tolerance)
         flat = [carrier for group in groups for carrier in group]
-        unique, index = distinct([Q for Q, _ in flat])
-        conics = list(unique)
-        self.conics = unique
+        self.conics, index = distinct([Q for Q, _ in flat])
         bounds = np.cumsum([0] + [len(group) for group in groups])
         self._groups: list[list[int]] = [
             list(dict.fromkeys(int(i) for i in index[a:b] if i >= 0))
@@ -153,7 +151,7 @@ class _Curves:
         ]
         # Where each conic can carry a boundary: None anywhere, or the spans of
         # its edges, any of which keeps a part.
-        self._spans: list[list[Span] | None] = [[] for _ in conics]
+        self._spans: list[list[Span] | None] = [[] for _ in self.conics]
         for i, (_, span) in zip(index, flat, strict=True):
             if i < 0:
                 continue
@@ -164,7 +162,7 @@ class _Curves:
                 spans.append(span)
         # Every span's rows, conic by conic: the table behind ``_keep``.
         self._rows, self._row_entry, self._row_start, self._row_count = _span_table(self._spans)
-        self._set = CurveSet(conics, rectangle.bounds, tolerance)
+        self._set = CurveSet(self.conics, rectangle.bounds, tolerance)
         self._drawn: dict[int, list[Array]] = {}
         #: Whether the steps have few curves each (see ``plane_region``).
         self.small = bool(self._groups) and np.mean([len(g) for g in self._groups]) <= _SMALL_STEP
@@ -188,18 +186,29 @@ class _Curves:
         if not new:
             return
         within = None if region.equals(self.rectangle) else region
-        cut: list[tuple[int, int]] = []  # (conic, polyline) of the curves with spans
+        owner: list[int] = []  # the conic of each polyline of a curve with spans
         flat: list[Array] = []
         for i, lines in zip(new, self._set.polylines(new, within, self._keep), strict=True):
             if self._spans[i] is None:
                 self._drawn[i] = lines
             else:
                 self._drawn[i] = []
-                cut += [(i, k) for k in range(len(lines))]
+                owner += [i] * len(lines)
                 flat += lines
-        spans = [self._spans[i] or [] for i, _ in cut]
-        for (i, _), parts in zip(cut, _cut(flat, spans, self.reach), strict=True):
-            self._drawn[i] += parts
+        if flat:
+            line, row = self._rows_of(np.array(owner))
+            rows = (line, self._rows[row], self._row_entry[row])
+            for i, parts in zip(owner, _cut(flat, rows, self.reach), strict=True):
+                self._drawn[i] += parts
+
+    def _rows_of(self, conic: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """For items of the given conics: (item, row) for every span row of each item's conic."""
+        count = self._row_count[conic]
+        item = np.repeat(np.arange(len(conic)), count)
+        row = np.repeat(self._row_start[conic], count) + (
+            np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        )
+        return item, row
 
     def _keep(self, conic: NDArray[np.intp], P0: Array, P1: Array, deviation: float) -> Mask:
         """Coarse chords of curves with spans that may hold a part :func:`_cut` keeps.
@@ -213,15 +222,9 @@ class _Curves:
         is a pair of lines, drawn exactly.
         """
         keep = np.ones(len(conic), bool)
-        count = self._row_count[conic]
-        has = np.flatnonzero(count > 0)
-        if not has.size:
+        item, row = self._rows_of(conic)
+        if not item.size:
             return keep
-        n = count[has]
-        item = np.repeat(has, n)
-        row = np.repeat(self._row_start[conic[has]], n) + (
-            np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
-        )
         R = self._rows[row]
         lam0 = span_params(R, P0[item, 0], P0[item, 1])
         lam1 = span_params(R, P1[item, 0], P1[item, 1])
@@ -267,12 +270,16 @@ def _span_table(
 
 
 def _cut(
-    lines: Sequence[Array], spans: Sequence[Sequence[Span]], reach: float
+    lines: Sequence[Array],
+    rows: tuple[NDArray[np.intp], Array, NDArray[np.intp]],
+    reach: float,
 ) -> list[list[Array]]:
     """The parts of edge and face curves' polylines where they can carry a boundary.
 
-    ``lines[k]`` is a polyline of a curve with spans ``spans[k]`` (any of
-    which keeps a part; each holds when all its rows do).  A span's lambdas
+    ``rows`` are the span rows of the polylines' curves: the polyline of each
+    row, the row (see :class:`~gough_design.constraints.base.Span`) and its
+    span, numbered within the curve, rows of a polyline in order.  Any span
+    keeps a part; a span holds where all its rows do.  A span's lambdas
     are affine in the design along these curves (on a cosine's interior
     curve lambda is the projection of ``A'`` onto the edge along a fixed
     direction; a foot's is affine everywhere), so each chord is cut exactly
@@ -289,24 +296,16 @@ def _cut(
     vstart = np.r_[0, np.cumsum(sizes)[:-1]]
     cstart = vstart - np.arange(len(lines))  # chord g of line k is vertex g + k
     nchords = int((sizes - 1).sum())
-    # One block per (polyline, span, row): the polyline's vertices.
-    blocks = [
-        (k, e, row)
-        for k, line_spans in enumerate(spans)
-        for e, span in enumerate(line_spans)
-        for row in span.rows
-    ]
-    owner = np.array([k for k, _, _ in blocks])
-    rows = np.array([row for _, _, row in blocks])
+    # One block per row: the vertices of its polyline.
+    owner, data, span = rows
     # Each (polyline, span) pair, numbered in order: the blocks of its rows.
-    ke = np.array([(k, e) for k, e, _ in blocks])
-    entry = np.cumsum(np.r_[True, np.any(ke[1:] != ke[:-1], axis=1)]) - 1
+    entry = np.cumsum(np.r_[True, (owner[1:] != owner[:-1]) | (span[1:] != span[:-1])]) - 1
     line_of = np.repeat(np.arange(len(lines)), sizes - 1)
     n = sizes[owner]
-    elem_block = np.repeat(np.arange(len(blocks)), n)
+    elem_block = np.repeat(np.arange(len(owner)), n)
     within = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
     vert = vstart[owner][elem_block] + within
-    lam = span_params(rows[elem_block], V[vert, 0], V[vert, 1])
+    lam = span_params(data[elem_block], V[vert, 0], V[vert, 1])
     chord = within < n[elem_block] - 1  # elements that start a chord
     a = lam[:-1][chord[:-1]]
     dp = (lam[1:] - lam[:-1])[chord[:-1]]

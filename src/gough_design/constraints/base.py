@@ -128,23 +128,25 @@ class Span:
     rows: Array
 
     @classmethod
-    def edges(cls, lp: LegPose, starts: Array, disp: Array, a: Array | None = None) -> list[Span]:
-        """Per edge: lambda of the critical point of ``AB.a / |AB|`` (``a`` given) or the foot."""
-        rows = np.zeros((len(starts), 16))
-        rows[:, 0] = a is not None
-        rows[:, 1:4], rows[:, 4:7] = starts, disp
-        if a is not None:
-            rows[:, 7:10] = a
-        rows[:, 10:13], rows[:, 13:16] = lp.u, lp.w
-        return [cls(rows[k : k + 1]) for k in range(len(rows))]
-
-    @classmethod
     def face(cls, lp: LegPose, axes: tuple[int, int]) -> Span:
         """The feet of ``A'`` on the box's edge directions ``axes`` (a face's other two)."""
         lo, hi = lp.piece.start, lp.piece.end
         E = np.eye(3)[list(axes)]
-        starts, disp = E * lo, E * (hi - lo)
-        return cls(np.concatenate([s.rows for s in cls.edges(lp, starts, disp)]))
+        return cls(span_rows(E * lo, E * (hi - lo), None, lp.u, lp.w))
+
+
+def span_rows(starts: Array, disp: Array, a: Array | None, u: Array, w: Array) -> Array:
+    """Span rows (see :class:`Span`) of edges: the critical point along ``a``, or the foot.
+
+    ``a``, ``u`` and ``w`` are one vector for all edges or one per edge.
+    """
+    rows = np.zeros((len(starts), 16))
+    rows[:, 0] = a is not None
+    rows[:, 1:4], rows[:, 4:7] = starts, disp
+    if a is not None:
+        rows[:, 7:10] = a
+    rows[:, 10:13], rows[:, 13:16] = u, w
+    return rows
 
 
 def span_params(rows: Array, R1: Array, r1: Array) -> Array:
@@ -274,10 +276,7 @@ def cos_carriers(items: Sequence[CosItem], *, interior: bool = True) -> list[lis
         starts, disp, eo = _edge_rows(lps)
         B = _cross_matrices(disp, _matrices(U[eo], W[eo], starts))
         inner = _row_forms(B, (1 - c * c)[eo, None, None] * eye - aa[eo])
-        rows = np.zeros((len(eo), 16))
-        rows[:, 0] = 1.0
-        rows[:, 1:4], rows[:, 4:7], rows[:, 7:10] = starts, disp, a[eo]
-        rows[:, 10:13], rows[:, 13:16] = U[eo], W[eo]
+        rows = span_rows(starts, disp, a[eo], U[eo], W[eo])
         for k, (Qs, R) in enumerate(zip(_split(inner, eo, n), _split(rows, eo, n), strict=True)):
             out[k] += [Carrier(Q, Span(R[e : e + 1])) for e, Q in enumerate(Qs)]
     return out
@@ -530,9 +529,7 @@ def length_carriers(items: Sequence[tuple[LegPose, float, bool]]) -> list[list[C
     B = _cross_matrices(disp, _matrices(U[item], W[item], starts))
     feet = _row_forms(B, np.broadcast_to(eye, B.shape))
     feet -= (_rowdot(disp, disp) * L2[item])[:, None, None] * e33
-    rows = np.zeros((len(eo), 16))
-    rows[:, 1:4], rows[:, 4:7] = starts, disp
-    rows[:, 10:13], rows[:, 13:16] = U[item], W[item]
+    rows = span_rows(starts, disp, None, U[item], W[item])
     groups = zip(_split(feet, eo, len(low)), _split(rows, eo, len(low)), strict=True)
     for k, (Qs, R) in zip(low, groups, strict=True):
         out[k] += [Carrier(Q, Span(R[e : e + 1])) for e, Q in enumerate(Qs)]

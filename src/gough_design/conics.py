@@ -510,7 +510,8 @@ class CurveSet:
 
         A coarse chord is within ``_COARSE`` of its arc, so the arc lies in
         the chord's box grown by that much.  The arc may enter the region if
-        an end of the chord is inside it, or if the box meets its boundary.
+        the box meets its boundary (judged on a conservative raster of it),
+        or else if the box, and so the chord's end, lies inside it.
         """
         P0 = self.frame.centre + self.frame.scale * p0
         P1 = self.frame.centre + self.frame.scale * p1
@@ -523,12 +524,12 @@ class CurveSet:
         test = np.flatnonzero(keep)
         if not test.size:
             return keep
-        shapely.prepare(within)
-        inside = shapely.contains_xy(within, P0[test, 0], P0[test, 1])
-        inside |= shapely.contains_xy(within, P1[test, 0], P1[test, 1])
-        rest = test[~inside]
-        if rest.size:
-            keep[rest] = _BoundaryCells(within).meets(lo[rest], hi[rest])
+        # A box that meets no cell of the boundary lies wholly inside the
+        # region or wholly outside it: one end of its chord tells which.
+        clear = test[~_BoundaryCells(within).meets(lo[test], hi[test])]
+        if clear.size:
+            shapely.prepare(within)
+            keep[clear] = shapely.contains_xy(within, P0[clear, 0], P0[clear, 1])
         return keep
 
 

@@ -17,6 +17,7 @@ from gough_design.kinematics import (
     box_length_extremes,
     leg_matrix,
     ray_meets_box,
+    rays_meet_box,
     segment_cos_extremes,
     segment_length_extremes,
 )
@@ -191,6 +192,24 @@ def test_ray_meets_box(origin, a, box, both_ways) -> None:
     assume(nearest == 0.0 or nearest > 1e-6)
     got = bool(ray_meets_box(origin[None], a, lo, hi, both_ways=both_ways)[0])
     assert got == (nearest == 0.0)
+
+
+@given(vec, unit_vec, boxes())
+def test_rays_meet_box_both_ways(origin, a, box) -> None:
+    lo, hi = box
+
+    def gap(t: float) -> float:
+        p = origin + t * a
+        return float(np.linalg.norm(np.clip(p, lo, hi) - p))
+
+    # Forward: t in [0, 20]; backward: t in [-20, 0] (the gap is convex in t).
+    near = []
+    for bounds in ((0.0, 20.0), (-20.0, 0.0)):
+        res = minimize_scalar(gap, bounds=bounds, method="bounded", options={"xatol": 1e-13})
+        near.append(min(res.fun, gap(0.0)))
+    assume(all(g == 0.0 or g > 1e-6 for g in near))
+    forward, backward = rays_meet_box(origin[None], a, lo, hi)
+    assert [bool(forward[0]), bool(backward[0])] == [g == 0.0 for g in near]
 
 
 def test_ray_meets_box_with_a_subnormal_direction_component() -> None:

@@ -39,6 +39,7 @@ __all__ = [
     "cross_matrix",
     "leg_matrix",
     "ray_meets_box",
+    "rays_meet_box",
     "segment_cos_extremes",
     "segment_cos_range",
     "segment_length_extremes",
@@ -182,7 +183,9 @@ def segment_length_extremes(X0: Array, d: Array) -> tuple[Array, Array, Array, A
     return lmin, foot, lmax, lam_max
 
 
-def ray_meets_box(origin: Array, a: Array, lo: Array, hi: Array, *, both_ways: bool) -> Array:
+def ray_meets_box(
+    origin: Array, a: Array, lo: Array, hi: Array, *, both_ways: bool
+) -> NDArray[np.bool_]:
     """Does the ray ``origin + t a`` (t >= 0, or any t) meet the closed box?
 
     Slab test, vectorised over origins ``(..., 3)``.
@@ -194,21 +197,43 @@ def ray_meets_box(origin: Array, a: Array, lo: Array, hi: Array, *, both_ways: b
     >>> ray_meets_box(o, np.array([0, 0, 1.0]), -np.ones(3), np.ones(3), both_ways=False)
     array([ True, False])
     """
+    forward, backward = rays_meet_box(origin, a, lo, hi)
+    return forward | backward if both_ways else forward
+
+
+def rays_meet_box(
+    origin: Array, a: Array, lo: Array, hi: Array
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Do the rays ``origin + t a`` and ``origin - t a`` (t >= 0) meet the closed box?
+
+    One slab pass for both: the line meets the box for t in [tlo, thi]; the
+    forward ray where that interval reaches t >= 0, the backward one where
+    it reaches t <= 0 (the same, bit for bit, as the forward ray along
+    ``-a``: negating t is exact).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> o = np.array([[0.0, 0, -2], [0.0, 0, 2], [3.0, 0, 0]])
+    >>> fwd, back = rays_meet_box(o, np.array([0, 0, 1.0]), -np.ones(3), np.ones(3))
+    >>> fwd.tolist(), back.tolist()
+    ([True, False, False], [False, True, False])
+    """
     origin = np.asarray(origin, float)
-    tlo = np.full(origin.shape[:-1], -np.inf if both_ways else 0.0)
+    tlo = np.full(origin.shape[:-1], -np.inf)
     thi = np.full(origin.shape[:-1], np.inf)
     ok = np.ones(origin.shape[:-1], bool)
     for j in range(3):
         if a[j] == 0:
             ok &= (origin[..., j] >= lo[j]) & (origin[..., j] <= hi[j])
             continue
-        # A tiny component sends the slab's ends to +-inf, which is right.
         with np.errstate(over="ignore"):
             t1 = (lo[j] - origin[..., j]) / a[j]
             t2 = (hi[j] - origin[..., j]) / a[j]
         tlo = np.maximum(tlo, np.minimum(t1, t2))
         thi = np.minimum(thi, np.maximum(t1, t2))
-    return np.asarray(ok & (tlo <= thi), dtype=bool)
+    ok &= tlo <= thi
+    return np.asarray(ok & (thi >= 0), dtype=bool), np.asarray(ok & (tlo <= 0), dtype=bool)
 
 
 def box_cos_extremes(
@@ -245,8 +270,7 @@ def box_cos_extremes(
     pmax = starts[kmax] + np.take_along_axis(lx, kmax[None], 0)[0][..., None] * disp[kmax]
     pmin = starts[kmin] + np.take_along_axis(ln, kmin[None], 0)[0][..., None] * disp[kmin]
     # Inside a face g is critical only where P - A' is parallel to +-a.
-    hit_plus = ray_meets_box(Ap, a, lo, hi, both_ways=False)
-    hit_minus = ray_meets_box(Ap, -a, lo, hi, both_ways=False)
+    hit_plus, hit_minus = rays_meet_box(Ap, a, lo, hi)
     best_max = np.where(hit_plus, 1.0, best_max)
     best_min = np.where(hit_minus, -1.0, best_min)
     pmax = np.where(hit_plus[..., None], _ray_point(Ap, a, lo, hi), pmax)

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from ..kinematics import (
     box_cos_extremes,
     box_length_extremes,
-    ray_meets_box,
+    rays_meet_box,
     segment_cos_extremes,
     segment_cos_range,
     segment_length_extremes,
@@ -610,8 +610,7 @@ def workspace_cos_range(
         Ap = lp.origin(R1, r1)
         box = lp.piece.start, lp.piece.end
         for j in range(len(a)):
-            up = ray_meets_box(Ap, a[j], *box, both_ways=False)
-            down = ray_meets_box(Ap, -a[j], *box, both_ways=False)
+            up, down = rays_meet_box(Ap, a[j], *box)
             gmax[j] = np.where(up, 1.0, gmax[j])
             gmin[j] = np.where(down, -1.0, gmin[j])
     return gmax, gmin

@@ -83,6 +83,10 @@ def feasible(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -
     R1, r1 = as_points(R1, r1)
     V = c.translations
     speed = np.linalg.norm(V, axis=1)
+    fast = speed > c.bound(leg)  # the others never bind: |leg speed| <= |V|
+    if not fast.any():
+        return np.ones(R1.shape, bool)
+    V, speed = V[fast], speed[fast]
     gmax, gmin = workspace_cos_range(problem, leg, lambda _: V / speed[:, None], R1, r1, key=c)
     worst = np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0)
     return np.asarray(worst <= c.bound(leg), dtype=bool)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import reference as ref
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.optimize import minimize_scalar
@@ -175,12 +175,20 @@ def test_box_length_extremes(Ap, box) -> None:
 
 
 @given(vec, unit_vec, boxes(), st.booleans())
+@example(  # a point box 2e-174 below the start of an upward ray
+    np.array([1.0, 0.0, 1.9519836537056184e-174]),
+    np.array([0.0, 0.0, 1.0]),
+    (np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])),
+    False,
+)
 def test_ray_meets_box(origin, a, box, both_ways) -> None:
     lo, hi = box
 
     def gap(t: float) -> float:
+        # The largest coordinate of the way into the box, not its norm: a
+        # norm squares 1e-174 to zero (found by the thorough profile).
         p = origin + t * a
-        return float(np.linalg.norm(np.clip(p, lo, hi) - p))
+        return float(np.max(np.abs(np.clip(p, lo, hi) - p)))
 
     # The gap is convex in t: its minimum over the ray is found to round-off.
     res = minimize_scalar(
@@ -199,8 +207,10 @@ def test_rays_meet_box_both_ways(origin, a, box) -> None:
     lo, hi = box
 
     def gap(t: float) -> float:
+        # The largest coordinate of the way into the box, not its norm: a
+        # norm squares 1e-174 to zero (found by the thorough profile).
         p = origin + t * a
-        return float(np.linalg.norm(np.clip(p, lo, hi) - p))
+        return float(np.max(np.abs(np.clip(p, lo, hi) - p)))
 
     # Forward: t in [0, 20]; backward: t in [-20, 0] (the gap is convex in t).
     near = []

@@ -52,7 +52,7 @@ def main(argv: list[str]) -> int:
         setup()
         return run(PY, "-m", "pytest", *rest)
     if job == "bench":
-        setup()
+        setup("dev,bench")
         status = 0
         for script in sorted((ROOT / "bench").glob("bench_*.py")):
             print(f"== {script.name}", flush=True)

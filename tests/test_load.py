@@ -395,6 +395,58 @@ BAD_INPUT: list[tuple[str, str, str]] = [
         problem_text(workspace=SEGMENT + "euler_seq = 3\n"),
         "segment[1].euler_seq",
     ),
+    # nesting too deep for the reader (issue 8, item 8)
+    (
+        "toml-deep-arrays",
+        problem_text(top="title = " + "[" * 3000 + "]" * 3000 + "\n"),
+        "nested too deeply",
+    ),
+    (
+        "toml-deep-inline-tables",
+        problem_text(top="title = " + "{a = " * 3000 + "1" + "}" * 3000 + "\n"),
+        "nested too deeply",
+    ),
+    # numbers at the edge of floating point (issue 8)
+    (
+        "integer-beyond-float",
+        problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1" + "0" * 400)),
+        "constraint[1].max: number too large",
+    ),
+    (
+        "integer-beyond-int-digits",
+        problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1" + "0" * 5000)),
+        "line 15: number too large",
+    ),
+    (
+        "segment-end-1e308",
+        problem_text(workspace=SEGMENT.replace("to = [0.2,", "to = [1e308,")),
+        "segment[1].to: number too large",
+    ),
+    (
+        "velocity-1e308",
+        problem_text(constraints=VELOCITY.replace("[[0.0, 0.0, 1.0]]", "[[0.0, 0.0, 1e308]]")),
+        "constraint[1].velocities",
+    ),
+    (
+        "box-corner-1e308",
+        problem_text(workspace=BOX.replace("max = [0.1,", "max = [1e308,")),
+        "box[1].max: number too large",
+    ),
+    (
+        "plane-1e200",
+        problem_text(plane=PLANE.replace("R1 = [0.0, 2.0]", "R1 = [0.0, 1e200]")),
+        "plane.R1: number too large",
+    ),
+    (
+        "length-bound-1e101",
+        problem_text(constraints=LENGTH.replace("max = 2.5", "max = 1e101")),
+        "constraint[1].max: number too large",
+    ),
+    (
+        "speed-bound-1e101",
+        problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1.1e100")),
+        "constraint[1].max: number too large",
+    ),
 ]
 
 

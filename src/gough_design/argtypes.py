@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from .problem import MAX_MAGNITUDE
+
 __all__ = ["numbers", "positive_number"]
 
 
@@ -36,6 +38,10 @@ def numbers(text: str) -> list[float]:
     --------
     >>> numbers("0.5,1")
     [0.5, 1.0]
+    >>> numbers("1e200")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: number too large (magnitude above 1e100) in '1e200'
     """
     values = []
     for item in text.split(","):
@@ -47,5 +53,9 @@ def numbers(text: str) -> list[float]:
             ) from None
         if not math.isfinite(value):
             raise argparse.ArgumentTypeError(f"NaN or infinite number in {text!r}")
+        if abs(value) > MAX_MAGNITUDE:
+            raise argparse.ArgumentTypeError(
+                f"number too large (magnitude above 1e100) in {text!r}"
+            )
         values.append(value)
     return values

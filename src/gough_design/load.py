@@ -8,6 +8,7 @@ is the max of the second ``[[constraint]]`` table.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -111,7 +112,23 @@ def load_problem(path: str | Path) -> Problem:
         raise TomlSyntaxError(str(path), f"not UTF-8 text ({exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
         raise TomlSyntaxError(str(path), f"malformed TOML: {exc}") from None
+    except RecursionError:
+        raise TomlSyntaxError(
+            str(path), "arrays or inline tables nested too deeply to read"
+        ) from None
+    except ValueError as exc:
+        # tomllib lets int() refuse an integer of more than 4300 digits.
+        raise TomlSyntaxError(str(path), _long_integer(raw, exc)) from None
     return parse_problem(data)
+
+
+def _long_integer(raw: bytes, exc: ValueError) -> str:
+    """The message for an integer too long for ``int()``, naming its line if found."""
+    match = re.search(rb"[0-9][0-9_]{4300,}", raw)
+    if match is None:
+        return f"malformed TOML: {exc}"
+    line = raw.count(b"\n", 0, match.start()) + 1
+    return f"line {line}: number too large ({match.end() - match.start()} digits)"
 
 
 def parse_problem(data: Mapping[str, Any]) -> Problem:
@@ -409,7 +426,10 @@ def _list(value: Any, key: str) -> list[Any]:
 def _number(value: Any, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ProblemError(key, f"expected a number, got {type(value).__name__}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond the largest float
+        raise ProblemError(key, "number too large for a floating-point number") from None
     if not math.isfinite(number):
         raise ProblemError(key, "NaN or infinite number")
     return number

@@ -84,22 +84,96 @@ class Joint(ParamEnum):
     PLATFORM = "platform"  #: axis fixed in the platform frame, turned by Rot
 
 
-def _vector(value: object, key: str, *, nonzero: bool = False) -> Vec:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,):
-        raise ProblemError(key, f"expected a vector of three numbers, got shape {arr.shape}")
+#: Largest magnitude of a length, speed or angle (every number but a direction's
+#: components, which are normalised): a product of four such numbers stays finite.
+MAX_MAGNITUDE = 1e100
+
+
+def _type_name(value: object) -> str:
+    return "bool" if isinstance(value, (bool, np.bool_)) else type(value).__name__
+
+
+def _check_reals(value: object, key: str) -> None:
+    """Raise unless ``value`` is a real number or (nested) sequence/array of them.
+
+    Booleans, strings, ``None`` and other objects are refused with the message a
+    problem file gets (``expected a number, got str``); NumPy would quietly
+    convert ``"0.65"`` or ``True``.
+    """
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "iuf":
+            return
+        if value.dtype.kind != "O":
+            kind = {"b": "bool", "U": "str", "S": "bytes"}.get(value.dtype.kind, str(value.dtype))
+            raise ProblemError(key, f"expected a number, got {kind}")
+        items: Sequence[object] = list(value.flat)
+    elif isinstance(value, (list, tuple)):
+        items = value
+    elif isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ProblemError(key, f"expected a number, got {_type_name(value)}")
+    elif isinstance(value, np.complexfloating):
+        raise ProblemError(key, f"expected a number, got {_type_name(value)}")
+    else:
+        return
+    for item in items:
+        _check_reals(item, key)
+
+
+def _reals(value: object, key: str, *, limit: bool = True) -> Vec:
+    """``value`` as a float array: real numbers only, finite, and (``limit``) at
+    most :data:`MAX_MAGNITUDE` in magnitude."""
+    _check_reals(value, key)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except OverflowError:  # a Python int beyond the largest float
+        raise ProblemError(key, "number too large (magnitude above 1e100)") from None
+    except ValueError as exc:  # ragged nesting
+        raise ProblemError(key, f"expected numbers of a regular shape ({exc})") from None
     if not np.all(np.isfinite(arr)):
         raise ProblemError(key, "NaN or infinite number")
+    if limit and np.any(np.abs(arr) > MAX_MAGNITUDE):
+        raise ProblemError(key, "number too large (magnitude above 1e100)")
+    return arr
+
+
+def unit_rows(arr: Vec) -> tuple[Vec, Vec]:
+    """Rows of ``arr`` (n, 3) scaled to length 1 without overflow or underflow.
+
+    Each row is first divided by its largest absolute component, so that
+    components of 1e300 or 1e-320 normalise as exactly as those of 1.  Returns
+    ``(units, ok)``: ``ok[i]`` is false for a row that is zero.
+
+    Examples
+    --------
+    >>> units, ok = unit_rows(np.array([[3e300, 4e300, 0.0], [0.0, 0.0, 0.0]]))
+    >>> units[0].round(12).tolist(), ok.tolist()
+    ([0.6, 0.8, 0.0], [True, False])
+    """
+    big = np.max(np.abs(arr), axis=-1, keepdims=True)
+    ok = big[..., 0] > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scaled = np.where(big > 0, arr / np.where(big > 0, big, 1.0), 0.0)
+        norms = np.linalg.norm(scaled, axis=-1, keepdims=True)
+        units = np.where(norms > 0, scaled / np.where(norms > 0, norms, 1.0), 0.0)
+    return units, ok & np.all(np.isfinite(units), axis=-1)
+
+
+def _vector(value: object, key: str, *, nonzero: bool = False, limit: bool = True) -> Vec:
+    arr = _reals(value, key, limit=limit)
+    if arr.shape != (3,):
+        raise ProblemError(key, f"expected a vector of three numbers, got shape {arr.shape}")
     if nonzero and not np.any(arr):
         raise ProblemError(key, "zero vector")
     arr.setflags(write=False)
     return arr
 
 
-def _finite(value: float, key: str) -> float:
-    if not math.isfinite(value):
-        raise ProblemError(key, "NaN or infinite number")
-    return float(value)
+def _finite(value: object, key: str) -> float:
+    """One real number, finite and at most :data:`MAX_MAGNITUDE` in magnitude."""
+    _check_reals(value, key)
+    if np.ndim(value) != 0:
+        raise ProblemError(key, f"expected a number, got {_type_name(value)}")
+    return float(_reals(value, key))
 
 
 _EULER_AXES = set("xyz")
@@ -127,7 +201,7 @@ def check_euler_seq(seq: str, key: str) -> str:
 def _euler_range(value: object, key: str) -> Vec | None:
     if value is None:
         return None
-    arr = np.asarray(value, dtype=float)
+    arr = _reals(value, key)
     if arr.shape != (3, 2):
         raise ProblemError(key, "expected three [lo, hi] pairs, one per Euler angle")
     if not np.all(np.isfinite(arr)):
@@ -188,15 +262,12 @@ class Robot:
 
     def __post_init__(self) -> None:
         for name in ("base_dirs", "platform_dirs"):
-            arr = np.asarray(getattr(self, name), dtype=float)
+            arr = _reals(getattr(self, name), f"robot.{name}", limit=False)
             if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
                 raise ProblemError(f"robot.{name}", "expected one vector of three numbers per leg")
-            if not np.all(np.isfinite(arr)):
-                raise ProblemError(f"robot.{name}", "NaN or infinite number")
-            norms = np.linalg.norm(arr, axis=1)
-            if np.any(norms == 0):
-                raise ProblemError(f"robot.{name}[{int(np.argmin(norms)) + 1}]", "zero vector")
-            arr = arr / norms[:, None]
+            arr, ok = unit_rows(arr)
+            if not np.all(ok):
+                raise ProblemError(f"robot.{name}[{int(np.argmin(ok)) + 1}]", "zero vector")
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         if self.base_dirs.shape != self.platform_dirs.shape:
@@ -216,7 +287,7 @@ class Robot:
         if self.kind is RobotKind.SLIDING:
             if self.leg_length is None:
                 raise ProblemError("robot.leg_length", "missing required key for a sliding robot")
-            L = np.atleast_1d(np.asarray(self.leg_length, dtype=float))
+            L = np.atleast_1d(_reals(self.leg_length, "robot.leg_length"))
             if L.ndim != 1 or L.size not in (1, n):
                 raise ProblemError("robot.leg_length", f"give one length or one per leg ({n})")
             if not np.all(np.isfinite(L)):
@@ -228,15 +299,12 @@ class Robot:
             object.__setattr__(self, "leg_length", L)
             if self.rail_dirs is None:
                 raise ProblemError("robot.rail_dirs", "missing required key for a sliding robot")
-            e = np.asarray(self.rail_dirs, dtype=float)
+            e = _reals(self.rail_dirs, "robot.rail_dirs", limit=False)
             if e.shape != (n, 3):
                 raise ProblemError("robot.rail_dirs", f"expected {n} vectors of three numbers")
-            if not np.all(np.isfinite(e)):
-                raise ProblemError("robot.rail_dirs", "NaN or infinite number")
-            norms = np.linalg.norm(e, axis=1)
-            if np.any(norms == 0):
-                raise ProblemError(f"robot.rail_dirs[{int(np.argmin(norms)) + 1}]", "zero vector")
-            e = e / norms[:, None]
+            e, ok = unit_rows(e)
+            if not np.all(ok):
+                raise ProblemError(f"robot.rail_dirs[{int(np.argmin(ok)) + 1}]", "zero vector")
             e.setflags(write=False)
             object.__setattr__(self, "rail_dirs", e)
         else:
@@ -266,7 +334,7 @@ class Robot:
         """
 
         def dirs(angles: Sequence[float], key: str) -> Vec:
-            a = np.radians(np.asarray(angles, dtype=float))
+            a = np.radians(_reals(angles, key))
             if a.ndim != 1 or a.size < 1:
                 raise ProblemError(key, "expected a list of at least one angle")
             if not np.all(np.isfinite(a)):
@@ -300,9 +368,10 @@ class DesignPlane:
         for name in ("R1", "r1"):
             value = getattr(self, name)
             key = f"plane.{name}"
-            if len(value) != 2:
+            _check_reals(value, key)
+            if np.ndim(value) != 1 or len(value) != 2:
                 raise ProblemError(key, "expected [lo, hi]")
-            lo, hi = (_finite(float(v), key) for v in value)
+            lo, hi = (_finite(v, key) for v in value)
             # A bound within 1e-12 of the range from zero is zero: GEOS's
             # noding and overlay mis-handle coordinates that tiny next to
             # ones of order 1 (a strip along such an edge went missing), and
@@ -438,7 +507,7 @@ class LegVelocity:
     kind: str = field(default="leg_velocity", init=False)
 
     def __post_init__(self) -> None:
-        m = np.atleast_1d(np.asarray(self.max, dtype=float))
+        m = np.atleast_1d(_reals(self.max, "max"))
         if m.ndim != 1 or m.size < 1:
             raise ProblemError("max", "expected a number or one number per leg")
         if not np.all(np.isfinite(m)):
@@ -448,7 +517,7 @@ class LegVelocity:
         m.setflags(write=False)
         object.__setattr__(self, "max", m)
         v = (
-            np.asarray(self.velocities, dtype=float).reshape(-1, 3)
+            _reals(self.velocities, "velocities").reshape(-1, 3)
             if np.size(self.velocities)
             else np.zeros((0, 3))
         )
@@ -457,7 +526,7 @@ class LegVelocity:
         v.setflags(write=False)
         object.__setattr__(self, "velocities", v)
         t = (
-            np.asarray(self.twists, dtype=float).reshape(-1, 6)
+            _reals(self.twists, "twists").reshape(-1, 6)
             if np.size(self.twists)
             else np.zeros((0, 6))
         )
@@ -524,11 +593,12 @@ class JointAngle:
     def __post_init__(self) -> None:
         if not isinstance(self.joint, Joint):
             object.__setattr__(self, "joint", Joint.parse(self.joint, "joint"))
-        axis = _vector(self.axis, "axis", nonzero=True)
-        axis = axis / np.linalg.norm(axis)
+        axis, ok = unit_rows(_vector(self.axis, "axis", nonzero=True, limit=False))
+        if not ok:
+            raise ProblemError("axis", "zero vector")
         axis.setflags(write=False)
         object.__setattr__(self, "axis", axis)
-        deg = _finite(float(self.max_deg), "max_deg")
+        deg = _finite(self.max_deg, "max_deg")
         if not 0 < deg <= 180:
             raise ProblemError("max_deg", f"must be in (0, 180], got {deg}")
         object.__setattr__(self, "max_deg", deg)
@@ -553,7 +623,7 @@ def _check_range(bounds: LegLength | RailStroke, nonnegative: str | None) -> Non
     for name in ("min", "max"):
         value = getattr(bounds, name)
         if value is not None:
-            value = _finite(float(value), name)
+            value = _finite(value, name)
             if nonnegative and value < 0:
                 raise ProblemError(name, f"{nonnegative} cannot be negative")
             object.__setattr__(bounds, name, value)

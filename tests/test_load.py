@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -616,3 +617,89 @@ def test_constraints_count_from_one_in_keys(tmp_path: Path) -> None:
     with pytest.raises(ProblemError) as info:
         load_problem(write(tmp_path, text))
     assert info.value.key == "constraint[3].min"
+
+
+# --- directions of any magnitude (issue 8, item 5) ---------------------------------------
+
+ONE_LEG = _robot(base_dirs="[[{u}, 0, {u}]]", platform_dirs="[[{v}, {v}, 0]]")
+
+
+@pytest.mark.parametrize("scale", ["1e154", "1e300", "1.7e308", "1e-320"])
+def test_huge_and_tiny_directions_normalise_exactly(tmp_path: Path, scale: str) -> None:
+    """A direction written 1e300 times larger (or smaller) is the same direction.
+
+    Before the fix, squaring components of 1e154 overflowed: the norm was inf and
+    the direction became (0, 0, 0), a wrong region with exit 0.
+    """
+    scaled = problem_text(robot=ONE_LEG.format(u=scale, v=scale))
+    plain = problem_text(robot=ONE_LEG.format(u="1", v="1"))
+    big = load_problem(write(tmp_path, scaled, "big.toml"))
+    small = load_problem(write(tmp_path, plain, "small.toml"))
+    h = 1 / math.sqrt(2)  # (1, 0, 1) / sqrt(2), written out
+    assert np.allclose(big.robot.base_dirs, [[h, 0, h]], rtol=0, atol=1e-15)
+    assert np.allclose(big.robot.platform_dirs, [[h, h, 0]], rtol=0, atol=1e-15)
+    assert np.array_equal(big.robot.base_dirs, small.robot.base_dirs)
+    assert np.array_equal(big.robot.platform_dirs, small.robot.platform_dirs)
+
+
+def test_huge_rail_and_axis_directions_normalise() -> None:
+    from gough_design.problem import Robot
+
+    robot = Robot(
+        [[1.0, 0.0, 0.0]], [[1.0, 0.0, 0.0]], kind="sliding", leg_length=1.0,
+        rail_dirs=[[0.0, 3e300, 4e300]],
+    )  # fmt: skip
+    assert robot.rail_dirs is not None
+    assert np.allclose(robot.rail_dirs, [[0.0, 0.6, 0.8]], rtol=0, atol=1e-15)
+    angle = JointAngle("base", [0.0, 1e-320, 1e-320], 60.0)
+    h = 1 / math.sqrt(2)
+    assert np.allclose(angle.axis, [0.0, h, h], rtol=0, atol=1e-15)
+
+
+# --- the API checks types as files do (issue 8, item 10) -----------------------------------
+
+
+def _api_cases() -> list[pytest.ParameterSet]:
+    from gough_design.problem import Box, DesignPlane, Robot, Segment
+
+    v = [[0.0, 0.0, 1.0]]
+    cases = [
+        ("speed-str", lambda: LegVelocity("0.65", v), "max", "str"),
+        ("speed-bool", lambda: LegVelocity(True, v), "max", "bool"),
+        ("speed-none", lambda: LegVelocity(None, v), "max", "NoneType"),  # type: ignore[arg-type]
+        ("speed-list-str", lambda: LegVelocity(["0.5"], v), "max", "str"),
+        ("velocity-str", lambda: LegVelocity(0.5, [["0", "0", "1"]]), "velocities", "str"),
+        ("velocity-bool", lambda: LegVelocity(0.5, np.array([[True, False, True]])), "", "bool"),
+        ("length-min-str", lambda: LegLength("0.5", 2.0), "min", "str"),  # type: ignore[arg-type]
+        ("length-max-bool", lambda: LegLength(0.5, True), "max", "bool"),
+        ("angle-max-str", lambda: JointAngle("base", [0, 0, 1], "60"), "max_deg", "str"),  # type: ignore[arg-type]
+        ("axis-none", lambda: JointAngle("base", [0, None, 1], 60.0), "axis", "NoneType"),  # type: ignore[arg-type]
+        ("plane-str", lambda: DesignPlane(("0", 1.0), (0.0, 1.0)), "plane.R1", "str"),  # type: ignore[arg-type]
+        ("plane-bool", lambda: DesignPlane((0.0, 1.0), (False, 1.0)), "plane.r1", "bool"),
+        ("segment-str", lambda: Segment(["0", 0, 1], [0, 0, 1]), "segment.from", "str"),  # type: ignore[arg-type]
+        ("box-none", lambda: Box([0, 0, 0], [1, 1, None]), "box.max", "NoneType"),  # type: ignore[arg-type]
+        ("euler-bool", lambda: Segment([0, 0, 1], [0, 0, 1], [True, 0, 0]), "euler_deg", "bool"),  # type: ignore[arg-type]
+        ("dirs-str", lambda: Robot([["1", 0, 0]], [[1, 0, 0]]), "robot.base_dirs", "str"),  # type: ignore[list-item]
+        ("angles-str", lambda: Robot.from_angles(["0"], [0]), "base_angles_deg", "str"),  # type: ignore[list-item]
+    ]
+    return [pytest.param(make, key, what, id=name) for name, make, key, what in cases]
+
+
+@pytest.mark.parametrize(("make", "key", "what"), _api_cases())
+def test_api_refuses_non_numbers_as_files_do(make: Any, key: str, what: str) -> None:
+    """Before the fix ``LegVelocity("0.65", ...)`` was a speed bound of 0.65."""
+    with pytest.raises(ProblemError) as info:
+        make()
+    assert key in info.value.key
+    assert info.value.message == f"expected a number, got {what}"
+
+
+def test_api_refuses_huge_numbers() -> None:
+    from gough_design.problem import Segment
+
+    with pytest.raises(ProblemError, match=r"segment\.to: number too large"):
+        Segment([0, 0, 1], [0, 0, 10**400])
+    with pytest.raises(ProblemError, match=r"max: number too large"):
+        LegVelocity(1e101, [[0.0, 0.0, 1.0]])
+    # 1e100 itself is accepted, and numpy numbers are numbers.
+    assert LegVelocity(np.float32(1e30), [[0, 0, 1e100]]).velocities[0, 2] == 1e100

@@ -322,3 +322,89 @@ def test_failed_rendering_keeps_old_file(tmp_path: Path) -> None:
         save_figure(fig, target)
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
+
+
+# --- what -o may point at (issue 8, "Writing outputs") --------------------------------------
+
+
+def test_symlink_target_is_written_and_link_kept(tmp_path: Path) -> None:
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    check_output_path(link)
+    atomic_write_bytes(link, b"new")
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert real.read_bytes() == b"new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "real.json"]
+
+
+def test_dangling_symlink_creates_its_target(tmp_path: Path) -> None:
+    (tmp_path / "sub").mkdir()
+    link = tmp_path / "link.json"
+    link.symlink_to(tmp_path / "sub" / "made.json")
+    atomic_write_bytes(link, b"x")
+    assert link.is_symlink() and (tmp_path / "sub" / "made.json").read_bytes() == b"x"
+
+
+def test_fifo_is_written_in_place(tmp_path: Path) -> None:
+    import stat
+    import threading
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    received: list[bytes] = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    check_output_path(fifo)
+    atomic_write_bytes(fifo, b"through the pipe")
+    reader.join(timeout=30)
+    assert received == [b"through the pipe"]
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)  # still a pipe, not a regular file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"]
+
+
+def _null_device(tmp_path: Path) -> Path:
+    """A private copy of /dev/null (same device numbers) in ``tmp_path``.
+
+    The test writes to its own node, never to the system's /dev/null: were the
+    fix to break, renaming over the node would replace the copy, not /dev/null.
+    """
+    import stat
+
+    node = tmp_path / "null"
+    try:
+        os.mknod(node, stat.S_IFCHR | 0o666, os.stat(os.devnull).st_rdev)
+        with open(node, "wb") as f:
+            f.write(b"probe")
+    except OSError as exc:  # not root, or a nodev file system
+        pytest.skip(f"cannot make a character device here: {exc}")
+    return node
+
+
+def test_character_device_stays_a_device(tmp_path: Path) -> None:
+    import stat
+
+    device = _null_device(tmp_path)
+    before = os.stat(device)
+    assert stat.S_ISCHR(before.st_mode)
+    check_output_path(device)
+    atomic_write_bytes(device, b"discarded")
+    write_json({"a": 1}, device)
+    after = os.stat(device)
+    assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
+    assert after.st_ino == before.st_ino
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["null"]
+
+
+def test_name_too_long_is_one_line(tmp_path: Path) -> None:
+    long = tmp_path / ("x" * 300 + ".json")
+    for write in (check_output_path, lambda p: atomic_write_bytes(p, b"")):
+        with pytest.raises(OutputError) as info:
+            write(long)
+        assert "\n" not in str(info.value) and "name too long" in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+    # a name of 250 bytes is fine: the temporary's name is shortened
+    ok = tmp_path / ("y" * 245 + ".json")
+    atomic_write_bytes(ok, b"1")
+    assert [p.name for p in tmp_path.iterdir()] == [ok.name]

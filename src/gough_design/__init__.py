@@ -5,6 +5,10 @@ The public surface is what ``__all__`` names; everything else may change.
 
 from __future__ import annotations
 
+# First, before NumPy and friends load: importing _interrupt makes Ctrl-C during
+# the command line's start-up exit 130 quietly (only when this process is the
+# command line; see its docstring).
+from . import _interrupt  # noqa: F401  (isort keeps it first)
 from .demo import demo_problem
 from .errors import GoughDesignError, OutputError, ProblemError, UnsupportedError
 from .evaluate import check

@@ -12,7 +12,8 @@
 Exit status: 0 on success (``check`` included, whether or not the design is
 feasible: read its ``feasible`` answer), 2 for bad input, a bad option or a
 file that cannot be written (one line on stderr, no traceback, no output file
-written), 130 when interrupted.
+written), 1 for a resource failure (out of memory, recursion too deep, a system
+error: one line on stderr), 130 when interrupted (quietly, at any moment).
 
 Every answer is computed before any file is written, and each file is written
 atomically (:mod:`gough_design.output`), so a failure never leaves a partial
@@ -42,7 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-from . import __version__
+from . import __version__, _interrupt
 from .argtypes import numbers, positive_number
 from .certify import commands as certified
 from .demo import DEMO_TOML, demo_problem
@@ -81,7 +82,7 @@ PROG = "gough-design"
 #: Exit status for bad input, bad options and unwritable files.
 EXIT_ERROR = 2
 #: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = _interrupt.EXIT_INTERRUPTED
 
 
 class UsageError(GoughDesignError):
@@ -504,7 +505,7 @@ def build_parser(commands: Sequence[Command] | None = None) -> argparse.Argument
         prog=PROG,
         description="Correct regions of the design plane of Gough-Stewart parallel robots.",
         epilog="Exit status: 0 success (check: feasible or not), 2 bad input or "
-        "unwritable output, 130 interrupted.",
+        "unwritable output, 1 out of memory or another resource failure, 130 interrupted.",
         allow_abbrev=False,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -543,6 +544,20 @@ def main(argv: list[str] | None = None) -> int:
     2
     """
     try:
+        with _interrupt.running():
+            status = _main(argv)
+    except KeyboardInterrupt:  # between the command's end and the handler's reset
+        return EXIT_INTERRUPTED
+    return EXIT_INTERRUPTED if _interrupt.interrupted() else status
+
+
+#: Exit status for a resource failure (memory, recursion depth, the system).
+EXIT_RESOURCE = 1
+
+
+def _main(argv: list[str] | None) -> int:
+    args: argparse.Namespace | None = None
+    try:
         try:
             args = build_parser().parse_args(argv)
         except SystemExit as exc:  # --help, --version and usage errors
@@ -551,17 +566,51 @@ def main(argv: list[str] | None = None) -> int:
             status: int = args.run(args)
             return status
         except GoughDesignError as exc:
-            sys.stdout.flush()
-            print(f"{PROG}: error: {_message(exc, args)}", file=sys.stderr)
+            _fail(_message(exc, args))
             return EXIT_ERROR
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`gough-design check ... | head`): not an error of ours.
-        # Point stdout at devnull so the interpreter's final flush stays quiet.
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError):
-            pass
+        _silence_stdout()
         return 1
+    except MemoryError:
+        _fail(
+            f"out of memory while {_doing(args)} (try a coarser --tolerance or a smaller problem)"
+        )
+        return EXIT_RESOURCE
+    except RecursionError:
+        _fail(f"recursion too deep while {_doing(args)}")
+        return EXIT_RESOURCE
+    except OSError as exc:
+        # Output files are OutputError (exit 2); what is left is the system's:
+        # standard output on a full disk, a file that vanished, ...
+        what = exc.strerror or str(exc) or type(exc).__name__
+        where = f"{exc.filename}: " if exc.filename else ""
+        _silence_stdout()
+        _fail(f"{where}system error while {_doing(args)}: {what}")
+        return EXIT_RESOURCE
+
+
+def _doing(args: argparse.Namespace | None) -> str:
+    """``"running 'region'"``: what the failed run was doing, for a message."""
+    command = getattr(args, "command", None)
+    return f"running '{command}'" if command else "starting"
+
+
+def _fail(message: str) -> None:
+    """Print ``gough-design: error: <message>`` as one line on stderr."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        _silence_stdout()
+    print(f"{PROG}: error: {' '.join(message.splitlines())}", file=sys.stderr)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at devnull so the interpreter's final flush stays quiet."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass

@@ -1,7 +1,10 @@
 """Answers written to files: GeoJSON regions, JSON, figures.
 
-Every file is written atomically: the bytes go to a temporary file in the
-target's directory, are flushed to disk, then renamed over the target.  A
+Every regular file is written atomically: the bytes go to a temporary file in
+the target's directory, are flushed to disk, then renamed over the target.  A
+symbolic link is followed (its target is replaced, the link stays); a device
+or a pipe (``-o /dev/null``, a FIFO) is written in place, as a shell
+redirection would, since renaming over it would replace the device.  A
 failure at any point (a full disk, a permission, Ctrl-C) leaves the old file
 as it was and no temporary file behind.  ``OSError`` becomes
 :class:`~gough_design.errors.OutputError` with a one-line message naming the
@@ -11,10 +14,12 @@ file.
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import json
 import os
 import secrets
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -199,9 +204,13 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     gough_design.errors.OutputError: /nonexistent-dir/x.txt: cannot write: No such file or directory
     """
     path = Path(path)
-    directory = path.parent
     try:
-        fd, tmp = _create_temporary(directory, path.name)
+        target = _write_target(path)
+        if target is None:  # a device, a pipe: written in place
+            _write_directly(path, data)
+            return
+        directory = target.parent
+        fd, tmp = _create_temporary(directory, target.name)
     except OSError as exc:
         raise _cannot_write(path, exc) from None
     replaced = False
@@ -210,7 +219,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
         replaced = True
     except OSError as exc:
         raise _cannot_write(path, exc) from None
@@ -221,8 +230,35 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     _fsync_directory(directory)
 
 
+def _write_target(path: Path) -> Path | None:
+    """The regular file a write to ``path`` replaces, or ``None`` to write in place.
+
+    A symbolic link is followed (its target is replaced, the link stays); a
+    path that exists and is not a regular file (``/dev/null``, a FIFO, a
+    terminal) is written in place: renaming over it would replace the device.
+    """
+    target = Path(os.path.realpath(path))
+    try:
+        mode = os.stat(target).st_mode
+    except FileNotFoundError:
+        return target
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(errno.EISDIR, "is a directory")
+    return target if stat.S_ISREG(mode) else None
+
+
+def _write_directly(path: Path, data: bytes) -> None:
+    """Write to a device or pipe as a shell redirection would."""
+    with open(path, "wb") as f:
+        f.write(data)
+        f.flush()
+
+
 def _create_temporary(directory: Path, name: str) -> tuple[int, Path]:
     """A new hidden file next to the target: ``(descriptor, path)``."""
+    # Keep the temporary's name within the usual 255-byte limit when the
+    # target's own name is near it (the rename then reports a name too long).
+    name = name.encode("utf-8", "surrogateescape")[:200].decode("utf-8", "ignore")
     while True:
         tmp = directory / f".{name}.{secrets.token_hex(4)}.tmp"
         try:
@@ -254,13 +290,31 @@ def check_output_path(path: str | os.PathLike[str]) -> None:
     gough_design.errors.OutputError: ...: cannot write: is a directory
     """
     path = Path(path)
-    directory = path.parent
-    if path.is_dir():
-        raise OutputError(f"{path}: cannot write: is a directory")
-    if not directory.is_dir():
-        raise OutputError(f"{path}: cannot write: no directory {str(directory)!r}")
-    if not os.access(directory, os.W_OK | os.X_OK):
-        raise OutputError(f"{path}: cannot write: permission denied in {str(directory)!r}")
+    try:
+        target = _write_target(path)
+        if target is None:  # a device or a pipe: it is written in place
+            if not os.access(path, os.W_OK):
+                raise OutputError(f"{path}: cannot write: permission denied")
+            return
+        directory = target.parent
+        if not directory.is_dir():
+            raise OutputError(f"{path}: cannot write: no directory {str(directory)!r}")
+        if not os.access(directory, os.W_OK | os.X_OK):
+            raise OutputError(f"{path}: cannot write: permission denied in {str(directory)!r}")
+        if len(os.fsencode(target.name)) > _name_max(directory):
+            raise OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG))
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise _cannot_write(path, exc) from None
+
+
+def _name_max(directory: Path) -> int:
+    """The longest file name ``directory`` takes, in bytes (255 if unknown)."""
+    try:
+        return int(os.pathconf(directory, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return 255
 
 
 def ensure_directory(path: str | os.PathLike[str]) -> Path:

@@ -1,0 +1,106 @@
+"""Ctrl-C for the command line: exit status 130, quietly, at any moment.
+
+Standard library only, so that it can be imported first, before NumPy,
+SciPy, shapely and matplotlib take their second or so to load.
+
+Three phases:
+
+* **start-up** (imports): :func:`install_early`, run when the package's
+  ``__init__`` imports this module first, acts only when this process *is* the command line (the
+  ``gough-design`` script or ``python -m gough_design``), makes SIGINT end the
+  process at once with status 130.  Nothing has been written yet, so there is
+  nothing to clean up, and no ``KeyboardInterrupt`` can surface as a
+  traceback from the middle of an import.
+* **running** (:func:`running`, around a command): SIGINT raises
+  ``KeyboardInterrupt`` as usual, so that ``finally`` blocks run (an atomic
+  write removes its temporary file), and is remembered: even if some library
+  swallows the exception, the command's status becomes 130.
+* **exit**: after the command, SIGINT again ends the process at once with
+  130, so the interpreter's shutdown cannot print a traceback either.
+
+A library user (``import gough_design`` in their own program) is not
+affected: their SIGINT handling is restored after :func:`running`.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+__all__ = ["EXIT_INTERRUPTED", "install_early", "is_command_line", "running"]
+
+#: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+
+_state = {"command_line": False, "interrupted": False}
+
+
+def is_command_line() -> bool:
+    """Whether this process was started as ``gough-design`` or ``python -m gough_design``."""
+    argv0 = os.path.basename(sys.argv[0]) if sys.argv else ""
+    if argv0.removesuffix(".exe") in ("gough-design", "gough-design-script.py"):
+        return True
+    if not sys.argv or sys.argv[0] != "-m":  # runpy's mark while it imports the package
+        return False
+    orig = list(getattr(sys, "orig_argv", []))
+    pairs = zip(orig, orig[1:], strict=False)
+    return "-mgough_design" in orig or ("-m", "gough_design") in pairs
+
+
+def _exit_now(signum: int, frame: FrameType | None) -> None:
+    os._exit(EXIT_INTERRUPTED)
+
+
+def _interrupt(signum: int, frame: FrameType | None) -> None:
+    _state["interrupted"] = True
+    raise KeyboardInterrupt
+
+
+def _can_handle() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def install_early() -> None:
+    """If this process is the command line, make SIGINT exit 130 at once (start-up)."""
+    if not is_command_line() or not _can_handle():
+        return
+    _state["command_line"] = True
+    # An inherited "ignore" (a background job of a non-interactive shell) is kept.
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, _exit_now)
+
+
+def interrupted() -> bool:
+    """Whether SIGINT arrived during :func:`running`."""
+    return _state["interrupted"]
+
+
+@contextmanager
+def running() -> Iterator[None]:
+    """Run a command: SIGINT raises ``KeyboardInterrupt`` and is remembered.
+
+    On leaving, the command line's process goes back to exiting 130 at once
+    on SIGINT; any other caller gets its own handler back.
+    """
+    if not _can_handle():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    ignored = previous is signal.SIG_IGN
+    _state["interrupted"] = False
+    if not ignored:
+        signal.signal(signal.SIGINT, _interrupt)
+    try:
+        yield
+    finally:
+        if not ignored:
+            after = _exit_now if _state["command_line"] else previous
+            signal.signal(signal.SIGINT, signal.SIG_DFL if after is None else after)
+
+
+install_early()

@@ -549,3 +549,236 @@ def test_subprocess(tmp_path: Path, launcher: list[str]) -> None:
     assert done.stdout == ""
     assert_one_line_error(done.stderr, f"{bad}: constraint[1].max: NaN or infinite number")
     assert not out.exists()
+
+
+# --- resource failures and Ctrl-C (issue 8, items 9 and "Ctrl-C") -----------------------------
+
+LAUNCHERS = [
+    pytest.param(
+        [str(SCRIPT)],
+        id="console-script",
+        marks=pytest.mark.skipif(not SCRIPT.exists(), reason="console script not installed"),
+    ),
+    pytest.param([sys.executable, "-m", "gough_design"], id="python-m"),
+]
+
+
+def _env() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    # The sources under test first, for the console script too.
+    src = str(Path(gough_design.__file__).parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join([src, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+@pytest.mark.parametrize(
+    ("error", "needle"),
+    [
+        (MemoryError, "out of memory while running 'region'"),
+        (RecursionError, "recursion too deep while running 'region'"),
+    ],
+)
+def test_resource_failure_is_one_line_exit_1(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    error: type[BaseException],
+    needle: str,
+) -> None:
+    def fail(*args: Any, **kwargs: Any) -> Any:
+        raise error("Unable to allocate 56.7 GiB for an array")
+
+    monkeypatch.setattr(cli, "correct_region", fail)
+    out = tmp_path / "region.geojson"
+    status, stdout, stderr = run(capsys, "region", write(tmp_path, problem_text()), "-o", out)
+    assert (status, stdout) == (1, "")
+    assert_one_line_error(stderr, needle)
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+def test_system_error_on_stdout_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    class Full:
+        def write(self, text: str) -> int:
+            raise OSError(28, "No space left on device")
+
+        def flush(self) -> None:
+            pass
+
+        def fileno(self) -> int:
+            raise ValueError("no descriptor")
+
+    path = write(tmp_path, problem_text())
+    monkeypatch.setattr(sys, "stdout", Full())
+    status = main(["check", str(path), "--R1", "1", "--r1", "1"])
+    _, stderr = capsys.readouterr()
+    assert status == 1
+    assert_one_line_error(stderr, "system error while running 'check': No space left on device")
+
+
+def test_out_of_memory_as_a_process(tmp_path: Path) -> None:
+    """The same through a real interpreter: exit status 1, one line, no traceback."""
+    path = write(tmp_path, problem_text())
+    code = (
+        "import sys\n"
+        "from gough_design import cli\n"
+        "def boom(*a, **k):\n"
+        "    raise MemoryError\n"
+        "cli.correct_region = boom\n"
+        f"sys.exit(cli.main(['region', {str(path)!r}, '-o', {str(tmp_path / 'r.geojson')!r}]))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=_env(), timeout=120
+    )
+    assert done.returncode == 1
+    assert_one_line_error(done.stderr, "out of memory while running 'region'")
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+def _loading(pid: int) -> bool:
+    """Whether process ``pid`` has got as far as mapping NumPy (Linux /proc)."""
+    try:
+        return "numpy" in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("launcher", LAUNCHERS)
+def test_ctrl_c_at_any_moment_exits_130_quietly(tmp_path: Path, launcher: list[str]) -> None:
+    """SIGINT during the imports, the computation and the writing: 130, no traceback.
+
+    Each run is interrupted a chosen time after the child began loading NumPy
+    (seen in /proc/PID/maps), so the signal lands in the package's start-up or
+    later whatever the machine's load: the interpreter's own first few
+    milliseconds, before any of the package runs, are out of its reach.
+    Before the fix most of these printed a KeyboardInterrupt traceback.
+    """
+    import signal
+    import time
+
+    env = _env()
+    env["MPLBACKEND"] = "agg"
+    delays = [0.0, 0.01, 0.05, 0.1, 0.2, 0.35, 0.5, 0.8, 1.2]
+    interrupted = 0
+    for delay in delays:
+        out = tmp_path / f"demo-{delay}"
+        child = subprocess.Popen(
+            [*launcher, "demo", "-o", str(out)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        try:
+            deadline = time.monotonic() + 120
+            while not _loading(child.pid) and child.poll() is None:
+                assert time.monotonic() < deadline, "the child never loaded NumPy"
+                time.sleep(0.001)
+            time.sleep(delay)
+            running = child.poll() is None
+            child.send_signal(signal.SIGINT)
+            stdout, stderr = child.communicate(timeout=120)
+        finally:
+            if child.poll() is None:
+                child.kill()
+                child.wait()
+        assert "Traceback" not in stderr and "Exception ignored" not in stderr, (delay, stderr)
+        assert "KeyboardInterrupt" not in stderr, (delay, stderr)
+        if running:
+            interrupted += 1
+            assert child.returncode == 130, (delay, child.returncode, stderr)
+            assert stderr == "", (delay, stderr)
+            # No temporary file left behind, whatever was being written.
+            if out.exists():
+                assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+        else:
+            assert child.returncode == 0, (delay, stderr)
+    # Most delays must have caught the child at work, or the test proved nothing.
+    assert interrupted >= len(delays) // 2
+
+
+# --- where -o points (issue 8, "Writing outputs") ----------------------------------------------
+
+
+def test_region_onto_a_symlink_writes_its_target(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    problem_path = write(tmp_path, problem_text())
+    real = tmp_path / "real.geojson"
+    real.write_text("old")
+    link = tmp_path / "link.geojson"
+    link.symlink_to(real)
+    status, _, stderr = run(capsys, "region", problem_path, "-o", link, "--tolerance", "1e-3")
+    assert status == 0, stderr
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert json.loads(real.read_text())["type"] == "FeatureCollection"
+    assert files_in(tmp_path) == ["link.geojson", "problem.toml", "real.geojson"]
+
+
+def test_region_onto_a_device_leaves_the_device(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import stat
+
+    from test_output import _null_device
+
+    device = _null_device(tmp_path)
+    before = os.stat(device)
+    problem_path = write(tmp_path, problem_text())
+    status, _, stderr = run(capsys, "region", problem_path, "-o", device, "--tolerance", "1e-3")
+    assert status == 0, stderr
+    after = os.stat(device)
+    assert stat.S_ISCHR(after.st_mode) and (after.st_ino, after.st_rdev) == (
+        before.st_ino,
+        before.st_rdev,
+    )
+    assert files_in(tmp_path) == ["null", "problem.toml"]
+
+
+@pytest.mark.parametrize("command", ["region", "plot"])
+def test_output_name_too_long_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
+) -> None:
+    problem_path = write(tmp_path, problem_text())
+    out = tmp_path / ("x" * 300 + (".geojson" if command == "region" else ".png"))
+    status, stdout, stderr = run(capsys, command, problem_path, "-o", out)
+    assert (status, stdout) == (2, "")
+    assert_one_line_error(stderr, "File name too long")
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "needle"),
+    [
+        (
+            "deep",
+            problem_text(top="title = " + "[" * 5000 + "]" * 5000 + "\n"),
+            "nested too deeply",
+        ),
+        (
+            "digits",
+            problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1" + "0" * 400)),
+            "constraint[1].max: number too large",
+        ),
+        ("long-name", None, "File name too long"),
+    ],
+)
+def test_edge_inputs_as_a_process(tmp_path: Path, name: str, text: str | None, needle: str) -> None:
+    """Deep nesting, a 400-digit integer, a 300-byte name: one line, exit 2, as a process."""
+    path = write(tmp_path, problem_text() if text is None else text)
+    out = tmp_path / ("y" * 300 if text is None else "region.geojson")
+    done = subprocess.run(
+        [sys.executable, "-m", "gough_design", "region", str(path), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=120,
+    )
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert done.stdout == ""
+    assert_one_line_error(done.stderr, needle)
+    if text is not None:
+        assert done.stderr.startswith(f"gough-design: error: {path}: ")
+    assert files_in(tmp_path) == ["problem.toml"]

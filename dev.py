@@ -2,6 +2,7 @@
 """One script for every job, called by the README and by CI alike.
 
     python3 dev.py demo     set up .venv if needed, run the demo
+    python3 dev.py run ...  set up .venv if needed, run gough-design with these arguments
     python3 dev.py test     set up .venv if needed, run the whole test suite
     python3 dev.py bench    set up .venv if needed, run the benchmarks
     python3 dev.py lint     ruff and mypy
@@ -24,8 +25,13 @@ PY = VENV / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
 STAMP = VENV / ".installed"
 
 
-def run(*cmd: str | os.PathLike[str]) -> int:
-    return subprocess.call([str(c) for c in cmd], cwd=ROOT)
+def run(*cmd: str | os.PathLike[str], here: bool = False) -> int:
+    """Run a command in the repository (``here``: where the user stands)."""
+    return subprocess.call([str(c) for c in cmd], cwd=None if here else ROOT)
+
+
+def say(text: str) -> None:
+    print(f"dev.py: {text}", flush=True)
 
 
 def setup(extra: str = "dev") -> None:
@@ -34,12 +40,18 @@ def setup(extra: str = "dev") -> None:
     if STAMP.exists() and STAMP.read_text() == want and PY.exists():
         return
     if not PY.exists():
-        print(f"setting up {VENV.name} ...", flush=True)
+        say(f"creating the virtual environment {VENV.name} ...")
         subprocess.check_call([sys.executable, "-m", "venv", str(VENV)])
     pip = [str(PY), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
+    say("upgrading pip ...")
     subprocess.check_call([*pip, "--upgrade", "pip"])
+    say(
+        "installing gough-design and its dependencies (numpy, scipy, shapely, matplotlib, "
+        "codac, test tools) into .venv; this takes about a minute ..."
+    )
     subprocess.check_call([*pip, "-e", f".[{extra}]"], cwd=ROOT)
     STAMP.write_text(want)
+    say(f"done: {VENV.name} is ready (set up again only when pyproject.toml changes)")
 
 
 def main(argv: list[str]) -> int:
@@ -47,7 +59,10 @@ def main(argv: list[str]) -> int:
     rest = argv[1:]
     if job == "demo":
         setup()
-        return run(PY, "-m", "gough_design", "demo", *rest)
+        return run(PY, "-m", "gough_design", "demo", *rest, here=True)
+    if job == "run":
+        setup()
+        return run(PY, "-m", "gough_design", *rest, here=True)
     if job == "test":
         setup()
         return run(PY, "-m", "pytest", *rest)

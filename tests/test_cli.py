@@ -782,3 +782,34 @@ def test_edge_inputs_as_a_process(tmp_path: Path, name: str, text: str | None, n
     if text is not None:
         assert done.stderr.startswith(f"gough-design: error: {path}: ")
     assert files_in(tmp_path) == ["problem.toml"]
+
+
+# --- the demo's suggestion works as printed (issue 8, item 12) ---------------------------------
+
+
+@pytest.mark.parametrize("on_path", [False, True], ids=["quick-start", "script-on-path"])
+def test_demo_suggests_a_command_that_runs(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    on_path: bool,
+) -> None:
+    """After the quick start ``gough-design`` is not on PATH: the hint must not assume it."""
+    import shlex
+
+    here = tmp_path / "work dir"  # a space, to check the quoting too
+    here.mkdir()
+    monkeypatch.chdir(here)
+    bin_dir = str(Path(sys.executable).parent)
+    others = [p for p in os.environ.get("PATH", "").split(os.pathsep) if p and p != bin_dir]
+    path = os.pathsep.join(([bin_dir] if on_path and SCRIPT.exists() else []) + others)
+    monkeypatch.setenv("PATH", path)
+    status, stdout, stderr = run(capsys, "demo")
+    assert status == 0, stderr
+    [hint] = [line for line in stdout.splitlines() if line.startswith("try: ")]
+    argv = shlex.split(hint.removeprefix("try: "))
+    assert argv[1:3] == ["check", "gough-design-demo/demo.toml"]
+    env = {**_env(), "PATH": path}
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=here, timeout=120)
+    assert done.returncode == 0, (hint, done.stderr)
+    assert done.stdout.startswith("design R1 = ") and ": feasible" in done.stdout.splitlines()[0]

@@ -36,6 +36,8 @@ import argparse
 import json
 import math
 import os
+import shlex
+import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -438,8 +440,36 @@ def _demo(args: argparse.Namespace) -> int:
     region = regions[None]
     if not region.is_empty:
         point = region.representative_point()
-        print(f"try: {PROG} check {toml_path} --R1 {point.x:.3g} --r1 {point.y:.3g}")
+        command = f"{runnable_command()} check {shlex.quote(str(toml_path))}"
+        print(f"try: {command} --R1 {point.x:.3g} --r1 {point.y:.3g}")
     return 0
+
+
+def runnable_command() -> str:
+    """How to run ``gough-design`` from the current directory, as a shell command.
+
+    ``gough-design`` itself when that name on ``PATH`` is this installation's
+    script; else the script's path (``.venv/bin/gough-design`` after the quick
+    start, which does not put it on ``PATH``); else ``python -m gough_design``.
+    """
+    script = Path(sys.executable).with_name(PROG)
+    found = shutil.which(PROG)
+    if found and (not script.exists() or Path(found).resolve() == script.resolve()):
+        return PROG
+    if script.exists():
+        return shlex.quote(_relative(script))
+    return f"{shlex.quote(_relative(Path(sys.executable)))} -m gough_design"
+
+
+def _relative(path: Path) -> str:
+    """``path`` relative to the current directory when that is shorter and explicit."""
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:  # another drive (Windows)
+        return str(path)
+    if rel.startswith(os.pardir) or len(rel) >= len(str(path)):
+        return str(path)
+    return rel if os.sep in rel else os.curdir + os.sep + rel
 
 
 #: The subcommands, in the order ``--help`` lists them.

@@ -1,7 +1,7 @@
 """An independent, brute-force evaluator of the problem-file contract.
 
-Everything here is written from the contract's formulas alone
-(``/work/shared/problem-format.md``), never from the engine:
+Everything here is written from the problem-file contract's formulas alone
+(``docs/format.md``, "Geometry and conventions"), never from the engine:
 
 * ``OA_i = R1 u_i``, ``OB_i = OC + Rot (r1 v_i)``, ``AB_i = OB_i - OA_i``;
 * ``rho_dot_i = AB_i . V / |AB_i|`` for a platform translation velocity ``V``;

@@ -22,7 +22,6 @@ from matplotlib.colors import to_rgba
 from matplotlib.image import imread
 from numpy.testing import assert_allclose
 
-import gough_design
 from gough_design import LegLength, correct_region, demo_problem, parse_problem
 from gough_design.conics import polylines
 from gough_design.demo import DEMO_TOML
@@ -355,10 +354,13 @@ def test_bad_paving(demo, paving, message):
 
 
 def test_no_pyplot():
+    """Drawing a figure never imports pyplot (no global state, no display)."""
     code = (
         "import sys, gough_design.plotting as p, gough_design as g\n"
-        "p.figure(g.demo_problem(), conics=True)\n"
-        "assert 'matplotlib.pyplot' not in sys.modules\n"
+        "fig = p.figure(g.demo_problem(), conics=True)\n"
+        "print(len(fig.axes), 'matplotlib.pyplot' in sys.modules)\n"
     )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
-    assert gough_design.plotting.figure is figure
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    # One set of axes was drawn, and pyplot was never imported.
+    assert done.stdout.split() == ["1", "False"]

@@ -1,0 +1,70 @@
+"""dev.py, the one script of the README's quick start (issue 8, item 12)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _dev(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[ModuleType, list[Any]]:
+    """dev.py as a module, its venv in ``tmp_path`` and its subprocesses recorded."""
+    spec = importlib.util.spec_from_file_location("dev_under_test", ROOT / "dev.py")
+    assert spec is not None and spec.loader is not None
+    dev = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(dev)
+    calls: list[Any] = []
+    venv = tmp_path / ".venv"
+    monkeypatch.setattr(dev, "VENV", venv)
+    monkeypatch.setattr(dev, "PY", venv / "bin" / "python")
+    monkeypatch.setattr(dev, "STAMP", venv / ".installed")
+
+    def check_call(cmd: list[str], **kwargs: Any) -> int:
+        calls.append(("check_call", cmd, kwargs))
+        if cmd[1:3] == ["-m", "venv"]:
+            (venv / "bin").mkdir(parents=True)
+            (venv / "bin" / "python").write_text("")
+        return 0
+
+    def call(cmd: list[str], **kwargs: Any) -> int:
+        calls.append(("call", cmd, kwargs))
+        return 0
+
+    monkeypatch.setattr(dev.subprocess, "check_call", check_call)
+    monkeypatch.setattr(dev.subprocess, "call", call)
+    return dev, calls
+
+
+def test_setup_says_what_it_is_doing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    dev, calls = _dev(tmp_path, monkeypatch)
+    assert dev.main(["demo"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any("creating the virtual environment" in line for line in lines), lines
+    assert any("installing" in line and "about a minute" in line for line in lines), lines
+    assert lines[-1].startswith("dev.py: done")
+    # then the demo itself, from where the user stands
+    kind, cmd, kwargs = calls[-1]
+    assert (kind, cmd[1:]) == ("call", ["-m", "gough_design", "demo"])
+    assert kwargs["cwd"] is None
+    # a second run is silent: nothing to set up
+    assert dev.main(["demo"]) == 0
+    assert capsys.readouterr().out == ""
+
+
+def test_run_passes_arguments_to_the_command_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    dev, calls = _dev(tmp_path, monkeypatch)
+    argv = ["check", "gough-design-demo/demo.toml", "--R1", "1", "--r1", "1"]
+    assert dev.main(["run", *argv]) == 0
+    kind, cmd, kwargs = calls[-1]
+    assert cmd == [str(dev.PY), "-m", "gough_design", *argv]
+    assert kwargs["cwd"] is None  # relative paths are the user's
+    assert "run ..." in dev.__doc__

@@ -170,10 +170,10 @@ def _vector(value: object, key: str, *, nonzero: bool = False, limit: bool = Tru
 
 def _finite(value: object, key: str) -> float:
     """One real number, finite and at most :data:`MAX_MAGNITUDE` in magnitude."""
-    _check_reals(value, key)
-    if np.ndim(value) != 0:
+    arr = _reals(value, key)
+    if arr.ndim != 0:
         raise ProblemError(key, f"expected a number, got {_type_name(value)}")
-    return float(_reals(value, key))
+    return float(arr)
 
 
 _EULER_AXES = set("xyz")

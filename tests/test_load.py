@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 from gough_design import (
     JointAngle,
@@ -703,3 +705,33 @@ def test_api_refuses_huge_numbers() -> None:
         LegVelocity(1e101, [[0.0, 0.0, 1.0]])
     # 1e100 itself is accepted, and numpy numbers are numbers.
     assert LegVelocity(np.float32(1e30), [[0, 0, 1e100]]).velocities[0, 2] == 1e100
+
+
+@given(
+    st.lists(
+        st.floats(min_value=-1e6, max_value=1e6, allow_nan=False).filter(
+            lambda x: x == 0 or abs(x) > 1e-6
+        ),
+        min_size=3,
+        max_size=3,
+    ).filter(any),
+    st.integers(min_value=-1070, max_value=1000),
+)
+def test_direction_scaled_by_any_power_of_two_is_the_same(
+    vector: list[float], exponent: int
+) -> None:
+    """Scaling by 2**k is exact, so the normalised direction must not change at all;
+    and it is the unit vector, by a sum of squares computed here in exact rationals."""
+    from fractions import Fraction
+
+    from gough_design.problem import Robot
+
+    scaled = [math.ldexp(x, exponent) for x in vector]
+    assume(all(math.isfinite(x) for x in scaled))
+    # No component may fall into the subnormals, where scaling loses bits.
+    assume(all(x == 0 or abs(x) >= 2.2250738585072014e-308 for x in scaled))
+    robot = Robot([scaled], [vector])
+    assert np.array_equal(robot.base_dirs, robot.platform_dirs)
+    norm = math.sqrt(float(sum(Fraction(x) ** 2 for x in vector)))
+    expected = [x / norm for x in vector]
+    assert np.allclose(robot.base_dirs[0], expected, rtol=0, atol=4e-16)

@@ -9,7 +9,9 @@
     └── OutputError           an output file cannot be written
 
 The command-line interface turns each of these into one line on stderr and
-exit status 2; anything else reaching a user is a bug.
+exit status 2.  Resource failures (``MemoryError``, ``RecursionError``, an
+``OSError`` of the system) become one line and exit status 1, Ctrl-C exit
+status 130; anything else reaching a user is a bug.
 """
 
 from __future__ import annotations

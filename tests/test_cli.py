@@ -813,3 +813,42 @@ def test_demo_suggests_a_command_that_runs(
     done = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=here, timeout=120)
     assert done.returncode == 0, (hint, done.stderr)
     assert done.stdout.startswith("design R1 = ") and ": feasible" in done.stdout.splitlines()[0]
+
+
+def test_swallowed_interrupt_still_exits_130_quietly(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A Ctrl-C that lands where it cannot propagate (a ``__del__``) is not lost.
+
+    Python prints "Exception ignored in ..." and carries on: the run would
+    complete with exit 0, as the issue saw twice.  The status must be 130 and
+    stderr stay quiet.
+    """
+    import gc
+    import signal
+
+    class Finalised:
+        def __del__(self) -> None:
+            # What the SIGINT handler does when the signal lands here.
+            handler = signal.getsignal(signal.SIGINT)
+            assert callable(handler)
+            handler(signal.SIGINT, None)
+
+    real = cli.correct_region
+
+    def region_then_interrupt(*args: Any, **kwargs: Any) -> Any:
+        Finalised()
+        gc.collect()
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cli, "correct_region", region_then_interrupt)
+    # Python's own hook, as in a real process (pytest's would turn it into a warning).
+    monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)
+    before = signal.getsignal(signal.SIGINT)
+    out = tmp_path / "region.geojson"
+    problem_path = write(tmp_path, problem_text())
+    status, stdout, stderr = run(capsys, "region", problem_path, "-o", out, "--tolerance", "1e-3")
+    assert (status, stdout) == (130, "")
+    assert "Exception ignored" not in stderr and "KeyboardInterrupt" not in stderr
+    # In process (not the command line's own process) the caller's handler is back.
+    assert signal.getsignal(signal.SIGINT) is before

@@ -28,9 +28,10 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import Any
 
 __all__ = ["EXIT_INTERRUPTED", "install_early", "is_command_line", "running"]
 
@@ -59,6 +60,23 @@ def _exit_now(signum: int, frame: FrameType | None) -> None:
 def _interrupt(signum: int, frame: FrameType | None) -> None:
     _state["interrupted"] = True
     raise KeyboardInterrupt
+
+
+def _quiet_unraisable(hook: Callable[[Any], object]) -> Callable[[Any], object]:
+    """An unraisable-exception hook that drops our KeyboardInterrupt.
+
+    A SIGINT landing in a ``__del__`` or a C callback cannot propagate; Python
+    would print "Exception ignored in ..." with its traceback.  It is still
+    remembered (the status becomes 130), so it is dropped quietly.
+    """
+
+    def quiet(unraisable: Any) -> object:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            _state["interrupted"] = True
+            return None
+        return hook(unraisable)
+
+    return quiet
 
 
 def _can_handle() -> bool:
@@ -95,9 +113,12 @@ def running() -> Iterator[None]:
     _state["interrupted"] = False
     if not ignored:
         signal.signal(signal.SIGINT, _interrupt)
+    hook = sys.unraisablehook
+    sys.unraisablehook = _quiet_unraisable(hook)
     try:
         yield
     finally:
+        sys.unraisablehook = hook
         if not ignored:
             after = _exit_now if _state["command_line"] else previous
             signal.signal(signal.SIGINT, signal.SIG_DFL if after is None else after)

@@ -1,7 +1,10 @@
 """Ctrl-C for the command line: exit status 130, quietly, at any moment.
 
-Standard library only, so that it can be imported first, before NumPy,
-SciPy, shapely and matplotlib take their second or so to load.
+Imported first, before NumPy, SciPy, shapely and matplotlib take their
+second or so to load, and itself as light as can be: only ``os``, ``sys``
+(loaded with the interpreter) and the C module ``_signal`` (``signal``
+would import ``enum``, 20 ms of start-up during which Ctrl-C would still
+print a traceback).
 
 Three phases:
 
@@ -24,14 +27,15 @@ affected: their SIGINT handling is restored after :func:`running`.
 
 from __future__ import annotations
 
+import _signal  # type: ignore[import-not-found]
 import os
-import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from types import FrameType
-from typing import Any
+
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from types import FrameType, TracebackType
+    from typing import Any
 
 __all__ = ["EXIT_INTERRUPTED", "install_early", "is_command_line", "running"]
 
@@ -79,18 +83,17 @@ def _quiet_unraisable(hook: Callable[[Any], object]) -> Callable[[Any], object]:
     return quiet
 
 
-def _can_handle() -> bool:
-    return threading.current_thread() is threading.main_thread()
-
-
 def install_early() -> None:
     """If this process is the command line, make SIGINT exit 130 at once (start-up)."""
-    if not is_command_line() or not _can_handle():
+    if not is_command_line():
         return
     _state["command_line"] = True
     # An inherited "ignore" (a background job of a non-interactive shell) is kept.
-    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
-        signal.signal(signal.SIGINT, _exit_now)
+    try:
+        if _signal.getsignal(_signal.SIGINT) != _signal.SIG_IGN:
+            _signal.signal(_signal.SIGINT, _exit_now)
+    except ValueError:  # not the main thread: signals are not ours to handle
+        pass
 
 
 def interrupted() -> bool:
@@ -98,29 +101,40 @@ def interrupted() -> bool:
     return _state["interrupted"]
 
 
-@contextmanager
-def running() -> Iterator[None]:
+class running:
     """Run a command: SIGINT raises ``KeyboardInterrupt`` and is remembered.
 
-    On leaving, the command line's process goes back to exiting 130 at once
-    on SIGINT; any other caller gets its own handler back.
+    A context manager.  On leaving, the command line's process goes back to
+    exiting 130 at once on SIGINT; any other caller gets its own handler back.
     """
-    if not _can_handle():
-        yield
-        return
-    previous = signal.getsignal(signal.SIGINT)
-    ignored = previous is signal.SIG_IGN
-    _state["interrupted"] = False
-    if not ignored:
-        signal.signal(signal.SIGINT, _interrupt)
-    hook = sys.unraisablehook
-    sys.unraisablehook = _quiet_unraisable(hook)
-    try:
-        yield
-    finally:
-        sys.unraisablehook = hook
-        if not ignored:
-            after = _exit_now if _state["command_line"] else previous
+
+    def __enter__(self) -> None:
+        import signal
+
+        self._previous: Any = None
+        self._handled = False
+        _state["interrupted"] = False
+        try:
+            self._previous = signal.getsignal(signal.SIGINT)
+            if self._previous is not signal.SIG_IGN:
+                signal.signal(signal.SIGINT, _interrupt)
+                self._handled = True
+        except ValueError:  # not the main thread
+            pass
+        self._hook = sys.unraisablehook
+        sys.unraisablehook = _quiet_unraisable(self._hook)
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        import signal
+
+        sys.unraisablehook = self._hook
+        if self._handled:
+            after = _exit_now if _state["command_line"] else self._previous
             signal.signal(signal.SIGINT, signal.SIG_DFL if after is None else after)
 
 

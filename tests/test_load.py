@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 from gough_design import (
     JointAngle,
@@ -395,6 +398,58 @@ BAD_INPUT: list[tuple[str, str, str]] = [
         problem_text(workspace=SEGMENT + "euler_seq = 3\n"),
         "segment[1].euler_seq",
     ),
+    # nesting too deep for the reader (issue 8, item 8)
+    (
+        "toml-deep-arrays",
+        problem_text(top="title = " + "[" * 3000 + "]" * 3000 + "\n"),
+        "nested too deeply",
+    ),
+    (
+        "toml-deep-inline-tables",
+        problem_text(top="title = " + "{a = " * 3000 + "1" + "}" * 3000 + "\n"),
+        "nested too deeply",
+    ),
+    # numbers at the edge of floating point (issue 8)
+    (
+        "integer-beyond-float",
+        problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1" + "0" * 400)),
+        "constraint[1].max: number too large",
+    ),
+    (
+        "integer-beyond-int-digits",
+        problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1" + "0" * 5000)),
+        "line 15: number too large",
+    ),
+    (
+        "segment-end-1e308",
+        problem_text(workspace=SEGMENT.replace("to = [0.2,", "to = [1e308,")),
+        "segment[1].to: number too large",
+    ),
+    (
+        "velocity-1e308",
+        problem_text(constraints=VELOCITY.replace("[[0.0, 0.0, 1.0]]", "[[0.0, 0.0, 1e308]]")),
+        "constraint[1].velocities",
+    ),
+    (
+        "box-corner-1e308",
+        problem_text(workspace=BOX.replace("max = [0.1,", "max = [1e308,")),
+        "box[1].max: number too large",
+    ),
+    (
+        "plane-1e200",
+        problem_text(plane=PLANE.replace("R1 = [0.0, 2.0]", "R1 = [0.0, 1e200]")),
+        "plane.R1: number too large",
+    ),
+    (
+        "length-bound-1e101",
+        problem_text(constraints=LENGTH.replace("max = 2.5", "max = 1e101")),
+        "constraint[1].max: number too large",
+    ),
+    (
+        "speed-bound-1e101",
+        problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1.1e100")),
+        "constraint[1].max: number too large",
+    ),
 ]
 
 
@@ -564,3 +619,119 @@ def test_constraints_count_from_one_in_keys(tmp_path: Path) -> None:
     with pytest.raises(ProblemError) as info:
         load_problem(write(tmp_path, text))
     assert info.value.key == "constraint[3].min"
+
+
+# --- directions of any magnitude (issue 8, item 5) ---------------------------------------
+
+ONE_LEG = _robot(base_dirs="[[{u}, 0, {u}]]", platform_dirs="[[{v}, {v}, 0]]")
+
+
+@pytest.mark.parametrize("scale", ["1e154", "1e300", "1.7e308", "1e-320"])
+def test_huge_and_tiny_directions_normalise_exactly(tmp_path: Path, scale: str) -> None:
+    """A direction written 1e300 times larger (or smaller) is the same direction.
+
+    Before the fix, squaring components of 1e154 overflowed: the norm was inf and
+    the direction became (0, 0, 0), a wrong region with exit 0.
+    """
+    scaled = problem_text(robot=ONE_LEG.format(u=scale, v=scale))
+    plain = problem_text(robot=ONE_LEG.format(u="1", v="1"))
+    big = load_problem(write(tmp_path, scaled, "big.toml"))
+    small = load_problem(write(tmp_path, plain, "small.toml"))
+    h = 1 / math.sqrt(2)  # (1, 0, 1) / sqrt(2), written out
+    assert np.allclose(big.robot.base_dirs, [[h, 0, h]], rtol=0, atol=1e-15)
+    assert np.allclose(big.robot.platform_dirs, [[h, h, 0]], rtol=0, atol=1e-15)
+    assert np.array_equal(big.robot.base_dirs, small.robot.base_dirs)
+    assert np.array_equal(big.robot.platform_dirs, small.robot.platform_dirs)
+
+
+def test_huge_rail_and_axis_directions_normalise() -> None:
+    from gough_design.problem import Robot
+
+    robot = Robot(
+        [[1.0, 0.0, 0.0]], [[1.0, 0.0, 0.0]], kind="sliding", leg_length=1.0,
+        rail_dirs=[[0.0, 3e300, 4e300]],
+    )  # fmt: skip
+    assert robot.rail_dirs is not None
+    assert np.allclose(robot.rail_dirs, [[0.0, 0.6, 0.8]], rtol=0, atol=1e-15)
+    angle = JointAngle("base", [0.0, 1e-320, 1e-320], 60.0)
+    h = 1 / math.sqrt(2)
+    assert np.allclose(angle.axis, [0.0, h, h], rtol=0, atol=1e-15)
+
+
+# --- the API checks types as files do (issue 8, item 10) -----------------------------------
+
+
+def _api_cases() -> list[pytest.ParameterSet]:
+    from gough_design.problem import Box, DesignPlane, Robot, Segment
+
+    v = [[0.0, 0.0, 1.0]]
+    cases = [
+        ("speed-str", lambda: LegVelocity("0.65", v), "max", "str"),
+        ("speed-bool", lambda: LegVelocity(True, v), "max", "bool"),
+        ("speed-none", lambda: LegVelocity(None, v), "max", "NoneType"),  # type: ignore[arg-type]
+        ("speed-list-str", lambda: LegVelocity(["0.5"], v), "max", "str"),
+        ("velocity-str", lambda: LegVelocity(0.5, [["0", "0", "1"]]), "velocities", "str"),
+        ("velocity-bool", lambda: LegVelocity(0.5, np.array([[True, False, True]])), "", "bool"),
+        ("length-min-str", lambda: LegLength("0.5", 2.0), "min", "str"),  # type: ignore[arg-type]
+        ("length-max-bool", lambda: LegLength(0.5, True), "max", "bool"),
+        ("angle-max-str", lambda: JointAngle("base", [0, 0, 1], "60"), "max_deg", "str"),  # type: ignore[arg-type]
+        ("axis-none", lambda: JointAngle("base", [0, None, 1], 60.0), "axis", "NoneType"),  # type: ignore[arg-type]
+        ("plane-str", lambda: DesignPlane(("0", 1.0), (0.0, 1.0)), "plane.R1", "str"),  # type: ignore[arg-type]
+        ("plane-bool", lambda: DesignPlane((0.0, 1.0), (False, 1.0)), "plane.r1", "bool"),
+        ("segment-str", lambda: Segment(["0", 0, 1], [0, 0, 1]), "segment.from", "str"),  # type: ignore[arg-type]
+        ("box-none", lambda: Box([0, 0, 0], [1, 1, None]), "box.max", "NoneType"),  # type: ignore[arg-type]
+        ("euler-bool", lambda: Segment([0, 0, 1], [0, 0, 1], [True, 0, 0]), "euler_deg", "bool"),  # type: ignore[arg-type]
+        ("dirs-str", lambda: Robot([["1", 0, 0]], [[1, 0, 0]]), "robot.base_dirs", "str"),  # type: ignore[list-item]
+        ("angles-str", lambda: Robot.from_angles(["0"], [0]), "base_angles_deg", "str"),  # type: ignore[list-item]
+    ]
+    return [pytest.param(make, key, what, id=name) for name, make, key, what in cases]
+
+
+@pytest.mark.parametrize(("make", "key", "what"), _api_cases())
+def test_api_refuses_non_numbers_as_files_do(make: Any, key: str, what: str) -> None:
+    """Before the fix ``LegVelocity("0.65", ...)`` was a speed bound of 0.65."""
+    with pytest.raises(ProblemError) as info:
+        make()
+    assert key in info.value.key
+    assert info.value.message == f"expected a number, got {what}"
+
+
+def test_api_refuses_huge_numbers() -> None:
+    from gough_design.problem import Segment
+
+    with pytest.raises(ProblemError, match=r"segment\.to: number too large"):
+        Segment([0, 0, 1], [0, 0, 10**400])
+    with pytest.raises(ProblemError, match=r"max: number too large"):
+        LegVelocity(1e101, [[0.0, 0.0, 1.0]])
+    # 1e100 itself is accepted, and numpy numbers are numbers.
+    assert LegVelocity(np.float32(1e30), [[0, 0, 1e100]]).velocities[0, 2] == 1e100
+
+
+@given(
+    st.lists(
+        st.floats(min_value=-1e6, max_value=1e6, allow_nan=False).filter(
+            lambda x: x == 0 or abs(x) > 1e-6
+        ),
+        min_size=3,
+        max_size=3,
+    ).filter(any),
+    st.integers(min_value=-1070, max_value=1000),
+)
+def test_direction_scaled_by_any_power_of_two_is_the_same(
+    vector: list[float], exponent: int
+) -> None:
+    """Scaling by 2**k is exact, so the normalised direction must not change at all;
+    and it is the unit vector, by a sum of squares computed here in exact rationals."""
+    from fractions import Fraction
+
+    from gough_design.problem import Robot
+
+    scaled = [math.ldexp(x, exponent) for x in vector]
+    assume(all(math.isfinite(x) for x in scaled))
+    # No component may fall into the subnormals, where scaling loses bits.
+    assume(all(x == 0 or abs(x) >= 2.2250738585072014e-308 for x in scaled))
+    robot = Robot([scaled], [vector])
+    assert np.array_equal(robot.base_dirs, robot.platform_dirs)
+    norm = math.sqrt(float(sum(Fraction(x) ** 2 for x in vector)))
+    expected = [x / norm for x in vector]
+    assert np.allclose(robot.base_dirs[0], expected, rtol=0, atol=4e-16)

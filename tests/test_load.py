@@ -108,8 +108,8 @@ BAD_INPUT: list[tuple[str, str, str]] = [
     ("unknown-key-plane", problem_text(plane=PLANE + "R2 = [0.0, 1.0]\n"), "plane.R2"),
     (
         "unknown-key-segment",
-        problem_text(workspace=SEGMENT + "speed = 1.0\n"),
-        "segment[1].speed",
+        problem_text(workspace=SEGMENT + "sped = 1.0\n"),
+        "segment[1].sped",
     ),
     ("unknown-key-box", problem_text(workspace=BOX + "size = 1.0\n"), "box[1].size"),
     (

@@ -248,7 +248,8 @@ def _pose(pose: dict[str, Any] | None) -> str:
     if not pose:
         return ""
     if "segment" in pose:
-        return f"segment {pose['segment']}, lambda {_number(pose['lambda'])}"
+        named = f" ({pose['name']})" if "name" in pose else ""
+        return f"segment {pose['segment']}{named}, lambda {_number(pose['lambda'])}"
     if "box" in pose:
         point = ", ".join(_number(v) for v in pose["point"])
         return f"box {pose['box']} at ({point})"

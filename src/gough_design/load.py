@@ -29,10 +29,11 @@ from .problem import (
     Robot,
     Segment,
 )
+from .trajectory import read_path
 
 __all__ = ["load_problem", "parse_problem"]
 
-_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint"}
+_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "trajectory"}
 _ROBOT = {
     "base_angles_deg",
     "platform_angles_deg",
@@ -45,15 +46,26 @@ _ROBOT = {
     "rail_branch",
 }
 _PLANE = {"R1", "r1"}
-_SEGMENT = {"from", "to", "euler_deg", "euler_seq", "euler_range_deg"}
+_SEGMENT = {"from", "to", "euler_deg", "euler_seq", "euler_range_deg", "name", "speed"}
 _BOX = {"min", "max", "euler_deg", "euler_seq", "euler_range_deg"}
 _KINDS: dict[str, set[str]] = {
-    "leg_velocity": {"kind", "max", "velocities", "twists"},
+    "leg_velocity": {"kind", "max", "velocities", "twists", "along_path"},
     "leg_length": {"kind", "min", "max"},
     "joint_angle": {"kind", "joint", "axis", "max_deg"},
     "rail_stroke": {"kind", "min", "max"},
 }
 _TWIST = {"v", "omega_deg_s"}
+_TRAJECTORY = {
+    "file",
+    "scale",
+    "origin",
+    "tool_offset",
+    "euler_deg",
+    "euler_seq",
+    "euler_range_deg",
+    "rapid_speed",
+    "arc_tolerance",
+}
 
 _T = TypeVar("_T")
 
@@ -111,11 +123,14 @@ def load_problem(path: str | Path) -> Problem:
         raise TomlSyntaxError(str(path), f"not UTF-8 text ({exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
         raise TomlSyntaxError(str(path), f"malformed TOML: {exc}") from None
-    return parse_problem(data)
+    return parse_problem(data, base=path.parent)
 
 
-def parse_problem(data: Mapping[str, Any]) -> Problem:
+def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Problem:
     """Validate a problem given as a mapping (the parsed TOML document).
+
+    ``base`` is the folder that ``[[trajectory]]`` files are relative to
+    (the problem file's; default: the working directory).
 
     Examples
     --------
@@ -133,9 +148,9 @@ def parse_problem(data: Mapping[str, Any]) -> Problem:
         raise ProblemError("title", "expected a string")
     robot = _robot(_table(data, "robot", required=True))
     plane = _plane(_table(data, "plane", required=True))
-    segments = tuple(
-        _segment(t, f"segment[{i}]") for i, t in enumerate(_tables(data, "segment"), start=1)
-    )
+    segments = _segments(_tables(data, "segment"))
+    for i, t in enumerate(_tables(data, "trajectory"), start=1):
+        segments += _trajectory(t, f"trajectory[{i}]", Path(base) if base is not None else Path())
     boxes = tuple(_box(t, f"box[{i}]") for i, t in enumerate(_tables(data, "box"), start=1))
     constraints = tuple(
         _constraint(t, f"constraint[{i}]", robot.legs)
@@ -250,6 +265,10 @@ def _segment(t: Mapping[str, Any], where: str) -> Segment:
     start = _numbers(_required(t, "from", where), f"{where}.from", length=3)
     end = _numbers(_required(t, "to", where), f"{where}.to", length=3)
     euler, seq, ranges = _orientation(t, where)
+    name = t.get("name")
+    if name is not None and not isinstance(name, str):
+        raise ProblemError(f"{where}.name", "expected a string")
+    speed = _number(t["speed"], f"{where}.speed") if "speed" in t else None
     return _build(
         lambda: Segment(
             _floats(start),
@@ -257,10 +276,85 @@ def _segment(t: Mapping[str, Any], where: str) -> Segment:
             _floats(euler),
             seq,
             None if ranges is None else _floats(ranges),
+            name=name,
+            speed=speed,
         ),
         where,
         prefix="segment.",
     )
+
+
+_PLAIN = {"from", "to", "euler_deg", "euler_seq", "name", "speed"}
+_REAL = (int, float)
+
+
+def _plain(t: Mapping[str, Any]) -> bool:
+    """Whether a segment table has only well-typed keys (the batch path reads it)."""
+    if not t.keys() <= _PLAIN:
+        return False
+    for key in ("from", "to", "euler_deg"):
+        v = t.get(key, (0.0, 0.0, 0.0))
+        if not (isinstance(v, (list, tuple)) and len(v) == 3):
+            return False
+        if not all(type(x) in _REAL for x in v):
+            return False
+    return (
+        type(t.get("speed", 0.0)) in _REAL
+        and isinstance(t.get("name", ""), str)
+        and isinstance(t.get("euler_seq", "xyz"), str)
+    )
+
+
+def _segments(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...]:
+    """Every ``[[segment]]``: checked as arrays at once when they are plain, else one by one.
+
+    Any doubt (a key, a type, a value out of range) sends the whole list
+    through :func:`_segment`, which names the offending key.
+    """
+    fast = _segments_batch(tables) if len(tables) > 16 else None
+    if fast is not None:
+        return fast
+    return tuple(_segment(t, f"segment[{i}]") for i, t in enumerate(tables, start=1))
+
+
+def _segments_batch(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...] | None:
+    if not all(_plain(t) for t in tables):
+        return None
+    zero = (0.0, 0.0, 0.0)
+    try:
+        starts = np.array([t["from"] for t in tables], dtype=float)
+        ends = np.array([t["to"] for t in tables], dtype=float)
+        speeds = np.array([t.get("speed", math.nan) for t in tables], dtype=float)
+    except (KeyError, OverflowError, ValueError, TypeError):
+        return None
+    if not (np.all(np.isfinite(starts)) and np.all(np.isfinite(ends))):
+        return None
+    given = np.array(["speed" in t for t in tables], dtype=bool)
+    if np.any(~np.isfinite(speeds[given])) or np.any(speeds[given] < 0):
+        return None
+    likes: dict[tuple[str, tuple[float, ...]], Segment] = {}
+    rows: list[Segment] = []
+    for i, t in enumerate(tables, start=1):
+        seq = t.get("euler_seq", "xyz")
+        euler = t.get("euler_deg", zero)
+        key = (seq, tuple(euler))
+        like = likes.get(key)
+        if like is None:
+            try:
+                like = likes[key] = _segment(
+                    {
+                        "from": [0, 0, 0],
+                        "to": [0, 0, 0],
+                        "euler_deg": list(euler),
+                        "euler_seq": seq,
+                    },
+                    f"segment[{i}]",
+                )
+            except (ProblemError, OverflowError):
+                return None
+        rows.append(like)
+    names = [t.get("name") for t in tables]
+    return Segment.batch(starts, ends, rows, names, speeds)
 
 
 def _box(t: Mapping[str, Any], where: str) -> Box:
@@ -297,7 +391,10 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
                 )
         else:
             bounds = [_number(raw_max, f"{where}.max")]
-        if "velocities" not in t and "twists" not in t:
+        along = t.get("along_path", False)
+        if not isinstance(along, bool):
+            raise ProblemError(f"{where}.along_path", "expected true or false")
+        if "velocities" not in t and "twists" not in t and not along:
             raise ProblemError(f"{where}.velocities", "missing required key")
         rows = _list(t.get("velocities", []), f"{where}.velocities")
         if "velocities" in t and not rows:
@@ -316,6 +413,7 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
                 _floats(bounds),
                 _floats(vels) if vels else np.zeros((0, 3)),
                 _floats(twists) if twists else np.zeros((0, 6)),
+                along_path=along,
             ),
             where,
         )
@@ -328,6 +426,65 @@ def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
     axis = _numbers(_required(t, "axis", where), f"{where}.axis", length=3)
     max_deg = _number(_required(t, "max_deg", where), f"{where}.max_deg")
     return _build(lambda: JointAngle(joint, _floats(axis), max_deg), where)
+
+
+def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, ...]:
+    """The moves of a tool path file as segments (``C = origin + scale P - Rot tool_offset``)."""
+    _keys(t, _TRAJECTORY, where)
+    file = _required(t, "file", where)
+    if not isinstance(file, str) or not file:
+        raise ProblemError(f"{where}.file", "expected a file name")
+    scale = _number(t.get("scale", 1.0), f"{where}.scale")
+    if scale <= 0:
+        raise ProblemError(f"{where}.scale", "must be > 0")
+    origin = _numbers(t.get("origin", [0.0, 0.0, 0.0]), f"{where}.origin", length=3)
+    offset = _numbers(t.get("tool_offset", [0.0, 0.0, 0.0]), f"{where}.tool_offset", length=3)
+    euler, seq, ranges = _orientation(t, where)
+    rapid = _number(t["rapid_speed"], f"{where}.rapid_speed") if "rapid_speed" in t else None
+    if rapid is not None and rapid < 0:
+        raise ProblemError(f"{where}.rapid_speed", "a speed cannot be negative")
+    tol = _number(t.get("arc_tolerance", 0.01), f"{where}.arc_tolerance")
+    if tol <= 0:
+        raise ProblemError(f"{where}.arc_tolerance", "must be > 0")
+    # Validate the orientation once, through a segment of this orientation.
+    probe = _build(
+        lambda: Segment(
+            np.zeros(3),
+            np.zeros(3),
+            _floats(euler),
+            seq,
+            None if ranges is None else _floats(ranges),
+        ),
+        where,
+        prefix="segment.",
+    )
+    path = base / file
+    if not path.is_file():
+        raise ProblemError(f"{where}.file", f"cannot read {str(path)!r}: no such file")
+    try:
+        moves = read_path(path, file, arc_tolerance=tol, scale=scale)
+    except OSError as exc:
+        raise ProblemError(
+            f"{where}.file", f"cannot read {str(path)!r}: {exc.strerror or exc}"
+        ) from None
+    except UnicodeDecodeError as exc:
+        raise ProblemError(f"{where}.file", f"not UTF-8 text ({exc.reason})") from None
+    except ProblemError as exc:
+        if exc.key in ("", file):
+            raise ProblemError(f"{where}.file", exc.message) from None
+        raise
+    if not len(moves):
+        raise ProblemError(f"{where}.file", "the file has no moves")
+    shift = np.asarray(origin) - probe.rotation @ np.asarray(offset)
+    starts = shift + scale * moves.starts
+    ends = shift + scale * moves.ends
+    if not (np.all(np.isfinite(starts)) and np.all(np.isfinite(ends))):
+        raise ProblemError(f"{where}.scale", "a point of the path overflows")
+    # G-code feeds are in file units per second; CSV speeds already in problem units.
+    speeds = moves.speeds * (1.0 if path.suffix.lower() == ".csv" else scale)
+    if rapid is not None:
+        speeds = np.where(moves.rapid, rapid, speeds)
+    return Segment.batch(starts, ends, probe, moves.names(), speeds)
 
 
 def _twist(t: Any, where: str) -> list[float]:

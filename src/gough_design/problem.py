@@ -154,6 +154,23 @@ def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     )
 
 
+# Many pieces share an orientation (a trajectory has one for all its moves):
+# their rotation is built once per (sequence, angles) and shared, read-only.
+_ROTATIONS: dict[tuple[str, float, float, float], Vec] = {}
+
+
+def _shared_rotation(euler_deg: Vec, euler_seq: str) -> Vec:
+    key = (euler_seq, float(euler_deg[0]), float(euler_deg[1]), float(euler_deg[2]))
+    rot = _ROTATIONS.get(key)
+    if rot is None:
+        if len(_ROTATIONS) > 4096:
+            _ROTATIONS.clear()
+        rot = rotation_matrix(euler_deg, euler_seq)
+        rot.setflags(write=False)
+        _ROTATIONS[key] = rot
+    return rot
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
     """Joint directions of a Gough-type robot with joints on known lines.
@@ -339,6 +356,11 @@ class Segment:
     euler_range_deg : (3, 2) array or None
         Instead of a fixed orientation, every orientation whose Euler angles
         lie in these ``[lo, hi]`` ranges (then ``euler_deg`` is their middle).
+    name : str or None
+        How answers name the segment (trajectory moves: ``"FILE:LINE"``).
+    speed : float or None
+        The platform moves from ``start`` to ``end`` at this speed (>= 0);
+        a ``leg_velocity`` constraint with ``along_path`` checks it here.
     """
 
     start: Vec
@@ -347,6 +369,8 @@ class Segment:
     euler_seq: str = "xyz"
     euler_range_deg: Vec | None = None
     rotation: Vec = field(init=False, repr=False)
+    name: str | None = None
+    speed: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _vector(self.start, "segment.from"))
@@ -358,7 +382,85 @@ class Segment:
         if rng is not None:
             # The nominal orientation of a range is its middle.
             object.__setattr__(self, "euler_deg", np.asarray(rng.mean(axis=1)))
-        object.__setattr__(self, "rotation", rotation_matrix(self.euler_deg, self.euler_seq))
+        object.__setattr__(self, "rotation", _shared_rotation(self.euler_deg, self.euler_seq))
+        if self.name is not None and not isinstance(self.name, str):
+            raise ProblemError("segment.name", "expected a string")
+        if self.speed is not None:
+            speed = _finite(float(self.speed), "segment.speed")
+            if speed < 0:
+                raise ProblemError("segment.speed", "a speed cannot be negative")
+            object.__setattr__(self, "speed", speed)
+
+    @property
+    def path_velocity(self) -> Vec | None:
+        """``speed * (end - start) / |end - start|``, or None (no speed, or no length)."""
+        if not self.speed:
+            return None  # no speed, or at rest: no velocity to check
+        d = self.end - self.start
+        n = float(np.linalg.norm(d))
+        if n == 0 or not math.isfinite(n):
+            return None
+        return np.asarray(self.speed * d / n, dtype=float)
+
+    @classmethod
+    def batch(
+        cls,
+        starts: ArrayLike,
+        ends: ArrayLike,
+        like: Segment | Sequence[Segment],
+        names: Sequence[str | None] | None = None,
+        speeds: ArrayLike | None = None,
+    ) -> tuple[Segment, ...]:
+        """Many segments with ``like``'s orientation, validated as arrays at once.
+
+        ``like`` is one segment for all, or one per segment.
+
+        ``speeds`` holds NaN for a segment without a speed.  This is what a
+        trajectory's moves become; building them one by one through the
+        constructor would check the same orientation 10^5 times.
+
+        Examples
+        --------
+        >>> segs = Segment.batch([[0, 0, 1]], [[1, 0, 1]], Segment([0, 0, 0], [0, 0, 0]),
+        ...                      ["a:1"], [float("nan")])
+        >>> segs[0].name, segs[0].speed, segs[0].end.tolist()
+        ('a:1', None, [1.0, 0.0, 1.0])
+        """
+        S = np.array(starts, dtype=float).reshape(-1, 3)
+        E = np.array(ends, dtype=float).reshape(-1, 3)
+        n = len(S)
+        if E.shape != S.shape:
+            raise ProblemError("segment.to", "one end per start")
+        if not (np.all(np.isfinite(S)) and np.all(np.isfinite(E))):
+            raise ProblemError("segment.from", "NaN or infinite number")
+        sp = np.full(n, np.nan) if speeds is None else np.asarray(speeds, dtype=float)
+        if sp.shape != (n,):
+            raise ProblemError("segment.speed", "one speed per segment")
+        if np.any(np.isinf(sp)):
+            raise ProblemError("segment.speed", "NaN or infinite number")
+        if np.any(sp < 0):
+            raise ProblemError("segment.speed", "a speed cannot be negative")
+        S.setflags(write=False)
+        E.setflags(write=False)
+        name_list = [None] * n if names is None else list(names)
+        likes = [like] * n if isinstance(like, Segment) else list(like)
+        if len(likes) != n or len(name_list) != n:
+            raise ProblemError("segment", "one orientation and one name per segment")
+        speed_list: list[float | None] = [None if v != v else v for v in sp.tolist()]
+        out = []
+        new, put = object.__new__, object.__setattr__
+        for k in range(n):
+            seg, one = new(cls), likes[k]
+            put(seg, "start", S[k])
+            put(seg, "end", E[k])
+            put(seg, "euler_deg", one.euler_deg)
+            put(seg, "euler_seq", one.euler_seq)
+            put(seg, "euler_range_deg", one.euler_range_deg)
+            put(seg, "rotation", one.rotation)
+            put(seg, "name", name_list[k])
+            put(seg, "speed", speed_list[k])
+            out.append(seg)
+        return tuple(out)
 
     def point(self, lam: float | Vec) -> Vec:
         """``OC`` at parameter ``lambda``."""
@@ -398,7 +500,7 @@ class Box:
         if rng is not None:
             # The nominal orientation of a range is its middle.
             object.__setattr__(self, "euler_deg", np.asarray(rng.mean(axis=1)))
-        object.__setattr__(self, "rotation", rotation_matrix(self.euler_deg, self.euler_seq))
+        object.__setattr__(self, "rotation", _shared_rotation(self.euler_deg, self.euler_seq))
 
     @property
     def corners(self) -> Vec:
@@ -430,12 +532,17 @@ class LegVelocity:
     twists : (t, 6) array
         Platform twists ``(v, omega)``, omega in degrees per second; the leg
         speed is ``n . (v + omega x CB)`` with omega in rad/s.
+    along_path : bool
+        Also check, on every segment with a ``speed``, its path velocity
+        ``speed * (to - from) / |to - from|`` (on that segment only);
+        ``velocities`` and ``twists`` may then be empty.
     """
 
     max: Vec
     velocities: Vec = field(default_factory=lambda: np.zeros((0, 3)))
     twists: Vec = field(default_factory=lambda: np.zeros((0, 6)))
     kind: str = field(default="leg_velocity", init=False)
+    along_path: bool = False
 
     def __post_init__(self) -> None:
         m = np.atleast_1d(np.asarray(self.max, dtype=float))
@@ -468,7 +575,9 @@ class LegVelocity:
                 raise ProblemError(f"twists[{j}]", "zero twist")
         t.setflags(write=False)
         object.__setattr__(self, "twists", t)
-        if len(v) == 0 and len(t) == 0:
+        if not isinstance(self.along_path, bool):
+            raise ProblemError("along_path", "expected true or false")
+        if len(v) == 0 and len(t) == 0 and not self.along_path:
             raise ProblemError("velocities", "give at least one velocity or twist")
 
     def bound(self, leg: int) -> float:
@@ -606,6 +715,12 @@ class Problem:
                 raise ProblemError(
                     f"constraint[{j + 1}].kind", '"rail_stroke" is only for kind = "sliding"'
                 )
+            if (
+                isinstance(c, LegVelocity)
+                and c.along_path
+                and not any(s.speed is not None for s in self.segments)
+            ):
+                raise ProblemError(f"constraint[{j + 1}].along_path", "no segment has a speed")
             if isinstance(c, LegVelocity) and c.max.size not in (1, self.robot.legs):
                 raise ProblemError(
                     f"constraint[{j + 1}].max",

@@ -31,6 +31,8 @@ class Piece:
     rotation: Array
     start: Array  #: segment: OC at lambda = 0; box: min corner
     end: Array  #: segment: OC at lambda = 1; box: max corner
+    name: str | None = None  #: the segment's name, if it has one
+    velocity: Array | None = None  #: segment: its path velocity (speed along it), if any
 
     @property
     def displacement(self) -> Array:
@@ -76,7 +78,10 @@ class Piece:
     def describe(self, where: Array | float) -> dict[str, object]:
         """The contract's pose record: segment number and lambda, or box and point."""
         if self.kind == "segment":
-            return {"segment": self.number, "lambda": float(where)}
+            record: dict[str, object] = {"segment": self.number, "lambda": float(where)}
+            if self.name is not None:
+                record["name"] = self.name
+            return record
         return {"box": self.number, "point": [float(v) for v in np.ravel(where)]}
 
 
@@ -100,7 +105,7 @@ def pieces(problem: Problem) -> tuple[Piece, ...]:
 
 def _pieces(problem: Problem) -> list[Piece]:
     out = [
-        Piece("segment", k, s.rotation, s.start, s.end)
+        Piece("segment", k, s.rotation, s.start, s.end, s.name, s.path_velocity)
         for k, s in enumerate(problem.segments, start=1)
         if isinstance(s, Segment)
     ]

@@ -3,6 +3,10 @@
 ``rho_dot = AB.V / |AB| = |V| g`` with ``g`` the cosine of the leg with
 ``V``: the bound holds everywhere iff ``max |g| <= max_i / |V|`` over the
 workspace, and it always holds when ``max_i >= |V|``.
+
+With ``along_path``, each segment with a speed adds its path velocity
+``speed * (to - from) / |to - from|`` on that segment only: one more
+(pose, axis, level) item per such segment, never applied elsewhere.
 """
 
 from __future__ import annotations
@@ -13,10 +17,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..kinematics import segment_cos_extremes, segment_cos_range
 from ..problem import LegVelocity, Problem
 from .base import (
     Carrier,
     CosItem,
+    LegPose,
     Pinches,
     as_points,
     by_group,
@@ -44,7 +50,61 @@ def _items(
         for lp in leg_poses(problem, leg):
             items += [(lp, V[j] / speed[j], float(level[j])) for j in fast]
             slot += [k] * len(fast)
+        lps, axes, speeds = _path_poses(c, problem, leg)
+        items += [(lp, axes[i], c.bound(leg) / float(speeds[i])) for i, lp in enumerate(lps)]
+        slot += [k] * len(lps)
     return items, slot
+
+
+def _path_poses(
+    c: LegVelocity, problem: Problem, leg: int, every: bool = False
+) -> tuple[list[LegPose], Array, Array]:
+    """The leg on every segment whose path velocity can bind: poses, unit axes (m, 3), speeds.
+
+    ``every``: on every segment with a path velocity, binding or not (for ``check``).
+    """
+    if not c.along_path:
+        return [], np.zeros((0, 3)), np.zeros(0)
+    bound = -1.0 if every else c.bound(leg)
+    lps = [
+        lp
+        for lp in leg_poses(problem, leg)
+        if lp.piece.velocity is not None and float(np.linalg.norm(lp.piece.velocity)) > bound
+    ]
+    if not lps:
+        return [], np.zeros((0, 3)), np.zeros(0)
+    vel = np.array([lp.piece.velocity for lp in lps])
+    speeds = np.linalg.norm(vel, axis=1)
+    return lps, vel / speeds[:, None], speeds
+
+
+_CHUNK = 1 << 18  #: segments x design points evaluated at once (memory bound)
+
+
+def _path_arrays(lps: Sequence[LegPose]) -> tuple[Array, Array, Array]:
+    starts = np.array([lp.piece.start for lp in lps])
+    disp = np.array([lp.piece.displacement for lp in lps])
+    w = np.array([lp.w for lp in lps])
+    return starts, disp, w
+
+
+def _path_worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+    """Largest |leg speed| (N,) under the path velocities, each on its own segment."""
+    worst = np.zeros(R1.shape)
+    lps, axes, speeds = _path_poses(c, problem, leg)
+    if not lps:
+        return worst
+    starts, disp, w = _path_arrays(lps)
+    u = lps[0].u
+    step = max(1, _CHUNK // max(1, R1.size))
+    for i in range(0, len(lps), step):
+        sl = slice(i, i + step)
+        # (segment, point, 3): X0 = start - A', A' = R1 u - r1 w.
+        X0 = starts[sl, None, :] - (R1[None, :, None] * u - r1[None, :, None] * w[sl, None, :])
+        hi, lo = segment_cos_range(X0, disp[sl, None, :], axes[sl, None, :])
+        s = speeds[sl, None] * np.maximum(hi, -lo)
+        worst = np.maximum(worst, s.max(axis=0))
+    return worst
 
 
 def carriers(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
@@ -76,6 +136,18 @@ def _worst(
             if R1.size == 1 and upd[0]:
                 w = wmax if gmax[0] >= -gmin[0] else wmin
                 where = [(lp.piece, w[0], j)]
+    lps, axes, speeds = _path_poses(c, problem, leg, every=R1.size == 1)
+    if lps and R1.size == 1:
+        starts, disp, w = _path_arrays(lps)
+        X0 = starts - (R1[0] * lps[0].u - r1[0] * w)
+        gmax, lmax, gmin, lmin = segment_cos_extremes(X0, disp, axes)
+        s = speeds * np.maximum(gmax, -gmin)
+        i = int(np.argmax(s))
+        if s[i] > best[0]:
+            best = np.array([s[i]])
+            where = [(lps[i].piece, lmax[i] if gmax[i] >= -gmin[i] else lmin[i], "path")]
+    elif lps:
+        best = np.maximum(best, _path_worst(c, problem, leg, R1, r1))
     return best, where
 
 
@@ -84,11 +156,11 @@ def feasible(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -
     V = c.translations
     speed = np.linalg.norm(V, axis=1)
     fast = speed > c.bound(leg)  # the others never bind: |leg speed| <= |V|
-    if not fast.any():
-        return np.ones(R1.shape, bool)
-    V, speed = V[fast], speed[fast]
-    gmax, gmin = workspace_cos_range(problem, leg, lambda _: V / speed[:, None], R1, r1, key=c)
-    worst = np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0)
+    worst = _path_worst(c, problem, leg, R1, r1)
+    if fast.any():
+        V, speed = V[fast], speed[fast]
+        gmax, gmin = workspace_cos_range(problem, leg, lambda _: V / speed[:, None], R1, r1, key=c)
+        worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
     return np.asarray(worst <= c.bound(leg), dtype=bool)
 
 
@@ -107,5 +179,5 @@ def report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> dict[str, 
         "max_ratio": ratios[leg],
         "leg": leg + 1,
         "pose": piece.describe(where),
-        "velocity": j + 1,
+        "velocity": j + 1 if isinstance(j, int) else j,
     }

@@ -449,7 +449,7 @@ def constraint_label(c: Constraint) -> str:
     if isinstance(c, LegVelocity):
         m = np.atleast_1d(c.max)
         bound = f"{m[0]:g}" if np.all(m == m[0]) else "per-leg bounds"
-        return f"leg velocity ≤ {bound}"
+        return f"leg velocity ≤ {bound}" + (" along the path" if c.along_path else "")
     if isinstance(c, LegLength):
         if c.min is not None and c.max is not None:
             return f"leg length in [{c.min:g}, {c.max:g}]"

@@ -156,6 +156,7 @@ def verify(
     """
     if eps is not None and not (math.isfinite(eps) and eps > 0):
         raise ProblemError("eps", f"must be a positive number, got {eps!r}")
+    problem.refuse_path_velocities("verify")
     with quiet():
         return _verify(problem, R1, r1, eps)
 

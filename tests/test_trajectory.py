@@ -1,0 +1,539 @@
+"""Tool path files (G-code, CSV), segment names and speeds, and ``along_path``.
+
+Every expected value is computed here by hand or by dense sampling, never by
+the code under test.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from scipy.spatial.transform import Rotation
+
+from gough_design import UnsupportedError, load_problem
+from gough_design.cli import main
+from gough_design.errors import ProblemError
+from gough_design.evaluate import check
+from gough_design.region import correct_region
+from gough_design.trajectory import read_csv, read_gcode
+
+# --- G-code, by hand ------------------------------------------------------------
+
+
+def gcode(text: str, tol: float = 0.01):  # noqa: ANN201 - a Moves
+    return read_gcode(text, "p.ngc", arc_tolerance=tol)
+
+
+def test_linear_moves_feed_is_modal_and_comments_are_ignored() -> None:
+    m = gcode(
+        "%\n"
+        "(pocket) G21 G90 G54\n"
+        "N10 G0 X1 Y2 ; rapid\n"
+        "N20 S1000 M3 T1\n"
+        "G1 Z-1 F120 (plunge)\n"
+        "X4\n"  # G1 and F120 are modal
+        "G1 Y6 F600\n"
+        "G0 Z5\n"
+        "M30\n"
+    )
+    assert m.starts.tolist() == [[0, 0, 0], [1, 2, 0], [1, 2, -1], [4, 2, -1], [4, 6, -1]]
+    assert m.ends.tolist() == [[1, 2, 0], [1, 2, -1], [4, 2, -1], [4, 6, -1], [4, 6, 5]]
+    speeds = m.speeds.tolist()
+    assert math.isnan(speeds[0]) and math.isnan(speeds[4])
+    assert speeds[1:4] == [2.0, 2.0, 10.0]  # F / 60, file units per second
+    assert m.names() == ["p.ngc:3", "p.ngc:5", "p.ngc:6", "p.ngc:7", "p.ngc:8"]
+    assert m.rapid.tolist() == [True, False, False, False, True]
+
+
+def test_incremental_and_inch() -> None:
+    m = gcode("G91 G1 X1 Y1 F60\nX1\nG90 X0\nG20 G1 X1 F10\nG21 X1\n")
+    assert m.ends.tolist() == [[1, 1, 0], [2, 1, 0], [0, 1, 0], [25.4, 1, 0], [1, 1, 0]]
+    assert m.speeds.tolist() == [1.0, 1.0, 1.0, 25.4 * 10 / 60, 25.4 * 10 / 60]
+    # G91 under G20: the increment is converted, the position is not.
+    m = gcode("G1 X10 F60\nG20 G91 X1\n")
+    assert m.ends[-1].tolist() == [35.4, 0, 0]
+
+
+def fewest_chords(r: float, sweep: float, tol: float) -> int:
+    """Brute force: the first n whose equal chords have sagitta <= tol."""
+    n = 1
+    while r * (1 - math.cos(abs(sweep) / (2 * n))) > tol:
+        n += 1
+    return n
+
+
+def arc_check(m, centre, r, a0, sweep, tol, z=(0.0, 0.0)) -> None:  # noqa: ANN001
+    n = fewest_chords(r, sweep, tol)
+    assert len(m) == n
+    pts = np.vstack([m.starts, m.ends[-1:]])
+    ang = a0 + sweep * np.arange(n + 1) / n
+    expect = np.stack(
+        [centre[0] + r * np.cos(ang), centre[1] + r * np.sin(ang), np.linspace(*z, n + 1)], axis=1
+    )
+    np.testing.assert_allclose(pts, expect, atol=1e-9)
+    np.testing.assert_array_equal(m.starts[1:], m.ends[:-1])
+    # Sagitta of each chord: r minus the distance from the centre to its middle.
+    mid = (m.starts[:, :2] + m.ends[:, :2]) / 2
+    sag = r - np.linalg.norm(mid - np.asarray(centre), axis=1)
+    assert np.all(sag <= tol + 1e-12)
+    if n > 1:  # one chord fewer would not do
+        assert r * (1 - math.cos(abs(sweep) / (2 * (n - 1)))) > tol
+
+
+@pytest.mark.parametrize("tol", [0.01, 0.5, 3.0])
+def test_arcs_ij_both_directions(tol: float) -> None:
+    # G3: counter-clockwise quarter from (10, 0) to (0, 10) around the origin.
+    m = gcode("G1 X10 F60\nG3 X0 Y10 I-10 J0", tol)
+    m = m.__class__(*(a[1:] for a in (m.starts, m.ends, m.speeds, m.lines, m.rapid)), m.label)
+    arc_check(m, (0, 0), 10, 0.0, math.pi / 2, tol)
+    assert set(m.names()) == {"p.ngc:2"}
+    assert np.all(m.speeds == 1.0)
+    # G2: clockwise, three quarters from (10, 0) to (0, 10).
+    m = gcode("G0 X10\nG2 X0 Y10 I-10 J0 F60", tol)
+    m = m.__class__(*(a[1:] for a in (m.starts, m.ends, m.speeds, m.lines, m.rapid)), m.label)
+    arc_check(m, (0, 0), 10, 0.0, -1.5 * math.pi, tol)
+
+
+def drop_first(m):  # noqa: ANN001, ANN201
+    return m.__class__(*(a[1:] for a in (m.starts, m.ends, m.speeds, m.lines, m.rapid)), m.label)
+
+
+@pytest.mark.parametrize("word", ["G2", "G3"])
+def test_full_circles(word: str) -> None:
+    m = drop_first(gcode(f"G0 X10 Y5\n{word} X10 Y5 I-4 J0 F60", 0.01))
+    sweep = -2 * math.pi if word == "G2" else 2 * math.pi
+    arc_check(m, (6, 5), 4, 0.0, sweep, 0.01)
+
+
+def test_arcs_r_form() -> None:
+    # G3 R10 from (10, 0) to (0, 10): the short arc around the origin.
+    m = drop_first(gcode("G0 X10\nG3 X0 Y10 R10 F60"))
+    arc_check(m, (0, 0), 10, 0.0, math.pi / 2, 0.01)
+    # G3 R-10: the long arc, around (10, 10), from angle -90 deg to 180 deg ccw.
+    m = drop_first(gcode("G0 X10\nG3 X0 Y10 R-10 F60"))
+    arc_check(m, (10, 10), 10, -math.pi / 2, 1.5 * math.pi, 0.01)
+    # G2 R10: the short clockwise arc, around (10, 10).
+    m = drop_first(gcode("G0 X10\nG2 X0 Y10 R10 F60"))
+    arc_check(m, (10, 10), 10, -math.pi / 2, -math.pi / 2, 0.01)
+    # G2 R-10: the long clockwise arc, around the origin.
+    m = drop_first(gcode("G0 X10\nG2 X0 Y10 R-10 F60"))
+    arc_check(m, (0, 0), 10, 0.0, -1.5 * math.pi, 0.01)
+    # Inch R form and a helix: Z varies linearly along the chords.
+    m = drop_first(gcode("G0 X254\nG20 G3 X0 Y10 Z-1 R10 F6", 0.1))
+    arc_check(m, (0, 0), 254, 0.0, math.pi / 2, 0.1, z=(0.0, -25.4))
+    assert np.allclose(m.speeds, 25.4 * 6 / 60)
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "needle"),
+    [
+        ("G1 X1 F60\nG81 X1 Y1 Z-2 R1\n", 2, "canned"),
+        ("G1 X1 F60\nG83 X1 Z-2 R1 Q1\n", 2, "canned"),
+        ("G41 D1\n", 1, "compensation"),
+        ("G1 X1 F60\nG42 X2\n", 2, "compensation"),
+        ("G93 G1 X1 F2\n", 1, "inverse time"),
+        ("G18\nG2 X1 Z1 I1 F60\n", 1, "XY plane"),
+        ("G19\n", 1, "XY plane"),
+        ("G1 X1 F60\n\nG1 X2 A10\n", 3, "rotary"),
+        ("G1 X1 B0 F60\nB1\n", 2, "rotary"),
+        ("G1 X1 F60\nC5\n", 2, "rotary"),
+        ("G92 X0\n", 1, "offsets"),
+        ("G28\n", 1, "home"),
+        ("G1 X#1 F60\n", 1, "cannot read"),
+        ("G1 X[1+2] F60\n", 1, "cannot read"),
+        ("G1 X1\n", 1, "feed"),
+        ("X1\n", 1, "motion mode"),
+        ("G1 X1 E3 F60\n", 1, "E3"),
+        ("G0 X10\nG3 X0 Y11 I-10 J0 F60\n", 2, "not on the circle"),
+        ("G0 X10\nG3 X-10 Y0 R5 F60\n", 2, "smaller than half"),
+        ("G0 X10\nG3 X10 Y0 R5 F60\n", 2, "full circle"),
+        ("G0 X10\nG3 X0 Y10 F60\n", 2, "I/J or R"),
+        ("G0 X10\nG3 X0 Y10 I-10 K1 F60\n", 2, "K"),
+        ("G1 X1 F60 (open\n", 1, "parenthesis"),
+        ("G0 G1 X1 F60\n", 1, "two motion"),
+        ("G1 X1 F60\nI3\n", 2, "without a G2/G3"),
+        ("G1 X1 F60\nG2.5 X1\n", 2, "G2.5"),
+    ],
+)
+def test_rejected_constructs_name_their_line(text: str, line: int, needle: str) -> None:
+    with pytest.raises(ProblemError) as info:
+        gcode(text)
+    assert info.value.key == f"p.ngc:{line}"
+    assert needle in info.value.message
+
+
+# --- CSV ------------------------------------------------------------------------
+
+
+def test_csv_with_speed_and_with_t() -> None:
+    m = read_csv("x,y,z,speed\n0,0,0,9\n3,4,0,0.5\n3,4,0,0.7\n3,4,2,0.25\n", "p.csv")
+    # The zero-length move (rows 3 -> 4) is dropped; a move takes its end row's speed.
+    assert m.ends.tolist() == [[3, 4, 0], [3, 4, 2]]
+    assert m.speeds.tolist() == [0.5, 0.25]
+    assert m.names() == ["p.csv:3", "p.csv:5"]
+    m = read_csv("t, x, y, z\n0, 0,0,0\n2, 3,4,0\n\n2.5, 3,4,1\n", "p.csv", scale=0.1)
+    assert np.allclose(m.speeds, [0.1 * 5 / 2, 0.1 * 1 / 0.5])
+    assert m.names() == ["p.csv:3", "p.csv:5"]
+    m = read_csv("x,y,z\n0,0,0\n1,0,0\n", "p.csv")
+    assert np.isnan(m.speeds).all()
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "needle"),
+    [
+        ("x,y,z,t\n0,0,0,1\n1,0,0,1\n", "p.csv:3", "increase"),
+        ("x,y,z,w\n0,0,0,1\n1,0,0,1\n", "p.csv:1", "unknown column"),
+        ("x,y\n0,0\n1,0\n", "p.csv:1", "missing column 'z'"),
+        ("x,y,z,t,speed\n0,0,0,0,1\n1,0,0,1,1\n", "p.csv:1", "not both"),
+        ("x,y,z\n0,0,0\n1,a,0\n", "p.csv:3", "numbers"),
+        ("x,y,z\n0,0,0\n1,0\n", "p.csv:3", "columns"),
+        ("x,y,z,speed\n0,0,0,1\n1,0,0,-1\n", "p.csv:3", "negative"),
+        ("x,y,z\n0,0,0\n", "p.csv", "two rows"),
+    ],
+)
+def test_csv_bad_input(text: str, key: str, needle: str) -> None:
+    with pytest.raises(ProblemError) as info:
+        read_csv(text, "p.csv")
+    assert info.value.key == key and needle in info.value.message
+
+
+# --- the loader -----------------------------------------------------------------
+
+HEAD = """
+[robot]
+base_angles_deg     = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [-45, 45, 75, 165, 195, 285]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+"""
+
+VELOCITY = """
+[[constraint]]
+kind = "leg_velocity"
+max = 0.3
+along_path = true
+"""
+
+
+def write(tmp_path: Path, toml: str, files: dict[str, str] | None = None) -> Path:
+    for name, text in (files or {}).items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    p = tmp_path / "problem.toml"
+    p.write_text(toml)
+    return p
+
+
+def test_trajectory_places_the_platform_centre(tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+    prog = "G21 G90\nG0 X10 Y0 Z5\nG1 Z-2 F150\nG1 X30 F600\nG0 Z5\n"
+    toml = (
+        HEAD
+        + VELOCITY
+        + """
+[[trajectory]]
+file = "sub/p.ngc"
+scale = 0.001
+origin = [0.1, -0.2, 1.0]
+tool_offset = [0, 0.05, -0.15]
+euler_deg = [5, -3, 20]
+euler_seq = "xyz"
+rapid_speed = 0.2
+"""
+    )
+    path = write(tmp_path, toml, {"sub/p.ngc": prog})
+    monkeypatch.chdir("/")  # the file is found relative to the problem file
+    problem = load_problem(path)
+    rot = Rotation.from_euler("xyz", [5, -3, 20], degrees=True).as_matrix()
+    shift = np.array([0.1, -0.2, 1.0]) - rot @ np.array([0, 0.05, -0.15])
+    P = np.array([[0, 0, 0], [10, 0, 5], [10, 0, -2], [30, 0, -2], [30, 0, 5]], float)
+    C = shift + 0.001 * P
+    segs = problem.segments
+    assert len(segs) == 4
+    for k, s in enumerate(segs):
+        np.testing.assert_allclose(s.start, C[k], atol=1e-15)
+        np.testing.assert_allclose(s.end, C[k + 1], atol=1e-15)
+        np.testing.assert_allclose(s.rotation, rot, atol=1e-15)
+    assert [s.name for s in segs] == ["sub/p.ngc:2", "sub/p.ngc:3", "sub/p.ngc:4", "sub/p.ngc:5"]
+    assert [s.speed for s in segs] == pytest.approx([0.2, 150 * 0.001 / 60, 600 * 0.001 / 60, 0.2])
+    # Without rapid_speed the G0 moves are workspace without a speed.
+    path.write_text(toml.replace("rapid_speed = 0.2\n", ""))
+    segs = load_problem(path).segments
+    assert [s.speed is None for s in segs] == [True, False, False, True]
+
+
+@pytest.mark.parametrize(
+    ("extra", "files", "key"),
+    [
+        ('[[trajectory]]\nfile = "nope.ngc"\n', {}, "trajectory[1].file"),
+        ('[[trajectory]]\nfile = "p.txt"\n', {"p.txt": "G1 X1 F1\n"}, "trajectory[1].file"),
+        ('[[trajectory]]\nfile = "p.ngc"\n', {"p.ngc": "(nothing)\n"}, "trajectory[1].file"),
+        ('[[trajectory]]\nfile = "p.ngc"\nfeed = 1\n', {"p.ngc": "G1 X1 F1"}, "trajectory[1].feed"),
+        (
+            '[[trajectory]]\nfile = "p.ngc"\nscale = 0\n',
+            {"p.ngc": "G1 X1 F1"},
+            "trajectory[1].scale",
+        ),
+        (
+            '[[trajectory]]\nfile = "p.ngc"\norigin = [0, 0]\n',
+            {"p.ngc": "G1 X1 F1"},
+            "trajectory[1].origin",
+        ),
+        (
+            '[[trajectory]]\nfile = "p.ngc"\neuler_seq = "xxy"\n',
+            {"p.ngc": "G1 X1 F1"},
+            "trajectory[1].euler_seq",
+        ),
+        (
+            '[[trajectory]]\nfile = "p.ngc"\nrapid_speed = -1\n',
+            {"p.ngc": "G1 X1 F1"},
+            "trajectory[1].rapid_speed",
+        ),
+        (
+            '[[trajectory]]\nfile = "p.ngc"\narc_tolerance = 0\n',
+            {"p.ngc": "G1 X1 F1"},
+            "trajectory[1].arc_tolerance",
+        ),
+        ('[[trajectory]]\nfile = "p.ngc"\n', {"p.ngc": "G1 X1 F1\nG81 Z1\n"}, "p.ngc:2"),
+        ("[[segment]]\nfrom = [0, 0, 1]\nto = [1, 0, 1]\nspeed = -1\n", {}, "segment[1].speed"),
+        ("[[segment]]\nfrom = [0, 0, 1]\nto = [1, 0, 1]\nname = 3\n", {}, "segment[1].name"),
+        ("[[segment]]\nfrom = [0, 0, 1]\nto = [1, 0, 1]\n", {}, "constraint[1].along_path"),
+    ],
+)
+def test_bad_trajectory_input(tmp_path: Path, extra: str, files: dict, key: str, capsys) -> None:  # noqa: ANN001
+    path = write(tmp_path, HEAD + VELOCITY + extra, files)
+    with pytest.raises(ProblemError) as info:
+        load_problem(path)
+    assert info.value.key == key
+    status = main(["check", str(path), "--R1", "1", "--r1", "0.5"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and key in err and "Traceback" not in err
+
+
+def test_along_path_must_be_boolean(tmp_path: Path) -> None:
+    seg = "[[segment]]\nfrom = [0, 0, 1]\nto = [1, 0, 1]\nspeed = 1\n"
+    path = write(tmp_path, HEAD + VELOCITY.replace("true", "1") + seg)
+    with pytest.raises(ProblemError, match=r"constraint\[1\].along_path"):
+        load_problem(path)
+
+
+def test_many_plain_segments_load_like_one_by_one(tmp_path: Path) -> None:
+    """The batch path of the loader and the per-segment path agree, bit for bit."""
+    rng = np.random.default_rng(3)
+    rows = []
+    for k in range(40):
+        a, b = rng.uniform(-0.3, 0.3, 3) + [0, 0, 1], rng.uniform(-0.3, 0.3, 3) + [0, 0, 1]
+        e = [0, 0, int(k % 3) * 5]
+        extra = f'speed = {k / 10}\nname = "s{k}"\n' if k % 2 else ""
+        rows.append(
+            f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\neuler_deg = {e}\n{extra}"
+        )
+    path = write(tmp_path, HEAD + VELOCITY + "\n".join(rows))
+    batch = load_problem(path).segments
+    # One bad value sends everything through the one-by-one path: same segments
+    # but for that one, and the message names it.
+    bad = rows[:]
+    bad[7] = bad[7].replace("speed = 0.7", "speed = -0.7")
+    path.write_text(HEAD + VELOCITY + "\n".join(bad))
+    with pytest.raises(ProblemError, match=r"segment\[8\].speed"):
+        load_problem(path)
+    single = [load_problem(write(tmp_path, HEAD + VELOCITY + r)).segments[0] for r in rows[1::2]]
+    for s, t in zip(batch[1::2], single, strict=True):
+        assert s.start.tolist() == t.start.tolist() and s.end.tolist() == t.end.tolist()
+        assert s.rotation.tolist() == t.rotation.tolist()
+        assert (s.name, s.speed) == (t.name, t.speed)
+    assert batch[0].name is None and batch[0].speed is None
+    np.testing.assert_allclose(
+        batch[4].rotation, Rotation.from_euler("xyz", [0, 0, 5], degrees=True).as_matrix()
+    )
+
+
+# --- along_path: the semantics, against dense sampling ---------------------------
+
+PATH = (
+    HEAD
+    + """
+[[segment]]
+from = [-0.3, -0.2, 1.0]
+to   = [ 0.3, -0.2, 1.1]
+speed = 0.5
+name = "pass 1"
+
+[[segment]]
+from = [ 0.3, -0.2, 1.1]
+to   = [ 0.3,  0.3, 1.2]
+euler_deg = [0, 0, 10]
+speed = 0.2
+
+[[segment]]
+from = [ 0.3,  0.3, 1.2]
+to   = [-0.3,  0.3, 1.0]
+euler_deg = [5, 0, -10]
+
+[[constraint]]
+kind = "leg_velocity"
+max = 0.3
+along_path = true
+velocities = [[0.0, 0.0, 0.25]]
+"""
+)
+
+SEGS = [  # (from, to, euler, path speed or None)
+    ([-0.3, -0.2, 1.0], [0.3, -0.2, 1.1], [0, 0, 0], 0.5),
+    ([0.3, -0.2, 1.1], [0.3, 0.3, 1.2], [0, 0, 10], 0.2),
+    ([0.3, 0.3, 1.2], [-0.3, 0.3, 1.0], [5, 0, -10], None),
+]
+BASE = [-15, 15, 105, 135, 225, 255]
+PLAT = [-45, 45, 75, 165, 195, 285]
+
+
+def sampled_worst(R1: float, r1: float, samples: int = 20001) -> tuple[float, int, int]:
+    """Largest |leg speed| by dense sampling: (speed, leg from 1, segment from 1)."""
+    lam = np.linspace(0, 1, samples)[:, None]
+    best = (-1.0, 0, 0)
+    for k, (a, b, e, speed) in enumerate(SEGS, start=1):
+        a, b = np.array(a), np.array(b)
+        rot = Rotation.from_euler("xyz", e, degrees=True).as_matrix()
+        vels = [np.array([0.0, 0.0, 0.25])]
+        if speed is not None:
+            vels.append(speed * (b - a) / np.linalg.norm(b - a))
+        C = a + lam * (b - a)
+        for leg, (ab, pb) in enumerate(zip(BASE, PLAT, strict=True), start=1):
+            u = np.array([math.cos(math.radians(ab)), math.sin(math.radians(ab)), 0])
+            v = np.array([math.cos(math.radians(pb)), math.sin(math.radians(pb)), 0])
+            AB = C + r1 * (rot @ v) - R1 * u
+            n = AB / np.linalg.norm(AB, axis=1, keepdims=True)
+            for V in vels:
+                s = float(np.max(np.abs(n @ V)))
+                if s > best[0]:
+                    best = (s, leg, k)
+    return best
+
+
+@pytest.mark.parametrize("design", [(1.0, 0.5), (1.6, 0.2), (0.4, 1.1), (1.9, 1.9), (0.1, 0.1)])
+def test_check_path_velocity_against_sampling(tmp_path: Path, design: tuple[float, float]) -> None:
+    problem = load_problem(write(tmp_path, PATH))
+    answer = check(problem, *design)
+    row = answer["constraints"][0]
+    speed, leg, seg = sampled_worst(*design)
+    assert row["max_speed"] >= speed - 1e-12
+    assert row["max_speed"] <= speed + 1e-6
+    assert row["ok"] == (row["max_speed"] <= 0.3)
+    if row["pose"]["segment"] == 1:
+        assert row["pose"]["name"] == "pass 1"
+    else:
+        assert "name" not in row["pose"]
+
+
+def test_region_path_velocity_against_sampling(tmp_path: Path) -> None:
+    problem = load_problem(write(tmp_path, PATH))
+    region = correct_region(problem)[None]
+
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(0, 2, (150, 2))
+    agree = 0
+    for R1, r1 in pts:
+        speed = sampled_worst(R1, r1, 4001)[0]
+        if abs(speed - 0.3) < 2e-3:
+            continue  # too near the boundary for sampling to tell
+        inside = region.contains(shapely.Point(R1, r1))
+        assert inside == (speed <= 0.3), (R1, r1, speed)
+        agree += 1
+    assert agree > 100
+
+
+# --- the plunge: a fast feed on one segment no longer empties the region ----------
+
+PLUNGE = (
+    HEAD
+    + """
+[[segment]]
+from = [0.0, 0.0, 1.1]
+to   = [0.0, 0.0, 1.0]
+speed = 0.12     # the plunge
+name = "plunge"
+
+[[segment]]
+from = [0.0, 0.0, 1.0]
+to   = [0.3, 0.0, 1.0]
+speed = 0.05
+
+[[segment]]
+from = [0.3, 0.0, 1.0]
+to   = [0.3, 0.3, 1.0]
+speed = 0.05
+
+[[constraint]]
+kind = "leg_velocity"
+max = 0.1
+along_path = true
+"""
+)
+
+
+def test_plunge_velocity_applies_to_the_plunge_only(tmp_path: Path) -> None:
+    along = load_problem(write(tmp_path, PLUNGE))
+    # The old way: the plunge velocity at every pose.
+    everywhere = load_problem(
+        write(
+            tmp_path,
+            PLUNGE.replace(
+                "along_path = true", "velocities = [[0, 0, -0.12], [0.05, 0, 0], [0, 0.05, 0]]"
+            ),
+        )
+    )
+    ra, rb = correct_region(along)[None], correct_region(everywhere)[None]
+    # Applied everywhere, the plunge feed costs half the region.
+    assert rb.difference(ra).area < 1e-9 and ra.area > rb.area + 1.0
+    p = ra.difference(rb).representative_point()
+    design = (p.x, p.y)
+    assert check(along, *design)["feasible"] and not check(everywhere, *design)["feasible"]
+    # Hand check at that design: the plunge's speed on the other segments would
+    # exceed the bound, on the plunge itself it does not.
+    R1, r1 = design
+    lam = np.linspace(0, 1, 20001)[:, None]
+    ends = [
+        ([0, 0, 1.1], [0, 0, 1.0]),
+        ([0, 0, 1.0], [0.3, 0, 1.0]),
+        ([0.3, 0, 1.0], [0.3, 0.3, 1.0]),
+    ]
+    plunge = np.array([0, 0, -0.12])
+    worst = []
+    for a, b in ends:
+        C = np.array(a) + lam * (np.array(b) - np.array(a))
+        w = 0.0
+        for ab, pb in zip(BASE, PLAT, strict=True):
+            u = np.array([math.cos(math.radians(ab)), math.sin(math.radians(ab)), 0])
+            v = np.array([math.cos(math.radians(pb)), math.sin(math.radians(pb)), 0])
+            AB = C + r1 * v - R1 * u
+            w = max(w, float(np.max(np.abs(AB @ plunge) / np.linalg.norm(AB, axis=1))))
+        worst.append(w)
+    assert worst[0] <= 0.1 + 1e-9 and max(worst[1:]) > 0.1
+
+
+def test_check_table_and_json_name_the_segment(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    path = write(tmp_path, PLUNGE)
+    assert main(["check", str(path), "--R1", "1.0", "--r1", "0.1", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)["constraints"][0]
+    assert row["pose"]["segment"] in (1, 2, 3)
+    if row["pose"]["segment"] == 1:
+        assert row["pose"]["name"] == "plunge"
+    assert main(["check", str(tmp_path / "problem.toml"), "--R1", "0.5", "--r1", "0.05"]) == 0
+
+
+def test_certified_engine_refuses_along_path(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    from gough_design.certify import pave, verify
+
+    problem = load_problem(write(tmp_path, PLUNGE))
+    with pytest.raises(UnsupportedError, match=r"constraint\[1\].along_path"):
+        verify(problem, 1.0, 0.5)
+    with pytest.raises(UnsupportedError, match=r"constraint\[1\].along_path"):
+        pave(problem, 0.1)
+    status = main(["verify", str(tmp_path / "problem.toml"), "--R1", "1", "--r1", "0.5"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "along_path" in err

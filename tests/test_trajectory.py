@@ -50,6 +50,11 @@ def test_linear_moves_feed_is_modal_and_comments_are_ignored() -> None:
     assert m.rapid.tolist() == [True, False, False, False, True]
 
 
+def test_semicolon_inside_a_parenthesis_comment_and_a_parenthesis_after_a_semicolon() -> None:
+    m = gcode("(tool; 10 mm) G1 X1 F60 (a) ; then (unbalanced\nG1 X2 (b;c) Y3\n")
+    assert m.ends.tolist() == [[1, 0, 0], [2, 3, 0]]
+
+
 def test_incremental_and_inch() -> None:
     m = gcode("G91 G1 X1 Y1 F60\nX1\nG90 X0\nG20 G1 X1 F10\nG21 X1\n")
     assert m.ends.tolist() == [[1, 1, 0], [2, 1, 0], [0, 1, 0], [25.4, 1, 0], [1, 1, 0]]

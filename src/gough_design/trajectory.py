@@ -117,7 +117,6 @@ def read_path(
 
 # --- G-code -------------------------------------------------------------------
 
-_COMMENT = re.compile(r"\([^()]*\)")
 _WORD = re.compile(r"([A-Z])([-+]?(?:\d+\.?\d*|\.\d+))")
 _ANY = re.compile(r"[A-Z][-+]?(?:\d+\.?\d*|\.\d+)")
 # G codes that neither move nor change how the subset reads a move.
@@ -136,6 +135,28 @@ _WHY = {
     19.0: "only the XY plane (G17) is supported",
     90.1: "absolute arc centres (G90.1) are not supported",
 }
+
+
+def _strip_comments(raw: str) -> str | None:
+    """The line without its ``( )`` and ``;`` comments, read left to right; None if unbalanced."""
+    out = []
+    i = 0
+    while i < len(raw):
+        ch = raw[i]
+        if ch == ";":
+            break
+        if ch == "(":
+            close = raw.find(")", i + 1)
+            if close < 0 or "(" in raw[i + 1 : close]:
+                return None
+            out.append(" ")
+            i = close + 1
+            continue
+        if ch == ")":
+            return None
+        out.append(ch)
+        i += 1
+    return "".join(out)
 
 
 def _bad(label: str, line: int, message: str) -> ProblemError:
@@ -171,11 +192,9 @@ def read_gcode(text: str, label: str, *, arc_tolerance: float = 0.01) -> Moves:
     rapid: list[bool] = []
     nan = math.nan
     for number, raw in enumerate(text.splitlines(), start=1):
-        body = raw.split(";", 1)[0]
-        if "(" in body or ")" in body:
-            body = _COMMENT.sub(" ", body)
-            if "(" in body or ")" in body:
-                raise _bad(label, number, "unbalanced or nested parenthesis comment")
+        body = _strip_comments(raw) if "(" in raw or ")" in raw else raw.split(";", 1)[0]
+        if body is None:
+            raise _bad(label, number, "unbalanced or nested parenthesis comment")
         body = body.upper().replace(" ", "").replace("\t", "")
         if not body or body == "%":
             continue

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from gough_design import UnsupportedError, load_problem
@@ -542,3 +544,48 @@ def test_certified_engine_refuses_along_path(tmp_path: Path, capsys) -> None:  #
     status = main(["verify", str(tmp_path / "problem.toml"), "--R1", "1", "--r1", "0.5"])
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and "along_path" in err
+
+
+def test_only_zero_path_speeds(tmp_path: Path) -> None:
+    """Speed 0 is a speed (not bad input) but no velocity: every design is fine."""
+    seg = "[[segment]]\nfrom = [0, 0, 1]\nto = [0.2, 0, 1]\nspeed = 0\n"
+    problem = load_problem(write(tmp_path, HEAD + VELOCITY + seg))
+    row = check(problem, 1.0, 0.5)["constraints"][0]
+    assert row["ok"] and row["max_speed"] == 0.0
+    assert correct_region(problem)[None].area == pytest.approx(4.0)
+
+
+@given(
+    cx=st.floats(-50, 50),
+    cy=st.floats(-50, 50),
+    r=st.floats(0.5, 100),
+    a0=st.floats(-math.pi, math.pi),
+    sweep=st.floats(0.05, 2 * math.pi - 0.05),
+    clockwise=st.booleans(),
+    form=st.sampled_from(["IJ", "R"]),
+    tol=st.sampled_from([0.001, 0.01, 0.1, 1.0]),
+)
+def test_random_arcs(cx, cy, r, a0, sweep, clockwise, form, tol) -> None:  # noqa: ANN001
+    """Any arc: chords end to end on the circle, equal angles, the fewest within tol."""
+    signed = -sweep if clockwise else sweep
+    sx, sy = cx + r * math.cos(a0), cy + r * math.sin(a0)
+    ex, ey = cx + r * math.cos(a0 + signed), cy + r * math.sin(a0 + signed)
+    if form == "IJ":
+        words = f"I{cx - sx:.12f} J{cy - sy:.12f}"
+    else:
+        words = f"R{r if sweep <= math.pi else -r:.12f}"
+    text = f"G0 X{sx:.12f} Y{sy:.12f}\nG{2 if clockwise else 3} X{ex:.12f} Y{ey:.12f} {words} F60"
+    m = gcode(text, tol)
+    keep = m.lines == 2  # the G0 may be of zero length (dropped), or not
+    m = m.__class__(*(a[keep] for a in (m.starts, m.ends, m.speeds, m.lines, m.rapid)), m.label)
+    n = fewest_chords(r, sweep, tol)
+    # Written to 12 decimals, the angle may round to one chord either side of a
+    # bound; never more.
+    assert abs(len(m) - n) <= 1
+    pts = np.vstack([m.starts, m.ends[-1:]])[:, :2]
+    np.testing.assert_allclose(np.hypot(pts[:, 0] - cx, pts[:, 1] - cy), r, atol=1e-6 * (1 + r))
+    ang = np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx)
+    off = np.diff(ang) - signed / len(m)  # each chord's angle, modulo a turn
+    np.testing.assert_allclose(np.angle(np.exp(1j * off)), 0.0, atol=1e-6)
+    mid = (m.starts[:, :2] + m.ends[:, :2]) / 2
+    assert np.all(r - np.hypot(mid[:, 0] - cx, mid[:, 1] - cy) <= tol * (1 + 1e-6) + 1e-9)

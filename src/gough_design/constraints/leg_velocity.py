@@ -148,6 +148,10 @@ def _worst(
             where = [(lps[i].piece, lmax[i] if gmax[i] >= -gmin[i] else lmin[i], "path")]
     elif lps:
         best = np.maximum(best, _path_worst(c, problem, leg, R1, r1))
+    if R1.size == 1 and where[0] is None:
+        # Only path speeds, all zero: no leg moves.
+        best = np.zeros(1)
+        where = [(leg_poses(problem, leg)[0].piece, 0.0, "path")]
     return best, where
 
 

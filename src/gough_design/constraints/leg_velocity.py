@@ -124,7 +124,7 @@ def _worst(
     c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
 ) -> tuple[Array, list[Any]]:
     """Largest |leg speed| (N,) and, per point, (piece, where, velocity index)."""
-    best = np.full(R1.shape, -np.inf)
+    best: Array = np.full(R1.shape, -np.inf)
     where: list[Any] = [None] * R1.size
     for j, V in enumerate(c.translations):
         speed = float(np.linalg.norm(V))

@@ -11,8 +11,9 @@ With ``along_path``, each segment with a speed adds its path velocity
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,51 +51,76 @@ def _items(
         for lp in leg_poses(problem, leg):
             items += [(lp, V[j] / speed[j], float(level[j])) for j in fast]
             slot += [k] * len(fast)
-        lps, axes, speeds = _path_poses(c, problem, leg)
+        lps, axes, speeds = _path(c, problem, leg)[:3]
         items += [(lp, axes[i], c.bound(leg) / float(speeds[i])) for i, lp in enumerate(lps)]
         slot += [k] * len(lps)
     return items, slot
 
 
-def _path_poses(
-    c: LegVelocity, problem: Problem, leg: int, every: bool = False
-) -> tuple[list[LegPose], Array, Array]:
-    """The leg on every segment whose path velocity can bind: poses, unit axes (m, 3), speeds.
+class _Path(NamedTuple):
+    """The leg on the segments whose path velocity is checked, stacked once."""
+
+    poses: list[LegPose]
+    axes: Array  #: (m, 3) unit directions of the path velocities
+    speeds: Array  #: (m,)
+    starts: Array  #: (m, 3)
+    disp: Array  #: (m, 3)
+    w: Array  #: (m, 3) the platform direction on each segment
+
+
+_EMPTY = _Path(
+    [], np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
+)
+
+# A problem is immutable: each (constraint, leg)'s path poses are found once.
+_PATHS: weakref.WeakKeyDictionary[Problem, dict[tuple[int, int, bool], _Path]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def _path(c: LegVelocity, problem: Problem, leg: int, every: bool = False) -> _Path:
+    """The leg on every segment whose path velocity can bind (faster than the bound).
 
     ``every``: on every segment with a path velocity, binding or not (for ``check``).
     """
     if not c.along_path:
-        return [], np.zeros((0, 3)), np.zeros(0)
-    bound = -1.0 if every else c.bound(leg)
-    lps = [
-        lp
-        for lp in leg_poses(problem, leg)
-        if lp.piece.velocity is not None and float(np.linalg.norm(lp.piece.velocity)) > bound
-    ]
-    if not lps:
-        return [], np.zeros((0, 3)), np.zeros(0)
-    vel = np.array([lp.piece.velocity for lp in lps])
+        return _EMPTY
+    cache = _PATHS.setdefault(problem, {})
+    key = (id(c), leg, every)
+    if key not in cache:
+        cache[key] = _find_path(c, problem, leg, every)
+    return cache[key]
+
+
+def _find_path(c: LegVelocity, problem: Problem, leg: int, every: bool) -> _Path:
+    moving = [lp for lp in leg_poses(problem, leg) if lp.piece.velocity is not None]
+    if not moving:
+        return _EMPTY
+    vel = np.array([lp.piece.velocity for lp in moving])
     speeds = np.linalg.norm(vel, axis=1)
-    return lps, vel / speeds[:, None], speeds
+    keep = speeds > (-1.0 if every else c.bound(leg))
+    lps = [lp for lp, k in zip(moving, keep.tolist(), strict=True) if k]
+    if not lps:
+        return _EMPTY
+    return _Path(
+        lps,
+        vel[keep] / speeds[keep, None],
+        speeds[keep],
+        np.array([lp.piece.start for lp in lps]),
+        np.array([lp.piece.displacement for lp in lps]),
+        np.array([lp.w for lp in lps]),
+    )
 
 
 _CHUNK = 1 << 18  #: segments x design points evaluated at once (memory bound)
 
 
-def _path_arrays(lps: Sequence[LegPose]) -> tuple[Array, Array, Array]:
-    starts = np.array([lp.piece.start for lp in lps])
-    disp = np.array([lp.piece.displacement for lp in lps])
-    w = np.array([lp.w for lp in lps])
-    return starts, disp, w
-
-
 def _path_worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
     """Largest |leg speed| (N,) under the path velocities, each on its own segment."""
     worst = np.zeros(R1.shape)
-    lps, axes, speeds = _path_poses(c, problem, leg)
+    lps, axes, speeds, starts, disp, w = _path(c, problem, leg)
     if not lps:
         return worst
-    starts, disp, w = _path_arrays(lps)
     u = lps[0].u
     step = max(1, _CHUNK // max(1, R1.size))
     for i in range(0, len(lps), step):
@@ -136,9 +162,8 @@ def _worst(
             if R1.size == 1 and upd[0]:
                 w = wmax if gmax[0] >= -gmin[0] else wmin
                 where = [(lp.piece, w[0], j)]
-    lps, axes, speeds = _path_poses(c, problem, leg, every=R1.size == 1)
+    lps, axes, speeds, starts, disp, w = _path(c, problem, leg, every=R1.size == 1)
     if lps and R1.size == 1:
-        starts, disp, w = _path_arrays(lps)
         X0 = starts - (R1[0] * lps[0].u - r1[0] * w)
         gmax, lmax, gmin, lmin = segment_cos_extremes(X0, disp, axes)
         s = speeds * np.maximum(gmax, -gmin)

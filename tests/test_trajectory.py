@@ -589,3 +589,17 @@ def test_random_arcs(cx, cy, r, a0, sweep, clockwise, form, tol) -> None:  # noq
     np.testing.assert_allclose(np.angle(np.exp(1j * off)), 0.0, atol=1e-6)
     mid = (m.starts[:, :2] + m.ends[:, :2]) / 2
     assert np.all(r - np.hypot(mid[:, 0] - cx, mid[:, 1] - cy) <= tol * (1 + 1e-6) + 1e-9)
+
+
+def test_pocket_example(capsys) -> None:  # noqa: ANN001
+    """docs/examples/pocket.toml loads, names its moves and has a non-empty region."""
+    path = Path(__file__).parent.parent / "docs" / "examples" / "pocket.toml"
+    problem = load_problem(path)
+    names = {s.name.split(":")[0] for s in problem.segments}
+    assert names == {"pocket.ngc"}
+    # Feeds in mm/s: plunges F150 (2.5), cuts F600 (10), rapids at rapid_speed = 10.
+    assert {round(s.speed, 9) for s in problem.segments} == {2.5, 10.0}
+    region = correct_region(problem)[None]
+    assert not region.is_empty
+    p = region.representative_point()
+    assert check(problem, p.x, p.y)["feasible"]

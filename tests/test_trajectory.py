@@ -307,6 +307,11 @@ rapid_speed = 0.2
             "trajectory[1].arc_tolerance",
         ),
         ('[[trajectory]]\nfile = "p.ngc"\n', {"p.ngc": "G1 X1 F1\nG81 Z1\n"}, "p.ngc:2"),
+        (
+            '[[trajectory]]\nfile = "p.ngc"\nscale = 1e99\n',
+            {"p.ngc": "G1 X100 F1"},
+            "trajectory[1].file",
+        ),
         ("[[segment]]\nfrom = [0, 0, 1]\nto = [1, 0, 1]\nspeed = -1\n", {}, "segment[1].speed"),
         ("[[segment]]\nfrom = [0, 0, 1]\nto = [1, 0, 1]\nname = 3\n", {}, "segment[1].name"),
         ("[[segment]]\nfrom = [0, 0, 1]\nto = [1, 0, 1]\n", {}, "constraint[1].along_path"),

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
+    BATCH_LIMIT,
     Box,
     Constraint,
     DesignPlane,
@@ -329,8 +330,12 @@ def _segments_batch(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...] | No
         return None
     if not (np.all(np.isfinite(starts)) and np.all(np.isfinite(ends))):
         return None
+    if max(float(np.abs(starts).max()), float(np.abs(ends).max())) > BATCH_LIMIT:
+        return None  # the one-by-one path names the key
     given = np.array(["speed" in t for t in tables], dtype=bool)
     if np.any(~np.isfinite(speeds[given])) or np.any(speeds[given] < 0):
+        return None
+    if np.any(speeds[given] > BATCH_LIMIT):
         return None
     likes: dict[tuple[str, tuple[float, ...]], Segment] = {}
     rows: list[Segment] = []
@@ -484,7 +489,10 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     speeds = moves.speeds * (1.0 if path.suffix.lower() == ".csv" else scale)
     if rapid is not None:
         speeds = np.where(moves.rapid, rapid, speeds)
-    return Segment.batch(starts, ends, probe, moves.names(), speeds)
+    try:
+        return Segment.batch(starts, ends, probe, moves.names(), speeds)
+    except ProblemError as exc:
+        raise ProblemError(f"{where}.file", f"its moves: {exc.message}") from None
 
 
 def _twist(t: Any, where: str) -> list[float]:

@@ -154,6 +154,10 @@ def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     )
 
 
+#: Largest magnitude of a coordinate or speed that :meth:`Segment.batch` accepts
+#: (the input-hardening branch's MAX_MAGNITUDE: a product of four stays finite).
+BATCH_LIMIT = 1e100
+
 # Many pieces share an orientation (a trajectory has one for all its moves):
 # their rotation is built once per (sequence, angles) and shared, read-only.
 _ROTATIONS: dict[tuple[str, float, float, float], Vec] = {}
@@ -433,6 +437,8 @@ class Segment:
             raise ProblemError("segment.to", "one end per start")
         if not (np.all(np.isfinite(S)) and np.all(np.isfinite(E))):
             raise ProblemError("segment.from", "NaN or infinite number")
+        if n and max(float(np.abs(S).max()), float(np.abs(E).max())) > BATCH_LIMIT:
+            raise ProblemError("segment.from", "number too large (magnitude above 1e100)")
         sp = np.full(n, np.nan) if speeds is None else np.asarray(speeds, dtype=float)
         if sp.shape != (n,):
             raise ProblemError("segment.speed", "one speed per segment")
@@ -440,6 +446,8 @@ class Segment:
             raise ProblemError("segment.speed", "NaN or infinite number")
         if np.any(sp < 0):
             raise ProblemError("segment.speed", "a speed cannot be negative")
+        if np.any(sp > BATCH_LIMIT):
+            raise ProblemError("segment.speed", "number too large (magnitude above 1e100)")
         S.setflags(write=False)
         E.setflags(write=False)
         name_list = [None] * n if names is None else list(names)

@@ -608,3 +608,16 @@ def test_pocket_example(capsys) -> None:  # noqa: ANN001
     assert not region.is_empty
     p = region.representative_point()
     assert check(problem, p.x, p.y)["feasible"]
+
+
+def test_verify_names_the_segment(tmp_path: Path) -> None:
+    """A named segment's witness pose in verify carries its name (no along_path here)."""
+    from gough_design.certify import verify
+
+    text = HEAD + (
+        '[[segment]]\nfrom = [-0.3, -0.2, 1.0]\nto = [0.3, -0.2, 1.1]\nname = "only one"\n'
+        '[[constraint]]\nkind = "leg_velocity"\nmax = 0.3\nvelocities = [[0, 0, 0.4]]\n'
+    )
+    answer = verify(load_problem(write(tmp_path, text)), 1.0, 0.5)
+    pose = answer["constraints"][0]["max_speed"]["witness"]["pose"]
+    assert pose["segment"] == 1 and pose["name"] == "only one"

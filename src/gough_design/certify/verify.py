@@ -288,6 +288,9 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     rec: dict[str, Any] = {"leg": int(T.leg[target]) + 1}
     if pc.kind == "segment":
         rec["pose"] = {"segment": pc.number, "lambda": float(x[2])}
+        name = getattr(pc.item, "name", None)
+        if name is not None:
+            rec["pose"]["name"] = name
     else:
         rec["pose"] = {"box": pc.number, "point": [float(v) for v in x[2:5]]}
     rec["euler_deg"] = [float(v) for v in x[5:8]]

@@ -156,6 +156,7 @@ def verify(
     """
     if eps is not None and not (math.isfinite(eps) and eps > 0):
         raise ProblemError("eps", f"must be a positive number, got {eps!r}")
+    problem.refuse_path_velocities("verify")
     with quiet():
         return _verify(problem, R1, r1, eps)
 
@@ -287,6 +288,9 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     rec: dict[str, Any] = {"leg": int(T.leg[target]) + 1}
     if pc.kind == "segment":
         rec["pose"] = {"segment": pc.number, "lambda": float(x[2])}
+        name = getattr(pc.item, "name", None)
+        if name is not None:
+            rec["pose"]["name"] = name
     else:
         rec["pose"] = {"box": pc.number, "point": [float(v) for v in x[2:5]]}
     rec["euler_deg"] = [float(v) for v in x[5:8]]

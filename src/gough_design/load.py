@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from .choose_settings import parse_choose
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
     Box,
@@ -32,7 +33,7 @@ from .problem import (
 
 __all__ = ["load_problem", "parse_problem"]
 
-_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint"}
+_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "choose"}
 _ROBOT = {
     "base_angles_deg",
     "platform_angles_deg",
@@ -141,7 +142,8 @@ def parse_problem(data: Mapping[str, Any]) -> Problem:
         _constraint(t, f"constraint[{i}]", robot.legs)
         for i, t in enumerate(_tables(data, "constraint"), start=1)
     )
-    return Problem(robot, plane, segments, boxes, constraints, title)
+    choose = parse_choose(data.get("choose"))
+    return Problem(robot, plane, segments, boxes, constraints, title, choose)
 
 
 # --- sections -----------------------------------------------------------------

@@ -585,6 +585,8 @@ class Problem:
     boxes: tuple[Box, ...] = ()
     constraints: tuple[Constraint, ...] = ()
     title: str = ""
+    #: The ``[choose]`` table (:class:`~gough_design.choose_settings.ChooseSettings`), if any.
+    choose: object | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "segments", tuple(self.segments))

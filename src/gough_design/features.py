@@ -36,12 +36,13 @@ from .choose_settings import ChooseSettings
 from .constraints import joint_angle as _joint_angle
 from .constraints import leg_length as _leg_length
 from .constraints import leg_velocity as _leg_velocity
-from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
+from .kinematics import segment_cos_range, segment_length_extremes
+from .problem import Constraint, Joint, JointAngle, LegLength, LegVelocity, Problem
 from .workspace import pieces
 
 __all__ = [
     "Poses",
-    "constraint_ratio",
+    "WorstCase",
     "inverse_jacobian_rows",
     "sample_poses",
     "sampled_features",
@@ -55,12 +56,183 @@ Array = NDArray[np.float64]
 _CHUNK = 16384
 
 
+class WorstCase:
+    """Exact worst values of one constraint, every leg and piece in one numpy pass.
+
+    The same closed forms as the constraint kinds (:mod:`.kinematics`), with
+    every edge of every piece, every leg and every direction stacked once,
+    so that a batch of designs costs a few array operations, not a Python
+    loop per leg and piece (the hot path of :func:`~.tightest.tightest`'s
+    local search and of ``choose``).
+
+    Parameters
+    ----------
+    constraint : LegVelocity, JointAngle or LegLength
+    problem : Problem
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gough_design import demo_problem
+    >>> p = demo_problem()
+    >>> speed = WorstCase(p.constraints[0], p).values(np.full((1, 6), 1.8), np.full((1, 6), 0.3))
+    >>> round(float(speed.max() / 0.32), 4)   # check's max_ratio at (1.8, 0.3)
+    0.9365
+    """
+
+    def __init__(self, constraint: Constraint, problem: Problem) -> None:
+        self.constraint = constraint
+        self.legs = problem.robot.legs
+        rows: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
+        boxes: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
+        if isinstance(constraint, LegVelocity):
+            V = constraint.translations
+            dirs = [(v / np.linalg.norm(v), float(np.linalg.norm(v))) for v in V]
+        for leg in range(self.legs):
+            u = problem.robot.base_dirs[leg]
+            for piece in pieces(problem):
+                w = piece.rotation @ problem.robot.platform_dirs[leg]
+                if isinstance(constraint, LegVelocity):
+                    axes = dirs
+                elif isinstance(constraint, JointAngle):
+                    axis = (
+                        constraint.axis
+                        if constraint.joint is Joint.BASE
+                        else piece.rotation @ constraint.axis
+                    )
+                    axes = [(axis, 1.0)]
+                else:
+                    axes = [(np.zeros(3), 1.0)]
+                starts, disp = piece.edge_arrays()
+                for a, scale in axes:
+                    for s0, d in zip(starts, disp, strict=True):
+                        rows.append((s0, d, u, w, a, scale, leg))
+                    if piece.kind == "box":
+                        boxes.append((piece.start, piece.end, u, w, a, scale, leg))
+        order = sorted(range(len(rows)), key=lambda k: rows[k][6])
+        rows = [rows[k] for k in order]
+        self._s0, self._d, self._u, self._w, self._a = (
+            np.array([r[j] for r in rows]) for j in range(5)
+        )
+        self._scale = np.array([r[5] for r in rows])
+        leg_of = np.array([r[6] for r in rows])
+        self._leg = leg_of
+        self._cuts = np.searchsorted(leg_of, np.arange(self.legs))
+        self._has = np.isin(np.arange(self.legs), leg_of)
+        if boxes:
+            self._blo, self._bhi, self._bu, self._bw, self._ba = (
+                np.array([b[j] for b in boxes]) for j in range(5)
+            )
+            self._bscale = np.array([b[5] for b in boxes])
+            self._bleg = np.array([b[6] for b in boxes])
+        self._boxes = bool(boxes)
+
+    def _origins(self, R1: Array, r1: Array, leg: Array, u: Array, w: Array) -> Array:
+        """``A' = R1 u - r1 w`` per design and row: (N, E, 3)."""
+        return R1[:, leg, None] * u[None] - r1[:, leg, None] * w[None]
+
+    def _per_leg(self, values: Array, reduce: np.ufunc, fill: float) -> Array:
+        out = reduce.reduceat(values, self._cuts, axis=1)
+        return np.where(self._has[None, :], out, fill)
+
+    def values(self, R1: Array, r1: Array) -> Array:
+        """Per design and leg (N, legs): the largest speed, angle (deg) or length."""
+        R1 = np.asarray(R1, float)
+        r1 = np.asarray(r1, float)
+        c = self.constraint
+        X0 = self._s0[None] - self._origins(R1, r1, self._leg, self._u, self._w)
+        if isinstance(c, LegLength):
+            return self.lengths(R1, r1)[1]
+        gmax, gmin = segment_cos_range(X0, self._d[None], self._a[None])
+        if self._boxes:
+            Ap = self._origins(R1, r1, self._bleg, self._bu, self._bw)
+            up, down = _rays_meet_boxes(Ap, self._ba, self._blo, self._bhi)
+            # A box's rows follow its edges' rows only in leg order: fold by leg.
+            bmax = np.where(up, 1.0, -np.inf)
+            bmin = np.where(down, -1.0, np.inf)
+        if isinstance(c, LegVelocity):
+            value = self._scale[None] * np.maximum(gmax, -gmin)
+            out = self._per_leg(value, np.maximum, -np.inf)
+            if self._boxes:
+                bval = self._bscale[None] * np.maximum(bmax, -bmin)
+                out = np.maximum(out, _fold(bval, self._bleg, self.legs, np.maximum, -np.inf))
+            return out
+        gworst = self._per_leg(gmin, np.minimum, np.inf)
+        if self._boxes:
+            gworst = np.minimum(gworst, _fold(bmin, self._bleg, self.legs, np.minimum, np.inf))
+        return np.asarray(np.degrees(np.arccos(np.clip(gworst, -1.0, 1.0))), dtype=float)
+
+    def lengths(self, R1: Array, r1: Array) -> tuple[Array, Array]:
+        """Per design and leg (N, legs): smallest and largest leg length."""
+        X0 = self._s0[None] - self._origins(R1, r1, self._leg, self._u, self._w)
+        lmin, _, lmax, _ = segment_length_extremes(X0, self._d[None])
+        lo = self._per_leg(lmin, np.minimum, np.inf)
+        hi = self._per_leg(lmax, np.maximum, -np.inf)
+        if self._boxes:
+            # Inside a box's faces: the distance from A' to the box.
+            Ap = self._origins(R1, r1, self._bleg, self._bu, self._bw)
+            near = np.clip(Ap, self._blo[None], self._bhi[None])
+            dist = np.sqrt(np.einsum("nki,nki->nk", near - Ap, near - Ap))
+            lo = np.minimum(lo, _fold(dist, self._bleg, self.legs, np.minimum, np.inf))
+        return lo, hi
+
+    def ratios(self, R1: Array, r1: Array) -> Array:
+        """Per design and leg: the worst value over the bound (<= 1: met)."""
+        c = self.constraint
+        if isinstance(c, LegVelocity):
+            bounds = np.array([c.bound(leg) for leg in range(self.legs)])
+            return self.values(R1, r1) / bounds[None]
+        if isinstance(c, JointAngle):
+            return self.values(R1, r1) / c.max_deg
+        assert isinstance(c, LegLength)
+        lo, hi = self.lengths(R1, r1)
+        ratio = np.zeros_like(lo)
+        if c.max is not None:
+            ratio = np.maximum(ratio, hi / c.max)
+        if c.min is not None:
+            with np.errstate(divide="ignore"):
+                ratio = np.maximum(ratio, np.where(lo > 0, c.min / np.where(lo > 0, lo, 1), np.inf))
+        return ratio
+
+
+def _fold(values: Array, leg: Array, legs: int, reduce: np.ufunc, fill: float) -> Array:
+    """Reduce (N, K) columns by their leg into (N, legs)."""
+    out = np.full((values.shape[0], legs), fill)
+    for k in range(legs):
+        cols = leg == k
+        if cols.any():
+            out[:, k] = reduce.reduce(values[:, cols], axis=1)
+    return out
+
+
+def _rays_meet_boxes(
+    origin: Array, a: Array, lo: Array, hi: Array
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """:func:`~.kinematics.rays_meet_box` with one direction and box per column."""
+    N = origin.shape[0]
+    tlo = np.full(origin.shape[:-1], -np.inf)
+    thi = np.full(origin.shape[:-1], np.inf)
+    ok = np.ones(origin.shape[:-1], bool)
+    for j in range(3):
+        aj = np.broadcast_to(a[:, j], (N, a.shape[0]))
+        zero = aj == 0
+        inside = (origin[..., j] >= lo[:, j]) & (origin[..., j] <= hi[:, j])
+        ok &= ~zero | inside
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            t1 = (lo[:, j] - origin[..., j]) / np.where(zero, 1.0, aj)
+            t2 = (hi[:, j] - origin[..., j]) / np.where(zero, 1.0, aj)
+        tlo = np.where(zero, tlo, np.maximum(tlo, np.minimum(t1, t2)))
+        thi = np.where(zero, thi, np.minimum(thi, np.maximum(t1, t2)))
+    ok &= tlo <= thi
+    return ok & (thi >= 0), ok & (tlo <= 0)
+
+
 def worst_value(c: Constraint, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
-    """The exact worst value of a constraint for one leg at designs (N,).
+    """The exact worst value of a constraint for one leg at designs (N,), via the kinds.
 
     ``leg_velocity``: the largest ``|rho_dot|``; ``joint_angle``: the largest
-    angle in degrees; ``leg_length``: the largest length (use
-    :func:`length_range` for both ends).
+    angle in degrees; ``leg_length``: the largest length.  A slower
+    reference for :class:`WorstCase`.
 
     Examples
     --------
@@ -68,7 +240,7 @@ def worst_value(c: Constraint, problem: Problem, leg: int, R1: Array, r1: Array)
     >>> from gough_design import demo_problem
     >>> p = demo_problem()
     >>> v = worst_value(p.constraints[0], p, 0, np.array([1.8]), np.array([0.3]))
-    >>> round(float(v[0]), 4) <= 0.32
+    >>> bool(v[0] <= 0.32)
     True
     """
     R1 = np.asarray(R1, float)
@@ -86,28 +258,6 @@ def length_range(problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Arra
     """Smallest and largest length of a leg over the workspace, exactly (N,) each."""
     lo, hi, _, _ = _leg_length._extremes(problem, leg, np.asarray(R1, float), np.asarray(r1, float))
     return lo, hi
-
-
-def constraint_ratio(c: Constraint, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
-    """The worst ratio of a constraint's value to its bound for one leg (<= 1: met).
-
-    ``leg_velocity``: speed / max; ``joint_angle``: angle / max_deg;
-    ``leg_length``: the larger of max_length / max and min / min_length.
-    """
-    if isinstance(c, LegVelocity):
-        return worst_value(c, problem, leg, R1, r1) / c.bound(leg)
-    if isinstance(c, JointAngle):
-        return worst_value(c, problem, leg, R1, r1) / c.max_deg
-    if isinstance(c, LegLength):
-        lo, hi = length_range(problem, leg, R1, r1)
-        ratio = np.zeros_like(lo)
-        if c.max is not None:
-            ratio = np.maximum(ratio, hi / c.max)
-        if c.min is not None:
-            with np.errstate(divide="ignore"):
-                ratio = np.maximum(ratio, np.where(lo > 0, c.min / lo, np.inf))
-        return ratio
-    raise TypeError(f"no ratio for {type(c).__name__}")
 
 
 def stroke(problem: Problem, R1: Array, r1: Array) -> Array:
@@ -128,11 +278,8 @@ def stroke(problem: Problem, R1: Array, r1: Array) -> Array:
     [0.3]
     """
     R1m, r1m = per_leg_columns(problem, R1, r1)
-    out = np.zeros(R1m.shape[0])
-    for leg in range(problem.robot.legs):
-        lo, hi = length_range(problem, leg, R1m[:, leg], r1m[:, leg])
-        out = np.maximum(out, hi - lo)
-    return out
+    lo, hi = WorstCase(LegLength(max=1.0), problem).lengths(R1m, r1m)
+    return np.asarray(np.max(hi - lo, axis=1), dtype=float)
 
 
 def per_leg_columns(problem: Problem, R1: Array, r1: Array) -> tuple[Array, Array]:

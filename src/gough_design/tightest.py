@@ -1,0 +1,301 @@
+"""The tightest bound any design allows for one constraint, and a design attaining it.
+
+For ``leg_velocity``, ``joint_angle`` and ``leg_length`` the smallest bound
+that a design meets is its exact pointwise worst value ``f`` (the largest leg
+speed, joint angle or length over the workspace; for a leg-length *minimum*,
+the smallest length, maximised).  So the tightest bound is the minimum of
+``f`` over the correct region of the *other* constraints (the constraint's
+own other bound included, as written).
+
+1. ``f`` is evaluated on a grid over the rectangle, at the designs the other
+   constraints allow (exact pointwise verdict);
+2. the best grid points are refined by a local minimisation (Nelder-Mead on
+   the exact ``f``, infinite outside the other constraints' region);
+3. the exact engine confirms: the correct region with the bound set to
+   ``b (1 - 1e-6)`` must be empty.  If it is not, the lowest ``f`` among
+   points of that region (its vertices, inner points and a grid over it),
+   refined again, becomes the new candidate, and the test repeats.
+
+The answer's bound is ``f`` at the design returned, so the design meets every
+constraint with that bound, and no design meets ``bound * (1 - 1e-6)`` (to
+the exact engine's tolerance, here ``1e-7`` of the rectangle's diagonal).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+from shapely.geometry.base import BaseGeometry
+
+from .errors import ProblemError, UnsupportedError
+from .features import WorstCase
+from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
+from .region import plane_region, require_exact
+
+__all__ = ["RELATIVE_ACCURACY", "Bound", "tightest"]
+
+Array = NDArray[np.float64]
+
+#: The answer's bound is certified to this relative accuracy.
+RELATIVE_ACCURACY = 1e-6
+# Tolerance of the confirming regions, as a share of the diagonal.
+_CONFIRM_TOLERANCE = 1e-7
+_GRID = 64
+_ROUNDS = 40
+
+
+class Bound(enum.Enum):
+    """Which bound of a constraint is tightened."""
+
+    MAX = "max"  #: the smallest maximum
+    MIN = "min"  #: the largest minimum (leg length only)
+
+
+def _which(c: Constraint, bound: Bound | str | None, key: str) -> Bound:
+    b = Bound(bound) if isinstance(bound, str) else bound
+    if isinstance(c, LegLength):
+        if b is None:
+            return Bound.MAX if c.max is not None else Bound.MIN
+        return b
+    if b is Bound.MIN:
+        raise ProblemError(key, f"--bound min: a {c.kind} constraint has a maximum only")
+    if not isinstance(c, (LegVelocity, JointAngle)):
+        raise UnsupportedError(f"{key}: tightest does not handle {c.kind!r}")
+    return Bound.MAX
+
+
+def _with_bound(c: Constraint, which: Bound, t: float) -> Constraint:
+    """The constraint with its tightened bound set so that ``g <= t`` is allowed."""
+    if isinstance(c, LegVelocity):
+        return dataclasses.replace(c, max=np.array([t]))
+    if isinstance(c, JointAngle):
+        return dataclasses.replace(c, max_deg=t)
+    assert isinstance(c, LegLength)
+    if which is Bound.MAX:
+        return dataclasses.replace(c, max=t)
+    return dataclasses.replace(c, min=-t)
+
+
+def _others(c: Constraint, which: Bound) -> Constraint | None:
+    """What stays of the constraint itself while one of its bounds is tightened."""
+    if isinstance(c, LegLength):
+        keep = c.min if which is Bound.MAX else c.max
+        if keep is None:
+            return None
+        return LegLength(min=keep) if which is Bound.MAX else LegLength(max=keep)
+    return None
+
+
+def tightest(
+    problem: Problem, constraint: int, bound: Bound | str | None = None
+) -> dict[str, Any]:
+    """The smallest bound of one constraint any design allows, and a design attaining it.
+
+    Parameters
+    ----------
+    problem : Problem
+    constraint : int
+        The constraint, counted from 1 in file order.
+    bound : {"max", "min"}, optional
+        For ``leg_length``: which bound (default ``max`` if the constraint
+        has one); the others have a maximum only.
+
+    Returns
+    -------
+    dict
+        ``{"constraint": K, "kind": ..., "bound": b, "design": {"R1", "r1"}}``
+        (per-leg planes: ``"design"`` is a list of ``{"leg", "R1", "r1"}``),
+        plus ``"which"`` (``"max"`` or ``"min"``) and ``"confirmed"``: the
+        exact region at ``b (1 - 1e-6)`` (``b (1 + 1e-6)`` for a minimum)
+        was empty.  ``b`` is the worst value at the design, so the design
+        meets every constraint with the bound ``b``.
+
+    Raises
+    ------
+    ProblemError
+        No constraint ``K``, or the other constraints leave no design.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> answer = tightest(demo_problem(), 1)
+    >>> answer["kind"], round(answer["bound"], 4), answer["confirmed"]
+    ('leg_velocity', 0.2869, True)
+    """
+    require_exact(problem)
+    key = f"constraint[{constraint}]"
+    if not 1 <= constraint <= len(problem.constraints):
+        raise ProblemError(
+            "--constraint", f"no constraint {constraint}; the problem has {len(problem.constraints)}"
+        )
+    c = problem.constraints[constraint - 1]
+    which = _which(c, bound, key)
+    rest = [d for j, d in enumerate(problem.constraints) if j != constraint - 1]
+    own = _others(c, which)
+    if own is not None:
+        rest.append(own)
+    sign = 1.0 if which is Bound.MAX else -1.0
+
+    target = WorstCase(c, problem)
+    checks = [WorstCase(d, problem) for d in rest]
+    legs_all = problem.robot.legs
+    results = []
+    for plane in problem.plane_keys:
+        legs = list(problem.legs_of(plane))
+
+        def g(R1: Array, r1: Array, legs: Sequence[int] = legs) -> Array:
+            """The worst value to minimise, infinite where another constraint fails."""
+            R1m = np.repeat(np.asarray(R1, float)[:, None], legs_all, axis=1)
+            r1m = np.repeat(np.asarray(r1, float)[:, None], legs_all, axis=1)
+            if isinstance(c, LegLength):
+                lo, hi = target.lengths(R1m, r1m)
+                per_leg = hi if which is Bound.MAX else -lo
+            else:
+                per_leg = target.values(R1m, r1m)
+            value = per_leg[:, legs].max(axis=1)
+            x0, y0, x1, y1 = problem.plane.bounds
+            ok = (R1 >= x0) & (R1 <= x1) & (r1 >= y0) & (r1 <= y1)
+            for w in checks:
+                ok &= np.all(w.ratios(R1m, r1m)[:, legs] <= 1.0, axis=1)
+            return np.where(ok, value, np.inf)
+
+        def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
+            tightened = dataclasses.replace(
+                problem, constraints=(*rest, _with_bound(c, which, t))
+            )
+            tol = _CONFIRM_TOLERANCE * problem.plane.diagonal
+            return plane_region(tightened, plane, tol)
+
+        def others(plane: int | None = plane) -> BaseGeometry:
+            tol = _CONFIRM_TOLERANCE * problem.plane.diagonal
+            return plane_region(dataclasses.replace(problem, constraints=tuple(rest)), plane, tol)
+
+        results.append(_minimise(problem, g, region_at, others, key, sign))
+
+    worst = max(range(len(results)), key=lambda k: results[k][0])
+    t_best = results[worst][0]
+    confirmed = all(r[2] for r in results)
+    value = sign * t_best
+    if problem.plane_keys == (None,):
+        x = results[0][1]
+        design: Any = {"R1": float(x[0]), "r1": float(x[1])}
+    else:
+        design = [
+            {"leg": key_, "R1": float(r[1][0]), "r1": float(r[1][1])}
+            for key_, r in zip(problem.plane_keys, results, strict=True)
+        ]
+    return {
+        "constraint": constraint,
+        "kind": c.kind,
+        "which": which.value,
+        "bound": float(value),
+        "design": design,
+        "confirmed": bool(confirmed),
+    }
+
+
+def _step(t: float) -> float:
+    """The bound just below ``t`` that must be infeasible."""
+    return t - RELATIVE_ACCURACY * abs(t)
+
+
+def _valid(t: float, sign: float) -> bool:
+    return math.isfinite(t) and (t > 0 if sign > 0 else t <= 0)
+
+
+def _minimise(
+    problem: Problem,
+    g: Callable[[Array, Array], Array],
+    region_at: Callable[[float], BaseGeometry],
+    others: Callable[[], BaseGeometry],
+    key: str,
+    sign: float,
+) -> tuple[float, Array, bool]:
+    """``(min g, argmin, confirmed)`` over the rectangle for one design plane."""
+    x0, y0, x1, y1 = problem.plane.bounds
+    R1, r1 = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
+    R1, r1 = R1.ravel(), r1.ravel()
+    values = g(R1, r1)
+    if not np.isfinite(values).any():
+        # The grid may miss a thin region of the others: ask for points in it.
+        pts = _points_in(others(), problem)
+        if not len(pts):
+            raise ProblemError(key, "the other constraints leave no correct design")
+        R1, r1 = pts[:, 0], pts[:, 1]
+        values = g(R1, r1)
+        if not np.isfinite(values).any():
+            raise ProblemError(key, "the other constraints leave no correct design")
+    order = np.argsort(values)[:4]
+    starts = np.column_stack([R1[order], r1[order]])[np.isfinite(values[order])]
+    best_t, best_x = _refine(g, starts, problem)
+
+    for _ in range(_ROUNDS):
+        t = _step(best_t)
+        if not _valid(t, sign):
+            return best_t, best_x, False
+        region = region_at(t)
+        if region.is_empty:
+            return best_t, best_x, True
+        pts = _points_in(region, problem)
+        if not len(pts):
+            return best_t, best_x, False
+        vals = g(pts[:, 0], pts[:, 1])
+        order = np.argsort(vals)[:3]
+        t_new, x_new = _refine(g, pts[order][np.isfinite(vals[order])], problem)
+        if not t_new < best_t:
+            # A region thinner than the engine can place a point in: as good as empty.
+            return best_t, best_x, False
+        best_t, best_x = t_new, x_new
+    return best_t, best_x, False
+
+
+def _refine(
+    g: Callable[[Array, Array], Array], starts: Array, problem: Problem
+) -> tuple[float, Array]:
+    """Nelder-Mead from each start; the best point found."""
+    scale = problem.plane.diagonal
+
+    def f(x: Array) -> float:
+        return float(g(np.array([x[0]]), np.array([x[1]]))[0])
+
+    best_t, best_x = math.inf, starts[0]
+    for x in starts:
+        t0 = f(x)
+        if t0 < best_t:
+            best_t, best_x = t0, np.asarray(x, float)
+        step = 0.02 * scale
+        simplex = np.array([x, x + [step, 0.0], x + [0.0, step]])
+        res = minimize(
+            f,
+            x,
+            method="Nelder-Mead",
+            options={"initial_simplex": simplex, "xatol": 1e-12 * scale, "fatol": 0.0,
+                     "maxfev": 400},
+        )
+        if res.fun < best_t:
+            best_t, best_x = float(res.fun), np.asarray(res.x, float)
+    return best_t, best_x
+
+
+def _points_in(region: BaseGeometry, problem: Problem, n: int = 12) -> Array:
+    """Points of a region: its vertices, an inner point per polygon, a grid over it."""
+    if region.is_empty:
+        return np.zeros((0, 2))
+    pts = [shapely.get_coordinates(region)]
+    polys = [p for p in shapely.get_parts(region) if not p.is_empty]
+    pts.append(np.array([[q.x, q.y] for q in (p.representative_point() for p in polys)]))
+    for p in polys:
+        bx0, by0, bx1, by1 = p.bounds
+        gx, gy = np.meshgrid(np.linspace(bx0, bx1, n), np.linspace(by0, by1, n))
+        cand = np.column_stack([gx.ravel(), gy.ravel()])
+        inside = shapely.contains_xy(p, cand[:, 0], cand[:, 1])
+        pts.append(cand[inside])
+    return np.concatenate([q.reshape(-1, 2) for q in pts])

@@ -1,0 +1,388 @@
+"""DEMOCRAT's third step: a grid over the design region, features at every node, a choice.
+
+The seed: "a grid is created in the design region and for each node of this
+grid we may compute the values of other features of the robot in order to
+determine the optimal robot geometry".  :func:`choose` does that, and picks
+a node by an :class:`Objective`.
+
+Nodes.  A shared plane: a square grid over the region's bounds whose step
+gives about ``nodes`` points inside the region (nodes outside are dropped).
+Per-leg planes: such a grid in every leg's region, and node j takes, for
+every leg, a point of that leg's grid drawn at random (seeded, so runs
+repeat): the product of the grids is too large to enumerate.
+
+Features at every node (columns of ``nodes.csv``):
+
+``margin``
+    The distance to the region's boundary in the design plane (per-leg: the
+    smallest over legs): how far a manufacturing error in R1, r1 may go.
+``stroke``
+    The largest, over legs, of max length minus min length over the
+    workspace (exact).
+``ratio_K_KIND``
+    Constraint K's worst ratio to its bound over the workspace (exact; <= 1).
+``base_radius``, ``platform_radius``
+    The largest ``|R1|`` and ``|r1|``: the robot's size.
+``conditioning``, ``accuracy``, ``force``
+    Sampled worst cases (:mod:`.features`), each with the pose where it
+    occurs in a ``*_pose`` column.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from .choose_settings import ChooseSettings
+from .errors import ProblemError
+from .evaluate import check
+from .features import WorstCase, per_leg_columns, sampled_features, stroke
+from .problem import Problem
+from .region import correct_region, require_exact
+
+__all__ = ["Choice", "Objective", "choose", "design_nodes", "parse_objective", "pareto_front"]
+
+Array = NDArray[np.float64]
+
+#: Features a larger value of which is better; every other one is minimised.
+MAXIMISED = frozenset({"margin"})
+
+
+class Sense(enum.Enum):
+    MIN = "min"
+    MAX = "max"
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What to optimise over the nodes.
+
+    ``kind`` is ``"single"`` (one feature), ``"weighted"`` (a weighted sum of
+    features, each scaled to [0, 1] over the nodes, maximised ones turned
+    round) or ``"pareto"`` (the Pareto front of two features; the chosen node
+    is the front's node nearest the ideal point in the scaled features).
+    """
+
+    kind: str
+    features: tuple[str, ...]
+    weights: tuple[float, ...] = ()
+    senses: tuple[Sense, ...] = ()
+
+    def describe(self) -> str:
+        """The objective in words, for reports."""
+        if self.kind == "single":
+            return f"{self.senses[0].value}imise {self.features[0]}"
+        if self.kind == "weighted":
+            parts = [f"{w:g}*{f}" for f, w in zip(self.features, self.weights, strict=True)]
+            return "minimise the weighted sum " + " + ".join(parts) + " (features scaled to [0, 1])"
+        return f"Pareto front of {self.features[0]} and {self.features[1]}, node nearest the ideal"
+
+
+def parse_objective(text: str) -> Objective:
+    """``"conditioning"``, ``"max:margin"``, ``"stroke=1,conditioning=2"``, ``"pareto:A,B"``.
+
+    Examples
+    --------
+    >>> parse_objective("pareto:stroke,margin").features
+    ('stroke', 'margin')
+    >>> parse_objective("stroke=1,conditioning=0.5").weights
+    (1.0, 0.5)
+    """
+
+    def sense(name: str) -> tuple[str, Sense]:
+        if name.startswith(("min:", "max:")):
+            return name[4:], Sense(name[:3])
+        return name, Sense.MAX if name in MAXIMISED else Sense.MIN
+
+    text = text.strip()
+    if text.startswith("pareto:"):
+        names = [t.strip() for t in text[len("pareto:") :].split(",")]
+        if len(names) != 2 or not all(names):
+            raise ProblemError("--objective", "pareto: takes two features, 'pareto:A,B'")
+        parsed = [sense(n) for n in names]
+        return Objective("pareto", tuple(p[0] for p in parsed), (), tuple(p[1] for p in parsed))
+    if "=" in text:
+        feats, weights, senses = [], [], []
+        for item in text.split(","):
+            name, _, w = item.partition("=")
+            try:
+                weight = float(w)
+            except ValueError:
+                raise ProblemError("--objective", f"weight of {name!r} is not a number") from None
+            if not math.isfinite(weight) or weight < 0:
+                raise ProblemError("--objective", f"weight of {name!r} must be >= 0")
+            f, s = sense(name.strip())
+            feats.append(f)
+            weights.append(weight)
+            senses.append(s)
+        return Objective("weighted", tuple(feats), tuple(weights), tuple(senses))
+    f, s = sense(text)
+    return Objective("single", (f,), (1.0,), (s,))
+
+
+@dataclass
+class Choice:
+    """The answer of :func:`choose`."""
+
+    problem: Problem
+    regions: dict[int | None, BaseGeometry]
+    R1: Array  #: (N, legs) nodes
+    r1: Array
+    columns: dict[str, Array]  #: feature name -> (N,) values
+    poses: dict[str, list[dict[str, Any]]]  #: sampled feature -> witness pose per node
+    objective: Objective
+    best: int  #: the chosen node
+    front: NDArray[np.intp] | None  #: Pareto front (node indices), if any
+    check: dict[str, Any]  #: the chosen design's full check answer
+    sampling: str  #: how the sampled features were sampled
+
+    @property
+    def shared(self) -> bool:
+        return list(self.regions) == [None]
+
+    def design(self, k: int) -> dict[str, Any]:
+        """Node k's design: ``{"R1", "r1"}`` or per leg a list."""
+        if self.shared:
+            return {"R1": float(self.R1[k, 0]), "r1": float(self.r1[k, 0])}
+        return [
+            {"leg": leg + 1, "R1": float(self.R1[k, leg]), "r1": float(self.r1[k, leg])}
+            for leg in range(self.R1.shape[1])
+        ]  # type: ignore[return-value]
+
+
+def design_nodes(
+    region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None
+) -> Array:
+    """About ``n`` nodes of a square grid, all inside the region, (m, 2).
+
+    Examples
+    --------
+    >>> import shapely
+    >>> pts = design_nodes(shapely.box(0, 0, 2, 1), 200)
+    >>> 150 <= len(pts) <= 260, bool(shapely.contains_xy(shapely.box(0, 0, 2, 1), *pts.T).all())
+    (True, True)
+    >>> design_nodes(shapely.MultiPolygon(), 10).shape
+    (0, 2)
+    """
+    if region.is_empty or n < 1:
+        return np.zeros((0, 2))
+    x0, y0, x1, y1 = region.bounds
+    area = region.area
+    h = math.sqrt(area / n) if area > 0 else max(x1 - x0, y1 - y0) / max(n, 1)
+    pts = np.zeros((0, 2))
+    for _ in range(6):
+        xs = np.arange(x0 + h / 2, x1, h) if x1 - x0 > h else np.array([(x0 + x1) / 2])
+        ys = np.arange(y0 + h / 2, y1, h) if y1 - y0 > h else np.array([(y0 + y1) / 2])
+        gx, gy = np.meshgrid(xs, ys)
+        cand = np.column_stack([gx.ravel(), gy.ravel()])
+        pts = cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])]
+        if len(pts) >= 0.8 * n or area == 0:
+            break
+        h /= math.sqrt(1.3 * n / max(len(pts), 1))
+    if not len(pts):
+        p = region.representative_point()
+        pts = np.array([[p.x, p.y]])
+    return pts
+
+
+def pareto_front(a: Array, b: Array) -> NDArray[np.intp]:
+    """Indices of the nodes no other node beats in both (smaller is better), sorted by a.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pareto_front(np.array([1.0, 2, 3, 2]), np.array([3.0, 1, 2, 3])).tolist()
+    [0, 1]
+    """
+    order = np.lexsort((b, a))
+    front = []
+    best = math.inf
+    for k in order:
+        if b[k] < best:
+            front.append(k)
+            best = b[k]
+    return np.array(front, dtype=np.intp)
+
+
+def _scaled(values: Array, sense: Sense) -> Array:
+    v = -values if sense is Sense.MAX else values
+    finite = np.isfinite(v)
+    if not finite.any():
+        return np.zeros_like(v)
+    lo, hi = v[finite].min(), v[finite].max()
+    out = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
+    return np.where(finite, out, np.inf)
+
+
+def choose(
+    problem: Problem,
+    nodes: int = 2000,
+    objective: Objective | str = "conditioning",
+    settings: ChooseSettings | None = None,
+    progress: Callable[[float, str], None] | None = None,
+    regions: Mapping[int | None, BaseGeometry] | None = None,
+) -> Choice:
+    """DEMOCRAT's third step: features at the nodes of a grid over the design region.
+
+    Parameters
+    ----------
+    problem : Problem
+    nodes : int
+        About this many nodes (default 2000).
+    objective : Objective or str
+        See :func:`parse_objective`; default: the smallest worst condition
+        number.
+    settings : ChooseSettings, optional
+        Default: the problem's ``[choose]`` table, else the defaults.
+
+    Raises
+    ------
+    ProblemError
+        The region is empty, or the objective names a feature not computed.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> c = choose(demo_problem(), nodes=200)
+    >>> bool(c.check["feasible"]), len(c.R1) > 100
+    (True, True)
+    """
+    require_exact(problem)
+    if isinstance(objective, str):
+        objective = parse_objective(objective)
+    if settings is None:
+        settings = problem.choose if isinstance(problem.choose, ChooseSettings) else None
+    settings = settings or ChooseSettings()
+    say = progress or (lambda share, text: None)
+    say(0.0, "region")
+    regions = dict(regions) if regions is not None else correct_region(problem)
+    legs = problem.robot.legs
+    if any(g.is_empty for g in regions.values()):
+        raise ProblemError("constraint", "the correct region is empty: no design to choose from")
+    if list(regions) == [None]:
+        pts = design_nodes(regions[None], nodes)
+        R1, r1 = per_leg_columns(problem, pts[:, 0], pts[:, 1])
+        margin = shapely.distance(shapely.points(pts), regions[None].boundary)
+    else:
+        rng = np.random.default_rng(0)
+        R1 = np.zeros((nodes, legs))
+        r1 = np.zeros((nodes, legs))
+        margin = np.full(nodes, np.inf)
+        for key, region in regions.items():
+            leg = int(key) - 1  # type: ignore[arg-type]
+            pts = design_nodes(region, nodes)
+            pick = pts[rng.integers(0, len(pts), nodes)]
+            R1[:, leg], r1[:, leg] = pick[:, 0], pick[:, 1]
+            margin = np.minimum(margin, shapely.distance(shapely.points(pick), region.boundary))
+    say(0.1, "exact features")
+    columns: dict[str, Array] = {"margin": np.asarray(margin, float)}
+    columns["stroke"] = stroke(problem, R1, r1)
+    for k, c in enumerate(problem.constraints, start=1):
+        columns[f"ratio_{k}_{c.kind}"] = WorstCase(c, problem).ratios(R1, r1).max(axis=1)
+    columns["base_radius"] = np.abs(R1).max(axis=1)
+    columns["platform_radius"] = np.abs(r1).max(axis=1)
+    sampled = sampled_features(
+        problem, R1, r1, settings, progress=lambda s: say(0.15 + 0.8 * s, "sampled features")
+    )
+    poses = sampled["poses"]
+    pose_columns: dict[str, list[dict[str, Any]]] = {}
+    for name in ("conditioning", "accuracy", "force"):
+        if name in sampled:
+            columns[name] = sampled[name]
+            pose_columns[name] = [poses.names[j] for j in sampled[name + "_pose"]]
+    for f in objective.features:
+        if f not in columns:
+            hint = ""
+            if f == "accuracy":
+                hint = " (give [choose] leg_length_error)"
+            elif f == "force":
+                hint = " (give [choose] wrenches)"
+            raise ProblemError(
+                "--objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
+            )
+    front: NDArray[np.intp] | None = None
+    if objective.kind == "pareto":
+        a = _scaled(columns[objective.features[0]], objective.senses[0])
+        b = _scaled(columns[objective.features[1]], objective.senses[1])
+        front = pareto_front(a, b)
+        best = int(front[np.argmin(np.hypot(a[front], b[front]))])
+    else:
+        score = np.zeros(len(R1))
+        for f, w, s in zip(objective.features, objective.weights, objective.senses, strict=True):
+            score = score + w * (
+                _scaled(columns[f], s) if objective.kind == "weighted" else
+                (-columns[f] if s is Sense.MAX else columns[f])
+            )
+        best = int(np.argmin(np.where(np.isnan(score), np.inf, score)))
+    say(0.97, "check")
+    shared = list(regions) == [None]
+    answer = check(
+        problem,
+        float(R1[best, 0]) if shared else R1[best].tolist(),
+        float(r1[best, 0]) if shared else r1[best].tolist(),
+    )
+    box_txt = f", a {settings.box_samples}^3 grid per box" if problem.boxes else ""
+    sampling = (
+        f"{len(poses.P)} poses: {settings.segment_samples} equally spaced per segment "
+        f"(ends included){box_txt}; characteristic length "
+        + (
+            f"{settings.characteristic_length:g}"
+            if settings.characteristic_length is not None
+            else "|r1| of the node"
+        )
+    )
+    say(1.0, "done")
+    return Choice(
+        problem, regions, R1, r1, columns, pose_columns, objective, best, front, answer, sampling
+    )
+
+
+def nodes_table(choice: Choice) -> tuple[list[str], list[list[Any]]]:
+    """The contract's ``nodes.csv``: header and rows."""
+    legs = choice.R1.shape[1]
+    if choice.shared:
+        head = ["R1", "r1"]
+        coords = np.column_stack([choice.R1[:, 0], choice.r1[:, 0]])
+    else:
+        head = [f"{n}_{leg}" for leg in range(1, legs + 1) for n in ("R1", "r1")]
+        coords = np.stack([choice.R1, choice.r1], axis=2).reshape(len(choice.R1), -1)
+    names = ["margin", "stroke"] + [k for k in choice.columns if k not in ("margin", "stroke")]
+    head += names + [f"{k}_pose" for k in choice.poses]
+    rows = []
+    for i in range(len(coords)):
+        row: list[Any] = [float(v) for v in coords[i]]
+        row += [float(choice.columns[n][i]) for n in names]
+        row += [pose_text(choice.poses[k][i]) for k in choice.poses]
+        rows.append(row)
+    return head, rows
+
+
+def pose_text(pose: Mapping[str, Any]) -> str:
+    """``"segment 2 lambda 0.35"`` or ``"box 1 point (x y z)"``."""
+    if "segment" in pose:
+        return f"segment {pose['segment']} lambda {pose['lambda']:.6g}"
+    x, y, z = pose["point"]
+    return f"box {pose['box']} point ({x:.6g} {y:.6g} {z:.6g})"
+
+
+def choice_summary(choice: Choice) -> dict[str, Any]:
+    """``best.json``: the chosen design, its features and its full check answer."""
+    k = choice.best
+    return {
+        "objective": choice.objective.describe(),
+        "node": k + 1,
+        "nodes": len(choice.R1),
+        "design": choice.design(k),
+        "features": {name: float(v[k]) for name, v in choice.columns.items()},
+        "poses": {name: p[k] for name, p in choice.poses.items()},
+        "sampling": choice.sampling,
+        "check": choice.check,
+    }

@@ -381,7 +381,11 @@ def choice_summary(choice: Choice) -> dict[str, Any]:
         "node": k + 1,
         "nodes": len(choice.R1),
         "design": choice.design(k),
-        "features": {name: float(v[k]) for name, v in choice.columns.items()},
+        # JSON has no infinity: a singular worst case is null.
+        "features": {
+            name: float(v[k]) if math.isfinite(v[k]) else None
+            for name, v in choice.columns.items()
+        },
         "poses": {name: p[k] for name, p in choice.poses.items()},
         "sampling": choice.sampling,
         "check": choice.check,

@@ -44,6 +44,7 @@ from typing import Any, NoReturn
 
 from . import __version__
 from .argtypes import numbers, positive_number
+from . import choose_commands
 from .certify import commands as certified
 from .demo import DEMO_TOML, demo_problem
 from .errors import GoughDesignError, OutputError, ProblemError
@@ -163,6 +164,7 @@ def _region(args: argparse.Namespace) -> int:
     collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
     where = write_answer(collection, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
+    choose_commands.warn_if_cut(problem, regions)
     return 0
 
 
@@ -339,6 +341,12 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
         help="draw this paving (GeoJSON written by 'pave') instead of the exact region: "
         "inner boxes grey, boundary boxes orange",
     )
+    parser.add_argument(
+        "--levels",
+        metavar="K:B1,B2,...",
+        help="draw the nested exact regions of constraint K at each bound B "
+        "(leg_length: K:min:B1,... for its minimum), every other constraint as written",
+    )
     add_tolerance_argument(parser)
 
 
@@ -388,12 +396,18 @@ def _plot(args: argparse.Namespace) -> int:
         count = sum(len(b) for b in paving.values())
         print(f"{count} boxes -> {args.output}", file=sys.stderr)
         return 0
+    if args.levels:
+        fig, what = choose_commands.levels_figure(problem, args.levels, args.tolerance)
+        save_figure(fig, args.output)
+        print(f"{what} -> {args.output}", file=sys.stderr)
+        return 0
     started = time.perf_counter()
     regions = correct_region(problem, args.tolerance)
     fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance)
     elapsed = time.perf_counter() - started
     save_figure(fig, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)
+    choose_commands.warn_if_cut(problem, regions)
     return 0
 
 
@@ -483,6 +497,18 @@ COMMANDS: list[Command] = [
         certified.PAVE_HELP,
         certified.pave_arguments,
         certified.run_pave,
+    ),
+    Command(
+        "tightest",
+        choose_commands.TIGHTEST_HELP,
+        choose_commands.tightest_arguments,
+        choose_commands.run_tightest,
+    ),
+    Command(
+        "choose",
+        choose_commands.CHOOSE_HELP,
+        choose_commands.choose_arguments,
+        choose_commands.run_choose,
     ),
 ]
 

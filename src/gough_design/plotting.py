@@ -42,6 +42,7 @@ __all__ = [
     "PAVING_CLASSES",
     "constraint_label",
     "figure",
+    "levels_figure",
     "region_path",
 ]
 
@@ -618,3 +619,97 @@ def _legend_handles(
             )
         )
     return handles
+
+
+# --- levels -----------------------------------------------------------------
+
+
+def levels_figure(
+    problem: Problem,
+    constraint: int,
+    bounds: Sequence[float],
+    *,
+    which: str | None = None,
+    tolerance: float | None = None,
+) -> Figure:
+    """Nested exact regions of one constraint at several bounds, as one labelled map.
+
+    Every other constraint stays as written.  The region for each bound is
+    filled in a shade of one colour (the loosest bound lightest) and outlined,
+    and the legend names each bound: the map of the speed (angle, length)
+    each geometry needs.
+
+    Parameters
+    ----------
+    problem : Problem
+    constraint : int
+        Counted from 1.
+    bounds : sequence of float
+        The bounds (``max``, ``max_deg``, or the leg-length bound ``which``).
+    which : {"max", "min"}, optional
+        leg_length only; default ``max`` if the constraint has one.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> fig = levels_figure(demo_problem(), 1, [0.3, 0.32, 0.4])
+    >>> [t.get_text() for t in fig.legends[0].get_texts()]
+    ['leg velocity ≤ 0.3', 'leg velocity ≤ 0.32', 'leg velocity ≤ 0.4']
+    """
+    from matplotlib import colormaps
+
+    from .tightest import Bound, _which, _with_bound
+
+    c = problem.constraints[constraint - 1]
+    side = _which(c, which, f"constraint[{constraint}]")
+    sign = -1.0 if side is Bound.MIN else 1.0
+    # Loosest first, so that tighter (smaller) regions are drawn on top.
+    order = sorted(bounds, key=lambda b: -sign * b)
+    regions = []
+    for b in order:
+        changed = _with_bound(c, side, sign * b)
+        cons = tuple(changed if j == constraint - 1 else d for j, d in enumerate(problem.constraints))
+        regions.append((b, changed, correct_region(dataclasses.replace(problem, constraints=cons), tolerance)))
+    fig, axes = _layout(problem)
+    box = problem.plane.bounds
+    cmap = colormaps["Blues"]
+    handles = []
+    for j, (b, changed, region_of) in enumerate(regions):
+        shade = cmap(0.2 + 0.7 * j / max(len(regions) - 1, 1))
+        for key, ax in zip(problem.plane_keys, axes, strict=True):
+            region = region_of[key]
+            if key is not None:
+                ax.set_title(f"leg {key}", fontsize=10)
+            if not region.is_empty:
+                ax.add_patch(
+                    PathPatch(
+                        region_path(region),
+                        facecolor=shade,
+                        edgecolor="0.15",
+                        linewidth=0.7,
+                        zorder=2 + j * 0.01,
+                        gid=f"level-{j}",
+                    )
+                )
+        empty = all(g.is_empty for g in region_of.values())
+        handles.append(
+            Patch(facecolor=shade, edgecolor="0.15", label=constraint_label(changed)
+                  + (" (empty)" if empty else ""))
+        )
+    for ax in axes:
+        _draw_frame(ax, box)
+    title = f"{problem.title or 'correct region'}: constraint {constraint} at {len(bounds)} bounds"
+    title = "\n".join(textwrap.wrap(title, width=56))
+    if len(axes) == 1:
+        axes[0].set_title(title, fontsize=11)
+    else:
+        fig.suptitle(title, fontsize=11)
+    # Tightest bound first in the legend.
+    fig.legend(
+        handles=handles[::-1],
+        loc="outside lower center",
+        ncols=min(len(handles), 3),
+        fontsize=9,
+        frameon=False,
+    )
+    return fig

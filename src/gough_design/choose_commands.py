@@ -1,0 +1,163 @@
+"""The ``tightest`` and ``choose`` subcommands, ``plot --levels`` and the edge warning.
+
+Kept apart from :mod:`gough_design.cli`, which only registers them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from shapely.geometry.base import BaseGeometry
+
+from .errors import ProblemError
+from .load import load_problem
+from .output import check_output_path, json_text
+from .problem import Problem
+
+__all__ = [
+    "CHOOSE_HELP",
+    "TIGHTEST_HELP",
+    "choose_arguments",
+    "parse_levels",
+    "run_choose",
+    "run_tightest",
+    "tightest_arguments",
+    "warn_if_cut",
+]
+
+TIGHTEST_HELP = "the smallest bound of one constraint any design allows, and that design"
+CHOOSE_HELP = "DEMOCRAT's third step: features on a grid over the region, the best design"
+
+
+def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
+    """One line on stderr if the rectangle, not the constraints, cuts a region."""
+    from .edges import rectangle_cuts
+
+    cut = rectangle_cuts(problem, regions)
+    if cut:
+        which = "the region" if cut == [None] else "the regions of legs " + ", ".join(
+            str(k) for k in cut
+        )
+        print(
+            f"gough-design: warning: {which} runs into the design rectangle's edge "
+            "(the rectangle, not the constraints, cuts it): enlarge [plane]",
+            file=sys.stderr,
+        )
+
+
+def tightest_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
+    parser.add_argument(
+        "--constraint", required=True, type=int, metavar="K",
+        help="the constraint to tighten, counted from 1 in file order",
+    )
+    parser.add_argument(
+        "--bound", choices=("max", "min"),
+        help="leg_length: which bound (default: max if given)",
+    )
+    parser.add_argument("--json", action="store_true", help="print the answer as JSON")
+
+
+def run_tightest(args: argparse.Namespace) -> int:
+    from .tightest import tightest
+
+    problem = load_problem(args.problem)
+    started = time.perf_counter()
+    answer = tightest(problem, args.constraint, args.bound)
+    elapsed = time.perf_counter() - started
+    if args.json:
+        sys.stdout.write(json_text(answer))
+    else:
+        word = "largest minimum" if answer["which"] == "min" else "smallest maximum"
+        d = answer["design"]
+        where = (
+            f"R1 = {d['R1']:.9g}, r1 = {d['r1']:.9g}"
+            if isinstance(d, dict)
+            else "; ".join(f"leg {x['leg']}: R1 = {x['R1']:.9g}, r1 = {x['r1']:.9g}" for x in d)
+        )
+        note = "" if answer["confirmed"] else " (not confirmed by the exact engine)"
+        print(f"constraint {answer['constraint']} ({answer['kind']}): {word} "
+              f"{answer['bound']:.9g}{note}")
+        print(f"  attained at {where}")
+    print(f"{elapsed:.2f} s", file=sys.stderr)
+    return 0
+
+
+def choose_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
+    parser.add_argument("-o", "--output", required=True, metavar="DIR",
+                        help="directory for nodes.csv, best.json, figures, report.html")
+    parser.add_argument("--nodes", type=int, default=2000, metavar="N",
+                        help="about this many grid nodes inside the region (default 2000)")
+    parser.add_argument(
+        "--objective", default="conditioning", metavar="SPEC",
+        help="FEATURE (minimised; margin maximised; 'max:F'/'min:F' to say), "
+        "'F1=w1,F2=w2' (weighted sum of features scaled to [0, 1]) or 'pareto:F1,F2' "
+        "(default: conditioning)",
+    )
+
+
+def run_choose(args: argparse.Namespace) -> int:
+    from .choose import choose, parse_objective
+    from .certify.progress import ProgressBar
+    from .report import write_choice
+
+    if args.nodes < 1 or args.nodes > 10**6:
+        raise ProblemError("--nodes", "must be between 1 and 1000000")
+    target = Path(args.output)
+    if target.exists() and not target.is_dir():
+        raise ProblemError("-o", f"{target} exists and is not a directory")
+    if target.is_dir():
+        check_output_path(target / "nodes.csv")
+    problem = load_problem(args.problem)
+    objective = parse_objective(args.objective)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    started = time.perf_counter()
+    with ProgressBar("choose") as bar:
+        choice = choose(problem, args.nodes, objective, progress=bar)
+    text = Path(args.problem).read_text(encoding="utf-8")
+    names = write_choice(choice, str(target), text)
+    elapsed = time.perf_counter() - started
+    warn_if_cut(problem, choice.regions)
+    best = choice.design(choice.best)
+    print(json.dumps({"design": best, "objective": objective.describe()}))
+    print(f"{len(choice.R1)} nodes, {len(names)} files -> {target}; {elapsed:.2f} s",
+          file=sys.stderr)
+    return 0
+
+
+def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
+    """``"K:b1,b2"`` or ``"K:min:b1,b2"`` -> (K, which, bounds)."""
+    parts = text.split(":")
+    try:
+        k = int(parts[0])
+        which = parts[1] if len(parts) == 3 else ""
+        bounds = [float(b) for b in parts[-1].split(",")]
+    except (ValueError, IndexError):
+        raise ProblemError("--levels", f"expected K:b1,b2,... got {text!r}") from None
+    if len(parts) not in (2, 3) or which not in ("", "min", "max"):
+        raise ProblemError("--levels", f"expected K:b1,b2,... or K:min:b1,... got {text!r}")
+    if not 1 <= k <= len(problem.constraints):
+        raise ProblemError("--levels", f"no constraint {k}; the problem has "
+                           f"{len(problem.constraints)}")
+    return k, which, bounds
+
+
+def levels_figure(problem: Problem, spec: str, tolerance: float | None) -> tuple[Any, str]:
+    """The figure of ``plot --levels`` and a one-line summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # no display: must work over ssh and in CI
+    from .plotting import levels_figure as draw
+
+    k, which, bounds = parse_levels(spec, problem)
+    fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance)
+    return fig, f"constraint {k} at {len(bounds)} bounds"

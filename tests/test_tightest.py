@@ -1,0 +1,146 @@
+"""tightest against a brute-force scan written here from the contract's formulas."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gough_design import (
+    DesignPlane,
+    JointAngle,
+    LegLength,
+    LegVelocity,
+    Planes,
+    Problem,
+    ProblemError,
+    Robot,
+    Segment,
+    check,
+    demo_problem,
+)
+from gough_design.cli import main
+from gough_design.tightest import tightest
+
+
+def _small() -> Problem:
+    return Problem(
+        Robot.from_angles([0, 120, 240], [60, 180, 300]),
+        DesignPlane((0.0, 2.0), (0.0, 2.0)),
+        (Segment([-0.2, 0.0, 1.0], [0.3, 0.1, 1.2]),),
+        constraints=(
+            LegVelocity(max=0.5, velocities=[[0.0, 0.0, 0.4], [0.3, 0.0, 0.0]]),
+            LegLength(max=2.2),
+        ),
+    )
+
+
+def _brute(problem: Problem, n: int = 161, samples: int = 401) -> tuple[Array, Array, Array]:
+    """Worst speed and largest length per design on a dense grid, by dense lambda sampling."""
+    seg = problem.segments[0]
+    lam = np.linspace(0, 1, samples)
+    P = seg.start + lam[:, None] * (seg.end - seg.start)  # (S, 3); no rotation here
+    R1, r1 = np.meshgrid(np.linspace(0, 2, n), np.linspace(0, 2, n))
+    R1, r1 = R1.ravel(), r1.ravel()
+    speed = np.zeros(R1.size)
+    longest = np.zeros(R1.size)
+    V = np.array([[0.0, 0.0, 0.4], [0.3, 0.0, 0.0]])
+    for u, v in zip(problem.robot.base_dirs, problem.robot.platform_dirs, strict=True):
+        AB = P[None] + r1[:, None, None] * v - R1[:, None, None] * u  # (N, S, 3)
+        L = np.linalg.norm(AB, axis=-1)
+        n_ = AB / L[..., None]
+        speed = np.maximum(speed, np.abs(n_ @ V.T).max(axis=(1, 2)))
+        longest = np.maximum(longest, L.max(axis=1))
+    return R1, r1, speed, longest
+
+
+Array = np.ndarray
+
+
+def test_tightest_speed_matches_a_brute_force_scan() -> None:
+    p = _small()
+    answer = tightest(p, 1)
+    R1, r1, speed, longest = _brute(p)
+    allowed = longest <= 2.2
+    brute = speed[allowed].min()
+    # No grid design does better than the certified bound ...
+    assert brute >= answer["bound"] * (1 - 1e-6)
+    # ... and the grid comes close to it (grid step 0.0125).
+    assert answer["bound"] <= brute
+    assert brute - answer["bound"] < 2e-3
+    assert answer["confirmed"]
+    d = answer["design"]
+    tightened = dataclasses.replace(
+        p, constraints=(dataclasses.replace(p.constraints[0], max=answer["bound"]), p.constraints[1])
+    )
+    assert check(tightened, d["R1"], d["r1"])["feasible"]
+
+
+def test_tightest_length_max_and_min() -> None:
+    p = _small()
+    R1, r1, speed, longest = _brute(p)
+    answer = tightest(p, 2)
+    allowed = speed <= 0.5
+    assert longest[allowed].min() >= answer["bound"] * (1 - 1e-6)
+    assert longest[allowed].min() - answer["bound"] < 2e-2
+    p2 = dataclasses.replace(p, constraints=(p.constraints[0], LegLength(min=0.1)))
+    answer = tightest(p2, 2, "min")
+    assert answer["which"] == "min"
+    # The largest minimum length: brute force by sampling.
+    seg = p.segments[0]
+    lam = np.linspace(0, 1, 401)
+    P = seg.start + lam[:, None] * (seg.end - seg.start)
+    shortest = np.full(R1.size, np.inf)
+    for u, v in zip(p.robot.base_dirs, p.robot.platform_dirs, strict=True):
+        AB = P[None] + r1[:, None, None] * v - R1[:, None, None] * u
+        shortest = np.minimum(shortest, np.linalg.norm(AB, axis=-1).min(axis=1))
+    best = shortest[speed <= 0.5].max()
+    assert best <= answer["bound"] * (1 + 1e-6) + 1e-9
+    assert answer["bound"] - best < 2e-2
+
+
+def test_tightest_joint_angle_per_leg_planes() -> None:
+    p = dataclasses.replace(
+        _small(),
+        robot=Robot.from_angles([0, 120, 240], [60, 180, 300], Planes.PER_LEG),
+        constraints=(JointAngle("base", [0, 0, 1], 80.0),),
+    )
+    answer = tightest(p, 1)
+    assert [d["leg"] for d in answer["design"]] == [1, 2, 3]
+    # Brute force per leg: the angle to z at a dense grid, sampled along the segment.
+    R1, r1, _, _ = _brute(p, n=121, samples=201)
+    seg = p.segments[0]
+    P = seg.start + np.linspace(0, 1, 201)[:, None] * (seg.end - seg.start)
+    per_leg = []
+    for u, v in zip(p.robot.base_dirs, p.robot.platform_dirs, strict=True):
+        AB = P[None] + r1[:, None, None] * v - R1[:, None, None] * u
+        cos = AB[..., 2] / np.linalg.norm(AB, axis=-1)
+        per_leg.append(np.degrees(np.arccos(cos.min(axis=1))).min())
+    assert max(per_leg) >= answer["bound"] * (1 - 1e-6)
+    assert max(per_leg) - answer["bound"] < 0.5
+
+
+def test_tightest_demo_and_cli(capsys: pytest.CaptureFixture[str], tmp_path) -> None:
+    from gough_design.demo import DEMO_TOML
+
+    path = tmp_path / "demo.toml"
+    path.write_text(DEMO_TOML)
+    assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
+    import json
+
+    answer = json.loads(capsys.readouterr().out)
+    assert set(answer) >= {"constraint", "kind", "bound", "design"}
+    assert answer["constraint"] == 1 and answer["kind"] == "leg_velocity"
+    assert set(answer["design"]) == {"R1", "r1"}
+    direct = tightest(demo_problem(), 1)
+    assert answer["bound"] == pytest.approx(direct["bound"], rel=1e-12)
+    assert main(["tightest", str(path), "--constraint", "3"]) == 2
+    assert "--constraint" in capsys.readouterr().err
+    assert main(["tightest", str(path), "--constraint", "1", "--bound", "min"]) == 2
+
+
+def test_others_empty_is_an_error() -> None:
+    p = dataclasses.replace(_small(), constraints=(_small().constraints[0], LegLength(max=0.01)))
+    with pytest.raises(ProblemError, match="no correct design"):
+        tightest(p, 1)

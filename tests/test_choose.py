@@ -1,0 +1,224 @@
+"""choose and its features against independent computations written here."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import shapely
+from scipy.spatial.transform import Rotation
+
+from gough_design import (
+    Box,
+    DesignPlane,
+    LegLength,
+    LegVelocity,
+    Problem,
+    Robot,
+    Segment,
+    correct_region,
+    demo_problem,
+)
+from gough_design.choose import choose, design_nodes, pareto_front, parse_objective
+from gough_design.choose_settings import ChooseSettings
+from gough_design.cli import main
+from gough_design.demo import DEMO_TOML
+from gough_design.edges import rectangle_cuts
+from gough_design.features import inverse_jacobian_rows, sampled_features, stroke
+
+ROBOT = Robot.from_angles([-15, 15, 105, 135, 225, 255], [-45, 45, 75, 165, 195, 285])
+
+
+def _rho(robot: Robot, R1: float, r1: float, P: np.ndarray, Rot: np.ndarray) -> np.ndarray:
+    """Inverse kinematics from the contract: |OC + Rot r1 v - R1 u| per leg."""
+    return np.linalg.norm(P + (Rot @ (r1 * robot.platform_dirs).T).T - R1 * robot.base_dirs, axis=1)
+
+
+def _fd_jacobian(robot: Robot, R1: float, r1: float, P: np.ndarray, Rot: np.ndarray) -> np.ndarray:
+    """d rho / d(translation, rotation vector about C in the base frame), central differences."""
+    h = 1e-6
+    J = np.zeros((robot.legs, 6))
+    for k in range(3):
+        e = np.eye(3)[k] * h
+        J[:, k] = (_rho(robot, R1, r1, P + e, Rot) - _rho(robot, R1, r1, P - e, Rot)) / (2 * h)
+        turn = Rotation.from_rotvec(e).as_matrix()
+        back = Rotation.from_rotvec(-e).as_matrix()
+        J[:, 3 + k] = (_rho(robot, R1, r1, P, turn @ Rot) - _rho(robot, R1, r1, P, back @ Rot)) / (
+            2 * h
+        )
+    return J
+
+
+def test_jacobian_matches_finite_differences() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        R1, r1 = rng.uniform(0.3, 2.0, 2)
+        P = rng.uniform(-0.3, 0.3, 3) + [0, 0, 1.0]
+        Rot = Rotation.from_euler("xyz", rng.uniform(-20, 20, 3), degrees=True).as_matrix()
+        J, _ = inverse_jacobian_rows(
+            demo_problem(), np.full((1, 6), R1), np.full((1, 6), r1), P[None], Rot[None]
+        )
+        np.testing.assert_allclose(J[0, 0], _fd_jacobian(ROBOT, R1, r1, P, Rot), atol=1e-8)
+
+
+def _one_segment(settings: ChooseSettings) -> Problem:
+    return Problem(
+        ROBOT,
+        DesignPlane((0.0, 2.0), (0.0, 2.0)),
+        (Segment([-0.2, 0.1, 1.0], [0.3, -0.1, 1.2], euler_deg=[5, -3, 10]),),
+        constraints=(LegVelocity(max=0.5, velocities=[[0.0, 0.0, 0.3]]),),
+        choose=settings,
+    )
+
+
+def test_force_accuracy_conditioning_against_statics_at_each_pose() -> None:
+    wrenches = np.array([[0.0, 0.0, -100.0, 0.0, 0.0, 0.0], [20.0, -5.0, 0.0, 1.0, 0.0, 3.0]])
+    settings = ChooseSettings(
+        characteristic_length=0.4, leg_length_error=1e-3, wrenches=wrenches, segment_samples=7
+    )
+    p = _one_segment(settings)
+    designs = np.array([[1.6, 0.5], [1.2, 0.9], [1.9, 0.2]])
+    out = sampled_features(p, designs[:, 0], designs[:, 1], settings)
+    seg = p.segments[0]
+    Rot = Rotation.from_euler("xyz", [5, -3, 10], degrees=True).as_matrix()
+    signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6)).reshape(6, -1).T
+    for k, (R1, r1) in enumerate(designs):
+        forces, errors, conds = [], [], []
+        for lam in np.linspace(0, 1, 7):
+            P = seg.start + lam * (seg.end - seg.start)
+            J = _fd_jacobian(ROBOT, R1, r1, P, Rot)
+            # Statics: the leg forces f along the legs balance the wrench, J^T f = w.
+            forces.append(max(np.abs(np.linalg.solve(J.T, w)).max() for w in wrenches))
+            dp = np.linalg.solve(J, 1e-3 * signs.T)[:3]  # every vertex of the error box
+            errors.append(np.linalg.norm(dp, axis=0).max())
+            conds.append(np.linalg.cond(J * [1, 1, 1, 1 / 0.4, 1 / 0.4, 1 / 0.4]))
+        assert out["force"][k] == pytest.approx(max(forces), rel=1e-5)
+        assert out["accuracy"][k] == pytest.approx(max(errors), rel=1e-5)
+        assert out["conditioning"][k] == pytest.approx(max(conds), rel=1e-5)
+        assert out["force_pose"][k] == int(np.argmax(forces))
+
+
+def test_stroke_by_dense_sampling() -> None:
+    p = Problem(
+        ROBOT,
+        DesignPlane((0.0, 2.0), (0.0, 2.0)),
+        (Segment([-0.3, -0.2, 1.0], [0.3, -0.2, 1.1]), Segment([0.3, -0.2, 1.1], [0.3, 0.3, 1.2],
+                                                              euler_deg=[0, 0, 10])),
+        (Box([-0.1, -0.1, 0.9], [0.1, 0.05, 1.0], euler_deg=[4, 0, 0]),),
+        constraints=(LegLength(max=5.0),),
+    )
+    designs = np.array([[1.5, 0.4], [0.2, 1.3], [1.0, 1.0]])
+    got = stroke(p, designs[:, 0], designs[:, 1])
+    lam = np.linspace(0, 1, 2001)
+    t = np.linspace(0, 1, 41)
+    grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), -1).reshape(-1, 3)
+    for k, (R1, r1) in enumerate(designs):
+        lengths = []
+        for seg in p.segments:
+            Rot = Rotation.from_euler("xyz", seg.euler_deg, degrees=True).as_matrix()
+            for P in seg.start + lam[:, None] * (seg.end - seg.start):
+                lengths.append(_rho(ROBOT, R1, r1, P, Rot))
+        box = p.boxes[0]
+        Rot = Rotation.from_euler("xyz", box.euler_deg, degrees=True).as_matrix()
+        pts = box.lo + grid * (box.hi - box.lo)
+        W = (Rot @ (r1 * ROBOT.platform_dirs).T).T
+        box_l = np.linalg.norm(pts[:, None] + W[None] - R1 * ROBOT.base_dirs[None], axis=-1)
+        L = np.vstack([np.array(lengths), box_l])
+        sampled = (L.max(0) - L.min(0)).max()
+        # Sampling can only see a smaller stroke, and is dense enough to be close.
+        assert got[k] >= sampled - 1e-12
+        assert got[k] - sampled < 5e-3
+
+
+def test_nodes_inside_and_margin_against_shapely() -> None:
+    p = demo_problem()
+    c = choose(p, nodes=300, objective="max:margin")
+    region = correct_region(p)[None]
+    pts = np.column_stack([c.R1[:, 0], c.R1[:, 0] * 0 + c.r1[:, 0]])
+    assert 200 <= len(pts) <= 400
+    assert all(region.contains(shapely.Point(x, y)) for x, y in pts)
+    expected = [region.boundary.distance(shapely.Point(x, y)) for x, y in pts]
+    np.testing.assert_allclose(c.columns["margin"], expected, rtol=1e-12, atol=1e-15)
+    assert c.best == int(np.argmax(expected))
+    assert c.check["feasible"]
+
+
+def test_design_nodes_and_pareto() -> None:
+    ring = shapely.box(0, 0, 3, 3).difference(shapely.box(1, 1, 2, 2))
+    pts = design_nodes(ring, 500)
+    assert shapely.contains_xy(ring, pts[:, 0], pts[:, 1]).all()
+    assert 400 <= len(pts) <= 650
+    rng = np.random.default_rng(0)
+    a, b = rng.random(200), rng.random(200)
+    front = pareto_front(a, b)
+    dominated = [(a < a[k]) & (b < b[k]) for k in front]
+    assert not any(d.any() for d in dominated)
+    others = np.setdiff1d(np.arange(200), front)
+    assert all(((a[front] <= a[k]) & (b[front] <= b[k])).any() for k in others)
+
+
+def test_objectives() -> None:
+    assert parse_objective("margin").senses[0].value == "max"
+    assert parse_objective("min:margin").senses[0].value == "min"
+    c = choose(demo_problem(), nodes=200, objective="pareto:stroke,conditioning")
+    assert c.front is not None and c.best in c.front.tolist()
+    c = choose(demo_problem(), nodes=200, objective="stroke=1,margin=1")
+    assert c.objective.kind == "weighted"
+    with pytest.raises(Exception, match="accuracy"):
+        choose(demo_problem(), nodes=50, objective="accuracy")
+
+
+def test_choose_cli_writes_every_file(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "demo.toml"
+    path.write_text(DEMO_TOML + "\n[choose]\nleg_length_error = 0.001\n"
+                    "wrenches = [[0, 0, -100, 0, 0, 0]]\n")
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "150"]) == 0
+    names = {f.name for f in out.iterdir()}
+    assert {"nodes.csv", "best.json", "report.html", "region.png", "maps.png", "pareto.png",
+            "robot.png"} <= names
+    head = (out / "nodes.csv").read_text().splitlines()[0].split(",")
+    assert head[:4] == ["R1", "r1", "margin", "stroke"]
+    assert {"conditioning", "accuracy", "force", "ratio_1_leg_velocity"} <= set(head)
+    best = json.loads((out / "best.json").read_text())
+    assert best["check"]["feasible"] and set(best["design"]) == {"R1", "r1"}
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") >= 4 and "http" not in page.split("<body>")[1]
+    assert "warning" in capsys.readouterr().err  # the demo's region meets R1 = 2
+    bad = tmp_path / "bad.toml"
+    bad.write_text(DEMO_TOML + "\n[choose]\nleg_length_error = -1\n")
+    assert main(["choose", str(bad), "-o", str(tmp_path / "x")]) == 2
+    assert "choose.leg_length_error" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+    assert main(["choose", str(path), "-o", str(tmp_path / "y"), "--objective", "nope"]) == 2
+    assert not (tmp_path / "y" / "nodes.csv").exists()
+
+
+def test_rectangle_cut_warning_only_when_outside_is_correct() -> None:
+    p = demo_problem()
+    regions = correct_region(p)
+    assert rectangle_cuts(p, regions) == [None]
+    # Enlarged until the constraints alone bound the region: no warning.
+    big = Problem(p.robot, DesignPlane((-4.0, 4.0), (-4.0, 4.0)), p.segments,
+                  constraints=(*p.constraints, LegLength(max=2.5)))
+    assert rectangle_cuts(big, correct_region(big)) == []
+    # A region lying along the edge where the designs beyond it are not correct
+    # (R1 near 0 is infeasible on the demo): the edge coincides, nothing cuts.
+    fake = {None: shapely.box(0.0, 0.0, 0.3, 0.3)}
+    assert rectangle_cuts(p, fake) == []
+
+
+def test_plot_levels(tmp_path) -> None:
+    from gough_design.plotting import levels_figure
+
+    fig = levels_figure(demo_problem(), 1, [0.32, 0.3, 0.4])
+    patches = [a for a in fig.axes[0].patches if str(a.get_gid()).startswith("level-")]
+    areas = [abs(shapely.Polygon(p.get_path().vertices).area) for p in patches]
+    assert len(patches) >= 3
+    path = tmp_path / "demo.toml"
+    path.write_text(DEMO_TOML)
+    assert main(["plot", str(path), "--levels", "1:0.3,0.35", "-o", str(tmp_path / "l.png")]) == 0
+    assert main(["plot", str(path), "--levels", "1:x", "-o", str(tmp_path / "m.png")]) == 2
+    assert not (tmp_path / "m.png").exists()
+    assert areas

@@ -13,6 +13,7 @@ import json
 from typing import Any
 
 import numpy as np
+from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
@@ -42,6 +43,9 @@ _UNITS = {
     "accuracy": "length units",
     "force": "force units",
 }
+
+
+_LOG = frozenset({"conditioning", "accuracy", "force"})
 
 
 def _label(name: str) -> str:
@@ -81,8 +85,12 @@ def feature_map(choice: Choice, name: str, ax: Any | None = None) -> Figure:
     key = None if choice.shared else 1
     values = choice.columns[name]
     shown = np.where(np.isfinite(values), values, np.nan)
+    finite = shown[np.isfinite(shown)]
+    # Near a singularity these features blow up: a log scale keeps the rest readable.
+    log = name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min()
+    norm = LogNorm(finite.min(), finite.max()) if log else None
     sc = ax.scatter(choice.R1[:, leg], choice.r1[:, leg], c=shown, s=6, cmap="viridis",
-                    marker="s", linewidths=0, rasterized=True)
+                    marker="s", linewidths=0, rasterized=True, norm=norm)
     _frame(ax, choice, key)
     _chosen(ax, choice.R1[choice.best, leg], choice.r1[choice.best, leg])
     fig.colorbar(sc, ax=ax, label=_label(name), shrink=0.85)
@@ -129,6 +137,10 @@ def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
     _chosen(ax, x[choice.best], y[choice.best])
     ax.set_xlabel(_label(a) + (" (larger is better)" if sa is Sense.MAX else ""))
     ax.set_ylabel(_label(b) + (" (larger is better)" if sb is Sense.MAX else ""))
+    for name, values, set_scale in ((a, x, ax.set_xscale), (b, y, ax.set_yscale)):
+        finite = values[np.isfinite(values)]
+        if name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
+            set_scale("log")
     ax.legend(fontsize=8)
     ax.set_title(f"{a} against {b}", fontsize=11)
     return fig

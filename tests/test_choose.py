@@ -103,8 +103,10 @@ def test_stroke_by_dense_sampling() -> None:
     p = Problem(
         ROBOT,
         DesignPlane((0.0, 2.0), (0.0, 2.0)),
-        (Segment([-0.3, -0.2, 1.0], [0.3, -0.2, 1.1]), Segment([0.3, -0.2, 1.1], [0.3, 0.3, 1.2],
-                                                              euler_deg=[0, 0, 10])),
+        (
+            Segment([-0.3, -0.2, 1.0], [0.3, -0.2, 1.1]),
+            Segment([0.3, -0.2, 1.1], [0.3, 0.3, 1.2], euler_deg=[0, 0, 10]),
+        ),
         (Box([-0.1, -0.1, 0.9], [0.1, 0.05, 1.0], euler_deg=[4, 0, 0]),),
         constraints=(LegLength(max=5.0),),
     )
@@ -171,13 +173,21 @@ def test_objectives() -> None:
 
 def test_choose_cli_writes_every_file(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "demo.toml"
-    path.write_text(DEMO_TOML + "\n[choose]\nleg_length_error = 0.001\n"
-                    "wrenches = [[0, 0, -100, 0, 0, 0]]\n")
+    path.write_text(
+        DEMO_TOML + "\n[choose]\nleg_length_error = 0.001\nwrenches = [[0, 0, -100, 0, 0, 0]]\n"
+    )
     out = tmp_path / "out"
     assert main(["choose", str(path), "-o", str(out), "--nodes", "150"]) == 0
     names = {f.name for f in out.iterdir()}
-    assert {"nodes.csv", "best.json", "report.html", "region.png", "maps.png", "pareto.png",
-            "robot.png"} <= names
+    assert {
+        "nodes.csv",
+        "best.json",
+        "report.html",
+        "region.png",
+        "maps.png",
+        "pareto.png",
+        "robot.png",
+    } <= names
     head = (out / "nodes.csv").read_text().splitlines()[0].split(",")
     assert head[:4] == ["R1", "r1", "margin", "stroke"]
     assert {"conditioning", "accuracy", "force", "ratio_1_leg_velocity"} <= set(head)
@@ -200,8 +210,12 @@ def test_rectangle_cut_warning_only_when_outside_is_correct() -> None:
     regions = correct_region(p)
     assert rectangle_cuts(p, regions) == [None]
     # Enlarged until the constraints alone bound the region: no warning.
-    big = Problem(p.robot, DesignPlane((-4.0, 4.0), (-4.0, 4.0)), p.segments,
-                  constraints=(*p.constraints, LegLength(max=2.5)))
+    big = Problem(
+        p.robot,
+        DesignPlane((-4.0, 4.0), (-4.0, 4.0)),
+        p.segments,
+        constraints=(*p.constraints, LegLength(max=2.5)),
+    )
     assert rectangle_cuts(big, correct_region(big)) == []
     # A region lying along the edge where the designs beyond it are not correct
     # (R1 near 0 is infeasible on the demo): the edge coincides, nothing cuts.

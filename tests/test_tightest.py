@@ -72,7 +72,8 @@ def test_tightest_speed_matches_a_brute_force_scan() -> None:
     assert answer["confirmed"]
     d = answer["design"]
     tightened = dataclasses.replace(
-        p, constraints=(dataclasses.replace(p.constraints[0], max=answer["bound"]), p.constraints[1])
+        p,
+        constraints=(dataclasses.replace(p.constraints[0], max=answer["bound"]), p.constraints[1]),
     )
     assert check(tightened, d["R1"], d["r1"])["feasible"]
 

@@ -158,9 +158,7 @@ class Choice:
         ]  # type: ignore[return-value]
 
 
-def design_nodes(
-    region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None
-) -> Array:
+def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None) -> Array:
     """About ``n`` nodes of a square grid, all inside the region, (m, 2).
 
     Examples
@@ -318,8 +316,9 @@ def choose(
         score = np.zeros(len(R1))
         for f, w, s in zip(objective.features, objective.weights, objective.senses, strict=True):
             score = score + w * (
-                _scaled(columns[f], s) if objective.kind == "weighted" else
-                (-columns[f] if s is Sense.MAX else columns[f])
+                _scaled(columns[f], s)
+                if objective.kind == "weighted"
+                else (-columns[f] if s is Sense.MAX else columns[f])
             )
         best = int(np.argmin(np.where(np.isnan(score), np.inf, score)))
     say(0.97, "check")
@@ -383,8 +382,7 @@ def choice_summary(choice: Choice) -> dict[str, Any]:
         "design": choice.design(k),
         # JSON has no infinity: a singular worst case is null.
         "features": {
-            name: float(v[k]) if math.isfinite(v[k]) else None
-            for name, v in choice.columns.items()
+            name: float(v[k]) if math.isfinite(v[k]) else None for name, v in choice.columns.items()
         },
         "poses": {name: p[k] for name, p in choice.poses.items()},
         "sampling": choice.sampling,

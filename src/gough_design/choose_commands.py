@@ -41,8 +41,10 @@ def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) ->
 
     cut = rectangle_cuts(problem, regions)
     if cut:
-        which = "the region" if cut == [None] else "the regions of legs " + ", ".join(
-            str(k) for k in cut
+        which = (
+            "the region"
+            if cut == [None]
+            else "the regions of legs " + ", ".join(str(k) for k in cut)
         )
         print(
             f"gough-design: warning: {which} runs into the design rectangle's edge "
@@ -54,11 +56,15 @@ def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) ->
 def tightest_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
     parser.add_argument(
-        "--constraint", required=True, type=int, metavar="K",
+        "--constraint",
+        required=True,
+        type=int,
+        metavar="K",
         help="the constraint to tighten, counted from 1 in file order",
     )
     parser.add_argument(
-        "--bound", choices=("max", "min"),
+        "--bound",
+        choices=("max", "min"),
         help="leg_length: which bound (default: max if given)",
     )
     parser.add_argument("--json", action="store_true", help="print the answer as JSON")
@@ -82,8 +88,10 @@ def run_tightest(args: argparse.Namespace) -> int:
             else "; ".join(f"leg {x['leg']}: R1 = {x['R1']:.9g}, r1 = {x['r1']:.9g}" for x in d)
         )
         note = "" if answer["confirmed"] else " (not confirmed by the exact engine)"
-        print(f"constraint {answer['constraint']} ({answer['kind']}): {word} "
-              f"{answer['bound']:.9g}{note}")
+        print(
+            f"constraint {answer['constraint']} ({answer['kind']}): {word} "
+            f"{answer['bound']:.9g}{note}"
+        )
         print(f"  attained at {where}")
     print(f"{elapsed:.2f} s", file=sys.stderr)
     return 0
@@ -91,12 +99,24 @@ def run_tightest(args: argparse.Namespace) -> int:
 
 def choose_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
-    parser.add_argument("-o", "--output", required=True, metavar="DIR",
-                        help="directory for nodes.csv, best.json, figures, report.html")
-    parser.add_argument("--nodes", type=int, default=2000, metavar="N",
-                        help="about this many grid nodes inside the region (default 2000)")
     parser.add_argument(
-        "--objective", default="conditioning", metavar="SPEC",
+        "-o",
+        "--output",
+        required=True,
+        metavar="DIR",
+        help="directory for nodes.csv, best.json, figures, report.html",
+    )
+    parser.add_argument(
+        "--nodes",
+        type=int,
+        default=2000,
+        metavar="N",
+        help="about this many grid nodes inside the region (default 2000)",
+    )
+    parser.add_argument(
+        "--objective",
+        default="conditioning",
+        metavar="SPEC",
         help="FEATURE (minimised; margin maximised; 'max:F'/'min:F' to say), "
         "'F1=w1,F2=w2' (weighted sum of features scaled to [0, 1]) or 'pareto:F1,F2' "
         "(default: conditioning)",
@@ -104,8 +124,8 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_choose(args: argparse.Namespace) -> int:
-    from .choose import choose, parse_objective
     from .certify.progress import ProgressBar
+    from .choose import choose, parse_objective
     from .report import write_choice
 
     if args.nodes < 1 or args.nodes > 10**6:
@@ -129,8 +149,9 @@ def run_choose(args: argparse.Namespace) -> int:
     warn_if_cut(problem, choice.regions)
     best = choice.design(choice.best)
     print(json.dumps({"design": best, "objective": objective.describe()}))
-    print(f"{len(choice.R1)} nodes, {len(names)} files -> {target}; {elapsed:.2f} s",
-          file=sys.stderr)
+    print(
+        f"{len(choice.R1)} nodes, {len(names)} files -> {target}; {elapsed:.2f} s", file=sys.stderr
+    )
     return 0
 
 
@@ -146,8 +167,9 @@ def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
     if len(parts) not in (2, 3) or which not in ("", "min", "max"):
         raise ProblemError("--levels", f"expected K:b1,b2,... or K:min:b1,... got {text!r}")
     if not 1 <= k <= len(problem.constraints):
-        raise ProblemError("--levels", f"no constraint {k}; the problem has "
-                           f"{len(problem.constraints)}")
+        raise ProblemError(
+            "--levels", f"no constraint {k}; the problem has {len(problem.constraints)}"
+        )
     return k, which, bounds
 
 

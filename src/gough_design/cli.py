@@ -42,9 +42,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-from . import __version__
+from . import __version__, choose_commands
 from .argtypes import numbers, positive_number
-from . import choose_commands
 from .certify import commands as certified
 from .demo import DEMO_TOML, demo_problem
 from .errors import GoughDesignError, OutputError, ProblemError

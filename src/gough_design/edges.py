@@ -19,7 +19,9 @@ _LENGTH = 1e-6
 _PROBE = 1e-4
 
 
-def rectangle_cuts(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> list[int | None]:
+def rectangle_cuts(
+    problem: Problem, regions: Mapping[int | None, BaseGeometry]
+) -> list[int | None]:
     """The design planes whose region the rectangle cuts: enlarge it.
 
     A region *touches* the rectangle's edge where a part of its boundary of

@@ -668,13 +668,17 @@ def levels_figure(
     regions = []
     for b in order:
         changed = _with_bound(c, side, sign * b)
-        cons = tuple(changed if j == constraint - 1 else d for j, d in enumerate(problem.constraints))
-        regions.append((b, changed, correct_region(dataclasses.replace(problem, constraints=cons), tolerance)))
+        cons = tuple(
+            changed if j == constraint - 1 else d for j, d in enumerate(problem.constraints)
+        )
+        regions.append(
+            (b, changed, correct_region(dataclasses.replace(problem, constraints=cons), tolerance))
+        )
     fig, axes = _layout(problem)
     box = problem.plane.bounds
     cmap = colormaps["Blues"]
     handles = []
-    for j, (b, changed, region_of) in enumerate(regions):
+    for j, (_b, changed, region_of) in enumerate(regions):
         shade = cmap(0.2 + 0.7 * j / max(len(regions) - 1, 1))
         for key, ax in zip(problem.plane_keys, axes, strict=True):
             region = region_of[key]
@@ -693,8 +697,11 @@ def levels_figure(
                 )
         empty = all(g.is_empty for g in region_of.values())
         handles.append(
-            Patch(facecolor=shade, edgecolor="0.15", label=constraint_label(changed)
-                  + (" (empty)" if empty else ""))
+            Patch(
+                facecolor=shade,
+                edgecolor="0.15",
+                label=constraint_label(changed) + (" (empty)" if empty else ""),
+            )
         )
     for ax in axes:
         _draw_frame(ax, box)

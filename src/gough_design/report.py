@@ -69,8 +69,17 @@ def _frame(ax: Any, choice: Choice, key: int | None) -> None:
 
 
 def _chosen(ax: Any, x: float, y: float) -> None:
-    ax.plot([x], [y], marker="*", markersize=16, color="#D55E00", markeredgecolor="black",
-            linestyle="none", label="chosen design", zorder=5)
+    ax.plot(
+        [x],
+        [y],
+        marker="*",
+        markersize=16,
+        color="#D55E00",
+        markeredgecolor="black",
+        linestyle="none",
+        label="chosen design",
+        zorder=5,
+    )
 
 
 def feature_map(choice: Choice, name: str, ax: Any | None = None) -> Figure:
@@ -89,8 +98,17 @@ def feature_map(choice: Choice, name: str, ax: Any | None = None) -> Figure:
     # Near a singularity these features blow up: a log scale keeps the rest readable.
     log = name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min()
     norm = LogNorm(finite.min(), finite.max()) if log else None
-    sc = ax.scatter(choice.R1[:, leg], choice.r1[:, leg], c=shown, s=6, cmap="viridis",
-                    marker="s", linewidths=0, rasterized=True, norm=norm)
+    sc = ax.scatter(
+        choice.R1[:, leg],
+        choice.r1[:, leg],
+        c=shown,
+        s=6,
+        cmap="viridis",
+        marker="s",
+        linewidths=0,
+        rasterized=True,
+        norm=norm,
+    )
     _frame(ax, choice, key)
     _chosen(ax, choice.R1[choice.best, leg], choice.r1[choice.best, leg])
     fig.colorbar(sc, ax=ax, label=_label(name), shrink=0.85)
@@ -115,8 +133,9 @@ def region_with_nodes(choice: Choice) -> Figure:
     fig = region_figure(choice.problem, regions=choice.regions)
     for k, ax in enumerate(fig.axes):
         leg = 0 if choice.shared else k
-        ax.plot(choice.R1[:, leg], choice.r1[:, leg], ".", markersize=1.2, color="#0072B2",
-                zorder=3.5)
+        ax.plot(
+            choice.R1[:, leg], choice.r1[:, leg], ".", markersize=1.2, color="#0072B2", zorder=3.5
+        )
         _chosen(ax, choice.R1[choice.best, leg], choice.r1[choice.best, leg])
     return fig
 
@@ -163,7 +182,10 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
     B = C + (Rot @ (r1[:, None] * p.robot.platform_dirs).T).T
     fig = Figure(figsize=(6.0, 5.4), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    for ring, colour, name in ((A, "0.3", "base joints A_i"), (B, "#D55E00", "platform joints B_i")):
+    for ring, colour, name in (
+        (A, "0.3", "base joints A_i"),
+        (B, "#D55E00", "platform joints B_i"),
+    ):
         closed = np.vstack([ring, ring[:1]])
         ax.plot(*closed.T, color=colour, linewidth=1.2)
         ax.scatter(*ring.T, color=colour, s=20, label=name)
@@ -273,8 +295,11 @@ def write_choice(choice: Choice, directory: str, problem_text: str) -> list[str]
     figures["region"] = png(region_with_nodes(choice))
     worst_pose = next(iter(choice.poses.values()))[choice.best] if choice.poses else None
     if worst_pose is None:
-        worst_pose = {"segment": 1, "lambda": 0.0} if choice.problem.segments else {
-            "box": 1, "point": choice.problem.boxes[0].lo.tolist()}
+        worst_pose = (
+            {"segment": 1, "lambda": 0.0}
+            if choice.problem.segments
+            else {"box": 1, "point": choice.problem.boxes[0].lo.tolist()}
+        )
     figures["robot"] = png(robot_figure(choice, worst_pose))
     if choice.objective.kind == "pareto":
         a, b = choice.objective.features

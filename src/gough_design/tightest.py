@@ -94,9 +94,7 @@ def _others(c: Constraint, which: Bound) -> Constraint | None:
     return None
 
 
-def tightest(
-    problem: Problem, constraint: int, bound: Bound | str | None = None
-) -> dict[str, Any]:
+def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None) -> dict[str, Any]:
     """The smallest bound of one constraint any design allows, and a design attaining it.
 
     Parameters
@@ -134,7 +132,8 @@ def tightest(
     key = f"constraint[{constraint}]"
     if not 1 <= constraint <= len(problem.constraints):
         raise ProblemError(
-            "--constraint", f"no constraint {constraint}; the problem has {len(problem.constraints)}"
+            "--constraint",
+            f"no constraint {constraint}; the problem has {len(problem.constraints)}",
         )
     c = problem.constraints[constraint - 1]
     which = _which(c, bound, key)
@@ -168,9 +167,7 @@ def tightest(
             return np.where(ok, value, np.inf)
 
         def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
-            tightened = dataclasses.replace(
-                problem, constraints=(*rest, _with_bound(c, which, t))
-            )
+            tightened = dataclasses.replace(problem, constraints=(*rest, _with_bound(c, which, t)))
             tol = _CONFIRM_TOLERANCE * problem.plane.diagonal
             return plane_region(tightened, plane, tol)
 
@@ -221,8 +218,8 @@ def _minimise(
 ) -> tuple[float, Array, bool]:
     """``(min g, argmin, confirmed)`` over the rectangle for one design plane."""
     x0, y0, x1, y1 = problem.plane.bounds
-    R1, r1 = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
-    R1, r1 = R1.ravel(), r1.ravel()
+    gx, gy = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
+    R1, r1 = gx.ravel(), gy.ravel()
     values = g(R1, r1)
     if not np.isfinite(values).any():
         # The grid may miss a thin region of the others: ask for points in it.
@@ -277,8 +274,12 @@ def _refine(
             f,
             x,
             method="Nelder-Mead",
-            options={"initial_simplex": simplex, "xatol": 1e-12 * scale, "fatol": 0.0,
-                     "maxfev": 400},
+            options={
+                "initial_simplex": simplex,
+                "xatol": 1e-12 * scale,
+                "fatol": 0.0,
+                "maxfev": 400,
+            },
         )
         if res.fun < best_t:
             best_t, best_x = float(res.fun), np.asarray(res.x, float)

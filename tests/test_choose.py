@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 
+import fixtures
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from gough_design import (
@@ -137,7 +140,7 @@ def test_nodes_inside_and_margin_against_shapely() -> None:
     p = demo_problem()
     c = choose(p, nodes=300, objective="max:margin")
     region = correct_region(p)[None]
-    pts = np.column_stack([c.R1[:, 0], c.R1[:, 0] * 0 + c.r1[:, 0]])
+    pts = np.column_stack([c.R1[:, 0], c.r1[:, 0]])
     assert 200 <= len(pts) <= 400
     assert all(region.contains(shapely.Point(x, y)) for x, y in pts)
     expected = [region.boundary.distance(shapely.Point(x, y)) for x, y in pts]
@@ -223,16 +226,68 @@ def test_rectangle_cut_warning_only_when_outside_is_correct() -> None:
     assert rectangle_cuts(p, fake) == []
 
 
+def _path_area(path) -> float:
+    """Area of a compound path whose exteriors run ccw and holes cw (shoelace)."""
+    total = 0.0
+    for ring in path.to_polygons():
+        x, y = ring[:, 0], ring[:, 1]
+        total += 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    return total
+
+
 def test_plot_levels(tmp_path) -> None:
+    import dataclasses
+
     from gough_design.plotting import levels_figure
 
-    fig = levels_figure(demo_problem(), 1, [0.32, 0.3, 0.4])
-    patches = [a for a in fig.axes[0].patches if str(a.get_gid()).startswith("level-")]
-    areas = [abs(shapely.Polygon(p.get_path().vertices).area) for p in patches]
-    assert len(patches) >= 3
+    p = demo_problem()
+    bounds = [0.32, 0.3, 0.4]
+    fig = levels_figure(p, 1, bounds)
+    patches = sorted(
+        (a for a in fig.axes[0].patches if str(a.get_gid()).startswith("level-")),
+        key=lambda a: a.get_gid(),
+    )
+    drawn = [_path_area(a.get_path()) for a in patches]
+    # Loosest first; each level's drawn area is its exact region's.
+    for b, area in zip(sorted(bounds, reverse=True), drawn, strict=True):
+        c = dataclasses.replace(p.constraints[0], max=b)
+        want = correct_region(dataclasses.replace(p, constraints=(c,)))[None].area
+        assert area == pytest.approx(want, rel=1e-6)
+    assert drawn == sorted(drawn, reverse=True)  # nested: tighter is smaller
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["leg velocity ≤ 0.3", "leg velocity ≤ 0.32", "leg velocity ≤ 0.4"]
     path = tmp_path / "demo.toml"
     path.write_text(DEMO_TOML)
     assert main(["plot", str(path), "--levels", "1:0.3,0.35", "-o", str(tmp_path / "l.png")]) == 0
     assert main(["plot", str(path), "--levels", "1:x", "-o", str(tmp_path / "m.png")]) == 2
     assert not (tmp_path / "m.png").exists()
-    assert areas
+
+
+@settings(max_examples=12)
+@given(
+    problem=fixtures.problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
+    data=st.data(),
+)
+def test_worst_case_agrees_with_the_reference_evaluator(problem: Problem, data: st.DataObject):
+    """WorstCase (all legs and pieces stacked) against tests/reference.py's brute force."""
+    import reference as ref
+
+    from gough_design.features import WorstCase
+
+    x0, y0, x1, y1 = problem.plane.bounds
+    R1 = data.draw(st.floats(x0, x1))
+    r1 = data.draw(st.floats(y0, y1))
+    legs = problem.robot.legs
+    for c in problem.constraints:
+        w = WorstCase(c, problem)
+        for leg in range(legs):
+            if c.kind == "leg_velocity":
+                got = w.values(np.full((1, legs), R1), np.full((1, legs), r1))[0, leg]
+                want = ref.worst_speed(c, problem, leg, R1, r1).value[0]
+            elif c.kind == "joint_angle":
+                got = w.values(np.full((1, legs), R1), np.full((1, legs), r1))[0, leg]
+                want = ref.worst_angle(c, problem, leg, R1, r1).value[0]
+            else:
+                lo, hi = w.lengths(np.full((1, legs), R1), np.full((1, legs), r1))
+                got, want = hi[0, leg], ref.length_extremes(problem, leg, R1, r1)[1].value[0]
+            assert got == pytest.approx(want, rel=1e-7, abs=1e-9)

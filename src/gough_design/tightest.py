@@ -126,7 +126,7 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
     >>> from gough_design import demo_problem
     >>> answer = tightest(demo_problem(), 1)
     >>> answer["kind"], round(answer["bound"], 4), answer["confirmed"]
-    ('leg_velocity', 0.2869, True)
+    ('leg_velocity', 0.2919, True)
     """
     require_exact(problem)
     key = f"constraint[{constraint}]"

@@ -8,7 +8,7 @@ import fixtures
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -263,7 +263,6 @@ def test_plot_levels(tmp_path) -> None:
     assert not (tmp_path / "m.png").exists()
 
 
-@settings(max_examples=12)
 @given(
     problem=fixtures.problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
     data=st.data(),

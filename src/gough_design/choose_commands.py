@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Mapping
@@ -70,10 +71,21 @@ def tightest_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the answer as JSON")
 
 
+def _usage(option: str, message: str) -> Exception:
+    from .cli import UsageError  # cli imports this module: import at the call
+
+    return UsageError(option, message)
+
+
 def run_tightest(args: argparse.Namespace) -> int:
     from .tightest import tightest
 
     problem = load_problem(args.problem)
+    if not 1 <= args.constraint <= len(problem.constraints):
+        raise _usage(
+            "--constraint",
+            f"no constraint {args.constraint}; the problem has {len(problem.constraints)}",
+        )
     started = time.perf_counter()
     answer = tightest(problem, args.constraint, args.bound)
     elapsed = time.perf_counter() - started
@@ -129,14 +141,17 @@ def run_choose(args: argparse.Namespace) -> int:
     from .report import write_choice
 
     if args.nodes < 1 or args.nodes > 10**6:
-        raise ProblemError("--nodes", "must be between 1 and 1000000")
+        raise _usage("--nodes", "must be between 1 and 1000000")
     target = Path(args.output)
     if target.exists() and not target.is_dir():
-        raise ProblemError("-o", f"{target} exists and is not a directory")
+        raise _usage("--output", f"{target} exists and is not a directory")
     if target.is_dir():
         check_output_path(target / "nodes.csv")
     problem = load_problem(args.problem)
-    objective = parse_objective(args.objective)
+    try:
+        objective = parse_objective(args.objective)
+    except ProblemError as exc:
+        raise _usage("--objective", exc.message) from None
     import matplotlib
 
     matplotlib.use("Agg")
@@ -163,13 +178,13 @@ def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
         which = parts[1] if len(parts) == 3 else ""
         bounds = [float(b) for b in parts[-1].split(",")]
     except (ValueError, IndexError):
-        raise ProblemError("--levels", f"expected K:b1,b2,... got {text!r}") from None
+        raise _usage("--levels", f"expected K:b1,b2,... got {text!r}") from None
     if len(parts) not in (2, 3) or which not in ("", "min", "max"):
-        raise ProblemError("--levels", f"expected K:b1,b2,... or K:min:b1,... got {text!r}")
+        raise _usage("--levels", f"expected K:b1,b2,... or K:min:b1,... got {text!r}")
+    if not all(math.isfinite(b) for b in bounds):
+        raise _usage("--levels", f"NaN or infinite bound in {text!r}")
     if not 1 <= k <= len(problem.constraints):
-        raise ProblemError(
-            "--levels", f"no constraint {k}; the problem has {len(problem.constraints)}"
-        )
+        raise _usage("--levels", f"no constraint {k}; the problem has {len(problem.constraints)}")
     return k, which, bounds
 
 
@@ -181,5 +196,8 @@ def levels_figure(problem: Problem, spec: str, tolerance: float | None) -> tuple
     from .plotting import levels_figure as draw
 
     k, which, bounds = parse_levels(spec, problem)
-    fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance)
+    try:
+        fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance)
+    except ProblemError as exc:
+        raise _usage("--levels", f"{exc.key}: {exc.message}") from None
     return fig, f"constraint {k} at {len(bounds)} bounds"

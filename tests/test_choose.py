@@ -290,3 +290,20 @@ def test_worst_case_agrees_with_the_reference_evaluator(problem: Problem, data: 
                 lo, hi = w.lengths(np.full((1, legs), R1), np.full((1, legs), r1))
                 got, want = hi[0, leg], ref.length_extremes(problem, leg, R1, r1)[1].value[0]
             assert got == pytest.approx(want, rel=1e-7, abs=1e-9)
+
+
+def test_region_and_plot_warn_once_on_stderr(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "demo.toml"
+    path.write_text(DEMO_TOML)
+    assert main(["region", str(path), "-o", str(tmp_path / "r.geojson")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert sum("warning" in line and "enlarge" in line for line in err) == 1
+    bounded = (
+        DEMO_TOML.replace("R1 = [0.0, 2.0]", "R1 = [-4.0, 4.0]").replace(
+            "r1 = [0.0, 2.0]", "r1 = [-4.0, 4.0]"
+        )
+        + '\n[[constraint]]\nkind = "leg_length"\nmax = 2.5\n'
+    )
+    path.write_text(bounded)
+    assert main(["plot", str(path), "-o", str(tmp_path / "p.png")]) == 0
+    assert "warning" not in capsys.readouterr().err

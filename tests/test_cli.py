@@ -68,7 +68,9 @@ def test_region_writes_geojson_matching_the_region(
     status, stdout, stderr = run(capsys, "region", problem_path, "-o", out, "--tolerance", "1e-4")
     assert status == 0
     assert stdout == ""
-    assert len(stderr.splitlines()) == 1 and "area" in stderr and str(out) in stderr
+    # One line, and the rectangle-edge warning (this region meets the edge).
+    lines = [line for line in stderr.splitlines() if "warning" not in line]
+    assert len(lines) == 1 and "area" in stderr and str(out) in stderr
     fc = json.loads(out.read_text(encoding="utf-8"))
     assert fc["type"] == "FeatureCollection"
     [feature] = fc["features"]

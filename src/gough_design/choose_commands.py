@@ -106,6 +106,18 @@ def run_tightest(args: argparse.Namespace) -> int:
         )
         print(f"  attained at {where}")
     print(f"{elapsed:.2f} s", file=sys.stderr)
+    designs = answer["design"] if isinstance(answer["design"], list) else [answer["design"]]
+    x0, y0, x1, y1 = problem.plane.bounds
+    scale = 1e-9 * problem.plane.diagonal
+    if any(
+        min(abs(d["R1"] - x0), abs(d["R1"] - x1), abs(d["r1"] - y0), abs(d["r1"] - y1)) <= scale
+        for d in designs
+    ):
+        print(
+            "gough-design: warning: the design lies on the design rectangle's edge: "
+            "a larger [plane] may allow a tighter bound",
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -307,3 +307,26 @@ def test_region_and_plot_warn_once_on_stderr(tmp_path, capsys: pytest.CaptureFix
     path.write_text(bounded)
     assert main(["plot", str(path), "-o", str(tmp_path / "p.png")]) == 0
     assert "warning" not in capsys.readouterr().err
+
+
+def test_per_leg_nodes_inside_every_legs_region() -> None:
+    from gough_design.choose import nodes_table
+
+    p = fixtures.per_leg_planes()
+    c = choose(p, nodes=120, objective="max:margin")
+    regions = correct_region(p)
+    margin = np.full(len(c.R1), np.inf)
+    for key, region in regions.items():
+        leg = key - 1
+        assert shapely.contains_xy(region, c.R1[:, leg], c.r1[:, leg]).all()
+        d = [
+            region.boundary.distance(shapely.Point(x, y))
+            for x, y in zip(c.R1[:, leg], c.r1[:, leg], strict=True)
+        ]
+        margin = np.minimum(margin, d)
+    np.testing.assert_allclose(c.columns["margin"], margin, rtol=1e-12)
+    head, rows = nodes_table(c)
+    legs = p.robot.legs
+    assert head[: 2 * legs] == [f"{n}_{k}" for k in range(1, legs + 1) for n in ("R1", "r1")]
+    assert [d["leg"] for d in c.design(c.best)] == list(range(1, legs + 1))
+    assert c.check["feasible"]

@@ -330,3 +330,12 @@ def test_per_leg_nodes_inside_every_legs_region() -> None:
     assert head[: 2 * legs] == [f"{n}_{k}" for k in range(1, legs + 1) for n in ("R1", "r1")]
     assert [d["leg"] for d in c.design(c.best)] == list(range(1, legs + 1))
     assert c.check["feasible"]
+
+
+def test_three_legs_conditioning_is_infinite_and_refused_as_objective() -> None:
+    p = fixtures.leg_length()  # three legs: the platform is not fully constrained
+    with pytest.raises(Exception, match="infinite at every node"):
+        choose(p, nodes=50)
+    c = choose(p, nodes=50, objective="stroke")
+    assert np.isinf(c.columns["conditioning"]).all()
+    assert c.best == int(np.argmin(c.columns["stroke"]))

@@ -320,7 +320,14 @@ def choose(
                 if objective.kind == "weighted"
                 else (-columns[f] if s is Sense.MAX else columns[f])
             )
-        best = int(np.argmin(np.where(np.isnan(score), np.inf, score)))
+        score = np.where(np.isnan(score), np.inf, score)
+        if not np.isfinite(score).any():
+            raise ProblemError(
+                "--objective",
+                f"{objective.describe()}: infinite at every node (a singular robot, or fewer "
+                "than six legs); choose another feature",
+            )
+        best = int(np.argmin(score))
     say(0.97, "check")
     shared = list(regions) == [None]
     answer = check(

@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from .choose_settings import parse_choose
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
     MAX_MAGNITUDE,
@@ -35,7 +36,7 @@ from .trajectory import read_path
 
 __all__ = ["load_problem", "parse_problem"]
 
-_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "trajectory"}
+_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "trajectory", "choose"}
 _ROBOT = {
     "base_angles_deg",
     "platform_angles_deg",
@@ -174,7 +175,8 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
         _constraint(t, f"constraint[{i}]", robot.legs)
         for i, t in enumerate(_tables(data, "constraint"), start=1)
     )
-    return Problem(robot, plane, segments, boxes, constraints, title)
+    choose = parse_choose(data.get("choose"))
+    return Problem(robot, plane, segments, boxes, constraints, title, choose)
 
 
 # --- sections -----------------------------------------------------------------

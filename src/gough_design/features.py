@@ -1,0 +1,473 @@
+"""Features of many designs at once: DEMOCRAT's third step, pure numpy.
+
+Two families:
+
+* exact worst cases over the whole workspace, in closed form (the
+  constraint kinds' own extremes): each constraint's worst value and its
+  ratio to the bound, and the leg ``stroke`` (largest, over legs, of max
+  length minus min length over the workspace);
+* sampled ones, over a fixed set of workspace poses (:func:`sample_poses`:
+  ``segment_samples`` equally spaced poses per segment, ends included, and a
+  ``box_samples``-per-axis grid per box, corners included): the condition
+  number of the inverse kinematic Jacobian, the positioning error caused by
+  leg-length errors and the actuator force for given platform wrenches.
+  Each is the worst over the sampled poses, reported with the pose where it
+  occurs (a lower bound of the worst over the continuous workspace).
+
+The inverse kinematic Jacobian of a pose maps the platform twist ``(v,
+omega)`` (omega about C, in the base frame) to the leg speeds; its row i is
+``(n_i, CB_i x n_i)`` with ``n_i = AB_i / |AB_i|`` and ``CB_i = Rot r1 v_i``.
+The conditioning uses the rows ``(n_i, (CB_i x n_i) / L)``.
+
+Memory is bounded: designs go through in chunks of at most ``_CHUNK``
+design-pose pairs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .choose_settings import ChooseSettings
+from .constraints import joint_angle as _joint_angle
+from .constraints import leg_length as _leg_length
+from .constraints import leg_velocity as _leg_velocity
+from .kinematics import segment_cos_range, segment_length_extremes
+from .problem import Constraint, Joint, JointAngle, LegLength, LegVelocity, Problem
+from .workspace import pieces
+
+__all__ = [
+    "Poses",
+    "WorstCase",
+    "inverse_jacobian_rows",
+    "sample_poses",
+    "sampled_features",
+    "stroke",
+    "worst_value",
+]
+
+Array = NDArray[np.float64]
+
+#: Largest number of design-pose pairs held at once by the sampled features.
+_CHUNK = 16384
+
+
+class WorstCase:
+    """Exact worst values of one constraint, every leg and piece in one numpy pass.
+
+    The same closed forms as the constraint kinds (:mod:`.kinematics`), with
+    every edge of every piece, every leg and every direction stacked once,
+    so that a batch of designs costs a few array operations, not a Python
+    loop per leg and piece (the hot path of :func:`~.tightest.tightest`'s
+    local search and of ``choose``).
+
+    Parameters
+    ----------
+    constraint : LegVelocity, JointAngle or LegLength
+    problem : Problem
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gough_design import demo_problem
+    >>> p = demo_problem()
+    >>> speed = WorstCase(p.constraints[0], p).values(np.full((1, 6), 1.8), np.full((1, 6), 0.3))
+    >>> round(float(speed.max() / 0.32), 4)   # check's max_ratio at (1.8, 0.3)
+    0.9365
+    """
+
+    def __init__(self, constraint: Constraint, problem: Problem) -> None:
+        self.constraint = constraint
+        self.legs = problem.robot.legs
+        rows: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
+        boxes: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
+        if isinstance(constraint, LegVelocity):
+            V = constraint.translations
+            dirs = [(v / np.linalg.norm(v), float(np.linalg.norm(v))) for v in V]
+        for leg in range(self.legs):
+            u = problem.robot.base_dirs[leg]
+            for piece in pieces(problem):
+                w = piece.rotation @ problem.robot.platform_dirs[leg]
+                if isinstance(constraint, LegVelocity):
+                    axes = dirs
+                elif isinstance(constraint, JointAngle):
+                    axis = (
+                        constraint.axis
+                        if constraint.joint is Joint.BASE
+                        else piece.rotation @ constraint.axis
+                    )
+                    axes = [(axis, 1.0)]
+                else:
+                    axes = [(np.zeros(3), 1.0)]
+                starts, disp = piece.edge_arrays()
+                for a, scale in axes:
+                    for s0, d in zip(starts, disp, strict=True):
+                        rows.append((s0, d, u, w, a, scale, leg))
+                    if piece.kind == "box":
+                        boxes.append((piece.start, piece.end, u, w, a, scale, leg))
+        order = sorted(range(len(rows)), key=lambda k: rows[k][6])
+        rows = [rows[k] for k in order]
+        self._s0, self._d, self._u, self._w, self._a = (
+            np.array([r[j] for r in rows]) for j in range(5)
+        )
+        self._scale = np.array([r[5] for r in rows])
+        leg_of = np.array([r[6] for r in rows])
+        self._leg = leg_of
+        self._cuts = np.searchsorted(leg_of, np.arange(self.legs))
+        self._has = np.isin(np.arange(self.legs), leg_of)
+        if boxes:
+            self._blo, self._bhi, self._bu, self._bw, self._ba = (
+                np.array([b[j] for b in boxes]) for j in range(5)
+            )
+            self._bscale = np.array([b[5] for b in boxes])
+            self._bleg = np.array([b[6] for b in boxes])
+        self._boxes = bool(boxes)
+
+    def _origins(self, R1: Array, r1: Array, leg: Array, u: Array, w: Array) -> Array:
+        """``A' = R1 u - r1 w`` per design and row: (N, E, 3)."""
+        return R1[:, leg, None] * u[None] - r1[:, leg, None] * w[None]
+
+    def _per_leg(self, values: Array, reduce: np.ufunc, fill: float) -> Array:
+        out = reduce.reduceat(values, self._cuts, axis=1)
+        return np.where(self._has[None, :], out, fill)
+
+    def values(self, R1: Array, r1: Array) -> Array:
+        """Per design and leg (N, legs): the largest speed, angle (deg) or length."""
+        R1 = np.asarray(R1, float)
+        r1 = np.asarray(r1, float)
+        c = self.constraint
+        X0 = self._s0[None] - self._origins(R1, r1, self._leg, self._u, self._w)
+        if isinstance(c, LegLength):
+            return self.lengths(R1, r1)[1]
+        gmax, gmin = segment_cos_range(X0, self._d[None], self._a[None])
+        if self._boxes:
+            Ap = self._origins(R1, r1, self._bleg, self._bu, self._bw)
+            up, down = _rays_meet_boxes(Ap, self._ba, self._blo, self._bhi)
+            # A box's rows follow its edges' rows only in leg order: fold by leg.
+            bmax = np.where(up, 1.0, -np.inf)
+            bmin = np.where(down, -1.0, np.inf)
+        if isinstance(c, LegVelocity):
+            value = self._scale[None] * np.maximum(gmax, -gmin)
+            out = self._per_leg(value, np.maximum, -np.inf)
+            if self._boxes:
+                bval = self._bscale[None] * np.maximum(bmax, -bmin)
+                out = np.maximum(out, _fold(bval, self._bleg, self.legs, np.maximum, -np.inf))
+            return out
+        gworst = self._per_leg(gmin, np.minimum, np.inf)
+        if self._boxes:
+            gworst = np.minimum(gworst, _fold(bmin, self._bleg, self.legs, np.minimum, np.inf))
+        return np.asarray(np.degrees(np.arccos(np.clip(gworst, -1.0, 1.0))), dtype=float)
+
+    def lengths(self, R1: Array, r1: Array) -> tuple[Array, Array]:
+        """Per design and leg (N, legs): smallest and largest leg length."""
+        X0 = self._s0[None] - self._origins(R1, r1, self._leg, self._u, self._w)
+        lmin, _, lmax, _ = segment_length_extremes(X0, self._d[None])
+        lo = self._per_leg(lmin, np.minimum, np.inf)
+        hi = self._per_leg(lmax, np.maximum, -np.inf)
+        if self._boxes:
+            # Inside a box's faces: the distance from A' to the box.
+            Ap = self._origins(R1, r1, self._bleg, self._bu, self._bw)
+            near = np.clip(Ap, self._blo[None], self._bhi[None])
+            dist = np.sqrt(np.einsum("nki,nki->nk", near - Ap, near - Ap))
+            lo = np.minimum(lo, _fold(dist, self._bleg, self.legs, np.minimum, np.inf))
+        return lo, hi
+
+    def ratios(self, R1: Array, r1: Array) -> Array:
+        """Per design and leg: the worst value over the bound (<= 1: met)."""
+        c = self.constraint
+        if isinstance(c, LegVelocity):
+            bounds = np.array([c.bound(leg) for leg in range(self.legs)])
+            return self.values(R1, r1) / bounds[None]
+        if isinstance(c, JointAngle):
+            return self.values(R1, r1) / c.max_deg
+        assert isinstance(c, LegLength)
+        lo, hi = self.lengths(R1, r1)
+        ratio = np.zeros_like(lo)
+        if c.max is not None:
+            ratio = np.maximum(ratio, hi / c.max)
+        if c.min is not None:
+            with np.errstate(divide="ignore"):
+                ratio = np.maximum(ratio, np.where(lo > 0, c.min / np.where(lo > 0, lo, 1), np.inf))
+        return ratio
+
+
+def _fold(values: Array, leg: Array, legs: int, reduce: np.ufunc, fill: float) -> Array:
+    """Reduce (N, K) columns by their leg into (N, legs)."""
+    out = np.full((values.shape[0], legs), fill)
+    for k in range(legs):
+        cols = leg == k
+        if cols.any():
+            out[:, k] = reduce.reduce(values[:, cols], axis=1)
+    return out
+
+
+def _rays_meet_boxes(
+    origin: Array, a: Array, lo: Array, hi: Array
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """:func:`~.kinematics.rays_meet_box` with one direction and box per column."""
+    N = origin.shape[0]
+    tlo = np.full(origin.shape[:-1], -np.inf)
+    thi = np.full(origin.shape[:-1], np.inf)
+    ok = np.ones(origin.shape[:-1], bool)
+    for j in range(3):
+        aj = np.broadcast_to(a[:, j], (N, a.shape[0]))
+        zero = aj == 0
+        inside = (origin[..., j] >= lo[:, j]) & (origin[..., j] <= hi[:, j])
+        ok &= ~zero | inside
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            t1 = (lo[:, j] - origin[..., j]) / np.where(zero, 1.0, aj)
+            t2 = (hi[:, j] - origin[..., j]) / np.where(zero, 1.0, aj)
+        tlo = np.where(zero, tlo, np.maximum(tlo, np.minimum(t1, t2)))
+        thi = np.where(zero, thi, np.minimum(thi, np.maximum(t1, t2)))
+    ok &= tlo <= thi
+    return ok & (thi >= 0), ok & (tlo <= 0)
+
+
+def worst_value(c: Constraint, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+    """The exact worst value of a constraint for one leg at designs (N,), via the kinds.
+
+    ``leg_velocity``: the largest ``|rho_dot|``; ``joint_angle``: the largest
+    angle in degrees; ``leg_length``: the largest length.  A slower
+    reference for :class:`WorstCase`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gough_design import demo_problem
+    >>> p = demo_problem()
+    >>> v = worst_value(p.constraints[0], p, 0, np.array([1.8]), np.array([0.3]))
+    >>> bool(v[0] <= 0.32)
+    True
+    """
+    R1 = np.asarray(R1, float)
+    r1 = np.asarray(r1, float)
+    if isinstance(c, LegVelocity):
+        return _leg_velocity._worst(c, problem, leg, R1, r1)[0]
+    if isinstance(c, JointAngle):
+        return _joint_angle._degrees(_joint_angle._worst(c, problem, leg, R1, r1)[0])
+    if isinstance(c, LegLength):
+        return length_range(problem, leg, R1, r1)[1]
+    raise TypeError(f"no worst value for {type(c).__name__}")
+
+
+def length_range(problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, Array]:
+    """Smallest and largest length of a leg over the workspace, exactly (N,) each."""
+    lo, hi, _, _ = _leg_length._extremes(problem, leg, np.asarray(R1, float), np.asarray(r1, float))
+    return lo, hi
+
+
+def stroke(problem: Problem, R1: Array, r1: Array) -> Array:
+    """The largest, over legs, of max length minus min length over the workspace.
+
+    ``R1``, ``r1`` are (N, legs) (per-leg designs) or (N,) (shared); exact
+    (closed-form length extremes on segments and boxes).
+
+    Examples
+    --------
+    One leg, C moving 0.3 along the leg's own line: the stroke is 0.3.
+
+    >>> import numpy as np
+    >>> from gough_design import DesignPlane, LegLength, Problem, Robot, Segment
+    >>> p = Problem(Robot.from_angles([0], [0]), DesignPlane((0, 1), (0, 1)),
+    ...             (Segment([0, 0, 1.0], [0, 0, 1.3]),), constraints=(LegLength(max=5),))
+    >>> stroke(p, np.array([0.0]), np.array([0.0])).round(12).tolist()
+    [0.3]
+    """
+    R1m, r1m = per_leg_columns(problem, R1, r1)
+    lo, hi = WorstCase(LegLength(max=1.0), problem).lengths(R1m, r1m)
+    return np.asarray(np.max(hi - lo, axis=1), dtype=float)
+
+
+def per_leg_columns(problem: Problem, R1: Array, r1: Array) -> tuple[Array, Array]:
+    """Designs as (N, legs) arrays (a shared design repeated for every leg)."""
+    legs = problem.robot.legs
+    R1 = np.asarray(R1, float)
+    r1 = np.asarray(r1, float)
+    if R1.ndim == 1:
+        R1 = np.repeat(R1[:, None], legs, axis=1)
+        r1 = np.repeat(r1[:, None], legs, axis=1)
+    return R1, r1
+
+
+@dataclass(frozen=True)
+class Poses:
+    """Sampled workspace poses: platform centres, rotations and their names."""
+
+    P: Array  #: (M, 3) platform centres
+    Rot: Array  #: (M, 3, 3) rotations
+    names: tuple[dict[str, Any], ...]  #: the contract's pose record of each
+
+
+def sample_poses(problem: Problem, settings: ChooseSettings | None = None) -> Poses:
+    """The poses the sampled features run over (see the module docstring).
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> poses = sample_poses(demo_problem())
+    >>> poses.P.shape, poses.names[0]
+    ((33, 3), {'segment': 1, 'lambda': 0.0})
+    """
+    settings = settings or ChooseSettings()
+    P: list[Array] = []
+    R: list[Array] = []
+    names: list[dict[str, Any]] = []
+    for piece in pieces(problem):
+        if piece.kind == "segment":
+            lam = np.linspace(0.0, 1.0, settings.segment_samples)
+            pts = piece.start + lam[:, None] * piece.displacement
+            names += [piece.describe(float(t)) for t in lam]
+        else:
+            t = np.linspace(0.0, 1.0, settings.box_samples)
+            grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
+            pts = piece.start + grid * (piece.end - piece.start)
+            pts = np.unique(pts, axis=0)  # a flat box repeats points
+            names += [piece.describe(p) for p in pts]
+        P.append(pts)
+        R.append(np.broadcast_to(piece.rotation, (len(pts), 3, 3)))
+    return Poses(np.concatenate(P), np.concatenate(R), tuple(names))
+
+
+def inverse_jacobian_rows(
+    problem: Problem, R1: Array, r1: Array, P: Array, Rot: Array
+) -> tuple[Array, Array]:
+    """The inverse kinematic Jacobian at designs x poses, and ``CB``.
+
+    Parameters
+    ----------
+    R1, r1 : (N, legs)
+    P : (M, 3), Rot : (M, 3, 3)
+
+    Returns
+    -------
+    J : (N, M, legs, 6)
+        Rows ``(n_i, CB_i x n_i)``: leg speeds = ``J @ (v, omega)``.
+    CB : (N, M, legs, 3)
+    """
+    u = problem.robot.base_dirs  # (legs, 3)
+    v = problem.robot.platform_dirs
+    w = np.einsum("mij,lj->mli", Rot, v)  # (M, legs, 3)
+    CB = r1[:, None, :, None] * w[None]  # (N, M, legs, 3)
+    AB = P[None, :, None, :] + CB - R1[:, None, :, None] * u[None, None]
+    length = np.linalg.norm(AB, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = AB / length
+    return np.concatenate([n, np.cross(CB, n)], axis=-1), CB
+
+
+def sampled_features(
+    problem: Problem,
+    R1: Array,
+    r1: Array,
+    settings: ChooseSettings | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> dict[str, Any]:
+    """Worst conditioning, positioning error and actuator force at designs.
+
+    Parameters
+    ----------
+    R1, r1 : (N,) shared or (N, legs) per-leg designs.
+    settings : ChooseSettings, optional
+
+    Returns
+    -------
+    dict
+        ``"conditioning"`` (N,) the largest condition number of the scaled
+        Jacobian over the sampled poses, ``"conditioning_pose"`` (N,) index
+        into :func:`sample_poses`; with a ``leg_length_error``,
+        ``"accuracy"`` and ``"accuracy_pose"``: the largest platform
+        position error ``|dp|`` for leg errors ``|drho_i| <= e`` (worst
+        vertex of that box, least squares for more than six legs); with
+        ``wrenches``, ``"force"`` and ``"force_pose"``: the largest
+        ``|f_i|`` solving ``J^T f = w`` (least norm for more than six legs).
+        With fewer than six legs the platform is not fully constrained and
+        these are infinite.  ``"poses"``: the :class:`Poses`.
+    """
+    settings = settings or ChooseSettings()
+    poses = sample_poses(problem, settings)
+    R1m, r1m = per_leg_columns(problem, R1, r1)
+    N, legs = R1m.shape
+    M = len(poses.P)
+    step = max(1, _CHUNK // max(M, 1))
+    out: dict[str, Any] = {"poses": poses}
+    keys = ["conditioning"]
+    if settings.leg_length_error is not None:
+        keys.append("accuracy")
+    if len(settings.wrenches):
+        keys.append("force")
+    for k in keys:
+        out[k] = np.full(N, np.inf)
+        out[k + "_pose"] = np.zeros(N, dtype=int)
+    if legs < 6:
+        return out
+    signs = _sign_vertices(legs) if settings.leg_length_error is not None else None
+    if signs is not None:
+        signs_outer = (signs[:, :, None] * signs[:, None, :]).reshape(len(signs), -1)
+    for start in range(0, N, step):
+        sl = slice(start, min(N, start + step))
+        J, _ = inverse_jacobian_rows(problem, R1m[sl], r1m[sl], poses.P, poses.Rot)
+        L = (
+            np.full(J.shape[0], settings.characteristic_length)
+            if settings.characteristic_length is not None
+            else np.abs(r1m[sl]).mean(axis=1)
+        )
+        D = np.ones((J.shape[0], 6))
+        D[:, 3:] = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)[:, None]
+        Js = J * D[:, None, None, :]
+        finite = np.all(np.isfinite(Js), axis=(-1, -2))
+        Js = np.where(finite[..., None, None], Js, 0.0)
+        S = np.linalg.svd(Js, compute_uv=False)  # (n, M, 6)
+        smin = S[..., -1]
+        # Below this the matrix is singular to working precision.
+        regular = finite & (smin > 1e-12 * S[..., 0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = np.where(regular, S[..., 0] / smin, np.inf)
+        _worst_into(out, "conditioning", sl, cond)
+        if "accuracy" in out or "force" in out:
+            # J = Js D^-1, so pinv(J) = D pinv(Js): the translation rows agree.
+            safe = np.where(regular[..., None, None], Js, _eye_rows(legs))
+            pinv = np.linalg.inv(safe) if legs == 6 else np.linalg.pinv(safe)
+        if signs is not None:
+            e = float(settings.leg_length_error)  # type: ignore[arg-type]
+            A = pinv[..., :3, :]
+            # |A s|^2 = s^T (A^T A) s, at every vertex s of the cube at once.
+            G = np.einsum("nmil,nmik->nmlk", A, A).reshape(*A.shape[:2], -1)
+            quad = G @ signs_outer.T
+            err = e * np.sqrt(np.max(quad, axis=-1))
+            _worst_into(out, "accuracy", sl, np.where(regular, err, np.inf))
+        if "force" in out:
+            # f = pinv(J)^T w = pinv(Js)^T D w.
+            Wd = settings.wrenches[None, :, :] * D[:, None, :]
+            f = np.einsum("nmil,nwi->nmwl", pinv, Wd)
+            fmax = np.max(np.abs(f), axis=(-1, -2))
+            _worst_into(out, "force", sl, np.where(regular, fmax, np.inf))
+        if progress is not None:
+            progress(sl.stop / N)
+    return out
+
+
+def _worst_into(out: dict[str, Any], key: str, sl: slice, values: Array) -> None:
+    """Per design, the largest value over poses and its pose index."""
+    values = np.where(np.isnan(values), np.inf, values)
+    k = np.argmax(values, axis=1)
+    out[key][sl] = np.take_along_axis(values, k[:, None], axis=1)[:, 0]
+    out[key + "_pose"][sl] = k
+
+
+def _eye_rows(legs: int) -> Array:
+    """A well-conditioned stand-in (legs, 6) for singular Jacobians (results discarded)."""
+    return np.eye(legs, 6)
+
+
+def _sign_vertices(legs: int) -> Array:
+    """Vertices of the cube [-1, 1]^legs, one of each +-pair (|A s| is even)."""
+    if legs > 12:
+        raise ValueError("the accuracy feature handles at most 12 legs")
+    k = np.arange(2 ** (legs - 1))
+    bits = (k[:, None] >> np.arange(legs - 1)) & 1
+    s = np.where(bits == 1, -1.0, 1.0)
+    return np.concatenate([s, np.ones((len(k), 1))], axis=1)

@@ -39,6 +39,7 @@ from .conics import CurveSet, distinct, newton_crossings
 from .constraints.base import Carrier, Span, kind_of, span_params
 from .errors import UnsupportedError
 from .problem import Box, LegVelocity, Problem, RobotKind, Segment
+from .relevance import region_of
 
 __all__ = ["DEFAULT_RELATIVE_TOLERANCE", "correct_region", "design_curves", "feasible"]
 
@@ -623,4 +624,5 @@ def correct_region(
     """
     require_exact(problem)
     tol = resolve_tolerance(problem, tolerance)
-    return {key: plane_region(problem, key, tol) for key in problem.plane_keys}
+    # Long workspaces: the engine runs on the pieces that can bind (relevance.py).
+    return {key: region_of(problem, key, tol, plane_region) for key in problem.plane_keys}

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from .kinematics import box_edges
 from .problem import Box, Problem, Segment
 
-__all__ = ["Piece", "pieces"]
+__all__ = ["Piece", "pieces", "register_pieces"]
 
 Array = NDArray[np.float64]
 
@@ -96,6 +96,11 @@ def pieces(problem: Problem) -> tuple[Piece, ...]:
     if cached is None:
         cached = _PIECES[problem] = tuple(_pieces(problem))
     return cached
+
+
+def register_pieces(problem: Problem, given: tuple[Piece, ...]) -> None:
+    """Use ``given`` as the problem's pieces (a restricted problem keeps the file's numbers)."""
+    _PIECES[problem] = given
 
 
 def _pieces(problem: Problem) -> list[Piece]:

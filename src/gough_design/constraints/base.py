@@ -39,7 +39,7 @@ from ..kinematics import (
     segment_length_extremes,
 )
 from ..problem import Problem
-from ..workspace import Piece, pieces
+from ..workspace import Piece, pieces, register_pieces
 
 __all__ = [
     "Carrier",
@@ -101,6 +101,18 @@ def leg_poses(problem: Problem, leg: int) -> tuple[LegPose, ...]:
         v = problem.robot.platform_dirs[leg]
         legs[leg] = tuple(LegPose(leg, piece, u, piece.rotation @ v) for piece in pieces(problem))
     return legs[leg]
+
+
+def register_poses(
+    problem: Problem, poses: dict[int, tuple[LegPose, ...]], pieces_: tuple[Piece, ...]
+) -> None:
+    """Give a problem's legs their poses (and the problem its pieces) instead of building them.
+
+    For a problem restricted to a working set per leg (``relevance.restricted``):
+    each leg sees only its own pieces, which keep their numbers in the file.
+    """
+    _POSES[problem] = dict(poses)
+    register_pieces(problem, pieces_)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,626 @@
+"""Which pieces of a long workspace can touch the region's boundary, proved.
+
+The correct region is the intersection, over the pieces of the workspace
+(segments and boxes) and the legs, of each one's correct region.  On a long
+path almost every piece lies strictly inside the region its neighbours
+already cut: drawing its curves only splits faces.  So the exact engine runs
+on a small *working set* ``S`` of pieces per leg, and every other piece is
+*proved* to hold everywhere on the working set's region ``R(S)``:
+
+1. ``R(S)`` contains the true region (fewer pieces, fewer conditions).
+2. ``R(S)``, grown by twice the tolerance (the engine's answer lies within
+   the tolerance of the true ``R(S)``), is covered by square cells of a
+   quadtree.  For a piece ``p`` and a cell with centre ``x_c``, the leg
+   vector is ``X = P - A'(x)`` with ``A' = R1 u - r1 w``; over the cell
+   ``|A'(x) - A'(x_c)| <= rho`` (the largest of ``|dR1 u - dr1 w|`` over the
+   cell's corners).  With ``delta`` the distance from ``A'(x_c)`` to the
+   piece (its smallest leg length), every ``X`` turns by at most
+   ``alpha = asin(rho / delta)`` from its value at the centre, and lengths
+   change by at most ``rho``.  So with the exact closed-form extremes at the
+   centre (the engine's own formulas),
+
+   - ``max g <= gmax_c + alpha (sqrt(1 - gmax_c^2) + alpha)`` and likewise
+     for ``min g`` (``|cos(theta - alpha) - cos theta| <= alpha (sin theta + alpha)``),
+     for every cosine ``g = X.a / |X|`` (speeds, joint angles);
+   - ``min |X| >= lmin_c - rho``, ``max |X| <= lmax_c + rho``.
+
+   If those bounds meet every constraint of the leg with an outward margin
+   for rounding, ``p`` holds on the whole cell.  Where they do not, the cell
+   is split; where ``p`` is violated at a centre inside ``R(S)`` it binds
+   and joins ``S``; past a depth limit it joins ``S`` too (extra pieces only
+   cost time).
+3. Repeat until a pass adds nothing; the answer is ``R(S)``.  A piece proved
+   in one pass stays proved: ``S`` only grows, so ``R(S)`` only shrinks.
+
+Every array over (pieces x cells) or (pieces x designs) is built in chunks
+of at most :data:`CHUNK` pairs, so memory does not grow with the product of
+the two sizes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import weakref
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from .constraints import base
+from .kinematics import segment_cos_range, segment_length_extremes
+from .problem import Box, JointAngle, Joint, LegLength, LegVelocity, Problem, Segment
+from .workspace import Piece
+
+__all__ = ["CHUNK", "StackedPieces", "filtered_region", "region_of"]
+
+Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+Mask = NDArray[np.bool_]
+
+#: Largest number of (piece, design) pairs evaluated in one numpy pass.
+CHUNK = 1 << 17
+
+#: Up to this many pieces the engine runs on the whole workspace directly.
+SMALL = 8
+
+#: Cells per side of the quadtree's first level, and how many times a cell
+#: may be split before an undecided piece joins the working set.
+_ROOT = 8
+_DEPTH = 7
+
+_EPS = float(np.finfo(float).eps)
+
+
+@dataclass(frozen=True, eq=False)
+class StackedPieces:
+    """Every piece of a problem's workspace as arrays: segments first, then boxes.
+
+    ``start``/``end`` are a segment's ends or a box's min and max corners;
+    ``rotation`` the piece's orientation.
+    """
+
+    start: Array  #: (n, 3)
+    end: Array  #: (n, 3)
+    rotation: Array  #: (n, 3, 3)
+    segments: int  #: the first ``segments`` pieces are segments
+    scale: float  #: largest coordinate magnitude of any piece (for rounding margins)
+
+    @property
+    def count(self) -> int:
+        return len(self.start)
+
+    def piece(self, i: int) -> Piece:
+        """The piece ``i`` (numbered as in the file)."""
+        if i < self.segments:
+            return Piece("segment", i + 1, self.rotation[i], self.start[i], self.end[i])
+        return Piece("box", i - self.segments + 1, self.rotation[i], self.start[i], self.end[i])
+
+
+_STACKS: weakref.WeakKeyDictionary[Problem, StackedPieces] = weakref.WeakKeyDictionary()
+
+
+def stacked(problem: Problem) -> StackedPieces:
+    """The problem's pieces as arrays (built once per problem)."""
+    got = _STACKS.get(problem)
+    if got is None:
+        segs = [s for s in problem.segments if isinstance(s, Segment)]
+        boxes = [b for b in problem.boxes if isinstance(b, Box)]
+        n = len(segs) + len(boxes)
+        start = np.empty((n, 3))
+        end = np.empty((n, 3))
+        rot = np.empty((n, 3, 3))
+        for k, s in enumerate(segs):
+            start[k], end[k], rot[k] = s.start, s.end, s.rotation
+        for k, b in enumerate(boxes, start=len(segs)):
+            start[k], end[k], rot[k] = b.lo, b.hi, b.rotation
+        scale = float(max(np.abs(start).max(initial=0.0), np.abs(end).max(initial=0.0)))
+        got = _STACKS[problem] = StackedPieces(start, end, rot, len(segs), scale)
+    return got
+
+
+# --- the constraints of one leg, as per-piece tests ------------------------------------
+
+
+@dataclass(frozen=True)
+class _Cos:
+    """``|g| <= level`` (two-sided, a speed) or ``g >= level`` (a joint angle)."""
+
+    axis: Array  #: (3,) or (n, 3) per piece
+    level: float
+    two_sided: bool
+    constraint: int
+    speed: float = 1.0  #: the velocity's norm (two-sided): the engine compares speeds
+    bound: float = 1.0  #: the engine's bound on ``speed * |g|``
+    max_deg: float = 180.0
+
+
+@dataclass(frozen=True)
+class _Length:
+    lo: float | None
+    hi: float | None
+    constraint: int
+
+
+Test = _Cos | _Length
+
+
+def supported(problem: Problem) -> bool:
+    """Whether the filter knows every constraint of the problem."""
+    for c in problem.constraints:
+        if isinstance(c, LegVelocity):
+            if getattr(c, "along_path", False) or len(c.rotating_twists):
+                return False
+        elif not isinstance(c, (LegLength, JointAngle)):
+            return False
+    return True
+
+
+def _tests(problem: Problem, leg: int, stack: StackedPieces) -> list[Test]:
+    out: list[Test] = []
+    for j, c in enumerate(problem.constraints):
+        if isinstance(c, LegVelocity):
+            V = c.translations
+            for vel in V:
+                speed = float(np.linalg.norm(vel))
+                if speed > c.bound(leg):
+                    out.append(
+                        _Cos(vel / speed, c.bound(leg) / speed, True, j, speed, c.bound(leg))
+                    )
+        elif isinstance(c, LegLength):
+            out.append(_Length(c.min, c.max, j))
+        elif isinstance(c, JointAngle) and c.max_deg < 180:
+            axis = (
+                c.axis if c.joint is Joint.BASE else np.einsum("nij,j->ni", stack.rotation, c.axis)
+            )
+            level = 0.0 if c.max_deg == 90 else math.cos(math.radians(c.max_deg))
+            out.append(_Cos(axis, level, False, j, max_deg=c.max_deg))
+    return out
+
+
+# --- exact extremes at designs, pair by pair --------------------------------------------
+
+
+def _box_cos(Ap: Array, lo: Array, hi: Array, a: Array) -> tuple[Array, Array]:
+    """Max and min of ``(P - A').a / |P - A'|`` over boxes, pair by pair (the engine's maths)."""
+    gmax = np.full(len(Ap), -np.inf)
+    gmin = np.full(len(Ap), np.inf)
+    size = hi - lo
+    for j in range(3):
+        d = np.zeros_like(lo)
+        d[:, j] = size[:, j]
+        k1, k2 = (j + 1) % 3, (j + 2) % 3
+        for b1 in (0, 1):
+            for b2 in (0, 1):
+                s = lo.copy()
+                if b1:
+                    s[:, k1] = hi[:, k1]
+                if b2:
+                    s[:, k2] = hi[:, k2]
+                gx, gn = segment_cos_range(s - Ap, d, a)
+                gmax = np.maximum(gmax, gx)
+                gmin = np.minimum(gmin, gn)
+    # Inside a face g is critical only where P - A' is parallel to +-a (slab test).
+    tlo = np.full(len(Ap), -np.inf)
+    thi = np.full(len(Ap), np.inf)
+    ok = np.ones(len(Ap), bool)
+    a = np.broadcast_to(a, Ap.shape)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for j in range(3):
+            zero = a[:, j] == 0
+            ok &= ~zero | ((Ap[:, j] >= lo[:, j]) & (Ap[:, j] <= hi[:, j]))
+            t1 = (lo[:, j] - Ap[:, j]) / a[:, j]
+            t2 = (hi[:, j] - Ap[:, j]) / a[:, j]
+            tlo = np.where(zero, tlo, np.maximum(tlo, np.minimum(t1, t2)))
+            thi = np.where(zero, thi, np.minimum(thi, np.maximum(t1, t2)))
+    ok &= tlo <= thi
+    gmax = np.where(ok & (thi >= 0), 1.0, gmax)
+    gmin = np.where(ok & (tlo <= 0), -1.0, gmin)
+    return gmax, gmin
+
+
+def _box_lengths(Ap: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+    near = np.clip(Ap, lo, hi) - Ap
+    far = np.where(np.abs(Ap - lo) > np.abs(Ap - hi), lo, hi) - Ap
+    return np.sqrt(np.einsum("ij,ij->i", near, near)), np.sqrt(np.einsum("ij,ij->i", far, far))
+
+
+@dataclass
+class _Values:
+    """Exact extremes at the pairs' designs: lengths, and per cosine test gmax and gmin."""
+
+    lmin: Array
+    lmax: Array
+    cos: list[tuple[Array, Array] | None]
+
+
+def _values(
+    stack: StackedPieces, W: Array, u: Array, tests: Sequence[Test], p: Index, R1: Array, r1: Array
+) -> _Values:
+    """The exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``)."""
+    Ap = R1[:, None] * u - r1[:, None] * W[p]
+    seg = p < stack.segments
+    lmin = np.empty(len(p))
+    lmax = np.empty(len(p))
+    cos: list[tuple[Array, Array] | None] = []
+    for t in tests:
+        cos.append((np.empty(len(p)), np.empty(len(p))) if isinstance(t, _Cos) else None)
+    s, b = np.flatnonzero(seg), np.flatnonzero(~seg)
+    if len(s):
+        X0 = stack.start[p[s]] - Ap[s]
+        d = stack.end[p[s]] - stack.start[p[s]]
+        lo_, _, hi_, _ = segment_length_extremes(X0, d)
+        lmin[s], lmax[s] = lo_, hi_
+        for t, out in zip(tests, cos, strict=True):
+            if isinstance(t, _Cos) and out is not None:
+                a = t.axis if t.axis.ndim == 1 else t.axis[p[s]]
+                out[0][s], out[1][s] = segment_cos_range(X0, d, a)
+    if len(b):
+        lo, hi = stack.start[p[b]], stack.end[p[b]]
+        lmin[b], lmax[b] = _box_lengths(Ap[b], lo, hi)
+        for t, out in zip(tests, cos, strict=True):
+            if isinstance(t, _Cos) and out is not None:
+                a = t.axis if t.axis.ndim == 1 else t.axis[p[b]]
+                out[0][b], out[1][b] = _box_cos(Ap[b], lo, hi, a)
+    return _Values(lmin, lmax, cos)
+
+
+def _violation(tests: Sequence[Test], v: _Values) -> tuple[Array, NDArray[np.intp]]:
+    """Largest relative violation at the pairs (> 0: the engine's verdict fails) and its test."""
+    worst = np.full(len(v.lmin), -np.inf)
+    which = np.zeros(len(v.lmin), np.intp)
+    for k, (t, cv) in enumerate(zip(tests, v.cos, strict=True)):
+        if isinstance(t, _Length):
+            parts = []
+            if t.lo is not None:
+                parts.append(np.where(v.lmin >= t.lo, -1.0, (t.lo - v.lmin) / max(t.lo, 1e-300)))
+            if t.hi is not None:
+                parts.append(np.where(v.lmax <= t.hi, -1.0, (v.lmax - t.hi) / t.hi))
+            score = np.maximum.reduce(parts) if parts else np.full(len(worst), -1.0)
+        else:
+            assert cv is not None
+            gmax, gmin = cv
+            if t.two_sided:
+                s = t.speed * np.maximum(gmax, -gmin)
+                score = np.where(s <= t.bound, -1.0, s / t.bound - 1)
+            else:
+                deg = np.degrees(np.arccos(np.clip(gmin, -1.0, 1.0)))
+                score = np.where(deg <= t.max_deg, -1.0, (deg - t.max_deg) / 180)
+        upd = score > worst
+        worst = np.where(upd, score, worst)
+        which = np.where(upd, k, which)
+    return worst, which
+
+
+def _proved(tests: Sequence[Test], v: _Values, rho: Array, scale: Array) -> Mask:
+    """Whether every test holds on the whole cell (see the module's docstring)."""
+    ml = 64 * _EPS * scale  # rounding of a length at the centre
+    delta = v.lmin - ml
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(delta > rho, rho / delta, np.inf)
+    ok = np.isfinite(ratio)
+    alpha = np.arcsin(np.minimum(ratio, 1.0)) * (1 + 1e-12) + 1e-15
+    mg = 1e-12 + 64 * _EPS * scale / np.where(delta > 0, delta, 1.0)  # rounding of a cosine
+    for t, cv in zip(tests, v.cos, strict=True):
+        if isinstance(t, _Length):
+            if t.lo is not None:
+                ok &= v.lmin - rho - ml >= t.lo
+            if t.hi is not None:
+                ok &= v.lmax + rho + ml <= t.hi
+            continue
+        assert cv is not None
+        gmax, gmin = cv
+        if t.two_sided:
+            hi = np.minimum(gmax + mg, 1.0)
+            up = hi + alpha * (np.sqrt(np.maximum(0.0, 1 - hi * hi)) + alpha) + mg
+            ok &= up <= t.level
+        lo = np.maximum(gmin - mg, -1.0)
+        down = lo - alpha * (np.sqrt(np.maximum(0.0, 1 - lo * lo)) + alpha) - mg
+        ok &= down >= (-t.level if t.two_sided else t.level)
+    return ok
+
+
+# --- the proof pass ---------------------------------------------------------------------
+
+
+@dataclass
+class _Cells:
+    """Square-ish cells of the quadtree, one per pair: level, indices, and the piece."""
+
+    level: NDArray[np.int64]
+    ix: NDArray[np.int64]
+    iy: NDArray[np.int64]
+    top: NDArray[np.int64]
+    piece: Index
+
+    def __len__(self) -> int:
+        return len(self.piece)
+
+    def take(self, keep: Mask | Index) -> _Cells:
+        return _Cells(
+            self.level[keep], self.ix[keep], self.iy[keep], self.top[keep], self.piece[keep]
+        )
+
+
+class _Cover:
+    """The quadtree over a bounding box, and which cells meet the (grown) region."""
+
+    def __init__(self, region: BaseGeometry, grow: float) -> None:
+        self.region = region
+        self.grow = grow
+        x0, y0, x1, y1 = region.bounds
+        self.x0, self.y0 = x0 - grow, y0 - grow
+        self.wx = max(x1 - x0 + 2 * grow, 1e-300) / _ROOT
+        self.wy = max(y1 - y0 + 2 * grow, 1e-300) / _ROOT
+        shapely.prepare(region)
+        self._meets: dict[int, bool] = {}
+
+    def geometry(self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]):
+        f = 1.0 / (1 << level).astype(float)
+        hx, hy = self.wx * f / 2, self.wy * f / 2
+        cx = self.x0 + (2 * ix + 1) * hx
+        cy = self.y0 + (2 * iy + 1) * hy
+        return cx, cy, hx, hy
+
+    def meets(self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]) -> Mask:
+        key = (level << 56) | (ix << 28) | iy
+        uniq, inv = np.unique(key, return_inverse=True)
+        known = np.array([self._meets.get(int(k), None) is not None for k in uniq], bool)
+        out = np.array([bool(self._meets.get(int(k), False)) for k in uniq], bool)
+        new = np.flatnonzero(~known)
+        if len(new):
+            lv, jx, jy = (
+                uniq[new] >> 56,
+                (uniq[new] >> 28) & ((1 << 28) - 1),
+                uniq[new] & ((1 << 28) - 1),
+            )
+            cx, cy, hx, hy = self.geometry(lv, jx, jy)
+            # The cell grown by a square of half side ``grow`` holds the cell
+            # grown by a disc of that radius: a superset of the cells wanted.
+            g = self.grow
+            boxes = shapely.box(cx - hx - g, cy - hy - g, cx + hx + g, cy + hy + g)
+            hit = shapely.intersects(boxes, self.region)
+            out[new] = hit
+            for k, h in zip(uniq[new].tolist(), hit.tolist(), strict=True):
+                self._meets[k] = h
+        return out[inv.ravel()]
+
+
+def _prove(
+    stack: StackedPieces,
+    leg: int,
+    u: Array,
+    W: Array,
+    tests: Sequence[Test],
+    candidates: Index,
+    cover: _Cover,
+    planes_scale: float,
+) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
+    """One pass for one leg: which candidates fail, and where.
+
+    Returns the pieces proved, then for the violations found at a centre
+    inside the region: the piece, its score, its root cell and its test; and
+    the pieces left undecided at the depth limit.
+    """
+    n = stack.count
+    failed = np.zeros(n, bool)
+    deep = np.zeros(n, bool)
+    rec_p: list[Index] = []
+    rec_s: list[Array] = []
+    rec_t: list[NDArray[np.int64]] = []
+    rec_w: list[Index] = []
+    roots = np.arange(_ROOT * _ROOT, dtype=np.int64)
+    rl = np.zeros_like(roots)
+    rx, ry = roots % _ROOT, roots // _ROOT
+    live = cover.meets(rl, rx, ry)
+    rl, rx, ry, roots = rl[live], rx[live], ry[live], roots[live]
+    per = max(1, CHUNK // max(1, len(roots)))
+
+    def batches() -> Iterator[_Cells]:
+        for k in range(0, len(candidates), per):
+            ps = candidates[k : k + per]
+            m = len(roots)
+            yield _Cells(
+                np.repeat(rl[None], len(ps), 0).ravel(),
+                np.repeat(rx[None], len(ps), 0).ravel(),
+                np.repeat(ry[None], len(ps), 0).ravel(),
+                np.repeat(roots[None], len(ps), 0).ravel(),
+                np.repeat(ps, m),
+            )
+
+    stackq: list[_Cells] = []
+    source = batches()
+    while True:
+        if stackq:
+            cells = stackq.pop()
+        else:
+            nxt = next(source, None)
+            if nxt is None:
+                break
+            cells = nxt
+        cells = cells.take(~failed[cells.piece])
+        if not len(cells):
+            continue
+        if len(cells) > CHUNK:
+            for k in range(0, len(cells), CHUNK):
+                stackq.append(cells.take(np.arange(k, min(k + CHUNK, len(cells)))))
+            continue
+        cx, cy, hx, hy = cover.geometry(cells.level, cells.ix, cells.iy)
+        p = cells.piece
+        v = _values(stack, W, u, tests, p, cx, cy)
+        w = W[p]
+        uw = np.abs(w @ u)
+        rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
+        Apn = np.abs(cx) + np.abs(cy)
+        scale = stack.scale + Apn + planes_scale
+        ok = _proved(tests, v, rho, scale)
+        score, which = _violation(tests, v)
+        bad = (score > 0) & ~ok
+        if bad.any():
+            ib = np.flatnonzero(bad)
+            inside = shapely.contains_xy(cover.region, cx[ib], cy[ib])
+            ib = ib[inside]
+            if len(ib):
+                failed[p[ib]] = True
+                rec_p.append(p[ib])
+                rec_s.append(score[ib])
+                rec_t.append(cells.top[ib])
+                rec_w.append(which[ib])
+        rest = ~ok & ~failed[p]
+        if not rest.any():
+            continue
+        cells = cells.take(rest)
+        at_limit = cells.level >= _DEPTH
+        if at_limit.any():
+            dp = cells.piece[at_limit]
+            deep[dp] = True
+            failed[dp] = True
+            cells = cells.take(~at_limit)
+        if not len(cells):
+            continue
+        level = np.repeat(cells.level + 1, 4)
+        ix = np.repeat(2 * cells.ix, 4) + np.tile([0, 1, 0, 1], len(cells))
+        iy = np.repeat(2 * cells.iy, 4) + np.tile([0, 0, 1, 1], len(cells))
+        kids = _Cells(level, ix, iy, np.repeat(cells.top, 4), np.repeat(cells.piece, 4))
+        kids = kids.take(cover.meets(kids.level, kids.ix, kids.iy))
+        if len(kids):
+            stackq.append(kids)
+    proved = candidates[~failed[candidates]]
+    cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)  # noqa: E731
+    return (
+        proved,
+        cat(rec_p, np.intp),
+        cat(rec_s, float),
+        cat(rec_t, np.int64),
+        cat(rec_w, np.intp),
+        np.flatnonzero(deep),
+    )
+
+
+def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index:
+    """The worst violating piece per (root cell, test)."""
+    if not len(p):
+        return np.zeros(0, np.intp)
+    key = top * 1024 + which
+    order = np.lexsort((-score, key))
+    key = key[order]
+    first = np.r_[True, key[1:] != key[:-1]]
+    return np.unique(p[order][first])
+
+
+# --- the sub-problem on a working set ----------------------------------------------------
+
+
+def restricted(problem: Problem, stack: StackedPieces, working: dict[int, Index]) -> Problem:
+    """The problem on each leg's working set: a new problem whose legs see only their pieces.
+
+    Its pieces keep their numbers in the original file.
+    """
+    union = np.unique(np.concatenate([np.asarray(s, np.intp) for s in working.values()]))
+    segs = tuple(problem.segments[i] for i in union if i < stack.segments)
+    boxes = tuple(problem.boxes[i - stack.segments] for i in union if i >= stack.segments)
+    sub = dataclasses.replace(problem, segments=segs, boxes=boxes)
+    made: dict[int, Piece] = {int(i): stack.piece(int(i)) for i in union}
+    poses: dict[int, tuple[base.LegPose, ...]] = {}
+    for leg, chosen in working.items():
+        u = problem.robot.base_dirs[leg]
+        v = problem.robot.platform_dirs[leg]
+        poses[leg] = tuple(
+            base.LegPose(leg, made[int(i)], u, made[int(i)].rotation @ v) for i in np.sort(chosen)
+        )
+    base.register_poses(sub, poses, tuple(made[int(i)] for i in union))
+    return sub
+
+
+def _progress(text: str) -> None:
+    if sys.stderr.isatty():
+        sys.stderr.write("\r" + text[:100] + "\x1b[K")
+        sys.stderr.flush()
+
+
+def filtered_region(
+    problem: Problem,
+    key: int | None,
+    tolerance: float,
+    engine: Callable[[Problem, int | None, float], BaseGeometry],
+) -> BaseGeometry:
+    """The correct region of plane ``key``, the engine run only on the pieces that can bind.
+
+    ``engine(problem, key, tolerance)`` computes a plane's region exactly
+    (``region.plane_region``); it is called on sub-problems whose legs see
+    a working set each (:func:`restricted`).  See the module's docstring
+    for why the answer is the engine's answer on the whole workspace.
+    """
+    stack = stacked(problem)
+    legs = list(problem.legs_of(key))
+    robot = problem.robot
+    x0, y0, x1, y1 = problem.plane.bounds
+    planes_scale = max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
+    W = {leg: np.einsum("nij,j->ni", stack.rotation, robot.platform_dirs[leg]) for leg in legs}
+    tests = {leg: _tests(problem, leg, stack) for leg in legs}
+    working: dict[int, Index] = {leg: np.zeros(0, np.intp) for leg in legs}
+    open_: dict[int, Index] = {leg: np.arange(stack.count) for leg in legs}
+    region: BaseGeometry = shapely.box(x0, y0, x1, y1)
+    step = 0
+    try:
+        while True:
+            step += 1
+            added = False
+            for k, leg in enumerate(legs):
+                if not len(open_[leg]) or not tests[leg]:
+                    open_[leg] = np.zeros(0, np.intp)
+                    continue
+                _progress(
+                    f"region: pass {step}, leg {k + 1}/{len(legs)}, "
+                    f"{len(open_[leg])} pieces to prove"
+                )
+                cover = _Cover(region, 2 * tolerance)
+                proved, vp, vs, vt, vw, deep = _prove(
+                    stack,
+                    leg,
+                    robot.base_dirs[leg],
+                    W[leg],
+                    tests[leg],
+                    open_[leg],
+                    cover,
+                    planes_scale,
+                )
+                new = np.union1d(_pick(vp, vs, vt, vw), deep)
+                if len(new):
+                    added = True
+                    working[leg] = np.union1d(working[leg], new)
+                still = np.setdiff1d(open_[leg], proved)
+                open_[leg] = np.setdiff1d(still, working[leg])
+            if not added:
+                return region
+            for leg in legs:
+                if not len(working[leg]):
+                    working[leg] = np.zeros(1, np.intp)  # every leg needs a piece
+            _progress(
+                f"region: pass {step}, exact region on "
+                f"{sum(len(s) for s in working.values())} leg pieces"
+            )
+            region = engine(restricted(problem, stack, working), key, tolerance)
+            if region.is_empty:
+                return region
+    finally:
+        if sys.stderr.isatty():
+            sys.stderr.write("\r\x1b[K")
+            sys.stderr.flush()
+
+
+def region_of(
+    problem: Problem,
+    key: int | None,
+    tolerance: float,
+    engine: Callable[[Problem, int | None, float], BaseGeometry],
+) -> BaseGeometry:
+    """The plane's region: filtered when the workspace has many pieces (the region's hook)."""
+    n = len(problem.segments) + len(problem.boxes)
+    if n <= SMALL or not supported(problem):
+        return engine(problem, key, tolerance)
+    return filtered_region(problem, key, tolerance, engine)

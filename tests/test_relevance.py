@@ -1,0 +1,211 @@
+"""The filtered engine (relevance.py) against the whole-workspace engine and a brute-force grid.
+
+The truth is never the code under test: a long path's region is compared
+with a dense grid of exact pointwise worst cases written here from the
+contract's formulas, and on random small problems the filtered region is
+compared with the engine run on every piece (``region.plane_region``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import fixtures as fx
+import numpy as np
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+from numpy.typing import NDArray
+
+from gough_design import Box, LegLength, LegVelocity, Problem, Segment, correct_region, relevance
+from gough_design.region import plane_region, resolve_tolerance
+
+Array = NDArray[np.float64]
+
+
+def smooth_walk(n: int, seed: int, step: float = 0.01) -> tuple[Array, Array]:
+    """Points of a smooth random walk in a box, and a small orientation per segment."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.array([-0.1, -0.1, 1.0]), np.array([0.1, 0.1, 1.1])
+    p = (lo + hi) / 2
+    d = rng.normal(size=3)
+    d /= np.linalg.norm(d)
+    pts = [p]
+    for _ in range(n):
+        d = d + 0.3 * rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        q = p + step * d
+        d = np.where((q < lo) | (q > hi), -d, d)
+        p = np.clip(p + step * d, lo, hi)
+        pts.append(p)
+    t = np.arange(n)
+    euler = np.stack([3 * np.sin(t / 37), 2 * np.cos(t / 53), 5 * np.sin(t / 71)], axis=1)
+    return np.array(pts), euler
+
+
+# --- a brute-force worst case over segments, from the contract's formulas ---------------
+
+
+def grid_verdict(problem: Problem, R1: Array, r1: Array) -> NDArray[np.bool_]:
+    """Exact verdict at designs: every leg, segment, velocity, and the leg-length bounds.
+
+    ``AB(lambda) = P0 + lambda d + r1 Rot v - R1 u``.  ``|AB.a| / |AB|`` is
+    largest at an end or where its derivative's numerator ``c0 + c1 lambda``
+    vanishes; ``|AB|`` is largest at an end and smallest at an end or at the
+    foot of the perpendicular.
+    """
+    ok = np.ones(R1.shape, bool)
+    for u, v in zip(problem.robot.base_dirs, problem.robot.platform_dirs, strict=True):
+        for s in problem.segments:
+            w = s.rotation @ v
+            X0 = s.start[None] + r1[:, None] * w - R1[:, None] * u
+            d = s.end - s.start
+            lam = np.linspace(0, 1, 2)
+            X = X0[:, None] + lam[None, :, None] * d
+            norm = np.linalg.norm(X, axis=2)
+            for c in problem.constraints:
+                if isinstance(c, LegLength):
+                    dd = d @ d
+                    foot = np.clip(-(X0 @ d) / dd, 0, 1)
+                    lmin = np.linalg.norm(X0 + foot[:, None] * d, axis=1)
+                    if c.min is not None:
+                        ok &= np.minimum(lmin, norm.min(axis=1)) >= c.min
+                    if c.max is not None:
+                        ok &= norm.max(axis=1) <= c.max
+                elif isinstance(c, LegVelocity):
+                    for V in c.velocities:
+                        a = V / np.linalg.norm(V)
+                        level = c.max[0] / np.linalg.norm(V)
+                        worst = np.abs(X @ a / norm).max(axis=1)
+                        x0a, x0d, x0x0 = X0 @ a, X0 @ d, np.einsum("ij,ij->i", X0, X0)
+                        c0 = (d @ a) * x0x0 - x0a * x0d
+                        c1 = (d @ a) * x0d - x0a * (d @ d)
+                        with np.errstate(divide="ignore", invalid="ignore"):
+                            ls = -c0 / c1
+                        inside = (ls > 0) & (ls < 1)
+                        Xs = X0 + np.where(inside, ls, 0)[:, None] * d
+                        gs = np.abs(Xs @ a) / np.linalg.norm(Xs, axis=1)
+                        worst = np.where(inside, np.maximum(worst, gs), worst)
+                        ok &= worst <= level
+    return ok
+
+
+def test_long_path_matches_a_brute_force_grid() -> None:
+    n = 400
+    pts, euler = smooth_walk(n, seed=3)
+    segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n))
+    problem = dataclasses.replace(
+        fx.demo(),
+        segments=segments,
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]]),
+            LegLength(min=0.9, max=1.8),
+        ),
+    )
+    region = correct_region(problem)[None]
+    tol = resolve_tolerance(problem, None)
+    assert not region.is_empty
+    m = 200
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(
+        x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
+    )
+    R1, r1 = gx.ravel(), gy.ravel()
+    truth = grid_verdict(problem, R1, r1)
+    inside = shapely.contains_xy(region, R1, r1)
+    differ = np.flatnonzero(truth != inside)
+    # Every disagreement lies within the tolerance of the region's boundary.
+    if len(differ):
+        dist = shapely.distance(region.boundary, shapely.points(R1[differ], r1[differ]))
+        assert dist.max() <= 5 * tol
+    # Area: the grid's share of correct designs matches the region's.
+    cell = (x1 - x0) * (y1 - y0) / m**2
+    assert abs(truth.sum() * cell - region.area) <= 0.02 * region.area + 4 * math.sqrt(cell)
+
+
+# --- filtered == unfiltered on random small problems ----------------------------------
+
+
+@st.composite
+def walk_problems(draw: st.DrawFn) -> Problem:
+    """A random problem (robot, plane, constraints, maybe a box) on a short random walk.
+
+    A *spike* (a short segment poking out of the walk, or a small box above
+    it) often binds in a tiny part of the plane only.
+    """
+    kinds = draw(
+        st.sampled_from(
+            [
+                ("leg_velocity",),
+                ("leg_length",),
+                ("joint_angle",),
+                ("leg_velocity", "leg_length"),
+                ("leg_velocity", "leg_length", "joint_angle"),
+            ]
+        )
+    )
+    base = draw(fx.problems(kinds=kinds, boxes="some"))
+    n = draw(st.integers(9, 14))
+    pts, euler = smooth_walk(
+        n, seed=draw(st.integers(0, 2**16)), step=draw(st.sampled_from([0.01, 0.04]))
+    )
+    segments = [Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)]
+    spike = draw(st.sampled_from(["none", "segment", "box"]))
+    size = draw(st.sampled_from([1e-4, 1e-3, 1e-2]))
+    k = draw(st.integers(0, n))
+    if spike == "segment":
+        segments.append(Segment(pts[k], pts[k] + size * np.array([0.3, -0.2, 1.0]), euler[0]))
+    boxes = list(base.boxes)
+    if spike == "box":
+        boxes.append(Box(pts[k] - size, pts[k] + size * np.array([1.0, 1.0, 3.0])))
+    return dataclasses.replace(base, segments=tuple(segments) + base.segments, boxes=tuple(boxes))
+
+
+def _same(a: shapely.Geometry, b: shapely.Geometry, tol: float) -> None:
+    assert a.is_empty == b.is_empty
+    if a.is_empty:
+        return
+    assert a.symmetric_difference(b).area <= 1e-9 + 1e3 * tol * tol + 50 * tol * a.length
+    assert a.hausdorff_distance(b) <= 10 * tol
+
+
+@given(walk_problems())
+def test_filtered_region_equals_the_engine_on_every_piece(problem: Problem) -> None:
+    tol = resolve_tolerance(problem, 1e-5 * problem.plane.diagonal)
+    for key in problem.plane_keys:
+        whole = plane_region(problem, key, tol)
+        filtered = relevance.filtered_region(problem, key, tol, plane_region)
+        _same(filtered, whole, tol)
+
+
+def test_a_spike_binding_in_a_tiny_corner_is_kept() -> None:
+    """A segment pokes just past a long walk's far corner: it binds only in a sliver."""
+    n = 60
+    pts, euler = smooth_walk(n, seed=5)
+    corner = pts.max(axis=0) + 0.002
+    near = pts[np.argmin(np.linalg.norm(pts - corner, axis=1))]
+    segments = [Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)]
+    segments.append(Segment(near, corner))
+    problem = dataclasses.replace(
+        fx.demo(), segments=tuple(segments), constraints=(LegLength(max=1.5),)
+    )
+    tol = resolve_tolerance(problem, None)
+    whole = plane_region(problem, None, tol)
+    without = plane_region(dataclasses.replace(problem, segments=tuple(segments[:-1])), None, tol)
+    shrink = without.area - whole.area
+    assert 1e-6 < shrink < 0.05 * whole.area  # the spike binds, in a small part
+    _same(relevance.filtered_region(problem, None, tol, plane_region), whole, tol)
+
+
+def test_small_workspaces_bypass_the_filter() -> None:
+    problem = fx.demo()
+    tol = resolve_tolerance(problem, None)
+    calls: list[int] = []
+
+    def engine(p: Problem, key: int | None, t: float) -> shapely.Geometry:
+        calls.append(len(p.segments))
+        return plane_region(p, key, t)
+
+    relevance.region_of(problem, None, tol, engine)
+    assert calls == [len(problem.segments)]

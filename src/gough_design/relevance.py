@@ -52,8 +52,8 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from .constraints import base
-from .kinematics import segment_cos_range, segment_length_extremes
-from .problem import Box, JointAngle, Joint, LegLength, LegVelocity, Problem, Segment
+from .kinematics import segment_cos_range
+from .problem import Box, Joint, JointAngle, LegLength, LegVelocity, Problem, Segment
 from .workspace import Piece
 
 __all__ = ["CHUNK", "StackedPieces", "filtered_region", "region_of"]
@@ -72,6 +72,9 @@ SMALL = 8
 #: may be split before an undecided piece joins the working set.
 _ROOT = 8
 _DEPTH = 7
+
+#: Pieces sampled along the workspace for the first pass, on the whole rectangle.
+_SEED = 1024
 
 _EPS = float(np.finfo(float).eps)
 
@@ -238,12 +241,56 @@ class _Values:
     cos: list[tuple[Array, Array] | None]
 
 
+def _segment_values(
+    stack: StackedPieces, W: Array, u: Array, tests: Sequence[Test], p: Index, R1: Array, r1: Array
+) -> tuple[Array, Array, list[tuple[Array, Array] | None]]:
+    """:func:`_values` on segments: the closed forms of ``kinematics`` written out per component.
+
+    The same formulas as :func:`~gough_design.kinematics.segment_cos_range` and
+    :func:`~gough_design.kinematics.segment_length_extremes` (ends, the
+    critical point ``-c0 / c1``, the foot ``-X0.d / d.d``), on one array per
+    coordinate: the hot loop of the proof.
+    """
+    S = [stack.start[p, i] for i in range(3)]
+    D = [stack.end[p, i] - S[i] for i in range(3)]
+    X = [S[i] - R1 * u[i] + r1 * W[p, i] for i in range(3)]
+    xx = X[0] * X[0] + X[1] * X[1] + X[2] * X[2]
+    xd = X[0] * D[0] + X[1] * D[1] + X[2] * D[2]
+    dd = D[0] * D[0] + D[1] * D[1] + D[2] * D[2]
+    x1x1 = xx + 2 * xd + dd
+    with np.errstate(divide="ignore", invalid="ignore"):
+        foot = np.clip(np.where(dd > 0, -xd / dd, 0.0), 0.0, 1.0)
+    lmin = np.sqrt(np.maximum(xx + foot * (2 * xd + foot * dd), 0.0))
+    lmax = np.sqrt(np.maximum(xx, x1x1))
+    cos: list[tuple[Array, Array] | None] = []
+    for t in tests:
+        if not isinstance(t, _Cos):
+            cos.append(None)
+            continue
+        a = [t.axis[i] if t.axis.ndim == 1 else t.axis[p, i] for i in range(3)]
+        xa = X[0] * a[0] + X[1] * a[1] + X[2] * a[2]
+        da = D[0] * a[0] + D[1] * a[1] + D[2] * a[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g0 = np.where(xx > 0, xa / np.sqrt(xx), 0.0)
+            g1 = np.where(x1x1 > 0, (xa + da) / np.sqrt(x1x1), 0.0)
+            c0 = da * xx - xa * xd
+            c1 = da * xd - xa * dd
+            lam = np.where(c1 != 0, -c0 / c1, -1.0)
+            inside = (lam > 0) & (lam < 1)
+            lam = np.where(inside, lam, 0.0)
+            xsxs = xx + lam * (2 * xd + lam * dd)
+            gs = np.where(inside & (xsxs > 0), (xa + lam * da) / np.sqrt(xsxs), g0)
+        cos.append((np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)))
+    return lmin, lmax, cos
+
+
 def _values(
     stack: StackedPieces, W: Array, u: Array, tests: Sequence[Test], p: Index, R1: Array, r1: Array
 ) -> _Values:
     """The exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``)."""
-    Ap = R1[:, None] * u - r1[:, None] * W[p]
     seg = p < stack.segments
+    if seg.all():
+        return _Values(*_segment_values(stack, W, u, tests, p, R1, r1))
     lmin = np.empty(len(p))
     lmax = np.empty(len(p))
     cos: list[tuple[Array, Array] | None] = []
@@ -251,21 +298,19 @@ def _values(
         cos.append((np.empty(len(p)), np.empty(len(p))) if isinstance(t, _Cos) else None)
     s, b = np.flatnonzero(seg), np.flatnonzero(~seg)
     if len(s):
-        X0 = stack.start[p[s]] - Ap[s]
-        d = stack.end[p[s]] - stack.start[p[s]]
-        lo_, _, hi_, _ = segment_length_extremes(X0, d)
+        lo_, hi_, cs = _segment_values(stack, W, u, tests, p[s], R1[s], r1[s])
         lmin[s], lmax[s] = lo_, hi_
-        for t, out in zip(tests, cos, strict=True):
-            if isinstance(t, _Cos) and out is not None:
-                a = t.axis if t.axis.ndim == 1 else t.axis[p[s]]
-                out[0][s], out[1][s] = segment_cos_range(X0, d, a)
+        for out, got in zip(cos, cs, strict=True):
+            if out is not None and got is not None:
+                out[0][s], out[1][s] = got
     if len(b):
+        Ap = R1[b, None] * u - r1[b, None] * W[p[b]]
         lo, hi = stack.start[p[b]], stack.end[p[b]]
-        lmin[b], lmax[b] = _box_lengths(Ap[b], lo, hi)
+        lmin[b], lmax[b] = _box_lengths(Ap, lo, hi)
         for t, out in zip(tests, cos, strict=True):
             if isinstance(t, _Cos) and out is not None:
                 a = t.axis if t.axis.ndim == 1 else t.axis[p[b]]
-                out[0][b], out[1][b] = _box_cos(Ap[b], lo, hi, a)
+                out[0][b], out[1][b] = _box_cos(Ap, lo, hi, a)
     return _Values(lmin, lmax, cos)
 
 
@@ -579,13 +624,19 @@ def filtered_region(
                     f"{len(open_[leg])} pieces to prove"
                 )
                 cover = _Cover(region, 2 * tolerance)
+                candidates = open_[leg]
+                if step == 1 and len(candidates) > _SEED:
+                    # On the whole rectangle nearly every piece fails at once:
+                    # a sample of the path seeds the working set, the next
+                    # passes test every piece.
+                    candidates = candidates[:: -(-len(candidates) // _SEED)]
                 proved, vp, vs, vt, vw, deep = _prove(
                     stack,
                     leg,
                     robot.base_dirs[leg],
                     W[leg],
                     tests[leg],
-                    open_[leg],
+                    candidates,
                     cover,
                     planes_scale,
                 )

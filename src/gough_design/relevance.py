@@ -66,7 +66,7 @@ Mask = NDArray[np.bool_]
 CHUNK = 1 << 17
 
 #: Up to this many pieces the engine runs on the whole workspace directly.
-SMALL = 8
+SMALL = 40
 
 #: Cells per side of the quadtree's first level, and how many times a cell
 #: may be split before an undecided piece joins the working set.

@@ -209,3 +209,24 @@ def test_small_workspaces_bypass_the_filter() -> None:
 
     relevance.region_of(problem, None, tol, engine)
     assert calls == [len(problem.segments)]
+
+
+def test_feasible_in_blocks_matches_the_brute_force_verdict(monkeypatch) -> None:
+    """Face classification over many edges and points runs in blocks, with the same verdicts."""
+    from gough_design.constraints import base
+    from gough_design.region import feasible
+
+    n = 120
+    pts, euler = smooth_walk(n, seed=11)
+    problem = dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+    )
+    rng = np.random.default_rng(2)
+    R1, r1 = rng.uniform(0, 2, 2000), rng.uniform(0, 2, 2000)
+    monkeypatch.setattr(base, "_CHUNK", 1000)  # far fewer than 120 edges x 2000 points
+    got = feasible(problem, range(problem.robot.legs), R1, r1)
+    truth = grid_verdict(problem, R1, r1)
+    assert 0 < truth.sum() < len(truth)
+    np.testing.assert_array_equal(got, truth)

@@ -55,6 +55,9 @@ Array = NDArray[np.float64]
 
 E3 = np.array([0.0, 0.0, 1.0])
 
+#: Largest number of (edge, direction, point) triples in one block of face classification.
+_CHUNK = 1 << 18
+
 
 def linear_conic(alpha: float, beta: float, gamma: float) -> Array:
     """The line ``alpha R1 + beta r1 + gamma = 0`` as a conic.
@@ -614,10 +617,28 @@ def workspace_cos_range(
     plan = plans.get((leg, key))
     if plan is None:
         plan = plans[(leg, key)] = _cos_plan(problem, leg, axes)
-    # Shapes (edge, direction, point, 3).
-    X0 = plan.starts - (R1[:, None] * plan.u - r1[:, None] * plan.w)
-    hi, lo = segment_cos_range(X0, plan.disp, plan.axis)
-    gmax, gmin = hi.max(axis=0), lo.min(axis=0)
+    edges, k = plan.starts.shape[0], plan.axis.shape[1]
+    if edges * k * len(R1) <= _CHUNK:
+        # Shapes (edge, direction, point, 3).
+        X0 = plan.starts - (R1[:, None] * plan.u - r1[:, None] * plan.w)
+        hi, lo = segment_cos_range(X0, plan.disp, plan.axis)
+        gmax, gmin = hi.max(axis=0), lo.min(axis=0)
+    else:
+        # Many edges or points: blocks of at most _CHUNK (edge, direction, point)
+        # triples, so memory does not grow with their product.
+        gmax = np.full((k, len(R1)), -np.inf)
+        gmin = np.full((k, len(R1)), np.inf)
+        step_n = max(1, min(len(R1), _CHUNK // max(1, k)))
+        step_e = max(1, _CHUNK // (k * step_n))
+        for n0 in range(0, len(R1), step_n):
+            n1 = n0 + step_n
+            A = R1[n0:n1, None] * plan.u
+            for e0 in range(0, edges, step_e):
+                e1 = e0 + step_e
+                X0 = plan.starts[e0:e1] - (A - r1[n0:n1, None] * plan.w[e0:e1])
+                hi, lo = segment_cos_range(X0, plan.disp[e0:e1], plan.axis[e0:e1])
+                gmax[:, n0:n1] = np.maximum(gmax[:, n0:n1], hi.max(axis=0))
+                gmin[:, n0:n1] = np.minimum(gmin[:, n0:n1], lo.min(axis=0))
     for lp, a in plan.boxes:
         Ap = lp.origin(R1, r1)
         box = lp.piece.start, lp.piece.end

@@ -199,7 +199,9 @@ def main() -> None:
             f" peak memory x{b['rss_mib'] / a['rss_mib']:.1f}"
         )
     r = run_one("boxes", 50)
-    print(f"\n50 boxes: region {r['region']:.2f} s, peak {r['rss_mib']:.0f} MiB, area {r['area']:.5f}")
+    print(
+        f"\n50 boxes: region {r['region']:.2f} s, peak {r['rss_mib']:.0f} MiB, area {r['area']:.5f}"
+    )
 
 
 if __name__ == "__main__":

@@ -287,7 +287,7 @@ def _segment_values(
 def _values(
     stack: StackedPieces, W: Array, u: Array, tests: Sequence[Test], p: Index, R1: Array, r1: Array
 ) -> _Values:
-    """The exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``)."""
+    """Exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``)."""
     seg = p < stack.segments
     if seg.all():
         return _Values(*_segment_values(stack, W, u, tests, p, R1, r1))
@@ -535,15 +535,17 @@ def _prove(
         if len(kids):
             stackq.append(kids)
     proved = candidates[~failed[candidates]]
-    cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)  # noqa: E731
-    return (
-        proved,
-        cat(rec_p, np.intp),
-        cat(rec_s, float),
-        cat(rec_t, np.int64),
-        cat(rec_w, np.intp),
-        np.flatnonzero(deep),
-    )
+    if rec_p:
+        return (
+            proved,
+            np.concatenate(rec_p),
+            np.concatenate(rec_s),
+            np.concatenate(rec_t),
+            np.concatenate(rec_w),
+            np.flatnonzero(deep),
+        )
+    none = np.zeros(0, np.intp)
+    return proved, none, np.zeros(0), np.zeros(0, np.int64), none, np.flatnonzero(deep)
 
 
 def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index:

@@ -127,6 +127,18 @@ def grid_verdict(n: int, m: int = 200) -> NDArray[np.bool_]:
 # --- one measured run, in its own process --------------------------------------------------
 
 
+def _peak_mib() -> float:
+    """This process's peak resident memory (VmHWM; ru_maxrss survives exec on Linux)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def one(kind: str, n: int) -> None:
     t = time.perf_counter()
     problem = path_problem(n) if kind == "path" else boxes_problem(n)
@@ -134,7 +146,7 @@ def one(kind: str, n: int) -> None:
     t = time.perf_counter()
     region = gough_design.correct_region(problem)[None]
     took = time.perf_counter() - t
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB -> MiB
+    rss = _peak_mib()
     print(json.dumps({"n": n, "load": load, "region": took, "rss_mib": rss, "area": region.area}))
 
 

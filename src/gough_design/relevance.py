@@ -239,6 +239,9 @@ class _Values:
     lmin: Array
     lmax: Array
     cos: list[tuple[Array, Array] | None]
+    #: From ``A'`` at the design to the middle of the piece, and the piece's half size.
+    mid: Array | None = None
+    half: Array | None = None
 
 
 def _segment_values(
@@ -289,8 +292,11 @@ def _values(
 ) -> _Values:
     """Exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``)."""
     seg = p < stack.segments
+    start, end = stack.start[p], stack.end[p]
+    mid = (start + end) / 2 - (R1[:, None] * u - r1[:, None] * W[p])
+    half = np.sqrt(np.einsum("ij,ij->i", end - start, end - start)) / 2 * (1 + 1e-12)
     if seg.all():
-        return _Values(*_segment_values(stack, W, u, tests, p, R1, r1))
+        return _Values(*_segment_values(stack, W, u, tests, p, R1, r1), mid, half)
     lmin = np.empty(len(p))
     lmax = np.empty(len(p))
     cos: list[tuple[Array, Array] | None] = []
@@ -311,7 +317,7 @@ def _values(
             if isinstance(t, _Cos) and out is not None:
                 a = t.axis if t.axis.ndim == 1 else t.axis[p[b]]
                 out[0][b], out[1][b] = _box_cos(Ap, lo, hi, a)
-    return _Values(lmin, lmax, cos)
+    return _Values(lmin, lmax, cos, mid, half)
 
 
 def _violation(tests: Sequence[Test], v: _Values) -> tuple[Array, NDArray[np.intp]]:
@@ -341,31 +347,82 @@ def _violation(tests: Sequence[Test], v: _Values) -> tuple[Array, NDArray[np.int
     return worst, which
 
 
-def _proved(tests: Sequence[Test], v: _Values, rho: Array, scale: Array) -> Mask:
-    """Whether every test holds on the whole cell (see the module's docstring)."""
+def _proved(
+    tests: Sequence[Test],
+    v: _Values,
+    rho: Array,
+    scale: Array,
+    hx: Array,
+    hy: Array,
+    u: Array,
+    w: Array,
+    p: Index,
+) -> Mask:
+    """Whether every test holds on the whole cell (see the module's docstring).
+
+    Two bounds, the smaller taken.  Turning: every leg vector turns by at
+    most ``alpha`` over the cell.  First order: at the piece's middle ``M``,
+    ``Y = M - A'``, ``e = Y / |Y|`` and ``grad g = (a - g e) / |Y|``; over the
+    cell ``A'`` moves by ``dR1 u - dr1 w``.  For a point ``P`` of the piece
+    (``|P - M| <= half``, every ``|P - A'| >= delta``) the unit vector moves
+    by at most ``half / delta`` from ``e`` and ``grad g`` by at most
+    ``3 half / delta^2`` (``|D^2 g| <= 3 / |Y|^2``), so
+
+    - ``|X| <= |Y_P| + e_P . D + |D|^2 / (2 |Y_P|)`` and ``|X| >= |Y_P| + e_P . D``;
+    - ``g(Y_P + D) <= g(Y_P) + grad g_P . D + 1.5 |D|^2 / (delta - rho)^2``,
+
+    with ``|e_P . D| <= hx (|e.u| + s) + hy (|e.w| + s)``, ``s = half / delta``,
+    and the same with ``grad g`` and ``3 half / delta^2``.
+    """
     ml = 64 * _EPS * scale  # rounding of a length at the centre
     delta = v.lmin - ml
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(delta > rho, rho / delta, np.inf)
     ok = np.isfinite(ratio)
     alpha = np.arcsin(np.minimum(ratio, 1.0)) * (1 + 1e-12) + 1e-15
-    mg = 1e-12 + 64 * _EPS * scale / np.where(delta > 0, delta, 1.0)  # rounding of a cosine
+    safe = np.where(ok, delta, 1.0)
+    mg = 1e-12 + 64 * _EPS * scale / safe  # rounding of a cosine
+    directional = v.mid is not None and v.half is not None
+    if directional:
+        assert v.mid is not None and v.half is not None
+        ym = np.sqrt(np.einsum("ij,ij->i", v.mid, v.mid))
+        e = v.mid / np.where(ym > 0, ym, 1.0)[:, None]
+        eu = np.abs(e @ u) + 1e-12
+        ew = np.abs(np.einsum("ij,ij->i", e, w)) + 1e-12
+        spread = v.half / safe * (1 + 1e-12) + 1e-15
+        move = np.minimum(hx * (eu + spread) + hy * (ew + spread), rho)
+        second = rho * rho / (2 * safe)
+    else:
+        move, second = rho, rho * 0.0
     for t, cv in zip(tests, v.cos, strict=True):
         if isinstance(t, _Length):
             if t.lo is not None:
-                ok &= v.lmin - rho - ml >= t.lo
+                ok &= v.lmin - move - ml >= t.lo
             if t.hi is not None:
-                ok &= v.lmax + rho + ml <= t.hi
+                ok &= v.lmax + move + second + ml <= t.hi
             continue
         assert cv is not None
         gmax, gmin = cv
+        turn_hi = np.minimum(gmax + mg, 1.0)
+        turn_lo = np.maximum(gmin - mg, -1.0)
+        up = turn_hi + alpha * (np.sqrt(np.maximum(0.0, 1 - turn_hi * turn_hi)) + alpha)
+        down = turn_lo - alpha * (np.sqrt(np.maximum(0.0, 1 - turn_lo * turn_lo)) + alpha)
+        if directional:
+            assert v.mid is not None and v.half is not None
+            a = t.axis[p] if t.axis.ndim == 2 else np.broadcast_to(t.axis, v.mid.shape)
+            gm = np.einsum("ij,ij->i", a, e)
+            grad = (a - gm[:, None] * e) / np.where(ym > 0, ym, 1.0)[:, None]
+            tau = 3 * v.half / (safe * safe) * (1 + 1e-12) + 1e-15
+            lin = hx * (np.abs(grad @ u) + 1e-12 + tau) + hy * (
+                np.abs(np.einsum("ij,ij->i", grad, w)) + 1e-12 + tau
+            )
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rest = np.where(ok, 1.5 * rho * rho / (safe - rho) ** 2, np.inf)
+            up = np.minimum(up, gmax + mg + lin + rest)
+            down = np.maximum(down, gmin - mg - lin - rest)
         if t.two_sided:
-            hi = np.minimum(gmax + mg, 1.0)
-            up = hi + alpha * (np.sqrt(np.maximum(0.0, 1 - hi * hi)) + alpha) + mg
-            ok &= up <= t.level
-        lo = np.maximum(gmin - mg, -1.0)
-        down = lo - alpha * (np.sqrt(np.maximum(0.0, 1 - lo * lo)) + alpha) - mg
-        ok &= down >= (-t.level if t.two_sided else t.level)
+            ok &= up + mg <= t.level
+        ok &= down - mg >= (-t.level if t.two_sided else t.level)
     return ok
 
 
@@ -502,7 +559,7 @@ def _prove(
         rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
         Apn = np.abs(cx) + np.abs(cy)
         scale = stack.scale + Apn + planes_scale
-        ok = _proved(tests, v, rho, scale)
+        ok = _proved(tests, v, rho, scale, hx, hy, u, w, p)
         score, which = _violation(tests, v)
         bad = (score > 0) & ~ok
         if bad.any():

@@ -165,13 +165,24 @@ def main() -> None:
     print("bench_paths: long paths and many boxes (six legs, velocity + leg length)")
 
     demo = demo_problem()
-    gough_design.correct_region(demo)
-    demo_times = []
-    for _ in range(15):
-        t = time.perf_counter()
-        gough_design.correct_region(demo)
-        demo_times.append(time.perf_counter() - t)
-    print(f"\ndemo (3 segments): {statistics.median(demo_times) * 1e3:.1f} ms median of 15")
+    from gough_design.region import plane_region, resolve_tolerance
+
+    tol = resolve_tolerance(demo, None)
+    hooked, direct = [], []
+    for _ in range(15):  # interleaved: the same load on both
+        for fn, out in (
+            (lambda: gough_design.correct_region(demo), hooked),
+            (lambda: plane_region(demo, None, tol), direct),
+        ):
+            fn()
+            t = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t)
+    print(
+        f"\ndemo (3 segments): correct_region {statistics.median(hooked) * 1e3:.1f} ms,"
+        f" the engine without the relevance hook {statistics.median(direct) * 1e3:.1f} ms"
+        " (medians of 15 interleaved runs)"
+    )
 
     n = 1500
     problem = path_problem(n)

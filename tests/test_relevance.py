@@ -230,3 +230,29 @@ def test_feasible_in_blocks_matches_the_brute_force_verdict(monkeypatch) -> None
     truth = grid_verdict(problem, R1, r1)
     assert 0 < truth.sum() < len(truth)
     np.testing.assert_array_equal(got, truth)
+
+
+def test_check_on_many_pieces_reports_what_the_whole_loop_reports(monkeypatch) -> None:
+    """``check`` finds the worst pieces in blocks first; its answer is unchanged, numbers too."""
+    from gough_design import JointAngle, check
+
+    n = 80
+    pts, euler = smooth_walk(n, seed=7)
+    problem = dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
+        boxes=(Box(pts[10] - 0.02, pts[10] + 0.02, [1.0, 2.0, 3.0]),),
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4], [0.01, 0.0, 0.0]]),
+            LegLength(min=0.9, max=1.8),
+            JointAngle("platform", [0.1, 0.0, 1.0], 40.0),
+        ),
+    )
+    designs = [(1.8, 0.3), (1.2, 0.9), (0.4, 1.7), ([1.8, 1.7, 1.6, 1.5, 1.4, 1.3], 0.5)]
+    fast = [check(problem, R1, r1) for R1, r1 in designs]
+    monkeypatch.setattr(relevance, "SMALL", 10**9)
+    whole = [check(problem, R1, r1) for R1, r1 in designs]
+    assert fast == whole
+    assert any(
+        row["pose"].get("segment", 0) > 1 for a in fast for row in a["constraints"] if "pose" in row
+    )

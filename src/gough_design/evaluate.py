@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import relevance
 from .constraints.base import kind_of
 from .errors import ProblemError
 from .problem import Problem
@@ -60,6 +61,12 @@ def check(
     legs = problem.robot.legs
     R1v = per_leg(R1, legs, "R1")
     r1v = per_leg(r1, legs, "r1")
+    if len(problem.segments) + len(problem.boxes) > relevance.SMALL and relevance.supported(
+        problem
+    ):
+        # Many pieces: find the worst ones in blocks, report on those only.
+        stack = relevance.stacked(problem)
+        problem = relevance.restricted(problem, stack, relevance.worst_pieces(problem, R1v, r1v))
     rows = [kind_of(c).report(c, problem, R1v, r1v) for c in problem.constraints]
     for row in rows:
         row["ok"] = bool(row["ok"])

@@ -734,3 +734,52 @@ def region_of(
     if n <= SMALL or not supported(problem):
         return engine(problem, key, tolerance)
     return filtered_region(problem, key, tolerance, engine)
+
+
+def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
+    """Per leg, the pieces where some constraint of ``check`` takes its worst value.
+
+    At the design ``(R1[leg], r1[leg])`` every piece is evaluated in blocks
+    of :data:`CHUNK`; for each velocity (all of them, as ``check`` reports),
+    each length bound and each joint angle, every piece within ``1e-9`` of the
+    worst value is kept (so rounding cannot change which piece ``check``
+    names).  ``check`` then runs on the problem restricted to these pieces
+    (:func:`restricted`), whose numbers are the file's.
+    """
+    stack = stacked(problem)
+    robot = problem.robot
+    out: dict[int, Index] = {}
+    for leg in range(robot.legs):
+        u = robot.base_dirs[leg]
+        W = np.einsum("nij,j->ni", stack.rotation, robot.platform_dirs[leg])
+        tests: list[Test] = [_Length(None, None, -1)]
+        for j, c in enumerate(problem.constraints):
+            if isinstance(c, LegVelocity):
+                for vel in c.translations:
+                    speed = float(np.linalg.norm(vel))
+                    tests.append(_Cos(vel / speed, 1.0, True, j, speed))
+            elif isinstance(c, JointAngle):
+                axis = (
+                    c.axis
+                    if c.joint is Joint.BASE
+                    else np.einsum("nij,j->ni", stack.rotation, c.axis)
+                )
+                tests.append(_Cos(axis, 1.0, False, j))
+        columns: list[list[Array]] = [[] for _ in range(2 * len(tests))]
+        for a in range(0, stack.count, CHUNK):
+            p = np.arange(a, min(a + CHUNK, stack.count))
+            v = _values(stack, W, u, tests, p, np.full(len(p), R1[leg]), np.full(len(p), r1[leg]))
+            columns[0].append(-v.lmin)
+            columns[1].append(v.lmax)
+            for k, (t, cv) in enumerate(zip(tests, v.cos, strict=True)):
+                if isinstance(t, _Cos) and cv is not None:
+                    gmax, gmin = cv
+                    columns[2 * k].append(np.maximum(gmax, -gmin) if t.two_sided else -gmin)
+        chosen: list[Index] = []
+        for col in columns:
+            if col:
+                values = np.concatenate(col)
+                best = values.max()
+                chosen.append(np.flatnonzero(values >= best - 1e-9 * (1 + abs(best))))
+        out[leg] = np.unique(np.concatenate(chosen))
+    return out

@@ -482,8 +482,11 @@ def test_random_conics(c: tuple[float, ...]) -> None:
     # move the curve by far less than any tolerance): x^2 + y^2 = 6e-189, a
     # circle of radius 8e-95, is the point conic x^2 + y^2 = 0, which bounds
     # nothing and is not drawn.  Found by the thorough profile.
+    # Such entries are set to zero here rather than filtered out with
+    # assume(): hypothesis draws many tiny floats, and filtering them failed
+    # its filter_too_much health check in some runs of the full suite.
     big = max(abs(v) for v in c)
-    assume(all(v == 0 or abs(v) >= 1e-30 * big for v in c))
+    c = tuple(0.0 if abs(v) < 1e-30 * big else v for v in c)
     assert_drawn(conic(*c), UNIT, 1e-5)
 
 

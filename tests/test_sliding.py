@@ -188,3 +188,68 @@ def test_pave_agrees_with_verify_and_sampling() -> None:
             assert stroke.min <= truth["s_min"] and truth["s_max"] <= stroke.max
         seen[cls] += 1
     assert seen["inner"] and seen["outer"]
+
+
+# --- a rail's speed is not bounded by |V| (issue 8, item 1) -------------------------------
+
+# One leg, u = v = (1, 0, 0), no rotation, C = (0, 0, 1), rail e = (0, 0, 1), "low" branch:
+# D = (r1 - R1, 0, 1), disc = 1 - d^2 with d = r1 - R1, AB = (d, 0, sqrt(1 - d^2)), and
+# for V = (0.4, 0, 0) the rail speed is s_dot = 0.4 d / sqrt(1 - d^2), above |V| for
+# |d| > 1/sqrt(2).  |s_dot| <= 0.5 exactly where |d| <= 0.5 / sqrt(0.41).
+ONE_RAIL = Problem(
+    Robot(
+        np.array([[1.0, 0.0, 0.0]]),
+        np.array([[1.0, 0.0, 0.0]]),
+        kind="sliding",
+        leg_length=np.array([1.0]),
+        rail_dirs=np.array([[0.0, 0.0, 1.0]]),
+        rail_branch="low",
+    ),
+    DesignPlane((0.0, 1.5), (0.0, 0.5)),
+    segments=(Segment([0.0, 0.0, 1.0], [0.0, 0.0, 1.0]),),
+    constraints=(LegVelocity(0.5, velocities=[[0.4, 0.0, 0.0]]),),
+)
+ONE_RAIL_DMAX = 0.5 / np.sqrt(0.41)
+
+
+def test_rail_speed_above_the_velocity() -> None:
+    """Inner boxes hold only designs with |s_dot| <= 0.5; outer ones only designs without."""
+    d = 0.1 - 0.9
+    assert abs(0.4 * d / np.sqrt(1 - d * d)) == pytest.approx(0.5333333333333)
+    paving = pave(ONE_RAIL, 0.05)
+    inner = [b for b, c in paving[None] if c == "inner"]
+    outer = [b for b, c in paving[None] if c == "outer"]
+    assert inner and outer
+    for x0, y0, x1, y1 in inner:
+        # |d| is largest at a corner: R1 high, r1 low (or the reverse)
+        assert max(x1 - y0, y1 - x0) <= ONE_RAIL_DMAX, (x0, y0, x1, y1)
+    for x0, y0, x1, y1 in outer:
+        assert max(x0 - y1, y0 - x1) > ONE_RAIL_DMAX, (x0, y0, x1, y1)  # one sign of d
+    # The correct area, by the closed form: the rectangle less R1 > r1 + dmax.
+    area = 0.75 - (0.5 * (1.5 - ONE_RAIL_DMAX) - 0.125)
+    got = paving.area(None, "inner")
+    assert got <= area <= got + paving.area(None, "boundary")
+
+
+def test_velocity_along_the_rail() -> None:
+    """V = c e moves the base joint at c at every pose: bound c is met with equality."""
+    robot = Robot(
+        np.array([[1.0, 0.0, 0.0]]),
+        np.array([[1.0, 0.0, 0.0]]),
+        kind="sliding",
+        leg_length=np.array([1.0]),
+        rail_dirs=np.array([[0.0, 1.0, 2.0]]),
+        rail_branch="low",
+    )
+    e = robot.rail_dirs[0]
+    problem = Problem(
+        robot,
+        DesignPlane((0.0, 0.5), (0.0, 0.5)),
+        segments=(Segment([0.0, 0.0, 1.0], [0.1, 0.0, 1.0]),),
+        constraints=(LegVelocity(0.5, velocities=[0.5 * e]),),
+    )
+    # Every design reaches every pose: D = (d, 0, 1), |e x D|^2 = d^2 + 1/5 < 0.6.
+    R1, r1, lam = np.meshgrid(*[np.linspace(0, 0.5, 21)] * 2, np.linspace(0, 1, 5))
+    D = np.stack([0.1 * lam + r1 - R1, 0 * R1, 1 + 0 * R1], -1)
+    assert np.all(1 - np.sum(np.cross(e, D) ** 2, -1) > 0.4)
+    assert pave(problem, 0.25).area(None, "inner") == 0.25

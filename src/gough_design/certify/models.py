@@ -314,9 +314,26 @@ _FAMILIES: dict[str, Callable[[_Ctx], Num]] = {
 # --- building the targets of a problem ------------------------------------------------
 
 
-def _never_exceeds(V: Array, bound: float) -> bool:
-    """``|V| <= bound`` exactly (rational arithmetic: no rounding at equality)."""
-    return sum(Fraction(float(x)) ** 2 for x in V) <= Fraction(float(bound)) ** 2
+def _never_exceeds(V: Array, bound: float, rail: Array | None = None) -> bool:
+    """Whether the joint speed for the translation ``V`` is at most ``bound`` at every pose.
+
+    Decided exactly (rational arithmetic: no rounding at equality).  A Gough
+    leg's speed ``AB.V / |AB|`` is at most ``|V|`` (Cauchy-Schwarz): true
+    when ``|V| <= bound``.  A rail's speed ``AB.V / (e.AB)`` has no such
+    bound (it grows without limit near a singular pose); only a velocity
+    along the rail, ``V = c e``, gives the same speed ``c`` at every pose:
+    true when ``V`` is exactly parallel to ``rail`` and ``|c| <= bound``.
+    """
+    Vq = [Fraction(float(x)) for x in V]
+    b2 = Fraction(float(bound)) ** 2
+    if rail is None:
+        return sum(x * x for x in Vq) <= b2
+    e = [Fraction(float(x)) for x in rail]
+    k = max(range(3), key=lambda i: abs(e[i]))
+    if e[k] == 0:
+        return False
+    c = Vq[k] / e[k]
+    return all(Vq[i] == c * e[i] for i in range(3)) and c * c <= b2
 
 
 @dataclass(frozen=True)
@@ -372,6 +389,7 @@ def build(
     rows = _Rows()
     quantities: list[Quantity] = []
     sliding = problem.robot.kind is RobotKind.SLIDING
+    rails = problem.robot.rail_dirs if sliding else None
     pcs = pieces(problem)
 
     def quantity(j: int, name: str, transform: str) -> int:
@@ -407,8 +425,9 @@ def build(
                     div = b if ratio else 1.0
                     for pi in range(len(pcs)):
                         for k, V in enumerate(c.velocities):
-                            if for_pave and _never_exceeds(V, b):
-                                continue  # |rho_dot| <= |V| <= bound everywhere
+                            rail = rails[leg] if rails is not None else None
+                            if for_pave and _never_exceeds(V, b, rail):
+                                continue  # the speed is within the bound at every pose
                             for sign in (1.0, -1.0):
                                 rows.add(
                                     quantity=q,

@@ -299,3 +299,115 @@ def test_documented_examples(name: str) -> None:
     assert answer["verdict"] in ("feasible", "infeasible")
     paving = pave(problem, 0.25)
     assert paving.area(None, "inner") > 0 and paving.area(None, "outer") > 0
+
+
+# --- issue 8: unbounded enclosures, one verdict per bound, the derived ratio's width ------
+
+
+def _strict_json(text: str) -> dict:
+    import json
+
+    def refuse(name: str) -> None:
+        raise AssertionError(f"not JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_unbounded_enclosure_in_json(capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Item 7: 1.4e-9 from where a leg cannot reach, the rail speed's enclosure has no top.
+
+    The engine's box budget is cut (to reach, in a second, the state 100 000 boxes
+    reach in 12 s); ``--json`` must still answer, with ``null`` for the infinite end.
+    """
+    import functools
+    import sys
+    from pathlib import Path
+
+    from gough_design import load_problem
+    from gough_design.certify.bnb import maximize
+    from gough_design.cli import main
+
+    module = sys.modules["gough_design.certify.verify"]
+    monkeypatch.setattr(module, "maximize", functools.partial(maximize, max_boxes=3000))
+    path = Path(__file__).parents[1] / "docs" / "examples" / "sliding.toml"
+    design = ["--R1", "1.0383752578905332", "--r1", "0.42203699910534775"]
+    assert main(["verify", str(path), *design, "--json"]) == 0
+    answer = _strict_json(capsys.readouterr().out)
+    q = answer["constraints"][0]["max_speed"]
+    assert q["upper"] is None and q["width"] is None and q["unbounded"] is True
+    assert not q["converged"] and q["lower"] > 0.6 and q["verdict"] == "infeasible"
+    assert answer["constraints"][0]["max_ratio"]["upper"] is None
+    # The witness is a real pose, and its rail speed (by the formula, here) is above lower.
+    w = q["witness"]
+    problem = load_problem(path)
+    seg = problem.segments[w["pose"]["segment"] - 1]
+    rot = Rotation.from_euler(w["euler_seq"], w["euler_deg"], degrees=True).as_matrix()
+    leg = w["leg"] - 1
+    R1, r1 = float(design[1]), float(design[3])
+    D = seg.point(w["pose"]["lambda"]) + r1 * rot @ problem.robot.platform_dirs[leg]
+    D = D - R1 * problem.robot.base_dirs[leg]
+    e = problem.robot.rail_dirs[leg]
+    root = math.sqrt((e @ D) ** 2 - D @ D + 1.2**2)
+    AB = D - (e @ D - root) * e
+    speed = abs(AB @ problem.constraints[0].velocities[w["velocity"] - 1] / (e @ AB))
+    assert speed >= q["lower"] * (1 - 1e-6)
+    # Every finite enclosure keeps its numbers.
+    for rec in [answer["reachability"], *answer["constraints"][1].values()]:
+        if isinstance(rec, dict) and "witness" in rec:
+            assert rec["unbounded"] is False and rec["width"] == rec["upper"] - rec["lower"]
+    # The table says inf.
+    assert main(["verify", str(path), *design]) == 0
+    row = next(r for r in capsys.readouterr().out.splitlines() if "max_speed" in r)
+    assert " inf " in row and "unbounded" in row
+
+
+def test_the_failing_bound_is_named() -> None:
+    """Item 11: a leg too short everywhere fails min_length only; max_length holds."""
+    from gough_design.certify.commands import verify_table
+
+    # One leg, u = v, no rotation, C on a segment at height 1: |AB| in [1, sqrt(1.01)]
+    # at R1 = r1 (by hand); min 1.2 fails, max 2 holds.
+    robot = Robot.from_angles([0.0], [0.0])
+    problem = Problem(
+        robot,
+        DesignPlane((0.0, 1.0), (0.0, 1.0)),
+        segments=(Segment([0.0, 0.0, 1.0], [0.1, 0.0, 1.0]),),
+        constraints=(LegLength(1.2, 2.0),),
+    )
+    answer = verify(problem, 0.5, 0.5)
+    rec = answer["constraints"][0]
+    assert rec["verdict"] == "infeasible"
+    assert rec["min_length"]["verdict"] == "infeasible"
+    assert rec["max_length"]["verdict"] == "feasible"
+    assert rec["min_length"]["lower"] <= 1.0 <= rec["min_length"]["upper"]
+    assert rec["max_length"]["lower"] <= math.sqrt(1.01) <= rec["max_length"]["upper"]
+    # In the table, the verdict is the word before the quantity's name.
+    words = [r.split() for r in verify_table(answer).splitlines()[2:]]
+    names = ("min_length", "max_length")
+    verdicts = {w[k]: w[k - 1] for w in words for k in range(len(w)) if w[k] in names}
+    assert verdicts == {"min_length": "infeasible", "max_length": "feasible"}
+    # Without a maximum, max_length is reported with no verdict of its own.
+    only_min = dataclasses.replace(problem, constraints=(LegLength(min=1.2),))
+    rec = verify(only_min, 0.5, 0.5)["constraints"][0]
+    assert "verdict" not in rec["max_length"] and rec["min_length"]["verdict"] == "infeasible"
+
+
+@pytest.mark.parametrize("bound", [0.05, 0.1, 3.0])
+def test_derived_ratio_is_eps_wide(bound: float) -> None:
+    """Item 13: with one bound and an explicit eps, max_ratio is at most eps wide too.
+
+    (It was eps / bound wide: 0.05 for eps 0.01 at bound 0.05.)
+    """
+    base = _ranged_problem()
+    speed = LegVelocity(bound, velocities=[[0.3, 0.0, 0.1]])
+    problem = dataclasses.replace(base, constraints=(speed, *base.constraints[1:]))
+    eps, R1, r1 = 1e-2, 0.5, 0.2
+    rec = verify(problem, R1, r1, eps=eps)["constraints"][0]
+    q, ratio = rec["max_speed"], rec["max_ratio"]
+    assert q["width"] <= eps and ratio["upper"] - ratio["lower"] <= eps
+    # The enclosures hold the sampled maximum and the witness's speed (SciPy, here).
+    sampled = max(s[0] for s in _samples(problem, R1, r1)["speed"])
+    reached = _pose_speed(problem, R1, r1, q["witness"])
+    assert q["lower"] <= reached + 1e-12 and sampled <= q["upper"] + 1e-12
+    assert ratio["lower"] <= reached / bound * (1 + 1e-12)
+    assert sampled / bound <= ratio["upper"] * (1 + 1e-12)

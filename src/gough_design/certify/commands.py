@@ -68,8 +68,9 @@ def run_verify(args: argparse.Namespace) -> int:
     return 0
 
 
-def _g(x: float | None) -> str:
-    return "-" if x is None else f"{x:.10g}"
+def _g(x: float | None, infinite: str) -> str:
+    """An end of an enclosure; ``None`` is an infinite end (``infinite``: its sign)."""
+    return infinite if x is None else f"{x:.10g}"
 
 
 def _witness(w: dict[str, Any]) -> str:
@@ -125,15 +126,19 @@ def verify_table(answer: dict[str, Any]) -> str:
             )
         for name in names:
             q = rec[name]
+            # A quantity's own verdict (a length's minimum and maximum each have
+            # one); "-" for a quantity without a bound of its own.
+            verdict = q.get("verdict", rec["verdict"] if len(names) == 1 else "-")
+            width = "unbounded" if q["width"] is None else f"{q['width']:.2g}"
             rows.append(
                 (
                     str(i),
                     rec["kind"],
-                    rec["verdict"],
+                    verdict,
                     name,
-                    _g(q["lower"]),
-                    _g(q["upper"]),
-                    f"{q['width']:.2g}" + ("" if q["converged"] else " (eps not reached)"),
+                    _g(q["lower"], "-inf"),
+                    _g(q["upper"], "inf"),
+                    width + ("" if q["converged"] else " (eps not reached)"),
                     _witness(q["witness"]),
                 )
             )

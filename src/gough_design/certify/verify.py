@@ -174,8 +174,24 @@ def _verify(
     qs = model.quantities
     checks = [_tolerance(eps, f) for f in _floors(problem, model, R1v, r1v)]
 
+    # With one speed bound, max_ratio is derived from max_speed (divided by the
+    # bound): an explicit eps holds for both, so max_speed is enclosed until its
+    # ratio is also at most eps wide (else eps / bound wide, when the bound is below 1).
+    ratio_of: dict[int, float] = {}
+    for i, q in enumerate(qs):
+        c = problem.constraints[q.constraint] if q.constraint >= 0 else None
+        if eps is not None and q.name == "max_speed" and isinstance(c, LegVelocity):
+            if not any(p.name == "max_ratio" and p.constraint == q.constraint for p in qs):
+                ratio_of[i] = float(np.atleast_1d(np.asarray(c.max, float))[0])
+
     def done(q: int, L: float, U: float) -> bool:
-        return bool(checks[q](*reported(qs[q], L, U)))
+        lo, hi = reported(qs[q], L, U)
+        if q in ratio_of:
+            rlo, rhi = derived_ratio(lo, hi, ratio_of[q])
+            assert eps is not None
+            if not rhi - rlo <= eps:
+                return False
+        return bool(checks[q](lo, hi))
 
     lo = T.box_lo.copy()
     hi = T.box_hi.copy()
@@ -300,19 +316,65 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     return rec
 
 
+def end(x: float) -> float | None:
+    """An end of an enclosure as JSON has it: ``None`` (``null``) for an infinite end.
+
+    Which infinity is meant follows from the side: a lower end is ``-inf``,
+    an upper end ``+inf``.
+    """
+    return float(x) if math.isfinite(x) else None
+
+
+def enclosure(lo: float, hi: float) -> dict[str, Any]:
+    """``lower``, ``upper``, ``width`` and ``unbounded`` of an enclosure, JSON-ready.
+
+    An infinite end (an enclosure unbounded on that side, e.g. a rail speed
+    near a singular pose) is ``None``, and so is the width; ``unbounded`` is
+    true when either end is infinite.
+
+    Examples
+    --------
+    >>> enclosure(0.25, 0.5)
+    {'lower': 0.25, 'upper': 0.5, 'width': 0.25, 'unbounded': False}
+    >>> enclosure(7069.4, float("inf"))
+    {'lower': 7069.4, 'upper': None, 'width': None, 'unbounded': True}
+    """
+    unbounded = not (math.isfinite(lo) and math.isfinite(hi))
+    return {
+        "lower": end(lo),
+        "upper": end(hi),
+        "width": None if unbounded else hi - lo,
+        "unbounded": unbounded,
+    }
+
+
 def _quantity(model: Model, q: int, b: Bound) -> dict[str, Any]:
     quantity = model.quantities[q]
     lo, hi = reported(quantity, b.lower, b.upper)
     vlo, vhi = reported(quantity, *b.witness_value)
     witness = _pose(model, b.witness_target, b.witness_point)
-    witness["value"] = [vlo, vhi]
-    return {
-        "lower": lo,
-        "upper": hi,
-        "width": hi - lo,
-        "converged": b.converged,
-        "witness": witness,
-    }
+    witness["value"] = [end(vlo), end(vhi)]
+    rec = enclosure(lo, hi)
+    rec["converged"] = b.converged
+    rec["witness"] = witness
+    return rec
+
+
+_VERDICT = {True: "feasible", False: "infeasible", None: "undecided"}
+
+
+def derived_ratio(lo: float, hi: float, bound: float) -> tuple[float, float]:
+    """The enclosure of ``max_speed / bound`` from the one of ``max_speed``, outward."""
+    return float(down(lo / bound)), float(up(hi / bound))
+
+
+def _at_most(lo: float, hi: float, bound: float) -> bool | None:
+    """``value <= bound`` for a value in ``[lo, hi]``: true, false, or None (undecided)."""
+    return True if hi <= bound else (False if lo > bound else None)
+
+
+def _at_least(lo: float, hi: float, bound: float) -> bool | None:
+    return True if lo >= bound else (False if hi < bound else None)
 
 
 def _record(
@@ -330,51 +392,44 @@ def _record(
         rec["ok"] = False if reachable is False else None
         rec["reason"] = "some pose is unreachable" if reachable is False else "reachability"
         return rec
+    raw: dict[str, tuple[float, float]] = {}
     for name, q in names.items():
         rec[name] = _quantity(model, q, bounds[q])
+        raw[name] = reported(model.quantities[q], bounds[q].lower, bounds[q].upper)
 
-    def side(name: str) -> tuple[float, float]:
-        return rec[name]["lower"], rec[name]["upper"]
-
-    feasible: bool | None
+    # The verdict of each bounded quantity (the length's minimum and maximum each
+    # have their own), then of the constraint: infeasible if any is, else undecided
+    # if any is, else feasible.
+    ok: dict[str, bool | None] = {}
     if isinstance(c, LegVelocity):
         maxes = np.atleast_1d(np.asarray(c.max, float))
         rec["max"] = maxes.tolist() if maxes.size > 1 else float(maxes[0])
         if "max_ratio" in rec:
-            lo, hi = side("max_ratio")
-            feasible = True if hi <= 1.0 else (False if lo > 1.0 else None)
+            ok["max_ratio"] = _at_most(*raw["max_ratio"], 1.0)
         else:
-            lo, hi = side("max_speed")
             b = float(maxes[0])
-            feasible = True if hi <= b else (False if lo > b else None)
-            rec["max_ratio"] = {"lower": float(down(lo / b)), "upper": float(up(hi / b))}
+            ok["max_speed"] = _at_most(*raw["max_speed"], b)
+            rec["max_ratio"] = enclosure(*derived_ratio(*raw["max_speed"], b))
     elif isinstance(c, (LegLength, RailStroke)):
         lo_name, hi_name = (
-            ("min_length", "max_length")
-            if isinstance(c, LegLength)
-            else (
-                "min_s",
-                "max_s",
-            )
+            ("min_length", "max_length") if isinstance(c, LegLength) else ("min_s", "max_s")
         )
-        ok_all, bad_any = True, False
         if c.min is not None:
-            mlo, mhi = side(lo_name)
-            ok_all &= mlo >= c.min
-            bad_any |= mhi < c.min
+            ok[lo_name] = _at_least(*raw[lo_name], c.min)
         if c.max is not None:
-            mlo, mhi = side(hi_name)
-            ok_all &= mhi <= c.max
-            bad_any |= mlo > c.max
-        feasible = False if bad_any else (True if ok_all else None)
+            ok[hi_name] = _at_most(*raw[hi_name], c.max)
         rec["min"], rec["max"] = c.min, c.max
     elif isinstance(c, JointAngle):
-        lo, hi = side("max_angle_deg")
-        feasible = True if hi <= c.max_deg else (False if lo > c.max_deg else None)
+        ok["max_angle_deg"] = _at_most(*raw["max_angle_deg"], c.max_deg)
         rec["joint"] = c.joint.value
         rec["max_deg"] = c.max_deg
     else:  # pragma: no cover
         raise TypeError(c)
-    rec["verdict"] = {True: "feasible", False: "infeasible", None: "undecided"}[feasible]
+    for name, v in ok.items():
+        if "witness" in rec[name]:
+            rec[name]["verdict"] = _VERDICT[v]
+    values = list(ok.values())
+    feasible = False if False in values else (None if None in values else True)
+    rec["verdict"] = _VERDICT[feasible]
     rec["ok"] = feasible
     return rec

@@ -178,10 +178,11 @@ def _verify(
     # bound): an explicit eps holds for both, so max_speed is enclosed until its
     # ratio is also at most eps wide (else eps / bound wide, when the bound is below 1).
     ratio_of: dict[int, float] = {}
-    for i, q in enumerate(qs):
-        c = problem.constraints[q.constraint] if q.constraint >= 0 else None
-        if eps is not None and q.name == "max_speed" and isinstance(c, LegVelocity):
-            if not any(p.name == "max_ratio" and p.constraint == q.constraint for p in qs):
+    for i, quantity in enumerate(qs):
+        j = quantity.constraint
+        c = problem.constraints[j] if j >= 0 else None
+        if eps is not None and quantity.name == "max_speed" and isinstance(c, LegVelocity):
+            if not any(p.name == "max_ratio" and p.constraint == j for p in qs):
                 ratio_of[i] = float(np.atleast_1d(np.asarray(c.max, float))[0])
 
     def done(q: int, L: float, U: float) -> bool:

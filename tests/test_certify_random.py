@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 import reference as ref
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -439,12 +439,29 @@ def check_paving_centres(problem: Problem, parts: int) -> dict[str, int]:
     return counts
 
 
+# Found by the thorough profile: V along the rail with the bound |V|, met with equality
+# at every pose (pave proved it inner; verify said undecided).
+EQUALITY_ON_A_RAIL = Problem(
+    Robot(
+        np.array([[1.0, 0.0, 0.0]]),
+        np.array([[1.0, 0.0, 0.0]]),
+        kind="sliding",
+        leg_length=np.array([1.0]),
+        rail_dirs=np.array([[0.0, 0.0, 1.0]]),
+    ),
+    DesignPlane((0.0, 1.0), (0.0, 1.0)),
+    boxes=(Box([0.0, 0.0, 1.0], [0.0, 0.0, 1.0]),),
+    constraints=(LegVelocity(1.0, [[0.0, 0.0, 1.0]]),),
+)
+
+
 # A fraction of the profile's examples: each runs a paving and a few dozen verify calls.
 _EXAMPLES = max(3, settings().max_examples // 3)
 
 
 @settings(max_examples=_EXAMPLES)
 @given(certified_problems(), st.sampled_from([4, 6]))
+@example(EQUALITY_ON_A_RAIL, 4)
 def test_paving_centres(problem: Problem, parts: int) -> None:
     check_paving_centres(problem, parts)
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from gough_design import DesignPlane, LegVelocity, Problem, Robot, Segment, load_problem
+from gough_design import Box, DesignPlane, LegVelocity, Problem, Robot, Segment, load_problem
 from gough_design.certify import pave, verify
 from gough_design.problem import RailStroke
 
@@ -253,3 +253,20 @@ def test_velocity_along_the_rail() -> None:
     D = np.stack([0.1 * lam + r1 - R1, 0 * R1, 1 + 0 * R1], -1)
     assert np.all(1 - np.sum(np.cross(e, D) ** 2, -1) > 0.4)
     assert pave(problem, 0.25).area(None, "inner") == 0.25
+
+
+def test_verify_velocity_along_the_rail() -> None:
+    """s_dot = c at every pose for V = c e: a bound equal to |c| is met, feasible."""
+    problem = Problem(
+        ONE_RAIL.robot,
+        ONE_RAIL.plane,
+        boxes=(Box([0.0, 0.0, 1.0], [0.1, 0.0, 1.0]),),
+        constraints=(LegVelocity(1.0, velocities=[[0.0, 0.0, 1.0]]),),
+    )
+    answer = verify(problem, 0.25, 0.25)
+    q = answer["constraints"][0]["max_speed"]
+    assert q["lower"] <= 1.0 <= q["upper"] <= 1.0 and answer["verdict"] == "feasible"
+    # by the formula: AB = (d, 0, sqrt(1 - d^2)), s_dot = AB.V / (e.AB) = 1
+    d = np.linspace(0.0, 0.1, 11)
+    AB = np.stack([d, 0 * d, np.sqrt(1 - d**2)], -1)
+    assert np.allclose(AB @ [0.0, 0.0, 1.0] / AB[:, 2], 1.0, rtol=0, atol=1e-15)

@@ -411,3 +411,23 @@ def test_derived_ratio_is_eps_wide(bound: float) -> None:
     assert q["lower"] <= reached + 1e-12 and sampled <= q["upper"] + 1e-12
     assert ratio["lower"] <= reached / bound * (1 + 1e-12)
     assert sampled / bound <= ratio["upper"] * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("bound", [0.4, [0.4]])
+def test_bound_met_with_equality(bound: float | list[float]) -> None:
+    """A bound equal to |V| holds, with equality where the leg is along V: feasible.
+
+    One leg, u = v = (1, 0, 0), C from (-0.1, 0, 1) to (0.1, 0, 1), R1 = r1 = 0.5:
+    AB = (x, 0, 1), rho_dot = 0.4 / sqrt(1 + x^2), largest (0.4, the bound) at x = 0.
+    It was "undecided": the enclosure's top was |V| rounded up.
+    """
+    problem = Problem(
+        Robot.from_angles([0.0], [0.0]),
+        DesignPlane((0.0, 1.0), (0.0, 1.0)),
+        segments=(Segment([-0.1, 0.0, 1.0], [0.1, 0.0, 1.0]),),
+        constraints=(LegVelocity(bound, [[0.0, 0.0, 0.4]]),),
+    )
+    answer = verify(problem, 0.5, 0.5)
+    q = answer["constraints"][0]["max_speed"]
+    assert q["lower"] <= 0.4 <= q["upper"] <= 0.4
+    assert answer["verdict"] == "feasible"

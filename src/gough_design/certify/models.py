@@ -107,6 +107,9 @@ class Targets:
     motion: NDArray[np.int64]  #: velocity index (>= 0), twist index (< 0: -1 - j), or 0
     sign: Array
     divisor: Array  #: the objective is sign * f / divisor
+    #: ``|objective| <= cap`` is known exactly (a translation within its bound at
+    #: every pose, see :func:`_never_exceeds`): the enclosure is cut there; inf if not
+    cap: Array
     thr_lo: Array  #: satisfied where the objective is <= thr_lo (< if strict)
     thr_hi: Array  #: violated where the objective is > thr_hi (>= if strict)
     strict: NDArray[np.bool_]
@@ -426,7 +429,8 @@ def build(
                     for pi in range(len(pcs)):
                         for k, V in enumerate(c.velocities):
                             rail = rails[leg] if rails is not None else None
-                            if for_pave and _never_exceeds(V, b, rail):
+                            trivial = _never_exceeds(V, b, rail)
+                            if for_pave and trivial:
                                 continue  # the speed is within the bound at every pose
                             for sign in (1.0, -1.0):
                                 rows.add(
@@ -439,6 +443,8 @@ def build(
                                     motion=k,
                                     V=V,
                                     divisor=div,
+                                    # |f| <= b exactly, so |f / div| <= b / div: 1 or b
+                                    cap=(1.0 if ratio else b) if trivial else np.inf,
                                 )
                         for k, tw in enumerate(c.twists):
                             for sign in (1.0, -1.0):
@@ -540,6 +546,7 @@ def _stack(
         motion=np.array([r.get("motion", 0) for r in rows], np.int64),
         sign=np.array([r["sign"] for r in rows], float),
         divisor=np.array([r.get("divisor", 1.0) for r in rows], float),
+        cap=np.array([r.get("cap", np.inf) for r in rows], float),
         thr_lo=thr[:, 0],
         thr_hi=thr[:, 1],
         strict=np.array([r.get("strict", False) for r in rows], bool),
@@ -626,6 +633,9 @@ class Model:
             f = f * sign  # exact, but one ulp wider: only where needed
         if np.any(div != 1.0):
             f = f / div
+        cap = self.targets.cap[tgt]
+        if np.any(cap < np.inf):
+            f = _clip(f, Interval(cap))  # a bound known exactly, beyond the rounding
         return f
 
     def points(self, tgt: NDArray[np.int64], x: Array) -> Interval:

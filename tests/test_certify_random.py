@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 import reference as ref
-from hypothesis import example, given, settings
+from hypothesis import event, example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -455,15 +455,20 @@ EQUALITY_ON_A_RAIL = Problem(
 )
 
 
-# A fraction of the profile's examples: each runs a paving and a few dozen verify calls.
-_EXAMPLES = max(3, settings().max_examples // 3)
+# Each example runs a paving and a few dozen verify calls: a third of the default
+# profile's examples keeps it at a few seconds; the thorough profile runs all of its own.
+_PROFILE = settings().max_examples
+_EXAMPLES = max(3, _PROFILE // 3) if _PROFILE <= 12 else _PROFILE
 
 
 @settings(max_examples=_EXAMPLES)
 @given(certified_problems(), st.sampled_from([4, 6]))
 @example(EQUALITY_ON_A_RAIL, 4)
 def test_paving_centres(problem: Problem, parts: int) -> None:
-    check_paving_centres(problem, parts)
+    counts = check_paving_centres(problem, parts)
+    event(f"{problem.robot.kind.value}, {problem.robot.planes.value} planes")
+    event(f"inner boxes: {'some' if counts['inner'] else 'none'}")
+    event(f"outer boxes: {'some' if counts['outer'] else 'none'}")
 
 
 def test_one_rail_example() -> None:

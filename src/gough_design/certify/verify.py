@@ -138,8 +138,10 @@ def verify(
         proved; ``"undecided"``: a bound lies inside an enclosure of width
         ``eps``), ``feasible`` (true, false or null), ``design``, ``eps`` and
         one record per constraint with its enclosures, witnesses and
-        verdict; sliding robots add ``reachability`` (the smallest
-        discriminant of ``|A_iB_i| = L_i``, which must be positive).
+        verdict (and each bounded quantity's own ``verdict``); sliding
+        robots add ``reachability`` (the smallest discriminant of
+        ``|A_iB_i| = L_i``, which must be positive).  An infinite end of an
+        enclosure is ``None`` (its width too) and its ``unbounded`` is true.
 
     Examples
     --------

@@ -173,11 +173,12 @@ def certified_problems(draw: st.DrawFn) -> Problem:
                 if any(any(v) for v in [*vels, *(t[:3] for t in twists)])
                 else 0.3
             )
-            top = 2.0 if sliding else 0.98
+            # of the slowest |V|: Gough speeds are at most |V|, rail speeds may be more
+            low, top = (0.5, 3.0) if sliding else (0.5, 1.0)
             if draw(st.booleans()):
-                bound: float | list[float] = scale * draw(_floats(0.3, top))
+                bound: float | list[float] = scale * draw(_floats(low, top))
             else:
-                bound = [scale * draw(_floats(0.3, top)) for _ in range(legs)]
+                bound = [scale * draw(_floats(low, top)) for _ in range(legs)]
             constraints.append(
                 LegVelocity(bound, vels or np.zeros((0, 3)), twists or np.zeros((0, 6)))
             )

@@ -107,6 +107,9 @@ class Targets:
     motion: NDArray[np.int64]  #: velocity index (>= 0), twist index (< 0: -1 - j), or 0
     sign: Array
     divisor: Array  #: the objective is sign * f / divisor
+    #: ``|objective| <= cap`` is known exactly (a translation within its bound at
+    #: every pose, see :func:`_never_exceeds`): the enclosure is cut there; inf if not
+    cap: Array
     thr_lo: Array  #: satisfied where the objective is <= thr_lo (< if strict)
     thr_hi: Array  #: violated where the objective is > thr_hi (>= if strict)
     strict: NDArray[np.bool_]
@@ -314,9 +317,26 @@ _FAMILIES: dict[str, Callable[[_Ctx], Num]] = {
 # --- building the targets of a problem ------------------------------------------------
 
 
-def _never_exceeds(V: Array, bound: float) -> bool:
-    """``|V| <= bound`` exactly (rational arithmetic: no rounding at equality)."""
-    return sum(Fraction(float(x)) ** 2 for x in V) <= Fraction(float(bound)) ** 2
+def _never_exceeds(V: Array, bound: float, rail: Array | None = None) -> bool:
+    """Whether the joint speed for the translation ``V`` is at most ``bound`` at every pose.
+
+    Decided exactly (rational arithmetic: no rounding at equality).  A Gough
+    leg's speed ``AB.V / |AB|`` is at most ``|V|`` (Cauchy-Schwarz): true
+    when ``|V| <= bound``.  A rail's speed ``AB.V / (e.AB)`` has no such
+    bound (it grows without limit near a singular pose); only a velocity
+    along the rail, ``V = c e``, gives the same speed ``c`` at every pose:
+    true when ``V`` is exactly parallel to ``rail`` and ``|c| <= bound``.
+    """
+    Vq = [Fraction(float(x)) for x in V]
+    b2 = Fraction(float(bound)) ** 2
+    if rail is None:
+        return sum(x * x for x in Vq) <= b2
+    e = [Fraction(float(x)) for x in rail]
+    k = max(range(3), key=lambda i: abs(e[i]))
+    if e[k] == 0:
+        return False
+    c = Vq[k] / e[k]
+    return all(Vq[i] == c * e[i] for i in range(3)) and c * c <= b2
 
 
 @dataclass(frozen=True)
@@ -372,6 +392,7 @@ def build(
     rows = _Rows()
     quantities: list[Quantity] = []
     sliding = problem.robot.kind is RobotKind.SLIDING
+    rails = problem.robot.rail_dirs if sliding else None
     pcs = pieces(problem)
 
     def quantity(j: int, name: str, transform: str) -> int:
@@ -407,8 +428,10 @@ def build(
                     div = b if ratio else 1.0
                     for pi in range(len(pcs)):
                         for k, V in enumerate(c.velocities):
-                            if for_pave and _never_exceeds(V, b):
-                                continue  # |rho_dot| <= |V| <= bound everywhere
+                            rail = rails[leg] if rails is not None else None
+                            trivial = _never_exceeds(V, b, rail)
+                            if for_pave and trivial:
+                                continue  # the speed is within the bound at every pose
                             for sign in (1.0, -1.0):
                                 rows.add(
                                     quantity=q,
@@ -420,6 +443,8 @@ def build(
                                     motion=k,
                                     V=V,
                                     divisor=div,
+                                    # |f| <= b exactly, so |f / div| <= b / div: 1 or b
+                                    cap=(1.0 if ratio else b) if trivial else np.inf,
                                 )
                         for k, tw in enumerate(c.twists):
                             for sign in (1.0, -1.0):
@@ -521,6 +546,7 @@ def _stack(
         motion=np.array([r.get("motion", 0) for r in rows], np.int64),
         sign=np.array([r["sign"] for r in rows], float),
         divisor=np.array([r.get("divisor", 1.0) for r in rows], float),
+        cap=np.array([r.get("cap", np.inf) for r in rows], float),
         thr_lo=thr[:, 0],
         thr_hi=thr[:, 1],
         strict=np.array([r.get("strict", False) for r in rows], bool),
@@ -607,6 +633,9 @@ class Model:
             f = f * sign  # exact, but one ulp wider: only where needed
         if np.any(div != 1.0):
             f = f / div
+        cap = self.targets.cap[tgt]
+        if np.any(cap < np.inf):
+            f = _clip(f, Interval(cap))  # a bound known exactly, beyond the rounding
         return f
 
     def points(self, tgt: NDArray[np.int64], x: Array) -> Interval:

@@ -342,8 +342,17 @@ def _cut(
     starts = np.flatnonzero(kept & ~np.r_[False, joined])
     ends = np.flatnonzero(kept & ~np.r_[joined, False])
     vs, ve = starts + line_of[starts], ends + line_of[ends]  # first vertex of each chord
-    first = V[vs] + t0[starts, None] * (V[vs + 1] - V[vs])
-    last = V[ve] + t1[ends, None] * (V[ve + 1] - V[ve])
+    # A part that starts or ends at a vertex keeps that vertex bit for bit:
+    # ``V[i] + 1 * (V[i + 1] - V[i])`` may miss ``V[i + 1]`` by an ulp, and a
+    # neighbouring polyline of the same curve, which starts there, would not
+    # meet it (polygonize then drops both as dangles and merges the faces on
+    # either side).
+    first = np.where(
+        (t0[starts] == 0)[:, None], V[vs], V[vs] + t0[starts, None] * (V[vs + 1] - V[vs])
+    )
+    last = np.where(
+        (t1[ends] == 1)[:, None], V[ve + 1], V[ve] + t1[ends, None] * (V[ve + 1] - V[ve])
+    )
     out: list[list[Array]] = [[] for _ in lines]
     for k, i, j, p0, p1 in zip(line_of[starts], vs, ve, first, last, strict=True):
         out[k].append(np.vstack([p0, V[i + 1 : j + 1], p1]))

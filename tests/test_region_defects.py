@@ -6,14 +6,17 @@ closed form written here, never from the engine.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import fixtures as fx
 import numpy as np
+import pytest
 import reference as ref
 import shapely
 
-from gough_design import correct_region
+from gough_design import DesignPlane, correct_region
+from gough_design.errors import ProblemError
 from gough_design.load import parse_problem
 from gough_design.region import _cut
 
@@ -75,3 +78,89 @@ def test_cut_keeps_the_vertices_it_starts_and_ends_at_bit_for_bit() -> None:
     assert np.array_equal(parts[1][0][0], b[0])
     assert np.array_equal(parts[0][0][0], a[0])
     assert np.array_equal(parts[1][0][-1], b[-1])
+
+
+# --- item 3: corners moved out of the rectangle, coarse tolerances ---------------------
+
+
+def _issue8_item3() -> Any:
+    d = _one_leg(-11.771936269720996, 29.968466366414944, ([0, 1.4930396914387765], [0, 50]))
+    d["box"] = [
+        {
+            "min": [-0.058526632595570074, 0.9434579155403636, 0.7737766918219678],
+            "max": [-0.04865689901204299, 1.0475668167846925, 0.8107043752489735],
+            "euler_deg": [4.4168997454290135, -2.0768679535090158, 4.593255591107017],
+        }
+    ]
+    V = [-0.048825254139514024, -0.2951759740793974, -0.1989512609444873]
+    d["constraint"] = [{"kind": "leg_velocity", "max": 0.35880007163060285, "velocities": [V]}]
+    return parse_problem(d)
+
+
+def _inside_rectangle(problem: Any, region: Any) -> None:
+    x0, y0, x1, y1 = region.bounds
+    X0, Y0, X1, Y1 = problem.plane.bounds
+    assert X0 <= x0 and Y0 <= y0 and x1 <= X1 and y1 <= Y1, (region.bounds, problem.plane.bounds)
+
+
+def test_issue8_item3_sharpened_corner_stays_in_the_rectangle() -> None:
+    # A corner where a curve meets the rectangle's edge at a sharp angle was
+    # moved onto the crossing of two curves outside it (R1 = -0.0015).
+    problem = _issue8_item3()
+    region = correct_region(problem)[None]
+    _inside_rectangle(problem, region)
+    fx.assert_matches_reference(problem, seed=3, points=150, boundary=12)
+
+
+@pytest.mark.parametrize("tolerance", [0.01, 0.05, 0.3, 1e308])
+def test_issue8_item3_coarse_tolerance_on_the_demo_keeps_its_promise(tolerance: float) -> None:
+    # At 0.01 the answer had area 0.6866 (true 0.6345) and reached r1 = 2.119.
+    problem = fx.demo()
+    region = correct_region(problem, tolerance)[None]
+    _inside_rectangle(problem, region)
+    assert region.is_valid
+    rng = np.random.default_rng(31)
+    # The promise, with the tolerance asked for (capped to the rectangle's size
+    # for the test's own sampling circles to mean anything).
+    tol = min(tolerance, 0.05)
+    bad = ref.region_mismatches(problem, None, region, tol, rng, points=150, boundary=12)
+    assert not bad, bad[:5]
+
+
+# --- tolerance floor and huge planes -----------------------------------------------------
+
+
+@pytest.mark.parametrize("tolerance", [1e-12, 1e-300, 5e-324])
+def test_tolerance_finer_than_double_precision_is_refused(tolerance: float) -> None:
+    with pytest.raises(ProblemError, match=r"^tolerance: .*double precision"):
+        correct_region(fx.demo(), tolerance)
+
+
+def test_tolerance_floor_is_relative_to_the_plane_coordinates() -> None:
+    # A small rectangle far from the origin: 1e-9 of its diagonal is below the
+    # spacing of doubles near 1e4 times that size.
+    problem = dataclasses.replace(fx.demo(), plane=DesignPlane((1e4, 1e4 + 2), (0.0, 2.0)))
+    with pytest.raises(ProblemError, match="tolerance"):
+        correct_region(problem, 1e-8)
+
+
+def test_huge_plane_is_bad_input() -> None:
+    problem = dataclasses.replace(fx.demo(), plane=DesignPlane((0.0, 1e200), (0.0, 2.0)))
+    with pytest.raises(ProblemError, match=r"^plane: .*too large"):
+        correct_region(problem)
+
+
+def test_cli_refuses_a_too_fine_tolerance_in_one_line(tmp_path: Any) -> None:
+    from gough_design.cli import main
+
+    problem = tmp_path / "p.toml"
+    problem.write_text(
+        "[robot]\nbase_angles_deg = [0]\nplatform_angles_deg = [0]\n"
+        "[plane]\nR1 = [0, 2]\nr1 = [0, 2]\n"
+        "[[segment]]\nfrom = [0, 0, 1]\nto = [0.5, 0, 1]\n"
+        '[[constraint]]\nkind = "leg_length"\nmax = 2\n'
+    )
+    out = tmp_path / "r.geojson"
+    code = main(["region", str(problem), "-o", str(out), "--tolerance", "1e-300"])
+    assert code == 2
+    assert not out.exists()

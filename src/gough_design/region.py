@@ -37,10 +37,17 @@ from shapely.geometry.base import BaseGeometry
 
 from .conics import CurveSet, distinct, newton_crossings
 from .constraints.base import Carrier, Span, kind_of, span_params
-from .errors import UnsupportedError
+from .errors import ProblemError, UnsupportedError
 from .problem import Box, LegVelocity, Problem, RobotKind, Segment
 
-__all__ = ["DEFAULT_RELATIVE_TOLERANCE", "correct_region", "design_curves", "feasible"]
+__all__ = [
+    "DEFAULT_RELATIVE_TOLERANCE",
+    "correct_region",
+    "design_curves",
+    "feasible",
+    "resolve_tolerance",
+    "working_tolerance",
+]
 
 
 # Up to this many curves a step on average, later steps are drawn in one batch.
@@ -48,6 +55,12 @@ _SMALL_STEP = 24
 
 #: Default tolerance, as a share of the rectangle's diagonal.
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
+#: Finest tolerance accepted, as a share of the plane's size (see resolve_tolerance).
+FINEST_RELATIVE_TOLERANCE = 1e-9
+#: Coarsest tolerance the region is drawn at, as a share of the diagonal.
+COARSEST_RELATIVE_TOLERANCE = 1e-3
+#: Largest plane coordinate the exact engine takes: its conics square them.
+LARGEST_COORDINATE = 1e100
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
@@ -83,13 +96,67 @@ def require_exact(problem: Problem) -> None:
             )
 
 
+def plane_size(problem: Problem) -> float:
+    """The plane's size: the larger of its diagonal and its largest coordinate."""
+    return max(problem.plane.diagonal, *(abs(b) for b in problem.plane.bounds))
+
+
+def require_drawable(problem: Problem) -> None:
+    """Reject a plane whose coordinates the engine's conics cannot square.
+
+    Raises
+    ------
+    ProblemError
+        A plane coordinate beyond :data:`LARGEST_COORDINATE` in magnitude.
+    """
+    largest = max(abs(b) for b in problem.plane.bounds)
+    if not largest <= LARGEST_COORDINATE:
+        raise ProblemError(
+            "plane",
+            f"coordinates up to {largest:g} are too large for the exact engine, whose "
+            f"conics square them: at most {LARGEST_COORDINATE:g} in magnitude",
+        )
+
+
 def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
-    """The tolerance in plane units (default: 1e-6 of the diagonal)."""
+    """The tolerance in plane units (default: 1e-6 of the diagonal).
+
+    Raises
+    ------
+    ProblemError
+        (a ``ValueError``) for a tolerance that is not a positive number, or
+        finer than :data:`FINEST_RELATIVE_TOLERANCE` of the plane's size
+        (:func:`plane_size`): in double precision (16 digits) two curves
+        that touch cross somewhere within ``sqrt(2.2e-16) ~ 1.5e-8`` of the
+        size, and the drawing's vertices grow as one over the square root of
+        the tolerance, so finer answers cannot be kept to their promise.
+        Any coarser tolerance is honoured (see :func:`working_tolerance`).
+    """
     if tolerance is None:
         return DEFAULT_RELATIVE_TOLERANCE * problem.plane.diagonal
-    if not (math.isfinite(tolerance) and tolerance > 0):
-        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
+    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+        raise ProblemError("tolerance", f"must be a positive number, got {tolerance!r}")
+    finest = FINEST_RELATIVE_TOLERANCE * plane_size(problem)
+    if tolerance < finest:
+        raise ProblemError(
+            "tolerance",
+            f"{tolerance:g} is finer than double precision can honour on this plane: "
+            f"at least {finest:.3g} ({FINEST_RELATIVE_TOLERANCE:g} of the larger of its "
+            "diagonal and its largest coordinate)",
+        )
     return float(tolerance)
+
+
+def working_tolerance(problem: Problem, tolerance: float) -> float:
+    """The tolerance the region is drawn and judged at: at most 1e-3 of the diagonal.
+
+    A coarse tolerance makes chords, separators and the points where faces
+    are judged coarse with it: beyond a small share of the rectangle, chords
+    cut across features and corners move onto the wrong crossings.  Drawing
+    finer than asked keeps the promise (the boundary within ``tolerance``)
+    at little cost.
+    """
+    return min(tolerance, COARSEST_RELATIVE_TOLERANCE * problem.plane.diagonal)
 
 
 def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
@@ -508,14 +575,22 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
             # Few curves per step: one batch for all the later steps, near
             # the region after the first, costs less than a batch per step.
             curves.prefetch(range(1, len(steps)), region)
+    region = _sharpen(region, curves.conics, tolerance, problem.plane.bounds)
+    return _clip(region, problem.plane.bounds)
+
+
+def _clip(region: BaseGeometry, bounds: tuple[float, float, float, float]) -> BaseGeometry:
+    """The region inside the rectangle ``bounds``.
+
+    Round-off in noding (seen with sub-normal bounds, where GEOS's overlay
+    gets it wrong too) can leave a face poking out of the rectangle by the
+    curves' margin; clipping by the box is exact.
+    """
     x0, y0, x1, y1 = region.bounds
-    X0, Y0, X1, Y1 = problem.plane.bounds
-    if x0 < X0 or y0 < Y0 or x1 > X1 or y1 > Y1:
-        # Round-off in noding (seen with sub-normal bounds, where GEOS's
-        # overlay gets it wrong too) can leave a face poking out of the
-        # rectangle by the curves' margin; clipping by the box is exact.
-        region = _as_multipolygon(shapely.get_parts(shapely.clip_by_rect(region, X0, Y0, X1, Y1)))
-    return _sharpen(region, curves.conics, tolerance)
+    X0, Y0, X1, Y1 = bounds
+    if region.is_empty or (x0 >= X0 and y0 >= Y0 and x1 <= X1 and y1 <= Y1):
+        return region
+    return _as_multipolygon(shapely.get_parts(shapely.clip_by_rect(region, X0, Y0, X1, Y1)))
 
 
 # A corner sharper than this (angle between the two edges, degrees) is moved
@@ -523,7 +598,12 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
 _SHARP_DEG = 60.0
 
 
-def _sharpen(region: BaseGeometry, conics: Array, tolerance: float) -> BaseGeometry:
+def _sharpen(
+    region: BaseGeometry,
+    conics: Array,
+    tolerance: float,
+    bounds: tuple[float, float, float, float],
+) -> BaseGeometry:
     """Move sharp corners of the region onto the exact crossing of their curves.
 
     Where two curves cross at an angle theta, their polylines (each within
@@ -531,7 +611,9 @@ def _sharpen(region: BaseGeometry, conics: Array, tolerance: float) -> BaseGeome
     away from the true crossing, along the wedge: at a sharp tip that is
     further than the tolerance from the true boundary.  Such a corner lies on
     two curves (within the tolerance); Newton's method on their two
-    equations finds the true crossing, and the corner moves there.
+    equations finds the true crossing, and the corner moves there.  A
+    corner on the rectangle's edge (``bounds``) lies on that edge, not on
+    two curves: it stays, and no corner moves out of the rectangle.
     """
     if region.is_empty or not len(conics):
         return region
@@ -553,6 +635,14 @@ def _sharpen(region: BaseGeometry, conics: Array, tolerance: float) -> BaseGeome
     if not sharp_idx:
         return region
     idx = np.array(sharp_idx)
+    X0, Y0, X1, Y1 = bounds
+    V = xy[idx]
+    edge = 1e-9 * max(X1 - X0, Y1 - Y0)
+    free = (V[:, 0] > X0 + edge) & (V[:, 0] < X1 - edge)
+    free &= (V[:, 1] > Y0 + edge) & (V[:, 1] < Y1 - edge)
+    if not free.any():
+        return region
+    idx = idx[free]
     V = xy[idx]
     h = np.concatenate([V, np.ones((len(V), 1))], axis=1)
     q = np.einsum("ki,nij,kj->kn", h, conics, h)
@@ -566,6 +656,7 @@ def _sharpen(region: BaseGeometry, conics: Array, tolerance: float) -> BaseGeome
         k = np.flatnonzero(on_two)
         x = newton_crossings(conics[near[k, 0]], conics[near[k, 1]], V[k], steps=12)
         close = np.hypot(*(x - V[k]).T) < 50 * tolerance  # False where NaN
+        close &= (x[:, 0] >= X0) & (x[:, 0] <= X1) & (x[:, 1] >= Y0) & (x[:, 1] <= Y1)
         moved[idx[k[close]]] = x[close]
     # Keep rings closed: a ring's last point is its first.
     for s0, n in zip(start, sizes, strict=True):
@@ -631,5 +722,6 @@ def correct_region(
     True
     """
     require_exact(problem)
-    tol = resolve_tolerance(problem, tolerance)
+    require_drawable(problem)
+    tol = working_tolerance(problem, resolve_tolerance(problem, tolerance))
     return {key: plane_region(problem, key, tol) for key in problem.plane_keys}

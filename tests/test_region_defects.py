@@ -164,3 +164,39 @@ def test_cli_refuses_a_too_fine_tolerance_in_one_line(tmp_path: Any) -> None:
     code = main(["region", str(problem), "-o", str(out), "--tolerance", "1e-300"])
     assert code == 2
     assert not out.exists()
+
+
+# --- item 4: the worst angle jumps where the leg vector passes through zero ------------
+
+
+def test_issue8_item4_angle_jumps_where_the_box_holds_the_base_joint() -> None:
+    # A' = R1 u - r1 w = (-r1, 0, R1) and the box [-0.2, 0.2]^3, a = e_z.  By
+    # hand: A' inside the box gives every direction (180 degrees); below it
+    # every AB points up (at most 90); beside it (|r1| > 0.2, R1 > -0.2) the
+    # worst is towards the near bottom edge, at eps = |r1| - 0.2 across:
+    # cos = -(R1 + 0.2) / hypot(eps, R1 + 0.2).  So, with t = tan(180 - max):
+    # infeasible iff R1 > -0.2 and max(0, |r1| - 0.2) < (R1 + 0.2) t.
+    d = {
+        "robot": {"base_dirs": [[0, 0, 1]], "platform_dirs": [[1, 0, 0]]},
+        "plane": {"R1": [-1, 1], "r1": [-1, 1]},
+        "box": [{"min": [-0.2, -0.2, -0.2], "max": [0.2, 0.2, 0.2]}],
+        "constraint": [
+            {"kind": "joint_angle", "joint": "platform", "axis": [0, 0, 1], "max_deg": 174.25}
+        ],
+    }
+    problem = parse_problem(d)
+    region = correct_region(problem)[None]
+    t = np.tan(np.radians(180 - 174.25))
+    # Infeasible: the 1.2 x 0.4 rectangle and two triangles of legs 1.2, 1.2 t.
+    area = 4 - (1.2 * 0.4 + 2 * 0.5 * 1.2 * 1.2 * t)
+    tol = 1e-6 * problem.plane.diagonal
+    assert abs(region.area - area) <= 2 * region.length * tol
+    g = np.linspace(-0.99, 0.99, 67)
+    R1, r1 = (x.ravel() for x in np.meshgrid(g, g))
+    slack = (R1 + 0.2) * t - np.maximum(0, np.abs(r1) - 0.2)
+    judged = (np.abs(R1 + 0.2) > 1e-3) & (np.abs(slack) > 1e-3)
+    truth = ~((R1 > -0.2) & (slack > 0))
+    inside = shapely.contains_xy(region, R1, r1)
+    assert np.array_equal(inside[judged], truth[judged])
+    # The reference agrees at designs inside the box (the answer's old error).
+    assert not ref.feasible(problem, None, [-0.1975, 0.1], [-0.1975, 0.0]).any()

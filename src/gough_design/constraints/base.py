@@ -46,6 +46,7 @@ __all__ = [
     "LegPose",
     "Span",
     "cos_carriers",
+    "face_planes",
     "length_carriers",
     "leg_poses",
     "linear_conic",
@@ -467,6 +468,15 @@ def _face_lines(lp: LegPose, offset: float) -> list[Carrier]:
         for value in (lp.piece.start[j] - offset, lp.piece.end[j] + offset):
             out.append(Carrier(linear_conic(lp.u[j], -lp.w[j], -value), span))
     return out
+
+
+def face_planes(lp: LegPose) -> list[Carrier]:
+    """Designs with ``A'`` on the plane of a face of the box: lines, anywhere.
+
+    Where the leg vector passes through zero (``A'`` inside the box) the
+    direction of ``AB`` takes every value; a worst cosine may jump there.
+    """
+    return [Carrier(Q) for Q, _ in _face_lines(lp, 0.0)]
 
 
 def face_pinches(items: Sequence[tuple[LegPose, float]]) -> Owned:

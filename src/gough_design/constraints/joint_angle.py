@@ -27,6 +27,7 @@ from .base import (
     cos_carriers,
     cos_extremes,
     cos_pinches,
+    face_planes,
     leg_poses,
     workspace_cos_range,
 )
@@ -62,6 +63,14 @@ def carriers(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[list[
     worst case is always at an end, and the interior critical curves carry
     no boundary.  Beyond 90 degrees the forbidden cone is the convex one and
     the interior curves are needed.
+
+    Beyond 90 degrees the worst angle over a box also jumps where ``A'``
+    enters the box through a face whose outward normal ``n`` has
+    ``n.a < 0`` (the face ``A'`` would see the box's leg vectors through):
+    just outside, every ``AB`` lies in the half-space ``AB.n <= 0`` and the
+    angle stays below ``180 - angle(n, -a)``; inside, ``AB`` takes every
+    direction near ``A'`` and the angle reaches 180.  So the faces' planes,
+    the designs with ``A'`` on them, carry boundaries too.
     """
     out: list[list[Carrier]] = [[] for _ in legs]
     if c.max_deg >= 180:
@@ -69,6 +78,10 @@ def carriers(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[list[
     items, slot = _items(c, problem, legs)
     for k, curves in zip(slot, cos_carriers(items, interior=c.max_deg > 90), strict=True):
         out[k] += curves
+    if c.max_deg > 90:
+        for (lp, _, _), k in zip(items, slot, strict=True):
+            if lp.piece.kind == "box":
+                out[k] += face_planes(lp)
     return out
 
 

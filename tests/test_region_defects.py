@@ -200,3 +200,55 @@ def test_issue8_item4_angle_jumps_where_the_box_holds_the_base_joint() -> None:
     assert np.array_equal(inside[judged], truth[judged])
     # The reference agrees at designs inside the box (the answer's old error).
     assert not ref.feasible(problem, None, [-0.1975, 0.1], [-0.1975, 0.0]).any()
+
+
+# --- item 6: zero-area parts and slivers ------------------------------------------------
+
+
+def _slivers(region: Any, tol: float) -> list[str]:
+    """Parts or holes of mean width (2 area / perimeter) at most ``tol``."""
+    out = []
+    for part in shapely.get_parts(region):
+        shell = shapely.Polygon(part.exterior)
+        if 2 * shell.area <= tol * shell.length:
+            out.append(f"part of area {shell.area:.3g}")
+        for hole in part.interiors:
+            h = shapely.Polygon(hole)
+            if 2 * h.area <= tol * h.length:
+                out.append(f"hole of area {h.area:.3g}")
+    return out
+
+
+def test_issue8_item6_planar_legs_leave_no_zero_area_parts() -> None:
+    # u = x, v = -x, C on the segment (0, 0, 0) -> (0, -0.5, 0): AB = (-(R1 + r1), y, 0)
+    # with y in [-0.5, 0], so the leg speed for V = (0.1, 0, 0) is 0.1 |R1 + r1| / |AB|,
+    # reaching 0.1 (at y = 0) wherever R1 + r1 != 0: only the line R1 + r1 = 0 is
+    # correct, and the answer is empty (it had two zero-area rings along that line).
+    d = {
+        "robot": {"base_dirs": [[1, 0, 0]], "platform_dirs": [[-1, 0, 0]]},
+        "plane": {"R1": [-0.1, 0.1], "r1": [0.0, 0.2]},
+        "segment": [{"from": [0, 0, 0], "to": [0, -0.5, 0]}],
+        "constraint": [{"kind": "leg_velocity", "max": 0.05, "velocities": [[0.1, 0, 0]]}],
+    }
+    problem = parse_problem(d)
+    for tolerance in (None, 1e-4, 1e-2):
+        region = correct_region(problem, tolerance)[None]
+        assert region.is_valid
+        assert region.is_empty, region.wkt[:200]
+
+
+def test_sliver_filter_drops_thin_parts_and_holes_only() -> None:
+    from gough_design.region import _without_slivers
+
+    tol = 1e-3
+    big = shapely.box(0, 0, 1, 1).difference(shapely.box(0.2, 0.2, 0.2 + 0.5 * tol, 0.8))
+    big = big.difference(shapely.box(0.5, 0.5, 0.6, 0.6))  # a real hole stays
+    thin = shapely.box(2, 0, 2 + 0.9 * tol, 1)  # a strip narrower than the tolerance
+    flat = shapely.Polygon([(3, 0), (3.5, 0), (4, 0), (3, 0)])  # zero area
+    small_disc = shapely.Point(5, 5).buffer(3 * tol)  # mean width 3 tol: stays
+    region = shapely.MultiPolygon([big, thin, small_disc, flat])
+    out = _without_slivers(region, tol)
+    assert out.is_valid
+    assert len(shapely.get_parts(out)) == 2
+    assert abs(out.area - (1 - 0.01 + small_disc.area)) < 1e-12
+    assert not _slivers(out, tol)

@@ -576,7 +576,56 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
             # the region after the first, costs less than a batch per step.
             curves.prefetch(range(1, len(steps)), region)
     region = _sharpen(region, curves.conics, tolerance, problem.plane.bounds)
-    return _clip(region, problem.plane.bounds)
+    return _without_slivers(_clip(region, problem.plane.bounds), tolerance)
+
+
+def _is_sliver(rings: NDArray[np.object_], tolerance: float) -> NDArray[np.bool_]:
+    """Polygons whose mean width, twice the area over the perimeter, is at most the tolerance.
+
+    Every point of such a part lies within about half the tolerance of its
+    edge: a zero-area ring (the two sides of one curve), or a strip between
+    two polylines of nearly equal curves.
+    """
+    return np.asarray(2 * shapely.area(rings) <= tolerance * shapely.length(rings), dtype=bool)
+
+
+def _without_slivers(region: BaseGeometry, tolerance: float) -> BaseGeometry:
+    """The region without parts or holes thinner than the tolerance (see :func:`_is_sliver`).
+
+    Such a part lies within the tolerance of the true boundary (or of
+    nothing, when the true set there is a curve), so dropping it (or filling
+    such a hole) keeps the answer's promise, and leaves a valid geometry
+    with no zero-area parts.
+    """
+    if region.is_empty:
+        return region
+    parts = np.asarray(shapely.get_parts(region), dtype=object)
+    shells = shapely.polygons(shapely.get_exterior_ring(parts))
+    keep = ~_is_sliver(shells, tolerance)
+    out = []
+    for part in parts[keep]:
+        holes = np.asarray(part.interiors, dtype=object)
+        if len(holes):
+            filled = shapely.polygons(holes)
+            thin = _is_sliver(filled, tolerance)
+            if thin.any():
+                part = shapely.Polygon(part.exterior, list(holes[~thin]))
+        out.append(part)
+    if (
+        len(out) == len(parts)
+        and keep.all()
+        and all(len(a.interiors) == len(b.interiors) for a, b in zip(out, parts, strict=True))
+    ):
+        return region
+    if not out:
+        return shapely.MultiPolygon()
+    merged = shapely.MultiPolygon(out) if len(out) > 1 else out[0]
+    if not merged.is_valid:
+        merged = shapely.make_valid(merged)
+        merged = _as_multipolygon(
+            [g for g in shapely.get_parts(merged) if g.geom_type == "Polygon"]
+        )
+    return merged
 
 
 def _clip(region: BaseGeometry, bounds: tuple[float, float, float, float]) -> BaseGeometry:
@@ -612,8 +661,9 @@ def _sharpen(
     further than the tolerance from the true boundary.  Such a corner lies on
     two curves (within the tolerance); Newton's method on their two
     equations finds the true crossing, and the corner moves there.  A
-    corner on the rectangle's edge (``bounds``) lies on that edge, not on
-    two curves: it stays, and no corner moves out of the rectangle.
+    corner on a side of the rectangle (``bounds``) may lie on one curve and
+    that side, not on two curves: it moves only along the side, and no
+    corner moves out of the rectangle.
     """
     if region.is_empty or not len(conics):
         return region
@@ -621,6 +671,18 @@ def _sharpen(
     rings = shapely.get_rings(shapely.get_parts(region))
     sizes = shapely.get_num_coordinates(rings)
     start = np.r_[0, np.cumsum(sizes)[:-1]]
+    X0, Y0, X1, Y1 = bounds
+    edge = 1e-9 * max(X1 - X0, Y1 - Y0)
+
+    def side(p: Array) -> NDArray[np.intp]:
+        """Bit mask of the rectangle's sides each point lies on."""
+        return (
+            (np.abs(p[:, 0] - X0) <= edge) * 1
+            + (np.abs(p[:, 0] - X1) <= edge) * 2
+            + (np.abs(p[:, 1] - Y0) <= edge) * 4
+            + (np.abs(p[:, 1] - Y1) <= edge) * 8
+        )
+
     sharp_idx: list[int] = []
     for s0, n in zip(start, sizes, strict=True):
         ring = xy[s0 : s0 + n - 1]  # the last point repeats the first
@@ -635,14 +697,6 @@ def _sharpen(
     if not sharp_idx:
         return region
     idx = np.array(sharp_idx)
-    X0, Y0, X1, Y1 = bounds
-    V = xy[idx]
-    edge = 1e-9 * max(X1 - X0, Y1 - Y0)
-    free = (V[:, 0] > X0 + edge) & (V[:, 0] < X1 - edge)
-    free &= (V[:, 1] > Y0 + edge) & (V[:, 1] < Y1 - edge)
-    if not free.any():
-        return region
-    idx = idx[free]
     V = xy[idx]
     h = np.concatenate([V, np.ones((len(V), 1))], axis=1)
     q = np.einsum("ki,nij,kj->kn", h, conics, h)
@@ -656,7 +710,11 @@ def _sharpen(
         k = np.flatnonzero(on_two)
         x = newton_crossings(conics[near[k, 0]], conics[near[k, 1]], V[k], steps=12)
         close = np.hypot(*(x - V[k]).T) < 50 * tolerance  # False where NaN
+        # No corner leaves the rectangle, and one on its side stays on it (a
+        # corner there may be where a curve meets the side, not two curves).
         close &= (x[:, 0] >= X0) & (x[:, 0] <= X1) & (x[:, 1] >= Y0) & (x[:, 1] <= Y1)
+        on = side(V[k])
+        close &= (side(np.where(np.isfinite(x), x, 0.0)) & on) == on
         moved[idx[k[close]]] = x[close]
     # Keep rings closed: a ring's last point is its first.
     for s0, n in zip(start, sizes, strict=True):

@@ -1,0 +1,341 @@
+"""Hypothesis strategies for random design problems, and helpers to judge answers.
+
+Reusable by every engine's property tests (exact region, certified pavings,
+later path work).  Built through the public API only.
+
+:func:`wide_problems` draws far more varied problems than
+:func:`fixtures.problems`: one to six legs given by angles or by 3-D
+directions, shared or per-leg planes, elongated rectangles (aspect ratios up
+to 1e3) that may hold negative R1 and r1, segments and boxes with degenerate
+ones on purpose (zero-length segments, flat and point boxes, segments through
+the base joint line, legs nearly vertical or horizontal), any of the 24 SciPy
+Euler sequences with random angles, and every constraint kind, several at
+once.  Each draw stays inside the exact engine's contract (Gough robots,
+fixed orientations, pure translation velocities).
+
+:func:`problem_toml` writes a drawn problem as a problem file (format 1), so
+that a failure becomes a reproduction file.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from hypothesis import strategies as st
+
+from gough_design import (
+    Box,
+    DesignPlane,
+    JointAngle,
+    LegLength,
+    LegVelocity,
+    Problem,
+    Robot,
+    Segment,
+)
+
+__all__ = [
+    "EULER_SEQS",
+    "constraints",
+    "design_planes",
+    "euler_orientations",
+    "problem_toml",
+    "robots",
+    "sliver_parts",
+    "unit_vectors",
+    "wide_problems",
+    "workspace",
+]
+
+_AXES = "xyz"
+#: The 12 extrinsic (lower case) and 12 intrinsic (upper case) SciPy sequences.
+EULER_SEQS: tuple[str, ...] = tuple(
+    s
+    for a in _AXES
+    for b in _AXES
+    for c in _AXES
+    if a != b and b != c
+    for s in (a + b + c, (a + b + c).upper())
+)
+
+
+def _floats(lo: float, hi: float, **kw: bool) -> st.SearchStrategy[float]:
+    # No subnormal numbers: they get tests of their own (test_region.py).
+    return st.floats(lo, hi, allow_nan=False, allow_subnormal=False, **kw)
+
+
+def _snap(x: float, eps: float = 1e-9) -> float:
+    """Values below ``eps`` in magnitude become 0 (their squares would be subnormal)."""
+    return 0.0 if abs(x) < eps else x
+
+
+_angle = _floats(-180.0, 180.0).map(_snap)
+
+
+@st.composite
+def unit_vectors(draw: st.DrawFn, *, special: bool = True) -> list[float]:
+    """A direction: axis-aligned, nearly axis-aligned (1e-7 to 1e-3 off) or any."""
+    kind = draw(st.sampled_from(["axis", "near_axis", "any"] if special else ["any"]))
+    if kind in ("axis", "near_axis"):
+        k = draw(st.integers(0, 2))
+        v = [0.0, 0.0, 0.0]
+        v[k] = draw(st.sampled_from([1.0, -1.0]))
+        if kind == "near_axis":
+            off = 10.0 ** draw(_floats(-7.0, -3.0))
+            v[(k + 1) % 3] = off * draw(st.sampled_from([1.0, -1.0]))
+        return v
+    theta = math.radians(draw(_floats(0.0, 360.0)))
+    z = draw(_floats(-1.0, 1.0))
+    s = math.sqrt(max(0.0, 1.0 - z * z))
+    return [_snap(s * math.cos(theta)), _snap(s * math.sin(theta)), _snap(z)]
+
+
+@st.composite
+def euler_orientations(draw: st.DrawFn) -> tuple[list[float], str]:
+    """Euler angles (degrees) and one of the 24 sequences."""
+    seq = draw(st.sampled_from(EULER_SEQS))
+    kind = draw(st.sampled_from(["none", "small", "any", "quarter"]))
+    if kind == "none":
+        return [0.0, 0.0, 0.0], seq
+    if kind == "small":
+        return [draw(_floats(-5.0, 5.0).map(_snap)) for _ in range(3)], seq
+    if kind == "quarter":  # exact quarter turns: directions parallel up to round-off
+        return [draw(st.sampled_from([0.0, 90.0, -90.0, 180.0])) for _ in range(3)], seq
+    return [draw(_angle) for _ in range(3)], seq
+
+
+@st.composite
+def robots(draw: st.DrawFn, *, max_legs: int = 6) -> Robot:
+    """One to ``max_legs`` legs, by angles (horizontal joints) or 3-D directions."""
+    legs = draw(st.integers(1, max_legs))
+    planes = draw(st.sampled_from(["shared", "per_leg"]))
+    how = draw(st.sampled_from(["angles", "same_angles", "dirs"]))
+    if how == "dirs":
+        base = [draw(unit_vectors()) for _ in range(legs)]
+        platform = [draw(unit_vectors()) for _ in range(legs)]
+        return Robot(np.array(base), np.array(platform), planes)
+    a = [draw(_floats(0.0, 360.0, exclude_max=True).map(_snap)) for _ in range(legs)]
+    b = list(a) if how == "same_angles" else [draw(_floats(0.0, 360.0).map(_snap)) for _ in a]
+    return Robot.from_angles(a, b, planes)
+
+
+@st.composite
+def design_planes(draw: st.DrawFn) -> DesignPlane:
+    """A rectangle of aspect ratio 1 to 1e3 (either way), near or around the origin."""
+    size = draw(_floats(0.2, 3.0))
+    aspect = 10.0 ** draw(st.one_of(st.just(0.0), _floats(-3.0, 3.0)))
+    w, h = size * math.sqrt(aspect), size / math.sqrt(aspect)
+    x0 = draw(st.one_of(st.just(0.0), st.just(-w / 2), _floats(-2.0, 2.0)))
+    y0 = draw(st.one_of(st.just(0.0), st.just(-h / 2), _floats(-2.0, 2.0)))
+    return DesignPlane((x0, x0 + w), (y0, y0 + h))
+
+
+_coord = _floats(-1.0, 1.0).map(_snap)
+
+
+@st.composite
+def _point(draw: st.DrawFn) -> list[float]:
+    return [draw(_coord), draw(_coord), draw(_floats(-0.5, 2.0).map(_snap))]
+
+
+@st.composite
+def _segment(draw: st.DrawFn, robot: Robot) -> Segment:
+    kind = draw(st.sampled_from(["any", "point", "long", "axis", "base_line", "near_vertical"]))
+    euler, seq = draw(euler_orientations())
+    start = draw(_point())
+    if kind == "point":
+        end = list(start)
+    elif kind == "long":
+        end = [x + draw(_floats(-4.0, 4.0)) for x in start]
+    elif kind == "axis":  # parallel to a coordinate axis
+        k = draw(st.integers(0, 2))
+        end = list(start)
+        end[k] += draw(_floats(-1.5, 1.5).filter(lambda d: d != 0))
+    elif kind == "base_line":  # crosses the line through O carrying a base joint
+        u = robot.base_dirs[draw(st.integers(0, robot.legs - 1))]
+        t = draw(_floats(-1.5, 1.5))
+        d = np.array(draw(unit_vectors(special=False))) * draw(_floats(0.1, 1.5))
+        s = draw(_floats(0.1, 0.9))
+        start = list(t * u - s * d)
+        end = list(t * u + (1 - s) * d)
+    else:
+        end = [x + draw(_floats(-0.8, 0.8)) for x in start]
+        if kind == "near_vertical":
+            end[0] = start[0] + draw(_floats(-1e-6, 1e-6))
+            end[1] = start[1]
+    return Segment([_snap(x) for x in start], [_snap(x) for x in end], euler, seq)
+
+
+@st.composite
+def _box(draw: st.DrawFn) -> Box:
+    lo = draw(_point())
+    sizes = [draw(st.sampled_from([0.0, 1e-6, 0.05, 0.3, 1.0])) for _ in range(3)]
+    euler, seq = draw(euler_orientations())
+    return Box(lo, [x + s for x, s in zip(lo, sizes, strict=True)], euler, seq)
+
+
+@st.composite
+def workspace(
+    draw: st.DrawFn, robot: Robot, *, boxes: str = "some"
+) -> tuple[tuple[Segment, ...], tuple[Box, ...]]:
+    """Segments and boxes: ``boxes`` is ``"none"``, ``"some"`` or ``"only"``."""
+    n_box = {"none": 0, "some": draw(st.integers(0, 1)), "only": 1}[boxes]
+    n_seg = 0 if boxes == "only" else draw(st.integers(1 if n_box == 0 else 0, 3))
+    segs = tuple(draw(_segment(robot)) for _ in range(n_seg))
+    return segs, tuple(draw(_box()) for _ in range(n_box))
+
+
+@st.composite
+def _velocity(draw: st.DrawFn) -> list[float]:
+    speed = draw(_floats(0.1, 2.0))
+    return [speed * x for x in draw(unit_vectors())]
+
+
+KINDS = ("leg_velocity", "leg_length", "joint_angle")
+
+
+@st.composite
+def constraints(
+    draw: st.DrawFn, legs: int, kinds: Sequence[str] = KINDS, *, max_count: int = 3
+) -> tuple[LegVelocity | LegLength | JointAngle, ...]:
+    """One to ``max_count`` constraints of the given kinds (repeats allowed)."""
+    out: list[LegVelocity | LegLength | JointAngle] = []
+    for kind in draw(st.lists(st.sampled_from(list(kinds)), min_size=1, max_size=max_count)):
+        if kind == "leg_velocity":
+            vels = draw(st.lists(_velocity(), min_size=1, max_size=3))
+            slowest = min(float(np.linalg.norm(v)) for v in vels)
+            share = _floats(0.05, 0.999)
+            if draw(st.booleans()):
+                bound: float | list[float] = slowest * draw(share)
+            else:
+                bound = [slowest * draw(share) for _ in range(legs)]
+            out.append(LegVelocity(bound, vels))
+        elif kind == "leg_length":
+            which = draw(st.sampled_from(["min", "max", "both"]))
+            lo = draw(_floats(0.05, 2.5)) if which != "max" else None
+            hi = draw(_floats(0.3, 4.0)) if which != "min" else None
+            if lo is not None and hi is not None and hi < lo:
+                lo, hi = hi, lo
+            out.append(LegLength(lo, hi))
+        else:
+            joint = draw(st.sampled_from(["base", "platform"]))
+            max_deg = draw(
+                st.one_of(
+                    _floats(0.5, 179.5),
+                    _floats(170.0, 180.0),
+                    st.sampled_from([1.0, 45.0, 90.0, 135.0, 179.0, 180.0]),
+                )
+            )
+            out.append(JointAngle(joint, draw(unit_vectors()), max_deg))
+    return tuple(out)
+
+
+@st.composite
+def wide_problems(
+    draw: st.DrawFn,
+    *,
+    max_legs: int = 6,
+    boxes: str = "some",
+    kinds: Sequence[str] = KINDS,
+    max_constraints: int = 3,
+) -> Problem:
+    """A random problem for the exact engine (see the module docstring)."""
+    robot = draw(robots(max_legs=max_legs))
+    plane = draw(design_planes())
+    segs, bxs = draw(workspace(robot, boxes=boxes))
+    cs = draw(constraints(robot.legs, kinds, max_count=max_constraints))
+    return Problem(robot, plane, segments=segs, boxes=bxs, constraints=cs)
+
+
+# --- judging an answer ------------------------------------------------------------------
+
+
+def sliver_parts(region: object, tolerance: float) -> list[str]:
+    """Zero-area parts and rings, and slivers: a polygon or hole with area < tol * perimeter."""
+    import shapely
+
+    out = []
+    for k, part in enumerate(shapely.get_parts(region)):
+        if part.geom_type != "Polygon":
+            out.append(f"part {k} is a {part.geom_type}")
+            continue
+        rings = [("shell", part.exterior)] + [
+            (f"hole {j}", ring) for j, ring in enumerate(part.interiors)
+        ]
+        for name, ring in rings:
+            poly = shapely.Polygon(ring)
+            if poly.area <= 0 or poly.area < tolerance * ring.length:
+                out.append(
+                    f"part {k} {name}: area {poly.area:.3e} for perimeter {ring.length:.3e} "
+                    f"(tolerance {tolerance:.3e})"
+                )
+    return out
+
+
+# --- writing a problem file -------------------------------------------------------------
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def _vec(v: Sequence[float]) -> str:
+    return "[" + ", ".join(_num(x) for x in v) + "]"
+
+
+def problem_toml(problem: Problem, title: str = "") -> str:
+    """The problem as a problem file (format 1); reloading gives the same values.
+
+    Directions are written as the normalised vectors the problem holds.
+    """
+    r = problem.robot
+    lines = ["format = 1"]
+    if title:
+        lines.append(f"title = {title!r}".replace("'", '"'))
+    lines += [
+        "",
+        "[robot]",
+        "base_dirs = [" + ", ".join(_vec(u) for u in r.base_dirs) + "]",
+        "platform_dirs = [" + ", ".join(_vec(v) for v in r.platform_dirs) + "]",
+        f'planes = "{r.planes.value}"',
+        "",
+        "[plane]",
+        f"R1 = {_vec(problem.plane.R1)}",
+        f"r1 = {_vec(problem.plane.r1)}",
+    ]
+    for s in problem.segments:
+        lines += [
+            "",
+            "[[segment]]",
+            f"from = {_vec(s.start)}",
+            f"to = {_vec(s.end)}",
+            f"euler_deg = {_vec(s.euler_deg)}",
+            f'euler_seq = "{s.euler_seq}"',
+        ]
+    for b in problem.boxes:
+        lines += [
+            "",
+            "[[box]]",
+            f"min = {_vec(b.lo)}",
+            f"max = {_vec(b.hi)}",
+            f"euler_deg = {_vec(b.euler_deg)}",
+            f'euler_seq = "{b.euler_seq}"',
+        ]
+    for c in problem.constraints:
+        lines += ["", "[[constraint]]", f'kind = "{c.kind}"']
+        if isinstance(c, LegVelocity):
+            m = c.max
+            lines.append(f"max = {_num(m[0]) if m.size == 1 else _vec(m)}")
+            lines.append("velocities = [" + ", ".join(_vec(v) for v in c.velocities) + "]")
+        elif isinstance(c, LegLength):
+            if c.min is not None:
+                lines.append(f"min = {_num(c.min)}")
+            if c.max is not None:
+                lines.append(f"max = {_num(c.max)}")
+        else:
+            lines.append(f'joint = "{c.joint.value}"')
+            lines.append(f"axis = {_vec(c.axis)}")
+            lines.append(f"max_deg = {_num(c.max_deg)}")
+    return "\n".join(lines) + "\n"

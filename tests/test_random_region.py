@@ -1,0 +1,339 @@
+"""Properties of the exact engine over wide random problems (tests/strategies.py).
+
+For every drawn problem and tolerance:
+
+1. the region is GEOS-valid, inside the rectangle (1e-12 relative), and has
+   no zero-area parts or rings and no slivers (a polygon or hole whose area is
+   below tolerance * perimeter);
+2. at random designs farther than 3 tolerances from its boundary, membership
+   agrees with ``check`` and with the brute-force reference (tests/reference.py);
+   designs whose worst ratio is within 1e-6 of its bound are not judged;
+3. its area agrees with a dense grid of the reference's verdict, up to the
+   grid cells the boundary cuts;
+4. ``check``'s worst values agree with the reference (rel 1e-9).
+
+The judges return lists of disagreements, so that a hunt script can run them
+over many problems; the tests assert the lists are empty.  Cases of known,
+reported defects are pinned below as ``xfail(strict=False)`` examples; the
+properties themselves stay live.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import reference as ref
+import shapely
+import strategies as S
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from shapely.geometry.base import BaseGeometry
+from test_check import assert_check_matches
+
+from gough_design import (
+    Box,
+    DesignPlane,
+    JointAngle,
+    LegVelocity,
+    Problem,
+    Robot,
+    Segment,
+    check,
+    correct_region,
+)
+
+#: Tolerances as a share of the diagonal: None is the default (1e-6).
+SHARES = (None, None, 1e-5, 1e-3, 1e-2)
+#: Designs whose worst ratio is this close to the bound are not judged.
+NEAR = 1e-6
+FAR = 3.0  # judge designs farther than FAR tolerances from the boundary
+
+
+def tolerance_of(problem: Problem, share: float | None) -> float:
+    return (share if share is not None else 1e-6) * problem.plane.diagonal
+
+
+def sub_problem(problem: Problem, key: int | None) -> Problem:
+    """The problem of one design plane: a per-leg plane is the one-leg problem."""
+    if key is None:
+        return problem
+    k = key - 1
+    robot = Robot(problem.robot.base_dirs[k : k + 1], problem.robot.platform_dirs[k : k + 1])
+    cs = tuple(
+        LegVelocity(c.bound(k), c.velocities) if isinstance(c, LegVelocity) else c
+        for c in problem.constraints
+    )
+    return dataclasses.replace(problem, robot=robot, constraints=cs)
+
+
+def check_margin(answer: dict) -> float:
+    """The largest relative violation in a ``check`` answer (<= 0: feasible)."""
+    out = -math.inf
+    for row in answer["constraints"]:
+        if row["kind"] == "leg_velocity":
+            out = max(out, row["max_ratio"] - 1.0)
+        elif row["kind"] == "joint_angle":
+            out = max(out, row["max_angle_deg"] / row["_bound"] - 1.0)
+        else:
+            lo, hi = row["_bound"]
+            if lo is not None and lo > 0:
+                out = max(out, (lo - row["min_length"]) / lo)
+            if hi is not None:
+                out = max(out, (row["max_length"] - hi) / hi)
+    return out
+
+
+def checked(problem: Problem, R1: float, r1: float) -> tuple[bool, float]:
+    """``check``'s verdict and margin at one design of a shared-plane problem."""
+    answer = check(problem, R1, r1)
+    for row, c in zip(answer["constraints"], problem.constraints, strict=True):
+        if isinstance(c, JointAngle):
+            row["_bound"] = c.max_deg
+        elif not isinstance(c, LegVelocity):
+            row["_bound"] = (c.min, c.max)
+    return answer["feasible"], check_margin(answer)
+
+
+# --- the judges ----------------------------------------------------------------------------
+
+
+def geometry_problems(problem: Problem, region: BaseGeometry, tol: float) -> list[str]:
+    """Property 1: valid, inside the rectangle, no zero-area parts, no slivers."""
+    out = []
+    if not shapely.is_valid(region):
+        out.append(f"invalid geometry: {shapely.is_valid_reason(region)}")
+    x0, y0, x1, y1 = problem.plane.bounds
+    if not region.is_empty:
+        xy = shapely.get_coordinates(region)
+        scale = max(abs(x0), abs(x1), abs(y0), abs(y1), problem.plane.diagonal)
+        slack = 1e-12 * scale
+        over = max(
+            x0 - xy[:, 0].min(), xy[:, 0].max() - x1, y0 - xy[:, 1].min(), xy[:, 1].max() - y1
+        )
+        if over > slack:
+            out.append(f"region leaves the rectangle by {over:.3e} (bounds {region.bounds})")
+    out += S.sliver_parts(region, tol)
+    return out
+
+
+def membership_problems(
+    problem: Problem,
+    key: int | None,
+    region: BaseGeometry,
+    tol: float,
+    rng: np.random.Generator,
+    *,
+    points: int = 40,
+    reference_points: int = 12,
+) -> list[str]:
+    """Property 2: membership against ``check`` and the reference, far from the boundary."""
+    x0, y0, x1, y1 = problem.plane.bounds
+    R1 = rng.uniform(x0, x1, 4 * points)
+    r1 = rng.uniform(y0, y1, 4 * points)
+    if not region.is_empty:
+        far = shapely.distance(region.boundary, shapely.points(R1, r1)) > FAR * tol
+        R1, r1 = R1[far][:points], r1[far][:points]
+    else:
+        R1, r1 = R1[:points], r1[:points]
+    inside = shapely.contains_xy(region, R1, r1)
+    one = sub_problem(problem, key)
+    out = []
+    for x, y, ins in zip(R1, r1, inside, strict=True):
+        ok, margin = checked(one, float(x), float(y))
+        if abs(margin) > NEAR and ok != ins:
+            out.append(
+                f"plane {key} design ({float(x)!r}, {float(y)!r}): region says "
+                f"{'in' if ins else 'out'}, check says {'feasible' if ok else 'infeasible'} "
+                f"(margin {margin:.3e})"
+            )
+    n = reference_points
+    margin = ref.slack(problem, key, R1[:n], r1[:n])
+    for x, y, ins, m in zip(R1[:n], r1[:n], inside[:n], margin, strict=True):
+        if abs(m) > NEAR and (m <= 0) != ins:
+            out.append(
+                f"plane {key} design ({float(x)!r}, {float(y)!r}): region says "
+                f"{'in' if ins else 'out'}, reference margin {m:.3e}"
+            )
+    return out
+
+
+def area_problems(
+    problem: Problem, key: int | None, region: BaseGeometry, tol: float, *, cells: int = 24
+) -> list[str]:
+    """Property 3: the area against a grid of the reference's verdicts.
+
+    Cells the region's boundary cuts (and cells whose centre the reference
+    cannot decide) may go either way; every other cell is wholly in or out
+    of a correct region, and its centre tells which.
+    """
+    x0, y0, x1, y1 = problem.plane.bounds
+    hx, hy = (x1 - x0) / cells, (y1 - y0) / cells
+    gx, gy = np.meshgrid(x0 + hx * (np.arange(cells) + 0.5), y0 + hy * (np.arange(cells) + 0.5))
+    gx, gy = gx.ravel(), gy.ravel()
+    margin = ref.slack(problem, key, gx, gy)
+    half = 0.5 * math.hypot(hx, hy) + 2 * tol
+    if region.is_empty:
+        cut = np.zeros(gx.shape, bool)
+    else:
+        cut = shapely.distance(region.boundary, shapely.points(gx, gy)) <= half
+    unsure = cut | (np.abs(margin) <= NEAR)
+    estimate = np.count_nonzero((margin <= 0) & ~unsure) * hx * hy
+    slack = np.count_nonzero(unsure) * hx * hy
+    out = []
+    # A sure cell is wholly in or out of a correct region, as its centre says;
+    # the unsure ones may hold any share of it.
+    area = region.area
+    if not estimate - 1e-9 * hx * hy <= area <= estimate + slack + 1e-9 * hx * hy:
+        out.append(
+            f"plane {key}: area {area:.6g}, the reference grid {estimate:.6g} "
+            f"+ up to {slack:.3g} in {np.count_nonzero(unsure)} cut or undecided cells"
+        )
+    return out
+
+
+def judge(
+    problem: Problem,
+    share: float | None,
+    seed: int,
+    *,
+    points: int = 40,
+    reference_points: int = 12,
+    area: bool = True,
+    cells: int = 24,
+) -> list[str]:
+    """Every property at once; the disagreements (empty: none)."""
+    tol = tolerance_of(problem, share)
+    regions = correct_region(problem, None if share is None else tol)
+    out = []
+    if list(regions) != list(problem.plane_keys):
+        out.append(f"planes {list(regions)}, expected {list(problem.plane_keys)}")
+    rng = np.random.default_rng(seed)
+    # The budget of designs is for the whole problem, shared among its planes.
+    n = len(regions)
+    points, reference_points = -(-points // n), -(-reference_points // n)
+    for key, region in regions.items():
+        out += [f"plane {key}: {m}" for m in geometry_problems(problem, region, tol)]
+        out += membership_problems(
+            problem, key, region, tol, rng, points=points, reference_points=reference_points
+        )
+        if area:
+            out += area_problems(problem, key, region, tol, cells=cells)
+    return out
+
+
+def report(problems: list[str]) -> str:
+    return "\n".join(problems[:12]) + f"\n({len(problems)} disagreements)"
+
+
+# --- the properties ------------------------------------------------------------------------
+
+seeds = st.integers(0, 2**32 - 1)
+shares = st.sampled_from(SHARES)
+
+
+@given(S.wide_problems(boxes="none"), shares, seeds)
+def test_segment_problems(problem: Problem, share: float | None, seed: int) -> None:
+    problems = judge(problem, share, seed, points=30, reference_points=10, cells=16)
+    assert not problems, report(problems)
+
+
+@settings(max_examples=8)
+@given(S.wide_problems(boxes="only", max_legs=3, max_constraints=2), shares, seeds)
+def test_box_problems(problem: Problem, share: float | None, seed: int) -> None:
+    # The reference maximises over a box by sampling and SLSQP, one design at a
+    # time: few reference designs, and check's verdict for the rest.
+    problems = judge(problem, share, seed, reference_points=4, area=False)
+    assert not problems, report(problems)
+
+
+@settings(max_examples=10)
+@given(S.wide_problems(boxes="some", max_legs=4), shares, seeds)
+def test_geometry_and_check_membership(problem: Problem, share: float | None, seed: int) -> None:
+    problems = judge(problem, share, seed, points=30, reference_points=0, area=False)
+    assert not problems, report(problems)
+
+
+_share = st.floats(0.0, 1.0)
+
+
+@given(S.wide_problems(boxes="some", max_legs=4), _share, _share)
+def test_check_values_match_reference(problem: Problem, s: float, t: float) -> None:
+    x0, y0, x1, y1 = problem.plane.bounds
+    R1, r1 = x0 + s * (x1 - x0), y0 + t * (y1 - y0)
+    # A leg vector that vanishes has no direction: no speed or angle to compare.
+    shortest = min(
+        float(ref.length_extremes(problem, leg, R1, r1)[0].value[0])
+        for leg in range(problem.robot.legs)
+    )
+    assume(shortest > 1e-9 * max(1.0, problem.plane.diagonal))
+    assert_check_matches(problem, R1, r1)
+
+
+# --- known, reported defects (issue 8), kept as examples ----------------------------------
+
+
+def issue8_zxz_long_segment() -> Problem:
+    """Issue 8 item 2: one leg, a long segment at ZXZ Euler angles, wrong region."""
+    a = -29.92649333650151
+    return Problem(
+        Robot.from_angles([a], [a]),
+        DesignPlane((-2.113977, 1.120719), (-1.72106, 1.516304)),
+        segments=(
+            Segment(
+                [-0.547289, 0.31735, -0.879839],
+                [-3.327741, 1.520295, 0.830568],
+                [3.1, 3.6, 3.8],
+                "ZXZ",
+            ),
+        ),
+        constraints=(LegVelocity(0.672613, [[0.21619, -0.231604, 0.618818]]),),
+    )
+
+
+def issue8_leaves_rectangle() -> Problem:
+    """Issue 8 item 3: a small box, the answer reaches R1 = -0.0015 below the rectangle."""
+    return Problem(
+        Robot.from_angles([-11.771936269720996], [29.968466366414944]),
+        DesignPlane((0.0, 1.4930396914387765), (0.0, 50.0)),
+        boxes=(
+            Box(
+                [-0.058526632595570074, 0.9434579155403636, 0.7737766918219678],
+                [-0.04865689901204299, 1.0475668167846925, 0.8107043752489735],
+                [4.4168997454290135, -2.0768679535090158, 4.593255591107017],
+            ),
+        ),
+        constraints=(
+            LegVelocity(
+                0.35880007163060285,
+                [[-0.048825254139514024, -0.2951759740793974, -0.1989512609444873]],
+            ),
+        ),
+    )
+
+
+def issue8_angle_near_180() -> Problem:
+    """Issue 8 item 4: a platform joint angle of at most 174.25 degrees, box around O."""
+    return Problem(
+        Robot(np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]])),
+        DesignPlane((0.0, 1.0), (0.0, 1.0)),
+        boxes=(Box([-0.5, -0.5, -0.5], [0.5, 0.5, 0.5]),),
+        constraints=(JointAngle("platform", [0.0, 0.0, 1.0], 174.25),),
+    )
+
+
+KNOWN = {
+    "zxz_long_segment": (issue8_zxz_long_segment, None),
+    "leaves_rectangle": (issue8_leaves_rectangle, None),
+    "angle_near_180": (issue8_angle_near_180, None),
+}
+
+
+@pytest.mark.xfail(strict=False, reason="issue 8: known defects, being fixed in the exact engine")
+@pytest.mark.parametrize("name", sorted(KNOWN))
+def test_known_defect_examples(name: str) -> None:
+    build, share = KNOWN[name]
+    problems = judge(build(), share, seed=1, reference_points=6, area=False)
+    assert not problems, report(problems)

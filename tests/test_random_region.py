@@ -314,20 +314,75 @@ def issue8_leaves_rectangle() -> Problem:
     )
 
 
-def issue8_angle_near_180() -> Problem:
-    """Issue 8 item 4: a platform joint angle of at most 174.25 degrees, box around O."""
+def angle_over_box_holding_a_zero_leg(max_deg: float, base_dir: list[float]) -> Problem:
+    """Found by this suite: a box around O holds designs' zero leg vectors.
+
+    ``u`` = ``base_dir``, ``v`` = axis = z.  With ``u = z`` the leg vector is
+    ``C + (r1 - R1) z``: it vanishes in the box where ``|r1 - R1| <= 0.5``
+    (180 degrees), its angle is below 90 degrees where ``r1 - R1 > 0.5`` and
+    ``180 - atan(sqrt(0.5) / (R1 - r1 - 0.5))`` where ``R1 - r1 > 0.5``: a
+    true area of about 0.246 at 120 degrees, where the engine answered 0.0223
+    (and an empty region from 170 degrees on).  With ``u = x`` designs inside
+    the answer reach 180 degrees.
+    """
     return Problem(
-        Robot(np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]])),
+        Robot(np.array([base_dir]), np.array([[0.0, 0.0, 1.0]])),
         DesignPlane((0.0, 1.0), (0.0, 1.0)),
         boxes=(Box([-0.5, -0.5, -0.5], [0.5, 0.5, 0.5]),),
-        constraints=(JointAngle("platform", [0.0, 0.0, 1.0], 174.25),),
+        constraints=(JointAngle("base", [0.0, 0.0, 1.0], max_deg),),
+    )
+
+
+def planar_legs_zero_area_parts() -> Problem:
+    """Found by this suite: every leg vector in the base plane, no correct design.
+
+    ``AB = (-(R1 + r1), y, 0)`` for C = (0, y, 0): the speed is 0.1 except on
+    the line R1 + r1 = 0, where AB vanishes at y = 0.  The true region is
+    empty; the engine answered two zero-area parts along that line.
+    """
+    return Problem(
+        Robot(np.array([[1.0, 0.0, 0.0]]), np.array([[-1.0, 0.0, 0.0]])),
+        DesignPlane((-0.1, 0.1), (0.0, 0.2)),
+        segments=(Segment([0.0, 0.0, 0.0], [0.0, -0.5, 0.0]),),
+        constraints=(LegVelocity(0.05, [[0.1, 0.0, 0.0]]),),
+    )
+
+
+def flat_box_leaves_rectangle() -> Problem:
+    """Found by this suite: the region reaches r1 = -3.5e-5 at the default tolerance."""
+    return Problem(
+        Robot(
+            np.array([[-0.24826021451553024, 0.9686933807395934, 0.0]]),
+            np.array([[-0.18140768630844342, 0.9834079780783851, 0.0]]),
+        ),
+        DesignPlane((0.0, 1.1), (0.0, 1.1000000000001)),
+        boxes=(
+            Box(
+                [-0.11830377162261141, 0.0, 0.0],
+                [-0.11830377162261141, 0.05, 1e-06],
+                [1.6360425017064486, -4.774959215629737, 1.3853377889713627],
+                "YXZ",
+            ),
+        ),
+        constraints=(JointAngle("base", [1.0, 0.0, 0.0], 170.0),),
     )
 
 
 KNOWN = {
     "zxz_long_segment": (issue8_zxz_long_segment, None),
     "leaves_rectangle": (issue8_leaves_rectangle, None),
-    "angle_near_180": (issue8_angle_near_180, None),
+    "leaves_rectangle_coarse": (issue8_leaves_rectangle, 1e-2),
+    "angle_120_box_too_small": (
+        lambda: angle_over_box_holding_a_zero_leg(120.0, [0, 0, 1.0]),
+        None,
+    ),
+    "angle_174_box_empty": (lambda: angle_over_box_holding_a_zero_leg(174.25, [0, 0, 1.0]), None),
+    "angle_150_box_too_large_issue8_item4": (
+        lambda: angle_over_box_holding_a_zero_leg(150.0, [1.0, 0, 0]),
+        None,
+    ),
+    "planar_legs_zero_area_parts": (planar_legs_zero_area_parts, None),
+    "flat_box_leaves_rectangle": (flat_box_leaves_rectangle, None),
 }
 
 
@@ -335,5 +390,6 @@ KNOWN = {
 @pytest.mark.parametrize("name", sorted(KNOWN))
 def test_known_defect_examples(name: str) -> None:
     build, share = KNOWN[name]
-    problems = judge(build(), share, seed=1, reference_points=6, area=False)
+    problem = build()
+    problems = judge(problem, share, seed=1, points=60, reference_points=6, area=not problem.boxes)
     assert not problems, report(problems)

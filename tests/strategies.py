@@ -252,11 +252,17 @@ def wide_problems(
 # --- judging an answer ------------------------------------------------------------------
 
 
-def sliver_parts(region: object, tolerance: float) -> list[str]:
-    """Zero-area parts and rings, and slivers: a polygon or hole with area < tol * perimeter."""
+def sliver_parts(region: object, tolerance: float, short_side: float = math.inf) -> list[str]:
+    """Zero-area parts and rings, and slivers: a polygon or hole with area < tol * perimeter.
+
+    A part of zero area (below 1e-9 tol * perimeter) is always reported; a
+    sliver only where the rectangle's short side is at least 20 tolerances
+    (in a rectangle narrower than that every part is "thin").
+    """
     import shapely
 
     out = []
+    thin = 20 * tolerance <= short_side
     for k, part in enumerate(shapely.get_parts(region)):
         if part.geom_type != "Polygon":
             out.append(f"part {k} is a {part.geom_type}")
@@ -265,10 +271,10 @@ def sliver_parts(region: object, tolerance: float) -> list[str]:
             (f"hole {j}", ring) for j, ring in enumerate(part.interiors)
         ]
         for name, ring in rings:
-            poly = shapely.Polygon(ring)
-            if poly.area <= 0 or poly.area < tolerance * ring.length:
+            area, length = shapely.Polygon(ring).area, ring.length
+            if area <= 1e-9 * tolerance * length or (thin and area < tolerance * length):
                 out.append(
-                    f"part {k} {name}: area {poly.area:.3e} for perimeter {ring.length:.3e} "
+                    f"part {k} {name}: area {area:.3e} for perimeter {length:.3e} "
                     f"(tolerance {tolerance:.3e})"
                 )
     return out

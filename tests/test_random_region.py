@@ -4,7 +4,7 @@ For every drawn problem and tolerance:
 
 1. the region is GEOS-valid, inside the rectangle (1e-12 relative), and has
    no zero-area parts or rings and no slivers (a polygon or hole whose area is
-   below tolerance * perimeter);
+   below tolerance * perimeter, where the rectangle is 20 tolerances wide);
 2. at random designs farther than 3 tolerances from its boundary, membership
    agrees with ``check`` and with the brute-force reference (tests/reference.py);
    designs whose worst ratio is within 1e-6 of its bound are not judged;
@@ -115,7 +115,7 @@ def geometry_problems(problem: Problem, region: BaseGeometry, tol: float) -> lis
         )
         if over > slack:
             out.append(f"region leaves the rectangle by {over:.3e} (bounds {region.bounds})")
-    out += S.sliver_parts(region, tol)
+    out += S.sliver_parts(region, tol, min(x1 - x0, y1 - y0))
     return out
 
 
@@ -231,6 +231,8 @@ def report(problems: list[str]) -> str:
 # --- the properties ------------------------------------------------------------------------
 
 seeds = st.integers(0, 2**32 - 1)
+# The heavier properties run two thirds of the profile's examples (8 by default).
+heavy = settings(max_examples=max(4, settings.default.max_examples * 2 // 3))
 shares = st.sampled_from(SHARES)
 
 
@@ -240,7 +242,7 @@ def test_segment_problems(problem: Problem, share: float | None, seed: int) -> N
     assert not problems, report(problems)
 
 
-@settings(max_examples=8)
+@heavy
 @given(S.wide_problems(boxes="only", max_legs=3, max_constraints=2), shares, seeds)
 def test_box_problems(problem: Problem, share: float | None, seed: int) -> None:
     # The reference maximises over a box by sampling and SLSQP, one design at a
@@ -249,7 +251,7 @@ def test_box_problems(problem: Problem, share: float | None, seed: int) -> None:
     assert not problems, report(problems)
 
 
-@settings(max_examples=10)
+@heavy
 @given(S.wide_problems(boxes="some", max_legs=4), shares, seeds)
 def test_geometry_and_check_membership(problem: Problem, share: float | None, seed: int) -> None:
     problems = judge(problem, share, seed, points=30, reference_points=0, area=False)

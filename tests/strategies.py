@@ -137,7 +137,9 @@ _coord = _floats(-1.0, 1.0).map(_snap)
 
 @st.composite
 def _point(draw: st.DrawFn) -> list[float]:
-    return [draw(_coord), draw(_coord), draw(_floats(-0.5, 2.0).map(_snap))]
+    # Mostly above the base (legs that lean little), sometimes near or under it.
+    z = draw(st.one_of(_floats(0.6, 2.0), _floats(0.6, 2.0), _floats(-0.5, 2.0).map(_snap)))
+    return [draw(_coord), draw(_coord), z]
 
 
 @st.composite
@@ -161,7 +163,7 @@ def _segment(draw: st.DrawFn, robot: Robot) -> Segment:
         start = list(t * u - s * d)
         end = list(t * u + (1 - s) * d)
     else:
-        end = [x + draw(_floats(-0.8, 0.8)) for x in start]
+        end = [x + draw(_floats(-0.4, 0.4)) for x in start]
         if kind == "near_vertical":
             end[0] = start[0] + draw(_floats(-1e-6, 1e-6))
             end[1] = start[1]
@@ -171,7 +173,7 @@ def _segment(draw: st.DrawFn, robot: Robot) -> Segment:
 @st.composite
 def _box(draw: st.DrawFn) -> Box:
     lo = draw(_point())
-    sizes = [draw(st.sampled_from([0.0, 1e-6, 0.05, 0.3, 1.0])) for _ in range(3)]
+    sizes = [draw(st.sampled_from([0.0, 1e-6, 0.05, 0.05, 0.2, 0.2, 1.0])) for _ in range(3)]
     euler, seq = draw(euler_orientations())
     return Box(lo, [x + s for x, s in zip(lo, sizes, strict=True)], euler, seq)
 
@@ -206,7 +208,8 @@ def constraints(
         if kind == "leg_velocity":
             vels = draw(st.lists(_velocity(), min_size=1, max_size=3))
             slowest = min(float(np.linalg.norm(v)) for v in vels)
-            share = _floats(0.05, 0.999)
+            # Mostly loose bounds: with many legs and constraints tight ones leave nothing.
+            share = st.one_of(_floats(0.05, 0.999), _floats(0.7, 0.999), _floats(0.9, 0.999))
             if draw(st.booleans()):
                 bound: float | list[float] = slowest * draw(share)
             else:
@@ -214,8 +217,8 @@ def constraints(
             out.append(LegVelocity(bound, vels))
         elif kind == "leg_length":
             which = draw(st.sampled_from(["min", "max", "both"]))
-            lo = draw(_floats(0.05, 2.5)) if which != "max" else None
-            hi = draw(_floats(0.3, 4.0)) if which != "min" else None
+            lo = draw(_floats(0.05, 1.5)) if which != "max" else None
+            hi = draw(_floats(0.5, 5.0)) if which != "min" else None
             if lo is not None and hi is not None and hi < lo:
                 lo, hi = hi, lo
             out.append(LegLength(lo, hi))
@@ -224,6 +227,7 @@ def constraints(
             max_deg = draw(
                 st.one_of(
                     _floats(0.5, 179.5),
+                    _floats(60.0, 179.5),
                     _floats(170.0, 180.0),
                     st.sampled_from([1.0, 45.0, 90.0, 135.0, 179.0, 180.0]),
                 )

@@ -370,7 +370,45 @@ def flat_box_leaves_rectangle() -> Problem:
     )
 
 
+def one_pose_two_legs_coarse() -> Problem:
+    """Found by this suite: at 1e-3 of the diagonal a part of the region goes missing.
+
+    The design (-0.36636, 0.96266) is 13 tolerances outside the answer while
+    check and the reference find it feasible (margin -0.28).
+    """
+    return Problem(
+        Robot(
+            np.array(
+                [
+                    [0.5981573529472195, -0.8013786752311141, 0.0],
+                    [-0.35781835644641874, 0.9337912099554074, 0.0],
+                ]
+            ),
+            np.array(
+                [
+                    [0.49339952026077105, -0.8698028014478, 0.0],
+                    [0.8710883152060623, 0.49112640644895483, 0.0],
+                ]
+            ),
+        ),
+        DesignPlane((-0.3679570993243497, 2.1532395356450644), (0.0, 2.521196576916717)),
+        segments=(
+            Segment(
+                [0.2103946637475198, 0.47843018482457267, 0.8283639318620695],
+                [0.2103946637475198, 0.47843018482457267, 0.8283639318620695],
+            ),
+        ),
+        constraints=(
+            LegVelocity(
+                [1.162345374092105, 0.8948588478686009],
+                [[-0.0004521979772941514, 0.0, -1.390567201130307]],
+            ),
+        ),
+    )
+
+
 KNOWN = {
+    "one_pose_two_legs_coarse_design": (one_pose_two_legs_coarse, 1e-3),
     "zxz_long_segment": (issue8_zxz_long_segment, None),
     "leaves_rectangle": (issue8_leaves_rectangle, None),
     "leaves_rectangle_coarse": (issue8_leaves_rectangle, 1e-2),
@@ -393,5 +431,16 @@ KNOWN = {
 def test_known_defect_examples(name: str) -> None:
     build, share = KNOWN[name]
     problem = build()
+    if name == "one_pose_two_legs_coarse_design":
+        # The design the hunt found, judged directly (random designs may miss the part).
+        tol = tolerance_of(problem, share)
+        region = correct_region(problem, tol)[None]
+        design = (-0.36635742056964066, 0.9626649136655973)
+        ok, margin = checked(problem, *design)
+        assert ok and margin < -0.1
+        assert float(ref.slack(problem, None, *design)[0]) < -0.1
+        assert shapely.distance(region.boundary, shapely.Point(design)) > FAR * tol
+        assert region.contains(shapely.Point(design))
+        return
     problems = judge(problem, share, seed=1, points=60, reference_points=6, area=not problem.boxes)
     assert not problems, report(problems)

@@ -28,7 +28,7 @@ import pytest
 import reference as ref
 import shapely
 import strategies as S
-from hypothesis import assume, given, settings
+from hypothesis import Phase, assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry.base import BaseGeometry
 from test_check import assert_check_matches
@@ -232,7 +232,11 @@ def report(problems: list[str]) -> str:
 
 seeds = st.integers(0, 2**32 - 1)
 # The heavier properties run two thirds of the profile's examples (8 by default).
-heavy = settings(max_examples=max(4, settings.default.max_examples * 2 // 3))
+# They do not shrink: one heavy example takes seconds, and a shrink minutes.
+heavy = settings(
+    max_examples=max(4, settings.default.max_examples * 2 // 3),
+    phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target],
+)
 shares = st.sampled_from(SHARES)
 
 

@@ -411,8 +411,8 @@ def one_pose_two_legs_coarse() -> Problem:
     )
 
 
-KNOWN = {
-    "one_pose_two_legs_coarse_design": (one_pose_two_legs_coarse, 1e-3),
+# Defects the suite found, fixed in the exact engine: kept as regression examples.
+FIXED = {
     "zxz_long_segment": (issue8_zxz_long_segment, None),
     "leaves_rectangle": (issue8_leaves_rectangle, None),
     "leaves_rectangle_coarse": (issue8_leaves_rectangle, 1e-2),
@@ -425,12 +425,25 @@ KNOWN = {
         lambda: angle_over_box_holding_a_zero_leg(150.0, [1.0, 0, 0]),
         None,
     ),
-    "planar_legs_zero_area_parts": (planar_legs_zero_area_parts, None),
     "flat_box_leaves_rectangle": (flat_box_leaves_rectangle, None),
 }
 
+# Defects found and not fixed yet.
+KNOWN = {
+    "one_pose_two_legs_coarse_design": (one_pose_two_legs_coarse, 1e-3),
+    "planar_legs_zero_area_parts": (planar_legs_zero_area_parts, None),
+}
 
-@pytest.mark.xfail(strict=False, reason="issue 8: known defects, being fixed in the exact engine")
+
+@pytest.mark.parametrize("name", sorted(FIXED))
+def test_fixed_defect_examples(name: str) -> None:
+    build, share = FIXED[name]
+    problem = build()
+    problems = judge(problem, share, seed=1, points=60, reference_points=6, area=not problem.boxes)
+    assert not problems, report(problems)
+
+
+@pytest.mark.xfail(strict=False, reason="issue 8: known defects, not fixed yet")
 @pytest.mark.parametrize("name", sorted(KNOWN))
 def test_known_defect_examples(name: str) -> None:
     build, share = KNOWN[name]

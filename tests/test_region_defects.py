@@ -145,9 +145,9 @@ def test_tolerance_floor_is_relative_to_the_plane_coordinates() -> None:
 
 
 def test_huge_plane_is_bad_input() -> None:
-    problem = dataclasses.replace(fx.demo(), plane=DesignPlane((0.0, 1e200), (0.0, 2.0)))
-    with pytest.raises(ProblemError, match=r"^plane: .*too large"):
-        correct_region(problem)
+    # The plane refuses coordinates the conics could not square (problem.MAX_MAGNITUDE).
+    with pytest.raises(ProblemError, match=r"^plane.R1: .*too large"):
+        DesignPlane((0.0, 1e200), (0.0, 2.0))
 
 
 def test_cli_refuses_a_too_fine_tolerance_in_one_line(tmp_path: Any) -> None:

@@ -60,8 +60,6 @@ DEFAULT_RELATIVE_TOLERANCE = 1e-6
 FINEST_RELATIVE_TOLERANCE = 1e-9
 #: Coarsest tolerance the region is drawn at, as a share of the diagonal.
 COARSEST_RELATIVE_TOLERANCE = 1e-3
-#: Largest plane coordinate the exact engine takes: its conics square them.
-LARGEST_COORDINATE = 1e100
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
@@ -100,23 +98,6 @@ def require_exact(problem: Problem) -> None:
 def plane_size(problem: Problem) -> float:
     """The plane's size: the larger of its diagonal and its largest coordinate."""
     return max(problem.plane.diagonal, *(abs(b) for b in problem.plane.bounds))
-
-
-def require_drawable(problem: Problem) -> None:
-    """Reject a plane whose coordinates the engine's conics cannot square.
-
-    Raises
-    ------
-    ProblemError
-        A plane coordinate beyond :data:`LARGEST_COORDINATE` in magnitude.
-    """
-    largest = max(abs(b) for b in problem.plane.bounds)
-    if not largest <= LARGEST_COORDINATE:
-        raise ProblemError(
-            "plane",
-            f"coordinates up to {largest:g} are too large for the exact engine, whose "
-            f"conics square them: at most {LARGEST_COORDINATE:g} in magnitude",
-        )
 
 
 def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
@@ -781,7 +762,6 @@ def correct_region(
     True
     """
     require_exact(problem)
-    require_drawable(problem)
     tol = working_tolerance(problem, resolve_tolerance(problem, tolerance))
     # Long workspaces: the engine runs on the pieces that can bind (relevance.py).
     return {key: region_of(problem, key, tol, plane_region) for key in problem.plane_keys}

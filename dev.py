@@ -45,9 +45,10 @@ def setup(extra: str = "dev") -> None:
     pip = [str(PY), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
     say("upgrading pip ...")
     subprocess.check_call([*pip, "--upgrade", "pip"])
+    tools = {"dev": "test tools", "dev,bench": "test tools, codac for the benchmarks"}
     say(
         "installing gough-design and its dependencies (numpy, scipy, shapely, matplotlib, "
-        "codac, test tools) into .venv; this takes about a minute ..."
+        f"{tools.get(extra, extra)}) into .venv; this takes about a minute ..."
     )
     subprocess.check_call([*pip, "-e", f".[{extra}]"], cwd=ROOT)
     STAMP.write_text(want)

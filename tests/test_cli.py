@@ -690,7 +690,10 @@ def test_ctrl_c_at_any_moment_exits_130_quietly(tmp_path: Path, launcher: list[s
         assert "KeyboardInterrupt" not in stderr, (delay, stderr)
         if running:
             interrupted += 1
-            assert child.returncode == 130, (delay, child.returncode, stderr)
+            # 130, or death by SIGINT itself, which a shell reports as 130 too:
+            # that happens when the signal lands in the interpreter's own
+            # teardown, after Python has put the default handler back.
+            assert child.returncode in (130, -signal.SIGINT), (delay, child.returncode, stderr)
             assert stderr == "", (delay, stderr)
             # No temporary file left behind, whatever was being written.
             if out.exists():

@@ -155,6 +155,16 @@ def test_check_json_has_the_contract_keys(
     assert velocity["max_ratio"] == pytest.approx(velocity["max_speed"] / 0.5, rel=1e-12)
 
 
+def test_check_table_prints_the_design_to_every_digit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A new user could not paste "R1 = 1016" back for 1016.2432 (4 digits).
+    path = write(tmp_path, ALL_KINDS)
+    status, stdout, _ = run(capsys, "check", path, "--R1", "0.81234567", "--r1", "0.6")
+    assert status == 0
+    assert stdout.startswith("design R1 = 0.81234567, r1 = 0.6: ")
+
+
 def test_check_table_one_row_per_constraint(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

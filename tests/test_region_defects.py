@@ -150,7 +150,7 @@ def test_huge_plane_is_bad_input() -> None:
         DesignPlane((0.0, 1e200), (0.0, 2.0))
 
 
-def test_cli_refuses_a_too_fine_tolerance_in_one_line(tmp_path: Any) -> None:
+def test_cli_refuses_a_too_fine_tolerance_in_one_line(tmp_path: Any, capsys: Any) -> None:
     from gough_design.cli import main
 
     problem = tmp_path / "p.toml"
@@ -164,6 +164,9 @@ def test_cli_refuses_a_too_fine_tolerance_in_one_line(tmp_path: Any) -> None:
     code = main(["region", str(problem), "-o", str(out), "--tolerance", "1e-300"])
     assert code == 2
     assert not out.exists()
+    # It names the option, not a key of the file (a new user read it as one).
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("gough-design: error: --tolerance (in plane units)")
 
 
 # --- item 4: the worst angle jumps where the leg vector passes through zero ------------

@@ -57,6 +57,13 @@ def test_semicolon_inside_a_parenthesis_comment_and_a_parenthesis_after_a_semico
     assert m.ends.tolist() == [[1, 0, 0], [2, 3, 0]]
 
 
+def test_program_numbers_and_dwells_do_not_move() -> None:
+    # What post-processors write around the moves: O1000, G4 P dwells.
+    m = gcode("%\nO1000 (part)\nG21 G90\nG1 X1 F60\nG4 P0.5\nG04 P2\nY2\nM30\n%\n")
+    assert m.ends.tolist() == [[1, 0, 0], [1, 2, 0]]
+    assert m.names() == ["p.ngc:4", "p.ngc:7"]
+
+
 def test_incremental_and_inch() -> None:
     m = gcode("G91 G1 X1 Y1 F60\nX1\nG90 X0\nG20 G1 X1 F10\nG21 X1\n")
     assert m.ends.tolist() == [[1, 1, 0], [2, 1, 0], [0, 1, 0], [25.4, 1, 0], [1, 1, 0]]
@@ -165,6 +172,9 @@ def test_arcs_r_form() -> None:
         ("G0 G1 X1 F60\n", 1, "two motion"),
         ("G1 X1 F60\nI3\n", 2, "without a G2/G3"),
         ("G1 X1 F60\nG2.5 X1\n", 2, "G2.5"),
+        ("G1 X1 F60\nG4 X2\n", 2, "dwell"),
+        ("G1 X1 F60\nG1 X2 P3\n", 2, "P3"),
+        ("G1 X1 F60\nX2 O100\n", 2, "O100"),
     ],
 )
 def test_rejected_constructs_name_their_line(text: str, line: int, needle: str) -> None:

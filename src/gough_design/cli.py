@@ -322,9 +322,10 @@ def check_table(answer: dict[str, Any], problem: Problem) -> str:
 
 
 def _values(value: float | list[float]) -> str:
+    """The design as given, every digit kept: it can be pasted back into --R1/--r1."""
     if isinstance(value, list):
-        return "[" + ", ".join(_number(v) for v in value) + "]"
-    return _number(value)
+        return "[" + ", ".join(repr(float(v)) for v in value) + "]"
+    return repr(float(value))
 
 
 # --- plot ---------------------------------------------------------------------------
@@ -583,6 +584,9 @@ def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
     text = str(exc)
     problem = getattr(args, "problem", None)
     names_file = isinstance(exc, ProblemError) and exc.key == str(Path(problem or ""))
+    if isinstance(exc, ProblemError) and exc.key == "tolerance":
+        # The API's tolerance argument is the command line's option, in plane units.
+        return " ".join(f"--tolerance (in plane units): {exc.message}".splitlines())
     if problem and not isinstance(exc, (OutputError, UsageError)) and not names_file:
         text = f"{problem}: {text}"
     return " ".join(text.splitlines())

@@ -4,10 +4,11 @@ The contract (``docs/format.md``, "[[trajectory]]") fixes the subset read:
 
 * G-code (``.ngc .nc .gcode .tap``): G0, G1, G2/G3 in the XY plane (I J or
   R forms), G17, G20 (inch: lengths times 25.4 first), G21, G90, G91, F in
-  file units per minute; comments ``( )`` and ``;``; N, S, T, M words and
-  G54 to G59 ignored.  An arc becomes the fewest equal-angle chords whose
-  sagitta is at most ``arc_tolerance`` (file units).  Anything else that
-  moves is a :class:`~gough_design.errors.ProblemError` naming ``FILE:LINE``.
+  file units per minute; comments ``( )`` and ``;``; N, S, T, M words,
+  G54 to G59, a program number (``O1000``) and dwells (``G4 P...``)
+  ignored.  An arc becomes the fewest equal-angle chords whose sagitta is
+  at most ``arc_tolerance`` (file units).  Anything else that moves is a
+  :class:`~gough_design.errors.ProblemError` naming ``FILE:LINE``.
 * CSV: a header with ``x``, ``y``, ``z`` and optionally ``speed`` (problem
   units per second) or ``t`` (seconds); consecutive rows make one move.
 
@@ -208,10 +209,13 @@ def read_gcode(text: str, label: str, *, arc_tolerance: float = 0.01) -> Moves:
         new_feed: float | None = None
         new_unit = unit
         new_absolute = absolute
+        dwell = False
         for letter, value in words:
             v = float(value)
             if letter == "G":
-                if v in (0.0, 1.0, 2.0, 3.0):
+                if v == 4.0:
+                    dwell = True  # a pause: the tool does not move
+                elif v in (0.0, 1.0, 2.0, 3.0):
                     if new_motion is not None:
                         raise _bad(label, number, "two motion modes on one line")
                     new_motion = int(v)
@@ -246,10 +250,16 @@ def read_gcode(text: str, label: str, *, arc_tolerance: float = 0.01) -> Moves:
                     raise _bad(label, number, f"rotary axis {letter} moves; not supported")
             elif letter in "NSTM":
                 pass
+            elif letter == "O" and words[0] == (letter, value) and value.isdigit():
+                pass  # a program number (O1000) at the start of its line
+            elif letter == "P" and any(g == "G" and float(x) == 4.0 for g, x in words):
+                pass  # the dwell time of G4
             elif letter == "K":
                 raise _bad(label, number, "K (arc centre in Z) is not supported in the XY plane")
             else:
                 raise _bad(label, number, f"word {letter}{value} is not supported")
+        if dwell and (axes or arc or new_motion is not None):
+            raise _bad(label, number, "G4 (dwell) shares its line with a move or axis words")
         unit, absolute = new_unit, new_absolute
         if new_feed is not None:
             feed = new_feed * unit

@@ -213,3 +213,33 @@ def levels_figure(problem: Problem, spec: str, tolerance: float | None) -> tuple
     except ProblemError as exc:
         raise _usage("--levels", f"{exc.key}: {exc.message}") from None
     return fig, f"constraint {k} at {len(bounds)} bounds"
+
+
+def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, str]:
+    """The figure of ``plot --workspace`` and a one-line summary; option errors name the option."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # no display: must work over ssh and in CI
+    from .plotting import workspace_figure as draw
+
+    legs = problem.robot.legs
+    if (args.R1 is None) != (args.r1 is None):
+        raise _usage("--R1" if args.R1 is None else "--r1", "give both --R1 and --r1, or neither")
+    design: list[Any] = []
+    for option, values in (("--R1", args.R1), ("--r1", args.r1)):
+        if values is None:
+            design.append(None)
+            continue
+        if len(values) != 1 and (problem.robot.planes.value == "shared" or len(values) != legs):
+            raise _usage(option, f"{len(values)} values; give one or (per-leg planes) one per leg")
+        x0, y0, x1, y1 = problem.plane.bounds
+        lo, hi = (x0, x1) if option == "--R1" else (y0, y1)
+        bad = [v for v in values if not (lo <= v <= hi)]
+        if bad:
+            raise _usage(option, f"{bad[0]:g} is outside the design rectangle [{lo:g}, {hi:g}]")
+        design.append(values[0] if len(values) == 1 else values)
+    if args.pose is not None and not 1 <= args.pose <= len(problem.segments):
+        raise _usage("--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}")
+    fig = draw(problem, design[0], design[1], pose=args.pose, units=args.units)
+    n = len(problem.segments) + len(problem.boxes)
+    return fig, f"workspace: {n} pieces"

@@ -350,6 +350,30 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
         help="draw the nested exact regions of constraint K at each bound B "
         "(leg_length: K:min:B1,... for its minimum), every other constraint as written",
     )
+    parser.add_argument(
+        "--workspace",
+        action="store_true",
+        help="draw the workspace in 3D instead: the path (coloured by speed), the boxes "
+        "and the robot at one pose for the design --R1/--r1 (default: inside the region)",
+    )
+    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
+        parser.add_argument(
+            f"--{name}",
+            type=numbers,
+            metavar="X[,X...]",
+            help=f"--workspace: the design's {what} (one number, or one per leg)",
+        )
+    parser.add_argument(
+        "--pose",
+        type=int,
+        metavar="K",
+        help="--workspace: draw the robot at the start of segment K (default 1)",
+    )
+    parser.add_argument(
+        "--units",
+        metavar="NAME",
+        help="--workspace: the length unit for the axis labels, e.g. mm",
+    )
     add_tolerance_argument(parser)
 
 
@@ -398,6 +422,11 @@ def _plot(args: argparse.Namespace) -> int:
         save_figure(_figure(problem, None, paving=paving), args.output)
         count = sum(len(b) for b in paving.values())
         print(f"{count} boxes -> {args.output}", file=sys.stderr)
+        return 0
+    if args.workspace:
+        fig, what = choose_commands.workspace_figure(problem, args)
+        save_figure(fig, args.output)
+        print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     if args.levels:
         fig, what = choose_commands.levels_figure(problem, args.levels, args.tolerance)

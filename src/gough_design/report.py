@@ -47,25 +47,24 @@ _UNITS = {
 
 _LOG = frozenset({"conditioning", "accuracy", "force"})
 
+#: Resolution of the PNG figures: sharp on screen and in print at their size.
+DPI = 120
+
 
 def _label(name: str) -> str:
     unit = _UNITS.get(name, "ratio to the bound" if name.startswith("ratio_") else "")
     return f"{name} ({unit})" if unit else name
 
 
-def _frame(ax: Any, choice: Choice, key: int | None) -> None:
+def _frame(ax: Any, choice: Choice, key: int | None, *, labels: bool = True) -> None:
     x0, y0, x1, y1 = choice.problem.plane.bounds
-    ax.add_patch(
-        PathPatch(
-            region_path(choice.regions[key]), facecolor="none", edgecolor="0.2", linewidth=0.8
-        )
-    )
     mx, my = 0.03 * (x1 - x0), 0.03 * (y1 - y0)
     ax.set_xlim(x0 - mx, x1 + mx)
     ax.set_ylim(y0 - my, y1 + my)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("R1 (base joint radius)")
-    ax.set_ylabel("r1 (platform joint radius)")
+    if labels:
+        ax.set_xlabel("R1 (base joint radius)")
+        ax.set_ylabel("r1 (platform joint radius)")
 
 
 def _chosen(ax: Any, x: float, y: float) -> None:
@@ -82,49 +81,187 @@ def _chosen(ax: Any, x: float, y: float) -> None:
     )
 
 
-def feature_map(choice: Choice, name: str, ax: Any | None = None) -> Figure:
-    """One feature as a map over the region: a colour per node, the chosen design starred.
+def _lattice(x: Array, y: Array) -> tuple[float, float, float, Any, Any] | None:
+    """(x0, y0, h, ix, iy) when the points lie on one square grid of step h, else None."""
+    ux = np.unique(x)
+    uy = np.unique(y)
+    steps = np.concatenate([np.diff(ux), np.diff(uy)])
+    if not steps.size:
+        return None
+    h = float(steps.min())
+    if h <= 0:
+        return None
+    ix = np.rint((x - ux[0]) / h)
+    iy = np.rint((y - uy[0]) / h)
+    off = max(float(np.abs(x - ux[0] - ix * h).max()), float(np.abs(y - uy[0] - iy * h).max()))
+    if off > 1e-6 * h or ix.max() * iy.max() > 4e6:
+        return None
+    return float(ux[0]), float(uy[0]), h, ix.astype(int), iy.astype(int)
 
-    With ``ax``, drawn there (a panel of :func:`feature_maps`).
-    """
-    fig = Figure(figsize=(6.0, 5.2), layout="constrained") if ax is None else ax.figure
-    if ax is None:
-        ax = fig.add_subplot()
-    leg = 0
-    key = None if choice.shared else 1
+
+def _grid_image(values: Array, ix: Any, iy: Any) -> Array:
+    """The values on their grid, NaN elsewhere; two rings of cells outside the nodes filled
+    from their neighbours, so that clipping to the region leaves no white seam."""
+    img = np.full((iy.max() + 1, ix.max() + 1), np.nan)
+    img[iy, ix] = values
+    for _ in range(2):
+        pad = np.pad(img, 1, constant_values=np.nan)
+        near = np.stack(
+            [pad[1:-1, :-2], pad[1:-1, 2:], pad[:-2, 1:-1], pad[2:, 1:-1]]
+        )  # left, right, below, above
+        count = np.isfinite(near).sum(axis=0)
+        total = np.where(np.isfinite(near), near, 0.0).sum(axis=0)
+        fill = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+        img = np.where(np.isnan(img), fill, img)
+    return img
+
+
+def _norm(name: str, values: Array) -> Any:
+    from matplotlib.colors import Normalize
+
+    finite = values[np.isfinite(values)]
+    if not finite.size:
+        return Normalize(0.0, 1.0)
+    lo, hi = float(finite.min()), float(finite.max())
+    # Near a singularity these features blow up: a log scale keeps the rest readable.
+    if name in _LOG and lo > 0 and hi > 10 * lo:
+        return LogNorm(lo, hi)
+    if hi <= lo:
+        lo, hi = lo - 0.5 * (abs(lo) or 1.0), hi + 0.5 * (abs(hi) or 1.0)
+    return Normalize(lo, hi)
+
+
+def _draw_feature(ax: Any, choice: Choice, name: str, leg: int, key: int | None, norm: Any) -> Any:
+    """One feature's colours over one design plane; returns the mappable."""
     values = choice.columns[name]
     shown = np.where(np.isfinite(values), values, np.nan)
-    finite = shown[np.isfinite(shown)]
-    # Near a singularity these features blow up: a log scale keeps the rest readable.
-    log = name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min()
-    norm = LogNorm(finite.min(), finite.max()) if log else None
-    sc = ax.scatter(
-        choice.R1[:, leg],
-        choice.r1[:, leg],
-        c=shown,
-        s=6,
-        cmap="viridis",
-        marker="s",
-        linewidths=0,
-        rasterized=True,
-        norm=norm,
+    x, y = choice.R1[:, leg], choice.r1[:, leg]
+    grid = _lattice(x, y) if choice.shared else None
+    outline = PathPatch(
+        region_path(choice.regions[key]), facecolor="none", edgecolor="0.2", linewidth=0.7
     )
-    _frame(ax, choice, key)
-    _chosen(ax, choice.R1[choice.best, leg], choice.r1[choice.best, leg])
-    fig.colorbar(sc, ax=ax, label=_label(name), shrink=0.85)
-    ax.set_title(name + ("" if choice.shared else " (leg 1's plane)"), fontsize=10)
-    return fig
+    ax.add_patch(outline)
+    if grid is not None:
+        x0, y0, h, ix, iy = grid
+        img = _grid_image(shown, ix, iy)
+        art = ax.imshow(
+            img,
+            origin="lower",
+            extent=(
+                x0 - h / 2,
+                x0 + (img.shape[1] - 0.5) * h,
+                y0 - h / 2,
+                y0 + (img.shape[0] - 0.5) * h,
+            ),
+            interpolation="nearest",
+            cmap="viridis",
+            norm=norm,
+            aspect="auto",
+            zorder=1,
+        )
+        art.set_clip_path(outline)
+    else:
+        art = ax.scatter(
+            x, y, c=shown, s=5, cmap="viridis", marker="s", linewidths=0, rasterized=True, norm=norm
+        )
+    _frame(ax, choice, key, labels=False)
+    ax.plot(
+        [x[choice.best]],
+        [y[choice.best]],
+        marker="*",
+        markersize=11,
+        color="#D55E00",
+        markeredgecolor="black",
+        markeredgewidth=0.6,
+        linestyle="none",
+        zorder=5,
+    )
+    return art
+
+
+def feature_map(choice: Choice, name: str) -> Figure:
+    """One feature as a map over the region (every leg's plane for per-leg planes)."""
+    return _maps(choice, [name])
 
 
 def feature_maps(choice: Choice) -> Figure:
-    """Every feature as a map over the region, one panel each, in one figure."""
-    names = list(choice.columns)
-    ncols = 2
-    nrows = -(-len(names) // ncols)
-    fig = Figure(figsize=(11.0, 4.4 * nrows), layout="constrained")
-    for j, name in enumerate(names):
-        feature_map(choice, name, fig.add_subplot(nrows, ncols, j + 1))
-    fig.axes[0].legend(loc="upper left", fontsize=8)
+    """Every feature as a map over the region: small multiples, one colour bar each.
+
+    A shared plane: one panel per feature, the nodes' grid drawn as an image
+    clipped to the region.  Per-leg planes: one row per feature, one column
+    per leg's plane (each node is one point in every leg's plane).
+    """
+    return _maps(choice, list(choice.columns))
+
+
+def _maps(choice: Choice, names: list[str]) -> Figure:
+    from matplotlib.ticker import MaxNLocator
+
+    keys = list(choice.regions)
+    x0, y0, x1, y1 = choice.problem.plane.bounds
+    aspect = (y1 - y0) / (x1 - x0) if x1 > x0 else 1.0
+    if choice.shared:
+        ncols = min(4, len(names))
+        cells = [(j // ncols, j % ncols, name, None) for j, name in enumerate(names)]
+    else:
+        ncols = len(keys)
+        cells = [(j, k, name, key) for j, name in enumerate(names) for k, key in enumerate(keys)]
+    nrows = max(r for r, *_ in cells) + 1
+    # A fixed layout (constrained layout would measure every tick label once more).
+    panel_w = 2.6 if choice.shared else 1.9
+    bar_w = 0.75 if choice.shared else 0.0
+    panel_h = panel_w * min(max(aspect, 0.4), 2.0)
+    left, bottom, top, gap_w, gap_h = 0.7, 0.5, 0.5, 0.25 if choice.shared else 0.1, 0.45
+    right_bar = 0.0 if choice.shared else 0.9
+    width = left + ncols * (panel_w + bar_w + gap_w) + right_bar
+    height = bottom + nrows * (panel_h + gap_h) + top
+    fig = Figure(figsize=(width, height))
+    norms = {name: _norm(name, choice.columns[name]) for name in names}
+    first_ax = None
+    for row, col, name, key in cells:
+        leg = 0 if key is None else int(key) - 1
+        x = left + col * (panel_w + bar_w + gap_w)
+        y = height - top - (row + 1) * panel_h - row * gap_h
+        ax = fig.add_axes((x / width, y / height, panel_w / width, panel_h / height))
+        first_ax = first_ax or ax
+        art = _draw_feature(ax, choice, name, leg, key, norms[name])
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.yaxis.set_major_locator(MaxNLocator(4))
+        ax.tick_params(labelsize=7, length=2, pad=1.5)
+        last_row = row == nrows - 1 or (choice.shared and row * ncols + col + ncols >= len(names))
+        if last_row:
+            ax.set_xlabel("R1 (base joint radius)", fontsize=8, labelpad=1)
+        else:
+            ax.tick_params(labelbottom=False)
+        if col == 0:
+            ax.set_ylabel("r1 (platform joint radius)", fontsize=8, labelpad=1)
+        else:
+            ax.tick_params(labelleft=False)
+        if choice.shared:
+            ax.set_title(name, fontsize=9, pad=3)
+            cax = fig.add_axes(((x + panel_w + 0.08) / width, (y + 0.1 * panel_h) / height,
+                                0.1 / width, 0.8 * panel_h / height))  # fmt: skip
+            bar = fig.colorbar(art, cax=cax)
+            bar.ax.tick_params(labelsize=7, length=2, pad=1)
+            unit = _label(name)[len(name) :].strip(" ()")
+            if unit:
+                bar.set_label(unit, fontsize=7, labelpad=2)
+        else:
+            if row == 0:
+                ax.set_title(f"leg {key}", fontsize=9, pad=3)
+            if col == 0:
+                ax.set_ylabel(f"{name}\nr1 (platform radius)", fontsize=8, labelpad=1)
+            if col == ncols - 1:
+                cax = fig.add_axes(((x + panel_w + 0.12) / width, (y + 0.1 * panel_h) / height,
+                                    0.1 / width, 0.8 * panel_h / height))  # fmt: skip
+                bar = fig.colorbar(art, cax=cax)
+                bar.ax.tick_params(labelsize=7, length=2, pad=1)
+    title = choice.problem.title or "design"
+    fig.suptitle(
+        f"{title}: features over the design region ({len(choice.R1)} nodes; star: chosen design)",
+        fontsize=10,
+        y=1 - 0.18 / height,
+    )
     return fig
 
 
@@ -213,7 +350,7 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
 def png(fig: Figure) -> bytes:
     """A figure as PNG bytes."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
+    fig.savefig(buffer, format="png", dpi=DPI)
     return buffer.getvalue()
 
 

@@ -201,7 +201,7 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
     x0, y0, x1, y1 = choice.problem.plane.bounds
     aspect = (y1 - y0) / (x1 - x0) if x1 > x0 else 1.0
     if choice.shared:
-        ncols = min(4, len(names))
+        ncols = min(3, len(names))
         cells = [(j // ncols, j % ncols, name, None) for j, name in enumerate(names)]
     else:
         ncols = len(keys)
@@ -238,7 +238,7 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
         else:
             ax.tick_params(labelleft=False)
         if choice.shared:
-            ax.set_title(name, fontsize=9, pad=3)
+            ax.set_title(name, fontsize=9, pad=3, y=1.0)
             cax = fig.add_axes(((x + panel_w + 0.08) / width, (y + 0.1 * panel_h) / height,
                                 0.1 / width, 0.8 * panel_h / height))  # fmt: skip
             bar = fig.colorbar(art, cax=cax)
@@ -248,7 +248,7 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
                 bar.set_label(unit, fontsize=7, labelpad=2)
         else:
             if row == 0:
-                ax.set_title(f"leg {key}", fontsize=9, pad=3)
+                ax.set_title(f"leg {key}", fontsize=9, pad=3, y=1.0)
             if col == 0:
                 ax.set_ylabel(f"{name}\nr1 (platform radius)", fontsize=8, labelpad=1)
             if col == ncols - 1:

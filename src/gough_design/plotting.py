@@ -42,6 +42,7 @@ __all__ = [
     "PAVING_CLASSES",
     "constraint_label",
     "default_design",
+    "equal_aspect_3d",
     "figure",
     "levels_figure",
     "path_runs",
@@ -842,7 +843,7 @@ def _box_edges(lo: Array, hi: Array) -> Array:
     return np.stack([pts[:, idx[:, 0]], pts[:, idx[:, 1]]], axis=2)
 
 
-def _equal_aspect(ax: Any, pts: Array) -> None:
+def equal_aspect_3d(ax: Any, pts: Array) -> None:
     """Limits around the points and a box aspect from their ranges: one unit, one length."""
     lo_p, hi_p = pts.min(0), pts.max(0)
     span = hi_p - lo_p
@@ -1010,7 +1011,7 @@ def workspace_figure(
     )
     unit = f" ({units})" if units else ""
     for target, pts in ((ax, robot_pts + work_pts), (zoom, work_pts)):
-        _equal_aspect(target, np.vstack(pts))
+        equal_aspect_3d(target, np.vstack(pts))
         target.set_xlabel(f"x{unit}", fontsize=9)
         target.set_ylabel(f"y{unit}", fontsize=9)
         target.set_zlabel(f"z{unit}", fontsize=9)

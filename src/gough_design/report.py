@@ -19,8 +19,8 @@ from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
 from .choose import Choice, choice_summary, pose_text
+from .plotting import equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
-from .plotting import region_path
 
 __all__ = [
     "feature_map",
@@ -329,19 +329,25 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
     for i in range(len(A)):
         ax.plot(*np.stack([A[i], B[i]]).T, color="#0072B2", linewidth=2.2)
         ax.text(*((A[i] + B[i]) / 2), str(i + 1), fontsize=8)
-    for seg in p.segments:
-        ax.plot(*np.stack([seg.start, seg.end]).T, color="#009E73", linestyle="--", linewidth=1)
+    if p.segments:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+        starts = np.array([s.start for s in p.segments])
+        ends = np.array([s.end for s in p.segments])
+        lines, _ = path_runs(starts, ends, np.zeros(len(starts)))
+        ax.add_collection3d(
+            Line3DCollection(lines, colors="#009E73", linestyles="--", linewidths=1, gid="path")
+        )
+    ax.plot([], [], color="#0072B2", linewidth=2.2, label="legs")
+    if p.segments:
+        ax.plot([], [], color="#009E73", linestyle="--", linewidth=1, label="segments")
     ax.scatter(*C, color="black", marker="x", s=30, label="platform centre C")
-    pts = np.vstack([A, B, C[None]])
-    centre = (pts.max(0) + pts.min(0)) / 2
-    half = (pts.max(0) - pts.min(0)).max() / 2 or 1.0
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_zlim(centre[2] - half, centre[2] + half)
-    ax.set_box_aspect((1, 1, 1))
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
+    pts = np.vstack([A, B, C[None], *([starts, ends] if p.segments else [])])
+    equal_aspect_3d(ax, pts)  # one length is one length on every axis
+    ax.tick_params(labelsize=8)
+    ax.set_xlabel("x", fontsize=9)
+    ax.set_ylabel("y", fontsize=9)
+    ax.set_zlabel("z", fontsize=9, labelpad=0)
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title(f"chosen robot at its worst-conditioned pose: {pose_text(pose)}", fontsize=10)
     return fig

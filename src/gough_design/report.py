@@ -200,6 +200,7 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
     keys = list(choice.regions)
     x0, y0, x1, y1 = choice.problem.plane.bounds
     aspect = (y1 - y0) / (x1 - x0) if x1 > x0 else 1.0
+    cells: list[tuple[int, int, str, int | None]]
     if choice.shared:
         ncols = min(3, len(names))
         cells = [(j // ncols, j % ncols, name, None) for j, name in enumerate(names)]

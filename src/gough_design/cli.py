@@ -372,7 +372,7 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--units",
         metavar="NAME",
-        help="--workspace: the length unit for the axis labels, e.g. mm",
+        help="the problem's length unit, for the axis labels and the area (e.g. mm)",
     )
     add_tolerance_argument(parser)
 
@@ -419,7 +419,7 @@ def _plot(args: argparse.Namespace) -> int:
     problem = load(args)
     if args.paving:
         paving = _read_paving(args.paving, problem)
-        save_figure(_figure(problem, None, paving=paving), args.output)
+        save_figure(_figure(problem, None, paving=paving, units=args.units), args.output)
         count = sum(len(b) for b in paving.values())
         print(f"{count} boxes -> {args.output}", file=sys.stderr)
         return 0
@@ -435,7 +435,7 @@ def _plot(args: argparse.Namespace) -> int:
         return 0
     started = time.perf_counter()
     regions = correct_region(problem, args.tolerance)
-    fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance)
+    fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
     elapsed = time.perf_counter() - started
     save_figure(fig, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)

@@ -93,6 +93,7 @@ def figure(
     tolerance: float | None = None,
     paving: Mapping[Key, Sequence[PavingBox]] | None = None,
     title: str | None = None,
+    units: str | None = None,
 ) -> Figure:
     """A figure of the correct region of every design plane.
 
@@ -119,6 +120,8 @@ def figure(
         stay visible.
     title : str, optional
         Default: the problem's title, else ``"correct region"``.
+    units : str, optional
+        The length unit (``"mm"``): in the axis labels and the area.
 
     Returns
     -------
@@ -162,7 +165,7 @@ def figure(
     # A long title would run off a 6-inch figure: wrap it.
     title = "\n".join(textwrap.wrap(title, width=56)) or title
 
-    fig, axes = _layout(problem)
+    fig, axes = _layout(problem, units)
     bounds = problem.plane.bounds
     display_tol = DISPLAY_RELATIVE_TOLERANCE * problem.plane.diagonal
     for key, ax in zip(keys, axes, strict=True):
@@ -185,6 +188,7 @@ def figure(
             boxes.get(key) if boxes else None,
             bounds,
             small=len(keys) > 1,
+            units=units,
         )
 
     if len(keys) == 1:
@@ -206,14 +210,19 @@ def figure(
 # --- layout -----------------------------------------------------------------
 
 
-def _layout(problem: Problem) -> tuple[Figure, list[Axes]]:
+def _layout(problem: Problem, units: str | None = None) -> tuple[Figure, list[Axes]]:
     """The figure and one axes per design plane, labelled and framed."""
     n = len(problem.plane_keys)
     ncols = math.ceil(math.sqrt(n))
     nrows = math.ceil(n / ncols)
-    size = _SINGLE_SIZE if n == 1 else (_CELL_SIZE * ncols, _CELL_SIZE * nrows + 0.6)
-    fig = Figure(figsize=size, layout="constrained")
     x0, y0, x1, y1 = problem.plane.bounds
+    # A flat rectangle gets a flatter figure (no band of white above and below).
+    aspect = (y1 - y0) / (x1 - x0) if x1 > x0 else 1.0
+    height = min(max(5.0 * aspect + 1.9, 3.6), 6.0)
+    size = (_SINGLE_SIZE[0], height) if n == 1 else (_CELL_SIZE * ncols, _CELL_SIZE * nrows + 0.6)
+    fig = Figure(figsize=size, layout="constrained")
+    unit = f", {units}" if units else ""
+    xlabel, ylabel = _XLABEL.replace(")", f"{unit})"), _YLABEL.replace(")", f"{unit})")
     mx, my = _MARGIN * (x1 - x0), _MARGIN * (y1 - y0)
     axes: list[Axes] = []
     for i in range(n):
@@ -225,9 +234,9 @@ def _layout(problem: Problem) -> tuple[Figure, list[Axes]]:
         ax.tick_params(labelsize=8 if n > 1 else 9)
         # Planes share one rectangle: label the outer edges of the grid only.
         if i + ncols >= n:
-            ax.set_xlabel(_XLABEL, fontsize=9 if n > 1 else 10)
+            ax.set_xlabel(xlabel, fontsize=9 if n > 1 else 10)
         if i % ncols == 0:
-            ax.set_ylabel(_YLABEL, fontsize=9 if n > 1 else 10)
+            ax.set_ylabel(ylabel, fontsize=9 if n > 1 else 10)
         axes.append(ax)
     return fig, axes
 
@@ -318,8 +327,10 @@ def _annotate(
     bounds: Sequence[float],
     *,
     small: bool,
+    units: str | None = None,
 ) -> None:
     """The area (for a paving alone, its bounds), or "no correct design"."""
+    square = f" {units}²" if units else ""
     if region is not None and region.is_empty:
         ax.text(
             0.5,
@@ -337,14 +348,14 @@ def _annotate(
         return
     if region is not None:
         parts = len(_polygons(region))
-        label = f"area {region.area:.4g}" + (f" ({parts} parts)" if parts > 1 else "")
+        label = f"area {region.area:.4g}{square}" + (f" ({parts} parts)" if parts > 1 else "")
         covered = region
     elif boxes is not None:
         xy, cls = boxes
         areas = (xy[:, 2] - xy[:, 0]) * (xy[:, 3] - xy[:, 1])
         inner = float(areas[cls == "inner"].sum())
         upper = inner + float(areas[cls == "boundary"].sum())
-        label = f"area in [{inner:.4g}, {upper:.4g}]"
+        label = f"area in [{inner:.4g}, {upper:.4g}]{square}"
         keep = cls != "outer"
         covered = shapely.union_all(shapely.box(*xy[keep].T)) if keep.any() else None
     else:
@@ -925,7 +936,7 @@ def workspace_figure(
     # A fixed layout: constrained layout would draw the figure twice.
     fig = Figure(figsize=(12.0, 6.0))
     ax: Any = fig.add_axes((0.0, 0.1, 0.47, 0.76), projection="3d")
-    zoom: Any = fig.add_axes((0.46, 0.1, 0.44, 0.76), projection="3d")
+    zoom: Any = fig.add_axes((0.45, 0.1, 0.43, 0.76), projection="3d")
     handles: list[Any] = []
     robot_pts = [A, B]
     work_pts = [C[None]]
@@ -953,7 +964,7 @@ def workspace_figure(
             path.set_array(values)
             zoom.add_collection3d(path)
             unit = units or "length units"
-            cax = fig.add_axes((0.925, 0.28, 0.013, 0.45))
+            cax = fig.add_axes((0.935, 0.28, 0.013, 0.45))
             fig.colorbar(path, cax=cax, label=f"speed along the path ({unit}/s)")
             handles.append(
                 Line2D([], [], color=path.cmap(0.6), linewidth=1.6, label="path (colour: speed)")
@@ -1014,7 +1025,7 @@ def workspace_figure(
         equal_aspect_3d(target, np.vstack(pts))
         target.set_xlabel(f"x{unit}", fontsize=9)
         target.set_ylabel(f"y{unit}", fontsize=9)
-        target.set_zlabel(f"z{unit}", fontsize=9)
+        target.set_zlabel(f"z{unit}", fontsize=9, labelpad=6)
         target.tick_params(labelsize=7)
     if len(set(R1v.tolist())) == 1 and len(set(r1v.tolist())) == 1:
         design = f"R1 = {R1v[0]:.4g}, r1 = {r1v[0]:.4g}"

@@ -230,20 +230,23 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
         ax.yaxis.set_major_locator(MaxNLocator(4))
         ax.tick_params(labelsize=7, length=2, pad=1.5)
         last_row = row == nrows - 1 or (choice.shared and row * ncols + col + ncols >= len(names))
+        # Ticks on the outer edges only: the panels share one rectangle, and
+        # every tick is a costly artist.
         if last_row:
             ax.set_xlabel("R1 (base joint radius)", fontsize=8, labelpad=1)
         else:
-            ax.tick_params(labelbottom=False)
+            ax.set_xticks([])
         if col == 0:
             ax.set_ylabel("r1 (platform joint radius)", fontsize=8, labelpad=1)
         else:
-            ax.tick_params(labelleft=False)
+            ax.set_yticks([])
         if choice.shared:
             ax.set_title(name, fontsize=9, pad=3, y=1.0)
             cax = fig.add_axes(((x + panel_w + 0.08) / width, (y + 0.1 * panel_h) / height,
                                 0.1 / width, 0.8 * panel_h / height))  # fmt: skip
             bar = fig.colorbar(art, cax=cax)
             bar.ax.tick_params(labelsize=7, length=2, pad=1)
+            bar.ax.minorticks_off()
             unit = _label(name)[len(name) :].strip(" ()")
             if unit:
                 bar.set_label(unit, fontsize=7, labelpad=2)
@@ -282,8 +285,9 @@ def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
     """Two features of every node, the Pareto front joined, the chosen node starred."""
     from .choose import Sense, _scaled, pareto_front
 
-    fig = Figure(figsize=(6.0, 4.6), layout="constrained")
-    ax = fig.add_subplot()
+    # A fixed layout: constrained layout would draw the figure twice.
+    fig = Figure(figsize=(6.0, 4.6))
+    ax = fig.add_axes((0.13, 0.11, 0.84, 0.82))
     x, y = choice.columns[a], choice.columns[b]
     senses = dict(zip(choice.objective.features, choice.objective.senses, strict=False))
     sa = senses.get(a, Sense.MAX if a == "margin" else Sense.MIN)
@@ -318,8 +322,8 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
         Rot = box.rotation
     A = R1[:, None] * p.robot.base_dirs
     B = C + (Rot @ (r1[:, None] * p.robot.platform_dirs).T).T
-    fig = Figure(figsize=(6.0, 5.4), layout="constrained")
-    ax = fig.add_subplot(projection="3d")
+    fig = Figure(figsize=(6.0, 5.4))
+    ax = fig.add_axes((0.0, 0.0, 0.95, 0.93), projection="3d")
     for ring, colour, name in (
         (A, "0.3", "base joints A_i"),
         (B, "#D55E00", "platform joints B_i"),
@@ -357,7 +361,8 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
 def png(fig: Figure) -> bytes:
     """A figure as PNG bytes."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=DPI)
+    # Fast zlib: the figures are mostly flat colour, the files barely grow.
+    fig.savefig(buffer, format="png", dpi=DPI, pil_kwargs={"compress_level": 1})
     return buffer.getvalue()
 
 

@@ -323,7 +323,7 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
     A = R1[:, None] * p.robot.base_dirs
     B = C + (Rot @ (r1[:, None] * p.robot.platform_dirs).T).T
     fig = Figure(figsize=(6.0, 5.4))
-    ax = fig.add_axes((0.0, 0.0, 0.95, 0.93), projection="3d")
+    ax: Any = fig.add_axes((0.0, 0.0, 0.95, 0.93), projection="3d")
     for ring, colour, name in (
         (A, "0.3", "base joints A_i"),
         (B, "#D55E00", "platform joints B_i"),

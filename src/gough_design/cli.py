@@ -351,6 +351,30 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
         help="draw the nested exact regions of constraint K at each bound B "
         "(leg_length: K:min:B1,... for its minimum), every other constraint as written",
     )
+    parser.add_argument(
+        "--workspace",
+        action="store_true",
+        help="draw the workspace in 3D instead: the path (coloured by speed), the boxes "
+        "and the robot at one pose for the design --R1/--r1 (default: inside the region)",
+    )
+    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
+        parser.add_argument(
+            f"--{name}",
+            type=numbers,
+            metavar="X[,X...]",
+            help=f"--workspace: the design's {what} (one number, or one per leg)",
+        )
+    parser.add_argument(
+        "--pose",
+        type=int,
+        metavar="K",
+        help="--workspace: draw the robot at the start of segment K (default 1)",
+    )
+    parser.add_argument(
+        "--units",
+        metavar="NAME",
+        help="the problem's length unit, for the axis labels and the area (e.g. mm)",
+    )
     add_tolerance_argument(parser)
 
 
@@ -396,9 +420,14 @@ def _plot(args: argparse.Namespace) -> int:
     problem = load(args)
     if args.paving:
         paving = _read_paving(args.paving, problem)
-        save_figure(_figure(problem, None, paving=paving), args.output)
+        save_figure(_figure(problem, None, paving=paving, units=args.units), args.output)
         count = sum(len(b) for b in paving.values())
         print(f"{count} boxes -> {args.output}", file=sys.stderr)
+        return 0
+    if args.workspace:
+        fig, what = choose_commands.workspace_figure(problem, args)
+        save_figure(fig, args.output)
+        print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     if args.levels:
         fig, what = choose_commands.levels_figure(problem, args.levels, args.tolerance)
@@ -407,7 +436,7 @@ def _plot(args: argparse.Namespace) -> int:
         return 0
     started = time.perf_counter()
     regions = correct_region(problem, args.tolerance)
-    fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance)
+    fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
     elapsed = time.perf_counter() - started
     save_figure(fig, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)

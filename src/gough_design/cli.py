@@ -60,6 +60,7 @@ from .output import (
     json_text,
     region_feature_collection,
     save_figure,
+    significant,
     write_json,
 )
 from .problem import JointAngle, LegLength, LegVelocity, Planes, Problem
@@ -186,8 +187,9 @@ def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
     rectangle = (hi_R1 - lo_R1) * (hi_r1 - lo_r1)
     if list(regions) == [None]:
         area = regions[None].area
-        return f"area {area:.4g} ({100 * area / rectangle:.1f} % of the rectangle)"
-    return "areas " + ", ".join(f"leg {key} {region.area:.4g}" for key, region in regions.items())
+        return f"area {significant(area)} ({100 * area / rectangle:.1f} % of the rectangle)"
+    areas = (f"leg {key} {significant(region.area)}" for key, region in regions.items())
+    return "areas " + ", ".join(areas)
 
 
 # --- check --------------------------------------------------------------------------

@@ -17,6 +17,7 @@ import contextlib
 import errno
 import io
 import json
+import math
 import os
 import secrets
 import stat
@@ -46,6 +47,7 @@ __all__ = [
     "region_feature_collection",
     "region_geometry",
     "save_figure",
+    "significant",
     "write_json",
 ]
 
@@ -353,6 +355,21 @@ def _fsync_directory(directory: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+def significant(x: float, digits: int = 4) -> str:
+    """``x`` to about ``digits`` significant digits, without an exponent where it reads
+    better: 100046 -> "100046" (``:.4g`` would print "1e+05"), 0.63452 -> "0.6345".
+
+    >>> significant(100046.3), significant(0.634519), significant(0.0), significant(3e-9)
+    ('100046', '0.6345', '0', '3e-09')
+    """
+    if x == 0 or not math.isfinite(x):
+        return f"{x:g}"
+    magnitude = math.floor(math.log10(abs(x)))
+    if not -4 <= magnitude < 9:
+        return f"{x:.{digits}g}"
+    return f"{x:.{max(0, digits - 1 - magnitude)}f}"
 
 
 def json_text(obj: Any) -> str:

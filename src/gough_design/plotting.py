@@ -34,6 +34,7 @@ from shapely.geometry.base import BaseGeometry
 from shapely.geometry.polygon import orient
 
 from .conics import polylines
+from .output import significant
 from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
 from .region import correct_region, design_curves
 
@@ -348,14 +349,16 @@ def _annotate(
         return
     if region is not None:
         parts = len(_polygons(region))
-        label = f"area {region.area:.4g}{square}" + (f" ({parts} parts)" if parts > 1 else "")
+        label = f"area {significant(region.area)}{square}" + (
+            f" ({parts} parts)" if parts > 1 else ""
+        )
         covered = region
     elif boxes is not None:
         xy, cls = boxes
         areas = (xy[:, 2] - xy[:, 0]) * (xy[:, 3] - xy[:, 1])
         inner = float(areas[cls == "inner"].sum())
         upper = inner + float(areas[cls == "boundary"].sum())
-        label = f"area in [{inner:.4g}, {upper:.4g}]{square}"
+        label = f"area in [{significant(inner)}, {significant(upper)}]{square}"
         keep = cls != "outer"
         covered = shapely.union_all(shapely.box(*xy[keep].T)) if keep.any() else None
     else:

@@ -17,7 +17,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from gough_design import UnsupportedError, load_problem
+from gough_design import load_problem
 from gough_design.cli import main
 from gough_design.errors import ProblemError
 from gough_design.evaluate import check
@@ -538,17 +538,13 @@ def test_check_table_and_json_name_the_segment(tmp_path: Path, capsys) -> None: 
     assert main(["check", str(tmp_path / "problem.toml"), "--R1", "0.5", "--r1", "0.05"]) == 0
 
 
-def test_certified_engine_refuses_along_path(tmp_path: Path, capsys) -> None:  # noqa: ANN001
-    from gough_design.certify import pave, verify
-
+def test_certified_engine_reads_along_path(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    """verify and pave take along_path (tests/test_certify_paths.py checks the values)."""
     problem = load_problem(write(tmp_path, PLUNGE))
-    with pytest.raises(UnsupportedError, match=r"constraint\[1\].along_path"):
-        verify(problem, 1.0, 0.5)
-    with pytest.raises(UnsupportedError, match=r"constraint\[1\].along_path"):
-        pave(problem, 0.1)
     status = main(["verify", str(tmp_path / "problem.toml"), "--R1", "1", "--r1", "0.5"])
-    err = capsys.readouterr().err
-    assert status == 2 and err.count("\n") == 1 and "along_path" in err
+    out = capsys.readouterr().out
+    assert status == 0 and "segment 1 (plunge)" in out and "velocity path" in out
+    assert problem.constraints[0].along_path
 
 
 def test_only_zero_path_speeds(tmp_path: Path) -> None:

@@ -803,21 +803,6 @@ class Problem:
                     f"{c.max.size} bounds for {self.robot.legs} legs; give one or one per leg",
                 )
 
-    def refuse_path_velocities(self, engine: str) -> None:
-        """Raise :class:`~gough_design.errors.UnsupportedError` if a constraint has ``along_path``.
-
-        The certified engine (``verify``, ``pave``) does not check path
-        velocities yet; rather than answer without them, it refuses.
-        """
-        for j, c in enumerate(self.constraints, start=1):
-            if isinstance(c, LegVelocity) and c.along_path:
-                from .errors import UnsupportedError
-
-                raise UnsupportedError(
-                    f"constraint[{j}].along_path: `gough-design {engine}` does not check "
-                    "path velocities yet; use `gough-design region` or `check`"
-                )
-
     @property
     def has_orientation_ranges(self) -> bool:
         """Whether some piece of the workspace spans a range of orientations."""

@@ -75,8 +75,9 @@ def _g(x: float | None, infinite: str) -> str:
 
 def _witness(w: dict[str, Any]) -> str:
     pose = w["pose"]
+    name = f" ({pose['name']})" if pose.get("name") is not None else ""
     where = (
-        f"segment {pose['segment']}, lambda {pose['lambda']:.6g}"
+        f"segment {pose['segment']}{name}, lambda {pose['lambda']:.6g}"
         if "segment" in pose
         else "box {} at ({})".format(pose["box"], ", ".join(f"{v:.6g}" for v in pose["point"]))
     )

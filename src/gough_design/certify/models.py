@@ -61,11 +61,13 @@ from .intervals import DEG, Interval, cos, down, sin, sqr, sqrt, up
 
 __all__ = [
     "NVAR",
+    "PATH",
     "Evaluation",
     "Model",
     "Quantity",
     "Targets",
     "build",
+    "path_velocity",
 ]
 
 Array = NDArray[np.float64]
@@ -104,7 +106,9 @@ class Targets:
     group: NDArray[np.int64]
     leg: NDArray[np.int64]
     piece: NDArray[np.int64]
-    motion: NDArray[np.int64]  #: velocity index (>= 0), twist index (< 0: -1 - j), or 0
+    #: velocity index (>= 0), twist index (< 0: -1 - j), :data:`PATH` (the piece's
+    #: path velocity), or 0
+    motion: NDArray[np.int64]
     sign: Array
     divisor: Array  #: the objective is sign * f / divisor
     #: ``|objective| <= cap`` is known exactly (a translation within its bound at
@@ -353,6 +357,22 @@ def pieces(problem: Problem) -> list[_Piece]:
     return out
 
 
+#: The ``motion`` of a target whose velocity is its segment's path velocity.
+PATH = np.iinfo(np.int64).max
+
+
+def path_velocity(c: LegVelocity, pc: _Piece) -> Array | None:
+    """The path velocity constraint ``c`` checks on piece ``pc``, if any.
+
+    With ``along_path``, a segment with a speed (and a length) moves at
+    ``speed * (to - from) / |to - from|``: one more velocity, on that
+    segment only.
+    """
+    if not c.along_path or not isinstance(pc.item, Segment):
+        return None
+    return pc.item.path_velocity
+
+
 def _piece_box(pc: _Piece) -> tuple[Array, Array]:
     lo = np.zeros(NVAR)
     hi = np.zeros(NVAR)
@@ -422,6 +442,7 @@ def build(
             )
             for name, ratio in names:
                 q = quantity(j, name, "max")
+                before = len(rows.rows)
                 for leg in legs:
                     b = c.bound(leg)
                     thr = (b, b) if for_pave else (np.inf, np.inf)
@@ -460,6 +481,45 @@ def build(
                                     omega_deg=tw[3:],
                                     divisor=div,
                                 )
+                        # along_path: the segment's own path velocity, on it only.
+                        Vp = path_velocity(c, pcs[pi])
+                        if Vp is None:
+                            continue
+                        rail = rails[leg] if rails is not None else None
+                        trivial = _never_exceeds(Vp, b, rail)
+                        if for_pave and trivial:
+                            continue
+                        for sign in (1.0, -1.0):
+                            rows.add(
+                                quantity=q,
+                                family=fam_v,
+                                leg=leg,
+                                piece=pi,
+                                sign=sign,
+                                thr=thr,
+                                motion=PATH,
+                                V=Vp,
+                                divisor=div,
+                                cap=(1.0 if ratio else b) if trivial else np.inf,
+                            )
+                if not for_pave and len(rows.rows) == before:
+                    # along_path alone, and no segment moves (speed 0, or no length):
+                    # every leg is at rest, its speed 0, at a segment with a speed.
+                    pi = next(
+                        i for i, pc in enumerate(pcs) if getattr(pc.item, "speed", None) is not None
+                    )
+                    for leg in legs:
+                        rows.add(
+                            quantity=q,
+                            family=fam_v,
+                            leg=leg,
+                            piece=pi,
+                            sign=1.0,
+                            thr=(np.inf, np.inf),
+                            motion=PATH,
+                            V=np.zeros(3),
+                            divisor=c.bound(leg) if ratio else 1.0,
+                        )
         elif isinstance(c, (LegLength, RailStroke)):
             fam = "length" if isinstance(c, LegLength) else "s_stroke"
             lo_name, hi_name = (

@@ -192,7 +192,6 @@ def pave(problem: Problem, eps: float, progress: Progress | None = None) -> Pavi
     """
     if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
         raise ProblemError("eps", f"must be a positive number, got {eps!r}")
-    problem.refuse_path_velocities("pave")
     keys = problem.plane_keys
     planes: dict[Key, PlanePaving] = {}
     stats: dict[str, Any] = {"evaluations": 0, "rounds": 0, "peak_items": 0}

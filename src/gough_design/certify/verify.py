@@ -31,7 +31,7 @@ from ..problem import (
 )
 from .bnb import Bound, maximize
 from .intervals import down, up
-from .models import Model, Quantity, quiet
+from .models import PATH, Model, Quantity, quiet
 
 __all__ = ["DEFAULT_RELATIVE_EPS", "verify"]
 
@@ -88,7 +88,9 @@ def _floors(problem: Problem, model: Model, R1: Array, r1: Array) -> list[float]
                 )
                 for t in c.twists
             ]
-            m = max(motion)
+            if c.along_path:
+                motion += [float(p.speed or 0.0) for p in problem.segments]
+            m = max(motion, default=0.0)
             scale = m / float(np.min(c.max)) if q.name == "max_ratio" else m
         elif q.name == "min_discriminant":
             scale = size * size
@@ -158,7 +160,6 @@ def verify(
     """
     if eps is not None and not (math.isfinite(eps) and eps > 0):
         raise ProblemError("eps", f"must be a positive number, got {eps!r}")
-    problem.refuse_path_velocities("verify")
     with quiet():
         return _verify(problem, R1, r1, eps)
 
@@ -317,7 +318,7 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     m = int(T.motion[target])
     family = model.groups[int(T.group[target])].family
     if family in ("speed", "s_speed"):
-        rec["velocity"] = m + 1
+        rec["velocity"] = "path" if m == PATH else m + 1
     elif family in ("twist", "s_twist"):
         rec["twist"] = -m
     return rec

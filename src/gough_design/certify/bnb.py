@@ -65,6 +65,42 @@ def corner_points(lo: Array, hi: Array, free: NDArray[np.int64]) -> Array:
     return np.array(pts)
 
 
+def all_corner_points(
+    targets: NDArray[np.int64], lo: Array, hi: Array, free: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], Array]:
+    """:func:`corner_points` of every box, vectorised: (targets, points), box by box.
+
+    The order is that of calling :func:`corner_points` on each box in turn.
+    """
+    n = len(targets)
+    if not n:
+        return targets, np.zeros((0, lo.shape[1]))
+    free = np.asarray(free, np.int64)
+    varying = lo[:, free] < hi[:, free]
+    patterns, inverse = np.unique(varying, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    rows_out: list[NDArray[np.int64]] = []
+    rank_out: list[NDArray[np.int64]] = []
+    pts_out: list[Array] = []
+    for k, pattern in enumerate(patterns):
+        rows = np.flatnonzero(inverse == k)
+        cols = free[pattern]
+        mid = 0.5 * (lo[rows] + hi[rows])
+        for rank, corner in enumerate(itertools.product((0, 1), repeat=len(cols))):
+            x = mid.copy()
+            for bit, j in zip(corner, cols, strict=True):
+                x[:, j] = hi[rows, j] if bit else lo[rows, j]
+            pts_out.append(x)
+            rows_out.append(rows)
+            rank_out.append(np.full(len(rows), rank))
+        pts_out.append(np.clip(mid, lo[rows], hi[rows]))
+        rows_out.append(rows)
+        rank_out.append(np.full(len(rows), 1 << len(cols)))
+    rows_all = np.concatenate(rows_out)
+    order = np.lexsort((np.concatenate(rank_out), rows_all))
+    return targets[rows_all[order]], np.concatenate(pts_out)[order]
+
+
 def maximize(
     model: Model,
     targets: NDArray[np.int64],
@@ -86,6 +122,9 @@ def maximize(
     lo, hi : (T, 8) each target's box.
     done : callable ``(quantity, L, U) -> bool``
         Whether the enclosure ``[L, U]`` of the quantity's maximum is tight enough.
+    max_rounds, max_boxes : the limits: past ``max_rounds`` rounds, or with more
+        boxes left than ``max_boxes`` (or twice the targets, if more), the
+        enclosures reached are returned, not converged.
     free : variables refined (the others must be thin).
     seeds : optional ``(targets, points)`` evaluated first for ``L`` (closed forms).
 
@@ -109,9 +148,7 @@ def maximize(
                 wit[int(q)] = (int(tg[k]), x[k].copy(), (float(vlo[k]), float(vhi[k])))
 
     # Seed L with the vertices and centres of every target's box.
-    corners = [corner_points(lo[i], hi[i], free) for i in range(len(targets))]
-    sx = np.concatenate(corners)
-    st = np.repeat(targets, [len(c) for c in corners])
+    st, sx = all_corner_points(np.asarray(targets, np.int64), lo, hi, free)
     if seeds is not None and len(seeds[0]):
         st = np.concatenate([st, seeds[0]])
         sx = np.concatenate([sx, seeds[1]])
@@ -119,6 +156,12 @@ def maximize(
     raise_lower(st, sx, sv.lo, sv.hi)
 
     box_of = {int(t): i for i, t in enumerate(targets)}
+
+    def lower_of(qs: NDArray[np.int64]) -> Array:
+        """``L`` of each entry's quantity."""
+        keys = np.fromiter(L, np.int64, len(L))
+        values = np.fromiter(L.values(), float, len(L))
+        return values[np.searchsorted(keys, qs)] if len(keys) else np.zeros(0)
 
     def polish() -> None:
         """Local ascent from each unfinished quantity's witness: a better ``L`` prunes more."""
@@ -145,7 +188,7 @@ def maximize(
         ev = model.evaluate(tg, blo, bhi)
         raise_lower(tg, ev.mid, ev.mid_lo, ev.mid_hi)
         qs = q_of[tg]
-        Lq = np.array([L[int(q)] for q in qs])
+        Lq = lower_of(qs)
         keep = ev.hi >= Lq
         for q in L:
             if q in finished:
@@ -154,10 +197,12 @@ def maximize(
             U[q] = max(L[q], float(ev.hi[sel].max())) if sel.any() else L[q]
             if done(q, L[q], U[q]) or not sel.any():
                 finished[q] = True
-        keep &= np.array([int(q) not in finished for q in qs])
+        keep &= ~np.isin(qs, np.fromiter(finished, np.int64, len(finished)))
         if not keep.any():
             break
-        if rounds >= max_rounds or len(tg) > max_boxes:
+        # The boxes left, against the limit: at least twice the targets, which the
+        # first round evaluates all of (one per target) and mostly drops.
+        if rounds >= max_rounds or int(keep.sum()) > max(max_boxes, 2 * len(targets)):
             for q in L:
                 finished.setdefault(q, False)
             break

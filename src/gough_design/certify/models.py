@@ -154,6 +154,12 @@ class Evaluation:
     mid_hi: Array
 
 
+_EVALUATION_FIELDS = ("lo", "hi", "grad_lo", "grad_hi", "mid", "mid_lo", "mid_hi")
+
+#: Items evaluated at once by :class:`Model` (bounds the temporaries' memory).
+CHUNK = 8192
+
+
 # --- kinematics, generic over floats, intervals and gradients -------------------------
 
 
@@ -331,6 +337,17 @@ def _never_exceeds(V: Array, bound: float, rail: Array | None = None) -> bool:
     along the rail, ``V = c e``, gives the same speed ``c`` at every pose:
     true when ``V`` is exactly parallel to ``rail`` and ``|c| <= bound``.
     """
+    # Far from equality a float computation decides it (relative error a few
+    # ulps); near it, rational arithmetic does.
+    Va = np.asarray(V, float)
+    v2, bb = float(Va @ Va), float(bound) ** 2
+    if rail is None and abs(v2 - bb) > 1e-9 * max(v2, bb):
+        return v2 < bb
+    if rail is not None:
+        ea = np.asarray(rail, float)
+        off = np.cross(Va, ea)
+        if float(off @ off) > 1e-18 * v2 * float(ea @ ea):
+            return False  # clearly not along the rail
     Vq = [Fraction(float(x)) for x in V]
     b2 = Fraction(float(bound)) ** 2
     if rail is None:
@@ -390,14 +407,53 @@ def _piece_box(pc: _Piece) -> tuple[Array, Array]:
     return lo, hi
 
 
+_FAMILY_NAMES = tuple(_FAMILIES)
+
+# Columns of a target row: name -> (default, width).
+_COLUMNS: dict[str, tuple[Any, int]] = {
+    "quantity": (0, 1),
+    "family": (0, 1),
+    "leg": (0, 1),
+    "piece": (0, 1),
+    "sign": (1.0, 1),
+    "thr_lo": (np.inf, 1),
+    "thr_hi": (np.inf, 1),
+    "strict": (False, 1),
+    "motion": (0, 1),
+    "V": (0.0, 3),
+    "omega_deg": (0.0, 3),
+    "divisor": (1.0, 1),
+    "cap": (np.inf, 1),
+    "axis": (0.0, 3),
+}
+
+
 class _Rows:
-    """Collects target rows, then stacks them into :class:`Targets`."""
+    """Collects target rows block by block (columns as arrays), then stacks them."""
 
     def __init__(self) -> None:
-        self.rows: list[dict[str, Any]] = []
+        self.blocks: list[tuple[int, dict[str, Any]]] = []
 
-    def add(self, **row: Any) -> None:
-        self.rows.append(row)
+    def add(self, n: int, **cols: Any) -> None:
+        """``n`` rows; each column an array of ``n`` (rows) or one value for all."""
+        if n:
+            if isinstance(cols["family"], str):
+                cols["family"] = _FAMILY_NAMES.index(cols["family"])
+            self.blocks.append((n, cols))
+
+    def __len__(self) -> int:
+        return sum(n for n, _ in self.blocks)
+
+    def column(self, name: str) -> NDArray[Any]:
+        default, width = _COLUMNS[name]
+        dtype = np.asarray(default).dtype
+        parts = []
+        for n, cols in self.blocks:
+            value = np.asarray(cols.get(name, default), dtype=dtype)
+            parts.append(np.broadcast_to(value, (n, width) if width > 1 else (n,)))
+        if not parts:
+            return np.zeros((0, width) if width > 1 else (0,), dtype)
+        return np.concatenate(parts)
 
 
 def build(
@@ -407,13 +463,16 @@ def build(
 
     ``for_pave``: thresholds are the constraints' bounds and only bounded
     sides are kept; otherwise (``verify``) every reported quantity gets its
-    targets.
+    targets.  Rows come leg by leg, then piece by piece (for a velocity
+    bound: the velocities, the twists, then the piece's path velocity, each
+    with both signs); the tables are built as arrays, once per block.
     """
     rows = _Rows()
     quantities: list[Quantity] = []
     sliding = problem.robot.kind is RobotKind.SLIDING
     rails = problem.robot.rail_dirs if sliding else None
     pcs = pieces(problem)
+    every = np.arange(len(pcs))
 
     def quantity(j: int, name: str, transform: str) -> int:
         quantities.append(Quantity(j, name, transform))
@@ -421,105 +480,24 @@ def build(
 
     def each_pose(q: int, family: str, sign: float, thr: tuple[float, float], **extra: Any) -> None:
         for leg in legs:
-            for pi in range(len(pcs)):
-                rows.add(quantity=q, family=family, leg=leg, piece=pi, sign=sign, thr=thr, **extra)
+            rows.add(
+                len(pcs),
+                quantity=q,
+                family=family,
+                leg=leg,
+                piece=every,
+                sign=sign,
+                thr_lo=thr[0],
+                thr_hi=thr[1],
+                **extra,
+            )
 
     if sliding:
         q = quantity(-1, "min_discriminant", "min")
         each_pose(q, "s_disc", -1.0, (0.0, 0.0), strict=True)
     for j, c in enumerate(problem.constraints):
         if isinstance(c, LegVelocity):
-            fam_v, fam_t = ("s_speed", "s_twist") if sliding else ("speed", "twist")
-            maxes = np.atleast_1d(np.asarray(c.max, float))
-            uniform = maxes.size == 1 or bool(np.all(maxes == maxes[0]))
-            names = (
-                [("max_speed", False)]
-                if for_pave or uniform
-                else [
-                    ("max_speed", False),
-                    ("max_ratio", True),
-                ]
-            )
-            for name, ratio in names:
-                q = quantity(j, name, "max")
-                before = len(rows.rows)
-                for leg in legs:
-                    b = c.bound(leg)
-                    thr = (b, b) if for_pave else (np.inf, np.inf)
-                    div = b if ratio else 1.0
-                    for pi in range(len(pcs)):
-                        for k, V in enumerate(c.velocities):
-                            rail = rails[leg] if rails is not None else None
-                            trivial = _never_exceeds(V, b, rail)
-                            if for_pave and trivial:
-                                continue  # the speed is within the bound at every pose
-                            for sign in (1.0, -1.0):
-                                rows.add(
-                                    quantity=q,
-                                    family=fam_v,
-                                    leg=leg,
-                                    piece=pi,
-                                    sign=sign,
-                                    thr=thr,
-                                    motion=k,
-                                    V=V,
-                                    divisor=div,
-                                    # |f| <= b exactly, so |f / div| <= b / div: 1 or b
-                                    cap=(1.0 if ratio else b) if trivial else np.inf,
-                                )
-                        for k, tw in enumerate(c.twists):
-                            for sign in (1.0, -1.0):
-                                rows.add(
-                                    quantity=q,
-                                    family=fam_t,
-                                    leg=leg,
-                                    piece=pi,
-                                    sign=sign,
-                                    thr=thr,
-                                    motion=-1 - k,
-                                    V=tw[:3],
-                                    omega_deg=tw[3:],
-                                    divisor=div,
-                                )
-                        # along_path: the segment's own path velocity, on it only.
-                        Vp = path_velocity(c, pcs[pi])
-                        if Vp is None:
-                            continue
-                        rail = rails[leg] if rails is not None else None
-                        trivial = _never_exceeds(Vp, b, rail)
-                        if for_pave and trivial:
-                            continue
-                        for sign in (1.0, -1.0):
-                            rows.add(
-                                quantity=q,
-                                family=fam_v,
-                                leg=leg,
-                                piece=pi,
-                                sign=sign,
-                                thr=thr,
-                                motion=PATH,
-                                V=Vp,
-                                divisor=div,
-                                cap=(1.0 if ratio else b) if trivial else np.inf,
-                            )
-                if not for_pave and len(rows.rows) == before:
-                    # along_path alone, and no segment moves (speed 0, or no length):
-                    # every leg is at rest, its speed 0, at a segment with a speed.
-                    pi = next(
-                        i for i, pc in enumerate(pcs) if getattr(pc.item, "speed", None) is not None
-                    )
-                    for leg in legs:
-                        rows.add(
-                            quantity=q,
-                            family=fam_v,
-                            leg=leg,
-                            piece=pi,
-                            sign=1.0,
-                            thr=(np.inf, np.inf),
-                            motion=PATH,
-                            V=np.zeros(3),
-                            divisor=c.bound(leg) if ratio else 1.0,
-                        )
+            _speed_rows(rows, c, j, quantity, pcs, legs, rails, for_pave)
         elif isinstance(c, (LegLength, RailStroke)):
             fam = "length" if isinstance(c, LegLength) else "s_stroke"
             lo_name, hi_name = (
@@ -544,93 +522,227 @@ def build(
             each_pose(q, fam, -1.0, thr, axis=c.axis)
         else:  # pragma: no cover - the problem model admits no other kind
             raise TypeError(f"unknown constraint {c!r}")
-    targets, groups = _stack(problem, rows.rows, pcs)
+    targets, groups = _stack(problem, rows, pcs)
     return targets, groups, quantities
 
 
-def _stack(
-    problem: Problem, rows: list[dict[str, Any]], pcs: list[_Piece]
-) -> tuple[Targets, list[Group]]:
-    robot = problem.robot
-    T = len(rows)
-    groups: dict[Group, int] = {}
-    gid = np.zeros(T, np.int64)
-    box_lo = np.zeros((T, NVAR))
-    box_hi = np.zeros((T, NVAR))
-    pboxes = [_piece_box(pc) for pc in pcs]
-    for i, r in enumerate(rows):
-        pc = pcs[r["piece"]]
-        g = Group(r["family"], pc.kind, pc.item.euler_range_deg is not None, pc.item.euler_seq)
-        gid[i] = groups.setdefault(g, len(groups))
-        box_lo[i], box_hi[i] = pboxes[r["piece"]]
-    legs = np.array([r["leg"] for r in rows], np.int64)
-    piece = np.array([r["piece"] for r in rows], np.int64)
-
-    def vecs(name: str, default: Sequence[float] = (0.0, 0.0, 0.0)) -> Array:
-        return np.array([r.get(name, default) for r in rows], float).reshape(T, 3)
-
-    start = np.array(
-        [pcs[k].item.start if pcs[k].kind == "segment" else np.zeros(3) for k in piece]
+def _speed_rows(
+    rows: _Rows,
+    c: LegVelocity,
+    j: int,
+    quantity: Callable[[int, str, str], int],
+    pcs: list[_Piece],
+    legs: Sequence[int],
+    rails: Array | None,
+    for_pave: bool,
+) -> None:
+    """The rows of a ``leg_velocity`` constraint: velocities, twists, path velocities."""
+    sliding = rails is not None
+    fam_v, fam_t = ("s_speed", "s_twist") if sliding else ("speed", "twist")
+    maxes = np.atleast_1d(np.asarray(c.max, float))
+    uniform = maxes.size == 1 or bool(np.all(maxes == maxes[0]))
+    names = (
+        [("max_speed", False)]
+        if for_pave or uniform
+        else [("max_speed", False), ("max_ratio", True)]
     )
-    end = np.array([pcs[k].item.end if pcs[k].kind == "segment" else np.zeros(3) for k in piece])
-    start = start.reshape(T, 3)
-    end = end.reshape(T, 3)
-    omega = Interval(vecs("omega_deg")) * DEG
-    fixed_ang = (box_lo[:, 5], box_lo[:, 6], box_lo[:, 7])
+    n = len(pcs)
+    path = [path_velocity(c, pc) for pc in pcs]
+    moving = np.array([v is not None for v in path], bool)
+    path_V = np.array([v if v is not None else np.zeros(3) for v in path]).reshape(n, 3)
+    V, tw = c.velocities, c.twists
+    signs = np.array([1.0, -1.0])
+    for name, ratio in names:
+        q = quantity(j, name, "max")
+        before = len(rows)
+        for leg in legs:
+            b = c.bound(leg)
+            rail = rails[leg] if rails is not None else None
+            thr = (b, b) if for_pave else (np.inf, np.inf)
+            div = b if ratio else 1.0
+            capped = 1.0 if ratio else b  # |f| <= b exactly, so |f / div| <= b / div: 1 or b
+            trivial_v = np.array([_never_exceeds(v, b, rail) for v in V], bool).reshape(len(V))
+            kept_v = np.flatnonzero(~trivial_v) if for_pave else np.arange(len(V))
+            trivial_p = np.zeros(n, bool)
+            for pi in np.flatnonzero(moving):
+                trivial_p[pi] = _never_exceeds(path_V[pi], b, rail)
+            kept_p = np.flatnonzero(moving & ~trivial_p) if for_pave else np.flatnonzero(moving)
+            # One block per kind of motion, (piece, k, sign) each; then sorted piece by piece.
+            blocks = []
+            for cls, ks, pcs_of in (
+                (0, kept_v, None),
+                (1, np.arange(len(tw)), None),
+                (2, np.zeros(1, np.int64), kept_p),
+            ):
+                p_idx = np.arange(n) if pcs_of is None else pcs_of
+                P, K, S = np.meshgrid(p_idx, ks, np.arange(2), indexing="ij")
+                blocks.append((cls, P.ravel(), K.ravel(), S.ravel()))
+            piece = np.concatenate([b_[1] for b_ in blocks])
+            k = np.concatenate([b_[2] for b_ in blocks])
+            s = np.concatenate([b_[3] for b_ in blocks])
+            kind = np.concatenate([np.full(len(b_[1]), b_[0]) for b_ in blocks])
+            order = np.lexsort((s, k, kind, piece))
+            piece, k, s, kind = piece[order], k[order], s[order], kind[order]
+            vel, twi, pth = kind == 0, kind == 1, kind == 2
+            Vrow = np.zeros((len(piece), 3))
+            Vrow[vel] = V[k[vel]]
+            Vrow[twi] = tw[k[twi], :3]
+            Vrow[pth] = path_V[piece[pth]]
+            omega = np.zeros((len(piece), 3))
+            omega[twi] = tw[k[twi], 3:]
+            motion = np.where(vel, k, np.where(twi, -1 - k, PATH))
+            trivial = np.zeros(len(piece), bool)
+            trivial[vel] = trivial_v[k[vel]]
+            trivial[pth] = trivial_p[piece[pth]]
+            rows.add(
+                len(piece),
+                quantity=q,
+                family=np.where(twi, _FAMILY_NAMES.index(fam_t), _FAMILY_NAMES.index(fam_v)),
+                leg=leg,
+                piece=piece,
+                sign=signs[s],
+                thr_lo=thr[0],
+                thr_hi=thr[1],
+                motion=motion,
+                V=Vrow,
+                omega_deg=omega,
+                divisor=div,
+                cap=np.where(trivial, capped, np.inf),
+            )
+        if not for_pave and len(rows) == before:
+            # along_path alone, and no segment moves (speed 0, or no length):
+            # every leg is at rest, its speed 0, at a segment with a speed.
+            at = next(i for i, pc in enumerate(pcs) if getattr(pc.item, "speed", None) is not None)
+            for leg in legs:
+                rows.add(
+                    1,
+                    quantity=q,
+                    family=fam_v,
+                    leg=leg,
+                    piece=at,
+                    motion=PATH,
+                    divisor=c.bound(leg) if ratio else 1.0,
+                )
+
+
+def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, list[Group]]:
+    robot = problem.robot
+    col = rows.column
+    piece = col("piece").astype(np.int64)
+    legs = col("leg").astype(np.int64)
+    family = col("family").astype(np.int64)
+    T = len(piece)
+    # Per piece, once: its box, ends, kind, orientation.
+    n = len(pcs)
+    pboxes = [_piece_box(pc) for pc in pcs]
+    p_lo = np.array([b[0] for b in pboxes]).reshape(n, NVAR)
+    p_hi = np.array([b[1] for b in pboxes]).reshape(n, NVAR)
+    p_start = np.array(
+        [pc.item.start if isinstance(pc.item, Segment) else np.zeros(3) for pc in pcs]
+    ).reshape(n, 3)
+    p_end = np.array(
+        [pc.item.end if isinstance(pc.item, Segment) else np.zeros(3) for pc in pcs]
+    ).reshape(n, 3)
+    seq_names = sorted({pc.item.euler_seq for pc in pcs})
+    p_seq = np.array([seq_names.index(pc.item.euler_seq) for pc in pcs], np.int64)
+    p_box = np.array([pc.kind == "box" for pc in pcs], np.int64)
+    p_ranged = np.array([pc.item.euler_range_deg is not None for pc in pcs], np.int64)
+
+    # Groups (family, kind of piece, orientation range, sequence), in order of appearance.
+    key = np.stack([family, p_box[piece], p_ranged[piece], p_seq[piece]], axis=1)
+    if T:
+        uniq, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        order = np.argsort(first)
+        rank = np.empty(len(order), np.int64)
+        rank[order] = np.arange(len(order))
+        gid = rank[inverse.reshape(-1)]
+        groups = [
+            Group(
+                _FAMILY_NAMES[int(f)],
+                "box" if b else "segment",
+                bool(r),
+                seq_names[int(sq)],
+            )
+            for f, b, r, sq in uniq[order]
+        ]
+    else:
+        gid, groups = np.zeros(0, np.int64), []
+    box_lo, box_hi = p_lo[piece], p_hi[piece]
+    start = p_start[piece]
+    omega = Interval(col("omega_deg")) * DEG
     v = robot.platform_dirs[legs] if T else np.zeros((0, 3))
-    seqs = [pcs[k].item.euler_seq for k in piece]
-    # Fixed orientations: turn v and the platform axes once, as thin intervals.
-    w = _turn_by_seq(v, fixed_ang, seqs)
-    axis = vecs("axis")
+    axis = col("axis")
+    # Fixed orientations: turn v and the platform axes once per (piece, vector),
+    # as thin intervals.
+    w = _turn_rows(piece, legs, robot.platform_dirs, p_lo, p_seq, seq_names)
+    axes, axis_id = np.unique(axis, axis=0, return_inverse=True) if T else (np.zeros((0, 3)), piece)
+    axis_turned = _turn_rows(piece, axis_id.reshape(-1), axes, p_lo, p_seq, seq_names)
     params: dict[str, Any] = {
         "u": robot.base_dirs[legs] if T else np.zeros((0, 3)),
         "v": v,
         "w_fixed": w,
         "start": start,
-        "disp": Interval(end) - start,
-        "V": vecs("V"),
+        "disp": Interval(p_end[piece]) - start,
+        "V": col("V"),
         "omega": omega,
         "axis": axis,
-        "axis_turned": _turn_by_seq(axis, fixed_ang, seqs),
+        "axis_turned": axis_turned,
     }
     if robot.kind is RobotKind.SLIDING:
         assert robot.leg_length is not None and robot.rail_dirs is not None
         params["e"] = robot.rail_dirs[legs]
         params["L2"] = Interval(robot.leg_length[legs]).sqr()
-    thr = np.array([r["thr"] for r in rows], float).reshape(T, 2)
     targets = Targets(
-        quantity=np.array([r["quantity"] for r in rows], np.int64),
+        quantity=col("quantity").astype(np.int64),
         group=gid,
         leg=legs,
         piece=piece,
-        motion=np.array([r.get("motion", 0) for r in rows], np.int64),
-        sign=np.array([r["sign"] for r in rows], float),
-        divisor=np.array([r.get("divisor", 1.0) for r in rows], float),
-        cap=np.array([r.get("cap", np.inf) for r in rows], float),
-        thr_lo=thr[:, 0],
-        thr_hi=thr[:, 1],
-        strict=np.array([r.get("strict", False) for r in rows], bool),
+        motion=col("motion").astype(np.int64),
+        sign=col("sign"),
+        divisor=col("divisor"),
+        cap=col("cap"),
+        thr_lo=col("thr_lo"),
+        thr_hi=col("thr_hi"),
+        strict=col("strict"),
         box_lo=box_lo,
         box_hi=box_hi,
         params=params,
     )
-    return targets, sorted(groups, key=groups.__getitem__)
+    return targets, groups
 
 
-def _turn_by_seq(x: Array, ang: tuple[Array, Array, Array], seqs: list[str]) -> Interval:
-    """``Rot x`` row by row for thin angles, grouped by Euler sequence."""
-    T = len(x)
-    lo = np.zeros((T, 3))
-    hi = np.zeros((T, 3))
-    for seq in set(seqs):
-        sel = np.array([s == seq for s in seqs], bool)
-        a = tuple(Interval(ak[sel]) for ak in ang)
-        r = rotate((x[sel, 0], x[sel, 1], x[sel, 2]), a, seq)
+def _turn_rows(
+    piece: NDArray[np.int64],
+    which: NDArray[np.int64],
+    vectors: Array,
+    p_lo: Array,
+    p_seq: NDArray[np.int64],
+    seq_names: list[str],
+) -> Interval:
+    """``Rot(piece) vectors[which]`` row by row, once per distinct (piece, vector).
+
+    The rotation is the piece's fixed orientation (its box's lower angles),
+    in interval arithmetic: a thin, rigorous enclosure.
+    """
+    T = len(piece)
+    if not T:
+        return Interval(np.zeros((0, 3)))
+    pairs, inverse = np.unique(np.stack([piece, which], axis=1), axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    pp, ww = pairs[:, 0], pairs[:, 1]
+    x = vectors[ww]
+    lo = np.zeros((len(pairs), 3))
+    hi = np.zeros((len(pairs), 3))
+    seq_of = p_seq[pp]
+    for sq in np.unique(seq_of):
+        sel = seq_of == sq
+        a = tuple(Interval(p_lo[pp[sel], 5 + k]) for k in range(3))
+        r = rotate((x[sel, 0], x[sel, 1], x[sel, 2]), a, seq_names[int(sq)])
         for k in range(3):
             rk = r[k] if isinstance(r[k], Interval) else Interval(r[k])
             lo[sel, k] = rk.lo
             hi[sel, k] = rk.hi
-    return Interval(lo, hi)
+    return Interval(lo[inverse], hi[inverse])
 
 
 # --- evaluating items -------------------------------------------------------------------
@@ -703,9 +815,21 @@ class Model:
         return self.natural(tgt, x, x)
 
     def natural(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Interval:
-        """The natural interval extension of the objective over boxes (no gradient)."""
+        """The natural interval extension of the objective over boxes (no gradient).
+
+        Evaluated :data:`CHUNK` items at a time: the temporaries of the
+        interval arithmetic are bounded whatever the number of items.
+        """
         with quiet():
-            return self._natural(tgt, lo, hi)
+            n = len(tgt)
+            if n <= CHUNK:
+                return self._natural(tgt, lo, hi)
+            out_lo, out_hi = np.empty(n), np.empty(n)
+            for s in range(0, n, CHUNK):
+                e = slice(s, s + CHUNK)
+                f = self._natural(tgt[e], lo[e], hi[e])
+                out_lo[e], out_hi[e] = f.lo, f.hi
+            return Interval(out_lo, out_hi)
 
     def _natural(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Interval:
         tgt = np.asarray(tgt, np.int64)
@@ -723,9 +847,21 @@ class Model:
         return Interval(out_lo, out_hi)
 
     def evaluate(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Evaluation:
-        """Enclosures over item boxes ``[lo, hi]`` (N, 8) of targets ``tgt`` (N,)."""
+        """Enclosures over item boxes ``[lo, hi]`` (N, 8) of targets ``tgt`` (N,).
+
+        Evaluated :data:`CHUNK` items at a time, as :meth:`natural`.
+        """
         with quiet():
-            return self._evaluate(tgt, lo, hi)
+            n = len(tgt)
+            if n <= CHUNK:
+                return self._evaluate(tgt, lo, hi)
+            parts = [
+                self._evaluate(tgt[s : s + CHUNK], lo[s : s + CHUNK], hi[s : s + CHUNK])
+                for s in range(0, n, CHUNK)
+            ]
+            return Evaluation(
+                *(np.concatenate([getattr(p, f) for p in parts]) for f in _EVALUATION_FIELDS)
+            )
 
     def _evaluate(self, tgt: NDArray[np.int64], lo: Array, hi: Array) -> Evaluation:
         tgt = np.asarray(tgt, np.int64)

@@ -249,6 +249,9 @@ def _verify(
     return head
 
 
+_SEEDED = ("speed", "twist", "length", "cos_base", "cos_platform")
+
+
 def closed_form_seeds(
     model: Model, targets: NDArray[np.int64], lo: Array
 ) -> tuple[NDArray[np.int64], Array]:
@@ -258,48 +261,56 @@ def closed_form_seeds(
     ``v + omega x CB`` does not depend on lambda) and the joint axes are
     constant along a segment, so the worst cosine is at lambda in
     ``{0, 1, lambda*}`` and the shortest leg at the foot of the perpendicular
-    (:mod:`gough_design.kinematics`).  Computed in floats: these only seed the
-    rigorous lower bound, which evaluates them in interval arithmetic.
+    (:mod:`gough_design.kinematics`).  Computed in floats, for all targets
+    at once: these only seed the rigorous lower bound, which evaluates them
+    in interval arithmetic.
     """
     T = model.targets
     robot = model.problem.robot
-    out_t: list[int] = []
-    out_x: list[Array] = []
-    for t in targets:
-        g = model.groups[int(T.group[t])]
-        if g.piece_kind != "segment" or g.ranged:
-            continue
-        if g.family not in ("speed", "twist", "length", "cos_base", "cos_platform"):
-            continue
-        seg = model.pieces[int(T.piece[t])].item
-        assert isinstance(seg, Segment)
-        leg = int(T.leg[t])
-        R1, r1 = lo[t, 0], lo[t, 1]
-        w = seg.rotation @ robot.platform_dirs[leg]
-        X0 = (seg.start - (R1 * robot.base_dirs[leg] - r1 * w))[None]
-        d = seg.end - seg.start
-        if g.family == "length":
-            lmin, foot, _, lam_max = segment_length_extremes(X0, d)
-            lam = float(foot[0] if T.sign[t] < 0 else lam_max[0])
-        else:
-            if g.family == "cos_base":
-                a = T.params["axis"][t]
-            elif g.family == "cos_platform":
-                a = seg.rotation @ T.params["axis"][t]
-            else:
-                a = T.params["V"][t].copy()
-                if g.family == "twist":
-                    a = a + np.cross(T.params["omega"].mid[t], r1 * w)  # rad/s
-            norm = float(np.linalg.norm(a))
-            if not norm > 0:
-                continue
-            _, lam_max, _, lam_min = segment_cos_extremes(X0, d, a / norm)
-            lam = float(lam_max[0] if T.sign[t] > 0 else lam_min[0])
-        x = lo[t].copy()
-        x[2] = min(max(lam, 0.0), 1.0)
-        out_t.append(int(t))
-        out_x.append(x)
-    return np.array(out_t, np.int64), np.array(out_x).reshape(-1, lo.shape[1])
+    targets = np.asarray(targets, np.int64)
+    seeded = np.array(
+        [g.piece_kind == "segment" and not g.ranged and g.family in _SEEDED for g in model.groups],
+        bool,
+    )
+    t = targets[seeded[T.group[targets]]] if len(targets) else targets
+    if not len(t):
+        return t, np.zeros((0, lo.shape[1]))
+    family = np.array([g.family for g in model.groups])[T.group[t]]
+    segs = [
+        pc.item for pc in model.pieces if isinstance(pc.item, Segment)
+    ]  # pieces begin with them
+    piece = T.piece[t]
+    rot = np.stack([s.rotation for s in segs])[piece]
+    start = np.stack([s.start for s in segs])[piece]
+    d = np.stack([s.end for s in segs])[piece] - start
+    leg = T.leg[t]
+    R1, r1 = lo[t, 0], lo[t, 1]
+    w = np.einsum("nij,nj->ni", rot, robot.platform_dirs[leg])
+    X0 = start - (R1[:, None] * robot.base_dirs[leg] - r1[:, None] * w)
+    sign = T.sign[t]
+    lam = np.full(len(t), np.nan)
+    is_len = family == "length"
+    if is_len.any():
+        _, foot, _, lam_max = segment_length_extremes(X0[is_len], d[is_len])
+        lam[is_len] = np.where(sign[is_len] < 0, foot, lam_max)
+    a = np.array(T.params["V"][t], float)
+    twist = family == "twist"
+    if twist.any():
+        omega = T.params["omega"].mid[t[twist]]  # rad/s
+        a[twist] += np.cross(omega, r1[twist, None] * w[twist])
+    base = family == "cos_base"
+    a[base] = T.params["axis"][t[base]]
+    plat = family == "cos_platform"
+    a[plat] = np.einsum("nij,nj->ni", rot[plat], T.params["axis"][t[plat]])
+    norm = np.linalg.norm(a, axis=1)
+    cos = ~is_len & (norm > 0)
+    if cos.any():
+        _, lam_hi, _, lam_lo = segment_cos_extremes(X0[cos], d[cos], a[cos] / norm[cos, None])
+        lam[cos] = np.where(sign[cos] > 0, lam_hi, lam_lo)
+    ok = ~np.isnan(lam)
+    x = lo[t[ok]].copy()
+    x[:, 2] = np.clip(lam[ok], 0.0, 1.0)
+    return t[ok], x
 
 
 def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:

@@ -77,28 +77,21 @@ def all_corner_points(
         return targets, np.zeros((0, lo.shape[1]))
     free = np.asarray(free, np.int64)
     varying = lo[:, free] < hi[:, free]
-    patterns, inverse = np.unique(varying, axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    rows_out: list[NDArray[np.int64]] = []
-    rank_out: list[NDArray[np.int64]] = []
-    pts_out: list[Array] = []
-    for k, pattern in enumerate(patterns):
-        rows = np.flatnonzero(inverse == k)
-        cols = free[pattern]
+    code = varying.astype(np.int64) @ (1 << np.arange(len(free), dtype=np.int64))
+    count = (1 << varying.sum(axis=1)) + 1  # vertices and the centre
+    offset = np.concatenate([[0], np.cumsum(count)[:-1]])
+    out = np.empty((int(count.sum()), lo.shape[1]))
+    for c in np.unique(code):
+        rows = np.flatnonzero(code == c)
+        cols = free[varying[rows[0]]]
         mid = 0.5 * (lo[rows] + hi[rows])
         for rank, corner in enumerate(itertools.product((0, 1), repeat=len(cols))):
             x = mid.copy()
             for bit, j in zip(corner, cols, strict=True):
                 x[:, j] = hi[rows, j] if bit else lo[rows, j]
-            pts_out.append(x)
-            rows_out.append(rows)
-            rank_out.append(np.full(len(rows), rank))
-        pts_out.append(np.clip(mid, lo[rows], hi[rows]))
-        rows_out.append(rows)
-        rank_out.append(np.full(len(rows), 1 << len(cols)))
-    rows_all = np.concatenate(rows_out)
-    order = np.lexsort((np.concatenate(rank_out), rows_all))
-    return targets[rows_all[order]], np.concatenate(pts_out)[order]
+            out[offset[rows] + rank] = x
+        out[offset[rows] + (1 << len(cols))] = np.clip(mid, lo[rows], hi[rows])
+    return np.repeat(targets, count), out
 
 
 def maximize(

@@ -444,6 +444,28 @@ class _Rows:
     def __len__(self) -> int:
         return sum(n for n, _ in self.blocks)
 
+    def distinct(self, name: str) -> tuple[Array, NDArray[np.int64]]:
+        """The distinct rows of a 3-column, and each row's index among them.
+
+        A block gives a column one value for all its rows (the cheap case) or
+        an array of rows.
+        """
+        values: list[tuple[float, ...]] = []
+        index: dict[tuple[float, ...], int] = {}
+        parts = []
+        default = (float(_COLUMNS[name][0]),) * 3
+        for n, cols in self.blocks:
+            value = np.asarray(cols.get(name, default), float)
+            flat = value.reshape(-1, 3)
+            ids = np.empty(len(flat), np.int64)
+            for r, row in enumerate(map(tuple, flat.tolist())):
+                ids[r] = index.setdefault(row, len(index))
+                if ids[r] == len(values):
+                    values.append(row)
+            parts.append(np.broadcast_to(ids, (n,)) if value.ndim == 1 else ids)
+        ids_all = np.concatenate(parts) if parts else np.zeros(0, np.int64)
+        return np.array(values, float).reshape(-1, 3), ids_all
+
     def column(self, name: str) -> NDArray[Any]:
         default, width = _COLUMNS[name]
         dtype = np.asarray(default).dtype
@@ -649,24 +671,21 @@ def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, l
     p_ranged = np.array([pc.item.euler_range_deg is not None for pc in pcs], np.int64)
 
     # Groups (family, kind of piece, orientation range, sequence), in order of appearance.
-    key = np.stack([family, p_box[piece], p_ranged[piece], p_seq[piece]], axis=1)
-    if T:
-        uniq, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-        order = np.argsort(first)
-        rank = np.empty(len(order), np.int64)
-        rank[order] = np.arange(len(order))
-        gid = rank[inverse.reshape(-1)]
-        groups = [
-            Group(
-                _FAMILY_NAMES[int(f)],
-                "box" if b else "segment",
-                bool(r),
-                seq_names[int(sq)],
-            )
-            for f, b, r, sq in uniq[order]
-        ]
-    else:
-        gid, groups = np.zeros(0, np.int64), []
+    nseq = max(1, len(seq_names))
+    key = ((family * 2 + p_box[piece]) * 2 + p_ranged[piece]) * nseq + p_seq[piece]
+    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    gid = rank[inverse.reshape(-1)]
+    groups = []
+    for code in uniq[order].tolist():
+        rest, sq = divmod(code, nseq)
+        rest, ranged = divmod(rest, 2)
+        f, is_box = divmod(rest, 2)
+        groups.append(
+            Group(_FAMILY_NAMES[f], "box" if is_box else "segment", bool(ranged), seq_names[sq])
+        )
     box_lo, box_hi = p_lo[piece], p_hi[piece]
     start = p_start[piece]
     omega = Interval(col("omega_deg")) * DEG
@@ -675,8 +694,8 @@ def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, l
     # Fixed orientations: turn v and the platform axes once per (piece, vector),
     # as thin intervals.
     w = _turn_rows(piece, legs, robot.platform_dirs, p_lo, p_seq, seq_names)
-    axes, axis_id = np.unique(axis, axis=0, return_inverse=True) if T else (np.zeros((0, 3)), piece)
-    axis_turned = _turn_rows(piece, axis_id.reshape(-1), axes, p_lo, p_seq, seq_names)
+    axes, axis_id = rows.distinct("axis")
+    axis_turned = _turn_rows(piece, axis_id, axes, p_lo, p_seq, seq_names)
     params: dict[str, Any] = {
         "u": robot.base_dirs[legs] if T else np.zeros((0, 3)),
         "v": v,
@@ -727,9 +746,10 @@ def _turn_rows(
     T = len(piece)
     if not T:
         return Interval(np.zeros((0, 3)))
-    pairs, inverse = np.unique(np.stack([piece, which], axis=1), axis=0, return_inverse=True)
+    nw = int(which.max()) + 1
+    pairs, inverse = np.unique(piece * nw + which, return_inverse=True)
     inverse = inverse.reshape(-1)
-    pp, ww = pairs[:, 0], pairs[:, 1]
+    pp, ww = np.divmod(pairs, nw)
     x = vectors[ww]
     lo = np.zeros((len(pairs), 3))
     hi = np.zeros((len(pairs), 3))

@@ -3,7 +3,8 @@
 For random problems (Gough and sliding robots, one to three legs, shared and
 per-leg planes, segments and boxes, degenerate ones included: point
 segments, flat boxes, thin orientation ranges; fixed orientations and
-orientation ranges; translations and twists), a coarse paving is checked at
+orientation ranges; translations and twists; path velocities, ``along_path``,
+on segments with a feed), a coarse paving is checked at
 the centre of every inner and every outer box:
 
 * inner: ``verify`` proves the design feasible, and a dense sampling of the
@@ -86,7 +87,9 @@ def _segment(draw: st.DrawFn) -> Segment:
             start[1] + draw(_floats(-0.4, 0.4)),
             min(1.4, max(0.7, start[2] + draw(_floats(-0.3, 0.3)))),
         ]
-    return Segment(start, end, **draw(_orientation()))
+    # A feed (along_path): none, at rest, or a speed of the velocities' order.
+    speed = draw(st.sampled_from([None, None, 0.0, 0.3, 0.6, 1.0]))
+    return Segment(start, end, **draw(_orientation()), speed=speed)
 
 
 @st.composite
@@ -166,11 +169,15 @@ def certified_problems(draw: st.DrawFn) -> Problem:
     constraints: list[Any] = []
     for kind in chosen:
         if kind == "leg_velocity":
+            along = any(s.speed is not None for s in segments) and draw(st.booleans())
             vels = draw(st.lists(_velocity(), min_size=0, max_size=2))
-            twists = draw(st.lists(_twist(), min_size=0 if vels else 1, max_size=1))
+            twists = draw(st.lists(_twist(), min_size=0 if vels or along else 1, max_size=1))
+            motions = [*vels, *(t[:3] for t in twists)]
+            if along:
+                motions += [s.path_velocity for s in segments if s.path_velocity is not None]
             scale = (
-                min(float(np.linalg.norm(v)) for v in [*vels, *(t[:3] for t in twists)] if any(v))
-                if any(any(v) for v in [*vels, *(t[:3] for t in twists)])
+                min(float(np.linalg.norm(v)) for v in motions if any(v))
+                if any(any(v) for v in motions)
                 else 0.3
             )
             # of the slowest |V|: Gough speeds are at most |V|, rail speeds may be more
@@ -180,7 +187,9 @@ def certified_problems(draw: st.DrawFn) -> Problem:
             else:
                 bound = [scale * draw(_floats(low, top)) for _ in range(legs)]
             constraints.append(
-                LegVelocity(bound, vels or np.zeros((0, 3)), twists or np.zeros((0, 6)))
+                LegVelocity(
+                    bound, vels or np.zeros((0, 3)), twists or np.zeros((0, 6)), along_path=along
+                )
             )
         elif kind == "leg_length":
             lo = draw(st.one_of(st.none(), _floats(0.6, 1.3)))
@@ -229,7 +238,9 @@ def one_leg(problem: Problem, leg: int) -> Problem:
     else:
         robot = Robot(r.base_dirs[sl], r.platform_dirs[sl])
     constraints = [
-        LegVelocity(c.bound(leg), c.velocities, c.twists) if isinstance(c, LegVelocity) else c
+        LegVelocity(c.bound(leg), c.velocities, c.twists, along_path=c.along_path)
+        if isinstance(c, LegVelocity)
+        else c
         for c in problem.constraints
     ]
     return Problem(robot, problem.plane, problem.segments, problem.boxes, tuple(constraints))
@@ -289,7 +300,13 @@ def sampled(problem: Problem, R1: float, r1: float, n: int = 5) -> dict[str, flo
             for j, c in enumerate(problem.constraints):
                 if isinstance(c, LegVelocity):
                     worst = 0.0
-                    for V in c.velocities:
+                    vels = list(c.velocities)
+                    # along_path: the segment's own velocity, speed * (to - from) / |to - from|
+                    if c.along_path and isinstance(item, Segment) and item.speed:
+                        d = item.end - item.start
+                        if np.linalg.norm(d) > 0:
+                            vels.append(item.speed * d / np.linalg.norm(d))
+                    for V in vels:
                         worst = max(worst, float(np.abs(AB @ V / den).max()))
                     for tw in c.twists:
                         Vp = tw[:3] + np.cross(np.radians(tw[3:]), CB)  # (a, 3)
@@ -364,7 +381,11 @@ def _witness_value(
         axis = c.axis if c.joint.value == "base" else rot @ c.axis
         return math.degrees(math.acos(max(-1.0, min(1.0, float(AB @ axis) / den))))
     assert isinstance(c, LegVelocity)
-    if "velocity" in w:
+    if w.get("velocity") == "path":
+        assert isinstance(item, Segment) and c.along_path and item.speed is not None
+        d = item.end - item.start
+        Vp = item.speed * d / np.linalg.norm(d) if item.speed else np.zeros(3)
+    elif "velocity" in w:
         Vp = c.velocities[w["velocity"] - 1]
     else:
         tw = c.twists[w["twist"] - 1]
@@ -410,7 +431,11 @@ def _reference_applies(problem: Problem) -> bool:
     return (
         problem.robot.kind is RobotKind.GOUGH
         and not problem.has_orientation_ranges
-        and all(len(c.twists) == 0 for c in problem.constraints if isinstance(c, LegVelocity))
+        and all(
+            len(c.twists) == 0 and not c.along_path
+            for c in problem.constraints
+            if isinstance(c, LegVelocity)
+        )
     )
 
 
@@ -456,6 +481,19 @@ EQUALITY_ON_A_RAIL = Problem(
 )
 
 
+# along_path always in the default profile: a fast plunge on one segment, slow moves
+# elsewhere, two legs, a global velocity too.
+PLUNGE_EXAMPLE = Problem(
+    Robot.from_angles([0, 120], [30, 150]),
+    DesignPlane((0.3, 1.8), (0.0, 1.2)),
+    segments=(
+        Segment([0.0, 0.0, 1.2], [0.0, 0.0, 1.0], speed=0.5),
+        Segment([0.0, 0.0, 1.0], [0.3, 0.1, 1.0], speed=0.2),
+    ),
+    constraints=(LegVelocity(0.3, [[0.1, 0.0, 0.0]], along_path=True),),
+)
+
+
 # Each example runs a paving and a few dozen verify calls: a third of the default
 # profile's examples keeps it at a few seconds; the thorough profile runs all of its own.
 _PROFILE = settings().max_examples
@@ -465,11 +503,14 @@ _EXAMPLES = max(3, _PROFILE // 3) if _PROFILE <= 12 else _PROFILE
 @settings(max_examples=_EXAMPLES)
 @given(certified_problems(), st.sampled_from([4, 6]))
 @example(EQUALITY_ON_A_RAIL, 4)
+@example(PLUNGE_EXAMPLE, 6)
 def test_paving_centres(problem: Problem, parts: int) -> None:
     counts = check_paving_centres(problem, parts)
     event(f"{problem.robot.kind.value}, {problem.robot.planes.value} planes")
     event(f"inner boxes: {'some' if counts['inner'] else 'none'}")
     event(f"outer boxes: {'some' if counts['outer'] else 'none'}")
+    along = any(isinstance(c, LegVelocity) and c.along_path for c in problem.constraints)
+    event(f"along_path: {along}")
 
 
 def test_one_rail_example() -> None:

@@ -269,3 +269,16 @@ def test_trajectory_orientation_range_refused_by_exact_engine(tmp_path: Path, ca
         assert err.count("\n") == 1 and "euler_range_deg" in err and "verify" in err
     assert not (tmp_path / "r.json").exists()
     assert main(["verify", str(path), "--R1", "1", "--r1", "0.5"]) == 0
+
+
+def test_trajectory_orientation_range_with_a_tool_offset_is_bad_input(tmp_path: Path) -> None:
+    """C would move with the orientation: refused, naming the key."""
+    from gough_design import ProblemError
+
+    path = _trajectory(tmp_path)
+    path.write_text(
+        HEAD.replace('file = "path.csv"', 'file = "path.csv"\ntool_offset = [0, 0, -0.1]')
+    )
+    with pytest.raises(ProblemError, match=r"trajectory\[1\]\.euler_range_deg"):
+        load_problem(path)
+    assert main(["verify", str(path), "--R1", "1", "--r1", "0.5"]) == 2

@@ -464,6 +464,14 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     origin = _numbers(t.get("origin", [0.0, 0.0, 0.0]), f"{where}.origin", length=3)
     offset = _numbers(t.get("tool_offset", [0.0, 0.0, 0.0]), f"{where}.tool_offset", length=3)
     euler, seq, ranges = _orientation(t, where)
+    if ranges is not None and any(offset):
+        # C = origin + scale P - Rot tool_offset would move with every orientation
+        # of the range: no segment of C describes that.
+        raise ProblemError(
+            f"{where}.euler_range_deg",
+            "an orientation range with a tool_offset would move the platform centre "
+            "with the orientation; give euler_deg, or no tool_offset",
+        )
     rapid = _number(t["rapid_speed"], f"{where}.rapid_speed") if "rapid_speed" in t else None
     if rapid is not None and rapid < 0:
         raise ProblemError(f"{where}.rapid_speed", "a speed cannot be negative")

@@ -286,7 +286,7 @@ def test_cli_verify(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert "--eps" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", ["orientation_ranges", "twists", "sliding"])
+@pytest.mark.parametrize("name", ["orientation_ranges", "twists", "sliding", "plunge"])
 def test_documented_examples(name: str) -> None:
     """docs/certified.md's example files load, verify and pave."""
     from pathlib import Path

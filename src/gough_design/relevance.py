@@ -39,7 +39,7 @@ the two sizes.
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
 import sys
 import weakref
@@ -92,6 +92,9 @@ class StackedPieces:
     rotation: Array  #: (n, 3, 3)
     segments: int  #: the first ``segments`` pieces are segments
     scale: float  #: largest coordinate magnitude of any piece (for rounding margins)
+    #: (n, 3) each segment's path velocity (zero: none, and every box), for ``along_path``
+    velocity: Array | None = None
+    names: tuple[str | None, ...] = ()  #: each segment's name
 
     @property
     def count(self) -> int:
@@ -100,7 +103,11 @@ class StackedPieces:
     def piece(self, i: int) -> Piece:
         """The piece ``i`` (numbered as in the file)."""
         if i < self.segments:
-            return Piece("segment", i + 1, self.rotation[i], self.start[i], self.end[i])
+            vel = None
+            if self.velocity is not None and self.velocity[i].any():
+                vel = self.velocity[i].copy()
+            name = self.names[i] if self.names else None
+            return Piece("segment", i + 1, self.rotation[i], self.start[i], self.end[i], name, vel)
         return Piece("box", i - self.segments + 1, self.rotation[i], self.start[i], self.end[i])
 
 
@@ -117,12 +124,20 @@ def stacked(problem: Problem) -> StackedPieces:
         start = np.empty((n, 3))
         end = np.empty((n, 3))
         rot = np.empty((n, 3, 3))
+        vel = np.zeros((n, 3))
         for k, s in enumerate(segs):
             start[k], end[k], rot[k] = s.start, s.end, s.rotation
+            if s.speed:
+                pv = s.path_velocity
+                if pv is not None:
+                    vel[k] = pv
         for k, b in enumerate(boxes, start=len(segs)):
             start[k], end[k], rot[k] = b.lo, b.hi, b.rotation
         scale = float(max(np.abs(start).max(initial=0.0), np.abs(end).max(initial=0.0)))
-        got = _STACKS[problem] = StackedPieces(start, end, rot, len(segs), scale)
+        names = tuple(s.name for s in segs)
+        got = _STACKS[problem] = StackedPieces(
+            start, end, rot, len(segs), scale, vel if vel.any() else None, names
+        )
     return got
 
 
@@ -134,12 +149,24 @@ class _Cos:
     """``|g| <= level`` (two-sided, a speed) or ``g >= level`` (a joint angle)."""
 
     axis: Array  #: (3,) or (n, 3) per piece
-    level: float
+    level: float | Array  #: one level, or (n,) per piece (a path velocity: inf off its pieces)
     two_sided: bool
     constraint: int
-    speed: float = 1.0  #: the velocity's norm (two-sided): the engine compares speeds
+    #: The velocity's norm (two-sided): the engine compares speeds; or (n,) per
+    #: piece, 0 on the pieces a path velocity does not apply to.
+    speed: float | Array = 1.0
     bound: float = 1.0  #: the engine's bound on ``speed * |g|``
     max_deg: float = 180.0
+
+    def axis_at(self, p: Index) -> Array:
+        """The axis at pieces ``p``: (3,) or (len(p), 3)."""
+        return self.axis if self.axis.ndim == 1 else self.axis[p]
+
+    def level_at(self, p: Index) -> float | Array:
+        return self.level if np.ndim(self.level) == 0 else np.asarray(self.level)[p]
+
+    def speed_at(self, p: Index) -> float | Array:
+        return self.speed if np.ndim(self.speed) == 0 else np.asarray(self.speed)[p]
 
 
 @dataclass(frozen=True)
@@ -153,10 +180,10 @@ Test = _Cos | _Length
 
 
 def supported(problem: Problem) -> bool:
-    """Whether the filter knows every constraint of the problem."""
+    """Whether the filter knows every constraint of the problem (path velocities too)."""
     for c in problem.constraints:
         if isinstance(c, LegVelocity):
-            if getattr(c, "along_path", False) or len(c.rotating_twists):
+            if len(c.rotating_twists):
                 return False
         elif not isinstance(c, (LegLength, JointAngle)):
             return False
@@ -174,6 +201,9 @@ def _tests(problem: Problem, leg: int, stack: StackedPieces) -> list[Test]:
                     out.append(
                         _Cos(vel / speed, c.bound(leg) / speed, True, j, speed, c.bound(leg))
                     )
+            path = _path_test(c, j, leg, stack)
+            if path is not None:
+                out.append(path)
         elif isinstance(c, LegLength):
             out.append(_Length(c.min, c.max, j))
         elif isinstance(c, JointAngle) and c.max_deg < 180:
@@ -183,6 +213,28 @@ def _tests(problem: Problem, leg: int, stack: StackedPieces) -> list[Test]:
             level = 0.0 if c.max_deg == 90 else math.cos(math.radians(c.max_deg))
             out.append(_Cos(axis, level, False, j, max_deg=c.max_deg))
     return out
+
+
+def _path_test(c: LegVelocity, j: int, leg: int, stack: StackedPieces) -> _Cos | None:
+    """``along_path``: each segment's own velocity, as one per-piece test (None: none binds).
+
+    On a segment with a path velocity faster than the leg's bound the test is
+    the engine's: ``speed_p |g_p| <= bound`` with ``g_p`` the cosine of the
+    leg with the segment's direction.  Elsewhere (no speed, a box, or too
+    slow to bind: ``|leg speed| <= speed``) the level is infinite and the
+    speed zero, so the test always holds.
+    """
+    if not c.along_path or stack.velocity is None:
+        return None
+    bound = c.bound(leg)
+    speed = np.sqrt(np.einsum("ij,ij->i", stack.velocity, stack.velocity))
+    fast = speed > bound
+    if not fast.any():
+        return None
+    safe = np.where(fast, speed, 1.0)
+    axis = np.where(fast[:, None], stack.velocity / safe[:, None], np.array([0.0, 0.0, 1.0]))
+    level = np.where(fast, bound / safe, np.inf)
+    return _Cos(axis, level, True, j, np.where(fast, speed, 0.0), bound)
 
 
 # --- exact extremes at designs, pair by pair --------------------------------------------
@@ -320,7 +372,7 @@ def _values(
     return _Values(lmin, lmax, cos, mid, half)
 
 
-def _violation(tests: Sequence[Test], v: _Values) -> tuple[Array, NDArray[np.intp]]:
+def _violation(tests: Sequence[Test], v: _Values, p: Index) -> tuple[Array, NDArray[np.intp]]:
     """Largest relative violation at the pairs (> 0: the engine's verdict fails) and its test."""
     worst = np.full(len(v.lmin), -np.inf)
     which = np.zeros(len(v.lmin), np.intp)
@@ -336,7 +388,7 @@ def _violation(tests: Sequence[Test], v: _Values) -> tuple[Array, NDArray[np.int
             assert cv is not None
             gmax, gmin = cv
             if t.two_sided:
-                s = t.speed * np.maximum(gmax, -gmin)
+                s = t.speed_at(p) * np.maximum(gmax, -gmin)
                 score = np.where(s <= t.bound, -1.0, s / t.bound - 1)
             else:
                 deg = np.degrees(np.arccos(np.clip(gmin, -1.0, 1.0)))
@@ -420,9 +472,10 @@ def _proved(
                 rest = np.where(ok, 1.5 * rho * rho / (safe - rho) ** 2, np.inf)
             up = np.minimum(up, gmax + mg + lin + rest)
             down = np.maximum(down, gmin - mg - lin - rest)
+        level = t.level_at(p)
         if t.two_sided:
-            ok &= up + mg <= t.level
-        ok &= down - mg >= (-t.level if t.two_sided else t.level)
+            ok &= up + mg <= level
+        ok &= down - mg >= (-level if t.two_sided else level)
     return ok
 
 
@@ -560,7 +613,7 @@ def _prove(
         Apn = np.abs(cx) + np.abs(cy)
         scale = stack.scale + Apn + planes_scale
         ok = _proved(tests, v, rho, scale, hx, hy, u, w, p)
-        score, which = _violation(tests, v)
+        score, which = _violation(tests, v, p)
         bad = (score > 0) & ~ok
         if bad.any():
             ib = np.flatnonzero(bad)
@@ -622,12 +675,18 @@ def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index
 def restricted(problem: Problem, stack: StackedPieces, working: dict[int, Index]) -> Problem:
     """The problem on each leg's working set: a new problem whose legs see only their pieces.
 
-    Its pieces keep their numbers in the original file.
+    Its pieces keep their numbers in the original file (and their names and
+    path velocities).  The sub-problem is not validated again: the problem
+    was, and a working set may hold no segment with a speed, where a
+    ``leg_velocity`` with ``along_path`` is just its global velocities
+    (a problem read from a file with no speed at all is refused).
     """
     union = np.unique(np.concatenate([np.asarray(s, np.intp) for s in working.values()]))
     segs = tuple(problem.segments[i] for i in union if i < stack.segments)
     boxes = tuple(problem.boxes[i - stack.segments] for i in union if i >= stack.segments)
-    sub = dataclasses.replace(problem, segments=segs, boxes=boxes)
+    sub = copy.copy(problem)  # a new identity: the caches keyed by problem start empty
+    object.__setattr__(sub, "segments", segs)
+    object.__setattr__(sub, "boxes", boxes)
     made: dict[int, Piece] = {int(i): stack.piece(int(i)) for i in union}
     poses: dict[int, tuple[base.LegPose, ...]] = {}
     for leg, chosen in working.items():
@@ -758,6 +817,11 @@ def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
                 for vel in c.translations:
                     speed = float(np.linalg.norm(vel))
                     tests.append(_Cos(vel / speed, 1.0, True, j, speed))
+                if c.along_path and stack.velocity is not None:
+                    # Every segment's own path velocity (check reports them all).
+                    sp = np.sqrt(np.einsum("ij,ij->i", stack.velocity, stack.velocity))
+                    safe = np.where(sp > 0, sp, 1.0)
+                    tests.append(_Cos(stack.velocity / safe[:, None], 1.0, True, j, sp))
             elif isinstance(c, JointAngle):
                 axis = (
                     c.axis
@@ -774,12 +838,20 @@ def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
             for k, (t, cv) in enumerate(zip(tests, v.cos, strict=True)):
                 if isinstance(t, _Cos) and cv is not None:
                     gmax, gmin = cv
-                    columns[2 * k].append(np.maximum(gmax, -gmin) if t.two_sided else -gmin)
+                    if not t.two_sided:
+                        columns[2 * k].append(-gmin)
+                    elif np.ndim(t.speed) == 0:
+                        columns[2 * k].append(np.maximum(gmax, -gmin))
+                    else:
+                        sp = np.asarray(t.speed_at(p))
+                        g = sp * np.maximum(gmax, -gmin)
+                        columns[2 * k].append(np.where(sp > 0, g, -np.inf))
         chosen: list[Index] = []
         for col in columns:
             if col:
                 values = np.concatenate(col)
                 best = values.max()
-                chosen.append(np.flatnonzero(values >= best - 1e-9 * (1 + abs(best))))
+                if np.isfinite(best):
+                    chosen.append(np.flatnonzero(values >= best - 1e-9 * (1 + abs(best))))
         out[leg] = np.unique(np.concatenate(chosen))
     return out

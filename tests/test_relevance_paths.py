@@ -1,0 +1,220 @@
+"""The filtered engine (relevance.py) on path velocities (``along_path``).
+
+A path velocity is a per-segment velocity: ``speed * (to - from) / |to - from|``
+on that segment only.  The truth is never the code under test: the filtered
+region is compared with the engine run on every piece
+(``region.plane_region``), and a long path's region with a grid of exact
+pointwise worst cases written here from the contract's formulas.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import fixtures as fx
+import numpy as np
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+from numpy.typing import NDArray
+from test_relevance import _same, grid_verdict, smooth_walk
+
+from gough_design import LegLength, LegVelocity, Problem, Segment, check, correct_region, relevance
+from gough_design.region import plane_region, resolve_tolerance
+
+Array = NDArray[np.float64]
+
+
+def path_grid_verdict(problem: Problem, R1: Array, r1: Array) -> NDArray[np.bool_]:
+    """Exact verdict with the path velocities: each segment's own speed along it, on it only.
+
+    The global constraints come from :func:`test_relevance.grid_verdict`; for a
+    segment with speed ``s`` and direction ``a`` the leg speed is
+    ``s |AB.a| / |AB|``, largest at an end or where ``c0 + c1 lambda`` vanishes.
+    """
+    ok = grid_verdict(problem, R1, r1)
+    for c in problem.constraints:
+        if not (isinstance(c, LegVelocity) and c.along_path):
+            continue
+        for leg, (u, v) in enumerate(
+            zip(problem.robot.base_dirs, problem.robot.platform_dirs, strict=True)
+        ):
+            bound = float(c.max[leg] if c.max.size > 1 else c.max[0])
+            for s in problem.segments:
+                d = s.end - s.start
+                if not s.speed or not np.any(d):
+                    continue
+                a = d / np.linalg.norm(d)
+                X0 = s.start[None] + r1[:, None] * (s.rotation @ v) - R1[:, None] * u
+                ends = [X0, X0 + d]
+                worst = np.max([np.abs(X @ a) / np.linalg.norm(X, axis=1) for X in ends], axis=0)
+                x0a, x0d, x0x0 = X0 @ a, X0 @ d, np.einsum("ij,ij->i", X0, X0)
+                c0 = (d @ a) * x0x0 - x0a * x0d
+                c1 = (d @ a) * x0d - x0a * (d @ d)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ls = -c0 / c1
+                inside = (ls > 0) & (ls < 1)
+                Xs = X0 + np.where(inside, ls, 0)[:, None] * d
+                gs = np.abs(Xs @ a) / np.linalg.norm(Xs, axis=1)
+                worst = np.where(inside, np.maximum(worst, gs), worst)
+                ok &= s.speed * worst <= bound
+    return ok
+
+
+def speeds_of(n: int, seed: int, fast: float, share: float) -> list[float | None]:
+    """Feeds: mostly slow (never binding), a share ``share`` of them fast, some none."""
+    rng = np.random.default_rng(seed)
+    out: list[float | None] = []
+    for _ in range(n):
+        x = rng.uniform()
+        out.append(None if x < 0.1 else fast * rng.uniform(0.8, 1.2) if x < 0.1 + share else 0.2)
+    return out
+
+
+def path_problem(n: int, seed: int, constraints: tuple, fast: float = 0.5, share: float = 0.2):
+    pts, euler = smooth_walk(n, seed=seed)
+    speeds = speeds_of(n, seed, fast, share)
+    segments = tuple(
+        Segment(pts[k], pts[k + 1], euler[k], name=f"p.nc:{k + 10}", speed=speeds[k])
+        for k in range(n)
+    )
+    return dataclasses.replace(fx.demo(), segments=segments, constraints=constraints)
+
+
+def test_long_path_with_path_velocities_matches_a_brute_force_grid() -> None:
+    n = 400
+    problem = path_problem(
+        n,
+        seed=4,
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
+            LegLength(min=0.9, max=1.8),
+        ),
+        fast=0.27,
+        share=0.5,
+    )
+    assert relevance.supported(problem)
+    region = correct_region(problem)[None]
+    tol = resolve_tolerance(problem, None)
+    assert not region.is_empty
+    m = 200
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(
+        x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
+    )
+    R1, r1 = gx.ravel(), gy.ravel()
+    truth = path_grid_verdict(problem, R1, r1)
+    # The path velocities cut the region (else this test would not test them).
+    plain = grid_verdict(problem, R1, r1)
+    assert (plain & ~truth).sum() > 100
+    inside = shapely.contains_xy(region, R1, r1)
+    differ = np.flatnonzero(truth != inside)
+    if len(differ):
+        dist = shapely.distance(region.boundary, shapely.points(R1[differ], r1[differ]))
+        assert dist.max() <= 5 * tol
+    cell = (x1 - x0) * (y1 - y0) / m**2
+    assert abs(truth.sum() * cell - region.area) <= 0.02 * region.area + 4 * math.sqrt(cell)
+
+
+@st.composite
+def path_problems(draw: st.DrawFn) -> Problem:
+    """A random problem on a short random walk whose segments have speeds, along_path on."""
+    kinds = draw(
+        st.sampled_from([("leg_velocity",), ("leg_velocity", "leg_length"), ("leg_velocity",)])
+    )
+    base = draw(fx.problems(kinds=kinds, boxes="some"))
+    n = draw(st.integers(9, 16))
+    seed = draw(st.integers(0, 2**16))
+    pts, euler = smooth_walk(n, seed=seed, step=draw(st.sampled_from([0.01, 0.04])))
+    keep_global = draw(st.booleans())
+    bound = draw(st.sampled_from([0.1, 0.2, 0.3]))
+    given = next((c for c in base.constraints if isinstance(c, LegVelocity)), None)
+    if keep_global and given is not None:
+        bound = float(np.min(given.max))
+    # Feeds around the bound: some bind, on a part of the plane.
+    fast = bound * draw(st.sampled_from([0.9, 1.05, 1.3, 2.0]))
+    share = draw(st.sampled_from([0.05, 0.3, 0.9]))
+    speeds = speeds_of(n, seed, fast, share)
+    segments = [Segment(pts[k], pts[k + 1], euler[k], speed=speeds[k]) for k in range(n)] + [
+        dataclasses.replace(s, speed=draw(st.sampled_from([None, fast]))) for s in base.segments
+    ]
+    if not any(s.speed for s in segments):
+        segments[0] = dataclasses.replace(segments[0], speed=fast)
+    constraints = []
+    for c in base.constraints:
+        if isinstance(c, LegVelocity):
+            c = LegVelocity(
+                c.max if keep_global else bound,
+                c.velocities if keep_global else [],
+                along_path=True,
+            )
+        constraints.append(c)
+    return dataclasses.replace(base, segments=tuple(segments), constraints=tuple(constraints))
+
+
+@given(path_problems())
+def test_filtered_region_with_path_velocities_equals_the_engine_on_every_piece(
+    problem: Problem,
+) -> None:
+    tol = resolve_tolerance(problem, 1e-5 * problem.plane.diagonal)
+    for key in problem.plane_keys:
+        whole = plane_region(problem, key, tol)
+        filtered = relevance.filtered_region(problem, key, tol, plane_region)
+        _same(filtered, whole, tol)
+
+
+def test_a_working_set_without_speeds_is_its_global_velocities() -> None:
+    """``restricted`` on pieces with no speed: no 'no segment has a speed' refusal."""
+    problem = path_problem(
+        30,
+        seed=2,
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True), LegLength(max=1.8)),
+    )
+    slow = [k for k, s in enumerate(problem.segments) if not s.speed][:3]
+    assert slow
+    stack = relevance.stacked(problem)
+    legs = range(problem.robot.legs)
+    sub = relevance.restricted(problem, stack, {leg: np.array(slow) for leg in legs})
+    tol = resolve_tolerance(problem, None)
+    got = plane_region(sub, None, tol)
+    # The same pieces with the global velocity only, built as a plain problem.
+    plain = dataclasses.replace(
+        problem,
+        segments=tuple(dataclasses.replace(problem.segments[k], speed=None) for k in slow),
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(max=1.8)),
+    )
+    _same(got, plane_region(plain, None, tol), tol)
+
+
+def test_only_path_velocities_working_set_may_hold_no_fast_segment() -> None:
+    """A path velocity and a length limit: most legs' working sets hold no fast segment."""
+    problem = path_problem(
+        120,
+        seed=9,
+        constraints=(LegVelocity(0.2, [], along_path=True), LegLength(min=0.9, max=1.8)),
+        fast=0.3,
+        share=0.03,
+    )
+    tol = resolve_tolerance(problem, None)
+    whole = plane_region(problem, None, tol)
+    _same(relevance.filtered_region(problem, None, tol, plane_region), whole, tol)
+
+
+def test_check_with_path_velocities_reports_what_the_whole_loop_reports(monkeypatch) -> None:
+    """``check`` on many pieces with ``along_path``: the same answer, names included."""
+    problem = path_problem(
+        80,
+        seed=7,
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
+            LegLength(min=0.9, max=1.8),
+        ),
+    )
+    designs = [(1.8, 0.3), (1.2, 0.9), (0.4, 1.7), ([1.8, 1.7, 1.6, 1.5, 1.4, 1.3], 0.5)]
+    fast = [check(problem, R1, r1) for R1, r1 in designs]
+    monkeypatch.setattr(relevance, "SMALL", 10**9)
+    whole = [check(problem, R1, r1) for R1, r1 in designs]
+    assert fast == whole
+    rows = [row for a in fast for row in a["constraints"] if row["kind"] == "leg_velocity"]
+    assert any(row["velocity"] == "path" and "name" in row["pose"] for row in rows)

@@ -58,13 +58,24 @@ def walk(n: int, seed: int = 1, step: float = 0.01) -> tuple[Array, Array]:
     return pts, euler
 
 
-def path_problem(n: int) -> gough_design.Problem:
+def feeds(n: int) -> Array:
+    """The path's speed on each segment: a feed varying smoothly, above the bound at times."""
+    t = np.arange(n)
+    return np.asarray(0.25 + 0.08 * np.sin(t / 29.0) * np.cos(t / 113.0))
+
+
+def path_problem(n: int, along: bool = False) -> gough_design.Problem:
+    """The walk; ``along``: each segment has its feed, checked by a path velocity too."""
     pts, euler = walk(n)
-    segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n))
+    if along:
+        f = feeds(n).tolist()
+        segments = tuple(Segment(pts[k], pts[k + 1], euler[k], speed=f[k]) for k in range(n))
+    else:
+        segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n))
     return dataclasses.replace(
         demo_problem(),
         segments=segments,
-        constraints=(LegVelocity(BOUND, [VELOCITY]), LegLength(LMIN, LMAX)),
+        constraints=(LegVelocity(BOUND, [VELOCITY], along_path=along), LegLength(LMIN, LMAX)),
     )
 
 
@@ -80,11 +91,89 @@ def boxes_problem(n: int) -> gough_design.Problem:
     )
 
 
+def pocket_gcode(rings: int = 25, levels: int = 12) -> str:
+    """A contour-parallel pocket program: ``levels`` depths, ``rings`` rounded rectangles each.
+
+    Millimetres (G21), absolute (G90); each ring is four G1 sides and four
+    G3 corner arcs (I/J form, radius 5 mm), stepping out 1 mm per ring from
+    a 10 x 0 mm slot to 60 x 40 mm; a plunge at F150, cuts at F600 (10 mm/s),
+    a finishing pass along a wavy wall of 400 short G1 moves per level, G0
+    retracts.  Several thousand moves (the arcs are chorded on top).
+    """
+    out = ["%", "(bench pocket)", "G21 G90 G17", "G0 Z5"]
+    for lv in range(1, levels + 1):
+        z = -0.5 * lv
+        out += ["G0 X-5 Y-5", f"G1 Z{z:.3f} F150"]
+        for k in range(rings):
+            hx, hy, rc = 5 + k, 0 + k * 0.8, 5.0
+            out += [
+                f"G1 X{-hx:.3f} Y{-hy - rc:.3f} F600",
+                f"G1 X{hx:.3f}",
+                f"G3 X{hx + rc:.3f} Y{-hy:.3f} I0 J{rc:.3f}",
+                f"G1 Y{hy:.3f}",
+                f"G3 X{hx:.3f} Y{hy + rc:.3f} I{-rc:.3f} J0",
+                f"G1 X{-hx:.3f}",
+                f"G3 X{-hx - rc:.3f} Y{hy:.3f} I0 J{-rc:.3f}",
+                f"G1 Y{-hy:.3f}",
+                f"G3 X{-hx:.3f} Y{-hy - rc:.3f} I{rc:.3f} J0",
+            ]
+        # The finishing pass: a wavy wall, in short moves.
+        t = np.linspace(0, 2 * np.pi, 401)[1:]
+        wall = 30 + 0.3 * np.sin(12 * t)
+        for x, y in zip(wall * np.cos(t), 0.7 * wall * np.sin(t), strict=True):
+            out.append(f"G1 X{x:.4f} Y{y:.4f} F480")
+        out.append("G0 Z5")
+    out += ["M30", "%"]
+    return "\n".join(out) + "\n"
+
+
+POCKET_TOML = """title = "bench: a generated pocket program (millimetres)"
+[robot]
+base_angles_deg     = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [-45, 45, 75, 165, 195, 285]
+[plane]
+R1 = [200.0, 1200.0]
+r1 = [50.0, 600.0]
+[[trajectory]]
+file = "pocket.ngc"
+origin = [0.0, 0.0, 600.0]
+tool_offset = [0.0, 0.0, -150.0]
+euler_deg = [0, 0, 0]
+rapid_speed = 10.0
+arc_tolerance = 0.01
+[[constraint]]
+kind = "leg_velocity"
+max = 8.0
+velocities = [[0.0, 0.0, 9.0]]
+along_path = true
+[[constraint]]
+kind = "leg_length"
+min = 650.0
+max = 1100.0
+"""
+
+
+def gcode_problem(rings: int) -> gough_design.Problem:
+    """Write the generated program and its problem file in a temporary folder, and load them."""
+    import tempfile
+    from pathlib import Path
+
+    from gough_design.load import load_problem
+
+    folder = Path(tempfile.mkdtemp(prefix="bench_gcode_"))
+    (folder / "pocket.ngc").write_text(pocket_gcode(rings))
+    (folder / "pocket.toml").write_text(POCKET_TOML)
+    return load_problem(folder / "pocket.toml")
+
+
 # --- the independent grid baseline --------------------------------------------------------
 
 
-def grid_verdict(n: int, m: int = 200) -> NDArray[np.bool_]:
-    """Exact verdict of the path problem on an m x m grid of cell centres, from the formulas."""
+def grid_verdict(n: int, m: int = 200, along: bool = False) -> NDArray[np.bool_]:
+    """Exact verdict of the path problem on an m x m grid of cell centres, from the formulas.
+
+    ``along``: each segment's feed along it too, on the segments faster than the bound.
+    """
     pts, euler = walk(n)
     rot = Rotation.from_euler("xyz", euler, degrees=True).as_matrix()
     base = np.radians([-15, 15, 105, 135, 225, 255])
@@ -93,21 +182,32 @@ def grid_verdict(n: int, m: int = 200) -> NDArray[np.bool_]:
     xs = (np.arange(m) + 0.5) * h
     R, r = np.meshgrid(xs, xs, indexing="ij")
     R, r = R.ravel(), r.ravel()
-    a = np.asarray(VELOCITY) / np.linalg.norm(VELOCITY)
-    level = BOUND / np.linalg.norm(VELOCITY)
     ok = np.ones(m * m, bool)
     P0, D = pts[:-1], pts[1:] - pts[:-1]
+    # (segment, axis, level) of every velocity check: the global one everywhere,
+    # and the feeds on their own segments.
+    seg = np.arange(n)
+    axes = np.tile(np.asarray(VELOCITY) / np.linalg.norm(VELOCITY), (n, 1))
+    levels = np.full(n, BOUND / np.linalg.norm(VELOCITY))
+    if along:
+        f = feeds(n)
+        fast = np.flatnonzero(f > BOUND)
+        seg = np.r_[seg, fast]
+        axes = np.r_[axes, D[fast] / np.linalg.norm(D[fast], axis=1)[:, None]]
+        levels = np.r_[levels, BOUND / f[fast]]
     for ab, ap in zip(base, plat, strict=True):
         u = np.array([np.cos(ab), np.sin(ab), 0.0])
         w_all = rot @ np.array([np.cos(ap), np.sin(ap), 0.0])
-        for s0 in range(0, n, 16):
-            P, d, w = P0[s0 : s0 + 16], D[s0 : s0 + 16], w_all[s0 : s0 + 16]
+        for s0 in range(0, len(seg), 16):
+            sl = seg[s0 : s0 + 16]
+            P, d, w = P0[sl], D[sl], w_all[sl]
+            a, level = axes[s0 : s0 + 16], levels[s0 : s0 + 16, None]
             X0 = P[:, None] + r[None, :, None] * w[:, None] - R[None, :, None] * u
             xx = np.einsum("sgi,sgi->sg", X0, X0)
             xd = np.einsum("sgi,si->sg", X0, d)
-            xa = X0 @ a
+            xa = np.einsum("sgi,si->sg", X0, a)
             dd = np.einsum("si,si->s", d, d)[:, None]
-            da = (d @ a)[:, None]
+            da = np.einsum("si,si->s", d, a)[:, None]
             x1 = xx + 2 * xd + dd
             ok &= np.all((xa * xa <= level**2 * xx) & ((xa + da) ** 2 <= level**2 * x1), axis=0)
             c0 = da * xx - xa * xd
@@ -141,13 +241,30 @@ def _peak_mib() -> float:
 
 def one(kind: str, n: int) -> None:
     t = time.perf_counter()
-    problem = path_problem(n) if kind == "path" else boxes_problem(n)
+    if kind == "gcode":
+        problem = gcode_problem(n)
+    elif kind == "boxes":
+        problem = boxes_problem(n)
+    else:
+        problem = path_problem(n, along=kind == "along")
     load = time.perf_counter() - t
     t = time.perf_counter()
     region = gough_design.correct_region(problem)[None]
     took = time.perf_counter() - t
     rss = _peak_mib()
-    print(json.dumps({"n": n, "load": load, "region": took, "rss_mib": rss, "area": region.area}))
+    moves = len(problem.segments)
+    print(
+        json.dumps(
+            {
+                "n": n,
+                "moves": moves,
+                "load": load,
+                "region": took,
+                "rss_mib": rss,
+                "area": region.area,
+            }
+        )
+    )
 
 
 def run_one(kind: str, n: int) -> dict[str, float]:
@@ -184,43 +301,54 @@ def main() -> None:
         " (medians of 15 interleaved runs)"
     )
 
-    n = 1500
-    problem = path_problem(n)
-    gough_design.correct_region(problem)  # warm-up (imports, caches of other problems)
-    problem = path_problem(n)
-    t = time.perf_counter()
-    region = gough_design.correct_region(problem)[None]
-    t_region = time.perf_counter() - t
-    t = time.perf_counter()
-    ok = grid_verdict(n)
-    t_grid = time.perf_counter() - t
-    m = ok.shape[0]
-    xs = (np.arange(m) + 0.5) * 2.0 / m
-    gx, gy = np.meshgrid(xs, xs, indexing="ij")
     import shapely
 
-    inside = shapely.contains_xy(region, gx, gy)
-    print(f"\n{n} segments: region {t_region:.2f} s, grid 200 x 200 {t_grid:.2f} s")
-    print(f"  ratio grid / region: {t_grid / t_region:.1f}x")
-    print(
-        f"  region vs grid at the 40 000 cell centres: {int((inside != ok).sum())} disagree;"
-        f" area {region.area:.5f}, grid {ok.mean() * 4:.5f}"
-    )
+    n = 1500
+    for along in (True, False):
+        problem = path_problem(n, along)
+        gough_design.correct_region(problem)  # warm-up (imports, caches of other problems)
+        problem = path_problem(n, along)
+        t = time.perf_counter()
+        region = gough_design.correct_region(problem)[None]
+        t_region = time.perf_counter() - t
+        t = time.perf_counter()
+        ok = grid_verdict(n, along=along)
+        t_grid = time.perf_counter() - t
+        m = ok.shape[0]
+        xs = (np.arange(m) + 0.5) * 2.0 / m
+        gx, gy = np.meshgrid(xs, xs, indexing="ij")
+        inside = shapely.contains_xy(region, gx, gy)
+        what = "path velocity + global velocity + leg length" if along else "no path velocity"
+        print(f"\n{n} segments, {what}: region {t_region:.2f} s, grid 200 x 200 {t_grid:.2f} s")
+        print(f"  ratio grid / region: {t_grid / t_region:.1f}x")
+        print(
+            f"  region vs grid at the 40 000 cell centres: {int((inside != ok).sum())} disagree;"
+            f" area {region.area:.5f}, grid {ok.mean() * 4:.5f}"
+        )
 
-    print("\ntime and peak memory against the number of segments (each in a fresh process)")
-    print("  segments   load s   region s   peak MiB   area")
-    rows = []
-    for n in (10, 100, 1000, 10_000) + (() if quick else (100_000,)):
-        r = run_one("path", n)
-        rows.append(r)
-        print(
-            f"  {n:8d} {r['load']:8.2f} {r['region']:10.2f} {r['rss_mib']:10.0f}   {r['area']:.5f}"
-        )
-    for a, b in zip(rows[:-1], rows[1:], strict=True):
-        print(
-            f"  x{b['n'] / a['n']:.0f} segments: region time x{b['region'] / a['region']:.1f},"
-            f" peak memory x{b['rss_mib'] / a['rss_mib']:.1f}"
-        )
+    sizes = (10, 100, 1000, 10_000) + (() if quick else (100_000,))
+    for kind in ("along", "path"):
+        what = "with along_path (feeds)" if kind == "along" else "without along_path"
+        print(f"\ntime and peak memory against the number of segments, {what} (fresh processes)")
+        print("  segments   load s   region s   peak MiB   area")
+        rows = []
+        for n in sizes:
+            r = run_one(kind, n)
+            rows.append(r)
+            print(
+                f"  {n:8d} {r['load']:8.2f} {r['region']:10.2f} {r['rss_mib']:10.0f}"
+                f"   {r['area']:.5f}"
+            )
+        for a, b in zip(rows[:-1], rows[1:], strict=True):
+            print(
+                f"  x{b['n'] / a['n']:.0f} segments: region time x{b['region'] / a['region']:.1f},"
+                f" peak memory x{b['rss_mib'] / a['rss_mib']:.1f}"
+            )
+    r = run_one("gcode", 25)
+    print(
+        f"\nG-code pocket, {r['moves']:.0f} moves: load {r['load']:.2f} s, region"
+        f" {r['region']:.2f} s, peak {r['rss_mib']:.0f} MiB, area {r['area']:.5f}"
+    )
     r = run_one("boxes", 50)
     print(
         f"\n50 boxes: region {r['region']:.2f} s, peak {r['rss_mib']:.0f} MiB, area {r['area']:.5f}"

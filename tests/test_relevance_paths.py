@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from unittest import mock
 
 import fixtures as fx
 import numpy as np
@@ -18,7 +19,7 @@ import shapely
 from hypothesis import given
 from hypothesis import strategies as st
 from numpy.typing import NDArray
-from test_relevance import _same, grid_verdict, smooth_walk
+from test_relevance import _same, grid_verdict, smooth_walk, walk_problems
 
 from gough_design import LegLength, LegVelocity, Problem, Segment, check, correct_region, relevance
 from gough_design.region import plane_region, resolve_tolerance
@@ -218,3 +219,44 @@ def test_check_with_path_velocities_reports_what_the_whole_loop_reports(monkeypa
     assert fast == whole
     rows = [row for a in fast for row in a["constraints"] if row["kind"] == "leg_velocity"]
     assert any(row["velocity"] == "path" and "name" in row["pose"] for row in rows)
+
+
+@given(st.one_of(path_problems(), walk_problems()), st.sampled_from([2, 3, 5]))
+def test_groups_of_segments_prove_only_what_holds(problem: Problem, size: int) -> None:
+    """Groups on small problems too (every pass grouped): still the engine's region."""
+    tol = resolve_tolerance(problem, 1e-5 * problem.plane.diagonal)
+    with (
+        mock.patch.object(relevance, "_GROUPS_FROM", 0),
+        mock.patch.object(relevance, "_GROUP", size),
+    ):
+        for key in problem.plane_keys:
+            whole = plane_region(problem, key, tol)
+            filtered = relevance.filtered_region(problem, key, tol, plane_region)
+            _same(filtered, whole, tol)
+
+
+def test_groups_prove_most_of_a_long_path() -> None:
+    """On a long walk the groups prove most segments: fewer single-segment proofs."""
+    n = 600
+    problem = path_problem(
+        n,
+        seed=4,
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
+            LegLength(min=0.9, max=1.8),
+        ),
+        fast=0.27,
+        share=0.1,
+    )
+    tol = resolve_tolerance(problem, None)
+    calls: list[int] = []
+    real = relevance._prove
+
+    def counting(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(len(args[5]))
+        return real(*args, **kwargs)
+
+    with mock.patch.object(relevance, "_prove", counting):
+        grouped = relevance.filtered_region(problem, None, tol, plane_region)
+    _same(grouped, plane_region(problem, None, tol), tol)
+    assert len(calls) > 12  # groups were tried (pass 2 onwards)

@@ -73,6 +73,10 @@ SMALL = 40
 _ROOT = 8
 _DEPTH = 7
 
+#: The worst violating piece of each test is picked in each cell of a
+#: ``_PICK x _PICK`` grid over the region (several pieces per pass, fewer passes).
+_PICK = 8
+
 #: Pieces sampled along the workspace for the first pass, on the whole rectangle.
 _SEED = 1024
 
@@ -554,12 +558,19 @@ def _prove(
     candidates: Index,
     cover: _Cover,
     planes_scale: float,
+    grow: Array | None = None,
+    depth: int = _DEPTH,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
     Returns the pieces proved, then for the violations found at a centre
     inside the region: the piece, its score, its root cell and its test; and
     the pieces left undecided at the depth limit.
+
+    ``grow`` (per piece): every leg vector the piece stands for lies within
+    ``grow`` of the piece's own at every design of the cover (a group of
+    segments, :func:`_groups`); the turning bound alone is used, with ``rho +
+    grow`` for ``rho``.
     """
     n = stack.count
     failed = np.zeros(n, bool)
@@ -610,6 +621,9 @@ def _prove(
         w = W[p]
         uw = np.abs(w @ u)
         rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
+        if grow is not None:
+            rho = rho + grow[p]
+            v.mid = v.half = None  # the first-order bound knows only the piece itself
         Apn = np.abs(cx) + np.abs(cy)
         scale = stack.scale + Apn + planes_scale
         ok = _proved(tests, v, rho, scale, hx, hy, u, w, p)
@@ -623,13 +637,16 @@ def _prove(
                 failed[p[ib]] = True
                 rec_p.append(p[ib])
                 rec_s.append(score[ib])
-                rec_t.append(cells.top[ib])
+                side = _ROOT << cells.level[ib]
+                gx = cells.ix[ib] * _PICK // side
+                gy = cells.iy[ib] * _PICK // side
+                rec_t.append(gx * _PICK + gy)
                 rec_w.append(which[ib])
         rest = ~ok & ~failed[p]
         if not rest.any():
             continue
         cells = cells.take(rest)
-        at_limit = cells.level >= _DEPTH
+        at_limit = cells.level >= depth
         if at_limit.any():
             dp = cells.piece[at_limit]
             deep[dp] = True
@@ -656,6 +673,91 @@ def _prove(
         )
     none = np.zeros(0, np.intp)
     return proved, none, np.zeros(0), np.zeros(0, np.int64), none, np.flatnonzero(deep)
+
+
+#: Consecutive candidate segments proved together as one ball (see :func:`_groups`).
+_GROUP = 4
+
+#: Groups are tried when a pass has more candidates than this; a group not
+#: proved after this many splits of the root cells is left to its members.
+_GROUPS_FROM = 512
+_GROUP_DEPTH = 4
+
+
+def _groups(
+    stack: StackedPieces,
+    W: Array,
+    tests: Sequence[Test],
+    candidates: Index,
+    cover: _Cover,
+) -> tuple[StackedPieces, Array, Array, list[Test], Index, Index] | None:
+    """Runs of :data:`_GROUP` candidate segments, each bounded by one ball of leg vectors.
+
+    For a segment ``p`` of a group the leg vector is ``X = P + r1 w_p - R1 u
+    = (P + r1 (w_p - w_g)) + r1 w_g - R1 u`` with ``w_g`` the mean of the
+    group's ``w_p``: the point ``P + r1 (w_p - w_g)`` lies within ``grow =
+    max |P - M| + max |r1| max |w_p - w_g|`` of the group's centre ``M``
+    (``P`` on the segment: within the largest distance of its ends; ``r1``
+    over the cover's box).  So a test proved for the degenerate segment
+    ``M`` (with ``w_g``) whose leg vectors are grown by ``grow`` holds for
+    every segment of the group.  Only tests whose axis is the same for every
+    piece are proved that way (a path velocity is not: a segment whose path
+    velocity can bind stays a candidate on its own).
+
+    Returns the groups' stack, ``W`` and ``grow``, the tests, the members of
+    each group (as an (groups, _GROUP) index array, padded with -1) and the
+    candidates left out (boxes, and the tail).
+    """
+    shared = [t for t in tests if isinstance(t, _Length) or t.axis.ndim == 1]
+    per_piece = [t for t in tests if isinstance(t, _Cos) and t.axis.ndim == 2]
+    for t in per_piece:
+        if np.ndim(t.level) == 0:
+            return None  # a per-piece axis everywhere (a platform joint angle)
+    segs = candidates[candidates < stack.segments]
+    seg_set = segs
+    for t in per_piece:
+        active = np.isfinite(np.asarray(t.level)[seg_set])
+        seg_set = seg_set[~active]
+    g = len(seg_set) // _GROUP
+    if g < 2 or not shared:
+        return None
+    members = seg_set[: g * _GROUP].reshape(g, _GROUP)
+    ends = np.concatenate([stack.start[members], stack.end[members]], axis=1)  # (g, 2G, 3)
+    lo, hi = ends.min(axis=1), ends.max(axis=1)
+    mid = (lo + hi) / 2
+    reach = np.sqrt(np.einsum("gki,gki->gk", ends - mid[:, None], ends - mid[:, None])).max(axis=1)
+    Wm = W[members]  # (g, G, 3)
+    Wg = Wm.mean(axis=1)
+    dw = np.sqrt(np.einsum("gki,gki->gk", Wm - Wg[:, None], Wm - Wg[:, None])).max(axis=1)
+    r1max = max(abs(cover.y0), abs(cover.y0 + _ROOT * cover.wy))
+    grow = (reach + r1max * dw) * (1 + 1e-12) + 1e-15 * (1 + stack.scale)
+    gstack = StackedPieces(mid, mid.copy(), np.broadcast_to(np.eye(3), (g, 3, 3)), g, stack.scale)
+    rest = np.setdiff1d(candidates, members.ravel())
+    return gstack, Wg, grow, shared, members, rest
+
+
+def _prove_grouped(
+    stack: StackedPieces,
+    leg: int,
+    u: Array,
+    W: Array,
+    tests: Sequence[Test],
+    candidates: Index,
+    cover: _Cover,
+    planes_scale: float,
+) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
+    """:func:`_prove`, groups of segments first: a proved group proves its members."""
+    got = _groups(stack, W, tests, candidates, cover) if len(candidates) > _GROUPS_FROM else None
+    if got is None:
+        return _prove(stack, leg, u, W, tests, candidates, cover, planes_scale)
+    gstack, Wg, grow, shared, members, _rest = got
+    ok_groups = _prove(
+        gstack, leg, u, Wg, shared, np.arange(len(members)), cover, planes_scale, grow, _GROUP_DEPTH
+    )[0]
+    done = members[ok_groups].ravel()
+    left = np.setdiff1d(candidates, done)
+    proved, *others = _prove(stack, leg, u, W, tests, left, cover, planes_scale)
+    return (np.union1d(proved, done), *others)  # type: ignore[return-value]
 
 
 def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index:
@@ -748,7 +850,7 @@ def filtered_region(
                     # a sample of the path seeds the working set, the next
                     # passes test every piece.
                     candidates = candidates[:: -(-len(candidates) // _SEED)]
-                proved, vp, vs, vt, vw, deep = _prove(
+                proved, vp, vs, vt, vw, deep = (_prove if step == 1 else _prove_grouped)(
                     stack,
                     leg,
                     robot.base_dirs[leg],

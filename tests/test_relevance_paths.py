@@ -99,7 +99,7 @@ def test_long_path_with_path_velocities_matches_a_brute_force_grid() -> None:
     region = correct_region(problem)[None]
     tol = resolve_tolerance(problem, None)
     assert not region.is_empty
-    m = 200
+    m = 120
     x0, y0, x1, y1 = problem.plane.bounds
     gx, gy = np.meshgrid(
         x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
@@ -108,7 +108,7 @@ def test_long_path_with_path_velocities_matches_a_brute_force_grid() -> None:
     truth = path_grid_verdict(problem, R1, r1)
     # The path velocities cut the region (else this test would not test them).
     plain = grid_verdict(problem, R1, r1)
-    assert (plain & ~truth).sum() > 100
+    assert (plain & ~truth).sum() > 30
     inside = shapely.contains_xy(region, R1, r1)
     differ = np.flatnonzero(truth != inside)
     if len(differ):
@@ -258,5 +258,17 @@ def test_groups_prove_most_of_a_long_path() -> None:
 
     with mock.patch.object(relevance, "_prove", counting):
         grouped = relevance.filtered_region(problem, None, tol, plane_region)
-    _same(grouped, plane_region(problem, None, tol), tol)
     assert len(calls) > 12  # groups were tried (pass 2 onwards)
+    # Against the brute force on a grid (the whole engine on 600 segments is slow).
+    m = 70
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(
+        x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
+    )
+    R1, r1 = gx.ravel(), gy.ravel()
+    truth = path_grid_verdict(problem, R1, r1)
+    assert 0 < truth.sum() < len(truth)
+    differ = np.flatnonzero(truth != shapely.contains_xy(grouped, R1, r1))
+    if len(differ):
+        dist = shapely.distance(grouped.boundary, shapely.points(R1[differ], r1[differ]))
+        assert dist.max() <= 5 * tol

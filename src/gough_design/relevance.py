@@ -675,6 +675,9 @@ def _prove(
     return proved, none, np.zeros(0), np.zeros(0, np.int64), none, np.flatnonzero(deep)
 
 
+#: When a pass finds at most this many violating pieces for a leg, all join.
+_ALL = 32
+
 #: Consecutive candidate segments proved together as one ball (see :func:`_groups`).
 _GROUP = 4
 
@@ -860,7 +863,11 @@ def filtered_region(
                     cover,
                     planes_scale,
                 )
-                new = np.union1d(_pick(vp, vs, vt, vw), deep)
+                # Few violators left: take them all (extra pieces are harmless;
+                # one per pass would cost one engine run each).
+                every = np.unique(vp)
+                picked = every if len(every) <= _ALL else _pick(vp, vs, vt, vw)
+                new = np.union1d(picked, deep)
                 if len(new):
                     added = True
                     working[leg] = np.union1d(working[leg], new)

@@ -39,7 +39,7 @@ the two sizes.
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
 import sys
 import weakref
@@ -73,6 +73,10 @@ SMALL = 40
 _ROOT = 8
 _DEPTH = 7
 
+#: The worst violating piece of each test is picked in each cell of a
+#: ``_PICK x _PICK`` grid over the region (several pieces per pass, fewer passes).
+_PICK = 8
+
 #: Pieces sampled along the workspace for the first pass, on the whole rectangle.
 _SEED = 1024
 
@@ -92,6 +96,9 @@ class StackedPieces:
     rotation: Array  #: (n, 3, 3)
     segments: int  #: the first ``segments`` pieces are segments
     scale: float  #: largest coordinate magnitude of any piece (for rounding margins)
+    #: (n, 3) each segment's path velocity (zero: none, and every box), for ``along_path``
+    velocity: Array | None = None
+    names: tuple[str | None, ...] = ()  #: each segment's name
 
     @property
     def count(self) -> int:
@@ -100,7 +107,11 @@ class StackedPieces:
     def piece(self, i: int) -> Piece:
         """The piece ``i`` (numbered as in the file)."""
         if i < self.segments:
-            return Piece("segment", i + 1, self.rotation[i], self.start[i], self.end[i])
+            vel = None
+            if self.velocity is not None and self.velocity[i].any():
+                vel = self.velocity[i].copy()
+            name = self.names[i] if self.names else None
+            return Piece("segment", i + 1, self.rotation[i], self.start[i], self.end[i], name, vel)
         return Piece("box", i - self.segments + 1, self.rotation[i], self.start[i], self.end[i])
 
 
@@ -117,12 +128,20 @@ def stacked(problem: Problem) -> StackedPieces:
         start = np.empty((n, 3))
         end = np.empty((n, 3))
         rot = np.empty((n, 3, 3))
+        vel = np.zeros((n, 3))
         for k, s in enumerate(segs):
             start[k], end[k], rot[k] = s.start, s.end, s.rotation
+            if s.speed:
+                pv = s.path_velocity
+                if pv is not None:
+                    vel[k] = pv
         for k, b in enumerate(boxes, start=len(segs)):
             start[k], end[k], rot[k] = b.lo, b.hi, b.rotation
         scale = float(max(np.abs(start).max(initial=0.0), np.abs(end).max(initial=0.0)))
-        got = _STACKS[problem] = StackedPieces(start, end, rot, len(segs), scale)
+        names = tuple(s.name for s in segs)
+        got = _STACKS[problem] = StackedPieces(
+            start, end, rot, len(segs), scale, vel if vel.any() else None, names
+        )
     return got
 
 
@@ -134,12 +153,24 @@ class _Cos:
     """``|g| <= level`` (two-sided, a speed) or ``g >= level`` (a joint angle)."""
 
     axis: Array  #: (3,) or (n, 3) per piece
-    level: float
+    level: float | Array  #: one level, or (n,) per piece (a path velocity: inf off its pieces)
     two_sided: bool
     constraint: int
-    speed: float = 1.0  #: the velocity's norm (two-sided): the engine compares speeds
+    #: The velocity's norm (two-sided): the engine compares speeds; or (n,) per
+    #: piece, 0 on the pieces a path velocity does not apply to.
+    speed: float | Array = 1.0
     bound: float = 1.0  #: the engine's bound on ``speed * |g|``
     max_deg: float = 180.0
+
+    def axis_at(self, p: Index) -> Array:
+        """The axis at pieces ``p``: (3,) or (len(p), 3)."""
+        return self.axis if self.axis.ndim == 1 else self.axis[p]
+
+    def level_at(self, p: Index) -> float | Array:
+        return self.level if np.ndim(self.level) == 0 else np.asarray(self.level)[p]
+
+    def speed_at(self, p: Index) -> float | Array:
+        return self.speed if np.ndim(self.speed) == 0 else np.asarray(self.speed)[p]
 
 
 @dataclass(frozen=True)
@@ -153,10 +184,10 @@ Test = _Cos | _Length
 
 
 def supported(problem: Problem) -> bool:
-    """Whether the filter knows every constraint of the problem."""
+    """Whether the filter knows every constraint of the problem (path velocities too)."""
     for c in problem.constraints:
         if isinstance(c, LegVelocity):
-            if getattr(c, "along_path", False) or len(c.rotating_twists):
+            if len(c.rotating_twists):
                 return False
         elif not isinstance(c, (LegLength, JointAngle)):
             return False
@@ -174,6 +205,9 @@ def _tests(problem: Problem, leg: int, stack: StackedPieces) -> list[Test]:
                     out.append(
                         _Cos(vel / speed, c.bound(leg) / speed, True, j, speed, c.bound(leg))
                     )
+            path = _path_test(c, j, leg, stack)
+            if path is not None:
+                out.append(path)
         elif isinstance(c, LegLength):
             out.append(_Length(c.min, c.max, j))
         elif isinstance(c, JointAngle) and c.max_deg < 180:
@@ -183,6 +217,28 @@ def _tests(problem: Problem, leg: int, stack: StackedPieces) -> list[Test]:
             level = 0.0 if c.max_deg == 90 else math.cos(math.radians(c.max_deg))
             out.append(_Cos(axis, level, False, j, max_deg=c.max_deg))
     return out
+
+
+def _path_test(c: LegVelocity, j: int, leg: int, stack: StackedPieces) -> _Cos | None:
+    """``along_path``: each segment's own velocity, as one per-piece test (None: none binds).
+
+    On a segment with a path velocity faster than the leg's bound the test is
+    the engine's: ``speed_p |g_p| <= bound`` with ``g_p`` the cosine of the
+    leg with the segment's direction.  Elsewhere (no speed, a box, or too
+    slow to bind: ``|leg speed| <= speed``) the level is infinite and the
+    speed zero, so the test always holds.
+    """
+    if not c.along_path or stack.velocity is None:
+        return None
+    bound = c.bound(leg)
+    speed = np.sqrt(np.einsum("ij,ij->i", stack.velocity, stack.velocity))
+    fast = speed > bound
+    if not fast.any():
+        return None
+    safe = np.where(fast, speed, 1.0)
+    axis = np.where(fast[:, None], stack.velocity / safe[:, None], np.array([0.0, 0.0, 1.0]))
+    level = np.where(fast, bound / safe, np.inf)
+    return _Cos(axis, level, True, j, np.where(fast, speed, 0.0), bound)
 
 
 # --- exact extremes at designs, pair by pair --------------------------------------------
@@ -320,7 +376,7 @@ def _values(
     return _Values(lmin, lmax, cos, mid, half)
 
 
-def _violation(tests: Sequence[Test], v: _Values) -> tuple[Array, NDArray[np.intp]]:
+def _violation(tests: Sequence[Test], v: _Values, p: Index) -> tuple[Array, NDArray[np.intp]]:
     """Largest relative violation at the pairs (> 0: the engine's verdict fails) and its test."""
     worst = np.full(len(v.lmin), -np.inf)
     which = np.zeros(len(v.lmin), np.intp)
@@ -336,7 +392,7 @@ def _violation(tests: Sequence[Test], v: _Values) -> tuple[Array, NDArray[np.int
             assert cv is not None
             gmax, gmin = cv
             if t.two_sided:
-                s = t.speed * np.maximum(gmax, -gmin)
+                s = t.speed_at(p) * np.maximum(gmax, -gmin)
                 score = np.where(s <= t.bound, -1.0, s / t.bound - 1)
             else:
                 deg = np.degrees(np.arccos(np.clip(gmin, -1.0, 1.0)))
@@ -420,9 +476,10 @@ def _proved(
                 rest = np.where(ok, 1.5 * rho * rho / (safe - rho) ** 2, np.inf)
             up = np.minimum(up, gmax + mg + lin + rest)
             down = np.maximum(down, gmin - mg - lin - rest)
+        level = t.level_at(p)
         if t.two_sided:
-            ok &= up + mg <= t.level
-        ok &= down - mg >= (-t.level if t.two_sided else t.level)
+            ok &= up + mg <= level
+        ok &= down - mg >= (-level if t.two_sided else level)
     return ok
 
 
@@ -501,12 +558,19 @@ def _prove(
     candidates: Index,
     cover: _Cover,
     planes_scale: float,
+    grow: Array | None = None,
+    depth: int = _DEPTH,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
     Returns the pieces proved, then for the violations found at a centre
     inside the region: the piece, its score, its root cell and its test; and
     the pieces left undecided at the depth limit.
+
+    ``grow`` (per piece): every leg vector the piece stands for lies within
+    ``grow`` of the piece's own at every design of the cover (a group of
+    segments, :func:`_groups`); the turning bound alone is used, with ``rho +
+    grow`` for ``rho``.
     """
     n = stack.count
     failed = np.zeros(n, bool)
@@ -557,10 +621,13 @@ def _prove(
         w = W[p]
         uw = np.abs(w @ u)
         rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
+        if grow is not None:
+            rho = rho + grow[p]
+            v.mid = v.half = None  # the first-order bound knows only the piece itself
         Apn = np.abs(cx) + np.abs(cy)
         scale = stack.scale + Apn + planes_scale
         ok = _proved(tests, v, rho, scale, hx, hy, u, w, p)
-        score, which = _violation(tests, v)
+        score, which = _violation(tests, v, p)
         bad = (score > 0) & ~ok
         if bad.any():
             ib = np.flatnonzero(bad)
@@ -570,13 +637,16 @@ def _prove(
                 failed[p[ib]] = True
                 rec_p.append(p[ib])
                 rec_s.append(score[ib])
-                rec_t.append(cells.top[ib])
+                side = _ROOT << cells.level[ib]
+                gx = cells.ix[ib] * _PICK // side
+                gy = cells.iy[ib] * _PICK // side
+                rec_t.append(gx * _PICK + gy)
                 rec_w.append(which[ib])
         rest = ~ok & ~failed[p]
         if not rest.any():
             continue
         cells = cells.take(rest)
-        at_limit = cells.level >= _DEPTH
+        at_limit = cells.level >= depth
         if at_limit.any():
             dp = cells.piece[at_limit]
             deep[dp] = True
@@ -605,6 +675,94 @@ def _prove(
     return proved, none, np.zeros(0), np.zeros(0, np.int64), none, np.flatnonzero(deep)
 
 
+#: When a pass finds at most this many violating pieces for a leg, all join.
+_ALL = 32
+
+#: Consecutive candidate segments proved together as one ball (see :func:`_groups`).
+_GROUP = 4
+
+#: Groups are tried when a pass has more candidates than this; a group not
+#: proved after this many splits of the root cells is left to its members.
+_GROUPS_FROM = 512
+_GROUP_DEPTH = 4
+
+
+def _groups(
+    stack: StackedPieces,
+    W: Array,
+    tests: Sequence[Test],
+    candidates: Index,
+    cover: _Cover,
+) -> tuple[StackedPieces, Array, Array, list[Test], Index, Index] | None:
+    """Runs of :data:`_GROUP` candidate segments, each bounded by one ball of leg vectors.
+
+    For a segment ``p`` of a group the leg vector is ``X = P + r1 w_p - R1 u
+    = (P + r1 (w_p - w_g)) + r1 w_g - R1 u`` with ``w_g`` the mean of the
+    group's ``w_p``: the point ``P + r1 (w_p - w_g)`` lies within ``grow =
+    max |P - M| + max |r1| max |w_p - w_g|`` of the group's centre ``M``
+    (``P`` on the segment: within the largest distance of its ends; ``r1``
+    over the cover's box).  So a test proved for the degenerate segment
+    ``M`` (with ``w_g``) whose leg vectors are grown by ``grow`` holds for
+    every segment of the group.  Only tests whose axis is the same for every
+    piece are proved that way (a path velocity is not: a segment whose path
+    velocity can bind stays a candidate on its own).
+
+    Returns the groups' stack, ``W`` and ``grow``, the tests, the members of
+    each group (as an (groups, _GROUP) index array, padded with -1) and the
+    candidates left out (boxes, and the tail).
+    """
+    shared = [t for t in tests if isinstance(t, _Length) or t.axis.ndim == 1]
+    per_piece = [t for t in tests if isinstance(t, _Cos) and t.axis.ndim == 2]
+    for t in per_piece:
+        if np.ndim(t.level) == 0:
+            return None  # a per-piece axis everywhere (a platform joint angle)
+    segs = candidates[candidates < stack.segments]
+    seg_set = segs
+    for t in per_piece:
+        active = np.isfinite(np.asarray(t.level)[seg_set])
+        seg_set = seg_set[~active]
+    g = len(seg_set) // _GROUP
+    if g < 2 or not shared:
+        return None
+    members = seg_set[: g * _GROUP].reshape(g, _GROUP)
+    ends = np.concatenate([stack.start[members], stack.end[members]], axis=1)  # (g, 2G, 3)
+    lo, hi = ends.min(axis=1), ends.max(axis=1)
+    mid = (lo + hi) / 2
+    reach = np.sqrt(np.einsum("gki,gki->gk", ends - mid[:, None], ends - mid[:, None])).max(axis=1)
+    Wm = W[members]  # (g, G, 3)
+    Wg = Wm.mean(axis=1)
+    dw = np.sqrt(np.einsum("gki,gki->gk", Wm - Wg[:, None], Wm - Wg[:, None])).max(axis=1)
+    r1max = max(abs(cover.y0), abs(cover.y0 + _ROOT * cover.wy))
+    grow = (reach + r1max * dw) * (1 + 1e-12) + 1e-15 * (1 + stack.scale)
+    gstack = StackedPieces(mid, mid.copy(), np.broadcast_to(np.eye(3), (g, 3, 3)), g, stack.scale)
+    rest = np.setdiff1d(candidates, members.ravel())
+    return gstack, Wg, grow, shared, members, rest
+
+
+def _prove_grouped(
+    stack: StackedPieces,
+    leg: int,
+    u: Array,
+    W: Array,
+    tests: Sequence[Test],
+    candidates: Index,
+    cover: _Cover,
+    planes_scale: float,
+) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
+    """:func:`_prove`, groups of segments first: a proved group proves its members."""
+    got = _groups(stack, W, tests, candidates, cover) if len(candidates) > _GROUPS_FROM else None
+    if got is None:
+        return _prove(stack, leg, u, W, tests, candidates, cover, planes_scale)
+    gstack, Wg, grow, shared, members, _rest = got
+    ok_groups = _prove(
+        gstack, leg, u, Wg, shared, np.arange(len(members)), cover, planes_scale, grow, _GROUP_DEPTH
+    )[0]
+    done = members[ok_groups].ravel()
+    left = np.setdiff1d(candidates, done)
+    proved, *others = _prove(stack, leg, u, W, tests, left, cover, planes_scale)
+    return (np.union1d(proved, done), *others)  # type: ignore[return-value]
+
+
 def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index:
     """The worst violating piece per (root cell, test)."""
     if not len(p):
@@ -622,12 +780,18 @@ def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index
 def restricted(problem: Problem, stack: StackedPieces, working: dict[int, Index]) -> Problem:
     """The problem on each leg's working set: a new problem whose legs see only their pieces.
 
-    Its pieces keep their numbers in the original file.
+    Its pieces keep their numbers in the original file (and their names and
+    path velocities).  The sub-problem is not validated again: the problem
+    was, and a working set may hold no segment with a speed, where a
+    ``leg_velocity`` with ``along_path`` is just its global velocities
+    (a problem read from a file with no speed at all is refused).
     """
     union = np.unique(np.concatenate([np.asarray(s, np.intp) for s in working.values()]))
     segs = tuple(problem.segments[i] for i in union if i < stack.segments)
     boxes = tuple(problem.boxes[i - stack.segments] for i in union if i >= stack.segments)
-    sub = dataclasses.replace(problem, segments=segs, boxes=boxes)
+    sub = copy.copy(problem)  # a new identity: the caches keyed by problem start empty
+    object.__setattr__(sub, "segments", segs)
+    object.__setattr__(sub, "boxes", boxes)
     made: dict[int, Piece] = {int(i): stack.piece(int(i)) for i in union}
     poses: dict[int, tuple[base.LegPose, ...]] = {}
     for leg, chosen in working.items():
@@ -689,7 +853,7 @@ def filtered_region(
                     # a sample of the path seeds the working set, the next
                     # passes test every piece.
                     candidates = candidates[:: -(-len(candidates) // _SEED)]
-                proved, vp, vs, vt, vw, deep = _prove(
+                proved, vp, vs, vt, vw, deep = (_prove if step == 1 else _prove_grouped)(
                     stack,
                     leg,
                     robot.base_dirs[leg],
@@ -699,7 +863,11 @@ def filtered_region(
                     cover,
                     planes_scale,
                 )
-                new = np.union1d(_pick(vp, vs, vt, vw), deep)
+                # Few violators left: take them all (extra pieces are harmless;
+                # one per pass would cost one engine run each).
+                every = np.unique(vp)
+                picked = every if len(every) <= _ALL else _pick(vp, vs, vt, vw)
+                new = np.union1d(picked, deep)
                 if len(new):
                     added = True
                     working[leg] = np.union1d(working[leg], new)
@@ -758,6 +926,11 @@ def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
                 for vel in c.translations:
                     speed = float(np.linalg.norm(vel))
                     tests.append(_Cos(vel / speed, 1.0, True, j, speed))
+                if c.along_path and stack.velocity is not None:
+                    # Every segment's own path velocity (check reports them all).
+                    sp = np.sqrt(np.einsum("ij,ij->i", stack.velocity, stack.velocity))
+                    safe = np.where(sp > 0, sp, 1.0)
+                    tests.append(_Cos(stack.velocity / safe[:, None], 1.0, True, j, sp))
             elif isinstance(c, JointAngle):
                 axis = (
                     c.axis
@@ -774,12 +947,20 @@ def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
             for k, (t, cv) in enumerate(zip(tests, v.cos, strict=True)):
                 if isinstance(t, _Cos) and cv is not None:
                     gmax, gmin = cv
-                    columns[2 * k].append(np.maximum(gmax, -gmin) if t.two_sided else -gmin)
+                    if not t.two_sided:
+                        columns[2 * k].append(-gmin)
+                    elif np.ndim(t.speed) == 0:
+                        columns[2 * k].append(np.maximum(gmax, -gmin))
+                    else:
+                        sp = np.asarray(t.speed_at(p))
+                        g = sp * np.maximum(gmax, -gmin)
+                        columns[2 * k].append(np.where(sp > 0, g, -np.inf))
         chosen: list[Index] = []
         for col in columns:
             if col:
                 values = np.concatenate(col)
                 best = values.max()
-                chosen.append(np.flatnonzero(values >= best - 1e-9 * (1 + abs(best))))
+                if np.isfinite(best):
+                    chosen.append(np.flatnonzero(values >= best - 1e-9 * (1 + abs(best))))
         out[leg] = np.unique(np.concatenate(chosen))
     return out

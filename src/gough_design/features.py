@@ -25,7 +25,7 @@ design-pose pairs.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,6 +54,8 @@ Array = NDArray[np.float64]
 
 #: Largest number of design-pose pairs held at once by the sampled features.
 _CHUNK = 16384
+#: Largest number of design-row pairs held at once by :class:`WorstCase`.
+_ROW_CHUNK = 1 << 17
 
 
 class WorstCase:
@@ -63,7 +65,10 @@ class WorstCase:
     every edge of every piece, every leg and every direction stacked once,
     so that a batch of designs costs a few array operations, not a Python
     loop per leg and piece (the hot path of :func:`~.tightest.tightest`'s
-    local search and of ``choose``).
+    local search and of ``choose``).  With ``along_path``, each segment's
+    path velocity is one more row, on that segment only (as in
+    :mod:`.constraints.leg_velocity`).  Designs go through in chunks of at
+    most ``_ROW_CHUNK`` design-row pairs.
 
     Parameters
     ----------
@@ -109,8 +114,16 @@ class WorstCase:
                         rows.append((s0, d, u, w, a, scale, leg))
                     if piece.kind == "box":
                         boxes.append((piece.start, piece.end, u, w, a, scale, leg))
+                if isinstance(constraint, LegVelocity) and constraint.along_path:
+                    # The segment's path velocity, on that segment only.
+                    vel = piece.velocity
+                    if piece.kind == "segment" and vel is not None:
+                        speed = float(np.linalg.norm(vel))
+                        if speed > 0:
+                            rows.append((starts[0], disp[0], u, w, vel / speed, speed, leg))
         order = sorted(range(len(rows)), key=lambda k: rows[k][6])
         rows = [rows[k] for k in order]
+        self._rows = len(rows)
         self._s0, self._d, self._u, self._w, self._a = (
             np.array([r[j] for r in rows]) for j in range(5)
         )
@@ -135,14 +148,31 @@ class WorstCase:
         out = reduce.reduceat(values, self._cuts, axis=1)
         return np.where(self._has[None, :], out, fill)
 
+    def _chunks(self, R1: Array, r1: Array) -> Iterator[tuple[slice, Array, Array]]:
+        """Designs in slices of at most ``_ROW_CHUNK`` design-row pairs."""
+        N = len(R1)
+        step = max(1, _ROW_CHUNK // max(1, self._rows + len(getattr(self, "_bleg", ()))))
+        for start in range(0, N, step):
+            sl = slice(start, min(N, start + step))
+            yield sl, R1[sl], r1[sl]
+
     def values(self, R1: Array, r1: Array) -> Array:
         """Per design and leg (N, legs): the largest speed, angle (deg) or length."""
         R1 = np.asarray(R1, float)
         r1 = np.asarray(r1, float)
+        out = np.empty((len(R1), self.legs))
+        for sl, R1c, r1c in self._chunks(R1, r1):
+            out[sl] = self._values(R1c, r1c)
+        return out
+
+    def _values(self, R1: Array, r1: Array) -> Array:
         c = self.constraint
+        if not self._rows:
+            # Only path velocities and no moving segment: no leg ever moves.
+            return np.zeros((len(R1), self.legs))
         X0 = self._s0[None] - self._origins(R1, r1, self._leg, self._u, self._w)
         if isinstance(c, LegLength):
-            return self.lengths(R1, r1)[1]
+            return self._lengths(R1, r1)[1]
         gmax, gmin = segment_cos_range(X0, self._d[None], self._a[None])
         if self._boxes:
             Ap = self._origins(R1, r1, self._bleg, self._bu, self._bw)
@@ -164,6 +194,15 @@ class WorstCase:
 
     def lengths(self, R1: Array, r1: Array) -> tuple[Array, Array]:
         """Per design and leg (N, legs): smallest and largest leg length."""
+        R1 = np.asarray(R1, float)
+        r1 = np.asarray(r1, float)
+        lo = np.empty((len(R1), self.legs))
+        hi = np.empty((len(R1), self.legs))
+        for sl, R1c, r1c in self._chunks(R1, r1):
+            lo[sl], hi[sl] = self._lengths(R1c, r1c)
+        return lo, hi
+
+    def _lengths(self, R1: Array, r1: Array) -> tuple[Array, Array]:
         X0 = self._s0[None] - self._origins(R1, r1, self._leg, self._u, self._w)
         lmin, _, lmax, _ = segment_length_extremes(X0, self._d[None])
         lo = self._per_leg(lmin, np.minimum, np.inf)

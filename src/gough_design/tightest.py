@@ -12,7 +12,8 @@ own other bound included, as written).
 2. the best grid points are refined by a local minimisation (Nelder-Mead on
    the exact ``f``, infinite outside the other constraints' region);
 3. the exact engine confirms: the correct region with the bound set to
-   ``b (1 - 1e-6)`` must be empty.  If it is not, the lowest ``f`` among
+   ``b (1 - 1e-6)`` must be empty, and the design must meet ``b (1 + 1e-6)``
+   by the constraint kinds' own pointwise verdict.  If it is not, the lowest ``f`` among
    points of that region (its vertices, inner points and a grid over it),
    refined again, becomes the new candidate, and the test repeats.
 
@@ -35,6 +36,7 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 from shapely.geometry.base import BaseGeometry
 
+from .constraints import KINDS
 from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
 from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
@@ -113,7 +115,8 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
         (per-leg planes: ``"design"`` is a list of ``{"leg", "R1", "r1"}``),
         plus ``"which"`` (``"max"`` or ``"min"``) and ``"confirmed"``: the
         exact region at ``b (1 - 1e-6)`` (``b (1 + 1e-6)`` for a minimum)
-        was empty.  ``b`` is the worst value at the design, so the design
+        was empty and the design meets ``b (1 + 1e-6)`` (``b (1 - 1e-6)``)
+        by the kinds' pointwise verdict.  ``b`` is the worst value at the design, so the design
         meets every constraint with the bound ``b``.
 
     Raises
@@ -175,7 +178,18 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
             tol = _CONFIRM_TOLERANCE * problem.plane.diagonal
             return plane_region(dataclasses.replace(problem, constraints=tuple(rest)), plane, tol)
 
-        results.append(_minimise(problem, g, region_at, others, key, sign))
+        t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign)
+        if confirmed:
+            # The design must meet the bound by the kinds' own pointwise verdict
+            # (path velocities included), not only by the features' closed forms.
+            t_loose = t_best + RELATIVE_ACCURACY * abs(t_best)
+            if isinstance(c, JointAngle):
+                t_loose = min(t_loose, 180.0)  # the largest angle a bound may have
+            tightened = dataclasses.replace(
+                problem, constraints=(*rest, _with_bound(c, which, t_loose))
+            )
+            confirmed = _meets(tightened, legs, x_best)
+        results.append((t_best, x_best, confirmed))
 
     worst = max(range(len(results)), key=lambda k: results[k][0])
     t_best = results[worst][0]
@@ -197,6 +211,16 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
         "design": design,
         "confirmed": bool(confirmed),
     }
+
+
+def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:
+    """Whether the design ``x`` meets every constraint on these legs (exact, pointwise)."""
+    R1, r1 = np.array([x[0]]), np.array([x[1]])
+    return all(
+        bool(KINDS[type(d)].feasible(d, problem, leg, R1, r1)[0])
+        for d in problem.constraints
+        for leg in legs
+    )
 
 
 def _step(t: float) -> float:

@@ -166,7 +166,8 @@ def area_problems(
     """Property 3: the area against a grid of the reference's verdicts.
 
     Cells the region's boundary cuts (and cells whose centre the reference
-    cannot decide) may go either way; every other cell is wholly in or out
+    cannot decide, or where it decides a second point otherwise) may go
+    either way; every other cell is wholly in or out
     of a correct region, and its centre tells which.
     """
     x0, y0, x1, y1 = problem.plane.bounds
@@ -174,12 +175,16 @@ def area_problems(
     gx, gy = np.meshgrid(x0 + hx * (np.arange(cells) + 0.5), y0 + hy * (np.arange(cells) + 0.5))
     gx, gy = gx.ravel(), gy.ravel()
     margin = ref.slack(problem, key, gx, gy)
+    # A second point of each cell: where the two verdicts differ the true
+    # boundary crosses the cell, which is then not sure (a centre may lie on
+    # a feasible set of zero area, such as a line where a leg vector vanishes).
+    other = ref.slack(problem, key, gx + 0.3 * hx, gy + 0.2 * hy)
     half = 0.5 * math.hypot(hx, hy) + 2 * tol
     if region.is_empty:
         cut = np.zeros(gx.shape, bool)
     else:
         cut = shapely.distance(region.boundary, shapely.points(gx, gy)) <= half
-    unsure = cut | (np.abs(margin) <= NEAR)
+    unsure = cut | (np.abs(margin) <= NEAR) | ((margin <= 0) != (other <= 0))
     estimate = np.count_nonzero((margin <= 0) & ~unsure) * hx * hy
     slack = np.count_nonzero(unsure) * hx * hy
     out = []
@@ -344,7 +349,10 @@ def planar_legs_zero_area_parts() -> Problem:
 
     ``AB = (-(R1 + r1), y, 0)`` for C = (0, y, 0): the speed is 0.1 except on
     the line R1 + r1 = 0, where AB vanishes at y = 0.  The true region is
-    empty; the engine answered two zero-area parts along that line.
+    empty; the engine answered two zero-area parts along that line (fixed by
+    the sliver rule).  The test's grid has centres on that line, where the
+    reference finds the design feasible: a second point per cell shows such
+    cells are cut by the (zero-area) feasible set.
     """
     return Problem(
         Robot(np.array([[1.0, 0.0, 0.0]]), np.array([[-1.0, 0.0, 0.0]])),
@@ -375,10 +383,15 @@ def flat_box_leaves_rectangle() -> Problem:
 
 
 def one_pose_two_legs_coarse() -> Problem:
-    """Found by this suite: at 1e-3 of the diagonal a part of the region goes missing.
+    """Found by this suite: at 1e-3 of the diagonal a part of the region went missing.
 
-    The design (-0.36636, 0.96266) is 13 tolerances outside the answer while
-    check and the reference find it feasible (margin -0.28).
+    The design (-0.36636, 0.96266) was 0.0475 (13 tolerances) from the answer
+    while check and the reference find it feasible (margin -0.28).  It lies
+    0.0016 from the rectangle's left side, which is exact in the answer;
+    every other part of the boundary is 0.48 away.  Cause: a corner on that
+    side was sharpened onto a crossing outside the rectangle and the face
+    clipped away (fixed with issue 8 item 3: side corners move along the
+    side only, clipping comes last).
     """
     return Problem(
         Robot(
@@ -426,13 +439,11 @@ FIXED = {
         None,
     ),
     "flat_box_leaves_rectangle": (flat_box_leaves_rectangle, None),
+    "planar_legs_zero_area_parts": (planar_legs_zero_area_parts, None),
 }
 
 # Defects found and not fixed yet.
-KNOWN = {
-    "one_pose_two_legs_coarse_design": (one_pose_two_legs_coarse, 1e-3),
-    "planar_legs_zero_area_parts": (planar_legs_zero_area_parts, None),
-}
+KNOWN: dict[str, tuple[object, float | None]] = {}
 
 
 @pytest.mark.parametrize("name", sorted(FIXED))
@@ -443,21 +454,30 @@ def test_fixed_defect_examples(name: str) -> None:
     assert not problems, report(problems)
 
 
+def test_coarse_region_keeps_the_part_by_the_rectangles_side() -> None:
+    """P7: the feasible design the hunt found is in the region at 1e-3 of the diagonal."""
+    problem = one_pose_two_legs_coarse()
+    tol = tolerance_of(problem, 1e-3)
+    region = correct_region(problem, tol)[None]
+    design = shapely.Point(-0.36635742056964066, 0.9626649136655973)
+    ok, margin = checked(problem, design.x, design.y)
+    assert ok and margin < -0.1
+    assert float(ref.slack(problem, None, design.x, design.y)[0]) < -0.1
+    # The boundary near the design is the rectangle's side, kept exactly; the
+    # rest of the region's boundary is far from it: the design must be inside.
+    sides = shapely.box(*problem.plane.bounds).boundary.buffer(1e-9 * problem.plane.diagonal)
+    assert shapely.distance(region.boundary.difference(sides), design) > FAR * tol
+    assert region.contains(design)
+    problems = judge(problem, 1e-3, seed=1, points=60, reference_points=6)
+    assert not problems, report(problems)
+
+
 @pytest.mark.xfail(strict=False, reason="issue 8: known defects, not fixed yet")
-@pytest.mark.parametrize("name", sorted(KNOWN))
+@pytest.mark.parametrize("name", sorted(KNOWN) or ["none"])
 def test_known_defect_examples(name: str) -> None:
-    build, share = KNOWN[name]
+    if name == "none":
+        pytest.skip("no known defect left")
+    build, share = KNOWN[name]  # type: ignore[misc]
     problem = build()
-    if name == "one_pose_two_legs_coarse_design":
-        # The design the hunt found, judged directly (random designs may miss the part).
-        tol = tolerance_of(problem, share)
-        region = correct_region(problem, tol)[None]
-        design = (-0.36635742056964066, 0.9626649136655973)
-        ok, margin = checked(problem, *design)
-        assert ok and margin < -0.1
-        assert float(ref.slack(problem, None, *design)[0]) < -0.1
-        assert shapely.distance(region.boundary, shapely.Point(design)) > FAR * tol
-        assert region.contains(shapely.Point(design))
-        return
     problems = judge(problem, share, seed=1, points=60, reference_points=6, area=not problem.boxes)
     assert not problems, report(problems)

@@ -252,3 +252,62 @@ def test_sliver_filter_drops_thin_parts_and_holes_only() -> None:
     assert len(shapely.get_parts(out)) == 2
     assert abs(out.area - (1 - 0.01 + small_disc.area)) < 1e-12
     assert not _slivers(out, tol)
+
+
+# --- hunt seg-11 #15: a line pair's crossing cut out by round-off in lambda ---------------
+
+
+def _line_pair_crossing() -> Any:
+    """Two legs, one segment, platform joint angle <= 135 (hunt seg-11 #15, reduced).
+
+    Leg 2's cosine interior curve is a pair of lines crossing where ``A'``
+    lies on the segment's line; there ``lambda = -c0 / c1`` is 0 / 0 and
+    round-off gave a vertex exactly at the crossing a lambda far outside
+    [0, 1], so the four rays were cut back from it by 0.0015 and polygonize
+    dropped them as dangles: an infeasible part (area 0.069) joined a
+    feasible face.
+    """
+    d = {
+        "robot": {
+            "base_dirs": [
+                [-0.08903999279398588, -0.6454048055721723, 0.7586333215906045],
+                [0.0, -1.0, 0.0],
+            ],
+            "platform_dirs": [
+                [0.9996573249755574, 0.026176948307873156, 0.0],
+                [0.26543346990146, 0.8779128672558196, -0.39851483104488883],
+            ],
+        },
+        "plane": {
+            "R1": [-0.41161994045235406, 0.41161994045235406],
+            "r1": [-0.41161994045235406, 0.41161994045235406],
+        },
+        "segment": [
+            {
+                "from": [-0.2904333497802176, -0.1682749856911774, 0.17178052798552493],
+                "to": [0.265174065591956, 0.18203209998610623, -0.1568406005368365],
+            }
+        ],
+        "constraint": [
+            {"kind": "joint_angle", "joint": "platform", "axis": [0.0, -1.0, 0.0], "max_deg": 135.0}
+        ],
+    }
+    return parse_problem(d)
+
+
+def test_line_pair_crossing_is_not_cut_out_of_an_interior_curve() -> None:
+    problem = _line_pair_crossing()
+    region = correct_region(problem)[None]
+    tol = 1e-6 * problem.plane.diagonal
+    # The designs the hunt found in the answer, infeasible by the reference.
+    for design in [(-0.07054811429725916, 0.347142964614783), (0.0499, 0.1061)]:
+        assert float(ref.slack(problem, None, *design)[0]) > 0.1
+        assert not region.contains(shapely.Point(design))
+    # And a grid of reference verdicts, away from the boundary.
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 15)[1:-1], np.linspace(y0, y1, 15)[1:-1])
+    gx, gy = gx.ravel(), gy.ravel()
+    ok = ref.slack(problem, None, gx, gy) <= 0
+    far = shapely.distance(region.boundary, shapely.points(gx, gy)) > 3 * tol
+    inside = shapely.contains_xy(region, gx, gy)
+    assert np.array_equal(inside[far], ok[far])

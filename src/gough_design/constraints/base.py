@@ -181,8 +181,14 @@ def span_params(rows: Array, R1: Array, r1: Array) -> Array:
     da, x0a = dot(d, a), dot(X0, a)
     c0 = da * dot(X0, X0) - x0a * x0d
     c1 = da * x0d - x0a * dd
+    # Where A' nears the edge's line both c0 and c1 cancel to round-off (a
+    # cosine's interior curve is a line pair crossing there, lambda affine on
+    # each line with a finite limit): -c0 / c1 would be noise, and an end
+    # of a kept part there would leave a gap at the crossing.  Such designs
+    # are kept, as where lambda is undefined.
+    noise = 1e-8 * (np.abs(da * x0d) + np.abs(x0a * dd))
     with np.errstate(divide="ignore", invalid="ignore"):
-        lam = np.where(rows[:, 0] > 0, -c0 / c1, -x0d / dd)
+        lam = np.where(rows[:, 0] > 0, np.where(np.abs(c1) > noise, -c0 / c1, np.nan), -x0d / dd)
     return np.asarray(np.where(np.isfinite(lam), lam, 0.5), dtype=float)
 
 

@@ -257,11 +257,15 @@ def wide_problems(
 
 
 def sliver_parts(region: object, tolerance: float, short_side: float = math.inf) -> list[str]:
-    """Zero-area parts and rings, and slivers: a polygon or hole with area < tol * perimeter.
+    """Zero-area parts and rings, and slivers: a polygon or hole with no point deep inside.
 
     A part of zero area (below 1e-9 tol * perimeter) is always reported; a
-    sliver only where the rectangle's short side is at least 20 tolerances
-    (in a rectangle narrower than that every part is "thin").
+    sliver (area < tol * perimeter, and nothing left when shrunk by 0.9 tol:
+    every point within the tolerance of its edge, a strip under two
+    tolerances wide) only where the rectangle's short side is at least 20
+    tolerances (in a rectangle narrower than that every part is "thin").  A
+    part with a point farther inside is a feature of the region, which the
+    membership property judges.
     """
     import shapely
 
@@ -275,8 +279,13 @@ def sliver_parts(region: object, tolerance: float, short_side: float = math.inf)
             (f"hole {j}", ring) for j, ring in enumerate(part.interiors)
         ]
         for name, ring in rings:
-            area, length = shapely.Polygon(ring).area, ring.length
-            if area <= 1e-9 * tolerance * length or (thin and area < tolerance * length):
+            polygon = shapely.Polygon(ring)
+            area, length = polygon.area, ring.length
+            if area <= 1e-9 * tolerance * length or (
+                thin
+                and area < tolerance * length
+                and shapely.buffer(polygon, -0.9 * tolerance).is_empty
+            ):
                 out.append(
                     f"part {k} {name}: area {area:.3e} for perimeter {length:.3e} "
                     f"(tolerance {tolerance:.3e})"

@@ -311,3 +311,60 @@ def test_line_pair_crossing_is_not_cut_out_of_an_interior_curve() -> None:
     far = shapely.distance(region.boundary, shapely.points(gx, gy)) > 3 * tol
     inside = shapely.contains_xy(region, gx, gy)
     assert np.array_equal(inside[far], ok[far])
+
+
+# --- hunt seg-11 #20-25: a coarse tolerance on a narrow rectangle left nothing -------------
+
+
+def test_coarse_tolerance_on_a_narrow_rectangle_keeps_the_region() -> None:
+    """A rectangle 0.036 x 35.5 at 1e-2 of its diagonal (0.36, ten times its width).
+
+    The region was drawn at 1e-3 of the diagonal, the width itself, and the
+    sliver rule then dropped every part: an empty answer where half the
+    rectangle is feasible (by the reference).  Drawn at 1e-3 of the short
+    side, and slivers judged against at most a twentieth of it, the answer
+    keeps its area.
+    """
+    w, h = 0.017775434953442228, 17.77543495344223
+    d = {
+        "robot": {
+            "base_dirs": [[-0.29348581168865473, 0.9559634293933276, 0.0]],
+            "platform_dirs": [[0.9787680818424271, -0.20497083198956853, 0.0]],
+        },
+        "plane": {"R1": [-w, w], "r1": [-h, h]},
+        "segment": [
+            {
+                "from": [-0.5, 0.0, -0.3912123901788618],
+                "to": [0.2610312990728909, 0.0, 0.16420778224728516],
+            }
+        ],
+        "constraint": [
+            {
+                "kind": "joint_angle",
+                "joint": "base",
+                "axis": [0.9178872675156388, 9.777926623710907e-07, -0.3968412329026786],
+                "max_deg": 135.0,
+            }
+        ],
+    }
+    problem = parse_problem(d)
+    # The reference's verdict on a grid of cell centres (8 x 400 cells).
+    gx, gy = np.meshgrid(
+        -w + 2 * w * (np.arange(8) + 0.5) / 8, -h + 2 * h * (np.arange(400) + 0.5) / 400
+    )
+    share = np.mean(ref.slack(problem, None, gx.ravel(), gy.ravel()) <= 0)
+    assert 0.3 < share < 0.7
+    for tolerance in (None, 1e-2 * problem.plane.diagonal):
+        region = correct_region(problem, tolerance)[None]
+        # Up to the cells the boundary crosses (a few rows of 400).
+        assert abs(region.area / (4 * w * h) - share) < 0.02, (tolerance, region.area)
+
+
+def test_sliver_rule_drops_strips_under_two_tolerances_and_keeps_deeper_parts() -> None:
+    from gough_design.region import _without_slivers
+
+    tol = 1e-3
+    strip = shapely.box(0, 0, 1.8 * tol, 1)  # every point within 0.9 tol of its edge
+    disc = shapely.Point(5, 5).buffer(1.5 * tol)  # its centre is 1.5 tol deep: a feature
+    out = _without_slivers(shapely.MultiPolygon([strip, disc]), tol)
+    assert abs(out.area - disc.area) < 1e-15

@@ -47,6 +47,7 @@ __all__ = [
     "design_curves",
     "feasible",
     "resolve_tolerance",
+    "sliver_width",
     "working_tolerance",
 ]
 
@@ -58,7 +59,7 @@ _SMALL_STEP = 24
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
 #: Finest tolerance accepted, as a share of the plane's size (see resolve_tolerance).
 FINEST_RELATIVE_TOLERANCE = 1e-9
-#: Coarsest tolerance the region is drawn at, as a share of the diagonal.
+#: Coarsest tolerance the region is drawn at, as a share of the rectangle's short side.
 COARSEST_RELATIVE_TOLERANCE = 1e-3
 
 Array = NDArray[np.float64]
@@ -130,15 +131,22 @@ def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
 
 
 def working_tolerance(problem: Problem, tolerance: float) -> float:
-    """The tolerance the region is drawn and judged at: at most 1e-3 of the diagonal.
+    """The tolerance the region is drawn and judged at: at most 1e-3 of the short side.
 
     A coarse tolerance makes chords, separators and the points where faces
     are judged coarse with it: beyond a small share of the rectangle, chords
-    cut across features and corners move onto the wrong crossings.  Drawing
-    finer than asked keeps the promise (the boundary within ``tolerance``)
-    at little cost.
+    cut across features and corners move onto the wrong crossings; and the
+    sliver rule (parts narrower than the tolerance are left out) would drop
+    every part of an elongated rectangle whose width is near the tolerance.
+    So the cap is 1e-3 of the rectangle's shorter side (but not below 1e-6
+    of its diagonal, the default, for rectangles more elongated than 1000 to
+    one).  Drawing finer than asked keeps the promise (the boundary within
+    ``tolerance``) at little cost.
     """
-    return min(tolerance, COARSEST_RELATIVE_TOLERANCE * problem.plane.diagonal)
+    x0, y0, x1, y1 = problem.plane.bounds
+    diagonal = problem.plane.diagonal
+    short = max(min(x1 - x0, y1 - y0), COARSEST_RELATIVE_TOLERANCE * diagonal)
+    return min(tolerance, COARSEST_RELATIVE_TOLERANCE * short)
 
 
 def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
@@ -520,13 +528,17 @@ def _most_restrictive(problem: Problem, legs: Sequence[int]) -> int:
     return int(np.argmin(kept))
 
 
-def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeometry:
+def plane_region(
+    problem: Problem, key: int | None, tolerance: float, promise: float | None = None
+) -> BaseGeometry:
     """The correct region of one design plane.
 
     Starting from the rectangle, each (leg, constraint) in turn cuts the
     current region by its own curves and keeps the faces where it holds; so
     every later step works only inside what is still correct, and its curves
-    are drawn only over the region's bounding box.
+    are drawn only over the region's bounding box.  ``tolerance`` is the one
+    drawn at (:func:`working_tolerance`), ``promise`` the one asked for
+    (default: the same), which decides what is a sliver (:func:`sliver_width`).
     """
     rectangle = shapely.box(*problem.plane.bounds)
     region: BaseGeometry = rectangle
@@ -558,17 +570,37 @@ def plane_region(problem: Problem, key: int | None, tolerance: float) -> BaseGeo
             # the region after the first, costs less than a batch per step.
             curves.prefetch(range(1, len(steps)), region)
     region = _sharpen(region, curves.conics, tolerance, problem.plane.bounds)
-    return _without_slivers(_clip(region, problem.plane.bounds), tolerance)
+    width = sliver_width(problem, tolerance if promise is None else promise)
+    return _without_slivers(_clip(region, problem.plane.bounds), max(width, tolerance))
+
+
+def sliver_width(problem: Problem, tolerance: float) -> float:
+    """Parts and holes with no point farther than this from their edge are left out.
+
+    The asked tolerance, but at most a twentieth of the rectangle's shorter
+    side (a coarse tolerance on a narrow rectangle would otherwise leave
+    nothing).  Every point of such a part lies within the tolerance of its
+    boundary, so leaving it out keeps the answer's promise.
+    """
+    x0, y0, x1, y1 = problem.plane.bounds
+    return min(tolerance, 0.05 * min(x1 - x0, y1 - y0))
 
 
 def _is_sliver(rings: NDArray[np.object_], tolerance: float) -> NDArray[np.bool_]:
-    """Polygons whose mean width, twice the area over the perimeter, is at most the tolerance.
+    """Polygons with no point farther than the tolerance from their edge.
 
-    Every point of such a part lies within about half the tolerance of its
-    edge: a zero-area ring (the two sides of one curve), or a strip between
-    two polylines of nearly equal curves.
+    A zero-area ring (the two sides of one curve), or a strip between two
+    polylines of nearly equal curves, at most twice the tolerance wide.  A
+    polygon of that kind has area at most tolerance * perimeter (the band
+    within the tolerance of its edge covers it), which screens the others
+    out before the exact test: the polygon shrunk by the tolerance is empty.
     """
-    return np.asarray(2 * shapely.area(rings) <= tolerance * shapely.length(rings), dtype=bool)
+    rings = np.asarray(rings, dtype=object)
+    out = np.asarray(shapely.area(rings) <= tolerance * shapely.length(rings), dtype=bool)
+    if out.any():
+        k = np.flatnonzero(out)
+        out[k] = shapely.is_empty(shapely.buffer(rings[k], -tolerance))
+    return out
 
 
 def _without_slivers(region: BaseGeometry, tolerance: float) -> BaseGeometry:
@@ -762,6 +794,8 @@ def correct_region(
     True
     """
     require_exact(problem)
-    tol = working_tolerance(problem, resolve_tolerance(problem, tolerance))
+    asked = resolve_tolerance(problem, tolerance)
+    tol = working_tolerance(problem, asked)
+    engine = partial(plane_region, promise=asked)
     # Long workspaces: the engine runs on the pieces that can bind (relevance.py).
-    return {key: region_of(problem, key, tol, plane_region) for key in problem.plane_keys}
+    return {key: region_of(problem, key, tol, engine) for key in problem.plane_keys}

@@ -145,3 +145,21 @@ def test_others_empty_is_an_error() -> None:
     p = dataclasses.replace(_small(), constraints=(_small().constraints[0], LegLength(max=0.01)))
     with pytest.raises(ProblemError, match="no correct design"):
         tightest(p, 1)
+
+
+def test_tightest_on_a_long_workspace_matches_the_short_one() -> None:
+    """The confirming regions go through correct_region's path (working set of pieces).
+
+    The segment cut into 50 pieces is the same workspace: the same bound.
+    """
+    p = _small()
+    seg = p.segments[0]
+    t = np.linspace(0.0, 1.0, 51)
+    pieces = tuple(
+        Segment(seg.start + a * (seg.end - seg.start), seg.start + b * (seg.end - seg.start))
+        for a, b in zip(t[:-1], t[1:], strict=True)
+    )
+    long = dataclasses.replace(p, segments=pieces)
+    short, answer = tightest(p, 1), tightest(long, 1)
+    assert answer["confirmed"]
+    assert abs(answer["bound"] - short["bound"]) <= 1e-6 * short["bound"]

@@ -46,6 +46,7 @@ __all__ = [
     "correct_region",
     "design_curves",
     "feasible",
+    "region_of_plane",
     "resolve_tolerance",
     "sliver_width",
     "working_tolerance",
@@ -794,8 +795,16 @@ def correct_region(
     True
     """
     require_exact(problem)
+    return {key: region_of_plane(problem, key, tolerance) for key in problem.plane_keys}
+
+
+def region_of_plane(problem: Problem, key: int | None, tolerance: float | None) -> BaseGeometry:
+    """The correct region of one design plane, with :func:`correct_region`'s promise.
+
+    The tolerance is checked (:func:`resolve_tolerance`), drawn at
+    :func:`working_tolerance`, and long workspaces run on the pieces that
+    can bind (``relevance.region_of``).
+    """
     asked = resolve_tolerance(problem, tolerance)
     tol = working_tolerance(problem, asked)
-    engine = partial(plane_region, promise=asked)
-    # Long workspaces: the engine runs on the pieces that can bind (relevance.py).
-    return {key: region_of(problem, key, tol, engine) for key in problem.plane_keys}
+    return region_of(problem, key, tol, partial(plane_region, promise=asked))

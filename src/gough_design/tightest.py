@@ -38,7 +38,7 @@ from shapely.geometry.base import BaseGeometry
 from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
 from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
-from .region import plane_region, require_exact
+from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
 
 __all__ = ["RELATIVE_ACCURACY", "Bound", "tightest"]
 
@@ -146,6 +146,13 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
     target = WorstCase(c, problem)
     checks = [WorstCase(d, problem) for d in rest]
     legs_all = problem.robot.legs
+    # The confirming regions keep correct_region's promise (its tolerance
+    # checks, drawing and working set), at the finest tolerance it honours
+    # if 1e-7 of the diagonal is finer.
+    confirm = max(
+        _CONFIRM_TOLERANCE * problem.plane.diagonal,
+        FINEST_RELATIVE_TOLERANCE * plane_size(problem),
+    )
     results = []
     for plane in problem.plane_keys:
         legs = list(problem.legs_of(plane))
@@ -168,12 +175,11 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
 
         def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
             tightened = dataclasses.replace(problem, constraints=(*rest, _with_bound(c, which, t)))
-            tol = _CONFIRM_TOLERANCE * problem.plane.diagonal
-            return plane_region(tightened, plane, tol)
+            return region_of_plane(tightened, plane, confirm)
 
         def others(plane: int | None = plane) -> BaseGeometry:
-            tol = _CONFIRM_TOLERANCE * problem.plane.diagonal
-            return plane_region(dataclasses.replace(problem, constraints=tuple(rest)), plane, tol)
+            restricted = dataclasses.replace(problem, constraints=tuple(rest))
+            return region_of_plane(restricted, plane, confirm)
 
         results.append(_minimise(problem, g, region_at, others, key, sign))
 

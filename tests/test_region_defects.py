@@ -368,3 +368,40 @@ def test_sliver_rule_drops_strips_under_two_tolerances_and_keeps_deeper_parts() 
     disc = shapely.Point(5, 5).buffer(1.5 * tol)  # its centre is 1.5 tol deep: a feature
     out = _without_slivers(shapely.MultiPolygon([strip, disc]), tol)
     assert abs(out.area - disc.area) < 1e-15
+
+
+# --- P6: the worst speed where a leg nearly vanishes -------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("half", "r1"),
+    [
+        ([-0.6317071082430643, 0.9945229996597038, 0.0], 1.1920928955078125e-07),
+        ([-0.648688758794882, 0.7263578446997732, 0.0], 9.313225746154785e-10),
+    ],
+)
+def test_check_finds_the_speed_where_the_leg_nearly_vanishes(half: list[float], r1: float) -> None:
+    """u = v = x, a segment -h -> h through O in the base plane, V = x, R1 = 0.
+
+    The leg vector is ``C(lambda) + r1 x``: at lambda = 1/2 it is ``r1 x``,
+    along V, so the worst speed is exactly 1 (and never above: |V| = 1).
+    check answered 0.99987 and 0.668: the critical point ``-c0 / c1`` was
+    round-off where ``c0`` and ``c1`` cancel.
+    """
+    from gough_design import check
+
+    h = np.array(half)
+    d = {
+        "robot": {"base_dirs": [[1.0, 0.0, 0.0]], "platform_dirs": [[1.0, 0.0, 0.0]]},
+        "plane": {"R1": [0.0, 1.0], "r1": [0.0, 1.0]},
+        "segment": [{"from": (-h).tolist(), "to": h.tolist()}],
+        "constraint": [{"kind": "leg_velocity", "max": 0.5, "velocities": [[1.0, 0.0, 0.0]]}],
+    }
+    problem = parse_problem(d)
+    speed = check(problem, 0.0, r1)["constraints"][0]["max_speed"]
+    assert abs(speed - 1.0) <= 1e-9
+    # The hot path of the region's verdicts says the same.
+    from gough_design.kinematics import segment_cos_range
+
+    hi, lo = segment_cos_range(np.array([-h + [r1, 0.0, 0.0]]), 2 * h, np.array([1.0, 0.0, 0.0]))
+    assert abs(float(hi[0]) - 1.0) <= 1e-9

@@ -70,6 +70,35 @@ def _dot(a: Array, b: Array) -> Array:
     return np.einsum("...i,...i->...", a, b)
 
 
+def _critical(X0: Array, d: Array, a: Array) -> tuple[Array, NDArray[np.bool_], Array]:
+    """The critical lambda of ``g`` on the segment's line, whether in (0, 1), and g there.
+
+    ``g'(lambda) |X|^3 = c0 + c1 lambda`` (docs/derivation.md), solved about
+    the point of the line closest to the origin, ``Xc = X0 + lc d`` with
+    ``lc = -X0.d / d.d``: with ``t = lambda - lc``, ``p = Xc.a`` and
+    ``r2 = |Xc|^2`` (``Xc`` is orthogonal to ``d``), ``t* = (d.a) r2 / (p d.d)``
+    and ``g = (p + t* d.a) / sqrt(r2 + t*^2 d.d)``.  Where the leg nearly
+    vanishes (``|Xc|`` far below ``|X0|``) ``c0`` and ``c1`` cancel to
+    round-off, and so did the critical point; these have no cancellation
+    beyond that of ``Xc`` itself, the input's own precision.
+    """
+    dd, da = _dot(d, d), _dot(d, a)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lc = np.where(dd > 0, -_dot(X0, d) / dd, 0.0)
+        Xc = X0 + lc[..., None] * d
+        # Once more: Xc orthogonal to d to the last bits, not to eps |X0|.
+        more = np.where(dd > 0, -_dot(Xc, d) / dd, 0.0)
+        lc, Xc = lc + more, Xc + more[..., None] * d
+        p, r2 = _dot(Xc, a), _dot(Xc, Xc)
+        t = da * r2 / (p * dd)
+        lam = lc + t
+        inside = np.isfinite(lam) & (lam > 0) & (lam < 1)
+        xs = r2 + t * t * dd
+        ok = inside & (xs > 0)
+        gs = np.where(ok, (p + t * da) / np.sqrt(np.where(ok, xs, 1.0)), 0.0)
+    return np.where(inside, lam, -1.0), ok, np.clip(gs, -1.0, 1.0)
+
+
 def segment_cos_extremes(X0: Array, d: Array, a: Array) -> tuple[Array, Array, Array, Array]:
     """Extremes of ``g(lambda) = X(lambda).a / |X(lambda)|`` for lambda in [0, 1].
 
@@ -100,15 +129,8 @@ def segment_cos_extremes(X0: Array, d: Array, a: Array) -> tuple[Array, Array, A
     with np.errstate(divide="ignore", invalid="ignore"):
         g0 = np.where(n0 > 0, _dot(X0, a) / n0, 0.0)
         g1 = np.where(n1 > 0, _dot(X1, a) / n1, 0.0)
-        # g'(lambda) |X|^3 = c0 + c1 lambda  (derivation in docs/derivation.md)
-        da, dd, x0a, x0d, x0x0 = _dot(d, a), _dot(d, d), _dot(X0, a), _dot(X0, d), _dot(X0, X0)
-        c0 = da * x0x0 - x0a * x0d
-        c1 = da * x0d - x0a * dd
-        lam = np.where(c1 != 0, -c0 / c1, -1.0)
-        inside = (lam > 0) & (lam < 1)
-        Xs = X0 + np.clip(lam, 0, 1)[..., None] * d
-        ns = np.sqrt(_dot(Xs, Xs))
-        gs = np.where(inside & (ns > 0), _dot(Xs, a) / ns, g0)
+        lam, inside, gs = _critical(X0, d, a)
+        gs = np.where(inside, gs, g0)
     candidates = np.stack([g0, g1, gs], axis=-1)
     lams = np.stack([np.zeros_like(g0), np.ones_like(g0), np.where(inside, lam, 0.0)], axis=-1)
     imax = np.argmax(candidates, axis=-1)[..., None]
@@ -151,6 +173,16 @@ def segment_cos_range(X0: Array, d: Array, a: Array) -> tuple[Array, Array]:
         lam = np.where(inside, lam, 0.0)
         xsxs = x0x0 + lam * (2 * x0d + lam * dd)
         gs = np.where(inside & (xsxs > 0), (x0a + lam * da) / np.sqrt(xsxs), g0)
+        # Where the line passes close to the origin c0 and c1 cancel: those
+        # (few) take the closed form about the closest point (_critical).
+        near = (dd > 0) & (x0x0 * dd - x0d * x0d <= 1e-6 * x0x0 * dd)
+    if near.any():
+        near = np.broadcast_to(near, np.broadcast_shapes(near.shape, gs.shape))
+        shape = near.shape + (3,)
+        X0n = np.broadcast_to(X0, shape)[near]
+        _, ok, gn = _critical(X0n, np.broadcast_to(d, shape)[near], np.broadcast_to(a, shape)[near])
+        gs = np.array(np.broadcast_to(gs, near.shape))
+        gs[near] = np.where(ok, gn, np.broadcast_to(g0, near.shape)[near])
     return np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)
 
 

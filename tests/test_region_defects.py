@@ -255,3 +255,156 @@ def test_sliver_filter_drops_thin_parts_and_holes_only() -> None:
     assert len(shapely.get_parts(out)) == 2
     assert abs(out.area - (1 - 0.01 + small_disc.area)) < 1e-12
     assert not _slivers(out, tol)
+
+
+# --- hunt seg-11 #15: a line pair's crossing cut out by round-off in lambda ---------------
+
+
+def _line_pair_crossing() -> Any:
+    """Two legs, one segment, platform joint angle <= 135 (hunt seg-11 #15, reduced).
+
+    Leg 2's cosine interior curve is a pair of lines crossing where ``A'``
+    lies on the segment's line; there ``lambda = -c0 / c1`` is 0 / 0 and
+    round-off gave a vertex exactly at the crossing a lambda far outside
+    [0, 1], so the four rays were cut back from it by 0.0015 and polygonize
+    dropped them as dangles: an infeasible part (area 0.069) joined a
+    feasible face.
+    """
+    d = {
+        "robot": {
+            "base_dirs": [
+                [-0.08903999279398588, -0.6454048055721723, 0.7586333215906045],
+                [0.0, -1.0, 0.0],
+            ],
+            "platform_dirs": [
+                [0.9996573249755574, 0.026176948307873156, 0.0],
+                [0.26543346990146, 0.8779128672558196, -0.39851483104488883],
+            ],
+        },
+        "plane": {
+            "R1": [-0.41161994045235406, 0.41161994045235406],
+            "r1": [-0.41161994045235406, 0.41161994045235406],
+        },
+        "segment": [
+            {
+                "from": [-0.2904333497802176, -0.1682749856911774, 0.17178052798552493],
+                "to": [0.265174065591956, 0.18203209998610623, -0.1568406005368365],
+            }
+        ],
+        "constraint": [
+            {"kind": "joint_angle", "joint": "platform", "axis": [0.0, -1.0, 0.0], "max_deg": 135.0}
+        ],
+    }
+    return parse_problem(d)
+
+
+def test_line_pair_crossing_is_not_cut_out_of_an_interior_curve() -> None:
+    problem = _line_pair_crossing()
+    region = correct_region(problem)[None]
+    tol = 1e-6 * problem.plane.diagonal
+    # The designs the hunt found in the answer, infeasible by the reference.
+    for design in [(-0.07054811429725916, 0.347142964614783), (0.0499, 0.1061)]:
+        assert float(ref.slack(problem, None, *design)[0]) > 0.1
+        assert not region.contains(shapely.Point(design))
+    # And a grid of reference verdicts, away from the boundary.
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 15)[1:-1], np.linspace(y0, y1, 15)[1:-1])
+    gx, gy = gx.ravel(), gy.ravel()
+    ok = ref.slack(problem, None, gx, gy) <= 0
+    far = shapely.distance(region.boundary, shapely.points(gx, gy)) > 3 * tol
+    inside = shapely.contains_xy(region, gx, gy)
+    assert np.array_equal(inside[far], ok[far])
+
+
+# --- hunt seg-11 #20-25: a coarse tolerance on a narrow rectangle left nothing -------------
+
+
+def test_coarse_tolerance_on_a_narrow_rectangle_keeps_the_region() -> None:
+    """A rectangle 0.036 x 35.5 at 1e-2 of its diagonal (0.36, ten times its width).
+
+    The region was drawn at 1e-3 of the diagonal, the width itself, and the
+    sliver rule then dropped every part: an empty answer where half the
+    rectangle is feasible (by the reference).  Drawn at 1e-3 of the short
+    side, and slivers judged against at most a twentieth of it, the answer
+    keeps its area.
+    """
+    w, h = 0.017775434953442228, 17.77543495344223
+    d = {
+        "robot": {
+            "base_dirs": [[-0.29348581168865473, 0.9559634293933276, 0.0]],
+            "platform_dirs": [[0.9787680818424271, -0.20497083198956853, 0.0]],
+        },
+        "plane": {"R1": [-w, w], "r1": [-h, h]},
+        "segment": [
+            {
+                "from": [-0.5, 0.0, -0.3912123901788618],
+                "to": [0.2610312990728909, 0.0, 0.16420778224728516],
+            }
+        ],
+        "constraint": [
+            {
+                "kind": "joint_angle",
+                "joint": "base",
+                "axis": [0.9178872675156388, 9.777926623710907e-07, -0.3968412329026786],
+                "max_deg": 135.0,
+            }
+        ],
+    }
+    problem = parse_problem(d)
+    # The reference's verdict on a grid of cell centres (8 x 400 cells).
+    gx, gy = np.meshgrid(
+        -w + 2 * w * (np.arange(8) + 0.5) / 8, -h + 2 * h * (np.arange(400) + 0.5) / 400
+    )
+    share = np.mean(ref.slack(problem, None, gx.ravel(), gy.ravel()) <= 0)
+    assert 0.3 < share < 0.7
+    for tolerance in (None, 1e-2 * problem.plane.diagonal):
+        region = correct_region(problem, tolerance)[None]
+        # Up to the cells the boundary crosses (a few rows of 400).
+        assert abs(region.area / (4 * w * h) - share) < 0.02, (tolerance, region.area)
+
+
+def test_sliver_rule_drops_strips_under_two_tolerances_and_keeps_deeper_parts() -> None:
+    from gough_design.region import _without_slivers
+
+    tol = 1e-3
+    strip = shapely.box(0, 0, 1.8 * tol, 1)  # every point within 0.9 tol of its edge
+    disc = shapely.Point(5, 5).buffer(1.5 * tol)  # its centre is 1.5 tol deep: a feature
+    out = _without_slivers(shapely.MultiPolygon([strip, disc]), tol)
+    assert abs(out.area - disc.area) < 1e-15
+
+
+# --- P6: the worst speed where a leg nearly vanishes -------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("half", "r1"),
+    [
+        ([-0.6317071082430643, 0.9945229996597038, 0.0], 1.1920928955078125e-07),
+        ([-0.648688758794882, 0.7263578446997732, 0.0], 9.313225746154785e-10),
+    ],
+)
+def test_check_finds_the_speed_where_the_leg_nearly_vanishes(half: list[float], r1: float) -> None:
+    """u = v = x, a segment -h -> h through O in the base plane, V = x, R1 = 0.
+
+    The leg vector is ``C(lambda) + r1 x``: at lambda = 1/2 it is ``r1 x``,
+    along V, so the worst speed is exactly 1 (and never above: |V| = 1).
+    check answered 0.99987 and 0.668: the critical point ``-c0 / c1`` was
+    round-off where ``c0`` and ``c1`` cancel.
+    """
+    from gough_design import check
+
+    h = np.array(half)
+    d = {
+        "robot": {"base_dirs": [[1.0, 0.0, 0.0]], "platform_dirs": [[1.0, 0.0, 0.0]]},
+        "plane": {"R1": [0.0, 1.0], "r1": [0.0, 1.0]},
+        "segment": [{"from": (-h).tolist(), "to": h.tolist()}],
+        "constraint": [{"kind": "leg_velocity", "max": 0.5, "velocities": [[1.0, 0.0, 0.0]]}],
+    }
+    problem = parse_problem(d)
+    speed = check(problem, 0.0, r1)["constraints"][0]["max_speed"]
+    assert abs(speed - 1.0) <= 1e-9
+    # The hot path of the region's verdicts says the same.
+    from gough_design.kinematics import segment_cos_range
+
+    hi, lo = segment_cos_range(np.array([-h + [r1, 0.0, 0.0]]), 2 * h, np.array([1.0, 0.0, 0.0]))
+    assert abs(float(hi[0]) - 1.0) <= 1e-9

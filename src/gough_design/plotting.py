@@ -618,7 +618,8 @@ def _legend_handles(
                 label=o.label + empty(o.regions),
             )
         )
-    if handles and regions is not None:
+    # The region and the curves drawn over it are two kinds of mark already.
+    if (handles or conics) and regions is not None:
         label = "correct region" + empty(regions)
         if boxes:
             handles.insert(0, Line2D([], [], color="black", linewidth=1.2, label=label))

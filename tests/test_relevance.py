@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import fixtures as fx
 import numpy as np
@@ -106,13 +107,23 @@ def test_long_path_matches_a_brute_force_grid() -> None:
     region = correct_region(problem)[None]
     tol = resolve_tolerance(problem, None)
     assert not region.is_empty
-    m = 200
+    R1, r1 = cell_centres(problem, 200)
+    assert_matches_grid(problem, region, R1, r1, grid_verdict(problem, R1, r1), tol)
+
+
+def cell_centres(problem: Problem, m: int) -> tuple[Array, Array]:
+    """The centres of an m x m grid of cells over the plane, flattened."""
     x0, y0, x1, y1 = problem.plane.bounds
     gx, gy = np.meshgrid(
         x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
     )
-    R1, r1 = gx.ravel(), gy.ravel()
-    truth = grid_verdict(problem, R1, r1)
+    return gx.ravel(), gy.ravel()
+
+
+def assert_matches_grid(
+    problem: Problem, region: Any, R1: Array, r1: Array, truth: NDArray[np.bool_], tol: float
+) -> None:
+    """``region`` agrees with a grid of verdicts at cell centres (from :func:`cell_centres`)."""
     inside = shapely.contains_xy(region, R1, r1)
     differ = np.flatnonzero(truth != inside)
     # Every disagreement lies within the tolerance of the region's boundary.
@@ -120,7 +131,8 @@ def test_long_path_matches_a_brute_force_grid() -> None:
         dist = shapely.distance(region.boundary, shapely.points(R1[differ], r1[differ]))
         assert dist.max() <= 5 * tol
     # Area: the grid's share of correct designs matches the region's.
-    cell = (x1 - x0) * (y1 - y0) / m**2
+    x0, y0, x1, y1 = problem.plane.bounds
+    cell = (x1 - x0) * (y1 - y0) / len(R1)
     assert abs(truth.sum() * cell - region.area) <= 0.02 * region.area + 4 * math.sqrt(cell)
 
 

@@ -10,7 +10,6 @@ pointwise worst cases written here from the contract's formulas.
 from __future__ import annotations
 
 import dataclasses
-import math
 from unittest import mock
 
 import fixtures as fx
@@ -19,7 +18,14 @@ import shapely
 from hypothesis import given
 from hypothesis import strategies as st
 from numpy.typing import NDArray
-from test_relevance import _same, grid_verdict, smooth_walk, walk_problems
+from test_relevance import (
+    _same,
+    assert_matches_grid,
+    cell_centres,
+    grid_verdict,
+    smooth_walk,
+    walk_problems,
+)
 
 from gough_design import LegLength, LegVelocity, Problem, Segment, check, correct_region, relevance
 from gough_design.region import plane_region, resolve_tolerance
@@ -99,23 +105,12 @@ def test_long_path_with_path_velocities_matches_a_brute_force_grid() -> None:
     region = correct_region(problem)[None]
     tol = resolve_tolerance(problem, None)
     assert not region.is_empty
-    m = 120
-    x0, y0, x1, y1 = problem.plane.bounds
-    gx, gy = np.meshgrid(
-        x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
-    )
-    R1, r1 = gx.ravel(), gy.ravel()
+    R1, r1 = cell_centres(problem, 120)
     truth = path_grid_verdict(problem, R1, r1)
     # The path velocities cut the region (else this test would not test them).
     plain = grid_verdict(problem, R1, r1)
     assert (plain & ~truth).sum() > 30
-    inside = shapely.contains_xy(region, R1, r1)
-    differ = np.flatnonzero(truth != inside)
-    if len(differ):
-        dist = shapely.distance(region.boundary, shapely.points(R1[differ], r1[differ]))
-        assert dist.max() <= 5 * tol
-    cell = (x1 - x0) * (y1 - y0) / m**2
-    assert abs(truth.sum() * cell - region.area) <= 0.02 * region.area + 4 * math.sqrt(cell)
+    assert_matches_grid(problem, region, R1, r1, truth, tol)
 
 
 @st.composite
@@ -260,12 +255,7 @@ def test_groups_prove_most_of_a_long_path() -> None:
         grouped = relevance.filtered_region(problem, None, tol, plane_region)
     assert len(calls) > 12  # groups were tried (pass 2 onwards)
     # Against the brute force on a grid (the whole engine on 600 segments is slow).
-    m = 70
-    x0, y0, x1, y1 = problem.plane.bounds
-    gx, gy = np.meshgrid(
-        x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
-    )
-    R1, r1 = gx.ravel(), gy.ravel()
+    R1, r1 = cell_centres(problem, 70)
     truth = path_grid_verdict(problem, R1, r1)
     assert 0 < truth.sum() < len(truth)
     differ = np.flatnonzero(truth != shapely.contains_xy(grouped, R1, r1))

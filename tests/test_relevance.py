@@ -225,7 +225,7 @@ def test_small_workspaces_bypass_the_filter() -> None:
 
 def test_feasible_in_blocks_matches_the_brute_force_verdict(monkeypatch) -> None:
     """Face classification over many edges and points runs in blocks, with the same verdicts."""
-    from gough_design.constraints import base
+    from gough_design.constraints import cosine as base
     from gough_design.region import feasible
 
     n = 120

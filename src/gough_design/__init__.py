@@ -9,6 +9,7 @@ from __future__ import annotations
 # the command line's start-up exit 130 quietly (only when this process is the
 # command line; see its docstring).
 from . import _interrupt  # noqa: F401  (isort keeps it first)
+from .constraints import JointAngle, LegLength, LegVelocity
 from .demo import demo_problem
 from .errors import GoughDesignError, OutputError, ProblemError, UnsupportedError
 from .evaluate import check
@@ -17,9 +18,6 @@ from .problem import (
     Box,
     DesignPlane,
     Joint,
-    JointAngle,
-    LegLength,
-    LegVelocity,
     Planes,
     Problem,
     Robot,

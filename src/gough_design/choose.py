@@ -141,7 +141,7 @@ class Choice:
     objective: Objective
     best: int  #: the chosen node
     front: NDArray[np.intp] | None  #: Pareto front (node indices), if any
-    check: dict[str, Any]  #: the chosen design's full check answer
+    check: Mapping[str, Any]  #: the chosen design's full check answer
     sampling: str  #: how the sampled features were sampled
 
     @property

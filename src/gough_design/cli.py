@@ -34,13 +34,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import shlex
 import shutil
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
@@ -63,7 +62,7 @@ from .output import (
     significant,
     write_json,
 )
-from .problem import JointAngle, LegLength, LegVelocity, Planes, Problem
+from .problem import Planes, Problem
 from .region import correct_region
 
 __all__ = [
@@ -263,36 +262,12 @@ def _pose(pose: dict[str, Any] | None) -> str:
 
 
 def _row(row: dict[str, Any], constraint: Any) -> tuple[str, str, str]:
-    """(worst value, leg, pose) of one ``check`` record, in words."""
-    if isinstance(constraint, LegVelocity):
-        bound = constraint.bound(row["leg"] - 1)
-        worst = (
-            f"speed {_number(row['max_speed'])} "
-            f"(ratio {_number(row['max_ratio'])}, max {_number(bound)})"
-        )
-        return worst, str(row["leg"]), _pose(row["pose"])
-    if isinstance(constraint, LegLength):
-        lo, hi = row["min_length"], row["max_length"]
-        allowed = " .. ".join(
-            "-" if b is None else _number(b) for b in (constraint.min, constraint.max)
-        )
-        # The side with the smaller margin is the one that binds.
-        low_margin = math.inf if constraint.min is None else lo - constraint.min
-        high_margin = math.inf if constraint.max is None else constraint.max - hi
-        side = "min" if low_margin < high_margin else "max"
-        worst = f"length {_number(lo)} .. {_number(hi)} (allowed {allowed})"
-        return worst, f"{row[f'{side}_leg']} ({side})", _pose(row[f"{side}_pose"])
-    if isinstance(constraint, JointAngle):
-        worst = f"angle {_number(row['max_angle_deg'])} deg (max {_number(constraint.max_deg)})"
-        return worst, str(row["leg"]), _pose(row["pose"])
-    # A kind this table does not know yet: show its numbers as they are.
-    numbers = [
-        f"{k} {_number(v)}" for k, v in row.items() if isinstance(v, float) and k not in ("ok",)
-    ]
-    return ", ".join(numbers), str(row.get("leg", "")), _pose(row.get("pose"))
+    """(worst value, leg, pose) of one ``check`` record, in words (the kind's ``row``)."""
+    worst, leg, pose = constraint.row(row, _number)
+    return worst, leg, _pose(pose)
 
 
-def check_table(answer: dict[str, Any], problem: Problem) -> str:
+def check_table(answer: Mapping[str, Any], problem: Problem) -> str:
     """The ``check`` answer as a short table: one row per constraint.
 
     Examples

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import relevance
-from .constraints.base import kind_of
+from .answers import CheckAnswer, CheckRecord, design_record
 from .errors import ProblemError
 from .problem import Problem
 from .region import require_exact
@@ -29,7 +28,7 @@ def per_leg(value: float | Sequence[float], legs: int, name: str) -> NDArray[np.
 
 def check(
     problem: Problem, R1: float | Sequence[float], r1: float | Sequence[float]
-) -> dict[str, Any]:
+) -> CheckAnswer:
     """Evaluate one design exactly: every constraint's worst case over the workspace.
 
     Parameters
@@ -41,10 +40,12 @@ def check(
 
     Returns
     -------
-    dict
+    CheckAnswer
         ``{"feasible": bool, "design": ..., "constraints": [...]}`` as in the
         contract; legs count from 1, poses name their segment (and lambda) or
-        box (and point).
+        box (and point); each record ends with the constraint's bounds, under
+        the names ``verify`` gives them (``max``; ``min``, ``max``; ``joint``,
+        ``max_deg``).
 
     Examples
     --------
@@ -57,7 +58,7 @@ def check(
     >>> check(demo_problem(), 0.5, 0.5)["feasible"]   # legs too upright
     False
     """
-    require_exact(problem)
+    require_exact(problem, drawing=False)
     legs = problem.robot.legs
     R1v = per_leg(R1, legs, "R1")
     r1v = per_leg(r1, legs, "r1")
@@ -67,12 +68,11 @@ def check(
         # Many pieces: find the worst ones in blocks, report on those only.
         stack = relevance.stacked(problem)
         problem = relevance.restricted(problem, stack, relevance.worst_pieces(problem, R1v, r1v))
-    rows = [kind_of(c).report(c, problem, R1v, r1v) for c in problem.constraints]
+    rows: list[CheckRecord] = [c.report(problem, R1v, r1v) for c in problem.constraints]
     for row in rows:
         row["ok"] = bool(row["ok"])
-    design: dict[str, Any] = (
-        {"R1": float(R1v[0]), "r1": float(r1v[0])}
-        if np.all(R1v == R1v[0]) and np.all(r1v == r1v[0])
-        else {"R1": R1v.tolist(), "r1": r1v.tolist()}
-    )
-    return {"feasible": all(r["ok"] for r in rows), "design": design, "constraints": rows}
+    return {
+        "feasible": all(r["ok"] for r in rows),
+        "design": design_record(R1v, r1v),
+        "constraints": rows,
+    }

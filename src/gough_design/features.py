@@ -33,11 +33,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .choose_settings import ChooseSettings
+from .constraints import Constraint, JointAngle, LegLength, LegVelocity
 from .constraints import joint_angle as _joint_angle
 from .constraints import leg_length as _leg_length
 from .constraints import leg_velocity as _leg_velocity
 from .kinematics import segment_cos_range, segment_length_extremes
-from .problem import Constraint, Joint, JointAngle, LegLength, LegVelocity, Problem
+from .problem import Joint, Problem
 from .workspace import pieces
 
 __all__ = [

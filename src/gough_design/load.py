@@ -10,29 +10,34 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .choose_settings import parse_choose
+from .constraints import KINDS, Constraint
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
-    MAX_MAGNITUDE,
     Box,
-    Constraint,
     DesignPlane,
-    JointAngle,
-    LegLength,
-    LegVelocity,
     Problem,
-    RailStroke,
     Robot,
     Segment,
 )
+from .tables import build as _build
+from .tables import count as _count
+from .tables import floats as _floats
+from .tables import keys as _keys
+from .tables import list_of as _list
+from .tables import number as _number
+from .tables import numbers as _numbers
+from .tables import required as _required
+from .tables import table as _table
+from .tables import tables as _tables
 from .trajectory import read_path
+from .values import MAX_MAGNITUDE
 
 __all__ = ["load_problem", "parse_problem"]
 
@@ -51,12 +56,6 @@ _ROBOT = {
 _PLANE = {"R1", "r1"}
 _SEGMENT = {"from", "to", "euler_deg", "euler_seq", "euler_range_deg", "name", "speed"}
 _BOX = {"min", "max", "euler_deg", "euler_seq", "euler_range_deg"}
-_KINDS: dict[str, set[str]] = {
-    "leg_velocity": {"kind", "max", "velocities", "twists", "along_path"},
-    "leg_length": {"kind", "min", "max"},
-    "joint_angle": {"kind", "joint", "axis", "max_deg"},
-    "rail_stroke": {"kind", "min", "max"},
-}
 _TWIST = {"v", "omega_deg_s"}
 _TRAJECTORY = {
     "file",
@@ -400,56 +399,14 @@ def _box(t: Mapping[str, Any], where: str) -> Box:
 
 
 def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
+    """One ``[[constraint]]`` table, read by the class of its ``kind``."""
     kind = _required(t, "kind", where)
-    if not isinstance(kind, str) or kind not in _KINDS:
-        valid = ", ".join(repr(k) for k in _KINDS)
+    cls = KINDS.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        valid = ", ".join(repr(k) for k in KINDS)
         raise ProblemError(f"{where}.kind", f"unknown kind {kind!r}; expected one of {valid}")
-    _keys(t, _KINDS[kind], where)
-    if kind == "leg_velocity":
-        raw_max = _required(t, "max", where)
-        if isinstance(raw_max, list):
-            bounds = _numbers(raw_max, f"{where}.max", length=None)
-            if len(bounds) not in (1, legs):
-                raise ProblemError(
-                    f"{where}.max", f"{len(bounds)} bounds for {legs} legs; give one or one per leg"
-                )
-        else:
-            bounds = [_number(raw_max, f"{where}.max")]
-        along = t.get("along_path", False)
-        if not isinstance(along, bool):
-            raise ProblemError(f"{where}.along_path", "expected true or false")
-        if "velocities" not in t and "twists" not in t and not along:
-            raise ProblemError(f"{where}.velocities", "missing required key")
-        rows = _list(t.get("velocities", []), f"{where}.velocities")
-        if "velocities" in t and not rows:
-            raise ProblemError(f"{where}.velocities", "expected at least one velocity")
-        vels = [
-            _numbers(r, f"{where}.velocities[{i}]", length=3) for i, r in enumerate(rows, start=1)
-        ]
-        twists = [
-            _twist(tw, f"{where}.twists[{i}]")
-            for i, tw in enumerate(_list(t.get("twists", []), f"{where}.twists"), start=1)
-        ]
-        if "twists" in t and not twists:
-            raise ProblemError(f"{where}.twists", "expected at least one twist")
-        return _build(
-            lambda: LegVelocity(
-                _floats(bounds),
-                _floats(vels) if vels else np.zeros((0, 3)),
-                _floats(twists) if twists else np.zeros((0, 6)),
-                along_path=along,
-            ),
-            where,
-        )
-    if kind in ("leg_length", "rail_stroke"):
-        lo = _number(t["min"], f"{where}.min") if "min" in t else None
-        hi = _number(t["max"], f"{where}.max") if "max" in t else None
-        cls = LegLength if kind == "leg_length" else RailStroke
-        return _build(lambda: cls(lo, hi), where)
-    joint = _required(t, "joint", where)
-    axis = _numbers(_required(t, "axis", where), f"{where}.axis", length=3)
-    max_deg = _number(_required(t, "max_deg", where), f"{where}.max_deg")
-    return _build(lambda: JointAngle(joint, _floats(axis), max_deg), where)
+    _keys(t, cls.keys, where)
+    return cls.from_table(t, where, legs)
 
 
 def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, ...]:
@@ -520,106 +477,3 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         return Segment.batch(starts, ends, probe, moves.names(), speeds)
     except ProblemError as exc:
         raise ProblemError(f"{where}.file", f"its moves: {exc.message}") from None
-
-
-def _twist(t: Any, where: str) -> list[float]:
-    if not isinstance(t, dict):
-        raise ProblemError(where, "expected a table {v = [...], omega_deg_s = [...]}")
-    _keys(t, _TWIST, where)
-    v = _numbers(t.get("v", [0.0, 0.0, 0.0]), f"{where}.v", length=3)
-    omega = _numbers(t.get("omega_deg_s", [0.0, 0.0, 0.0]), f"{where}.omega_deg_s", length=3)
-    if not any(v) and not any(omega):
-        raise ProblemError(where, "zero twist")
-    return v + omega
-
-
-# --- helpers ---
-
-
-def _count(n: int, what: str) -> str:
-    return f"{n} {what}" + ("" if n == 1 else "s")
-
-
-def _build(make: Callable[[], _T], where: str, prefix: str = "") -> _T:
-    """Run a dataclass constructor, re-keying its error to the file's key."""
-    try:
-        return make()
-    except ProblemError as exc:
-        key = exc.key
-        if prefix and key.startswith(prefix):
-            key = key[len(prefix) :]
-        # segment.from -> segment[2].from ; max -> constraint[1].max
-        key = (
-            _FILE_KEYS.get(key, key) if where == "robot" else f"{where}.{_FILE_KEYS.get(key, key)}"
-        )
-        raise ProblemError(key, exc.message) from None
-
-
-# Dataclass field names that differ from the file's keys.
-_FILE_KEYS = {"lo": "min", "hi": "max", "start": "from", "end": "to"}
-
-
-def _keys(t: Mapping[str, Any], allowed: set[str], where: str) -> None:
-    for key in t:
-        if key not in allowed:
-            name = f"{where}.{key}" if where else key
-            what = "section" if isinstance(t[key], (dict, list)) and not where else "key"
-            valid = ", ".join(sorted(allowed))
-            raise ProblemError(name, f"unknown {what}; expected one of {valid}")
-
-
-def _required(t: Mapping[str, Any], key: str, where: str) -> Any:
-    if key not in t:
-        raise ProblemError(f"{where}.{key}", "missing required key")
-    return t[key]
-
-
-def _table(data: Mapping[str, Any], key: str, *, required: bool) -> Mapping[str, Any]:
-    if key not in data:
-        if required:
-            raise ProblemError(key, f"missing required section [{key}]")
-        return {}
-    value = data[key]
-    if not isinstance(value, dict):
-        raise ProblemError(key, f"expected a table [{key}]")
-    return value
-
-
-def _tables(data: Mapping[str, Any], key: str) -> list[Mapping[str, Any]]:
-    value = data.get(key, [])
-    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
-        raise ProblemError(key, f"expected an array of tables [[{key}]]")
-    return value
-
-
-def _list(value: Any, key: str) -> list[Any]:
-    if not isinstance(value, list):
-        raise ProblemError(key, f"expected a list, got {type(value).__name__}")
-    return value
-
-
-def _number(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ProblemError(key, f"expected a number, got {type(value).__name__}")
-    try:
-        number = float(value)
-    except OverflowError:  # an integer beyond the largest float
-        raise ProblemError(key, "number too large for a floating-point number") from None
-    if not math.isfinite(number):
-        raise ProblemError(key, "NaN or infinite number")
-    return number
-
-
-def _floats(numbers: float | list[float] | list[list[float]]) -> NDArray[np.float64]:
-    # The dataclasses store arrays; they would convert lists themselves, but
-    # their fields are typed as the arrays they hold.
-    return np.asarray(numbers, dtype=float)
-
-
-def _numbers(value: Any, key: str, *, length: int | None) -> list[float]:
-    items = _list(value, key)
-    if length is not None and len(items) != length:
-        raise ProblemError(key, f"expected {length} numbers, got {len(items)}")
-    if length is None and not items:
-        raise ProblemError(key, "expected at least one number")
-    return [_number(v, f"{key}[{i}]") for i, v in enumerate(items, start=1)]

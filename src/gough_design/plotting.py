@@ -34,8 +34,9 @@ from shapely.geometry.base import BaseGeometry
 from shapely.geometry.polygon import orient
 
 from .conics import polylines
+from .constraints import Constraint
 from .output import significant
-from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
+from .problem import Problem
 from .region import correct_region, design_curves
 
 __all__ = [
@@ -466,17 +467,7 @@ def constraint_label(c: Constraint) -> str:
     >>> constraint_label(LegLength(min=0.6, max=1.4))
     'leg length in [0.6, 1.4]'
     """
-    if isinstance(c, LegVelocity):
-        m = np.atleast_1d(c.max)
-        bound = f"{m[0]:g}" if np.all(m == m[0]) else "per-leg bounds"
-        return f"leg velocity ≤ {bound}" + (" along the path" if c.along_path else "")
-    if isinstance(c, LegLength):
-        if c.min is not None and c.max is not None:
-            return f"leg length in [{c.min:g}, {c.max:g}]"
-        return f"leg length ≥ {c.min:g}" if c.min is not None else f"leg length ≤ {c.max:g}"
-    if isinstance(c, JointAngle):
-        return f"{c.joint.value} joint angle ≤ {c.max_deg:g}°"
-    return str(getattr(c, "kind", type(c).__name__)).replace("_", " ")
+    return c.label()
 
 
 def _draw_outline(

@@ -15,30 +15,31 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Self
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .errors import ProblemError
+from .values import MAX_MAGNITUDE, check_reals, real, reals, require_nonnegative, unit_rows, vector
+
+if TYPE_CHECKING:
+    from .constraints.kind import Constraint
 
 __all__ = [
     "Box",
     "Branch",
     "DesignPlane",
     "Joint",
-    "JointAngle",
-    "LegLength",
-    "LegVelocity",
+    "MAX_MAGNITUDE",
     "Planes",
     "Problem",
-    "RailStroke",
     "Robot",
     "RobotKind",
     "Segment",
-    "Constraint",
     "rotation_matrix",
+    "unit_rows",
 ]
 
 Vec = NDArray[np.float64]
@@ -84,98 +85,6 @@ class Joint(ParamEnum):
     PLATFORM = "platform"  #: axis fixed in the platform frame, turned by Rot
 
 
-#: Largest magnitude of a length, speed or angle (every number but a direction's
-#: components, which are normalised): a product of four such numbers stays finite.
-MAX_MAGNITUDE = 1e100
-
-
-def _type_name(value: object) -> str:
-    return "bool" if isinstance(value, (bool, np.bool_)) else type(value).__name__
-
-
-def _check_reals(value: object, key: str) -> None:
-    """Raise unless ``value`` is a real number or (nested) sequence/array of them.
-
-    Booleans, strings, ``None`` and other objects are refused with the message a
-    problem file gets (``expected a number, got str``); NumPy would quietly
-    convert ``"0.65"`` or ``True``.
-    """
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind in "iuf":
-            return
-        if value.dtype.kind != "O":
-            kind = {"b": "bool", "U": "str", "S": "bytes"}.get(value.dtype.kind, str(value.dtype))
-            raise ProblemError(key, f"expected a number, got {kind}")
-        items: Sequence[object] = list(value.flat)
-    elif isinstance(value, (list, tuple)):
-        items = value
-    elif isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise ProblemError(key, f"expected a number, got {_type_name(value)}")
-    elif isinstance(value, np.complexfloating):
-        raise ProblemError(key, f"expected a number, got {_type_name(value)}")
-    else:
-        return
-    for item in items:
-        _check_reals(item, key)
-
-
-def _reals(value: object, key: str, *, limit: bool = True) -> Vec:
-    """``value`` as a float array: real numbers only, finite, and (``limit``) at
-    most :data:`MAX_MAGNITUDE` in magnitude."""
-    _check_reals(value, key)
-    try:
-        arr = np.asarray(value, dtype=float)
-    except OverflowError:  # a Python int beyond the largest float
-        raise ProblemError(key, "number too large (magnitude above 1e100)") from None
-    except ValueError as exc:  # ragged nesting
-        raise ProblemError(key, f"expected numbers of a regular shape ({exc})") from None
-    if not np.all(np.isfinite(arr)):
-        raise ProblemError(key, "NaN or infinite number")
-    if limit and np.any(np.abs(arr) > MAX_MAGNITUDE):
-        raise ProblemError(key, "number too large (magnitude above 1e100)")
-    return arr
-
-
-def unit_rows(arr: Vec) -> tuple[Vec, Vec]:
-    """Rows of ``arr`` (n, 3) scaled to length 1 without overflow or underflow.
-
-    Each row is first divided by its largest absolute component, so that
-    components of 1e300 or 1e-320 normalise as exactly as those of 1.  Returns
-    ``(units, ok)``: ``ok[i]`` is false for a row that is zero.
-
-    Examples
-    --------
-    >>> units, ok = unit_rows(np.array([[3e300, 4e300, 0.0], [0.0, 0.0, 0.0]]))
-    >>> units[0].round(12).tolist(), ok.tolist()
-    ([0.6, 0.8, 0.0], [True, False])
-    """
-    big = np.max(np.abs(arr), axis=-1, keepdims=True)
-    ok = big[..., 0] > 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scaled = np.where(big > 0, arr / np.where(big > 0, big, 1.0), 0.0)
-        norms = np.linalg.norm(scaled, axis=-1, keepdims=True)
-        units = np.where(norms > 0, scaled / np.where(norms > 0, norms, 1.0), 0.0)
-    return units, ok & np.all(np.isfinite(units), axis=-1)
-
-
-def _vector(value: object, key: str, *, nonzero: bool = False, limit: bool = True) -> Vec:
-    arr = _reals(value, key, limit=limit)
-    if arr.shape != (3,):
-        raise ProblemError(key, f"expected a vector of three numbers, got shape {arr.shape}")
-    if nonzero and not np.any(arr):
-        raise ProblemError(key, "zero vector")
-    arr.setflags(write=False)
-    return arr
-
-
-def _finite(value: object, key: str) -> float:
-    """One real number, finite and at most :data:`MAX_MAGNITUDE` in magnitude."""
-    arr = _reals(value, key)
-    if arr.ndim != 0:
-        raise ProblemError(key, f"expected a number, got {_type_name(value)}")
-    return float(arr)
-
-
 _EULER_AXES = set("xyz")
 
 
@@ -201,7 +110,7 @@ def check_euler_seq(seq: str, key: str) -> str:
 def _euler_range(value: object, key: str) -> Vec | None:
     if value is None:
         return None
-    arr = _reals(value, key)
+    arr = reals(value, key)
     if arr.shape != (3, 2):
         raise ProblemError(key, "expected three [lo, hi] pairs, one per Euler angle")
     if not np.all(np.isfinite(arr)):
@@ -279,7 +188,7 @@ class Robot:
 
     def __post_init__(self) -> None:
         for name in ("base_dirs", "platform_dirs"):
-            arr = _reals(getattr(self, name), f"robot.{name}", limit=False)
+            arr = reals(getattr(self, name), f"robot.{name}", limit=False)
             if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
                 raise ProblemError(f"robot.{name}", "expected one vector of three numbers per leg")
             arr, ok = unit_rows(arr)
@@ -304,7 +213,7 @@ class Robot:
         if self.kind is RobotKind.SLIDING:
             if self.leg_length is None:
                 raise ProblemError("robot.leg_length", "missing required key for a sliding robot")
-            L = np.atleast_1d(_reals(self.leg_length, "robot.leg_length"))
+            L = np.atleast_1d(reals(self.leg_length, "robot.leg_length"))
             if L.ndim != 1 or L.size not in (1, n):
                 raise ProblemError("robot.leg_length", f"give one length or one per leg ({n})")
             if not np.all(np.isfinite(L)):
@@ -316,7 +225,7 @@ class Robot:
             object.__setattr__(self, "leg_length", L)
             if self.rail_dirs is None:
                 raise ProblemError("robot.rail_dirs", "missing required key for a sliding robot")
-            e = _reals(self.rail_dirs, "robot.rail_dirs", limit=False)
+            e = reals(self.rail_dirs, "robot.rail_dirs", limit=False)
             if e.shape != (n, 3):
                 raise ProblemError("robot.rail_dirs", f"expected {n} vectors of three numbers")
             e, ok = unit_rows(e)
@@ -351,7 +260,7 @@ class Robot:
         """
 
         def dirs(angles: Sequence[float], key: str) -> Vec:
-            a = np.radians(_reals(angles, key))
+            a = np.radians(reals(angles, key))
             if a.ndim != 1 or a.size < 1:
                 raise ProblemError(key, "expected a list of at least one angle")
             if not np.all(np.isfinite(a)):
@@ -385,10 +294,10 @@ class DesignPlane:
         for name in ("R1", "r1"):
             value = getattr(self, name)
             key = f"plane.{name}"
-            _check_reals(value, key)
+            check_reals(value, key)
             if np.ndim(value) != 1 or len(value) != 2:
                 raise ProblemError(key, "expected [lo, hi]")
-            lo, hi = (_finite(v, key) for v in value)
+            lo, hi = (real(v, key) for v in value)
             # A bound within 1e-12 of the range from zero is zero: GEOS's
             # noding and overlay mis-handle coordinates that tiny next to
             # ones of order 1 (a strip along such an edge went missing), and
@@ -442,9 +351,9 @@ class Segment:
     speed: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", _vector(self.start, "segment.from"))
-        object.__setattr__(self, "end", _vector(self.end, "segment.to"))
-        object.__setattr__(self, "euler_deg", _vector(self.euler_deg, "segment.euler_deg"))
+        object.__setattr__(self, "start", vector(self.start, "segment.from"))
+        object.__setattr__(self, "end", vector(self.end, "segment.to"))
+        object.__setattr__(self, "euler_deg", vector(self.euler_deg, "segment.euler_deg"))
         check_euler_seq(self.euler_seq, "segment.euler_seq")
         rng = _euler_range(self.euler_range_deg, "segment.euler_range_deg")
         object.__setattr__(self, "euler_range_deg", rng)
@@ -455,9 +364,9 @@ class Segment:
         if self.name is not None and not isinstance(self.name, str):
             raise ProblemError("segment.name", "expected a string")
         if self.speed is not None:
-            speed = _finite(float(self.speed), "segment.speed")
-            if speed < 0:
-                raise ProblemError("segment.speed", "a speed cannot be negative")
+            speed = require_nonnegative(
+                float(self.speed), "segment.speed", "a speed cannot be negative"
+            )
             object.__setattr__(self, "speed", speed)
 
     @property
@@ -561,12 +470,12 @@ class Box:
     rotation: Vec = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lo", _vector(self.lo, "box.min"))
-        object.__setattr__(self, "hi", _vector(self.hi, "box.max"))
+        object.__setattr__(self, "lo", vector(self.lo, "box.min"))
+        object.__setattr__(self, "hi", vector(self.hi, "box.max"))
         if np.any(self.lo > self.hi):
             axis = "xyz"[int(np.argmax(self.lo > self.hi))]
             raise ProblemError("box.max", f"min > max on axis {axis}")
-        object.__setattr__(self, "euler_deg", _vector(self.euler_deg, "box.euler_deg"))
+        object.__setattr__(self, "euler_deg", vector(self.euler_deg, "box.euler_deg"))
         check_euler_seq(self.euler_seq, "box.euler_seq")
         rng = _euler_range(self.euler_range_deg, "box.euler_range_deg")
         object.__setattr__(self, "euler_range_deg", rng)
@@ -589,165 +498,6 @@ class Box:
 
 
 @dataclass(frozen=True, eq=False)
-class LegVelocity:
-    """``|rho_dot_i| <= max_i`` for every pose and every platform velocity.
-
-    For a sliding robot the bound is on the rail speed ``|s_dot_i|``.
-
-    Attributes
-    ----------
-    max : (n_legs,) or (1,) array
-        The top leg speed, one number for all legs or one per leg (> 0); a
-        plain number is accepted and stored as a one-element array.
-    velocities : (k, 3) array
-        Platform translation velocities ``V`` (non-zero); may be empty when
-        ``twists`` are given.
-    twists : (t, 6) array
-        Platform twists ``(v, omega)``, omega in degrees per second; the leg
-        speed is ``n . (v + omega x CB)`` with omega in rad/s.
-    along_path : bool
-        Also check, on every segment with a ``speed``, its path velocity
-        ``speed * (to - from) / |to - from|`` (on that segment only);
-        ``velocities`` and ``twists`` may then be empty.
-    """
-
-    max: Vec
-    velocities: Vec = field(default_factory=lambda: np.zeros((0, 3)))
-    twists: Vec = field(default_factory=lambda: np.zeros((0, 6)))
-    kind: str = field(default="leg_velocity", init=False)
-    along_path: bool = False
-
-    def __post_init__(self) -> None:
-        m = np.atleast_1d(_reals(self.max, "max"))
-        if m.ndim != 1 or m.size < 1:
-            raise ProblemError("max", "expected a number or one number per leg")
-        if not np.all(np.isfinite(m)):
-            raise ProblemError("max", "NaN or infinite number")
-        if np.any(m <= 0):
-            raise ProblemError("max", "speed bound must be > 0")
-        m.setflags(write=False)
-        object.__setattr__(self, "max", m)
-        v = (
-            _reals(self.velocities, "velocities").reshape(-1, 3)
-            if np.size(self.velocities)
-            else np.zeros((0, 3))
-        )
-        for j, vel in enumerate(v, start=1):
-            _vector(vel, f"velocities[{j}]", nonzero=True)
-        v.setflags(write=False)
-        object.__setattr__(self, "velocities", v)
-        t = (
-            _reals(self.twists, "twists").reshape(-1, 6)
-            if np.size(self.twists)
-            else np.zeros((0, 6))
-        )
-        for j, tw in enumerate(t, start=1):
-            _vector(tw[:3], f"twists[{j}].v")
-            _vector(tw[3:], f"twists[{j}].omega_deg_s")
-            if not np.any(tw):
-                raise ProblemError(f"twists[{j}]", "zero twist")
-        t.setflags(write=False)
-        object.__setattr__(self, "twists", t)
-        if not isinstance(self.along_path, bool):
-            raise ProblemError("along_path", "expected true or false")
-        if len(v) == 0 and len(t) == 0 and not self.along_path:
-            raise ProblemError("velocities", "give at least one velocity or twist")
-
-    def bound(self, leg: int) -> float:
-        """The speed bound of leg ``leg`` (counted from 0)."""
-        return float(self.max[leg] if self.max.size > 1 else self.max[0])
-
-    @property
-    def translations(self) -> Vec:
-        """Every pure translation: the velocities and the twists without omega."""
-        pure = self.twists[~np.any(self.twists[:, 3:], axis=1), :3]
-        return np.concatenate([self.velocities, pure]) if len(pure) else self.velocities
-
-    @property
-    def rotating_twists(self) -> Vec:
-        """The twists with a non-zero angular velocity, (t, 6), omega in deg/s."""
-        return self.twists[np.any(self.twists[:, 3:], axis=1)]
-
-
-@dataclass(frozen=True)
-class LegLength:
-    """``min <= rho_i <= max`` for every pose; either bound may be ``None``."""
-
-    min: float | None = None
-    max: float | None = None
-    kind: str = field(default="leg_length", init=False)
-
-    def __post_init__(self) -> None:
-        _check_range(self, "a leg length")
-        if self.max == 0:
-            raise ProblemError("max", "max must be > 0")
-
-
-@dataclass(frozen=True, eq=False)
-class JointAngle:
-    """Angle between ``A_iB_i`` and an axis at most ``max_deg`` for every pose.
-
-    Attributes
-    ----------
-    joint : Joint
-        ``BASE``: the axis is fixed in the base frame; ``PLATFORM``: it is
-        given in the platform frame and turned by the pose's ``Rot``.
-    axis : (3,) array
-        The axis (normalised).
-    max_deg : float
-        Largest angle allowed, in ``(0, 180]`` degrees.
-    """
-
-    joint: Joint
-    axis: Vec
-    max_deg: float
-    kind: str = field(default="joint_angle", init=False)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.joint, Joint):
-            object.__setattr__(self, "joint", Joint.parse(self.joint, "joint"))
-        axis, ok = unit_rows(_vector(self.axis, "axis", nonzero=True, limit=False))
-        if not ok:
-            raise ProblemError("axis", "zero vector")
-        axis.setflags(write=False)
-        object.__setattr__(self, "axis", axis)
-        deg = _finite(self.max_deg, "max_deg")
-        if not 0 < deg <= 180:
-            raise ProblemError("max_deg", f"must be in (0, 180], got {deg}")
-        object.__setattr__(self, "max_deg", deg)
-
-
-@dataclass(frozen=True)
-class RailStroke:
-    """Sliding robots: ``min <= s_i <= max`` for every pose; either may be ``None``."""
-
-    min: float | None = None
-    max: float | None = None
-    kind: str = field(default="rail_stroke", init=False)
-
-    def __post_init__(self) -> None:
-        _check_range(self, None)
-
-
-def _check_range(bounds: LegLength | RailStroke, nonnegative: str | None) -> None:
-    """Validate optional ``min``/``max`` fields in place (``nonnegative``: what they bound)."""
-    if bounds.min is None and bounds.max is None:
-        raise ProblemError("min", "give min, max or both")
-    for name in ("min", "max"):
-        value = getattr(bounds, name)
-        if value is not None:
-            value = _finite(value, name)
-            if nonnegative and value < 0:
-                raise ProblemError(name, f"{nonnegative} cannot be negative")
-            object.__setattr__(bounds, name, value)
-    if bounds.min is not None and bounds.max is not None and bounds.min > bounds.max:
-        raise ProblemError("max", f"min = {bounds.min} > max = {bounds.max}")
-
-
-Constraint = LegVelocity | LegLength | JointAngle | RailStroke
-
-
-@dataclass(frozen=True, eq=False)
 class Problem:
     """A whole design problem: find every (R1, r1) meeting every constraint.
 
@@ -758,7 +508,7 @@ class Problem:
     segments : tuple of Segment
     boxes : tuple of Box
     constraints : tuple of constraints
-        :class:`LegVelocity`, :class:`LegLength` or :class:`JointAngle`.
+        Instances of the kinds of :data:`gough_design.constraints.KINDS`.
     title : str
     """
 
@@ -779,29 +529,8 @@ class Problem:
             raise ProblemError("segment", "the workspace needs at least one [[segment]] or [[box]]")
         if not self.constraints:
             raise ProblemError("constraint", "at least one [[constraint]] is required")
-        sliding = self.robot.kind is RobotKind.SLIDING
         for j, c in enumerate(self.constraints):
-            if sliding and not isinstance(c, (LegVelocity, RailStroke)):
-                raise ProblemError(
-                    f"constraint[{j + 1}].kind",
-                    f"{c.kind!r} is not defined for a sliding robot; "
-                    'use "leg_velocity" or "rail_stroke"',
-                )
-            if not sliding and isinstance(c, RailStroke):
-                raise ProblemError(
-                    f"constraint[{j + 1}].kind", '"rail_stroke" is only for kind = "sliding"'
-                )
-            if (
-                isinstance(c, LegVelocity)
-                and c.along_path
-                and not any(s.speed is not None for s in self.segments)
-            ):
-                raise ProblemError(f"constraint[{j + 1}].along_path", "no segment has a speed")
-            if isinstance(c, LegVelocity) and c.max.size not in (1, self.robot.legs):
-                raise ProblemError(
-                    f"constraint[{j + 1}].max",
-                    f"{c.max.size} bounds for {self.robot.legs} legs; give one or one per leg",
-                )
+            c.check_problem(self, f"constraint[{j + 1}]")
 
     @property
     def has_orientation_ranges(self) -> bool:
@@ -819,3 +548,12 @@ class Problem:
     def legs_of(self, key: int | None) -> tuple[int, ...]:
         """Legs (counted from 0) whose joints a design plane places."""
         return tuple(range(self.robot.legs)) if key is None else (key - 1,)
+
+
+def __getattr__(name: str) -> Any:
+    """The constraint classes, once defined here, now in ``gough_design.constraints``."""
+    if name in ("Constraint", "JointAngle", "LegLength", "LegVelocity", "RailStroke"):
+        from . import constraints
+
+        return getattr(constraints, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -36,10 +36,10 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from .conics import CurveSet, distinct, newton_crossings
-from .constraints.base import Carrier, Span, kind_of, span_params
 from .errors import ProblemError, UnsupportedError
-from .problem import Box, LegVelocity, Problem, RobotKind, Segment
+from .problem import Box, Problem, RobotKind, Segment
 from .relevance import region_of
+from .spans import Carrier, Span, span_params
 
 __all__ = [
     "DEFAULT_RELATIVE_TOLERANCE",
@@ -67,7 +67,7 @@ Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 
 
-def require_exact(problem: Problem) -> None:
+def require_exact(problem: Problem, drawing: bool = True) -> None:
     """Reject what the closed-form (conic) engine cannot solve exactly.
 
     Raises
@@ -75,7 +75,9 @@ def require_exact(problem: Problem) -> None:
     UnsupportedError
         Orientation ranges, twists with an angular velocity and sliding
         robots: their worst cases are not conics; ``gough-design verify`` and
-        ``gough-design pave`` (the certified engine) solve them.
+        ``gough-design pave`` (the certified engine) solve them.  A kind
+        says what it cannot do (``Constraint.exact_limit``); ``drawing``: a
+        region is asked for (curves needed), else only ``check``.
     """
     hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
     if problem.robot.kind is not RobotKind.GOUGH:
@@ -91,10 +93,9 @@ def require_exact(problem: Problem) -> None:
                     f"{kind}[{k}].euler_range_deg: orientation ranges have no exact region{hint}"
                 )
     for j, c in enumerate(problem.constraints, start=1):
-        if isinstance(c, LegVelocity) and len(c.rotating_twists):
-            raise UnsupportedError(
-                f"constraint[{j}].twists: rotating twists have no exact region{hint}"
-            )
+        why = c.exact_limit(drawing)
+        if why is not None:
+            raise UnsupportedError(f"constraint[{j}].{why[0]}: {why[1]}{hint}")
 
 
 def plane_size(problem: Problem) -> float:
@@ -154,10 +155,7 @@ def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
     """Distinct conics whose union holds the boundary of the legs' region."""
     legs = list(legs)
     curves = [
-        Q
-        for c in problem.constraints
-        for group in kind_of(c).carriers(c, problem, legs)
-        for Q, _ in group
+        Q for c in problem.constraints for group in c.carriers(problem, legs) for Q, _ in group
     ]
     return list(distinct(curves)[0])
 
@@ -179,7 +177,7 @@ def feasible(problem: Problem, legs: Iterable[int], R1: Array, r1: Array) -> NDA
         for c in problem.constraints:
             if not ok.any():
                 return ok
-            ok &= kind_of(c).feasible(c, problem, leg, R1, r1)
+            ok &= c.feasible(problem, leg, R1, r1)
     return ok
 
 
@@ -335,7 +333,7 @@ def _cut(
     """The parts of edge and face curves' polylines where they can carry a boundary.
 
     ``rows`` are the span rows of the polylines' curves: the polyline of each
-    row, the row (see :class:`~gough_design.constraints.base.Span`) and its
+    row, the row (see :class:`~gough_design.spans.Span`) and its
     span, numbered within the curve, rows of a polyline in order.  Any span
     keeps a part; a span holds where all its rows do.  A span's lambdas
     are affine in the design along these curves (on a cosine's interior
@@ -344,7 +342,7 @@ def _cut(
     where they leave [0, 1] when the chord is straight, and within the
     tolerance on arcs.  Each kept part runs on by ``reach`` past that point,
     the pinch point, and so crosses the separator there (see
-    :class:`~gough_design.constraints.base.Span`).  Returns, per polyline,
+    :class:`~gough_design.spans.Span`).  Returns, per polyline,
     its kept parts.
     """
     if not lines:
@@ -429,7 +427,7 @@ def _separators(
     """Short segments through the pinch points of a constraint's carriers.
 
     At a pinch point two carriers touch and the verdict changes across a
-    third curve through the point (see ``constraints.base.cos_pinches``).
+    third curve through the point (see ``constraints.cosine.cos_pinches``).
     A segment along that curve's tangent, long enough to cross both carriers'
     polylines (which are within the tolerance of the point there), keeps the
     faces on either side apart; everything else is decided by the exact
@@ -545,8 +543,8 @@ def plane_region(
     region: BaseGeometry = rectangle
     legs = list(problem.legs_of(key))
     # Per constraint, every leg's curves and pinch points in one batch.
-    carriers = [kind_of(c).carriers(c, problem, legs) for c in problem.constraints]
-    pinches = [kind_of(c).pinches(c, problem, legs) for c in problem.constraints]
+    carriers = [c.carriers(problem, legs) for c in problem.constraints]
+    pinches = [c.pinches(problem, legs) for c in problem.constraints]
     steps = [(k, j) for k in range(len(legs)) for j in range(len(problem.constraints))]
     curves = _Curves([carriers[j][k] for k, j in steps], tolerance, rectangle)
     if curves.small and len(legs) > 1:
@@ -562,7 +560,7 @@ def plane_region(
         c = problem.constraints[j]
         lines = curves.of(step, region)
         lines += _separators(pinches[j][k], region, tolerance)
-        verdict = partial(kind_of(c).feasible, c, problem, legs[k])
+        verdict = partial(c.feasible, problem, legs[k])
         region = _restrict(region, lines, verdict, tolerance)
         if region.is_empty:
             return shapely.MultiPolygon()

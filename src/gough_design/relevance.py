@@ -51,9 +51,12 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
-from .constraints import base
+from .constraints import poses as base
+from .constraints.joint_angle import JointAngle
+from .constraints.leg_length import LegLength
+from .constraints.leg_velocity import LegVelocity
 from .kinematics import segment_cos_range
-from .problem import Box, Joint, JointAngle, LegLength, LegVelocity, Problem, Segment
+from .problem import Box, Joint, Problem, Segment
 from .workspace import Piece
 
 __all__ = ["CHUNK", "StackedPieces", "filtered_region", "region_of"]

@@ -36,10 +36,11 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 from shapely.geometry.base import BaseGeometry
 
-from .constraints import KINDS
+from .answers import plane_designs
+from .constraints import Constraint, JointAngle, LegLength, LegVelocity
 from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
-from .problem import Constraint, JointAngle, LegLength, LegVelocity, Problem
+from .problem import Problem
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
 
 __all__ = ["RELATIVE_ACCURACY", "Bound", "tightest"]
@@ -201,14 +202,7 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
     t_best = results[worst][0]
     confirmed = all(r[2] for r in results)
     value = sign * t_best
-    if problem.plane_keys == (None,):
-        x = results[0][1]
-        design: Any = {"R1": float(x[0]), "r1": float(x[1])}
-    else:
-        design = [
-            {"leg": key_, "R1": float(r[1][0]), "r1": float(r[1][1])}
-            for key_, r in zip(problem.plane_keys, results, strict=True)
-        ]
+    design = plane_designs(problem.plane_keys, [r[1] for r in results])
     return {
         "constraint": constraint,
         "kind": c.kind,
@@ -223,9 +217,7 @@ def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:
     """Whether the design ``x`` meets every constraint on these legs (exact, pointwise)."""
     R1, r1 = np.array([x[0]]), np.array([x[1]])
     return all(
-        bool(KINDS[type(d)].feasible(d, problem, leg, R1, r1)[0])
-        for d in problem.constraints
-        for leg in legs
+        bool(d.feasible(problem, leg, R1, r1)[0]) for d in problem.constraints for leg in legs
     )
 
 

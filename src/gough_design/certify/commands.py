@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Mapping
 from typing import Any
 
 from ..argtypes import positive_number
@@ -87,7 +88,7 @@ def _witness(w: dict[str, Any]) -> str:
     return f"leg {w['leg']}, {where}, euler ({euler}) deg{motion}"
 
 
-def verify_table(answer: dict[str, Any]) -> str:
+def verify_table(answer: Mapping[str, Any]) -> str:
     """The ``verify`` answer as a table: one row per enclosed quantity.
 
     Examples

@@ -47,12 +47,7 @@ from numpy.typing import NDArray
 from ..problem import (
     Box,
     Branch,
-    Joint,
-    JointAngle,
-    LegLength,
-    LegVelocity,
     Problem,
-    RailStroke,
     RobotKind,
     Segment,
 )
@@ -378,14 +373,14 @@ def pieces(problem: Problem) -> list[_Piece]:
 PATH = np.iinfo(np.int64).max
 
 
-def path_velocity(c: LegVelocity, pc: _Piece) -> Array | None:
-    """The path velocity constraint ``c`` checks on piece ``pc``, if any.
+def path_velocity(along_path: bool, pc: _Piece) -> Array | None:
+    """The path velocity a ``leg_velocity`` constraint checks on piece ``pc``, if any.
 
     With ``along_path``, a segment with a speed (and a length) moves at
     ``speed * (to - from) / |to - from|``: one more velocity, on that
     segment only.
     """
-    if not c.along_path or not isinstance(pc.item, Segment):
+    if not along_path or not isinstance(pc.item, Segment):
         return None
     return pc.item.path_velocity
 
@@ -478,32 +473,43 @@ class _Rows:
         return np.concatenate(parts)
 
 
-def build(
-    problem: Problem, legs: Sequence[int], *, for_pave: bool
-) -> tuple[Targets, list[Group], list[Quantity]]:
-    """Every target of the problem's constraints for the given legs.
+class _Builder:
+    """The rows of one constraint, as its kind adds them (see ``constraints.kind.Rows``)."""
 
-    ``for_pave``: thresholds are the constraints' bounds and only bounded
-    sides are kept; otherwise (``verify``) every reported quantity gets its
-    targets.  Rows come leg by leg, then piece by piece (for a velocity
-    bound: the velocities, the twists, then the piece's path velocity, each
-    with both signs); the tables are built as arrays, once per block.
-    """
-    rows = _Rows()
-    quantities: list[Quantity] = []
-    sliding = problem.robot.kind is RobotKind.SLIDING
-    rails = problem.robot.rail_dirs if sliding else None
-    pcs = pieces(problem)
-    every = np.arange(len(pcs))
+    PATH = PATH
 
-    def quantity(j: int, name: str, transform: str) -> int:
-        quantities.append(Quantity(j, name, transform))
-        return len(quantities) - 1
+    def __init__(
+        self,
+        rows: _Rows,
+        quantities: list[Quantity],
+        problem: Problem,
+        pcs: list[_Piece],
+        legs: Sequence[int],
+        for_pave: bool,
+        j: int,
+    ) -> None:
+        self._rows = rows
+        self._quantities = quantities
+        self._pcs = pcs
+        self._j = j
+        self.legs = legs
+        self.for_pave = for_pave
+        sliding = problem.robot.kind is RobotKind.SLIDING
+        self.rails: Array | None = problem.robot.rail_dirs if sliding else None
+        self.where = f"constraint[{j + 1}]"
+        self.piece_count = len(pcs)
 
-    def each_pose(q: int, family: str, sign: float, thr: tuple[float, float], **extra: Any) -> None:
-        for leg in legs:
-            rows.add(
-                len(pcs),
+    def quantity(self, name: str, transform: str) -> int:
+        self._quantities.append(Quantity(self._j, name, transform))
+        return len(self._quantities) - 1
+
+    def each_pose(
+        self, q: int, family: str, sign: float, thr: tuple[float, float], **extra: Any
+    ) -> None:
+        every = np.arange(len(self._pcs))
+        for leg in self.legs:
+            self._rows.add(
+                len(self._pcs),
                 quantity=q,
                 family=family,
                 leg=leg,
@@ -514,137 +520,54 @@ def build(
                 **extra,
             )
 
-    if sliding:
-        q = quantity(-1, "min_discriminant", "min")
-        each_pose(q, "s_disc", -1.0, (0.0, 0.0), strict=True)
+    def add(self, n: int, **cols: Any) -> None:
+        self._rows.add(n, **cols)
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def family(self, name: str) -> int:
+        return _FAMILY_NAMES.index(name)
+
+    def path_velocity(self, piece: int, along_path: bool) -> Array | None:
+        return path_velocity(along_path, self._pcs[piece])
+
+    def never_exceeds(self, V: Array, bound: float, rail: Array | None) -> bool:
+        return _never_exceeds(V, bound, rail)
+
+    def resting_piece(self) -> int:
+        return next(
+            i for i, pc in enumerate(self._pcs) if getattr(pc.item, "speed", None) is not None
+        )
+
+    def cos_enclosure(self, degrees: float) -> tuple[float, float]:
+        cm = (Interval(degrees) * DEG).cos()
+        return float(cm.lo), float(cm.hi)
+
+
+def build(
+    problem: Problem, legs: Sequence[int], *, for_pave: bool
+) -> tuple[Targets, list[Group], list[Quantity]]:
+    """Every target of the problem's constraints for the given legs.
+
+    ``for_pave``: thresholds are the constraints' bounds and only bounded
+    sides are kept; otherwise (``verify``) every reported quantity gets its
+    targets.  Rows come leg by leg, then piece by piece (for a velocity
+    bound: the velocities, the twists, then the piece's path velocity, each
+    with both signs); the tables are built as arrays, once per block.  Each
+    constraint adds its own (``Constraint.certified_rows``).
+    """
+    rows = _Rows()
+    quantities: list[Quantity] = []
+    pcs = pieces(problem)
+    if problem.robot.kind is RobotKind.SLIDING:
+        reach = _Builder(rows, quantities, problem, pcs, legs, for_pave, -1)
+        q = reach.quantity("min_discriminant", "min")
+        reach.each_pose(q, "s_disc", -1.0, (0.0, 0.0), strict=True)
     for j, c in enumerate(problem.constraints):
-        if isinstance(c, LegVelocity):
-            _speed_rows(rows, c, j, quantity, pcs, legs, rails, for_pave)
-        elif isinstance(c, (LegLength, RailStroke)):
-            fam = "length" if isinstance(c, LegLength) else "s_stroke"
-            lo_name, hi_name = (
-                ("min_length", "max_length") if isinstance(c, LegLength) else ("min_s", "max_s")
-            )
-            if not for_pave or c.min is not None:
-                q = quantity(j, lo_name, "min")
-                m = -c.min if (for_pave and c.min is not None) else np.inf
-                each_pose(q, fam, -1.0, (m, m))
-            if not for_pave or c.max is not None:
-                q = quantity(j, hi_name, "max")
-                m = c.max if (for_pave and c.max is not None) else np.inf
-                each_pose(q, fam, 1.0, (m, m))
-        elif isinstance(c, JointAngle):
-            q = quantity(j, "max_angle_deg", "angle")
-            fam = "cos_base" if c.joint is Joint.BASE else "cos_platform"
-            if for_pave and c.max_deg < 180:
-                cm = (Interval(c.max_deg) * DEG).cos()
-                thr = (float(-cm.hi), float(-cm.lo))
-            else:
-                thr = (np.inf, np.inf)
-            each_pose(q, fam, -1.0, thr, axis=c.axis)
-        else:  # pragma: no cover - the problem model admits no other kind
-            raise TypeError(f"unknown constraint {c!r}")
+        c.certified_rows(_Builder(rows, quantities, problem, pcs, legs, for_pave, j))
     targets, groups = _stack(problem, rows, pcs)
     return targets, groups, quantities
-
-
-def _speed_rows(
-    rows: _Rows,
-    c: LegVelocity,
-    j: int,
-    quantity: Callable[[int, str, str], int],
-    pcs: list[_Piece],
-    legs: Sequence[int],
-    rails: Array | None,
-    for_pave: bool,
-) -> None:
-    """The rows of a ``leg_velocity`` constraint: velocities, twists, path velocities."""
-    sliding = rails is not None
-    fam_v, fam_t = ("s_speed", "s_twist") if sliding else ("speed", "twist")
-    maxes = np.atleast_1d(np.asarray(c.max, float))
-    uniform = maxes.size == 1 or bool(np.all(maxes == maxes[0]))
-    names = (
-        [("max_speed", False)]
-        if for_pave or uniform
-        else [("max_speed", False), ("max_ratio", True)]
-    )
-    n = len(pcs)
-    path = [path_velocity(c, pc) for pc in pcs]
-    moving = np.array([v is not None for v in path], bool)
-    path_V = np.array([v if v is not None else np.zeros(3) for v in path]).reshape(n, 3)
-    V, tw = c.velocities, c.twists
-    signs = np.array([1.0, -1.0])
-    for name, ratio in names:
-        q = quantity(j, name, "max")
-        before = len(rows)
-        for leg in legs:
-            b = c.bound(leg)
-            rail = rails[leg] if rails is not None else None
-            thr = (b, b) if for_pave else (np.inf, np.inf)
-            div = b if ratio else 1.0
-            capped = 1.0 if ratio else b  # |f| <= b exactly, so |f / div| <= b / div: 1 or b
-            trivial_v = np.array([_never_exceeds(v, b, rail) for v in V], bool).reshape(len(V))
-            kept_v = np.flatnonzero(~trivial_v) if for_pave else np.arange(len(V))
-            trivial_p = np.zeros(n, bool)
-            for pi in np.flatnonzero(moving):
-                trivial_p[pi] = _never_exceeds(path_V[pi], b, rail)
-            kept_p = np.flatnonzero(moving & ~trivial_p) if for_pave else np.flatnonzero(moving)
-            # One block per kind of motion, (piece, k, sign) each; then sorted piece by piece.
-            blocks = []
-            for cls, ks, pcs_of in (
-                (0, kept_v, None),
-                (1, np.arange(len(tw)), None),
-                (2, np.zeros(1, np.int64), kept_p),
-            ):
-                p_idx = np.arange(n) if pcs_of is None else pcs_of
-                P, K, S = np.meshgrid(p_idx, ks, np.arange(2), indexing="ij")
-                blocks.append((cls, P.ravel(), K.ravel(), S.ravel()))
-            piece = np.concatenate([b_[1] for b_ in blocks])
-            k = np.concatenate([b_[2] for b_ in blocks])
-            s = np.concatenate([b_[3] for b_ in blocks])
-            kind = np.concatenate([np.full(len(b_[1]), b_[0]) for b_ in blocks])
-            order = np.lexsort((s, k, kind, piece))
-            piece, k, s, kind = piece[order], k[order], s[order], kind[order]
-            vel, twi, pth = kind == 0, kind == 1, kind == 2
-            Vrow = np.zeros((len(piece), 3))
-            Vrow[vel] = V[k[vel]]
-            Vrow[twi] = tw[k[twi], :3]
-            Vrow[pth] = path_V[piece[pth]]
-            omega = np.zeros((len(piece), 3))
-            omega[twi] = tw[k[twi], 3:]
-            motion = np.where(vel, k, np.where(twi, -1 - k, PATH))
-            trivial = np.zeros(len(piece), bool)
-            trivial[vel] = trivial_v[k[vel]]
-            trivial[pth] = trivial_p[piece[pth]]
-            rows.add(
-                len(piece),
-                quantity=q,
-                family=np.where(twi, _FAMILY_NAMES.index(fam_t), _FAMILY_NAMES.index(fam_v)),
-                leg=leg,
-                piece=piece,
-                sign=signs[s],
-                thr_lo=thr[0],
-                thr_hi=thr[1],
-                motion=motion,
-                V=Vrow,
-                omega_deg=omega,
-                divisor=div,
-                cap=np.where(trivial, capped, np.inf),
-            )
-        if not for_pave and len(rows) == before:
-            # along_path alone, and no segment moves (speed 0, or no length):
-            # every leg is at rest, its speed 0, at a segment with a speed.
-            at = next(i for i, pc in enumerate(pcs) if getattr(pc.item, "speed", None) is not None)
-            for leg in legs:
-                rows.add(
-                    1,
-                    quantity=q,
-                    family=fam_v,
-                    leg=leg,
-                    piece=at,
-                    motion=PATH,
-                    divisor=c.bound(leg) if ratio else 1.0,
-                )
 
 
 def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, list[Group]]:

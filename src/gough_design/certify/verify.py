@@ -12,26 +12,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..answers import VerifyAnswer, VerifyRecord, design_record
 from ..errors import ProblemError
 from ..evaluate import per_leg
 from ..kinematics import segment_cos_extremes, segment_length_extremes
-from ..problem import (
-    JointAngle,
-    LegLength,
-    LegVelocity,
-    Problem,
-    RailStroke,
-    RobotKind,
-    Segment,
-)
+from ..problem import Problem, RobotKind, Segment
 from .bnb import Bound, maximize
 from .intervals import down, up
 from .models import PATH, Model, Quantity, quiet
+
+if TYPE_CHECKING:
+    from ..constraints.kind import Constraint
 
 __all__ = ["DEFAULT_RELATIVE_EPS", "verify"]
 
@@ -75,28 +71,11 @@ def _floors(problem: Problem, model: Model, R1: Array, r1: Array) -> list[float]
         size += float(np.max(problem.robot.leg_length))
     out = []
     for q in model.quantities:
-        if q.name == "max_angle_deg":
-            out.append(10.0)
-            continue
-        elif q.name in ("max_speed", "max_ratio"):
-            c = problem.constraints[q.constraint]
-            assert isinstance(c, LegVelocity)
-            motion = [float(np.linalg.norm(V)) for V in c.velocities]
-            motion += [
-                float(
-                    np.linalg.norm(t[:3]) + np.linalg.norm(np.radians(t[3:])) * np.max(np.abs(r1))
-                )
-                for t in c.twists
-            ]
-            if c.along_path:
-                motion += [float(p.speed or 0.0) for p in problem.segments]
-            m = max(motion, default=0.0)
-            scale = m / float(np.min(c.max)) if q.name == "max_ratio" else m
-        elif q.name == "min_discriminant":
-            scale = size * size
+        if q.constraint < 0:  # reachability: the smallest discriminant, a squared length
+            out.append(1e-3 * size * size)
         else:
-            scale = size
-        out.append(1e-3 * scale)
+            c = problem.constraints[q.constraint]
+            out.append(c.verify_floor(q.name, problem, r1, size))
     return out
 
 
@@ -116,7 +95,7 @@ def verify(
     R1: float | Sequence[float],
     r1: float | Sequence[float],
     eps: float | None = None,
-) -> dict[str, Any]:
+) -> VerifyAnswer:
     """Certified worst values of every constraint at one design.
 
     Parameters
@@ -135,7 +114,7 @@ def verify(
 
     Returns
     -------
-    dict
+    VerifyAnswer
         JSON-ready: ``verdict`` (``"feasible"``: proved; ``"infeasible"``:
         proved; ``"undecided"``: a bound lies inside an enclosure of width
         ``eps``), ``feasible`` (true, false or null), ``design``, ``eps`` and
@@ -169,7 +148,7 @@ def _verify(
     R1: float | Sequence[float],
     r1: float | Sequence[float],
     eps: float | None,
-) -> dict[str, Any]:
+) -> VerifyAnswer:
     legs = problem.robot.legs
     R1v = per_leg(R1, legs, "R1")
     r1v = per_leg(r1, legs, "r1")
@@ -178,16 +157,17 @@ def _verify(
     qs = model.quantities
     checks = [_tolerance(eps, f) for f in _floors(problem, model, R1v, r1v)]
 
-    # With one speed bound, max_ratio is derived from max_speed (divided by the
-    # bound): an explicit eps holds for both, so max_speed is enclosed until its
-    # ratio is also at most eps wide (else eps / bound wide, when the bound is below 1).
+    # A quantity derived from another (max_ratio from max_speed, divided by the
+    # one bound): an explicit eps holds for both, so the source is enclosed until
+    # the derived one is also at most eps wide (else eps / bound wide, when the
+    # bound is below 1).
     ratio_of: dict[int, float] = {}
-    for i, quantity in enumerate(qs):
-        j = quantity.constraint
-        c = problem.constraints[j] if j >= 0 else None
-        if eps is not None and quantity.name == "max_speed" and isinstance(c, LegVelocity):
-            if not any(p.name == "max_ratio" and p.constraint == j for p in qs):
-                ratio_of[i] = float(np.atleast_1d(np.asarray(c.max, float))[0])
+    if eps is not None:
+        for j, c in enumerate(problem.constraints):
+            own = {q.name: i for i, q in enumerate(qs) if q.constraint == j}
+            for source, divisor in c.derived(own).values():
+                if source in own:
+                    ratio_of[own[source]] = divisor
 
     def done(q: int, L: float, U: float) -> bool:
         lo, hi = reported(qs[q], L, U)
@@ -232,21 +212,16 @@ def _verify(
         if "infeasible" in verdicts
         else ("undecided" if "undecided" in verdicts else "feasible")
     )
-    design: dict[str, Any] = (
-        {"R1": float(R1v[0]), "r1": float(r1v[0])}
-        if np.all(R1v == R1v[0]) and np.all(r1v == r1v[0])
-        else {"R1": R1v.tolist(), "r1": r1v.tolist()}
-    )
-    head = {
+    head: dict[str, Any] = {
         "verdict": verdict,
         "feasible": {"feasible": True, "infeasible": False}.get(verdict),
-        "design": design,
+        "design": design_record(R1v, r1v),
         "eps": eps if eps is not None else {"relative": DEFAULT_RELATIVE_EPS},
         "constraints": records,
     }
     head.update(out)
     head["stats"] = {"evaluations": model.evaluations, "point_evaluations": model.point_evaluations}
-    return head
+    return cast(VerifyAnswer, head)
 
 
 _SEEDED = ("speed", "twist", "length", "cos_base", "cos_platform")
@@ -400,17 +375,17 @@ def _record(
     problem: Problem,
     model: Model,
     j: int,
-    c: Any,
+    c: Constraint,
     bounds: dict[int, Bound],
     reachable: bool | None,
-) -> dict[str, Any]:
+) -> VerifyRecord:
     rec: dict[str, Any] = {"kind": c.kind}
     names = {q.name: i for i, q in enumerate(model.quantities) if q.constraint == j}
     if not reachable:
         rec["verdict"] = "infeasible" if reachable is False else "undecided"
         rec["ok"] = False if reachable is False else None
         rec["reason"] = "some pose is unreachable" if reachable is False else "reachability"
-        return rec
+        return cast(VerifyRecord, rec)
     raw: dict[str, tuple[float, float]] = {}
     for name, q in names.items():
         rec[name] = _quantity(model, q, bounds[q])
@@ -420,30 +395,14 @@ def _record(
     # have their own), then of the constraint: infeasible if any is, else undecided
     # if any is, else feasible.
     ok: dict[str, bool | None] = {}
-    if isinstance(c, LegVelocity):
-        maxes = np.atleast_1d(np.asarray(c.max, float))
-        rec["max"] = maxes.tolist() if maxes.size > 1 else float(maxes[0])
-        if "max_ratio" in rec:
-            ok["max_ratio"] = _at_most(*raw["max_ratio"], 1.0)
-        else:
-            b = float(maxes[0])
-            ok["max_speed"] = _at_most(*raw["max_speed"], b)
-            rec["max_ratio"] = enclosure(*derived_ratio(*raw["max_speed"], b))
-    elif isinstance(c, (LegLength, RailStroke)):
-        lo_name, hi_name = (
-            ("min_length", "max_length") if isinstance(c, LegLength) else ("min_s", "max_s")
+    for limit in c.limits(names):
+        value = raw[limit.name]
+        ok[limit.name] = (
+            _at_most(*value, limit.bound) if limit.side == "max" else _at_least(*value, limit.bound)
         )
-        if c.min is not None:
-            ok[lo_name] = _at_least(*raw[lo_name], c.min)
-        if c.max is not None:
-            ok[hi_name] = _at_most(*raw[hi_name], c.max)
-        rec["min"], rec["max"] = c.min, c.max
-    elif isinstance(c, JointAngle):
-        ok["max_angle_deg"] = _at_most(*raw["max_angle_deg"], c.max_deg)
-        rec["joint"] = c.joint.value
-        rec["max_deg"] = c.max_deg
-    else:  # pragma: no cover
-        raise TypeError(c)
+    rec.update(c.bounds_record())
+    for name, (source, divisor) in c.derived(names).items():
+        rec[name] = enclosure(*derived_ratio(*raw[source], divisor))
     for name, v in ok.items():
         if "witness" in rec[name]:
             rec[name]["verdict"] = _VERDICT[v]
@@ -451,4 +410,4 @@ def _record(
     feasible = False if False in values else (None if None in values else True)
     rec["verdict"] = _VERDICT[feasible]
     rec["ok"] = feasible
-    return rec
+    return cast(VerifyRecord, rec)

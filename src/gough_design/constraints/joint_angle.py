@@ -9,28 +9,24 @@ base frame, or in the platform frame and turned by the pose's rotation.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Self
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..problem import Joint, JointAngle, Problem
+from .. import tables
+from ..answers import JointAngleCheck, Pose
+from ..errors import ProblemError
+from ..problem import Joint, Problem
+from ..spans import Carrier, Pinches
+from ..values import real, unit_rows, vector
 from ..workspace import Piece
-from .base import (
-    Carrier,
-    CosItem,
-    LegPose,
-    Pinches,
-    as_points,
-    by_group,
-    cos_carriers,
-    cos_extremes,
-    cos_pinches,
-    face_planes,
-    leg_poses,
-    workspace_cos_range,
-)
+from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
+from .kind import Constraint, Limit, Rows, register
+from .poses import LegPose, as_points, leg_poses
+from .shared import by_group, face_planes
 
 Array = NDArray[np.float64]
 
@@ -53,7 +49,7 @@ def _items(c: JointAngle, problem: Problem, legs: Sequence[int]) -> tuple[list[C
     return items, slot
 
 
-def carriers(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+def _carriers(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
     """End (corner) curves, and for ``max_deg > 90`` the interior ones too.
 
     Up to 90 degrees the allowed leg directions form a convex cone ``K``
@@ -85,7 +81,7 @@ def carriers(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[list[
     return out
 
 
-def pinches(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+def _pinches(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
     # Pinch points are where interior curves touch end curves: none up to 90.
     if c.max_deg >= 180 or c.max_deg <= 90:
         return by_group(cos_pinches([]), [], len(legs))
@@ -112,7 +108,7 @@ def _degrees(cosine: Array) -> Array:
     return np.asarray(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))), dtype=float)
 
 
-def feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+def _feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
     R1, r1 = as_points(R1, r1)
     axis = c.axis if c.joint is Joint.BASE else None
 
@@ -123,7 +119,7 @@ def feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) ->
     return np.asarray(_degrees(gmin[0]) <= c.max_deg, dtype=bool)
 
 
-def report(c: JointAngle, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
+def _report(c: JointAngle, problem: Problem, R1: Array, r1: Array) -> JointAngleCheck:
     rows = [
         _worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
     ]
@@ -137,4 +133,91 @@ def report(c: JointAngle, problem: Problem, R1: Array, r1: Array) -> dict[str, A
         "max_angle_deg": angles[leg],
         "leg": leg + 1,
         "pose": piece.describe(where),
+        "max_deg": c.max_deg,
     }
+
+
+@register
+@dataclass(frozen=True, eq=False)
+class JointAngle(Constraint):
+    """Angle between ``A_iB_i`` and an axis at most ``max_deg`` for every pose.
+
+    Attributes
+    ----------
+    joint : Joint
+        ``BASE``: the axis is fixed in the base frame; ``PLATFORM``: it is
+        given in the platform frame and turned by the pose's ``Rot``.
+    axis : (3,) array
+        The axis (normalised).
+    max_deg : float
+        Largest angle allowed, in ``(0, 180]`` degrees.
+    """
+
+    kind = "joint_angle"
+    keys = frozenset({"kind", "joint", "axis", "max_deg"})
+
+    joint: Joint
+    axis: Array
+    max_deg: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.joint, Joint):
+            object.__setattr__(self, "joint", Joint.parse(self.joint, "joint"))
+        axis, ok = unit_rows(vector(self.axis, "axis", nonzero=True, limit=False))
+        if not ok:
+            raise ProblemError("axis", "zero vector")
+        axis.setflags(write=False)
+        object.__setattr__(self, "axis", axis)
+        deg = real(self.max_deg, "max_deg")
+        if not 0 < deg <= 180:
+            raise ProblemError("max_deg", f"must be in (0, 180], got {deg}")
+        object.__setattr__(self, "max_deg", deg)
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
+        joint = tables.required(table, "joint", where)
+        axis = tables.numbers(tables.required(table, "axis", where), f"{where}.axis", length=3)
+        max_deg = tables.number(tables.required(table, "max_deg", where), f"{where}.max_deg")
+        return tables.build(lambda: cls(joint, tables.floats(axis), max_deg), where)
+
+    def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+        return _carriers(self, problem, legs)
+
+    def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+        return _pinches(self, problem, legs)
+
+    def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        return _feasible(self, problem, leg, R1, r1)
+
+    def report(self, problem: Problem, R1: Array, r1: Array) -> JointAngleCheck:
+        return _report(self, problem, R1, r1)
+
+    def certified_rows(self, rows: Rows) -> None:
+        # The rows maximise -cos: the largest angle is arccos(-max).
+        q = rows.quantity("max_angle_deg", "angle")
+        family = "cos_base" if self.joint is Joint.BASE else "cos_platform"
+        if rows.for_pave and self.max_deg < 180:
+            lo, hi = rows.cos_enclosure(self.max_deg)
+            thr = (-hi, -lo)
+        else:
+            thr = (np.inf, np.inf)
+        rows.each_pose(q, family, -1.0, thr, axis=self.axis)
+
+    def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
+        # Near 0 an angle is known from its cosine to sqrt(2 ulp) only, about 1e-6 degree.
+        return 10.0
+
+    def limits(self, reported: Collection[str]) -> list[Limit]:
+        return [Limit("max_angle_deg", "max", self.max_deg)]
+
+    def bounds_record(self) -> dict[str, Any]:
+        return {"joint": self.joint.value, "max_deg": self.max_deg}
+
+    def label(self) -> str:
+        return f"{self.joint.value} joint angle ≤ {self.max_deg:g}°"
+
+    def row(
+        self, record: Mapping[str, Any], number: Callable[[float], str]
+    ) -> tuple[str, str, Pose | None]:
+        worst = f"angle {number(record['max_angle_deg'])} deg (max {number(self.max_deg)})"
+        return worst, str(record["leg"]), record["pose"]

@@ -8,31 +8,29 @@ a segment, or the distance from ``A' = R1 u - r1 w`` to the box.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+import math
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Self
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..problem import LegLength, Problem
-from .base import (
-    Carrier,
-    LegPose,
-    Pinches,
-    as_points,
-    by_group,
-    face_pinches,
-    join_owned,
-    leg_poses,
-    length_carriers,
-    length_extremes,
-    length_pinches,
-)
+from .. import tables
+from ..answers import LegLengthCheck, Pose
+from ..errors import ProblemError
+from ..problem import Problem
+from ..spans import Carrier, Pinches
+from ..values import real
+from .kind import Constraint, Limit, Rows, register
+from .length import face_pinches, length_carriers, length_extremes, length_pinches
+from .poses import LegPose, as_points, leg_poses
+from .shared import by_group, join_owned
 
 Array = NDArray[np.float64]
 
 
-def carriers(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+def _carriers(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
     items: list[tuple[LegPose, float, bool]] = []
     slot: list[int] = []
     for k, leg in enumerate(legs):
@@ -49,7 +47,7 @@ def carriers(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[list[C
     return out
 
 
-def pinches(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+def _pinches(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
     if c.min is None or c.min <= 0:
         return by_group(join_owned([]), [], len(legs))
     items = [(lp, c.min) for leg in legs for lp in leg_poses(problem, leg)]
@@ -76,7 +74,7 @@ def _extremes(
     return lo, hi, wlo, whi
 
 
-def feasible(c: LegLength, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+def _feasible(c: LegLength, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
     R1, r1 = as_points(R1, r1)
     lo, hi, _, _ = _extremes(problem, leg, R1, r1)
     ok = np.ones(R1.shape, bool)
@@ -87,7 +85,7 @@ def feasible(c: LegLength, problem: Problem, leg: int, R1: Array, r1: Array) -> 
     return ok
 
 
-def report(c: LegLength, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
+def _report(c: LegLength, problem: Problem, R1: Array, r1: Array) -> LegLengthCheck:
     rows = [
         _extremes(problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
     ]
@@ -106,4 +104,119 @@ def report(c: LegLength, problem: Problem, R1: Array, r1: Array) -> dict[str, An
         "min_pose": pmin.describe(wmin),
         "max_leg": kmax + 1,
         "max_pose": pmax.describe(wmax),
+        "min": c.min,
+        "max": c.max,
     }
+
+
+def check_range(bounds: Any, nonnegative: str | None) -> None:
+    """Validate optional ``min``/``max`` fields in place (``nonnegative``: what they bound)."""
+    if bounds.min is None and bounds.max is None:
+        raise ProblemError("min", "give min, max or both")
+    for name in ("min", "max"):
+        value = getattr(bounds, name)
+        if value is not None:
+            value = real(value, name)
+            if nonnegative and value < 0:
+                raise ProblemError(name, f"{nonnegative} cannot be negative")
+            object.__setattr__(bounds, name, value)
+    if bounds.min is not None and bounds.max is not None and bounds.min > bounds.max:
+        raise ProblemError("max", f"min = {bounds.min} > max = {bounds.max}")
+
+
+def range_from_table(table: Mapping[str, Any], where: str) -> tuple[float | None, float | None]:
+    """The optional ``min`` and ``max`` of a table."""
+    lo = tables.number(table["min"], f"{where}.min") if "min" in table else None
+    hi = tables.number(table["max"], f"{where}.max") if "max" in table else None
+    return lo, hi
+
+
+def range_label(what: str, lo: float | None, hi: float | None) -> str:
+    """``what in [lo, hi]``, ``what ≥ lo`` or ``what ≤ hi``."""
+    if lo is not None and hi is not None:
+        return f"{what} in [{lo:g}, {hi:g}]"
+    return f"{what} ≥ {lo:g}" if lo is not None else f"{what} ≤ {hi:g}"
+
+
+def range_limits(
+    lo: float | None, hi: float | None, names: tuple[str, str], reported: Collection[str]
+) -> list[Limit]:
+    """The limits of an optional (min, max) pair on quantities ``names`` (min's, max's)."""
+    out = []
+    if lo is not None and names[0] in reported:
+        out.append(Limit(names[0], "min", lo))
+    if hi is not None and names[1] in reported:
+        out.append(Limit(names[1], "max", hi))
+    return out
+
+
+def range_rows(
+    rows: Rows, lo: float | None, hi: float | None, family: str, names: tuple[str, str]
+) -> None:
+    """The rows of a (min, max) bound on one function per leg and pose: its minimum and maximum."""
+    if not rows.for_pave or lo is not None:
+        q = rows.quantity(names[0], "min")
+        m = -lo if (rows.for_pave and lo is not None) else np.inf
+        rows.each_pose(q, family, -1.0, (m, m))
+    if not rows.for_pave or hi is not None:
+        q = rows.quantity(names[1], "max")
+        m = hi if (rows.for_pave and hi is not None) else np.inf
+        rows.each_pose(q, family, 1.0, (m, m))
+
+
+@register
+@dataclass(frozen=True)
+class LegLength(Constraint):
+    """``min <= rho_i <= max`` for every pose; either bound may be ``None``."""
+
+    kind = "leg_length"
+    keys = frozenset({"kind", "min", "max"})
+
+    min: float | None = None
+    max: float | None = None
+
+    def __post_init__(self) -> None:
+        check_range(self, "a leg length")
+        if self.max == 0:
+            raise ProblemError("max", "max must be > 0")
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
+        lo, hi = range_from_table(table, where)
+        return tables.build(lambda: cls(lo, hi), where)
+
+    def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+        return _carriers(self, problem, legs)
+
+    def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+        return _pinches(self, problem, legs)
+
+    def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        return _feasible(self, problem, leg, R1, r1)
+
+    def report(self, problem: Problem, R1: Array, r1: Array) -> LegLengthCheck:
+        return _report(self, problem, R1, r1)
+
+    def certified_rows(self, rows: Rows) -> None:
+        range_rows(rows, self.min, self.max, "length", ("min_length", "max_length"))
+
+    def limits(self, reported: Collection[str]) -> list[Limit]:
+        return range_limits(self.min, self.max, ("min_length", "max_length"), reported)
+
+    def bounds_record(self) -> dict[str, Any]:
+        return {"min": self.min, "max": self.max}
+
+    def label(self) -> str:
+        return range_label("leg length", self.min, self.max)
+
+    def row(
+        self, record: Mapping[str, Any], number: Callable[[float], str]
+    ) -> tuple[str, str, Pose | None]:
+        lo, hi = record["min_length"], record["max_length"]
+        allowed = " .. ".join("-" if b is None else number(b) for b in (self.min, self.max))
+        # The side with the smaller margin is the one that binds.
+        low_margin = math.inf if self.min is None else lo - self.min
+        high_margin = math.inf if self.max is None else self.max - hi
+        side = "min" if low_margin < high_margin else "max"
+        worst = f"length {number(lo)} .. {number(hi)} (allowed {allowed})"
+        return worst, f"{record[f'{side}_leg']} ({side})", record[f"{side}_pose"]

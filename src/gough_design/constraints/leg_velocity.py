@@ -12,29 +12,27 @@ With ``along_path``, each segment with a speed adds its path velocity
 from __future__ import annotations
 
 import weakref
-from collections.abc import Sequence
-from typing import Any, NamedTuple
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, Self
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import tables
+from ..answers import LegVelocityCheck, Pose
+from ..errors import ProblemError
 from ..kinematics import segment_cos_extremes, segment_cos_range
-from ..problem import LegVelocity, Problem
-from .base import (
-    Carrier,
-    CosItem,
-    LegPose,
-    Pinches,
-    as_points,
-    by_group,
-    cos_carriers,
-    cos_extremes,
-    cos_pinches,
-    leg_poses,
-    workspace_cos_range,
-)
+from ..problem import Problem, RobotKind
+from ..spans import Carrier, Pinches
+from ..values import positive_reals, reals, vector
+from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
+from .kind import Constraint, Limit, Rows, register
+from .poses import LegPose, as_points, leg_poses
+from .shared import by_group
 
 Array = NDArray[np.float64]
+Vec = NDArray[np.float64]
 
 
 def _items(
@@ -133,7 +131,7 @@ def _path_worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
     return worst
 
 
-def carriers(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+def _carriers(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
     items, slot = _items(c, problem, legs)
     out: list[list[Carrier]] = [[] for _ in legs]
     for k, curves in zip(slot, cos_carriers(items), strict=True):
@@ -141,7 +139,7 @@ def carriers(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[list
     return out
 
 
-def pinches(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+def _pinches(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
     items, slot = _items(c, problem, legs)
     return by_group(cos_pinches(items), slot, len(legs))
 
@@ -180,7 +178,9 @@ def _worst(
     return best, where
 
 
-def feasible(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+def _feasible(
+    c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
+) -> NDArray[np.bool_]:
     R1, r1 = as_points(R1, r1)
     V = c.translations
     speed = np.linalg.norm(V, axis=1)
@@ -193,7 +193,7 @@ def feasible(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -
     return np.asarray(worst <= c.bound(leg), dtype=bool)
 
 
-def report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> dict[str, Any]:
+def _report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> LegVelocityCheck:
     rows = [
         _worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
     ]
@@ -209,4 +209,309 @@ def report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> dict[str, 
         "leg": leg + 1,
         "pose": piece.describe(where),
         "velocity": j + 1 if isinstance(j, int) else j,
+        "max": c.bounds_record()["max"],
     }
+
+
+_TWIST = {"v", "omega_deg_s"}
+
+
+def _twist(t: Any, where: str) -> list[float]:
+    if not isinstance(t, dict):
+        raise ProblemError(where, "expected a table {v = [...], omega_deg_s = [...]}")
+    tables.keys(t, _TWIST, where)
+    v = tables.numbers(t.get("v", [0.0, 0.0, 0.0]), f"{where}.v", length=3)
+    omega = tables.numbers(t.get("omega_deg_s", [0.0, 0.0, 0.0]), f"{where}.omega_deg_s", length=3)
+    if not any(v) and not any(omega):
+        raise ProblemError(where, "zero twist")
+    return v + omega
+
+
+@register
+@dataclass(frozen=True, eq=False)
+class LegVelocity(Constraint):
+    """``|rho_dot_i| <= max_i`` for every pose and every platform velocity.
+
+    For a sliding robot the bound is on the rail speed ``|s_dot_i|``.
+
+    Attributes
+    ----------
+    max : (n_legs,) or (1,) array
+        The top leg speed, one number for all legs or one per leg (> 0); a
+        plain number is accepted and stored as a one-element array.
+    velocities : (k, 3) array
+        Platform translation velocities ``V`` (non-zero); may be empty when
+        ``twists`` are given.
+    twists : (t, 6) array
+        Platform twists ``(v, omega)``, omega in degrees per second; the leg
+        speed is ``n . (v + omega x CB)`` with omega in rad/s.
+    along_path : bool
+        Also check, on every segment with a ``speed``, its path velocity
+        ``speed * (to - from) / |to - from|`` (on that segment only);
+        ``velocities`` and ``twists`` may then be empty.
+    """
+
+    kind = "leg_velocity"
+    keys = frozenset({"kind", "max", "velocities", "twists", "along_path"})
+    robots = frozenset({RobotKind.GOUGH, RobotKind.SLIDING})
+
+    max: Vec
+    velocities: Vec = field(default_factory=lambda: np.zeros((0, 3)))
+    twists: Vec = field(default_factory=lambda: np.zeros((0, 6)))
+    along_path: bool = False
+
+    def __post_init__(self) -> None:
+        m = positive_reals(self.max, "max", "speed bound must be > 0")
+        m.setflags(write=False)
+        object.__setattr__(self, "max", m)
+        v = (
+            reals(self.velocities, "velocities").reshape(-1, 3)
+            if np.size(self.velocities)
+            else np.zeros((0, 3))
+        )
+        for j, vel in enumerate(v, start=1):
+            vector(vel, f"velocities[{j}]", nonzero=True)
+        v.setflags(write=False)
+        object.__setattr__(self, "velocities", v)
+        t = (
+            reals(self.twists, "twists").reshape(-1, 6)
+            if np.size(self.twists)
+            else np.zeros((0, 6))
+        )
+        for j, tw in enumerate(t, start=1):
+            vector(tw[:3], f"twists[{j}].v")
+            vector(tw[3:], f"twists[{j}].omega_deg_s")
+            if not np.any(tw):
+                raise ProblemError(f"twists[{j}]", "zero twist")
+        t.setflags(write=False)
+        object.__setattr__(self, "twists", t)
+        if not isinstance(self.along_path, bool):
+            raise ProblemError("along_path", "expected true or false")
+        if len(v) == 0 and len(t) == 0 and not self.along_path:
+            raise ProblemError("velocities", "give at least one velocity or twist")
+
+    def bound(self, leg: int) -> float:
+        """The speed bound of leg ``leg`` (counted from 0)."""
+        return float(self.max[leg] if self.max.size > 1 else self.max[0])
+
+    @property
+    def translations(self) -> Vec:
+        """Every pure translation: the velocities and the twists without omega."""
+        pure = self.twists[~np.any(self.twists[:, 3:], axis=1), :3]
+        return np.concatenate([self.velocities, pure]) if len(pure) else self.velocities
+
+    @property
+    def rotating_twists(self) -> Vec:
+        """The twists with a non-zero angular velocity, (t, 6), omega in deg/s."""
+        return self.twists[np.any(self.twists[:, 3:], axis=1)]
+
+    # --- the file ---
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
+        raw_max = tables.required(table, "max", where)
+        if isinstance(raw_max, list):
+            bounds = tables.numbers(raw_max, f"{where}.max", length=None)
+            if len(bounds) not in (1, legs):
+                raise ProblemError(
+                    f"{where}.max", f"{len(bounds)} bounds for {legs} legs; give one or one per leg"
+                )
+        else:
+            bounds = [tables.number(raw_max, f"{where}.max")]
+        along = table.get("along_path", False)
+        if not isinstance(along, bool):
+            raise ProblemError(f"{where}.along_path", "expected true or false")
+        if "velocities" not in table and "twists" not in table and not along:
+            raise ProblemError(f"{where}.velocities", "missing required key")
+        rows = tables.list_of(table.get("velocities", []), f"{where}.velocities")
+        if "velocities" in table and not rows:
+            raise ProblemError(f"{where}.velocities", "expected at least one velocity")
+        vels = [
+            tables.numbers(r, f"{where}.velocities[{i}]", length=3)
+            for i, r in enumerate(rows, start=1)
+        ]
+        twists = [
+            _twist(tw, f"{where}.twists[{i}]")
+            for i, tw in enumerate(
+                tables.list_of(table.get("twists", []), f"{where}.twists"), start=1
+            )
+        ]
+        if "twists" in table and not twists:
+            raise ProblemError(f"{where}.twists", "expected at least one twist")
+        return tables.build(
+            lambda: cls(
+                tables.floats(bounds),
+                tables.floats(vels) if vels else np.zeros((0, 3)),
+                tables.floats(twists) if twists else np.zeros((0, 6)),
+                along_path=along,
+            ),
+            where,
+        )
+
+    def check_problem(self, problem: Problem, where: str) -> None:
+        super().check_problem(problem, where)
+        if self.along_path and not any(s.speed is not None for s in problem.segments):
+            raise ProblemError(f"{where}.along_path", "no segment has a speed")
+        if self.max.size not in (1, problem.robot.legs):
+            raise ProblemError(
+                f"{where}.max",
+                f"{self.max.size} bounds for {problem.robot.legs} legs; give one or one per leg",
+            )
+
+    # --- the exact engine ---
+
+    def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
+        if len(self.rotating_twists):
+            return "twists", "rotating twists have no exact region"
+        return None
+
+    def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+        return _carriers(self, problem, legs)
+
+    def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+        return _pinches(self, problem, legs)
+
+    def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        return _feasible(self, problem, leg, R1, r1)
+
+    def report(self, problem: Problem, R1: Array, r1: Array) -> LegVelocityCheck:
+        return _report(self, problem, R1, r1)
+
+    # --- the certified engine ---
+
+    def certified_rows(self, rows: Rows) -> None:
+        _speed_rows(rows, self)
+
+    def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
+        motion = [float(np.linalg.norm(V)) for V in self.velocities]
+        motion += [
+            float(np.linalg.norm(t[:3]) + np.linalg.norm(np.radians(t[3:])) * np.max(np.abs(r1)))
+            for t in self.twists
+        ]
+        if self.along_path:
+            motion += [float(p.speed or 0.0) for p in problem.segments]
+        m = max(motion, default=0.0)
+        return 1e-3 * (m / float(np.min(self.max)) if name == "max_ratio" else m)
+
+    def limits(self, reported: Collection[str]) -> list[Limit]:
+        if "max_ratio" in reported:
+            return [Limit("max_ratio", "max", 1.0)]
+        return [Limit("max_speed", "max", float(self.max[0]))]
+
+    def derived(self, reported: Collection[str]) -> dict[str, tuple[str, float]]:
+        # One bound for every leg: the ratio is the speed divided by it.
+        if "max_ratio" in reported:
+            return {}
+        return {"max_ratio": ("max_speed", float(self.max[0]))}
+
+    def bounds_record(self) -> dict[str, Any]:
+        maxes = np.atleast_1d(np.asarray(self.max, float))
+        return {"max": maxes.tolist() if maxes.size > 1 else float(maxes[0])}
+
+    # --- presentation ---
+
+    def label(self) -> str:
+        m = np.atleast_1d(self.max)
+        bound = f"{m[0]:g}" if np.all(m == m[0]) else "per-leg bounds"
+        return f"leg velocity ≤ {bound}" + (" along the path" if self.along_path else "")
+
+    def row(
+        self, record: Mapping[str, Any], number: Callable[[float], str]
+    ) -> tuple[str, str, Pose | None]:
+        bound = self.bound(record["leg"] - 1)
+        worst = (
+            f"speed {number(record['max_speed'])} "
+            f"(ratio {number(record['max_ratio'])}, max {number(bound)})"
+        )
+        return worst, str(record["leg"]), record["pose"]
+
+
+def _speed_rows(rows: Rows, c: LegVelocity) -> None:
+    """The rows of a ``leg_velocity`` constraint: velocities, twists, path velocities."""
+    sliding = rows.rails is not None
+    for_pave = rows.for_pave
+    fam_v, fam_t = ("s_speed", "s_twist") if sliding else ("speed", "twist")
+    maxes = np.atleast_1d(np.asarray(c.max, float))
+    uniform = maxes.size == 1 or bool(np.all(maxes == maxes[0]))
+    names = (
+        [("max_speed", False)]
+        if for_pave or uniform
+        else [("max_speed", False), ("max_ratio", True)]
+    )
+    n = rows.piece_count
+    path = [rows.path_velocity(k, c.along_path) for k in range(n)]
+    moving = np.array([v is not None for v in path], bool)
+    path_V = np.array([v if v is not None else np.zeros(3) for v in path]).reshape(n, 3)
+    V, tw = c.velocities, c.twists
+    signs = np.array([1.0, -1.0])
+    for name, ratio in names:
+        q = rows.quantity(name, "max")
+        before = len(rows)
+        for leg in rows.legs:
+            b = c.bound(leg)
+            rail = rows.rails[leg] if rows.rails is not None else None
+            thr = (b, b) if for_pave else (np.inf, np.inf)
+            div = b if ratio else 1.0
+            capped = 1.0 if ratio else b  # |f| <= b exactly, so |f / div| <= b / div: 1 or b
+            trivial_v = np.array([rows.never_exceeds(v, b, rail) for v in V], bool).reshape(len(V))
+            kept_v = np.flatnonzero(~trivial_v) if for_pave else np.arange(len(V))
+            trivial_p = np.zeros(n, bool)
+            for pi in np.flatnonzero(moving):
+                trivial_p[pi] = rows.never_exceeds(path_V[pi], b, rail)
+            kept_p = np.flatnonzero(moving & ~trivial_p) if for_pave else np.flatnonzero(moving)
+            # One block per kind of motion, (piece, k, sign) each; then sorted piece by piece.
+            blocks = []
+            for cls, ks, pcs_of in (
+                (0, kept_v, None),
+                (1, np.arange(len(tw)), None),
+                (2, np.zeros(1, np.int64), kept_p),
+            ):
+                p_idx = np.arange(n) if pcs_of is None else pcs_of
+                P, K, S = np.meshgrid(p_idx, ks, np.arange(2), indexing="ij")
+                blocks.append((cls, P.ravel(), K.ravel(), S.ravel()))
+            piece = np.concatenate([b_[1] for b_ in blocks])
+            k = np.concatenate([b_[2] for b_ in blocks])
+            s = np.concatenate([b_[3] for b_ in blocks])
+            kind = np.concatenate([np.full(len(b_[1]), b_[0]) for b_ in blocks])
+            order = np.lexsort((s, k, kind, piece))
+            piece, k, s, kind = piece[order], k[order], s[order], kind[order]
+            vel, twi, pth = kind == 0, kind == 1, kind == 2
+            Vrow = np.zeros((len(piece), 3))
+            Vrow[vel] = V[k[vel]]
+            Vrow[twi] = tw[k[twi], :3]
+            Vrow[pth] = path_V[piece[pth]]
+            omega = np.zeros((len(piece), 3))
+            omega[twi] = tw[k[twi], 3:]
+            motion = np.where(vel, k, np.where(twi, -1 - k, rows.PATH))
+            trivial = np.zeros(len(piece), bool)
+            trivial[vel] = trivial_v[k[vel]]
+            trivial[pth] = trivial_p[piece[pth]]
+            rows.add(
+                len(piece),
+                quantity=q,
+                family=np.where(twi, rows.family(fam_t), rows.family(fam_v)),
+                leg=leg,
+                piece=piece,
+                sign=signs[s],
+                thr_lo=thr[0],
+                thr_hi=thr[1],
+                motion=motion,
+                V=Vrow,
+                omega_deg=omega,
+                divisor=div,
+                cap=np.where(trivial, capped, np.inf),
+            )
+        if not for_pave and len(rows) == before:
+            # along_path alone, and no segment moves (speed 0, or no length):
+            # every leg is at rest, its speed 0, at a segment with a speed.
+            at = rows.resting_piece()
+            for leg in rows.legs:
+                rows.add(
+                    1,
+                    quantity=q,
+                    family=fam_v,
+                    leg=leg,
+                    piece=at,
+                    motion=rows.PATH,
+                    divisor=c.bound(leg) if ratio else 1.0,
+                )

@@ -1,0 +1,309 @@
+"""The interface of a constraint kind, and the registry the package fills.
+
+A constraint kind is one class in one module of :mod:`gough_design.constraints`:
+a frozen dataclass (the constraint itself, its values checked in
+``__post_init__`` with :mod:`gough_design.values`) subclassing
+:class:`Constraint` and decorated with :func:`register`.  The package imports
+every module it holds, so adding a kind is adding one module; ``load``,
+``check``, ``region``, ``plot``, ``verify``, ``pave`` and ``tightest`` find it
+through :data:`gough_design.constraints.KINDS`.
+
+A kind implements what it can; every part has a default:
+
+* the file: :attr:`Constraint.kind`, :attr:`Constraint.keys`,
+  :meth:`Constraint.from_table` (the only abstract method), which robots it
+  applies to (:attr:`Constraint.robots`, :meth:`Constraint.check_problem`);
+* the exact engine: :meth:`~Constraint.carriers` and
+  :meth:`~Constraint.pinches` (the region's curves), :meth:`~Constraint.feasible`
+  and :meth:`~Constraint.report` (the pointwise verdict and the ``check``
+  record).  A kind without them is refused by the exact engine with a one-line
+  message (:meth:`~Constraint.exact_limit`);
+* the certified engine: :meth:`~Constraint.certified_rows` (its quantities and
+  target rows, through the :class:`Rows` builder ``certify.models.build``
+  passes), :meth:`~Constraint.verify_floor`, :meth:`~Constraint.limits` and
+  :meth:`~Constraint.derived` (the verdict of each quantity);
+* presentation: :meth:`~Constraint.label` (plots), :meth:`~Constraint.row`
+  (the ``check`` table) and :meth:`~Constraint.bounds_record` (the bounds as
+  ``check`` and ``verify`` both report them).
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable, Collection, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, Protocol, Self, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ProblemError, UnsupportedError
+from ..problem import RobotKind
+
+if TYPE_CHECKING:
+    from ..answers import CheckRecord, Pose
+    from ..problem import Problem
+    from ..spans import Carrier, Pinches
+
+__all__ = ["REGISTRY", "Constraint", "Limit", "Rows", "register"]
+
+Array = NDArray[np.float64]
+
+#: Every registered kind by its ``kind`` string, in the order the modules are imported.
+REGISTRY: dict[str, type[Constraint]] = {}
+
+_K = TypeVar("_K", bound="type[Constraint]")
+
+
+def register(cls: _K) -> _K:
+    """Class decorator: make ``cls`` the kind of its ``kind`` string.
+
+    Raises
+    ------
+    TypeError
+        Another class already has that ``kind``.
+    """
+    other = REGISTRY.get(cls.kind)
+    if other is not None and other is not cls:
+        raise TypeError(f"two constraint kinds {cls.kind!r}: {other.__name__}, {cls.__name__}")
+    REGISTRY[cls.kind] = cls
+    return cls
+
+
+class Limit(NamedTuple):
+    """One bounded quantity of a ``verify`` record and its bound.
+
+    ``side`` is ``"max"`` (the quantity must be at most ``bound``) or
+    ``"min"`` (at least ``bound``).
+    """
+
+    name: str
+    side: str
+    bound: float
+
+
+class Rows(Protocol):
+    """What ``certify.models.build`` passes to :meth:`Constraint.certified_rows`.
+
+    A target row is one function the certified engine maximises (see
+    :mod:`gough_design.certify.models`): a *family* (``"speed"``,
+    ``"twist"``, ``"length"``, ``"cos_base"``, ``"cos_platform"``,
+    ``"s_stroke"``, ``"s_speed"``, ``"s_twist"``), a leg, a piece, a sign
+    and thresholds; a *quantity* is the worst value the rows of one name
+    report.  Most kinds need :meth:`quantity` and :meth:`each_pose` only.
+    """
+
+    #: The legs (from 0) whose rows are built.
+    legs: Sequence[int]
+    #: Rows for ``pave`` (thresholds are the bounds, only bounded sides) or ``verify``.
+    for_pave: bool
+    #: Sliding robots: the rail direction of each leg; Gough robots: ``None``.
+    rails: Array | None
+    #: The key of the constraint in messages, ``constraint[j]``.
+    where: str
+    #: Number of pieces of the workspace (segments then boxes).
+    piece_count: int
+    #: The ``motion`` of a row whose velocity is its segment's path velocity.
+    PATH: int
+
+    def quantity(self, name: str, transform: str) -> int:
+        """A new reported quantity of this constraint: ``transform`` maps the
+        maximum of its rows' objective onto the value (``"max"``, ``"min"``: the
+        rows maximise ``-f``, ``"angle"``: ``arccos(-max)`` in degrees)."""
+        ...
+
+    def each_pose(
+        self, q: int, family: str, sign: float, thr: tuple[float, float], **extra: Any
+    ) -> None:
+        """One row per leg and piece for quantity ``q`` (``extra``: more columns, e.g. ``axis``)."""
+        ...
+
+    def add(self, n: int, **cols: Any) -> None:
+        """``n`` rows, each column one value or an array of ``n`` (the raw form)."""
+        ...
+
+    def __len__(self) -> int:
+        """The number of rows so far."""
+        ...
+
+    def family(self, name: str) -> int:
+        """The index of a family, for a ``family`` column given as an array."""
+        ...
+
+    def path_velocity(self, piece: int, along_path: bool) -> Array | None:
+        """The path velocity of a piece (with ``along_path``), or ``None``."""
+        ...
+
+    def never_exceeds(self, V: Array, bound: float, rail: Array | None) -> bool:
+        """Whether the joint speed of the translation ``V`` is at most ``bound`` everywhere."""
+        ...
+
+    def resting_piece(self) -> int:
+        """The first segment with a speed (where a leg at rest is reported)."""
+        ...
+
+    def cos_enclosure(self, degrees: float) -> tuple[float, float]:
+        """A rigorous enclosure ``(lo, hi)`` of the cosine of an angle in degrees."""
+        ...
+
+
+def _either(names: Sequence[str]) -> str:
+    quoted = [f'"{n}"' for n in names]
+    return quoted[0] if len(quoted) == 1 else ", ".join(quoted[:-1]) + " or " + quoted[-1]
+
+
+class Constraint(abc.ABC):
+    """A constraint kind: one class, the constraint's values and everything done with them.
+
+    Subclasses are frozen dataclasses; ``kind`` and ``keys`` are class
+    attributes.  Methods not overridden raise the one-line error of an
+    engine that cannot handle the kind (see :meth:`exact_limit`).
+    """
+
+    #: The ``kind`` string of the file's ``[[constraint]]`` table.
+    kind: ClassVar[str]
+    #: The keys its table may have, ``"kind"`` included.
+    keys: ClassVar[frozenset[str]]
+    #: The robot kinds it is defined for.
+    robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH})
+
+    # --- the file ----------------------------------------------------------------
+
+    @classmethod
+    @abc.abstractmethod
+    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
+        """The constraint of one ``[[constraint]]`` table.
+
+        Parameters
+        ----------
+        table : mapping
+            The parsed table; its keys are already checked against :attr:`keys`.
+        where : str
+            Its key in messages, ``constraint[j]``.
+        legs : int
+            The robot's number of legs.
+
+        Raises
+        ------
+        ProblemError
+            Named after the file's key: check shapes and types with
+            :mod:`gough_design.tables`, build with ``tables.build`` (which
+            re-keys the dataclass's own value errors).
+        """
+
+    def check_problem(self, problem: Problem, where: str) -> None:
+        """Refuse a problem the constraint is not defined for (``where``: ``constraint[j]``).
+
+        The default checks the robot's kind against :attr:`robots`; a kind
+        adds its own conditions (calling this one).
+        """
+        robot = problem.robot.kind
+        if robot in self.robots:
+            return
+        if self.robots == frozenset({RobotKind.SLIDING}):
+            raise ProblemError(f"{where}.kind", f'"{self.kind}" is only for kind = "sliding"')
+        fits = [k for k, cls in REGISTRY.items() if robot in cls.robots]
+        use = f"; use {_either(fits)}" if fits else ""
+        raise ProblemError(
+            f"{where}.kind", f"{self.kind!r} is not defined for a {robot.value} robot{use}"
+        )
+
+    # --- the exact engine --------------------------------------------------------
+
+    def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
+        """Why the exact engine cannot take this constraint: (key, reason), or ``None``.
+
+        ``drawing``: for a region (curves needed), else for ``check`` (the
+        pointwise worst case only).  The default tells from which methods the
+        class overrides.
+        """
+        cls = type(self)
+        if drawing and cls.carriers is Constraint.carriers:
+            return "kind", f"{self.kind!r} has no exact region"
+        if cls.report is Constraint.report or cls.feasible is Constraint.feasible:
+            return "kind", f"{self.kind!r} has no exact worst case"
+        return None
+
+    def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+        """Curves containing the boundary of the kind's correct region, per leg.
+
+        Curves of the design plane (3x3 conics) that contain the boundary of
+        the kind's correct region for each leg over the whole workspace,
+        each with the :class:`~gough_design.spans.Span` of designs where it
+        can carry that boundary (``None``: anywhere).  Extra curves are
+        harmless (they only split faces); a missing one is a bug.  All legs
+        at once: the numpy work is done in one batch.
+        """
+        raise UnsupportedError(f"constraint kind {self.kind!r}: no exact region")
+
+    def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
+        """Pinch points per leg: ``(points (k, 2), separator directions (k, 2))``.
+
+        Where two carriers touch and the verdict changes across a third
+        curve through the point, with that curve's direction there (see
+        :func:`~gough_design.constraints.cosine.cos_pinches`).  Default: none.
+        """
+        return [(np.zeros((0, 2)), np.zeros((0, 2))) for _ in legs]
+
+    def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        """The exact pointwise verdict of leg ``leg`` (from 0) at designs (N,)."""
+        raise UnsupportedError(f"constraint kind {self.kind!r}: no exact worst case")
+
+    def report(self, problem: Problem, R1: Array, r1: Array) -> CheckRecord:
+        """The ``check`` record at one design, ``R1[leg]``, ``r1[leg]`` (one per leg).
+
+        Ends with :meth:`bounds_record`'s keys.
+        """
+        raise UnsupportedError(f"constraint kind {self.kind!r}: no exact worst case")
+
+    # --- the certified engine ----------------------------------------------------
+
+    def certified_rows(self, rows: Rows) -> None:
+        """Add the constraint's quantities and target rows (see :class:`Rows`).
+
+        For ``verify`` every reported quantity gets its rows; for ``pave``
+        (``rows.for_pave``) only the bounded sides, with the bounds as
+        thresholds.
+        """
+        raise UnsupportedError(f"{rows.where}.kind: {self.kind!r} has no certified enclosure")
+
+    def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
+        """Magnitude below which quantity ``name``'s default tolerance is absolute.
+
+        ``size`` is the natural length scale (robot and workspace).  Default:
+        a thousandth of it.
+        """
+        return 1e-3 * size
+
+    def limits(self, reported: Collection[str]) -> list[Limit]:
+        """The bounded quantities among those ``reported`` and their bounds (``verify``)."""
+        return []
+
+    def derived(self, reported: Collection[str]) -> dict[str, tuple[str, float]]:
+        """Quantities ``verify`` derives from another: ``name -> (source, divisor)``.
+
+        The derived enclosure is the source's divided by ``divisor``, rounded
+        outward.  Default: none.
+        """
+        return {}
+
+    def bounds_record(self) -> dict[str, Any]:
+        """The constraint's bounds as ``check`` and ``verify`` report them (same keys)."""
+        return {}
+
+    # --- presentation ------------------------------------------------------------
+
+    def label(self) -> str:
+        """A short legend label, in the problem file's words."""
+        return self.kind.replace("_", " ")
+
+    def row(
+        self, record: Mapping[str, Any], number: Callable[[float], str]
+    ) -> tuple[str, str, Pose | None]:
+        """(worst value in words, leg, pose record) of a ``check`` record, for the table.
+
+        ``number`` formats a number.  Default: the record's numbers as they are.
+        """
+        numbers = [
+            f"{k} {number(v)}" for k, v in record.items() if isinstance(v, float) and k != "ok"
+        ]
+        return ", ".join(numbers), str(record.get("leg", "")), record.get("pose")

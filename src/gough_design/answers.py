@@ -31,6 +31,7 @@ __all__ = [
     "VerifyRecord",
     "Witness",
     "design_record",
+    "verdict",
 ]
 
 #: Where a worst case is: ``{"segment": k, "lambda": t, ["name": s]}`` or
@@ -158,6 +159,17 @@ class VerifyAnswer(TypedDict):
     constraints: list[VerifyRecord]
     reachability: NotRequired[dict[str, Any]]
     stats: dict[str, int]
+
+
+def verdict(ok: bool | None) -> str:
+    """A certified verdict as answers name it: proved true, proved false, or neither.
+
+    Examples
+    --------
+    >>> verdict(True), verdict(False), verdict(None)
+    ('feasible', 'infeasible', 'undecided')
+    """
+    return "feasible" if ok is True else ("infeasible" if ok is False else "undecided")
 
 
 def design_record(R1: ArrayLike, r1: ArrayLike) -> Design:

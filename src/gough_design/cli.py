@@ -263,8 +263,7 @@ def _pose(pose: dict[str, Any] | None) -> str:
 
 def _row(row: dict[str, Any], constraint: Any) -> tuple[str, str, str]:
     """(worst value, leg, pose) of one ``check`` record, in words (the kind's ``row``)."""
-    worst, leg, pose = constraint.row(row, _number)
-    return worst, leg, _pose(pose)
+    return constraint.row(row, _number, _pose)
 
 
 def check_table(answer: Mapping[str, Any], problem: Problem) -> str:

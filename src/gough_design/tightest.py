@@ -37,7 +37,7 @@ from scipy.optimize import minimize
 from shapely.geometry.base import BaseGeometry
 
 from .answers import plane_designs
-from .constraints import Constraint, JointAngle, LegLength, LegVelocity
+from .constraints import Constraint, LegLength
 from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
 from .problem import Problem
@@ -64,37 +64,20 @@ class Bound(enum.Enum):
 
 def _which(c: Constraint, bound: Bound | str | None, key: str) -> Bound:
     b = Bound(bound) if isinstance(bound, str) else bound
-    if isinstance(c, LegLength):
-        if b is None:
-            return Bound.MAX if c.max is not None else Bound.MIN
-        return b
-    if b is Bound.MIN:
-        raise ProblemError(key, f"--bound min: a {c.kind} constraint has a maximum only")
-    if not isinstance(c, (LegVelocity, JointAngle)):
+    sides = type(c).tight_sides
+    if b is None:
+        b = Bound(c.default_side())
+    if b.value not in (sides or ("max",)):
+        only = {"max": "maximum", "min": "minimum"}[sides[0] if sides else "max"]
+        raise ProblemError(key, f"--bound {b.value}: a {c.kind} constraint has a {only} only")
+    if not sides:
         raise UnsupportedError(f"{key}: tightest does not handle {c.kind!r}")
-    return Bound.MAX
+    return b
 
 
 def _with_bound(c: Constraint, which: Bound, t: float) -> Constraint:
     """The constraint with its tightened bound set so that ``g <= t`` is allowed."""
-    if isinstance(c, LegVelocity):
-        return dataclasses.replace(c, max=np.array([t]))
-    if isinstance(c, JointAngle):
-        return dataclasses.replace(c, max_deg=t)
-    assert isinstance(c, LegLength)
-    if which is Bound.MAX:
-        return dataclasses.replace(c, max=t)
-    return dataclasses.replace(c, min=-t)
-
-
-def _others(c: Constraint, which: Bound) -> Constraint | None:
-    """What stays of the constraint itself while one of its bounds is tightened."""
-    if isinstance(c, LegLength):
-        keep = c.min if which is Bound.MAX else c.max
-        if keep is None:
-            return None
-        return LegLength(min=keep) if which is Bound.MAX else LegLength(max=keep)
-    return None
+    return c.with_bound(which.value, t)
 
 
 def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None) -> dict[str, Any]:
@@ -142,7 +125,7 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
     c = problem.constraints[constraint - 1]
     which = _which(c, bound, key)
     rest = [d for j, d in enumerate(problem.constraints) if j != constraint - 1]
-    own = _others(c, which)
+    own = c.remainder(which.value)
     if own is not None:
         rest.append(own)
     sign = 1.0 if which is Bound.MAX else -1.0
@@ -190,8 +173,7 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
             # The design must meet the bound by the kinds' own pointwise verdict
             # (path velocities included), not only by the features' closed forms.
             t_loose = t_best + RELATIVE_ACCURACY * abs(t_best)
-            if isinstance(c, JointAngle):
-                t_loose = min(t_loose, 180.0)  # the largest angle a bound may have
+            t_loose = min(t_loose, type(c).largest_bound)  # 180 degrees for an angle
             tightened = dataclasses.replace(
                 problem, constraints=(*rest, _with_bound(c, which, t_loose))
             )

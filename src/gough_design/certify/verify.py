@@ -354,21 +354,37 @@ def _quantity(model: Model, q: int, b: Bound) -> dict[str, Any]:
     return rec
 
 
-_VERDICT = {True: "feasible", False: "infeasible", None: "undecided"}
-
-
 def derived_ratio(lo: float, hi: float, bound: float) -> tuple[float, float]:
     """The enclosure of ``max_speed / bound`` from the one of ``max_speed``, outward."""
     return float(down(lo / bound)), float(up(hi / bound))
 
 
-def _at_most(lo: float, hi: float, bound: float) -> bool | None:
-    """``value <= bound`` for a value in ``[lo, hi]``: true, false, or None (undecided)."""
-    return True if hi <= bound else (False if lo > bound else None)
+class _Found:
+    """One constraint's enclosures, as its kind reads them (``constraints.kind.Enclosures``)."""
 
+    def __init__(self, model: Model, j: int, bounds: dict[int, Bound]) -> None:
+        self._model = model
+        self._bounds = bounds
+        self._index = {q.name: i for i, q in enumerate(model.quantities) if q.constraint == j}
+        self.names: Sequence[str] = list(self._index)
 
-def _at_least(lo: float, hi: float, bound: float) -> bool | None:
-    return True if lo >= bound else (False if hi < bound else None)
+    def value(self, name: str) -> tuple[float, float]:
+        q = self._index[name]
+        return reported(self._model.quantities[q], self._bounds[q].lower, self._bounds[q].upper)
+
+    def witness_value(self, name: str) -> tuple[float, float]:
+        q = self._index[name]
+        return reported(self._model.quantities[q], *self._bounds[q].witness_value)
+
+    def record(self, name: str) -> dict[str, Any]:
+        q = self._index[name]
+        return _quantity(self._model, q, self._bounds[q])
+
+    def enclosure(self, lo: float, hi: float) -> dict[str, Any]:
+        return enclosure(lo, hi)
+
+    def divided(self, name: str, divisor: float) -> tuple[float, float]:
+        return derived_ratio(*self.value(name), divisor)
 
 
 def _record(
@@ -379,35 +395,10 @@ def _record(
     bounds: dict[int, Bound],
     reachable: bool | None,
 ) -> VerifyRecord:
-    rec: dict[str, Any] = {"kind": c.kind}
-    names = {q.name: i for i, q in enumerate(model.quantities) if q.constraint == j}
     if not reachable:
+        rec: dict[str, Any] = {"kind": c.kind}
         rec["verdict"] = "infeasible" if reachable is False else "undecided"
         rec["ok"] = False if reachable is False else None
         rec["reason"] = "some pose is unreachable" if reachable is False else "reachability"
         return cast(VerifyRecord, rec)
-    raw: dict[str, tuple[float, float]] = {}
-    for name, q in names.items():
-        rec[name] = _quantity(model, q, bounds[q])
-        raw[name] = reported(model.quantities[q], bounds[q].lower, bounds[q].upper)
-
-    # The verdict of each bounded quantity (the length's minimum and maximum each
-    # have their own), then of the constraint: infeasible if any is, else undecided
-    # if any is, else feasible.
-    ok: dict[str, bool | None] = {}
-    for limit in c.limits(names):
-        value = raw[limit.name]
-        ok[limit.name] = (
-            _at_most(*value, limit.bound) if limit.side == "max" else _at_least(*value, limit.bound)
-        )
-    rec.update(c.bounds_record())
-    for name, (source, divisor) in c.derived(names).items():
-        rec[name] = enclosure(*derived_ratio(*raw[source], divisor))
-    for name, v in ok.items():
-        if "witness" in rec[name]:
-            rec[name]["verdict"] = _VERDICT[v]
-    values = list(ok.values())
-    feasible = False if False in values else (None if None in values else True)
-    rec["verdict"] = _VERDICT[feasible]
-    rec["ok"] = feasible
-    return cast(VerifyRecord, rec)
+    return cast(VerifyRecord, c.verify_record(_Found(model, j, bounds)))

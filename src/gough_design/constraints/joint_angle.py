@@ -8,6 +8,7 @@ base frame, or in the platform frame and turned by the pose's rotation.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
@@ -213,11 +214,20 @@ class JointAngle(Constraint):
     def bounds_record(self) -> dict[str, Any]:
         return {"joint": self.joint.value, "max_deg": self.max_deg}
 
+    tight_sides = ("max",)
+    largest_bound = 180.0
+
+    def with_bound(self, side: str, t: float) -> JointAngle:
+        return dataclasses.replace(self, max_deg=t)
+
     def label(self) -> str:
         return f"{self.joint.value} joint angle ≤ {self.max_deg:g}°"
 
     def row(
-        self, record: Mapping[str, Any], number: Callable[[float], str]
-    ) -> tuple[str, str, Pose | None]:
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
         worst = f"angle {number(record['max_angle_deg'])} deg (max {number(self.max_deg)})"
-        return worst, str(record["leg"]), record["pose"]
+        return worst, str(record["leg"]), pose(record["pose"])

@@ -30,12 +30,14 @@ A kind implements what it can; every part has a default:
 from __future__ import annotations
 
 import abc
+import math
 from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, Protocol, Self, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..answers import verdict
 from ..errors import ProblemError, UnsupportedError
 from ..problem import RobotKind
 
@@ -44,7 +46,7 @@ if TYPE_CHECKING:
     from ..problem import Problem
     from ..spans import Carrier, Pinches
 
-__all__ = ["REGISTRY", "Constraint", "Limit", "Rows", "register"]
+__all__ = ["REGISTRY", "Constraint", "Enclosures", "Limit", "Rows", "register"]
 
 Array = NDArray[np.float64]
 
@@ -79,6 +81,19 @@ class Limit(NamedTuple):
     name: str
     side: str
     bound: float
+
+    def holds(self, lo: float, hi: float) -> bool | None:
+        """Whether a value enclosed in ``[lo, hi]`` meets the bound: true, false or
+        ``None`` (undecided: the bound lies in the enclosure).
+
+        Examples
+        --------
+        >>> Limit("max_speed", "max", 1.0).holds(0.5, 0.9), Limit("m", "min", 1.0).holds(0.5, 2)
+        (True, None)
+        """
+        if self.side == "max":
+            return True if hi <= self.bound else (False if lo > self.bound else None)
+        return True if lo >= self.bound else (False if hi < self.bound else None)
 
 
 class Rows(Protocol):
@@ -143,6 +158,39 @@ class Rows(Protocol):
 
     def cos_enclosure(self, degrees: float) -> tuple[float, float]:
         """A rigorous enclosure ``(lo, hi)`` of the cosine of an angle in degrees."""
+        ...
+
+
+class Enclosures(Protocol):
+    """What ``verify`` passes to :meth:`Constraint.verify_record`: one constraint's enclosures.
+
+    Each quantity the constraint's rows report (:meth:`Rows.quantity`) is
+    enclosed by the branch and bound; the values are the reported ones
+    (``transform`` applied), rounded outward.
+    """
+
+    #: The constraint's reported quantities, in the order they were added.
+    names: Sequence[str]
+
+    def value(self, name: str) -> tuple[float, float]:
+        """The enclosure ``(lo, hi)`` of a quantity."""
+        ...
+
+    def witness_value(self, name: str) -> tuple[float, float]:
+        """The enclosure of the quantity's value at its witness pose."""
+        ...
+
+    def record(self, name: str) -> dict[str, Any]:
+        """The quantity's JSON record: ``lower``, ``upper``, ``width``, ``unbounded``,
+        ``converged``, ``witness`` (``leg``, ``pose``, angles, ``value``)."""
+        ...
+
+    def enclosure(self, lo: float, hi: float) -> dict[str, Any]:
+        """``lower``, ``upper``, ``width``, ``unbounded`` of an interval (``None`` for infinite)."""
+        ...
+
+    def divided(self, name: str, divisor: float) -> tuple[float, float]:
+        """A quantity's enclosure divided by ``divisor`` (> 0), rounded outward."""
         ...
 
 
@@ -286,9 +334,69 @@ class Constraint(abc.ABC):
         """
         return {}
 
+    def verify_record(self, found: Enclosures) -> dict[str, Any]:
+        """The ``verify`` record: the enclosures, the bounds and the verdicts.
+
+        Default: every quantity's record (:meth:`Enclosures.record`), then
+        :meth:`bounds_record`, then the :meth:`derived` quantities; each of
+        :meth:`limits` gets its own ``verdict``, and the constraint is
+        infeasible if any is, else undecided if any is, else feasible
+        (``verdict`` and ``ok``: true, false or null).  A kind whose verdict
+        is not one bound per quantity (a difference of two, say) overrides it.
+        """
+        rec: dict[str, Any] = {"kind": self.kind}
+        for name in found.names:
+            rec[name] = found.record(name)
+        ok: dict[str, bool | None] = {}
+        for limit in self.limits(found.names):
+            lo, hi = found.value(limit.name)
+            if limit.side == "max":
+                ok[limit.name] = (
+                    True if hi <= limit.bound else (False if lo > limit.bound else None)
+                )
+            else:
+                ok[limit.name] = (
+                    True if lo >= limit.bound else (False if hi < limit.bound else None)
+                )
+        rec.update(self.bounds_record())
+        for name, (source, divisor) in self.derived(found.names).items():
+            rec[name] = found.enclosure(*found.divided(source, divisor))
+        for name, v in ok.items():
+            if "witness" in rec[name]:
+                rec[name]["verdict"] = verdict(v)
+        values = list(ok.values())
+        feasible = False if False in values else (None if None in values else True)
+        rec["verdict"] = verdict(feasible)
+        rec["ok"] = feasible
+        return rec
+
     def bounds_record(self) -> dict[str, Any]:
         """The constraint's bounds as ``check`` and ``verify`` report them (same keys)."""
         return {}
+
+    # --- tightening (``tightest``) ------------------------------------------------
+
+    #: The bounds ``tightest`` can tighten (``"max"``, ``"min"``), the default first; empty:
+    #: ``tightest`` does not handle the kind.
+    tight_sides: ClassVar[tuple[str, ...]] = ()
+    #: The largest value a tightened bound may take (180 degrees for an angle).
+    largest_bound: ClassVar[float] = math.inf
+
+    def default_side(self) -> str:
+        """The bound ``tightest`` tightens when none is asked for."""
+        return self.tight_sides[0] if self.tight_sides else "max"
+
+    def with_bound(self, side: str, t: float) -> Constraint:
+        """The constraint with bound ``side`` set so that a worst value ``g <= t`` is allowed.
+
+        For a minimum, ``g`` is minus the quantity (``tightest`` minimises
+        ``g``): the bound is ``-t``.
+        """
+        raise UnsupportedError(f"tightest does not handle {self.kind!r}")
+
+    def remainder(self, side: str) -> Constraint | None:
+        """What stays of the constraint while bound ``side`` is tightened (``None``: nothing)."""
+        return None
 
     # --- presentation ------------------------------------------------------------
 
@@ -297,13 +405,17 @@ class Constraint(abc.ABC):
         return self.kind.replace("_", " ")
 
     def row(
-        self, record: Mapping[str, Any], number: Callable[[float], str]
-    ) -> tuple[str, str, Pose | None]:
-        """(worst value in words, leg, pose record) of a ``check`` record, for the table.
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
+        """(worst value, leg, pose) of a ``check`` record in words, for the ``check`` table.
 
-        ``number`` formats a number.  Default: the record's numbers as they are.
+        ``number`` and ``pose`` format a number and a pose record.  Default:
+        the record's numbers as they are, its ``leg`` and ``pose`` if any.
         """
         numbers = [
             f"{k} {number(v)}" for k, v in record.items() if isinstance(v, float) and k != "ok"
         ]
-        return ", ".join(numbers), str(record.get("leg", "")), record.get("pose")
+        return ", ".join(numbers), str(record.get("leg", "")), pose(record.get("pose"))

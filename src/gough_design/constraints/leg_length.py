@@ -8,6 +8,7 @@ a segment, or the distance from ``A' = R1 u - r1 w`` to the box.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
@@ -206,12 +207,31 @@ class LegLength(Constraint):
     def bounds_record(self) -> dict[str, Any]:
         return {"min": self.min, "max": self.max}
 
+    tight_sides = ("max", "min")
+
+    def default_side(self) -> str:
+        return "max" if self.max is not None else "min"
+
+    def with_bound(self, side: str, t: float) -> LegLength:
+        if side == "max":
+            return dataclasses.replace(self, max=t)
+        return dataclasses.replace(self, min=-t)
+
+    def remainder(self, side: str) -> LegLength | None:
+        keep = self.min if side == "max" else self.max
+        if keep is None:
+            return None
+        return LegLength(min=keep) if side == "max" else LegLength(max=keep)
+
     def label(self) -> str:
         return range_label("leg length", self.min, self.max)
 
     def row(
-        self, record: Mapping[str, Any], number: Callable[[float], str]
-    ) -> tuple[str, str, Pose | None]:
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
         lo, hi = record["min_length"], record["max_length"]
         allowed = " .. ".join("-" if b is None else number(b) for b in (self.min, self.max))
         # The side with the smaller margin is the one that binds.
@@ -219,4 +239,4 @@ class LegLength(Constraint):
         high_margin = math.inf if self.max is None else self.max - hi
         side = "min" if low_margin < high_margin else "max"
         worst = f"length {number(lo)} .. {number(hi)} (allowed {allowed})"
-        return worst, f"{record[f'{side}_leg']} ({side})", record[f"{side}_pose"]
+        return worst, f"{record[f'{side}_leg']} ({side})", pose(record[f"{side}_pose"])

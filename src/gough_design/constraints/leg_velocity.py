@@ -11,6 +11,7 @@ With ``along_path``, each segment with a speed adds its path velocity
 
 from __future__ import annotations
 
+import dataclasses
 import weakref
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -408,6 +409,13 @@ class LegVelocity(Constraint):
         maxes = np.atleast_1d(np.asarray(self.max, float))
         return {"max": maxes.tolist() if maxes.size > 1 else float(maxes[0])}
 
+    # --- tightening ---
+
+    tight_sides = ("max",)
+
+    def with_bound(self, side: str, t: float) -> LegVelocity:
+        return dataclasses.replace(self, max=np.array([t]))
+
     # --- presentation ---
 
     def label(self) -> str:
@@ -416,14 +424,17 @@ class LegVelocity(Constraint):
         return f"leg velocity ≤ {bound}" + (" along the path" if self.along_path else "")
 
     def row(
-        self, record: Mapping[str, Any], number: Callable[[float], str]
-    ) -> tuple[str, str, Pose | None]:
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
         bound = self.bound(record["leg"] - 1)
         worst = (
             f"speed {number(record['max_speed'])} "
             f"(ratio {number(record['max_ratio'])}, max {number(bound)})"
         )
-        return worst, str(record["leg"]), record["pose"]
+        return worst, str(record["leg"]), pose(record["pose"])
 
 
 def _speed_rows(rows: Rows, c: LegVelocity) -> None:

@@ -199,3 +199,87 @@ def test_nonnegative_allows_zero_and_refuses_below() -> None:
     assert require_nonnegative(0, "speed") == 0.0
     with pytest.raises(ProblemError, match="^speed: a speed cannot be negative$"):
         require_nonnegative(-1e-300, "speed", "a speed cannot be negative")
+
+
+@dataclasses.dataclass(frozen=True)
+class _HalfLength(LegLength):
+    """The longest leg, enclosed to half of an explicit eps (``Rows.quantity``'s share)."""
+
+    kind = "test_half_length"
+
+    def certified_rows(self, rows: kind.Rows) -> None:
+        q = rows.quantity("max_length", "max", share=0.5)
+        rows.each_pose(q, "length", 1.0, (np.inf, np.inf))
+
+
+def test_a_quantity_share_narrows_its_enclosure() -> None:
+    """An orientation range: the longest leg is a real branch and bound, not a corner."""
+    from gough_design import Segment
+
+    base = fx.demo()
+    turn = [[-20.0, 20.0], [-20.0, 20.0], [-30.0, 30.0]]
+    segments = tuple(Segment(s.start, s.end, euler_range_deg=turn) for s in base.segments)
+    eps = 0.05
+
+    def longest(c: Constraint) -> Any:
+        problem = dataclasses.replace(base, segments=segments, constraints=(c,))
+        return verify(problem, 1.8, 0.3, eps=eps)["constraints"][0]["max_length"]
+
+    whole, half = longest(LegLength(max=2.5)), longest(_HalfLength(max=2.5))
+    assert eps / 2 < whole["width"] <= eps  # so the share is what narrows the other
+    assert half["width"] <= eps / 2
+    assert half["lower"] <= whole["upper"] and whole["lower"] <= half["upper"]
+
+
+@dataclasses.dataclass(frozen=True)
+class _LeftOf(Constraint):
+    """``R1 <= at``, decided by refining the paving only (no rows for pave)."""
+
+    kind = "test_left_of"
+    keys = frozenset({"kind", "at"})
+
+    at: float = 1.0
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
+        raise NotImplementedError
+
+    def certified_rows(self, rows: kind.Rows) -> None:
+        pass
+
+    def refine_paving(
+        self,
+        problem: Any,
+        key: int | None,
+        boxes: Any,
+        classes: Any,
+        eps: float,
+        report: Any,
+        stats: dict[str, Any],
+    ) -> tuple[Any, Any]:
+        from gough_design.certify.pave import BOUNDARY, INNER, OUTER
+
+        right = boxes[:, 0] > self.at
+        straddle = (boxes[:, 0] <= self.at) & (boxes[:, 2] > self.at)
+        out = classes.copy()
+        out[right] = OUTER
+        out[straddle & (classes == INNER)] = BOUNDARY
+        report(1.0, "refined")
+        return boxes, out
+
+
+def test_a_kind_can_refine_the_paving_after_the_main_pass() -> None:
+    from gough_design.certify import pave
+    from gough_design.certify.pave import INNER, OUTER
+
+    base = fx.demo()
+    plain = pave(base, 0.1).planes[None]
+    shares: list[float] = []
+    problem = dataclasses.replace(base, constraints=(*base.constraints, _LeftOf(1.5)))
+    refined = pave(problem, 0.1, progress=lambda share, text: shares.append(share)).planes[None]
+    np.testing.assert_array_equal(refined.boxes, plain.boxes)  # the same boxes, reclassified
+    assert np.all(refined.classes[plain.classes == OUTER] == OUTER)  # outer stays outer
+    inner = refined.classes == INNER
+    assert inner.any() and np.all(refined.boxes[inner, 2] <= 1.5)
+    assert np.all(refined.classes[refined.boxes[:, 0] > 1.5] == OUTER)
+    assert np.all(np.diff(shares) >= 0) and shares[-1] == 1.0

@@ -91,6 +91,7 @@ class Quantity:
     constraint: int  #: index of the constraint (from 0); -1 for reachability
     name: str
     transform: str
+    share: float = 1.0  #: the share of an explicit ``eps`` its enclosure may take
 
 
 @dataclass
@@ -499,8 +500,8 @@ class _Builder:
         self.where = f"constraint[{j + 1}]"
         self.piece_count = len(pcs)
 
-    def quantity(self, name: str, transform: str) -> int:
-        self._quantities.append(Quantity(self._j, name, transform))
+    def quantity(self, name: str, transform: str, share: float = 1.0) -> int:
+        self._quantities.append(Quantity(self._j, name, transform, share))
         return len(self._quantities) - 1
 
     def each_pose(

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..constraints.kind import Constraint
 from ..errors import ProblemError
 from ..problem import Problem
 from .bnb import contributions
@@ -215,6 +216,13 @@ def _pave_plane(
     report: Callable[[float, str], None],
     stats: dict[str, Any],
 ) -> PlanePaving:
+    # Kinds whose test is not f <= threshold at every pose refine the paving after
+    # the main pass (Constraint.refine_paving); each refinement is a share of the progress.
+    refining = [c for c in problem.constraints if _refines(c)]
+    parts = 1 + len(refining)
+    whole = report
+    report = _part(whole, 0, parts)
+
     model = Model(problem, problem.legs_of(key), for_pave=True)
     T = model.targets
     x0, y0, x1, y1 = problem.plane.bounds
@@ -295,7 +303,24 @@ def _pave_plane(
         report(decided / total_area, f"{len(nodes)} boxes open, {len(tg)} items")
     boxes = np.concatenate(done_boxes) if done_boxes else np.zeros((0, 4))
     classes = np.concatenate(done_classes) if done_classes else np.zeros(0, np.int8)
+    for k, c in enumerate(refining, start=1):
+        part = _part(whole, k, parts)
+        boxes, classes = c.refine_paving(problem, key, boxes, classes, eps, part, stats)
     return PlanePaving(boxes, classes)
+
+
+def _part(report: Callable[[float, str], None], k: int, parts: int) -> Callable[[float, str], None]:
+    """Progress of part ``k`` of ``parts`` (its share 0 .. 1) as a share of the whole."""
+
+    def part(share: float, text: str) -> None:
+        report((k + share) / parts, text)
+
+    return part
+
+
+def _refines(c: Constraint) -> bool:
+    """Whether a constraint's kind refines the paving (overrides ``refine_paving``)."""
+    return type(c).refine_paving is not Constraint.refine_paving
 
 
 def _evaluate(

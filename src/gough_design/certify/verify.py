@@ -155,7 +155,11 @@ def _verify(
     model = Model(problem, range(legs), for_pave=False)
     T = model.targets
     qs = model.quantities
-    checks = [_tolerance(eps, f) for f in _floors(problem, model, R1v, r1v)]
+    floors = _floors(problem, model, R1v, r1v)
+    checks = [
+        _tolerance(None if eps is None else eps * q.share, f)
+        for q, f in zip(qs, floors, strict=True)
+    ]
 
     # A quantity derived from another (max_ratio from max_speed, divided by the
     # one bound): an explicit eps holds for both, so the source is enclosed until

@@ -120,10 +120,11 @@ class Rows(Protocol):
     #: The ``motion`` of a row whose velocity is its segment's path velocity.
     PATH: int
 
-    def quantity(self, name: str, transform: str) -> int:
+    def quantity(self, name: str, transform: str, share: float = 1.0) -> int:
         """A new reported quantity of this constraint: ``transform`` maps the
         maximum of its rows' objective onto the value (``"max"``, ``"min"``: the
-        rows maximise ``-f``, ``"angle"``: ``arccos(-max)`` in degrees)."""
+        rows maximise ``-f``, ``"angle"``: ``arccos(-max)`` in degrees); with an
+        explicit ``eps``, ``verify`` encloses it to ``share * eps``."""
         ...
 
     def each_pose(
@@ -313,6 +314,28 @@ class Constraint(abc.ABC):
         thresholds.
         """
         raise UnsupportedError(f"{rows.where}.kind: {self.kind!r} has no certified enclosure")
+
+    def refine_paving(
+        self,
+        problem: Problem,
+        key: int | None,
+        boxes: Array,
+        classes: NDArray[np.int8],
+        eps: float,
+        report: Callable[[float, str], None],
+        stats: dict[str, Any],
+    ) -> tuple[Array, NDArray[np.int8]]:
+        """Refine one design plane's paving after ``pave``'s main pass.
+
+        For a kind whose test is not ``f(design, pose) <= threshold`` at
+        every pose (its :meth:`certified_rows` add nothing for ``pave``).
+        ``boxes`` (n, 4) ``[R1 lo, r1 lo, R1 hi, r1 hi]`` and ``classes``
+        (``certify.pave`` ``INNER``, ``BOUNDARY``, ``OUTER``) are the paving of
+        plane ``key`` by the other constraints; return the refined pair,
+        outer boxes kept outer.  ``report(share, text)``: progress of this
+        refinement, share from 0 to 1.  Only overriding kinds are called.
+        """
+        return boxes, classes
 
     def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
         """Magnitude below which quantity ``name``'s default tolerance is absolute.

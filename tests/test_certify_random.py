@@ -41,7 +41,8 @@ from gough_design import (
     Segment,
 )
 from gough_design.certify import pave, verify
-from gough_design.problem import Planes, RailStroke, RobotKind
+from gough_design.constraints import RailStroke
+from gough_design.problem import Planes, RobotKind
 
 # Rounding slack of the sampled values against a bound (relative).
 SLACK = 1e-9

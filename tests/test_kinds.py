@@ -36,15 +36,6 @@ def test_every_kind_is_registered_under_its_file_name() -> None:
     assert KINDS["rail_stroke"] is RailStroke
 
 
-def test_the_old_import_path_still_gives_the_classes() -> None:
-    from gough_design import problem
-
-    assert problem.LegVelocity is LegVelocity
-    assert problem.JointAngle is JointAngle
-    with pytest.raises(AttributeError):
-        _ = problem.NoSuchKind  # type: ignore[attr-defined]
-
-
 def test_two_classes_cannot_claim_one_kind(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(kind, "REGISTRY", dict(kind.REGISTRY))
 

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from gough_design import Box, DesignPlane, LegVelocity, Problem, Robot, Segment, load_problem
 from gough_design.certify import pave, verify
-from gough_design.problem import RailStroke
+from gough_design.constraints import RailStroke
 
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "sliding.toml"
 

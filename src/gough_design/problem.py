@@ -15,7 +15,7 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Self
+from typing import TYPE_CHECKING, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -548,12 +548,3 @@ class Problem:
     def legs_of(self, key: int | None) -> tuple[int, ...]:
         """Legs (counted from 0) whose joints a design plane places."""
         return tuple(range(self.robot.legs)) if key is None else (key - 1,)
-
-
-def __getattr__(name: str) -> Any:
-    """The constraint classes, once defined here, now in ``gough_design.constraints``."""
-    if name in ("Constraint", "JointAngle", "LegLength", "LegVelocity", "RailStroke"):
-        from . import constraints
-
-        return getattr(constraints, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -21,7 +21,12 @@ A kind implements what it can; every part has a default:
 * the certified engine: :meth:`~Constraint.certified_rows` (its quantities and
   target rows, through the :class:`Rows` builder ``certify.models.build``
   passes), :meth:`~Constraint.verify_floor`, :meth:`~Constraint.limits` and
-  :meth:`~Constraint.derived` (the verdict of each quantity);
+  :meth:`~Constraint.derived` (the verdict of each quantity), or the whole
+  record (:meth:`~Constraint.verify_record`, from an :class:`Enclosures`
+  view), and :meth:`~Constraint.refine_paving` for a test ``pave``'s main
+  pass cannot express;
+* ``tightest``: :attr:`~Constraint.tight_sides`, :meth:`~Constraint.with_bound`,
+  :meth:`~Constraint.remainder`;
 * presentation: :meth:`~Constraint.label` (plots), :meth:`~Constraint.row`
   (the ``check`` table) and :meth:`~Constraint.bounds_record` (the bounds as
   ``check`` and ``verify`` both report them).

@@ -363,7 +363,7 @@ def test_unbounded_enclosure_in_json(capsys, monkeypatch) -> None:  # type: igno
 
 def test_the_failing_bound_is_named() -> None:
     """Item 11: a leg too short everywhere fails min_length only; max_length holds."""
-    from gough_design.certify.commands import verify_table
+    from gough_design.cli.certified import verify_table
 
     # One leg, u = v, no rotation, C on a segment at height 1: |AB| in [1, sqrt(1.01)]
     # at R1 = r1 (by hand); min 1.2 fails, max 2 holds.

@@ -6,7 +6,8 @@
     ├── ProblemError          a problem file or Problem value is invalid
     │   └── TomlSyntaxError   the file is not valid TOML
     ├── UnsupportedError      valid input that this version cannot solve
-    └── OutputError           an output file cannot be written
+    ├── OutputError           an output file cannot be written
+    └── UsageError            a command-line option's value is wrong for this problem
 
 The command-line interface turns each of these into one line on stderr and
 exit status 2.  Resource failures (``MemoryError``, ``RecursionError``, an
@@ -22,6 +23,7 @@ __all__ = [
     "ProblemError",
     "TomlSyntaxError",
     "UnsupportedError",
+    "UsageError",
 ]
 
 
@@ -48,3 +50,24 @@ class UnsupportedError(GoughDesignError):
 
 class OutputError(GoughDesignError, OSError):
     """An output file cannot be written."""
+
+
+class UsageError(GoughDesignError):
+    """A command-line option whose value is wrong for this problem.
+
+    Raised by the commands of :mod:`gough_design.cli` once the problem is read
+    (``--R1`` with three values for a shared plane, ``--constraint 9`` of a
+    problem with two); a value wrong in itself (``--eps 0``) is refused by
+    :mod:`argparse` before, through :mod:`gough_design.argtypes`.  The message
+    is ``"--R1: <what is wrong>"``.
+
+    Examples
+    --------
+    >>> str(UsageError("--nodes", "must be between 1 and 1000000"))
+    '--nodes: must be between 1 and 1000000'
+    """
+
+    def __init__(self, option: str, message: str) -> None:
+        self.option = option
+        self.message = message
+        super().__init__(f"{option}: {message}")

@@ -1,12 +1,9 @@
-"""The ``verify`` and ``pave`` subcommands (registered in :mod:`gough_design.cli`).
+"""The certified engine's commands: ``verify`` and ``pave``.
 
 ::
 
     gough-design verify PROBLEM --R1 X --r1 Y [--eps E] [--json]
     gough-design pave   PROBLEM --eps E -o paving.geojson [--all]
-
-The shared command-line pieces come from :mod:`gough_design.cli`, imported
-when a command runs (the CLI imports this module to register the commands).
 """
 
 from __future__ import annotations
@@ -17,12 +14,23 @@ import time
 from typing import Any
 
 from ..argtypes import positive_number
+from ..certify.pave import Paving, pave
+from ..certify.progress import ProgressBar
+from ..certify.verify import verify
 from ..output import check_output_path, json_text
-from .pave import Paving, pave
-from .progress import ProgressBar
-from .verify import verify
+from .shared import (
+    Command,
+    add_design_arguments,
+    add_problem_argument,
+    design,
+    load,
+    number,
+    table,
+    write_answer,
+)
 
 __all__ = [
+    "COMMANDS",
     "PAVE_HELP",
     "VERIFY_HELP",
     "pave_arguments",
@@ -42,8 +50,6 @@ PAVE_HELP = "pave the design plane with boxes proved correct, proved wrong or un
 
 def verify_arguments(parser: argparse.ArgumentParser) -> None:
     """``PROBLEM --R1 X --r1 Y [--eps E] [--json]``."""
-    from ..cli import add_design_arguments, add_problem_argument
-
     add_problem_argument(parser)
     add_design_arguments(parser)
     parser.add_argument(
@@ -59,18 +65,11 @@ def verify_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_verify(args: argparse.Namespace) -> int:
     """Print the enclosures; exit 0 whatever the verdict (the answer says it)."""
-    from ..cli import design, load
-
     problem = load(args)
     R1, r1 = design(args, problem)
     answer = verify(problem, R1, r1, args.eps)
     sys.stdout.write(json_text(answer) if args.json else verify_table(answer))
     return 0
-
-
-def _g(x: float | None, infinite: str) -> str:
-    """An end of an enclosure; ``None`` is an infinite end (``infinite``: its sign)."""
-    return infinite if x is None else f"{x:.10g}"
 
 
 def _witness(w: dict[str, Any]) -> str:
@@ -137,20 +136,14 @@ def verify_table(answer: dict[str, Any]) -> str:
                     rec["kind"],
                     verdict,
                     name,
-                    _g(q["lower"], "-inf"),
-                    _g(q["upper"], "inf"),
+                    number(q["lower"], 10, infinite="-inf"),
+                    number(q["upper"], 10, infinite="inf"),
                     width + ("" if q["converged"] else " (eps not reached)"),
                     _witness(q["witness"]),
                 )
             )
             i = ""  # type: ignore[assignment]
-    widths = [max(len(r[j]) for r in rows) for j in range(len(rows[0]))]
-    for r in rows:
-        cells = [r[0].rjust(widths[0])] + [
-            c.ljust(w) for c, w in zip(r[1:], widths[1:], strict=True)
-        ]
-        lines.append(("  " + "  ".join(cells)).rstrip())
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, *table(rows)]) + "\n"
 
 
 # --- pave ----------------------------------------------------------------------------
@@ -158,8 +151,6 @@ def verify_table(answer: dict[str, Any]) -> str:
 
 def pave_arguments(parser: argparse.ArgumentParser) -> None:
     """``PROBLEM --eps E -o FILE [--all]``."""
-    from ..cli import add_problem_argument
-
     add_problem_argument(parser)
     parser.add_argument(
         "--eps",
@@ -198,8 +189,6 @@ def pave_summary(paving: Paving) -> str:
 
 def run_pave(args: argparse.Namespace) -> int:
     """Compute the paving, then write it (atomically) and a summary on stderr."""
-    from ..cli import load, write_answer
-
     if args.output != "-":
         check_output_path(args.output)
     problem = load(args)
@@ -210,3 +199,18 @@ def run_pave(args: argparse.Namespace) -> int:
     where = write_answer(paving.to_geojson(include_outer=args.all), args.output)
     print(f"{pave_summary(paving)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
     return 0
+
+
+#: The certified engine's subcommands, in the order ``--help`` lists them.
+COMMANDS: list[Command] = [
+    Command(
+        "verify",
+        VERIFY_HELP,
+        verify_arguments,
+        run_verify,
+        "Enclose every constraint's worst value at one design, by interval branch and "
+        "bound (orientation ranges, twists and sliding robots included). Exits 0 whatever "
+        "the verdict; the answer says it.",
+    ),
+    Command("pave", PAVE_HELP, pave_arguments, run_pave),
+]

@@ -1,6 +1,12 @@
-"""The ``tightest`` and ``choose`` subcommands, ``plot --levels`` and the edge warning.
+"""The choose step's commands: ``tightest``, ``choose``, and ``plot --levels/--workspace``.
 
-Kept apart from :mod:`gough_design.cli`, which only registers them.
+::
+
+    gough-design tightest PROBLEM --constraint K [--bound max|min] [--json]
+    gough-design choose   PROBLEM -o DIR [--nodes N] [--objective SPEC]
+
+:func:`levels_figure` and :func:`workspace_figure` are the figures ``plot``
+(:mod:`gough_design.cli.exact`) draws for ``--levels`` and ``--workspace``.
 """
 
 from __future__ import annotations
@@ -10,52 +16,33 @@ import json
 import math
 import sys
 import time
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from shapely.geometry.base import BaseGeometry
-
-from .errors import ProblemError
-from .load import load_problem
-from .output import check_output_path, json_text
-from .problem import Problem
+from ..errors import ProblemError, UsageError
+from ..output import check_output_path, json_text
+from ..problem import Problem
+from .shared import PROG, Command, add_problem_argument, headless, load, warn_if_cut
 
 __all__ = [
     "CHOOSE_HELP",
+    "COMMANDS",
     "TIGHTEST_HELP",
     "choose_arguments",
+    "levels_figure",
     "parse_levels",
     "run_choose",
     "run_tightest",
     "tightest_arguments",
-    "warn_if_cut",
+    "workspace_figure",
 ]
 
 TIGHTEST_HELP = "the smallest bound of one constraint any design allows, and that design"
 CHOOSE_HELP = "DEMOCRAT's third step: features on a grid over the region, the best design"
 
 
-def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
-    """One line on stderr if the rectangle, not the constraints, cuts a region."""
-    from .edges import rectangle_cuts
-
-    cut = rectangle_cuts(problem, regions)
-    if cut:
-        which = (
-            "the region"
-            if cut == [None]
-            else "the regions of legs " + ", ".join(str(k) for k in cut)
-        )
-        print(
-            f"gough-design: warning: {which} runs into the design rectangle's edge "
-            "(the rectangle, not the constraints, cuts it): enlarge [plane]",
-            file=sys.stderr,
-        )
-
-
 def tightest_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
+    add_problem_argument(parser)
     parser.add_argument(
         "--constraint",
         required=True,
@@ -71,18 +58,12 @@ def tightest_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the answer as JSON")
 
 
-def _usage(option: str, message: str) -> Exception:
-    from .cli import UsageError  # cli imports this module: import at the call
-
-    return UsageError(option, message)
-
-
 def run_tightest(args: argparse.Namespace) -> int:
-    from .tightest import tightest
+    from ..tightest import tightest
 
-    problem = load_problem(args.problem)
+    problem = load(args)
     if not 1 <= args.constraint <= len(problem.constraints):
-        raise _usage(
+        raise UsageError(
             "--constraint",
             f"no constraint {args.constraint}; the problem has {len(problem.constraints)}",
         )
@@ -114,7 +95,7 @@ def run_tightest(args: argparse.Namespace) -> int:
         for d in designs
     ):
         print(
-            "gough-design: warning: the design lies on the design rectangle's edge: "
+            f"{PROG}: warning: the design lies on the design rectangle's edge: "
             "a larger [plane] may allow a tighter bound",
             file=sys.stderr,
         )
@@ -122,7 +103,7 @@ def run_tightest(args: argparse.Namespace) -> int:
 
 
 def choose_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
+    add_problem_argument(parser)
     parser.add_argument(
         "-o",
         "--output",
@@ -148,25 +129,23 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_choose(args: argparse.Namespace) -> int:
-    from .certify.progress import ProgressBar
-    from .choose import choose, parse_objective
-    from .report import write_choice
+    from ..certify.progress import ProgressBar
+    from ..choose import choose, parse_objective
+    from ..report import write_choice
 
     if args.nodes < 1 or args.nodes > 10**6:
-        raise _usage("--nodes", "must be between 1 and 1000000")
+        raise UsageError("--nodes", "must be between 1 and 1000000")
     target = Path(args.output)
     if target.exists() and not target.is_dir():
-        raise _usage("--output", f"{target} exists and is not a directory")
+        raise UsageError("--output", f"{target} exists and is not a directory")
     if target.is_dir():
         check_output_path(target / "nodes.csv")
-    problem = load_problem(args.problem)
+    problem = load(args)
     try:
         objective = parse_objective(args.objective)
     except ProblemError as exc:
-        raise _usage("--objective", exc.message) from None
-    import matplotlib
-
-    matplotlib.use("Agg")
+        raise UsageError("--objective", exc.message) from None
+    headless()
     started = time.perf_counter()
     with ProgressBar("choose") as bar:
         choice = choose(problem, args.nodes, objective, progress=bar)
@@ -190,56 +169,67 @@ def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
         which = parts[1] if len(parts) == 3 else ""
         bounds = [float(b) for b in parts[-1].split(",")]
     except (ValueError, IndexError):
-        raise _usage("--levels", f"expected K:b1,b2,... got {text!r}") from None
+        raise UsageError("--levels", f"expected K:b1,b2,... got {text!r}") from None
     if len(parts) not in (2, 3) or which not in ("", "min", "max"):
-        raise _usage("--levels", f"expected K:b1,b2,... or K:min:b1,... got {text!r}")
+        raise UsageError("--levels", f"expected K:b1,b2,... or K:min:b1,... got {text!r}")
     if not all(math.isfinite(b) for b in bounds):
-        raise _usage("--levels", f"NaN or infinite bound in {text!r}")
+        raise UsageError("--levels", f"NaN or infinite bound in {text!r}")
     if not 1 <= k <= len(problem.constraints):
-        raise _usage("--levels", f"no constraint {k}; the problem has {len(problem.constraints)}")
+        raise UsageError(
+            "--levels", f"no constraint {k}; the problem has {len(problem.constraints)}"
+        )
     return k, which, bounds
 
 
 def levels_figure(problem: Problem, spec: str, tolerance: float | None) -> tuple[Any, str]:
     """The figure of ``plot --levels`` and a one-line summary."""
-    import matplotlib
-
-    matplotlib.use("Agg")  # no display: must work over ssh and in CI
-    from .plotting import levels_figure as draw
+    headless()
+    from ..plotting import levels_figure as draw
 
     k, which, bounds = parse_levels(spec, problem)
     try:
         fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance)
     except ProblemError as exc:
-        raise _usage("--levels", f"{exc.key}: {exc.message}") from None
+        raise UsageError("--levels", f"{exc.key}: {exc.message}") from None
     return fig, f"constraint {k} at {len(bounds)} bounds"
 
 
 def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, str]:
     """The figure of ``plot --workspace`` and a one-line summary; option errors name the option."""
-    import matplotlib
-
-    matplotlib.use("Agg")  # no display: must work over ssh and in CI
-    from .plotting import workspace_figure as draw
+    headless()
+    from ..plotting import workspace_figure as draw
 
     legs = problem.robot.legs
     if (args.R1 is None) != (args.r1 is None):
-        raise _usage("--R1" if args.R1 is None else "--r1", "give both --R1 and --r1, or neither")
+        raise UsageError(
+            "--R1" if args.R1 is None else "--r1", "give both --R1 and --r1, or neither"
+        )
     design: list[Any] = []
     for option, values in (("--R1", args.R1), ("--r1", args.r1)):
         if values is None:
             design.append(None)
             continue
         if len(values) != 1 and (problem.robot.planes.value == "shared" or len(values) != legs):
-            raise _usage(option, f"{len(values)} values; give one or (per-leg planes) one per leg")
+            raise UsageError(
+                option, f"{len(values)} values; give one or (per-leg planes) one per leg"
+            )
         x0, y0, x1, y1 = problem.plane.bounds
         lo, hi = (x0, x1) if option == "--R1" else (y0, y1)
         bad = [v for v in values if not (lo <= v <= hi)]
         if bad:
-            raise _usage(option, f"{bad[0]:g} is outside the design rectangle [{lo:g}, {hi:g}]")
+            raise UsageError(option, f"{bad[0]:g} is outside the design rectangle [{lo:g}, {hi:g}]")
         design.append(values[0] if len(values) == 1 else values)
     if args.pose is not None and not 1 <= args.pose <= len(problem.segments):
-        raise _usage("--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}")
+        raise UsageError(
+            "--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}"
+        )
     fig = draw(problem, design[0], design[1], pose=args.pose, units=args.units)
     n = len(problem.segments) + len(problem.boxes)
     return fig, f"workspace: {n} pieces"
+
+
+#: The choose step's subcommands, in the order ``--help`` lists them.
+COMMANDS: list[Command] = [
+    Command("tightest", TIGHTEST_HELP, tightest_arguments, run_tightest),
+    Command("choose", CHOOSE_HELP, choose_arguments, run_choose),
+]

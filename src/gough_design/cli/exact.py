@@ -1,4 +1,4 @@
-"""The command-line interface: ``gough-design COMMAND ...``.
+"""The exact engine's commands: ``region``, ``check``, ``plot`` and ``demo``.
 
 ::
 
@@ -6,28 +6,10 @@
     gough-design check  PROBLEM --R1 X --r1 Y [--json]
     gough-design plot   PROBLEM -o figure.png [--conics] [--tolerance T]
     gough-design demo   [-o DIR]
-    gough-design verify PROBLEM --R1 X --r1 Y [--eps E] [--json]
-    gough-design pave   PROBLEM --eps E -o paving.geojson [--all]
 
-Exit status: 0 on success (``check`` included, whether or not the design is
-feasible: read its ``feasible`` answer), 2 for bad input, a bad option or a
-file that cannot be written (one line on stderr, no traceback, no output file
-written), 1 for a resource failure (out of memory, recursion too deep, a system
-error: one line on stderr), 130 when interrupted (quietly, at any moment).
-
-Every answer is computed before any file is written, and each file is written
-atomically (:mod:`gough_design.output`), so a failure never leaves a partial
-file.
-
-Adding a command
-----------------
-A command is a :class:`Command`: a name, a one-line help, a function adding
-its arguments to its sub-parser, and a function running it from the parsed
-arguments and returning the exit status.  Append it to :data:`COMMANDS`.
-Raise :class:`~gough_design.errors.GoughDesignError` (or :class:`UsageError`
-for a bad option value) for anything the user must fix; :func:`main` turns it
-into the one-line message.  :func:`add_problem_argument`,
-:func:`add_tolerance_argument` and :func:`load` are the shared pieces.
+``plot`` also draws a paving (``--paving``, written by ``pave``), nested
+regions (``--levels``) and the workspace (``--workspace``; these two from
+:mod:`gough_design.cli.choose`).
 """
 
 from __future__ import annotations
@@ -40,19 +22,14 @@ import shlex
 import shutil
 import sys
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
-from . import __version__, _interrupt, choose_commands
-from .argtypes import numbers, positive_number
-from .certify import commands as certified
-from .demo import DEMO_TOML, demo_problem
-from .errors import GoughDesignError, OutputError, ProblemError
-from .evaluate import check
-from .load import load_problem
-from .output import (
+from ..argtypes import numbers
+from ..demo import DEMO_TOML, demo_problem
+from ..errors import ProblemError
+from ..evaluate import check
+from ..output import (
     atomic_write_bytes,
     check_output_path,
     ensure_directory,
@@ -63,83 +40,25 @@ from .output import (
     significant,
     write_json,
 )
-from .problem import JointAngle, LegLength, LegVelocity, Planes, Problem
-from .region import correct_region
+from ..problem import JointAngle, LegLength, LegVelocity, Problem
+from ..region import correct_region
+from . import choose
+from .shared import (
+    PROG,
+    Command,
+    add_design_arguments,
+    add_problem_argument,
+    add_tolerance_argument,
+    design,
+    headless,
+    load,
+    number,
+    table,
+    warn_if_cut,
+    write_answer,
+)
 
-__all__ = [
-    "COMMANDS",
-    "Command",
-    "UsageError",
-    "add_problem_argument",
-    "add_design_arguments",
-    "add_tolerance_argument",
-    "design",
-    "write_answer",
-    "build_parser",
-    "load",
-    "main",
-]
-
-PROG = "gough-design"
-
-#: Exit status for bad input, bad options and unwritable files.
-EXIT_ERROR = 2
-#: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
-EXIT_INTERRUPTED = _interrupt.EXIT_INTERRUPTED
-
-
-class UsageError(GoughDesignError):
-    """A command-line option whose value is wrong for this problem.
-
-    The message is ``"--R1: <what is wrong>"``.
-    """
-
-    def __init__(self, option: str, message: str) -> None:
-        self.option = option
-        self.message = message
-        super().__init__(f"{option}: {message}")
-
-
-@dataclass(frozen=True)
-class Command:
-    """One subcommand of ``gough-design``."""
-
-    name: str
-    help: str  #: one line, shown in ``gough-design --help``
-    add_arguments: Callable[[argparse.ArgumentParser], None]
-    run: Callable[[argparse.Namespace], int]  #: returns the exit status
-    description: str = ""  #: shown in ``gough-design NAME --help``; default: help
-
-
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line, like every other error."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_ERROR, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
-
-
-# --- shared arguments -----------------------------------------------------------------
-
-
-def add_problem_argument(parser: argparse.ArgumentParser) -> None:
-    """The positional ``PROBLEM`` file (``args.problem``)."""
-    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
-
-
-def add_tolerance_argument(parser: argparse.ArgumentParser) -> None:
-    """``--tolerance T`` (``args.tolerance``, ``None`` for the default)."""
-    parser.add_argument(
-        "--tolerance",
-        type=positive_number,
-        metavar="T",
-        help="largest distance, in plane units, between the computed and the true "
-        "boundary (default: 1e-6 of the design rectangle's diagonal)",
-    )
-
-
-def load(args: argparse.Namespace) -> Problem:
-    """The problem named by ``args.problem``."""
-    return load_problem(args.problem)
+__all__ = ["COMMANDS", "check_table", "runnable_command"]
 
 
 # --- region -------------------------------------------------------------------------
@@ -167,18 +86,8 @@ def _region(args: argparse.Namespace) -> int:
     collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
     where = write_answer(collection, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
-    choose_commands.warn_if_cut(problem, regions)
+    warn_if_cut(problem, regions)
     return 0
-
-
-def write_answer(collection: dict[str, Any], output: str) -> str:
-    """Write a JSON answer to ``output`` (atomically) or, for ``-``, to stdout; say where."""
-    if output == "-":
-        sys.stdout.write(json_text(collection))
-        sys.stdout.flush()
-        return "standard output"
-    write_json(collection, output)
-    return output
 
 
 def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
@@ -195,47 +104,12 @@ def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
 # --- check --------------------------------------------------------------------------
 
 
-def add_design_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--R1 X[,X...] --r1 Y[,Y...]``: one design (read back with :func:`design`)."""
-    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
-        parser.add_argument(
-            f"--{name}",
-            required=True,
-            type=numbers,
-            metavar="X[,X...]",
-            help=f'the design\'s {what}: one number, or (planes = "per_leg") one per '
-            f"leg, comma-separated; write --{name}=-0.5,... when a list starts with a minus",
-        )
-
-
 def _check_arguments(parser: argparse.ArgumentParser) -> None:
     add_problem_argument(parser)
     add_design_arguments(parser)
     parser.add_argument(
         "--json", action="store_true", help="print the answer as JSON instead of a table"
     )
-
-
-def design(
-    args: argparse.Namespace, problem: Problem
-) -> tuple[float | list[float], float | list[float]]:
-    """``(R1, r1)`` from :func:`add_design_arguments`, checked against the problem."""
-    return _design_value(args.R1, problem, "--R1"), _design_value(args.r1, problem, "--r1")
-
-
-def _design_value(values: list[float], problem: Problem, option: str) -> float | list[float]:
-    legs = problem.robot.legs
-    if len(values) == 1:
-        return values[0]
-    if problem.robot.planes is Planes.SHARED:
-        raise UsageError(
-            option,
-            f"{len(values)} values for a shared design plane; give one number "
-            '(one per leg needs planes = "per_leg")',
-        )
-    if len(values) != legs:
-        raise UsageError(option, f"{len(values)} values for {legs} legs; give one or one per leg")
-    return values
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -247,7 +121,8 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _number(x: float) -> str:
-    return f"{x:.4g}"
+    # the check table's numbers (_pose and _row's own name for shared.number)
+    return number(x)
 
 
 def _pose(pose: dict[str, Any] | None) -> str:
@@ -307,20 +182,13 @@ def check_table(answer: dict[str, Any], problem: Problem) -> str:
     design = answer["design"]
     verdict = "feasible" if answer["feasible"] else "NOT feasible"
     lines = [f"design R1 = {_values(design['R1'])}, r1 = {_values(design['r1'])}: {verdict}"]
-    header = ("#", "kind", "ok", "worst", "leg", "pose")
-    rows = [header]
+    rows = [("#", "kind", "ok", "worst", "leg", "pose")]
     for i, (row, constraint) in enumerate(
         zip(answer["constraints"], problem.constraints, strict=True), 1
     ):
         worst, leg, pose = _row(row, constraint)
         rows.append((str(i), row["kind"], "yes" if row["ok"] else "NO", worst, leg, pose))
-    widths = [max(len(r[j]) for r in rows) for j in range(len(header))]
-    for r in rows:
-        cells = [r[0].rjust(widths[0])] + [
-            c.ljust(w) for c, w in zip(r[1:], widths[1:], strict=True)
-        ]
-        lines.append(("  " + "  ".join(cells)).rstrip())
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, *table(rows)]) + "\n"
 
 
 def _values(value: float | list[float]) -> str:
@@ -407,11 +275,8 @@ def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
 
 
 def _figure(problem: Problem, regions: dict[int | None, Any] | None, **options: Any) -> Any:
-    import matplotlib
-
-    # No display: a command line run must work over ssh and in CI.
-    matplotlib.use("Agg")
-    from .plotting import figure
+    headless()
+    from ..plotting import figure
 
     return figure(problem, regions=regions, **options)
 
@@ -427,12 +292,12 @@ def _plot(args: argparse.Namespace) -> int:
         print(f"{count} boxes -> {args.output}", file=sys.stderr)
         return 0
     if args.workspace:
-        fig, what = choose_commands.workspace_figure(problem, args)
+        fig, what = choose.workspace_figure(problem, args)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     if args.levels:
-        fig, what = choose_commands.levels_figure(problem, args.levels, args.tolerance)
+        fig, what = choose.levels_figure(problem, args.levels, args.tolerance)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
@@ -442,7 +307,7 @@ def _plot(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started
     save_figure(fig, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)
-    choose_commands.warn_if_cut(problem, regions)
+    warn_if_cut(problem, regions)
     return 0
 
 
@@ -518,7 +383,7 @@ def _relative(path: Path) -> str:
     return rel if os.sep in rel else os.curdir + os.sep + rel
 
 
-#: The subcommands, in the order ``--help`` lists them.
+#: The exact engine's subcommands, in the order ``--help`` lists them.
 COMMANDS: list[Command] = [
     Command(
         "region",
@@ -546,162 +411,4 @@ COMMANDS: list[Command] = [
         _demo_arguments,
         _demo,
     ),
-    Command(
-        "verify",
-        certified.VERIFY_HELP,
-        certified.verify_arguments,
-        certified.run_verify,
-        "Enclose every constraint's worst value at one design, by interval branch and "
-        "bound (orientation ranges, twists and sliding robots included). Exits 0 whatever "
-        "the verdict; the answer says it.",
-    ),
-    Command(
-        "pave",
-        certified.PAVE_HELP,
-        certified.pave_arguments,
-        certified.run_pave,
-    ),
-    Command(
-        "tightest",
-        choose_commands.TIGHTEST_HELP,
-        choose_commands.tightest_arguments,
-        choose_commands.run_tightest,
-    ),
-    Command(
-        "choose",
-        choose_commands.CHOOSE_HELP,
-        choose_commands.choose_arguments,
-        choose_commands.run_choose,
-    ),
 ]
-
-
-def build_parser(commands: Sequence[Command] | None = None) -> argparse.ArgumentParser:
-    """The argument parser of ``gough-design``, one sub-parser per command.
-
-    ``commands`` defaults to :data:`COMMANDS` as it is at the call.
-
-    Examples
-    --------
-    >>> parser = build_parser()
-    >>> args = parser.parse_args(["region", "p.toml", "-o", "r.geojson"])
-    >>> args.command, args.problem, args.output, args.tolerance
-    ('region', 'p.toml', 'r.geojson', None)
-    """
-    commands = COMMANDS if commands is None else commands
-    parser = _Parser(
-        prog=PROG,
-        description="Correct regions of the design plane of Gough-Stewart parallel robots.",
-        epilog="Exit status: 0 success (check: feasible or not), 2 bad input or "
-        "unwritable output, 1 out of memory or another resource failure, 130 interrupted.",
-        allow_abbrev=False,
-    )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for command in commands:
-        p = sub.add_parser(
-            command.name,
-            help=command.help,
-            description=command.description or command.help,
-            allow_abbrev=False,
-        )
-        command.add_arguments(p)
-        p.set_defaults(run=command.run)
-    return parser
-
-
-def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
-    """``"<file>: <key>: <message>"`` on one line."""
-    text = str(exc)
-    problem = getattr(args, "problem", None)
-    names_file = isinstance(exc, ProblemError) and exc.key == str(Path(problem or ""))
-    if isinstance(exc, ProblemError) and exc.key == "tolerance":
-        # The API's tolerance argument is the command line's option, in plane units.
-        return " ".join(f"--tolerance (in plane units): {exc.message}".splitlines())
-    if problem and not isinstance(exc, (OutputError, UsageError)) and not names_file:
-        text = f"{problem}: {text}"
-    return " ".join(text.splitlines())
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Run ``gough-design`` with ``argv`` (default: ``sys.argv[1:]``); the exit status.
-
-    Examples
-    --------
-    >>> main(["--version"])  # doctest: +ELLIPSIS
-    gough-design ...
-    0
-    >>> main(["check", "no-such-file.toml", "--R1", "1", "--r1", "1"])
-    2
-    """
-    try:
-        with _interrupt.running():
-            status = _main(argv)
-    except KeyboardInterrupt:  # between the command's end and the handler's reset
-        return EXIT_INTERRUPTED
-    return EXIT_INTERRUPTED if _interrupt.interrupted() else status
-
-
-#: Exit status for a resource failure (memory, recursion depth, the system).
-EXIT_RESOURCE = 1
-
-
-def _main(argv: list[str] | None) -> int:
-    args: argparse.Namespace | None = None
-    try:
-        try:
-            args = build_parser().parse_args(argv)
-        except SystemExit as exc:  # --help, --version and usage errors
-            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-        try:
-            status: int = args.run(args)
-            return status
-        except GoughDesignError as exc:
-            _fail(_message(exc, args))
-            return EXIT_ERROR
-    except KeyboardInterrupt:
-        return EXIT_INTERRUPTED
-    except BrokenPipeError:
-        # The reader went away (`gough-design check ... | head`): not an error of ours.
-        _silence_stdout()
-        return 1
-    except MemoryError:
-        _fail(
-            f"out of memory while {_doing(args)} (try a coarser --tolerance or a smaller problem)"
-        )
-        return EXIT_RESOURCE
-    except RecursionError:
-        _fail(f"recursion too deep while {_doing(args)}")
-        return EXIT_RESOURCE
-    except OSError as exc:
-        # Output files are OutputError (exit 2); what is left is the system's:
-        # standard output on a full disk, a file that vanished, ...
-        what = exc.strerror or str(exc) or type(exc).__name__
-        where = f"{exc.filename}: " if exc.filename else ""
-        _silence_stdout()
-        _fail(f"{where}system error while {_doing(args)}: {what}")
-        return EXIT_RESOURCE
-
-
-def _doing(args: argparse.Namespace | None) -> str:
-    """``"running 'region'"``: what the failed run was doing, for a message."""
-    command = getattr(args, "command", None)
-    return f"running '{command}'" if command else "starting"
-
-
-def _fail(message: str) -> None:
-    """Print ``gough-design: error: <message>`` as one line on stderr."""
-    try:
-        sys.stdout.flush()
-    except (OSError, ValueError):
-        _silence_stdout()
-    print(f"{PROG}: error: {' '.join(message.splitlines())}", file=sys.stderr)
-
-
-def _silence_stdout() -> None:
-    """Point stdout at devnull so the interpreter's final flush stays quiet."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError):
-        pass

@@ -1,0 +1,317 @@
+"""What every command of ``gough-design`` shares: arguments, output, errors.
+
+* the :class:`Command` record and the :class:`Parser` whose usage errors are
+  one line;
+* the shared arguments (:func:`add_problem_argument`,
+  :func:`add_tolerance_argument`, :func:`add_design_arguments`, read back with
+  :func:`load` and :func:`design`);
+* the output: :func:`write_answer` (a file, atomically, or standard output),
+  :func:`table` (the fixed-width tables of ``check`` and ``verify``),
+  :func:`number`, :func:`warn_if_cut`, :func:`headless`;
+* the exit statuses and :func:`run`, which turns every error into one line on
+  stderr and an exit status.
+
+The command modules (:mod:`~gough_design.cli.exact`,
+:mod:`~gough_design.cli.certified`, :mod:`~gough_design.cli.choose`) import
+this module; it imports none of them, and no engine module imports the CLI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NoReturn
+
+from .. import _interrupt
+from ..argtypes import numbers, positive_number
+from ..errors import GoughDesignError, OutputError, ProblemError, UsageError
+from ..load import load_problem
+from ..output import json_text, write_json
+from ..problem import Planes, Problem
+
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
+
+__all__ = [
+    "EXIT_ERROR",
+    "EXIT_INTERRUPTED",
+    "EXIT_RESOURCE",
+    "PROG",
+    "Command",
+    "Parser",
+    "add_design_arguments",
+    "add_problem_argument",
+    "add_tolerance_argument",
+    "design",
+    "headless",
+    "load",
+    "number",
+    "run",
+    "table",
+    "warn_if_cut",
+    "write_answer",
+]
+
+PROG = "gough-design"
+
+#: Exit status for bad input, bad options and unwritable files.
+EXIT_ERROR = 2
+#: Exit status for a resource failure (memory, recursion depth, the system).
+EXIT_RESOURCE = 1
+#: Exit status after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = _interrupt.EXIT_INTERRUPTED
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand of ``gough-design``."""
+
+    name: str
+    help: str  #: one line, shown in ``gough-design --help``
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]  #: returns the exit status
+    description: str = ""  #: shown in ``gough-design NAME --help``; default: help
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line, like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_ERROR, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
+
+
+# --- shared arguments -----------------------------------------------------------------
+
+
+def add_problem_argument(parser: argparse.ArgumentParser) -> None:
+    """The positional ``PROBLEM`` file (``args.problem``)."""
+    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
+
+
+def add_tolerance_argument(parser: argparse.ArgumentParser) -> None:
+    """``--tolerance T`` (``args.tolerance``, ``None`` for the default)."""
+    parser.add_argument(
+        "--tolerance",
+        type=positive_number,
+        metavar="T",
+        help="largest distance, in plane units, between the computed and the true "
+        "boundary (default: 1e-6 of the design rectangle's diagonal)",
+    )
+
+
+def add_design_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--R1 X[,X...] --r1 Y[,Y...]``: one design (read back with :func:`design`)."""
+    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
+        parser.add_argument(
+            f"--{name}",
+            required=True,
+            type=numbers,
+            metavar="X[,X...]",
+            help=f'the design\'s {what}: one number, or (planes = "per_leg") one per '
+            f"leg, comma-separated; write --{name}=-0.5,... when a list starts with a minus",
+        )
+
+
+def load(args: argparse.Namespace) -> Problem:
+    """The problem named by ``args.problem``."""
+    return load_problem(args.problem)
+
+
+def design(
+    args: argparse.Namespace, problem: Problem
+) -> tuple[float | list[float], float | list[float]]:
+    """``(R1, r1)`` from :func:`add_design_arguments`, checked against the problem.
+
+    Raises
+    ------
+    UsageError
+        More than one value for a shared plane, or neither one nor one per leg.
+    """
+    return _design_value(args.R1, problem, "--R1"), _design_value(args.r1, problem, "--r1")
+
+
+def _design_value(values: list[float], problem: Problem, option: str) -> float | list[float]:
+    legs = problem.robot.legs
+    if len(values) == 1:
+        return values[0]
+    if problem.robot.planes is Planes.SHARED:
+        raise UsageError(
+            option,
+            f"{len(values)} values for a shared design plane; give one number "
+            '(one per leg needs planes = "per_leg")',
+        )
+    if len(values) != legs:
+        raise UsageError(option, f"{len(values)} values for {legs} legs; give one or one per leg")
+    return values
+
+
+# --- output -------------------------------------------------------------------------
+
+
+def write_answer(collection: dict[str, Any], output: str) -> str:
+    """Write a JSON answer to ``output`` (atomically) or, for ``-``, to stdout; say where."""
+    if output == "-":
+        sys.stdout.write(json_text(collection))
+        sys.stdout.flush()
+        return "standard output"
+    write_json(collection, output)
+    return output
+
+
+def number(x: float | None, digits: int = 4, infinite: str = "-") -> str:
+    """``x`` to ``digits`` significant digits; ``None`` (an infinite or absent end) is ``infinite``.
+
+    Examples
+    --------
+    >>> number(2 / 3), number(2 / 3, 10), number(None), number(None, infinite="-inf")
+    ('0.6667', '0.6666666667', '-', '-inf')
+    """
+    return infinite if x is None else f"{x:.{digits}g}"
+
+
+def table(rows: Sequence[Sequence[str]], align: str = "") -> list[str]:
+    """The lines of a fixed-width table; ``rows[0]`` is the header.
+
+    Each column is as wide as its widest cell; ``align`` gives one letter per
+    column, ``r`` (right) or ``l`` (left), by default ``r`` for the first
+    (the row number) and ``l`` for the others.  Every line is indented by two
+    spaces, the columns are two spaces apart, and trailing spaces are dropped.
+
+    Examples
+    --------
+    >>> print("\\n".join(table([("#", "kind", "ok"), ("1", "leg_length", "yes"), ("12", "-", "")])))
+       #  kind        ok
+       1  leg_length  yes
+      12  -
+    """
+    count = len(rows[0])
+    align = align or "r" + "l" * (count - 1)
+    widths = [max(len(r[j]) for r in rows) for j in range(count)]
+    lines = []
+    for r in rows:
+        cells = [
+            c.rjust(w) if a == "r" else c.ljust(w) for c, w, a in zip(r, widths, align, strict=True)
+        ]
+        lines.append(("  " + "  ".join(cells)).rstrip())
+    return lines
+
+
+def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
+    """One line on stderr if the rectangle, not the constraints, cuts a region."""
+    from ..edges import rectangle_cuts
+
+    cut = rectangle_cuts(problem, regions)
+    if cut:
+        which = (
+            "the region"
+            if cut == [None]
+            else "the regions of legs " + ", ".join(str(k) for k in cut)
+        )
+        print(
+            f"{PROG}: warning: {which} runs into the design rectangle's edge "
+            "(the rectangle, not the constraints, cuts it): enlarge [plane]",
+            file=sys.stderr,
+        )
+
+
+def headless() -> None:
+    """Select matplotlib's Agg backend: a command line run must work over ssh and in CI."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
+# --- errors and exit status ---------------------------------------------------------
+
+
+def run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) -> int:
+    """Parse ``argv`` with ``parser()`` and run its command; the exit status.
+
+    Every :class:`~gough_design.errors.GoughDesignError` becomes one line on
+    stderr and :data:`EXIT_ERROR`, a resource failure one line and
+    :data:`EXIT_RESOURCE`, Ctrl-C (at any moment) :data:`EXIT_INTERRUPTED`.
+    """
+    try:
+        with _interrupt.running():
+            status = _run(parser, argv)
+    except KeyboardInterrupt:  # between the command's end and the handler's reset
+        return EXIT_INTERRUPTED
+    return EXIT_INTERRUPTED if _interrupt.interrupted() else status
+
+
+def _run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) -> int:
+    args: argparse.Namespace | None = None
+    try:
+        try:
+            args = parser().parse_args(argv)
+        except SystemExit as exc:  # --help, --version and usage errors
+            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+        try:
+            status: int = args.run(args)
+            return status
+        except GoughDesignError as exc:
+            _fail(_message(exc, args))
+            return EXIT_ERROR
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader went away (`gough-design check ... | head`): not an error of ours.
+        _silence_stdout()
+        return 1
+    except MemoryError:
+        _fail(
+            f"out of memory while {_doing(args)} (try a coarser --tolerance or a smaller problem)"
+        )
+        return EXIT_RESOURCE
+    except RecursionError:
+        _fail(f"recursion too deep while {_doing(args)}")
+        return EXIT_RESOURCE
+    except OSError as exc:
+        # Output files are OutputError (exit 2); what is left is the system's:
+        # standard output on a full disk, a file that vanished, ...
+        what = exc.strerror or str(exc) or type(exc).__name__
+        where = f"{exc.filename}: " if exc.filename else ""
+        _silence_stdout()
+        _fail(f"{where}system error while {_doing(args)}: {what}")
+        return EXIT_RESOURCE
+
+
+def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
+    """``"<file>: <key>: <message>"`` on one line."""
+    text = str(exc)
+    problem = getattr(args, "problem", None)
+    names_file = isinstance(exc, ProblemError) and exc.key == str(Path(problem or ""))
+    if isinstance(exc, ProblemError) and exc.key == "tolerance":
+        # The API's tolerance argument is the command line's option, in plane units.
+        return " ".join(f"--tolerance (in plane units): {exc.message}".splitlines())
+    if problem and not isinstance(exc, (OutputError, UsageError)) and not names_file:
+        text = f"{problem}: {text}"
+    return " ".join(text.splitlines())
+
+
+def _doing(args: argparse.Namespace | None) -> str:
+    """``"running 'region'"``: what the failed run was doing, for a message."""
+    command = getattr(args, "command", None)
+    return f"running '{command}'" if command else "starting"
+
+
+def _fail(message: str) -> None:
+    """Print ``gough-design: error: <message>`` as one line on stderr."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        _silence_stdout()
+    print(f"{PROG}: error: {' '.join(message.splitlines())}", file=sys.stderr)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at devnull so the interpreter's final flush stays quiet."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass

@@ -217,6 +217,28 @@ def test_check_bad_design_values(
     assert_one_line_error(stderr, needle)
 
 
+@pytest.mark.parametrize(
+    ("text", "R1"),
+    [(PER_LEG, "0.5,0.6"), (problem_text(), "0.5,0.6,0.7")],
+    ids=["per-leg", "shared"],
+)
+def test_design_counts_checked_in_one_place(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, R1: str
+) -> None:
+    """``check``, ``verify`` and ``plot --workspace`` refuse a wrong count in the same words."""
+    path = write(tmp_path, text)
+    design = [f"--R1={R1}", "--r1", "0.5"]
+    figure = ["-o", tmp_path / "w.png", "--workspace"]
+    errors = []
+    for argv in (["check", path], ["verify", path], ["plot", path, *figure]):
+        status, stdout, stderr = run(capsys, *argv, *design)
+        assert status == 2 and stdout == ""
+        assert_one_line_error(stderr, "--R1: ")
+        errors.append(stderr)
+    assert errors[0] == errors[1] == errors[2]
+    assert files_in(tmp_path) == ["problem.toml"]
+
+
 # --- plot ---------------------------------------------------------------------------
 
 

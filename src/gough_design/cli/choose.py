@@ -22,7 +22,15 @@ from typing import Any
 from ..errors import ProblemError, UsageError
 from ..output import check_output_path, json_text
 from ..problem import Problem
-from .shared import PROG, Command, add_problem_argument, headless, load, warn_if_cut
+from .shared import (
+    PROG,
+    Command,
+    add_problem_argument,
+    design_value,
+    headless,
+    load,
+    warn_if_cut,
+)
 
 __all__ = [
     "CHOOSE_HELP",
@@ -199,7 +207,6 @@ def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, s
     headless()
     from ..plotting import workspace_figure as draw
 
-    legs = problem.robot.legs
     if (args.R1 is None) != (args.r1 is None):
         raise UsageError(
             "--R1" if args.R1 is None else "--r1", "give both --R1 and --r1, or neither"
@@ -209,16 +216,13 @@ def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, s
         if values is None:
             design.append(None)
             continue
-        if len(values) != 1 and (problem.robot.planes.value == "shared" or len(values) != legs):
-            raise UsageError(
-                option, f"{len(values)} values; give one or (per-leg planes) one per leg"
-            )
+        value = design_value(values, problem, option)
         x0, y0, x1, y1 = problem.plane.bounds
         lo, hi = (x0, x1) if option == "--R1" else (y0, y1)
         bad = [v for v in values if not (lo <= v <= hi)]
         if bad:
             raise UsageError(option, f"{bad[0]:g} is outside the design rectangle [{lo:g}, {hi:g}]")
-        design.append(values[0] if len(values) == 1 else values)
+        design.append(value)
     if args.pose is not None and not 1 <= args.pose <= len(problem.segments):
         raise UsageError(
             "--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}"

@@ -47,6 +47,7 @@ __all__ = [
     "add_problem_argument",
     "add_tolerance_argument",
     "design",
+    "design_value",
     "headless",
     "load",
     "number",
@@ -131,10 +132,17 @@ def design(
     UsageError
         More than one value for a shared plane, or neither one nor one per leg.
     """
-    return _design_value(args.R1, problem, "--R1"), _design_value(args.r1, problem, "--r1")
+    return design_value(args.R1, problem, "--R1"), design_value(args.r1, problem, "--r1")
 
 
-def _design_value(values: list[float], problem: Problem, option: str) -> float | list[float]:
+def design_value(values: list[float], problem: Problem, option: str) -> float | list[float]:
+    """One radius of a design, as ``option`` gave it: one value, or (per-leg planes) one per leg.
+
+    Raises
+    ------
+    UsageError
+        More than one value for a shared plane, or neither one nor one per leg.
+    """
     legs = problem.robot.legs
     if len(values) == 1:
         return values[0]

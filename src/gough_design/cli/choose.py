@@ -50,6 +50,7 @@ CHOOSE_HELP = "DEMOCRAT's third step: features on a grid over the region, the be
 
 
 def tightest_arguments(parser: argparse.ArgumentParser) -> None:
+    """``PROBLEM --constraint K [--bound max|min] [--json]``."""
     add_problem_argument(parser)
     parser.add_argument(
         "--constraint",
@@ -67,6 +68,7 @@ def tightest_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_tightest(args: argparse.Namespace) -> int:
+    """Print the tightest bound and its design; warn when the design is on the rectangle's edge."""
     from ..tightest import tightest
 
     problem = load(args)
@@ -111,6 +113,7 @@ def run_tightest(args: argparse.Namespace) -> int:
 
 
 def choose_arguments(parser: argparse.ArgumentParser) -> None:
+    """``PROBLEM -o DIR [--nodes N] [--objective SPEC]``."""
     add_problem_argument(parser)
     parser.add_argument(
         "-o",
@@ -137,6 +140,7 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_choose(args: argparse.Namespace) -> int:
+    """Write the nodes, the best design, the figures and the report; print the best design."""
     from ..certify.progress import ProgressBar
     from ..choose import choose, parse_objective
     from ..report import write_choice

@@ -119,10 +119,11 @@ def verify_table(answer: dict[str, Any]) -> str:
             )
         )
     for i, rec in records:
+        label = str(i)  # on the record's first row only
         names = [k for k, v in rec.items() if isinstance(v, dict) and "witness" in v]
         if not names:
             rows.append(
-                (str(i), rec["kind"], rec["verdict"], "-", "-", "-", "-", rec.get("reason", ""))
+                (label, rec["kind"], rec["verdict"], "-", "-", "-", "-", rec.get("reason", ""))
             )
         for name in names:
             q = rec[name]
@@ -132,7 +133,7 @@ def verify_table(answer: dict[str, Any]) -> str:
             width = "unbounded" if q["width"] is None else f"{q['width']:.2g}"
             rows.append(
                 (
-                    str(i),
+                    label,
                     rec["kind"],
                     verdict,
                     name,
@@ -142,7 +143,7 @@ def verify_table(answer: dict[str, Any]) -> str:
                     _witness(q["witness"]),
                 )
             )
-            i = ""  # type: ignore[assignment]
+            label = ""
     return "\n".join([*lines, *table(rows)]) + "\n"
 
 

@@ -54,6 +54,14 @@ ALLOWED: dict[tuple[str, str], str] = {
 }
 
 
+#: Packages whose ``__init__`` may import each of its modules by a computed name
+#: (``importlib.import_module`` over ``pkgutil.iter_modules``: the constraint kinds'
+#: discovery on the `kinds` branch).  The walk cannot read such names, so it gives
+#: the package an edge (line 0) to each of its modules instead.  Anywhere else, a
+#: computed import fails :func:`test_no_import_the_walk_cannot_see`.
+DISCOVERING = {"gough_design.constraints"}
+
+
 class Edge(NamedTuple):
     """One import: ``importer`` needs ``imported``, at ``line``."""
 
@@ -154,12 +162,20 @@ def imports_of(name: str, source: str, is_package: bool, modules: Iterable[str])
 def import_graph() -> dict[str, list[Edge]]:
     """Every module's edges (its imports of the package's modules)."""
     sources = package_modules()
-    return {
+    graph = {
         name: imports_of(
             name, path.read_text(encoding="utf-8"), path.name == "__init__.py", sources
         )
         for name, path in sources.items()
     }
+    for package in DISCOVERING & set(graph):
+        found = {e.imported for e in graph[package]}
+        graph[package] += [
+            Edge(package, module, 0, False)
+            for module in sorted(sources)
+            if module.rpartition(".")[0] == package and module not in found
+        ]
+    return graph
 
 
 def find_cycles(graph: Mapping[str, Iterable[Edge]]) -> list[list[Edge]]:
@@ -301,6 +317,9 @@ def test_the_walk_sees_the_package(graph: dict[str, list[Edge]]) -> None:
     assert (f"{CLI}.shared", "gough_design.edges", True) in edges  # inside warn_if_cut
     assert (CLI, PACKAGE, False) in edges  # from .. import __version__
     assert ("gough_design.__main__", CLI, False) in edges
+    # A discovering package reaches each of its modules, imported by name or not.
+    kinds = {m for m in graph if m.rpartition(".")[0] == "gough_design.constraints"}
+    assert kinds and kinds <= {e.imported for e in graph["gough_design.constraints"]}
 
 
 def test_no_import_the_walk_cannot_see() -> None:
@@ -311,7 +330,7 @@ def test_no_import_the_walk_cannot_see() -> None:
             if isinstance(node, ast.Call):
                 f = node.func
                 called = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
-                if called in ("import_module", "__import__"):
+                if called in ("import_module", "__import__") and name not in DISCOVERING:
                     dynamic.append(f"{name}, line {node.lineno}")
     assert not dynamic, dynamic
 

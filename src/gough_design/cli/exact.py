@@ -1,0 +1,389 @@
+"""The exact engine's commands: ``region``, ``check``, ``plot`` and ``demo``.
+
+::
+
+    gough-design region PROBLEM -o region.geojson [--tolerance T]
+    gough-design check  PROBLEM --R1 X --r1 Y [--json]
+    gough-design plot   PROBLEM -o figure.png [--conics] [--tolerance T]
+    gough-design demo   [-o DIR]
+
+``plot`` also draws a paving (``--paving``, written by ``pave``), nested
+regions (``--levels``) and the workspace (``--workspace``; these two from
+:mod:`gough_design.cli.choose`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import shutil
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from ..argtypes import numbers
+from ..demo import DEMO_TOML, demo_problem
+from ..errors import ProblemError
+from ..evaluate import check
+from ..output import (
+    atomic_write_bytes,
+    check_output_path,
+    ensure_directory,
+    figure_format,
+    json_text,
+    region_feature_collection,
+    save_figure,
+    significant,
+    write_json,
+)
+from ..problem import Problem
+from ..region import correct_region
+from . import choose
+from .shared import (
+    PROG,
+    Command,
+    add_design_arguments,
+    add_problem_argument,
+    add_tolerance_argument,
+    design,
+    headless,
+    load,
+    number,
+    table,
+    warn_if_cut,
+    write_answer,
+)
+
+__all__ = ["COMMANDS", "check_table", "runnable_command"]
+
+
+# --- region -------------------------------------------------------------------------
+
+
+def _region_arguments(parser: argparse.ArgumentParser) -> None:
+    add_problem_argument(parser)
+    parser.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="FILE",
+        help="GeoJSON file to write ('-': standard output)",
+    )
+    add_tolerance_argument(parser)
+
+
+def _region(args: argparse.Namespace) -> int:
+    if args.output != "-":
+        check_output_path(args.output)
+    problem = load(args)
+    started = time.perf_counter()
+    regions = correct_region(problem, args.tolerance)
+    elapsed = time.perf_counter() - started
+    collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
+    where = write_answer(collection, args.output)
+    print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
+    warn_if_cut(problem, regions)
+    return 0
+
+
+def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
+    """``"area 0.634 (15.8 % of the rectangle)"``, or per leg."""
+    lo_R1, lo_r1, hi_R1, hi_r1 = problem.plane.bounds
+    rectangle = (hi_R1 - lo_R1) * (hi_r1 - lo_r1)
+    if list(regions) == [None]:
+        area = regions[None].area
+        return f"area {significant(area)} ({100 * area / rectangle:.1f} % of the rectangle)"
+    areas = (f"leg {key} {significant(region.area)}" for key, region in regions.items())
+    return "areas " + ", ".join(areas)
+
+
+# --- check --------------------------------------------------------------------------
+
+
+def _check_arguments(parser: argparse.ArgumentParser) -> None:
+    add_problem_argument(parser)
+    add_design_arguments(parser)
+    parser.add_argument(
+        "--json", action="store_true", help="print the answer as JSON instead of a table"
+    )
+
+
+def _check(args: argparse.Namespace) -> int:
+    problem = load(args)
+    R1, r1 = design(args, problem)
+    answer = check(problem, R1, r1)
+    sys.stdout.write(json_text(answer) if args.json else check_table(answer, problem))
+    return 0
+
+
+def _number(x: float) -> str:
+    # the check table's numbers (_pose and _row's own name for shared.number)
+    return number(x)
+
+
+def _pose(pose: dict[str, Any] | None) -> str:
+    if not pose:
+        return ""
+    if "segment" in pose:
+        named = f" ({pose['name']})" if "name" in pose else ""
+        return f"segment {pose['segment']}{named}, lambda {_number(pose['lambda'])}"
+    if "box" in pose:
+        point = ", ".join(_number(v) for v in pose["point"])
+        return f"box {pose['box']} at ({point})"
+    return ", ".join(f"{k} {v}" for k, v in pose.items())
+
+
+def _row(row: dict[str, Any], constraint: Any) -> tuple[str, str, str]:
+    """(worst value, leg, pose) of one ``check`` record, in words (the kind's ``row``)."""
+    return constraint.row(row, _number, _pose)
+
+
+def check_table(answer: Mapping[str, Any], problem: Problem) -> str:
+    """The ``check`` answer as a short table: one row per constraint.
+
+    Examples
+    --------
+    >>> from gough_design import check, demo_problem
+    >>> problem = demo_problem()
+    >>> print(check_table(check(problem, 0.5, 0.5), problem), end="")  # doctest: +ELLIPSIS
+    design R1 = 0.5, r1 = 0.5: ...feasible
+      #  kind          ok...worst...leg...pose
+      1  leg_velocity  ...  speed ...segment ..., lambda ...
+    """
+    design = answer["design"]
+    verdict = "feasible" if answer["feasible"] else "NOT feasible"
+    lines = [f"design R1 = {_values(design['R1'])}, r1 = {_values(design['r1'])}: {verdict}"]
+    rows = [("#", "kind", "ok", "worst", "leg", "pose")]
+    for i, (row, constraint) in enumerate(
+        zip(answer["constraints"], problem.constraints, strict=True), 1
+    ):
+        worst, leg, pose = _row(row, constraint)
+        rows.append((str(i), row["kind"], "yes" if row["ok"] else "NO", worst, leg, pose))
+    return "\n".join([*lines, *table(rows)]) + "\n"
+
+
+def _values(value: float | list[float]) -> str:
+    """The design as given, every digit kept: it can be pasted back into --R1/--r1."""
+    if isinstance(value, list):
+        return "[" + ", ".join(repr(float(v)) for v in value) + "]"
+    return repr(float(value))
+
+
+# --- plot ---------------------------------------------------------------------------
+
+
+def _plot_arguments(parser: argparse.ArgumentParser) -> None:
+    add_problem_argument(parser)
+    parser.add_argument(
+        "-o", "--output", required=True, metavar="FILE", help="figure file: .png, .svg or .pdf"
+    )
+    parser.add_argument(
+        "--conics", action="store_true", help="also draw the curves the region is built from"
+    )
+    parser.add_argument(
+        "--paving",
+        metavar="FILE",
+        help="draw this paving (GeoJSON written by 'pave') instead of the exact region: "
+        "inner boxes grey, boundary boxes orange",
+    )
+    parser.add_argument(
+        "--levels",
+        metavar="K:B1,B2,...",
+        help="draw the nested exact regions of constraint K at each bound B "
+        "(leg_length: K:min:B1,... for its minimum), every other constraint as written",
+    )
+    parser.add_argument(
+        "--workspace",
+        action="store_true",
+        help="draw the workspace in 3D instead: the path (coloured by speed), the boxes "
+        "and the robot at one pose for the design --R1/--r1 (default: inside the region)",
+    )
+    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
+        parser.add_argument(
+            f"--{name}",
+            type=numbers,
+            metavar="X[,X...]",
+            help=f"--workspace: the design's {what} (one number, or one per leg)",
+        )
+    parser.add_argument(
+        "--pose",
+        type=int,
+        metavar="K",
+        help="--workspace: draw the robot at the start of segment K (default 1)",
+    )
+    parser.add_argument(
+        "--units",
+        metavar="NAME",
+        help="the problem's length unit, for the axis labels and the area (e.g. mm)",
+    )
+    add_tolerance_argument(parser)
+
+
+def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
+    """Boxes of a paving file, per plane key, as ``plotting.figure`` takes them."""
+    try:
+        document = json.loads(Path(path).read_text(encoding="utf-8"))
+        features = document["features"]
+        boxes: dict[int | None, list[Any]] = {key: [] for key in problem.plane_keys}
+        for feature in features:
+            props = feature["properties"]
+            ring = feature["geometry"]["coordinates"][0]
+            xs = [float(p[0]) for p in ring]
+            ys = [float(p[1]) for p in ring]
+            key = props["leg"]
+            if key not in boxes:
+                raise ProblemError(
+                    path, f"a box of leg {key!r}, which this problem has no plane for"
+                )
+            boxes[key].append(((min(xs), min(ys), max(xs), max(ys)), str(props["class"])))
+    except OSError as exc:
+        raise ProblemError(path, f"cannot read: {exc.strerror or exc}") from None
+    except (ValueError, KeyError, IndexError, TypeError) as exc:
+        raise ProblemError(
+            path, f"not a paving written by 'pave' ({type(exc).__name__}: {exc})"
+        ) from None
+    return boxes
+
+
+def _figure(problem: Problem, regions: dict[int | None, Any] | None, **options: Any) -> Any:
+    headless()
+    from ..plotting import figure
+
+    return figure(problem, regions=regions, **options)
+
+
+def _plot(args: argparse.Namespace) -> int:
+    figure_format(args.output)  # an unknown suffix fails before any work
+    check_output_path(args.output)
+    problem = load(args)
+    if args.paving:
+        paving = _read_paving(args.paving, problem)
+        save_figure(_figure(problem, None, paving=paving, units=args.units), args.output)
+        count = sum(len(b) for b in paving.values())
+        print(f"{count} boxes -> {args.output}", file=sys.stderr)
+        return 0
+    if args.workspace:
+        fig, what = choose.workspace_figure(problem, args)
+        save_figure(fig, args.output)
+        print(f"{what} -> {args.output}", file=sys.stderr)
+        return 0
+    if args.levels:
+        fig, what = choose.levels_figure(problem, args.levels, args.tolerance)
+        save_figure(fig, args.output)
+        print(f"{what} -> {args.output}", file=sys.stderr)
+        return 0
+    started = time.perf_counter()
+    regions = correct_region(problem, args.tolerance)
+    fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
+    elapsed = time.perf_counter() - started
+    save_figure(fig, args.output)
+    print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)
+    warn_if_cut(problem, regions)
+    return 0
+
+
+# --- demo ---------------------------------------------------------------------------
+
+
+def _demo_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="DIR",
+        default="gough-design-demo",
+        help="directory to write demo.toml, demo.png and region.geojson into "
+        "(default: %(default)s, created if missing)",
+    )
+
+
+def _demo(args: argparse.Namespace) -> int:
+    directory = Path(args.output)
+    problem = demo_problem()
+    started = time.perf_counter()
+    regions = correct_region(problem)
+    elapsed = time.perf_counter() - started  # the region alone, not the figure
+    fig = _figure(problem, regions, conics=True)
+    collection = region_feature_collection(regions, problem)
+    ensure_directory(directory)
+    toml_path, region_path, figure_path = (
+        directory / "demo.toml",
+        directory / "region.geojson",
+        directory / "demo.png",
+    )
+    atomic_write_bytes(toml_path, DEMO_TOML.encode("utf-8"))
+    write_json(collection, region_path)
+    save_figure(fig, figure_path)
+    print(f"{PROG} demo: {problem.title}")
+    print(f"  problem  {toml_path}")
+    print(
+        f"  region   {region_path}: {_areas(regions, problem)}, computed in {1e3 * elapsed:.0f} ms"
+    )
+    print(f"  figure   {figure_path}")
+    region = regions[None]
+    if not region.is_empty:
+        point = region.representative_point()
+        command = f"{runnable_command()} check {shlex.quote(str(toml_path))}"
+        print(f"try: {command} --R1 {point.x:.3g} --r1 {point.y:.3g}")
+    return 0
+
+
+def runnable_command() -> str:
+    """How to run ``gough-design`` from the current directory, as a shell command.
+
+    ``gough-design`` itself when that name on ``PATH`` is this installation's
+    script; else the script's path (``.venv/bin/gough-design`` after the quick
+    start, which does not put it on ``PATH``); else ``python -m gough_design``.
+    """
+    script = Path(sys.executable).with_name(PROG)
+    found = shutil.which(PROG)
+    if found and (not script.exists() or Path(found).resolve() == script.resolve()):
+        return PROG
+    if script.exists():
+        return shlex.quote(_relative(script))
+    return f"{shlex.quote(_relative(Path(sys.executable)))} -m gough_design"
+
+
+def _relative(path: Path) -> str:
+    """``path`` relative to the current directory when that is shorter and explicit."""
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:  # another drive (Windows)
+        return str(path)
+    if rel.startswith(os.pardir) or len(rel) >= len(str(path)):
+        return str(path)
+    return rel if os.sep in rel else os.curdir + os.sep + rel
+
+
+#: The exact engine's subcommands, in the order ``--help`` lists them.
+COMMANDS: list[Command] = [
+    Command(
+        "region",
+        "compute the correct region and write it as GeoJSON",
+        _region_arguments,
+        _region,
+    ),
+    Command(
+        "check",
+        "evaluate one design: every constraint's worst case over the workspace",
+        _check_arguments,
+        _check,
+        "Evaluate one design exactly. Exits 0 whether or not the design is feasible; "
+        "the answer says which.",
+    ),
+    Command(
+        "plot",
+        "draw the correct region (and with --conics its curves) to .png, .svg or .pdf",
+        _plot_arguments,
+        _plot,
+    ),
+    Command(
+        "demo",
+        "solve the built-in example and write its problem file, region and figure",
+        _demo_arguments,
+        _demo,
+    ),
+]

@@ -1,13 +1,16 @@
-"""The workspace as pieces the constraint kinds know how to bound.
+"""The workspace as pieces the constraint kinds know how to bound: one model, both engines.
 
 A segment is one piece; a box is one piece too, whose extremes come from its
-12 edges and from the line/ray tests of :mod:`gough_design.kinematics`.
+12 edges and from the line/ray tests of :mod:`gough_design.kinematics`.  The
+exact engine reads a piece's rotation and corners; the certified engine
+(:mod:`gough_design.certify.models`) its ranges of position and orientation
+(:meth:`Piece.position_range`, :meth:`Piece.orientation_range`).  Both name a
+pose the same way (:meth:`Piece.describe`).
 """
 
 from __future__ import annotations
 
 import weakref
-from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -24,29 +27,36 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True, eq=False)
 class Piece:
-    """One segment or box of the workspace, with its orientation."""
+    """One segment or box of the workspace, with its orientation.
+
+    The Euler angles (``euler_seq``, ``euler_deg``, ``euler_range_deg``) are
+    the file's; a piece built from arrays of rotations alone (a restricted
+    problem's, :mod:`gough_design.relevance`) has ``euler_deg = None``: only
+    its ``rotation`` is known, which is all the exact engine reads.
+    """
 
     kind: str  #: "segment" or "box"
     number: int  #: counted from 1 within its kind, as in the file
-    rotation: Array
+    rotation: Array  #: the nominal orientation ``Rot`` (3, 3)
     start: Array  #: segment: OC at lambda = 0; box: min corner
     end: Array  #: segment: OC at lambda = 1; box: max corner
     name: str | None = None  #: the segment's name, if it has one
     velocity: Array | None = None  #: segment: its path velocity (speed along it), if any
+    speed: float | None = None  #: segment: its speed, if it has one (0 too: no velocity then)
+    euler_seq: str = "xyz"  #: the Euler sequence of the angles below
+    euler_deg: Array | None = None  #: the nominal Euler angles (a range's middle)
+    #: (3, 2) ``[lo, hi]`` of every Euler angle the piece spans, or None (a fixed orientation)
+    euler_range_deg: Array | None = None
 
     @property
     def displacement(self) -> Array:
         return self.end - self.start
 
-    def edges(self) -> Iterator[tuple[Array, Array]]:
-        """(start, displacement) of each edge: the segment itself, or the box's 12."""
-        if self.kind == "segment":
-            yield self.start, self.displacement
-            return
-        yield from zip(*box_edges(self.start, self.end), strict=True)
-
     def edge_arrays(self) -> tuple[Array, Array]:
-        """Starts and displacements of :meth:`edges`, as (e, 3) arrays (read-only)."""
+        """Starts and displacements of the edges (the segment itself, or the box's 12).
+
+        (e, 3) arrays, read-only.
+        """
         return self._edge_arrays
 
     @cached_property
@@ -74,6 +84,27 @@ class Piece:
             return _frozen(np.stack([self.start, self.end]))
         bits = ((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1
         return _frozen(np.where(bits, self.end, self.start))
+
+    def position_range(self) -> Array:
+        """(3, 2) ``[lo, hi]`` of the position variables: ``lambda`` (then 0, 0), or C's box.
+
+        Examples
+        --------
+        >>> from gough_design import demo_problem
+        >>> pieces(demo_problem())[0].position_range().tolist()
+        [[0.0, 1.0], [0.0, 0.0], [0.0, 0.0]]
+        """
+        if self.kind == "segment":
+            return np.array([[0.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+        return np.stack([self.start, self.end], axis=1)
+
+    def orientation_range(self) -> Array:
+        """(3, 2) ``[lo, hi]`` of the Euler angles in degrees (``lo = hi``: a fixed one)."""
+        if self.euler_range_deg is not None:
+            return np.array(self.euler_range_deg, dtype=float)
+        if self.euler_deg is None:
+            raise ValueError(f"{self.kind} {self.number}: built without its Euler angles")
+        return np.stack([self.euler_deg, self.euler_deg], axis=1)
 
     def describe(self, where: Array | float) -> dict[str, object]:
         """The contract's pose record: segment number and lambda, or box and point."""
@@ -110,12 +141,33 @@ def register_pieces(problem: Problem, given: tuple[Piece, ...]) -> None:
 
 def _pieces(problem: Problem) -> list[Piece]:
     out = [
-        Piece("segment", k, s.rotation, s.start, s.end, s.name, s.path_velocity)
+        Piece(
+            "segment",
+            k,
+            s.rotation,
+            s.start,
+            s.end,
+            s.name,
+            s.path_velocity,
+            s.speed,
+            s.euler_seq,
+            s.euler_deg,
+            s.euler_range_deg,
+        )
         for k, s in enumerate(problem.segments, start=1)
         if isinstance(s, Segment)
     ]
     out += [
-        Piece("box", k, b.rotation, b.lo, b.hi)
+        Piece(
+            "box",
+            k,
+            b.rotation,
+            b.lo,
+            b.hi,
+            euler_seq=b.euler_seq,
+            euler_deg=b.euler_deg,
+            euler_range_deg=b.euler_range_deg,
+        )
         for k, b in enumerate(problem.boxes, start=1)
         if isinstance(b, Box)
     ]

@@ -45,7 +45,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import (
-    Box,
     Branch,
     Joint,
     JointAngle,
@@ -54,10 +53,10 @@ from ..problem import (
     Problem,
     RailStroke,
     RobotKind,
-    Segment,
 )
+from ..workspace import Piece, pieces
 from .gradient import Gradient, centered
-from .intervals import DEG, Interval, cos, down, sin, sqr, sqrt, up
+from .intervals import DEG, Interval, cos, sin, sqr, sqrt
 
 __all__ = [
     "NVAR",
@@ -75,9 +74,6 @@ Num = Any  # float array, Interval or Gradient
 
 #: Number of variables of an item box: R1, r1, t1, t2, t3, a1, a2, a3.
 NVAR = 8
-DESIGN = (0, 1)
-POSITION = (2, 3, 4)
-ANGLES = (5, 6, 7)
 
 
 # --- the targets -------------------------------------------------------------------
@@ -360,50 +356,29 @@ def _never_exceeds(V: Array, bound: float, rail: Array | None = None) -> bool:
     return all(Vq[i] == c * e[i] for i in range(3)) and c * c <= b2
 
 
-@dataclass(frozen=True)
-class _Piece:
-    kind: str
-    number: int  #: from 1 within its kind
-    item: Segment | Box
-
-
-def pieces(problem: Problem) -> list[_Piece]:
-    """Segments then boxes, in file order."""
-    out = [_Piece("segment", k, s) for k, s in enumerate(problem.segments, start=1)]
-    out += [_Piece("box", k, b) for k, b in enumerate(problem.boxes, start=1)]
-    return out
-
-
 #: The ``motion`` of a target whose velocity is its segment's path velocity.
 PATH = np.iinfo(np.int64).max
 
 
-def path_velocity(c: LegVelocity, pc: _Piece) -> Array | None:
+def path_velocity(c: LegVelocity, pc: Piece) -> Array | None:
     """The path velocity constraint ``c`` checks on piece ``pc``, if any.
 
     With ``along_path``, a segment with a speed (and a length) moves at
     ``speed * (to - from) / |to - from|``: one more velocity, on that
     segment only.
     """
-    if not c.along_path or not isinstance(pc.item, Segment):
+    if not c.along_path or pc.kind != "segment":
         return None
-    return pc.item.path_velocity
+    return pc.velocity
 
 
-def _piece_box(pc: _Piece) -> tuple[Array, Array]:
+def _piece_box(pc: Piece) -> tuple[Array, Array]:
+    """The piece's item box: design columns 0, then its position and orientation ranges."""
     lo = np.zeros(NVAR)
     hi = np.zeros(NVAR)
-    it = pc.item
-    if isinstance(it, Segment):
-        hi[2] = 1.0
-    else:
-        lo[2:5] = it.lo
-        hi[2:5] = it.hi
-    if it.euler_range_deg is not None:
-        lo[5:8] = it.euler_range_deg[:, 0]
-        hi[5:8] = it.euler_range_deg[:, 1]
-    else:
-        lo[5:8] = hi[5:8] = it.euler_deg
+    position, orientation = pc.position_range(), pc.orientation_range()
+    lo[2:5], hi[2:5] = position[:, 0], position[:, 1]
+    lo[5:8], hi[5:8] = orientation[:, 0], orientation[:, 1]
     return lo, hi
 
 
@@ -553,7 +528,7 @@ def _speed_rows(
     c: LegVelocity,
     j: int,
     quantity: Callable[[int, str, str], int],
-    pcs: list[_Piece],
+    pcs: Sequence[Piece],
     legs: Sequence[int],
     rails: Array | None,
     for_pave: bool,
@@ -634,7 +609,7 @@ def _speed_rows(
         if not for_pave and len(rows) == before:
             # along_path alone, and no segment moves (speed 0, or no length):
             # every leg is at rest, its speed 0, at a segment with a speed.
-            at = next(i for i, pc in enumerate(pcs) if getattr(pc.item, "speed", None) is not None)
+            at = next(i for i, pc in enumerate(pcs) if pc.speed is not None)
             for leg in legs:
                 rows.add(
                     1,
@@ -647,7 +622,7 @@ def _speed_rows(
                 )
 
 
-def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, list[Group]]:
+def _stack(problem: Problem, rows: _Rows, pcs: Sequence[Piece]) -> tuple[Targets, list[Group]]:
     robot = problem.robot
     col = rows.column
     piece = col("piece").astype(np.int64)
@@ -659,16 +634,13 @@ def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, l
     pboxes = [_piece_box(pc) for pc in pcs]
     p_lo = np.array([b[0] for b in pboxes]).reshape(n, NVAR)
     p_hi = np.array([b[1] for b in pboxes]).reshape(n, NVAR)
-    p_start = np.array(
-        [pc.item.start if isinstance(pc.item, Segment) else np.zeros(3) for pc in pcs]
-    ).reshape(n, 3)
-    p_end = np.array(
-        [pc.item.end if isinstance(pc.item, Segment) else np.zeros(3) for pc in pcs]
-    ).reshape(n, 3)
-    seq_names = sorted({pc.item.euler_seq for pc in pcs})
-    p_seq = np.array([seq_names.index(pc.item.euler_seq) for pc in pcs], np.int64)
+    zero = np.zeros(3)
+    p_start = np.array([pc.start if pc.kind == "segment" else zero for pc in pcs]).reshape(n, 3)
+    p_end = np.array([pc.end if pc.kind == "segment" else zero for pc in pcs]).reshape(n, 3)
+    seq_names = sorted({pc.euler_seq for pc in pcs})
+    p_seq = np.array([seq_names.index(pc.euler_seq) for pc in pcs], np.int64)
     p_box = np.array([pc.kind == "box" for pc in pcs], np.int64)
-    p_ranged = np.array([pc.item.euler_range_deg is not None for pc in pcs], np.int64)
+    p_ranged = np.array([pc.euler_range_deg is not None for pc in pcs], np.int64)
 
     # Groups (family, kind of piece, orientation range, sequence), in order of appearance.
     nseq = max(1, len(seq_names))
@@ -938,8 +910,3 @@ def _as_iv(f: Any) -> Interval:
 
 def _nan_to(a: Array, value: float) -> Array:
     return np.where(np.isnan(a), value, a)
-
-
-def widen(lo: float, hi: float) -> tuple[float, float]:
-    """One float outward on each side."""
-    return float(down(lo)), float(up(hi))

@@ -27,7 +27,6 @@ from ..problem import (
     Problem,
     RailStroke,
     RobotKind,
-    Segment,
 )
 from .bnb import Bound, maximize
 from .intervals import down, up
@@ -276,9 +275,7 @@ def closed_form_seeds(
     if not len(t):
         return t, np.zeros((0, lo.shape[1]))
     family = np.array([g.family for g in model.groups])[T.group[t]]
-    segs = [
-        pc.item for pc in model.pieces if isinstance(pc.item, Segment)
-    ]  # pieces begin with them
+    segs = [pc for pc in model.pieces if pc.kind == "segment"]  # pieces begin with them
     piece = T.piece[t]
     rot = np.stack([s.rotation for s in segs])[piece]
     start = np.stack([s.start for s in segs])[piece]
@@ -314,18 +311,13 @@ def closed_form_seeds(
 
 
 def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
+    """The witness of a target at the item point ``x``: leg, pose (named as by check), angles."""
     T = model.targets
     pc = model.pieces[int(T.piece[target])]
     rec: dict[str, Any] = {"leg": int(T.leg[target]) + 1}
-    if pc.kind == "segment":
-        rec["pose"] = {"segment": pc.number, "lambda": float(x[2])}
-        name = getattr(pc.item, "name", None)
-        if name is not None:
-            rec["pose"]["name"] = name
-    else:
-        rec["pose"] = {"box": pc.number, "point": [float(v) for v in x[2:5]]}
+    rec["pose"] = pc.describe(x[2] if pc.kind == "segment" else x[2:5])
     rec["euler_deg"] = [float(v) for v in x[5:8]]
-    rec["euler_seq"] = pc.item.euler_seq
+    rec["euler_seq"] = pc.euler_seq
     m = int(T.motion[target])
     family = model.groups[int(T.group[target])].family
     if family in ("speed", "s_speed"):

@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gough_design.certify.gradient import Gradient, centered
-from gough_design.certify.intervals import DEG, PI, Interval, cos, sin, sqr, sqrt
+from gough_design.certify.intervals import DEG, Interval, cos, sin, sqr, sqrt
 
 flint.ctx.prec = 200
 ARB_PI = flint.arb.pi()
@@ -194,7 +194,6 @@ def test_trig_at_extrema(k: int) -> None:
 
 
 def test_constants_enclose() -> None:
-    assert inside(ARB_PI, float(PI.lo), float(PI.hi))
     assert inside(ARB_PI / 180, float(DEG.lo), float(DEG.hi))
 
 

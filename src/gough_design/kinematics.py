@@ -36,7 +36,6 @@ __all__ = [
     "box_cos_extremes",
     "box_edges",
     "box_length_extremes",
-    "cross_matrix",
     "leg_matrix",
     "ray_meets_box",
     "rays_meet_box",
@@ -59,11 +58,6 @@ def leg_matrix(u: Array, w: Array, P: Array) -> Array:
     array([-0.5 ,  0.25,  2.  ])
     """
     return np.column_stack([-np.asarray(u, float), np.asarray(w, float), np.asarray(P, float)])
-
-
-def cross_matrix(d: Array) -> Array:
-    """``[d]_x`` with ``[d]_x @ y = d x y``."""
-    return np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
 
 
 def _dot(a: Array, b: Array) -> Array:

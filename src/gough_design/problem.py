@@ -575,18 +575,6 @@ class Box:
             object.__setattr__(self, "euler_deg", np.asarray(rng.mean(axis=1)))
         object.__setattr__(self, "rotation", _shared_rotation(self.euler_deg, self.euler_seq))
 
-    @property
-    def corners(self) -> Vec:
-        """The 8 corners, (8, 3); corner k has bit j of k set where axis j is at ``hi``."""
-        k = np.arange(8)
-        bits = (k[:, None] >> np.arange(3)) & 1
-        return np.where(bits == 1, self.hi, self.lo)
-
-    @property
-    def edges(self) -> tuple[tuple[int, int], ...]:
-        """The 12 edges as pairs of corner indices (see :attr:`corners`)."""
-        return tuple((k, k | (1 << j)) for j in range(3) for k in range(8) if not k & (1 << j))
-
 
 @dataclass(frozen=True, eq=False)
 class LegVelocity:

@@ -50,11 +50,8 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "DEG",
     "Interval",
-    "PI",
-    "as_interval",
     "cos",
     "down",
-    "hull",
     "sin",
     "sqr",
     "sqrt",
@@ -312,16 +309,6 @@ def _trig(lo: Array, hi: Array, fn: Any, phase: float) -> Interval:
     return Interval(a, b)
 
 
-def as_interval(x: Any) -> Interval:
-    """An :class:`Interval` from an interval or exact float values."""
-    return x if isinstance(x, Interval) else Interval(x)
-
-
-def hull(a: Interval, b: Interval) -> Interval:
-    """The smallest interval holding both."""
-    return Interval(np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi))
-
-
 def sqr(x: Any) -> Any:
     """``x**2`` for an interval, an interval gradient or exact floats."""
     return x.sqr() if hasattr(x, "sqr") else Interval(x).sqr()
@@ -347,7 +334,5 @@ def _enclose_constant(value: float) -> Interval:
     return Interval(down(down(value)), up(up(value)))
 
 
-#: Enclosure of pi.
-PI = Interval(down(math.pi), up(math.pi))
 #: Enclosure of pi / 180, to turn degrees into radians.
 DEG = _enclose_constant(math.pi / 180.0)

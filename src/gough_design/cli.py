@@ -183,8 +183,7 @@ def write_answer(collection: dict[str, Any], output: str) -> str:
 
 def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
     """``"area 0.634 (15.8 % of the rectangle)"``, or per leg."""
-    lo_R1, lo_r1, hi_R1, hi_r1 = problem.plane.bounds
-    rectangle = (hi_R1 - lo_R1) * (hi_r1 - lo_r1)
+    rectangle = problem.plane.area
     if list(regions) == [None]:
         area = regions[None].area
         return f"area {significant(area)} ({100 * area / rectangle:.1f} % of the rectangle)"

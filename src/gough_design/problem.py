@@ -409,6 +409,17 @@ class DesignPlane:
         """Length of the rectangle's diagonal."""
         return math.hypot(self.R1[1] - self.R1[0], self.r1[1] - self.r1[0])
 
+    @property
+    def area(self) -> float:
+        """Area of the rectangle.
+
+        Examples
+        --------
+        >>> DesignPlane((0.0, 2.0), (0.5, 1.0)).area
+        1.0
+        """
+        return (self.R1[1] - self.R1[0]) * (self.r1[1] - self.r1[0])
+
 
 @dataclass(frozen=True, eq=False)
 class Segment:

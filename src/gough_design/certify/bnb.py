@@ -201,7 +201,7 @@ def maximize(
             break
         tg, blo, bhi = tg[keep], blo[keep], bhi[keep]
         glo, ghi = ev.grad_lo[keep], ev.grad_hi[keep]
-        _collapse(blo, bhi, glo, ghi, free)
+        collapse(blo, bhi, glo, ghi, free)
         tg, blo, bhi = _bisect(tg, blo, bhi, glo, ghi, free)
         peak = max(peak, len(tg))
     out = {}
@@ -253,8 +253,14 @@ def local_max(
     return y
 
 
-def _collapse(lo: Array, hi: Array, glo: Array, ghi: Array, free: NDArray[np.int64]) -> None:
-    """The monotonicity test, in place: move to the face where the maximum is."""
+def collapse(lo: Array, hi: Array, glo: Array, ghi: Array, free: NDArray[np.int64]) -> None:
+    """The monotonicity test, in place: move to the face where the maximum is.
+
+    For each column ``j`` of ``free`` where a box is wide, a derivative
+    enclosure ``[glo, ghi]`` of one sign collapses the box onto its face at
+    ``hi`` (non-decreasing) or at ``lo`` (non-increasing).  ``verify`` and
+    ``pave`` both use it, on the pose variables.
+    """
     for j in free:
         wide = lo[:, j] < hi[:, j]
         inc = wide & (glo[:, j] >= 0)

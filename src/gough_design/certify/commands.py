@@ -182,8 +182,7 @@ def pave_arguments(parser: argparse.ArgumentParser) -> None:
 
 def pave_summary(paving: Paving) -> str:
     """``"inner 1.99 (49.7 %), boundary 0.035, outer 1.98; 8123 boxes"``, per plane."""
-    lo_R1, lo_r1, hi_R1, hi_r1 = paving.problem.plane.bounds
-    rectangle = (hi_R1 - lo_R1) * (hi_r1 - lo_r1)
+    rectangle = paving.problem.plane.area
     parts = []
     for key in paving:
         inner = paving.area(key, "inner")

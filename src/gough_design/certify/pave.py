@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from ..errors import ProblemError
 from ..problem import Problem
-from .bnb import contributions
+from .bnb import collapse, contributions
 from .intervals import Interval, down, up
 from .models import Model, quiet
 
@@ -217,14 +217,13 @@ def _pave_plane(
 ) -> PlanePaving:
     model = Model(problem, problem.legs_of(key), for_pave=True)
     T = model.targets
-    x0, y0, x1, y1 = problem.plane.bounds
-    total_area = (x1 - x0) * (y1 - y0)
+    total_area = problem.plane.area
     done_boxes: list[Array] = []
     done_classes: list[NDArray[np.int8]] = []
     decided = 0.0
     cap = max(64, 4 * len(T))
 
-    nodes = np.array([[x0, y0, x1, y1]], float)
+    nodes = np.array([problem.plane.bounds], float)
     item_node = np.zeros(len(T), np.int64)
     tg = np.arange(len(T), dtype=np.int64)
     lo, hi = T.box_lo.copy(), T.box_hi.copy()
@@ -258,7 +257,7 @@ def _pave_plane(
         # What is left: open items of undecided boxes.
         tg, lo, hi = tg[open_], lo[open_], hi[open_]
         item_node, glo, ghi, mid = item_node[open_], glo[open_], ghi[open_], mid[open_]
-        _collapse(lo, hi, glo, ghi)
+        collapse(lo, hi, glo, ghi, _POSE)
         cw = contributions(lo, hi, glo, ghi, _POSE)
         cx = np.maximum(contributions(lo, hi, glo, ghi, _DESIGN), 0.0).sum(axis=1)
         pose_split = (cw.max(axis=1) > cx) & (count[item_node] < cap)
@@ -321,15 +320,6 @@ def _evaluate(
             acc = acc + Interval(ev.grad_lo[:, j], ev.grad_hi[:, j]) * dev
         out_lo[e] = np.where(np.isnan(acc.lo), -np.inf, acc.lo)
     return ev_hi, out_lo, glo, ghi, mid
-
-
-def _collapse(lo: Array, hi: Array, glo: Array, ghi: Array) -> None:
-    for j in _POSE:
-        wide = lo[:, j] < hi[:, j]
-        inc = wide & (glo[:, j] >= 0)
-        dec = wide & (ghi[:, j] <= 0) & ~inc
-        lo[inc, j] = hi[inc, j]
-        hi[dec, j] = lo[dec, j]
 
 
 def _bisect_pose(

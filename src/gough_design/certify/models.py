@@ -164,10 +164,16 @@ def _axis_index(letter: str) -> int:
 
 
 def rotate(x: Sequence[Num], ang: Sequence[Num], seq: str) -> tuple[Num, Num, Num]:
-    """``Rot(ang) @ x`` with SciPy's Euler convention (angles in degrees).
+    """An enclosure of ``Rot(ang) @ x`` with SciPy's Euler convention (angles in degrees).
 
     Lower case: extrinsic, ``Rot = R3 R2 R1`` (R1 applied first); upper
-    case: intrinsic, ``Rot = R1 R2 R3`` (R3 applied first).
+    case: intrinsic, ``Rot = R1 R2 R3`` (R3 applied first).  The angles are
+    floats, intervals or interval gradients; the result is an interval (or
+    gradient) enclosure, even for float angles.  Float rotations (the exact
+    engine's, and the certified engine's starting points) are the pieces'
+    matrices, :func:`gough_design.problem.rotation_matrix` (SciPy): one
+    convention, tested against SciPy and exact arithmetic for all 24
+    sequences in ``tests/test_rotation.py``.
     """
     order = (0, 1, 2) if seq.islower() else (2, 1, 0)
     X, Y, Z = x

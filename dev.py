@@ -5,7 +5,7 @@
     python3 dev.py run ...  set up .venv if needed, run gough-design with these arguments
     python3 dev.py test     set up .venv if needed, run the whole test suite
     python3 dev.py bench    set up .venv if needed, run the benchmarks
-    python3 dev.py lint     ruff and mypy
+    python3 dev.py lint     ruff check, ruff format --check, mypy (strict) on the package
 
 Needs nothing but python3: it makes a virtual environment in .venv and
 installs the package (editable) with its test extras from PyPI.
@@ -23,6 +23,13 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 PY = VENV / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
 STAMP = VENV / ".installed"
+
+#: What ``lint`` runs (``python -m`` each); mypy is strict by pyproject.toml's [tool.mypy].
+LINTERS = (
+    ("ruff", "check", "src", "tests", "bench"),
+    ("ruff", "format", "--check", "src", "tests", "bench"),
+    ("mypy", "src/gough_design"),
+)
 
 
 def run(*cmd: str | os.PathLike[str], here: bool = False) -> int:
@@ -76,9 +83,10 @@ def main(argv: list[str]) -> int:
         return status
     if job == "lint":
         setup()
-        return run(PY, "-m", "ruff", "check", "src", "tests", "bench") or run(
-            PY, "-m", "mypy", "src/gough_design"
-        )
+        failed = False
+        for check in LINTERS:
+            failed |= run(PY, "-m", *check) != 0  # every linter runs, whatever the others say
+        return 1 if failed else 0
     print(__doc__)
     return 0 if job == "help" else 2
 

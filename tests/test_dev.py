@@ -68,3 +68,55 @@ def test_run_passes_arguments_to_the_command_line(
     assert cmd == [str(dev.PY), "-m", "gough_design", *argv]
     assert kwargs["cwd"] is None  # relative paths are the user's
     assert "run ..." in dev.__doc__
+
+
+def test_lint_runs_every_linter_and_fails_if_any_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    dev, calls = _dev(tmp_path, monkeypatch)
+    (tmp_path / ".venv" / "bin").mkdir(parents=True)
+    (tmp_path / ".venv" / "bin" / "python").write_text("")
+    monkeypatch.setattr(dev, "setup", lambda extra="dev": None)
+    status = {"ruff check": 1}  # ruff check fails: the others still run
+
+    def call(cmd: list[str], **kwargs: Any) -> int:
+        calls.append(cmd[2:])
+        return status.get(" ".join(cmd[2:4]), 0)
+
+    monkeypatch.setattr(dev.subprocess, "call", call)
+    assert dev.main(["lint"]) == 1
+    assert calls == [
+        ["ruff", "check", "src", "tests", "bench"],
+        ["ruff", "format", "--check", "src", "tests", "bench"],
+        ["mypy", "src/gough_design"],
+    ]
+    status.clear()
+    assert dev.main(["lint"]) == 0
+
+
+def test_mypy_is_strict_on_the_package() -> None:
+    """``mypy src/gough_design`` (dev.py lint) is strict by the configuration itself."""
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
+    assert config["strict"] is True
+
+
+@pytest.mark.parametrize(("fail", "want"), [("", 0), ("test", 1), ("lint", 1)])
+def test_ci_runs_the_tests_and_the_linters(tmp_path: Path, fail: str, want: int) -> None:
+    """.ci/run calls ``dev.py test`` and ``dev.py lint``, both, and fails if either does."""
+    import os
+    import shutil
+    import subprocess
+
+    log = tmp_path / "calls"
+    fake = tmp_path / "python3"  # stands for python3 on PATH: records, fails on demand
+    fake.write_text('#!/bin/sh\necho "$*" >> "$LOG"\n[ "$2" = "$FAIL" ] && exit 3\nexit 0\n')
+    fake.chmod(0o755)
+    bash = shutil.which("bash")
+    assert bash is not None
+    env = {**os.environ, "PATH": f"{tmp_path}{os.pathsep}{os.environ['PATH']}"}
+    env.update(LOG=str(log), FAIL=fail)
+    done = subprocess.run([bash, str(ROOT / ".ci" / "run")], env=env, check=False)
+    assert done.returncode == want
+    assert log.read_text().splitlines() == ["dev.py test", "dev.py lint"]

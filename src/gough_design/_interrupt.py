@@ -27,7 +27,7 @@ affected: their SIGINT handling is restored after :func:`running`.
 
 from __future__ import annotations
 
-import _signal  # type: ignore[import-not-found]
+import _signal
 import os
 import sys
 

@@ -217,7 +217,8 @@ def _branch_e1(
         # enough.
         plain = (-g1 + s * np.sqrt(D)) / l1
         near = np.where(np.abs(q) > 1e-8 * np.abs(l1), c / q, plain)
-    return np.where(branch < 0, far, near)
+    out: Array = np.where(branch < 0, far, near)
+    return out
 
 
 def _pieces(N: Array, half: Array) -> Array:
@@ -520,7 +521,9 @@ class CurveSet:
         hi = np.maximum(P0, P1) + slack
         # Boxes clear of the region's bounding box: no shapely call needed.
         x0, y0, x1, y1 = within.bounds
-        keep = (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
+        keep: NDArray[np.bool_] = (
+            (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
+        )
         test = np.flatnonzero(keep)
         if not test.size:
             return keep
@@ -571,7 +574,8 @@ class _BoundaryCells:
 
     def _index(self, xy: Array) -> NDArray[np.intp]:
         cells = np.floor((xy - self.origin) / self.cell).astype(np.intp)
-        return np.clip(cells, 0, self.N - 1)
+        out: NDArray[np.intp] = np.clip(cells, 0, self.N - 1)
+        return out
 
     def meets(self, lo: Array, hi: Array) -> NDArray[np.bool_]:
         """Whether each box [lo, hi] (k, 2) meets a marked cell."""
@@ -617,7 +621,8 @@ def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
 def _gradient(Q: Array, xy: Array) -> Array:
     """Gradients of ``x^T Q x`` at points, for conics ``Q`` (k, 3, 3) and points (k, 2)."""
     h = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
-    return 2 * np.einsum("kij,kj->ki", Q[:, :2, :], h)
+    out: Array = 2 * np.einsum("kij,kj->ki", Q[:, :2, :], h)
+    return out
 
 
 def _densify(line: Array, step: float) -> Array:

@@ -61,7 +61,8 @@ def leg_matrix(u: Array, w: Array, P: Array) -> Array:
 
 
 def _dot(a: Array, b: Array) -> Array:
-    return np.einsum("...i,...i->...", a, b)
+    out: Array = np.einsum("...i,...i->...", a, b)
+    return out
 
 
 def _critical(X0: Array, d: Array, a: Array) -> tuple[Array, NDArray[np.bool_], Array]:

@@ -236,14 +236,14 @@ class _Ctx:
     def leg_vector(self) -> tuple[Num, Num, Num]:
         """``P + r1 w - R1 u``: the Gough leg, the sliding robot's ``D``."""
         u = self.vec("u")
-        return tuple(self.P[k] + self.r1 * self.w[k] - self.R1 * u[k] for k in range(3))  # type: ignore[return-value]
+        return tuple(self.P[k] + self.r1 * self.w[k] - self.R1 * u[k] for k in range(3))
 
     def point_velocity(self) -> tuple[Num, Num, Num]:
         """Velocity of B: ``V`` or ``V + omega x (r1 w)``."""
         V = self.vec("V")
         if self.group.family.endswith("twist"):
             turn = _cross(self.vec("omega"), self.w)
-            return tuple(V[k] + self.r1 * turn[k] for k in range(3))  # type: ignore[return-value]
+            return tuple(V[k] + self.r1 * turn[k] for k in range(3))
         return V
 
 
@@ -791,7 +791,7 @@ class Model:
         else:
             wf = p["w_fixed"]
             w = (wf[:, 0], wf[:, 1], wf[:, 2])
-        return R1, r1, P, w, ang  # type: ignore[return-value]
+        return R1, r1, P, w, ang
 
     def _objective(self, g: Group, tgt: NDArray[np.int64], x: list[Num]) -> Num:
         p = self._params(tgt)

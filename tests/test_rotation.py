@@ -159,7 +159,8 @@ def pieces_rotation(deg: list[float], seq: str) -> np.ndarray:
         constraints=(LegLength(0.5, 2.0),),
     )
     (piece,) = pieces(problem)
-    assert piece.euler_seq == seq and piece.orientation_range()[:, 0].tolist() == deg
+    assert piece.euler_seq == seq and piece.euler_deg is not None
+    assert piece.euler_deg.tolist() == deg
     return piece.rotation
 
 

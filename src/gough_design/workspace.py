@@ -3,9 +3,8 @@
 A segment is one piece; a box is one piece too, whose extremes come from its
 12 edges and from the line/ray tests of :mod:`gough_design.kinematics`.  The
 exact engine reads a piece's rotation and corners; the certified engine
-(:mod:`gough_design.certify.models`) its ranges of position and orientation
-(:meth:`Piece.position_range`, :meth:`Piece.orientation_range`).  Both name a
-pose the same way (:meth:`Piece.describe`).
+(:mod:`gough_design.certify.models`) its ends or corners and its Euler angles
+or their ranges.  Both name a pose the same way (:meth:`Piece.describe`).
 """
 
 from __future__ import annotations
@@ -84,27 +83,6 @@ class Piece:
             return _frozen(np.stack([self.start, self.end]))
         bits = ((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1
         return _frozen(np.where(bits, self.end, self.start))
-
-    def position_range(self) -> Array:
-        """(3, 2) ``[lo, hi]`` of the position variables: ``lambda`` (then 0, 0), or C's box.
-
-        Examples
-        --------
-        >>> from gough_design import demo_problem
-        >>> pieces(demo_problem())[0].position_range().tolist()
-        [[0.0, 1.0], [0.0, 0.0], [0.0, 0.0]]
-        """
-        if self.kind == "segment":
-            return np.array([[0.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
-        return np.stack([self.start, self.end], axis=1)
-
-    def orientation_range(self) -> Array:
-        """(3, 2) ``[lo, hi]`` of the Euler angles in degrees (``lo = hi``: a fixed one)."""
-        if self.euler_range_deg is not None:
-            return np.array(self.euler_range_deg, dtype=float)
-        if self.euler_deg is None:
-            raise ValueError(f"{self.kind} {self.number}: built without its Euler angles")
-        return np.stack([self.euler_deg, self.euler_deg], axis=1)
 
     def describe(self, where: Array | float) -> dict[str, object]:
         """The contract's pose record: segment number and lambda, or box and point."""

@@ -379,12 +379,25 @@ def path_velocity(c: LegVelocity, pc: Piece) -> Array | None:
 
 
 def _piece_box(pc: Piece) -> tuple[Array, Array]:
-    """The piece's item box: design columns 0, then its position and orientation ranges."""
+    """The piece's item box: design columns 0, then its position and orientation ranges.
+
+    Position: ``lambda`` in ``[0, 1]`` on a segment, C's box in a box; orientation:
+    the Euler range, or the fixed angles (a thin range).
+    """
     lo = np.zeros(NVAR)
     hi = np.zeros(NVAR)
-    position, orientation = pc.position_range(), pc.orientation_range()
-    lo[2:5], hi[2:5] = position[:, 0], position[:, 1]
-    lo[5:8], hi[5:8] = orientation[:, 0], orientation[:, 1]
+    if pc.kind == "segment":
+        hi[2] = 1.0
+    else:
+        lo[2:5] = pc.start
+        hi[2:5] = pc.end
+    if pc.euler_range_deg is not None:
+        lo[5:8] = pc.euler_range_deg[:, 0]
+        hi[5:8] = pc.euler_range_deg[:, 1]
+    elif pc.euler_deg is not None:
+        lo[5:8] = hi[5:8] = pc.euler_deg
+    else:
+        raise ValueError(f"{pc.kind} {pc.number}: a piece without its Euler angles")
     return lo, hi
 
 

@@ -45,14 +45,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import (
-    Box,
     Branch,
     Problem,
     RobotKind,
-    Segment,
 )
+from ..workspace import Piece, pieces
 from .gradient import Gradient, centered
-from .intervals import DEG, Interval, cos, down, sin, sqr, sqrt, up
+from .intervals import DEG, Interval, cos, sin, sqr, sqrt
 
 __all__ = [
     "NVAR",
@@ -70,9 +69,6 @@ Num = Any  # float array, Interval or Gradient
 
 #: Number of variables of an item box: R1, r1, t1, t2, t3, a1, a2, a3.
 NVAR = 8
-DESIGN = (0, 1)
-POSITION = (2, 3, 4)
-ANGLES = (5, 6, 7)
 
 
 # --- the targets -------------------------------------------------------------------
@@ -164,10 +160,16 @@ def _axis_index(letter: str) -> int:
 
 
 def rotate(x: Sequence[Num], ang: Sequence[Num], seq: str) -> tuple[Num, Num, Num]:
-    """``Rot(ang) @ x`` with SciPy's Euler convention (angles in degrees).
+    """An enclosure of ``Rot(ang) @ x`` with SciPy's Euler convention (angles in degrees).
 
     Lower case: extrinsic, ``Rot = R3 R2 R1`` (R1 applied first); upper
-    case: intrinsic, ``Rot = R1 R2 R3`` (R3 applied first).
+    case: intrinsic, ``Rot = R1 R2 R3`` (R3 applied first).  The angles are
+    floats, intervals or interval gradients; the result is an interval (or
+    gradient) enclosure, even for float angles.  Float rotations (the exact
+    engine's, and the certified engine's starting points) are the pieces'
+    matrices, :func:`gough_design.problem.rotation_matrix` (SciPy): one
+    convention, tested against SciPy and exact arithmetic for all 24
+    sequences in ``tests/test_rotation.py``.
     """
     order = (0, 1, 2) if seq.islower() else (2, 1, 0)
     X, Y, Z = x
@@ -230,14 +232,14 @@ class _Ctx:
     def leg_vector(self) -> tuple[Num, Num, Num]:
         """``P + r1 w - R1 u``: the Gough leg, the sliding robot's ``D``."""
         u = self.vec("u")
-        return tuple(self.P[k] + self.r1 * self.w[k] - self.R1 * u[k] for k in range(3))  # type: ignore[return-value]
+        return tuple(self.P[k] + self.r1 * self.w[k] - self.R1 * u[k] for k in range(3))
 
     def point_velocity(self) -> tuple[Num, Num, Num]:
         """Velocity of B: ``V`` or ``V + omega x (r1 w)``."""
         V = self.vec("V")
         if self.group.family.endswith("twist"):
             turn = _cross(self.vec("omega"), self.w)
-            return tuple(V[k] + self.r1 * turn[k] for k in range(3))  # type: ignore[return-value]
+            return tuple(V[k] + self.r1 * turn[k] for k in range(3))
         return V
 
 
@@ -356,50 +358,42 @@ def _never_exceeds(V: Array, bound: float, rail: Array | None = None) -> bool:
     return all(Vq[i] == c * e[i] for i in range(3)) and c * c <= b2
 
 
-@dataclass(frozen=True)
-class _Piece:
-    kind: str
-    number: int  #: from 1 within its kind
-    item: Segment | Box
-
-
-def pieces(problem: Problem) -> list[_Piece]:
-    """Segments then boxes, in file order."""
-    out = [_Piece("segment", k, s) for k, s in enumerate(problem.segments, start=1)]
-    out += [_Piece("box", k, b) for k, b in enumerate(problem.boxes, start=1)]
-    return out
-
-
 #: The ``motion`` of a target whose velocity is its segment's path velocity.
 PATH = np.iinfo(np.int64).max
 
 
-def path_velocity(along_path: bool, pc: _Piece) -> Array | None:
+def path_velocity(along_path: bool, pc: Piece) -> Array | None:
     """The path velocity a ``leg_velocity`` constraint checks on piece ``pc``, if any.
 
     With ``along_path``, a segment with a speed (and a length) moves at
     ``speed * (to - from) / |to - from|``: one more velocity, on that
     segment only.
     """
-    if not along_path or not isinstance(pc.item, Segment):
+    if not along_path or pc.kind != "segment":
         return None
-    return pc.item.path_velocity
+    return pc.velocity
 
 
-def _piece_box(pc: _Piece) -> tuple[Array, Array]:
+def _piece_box(pc: Piece) -> tuple[Array, Array]:
+    """The piece's item box: design columns 0, then its position and orientation ranges.
+
+    Position: ``lambda`` in ``[0, 1]`` on a segment, C's box in a box; orientation:
+    the Euler range, or the fixed angles (a thin range).
+    """
     lo = np.zeros(NVAR)
     hi = np.zeros(NVAR)
-    it = pc.item
-    if isinstance(it, Segment):
+    if pc.kind == "segment":
         hi[2] = 1.0
     else:
-        lo[2:5] = it.lo
-        hi[2:5] = it.hi
-    if it.euler_range_deg is not None:
-        lo[5:8] = it.euler_range_deg[:, 0]
-        hi[5:8] = it.euler_range_deg[:, 1]
+        lo[2:5] = pc.start
+        hi[2:5] = pc.end
+    if pc.euler_range_deg is not None:
+        lo[5:8] = pc.euler_range_deg[:, 0]
+        hi[5:8] = pc.euler_range_deg[:, 1]
+    elif pc.euler_deg is not None:
+        lo[5:8] = hi[5:8] = pc.euler_deg
     else:
-        lo[5:8] = hi[5:8] = it.euler_deg
+        raise ValueError(f"{pc.kind} {pc.number}: a piece without its Euler angles")
     return lo, hi
 
 
@@ -484,7 +478,7 @@ class _Builder:
         rows: _Rows,
         quantities: list[Quantity],
         problem: Problem,
-        pcs: list[_Piece],
+        pcs: Sequence[Piece],
         legs: Sequence[int],
         for_pave: bool,
         j: int,
@@ -537,9 +531,7 @@ class _Builder:
         return _never_exceeds(V, bound, rail)
 
     def resting_piece(self) -> int:
-        return next(
-            i for i, pc in enumerate(self._pcs) if getattr(pc.item, "speed", None) is not None
-        )
+        return next(i for i, pc in enumerate(self._pcs) if pc.speed is not None)
 
     def cos_enclosure(self, degrees: float) -> tuple[float, float]:
         cm = (Interval(degrees) * DEG).cos()
@@ -571,7 +563,7 @@ def build(
     return targets, groups, quantities
 
 
-def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, list[Group]]:
+def _stack(problem: Problem, rows: _Rows, pcs: Sequence[Piece]) -> tuple[Targets, list[Group]]:
     robot = problem.robot
     col = rows.column
     piece = col("piece").astype(np.int64)
@@ -583,16 +575,13 @@ def _stack(problem: Problem, rows: _Rows, pcs: list[_Piece]) -> tuple[Targets, l
     pboxes = [_piece_box(pc) for pc in pcs]
     p_lo = np.array([b[0] for b in pboxes]).reshape(n, NVAR)
     p_hi = np.array([b[1] for b in pboxes]).reshape(n, NVAR)
-    p_start = np.array(
-        [pc.item.start if isinstance(pc.item, Segment) else np.zeros(3) for pc in pcs]
-    ).reshape(n, 3)
-    p_end = np.array(
-        [pc.item.end if isinstance(pc.item, Segment) else np.zeros(3) for pc in pcs]
-    ).reshape(n, 3)
-    seq_names = sorted({pc.item.euler_seq for pc in pcs})
-    p_seq = np.array([seq_names.index(pc.item.euler_seq) for pc in pcs], np.int64)
+    zero = np.zeros(3)
+    p_start = np.array([pc.start if pc.kind == "segment" else zero for pc in pcs]).reshape(n, 3)
+    p_end = np.array([pc.end if pc.kind == "segment" else zero for pc in pcs]).reshape(n, 3)
+    seq_names = sorted({pc.euler_seq for pc in pcs})
+    p_seq = np.array([seq_names.index(pc.euler_seq) for pc in pcs], np.int64)
     p_box = np.array([pc.kind == "box" for pc in pcs], np.int64)
-    p_ranged = np.array([pc.item.euler_range_deg is not None for pc in pcs], np.int64)
+    p_ranged = np.array([pc.euler_range_deg is not None for pc in pcs], np.int64)
 
     # Groups (family, kind of piece, orientation range, sequence), in order of appearance.
     nseq = max(1, len(seq_names))
@@ -737,7 +726,7 @@ class Model:
         else:
             wf = p["w_fixed"]
             w = (wf[:, 0], wf[:, 1], wf[:, 2])
-        return R1, r1, P, w, ang  # type: ignore[return-value]
+        return R1, r1, P, w, ang
 
     def _objective(self, g: Group, tgt: NDArray[np.int64], x: list[Num]) -> Num:
         p = self._params(tgt)
@@ -862,8 +851,3 @@ def _as_iv(f: Any) -> Interval:
 
 def _nan_to(a: Array, value: float) -> Array:
     return np.where(np.isnan(a), value, a)
-
-
-def widen(lo: float, hi: float) -> tuple[float, float]:
-    """One float outward on each side."""
-    return float(down(lo)), float(up(hi))

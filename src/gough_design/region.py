@@ -689,12 +689,13 @@ def _sharpen(
 
     def side(p: Array) -> NDArray[np.intp]:
         """Bit mask of the rectangle's sides each point lies on."""
-        return (
+        mask: NDArray[np.intp] = (
             (np.abs(p[:, 0] - X0) <= edge) * 1
             + (np.abs(p[:, 0] - X1) <= edge) * 2
             + (np.abs(p[:, 1] - Y0) <= edge) * 4
             + (np.abs(p[:, 1] - Y1) <= edge) * 8
         )
+        return mask
 
     sharp_idx: list[int] = []
     for s0, n in zip(start, sizes, strict=True):

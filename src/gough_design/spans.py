@@ -68,7 +68,8 @@ def span_params(rows: Array, R1: Array, r1: Array) -> Array:
     X0 = S - R1[:, None] * u + r1[:, None] * w
 
     def dot(x: Array, y: Array) -> Array:
-        return np.einsum("ij,ij->i", x, y)
+        out: Array = np.einsum("ij,ij->i", x, y)
+        return out
 
     x0d, dd = dot(X0, d), dot(d, d)
     da, x0a = dot(d, a), dot(X0, a)

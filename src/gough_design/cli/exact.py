@@ -138,7 +138,8 @@ def _pose(pose: dict[str, Any] | None) -> str:
 
 def _row(row: dict[str, Any], constraint: Any) -> tuple[str, str, str]:
     """(worst value, leg, pose) of one ``check`` record, in words (the kind's ``row``)."""
-    return constraint.row(row, _number, _pose)
+    cells: tuple[str, str, str] = constraint.row(row, _number, _pose)
+    return cells
 
 
 def check_table(answer: Mapping[str, Any], problem: Problem) -> str:

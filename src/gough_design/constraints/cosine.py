@@ -147,8 +147,11 @@ def cos_pinches(items: Sequence[CosItem]) -> Owned:
     )
     n = rowcross(a, dh)
     n /= np.sqrt(rowdot(n, n))[:, None]
+
     # Every (edge, end, sign): the end P, the direction X^, and S for the edge.
-    four = lambda x: np.concatenate([x, x, x, x])  # noqa: E731
+    def four(x: NDArray[Any]) -> NDArray[Any]:
+        return np.concatenate([x, x, x, x])
+
     P = np.concatenate([starts, starts + disp, starts, starts + disp])
     sign = np.repeat([1.0, 1.0, -1.0, -1.0], len(k))[:, None]
     Xh = four(v) + sign * four(np.sqrt(gamma2)[:, None] * n)

@@ -57,7 +57,10 @@ def length_pinches(items: Sequence[tuple[LegPose, float]]) -> Owned:
         return no_owned()
     starts, disp, ud, wd, norm, u, w, L = (x[keep] for x in (starts, disp, ud, wd, norm, u, w, L))
     eo = eo[keep]
-    two = lambda x: np.concatenate([x, x])  # noqa: E731
+
+    def two(x: NDArray[Any]) -> NDArray[Any]:
+        return np.concatenate([x, x])
+
     P = np.concatenate([starts, starts + disp])
     d, u, w, L, eo = two(disp), two(u), two(w), two(L), two(eo)
     ud, wd, norm = two(ud), two(wd), two(norm)

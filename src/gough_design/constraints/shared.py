@@ -120,7 +120,8 @@ def by_group(owned: Owned, group: Sequence[int], n: int) -> list[Pinches]:
 
 
 def rowdot(x: Array, y: Array) -> Array:
-    return np.einsum("ij,ij->i", x, y)
+    out: Array = np.einsum("ij,ij->i", x, y)
+    return out
 
 
 def rowcross(x: Array, y: Array) -> Array:

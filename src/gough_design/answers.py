@@ -17,6 +17,8 @@ from typing import Any, NotRequired, TypedDict
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .vocabulary import Verdict
+
 __all__ = [
     "CheckAnswer",
     "CheckRecord",
@@ -169,7 +171,7 @@ def verdict(ok: bool | None) -> str:
     >>> verdict(True), verdict(False), verdict(None)
     ('feasible', 'infeasible', 'undecided')
     """
-    return "feasible" if ok is True else ("infeasible" if ok is False else "undecided")
+    return Verdict.of(ok)
 
 
 def design_record(R1: ArrayLike, r1: ArrayLike) -> Design:

@@ -38,6 +38,7 @@ from .constraints import Constraint
 from .output import significant
 from .problem import Problem
 from .region import correct_region, design_curves
+from .vocabulary import BoxClass
 
 __all__ = [
     "DISPLAY_RELATIVE_TOLERANCE",
@@ -58,7 +59,7 @@ Key = int | None
 PavingBox = tuple[tuple[float, float, float, float], str]
 
 #: The classes a paving box may have.
-PAVING_CLASSES = ("inner", "boundary", "outer")
+PAVING_CLASSES = tuple(BoxClass)
 
 # Okabe & Ito's palette: distinguishable with every common colour-vision
 # deficiency, and in greyscale print.

@@ -49,6 +49,7 @@ from ..problem import (
     Problem,
     RobotKind,
 )
+from ..vocabulary import Family, Transform
 from ..workspace import Piece, pieces
 from .gradient import Gradient, centered
 from .intervals import DEG, Interval, cos, sin, sqr, sqrt
@@ -79,14 +80,12 @@ class Quantity:
     """One reported worst value of one constraint (``max_speed``, ``min_length``...).
 
     ``transform`` maps the maximum of the targets' objective onto the
-    reported value: ``"max"`` (itself), ``"min"`` (its opposite: the targets
-    maximise ``-f``), ``"angle"`` (``arccos(-max)`` in degrees: the targets
-    maximise ``-cos``).
+    reported value (a :class:`~gough_design.vocabulary.Transform`).
     """
 
     constraint: int  #: index of the constraint (from 0); -1 for reachability
     name: str
-    transform: str
+    transform: Transform
     share: float = 1.0  #: the share of an explicit ``eps`` its enclosure may take
 
 
@@ -121,7 +120,7 @@ class Targets:
 class Group:
     """Targets evaluated by one code path."""
 
-    family: str
+    family: Family
     piece_kind: str  #: "segment" or "box"
     ranged: bool  #: orientation range (else the rotation is precomputed)
     seq: str
@@ -309,16 +308,16 @@ def _slide_speed(c: _Ctx) -> Num:
     return ve + (_dot(D, perp) - s * _dot(e, perp)) / eAB
 
 
-_FAMILIES: dict[str, Callable[[_Ctx], Num]] = {
-    "speed": _gough_speed,
-    "twist": _gough_speed,
-    "length": _gough_length,
-    "cos_base": _gough_cos,
-    "cos_platform": _gough_cos,
-    "s_disc": _slide_disc,
-    "s_stroke": _slide_s,
-    "s_speed": _slide_speed,
-    "s_twist": _slide_speed,
+_FAMILIES: dict[Family, Callable[[_Ctx], Num]] = {
+    Family.SPEED: _gough_speed,
+    Family.TWIST: _gough_speed,
+    Family.LENGTH: _gough_length,
+    Family.COS_BASE: _gough_cos,
+    Family.COS_PLATFORM: _gough_cos,
+    Family.S_DISC: _slide_disc,
+    Family.S_STROKE: _slide_s,
+    Family.S_SPEED: _slide_speed,
+    Family.S_TWIST: _slide_speed,
 }
 
 
@@ -495,7 +494,7 @@ class _Builder:
         self.piece_count = len(pcs)
 
     def quantity(self, name: str, transform: str, share: float = 1.0) -> int:
-        self._quantities.append(Quantity(self._j, name, transform, share))
+        self._quantities.append(Quantity(self._j, name, Transform(transform), share))
         return len(self._quantities) - 1
 
     def each_pose(
@@ -555,7 +554,7 @@ def build(
     pcs = pieces(problem)
     if problem.robot.kind is RobotKind.SLIDING:
         reach = _Builder(rows, quantities, problem, pcs, legs, for_pave, -1)
-        q = reach.quantity("min_discriminant", "min")
+        q = reach.quantity("min_discriminant", Transform.MIN)
         reach.each_pose(q, "s_disc", -1.0, (0.0, 0.0), strict=True)
     for j, c in enumerate(problem.constraints):
         c.certified_rows(_Builder(rows, quantities, problem, pcs, legs, for_pave, j))

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from ..constraints.kind import Constraint
 from ..errors import ProblemError
 from ..problem import Problem
+from ..vocabulary import BoxClass
 from .bnb import collapse, contributions
 from .intervals import Interval, down, up
 from .models import Model, quiet
@@ -54,7 +55,7 @@ PavingBox = tuple[tuple[float, float, float, float], str]
 Progress = Callable[[float, str], None]
 
 #: Box classes, in the order of their codes.
-CLASSES = ("inner", "boundary", "outer")
+CLASSES = tuple(BoxClass)
 INNER, BOUNDARY, OUTER = 0, 1, 2
 
 #: Items evaluated in one vectorised batch (bounds the memory).

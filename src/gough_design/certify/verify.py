@@ -22,6 +22,7 @@ from ..errors import ProblemError
 from ..evaluate import per_leg
 from ..kinematics import segment_cos_extremes, segment_length_extremes
 from ..problem import Problem, RobotKind
+from ..vocabulary import Transform, Verdict
 from .bnb import Bound, maximize
 from .intervals import down, up
 from .models import PATH, Model, Quantity, quiet
@@ -41,9 +42,9 @@ Array = NDArray[np.float64]
 
 def reported(q: Quantity, L: float, U: float) -> tuple[float, float]:
     """The reported interval of a quantity from the enclosure of its maximum objective."""
-    if q.transform == "max":
+    if q.transform is Transform.MAX:
         return L, U
-    if q.transform == "min":
+    if q.transform is Transform.MIN:
         return -U, -L
     # angle: the targets maximise -cos; the largest angle is arccos(-max).
     lo = math.degrees(math.acos(min(1.0, max(-1.0, -L))))
@@ -208,17 +209,13 @@ def _verify(
     if sliding:
         q = reach_q[0]
         rec = _quantity(model, q, bounds[q])
-        rec["verdict"] = {True: "feasible", False: "infeasible", None: "undecided"}[reachable]
+        rec["verdict"] = Verdict.of(reachable)
         out["reachability"] = rec
         verdicts.append(rec["verdict"])
-    verdict = (
-        "infeasible"
-        if "infeasible" in verdicts
-        else ("undecided" if "undecided" in verdicts else "feasible")
-    )
+    verdict = Verdict.all_of(verdicts)
     head: dict[str, Any] = {
         "verdict": verdict,
-        "feasible": {"feasible": True, "infeasible": False}.get(verdict),
+        "feasible": verdict.ok,
         "design": design_record(R1v, r1v),
         "eps": eps if eps is not None else {"relative": DEFAULT_RELATIVE_EPS},
         "constraints": records,
@@ -394,7 +391,7 @@ def _record(
 ) -> VerifyRecord:
     if not reachable:
         rec: dict[str, Any] = {"kind": c.kind}
-        rec["verdict"] = "infeasible" if reachable is False else "undecided"
+        rec["verdict"] = Verdict.of(reachable)
         rec["ok"] = False if reachable is False else None
         rec["reason"] = "some pose is unreachable" if reachable is False else "reachability"
         return cast(VerifyRecord, rec)

@@ -23,6 +23,7 @@ from ..errors import ProblemError
 from ..problem import Joint, Problem
 from ..spans import Carrier, Pinches
 from ..values import real, unit_rows, vector
+from ..vocabulary import Side
 from ..workspace import Piece
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
 from .kind import Constraint, Limit, Rows, register
@@ -209,7 +210,7 @@ class JointAngle(Constraint):
         return 10.0
 
     def limits(self, reported: Collection[str]) -> list[Limit]:
-        return [Limit("max_angle_deg", "max", self.max_deg)]
+        return [Limit("max_angle_deg", Side.MAX, self.max_deg)]
 
     def bounds_record(self) -> dict[str, Any]:
         return {"joint": self.joint.value, "max_deg": self.max_deg}

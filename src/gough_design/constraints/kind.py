@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from ..answers import verdict
 from ..errors import ProblemError, UnsupportedError
 from ..problem import RobotKind
+from ..vocabulary import Side, Verdict
 
 if TYPE_CHECKING:
     from ..answers import CheckRecord, Pose
@@ -84,7 +85,7 @@ class Limit(NamedTuple):
     """
 
     name: str
-    side: str
+    side: Side
     bound: float
 
     def holds(self, lo: float, hi: float) -> bool | None:
@@ -96,7 +97,7 @@ class Limit(NamedTuple):
         >>> Limit("max_speed", "max", 1.0).holds(0.5, 0.9), Limit("m", "min", 1.0).holds(0.5, 2)
         (True, None)
         """
-        if self.side == "max":
+        if self.side == Side.MAX:
             return True if hi <= self.bound else (False if lo > self.bound else None)
         return True if lo >= self.bound else (False if hi < self.bound else None)
 
@@ -377,25 +378,16 @@ class Constraint(abc.ABC):
             rec[name] = found.record(name)
         ok: dict[str, bool | None] = {}
         for limit in self.limits(found.names):
-            lo, hi = found.value(limit.name)
-            if limit.side == "max":
-                ok[limit.name] = (
-                    True if hi <= limit.bound else (False if lo > limit.bound else None)
-                )
-            else:
-                ok[limit.name] = (
-                    True if lo >= limit.bound else (False if hi < limit.bound else None)
-                )
+            ok[limit.name] = limit.holds(*found.value(limit.name))
         rec.update(self.bounds_record())
         for name, (source, divisor) in self.derived(found.names).items():
             rec[name] = found.enclosure(*found.divided(source, divisor))
         for name, v in ok.items():
             if "witness" in rec[name]:
                 rec[name]["verdict"] = verdict(v)
-        values = list(ok.values())
-        feasible = False if False in values else (None if None in values else True)
-        rec["verdict"] = verdict(feasible)
-        rec["ok"] = feasible
+        overall = Verdict.all_of(verdict(v) for v in ok.values())
+        rec["verdict"] = overall
+        rec["ok"] = overall.ok
         return rec
 
     def bounds_record(self) -> dict[str, Any]:

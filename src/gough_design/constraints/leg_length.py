@@ -23,6 +23,7 @@ from ..errors import ProblemError
 from ..problem import Problem
 from ..spans import Carrier, Pinches
 from ..values import real
+from ..vocabulary import Side
 from .kind import Constraint, Limit, Rows, register
 from .length import face_pinches, length_carriers, length_extremes, length_pinches
 from .poses import LegPose, as_points, leg_poses
@@ -145,9 +146,9 @@ def range_limits(
     """The limits of an optional (min, max) pair on quantities ``names`` (min's, max's)."""
     out = []
     if lo is not None and names[0] in reported:
-        out.append(Limit(names[0], "min", lo))
+        out.append(Limit(names[0], Side.MIN, lo))
     if hi is not None and names[1] in reported:
-        out.append(Limit(names[1], "max", hi))
+        out.append(Limit(names[1], Side.MAX, hi))
     return out
 
 

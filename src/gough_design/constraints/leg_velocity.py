@@ -27,6 +27,7 @@ from ..kinematics import segment_cos_extremes, segment_cos_range
 from ..problem import Problem, RobotKind
 from ..spans import Carrier, Pinches
 from ..values import positive_reals, reals, vector
+from ..vocabulary import Side
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
 from .kind import Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
@@ -396,8 +397,8 @@ class LegVelocity(Constraint):
 
     def limits(self, reported: Collection[str]) -> list[Limit]:
         if "max_ratio" in reported:
-            return [Limit("max_ratio", "max", 1.0)]
-        return [Limit("max_speed", "max", float(self.max[0]))]
+            return [Limit("max_ratio", Side.MAX, 1.0)]
+        return [Limit("max_speed", Side.MAX, float(self.max[0]))]
 
     def derived(self, reported: Collection[str]) -> dict[str, tuple[str, float]]:
         # One bound for every leg: the ratio is the speed divided by it.

@@ -27,8 +27,11 @@ __all__ = [
     "JointAngleCheck",
     "LegLengthCheck",
     "LegVelocityCheck",
+    "PavingCollection",
+    "PavingFeature",
     "Pose",
     "QuantityEnclosure",
+    "TightestAnswer",
     "VerifyAnswer",
     "VerifyRecord",
     "Witness",
@@ -161,6 +164,33 @@ class VerifyAnswer(TypedDict):
     constraints: list[VerifyRecord]
     reachability: NotRequired[dict[str, Any]]
     stats: dict[str, int]
+
+
+class TightestAnswer(TypedDict):
+    """The ``tightest`` answer: the smallest bound any design allows, and that design."""
+
+    constraint: int  #: counted from 1 in file order
+    kind: str
+    which: str  #: ``"max"`` or ``"min"``
+    bound: float
+    design: dict[str, float] | list[dict[str, float]]
+    confirmed: bool
+
+
+class PavingFeature(TypedDict):
+    """One box of a paving: a GeoJSON ``Polygon`` feature."""
+
+    type: str
+    geometry: dict[str, Any]
+    properties: dict[str, Any]  #: ``class``, ``leg``, ``eps``
+
+
+class PavingCollection(TypedDict):
+    """``pave``'s answer as written: a GeoJSON ``FeatureCollection`` of boxes."""
+
+    type: str
+    features: list[PavingFeature]
+    properties: dict[str, Any]  #: ``title``, ``eps``, ``R1``, ``r1`` (the rectangle)
 
 
 def verdict(ok: bool | None) -> str:

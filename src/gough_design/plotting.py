@@ -38,7 +38,7 @@ from .constraints import Constraint
 from .output import significant
 from .problem import Problem
 from .region import correct_region, design_curves
-from .vocabulary import BoxClass
+from .vocabulary import BoxClass, Side
 
 __all__ = [
     "DISPLAY_RELATIVE_TOLERANCE",
@@ -670,16 +670,16 @@ def levels_figure(
     """
     from matplotlib import colormaps
 
-    from .tightest import Bound, _which, _with_bound
+    from .tightest import side_of
 
     c = problem.constraints[constraint - 1]
-    side = _which(c, which, f"constraint[{constraint}]")
-    sign = -1.0 if side is Bound.MIN else 1.0
+    side = side_of(c, which, f"constraint[{constraint}]")
+    sign = -1.0 if side is Side.MIN else 1.0
     # Loosest first, so that tighter (smaller) regions are drawn on top.
     order = sorted(bounds, key=lambda b: -sign * b)
     regions = []
     for b in order:
-        changed = _with_bound(c, side, sign * b)
+        changed = c.with_bound(side, sign * b)
         cons = tuple(
             changed if j == constraint - 1 else d for j, d in enumerate(problem.constraints)
         )

@@ -25,10 +25,8 @@ the exact engine's tolerance, here ``1e-7`` of the rectangle's diagonal).
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 import shapely
@@ -36,14 +34,15 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 from shapely.geometry.base import BaseGeometry
 
-from .answers import plane_designs
+from .answers import TightestAnswer, plane_designs
 from .constraints import Constraint, LegLength
 from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
 from .problem import Problem
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
+from .vocabulary import Side
 
-__all__ = ["RELATIVE_ACCURACY", "Bound", "tightest"]
+__all__ = ["RELATIVE_ACCURACY", "side_of", "tightest"]
 
 Array = NDArray[np.float64]
 
@@ -55,18 +54,16 @@ _GRID = 64
 _ROUNDS = 40
 
 
-class Bound(enum.Enum):
-    """Which bound of a constraint is tightened."""
+def side_of(c: Constraint, bound: Side | str | None, key: str) -> Side:
+    """The bound of ``c`` to tighten (``None``: the kind's default), checked.
 
-    MAX = "max"  #: the smallest maximum
-    MIN = "min"  #: the largest minimum (leg length only)
-
-
-def _which(c: Constraint, bound: Bound | str | None, key: str) -> Bound:
-    b = Bound(bound) if isinstance(bound, str) else bound
+    ``MAX``: the smallest maximum; ``MIN``: the largest minimum (leg length
+    only).  ``key`` names the constraint in the one-line errors.
+    """
+    b = Side(bound) if isinstance(bound, str) else bound
     sides = type(c).tight_sides
     if b is None:
-        b = Bound(c.default_side())
+        b = Side(c.default_side())
     if b.value not in (sides or ("max",)):
         only = {"max": "maximum", "min": "minimum"}[sides[0] if sides else "max"]
         raise ProblemError(key, f"--bound {b.value}: a {c.kind} constraint has a {only} only")
@@ -75,12 +72,7 @@ def _which(c: Constraint, bound: Bound | str | None, key: str) -> Bound:
     return b
 
 
-def _with_bound(c: Constraint, which: Bound, t: float) -> Constraint:
-    """The constraint with its tightened bound set so that ``g <= t`` is allowed."""
-    return c.with_bound(which.value, t)
-
-
-def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None) -> dict[str, Any]:
+def tightest(problem: Problem, constraint: int, bound: Side | str | None = None) -> TightestAnswer:
     """The smallest bound of one constraint any design allows, and a design attaining it.
 
     Parameters
@@ -123,12 +115,12 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
             f"no constraint {constraint}; the problem has {len(problem.constraints)}",
         )
     c = problem.constraints[constraint - 1]
-    which = _which(c, bound, key)
+    which = side_of(c, bound, key)
     rest = [d for j, d in enumerate(problem.constraints) if j != constraint - 1]
     own = c.remainder(which.value)
     if own is not None:
         rest.append(own)
-    sign = 1.0 if which is Bound.MAX else -1.0
+    sign = 1.0 if which is Side.MAX else -1.0
 
     target = WorstCase(c, problem)
     checks = [WorstCase(d, problem) for d in rest]
@@ -150,7 +142,7 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
             r1m = np.repeat(np.asarray(r1, float)[:, None], legs_all, axis=1)
             if isinstance(c, LegLength):
                 lo, hi = target.lengths(R1m, r1m)
-                per_leg = hi if which is Bound.MAX else -lo
+                per_leg = hi if which is Side.MAX else -lo
             else:
                 per_leg = target.values(R1m, r1m)
             value = per_leg[:, legs].max(axis=1)
@@ -161,7 +153,7 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
             return np.where(ok, value, np.inf)
 
         def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
-            tightened = dataclasses.replace(problem, constraints=(*rest, _with_bound(c, which, t)))
+            tightened = dataclasses.replace(problem, constraints=(*rest, c.with_bound(which, t)))
             return region_of_plane(tightened, plane, confirm)
 
         def others(plane: int | None = plane) -> BaseGeometry:
@@ -175,7 +167,7 @@ def tightest(problem: Problem, constraint: int, bound: Bound | str | None = None
             t_loose = t_best + RELATIVE_ACCURACY * abs(t_best)
             t_loose = min(t_loose, type(c).largest_bound)  # 180 degrees for an angle
             tightened = dataclasses.replace(
-                problem, constraints=(*rest, _with_bound(c, which, t_loose))
+                problem, constraints=(*rest, c.with_bound(which, t_loose))
             )
             confirmed = _meets(tightened, legs, x_best)
         results.append((t_best, x_best, confirmed))

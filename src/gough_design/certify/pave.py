@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..answers import PavingCollection, PavingFeature
 from ..constraints.kind import Constraint
 from ..errors import ProblemError
 from ..problem import Problem
@@ -108,7 +109,7 @@ class Paving(Mapping[Key, list[PavingBox]]):
         """Total area of the boxes of one class in one plane."""
         return self.planes[key].area(cls)
 
-    def to_geojson(self, *, include_outer: bool = False) -> dict[str, Any]:
+    def to_geojson(self, *, include_outer: bool = False) -> PavingCollection:
         """One GeoJSON ``FeatureCollection``: a ``Polygon`` feature per box.
 
         Properties: ``class``, ``leg`` (``None`` for a shared plane, else the
@@ -125,7 +126,7 @@ class Paving(Mapping[Key, list[PavingBox]]):
         >>> len(ring), ring[0] == ring[-1]
         (5, True)
         """
-        features = []
+        features: list[PavingFeature] = []
         for key, p in self.planes.items():
             for b, c in zip(p.boxes, p.classes, strict=True):
                 if c == OUTER and not include_outer:

@@ -160,7 +160,7 @@ def design_value(values: list[float], problem: Problem, option: str) -> float | 
 # --- output -------------------------------------------------------------------------
 
 
-def write_answer(collection: dict[str, Any], output: str) -> str:
+def write_answer(collection: Mapping[str, Any], output: str) -> str:
     """Write a JSON answer to ``output`` (atomically) or, for ``-``, to stdout; say where."""
     if output == "-":
         sys.stdout.write(json_text(collection))

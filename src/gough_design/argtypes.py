@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import math
 
+from .errors import ProblemError
 from .problem import MAX_MAGNITUDE
+from .values import require_positive
 
 __all__ = ["numbers", "positive_number"]
 
@@ -26,9 +28,11 @@ def positive_number(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
+    # The files' check; no magnitude limit: a tolerance of 1e308 means "as coarse as allowed".
+    try:
+        return require_positive(value, "", f"must be a positive number, got {text!r}", limit=False)
+    except ProblemError:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
 
 
 def numbers(text: str) -> list[float]:

@@ -95,17 +95,19 @@ def reals(value: object, key: str, *, limit: bool = True) -> Vec:
     return arr
 
 
-def real(value: object, key: str) -> float:
-    """One real number, finite and at most :data:`MAX_MAGNITUDE` in magnitude."""
-    arr = reals(value, key)
+def real(value: object, key: str, *, limit: bool = True) -> float:
+    """One real number, finite and (``limit``) at most :data:`MAX_MAGNITUDE` in magnitude."""
+    arr = reals(value, key, limit=limit)
     if arr.ndim != 0:
         raise ProblemError(key, f"expected a number, got {type_name(value)}")
     return float(arr)
 
 
-def require_positive(value: object, key: str, message: str = "must be > 0") -> float:
+def require_positive(
+    value: object, key: str, message: str = "must be > 0", *, limit: bool = True
+) -> float:
     """One real number (as :func:`real`) that is > 0; else ``message`` for ``key``."""
-    number = real(value, key)
+    number = real(value, key, limit=limit)
     if not number > 0:
         raise ProblemError(key, message)
     return number

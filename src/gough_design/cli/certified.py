@@ -22,6 +22,8 @@ from ..output import check_output_path, json_text
 from .shared import (
     Command,
     add_design_arguments,
+    add_json_argument,
+    add_output_argument,
     add_problem_argument,
     design,
     load,
@@ -59,9 +61,7 @@ def verify_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="E",
         help="largest width of each enclosure, in the quantity's unit (default: 1e-6 of the value)",
     )
-    parser.add_argument(
-        "--json", action="store_true", help="print the answer as JSON instead of a table"
-    )
+    add_json_argument(parser)
 
 
 def run_verify(args: argparse.Namespace) -> int:
@@ -161,13 +161,7 @@ def pave_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="E",
         help="largest side of a boundary box, in plane units",
     )
-    parser.add_argument(
-        "-o",
-        "--output",
-        required=True,
-        metavar="FILE",
-        help="GeoJSON file to write ('-': standard output)",
-    )
+    add_output_argument(parser)
     parser.add_argument(
         "--all", action="store_true", help="also write the outer boxes (proved wrong)"
     )

@@ -47,6 +47,8 @@ from .shared import (
     PROG,
     Command,
     add_design_arguments,
+    add_json_argument,
+    add_output_argument,
     add_problem_argument,
     add_tolerance_argument,
     design,
@@ -66,13 +68,7 @@ __all__ = ["COMMANDS", "check_table", "runnable_command"]
 
 def _region_arguments(parser: argparse.ArgumentParser) -> None:
     add_problem_argument(parser)
-    parser.add_argument(
-        "-o",
-        "--output",
-        required=True,
-        metavar="FILE",
-        help="GeoJSON file to write ('-': standard output)",
-    )
+    add_output_argument(parser)
     add_tolerance_argument(parser)
 
 
@@ -106,9 +102,7 @@ def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
 def _check_arguments(parser: argparse.ArgumentParser) -> None:
     add_problem_argument(parser)
     add_design_arguments(parser)
-    parser.add_argument(
-        "--json", action="store_true", help="print the answer as JSON instead of a table"
-    )
+    add_json_argument(parser)
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -178,9 +172,7 @@ def _values(value: float | list[float]) -> str:
 
 def _plot_arguments(parser: argparse.ArgumentParser) -> None:
     add_problem_argument(parser)
-    parser.add_argument(
-        "-o", "--output", required=True, metavar="FILE", help="figure file: .png, .svg or .pdf"
-    )
+    add_output_argument(parser, help="figure file: .png, .svg or .pdf")
     parser.add_argument(
         "--conics", action="store_true", help="also draw the curves the region is built from"
     )

@@ -93,6 +93,24 @@ def add_problem_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
 
 
+#: ``-o``'s help for the commands that write a GeoJSON answer.
+GEOJSON_OUTPUT = "GeoJSON file to write ('-': standard output)"
+
+
+def add_output_argument(
+    parser: argparse.ArgumentParser, metavar: str = "FILE", help: str = GEOJSON_OUTPUT
+) -> None:
+    """The required ``-o/--output FILE`` (``DIR`` for the commands writing several files)."""
+    parser.add_argument("-o", "--output", required=True, metavar=metavar, help=help)
+
+
+def add_json_argument(
+    parser: argparse.ArgumentParser, help: str = "print the answer as JSON instead of a table"
+) -> None:
+    """``--json``: the answer as JSON on standard output."""
+    parser.add_argument("--json", action="store_true", help=help)
+
+
 def add_tolerance_argument(parser: argparse.ArgumentParser) -> None:
     """``--tolerance T`` (``args.tolerance``, ``None`` for the default)."""
     parser.add_argument(

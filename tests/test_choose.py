@@ -339,3 +339,56 @@ def test_three_legs_conditioning_is_infinite_and_refused_as_objective() -> None:
     c = choose(p, nodes=50, objective="stroke")
     assert np.isinf(c.columns["conditioning"]).all()
     assert c.best == int(np.argmin(c.columns["stroke"]))
+
+
+@given(
+    problem=fixtures.problems(kinds=("leg_length",), boxes="some", max_legs=7),
+    samples=st.integers(2, 5),
+    chained=st.booleans(),
+    data=st.data(),
+)
+def test_equal_poses_computed_once_give_the_full_answer(
+    problem: Problem, samples: int, chained: bool, data: st.DataObject
+) -> None:
+    """sampled_features over distinct poses only: the very values and poses of every pose."""
+    import dataclasses
+
+    if chained and problem.segments:
+        # A path whose segments share their ends, and one move repeated.
+        s = problem.segments[0]
+        back = Segment(s.end, s.start, euler_deg=s.euler_deg, euler_seq=s.euler_seq)
+        problem = dataclasses.replace(problem, segments=(*problem.segments, back, s))
+    settings = ChooseSettings(
+        segment_samples=samples,
+        box_samples=2,
+        leg_length_error=1e-3,
+        wrenches=[[0.0, 0.0, -10.0, 0.0, 1.0, 0.0]],
+        characteristic_length=data.draw(st.sampled_from([None, 0.7])),
+    )
+    legs = problem.robot.legs
+    x0, y0, x1, y1 = problem.plane.bounds
+    n = data.draw(st.integers(1, 70))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    R1 = rng.uniform(x0, x1, (n, legs))
+    r1 = rng.uniform(y0, y1, (n, legs))
+    if data.draw(st.booleans()):
+        R1, r1 = R1[:, 0], r1[:, 0]
+    a = sampled_features(problem, R1, r1, settings)
+    b = sampled_features(problem, R1, r1, settings, dedupe=False)
+    for k in ("conditioning", "accuracy", "force"):
+        np.testing.assert_array_equal(a[k], b[k])
+        np.testing.assert_array_equal(a[k + "_pose"], b[k + "_pose"])
+    if legs >= 6:
+        # Every value is the feature at the pose named (statics, written here).
+        poses = a["poses"]
+        R1m = np.broadcast_to(np.asarray(R1).reshape(n, -1), (n, legs))
+        r1m = np.broadcast_to(np.asarray(r1).reshape(n, -1), (n, legs))
+        for j in range(min(n, 5)):
+            k = a["conditioning_pose"][j]
+            J, CB = inverse_jacobian_rows(problem, R1m[j : j + 1], r1m[j : j + 1],
+                                          poses.P[k : k + 1], poses.Rot[k : k + 1])  # fmt: skip
+            L = 0.7 if settings.characteristic_length else np.abs(r1m[j]).mean()
+            Js = J[0, 0] * np.r_[np.ones(3), np.full(3, 1 / L)]
+            s = np.linalg.svd(Js, compute_uv=False)
+            if s[-1] > 1e-9 * s[0]:
+                assert a["conditioning"][j] == pytest.approx(s[0] / s[-1], rel=1e-9)

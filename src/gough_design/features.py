@@ -404,6 +404,8 @@ def sampled_features(
     r1: Array,
     settings: ChooseSettings | None = None,
     progress: Callable[[float], None] | None = None,
+    *,
+    dedupe: bool = True,
 ) -> dict[str, Any]:
     """Worst conditioning, positioning error and actuator force at designs.
 
@@ -411,6 +413,9 @@ def sampled_features(
     ----------
     R1, r1 : (N,) shared or (N, legs) per-leg designs.
     settings : ChooseSettings, optional
+    dedupe : bool
+        Compute each set of equal poses once (:func:`distinct_poses`); the
+        answer is the same as without (``dedupe=False``, for tests).
 
     Returns
     -------
@@ -430,71 +435,160 @@ def sampled_features(
     poses = sample_poses(problem, settings)
     R1m, r1m = per_leg_columns(problem, R1, r1)
     N, legs = R1m.shape
-    M = len(poses.P)
-    step = max(1, _CHUNK // max(M, 1))
     out: dict[str, Any] = {"poses": poses}
+    keys = _feature_keys(settings)
+    for k in keys:
+        out[k] = np.full(N, np.inf)
+        out[k + "_pose"] = np.zeros(N, dtype=int)
+    if legs < 6 or N == 0:
+        return out
+    which = distinct_poses(poses) if dedupe else np.arange(len(poses.P))
+    for start in range(0, N, _NODE_BLOCK):
+        rows = np.arange(start, min(N, start + _NODE_BLOCK))
+        _worst_at(problem, R1m, r1m, poses, settings, keys, rows, which, out)
+        if progress is not None:
+            progress((rows[-1] + 1) / N)
+    return out
+
+
+def distinct_poses(poses: Poses) -> NDArray[np.intp]:
+    """The first of each set of equal poses (same centre and rotation), in order.
+
+    A path's segments share their ends: the pose ending one segment starts
+    the next, and its features need computing once.  Ties go to the first
+    pose in any case, so skipping the later copies changes no answer.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.array([[0.0, 0, 1], [1, 0, 1], [1, 0, 1], [2, 0, 1]])
+    >>> poses = Poses(P, np.broadcast_to(np.eye(3), (4, 3, 3)), ({},) * 4)
+    >>> distinct_poses(poses).tolist()
+    [0, 1, 3]
+    """
+    rows = np.concatenate([poses.P, poses.Rot.reshape(len(poses.P), 9)], axis=1)
+    _, first = np.unique(rows, axis=0, return_index=True)
+    return np.sort(first).astype(np.intp)
+
+
+def _feature_keys(settings: ChooseSettings) -> list[str]:
     keys = ["conditioning"]
     if settings.leg_length_error is not None:
         keys.append("accuracy")
     if len(settings.wrenches):
         keys.append("force")
-    for k in keys:
-        out[k] = np.full(N, np.inf)
-        out[k + "_pose"] = np.zeros(N, dtype=int)
-    if legs < 6:
-        return out
-    signs = _sign_vertices(legs) if settings.leg_length_error is not None else None
-    if signs is not None:
+    return keys
+
+
+#: Designs evaluated together by the sampled features.
+_NODE_BLOCK = 64
+
+
+def _pair_features(
+    problem: Problem,
+    R1: Array,
+    r1: Array,
+    P: Array,
+    Rot: Array,
+    settings: ChooseSettings,
+    keys: list[str],
+) -> dict[str, Array]:
+    """Every sampled feature at designs x poses, (n, m) each, and the scaled ``smax``, ``smin``.
+
+    A pair's value does not depend on which other pairs it is computed with
+    (no BLAS product whose rounding follows the batch's shape).
+    """
+    legs = R1.shape[1]
+    J, _ = inverse_jacobian_rows(problem, R1, r1, P, Rot)
+    D = _scaling(settings, r1)
+    Js = J * D[:, None, None, :]
+    finite = np.all(np.isfinite(Js), axis=(-1, -2))
+    Js = np.where(finite[..., None, None], Js, 0.0)
+    S = np.linalg.svd(Js, compute_uv=False)  # (n, m, 6)
+    smin = S[..., -1]
+    # Below this the matrix is singular to working precision.
+    regular = finite & (smin > 1e-12 * S[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.where(regular, S[..., 0] / smin, np.inf)
+    out = {
+        "conditioning": cond,
+        "smax": np.where(finite, S[..., 0], np.nan),
+        "smin": np.where(regular, smin, 0.0),
+    }
+    if "accuracy" in keys or "force" in keys:
+        # J = Js D^-1, so pinv(J) = D pinv(Js): the translation rows agree.
+        safe = np.where(regular[..., None, None], Js, _eye_rows(legs))
+        pinv = np.linalg.inv(safe) if legs == 6 else np.linalg.pinv(safe)
+    if "accuracy" in keys:
+        e = float(settings.leg_length_error)  # type: ignore[arg-type]
+        signs = _sign_vertices(legs)
         signs_outer = (signs[:, :, None] * signs[:, None, :]).reshape(len(signs), -1)
-    for start in range(0, N, step):
-        sl = slice(start, min(N, start + step))
-        J, _ = inverse_jacobian_rows(problem, R1m[sl], r1m[sl], poses.P, poses.Rot)
-        L = (
-            np.full(J.shape[0], settings.characteristic_length)
-            if settings.characteristic_length is not None
-            else np.abs(r1m[sl]).mean(axis=1)
-        )
-        D = np.ones((J.shape[0], 6))
-        D[:, 3:] = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)[:, None]
-        Js = J * D[:, None, None, :]
-        finite = np.all(np.isfinite(Js), axis=(-1, -2))
-        Js = np.where(finite[..., None, None], Js, 0.0)
-        S = np.linalg.svd(Js, compute_uv=False)  # (n, M, 6)
-        smin = S[..., -1]
-        # Below this the matrix is singular to working precision.
-        regular = finite & (smin > 1e-12 * S[..., 0])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond = np.where(regular, S[..., 0] / smin, np.inf)
-        _worst_into(out, "conditioning", sl, cond)
-        if "accuracy" in out or "force" in out:
-            # J = Js D^-1, so pinv(J) = D pinv(Js): the translation rows agree.
-            safe = np.where(regular[..., None, None], Js, _eye_rows(legs))
-            pinv = np.linalg.inv(safe) if legs == 6 else np.linalg.pinv(safe)
-        if signs is not None:
-            e = float(settings.leg_length_error)  # type: ignore[arg-type]
-            A = pinv[..., :3, :]
-            # |A s|^2 = s^T (A^T A) s, at every vertex s of the cube at once.
-            G = np.einsum("nmil,nmik->nmlk", A, A).reshape(*A.shape[:2], -1)
-            quad = G @ signs_outer.T
-            err = e * np.sqrt(np.max(quad, axis=-1))
-            _worst_into(out, "accuracy", sl, np.where(regular, err, np.inf))
-        if "force" in out:
-            # f = pinv(J)^T w = pinv(Js)^T D w.
-            Wd = settings.wrenches[None, :, :] * D[:, None, :]
-            f = np.einsum("nmil,nwi->nmwl", pinv, Wd)
-            fmax = np.max(np.abs(f), axis=(-1, -2))
-            _worst_into(out, "force", sl, np.where(regular, fmax, np.inf))
-        if progress is not None:
-            progress(sl.stop / N)
+        A = pinv[..., :3, :]
+        # |A s|^2 = s^T (A^T A) s, at every vertex s of the cube at once.
+        G = np.einsum("nmil,nmik->nmlk", A, A).reshape(*A.shape[:2], -1)
+        # einsum, not matmul: BLAS may round differently with the batch's shape.
+        quad = np.einsum("nmq,sq->nms", G, signs_outer)
+        err = e * np.sqrt(np.max(quad, axis=-1))
+        out["accuracy"] = np.where(regular, err, np.inf)
+    if "force" in keys:
+        # f = pinv(J)^T w = pinv(Js)^T D w.
+        Wd = settings.wrenches[None, :, :] * D[:, None, :]
+        f = np.einsum("nmil,nwi->nmwl", pinv, Wd)
+        fmax = np.max(np.abs(f), axis=(-1, -2))
+        out["force"] = np.where(regular, fmax, np.inf)
+    for k in keys:
+        out[k] = np.where(np.isnan(out[k]), np.inf, out[k])
     return out
 
 
-def _worst_into(out: dict[str, Any], key: str, sl: slice, values: Array) -> None:
-    """Per design, the largest value over poses and its pose index."""
-    values = np.where(np.isnan(values), np.inf, values)
-    k = np.argmax(values, axis=1)
-    out[key][sl] = np.take_along_axis(values, k[:, None], axis=1)[:, 0]
-    out[key + "_pose"][sl] = k
+def _lengths_L(settings: ChooseSettings, r1: Array) -> Array:
+    """The characteristic length of each design (n,)."""
+    if settings.characteristic_length is not None:
+        return np.full(len(r1), settings.characteristic_length)
+    return np.asarray(np.abs(r1).mean(axis=1), dtype=float)
+
+
+def _scaling(settings: ChooseSettings, r1: Array) -> Array:
+    """``D`` (n, 6): 1 on the translation columns, ``1 / L`` on the rotation ones."""
+    L = _lengths_L(settings, r1)
+    D = np.ones((len(r1), 6))
+    D[:, 3:] = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)[:, None]
+    return D
+
+
+def _worst_at(
+    problem: Problem,
+    R1m: Array,
+    r1m: Array,
+    poses: Poses,
+    settings: ChooseSettings,
+    keys: list[str],
+    rows: NDArray[np.intp],
+    which: NDArray[np.intp],
+    out: dict[str, Any],
+) -> None:
+    """Per design of ``rows``, the worst of each feature over the poses ``which`` (sorted).
+
+    In blocks of at most ``_CHUNK`` design-pose pairs; ties go to the
+    first pose, as in one ``argmax`` over every pose.
+    """
+    step = max(1, _CHUNK // max(1, len(rows)))
+    best = {k: np.full(len(rows), -np.inf) for k in keys}
+    where = {k: np.zeros(len(rows), dtype=int) for k in keys}
+    for a in range(0, len(which), step):
+        cols = which[a : a + step]
+        vals = _pair_features(
+            problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols], settings, keys
+        )
+        for k in keys:
+            j = np.argmax(vals[k], axis=1)
+            v = np.take_along_axis(vals[k], j[:, None], axis=1)[:, 0]
+            better = v > best[k]
+            best[k] = np.where(better, v, best[k])
+            where[k] = np.where(better, cols[j], where[k])
+    for k in keys:
+        out[k][rows] = best[k]
+        out[k + "_pose"][rows] = where[k]
 
 
 def _eye_rows(legs: int) -> Array:

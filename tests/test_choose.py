@@ -336,9 +336,47 @@ def test_three_legs_conditioning_is_infinite_and_refused_as_objective() -> None:
     p = fixtures.leg_length()  # three legs: the platform is not fully constrained
     with pytest.raises(Exception, match="infinite at every node"):
         choose(p, nodes=50)
-    c = choose(p, nodes=50, objective="stroke")
+    c = choose(p, nodes=50, objective="stroke", settings=ChooseSettings(margin_floor=0))
     assert np.isinf(c.columns["conditioning"]).all()
     assert c.best == int(np.argmin(c.columns["stroke"]))
+
+
+@pytest.mark.parametrize("share", [0.25, 0.6, 0.0])
+def test_default_rule_a_margin_floor_then_the_objective(share: float) -> None:
+    """The objective sees only nodes whose distance to the boundary (shapely, here) is at
+    least the floor's share of the largest; best.json says the rule."""
+    from gough_design.choose import choice_summary
+
+    p = demo_problem()
+    settings = None if share == 0.25 else ChooseSettings(margin_floor=share)
+    c = choose(p, nodes=300, settings=settings)
+    pts = np.column_stack([c.R1[:, 0], c.r1[:, 0]])
+    margin = shapely.distance(shapely.points(pts), c.regions[None].boundary)
+    ok = margin >= share * margin.max()
+    assert ok.sum() < len(pts) or share == 0
+    want = np.flatnonzero(ok)[np.argmin(c.columns["conditioning"][ok])]
+    assert c.best == want
+    assert margin[c.best] >= share * margin.max()
+    summary = json.loads(json.dumps(choice_summary(c)))
+    assert summary["margin_floor"]["eligible"] == int(ok.sum())
+    assert summary["margin_floor"]["share"] == share
+    assert summary["margin_floor"]["floor"] == pytest.approx(share * margin.max(), rel=1e-12)
+    assert summary["rule"].startswith("minimise conditioning over ")
+    assert ("no margin floor" in summary["rule"]) == (share == 0)
+    if share == 0:
+        # Without a floor: the design with the best conditioning, on the boundary here.
+        assert c.best == int(np.argmin(c.columns["conditioning"]))
+        assert margin[c.best] < 0.15 * margin.max()  # the outer ring of nodes
+
+
+def test_margin_floor_key() -> None:
+    from gough_design.choose_settings import parse_choose
+
+    assert parse_choose({"margin_floor": 0.5}).margin_floor == 0.5
+    assert parse_choose({}).margin_floor == 0.25
+    for bad, message in ((1.0, "< 1"), (-0.1, ">= 0"), (True, "a number"), ("x", "a number")):
+        with pytest.raises(Exception, match=f"choose.margin_floor: .*{message}"):
+            parse_choose({"margin_floor": bad})
 
 
 @given(

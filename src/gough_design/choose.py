@@ -16,6 +16,8 @@ Features at every node (columns of ``nodes.csv``):
 ``margin``
     The distance to the region's boundary in the design plane (per-leg: the
     smallest over legs): how far a manufacturing error in R1, r1 may go.
+    The objective only sees nodes whose margin is at least a share
+    (``[choose] margin_floor``, default 0.25) of the largest margin.
 ``stroke``
     The largest, over legs, of max length minus min length over the
     workspace (exact).
@@ -44,7 +46,7 @@ from shapely.geometry.base import BaseGeometry
 from .choose_settings import ChooseSettings
 from .errors import ProblemError
 from .evaluate import check
-from .features import WorstCase, per_leg_columns, sampled_features, stroke
+from .features import per_leg_columns, sampled_features, stroke, worst_ratios
 from .problem import Problem
 from .region import correct_region, require_exact
 
@@ -143,6 +145,9 @@ class Choice:
     front: NDArray[np.intp] | None  #: Pareto front (node indices), if any
     check: dict[str, Any]  #: the chosen design's full check answer
     sampling: str  #: how the sampled features were sampled
+    rule: str  #: the rule that chose the design, in words
+    eligible: NDArray[np.bool_]  #: the nodes at or above the margin floor
+    floor: dict[str, float]  #: ``share``, ``largest_margin``, ``floor`` (= share x largest)
 
     @property
     def shared(self) -> bool:
@@ -237,7 +242,11 @@ def choose(
         About this many nodes (default 2000).
     objective : Objective or str
         See :func:`parse_objective`; default: the smallest worst condition
-        number.
+        number.  Whatever the objective, it chooses among the nodes whose
+        margin is at least ``settings.margin_floor`` (default 0.25) times
+        the largest margin among the nodes (about the region's inradius):
+        the design keeps a stated distance from the region's boundary
+        (:attr:`Choice.rule` says it in words).
     settings : ChooseSettings, optional
         Default: the problem's ``[choose]`` table, else the defaults.
 
@@ -284,7 +293,7 @@ def choose(
     columns: dict[str, Array] = {"margin": np.asarray(margin, float)}
     columns["stroke"] = stroke(problem, R1, r1)
     for k, c in enumerate(problem.constraints, start=1):
-        columns[f"ratio_{k}_{c.kind}"] = WorstCase(c, problem).ratios(R1, r1).max(axis=1)
+        columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
     columns["base_radius"] = np.abs(R1).max(axis=1)
     columns["platform_radius"] = np.abs(r1).max(axis=1)
     sampled = sampled_features(
@@ -306,11 +315,26 @@ def choose(
             raise ProblemError(
                 "--objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
             )
+    # The margin floor: a design on the region's boundary is incorrect after
+    # any manufacturing error, so the objective only sees nodes some way in.
+    largest = float(np.max(columns["margin"])) if len(R1) else 0.0
+    floor = settings.margin_floor * largest
+    eligible = columns["margin"] >= floor
+    count = int(eligible.sum())
+    if settings.margin_floor > 0:
+        rule = (
+            f"{objective.describe()} over the {count} of {len(R1)} nodes whose margin is at "
+            f"least {settings.margin_floor:g} x {largest:.4g} (the largest margin, about the "
+            f"region's inradius) = {floor:.4g}"
+        )
+    else:
+        rule = f"{objective.describe()} over all {len(R1)} nodes (no margin floor)"
     front: NDArray[np.intp] | None = None
     if objective.kind == "pareto":
         a = _scaled(columns[objective.features[0]], objective.senses[0])
         b = _scaled(columns[objective.features[1]], objective.senses[1])
-        front = pareto_front(a, b)
+        idx = np.flatnonzero(eligible)
+        front = idx[pareto_front(a[idx], b[idx])]
         best = int(front[np.argmin(np.hypot(a[front], b[front]))])
     else:
         score = np.zeros(len(R1))
@@ -320,12 +344,12 @@ def choose(
                 if objective.kind == "weighted"
                 else (-columns[f] if s is Sense.MAX else columns[f])
             )
-        score = np.where(np.isnan(score), np.inf, score)
+        score = np.where(np.isnan(score) | ~eligible, np.inf, score)
         if not np.isfinite(score).any():
             raise ProblemError(
                 "--objective",
-                f"{objective.describe()}: infinite at every node (a singular robot, or fewer "
-                "than six legs); choose another feature",
+                f"{objective.describe()}: infinite at every node above the margin floor (a "
+                "singular robot, or fewer than six legs); choose another feature",
             )
         best = int(np.argmin(score))
     say(0.97, "check")
@@ -347,7 +371,20 @@ def choose(
     )
     say(1.0, "done")
     return Choice(
-        problem, regions, R1, r1, columns, pose_columns, objective, best, front, answer, sampling
+        problem,
+        regions,
+        R1,
+        r1,
+        columns,
+        pose_columns,
+        objective,
+        best,
+        front,
+        answer,
+        sampling,
+        rule,
+        eligible,
+        {"share": settings.margin_floor, "largest_margin": largest, "floor": floor},
     )
 
 
@@ -384,6 +421,8 @@ def choice_summary(choice: Choice) -> dict[str, Any]:
     k = choice.best
     return {
         "objective": choice.objective.describe(),
+        "rule": choice.rule,
+        "margin_floor": {**choice.floor, "eligible": int(choice.eligible.sum())},
         "node": k + 1,
         "nodes": len(choice.R1),
         "design": choice.design(k),

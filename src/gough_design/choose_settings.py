@@ -8,6 +8,8 @@
     wrenches = [[0, 0, -100, 0, 0, 0]]   # platform wrenches (F, M about C), for the force
     segment_samples = 11             # poses sampled per segment (ends included)
     box_samples = 4                  # poses per box edge of the sampling grid (n^3 points)
+    margin_floor = 0.25              # only nodes whose margin is at least this share of
+                                     # the largest margin (about the region's inradius)
 
 Every key is optional.
 """
@@ -24,9 +26,19 @@ from numpy.typing import NDArray
 
 from .errors import ProblemError
 
-__all__ = ["ChooseSettings", "parse_choose"]
+__all__ = ["MARGIN_FLOOR", "ChooseSettings", "parse_choose"]
 
-_KEYS = {"characteristic_length", "leg_length_error", "wrenches", "segment_samples", "box_samples"}
+_KEYS = {
+    "characteristic_length",
+    "leg_length_error",
+    "wrenches",
+    "segment_samples",
+    "box_samples",
+    "margin_floor",
+}
+
+#: The default margin floor: a quarter of the largest margin among the nodes.
+MARGIN_FLOOR = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,6 +60,12 @@ class ChooseSettings:
         Poses per segment for the sampled features (ends included), >= 2.
     box_samples : int
         Grid points per axis of a box for the sampled features, >= 2.
+    margin_floor : float
+        In [0, 1): the objective chooses among the nodes whose ``margin``
+        (distance to the region's boundary) is at least this share of the
+        largest margin among the nodes (about the region's inradius), so
+        that the design is not on the boundary, where any manufacturing
+        error in R1, r1 makes it incorrect.  0: every node.
     """
 
     characteristic_length: float | None = None
@@ -55,6 +73,7 @@ class ChooseSettings:
     wrenches: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
     segment_samples: int = 11
     box_samples: int = 4
+    margin_floor: float = MARGIN_FLOOR
 
     def __post_init__(self) -> None:
         for name in ("characteristic_length", "leg_length_error"):
@@ -66,6 +85,12 @@ class ChooseSettings:
                 if value <= 0:
                     raise ProblemError(f"choose.{name}", "must be > 0")
                 object.__setattr__(self, name, value)
+        floor = self.margin_floor
+        if isinstance(floor, bool) or not isinstance(floor, (int, float)):
+            raise ProblemError("choose.margin_floor", "expected a number")
+        if not math.isfinite(floor) or not 0 <= floor < 1:
+            raise ProblemError("choose.margin_floor", "must be >= 0 and < 1")
+        object.__setattr__(self, "margin_floor", float(floor))
         w = np.asarray(self.wrenches, dtype=float)
         if w.size == 0:
             w = np.zeros((0, 6))
@@ -120,4 +145,5 @@ def parse_choose(table: Mapping[str, Any] | None) -> ChooseSettings | None:
         wrenches=wrenches,
         segment_samples=table.get("segment_samples", 11),
         box_samples=table.get("box_samples", 4),
+        margin_floor=table.get("margin_floor", MARGIN_FLOOR),
     )

@@ -25,7 +25,8 @@ design-pose pairs.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+import math
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +37,7 @@ from .choose_settings import ChooseSettings
 from .constraints import joint_angle as _joint_angle
 from .constraints import leg_length as _leg_length
 from .constraints import leg_velocity as _leg_velocity
+from .errors import UnsupportedError
 from .kinematics import segment_cos_range, segment_length_extremes
 from .problem import Constraint, Joint, JointAngle, LegLength, LegVelocity, Problem
 from .workspace import pieces
@@ -43,6 +45,8 @@ from .workspace import pieces
 __all__ = [
     "Poses",
     "WorstCase",
+    "record_ratio",
+    "worst_ratios",
     "inverse_jacobian_rows",
     "sample_poses",
     "sampled_features",
@@ -232,6 +236,76 @@ class WorstCase:
             with np.errstate(divide="ignore"):
                 ratio = np.maximum(ratio, np.where(lo > 0, c.min / np.where(lo > 0, lo, 1), np.inf))
         return ratio
+
+
+#: The kinds :class:`WorstCase` computes in one numpy pass; others go through their records.
+FAST_KINDS = (LegVelocity, JointAngle, LegLength)
+
+
+def record_ratio(constraint: Constraint, record: Mapping[str, Any]) -> float:
+    """A ``check`` record's worst ratio to the bound (<= 1: met): the one place it is read.
+
+    A kind whose record carries ``ratio`` (or the contract's ``max_ratio``)
+    needs nothing here; the rest is the three kinds' records as the
+    contract writes them (``max_angle_deg``; ``min_length``/``max_length``).
+
+    Examples
+    --------
+    >>> from gough_design import LegLength
+    >>> record_ratio(LegLength(min=0.5, max=2.0), {"min_length": 1.0, "max_length": 1.5})
+    0.75
+    >>> record_ratio(LegLength(min=0.5), {"ratio": 1.25, "min_length": 0.4})
+    1.25
+    """
+    for key in ("ratio", "max_ratio"):
+        if key in record:
+            return float(record[key])
+    if isinstance(constraint, JointAngle):
+        return float(record["max_angle_deg"]) / constraint.max_deg
+    if isinstance(constraint, LegLength):
+        ratio = 0.0
+        if constraint.max is not None:
+            ratio = max(ratio, float(record["max_length"]) / constraint.max)
+        if constraint.min is not None:
+            lo = float(record["min_length"])
+            ratio = max(ratio, constraint.min / lo if lo > 0 else math.inf)
+        return ratio
+    raise UnsupportedError(
+        f"{getattr(constraint, 'kind', type(constraint).__name__)}: its check record gives no "
+        "'ratio' to its bound (features.record_ratio)"
+    )
+
+
+def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array) -> Array:
+    """Per design (N,), a constraint's worst ratio to its bound over the workspace, exactly.
+
+    ``R1``, ``r1`` are (N, legs).  The kinds of :data:`FAST_KINDS` take
+    :class:`WorstCase`'s one numpy pass; any other kind its own ``check``
+    record at each design (:func:`record_ratio`), so that a new kind needs no
+    edit here.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gough_design import demo_problem
+    >>> p = demo_problem()
+    >>> worst_ratios(p.constraints[0], p, np.full((1, 6), 1.8), np.full((1, 6), 0.3)).round(4)
+    array([0.9365])
+    """
+    R1 = np.asarray(R1, float)
+    r1 = np.asarray(r1, float)
+    if isinstance(constraint, FAST_KINDS):
+        return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
+    from .constraints.base import kind_of
+
+    kind = kind_of(constraint)
+    return np.array(
+        [
+            record_ratio(constraint, kind.report(constraint, problem, R1[j], r1[j]))
+            for j in range(len(R1))
+        ],
+        dtype=float,
+    )
 
 
 def _fold(values: Array, leg: Array, legs: int, reduce: np.ufunc, fill: float) -> Array:

@@ -270,14 +270,51 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
 
 
 def region_with_nodes(choice: Choice) -> Figure:
-    """The design region (plotting's figure, every constraint outlined), nodes, the choice."""
+    """The design region (plotting's figure, every constraint outlined), nodes, the choice.
+
+    One legend names every mark: plotting's (each constraint's own region
+    when there are several, the correct region), the nodes the objective
+    chose among, those below the margin floor, and the chosen design.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     fig = region_figure(choice.problem, regions=choice.regions)
+    low = ~choice.eligible
     for k, ax in enumerate(fig.axes):
         leg = 0 if choice.shared else k
-        ax.plot(
-            choice.R1[:, leg], choice.r1[:, leg], ".", markersize=1.2, color="#0072B2", zorder=3.5
+        x, y = choice.R1[:, leg], choice.r1[:, leg]
+        ax.plot(x[low], y[low], ".", markersize=1.2, color="0.55", zorder=3.5)
+        ax.plot(x[~low], y[~low], ".", markersize=1.2, color="#0072B2", zorder=3.5)
+        _chosen(ax, x[choice.best], y[choice.best])
+    handles: list[Any] = []
+    for old in list(fig.legends):
+        handles += list(old.legend_handles)
+        old.remove()
+    labels = [h.get_label() for h in handles]
+    if not any(str(t).startswith("correct region") for t in labels):
+        handles.insert(
+            0, Patch(facecolor="0.8", edgecolor="0.2", linewidth=0.7, label="correct region")
         )
-        _chosen(ax, choice.R1[choice.best, leg], choice.r1[choice.best, leg])
+    floor = choice.floor
+    dot = {"marker": "o", "linestyle": "none", "markersize": 4}
+    handles += [
+        Line2D([], [], color="#0072B2", **dot,
+               label=f"nodes chosen among: margin >= {floor['floor']:.3g} "
+               f"({floor['share']:g} x the largest, {floor['largest_margin']:.3g})"),
+        Line2D([], [], color="0.55", **dot, label="nodes below the margin floor"),
+        Line2D([], [], marker="*", markersize=12, color="#D55E00", markeredgecolor="black",
+               linestyle="none", label="chosen design: " + choice.objective.describe()),
+    ]  # fmt: skip
+    if not low.any():
+        handles = [h for h in handles if h.get_label() != "nodes below the margin floor"]
+    fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncols=1,
+        fontsize=8,
+        frameon=False,
+    )
     return fig
 
 
@@ -292,8 +329,12 @@ def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
     senses = dict(zip(choice.objective.features, choice.objective.senses, strict=False))
     sa = senses.get(a, Sense.MAX if a == "margin" else Sense.MIN)
     sb = senses.get(b, Sense.MAX if b == "margin" else Sense.MIN)
-    front = pareto_front(_scaled(x, sa), _scaled(y, sb))
-    ax.plot(x, y, ".", color="0.6", markersize=3, label="nodes")
+    ok = choice.eligible
+    idx = np.flatnonzero(ok)
+    front = idx[pareto_front(_scaled(x, sa)[idx], _scaled(y, sb)[idx])]
+    if (~ok).any():
+        ax.plot(x[~ok], y[~ok], ".", color="0.8", markersize=3, label="below the margin floor")
+    ax.plot(x[ok], y[ok], ".", color="0.45", markersize=3, label="nodes above the margin floor")
     ax.plot(x[front], y[front], "-o", color="#0072B2", markersize=3, label="Pareto front")
     _chosen(ax, x[choice.best], y[choice.best])
     ax.set_xlabel(_label(a) + (" (larger is better)" if sa is Sense.MAX else ""))
@@ -303,7 +344,7 @@ def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
         if name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
             set_scale("log")
     ax.legend(fontsize=8)
-    ax.set_title(f"{a} against {b}", fontsize=11)
+    ax.set_title(f"{a} against {b} (Pareto front of the nodes above the floor)", fontsize=10)
     return fig
 
 

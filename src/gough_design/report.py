@@ -297,7 +297,7 @@ def region_with_nodes(choice: Choice) -> Figure:
             0, Patch(facecolor="0.8", edgecolor="0.2", linewidth=0.7, label="correct region")
         )
     floor = choice.floor
-    dot = {"marker": "o", "linestyle": "none", "markersize": 4}
+    dot: dict[str, Any] = {"marker": "o", "linestyle": "none", "markersize": 4}
     handles += [
         Line2D([], [], color="#0072B2", **dot,
                label=f"nodes chosen among: margin >= {floor['floor']:.3g} "

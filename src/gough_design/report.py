@@ -9,7 +9,6 @@ from __future__ import annotations
 import base64
 import html
 import io
-import json
 from typing import Any
 
 import numpy as np
@@ -19,12 +18,15 @@ from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
 from .choose import Choice, choice_summary, pose_text
+from .output import significant
 from .plotting import equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
 
 __all__ = [
     "feature_map",
     "feature_maps",
+    "check_rows",
+    "check_table",
     "html_report",
     "pareto_figure",
     "region_with_nodes",
@@ -46,6 +48,26 @@ _UNITS = {
 
 
 _LOG = frozenset({"conditioning", "accuracy", "force"})
+
+#: What each map shows, as its title (a constraint's ratio is named from its column).
+_TITLES = {
+    "margin": "margin: distance to the boundary",
+    "stroke": "stroke: largest max - min length",
+    "base_radius": "size: base joint radius |R1|",
+    "platform_radius": "size: platform radius |r1|",
+    "conditioning": "worst condition number (sampled)",
+    "accuracy": "worst position error (sampled)",
+    "force": "worst actuator force (sampled)",
+}
+
+
+def _title(name: str) -> str:
+    """``ratio_2_leg_length`` -> ``constraint 2 (leg_length): worst / bound``."""
+    if name.startswith("ratio_"):
+        k, _, kind = name[len("ratio_") :].partition("_")
+        return f"constraint {k} ({kind}): worst / bound"
+    return _TITLES.get(name, name)
+
 
 #: Resolution of the PNG figures: sharp on screen and in print at their size.
 DPI = 120
@@ -241,15 +263,14 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
         else:
             ax.set_yticks([])
         if choice.shared:
-            ax.set_title(name, fontsize=9, pad=3, y=1.0)
+            ax.set_title(_title(name), fontsize=8.5, pad=3, y=1.0)
             cax = fig.add_axes(((x + panel_w + 0.08) / width, (y + 0.1 * panel_h) / height,
                                 0.1 / width, 0.8 * panel_h / height))  # fmt: skip
             bar = fig.colorbar(art, cax=cax)
             bar.ax.tick_params(labelsize=7, length=2, pad=1)
             bar.ax.minorticks_off()
             unit = _label(name)[len(name) :].strip(" ()")
-            if unit:
-                bar.set_label(unit, fontsize=7, labelpad=2)
+            bar.set_label(f"{name} ({unit})" if unit else name, fontsize=7, labelpad=2)
         else:
             if row == 0:
                 ax.set_title(f"leg {key}", fontsize=9, pad=3, y=1.0)
@@ -260,9 +281,11 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
                                     0.1 / width, 0.8 * panel_h / height))  # fmt: skip
                 bar = fig.colorbar(art, cax=cax)
                 bar.ax.tick_params(labelsize=7, length=2, pad=1)
+                bar.set_label(_label(name), fontsize=7, labelpad=2)
     title = choice.problem.title or "design"
     fig.suptitle(
-        f"{title}: features over the design region ({len(choice.R1)} nodes; star: chosen design)",
+        f"{title}: features over the design region ({len(choice.R1)} nodes; "
+        "star: chosen design; outline: the region)",
         fontsize=10,
         y=1 - 0.18 / height,
     )
@@ -308,6 +331,9 @@ def region_with_nodes(choice: Choice) -> Figure:
     ]  # fmt: skip
     if not low.any():
         handles = [h for h in handles if h.get_label() != "nodes below the margin floor"]
+    # One line per entry below the axes: the figure grows so that the title stays in.
+    width, height = fig.get_size_inches()
+    fig.set_size_inches(width, height + 0.17 * max(0, len(handles) - len(labels) // 2))
     fig.legend(
         handles=handles,
         loc="outside lower center",
@@ -337,6 +363,10 @@ def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
     ax.plot(x[ok], y[ok], ".", color="0.45", markersize=3, label="nodes above the margin floor")
     ax.plot(x[front], y[front], "-o", color="#0072B2", markersize=3, label="Pareto front")
     _chosen(ax, x[choice.best], y[choice.best])
+    floor = choice.floor["floor"]
+    if floor > 0 and "margin" in (a, b):
+        line = ax.axhline if b == "margin" else ax.axvline
+        line(floor, color="0.3", linestyle=":", linewidth=1, label=f"margin floor {floor:.3g}")
     ax.set_xlabel(_label(a) + (" (larger is better)" if sa is Sense.MAX else ""))
     ax.set_ylabel(_label(b) + (" (larger is better)" if sb is Sense.MAX else ""))
     for name, values, set_scale in ((a, x, ax.set_xscale), (b, y, ax.set_yscale)):
@@ -411,6 +441,111 @@ def _num(v: float | None) -> str:
     return "infinite (singular)" if v is None else f"{v:.6g}"
 
 
+def _design_words(design: Any) -> str:
+    """``R1 = 1.8, r1 = 0.3`` (per leg: ``leg 1: R1 = ..., r1 = ...; ...``)."""
+    if isinstance(design, dict):
+        return f"R1 = {design['R1']:.6g}, r1 = {design['r1']:.6g}"
+    return "; ".join(f"leg {d['leg']}: R1 = {d['R1']:.6g}, r1 = {d['r1']:.6g}" for d in design)
+
+
+def _pose_words(pose: Any) -> str:
+    """A check record's pose in words: its name (a file line) first, if it has one."""
+    if not isinstance(pose, dict):
+        return str(pose)
+    where = pose_text(pose) if ("segment" in pose or "point" in pose) else ""
+    name = pose.get("name")
+    return f"{name} ({where})" if name and where else str(name or where)
+
+
+def _g(v: Any) -> str:
+    return f"{v:.6g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
+def check_rows(problem: Any, check: dict[str, Any]) -> list[dict[str, str]]:
+    """The chosen design's ``check`` as table rows: one per bound of each constraint.
+
+    Each row: ``constraint`` (its number), ``kind``, ``quantity``, ``worst``
+    (the worst value over the workspace), ``bound``, ``ratio`` (worst over
+    bound), ``ok`` and ``witness`` (leg and pose where the worst occurs).
+    A kind this table does not know gets one row whose witness lists the
+    record's other keys as ``key = value``.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem, check
+    >>> rows = check_rows(demo_problem(), check(demo_problem(), 1.8, 0.3))
+    >>> rows[0]["quantity"], rows[0]["bound"], rows[0]["ok"], rows[0]["witness"]
+    ('leg speed', '0.32', 'yes', 'leg 2, segment 1 lambda 0, velocity 2')
+    """
+    from .features import record_ratio
+    from .problem import JointAngle, LegLength, LegVelocity
+
+    rows: list[dict[str, str]] = []
+    for k, (c, r) in enumerate(zip(problem.constraints, check["constraints"], strict=True), 1):
+        head = {
+            "constraint": str(k),
+            "kind": str(r.get("kind", "")),
+            "ok": "yes" if r.get("ok") else "NO",
+        }
+        found: list[tuple[str, Any, Any, Any, str]] = []
+        if isinstance(c, LegVelocity) and "max_speed" in r:
+            leg = int(r["leg"])
+            velocity = r.get("velocity")
+            tail = "" if velocity is None else f", velocity {velocity}"
+            witness = f"leg {leg}, {_pose_words(r['pose'])}{tail}"
+            found.append(("leg speed", r["max_speed"], c.bound(leg - 1), r["max_ratio"], witness))
+        elif isinstance(c, JointAngle) and "max_angle_deg" in r:
+            angle = r["max_angle_deg"]
+            witness = f"leg {r['leg']}, {_pose_words(r['pose'])}"
+            quantity = f"{c.joint.value} joint angle (deg)"
+            found.append((quantity, angle, c.max_deg, angle / c.max_deg, witness))
+        elif isinstance(c, LegLength) and "max_length" in r:
+            if c.max is not None:
+                hi = float(r["max_length"])
+                witness = f"leg {r['max_leg']}, {_pose_words(r['max_pose'])}"
+                found.append(("largest leg length", hi, c.max, hi / c.max, witness))
+            if c.min is not None:
+                lo = float(r["min_length"])
+                witness = f"leg {r['min_leg']}, {_pose_words(r['min_pose'])}"
+                ratio = c.min / lo if lo > 0 else "infinite"
+                found.append(("smallest leg length (a minimum)", lo, c.min, ratio, witness))
+        else:
+            try:
+                ratio = record_ratio(c, r)
+            except Exception:  # noqa: BLE001 - a kind without a ratio still gets its row
+                ratio = ""
+            rest = ", ".join(
+                f"{key} = {_pose_words(v) if isinstance(v, dict) else _g(v)}"
+                for key, v in r.items()
+                if key not in ("kind", "ok", "ratio", "max_ratio")
+            )
+            found.append((str(r.get("kind", "")), "", "", ratio, rest))
+        for quantity, worst, bound, ratio, witness in found:
+            rows.append(
+                {
+                    **head,
+                    "quantity": quantity,
+                    "worst": _g(worst),
+                    "bound": _g(bound),
+                    "ratio": _g(ratio),
+                    "witness": witness,
+                }
+            )
+    return rows
+
+
+def check_table(rows: list[dict[str, str]]) -> str:
+    """:func:`check_rows` as an HTML table (escaped); a violated bound's row is marked."""
+    esc = html.escape
+    head = ("constraint", "kind", "quantity", "worst", "bound", "ratio", "ok", "witness")
+    out = ["<table class='check'><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr>"]
+    for r in rows:
+        mark = " class='violated'" if r["ok"] != "yes" else ""
+        out.append(f"<tr{mark}>" + "".join(f"<td>{esc(r[h])}</td>" for h in head) + "</tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
 def html_report(choice: Choice, figures: dict[str, bytes], problem_text: str) -> str:
     """One self-contained page: problem, region, maps, the chosen design, the robot."""
     summary = choice_summary(choice)
@@ -427,12 +562,6 @@ def html_report(choice: Choice, figures: dict[str, bytes], problem_text: str) ->
         else f"<tr><th>{esc(k)}</th><td>{_num(v)}</td><td>exact, whole workspace</td></tr>"
         for k, v in summary["features"].items()
     )
-    check_rows = "".join(
-        f"<tr><th>{esc(r['kind'])}</th><td>{'ok' if r['ok'] else 'VIOLATED'}</td>"
-        f"<td><code>{esc(json.dumps({k: v for k, v in r.items() if k not in ('kind', 'ok')}))}"
-        f"</code></td></tr>"
-        for r in choice.check["constraints"]
-    )
     maps = img("maps").replace("<figure>", "<figure style='width:98%'>")
     area = sum(g.area for g in choice.regions.values())
     parts = [
@@ -442,19 +571,23 @@ def html_report(choice: Choice, figures: dict[str, bytes], problem_text: str) ->
         "img{max-width:100%}figure{display:inline-block;margin:0.3em;width:48%}"
         "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 8px;"
         "text-align:left;font-size:0.9em}pre{background:#f6f6f6;padding:0.6em;overflow:auto}"
+        "table.check td:nth-child(4),table.check td:nth-child(5),table.check td:nth-child(6)"
+        "{text-align:right;font-variant-numeric:tabular-nums}"
+        "tr.violated td{background:#fde2e2}"
         "</style></head><body>",
         f"<h1>Design choice: {esc(choice.problem.title or 'problem')}</h1>",
-        f"<p>{len(choice.R1)} nodes of a grid inside the design region (area {area:.4g}); "
+        f"<p>{len(choice.R1)} nodes of a grid inside the design region (area "
+        f"{significant(area)}); "
         f"objective: <b>{esc(choice.objective.describe())}</b>. Sampled features: "
         f"{esc(choice.sampling)}; their value is the worst at the sampled poses, at the pose "
         "named.</p>",
         "<h2>Chosen design</h2>",
-        f"<p><code>{esc(json.dumps(summary['design']))}</code> (node {summary['node']})</p>",
+        f"<p><b>{esc(_design_words(summary['design']))}</b> (node {summary['node']})</p>",
+        f"<p>Rule: {esc(choice.rule)}.</p>",
         f"<table><tr><th>feature</th><th>value</th><th>where</th></tr>{rows}</table>",
         "<h3>Its check (exact, whole workspace)</h3>",
         f"<p>feasible: <b>{choice.check['feasible']}</b></p>",
-        f"<table><tr><th>constraint</th><th>verdict</th><th>worst case</th></tr>{check_rows}"
-        "</table>",
+        check_table(check_rows(choice.problem, choice.check)),
         "<h2>Region and robot</h2>",
         img("region"),
         img("robot"),

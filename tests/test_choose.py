@@ -430,3 +430,81 @@ def test_equal_poses_computed_once_give_the_full_answer(
             s = np.linalg.svd(Js, compute_uv=False)
             if s[-1] > 1e-9 * s[0]:
                 assert a["conditioning"][j] == pytest.approx(s[0] / s[-1], rel=1e-9)
+
+
+def test_check_table_rows_from_a_given_record() -> None:
+    """The report's table from a check record written here: one row per bound, in words."""
+    from gough_design import Joint, JointAngle
+    from gough_design.report import check_rows, check_table
+
+    p = Problem(
+        ROBOT,
+        DesignPlane((0.0, 2.0), (0.0, 2.0)),
+        (Segment([0.0, 0.0, 1.0], [0.1, 0.0, 1.0]),),
+        constraints=(
+            LegVelocity(max=0.5, velocities=[[0.0, 0.0, 0.3]]),
+            LegLength(min=0.8, max=1.6),
+            JointAngle(joint=Joint.BASE, axis=[0, 0, 1], max_deg=40.0),
+        ),
+    )
+    record = {
+        "feasible": False,
+        "constraints": [
+            {"kind": "leg_velocity", "ok": True, "max_speed": 0.4, "max_ratio": 0.8, "leg": 2,
+             "pose": {"segment": 1, "lambda": 0.25, "name": "cut.ngc:12"}, "velocity": 1},
+            {"kind": "leg_length", "ok": False, "min_length": 0.64, "max_length": 1.2,
+             "min_leg": 6, "min_pose": {"segment": 1, "lambda": 1.0}, "max_leg": 3,
+             "max_pose": {"segment": 1, "lambda": 0.0}},
+            {"kind": "joint_angle", "ok": True, "joint": "base", "max_angle_deg": 30.0, "leg": 4,
+             "pose": {"box": 1, "point": [0.1, 0.2, 1.0]}},
+        ],
+    }  # fmt: skip
+    rows = check_rows(p, record)
+    got = [
+        (r["constraint"], r["quantity"], r["worst"], r["bound"], r["ratio"], r["ok"]) for r in rows
+    ]
+    assert got == [
+        ("1", "leg speed", "0.4", "0.5", "0.8", "yes"),
+        ("2", "largest leg length", "1.2", "1.6", "0.75", "NO"),
+        ("2", "smallest leg length (a minimum)", "0.64", "0.8", "1.25", "NO"),
+        ("3", "base joint angle (deg)", "30", "40", "0.75", "yes"),
+    ]
+    assert rows[0]["witness"] == "leg 2, cut.ngc:12 (segment 1 lambda 0.25), velocity 1"
+    assert rows[2]["witness"] == "leg 6, segment 1 lambda 1"
+    assert rows[3]["witness"] == "leg 4, box 1 point (0.1 0.2 1)"
+    table = check_table(rows)
+    assert table.count("<tr class='violated'>") == 2
+    assert "{" not in table  # no raw JSON
+    record["constraints"][0]["pose"]["name"] = "<b>&"
+    assert "&lt;b&gt;&amp;" in check_table(check_rows(p, record))
+
+
+def test_a_new_kind_needs_no_edit_in_choose(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A kind unknown to features.py: its ratio column comes from its own check record."""
+    import dataclasses
+    import types
+
+    from gough_design.constraints import KINDS
+    from gough_design.report import check_rows
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class Reach:
+        limit: float = 3.0
+        kind: str = "reach"
+
+    def report(c: Reach, problem: Problem, R1: np.ndarray, r1: np.ndarray) -> dict:
+        value = float(np.max(np.hypot(R1, r1)))
+        return {"kind": "reach", "ok": value <= c.limit, "reach": value, "ratio": value / c.limit}
+
+    monkeypatch.setitem(KINDS, Reach, types.SimpleNamespace(report=report))
+    p = demo_problem()
+    p = dataclasses.replace(p, constraints=(*p.constraints, Reach()))
+    regions = correct_region(demo_problem())
+    c = choose(p, nodes=80, regions=regions, objective="ratio_2_reach")
+    want = np.hypot(c.R1[:, 0], c.r1[:, 0]) / 3.0
+    np.testing.assert_allclose(c.columns["ratio_2_reach"], want, rtol=1e-15)
+    ok = c.eligible
+    assert c.best == np.flatnonzero(ok)[np.argmin(want[ok])]
+    row = check_rows(p, c.check)[-1]
+    assert (row["kind"], row["ratio"]) == ("reach", f"{want[c.best]:.6g}")
+    assert row["witness"].startswith("reach = ")

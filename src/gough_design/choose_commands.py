@@ -143,7 +143,9 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="SPEC",
         help="FEATURE (minimised; margin maximised; 'max:F'/'min:F' to say), "
         "'F1=w1,F2=w2' (weighted sum of features scaled to [0, 1]) or 'pareto:F1,F2' "
-        "(default: conditioning)",
+        "(default: conditioning). Every objective chooses among the nodes whose margin is at "
+        "least [choose] margin_floor (default 0.25) x the largest margin, about the region's "
+        "inradius; best.json's 'rule' says so",
     )
 
 

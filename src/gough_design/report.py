@@ -188,8 +188,8 @@ def _draw_feature(ax: Any, choice: Choice, name: str, leg: int, key: int | None,
         )
     _frame(ax, choice, key, labels=False)
     if not np.isfinite(values).any():
-        ax.text(0.5, 0.5, "infinite at every node\n(singular, or fewer than six legs)",
-                transform=ax.transAxes, ha="center", va="center", fontsize=7, color="0.3")  # fmt: skip
+        note = "infinite at every node\n(singular, or fewer than six legs)"
+        ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", fontsize=7)
     ax.plot(
         [x[choice.best]],
         [y[choice.best]],

@@ -567,7 +567,7 @@ def _pair_features(
     settings: ChooseSettings,
     keys: list[str],
 ) -> dict[str, Array]:
-    """Every sampled feature at designs x poses, (n, m) each, and the scaled ``smax``, ``smin``.
+    """Every sampled feature at designs x poses, (n, m) each (NaN made infinite).
 
     A pair's value does not depend on which other pairs it is computed with
     (no BLAS product whose rounding follows the batch's shape).
@@ -584,11 +584,7 @@ def _pair_features(
     regular = finite & (smin > 1e-12 * S[..., 0])
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(regular, S[..., 0] / smin, np.inf)
-    out = {
-        "conditioning": cond,
-        "smax": np.where(finite, S[..., 0], np.nan),
-        "smin": np.where(regular, smin, 0.0),
-    }
+    out = {"conditioning": cond}
     if "accuracy" in keys or "force" in keys:
         # J = Js D^-1, so pinv(J) = D pinv(Js): the translation rows agree.
         safe = np.where(regular[..., None, None], Js, _eye_rows(legs))
@@ -610,7 +606,7 @@ def _pair_features(
         f = np.einsum("nmil,nwi->nmwl", pinv, Wd)
         fmax = np.max(np.abs(f), axis=(-1, -2))
         out["force"] = np.where(regular, fmax, np.inf)
-    for k in keys:
+    for k in keys[1:]:
         out[k] = np.where(np.isnan(out[k]), np.inf, out[k])
     return out
 

@@ -1,6 +1,11 @@
 """Timings of ``tightest`` and ``choose`` on the demo problem (targets: 1 s and 5 s).
 
-    PYTHONPATH=src python bench/bench_choose.py
+    PYTHONPATH=src python bench/bench_choose.py [--pocket]
+
+``--pocket`` also times ``choose`` on docs/examples/pocket.toml (356 moves,
+3916 sampled poses, 3539 of them distinct) and its sampled features with
+and without computing equal poses once, in the same process (CPU and wall
+time: the machine is shared).
 
 Each is run once to warm caches, then timed as the median of a few runs.
 ``choose`` is timed as the computation (region, 2000 nodes, every feature,
@@ -9,9 +14,12 @@ the check) and separately with the files (figures, report) written.
 
 from __future__ import annotations
 
+import os
 import statistics
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import matplotlib
 
@@ -47,6 +55,31 @@ def main() -> None:
             lambda: write_choice(choose(p, 2000, settings=settings), d, "demo"), repeat=3
         )
     print(f"choose demo, {len(c.R1)} nodes, with figures and report: {t:.3f} s")
+    if "--pocket" in sys.argv:
+        pocket()
+
+
+def pocket() -> None:
+    from gough_design.choose import design_nodes
+    from gough_design.features import sampled_features
+    from gough_design.load import load_problem
+    from gough_design.region import correct_region
+
+    path = Path(__file__).resolve().parent.parent / "docs" / "examples" / "pocket.toml"
+    p = load_problem(path)
+    print(f"load average {os.getloadavg()[0]:.1f}")
+    cpu, wall = time.process_time(), time.perf_counter()
+    c = choose(p, 2000)
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    print(f"choose pocket, {len(c.R1)} nodes: {wall:.1f} s wall, {cpu:.1f} s CPU")
+    pts = design_nodes(correct_region(p)[None], 2000)[::7]
+    for dedupe in (False, True, False, True):
+        cpu, wall = time.process_time(), time.perf_counter()
+        sampled_features(p, pts[:, 0], pts[:, 1], dedupe=dedupe)
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+        what = "equal poses once" if dedupe else "every pose"
+        print(f"  sampled features, {len(pts)} nodes, {what}: {wall:.2f} s, {cpu:.2f} s CPU")
+    print(f"load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

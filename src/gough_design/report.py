@@ -334,7 +334,7 @@ def region_with_nodes(choice: Choice) -> Figure:
     ]  # fmt: skip
     if not low.any():
         handles = [h for h in handles if h.get_label() != "nodes below the margin floor"]
-    # One line per entry below the axes: the figure grows so that the title stays in.
+    # One line per entry below the axes: the figure grows to make room for them.
     width, height = fig.get_size_inches()
     fig.set_size_inches(width, height + 0.17 * max(0, len(handles) - len(labels) // 2))
     fig.legend(
@@ -432,11 +432,13 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
     return fig
 
 
-def png(fig: Figure) -> bytes:
-    """A figure as PNG bytes."""
+def png(fig: Figure, *, tight: bool = False) -> bytes:
+    """A figure as PNG bytes (``tight``: cropped to what is drawn, at the cost of one more
+    layout pass; for figures whose legend may push the title off the canvas)."""
     buffer = io.BytesIO()
     # Fast zlib: the figures are mostly flat colour, the files barely grow.
-    fig.savefig(buffer, format="png", dpi=DPI, pil_kwargs={"compress_level": 1})
+    extra: dict[str, Any] = {"bbox_inches": "tight", "pad_inches": 0.08} if tight else {}
+    fig.savefig(buffer, format="png", dpi=DPI, pil_kwargs={"compress_level": 1}, **extra)
     return buffer.getvalue()
 
 
@@ -618,7 +620,7 @@ def write_choice(choice: Choice, directory: str, problem_text: str) -> list[str]
     from .output import atomic_write_bytes, ensure_directory, json_text
 
     figures: dict[str, bytes] = {}
-    figures["region"] = png(region_with_nodes(choice))
+    figures["region"] = png(region_with_nodes(choice), tight=True)
     worst_pose = next(iter(choice.poses.values()))[choice.best] if choice.poses else None
     if worst_pose is None:
         worst_pose = (

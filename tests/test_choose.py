@@ -388,7 +388,8 @@ def test_margin_floor_key() -> None:
 def test_equal_poses_computed_once_give_the_full_answer(
     problem: Problem, samples: int, chained: bool, data: st.DataObject
 ) -> None:
-    """sampled_features over distinct poses only: the very values and poses of every pose."""
+    """sampled_features over distinct poses only, and (conditioning alone) decomposing only
+    the poses the eigenvalue screen keeps: the very values and poses of every pose."""
     import dataclasses
 
     if chained and problem.segments:
@@ -396,11 +397,13 @@ def test_equal_poses_computed_once_give_the_full_answer(
         s = problem.segments[0]
         back = Segment(s.end, s.start, euler_deg=s.euler_deg, euler_seq=s.euler_seq)
         problem = dataclasses.replace(problem, segments=(*problem.segments, back, s))
+    # Conditioning alone goes through the eigenvalue screen; with the others, not.
+    extras = data.draw(st.booleans())
     settings = ChooseSettings(
         segment_samples=samples,
         box_samples=2,
-        leg_length_error=1e-3,
-        wrenches=[[0.0, 0.0, -10.0, 0.0, 1.0, 0.0]],
+        leg_length_error=1e-3 if extras else None,
+        wrenches=[[0.0, 0.0, -10.0, 0.0, 1.0, 0.0]] if extras else [],
         characteristic_length=data.draw(st.sampled_from([None, 0.7])),
     )
     legs = problem.robot.legs
@@ -412,8 +415,8 @@ def test_equal_poses_computed_once_give_the_full_answer(
     if data.draw(st.booleans()):
         R1, r1 = R1[:, 0], r1[:, 0]
     a = sampled_features(problem, R1, r1, settings)
-    b = sampled_features(problem, R1, r1, settings, dedupe=False)
-    for k in ("conditioning", "accuracy", "force"):
+    b = sampled_features(problem, R1, r1, settings, dedupe=False, screen=False)
+    for k in ("conditioning", "accuracy", "force") if extras else ("conditioning",):
         np.testing.assert_array_equal(a[k], b[k])
         np.testing.assert_array_equal(a[k + "_pose"], b[k + "_pose"])
     if legs >= 6:
@@ -508,3 +511,19 @@ def test_a_new_kind_needs_no_edit_in_choose(monkeypatch: pytest.MonkeyPatch) -> 
     row = check_rows(p, c.check)[-1]
     assert (row["kind"], row["ratio"]) == ("reach", f"{want[c.best]:.6g}")
     assert row["witness"].startswith("reach = ")
+
+
+@pytest.mark.parametrize("length", [None, 0.05])
+def test_screen_keeps_the_full_answer_on_the_demo_rectangle(length: float | None) -> None:
+    """Over the whole rectangle (upright legs, r1 = 0 where the scaling vanishes, near
+    singular designs), screened and unscreened conditioning agree exactly."""
+    p = demo_problem()
+    settings = ChooseSettings(segment_samples=21, characteristic_length=length)
+    gx, gy = np.meshgrid(np.linspace(0.0, 2.0, 23), np.linspace(0.0, 2.0, 23))
+    R1, r1 = gx.ravel(), gy.ravel()
+    a = sampled_features(p, R1, r1, settings)
+    b = sampled_features(p, R1, r1, settings, dedupe=False, screen=False)
+    np.testing.assert_array_equal(a["conditioning"], b["conditioning"])
+    np.testing.assert_array_equal(a["conditioning_pose"], b["conditioning_pose"])
+    assert np.isinf(b["conditioning"]).any() and np.isfinite(b["conditioning"]).any()
+    assert (b["conditioning"][np.isfinite(b["conditioning"])] > 20).any()

@@ -480,6 +480,7 @@ def sampled_features(
     progress: Callable[[float], None] | None = None,
     *,
     dedupe: bool = True,
+    screen: bool = True,
 ) -> dict[str, Any]:
     """Worst conditioning, positioning error and actuator force at designs.
 
@@ -490,6 +491,11 @@ def sampled_features(
     dedupe : bool
         Compute each set of equal poses once (:func:`distinct_poses`); the
         answer is the same as without (``dedupe=False``, for tests).
+    screen : bool
+        With the conditioning alone: bracket every pose's condition number
+        from the eigenvalues of ``Js^T Js`` (:func:`_conditioning_candidates`)
+        and decompose only the poses that may be a design's worst; the
+        answer is the same as without (``screen=False``, for tests).
 
     Returns
     -------
@@ -519,7 +525,12 @@ def sampled_features(
     which = distinct_poses(poses) if dedupe else np.arange(len(poses.P))
     for start in range(0, N, _NODE_BLOCK):
         rows = np.arange(start, min(N, start + _NODE_BLOCK))
-        _worst_at(problem, R1m, r1m, poses, settings, keys, rows, which, out)
+        if screen and keys == ["conditioning"]:
+            which_rows = _conditioning_candidates(problem, R1m, r1m, poses, settings, rows, which)
+            for j, cand in zip(rows, which_rows, strict=True):
+                _worst_at(problem, R1m, r1m, poses, settings, keys, np.array([j]), cand, out)
+        else:
+            _worst_at(problem, R1m, r1m, poses, settings, keys, rows, which, out)
         if progress is not None:
             progress((rows[-1] + 1) / N)
     return out
@@ -659,6 +670,60 @@ def _worst_at(
     for k in keys:
         out[k][rows] = best[k]
         out[k + "_pose"][rows] = where[k]
+
+
+#: Allowance, in units of eps * |Js|_F^2, for the rounding of the Gram matrix, its
+#: eigenvalues and the singular values the answer is made of (LAPACK's backward
+#: errors for 6 x 6 matrices are a few tens of eps; this is far above them).
+_SCREEN_SLACK = 1e3 * float(np.finfo(float).eps)
+
+
+def _conditioning_candidates(
+    problem: Problem,
+    R1m: Array,
+    r1m: Array,
+    poses: Poses,
+    settings: ChooseSettings,
+    rows: NDArray[np.intp],
+    which: NDArray[np.intp],
+) -> list[NDArray[np.intp]]:
+    """Per design of ``rows``, the poses of ``which`` that may be its worst conditioned.
+
+    The eigenvalues of ``G = Js^T Js`` (cheaper than the singular values
+    of ``Js``) bracket each pose's condition number: with ``d = slack
+    |Js|_F^2``, the singular values the full computation would give lie in
+    ``sqrt(lambda -+ d)`` widened by ``sqrt(d)``.  A pose whose upper end is
+    below the largest lower end over the design's poses is not its worst;
+    every other pose (a near tie, a near-singular or non-finite Jacobian)
+    is a candidate, decomposed as in the full computation, so the value
+    and pose are the full computation's.
+    """
+    step = max(1, _CHUNK // max(1, len(rows)))
+    upper = np.empty((len(rows), len(which)))
+    lower = np.empty((len(rows), len(which)))
+    for a in range(0, len(which), step):
+        cols = which[a : a + step]
+        J, _ = inverse_jacobian_rows(problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols])
+        Js = J * _scaling(settings, r1m[rows])[:, None, None, :]
+        finite = np.all(np.isfinite(Js), axis=(-1, -2))
+        Js = np.where(finite[..., None, None], Js, 0.0)
+        lam = np.linalg.eigvalsh(np.matmul(np.swapaxes(Js, -1, -2), Js))
+        d = _SCREEN_SLACK * np.einsum("nmij,nmij->nm", Js, Js)
+        grow = np.sqrt(d)
+        smax_hi = np.sqrt(lam[..., -1] + d) + grow
+        smax_lo = np.sqrt(np.maximum(lam[..., -1] - d, 0.0)) - grow
+        smin_hi = np.sqrt(np.maximum(lam[..., 0] + d, 0.0)) + grow
+        smin_lo = np.sqrt(np.maximum(lam[..., 0] - d, 0.0)) - grow
+        # Certainly regular (smin > 1e-12 smax in the full computation) with room to spare.
+        sure = finite & (smin_lo > 1e-6 * smax_hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hi = np.where(sure, smax_hi / np.where(sure, smin_lo, 1.0), np.inf)
+            lo = np.where(sure, np.maximum(smax_lo, 0.0) / smin_hi, 0.0)
+        sl = slice(a, a + len(cols))
+        upper[:, sl] = hi
+        lower[:, sl] = np.where(finite, lo, np.inf)  # a non-finite Jacobian is infinite
+    floor = lower.max(axis=1)
+    return [which[upper[k] >= floor[k]] for k in range(len(rows))]
 
 
 def _eye_rows(legs: int) -> Array:

@@ -8,7 +8,7 @@ import fixtures
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
+from hypothesis import event, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -379,8 +379,12 @@ def test_margin_floor_key() -> None:
             parse_choose({"margin_floor": bad})
 
 
+_SOME_LEGS = fixtures.problems(kinds=("leg_length",), boxes="some", max_legs=7)
+
+
 @given(
-    problem=fixtures.problems(kinds=("leg_length",), boxes="some", max_legs=7),
+    # Half of them with six or seven legs: the features are finite there.
+    problem=st.one_of(_SOME_LEGS.filter(lambda p: p.robot.legs >= 6), _SOME_LEGS),
     samples=st.integers(2, 5),
     chained=st.booleans(),
     data=st.data(),
@@ -407,6 +411,7 @@ def test_equal_poses_computed_once_give_the_full_answer(
         characteristic_length=data.draw(st.sampled_from([None, 0.7])),
     )
     legs = problem.robot.legs
+    event(f"six legs or more: {legs >= 6}; screened: {not extras}")
     x0, y0, x1, y1 = problem.plane.bounds
     n = data.draw(st.integers(1, 70))
     rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))

@@ -4,8 +4,8 @@
 
 ``--pocket`` also times ``choose`` on docs/examples/pocket.toml (356 moves,
 3916 sampled poses, 3539 of them distinct) and its sampled features with
-and without computing equal poses once, in the same process (CPU and wall
-time: the machine is shared).
+and without the shortcuts (equal poses once, the eigenvalue screen), in the
+same process (CPU and wall time: the machine is shared).
 
 Each is run once to warm caches, then timed as the median of a few runs.
 ``choose`` is timed as the computation (region, 2000 nodes, every feature,
@@ -73,11 +73,11 @@ def pocket() -> None:
     cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
     print(f"choose pocket, {len(c.R1)} nodes: {wall:.1f} s wall, {cpu:.1f} s CPU")
     pts = design_nodes(correct_region(p)[None], 2000)[::7]
-    for dedupe in (False, True, False, True):
+    for fast in (False, True, False, True):
         cpu, wall = time.process_time(), time.perf_counter()
-        sampled_features(p, pts[:, 0], pts[:, 1], dedupe=dedupe)
+        sampled_features(p, pts[:, 0], pts[:, 1], dedupe=fast, screen=fast)
         cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-        what = "equal poses once" if dedupe else "every pose"
+        what = "distinct poses, screened" if fast else "every pose, an SVD each"
         print(f"  sampled features, {len(pts)} nodes, {what}: {wall:.2f} s, {cpu:.2f} s CPU")
     print(f"load average {os.getloadavg()[0]:.1f}")
 

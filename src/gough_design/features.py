@@ -19,6 +19,12 @@ omega)`` (omega about C, in the base frame) to the leg speeds; its row i is
 ``(n_i, CB_i x n_i)`` with ``n_i = AB_i / |AB_i|`` and ``CB_i = Rot r1 v_i``.
 The conditioning uses the rows ``(n_i, (CB_i x n_i) / L)``.
 
+Each set of equal poses (a path's shared segment ends) is computed once.
+With the conditioning alone, the eigenvalues of ``Js^T Js`` bracket every
+pose's condition number and only the poses that may be a design's worst
+get a singular value decomposition; the values and poses are those of the
+full computation either way (tests compare them exactly).
+
 Memory is bounded: designs go through in chunks of at most ``_CHUNK``
 design-pose pairs.
 """

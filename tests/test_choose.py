@@ -8,7 +8,7 @@ import fixtures
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
+from hypothesis import event, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -336,6 +336,199 @@ def test_three_legs_conditioning_is_infinite_and_refused_as_objective() -> None:
     p = fixtures.leg_length()  # three legs: the platform is not fully constrained
     with pytest.raises(Exception, match="infinite at every node"):
         choose(p, nodes=50)
-    c = choose(p, nodes=50, objective="stroke")
+    c = choose(p, nodes=50, objective="stroke", settings=ChooseSettings(margin_floor=0))
     assert np.isinf(c.columns["conditioning"]).all()
     assert c.best == int(np.argmin(c.columns["stroke"]))
+
+
+@pytest.mark.parametrize("share", [0.25, 0.6, 0.0])
+def test_default_rule_a_margin_floor_then_the_objective(share: float) -> None:
+    """The objective sees only nodes whose distance to the boundary (shapely, here) is at
+    least the floor's share of the largest; best.json says the rule."""
+    from gough_design.choose import choice_summary
+
+    p = demo_problem()
+    settings = None if share == 0.25 else ChooseSettings(margin_floor=share)
+    c = choose(p, nodes=300, settings=settings)
+    pts = np.column_stack([c.R1[:, 0], c.r1[:, 0]])
+    margin = shapely.distance(shapely.points(pts), c.regions[None].boundary)
+    ok = margin >= share * margin.max()
+    assert ok.sum() < len(pts) or share == 0
+    want = np.flatnonzero(ok)[np.argmin(c.columns["conditioning"][ok])]
+    assert c.best == want
+    assert margin[c.best] >= share * margin.max()
+    summary = json.loads(json.dumps(choice_summary(c)))
+    assert summary["margin_floor"]["eligible"] == int(ok.sum())
+    assert summary["margin_floor"]["share"] == share
+    assert summary["margin_floor"]["floor"] == pytest.approx(share * margin.max(), rel=1e-12)
+    assert summary["rule"].startswith("minimise conditioning over ")
+    assert ("no margin floor" in summary["rule"]) == (share == 0)
+    if share == 0:
+        # Without a floor: the design with the best conditioning, on the boundary here.
+        assert c.best == int(np.argmin(c.columns["conditioning"]))
+        assert margin[c.best] < 0.15 * margin.max()  # the outer ring of nodes
+
+
+def test_margin_floor_key() -> None:
+    from gough_design.choose_settings import parse_choose
+
+    assert parse_choose({"margin_floor": 0.5}).margin_floor == 0.5
+    assert parse_choose({}).margin_floor == 0.25
+    for bad, message in ((1.0, "< 1"), (-0.1, ">= 0"), (True, "a number"), ("x", "a number")):
+        with pytest.raises(Exception, match=f"choose.margin_floor: .*{message}"):
+            parse_choose({"margin_floor": bad})
+
+
+_SOME_LEGS = fixtures.problems(kinds=("leg_length",), boxes="some", max_legs=7)
+
+
+@given(
+    # Half of them with six or seven legs: the features are finite there.
+    problem=st.one_of(_SOME_LEGS.filter(lambda p: p.robot.legs >= 6), _SOME_LEGS),
+    samples=st.integers(2, 5),
+    chained=st.booleans(),
+    data=st.data(),
+)
+def test_equal_poses_computed_once_give_the_full_answer(
+    problem: Problem, samples: int, chained: bool, data: st.DataObject
+) -> None:
+    """sampled_features over distinct poses only, and (conditioning alone) decomposing only
+    the poses the eigenvalue screen keeps: the very values and poses of every pose."""
+    import dataclasses
+
+    if chained and problem.segments:
+        # A path whose segments share their ends, and one move repeated.
+        s = problem.segments[0]
+        back = Segment(s.end, s.start, euler_deg=s.euler_deg, euler_seq=s.euler_seq)
+        problem = dataclasses.replace(problem, segments=(*problem.segments, back, s))
+    # Conditioning alone goes through the eigenvalue screen; with the others, not.
+    extras = data.draw(st.booleans())
+    settings = ChooseSettings(
+        segment_samples=samples,
+        box_samples=2,
+        leg_length_error=1e-3 if extras else None,
+        wrenches=[[0.0, 0.0, -10.0, 0.0, 1.0, 0.0]] if extras else [],
+        characteristic_length=data.draw(st.sampled_from([None, 0.7])),
+    )
+    legs = problem.robot.legs
+    event(f"six legs or more: {legs >= 6}; screened: {not extras}")
+    x0, y0, x1, y1 = problem.plane.bounds
+    n = data.draw(st.integers(1, 70))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    R1 = rng.uniform(x0, x1, (n, legs))
+    r1 = rng.uniform(y0, y1, (n, legs))
+    if data.draw(st.booleans()):
+        R1, r1 = R1[:, 0], r1[:, 0]
+    a = sampled_features(problem, R1, r1, settings)
+    b = sampled_features(problem, R1, r1, settings, dedupe=False, screen=False)
+    for k in ("conditioning", "accuracy", "force") if extras else ("conditioning",):
+        np.testing.assert_array_equal(a[k], b[k])
+        np.testing.assert_array_equal(a[k + "_pose"], b[k + "_pose"])
+    if legs >= 6:
+        # Every value is the feature at the pose named (statics, written here).
+        poses = a["poses"]
+        R1m = np.broadcast_to(np.asarray(R1).reshape(n, -1), (n, legs))
+        r1m = np.broadcast_to(np.asarray(r1).reshape(n, -1), (n, legs))
+        for j in range(min(n, 5)):
+            k = a["conditioning_pose"][j]
+            J, CB = inverse_jacobian_rows(problem, R1m[j : j + 1], r1m[j : j + 1],
+                                          poses.P[k : k + 1], poses.Rot[k : k + 1])  # fmt: skip
+            L = 0.7 if settings.characteristic_length else np.abs(r1m[j]).mean()
+            Js = J[0, 0] * np.r_[np.ones(3), np.full(3, 1 / L)]
+            s = np.linalg.svd(Js, compute_uv=False)
+            if s[-1] > 1e-9 * s[0]:
+                assert a["conditioning"][j] == pytest.approx(s[0] / s[-1], rel=1e-9)
+
+
+def test_check_table_rows_from_a_given_record() -> None:
+    """The report's table from a check record written here: one row per bound, in words."""
+    from gough_design import Joint, JointAngle
+    from gough_design.report import check_rows, check_table
+
+    p = Problem(
+        ROBOT,
+        DesignPlane((0.0, 2.0), (0.0, 2.0)),
+        (Segment([0.0, 0.0, 1.0], [0.1, 0.0, 1.0]),),
+        constraints=(
+            LegVelocity(max=0.5, velocities=[[0.0, 0.0, 0.3]]),
+            LegLength(min=0.8, max=1.6),
+            JointAngle(joint=Joint.BASE, axis=[0, 0, 1], max_deg=40.0),
+        ),
+    )
+    record = {
+        "feasible": False,
+        "constraints": [
+            {"kind": "leg_velocity", "ok": True, "max_speed": 0.4, "max_ratio": 0.8, "leg": 2,
+             "pose": {"segment": 1, "lambda": 0.25, "name": "cut.ngc:12"}, "velocity": 1},
+            {"kind": "leg_length", "ok": False, "min_length": 0.64, "max_length": 1.2,
+             "min_leg": 6, "min_pose": {"segment": 1, "lambda": 1.0}, "max_leg": 3,
+             "max_pose": {"segment": 1, "lambda": 0.0}},
+            {"kind": "joint_angle", "ok": True, "joint": "base", "max_angle_deg": 30.0, "leg": 4,
+             "pose": {"box": 1, "point": [0.1, 0.2, 1.0]}},
+        ],
+    }  # fmt: skip
+    rows = check_rows(p, record)
+    got = [
+        (r["constraint"], r["quantity"], r["worst"], r["bound"], r["ratio"], r["ok"]) for r in rows
+    ]
+    assert got == [
+        ("1", "leg speed", "0.4", "0.5", "0.8", "yes"),
+        ("2", "largest leg length", "1.2", "1.6", "0.75", "NO"),
+        ("2", "smallest leg length (a minimum)", "0.64", "0.8", "1.25", "NO"),
+        ("3", "base joint angle (deg)", "30", "40", "0.75", "yes"),
+    ]
+    assert rows[0]["witness"] == "leg 2, cut.ngc:12 (segment 1 lambda 0.25), velocity 1"
+    assert rows[2]["witness"] == "leg 6, segment 1 lambda 1"
+    assert rows[3]["witness"] == "leg 4, box 1 point (0.1 0.2 1)"
+    table = check_table(rows)
+    assert table.count("<tr class='violated'>") == 2
+    assert "{" not in table  # no raw JSON
+    record["constraints"][0]["pose"]["name"] = "<b>&"
+    assert "&lt;b&gt;&amp;" in check_table(check_rows(p, record))
+
+
+def test_a_new_kind_needs_no_edit_in_choose(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A kind unknown to features.py: its ratio column comes from its own check record."""
+    import dataclasses
+    import types
+
+    from gough_design.constraints import KINDS
+    from gough_design.report import check_rows
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class Reach:
+        limit: float = 3.0
+        kind: str = "reach"
+
+    def report(c: Reach, problem: Problem, R1: np.ndarray, r1: np.ndarray) -> dict:
+        value = float(np.max(np.hypot(R1, r1)))
+        return {"kind": "reach", "ok": value <= c.limit, "reach": value, "ratio": value / c.limit}
+
+    monkeypatch.setitem(KINDS, Reach, types.SimpleNamespace(report=report))
+    p = demo_problem()
+    p = dataclasses.replace(p, constraints=(*p.constraints, Reach()))
+    regions = correct_region(demo_problem())
+    c = choose(p, nodes=80, regions=regions, objective="ratio_2_reach")
+    want = np.hypot(c.R1[:, 0], c.r1[:, 0]) / 3.0
+    np.testing.assert_allclose(c.columns["ratio_2_reach"], want, rtol=1e-15)
+    ok = c.eligible
+    assert c.best == np.flatnonzero(ok)[np.argmin(want[ok])]
+    row = check_rows(p, c.check)[-1]
+    assert (row["kind"], row["ratio"]) == ("reach", f"{want[c.best]:.6g}")
+    assert row["witness"].startswith("reach = ")
+
+
+@pytest.mark.parametrize("length", [None, 0.05])
+def test_screen_keeps_the_full_answer_on_the_demo_rectangle(length: float | None) -> None:
+    """Over the whole rectangle (upright legs, r1 = 0 where the scaling vanishes, near
+    singular designs), screened and unscreened conditioning agree exactly."""
+    p = demo_problem()
+    settings = ChooseSettings(segment_samples=21, characteristic_length=length)
+    gx, gy = np.meshgrid(np.linspace(0.0, 2.0, 23), np.linspace(0.0, 2.0, 23))
+    R1, r1 = gx.ravel(), gy.ravel()
+    a = sampled_features(p, R1, r1, settings)
+    b = sampled_features(p, R1, r1, settings, dedupe=False, screen=False)
+    np.testing.assert_array_equal(a["conditioning"], b["conditioning"])
+    np.testing.assert_array_equal(a["conditioning_pose"], b["conditioning_pose"])
+    assert np.isinf(b["conditioning"]).any() and np.isfinite(b["conditioning"]).any()
+    assert (b["conditioning"][np.isfinite(b["conditioning"])] > 20).any()

@@ -19,13 +19,20 @@ omega)`` (omega about C, in the base frame) to the leg speeds; its row i is
 ``(n_i, CB_i x n_i)`` with ``n_i = AB_i / |AB_i|`` and ``CB_i = Rot r1 v_i``.
 The conditioning uses the rows ``(n_i, (CB_i x n_i) / L)``.
 
+Each set of equal poses (a path's shared segment ends) is computed once.
+With the conditioning alone, the eigenvalues of ``Js^T Js`` bracket every
+pose's condition number and only the poses that may be a design's worst
+get a singular value decomposition; the values and poses are those of the
+full computation either way (tests compare them exactly).
+
 Memory is bounded: designs go through in chunks of at most ``_CHUNK``
 design-pose pairs.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+import math
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,6 +44,7 @@ from .constraints import Constraint, JointAngle, LegLength, LegVelocity
 from .constraints import joint_angle as _joint_angle
 from .constraints import leg_length as _leg_length
 from .constraints import leg_velocity as _leg_velocity
+from .errors import UnsupportedError
 from .kinematics import segment_cos_range, segment_length_extremes
 from .problem import Joint, Problem
 from .workspace import pieces
@@ -44,6 +52,8 @@ from .workspace import pieces
 __all__ = [
     "Poses",
     "WorstCase",
+    "record_ratio",
+    "worst_ratios",
     "inverse_jacobian_rows",
     "sample_poses",
     "sampled_features",
@@ -235,6 +245,76 @@ class WorstCase:
         return ratio
 
 
+#: The kinds :class:`WorstCase` computes in one numpy pass; others go through their records.
+FAST_KINDS = (LegVelocity, JointAngle, LegLength)
+
+
+def record_ratio(constraint: Constraint, record: Mapping[str, Any]) -> float:
+    """A ``check`` record's worst ratio to the bound (<= 1: met): the one place it is read.
+
+    A kind whose record carries ``ratio`` (or the contract's ``max_ratio``)
+    needs nothing here; the rest is the three kinds' records as the
+    contract writes them (``max_angle_deg``; ``min_length``/``max_length``).
+
+    Examples
+    --------
+    >>> from gough_design import LegLength
+    >>> record_ratio(LegLength(min=0.5, max=2.0), {"min_length": 1.0, "max_length": 1.5})
+    0.75
+    >>> record_ratio(LegLength(min=0.5), {"ratio": 1.25, "min_length": 0.4})
+    1.25
+    """
+    for key in ("ratio", "max_ratio"):
+        if key in record:
+            return float(record[key])
+    if isinstance(constraint, JointAngle):
+        return float(record["max_angle_deg"]) / constraint.max_deg
+    if isinstance(constraint, LegLength):
+        ratio = 0.0
+        if constraint.max is not None:
+            ratio = max(ratio, float(record["max_length"]) / constraint.max)
+        if constraint.min is not None:
+            lo = float(record["min_length"])
+            ratio = max(ratio, constraint.min / lo if lo > 0 else math.inf)
+        return ratio
+    raise UnsupportedError(
+        f"{getattr(constraint, 'kind', type(constraint).__name__)}: its check record gives no "
+        "'ratio' to its bound (features.record_ratio)"
+    )
+
+
+def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array) -> Array:
+    """Per design (N,), a constraint's worst ratio to its bound over the workspace, exactly.
+
+    ``R1``, ``r1`` are (N, legs).  The kinds of :data:`FAST_KINDS` take
+    :class:`WorstCase`'s one numpy pass; any other kind its own ``check``
+    record at each design (:func:`record_ratio`), so that a new kind needs no
+    edit here.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gough_design import demo_problem
+    >>> p = demo_problem()
+    >>> worst_ratios(p.constraints[0], p, np.full((1, 6), 1.8), np.full((1, 6), 0.3)).round(4)
+    array([0.9365])
+    """
+    R1 = np.asarray(R1, float)
+    r1 = np.asarray(r1, float)
+    if isinstance(constraint, FAST_KINDS):
+        return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
+    from .constraints.base import kind_of
+
+    kind = kind_of(constraint)
+    return np.array(
+        [
+            record_ratio(constraint, kind.report(constraint, problem, R1[j], r1[j]))
+            for j in range(len(R1))
+        ],
+        dtype=float,
+    )
+
+
 def _fold(values: Array, leg: Array, legs: int, reduce: np.ufunc, fill: float) -> Array:
     """Reduce (N, K) columns by their leg into (N, legs)."""
     out = np.full((values.shape[0], legs), fill)
@@ -405,6 +485,9 @@ def sampled_features(
     r1: Array,
     settings: ChooseSettings | None = None,
     progress: Callable[[float], None] | None = None,
+    *,
+    dedupe: bool = True,
+    screen: bool = True,
 ) -> dict[str, Any]:
     """Worst conditioning, positioning error and actuator force at designs.
 
@@ -412,6 +495,14 @@ def sampled_features(
     ----------
     R1, r1 : (N,) shared or (N, legs) per-leg designs.
     settings : ChooseSettings, optional
+    dedupe : bool
+        Compute each set of equal poses once (:func:`distinct_poses`); the
+        answer is the same as without (``dedupe=False``, for tests).
+    screen : bool
+        With the conditioning alone: bracket every pose's condition number
+        from the eigenvalues of ``Js^T Js`` (:func:`_conditioning_candidates`)
+        and decompose only the poses that may be a design's worst; the
+        answer is the same as without (``screen=False``, for tests).
 
     Returns
     -------
@@ -431,71 +522,215 @@ def sampled_features(
     poses = sample_poses(problem, settings)
     R1m, r1m = per_leg_columns(problem, R1, r1)
     N, legs = R1m.shape
-    M = len(poses.P)
-    step = max(1, _CHUNK // max(M, 1))
     out: dict[str, Any] = {"poses": poses}
+    keys = _feature_keys(settings)
+    for k in keys:
+        out[k] = np.full(N, np.inf)
+        out[k + "_pose"] = np.zeros(N, dtype=int)
+    if legs < 6 or N == 0:
+        return out
+    which = distinct_poses(poses) if dedupe else np.arange(len(poses.P))
+    for start in range(0, N, _NODE_BLOCK):
+        rows = np.arange(start, min(N, start + _NODE_BLOCK))
+        if screen and keys == ["conditioning"]:
+            which_rows = _conditioning_candidates(problem, R1m, r1m, poses, settings, rows, which)
+            for j, cand in zip(rows, which_rows, strict=True):
+                _worst_at(problem, R1m, r1m, poses, settings, keys, np.array([j]), cand, out)
+        else:
+            _worst_at(problem, R1m, r1m, poses, settings, keys, rows, which, out)
+        if progress is not None:
+            progress((rows[-1] + 1) / N)
+    return out
+
+
+def distinct_poses(poses: Poses) -> NDArray[np.intp]:
+    """The first of each set of equal poses (same centre and rotation), in order.
+
+    A path's segments share their ends: the pose ending one segment starts
+    the next, and its features need computing once.  Ties go to the first
+    pose in any case, so skipping the later copies changes no answer.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.array([[0.0, 0, 1], [1, 0, 1], [1, 0, 1], [2, 0, 1]])
+    >>> poses = Poses(P, np.broadcast_to(np.eye(3), (4, 3, 3)), ({},) * 4)
+    >>> distinct_poses(poses).tolist()
+    [0, 1, 3]
+    """
+    rows = np.concatenate([poses.P, poses.Rot.reshape(len(poses.P), 9)], axis=1)
+    _, first = np.unique(rows, axis=0, return_index=True)
+    return np.sort(first).astype(np.intp)
+
+
+def _feature_keys(settings: ChooseSettings) -> list[str]:
     keys = ["conditioning"]
     if settings.leg_length_error is not None:
         keys.append("accuracy")
     if len(settings.wrenches):
         keys.append("force")
-    for k in keys:
-        out[k] = np.full(N, np.inf)
-        out[k + "_pose"] = np.zeros(N, dtype=int)
-    if legs < 6:
-        return out
-    signs = _sign_vertices(legs) if settings.leg_length_error is not None else None
-    if signs is not None:
+    return keys
+
+
+#: Designs evaluated together by the sampled features.
+_NODE_BLOCK = 64
+
+
+def _pair_features(
+    problem: Problem,
+    R1: Array,
+    r1: Array,
+    P: Array,
+    Rot: Array,
+    settings: ChooseSettings,
+    keys: list[str],
+) -> dict[str, Array]:
+    """Every sampled feature at designs x poses, (n, m) each (NaN made infinite).
+
+    A pair's value does not depend on which other pairs it is computed with
+    (no BLAS product whose rounding follows the batch's shape).
+    """
+    legs = R1.shape[1]
+    J, _ = inverse_jacobian_rows(problem, R1, r1, P, Rot)
+    D = _scaling(settings, r1)
+    Js = J * D[:, None, None, :]
+    finite = np.all(np.isfinite(Js), axis=(-1, -2))
+    Js = np.where(finite[..., None, None], Js, 0.0)
+    S = np.linalg.svd(Js, compute_uv=False)  # (n, m, 6)
+    smin = S[..., -1]
+    # Below this the matrix is singular to working precision.
+    regular = finite & (smin > 1e-12 * S[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.where(regular, S[..., 0] / smin, np.inf)
+    out = {"conditioning": cond}
+    if "accuracy" in keys or "force" in keys:
+        # J = Js D^-1, so pinv(J) = D pinv(Js): the translation rows agree.
+        safe = np.where(regular[..., None, None], Js, _eye_rows(legs))
+        pinv = np.linalg.inv(safe) if legs == 6 else np.linalg.pinv(safe)
+    if "accuracy" in keys:
+        e = float(settings.leg_length_error)  # type: ignore[arg-type]
+        signs = _sign_vertices(legs)
         signs_outer = (signs[:, :, None] * signs[:, None, :]).reshape(len(signs), -1)
-    for start in range(0, N, step):
-        sl = slice(start, min(N, start + step))
-        J, _ = inverse_jacobian_rows(problem, R1m[sl], r1m[sl], poses.P, poses.Rot)
-        L = (
-            np.full(J.shape[0], settings.characteristic_length)
-            if settings.characteristic_length is not None
-            else np.abs(r1m[sl]).mean(axis=1)
-        )
-        D = np.ones((J.shape[0], 6))
-        D[:, 3:] = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)[:, None]
-        Js = J * D[:, None, None, :]
-        finite = np.all(np.isfinite(Js), axis=(-1, -2))
-        Js = np.where(finite[..., None, None], Js, 0.0)
-        S = np.linalg.svd(Js, compute_uv=False)  # (n, M, 6)
-        smin = S[..., -1]
-        # Below this the matrix is singular to working precision.
-        regular = finite & (smin > 1e-12 * S[..., 0])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond = np.where(regular, S[..., 0] / smin, np.inf)
-        _worst_into(out, "conditioning", sl, cond)
-        if "accuracy" in out or "force" in out:
-            # J = Js D^-1, so pinv(J) = D pinv(Js): the translation rows agree.
-            safe = np.where(regular[..., None, None], Js, _eye_rows(legs))
-            pinv = np.linalg.inv(safe) if legs == 6 else np.linalg.pinv(safe)
-        if signs is not None:
-            e = float(settings.leg_length_error)  # type: ignore[arg-type]
-            A = pinv[..., :3, :]
-            # |A s|^2 = s^T (A^T A) s, at every vertex s of the cube at once.
-            G = np.einsum("nmil,nmik->nmlk", A, A).reshape(*A.shape[:2], -1)
-            quad = G @ signs_outer.T
-            err = e * np.sqrt(np.max(quad, axis=-1))
-            _worst_into(out, "accuracy", sl, np.where(regular, err, np.inf))
-        if "force" in out:
-            # f = pinv(J)^T w = pinv(Js)^T D w.
-            Wd = settings.wrenches[None, :, :] * D[:, None, :]
-            f = np.einsum("nmil,nwi->nmwl", pinv, Wd)
-            fmax = np.max(np.abs(f), axis=(-1, -2))
-            _worst_into(out, "force", sl, np.where(regular, fmax, np.inf))
-        if progress is not None:
-            progress(sl.stop / N)
+        A = pinv[..., :3, :]
+        # |A s|^2 = s^T (A^T A) s, at every vertex s of the cube at once.
+        G = np.einsum("nmil,nmik->nmlk", A, A).reshape(*A.shape[:2], -1)
+        # einsum, not matmul: BLAS may round differently with the batch's shape.
+        quad = np.einsum("nmq,sq->nms", G, signs_outer)
+        err = e * np.sqrt(np.max(quad, axis=-1))
+        out["accuracy"] = np.where(regular, err, np.inf)
+    if "force" in keys:
+        # f = pinv(J)^T w = pinv(Js)^T D w.
+        Wd = settings.wrenches[None, :, :] * D[:, None, :]
+        f = np.einsum("nmil,nwi->nmwl", pinv, Wd)
+        fmax = np.max(np.abs(f), axis=(-1, -2))
+        out["force"] = np.where(regular, fmax, np.inf)
+    for k in keys[1:]:
+        out[k] = np.where(np.isnan(out[k]), np.inf, out[k])
     return out
 
 
-def _worst_into(out: dict[str, Any], key: str, sl: slice, values: Array) -> None:
-    """Per design, the largest value over poses and its pose index."""
-    values = np.where(np.isnan(values), np.inf, values)
-    k = np.argmax(values, axis=1)
-    out[key][sl] = np.take_along_axis(values, k[:, None], axis=1)[:, 0]
-    out[key + "_pose"][sl] = k
+def _lengths_L(settings: ChooseSettings, r1: Array) -> Array:
+    """The characteristic length of each design (n,)."""
+    if settings.characteristic_length is not None:
+        return np.full(len(r1), settings.characteristic_length)
+    return np.asarray(np.abs(r1).mean(axis=1), dtype=float)
+
+
+def _scaling(settings: ChooseSettings, r1: Array) -> Array:
+    """``D`` (n, 6): 1 on the translation columns, ``1 / L`` on the rotation ones."""
+    L = _lengths_L(settings, r1)
+    D = np.ones((len(r1), 6))
+    D[:, 3:] = np.where(L > 0, 1.0 / np.where(L > 0, L, 1.0), 0.0)[:, None]
+    return D
+
+
+def _worst_at(
+    problem: Problem,
+    R1m: Array,
+    r1m: Array,
+    poses: Poses,
+    settings: ChooseSettings,
+    keys: list[str],
+    rows: NDArray[np.intp],
+    which: NDArray[np.intp],
+    out: dict[str, Any],
+) -> None:
+    """Per design of ``rows``, the worst of each feature over the poses ``which`` (sorted).
+
+    In blocks of at most ``_CHUNK`` design-pose pairs; ties go to the
+    first pose, as in one ``argmax`` over every pose.
+    """
+    step = max(1, _CHUNK // max(1, len(rows)))
+    best = {k: np.full(len(rows), -np.inf) for k in keys}
+    where = {k: np.zeros(len(rows), dtype=int) for k in keys}
+    for a in range(0, len(which), step):
+        cols = which[a : a + step]
+        vals = _pair_features(
+            problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols], settings, keys
+        )
+        for k in keys:
+            j = np.argmax(vals[k], axis=1)
+            v = np.take_along_axis(vals[k], j[:, None], axis=1)[:, 0]
+            better = v > best[k]
+            best[k] = np.where(better, v, best[k])
+            where[k] = np.where(better, cols[j], where[k])
+    for k in keys:
+        out[k][rows] = best[k]
+        out[k + "_pose"][rows] = where[k]
+
+
+#: Allowance, in units of eps * |Js|_F^2, for the rounding of the Gram matrix, its
+#: eigenvalues and the singular values the answer is made of (LAPACK's backward
+#: errors for 6 x 6 matrices are a few tens of eps; this is far above them).
+_SCREEN_SLACK = 1e3 * float(np.finfo(float).eps)
+
+
+def _conditioning_candidates(
+    problem: Problem,
+    R1m: Array,
+    r1m: Array,
+    poses: Poses,
+    settings: ChooseSettings,
+    rows: NDArray[np.intp],
+    which: NDArray[np.intp],
+) -> list[NDArray[np.intp]]:
+    """Per design of ``rows``, the poses of ``which`` that may be its worst conditioned.
+
+    The eigenvalues of ``G = Js^T Js`` (cheaper than the singular values
+    of ``Js``) bracket each pose's condition number: with ``d = slack
+    |Js|_F^2``, the singular values the full computation would give lie in
+    ``sqrt(lambda -+ d)`` widened by ``sqrt(d)``.  A pose whose upper end is
+    below the largest lower end over the design's poses is not its worst;
+    every other pose (a near tie, a near-singular or non-finite Jacobian)
+    is a candidate, decomposed as in the full computation, so the value
+    and pose are the full computation's.
+    """
+    step = max(1, _CHUNK // max(1, len(rows)))
+    upper = np.empty((len(rows), len(which)))
+    lower = np.empty((len(rows), len(which)))
+    for a in range(0, len(which), step):
+        cols = which[a : a + step]
+        J, _ = inverse_jacobian_rows(problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols])
+        Js = J * _scaling(settings, r1m[rows])[:, None, None, :]
+        finite = np.all(np.isfinite(Js), axis=(-1, -2))
+        Js = np.where(finite[..., None, None], Js, 0.0)
+        lam = np.linalg.eigvalsh(np.matmul(np.swapaxes(Js, -1, -2), Js))
+        d = _SCREEN_SLACK * np.einsum("nmij,nmij->nm", Js, Js)
+        grow = np.sqrt(d)
+        smax_hi = np.sqrt(lam[..., -1] + d) + grow
+        smax_lo = np.sqrt(np.maximum(lam[..., -1] - d, 0.0)) - grow
+        smin_hi = np.sqrt(np.maximum(lam[..., 0] + d, 0.0)) + grow
+        smin_lo = np.sqrt(np.maximum(lam[..., 0] - d, 0.0)) - grow
+        # Certainly regular (smin > 1e-12 smax in the full computation) with room to spare.
+        sure = finite & (smin_lo > 1e-6 * smax_hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hi = np.where(sure, smax_hi / np.where(sure, smin_lo, 1.0), np.inf)
+            lo = np.where(sure, np.maximum(smax_lo, 0.0) / smin_hi, 0.0)
+        sl = slice(a, a + len(cols))
+        upper[:, sl] = hi
+        lower[:, sl] = np.where(finite, lo, np.inf)  # a non-finite Jacobian is infinite
+    floor = lower.max(axis=1)
+    return [which[upper[k] >= floor[k]] for k in range(len(rows))]
 
 
 def _eye_rows(legs: int) -> Array:

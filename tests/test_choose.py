@@ -490,21 +490,41 @@ def test_check_table_rows_from_a_given_record() -> None:
 def test_a_new_kind_needs_no_edit_in_choose(monkeypatch: pytest.MonkeyPatch) -> None:
     """A kind unknown to features.py: its ratio column comes from its own check record."""
     import dataclasses
-    import types
+    from collections.abc import Sequence
+    from typing import ClassVar
 
-    from gough_design.constraints import KINDS
+    from gough_design.constraints import Constraint
     from gough_design.report import check_rows
+    from gough_design.spans import Carrier
 
     @dataclasses.dataclass(frozen=True, eq=False)
-    class Reach:
+    class Reach(Constraint):
+        kind: ClassVar[str] = "reach"
+        keys: ClassVar[frozenset[str]] = frozenset({"kind", "limit"})
         limit: float = 3.0
-        kind: str = "reach"
 
-    def report(c: Reach, problem: Problem, R1: np.ndarray, r1: np.ndarray) -> dict:
-        value = float(np.max(np.hypot(R1, r1)))
-        return {"kind": "reach", "ok": value <= c.limit, "reach": value, "ratio": value / c.limit}
+        @classmethod
+        def from_table(cls, table: object, where: str, legs: int) -> Reach:
+            raise NotImplementedError  # built in the test, never read from a file
 
-    monkeypatch.setitem(KINDS, Reach, types.SimpleNamespace(report=report))
+        def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
+            circle = np.diag([1.0, 1.0, -(self.limit**2)])  # R1^2 + r1^2 = limit^2
+            return [[Carrier(circle)] for _ in legs]
+
+        def feasible(
+            self, problem: Problem, leg: int, R1: np.ndarray, r1: np.ndarray
+        ) -> np.ndarray:
+            return np.hypot(R1, r1) <= self.limit
+
+        def report(self, problem: Problem, R1: np.ndarray, r1: np.ndarray) -> dict:  # type: ignore[override]
+            value = float(np.max(np.hypot(R1, r1)))
+            return {
+                "kind": "reach",
+                "ok": value <= self.limit,
+                "reach": value,
+                "ratio": value / self.limit,
+            }
+
     p = demo_problem()
     p = dataclasses.replace(p, constraints=(*p.constraints, Reach()))
     regions = correct_region(demo_problem())

@@ -231,7 +231,8 @@ class WorstCase:
         c = self.constraint
         if isinstance(c, LegVelocity):
             bounds = np.array([c.bound(leg) for leg in range(self.legs)])
-            return self.values(R1, r1) / bounds[None]
+            ratio: Array = self.values(R1, r1) / bounds[None]
+            return ratio
         if isinstance(c, JointAngle):
             return self.values(R1, r1) / c.max_deg
         assert isinstance(c, LegLength)
@@ -303,12 +304,9 @@ def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array)
     r1 = np.asarray(r1, float)
     if isinstance(constraint, FAST_KINDS):
         return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
-    from .constraints.base import kind_of
-
-    kind = kind_of(constraint)
     return np.array(
         [
-            record_ratio(constraint, kind.report(constraint, problem, R1[j], r1[j]))
+            record_ratio(constraint, constraint.report(problem, R1[j], r1[j]))
             for j in range(len(R1))
         ],
         dtype=float,

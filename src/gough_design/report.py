@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -466,7 +467,7 @@ def _g(v: Any) -> str:
     return f"{v:.6g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
 
 
-def check_rows(problem: Any, check: dict[str, Any]) -> list[dict[str, str]]:
+def check_rows(problem: Any, check: Mapping[str, Any]) -> list[dict[str, str]]:
     """The chosen design's ``check`` as table rows: one per bound of each constraint.
 
     Each row: ``constraint`` (its number), ``kind``, ``quantity``, ``worst``
@@ -483,7 +484,7 @@ def check_rows(problem: Any, check: dict[str, Any]) -> list[dict[str, str]]:
     ('leg speed', '0.32', 'yes', 'leg 2, segment 1 lambda 0, velocity 2')
     """
     from .features import record_ratio
-    from .problem import JointAngle, LegLength, LegVelocity
+    from .constraints import JointAngle, LegLength, LegVelocity
 
     rows: list[dict[str, str]] = []
     for k, (c, r) in enumerate(zip(problem.constraints, check["constraints"], strict=True), 1):

@@ -31,8 +31,7 @@ design-pose pairs.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,7 +43,6 @@ from .constraints import Constraint, JointAngle, LegLength, LegVelocity
 from .constraints import joint_angle as _joint_angle
 from .constraints import leg_length as _leg_length
 from .constraints import leg_velocity as _leg_velocity
-from .errors import UnsupportedError
 from .kinematics import segment_cos_range, segment_length_extremes
 from .problem import Joint, Problem
 from .workspace import pieces
@@ -52,7 +50,6 @@ from .workspace import pieces
 __all__ = [
     "Poses",
     "WorstCase",
-    "record_ratio",
     "worst_ratios",
     "inverse_jacobian_rows",
     "sample_poses",
@@ -250,46 +247,12 @@ class WorstCase:
 FAST_KINDS = (LegVelocity, JointAngle, LegLength)
 
 
-def record_ratio(constraint: Constraint, record: Mapping[str, Any]) -> float:
-    """A ``check`` record's worst ratio to the bound (<= 1: met): the one place it is read.
-
-    A kind whose record carries ``ratio`` (or the contract's ``max_ratio``)
-    needs nothing here; the rest is the three kinds' records as the
-    contract writes them (``max_angle_deg``; ``min_length``/``max_length``).
-
-    Examples
-    --------
-    >>> from gough_design import LegLength
-    >>> record_ratio(LegLength(min=0.5, max=2.0), {"min_length": 1.0, "max_length": 1.5})
-    0.75
-    >>> record_ratio(LegLength(min=0.5), {"ratio": 1.25, "min_length": 0.4})
-    1.25
-    """
-    for key in ("ratio", "max_ratio"):
-        if key in record:
-            return float(record[key])
-    if isinstance(constraint, JointAngle):
-        return float(record["max_angle_deg"]) / constraint.max_deg
-    if isinstance(constraint, LegLength):
-        ratio = 0.0
-        if constraint.max is not None:
-            ratio = max(ratio, float(record["max_length"]) / constraint.max)
-        if constraint.min is not None:
-            lo = float(record["min_length"])
-            ratio = max(ratio, constraint.min / lo if lo > 0 else math.inf)
-        return ratio
-    raise UnsupportedError(
-        f"{getattr(constraint, 'kind', type(constraint).__name__)}: its check record gives no "
-        "'ratio' to its bound (features.record_ratio)"
-    )
-
-
 def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array) -> Array:
     """Per design (N,), a constraint's worst ratio to its bound over the workspace, exactly.
 
     ``R1``, ``r1`` are (N, legs).  The kinds of :data:`FAST_KINDS` take
     :class:`WorstCase`'s one numpy pass; any other kind its own ``check``
-    record at each design (:func:`record_ratio`), so that a new kind needs no
+    record at each design (``Constraint.ratio``), so that a new kind needs no
     edit here.
 
     Examples
@@ -305,10 +268,7 @@ def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array)
     if isinstance(constraint, FAST_KINDS):
         return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
     return np.array(
-        [
-            record_ratio(constraint, constraint.report(problem, R1[j], r1[j]))
-            for j in range(len(R1))
-        ],
+        [constraint.ratio(constraint.report(problem, R1[j], r1[j])) for j in range(len(R1))],
         dtype=float,
     )
 

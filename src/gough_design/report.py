@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -463,8 +464,20 @@ def _pose_words(pose: Any) -> str:
     return f"{name} ({where})" if name and where else str(name or where)
 
 
+def _where(b: Any) -> str:
+    """A bound row's witness in words: ``leg 2, segment 1 lambda 0, velocity 2``."""
+    parts = (
+        f"leg {b.leg}" if b.leg is not None else "",
+        _pose_words(b.pose) if b.pose is not None else "",
+        b.detail,
+    )
+    return ", ".join(x for x in parts if x)
+
+
 def _g(v: Any) -> str:
-    return f"{v:.6g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return "infinite" if v == math.inf else f"{v:.6g}"
+    return str(v)
 
 
 def check_rows(problem: Any, check: Mapping[str, Any]) -> list[dict[str, str]]:
@@ -483,8 +496,7 @@ def check_rows(problem: Any, check: Mapping[str, Any]) -> list[dict[str, str]]:
     >>> rows[0]["quantity"], rows[0]["bound"], rows[0]["ok"], rows[0]["witness"]
     ('leg speed', '0.32', 'yes', 'leg 2, segment 1 lambda 0, velocity 2')
     """
-    from .features import record_ratio
-    from .constraints import JointAngle, LegLength, LegVelocity
+    from .errors import UnsupportedError
 
     rows: list[dict[str, str]] = []
     for k, (c, r) in enumerate(zip(problem.constraints, check["constraints"], strict=True), 1):
@@ -493,39 +505,21 @@ def check_rows(problem: Any, check: Mapping[str, Any]) -> list[dict[str, str]]:
             "kind": str(r.get("kind", "")),
             "ok": "yes" if r.get("ok") else "NO",
         }
-        found: list[tuple[str, Any, Any, Any, str]] = []
-        if isinstance(c, LegVelocity) and "max_speed" in r:
-            leg = int(r["leg"])
-            velocity = r.get("velocity")
-            tail = "" if velocity is None else f", velocity {velocity}"
-            witness = f"leg {leg}, {_pose_words(r['pose'])}{tail}"
-            found.append(("leg speed", r["max_speed"], c.bound(leg - 1), r["max_ratio"], witness))
-        elif isinstance(c, JointAngle) and "max_angle_deg" in r:
-            angle = r["max_angle_deg"]
-            witness = f"leg {r['leg']}, {_pose_words(r['pose'])}"
-            quantity = f"{c.joint.value} joint angle (deg)"
-            found.append((quantity, angle, c.max_deg, angle / c.max_deg, witness))
-        elif isinstance(c, LegLength) and "max_length" in r:
-            if c.max is not None:
-                hi = float(r["max_length"])
-                witness = f"leg {r['max_leg']}, {_pose_words(r['max_pose'])}"
-                found.append(("largest leg length", hi, c.max, hi / c.max, witness))
-            if c.min is not None:
-                lo = float(r["min_length"])
-                witness = f"leg {r['min_leg']}, {_pose_words(r['min_pose'])}"
-                ratio = c.min / lo if lo > 0 else "infinite"
-                found.append(("smallest leg length (a minimum)", lo, c.min, ratio, witness))
-        else:
-            try:
-                ratio = record_ratio(c, r)
-            except Exception:  # noqa: BLE001 - a kind without a ratio still gets its row
-                ratio = ""
+        try:
+            bounds = c.bound_rows(r)
+        except UnsupportedError:  # a kind without a ratio still gets its row
+            bounds = []
+        found: list[tuple[str, Any, Any, Any, str]]
+        if bounds and all(b.worst is not None for b in bounds):
+            found = [(b.quantity, b.worst, b.bound, b.ratio, _where(b)) for b in bounds]
+        else:  # the kind gives its ratio only (or none): list the record's values
             rest = ", ".join(
                 f"{key} = {_pose_words(v) if isinstance(v, dict) else _g(v)}"
                 for key, v in r.items()
                 if key not in ("kind", "ok", "ratio", "max_ratio")
             )
-            found.append((str(r.get("kind", "")), "", "", ratio, rest))
+            ratio = max((b.ratio for b in bounds), default="")
+            found = [(str(r.get("kind", "")), "", "", ratio, rest)]
         for quantity, worst, bound, ratio, witness in found:
             rows.append(
                 {

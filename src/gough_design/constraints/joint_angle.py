@@ -26,7 +26,7 @@ from ..values import real, unit_rows, vector
 from ..vocabulary import Side
 from ..workspace import Piece
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
-from .kind import Constraint, Limit, Rows, register
+from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group, face_planes
 
@@ -211,6 +211,15 @@ class JointAngle(Constraint):
 
     def limits(self, reported: Collection[str]) -> list[Limit]:
         return [Limit("max_angle_deg", Side.MAX, self.max_deg)]
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        angle = float(record["max_angle_deg"])
+        quantity = f"{self.joint.value} joint angle (deg)"
+        return [
+            BoundRow(
+                quantity, angle, self.max_deg, angle / self.max_deg, record["leg"], record["pose"]
+            )
+        ]
 
     def bounds_record(self) -> dict[str, Any]:
         return {"joint": self.joint.value, "max_deg": self.max_deg}

@@ -102,6 +102,23 @@ class Limit(NamedTuple):
         return True if lo >= self.bound else (False if hi < self.bound else None)
 
 
+class BoundRow(NamedTuple):
+    """One bound of a ``check`` record, as a designer reads it (``choose``'s report).
+
+    ``ratio`` is the worst value over the bound, <= 1 when met (for a
+    minimum: the bound over the value); ``leg`` (from 1) and ``pose`` say
+    where the worst occurs, ``detail`` anything else (``velocity 2``).
+    """
+
+    quantity: str
+    worst: float | None
+    bound: float | None
+    ratio: float
+    leg: int | None = None
+    pose: Any = None
+    detail: str = ""
+
+
 class Rows(Protocol):
     """What ``certify.models.build`` passes to :meth:`Constraint.certified_rows`.
 
@@ -389,6 +406,22 @@ class Constraint(abc.ABC):
         rec["verdict"] = overall
         rec["ok"] = overall.ok
         return rec
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        """One :class:`BoundRow` per bound of this kind's ``check`` record.
+
+        Default: one row from the record's ``ratio`` (or ``max_ratio``), the
+        kind's name as the quantity; a kind without either must override it.
+        """
+        for key in ("ratio", "max_ratio"):
+            if key in record:
+                leg = record.get("leg")
+                return [BoundRow(self.label(), None, None, float(record[key]), leg)]
+        raise UnsupportedError(f"{self.kind!r}: its check record gives no 'ratio' to its bound")
+
+    def ratio(self, record: Mapping[str, Any]) -> float:
+        """The worst ratio to a bound of a ``check`` record (<= 1: every bound met)."""
+        return max(row.ratio for row in self.bound_rows(record))
 
     def bounds_record(self) -> dict[str, Any]:
         """The constraint's bounds as ``check`` and ``verify`` report them (same keys)."""

@@ -24,7 +24,7 @@ from ..problem import Problem
 from ..spans import Carrier, Pinches
 from ..values import real
 from ..vocabulary import Side
-from .kind import Constraint, Limit, Rows, register
+from .kind import BoundRow, Constraint, Limit, Rows, register
 from .length import face_pinches, length_carriers, length_extremes, length_pinches
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group, join_owned
@@ -204,6 +204,35 @@ class LegLength(Constraint):
 
     def limits(self, reported: Collection[str]) -> list[Limit]:
         return range_limits(self.min, self.max, ("min_length", "max_length"), reported)
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        rows = []
+        if self.max is not None:
+            hi = float(record["max_length"])
+            rows.append(
+                BoundRow(
+                    "largest leg length",
+                    hi,
+                    self.max,
+                    hi / self.max,
+                    record["max_leg"],
+                    record["max_pose"],
+                )
+            )
+        if self.min is not None:
+            lo = float(record["min_length"])
+            ratio = self.min / lo if lo > 0 else math.inf
+            rows.append(
+                BoundRow(
+                    "smallest leg length (a minimum)",
+                    lo,
+                    self.min,
+                    ratio,
+                    record["min_leg"],
+                    record["min_pose"],
+                )
+            )
+        return rows
 
     def bounds_record(self) -> dict[str, Any]:
         return {"min": self.min, "max": self.max}

@@ -29,7 +29,7 @@ from ..spans import Carrier, Pinches
 from ..values import positive_reals, reals, vector
 from ..vocabulary import Side
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
-from .kind import Constraint, Limit, Rows, register
+from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group
 
@@ -405,6 +405,23 @@ class LegVelocity(Constraint):
         if "max_ratio" in reported:
             return {}
         return {"max_ratio": ("max_speed", float(self.max[0]))}
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        leg = int(record["leg"])
+        velocity = record.get("velocity")
+        detail = "" if velocity is None else f"velocity {velocity}"
+        ratio = float(record["max_ratio"])
+        return [
+            BoundRow(
+                "leg speed",
+                record["max_speed"],
+                self.bound(leg - 1),
+                ratio,
+                leg,
+                record["pose"],
+                detail,
+            )
+        ]
 
     def bounds_record(self) -> dict[str, Any]:
         maxes = np.atleast_1d(np.asarray(self.max, float))

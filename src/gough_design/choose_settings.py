@@ -16,7 +16,6 @@ Every key is optional.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ProblemError
+from .values import real, reals, require_positive
 
 __all__ = ["MARGIN_FLOOR", "ChooseSettings", "parse_choose"]
 
@@ -79,25 +79,16 @@ class ChooseSettings:
         for name in ("characteristic_length", "leg_length_error"):
             value = getattr(self, name)
             if value is not None:
-                value = float(value)
-                if not math.isfinite(value):
-                    raise ProblemError(f"choose.{name}", "NaN or infinite number")
-                if value <= 0:
-                    raise ProblemError(f"choose.{name}", "must be > 0")
-                object.__setattr__(self, name, value)
-        floor = self.margin_floor
-        if isinstance(floor, bool) or not isinstance(floor, (int, float)):
-            raise ProblemError("choose.margin_floor", "expected a number")
-        if not math.isfinite(floor) or not 0 <= floor < 1:
+                object.__setattr__(self, name, require_positive(value, f"choose.{name}"))
+        floor = real(self.margin_floor, "choose.margin_floor")
+        if not 0 <= floor < 1:
             raise ProblemError("choose.margin_floor", "must be >= 0 and < 1")
-        object.__setattr__(self, "margin_floor", float(floor))
-        w = np.asarray(self.wrenches, dtype=float)
+        object.__setattr__(self, "margin_floor", floor)
+        w = reals(self.wrenches, "choose.wrenches")
         if w.size == 0:
             w = np.zeros((0, 6))
         if w.ndim != 2 or w.shape[1] != 6:
             raise ProblemError("choose.wrenches", "expected a list of [Fx, Fy, Fz, Mx, My, Mz]")
-        if not np.all(np.isfinite(w)):
-            raise ProblemError("choose.wrenches", "NaN or infinite number")
         for j, row in enumerate(w, start=1):
             if not np.any(row):
                 raise ProblemError(f"choose.wrenches[{j}]", "zero wrench")

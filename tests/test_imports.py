@@ -301,6 +301,27 @@ def test_the_engines_never_import_the_cli(graph: dict[str, list[Edge]]) -> None:
     assert {e.imported for e in graph[ENTRY_POINT]} == {CLI}
 
 
+#: What the certified engine must not reach at run time: the kinds (a kind may use the
+#: engine's primitives, so the engine importing a kind would close a cycle) and the
+#: exact engine's entry points (which import the kinds).
+_NOT_FROM_CERTIFY = ("gough_design.constraints", "gough_design.evaluate", "gough_design.region")
+
+
+def test_the_certified_engine_reaches_no_kind(graph: dict[str, list[Edge]]) -> None:
+    """One way: kinds may import ``certify``; ``certify`` reaches them through objects only."""
+    engine = [
+        m for m in graph if m == "gough_design.certify" or m.startswith("gough_design.certify.")
+    ]
+    assert len(engine) > 3
+    wrong = [
+        f"{m} reaches {goal}"
+        for m in engine
+        for goal in _NOT_FROM_CERTIFY
+        if reaches(graph, m, goal)
+    ]
+    assert not wrong, "\n".join(wrong)
+
+
 def test_the_walk_sees_the_package(graph: dict[str, list[Edge]]) -> None:
     """The walk finds the modules and their imports, top-level and deferred alike."""
     assert {CLI, f"{CLI}.shared", f"{CLI}.exact", "gough_design.certify.verify"} <= set(graph)

@@ -66,6 +66,21 @@ class _Reach(Constraint):
         return tables.build(lambda: cls(value), where)
 
 
+def test_refines_paving_says_whether_the_class_overrides_it() -> None:
+    """``pave`` calls ``refine_paving`` where ``refines_paving`` says so (not importing kind.py)."""
+
+    class Refining(_Reach):
+        def refine_paving(self, *args: Any) -> Any:  # type: ignore[override]
+            return args[2], args[3]
+
+    class Inherits(Refining):
+        pass
+
+    assert not _Reach.refines_paving and not LegLength.refines_paving
+    assert Refining.refines_paving and Inherits.refines_paving
+    assert _Reach().refines_paving is False
+
+
 def _reach_problem(monkeypatch: pytest.MonkeyPatch, max_value: object = 0.5) -> Any:
     monkeypatch.setitem(KINDS, "test_reach", _Reach)
     data = {

@@ -4,26 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-from numpy.typing import NDArray
-
 from . import relevance
 from .answers import CheckAnswer, CheckRecord, design_record
-from .errors import ProblemError
 from .problem import Problem
 from .region import require_exact
+from .values import per_leg
 
 __all__ = ["check"]
-
-
-def per_leg(value: float | Sequence[float], legs: int, name: str) -> NDArray[np.float64]:
-    """A design coordinate as one value per leg (one value is for every leg)."""
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.ndim != 1 or arr.size not in (1, legs):
-        raise ProblemError(name, f"give one value or one per leg ({legs})")
-    if not np.all(np.isfinite(arr)):
-        raise ProblemError(name, "NaN or infinite number")
-    return np.broadcast_to(arr, (legs,)).copy()
 
 
 def check(

@@ -31,6 +31,7 @@ from .errors import ProblemError
 __all__ = [
     "MAX_MAGNITUDE",
     "check_reals",
+    "per_leg",
     "positive_reals",
     "real",
     "reals",
@@ -160,3 +161,25 @@ def vector(value: object, key: str, *, nonzero: bool = False, limit: bool = True
         raise ProblemError(key, "zero vector")
     arr.setflags(write=False)
     return arr
+
+
+def per_leg(value: float | Sequence[float], legs: int, name: str) -> Vec:
+    """A design coordinate as one value per leg (one value is for every leg).
+
+    Used by ``check`` and ``verify`` for ``R1`` and ``r1``.
+
+    Examples
+    --------
+    >>> per_leg(0.5, 3, "R1").tolist()
+    [0.5, 0.5, 0.5]
+    >>> per_leg([1, 2], 3, "r1")
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: r1: give one value or one per leg (3)
+    """
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.size not in (1, legs):
+        raise ProblemError(name, f"give one value or one per leg ({legs})")
+    if not np.all(np.isfinite(arr)):
+        raise ProblemError(name, "NaN or infinite number")
+    return np.broadcast_to(arr, (legs,)).copy()

@@ -34,18 +34,22 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..constraints.kind import Constraint
 from ..errors import ProblemError
 from ..problem import Problem
 from ..vocabulary import BoxClass
 from .bnb import collapse, contributions
 from .intervals import Interval, down, up
 from .models import Model, quiet
+
+if TYPE_CHECKING:
+    # Types only: the engine reaches the kinds through the problem's constraint objects,
+    # never by importing constraints/ (a kind's paving refinement imports this module).
+    from ..constraints.kind import Constraint
 
 __all__ = ["CLASSES", "Paving", "PavingBox", "pave"]
 
@@ -219,7 +223,7 @@ def _pave_plane(
 ) -> PlanePaving:
     # Kinds whose test is not f <= threshold at every pose refine the paving after
     # the main pass (Constraint.refine_paving); each refinement is a share of the progress.
-    refining = [c for c in problem.constraints if _refines(c)]
+    refining: list[Constraint] = [c for c in problem.constraints if c.refines_paving]
     parts = 1 + len(refining)
     whole = report
     report = _part(whole, 0, parts)
@@ -316,11 +320,6 @@ def _part(report: Callable[[float, str], None], k: int, parts: int) -> Callable[
         report((k + share) / parts, text)
 
     return part
-
-
-def _refines(c: Constraint) -> bool:
-    """Whether a constraint's kind refines the paving (overrides ``refine_paving``)."""
-    return type(c).refine_paving is not Constraint.refine_paving
 
 
 def _evaluate(

@@ -19,9 +19,9 @@ from numpy.typing import NDArray
 
 from ..answers import VerifyAnswer, VerifyRecord, design_record
 from ..errors import ProblemError
-from ..evaluate import per_leg
 from ..kinematics import segment_cos_extremes, segment_length_extremes
 from ..problem import Problem, RobotKind
+from ..values import per_leg
 from ..vocabulary import Transform, Verdict
 from .bnb import Bound, maximize
 from .intervals import down, up

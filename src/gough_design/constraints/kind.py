@@ -220,6 +220,13 @@ class Constraint(abc.ABC):
     keys: ClassVar[frozenset[str]]
     #: The robot kinds it is defined for.
     robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH})
+    #: Whether the class overrides :meth:`refine_paving` (set for every subclass):
+    #: ``pave`` calls only those, without importing this module.
+    refines_paving: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.refines_paving = cls.refine_paving is not Constraint.refine_paving
 
     # --- the file ----------------------------------------------------------------
 

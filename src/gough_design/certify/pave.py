@@ -51,7 +51,19 @@ if TYPE_CHECKING:
     # never by importing constraints/ (a kind's paving refinement imports this module).
     from ..constraints.kind import Constraint
 
-__all__ = ["CLASSES", "Paving", "PavingBox", "pave"]
+__all__ = [
+    "BOUNDARY",
+    "CLASSES",
+    "DESIGN",
+    "INNER",
+    "OUTER",
+    "POSE",
+    "Paving",
+    "PavingBox",
+    "bisect_pose",
+    "pave",
+    "split_nodes",
+]
 
 Array = NDArray[np.float64]
 Key = int | None
@@ -60,12 +72,15 @@ Progress = Callable[[float, str], None]
 
 #: Box classes, in the order of their codes.
 CLASSES = tuple(BoxClass)
+#: The codes of the classes (a kind's :meth:`Constraint.refine_paving` gets and returns them).
 INNER, BOUNDARY, OUTER = 0, 1, 2
 
 #: Items evaluated in one vectorised batch (bounds the memory).
 CHUNK = 16384
-_POSE = np.arange(2, 8)
-_DESIGN = np.arange(0, 2)
+#: The columns of an item box (``models.NVAR`` variables) that are pose variables.
+POSE = np.arange(2, 8)
+#: The columns that are the design ``(R1, r1)``.
+DESIGN = np.arange(0, 2)
 
 
 @dataclass
@@ -270,9 +285,9 @@ def _pave_plane(
         # What is left: open items of undecided boxes.
         tg, lo, hi = tg[open_], lo[open_], hi[open_]
         item_node, glo, ghi, mid = item_node[open_], glo[open_], ghi[open_], mid[open_]
-        collapse(lo, hi, glo, ghi, _POSE)
-        cw = contributions(lo, hi, glo, ghi, _POSE)
-        cx = np.maximum(contributions(lo, hi, glo, ghi, _DESIGN), 0.0).sum(axis=1)
+        collapse(lo, hi, glo, ghi, POSE)
+        cw = contributions(lo, hi, glo, ghi, POSE)
+        cx = np.maximum(contributions(lo, hi, glo, ghi, DESIGN), 0.0).sum(axis=1)
         pose_split = (cw.max(axis=1) > cx) & (count[item_node] < cap)
         wants_pose = np.bincount(item_node[pose_split], minlength=n_nodes) > 0
         widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
@@ -285,13 +300,13 @@ def _pave_plane(
         # Items of boxes that stay: bisect the pose boxes that need it.
         stay = wants_pose[item_node]
         ps = pose_split & stay
-        new_tg, new_lo, new_hi, new_node = _bisect_pose(
+        new_tg, new_lo, new_hi, new_node = bisect_pose(
             tg[ps], lo[ps], hi[ps], glo[ps], ghi[ps], cw[ps], item_node[ps]
         )
         keep_same = stay & ~ps
         # Items of boxes that split: one copy per half.
         moving = split_node[item_node]
-        halves, child_of = _split_nodes(nodes, split_node)
+        halves, child_of = split_nodes(nodes, split_node)
         a, b = child_of[:, item_node[moving]]
         staying_nodes = np.flatnonzero(wants_pose)
         renumber = np.full(n_nodes, -1, np.int64)
@@ -347,7 +362,7 @@ def _evaluate(
     return ev_hi, out_lo, glo, ghi, mid
 
 
-def _bisect_pose(
+def bisect_pose(
     tg: NDArray[np.int64],
     lo: Array,
     hi: Array,
@@ -356,7 +371,25 @@ def _bisect_pose(
     cw: Array,
     node: NDArray[np.int64],
 ) -> tuple[NDArray[np.int64], Array, Array, NDArray[np.int64]]:
-    j = _POSE[np.argmax(cw, axis=1)]
+    """Bisect each item's pose box across its widest pose variable.
+
+    Parameters
+    ----------
+    tg, node : (n,) int arrays
+        Each item's target and design box.
+    lo, hi : (n, NVAR) arrays
+        The items' boxes.
+    glo, ghi : (n, NVAR) arrays
+        Their gradient enclosures (unused: the cut is chosen by ``cw``).
+    cw : (n, len(POSE)) array
+        Each pose variable's contribution to the width (``bnb.contributions``).
+
+    Returns
+    -------
+    tg, lo, hi, node
+        The ``2 n`` halves: every item's lower half, then every upper half.
+    """
+    j = POSE[np.argmax(cw, axis=1)]
     r = np.arange(len(tg))
     cut = 0.5 * (lo[r, j] + hi[r, j])
     lo2, hi1 = lo.copy(), hi.copy()
@@ -370,7 +403,7 @@ def _bisect_pose(
     )
 
 
-def _split_nodes(nodes: Array, which: NDArray[np.bool_]) -> tuple[Array, NDArray[np.int64]]:
+def split_nodes(nodes: Array, which: NDArray[np.bool_]) -> tuple[Array, NDArray[np.int64]]:
     """Halve the chosen boxes across their longer side; child numbers per old box."""
     idx = np.flatnonzero(which)
     b = nodes[idx]

@@ -26,6 +26,7 @@ __all__ = [
     "list_of",
     "number",
     "numbers",
+    "per_leg_numbers",
     "required",
     "table",
     "tables",
@@ -130,3 +131,26 @@ def numbers(value: Any, key: str, *, length: int | None) -> list[float]:
     if length is None and not items:
         raise ProblemError(key, "expected at least one number")
     return [number(v, f"{key}[{i}]") for i, v in enumerate(items, start=1)]
+
+
+def per_leg_numbers(value: Any, key: str, legs: int) -> list[float]:
+    """One number for every leg, or a list of one or one per leg (``legs`` of them).
+
+    The form of a per-leg bound (``leg_velocity``'s and ``leg_stroke``'s
+    ``max``); the values themselves are the dataclass's to check.
+
+    Examples
+    --------
+    >>> per_leg_numbers(0.5, "constraint[1].max", 6), per_leg_numbers([1, 2, 3], "max", 3)
+    ([0.5], [1.0, 2.0, 3.0])
+    >>> per_leg_numbers([1, 2], "max", 6)
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: max: 2 bounds for 6 legs; give one or one per leg
+    """
+    if not isinstance(value, list):
+        return [number(value, key)]
+    values = numbers(value, key, length=None)
+    if len(values) not in (1, legs):
+        raise ProblemError(key, f"{len(values)} bounds for {legs} legs; give one or one per leg")
+    return values

@@ -311,15 +311,7 @@ class LegVelocity(Constraint):
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
-        raw_max = tables.required(table, "max", where)
-        if isinstance(raw_max, list):
-            bounds = tables.numbers(raw_max, f"{where}.max", length=None)
-            if len(bounds) not in (1, legs):
-                raise ProblemError(
-                    f"{where}.max", f"{len(bounds)} bounds for {legs} legs; give one or one per leg"
-                )
-        else:
-            bounds = [tables.number(raw_max, f"{where}.max")]
+        bounds = tables.per_leg_numbers(tables.required(table, "max", where), f"{where}.max", legs)
         along = table.get("along_path", False)
         if not isinstance(along, bool):
             raise ProblemError(f"{where}.along_path", "expected true or false")

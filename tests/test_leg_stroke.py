@@ -26,6 +26,7 @@ from scipy.spatial.transform import Rotation
 from gough_design import (
     Box,
     DesignPlane,
+    LegLength,
     LegVelocity,
     Problem,
     ProblemError,
@@ -611,18 +612,59 @@ def test_region_and_plot_refuse(
     assert not out.exists()
 
 
-@pytest.mark.parametrize("command", ["tightest", "choose"])
+@pytest.mark.parametrize("command", ["tightest"])
 def test_commands_needing_a_region_refuse(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
 ) -> None:
     path = tmp_path / "p.toml"
     text = _TOML.format(robot_extra="", constraint="max = 0.3")
     path.write_text(text + '\n[[constraint]]\nkind = "leg_length"\nmax = 2.0\n')
-    args = ["--constraint", "2"] if command == "tightest" else ["-o", tmp_path / "out"]
+    args = ["--constraint", "2"]
     status, out, err = run(capsys, command, path, *args)
     assert status == 2 and out == ""
     assert_one_line_error(err, "constraint[1].kind", "pave")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "make",
+    [lambda: _segments_problem(0.35), lambda: _segments_problem(0.5, TRIPOD_PER_LEG)],
+    ids=["shared", "per_leg_planes"],
+)
+def test_choose_keeps_the_nodes_where_the_stroke_holds(make: Any) -> None:
+    """choose: the stroke has no exact region, so it is checked at each node; every node
+    meets it by the reference's closed forms, and the margin is at most the distance to
+    the nearest grid node where it fails (here the reference's own verdict on a grid)."""
+    from gough_design.choose import choose
+
+    p = dataclasses.replace(make(), constraints=(*make().constraints, LegLength(max=2.2)))
+    c = choose(p, nodes=300, objective="base_radius")
+    bound = p.constraints[0].max
+    legs = p.robot.legs
+    for leg in range(legs):
+        b = float(bound[leg] if bound.size > 1 else bound[0])
+        assert (_exact(p, leg, c.R1[:, leg], c.r1[:, leg]) <= b * (1 + 1e-12)).all()
+    assert c.check["feasible"]
+    ratio = c.columns["ratio_1_leg_stroke"]
+    want = np.max(
+        [_exact(p, k, c.R1[:, k], c.r1[:, k]) / float(bound[0]) for k in range(legs)], axis=0
+    )
+    np.testing.assert_allclose(ratio, want, rtol=1e-9)
+    if c.shared:
+        # A grid node where the reference says the stroke fails bounds every margin.
+        g = np.linspace(0.0, 2.0, 81)
+        gx, gy = (a.ravel() for a in np.meshgrid(g, g))
+        fails = np.any([_exact(p, k, gx, gy) > float(bound[0]) for k in range(legs)], axis=0)
+        inside = LegLength(max=2.2).feasible(p, 0, gx, gy)
+        assert (fails & inside).any()
+        bad = np.column_stack([gx, gy])[fails]
+        nodes = np.column_stack([c.R1[:, 0], c.r1[:, 0]])
+        nearest = np.min(np.linalg.norm(nodes[:, None] - bad[None], axis=2), axis=1)
+        # Within a grid step: the test's, or choose's own (its nodes' spacing).
+        d = np.linalg.norm(nodes[:, None] - nodes[None], axis=2)
+        np.fill_diagonal(d, np.inf)
+        step = max(2.0 / 80, float(np.median(d.min(axis=1))))
+        assert (c.columns["margin"] <= nearest + 1.5 * step).all()
 
 
 def test_python_api_bound_count() -> None:

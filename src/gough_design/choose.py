@@ -32,18 +32,21 @@ Features at every node (columns of ``nodes.csv``):
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import shapely
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
 from .choose_settings import ChooseSettings
+from .constraints import Constraint
 from .errors import ProblemError
 from .evaluate import check
 from .features import per_leg_columns, sampled_features, stroke, worst_ratios
@@ -163,6 +166,53 @@ class Choice:
         ]  # type: ignore[return-value]
 
 
+def _drawn_regions(
+    problem: Problem, pointwise: Sequence[Constraint]
+) -> dict[int | None, BaseGeometry]:
+    """The exact region of the constraints the exact engine draws (the rectangle if none)."""
+    drawn = tuple(c for c in problem.constraints if not any(c is d for d in pointwise))
+    if drawn:
+        return correct_region(dataclasses.replace(problem, constraints=drawn))
+    return {key: shapely.box(*problem.plane.bounds) for key in problem.plane_keys}
+
+
+def _nodes(
+    problem: Problem,
+    region: BaseGeometry,
+    n: int,
+    pointwise: Sequence[Constraint],
+    leg: int | None,
+) -> tuple[Array, Array]:
+    """About ``n`` nodes inside ``region`` where every pointwise-only kind holds, and margins.
+
+    The margin is the distance to the region's boundary; with pointwise-only
+    kinds (no exact curve), also to the nearest grid node where one fails: an
+    upper bound of the distance to their boundary, within about one grid step.
+    ``leg``: the leg of a per-leg plane (``None``: the shared plane, every leg).
+    """
+    want = n
+    pts = design_nodes(region, want)
+    ok = np.ones(len(pts), bool)
+    for _ in range(3):
+        if not pointwise:
+            break
+        ok = np.ones(len(pts), bool)
+        for c in pointwise:
+            for k in range(problem.robot.legs) if leg is None else [leg]:
+                ok &= c.feasible(problem, k, pts[:, 0], pts[:, 1])
+        if ok.sum() >= 0.8 * n or not ok.any():
+            break
+        want = int(min(want * 1.3 * n / max(int(ok.sum()), 1), 50 * n))
+        pts = design_nodes(region, want)
+    if not ok.any():
+        raise ProblemError("constraint", "the correct region is empty: no design to choose from")
+    margin = shapely.distance(shapely.points(pts[ok]), region.boundary)
+    if not ok.all():
+        near, _ = cKDTree(pts[~ok]).query(pts[ok])
+        margin = np.minimum(margin, near)
+    return pts[ok], np.asarray(margin, float)
+
+
 def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None) -> Array:
     """About ``n`` nodes of a square grid, all inside the region, (m, 2).
 
@@ -262,7 +312,7 @@ def choose(
     >>> bool(c.check["feasible"]), len(c.R1) > 100
     (True, True)
     """
-    require_exact(problem)
+    require_exact(problem, drawing=False)
     if isinstance(objective, str):
         objective = parse_objective(objective)
     if settings is None:
@@ -270,14 +320,15 @@ def choose(
     settings = settings or ChooseSettings()
     say = progress or (lambda share, text: None)
     say(0.0, "region")
-    regions = dict(regions) if regions is not None else correct_region(problem)
+    # Kinds with no exact region (leg_stroke) are checked pointwise at the nodes.
+    pointwise = [c for c in problem.constraints if c.exact_limit(True) is not None]
+    regions = dict(regions) if regions is not None else _drawn_regions(problem, pointwise)
     legs = problem.robot.legs
     if any(g.is_empty for g in regions.values()):
         raise ProblemError("constraint", "the correct region is empty: no design to choose from")
     if list(regions) == [None]:
-        pts = design_nodes(regions[None], nodes)
+        pts, margin = _nodes(problem, regions[None], nodes, pointwise, None)
         R1, r1 = per_leg_columns(problem, pts[:, 0], pts[:, 1])
-        margin = shapely.distance(shapely.points(pts), regions[None].boundary)
     else:
         rng = np.random.default_rng(0)
         R1 = np.zeros((nodes, legs))
@@ -285,10 +336,10 @@ def choose(
         margin = np.full(nodes, np.inf)
         for key, region in regions.items():
             leg = int(key) - 1  # type: ignore[arg-type]
-            pts = design_nodes(region, nodes)
-            pick = pts[rng.integers(0, len(pts), nodes)]
-            R1[:, leg], r1[:, leg] = pick[:, 0], pick[:, 1]
-            margin = np.minimum(margin, shapely.distance(shapely.points(pick), region.boundary))
+            pts, m = _nodes(problem, region, nodes, pointwise, leg)
+            pick = rng.integers(0, len(pts), nodes)
+            R1[:, leg], r1[:, leg] = pts[pick, 0], pts[pick, 1]
+            margin = np.minimum(margin, m[pick])
     say(0.1, "exact features")
     columns: dict[str, Array] = {"margin": np.asarray(margin, float)}
     columns["stroke"] = stroke(problem, R1, r1)

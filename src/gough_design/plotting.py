@@ -456,6 +456,7 @@ def _overlays(problem: Problem, tolerance: float | None) -> list[_Overlay]:
             correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance),
         )
         for j, c in enumerate(problem.constraints)
+        if c.exact_limit(True) is None  # a pointwise-only kind (leg_stroke) has no outline
     ]
 
 

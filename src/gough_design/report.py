@@ -324,6 +324,28 @@ def region_with_nodes(choice: Choice) -> Figure:
         handles.insert(
             0, Patch(facecolor="0.8", edgecolor="0.2", linewidth=0.7, label="correct region")
         )
+    pointwise = [c for c in choice.problem.constraints if c.exact_limit(True) is not None]
+    if pointwise:
+        # Kinds with no exact region (leg_stroke) hold at the nodes only: the grey
+        # region is the other constraints', and says so.
+        for h in handles:
+            if str(h.get_label()).startswith("correct region"):
+                h.set_label("exact region of the other constraints")
+        for ax in fig.axes:
+            for t in ax.texts:
+                if t.get_text().startswith("area"):
+                    t.set_text(
+                        t.get_text() + " (without " + pointwise[0].label().split(" ≤")[0] + ")"
+                    )
+        handles += [
+            Line2D(
+                [],
+                [],
+                linestyle="none",
+                label=f"{c.label()}: checked at each node (no exact region)",
+            )
+            for c in pointwise
+        ]
     floor = choice.floor
     dot: dict[str, Any] = {"marker": "o", "linestyle": "none", "markersize": 4}
     handles += [

@@ -627,3 +627,22 @@ def test_verify_names_the_segment(tmp_path: Path) -> None:
     answer = verify(load_problem(write(tmp_path, text)), 1.0, 0.5)
     pose = answer["constraints"][0]["max_speed"]["witness"]["pose"]
     assert pose["segment"] == 1 and pose["name"] == "only one"
+
+
+def test_exact_engine_names_a_trajectory_move_by_its_line(tmp_path: Path) -> None:
+    """An orientation range on a trajectory: the refusal names FILE:LINE (the contract)."""
+    from gough_design.errors import UnsupportedError
+
+    toml = (
+        HEAD
+        + VELOCITY
+        + """
+[[trajectory]]
+file = "w.csv"
+origin = [0, 0, 1]
+euler_range_deg = [[-1, 1], [0, 0], [0, 0]]
+"""
+    )
+    p = write(tmp_path, toml, {"w.csv": "x,y,z,speed\n0,0,0,0.5\n0.1,0,0,0.5\n0.1,0.1,0,0.5\n"})
+    with pytest.raises(UnsupportedError, match=r"^w\.csv:3 \(segment\[1\]\)\.euler_range_deg: "):
+        correct_region(load_problem(p))

@@ -87,8 +87,10 @@ def require_exact(problem: Problem) -> None:
     for kind, items in pieces:
         for k, piece in enumerate(items, start=1):
             if piece.euler_range_deg is not None:
+                name = getattr(piece, "name", None)  # a trajectory move: FILE:LINE
+                where = f"{kind}[{k}]" if name is None else f"{name} ({kind}[{k}])"
                 raise UnsupportedError(
-                    f"{kind}[{k}].euler_range_deg: orientation ranges have no exact region{hint}"
+                    f"{where}.euler_range_deg: orientation ranges have no exact region{hint}"
                 )
     for j, c in enumerate(problem.constraints, start=1):
         if isinstance(c, LegVelocity) and len(c.rotating_twists):

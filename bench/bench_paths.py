@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -248,9 +249,9 @@ def one(kind: str, n: int) -> None:
     else:
         problem = path_problem(n, along=kind == "along")
     load = time.perf_counter() - t
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     region = gough_design.correct_region(problem)[None]
-    took = time.perf_counter() - t
+    took, cpu = time.perf_counter() - t, time.process_time() - c
     rss = _peak_mib()
     moves = len(problem.segments)
     print(
@@ -260,6 +261,8 @@ def one(kind: str, n: int) -> None:
                 "moves": moves,
                 "load": load,
                 "region": took,
+                "cpu": cpu,
+                "loadavg": os.getloadavg()[0],
                 "rss_mib": rss,
                 "area": region.area,
             }
@@ -307,20 +310,29 @@ def main() -> None:
     for along in (True, False):
         problem = path_problem(n, along)
         gough_design.correct_region(problem)  # warm-up (imports, caches of other problems)
-        problem = path_problem(n, along)
-        t = time.perf_counter()
-        region = gough_design.correct_region(problem)[None]
-        t_region = time.perf_counter() - t
-        t = time.perf_counter()
+        walls, cpus = [], []
+        for _ in range(3):  # best of three (a fresh problem each: no cache)
+            problem = path_problem(n, along)
+            t, c = time.perf_counter(), time.process_time()
+            region = gough_design.correct_region(problem)[None]
+            walls.append(time.perf_counter() - t)
+            cpus.append(time.process_time() - c)
+        t_region, c_region = min(walls), min(cpus)
+        load_region = os.getloadavg()[0]
+        t, c = time.perf_counter(), time.process_time()
         ok = grid_verdict(n, along=along)
-        t_grid = time.perf_counter() - t
+        t_grid, c_grid = time.perf_counter() - t, time.process_time() - c
         m = ok.shape[0]
         xs = (np.arange(m) + 0.5) * 2.0 / m
         gx, gy = np.meshgrid(xs, xs, indexing="ij")
         inside = shapely.contains_xy(region, gx, gy)
         what = "path velocity + global velocity + leg length" if along else "no path velocity"
-        print(f"\n{n} segments, {what}: region {t_region:.2f} s, grid 200 x 200 {t_grid:.2f} s")
-        print(f"  ratio grid / region: {t_grid / t_region:.1f}x")
+        print(
+            f"\n{n} segments, {what}: region {t_region:.2f} s (CPU {c_region:.2f} s, best of 3,"
+            f" load {load_region:.1f}), grid 200 x 200 {t_grid:.2f} s (CPU {c_grid:.2f} s,"
+            f" load {os.getloadavg()[0]:.1f})"
+        )
+        print(f"  ratio grid / region: {t_grid / t_region:.1f}x wall, {c_grid / c_region:.1f}x CPU")
         print(
             f"  region vs grid at the 40 000 cell centres: {int((inside != ok).sum())} disagree;"
             f" area {region.area:.5f}, grid {ok.mean() * 4:.5f}"
@@ -330,14 +342,14 @@ def main() -> None:
     for kind in ("along", "path"):
         what = "with along_path (feeds)" if kind == "along" else "without along_path"
         print(f"\ntime and peak memory against the number of segments, {what} (fresh processes)")
-        print("  segments   load s   region s   peak MiB   area")
+        print("  segments   load s   region s    CPU s   peak MiB   load avg   area")
         rows = []
         for n in sizes:
             r = run_one(kind, n)
             rows.append(r)
             print(
-                f"  {n:8d} {r['load']:8.2f} {r['region']:10.2f} {r['rss_mib']:10.0f}"
-                f"   {r['area']:.5f}"
+                f"  {n:8d} {r['load']:8.2f} {r['region']:10.2f} {r['cpu']:8.2f}"
+                f" {r['rss_mib']:10.0f} {r['loadavg']:10.1f}   {r['area']:.5f}"
             )
         for a, b in zip(rows[:-1], rows[1:], strict=True):
             print(
@@ -347,11 +359,13 @@ def main() -> None:
     r = run_one("gcode", 25)
     print(
         f"\nG-code pocket, {r['moves']:.0f} moves: load {r['load']:.2f} s, region"
-        f" {r['region']:.2f} s, peak {r['rss_mib']:.0f} MiB, area {r['area']:.5f}"
+        f" {r['region']:.2f} s (CPU {r['cpu']:.2f} s, load {r['loadavg']:.1f}),"
+        f" peak {r['rss_mib']:.0f} MiB, area {r['area']:.5f}"
     )
-    r = run_one("boxes", 50)
+    best = min((run_one("boxes", 50) for _ in range(3)), key=lambda r: r["cpu"])
     print(
-        f"\n50 boxes: region {r['region']:.2f} s, peak {r['rss_mib']:.0f} MiB, area {r['area']:.5f}"
+        f"\n50 boxes: region {best['region']:.2f} s (CPU {best['cpu']:.2f} s, best of 3,"
+        f" load {best['loadavg']:.1f}), peak {best['rss_mib']:.0f} MiB, area {best['area']:.5f}"
     )
 
 

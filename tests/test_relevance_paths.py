@@ -10,6 +10,7 @@ pointwise worst cases written here from the contract's formulas.
 from __future__ import annotations
 
 import dataclasses
+import math
 from unittest import mock
 
 import fixtures as fx
@@ -216,18 +217,112 @@ def test_check_with_path_velocities_reports_what_the_whole_loop_reports(monkeypa
     assert any(row["velocity"] == "path" and "name" in row["pose"] for row in rows)
 
 
-@given(st.one_of(path_problems(), walk_problems()), st.sampled_from([2, 3, 5]))
-def test_groups_of_segments_prove_only_what_holds(problem: Problem, size: int) -> None:
-    """Groups on small problems too (every pass grouped): still the engine's region."""
+@given(
+    st.one_of(path_problems(), walk_problems()),
+    st.sampled_from([2, 3, 5]),
+    st.sampled_from([0.0, 1.0, 1e9]),
+)
+def test_groups_of_segments_prove_only_what_holds(
+    problem: Problem, size: int, split: float
+) -> None:
+    """The tree of groups on small problems too (every pass grouped): still the engine's region.
+
+    ``split`` 0: a group that fails passes the cell to its children at once;
+    1e9: it splits the cell down to the depth limit first.
+    """
     tol = resolve_tolerance(problem, 1e-5 * problem.plane.diagonal)
     with (
         mock.patch.object(relevance, "_GROUPS_FROM", 0),
         mock.patch.object(relevance, "_GROUP", size),
+        mock.patch.object(relevance, "_SPLIT", split),
     ):
         for key in problem.plane_keys:
             whole = plane_region(problem, key, tol)
             filtered = relevance.filtered_region(problem, key, tol, plane_region)
             _same(filtered, whole, tol)
+
+
+@st.composite
+def cones(draw: st.DrawFn) -> tuple[Array, Array, bool, float, Array]:
+    """Axes of a group (some spread, some flipped), levels (some inactive), leg vectors."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    m = draw(st.integers(1, 6))
+    spread = draw(st.sampled_from([0.0, 1e-3, 0.1, 0.5, 2.0]))
+    a0 = rng.normal(size=3)
+    a = a0 + spread * rng.normal(size=(m, 3))
+    a /= np.linalg.norm(a, axis=1)[:, None]
+    two_sided = draw(st.booleans())
+    if two_sided:
+        a *= rng.choice([-1.0, 1.0], size=(m, 1))
+        level = rng.uniform(0.05, 0.999, m)
+        level[rng.uniform(size=m) < 0.3] = np.inf
+    else:
+        level = np.full(m, 0.0)
+    max_deg = float(rng.uniform(1.0, 179.0))
+    X = rng.normal(size=(400, 3))
+    return a, level, two_sided, max_deg, X
+
+
+@given(cones())
+def test_a_cone_of_axes_bounds_every_member(case: tuple[Array, Array, bool, float, Array]) -> None:
+    """Wherever the group's test holds, every member's own test holds (sampled leg vectors).
+
+    Direct check of :func:`relevance._cone`'s lemma: the member's cosine is
+    computed here from its own axis, never from the code under test.
+    """
+    a, level, two_sided, max_deg, X = case
+    m = len(a)
+    t = relevance._Cos(
+        a,
+        level if two_sided else math.cos(math.radians(max_deg)),
+        two_sided,
+        0,
+        max_deg=max_deg if not two_sided else 180.0,
+    )
+    starts = np.array([0])
+    gid = np.zeros(m, np.intp)
+    ag, L = relevance._cone(t, a, level if two_sided else np.full(m, t.level), starts, gid)
+    unit = X / np.linalg.norm(X, axis=1)[:, None]
+    # Leg vectors near the group's axis (where the group's test is tight) as well.
+    near = ag[0] + 0.3 * unit
+    unit = np.r_[unit, near / np.linalg.norm(near, axis=1)[:, None]]
+    gg = unit @ ag[0]
+    holds = np.abs(gg) <= L[0] if two_sided else gg >= L[0]
+    for p in range(m):
+        gp = unit @ a[p]
+        if two_sided:
+            assert np.all(np.abs(gp[holds]) <= level[p] + 1e-12)
+        else:
+            assert np.all(np.degrees(np.arccos(np.clip(gp[holds], -1, 1))) <= max_deg + 1e-9)
+    if not np.isfinite(level).any() and two_sided:
+        assert L[0] == np.inf
+
+
+def test_a_cone_of_equal_axes_keeps_the_level() -> None:
+    """Collinear moves back and forth: one axis up to sign, the level barely moves."""
+    a = np.array([[1.0, 0, 0], [-1.0, 0, 0], [1.0, 0, 0]])
+    level = np.array([0.5, 0.6, np.inf])
+    t = relevance._Cos(a, level, True, 0)
+    ag, L = relevance._cone(t, a, level, np.array([0]), np.zeros(3, np.intp))
+    assert abs(abs(ag[0, 0]) - 1) < 1e-15
+    assert 0.5 - 1e-9 < L[0] <= 0.5
+
+
+def _pairs_on_pieces(problem: Problem, tol: float) -> int:
+    """How many (piece, cell) pairs the proof evaluates on single pieces."""
+    stack = relevance.stacked(problem)
+    count = [0]
+    real = relevance._values
+
+    def counting(st_, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if st_ is stack:
+            count[0] += len(args[3])
+        return real(st_, *args, **kwargs)
+
+    with mock.patch.object(relevance, "_values", counting):
+        relevance.filtered_region(problem, None, tol, plane_region)
+    return count[0]
 
 
 def test_groups_prove_most_of_a_long_path() -> None:
@@ -244,16 +339,11 @@ def test_groups_prove_most_of_a_long_path() -> None:
         share=0.1,
     )
     tol = resolve_tolerance(problem, None)
-    calls: list[int] = []
-    real = relevance._prove
-
-    def counting(*args, **kwargs):  # type: ignore[no-untyped-def]
-        calls.append(len(args[5]))
-        return real(*args, **kwargs)
-
-    with mock.patch.object(relevance, "_prove", counting):
-        grouped = relevance.filtered_region(problem, None, tol, plane_region)
-    assert len(calls) > 12  # groups were tried (pass 2 onwards)
+    grouped = relevance.filtered_region(problem, None, tol, plane_region)
+    with_groups = _pairs_on_pieces(problem, tol)
+    with mock.patch.object(relevance, "_GROUPS_FROM", 10**9):
+        alone = _pairs_on_pieces(problem, tol)
+    assert with_groups < 0.5 * alone
     # Against the brute force on a grid (the whole engine on 600 segments is slow).
     R1, r1 = cell_centres(problem, 70)
     truth = path_grid_verdict(problem, R1, r1)

@@ -31,6 +31,13 @@ on a small *working set* ``S`` of pieces per leg, and every other piece is
    cost time).
 3. Repeat until a pass adds nothing; the answer is ``R(S)``.  A piece proved
    in one pass stays proved: ``S`` only grows, so ``R(S)`` only shrinks.
+4. From the second pass on, runs of consecutive segments are proved together
+   first, as a tree of groups (:func:`_tree`): every leg vector of a group
+   lies within ``grow`` of a leg vector of its chord, so the turning bound
+   with ``rho + grow`` proves the group's tests for every member; per-piece
+   axes (path velocities, platform joint angles) are bounded by a cone of
+   axes (:func:`_cone`).  A group never decides a violation: where it is not
+   proved, the cell passes to its children, down to single pieces.
 
 Every array over (pieces x cells) or (pieces x designs) is built in chunks
 of at most :data:`CHUNK` pairs, so memory does not grow with the product of
@@ -40,6 +47,8 @@ the two sizes.
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import math
 import sys
 import weakref
@@ -80,6 +89,7 @@ _PICK = 8
 #: Pieces sampled along the workspace for the first pass, on the whole rectangle.
 _SEED = 1024
 
+
 _EPS = float(np.finfo(float).eps)
 
 
@@ -103,6 +113,11 @@ class StackedPieces:
     @property
     def count(self) -> int:
         return len(self.start)
+
+    @functools.cached_property
+    def columns(self) -> Array:
+        """(6, n): the starts' three coordinates, then the directions' (``end - start``)."""
+        return np.ascontiguousarray(np.concatenate([self.start.T, (self.end - self.start).T]))
 
     def piece(self, i: int) -> Piece:
         """The piece ``i`` (numbered as in the file)."""
@@ -302,17 +317,19 @@ class _Values:
 
 def _segment_values(
     stack: StackedPieces, W: Array, u: Array, tests: Sequence[Test], p: Index, R1: Array, r1: Array
-) -> tuple[Array, Array, list[tuple[Array, Array] | None]]:
+) -> tuple[Array, Array, list[tuple[Array, Array] | None], Array, Array]:
     """:func:`_values` on segments: the closed forms of ``kinematics`` written out per component.
 
     The same formulas as :func:`~gough_design.kinematics.segment_cos_range` and
     :func:`~gough_design.kinematics.segment_length_extremes` (ends, the
     critical point ``-c0 / c1``, the foot ``-X0.d / d.d``), on one array per
-    coordinate: the hot loop of the proof.
+    coordinate: the hot loop of the proof.  Also the leg vector to the
+    segment's middle and its half length (for :func:`_proved`).
     """
-    S = [stack.start[p, i] for i in range(3)]
-    D = [stack.end[p, i] - S[i] for i in range(3)]
-    X = [S[i] - R1 * u[i] + r1 * W[p, i] for i in range(3)]
+    G = stack.columns.take(p, axis=1)  # one gather: starts and directions, row by row
+    S, D = G[:3], G[3:]
+    Wp = W.T.take(p, axis=1)
+    X = [S[i] - R1 * u[i] + r1 * Wp[i] for i in range(3)]
     xx = X[0] * X[0] + X[1] * X[1] + X[2] * X[2]
     xd = X[0] * D[0] + X[1] * D[1] + X[2] * D[2]
     dd = D[0] * D[0] + D[1] * D[1] + D[2] * D[2]
@@ -326,7 +343,7 @@ def _segment_values(
         if not isinstance(t, _Cos):
             cos.append(None)
             continue
-        a = [t.axis[i] if t.axis.ndim == 1 else t.axis[p, i] for i in range(3)]
+        a = t.axis if t.axis.ndim == 1 else t.axis.T.take(p, axis=1)
         xa = X[0] * a[0] + X[1] * a[1] + X[2] * a[2]
         da = D[0] * a[0] + D[1] * a[1] + D[2] * a[2]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -340,7 +357,9 @@ def _segment_values(
             xsxs = xx + lam * (2 * xd + lam * dd)
             gs = np.where(inside & (xsxs > 0), (xa + lam * da) / np.sqrt(xsxs), g0)
         cos.append((np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)))
-    return lmin, lmax, cos
+    mid = np.stack([X[i] + 0.5 * D[i] for i in range(3)], axis=1)
+    half = np.sqrt(dd) / 2 * (1 + 1e-12)
+    return lmin, lmax, cos, mid, half
 
 
 def _values(
@@ -348,11 +367,11 @@ def _values(
 ) -> _Values:
     """Exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``)."""
     seg = p < stack.segments
+    if seg.all():
+        return _Values(*_segment_values(stack, W, u, tests, p, R1, r1))
     start, end = stack.start[p], stack.end[p]
     mid = (start + end) / 2 - (R1[:, None] * u - r1[:, None] * W[p])
     half = np.sqrt(np.einsum("ij,ij->i", end - start, end - start)) / 2 * (1 + 1e-12)
-    if seg.all():
-        return _Values(*_segment_values(stack, W, u, tests, p, R1, r1), mid, half)
     lmin = np.empty(len(p))
     lmax = np.empty(len(p))
     cos: list[tuple[Array, Array] | None] = []
@@ -360,7 +379,7 @@ def _values(
         cos.append((np.empty(len(p)), np.empty(len(p))) if isinstance(t, _Cos) else None)
     s, b = np.flatnonzero(seg), np.flatnonzero(~seg)
     if len(s):
-        lo_, hi_, cs = _segment_values(stack, W, u, tests, p[s], R1[s], r1[s])
+        lo_, hi_, cs, _, _ = _segment_values(stack, W, u, tests, p[s], R1[s], r1[s])
         lmin[s], lmax[s] = lo_, hi_
         for out, got in zip(cos, cs, strict=True):
             if out is not None and got is not None:
@@ -488,25 +507,52 @@ def _proved(
 
 @dataclass
 class _Cells:
-    """Square-ish cells of the quadtree, one per pair: level, indices, and the piece."""
+    """Square-ish cells of the quadtree, one per pair: level, indices, and the node.
+
+    ``tier`` 0: ``node`` is a piece; ``tier`` t >= 1: a group of the tree's
+    tier ``t`` (:func:`_tree`).  One tier per batch.
+    """
 
     level: NDArray[np.int64]
     ix: NDArray[np.int64]
     iy: NDArray[np.int64]
-    top: NDArray[np.int64]
-    piece: Index
+    node: Index
+    tier: int = 0
 
     def __len__(self) -> int:
-        return len(self.piece)
+        return len(self.node)
 
     def take(self, keep: Mask | Index) -> _Cells:
+        return _Cells(self.level[keep], self.ix[keep], self.iy[keep], self.node[keep], self.tier)
+
+    def join(self, other: _Cells) -> _Cells:
+        """Both batches as one (the same tier)."""
         return _Cells(
-            self.level[keep], self.ix[keep], self.iy[keep], self.top[keep], self.piece[keep]
+            np.concatenate([self.level, other.level]),
+            np.concatenate([self.ix, other.ix]),
+            np.concatenate([self.iy, other.iy]),
+            np.concatenate([self.node, other.node]),
+            self.tier,
+        )
+
+    def split(self) -> _Cells:
+        """Each cell's four children (same nodes)."""
+        n = len(self)
+        return _Cells(
+            np.repeat(self.level + 1, 4),
+            np.repeat(2 * self.ix, 4) + np.tile(np.array([0, 1, 0, 1], np.int64), n),
+            np.repeat(2 * self.iy, 4) + np.tile(np.array([0, 0, 1, 1], np.int64), n),
+            np.repeat(self.node, 4),
+            self.tier,
         )
 
 
 class _Cover:
-    """The quadtree over a bounding box, and which cells meet the (grown) region."""
+    """The quadtree over a bounding box, and which cells meet the (grown) region.
+
+    What is known of each cell (not asked yet, meets, misses) is kept in one
+    flat array over the levels ``0 .. _DEPTH`` (1.4 million cells at most).
+    """
 
     def __init__(self, region: BaseGeometry, grow: float) -> None:
         self.region = region
@@ -516,9 +562,13 @@ class _Cover:
         self.wx = max(x1 - x0 + 2 * grow, 1e-300) / _ROOT
         self.wy = max(y1 - y0 + 2 * grow, 1e-300) / _ROOT
         shapely.prepare(region)
-        self._meets: dict[int, bool] = {}
+        sides = _ROOT << np.arange(_DEPTH + 1, dtype=np.int64)
+        self._offset = np.r_[0, np.cumsum(sides * sides)].astype(np.int64)
+        self._known = np.zeros(int(self._offset[-1]), np.int8)  # 0 not asked, 1 meets, 2 misses
 
-    def geometry(self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]):
+    def geometry(
+        self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]
+    ) -> tuple[Array, Array, Array, Array]:
         f = 1.0 / (1 << level).astype(float)
         hx, hy = self.wx * f / 2, self.wy * f / 2
         cx = self.x0 + (2 * ix + 1) * hx
@@ -526,27 +576,218 @@ class _Cover:
         return cx, cy, hx, hy
 
     def meets(self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]) -> Mask:
-        key = (level << 56) | (ix << 28) | iy
-        uniq, inv = np.unique(key, return_inverse=True)
-        known = np.array([self._meets.get(int(k), None) is not None for k in uniq], bool)
-        out = np.array([bool(self._meets.get(int(k), False)) for k in uniq], bool)
-        new = np.flatnonzero(~known)
-        if len(new):
-            lv, jx, jy = (
-                uniq[new] >> 56,
-                (uniq[new] >> 28) & ((1 << 28) - 1),
-                uniq[new] & ((1 << 28) - 1),
-            )
-            cx, cy, hx, hy = self.geometry(lv, jx, jy)
+        key = self._offset[level] + ix * (_ROOT << level) + iy
+        state = self._known[key]
+        new = state == 0
+        if new.any():
+            uniq = np.unique(key[new])
+            lv = np.searchsorted(self._offset, uniq, side="right") - 1
+            rest = uniq - self._offset[lv]
+            side = _ROOT << lv
+            cx, cy, hx, hy = self.geometry(lv, rest // side, rest % side)
             # The cell grown by a square of half side ``grow`` holds the cell
             # grown by a disc of that radius: a superset of the cells wanted.
             g = self.grow
             boxes = shapely.box(cx - hx - g, cy - hy - g, cx + hx + g, cy + hy + g)
             hit = shapely.intersects(boxes, self.region)
-            out[new] = hit
-            for k, h in zip(uniq[new].tolist(), hit.tolist(), strict=True):
-                self._meets[k] = h
-        return out[inv.ravel()]
+            self._known[uniq] = np.where(hit, 1, 2)
+            state = self._known[key]
+        return state == 1
+
+
+@dataclass(frozen=True, eq=False)
+class _Tier:
+    """One tier of the tree of groups over the candidate segments (see :func:`_tree`)."""
+
+    stack: StackedPieces  #: each group's chord (a segment, or a point where that bounds tighter)
+    W: Array  #: (g, 3) the mean of the members' ``w_p``
+    grow: Array  #: (g,) every member's leg vector lies within this of the chord's
+    tests: list[Test]  #: the tests shared by the members, and the per-piece ones as cones
+    below: int  #: nodes of the tier below (tier 1: the members)
+
+    @property
+    def count(self) -> int:
+        return self.stack.count
+
+
+#: Children per group of the tree of segments (see :func:`_tree`).
+_GROUP = 4
+
+#: The tree is built when a pass has more candidates than this.
+_GROUPS_FROM = 512
+
+#: A group that fails on a cell splits the cell while the cell's own reach
+#: ``rho`` is above ``_SPLIT`` times the group's ``grow``, else the group.
+_SPLIT = 1.0
+
+#: Groups split cells down to this level at most (then their children take them).
+_GROUP_DEPTH = 4
+
+
+def _point_segment(q: Array, a: Array, b: Array) -> Array:
+    """Distance from points ``q`` to the segments ``[a, b]`` (row by row)."""
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip(np.where(dd > 0, np.einsum("ij,ij->i", q - a, d) / dd, 0.0), 0.0, 1.0)
+    x = a + t[:, None] * d - q
+    return np.sqrt(np.einsum("ij,ij->i", x, x))
+
+
+def _cone(t: _Cos, axis: Array, level: Array, starts: Index, gid: Index) -> tuple[Array, Array]:
+    """A per-piece cosine test for whole groups: one axis and one level per group.
+
+    With ``a_g`` the group's axis and ``beta >= angle(a_p, a_g)`` for every
+    member ``p`` (two-sided: ``a_p`` signed towards the group's first
+    active member), the triangle inequality on the sphere gives
+    ``angle(X, a_p) >= angle(X, a_g) - beta`` and ``<= angle(X, a_g) + beta``.
+
+    - Two-sided, ``|g_p| <= l_p`` is ``angle(X, +-a_p) >= theta_p = acos l_p``:
+      it holds where ``angle(X, +-a_g) >= theta_p + beta``: for every
+      member where ``|g_g| <= cos(max_p theta_p + beta)`` (none where that
+      angle reaches 90 degrees: level -1, never proved).
+    - One-sided, ``g_p >= l`` is ``angle(X, a_p) <= theta``: it holds where
+      ``angle(X, a_g) <= theta - beta``, ``g_g >= cos(theta - beta)`` (none
+      where ``beta >= theta``: level 2).
+
+    Angles are widened by 1e-12 (relative and absolute) and levels moved by
+    1e-12 against the proof, far beyond the few ulp of ``acos``/``atan2``.
+    A group without an active member (every level infinite) keeps an
+    infinite level.
+    """
+    m = len(axis)
+    lev = np.broadcast_to(np.asarray(level, float), (m,))
+    active = np.isfinite(lev)
+    idx = np.where(active, np.arange(m), m)
+    first = np.minimum.reduceat(idx, starts)
+    has = first < m
+    a = axis
+    if t.two_sided:
+        ref = a[np.minimum(first, m - 1)][gid]
+        a = np.where((np.einsum("ij,ij->i", a, ref) < 0)[:, None], -a, a)
+    ag = np.add.reduceat(np.where(active[:, None], a, 0.0), starts, axis=0)
+    norm = np.sqrt(np.einsum("ij,ij->i", ag, ag))
+    ok = has & (norm > 1e-6)
+    ag = np.where(ok[:, None], ag / np.where(ok, norm, 1.0)[:, None], np.array([0.0, 0.0, 1.0]))
+    cross = np.cross(a, ag[gid])
+    beta_p = np.arctan2(
+        np.sqrt(np.einsum("ij,ij->i", cross, cross)), np.einsum("ij,ij->i", a, ag[gid])
+    )
+    beta = np.maximum.reduceat(np.where(active, beta_p, 0.0), starts) * (1 + 1e-12) + 1e-12
+    if t.two_sided:
+        theta_p = np.arccos(np.clip(np.where(active, lev, 0.0), -1.0, 1.0)) * (1 - 1e-12)
+        theta = np.maximum.reduceat(np.where(active, theta_p, 0.0), starts)  # the strictest
+        angle = theta + beta
+        out = np.where(angle < np.pi / 2, np.cos(np.minimum(angle, np.pi / 2)) - 1e-12, -1.0)
+    else:
+        angle = math.radians(t.max_deg) * (1 - 1e-12) - beta
+        out = np.where(angle > 0, np.cos(np.maximum(angle, 0.0)) + 1e-12, 2.0)
+    out = np.where(has, np.where(ok, out, -1.0 if t.two_sided else 2.0), np.inf)
+    return ag, out
+
+
+def _members(v: _Values, grow: Array, scale: Array) -> _Values:
+    """Bounds at a cell's centre for every member of a group, from its chord's exact values ``v``.
+
+    Every member's leg vector at the centre lies within ``grow`` of one of
+    the chord's (:func:`_tree`): lengths move by at most ``grow``; with
+    ``delta`` the chord's smallest length, a member's leg vector turns by at
+    most ``alpha = asin(grow / delta)`` from one of the chord's, so its cosines
+    lie in ``[gmin - alpha (sin + alpha), gmax + alpha (sin + alpha)]`` (the
+    turning bound of the module's docstring, at the centre); its points lie
+    within ``half + grow`` of the chord's middle.  :func:`_proved` on these
+    bounds then covers the cell for every member: its turning bound (from
+    the members' angle bound, by at most ``asin(rho / (delta - grow))`` more)
+    and its first-order bound (with ``half + grow`` and ``delta - grow``) hold
+    for any point within that distance of the middle.
+    """
+    ml = 64 * _EPS * scale
+    delta = v.lmin - ml
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(delta > grow, grow / delta, 1.0)
+    alpha = np.arcsin(np.minimum(ratio, 1.0)) * (1 + 1e-12) + 1e-15
+    far = delta > grow
+    cos: list[tuple[Array, Array] | None] = []
+    for c in v.cos:
+        if c is None:
+            cos.append(None)
+            continue
+        hi = np.minimum(c[0], 1.0)
+        lo = np.maximum(c[1], -1.0)
+        up = hi + alpha * (np.sqrt(np.maximum(0.0, 1 - hi * hi)) + alpha)
+        down = lo - alpha * (np.sqrt(np.maximum(0.0, 1 - lo * lo)) + alpha)
+        cos.append(
+            (np.where(far, np.minimum(up, 1.0), 1.0), np.where(far, np.maximum(down, -1.0), -1.0))
+        )
+    half = None if v.half is None else v.half + grow
+    return _Values(v.lmin - grow, v.lmax + grow, cos, v.mid, half)
+
+
+def _tree(
+    stack: StackedPieces, W: Array, tests: Sequence[Test], members: Index, cover: _Cover
+) -> list[_Tier]:
+    """Tiers of groups over ``members`` (candidate segments in file order): a tree of balls.
+
+    Tier ``k`` groups runs of ``_GROUP ** k`` consecutive members (the last
+    run may be shorter); tier ``k + 1`` groups ``_GROUP`` groups of tier
+    ``k``, up to one group.  For a member ``p`` of a group the leg vector is
+    ``X = P + r1 w_p - R1 u = (P + r1 (w_p - w_g)) + r1 w_g - R1 u`` with
+    ``w_g`` the mean of the members' ``w_p``.  Every point ``P`` of a member
+    lies within ``c`` of the group's *chord* ``C`` (from the first member's
+    start to the last one's end; or the middle of the members' bounding box,
+    a point, when that is nearer), ``c`` the largest distance of a member's
+    ends to ``C`` (the distance to a convex set is convex along a segment);
+    and ``|r1 (w_p - w_g)| <= max |r1| max |w_p - w_g|`` (``r1`` over the
+    cover's box).  So every leg vector of the group lies within ``grow = c +
+    max |r1| max |w_p - w_g|`` of a leg vector of the chord with ``w_g``: a
+    test proved for the chord with ``rho + grow`` for ``rho`` (the turning
+    bound) holds for every member.  Tests whose axis is per piece (path
+    velocities, platform joint angles) are proved as cones (:func:`_cone`).
+    """
+    m = len(members)
+    if m <= _GROUP:
+        return []
+    S, E, Wm = stack.start[members], stack.end[members], W[members]
+    lo_all, hi_all = np.minimum(S, E), np.maximum(S, E)
+    r1max = max(abs(cover.y0), abs(cover.y0 + _ROOT * cover.wy))
+    shared = [t for t in tests if isinstance(t, _Length) or t.axis.ndim == 1]
+    per_piece = [t for t in tests if isinstance(t, _Cos) and t.axis.ndim == 2]
+    tiers: list[_Tier] = []
+    span, below = _GROUP, m
+    while True:
+        starts = np.arange(0, m, span)
+        g = len(starts)
+        gid = np.arange(m) // span
+        last = np.minimum(starts + span, m) - 1
+        A, B = S[starts], E[last]
+        chord = np.maximum(_point_segment(S, A[gid], B[gid]), _point_segment(E, A[gid], B[gid]))
+        chord = np.maximum.reduceat(chord, starts)
+        M = (
+            np.minimum.reduceat(lo_all, starts, axis=0)
+            + np.maximum.reduceat(hi_all, starts, axis=0)
+        ) / 2
+        dS, dE = S - M[gid], E - M[gid]
+        reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", dS, dS), np.einsum("ij,ij->i", dE, dE)))
+        reach = np.maximum.reduceat(reach, starts)
+        point = reach < chord
+        start = np.where(point[:, None], M, A)
+        end = np.where(point[:, None], M, B)
+        radius = np.minimum(reach, chord)
+        counts = np.diff(np.r_[starts, m])
+        Wg = np.add.reduceat(Wm, starts, axis=0) / counts[:, None]
+        dW = Wm - Wg[gid]
+        dw = np.maximum.reduceat(np.sqrt(np.einsum("ij,ij->i", dW, dW)), starts)
+        grow = (radius + r1max * dw) * (1 + 1e-12) + 1e-14 * (1 + stack.scale + r1max)
+        gtests: list[Test] = list(shared)
+        for t in per_piece:
+            assert isinstance(t, _Cos)
+            axis, level = _cone(t, t.axis[members], np.asarray(t.level_at(members)), starts, gid)
+            gtests.append(dataclasses.replace(t, axis=axis, level=level, speed=0.0))
+        gstack = StackedPieces(start, end, np.broadcast_to(np.eye(3), (g, 3, 3)), g, stack.scale)
+        tiers.append(_Tier(gstack, Wg, grow, gtests, below))
+        if g <= 1:
+            return tiers
+        span, below = span * _GROUP, g
 
 
 def _prove(
@@ -558,19 +799,20 @@ def _prove(
     candidates: Index,
     cover: _Cover,
     planes_scale: float,
-    grow: Array | None = None,
+    tree: bool = False,
     depth: int = _DEPTH,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
     Returns the pieces proved, then for the violations found at a centre
-    inside the region: the piece, its score, its root cell and its test; and
+    inside the region: the piece, its score, its pick cell and its test; and
     the pieces left undecided at the depth limit.
 
-    ``grow`` (per piece): every leg vector the piece stands for lies within
-    ``grow`` of the piece's own at every design of the cover (a group of
-    segments, :func:`_groups`); the turning bound alone is used, with ``rho +
-    grow`` for ``rho``.
+    ``tree``: the candidate segments are first proved by groups
+    (:func:`_tree`), from the largest down; a group not proved on a cell
+    splits the cell (while the cell is the coarser of the two) or passes the
+    cell to its children, down to single pieces.  A group only ever proves:
+    violations and the depth limit are a single piece's.
     """
     n = stack.count
     failed = np.zeros(n, bool)
@@ -583,32 +825,49 @@ def _prove(
     rl = np.zeros_like(roots)
     rx, ry = roots % _ROOT, roots // _ROOT
     live = cover.meets(rl, rx, ry)
-    rl, rx, ry, roots = rl[live], rx[live], ry[live], roots[live]
-    per = max(1, CHUNK // max(1, len(roots)))
+    rl, rx, ry = rl[live], rx[live], ry[live]
+    per = max(1, CHUNK // max(1, len(rx)))
+    members = np.zeros(0, np.intp)
+    tiers: list[_Tier] = []
+    if tree and len(candidates) > _GROUPS_FROM:
+        members = candidates[candidates < stack.segments]
+        tiers = _tree(stack, W, tests, members, cover)
+    loose = np.setdiff1d(candidates, members) if tiers else candidates
+
+    def at_roots(nodes: Index, tier: int) -> Iterator[_Cells]:
+        m = len(rx)
+        for k in range(0, len(nodes), per):
+            ps = nodes[k : k + per]
+            yield _Cells(
+                np.tile(rl, len(ps)),
+                np.tile(rx, len(ps)),
+                np.tile(ry, len(ps)),
+                np.repeat(ps, m),
+                tier,
+            )
 
     def batches() -> Iterator[_Cells]:
-        for k in range(0, len(candidates), per):
-            ps = candidates[k : k + per]
-            m = len(roots)
-            yield _Cells(
-                np.repeat(rl[None], len(ps), 0).ravel(),
-                np.repeat(rx[None], len(ps), 0).ravel(),
-                np.repeat(ry[None], len(ps), 0).ravel(),
-                np.repeat(roots[None], len(ps), 0).ravel(),
-                np.repeat(ps, m),
-            )
+        if tiers:
+            yield from at_roots(np.arange(tiers[-1].count), len(tiers))
+        yield from at_roots(loose, 0)
 
     stackq: list[_Cells] = []
     source = batches()
     while True:
         if stackq:
             cells = stackq.pop()
+            # Small batches of one tier together (numpy's cost per call, not per pair).
+            while (
+                stackq and stackq[-1].tier == cells.tier and len(cells) + len(stackq[-1]) <= CHUNK
+            ):
+                cells = cells.join(stackq.pop())
         else:
             nxt = next(source, None)
             if nxt is None:
                 break
             cells = nxt
-        cells = cells.take(~failed[cells.piece])
+        if cells.tier == 0:
+            cells = cells.take(~failed[cells.node])
         if not len(cells):
             continue
         if len(cells) > CHUNK:
@@ -616,17 +875,69 @@ def _prove(
                 stackq.append(cells.take(np.arange(k, min(k + CHUNK, len(cells)))))
             continue
         cx, cy, hx, hy = cover.geometry(cells.level, cells.ix, cells.iy)
-        p = cells.piece
+        p = cells.node
+
+        Apn = np.abs(cx) + np.abs(cy)
+        if cells.tier:
+            T = tiers[cells.tier - 1]
+            w = T.W[p]
+            rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
+            grow = T.grow[p]
+            scale = stack.scale + Apn + planes_scale
+            v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
+            ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
+            rest = ~ok
+            if not rest.any():
+                continue
+            cells, rho0, grow = cells.take(rest), rho0[rest], grow[rest]
+            # A cell is split only where the group is proved at its centre
+            # alone (a cell of size zero): else no finer cell can prove it
+            # there (a member binds, or a cone is too wide) and the children
+            # take the cell.
+            at_centre = _Values(
+                v.lmin[rest],
+                v.lmax[rest],
+                [None if c is None else (c[0][rest], c[1][rest]) for c in v.cos],
+            )
+            zero = np.zeros(len(cells))
+            point = _proved(
+                T.tests,
+                at_centre,
+                zero,
+                scale[rest],
+                zero,
+                zero,
+                u,
+                w[rest],
+                cells.node,
+            )
+            finer = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow) & point
+            if finer.any():
+                kids = cells.take(finer).split()
+                kids = kids.take(cover.meets(kids.level, kids.ix, kids.iy))
+                if len(kids):
+                    stackq.append(kids)
+            down = cells.take(~finer)
+            if len(down):
+                r = np.arange(_GROUP, dtype=np.intp)
+                child = (np.repeat(down.node, _GROUP) * _GROUP + np.tile(r, len(down))).astype(
+                    np.intp
+                )
+                keep = child < T.below
+                kids = _Cells(
+                    np.repeat(down.level, _GROUP)[keep],
+                    np.repeat(down.ix, _GROUP)[keep],
+                    np.repeat(down.iy, _GROUP)[keep],
+                    child[keep] if cells.tier > 1 else members[child[keep]],
+                    cells.tier - 1,
+                )
+                stackq.append(kids)
+            continue
         v = _values(stack, W, u, tests, p, cx, cy)
         w = W[p]
         uw = np.abs(w @ u)
         rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
-        if grow is not None:
-            rho = rho + grow[p]
-            v.mid = v.half = None  # the first-order bound knows only the piece itself
-        Apn = np.abs(cx) + np.abs(cy)
-        scale = stack.scale + Apn + planes_scale
-        ok = _proved(tests, v, rho, scale, hx, hy, u, w, p)
+        ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
         score, which = _violation(tests, v, p)
         bad = (score > 0) & ~ok
         if bad.any():
@@ -648,16 +959,13 @@ def _prove(
         cells = cells.take(rest)
         at_limit = cells.level >= depth
         if at_limit.any():
-            dp = cells.piece[at_limit]
+            dp = cells.node[at_limit]
             deep[dp] = True
             failed[dp] = True
             cells = cells.take(~at_limit)
         if not len(cells):
             continue
-        level = np.repeat(cells.level + 1, 4)
-        ix = np.repeat(2 * cells.ix, 4) + np.tile([0, 1, 0, 1], len(cells))
-        iy = np.repeat(2 * cells.iy, 4) + np.tile([0, 0, 1, 1], len(cells))
-        kids = _Cells(level, ix, iy, np.repeat(cells.top, 4), np.repeat(cells.piece, 4))
+        kids = cells.split()
         kids = kids.take(cover.meets(kids.level, kids.ix, kids.iy))
         if len(kids):
             stackq.append(kids)
@@ -677,90 +985,6 @@ def _prove(
 
 #: When a pass finds at most this many violating pieces for a leg, all join.
 _ALL = 32
-
-#: Consecutive candidate segments proved together as one ball (see :func:`_groups`).
-_GROUP = 4
-
-#: Groups are tried when a pass has more candidates than this; a group not
-#: proved after this many splits of the root cells is left to its members.
-_GROUPS_FROM = 512
-_GROUP_DEPTH = 4
-
-
-def _groups(
-    stack: StackedPieces,
-    W: Array,
-    tests: Sequence[Test],
-    candidates: Index,
-    cover: _Cover,
-) -> tuple[StackedPieces, Array, Array, list[Test], Index, Index] | None:
-    """Runs of :data:`_GROUP` candidate segments, each bounded by one ball of leg vectors.
-
-    For a segment ``p`` of a group the leg vector is ``X = P + r1 w_p - R1 u
-    = (P + r1 (w_p - w_g)) + r1 w_g - R1 u`` with ``w_g`` the mean of the
-    group's ``w_p``: the point ``P + r1 (w_p - w_g)`` lies within ``grow =
-    max |P - M| + max |r1| max |w_p - w_g|`` of the group's centre ``M``
-    (``P`` on the segment: within the largest distance of its ends; ``r1``
-    over the cover's box).  So a test proved for the degenerate segment
-    ``M`` (with ``w_g``) whose leg vectors are grown by ``grow`` holds for
-    every segment of the group.  Only tests whose axis is the same for every
-    piece are proved that way (a path velocity is not: a segment whose path
-    velocity can bind stays a candidate on its own).
-
-    Returns the groups' stack, ``W`` and ``grow``, the tests, the members of
-    each group (as an (groups, _GROUP) index array, padded with -1) and the
-    candidates left out (boxes, and the tail).
-    """
-    shared = [t for t in tests if isinstance(t, _Length) or t.axis.ndim == 1]
-    per_piece = [t for t in tests if isinstance(t, _Cos) and t.axis.ndim == 2]
-    for t in per_piece:
-        if np.ndim(t.level) == 0:
-            return None  # a per-piece axis everywhere (a platform joint angle)
-    segs = candidates[candidates < stack.segments]
-    seg_set = segs
-    for t in per_piece:
-        active = np.isfinite(np.asarray(t.level)[seg_set])
-        seg_set = seg_set[~active]
-    g = len(seg_set) // _GROUP
-    if g < 2 or not shared:
-        return None
-    members = seg_set[: g * _GROUP].reshape(g, _GROUP)
-    ends = np.concatenate([stack.start[members], stack.end[members]], axis=1)  # (g, 2G, 3)
-    lo, hi = ends.min(axis=1), ends.max(axis=1)
-    mid = (lo + hi) / 2
-    reach = np.sqrt(np.einsum("gki,gki->gk", ends - mid[:, None], ends - mid[:, None])).max(axis=1)
-    Wm = W[members]  # (g, G, 3)
-    Wg = Wm.mean(axis=1)
-    dw = np.sqrt(np.einsum("gki,gki->gk", Wm - Wg[:, None], Wm - Wg[:, None])).max(axis=1)
-    r1max = max(abs(cover.y0), abs(cover.y0 + _ROOT * cover.wy))
-    grow = (reach + r1max * dw) * (1 + 1e-12) + 1e-15 * (1 + stack.scale)
-    gstack = StackedPieces(mid, mid.copy(), np.broadcast_to(np.eye(3), (g, 3, 3)), g, stack.scale)
-    rest = np.setdiff1d(candidates, members.ravel())
-    return gstack, Wg, grow, shared, members, rest
-
-
-def _prove_grouped(
-    stack: StackedPieces,
-    leg: int,
-    u: Array,
-    W: Array,
-    tests: Sequence[Test],
-    candidates: Index,
-    cover: _Cover,
-    planes_scale: float,
-) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
-    """:func:`_prove`, groups of segments first: a proved group proves its members."""
-    got = _groups(stack, W, tests, candidates, cover) if len(candidates) > _GROUPS_FROM else None
-    if got is None:
-        return _prove(stack, leg, u, W, tests, candidates, cover, planes_scale)
-    gstack, Wg, grow, shared, members, _rest = got
-    ok_groups = _prove(
-        gstack, leg, u, Wg, shared, np.arange(len(members)), cover, planes_scale, grow, _GROUP_DEPTH
-    )[0]
-    done = members[ok_groups].ravel()
-    left = np.setdiff1d(candidates, done)
-    proved, *others = _prove(stack, leg, u, W, tests, left, cover, planes_scale)
-    return (np.union1d(proved, done), *others)  # type: ignore[return-value]
 
 
 def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index:
@@ -853,7 +1077,7 @@ def filtered_region(
                     # a sample of the path seeds the working set, the next
                     # passes test every piece.
                     candidates = candidates[:: -(-len(candidates) // _SEED)]
-                proved, vp, vs, vt, vw, deep = (_prove if step == 1 else _prove_grouped)(
+                proved, vp, vs, vt, vw, deep = _prove(
                     stack,
                     leg,
                     robot.base_dirs[leg],
@@ -862,6 +1086,7 @@ def filtered_region(
                     candidates,
                     cover,
                     planes_scale,
+                    tree=step > 1,
                 )
                 # Few violators left: take them all (extra pieces are harmless;
                 # one per pass would cost one engine run each).

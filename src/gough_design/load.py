@@ -7,6 +7,7 @@ is the max of the second ``[[constraint]]`` table.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import tomllib
@@ -308,23 +309,6 @@ _PLAIN = {"from", "to", "euler_deg", "euler_seq", "name", "speed"}
 _REAL = (int, float)
 
 
-def _plain(t: Mapping[str, Any]) -> bool:
-    """Whether a segment table has only well-typed keys (the batch path reads it)."""
-    if not t.keys() <= _PLAIN:
-        return False
-    for key in ("from", "to", "euler_deg"):
-        v = t.get(key, (0.0, 0.0, 0.0))
-        if not (isinstance(v, (list, tuple)) and len(v) == 3):
-            return False
-        if not all(type(x) in _REAL for x in v):
-            return False
-    return (
-        type(t.get("speed", 0.0)) in _REAL
-        and isinstance(t.get("name", ""), str)
-        and isinstance(t.get("euler_seq", "xyz"), str)
-    )
-
-
 def _segments(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...]:
     """Every ``[[segment]]``: checked as arrays at once when they are plain, else one by one.
 
@@ -337,8 +321,30 @@ def _segments(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...]:
     return tuple(_segment(t, f"segment[{i}]") for i, t in enumerate(tables, start=1))
 
 
+def _all_plain(tables: list[Mapping[str, Any]]) -> bool:
+    """Whether every segment table has only well-typed keys (the batch path reads them).
+
+    The types are gathered key by key over all tables (loops in C, not one
+    Python function call per table).
+    """
+    if not all(t.keys() <= _PLAIN for t in tables):
+        return False
+    zero = (0.0, 0.0, 0.0)
+    for key in ("from", "to", "euler_deg"):
+        values = [t.get(key, zero) for t in tables]
+        if not set(map(type, values)) <= {list, tuple} or set(map(len, values)) != {3}:
+            return False
+        if not set(map(type, itertools.chain.from_iterable(values))) <= set(_REAL):
+            return False
+    return (
+        {type(t.get("speed", 0.0)) for t in tables} <= set(_REAL)
+        and {type(t.get("name", "")) for t in tables} <= {str}
+        and {type(t.get("euler_seq", "xyz")) for t in tables} <= {str}
+    )
+
+
 def _segments_batch(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...] | None:
-    if not all(_plain(t) for t in tables):
+    if not _all_plain(tables):
         return None
     zero = (0.0, 0.0, 0.0)
     try:

@@ -595,7 +595,8 @@ class _Cover:
             hit = shapely.intersects(boxes, self.region)
             self._known[uniq] = np.where(hit, 1, 2)
             state = self._known[key]
-        return state == 1
+        hits: Mask = state == 1
+        return hits
 
 
 @dataclass(frozen=True, eq=False)
@@ -634,7 +635,8 @@ def _point_segment(q: Array, a: Array, b: Array) -> Array:
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.clip(np.where(dd > 0, np.einsum("ij,ij->i", q - a, d) / dd, 0.0), 0.0, 1.0)
     x = a + t[:, None] * d - q
-    return np.sqrt(np.einsum("ij,ij->i", x, x))
+    out: Array = np.sqrt(np.einsum("ij,ij->i", x, x))
+    return out
 
 
 def _cone(t: _Cos, axis: Array, level: Array, starts: Index, gid: Index) -> tuple[Array, Array]:

@@ -40,9 +40,6 @@ from numpy.typing import NDArray
 
 from .choose_settings import ChooseSettings
 from .constraints import Constraint, JointAngle, LegLength, LegVelocity
-from .constraints import joint_angle as _joint_angle
-from .constraints import leg_length as _leg_length
-from .constraints import leg_velocity as _leg_velocity
 from .kinematics import segment_cos_range, segment_length_extremes
 from .problem import Joint, Problem
 from .workspace import pieces
@@ -55,7 +52,6 @@ __all__ = [
     "sample_poses",
     "sampled_features",
     "stroke",
-    "worst_value",
 ]
 
 Array = NDArray[np.float64]
@@ -303,39 +299,6 @@ def _rays_meet_boxes(
         thi = np.where(zero, thi, np.minimum(thi, np.maximum(t1, t2)))
     ok &= tlo <= thi
     return ok & (thi >= 0), ok & (tlo <= 0)
-
-
-def worst_value(c: Constraint, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
-    """The exact worst value of a constraint for one leg at designs (N,), via the kinds.
-
-    ``leg_velocity``: the largest ``|rho_dot|``; ``joint_angle``: the largest
-    angle in degrees; ``leg_length``: the largest length.  A slower
-    reference for :class:`WorstCase`.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from gough_design import demo_problem
-    >>> p = demo_problem()
-    >>> v = worst_value(p.constraints[0], p, 0, np.array([1.8]), np.array([0.3]))
-    >>> bool(v[0] <= 0.32)
-    True
-    """
-    R1 = np.asarray(R1, float)
-    r1 = np.asarray(r1, float)
-    if isinstance(c, LegVelocity):
-        return _leg_velocity._worst(c, problem, leg, R1, r1)[0]
-    if isinstance(c, JointAngle):
-        return _joint_angle._degrees(_joint_angle._worst(c, problem, leg, R1, r1)[0])
-    if isinstance(c, LegLength):
-        return length_range(problem, leg, R1, r1)[1]
-    raise TypeError(f"no worst value for {type(c).__name__}")
-
-
-def length_range(problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, Array]:
-    """Smallest and largest length of a leg over the workspace, exactly (N,) each."""
-    lo, hi, _, _ = _leg_length._extremes(problem, leg, np.asarray(R1, float), np.asarray(r1, float))
-    return lo, hi
 
 
 def stroke(problem: Problem, R1: Array, r1: Array) -> Array:

@@ -25,7 +25,7 @@ from ..spans import Carrier, Pinches
 from ..values import real
 from ..vocabulary import Side
 from .kind import BoundRow, Constraint, Limit, Rows, register
-from .length import face_pinches, length_carriers, length_extremes, length_pinches
+from .length import face_pinches, length_carriers, length_pinches, length_range
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group, join_owned
 
@@ -57,28 +57,9 @@ def _pinches(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[Pinche
     return by_group(join_owned([length_pinches(items), face_pinches(items)]), slot, len(legs))
 
 
-def _extremes(
-    problem: Problem, leg: int, R1: Array, r1: Array
-) -> tuple[Array, Array, list[Any], list[Any]]:
-    lo = np.full(R1.shape, np.inf)
-    hi = np.full(R1.shape, -np.inf)
-    wlo: list[Any] = [None]
-    whi: list[Any] = [None]
-    for lp in leg_poses(problem, leg):
-        lmin, where_min, lmax, where_max = length_extremes(lp, R1, r1)
-        if R1.size == 1:
-            if lmin[0] < lo[0]:
-                wlo = [(lp.piece, where_min[0])]
-            if lmax[0] > hi[0]:
-                whi = [(lp.piece, where_max[0])]
-        lo = np.minimum(lo, lmin)
-        hi = np.maximum(hi, lmax)
-    return lo, hi, wlo, whi
-
-
 def _feasible(c: LegLength, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
     R1, r1 = as_points(R1, r1)
-    lo, hi, _, _ = _extremes(problem, leg, R1, r1)
+    lo, hi, _, _ = length_range(problem, leg, R1, r1)
     ok = np.ones(R1.shape, bool)
     if c.min is not None:
         ok &= lo >= c.min
@@ -89,7 +70,8 @@ def _feasible(c: LegLength, problem: Problem, leg: int, R1: Array, r1: Array) ->
 
 def _report(c: LegLength, problem: Problem, R1: Array, r1: Array) -> LegLengthCheck:
     rows = [
-        _extremes(problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
+        length_range(problem, leg, *as_points(R1[leg], r1[leg]))
+        for leg in range(problem.robot.legs)
     ]
     mins = [float(r[0][0]) for r in rows]
     maxs = [float(r[1][0]) for r in rows]

@@ -123,10 +123,10 @@ from ..problem import Problem
 from ..values import reals, require_positive
 from ..vocabulary import Family, Transform, Verdict
 from .kind import Constraint, Enclosures, Rows, register
-from .length import length_extremes
+from .length import length_extremes, length_range
 from .poses import as_points, leg_poses
 
-__all__ = ["LegStroke", "LegStrokeCheck", "length_range"]
+__all__ = ["LegStroke", "LegStrokeCheck"]
 
 Array = NDArray[np.float64]
 Vec = NDArray[np.float64]
@@ -400,32 +400,6 @@ class LegStroke(Constraint):
 
 
 # --- the exact engine ---------------------------------------------------------------------
-
-
-def length_range(
-    problem: Problem, leg: int, R1: Array, r1: Array
-) -> tuple[Array, Array, list[Any], list[Any]]:
-    """Exact ``min rho``, ``max rho`` of one leg over the workspace at designs (N,).
-
-    Returns ``lo, hi, where_lo, where_hi``; the *where* lists hold, for one
-    design (N = 1), the ``(piece, where)`` of the shortest and longest leg
-    (``where``: lambda on a segment, the point of a box), else ``[None]``.
-    One piece at a time: memory grows with N only.
-    """
-    lo = np.full(R1.shape, np.inf)
-    hi = np.full(R1.shape, -np.inf)
-    wlo: list[Any] = [None]
-    whi: list[Any] = [None]
-    for lp in leg_poses(problem, leg):
-        lmin, where_min, lmax, where_max = length_extremes(lp, R1, r1)
-        if R1.size == 1:
-            if lmin[0] < lo[0]:
-                wlo = [(lp.piece, where_min[0])]
-            if lmax[0] > hi[0]:
-                whi = [(lp.piece, where_max[0])]
-        lo = np.minimum(lo, lmin)
-        hi = np.maximum(hi, lmax)
-    return lo, hi, wlo, whi
 
 
 #: Designs evaluated at once by :meth:`LegStroke.feasible` and :meth:`LegStroke.ratios`.

@@ -13,8 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..kinematics import box_length_extremes, segment_length_extremes
+from ..problem import Problem
 from ..spans import Carrier, Span, span_rows
-from .poses import LegPose
+from .poses import LegPose, leg_poses
 from .shared import (
     E3,
     Owned,
@@ -165,3 +166,29 @@ def length_extremes(lp: LegPose, R1: Array, r1: Array) -> tuple[Array, Any, Arra
     if lp.piece.kind == "segment":
         return segment_length_extremes(lp.piece.start - Ap, lp.piece.displacement)
     return box_length_extremes(Ap, lp.piece.start, lp.piece.end)
+
+
+def length_range(
+    problem: Problem, leg: int, R1: Array, r1: Array
+) -> tuple[Array, Array, list[Any], list[Any]]:
+    """Exact ``min rho``, ``max rho`` of one leg over the workspace at designs (N,).
+
+    Returns ``lo, hi, where_lo, where_hi``; the *where* lists hold, for one
+    design (N = 1), the ``(piece, where)`` of the shortest and longest leg
+    (``where``: lambda on a segment, the point of a box), else ``[None]``.
+    One piece at a time: memory grows with N only.
+    """
+    lo = np.full(R1.shape, np.inf)
+    hi = np.full(R1.shape, -np.inf)
+    wlo: list[Any] = [None]
+    whi: list[Any] = [None]
+    for lp in leg_poses(problem, leg):
+        lmin, where_min, lmax, where_max = length_extremes(lp, R1, r1)
+        if R1.size == 1:
+            if lmin[0] < lo[0]:
+                wlo = [(lp.piece, where_min[0])]
+            if lmax[0] > hi[0]:
+                whi = [(lp.piece, where_max[0])]
+        lo = np.minimum(lo, lmin)
+        hi = np.maximum(hi, lmax)
+    return lo, hi, wlo, whi

@@ -440,7 +440,7 @@ def _violated_by_witness(problem: Problem, R1: float, r1: float, answer: dict[st
 def _reference_applies(problem: Problem) -> bool:
     return (
         problem.robot.kind is RobotKind.GOUGH
-        and not problem.has_orientation_ranges
+        and all(p.euler_range_deg is None for p in (*problem.segments, *problem.boxes))
         and all(
             len(c.twists) == 0 and not c.along_path
             for c in problem.constraints

@@ -11,7 +11,7 @@ the original kinds are here; a new kind may define its own in its module).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, NotRequired, TypedDict
 
 import numpy as np
@@ -22,6 +22,7 @@ from .vocabulary import Verdict
 __all__ = [
     "CheckAnswer",
     "CheckRecord",
+    "ChooseAnswer",
     "Design",
     "Enclosure",
     "JointAngleCheck",
@@ -175,6 +176,21 @@ class TightestAnswer(TypedDict):
     bound: float
     design: dict[str, float] | list[dict[str, float]]
     confirmed: bool
+
+
+class ChooseAnswer(TypedDict):
+    """``choose``'s ``best.json``: the chosen design, its features and its full check."""
+
+    objective: str
+    rule: str  #: the rule that chose the design, in words
+    margin_floor: dict[str, Any]  #: ``share``, ``largest_margin``, ``floor``, ``eligible``
+    node: int  #: counted from 1, the row of ``nodes.csv``
+    nodes: int
+    design: dict[str, Any] | list[dict[str, Any]]
+    features: dict[str, float | None]  #: ``None`` for an infinite (singular) value
+    poses: dict[str, Any]  #: the witness pose of each sampled feature
+    sampling: str  #: how the sampled features were sampled, in words
+    check: Mapping[str, Any]  #: the chosen design's full ``check`` answer (a CheckAnswer)
 
 
 class PavingFeature(TypedDict):

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
+from .answers import ChooseAnswer
 from .choose_settings import ChooseSettings
 from .constraints import Constraint
 from .errors import ProblemError
@@ -467,7 +468,7 @@ def pose_text(pose: Mapping[str, Any]) -> str:
     return f"box {pose['box']} point ({x:.6g} {y:.6g} {z:.6g})"
 
 
-def choice_summary(choice: Choice) -> dict[str, Any]:
+def choice_summary(choice: Choice) -> ChooseAnswer:
     """``best.json``: the chosen design, its features and its full check answer."""
     k = choice.best
     return {

@@ -38,7 +38,7 @@ from .tables import required as _required
 from .tables import table as _table
 from .tables import tables as _tables
 from .trajectory import read_path
-from .values import MAX_MAGNITUDE
+from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
 __all__ = ["load_problem", "parse_problem"]
 
@@ -421,9 +421,7 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     file = _required(t, "file", where)
     if not isinstance(file, str) or not file:
         raise ProblemError(f"{where}.file", "expected a file name")
-    scale = _number(t.get("scale", 1.0), f"{where}.scale")
-    if scale <= 0:
-        raise ProblemError(f"{where}.scale", "must be > 0")
+    scale = require_positive(_number(t.get("scale", 1.0), f"{where}.scale"), f"{where}.scale")
     origin = _numbers(t.get("origin", [0.0, 0.0, 0.0]), f"{where}.origin", length=3)
     offset = _numbers(t.get("tool_offset", [0.0, 0.0, 0.0]), f"{where}.tool_offset", length=3)
     euler, seq, ranges = _orientation(t, where)
@@ -435,12 +433,14 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
             "an orientation range with a tool_offset would move the platform centre "
             "with the orientation; give euler_deg, or no tool_offset",
         )
-    rapid = _number(t["rapid_speed"], f"{where}.rapid_speed") if "rapid_speed" in t else None
-    if rapid is not None and rapid < 0:
-        raise ProblemError(f"{where}.rapid_speed", "a speed cannot be negative")
-    tol = _number(t.get("arc_tolerance", 0.01), f"{where}.arc_tolerance")
-    if tol <= 0:
-        raise ProblemError(f"{where}.arc_tolerance", "must be > 0")
+    key = f"{where}.rapid_speed"
+    rapid = (
+        require_nonnegative(_number(t["rapid_speed"], key), key, "a speed cannot be negative")
+        if "rapid_speed" in t
+        else None
+    )
+    key = f"{where}.arc_tolerance"
+    tol = require_positive(_number(t.get("arc_tolerance", 0.01), key), key)
     # Validate the orientation once, through a segment of this orientation.
     probe = _build(
         lambda: Segment(

@@ -532,12 +532,6 @@ class Problem:
             c.check_problem(self, f"constraint[{j + 1}]")
 
     @property
-    def has_orientation_ranges(self) -> bool:
-        """Whether some piece of the workspace spans a range of orientations."""
-        pieces: tuple[Segment | Box, ...] = (*self.segments, *self.boxes)
-        return any(p.euler_range_deg is not None for p in pieces)
-
-    @property
     def plane_keys(self) -> tuple[int | None, ...]:
         """Keys of the design planes: ``(None,)`` if shared, else legs 1..n."""
         if self.robot.planes is Planes.SHARED:

@@ -230,3 +230,32 @@ def test_ray_meets_box_with_a_subnormal_direction_component() -> None:
     assert ray_meets_box(np.zeros((1, 3)), a, lo, hi, both_ways=False).tolist() == [True]
     gmax, _, _, _ = box_cos_extremes(np.zeros((1, 3)), lo, hi, a)
     assert_allclose(gmax, [1.0], rtol=1e-12)
+
+
+def test_critical_point_far_off_a_tiny_edge_does_not_overflow() -> None:
+    """A box edge of length ~3e-235: the critical lambda is near the largest float,
+    and ``t * t * d.d`` overflowed (a RuntimeWarning, an error under pytest) though
+    the point is off the segment and unused.  The leg speed is the closed form."""
+    import warnings
+
+    from gough_design import Box, DesignPlane, JointAngle, LegLength, LegVelocity, Problem, Robot
+    from gough_design import check as check_design
+
+    V = np.array([0.9998477, 0.01745241, 0.0])
+    p = Problem(
+        Robot(np.array([[1.0, 0, 0]]), np.array([[1.0, 0, 0]])),
+        DesignPlane((0.0, 1.0), (0.0, 1.0)),
+        boxes=(Box(np.array([0.0, 2.99258869e-235, 1.0]), np.array([0.05, 2.99258869e-235, 1.0])),),
+        constraints=(
+            LegVelocity(np.array([0.5]), V[None]),
+            LegLength(max=1.0),
+            JointAngle("base", np.array([0, 0, 1.0]), 20.0),
+        ),
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        answer = check_design(p, 0.0, 0.0)
+    # R1 = r1 = 0: the leg is OC = (x, y, 1), x in [0, 0.05]; its speed n.V grows with x.
+    x, y = 0.05, 2.99258869e-235
+    want = (x * V[0] + y * V[1]) / np.sqrt(x * x + y * y + 1.0)
+    assert answer["constraints"][0]["max_speed"] == pytest.approx(want, rel=1e-12)

@@ -88,9 +88,12 @@ def _critical(X0: Array, d: Array, a: Array) -> tuple[Array, NDArray[np.bool_], 
         t = da * r2 / (p * dd)
         lam = lc + t
         inside = np.isfinite(lam) & (lam > 0) & (lam < 1)
-        xs = r2 + t * t * dd
+        # Only where the point is on the segment (|t d| is then at most about |X0|):
+        # elsewhere t may be near the largest float, and t * t overflow.
+        ti = np.where(inside, t, 0.0)
+        xs = r2 + ti * (ti * dd)
         ok = inside & (xs > 0)
-        gs = np.where(ok, (p + t * da) / np.sqrt(np.where(ok, xs, 1.0)), 0.0)
+        gs = np.where(ok, (p + ti * da) / np.sqrt(np.where(ok, xs, 1.0)), 0.0)
     return np.where(inside, lam, -1.0), ok, np.clip(gs, -1.0, 1.0)
 
 

@@ -681,3 +681,19 @@ def test_example_and_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert status == 0 and "max_stroke" in out
     status, _, err = run(capsys, "pave", EXAMPLE, "--eps", "0.05", "-o", tmp_path / "p.geojson")
     assert status == 0 and (tmp_path / "p.geojson").exists()
+
+
+def test_report_table_row_gives_the_stroke_and_its_bound() -> None:
+    """choose's report.html: the stroke's row says its worst value, bound and ratio
+    (the reference's closed forms), not a dump of the record."""
+    from gough_design.report import check_rows
+
+    p = _segments_problem(0.35)
+    rows = check_rows(p, check(p, 1.0, 0.5))
+    (row,) = rows
+    worst = max(float(_exact(p, leg, np.array([1.0]), np.array([0.5]))[0]) for leg in range(6))
+    assert row["quantity"].startswith("leg stroke")
+    assert float(row["worst"]) == pytest.approx(worst, rel=1e-5)
+    assert (row["bound"], row["ok"]) == ("0.35", "yes" if worst <= 0.35 else "NO")
+    assert float(row["ratio"]) == pytest.approx(worst / 0.35, rel=1e-5)
+    assert row["witness"].startswith("leg ") and "longest" in row["witness"]

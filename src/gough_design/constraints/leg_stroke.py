@@ -122,7 +122,7 @@ from ..errors import ProblemError
 from ..problem import Problem
 from ..values import reals, require_positive
 from ..vocabulary import Family, Transform, Verdict
-from .kind import Constraint, Enclosures, Rows, register
+from .kind import BoundRow, Constraint, Enclosures, Rows, register
 from .length import length_extremes, length_range
 from .poses import as_points, leg_poses
 
@@ -380,6 +380,20 @@ class LegStroke(Constraint):
         return {"max": float(self.max[0]) if self.max.size == 1 else [float(v) for v in self.max]}
 
     # --- presentation ---
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        leg = int(record["leg"])
+        return [
+            BoundRow(
+                "leg stroke (longest - shortest)",
+                float(record["max_stroke"]),
+                self.bound(leg - 1),
+                float(record["max_ratio"]),
+                leg,
+                record["max_pose"],
+                "where it is longest",
+            )
+        ]
 
     def label(self) -> str:
         m = self.max

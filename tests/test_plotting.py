@@ -235,10 +235,13 @@ def test_each_constraint_outlined_with_a_legend(multi, tmp_path):
     assert len(outlines) == len(multi.constraints)
     colours = [tuple(c.get_colors()[0]) for c in outlines]
     assert len(set(colours)) == 3
-    # Legend lines wear their outline's colour; leg length is dashed (seed figure 9).
+    # Legend keys wear their outline's colour and a tint of it (the allowed side);
+    # leg length is dashed (seed figure 9).
     handles = legend.legend_handles[1:]
     for handle, colour in zip(handles, colours, strict=True):
-        assert to_rgba(handle.get_color()) == pytest.approx(colour)
+        assert to_rgba(handle.get_edgecolor()) == pytest.approx(colour)
+        assert to_rgba(handle.get_facecolor())[:3] == pytest.approx(colour[:3])
+        assert 0 < to_rgba(handle.get_facecolor())[3] < 0.5
     dashes = [c.get_linestyle()[0][1] for c in outlines]
     assert dashes[0] is None and dashes[1] is not None and dashes[2] is not None
     # Each outline lies on the boundary of its constraint's own region.

@@ -25,6 +25,7 @@ import numpy as np
 import shapely
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection, PolyCollection
+from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, PathPatch, Rectangle
@@ -601,11 +602,11 @@ def _legend_handles(
             if n in present
         ]
     for o in overlays:
+        # Tint and outline, as drawn: the tinted side of the outline is the allowed one.
         handles.append(
-            Line2D(
-                [],
-                [],
-                color=o.colour,
+            Patch(
+                facecolor=to_rgba(o.colour, 0.12),
+                edgecolor=o.colour,
                 linestyle=o.style,
                 linewidth=_OUTLINE_WIDTH,
                 label=o.label + empty(o.regions),

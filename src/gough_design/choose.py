@@ -297,7 +297,10 @@ def choose(
         margin is at least ``settings.margin_floor`` (default 0.25) times
         the largest margin among the nodes (about the region's inradius):
         the design keeps a stated distance from the region's boundary
-        (:attr:`Choice.rule` says it in words).
+        (:attr:`Choice.rule` says it in words).  A kind with no exact region
+        (``leg_stroke``) is checked at the nodes by its exact pointwise
+        verdict; the margin is then also at most the distance to the nearest
+        grid node where it fails (within about one grid step).
     settings : ChooseSettings, optional
         Default: the problem's ``[choose]`` table, else the defaults.
 

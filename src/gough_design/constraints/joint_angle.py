@@ -51,46 +51,6 @@ def _items(c: JointAngle, problem: Problem, legs: Sequence[int]) -> tuple[list[C
     return items, slot
 
 
-def _carriers(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
-    """End (corner) curves, and for ``max_deg > 90`` the interior ones too.
-
-    Up to 90 degrees the allowed leg directions form a convex cone ``K``
-    (``AB.a >= |AB| cos max_deg``).  ``AB = P - A'`` is affine in the pose
-    ``P``, so if ``AB`` lies in ``K`` at the ends of a segment (the corners
-    of a box) it lies in ``K`` all along it (all through the box): the
-    worst case is always at an end, and the interior critical curves carry
-    no boundary.  Beyond 90 degrees the forbidden cone is the convex one and
-    the interior curves are needed.
-
-    Beyond 90 degrees the worst angle over a box also jumps where ``A'``
-    enters the box through a face whose outward normal ``n`` has
-    ``n.a < 0`` (the face ``A'`` would see the box's leg vectors through):
-    just outside, every ``AB`` lies in the half-space ``AB.n <= 0`` and the
-    angle stays below ``180 - angle(n, -a)``; inside, ``AB`` takes every
-    direction near ``A'`` and the angle reaches 180.  So the faces' planes,
-    the designs with ``A'`` on them, carry boundaries too.
-    """
-    out: list[list[Carrier]] = [[] for _ in legs]
-    if c.max_deg >= 180:
-        return out
-    items, slot = _items(c, problem, legs)
-    for k, curves in zip(slot, cos_carriers(items, interior=c.max_deg > 90), strict=True):
-        out[k] += curves
-    if c.max_deg > 90:
-        for (lp, _, _), k in zip(items, slot, strict=True):
-            if lp.piece.kind == "box":
-                out[k] += face_planes(lp)
-    return out
-
-
-def _pinches(c: JointAngle, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
-    # Pinch points are where interior curves touch end curves: none up to 90.
-    if c.max_deg >= 180 or c.max_deg <= 90:
-        return by_group(cos_pinches([]), [], len(legs))
-    items, slot = _items(c, problem, legs)
-    return by_group(cos_pinches(items), slot, len(legs))
-
-
 def _worst(
     c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array
 ) -> tuple[Array, list[Any]]:
@@ -108,35 +68,6 @@ def _worst(
 
 def _degrees(cosine: Array) -> Array:
     return np.asarray(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))), dtype=float)
-
-
-def _feasible(c: JointAngle, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
-    R1, r1 = as_points(R1, r1)
-    axis = c.axis if c.joint is Joint.BASE else None
-
-    def axes(piece: Piece) -> Array:
-        return (axis if axis is not None else piece.rotation @ c.axis)[None, :]
-
-    _, gmin = workspace_cos_range(problem, leg, axes, R1, r1, key=c)
-    return np.asarray(_degrees(gmin[0]) <= c.max_deg, dtype=bool)
-
-
-def _report(c: JointAngle, problem: Problem, R1: Array, r1: Array) -> JointAngleCheck:
-    rows = [
-        _worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
-    ]
-    angles = [float(_degrees(g)[0]) for g, _ in rows]
-    leg = int(np.argmax(angles))
-    piece, where = rows[leg][1][0]
-    return {
-        "kind": c.kind,
-        "ok": angles[leg] <= c.max_deg,
-        "joint": c.joint.value,
-        "max_angle_deg": angles[leg],
-        "leg": leg + 1,
-        "pose": piece.describe(where),
-        "max_deg": c.max_deg,
-    }
 
 
 @register
@@ -183,16 +114,70 @@ class JointAngle(Constraint):
         return tables.build(lambda: cls(joint, tables.floats(axis), max_deg), where)
 
     def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
-        return _carriers(self, problem, legs)
+        """End (corner) curves, and for ``max_deg > 90`` the interior ones too.
+
+        Up to 90 degrees the allowed leg directions form a convex cone ``K``
+        (``AB.a >= |AB| cos max_deg``).  ``AB = P - A'`` is affine in the pose
+        ``P``, so if ``AB`` lies in ``K`` at the ends of a segment (the corners
+        of a box) it lies in ``K`` all along it (all through the box): the
+        worst case is always at an end, and the interior critical curves carry
+        no boundary.  Beyond 90 degrees the forbidden cone is the convex one and
+        the interior curves are needed.
+
+        Beyond 90 degrees the worst angle over a box also jumps where ``A'``
+        enters the box through a face whose outward normal ``n`` has
+        ``n.a < 0`` (the face ``A'`` would see the box's leg vectors through):
+        just outside, every ``AB`` lies in the half-space ``AB.n <= 0`` and the
+        angle stays below ``180 - angle(n, -a)``; inside, ``AB`` takes every
+        direction near ``A'`` and the angle reaches 180.  So the faces' planes,
+        the designs with ``A'`` on them, carry boundaries too.
+        """
+        out: list[list[Carrier]] = [[] for _ in legs]
+        if self.max_deg >= 180:
+            return out
+        items, slot = _items(self, problem, legs)
+        for k, curves in zip(slot, cos_carriers(items, interior=self.max_deg > 90), strict=True):
+            out[k] += curves
+        if self.max_deg > 90:
+            for (lp, _, _), k in zip(items, slot, strict=True):
+                if lp.piece.kind == "box":
+                    out[k] += face_planes(lp)
+        return out
 
     def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
-        return _pinches(self, problem, legs)
+        # Pinch points are where interior curves touch end curves: none up to 90.
+        if self.max_deg >= 180 or self.max_deg <= 90:
+            return by_group(cos_pinches([]), [], len(legs))
+        items, slot = _items(self, problem, legs)
+        return by_group(cos_pinches(items), slot, len(legs))
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
-        return _feasible(self, problem, leg, R1, r1)
+        R1, r1 = as_points(R1, r1)
+        axis = self.axis if self.joint is Joint.BASE else None
+
+        def axes(piece: Piece) -> Array:
+            return (axis if axis is not None else piece.rotation @ self.axis)[None, :]
+
+        _, gmin = workspace_cos_range(problem, leg, axes, R1, r1, key=self)
+        return np.asarray(_degrees(gmin[0]) <= self.max_deg, dtype=bool)
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> JointAngleCheck:
-        return _report(self, problem, R1, r1)
+        rows = [
+            _worst(self, problem, leg, *as_points(R1[leg], r1[leg]))
+            for leg in range(problem.robot.legs)
+        ]
+        angles = [float(_degrees(g)[0]) for g, _ in rows]
+        leg = int(np.argmax(angles))
+        piece, where = rows[leg][1][0]
+        return {
+            "kind": self.kind,
+            "ok": angles[leg] <= self.max_deg,
+            "joint": self.joint.value,
+            "max_angle_deg": angles[leg],
+            "leg": leg + 1,
+            "pose": piece.describe(where),
+            "max_deg": self.max_deg,
+        }
 
     def certified_rows(self, rows: Rows) -> None:
         # The rows maximise -cos: the largest angle is arccos(-max).

@@ -32,67 +32,6 @@ from .shared import by_group, join_owned
 Array = NDArray[np.float64]
 
 
-def _carriers(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
-    items: list[tuple[LegPose, float, bool]] = []
-    slot: list[int] = []
-    for k, leg in enumerate(legs):
-        for lp in leg_poses(problem, leg):
-            if c.min is not None and c.min > 0:
-                items.append((lp, c.min, True))
-                slot.append(k)
-            if c.max is not None:
-                items.append((lp, c.max, False))
-                slot.append(k)
-    out: list[list[Carrier]] = [[] for _ in legs]
-    for k, curves in zip(slot, length_carriers(items), strict=True):
-        out[k] += curves
-    return out
-
-
-def _pinches(c: LegLength, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
-    if c.min is None or c.min <= 0:
-        return by_group(join_owned([]), [], len(legs))
-    items = [(lp, c.min) for leg in legs for lp in leg_poses(problem, leg)]
-    slot = [k for k, leg in enumerate(legs) for _ in leg_poses(problem, leg)]
-    return by_group(join_owned([length_pinches(items), face_pinches(items)]), slot, len(legs))
-
-
-def _feasible(c: LegLength, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
-    R1, r1 = as_points(R1, r1)
-    lo, hi, _, _ = length_range(problem, leg, R1, r1)
-    ok = np.ones(R1.shape, bool)
-    if c.min is not None:
-        ok &= lo >= c.min
-    if c.max is not None:
-        ok &= hi <= c.max
-    return ok
-
-
-def _report(c: LegLength, problem: Problem, R1: Array, r1: Array) -> LegLengthCheck:
-    rows = [
-        length_range(problem, leg, *as_points(R1[leg], r1[leg]))
-        for leg in range(problem.robot.legs)
-    ]
-    mins = [float(r[0][0]) for r in rows]
-    maxs = [float(r[1][0]) for r in rows]
-    kmin, kmax = int(np.argmin(mins)), int(np.argmax(maxs))
-    ok = (c.min is None or mins[kmin] >= c.min) and (c.max is None or maxs[kmax] <= c.max)
-    pmin, wmin = rows[kmin][2][0]
-    pmax, wmax = rows[kmax][3][0]
-    return {
-        "kind": c.kind,
-        "ok": bool(ok),
-        "min_length": mins[kmin],
-        "max_length": maxs[kmax],
-        "min_leg": kmin + 1,
-        "min_pose": pmin.describe(wmin),
-        "max_leg": kmax + 1,
-        "max_pose": pmax.describe(wmax),
-        "min": c.min,
-        "max": c.max,
-    }
-
-
 def check_range(bounds: Any, nonnegative: str | None) -> None:
     """Validate optional ``min``/``max`` fields in place (``nonnegative``: what they bound)."""
     if bounds.min is None and bounds.max is None:
@@ -170,16 +109,63 @@ class LegLength(Constraint):
         return tables.build(lambda: cls(lo, hi), where)
 
     def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
-        return _carriers(self, problem, legs)
+        items: list[tuple[LegPose, float, bool]] = []
+        slot: list[int] = []
+        for k, leg in enumerate(legs):
+            for lp in leg_poses(problem, leg):
+                if self.min is not None and self.min > 0:
+                    items.append((lp, self.min, True))
+                    slot.append(k)
+                if self.max is not None:
+                    items.append((lp, self.max, False))
+                    slot.append(k)
+        out: list[list[Carrier]] = [[] for _ in legs]
+        for k, curves in zip(slot, length_carriers(items), strict=True):
+            out[k] += curves
+        return out
 
     def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
-        return _pinches(self, problem, legs)
+        if self.min is None or self.min <= 0:
+            return by_group(join_owned([]), [], len(legs))
+        items = [(lp, self.min) for leg in legs for lp in leg_poses(problem, leg)]
+        slot = [k for k, leg in enumerate(legs) for _ in leg_poses(problem, leg)]
+        return by_group(join_owned([length_pinches(items), face_pinches(items)]), slot, len(legs))
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
-        return _feasible(self, problem, leg, R1, r1)
+        R1, r1 = as_points(R1, r1)
+        lo, hi, _, _ = length_range(problem, leg, R1, r1)
+        ok = np.ones(R1.shape, bool)
+        if self.min is not None:
+            ok &= lo >= self.min
+        if self.max is not None:
+            ok &= hi <= self.max
+        return ok
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> LegLengthCheck:
-        return _report(self, problem, R1, r1)
+        rows = [
+            length_range(problem, leg, *as_points(R1[leg], r1[leg]))
+            for leg in range(problem.robot.legs)
+        ]
+        mins = [float(r[0][0]) for r in rows]
+        maxs = [float(r[1][0]) for r in rows]
+        kmin, kmax = int(np.argmin(mins)), int(np.argmax(maxs))
+        ok = (self.min is None or mins[kmin] >= self.min) and (
+            self.max is None or maxs[kmax] <= self.max
+        )
+        pmin, wmin = rows[kmin][2][0]
+        pmax, wmax = rows[kmax][3][0]
+        return {
+            "kind": self.kind,
+            "ok": bool(ok),
+            "min_length": mins[kmin],
+            "max_length": maxs[kmax],
+            "min_leg": kmin + 1,
+            "min_pose": pmin.describe(wmin),
+            "max_leg": kmax + 1,
+            "max_pose": pmax.describe(wmax),
+            "min": self.min,
+            "max": self.max,
+        }
 
     def certified_rows(self, rows: Rows) -> None:
         range_rows(rows, self.min, self.max, "length", ("min_length", "max_length"))

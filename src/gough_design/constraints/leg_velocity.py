@@ -133,19 +133,6 @@ def _path_worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
     return worst
 
 
-def _carriers(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
-    items, slot = _items(c, problem, legs)
-    out: list[list[Carrier]] = [[] for _ in legs]
-    for k, curves in zip(slot, cos_carriers(items), strict=True):
-        out[k] += curves
-    return out
-
-
-def _pinches(c: LegVelocity, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
-    items, slot = _items(c, problem, legs)
-    return by_group(cos_pinches(items), slot, len(legs))
-
-
 def _worst(
     c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
 ) -> tuple[Array, list[Any]]:
@@ -178,41 +165,6 @@ def _worst(
         best = np.zeros(1)
         where = [(leg_poses(problem, leg)[0].piece, 0.0, "path")]
     return best, where
-
-
-def _feasible(
-    c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
-) -> NDArray[np.bool_]:
-    R1, r1 = as_points(R1, r1)
-    V = c.translations
-    speed = np.linalg.norm(V, axis=1)
-    fast = speed > c.bound(leg)  # the others never bind: |leg speed| <= |V|
-    worst = _path_worst(c, problem, leg, R1, r1)
-    if fast.any():
-        V, speed = V[fast], speed[fast]
-        gmax, gmin = workspace_cos_range(problem, leg, lambda _: V / speed[:, None], R1, r1, key=c)
-        worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
-    return np.asarray(worst <= c.bound(leg), dtype=bool)
-
-
-def _report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) -> LegVelocityCheck:
-    rows = [
-        _worst(c, problem, leg, *as_points(R1[leg], r1[leg])) for leg in range(problem.robot.legs)
-    ]
-    speeds = [float(speed[0]) for speed, _ in rows]
-    ratios = [s / c.bound(leg) for leg, s in enumerate(speeds)]
-    leg = int(np.argmax(ratios))
-    piece, where, j = rows[leg][1][0]
-    return {
-        "kind": c.kind,
-        "ok": ratios[leg] <= 1.0,
-        "max_speed": max(speeds),
-        "max_ratio": ratios[leg],
-        "leg": leg + 1,
-        "pose": piece.describe(where),
-        "velocity": j + 1 if isinstance(j, int) else j,
-        "max": c.bounds_record()["max"],
-    }
 
 
 _TWIST = {"v", "omega_deg_s"}
@@ -360,16 +312,49 @@ class LegVelocity(Constraint):
         return None
 
     def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
-        return _carriers(self, problem, legs)
+        items, slot = _items(self, problem, legs)
+        out: list[list[Carrier]] = [[] for _ in legs]
+        for k, curves in zip(slot, cos_carriers(items), strict=True):
+            out[k] += curves
+        return out
 
     def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
-        return _pinches(self, problem, legs)
+        items, slot = _items(self, problem, legs)
+        return by_group(cos_pinches(items), slot, len(legs))
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
-        return _feasible(self, problem, leg, R1, r1)
+        R1, r1 = as_points(R1, r1)
+        V = self.translations
+        speed = np.linalg.norm(V, axis=1)
+        fast = speed > self.bound(leg)  # the others never bind: |leg speed| <= |V|
+        worst = _path_worst(self, problem, leg, R1, r1)
+        if fast.any():
+            V, speed = V[fast], speed[fast]
+            gmax, gmin = workspace_cos_range(
+                problem, leg, lambda _: V / speed[:, None], R1, r1, key=self
+            )
+            worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
+        return np.asarray(worst <= self.bound(leg), dtype=bool)
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> LegVelocityCheck:
-        return _report(self, problem, R1, r1)
+        rows = [
+            _worst(self, problem, leg, *as_points(R1[leg], r1[leg]))
+            for leg in range(problem.robot.legs)
+        ]
+        speeds = [float(speed[0]) for speed, _ in rows]
+        ratios = [s / self.bound(leg) for leg, s in enumerate(speeds)]
+        leg = int(np.argmax(ratios))
+        piece, where, j = rows[leg][1][0]
+        return {
+            "kind": self.kind,
+            "ok": ratios[leg] <= 1.0,
+            "max_speed": max(speeds),
+            "max_ratio": ratios[leg],
+            "leg": leg + 1,
+            "pose": piece.describe(where),
+            "velocity": j + 1 if isinstance(j, int) else j,
+            "max": self.bounds_record()["max"],
+        }
 
     # --- the certified engine ---
 

@@ -19,6 +19,7 @@ import shapely
 from hypothesis import given
 from hypothesis import strategies as st
 from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
 from test_relevance import (
     _same,
     assert_matches_grid,
@@ -352,3 +353,56 @@ def test_groups_prove_most_of_a_long_path() -> None:
     if len(differ):
         dist = shapely.distance(grouped.boundary, shapely.points(R1[differ], r1[differ]))
         assert dist.max() <= 5 * tol
+
+
+def _most_waiting(n: int, chunk: int) -> tuple[int, int, BaseGeometry, BaseGeometry, float]:
+    """The most cells the proof's queue holds at once on an ``n``-segment walk, and all it took.
+
+    Also the filtered region with that chunk, the one with the default chunk,
+    and the tolerance.
+    """
+    problem = path_problem(
+        n,
+        seed=4,
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
+            LegLength(min=0.9, max=1.8),
+        ),
+        fast=0.27,
+        share=0.1,
+    )
+    tol = resolve_tolerance(problem, None)
+    default = relevance.filtered_region(problem, None, tol, plane_region)
+    most, total = [0], [0]
+    real_push = relevance._Queue.push
+
+    def push(self: relevance._Queue, cells: relevance._Cells) -> None:
+        real_push(self, cells)
+        total[0] += len(cells)
+        most[0] = max(most[0], sum(self.size.values()))
+
+    with (
+        mock.patch.object(relevance, "CHUNK", chunk),
+        mock.patch.object(relevance, "_FULL", chunk // 2),
+        mock.patch.object(relevance._Queue, "push", push),
+    ):
+        small = relevance.filtered_region(problem, None, tol, plane_region)
+    return most[0], total[0], small, default, tol
+
+
+def test_waiting_cells_stay_within_the_queues_bound() -> None:
+    """The proof's waiting cells are bounded by the chunk size, not by pieces x cells.
+
+    :class:`relevance._Queue` promises at most, per tier of the tree,
+    ``_FULL + CHUNK (3 depth + 7)`` waiting pairs.  With a chunk of 64 the
+    600-segment walk pushes over four times that bound in all, so a queue
+    that held every piece's cells at once would break it.  The region is the
+    one computed with the default chunk.
+    """
+    chunk, n = 64, 600
+    most, total, small, default, tol = _most_waiting(n, chunk)
+    _same(small, default, tol)
+    tiers = math.ceil(math.log(n, relevance._GROUP)) + 1
+    bound = tiers * (chunk // 2 + chunk * (3 * relevance._DEPTH + 7))
+    assert total > 4 * bound
+    assert most <= bound

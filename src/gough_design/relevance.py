@@ -85,6 +85,11 @@ SMALL = 40
 _ROOT = 8
 _DEPTH = 7
 
+#: From the second pass on, cells start at this level of the quadtree: on
+#: the region of the first pass almost no piece is proved on a root cell
+#: (measured: 0.4 % of the pairs at level 0, 10-45 % at level 1, 70-80 % at 2).
+_START = 1
+
 #: The worst violating piece of each test is picked in each cell of a
 #: ``_PICK x _PICK`` grid over the region (several pieces per pass, fewer passes).
 _PICK = 8
@@ -599,6 +604,54 @@ class _Cover:
         return hits
 
 
+class _Queue:
+    """Batches of cells waiting to be proved, one list per tier, drawn so as to make large batches.
+
+    numpy's cost is per call far more than per pair, so a batch joins the
+    waiting pairs of its tier, the last pushed first, up to :data:`CHUNK`.
+    The highest tier is drawn first (its groups prove the most per pair),
+    except that a tier holding more than :data:`_FULL` pairs is drained
+    first, the lowest such tier first.
+
+    The bound: a batch pushes at most ``4 CHUNK`` pairs into its own tier
+    (a split) and as many into the tier below (a group's children); while
+    the lowest full tier is drained no tier above it receives anything.  A
+    tier reaches at most ``_FULL + 4 CHUNK`` before it is drained, and while
+    drained, last in first out, it keeps at most ``3 CHUNK`` per level of
+    the quadtree: at most ``_FULL + CHUNK (3 _DEPTH + 7)`` pairs per tier,
+    whatever the number of pieces and cells (tested with a small chunk).
+    """
+
+    def __init__(self) -> None:
+        self.tiers: dict[int, list[_Cells]] = {}
+        self.size: dict[int, int] = {}
+
+    def push(self, cells: _Cells) -> None:
+        if len(cells):
+            self.tiers.setdefault(cells.tier, []).append(cells)
+            self.size[cells.tier] = self.size.get(cells.tier, 0) + len(cells)
+
+    def pop(self) -> _Cells | None:
+        waiting = [t for t, n in self.size.items() if n]
+        if not waiting:
+            return None
+        full = [t for t in waiting if self.size[t] > _FULL]
+        tier = min(full) if full else max(waiting)
+        parts = self.tiers[tier]
+        out = parts.pop()
+        while parts and len(out) + len(parts[-1]) <= CHUNK:
+            out = out.join(parts.pop())
+        if len(out) > CHUNK:
+            parts.append(out.take(np.arange(CHUNK, len(out))))
+            out = out.take(np.arange(CHUNK))
+        self.size[tier] -= len(out)
+        return out
+
+
+#: A tier's waiting pairs above which it is drawn first (see :class:`_Queue`).
+_FULL = CHUNK // 2
+
+
 @dataclass(frozen=True, eq=False)
 class _Tier:
     """One tier of the tree of groups over the candidate segments (see :func:`_tree`)."""
@@ -806,6 +859,7 @@ def _prove(
     planes_scale: float,
     tree: bool = False,
     depth: int = _DEPTH,
+    start: int = 0,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
@@ -826,9 +880,10 @@ def _prove(
     rec_s: list[Array] = []
     rec_t: list[NDArray[np.int64]] = []
     rec_w: list[Index] = []
-    roots = np.arange(_ROOT * _ROOT, dtype=np.int64)
-    rl = np.zeros_like(roots)
-    rx, ry = roots % _ROOT, roots // _ROOT
+    side = _ROOT << start
+    roots = np.arange(side * side, dtype=np.int64)
+    rl = np.full_like(roots, start)
+    rx, ry = roots % side, roots // side
     live = cover.meets(rl, rx, ry)
     rl, rx, ry = rl[live], rx[live], ry[live]
     per = max(1, CHUNK // max(1, len(rx)))
@@ -856,28 +911,21 @@ def _prove(
             yield from at_roots(np.arange(tiers[-1].count), len(tiers))
         yield from at_roots(loose, 0)
 
-    stackq: list[_Cells] = []
+    queue = _Queue()
     source = batches()
     while True:
-        if stackq:
-            cells = stackq.pop()
-            # Small batches of one tier together (numpy's cost per call, not per pair).
-            while (
-                stackq and stackq[-1].tier == cells.tier and len(cells) + len(stackq[-1]) <= CHUNK
-            ):
-                cells = cells.join(stackq.pop())
-        else:
-            nxt = next(source, None)
-            if nxt is None:
+        got = queue.pop()
+        if got is None:
+            got = next(source, None)
+            if got is None:
                 break
-            cells = nxt
+        cells = got
         if cells.tier == 0:
             cells = cells.take(~failed[cells.node])
         if not len(cells):
             continue
         if len(cells) > CHUNK:
-            for k in range(0, len(cells), CHUNK):
-                stackq.append(cells.take(np.arange(k, min(k + CHUNK, len(cells)))))
+            queue.push(cells)
             continue
         cx, cy, hx, hy = cover.geometry(cells.level, cells.ix, cells.iy)
         p = cells.node
@@ -921,7 +969,7 @@ def _prove(
                 kids = cells.take(finer).split()
                 kids = kids.take(cover.meets(kids.level, kids.ix, kids.iy))
                 if len(kids):
-                    stackq.append(kids)
+                    queue.push(kids)
             down = cells.take(~finer)
             if len(down):
                 r = np.arange(_GROUP, dtype=np.intp)
@@ -936,7 +984,7 @@ def _prove(
                     child[keep] if cells.tier > 1 else members[child[keep]],
                     cells.tier - 1,
                 )
-                stackq.append(kids)
+                queue.push(kids)
             continue
         v = _values(stack, W, u, tests, p, cx, cy)
         w = W[p]
@@ -973,7 +1021,7 @@ def _prove(
         kids = cells.split()
         kids = kids.take(cover.meets(kids.level, kids.ix, kids.iy))
         if len(kids):
-            stackq.append(kids)
+            queue.push(kids)
     proved = candidates[~failed[candidates]]
     if rec_p:
         return (
@@ -1067,6 +1115,7 @@ def filtered_region(
         while True:
             step += 1
             added = False
+            cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
             for k, leg in enumerate(legs):
                 if not len(open_[leg]) or not tests[leg]:
                     open_[leg] = np.zeros(0, np.intp)
@@ -1075,7 +1124,6 @@ def filtered_region(
                     f"region: pass {step}, leg {k + 1}/{len(legs)}, "
                     f"{len(open_[leg])} pieces to prove"
                 )
-                cover = _Cover(region, 2 * tolerance)
                 candidates = open_[leg]
                 if step == 1 and len(candidates) > _SEED:
                     # On the whole rectangle nearly every piece fails at once:
@@ -1092,6 +1140,7 @@ def filtered_region(
                     cover,
                     planes_scale,
                     tree=step > 1,
+                    start=_START if step > 1 else 0,
                 )
                 # Few violators left: take them all (extra pieces are harmless;
                 # one per pass would cost one engine run each).

@@ -54,7 +54,7 @@ def setup(extra: str = "dev") -> None:
     subprocess.check_call([*pip, "--upgrade", "pip"])
     tools = {"dev": "test tools", "dev,bench": "test tools, codac for the benchmarks"}
     say(
-        "installing gough-design and its dependencies (numpy, scipy, shapely, matplotlib, "
+        "installing gough-design and its dependencies (numpy, scipy, shapely, matplotlib, rtoml, "
         f"{tools.get(extra, extra)}) into .venv; this takes about a minute ..."
     )
     subprocess.check_call([*pip, "-e", f".[{extra}]"], cwd=ROOT)

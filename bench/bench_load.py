@@ -4,7 +4,9 @@ Run: ``PYTHONPATH=src python bench/bench_load.py [--sizes 1000 10000 100000]``.
 Writes a random-walk program and problem files to a temporary folder and
 prints, per size, the time of read_gcode alone, of load_problem on a
 ``[[trajectory]]`` file, and of load_problem on as many ``[[segment]]``
-tables (with the part spent in tomllib, which this package does not control).
+tables; then the baseline, the standard library's tomllib alone on that
+file (load_problem reads files over 1 MB with rtoml, ``load.read_toml``),
+and the ratio.
 """
 
 from __future__ import annotations
@@ -68,7 +70,10 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     args = parser.parse_args()
     rng = np.random.default_rng(1)
-    print(f"{'moves':>8} {'read_gcode':>11} {'load .ngc':>10} {'load .toml':>11} {'(tomllib)':>10}")
+    print(
+        f"{'moves':>8} {'read_gcode':>11} {'load .ngc':>10} {'load .toml':>11}"
+        f" {'tomllib alone':>14} {'ratio':>6}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         for n in args.sizes:
@@ -85,7 +90,10 @@ def main() -> None:
             t_traj = clock(lambda traj=traj: load_problem(traj))
             t_seg = clock(lambda seg=seg: load_problem(seg))
             t_toml = clock(lambda seg=seg: tomllib.loads(seg.read_text()))
-            print(f"{n:>8} {t_parse:>10.3f}s {t_traj:>9.3f}s {t_seg:>10.3f}s {t_toml:>9.3f}s")
+            print(
+                f"{n:>8} {t_parse:>10.3f}s {t_traj:>9.3f}s {t_seg:>10.3f}s {t_toml:>13.3f}s"
+                f" {t_toml / t_seg:>5.1f}x"
+            )
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -735,3 +736,100 @@ def test_direction_scaled_by_any_power_of_two_is_the_same(
     norm = math.sqrt(float(sum(Fraction(x) ** 2 for x in vector)))
     expected = [x / norm for x in vector]
     assert np.allclose(robot.base_dirs[0], expected, rtol=0, atol=4e-16)
+
+
+# --- the fast reader for long files ---------------------------------------------------
+
+EXAMPLES = sorted((Path(__file__).parent.parent / "docs" / "examples").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_fast_reader_gives_tomllib_values_on_the_examples(path: Path) -> None:
+    import tomllib
+
+    from gough_design import load
+
+    text = path.read_text(encoding="utf-8")
+    with mock.patch.object(load, "FAST_TOML", 0):
+        assert load.read_toml(text) == tomllib.loads(text)
+
+
+@pytest.mark.parametrize(("text", "key"), bad_input_params())
+def test_fast_reader_words_every_bad_input_as_tomllib(tmp_path: Path, text: str, key: str) -> None:
+    """Every bad file gives the same one-line message whichever reader reads it first."""
+    from gough_design import load
+
+    path = write(tmp_path, text)
+    messages = []
+    for limit in (load.FAST_TOML, 0):
+        with mock.patch.object(load, "FAST_TOML", limit):
+            try:
+                load_problem(path)
+            except ProblemError as exc:
+                messages.append(str(exc))
+            except TypeError as exc:  # the table's known bugs (xfail there) fail alike here
+                messages.append(f"TypeError: {exc}")
+    assert len(messages) == 2
+    assert messages[0] == messages[1]
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "x = " + "9" * 5000 + "\n",  # tomllib: int() refuses it; rtoml: overflow
+        "x = " + "[" * 2000 + "]" * 2000 + "\n",  # nesting
+        "\ufeff[robot]\n",  # a byte-order mark (rtoml skips it)
+        "x = 1e400\n",
+        "a = 1\na = 2\n",
+    ],
+    ids=["long-integer", "deep", "bom", "huge-float", "duplicate"],
+)
+def test_fast_reader_leaves_the_edges_of_toml_to_tomllib(text: str) -> None:
+    """Where rtoml refuses (or would differ), tomllib's verdict and message stand."""
+    import tomllib
+
+    from gough_design import load
+
+    def verdict(limit: int) -> str:
+        with mock.patch.object(load, "FAST_TOML", limit):
+            try:
+                return repr(load.read_toml(text))
+            except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
+                return f"{type(exc).__name__}: {exc}"
+
+    import sys
+
+    with mock.patch.dict(sys.modules, {"rtoml": None}):  # tomllib alone: the reference
+        reference = verdict(0)
+    assert verdict(0) == reference
+
+
+def test_a_long_file_reads_as_with_tomllib(tmp_path: Path) -> None:
+    """Over the size limit (rtoml reads it) the problem is the one tomllib's values give."""
+    import sys
+
+    from gough_design import load
+
+    rng = np.random.default_rng(3)
+    pts = np.cumsum(rng.normal(0.0, 0.01, (8001, 3)), axis=0) + [0.0, 0.0, 1.0]
+    tables = [
+        f"[[segment]]\nfrom = {pts[k].tolist()}\nto = {pts[k + 1].tolist()}\n"
+        f'euler_deg = [{k % 7}, 0, 0]\nspeed = {0.2 + k * 1e-5!r}\nname = "s{k}"\n'
+        for k in range(8000)
+    ]
+    text = problem_text(workspace="".join(tables), constraints=VELOCITY)
+    assert len(text) > load.FAST_TOML
+    path = write(tmp_path, text)
+    import rtoml  # a dependency: the fast path is the one taken
+
+    real = rtoml.loads
+    with mock.patch.object(rtoml, "loads", side_effect=real) as spy:
+        fast = load_problem(path)
+    assert spy.call_count == 1
+    with mock.patch.dict(sys.modules, {"rtoml": None}):
+        slow = load_problem(path)
+    assert len(fast.segments) == len(slow.segments) == 8000
+    for a, b in zip(fast.segments, slow.segments, strict=True):
+        assert a.name == b.name and a.speed == b.speed
+        assert np.array_equal(a.start, b.start) and np.array_equal(a.end, b.end)
+        assert np.array_equal(a.rotation, b.rotation)

@@ -211,7 +211,7 @@ def test_cli_pave_subprocess(tmp_path) -> None:  # type: ignore[no-untyped-def]
 def test_progress_bar() -> None:
     import io
 
-    from gough_design.certify.progress import ProgressBar
+    from gough_design.progress import ProgressBar
 
     stream = io.StringIO()
     with ProgressBar("pave", stream, delay=0.0, force=True) as bar:

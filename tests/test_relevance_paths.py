@@ -406,3 +406,22 @@ def test_waiting_cells_stay_within_the_queues_bound() -> None:
     bound = tiers * (chunk // 2 + chunk * (3 * relevance._DEPTH + 7))
     assert total > 4 * bound
     assert most <= bound
+
+
+def test_a_long_path_reports_its_progress() -> None:
+    """``correct_region(progress=...)``: shares rise from 0 to 1, each pass and leg named."""
+    problem = path_problem(
+        300,
+        seed=4,
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True), LegLength(0.9, 1.8)),
+        fast=0.27,
+        share=0.1,
+    )
+    seen: list[tuple[float, str]] = []
+    region = correct_region(problem, progress=lambda share, text: seen.append((share, text)))
+    shares = [s for s, _ in seen]
+    assert shares == sorted(shares) and 0 <= shares[0] and seen[-1] == (1.0, "done")
+    assert any("pass 2, leg 6/6" in text for _, text in seen)
+    assert any("exact region" in text for _, text in seen)
+    assert not region[None].is_empty
+    _same(region[None], correct_region(problem)[None], resolve_tolerance(problem, None))

@@ -38,6 +38,8 @@ from shapely.geometry.base import BaseGeometry
 from .conics import CurveSet, distinct, newton_crossings
 from .errors import ProblemError, UnsupportedError
 from .problem import Box, Problem, RobotKind, Segment
+from .progress import Progress
+from .progress import part as part_of
 from .relevance import region_of
 from .spans import Carrier, Span, span_params
 
@@ -762,7 +764,7 @@ def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:
 
 
 def correct_region(
-    problem: Problem, tolerance: float | None = None
+    problem: Problem, tolerance: float | None = None, progress: Progress | None = None
 ) -> dict[int | None, BaseGeometry]:
     """The correct region of every design plane.
 
@@ -772,6 +774,9 @@ def correct_region(
     tolerance : float, optional
         Largest distance, in plane units, between the answer's boundary and
         the true boundary; default 1e-6 of the rectangle's diagonal.
+    progress : callable, optional
+        ``progress(share, text)``, ``share`` from 0 to 1, on long workspaces
+        (more than 40 pieces), e.g. :class:`~gough_design.progress.ProgressBar`.
 
     Returns
     -------
@@ -796,10 +801,20 @@ def correct_region(
     True
     """
     require_exact(problem)
-    return {key: region_of_plane(problem, key, tolerance) for key in problem.plane_keys}
+    keys = problem.plane_keys
+    out: dict[int | None, BaseGeometry] = {}
+    for n, key in enumerate(keys):
+        label = "" if key is None else f"leg {key}"
+        report = None if progress is None else part_of(progress, n, len(keys), label)
+        out[key] = region_of_plane(problem, key, tolerance, report)
+    if progress is not None:
+        progress(1.0, "done")
+    return out
 
 
-def region_of_plane(problem: Problem, key: int | None, tolerance: float | None) -> BaseGeometry:
+def region_of_plane(
+    problem: Problem, key: int | None, tolerance: float | None, progress: Progress | None = None
+) -> BaseGeometry:
     """The correct region of one design plane, with :func:`correct_region`'s promise.
 
     The tolerance is checked (:func:`resolve_tolerance`), drawn at
@@ -808,4 +823,4 @@ def region_of_plane(problem: Problem, key: int | None, tolerance: float | None) 
     """
     asked = resolve_tolerance(problem, tolerance)
     tol = working_tolerance(problem, asked)
-    return region_of(problem, key, tol, partial(plane_region, promise=asked))
+    return region_of(problem, key, tol, partial(plane_region, promise=asked), progress)

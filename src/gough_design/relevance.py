@@ -50,7 +50,6 @@ import copy
 import dataclasses
 import functools
 import math
-import sys
 import weakref
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -66,6 +65,7 @@ from .constraints.leg_length import LegLength
 from .constraints.leg_velocity import LegVelocity
 from .kinematics import segment_cos_range
 from .problem import Box, Joint, Problem, Segment
+from .progress import Progress
 from .workspace import Piece
 
 __all__ = ["CHUNK", "StackedPieces", "filtered_region", "region_of"]
@@ -1081,10 +1081,18 @@ def restricted(problem: Problem, stack: StackedPieces, working: dict[int, Index]
     return sub
 
 
-def _progress(text: str) -> None:
-    if sys.stderr.isatty():
-        sys.stderr.write("\r" + text[:100] + "\x1b[K")
-        sys.stderr.flush()
+def _pass_share(step: int) -> tuple[float, float]:
+    """The share of the whole run pass ``step`` reports over (a guess: passes are few).
+
+    The first pass, on a sample, is quick; the second, on every piece, is
+    most of the work; each later one takes half of what is left.
+    """
+    if step == 1:
+        return 0.0, 0.15
+    if step == 2:
+        return 0.15, 0.85
+    left = 0.15 * 0.5 ** (step - 3)
+    return 1.0 - left, 1.0 - left / 2
 
 
 def filtered_region(
@@ -1092,6 +1100,7 @@ def filtered_region(
     key: int | None,
     tolerance: float,
     engine: Callable[[Problem, int | None, float], BaseGeometry],
+    progress: Progress | None = None,
 ) -> BaseGeometry:
     """The correct region of plane ``key``, the engine run only on the pieces that can bind.
 
@@ -1099,7 +1108,9 @@ def filtered_region(
     (``region.plane_region``); it is called on sub-problems whose legs see
     a working set each (:func:`restricted`).  See the module's docstring
     for why the answer is the engine's answer on the whole workspace.
+    ``progress(share, text)`` is told each leg's pass and each engine run.
     """
+    say = progress or (lambda share, text: None)
     stack = stacked(problem)
     legs = list(problem.legs_of(key))
     robot = problem.robot
@@ -1111,63 +1122,61 @@ def filtered_region(
     open_: dict[int, Index] = {leg: np.arange(stack.count) for leg in legs}
     region: BaseGeometry = shapely.box(x0, y0, x1, y1)
     step = 0
-    try:
-        while True:
-            step += 1
-            added = False
-            cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
-            for k, leg in enumerate(legs):
-                if not len(open_[leg]) or not tests[leg]:
-                    open_[leg] = np.zeros(0, np.intp)
-                    continue
-                _progress(
-                    f"region: pass {step}, leg {k + 1}/{len(legs)}, "
-                    f"{len(open_[leg])} pieces to prove"
-                )
-                candidates = open_[leg]
-                if step == 1 and len(candidates) > _SEED:
-                    # On the whole rectangle nearly every piece fails at once:
-                    # a sample of the path seeds the working set, the next
-                    # passes test every piece.
-                    candidates = candidates[:: -(-len(candidates) // _SEED)]
-                proved, vp, vs, vt, vw, deep = _prove(
-                    stack,
-                    leg,
-                    robot.base_dirs[leg],
-                    W[leg],
-                    tests[leg],
-                    candidates,
-                    cover,
-                    planes_scale,
-                    tree=step > 1,
-                    start=_START if step > 1 else 0,
-                )
-                # Few violators left: take them all (extra pieces are harmless;
-                # one per pass would cost one engine run each).
-                every = np.unique(vp)
-                picked = every if len(every) <= _ALL else _pick(vp, vs, vt, vw)
-                new = np.union1d(picked, deep)
-                if len(new):
-                    added = True
-                    working[leg] = np.union1d(working[leg], new)
-                still = np.setdiff1d(open_[leg], proved)
-                open_[leg] = np.setdiff1d(still, working[leg])
-            if not added:
-                return region
-            for leg in legs:
-                if not len(working[leg]):
-                    working[leg] = np.zeros(1, np.intp)  # every leg needs a piece
-            _progress(
-                f"region: pass {step}, exact region on "
-                f"{sum(len(s) for s in working.values())} leg pieces"
+    while True:
+        step += 1
+        added = False
+        cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
+        for k, leg in enumerate(legs):
+            if not len(open_[leg]) or not tests[leg]:
+                open_[leg] = np.zeros(0, np.intp)
+                continue
+            candidates = open_[leg]
+            if step == 1 and len(candidates) > _SEED:
+                # On the whole rectangle nearly every piece fails at once:
+                # a sample of the path seeds the working set, the next
+                # passes test every piece.
+                candidates = candidates[:: -(-len(candidates) // _SEED)]
+            lo, hi = _pass_share(step)
+            say(
+                lo + (hi - lo) * k / (len(legs) + 1),
+                f"pass {step}, leg {k + 1}/{len(legs)}: proving {len(candidates)} pieces",
             )
-            region = engine(restricted(problem, stack, working), key, tolerance)
-            if region.is_empty:
-                return region
-    finally:
-        if sys.stderr.isatty():
-            sys.stderr.write("\r\x1b[K")
-            sys.stderr.flush()
+            proved, vp, vs, vt, vw, deep = _prove(
+                stack,
+                leg,
+                robot.base_dirs[leg],
+                W[leg],
+                tests[leg],
+                candidates,
+                cover,
+                planes_scale,
+                tree=step > 1,
+                start=_START if step > 1 else 0,
+            )
+            # Few violators left: take them all (extra pieces are harmless;
+            # one per pass would cost one engine run each).
+            every = np.unique(vp)
+            picked = every if len(every) <= _ALL else _pick(vp, vs, vt, vw)
+            new = np.union1d(picked, deep)
+            if len(new):
+                added = True
+                working[leg] = np.union1d(working[leg], new)
+            still = np.setdiff1d(open_[leg], proved)
+            open_[leg] = np.setdiff1d(still, working[leg])
+        if not added:
+            return region
+        for leg in legs:
+            if not len(working[leg]):
+                working[leg] = np.zeros(1, np.intp)  # every leg needs a piece
+        lo, hi = _pass_share(step)
+        say(
+            lo + (hi - lo) * len(legs) / (len(legs) + 1),
+            f"pass {step}: the exact region of {sum(len(s) for s in working.values())}"
+            " (leg, piece) pairs",
+        )
+        region = engine(restricted(problem, stack, working), key, tolerance)
+        if region.is_empty:
+            return region
 
 
 def region_of(
@@ -1175,12 +1184,13 @@ def region_of(
     key: int | None,
     tolerance: float,
     engine: Callable[[Problem, int | None, float], BaseGeometry],
+    progress: Progress | None = None,
 ) -> BaseGeometry:
     """The plane's region: filtered when the workspace has many pieces (the region's hook)."""
     n = len(problem.segments) + len(problem.boxes)
     if n <= SMALL or not supported(problem):
         return engine(problem, key, tolerance)
-    return filtered_region(problem, key, tolerance, engine)
+    return filtered_region(problem, key, tolerance, engine, progress)
 
 
 def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:

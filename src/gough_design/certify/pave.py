@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from ..answers import PavingCollection, PavingFeature
 from ..errors import ProblemError
 from ..problem import Problem
+from ..progress import Progress, part
 from ..vocabulary import BoxClass
 from .bnb import collapse, contributions
 from .intervals import Interval, down, up
@@ -69,7 +70,6 @@ __all__ = [
 Array = NDArray[np.float64]
 Key = int | None
 PavingBox = tuple[tuple[float, float, float, float], str]
-Progress = Callable[[float, str], None]
 
 #: Box classes, in the order of their codes.
 CLASSES = tuple(BoxClass)
@@ -218,11 +218,7 @@ def pave(problem: Problem, eps: float, progress: Progress | None = None) -> Pavi
     planes: dict[Key, PlanePaving] = {}
     stats: dict[str, Any] = {"evaluations": 0, "rounds": 0, "peak_items": 0}
     for n, key in enumerate(keys):
-
-        def report(share: float, text: str, n: int = n) -> None:
-            if progress is not None:
-                progress((n + share) / len(keys), text)
-
+        report = part(progress or (lambda share, text: None), n, len(keys))
         with quiet():
             planes[key] = _pave_plane(problem, key, float(eps), report, stats)
     if progress is not None:
@@ -242,7 +238,7 @@ def _pave_plane(
     refining: list[Constraint] = [c for c in problem.constraints if c.refines_paving]
     parts = 1 + len(refining)
     whole = report
-    report = _part(whole, 0, parts)
+    report = part(whole, 0, parts)
 
     model = Model(problem, problem.legs_of(key), for_pave=True)
     T = model.targets
@@ -324,18 +320,10 @@ def _pave_plane(
     boxes = np.concatenate(done_boxes) if done_boxes else np.zeros((0, 4))
     classes = np.concatenate(done_classes) if done_classes else np.zeros(0, np.int8)
     for k, c in enumerate(refining, start=1):
-        part = _part(whole, k, parts)
-        boxes, classes = c.refine_paving(problem, key, boxes, classes, eps, part, stats)
+        boxes, classes = c.refine_paving(
+            problem, key, boxes, classes, eps, part(whole, k, parts), stats
+        )
     return PlanePaving(boxes, classes)
-
-
-def _part(report: Callable[[float, str], None], k: int, parts: int) -> Callable[[float, str], None]:
-    """Progress of part ``k`` of ``parts`` (its share 0 .. 1) as a share of the whole."""
-
-    def part(share: float, text: str) -> None:
-        report((k + share) / parts, text)
-
-    return part
 
 
 def _evaluate(

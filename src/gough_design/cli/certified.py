@@ -16,9 +16,9 @@ from typing import Any
 
 from ..argtypes import positive_number
 from ..certify.pave import Paving, pave
-from ..certify.progress import ProgressBar
 from ..certify.verify import verify
 from ..output import check_output_path, json_text
+from ..progress import ProgressBar
 from .shared import (
     Command,
     add_design_arguments,

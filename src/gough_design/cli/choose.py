@@ -143,8 +143,8 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_choose(args: argparse.Namespace) -> int:
     """Write the nodes, the best design, the figures and the report; print the best design."""
-    from ..certify.progress import ProgressBar
     from ..choose import choose, parse_objective
+    from ..progress import ProgressBar
     from ..report import write_choice
 
     if args.nodes < 1 or args.nodes > 10**6:

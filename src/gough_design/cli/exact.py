@@ -41,6 +41,7 @@ from ..output import (
     write_json,
 )
 from ..problem import Problem
+from ..progress import ProgressBar
 from ..region import correct_region
 from . import choose
 from .shared import (
@@ -77,7 +78,8 @@ def _region(args: argparse.Namespace) -> int:
         check_output_path(args.output)
     problem = load(args)
     started = time.perf_counter()
-    regions = correct_region(problem, args.tolerance)
+    with ProgressBar("region") as bar:
+        regions = correct_region(problem, args.tolerance, progress=bar)
     elapsed = time.perf_counter() - started
     collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
     where = write_answer(collection, args.output)
@@ -269,7 +271,8 @@ def _plot(args: argparse.Namespace) -> int:
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     started = time.perf_counter()
-    regions = correct_region(problem, args.tolerance)
+    with ProgressBar("region") as bar:
+        regions = correct_region(problem, args.tolerance, progress=bar)
     fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
     elapsed = time.perf_counter() - started
     save_figure(fig, args.output)

@@ -17,10 +17,29 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from types import TracebackType
 from typing import TextIO
 
-__all__ = ["ProgressBar"]
+__all__ = ["Progress", "ProgressBar", "part"]
+
+#: ``progress(share, text)``: how a long computation reports, ``share`` from 0 to 1.
+Progress = Callable[[float, str], None]
+
+
+def part(progress: Progress, k: int, parts: int, label: str = "") -> Progress:
+    """Progress of part ``k`` (from 0) of ``parts`` equal parts, as a share of the whole.
+
+    >>> seen = []
+    >>> third = part(lambda share, text: seen.append((share, text)), 2, 4, "leg 3")
+    >>> third(0.5, "halfway"); seen
+    [(0.625, 'leg 3: halfway')]
+    """
+
+    def report(share: float, text: str) -> None:
+        progress((k + share) / parts, f"{label}: {text}" if label else text)
+
+    return report
 
 
 class ProgressBar:

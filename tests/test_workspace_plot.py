@@ -203,3 +203,25 @@ def test_choose_maps_image_holds_the_node_values() -> None:
     ix = np.floor((c.R1[:, 0] - x0) / h).astype(int)
     iy = np.floor((c.r1[:, 0] - y0) / h).astype(int)
     np.testing.assert_allclose(data[iy, ix], c.columns["margin"])
+
+
+def test_rapid_moves_are_dashed_apart_from_the_cuts(tmp_path) -> None:
+    """A program's G0 moves (with rapid_speed) are their own dashed collection, cuts solid."""
+    (tmp_path / "p.ngc").write_text(
+        "G21 G90\nG0 X0 Y0 Z5\nG1 Z0 F60\nG1 X10 F120\nG0 Z5\nG0 X20\n", encoding="utf-8"
+    )
+    toml = (ROOT / "docs" / "examples" / "pocket.toml").read_text(encoding="utf-8")
+    toml = toml.replace('file = "pocket.ngc"', 'file = "p.ngc"')
+    (tmp_path / "p.toml").write_text(toml, encoding="utf-8")
+    problem = load_problem(tmp_path / "p.toml")
+    rapid = [s.rapid for s in problem.segments]
+    assert rapid == [True, False, False, True, True]  # lines 2, 5, 6 are G0, written here
+    fig = workspace_figure(problem, units="mm")
+    (fast,) = _collection(fig, "path-rapid")
+    (cut,) = _collection(fig, "path")
+    segs = problem.segments
+    np.testing.assert_allclose(_pairs(fast), [[s.start, s.end] for s in segs if s.rapid])
+    np.testing.assert_allclose(_pairs(cut), [[s.start, s.end] for s in segs if not s.rapid])
+    assert fast.get_linestyle()[0][1] is not None and cut.get_linestyle()[0][1] is None
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "rapid moves, G0 (colour: speed)" in labels

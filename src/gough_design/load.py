@@ -510,6 +510,6 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     if rapid is not None:
         speeds = np.where(moves.rapid, rapid, speeds)
     try:
-        return Segment.batch(starts, ends, probe, moves.names(), speeds)
+        return Segment.batch(starts, ends, probe, moves.names(), speeds, moves.rapid)
     except ProblemError as exc:
         raise ProblemError(f"{where}.file", f"its moves: {exc.message}") from None

@@ -877,7 +877,8 @@ def workspace_figure(
     """What was checked, in 3D: the path, the boxes and the robot at one pose.
 
     Segments are drawn as one collection coloured by their ``speed`` (a
-    colour bar gives the scale); segments without a speed are dashed grey.
+    colour bar gives the scale), rapid (G0) moves dashed in the same colours;
+    segments without a speed are dashed grey.
     Boxes are wireframes.  The robot is drawn at :func:`workspace_pose`:
     base joints ``A_i = R1_i u_i``, platform joints ``B_i = C + Rot r1_i v_i``,
     and the legs between them.  The axes keep the data's proportions.
@@ -957,16 +958,31 @@ def workspace_figure(
             if hi_s <= lo_s:
                 lo_s, hi_s = lo_s - 0.5 * max(abs(lo_s), 1.0), hi_s + 0.5 * max(abs(hi_s), 1.0)
             norm = Normalize(lo_s, hi_s)
-            lines, values = path_runs(starts[timed], ends[timed], speed[timed])
-            path = Line3DCollection(lines, cmap=_SPEED_CMAP, norm=norm, linewidths=1.6, gid="path")
-            path.set_array(values)
-            zoom.add_collection3d(path)
+            rapid = np.array([s.rapid for s in problem.segments])
+            cut, fast = timed & ~rapid, timed & rapid
+            drawn = None
+            for which, dash, gid, label in (
+                (cut, "solid", "path", "path (colour: speed)"),
+                (fast, (0, (3, 2)), "path-rapid", "rapid moves, G0 (colour: speed)"),
+            ):
+                if not which.any():
+                    continue
+                lines, values = path_runs(starts[which], ends[which], speed[which])
+                path = Line3DCollection(
+                    lines, cmap=_SPEED_CMAP, norm=norm, linewidths=1.6, linestyles=[dash], gid=gid
+                )
+                path.set_array(values)
+                zoom.add_collection3d(path)
+                drawn = drawn or path
+                handles.append(
+                    Line2D(
+                        [], [], color=path.cmap(0.6), linewidth=1.6, linestyle=dash, label=label
+                    )
+                )
+            assert drawn is not None
             unit = units or "length units"
             cax = fig.add_axes((0.935, 0.28, 0.013, 0.45))
-            fig.colorbar(path, cax=cax, label=f"speed along the path ({unit}/s)")
-            handles.append(
-                Line2D([], [], color=path.cmap(0.6), linewidth=1.6, label="path (colour: speed)")
-            )
+            fig.colorbar(drawn, cax=cax, label=f"speed along the path ({unit}/s)")
         if (~timed).any():
             lines, _ = path_runs(starts[~timed], ends[~timed], np.zeros(int((~timed).sum())))
             zoom.add_collection3d(

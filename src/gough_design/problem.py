@@ -350,6 +350,8 @@ class Segment:
     speed : float or None
         The platform moves from ``start`` to ``end`` at this speed (>= 0);
         a ``leg_velocity`` constraint with ``along_path`` checks it here.
+    rapid : bool
+        A G0 move of a trajectory (checked like any other; figures dash it).
     """
 
     start: Vec
@@ -360,6 +362,7 @@ class Segment:
     rotation: Vec = field(init=False, repr=False)
     name: str | None = None
     speed: float | None = None
+    rapid: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", vector(self.start, "segment.from"))
@@ -374,6 +377,9 @@ class Segment:
         object.__setattr__(self, "rotation", _shared_rotation(self.euler_deg, self.euler_seq))
         if self.name is not None and not isinstance(self.name, str):
             raise ProblemError("segment.name", "expected a string")
+        if not isinstance(self.rapid, (bool, np.bool_)):
+            raise ProblemError("segment.rapid", "expected true or false")
+        object.__setattr__(self, "rapid", bool(self.rapid))
         if self.speed is not None:
             speed = require_nonnegative(
                 float(self.speed), "segment.speed", "a speed cannot be negative"
@@ -399,12 +405,14 @@ class Segment:
         like: Segment | Sequence[Segment],
         names: Sequence[str | None] | None = None,
         speeds: ArrayLike | None = None,
+        rapid: ArrayLike | None = None,
     ) -> tuple[Segment, ...]:
         """Many segments with ``like``'s orientation, validated as arrays at once.
 
         ``like`` is one segment for all, or one per segment.
 
-        ``speeds`` holds NaN for a segment without a speed.  This is what a
+        ``speeds`` holds NaN for a segment without a speed; ``rapid`` marks
+        G0 moves (default: none).  This is what a
         trajectory's moves become; building them one by one through the
         constructor would check the same orientation 10^5 times.
 
@@ -440,6 +448,10 @@ class Segment:
         if len(likes) != n or len(name_list) != n:
             raise ProblemError("segment", "one orientation and one name per segment")
         speed_list: list[float | None] = [None if v != v else v for v in sp.tolist()]
+        fast = np.zeros(n, bool) if rapid is None else np.asarray(rapid, dtype=bool)
+        if fast.shape != (n,):
+            raise ProblemError("segment.rapid", "one flag per segment")
+        rapid_list = fast.tolist()
         out = []
         new, put = object.__new__, object.__setattr__
         for k in range(n):
@@ -452,6 +464,7 @@ class Segment:
             put(seg, "rotation", one.rotation)
             put(seg, "name", name_list[k])
             put(seg, "speed", speed_list[k])
+            put(seg, "rapid", rapid_list[k])
             out.append(seg)
         return tuple(out)
 

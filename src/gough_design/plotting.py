@@ -961,10 +961,11 @@ def workspace_figure(
             rapid = np.array([s.rapid for s in problem.segments])
             cut, fast = timed & ~rapid, timed & rapid
             drawn = None
-            for which, dash, gid, label in (
+            dashes: list[tuple[NDArray[np.bool_], Any, str, str]] = [
                 (cut, "solid", "path", "path (colour: speed)"),
                 (fast, (0, (3, 2)), "path-rapid", "rapid moves, G0 (colour: speed)"),
-            ):
+            ]
+            for which, dash, gid, label in dashes:
                 if not which.any():
                     continue
                 lines, values = path_runs(starts[which], ends[which], speed[which])
@@ -975,9 +976,7 @@ def workspace_figure(
                 zoom.add_collection3d(path)
                 drawn = drawn or path
                 handles.append(
-                    Line2D(
-                        [], [], color=path.cmap(0.6), linewidth=1.6, linestyle=dash, label=label
-                    )
+                    Line2D([], [], color=path.cmap(0.6), linewidth=1.6, linestyle=dash, label=label)
                 )
             assert drawn is not None
             unit = units or "length units"

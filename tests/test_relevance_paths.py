@@ -222,20 +222,24 @@ def test_check_with_path_velocities_reports_what_the_whole_loop_reports(monkeypa
     st.one_of(path_problems(), walk_problems()),
     st.sampled_from([2, 3, 5]),
     st.sampled_from([0.0, 1.0, 1e9]),
+    st.sampled_from([relevance.CHUNK, 40]),
 )
 def test_groups_of_segments_prove_only_what_holds(
-    problem: Problem, size: int, split: float
+    problem: Problem, size: int, split: float, chunk: int
 ) -> None:
     """The tree of groups on small problems too (every pass grouped): still the engine's region.
 
     ``split`` 0: a group that fails passes the cell to its children at once;
-    1e9: it splits the cell down to the depth limit first.
+    1e9: it splits the cell down to the depth limit first.  A chunk of 40
+    pairs makes the queue split, join and drain its tiers in every order.
     """
     tol = resolve_tolerance(problem, 1e-5 * problem.plane.diagonal)
     with (
         mock.patch.object(relevance, "_GROUPS_FROM", 0),
         mock.patch.object(relevance, "_GROUP", size),
         mock.patch.object(relevance, "_SPLIT", split),
+        mock.patch.object(relevance, "CHUNK", chunk),
+        mock.patch.object(relevance, "_FULL", chunk // 2),
     ):
         for key in problem.plane_keys:
             whole = plane_region(problem, key, tol)

@@ -330,10 +330,9 @@ def _pairs_on_pieces(problem: Problem, tol: float) -> int:
     return count[0]
 
 
-def test_groups_prove_most_of_a_long_path() -> None:
-    """On a long walk the groups prove most segments: fewer single-segment proofs."""
-    n = 600
-    problem = path_problem(
+def feed_walk(n: int) -> Problem:
+    """An ``n``-segment walk, a tenth of it at binding feeds; a global velocity, leg lengths."""
+    return path_problem(
         n,
         seed=4,
         constraints=(
@@ -343,6 +342,12 @@ def test_groups_prove_most_of_a_long_path() -> None:
         fast=0.27,
         share=0.1,
     )
+
+
+def test_groups_prove_most_of_a_long_path() -> None:
+    """On a long walk the groups prove most segments: fewer single-segment proofs."""
+    n = 600
+    problem = feed_walk(n)
     tol = resolve_tolerance(problem, None)
     grouped = relevance.filtered_region(problem, None, tol, plane_region)
     with_groups = _pairs_on_pieces(problem, tol)
@@ -365,16 +370,7 @@ def _most_waiting(n: int, chunk: int) -> tuple[int, int, BaseGeometry, BaseGeome
     Also the filtered region with that chunk, the one with the default chunk,
     and the tolerance.
     """
-    problem = path_problem(
-        n,
-        seed=4,
-        constraints=(
-            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
-            LegLength(min=0.9, max=1.8),
-        ),
-        fast=0.27,
-        share=0.1,
-    )
+    problem = feed_walk(n)
     tol = resolve_tolerance(problem, None)
     default = relevance.filtered_region(problem, None, tol, plane_region)
     most, total = [0], [0]
@@ -414,13 +410,7 @@ def test_waiting_cells_stay_within_the_queues_bound() -> None:
 
 def test_a_long_path_reports_its_progress() -> None:
     """``correct_region(progress=...)``: shares rise from 0 to 1, each pass and leg named."""
-    problem = path_problem(
-        300,
-        seed=4,
-        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True), LegLength(0.9, 1.8)),
-        fast=0.27,
-        share=0.1,
-    )
+    problem = feed_walk(300)
     seen: list[tuple[float, str]] = []
     region = correct_region(problem, progress=lambda share, text: seen.append((share, text)))
     shares = [s for s, _ in seen]

@@ -64,6 +64,8 @@ __all__ = [
     "PavingBox",
     "bisect_pose",
     "pave",
+    "Step",
+    "advance",
     "split_nodes",
 ]
 
@@ -294,28 +296,10 @@ def _pave_plane(
         split_node = undecided & ~wants_pose & ~small
         finish(nodes[boundary], BOUNDARY)
 
-        # Items of boxes that stay: bisect the pose boxes that need it.
-        stay = wants_pose[item_node]
-        ps = pose_split & stay
-        new_tg, new_lo, new_hi, new_node = bisect_pose(
-            tg[ps], lo[ps], hi[ps], glo[ps], ghi[ps], cw[ps], item_node[ps]
+        step = advance(
+            nodes, tg, lo, hi, glo, ghi, cw, item_node, pose_split, wants_pose, split_node
         )
-        keep_same = stay & ~ps
-        # Items of boxes that split: one copy per half.
-        moving = split_node[item_node]
-        halves, child_of = split_nodes(nodes, split_node)
-        a, b = child_of[:, item_node[moving]]
-        staying_nodes = np.flatnonzero(wants_pose)
-        renumber = np.full(n_nodes, -1, np.int64)
-        renumber[staying_nodes] = np.arange(len(staying_nodes))
-        offset = len(staying_nodes)
-        nodes = np.concatenate([nodes[staying_nodes], halves])
-        tg = np.concatenate([tg[keep_same], new_tg, tg[moving], tg[moving]])
-        lo = np.concatenate([lo[keep_same], new_lo, lo[moving], lo[moving]])
-        hi = np.concatenate([hi[keep_same], new_hi, hi[moving], hi[moving]])
-        item_node = np.concatenate(
-            [renumber[item_node[keep_same]], renumber[new_node], a + offset, b + offset]
-        )
+        nodes, tg, lo, hi, item_node = step.nodes, step.tg, step.lo, step.hi, step.node
         report(decided / total_area, f"{len(nodes)} boxes open, {len(tg)} items")
     boxes = np.concatenate(done_boxes) if done_boxes else np.zeros((0, 4))
     classes = np.concatenate(done_classes) if done_classes else np.zeros(0, np.int8)
@@ -389,6 +373,67 @@ def bisect_pose(
         np.concatenate([lo, lo2]),
         np.concatenate([hi1, hi]),
         np.concatenate([node, node]),
+    )
+
+
+@dataclass(frozen=True)
+class Step:
+    """The design boxes and items of the next round (see :func:`advance`)."""
+
+    nodes: Array
+    tg: NDArray[np.int64]
+    lo: Array
+    hi: Array
+    node: NDArray[np.int64]
+    #: The old boxes kept whole (first in ``nodes``), and those split (two halves each, after).
+    staying: NDArray[np.intp]
+    split: NDArray[np.intp]
+
+
+def advance(
+    nodes: Array,
+    tg: NDArray[np.int64],
+    lo: Array,
+    hi: Array,
+    glo: Array,
+    ghi: Array,
+    cw: Array,
+    node: NDArray[np.int64],
+    pose_split: NDArray[np.bool_],
+    wants_pose: NDArray[np.bool_],
+    split_node: NDArray[np.bool_],
+) -> Step:
+    """One round's bisections: pose boxes inside the design boxes that stay, or design boxes.
+
+    A design box that ``wants_pose`` stays whole: its items marked
+    ``pose_split`` are bisected across their widest pose variable
+    (:func:`bisect_pose`), its other items kept.  A box marked ``split_node``
+    is halved (:func:`split_nodes`) and each of its items goes to both
+    halves.  Every other box (decided, or left as a boundary box) drops out
+    with its items.  Boxes are renumbered: the staying ones first, in order,
+    then the halves.
+    """
+    stay = wants_pose[node]
+    ps = pose_split & stay
+    new_tg, new_lo, new_hi, new_node = bisect_pose(
+        tg[ps], lo[ps], hi[ps], glo[ps], ghi[ps], cw[ps], node[ps]
+    )
+    same = stay & ~ps
+    moving = split_node[node]
+    halves, child_of = split_nodes(nodes, split_node)
+    a, b = child_of[:, node[moving]]
+    staying = np.flatnonzero(wants_pose)
+    renumber = np.full(len(nodes), -1, np.int64)
+    renumber[staying] = np.arange(len(staying))
+    offset = len(staying)
+    return Step(
+        np.concatenate([nodes[staying], halves]),
+        np.concatenate([tg[same], new_tg, tg[moving], tg[moving]]),
+        np.concatenate([lo[same], new_lo, lo[moving], lo[moving]]),
+        np.concatenate([hi[same], new_hi, hi[moving], hi[moving]]),
+        np.concatenate([renumber[node[same]], renumber[new_node], a + offset, b + offset]),
+        staying,
+        np.flatnonzero(split_node),
     )
 
 

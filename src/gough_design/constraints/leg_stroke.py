@@ -117,7 +117,7 @@ from ..certify.bnb import collapse as collapse_poses
 from ..certify.bnb import contributions
 from ..certify.intervals import Interval, down, up
 from ..certify.models import Evaluation, Model
-from ..certify.pave import BOUNDARY, DESIGN, INNER, OUTER, POSE, bisect_pose, split_nodes
+from ..certify.pave import BOUNDARY, DESIGN, INNER, OUTER, POSE, advance
 from ..errors import ProblemError
 from ..problem import Problem
 from ..values import reals, require_positive
@@ -764,22 +764,9 @@ def _pave_stroke(
         if boundary.any():
             yield nodes[boundary], np.full(int(boundary.sum()), BOUNDARY, np.int8), source[boundary]
 
-        stay = wants_pose[node]
-        ps = pose_split & stay
-        new_tg, new_lo, new_hi, new_node = bisect_pose(
-            tg[ps], lo[ps], hi[ps], glo[ps], ghi[ps], cw[ps], node[ps]
-        )
-        same = stay & ~ps
-        moving = split_node[node]
-        halves, child_of = split_nodes(nodes, split_node)
-        a, b = child_of[:, node[moving]]
-        staying = np.flatnonzero(wants_pose)
-        split_idx = np.flatnonzero(split_node)
-        renumber = np.full(n, -1, np.int64)
-        renumber[staying] = np.arange(len(staying))
-        offset = len(staying)
-
-        nodes = np.concatenate([nodes[staying], halves])
+        step = advance(nodes, tg, lo, hi, glo, ghi, cw, node, pose_split, wants_pose, split_node)
+        staying, split_idx = step.staying, step.split
+        nodes, tg, lo, hi, node = step.nodes, step.tg, step.lo, step.hi, step.node
         source = _carry(source, staying, split_idx)
         floor = _carry(floor, staying, split_idx)
         closed = _carry(leg_in, staying, split_idx)
@@ -788,7 +775,3 @@ def _pave_stroke(
         witness = np.concatenate(
             [witness[staying], np.full((2 * len(split_idx), nslots, 2), np.nan)]
         )
-        tg = np.concatenate([tg[same], new_tg, tg[moving], tg[moving]])
-        lo = np.concatenate([lo[same], new_lo, lo[moving], lo[moving]])
-        hi = np.concatenate([hi[same], new_hi, hi[moving], hi[moving]])
-        node = np.concatenate([renumber[node[same]], renumber[new_node], a + offset, b + offset])

@@ -374,7 +374,32 @@ class LegStroke(Constraint):
         violates the stroke bound, else stay boundary.  ``report(share,
         text)`` is called with the share of the refined area decided so far.
         """
-        return _refine_paving(self, problem, key, boxes, classes, eps, report, stats)
+        work = np.flatnonzero(classes != OUTER)
+        if not len(work):
+            return boxes, classes
+        legs = problem.legs_of(key)
+        model_problem = dataclasses.replace(problem, constraints=(self,))
+        model = Model(model_problem, legs, for_pave=False)
+        out_boxes = [boxes[classes == OUTER]]
+        out_classes = [classes[classes == OUTER]]
+        total = float(np.sum(_areas(boxes[work]))) or 1.0
+        done = [0.0]
+
+        def finish(b: Array, cls: NDArray[np.int8]) -> None:
+            out_boxes.append(b)
+            out_classes.append(cls)
+            done[0] += float(np.sum(_areas(b)))
+            report(done[0] / total, f"leg stroke: {len(np.concatenate(out_boxes))} boxes")
+
+        per_group = max(1, _GROUP_ITEMS // max(1, len(model.targets)))
+        for s in range(0, len(work), per_group):
+            idx = work[s : s + per_group]
+            inner_in = classes[idx] == INNER
+            for b, cls, src in _pave_stroke(self, model, boxes[idx], inner_in, eps, stats):
+                # A box from a boundary box stays boundary unless the stroke proves it outer.
+                cls = np.asarray(np.where(inner_in[src] | (cls == OUTER), cls, BOUNDARY), np.int8)
+                finish(b, cls)
+        return np.concatenate(out_boxes), np.concatenate(out_classes)
 
     def bounds_record(self) -> dict[str, Any]:
         return {"max": float(self.max[0]) if self.max.size == 1 else [float(v) for v in self.max]}
@@ -439,45 +464,6 @@ _GROUP_ITEMS = 1 << 16
 #: Rounds of one group after which its open boxes are left as boundary boxes (never reached
 #: in practice: a guard against a pose box that never stops asking to be split).
 _MAX_ROUNDS = 5000
-
-
-def _refine_paving(
-    c: LegStroke,
-    problem: Problem,
-    key: int | None,
-    boxes: Array,
-    classes: NDArray[np.int8],
-    eps: float,
-    report: Callable[[float, str], None],
-    stats: dict[str, Any],
-) -> tuple[Array, NDArray[np.int8]]:
-    """:meth:`LegStroke.refine_paving`: each group of boxes through :func:`_pave_stroke`."""
-    work = np.flatnonzero(classes != OUTER)
-    if not len(work):
-        return boxes, classes
-    legs = problem.legs_of(key)
-    model_problem = dataclasses.replace(problem, constraints=(c,))
-    model = Model(model_problem, legs, for_pave=False)
-    out_boxes = [boxes[classes == OUTER]]
-    out_classes = [classes[classes == OUTER]]
-    total = float(np.sum(_areas(boxes[work]))) or 1.0
-    done = [0.0]
-
-    def finish(b: Array, cls: NDArray[np.int8]) -> None:
-        out_boxes.append(b)
-        out_classes.append(cls)
-        done[0] += float(np.sum(_areas(b)))
-        report(done[0] / total, f"leg stroke: {len(np.concatenate(out_boxes))} boxes")
-
-    per_group = max(1, _GROUP_ITEMS // max(1, len(model.targets)))
-    for s in range(0, len(work), per_group):
-        idx = work[s : s + per_group]
-        inner_in = classes[idx] == INNER
-        for b, cls, src in _pave_stroke(c, model, boxes[idx], inner_in, eps, stats):
-            # A box from a boundary box stays boundary unless the stroke proves it outer.
-            cls = np.asarray(np.where(inner_in[src] | (cls == OUTER), cls, BOUNDARY), np.int8)
-            finish(b, cls)
-    return np.concatenate(out_boxes), np.concatenate(out_classes)
 
 
 def _areas(b: Array) -> Array:

@@ -268,3 +268,49 @@ def test_check_on_many_pieces_reports_what_the_whole_loop_reports(monkeypatch) -
     assert any(
         row["pose"].get("segment", 0) > 1 for a in fast for row in a["constraints"] if "pose" in row
     )
+
+
+def test_one_designs_worst_pieces_give_the_whole_verdict() -> None:
+    """``at_design``: the pointwise verdict on the design's worst pieces is the brute force's."""
+    from gough_design.region import feasible
+
+    n = 150
+    pts, euler = smooth_walk(n, seed=5)
+    problem = dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+    )
+    rng = np.random.default_rng(8)
+    R1, r1 = rng.uniform(0, 2, 300), rng.uniform(0, 2, 300)
+    truth = grid_verdict(problem, R1, r1)
+    assert 20 < truth.sum() < 280
+    legs = range(problem.robot.legs)
+    for x, y, want in zip(R1, r1, truth, strict=True):
+        seen = relevance.at_design(problem, np.full(6, x), np.full(6, y))
+        assert len(seen.segments) < n
+        assert feasible(seen, legs, np.array([x]), np.array([y]))[0] == want
+
+
+def test_the_rectangle_cut_warning_on_a_long_path() -> None:
+    """A long path's region cut by the rectangle is named; inside a larger one it is not."""
+    from gough_design.edges import rectangle_cuts
+    from gough_design.problem import DesignPlane
+
+    n = 150
+    pts, euler = smooth_walk(n, seed=5)
+    whole = dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+        plane=DesignPlane((-3.0, 3.0), (-3.0, 3.0)),
+    )
+    region = correct_region(whole)[None]
+    x0, y0, x1, y1 = region.bounds
+    assert -3 < x0 and -3 < y0 and x1 < 3 and y1 < 3  # the lengths bound it inside
+    assert rectangle_cuts(whole, {None: region}) == []
+    # Designs just beyond an edge through the region's middle are correct (brute force).
+    mid = region.representative_point()
+    assert grid_verdict(whole, np.array([mid.x + 1e-3]), np.array([mid.y]))[0]
+    cut = dataclasses.replace(whole, plane=DesignPlane((-3.0, mid.x), (-3.0, 3.0)))
+    assert rectangle_cuts(cut, correct_region(cut)) == [None]

@@ -10,6 +10,7 @@ from shapely.geometry.base import BaseGeometry
 
 from .problem import Problem
 from .region import feasible
+from .relevance import at_design
 
 __all__ = ["rectangle_cuts"]
 
@@ -65,9 +66,12 @@ def rectangle_cuts(
             for qx, qy in ((px - step, py), (px + step, py), (px, py - step), (px, py + step)):
                 if not (x0 <= qx <= x1 and y0 <= qy <= y1):
                     probes.append((qx, qy))
-        if probes:
-            pts = np.array(probes)
-            ok = feasible(problem, problem.legs_of(key), pts[:, 0], pts[:, 1])
-            if ok.any():
+        legs = problem.legs_of(key)
+        for qx, qy in probes:
+            # A long workspace: the probe's worst pieces only (the same verdict).
+            R1, r1 = np.full(problem.robot.legs, qx), np.full(problem.robot.legs, qy)
+            seen = at_design(problem, R1, r1)
+            if feasible(seen, legs, np.array([qx]), np.array([qy]))[0]:
                 out.append(key)
+                break
     return out

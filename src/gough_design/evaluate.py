@@ -49,12 +49,8 @@ def check(
     legs = problem.robot.legs
     R1v = per_leg(R1, legs, "R1")
     r1v = per_leg(r1, legs, "r1")
-    if len(problem.segments) + len(problem.boxes) > relevance.SMALL and relevance.supported(
-        problem
-    ):
-        # Many pieces: find the worst ones in blocks, report on those only.
-        stack = relevance.stacked(problem)
-        problem = relevance.restricted(problem, stack, relevance.worst_pieces(problem, R1v, r1v))
+    # Many pieces: find the worst ones in blocks, report on those only.
+    problem = relevance.at_design(problem, R1v, r1v)
     rows: list[CheckRecord] = [c.report(problem, R1v, r1v) for c in problem.constraints]
     for row in rows:
         row["ok"] = bool(row["ok"])

@@ -1193,6 +1193,19 @@ def region_of(
     return filtered_region(problem, key, tolerance, engine, progress)
 
 
+def at_design(problem: Problem, R1: Array, r1: Array) -> Problem:
+    """The problem as one design sees it: on a long workspace, only its worst pieces per leg.
+
+    Every pointwise answer at the design (``R1[leg]``, ``r1[leg]``) is the
+    same on the result as on ``problem`` (:func:`worst_pieces`); a workspace
+    of at most :data:`SMALL` pieces, or one with constraints the filter does
+    not know, is returned as it is.
+    """
+    if len(problem.segments) + len(problem.boxes) <= SMALL or not supported(problem):
+        return problem
+    return restricted(problem, stacked(problem), worst_pieces(problem, R1, r1))
+
+
 def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
     """Per leg, the pieces where some constraint of ``check`` takes its worst value.
 

@@ -829,6 +829,10 @@ def test_a_long_file_reads_as_with_tomllib(tmp_path: Path) -> None:
     with mock.patch.dict(sys.modules, {"rtoml": None}):
         slow = load_problem(path)
     assert len(fast.segments) == len(slow.segments) == 8000
+    with mock.patch.object(load, "FAST_TABLES", 7999), mock.patch.object(rtoml, "loads") as never:
+        many = load_problem(path)  # too many tables for rtoml's memory: tomllib reads it
+    never.assert_not_called()
+    assert len(many.segments) == 8000
     for a, b in zip(fast.segments, slow.segments, strict=True):
         assert a.name == b.name and a.speed == b.speed
         assert np.array_equal(a.start, b.start) and np.array_equal(a.end, b.end)

@@ -136,8 +136,11 @@ def load_problem(path: str | Path) -> Problem:
     return parse_problem(data, base=path.parent)
 
 
-#: Files of more characters than this are read with rtoml when it is installed.
+#: Files of more characters than this are read with rtoml when it is installed...
 FAST_TOML = 1 << 20
+#: ... unless they hold more tables than this: rtoml's peak memory is about
+#: 5.5 KB per table (tomllib's 1.4 KB), so this keeps it under about 700 MB.
+FAST_TABLES = 120_000
 
 
 def read_toml(text: str) -> dict[str, Any]:
@@ -150,9 +153,11 @@ def read_toml(text: str) -> dict[str, Any]:
     refuses is read again with tomllib, so that every error (and every
     verdict on an edge of the format: huge integers, deep nesting) is
     tomllib's.  A byte-order mark, which rtoml skips and tomllib refuses,
-    goes to tomllib directly.
+    goes to tomllib directly.  rtoml's speed costs memory (577 MB at its
+    peak for 10^5 tables, tomllib 139 MB), so a file of more than
+    :data:`FAST_TABLES` tables is left to tomllib: memory stays bounded.
     """
-    if len(text) > FAST_TOML and not text.startswith("\ufeff"):
+    if len(text) > FAST_TOML and not text.startswith("\ufeff") and text.count("[[") <= FAST_TABLES:
         try:
             import rtoml
         except ImportError:  # a platform without its wheel: tomllib alone

@@ -533,14 +533,17 @@ class _Cells:
     def take(self, keep: Mask | Index) -> _Cells:
         return _Cells(self.level[keep], self.ix[keep], self.iy[keep], self.node[keep], self.tier)
 
-    def join(self, other: _Cells) -> _Cells:
-        """Both batches as one (the same tier)."""
+    @staticmethod
+    def join(batches: Sequence[_Cells]) -> _Cells:
+        """Batches of one tier as one."""
+        if len(batches) == 1:
+            return batches[0]
         return _Cells(
-            np.concatenate([self.level, other.level]),
-            np.concatenate([self.ix, other.ix]),
-            np.concatenate([self.iy, other.iy]),
-            np.concatenate([self.node, other.node]),
-            self.tier,
+            np.concatenate([b.level for b in batches]),
+            np.concatenate([b.ix for b in batches]),
+            np.concatenate([b.iy for b in batches]),
+            np.concatenate([b.node for b in batches]),
+            batches[0].tier,
         )
 
     def split(self) -> _Cells:
@@ -638,9 +641,12 @@ class _Queue:
         full = [t for t in waiting if self.size[t] > _FULL]
         tier = min(full) if full else max(waiting)
         parts = self.tiers[tier]
-        out = parts.pop()
-        while parts and len(out) + len(parts[-1]) <= CHUNK:
-            out = out.join(parts.pop())
+        taken = [parts.pop()]
+        count = len(taken[0])
+        while parts and count + len(parts[-1]) <= CHUNK:
+            taken.append(parts.pop())
+            count += len(taken[-1])
+        out = _Cells.join(taken)
         if len(out) > CHUNK:
             parts.append(out.take(np.arange(CHUNK, len(out))))
             out = out.take(np.arange(CHUNK))

@@ -174,7 +174,7 @@ def curve_points(Q: Array, bounds: tuple[float, float, float, float], n: int = 1
         C = (P[0, 0] * s + 2 * P[0, 2]) * s + P[2, 2]
         disc = B * B - A * C
         for sign in (-1.0, 1.0):
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 qq = -(B + np.copysign(np.sqrt(np.maximum(disc, 0)), B))
                 roots = np.where(sign < 0, qq / A, C / qq)
                 roots = np.where(np.abs(A) <= 1e-300, -C / (2 * B), roots)

@@ -41,7 +41,9 @@ on a small *working set* ``S`` of pieces per leg, and every other piece is
 
 Every array over (pieces x cells) or (pieces x designs) is built in chunks
 of at most :data:`CHUNK` pairs, so memory does not grow with the product of
-the two sizes.
+the two sizes; the cells waiting to be proved are bounded too
+(:class:`_Queue`), and drawn in batches as large as a chunk allows, since
+numpy's cost is per call more than per pair.
 """
 
 from __future__ import annotations

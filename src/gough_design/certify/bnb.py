@@ -94,6 +94,10 @@ def all_corner_points(
     return np.repeat(targets, count), out
 
 
+#: Targets whose corner points are evaluated together when seeding :func:`maximize`.
+_SEED_BLOCK = 16384
+
+
 def maximize(
     model: Model,
     targets: NDArray[np.int64],
@@ -140,13 +144,20 @@ def maximize(
                 L[int(q)] = max(L[int(q)], float(vlo[k]))
                 wit[int(q)] = (int(tg[k]), x[k].copy(), (float(vlo[k]), float(vhi[k])))
 
-    # Seed L with the vertices and centres of every target's box.
-    st, sx = all_corner_points(np.asarray(targets, np.int64), lo, hi, free)
-    if seeds is not None and len(seeds[0]):
-        st = np.concatenate([st, seeds[0]])
-        sx = np.concatenate([sx, seeds[1]])
-    sv = model.points(st, sx)
-    raise_lower(st, sx, sv.lo, sv.hi)
+    # Seed L with the vertices and centres of every target's box, then the
+    # seeds, a block of targets at a time (a long path has 10^5 targets and
+    # more, each several points; only each quantity's best is kept).
+    targets = np.asarray(targets, np.int64)
+    for s in range(0, len(targets), _SEED_BLOCK):
+        e = slice(s, s + _SEED_BLOCK)
+        st, sx = all_corner_points(targets[e], lo[e], hi[e], free)
+        sv = model.points(st, sx)
+        raise_lower(st, sx, sv.lo, sv.hi)
+    if seeds is not None:
+        for s in range(0, len(seeds[0]), _SEED_BLOCK):
+            st, sx = seeds[0][s : s + _SEED_BLOCK], seeds[1][s : s + _SEED_BLOCK]
+            sv = model.points(st, sx)
+            raise_lower(st, sx, sv.lo, sv.hi)
 
     box_of = {int(t): i for i, t in enumerate(targets)}
 

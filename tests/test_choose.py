@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import fixtures
@@ -298,6 +299,9 @@ def test_region_and_plot_warn_once_on_stderr(tmp_path, capsys: pytest.CaptureFix
     assert main(["region", str(path), "-o", str(tmp_path / "r.geojson")]) == 0
     err = capsys.readouterr().err.splitlines()
     assert sum("warning" in line and "enlarge" in line for line in err) == 1
+    # The demo's region goes on across all four edges (see test_cut_edges_...).
+    (warning,) = [line for line in err if "warning" in line]
+    assert "at R1 = 0, R1 = 2, r1 = 0 and r1 = 2 (" in warning
     bounded = (
         DEMO_TOML.replace("R1 = [0.0, 2.0]", "R1 = [-4.0, 4.0]").replace(
             "r1 = [0.0, 2.0]", "r1 = [-4.0, 4.0]"
@@ -552,3 +556,36 @@ def test_screen_keeps_the_full_answer_on_the_demo_rectangle(length: float | None
     np.testing.assert_array_equal(a["conditioning_pose"], b["conditioning_pose"])
     assert np.isinf(b["conditioning"]).any() and np.isfinite(b["conditioning"]).any()
     assert (b["conditioning"][np.isfinite(b["conditioning"])] > 20).any()
+
+
+def test_cut_edges_name_the_edges_that_cut() -> None:
+    """Each edge of the rectangle across which the region goes on is named, and no other."""
+    from gough_design.edges import cut_edges
+
+    p = demo_problem()
+    big = dataclasses.replace(p, plane=DesignPlane((-1.0, 3.0), (-1.0, 3.0)))
+    beyond = correct_region(big)[None]  # the truth: the region where no rectangle cuts it
+    for x0, y0, x1, y1 in [(0.0, 0.0, 2.0, 2.0), (0.0, 0.2, 2.0, 2.0), (0.3, 0.5, 1.9, 1.6)]:
+        strips = {
+            f"R1 = {x0:g}": shapely.box(x0 - 0.01, y0, x0, y1),
+            f"R1 = {x1:g}": shapely.box(x1, y0, x1 + 0.01, y1),
+            f"r1 = {y0:g}": shapely.box(x0, y0 - 0.01, x1, y0),
+            f"r1 = {y1:g}": shapely.box(x0, y1, x1, y1 + 0.01),
+        }
+        want = sorted(e for e, strip in strips.items() if beyond.intersection(strip).area > 1e-6)
+        assert want  # every rectangle here cuts the region somewhere
+        q = dataclasses.replace(p, plane=DesignPlane((x0, x1), (y0, y1)))
+        got = cut_edges(q, correct_region(q)).get(None, [])
+        assert sorted(got) == want, (x0, y0, x1, y1)
+
+
+def test_an_empty_region_points_at_tightest(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "tight.toml"
+    path.write_text(DEMO_TOML.replace("max = 0.32", "max = 0.01"))
+    assert main(["region", str(path), "-o", str(tmp_path / "r.geojson")]) == 0
+    err = capsys.readouterr().err
+    assert "area 0 " in err and "no design meets every constraint" in err
+    assert "tightest PROBLEM --constraint K" in err and "enlarge" not in err
+    assert main(["choose", str(path), "-o", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "tightest" in err and "empty" in err

@@ -92,6 +92,13 @@ class Objective:
         return f"Pareto front of {self.features[0]} and {self.features[1]}, node nearest the ideal"
 
 
+#: Why ``choose`` has nothing to choose from, and where to look next.
+_EMPTY = (
+    "the correct region is empty, no design to choose from: `gough-design tightest "
+    "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets"
+)
+
+
 def parse_objective(text: str) -> Objective:
     """``"conditioning"``, ``"max:margin"``, ``"stroke=1,conditioning=2"``, ``"pareto:A,B"``.
 
@@ -206,7 +213,7 @@ def _nodes(
         want = int(min(want * 1.3 * n / max(int(ok.sum()), 1), 50 * n))
         pts = design_nodes(region, want)
     if not ok.any():
-        raise ProblemError("constraint", "the correct region is empty: no design to choose from")
+        raise ProblemError("constraint", _EMPTY)
     margin = shapely.distance(shapely.points(pts[ok]), region.boundary)
     if not ok.all():
         near, _ = cKDTree(pts[~ok]).query(pts[ok])
@@ -329,7 +336,7 @@ def choose(
     regions = dict(regions) if regions is not None else _drawn_regions(problem, pointwise)
     legs = problem.robot.legs
     if any(g.is_empty for g in regions.values()):
-        raise ProblemError("constraint", "the correct region is empty: no design to choose from")
+        raise ProblemError("constraint", _EMPTY)
     if list(regions) == [None]:
         pts, margin = _nodes(problem, regions[None], nodes, pointwise, None)
         R1, r1 = per_leg_columns(problem, pts[:, 0], pts[:, 1])

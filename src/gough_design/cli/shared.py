@@ -227,19 +227,36 @@ def table(rows: Sequence[Sequence[str]], align: str = "") -> list[str]:
 
 
 def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
-    """One line on stderr if the rectangle, not the constraints, cuts a region."""
-    from ..edges import rectangle_cuts
+    """One line on stderr if the rectangle, not the constraints, cuts a region; one if it is empty.
 
-    cut = rectangle_cuts(problem, regions)
+    The cut names the edges (``R1 = 2``); an empty region points at
+    ``tightest``, which gives the bound each constraint would need.
+    """
+    from ..edges import cut_edges
+
+    if all(region.is_empty for region in regions.values()):
+        count = len(problem.constraints)
+        which = "1" if count == 1 else f"1 to {count}"
+        print(
+            f"{PROG}: note: no design meets every constraint; `{PROG} tightest PROBLEM "
+            f"--constraint K` (K = {which}) gives the smallest bound of constraint K that "
+            "some design meets, and `check` at a design names the binding move",
+            file=sys.stderr,
+        )
+        return
+    cut = cut_edges(problem, regions)
     if cut:
+        found = sorted({e for edges in cut.values() for e in edges})
+        at = found[0] if len(found) == 1 else ", ".join(found[:-1]) + " and " + found[-1]
         which = (
             "the region"
-            if cut == [None]
+            if list(cut) == [None]
             else "the regions of legs " + ", ".join(str(k) for k in cut)
         )
         print(
-            f"{PROG}: warning: {which} runs into the design rectangle's edge "
-            "(the rectangle, not the constraints, cuts it): enlarge [plane]",
+            f"{PROG}: warning: {which} runs into the design rectangle's edge at "
+            f"{at} (the rectangle, not the constraints, cuts it): "
+            "enlarge [plane]",
             file=sys.stderr,
         )
 

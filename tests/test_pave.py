@@ -167,10 +167,12 @@ def test_cli_pave(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     fc = json.loads(out.read_text())
     assert fc["type"] == "FeatureCollection"
     assert {f["properties"]["class"] for f in fc["features"]} <= {"inner", "boundary"}
-    assert "inner" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "inner" in err and f"({len(fc['features'])} written: outer ones with --all)" in err
     assert main(["pave", str(problem), "--eps", "0.25", "-o", str(out), "--all"]) == 0
-    assert "outer" in {f["properties"]["class"] for f in json.loads(out.read_text())["features"]}
-    capsys.readouterr()
+    every = json.loads(out.read_text())["features"]
+    assert "outer" in {f["properties"]["class"] for f in every}
+    assert f"; {len(every)} boxes;" in capsys.readouterr().err  # all of them written
     # Bad input writes nothing.
     bad = tmp_path / "bad.toml"
     bad.write_text(DEMO_TOML.replace("max = 0.32", "max = -1"))

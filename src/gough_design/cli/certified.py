@@ -191,8 +191,10 @@ def run_pave(args: argparse.Namespace) -> int:
     with ProgressBar("pave") as bar:
         paving = pave(problem, args.eps, progress=bar)
     elapsed = time.perf_counter() - started
-    where = write_answer(paving.to_geojson(include_outer=args.all), args.output)
-    print(f"{pave_summary(paving)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
+    collection = paving.to_geojson(include_outer=args.all)
+    where = write_answer(collection, args.output)
+    written = "" if args.all else f" ({len(collection['features'])} written: outer ones with --all)"
+    print(f"{pave_summary(paving)}{written}; {elapsed:.2f} s -> {where}", file=sys.stderr)
     return 0
 
 

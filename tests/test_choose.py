@@ -589,3 +589,28 @@ def test_an_empty_region_points_at_tightest(tmp_path, capsys: pytest.CaptureFixt
     assert main(["choose", str(path), "-o", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "tightest" in err and "empty" in err
+
+
+def test_a_margin_set_by_a_cutting_edge_is_warned(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The demo in a thin band of r1: the chosen node's margin is its distance to r1 = 0.3."""
+    path = tmp_path / "band.toml"
+    path.write_text(DEMO_TOML.replace("r1 = [0.0, 2.0]", "r1 = [0.0, 0.3]"))
+    assert main(["choose", str(path), "-o", str(tmp_path / "out"), "--nodes", "300"]) == 0
+    err = capsys.readouterr().err
+    best = json.loads((tmp_path / "out" / "best.json").read_text())
+    margin, r1 = best["features"]["margin"], best["design"]["r1"]
+    # The truth, from the answer's own numbers: its margin is its distance to that edge.
+    assert abs((0.3 - r1) - margin) <= 1e-9
+    assert "margin" in err and "edge r1 = 0.3, which cuts the region" in err
+    # Where the constraints alone bound the region, nothing is said.
+    bounded = (
+        DEMO_TOML.replace("R1 = [0.0, 2.0]", "R1 = [-4.0, 4.0]").replace(
+            "r1 = [0.0, 2.0]", "r1 = [-4.0, 4.0]"
+        )
+        + '\n[[constraint]]\nkind = "leg_length"\nmax = 2.5\n'
+    )
+    path.write_text(bounded)
+    assert main(["choose", str(path), "-o", str(tmp_path / "two"), "--nodes", "200"]) == 0
+    assert "warning" not in capsys.readouterr().err

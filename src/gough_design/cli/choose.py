@@ -167,12 +167,42 @@ def run_choose(args: argparse.Namespace) -> int:
     names = write_choice(choice, str(target), text)
     elapsed = time.perf_counter() - started
     warn_if_cut(problem, choice.regions)
+    warn_if_margin_is_the_rectangles(problem, choice)
     best = choice.design(choice.best)
     print(json.dumps({"design": best, "objective": objective.describe()}))
     print(
         f"{len(choice.R1)} nodes, {len(names)} files -> {target}; {elapsed:.2f} s", file=sys.stderr
     )
     return 0
+
+
+def warn_if_margin_is_the_rectangles(problem: Problem, choice: Any) -> None:
+    """One line on stderr if the chosen design's margin is its distance to a cutting edge.
+
+    Where the rectangle cuts the region (:func:`~gough_design.edges.cut_edges`)
+    the region's boundary there is the rectangle's, not a constraint's: a
+    margin measured to it depends on where ``[plane]`` was drawn.
+    """
+    from ..edges import cut_edges
+
+    margin = float(choice.columns["margin"][choice.best])
+    tol = 1e-9 * problem.plane.diagonal + 1e-9 * abs(margin)
+    x0, y0, x1, y1 = problem.plane.bounds
+    at = {f"R1 = {x0:g}": (0, x0), f"R1 = {x1:g}": (0, x1)}
+    at.update({f"r1 = {y0:g}": (1, y0), f"r1 = {y1:g}": (1, y1)})
+    for key, edges in cut_edges(problem, choice.regions).items():
+        legs = [0] if key is None else [key - 1]
+        for edge in edges:
+            axis, value = at[edge]
+            coords = choice.R1 if axis == 0 else choice.r1
+            if any(abs(abs(coords[choice.best, leg] - value) - margin) <= tol for leg in legs):
+                print(
+                    f"{PROG}: warning: the chosen design's margin ({margin:.4g}) is its distance "
+                    f"to the rectangle's edge {edge}, which cuts the region: the choice "
+                    "depends on [plane]; enlarge it",
+                    file=sys.stderr,
+                )
+                return
 
 
 def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:

@@ -96,7 +96,7 @@ def run_tightest(args: argparse.Namespace) -> int:
             f"{answer['bound']:.9g}{note}"
         )
         print(f"  attained at {where}")
-    print(f"{elapsed:.2f} s", file=sys.stderr)
+    print(f"tightest: {elapsed:.2f} s", file=sys.stderr)
     designs = answer["design"] if isinstance(answer["design"], list) else [answer["design"]]
     x0, y0, x1, y1 = problem.plane.bounds
     scale = 1e-9 * problem.plane.diagonal

@@ -46,7 +46,9 @@ __all__ = [
 ]
 
 TIGHTEST_HELP = "the smallest bound of one constraint any design allows, and that design"
-CHOOSE_HELP = "DEMOCRAT's third step: features on a grid over the region, the best design"
+CHOOSE_HELP = (
+    "choose one design in the region: features on a grid of designs, the best by an objective"
+)
 
 
 def tightest_arguments(parser: argparse.ArgumentParser) -> None:

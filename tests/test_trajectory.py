@@ -207,7 +207,7 @@ def test_csv_with_speed_and_with_t() -> None:
         ("x,y,z,w\n0,0,0,1\n1,0,0,1\n", "p.csv:1", "unknown column"),
         ("x,y\n0,0\n1,0\n", "p.csv:1", "missing column 'z'"),
         ("x,y,z,t,speed\n0,0,0,0,1\n1,0,0,1,1\n", "p.csv:1", "not both"),
-        ("x,y,z\n0,0,0\n1,a,0\n", "p.csv:3", "numbers"),
+        ("x,y,z\n0,0,0\n1,a,0\n", "p.csv:3", "column y: 'a' is not a number"),
         ("x,y,z\n0,0,0\n1,0\n", "p.csv:3", "columns"),
         ("x,y,z,speed\n0,0,0,1\n1,0,0,-1\n", "p.csv:3", "negative"),
         ("x,y,z\n0,0,0\n", "p.csv", "two rows"),
@@ -217,6 +217,82 @@ def test_csv_bad_input(text: str, key: str, needle: str) -> None:
     with pytest.raises(ProblemError) as info:
         read_csv(text, "p.csv")
     assert info.value.key == key and needle in info.value.message
+
+
+HOLDS = "x, y, z and optionally speed or t"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        # A comment line first: refused at line 1, even though line 2 is a good header.
+        (
+            "# my path\nx,y,z,speed\n0,0,0,5\n1,0,0,5\n",
+            "'# my path' is not a header: comment lines are not read; "
+            f"the first line must be the header ({HOLDS}, separated by commas)",
+        ),
+        (
+            "x;y;z;speed\n0;0;0;5\n1;0;0;5\n",
+            f"a header of one column 'x;y;z;speed': columns are separated by commas ({HOLDS})",
+        ),
+        (
+            "x\ty\tz\n0\t0\t0\n1\t0\t0\n",
+            f"a header of one column 'x\\ty\\tz': columns are separated by commas ({HOLDS})",
+        ),
+        (
+            "0,0,0,5\n1,0,0,5\n",
+            "no header: this line is numbers; "
+            f"the first line must be the header ({HOLDS}, separated by commas)",
+        ),
+        # The header is judged before the rows: its error wins over a bad row's.
+        ("x,y,feed\n0,0,abc\n", f"unknown column 'feed'; a header holds {HOLDS}"),
+        ("x,y\n0\n", f"missing column 'z'; a header holds {HOLDS}"),
+    ],
+)
+def test_csv_header_is_checked_first_and_says_what_it_must_hold(text: str, message: str) -> None:
+    with pytest.raises(ProblemError) as info:
+        read_csv(text, "p.csv")
+    assert (info.value.key, info.value.message) == ("p.csv:1", message)
+
+
+def test_csv_header_after_blank_lines_is_named_by_its_line() -> None:
+    with pytest.raises(ProblemError) as info:
+        read_csv("\n\n# a comment\nx,y,z\n0,0,0\n1,0,0\n", "p.csv")
+    assert info.value.key == "p.csv:3" and "is not a header" in info.value.message
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "message"),
+    [
+        ("x,y,z,speed\n0,0,0,5\n1,0,abc,5\n", "p.csv:3", "column z: 'abc' is not a number"),
+        ("x,y,z,speed\n0,0,0,5\n1,0,0,\n", "p.csv:3", "column speed: '' is not a number"),
+        ("t,x,y,z\n0,0,0,0\n1,inf,0,0\n", "p.csv:3", "column x: NaN or infinite number ('inf')"),
+    ],
+)
+def test_csv_bad_number_names_its_column_and_value(text: str, key: str, message: str) -> None:
+    with pytest.raises(ProblemError) as info:
+        read_csv(text, "p.csv")
+    assert (info.value.key, info.value.message) == (key, message)
+
+
+def test_a_byte_order_mark_is_ignored(tmp_path: Path) -> None:
+    from gough_design.trajectory import read_path
+
+    plain_csv = "x,y,z,speed\n0,0,0,5\n1,0,0,5\n"
+    (tmp_path / "p.csv").write_text(plain_csv, encoding="utf-8-sig")  # Excel's "CSV UTF-8"
+    assert (tmp_path / "p.csv").read_bytes().startswith(b"\xef\xbb\xbfx,")
+    m = read_path(tmp_path / "p.csv", "p.csv")
+    assert m.ends.tolist() == [[1.0, 0.0, 0.0]]
+    assert m.speeds.tolist() == [5.0] and m.names() == ["p.csv:3"]
+    plain_ngc = "G21 G90\nG1 X10 F600\n"
+    (tmp_path / "p.ngc").write_text(plain_ngc, encoding="utf-8-sig")
+    m = read_path(tmp_path / "p.ngc", "p.ngc")
+    assert m.ends.tolist() == [[10.0, 0.0, 0.0]]
+    assert m.speeds.tolist() == [10.0] and m.names() == ["p.ngc:2"]
+    # Only a leading mark: one inside the text is still bad input.
+    with pytest.raises(ProblemError) as info:
+        read_csv("x,y,z\n0,0,0\n\ufeff1,0,0\n", "p.csv")
+    assert info.value.key == "p.csv:3"
 
 
 # --- the loader -----------------------------------------------------------------
@@ -335,6 +411,71 @@ def test_bad_trajectory_input(tmp_path: Path, extra: str, files: dict, key: str,
     status = main(["check", str(path), "--R1", "1", "--r1", "0.5"])
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and key in err and "Traceback" not in err
+
+
+def test_a_directory_or_a_missing_file_says_which(tmp_path: Path) -> None:
+    (tmp_path / "adir.ngc").mkdir()
+    path = write(tmp_path, HEAD + VELOCITY + '[[trajectory]]\nfile = "adir.ngc"\n')
+    with pytest.raises(ProblemError) as info:
+        load_problem(path)
+    where = str(tmp_path / "adir.ngc")
+    assert info.value.key == "trajectory[1].file"
+    assert info.value.message == f"cannot read {where!r}: it is a directory, not a file"
+    path.write_text(HEAD + VELOCITY + '[[trajectory]]\nfile = "nope.ngc"\n')
+    with pytest.raises(ProblemError) as info:
+        load_problem(path)
+    where = str(tmp_path / "nope.ngc")
+    assert info.value.message == f"cannot read {where!r}: no such file"
+
+
+def test_csv_speeds_are_per_end_row_and_not_scaled(tmp_path: Path) -> None:
+    # Row k's speed is the speed of the move from row k - 1 to row k; the first
+    # row's (here 99) belongs to no move.  scale maps lengths only: speeds are
+    # already in problem units per second.
+    rows = "x,y,z,speed\n0,0,0,99\n10,0,0,0.25\n10,20,0,0.5\n"
+    toml = HEAD + VELOCITY + '[[trajectory]]\nfile = "p.csv"\nscale = 0.001\norigin = [0, 0, 1]\n'
+    segs = load_problem(write(tmp_path, toml, {"p.csv": rows})).segments
+    assert [s.speed for s in segs] == [0.25, 0.5]
+    assert [s.name for s in segs] == ["p.csv:3", "p.csv:4"]
+    np.testing.assert_allclose(segs[1].end, [0.010, 0.020, 1.0], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "expected"),
+    [
+        (
+            "c.csv",
+            "# my path\nx,y,z,speed\n0,0,0,5\n1,0,0,5\n",
+            "c.csv:1: '# my path' is not a header",
+        ),
+        (
+            "s.csv",
+            "x;y;z;speed\n0;0;0;5\n1;0;0;5\n",
+            "s.csv:1: a header of one column 'x;y;z;speed': columns are separated by commas",
+        ),
+        ("n.csv", "x,y,z,speed\n0,0,0,5\n1,0,abc,5\n", "n.csv:3: column z: 'abc' is not a number"),
+        ("adir.ngc", None, "trajectory[1].file: cannot read "),
+    ],
+)
+def test_cli_refuses_a_bad_path_file_in_one_line(  # noqa: ANN001
+    tmp_path: Path, name: str, content: str | None, expected: str, capsys
+) -> None:
+    if content is None:
+        (tmp_path / name).mkdir()
+    else:
+        (tmp_path / name).write_text(content)
+    path = write(tmp_path, HEAD + VELOCITY + f'[[trajectory]]\nfile = "{name}"\n')
+    out = tmp_path / "o.geojson"
+    before = sorted(p.name for p in tmp_path.iterdir())
+    status = main(["region", str(path), "-o", str(out)])
+    captured = capsys.readouterr()
+    assert status == 2 and captured.out == ""
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
+    assert lines[0].startswith(f"gough-design: error: {path}: {expected}"), lines[0]
+    if content is None:
+        assert lines[0].endswith("it is a directory, not a file")
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == before
 
 
 def test_along_path_must_be_boolean(tmp_path: Path) -> None:

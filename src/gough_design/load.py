@@ -490,7 +490,14 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     )
     path = base / file
     if not path.is_file():
-        raise ProblemError(f"{where}.file", f"cannot read {str(path)!r}: no such file")
+        why = (
+            "it is a directory, not a file"
+            if path.is_dir()
+            else "not a regular file"
+            if path.exists()
+            else "no such file"
+        )
+        raise ProblemError(f"{where}.file", f"cannot read {str(path)!r}: {why}")
     try:
         moves = read_path(path, file, arc_tolerance=tol, scale=scale)
     except OSError as exc:

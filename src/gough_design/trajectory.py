@@ -42,6 +42,8 @@ GCODE_SUFFIXES = (".ngc", ".nc", ".gcode", ".tap")
 
 INCH = 25.4
 
+_BOM = "\ufeff"  # a UTF-8 byte-order mark (Excel's "CSV UTF-8"), ignored
+
 
 @dataclass(frozen=True, eq=False)
 class Moves:
@@ -192,7 +194,7 @@ def read_gcode(text: str, label: str, *, arc_tolerance: float = 0.01) -> Moves:
     lines: list[int] = []
     rapid: list[bool] = []
     nan = math.nan
-    for number, raw in enumerate(text.splitlines(), start=1):
+    for number, raw in enumerate(text.removeprefix(_BOM).splitlines(), start=1):
         body = _strip_comments(raw) if "(" in raw or ")" in raw else raw.split(";", 1)[0]
         if body is None:
             raise _bad(label, number, "unbalanced or nested parenthesis comment")
@@ -407,12 +409,59 @@ def _chords(r: float, sweep: float, tol: float) -> int:
 # --- CSV ----------------------------------------------------------------------
 
 
+_COLUMNS = ("x", "y", "z", "speed", "t")
+_HOLDS = "x, y, z and optionally speed or t"
+_SEPARATORS = re.compile(r"[;\t| ]")
+
+
+def _number_or_none(cell: str) -> float | None:
+    try:
+        return float(cell)
+    except ValueError:
+        return None
+
+
+def _header(cells: list[str], label: str, line: int) -> list[str]:
+    """The header's column names (lower case), or a :class:`ProblemError` naming ``line``."""
+    first = cells[0]
+    must = f"the first line must be the header ({_HOLDS}, separated by commas)"
+    if first.startswith("#"):
+        shown = ",".join(cells)
+        raise _bad(
+            label, line, f"{shown[:40]!r} is not a header: comment lines are not read; {must}"
+        )
+    if len(cells) == 1 and _SEPARATORS.search(first):
+        raise _bad(
+            label,
+            line,
+            f"a header of one column {first[:40]!r}: columns are separated by commas ({_HOLDS})",
+        )
+    if all(_number_or_none(c) is not None for c in cells if c):
+        raise _bad(label, line, f"no header: this line is numbers; {must}")
+    header = [c.lower() for c in cells]
+    for col in header:
+        if col not in _COLUMNS:
+            raise _bad(label, line, f"unknown column {col!r}; a header holds {_HOLDS}")
+    if len(set(header)) != len(header):
+        raise _bad(label, line, "a column appears twice")
+    for col in ("x", "y", "z"):
+        if col not in header:
+            raise _bad(label, line, f"missing column {col!r}; a header holds {_HOLDS}")
+    if "speed" in header and "t" in header:
+        raise _bad(label, line, "give a speed or a t column, not both")
+    return header
+
+
 def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
     """Rows of ``x, y, z`` (and ``speed`` or ``t``); consecutive rows make one move.
 
-    A move takes the speed of the row it ends on and is named after that
-    row's line.  With ``t``, the speed is the distance (times ``scale``)
-    over the time step, which must be > 0.  Moves of zero length are dropped.
+    The first line that is not blank is the header; it is checked before
+    any row.  A move takes the speed of the row it ends on (the first row's
+    speed is read but belongs to no move) and is named after that row's
+    line.  Speeds are in problem units per second: ``scale`` does not apply
+    to them.  With ``t``, the speed is the distance (times ``scale``) over
+    the time step, which must be > 0.  Moves of zero length are dropped.  A
+    leading UTF-8 byte-order mark is ignored.
 
     Examples
     --------
@@ -420,9 +469,8 @@ def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
     >>> m.speeds.tolist(), m.names()
     ([2.5], ['p.csv:3'])
     """
-    rows = csv.reader(text.splitlines())
+    rows = csv.reader(text.removeprefix(_BOM).splitlines())
     header: list[str] | None = None
-    header_line = 0
     data: list[list[float]] = []
     numbers: list[int] = []
     for number, row in enumerate(rows, start=1):
@@ -430,31 +478,22 @@ def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
         if not any(cells):
             continue
         if header is None:
-            header = [c.lower() for c in cells]
-            header_line = number
+            header = _header(cells, label, number)
             continue
         if len(cells) != len(header):
             raise _bad(label, number, f"{len(cells)} values for {len(header)} columns")
-        try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            raise _bad(label, number, "expected numbers") from None
-        if not all(math.isfinite(v) for v in values):
-            raise _bad(label, number, "NaN or infinite number")
+        values = []
+        for col, cell in zip(header, cells, strict=True):
+            v = _number_or_none(cell)
+            if v is None:
+                raise _bad(label, number, f"column {col}: {cell[:40]!r} is not a number")
+            if not math.isfinite(v):
+                raise _bad(label, number, f"column {col}: NaN or infinite number ({cell[:40]!r})")
+            values.append(v)
         data.append(values)
         numbers.append(number)
     if header is None:
         raise ProblemError(label, "empty CSV file")
-    for col in header:
-        if col not in ("x", "y", "z", "speed", "t"):
-            raise _bad(label, header_line, f"unknown column {col!r}; expected x, y, z, speed or t")
-    if len(set(header)) != len(header):
-        raise _bad(label, header_line, "a column appears twice")
-    for col in ("x", "y", "z"):
-        if col not in header:
-            raise _bad(label, header_line, f"missing column {col!r}")
-    if "speed" in header and "t" in header:
-        raise _bad(label, header_line, "give a speed or a t column, not both")
     if len(data) < 2:
         raise ProblemError(label, "a CSV path needs at least two rows")
     table = np.asarray(data, dtype=float)

@@ -266,6 +266,13 @@ def test_csv_header_after_blank_lines_is_named_by_its_line() -> None:
     [
         ("x,y,z,speed\n0,0,0,5\n1,0,abc,5\n", "p.csv:3", "column z: 'abc' is not a number"),
         ("x,y,z,speed\n0,0,0,5\n1,0,0,\n", "p.csv:3", "column speed: '' is not a number"),
+        (
+            "x,y,z\n0,0,0\n# a note\n1,0,0\n",
+            "p.csv:3",
+            "comment lines are not read: every row after the header is numbers",
+        ),
+        ("x,y,z,speed\n0,0,0,5\n1,0\n", "p.csv:3", "2 values for 4 columns (x, y, z, speed)"),
+        ("x,y,z\n0,0,0\n7\n", "p.csv:3", "1 value for 3 columns (x, y, z)"),
         ("t,x,y,z\n0,0,0,0\n1,inf,0,0\n", "p.csv:3", "column x: NaN or infinite number ('inf')"),
     ],
 )

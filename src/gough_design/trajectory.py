@@ -480,8 +480,17 @@ def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
         if header is None:
             header = _header(cells, label, number)
             continue
+        if cells[0].startswith("#"):
+            raise _bad(
+                label, number, "comment lines are not read: every row after the header is numbers"
+            )
         if len(cells) != len(header):
-            raise _bad(label, number, f"{len(cells)} values for {len(header)} columns")
+            n = len(cells)
+            raise _bad(
+                label,
+                number,
+                f"{n} value{'s' * (n != 1)} for {len(header)} columns ({', '.join(header)})",
+            )
         values = []
         for col, cell in zip(header, cells, strict=True):
             v = _number_or_none(cell)

@@ -231,8 +231,7 @@ def test_groups_of_segments_prove_only_what_holds(
 
     ``split`` 0: a group that fails passes the cell to its children at once;
     1e9: it splits the cell down to the depth limit first.  A chunk of 40
-    pairs makes the queue split, join and drain its tiers in every order,
-    and the levels' yields are judged after 16 pairs (cells split unseen).
+    pairs makes the queue split, join and drain its tiers in every order.
     """
     tol = resolve_tolerance(problem, 1e-5 * problem.plane.diagonal)
     with (
@@ -241,7 +240,6 @@ def test_groups_of_segments_prove_only_what_holds(
         mock.patch.object(relevance, "_SPLIT", split),
         mock.patch.object(relevance, "CHUNK", chunk),
         mock.patch.object(relevance, "_FULL", chunk // 2),
-        mock.patch.object(relevance, "_LEARN", 16 if chunk < relevance.CHUNK else relevance._LEARN),
     ):
         for key in problem.plane_keys:
             whole = plane_region(problem, key, tol)

@@ -87,6 +87,11 @@ SMALL = 40
 _ROOT = 8
 _DEPTH = 7
 
+#: From the second pass on, cells start at this level of the quadtree: on
+#: the region of the first pass almost no piece is proved on a root cell
+#: (measured: 0.4 % of the pairs at level 0, 10-45 % at level 1, 70-80 % at 2).
+_START = 1
+
 #: The worst violating piece of each test is picked in each cell of a
 #: ``_PICK x _PICK`` grid over the region (several pieces per pass, fewer passes).
 _PICK = 8
@@ -655,48 +660,6 @@ class _Queue:
 _FULL = CHUNK // 2
 
 
-class _Yield:
-    """Which share of the single pieces' pairs each level proves, learned as a pass goes.
-
-    A piece's pair proved costs one evaluation; one that fails costs one
-    and makes four children (a group's failed pair goes to its children,
-    at the same level: not learned).  Evaluating a pair at a level that proves a share
-    ``s`` of its pairs costs ``1 + 4 (1 - s) c`` against ``4 c`` for going
-    straight to its children (``c >= 1`` the children's own cost): worth it
-    only when ``s > 1 / (4 c)``.  Once :data:`_LEARN` pairs of a level have
-    been evaluated and fewer than a quarter proved, its pairs are split
-    before they are evaluated.  Shared by the legs of a pass.  (On the
-    region of a first pass a random walk's pieces are proved on 0.4 % of
-    the root cells and 10 % of level 1; a pocket program's on 20 % and
-    28 %: no fixed starting level suits both.)
-    """
-
-    def __init__(self) -> None:
-        self.tried: dict[int, NDArray[np.int64]] = {}
-        self.proved: dict[int, NDArray[np.int64]] = {}
-        self.skip: dict[int, NDArray[np.bool_]] = {}
-
-    def skips(self, cells: _Cells) -> Mask:
-        rule = self.skip.get(cells.tier)
-        if rule is None:
-            return np.zeros(len(cells), bool)
-        out: Mask = rule[cells.level]
-        return out
-
-    def record(self, cells: _Cells, ok: Mask) -> None:
-        t, size = cells.tier, _DEPTH + 2
-        if t not in self.tried:
-            self.tried[t] = np.zeros(size, np.int64)
-            self.proved[t] = np.zeros(size, np.int64)
-        self.tried[t] += np.bincount(cells.level, minlength=size)[:size]
-        self.proved[t] += np.bincount(cells.level[ok], minlength=size)[:size]
-        self.skip[t] = (self.tried[t] >= _LEARN) & (4 * self.proved[t] < self.tried[t])
-
-
-#: Pairs of a (tier, level) evaluated before :class:`_Yield` judges it.
-_LEARN = 4096
-
-
 @dataclass(frozen=True, eq=False)
 class _Tier:
     """One tier of the tree of groups over the candidate segments (see :func:`_tree`)."""
@@ -904,7 +867,7 @@ def _prove(
     planes_scale: float,
     tree: bool = False,
     depth: int = _DEPTH,
-    learned: _Yield | None = None,
+    start: int = 0,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
@@ -919,16 +882,16 @@ def _prove(
     violations and the depth limit are a single piece's.
     """
     n = stack.count
-    learned = learned or _Yield()
     failed = np.zeros(n, bool)
     deep = np.zeros(n, bool)
     rec_p: list[Index] = []
     rec_s: list[Array] = []
     rec_t: list[NDArray[np.int64]] = []
     rec_w: list[Index] = []
-    roots = np.arange(_ROOT * _ROOT, dtype=np.int64)
-    rl = np.zeros_like(roots)
-    rx, ry = roots % _ROOT, roots // _ROOT
+    side = _ROOT << start
+    roots = np.arange(side * side, dtype=np.int64)
+    rl = np.full_like(roots, start)
+    rx, ry = roots % side, roots // side
     live = cover.meets(rl, rx, ry)
     rl, rx, ry = rl[live], rx[live], ry[live]
     per = max(1, CHUNK // max(1, len(rx)))
@@ -972,15 +935,6 @@ def _prove(
         if len(cells) > CHUNK:
             queue.push(cells)
             continue
-        skip = learned.skips(cells) & (cells.level < depth) if cells.tier == 0 else None
-        if skip is not None and skip.any():
-            # Pairs at a level where this tier is rarely proved: their
-            # children instead (splitting a cell never changes the verdict).
-            kids = cells.take(skip).split()
-            queue.push(kids.take(cover.meets(kids.level, kids.ix, kids.iy)))
-            cells = cells.take(~skip)
-            if not len(cells):
-                continue
         cx, cy, hx, hy = cover.geometry(cells.level, cells.ix, cells.iy)
         p = cells.node
 
@@ -1045,7 +999,6 @@ def _prove(
         uw = np.abs(w @ u)
         rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
         ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
-        learned.record(cells, ok)
         score, which = _violation(tests, v, p)
         bad = (score > 0) & ~ok
         if bad.any():
@@ -1181,7 +1134,6 @@ def filtered_region(
         step += 1
         added = False
         cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
-        learned = _Yield()
         for k, leg in enumerate(legs):
             if not len(open_[leg]) or not tests[leg]:
                 open_[leg] = np.zeros(0, np.intp)
@@ -1207,7 +1159,7 @@ def filtered_region(
                 cover,
                 planes_scale,
                 tree=step > 1,
-                learned=learned if step > 1 else None,
+                start=_START if step > 1 else 0,
             )
             # Few violators left: take them all (extra pieces are harmless;
             # one per pass would cost one engine run each).

@@ -367,3 +367,60 @@ def test_no_pyplot():
     assert done.returncode == 0, done.stderr
     # One set of axes was drawn, and pyplot was never imported.
     assert done.stdout.split() == ["1", "False"]
+
+
+# --- units --------------------------------------------------------------------
+
+
+def test_units_in_the_constraint_labels(multi):
+    """With units, lengths read "mm" and speeds "mm/s"; angles keep their sign."""
+    from gough_design.plotting import constraint_label
+
+    fig = figure(multi, units="mm")
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "correct region",
+        "leg velocity ≤ 0.32 mm/s",
+        "leg length in [0.5, 2.3] mm",
+        "base joint angle ≤ 62°",
+    ]
+    assert fig.axes[0].get_xlabel() == "R1 (base joint radius, mm)"
+    # Without units, today's words.
+    plain = [t.get_text() for t in figure(multi).legends[0].get_texts()]
+    assert plain[1:3] == ["leg velocity ≤ 0.32", "leg length in [0.5, 2.3]"]
+    data = tomllib.loads(MULTI_TOML)
+    data["constraint"][0]["along_path"] = True
+    del data["constraint"][0]["velocities"]
+    data["constraint"][1] = {"kind": "leg_length", "min": 1e-3}
+    data["segment"] = [{"from": [0, 0, 1], "to": [0.1, 0, 1], "speed": 0.2}]
+    p = parse_problem(data)
+    assert constraint_label(p.constraints[0], "in") == "leg velocity ≤ 0.32 in/s along the path"
+    assert constraint_label(p.constraints[1], "in") == "leg length ≥ 0.001 in"
+    assert constraint_label(p.constraints[2], "in") == "base joint angle ≤ 62°"
+
+
+def test_plot_units_end_to_end(tmp_path, monkeypatch):
+    """``plot --units mm`` through the command line: the legend of the PNG it writes."""
+    from gough_design.cli import exact, main
+
+    drawn = []
+    save = exact.save_figure
+
+    def keep(fig, path):
+        drawn.append(fig)
+        return save(fig, path)
+
+    monkeypatch.setattr(exact, "save_figure", keep)
+    source = tmp_path / "multi.toml"
+    source.write_text(MULTI_TOML)
+    out = tmp_path / "multi.png"
+    assert main(["plot", str(source), "-o", str(out), "--units", "mm"]) == 0
+    assert imread(str(out)).shape[0] > 100
+    (fig,) = drawn
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels[1:3] == ["leg velocity ≤ 0.32 mm/s", "leg length in [0.5, 2.3] mm"]
+    assert (
+        main(["plot", str(source), "-o", str(out), "--levels", "2:2.3,2.5", "--units", "mm"]) == 0
+    )
+    labels = [t.get_text() for t in drawn[-1].legends[0].get_texts()]
+    assert labels == ["leg length in [0.5, 2.3] mm", "leg length in [0.5, 2.5] mm"]
+    assert drawn[-1].axes[0].get_ylabel() == "r1 (platform joint radius, mm)"

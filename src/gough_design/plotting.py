@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -164,7 +165,7 @@ def figure(
         if missing:
             raise ValueError(f"regions has no design plane {missing[0]!r}")
     # Each constraint's own region, styled, when there is more than one.
-    overlays = _overlays(problem, tolerance) if regions is not None else []
+    overlays = _overlays(problem, tolerance, units) if regions is not None else []
     title = title or problem.title or "correct region"
     # A long title would run off a 6-inch figure: wrap it.
     title = "\n".join(textwrap.wrap(title, width=56)) or title
@@ -446,12 +447,12 @@ class _Overlay:
     regions: Mapping[Key, BaseGeometry]
 
 
-def _overlays(problem: Problem, tolerance: float | None) -> list[_Overlay]:
+def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> list[_Overlay]:
     if len(problem.constraints) < 2:
         return []
     return [
         _Overlay(
-            constraint_label(c),
+            constraint_label(c, units),
             _PALETTE[j % len(_PALETTE)],
             _KIND_STYLE.get(c.kind, "-"),
             correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance),
@@ -461,16 +462,47 @@ def _overlays(problem: Problem, tolerance: float | None) -> list[_Overlay]:
     ]
 
 
-def constraint_label(c: Constraint) -> str:
+#: The dimension of each kind's bounds: a length, or a speed (a length per second).
+_BOUND_DIMENSION = {
+    "leg_length": "length",
+    "leg_stroke": "length",
+    "rail_stroke": "length",
+    "leg_velocity": "speed",
+}
+# A bound as the labels write it: a number (``:g`` format) or a closing bracket.
+_BOUND_TOKEN = re.compile(r"\]|\d(?:[\d.]|[eE][-+]?)*")
+
+
+def constraint_label(c: Constraint, units: str | None = None) -> str:
     """A short legend label for a constraint, in the problem file's words.
+
+    Parameters
+    ----------
+    c : Constraint
+    units : str, optional
+        The problem's length unit (``"mm"``): written after the bound of a
+        length (``mm``) or a speed (``mm/s``).  Angles keep their degree sign;
+        other kinds are left as they are.
 
     Examples
     --------
-    >>> from gough_design import LegLength
+    >>> from gough_design import LegLength, LegVelocity
     >>> constraint_label(LegLength(min=0.6, max=1.4))
     'leg length in [0.6, 1.4]'
+    >>> constraint_label(LegLength(min=600, max=1400), "mm")
+    'leg length in [600, 1400] mm'
+    >>> constraint_label(LegVelocity(max=8, along_path=True), "mm")
+    'leg velocity ≤ 8 mm/s along the path'
     """
-    return c.label()
+    label = c.label()
+    dimension = _BOUND_DIMENSION.get(c.kind)
+    if not units or dimension is None:
+        return label
+    unit = units if dimension == "length" else f"{units}/s"
+    ends = [m.end() for m in _BOUND_TOKEN.finditer(label)]
+    if not ends:
+        return f"{label} ({unit})"
+    return f"{label[: ends[-1]]} {unit}{label[ends[-1] :]}"
 
 
 def _draw_outline(
@@ -645,6 +677,7 @@ def levels_figure(
     *,
     which: str | None = None,
     tolerance: float | None = None,
+    units: str | None = None,
 ) -> Figure:
     """Nested exact regions of one constraint at several bounds, as one labelled map.
 
@@ -662,6 +695,10 @@ def levels_figure(
         The bounds (``max``, ``max_deg``, or the leg-length bound ``which``).
     which : {"max", "min"}, optional
         leg_length only; default ``max`` if the constraint has one.
+    tolerance : float, optional
+        Passed to :func:`~gough_design.correct_region`.
+    units : str, optional
+        The length unit (``"mm"``): in the axis labels and the bounds.
 
     Examples
     --------
@@ -688,7 +725,7 @@ def levels_figure(
         regions.append(
             (b, changed, correct_region(dataclasses.replace(problem, constraints=cons), tolerance))
         )
-    fig, axes = _layout(problem)
+    fig, axes = _layout(problem, units)
     box = problem.plane.bounds
     cmap = colormaps["Blues"]
     handles = []
@@ -714,7 +751,7 @@ def levels_figure(
             Patch(
                 facecolor=shade,
                 edgecolor="0.15",
-                label=constraint_label(changed) + (" (empty)" if empty else ""),
+                label=constraint_label(changed, units) + (" (empty)" if empty else ""),
             )
         )
     for ax in axes:

@@ -195,14 +195,16 @@ def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
     return k, which, bounds
 
 
-def levels_figure(problem: Problem, spec: str, tolerance: float | None) -> tuple[Any, str]:
+def levels_figure(
+    problem: Problem, spec: str, tolerance: float | None, units: str | None = None
+) -> tuple[Any, str]:
     """The figure of ``plot --levels`` and a one-line summary."""
     headless()
     from ..plotting import levels_figure as draw
 
     k, which, bounds = parse_levels(spec, problem)
     try:
-        fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance)
+        fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance, units=units)
     except ProblemError as exc:
         raise UsageError("--levels", f"{exc.key}: {exc.message}") from None
     return fig, f"constraint {k} at {len(bounds)} bounds"

@@ -266,7 +266,7 @@ def _plot(args: argparse.Namespace) -> int:
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     if args.levels:
-        fig, what = choose.levels_figure(problem, args.levels, args.tolerance)
+        fig, what = choose.levels_figure(problem, args.levels, args.tolerance, args.units)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0

@@ -225,3 +225,79 @@ def test_rapid_moves_are_dashed_apart_from_the_cuts(tmp_path) -> None:
     assert fast.get_linestyle()[0][1] is not None and cut.get_linestyle()[0][1] is None
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "rapid moves, G0 (colour: speed)" in labels
+
+
+def _gcode_problem(tmp_path):
+    """pocket.toml's settings on a five-move program: G0 at 10 mm/s, cuts at 1 and 2 mm/s."""
+    (tmp_path / "p.ngc").write_text(
+        "G21 G90\nG0 X0 Y0 Z5\nG1 Z0 F60\nG1 X10 F120\nG0 Z5\nG0 X20\n", encoding="utf-8"
+    )
+    toml = (ROOT / "docs" / "examples" / "pocket.toml").read_text(encoding="utf-8")
+    toml = toml.replace('file = "pocket.ngc"', 'file = "p.ngc"')
+    (tmp_path / "p.toml").write_text(toml, encoding="utf-8")
+    return load_problem(tmp_path / "p.toml")
+
+
+def test_path_legend_shows_the_colours_drawn(tmp_path) -> None:
+    """The legend's path entries wear the colour map's colours of the speeds drawn."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_rgba
+
+    problem = _gcode_problem(tmp_path)
+    fig = workspace_figure(problem, 941.8, 324.9, units="mm")
+    legend = fig.legends[0]
+    texts = [t.get_text() for t in legend.get_texts()]
+    cut = legend.legend_handles[texts.index("path (colour: speed)")]
+    fast = legend.legend_handles[texts.index("rapid moves, G0 (colour: speed)")]
+    viridis = colormaps["viridis"]
+    # Speeds 1 (F60) and 2 (F120) mm/s cut, G0 at rapid_speed 10: the scale is [1, 10].
+    np.testing.assert_allclose(cut.get_colors(), [viridis(0.0), viridis(1 / 9)], atol=1e-6)
+    np.testing.assert_allclose(fast.get_colors(), [viridis(1.0)], atol=1e-6)
+    # The drawn collections have the same colours.
+    (drawn_cut,) = _collection(fig, "path")
+    (drawn_fast,) = _collection(fig, "path-rapid")
+    drawn = drawn_cut.to_rgba(drawn_cut.get_array())
+    assert {tuple(np.round(c, 6)) for c in drawn} == {
+        tuple(np.round(c, 6)) for c in cut.get_colors()
+    }
+    # A rapid move is told from a cut at its speed: thinner dashes over a dark edge.
+    assert drawn_fast.get_linewidths()[0] < drawn_cut.get_linewidths()[0]
+    assert drawn_fast.get_linestyle()[0][1] is not None
+    for artist in (drawn_fast, fast):
+        (effect,) = artist.get_path_effects()
+        edge = to_rgba(effect._gc["foreground"])
+        assert max(edge[:3]) < 0.3  # dark
+        assert effect._gc["linewidth"] > artist.get_linewidths()[0]
+    assert not drawn_cut.get_path_effects()
+
+
+def test_workspace_layout_z_labels_readable_and_in_their_panel() -> None:
+    """Each panel's z label lies within its own panel's column; the pocket's ~10 mm z
+    range has few z ticks whose labels do not overlap."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    problem = load_problem(ROOT / "docs" / "examples" / "pocket.toml")
+    fig = workspace_figure(problem, 941.8, 324.9, units="mm")
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    robot, zoom, bar = fig.axes[:3]
+    width = fig.bbox.width
+    assert robot.get_zlabel() == zoom.get_zlabel() == "z (mm)"
+    # What lies to the right of each panel: the next panel's drawing, the colour bar.
+    right_of = {
+        robot: zoom.get_tightbbox(renderer).x0,
+        zoom: bar.get_window_extent(renderer).x0,
+    }
+    for panel in (robot, zoom):
+        lo, hi = panel.get_zlim()
+        ticks = [t for t in panel.zaxis.get_major_ticks() if lo <= t.get_loc() <= hi]
+        assert 2 <= len(ticks) <= 5
+        label = panel.zaxis.label.get_window_extent(renderer)
+        own = max(t.label1.get_window_extent(renderer).x1 for t in ticks)
+        # The label sits right of its own tick labels, nearer them than what follows.
+        assert own < label.x0 and label.x1 < right_of[panel]
+        assert label.x0 - own < right_of[panel] - label.x1, panel
+        assert label.x1 < width
+        boxes = sorted((t.label1.get_window_extent(renderer) for t in ticks), key=lambda b: b.y0)
+        for below, above in zip(boxes, boxes[1:], strict=False):
+            assert below.y1 <= above.y0 + 0.5, (below, above)  # no overlap

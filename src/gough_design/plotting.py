@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, PathPatch, Rectangle
 from matplotlib.path import Path
+from matplotlib.ticker import MaxNLocator
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 from shapely.geometry.polygon import orient
@@ -782,6 +783,83 @@ _BASE_COLOUR = "0.25"
 _PLATFORM_COLOUR = "#D55E00"
 _LEG_COLOUR = "#0072B2"
 _PATH_COLOUR = "#009E73"
+# Rapid (G0) moves: thinner dashes in the speed's colour over a dark edge, so a
+# rapid move never reads as a cut at the same speed.
+_RAPID_DASH = (0, (3, 2))
+_RAPID_WIDTH, _RAPID_EDGE, _RAPID_EDGE_WIDTH = 1.1, "0.1", 2.5
+_CUT_WIDTH = 1.6
+# The legend's colour-map swatch: at most this many colours.
+_SWATCH_COLOURS = 6
+# The workspace figure's fixed layout (figure fractions): robot, workspace, colour bar.
+_ROBOT_PANEL = (0.0, 0.1, 0.42, 0.76)
+_ZOOM_PANEL = (0.48, 0.1, 0.36, 0.76)
+_BAR_PANEL = (0.94, 0.28, 0.013, 0.45)
+_Z_TICKS, _Z_LABELPAD = 4, 3
+
+
+def _rapid_effects() -> list[Any]:
+    from matplotlib import patheffects
+
+    return [patheffects.withStroke(linewidth=_RAPID_EDGE_WIDTH, foreground=_RAPID_EDGE)]
+
+
+def _speed_swatch(
+    values: Array, cmap: Any, norm: Any, dash: Any, width: float, label: str, edge: bool
+) -> LineCollection:
+    """A legend entry for a path coloured by speed: the colours of its speeds, in order.
+
+    A proxy artist (never drawn in the axes): :class:`_SwatchHandler` draws
+    one short segment per colour, side by side.
+    """
+    speeds = np.unique(values[np.isfinite(values)])
+    if len(speeds) > _SWATCH_COLOURS:
+        speeds = speeds[np.linspace(0, len(speeds) - 1, _SWATCH_COLOURS).round().astype(int)]
+    proxy = LineCollection(
+        [],
+        colors=[cmap(norm(float(v))) for v in speeds],
+        linestyles=[dash],
+        linewidths=width,
+        label=label,
+    )
+    if edge:
+        proxy.set_path_effects(_rapid_effects())
+    return proxy
+
+
+def _swatch_handler() -> Any:
+    from matplotlib.legend_handler import HandlerBase
+
+    class _SwatchHandler(HandlerBase):
+        """Draws a :func:`_speed_swatch` proxy as a line of its colours."""
+
+        def create_artists(  # type: ignore[override]
+            self,
+            legend: Any,
+            orig_handle: LineCollection,
+            xdescent: float,
+            ydescent: float,
+            width: float,
+            height: float,
+            fontsize: float,
+            trans: Any,
+        ) -> list[Any]:
+            colours = orig_handle.get_colors()
+            n = max(len(colours), 1)
+            x = np.linspace(-xdescent, width - xdescent, n + 1)
+            y = 0.5 * height - ydescent
+            segments = [np.array([[x[j], y], [x[j + 1], y]]) for j in range(n)]
+            swatch = LineCollection(
+                segments,
+                colors=colours,
+                linestyles=orig_handle.get_linestyle(),
+                linewidths=orig_handle.get_linewidth(),
+                path_effects=orig_handle.get_path_effects(),
+                transform=trans,
+                capstyle="butt",
+            )
+            return [swatch]
+
+    return _SwatchHandler()
 
 
 def path_runs(starts: Array, ends: Array, values: Array) -> tuple[list[Array], Array]:
@@ -971,8 +1049,10 @@ def workspace_figure(
 
     # A fixed layout: constrained layout would draw the figure twice.
     fig = Figure(figsize=(12.0, 6.0))
-    ax: Any = fig.add_axes((0.0, 0.1, 0.47, 0.76), projection="3d")
-    zoom: Any = fig.add_axes((0.45, 0.1, 0.43, 0.76), projection="3d")
+    # The panels do not overlap: a 3D axes draws its z label beyond its right
+    # edge, and that label must not land in the next panel (or on the colour bar).
+    ax: Any = fig.add_axes(_ROBOT_PANEL, projection="3d")
+    zoom: Any = fig.add_axes(_ZOOM_PANEL, projection="3d")
     handles: list[Any] = []
     robot_pts = [A, B]
     work_pts = [C[None]]
@@ -998,26 +1078,30 @@ def workspace_figure(
             rapid = np.array([s.rapid for s in problem.segments])
             cut, fast = timed & ~rapid, timed & rapid
             drawn = None
-            dashes: list[tuple[NDArray[np.bool_], Any, str, str]] = [
-                (cut, "solid", "path", "path (colour: speed)"),
-                (fast, (0, (3, 2)), "path-rapid", "rapid moves, G0 (colour: speed)"),
+            dashes: list[tuple[NDArray[np.bool_], Any, float, str, str]] = [
+                (cut, "solid", _CUT_WIDTH, "path", "path (colour: speed)"),
+                (fast, _RAPID_DASH, _RAPID_WIDTH, "path-rapid", "rapid moves, G0 (colour: speed)"),
             ]
-            for which, dash, gid, label in dashes:
+            for which, dash, width, gid, label in dashes:
                 if not which.any():
                     continue
                 lines, values = path_runs(starts[which], ends[which], speed[which])
                 path = Line3DCollection(
-                    lines, cmap=_SPEED_CMAP, norm=norm, linewidths=1.6, linestyles=[dash], gid=gid
+                    lines, cmap=_SPEED_CMAP, norm=norm, linewidths=width, linestyles=[dash], gid=gid
                 )
                 path.set_array(values)
+                if gid == "path-rapid":
+                    path.set_path_effects(_rapid_effects())
                 zoom.add_collection3d(path)
                 drawn = drawn or path
                 handles.append(
-                    Line2D([], [], color=path.cmap(0.6), linewidth=1.6, linestyle=dash, label=label)
+                    _speed_swatch(
+                        values, path.cmap, norm, dash, width, label, edge=gid == "path-rapid"
+                    )
                 )
             assert drawn is not None
             unit = units or "length units"
-            cax = fig.add_axes((0.935, 0.28, 0.013, 0.45))
+            cax = fig.add_axes(_BAR_PANEL)
             fig.colorbar(drawn, cax=cax, label=f"speed along the path ({unit}/s)")
         if (~timed).any():
             lines, _ = path_runs(starts[~timed], ends[~timed], np.zeros(int((~timed).sum())))
@@ -1075,7 +1159,9 @@ def workspace_figure(
         equal_aspect_3d(target, np.vstack(pts))
         target.set_xlabel(f"x{unit}", fontsize=9)
         target.set_ylabel(f"y{unit}", fontsize=9)
-        target.set_zlabel(f"z{unit}", fontsize=9, labelpad=6)
+        # Few z ticks: a flat workspace (a pocket's 10 mm over 60) has a short z axis.
+        target.zaxis.set_major_locator(MaxNLocator(_Z_TICKS))
+        target.set_zlabel(f"z{unit}", fontsize=9, labelpad=_Z_LABELPAD)
         target.tick_params(labelsize=7)
     if len(set(R1v.tolist())) == 1 and len(set(r1v.tolist())) == 1:
         design = f"R1 = {R1v[0]:.4g}, r1 = {r1v[0]:.4g}"
@@ -1091,5 +1177,13 @@ def workspace_figure(
     zoom.set_title(f"the workspace checked: {what}", fontsize=9)
     head = title or problem.title or "workspace"
     fig.suptitle("\n".join(textwrap.wrap(head, width=90)), fontsize=12)
-    fig.legend(handles=handles, loc="lower center", ncols=4, fontsize=8, frameon=False)
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        ncols=4,
+        fontsize=8,
+        frameon=False,
+        handlelength=3.0,
+        handler_map={LineCollection: _swatch_handler()},
+    )
     return fig

@@ -552,3 +552,77 @@ def test_screen_keeps_the_full_answer_on_the_demo_rectangle(length: float | None
     np.testing.assert_array_equal(a["conditioning_pose"], b["conditioning_pose"])
     assert np.isinf(b["conditioning"]).any() and np.isfinite(b["conditioning"]).any()
     assert (b["conditioning"][np.isfinite(b["conditioning"])] > 20).any()
+
+
+def test_choose_units_in_every_figure_end_to_end(tmp_path, monkeypatch) -> None:
+    """``choose --units mm``: the figures it renders name mm (lengths) and mm/s (speeds)."""
+    from gough_design import report
+
+    rendered = []
+    render = report.png
+
+    def keep(fig, **kw):
+        rendered.append(fig)
+        return render(fig, **kw)
+
+    monkeypatch.setattr(report, "png", keep)
+    path = tmp_path / "demo.toml"
+    path.write_text(DEMO_TOML + '\n[[constraint]]\nkind = "leg_length"\nmin = 0.5\nmax = 2.3\n')
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "80", "--units", "mm"]) == 0
+    assert (out / "region.png").stat().st_size > 0 and (out / "maps.png").stat().st_size > 0
+    region, robot, pareto, maps = rendered
+    ax = region.axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == (
+        "R1 (base joint radius, mm)",
+        "r1 (platform joint radius, mm)",
+    )
+    assert " mm²" in [t.get_text() for t in ax.texts if t.get_text().startswith("area")][0]
+    legend = [t.get_text() for t in region.legends[0].get_texts()]
+    assert {"leg velocity ≤ 0.32 mm/s", "leg length in [0.5, 2.3] mm"} <= set(legend)
+    assert [robot.axes[0].get_xlabel(), robot.axes[0].get_zlabel()] == ["x (mm)", "z (mm)"]
+    # The default objective (conditioning) against margin, a length.
+    assert pareto.axes[0].get_ylabel().startswith("margin (mm)")
+    labels = [a.get_ylabel() for a in maps.axes]
+    assert "R1 (base joint radius, mm)" in [a.get_xlabel() for a in maps.axes]
+    assert "r1 (platform joint radius, mm)" in labels
+    for bar in (
+        "margin (mm)",
+        "stroke (mm)",
+        "base_radius (mm)",
+        "conditioning (condition number)",
+    ):
+        assert bar in labels, bar
+    assert not any("plane units" in t or "length units" in t for t in labels)
+    # Without --units, the generic words.
+    rendered.clear()
+    assert main(["choose", str(path), "-o", str(tmp_path / "plain"), "--nodes", "80"]) == 0
+    labels = [a.get_ylabel() for a in rendered[3].axes]
+    assert "margin (plane units)" in labels and "stroke (length units)" in labels
+    assert rendered[0].axes[0].get_xlabel() == "R1 (base joint radius)"
+
+
+@pytest.mark.parametrize("lo, hi", [(5.0, 60.0), (3.0, 200.0), (2.0, 900.0), (1.0, 1e5)])
+def test_log_colour_bar_has_three_labelled_ticks(lo: float, hi: float) -> None:
+    """A feature drawn on a log scale (over a decade) shows at least three labelled ticks."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from gough_design.report import feature_maps
+
+    c = choose(demo_problem(), nodes=60, objective="margin")
+    n = len(c.R1)
+    c.columns["conditioning"] = np.geomspace(lo, hi, n)
+    fig = feature_maps(c)
+    FigureCanvasAgg(fig).draw()
+    (bar,) = [a for a in fig.axes if a.get_ylabel() == "conditioning (condition number)"]
+    assert bar.get_yscale() == "log"
+    assert bar.get_ylim() == pytest.approx((lo, hi))
+    ticks = [
+        (t.get_loc(), t.label2.get_text() or t.label1.get_text())
+        for t in bar.yaxis.get_major_ticks()
+        if lo * (1 - 1e-9) <= t.get_loc() <= hi * (1 + 1e-9)
+    ]
+    shown = [(v, s) for v, s in ticks if s]
+    assert 3 <= len(shown) <= 12, ticks
+    for value, text in shown:  # each label reads its tick's value
+        assert float(text.replace("−", "-")) == pytest.approx(value, rel=1e-6)

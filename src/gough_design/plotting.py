@@ -992,8 +992,9 @@ def workspace_figure(
     """What was checked, in 3D: the path, the boxes and the robot at one pose.
 
     Segments are drawn as one collection coloured by their ``speed`` (a
-    colour bar gives the scale), rapid (G0) moves dashed in the same colours;
-    segments without a speed are dashed grey.
+    colour bar gives the scale; the legend's swatch shows the colours of the
+    speeds drawn), rapid (G0) moves in thinner dashes of the same colours over
+    a dark edge; segments without a speed are dashed grey.
     Boxes are wireframes.  The robot is drawn at :func:`workspace_pose`:
     base joints ``A_i = R1_i u_i``, platform joints ``B_i = C + Rot r1_i v_i``,
     and the legs between them.  The axes keep the data's proportions.

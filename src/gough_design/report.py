@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from .choose import Choice, choice_summary, pose_text
 from .output import significant
-from .plotting import equal_aspect_3d, path_runs, region_path
+from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
 
 __all__ = [
@@ -47,6 +47,8 @@ _UNITS = {
     "accuracy": "length units",
     "force": "force units",
 }
+#: The features measured in the problem's length unit (``choose --units``).
+_LENGTHS = frozenset({"margin", "stroke", "base_radius", "platform_radius", "accuracy"})
 
 
 _LOG = frozenset({"conditioning", "accuracy", "force"})
@@ -75,20 +77,54 @@ def _title(name: str) -> str:
 DPI = 120
 
 
-def _label(name: str) -> str:
-    unit = _UNITS.get(name, "ratio to the bound" if name.startswith("ratio_") else "")
+def _unit(name: str, units: str | None = None) -> str:
+    """A feature's unit: the problem's length unit when given, else the generic words."""
+    if units and name in _LENGTHS:
+        return units
+    return _UNITS.get(name, "ratio to the bound" if name.startswith("ratio_") else "")
+
+
+def _label(name: str, units: str | None = None) -> str:
+    unit = _unit(name, units)
     return f"{name} ({unit})" if unit else name
 
 
-def _frame(ax: Any, choice: Choice, key: int | None, *, labels: bool = True) -> None:
+def _axis_labels(units: str | None, short: bool = False) -> tuple[str, str]:
+    """The design plane's axis labels, with the length unit if given."""
+    unit = f", {units}" if units else ""
+    platform = "platform radius" if short else "platform joint radius"
+    return f"R1 (base joint radius{unit})", f"r1 ({platform}{unit})"
+
+
+def _log_ticks(bar: Any) -> None:
+    """At least three labelled ticks on a log colour bar.
+
+    A log scale is used from one decade up: over under 1.5 decades the ticks
+    are 1, 2, 5 times the powers of ten, under 3 decades 1 and 3 times, else
+    the powers alone; each leaves at least three in the range.
+    """
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
+    lo, hi = bar.norm.vmin, bar.norm.vmax
+    decades = math.log10(hi / lo)
+    subs = (1.0, 2.0, 5.0) if decades < 1.5 else (1.0, 3.0) if decades < 3 else (1.0,)
+    bar.ax.yaxis.set_major_locator(LogLocator(base=10, subs=subs, numticks=12))
+    bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    bar.ax.yaxis.set_minor_locator(NullLocator())
+
+
+def _frame(
+    ax: Any, choice: Choice, key: int | None, *, labels: bool = True, units: str | None = None
+) -> None:
     x0, y0, x1, y1 = choice.problem.plane.bounds
     mx, my = 0.03 * (x1 - x0), 0.03 * (y1 - y0)
     ax.set_xlim(x0 - mx, x1 + mx)
     ax.set_ylim(y0 - my, y1 + my)
     ax.set_aspect("equal", adjustable="box")
     if labels:
-        ax.set_xlabel("R1 (base joint radius)")
-        ax.set_ylabel("r1 (platform joint radius)")
+        xlabel, ylabel = _axis_labels(units)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
 
 
 def _chosen(ax: Any, x: float, y: float) -> None:
@@ -206,22 +242,28 @@ def _draw_feature(ax: Any, choice: Choice, name: str, leg: int, key: int | None,
     return art
 
 
-def feature_map(choice: Choice, name: str) -> Figure:
-    """One feature as a map over the region (every leg's plane for per-leg planes)."""
-    return _maps(choice, [name])
+def feature_map(choice: Choice, name: str, units: str | None = None) -> Figure:
+    """One feature as a map over the region (every leg's plane for per-leg planes).
+
+    ``units``: the problem's length unit (``"mm"``), in the axis labels and
+    the colour bar of a length.
+    """
+    return _maps(choice, [name], units)
 
 
-def feature_maps(choice: Choice) -> Figure:
+def feature_maps(choice: Choice, units: str | None = None) -> Figure:
     """Every feature as a map over the region: small multiples, one colour bar each.
 
     A shared plane: one panel per feature, the nodes' grid drawn as an image
     clipped to the region.  Per-leg planes: one row per feature, one column
-    per leg's plane (each node is one point in every leg's plane).
+    per leg's plane (each node is one point in every leg's plane).  ``units``:
+    the problem's length unit (``"mm"``), in the axis labels and the colour
+    bars of lengths.  A log colour bar has at least three labelled ticks.
     """
-    return _maps(choice, list(choice.columns))
+    return _maps(choice, list(choice.columns), units)
 
 
-def _maps(choice: Choice, names: list[str]) -> Figure:
+def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
     from matplotlib.ticker import MaxNLocator
 
     keys = list(choice.regions)
@@ -259,12 +301,13 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
         last_row = row == nrows - 1 or (choice.shared and row * ncols + col + ncols >= len(names))
         # Ticks on the outer edges only: the panels share one rectangle, and
         # every tick is a costly artist.
+        xlabel, ylabel = _axis_labels(units)
         if last_row:
-            ax.set_xlabel("R1 (base joint radius)", fontsize=8, labelpad=1)
+            ax.set_xlabel(xlabel, fontsize=8, labelpad=1)
         else:
             ax.set_xticks([])
         if col == 0:
-            ax.set_ylabel("r1 (platform joint radius)", fontsize=8, labelpad=1)
+            ax.set_ylabel(ylabel, fontsize=8, labelpad=1)
         else:
             ax.set_yticks([])
         if choice.shared:
@@ -274,19 +317,23 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
             bar = fig.colorbar(art, cax=cax)
             bar.ax.tick_params(labelsize=7, length=2, pad=1)
             bar.ax.minorticks_off()
-            unit = _label(name)[len(name) :].strip(" ()")
-            bar.set_label(f"{name} ({unit})" if unit else name, fontsize=7, labelpad=2)
+            if isinstance(norms[name], LogNorm):
+                _log_ticks(bar)
+            bar.set_label(_label(name, units), fontsize=7, labelpad=2)
         else:
             if row == 0:
                 ax.set_title(f"leg {key}", fontsize=9, pad=3, y=1.0)
             if col == 0:
-                ax.set_ylabel(f"{name}\nr1 (platform radius)", fontsize=8, labelpad=1)
+                ax.set_ylabel(f"{name}\n{_axis_labels(units, short=True)[1]}", fontsize=8,
+                              labelpad=1)  # fmt: skip
             if col == ncols - 1:
                 cax = fig.add_axes(((x + panel_w + 0.12) / width, (y + 0.1 * panel_h) / height,
                                     0.1 / width, 0.8 * panel_h / height))  # fmt: skip
                 bar = fig.colorbar(art, cax=cax)
                 bar.ax.tick_params(labelsize=7, length=2, pad=1)
-                bar.set_label(_label(name), fontsize=7, labelpad=2)
+                if isinstance(norms[name], LogNorm):
+                    _log_ticks(bar)
+                bar.set_label(_label(name, units), fontsize=7, labelpad=2)
     title = choice.problem.title or "design"
     fig.suptitle(
         f"{title}: features over the design region ({len(choice.R1)} nodes; "
@@ -297,17 +344,19 @@ def _maps(choice: Choice, names: list[str]) -> Figure:
     return fig
 
 
-def region_with_nodes(choice: Choice) -> Figure:
+def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
     """The design region (plotting's figure, every constraint outlined), nodes, the choice.
 
     One legend names every mark: plotting's (each constraint's own region
     when there are several, the correct region), the nodes the objective
     chose among, those below the margin floor, and the chosen design.
+    ``units``: the problem's length unit, as :func:`~gough_design.plotting.figure`
+    takes it (axis labels, area, the constraints' bounds).
     """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    fig = region_figure(choice.problem, regions=choice.regions)
+    fig = region_figure(choice.problem, regions=choice.regions, units=units)
     low = ~choice.eligible
     for k, ax in enumerate(fig.axes):
         leg = 0 if choice.shared else k
@@ -342,7 +391,7 @@ def region_with_nodes(choice: Choice) -> Figure:
                 [],
                 [],
                 linestyle="none",
-                label=f"{c.label()}: checked at each node (no exact region)",
+                label=f"{constraint_label(c, units)}: checked at each node (no exact region)",
             )
             for c in pointwise
         ]
@@ -371,8 +420,11 @@ def region_with_nodes(choice: Choice) -> Figure:
     return fig
 
 
-def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
-    """Two features of every node, the Pareto front joined, the chosen node starred."""
+def pareto_figure(choice: Choice, a: str, b: str, units: str | None = None) -> Figure:
+    """Two features of every node, the Pareto front joined, the chosen node starred.
+
+    ``units``: the problem's length unit, in the axis label of a length.
+    """
     from .choose import Sense, _scaled, pareto_front
 
     # A fixed layout: constrained layout would draw the figure twice.
@@ -394,8 +446,8 @@ def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
     if floor > 0 and "margin" in (a, b):
         line = ax.axhline if b == "margin" else ax.axvline
         line(floor, color="0.3", linestyle=":", linewidth=1, label=f"margin floor {floor:.3g}")
-    ax.set_xlabel(_label(a) + (" (larger is better)" if sa is Sense.MAX else ""))
-    ax.set_ylabel(_label(b) + (" (larger is better)" if sb is Sense.MAX else ""))
+    ax.set_xlabel(_label(a, units) + (" (larger is better)" if sa is Sense.MAX else ""))
+    ax.set_ylabel(_label(b, units) + (" (larger is better)" if sb is Sense.MAX else ""))
     for name, values, set_scale in ((a, x, ax.set_xscale), (b, y, ax.set_yscale)):
         finite = values[np.isfinite(values)]
         if name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
@@ -405,8 +457,11 @@ def pareto_figure(choice: Choice, a: str, b: str) -> Figure:
     return fig
 
 
-def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
-    """The chosen robot in 3D at one pose: base and platform joints, the legs."""
+def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None) -> Figure:
+    """The chosen robot in 3D at one pose: base and platform joints, the legs.
+
+    ``units``: the problem's length unit, in the axis labels.
+    """
     p = choice.problem
     k = choice.best
     R1, r1 = choice.R1[k], choice.r1[k]
@@ -448,9 +503,10 @@ def robot_figure(choice: Choice, pose: dict[str, Any]) -> Figure:
     pts = np.vstack([A, B, C[None], *([starts, ends] if p.segments else [])])
     equal_aspect_3d(ax, pts)  # one length is one length on every axis
     ax.tick_params(labelsize=8)
-    ax.set_xlabel("x", fontsize=9)
-    ax.set_ylabel("y", fontsize=9)
-    ax.set_zlabel("z", fontsize=9, labelpad=0)
+    unit = f" ({units})" if units else ""
+    ax.set_xlabel(f"x{unit}", fontsize=9)
+    ax.set_ylabel(f"y{unit}", fontsize=9)
+    ax.set_zlabel(f"z{unit}", fontsize=9, labelpad=0)
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title(f"chosen robot at its worst-conditioned pose: {pose_text(pose)}", fontsize=10)
     return fig
@@ -624,8 +680,12 @@ def html_report(choice: Choice, figures: dict[str, bytes], problem_text: str) ->
     return "\n".join(parts)
 
 
-def write_choice(choice: Choice, directory: str, problem_text: str) -> list[str]:
+def write_choice(
+    choice: Choice, directory: str, problem_text: str, units: str | None = None
+) -> list[str]:
     """Write nodes.csv, best.json, the figures and report.html into ``directory``.
+
+    ``units``: the problem's length unit (``"mm"``), in the figures' labels.
 
     Everything is rendered in memory first; each file is written atomically.
     Returns the names written.
@@ -637,7 +697,7 @@ def write_choice(choice: Choice, directory: str, problem_text: str) -> list[str]
     from .output import atomic_write_bytes, ensure_directory, json_text
 
     figures: dict[str, bytes] = {}
-    figures["region"] = png(region_with_nodes(choice), tight=True)
+    figures["region"] = png(region_with_nodes(choice, units), tight=True)
     worst_pose = next(iter(choice.poses.values()))[choice.best] if choice.poses else None
     if worst_pose is None:
         worst_pose = (
@@ -645,14 +705,14 @@ def write_choice(choice: Choice, directory: str, problem_text: str) -> list[str]
             if choice.problem.segments
             else {"box": 1, "point": choice.problem.boxes[0].lo.tolist()}
         )
-    figures["robot"] = png(robot_figure(choice, worst_pose))
+    figures["robot"] = png(robot_figure(choice, worst_pose, units))
     if choice.objective.kind == "pareto":
         a, b = choice.objective.features
     else:
         a = choice.objective.features[0]
         b = "margin" if a != "margin" else "stroke"
-    figures["pareto"] = png(pareto_figure(choice, a, b))
-    figures["maps"] = png(feature_maps(choice))
+    figures["pareto"] = png(pareto_figure(choice, a, b, units))
+    figures["maps"] = png(feature_maps(choice, units))
     head, rows = nodes_table(choice)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")

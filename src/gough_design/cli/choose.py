@@ -3,7 +3,7 @@
 ::
 
     gough-design tightest PROBLEM --constraint K [--bound max|min] [--json]
-    gough-design choose   PROBLEM -o DIR [--nodes N] [--objective SPEC]
+    gough-design choose   PROBLEM -o DIR [--nodes N] [--objective SPEC] [--units NAME]
 
 :func:`levels_figure` and :func:`workspace_figure` are the figures ``plot``
 (:mod:`gough_design.cli.exact`) draws for ``--levels`` and ``--workspace``.
@@ -113,7 +113,7 @@ def run_tightest(args: argparse.Namespace) -> int:
 
 
 def choose_arguments(parser: argparse.ArgumentParser) -> None:
-    """``PROBLEM -o DIR [--nodes N] [--objective SPEC]``."""
+    """``PROBLEM -o DIR [--nodes N] [--objective SPEC] [--units NAME]``."""
     add_problem_argument(parser)
     parser.add_argument(
         "-o",
@@ -138,6 +138,11 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
         "(default: conditioning). Every objective chooses among the nodes whose margin is at "
         "least [choose] margin_floor (default 0.25) x the largest margin, about the region's "
         "inradius; best.json's 'rule' says so",
+    )
+    parser.add_argument(
+        "--units",
+        metavar="NAME",
+        help="the problem's length unit, for the figures' axis labels and colour bars (e.g. mm)",
     )
 
 
@@ -164,7 +169,7 @@ def run_choose(args: argparse.Namespace) -> int:
     with ProgressBar("choose") as bar:
         choice = choose(problem, args.nodes, objective, progress=bar)
     text = Path(args.problem).read_text(encoding="utf-8")
-    names = write_choice(choice, str(target), text)
+    names = write_choice(choice, str(target), text, args.units)
     elapsed = time.perf_counter() - started
     warn_if_cut(problem, choice.regions)
     best = choice.design(choice.best)

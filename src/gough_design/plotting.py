@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -30,6 +31,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, PathPatch, Rectangle
 from matplotlib.path import Path
+from matplotlib.ticker import MaxNLocator
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 from shapely.geometry.polygon import orient
@@ -164,7 +166,7 @@ def figure(
         if missing:
             raise ValueError(f"regions has no design plane {missing[0]!r}")
     # Each constraint's own region, styled, when there is more than one.
-    overlays = _overlays(problem, tolerance) if regions is not None else []
+    overlays = _overlays(problem, tolerance, units) if regions is not None else []
     title = title or problem.title or "correct region"
     # A long title would run off a 6-inch figure: wrap it.
     title = "\n".join(textwrap.wrap(title, width=56)) or title
@@ -446,12 +448,12 @@ class _Overlay:
     regions: Mapping[Key, BaseGeometry]
 
 
-def _overlays(problem: Problem, tolerance: float | None) -> list[_Overlay]:
+def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> list[_Overlay]:
     if len(problem.constraints) < 2:
         return []
     return [
         _Overlay(
-            constraint_label(c),
+            constraint_label(c, units),
             _PALETTE[j % len(_PALETTE)],
             _KIND_STYLE.get(c.kind, "-"),
             correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance),
@@ -461,16 +463,47 @@ def _overlays(problem: Problem, tolerance: float | None) -> list[_Overlay]:
     ]
 
 
-def constraint_label(c: Constraint) -> str:
+#: The dimension of each kind's bounds: a length, or a speed (a length per second).
+_BOUND_DIMENSION = {
+    "leg_length": "length",
+    "leg_stroke": "length",
+    "rail_stroke": "length",
+    "leg_velocity": "speed",
+}
+# A bound as the labels write it: a number (``:g`` format) or a closing bracket.
+_BOUND_TOKEN = re.compile(r"\]|\d(?:[\d.]|[eE][-+]?)*")
+
+
+def constraint_label(c: Constraint, units: str | None = None) -> str:
     """A short legend label for a constraint, in the problem file's words.
+
+    Parameters
+    ----------
+    c : Constraint
+    units : str, optional
+        The problem's length unit (``"mm"``): written after the bound of a
+        length (``mm``) or a speed (``mm/s``).  Angles keep their degree sign;
+        other kinds are left as they are.
 
     Examples
     --------
-    >>> from gough_design import LegLength
+    >>> from gough_design import LegLength, LegVelocity
     >>> constraint_label(LegLength(min=0.6, max=1.4))
     'leg length in [0.6, 1.4]'
+    >>> constraint_label(LegLength(min=600, max=1400), "mm")
+    'leg length in [600, 1400] mm'
+    >>> constraint_label(LegVelocity(max=8, along_path=True), "mm")
+    'leg velocity ≤ 8 mm/s along the path'
     """
-    return c.label()
+    label = c.label()
+    dimension = _BOUND_DIMENSION.get(c.kind)
+    if not units or dimension is None:
+        return label
+    unit = units if dimension == "length" else f"{units}/s"
+    ends = [m.end() for m in _BOUND_TOKEN.finditer(label)]
+    if not ends:
+        return f"{label} ({unit})"
+    return f"{label[: ends[-1]]} {unit}{label[ends[-1] :]}"
 
 
 def _draw_outline(
@@ -645,6 +678,7 @@ def levels_figure(
     *,
     which: str | None = None,
     tolerance: float | None = None,
+    units: str | None = None,
 ) -> Figure:
     """Nested exact regions of one constraint at several bounds, as one labelled map.
 
@@ -662,6 +696,10 @@ def levels_figure(
         The bounds (``max``, ``max_deg``, or the leg-length bound ``which``).
     which : {"max", "min"}, optional
         leg_length only; default ``max`` if the constraint has one.
+    tolerance : float, optional
+        Passed to :func:`~gough_design.correct_region`.
+    units : str, optional
+        The length unit (``"mm"``): in the axis labels and the bounds.
 
     Examples
     --------
@@ -688,7 +726,7 @@ def levels_figure(
         regions.append(
             (b, changed, correct_region(dataclasses.replace(problem, constraints=cons), tolerance))
         )
-    fig, axes = _layout(problem)
+    fig, axes = _layout(problem, units)
     box = problem.plane.bounds
     cmap = colormaps["Blues"]
     handles = []
@@ -714,7 +752,7 @@ def levels_figure(
             Patch(
                 facecolor=shade,
                 edgecolor="0.15",
-                label=constraint_label(changed) + (" (empty)" if empty else ""),
+                label=constraint_label(changed, units) + (" (empty)" if empty else ""),
             )
         )
     for ax in axes:
@@ -745,6 +783,83 @@ _BASE_COLOUR = "0.25"
 _PLATFORM_COLOUR = "#D55E00"
 _LEG_COLOUR = "#0072B2"
 _PATH_COLOUR = "#009E73"
+# Rapid (G0) moves: thinner dashes in the speed's colour over a dark edge, so a
+# rapid move never reads as a cut at the same speed.
+_RAPID_DASH = (0, (3, 2))
+_RAPID_WIDTH, _RAPID_EDGE, _RAPID_EDGE_WIDTH = 1.1, "0.1", 2.5
+_CUT_WIDTH = 1.6
+# The legend's colour-map swatch: at most this many colours.
+_SWATCH_COLOURS = 6
+# The workspace figure's fixed layout (figure fractions): robot, workspace, colour bar.
+_ROBOT_PANEL = (0.0, 0.1, 0.42, 0.76)
+_ZOOM_PANEL = (0.48, 0.1, 0.36, 0.76)
+_BAR_PANEL = (0.94, 0.28, 0.013, 0.45)
+_Z_TICKS, _Z_LABELPAD = 4, 3
+
+
+def _rapid_effects() -> list[Any]:
+    from matplotlib import patheffects
+
+    return [patheffects.withStroke(linewidth=_RAPID_EDGE_WIDTH, foreground=_RAPID_EDGE)]
+
+
+def _speed_swatch(
+    values: Array, cmap: Any, norm: Any, dash: Any, width: float, label: str, edge: bool
+) -> LineCollection:
+    """A legend entry for a path coloured by speed: the colours of its speeds, in order.
+
+    A proxy artist (never drawn in the axes): :class:`_SwatchHandler` draws
+    one short segment per colour, side by side.
+    """
+    speeds = np.unique(values[np.isfinite(values)])
+    if len(speeds) > _SWATCH_COLOURS:
+        speeds = speeds[np.linspace(0, len(speeds) - 1, _SWATCH_COLOURS).round().astype(int)]
+    proxy = LineCollection(
+        [],
+        colors=[cmap(norm(float(v))) for v in speeds],
+        linestyles=[dash],
+        linewidths=width,
+        label=label,
+    )
+    if edge:
+        proxy.set_path_effects(_rapid_effects())
+    return proxy
+
+
+def _swatch_handler() -> Any:
+    from matplotlib.legend_handler import HandlerBase
+
+    class _SwatchHandler(HandlerBase):
+        """Draws a :func:`_speed_swatch` proxy as a line of its colours."""
+
+        def create_artists(  # type: ignore[override]
+            self,
+            legend: Any,
+            orig_handle: LineCollection,
+            xdescent: float,
+            ydescent: float,
+            width: float,
+            height: float,
+            fontsize: float,
+            trans: Any,
+        ) -> list[Any]:
+            colours = orig_handle.get_colors()
+            n = max(len(colours), 1)
+            x = np.linspace(-xdescent, width - xdescent, n + 1)
+            y = 0.5 * height - ydescent
+            segments = [np.array([[x[j], y], [x[j + 1], y]]) for j in range(n)]
+            swatch = LineCollection(
+                segments,
+                colors=colours,
+                linestyles=orig_handle.get_linestyle(),
+                linewidths=orig_handle.get_linewidth(),
+                path_effects=orig_handle.get_path_effects(),
+                transform=trans,
+                capstyle="butt",
+            )
+            return [swatch]
+
+    return _SwatchHandler()
 
 
 def path_runs(starts: Array, ends: Array, values: Array) -> tuple[list[Array], Array]:
@@ -877,8 +992,9 @@ def workspace_figure(
     """What was checked, in 3D: the path, the boxes and the robot at one pose.
 
     Segments are drawn as one collection coloured by their ``speed`` (a
-    colour bar gives the scale), rapid (G0) moves dashed in the same colours;
-    segments without a speed are dashed grey.
+    colour bar gives the scale; the legend's swatch shows the colours of the
+    speeds drawn), rapid (G0) moves in thinner dashes of the same colours over
+    a dark edge; segments without a speed are dashed grey.
     Boxes are wireframes.  The robot is drawn at :func:`workspace_pose`:
     base joints ``A_i = R1_i u_i``, platform joints ``B_i = C + Rot r1_i v_i``,
     and the legs between them.  The axes keep the data's proportions.
@@ -934,8 +1050,10 @@ def workspace_figure(
 
     # A fixed layout: constrained layout would draw the figure twice.
     fig = Figure(figsize=(12.0, 6.0))
-    ax: Any = fig.add_axes((0.0, 0.1, 0.47, 0.76), projection="3d")
-    zoom: Any = fig.add_axes((0.45, 0.1, 0.43, 0.76), projection="3d")
+    # The panels do not overlap: a 3D axes draws its z label beyond its right
+    # edge, and that label must not land in the next panel (or on the colour bar).
+    ax: Any = fig.add_axes(_ROBOT_PANEL, projection="3d")
+    zoom: Any = fig.add_axes(_ZOOM_PANEL, projection="3d")
     handles: list[Any] = []
     robot_pts = [A, B]
     work_pts = [C[None]]
@@ -961,26 +1079,30 @@ def workspace_figure(
             rapid = np.array([s.rapid for s in problem.segments])
             cut, fast = timed & ~rapid, timed & rapid
             drawn = None
-            dashes: list[tuple[NDArray[np.bool_], Any, str, str]] = [
-                (cut, "solid", "path", "path (colour: speed)"),
-                (fast, (0, (3, 2)), "path-rapid", "rapid moves, G0 (colour: speed)"),
+            dashes: list[tuple[NDArray[np.bool_], Any, float, str, str]] = [
+                (cut, "solid", _CUT_WIDTH, "path", "path (colour: speed)"),
+                (fast, _RAPID_DASH, _RAPID_WIDTH, "path-rapid", "rapid moves, G0 (colour: speed)"),
             ]
-            for which, dash, gid, label in dashes:
+            for which, dash, width, gid, label in dashes:
                 if not which.any():
                     continue
                 lines, values = path_runs(starts[which], ends[which], speed[which])
                 path = Line3DCollection(
-                    lines, cmap=_SPEED_CMAP, norm=norm, linewidths=1.6, linestyles=[dash], gid=gid
+                    lines, cmap=_SPEED_CMAP, norm=norm, linewidths=width, linestyles=[dash], gid=gid
                 )
                 path.set_array(values)
+                if gid == "path-rapid":
+                    path.set_path_effects(_rapid_effects())
                 zoom.add_collection3d(path)
                 drawn = drawn or path
                 handles.append(
-                    Line2D([], [], color=path.cmap(0.6), linewidth=1.6, linestyle=dash, label=label)
+                    _speed_swatch(
+                        values, path.cmap, norm, dash, width, label, edge=gid == "path-rapid"
+                    )
                 )
             assert drawn is not None
             unit = units or "length units"
-            cax = fig.add_axes((0.935, 0.28, 0.013, 0.45))
+            cax = fig.add_axes(_BAR_PANEL)
             fig.colorbar(drawn, cax=cax, label=f"speed along the path ({unit}/s)")
         if (~timed).any():
             lines, _ = path_runs(starts[~timed], ends[~timed], np.zeros(int((~timed).sum())))
@@ -1038,7 +1160,9 @@ def workspace_figure(
         equal_aspect_3d(target, np.vstack(pts))
         target.set_xlabel(f"x{unit}", fontsize=9)
         target.set_ylabel(f"y{unit}", fontsize=9)
-        target.set_zlabel(f"z{unit}", fontsize=9, labelpad=6)
+        # Few z ticks: a flat workspace (a pocket's 10 mm over 60) has a short z axis.
+        target.zaxis.set_major_locator(MaxNLocator(_Z_TICKS))
+        target.set_zlabel(f"z{unit}", fontsize=9, labelpad=_Z_LABELPAD)
         target.tick_params(labelsize=7)
     if len(set(R1v.tolist())) == 1 and len(set(r1v.tolist())) == 1:
         design = f"R1 = {R1v[0]:.4g}, r1 = {r1v[0]:.4g}"
@@ -1054,5 +1178,13 @@ def workspace_figure(
     zoom.set_title(f"the workspace checked: {what}", fontsize=9)
     head = title or problem.title or "workspace"
     fig.suptitle("\n".join(textwrap.wrap(head, width=90)), fontsize=12)
-    fig.legend(handles=handles, loc="lower center", ncols=4, fontsize=8, frameon=False)
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        ncols=4,
+        fontsize=8,
+        frameon=False,
+        handlelength=3.0,
+        handler_map={LineCollection: _swatch_handler()},
+    )
     return fig

@@ -3,7 +3,7 @@
 ::
 
     gough-design tightest PROBLEM --constraint K [--bound max|min] [--json]
-    gough-design choose   PROBLEM -o DIR [--nodes N] [--objective SPEC]
+    gough-design choose   PROBLEM -o DIR [--nodes N] [--objective SPEC] [--units NAME]
 
 :func:`levels_figure` and :func:`workspace_figure` are the figures ``plot``
 (:mod:`gough_design.cli.exact`) draws for ``--levels`` and ``--workspace``.
@@ -115,7 +115,7 @@ def run_tightest(args: argparse.Namespace) -> int:
 
 
 def choose_arguments(parser: argparse.ArgumentParser) -> None:
-    """``PROBLEM -o DIR [--nodes N] [--objective SPEC]``."""
+    """``PROBLEM -o DIR [--nodes N] [--objective SPEC] [--units NAME]``."""
     add_problem_argument(parser)
     parser.add_argument(
         "-o",
@@ -140,6 +140,11 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
         "(default: conditioning). Every objective chooses among the nodes whose margin is at "
         "least [choose] margin_floor (default 0.25) x the largest margin, about the region's "
         "inradius; best.json's 'rule' says so",
+    )
+    parser.add_argument(
+        "--units",
+        metavar="NAME",
+        help="the problem's length unit, for the figures' axis labels and colour bars (e.g. mm)",
     )
 
 
@@ -166,7 +171,7 @@ def run_choose(args: argparse.Namespace) -> int:
     with ProgressBar("choose") as bar:
         choice = choose(problem, args.nodes, objective, progress=bar)
     text = Path(args.problem).read_text(encoding="utf-8")
-    names = write_choice(choice, str(target), text)
+    names = write_choice(choice, str(target), text, args.units)
     elapsed = time.perf_counter() - started
     warn_if_cut(problem, choice.regions)
     warn_if_margin_is_the_rectangles(problem, choice)
@@ -227,14 +232,16 @@ def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
     return k, which, bounds
 
 
-def levels_figure(problem: Problem, spec: str, tolerance: float | None) -> tuple[Any, str]:
+def levels_figure(
+    problem: Problem, spec: str, tolerance: float | None, units: str | None = None
+) -> tuple[Any, str]:
     """The figure of ``plot --levels`` and a one-line summary."""
     headless()
     from ..plotting import levels_figure as draw
 
     k, which, bounds = parse_levels(spec, problem)
     try:
-        fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance)
+        fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance, units=units)
     except ProblemError as exc:
         raise UsageError("--levels", f"{exc.key}: {exc.message}") from None
     return fig, f"constraint {k} at {len(bounds)} bounds"

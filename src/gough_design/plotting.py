@@ -40,6 +40,7 @@ from .conics import polylines
 from .constraints import Constraint
 from .output import significant
 from .problem import Problem
+from .progress import Progress
 from .region import correct_region, design_curves
 from .vocabulary import BoxClass, Side
 
@@ -897,8 +898,12 @@ def path_runs(starts: Array, ends: Array, values: Array) -> tuple[list[Array], A
     return lines, values[first]
 
 
-def default_design(problem: Problem) -> tuple[list[float], list[float], bool]:
+def default_design(
+    problem: Problem, progress: Progress | None = None
+) -> tuple[list[float], list[float], bool]:
     """A design to draw: a point inside each plane's region, else the rectangle's centre.
+
+    ``progress`` is :func:`~gough_design.region.correct_region`'s (a long path).
 
     Returns
     -------
@@ -907,7 +912,7 @@ def default_design(problem: Problem) -> tuple[list[float], list[float], bool]:
     inside : bool
         Whether every value lies inside its plane's correct region.
     """
-    regions = correct_region(problem)
+    regions = correct_region(problem, progress=progress)
     x0, y0, x1, y1 = problem.plane.bounds
     legs = problem.robot.legs
     R1, r1 = [0.5 * (x0 + x1)] * legs, [0.5 * (y0 + y1)] * legs
@@ -988,6 +993,7 @@ def workspace_figure(
     pose: int | None = None,
     units: str | None = None,
     title: str | None = None,
+    progress: Progress | None = None,
 ) -> Figure:
     """What was checked, in 3D: the path, the boxes and the robot at one pose.
 
@@ -1011,6 +1017,8 @@ def workspace_figure(
         Length unit for the axis labels (``"mm"``); default ``"length units"``.
     title : str, optional
         Default: the problem's title, else ``"workspace"``.
+    progress : callable, optional
+        Told how the region of the default design goes (a long path).
 
     Raises
     ------
@@ -1033,7 +1041,7 @@ def workspace_figure(
     legs = problem.robot.legs
     inside: bool | None = None
     if R1 is None or r1 is None:
-        dR1, dr1, inside = default_design(problem)
+        dR1, dr1, inside = default_design(problem, progress)
         R1 = dR1 if R1 is None else R1
         r1 = dr1 if r1 is None else r1
     R1v, r1v = _per_leg(R1, legs, "R1"), _per_leg(r1, legs, "r1")

@@ -272,7 +272,10 @@ def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, s
         raise UsageError(
             "--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}"
         )
-    fig = draw(problem, design[0], design[1], pose=args.pose, units=args.units)
+    from ..progress import ProgressBar
+
+    with ProgressBar("region") as bar:  # the default design is inside the region
+        fig = draw(problem, design[0], design[1], pose=args.pose, units=args.units, progress=bar)
     n = len(problem.segments) + len(problem.boxes)
     return fig, f"workspace: {n} pieces"
 

@@ -166,8 +166,8 @@ def area_problems(
     """Property 3: the area against a grid of the reference's verdicts.
 
     Cells the region's boundary cuts (and cells whose centre the reference
-    cannot decide, or where it decides a second point otherwise) may go
-    either way; every other cell is wholly in or out
+    cannot decide, or where it decides a second point or a corner otherwise)
+    may go either way; every other cell is wholly in or out
     of a correct region, and its centre tells which.
     """
     x0, y0, x1, y1 = problem.plane.bounds
@@ -179,12 +179,22 @@ def area_problems(
     # boundary crosses the cell, which is then not sure (a centre may lie on
     # a feasible set of zero area, such as a line where a leg vector vanishes).
     other = ref.slack(problem, key, gx + 0.3 * hx, gy + 0.2 * hy)
+    # And its corners: a band thinner than a cell along its diagonal (a
+    # sliver the answer may leave out) holds the centre and the second point.
+    corners = [
+        ref.slack(problem, key, gx + sx * 0.5 * hx, gy + sy * 0.5 * hy)
+        for sx in (-1, 1)
+        for sy in (-1, 1)
+    ]
     half = 0.5 * math.hypot(hx, hy) + 2 * tol
     if region.is_empty:
         cut = np.zeros(gx.shape, bool)
     else:
         cut = shapely.distance(region.boundary, shapely.points(gx, gy)) <= half
-    unsure = cut | (np.abs(margin) <= NEAR) | ((margin <= 0) != (other <= 0))
+    differs = (margin <= 0) != (other <= 0)
+    for corner in corners:
+        differs |= (margin <= 0) != (corner <= 0)
+    unsure = cut | (np.abs(margin) <= NEAR) | differs
     estimate = np.count_nonzero((margin <= 0) & ~unsure) * hx * hy
     slack = np.count_nonzero(unsure) * hx * hy
     out = []
@@ -481,3 +491,25 @@ def test_known_defect_examples(name: str) -> None:
     problem = build()
     problems = judge(problem, share, seed=1, points=60, reference_points=6, area=not problem.boxes)
     assert not problems, report(problems)
+
+
+def test_a_band_thinner_than_a_cell_along_its_diagonal() -> None:
+    """Found by the thorough profile: the reference grid must see such a band cut its cells.
+
+    Three identical legs, one point, ``|R1 - r1| <= 0.0548`` for the third:
+    a band 0.077 wide across the diagonal cells of a 16 x 16 grid; at 1 % of
+    the diagonal (0.042) it is a sliver the answer leaves out.  The cells'
+    centres and second points all lie in it: only the corners show the
+    boundary crosses them.  A wrong area is still caught.
+    """
+    p = Problem(
+        Robot(np.array([[1.0, 0.0, 0.0]] * 3), np.array([[1.0, 0.0, 0.0]] * 3)),
+        DesignPlane((0.0, 3.0), (0.0, 3.0)),
+        (Segment([0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], euler_seq="xyx"),),
+        constraints=(LegVelocity([0.5, 0.5, 0.0546875], [[1.0, 0.0, 0.0]]),),
+    )
+    assert judge(p, 0.01, 0, points=30, reference_points=10, cells=16) == []
+    assert correct_region(p)[None].area == pytest.approx(0.3256, abs=1e-3)  # finely: the band
+    tol = tolerance_of(p, 1e-6)
+    wrong = shapely.box(0.0, 0.0, 3.0, 3.0)
+    assert area_problems(p, None, wrong, tol, cells=16)

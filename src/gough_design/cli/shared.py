@@ -246,7 +246,7 @@ def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) ->
         return
     cut = cut_edges(problem, regions)
     if cut:
-        found = sorted({e for edges in cut.values() for e in edges})
+        found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
         at = found[0] if len(found) == 1 else ", ".join(found[:-1]) + " and " + found[-1]
         which = (
             "the region"

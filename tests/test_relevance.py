@@ -270,17 +270,22 @@ def test_check_on_many_pieces_reports_what_the_whole_loop_reports(monkeypatch) -
     )
 
 
+def walk_150() -> Problem:
+    """A 150-segment walk with the demo's robot, one velocity and leg lengths."""
+    pts, euler = smooth_walk(150, seed=5)
+    return dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(150)),
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+    )
+
+
 def test_one_designs_worst_pieces_give_the_whole_verdict() -> None:
     """``at_design``: the pointwise verdict on the design's worst pieces is the brute force's."""
     from gough_design.region import feasible
 
     n = 150
-    pts, euler = smooth_walk(n, seed=5)
-    problem = dataclasses.replace(
-        fx.demo(),
-        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
-        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
-    )
+    problem = walk_150()
     rng = np.random.default_rng(8)
     R1, r1 = rng.uniform(0, 2, 300), rng.uniform(0, 2, 300)
     truth = grid_verdict(problem, R1, r1)
@@ -297,14 +302,7 @@ def test_the_rectangle_cut_warning_on_a_long_path() -> None:
     from gough_design.edges import rectangle_cuts
     from gough_design.problem import DesignPlane
 
-    n = 150
-    pts, euler = smooth_walk(n, seed=5)
-    whole = dataclasses.replace(
-        fx.demo(),
-        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
-        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
-        plane=DesignPlane((-3.0, 3.0), (-3.0, 3.0)),
-    )
+    whole = dataclasses.replace(walk_150(), plane=DesignPlane((-3.0, 3.0), (-3.0, 3.0)))
     region = correct_region(whole)[None]
     x0, y0, x1, y1 = region.bounds
     assert -3 < x0 and -3 < y0 and x1 < 3 and y1 < 3  # the lengths bound it inside

@@ -91,7 +91,7 @@ _DEPTH = 7
 #: the region of the first pass a random walk's pieces are proved on 0.4 %
 #: of the root cells, 10-45 % at level 1, 70-80 % at 2.  Measured (pairs):
 #: fewer at level 1 than at 0 on a 1500- and a 10^4-segment walk and a
-#: 10^4-move job (-12 %, -20 %, -16 %), more on the pocket program (+23 %,
+#: 10^4-move job (-12 %, -20 %, -12 %), more on the pocket program (+23 %,
 #: its groups prove well at level 0); learning the level as a pass goes
 #: doubled the job's pairs (the first pieces do not tell about the rest).
 _START = 1

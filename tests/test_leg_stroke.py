@@ -22,6 +22,7 @@ from fixtures import problems
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
+from test_cli import assert_one_line_error, run
 
 from gough_design import (
     Box,
@@ -38,7 +39,6 @@ from gough_design import (
     parse_problem,
 )
 from gough_design.certify import pave, verify
-from gough_design.cli import main
 from gough_design.constraints.leg_stroke import LegStroke
 
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "stroke.toml"
@@ -84,20 +84,6 @@ def _range_problem(bound: float = 0.25) -> Problem:
         ),
         constraints=(LegStroke(bound),),
     )
-
-
-def run(capsys: pytest.CaptureFixture[str], *argv: str | Path) -> tuple[int, str, str]:
-    status = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_one_line_error(err: str, *needles: str) -> None:
-    lines = err.splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("gough-design: error: ") and "Traceback" not in err
-    for needle in needles:
-        assert needle in lines[0], err
 
 
 # --- dense sampling (the test's own truth) ------------------------------------------------

@@ -64,6 +64,16 @@ class Moves:
         Whether the move is a G0 (always False for CSV).
     label : str
         The file's name as the user wrote it: move k is named ``f"{label}:{lines[k]}"``.
+    start_quat, end_quat : (n, 4) arrays or None
+        The tool's orientation in the file's frame at each end of each move,
+        as unit quaternions in SciPy's scalar-last order (CSV ``roll pitch
+        yaw`` or ``qx qy qz qw`` columns, G-code A B C words); None when the
+        file carries no orientation (every move at the trajectory's own).
+    durations : (n,) array or None
+        Each move's duration in seconds (NaN where the file gives none);
+        None when the reader does not give durations.  With orientations,
+        the move's twist is ``v = (C_k - C_{k-1}) / dt`` and ``omega =
+        rotvec(Rot_k Rot_{k-1}^-1) / dt``.
     """
 
     starts: Array
@@ -72,6 +82,9 @@ class Moves:
     lines: NDArray[np.int64]
     rapid: NDArray[np.bool_]
     label: str
+    start_quat: Array | None = None
+    end_quat: Array | None = None
+    durations: Array | None = None
 
     def __len__(self) -> int:
         return int(len(self.lines))

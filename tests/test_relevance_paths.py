@@ -419,3 +419,28 @@ def test_a_long_path_reports_its_progress() -> None:
     assert any("exact region" in text for _, text in seen)
     assert not region[None].is_empty
     _same(region[None], correct_region(problem)[None], resolve_tolerance(problem, None))
+
+
+def test_a_long_path_whose_one_binding_move_the_first_sample_skips() -> None:
+    """More than 1,024 moves: the first pass tests a sample; the one fast move lies between.
+
+    The audit's case: a single fast plunge among slow moves, path velocity
+    only.  A pass that proved nothing of the unsampled moves must not end
+    the loop with the whole rectangle.
+    """
+    n = 1025  # the first pass samples every second move; move 513 is not among them
+    pts, euler = smooth_walk(n, seed=11)
+    speeds: list[float | None] = [0.02] * n
+    speeds[513] = 0.5
+    segments = tuple(
+        Segment(pts[k], pts[k + 1], euler[k], name=f"p.nc:{k + 1}", speed=speeds[k])
+        for k in range(n)
+    )
+    problem = dataclasses.replace(
+        fx.demo(), segments=segments, constraints=(LegVelocity(0.32, [], along_path=True),)
+    )
+    region = correct_region(problem)[None]
+    R1, r1 = cell_centres(problem, 100)
+    truth = path_grid_verdict(problem, R1, r1)
+    assert 0.05 < 1 - truth.mean() < 0.95  # the fast move cuts the plane, not all of it
+    assert_matches_grid(problem, region, R1, r1, truth, resolve_tolerance(problem, None))

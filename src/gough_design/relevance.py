@@ -1137,6 +1137,7 @@ def filtered_region(
     while True:
         step += 1
         added = False
+        sampled = False  # a pass that tested only a sample proves nothing of the rest
         cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
         for k, leg in enumerate(legs):
             if not len(open_[leg]) or not tests[leg]:
@@ -1148,6 +1149,7 @@ def filtered_region(
                 # a sample of the path seeds the working set, the next
                 # passes test every piece.
                 candidates = candidates[:: -(-len(candidates) // _SEED)]
+                sampled = True
             lo, hi = _pass_share(step)
             say(
                 lo + (hi - lo) * k / (len(legs) + 1),
@@ -1176,6 +1178,8 @@ def filtered_region(
             still = np.setdiff1d(open_[leg], proved)
             open_[leg] = np.setdiff1d(still, working[leg])
         if not added:
+            if sampled:
+                continue  # the next pass tests every piece still open
             return region
         for leg in legs:
             if not len(working[leg]):

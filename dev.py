@@ -3,7 +3,9 @@
 
     python3 dev.py demo     set up .venv if needed, run the demo
     python3 dev.py run ...  set up .venv if needed, run gough-design with these arguments
-    python3 dev.py test     set up .venv if needed, run the whole test suite
+    python3 dev.py test     set up .venv if needed, run the test suite (tests marked slow left out)
+    python3 dev.py test-all the same with the slow tests
+    python3 dev.py thorough every test, hypothesis in its thorough profile (a long random hunt)
     python3 dev.py bench    set up .venv if needed, run the benchmarks
     python3 dev.py lint     ruff check, ruff format --check, mypy (strict) on the package
 
@@ -74,6 +76,10 @@ def main(argv: list[str]) -> int:
     if job == "test":
         setup()
         return run(PY, "-m", "pytest", *rest)
+    if job in ("test-all", "thorough"):
+        setup()
+        env = dict(os.environ, HYPOTHESIS_PROFILE="thorough") if job == "thorough" else None
+        return subprocess.call([str(PY), "-m", "pytest", "-m", "", *rest], cwd=ROOT, env=env)
     if job == "bench":
         setup("dev,bench")
         status = 0

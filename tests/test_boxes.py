@@ -49,6 +49,7 @@ def edges_only(problem: Problem) -> Problem:
     return dataclasses.replace(problem, segments=tuple(segments), boxes=())
 
 
+@pytest.mark.slow
 def test_edges_only_answer_accepts_too_fast_designs() -> None:
     problem = fx.box_face_trap()
     edges = edges_only(problem)
@@ -115,6 +116,7 @@ def test_box_with_joint_angle_bound() -> None:
     assert_matches_reference(problem, seed=3, points=120, boundary=12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("flat", [(2,), (0, 1), (0, 1, 2)])
 def test_flat_boxes_are_the_lower_dimensional_workspaces(flat: tuple[int, ...]) -> None:
     # A box with zero sides is a rectangle, a segment or a point: the segment
@@ -136,6 +138,7 @@ def test_flat_boxes_are_the_lower_dimensional_workspaces(flat: tuple[int, ...]) 
 
 # A box costs the reference ~1 s per example: no shrinking (minutes), the
 # failing example is reported as found.
+@pytest.mark.slow
 @settings(max_examples=6, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(
     fx.problems(kinds=("leg_velocity",), boxes="only", max_legs=2),
@@ -147,6 +150,7 @@ def test_random_box_velocity_problems_match_reference(problem: Problem, seed: in
 
 # A box costs the reference ~1 s per example: no shrinking (minutes), the
 # failing example is reported as found.
+@pytest.mark.slow
 @settings(max_examples=6, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(
     fx.problems(kinds=("leg_length", "joint_angle"), boxes="only", max_legs=2),

@@ -175,6 +175,7 @@ def test_objectives() -> None:
         choose(demo_problem(), nodes=50, objective="accuracy")
 
 
+@pytest.mark.slow
 def test_choose_cli_writes_every_file(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "demo.toml"
     path.write_text(
@@ -591,6 +592,7 @@ def test_an_empty_region_points_at_tightest(tmp_path, capsys: pytest.CaptureFixt
     assert "\n" not in err and "tightest" in err and "empty" in err
 
 
+@pytest.mark.slow
 def test_a_margin_set_by_a_cutting_edge_is_warned(
     tmp_path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -616,6 +618,7 @@ def test_a_margin_set_by_a_cutting_edge_is_warned(
     assert "warning" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_choose_units_in_every_figure_end_to_end(tmp_path, monkeypatch) -> None:
     """``choose --units mm``: the figures it renders name mm (lengths) and mm/s (speeds)."""
     from gough_design import report

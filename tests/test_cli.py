@@ -534,6 +534,7 @@ def test_a_registered_command_runs(
 SCRIPT = Path(sys.executable).with_name("gough-design")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "launcher",
     [

@@ -104,7 +104,7 @@ def test_mypy_is_strict_on_the_package() -> None:
 
 @pytest.mark.parametrize(("fail", "want"), [("", 0), ("test", 1), ("lint", 1)])
 def test_ci_runs_the_tests_and_the_linters(tmp_path: Path, fail: str, want: int) -> None:
-    """.ci/run calls ``dev.py test`` and ``dev.py lint``, both, and fails if either does."""
+    """.ci/run calls dev.py test, dev.py lint and the slow tests, all; fails if any does."""
     import os
     import shutil
     import subprocess
@@ -119,4 +119,4 @@ def test_ci_runs_the_tests_and_the_linters(tmp_path: Path, fail: str, want: int)
     env.update(LOG=str(log), FAIL=fail)
     done = subprocess.run([bash, str(ROOT / ".ci" / "run")], env=env, check=False)
     assert done.returncode == want
-    assert log.read_text().splitlines() == ["dev.py test", "dev.py lint"]
+    assert log.read_text().splitlines() == ["dev.py test", "dev.py lint", "dev.py test -m slow"]

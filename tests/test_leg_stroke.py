@@ -431,10 +431,12 @@ def test_reshift_bounds_the_change_of_shift() -> None:
         assert np.all(sigma * (h_old - h_new) <= bound[None])
 
 
+@pytest.mark.slow
 def test_pave_segments() -> None:
     _assert_paving(_segments_problem(0.35), 1 / 32)
 
 
+@pytest.mark.slow
 def test_pave_boxes_and_per_leg_planes() -> None:
     _assert_paving(_box_problem(0.3), 1 / 16)
     _assert_paving(_segments_problem(0.45, TRIPOD_PER_LEG), 1 / 16)
@@ -612,6 +614,7 @@ def test_commands_needing_a_region_refuse(
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "make",
     [lambda: _segments_problem(0.35), lambda: _segments_problem(0.5, TRIPOD_PER_LEG)],

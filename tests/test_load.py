@@ -804,6 +804,7 @@ def test_fast_reader_leaves_the_edges_of_toml_to_tomllib(text: str) -> None:
     assert verdict(0) == reference
 
 
+@pytest.mark.slow
 def test_a_long_file_reads_as_with_tomllib(tmp_path: Path) -> None:
     """Over the size limit (rtoml reads it) the problem is the one tomllib's values give."""
     import sys

@@ -99,6 +99,7 @@ def test_worst_case_path_only_without_moving_segment() -> None:
     assert out.shape == (3, 6) and not out.any()
 
 
+@pytest.mark.slow
 def test_tightest_with_path_velocities_not_beaten_by_a_grid() -> None:
     velocities = GLOBAL
     problem = _problem(velocities)
@@ -121,6 +122,7 @@ def test_tightest_with_path_velocities_not_beaten_by_a_grid() -> None:
     assert s == pytest.approx(bound, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_pocket_tightest_and_choose_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     pocket = str(EXAMPLES / "pocket.toml")
     assert main(["tightest", pocket, "--constraint", "1"]) == 0

@@ -123,6 +123,7 @@ def test_bound_equal_to_the_speed() -> None:
     assert pave(p, 0.25).area(None, "inner") == 4.0
 
 
+@pytest.mark.slow
 def test_ranges_and_twists_agree_with_verify() -> None:
     """Designs of inner boxes verify feasible, of outer boxes infeasible."""
     from test_verify import _ranged_problem

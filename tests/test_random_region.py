@@ -255,6 +255,7 @@ heavy = settings(
 shares = st.sampled_from(SHARES)
 
 
+@pytest.mark.slow
 @given(S.wide_problems(boxes="none"), shares, seeds)
 def test_segment_problems(problem: Problem, share: float | None, seed: int) -> None:
     problems = judge(problem, share, seed, points=30, reference_points=10, cells=16)

@@ -28,7 +28,17 @@ from gough_design import (
 # --- hand-made problems ------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", sorted(fx.HAND_MADE))
+#: The hand-made problems whose reference takes more than a few seconds.
+SLOW_HAND_MADE = {"boxes_velocity"}
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.slow) if n in SLOW_HAND_MADE else n
+        for n in sorted(fx.HAND_MADE)
+    ],
+)
 def test_hand_made_problem_matches_reference(name: str) -> None:
     problem = fx.HAND_MADE[name]()
     heavy = bool(problem.boxes) or problem.robot.legs > 3

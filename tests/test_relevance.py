@@ -14,6 +14,7 @@ from typing import Any
 
 import fixtures as fx
 import numpy as np
+import pytest
 import shapely
 from hypothesis import given
 from hypothesis import strategies as st
@@ -92,6 +93,7 @@ def grid_verdict(problem: Problem, R1: Array, r1: Array) -> NDArray[np.bool_]:
     return ok
 
 
+@pytest.mark.slow
 def test_long_path_matches_a_brute_force_grid() -> None:
     n = 400
     pts, euler = smooth_walk(n, seed=3)
@@ -297,6 +299,7 @@ def test_one_designs_worst_pieces_give_the_whole_verdict() -> None:
         assert feasible(seen, legs, np.array([x]), np.array([y]))[0] == want
 
 
+@pytest.mark.slow
 def test_the_rectangle_cut_warning_on_a_long_path() -> None:
     """A long path's region cut by the rectangle is named; inside a larger one it is not."""
     from gough_design.edges import rectangle_cuts

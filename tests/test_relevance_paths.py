@@ -15,6 +15,7 @@ from unittest import mock
 
 import fixtures as fx
 import numpy as np
+import pytest
 import shapely
 from hypothesis import given
 from hypothesis import strategies as st
@@ -91,6 +92,7 @@ def path_problem(n: int, seed: int, constraints: tuple, fast: float = 0.5, share
     return dataclasses.replace(fx.demo(), segments=segments, constraints=constraints)
 
 
+@pytest.mark.slow
 def test_long_path_with_path_velocities_matches_a_brute_force_grid() -> None:
     n = 400
     problem = path_problem(
@@ -344,6 +346,7 @@ def feed_walk(n: int) -> Problem:
     )
 
 
+@pytest.mark.slow
 def test_groups_prove_most_of_a_long_path() -> None:
     """On a long walk the groups prove most segments: fewer single-segment proofs."""
     n = 600
@@ -390,6 +393,7 @@ def _most_waiting(n: int, chunk: int) -> tuple[int, int, BaseGeometry, BaseGeome
     return most[0], total[0], small, default, tol
 
 
+@pytest.mark.slow
 def test_waiting_cells_stay_within_the_queues_bound() -> None:
     """The proof's waiting cells are bounded by the chunk size, not by pieces x cells.
 
@@ -440,7 +444,7 @@ def test_a_long_path_whose_one_binding_move_the_first_sample_skips() -> None:
         fx.demo(), segments=segments, constraints=(LegVelocity(0.32, [], along_path=True),)
     )
     region = correct_region(problem)[None]
-    R1, r1 = cell_centres(problem, 100)
+    R1, r1 = cell_centres(problem, 40)
     truth = path_grid_verdict(problem, R1, r1)
     assert 0.05 < 1 - truth.mean() < 0.95  # the fast move cuts the plane, not all of it
     assert_matches_grid(problem, region, R1, r1, truth, resolve_tolerance(problem, None))

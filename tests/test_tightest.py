@@ -58,6 +58,7 @@ def _brute(problem: Problem, n: int = 161, samples: int = 401) -> tuple[Array, A
 Array = np.ndarray
 
 
+@pytest.mark.slow
 def test_tightest_speed_matches_a_brute_force_scan() -> None:
     p = _small()
     answer = tightest(p, 1)
@@ -78,6 +79,7 @@ def test_tightest_speed_matches_a_brute_force_scan() -> None:
     assert check(tightened, d["R1"], d["r1"])["feasible"]
 
 
+@pytest.mark.slow
 def test_tightest_length_max_and_min() -> None:
     p = _small()
     R1, r1, speed, longest = _brute(p)
@@ -101,6 +103,7 @@ def test_tightest_length_max_and_min() -> None:
     assert answer["bound"] - best < 2e-2
 
 
+@pytest.mark.slow
 def test_tightest_joint_angle_per_leg_planes() -> None:
     p = dataclasses.replace(
         _small(),

@@ -68,6 +68,8 @@ _TRAJECTORY = {
     "euler_range_deg",
     "rapid_speed",
     "arc_tolerance",
+    "home",
+    "rotary_seq",
 }
 
 _T = TypeVar("_T")
@@ -476,6 +478,12 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     )
     key = f"{where}.arc_tolerance"
     tol = require_positive(_number(t.get("arc_tolerance", 0.01), key), key)
+    home = _numbers(t["home"], f"{where}.home", length=3) if "home" in t else None
+    rotary_seq = t.get("rotary_seq", "xyz")
+    if not (isinstance(rotary_seq, str) and re.fullmatch(r"[xyz]{3}|[XYZ]{3}", rotary_seq)):
+        raise ProblemError(
+            f"{where}.rotary_seq", 'expected three of x, y, z (or of X, Y, Z), e.g. "xyz"'
+        )
     # Validate the orientation once, through a segment of this orientation.
     probe = _build(
         lambda: Segment(
@@ -499,7 +507,9 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         )
         raise ProblemError(f"{where}.file", f"cannot read {str(path)!r}: {why}")
     try:
-        moves = read_path(path, file, arc_tolerance=tol, scale=scale)
+        moves = read_path(
+            path, file, arc_tolerance=tol, scale=scale, rotary_seq=rotary_seq, home=home
+        )
     except OSError as exc:
         raise ProblemError(
             f"{where}.file", f"cannot read {str(path)!r}: {exc.strerror or exc}"

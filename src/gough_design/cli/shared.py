@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +30,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 from .. import _interrupt
 from ..argtypes import numbers, positive_number
 from ..errors import GoughDesignError, OutputError, ProblemError, UsageError
+from ..gcode import GcodeWarning
 from ..load import load_problem
 from ..output import json_text, write_json
 from ..problem import Planes, Problem
@@ -136,8 +138,20 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace) -> Problem:
-    """The problem named by ``args.problem``."""
-    return load_problem(args.problem)
+    """The problem named by ``args.problem``; a reader's assumptions as one warning line each.
+
+    The warnings (:class:`~gough_design.gcode.GcodeWarning`) are printed only
+    once the problem has loaded: bad input stays one line.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GcodeWarning)
+        problem = load_problem(args.problem)
+    for w in caught:
+        if issubclass(w.category, GcodeWarning):
+            print(f"{PROG}: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return problem
 
 
 def design(

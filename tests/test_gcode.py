@@ -600,3 +600,81 @@ def test_trajectory_home_and_rotary_seq_keys(tmp_path: Path) -> None:
     with pytest.raises(ProblemError) as info:
         load_problem(path)
     assert info.value.key == "p.ngc:3" and "home" in info.value.message
+
+
+# --- LinuxCNC's example programs (tests/data/linuxcnc, read by hand) -----------------------
+
+LINUXCNC = Path(__file__).parent / "data" / "linuxcnc"
+
+
+def example(name: str, **kw):  # noqa: ANN003, ANN201 - a Moves
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", GcodeWarning)
+        return read_path(LINUXCNC / name, name, **kw)
+
+
+def test_linuxcnc_b_index() -> None:
+    m = example("b-index.ngc")
+    inch = 25.4
+    # g1x1f70, g0x2, b45, x3, b90, x2, b0, x1 (g0b0 and g0x0y0z0 do not move).
+    np.testing.assert_allclose(m.ends[:, 0] / inch, [1, 2, 2, 3, 3, 2, 2, 1])
+    assert m.lines.tolist() == [6, 7, 8, 9, 10, 11, 12, 13]
+    b = [0, 0, 45, 45, 90, 90, 0, 0]
+    np.testing.assert_allclose(
+        m.end_quat,
+        Rotation.from_euler("xyz", [[0, v, 0] for v in b], degrees=True).as_quat(),
+        atol=1e-12,
+    )
+    assert m.durations[0] == pytest.approx(60 / 70)  # 1 in at 70 in/min
+    assert m.rapid.tolist() == [False] + [True] * 7
+
+
+def test_linuxcnc_skeleton() -> None:
+    m = example("skeleton.ngc")
+    inch = 25.4
+    # N0090 G0 X1 Y1, N0100 Z0.25 (N0110 repeats it), N0130 G53 G0 Z0, N0140 X0 Y0.
+    np.testing.assert_allclose(
+        m.ends / inch, [[1, 1, 0], [1, 1, 0.25], [1, 1, 0], [0, 0, 0]], atol=1e-12
+    )
+    assert m.lines.tolist() == [12, 13, 16, 17]
+
+
+def test_linuxcnc_daisy() -> None:
+    text = (LINUXCNC / "daisy.ngc").read_text()
+    calls = [line for line in text.splitlines() if line.startswith("O200 call")]
+    # Each O200 call is one G93 move with F = 60/#1: 1/F minutes = #1 seconds,
+    # #1 the call's first argument; then the closing G0 to the origin.
+    lengths = [float(line.split("[")[1].split("]")[0]) for line in calls]
+    m = example("daisy.ngc")
+    assert len(m) == len(calls) + 1
+    np.testing.assert_allclose(m.durations[:-1], lengths)
+    assert math.isnan(m.durations[-1]) and m.ends[-1].tolist() == [0, 0, 0]
+    # The first note: O200 call [1] [#107] [#100/2.0] [#104/2.0] [0] with the axis
+    # scales 6400 6400 8000 80: X = #107 / 6400 in, Y = #100 / 2 / 6400, Z = #104 / 2 / 8000.
+    g = 440 * 1.781797
+    first = np.array([g * 1.498307 / 6400, g / 2 / 6400, g * 1.259921 / 2 / 8000]) * 25.4
+    np.testing.assert_allclose(m.ends[0], first, rtol=1e-12)
+
+
+def test_linuxcnc_arcspiral() -> None:
+    text = (LINUXCNC / "arcspiral.ngc").read_text().splitlines()
+    arcs = [s for s in text if s.startswith(("g2 r", "r"))]
+    # With arc_tolerance above every diameter each arc is one chord: g0z1,
+    # g0 x1.72 y-1.01, g1z-.1, the arcs (g1 to the same point does not move), g0z1.
+    m = example("arcspiral.ngc", arc_tolerance=100.0)
+    assert len(m) == 3 + len(arcs) + 1
+    last = arcs[-1].split()
+    x, y = float(last[1][1:]), float(last[2][1:])
+    np.testing.assert_allclose(m.ends[-2], [x * 25.4, y * 25.4, -0.1 * 25.4], atol=1e-12)
+    np.testing.assert_allclose(m.ends[-1], [x * 25.4, y * 25.4, 25.4], atol=1e-12)
+
+
+def test_linuxcnc_cone_is_refused_where_it_moves_w() -> None:
+    text = (LINUXCNC / "cone.ngc").read_text().splitlines()
+    line = next(k for k, s in enumerate(text, start=1) if "w100" in s)
+    with pytest.raises(ProblemError) as info:
+        example("cone.ngc", home=[0.0, 0.0, 0.0])
+    assert info.value.key == f"cone.ngc:{line}" and "W axis" in info.value.message
+    with pytest.raises(ProblemError) as info:
+        example("cone.ngc")
+    assert info.value.key == "cone.ngc:2" and "home" in info.value.message

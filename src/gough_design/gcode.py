@@ -80,7 +80,10 @@ _PECK = {False: 1.0, True: 0.050}
 
 _NAN = math.nan
 _SIMPLE = frozenset("XYZABCF")
-_G01 = {"0": 0.0, "00": 0.0, "1": 10.0, "01": 10.0, "0.": 0.0, "1.": 10.0, "0.0": 0.0, "1.0": 10.0}
+_V = r"([-+]?(?:\d+\.?\d*|\.\d+))"
+_CANON = re.compile(
+    r"(?:N\d+)?(?:G(0?[01](?:\.0?)?)(?![\d.]))?" + "".join(f"(?:{c}{_V})?" for c in "XYZABCF")
+)
 _INDEX = {c: k for k, c in enumerate("XYZABC")}
 
 
@@ -310,10 +313,29 @@ def _parse(body: str) -> _Line | tuple[float | None, dict[str, float]]:
     tuple (its G0/G1 as 0 or 10, or None; its words): the common case, run
     by :meth:`_Interp.simple` when the motion mode is G0 or G1.
     """
+    m = _CANON.fullmatch(body)
+    if m is not None:  # the order CAM systems post: G1 X Y Z A B C F
+        gw, x, y, z, a, b, c, f = m.groups()
+        w: dict[str, float] = {}
+        if x is not None:
+            w["X"] = float(x)
+        if y is not None:
+            w["Y"] = float(y)
+        if z is not None:
+            w["Z"] = float(z)
+        if a is not None:
+            w["A"] = float(a)
+        if b is not None:
+            w["B"] = float(b)
+        if c is not None:
+            w["C"] = float(c)
+        if f is not None:
+            w["F"] = float(f)
+        return (None if gw is None else 10.0 * float(gw), w)
     line = _Line()
     pairs = _WORD.findall(body)
     g: float | None = None
-    w: dict[str, float] = {}
+    w = {}
     size = 0
     simple = True
     for c, v in pairs:
@@ -322,8 +344,8 @@ def _parse(body: str) -> _Line | tuple[float | None, dict[str, float]]:
             continue
         if c in _SIMPLE and c not in w:
             w[c] = float(v)
-        elif c == "G" and g is None and v in _G01:
-            g = _G01[v]
+        elif c == "G" and g is None and float(v) in (0.0, 1.0):
+            g = 10.0 * float(v)
         elif c != "N":
             simple = False
     if size == len(body):  # letter-number words only
@@ -747,6 +769,7 @@ class _Interp:
     # -- running ------------------------------------------------------------------------
     def run(self) -> None:
         src = self.src
+        parsed = self.parsed
         n = len(src)
         first = next((k for k in range(n) if src[k].strip()), n)
         percent = first < n and src[first].strip() == "%"
@@ -760,16 +783,20 @@ class _Interp:
                 )
             self.number = k + 1
             try:
-                got = self.parsed[k]
+                got = parsed[k]
                 if got is None:
-                    body = self.code(k)
+                    raw = src[k]
+                    if "(" in raw or ")" in raw or not raw.isascii() or "/" in raw:
+                        body = self.code(k)
+                    else:
+                        body = raw.split(";", 1)[0].translate(_SPACE).upper()
                     if not body:
                         k += 1
                         continue
                     if body == "%":
                         return  # the closing '%': nothing after it is read
                     got = _parse(body)
-                    self.parsed[k] = got
+                    parsed[k] = got
                 if got.__class__ is tuple:
                     g, w = got
                     if (self.motion if g is None else g) in (0, 10):

@@ -678,3 +678,14 @@ def test_linuxcnc_cone_is_refused_where_it_moves_w() -> None:
     with pytest.raises(ProblemError) as info:
         example("cone.ngc")
     assert info.value.key == "cone.ngc:2" and "home" in info.value.message
+
+
+def test_turning_programs_are_refused_until_orientations_are_applied(tmp_path: Path) -> None:
+    # load.py does not apply the orientations of trajectory.Moves yet: a program
+    # whose A B C words turn the tool is bad input, not a constant orientation.
+    path = problem(tmp_path, "G21\nG0 X10 A0\nG1 X20 B5 F600\n")
+    with pytest.raises(ProblemError) as info:
+        load_problem(path)
+    assert info.value.key == "trajectory[1].file" and "p.ngc:3" in info.value.message
+    path = problem(tmp_path, "G21\nG0 X10 A0 B0 C0\nG1 X20 F600\n")
+    assert len(load_problem(path).segments) == 2

@@ -522,6 +522,16 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         raise
     if not len(moves):
         raise ProblemError(f"{where}.file", "the file has no moves")
+    turns = [q for q in (moves.start_quat, moves.end_quat) if q is not None]
+    if any(not np.allclose(np.abs(q[:, 3]), 1.0, rtol=0.0, atol=1e-12) for q in turns):
+        # Read (trajectory.Moves carries them) but not applied here yet: constant
+        # orientation segments would misread a 5-axis program without a word.
+        k = next(k for q in turns for k in range(len(q)) if abs(abs(q[k, 3]) - 1.0) > 1e-12)
+        raise ProblemError(
+            f"{where}.file",
+            f"{moves.name(k)}: the A/B/C words turn the tool; orientations along a "
+            "G-code path are not applied by this version",
+        )
     shift = np.asarray(origin) - probe.rotation @ np.asarray(offset)
     starts = shift + scale * moves.starts
     ends = shift + scale * moves.ends

@@ -448,7 +448,7 @@ def test_parameters() -> None:
     )
     assert m.ends.tolist() == [[10, 7, 8], [1, 3, 1], [1, 0, 1]]
     refused("G0 X#<nope>\n", 1, "not defined")
-    refused("#5400 = 1\n", 1, "out of range")
+    refused("#5602 = 1\n", 1, "out of range")  # LinuxCNC: #1 to #5601
     refused("G0 X[1/0]\n", 1, "division by zero")
     refused("G0 X[SQRT[-1]]\n", 1, "SQRT")
 
@@ -689,3 +689,28 @@ def test_turning_programs_are_refused_until_orientations_are_applied(tmp_path: P
     assert info.value.key == "trajectory[1].file" and "p.ngc:3" in info.value.message
     path = problem(tmp_path, "G21\nG0 X10 A0 B0 C0\nG1 X20 F600\n")
     assert len(load_problem(path).segments) == 2
+
+
+def test_coordinate_systems_set_by_g10() -> None:
+    m = read(
+        "G10 L2 P1 X10 Y20\n"  # G54 (active) offsets: X10 Y20
+        "G0 X1 Y1\n"  # machine (11, 21)
+        "G10 L2 P2 X-5\n"  # G55: X-5
+        "G55 G0 X1\n"  # machine X-4; Y: G55's Y offset is 0, Y stays machine 21
+        "G0 Y0\n"  # machine Y0
+        "G10 L20 P0 X100\n"  # G55 offset so that here (machine X-4) is X100
+        "G0 X101\n"  # machine X-3
+        "G54 G0 X0 Y0\n"  # machine (10, 20)
+        "G92 X5\n"  # here is X5 in G54: G92 offset -5
+        "G0 X5\n"  # no move
+        "G0 X6\n"  # machine X11
+    )
+    assert m.ends.tolist() == [
+        [11, 21, 0],
+        [-4, 21, 0],
+        [-4, 0, 0],
+        [-3, 0, 0],
+        [10, 20, 0],
+        [11, 20, 0],
+    ]
+    refused("G10 L2 P10 X1\n", 1, "P")

@@ -158,7 +158,7 @@ def test_arcs_r_form() -> None:
         ("G1 X1 F60\n\nG81 X2 Z-1 R1 A10\n", 3, "rotary"),
         ("G1 X1 F60\nG1 X2 U1\n", 2, "U axis"),
         ("G92\n", 1, "axis words"),
-        ("G10 L2 P1 X0\n", 1, "offsets"),
+        ("G10 L2 P1 R30 X0\n", 1, "rotated"),
         ("G28\n", 1, "home"),
         ("G1 X#<nope> F60\n", 1, "not defined"),
         ("G1 X[1+] F60\n", 1, "cannot read"),

@@ -11,14 +11,15 @@ clearance of G73/G83.
   P turns), canned cycles G73 G74 G81-G87 G89 (expanded into their moves,
   with G98/G99, sticky R/Z/Q/P words, L repeats, G91 increments), G80,
   G28/G30 (with ``home``), G53.
-* Modes: G20/G21, G90/G91, G90.1/G91.1, G93/G94, G92 G92.1 G92.2 G92.3;
+* Modes: G20/G21, G90/G91, G90.1/G91.1, G93/G94, G92 G92.1 G92.2 G92.3,
+  G54-G59.3 (offsets zero unless the program sets them with G10 L2/L20);
   ignored as they do not change the programmed path: G4, G40, G43 G43.1
-  G43.2 G49 (the programmed point is the tool tip), G54-G59.3 (offsets
-  unknown: zero), G61 G61.1 G64, G96 G97, G98 G99 outside cycles, N S T H
-  D words, M words but M2 and M30 (which end the program).
+  G43.2 G49 (the programmed point is the tool tip), G61 G61.1 G64, G96
+  G97, G98 G99 outside cycles, N S T H D words, M words but M2 and M30
+  (which end the program).
 * Rotary words A B C (degrees) interpolate with X Y Z; the orientation is
   ``Rotation.from_euler(rotary_seq, [A, B, C], degrees=True)``.
-* Parameters ``#1``-``#5399`` (0 until set), named parameters (local to the
+* Parameters ``#1``-``#5601`` (0 until set), named parameters (local to the
   subroutine, or global when the name starts with ``_``), expressions in
   ``[...]`` with LinuxCNC's operators and functions, O-word subroutines
   (defined in the file, above their call, at most 10 deep), ``if``,
@@ -283,8 +284,8 @@ def _index(v: float) -> int:
     k = round(v)
     if abs(v - k) > 1e-4:
         raise _Bad(f"parameter number {v:g} is not an integer")
-    if not 1 <= k <= 5399:
-        raise _Bad(f"parameter #{k} is out of range (#1 to #5399)")
+    if not 1 <= k <= 5601:
+        raise _Bad(f"parameter #{k} is out of range (#1 to #5601)")
     return int(k)
 
 
@@ -576,6 +577,7 @@ _REFUSED = {
     520: "local offsets (G52) are not supported",
     70: "lathe diameter mode (G7) is not supported",
 }
+_SYSTEMS = (540, 550, 560, 570, 580, 590, 591, 592, 593)
 _CYCLES = (730, 740, 810, 820, 830, 840, 850, 860, 870, 890)
 _AXES = "XYZABC"
 _EVALUATED = {"CALL", "IF", "WHILE", "REPEAT", "RETURN", "ENDSUB"}
@@ -613,8 +615,11 @@ class _Interp:
         self.bad: dict[int, str] = {}
         # Modal state (LinuxCNC's start: G17 G21 G90 G91.1 G94 G98, no motion mode).
         self.pos = [0.0] * 6  # machine X Y Z (mm), A B C (degrees)
-        self.off = [0.0] * 6  # G92 offsets
+        self.off = [0.0] * 6  # program = machine - off: G54-G59.3's plus G92's
+        self.g92 = [0.0] * 6
         self.saved92 = [0.0] * 6
+        self.g5x = [[0.0] * 6 for _ in range(9)]  # G54 ... G59.3, zero unless G10 sets them
+        self.cs = 0
         self.inch = False
         self.units_given = False
         self.absolute = True
@@ -1081,6 +1086,9 @@ class _Interp:
             self.arc_absolute = seen["arc distance"] == 901
         if "return level" in seen:
             self.retract_r = seen["return level"] == 990
+        if "coordinate system" in seen:
+            self.cs = _SYSTEMS.index(seen["coordinate system"])
+            self.off = [a + b for a, b in zip(self.g5x[self.cs], self.g92, strict=True)]
         axes = {c: w[c] for c in _AXES if c in w}
         if not self.rotary and ("A" in axes or "B" in axes or "C" in axes):
             self.rotary_on()
@@ -1119,7 +1127,9 @@ class _Interp:
                 )
         centre = any(c in w for c in "IJK")
         arc_now = motion in (20, 30) and (axes or motion_word in (20, 30))
-        if ("R" in w or centre) and not (arc_now or (motion in _CYCLES and axes)):
+        if (centre or ("R" in w and not ms and nonmodal != 100)) and not (
+            arc_now or (motion in _CYCLES and axes)
+        ):
             raise _Bad("I, J, K or R without a G2/G3 move")
         if "P" in w and not (
             dwell
@@ -1179,22 +1189,35 @@ class _Interp:
             for k, c in enumerate(_AXES):
                 if c in axes:
                     scale = INCH if (self.inch and k < 3) else 1.0
-                    self.off[k] = self.pos[k] - axes[c] * scale
-            self.saved92 = list(self.off)
+                    self.g92[k] = self.pos[k] - self.g5x[self.cs][k] - axes[c] * scale
+            self.saved92 = list(self.g92)
         elif g == 921:
-            self.off = [0.0] * 6
+            self.g92 = [0.0] * 6
             self.saved92 = [0.0] * 6
         elif g == 922:
-            self.off = [0.0] * 6
+            self.g92 = [0.0] * 6
         elif g == 923:
-            self.off = list(self.saved92)
+            self.g92 = list(self.saved92)
         elif g == 100:
             key = round(w.get("L", -1))
-            if key not in (1, 10, 11):
-                raise _Bad(
-                    f"G10 L{key} (coordinate system offsets) is not supported: "
-                    "G54-G59.3 offsets are not known"
-                )
+            if key in (2, 20):
+                self.g10(key, w, axes)
+            elif key not in (1, 10, 11):
+                raise _Bad(f"G10 L{key} is not supported")
+        self.off = [a + b for a, b in zip(self.g5x[self.cs], self.g92, strict=True)]
+
+    def g10(self, key: int, w: dict[str, float], axes: dict[str, float]) -> None:
+        """G10 L2 (set) and L20 (make here the given coordinates) of coordinate system P."""
+        p = w.get("P", -1)
+        if p != round(p) or not 0 <= p <= 9:
+            raise _Bad(f"G10 L{key}: P must be a coordinate system 0 to 9")
+        if w.get("R", 0.0) != 0.0:
+            raise _Bad(f"G10 L{key}: rotated coordinate systems (R) are not supported")
+        system = self.g5x[self.cs if p == 0 else round(p) - 1]
+        for k, c in enumerate(_AXES):
+            if c in axes:
+                v = axes[c] * INCH if (self.inch and k < 3) else axes[c]
+                system[k] = v if key == 2 else self.pos[k] - self.g92[k] - v
 
     # -- moves -----------------------------------------------------------------------
     def target(self, axes: dict[str, float], g53: bool) -> list[float]:

@@ -469,7 +469,10 @@ def test_subroutines_and_their_scopes() -> None:
         "G0 Y[#1 + #<here> + #<_seen>]\n"  # #1 restored: 100 + 1 + 3
     )
     assert m.ends.tolist() == [[3, 4, 0], [3, 4, 7], [3, 104, 7]]
-    refused("o1 call\no1 sub\no1 endsub\n", 1, "not defined")
+    refused("o2 call\no1 sub\no1 endsub\n", 1, "not defined")
+    # A subroutine may follow the main program (LinuxCNC's tests/interp/subs-follow-main).
+    m = read("o1 call [4]\nM30\no1 sub\nG0 X#1\no1 endsub\n")
+    assert m.ends.tolist() == [[4, 0, 0]]
     refused("o1 sub\nG0 X1\n", 1, "endsub")
     refused("o1 endsub\n", 1, "outside a subroutine")
     refused("o1 sub\no1 call\no1 endsub\no1 call\n", 2, "nested calls")
@@ -551,6 +554,10 @@ def test_refusals_name_line_and_word() -> None:
     refused("G0 G1 X1\n", 1, "two motion")
     refused("G20 G21\n", 1, "G20", "G21")
     refused("M98 P100\n", 1, "M98")
+    # R: G64's planner and M19's angle use it; on one line it is ambiguous, alone unused.
+    read("G64 P0.01 R1\nM19 R90\n")
+    refused("G64 M19 R90\n", 1, "ambiguous")
+    refused("G61 R0.5\n", 1, "R0.5")
 
 
 def test_rotary_axes_give_orientations_and_durations() -> None:
@@ -714,3 +721,35 @@ def test_coordinate_systems_set_by_g10() -> None:
         [11, 20, 0],
     ]
     refused("G10 L2 P10 X1\n", 1, "P")
+
+
+def canon_moves(path: Path) -> np.ndarray:
+    """The end points (mm) of rs274's STRAIGHT_TRAVERSE / STRAIGHT_FEED calls in ``path``."""
+    ends, unit = [], 1.0
+    for line in path.read_text().splitlines():
+        if "USE_LENGTH_UNITS(CANON_UNITS_INCHES)" in line:
+            unit = 25.4
+        elif "USE_LENGTH_UNITS(CANON_UNITS_MM)" in line:
+            unit = 1.0
+        elif "STRAIGHT_TRAVERSE(" in line or "STRAIGHT_FEED(" in line:
+            values = line.split("(", 1)[1].rstrip(")").split(",")
+            ends.append([float(v) * unit for v in values[:3]])
+    return np.asarray(ends)
+
+
+@pytest.mark.parametrize("name", ["g17-g98-g81", "g18-g99-g81", "g19-g98-g81"])
+def test_linuxcnc_interpreter_g81_in_every_plane(name: str) -> None:
+    expect = canon_moves(LINUXCNC / "interp" / f"{name}.expected")
+    m = example(f"interp/{name}.ngc")
+    # rs274 writes moves of zero length too; this reader drops them.
+    keep = np.r_[True, np.any(np.abs(np.diff(expect, axis=0)) > 1e-9, axis=1)]
+    keep[0] = np.any(np.abs(expect[0]) > 1e-9)
+    np.testing.assert_allclose(m.ends, expect[keep], atol=1e-4 * 25.4)
+
+
+def test_linuxcnc_interpreter_subs_follow_main() -> None:
+    # %-delimited, O1 called above its definition, after M30: no move, no refusal.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GcodeWarning)
+        m = read_path(LINUXCNC / "interp" / "subs-follow-main.ngc", "subs-follow-main.ngc")
+    assert len(m) == 0

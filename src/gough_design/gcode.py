@@ -22,7 +22,7 @@ clearance of G73/G83.
 * Parameters ``#1``-``#5601`` (0 until set), named parameters (local to the
   subroutine, or global when the name starts with ``_``), expressions in
   ``[...]`` with LinuxCNC's operators and functions, O-word subroutines
-  (defined in the file, above their call, at most 10 deep), ``if``,
+  (defined in the file, above or below their call; at most 10 deep), ``if``,
   ``while``, ``do``, ``repeat``, ``break``, ``continue``, ``return``.
 * Block delete ``/`` lines are skipped (LinuxCNC's block-delete switch is on
   by default, ``emccanon.cc``); nothing after M2, M30 or a closing ``%``
@@ -837,7 +837,14 @@ class _Interp:
             return end + 1
         if key == "CALL":
             if name not in self.subs:
-                raise _Bad(f"O{name} call: subroutine O{name} is not defined above this line")
+                # Not defined above: LinuxCNC looks for it below (subroutines
+                # may follow the main program, tests/interp/subs-follow-main).
+                try:
+                    self.subs[name] = self.find(k, name, ("SUB",))
+                except ProblemError:
+                    raise _Bad(
+                        f"O{name} call: subroutine O{name} is not defined in this file"
+                    ) from None
             if len(self.frames) >= MAX_CALL_DEPTH:
                 raise _Bad(f"O{name} call: more than {MAX_CALL_DEPTH} nested calls")
             saved = [self.params.get(j, 0.0) for j in range(1, 31)]
@@ -1127,10 +1134,21 @@ class _Interp:
                 )
         centre = any(c in w for c in "IJK")
         arc_now = motion in (20, 30) and (axes or motion_word in (20, 30))
-        if (centre or ("R" in w and not ms and nonmodal != 100)) and not (
-            arc_now or (motion in _CYCLES and axes)
-        ):
-            raise _Bad("I, J, K or R without a G2/G3 move")
+        if centre and not (arc_now or (motion in _CYCLES and axes)):
+            raise _Bad("I, J or K without a G2/G3 move")
+        if "R" in w:
+            # R: an arc's radius, a cycle's plane, G10 L2's rotation, G64's
+            # planner, M19's angle (LinuxCNC refuses it ambiguous or unused).
+            users = [
+                bool(arc_now) or (motion in _CYCLES and bool(axes)),
+                nonmodal == 100,
+                seen.get("path control") == 640,
+                19 in ms,
+            ]
+            if not any(users):
+                raise _Bad(f"word R{_fmt(w['R'])} without a G2/G3 move or a word that uses it")
+            if sum(users) > 1:
+                raise _Bad(f"word R{_fmt(w['R'])} is ambiguous: two words on this line use R")
         if "P" in w and not (
             dwell
             or arc_now

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from gough_design import gcode, load_problem
@@ -753,3 +755,69 @@ def test_linuxcnc_interpreter_subs_follow_main() -> None:
         warnings.simplefilter("ignore", GcodeWarning)
         m = read_path(LINUXCNC / "interp" / "subs-follow-main.ngc", "subs-follow-main.ngc")
     assert len(m) == 0
+
+
+# --- properties ------------------------------------------------------------------------------
+
+coords = st.lists(
+    st.tuples(*[st.integers(-5000, 5000).map(lambda v: v / 100)] * 3), min_size=1, max_size=12
+)
+
+
+@given(points=coords, inch=st.booleans())
+def test_incremental_equals_absolute(points, inch: bool) -> None:  # noqa: ANN001
+    """The same path in G90 and in G91 (increments computed here) reads the same."""
+    unit = "G20" if inch else "G21"
+    absolute = [f"{unit} G90 G1 F100"] + [f"X{x:.2f} Y{y:.2f} Z{z:.2f}" for x, y, z in points]
+    prev = np.zeros(3)
+    incremental = [f"{unit} G91 G1 F100"]
+    for p in points:
+        d = np.round(np.asarray(p) - prev, 2)
+        incremental.append(f"X{d[0]:.2f} Y{d[1]:.2f} Z{d[2]:.2f}")
+        prev = prev + d
+    a = read_gcode("\n".join(absolute), "a.ngc")
+    b = read_gcode("\n".join(incremental), "b.ngc")
+    scale = 25.4 if inch else 1.0
+    expect = np.asarray(points) * scale
+    # Both paths visit the points (zero-length moves dropped alike).
+    np.testing.assert_allclose(points_of(a), points_of(b), atol=1e-9)
+    last = expect[-1]
+    np.testing.assert_allclose(a.ends[-1] if len(a) else np.zeros(3), last, atol=1e-9)
+
+
+def points_of(m) -> np.ndarray:  # noqa: ANN001
+    return np.vstack([np.zeros((1, 3)), m.ends])
+
+
+@given(
+    r=st.integers(1, 500).map(lambda v: v / 10),
+    a0=st.integers(0, 359),
+    sweep=st.integers(5, 355),
+    dz=st.integers(-50, 50).map(lambda v: v / 10),
+    clockwise=st.booleans(),
+)
+def test_the_three_planes_are_one_arc(r, a0, sweep, dz, clockwise) -> None:  # noqa: ANN001
+    """G17 (X, Y, normal Z), G18 (Z, X, normal Y), G19 (Y, Z, normal X): one arc, permuted."""
+    signed = math.radians(-sweep if clockwise else sweep)
+    s = (r * math.cos(math.radians(a0)), r * math.sin(math.radians(a0)))
+    e = (r * math.cos(math.radians(a0) + signed), r * math.sin(math.radians(a0) + signed))
+    g = "G2" if clockwise else "G3"
+    i, j = -s[0], -s[1]
+    plain = {}
+    for plane, (fa, sa, na), (fc, sc) in (
+        ("G17", "XYZ", "IJ"),
+        ("G18", "ZXY", "KI"),
+        ("G19", "YZX", "JK"),
+    ):
+        text = (
+            f"G21 G0 {fa}{s[0]:.6f} {sa}{s[1]:.6f}\n"
+            f"{plane} {g} {fa}{e[0]:.6f} {sa}{e[1]:.6f} {na}{dz:.1f} {fc}{i:.6f} {sc}{j:.6f} F60\n"
+        )
+        m = read_gcode(text, "p.ngc", arc_tolerance=0.05)
+        order = ["XYZ".index(c) for c in fa + sa + na]
+        plain[plane] = points_of(m)[:, order]  # back to (first, second, normal)
+    np.testing.assert_allclose(plain["G18"], plain["G17"], atol=1e-9)
+    np.testing.assert_allclose(plain["G19"], plain["G17"], atol=1e-9)
+    # and on the circle, the normal axis linear
+    pts = plain["G17"][1:]
+    np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), r, atol=1e-5)

@@ -821,3 +821,33 @@ def test_the_three_planes_are_one_arc(r, a0, sweep, dz, clockwise) -> None:  # n
     # and on the circle, the normal axis linear
     pts = plain["G17"][1:]
     np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), r, atol=1e-5)
+
+
+def test_fanuc_style_numbered_subprograms() -> None:
+    # The O-code documentation's "Numbered Subprogram Full Example", with a move
+    # in o200 (25 calls) and the final #1 (5.25, as the documentation says) shown.
+    m = read(
+        "o1\n"
+        "  #1 = 0\n"
+        "  M98 P100 L5\n"
+        "  G90 G0 Y#1\n"
+        "M30\n"
+        "o100\n"
+        "  #1 = [#1 + 1]\n"
+        "  M98 P200 L5\n"
+        "M99\n"
+        "o200\n"
+        "  #1 = [#1 + 0.01]\n"
+        "  G91 G0 X1\n"
+        "M99\n"
+    )
+    assert len(m) == 26
+    assert m.ends[-2].tolist() == [25, 0, 0]
+    assert m.ends[-1].tolist() == pytest.approx([25, 5.25, 0])
+    m = read("M98 P7 L0\nG0 X1\nM30\nO7\nG0 Y9\nM99\n")
+    assert m.ends.tolist() == [[1, 0, 0]]
+    refused("M98 P7\nM30\n", 1, "O7")
+    refused("o1 sub\nM99\no1 endsub\no1 call\n", 2, "endsub")
+    # M99 in the main program: an endless program, read once.
+    m = read("G0 X1\nG0 X2\nM99\n")
+    assert m.ends.tolist() == [[1, 0, 0], [2, 0, 0]]

@@ -23,7 +23,8 @@ clearance of G73/G83.
   subroutine, or global when the name starts with ``_``), expressions in
   ``[...]`` with LinuxCNC's operators and functions, O-word subroutines
   (defined in the file, above or below their call; at most 10 deep), ``if``,
-  ``while``, ``do``, ``repeat``, ``break``, ``continue``, ``return``.
+  ``while``, ``do``, ``repeat``, ``break``, ``continue``, ``return``;
+  Fanuc-style numbered subprograms (``M98 P.. L..`` to ``O..`` ... ``M99``).
 * Block delete ``/`` lines are skipped (LinuxCNC's block-delete switch is on
   by default, ``emccanon.cc``); nothing after M2, M30 or a closing ``%``
   is read.  A comment may hold any byte; the code outside comments is ASCII.
@@ -355,8 +356,9 @@ def _parse(body: str) -> _Line | tuple[float | None, dict[str, float]]:
         if "O" in body:
             for k, (c, v) in enumerate(pairs):
                 if c == "O":
-                    if k == 0 and len(pairs) == 1:
-                        return line  # a program number (O1000)
+                    if k == 0 and len(pairs) == 1 and float(v) == int(float(v)) >= 0:
+                        line.oname = str(int(float(v)))
+                        return line  # a program number (O1000), or a numbered subprogram
                     raise _Bad(f"word O{v} is not supported here")
         line.words = [(c, float(v)) for c, v in pairs]
         return line
@@ -386,7 +388,8 @@ def _parse(body: str) -> _Line | tuple[float | None, dict[str, float]]:
                 break
         else:
             if p.i == len(body):
-                return _Line()  # a program number (O1000)
+                line.oname = name
+                return line  # a program number (O1000), or a numbered subprogram
             raise _Bad(f"O{name}: unknown O-word {body[p.i : p.i + 12]!r}")
         line.oname, line.okey = name, key
         while p.peek() == "[":
@@ -586,14 +589,16 @@ _EVALUATED = {"CALL", "IF", "WHILE", "REPEAT", "RETURN", "ENDSUB"}
 class _Frame:
     """A subroutine call: where to come back, what to restore."""
 
-    __slots__ = ("loops", "name", "ret", "saved", "locals")
+    __slots__ = ("left", "loops", "name", "ret", "saved", "start", "locals")
 
     def __init__(self, name: str, ret: int, saved: list[float], loops: list[list[Any]]) -> None:
         self.name = name
         self.ret = ret
-        self.saved = saved
+        self.saved = saved  # #1-#30 of the caller; empty for an M98 call (they are global)
         self.loops = loops
         self.locals: dict[str, float] = {}
+        self.start = -1  # M98: the subprogram's O line, run ``left`` more times
+        self.left = 0
 
 
 class _Interp:
@@ -643,6 +648,7 @@ class _Interp:
         self.frames: list[_Frame] = []
         self.main_locals: dict[str, float] = {}
         self.loops: list[list[Any]] = []
+        self.fanuc: tuple[int, dict[str, float]] | None = None  # an M98 or M99 to run
         self.subs: dict[str, int] = {}
         self.jumps: dict[tuple[int, str], int] = {}
         # Output, flat.
@@ -817,11 +823,71 @@ class _Interp:
                     continue
                 if self.execute(got):
                     return  # M2 or M30
+                if self.fanuc is not None:
+                    k = self.numbered(k)
+                    continue
             except _Bad as exc:
                 raise self.fail(str(exc)) from None
             k += 1
         if self.frames:
             raise self.fail(f"O{self.frames[-1].name}: the file ends inside the subroutine", n)
+
+    def numbered(self, k: int) -> int:
+        """Run line k's M98 (call a numbered subprogram ``O<P>``, L times) or M99 (return)."""
+        assert self.fanuc is not None
+        m, w = self.fanuc
+        self.fanuc = None
+        if m == 99:
+            if not self.frames:
+                # An "endless program": it would start again, along the same
+                # path; reading it once is its workspace.
+                return len(self.src)
+            frame = self.frames[-1]
+            if frame.start < 0:
+                raise _Bad(f"M99 ends the O{frame.name} sub: use O{frame.name} endsub")
+            frame.left -= 1
+            if frame.left > 0:
+                return frame.start + 1
+            self.frames.pop()
+            return frame.ret
+        if "P" not in w:
+            raise _Bad("M98 needs a P word (the subprogram's number)")
+        name = str(round(w["P"]))
+        count = round(w.get("L", 1.0))
+        if count < 0:
+            raise _Bad("M98: L (repeats) cannot be negative")
+        start = next(
+            (
+                j
+                for j in range(k + 1, len(self.src))
+                if (ln := self.numbered_line(j)) is not None and ln == name
+            ),
+            None,
+        )
+        if start is None:
+            raise _Bad(f"M98 P{name}: no numbered subprogram O{name} below this line")
+        if count == 0:
+            return k + 1
+        if len(self.frames) >= MAX_CALL_DEPTH:
+            raise _Bad(f"M98 P{name}: more than {MAX_CALL_DEPTH} nested calls")
+        frame = _Frame(name, k + 1, [], [])
+        frame.locals = self.scope()
+        frame.start, frame.left = start, count
+        self.frames.append(frame)
+        return start + 1
+
+    def numbered_line(self, j: int) -> str | None:
+        """The number of line j if it is a bare O-number (a numbered subprogram's start)."""
+        try:
+            body = self.code(j)
+            if not body.startswith("O"):
+                return None
+            ln = self.line(j)
+        except _Bad:
+            return None
+        if isinstance(ln, tuple) or ln.okey is not None:
+            return None
+        return ln.oname
 
     def control(self, k: int, ln: _Line) -> int:
         """Run line k's O-word; the next line to run."""
@@ -859,6 +925,8 @@ class _Interp:
                 if key == "ENDSUB":
                     raise _Bad(f"O{name} endsub outside a subroutine")
                 raise _Bad(f"O{name} return outside a subroutine")
+            if self.frames[-1].start >= 0:
+                raise _Bad(f"O{name} {key.lower()} inside the numbered subprogram (M98)")
             frame = self.frames.pop()
             for j in range(1, 31):
                 self.params[j] = frame.saved[j - 1]
@@ -1062,9 +1130,8 @@ class _Interp:
                 nonmodal = g
         g53 = 530 in gs
         dwell = 40 in gs
-        for m in ms:
-            if m in (98, 99):
-                raise _Bad(f"M{m} (Fanuc-style subprograms) is not supported: use O-word call")
+        if 98 in ms or 99 in ms:
+            self.fanuc = (98, w) if 98 in ms else (99, w)
         for c in w:
             if c in "UVW":
                 raise _Bad(f"the {c} axis is not supported (X Y Z A B C only)")

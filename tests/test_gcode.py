@@ -851,3 +851,28 @@ def test_fanuc_style_numbered_subprograms() -> None:
     # M99 in the main program: an endless program, read once.
     m = read("G0 X1\nG0 X2\nM99\n")
     assert m.ends.tolist() == [[1, 0, 0], [2, 0, 0]]
+
+
+def test_polar_coordinates() -> None:
+    # LinuxCNC's overview, "Polar Coordinates": the polar square (G91 adds to the
+    # angle about the XY zero) and the spiral (G91 @ adds to the distance too).
+    m = read("F100 G1 @.5 ^90\nG91 ^90\n^90\n^90\n^90\nG90 G0 X0 Y0 M2\n")
+    np.testing.assert_allclose(
+        m.ends[:, :2], [[0, 0.5], [-0.5, 0], [0, -0.5], [0.5, 0], [0, 0.5], [0, 0]], atol=1e-12
+    )
+    m = read("F100 G1 @.5 ^90\nG91 @.5 ^90\n@.5 ^90\n")
+    np.testing.assert_allclose(m.ends[:, :2], [[0, 0.5], [-1, 0], [0, -1.5]], atol=1e-12)
+    refused("G1 @1 X1 F60\n", 1, "polar")
+    refused("G91 G1 ^90 F60\n", 1, "XY zero")
+
+
+def test_linuxcnc_hole_circle() -> None:
+    # nc_files/hole-circle.ngc: six G81 holes 60 degrees apart on a 1.5 in radius,
+    # "G91 G81 R.1 Z-.5 ^60 L6" from (1.5, 0, 0): R .1 above, Z .5 below R.
+    m = example("hole-circle.ngc")
+    inch = 25.4
+    bottoms = m.ends[~m.rapid] / inch
+    angles = np.radians(60 * np.arange(1, 7))
+    expect = np.stack([1.5 * np.cos(angles), 1.5 * np.sin(angles), np.full(6, -0.4)], axis=1)
+    np.testing.assert_allclose(bottoms, expect, atol=1e-12)
+    assert len(m) == 1 + 1 + 6 * 3  # G0 to the circle, up to R, 3 moves a hole

@@ -10,7 +10,7 @@ clearance of G73/G83.
   full circles with only centre words, helices linear in the third axis,
   P turns), canned cycles G73 G74 G81-G87 G89 (expanded into their moves,
   with G98/G99, sticky R/Z/Q/P words, L repeats, G91 increments), G80,
-  G28/G30 (with ``home``), G53.
+  G28/G30 (with ``home``), G53, polar coordinates ``@ ^`` in G17.
 * Modes: G20/G21, G90/G91, G90.1/G91.1, G93/G94, G92 G92.1 G92.2 G92.3,
   G54-G59.3 (offsets zero unless the program sets them with G10 L2/L20);
   ignored as they do not change the programmed path: G4, G40, G43 G43.1
@@ -410,7 +410,7 @@ def _parse(body: str) -> _Line | tuple[float | None, dict[str, float]]:
                 raise _Bad("a parameter setting needs '=' (#1 = value)")
             p.i += 1
             line.assigns.append((ref, p.real()))
-        elif c.isalpha():
+        elif c.isalpha() or c in "@^":
             if c == "O":
                 raise _Bad("an O-word must start its line")
             p.i += 1
@@ -649,6 +649,7 @@ class _Interp:
         self.main_locals: dict[str, float] = {}
         self.loops: list[list[Any]] = []
         self.fanuc: tuple[int, dict[str, float]] | None = None  # an M98 or M99 to run
+        self.polar_step: tuple[float, float] | None = None  # G91 polar cycle: (d@ mm, d^ rad)
         self.subs: dict[str, int] = {}
         self.jumps: dict[tuple[int, str], int] = {}
         # Output, flat.
@@ -1135,7 +1136,7 @@ class _Interp:
         for c in w:
             if c in "UVW":
                 raise _Bad(f"the {c} axis is not supported (X Y Z A B C only)")
-            if c not in "ABCDFHIJKLPQRSTXYZ":
+            if c not in "ABCDFHIJKLPQRSTXYZ@^":
                 raise _Bad(f"word {c}{_fmt(w[c])} is not supported")
         if "feed mode" in seen:
             self.inverse = seen["feed mode"] == 930
@@ -1164,6 +1165,9 @@ class _Interp:
             self.cs = _SYSTEMS.index(seen["coordinate system"])
             self.off = [a + b for a, b in zip(self.g5x[self.cs], self.g92, strict=True)]
         axes = {c: w[c] for c in _AXES if c in w}
+        self.polar_step = None
+        if "@" in w or "^" in w:
+            self.polar(w, axes, motion_word if motion_word is not None else self.motion)
         if not self.rotary and ("A" in axes or "B" in axes or "C" in axes):
             self.rotary_on()
         # Non-modal group 0.
@@ -1242,6 +1246,34 @@ class _Interp:
             assert motion is not None
             raise _Bad(f"G{motion // 10} needs {self.centre_words()} or R")
         return any(m in (2, 30) for m in ms)
+
+    def polar(self, w: dict[str, float], axes: dict[str, float], motion: int | None) -> None:
+        """``@`` (distance) and ``^`` (angle, degrees) as X and Y words, about the XY zero.
+
+        G91 adds them to the current point's distance and angle (LinuxCNC's
+        overview, "Polar Coordinates"); in a G91 canned cycle they step each
+        repeat (CYCLE_MACRO).
+        """
+        if "X" in w or "Y" in w:
+            raise _Bad("polar coordinates (@ ^) and X or Y on one line")
+        if self.plane != 17:
+            raise _Bad("polar coordinates (@ ^) are read in the XY plane (G17) only")
+        unit = INCH if self.inch else 1.0
+        px, py = (self.pos[0] - self.off[0]) / unit, (self.pos[1] - self.off[1]) / unit
+        if not self.absolute and motion in _CYCLES:
+            self.polar_step = (w.get("@", 0.0) * unit, math.radians(w.get("^", 0.0)))
+            axes["X"] = axes["Y"] = 0.0  # the cycle's position: zero increments, then the step
+            return
+        if self.absolute:
+            r = w["@"] if "@" in w else math.hypot(px, py)
+            theta = math.radians(w["^"]) if "^" in w else math.atan2(py, px)
+        else:
+            if px == 0 and py == 0:
+                raise _Bad("incremental polar coordinates (@ ^) from the XY zero")
+            r = math.hypot(px, py) + w.get("@", 0.0)
+            theta = math.atan2(py, px) + math.radians(w.get("^", 0.0))
+        x, y = r * math.cos(theta), r * math.sin(theta)
+        axes["X"], axes["Y"] = (x, y) if self.absolute else (x - px, y - py)
 
     def centre_words(self) -> str:
         a, b, _ = _PLANES[self.plane]
@@ -1584,9 +1616,16 @@ class _Interp:
             go(pa, pb, r, True)
             old_c = cur_c = r
         clear = r if self.retract_r else old_c
+        step = self.polar_step
         for rep in range(int(reps)):
             aa += da
             bb += db
+            if step is not None:
+                if aa == 0 and bb == 0:
+                    raise _Bad("incremental polar coordinates (@ ^) from the XY zero")
+                radius = math.hypot(aa, bb) + step[0]
+                theta = math.atan2(bb, aa) + step[1]
+                aa, bb = radius * math.cos(theta), radius * math.sin(theta)
             if rep == 0 and cur_c > r:
                 go(aa, bb, cur_c, True)
                 go(aa, bb, r, True)

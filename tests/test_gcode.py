@@ -876,3 +876,8 @@ def test_linuxcnc_hole_circle() -> None:
     expect = np.stack([1.5 * np.cos(angles), 1.5 * np.sin(angles), np.full(6, -0.4)], axis=1)
     np.testing.assert_allclose(bottoms, expect, atol=1e-12)
     assert len(m) == 1 + 1 + 6 * 3  # G0 to the circle, up to R, 3 moves a hole
+
+
+def test_non_ascii_that_upper_case_would_hide_is_refused() -> None:
+    # "ß".upper() is "SS": the check comes before the upper case.
+    refused("G1 Xß F60\n", 1, "non-ASCII")

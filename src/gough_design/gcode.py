@@ -617,7 +617,9 @@ class _Interp:
         self.home30: list[float] | None = None
         self.parsed: list[_Line | tuple[float | None, dict[str, float]] | None]
         self.parsed = [None] * len(lines)
-        self.bad: dict[int, str] = {}
+        # Parsed lines are kept once the program has O-words or M98 (loops and
+        # calls run lines again); a plain program keeps none.
+        self.flow = False
         # Modal state (LinuxCNC's start: G17 G21 G90 G91.1 G94 G98, no motion mode).
         self.pos = [0.0] * 6  # machine X Y Z (mm), A B C (degrees)
         self.off = [0.0] * 6  # program = machine - off: G54-G59.3's plus G92's
@@ -674,12 +676,12 @@ class _Interp:
         body = _strip(raw)
         if body is None:
             raise _Bad("unbalanced or nested parenthesis comment")
-        body = body.translate(_SPACE).upper()
-        if body.startswith("/"):
-            return ""  # block delete, on by default in LinuxCNC
         if not body.isascii():
             ch = next(c for c in body if not c.isascii())
             raise _Bad(f"non-ASCII character {ch!r} outside a comment")
+        body = body.translate(_SPACE).upper()
+        if body.startswith("/"):
+            return ""  # block delete, on by default in LinuxCNC
         return body
 
     def line(self, k: int) -> _Line | tuple[float | None, dict[str, float]]:
@@ -808,7 +810,8 @@ class _Interp:
                     if body == "%":
                         return  # the closing '%': nothing after it is read
                     got = _parse(body)
-                    parsed[k] = got
+                    if self.flow:
+                        parsed[k] = got
                 if got.__class__ is tuple:
                     g, w = got
                     if (self.motion if g is None else g) in (0, 10):
@@ -820,11 +823,14 @@ class _Interp:
                     got = ln
                 assert isinstance(got, _Line)
                 if got.okey is not None:
+                    self.flow = True
+                    parsed[k] = got
                     k = self.control(k, got)
                     continue
                 if self.execute(got):
                     return  # M2 or M30
                 if self.fanuc is not None:
+                    self.flow = True
                     k = self.numbered(k)
                     continue
             except _Bad as exc:
@@ -1736,9 +1742,9 @@ def read_gcode(
         raise ProblemError("rotary_seq", 'expected three of x, y, z (or X, Y, Z), e.g. "xyz"')
     lines = text.removeprefix("\ufeff").splitlines()
     interp = _Interp(lines, label, arc_tolerance, home)
-    # The parsed lines are kept (loops run them again): 10^5 small objects
-    # that the cyclic garbage collector would walk again and again, for nothing
-    # (they hold no cycles).
+    # A program with loops keeps its parsed lines: up to 10^5 small objects
+    # that the cyclic garbage collector would walk again and again, for
+    # nothing (they hold no cycles).
     collecting = gc.isenabled()
     gc.disable()
     try:

@@ -881,3 +881,9 @@ def test_linuxcnc_hole_circle() -> None:
 def test_non_ascii_that_upper_case_would_hide_is_refused() -> None:
     # "ß".upper() is "SS": the check comes before the upper case.
     refused("G1 Xß F60\n", 1, "non-ASCII")
+
+
+def test_overflow_and_deep_nesting_are_one_line() -> None:
+    refused("G0 X" + "9" * 400 + "\n", 1, "infinite")
+    refused("#1 = 1e300\nG0 X[#1 * #1]\n".replace("1e300", "1" + "0" * 300), 2, "infinite")
+    refused("G0 X" + "[" * 3000 + "1" + "]" * 3000 + "\n", 1, "nested too deeply")

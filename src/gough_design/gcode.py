@@ -835,6 +835,8 @@ class _Interp:
                     continue
             except _Bad as exc:
                 raise self.fail(str(exc)) from None
+            except RecursionError:
+                raise self.fail("expressions or calls nested too deeply") from None
             k += 1
         if self.frames:
             raise self.fail(f"O{self.frames[-1].name}: the file ends inside the subroutine", n)
@@ -1094,6 +1096,8 @@ class _Interp:
         x0, y0, z0, x1, y1, z1 = pos[0], pos[1], pos[2], end[0], end[1], end[2]
         if x0 == x1 and y0 == y1 and z0 == z1:
             return
+        if not math.isfinite(x1 + y1 + z1):
+            raise _Bad("a coordinate overflows (NaN or infinite)")
         self.count += 1
         buf = self.buf
         buf += (x0, y0, z0, x1, y1, z1)
@@ -1391,6 +1395,8 @@ class _Interp:
         pos = self.pos
         if end == pos:
             return
+        if not math.isfinite(sum(end)):
+            raise _Bad("a coordinate overflows (NaN or infinite)")
         if self.count >= MAX_MOVES:
             raise _Bad(f"more than {MAX_MOVES:,} moves: the limit of one program")
         self.count += 1

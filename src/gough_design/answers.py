@@ -42,9 +42,18 @@ __all__ = [
 
 #: Where a worst case is: ``{"segment": k, "lambda": t, ["name": s]}`` or
 #: ``{"box": k, "point": [x, y, z]}`` (pieces counted from 1 within their kind).
+#: A trajectory move that turns is two segments: ``"orientation"`` says which
+#: end's orientation the segment has (``"from"``: the move's first row, ``"to"``: its last).
 Pose = TypedDict(
     "Pose",
-    {"segment": int, "lambda": float, "name": str, "box": int, "point": list[float]},
+    {
+        "segment": int,
+        "lambda": float,
+        "name": str,
+        "orientation": str,
+        "box": int,
+        "point": list[float],
+    },
     total=False,
 )
 
@@ -70,7 +79,10 @@ class LegVelocityCheck(CheckRecord):
     max_ratio: float  #: speed / the leg's bound, largest over the legs
     leg: int
     pose: Pose
-    velocity: int | str  #: from 1 (velocities then pure twists), or ``"path"``
+    #: from 1 (velocities then pure twists), ``"path"`` (the segment's path twist),
+    #: or ``"twist"`` (a rotating twist: ``twist`` gives its number)
+    velocity: int | str
+    twist: NotRequired[int]  #: from 1 among the constraint's ``twists``
     max: float | list[float]
 
 

@@ -52,7 +52,7 @@ from .errors import ProblemError
 from .evaluate import check
 from .features import per_leg_columns, sampled_features, stroke, worst_ratios
 from .problem import Problem
-from .region import correct_region, require_exact
+from .region import correct_region, require_exact, require_no_rotation_rates
 
 __all__ = ["Choice", "Objective", "choose", "design_nodes", "parse_objective", "pareto_front"]
 
@@ -324,6 +324,7 @@ def choose(
     (True, True)
     """
     require_exact(problem, drawing=False)
+    require_no_rotation_rates(problem)  # the nodes' pointwise checks would not see them
     if isinstance(objective, str):
         objective = parse_objective(objective)
     if settings is None:

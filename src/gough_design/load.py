@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .choose_settings import parse_choose
 from .constraints import KINDS, Constraint
@@ -37,7 +38,7 @@ from .tables import numbers as _numbers
 from .tables import required as _required
 from .tables import table as _table
 from .tables import tables as _tables
-from .trajectory import read_path
+from .trajectory import Moves, read_path
 from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
 __all__ = ["load_problem", "parse_problem"]
@@ -55,7 +56,16 @@ _ROBOT = {
     "rail_branch",
 }
 _PLANE = {"R1", "r1"}
-_SEGMENT = {"from", "to", "euler_deg", "euler_seq", "euler_range_deg", "name", "speed"}
+_SEGMENT = {
+    "from",
+    "to",
+    "euler_deg",
+    "euler_seq",
+    "euler_range_deg",
+    "name",
+    "speed",
+    "omega_deg_s",
+}
 _BOX = {"min", "max", "euler_deg", "euler_seq", "euler_range_deg"}
 _TWIST = {"v", "omega_deg_s"}
 _TRAJECTORY = {
@@ -324,6 +334,13 @@ def _segment(t: Mapping[str, Any], where: str) -> Segment:
     if name is not None and not isinstance(name, str):
         raise ProblemError(f"{where}.name", "expected a string")
     speed = _number(t["speed"], f"{where}.speed") if "speed" in t else None
+    omega = None
+    if "omega_deg_s" in t:
+        omega = _numbers(t["omega_deg_s"], f"{where}.omega_deg_s", length=3)
+        if speed is None:
+            raise ProblemError(
+                f"{where}.omega_deg_s", "a path twist needs a speed (0 for a turn in place)"
+            )
     return _build(
         lambda: Segment(
             _floats(start),
@@ -333,6 +350,7 @@ def _segment(t: Mapping[str, Any], where: str) -> Segment:
             None if ranges is None else _floats(ranges),
             name=name,
             speed=speed,
+            omega_deg_s=None if omega is None else _floats(omega),
         ),
         where,
         prefix="segment.",
@@ -499,7 +517,7 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         )
         raise ProblemError(f"{where}.file", f"cannot read {str(path)!r}: {why}")
     try:
-        moves = read_path(path, file, arc_tolerance=tol, scale=scale)
+        moves = read_path(path, file, arc_tolerance=tol, scale=scale, euler_seq=probe.euler_seq)
     except OSError as exc:
         raise ProblemError(
             f"{where}.file", f"cannot read {str(path)!r}: {exc.strerror or exc}"
@@ -512,6 +530,23 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         raise
     if not len(moves):
         raise ProblemError(f"{where}.file", "the file has no moves")
+    csv_file = path.suffix.lower() == ".csv"
+    if moves.start_quat is not None and moves.end_quat is not None:
+        if csv_file and ("euler_deg" in t or ranges is not None):
+            key = "euler_deg" if "euler_deg" in t else "euler_range_deg"
+            raise ProblemError(
+                f"{where}.{key}",
+                f"{file} has orientation columns (roll, pitch, yaw or qx, qy, qz, qw): "
+                f"give the orientation by {key} or by the columns, not both",
+            )
+        if ranges is not None:
+            raise ProblemError(
+                f"{where}.euler_range_deg",
+                f"{file} turns the tool (A, B, C): an orientation range cannot turn with it",
+            )
+        return _turning_moves(
+            moves, probe, np.asarray(origin), np.asarray(offset), scale, rapid, csv_file, where
+        )
     shift = np.asarray(origin) - probe.rotation @ np.asarray(offset)
     starts = shift + scale * moves.starts
     ends = shift + scale * moves.ends
@@ -523,5 +558,104 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         speeds = np.where(moves.rapid, rapid, speeds)
     try:
         return Segment.batch(starts, ends, probe, moves.names(), speeds, moves.rapid)
+    except ProblemError as exc:
+        raise ProblemError(f"{where}.file", f"its moves: {exc.message}") from None
+
+
+def _turning_moves(
+    moves: Moves,
+    probe: Segment,
+    origin: NDArray[np.float64],
+    offset: NDArray[np.float64],
+    scale: float,
+    rapid: float | None,
+    csv_file: bool,
+    where: str,
+) -> tuple[Segment, ...]:
+    """The moves of a path that carries orientations (CSV columns, G-code A B C), as segments.
+
+    Move k (rows k-1 -> k) is checked at both ends' orientations ``Rot =
+    Rot_traj Rot_file`` (the contract's "Orientation along a path"): one
+    segment from ``C(P_{k-1})`` to ``C(P_k)`` at ``Rot_{k-1}`` (``orientation
+    = "from"``), one at ``Rot_k`` (``"to"``), each end's centre ``C = origin
+    + scale P - Rot tool_offset`` with that segment's ``Rot``; a move that
+    does not turn is one segment.  With a duration ``dt`` both carry the
+    move's twist ``v = (C_k - C_{k-1}) / dt`` (the centres at their own
+    rows' orientations), ``omega = rotvec(Rot_k Rot_{k-1}^-1) / dt``.  Every
+    rotation is built in one vectorised SciPy call; the segments' Euler angles
+    are the rotations' in the trajectory's ``euler_seq`` (what the certified
+    engine reads).
+    """
+    import warnings
+
+    from scipy.spatial.transform import Rotation
+
+    assert moves.start_quat is not None and moves.end_quat is not None
+    n = len(moves)
+    seq = probe.euler_seq
+    traj = Rotation.from_matrix(probe.rotation)
+    rot0 = traj * Rotation.from_quat(moves.start_quat)
+    rot1 = traj * Rotation.from_quat(moves.end_quat)
+    p0 = origin + scale * moves.starts
+    p1 = origin + scale * moves.ends
+    off0, off1 = rot0.apply(offset), rot1.apply(offset)
+    c_prev, c_next = p0 - off0, p1 - off1  # the centres at the rows' own orientations
+    if not (np.all(np.isfinite(c_prev)) and np.all(np.isfinite(c_next))):
+        raise ProblemError(f"{where}.scale", "a point of the path overflows")
+    relative = (rot1 * rot0.inv()).as_rotvec()  # world frame, radians
+    turns = np.linalg.norm(relative, axis=1) > 0
+    # Durations: the reader's, else the length over the speed (G-code feeds are in
+    # file units per second, CSV speeds in problem units per second).
+    speeds = moves.speeds * (1.0 if csv_file else scale)
+    length = np.linalg.norm(p1 - p0, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        derived = np.where((length > 0) & (speeds > 0), length / speeds, np.nan)
+        dt = derived if moves.durations is None else np.asarray(moves.durations, float)
+        if rapid is not None:
+            speeds = np.where(moves.rapid, rapid, speeds)
+            fast = np.where((length > 0) & (rapid > 0), length / rapid, np.nan)
+            dt = np.where(moves.rapid, fast, dt)
+        timed = np.isfinite(dt) & (dt > 0)
+        v = np.where(timed[:, None], (c_next - c_prev) / np.where(timed, dt, 1.0)[:, None], 0.0)
+        omega = np.where(timed[:, None], relative / np.where(timed, dt, 1.0)[:, None], 0.0)
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(omega))):
+        raise ProblemError(f"{where}.file", "a move's twist overflows (a duration too short)")
+    # Each move's segment speed: |v| with a duration; else the file's speed where
+    # the move does not turn (a translation needs no duration), else none.
+    seg_speed = np.where(timed, np.linalg.norm(v, axis=1), np.where(turns, np.nan, speeds))
+    twist = timed & turns
+    nan3 = np.full((n, 3), np.nan)
+    vel = np.where(twist[:, None], v, nan3)
+    omg = np.where(twist[:, None], np.degrees(omega), nan3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # gimbal lock: the angles still fit
+        euler0 = rot0.as_euler(seq, degrees=True)
+        euler1 = rot1.as_euler(seq, degrees=True)
+    # Rows: move k's "from" segment, then (if it turns) its "to" segment.
+    second = np.flatnonzero(turns)
+    order = np.argsort(np.concatenate([np.arange(n), second]), kind="stable")
+    starts = np.concatenate([p0 - off0, p0[second] - off1[second]])[order]
+    ends = np.concatenate([p1 - off0, p1[second] - off1[second]])[order]
+    euler = np.concatenate([euler0, euler1[second]])[order]
+    names_all = moves.names()
+    names = [names_all[i] for i in np.concatenate([np.arange(n), second])[order].tolist()]
+    take = np.concatenate([np.arange(n), second])[order]
+    orient: list[str | None] = [None if not t else "from" for t in turns.tolist()] + ["to"] * len(
+        second
+    )
+    orientations = [orient[i] for i in order.tolist()]
+    try:
+        return Segment.batch(
+            starts,
+            ends,
+            probe,
+            names,
+            seg_speed[take],
+            moves.rapid[take],
+            euler_deg=euler,
+            velocities=vel[take],
+            omegas=omg[take],
+            orientations=orientations,
+        )
     except ProblemError as exc:
         raise ProblemError(f"{where}.file", f"its moves: {exc.message}") from None

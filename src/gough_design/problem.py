@@ -352,6 +352,18 @@ class Segment:
         a ``leg_velocity`` constraint with ``along_path`` checks it here.
     rapid : bool
         A G0 move of a trajectory (checked like any other; figures dash it).
+    omega_deg_s : (3,) array or None
+        The path's angular velocity (degrees per second, world frame): with
+        ``speed``, the segment's path twist is ``(path_velocity, omega)``,
+        which a ``leg_velocity`` constraint with ``along_path`` checks here.
+    velocity : (3,) array or None
+        The path's linear velocity when it is not ``speed`` along the
+        segment: a trajectory move that turns has ``v = (C_k - C_{k-1}) / dt``,
+        which a tool offset turns away from the segment (and which is zero
+        for a turn in place).  Given only with ``speed = |velocity|``.
+    orientation : str or None
+        A trajectory move that turns is two segments: ``"from"`` at its first
+        row's orientation, ``"to"`` at its last row's.  None otherwise.
     """
 
     start: Vec
@@ -363,6 +375,9 @@ class Segment:
     name: str | None = None
     speed: float | None = None
     rapid: bool = False
+    omega_deg_s: Vec | None = None
+    velocity: Vec | None = None
+    orientation: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", vector(self.start, "segment.from"))
@@ -385,10 +400,30 @@ class Segment:
                 float(self.speed), "segment.speed", "a speed cannot be negative"
             )
             object.__setattr__(self, "speed", speed)
+        if self.omega_deg_s is not None:
+            omega = vector(self.omega_deg_s, "segment.omega_deg_s")
+            if self.speed is None:
+                raise ProblemError(
+                    "segment.omega_deg_s", "a path twist needs a speed (0 for a turn in place)"
+                )
+            object.__setattr__(self, "omega_deg_s", omega if np.any(omega) else None)
+        if self.velocity is not None:
+            vel = vector(self.velocity, "segment.velocity")
+            if self.speed is None:
+                raise ProblemError("segment.velocity", "a path velocity needs a speed")
+            object.__setattr__(self, "velocity", vel)
+        if self.orientation not in (None, "from", "to"):
+            raise ProblemError("segment.orientation", 'expected "from", "to" or nothing')
 
     @property
     def path_velocity(self) -> Vec | None:
-        """``speed * (end - start) / |end - start|``, or None (no speed, or no length)."""
+        """The linear part of the path twist, or None (no speed, or no motion).
+
+        ``speed * (end - start) / |end - start|`` unless :attr:`velocity` is
+        given; None for a zero velocity (a turn in place has only ``omega``).
+        """
+        if self.velocity is not None:
+            return self.velocity if np.any(self.velocity) else None
         if not self.speed:
             return None  # no speed, or at rest: no velocity to check
         d = self.end - self.start
@@ -396,6 +431,13 @@ class Segment:
         if n == 0 or not math.isfinite(n):
             return None
         return np.asarray(self.speed * d / n, dtype=float)
+
+    @property
+    def path_omega(self) -> Vec | None:
+        """The angular part of the path twist in rad/s (world frame), or None."""
+        if self.omega_deg_s is None:
+            return None
+        return np.asarray(np.radians(self.omega_deg_s), dtype=float)
 
     @classmethod
     def batch(
@@ -406,10 +448,20 @@ class Segment:
         names: Sequence[str | None] | None = None,
         speeds: ArrayLike | None = None,
         rapid: ArrayLike | None = None,
+        *,
+        euler_deg: ArrayLike | None = None,
+        velocities: ArrayLike | None = None,
+        omegas: ArrayLike | None = None,
+        orientations: Sequence[str | None] | None = None,
     ) -> tuple[Segment, ...]:
         """Many segments with ``like``'s orientation, validated as arrays at once.
 
-        ``like`` is one segment for all, or one per segment.
+        ``like`` is one segment for all, or one per segment.  ``euler_deg``
+        (n, 3) gives each segment its own angles instead (in ``like``'s
+        sequence; no range), their rotations built in one SciPy call.
+        ``velocities`` and ``omegas`` (n, 3; a row of NaN: none) are the
+        path twists (:attr:`velocity`, :attr:`omega_deg_s`, which need a
+        speed), ``orientations`` the :attr:`orientation` of each.
 
         ``speeds`` holds NaN for a segment without a speed; ``rapid`` marks
         G0 moves (default: none).  This is what a
@@ -452,19 +504,47 @@ class Segment:
         if fast.shape != (n,):
             raise ProblemError("segment.rapid", "one flag per segment")
         rapid_list = fast.tolist()
+        angles: list[Vec | None] = [None] * n
+        turns: list[Vec | None] = [None] * n
+        if euler_deg is not None:
+            ang = np.array(euler_deg, dtype=float).reshape(-1, 3)
+            if ang.shape != (n, 3) or not np.all(np.isfinite(ang)):
+                raise ProblemError("segment.euler_deg", "one finite orientation per segment")
+            seqs = {one.euler_seq for one in likes}
+            if len(seqs) > 1 or any(one.euler_range_deg is not None for one in likes):
+                raise ProblemError("segment.euler_seq", "one Euler sequence, no ranges")
+            seq = seqs.pop() if seqs else "xyz"
+            mats = Rotation.from_euler(seq, ang, degrees=True).as_matrix() if n else ang
+            ang.setflags(write=False)
+            mats.setflags(write=False)
+            angles, turns = list(ang), list(mats)
+        vel_list = _optional_rows(velocities, n, "segment.velocity")
+        omega_list = _optional_rows(omegas, n, "segment.omega_deg_s")
+        for k in range(n):
+            if (vel_list[k] is not None or omega_list[k] is not None) and speed_list[k] is None:
+                raise ProblemError("segment.omega_deg_s", "a path twist needs a speed")
+        omega_list = [w if w is not None and w.any() else None for w in omega_list]
+        orient = [None] * n if orientations is None else list(orientations)
+        if len(orient) != n or not set(orient) <= {None, "from", "to"}:
+            raise ProblemError("segment.orientation", 'one of "from", "to" or None per segment')
         out = []
         new, put = object.__new__, object.__setattr__
         for k in range(n):
             seg, one = new(cls), likes[k]
             put(seg, "start", S[k])
             put(seg, "end", E[k])
-            put(seg, "euler_deg", one.euler_deg)
+            a = angles[k]
+            put(seg, "euler_deg", one.euler_deg if a is None else a)
             put(seg, "euler_seq", one.euler_seq)
             put(seg, "euler_range_deg", one.euler_range_deg)
-            put(seg, "rotation", one.rotation)
+            r = turns[k]
+            put(seg, "rotation", one.rotation if r is None else r)
             put(seg, "name", name_list[k])
             put(seg, "speed", speed_list[k])
             put(seg, "rapid", rapid_list[k])
+            put(seg, "omega_deg_s", omega_list[k])
+            put(seg, "velocity", vel_list[k])
+            put(seg, "orientation", orient[k])
             out.append(seg)
         return tuple(out)
 
@@ -472,6 +552,22 @@ class Segment:
         """``OC`` at parameter ``lambda``."""
         lam = np.asarray(lam, dtype=float)
         return self.start + lam[..., None] * (self.end - self.start)
+
+
+def _optional_rows(rows: ArrayLike | None, n: int, key: str) -> list[Vec | None]:
+    """(n, 3) rows of which a row of NaN means none: read-only rows, or None each."""
+    if rows is None:
+        return [None] * n
+    arr = np.array(rows, dtype=float).reshape(-1, 3)
+    if arr.shape != (n, 3):
+        raise ProblemError(key, "one row of three numbers per segment")
+    given = ~np.all(np.isnan(arr), axis=1)
+    if not np.all(np.isfinite(arr[given])):
+        raise ProblemError(key, "NaN or infinite number")
+    if np.any(np.abs(arr[given]) > MAX_MAGNITUDE):
+        raise ProblemError(key, "number too large (magnitude above 1e100)")
+    arr.setflags(write=False)
+    return [row if g else None for row, g in zip(arr, given.tolist(), strict=True)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -543,6 +639,28 @@ class Problem:
             raise ProblemError("constraint", "at least one [[constraint]] is required")
         for j, c in enumerate(self.constraints):
             c.check_problem(self, f"constraint[{j + 1}]")
+
+    @property
+    def rotation_rate(self) -> tuple[str, str] | None:
+        """The first rotation rate a constraint checks: (its key, what turns), or None.
+
+        A rotation rate is a twist with a non-zero angular velocity: a
+        constraint's own (``leg_velocity.twists``) or a segment's path twist
+        (``omega_deg_s``, a trajectory that turns) under ``along_path``.  The
+        leg speeds then depend on ``r1`` through ``omega x CB``, so the
+        boundary of the region is no conic.  This is the one test the
+        commands needing a region ask (:func:`gough_design.region.require_exact`).
+        """
+        for j, c in enumerate(self.constraints, start=1):
+            found = c.rotation_rate(self)
+            if found is not None:
+                return f"constraint[{j}].{found[0]}", found[1]
+        return None
+
+    @property
+    def has_rotation_rates(self) -> bool:
+        """Whether some constraint checks a rotation rate (see :attr:`rotation_rate`)."""
+        return self.rotation_rate is not None
 
     @property
     def plane_keys(self) -> tuple[int | None, ...]:

@@ -96,10 +96,34 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
                 raise UnsupportedError(
                     f"{where}.euler_range_deg: orientation ranges have no exact region{hint}"
                 )
+    if drawing:
+        require_no_rotation_rates(problem)
     for j, c in enumerate(problem.constraints, start=1):
         why = c.exact_limit(drawing)
         if why is not None:
             raise UnsupportedError(f"constraint[{j}].{why[0]}: {why[1]}{hint}")
+
+
+def require_no_rotation_rates(problem: Problem) -> None:
+    """Refuse a region of a problem with rotation rates (:attr:`Problem.rotation_rate`).
+
+    ``region``, ``plot``, ``tightest`` and ``choose`` need the region; with a
+    twist that turns the platform its boundary is no conic, and the
+    certified contour engine that will draw it is not built yet.  ``check``
+    (exact at one design), ``verify`` and ``pave`` take these problems.
+
+    Raises
+    ------
+    UnsupportedError
+        Naming the constraint's key and what turns.
+    """
+    found = problem.rotation_rate
+    if found is not None:
+        key, what = found
+        raise UnsupportedError(
+            f"{key}: {what}; rotation rates need the certified contour engine, "
+            "not built yet: use `gough-design verify` or `gough-design pave` for now"
+        )
 
 
 def plane_size(problem: Problem) -> float:

@@ -123,6 +123,9 @@ class StackedPieces:
     #: (n, 3) each segment's path velocity (zero: none, and every box), for ``along_path``
     velocity: Array | None = None
     names: tuple[str | None, ...] = ()  #: each segment's name
+    #: (n, 3) each segment's path angular velocity, deg/s (zero: none), or None for none at all
+    omega: Array | None = None
+    orientations: tuple[str | None, ...] = ()  #: each segment's orientation end, if a turning move
 
     @property
     def count(self) -> int:
@@ -140,7 +143,20 @@ class StackedPieces:
             if self.velocity is not None and self.velocity[i].any():
                 vel = self.velocity[i].copy()
             name = self.names[i] if self.names else None
-            return Piece("segment", i + 1, self.rotation[i], self.start[i], self.end[i], name, vel)
+            omega = None
+            if self.omega is not None and self.omega[i].any():
+                omega = self.omega[i].copy()
+            return Piece(
+                "segment",
+                i + 1,
+                self.rotation[i],
+                self.start[i],
+                self.end[i],
+                name,
+                vel,
+                omega_deg_s=omega,
+                orientation=self.orientations[i] if self.orientations else None,
+            )
         return Piece("box", i - self.segments + 1, self.rotation[i], self.start[i], self.end[i])
 
 
@@ -158,18 +174,29 @@ def stacked(problem: Problem) -> StackedPieces:
         end = np.empty((n, 3))
         rot = np.empty((n, 3, 3))
         vel = np.zeros((n, 3))
+        omega = np.zeros((n, 3))
         for k, s in enumerate(segs):
             start[k], end[k], rot[k] = s.start, s.end, s.rotation
             if s.speed:
                 pv = s.path_velocity
                 if pv is not None:
                     vel[k] = pv
+            if s.omega_deg_s is not None:
+                omega[k] = s.omega_deg_s
         for k, b in enumerate(boxes, start=len(segs)):
             start[k], end[k], rot[k] = b.lo, b.hi, b.rotation
         scale = float(max(np.abs(start).max(initial=0.0), np.abs(end).max(initial=0.0)))
         names = tuple(s.name for s in segs)
         got = _STACKS[problem] = StackedPieces(
-            start, end, rot, len(segs), scale, vel if vel.any() else None, names
+            start,
+            end,
+            rot,
+            len(segs),
+            scale,
+            vel if vel.any() else None,
+            names,
+            omega if omega.any() else None,
+            tuple(s.orientation for s in segs),
         )
     return got
 
@@ -212,15 +239,15 @@ class _Length:
 Test = _Cos | _Length
 
 
-def supported(problem: Problem) -> bool:
-    """Whether the filter knows every constraint of the problem (path velocities too)."""
-    for c in problem.constraints:
-        if isinstance(c, LegVelocity):
-            if len(c.rotating_twists):
-                return False
-        elif not isinstance(c, (LegLength, JointAngle)):
-            return False
-    return True
+def supported(problem: Problem, pointwise: bool = False) -> bool:
+    """Whether the filter knows every constraint of the problem (path velocities too).
+
+    ``pointwise``: for :func:`worst_pieces` at one design, which knows twists
+    too (the region's filter does not: its bounds are for translations).
+    """
+    if not pointwise and problem.has_rotation_rates:
+        return False
+    return all(isinstance(c, (LegVelocity, LegLength, JointAngle)) for c in problem.constraints)
 
 
 def _tests(problem: Problem, leg: int, stack: StackedPieces) -> list[Test]:
@@ -1213,9 +1240,16 @@ def at_design(problem: Problem, R1: Array, r1: Array) -> Problem:
     of at most :data:`SMALL` pieces, or one with constraints the filter does
     not know, is returned as it is.
     """
-    if len(problem.segments) + len(problem.boxes) <= SMALL or not supported(problem):
+    if len(problem.segments) + len(problem.boxes) <= SMALL or not supported(problem, True):
         return problem
     return restricted(problem, stacked(problem), worst_pieces(problem, R1, r1))
+
+
+def _speed_test(Vp: Array, j: int) -> _Cos:
+    """The test of per-piece velocities ``Vp`` (n, 3) of B (zero: none on that piece)."""
+    sp = np.sqrt(np.einsum("ij,ij->i", Vp, Vp))
+    safe = np.where(sp > 0, sp, 1.0)
+    return _Cos(Vp / safe[:, None], 1.0, True, j, sp)
 
 
 def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
@@ -1240,11 +1274,16 @@ def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
                 for vel in c.translations:
                     speed = float(np.linalg.norm(vel))
                     tests.append(_Cos(vel / speed, 1.0, True, j, speed))
-                if c.along_path and stack.velocity is not None:
-                    # Every segment's own path velocity (check reports them all).
-                    sp = np.sqrt(np.einsum("ij,ij->i", stack.velocity, stack.velocity))
-                    safe = np.where(sp > 0, sp, 1.0)
-                    tests.append(_Cos(stack.velocity / safe[:, None], 1.0, True, j, sp))
+                # A twist at this design moves B at v + r1 (omega x w), per piece.
+                for tw in c.rotating_twists:
+                    Vp = tw[:3] + r1[leg] * np.cross(np.radians(tw[3:]), W)
+                    tests.append(_speed_test(Vp, j))
+                if c.along_path and (stack.velocity is not None or stack.omega is not None):
+                    # Every segment's own path twist (check reports them all).
+                    Vp = np.zeros((stack.count, 3)) if stack.velocity is None else stack.velocity
+                    if stack.omega is not None:
+                        Vp = Vp + r1[leg] * np.cross(np.radians(stack.omega), W)
+                    tests.append(_speed_test(Vp, j))
             elif isinstance(c, JointAngle):
                 axis = (
                     c.axis

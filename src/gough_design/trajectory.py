@@ -10,7 +10,10 @@ The contract (``docs/format.md``, "[[trajectory]]") fixes the subset read:
   at most ``arc_tolerance`` (file units).  Anything else that moves is a
   :class:`~gough_design.errors.ProblemError` naming ``FILE:LINE``.
 * CSV: a header with ``x``, ``y``, ``z`` and optionally ``speed`` (problem
-  units per second) or ``t`` (seconds); consecutive rows make one move.
+  units per second) or ``t`` (seconds), and optionally the orientation:
+  ``roll``, ``pitch``, ``yaw`` (degrees, the trajectory's ``euler_seq``) or
+  ``qx``, ``qy``, ``qz``, ``qw`` (a quaternion, scalar last); consecutive
+  rows make one move.
 
 No G-code library is used: the maintained ones either only tokenise
 (gcodeparser: no modal state, no arcs) or interpret a wider dialect through
@@ -99,7 +102,12 @@ class Moves:
 
 
 def read_path(
-    path: str | Path, label: str, *, arc_tolerance: float = 0.01, scale: float = 1.0
+    path: str | Path,
+    label: str,
+    *,
+    arc_tolerance: float = 0.01,
+    scale: float = 1.0,
+    euler_seq: str = "xyz",
 ) -> Moves:
     """Read a G-code or CSV file by its suffix.
 
@@ -114,6 +122,8 @@ def read_path(
     scale : float
         CSV with a ``t`` column: file lengths to problem units, for the
         speed (distance / time step) in problem units per second.
+    euler_seq : str
+        CSV ``roll pitch yaw`` columns: their SciPy Euler sequence.
 
     Raises
     ------
@@ -126,7 +136,9 @@ def read_path(
             Path(path).read_text(encoding="utf-8"), label, arc_tolerance=arc_tolerance
         )
     if suffix == ".csv":
-        return read_csv(Path(path).read_text(encoding="utf-8"), label, scale=scale)
+        return read_csv(
+            Path(path).read_text(encoding="utf-8"), label, scale=scale, euler_seq=euler_seq
+        )
     known = ", ".join((*GCODE_SUFFIXES, ".csv"))
     raise ProblemError(label, f"unknown file type {suffix!r}; expected one of {known}")
 
@@ -422,8 +434,12 @@ def _chords(r: float, sweep: float, tol: float) -> int:
 # --- CSV ----------------------------------------------------------------------
 
 
-_COLUMNS = ("x", "y", "z", "speed", "t")
-_HOLDS = "x, y, z and optionally speed or t"
+_EULER = ("roll", "pitch", "yaw")
+_QUATERNION = ("qx", "qy", "qz", "qw")
+_COLUMNS = ("x", "y", "z", "speed", "t", *_EULER, *_QUATERNION)
+_HOLDS = "x, y, z and optionally speed or t, and roll, pitch, yaw or qx, qy, qz, qw"
+#: A quaternion column's norm below this is no orientation (bad input).
+QUATERNION_FLOOR = 1e-9
 _SEPARATORS = re.compile(r"[;\t| ]")
 
 
@@ -462,25 +478,52 @@ def _header(cells: list[str], label: str, line: int) -> list[str]:
             raise _bad(label, line, f"missing column {col!r}; a header holds {_HOLDS}")
     if "speed" in header and "t" in header:
         raise _bad(label, line, "give a speed or a t column, not both")
+    for group, other in ((_EULER, _QUATERNION), (_QUATERNION, _EULER)):
+        given = [c for c in group if c in header]
+        if given and len(given) < len(group):
+            missing = next(c for c in group if c not in header)
+            raise _bad(
+                label,
+                line,
+                f"column {given[0]!r} without {missing!r}: an orientation needs {', '.join(group)}",
+            )
+        if given and any(c in header for c in other):
+            raise _bad(
+                label,
+                line,
+                f"give the orientation as {', '.join(_EULER)} or as {', '.join(_QUATERNION)}, "
+                "not both",
+            )
     return header
 
 
-def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
-    """Rows of ``x, y, z`` (and ``speed`` or ``t``); consecutive rows make one move.
+def read_csv(text: str, label: str, *, scale: float = 1.0, euler_seq: str = "xyz") -> Moves:
+    """Rows of ``x, y, z`` (and ``speed`` or ``t``, and an orientation); rows pair into moves.
 
     The first line that is not blank is the header; it is checked before
     any row.  A move takes the speed of the row it ends on (the first row's
     speed is read but belongs to no move) and is named after that row's
     line.  Speeds are in problem units per second: ``scale`` does not apply
     to them.  With ``t``, the speed is the distance (times ``scale``) over
-    the time step, which must be > 0.  Moves of zero length are dropped.  A
-    leading UTF-8 byte-order mark is ignored.
+    the time step, which must be > 0.  A leading UTF-8 byte-order mark is
+    ignored.
+
+    With ``roll pitch yaw`` (degrees, ``euler_seq``) or ``qx qy qz qw``
+    (normalised; bad input below a norm of :data:`QUATERNION_FLOOR`), each
+    move has its two rows' orientations (``start_quat``, ``end_quat``,
+    scalar last).  Every move has a duration: the time step, or ``scale``
+    times its length over its speed; NaN without either, or for a move of
+    zero length with only a speed.  Moves of zero length are dropped unless
+    they turn.
 
     Examples
     --------
     >>> m = read_csv("x,y,z,t\\n0,0,0,0\\n3,4,0,2\\n", "p.csv")
-    >>> m.speeds.tolist(), m.names()
-    ([2.5], ['p.csv:3'])
+    >>> m.speeds.tolist(), m.names(), m.durations.tolist()
+    ([2.5], ['p.csv:3'], [2.0])
+    >>> m = read_csv("t,x,y,z,roll,pitch,yaw\\n0,0,0,0,0,0,0\\n1,0,0,0,0,0,90\\n", "c.csv")
+    >>> [round(float(v), 6) for v in m.end_quat[0]]
+    [0.0, 0.0, 0.707107, 0.707107]
     """
     rows = csv.reader(text.removeprefix(_BOM).splitlines())
     header: list[str] | None = None
@@ -523,20 +566,29 @@ def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
     pts = table[:, [header.index(c) for c in ("x", "y", "z")]]
     starts, ends = pts[:-1], pts[1:]
     length = np.linalg.norm(ends - starts, axis=1)
-    if "speed" in header:
-        speed = table[1:, header.index("speed")]
-        if np.any(speed < 0):
-            k = int(np.argmax(speed < 0))
-            raise _bad(label, int(line[k + 1]), "negative speed")
-    elif "t" in header:
-        dt = np.diff(table[:, header.index("t")])
-        if np.any(dt <= 0):
-            k = int(np.argmax(dt <= 0))
-            raise _bad(label, int(line[k + 1]), "t must increase from row to row")
-        speed = abs(scale) * length / dt
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if "speed" in header:
+            speed = table[1:, header.index("speed")]
+            if np.any(speed < 0):
+                k = int(np.argmax(speed < 0))
+                raise _bad(label, int(line[k + 1]), "negative speed")
+            dt = abs(scale) * length / speed
+            dt[(length == 0) | (speed == 0)] = np.nan  # no duration: a turn in place, or at rest
+        elif "t" in header:
+            dt = np.diff(table[:, header.index("t")])
+            if np.any(dt <= 0):
+                k = int(np.argmax(dt <= 0))
+                raise _bad(label, int(line[k + 1]), "t must increase from row to row")
+            speed = abs(scale) * length / dt
+        else:
+            speed = np.full(len(starts), np.nan)
+            dt = np.full(len(starts), np.nan)
+    quat = _orientations(table, header, line, label, euler_seq)
+    if quat is None:
+        keep = length > 0
     else:
-        speed = np.full(len(starts), np.nan)
-    keep = length > 0
+        # A move that only turns is kept: the platform turns in place.
+        keep = (length > 0) | np.any(quat[1:] != quat[:-1], axis=1)
     return Moves(
         np.ascontiguousarray(starts[keep]),
         np.ascontiguousarray(ends[keep]),
@@ -544,4 +596,36 @@ def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
         line[1:][keep],
         np.zeros(int(keep.sum()), bool),
         label,
+        None if quat is None else np.ascontiguousarray(quat[:-1][keep]),
+        None if quat is None else np.ascontiguousarray(quat[1:][keep]),
+        np.ascontiguousarray(dt[keep]),
     )
+
+
+def _orientations(
+    table: Array, header: list[str], line: NDArray[np.int64], label: str, euler_seq: str
+) -> Array | None:
+    """Each row's orientation as a unit quaternion (scalar last), or None without the columns."""
+    from scipy.spatial.transform import Rotation
+
+    if "roll" in header:
+        angles = table[:, [header.index(c) for c in _EULER]]
+        return np.asarray(Rotation.from_euler(euler_seq, angles, degrees=True).as_quat(), float)
+    if "qx" in header:
+        q = table[:, [header.index(c) for c in _QUATERNION]]
+        norm = np.linalg.norm(q, axis=1)
+        small = ~(norm >= QUATERNION_FLOOR)  # NaN too (an overflowing norm is not small)
+        if small.any():
+            k = int(np.argmax(small))
+            raise _bad(
+                label,
+                int(line[k]),
+                f"columns qx, qy, qz, qw: a quaternion of norm {norm[k]:.3g} "
+                f"(below {QUATERNION_FLOOR:g}) is no orientation",
+            )
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not np.all(np.isfinite(norm)):
+                k = int(np.argmax(~np.isfinite(norm)))
+                raise _bad(label, int(line[k]), "columns qx, qy, qz, qw: number too large")
+        return np.asarray(q / norm[:, None], float)
+    return None

@@ -46,6 +46,15 @@ class Piece:
     euler_deg: Array | None = None  #: the nominal Euler angles (a range's middle)
     #: (3, 2) ``[lo, hi]`` of every Euler angle the piece spans, or None (a fixed orientation)
     euler_range_deg: Array | None = None
+    #: segment: the angular part of its path twist, degrees per second (world frame), if any
+    omega_deg_s: Array | None = None
+    #: segment: ``"from"`` or ``"to"``, the end of a turning move whose orientation it has
+    orientation: str | None = None
+
+    @property
+    def moves(self) -> bool:
+        """Whether the segment has a path twist (a velocity, an angular velocity or both)."""
+        return self.velocity is not None or self.omega_deg_s is not None
 
     @property
     def displacement(self) -> Array:
@@ -90,6 +99,8 @@ class Piece:
             record: dict[str, object] = {"segment": self.number, "lambda": float(where)}
             if self.name is not None:
                 record["name"] = self.name
+            if self.orientation is not None:
+                record["orientation"] = self.orientation
             return record
         return {"box": self.number, "point": [float(v) for v in np.ravel(where)]}
 
@@ -131,6 +142,8 @@ def _pieces(problem: Problem) -> list[Piece]:
             s.euler_seq,
             s.euler_deg,
             s.euler_range_deg,
+            s.omega_deg_s,
+            s.orientation,
         )
         for k, s in enumerate(problem.segments, start=1)
         if isinstance(s, Segment)

@@ -62,6 +62,7 @@ __all__ = [
     "Quantity",
     "Targets",
     "build",
+    "path_twist",
     "path_velocity",
 ]
 
@@ -373,6 +374,20 @@ def path_velocity(along_path: bool, pc: Piece) -> Array | None:
     return pc.velocity
 
 
+def path_twist(along_path: bool, pc: Piece) -> tuple[Array, Array] | None:
+    """The path twist ``(v, omega_deg_s)`` checked on piece ``pc``, if any (zeros for none).
+
+    A segment that turns (``omega_deg_s``) moves B at ``v + omega x CB``; a
+    turn in place has ``v = 0``.
+    """
+    if not along_path or pc.kind != "segment" or not pc.moves:
+        return None
+    zero = np.zeros(3)
+    v = zero if pc.velocity is None else np.asarray(pc.velocity, float)
+    w = zero if pc.omega_deg_s is None else np.asarray(pc.omega_deg_s, float)
+    return v, w
+
+
 def _piece_box(pc: Piece) -> tuple[Array, Array]:
     """The piece's item box: design columns 0, then its position and orientation ranges.
 
@@ -525,6 +540,9 @@ class _Builder:
 
     def path_velocity(self, piece: int, along_path: bool) -> Array | None:
         return path_velocity(along_path, self._pcs[piece])
+
+    def path_twist(self, piece: int, along_path: bool) -> tuple[Array, Array] | None:
+        return path_twist(along_path, self._pcs[piece])
 
     def never_exceeds(self, V: Array, bound: float, rail: Array | None) -> bool:
         return _never_exceeds(V, bound, rail)

@@ -297,8 +297,10 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     rec["euler_seq"] = pc.euler_seq
     m = int(T.motion[target])
     family = model.groups[int(T.group[target])].family
-    if family in ("speed", "s_speed"):
-        rec["velocity"] = "path" if m == PATH else m + 1
+    if m == PATH and family in ("speed", "s_speed", "twist", "s_twist"):
+        rec["velocity"] = "path"  # the segment's path velocity or twist
+    elif family in ("speed", "s_speed"):
+        rec["velocity"] = m + 1
     elif family in ("twist", "s_twist"):
         rec["twist"] = -m
     return rec

@@ -78,6 +78,7 @@ def _witness(w: dict[str, Any]) -> str:
     name = f" ({pose['name']})" if pose.get("name") is not None else ""
     where = (
         f"segment {pose['segment']}{name}, lambda {pose['lambda']:.6g}"
+        + (f", at its {pose['orientation']} orientation" if "orientation" in pose else "")
         if "segment" in pose
         else "box {} at ({})".format(pose["box"], ", ".join(f"{v:.6g}" for v in pose["point"]))
     )

@@ -268,6 +268,14 @@ def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, s
         if bad:
             raise UsageError(option, f"{bad[0]:g} is outside the design rectangle [{lo:g}, {hi:g}]")
         design.append(value)
+    if design[0] is None and problem.has_rotation_rates:
+        # The default design is a point of the region, which these need the contour engine for.
+        key, what = problem.rotation_rate or ("", "")
+        raise UsageError(
+            "--R1",
+            f"{key}: {what}; the default design needs the region, and rotation rates need "
+            "the certified contour engine (not built yet): give --R1 and --r1",
+        )
     if args.pose is not None and not 1 <= args.pose <= len(problem.segments):
         raise UsageError(
             "--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}"

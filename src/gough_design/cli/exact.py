@@ -125,7 +125,8 @@ def _pose(pose: dict[str, Any] | None) -> str:
         return ""
     if "segment" in pose:
         named = f" ({pose['name']})" if "name" in pose else ""
-        return f"segment {pose['segment']}{named}, lambda {_number(pose['lambda'])}"
+        turned = f", at its {pose['orientation']} orientation" if "orientation" in pose else ""
+        return f"segment {pose['segment']}{named}, lambda {_number(pose['lambda'])}{turned}"
     if "box" in pose:
         point = ", ".join(_number(v) for v in pose["point"])
         return f"box {pose['box']} at ({point})"

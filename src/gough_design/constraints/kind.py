@@ -172,6 +172,10 @@ class Rows(Protocol):
         """The path velocity of a piece (with ``along_path``), or ``None``."""
         ...
 
+    def path_twist(self, piece: int, along_path: bool) -> tuple[Array, Array] | None:
+        """The path twist ``(v, omega_deg_s)`` of a piece (with ``along_path``), or ``None``."""
+        ...
+
     def never_exceeds(self, V: Array, bound: float, rail: Array | None) -> bool:
         """Whether the joint speed of the translation ``V`` is at most ``bound`` everywhere."""
         ...
@@ -285,6 +289,13 @@ class Constraint(abc.ABC):
         raise ProblemError(
             f"{where}.kind", f"{self.kind!r} is not defined for a {robot.value} robot{use}"
         )
+
+    def rotation_rate(self, problem: Problem) -> tuple[str, str] | None:
+        """The rotation rate this constraint checks on ``problem``: (key, what turns), or None.
+
+        See :attr:`gough_design.problem.Problem.rotation_rate`; the default: none.
+        """
+        return None
 
     # --- the exact engine --------------------------------------------------------
 

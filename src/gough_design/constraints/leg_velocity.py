@@ -58,18 +58,31 @@ def _items(
 
 
 class _Path(NamedTuple):
-    """The leg on the segments whose path velocity is checked, stacked once."""
+    """The leg on the segments whose path twist is checked, stacked once."""
 
     poses: list[LegPose]
-    axes: Array  #: (m, 3) unit directions of the path velocities
+    axes: Array  #: (m, 3) unit directions of the path velocities (z for a turn in place)
     speeds: Array  #: (m,)
     starts: Array  #: (m, 3)
     disp: Array  #: (m, 3)
     w: Array  #: (m, 3) the platform direction on each segment
+    #: (m, 3) ``omega x w``, omega the path's angular velocity in rad/s (zero: none):
+    #: the velocity of B is ``v + r1 (omega x w)``, constant along the segment
+    turn: Array
+
+    @property
+    def turns(self) -> bool:
+        return bool(np.any(self.turn))
 
 
 _EMPTY = _Path(
-    [], np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
+    [],
+    np.zeros((0, 3)),
+    np.zeros(0),
+    np.zeros((0, 3)),
+    np.zeros((0, 3)),
+    np.zeros((0, 3)),
+    np.zeros((0, 3)),
 )
 
 # A problem is immutable: each (constraint, leg)'s path poses are found once.
@@ -93,23 +106,41 @@ def _path(c: LegVelocity, problem: Problem, leg: int, every: bool = False) -> _P
 
 
 def _find_path(c: LegVelocity, problem: Problem, leg: int, every: bool) -> _Path:
-    moving = [lp for lp in leg_poses(problem, leg) if lp.piece.velocity is not None]
+    moving = [lp for lp in leg_poses(problem, leg) if lp.piece.moves]
     if not moving:
         return _EMPTY
-    vel = np.array([lp.piece.velocity for lp in moving])
+    zero = np.zeros(3)
+    vel = np.array([zero if lp.piece.velocity is None else lp.piece.velocity for lp in moving])
+    omega = np.radians(
+        np.array([zero if lp.piece.omega_deg_s is None else lp.piece.omega_deg_s for lp in moving])
+    )
+    w = np.array([lp.w for lp in moving])
+    turn = np.cross(omega, w)
     speeds = np.linalg.norm(vel, axis=1)
-    keep = speeds > (-1.0 if every else c.bound(leg))
+    # A translation never binds below the bound (|leg speed| <= |v|); a twist may.
+    keep = np.any(turn != 0, axis=1) | (speeds > (-1.0 if every else c.bound(leg)))
     lps = [lp for lp, k in zip(moving, keep.tolist(), strict=True) if k]
     if not lps:
         return _EMPTY
+    safe = np.where(speeds[keep] > 0, speeds[keep], 1.0)
+    axes = np.where(speeds[keep, None] > 0, vel[keep] / safe[:, None], np.array([0.0, 0.0, 1.0]))
     return _Path(
         lps,
-        vel[keep] / speeds[keep, None],
+        axes,
         speeds[keep],
         np.array([lp.piece.start for lp in lps]),
         np.array([lp.piece.displacement for lp in lps]),
-        np.array([lp.w for lp in lps]),
+        w[keep],
+        turn[keep],
     )
+
+
+def _point_velocity(vel: Array, turn: Array, r1: Array | float) -> tuple[Array, Array]:
+    """The velocity of B, ``v + r1 (omega x w)``, as unit directions and norms (0: none)."""
+    Vp = vel + np.asarray(r1, float)[..., None] * turn
+    sp = np.sqrt(np.einsum("...i,...i->...", Vp, Vp))
+    safe = np.where(sp > 0, sp, 1.0)
+    return Vp / safe[..., None], sp
 
 
 _CHUNK = 1 << 18  #: segments x design points evaluated at once (memory bound)
@@ -118,19 +149,81 @@ _CHUNK = 1 << 18  #: segments x design points evaluated at once (memory bound)
 def _path_worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
     """Largest |leg speed| (N,) under the path velocities, each on its own segment."""
     worst = np.zeros(R1.shape)
-    lps, axes, speeds, starts, disp, w = _path(c, problem, leg)
+    lps, axes, speeds, starts, disp, w, turn = _path(c, problem, leg)
     if not lps:
         return worst
     u = lps[0].u
+    turns = bool(np.any(turn))
     step = max(1, _CHUNK // max(1, R1.size))
     for i in range(0, len(lps), step):
         sl = slice(i, i + step)
         # (segment, point, 3): X0 = start - A', A' = R1 u - r1 w.
         X0 = starts[sl, None, :] - (R1[None, :, None] * u - r1[None, :, None] * w[sl, None, :])
-        hi, lo = segment_cos_range(X0, disp[sl, None, :], axes[sl, None, :])
-        s = speeds[sl, None] * np.maximum(hi, -lo)
+        if turns:
+            # A twist: B moves at v + r1 (omega x w), constant along the segment.
+            a, sp = _point_velocity(
+                (axes[sl] * speeds[sl, None])[:, None, :], turn[sl, None, :], r1[None, :]
+            )
+        else:
+            a, sp = axes[sl, None, :], speeds[sl, None]
+        hi, lo = segment_cos_range(X0, disp[sl, None, :], a)
+        s = sp * np.maximum(hi, -lo)
         worst = np.maximum(worst, s.max(axis=0))
     return worst
+
+
+def _twist_worst(
+    c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
+) -> tuple[Array, list[Any]]:
+    """Largest |leg speed| (N,) under the constraint's rotating twists, and where (one point).
+
+    At a fixed design and orientation the velocity of B, ``v + r1 (omega x
+    w)``, does not depend on the position: on a segment (or a box) the
+    worst case is the closed form of a translation at that velocity, exact.
+    """
+    worst = np.zeros(R1.shape)
+    where: list[Any] = [None] * R1.size
+    rotating = [j for j, t in enumerate(c.twists) if np.any(t[3:])]
+    if not rotating:
+        return worst, where
+    lps = leg_poses(problem, leg)
+    segs = [lp for lp in lps if lp.piece.kind == "segment"]
+    boxes = [lp for lp in lps if lp.piece.kind != "segment"]
+    u = lps[0].u
+    if segs:
+        starts = np.array([lp.piece.start for lp in segs])
+        disp = np.array([lp.piece.displacement for lp in segs])
+        w = np.array([lp.w for lp in segs])
+    step = max(1, _CHUNK // max(1, R1.size))
+    for j in rotating:
+        v, omega = c.twists[j, :3], np.radians(c.twists[j, 3:])
+        if segs:
+            turn = np.cross(omega, w)
+            for i in range(0, len(segs), step):
+                sl = slice(i, i + step)
+                X0 = starts[sl, None, :] - (
+                    R1[None, :, None] * u - r1[None, :, None] * w[sl, None, :]
+                )
+                a, sp = _point_velocity(v, turn[sl, None, :], r1[None, :])
+                gmax, lmax, gmin, lmin = segment_cos_extremes(X0, disp[sl, None, :], a)
+                s = sp * np.maximum(gmax, -gmin)
+                k = np.argmax(s, axis=0)
+                best = s[k, np.arange(R1.size)]
+                if R1.size == 1 and best[0] > worst[0]:
+                    at = lmax[k[0], 0] if gmax[k[0], 0] >= -gmin[k[0], 0] else lmin[k[0], 0]
+                    where = [(segs[i + int(k[0])].piece, float(at), ("twist", j))]
+                worst = np.maximum(worst, best)
+        for lp in boxes:
+            a, sp = _point_velocity(v, np.cross(omega, lp.w)[None, :], r1)
+            for n in range(R1.size):
+                gmax, wmax, gmin, wmin = cos_extremes(lp, a[n], R1[n : n + 1], r1[n : n + 1])
+                sn = float(sp[n] * max(gmax[0], -gmin[0]))
+                if sn > worst[n]:
+                    worst[n] = sn
+                    if R1.size == 1:
+                        at = wmax if gmax[0] >= -gmin[0] else wmin
+                        where = [(lp.piece, at[0], ("twist", j))]
+    return worst, where
 
 
 def _worst(
@@ -149,11 +242,17 @@ def _worst(
             if R1.size == 1 and upd[0]:
                 w = wmax if gmax[0] >= -gmin[0] else wmin
                 where = [(lp.piece, w[0], j)]
-    lps, axes, speeds, starts, disp, w = _path(c, problem, leg, every=R1.size == 1)
+    tw, tw_where = _twist_worst(c, problem, leg, R1, r1)
+    if R1.size == 1 and tw_where[0] is not None and tw[0] > best[0]:
+        best, where = tw, tw_where
+    else:
+        best = np.maximum(best, tw)
+    lps, axes, speeds, starts, disp, w, turn = _path(c, problem, leg, every=R1.size == 1)
     if lps and R1.size == 1:
         X0 = starts - (R1[0] * lps[0].u - r1[0] * w)
-        gmax, lmax, gmin, lmin = segment_cos_extremes(X0, disp, axes)
-        s = speeds * np.maximum(gmax, -gmin)
+        a, sp = _point_velocity(axes * speeds[:, None], turn, r1[0])
+        gmax, lmax, gmin, lmin = segment_cos_extremes(X0, disp, a)
+        s = sp * np.maximum(gmax, -gmin)
         i = int(np.argmax(s))
         if s[i] > best[0]:
             best = np.array([s[i]])
@@ -306,8 +405,20 @@ class LegVelocity(Constraint):
 
     # --- the exact engine ---
 
-    def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
+    def rotation_rate(self, problem: Problem) -> tuple[str, str] | None:
         if len(self.rotating_twists):
+            return "twists", "a twist turns the platform"
+        if self.along_path:
+            for k, seg in enumerate(problem.segments, start=1):
+                if seg.omega_deg_s is not None:
+                    name = f"segment[{k}]" if seg.name is None else f"{seg.name} (segment[{k}])"
+                    return "along_path", f"the path turns at {name}"
+        return None
+
+    def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
+        # check's worst case is exact for twists too (B moves at a constant velocity
+        # along a segment at a fixed design); the region's boundary is no conic.
+        if drawing and len(self.rotating_twists):
             return "twists", "rotating twists have no exact region"
         return None
 
@@ -327,7 +438,9 @@ class LegVelocity(Constraint):
         V = self.translations
         speed = np.linalg.norm(V, axis=1)
         fast = speed > self.bound(leg)  # the others never bind: |leg speed| <= |V|
-        worst = _path_worst(self, problem, leg, R1, r1)
+        worst = np.maximum(
+            _path_worst(self, problem, leg, R1, r1), _twist_worst(self, problem, leg, R1, r1)[0]
+        )
         if fast.any():
             V, speed = V[fast], speed[fast]
             gmax, gmin = workspace_cos_range(
@@ -345,16 +458,19 @@ class LegVelocity(Constraint):
         ratios = [s / self.bound(leg) for leg, s in enumerate(speeds)]
         leg = int(np.argmax(ratios))
         piece, where, j = rows[leg][1][0]
-        return {
+        record: LegVelocityCheck = {
             "kind": self.kind,
             "ok": ratios[leg] <= 1.0,
             "max_speed": max(speeds),
             "max_ratio": ratios[leg],
             "leg": leg + 1,
             "pose": piece.describe(where),
-            "velocity": j + 1 if isinstance(j, int) else j,
+            "velocity": j + 1 if isinstance(j, int) else j if isinstance(j, str) else "twist",
             "max": self.bounds_record()["max"],
         }
+        if isinstance(j, tuple):
+            record["twist"] = j[1] + 1  # counted from 1 among the constraint's twists
+        return record
 
     # --- the certified engine ---
 
@@ -368,7 +484,12 @@ class LegVelocity(Constraint):
             for t in self.twists
         ]
         if self.along_path:
-            motion += [float(p.speed or 0.0) for p in problem.segments]
+            reach = float(np.max(np.abs(r1)))
+            motion += [
+                float(p.speed or 0.0)
+                + (0.0 if p.path_omega is None else float(np.linalg.norm(p.path_omega)) * reach)
+                for p in problem.segments
+            ]
         m = max(motion, default=0.0)
         return 1e-3 * (m / float(np.min(self.max)) if name == "max_ratio" else m)
 
@@ -445,9 +566,12 @@ def _speed_rows(rows: Rows, c: LegVelocity) -> None:
         else [("max_speed", False), ("max_ratio", True)]
     )
     n = rows.piece_count
-    path = [rows.path_velocity(k, c.along_path) for k in range(n)]
+    path = [rows.path_twist(k, c.along_path) for k in range(n)]
     moving = np.array([v is not None for v in path], bool)
-    path_V = np.array([v if v is not None else np.zeros(3) for v in path]).reshape(n, 3)
+    zero = np.zeros(3)
+    path_V = np.array([zero if v is None else v[0] for v in path]).reshape(n, 3)
+    path_W = np.array([zero if v is None else v[1] for v in path]).reshape(n, 3)
+    turning = np.any(path_W != 0, axis=1)
     V, tw = c.velocities, c.twists
     signs = np.array([1.0, -1.0])
     for name, ratio in names:
@@ -462,7 +586,7 @@ def _speed_rows(rows: Rows, c: LegVelocity) -> None:
             trivial_v = np.array([rows.never_exceeds(v, b, rail) for v in V], bool).reshape(len(V))
             kept_v = np.flatnonzero(~trivial_v) if for_pave else np.arange(len(V))
             trivial_p = np.zeros(n, bool)
-            for pi in np.flatnonzero(moving):
+            for pi in np.flatnonzero(moving & ~turning):  # a twist: B's speed depends on r1
                 trivial_p[pi] = rows.never_exceeds(path_V[pi], b, rail)
             kept_p = np.flatnonzero(moving & ~trivial_p) if for_pave else np.flatnonzero(moving)
             # One block per kind of motion, (piece, k, sign) each; then sorted piece by piece.
@@ -488,6 +612,8 @@ def _speed_rows(rows: Rows, c: LegVelocity) -> None:
             Vrow[pth] = path_V[piece[pth]]
             omega = np.zeros((len(piece), 3))
             omega[twi] = tw[k[twi], 3:]
+            omega[pth] = path_W[piece[pth]]
+            turns = twi | (pth & turning[piece])
             motion = np.where(vel, k, np.where(twi, -1 - k, rows.PATH))
             trivial = np.zeros(len(piece), bool)
             trivial[vel] = trivial_v[k[vel]]
@@ -495,7 +621,7 @@ def _speed_rows(rows: Rows, c: LegVelocity) -> None:
             rows.add(
                 len(piece),
                 quantity=q,
-                family=np.where(twi, rows.family(fam_t), rows.family(fam_v)),
+                family=np.where(turns, rows.family(fam_t), rows.family(fam_v)),
                 leg=leg,
                 piece=piece,
                 sign=signs[s],

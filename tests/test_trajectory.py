@@ -219,7 +219,7 @@ def test_csv_bad_input(text: str, key: str, needle: str) -> None:
     assert info.value.key == key and needle in info.value.message
 
 
-HOLDS = "x, y, z and optionally speed or t"
+HOLDS = "x, y, z and optionally speed or t, and roll, pitch, yaw or qx, qy, qz, qw"
 
 
 @pytest.mark.parametrize(

@@ -38,7 +38,7 @@ from .tables import numbers as _numbers
 from .tables import required as _required
 from .tables import table as _table
 from .tables import tables as _tables
-from .trajectory import Moves, read_path
+from .trajectory import Moves, quat_mul, read_path
 from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
 __all__ = ["load_problem", "parse_problem"]
@@ -593,16 +593,20 @@ def _turning_moves(
     assert moves.start_quat is not None and moves.end_quat is not None
     n = len(moves)
     seq = probe.euler_seq
-    traj = Rotation.from_matrix(probe.rotation)
-    rot0 = traj * Rotation.from_quat(moves.start_quat)
-    rot1 = traj * Rotation.from_quat(moves.end_quat)
+    # Rot = Rot_traj Rot_file; quaternion products in numpy (SciPy's cost 3 us a row).
+    q0, q1 = np.asarray(moves.start_quat, float), np.asarray(moves.end_quat, float)
+    if np.any(probe.euler_deg):
+        traj = np.asarray(Rotation.from_matrix(probe.rotation).as_quat(), float)
+        q0, q1 = quat_mul(traj, q0), quat_mul(traj, q1)
+    rot0, rot1 = Rotation.from_quat(q0), Rotation.from_quat(q1)
     p0 = origin + scale * moves.starts
     p1 = origin + scale * moves.ends
     off0, off1 = rot0.apply(offset), rot1.apply(offset)
     c_prev, c_next = p0 - off0, p1 - off1  # the centres at the rows' own orientations
     if not (np.all(np.isfinite(c_prev)) and np.all(np.isfinite(c_next))):
         raise ProblemError(f"{where}.scale", "a point of the path overflows")
-    relative = (rot1 * rot0.inv()).as_rotvec()  # world frame, radians
+    # The rotation vector of Rot_k Rot_{k-1}^-1 (world frame, radians).
+    relative = np.asarray(Rotation.from_quat(quat_mul(q1, q0 * [-1, -1, -1, 1])).as_rotvec())
     turns = np.linalg.norm(relative, axis=1) > 0
     # Durations: the reader's, else the length over the speed (G-code feeds are in
     # file units per second, CSV speeds in problem units per second).
@@ -653,6 +657,7 @@ def _turning_moves(
             seg_speed[take],
             moves.rapid[take],
             euler_deg=euler,
+            rotations=np.concatenate([rot0.as_matrix(), rot1.as_matrix()[second]])[order],
             velocities=vel[take],
             omegas=omg[take],
             orientations=orientations,

@@ -450,6 +450,7 @@ class Segment:
         rapid: ArrayLike | None = None,
         *,
         euler_deg: ArrayLike | None = None,
+        rotations: ArrayLike | None = None,
         velocities: ArrayLike | None = None,
         omegas: ArrayLike | None = None,
         orientations: Sequence[str | None] | None = None,
@@ -458,7 +459,8 @@ class Segment:
 
         ``like`` is one segment for all, or one per segment.  ``euler_deg``
         (n, 3) gives each segment its own angles instead (in ``like``'s
-        sequence; no range), their rotations built in one SciPy call.
+        sequence; no range), their rotations built in one SciPy call, or
+        given as ``rotations`` (n, 3, 3), which must be those angles'.
         ``velocities`` and ``omegas`` (n, 3; a row of NaN: none) are the
         path twists (:attr:`velocity`, :attr:`omega_deg_s`, which need a
         speed), ``orientations`` the :attr:`orientation` of each.
@@ -514,37 +516,42 @@ class Segment:
             if len(seqs) > 1 or any(one.euler_range_deg is not None for one in likes):
                 raise ProblemError("segment.euler_seq", "one Euler sequence, no ranges")
             seq = seqs.pop() if seqs else "xyz"
-            mats = Rotation.from_euler(seq, ang, degrees=True).as_matrix() if n else ang
+            if rotations is not None:
+                mats = np.array(rotations, dtype=float).reshape(-1, 3, 3)
+                if mats.shape != (n, 3, 3):
+                    raise ProblemError("segment.euler_deg", "one rotation per segment")
+            else:
+                mats = Rotation.from_euler(seq, ang, degrees=True).as_matrix() if n else ang
             ang.setflags(write=False)
             mats.setflags(write=False)
             angles, turns = list(ang), list(mats)
-        vel_list = _optional_rows(velocities, n, "segment.velocity")
-        omega_list = _optional_rows(omegas, n, "segment.omega_deg_s")
-        for k in range(n):
-            if (vel_list[k] is not None or omega_list[k] is not None) and speed_list[k] is None:
-                raise ProblemError("segment.omega_deg_s", "a path twist needs a speed")
-        omega_list = [w if w is not None and w.any() else None for w in omega_list]
+        vel_list, vel_given = _optional_rows(velocities, n, "segment.velocity")
+        omega_list, omega_given = _optional_rows(omegas, n, "segment.omega_deg_s", nonzero=True)
+        if np.any((vel_given | omega_given) & np.isnan(sp)):
+            raise ProblemError("segment.omega_deg_s", "a path twist needs a speed")
         orient = [None] * n if orientations is None else list(orientations)
         if len(orient) != n or not set(orient) <= {None, "from", "to"}:
             raise ProblemError("segment.orientation", 'one of "from", "to" or None per segment')
         out = []
-        new, put = object.__new__, object.__setattr__
+        new = object.__new__
         for k in range(n):
             seg, one = new(cls), likes[k]
-            put(seg, "start", S[k])
-            put(seg, "end", E[k])
-            a = angles[k]
-            put(seg, "euler_deg", one.euler_deg if a is None else a)
-            put(seg, "euler_seq", one.euler_seq)
-            put(seg, "euler_range_deg", one.euler_range_deg)
-            r = turns[k]
-            put(seg, "rotation", one.rotation if r is None else r)
-            put(seg, "name", name_list[k])
-            put(seg, "speed", speed_list[k])
-            put(seg, "rapid", rapid_list[k])
-            put(seg, "omega_deg_s", omega_list[k])
-            put(seg, "velocity", vel_list[k])
-            put(seg, "orientation", orient[k])
+            a, r = angles[k], turns[k]
+            # One dict update instead of twelve frozen setattrs (10^5 segments).
+            seg.__dict__.update(
+                start=S[k],
+                end=E[k],
+                euler_deg=one.euler_deg if a is None else a,
+                euler_seq=one.euler_seq,
+                euler_range_deg=one.euler_range_deg,
+                rotation=one.rotation if r is None else r,
+                name=name_list[k],
+                speed=speed_list[k],
+                rapid=rapid_list[k],
+                omega_deg_s=omega_list[k],
+                velocity=vel_list[k],
+                orientation=orient[k],
+            )
             out.append(seg)
         return tuple(out)
 
@@ -554,10 +561,15 @@ class Segment:
         return self.start + lam[..., None] * (self.end - self.start)
 
 
-def _optional_rows(rows: ArrayLike | None, n: int, key: str) -> list[Vec | None]:
-    """(n, 3) rows of which a row of NaN means none: read-only rows, or None each."""
+def _optional_rows(
+    rows: ArrayLike | None, n: int, key: str, nonzero: bool = False
+) -> tuple[list[Vec | None], NDArray[np.bool_]]:
+    """(n, 3) rows of which a row of NaN means none: read-only rows, or None each.
+
+    ``nonzero``: a row of zeros is none too.  Also returns which rows were given.
+    """
     if rows is None:
-        return [None] * n
+        return [None] * n, np.zeros(n, bool)
     arr = np.array(rows, dtype=float).reshape(-1, 3)
     if arr.shape != (n, 3):
         raise ProblemError(key, "one row of three numbers per segment")
@@ -567,7 +579,8 @@ def _optional_rows(rows: ArrayLike | None, n: int, key: str) -> list[Vec | None]
     if np.any(np.abs(arr[given]) > MAX_MAGNITUDE):
         raise ProblemError(key, "number too large (magnitude above 1e100)")
     arr.setflags(write=False)
-    return [row if g else None for row, g in zip(arr, given.tolist(), strict=True)]
+    keep = given & np.any(arr != 0, axis=1) if nonzero else given
+    return [row if g else None for row, g in zip(arr, keep.tolist(), strict=True)], given
 
 
 @dataclass(frozen=True, eq=False)

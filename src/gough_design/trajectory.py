@@ -37,7 +37,15 @@ from numpy.typing import NDArray
 
 from .errors import ProblemError
 
-__all__ = ["GCODE_SUFFIXES", "Moves", "read_csv", "read_gcode", "read_path"]
+__all__ = [
+    "GCODE_SUFFIXES",
+    "Moves",
+    "euler_quat",
+    "quat_mul",
+    "read_csv",
+    "read_gcode",
+    "read_path",
+]
 
 Array = NDArray[np.float64]
 
@@ -525,44 +533,9 @@ def read_csv(text: str, label: str, *, scale: float = 1.0, euler_seq: str = "xyz
     >>> [round(float(v), 6) for v in m.end_quat[0]]
     [0.0, 0.0, 0.707107, 0.707107]
     """
-    rows = csv.reader(text.removeprefix(_BOM).splitlines())
-    header: list[str] | None = None
-    data: list[list[float]] = []
-    numbers: list[int] = []
-    for number, row in enumerate(rows, start=1):
-        cells = [c.strip() for c in row]
-        if not any(cells):
-            continue
-        if header is None:
-            header = _header(cells, label, number)
-            continue
-        if cells[0].startswith("#"):
-            raise _bad(
-                label, number, "comment lines are not read: every row after the header is numbers"
-            )
-        if len(cells) != len(header):
-            n = len(cells)
-            raise _bad(
-                label,
-                number,
-                f"{n} value{'s' * (n != 1)} for {len(header)} columns ({', '.join(header)})",
-            )
-        values = []
-        for col, cell in zip(header, cells, strict=True):
-            v = _number_or_none(cell)
-            if v is None:
-                raise _bad(label, number, f"column {col}: {cell[:40]!r} is not a number")
-            if not math.isfinite(v):
-                raise _bad(label, number, f"column {col}: NaN or infinite number ({cell[:40]!r})")
-            values.append(v)
-        data.append(values)
-        numbers.append(number)
-    if header is None:
-        raise ProblemError(label, "empty CSV file")
-    if len(data) < 2:
-        raise ProblemError(label, "a CSV path needs at least two rows")
-    table = np.asarray(data, dtype=float)
-    line = np.asarray(numbers, dtype=np.int64)
+    lines = text.removeprefix(_BOM).splitlines()
+    fast = _table_fast(lines, label)
+    header, table, line = fast if fast is not None else _table(lines, label)
     pts = table[:, [header.index(c) for c in ("x", "y", "z")]]
     starts, ends = pts[:-1], pts[1:]
     length = np.linalg.norm(ends - starts, axis=1)
@@ -602,15 +575,120 @@ def read_csv(text: str, label: str, *, scale: float = 1.0, euler_seq: str = "xyz
     )
 
 
+def _table(lines: list[str], label: str) -> tuple[list[str], Array, NDArray[np.int64]]:
+    """The header, the rows as a table and each row's line: read row by row, naming errors."""
+    rows = csv.reader(lines)
+    header: list[str] | None = None
+    data: list[list[float]] = []
+    numbers: list[int] = []
+    for number, row in enumerate(rows, start=1):
+        cells = [c.strip() for c in row]
+        if not any(cells):
+            continue
+        if header is None:
+            header = _header(cells, label, number)
+            continue
+        if cells[0].startswith("#"):
+            raise _bad(
+                label, number, "comment lines are not read: every row after the header is numbers"
+            )
+        if len(cells) != len(header):
+            n = len(cells)
+            raise _bad(
+                label,
+                number,
+                f"{n} value{'s' * (n != 1)} for {len(header)} columns ({', '.join(header)})",
+            )
+        values = []
+        for col, cell in zip(header, cells, strict=True):
+            v = _number_or_none(cell)
+            if v is None:
+                raise _bad(label, number, f"column {col}: {cell[:40]!r} is not a number")
+            if not math.isfinite(v):
+                raise _bad(label, number, f"column {col}: NaN or infinite number ({cell[:40]!r})")
+            values.append(v)
+        data.append(values)
+        numbers.append(number)
+    if header is None:
+        raise ProblemError(label, "empty CSV file")
+    if len(data) < 2:
+        raise ProblemError(label, "a CSV path needs at least two rows")
+    return header, np.asarray(data, dtype=float), np.asarray(numbers, dtype=np.int64)
+
+
+def _table_fast(lines: list[str], label: str) -> tuple[list[str], Array, NDArray[np.int64]] | None:
+    """:func:`_table` in one numpy conversion, or None where the careful reading is needed.
+
+    A plain file (no blank or quoted line after the header, as many commas on
+    every row, every cell a finite number) is converted at once; anything
+    else goes through :func:`_table`, which names the line and the column.
+    """
+    first = next((k for k, raw in enumerate(lines) if raw.strip(" \t,")), None)
+    if first is None or '"' in lines[first]:
+        return None
+    rows = lines[first + 1 :]
+    if len(rows) < 2:
+        return None
+    header = _header([c.strip() for c in lines[first].split(",")], label, first + 1)
+    commas = len(header) - 1
+    if any(raw.count(",") != commas or '"' in raw for raw in rows):
+        return None
+    try:
+        table = np.array(",".join(rows).split(","), dtype=float).reshape(len(rows), len(header))
+    except ValueError:
+        return None
+    if not np.all(np.isfinite(table)):
+        return None
+    return header, table, np.arange(first + 2, first + 2 + len(rows), dtype=np.int64)
+
+
+def quat_mul(p: Array, q: Array) -> Array:
+    """The Hamilton products ``p q`` of unit quaternions, scalar last, row by row.
+
+    ``p q`` is the rotation ``q`` followed by ``p`` (SciPy's ``P * Q``); a
+    numpy expression because SciPy's product costs about 3 us a row.
+    """
+    px, py, pz, pw = np.moveaxis(np.asarray(p, float), -1, 0)
+    qx, qy, qz, qw = np.moveaxis(np.asarray(q, float), -1, 0)
+    return np.stack(
+        [
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+            pw * qw - px * qx - py * qy - pz * qz,
+        ],
+        axis=-1,
+    )
+
+
+def euler_quat(seq: str, angles_deg: Array) -> Array:
+    """``Rotation.from_euler(seq, angles, degrees=True).as_quat()`` (n, 4), without SciPy.
+
+    Lower case (extrinsic): ``R = R3 R2 R1``; upper case (intrinsic): ``R = R1 R2 R3``,
+    each an elementary rotation about its axis.  Tested against SciPy for
+    every sequence (``tests/test_sixdof.py``).
+    """
+    half = np.radians(np.asarray(angles_deg, float)) / 2
+    out: Array | None = None
+    for k, letter in enumerate(seq):
+        q = np.zeros((len(half), 4))
+        q[:, "xyz".index(letter.lower())] = np.sin(half[:, k])
+        q[:, 3] = np.cos(half[:, k])
+        if out is None:
+            out = q
+        else:
+            out = quat_mul(q, out) if seq.islower() else quat_mul(out, q)
+    assert out is not None
+    return out
+
+
 def _orientations(
     table: Array, header: list[str], line: NDArray[np.int64], label: str, euler_seq: str
 ) -> Array | None:
     """Each row's orientation as a unit quaternion (scalar last), or None without the columns."""
-    from scipy.spatial.transform import Rotation
-
     if "roll" in header:
         angles = table[:, [header.index(c) for c in _EULER]]
-        return np.asarray(Rotation.from_euler(euler_seq, angles, degrees=True).as_quat(), float)
+        return euler_quat(euler_seq, angles)
     if "qx" in header:
         q = table[:, [header.index(c) for c in _QUATERNION]]
         norm = np.linalg.norm(q, axis=1)

@@ -786,6 +786,12 @@ _LEG_COLOUR = "#0072B2"
 _PATH_COLOUR = "#009E73"
 # Rapid (G0) moves: thinner dashes in the speed's colour over a dark edge, so a
 # rapid move never reads as a cut at the same speed.
+#: The platform frame's x, y, z axes along a path that turns (red, green, blue).
+_FRAME_COLOURS = ("#D62728", "#2CA02C", "#1F77B4")
+#: At most this many frames are drawn along a path (one every so many moves).
+_FRAMES = 24
+#: A frame's axes, as a share of the workspace's largest extent.
+_FRAME_SIZE = 0.07
 _RAPID_DASH = (0, (3, 2))
 _RAPID_WIDTH, _RAPID_EDGE, _RAPID_EDGE_WIDTH = 1.1, "0.1", 2.5
 _CUT_WIDTH = 1.6
@@ -961,6 +967,62 @@ def workspace_pose(problem: Problem, pose: int | None = None) -> tuple[Array, Ar
     return 0.5 * (box.lo + box.hi), box.rotation, "centre of box 1"
 
 
+def orientation_frames(problem: Problem, frames: int = _FRAMES) -> tuple[Array, Array, int] | None:
+    """Where the platform's frame is drawn along a path that turns, or None if it never does.
+
+    One frame every ``step`` moves (a turning move's two segments count
+    once; at most ``frames`` frames), at the start of the move's first
+    segment with that segment's orientation.
+
+    Returns
+    -------
+    origins : (m, 3) array
+    rotations : (m, 3, 3) array
+        The orientation there: its columns are the platform's x, y, z axes.
+    step : int
+        Moves between two frames.
+    """
+    segs = [s for s in problem.segments if s.orientation != "to"]
+    if len(segs) < 1:
+        return None
+    rot = np.array([s.rotation for s in segs])
+    if np.all(rot == rot[0]):
+        return None  # one orientation all along: nothing to show
+    step = max(1, math.ceil(len(segs) / frames))
+    pick = np.arange(0, len(segs), step)
+    return np.array([segs[k].start for k in pick]), rot[pick], step
+
+
+def _draw_frames(zoom: Any, problem: Problem, size: float, handles: list[Any]) -> None:
+    """The platform frame (three short axes) every so many moves, on the workspace's panel."""
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+    found = orientation_frames(problem)
+    if found is None:
+        return
+    origins, rotations, step = found
+    for k, (colour, axis) in enumerate(zip(_FRAME_COLOURS, "xyz", strict=True)):
+        tips = origins + size * rotations[:, :, k]
+        zoom.add_collection3d(
+            Line3DCollection(
+                np.stack([origins, tips], axis=1),
+                colors=colour,
+                linewidths=1.2,
+                gid=f"orientation-{axis}",
+            )
+        )
+    every = "every move" if step == 1 else f"every {step} moves"
+    handles.append(
+        Line2D(
+            [],
+            [],
+            color=_FRAME_COLOURS[0],
+            linewidth=1.2,
+            label=f"platform frame x, y, z (red, green, blue), {every}",
+        )
+    )
+
+
 def _box_edges(lo: Array, hi: Array) -> Array:
     """The 12 edges of each axis-aligned box: (n, 12, 2, 3)."""
     corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
@@ -1132,6 +1194,10 @@ def workspace_figure(
                     label="segments without a speed" if norm is not None else "segments",
                 )
             )
+    if problem.segments:
+        extent = np.vstack(work_pts)
+        size = _FRAME_SIZE * float(np.ptp(extent, axis=0).max() or 1.0)
+        _draw_frames(zoom, problem, size, handles)
     if problem.boxes:
         box_lo = np.array([b.lo for b in problem.boxes])
         box_hi = np.array([b.hi for b in problem.boxes])

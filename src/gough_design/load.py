@@ -607,6 +607,10 @@ def _turning_moves(
         raise ProblemError(f"{where}.scale", "a point of the path overflows")
     # The rotation vector of Rot_k Rot_{k-1}^-1 (world frame, radians).
     relative = np.asarray(Rotation.from_quat(quat_mul(q1, q0 * [-1, -1, -1, 1])).as_rotvec())
+    # Rows of one orientation give the same quaternion (up to sign): no turn, even
+    # where the product's rounding leaves a rotation vector of 1e-18.
+    same = np.all(q0 == q1, axis=1) | np.all(q0 == -q1, axis=1)
+    relative[same] = 0.0
     turns = np.linalg.norm(relative, axis=1) > 0
     # Durations: the reader's, else the length over the speed (G-code feeds are in
     # file units per second, CSV speeds in problem units per second).

@@ -396,7 +396,11 @@ class LegVelocity(Constraint):
     def check_problem(self, problem: Problem, where: str) -> None:
         super().check_problem(problem, where)
         if self.along_path and not any(s.speed is not None for s in problem.segments):
-            raise ProblemError(f"{where}.along_path", "no segment has a speed")
+            raise ProblemError(
+                f"{where}.along_path",
+                "no segment has a speed (a trajectory's move that turns has one only with "
+                "a duration: a t column, or a speed and a length)",
+            )
         if self.max.size not in (1, problem.robot.legs):
             raise ProblemError(
                 f"{where}.max",

@@ -601,3 +601,31 @@ def test_omega_deg_s_needs_a_speed(tmp_path: Path, capsys: pytest.CaptureFixture
     status, out, err = run(capsys, "check", path, "--R1", "1", "--r1", "0.5")
     assert status == 2
     assert_one_line_error(err, "segment[1].omega_deg_s")
+
+
+def test_segment_tables_with_omega_read_alike_in_batch_and_one_by_one() -> None:
+    from gough_design.load import _segment, _segments
+
+    rng = np.random.default_rng(11)
+    tables: list[dict[str, Any]] = []
+    for k in range(20):
+        table: dict[str, Any] = {
+            "from": rng.normal(size=3).tolist(),
+            "to": rng.normal(size=3).tolist(),
+            "euler_deg": rng.uniform(-20, 20, 3).tolist(),
+            "speed": float(rng.uniform(0, 1)),
+        }
+        if k % 3:
+            table["omega_deg_s"] = [0.0, 0.0, 0.0] if k == 4 else rng.normal(0, 20, 3).tolist()
+        tables.append(table)
+    batch = _segments(tables)  # more than 16 plain tables: read as arrays
+    for k, (seg, table) in enumerate(zip(batch, tables, strict=True)):
+        one = _segment(table, f"segment[{k + 1}]")
+        for name in ("start", "end", "euler_deg", "rotation"):
+            assert_allclose(getattr(seg, name), getattr(one, name), rtol=0, atol=0)
+        assert seg.speed == one.speed
+        if one.omega_deg_s is None:
+            assert seg.omega_deg_s is None
+        else:
+            assert seg.omega_deg_s is not None
+            assert_allclose(seg.omega_deg_s, one.omega_deg_s, rtol=0, atol=0)

@@ -357,7 +357,7 @@ def _segment(t: Mapping[str, Any], where: str) -> Segment:
     )
 
 
-_PLAIN = {"from", "to", "euler_deg", "euler_seq", "name", "speed"}
+_PLAIN = {"from", "to", "euler_deg", "euler_seq", "name", "speed", "omega_deg_s"}
 _REAL = (int, float)
 
 
@@ -382,7 +382,7 @@ def _all_plain(tables: list[Mapping[str, Any]]) -> bool:
     if not all(t.keys() <= _PLAIN for t in tables):
         return False
     zero = (0.0, 0.0, 0.0)
-    for key in ("from", "to", "euler_deg"):
+    for key in ("from", "to", "euler_deg", "omega_deg_s"):
         values = [t.get(key, zero) for t in tables]
         if not set(map(type, values)) <= {list, tuple} or set(map(len, values)) != {3}:
             return False
@@ -412,6 +412,17 @@ def _segments_batch(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...] | No
     given = np.array(["speed" in t for t in tables], dtype=bool)
     if np.any(~np.isfinite(speeds[given])) or np.any(speeds[given] < 0):
         return None
+    turning = np.array(["omega_deg_s" in t for t in tables], dtype=bool)
+    omegas = None
+    if turning.any():
+        if np.any(turning & ~given):
+            return None  # the one-by-one path names the segment without a speed
+        nan3 = (math.nan, math.nan, math.nan)
+        omegas = np.array([t.get("omega_deg_s", nan3) for t in tables], dtype=float)
+        if not np.all(np.isfinite(omegas[turning])):
+            return None
+        if np.any(np.abs(omegas[turning]) > MAX_MAGNITUDE):
+            return None
     if np.any(speeds[given] > MAX_MAGNITUDE):
         return None
     likes: dict[tuple[str, tuple[float, ...]], Segment] = {}
@@ -436,7 +447,7 @@ def _segments_batch(tables: list[Mapping[str, Any]]) -> tuple[Segment, ...] | No
                 return None
         rows.append(like)
     names = [t.get("name") for t in tables]
-    return Segment.batch(starts, ends, rows, names, speeds)
+    return Segment.batch(starts, ends, rows, names, speeds, omegas=omegas)
 
 
 def _box(t: Mapping[str, Any], where: str) -> Box:

@@ -65,12 +65,15 @@ def cue(n: int, rng: np.random.Generator, orientation: bool) -> str:
 
 
 def timed(fn, repeat: int = 3):  # type: ignore[no-untyped-def]
-    best, out = np.inf, None
+    """Best wall time, best CPU time of this process (a shared machine's load inflates
+    the wall time only), and the answer."""
+    best, cpu, out = np.inf, np.inf, None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         best = min(best, time.perf_counter() - t0)
-    return best, out
+        cpu = min(cpu, time.process_time() - c0)
+    return best, cpu, out
 
 
 def main() -> None:
@@ -78,7 +81,10 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000])
     args = ap.parse_args()
     rng = np.random.default_rng(19)
-    print(f"{'rows':>7} {'case':>14} {'segments':>9} {'load s':>8} {'check s':>8}  feasible")
+    print(
+        f"{'rows':>7} {'case':>15} {'segments':>9} {'load s':>8} {'(cpu)':>7} "
+        f"{'check s':>8} {'(cpu)':>7}  feasible"
+    )
     with tempfile.TemporaryDirectory() as d:
         for n in args.sizes:
             seed = int(rng.integers(1 << 30))
@@ -88,20 +94,20 @@ def main() -> None:
                 csv.write_text(cue(n, np.random.default_rng(seed), orient))
                 toml = Path(d, f"cue{n}_{int(orient)}.toml")
                 toml.write_text(HEAD.format(file=csv.name))
-                t_load, problem = timed(lambda p=toml: load_problem(p))
-                # Each check on a fresh problem: its caches start empty, as in the CLI.
-                t_check, answer = timed(lambda p=toml: check(load_problem(p), 1.2, 0.5))
-                t_check -= t_load
+                t_load, c_load, problem = timed(lambda p=toml: load_problem(p))
+                # Each check on a fresh problem (its caches empty, as in the CLI).
+                fresh = [load_problem(toml) for _ in range(3)]
+                t_check, c_check, answer = timed(lambda: check(fresh.pop(), 1.2, 0.5))
                 print(
-                    f"{n:>7} {case:>14} {len(problem.segments):>9} {t_load:8.3f} "
-                    f"{t_check:8.3f}  {answer['feasible']}"
+                    f"{n:>7} {case:>15} {len(problem.segments):>9} {t_load:8.3f} {c_load:7.3f} "
+                    f"{t_check:8.3f} {c_check:7.3f}  {answer['feasible']}"
                 )
                 if not orient:
                     base = {"load": t_load, "check": t_check}
                 else:
                     print(
-                        f"{'':>7} {'ratio 6-DOF/xyz':>14} {'':>9} {t_load / base['load']:8.2f} "
-                        f"{t_check / max(base['check'], 1e-9):8.2f}"
+                        f"{'':>7} {'ratio 6-DOF/xyz':>15} {'':>9} {t_load / base['load']:8.2f} "
+                        f"{'':>7} {t_check / max(base['check'], 1e-9):8.2f}"
                     )
 
 

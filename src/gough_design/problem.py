@@ -427,7 +427,8 @@ class Segment:
         if not self.speed:
             return None  # no speed, or at rest: no velocity to check
         d = self.end - self.start
-        n = float(np.linalg.norm(d))
+        # Written out (not np.linalg.norm): relevance.stacked computes it as arrays, bit for bit.
+        n = float(np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]))
         if n == 0 or not math.isfinite(n):
             return None
         return np.asarray(self.speed * d / n, dtype=float)
@@ -516,12 +517,15 @@ class Segment:
             if len(seqs) > 1 or any(one.euler_range_deg is not None for one in likes):
                 raise ProblemError("segment.euler_seq", "one Euler sequence, no ranges")
             seq = seqs.pop() if seqs else "xyz"
+            mats: NDArray[np.float64]
             if rotations is not None:
                 mats = np.array(rotations, dtype=float).reshape(-1, 3, 3)
                 if mats.shape != (n, 3, 3):
                     raise ProblemError("segment.euler_deg", "one rotation per segment")
             else:
-                mats = Rotation.from_euler(seq, ang, degrees=True).as_matrix() if n else ang
+                mats = np.asarray(
+                    Rotation.from_euler(seq, ang, degrees=True).as_matrix() if n else ang, float
+                ).reshape(-1, 3, 3)
             ang.setflags(write=False)
             mats.setflags(write=False)
             angles, turns = list(ang), list(mats)

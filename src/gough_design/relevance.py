@@ -169,21 +169,31 @@ def stacked(problem: Problem) -> StackedPieces:
     if got is None:
         segs = [s for s in problem.segments if isinstance(s, Segment)]
         boxes = [b for b in problem.boxes if isinstance(b, Box)]
-        n = len(segs) + len(boxes)
+        n, m = len(segs) + len(boxes), len(segs)
         start = np.empty((n, 3))
         end = np.empty((n, 3))
         rot = np.empty((n, 3, 3))
         vel = np.zeros((n, 3))
         omega = np.zeros((n, 3))
-        for k, s in enumerate(segs):
-            start[k], end[k], rot[k] = s.start, s.end, s.rotation
-            if s.speed:
-                pv = s.path_velocity
-                if pv is not None:
-                    vel[k] = pv
-            if s.omega_deg_s is not None:
-                omega[k] = s.omega_deg_s
-        for k, b in enumerate(boxes, start=len(segs)):
+        if m:
+            # Segment.path_velocity, as arrays (one Python call a segment costs 50 us).
+            start[:m] = [s.start for s in segs]
+            end[:m] = [s.end for s in segs]
+            rot[:m] = [s.rotation for s in segs]
+            speed = np.array([s.speed or 0.0 for s in segs])
+            d = end[:m] - start[:m]
+            # The operations of Segment.path_velocity, in its order: the same bits.
+            length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+            moving = (speed > 0) & (length > 0) & np.isfinite(length)
+            safe = np.where(moving, length, 1.0)
+            vel[:m] = np.where(moving[:, None], speed[:, None] * d / safe[:, None], 0.0)
+            given = [k for k, s in enumerate(segs) if s.velocity is not None]
+            if given:
+                vel[given] = [segs[k].velocity for k in given]
+            turning = [k for k, s in enumerate(segs) if s.omega_deg_s is not None]
+            if turning:
+                omega[turning] = [segs[k].omega_deg_s for k in turning]
+        for k, b in enumerate(boxes, start=m):
             start[k], end[k], rot[k] = b.lo, b.hi, b.rotation
         scale = float(max(np.abs(start).max(initial=0.0), np.abs(end).max(initial=0.0)))
         names = tuple(s.name for s in segs)

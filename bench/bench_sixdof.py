@@ -97,7 +97,7 @@ def main() -> None:
                 t_load, c_load, problem = timed(lambda p=toml: load_problem(p))
                 # Each check on a fresh problem (its caches empty, as in the CLI).
                 fresh = [load_problem(toml) for _ in range(3)]
-                t_check, c_check, answer = timed(lambda: check(fresh.pop(), 1.2, 0.5))
+                t_check, c_check, answer = timed(lambda f=fresh: check(f.pop(), 1.2, 0.5))
                 print(
                     f"{n:>7} {case:>15} {len(problem.segments):>9} {t_load:8.3f} {c_load:7.3f} "
                     f"{t_check:8.3f} {c_check:7.3f}  {answer['feasible']}"

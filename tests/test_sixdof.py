@@ -13,16 +13,19 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 from test_cli import assert_one_line_error, files_in, run
 
-from gough_design import load_problem
+from gough_design import load_problem, parse_problem
 from gough_design.certify.pave import pave
 from gough_design.certify.verify import verify
 from gough_design.evaluate import check
@@ -629,3 +632,45 @@ def test_segment_tables_with_omega_read_alike_in_batch_and_one_by_one() -> None:
         else:
             assert seg.omega_deg_s is not None
             assert_allclose(seg.omega_deg_s, one.omega_deg_s, rtol=0, atol=0)
+
+
+_angle = st.floats(-60.0, 60.0, allow_nan=False)
+_rate = st.floats(-90.0, 90.0, allow_nan=False)
+_coord = st.floats(-0.4, 0.4, allow_nan=False)
+
+
+@given(
+    start=st.tuples(_coord, _coord, st.floats(0.7, 1.3)),
+    end=st.tuples(_coord, _coord, st.floats(0.7, 1.3)),
+    euler=st.tuples(_angle, _angle, _angle),
+    omega=st.tuples(_rate, _rate, _rate),
+    speed=st.floats(0.0, 1.0, allow_nan=False),
+    R1=st.floats(0.5, 2.0),
+    r1=st.floats(0.2, 1.0),
+)
+def test_check_on_random_twisting_segments_matches_dense_sampling(
+    start: tuple[float, float, float],
+    end: tuple[float, float, float],
+    euler: tuple[float, float, float],
+    omega: tuple[float, float, float],
+    speed: float,
+    R1: float,
+    r1: float,
+) -> None:
+    a, b = np.array(start), np.array(end)
+    assume(np.linalg.norm(b - a) > 1e-3)
+    seg = {
+        "start": a,
+        "end": b,
+        "rotation": Rotation.from_euler("xyz", euler, degrees=True).as_matrix(),
+        "omega": np.radians(omega),
+        "v": speed * (b - a) / np.linalg.norm(b - a),
+        "name": "s",
+    }
+    assume(np.linalg.norm(seg["v"]) + np.linalg.norm(seg["omega"]) > 1e-6)
+    problem = parse_problem(tomllib.loads(ROBOT + segment_tables([seg]) + SPEED))
+    got = check(problem, R1, r1)["constraints"][0]["max_speed"]
+    truth = sampled_speed([seg], R1, r1, samples=20001)
+    assert truth <= got * (1 + 1e-12) + 1e-15
+    # Sampling misses the peak by at most O(h^2): well within 1e-5 here.
+    assert got <= truth * (1 + 1e-5) + 1e-12

@@ -542,7 +542,15 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     if not len(moves):
         raise ProblemError(f"{where}.file", "the file has no moves")
     csv_file = path.suffix.lower() == ".csv"
-    if moves.start_quat is not None and moves.end_quat is not None:
+    if (
+        moves.start_quat is not None
+        and moves.end_quat is not None
+        and not (
+            # A file whose every orientation is the identity (a 3-axis program read by a
+            # 5-axis reader) is the trajectory's own orientation throughout.
+            not csv_file and _identity(moves.start_quat) and _identity(moves.end_quat)
+        )
+    ):
         if csv_file and ("euler_deg" in t or ranges is not None):
             key = "euler_deg" if "euler_deg" in t else "euler_range_deg"
             raise ProblemError(
@@ -571,6 +579,12 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         return Segment.batch(starts, ends, probe, moves.names(), speeds, moves.rapid)
     except ProblemError as exc:
         raise ProblemError(f"{where}.file", f"its moves: {exc.message}") from None
+
+
+def _identity(quat: NDArray[np.float64]) -> bool:
+    """Whether every quaternion (scalar last) is exactly the identity."""
+    q = np.asarray(quat, float)
+    return bool(np.all(q[:, :3] == 0) and np.all(np.abs(q[:, 3]) == 1))
 
 
 def _turning_moves(

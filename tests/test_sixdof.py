@@ -674,3 +674,57 @@ def test_check_on_random_twisting_segments_matches_dense_sampling(
     assert truth <= got * (1 + 1e-12) + 1e-15
     # Sampling misses the peak by at most O(h^2): well within 1e-5 here.
     assert got <= truth * (1 + 1e-5) + 1e-12
+
+
+def test_a_cue_without_rotation_rates_has_a_region(tmp_path: Path) -> None:
+    """Orientations alone (no along_path) are conic pieces: region takes them, and agrees."""
+    from shapely import Point
+
+    from gough_design.region import correct_region
+
+    t, xyz, rpy = cue_rows(12, 12)
+    velocity = '[[constraint]]\nkind = "leg_velocity"\nmax = 0.12\nvelocities = [[0.1, 0, 0.1]]\n'
+    path = write_problem(tmp_path, csv_text(t, xyz, rpy), "origin = [0, 0, 1.0]", velocity)
+    problem = load_problem(path)
+    assert not problem.has_rotation_rates
+    region = correct_region(problem, tolerance=1e-4)[None]
+    assert 0 < region.area < 1.5 * 0.8
+    rng = np.random.default_rng(13)
+    for R1, r1 in zip(rng.uniform(0.5, 2.0, 40), rng.uniform(0.2, 1.0, 40), strict=True):
+        if region.exterior.distance(Point(R1, r1)) < 1e-3:
+            continue  # too close to the boundary to judge at this tolerance
+        assert check(problem, R1, r1)["feasible"] == region.contains(Point(R1, r1))
+
+
+def test_identity_orientations_from_a_reader_keep_the_plain_path(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A 3-axis G-code program read by a 5-axis reader (every quaternion the identity)."""
+    import gough_design.load as load
+
+    moves = Moves(
+        np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]),
+        np.array([[10.0, 0.0, 0.0], [10.0, 5.0, 0.0]]),
+        np.array([10.0, 10.0]),
+        np.array([2, 3], dtype=np.int64),
+        np.zeros(2, bool),
+        "p.ngc",
+        np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)),
+        np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)),
+        np.array([1.0, 0.5]),
+    )
+    monkeypatch.setattr(load, "read_path", lambda *args, **kwargs: moves)
+    (tmp_path / "p.ngc").write_text("")
+    path = tmp_path / "p.toml"
+    path.write_text(
+        ROBOT + '[[trajectory]]\nfile = "p.ngc"\nscale = 0.01\neuler_deg = [0, 0, 10]\n' + SPEED
+    )
+    problem = load_problem(path)
+    assert [s.name for s in problem.segments] == ["p.ngc:2", "p.ngc:3"]
+    assert [s.orientation for s in problem.segments] == [None, None]
+    rot = Rotation.from_euler("xyz", [0, 0, 10], degrees=True).as_matrix()
+    for s in problem.segments:
+        assert_allclose(s.rotation, rot, atol=1e-15)
+        assert s.euler_deg.tolist() == [0.0, 0.0, 10.0]
+        assert s.speed == pytest.approx(0.1)
+        assert s.omega_deg_s is None

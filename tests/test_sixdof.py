@@ -728,3 +728,28 @@ def test_identity_orientations_from_a_reader_keep_the_plain_path(
         assert s.euler_deg.tolist() == [0.0, 0.0, 10.0]
         assert s.speed == pytest.approx(0.1)
         assert s.omega_deg_s is None
+
+
+def test_feasible_at_many_designs_agrees_with_check_under_rotation_rates(tmp_path: Path) -> None:
+    """The pointwise verdict the contour engine will call, against check design by design."""
+    t, xyz, rpy = cue_rows(10, 14)
+    twist = (
+        '[[constraint]]\nkind = "leg_velocity"\nmax = 0.6\nalong_path = true\n'
+        "twists = [{v = [0.05, 0, 0], omega_deg_s = [0, 0, 20]}]\n"
+    )
+    box = "[[box]]\nmin = [-0.05, -0.05, 0.95]\nmax = [0.05, 0.05, 1.05]\neuler_deg = [0, 5, 0]\n"
+    (tmp_path / "cue.csv").write_text(csv_text(t, xyz, rpy))
+    path = tmp_path / "p.toml"
+    path.write_text(ROBOT + box + '[[trajectory]]\nfile = "cue.csv"\norigin = [0, 0, 1]\n' + twist)
+    problem = load_problem(path)
+    c = problem.constraints[0]
+    rng = np.random.default_rng(15)
+    R1, r1 = rng.uniform(0.5, 2.0, 30), rng.uniform(0.2, 1.0, 30)
+    ok = np.ones(30, bool)
+    for leg in range(problem.robot.legs):
+        ok &= c.feasible(problem, leg, R1, r1)
+    for k in range(30):
+        record = check(problem, float(R1[k]), float(r1[k]))["constraints"][0]
+        if abs(record["max_ratio"] - 1) > 1e-9:
+            assert ok[k] == (record["max_ratio"] <= 1), k
+    assert ok.any() and not ok.all()

@@ -7,6 +7,14 @@ workspace, and it always holds when ``max_i >= |V|``.
 With ``along_path``, each segment with a speed adds its path velocity
 ``speed * (to - from) / |to - from|`` on that segment only: one more
 (pose, axis, level) item per such segment, never applied elsewhere.
+
+Twists (a constraint's ``twists`` with an angular velocity, a segment's path
+twist with ``omega_deg_s``): the leg speed is ``n . (v + omega x CB)``.  At a
+fixed design and orientation the velocity of B, ``v + r1 (omega x w)``, is
+the same all along a segment (and in a box), so ``check``'s worst case is the
+closed form of a translation at that velocity, exact.  Across designs it
+turns with ``r1``: no conic carries the boundary, and the commands needing a
+region refuse these (:meth:`LegVelocity.rotation_rate`).
 """
 
 from __future__ import annotations
@@ -69,10 +77,6 @@ class _Path(NamedTuple):
     #: (m, 3) ``omega x w``, omega the path's angular velocity in rad/s (zero: none):
     #: the velocity of B is ``v + r1 (omega x w)``, constant along the segment
     turn: Array
-
-    @property
-    def turns(self) -> bool:
-        return bool(np.any(self.turn))
 
 
 _EMPTY = _Path(

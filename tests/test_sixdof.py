@@ -753,3 +753,26 @@ def test_feasible_at_many_designs_agrees_with_check_under_rotation_rates(tmp_pat
         if abs(record["max_ratio"] - 1) > 1e-9:
             assert ok[k] == (record["max_ratio"] <= 1), k
     assert ok.any() and not ok.all()
+
+
+def test_check_on_a_long_cue_with_a_constraint_twist_against_sampling(tmp_path: Path) -> None:
+    """More pieces than check's filter skips: the filter must keep the worst under twists."""
+    t, xyz, rpy = cue_rows(60, 16)
+    twist = (
+        '[[constraint]]\nkind = "leg_velocity"\nmax = 0.6\nalong_path = true\n'
+        "twists = [{v = [0.05, 0, 0.02], omega_deg_s = [10, 0, 40]}]\n"
+    )
+    origin = np.array([0.0, 0.0, 1.0])
+    problem = load_problem(
+        write_problem(tmp_path, csv_text(t, xyz, rpy), f"origin = {origin.tolist()}", twist)
+    )
+    rots = Rotation.from_euler("xyz", rpy, degrees=True)
+    moves = expected_segments(t, xyz, rots, origin, 1.0, np.zeros(3), list(range(2, 62)))
+    turned = [
+        {**s, "v": np.array([0.05, 0, 0.02]), "omega": np.radians([10.0, 0.0, 40.0])} for s in moves
+    ]
+    for R1, r1 in ((1.2, 0.5), (0.7, 0.9), (1.9, 0.25)):
+        record = check(problem, R1, r1)["constraints"][0]
+        truth = max(sampled_speed(moves, R1, r1), sampled_speed(turned, R1, r1))
+        assert truth <= record["max_speed"] * (1 + 1e-12)
+        assert record["max_speed"] <= truth * (1 + 1e-6)

@@ -689,13 +689,23 @@ def test_linuxcnc_cone_is_refused_where_it_moves_w() -> None:
     assert info.value.key == "cone.ngc:2" and "home" in info.value.message
 
 
-def test_turning_programs_are_refused_until_orientations_are_applied(tmp_path: Path) -> None:
-    # load.py does not apply the orientations of trajectory.Moves yet: a program
-    # whose A B C words turn the tool is bad input, not a constant orientation.
+def test_a_turning_move_is_two_segments_with_its_twist(tmp_path: Path) -> None:
+    """A G1 that turns B: workspace at both ends' orientations, its twist from SciPy."""
+    from scipy.spatial.transform import Rotation
+
     path = problem(tmp_path, "G21\nG0 X10 A0\nG1 X20 B5 F600\n")
-    with pytest.raises(ProblemError) as info:
-        load_problem(path)
-    assert info.value.key == "trajectory[1].file" and "p.ngc:3" in info.value.message
+    segments = load_problem(path).segments
+    turning = [s for s in segments if s.name == "p.ngc:3"]
+    assert len(turning) == 2
+    start, end = Rotation.identity(), Rotation.from_euler("xyz", [0, 5, 0], degrees=True)
+    dt = 10.0 / (600 / 60)  # 10 mm at 600 mm/min
+    omega = np.degrees((end * start.inv()).as_rotvec()) / dt
+    for seg, rot in zip(turning, (start, end), strict=True):
+        np.testing.assert_allclose(seg.rotation, rot.as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(seg.start, [0.010, 0, 1], atol=1e-12)
+        np.testing.assert_allclose(seg.end, [0.020, 0, 1], atol=1e-12)
+        np.testing.assert_allclose(seg.omega_deg_s, omega, atol=1e-9)
+    # A/B/C words that never turn: the trajectory's own orientation, one segment a move.
     path = problem(tmp_path, "G21\nG0 X10 A0 B0 C0\nG1 X20 F600\n")
     assert len(load_problem(path).segments) == 2
 

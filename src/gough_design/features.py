@@ -144,7 +144,7 @@ class WorstCase:
             self._bleg = np.array([b[6] for b in boxes])
         self._boxes = bool(boxes)
 
-    def _origins(self, R1: Array, r1: Array, leg: Array, u: Array, w: Array) -> Array:
+    def _origins(self, R1: Array, r1: Array, leg: NDArray[np.intp], u: Array, w: Array) -> Array:
         """``A' = R1 u - r1 w`` per design and row: (N, E, 3)."""
         return R1[:, leg, None] * u[None] - r1[:, leg, None] * w[None]
 

@@ -27,7 +27,10 @@ class LegPose:
 
     def origin(self, R1: Array, r1: Array) -> Array:
         """``A' = R1 u - r1 w``: the leg vector is ``OC - A'``. Shape (N, 3)."""
-        return np.asarray(R1, float)[:, None] * self.u - np.asarray(r1, float)[:, None] * self.w
+        out: Array = (
+            np.asarray(R1, float)[:, None] * self.u - np.asarray(r1, float)[:, None] * self.w
+        )
+        return out
 
 
 # A problem is immutable: each leg's poses are built once.

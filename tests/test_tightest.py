@@ -14,7 +14,6 @@ from gough_design import (
     LegVelocity,
     Planes,
     Problem,
-    ProblemError,
     Robot,
     Segment,
     check,
@@ -141,10 +140,18 @@ def test_tightest_demo_and_cli(capsys: pytest.CaptureFixture[str], tmp_path) -> 
     assert main(["tightest", str(path), "--constraint", "1", "--bound", "min"]) == 2
 
 
-def test_others_empty_is_an_error() -> None:
+def test_others_empty_is_an_answer_not_an_error() -> None:
+    """No design whatever the bound (issue 16, item 7): bound and design None, a reason.
+
+    Legs of at most 0.01 cannot reach a workspace at height 1 (the truth, by hand).
+    """
     p = dataclasses.replace(_small(), constraints=(_small().constraints[0], LegLength(max=0.01)))
-    with pytest.raises(ProblemError, match="no correct design"):
-        tightest(p, 1)
+    answer = tightest(p, 1)
+    assert answer["bound"] is None and answer["design"] is None
+    assert (
+        answer["reason"] is not None and "no design meets the other constraints" in answer["reason"]
+    )
+    assert answer["confirmed"]
 
 
 def test_tightest_on_a_long_workspace_matches_the_short_one() -> None:

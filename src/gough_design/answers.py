@@ -173,9 +173,10 @@ class TightestAnswer(TypedDict):
     constraint: int  #: counted from 1 in file order
     kind: str
     which: str  #: ``"max"`` or ``"min"``
-    bound: float
-    design: dict[str, float] | list[dict[str, float]]
+    bound: float | None  #: ``None``: no design, whatever the bound (see ``reason``)
+    design: dict[str, float] | list[dict[str, float]] | None
     confirmed: bool
+    reason: str | None  #: why there is no design, in words; ``None`` when there is one
 
 
 class ChooseAnswer(TypedDict):

@@ -95,7 +95,8 @@ class Objective:
 #: Why ``choose`` has nothing to choose from, and where to look next.
 _EMPTY = (
     "the correct region is empty, no design to choose from: `gough-design tightest "
-    "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets"
+    "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets "
+    "with the others as written, or says that the others leave no design"
 )
 
 

@@ -38,7 +38,7 @@ from .tables import required as _required
 from .tables import table as _table
 from .tables import tables as _tables
 from .trajectory import read_path
-from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
+from .values import MAX_MAGNITUDE, real, require_nonnegative, require_positive
 
 __all__ = ["load_problem", "parse_problem"]
 
@@ -266,7 +266,11 @@ def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
     if angles_key in t and dirs_key in t:
         raise ProblemError(f"{where}.{dirs_key}", f"give {angles_key} or {dirs_key}, not both")
     if angles_key in t:
-        angles = _numbers(t[angles_key], f"{where}.{angles_key}", length=None)
+        key = f"{where}.{angles_key}"
+        angles = _numbers(t[angles_key], key, length=None)
+        # Angles obey the magnitude limit as every other number (cos and sin would
+        # quietly take 1e308).
+        angles = [real(a, f"{key}[{i}]") for i, a in enumerate(angles, start=1)]
         return [[math.cos(math.radians(a)), math.sin(math.radians(a)), 0.0] for a in angles]
     if dirs_key in t:
         rows = _list(t[dirs_key], f"{where}.{dirs_key}")
@@ -509,6 +513,8 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     except ProblemError as exc:
         if exc.key in ("", file):
             raise ProblemError(f"{where}.file", exc.message) from None
+        if exc.key == "arc_tolerance":  # too many chords: the key to change
+            raise ProblemError(f"{where}.arc_tolerance", exc.message) from None
         raise
     if not len(moves):
         raise ProblemError(f"{where}.file", "the file has no moves")

@@ -275,6 +275,16 @@ class Robot:
         )
 
 
+#: Shortest side of the design rectangle, as a share of its size (the larger of its
+#: diagonal and its largest coordinate): the finest tolerance the region engine honours
+#: (``region.FINEST_RELATIVE_TOLERANCE``), so a narrower side holds nothing but slivers
+#: the answer leaves out, and its coordinates differ in too few digits to compute on.
+MIN_RELATIVE_SIDE = 1e-9
+#: Shortest side in plane units: the reciprocal of the magnitude limit, so that the
+#: rectangle's area and the squares of its tolerance stay normal floating-point numbers.
+MIN_SIDE = 1.0 / MAX_MAGNITUDE
+
+
 @dataclass(frozen=True)
 class DesignPlane:
     """The rectangle of the design plane searched for correct designs.
@@ -285,6 +295,17 @@ class DesignPlane:
         Range of the base joint radius (distance O to A along u).
     r1 : (lo, hi)
         Range of the platform joint radius (distance C to B along v).
+
+    Each range needs ``lo < hi``, and each side ``hi - lo`` at least
+    :data:`MIN_RELATIVE_SIDE` of the rectangle's size and at least
+    :data:`MIN_SIDE`: a narrower rectangle is degenerate (bad input).
+
+    Examples
+    --------
+    >>> DesignPlane((0.0, 1e-300), (0.0, 2.0))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: plane.R1: the range [0, 1e-300] is too narrow ...
     """
 
     R1: tuple[float, float]
@@ -307,6 +328,17 @@ class DesignPlane:
             if not lo < hi:
                 raise ProblemError(key, f"empty range: lo = {lo} must be < hi = {hi}")
             object.__setattr__(self, name, (lo, hi))
+        size = max(self.diagonal, *(abs(b) for b in self.bounds))
+        for name in ("R1", "r1"):
+            lo, hi = getattr(self, name)
+            if hi - lo < MIN_RELATIVE_SIDE * size or hi - lo < MIN_SIDE:
+                raise ProblemError(
+                    f"plane.{name}",
+                    f"the range [{lo:g}, {hi:g}] is too narrow to compute on: each side of the "
+                    f"rectangle must be at least {MIN_RELATIVE_SIDE:g} of its size (here "
+                    f"{size:.3g}, the larger of its diagonal and its largest coordinate) "
+                    f"and at least {MIN_SIDE:g}",
+                )
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

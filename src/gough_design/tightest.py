@@ -20,6 +20,11 @@ own other bound included, as written).
 The answer's bound is ``f`` at the design returned, so the design meets every
 constraint with that bound, and no design meets ``bound * (1 - 1e-6)`` (to
 the exact engine's tolerance, here ``1e-7`` of the rectangle's diagonal).
+
+Where the other constraints leave no design at all, no bound of constraint K
+helps: that is an answer too (``"bound": None``, ``"design": None`` and the
+``"reason"``), found first, by the exact region of the others, before any
+grid is evaluated (the grid costs about 20 times that region on a long path).
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from .constraints import Constraint, LegLength
 from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
 from .problem import Problem
+from .progress import Progress, part
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
 from .vocabulary import Side
 
@@ -51,6 +57,8 @@ RELATIVE_ACCURACY = 1e-6
 # Tolerance of the confirming regions, as a share of the diagonal.
 _CONFIRM_TOLERANCE = 1e-7
 _GRID = 64
+# Designs of the grid evaluated at once (8 parts: the progress bar's steps).
+_CHUNK = _GRID * _GRID // 8
 _ROUNDS = 40
 
 
@@ -72,7 +80,12 @@ def side_of(c: Constraint, bound: Side | str | None, key: str) -> Side:
     return b
 
 
-def tightest(problem: Problem, constraint: int, bound: Side | str | None = None) -> TightestAnswer:
+def tightest(
+    problem: Problem,
+    constraint: int,
+    bound: Side | str | None = None,
+    progress: Progress | None = None,
+) -> TightestAnswer:
     """The smallest bound of one constraint any design allows, and a design attaining it.
 
     Parameters
@@ -83,6 +96,8 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
     bound : {"max", "min"}, optional
         For ``leg_length``: which bound (default ``max`` if the constraint
         has one); the others have a maximum only.
+    progress : callable, optional
+        ``progress(share, text)``, called as the work goes on (a progress bar).
 
     Returns
     -------
@@ -93,12 +108,16 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
         exact region at ``b (1 - 1e-6)`` (``b (1 + 1e-6)`` for a minimum)
         was empty and the design meets ``b (1 + 1e-6)`` (``b (1 - 1e-6)``)
         by the kinds' pointwise verdict.  ``b`` is the worst value at the design, so the design
-        meets every constraint with the bound ``b``.
+        meets every constraint with the bound ``b``.  ``"reason"`` is ``None``.
+
+        Where the other constraints leave no design, whatever the bound of
+        constraint ``K``: ``"bound"`` and ``"design"`` are ``None`` and
+        ``"reason"`` says why in words.
 
     Raises
     ------
     ProblemError
-        No constraint ``K``, or the other constraints leave no design.
+        No constraint ``K``, or a bound the kind does not have.
 
     Examples
     --------
@@ -106,6 +125,16 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
     >>> answer = tightest(demo_problem(), 1)
     >>> answer["kind"], round(answer["bound"], 4), answer["confirmed"]
     ('leg_velocity', 0.2919, True)
+
+    Other constraints that no design meets leave nothing to tighten:
+
+    >>> import dataclasses
+    >>> from gough_design import LegLength
+    >>> p = demo_problem()
+    >>> p = dataclasses.replace(p, constraints=(*p.constraints, LegLength(max=0.01)))
+    >>> answer = tightest(p, 1)
+    >>> answer["bound"], answer["design"], answer["reason"]  # doctest: +ELLIPSIS
+    (None, None, 'no design meets the other constraints...')
     """
     require_exact(problem)
     key = f"constraint[{constraint}]"
@@ -132,9 +161,12 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
         _CONFIRM_TOLERANCE * problem.plane.diagonal,
         FINEST_RELATIVE_TOLERANCE * plane_size(problem),
     )
+    report = progress if progress is not None else (lambda share, text: None)
+    planes = problem.plane_keys
     results = []
-    for plane in problem.plane_keys:
+    for k, plane in enumerate(planes):
         legs = list(problem.legs_of(plane))
+        share = part(report, k, len(planes), f"leg {plane}" if plane is not None else "")
 
         def g(R1: Array, r1: Array, legs: Sequence[int] = legs) -> Array:
             """The worst value to minimise, infinite where another constraint fails."""
@@ -160,7 +192,13 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
             restricted = dataclasses.replace(problem, constraints=tuple(rest))
             return region_of_plane(restricted, plane, confirm)
 
-        t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign)
+        share(0.0, "the other constraints' region")
+        if rest and others().is_empty:  # no other constraint: the whole rectangle
+            return _no_design(problem, constraint, c, which, own is not None, plane)
+        try:
+            t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign, share)
+        except _NoDesign:
+            return _no_design(problem, constraint, c, which, own is not None, plane, exact=False)
         if confirmed:
             # The design must meet the bound by the kinds' own pointwise verdict
             # (path velocities included), not only by the features' closed forms.
@@ -184,7 +222,48 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
         "bound": float(value),
         "design": design,
         "confirmed": bool(confirmed),
+        "reason": None,
     }
+
+
+class _NoDesign(Exception):
+    """The others' region is not empty, yet no point of it meets them (a sliver)."""
+
+
+def _no_design(
+    problem: Problem,
+    constraint: int,
+    c: Constraint,
+    which: Side,
+    own: bool,
+    plane: int | None,
+    *,
+    exact: bool = True,
+) -> TightestAnswer:
+    """The answer when the other constraints leave no design, whatever the bound."""
+    others = "the other constraints" + (f" and this constraint's {own_side(which)}" if own else "")
+    where = f" for leg {plane}" if plane is not None else ""
+    why = (
+        "their correct region is empty"
+        if exact
+        else "their correct region holds only slivers thinner than the engine's tolerance, "
+        "where no point meets them"
+    )
+    return {
+        "constraint": constraint,
+        "kind": c.kind,
+        "which": which.value,
+        "bound": None,
+        "design": None,
+        "confirmed": exact,
+        "reason": f"no design meets {others} as written{where} ({why}), "
+        f"whatever the bound of constraint {constraint}",
+    }
+
+
+def own_side(which: Side) -> str:
+    """The constraint's other bound, kept as written while ``which`` is tightened."""
+    return "minimum" if which is Side.MAX else "maximum"
 
 
 def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:
@@ -211,26 +290,36 @@ def _minimise(
     others: Callable[[], BaseGeometry],
     key: str,
     sign: float,
+    progress: Progress,
 ) -> tuple[float, Array, bool]:
-    """``(min g, argmin, confirmed)`` over the rectangle for one design plane."""
+    """``(min g, argmin, confirmed)`` over the rectangle for one design plane.
+
+    Raises :class:`_NoDesign` where no point of the others' region meets them.
+    """
     x0, y0, x1, y1 = problem.plane.bounds
     gx, gy = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
     R1, r1 = gx.ravel(), gy.ravel()
-    values = g(R1, r1)
+    rows = []
+    for i in range(0, R1.size, _CHUNK):  # in parts, so that a progress bar moves
+        progress(0.05 + 0.55 * i / R1.size, "the worst value on a grid of designs")
+        rows.append(g(R1[i : i + _CHUNK], r1[i : i + _CHUNK]))
+    values = np.concatenate(rows)
     if not np.isfinite(values).any():
         # The grid may miss a thin region of the others: ask for points in it.
         pts = _points_in(others(), problem)
         if not len(pts):
-            raise ProblemError(key, "the other constraints leave no correct design")
+            raise _NoDesign
         R1, r1 = pts[:, 0], pts[:, 1]
         values = g(R1, r1)
         if not np.isfinite(values).any():
-            raise ProblemError(key, "the other constraints leave no correct design")
+            raise _NoDesign
+    progress(0.6, "refining the best designs")
     order = np.argsort(values)[:4]
     starts = np.column_stack([R1[order], r1[order]])[np.isfinite(values[order])]
     best_t, best_x = _refine(g, starts, problem)
 
-    for _ in range(_ROUNDS):
+    for round in range(_ROUNDS):
+        progress(0.7 + 0.3 * (1 - 0.5**round), "confirming with the exact engine")
         t = _step(best_t)
         if not _valid(t, sign):
             return best_t, best_x, False

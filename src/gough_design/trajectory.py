@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ProblemError
+from .values import MAX_MAGNITUDE
 
 __all__ = ["GCODE_SUFFIXES", "Moves", "read_csv", "read_gcode", "read_path"]
 
@@ -206,6 +207,7 @@ def read_gcode(text: str, label: str, *, arc_tolerance: float = 0.01) -> Moves:
     speeds: list[float] = []
     lines: list[int] = []
     rapid: list[bool] = []
+    chords = 0  # of arcs, bounded by MAX_CHORDS
     nan = math.nan
     for number, raw in enumerate(text.removeprefix(_BOM).splitlines(), start=1):
         body = _strip_comments(raw) if "(" in raw or ")" in raw else raw.split(";", 1)[0]
@@ -304,8 +306,10 @@ def read_gcode(text: str, label: str, *, arc_tolerance: float = 0.01) -> Moves:
                 lines.append(number)
                 rapid.append(motion == 0)
         else:
-            pts = _arc(pos, end, arc, unit, motion == 2, arc_tolerance, label, number)
+            room = MAX_CHORDS - chords
+            pts = _arc(pos, end, arc, unit, motion == 2, arc_tolerance, label, number, room)
             n = len(pts) - 1
+            chords += n
             both = np.empty((n, 6))
             both[:, :3], both[:, 3:] = pts[:-1], pts[1:]
             xs += both.ravel().tolist()
@@ -342,6 +346,7 @@ def _arc(
     tol: float,
     label: str,
     line: int,
+    room: int,
 ) -> Array:
     """The chord points (n + 1, 3) of an XY arc, start and end included."""
     sx, sy, sz = start
@@ -389,7 +394,7 @@ def _arc(
         sweep = (a1 - a0) % (2 * math.pi)
         if full or sweep == 0.0:
             sweep = 2 * math.pi
-    n = _chords(r, abs(sweep), tol)
+    n = _chords(r, abs(sweep), tol, room, f"{label}:{line}")
     if full:
         n = max(n, 2)
     t = np.arange(n + 1) / n
@@ -403,14 +408,36 @@ def _arc(
     return pts
 
 
-def _chords(r: float, sweep: float, tol: float) -> int:
-    """The fewest equal-angle chords of an arc whose sagitta is at most ``tol``."""
+#: The most chords the arcs of one G-code file are cut into, in all.  Each becomes a
+#: segment, and a segment costs about 3 KB through the region engine (bench_paths:
+#: 420 MiB at 10^5), so this is some 3 GB: an ``arc_tolerance`` far below the
+#: machine's precision (1e-12 on a 1000 mm circle: 7e7 chords) is refused first.
+MAX_CHORDS = 10**6
+
+
+def _chords(r: float, sweep: float, tol: float, room: int = MAX_CHORDS, where: str = "") -> int:
+    """The fewest equal-angle chords of an arc whose sagitta is at most ``tol``.
+
+    Refused (before any point is made) when that is more than ``room``, the
+    chords left of :data:`MAX_CHORDS` for the file; ``where`` names the line.
+    """
 
     def sagitta(n: int) -> float:
         return r * (1.0 - math.cos(sweep / (2 * n)))
 
     if tol >= 2 * r:
         return 1
+    # The half-angle of a chord of sagitta tol, exact for any tol / r (acos of
+    # 1 - tol / r is 0 below 1e-16): the count is known before it is spent.
+    half = 2 * math.asin(math.sqrt(tol / (2 * r)))
+    least = sweep / (2 * half) if half > 0 else math.inf
+    if least > room:
+        left = "" if room == MAX_CHORDS else f"the {max(room, 0)} left of "
+        raise ProblemError(
+            "arc_tolerance",
+            f"{tol:g} would cut the arc at {where} (radius {r:g}) into {least:.3g} chords, "
+            f"more than {left}the {MAX_CHORDS} a file's arcs may have; give a larger one",
+        )
     n = max(1, math.ceil(sweep / (2 * math.acos(max(-1.0, 1.0 - tol / r)))))
     while sagitta(n) > tol:
         n += 1
@@ -511,6 +538,8 @@ def read_csv(text: str, label: str, *, scale: float = 1.0) -> Moves:
                 raise _bad(label, number, f"column {col}: {cell[:40]!r} is not a number")
             if not math.isfinite(v):
                 raise _bad(label, number, f"column {col}: NaN or infinite number ({cell[:40]!r})")
+            if abs(v) > MAX_MAGNITUDE:  # before the arithmetic would overflow
+                raise _bad(label, number, f"column {col}: number too large (magnitude above 1e100)")
             values.append(v)
         data.append(values)
         numbers.append(number)

@@ -70,7 +70,11 @@ def tightest_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_tightest(args: argparse.Namespace) -> int:
-    """Print the tightest bound and its design; warn when the design is on the rectangle's edge."""
+    """Print the tightest bound and its design, or that no design exists (exit 0 either way).
+
+    Warns when the design is on the rectangle's edge.
+    """
+    from ..progress import ProgressBar
     from ..tightest import tightest
 
     problem = load(args)
@@ -80,13 +84,18 @@ def run_tightest(args: argparse.Namespace) -> int:
             f"no constraint {args.constraint}; the problem has {len(problem.constraints)}",
         )
     started = time.perf_counter()
-    answer = tightest(problem, args.constraint, args.bound)
+    with ProgressBar("tightest") as bar:
+        answer = tightest(problem, args.constraint, args.bound, progress=bar)
     elapsed = time.perf_counter() - started
+    d = answer["design"]
     if args.json:
         sys.stdout.write(json_text(answer))
+    elif d is None or answer["bound"] is None:
+        print(
+            f"constraint {answer['constraint']} ({answer['kind']}): no design: {answer['reason']}"
+        )
     else:
         word = "largest minimum" if answer["which"] == "min" else "smallest maximum"
-        d = answer["design"]
         where = (
             f"R1 = {d['R1']:.9g}, r1 = {d['r1']:.9g}"
             if isinstance(d, dict)
@@ -99,7 +108,9 @@ def run_tightest(args: argparse.Namespace) -> int:
         )
         print(f"  attained at {where}")
     print(f"tightest: {elapsed:.2f} s", file=sys.stderr)
-    designs = answer["design"] if isinstance(answer["design"], list) else [answer["design"]]
+    if d is None:
+        return 0
+    designs = d if isinstance(d, list) else [d]
     x0, y0, x1, y1 = problem.plane.bounds
     scale = 1e-9 * problem.plane.diagonal
     if any(

@@ -56,8 +56,8 @@ from .shared import (
     headless,
     load,
     number,
+    region_notes,
     table,
-    warn_if_cut,
     write_answer,
 )
 
@@ -82,10 +82,17 @@ def _region(args: argparse.Namespace) -> int:
         regions = correct_region(problem, args.tolerance, progress=bar)
     elapsed = time.perf_counter() - started
     collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
+    # Everything that can fail runs before the answer is written.
+    summary, notes = _areas(regions, problem), region_notes(problem, regions)
     where = write_answer(collection, args.output)
-    print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
-    warn_if_cut(problem, regions)
+    print(f"{summary}; {elapsed:.2f} s -> {where}", file=sys.stderr)
+    _print_notes(notes)
     return 0
+
+
+def _print_notes(notes: list[str]) -> None:
+    for line in notes:
+        print(line, file=sys.stderr)
 
 
 def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
@@ -275,9 +282,10 @@ def _plot(args: argparse.Namespace) -> int:
         regions = correct_region(problem, args.tolerance, progress=bar)
     fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
     elapsed = time.perf_counter() - started
+    summary, notes = _areas(regions, problem), region_notes(problem, regions)
     save_figure(fig, args.output)
-    print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)
-    warn_if_cut(problem, regions)
+    print(f"{summary}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)
+    _print_notes(notes)
     return 0
 
 
@@ -303,6 +311,8 @@ def _demo(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started  # the region alone, not the figure
     fig = _figure(problem, regions, conics=True)
     collection = region_feature_collection(regions, problem)
+    # The same lines as `region` on demo.toml, computed before any file is written.
+    summary, notes = _areas(regions, problem), region_notes(problem, regions)
     ensure_directory(directory)
     toml_path, region_path, figure_path = (
         directory / "demo.toml",
@@ -314,10 +324,9 @@ def _demo(args: argparse.Namespace) -> int:
     save_figure(fig, figure_path)
     print(f"{PROG} demo: {problem.title}")
     print(f"  problem  {toml_path}")
-    print(
-        f"  region   {region_path}: {_areas(regions, problem)}, computed in {1e3 * elapsed:.0f} ms"
-    )
+    print(f"  region   {region_path}: {summary}, computed in {1e3 * elapsed:.0f} ms")
     print(f"  figure   {figure_path}")
+    _print_notes(notes)
     region = regions[None]
     if not region.is_empty:
         point = region.representative_point()

@@ -7,7 +7,7 @@
   :func:`load` and :func:`design`);
 * the output: :func:`write_answer` (a file, atomically, or standard output),
   :func:`table` (the fixed-width tables of ``check`` and ``verify``),
-  :func:`number`, :func:`warn_if_cut`, :func:`headless`;
+  :func:`number`, :func:`region_notes` (:func:`warn_if_cut`), :func:`headless`;
 * the exit statuses and :func:`run`, which turns every error into one line on
   stderr and an exit status.
 
@@ -53,6 +53,7 @@ __all__ = [
     "number",
     "run",
     "table",
+    "region_notes",
     "warn_if_cut",
     "write_answer",
 ]
@@ -227,38 +228,54 @@ def table(rows: Sequence[Sequence[str]], align: str = "") -> list[str]:
 
 
 def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
-    """One line on stderr if the rectangle, not the constraints, cuts a region; one if it is empty.
+    """Print :func:`region_notes` on stderr."""
+    for line in region_notes(problem, regions):
+        print(line, file=sys.stderr)
 
-    The cut names the edges (``R1 = 2``); an empty region points at
-    ``tightest``, which gives the bound each constraint would need.
+
+def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> list[str]:
+    """A line if the rectangle, not the constraints, cuts a region; a line if it is empty.
+
+    The cut names the edges (``R1 = 2``); an edge at a zero radius says what
+    lies beyond it (negative radii: the joints across the centre).  An empty
+    region points at ``tightest`` and says what it answers.  Every command
+    that computes a region (``region``, ``plot``, ``demo``, ``choose``) prints
+    these same lines, computed before any file is written.
     """
     from ..edges import cut_edges
 
     if all(region.is_empty for region in regions.values()):
         count = len(problem.constraints)
         which = "1" if count == 1 else f"1 to {count}"
-        print(
+        return [
             f"{PROG}: note: no design meets every constraint; `{PROG} tightest PROBLEM "
             f"--constraint K` (K = {which}) gives the smallest bound of constraint K that "
-            "some design meets, and `check` at a design names the binding move",
-            file=sys.stderr,
-        )
-        return
+            "some design meets with the others as written, or says that the others leave no "
+            "design; `check` at a design names the binding move"
+        ]
     cut = cut_edges(problem, regions)
-    if cut:
-        found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
-        at = found[0] if len(found) == 1 else ", ".join(found[:-1]) + " and " + found[-1]
-        which = (
-            "the region"
-            if list(cut) == [None]
-            else "the regions of legs " + ", ".join(str(k) for k in cut)
+    if not cut:
+        return []
+    found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
+    at = found[0] if len(found) == 1 else ", ".join(found[:-1]) + " and " + found[-1]
+    which = (
+        "the region" if list(cut) == [None] else "the regions of legs " + ", ".join(map(str, cut))
+    )
+    zero = [e for e in found if e.endswith((" = 0", " = -0"))]
+    beyond = ""
+    if zero:
+        # The format allows negative radii, so the rectangle may go on past zero; but
+        # that is another robot: each joint across the centre, at the opposite angle.
+        past = zero[0] if len(zero) == 1 else " and ".join(zero)
+        radii = "radius is" if len(zero) == 1 else "radii are"
+        beyond = (
+            f" (past {past} the {radii} negative: each joint across the centre, "
+            "at the opposite angle)"
         )
-        print(
-            f"{PROG}: warning: {which} runs into the design rectangle's edge at "
-            f"{at} (the rectangle, not the constraints, cuts it): "
-            "enlarge [plane]",
-            file=sys.stderr,
-        )
+    return [
+        f"{PROG}: warning: {which} runs into the design rectangle's edge at {at} (the "
+        f"rectangle, not the constraints, cuts it): enlarge [plane]{beyond}"
+    ]
 
 
 def headless() -> None:

@@ -78,7 +78,8 @@ def _critical(X0: Array, d: Array, a: Array) -> tuple[Array, NDArray[np.bool_], 
     beyond that of ``Xc`` itself, the input's own precision.
     """
     dd, da = _dot(d, d), _dot(d, a)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # t may be infinite (p * dd tiny or zero): `inside` keeps finite ones only.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lc = np.where(dd > 0, -_dot(X0, d) / dd, 0.0)
         Xc = X0 + lc[..., None] * d
         # Once more: Xc orthogonal to d to the last bits, not to eps |X0|.

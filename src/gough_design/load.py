@@ -40,7 +40,7 @@ from .tables import tables as _tables
 from .trajectory import read_path
 from .values import MAX_MAGNITUDE, real, require_nonnegative, require_positive
 
-__all__ = ["load_problem", "parse_problem"]
+__all__ = ["load_problem", "parse_problem", "read_problem"]
 
 _TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "trajectory", "choose"}
 _ROBOT = {
@@ -120,20 +120,35 @@ def load_problem(path: str | Path) -> Problem:
         raw = path.read_bytes()
     except OSError as exc:
         raise ProblemError(str(path), f"cannot read: {exc.strerror or exc}") from None
+    return read_problem(raw, str(path), base=path.parent)
+
+
+def read_problem(raw: bytes, name: str, base: str | Path | None = None) -> Problem:
+    """Read and validate a problem file's bytes (``load_problem`` without the file).
+
+    ``name`` is the file's name in messages; ``base`` the folder that
+    ``[[trajectory]]`` files are relative to (default: the working directory).
+    The command line reads standard input (``PROBLEM`` = ``-``) with it.
+
+    Examples
+    --------
+    >>> read_problem(b"[robot", "<stdin>")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.TomlSyntaxError: <stdin>: malformed TOML: ...
+    """
     try:
         data = read_toml(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise TomlSyntaxError(str(path), f"not UTF-8 text ({exc.reason})") from None
+        raise TomlSyntaxError(name, f"not UTF-8 text ({exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
-        raise TomlSyntaxError(str(path), f"malformed TOML: {exc}") from None
+        raise TomlSyntaxError(name, f"malformed TOML: {exc}") from None
     except RecursionError:
-        raise TomlSyntaxError(
-            str(path), "arrays or inline tables nested too deeply to read"
-        ) from None
+        raise TomlSyntaxError(name, "arrays or inline tables nested too deeply to read") from None
     except ValueError as exc:
         # tomllib lets int() refuse an integer of more than 4300 digits.
-        raise TomlSyntaxError(str(path), _long_integer(raw, exc)) from None
-    return parse_problem(data, base=path.parent)
+        raise TomlSyntaxError(name, _long_integer(raw, exc)) from None
+    return parse_problem(data, base=base)
 
 
 #: Files of more characters than this are read with rtoml when it is installed...

@@ -22,7 +22,16 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .errors import ProblemError
-from .values import MAX_MAGNITUDE, check_reals, real, reals, require_nonnegative, unit_rows, vector
+from .values import (
+    MAX_MAGNITUDE,
+    NEGLIGIBLE,
+    check_reals,
+    real,
+    reals,
+    require_nonnegative,
+    unit_rows,
+    vector,
+)
 
 if TYPE_CHECKING:
     from .constraints.kind import Constraint
@@ -131,10 +140,10 @@ def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     >>> np.round(rotation_matrix([0, 0, 90]) @ [1.0, 0.0, 0.0], 12)
     array([0., 1., 0.])
     """
-    return np.asarray(
-        Rotation.from_euler(euler_seq, np.asarray(euler_deg, float), degrees=True).as_matrix(),
-        dtype=float,
-    )
+    matrix = Rotation.from_euler(euler_seq, np.asarray(euler_deg, float), degrees=True).as_matrix()
+    # An entry below NEGLIGIBLE (the sine of 1e-308 degrees) is zero: the same rotation to
+    # double precision, and nothing downstream divides by a subnormal number.
+    return np.where(np.abs(matrix) < NEGLIGIBLE, 0.0, np.asarray(matrix, dtype=float))
 
 
 # Many pieces share an orientation (a trajectory has one for all its moves):

@@ -37,6 +37,7 @@ __all__ = [
     "reals",
     "require_nonnegative",
     "require_positive",
+    "row_norms",
     "unit_rows",
     "vector",
 ]
@@ -46,6 +47,11 @@ Vec = NDArray[np.float64]
 #: Largest magnitude of a length, speed or angle (every number but a direction's
 #: components, which are normalised): a product of four such numbers stays finite.
 MAX_MAGNITUDE = 1e100
+
+
+#: A unit vector's component below this is zero (``unit_rows``): 2^-60, far below
+#: the 2^-53 spacing of doubles next to 1.
+NEGLIGIBLE = 2.0**-60
 
 
 def type_name(value: object) -> str:
@@ -136,14 +142,19 @@ def unit_rows(arr: Vec) -> tuple[Vec, Vec]:
     """Rows of ``arr`` (n, 3) scaled to length 1 without overflow or underflow.
 
     Each row is first divided by its largest absolute component, so that
-    components of 1e300 or 1e-320 normalise as exactly as those of 1.  Returns
-    ``(units, ok)``: ``ok[i]`` is false for a row that is zero.
+    components of 1e300 or 1e-320 normalise as exactly as those of 1.  A unit
+    component below :data:`NEGLIGIBLE` (``[1, 1e-308, 0]``, or the sine of an
+    angle of 1e-308 degrees) is zero: it changes nothing a double can hold next
+    to the others, and divided by, it would overflow.  Returns ``(units, ok)``:
+    ``ok[i]`` is false for a row that is zero.
 
     Examples
     --------
     >>> units, ok = unit_rows(np.array([[3e300, 4e300, 0.0], [0.0, 0.0, 0.0]]))
     >>> units[0].round(12).tolist(), ok.tolist()
     ([0.6, 0.8, 0.0], [True, False])
+    >>> unit_rows(np.array([[1.0, 1e-308, 0.0]]))[0].tolist()
+    [[1.0, 0.0, 0.0]]
     """
     big = np.max(np.abs(arr), axis=-1, keepdims=True)
     ok = big[..., 0] > 0
@@ -151,7 +162,24 @@ def unit_rows(arr: Vec) -> tuple[Vec, Vec]:
         scaled = np.where(big > 0, arr / np.where(big > 0, big, 1.0), 0.0)
         norms = np.linalg.norm(scaled, axis=-1, keepdims=True)
         units = np.where(norms > 0, scaled / np.where(norms > 0, norms, 1.0), 0.0)
+    units = np.where(np.abs(units) < NEGLIGIBLE, 0.0, units)
     return units, ok & np.all(np.isfinite(units), axis=-1)
+
+
+def row_norms(arr: Vec) -> Vec:
+    """Lengths of the rows of ``arr`` (n, 3) without overflow or underflow.
+
+    ``np.linalg.norm`` squares first: a row of 1e-200 has length 0 there, 1e200 infinity.
+
+    Examples
+    --------
+    >>> row_norms(np.array([[0.0, 3e-200, 4e-200], [0.0, 0.0, 0.0]])).tolist()
+    [5e-200, 0.0]
+    """
+    big = np.max(np.abs(arr), axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scaled = arr / np.where(big > 0, big, 1.0)[..., None]
+    return np.asarray(big * np.linalg.norm(scaled, axis=-1), dtype=float)
 
 
 def vector(value: object, key: str, *, nonzero: bool = False, limit: bool = True) -> Vec:

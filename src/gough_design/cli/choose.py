@@ -29,6 +29,7 @@ from .shared import (
     design_value,
     headless,
     load,
+    problem_bytes,
     warn_if_cut,
 )
 
@@ -181,7 +182,7 @@ def run_choose(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     with ProgressBar("choose") as bar:
         choice = choose(problem, args.nodes, objective, progress=bar)
-    text = Path(args.problem).read_text(encoding="utf-8")
+    text = problem_bytes(args).decode("utf-8")
     names = write_choice(choice, str(target), text, args.units)
     elapsed = time.perf_counter() - started
     warn_if_cut(problem, choice.regions)

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 from .. import _interrupt
 from ..argtypes import numbers, positive_number
 from ..errors import GoughDesignError, OutputError, ProblemError, UsageError
-from ..load import load_problem
+from ..load import load_problem, read_problem
 from ..output import json_text, write_json
 from ..problem import Planes, Problem
 
@@ -51,6 +51,7 @@ __all__ = [
     "headless",
     "load",
     "number",
+    "problem_bytes",
     "run",
     "table",
     "region_notes",
@@ -90,8 +91,17 @@ class Parser(argparse.ArgumentParser):
 
 
 def add_problem_argument(parser: argparse.ArgumentParser) -> None:
-    """The positional ``PROBLEM`` file (``args.problem``)."""
-    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
+    """The positional ``PROBLEM`` file (``args.problem``; ``-`` reads standard input)."""
+    parser.add_argument(
+        "problem",
+        metavar="PROBLEM",
+        help="problem file (TOML, format 1); '-' reads it from standard input, and its "
+        "trajectory files are then relative to the current directory",
+    )
+
+
+#: ``PROBLEM`` for standard input, and its name in messages.
+STDIN, STDIN_NAME = "-", "<stdin>"
 
 
 #: ``-o``'s help for the commands that write a GeoJSON answer.
@@ -137,8 +147,21 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace) -> Problem:
-    """The problem named by ``args.problem``."""
-    return load_problem(args.problem)
+    """The problem named by ``args.problem`` (``-``: standard input, read once)."""
+    if args.problem != STDIN:
+        return load_problem(args.problem)
+    return read_problem(problem_bytes(args), STDIN_NAME, base=Path.cwd())
+
+
+def problem_bytes(args: argparse.Namespace) -> bytes:
+    """The problem file's bytes; standard input's are kept on ``args`` for a second reader."""
+    if args.problem != STDIN:
+        return Path(args.problem).read_bytes()
+    raw: bytes | None = getattr(args, "stdin_bytes", None)
+    if raw is None:
+        raw = sys.stdin.buffer.read() if hasattr(sys.stdin, "buffer") else sys.stdin.read().encode()
+        args.stdin_bytes = raw
+    return raw
 
 
 def design(
@@ -344,6 +367,7 @@ def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
     """``"<file>: <key>: <message>"`` on one line."""
     text = str(exc)
     problem = getattr(args, "problem", None)
+    problem = STDIN_NAME if problem == STDIN else problem
     names_file = isinstance(exc, ProblemError) and exc.key == str(Path(problem or ""))
     if isinstance(exc, ProblemError) and exc.key == "tolerance":
         # The API's tolerance argument is the command line's option, in plane units.

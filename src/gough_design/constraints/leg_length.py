@@ -237,4 +237,9 @@ class LegLength(Constraint):
         high_margin = math.inf if self.max is None else self.max - hi
         side = "min" if low_margin < high_margin else "max"
         worst = f"length {number(lo)} .. {number(hi)} (allowed {allowed})"
+        if self.min is not None and self.max is not None:
+            # A range: either end may bind, so both legs and poses are shown.
+            legs = f"{record['min_leg']} (min), {record['max_leg']} (max)"
+            where = f"min: {pose(record['min_pose'])}; max: {pose(record['max_pose'])}"
+            return worst, legs, where
         return worst, f"{record[f'{side}_leg']} ({side})", pose(record[f"{side}_pose"])

@@ -26,7 +26,7 @@ from ..errors import ProblemError
 from ..kinematics import segment_cos_extremes, segment_cos_range
 from ..problem import Problem, RobotKind
 from ..spans import Carrier, Pinches
-from ..values import positive_reals, reals, vector
+from ..values import positive_reals, reals, row_norms, unit_rows, vector
 from ..vocabulary import Side
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
 from .kind import BoundRow, Constraint, Limit, Rows, register
@@ -42,14 +42,14 @@ def _items(
 ) -> tuple[list[CosItem], list[int]]:
     """(pose, axis, level) items of every leg's binding velocities, and each item's leg slot."""
     V = c.translations
-    speed = np.linalg.norm(V, axis=1)
+    speed, axes_of = row_norms(V), unit_rows(V)[0]
     items: list[CosItem] = []
     slot: list[int] = []
     for k, leg in enumerate(legs):
         level = c.bound(leg) / speed
         fast = np.flatnonzero(level < 1)  # the others never bind: |leg speed| <= |V|
         for lp in leg_poses(problem, leg):
-            items += [(lp, V[j] / speed[j], float(level[j])) for j in fast]
+            items += [(lp, axes_of[j], float(level[j])) for j in fast]
             slot += [k] * len(fast)
         lps, axes, speeds = _path(c, problem, leg)[:3]
         items += [(lp, axes[i], c.bound(leg) / float(speeds[i])) for i, lp in enumerate(lps)]
@@ -97,14 +97,14 @@ def _find_path(c: LegVelocity, problem: Problem, leg: int, every: bool) -> _Path
     if not moving:
         return _EMPTY
     vel = np.array([lp.piece.velocity for lp in moving])
-    speeds = np.linalg.norm(vel, axis=1)
+    speeds = row_norms(vel)  # a speed of 1e-308 has no square
     keep = speeds > (-1.0 if every else c.bound(leg))
     lps = [lp for lp, k in zip(moving, keep.tolist(), strict=True) if k]
     if not lps:
         return _EMPTY
     return _Path(
         lps,
-        vel[keep] / speeds[keep, None],
+        unit_rows(vel[keep])[0],
         speeds[keep],
         np.array([lp.piece.start for lp in lps]),
         np.array([lp.piece.displacement for lp in lps]),
@@ -140,9 +140,10 @@ def _worst(
     best: Array = np.full(R1.shape, -np.inf)
     where: list[Any] = [None] * R1.size
     for j, V in enumerate(c.translations):
-        speed = float(np.linalg.norm(V))
+        speed = float(row_norms(V[None])[0])
+        axis = unit_rows(V[None])[0][0]
         for lp in leg_poses(problem, leg):
-            gmax, wmax, gmin, wmin = cos_extremes(lp, V / speed, R1, r1)
+            gmax, wmax, gmin, wmin = cos_extremes(lp, axis, R1, r1)
             s = speed * np.maximum(gmax, -gmin)
             upd = s > best
             best = np.where(upd, s, best)
@@ -325,14 +326,12 @@ class LegVelocity(Constraint):
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         R1, r1 = as_points(R1, r1)
         V = self.translations
-        speed = np.linalg.norm(V, axis=1)
+        speed = row_norms(V)
         fast = speed > self.bound(leg)  # the others never bind: |leg speed| <= |V|
         worst = _path_worst(self, problem, leg, R1, r1)
         if fast.any():
-            V, speed = V[fast], speed[fast]
-            gmax, gmin = workspace_cos_range(
-                problem, leg, lambda _: V / speed[:, None], R1, r1, key=self
-            )
+            axes, speed = unit_rows(V[fast])[0], speed[fast]
+            gmax, gmin = workspace_cos_range(problem, leg, lambda _: axes, R1, r1, key=self)
             worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
         return np.asarray(worst <= self.bound(leg), dtype=bool)
 

@@ -38,7 +38,7 @@ from .tables import required as _required
 from .tables import table as _table
 from .tables import tables as _tables
 from .trajectory import read_path
-from .values import MAX_MAGNITUDE, real, require_nonnegative, require_positive
+from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
 __all__ = ["load_problem", "parse_problem", "read_problem"]
 
@@ -284,8 +284,10 @@ def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
         key = f"{where}.{angles_key}"
         angles = _numbers(t[angles_key], key, length=None)
         # Angles obey the magnitude limit as every other number (cos and sin would
-        # quietly take 1e308).
-        angles = [real(a, f"{key}[{i}]") for i, a in enumerate(angles, start=1)]
+        # quietly take 1e308); checked at once, a robot may have many legs.
+        big = np.flatnonzero(np.abs(np.asarray(angles, dtype=float)) > MAX_MAGNITUDE)
+        if big.size:
+            raise ProblemError(f"{key}[{big[0] + 1}]", "number too large (magnitude above 1e100)")
         return [[math.cos(math.radians(a)), math.sin(math.radians(a)), 0.0] for a in angles]
     if dirs_key in t:
         rows = _list(t[dirs_key], f"{where}.{dirs_key}")

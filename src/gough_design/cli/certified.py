@@ -192,9 +192,10 @@ def run_pave(args: argparse.Namespace) -> int:
         paving = pave(problem, args.eps, progress=bar)
     elapsed = time.perf_counter() - started
     collection = paving.to_geojson(include_outer=args.all)
+    summary = pave_summary(paving)  # before the answer is written: it may fail too
     where = write_answer(collection, args.output)
     written = "" if args.all else f" ({len(collection['features'])} written: outer ones with --all)"
-    print(f"{pave_summary(paving)}{written}; {elapsed:.2f} s -> {where}", file=sys.stderr)
+    print(f"{summary}{written}; {elapsed:.2f} s -> {where}", file=sys.stderr)
     return 0
 
 

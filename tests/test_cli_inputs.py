@@ -236,8 +236,25 @@ def _with(key: str, value: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Found by the same fuzz and not fixed: lengths at the magnitude limit overflow in products
+#: of four lengths (|X0|^2 |d|^2 in kinematics.segment_cos_range, qb^2 in the length
+#: crossings): RuntimeWarnings, and the numbers are not resolved anyway (a segment from
+#: x = 1e100 to x = 0.2 cannot place a pose near x = 0.5 to better than 1e84).
+KNOWN = [
+    ("segment.from", "[1e100, 0.0, 1.0]"),
+    ("segment.from", "[0.0, 0.0, -1e100]"),
+]
+
+
+def _extreme_params() -> list[pytest.ParameterSet]:
+    known = pytest.mark.xfail(reason="overflow at 1e100 (KNOWN)", strict=True)
+    return [pytest.param(k, v, id=f"{k}={v[:16]}") for k, v in EXTREMES] + [
+        pytest.param(k, v, id=f"{k}={v[:16]}", marks=known) for k, v in KNOWN
+    ]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(("key", "value"), EXTREMES, ids=[f"{k}={v[:16]}" for k, v in EXTREMES])
+@pytest.mark.parametrize(("key", "value"), _extreme_params())
 def test_extreme_values_answer_or_refuse_in_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], key: str, value: str
 ) -> None:
@@ -387,3 +404,16 @@ def test_region_notes_is_what_the_commands_print() -> None:
     problem = demo_problem()
     [line] = cli_shared.region_notes(problem, correct_region(problem))
     assert line.startswith("gough-design: warning: the region runs into")
+
+
+def test_pave_refuses_an_eps_that_would_not_fit_in_memory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--eps 1e-9 on the demo's 2 x 2 rectangle: 2.83e9 boxes along a diagonal-long boundary
+    (it ran on, growing); one line naming --eps, before any work."""
+    path = write(tmp_path, DEMO_TOML, "demo.toml")
+    out = tmp_path / "paving.geojson"
+    status, _, err = run_quietly(capsys, "pave", path, "--eps", "1e-9", "-o", out)
+    assert status == 2
+    assert_one_line_error(err, "--eps", f"{math.hypot(2, 2) / 1e-9:.3g} boxes")
+    assert not out.exists()

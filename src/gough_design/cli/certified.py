@@ -17,6 +17,7 @@ from typing import Any
 from ..argtypes import positive_number
 from ..certify.pave import Paving, pave
 from ..certify.verify import verify
+from ..errors import UsageError
 from ..output import check_output_path, json_text
 from ..progress import ProgressBar
 from .shared import (
@@ -148,6 +149,11 @@ def verify_table(answer: Mapping[str, Any]) -> str:
     return "\n".join([*lines, *table(rows)]) + "\n"
 
 
+#: Finest ``pave --eps``, as a share of the rectangle's diagonal: memory is bounded
+#: (boundary boxes of side eps along a boundary the diagonal's length: 10^6 of them).
+FINEST_PAVING = 1e-6
+
+
 # --- pave ----------------------------------------------------------------------------
 
 
@@ -187,6 +193,15 @@ def run_pave(args: argparse.Namespace) -> int:
     if args.output != "-":
         check_output_path(args.output)
     problem = load(args)
+    finest = FINEST_PAVING * problem.plane.diagonal
+    if args.eps < finest:
+        # A boundary as long as the diagonal takes diagonal / eps boxes: bounded first.
+        raise UsageError(
+            "--eps",
+            f"{args.eps:g} would cut a boundary the length of the rectangle's diagonal into "
+            f"{problem.plane.diagonal / args.eps:.3g} boxes; give at least {finest:.3g} "
+            f"({FINEST_PAVING:g} of the diagonal)",
+        )
     started = time.perf_counter()
     with ProgressBar("pave") as bar:
         paving = pave(problem, args.eps, progress=bar)

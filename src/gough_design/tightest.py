@@ -23,8 +23,9 @@ the exact engine's tolerance, here ``1e-7`` of the rectangle's diagonal).
 
 Where the other constraints leave no design at all, no bound of constraint K
 helps: that is an answer too (``"bound": None``, ``"design": None`` and the
-``"reason"``), found first, by the exact region of the others, before any
-grid is evaluated (the grid costs about 20 times that region on a long path).
+``"reason"``), found first, by the exact region of the others in every
+design plane, before any grid is evaluated (on a long path the grid costs
+many such regions).
 """
 
 from __future__ import annotations
@@ -163,6 +164,12 @@ def tightest(
     )
     report = progress if progress is not None else (lambda share, text: None)
     planes = problem.plane_keys
+    if rest:  # no other constraint: the whole rectangle
+        restricted = dataclasses.replace(problem, constraints=tuple(rest))
+        for plane in planes:
+            report(0.0, "the other constraints' region")
+            if region_of_plane(restricted, plane, confirm).is_empty:
+                return _no_design(constraint, c, which, own is not None, plane)
     results = []
     for k, plane in enumerate(planes):
         legs = list(problem.legs_of(plane))
@@ -192,13 +199,10 @@ def tightest(
             restricted = dataclasses.replace(problem, constraints=tuple(rest))
             return region_of_plane(restricted, plane, confirm)
 
-        share(0.0, "the other constraints' region")
-        if rest and others().is_empty:  # no other constraint: the whole rectangle
-            return _no_design(problem, constraint, c, which, own is not None, plane)
         try:
             t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign, share)
         except _NoDesign:
-            return _no_design(problem, constraint, c, which, own is not None, plane, exact=False)
+            return _no_design(constraint, c, which, own is not None, plane, exact=False)
         if confirmed:
             # The design must meet the bound by the kinds' own pointwise verdict
             # (path velocities included), not only by the features' closed forms.
@@ -231,7 +235,6 @@ class _NoDesign(Exception):
 
 
 def _no_design(
-    problem: Problem,
     constraint: int,
     c: Constraint,
     which: Side,
@@ -241,7 +244,7 @@ def _no_design(
     exact: bool = True,
 ) -> TightestAnswer:
     """The answer when the other constraints leave no design, whatever the bound."""
-    others = "the other constraints" + (f" and this constraint's {own_side(which)}" if own else "")
+    others = "the other constraints" + (f" and this constraint's {_own_side(which)}" if own else "")
     where = f" for leg {plane}" if plane is not None else ""
     why = (
         "their correct region is empty"
@@ -261,7 +264,7 @@ def _no_design(
     }
 
 
-def own_side(which: Side) -> str:
+def _own_side(which: Side) -> str:
     """The constraint's other bound, kept as written while ``which`` is tightened."""
     return "minimum" if which is Side.MAX else "maximum"
 

@@ -216,6 +216,7 @@ EXTREMES: list[tuple[str, str]] = [
     ("constraint.max", "1e-308"),
     ("constraint.max", "5e-324"),
     ("constraint.velocities", "[[0.0, 0.0, 1e-308]]"),
+    ("constraint.velocities", "[[0.0, 0.0, 5e-324]]"),
     ("constraint.velocities", "[]"),
 ]
 

@@ -42,6 +42,7 @@ from .choose_settings import ChooseSettings
 from .constraints import Constraint, JointAngle, LegLength, LegVelocity
 from .kinematics import segment_cos_range, segment_length_extremes
 from .problem import Joint, Problem
+from .values import row_norms, unit_rows
 from .workspace import pieces
 
 __all__ = [
@@ -96,7 +97,8 @@ class WorstCase:
         boxes: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
         if isinstance(constraint, LegVelocity):
             V = constraint.translations
-            dirs = [(v / np.linalg.norm(v), float(np.linalg.norm(v))) for v in V]
+            # Scale-safe: a velocity of 1e-308 has no square (values.row_norms).
+            dirs = list(zip(unit_rows(V)[0], row_norms(V).tolist(), strict=True))
         for leg in range(self.legs):
             u = problem.robot.base_dirs[leg]
             for piece in pieces(problem):

@@ -46,7 +46,8 @@ def _items(
     items: list[CosItem] = []
     slot: list[int] = []
     for k, leg in enumerate(legs):
-        level = c.bound(leg) / speed
+        with np.errstate(over="ignore"):  # a speed of 5e-324: level inf, never binds
+            level = c.bound(leg) / speed
         fast = np.flatnonzero(level < 1)  # the others never bind: |leg speed| <= |V|
         for lp in leg_poses(problem, leg):
             items += [(lp, axes_of[j], float(level[j])) for j in fast]

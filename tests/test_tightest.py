@@ -154,6 +154,19 @@ def test_others_empty_is_an_answer_not_an_error() -> None:
     assert answer["confirmed"]
 
 
+def test_per_leg_planes_without_room_answer_no_design_naming_the_leg() -> None:
+    """Legs of at most 0.01 reach no pose at height about 1: leg 1's plane already has no
+    design, found before any plane is searched."""
+    small = _small()
+    robot = dataclasses.replace(small.robot, planes=Planes.PER_LEG)
+    p = dataclasses.replace(
+        small, robot=robot, constraints=(small.constraints[0], LegLength(max=0.01))
+    )
+    answer = tightest(p, 1)
+    assert answer["bound"] is None and answer["design"] is None
+    assert "for leg 1" in (answer["reason"] or "")
+
+
 def test_tightest_on_a_long_workspace_matches_the_short_one() -> None:
     """The confirming regions go through correct_region's path (working set of pieces).
 

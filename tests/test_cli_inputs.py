@@ -192,6 +192,15 @@ def test_a_csv_number_of_1e308_is_refused_without_a_warning(
     assert_refused(capsys, tmp_path, path, "p.csv:3", "column x", "number too large")
 
 
+def test_a_g_code_coordinate_beyond_the_limit_names_its_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A 400-digit X (infinite as a float) was blamed on trajectory[1].scale."""
+    (tmp_path / "p.ngc").write_text("G21 G90\nG1 X10 F600\nG1 X" + "9" * 400 + "\n")
+    path = write(tmp_path, problem_text(workspace='[[trajectory]]\nfile = "p.ngc"\n'))
+    assert_refused(capsys, tmp_path, path, "p.ngc:3", "coordinate too large")
+
+
 # --- the fuzz: extreme values at the contract's keys -------------------------------------
 
 #: (key path in the file, value): each through check and region.  Found by a fuzz of every

@@ -535,6 +535,12 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
         raise
     if not len(moves):
         raise ProblemError(f"{where}.file", "the file has no moves")
+    # Whatever the reader: a point beyond the limit is refused naming its line.
+    with np.errstate(invalid="ignore"):
+        big = ~(np.abs(np.concatenate([moves.starts, moves.ends], axis=1)) <= MAX_MAGNITUDE)
+    if big.any():
+        line = moves.name(int(np.flatnonzero(big.any(axis=1))[0]))
+        raise ProblemError(line, "a coordinate too large (magnitude above 1e100) or not finite")
     shift = np.asarray(origin) - probe.rotation @ np.asarray(offset)
     starts = shift + scale * moves.starts
     ends = shift + scale * moves.ends

@@ -52,9 +52,9 @@ __all__ = [
     "load",
     "number",
     "problem_bytes",
+    "region_notes",
     "run",
     "table",
-    "region_notes",
     "warn_if_cut",
     "write_answer",
 ]
@@ -263,7 +263,8 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
     lies beyond it (negative radii: the joints across the centre).  An empty
     region points at ``tightest`` and says what it answers.  Every command
     that computes a region (``region``, ``plot``, ``demo``, ``choose``) prints
-    these same lines, computed before any file is written.
+    these same lines; ``region``, ``plot`` and ``demo`` compute them before
+    any file is written.
     """
     from ..edges import cut_edges
 

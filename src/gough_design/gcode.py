@@ -63,8 +63,9 @@ from .trajectory import INCH, Moves
 
 __all__ = ["MAX_BLOCKS", "MAX_MOVES", "GcodeWarning", "decode", "read_gcode"]
 
-#: Most moves one program may make (arcs count their chords).
-MAX_MOVES = 5_000_000
+#: Most moves one program may make (arcs count their chords): the region engine
+#: holds a few kilobytes a segment, so this bounds a region's memory to a few GB.
+MAX_MOVES = 2_000_000
 #: Most lines one program may execute (loops and calls count every pass).
 MAX_BLOCKS = 10_000_000
 #: Deepest nesting of O-word calls (LinuxCNC's limit).
@@ -516,7 +517,8 @@ def _chords(r: float, sweep: float, tol: float) -> int:
 
     if tol >= 2 * r:
         return 1
-    n = max(1, math.ceil(sweep / (2 * math.acos(max(-1.0, 1.0 - tol / r)))))
+    # acos(1 - tol/r), written as 2 asin(sqrt(tol / 2r)): no cancellation at tiny tolerances
+    n = max(1, math.ceil(sweep / (4 * math.asin(math.sqrt(tol / (2 * r))))))
     if n > MAX_MOVES:
         return n
     while sagitta(n) > tol:

@@ -41,7 +41,7 @@ from .tables import tables as _tables
 from .trajectory import Moves, quat_mul, read_path
 from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
-__all__ = ["load_problem", "parse_problem"]
+__all__ = ["load_problem", "parse_problem", "read_problem"]
 
 _TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "trajectory", "choose"}
 _ROBOT = {
@@ -132,20 +132,35 @@ def load_problem(path: str | Path) -> Problem:
         raw = path.read_bytes()
     except OSError as exc:
         raise ProblemError(str(path), f"cannot read: {exc.strerror or exc}") from None
+    return read_problem(raw, str(path), base=path.parent)
+
+
+def read_problem(raw: bytes, name: str, base: str | Path | None = None) -> Problem:
+    """Read and validate a problem file's bytes (``load_problem`` without the file).
+
+    ``name`` is the file's name in messages; ``base`` the folder that
+    ``[[trajectory]]`` files are relative to (default: the working directory).
+    The command line reads standard input (``PROBLEM`` = ``-``) with it.
+
+    Examples
+    --------
+    >>> read_problem(b"[robot", "<stdin>")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.TomlSyntaxError: <stdin>: malformed TOML: ...
+    """
     try:
         data = read_toml(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise TomlSyntaxError(str(path), f"not UTF-8 text ({exc.reason})") from None
+        raise TomlSyntaxError(name, f"not UTF-8 text ({exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
-        raise TomlSyntaxError(str(path), f"malformed TOML: {exc}") from None
+        raise TomlSyntaxError(name, f"malformed TOML: {exc}") from None
     except RecursionError:
-        raise TomlSyntaxError(
-            str(path), "arrays or inline tables nested too deeply to read"
-        ) from None
+        raise TomlSyntaxError(name, "arrays or inline tables nested too deeply to read") from None
     except ValueError as exc:
         # tomllib lets int() refuse an integer of more than 4300 digits.
-        raise TomlSyntaxError(str(path), _long_integer(raw, exc)) from None
-    return parse_problem(data, base=path.parent)
+        raise TomlSyntaxError(name, _long_integer(raw, exc)) from None
+    return parse_problem(data, base=base)
 
 
 #: Files of more characters than this are read with rtoml when it is installed...
@@ -278,7 +293,13 @@ def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
     if angles_key in t and dirs_key in t:
         raise ProblemError(f"{where}.{dirs_key}", f"give {angles_key} or {dirs_key}, not both")
     if angles_key in t:
-        angles = _numbers(t[angles_key], f"{where}.{angles_key}", length=None)
+        key = f"{where}.{angles_key}"
+        angles = _numbers(t[angles_key], key, length=None)
+        # Angles obey the magnitude limit as every other number (cos and sin would
+        # quietly take 1e308); checked at once, a robot may have many legs.
+        big = np.flatnonzero(np.abs(np.asarray(angles, dtype=float)) > MAX_MAGNITUDE)
+        if big.size:
+            raise ProblemError(f"{key}[{big[0] + 1}]", "number too large (magnitude above 1e100)")
         return [[math.cos(math.radians(a)), math.sin(math.radians(a)), 0.0] for a in angles]
     if dirs_key in t:
         rows = _list(t[dirs_key], f"{where}.{dirs_key}")
@@ -554,9 +575,17 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
     except ProblemError as exc:
         if exc.key in ("", file):
             raise ProblemError(f"{where}.file", exc.message) from None
+        if exc.key == "arc_tolerance":  # too many chords: the key to change
+            raise ProblemError(f"{where}.arc_tolerance", exc.message) from None
         raise
     if not len(moves):
         raise ProblemError(f"{where}.file", "the file has no moves")
+    # Whatever the reader: a point beyond the limit is refused naming its line.
+    with np.errstate(invalid="ignore"):
+        big = ~(np.abs(np.concatenate([moves.starts, moves.ends], axis=1)) <= MAX_MAGNITUDE)
+    if big.any():
+        line = moves.name(int(np.flatnonzero(big.any(axis=1))[0]))
+        raise ProblemError(line, "a coordinate too large (magnitude above 1e100) or not finite")
     csv_file = path.suffix.lower() == ".csv"
     if (
         moves.start_quat is not None

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ProblemError
+from .values import MAX_MAGNITUDE
 
 __all__ = [
     "GCODE_SUFFIXES",
@@ -348,6 +349,8 @@ def _table(lines: list[str], label: str) -> tuple[list[str], Array, NDArray[np.i
                 raise _bad(label, number, f"column {col}: {cell[:40]!r} is not a number")
             if not math.isfinite(v):
                 raise _bad(label, number, f"column {col}: NaN or infinite number ({cell[:40]!r})")
+            if abs(v) > MAX_MAGNITUDE:  # before the arithmetic would overflow
+                raise _bad(label, number, f"column {col}: number too large (magnitude above 1e100)")
             values.append(v)
         data.append(values)
         numbers.append(number)
@@ -379,7 +382,7 @@ def _table_fast(lines: list[str], label: str) -> tuple[list[str], Array, NDArray
         table = np.array(",".join(rows).split(","), dtype=float).reshape(len(rows), len(header))
     except ValueError:
         return None
-    if not np.all(np.isfinite(table)):
+    if not np.all(np.abs(table) <= MAX_MAGNITUDE):  # NaN, infinite or too large: named there
         return None
     return header, table, np.arange(first + 2, first + 2 + len(rows), dtype=np.int64)
 

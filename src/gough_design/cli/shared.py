@@ -7,7 +7,7 @@
   :func:`load` and :func:`design`);
 * the output: :func:`write_answer` (a file, atomically, or standard output),
   :func:`table` (the fixed-width tables of ``check`` and ``verify``),
-  :func:`number`, :func:`warn_if_cut`, :func:`headless`;
+  :func:`number`, :func:`region_notes` (:func:`warn_if_cut`), :func:`headless`;
 * the exit statuses and :func:`run`, which turns every error into one line on
   stderr and an exit status.
 
@@ -31,7 +31,7 @@ from .. import _interrupt
 from ..argtypes import numbers, positive_number
 from ..errors import GoughDesignError, OutputError, ProblemError, UsageError
 from ..gcode import GcodeWarning
-from ..load import load_problem
+from ..load import load_problem, read_problem
 from ..output import json_text, write_json
 from ..problem import Planes, Problem
 
@@ -53,6 +53,8 @@ __all__ = [
     "headless",
     "load",
     "number",
+    "problem_bytes",
+    "region_notes",
     "run",
     "table",
     "warn_if_cut",
@@ -91,8 +93,17 @@ class Parser(argparse.ArgumentParser):
 
 
 def add_problem_argument(parser: argparse.ArgumentParser) -> None:
-    """The positional ``PROBLEM`` file (``args.problem``)."""
-    parser.add_argument("problem", metavar="PROBLEM", help="problem file (TOML, format 1)")
+    """The positional ``PROBLEM`` file (``args.problem``; ``-`` reads standard input)."""
+    parser.add_argument(
+        "problem",
+        metavar="PROBLEM",
+        help="problem file (TOML, format 1); '-' reads it from standard input, and its "
+        "trajectory files are then relative to the current directory",
+    )
+
+
+#: ``PROBLEM`` for standard input, and its name in messages.
+STDIN, STDIN_NAME = "-", "<stdin>"
 
 
 #: ``-o``'s help for the commands that write a GeoJSON answer.
@@ -138,20 +149,35 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace) -> Problem:
-    """The problem named by ``args.problem``; a reader's assumptions as one warning line each.
+    """The problem named by ``args.problem`` (``-``: standard input, read once).
 
-    The warnings (:class:`~gough_design.gcode.GcodeWarning`) are printed only
-    once the problem has loaded: bad input stays one line.
+    A reader's assumptions (:class:`~gough_design.gcode.GcodeWarning`) are
+    printed as one warning line each, only once the problem has loaded: bad
+    input stays one line.
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GcodeWarning)
-        problem = load_problem(args.problem)
+        if args.problem != STDIN:
+            problem = load_problem(args.problem)
+        else:
+            problem = read_problem(problem_bytes(args), STDIN_NAME, base=Path.cwd())
     for w in caught:
         if issubclass(w.category, GcodeWarning):
             print(f"{PROG}: warning: {w.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return problem
+
+
+def problem_bytes(args: argparse.Namespace) -> bytes:
+    """The problem file's bytes; standard input's are kept on ``args`` for a second reader."""
+    if args.problem != STDIN:
+        return Path(args.problem).read_bytes()
+    raw: bytes | None = getattr(args, "stdin_bytes", None)
+    if raw is None:
+        raw = sys.stdin.buffer.read() if hasattr(sys.stdin, "buffer") else sys.stdin.read().encode()
+        args.stdin_bytes = raw
+    return raw
 
 
 def design(
@@ -241,38 +267,55 @@ def table(rows: Sequence[Sequence[str]], align: str = "") -> list[str]:
 
 
 def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
-    """One line on stderr if the rectangle, not the constraints, cuts a region; one if it is empty.
+    """Print :func:`region_notes` on stderr."""
+    for line in region_notes(problem, regions):
+        print(line, file=sys.stderr)
 
-    The cut names the edges (``R1 = 2``); an empty region points at
-    ``tightest``, which gives the bound each constraint would need.
+
+def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> list[str]:
+    """A line if the rectangle, not the constraints, cuts a region; a line if it is empty.
+
+    The cut names the edges (``R1 = 2``); an edge at a zero radius says what
+    lies beyond it (negative radii: the joints across the centre).  An empty
+    region points at ``tightest`` and says what it answers.  Every command
+    that computes a region (``region``, ``plot``, ``demo``, ``choose``) prints
+    these same lines; ``region``, ``plot`` and ``demo`` compute them before
+    any file is written.
     """
     from ..edges import cut_edges
 
     if all(region.is_empty for region in regions.values()):
         count = len(problem.constraints)
         which = "1" if count == 1 else f"1 to {count}"
-        print(
+        return [
             f"{PROG}: note: no design meets every constraint; `{PROG} tightest PROBLEM "
             f"--constraint K` (K = {which}) gives the smallest bound of constraint K that "
-            "some design meets, and `check` at a design names the binding move",
-            file=sys.stderr,
-        )
-        return
+            "some design meets with the others as written, or says that the others leave no "
+            "design; `check` at a design names the binding move"
+        ]
     cut = cut_edges(problem, regions)
-    if cut:
-        found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
-        at = found[0] if len(found) == 1 else ", ".join(found[:-1]) + " and " + found[-1]
-        which = (
-            "the region"
-            if list(cut) == [None]
-            else "the regions of legs " + ", ".join(str(k) for k in cut)
+    if not cut:
+        return []
+    found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
+    at = found[0] if len(found) == 1 else ", ".join(found[:-1]) + " and " + found[-1]
+    which = (
+        "the region" if list(cut) == [None] else "the regions of legs " + ", ".join(map(str, cut))
+    )
+    zero = [e for e in found if e.endswith((" = 0", " = -0"))]
+    beyond = ""
+    if zero:
+        # The format allows negative radii, so the rectangle may go on past zero; but
+        # that is another robot: each joint across the centre, at the opposite angle.
+        past = zero[0] if len(zero) == 1 else " and ".join(zero)
+        radii = "radius is" if len(zero) == 1 else "radii are"
+        beyond = (
+            f" (past {past} the {radii} negative: each joint across the centre, "
+            "at the opposite angle)"
         )
-        print(
-            f"{PROG}: warning: {which} runs into the design rectangle's edge at "
-            f"{at} (the rectangle, not the constraints, cuts it): "
-            "enlarge [plane]",
-            file=sys.stderr,
-        )
+    return [
+        f"{PROG}: warning: {which} runs into the design rectangle's edge at {at} (the "
+        f"rectangle, not the constraints, cuts it): enlarge [plane]{beyond}"
+    ]
 
 
 def headless() -> None:
@@ -341,6 +384,7 @@ def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
     """``"<file>: <key>: <message>"`` on one line."""
     text = str(exc)
     problem = getattr(args, "problem", None)
+    problem = STDIN_NAME if problem == STDIN else problem
     names_file = isinstance(exc, ProblemError) and exc.key == str(Path(problem or ""))
     if isinstance(exc, ProblemError) and exc.key == "tolerance":
         # The API's tolerance argument is the command line's option, in plane units.

@@ -8,6 +8,7 @@ import gough_design
 
 EXPECTED = [
     "Box",
+    "Choice",
     "DesignPlane",
     "GoughDesignError",
     "Joint",
@@ -23,10 +24,19 @@ EXPECTED = [
     "UnsupportedError",
     "__version__",
     "check",
+    "choose",
     "correct_region",
     "demo_problem",
+    "feature_maps",
+    "levels_figure",
     "load_problem",
+    "pareto_figure",
     "parse_problem",
+    "region_figure",
+    "robot_figure",
+    "tightest",
+    "workspace_figure",
+    "write_choice",
 ]
 
 
@@ -49,3 +59,36 @@ def test_exported_members_belong_to_the_package() -> None:
         member = getattr(gough_design, name)
         if hasattr(member, "__module__"):
             assert member.__module__.startswith("gough_design"), (name, member.__module__)
+
+
+def test_functions_named_like_their_module_are_the_functions() -> None:
+    # The module gough_design.tightest is imported by the CLI and by choose; the
+    # package's attribute must stay the function whatever was imported first.
+    import gough_design.choose
+    import gough_design.tightest  # noqa: F401
+    from gough_design import choose, tightest
+
+    assert callable(tightest) and tightest.__name__ == "tightest"
+    assert callable(choose) and choose.__name__ == "choose"
+
+
+def test_import_loads_neither_matplotlib_nor_scipy() -> None:
+    # Start-up: the command line imports the package; the figures' matplotlib and
+    # SciPy (spatial, optimize) load only when a command needs them.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gough_design, gough_design.cli; "
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'matplotlib', 'scipy'}))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]", done.stdout
+
+
+def test_the_figures_load_at_their_first_use() -> None:
+    from gough_design import plotting, report
+
+    assert gough_design.region_figure is plotting.figure
+    assert gough_design.feature_maps is report.feature_maps
+    assert set(gough_design.__all__) <= set(dir(gough_design))

@@ -4,7 +4,7 @@ The contract (docs/format.md) defines a pose's orientation as
 ``scipy.spatial.transform.Rotation.from_euler(euler_seq, euler_deg,
 degrees=True)``: lower case extrinsic (fixed axes, the first angle applied
 first), upper case intrinsic (moving axes: ``Rot = R1 R2 R3``).  The exact
-engine takes its rotation matrices from SciPy (``problem.rotation_matrix``);
+engine builds its rotation matrices with NumPy (``problem.rotation_matrix``);
 the certified engine turns vectors axis by axis in interval arithmetic
 (``certify.models.rotate``, on floats, intervals and interval gradients).
 

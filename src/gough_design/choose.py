@@ -42,7 +42,6 @@ from typing import Any
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
 from .answers import ChooseAnswer
@@ -216,6 +215,8 @@ def _nodes(
         raise ProblemError("constraint", _EMPTY)
     margin = shapely.distance(shapely.points(pts[ok]), region.boundary)
     if not ok.all():
+        from scipy.spatial import cKDTree  # at the call: scipy.spatial is slow to import
+
         near, _ = cKDTree(pts[~ok]).query(pts[ok])
         margin = np.minimum(margin, near)
     return pts[ok], np.asarray(margin, float)

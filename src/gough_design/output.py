@@ -19,7 +19,6 @@ import io
 import json
 import math
 import os
-import secrets
 import stat
 from collections.abc import Mapping
 from pathlib import Path
@@ -262,7 +261,7 @@ def _create_temporary(directory: Path, name: str) -> tuple[int, Path]:
     # target's own name is near it (the rename then reports a name too long).
     name = name.encode("utf-8", "surrogateescape")[:200].decode("utf-8", "ignore")
     while True:
-        tmp = directory / f".{name}.{secrets.token_hex(4)}.tmp"
+        tmp = directory / f".{name}.{os.urandom(4).hex()}.tmp"
         try:
             # 0o666 lets the umask decide the mode, as for any new file
             # (tempfile.mkstemp would force 0o600).

@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from .errors import ProblemError
 from .values import MAX_MAGNITUDE, check_reals, real, reals, require_nonnegative, unit_rows, vector
@@ -122,19 +121,39 @@ def _euler_range(value: object, key: str) -> Vec | None:
     return arr
 
 
+def _axis_rotation(axis: str, deg: float) -> Vec:
+    """The rotation by ``deg`` degrees about the coordinate axis ``axis`` (x, y or z)."""
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    i = "xyz".index(axis)
+    j, k = (i + 1) % 3, (i + 2) % 3
+    m = np.eye(3)
+    m[j, j], m[j, k], m[k, j], m[k, k] = c, -s, s, c
+    return m
+
+
 def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     """The rotation matrix of a pose orientation, in the contract's convention.
+
+    The contract's convention is SciPy's ``Rotation.from_euler(euler_seq,
+    euler_deg, degrees=True)``: lower case turns about the fixed (extrinsic)
+    axes, first angle first, so ``"xyz"`` is ``Rz @ Ry @ Rx``; upper case about
+    the turned (intrinsic) axes, ``"XYZ"`` is ``Rx @ Ry @ Rz``.  Written with
+    NumPy because importing ``scipy.spatial`` costs more than every other
+    start-up import together; tests/test_rotation.py compares the two.
 
     Examples
     --------
     >>> import numpy as np
     >>> np.round(rotation_matrix([0, 0, 90]) @ [1.0, 0.0, 0.0], 12)
     array([0., 1., 0.])
+    >>> np.round(rotation_matrix([90, 90, 0], "XYZ") @ [0.0, 0.0, 1.0], 12)
+    array([ 1., -0.,  0.])
     """
-    return np.asarray(
-        Rotation.from_euler(euler_seq, np.asarray(euler_deg, float), degrees=True).as_matrix(),
-        dtype=float,
-    )
+    angles = np.asarray(euler_deg, dtype=float).reshape(3)
+    turns = [_axis_rotation(a, float(d)) for a, d in zip(euler_seq.lower(), angles, strict=True)]
+    if euler_seq.islower():
+        return turns[2] @ turns[1] @ turns[0]
+    return turns[0] @ turns[1] @ turns[2]
 
 
 # Many pieces share an orientation (a trajectory has one for all its moves):

@@ -31,7 +31,6 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 from shapely.geometry.base import BaseGeometry
 
 from .answers import TightestAnswer, plane_designs
@@ -254,6 +253,8 @@ def _refine(
     g: Callable[[Array, Array], Array], starts: Array, problem: Problem
 ) -> tuple[float, Array]:
     """Nelder-Mead from each start; the best point found."""
+    from scipy.optimize import minimize  # at the call: SciPy is slow to import
+
     scale = problem.plane.diagonal
 
     def f(x: Array) -> float:

@@ -166,7 +166,7 @@ def rotate(x: Sequence[Num], ang: Sequence[Num], seq: str) -> tuple[Num, Num, Nu
     floats, intervals or interval gradients; the result is an interval (or
     gradient) enclosure, even for float angles.  Float rotations (the exact
     engine's, and the certified engine's starting points) are the pieces'
-    matrices, :func:`gough_design.problem.rotation_matrix` (SciPy): one
+    matrices, :func:`gough_design.problem.rotation_matrix` (SciPy's convention): one
     convention, tested against SciPy and exact arithmetic for all 24
     sequences in ``tests/test_rotation.py``.
     """

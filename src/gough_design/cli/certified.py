@@ -12,11 +12,9 @@ import argparse
 import sys
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..argtypes import positive_number
-from ..certify.pave import Paving, pave
-from ..certify.verify import verify
 from ..output import check_output_path, json_text
 from ..progress import ProgressBar
 from .shared import (
@@ -31,6 +29,9 @@ from .shared import (
     table,
     write_answer,
 )
+
+if TYPE_CHECKING:
+    from ..certify.pave import Paving
 
 __all__ = [
     "COMMANDS",
@@ -66,6 +67,8 @@ def verify_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_verify(args: argparse.Namespace) -> int:
     """Print the enclosures; exit 0 whatever the verdict (the answer says it)."""
+    from ..certify.verify import verify  # at the call: the other commands never need it
+
     problem = load(args)
     R1, r1 = design(args, problem)
     answer = verify(problem, R1, r1, args.eps)
@@ -93,6 +96,7 @@ def verify_table(answer: Mapping[str, Any]) -> str:
     Examples
     --------
     >>> from gough_design import demo_problem
+    >>> from gough_design.certify.verify import verify
     >>> print(verify_table(verify(demo_problem(), 1.8, 0.3)), end="")  # doctest: +ELLIPSIS
     design R1 = 1.8, r1 = 0.3: feasible (proved)
       #  kind          verdict   quantity   lower ... upper ... width ... witness
@@ -184,6 +188,8 @@ def pave_summary(paving: Paving) -> str:
 
 def run_pave(args: argparse.Namespace) -> int:
     """Compute the paving, then write it (atomically) and a summary on stderr."""
+    from ..certify.pave import pave  # at the call: the other commands never need it
+
     if args.output != "-":
         check_output_path(args.output)
     problem = load(args)

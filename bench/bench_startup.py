@@ -1,0 +1,110 @@
+"""Start-up: the wall time of short command-line calls, each in a fresh process.
+
+Run: ``PYTHONPATH=src python bench/bench_startup.py [--runs 15]``.
+Writes the demo problem to a temporary folder, then times, each ``--runs``
+times in a fresh interpreter (the same one as this script):
+
+* ``python -c pass`` -- the baseline: the interpreter's own start-up;
+* ``python -c 'import numpy'`` -- the floor any command stands on;
+* ``python -c 'import gough_design'`` -- the package's import alone;
+* ``python -m gough_design check demo.toml --R1 1.8 --r1 0.3`` -- the
+  target of issue 22: under 200 ms wall;
+* ``python -m gough_design --version``.
+
+Prints the minimum, median and maximum of each (the minimum is the least
+disturbed by other processes on a shared machine), its median over the
+baseline's, and the load average before and after.  The calls run as an
+installed package does, with bytecode caches (in a temporary
+``PYTHONPYCACHEPREFIX``, after one warm-up call, whatever
+``PYTHONDONTWRITEBYTECODE`` says): without them every call compiles the
+package's 11 000 lines again, a cost no installation pays.  Then the slowest
+imports of the ``check`` call (``-X importtime``), to show where the time
+goes.  Asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from gough_design.demo import DEMO_TOML
+
+
+def wall(argv: list[str], runs: int, env: dict[str, str]) -> list[float]:
+    """Wall seconds of ``argv`` in a fresh process, ``runs`` times (output discarded)."""
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)  # warm-up: caches
+    times = []
+    for _ in range(runs):
+        started = time.perf_counter()
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
+        times.append(time.perf_counter() - started)
+    return times
+
+
+def slowest_imports(
+    argv: list[str], env: dict[str, str], count: int = 8
+) -> list[tuple[float, str]]:
+    """The ``count`` packages (undotted names) whose import by ``argv`` takes longest,
+    cumulative ms (a package first imported inside another counts in both)."""
+    done = subprocess.run(
+        [argv[0], "-X", "importtime", *argv[1:]],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    rows = []
+    for line in done.stderr.splitlines():
+        if not line.startswith("import time:") or "|" not in line:
+            continue
+        _, cumulative, name = line.split("|")
+        if cumulative.strip().isdigit() and "." not in name and not name.strip().startswith("_"):
+            rows.append((int(cumulative) / 1e3, name.strip()))
+    return sorted(rows, reverse=True)[:count]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=15)
+    args = parser.parse_args()
+    py = sys.executable
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
+        demo = Path(tmp) / "demo.toml"
+        demo.write_text(DEMO_TOML, encoding="utf-8")
+        cases = [
+            ("python -c pass (baseline)", [py, "-c", "pass"]),
+            ("import numpy", [py, "-c", "import numpy"]),
+            ("import gough_design", [py, "-c", "import gough_design"]),
+            ("check demo --R1 1.8 --r1 0.3", [py, "-m", "gough_design", "check", str(demo),
+                                              "--R1", "1.8", "--r1", "0.3"]),
+            ("--version", [py, "-m", "gough_design", "--version"]),
+        ]  # fmt: skip
+        print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        print(f"{'call':32} {'min ms':>8} {'median':>8} {'max':>8} {'/ baseline':>11}")
+        base = None
+        for label, argv in cases:
+            t = wall(argv, args.runs, env)
+            med = statistics.median(t)
+            base = base or med
+            print(
+                f"{label:32} {1e3 * min(t):8.1f} {1e3 * med:8.1f} {1e3 * max(t):8.1f}"
+                f" {med / base:10.1f}x"
+            )
+        print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        print("target: check under 200 ms wall")
+        print("slowest packages imported by the check call (cumulative ms, one run):")
+        for ms, name in slowest_imports(cases[3][1], env):
+            print(f"  {ms:8.1f}  {name}")
+
+
+if __name__ == "__main__":
+    main()

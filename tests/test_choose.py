@@ -648,19 +648,25 @@ def test_choose_units_in_every_figure_end_to_end(tmp_path, monkeypatch) -> None:
     labels = [a.get_ylabel() for a in maps.axes]
     assert "R1 (base joint radius, mm)" in [a.get_xlabel() for a in maps.axes]
     assert "r1 (platform joint radius, mm)" in labels
-    for bar in (
-        "margin (mm)",
-        "stroke (mm)",
-        "base_radius (mm)",
-        "conditioning (condition number)",
+    # A colour bar says the unit alone (the panel's title names the feature in
+    # words), so that two rows' labels cannot run into each other.
+    titles = [a.get_title() for a in maps.axes]
+    for title, bar in (
+        ("margin: distance to the region's boundary", "mm"),
+        ("stroke: largest max - min leg length", "mm"),
+        ("size: base joint radius |R1|", "mm"),
+        ("worst condition number (sampled)", "condition number"),
+        ("constraint 1 (leg speed): worst / limit", "worst / limit"),
     ):
-        assert bar in labels, bar
+        panel = titles.index(title)
+        assert labels[panel + 1] == bar, (title, labels[panel + 1])  # its colour bar's axes
     assert not any("plane units" in t or "length units" in t for t in labels)
+    assert not any("ratio_" in t or "_radius" in t for t in titles + labels)  # words, not columns
     # Without --units, the generic words.
     rendered.clear()
     assert main(["choose", str(path), "-o", str(tmp_path / "plain"), "--nodes", "80"]) == 0
     labels = [a.get_ylabel() for a in rendered[3].axes]
-    assert "margin (plane units)" in labels and "stroke (length units)" in labels
+    assert "plane units" in labels and "length units" in labels
     assert rendered[0].axes[0].get_xlabel() == "R1 (base joint radius)"
 
 
@@ -676,7 +682,7 @@ def test_log_colour_bar_has_three_labelled_ticks(lo: float, hi: float) -> None:
     c.columns["conditioning"] = np.geomspace(lo, hi, n)
     fig = feature_maps(c)
     FigureCanvasAgg(fig).draw()
-    (bar,) = [a for a in fig.axes if a.get_ylabel() == "conditioning (condition number)"]
+    (bar,) = [a for a in fig.axes if a.get_ylabel() == "condition number"]
     assert bar.get_yscale() == "log"
     assert bar.get_ylim() == pytest.approx((lo, hi))
     ticks = [

@@ -43,7 +43,7 @@ if TYPE_CHECKING:
     from .plotting import levels_figure, workspace_figure
     from .report import feature_maps, pareto_figure, robot_figure, write_choice
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 __all__ = [
     "Box",

@@ -42,7 +42,18 @@ from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
 __all__ = ["load_problem", "parse_problem"]
 
-_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "trajectory", "choose"}
+_TOP = {
+    "format",
+    "title",
+    "units",
+    "robot",
+    "plane",
+    "segment",
+    "box",
+    "constraint",
+    "trajectory",
+    "choose",
+}
 _ROBOT = {
     "base_angles_deg",
     "platform_angles_deg",
@@ -200,6 +211,9 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
     title = data.get("title", "")
     if not isinstance(title, str):
         raise ProblemError("title", "expected a string")
+    units = data.get("units", "")
+    if not isinstance(units, str):
+        raise ProblemError("units", 'expected a string, the length unit (e.g. "mm")')
     robot = _robot(_table(data, "robot", required=True))
     plane = _plane(_table(data, "plane", required=True))
     segments = _segments(_tables(data, "segment"))
@@ -211,7 +225,7 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
         for i, t in enumerate(_tables(data, "constraint"), start=1)
     )
     choose = parse_choose(data.get("choose"))
-    return Problem(robot, plane, segments, boxes, constraints, title, choose)
+    return Problem(robot, plane, segments, boxes, constraints, title, choose, units)
 
 
 # --- sections -----------------------------------------------------------------

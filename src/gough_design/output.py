@@ -162,6 +162,8 @@ def region_feature_collection(
             "r1": list(problem.plane.r1),
             "title": problem.title,
         }
+        if problem.units:  # the problem's length unit: area in units^2, radii in units
+            properties["units"] = problem.units
         features.append({"type": "Feature", "geometry": geometry, "properties": properties})
     return {"type": "FeatureCollection", "features": features}
 

@@ -101,6 +101,7 @@ def figure(
     paving: Mapping[Key, Sequence[PavingBox]] | None = None,
     title: str | None = None,
     units: str | None = None,
+    ax: Axes | Sequence[Axes] | None = None,
 ) -> Figure:
     """A figure of the correct region of every design plane.
 
@@ -128,14 +129,21 @@ def figure(
     title : str, optional
         Default: the problem's title, else ``"correct region"``.
     units : str, optional
-        The length unit (``"mm"``): in the axis labels and the area.
+        The length unit (``"mm"``): in the axis labels and the area.  Default:
+        the problem's ``units`` key.
+    ax : matplotlib Axes, or a sequence of them, optional
+        Draw into this existing Axes (a shared plane), or into these, one per
+        design plane (per-leg planes), instead of a new figure: a notebook's
+        subplot.  The legend then goes into the (first) Axes.
 
     Returns
     -------
     matplotlib.figure.Figure
-        One axes per design plane (a grid titled ``"leg i"`` for per-leg
-        planes).  With more than one constraint, each constraint's own region
-        is outlined in its colour, and a legend below the axes names them.
+        The figure ``ax`` belongs to, else a new one: one axes per design
+        plane (a grid titled ``"leg i"`` for per-leg planes).  With more
+        than one constraint, each constraint's own region is outlined in its
+        colour, and a legend below the axes names them (one that bounds the
+        region nowhere says "does not bind").
 
     Raises
     ------
@@ -157,7 +165,20 @@ def figure(
     >>> fig = figure(demo_problem(), regions={None: shapely.MultiPolygon()})
     >>> [t.get_text() for t in fig.axes[0].texts]
     ['no correct design']
+
+    Into an existing Axes:
+
+    >>> from matplotlib.figure import Figure
+    >>> mine = Figure()
+    >>> ax = mine.add_subplot()
+    >>> figure(demo_problem(), ax=ax) is mine, len(ax.patches) > 0
+    (True, True)
+    >>> figure(demo_problem(), ax=[ax, ax])
+    Traceback (most recent call last):
+    ...
+    ValueError: ax: expected one Axes, got 2
     """
+    units = units or problem.units or None
     keys = problem.plane_keys
     boxes = _check_paving(paving, keys) if paving is not None else None
     if regions is None and boxes is None:
@@ -172,9 +193,11 @@ def figure(
     # A long title would run off a 6-inch figure: wrap it.
     title = "\n".join(textwrap.wrap(title, width=56)) or title
 
-    fig, axes = _layout(problem, units)
+    given = ax is not None  # (the loop below names each plane's axes ax)
+    fig, axes = _layout(problem, units, ax)
     bounds = problem.plane.bounds
     display_tol = DISPLAY_RELATIVE_TOLERANCE * problem.plane.diagonal
+    counts: list[tuple[int, int]] = []  # curves drawn, curves found, per plane
     for key, ax in zip(keys, axes, strict=True):
         if key is not None:
             ax.set_title(f"leg {key}", fontsize=10)
@@ -182,6 +205,10 @@ def figure(
             _draw_paving(ax, *boxes[key])
         if conics:
             lines = polylines(design_curves(problem, problem.legs_of(key)), bounds, display_tol)
+            total = len(lines)
+            if total > MAX_CONICS and regions is not None:
+                lines = along_boundary(lines, regions[key], bounds)
+            counts.append((len(lines), total))
             _draw_conics(ax, lines, bounds)
         for overlay in overlays:
             _draw_outline(ax, overlay.regions[key], bounds, overlay.colour, overlay.style)
@@ -200,14 +227,20 @@ def figure(
 
     if len(keys) == 1:
         axes[0].set_title(title, fontsize=12)
-    else:
+    elif not given:
         fig.suptitle(title, fontsize=12)
-    handles = _legend_handles(problem, regions, boxes, conics, overlays)
-    if handles:
+    drawn, found = sum(c[0] for c in counts), sum(c[1] for c in counts)
+    curves = "curves of the algorithm" + (
+        f" ({drawn} of {found} drawn: those along the region's boundary)" if drawn < found else ""
+    )
+    handles = _legend_handles(problem, regions, boxes, curves if conics else "", overlays, bounds)
+    if handles and given:
+        axes[0].legend(handles=handles, fontsize=8, loc="best")
+    elif handles:
         fig.legend(
             handles=handles,
             loc="outside lower center",
-            ncols=min(len(handles), 2 if len(keys) == 1 else 4),
+            ncols=legend_columns(fig, handles, 2 if len(keys) == 1 else 4),
             fontsize=9,
             frameon=False,
         )
@@ -217,8 +250,35 @@ def figure(
 # --- layout -----------------------------------------------------------------
 
 
-def _layout(problem: Problem, units: str | None = None) -> tuple[Figure, list[Axes]]:
-    """The figure and one axes per design plane, labelled and framed."""
+def legend_columns(fig: Figure, handles: Sequence[Any], most: int, fontsize: float = 9) -> int:
+    """How many legend columns fit across the figure: at most ``most``, at least one.
+
+    A label takes about 0.55 of the font size per character, plus its swatch:
+    more columns of long labels would run off the figure's sides.
+
+    >>> from matplotlib.figure import Figure
+    >>> from matplotlib.lines import Line2D
+    >>> short = [Line2D([], [], label="a") for _ in range(3)]
+    >>> long = [Line2D([], [], label="leg velocity ≤ 0.35 m/s along the path")] * 3
+    >>> fig = Figure(figsize=(6, 4))
+    >>> legend_columns(fig, short, 3), legend_columns(fig, long, 3)
+    (3, 1)
+    """
+    if not handles:
+        return 1
+    longest = max(len(str(h.get_label())) for h in handles)
+    per_label = (0.55 * longest + 4.5) * fontsize / 72  # inches: text, swatch, gap
+    fits = int(0.95 * fig.get_figwidth() // per_label)
+    return max(1, min(most, len(handles), fits))
+
+
+def _layout(
+    problem: Problem, units: str | None = None, given: Axes | Sequence[Axes] | None = None
+) -> tuple[Figure, list[Axes]]:
+    """The figure and one axes per design plane, labelled and framed.
+
+    ``given``: draw into these axes (one per design plane) instead of a new figure.
+    """
     n = len(problem.plane_keys)
     ncols = math.ceil(math.sqrt(n))
     nrows = math.ceil(n / ncols)
@@ -227,13 +287,27 @@ def _layout(problem: Problem, units: str | None = None) -> tuple[Figure, list[Ax
     aspect = (y1 - y0) / (x1 - x0) if x1 > x0 else 1.0
     height = min(max(5.0 * aspect + 1.9, 3.6), 6.0)
     size = (_SINGLE_SIZE[0], height) if n == 1 else (_CELL_SIZE * ncols, _CELL_SIZE * nrows + 0.6)
-    fig = Figure(figsize=size, layout="constrained")
     unit = f", {units}" if units else ""
     xlabel, ylabel = _XLABEL.replace(")", f"{unit})"), _YLABEL.replace(")", f"{unit})")
     mx, my = _MARGIN * (x1 - x0), _MARGIN * (y1 - y0)
+    into: list[Axes] = []
+    if given is not None:
+        into = [given] if isinstance(given, Axes) else list(given)
+        if len(into) != n:
+            raise ValueError(
+                f"ax: expected {n} axes (one per design plane), got {len(into)}"
+                if n > 1
+                else f"ax: expected one Axes, got {len(into)}"
+            )
+        parent = into[0].get_figure()
+        if not isinstance(parent, Figure):
+            raise ValueError("ax: the axes belong to no figure")
+        fig = parent
+    else:
+        fig = Figure(figsize=size, layout="constrained")
     axes: list[Axes] = []
     for i in range(n):
-        ax = fig.add_subplot(nrows, ncols, i + 1)
+        ax = into[i] if into else fig.add_subplot(nrows, ncols, i + 1)
         ax.set_xlim(x0 - mx, x1 + mx)
         ax.set_ylim(y0 - my, y1 + my)
         ax.set_aspect("equal", adjustable="box")
@@ -465,7 +539,7 @@ def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> l
 
 
 #: The dimension of each kind's bounds: a length, or a speed (a length per second).
-_BOUND_DIMENSION = {
+BOUND_DIMENSION = {
     "leg_length": "length",
     "leg_stroke": "length",
     "rail_stroke": "length",
@@ -497,7 +571,7 @@ def constraint_label(c: Constraint, units: str | None = None) -> str:
     'leg velocity ≤ 8 mm/s along the path'
     """
     label = c.label()
-    dimension = _BOUND_DIMENSION.get(c.kind)
+    dimension = BOUND_DIMENSION.get(c.kind)
     if not units or dimension is None:
         return label
     unit = units if dimension == "length" else f"{units}/s"
@@ -613,10 +687,15 @@ def _legend_handles(
     problem: Problem,
     regions: Mapping[Key, BaseGeometry] | None,
     boxes: Mapping[Key, tuple[Array, Array]] | None,
-    conics: bool,
+    conics: str,
     overlays: Sequence[_Overlay],
+    bounds: Sequence[float],
 ) -> list[Any]:
-    """Legend entries, only when the picture has more than one kind of mark."""
+    """Legend entries, only when the picture has more than one kind of mark.
+
+    A constraint whose boundary nowhere bounds the correct region says
+    "(does not bind)": the other constraints (or the rectangle) decide it.
+    """
 
     def empty(region_of: Mapping[Key, BaseGeometry]) -> str:
         return " (empty)" if all(g.is_empty for g in region_of.values()) else ""
@@ -637,13 +716,18 @@ def _legend_handles(
         ]
     for o in overlays:
         # Tint and outline, as drawn: the tinted side of the outline is the allowed one.
+        idle = (
+            regions is not None
+            and not empty(o.regions)
+            and not any(binds(o.regions[key], regions[key], bounds) for key in regions)
+        )
         handles.append(
             Patch(
                 facecolor=to_rgba(o.colour, 0.12),
                 edgecolor=o.colour,
                 linestyle=o.style,
                 linewidth=_OUTLINE_WIDTH,
-                label=o.label + empty(o.regions),
+                label=o.label + empty(o.regions) + (" (does not bind)" if idle else ""),
             )
         )
     # The region and the curves drawn over it are two kinds of mark already.
@@ -663,10 +747,66 @@ def _legend_handles(
                 color=_CONIC_COLOUR,
                 alpha=_CONIC_ALPHA,
                 linewidth=_CONIC_WIDTH,
-                label="curves of the algorithm",
+                label=conics,
             )
         )
     return handles
+
+
+#: ``conics=True`` draws every curve up to this many per plane; beyond, only those
+#: along the region's boundary (400 segments give thousands: a black picture).
+MAX_CONICS = 300
+
+
+def along_boundary(
+    lines: Sequence[Array], region: BaseGeometry, bounds: Sequence[float]
+) -> list[Array]:
+    """The polylines of which a stretch (1e-3 of the diagonal) lies on the region's boundary.
+
+    >>> import numpy as np, shapely
+    >>> on = np.array([[0.0, 0.0], [1.0, 0.0]]); across = np.array([[0.5, -1.0], [0.5, 2.0]])
+    >>> [len(x) for x in along_boundary([on, across], shapely.box(0, 0, 1, 1), (-2, -2, 2, 2))]
+    [2]
+    """
+    if region.is_empty or not lines:
+        return []
+    x0, y0, x1, y1 = bounds
+    diagonal = math.hypot(x1 - x0, y1 - y0)
+    edge = region.boundary.buffer(1e-5 * diagonal)
+    geoms = np.array([shapely.LineString(line) for line in lines], dtype=object)
+    keep = shapely.length(shapely.intersection(geoms, edge)) > 1e-3 * diagonal
+    return [line for line, k in zip(lines, keep, strict=True) if k]
+
+
+def binds(own: BaseGeometry, final: BaseGeometry, bounds: Sequence[float]) -> bool:
+    """Whether a constraint's own region bounds the correct region somewhere.
+
+    True when a stretch of the correct region's boundary (longer than 1e-3 of
+    the rectangle's diagonal) lies on the constraint's boundary, away from the
+    rectangle's edges (both regions end there when the rectangle cuts them);
+    "on" is within 1e-5 of the diagonal, well above the regions' tolerance.
+    An empty correct region binds nothing.
+
+    Examples
+    --------
+    >>> import shapely
+    >>> final = shapely.box(0, 0, 1, 1)
+    >>> binds(shapely.box(0, 0, 1, 1), final, (0, 0, 2, 2))
+    True
+    >>> binds(shapely.box(0, 0, 1.5, 1.5), final, (0, 0, 2, 2))
+    False
+    >>> binds(shapely.box(0, 0, 2, 2), shapely.box(0, 0, 2, 2), (0, 0, 2, 2))
+    False
+    """
+    if final.is_empty or own.is_empty:
+        return False
+    x0, y0, x1, y1 = bounds
+    diagonal = math.hypot(x1 - x0, y1 - y0)
+    near = 1e-5 * diagonal
+    frame = shapely.box(*bounds).boundary.buffer(near)
+    edge = shapely.difference(own.boundary, frame)
+    shared = shapely.intersection(final.boundary, edge.buffer(near))
+    return bool(shared.length > 1e-3 * diagonal)
 
 
 # --- levels -----------------------------------------------------------------
@@ -768,7 +908,7 @@ def levels_figure(
     fig.legend(
         handles=handles[::-1],
         loc="outside lower center",
-        ncols=min(len(handles), 3),
+        ncols=legend_columns(fig, handles, 3, fontsize=9),
         fontsize=9,
         frameon=False,
     )

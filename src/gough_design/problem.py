@@ -528,6 +528,33 @@ class Box:
         object.__setattr__(self, "rotation", _shared_rotation(self.euler_deg, self.euler_seq))
 
 
+#: The longest ``units`` name: a unit, not a sentence (it goes into every label).
+MAX_UNITS = 16
+
+
+def check_units(units: object, key: str) -> str:
+    """Validate a length unit's name: a short string (``"mm"``, ``"m"``, ``"in"``).
+
+    Examples
+    --------
+    >>> check_units("mm", "units")
+    'mm'
+    >>> check_units("milli\\nmetres", "units")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: units: expected a short unit name (e.g. "mm") ...
+    """
+    if not isinstance(units, str):
+        raise ProblemError(key, f'expected a string, the length unit (e.g. "mm"); got {units!r}')
+    if len(units) > MAX_UNITS or units != units.strip() or not units.isprintable():
+        raise ProblemError(
+            key,
+            f'expected a short unit name (e.g. "mm") of at most {MAX_UNITS} characters, '
+            f"no line break or control character; got {units!r}",
+        )
+    return units
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """A whole design problem: find every (R1, r1) meeting every constraint.
@@ -541,6 +568,10 @@ class Problem:
     constraints : tuple of constraints
         Instances of the kinds of :data:`gough_design.constraints.KINDS`.
     title : str
+    units : str
+        The length unit of every length in the problem (``"mm"``), for the
+        answers' words, figures and ``units`` fields; ``""``: not said.  Up
+        to 16 characters, no line break or control character.
     """
 
     robot: Robot
@@ -551,8 +582,10 @@ class Problem:
     title: str = ""
     #: The ``[choose]`` table (:class:`~gough_design.choose_settings.ChooseSettings`), if any.
     choose: object | None = None
+    units: str = ""
 
     def __post_init__(self) -> None:
+        check_units(self.units, "units")
         object.__setattr__(self, "segments", tuple(self.segments))
         object.__setattr__(self, "boxes", tuple(self.boxes))
         object.__setattr__(self, "constraints", tuple(self.constraints))

@@ -10,7 +10,7 @@ import base64
 import html
 import io
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,8 +20,7 @@ from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
 from .choose import Choice, choice_summary, pose_text
-from .output import significant
-from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
+from .plotting import BOUND_DIMENSION, constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
 
 __all__ = [
@@ -55,22 +54,35 @@ _LOG = frozenset({"conditioning", "accuracy", "force"})
 
 #: What each map shows, as its title (a constraint's ratio is named from its column).
 _TITLES = {
-    "margin": "margin: distance to the boundary",
-    "stroke": "stroke: largest max - min length",
+    "margin": "margin: distance to the region's boundary",
+    "stroke": "stroke: largest max - min leg length",
     "base_radius": "size: base joint radius |R1|",
-    "platform_radius": "size: platform radius |r1|",
+    "platform_radius": "size: platform joint radius |r1|",
     "conditioning": "worst condition number (sampled)",
     "accuracy": "worst position error (sampled)",
     "force": "worst actuator force (sampled)",
 }
 
+#: A constraint kind in words, for a ``ratio_K_KIND`` feature.
+_KIND_WORDS = {
+    "leg_velocity": "leg speed",
+    "leg_length": "leg length",
+    "joint_angle": "joint angle",
+    "leg_stroke": "leg stroke",
+    "rail_stroke": "rail stroke",
+}
+
 
 def _title(name: str) -> str:
-    """``ratio_2_leg_length`` -> ``constraint 2 (leg_length): worst / bound``."""
+    """A feature in words: ``ratio_2_leg_length`` -> ``constraint 2 (leg length): worst / limit``.
+
+    >>> _title("ratio_1_leg_velocity"), _title("margin")
+    ('constraint 1 (leg speed): worst / limit', "margin: distance to the region's boundary")
+    """
     if name.startswith("ratio_"):
         k, _, kind = name[len("ratio_") :].partition("_")
-        return f"constraint {k} ({kind}): worst / bound"
-    return _TITLES.get(name, name)
+        return f"constraint {k} ({_KIND_WORDS.get(kind, kind.replace('_', ' '))}): worst / limit"
+    return _TITLES.get(name, name.replace("_", " "))
 
 
 #: Resolution of the PNG figures: sharp on screen and in print at their size.
@@ -84,9 +96,53 @@ def _unit(name: str, units: str | None = None) -> str:
     return _UNITS.get(name, "ratio to the bound" if name.startswith("ratio_") else "")
 
 
+#: A feature in an axis label: short (the figure's title says the rest).
+_SHORT = {
+    "margin": "margin",
+    "stroke": "stroke",
+    "base_radius": "base radius |R1|",
+    "platform_radius": "platform radius |r1|",
+    "conditioning": "worst condition number",
+    "accuracy": "worst position error",
+    "force": "worst actuator force",
+}
+
+
 def _label(name: str, units: str | None = None) -> str:
+    """An axis label: the feature in a few words and its unit.
+
+    >>> _label("margin", "mm"), _label("conditioning"), _label("ratio_1_leg_velocity")
+    ('margin (mm)', 'worst condition number', 'constraint 1 (leg speed): worst / limit')
+    """
+    if name.startswith("ratio_"):
+        return _title(name)
     unit = _unit(name, units)
-    return f"{name} ({unit})" if unit else name
+    words = _SHORT.get(name, name.replace("_", " "))
+    return f"{words} ({unit})" if unit and name != "conditioning" else words
+
+
+def _row_words(name: str) -> str:
+    """A row of per-leg maps, in a few words: ``constraint 1 (leg speed)``, ``base radius``."""
+    if name.startswith("ratio_"):
+        return _title(name).split(":")[0]
+    return {"base_radius": "base radius", "platform_radius": "platform radius"}.get(
+        name, name.replace("_", " ")
+    )
+
+
+def _bar_unit(bar: Any, text: str) -> None:
+    """A colour bar's unit: upright when short (a rotated "m" reads as an "E")."""
+    if len(text) <= 4:
+        bar.set_label(text, fontsize=7, labelpad=4, rotation=0, va="center", ha="left")
+    else:
+        bar.set_label(text, fontsize=7, labelpad=2)
+
+
+def _bar_label(name: str, units: str | None = None) -> str:
+    """A colour bar's label: the unit alone (the panel's title says what is shown), so
+    that the labels of two rows of panels cannot run into each other."""
+    unit = _unit(name, units)
+    return "worst / limit" if name.startswith("ratio_") else unit
 
 
 def _axis_labels(units: str | None, short: bool = False) -> tuple[str, str]:
@@ -319,13 +375,13 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
             bar.ax.minorticks_off()
             if isinstance(norms[name], LogNorm):
                 _log_ticks(bar)
-            bar.set_label(_label(name, units), fontsize=7, labelpad=2)
+            _bar_unit(bar, _bar_label(name, units))
         else:
             if row == 0:
                 ax.set_title(f"leg {key}", fontsize=9, pad=3, y=1.0)
             if col == 0:
-                ax.set_ylabel(f"{name}\n{_axis_labels(units, short=True)[1]}", fontsize=8,
-                              labelpad=1)  # fmt: skip
+                words = f"{_row_words(name)}\n{_axis_labels(units, short=True)[1]}"
+                ax.set_ylabel(words, fontsize=8, labelpad=1)
             if col == ncols - 1:
                 cax = fig.add_axes(((x + panel_w + 0.12) / width, (y + 0.1 * panel_h) / height,
                                     0.1 / width, 0.8 * panel_h / height))  # fmt: skip
@@ -333,7 +389,7 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
                 bar.ax.tick_params(labelsize=7, length=2, pad=1)
                 if isinstance(norms[name], LogNorm):
                     _log_ticks(bar)
-                bar.set_label(_label(name, units), fontsize=7, labelpad=2)
+                _bar_unit(bar, _bar_label(name, units))
     title = choice.problem.title or "design"
     fig.suptitle(
         f"{title}: features over the design region ({len(choice.R1)} nodes; "
@@ -429,7 +485,7 @@ def pareto_figure(choice: Choice, a: str, b: str, units: str | None = None) -> F
 
     # A fixed layout: constrained layout would draw the figure twice.
     fig = Figure(figsize=(6.0, 4.6))
-    ax = fig.add_axes((0.13, 0.11, 0.84, 0.82))
+    ax = fig.add_axes((0.13, 0.11, 0.84, 0.78))
     x, y = choice.columns[a], choice.columns[b]
     senses = dict(zip(choice.objective.features, choice.objective.senses, strict=False))
     sa = senses.get(a, Sense.MAX if a == "margin" else Sense.MIN)
@@ -446,14 +502,18 @@ def pareto_figure(choice: Choice, a: str, b: str, units: str | None = None) -> F
     if floor > 0 and "margin" in (a, b):
         line = ax.axhline if b == "margin" else ax.axvline
         line(floor, color="0.3", linestyle=":", linewidth=1, label=f"margin floor {floor:.3g}")
-    ax.set_xlabel(_label(a, units) + (" (larger is better)" if sa is Sense.MAX else ""))
-    ax.set_ylabel(_label(b, units) + (" (larger is better)" if sb is Sense.MAX else ""))
+    ax.set_xlabel(_label(a, units) + (", larger is better" if sa is Sense.MAX else ""))
+    ax.set_ylabel(_label(b, units) + (", larger is better" if sb is Sense.MAX else ""))
     for name, values, set_scale in ((a, x, ax.set_xscale), (b, y, ax.set_yscale)):
         finite = values[np.isfinite(values)]
         if name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
             set_scale("log")
     ax.legend(fontsize=8)
-    ax.set_title(f"{a} against {b} (Pareto front of the nodes above the floor)", fontsize=10)
+    ax.set_title(
+        f"{_SHORT.get(a, a)} against {_SHORT.get(b, b)}\n(Pareto front of the nodes above the "
+        "margin floor)",
+        fontsize=10,
+    )
     return fig
 
 
@@ -508,7 +568,7 @@ def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None)
     ax.set_ylabel(f"y{unit}", fontsize=9)
     ax.set_zlabel(f"z{unit}", fontsize=9, labelpad=0)
     ax.legend(fontsize=8, loc="upper left")
-    ax.set_title(f"chosen robot at its worst-conditioned pose: {pose_text(pose)}", fontsize=10)
+    ax.set_title("chosen robot at its worst-conditioned pose:\n" + pose_words(pose, p), fontsize=10)
     return fig
 
 
@@ -523,14 +583,68 @@ def png(fig: Figure, *, tight: bool = False) -> bytes:
 
 
 def _num(v: float | None) -> str:
-    return "infinite (singular)" if v is None else f"{v:.6g}"
+    return "infinite (singular)" if v is None else sig(v)
 
 
-def _design_words(design: Any) -> str:
-    """``R1 = 1.8, r1 = 0.3`` (per leg: ``leg 1: R1 = ..., r1 = ...; ...``)."""
+def sig(x: float | None, digits: int = 3) -> str:
+    """``x`` to ``digits`` significant digits as a reader wants it: no exponent for
+    everyday sizes, no trailing zeros, the integer part whole.
+
+    >>> sig(0.719995), sig(48.137), sig(0.0360), sig(1173.49), sig(2.5e-7), sig(None)
+    ('0.72', '48.1', '0.036', '1173', '2.5e-07', 'infinite')
+    """
+    if x is None or not math.isfinite(x):
+        return "infinite"
+    if x == 0:
+        return "0"
+    magnitude = math.floor(math.log10(abs(x)))
+    if magnitude >= digits - 1:
+        return f"{x:.0f}" if magnitude < 9 else f"{x:.{digits}g}"
+    if magnitude < -4:
+        return f"{x:.{digits}g}"
+    text = f"{x:.{digits - 1 - magnitude}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def _with(x: float | None, unit: str, digits: int = 3) -> str:
+    """``0.72 m``; a degree sign without a space."""
+    text = sig(x, digits)
+    if not unit or text == "infinite":
+        return text
+    return f"{text}{unit}" if unit == "°" else f"{text} {unit}"
+
+
+def _design_words(design: Any, units: str | None = None) -> str:
+    """``R1 = 1.8 m, r1 = 0.3 m`` (per leg: ``leg 1: R1 = ..., r1 = ...; ...``), 4 digits."""
+    u = units or ""
     if isinstance(design, dict):
-        return f"R1 = {design['R1']:.6g}, r1 = {design['r1']:.6g}"
-    return "; ".join(f"leg {d['leg']}: R1 = {d['R1']:.6g}, r1 = {d['r1']:.6g}" for d in design)
+        return f"R1 = {_with(design['R1'], u, 4)}, r1 = {_with(design['r1'], u, 4)}"
+    return "; ".join(
+        f"leg {d['leg']}: R1 = {_with(d['R1'], u, 4)}, r1 = {_with(d['r1'], u, 4)}" for d in design
+    )
+
+
+def pose_words(pose: Mapping[str, Any], problem: Any = None) -> str:
+    """A pose as a designer names it: the move's name (a file line), where along it.
+
+    >>> pose_words({"segment": 285, "lambda": 1.0, "name": "cue 285"})
+    'cue 285 (segment 285), at its end'
+    >>> pose_words({"segment": 2, "lambda": 0.25})
+    'segment 2, 25 % along'
+    >>> pose_words({"box": 1, "point": [0.1, 0.0, 1.0]}, None)
+    'box 1 at (0.1, 0, 1)'
+    """
+    if "segment" in pose:
+        k = int(pose["segment"])
+        name = pose.get("name")
+        if name is None and problem is not None and 1 <= k <= len(problem.segments):
+            name = getattr(problem.segments[k - 1], "name", None)
+        t = float(pose.get("lambda", 0.0))
+        at = "at its start" if t == 0 else "at its end" if t == 1 else f"{100 * t:.0f} % along"
+        return f"{name} (segment {k}), {at}" if name else f"segment {k}, {at}"
+    if "box" in pose:
+        return f"box {pose['box']} at ({', '.join(sig(float(v)) for v in pose['point'])})"
+    return ", ".join(f"{k} {v}" for k, v in pose.items())
 
 
 def _pose_words(pose: Any) -> str:
@@ -624,49 +738,329 @@ def check_table(rows: list[dict[str, str]]) -> str:
     return "".join(out)
 
 
-def html_report(choice: Choice, figures: dict[str, bytes], problem_text: str) -> str:
-    """One self-contained page: problem, region, maps, the chosen design, the robot."""
+#: The problem file shown in the report, at most this many lines (a trajectory of
+#: 10^4 moves as tables would make the page unreadable and heavy).
+PROBLEM_LINES = 120
+
+
+def quantity_unit(kind: str, quantity: str, units: str | None) -> str:
+    """The unit of one bound's quantity: the length unit, per second, or degrees.
+
+    >>> quantity_unit("leg_velocity", "leg speed", "mm"), quantity_unit("joint_angle", "", "mm")
+    ('mm/s', '°')
+    >>> quantity_unit("leg_length", "largest leg length", None)
+    ''
+    """
+    if kind == "joint_angle" or "angle" in quantity:
+        return "°"
+    dimension = BOUND_DIMENSION.get(kind)
+    if not units or dimension is None:
+        return ""
+    return units if dimension == "length" else f"{units}/s"
+
+
+def slack_rows(
+    problem: Any, check: Mapping[str, Any], units: str | None = None
+) -> list[dict[str, str]]:
+    """Each bound's slack at a design, in words with units, from its ``check`` answer.
+
+    Keys: ``constraint`` (number and label), ``quantity``, ``worst``, ``limit``,
+    ``used`` (the worst over the limit, for a minimum the limit over the worst,
+    in %), ``spare`` (how far the worst is from the limit), ``ok``, ``where``.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem, check
+    >>> row = slack_rows(demo_problem(), check(demo_problem(), 1.8, 0.3), "m")[0]
+    >>> row["worst"], row["limit"], row["used"], row["spare"], row["ok"]
+    ('0.3 m/s', 'max 0.32 m/s', '93.7 %', '0.02 m/s', 'yes')
+    """
+    from .errors import UnsupportedError
+
+    rows: list[dict[str, str]] = []
+    for k, (c, r) in enumerate(zip(problem.constraints, check["constraints"], strict=True), 1):
+        try:
+            bounds = c.bound_rows(r)
+        except UnsupportedError:
+            bounds = []
+        label = f"{k}: {constraint_label(c, units)}"
+        if not bounds or any(b.worst is None or b.bound is None for b in bounds):
+            ratio = max((b.ratio for b in bounds), default=math.nan)
+            rows.append(
+                {"constraint": label, "quantity": c.kind.replace("_", " "), "worst": "",
+                 "limit": "", "used": _percent(ratio), "spare": "",
+                 "ok": "yes" if r.get("ok") else "NO", "where": ""}
+            )  # fmt: skip
+            continue
+        for b in bounds:
+            unit = quantity_unit(c.kind, b.quantity, units)
+            minimum = "minimum" in b.quantity
+            spare = (b.worst - b.bound) if minimum else (b.bound - b.worst)
+            where = ", ".join(
+                x
+                for x in (
+                    f"leg {b.leg}" if b.leg is not None else "",
+                    pose_words(b.pose, problem) if isinstance(b.pose, dict) else "",
+                    b.detail,
+                )
+                if x
+            )
+            rows.append(
+                {
+                    "constraint": label,
+                    "quantity": b.quantity.replace(" (deg)", "").replace(" (a minimum)", ""),
+                    "worst": _with(b.worst, unit),
+                    "limit": ("min " if minimum else "max ") + _with(b.bound, unit),
+                    "used": _percent(b.ratio),
+                    "spare": _with(spare, unit, 2),
+                    "ok": "yes" if b.ratio <= 1 else "NO",
+                    "where": where,
+                }
+            )
+    return rows
+
+
+def _percent(ratio: float) -> str:
+    if not math.isfinite(ratio):
+        return "infinite" if ratio > 0 else ""
+    return f"{100 * ratio:.1f} %"
+
+
+def _slack_table(rows: list[dict[str, str]]) -> str:
+    esc = html.escape
+    head = ("constraint", "quantity", "worst", "limit", "used", "spare", "ok", "where")
+    words = ("constraint", "quantity", "worst", "limit", "share of the limit", "to spare",
+             "met", "where the worst is")  # fmt: skip
+    out = ["<table class='check'><tr>" + "".join(f"<th>{h}</th>" for h in words) + "</tr>"]
+    for r in rows:
+        mark = " class='violated'" if r["ok"] != "yes" else ""
+        out.append(f"<tr{mark}>" + "".join(f"<td>{esc(r[h])}</td>" for h in head) + "</tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _span(values: Array) -> str:
+    lo, hi = float(np.min(values)), float(np.max(values))
+    return sig(lo) if lo == hi else f"{sig(lo)} to {sig(hi)}"
+
+
+def problem_summary(problem: Any, units: str | None = None) -> list[str]:
+    """The problem in a few sentences (robot, plane, workspace, constraints), plain text.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> for line in problem_summary(demo_problem(), "m"):
+    ...     print(line)  # doctest: +NORMALIZE_WHITESPACE
+    robot: 6 legs, one design plane (R1, r1) for every leg (joints on two circles)
+    design plane: R1 from 0 to 2 m, r1 from 0 to 2 m
+    workspace: 3 segments; the platform centre C within x -0.3 to 0.3, y -0.2 to 0.3,
+        z 1 to 1.2 m; orientations (euler_deg xyz) -10 to 10°
+    constraint 1: leg velocity ≤ 0.32 m/s
+    """
+    from .problem import Planes
+
+    u = f" {units}" if units else ""
+    robot = problem.robot
+    kind = getattr(getattr(robot, "kind", None), "value", "gough")
+    what = f"{robot.legs} legs" + ("" if kind == "gough" else f", {kind} robot")
+    if robot.planes is Planes.SHARED:
+        what += ", one design plane (R1, r1) for every leg (joints on two circles)"
+    else:
+        what += ", one design plane (R1_i, r1_i) per leg"
+    (x0, x1), (y0, y1) = problem.plane.R1, problem.plane.r1
+    lines = [
+        f"robot: {what}",
+        f"design plane: R1 from {sig(x0)} to {sig(x1)}{u}, r1 from {sig(y0)} to {sig(y1)}{u}",
+    ]
+    pieces: list[str] = []
+    points = []
+    angles = []
+    if problem.segments:
+        files = sorted(
+            {
+                str(s.name).rsplit(":", 1)[0]
+                for s in problem.segments
+                if getattr(s, "name", None) and ":" in str(s.name)
+            }
+        )
+        source = f" (from {', '.join(files)})" if files else ""
+        count = len(problem.segments)
+        pieces.append(f"{count} segment{'s' if count != 1 else ''}{source}")
+        points += [np.array([s.start for s in problem.segments])]
+        points += [np.array([s.end for s in problem.segments])]
+        angles += [np.array([s.euler_deg for s in problem.segments])]
+    if problem.boxes:
+        count = len(problem.boxes)
+        pieces.append(f"{count} box{'es' if count != 1 else ''}")
+        points += [np.array([b.lo for b in problem.boxes]), np.array([b.hi for b in problem.boxes])]
+        angles += [np.array([b.euler_deg for b in problem.boxes])]
+    xyz = np.vstack(points)
+    extent = ", ".join(f"{a} {_span(xyz[:, j])}" for j, a in enumerate("xyz"))
+    turn = np.vstack(angles)
+    orientation = (
+        "no rotation" if not np.any(turn) else f"orientations (euler_deg xyz) {_span(turn)}°"
+    )
+    ranges = [
+        p
+        for p in (*problem.segments, *problem.boxes)
+        if getattr(p, "euler_range_deg", None) is not None
+    ]
+    if ranges:
+        orientation += f"; {len(ranges)} with an orientation range"
+    lines.append(
+        f"workspace: {'; '.join(pieces)}; the platform centre C within {extent}{u}; {orientation}"
+    )
+    for k, c in enumerate(problem.constraints, 1):
+        lines.append(f"constraint {k}: {constraint_label(c, units)}")
+    return lines
+
+
+def _problem_file(text: str) -> str:
+    """The problem file collapsed under a summary line, cut after PROBLEM_LINES lines."""
+    esc = html.escape
+    lines = text.splitlines()
+    shown = "\n".join(lines[:PROBLEM_LINES])
+    more = len(lines) - PROBLEM_LINES
+    cut = f"\n... ({more} more lines, not shown)" if more > 0 else ""
+    return (
+        f"<details><summary>The problem file ({len(lines)} lines)</summary>"
+        f"<pre>{esc(shown)}{esc(cut)}</pre></details>"
+    )
+
+
+def caveats(choice: Choice) -> list[str]:
+    """What a reader of the choice must know about how it was made, in sentences."""
+    out = [
+        f"The design is the best of {len(choice.R1)} grid nodes inside the region, not the "
+        "exact optimum: a better one may lie between nodes."
+    ]
+    sampled = [name for name in choice.poses]
+    if sampled:
+        out.append(
+            f"Sampled features ({', '.join(sampled)}) are the worst at the sampled poses "
+            f"({choice.sampling}), not over the whole workspace; the constraints and the "
+            "other features are exact over the whole workspace."
+        )
+    pointwise = [c for c in choice.problem.constraints if c.exact_limit(True) is not None]
+    for c in pointwise:
+        out.append(
+            f"{constraint_label(c)} has no exact region: it is checked at each node, so the "
+            "margin is also at most the distance to the nearest node where it fails (within "
+            "about one grid step)."
+        )
+    return out
+
+
+def made_record(command: str | None = None) -> dict[str, str]:
+    """``{"date", "version", "command"}``: when, by which version and how a file was made."""
+    import datetime
+
+    from ._version import __version__
+
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    return {"date": now, "version": __version__, "command": command or ""}
+
+
+def html_report(
+    choice: Choice,
+    figures: dict[str, bytes],
+    problem_text: str,
+    units: str | None = None,
+    *,
+    warnings: Sequence[str] = (),
+    made: Mapping[str, str] | None = None,
+) -> str:
+    """One self-contained page: the chosen design and its slack, the figures, the problem.
+
+    ``units``: the length unit (default: the problem's ``units``); ``warnings``:
+    what the command warned of, one sentence each; ``made``: see
+    :func:`made_record`.
+    """
     summary = choice_summary(choice)
     esc = html.escape
+    units = units or choice.problem.units or None
+    u = units or ""
+    made = made or made_record()
 
     def img(name: str) -> str:
         data = base64.b64encode(figures[name]).decode("ascii")
         return f'<figure><img alt="{esc(name)}" src="data:image/png;base64,{data}"></figure>'
 
+    def value(name: str, v: float | None) -> str:
+        unit = units if (units and name in _LENGTHS) else ""
+        return "infinite (singular)" if v is None else _with(v, unit)
+
     rows = "".join(
-        f"<tr><th>{esc(k)}</th><td>{_num(v)}</td><td>{esc(pose_text(summary['poses'][k]))}"
-        f"</td></tr>"
-        if k in summary["poses"]
-        else f"<tr><th>{esc(k)}</th><td>{_num(v)}</td><td>exact, whole workspace</td></tr>"
+        f"<tr><th>{esc(_title(k))}</th><td>{esc(value(k, v))}</td><td>"
+        + (
+            esc(f"worst at {pose_words(summary['poses'][k], choice.problem)} (sampled)")
+            if k in summary["poses"]
+            else "exact, whole workspace"
+        )
+        + "</td></tr>"
         for k, v in summary["features"].items()
     )
     maps = img("maps").replace("<figure>", "<figure style='width:98%'>")
     area = sum(g.area for g in choice.regions.values())
+    square = f" {units}²" if units else ""
+    margin = summary["features"].get("margin")
+    per_leg = "" if choice.shared else " (the smallest over the legs' planes)"
+    feasible = bool(choice.check["feasible"])
+    verdict = (
+        "every constraint holds everywhere in the workspace (exact check)"
+        if feasible
+        else "some constraint fails somewhere in the workspace (exact check): see the table"
+    )
+    said = [w.split("warning: ", 1)[-1] for w in warnings]
+    notes = "".join(f"<li class='warning'>{esc(w)}</li>" for w in said)
+    notes += "".join(f"<li>{esc(c)}</li>" for c in caveats(choice))
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'>",
         f"<title>gough-design choose: {esc(choice.problem.title or 'design')}</title>",
         "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
-        "img{max-width:100%}figure{display:inline-block;margin:0.3em;width:48%}"
+        "img{max-width:100%}figure{display:inline-block;margin:0.3em;width:48%;"
+        "vertical-align:top}"
         "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 8px;"
         "text-align:left;font-size:0.9em}pre{background:#f6f6f6;padding:0.6em;overflow:auto}"
-        "table.check td:nth-child(4),table.check td:nth-child(5),table.check td:nth-child(6)"
-        "{text-align:right;font-variant-numeric:tabular-nums}"
-        "tr.violated td{background:#fde2e2}"
+        "table.check td:nth-child(3),table.check td:nth-child(4),table.check td:nth-child(5),"
+        "table.check td:nth-child(6){text-align:right;font-variant-numeric:tabular-nums}"
+        "tr.violated td{background:#fde2e2}li.warning{color:#8a4b00}"
+        "p.made{color:#555;font-size:0.85em}code{background:#f3f3f3;padding:0 0.2em}"
         "</style></head><body>",
         f"<h1>Design choice: {esc(choice.problem.title or 'problem')}</h1>",
-        f"<p>{len(choice.R1)} nodes of a grid inside the design region (area "
-        f"{significant(area)}); "
-        f"objective: <b>{esc(choice.objective.describe())}</b>. Sampled features: "
-        f"{esc(choice.sampling)}; their value is the worst at the sampled poses, at the pose "
-        "named.</p>",
+        f"<p class='made'>Made {esc(made['date'])} by gough-design {esc(made['version'])}"
+        + (f": <code>{esc(made['command'])}</code>" if made.get("command") else "")
+        + (
+            f". Lengths in {esc(units)}, speeds in {esc(units)}/s, angles in degrees."
+            if units
+            else ". The problem gives no length unit (its units key)."
+        )
+        + "</p>",  # fmt: skip
         "<h2>Chosen design</h2>",
-        f"<p><b>{esc(_design_words(summary['design']))}</b> (node {summary['node']})</p>",
-        f"<p>Rule: {esc(choice.rule)}.</p>",
-        f"<table><tr><th>feature</th><th>value</th><th>where</th></tr>{rows}</table>",
-        "<h3>Its check (exact, whole workspace)</h3>",
-        f"<p>feasible: <b>{choice.check['feasible']}</b></p>",
-        check_table(check_rows(choice.problem, choice.check)),
+        f"<p style='font-size:1.3em'><b>{esc(_design_words(summary['design'], units))}</b></p>",
+        f"<p>Feasible: <b>{'yes' if feasible else 'NO'}</b>: {esc(verdict)}.</p>",
+        (
+            f"<p>Margin: <b>{esc(_with(margin, u))}</b>{esc(per_leg)}: the distance in the design "
+            "plane (R1, r1) from this design to the nearest design that fails a constraint, or "
+            "to the design rectangle's edge where the rectangle cuts the region. An error in the "
+            "built R1 and r1 smaller than this keeps every constraint met. It is not a margin on "
+            "the constraints' values: their slack is in the table below.</p>"
+            if margin is not None
+            else ""
+        ),
+        f"<p>How it was chosen: {esc(choice.rule)} (node {summary['node']} of "
+        f"{summary['nodes']}; objective: {esc(choice.objective.describe())}).</p>",
+        "<h3>Each constraint at this design</h3>",
+        _slack_table(slack_rows(choice.problem, choice.check, units)),
+        "<h3>Warnings and caveats</h3>",
+        f"<ul>{notes}</ul>",
+        "<h3>Features of this design</h3>",
+        f"<table><tr><th>feature</th><th>value</th><th>how</th></tr>{rows}</table>",
         "<h2>Region and robot</h2>",
+        f"<p>The correct region: area {esc(sig(area))}{esc(square)} "
+        f"({100 * area / choice.problem.plane.area / len(choice.regions):.1f} % of the "
+        "design rectangle).</p>",
         img("region"),
         img("robot"),
         "<h2>Pareto front</h2>",
@@ -674,18 +1068,30 @@ def html_report(choice: Choice, figures: dict[str, bytes], problem_text: str) ->
         "<h2>Feature maps</h2>",
         maps,
         "<h2>Problem</h2>",
-        f"<pre>{esc(problem_text)}</pre>",
+        "<ul>"
+        + "".join(f"<li>{esc(line)}</li>" for line in problem_summary(choice.problem, units))
+        + "</ul>",
+        _problem_file(problem_text),
         "</body></html>",
     ]
     return "\n".join(parts)
 
 
 def write_choice(
-    choice: Choice, directory: str, problem_text: str, units: str | None = None
+    choice: Choice,
+    directory: str,
+    problem_text: str,
+    units: str | None = None,
+    *,
+    warnings: Sequence[str] = (),
+    command: str | None = None,
 ) -> list[str]:
     """Write nodes.csv, best.json, the figures and report.html into ``directory``.
 
-    ``units``: the problem's length unit (``"mm"``), in the figures' labels.
+    ``units``: the length unit (default: the problem's ``units``), in the
+    figures, the report and best.json.  ``warnings``: the command's warnings,
+    one sentence each, and ``command``: its command line, both into
+    report.html and best.json (with the date and the version).
 
     Everything is rendered in memory first; each file is written atomically.
     Returns the names written.
@@ -696,6 +1102,7 @@ def write_choice(
     from .choose import nodes_table
     from .output import atomic_write_bytes, ensure_directory, json_text
 
+    units = units or choice.problem.units or None
     figures: dict[str, bytes] = {}
     figures["region"] = png(region_with_nodes(choice, units), tight=True)
     worst_pose = next(iter(choice.poses.values()))[choice.best] if choice.poses else None
@@ -705,7 +1112,7 @@ def write_choice(
             if choice.problem.segments
             else {"box": 1, "point": choice.problem.boxes[0].lo.tolist()}
         )
-    figures["robot"] = png(robot_figure(choice, worst_pose, units))
+    figures["robot"] = png(robot_figure(choice, worst_pose, units), tight=True)
     if choice.objective.kind == "pareto":
         a, b = choice.objective.features
     else:
@@ -718,11 +1125,15 @@ def write_choice(
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(head)
     writer.writerows([[f"{v:.10g}" if isinstance(v, float) else v for v in r] for r in rows])
-    page = html_report(choice, figures, problem_text)
+    made = made_record(command)
+    said = [w.split("warning: ", 1)[-1] for w in warnings]
+    page = html_report(choice, figures, problem_text, units, warnings=said, made=made)
+    best: dict[str, Any] = dict(choice_summary(choice))
+    best.update({"units": units or "", "warnings": said, "caveats": caveats(choice), "made": made})
     out = ensure_directory(directory)
     files = {
         "nodes.csv": buffer.getvalue().encode("utf-8"),
-        "best.json": json_text(choice_summary(choice)).encode("utf-8"),
+        "best.json": json_text(best).encode("utf-8"),
         "report.html": page.encode("utf-8"),
     }
     files.update({f"{name}.png": data for name, data in figures.items()})

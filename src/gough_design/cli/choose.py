@@ -26,9 +26,11 @@ from .shared import (
     PROG,
     Command,
     add_problem_argument,
+    command_line,
     design_value,
     headless,
     load,
+    printed,
     warn_if_cut,
 )
 
@@ -171,10 +173,13 @@ def run_choose(args: argparse.Namespace) -> int:
     with ProgressBar("choose") as bar:
         choice = choose(problem, args.nodes, objective, progress=bar)
     text = Path(args.problem).read_text(encoding="utf-8")
-    names = write_choice(choice, str(target), text, args.units)
+    said: list[str] = []  # the warnings, on stderr and into report.html and best.json
+    warn_if_cut(problem, choice.regions, said)
+    said += printed(lambda: warn_if_margin_is_the_rectangles(problem, choice))
+    names = write_choice(
+        choice, str(target), text, args.units, warnings=said, command=command_line(args)
+    )
     elapsed = time.perf_counter() - started
-    warn_if_cut(problem, choice.regions)
-    warn_if_margin_is_the_rectangles(problem, choice)
     best = choice.design(choice.best)
     print(json.dumps({"design": best, "objective": objective.describe()}))
     print(

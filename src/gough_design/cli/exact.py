@@ -52,6 +52,7 @@ from .shared import (
     add_output_argument,
     add_problem_argument,
     add_tolerance_argument,
+    add_units_argument,
     design,
     headless,
     load,
@@ -88,13 +89,15 @@ def _region(args: argparse.Namespace) -> int:
     return 0
 
 
-def _areas(regions: dict[int | None, Any], problem: Problem) -> str:
-    """``"area 0.634 (15.8 % of the rectangle)"``, or per leg."""
+def _areas(regions: dict[int | None, Any], problem: Problem, units: str | None = None) -> str:
+    """``"area 0.634 m² (15.8 % of the rectangle)"``, or per leg (units: default the problem's)."""
     rectangle = problem.plane.area
+    units = units or problem.units
+    square = f" {units}²" if units else ""
     if list(regions) == [None]:
         area = regions[None].area
-        return f"area {significant(area)} ({100 * area / rectangle:.1f} % of the rectangle)"
-    areas = (f"leg {key} {significant(region.area)}" for key, region in regions.items())
+        return f"area {significant(area)}{square} ({100 * area / rectangle:.1f} % of the rectangle)"
+    areas = (f"leg {key} {significant(region.area)}{square}" for key, region in regions.items())
     return "areas " + ", ".join(areas)
 
 
@@ -105,13 +108,17 @@ def _check_arguments(parser: argparse.ArgumentParser) -> None:
     add_problem_argument(parser)
     add_design_arguments(parser)
     add_json_argument(parser)
+    add_units_argument(parser)
 
 
 def _check(args: argparse.Namespace) -> int:
     problem = load(args)
     R1, r1 = design(args, problem)
-    answer = check(problem, R1, r1)
-    sys.stdout.write(json_text(answer) if args.json else check_table(answer, problem))
+    answer: dict[str, Any] = dict(check(problem, R1, r1))
+    if args.units:
+        answer["units"] = args.units
+    text = check_table(answer, problem, args.units)
+    sys.stdout.write(json_text(answer) if args.json else text)
     return 0
 
 
@@ -138,8 +145,11 @@ def _row(row: dict[str, Any], constraint: Any) -> tuple[str, str, str]:
     return cells
 
 
-def check_table(answer: Mapping[str, Any], problem: Problem) -> str:
+def check_table(answer: Mapping[str, Any], problem: Problem, units: str | None = None) -> str:
     """The ``check`` answer as a short table: one row per constraint.
+
+    ``units``: the problem's length unit (default: its ``units`` key), said
+    after the design and below the table.
 
     Examples
     --------
@@ -152,14 +162,19 @@ def check_table(answer: Mapping[str, Any], problem: Problem) -> str:
     """
     design = answer["design"]
     verdict = "feasible" if answer["feasible"] else "NOT feasible"
-    lines = [f"design R1 = {_values(design['R1'])}, r1 = {_values(design['r1'])}: {verdict}"]
+    units = units or problem.units
+    unit = f" {units}" if units else ""
+    lines = [
+        f"design R1 = {_values(design['R1'])}{unit}, r1 = {_values(design['r1'])}{unit}: {verdict}"
+    ]
     rows = [("#", "kind", "ok", "worst", "leg", "pose")]
     for i, (row, constraint) in enumerate(
         zip(answer["constraints"], problem.constraints, strict=True), 1
     ):
         worst, leg, pose = _row(row, constraint)
         rows.append((str(i), row["kind"], "yes" if row["ok"] else "NO", worst, leg, pose))
-    return "\n".join([*lines, *table(rows)]) + "\n"
+    said = [f"lengths in {units}, speeds in {units}/s, angles in degrees"] if units else []
+    return "\n".join([*lines, *table(rows), *said]) + "\n"
 
 
 def _values(value: float | list[float]) -> str:
@@ -276,7 +291,9 @@ def _plot(args: argparse.Namespace) -> int:
     fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
     elapsed = time.perf_counter() - started
     save_figure(fig, args.output)
-    print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)
+    print(
+        f"{_areas(regions, problem, args.units)}; {elapsed:.2f} s -> {args.output}", file=sys.stderr
+    )
     warn_if_cut(problem, regions)
     return 0
 

@@ -136,8 +136,36 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load(args: argparse.Namespace) -> Problem:
-    """The problem named by ``args.problem``."""
-    return load_problem(args.problem)
+    """The problem named by ``args.problem``.
+
+    A command with a ``--units`` option left out takes the problem's ``units``
+    key instead (``args.units`` becomes it, or stays ``None``).
+    """
+    problem = load_problem(args.problem)
+    if getattr(args, "units", "absent") is None:
+        args.units = problem.units or None
+    return problem
+
+
+def add_units_argument(parser: argparse.ArgumentParser) -> None:
+    """``--units NAME``: the length unit of the answer's words, overriding the problem's."""
+    parser.add_argument(
+        "--units",
+        metavar="NAME",
+        type=units_name,
+        help="the problem's length unit (e.g. mm), in the answer's words and figures; "
+        "default: the problem's units key",
+    )
+
+
+def units_name(text: str) -> str:
+    """``--units``'s value, validated as the problem's ``units`` key is."""
+    from ..problem import check_units
+
+    try:
+        return check_units(text, "--units")
+    except ProblemError as exc:
+        raise argparse.ArgumentTypeError(exc.message) from None
 
 
 def design(
@@ -226,12 +254,20 @@ def table(rows: Sequence[Sequence[str]], align: str = "") -> list[str]:
     return lines
 
 
-def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
+def warn_if_cut(
+    problem: Problem,
+    regions: Mapping[int | None, BaseGeometry],
+    said: list[str] | None = None,
+) -> None:
     """One line on stderr if the rectangle, not the constraints, cuts a region; one if it is empty.
 
     The cut names the edges (``R1 = 2``); an empty region points at
-    ``tightest``, which gives the bound each constraint would need.
+    ``tightest``, which gives the bound each constraint would need.  Each
+    line is also appended to ``said`` (for ``choose``'s report and best.json).
     """
+    if said is not None:
+        said += printed(lambda: warn_if_cut(problem, regions))
+        return
     from ..edges import cut_edges
 
     if all(region.is_empty for region in regions.values()):
@@ -259,6 +295,25 @@ def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) ->
             "enlarge [plane]",
             file=sys.stderr,
         )
+
+
+def printed(say: Callable[[], None]) -> list[str]:
+    """What ``say()`` prints on stderr, printed and returned as lines."""
+    import contextlib
+    import io
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stderr(buffer):
+        say()
+    sys.stderr.write(buffer.getvalue())
+    return buffer.getvalue().splitlines()
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command line that ran, as a shell would take it (for a report)."""
+    import shlex
+
+    return shlex.join([PROG, *getattr(args, "argv", [])])
 
 
 def headless() -> None:
@@ -293,6 +348,7 @@ def _run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) 
             args = parser().parse_args(argv)
         except SystemExit as exc:  # --help, --version and usage errors
             return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+        args.argv = list(sys.argv[1:] if argv is None else argv)
         try:
             status: int = args.run(args)
             return status

@@ -13,7 +13,8 @@ times in a fresh interpreter (the same one as this script):
 
 Prints the minimum, median and maximum of each (the minimum is the least
 disturbed by other processes on a shared machine), its median over the
-baseline's, and the load average before and after.  The calls run as an
+baseline's, the CPU time (user + system) of each, and the load average
+before and after.  The calls run as an
 installed package does, with bytecode caches (in a temporary
 ``PYTHONPYCACHEPREFIX``, after one warm-up call, whatever
 ``PYTHONDONTWRITEBYTECODE`` says): without them every call compiles the
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -36,15 +38,19 @@ from pathlib import Path
 from gough_design.demo import DEMO_TOML
 
 
-def wall(argv: list[str], runs: int, env: dict[str, str]) -> list[float]:
-    """Wall seconds of ``argv`` in a fresh process, ``runs`` times (output discarded)."""
+def wall(argv: list[str], runs: int, env: dict[str, str]) -> tuple[list[float], list[float]]:
+    """Wall and CPU seconds (user + system) of ``argv`` in a fresh process, ``runs``
+    times (output discarded).  On a loaded machine the CPU time moves far less."""
     subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)  # warm-up: caches
-    times = []
+    times, cpu = [], []
     for _ in range(runs):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         started = time.perf_counter()
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
         times.append(time.perf_counter() - started)
-    return times
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+    return times, cpu
 
 
 def slowest_imports(
@@ -89,15 +95,18 @@ def main() -> None:
             ("--version", [py, "-m", "gough_design", "--version"]),
         ]  # fmt: skip
         print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-        print(f"{'call':32} {'min ms':>8} {'median':>8} {'max':>8} {'/ baseline':>11}")
+        print(
+            f"{'call':32} {'wall min':>9} {'median':>8} {'max':>8} {'/ baseline':>11}"
+            f" {'cpu min':>8} {'median':>8}  (ms)"
+        )
         base = None
         for label, argv in cases:
-            t = wall(argv, args.runs, env)
+            t, cpu = wall(argv, args.runs, env)
             med = statistics.median(t)
             base = base or med
             print(
-                f"{label:32} {1e3 * min(t):8.1f} {1e3 * med:8.1f} {1e3 * max(t):8.1f}"
-                f" {med / base:10.1f}x"
+                f"{label:32} {1e3 * min(t):9.1f} {1e3 * med:8.1f} {1e3 * max(t):8.1f}"
+                f" {med / base:10.1f}x {1e3 * min(cpu):8.1f} {1e3 * statistics.median(cpu):8.1f}"
             )
         print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
         print("target: check under 200 ms wall")

@@ -216,3 +216,14 @@ def test_conics_beyond_the_limit_are_thinned_and_counted(monkeypatch: pytest.Mon
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     (label,) = [t for t in labels if t.startswith("curves of the algorithm")]
     assert re.search(r"\(\d+ of \d+ drawn: those along the region's boundary\)", label)
+
+
+@pytest.mark.slow
+def test_tightest_says_the_units(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = demo_file(tmp_path)
+    assert main(["tightest", str(path), "--constraint", "1"]) == 0
+    first, second = capsys.readouterr().out.splitlines()[:2]
+    assert re.fullmatch(r"constraint 1 \(leg_velocity\): smallest maximum [\d.]+ mm/s", first)
+    assert re.fullmatch(r"  attained at R1 = [\d.]+ mm, r1 = [\d.]+ mm", second)
+    assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["units"] == "mm"

@@ -42,6 +42,7 @@ from .output import significant
 from .problem import Problem
 from .progress import Progress
 from .region import correct_region, design_curves
+from .units import BOUND_DIMENSION
 from .vocabulary import BoxClass, Side
 
 __all__ = [
@@ -538,13 +539,6 @@ def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> l
     ]
 
 
-#: The dimension of each kind's bounds: a length, or a speed (a length per second).
-BOUND_DIMENSION = {
-    "leg_length": "length",
-    "leg_stroke": "length",
-    "rail_stroke": "length",
-    "leg_velocity": "speed",
-}
 # A bound as the labels write it: a number (``:g`` format) or a closing bracket.
 _BOUND_TOKEN = re.compile(r"\]|\d(?:[\d.]|[eE][-+]?)*")
 
@@ -934,7 +928,7 @@ _SWATCH_COLOURS = 6
 # The workspace figure's fixed layout (figure fractions): robot, workspace, colour bar.
 _ROBOT_PANEL = (0.0, 0.1, 0.42, 0.76)
 _ZOOM_PANEL = (0.48, 0.1, 0.36, 0.76)
-_BAR_PANEL = (0.94, 0.28, 0.013, 0.45)
+_BAR_PANEL = (0.89, 0.28, 0.013, 0.45)  # room on its right for 4-digit ticks and the label
 _Z_TICKS, _Z_LABELPAD = 4, 3
 
 

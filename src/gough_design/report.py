@@ -20,8 +20,9 @@ from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
 from .choose import Choice, choice_summary, pose_text
-from .plotting import BOUND_DIMENSION, constraint_label, equal_aspect_3d, path_runs, region_path
+from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
+from .units import quantity_unit
 
 __all__ = [
     "feature_map",
@@ -741,22 +742,6 @@ def check_table(rows: list[dict[str, str]]) -> str:
 #: The problem file shown in the report, at most this many lines (a trajectory of
 #: 10^4 moves as tables would make the page unreadable and heavy).
 PROBLEM_LINES = 120
-
-
-def quantity_unit(kind: str, quantity: str, units: str | None) -> str:
-    """The unit of one bound's quantity: the length unit, per second, or degrees.
-
-    >>> quantity_unit("leg_velocity", "leg speed", "mm"), quantity_unit("joint_angle", "", "mm")
-    ('mm/s', '°')
-    >>> quantity_unit("leg_length", "largest leg length", None)
-    ''
-    """
-    if kind == "joint_angle" or "angle" in quantity:
-        return "°"
-    dimension = BOUND_DIMENSION.get(kind)
-    if not units or dimension is None:
-        return ""
-    return units if dimension == "length" else f"{units}/s"
 
 
 def slack_rows(

@@ -84,20 +84,28 @@ def run_tightest(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     answer = tightest(problem, args.constraint, args.bound)
     elapsed = time.perf_counter() - started
+    units = problem.units
     if args.json:
-        sys.stdout.write(json_text(answer))
+        sys.stdout.write(json_text({**answer, "units": units} if units else answer))
     else:
+        from ..units import bound_unit
+
         word = "largest minimum" if answer["which"] == "min" else "smallest maximum"
         d = answer["design"]
+        u = f" {units}" if units else ""
         where = (
-            f"R1 = {d['R1']:.9g}, r1 = {d['r1']:.9g}"
+            f"R1 = {d['R1']:.9g}{u}, r1 = {d['r1']:.9g}{u}"
             if isinstance(d, dict)
-            else "; ".join(f"leg {x['leg']}: R1 = {x['R1']:.9g}, r1 = {x['r1']:.9g}" for x in d)
+            else "; ".join(
+                f"leg {x['leg']}: R1 = {x['R1']:.9g}{u}, r1 = {x['r1']:.9g}{u}" for x in d
+            )
         )
         note = "" if answer["confirmed"] else " (not confirmed by the exact engine)"
+        unit = bound_unit(answer["kind"], units)
+        unit = unit if unit in ("", "°") else f" {unit}"
         print(
             f"constraint {answer['constraint']} ({answer['kind']}): {word} "
-            f"{answer['bound']:.9g}{note}"
+            f"{answer['bound']:.9g}{unit}{note}"
         )
         print(f"  attained at {where}")
     print(f"tightest: {elapsed:.2f} s", file=sys.stderr)

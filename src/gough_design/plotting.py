@@ -238,10 +238,15 @@ def figure(
     if handles and given:
         axes[0].legend(handles=handles, fontsize=8, loc="best")
     elif handles:
+        ncols = legend_columns(fig, handles, 2 if len(keys) == 1 else 4)
+        rows = math.ceil(len(handles) / ncols)
+        if rows > 2:  # the figure grows by the legend's extra rows: the axes keep their size
+            width, height = fig.get_size_inches()
+            fig.set_size_inches(width, height + 0.2 * (rows - 2))
         fig.legend(
             handles=handles,
             loc="outside lower center",
-            ncols=legend_columns(fig, handles, 2 if len(keys) == 1 else 4),
+            ncols=ncols,
             fontsize=9,
             frameon=False,
         )
@@ -928,7 +933,7 @@ _SWATCH_COLOURS = 6
 # The workspace figure's fixed layout (figure fractions): robot, workspace, colour bar.
 _ROBOT_PANEL = (0.0, 0.1, 0.42, 0.76)
 _ZOOM_PANEL = (0.48, 0.1, 0.36, 0.76)
-_BAR_PANEL = (0.89, 0.28, 0.013, 0.45)  # room on its right for 4-digit ticks and the label
+_BAR_PANEL = (0.92, 0.28, 0.013, 0.45)  # clear of the z label, room for 4-digit ticks
 _Z_TICKS, _Z_LABELPAD = 4, 3
 
 
@@ -1307,7 +1312,8 @@ def workspace_figure(
         target.set_zlabel(f"z{unit}", fontsize=9, labelpad=_Z_LABELPAD)
         target.tick_params(labelsize=7)
     if len(set(R1v.tolist())) == 1 and len(set(r1v.tolist())) == 1:
-        design = f"R1 = {R1v[0]:.4g}, r1 = {r1v[0]:.4g}"
+        u = f" {units}" if units else ""
+        design = f"R1 = {R1v[0]:.4g}{u}, r1 = {r1v[0]:.4g}{u}"
     else:
         design = "per-leg design"
     if inside is not None:

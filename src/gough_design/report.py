@@ -1009,7 +1009,8 @@ def html_report(
         "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 8px;"
         "text-align:left;font-size:0.9em}pre{background:#f6f6f6;padding:0.6em;overflow:auto}"
         "table.check td:nth-child(3),table.check td:nth-child(4),table.check td:nth-child(5),"
-        "table.check td:nth-child(6){text-align:right;font-variant-numeric:tabular-nums}"
+        "table.check td:nth-child(6){text-align:right;font-variant-numeric:tabular-nums;"
+        "white-space:nowrap}"
         "tr.violated td{background:#fde2e2}li.warning{color:#8a4b00}"
         "p.made{color:#555;font-size:0.85em}code{background:#f3f3f3;padding:0 0.2em}"
         "</style></head><body>",

@@ -227,3 +227,17 @@ def test_tightest_says_the_units(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert re.fullmatch(r"  attained at R1 = [\d.]+ mm, r1 = [\d.]+ mm", second)
     assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["units"] == "mm"
+
+
+def test_verify_and_pave_say_the_units(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = demo_file(tmp_path)
+    assert main(["verify", str(path), "--R1", "1.8", "--r1", "0.3"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("design R1 = 1.8 mm, r1 = 0.3 mm: feasible")
+    assert out.rstrip().endswith("lengths in mm, speeds in mm/s, angles in degrees")
+    assert main(["verify", str(path), "--R1", "1.8", "--r1", "0.3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["units"] == "mm"
+    assert main(["pave", str(path), "--eps", "0.1", "-o", str(tmp_path / "p.geojson")]) == 0
+    assert re.search(r"inner [\d.]+ mm² \(", capsys.readouterr().err)

@@ -71,8 +71,10 @@ def run_verify(args: argparse.Namespace) -> int:
 
     problem = load(args)
     R1, r1 = design(args, problem)
-    answer = verify(problem, R1, r1, args.eps)
-    sys.stdout.write(json_text(answer) if args.json else verify_table(answer))
+    answer: dict[str, Any] = dict(verify(problem, R1, r1, args.eps))
+    if problem.units:
+        answer["units"] = problem.units
+    sys.stdout.write(json_text(answer) if args.json else verify_table(answer, problem.units))
     return 0
 
 
@@ -90,8 +92,10 @@ def _witness(w: dict[str, Any]) -> str:
     return f"leg {w['leg']}, {where}, euler ({euler}) deg{motion}"
 
 
-def verify_table(answer: Mapping[str, Any]) -> str:
+def verify_table(answer: Mapping[str, Any], units: str = "") -> str:
     """The ``verify`` answer as a table: one row per enclosed quantity.
+
+    ``units``: the problem's length unit, said after the design and below the table.
 
     Examples
     --------
@@ -109,7 +113,8 @@ def verify_table(answer: Mapping[str, Any]) -> str:
         "infeasible": "NOT feasible (proved)",
         "undecided": "undecided within eps",
     }[verdict]
-    lines = [f"design R1 = {d['R1']}, r1 = {d['r1']}: {words}"]
+    u = f" {units}" if units else ""
+    lines = [f"design R1 = {d['R1']}{u}, r1 = {d['r1']}{u}: {words}"]
     rows = [("#", "kind", "verdict", "quantity", "lower", "upper", "width", "witness")]
     records: list[tuple[Any, dict[str, Any]]] = list(enumerate(answer["constraints"], start=1))
     if "reachability" in answer:
@@ -149,7 +154,8 @@ def verify_table(answer: Mapping[str, Any]) -> str:
                 )
             )
             label = ""
-    return "\n".join([*lines, *table(rows)]) + "\n"
+    said = [f"lengths in {units}, speeds in {units}/s, angles in degrees"] if units else []
+    return "\n".join([*lines, *table(rows), *said]) + "\n"
 
 
 # --- pave ----------------------------------------------------------------------------
@@ -174,12 +180,14 @@ def pave_arguments(parser: argparse.ArgumentParser) -> None:
 def pave_summary(paving: Paving) -> str:
     """``"inner 1.99 (49.7 %), boundary 0.035, outer 1.98; 8123 boxes"``, per plane."""
     rectangle = paving.problem.plane.area
+    square = f" {paving.problem.units}²" if paving.problem.units else ""
     parts = []
     for key in paving:
         inner = paving.area(key, "inner")
         text = (
-            f"inner {inner:.4g} ({100 * inner / rectangle:.1f} %), "
-            f"boundary {paving.area(key, 'boundary'):.4g}, outer {paving.area(key, 'outer'):.4g}; "
+            f"inner {inner:.4g}{square} ({100 * inner / rectangle:.1f} %), "
+            f"boundary {paving.area(key, 'boundary'):.4g}{square}, "
+            f"outer {paving.area(key, 'outer'):.4g}{square}; "
             f"{len(paving[key])} boxes"
         )
         parts.append(text if key is None else f"leg {key}: {text}")

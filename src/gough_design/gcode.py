@@ -56,10 +56,9 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import ProblemError
-from .trajectory import INCH, Moves
+from .moves import INCH, Moves
 
 __all__ = ["MAX_BLOCKS", "MAX_MOVES", "GcodeWarning", "decode", "read_gcode"]
 
@@ -1692,6 +1691,8 @@ class _Interp:
         start_q = end_q = None
         if self.rotary and n:
             angles = np.frombuffer(self.abc, dtype=float).reshape(n, 6)
+            from scipy.spatial.transform import Rotation  # only a program that turns needs it
+
             start_q = Rotation.from_euler(rotary_seq, angles[:, :3], degrees=True).as_quat()
             end_q = Rotation.from_euler(rotary_seq, angles[:, 3:], degrees=True).as_quat()
         elif self.rotary:

@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from .errors import ProblemError
 from .values import (
@@ -131,19 +130,42 @@ def _euler_range(value: object, key: str) -> Vec | None:
     return arr
 
 
+def _axis_rotation(axis: str, deg: float) -> Vec:
+    """The rotation by ``deg`` degrees about the coordinate axis ``axis`` (x, y or z)."""
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    i = "xyz".index(axis)
+    j, k = (i + 1) % 3, (i + 2) % 3
+    m = np.eye(3)
+    m[j, j], m[j, k], m[k, j], m[k, k] = c, -s, s, c
+    return m
+
+
 def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     """The rotation matrix of a pose orientation, in the contract's convention.
+
+    The contract's convention is SciPy's ``Rotation.from_euler(euler_seq,
+    euler_deg, degrees=True)``: lower case turns about the fixed (extrinsic)
+    axes, first angle first, so ``"xyz"`` is ``Rz @ Ry @ Rx``; upper case about
+    the turned (intrinsic) axes, ``"XYZ"`` is ``Rx @ Ry @ Rz``.  Written with
+    NumPy because importing ``scipy.spatial`` costs more than every other
+    start-up import together; tests/test_rotation.py compares the two.
 
     Examples
     --------
     >>> import numpy as np
     >>> np.round(rotation_matrix([0, 0, 90]) @ [1.0, 0.0, 0.0], 12)
     array([0., 1., 0.])
+    >>> np.round(rotation_matrix([90, 90, 0], "XYZ") @ [0.0, 0.0, 1.0], 12)
+    array([ 1., -0.,  0.])
     """
-    matrix = Rotation.from_euler(euler_seq, np.asarray(euler_deg, float), degrees=True).as_matrix()
+    angles = np.asarray(euler_deg, dtype=float).reshape(3)
+    turns = [_axis_rotation(a, float(d)) for a, d in zip(euler_seq.lower(), angles, strict=True)]
+    matrix = (
+        turns[2] @ turns[1] @ turns[0] if euler_seq.islower() else turns[0] @ turns[1] @ turns[2]
+    )
     # An entry below NEGLIGIBLE (the sine of 1e-308 degrees) is zero: the same rotation to
     # double precision, and nothing downstream divides by a subnormal number.
-    return np.where(np.abs(matrix) < NEGLIGIBLE, 0.0, np.asarray(matrix, dtype=float))
+    return np.where(np.abs(matrix) < NEGLIGIBLE, 0.0, matrix)
 
 
 # Many pieces share an orientation (a trajectory has one for all its moves):
@@ -564,6 +586,8 @@ class Segment:
                 if mats.shape != (n, 3, 3):
                     raise ProblemError("segment.euler_deg", "one rotation per segment")
             else:
+                from scipy.spatial.transform import Rotation  # batched; scipy loads on demand
+
                 mats = np.asarray(
                     Rotation.from_euler(seq, ang, degrees=True).as_matrix() if n else ang, float
                 ).reshape(-1, 3, 3)
@@ -663,6 +687,33 @@ class Box:
         object.__setattr__(self, "rotation", _shared_rotation(self.euler_deg, self.euler_seq))
 
 
+#: The longest ``units`` name: a unit, not a sentence (it goes into every label).
+MAX_UNITS = 16
+
+
+def check_units(units: object, key: str) -> str:
+    """Validate a length unit's name: a short string (``"mm"``, ``"m"``, ``"in"``).
+
+    Examples
+    --------
+    >>> check_units("mm", "units")
+    'mm'
+    >>> check_units("milli\\nmetres", "units")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: units: expected a short unit name (e.g. "mm") ...
+    """
+    if not isinstance(units, str):
+        raise ProblemError(key, f'expected a string, the length unit (e.g. "mm"); got {units!r}')
+    if len(units) > MAX_UNITS or units != units.strip() or not units.isprintable():
+        raise ProblemError(
+            key,
+            f'expected a short unit name (e.g. "mm") of at most {MAX_UNITS} characters, '
+            f"no line break or control character; got {units!r}",
+        )
+    return units
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """A whole design problem: find every (R1, r1) meeting every constraint.
@@ -676,6 +727,10 @@ class Problem:
     constraints : tuple of constraints
         Instances of the kinds of :data:`gough_design.constraints.KINDS`.
     title : str
+    units : str
+        The length unit of every length in the problem (``"mm"``), for the
+        answers' words, figures and ``units`` fields; ``""``: not said.  Up
+        to 16 characters, no line break or control character.
     """
 
     robot: Robot
@@ -686,8 +741,10 @@ class Problem:
     title: str = ""
     #: The ``[choose]`` table (:class:`~gough_design.choose_settings.ChooseSettings`), if any.
     choose: object | None = None
+    units: str = ""
 
     def __post_init__(self) -> None:
+        check_units(self.units, "units")
         object.__setattr__(self, "segments", tuple(self.segments))
         object.__setattr__(self, "boxes", tuple(self.boxes))
         object.__setattr__(self, "constraints", tuple(self.constraints))

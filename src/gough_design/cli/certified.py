@@ -12,11 +12,9 @@ import argparse
 import sys
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..argtypes import positive_number
-from ..certify.pave import Paving, pave
-from ..certify.verify import verify
 from ..errors import UsageError
 from ..output import check_output_path, json_text
 from ..progress import ProgressBar
@@ -32,6 +30,9 @@ from .shared import (
     table,
     write_answer,
 )
+
+if TYPE_CHECKING:
+    from ..certify.pave import Paving
 
 __all__ = [
     "COMMANDS",
@@ -67,10 +68,14 @@ def verify_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_verify(args: argparse.Namespace) -> int:
     """Print the enclosures; exit 0 whatever the verdict (the answer says it)."""
+    from ..certify.verify import verify  # at the call: the other commands never need it
+
     problem = load(args)
     R1, r1 = design(args, problem)
-    answer = verify(problem, R1, r1, args.eps)
-    sys.stdout.write(json_text(answer) if args.json else verify_table(answer))
+    answer: dict[str, Any] = dict(verify(problem, R1, r1, args.eps))
+    if problem.units:
+        answer["units"] = problem.units
+    sys.stdout.write(json_text(answer) if args.json else verify_table(answer, problem.units))
     return 0
 
 
@@ -89,12 +94,15 @@ def _witness(w: dict[str, Any]) -> str:
     return f"leg {w['leg']}, {where}, euler ({euler}) deg{motion}"
 
 
-def verify_table(answer: Mapping[str, Any]) -> str:
+def verify_table(answer: Mapping[str, Any], units: str = "") -> str:
     """The ``verify`` answer as a table: one row per enclosed quantity.
+
+    ``units``: the problem's length unit, said after the design and below the table.
 
     Examples
     --------
     >>> from gough_design import demo_problem
+    >>> from gough_design.certify.verify import verify
     >>> print(verify_table(verify(demo_problem(), 1.8, 0.3)), end="")  # doctest: +ELLIPSIS
     design R1 = 1.8, r1 = 0.3: feasible (proved)
       #  kind          verdict   quantity   lower ... upper ... width ... witness
@@ -107,7 +115,8 @@ def verify_table(answer: Mapping[str, Any]) -> str:
         "infeasible": "NOT feasible (proved)",
         "undecided": "undecided within eps",
     }[verdict]
-    lines = [f"design R1 = {d['R1']}, r1 = {d['r1']}: {words}"]
+    u = f" {units}" if units else ""
+    lines = [f"design R1 = {d['R1']}{u}, r1 = {d['r1']}{u}: {words}"]
     rows = [("#", "kind", "verdict", "quantity", "lower", "upper", "width", "witness")]
     records: list[tuple[Any, dict[str, Any]]] = list(enumerate(answer["constraints"], start=1))
     if "reachability" in answer:
@@ -147,7 +156,8 @@ def verify_table(answer: Mapping[str, Any]) -> str:
                 )
             )
             label = ""
-    return "\n".join([*lines, *table(rows)]) + "\n"
+    said = [f"lengths in {units}, speeds in {units}/s, angles in degrees"] if units else []
+    return "\n".join([*lines, *table(rows), *said]) + "\n"
 
 
 #: Finest ``pave --eps``, as a share of the rectangle's diagonal: memory is bounded
@@ -177,12 +187,14 @@ def pave_arguments(parser: argparse.ArgumentParser) -> None:
 def pave_summary(paving: Paving) -> str:
     """``"inner 1.99 (49.7 %), boundary 0.035, outer 1.98; 8123 boxes"``, per plane."""
     rectangle = paving.problem.plane.area
+    square = f" {paving.problem.units}²" if paving.problem.units else ""
     parts = []
     for key in paving:
         inner = paving.area(key, "inner")
         text = (
-            f"inner {inner:.4g} ({100 * inner / rectangle:.1f} %), "
-            f"boundary {paving.area(key, 'boundary'):.4g}, outer {paving.area(key, 'outer'):.4g}; "
+            f"inner {inner:.4g}{square} ({100 * inner / rectangle:.1f} %), "
+            f"boundary {paving.area(key, 'boundary'):.4g}{square}, "
+            f"outer {paving.area(key, 'outer'):.4g}{square}; "
             f"{len(paving[key])} boxes"
         )
         parts.append(text if key is None else f"leg {key}: {text}")
@@ -191,6 +203,8 @@ def pave_summary(paving: Paving) -> str:
 
 def run_pave(args: argparse.Namespace) -> int:
     """Compute the paving, then write it (atomically) and a summary on stderr."""
+    from ..certify.pave import pave  # at the call: the other commands never need it
+
     if args.output != "-":
         check_output_path(args.output)
     problem = load(args)

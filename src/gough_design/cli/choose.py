@@ -26,9 +26,11 @@ from .shared import (
     PROG,
     Command,
     add_problem_argument,
+    command_line,
     design_value,
     headless,
     load,
+    printed,
     problem_bytes,
     warn_if_cut,
 )
@@ -88,24 +90,32 @@ def run_tightest(args: argparse.Namespace) -> int:
     with ProgressBar("tightest") as bar:
         answer = tightest(problem, args.constraint, args.bound, progress=bar)
     elapsed = time.perf_counter() - started
+    units = problem.units
     d = answer["design"]
     if args.json:
-        sys.stdout.write(json_text(answer))
+        sys.stdout.write(json_text({**answer, "units": units} if units else answer))
     elif d is None or answer["bound"] is None:
         print(
             f"constraint {answer['constraint']} ({answer['kind']}): no design: {answer['reason']}"
         )
     else:
+        from ..units import bound_unit
+
         word = "largest minimum" if answer["which"] == "min" else "smallest maximum"
+        u = f" {units}" if units else ""
         where = (
-            f"R1 = {d['R1']:.9g}, r1 = {d['r1']:.9g}"
+            f"R1 = {d['R1']:.9g}{u}, r1 = {d['r1']:.9g}{u}"
             if isinstance(d, dict)
-            else "; ".join(f"leg {x['leg']}: R1 = {x['R1']:.9g}, r1 = {x['r1']:.9g}" for x in d)
+            else "; ".join(
+                f"leg {x['leg']}: R1 = {x['R1']:.9g}{u}, r1 = {x['r1']:.9g}{u}" for x in d
+            )
         )
         note = "" if answer["confirmed"] else " (not confirmed by the exact engine)"
+        unit = bound_unit(answer["kind"], units)
+        unit = unit if unit in ("", "°") else f" {unit}"
         print(
             f"constraint {answer['constraint']} ({answer['kind']}): {word} "
-            f"{answer['bound']:.9g}{note}"
+            f"{answer['bound']:.9g}{unit}{note}"
         )
         print(f"  attained at {where}")
     print(f"tightest: {elapsed:.2f} s", file=sys.stderr)
@@ -183,10 +193,13 @@ def run_choose(args: argparse.Namespace) -> int:
     with ProgressBar("choose") as bar:
         choice = choose(problem, args.nodes, objective, progress=bar)
     text = problem_bytes(args).decode("utf-8")
-    names = write_choice(choice, str(target), text, args.units)
+    said: list[str] = []  # the warnings, on stderr and into report.html and best.json
+    warn_if_cut(problem, choice.regions, said)
+    said += printed(lambda: warn_if_margin_is_the_rectangles(problem, choice))
+    names = write_choice(
+        choice, str(target), text, args.units, warnings=said, command=command_line(args)
+    )
     elapsed = time.perf_counter() - started
-    warn_if_cut(problem, choice.regions)
-    warn_if_margin_is_the_rectangles(problem, choice)
     best = choice.design(choice.best)
     print(json.dumps({"design": best, "objective": objective.describe()}))
     print(

@@ -153,7 +153,9 @@ def load(args: argparse.Namespace) -> Problem:
 
     A reader's assumptions (:class:`~gough_design.gcode.GcodeWarning`) are
     printed as one warning line each, only once the problem has loaded: bad
-    input stays one line.
+    input stays one line.  A command with a ``--units`` option left out takes
+    the problem's ``units`` key instead (``args.units`` becomes it, or stays
+    ``None``).
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GcodeWarning)
@@ -166,6 +168,8 @@ def load(args: argparse.Namespace) -> Problem:
             print(f"{PROG}: warning: {w.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if getattr(args, "units", "absent") is None:
+        args.units = problem.units or None
     return problem
 
 
@@ -178,6 +182,27 @@ def problem_bytes(args: argparse.Namespace) -> bytes:
         raw = sys.stdin.buffer.read() if hasattr(sys.stdin, "buffer") else sys.stdin.read().encode()
         args.stdin_bytes = raw
     return raw
+
+
+def add_units_argument(parser: argparse.ArgumentParser) -> None:
+    """``--units NAME``: the length unit of the answer's words, overriding the problem's."""
+    parser.add_argument(
+        "--units",
+        metavar="NAME",
+        type=units_name,
+        help="the problem's length unit (e.g. mm), in the answer's words and figures; "
+        "default: the problem's units key",
+    )
+
+
+def units_name(text: str) -> str:
+    """``--units``'s value, validated as the problem's ``units`` key is."""
+    from ..problem import check_units
+
+    try:
+        return check_units(text, "--units")
+    except ProblemError as exc:
+        raise argparse.ArgumentTypeError(exc.message) from None
 
 
 def design(
@@ -266,10 +291,19 @@ def table(rows: Sequence[Sequence[str]], align: str = "") -> list[str]:
     return lines
 
 
-def warn_if_cut(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> None:
-    """Print :func:`region_notes` on stderr."""
+def warn_if_cut(
+    problem: Problem,
+    regions: Mapping[int | None, BaseGeometry],
+    said: list[str] | None = None,
+) -> None:
+    """Print :func:`region_notes` on stderr; each line also appended to ``said``.
+
+    ``said`` collects them for ``choose``'s report and best.json.
+    """
     for line in region_notes(problem, regions):
         print(line, file=sys.stderr)
+        if said is not None:
+            said.append(line)
 
 
 def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> list[str]:
@@ -318,6 +352,25 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
     ]
 
 
+def printed(say: Callable[[], None]) -> list[str]:
+    """What ``say()`` prints on stderr, printed and returned as lines."""
+    import contextlib
+    import io
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stderr(buffer):
+        say()
+    sys.stderr.write(buffer.getvalue())
+    return buffer.getvalue().splitlines()
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command line that ran, as a shell would take it (for a report)."""
+    import shlex
+
+    return shlex.join([PROG, *getattr(args, "argv", [])])
+
+
 def headless() -> None:
     """Select matplotlib's Agg backend: a command line run must work over ssh and in CI."""
     import matplotlib
@@ -350,6 +403,7 @@ def _run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) 
             args = parser().parse_args(argv)
         except SystemExit as exc:  # --help, --version and usage errors
             return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+        args.argv = list(sys.argv[1:] if argv is None else argv)
         try:
             status: int = args.run(args)
             return status

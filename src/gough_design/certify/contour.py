@@ -1,0 +1,702 @@
+"""Certified contours: the correct region of kinds whose boundary is not a conic.
+
+For the constraints of a design plane that the conic engine cannot draw
+(``leg_stroke``; ``leg_velocity`` with rotating twists), the region is
+``{d : h(d) <= 0}`` with ``h`` the largest *slack* of those constraints.  The
+engine (proof in docs/derivation.md, "Certified contours"):
+
+1. **Subdivision.**  A quadtree of design boxes ``D``; each carries *items*
+   (a target of :mod:`.models` and a box of its pose variables), grouped:
+   one group for every ``f <= t at every pose`` constraint together
+   (``h_f = max over items of f - t``), one group per leg of a stroke
+   (``h_i = sup rho + sup (-rho) - s_i``: two *sides*).  Per group and side,
+   ``U`` bounds the side's supremum over ``D`` from above, ``G`` from below
+   (at one fixed pose, for every design of ``D``).  ``sum U <= t_g`` closes
+   the group on ``D``; ``sum G > t_g`` makes ``D`` outer; all groups closed
+   makes ``D`` inner.  An item that cannot reach its group's zero set
+   (``hi + U_other < t_g``) or is dominated (``hi < G`` on its side) is
+   dropped: neither changes the sign of ``h`` anywhere in ``D``.
+2. **Graph boxes.**  The design gradients of the items left are enclosed over
+   ``D x pose box``; their hull (summed over sides) encloses every difference
+   quotient of ``h`` on ``D``.  Where it excludes zero in one coordinate,
+   ``h`` is strictly monotone along it: the zero set in ``D`` is the graph of
+   a continuous function of the other coordinate, with slope in the interval
+   ``-g_other / g_mono``.  Sample lines across ``D`` carry the exact root of
+   the pointwise slack (bisection of a monotone function), spaced so that the
+   chord error ``(slope width) * spacing / 4`` is at most half the tolerance.
+3. **Small boxes.**  A box whose gradient hull contains zero in both
+   coordinates is bisected (pose boxes first, as ``pave``) down to a side of
+   half the tolerance; there it is judged by the exact slack at its centre
+   (its error within its diagonal, below the tolerance).
+
+The region is the union of inner boxes, the graph boxes' feasible polygons
+and the feasible small boxes, clipped to the rectangle, made valid, with the
+parts and holes of inradius below the tolerance removed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from ..errors import UnsupportedError
+from ..problem import Problem, RobotKind
+from ..progress import Progress
+from .bnb import collapse, contributions
+from .intervals import down, up
+from .models import Model, quiet
+from .pave import DESIGN, POSE, _evaluate, advance
+
+__all__ = [
+    "ContourStats",
+    "contour_kinds",
+    "contour_region",
+    "pointwise_slack",
+    "supports",
+]
+
+Array = NDArray[np.float64]
+Key = int | None
+
+#: Kinds (``kind`` strings) whose non-conic part this engine draws.
+KINDS = ("leg_stroke", "leg_velocity")
+#: Most sample lines across one graph box; beyond, the box is bisected.
+MAX_LINES = 24
+#: Root accuracy on a sample line, as a share of the tolerance.
+ROOT_SHARE = 1e-3
+#: Rounds of the subdivision before giving up (a bound on the work, never reached
+#: on the examples: each round halves the boxes left).
+MAX_ROUNDS = 400
+
+
+@dataclass
+class ContourStats:
+    """What the engine did (the bench prints it)."""
+
+    rounds: int = 0
+    evaluations: int = 0
+    inner: int = 0
+    outer: int = 0
+    graph: int = 0
+    small: int = 0
+    lines: int = 0
+    slack_points: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def contour_kinds(problem: Problem) -> list[int]:
+    """Indices of the constraints the conic engine cannot draw (``exact_limit``)."""
+    return [j for j, c in enumerate(problem.constraints) if c.exact_limit(True) is not None]
+
+
+def supports(problem: Problem, j: int) -> str | None:
+    """Why the contour engine cannot draw constraint ``j`` (a message), or ``None``."""
+    c = problem.constraints[j]
+    if problem.robot.kind is not RobotKind.GOUGH:
+        return "robot.kind: certified contours are for Gough robots only"
+    if c.kind not in KINDS:
+        return f"constraint[{j + 1}].kind: {c.kind!r} has no certified contour yet"
+    for name, items in (("segment", problem.segments), ("box", problem.boxes)):
+        for k, piece in enumerate(items, start=1):
+            if piece.euler_range_deg is not None:
+                return f"{name}[{k}].euler_range_deg: orientation ranges have no contour yet"
+    return None
+
+
+# --- the exact pointwise slack --------------------------------------------------------
+
+
+def _stroke_slack(c: Any, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+    from ..constraints.length import length_range
+
+    lo, hi, _, _ = length_range(problem, leg, R1, r1)
+    out: Array = hi - lo - c.bound(leg)
+    return out
+
+
+def _rays_hit(origin: Array, a: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """``kinematics.rays_meet_box`` with one direction per origin (both ``(N, 3)``)."""
+    tlo = np.full(origin.shape[:-1], -np.inf)
+    thi = np.full(origin.shape[:-1], np.inf)
+    ok = np.ones(origin.shape[:-1], bool)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for j in range(3):
+            aj = a[..., j]
+            zero = aj == 0
+            inside = (origin[..., j] >= lo[j]) & (origin[..., j] <= hi[j])
+            ok &= ~zero | inside
+            t1 = np.where(zero, -np.inf, (lo[j] - origin[..., j]) / np.where(zero, 1, aj))
+            t2 = np.where(zero, np.inf, (hi[j] - origin[..., j]) / np.where(zero, 1, aj))
+            tlo = np.maximum(tlo, np.minimum(t1, t2))
+            thi = np.minimum(thi, np.maximum(t1, t2))
+    ok &= tlo <= thi
+    return ok & (thi >= 0), ok & (tlo <= 0)
+
+
+def _velocity_slack(c: Any, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+    """Largest |leg speed| minus the bound: translations, path velocities and twists.
+
+    A twist ``(v, omega)`` on a piece of fixed orientation moves B at the
+    constant ``V' = v + r1 omega x w`` (``w = Rot v_i``): the worst speed
+    there is ``|V'|`` times the worst cosine between the leg and ``V'``, the
+    closed forms of a translation with one direction per design.
+    """
+    from ..constraints.cosine import workspace_cos_range
+    from ..constraints.leg_velocity import _path_worst
+    from ..constraints.poses import leg_poses
+    from ..kinematics import box_edges, segment_cos_extremes
+
+    worst = _path_worst(c, problem, leg, R1, r1)
+    V = c.translations
+    if len(V):
+        speed = np.linalg.norm(V, axis=1)
+        gmax, gmin = workspace_cos_range(
+            problem, leg, lambda _: V / speed[:, None], R1, r1, key=("contour", id(c))
+        )
+        worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
+    for tw in c.rotating_twists:
+        v, om = tw[:3], np.radians(tw[3:])
+        for lp in leg_poses(problem, leg):
+            Vp = v[None, :] + r1[:, None] * np.cross(om, lp.w)[None, :]
+            sp = np.linalg.norm(Vp, axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                a = np.where(sp[:, None] > 0, Vp / np.where(sp > 0, sp, 1.0)[:, None], 0.0)
+            Ap = lp.origin(R1, r1)
+            if lp.piece.kind == "segment":
+                gmax, _, gmin, _ = segment_cos_extremes(
+                    lp.piece.start - Ap, lp.piece.displacement, a
+                )
+            else:
+                lo, hi = lp.piece.start, lp.piece.end
+                starts, disp = box_edges(lo, hi)
+                X0 = starts[:, None, :] - Ap[None]
+                gx, _, gn, _ = segment_cos_extremes(
+                    X0, np.broadcast_to(disp[:, None, :], X0.shape), a[None]
+                )
+                gmax, gmin = gx.max(axis=0), gn.min(axis=0)
+                fwd, back = _rays_hit(Ap, a, lo, hi)
+                gmax = np.where(fwd, 1.0, gmax)
+                gmin = np.where(back, -1.0, gmin)
+            worst = np.maximum(worst, sp * np.maximum(gmax, -gmin))
+    out: Array = worst - c.bound(leg)
+    return out
+
+
+_SLACK: dict[str, Callable[[Any, Problem, int, Array, Array], Array]] = {
+    "leg_stroke": _stroke_slack,
+    "leg_velocity": _velocity_slack,
+}
+
+
+def pointwise_slack(
+    problem: Problem, key: Key, R1: Array, r1: Array, which: Sequence[int] | None = None
+) -> Array:
+    """The exact slack at designs: the largest, over the constraints ``which`` (default:
+    all) and the plane's legs, of the worst value minus its bound (``<= 0``: met).
+
+    It is what ``check`` computes (the same closed forms), as a number.
+    """
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    out = np.full(R1.shape, -np.inf)
+    js = range(len(problem.constraints)) if which is None else which
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for j in js:
+            c = problem.constraints[j]
+            for leg in problem.legs_of(key):
+                out = np.maximum(out, _SLACK[c.kind](c, problem, leg, R1, r1))
+    return out
+
+
+# --- the subdivision ----------------------------------------------------------------
+
+
+@dataclass
+class _ItemSet:
+    """The open items of one model: targets, boxes, design box, group and side."""
+
+    model: Model
+    group: NDArray[np.int64]  #: per target
+    side: NDArray[np.int64]  #: per target
+    shift: Array  #: per target: the objective minus this is the item's value
+    tg: NDArray[np.int64]
+    lo: Array
+    hi: Array
+    node: NDArray[np.int64]
+
+
+def _item_sets(problem: Problem, key: Key, which: Sequence[int]) -> tuple[list[_ItemSet], Array]:
+    """Item sets and each group's threshold (group 0: every ``f <= t`` constraint)."""
+    legs = problem.legs_of(key)
+    sets: list[_ItemSet] = []
+    thr: list[float] = [0.0]
+    plain = [problem.constraints[j] for j in which if problem.constraints[j].kind != "leg_stroke"]
+    strokes = [problem.constraints[j] for j in which if problem.constraints[j].kind == "leg_stroke"]
+
+    def add(model: Model, group: NDArray[np.int64], side: NDArray[np.int64], shift: Array) -> None:
+        T = model.targets
+        n = len(T)
+        sets.append(
+            _ItemSet(
+                model,
+                group,
+                side,
+                shift,
+                np.arange(n, dtype=np.int64),
+                T.box_lo.copy(),
+                T.box_hi.copy(),
+                np.zeros(n, np.int64),
+            )
+        )
+
+    if plain:
+        m = Model(dataclasses.replace(problem, constraints=tuple(plain)), legs, for_pave=True)
+        n = len(m.targets)
+        add(m, np.zeros(n, np.int64), np.zeros(n, np.int64), m.targets.thr_lo.copy())
+    for c in strokes:
+        m = Model(dataclasses.replace(problem, constraints=(c,)), legs, for_pave=False)
+        T = m.targets
+        groups = np.empty(len(T), np.int64)
+        for leg in np.unique(T.leg):
+            groups[T.leg == leg] = len(thr)
+            thr.append(c.bound(int(leg)))  # type: ignore[attr-defined]
+        add(m, groups, (T.sign < 0).astype(np.int64), np.zeros(len(T)))
+    return sets, np.array(thr)
+
+
+def _no_item_left(
+    sets: list[_ItemSet],
+    evs: list[Any],
+    closed: NDArray[np.bool_],
+    U: Array,
+    G: Array,
+    thr: Array,
+    n_groups: int,
+    N: int,
+) -> NDArray[np.bool_]:
+    """Boxes where every item of every open group fails the reach test.
+
+    At every design of such a box, each open group's supremum is reached by an
+    item that cannot bring the group to its threshold (or by a dominated one,
+    below another that cannot): every group is negative on the whole box, so
+    it is inner.
+    """
+    reaching = np.zeros(N, np.int64)
+    for s, (vh, _glo, _ghi, g, sd, _flat) in zip(sets, evs, strict=True):
+        nd = s.node
+        with np.errstate(invalid="ignore"):
+            reach = (up(vh + U[nd, g, 1 - sd]) >= thr[g]) & ~closed[nd, g]
+        reaching += np.bincount(nd[reach], minlength=N)
+    return reaching == 0
+
+
+def _max_at(n: int, idx: NDArray[np.int64], values: Array, init: float) -> Array:
+    out = np.full(n, init)
+    np.maximum.at(out, idx, values)
+    return out
+
+
+def _min_at(n: int, idx: NDArray[np.int64], values: Array, init: float) -> Array:
+    out = np.full(n, init)
+    np.minimum.at(out, idx, values)
+    return out
+
+
+@dataclass
+class _Graph:
+    """Boxes where ``h`` is strictly monotone along ``axis`` (0: R1, 1: r1)."""
+
+    boxes: Array  #: (n, 4)
+    axis: NDArray[np.int64]
+    increasing: NDArray[np.bool_]
+    lines: NDArray[np.int64]  #: sample lines across each box (>= 1 interval)
+
+
+def _subdivide(
+    problem: Problem,
+    key: Key,
+    which: Sequence[int],
+    tol: float,
+    stats: ContourStats,
+    report: Callable[[float, str], None],
+) -> tuple[Array, _Graph, Array]:
+    """Inner boxes, graph boxes, small (undecided) boxes of one plane."""
+    sets, thr = _item_sets(problem, key, which)
+    n_groups = len(thr)
+    two = np.zeros(n_groups, bool)
+    two[1:] = True  # stroke groups have two sides; group 0 one (side 1 stays 0)
+    nodes = np.array([problem.plane.bounds], float)
+    F = np.full((1, n_groups, 2), -np.inf)
+    F[:, ~two, 1] = 0.0
+    closed = np.zeros((1, n_groups), bool)
+    inner: list[Array] = []
+    small: list[Array] = []
+    g_boxes: list[Array] = []
+    g_axis: list[NDArray[np.int64]] = []
+    g_inc: list[NDArray[np.bool_]] = []
+    g_lines: list[NDArray[np.int64]] = []
+    total = problem.plane.area
+    decided = 0.0
+    caps = [max(64, 4 * len(s.model.targets)) for s in sets]
+    small_side = 0.5 * tol
+    chord = 0.5 * tol
+
+    def area(b: Array) -> float:
+        return float(np.sum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])))
+
+    while len(nodes):
+        stats.rounds += 1
+        if stats.rounds > MAX_ROUNDS:
+            raise UnsupportedError(
+                "certified contour: the subdivision did not finish within "
+                f"{MAX_ROUNDS} rounds (a tolerance too fine for this problem?)"
+            )
+        N = len(nodes)
+        evs = []
+        U = F.copy()
+        G = np.full((N, n_groups, 2), -np.inf)
+        G[:, ~two, 1] = 0.0
+        for s in sets:
+            s.lo[:, 0], s.hi[:, 0] = nodes[s.node, 0], nodes[s.node, 2]
+            s.lo[:, 1], s.hi[:, 1] = nodes[s.node, 1], nodes[s.node, 3]
+            ev_hi, out_lo, glo, ghi, _ = _evaluate(s.model, s.tg, s.lo, s.hi)
+            stats.evaluations += len(s.tg)
+            vh = up(ev_hi - s.shift[s.tg])
+            vl = down(out_lo - s.shift[s.tg])
+            g, sd = s.group[s.tg], s.side[s.tg]
+            flat = (s.node * n_groups + g) * 2 + sd
+            U = np.maximum(U, _max_at(N * n_groups * 2, flat, vh, -np.inf).reshape(U.shape))
+            G = np.maximum(G, _max_at(N * n_groups * 2, flat, vl, -np.inf).reshape(G.shape))
+            evs.append((vh, glo, ghi, g, sd, flat))
+        with np.errstate(invalid="ignore"):
+            closing = up(U[:, :, 0] + U[:, :, 1]) <= thr[None, :]
+            closed = closed | closing
+            outer_g = (down(G[:, :, 0] + G[:, :, 1]) > thr[None, :]) & ~closed
+        outer = outer_g.any(axis=1)
+        is_inner = closed.all(axis=1) & ~outer
+        is_inner |= _no_item_left(sets, evs, closed, U, G, thr, n_groups, N) & ~outer
+        stats.outer += int(outer.sum())
+        stats.inner += int(is_inner.sum())
+        decided += area(nodes[outer]) + area(nodes[is_inner])
+        inner.append(nodes[is_inner])
+        alive = ~outer & ~is_inner
+
+        # Drop the items that cannot change the sign of h in their box.
+        hull = np.stack(
+            [np.full((N, 2), np.inf), np.full((N, 2), -np.inf)]
+        )  # (lo/hi, node, coord) of the union over groups of the side sums
+        side_lo = np.full((N, n_groups, 2, 2), np.inf)
+        side_hi = np.full((N, n_groups, 2, 2), -np.inf)
+        side_lo[:, ~two, 1, :] = 0.0
+        side_hi[:, ~two, 1, :] = 0.0
+        counts = np.zeros(N, np.int64)
+        kept: list[NDArray[np.bool_]] = []
+        for s, (vh, glo, ghi, g, sd, _flat) in zip(sets, evs, strict=True):
+            nd = s.node
+            other = U[nd, g, 1 - sd]
+            with np.errstate(invalid="ignore"):
+                reach = up(vh + other) >= thr[g]
+            dominated = vh < G[nd, g, sd]
+            keep = alive[nd] & ~closed[nd, g] & reach & ~dominated
+            # A dominated item raises F (its value stays a bound of its side).
+            drop = alive[nd] & dominated & ~closed[nd, g]
+            if drop.any():
+                fl = (nd[drop] * n_groups + g[drop]) * 2 + sd[drop]
+                F = np.maximum(F, _max_at(N * n_groups * 2, fl, vh[drop], -np.inf).reshape(F.shape))
+            kept.append(keep)
+            for c in (0, 1):
+                fl = (nd[keep] * n_groups + g[keep]) * 2 + sd[keep]
+                side_lo[..., c] = np.minimum(
+                    side_lo[..., c],
+                    _min_at(N * n_groups * 2, fl, glo[keep, c], np.inf).reshape(N, n_groups, 2),
+                )
+                side_hi[..., c] = np.maximum(
+                    side_hi[..., c],
+                    _max_at(N * n_groups * 2, fl, ghi[keep, c], -np.inf).reshape(N, n_groups, 2),
+                )
+            counts += np.bincount(nd[keep], minlength=N)
+        with np.errstate(invalid="ignore"):
+            sum_lo = down(side_lo[:, :, 0, :] + side_lo[:, :, 1, :])  # (N, groups, coord)
+            sum_hi = up(side_hi[:, :, 0, :] + side_hi[:, :, 1, :])
+        live = ~closed & np.isfinite(sum_lo[..., 0])  # groups with items left
+        for c in (0, 1):
+            hull[0, :, c] = np.where(live, sum_lo[..., c], np.inf).min(axis=1)
+            hull[1, :, c] = np.where(live, sum_hi[..., c], -np.inf).max(axis=1)
+        empty = np.zeros(N, bool)
+        graph = np.zeros(N, bool)
+        axis = np.zeros(N, np.int64)
+        inc = np.zeros(N, bool)
+        lines = np.zeros(N, np.int64)
+        for c in (0, 1):
+            pos = hull[0, :, c] > 0
+            neg = hull[1, :, c] < 0
+            mono = alive & ~empty & (pos | neg) & ~graph
+            if not mono.any():
+                continue
+            o = 1 - c
+            with np.errstate(invalid="ignore", divide="ignore"):
+                # slope of the graph: d(coord c)/d(coord o) = -h_o / h_c
+                a_lo = np.where(pos, hull[0, :, c], -hull[1, :, c])
+                a_hi = np.where(pos, hull[1, :, c], -hull[0, :, c])
+                b_lo = np.where(pos, hull[0, :, o], -hull[1, :, o])
+                b_hi = np.where(pos, hull[1, :, o], -hull[0, :, o])
+                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
+                s_lo = np.minimum(-cands.max(axis=0), 0.0)
+                s_hi = np.maximum(-cands.min(axis=0), 0.0)
+                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
+                extent = nodes[:, 2 + o] - nodes[:, o]
+                need = np.ceil(width * extent / (4.0 * chord))
+            ok = mono & (need <= MAX_LINES)
+            graph |= ok
+            axis[ok] = c
+            inc[ok] = pos[ok]
+            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
+        if graph.any():
+            g_boxes.append(nodes[graph])
+            g_axis.append(axis[graph])
+            g_inc.append(inc[graph])
+            g_lines.append(lines[graph])
+            stats.graph += int(graph.sum())
+            decided += area(nodes[graph])
+        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
+        undecided = alive & ~graph
+        wants_pose = np.zeros(N, bool)
+        splits = []
+        for s, keep, (_vh, glo, ghi, _g, _sd, _flat), cap in zip(sets, kept, evs, caps, strict=True):
+            sel = keep & undecided[s.node]
+            lo, hi = s.lo[sel], s.hi[sel]
+            gl, gh = glo[sel], ghi[sel]
+            collapse(lo, hi, gl, gh, POSE)
+            cw = contributions(lo, hi, gl, gh, POSE)
+            cx = np.maximum(contributions(lo, hi, gl, gh, DESIGN), 0.0).sum(axis=1)
+            ps = (cw.max(axis=1, initial=-np.inf) > cx) & (counts[s.node[sel]] < cap)
+            wants_pose |= np.bincount(s.node[sel][ps], minlength=N) > 0
+            splits.append((sel, lo, hi, gl, gh, cw, ps))
+        tiny = undecided & ~wants_pose & (widths <= small_side)
+        if tiny.any():
+            small.append(nodes[tiny])
+            stats.small += int(tiny.sum())
+            decided += area(nodes[tiny])
+        split_node = undecided & ~wants_pose & ~tiny
+        wants_pose &= undecided & ~tiny
+        new_nodes = None
+        for s, (sel, lo, hi, gl, gh, cw, ps) in zip(sets, splits, strict=True):
+            nd = s.node[sel]
+            step = advance(
+                nodes, s.tg[sel], lo, hi, gl, gh, cw, nd, ps, wants_pose, split_node
+            )
+            s.tg, s.lo, s.hi, s.node = step.tg, step.lo, step.hi, step.node
+            new_nodes = step
+        if new_nodes is None:  # pragma: no cover - there is always one item set
+            break
+        staying, split = new_nodes.staying, new_nodes.split
+        F = np.concatenate([F[staying], np.repeat(F[split], 2, axis=0)])
+        closed = np.concatenate([closed[staying], np.repeat(closed[split], 2, axis=0)])
+        nodes = new_nodes.nodes
+        report(min(1.0, decided / total), f"{len(nodes)} boxes open")
+    cat = np.concatenate
+    graphs = _Graph(
+        cat(g_boxes) if g_boxes else np.zeros((0, 4)),
+        cat(g_axis) if g_axis else np.zeros(0, np.int64),
+        cat(g_inc) if g_inc else np.zeros(0, bool),
+        cat(g_lines) if g_lines else np.zeros(0, np.int64),
+    )
+    return (
+        cat(inner) if inner else np.zeros((0, 4)),
+        graphs,
+        cat(small) if small else np.zeros((0, 4)),
+    )
+
+
+# --- the curves -------------------------------------------------------------------
+
+
+def _roots(
+    slack: Callable[[Array, Array], Array],
+    a: Array,
+    b: Array,
+    t: Array,
+    axis: NDArray[np.int64],
+    inc: NDArray[np.bool_],
+    accuracy: float,
+    stats: ContourStats,
+) -> Array:
+    """On each line (coordinate ``axis`` from ``a`` to ``b``, the other one ``t``), the
+    end of the feasible part: the root of the monotone slack, or an end.
+
+    For an increasing slack the feasible part is ``[a, root]`` (``root = a``: none;
+    ``b``: all); for a decreasing one ``[root, b]``.  Bisection to ``accuracy``.
+    """
+
+    def at(x: Array, sel: NDArray[np.intp]) -> Array:
+        R1 = np.where(axis[sel] == 0, x, t[sel])
+        r1 = np.where(axis[sel] == 0, t[sel], x)
+        stats.slack_points += len(sel)
+        return slack(R1, r1)
+
+    every = np.arange(len(a))
+    fa = at(a, every)
+    fb = at(b, every)
+    # Increasing: f(a) >= 0 means nothing feasible (root a); f(b) <= 0 all (root b).
+    root = np.where(inc, np.where(fa >= 0, a, b), np.where(fb >= 0, b, a))
+    sign_change = np.where(inc, (fa < 0) & (fb > 0), (fa > 0) & (fb < 0))
+    lo, hi = a.copy(), b.copy()
+    act = np.flatnonzero(sign_change)
+    while len(act):
+        mid = 0.5 * (lo[act] + hi[act])
+        fm = at(mid, act)
+        # the root is above mid where (increasing and f(mid) < 0) or (decreasing, > 0)
+        above = np.where(inc[act], fm < 0, fm > 0)
+        lo[act] = np.where(above, mid, lo[act])
+        hi[act] = np.where(above, hi[act], mid)
+        act = act[(hi[act] - lo[act]) > accuracy]
+    root = np.where(sign_change, 0.5 * (lo + hi), root)
+    return root
+
+
+def _graph_polygons(
+    g: _Graph,
+    slack: Callable[[Array, Array], Array],
+    tol: float,
+    stats: ContourStats,
+) -> list[BaseGeometry]:
+    """The feasible polygon of every graph box (empty ones left out)."""
+    if not len(g.boxes):
+        return []
+    counts = g.lines + 1  # sample lines per box, both edges included
+    owner = np.repeat(np.arange(len(g.boxes)), counts)
+    k = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
+    frac = k / np.repeat(g.lines, counts)
+    b = g.boxes[owner]
+    ax = g.axis[owner]
+    o = 1 - ax
+    lo_o = np.where(o == 0, b[:, 0], b[:, 1])
+    hi_o = np.where(o == 0, b[:, 2], b[:, 3])
+    t = np.where(frac >= 1.0, hi_o, lo_o + frac * (hi_o - lo_o))
+    a = np.where(ax == 0, b[:, 0], b[:, 1])
+    bb = np.where(ax == 0, b[:, 2], b[:, 3])
+    stats.lines += len(owner)
+    root = _roots(slack, a, bb, t, ax, g.increasing[owner], ROOT_SHARE * tol, stats)
+    polys: list[BaseGeometry] = []
+    starts = np.cumsum(counts) - counts
+    for i in range(len(g.boxes)):
+        s = slice(starts[i], starts[i] + counts[i])
+        r, tt = root[s], t[s]
+        if g.increasing[i]:
+            if np.all(r <= a[s]):
+                continue
+            far = np.full_like(r, a[starts[i]])
+        else:
+            if np.all(r >= bb[s]):
+                continue
+            far = np.full_like(r, bb[starts[i]])
+        # The ring: along the roots, back along the far edge.
+        u = np.concatenate([r, far[::-1]])
+        v = np.concatenate([tt, tt[::-1]])
+        xy = np.column_stack([u, v]) if g.axis[i] == 0 else np.column_stack([v, u])
+        poly = shapely.Polygon(xy)
+        if not poly.is_valid:
+            poly = shapely.make_valid(poly)
+        if poly.area > 0:
+            polys.append(poly)
+    return polys
+
+
+def _without_thin(region: BaseGeometry, tol: float) -> BaseGeometry:
+    """Drop parts and holes of inradius below ``tol / 4`` (they vanish under a
+    negative buffer): the promise allows it, and round-off leaves such slivers
+    where two boxes' crossings of a shared edge differ by the root accuracy."""
+    parts = []
+    for p in shapely.get_parts(region):
+        if p.geom_type != "Polygon" or p.buffer(-tol / 4).is_empty:
+            continue
+        holes = [h for h in p.interiors if not shapely.Polygon(h).buffer(-tol / 4).is_empty]
+        parts.append(shapely.Polygon(p.exterior, holes))
+    if not parts:
+        return shapely.MultiPolygon()
+    out = shapely.union_all(parts)
+    return out
+
+
+def contour_region(
+    problem: Problem,
+    key: Key,
+    tolerance: float,
+    which: Sequence[int] | None = None,
+    progress: Progress | None = None,
+    stats: ContourStats | None = None,
+) -> BaseGeometry:
+    """The correct region of plane ``key`` for the constraints ``which`` (default: all).
+
+    Parameters
+    ----------
+    problem : Problem
+    key : None or int
+        The plane (``None``: shared; else the leg number from 1).
+    tolerance : float
+        Every boundary point within it of the true boundary (plane units).
+    which : sequence of int, optional
+        Indices of the constraints (each ``leg_stroke`` or ``leg_velocity``).
+
+    Returns
+    -------
+    shapely Polygon or MultiPolygon (empty: no design is correct).
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from gough_design import demo_problem
+    >>> from gough_design.constraints.leg_stroke import LegStroke
+    >>> p = dataclasses.replace(demo_problem(), constraints=(LegStroke(max=0.3),))
+    >>> r = contour_region(p, None, 1e-4)
+    >>> r.is_valid, 0 < r.area < p.plane.area
+    (True, True)
+    """
+    which = list(range(len(problem.constraints)) if which is None else which)
+    for j in which:
+        why = supports(problem, j)
+        if why is not None:
+            raise UnsupportedError(why)
+    stats = stats if stats is not None else ContourStats()
+    report = (lambda s, t: None) if progress is None else progress
+    rectangle = shapely.box(*problem.plane.bounds)
+    if not which:
+        return rectangle
+
+    def slack(R1: Array, r1: Array) -> Array:
+        return pointwise_slack(problem, key, R1, r1, which)
+
+    with quiet():
+        inner, graphs, small = _subdivide(problem, key, which, tolerance, stats, report)
+    pieces: list[BaseGeometry] = list(shapely.box(*inner.T)) if len(inner) else []
+    pieces += _graph_polygons(graphs, slack, tolerance, stats)
+    if len(small):
+        centre_ok = slack(0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3]))
+        stats.slack_points += len(small)
+        keep = small[centre_ok <= 0]
+        pieces += list(shapely.box(*keep.T)) if len(keep) else []
+    if not pieces:
+        return shapely.MultiPolygon()
+    region = shapely.union_all(pieces)
+    region = shapely.make_valid(region.intersection(rectangle))
+    region = _without_thin(region, tolerance)
+    if progress is not None:
+        progress(1.0, "done")
+    if region.is_empty:
+        return shapely.MultiPolygon()
+    if region.geom_type == "Polygon":
+        return region
+    polys = [p for p in shapely.get_parts(region) if p.geom_type == "Polygon"]
+    return shapely.MultiPolygon(polys) if len(polys) != 1 else polys[0]
+
+
+def _finite(x: float) -> bool:
+    return math.isfinite(x)

@@ -318,6 +318,7 @@ class _Graph:
     axis: NDArray[np.int64]
     increasing: NDArray[np.bool_]
     lines: NDArray[np.int64]  #: sample lines across each box (>= 1 interval)
+    slope: Array  #: (n, 2) enclosure of d(axis coordinate) / d(other coordinate)
 
 
 def _subdivide(
@@ -343,6 +344,7 @@ def _subdivide(
     g_axis: list[NDArray[np.int64]] = []
     g_inc: list[NDArray[np.bool_]] = []
     g_lines: list[NDArray[np.int64]] = []
+    g_slope: list[Array] = []
     total = problem.plane.area
     decided = 0.0
     caps = [max(64, 4 * len(s.model.targets)) for s in sets]
@@ -435,10 +437,12 @@ def _subdivide(
         axis = np.zeros(N, np.int64)
         inc = np.zeros(N, bool)
         lines = np.zeros(N, np.int64)
+        best = np.full(N, np.inf)
+        slope = np.zeros((N, 2))
         for c in (0, 1):
             pos = hull[0, :, c] > 0
             neg = hull[1, :, c] < 0
-            mono = alive & ~empty & (pos | neg) & ~graph
+            mono = alive & (pos | neg)
             if not mono.any():
                 continue
             o = 1 - c
@@ -449,21 +453,24 @@ def _subdivide(
                 b_lo = np.where(pos, hull[0, :, o], -hull[1, :, o])
                 b_hi = np.where(pos, hull[1, :, o], -hull[0, :, o])
                 cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
-                s_lo = np.minimum(-cands.max(axis=0), 0.0)
-                s_hi = np.maximum(-cands.min(axis=0), 0.0)
+                s_lo = -cands.max(axis=0)
+                s_hi = -cands.min(axis=0)
                 width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
                 extent = nodes[:, 2 + o] - nodes[:, o]
                 need = np.ceil(width * extent / (4.0 * chord))
-            ok = mono & (need <= MAX_LINES)
+            ok = mono & (need <= MAX_LINES) & (need < best)
+            best = np.where(ok, need, best)
             graph |= ok
             axis[ok] = c
             inc[ok] = pos[ok]
             lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
+            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
         if graph.any():
             g_boxes.append(nodes[graph])
             g_axis.append(axis[graph])
             g_inc.append(inc[graph])
             g_lines.append(lines[graph])
+            g_slope.append(slope[graph])
             stats.graph += int(graph.sum())
             decided += area(nodes[graph])
         widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
@@ -508,6 +515,7 @@ def _subdivide(
         cat(g_axis) if g_axis else np.zeros(0, np.int64),
         cat(g_inc) if g_inc else np.zeros(0, bool),
         cat(g_lines) if g_lines else np.zeros(0, np.int64),
+        cat(g_slope) if g_slope else np.zeros((0, 2)),
     )
     return (
         cat(inner) if inner else np.zeros((0, 4)),
@@ -548,18 +556,81 @@ def _roots(
     # Increasing: f(a) >= 0 means nothing feasible (root a); f(b) <= 0 all (root b).
     root = np.where(inc, np.where(fa >= 0, a, b), np.where(fb >= 0, b, a))
     sign_change = np.where(inc, (fa < 0) & (fb > 0), (fa > 0) & (fb < 0))
+    # Illinois (regula falsi, the retained end's value halved when it is kept
+    # twice), with a bisection every third step: the bracket always holds the
+    # change of sign, and the loop ends when it is at most ``accuracy`` wide.
     lo, hi = a.copy(), b.copy()
+    flo, fhi = fa.copy(), fb.copy()
+    side = np.zeros(len(a), np.int8)  # which end was kept last: -1 lo, +1 hi
     act = np.flatnonzero(sign_change)
+    step = 0
     while len(act):
-        mid = 0.5 * (lo[act] + hi[act])
-        fm = at(mid, act)
-        # the root is above mid where (increasing and f(mid) < 0) or (decreasing, > 0)
-        above = np.where(inc[act], fm < 0, fm > 0)
-        lo[act] = np.where(above, mid, lo[act])
-        hi[act] = np.where(above, hi[act], mid)
+        step += 1
+        l, h, fl, fh = lo[act], hi[act], flo[act], fhi[act]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = h - fh * (h - l) / (fh - fl)
+        w = h - l
+        bad = ~np.isfinite(x) | (x <= l) | (x >= h) | (step % 6 == 0)
+        x = np.where(bad, 0.5 * (l + h), x)
+        # Two points about the estimate: once it is within 0.4 accuracy of the
+        # root, they bracket it and the loop ends for that line.
+        d = np.minimum(0.4 * accuracy, 0.25 * w)
+        xm = np.clip(x - d, l, h)
+        xp = np.clip(x + d, l, h)
+        both = at(np.concatenate([xm, xp]), np.concatenate([act, act]))
+        fm, fp = both[: len(act)], both[len(act) :]
+        up_m = np.where(inc[act], fm < 0, fm > 0)  # the change is above xm
+        up_p = np.where(inc[act], fp < 0, fp > 0)
+        kept = side[act]
+        # [lo, xm], [xm, xp] or [xp, hi]
+        nl = np.where(up_p, xp, np.where(up_m, xm, l))
+        nfl = np.where(up_p, fp, np.where(up_m, fm, fl))
+        nh = np.where(~up_m, xm, np.where(~up_p, xp, h))
+        nfh = np.where(~up_m, fm, np.where(~up_p, fp, fh))
+        moved_lo = up_m & up_p  # lo moved, hi kept
+        moved_hi = ~up_m  # hi moved, lo kept
+        nfh = np.where(moved_lo & (kept == 1), 0.5 * nfh, nfh)
+        nfl = np.where(moved_hi & (kept == -1), 0.5 * nfl, nfl)
+        lo[act], flo[act], hi[act], fhi[act] = nl, nfl, nh, nfh
+        side[act] = np.where(moved_lo, 1, np.where(moved_hi, -1, 0))
         act = act[(hi[act] - lo[act]) > accuracy]
     root = np.where(sign_change, 0.5 * (lo + hi), root)
     return root
+
+
+def _side_crossing(
+    slack: Callable[[Array, Array], Array],
+    c: Array,
+    t0: Array,
+    t1: Array,
+    axis: NDArray[np.int64],
+    beyond_at_t0: NDArray[np.bool_],
+    accuracy: float,
+    stats: ContourStats,
+) -> Array:
+    """Where the curve crosses the side ``coordinate axis = c`` between ``t0`` and ``t1``.
+
+    The side's points at ``t0`` (if ``beyond_at_t0``, else at ``t1``) are on the
+    side where the curve lies beyond it; the feasibility of the side's points
+    changes once between (the curve is strictly monotone): bisection on that
+    change, to ``accuracy``.
+    """
+    lo, hi = t0.copy(), t1.copy()
+    f_lo = slack(np.where(axis == 0, c, lo), np.where(axis == 0, lo, c)) <= 0
+    stats.slack_points += len(c)
+    act = np.arange(len(c))
+    while len(act):
+        mid = 0.5 * (lo[act] + hi[act])
+        R1 = np.where(axis[act] == 0, c[act], mid)
+        r1 = np.where(axis[act] == 0, mid, c[act])
+        f = slack(R1, r1) <= 0
+        stats.slack_points += len(act)
+        left = f == f_lo[act]  # the change is above mid
+        lo[act] = np.where(left, mid, lo[act])
+        hi[act] = np.where(left, hi[act], mid)
+        act = act[(hi[act] - lo[act]) > accuracy]
+    del beyond_at_t0
+    return 0.5 * (lo + hi)
 
 
 def _graph_polygons(
@@ -568,46 +639,131 @@ def _graph_polygons(
     tol: float,
     stats: ContourStats,
 ) -> list[BaseGeometry]:
-    """The feasible polygon of every graph box (empty ones left out)."""
+    """The feasible polygon of every graph box (empty ones left out).
+
+    Each box gets ``lines + 1`` sample lines across it (both edges included),
+    each carrying the root of the slack (or the end of the box it is clamped
+    to).  A chord between two samples is within ``(s_hi - s_lo) * spacing / 4
+    + root accuracy`` of the curve if the curve cannot leave the box between
+    them: both roots strictly inside, and the cones of slopes ``[s_lo, s_hi]``
+    from each one stay inside the box over the chord.  A chord failing that is
+    cut into more chords, bounded with the slopes ``[s_lo, s_hi]`` and ``0``
+    (the clamped curve's slope along the box's side), which always holds.
+    """
     if not len(g.boxes):
         return []
-    counts = g.lines + 1  # sample lines per box, both edges included
-    owner = np.repeat(np.arange(len(g.boxes)), counts)
+    chord = 0.5 * tol
+    acc = ROOT_SHARE * tol
+    n_box = len(g.boxes)
+    o_lo = np.where(g.axis == 1, g.boxes[:, 0], g.boxes[:, 1])  # the other coordinate
+    o_hi = np.where(g.axis == 1, g.boxes[:, 2], g.boxes[:, 3])
+    c_lo = np.where(g.axis == 0, g.boxes[:, 0], g.boxes[:, 1])  # the graph's coordinate
+    c_hi = np.where(g.axis == 0, g.boxes[:, 2], g.boxes[:, 3])
+
+    def solve(owner: NDArray[np.int64], t: Array) -> Array:
+        stats.lines += len(owner)
+        return _roots(
+            slack, c_lo[owner], c_hi[owner], t, g.axis[owner], g.increasing[owner], acc, stats
+        )
+
+    counts = g.lines + 1
+    owner = np.repeat(np.arange(n_box), counts)
     k = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
     frac = k / np.repeat(g.lines, counts)
-    b = g.boxes[owner]
-    ax = g.axis[owner]
-    o = 1 - ax
-    lo_o = np.where(o == 0, b[:, 0], b[:, 1])
-    hi_o = np.where(o == 0, b[:, 2], b[:, 3])
-    t = np.where(frac >= 1.0, hi_o, lo_o + frac * (hi_o - lo_o))
-    a = np.where(ax == 0, b[:, 0], b[:, 1])
-    bb = np.where(ax == 0, b[:, 2], b[:, 3])
-    stats.lines += len(owner)
-    root = _roots(slack, a, bb, t, ax, g.increasing[owner], ROOT_SHARE * tol, stats)
+    t = np.where(frac >= 1.0, o_hi[owner], o_lo[owner] + frac * (o_hi[owner] - o_lo[owner]))
+    root = solve(owner, t)
+    # Where the slope interval excludes 0 the curve is strictly monotone: it meets
+    # each side of the box (c = c_lo, c = c_hi) at most once, so the samples
+    # clamped to a side are a prefix or a suffix.  On a chord from a clamped
+    # sample to one that is not clamped to the same side, the crossing of that
+    # side is located (one sign change of the slack along the side) and added:
+    # between samples the clamped part is then exact and the rest is a graph
+    # inside the box with slopes in the interval.  Where the interval holds 0 it
+    # bounds the clamped curve's slope as it is.
+    same = owner[1:] == owner[:-1]
+    i0 = np.flatnonzero(same)
+    i1 = i0 + 1
+    b = owner[i0]
+    strict = (g.slope[b, 0] > 0) | (g.slope[b, 1] < 0)
+    at_lo = root <= c_lo[owner]
+    at_hi = root >= c_hi[owner]
+    new_owner: list[NDArray[np.int64]] = []
+    new_t: list[Array] = []
+    new_root: list[Array] = []
+    for at, side in ((at_lo, c_lo), (at_hi, c_hi)):
+        cross = strict & (at[i0] != at[i1])
+        if not cross.any():
+            continue
+        k0, k1 = i0[cross], i1[cross]
+        own = owner[k0]
+        # Along the side c = side[own], from t[k0] to t[k1]: the sample clamped to
+        # the side is where the curve is beyond it.
+        tc = _side_crossing(
+            slack, side[own], t[k0], t[k1], g.axis[own], at[k0], acc, stats
+        )
+        new_owner.append(own)
+        new_t.append(tc)
+        new_root.append(side[own])
+        stats.extra["side_crossings"] = stats.extra.get("side_crossings", 0) + len(own)
+    if new_owner:
+        owner = np.concatenate([owner, *new_owner])
+        t = np.concatenate([t, *new_t])
+        root = np.concatenate([root, *new_root])
+        order = np.lexsort((t, owner))
+        owner, t, root = owner[order], t[order], root[order]
+    # Rings: the roots in order of t, then back along the box's far side.
+    counts = np.bincount(owner, minlength=n_box)
+    first = np.cumsum(counts) - counts
+    far = np.where(g.increasing, c_lo, c_hi)
+    empty = np.where(
+        g.increasing,
+        np.maximum.reduceat(root <= far[owner], first) if len(owner) else True,
+        np.maximum.reduceat(root >= far[owner], first) if len(owner) else True,
+    )
+    # A box is empty when every root is at its far side.
+    every_far = np.minimum.reduceat(
+        np.where(g.increasing[owner], root <= far[owner], root >= far[owner]), first
+    )
+    del empty
+    keep_box = ~every_far.astype(bool)
     polys: list[BaseGeometry] = []
-    starts = np.cumsum(counts) - counts
-    for i in range(len(g.boxes)):
-        s = slice(starts[i], starts[i] + counts[i])
-        r, tt = root[s], t[s]
-        if g.increasing[i]:
-            if np.all(r <= a[s]):
-                continue
-            far = np.full_like(r, a[starts[i]])
-        else:
-            if np.all(r >= bb[s]):
-                continue
-            far = np.full_like(r, bb[starts[i]])
-        # The ring: along the roots, back along the far edge.
-        u = np.concatenate([r, far[::-1]])
-        v = np.concatenate([tt, tt[::-1]])
-        xy = np.column_stack([u, v]) if g.axis[i] == 0 else np.column_stack([v, u])
-        poly = shapely.Polygon(xy)
-        if not poly.is_valid:
-            poly = shapely.make_valid(poly)
-        if poly.area > 0:
-            polys.append(poly)
-    return polys
+    ring_c: list[Array] = []
+    ring_t: list[Array] = []
+    ring_id: list[NDArray[np.int64]] = []
+    for_box = np.flatnonzero(keep_box)
+    sel = keep_box[owner]
+    c_pts, t_pts, id_pts = root[sel], t[sel], owner[sel]
+    ring_c.append(c_pts)
+    ring_t.append(t_pts)
+    ring_id.append(id_pts)
+    # The two corners on the far side: at the last t, then at the first.
+    ring_c.append(far[for_box])
+    ring_t.append(o_hi[for_box])
+    ring_id.append(for_box)
+    ring_c.append(far[for_box])
+    ring_t.append(o_lo[for_box])
+    ring_id.append(for_box)
+    cc = np.concatenate(ring_c)
+    tt = np.concatenate(ring_t)
+    ids = np.concatenate(ring_id)
+    # Sort by box; inside a box the roots (in order), then the two corners.
+    rank = np.concatenate(
+        [np.arange(len(c_pts)), np.full(len(for_box), 1 << 40), np.full(len(for_box), 1 << 41)]
+    )
+    order = np.lexsort((rank, ids))
+    cc, tt, ids = cc[order], tt[order], ids[order]
+    ax = g.axis[ids]
+    xy = np.column_stack([np.where(ax == 0, cc, tt), np.where(ax == 0, tt, cc)])
+    if not len(ids):
+        return polys
+    _, dense = np.unique(ids, return_inverse=True)
+    rings = shapely.linearrings(xy, indices=dense)
+    out = shapely.polygons(rings)
+    valid = shapely.is_valid(out)
+    if not valid.all():
+        out[~valid] = shapely.make_valid(out[~valid])
+    out = out[shapely.area(out) > 0]
+    return list(out)
 
 
 def _without_thin(region: BaseGeometry, tol: float) -> BaseGeometry:

@@ -48,6 +48,8 @@ __all__ = [
     "correct_region",
     "design_curves",
     "feasible",
+    "contour_constraints",
+    "region_method",
     "region_of_plane",
     "resolve_tolerance",
     "sliver_width",
@@ -96,10 +98,33 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
                 raise UnsupportedError(
                     f"{where}.euler_range_deg: orientation ranges have no exact region{hint}"
                 )
+    drawn = contour_constraints(problem) if drawing else []
     for j, c in enumerate(problem.constraints, start=1):
         why = c.exact_limit(drawing)
-        if why is not None:
+        if why is not None and j - 1 not in drawn:
             raise UnsupportedError(f"constraint[{j}].{why[0]}: {why[1]}{hint}")
+
+
+def contour_constraints(problem: Problem) -> list[int]:
+    """Indices of the constraints a region draws with certified contours, not conics.
+
+    Those whose boundary is not a conic (``Constraint.exact_limit``) and that
+    the contour engine takes (:func:`gough_design.certify.contour.supports`).
+    """
+    from .certify.contour import contour_kinds, supports
+
+    return [j for j in contour_kinds(problem) if supports(problem, j) is None]
+
+
+def region_method(problem: Problem) -> str:
+    """How a region of ``problem`` is found: ``"conics"``, ``"certified contour"``, or
+    ``"conics + certified contour"`` (a mixed problem: the two intersected)."""
+    drawn = contour_constraints(problem)
+    if not drawn:
+        return "conics"
+    return "certified contour" if len(drawn) == len(problem.constraints) else (
+        "conics + certified contour"
+    )
 
 
 def plane_size(problem: Problem) -> float:
@@ -823,4 +848,13 @@ def region_of_plane(
     """
     asked = resolve_tolerance(problem, tolerance)
     tol = working_tolerance(problem, asked)
+    drawn = contour_constraints(problem)
+    if drawn:
+        # Conics for the conic kinds, certified contours for the others, intersected.
+        from .certify.contour import mixed_region
+
+        def conic(p: Problem, report: Progress | None) -> BaseGeometry:
+            return region_of(p, key, tol, partial(plane_region, promise=asked), report)
+
+        return mixed_region(problem, key, tol, drawn, conic, progress)
     return region_of(problem, key, tol, partial(plane_region, promise=asked), progress)

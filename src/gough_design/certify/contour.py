@@ -328,13 +328,14 @@ def _subdivide(
     tol: float,
     stats: ContourStats,
     report: Callable[[float, str], None],
+    bounds: tuple[float, float, float, float],
 ) -> tuple[Array, _Graph, Array]:
-    """Inner boxes, graph boxes, small (undecided) boxes of one plane."""
+    """Inner boxes, graph boxes, small (undecided) boxes of one plane's ``bounds``."""
     sets, thr = _item_sets(problem, key, which)
     n_groups = len(thr)
     two = np.zeros(n_groups, bool)
     two[1:] = True  # stroke groups have two sides; group 0 one (side 1 stays 0)
-    nodes = np.array([problem.plane.bounds], float)
+    nodes = np.array([bounds], float)
     F = np.full((1, n_groups, 2), -np.inf)
     F[:, ~two, 1] = 0.0
     closed = np.zeros((1, n_groups), bool)
@@ -345,7 +346,7 @@ def _subdivide(
     g_inc: list[NDArray[np.bool_]] = []
     g_lines: list[NDArray[np.int64]] = []
     g_slope: list[Array] = []
-    total = problem.plane.area
+    total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
     decided = 0.0
     caps = [max(64, 4 * len(s.model.targets)) for s in sets]
     small_side = 0.5 * tol
@@ -789,6 +790,7 @@ def contour_region(
     which: Sequence[int] | None = None,
     progress: Progress | None = None,
     stats: ContourStats | None = None,
+    within: tuple[float, float, float, float] | None = None,
 ) -> BaseGeometry:
     """The correct region of plane ``key`` for the constraints ``which`` (default: all).
 
@@ -801,6 +803,9 @@ def contour_region(
         Every boundary point within it of the true boundary (plane units).
     which : sequence of int, optional
         Indices of the constraints (each ``leg_stroke`` or ``leg_velocity``).
+    within : (R1_lo, r1_lo, R1_hi, r1_hi), optional
+        Only this part of the rectangle is drawn (the region outside it is
+        left out): a mixed problem's conic region's bounding box.
 
     Returns
     -------
@@ -823,7 +828,17 @@ def contour_region(
             raise UnsupportedError(why)
     stats = stats if stats is not None else ContourStats()
     report = (lambda s, t: None) if progress is None else progress
-    rectangle = shapely.box(*problem.plane.bounds)
+    bounds = problem.plane.bounds
+    if within is not None:
+        bounds = (
+            max(bounds[0], within[0]),
+            max(bounds[1], within[1]),
+            min(bounds[2], within[2]),
+            min(bounds[3], within[3]),
+        )
+        if not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
+            return shapely.MultiPolygon()
+    rectangle = shapely.box(*bounds)
     if not which:
         return rectangle
 
@@ -831,7 +846,9 @@ def contour_region(
         return pointwise_slack(problem, key, R1, r1, which)
 
     with quiet():
-        inner, graphs, small = _subdivide(problem, key, which, tolerance, stats, report)
+        inner, graphs, small = _subdivide(
+            problem, key, which, tolerance, stats, report, bounds
+        )
     pieces: list[BaseGeometry] = list(shapely.box(*inner.T)) if len(inner) else []
     pieces += _graph_polygons(graphs, slack, tolerance, stats)
     if len(small):
@@ -856,3 +873,42 @@ def contour_region(
 
 def _finite(x: float) -> bool:
     return math.isfinite(x)
+
+
+def mixed_region(
+    problem: Problem,
+    key: Key,
+    tolerance: float,
+    drawn: Sequence[int],
+    conic: Callable[[Problem, Progress | None], BaseGeometry],
+    progress: Progress | None = None,
+) -> BaseGeometry:
+    """The region of a problem some of whose constraints (``drawn``) need contours.
+
+    ``conic(problem, progress)`` draws the region of a problem of conic kinds
+    only (the exact engine); the contour engine draws the others, over the
+    bounding box of the conic region (the plane if there is no conic kind),
+    and the two are intersected.  Both keep their promise, so the
+    intersection does: its boundary lies on one of the two boundaries.
+    """
+    from ..progress import part
+
+    rest = tuple(c for j, c in enumerate(problem.constraints) if j not in set(drawn))
+    region: BaseGeometry = shapely.box(*problem.plane.bounds)
+    first = None if progress is None else part(progress, 0, 2)
+    second = None if progress is None else part(progress, 1, 2)
+    if rest:
+        region = conic(dataclasses.replace(problem, constraints=rest), first)
+        if region.is_empty:
+            return shapely.MultiPolygon()
+    contour = contour_region(problem, key, tolerance, list(drawn), second, within=region.bounds)
+    out = shapely.make_valid(region.intersection(contour))
+    polys = [p for p in shapely.get_parts(out) if p.geom_type == "Polygon" and p.area > 0]
+    if progress is not None:
+        progress(1.0, "done")
+    if not polys:
+        return shapely.MultiPolygon()
+    merged = shapely.union_all(polys) if len(polys) > 1 else polys[0]
+    if merged.geom_type == "Polygon":
+        return merged
+    return shapely.MultiPolygon([p for p in shapely.get_parts(merged) if p.geom_type == "Polygon"])

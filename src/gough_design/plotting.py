@@ -41,7 +41,7 @@ from .constraints import Constraint
 from .output import significant
 from .problem import Problem
 from .progress import Progress
-from .region import correct_region, design_curves
+from .region import contour_constraints, correct_region, design_curves
 from .vocabulary import BoxClass, Side
 
 __all__ = [
@@ -460,8 +460,14 @@ def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> l
             correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance),
         )
         for j, c in enumerate(problem.constraints)
-        if c.exact_limit(True) is None  # a pointwise-only kind (leg_stroke) has no outline
+        # a kind with neither conics nor a certified contour has no outline
+        if c.exact_limit(True) is None or _contoured(problem, j)
     ]
+
+
+def _contoured(problem: Problem, j: int) -> bool:
+    """Whether constraint ``j`` is drawn with certified contours (it then has an outline)."""
+    return j in contour_constraints(problem)
 
 
 #: The dimension of each kind's bounds: a length, or a speed (a length per second).

@@ -183,8 +183,13 @@ def working_tolerance(problem: Problem, tolerance: float) -> float:
 def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
     """Distinct conics whose union holds the boundary of the legs' region."""
     legs = list(legs)
+    drawn = contour_constraints(problem)  # no conics: certified contours
     curves = [
-        Q for c in problem.constraints for group in c.carriers(problem, legs) for Q, _ in group
+        Q
+        for j, c in enumerate(problem.constraints)
+        if j not in drawn
+        for group in c.carriers(problem, legs)
+        for Q, _ in group
     ]
     return list(distinct(curves)[0])
 

@@ -122,8 +122,8 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
         rest.append(own)
     sign = 1.0 if which is Side.MAX else -1.0
 
-    target = WorstCase(c, problem)
-    checks = [WorstCase(d, problem) for d in rest]
+    target = _Worst(c, problem)
+    checks = [_Worst(d, problem) for d in rest]
     legs_all = problem.robot.legs
     # The confirming regions keep correct_region's promise (its tolerance
     # checks, drawing and working set), at the finest tolerance it honours
@@ -185,6 +185,35 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
         "design": design,
         "confirmed": bool(confirmed),
     }
+
+
+class _Worst:
+    """A constraint's exact worst values: :class:`WorstCase`'s closed forms for the conic
+    kinds, :func:`~gough_design.certify.contour.worst_values` for the kinds a region
+    draws with certified contours (``leg_stroke``, rotating twists)."""
+
+    def __init__(self, c: Constraint, problem: Problem) -> None:
+        self.c, self.problem = c, problem
+        self.contour = c.exact_limit(True) is not None
+        self.fast = None if self.contour else WorstCase(c, problem)
+
+    def values(self, R1: Array, r1: Array) -> Array:
+        if self.fast is not None:
+            return self.fast.values(R1, r1)
+        from .certify.contour import worst_values
+
+        return worst_values(self.c, self.problem, R1, r1)
+
+    def lengths(self, R1: Array, r1: Array) -> tuple[Array, Array]:
+        assert self.fast is not None
+        return self.fast.lengths(R1, r1)
+
+    def ratios(self, R1: Array, r1: Array) -> Array:
+        if self.fast is not None:
+            return self.fast.ratios(R1, r1)
+        bounds = np.array([self.c.bound(leg) for leg in range(self.problem.robot.legs)])  # type: ignore[attr-defined]
+        out: Array = self.values(R1, r1) / bounds[None]
+        return out
 
 
 def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:

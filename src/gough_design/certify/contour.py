@@ -912,3 +912,20 @@ def mixed_region(
     if merged.geom_type == "Polygon":
         return merged
     return shapely.MultiPolygon([p for p in shapely.get_parts(merged) if p.geom_type == "Polygon"])
+
+
+def worst_values(c: Any, problem: Problem, R1: Array, r1: Array) -> Array:
+    """Per design and leg (N, legs): the exact worst value of a contour kind.
+
+    The largest stroke (``leg_stroke``) or leg speed, twists included
+    (``leg_velocity``); ``R1``, ``r1`` are (N, legs), one column per leg.
+    What ``tightest`` minimises and how it judges the other constraints.
+    """
+    R1 = np.asarray(R1, float)
+    r1 = np.asarray(r1, float)
+    legs = problem.robot.legs
+    out = np.empty((len(R1), legs))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for leg in range(legs):
+            out[:, leg] = _SLACK[c.kind](c, problem, leg, R1[:, leg], r1[:, leg]) + c.bound(leg)
+    return out

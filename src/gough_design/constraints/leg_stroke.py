@@ -263,6 +263,13 @@ class LegStroke(Constraint):
             "strokes": strokes,
         }
 
+    # --- tightest ---
+
+    tight_sides = ("max",)
+
+    def with_bound(self, side: str, t: float) -> LegStroke:
+        return dataclasses.replace(self, max=np.array([t]))
+
     # --- the certified engine ---
 
     def certified_rows(self, rows: Rows) -> None:

@@ -324,6 +324,12 @@ class LegVelocity(Constraint):
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         R1, r1 = as_points(R1, r1)
+        if len(self.rotating_twists):
+            # The closed forms of a translation with one direction per design
+            # (certify.contour, which draws the region of such a constraint).
+            from ..certify.contour import _velocity_slack
+
+            return np.asarray(_velocity_slack(self, problem, leg, R1, r1) <= 0, dtype=bool)
         V = self.translations
         speed = np.linalg.norm(V, axis=1)
         fast = speed > self.bound(leg)  # the others never bind: |leg speed| <= |V|

@@ -32,7 +32,7 @@ from shapely.geometry.polygon import orient
 
 from .errors import OutputError
 from .problem import Problem
-from .region import resolve_tolerance
+from .region import region_method, resolve_tolerance
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -126,7 +126,9 @@ def region_feature_collection(
         counter-clockwise and holes clockwise.  Properties: ``leg`` (``None``
         for a shared plane, else the leg number), ``area``, ``parts`` (number
         of polygons), ``holes``, ``tolerance``, ``R1`` and ``r1`` (the
-        rectangle's ranges), ``title``.
+        rectangle's ranges), ``title``, ``method`` (``"conics"``, ``"certified
+        contour"``, or ``"conics + certified contour"`` for a problem with both
+        kinds: the two regions intersected).
 
     Examples
     --------
@@ -147,6 +149,7 @@ def region_feature_collection(
     ({'type': 'MultiPolygon', 'coordinates': []}, 0.0)
     """
     tol = resolve_tolerance(problem, tolerance)
+    method = region_method(problem)
     features = []
     for key, region in regions.items():
         geometry = region_geometry(region)
@@ -162,6 +165,7 @@ def region_feature_collection(
             "R1": list(problem.plane.R1),
             "r1": list(problem.plane.r1),
             "title": problem.title,
+            "method": method,
         }
         features.append({"type": "Feature", "geometry": geometry, "properties": properties})
     return {"type": "FeatureCollection", "features": features}

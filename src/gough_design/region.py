@@ -122,8 +122,10 @@ def region_method(problem: Problem) -> str:
     drawn = contour_constraints(problem)
     if not drawn:
         return "conics"
-    return "certified contour" if len(drawn) == len(problem.constraints) else (
-        "conics + certified contour"
+    return (
+        "certified contour"
+        if len(drawn) == len(problem.constraints)
+        else ("conics + certified contour")
     )
 
 

@@ -37,7 +37,6 @@ parts and holes of inradius below the tolerance removed.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -106,7 +105,7 @@ def supports(problem: Problem, j: int) -> str | None:
         return f"constraint[{j + 1}].kind: {c.kind!r} has no certified contour yet"
     for name, items in (("segment", problem.segments), ("box", problem.boxes)):
         for k, piece in enumerate(items, start=1):
-            if piece.euler_range_deg is not None:
+            if getattr(piece, "euler_range_deg", None) is not None:
                 return f"{name}[{k}].euler_range_deg: orientation ranges have no contour yet"
     return None
 
@@ -122,7 +121,9 @@ def _stroke_slack(c: Any, problem: Problem, leg: int, R1: Array, r1: Array) -> A
     return out
 
 
-def _rays_hit(origin: Array, a: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+def _rays_hit(
+    origin: Array, a: Array, lo: Array, hi: Array
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """``kinematics.rays_meet_box`` with one direction per origin (both ``(N, 3)``)."""
     tlo = np.full(origin.shape[:-1], -np.inf)
     thi = np.full(origin.shape[:-1], np.inf)
@@ -295,7 +296,8 @@ def _no_item_left(
         with np.errstate(invalid="ignore"):
             reach = (up(vh + U[nd, g, 1 - sd]) >= thr[g]) & ~closed[nd, g]
         reaching += np.bincount(nd[reach], minlength=N)
-    return reaching == 0
+    out: NDArray[np.bool_] = reaching == 0
+    return out
 
 
 def _max_at(n: int, idx: NDArray[np.int64], values: Array, init: float) -> Array:
@@ -433,7 +435,6 @@ def _subdivide(
         for c in (0, 1):
             hull[0, :, c] = np.where(live, sum_lo[..., c], np.inf).min(axis=1)
             hull[1, :, c] = np.where(live, sum_hi[..., c], -np.inf).max(axis=1)
-        empty = np.zeros(N, bool)
         graph = np.zeros(N, bool)
         axis = np.zeros(N, np.int64)
         inc = np.zeros(N, bool)
@@ -478,7 +479,9 @@ def _subdivide(
         undecided = alive & ~graph
         wants_pose = np.zeros(N, bool)
         splits = []
-        for s, keep, (_vh, glo, ghi, _g, _sd, _flat), cap in zip(sets, kept, evs, caps, strict=True):
+        for s, keep, (_vh, glo, ghi, _g, _sd, _flat), cap in zip(
+            sets, kept, evs, caps, strict=True
+        ):
             sel = keep & undecided[s.node]
             lo, hi = s.lo[sel], s.hi[sel]
             gl, gh = glo[sel], ghi[sel]
@@ -498,9 +501,7 @@ def _subdivide(
         new_nodes = None
         for s, (sel, lo, hi, gl, gh, cw, ps) in zip(sets, splits, strict=True):
             nd = s.node[sel]
-            step = advance(
-                nodes, s.tg[sel], lo, hi, gl, gh, cw, nd, ps, wants_pose, split_node
-            )
+            step = advance(nodes, s.tg[sel], lo, hi, gl, gh, cw, nd, ps, wants_pose, split_node)
             s.tg, s.lo, s.hi, s.node = step.tg, step.lo, step.hi, step.node
             new_nodes = step
         if new_nodes is None:  # pragma: no cover - there is always one item set
@@ -653,7 +654,6 @@ def _graph_polygons(
     """
     if not len(g.boxes):
         return []
-    chord = 0.5 * tol
     acc = ROOT_SHARE * tol
     n_box = len(g.boxes)
     o_lo = np.where(g.axis == 1, g.boxes[:, 0], g.boxes[:, 1])  # the other coordinate
@@ -699,9 +699,7 @@ def _graph_polygons(
         own = owner[k0]
         # Along the side c = side[own], from t[k0] to t[k1]: the sample clamped to
         # the side is where the curve is beyond it.
-        tc = _side_crossing(
-            slack, side[own], t[k0], t[k1], g.axis[own], at[k0], acc, stats
-        )
+        tc = _side_crossing(slack, side[own], t[k0], t[k1], g.axis[own], at[k0], acc, stats)
         new_owner.append(own)
         new_t.append(tc)
         new_root.append(side[own])
@@ -716,16 +714,10 @@ def _graph_polygons(
     counts = np.bincount(owner, minlength=n_box)
     first = np.cumsum(counts) - counts
     far = np.where(g.increasing, c_lo, c_hi)
-    empty = np.where(
-        g.increasing,
-        np.maximum.reduceat(root <= far[owner], first) if len(owner) else True,
-        np.maximum.reduceat(root >= far[owner], first) if len(owner) else True,
-    )
     # A box is empty when every root is at its far side.
     every_far = np.minimum.reduceat(
         np.where(g.increasing[owner], root <= far[owner], root >= far[owner]), first
     )
-    del empty
     keep_box = ~every_far.astype(bool)
     polys: list[BaseGeometry] = []
     ring_c: list[Array] = []
@@ -846,9 +838,7 @@ def contour_region(
         return pointwise_slack(problem, key, R1, r1, which)
 
     with quiet():
-        inner, graphs, small = _subdivide(
-            problem, key, which, tolerance, stats, report, bounds
-        )
+        inner, graphs, small = _subdivide(problem, key, which, tolerance, stats, report, bounds)
     pieces: list[BaseGeometry] = list(shapely.box(*inner.T)) if len(inner) else []
     pieces += _graph_polygons(graphs, slack, tolerance, stats)
     if len(small):
@@ -869,10 +859,6 @@ def contour_region(
         return region
     polys = [p for p in shapely.get_parts(region) if p.geom_type == "Polygon"]
     return shapely.MultiPolygon(polys) if len(polys) != 1 else polys[0]
-
-
-def _finite(x: float) -> bool:
-    return math.isfinite(x)
 
 
 def mixed_region(

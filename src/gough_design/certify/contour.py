@@ -50,7 +50,7 @@ from ..errors import UnsupportedError
 from ..problem import Problem, RobotKind
 from ..progress import Progress
 from .bnb import collapse, contributions
-from .intervals import down, up
+from .intervals import Interval, down, up
 from .models import Model, quiet
 from .pave import DESIGN, POSE, _evaluate, advance
 
@@ -273,6 +273,54 @@ def _item_sets(problem: Problem, key: Key, which: Sequence[int]) -> tuple[list[_
     return sets, np.array(thr)
 
 
+def _shifted(
+    ev: Any, lo: Array, hi: Array, sigma: Array, g: Array, c: Array
+) -> tuple[Array, Array, Array, Array]:
+    """An item's bounds for ``phi = f - sigma h(d)``, ``h(d) = g . (d - c)``.
+
+    A stroke group's value is ``sup phi_+ + sup phi_- - s`` whatever ``h``
+    (``phi_+ = rho - h``, ``phi_- = -rho + h``: the shift cancels), and with
+    ``g`` near the common design gradient of the longest and the shortest leg
+    the sum's enclosure loses the design's common effect on both (as in
+    ``LegStroke.refine_paving``).  Returns ``hi`` (over the box: the natural
+    bound plus the shift's range, or the centered form with the shifted
+    gradient, the lower), ``lo_c`` (at the pose box's centre, for every design
+    of the box) and the gradient's enclosure (N, 8) with the design columns
+    shifted, all rounded outward.  ``sigma = 0`` or ``g = 0``: no shift.
+    """
+    m = ev.mid
+    dg_lo = down(ev.grad_lo[:, :2] - sigma[:, None] * g)
+    dg_hi = up(ev.grad_hi[:, :2] - sigma[:, None] * g)
+    # -sigma g . (m_d - c), enclosed
+    at_mid = Interval(np.zeros(len(m)))
+    shift_rng = Interval(np.zeros(len(m)))
+    for j in (0, 1):
+        coef = Interval(-sigma * g[:, j])
+        at_mid = at_mid + coef * Interval(down(m[:, j] - c[:, j]), up(m[:, j] - c[:, j]))
+        shift_rng = shift_rng + coef * Interval(down(lo[:, j] - c[:, j]), up(hi[:, j] - c[:, j]))
+    design = Interval(np.zeros(len(m)))
+    for j in (0, 1):
+        design = design + Interval(dg_lo[:, j], dg_hi[:, j]) * Interval(
+            down(lo[:, j] - m[:, j]), up(hi[:, j] - m[:, j])
+        )
+    pose = Interval(np.zeros(len(m)))
+    for j in range(2, lo.shape[1]):
+        if np.any(lo[:, j] < hi[:, j]):
+            pose = pose + Interval(ev.grad_lo[:, j], ev.grad_hi[:, j]) * Interval(
+                down(lo[:, j] - m[:, j]), up(hi[:, j] - m[:, j])
+            )
+    base = Interval(ev.mid_lo, ev.mid_hi) + at_mid
+    centred = base + design + pose
+    natural = up(ev.hi + shift_rng.hi)
+    hi_out = np.minimum(np.where(np.isnan(centred.hi), np.inf, centred.hi), natural)
+    lo_c = base + design
+    lo_out = np.where(np.isnan(lo_c.lo), -np.inf, lo_c.lo)
+    glo = ev.grad_lo.copy()
+    ghi = ev.grad_hi.copy()
+    glo[:, :2], ghi[:, :2] = dg_lo, dg_hi
+    return hi_out, lo_out, glo, ghi
+
+
 def _no_item_left(
     sets: list[_ItemSet],
     evs: list[Any],
@@ -340,6 +388,8 @@ def _subdivide(
     nodes = np.array([bounds], float)
     F = np.full((1, n_groups, 2), -np.inf)
     F[:, ~two, 1] = 0.0
+    shift_g = np.zeros((1, n_groups, 2))  # h(d) = g . (d - c) per node and group
+    shift_c = np.zeros((1, n_groups, 2))
     closed = np.zeros((1, n_groups), bool)
     inner: list[Array] = []
     small: list[Array] = []
@@ -369,14 +419,43 @@ def _subdivide(
         U = F.copy()
         G = np.full((N, n_groups, 2), -np.inf)
         G[:, ~two, 1] = 0.0
+        raws = []
         for s in sets:
             s.lo[:, 0], s.hi[:, 0] = nodes[s.node, 0], nodes[s.node, 2]
             s.lo[:, 1], s.hi[:, 1] = nodes[s.node, 1], nodes[s.node, 3]
-            ev_hi, out_lo, glo, ghi, _ = _evaluate(s.model, s.tg, s.lo, s.hi)
+            ev = s.model.evaluate(s.tg, s.lo, s.hi)
             stats.evaluations += len(s.tg)
-            vh = up(ev_hi - s.shift[s.tg])
-            vl = down(out_lo - s.shift[s.tg])
+            raws.append(ev)
+        # The shift of each stroke group (see _shifted): set anew where nothing was
+        # dropped yet (F = -inf on both sides), else kept (F was bounded with it).
+        fresh = np.all(F == -np.inf, axis=2) & two[None, :]
+        if fresh.any():
+            best = np.full((N, n_groups, 2), -np.inf)
+            pick = np.zeros((N, n_groups, 2, 2))
+            for s, ev in zip(sets, raws, strict=True):
+                g, sd = s.group[s.tg], s.side[s.tg]
+                flat = (s.node * n_groups + g) * 2 + sd
+                top = _max_at(N * n_groups * 2, flat, ev.mid_lo, -np.inf)
+                at_top = ev.mid_lo >= top[flat]
+                gm = 0.5 * (ev.grad_lo[:, :2] + ev.grad_hi[:, :2])
+                for c in (0, 1):
+                    pick.reshape(-1, 2)[flat[at_top], c] = gm[at_top, c]
+                best = np.maximum(best, top.reshape(best.shape))
+            ok = np.isfinite(best).all(axis=2) & fresh
+            vec = 0.5 * (pick[:, :, 0, :] - pick[:, :, 1, :])
+            shift_g = np.where(ok[..., None], vec, shift_g)
+            centre = np.stack(
+                [0.5 * (nodes[:, 0] + nodes[:, 2]), 0.5 * (nodes[:, 1] + nodes[:, 3])], 1
+            )
+            shift_c = np.where(ok[..., None], centre[:, None, :], shift_c)
+        for s, ev in zip(sets, raws, strict=True):
             g, sd = s.group[s.tg], s.side[s.tg]
+            sigma = np.where(sd == 0, 1.0, -1.0)
+            vh, vl, glo, ghi = _shifted(
+                ev, s.lo, s.hi, sigma, shift_g[s.node, g], shift_c[s.node, g]
+            )
+            vh = up(vh - s.shift[s.tg])
+            vl = down(vl - s.shift[s.tg])
             flat = (s.node * n_groups + g) * 2 + sd
             U = np.maximum(U, _max_at(N * n_groups * 2, flat, vh, -np.inf).reshape(U.shape))
             G = np.maximum(G, _max_at(N * n_groups * 2, flat, vl, -np.inf).reshape(G.shape))
@@ -508,6 +587,8 @@ def _subdivide(
             break
         staying, split = new_nodes.staying, new_nodes.split
         F = np.concatenate([F[staying], np.repeat(F[split], 2, axis=0)])
+        shift_g = np.concatenate([shift_g[staying], np.repeat(shift_g[split], 2, axis=0)])
+        shift_c = np.concatenate([shift_c[staying], np.repeat(shift_c[split], 2, axis=0)])
         closed = np.concatenate([closed[staying], np.repeat(closed[split], 2, axis=0)])
         nodes = new_nodes.nodes
         report(min(1.0, decided / total), f"{len(nodes)} boxes open")

@@ -52,7 +52,7 @@ from ..progress import Progress
 from .bnb import collapse, contributions
 from .intervals import Interval, down, up
 from .models import Model, quiet
-from .pave import DESIGN, POSE, _evaluate, advance
+from .pave import DESIGN, POSE, advance
 
 __all__ = [
     "ContourStats",
@@ -518,7 +518,7 @@ def _subdivide(
         axis = np.zeros(N, np.int64)
         inc = np.zeros(N, bool)
         lines = np.zeros(N, np.int64)
-        best = np.full(N, np.inf)
+        fewest = np.full(N, np.inf)
         slope = np.zeros((N, 2))
         for c in (0, 1):
             pos = hull[0, :, c] > 0
@@ -539,8 +539,8 @@ def _subdivide(
                 width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
                 extent = nodes[:, 2 + o] - nodes[:, o]
                 need = np.ceil(width * extent / (4.0 * chord))
-            ok = mono & (need <= MAX_LINES) & (need < best)
-            best = np.where(ok, need, best)
+            ok = mono & (need <= MAX_LINES) & (need < fewest)
+            fewest = np.where(ok, need, fewest)
             graph |= ok
             axis[ok] = c
             inc[ok] = pos[ok]

@@ -198,22 +198,37 @@ _SLACK: dict[str, Callable[[Any, Problem, int, Array, Array], Array]] = {
 
 
 def pointwise_slack(
-    problem: Problem, key: Key, R1: Array, r1: Array, which: Sequence[int] | None = None
+    problem: Problem,
+    key: Key,
+    R1: Array,
+    r1: Array,
+    which: Sequence[int] | None = None,
+    legs: NDArray[np.bool_] | None = None,
 ) -> Array:
     """The exact slack at designs: the largest, over the constraints ``which`` (default:
     all) and the plane's legs, of the worst value minus its bound (``<= 0``: met).
 
-    It is what ``check`` computes (the same closed forms), as a number.
+    It is what ``check`` computes (the same closed forms), as a number.  With
+    ``legs`` (N, robot legs), each design counts only the legs marked for it
+    (the engine marks the legs whose items are left in a box: the others
+    cannot change the sign there).
     """
     R1 = np.asarray(R1, float).ravel()
     r1 = np.asarray(r1, float).ravel()
     out = np.full(R1.shape, -np.inf)
     js = range(len(problem.constraints)) if which is None else which
     with np.errstate(invalid="ignore", divide="ignore"):
-        for j in js:
-            c = problem.constraints[j]
-            for leg in problem.legs_of(key):
-                out = np.maximum(out, _SLACK[c.kind](c, problem, leg, R1, r1))
+        for leg in problem.legs_of(key):
+            sel = np.flatnonzero(legs[:, leg]) if legs is not None else None
+            if sel is not None and not len(sel):
+                continue
+            for j in js:
+                c = problem.constraints[j]
+                if sel is None:
+                    out = np.maximum(out, _SLACK[c.kind](c, problem, leg, R1, r1))
+                else:
+                    v = _SLACK[c.kind](c, problem, leg, R1[sel], r1[sel])
+                    out[sel] = np.maximum(out[sel], v)
     return out
 
 
@@ -369,6 +384,7 @@ class _Graph:
     increasing: NDArray[np.bool_]
     lines: NDArray[np.int64]  #: sample lines across each box (>= 1 interval)
     slope: Array  #: (n, 2) enclosure of d(axis coordinate) / d(other coordinate)
+    legs: NDArray[np.bool_]  #: (n, robot legs) the legs whose items are left in the box
 
 
 def _subdivide(
@@ -398,6 +414,8 @@ def _subdivide(
     g_inc: list[NDArray[np.bool_]] = []
     g_lines: list[NDArray[np.int64]] = []
     g_slope: list[Array] = []
+    g_legs: list[NDArray[np.bool_]] = []
+    n_legs = problem.robot.legs
     total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
     decided = 0.0
     caps = [max(64, 4 * len(s.model.targets)) for s in sets]
@@ -482,6 +500,7 @@ def _subdivide(
         side_lo[:, ~two, 1, :] = 0.0
         side_hi[:, ~two, 1, :] = 0.0
         counts = np.zeros(N, np.int64)
+        live_legs = np.zeros((N, n_legs), bool)
         kept: list[NDArray[np.bool_]] = []
         for s, (vh, glo, ghi, g, sd, _flat) in zip(sets, evs, strict=True):
             nd = s.node
@@ -496,6 +515,7 @@ def _subdivide(
                 fl = (nd[drop] * n_groups + g[drop]) * 2 + sd[drop]
                 F = np.maximum(F, _max_at(N * n_groups * 2, fl, vh[drop], -np.inf).reshape(F.shape))
             kept.append(keep)
+            np.logical_or.at(live_legs, (nd[keep], s.model.targets.leg[s.tg[keep]]), True)
             for c in (0, 1):
                 fl = (nd[keep] * n_groups + g[keep]) * 2 + sd[keep]
                 side_lo[..., c] = np.minimum(
@@ -552,6 +572,7 @@ def _subdivide(
             g_inc.append(inc[graph])
             g_lines.append(lines[graph])
             g_slope.append(slope[graph])
+            g_legs.append(live_legs[graph])
             stats.graph += int(graph.sum())
             decided += area(nodes[graph])
         widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
@@ -599,6 +620,7 @@ def _subdivide(
         cat(g_inc) if g_inc else np.zeros(0, bool),
         cat(g_lines) if g_lines else np.zeros(0, np.int64),
         cat(g_slope) if g_slope else np.zeros((0, 2)),
+        cat(g_legs) if g_legs else np.zeros((0, n_legs), bool),
     )
     return (
         cat(inner) if inner else np.zeros((0, 4)),
@@ -611,7 +633,8 @@ def _subdivide(
 
 
 def _roots(
-    slack: Callable[[Array, Array], Array],
+    slack: Callable[[Array, Array, NDArray[np.int64]], Array],
+    owner: NDArray[np.int64],
     a: Array,
     b: Array,
     t: Array,
@@ -631,7 +654,7 @@ def _roots(
         R1 = np.where(axis[sel] == 0, x, t[sel])
         r1 = np.where(axis[sel] == 0, t[sel], x)
         stats.slack_points += len(sel)
-        return slack(R1, r1)
+        return slack(R1, r1, owner[sel])
 
     every = np.arange(len(a))
     fa = at(a, every)
@@ -682,7 +705,8 @@ def _roots(
 
 
 def _side_crossing(
-    slack: Callable[[Array, Array], Array],
+    slack: Callable[[Array, Array, NDArray[np.int64]], Array],
+    owner: NDArray[np.int64],
     c: Array,
     t0: Array,
     t1: Array,
@@ -699,14 +723,14 @@ def _side_crossing(
     change, to ``accuracy``.
     """
     lo, hi = t0.copy(), t1.copy()
-    f_lo = slack(np.where(axis == 0, c, lo), np.where(axis == 0, lo, c)) <= 0
+    f_lo = slack(np.where(axis == 0, c, lo), np.where(axis == 0, lo, c), owner) <= 0
     stats.slack_points += len(c)
     act = np.arange(len(c))
     while len(act):
         mid = 0.5 * (lo[act] + hi[act])
         R1 = np.where(axis[act] == 0, c[act], mid)
         r1 = np.where(axis[act] == 0, mid, c[act])
-        f = slack(R1, r1) <= 0
+        f = slack(R1, r1, owner[act]) <= 0
         stats.slack_points += len(act)
         left = f == f_lo[act]  # the change is above mid
         lo[act] = np.where(left, mid, lo[act])
@@ -718,7 +742,7 @@ def _side_crossing(
 
 def _graph_polygons(
     g: _Graph,
-    slack: Callable[[Array, Array], Array],
+    slack: Callable[[Array, Array, NDArray[np.bool_]], Array],
     tol: float,
     stats: ContourStats,
 ) -> list[BaseGeometry]:
@@ -742,10 +766,21 @@ def _graph_polygons(
     c_lo = np.where(g.axis == 0, g.boxes[:, 0], g.boxes[:, 1])  # the graph's coordinate
     c_hi = np.where(g.axis == 0, g.boxes[:, 2], g.boxes[:, 3])
 
+    def masked(R1: Array, r1: Array, box: NDArray[np.int64]) -> Array:
+        return slack(R1, r1, g.legs[box])
+
     def solve(owner: NDArray[np.int64], t: Array) -> Array:
         stats.lines += len(owner)
         return _roots(
-            slack, c_lo[owner], c_hi[owner], t, g.axis[owner], g.increasing[owner], acc, stats
+            masked,
+            owner,
+            c_lo[owner],
+            c_hi[owner],
+            t,
+            g.axis[owner],
+            g.increasing[owner],
+            acc,
+            stats,
         )
 
     counts = g.lines + 1
@@ -780,7 +815,7 @@ def _graph_polygons(
         own = owner[k0]
         # Along the side c = side[own], from t[k0] to t[k1]: the sample clamped to
         # the side is where the curve is beyond it.
-        tc = _side_crossing(slack, side[own], t[k0], t[k1], g.axis[own], at[k0], acc, stats)
+        tc = _side_crossing(masked, own, side[own], t[k0], t[k1], g.axis[own], at[k0], acc, stats)
         new_owner.append(own)
         new_t.append(tc)
         new_root.append(side[own])
@@ -915,8 +950,8 @@ def contour_region(
     if not which:
         return rectangle
 
-    def slack(R1: Array, r1: Array) -> Array:
-        return pointwise_slack(problem, key, R1, r1, which)
+    def slack(R1: Array, r1: Array, legs: NDArray[np.bool_] | None = None) -> Array:
+        return pointwise_slack(problem, key, R1, r1, which, legs)
 
     with quiet():
         inner, graphs, small = _subdivide(problem, key, which, tolerance, stats, report, bounds)

@@ -11,6 +11,7 @@ proof of violation must be checked (:func:`_sampled`).
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,6 @@ from gough_design import (
     ProblemError,
     Robot,
     Segment,
-    UnsupportedError,
     check,
     correct_region,
     parse_problem,
@@ -232,12 +232,12 @@ def test_check_on_a_trajectory(tmp_path: Path) -> None:
         )
 
 
-# --- region and plot refuse it ----------------------------------------------------------------
+# --- region draws it with certified contours (tests/test_contour.py checks the answer) ----------
 
 
-def test_region_says_use_pave() -> None:
-    with pytest.raises(UnsupportedError, match=r"constraint\[1\]\.kind: .*pave"):
-        correct_region(_segments_problem())
+def test_region_is_a_certified_contour() -> None:
+    region = correct_region(_segments_problem(), 1e-3)[None]
+    assert region.is_valid and 0 < region.area < 4.0
 
 
 # --- verify -------------------------------------------------------------------------------------
@@ -586,30 +586,30 @@ def test_sliding_robot_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 
 @pytest.mark.parametrize("command", ["region", "plot"])
-def test_region_and_plot_refuse(
+def test_region_and_plot_take_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
 ) -> None:
     path = tmp_path / "p.toml"
     path.write_text(_TOML.format(robot_extra="", constraint="max = 0.3"))
     out = tmp_path / ("r.geojson" if command == "region" else "r.png")
-    status, _, err = run(capsys, command, path, "-o", out)
-    assert status == 2
-    assert_one_line_error(err, "constraint[1].kind", "pave")
-    assert not out.exists()
+    status, _, err = run(capsys, command, path, "-o", out, "--tolerance", "1e-3")
+    assert status == 0, err
+    assert out.exists()
+    if command == "region":
+        fc = json.loads(out.read_text())
+        assert fc["features"][0]["properties"]["method"] == "certified contour"
 
 
-@pytest.mark.parametrize("command", ["tightest"])
-def test_commands_needing_a_region_refuse(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
-) -> None:
+@pytest.mark.slow
+def test_tightest_takes_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """tightest on another constraint with a stroke beside it, and on the stroke itself."""
     path = tmp_path / "p.toml"
     text = _TOML.format(robot_extra="", constraint="max = 0.3")
     path.write_text(text + '\n[[constraint]]\nkind = "leg_length"\nmax = 2.0\n')
-    args = ["--constraint", "2"]
-    status, out, err = run(capsys, command, path, *args)
-    assert status == 2 and out == ""
-    assert_one_line_error(err, "constraint[1].kind", "pave")
-    assert not (tmp_path / "out").exists()
+    for k in ("1", "2"):
+        status, out, err = run(capsys, "tightest", path, "--constraint", k)
+        assert status == 0, err
+        assert "smallest maximum" in out
 
 
 @pytest.mark.parametrize(

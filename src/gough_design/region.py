@@ -77,11 +77,13 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
     Raises
     ------
     UnsupportedError
-        Orientation ranges, twists with an angular velocity and sliding
-        robots: their worst cases are not conics; ``gough-design verify`` and
-        ``gough-design pave`` (the certified engine) solve them.  A kind
-        says what it cannot do (``Constraint.exact_limit``); ``drawing``: a
-        region is asked for (curves needed), else only ``check``.
+        Orientation ranges and sliding robots: their worst cases are not
+        conics; ``gough-design verify`` and ``gough-design pave`` (the
+        certified engine) solve them.  A kind says what it cannot do
+        (``Constraint.exact_limit``); ``drawing``: a region is asked for
+        (curves needed), else only ``check``.  For a region, the kinds the
+        certified contours draw (:func:`contour_constraints`: ``leg_stroke``,
+        rotating twists) pass.
     """
     hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
     if problem.robot.kind is not RobotKind.GOUGH:

@@ -492,18 +492,20 @@ def test_commands_needing_a_region_refuse_rotation_rates(
     status, out, err = run(capsys, *args)
     assert status == 2
     assert out == ""
-    assert_one_line_error(err, "constraint[1].along_path", "cue.csv:3", "contour engine", "verify")
+    assert_one_line_error(err, "constraint[1].along_path", "cue.csv:3", "verify")
     assert files_in(tmp_path) == before
 
 
-def test_a_constraint_twist_is_refused_by_region_in_one_place(
+def test_a_constraint_twist_is_drawn_by_region_and_checked(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """A constraint's rotating twists: region draws them (certified contours), check takes them."""
     example = Path(__file__).parent.parent / "docs" / "examples" / "twists.toml"
-    status, _, err = run(capsys, "region", example, "-o", tmp_path / "r.geojson")
-    assert status == 2
-    assert_one_line_error(err, "constraint[1].twists", "contour engine")
     assert load_problem(example).has_rotation_rates
+    status, _, err = run(capsys, "region", example, "-o", tmp_path / "r.geojson")
+    assert status == 0, err
+    feature = json.loads((tmp_path / "r.geojson").read_text())["features"][0]
+    assert feature["properties"]["method"] == "certified contour"
     status, out, err = run(capsys, "check", example, "--R1", "1", "--r1", "0.5")
     assert status == 0, err
 
@@ -534,7 +536,7 @@ def test_plot_workspace_draws_the_orientation_along_the_path(
         capsys, "plot", "--workspace", tmp_path / "cue.toml", "-o", tmp_path / "w.png"
     )
     assert status == 2
-    assert_one_line_error(err, "--R1", "contour engine")
+    assert_one_line_error(err, "--R1", "a path that turns", "give --R1 and --r1")
     assert not (tmp_path / "w.png").exists()
 
 

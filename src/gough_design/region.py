@@ -48,6 +48,8 @@ __all__ = [
     "correct_region",
     "design_curves",
     "feasible",
+    "contour_constraints",
+    "region_method",
     "region_of_plane",
     "resolve_tolerance",
     "sliver_width",
@@ -75,11 +77,13 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
     Raises
     ------
     UnsupportedError
-        Orientation ranges, twists with an angular velocity and sliding
-        robots: their worst cases are not conics; ``gough-design verify`` and
-        ``gough-design pave`` (the certified engine) solve them.  A kind
-        says what it cannot do (``Constraint.exact_limit``); ``drawing``: a
-        region is asked for (curves needed), else only ``check``.
+        Orientation ranges and sliding robots: their worst cases are not
+        conics; ``gough-design verify`` and ``gough-design pave`` (the
+        certified engine) solve them.  A kind says what it cannot do
+        (``Constraint.exact_limit``); ``drawing``: a region is asked for
+        (curves needed), else only ``check``.  For a region, the kinds the
+        certified contours draw (:func:`contour_constraints`: ``leg_stroke``,
+        rotating twists) pass.
     """
     hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
     if problem.robot.kind is not RobotKind.GOUGH:
@@ -97,20 +101,21 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
                     f"{where}.euler_range_deg: orientation ranges have no exact region{hint}"
                 )
     if drawing:
-        require_no_rotation_rates(problem)
+        require_no_path_turns(problem)
+    drawn = contour_constraints(problem) if drawing else []
     for j, c in enumerate(problem.constraints, start=1):
         why = c.exact_limit(drawing)
-        if why is not None:
+        if why is not None and j - 1 not in drawn:
             raise UnsupportedError(f"constraint[{j}].{why[0]}: {why[1]}{hint}")
 
 
 def require_no_rotation_rates(problem: Problem) -> None:
-    """Refuse a region of a problem with rotation rates (:attr:`Problem.rotation_rate`).
+    """Refuse ``choose`` on a problem with rotation rates (:attr:`Problem.rotation_rate`).
 
-    ``region``, ``plot``, ``tightest`` and ``choose`` need the region; with a
-    twist that turns the platform its boundary is no conic, and the
-    certified contour engine that will draw it is not built yet.  ``check``
-    (exact at one design), ``verify`` and ``pave`` take these problems.
+    ``choose``'s node features (speed ratios, strokes) are pointwise closed
+    forms without the ``omega x CB`` term; rather than ignore a twist that
+    turns the platform, it refuses.  ``region``, ``check``, ``verify`` and
+    ``pave`` take a constraint's rotating twists.
 
     Raises
     ------
@@ -121,9 +126,54 @@ def require_no_rotation_rates(problem: Problem) -> None:
     if found is not None:
         key, what = found
         raise UnsupportedError(
-            f"{key}: {what}; rotation rates need the certified contour engine, "
-            "not built yet: use `gough-design verify` or `gough-design pave` for now"
+            f"{key}: {what}; choose's node features do not take rotation rates yet: "
+            "use `gough-design region`, `check`, `verify` or `pave`"
         )
+
+
+def require_no_path_turns(problem: Problem) -> None:
+    """Refuse a region of a problem whose path turns (``omega_deg_s`` under ``along_path``).
+
+    A constraint's own rotating twists are drawn by certified contours
+    (:func:`contour_constraints`); a path's twists are not yet, so ``region``,
+    ``plot`` and ``tightest`` refuse them rather than ignore them.
+
+    Raises
+    ------
+    UnsupportedError
+        Naming the constraint's key and the segment that turns.
+    """
+    for j, c in enumerate(problem.constraints, start=1):
+        found = c.path_turn(problem)
+        if found is not None:
+            raise UnsupportedError(
+                f"constraint[{j}].{found[0]}: {found[1]}; a turning path's region is not "
+                "drawn yet: use `gough-design check`, `verify` or `pave`"
+            )
+
+
+def contour_constraints(problem: Problem) -> list[int]:
+    """Indices of the constraints a region draws with certified contours, not conics.
+
+    Those whose boundary is not a conic (``Constraint.exact_limit``) and that
+    the contour engine takes (:func:`gough_design.certify.contour.supports`).
+    """
+    from .certify.contour import contour_kinds, supports
+
+    return [j for j in contour_kinds(problem) if supports(problem, j) is None]
+
+
+def region_method(problem: Problem) -> str:
+    """How a region of ``problem`` is found: ``"conics"``, ``"certified contour"``, or
+    ``"conics + certified contour"`` (a mixed problem: the two intersected)."""
+    drawn = contour_constraints(problem)
+    if not drawn:
+        return "conics"
+    return (
+        "certified contour"
+        if len(drawn) == len(problem.constraints)
+        else ("conics + certified contour")
+    )
 
 
 def plane_size(problem: Problem) -> float:
@@ -182,8 +232,13 @@ def working_tolerance(problem: Problem, tolerance: float) -> float:
 def design_curves(problem: Problem, legs: Iterable[int]) -> list[Array]:
     """Distinct conics whose union holds the boundary of the legs' region."""
     legs = list(legs)
+    drawn = contour_constraints(problem)  # no conics: certified contours
     curves = [
-        Q for c in problem.constraints for group in c.carriers(problem, legs) for Q, _ in group
+        Q
+        for j, c in enumerate(problem.constraints)
+        if j not in drawn
+        for group in c.carriers(problem, legs)
+        for Q, _ in group
     ]
     return list(distinct(curves)[0])
 
@@ -847,4 +902,13 @@ def region_of_plane(
     """
     asked = resolve_tolerance(problem, tolerance)
     tol = working_tolerance(problem, asked)
+    drawn = contour_constraints(problem)
+    if drawn:
+        # Conics for the conic kinds, certified contours for the others, intersected.
+        from .certify.contour import mixed_region
+
+        def conic(p: Problem, report: Progress | None) -> BaseGeometry:
+            return region_of(p, key, tol, partial(plane_region, promise=asked), report)
+
+        return mixed_region(problem, key, tol, drawn, conic, progress)
     return region_of(problem, key, tol, partial(plane_region, promise=asked), progress)

@@ -297,6 +297,14 @@ class Constraint(abc.ABC):
         """
         return None
 
+    def path_turn(self, problem: Problem) -> tuple[str, str] | None:
+        """A rotation rate of the path itself (segments that turn) this constraint checks.
+
+        (key, what turns), or None; a part of :meth:`rotation_rate`.  The
+        certified contours draw a constraint's own twists, not yet a path's.
+        """
+        return None
+
     # --- the exact engine --------------------------------------------------------
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:

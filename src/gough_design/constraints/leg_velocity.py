@@ -418,6 +418,9 @@ class LegVelocity(Constraint):
     def rotation_rate(self, problem: Problem) -> tuple[str, str] | None:
         if len(self.rotating_twists):
             return "twists", "a twist turns the platform"
+        return self.path_turn(problem)
+
+    def path_turn(self, problem: Problem) -> tuple[str, str] | None:
         if self.along_path:
             for k, seg in enumerate(problem.segments, start=1):
                 if seg.omega_deg_s is not None:
@@ -445,6 +448,12 @@ class LegVelocity(Constraint):
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         R1, r1 = as_points(R1, r1)
+        if len(self.rotating_twists):
+            # The closed forms of a translation with one direction per design
+            # (certify.contour, which draws the region of such a constraint).
+            from ..certify.contour import _velocity_slack
+
+            return np.asarray(_velocity_slack(self, problem, leg, R1, r1) <= 0, dtype=bool)
         V = self.translations
         speed = row_norms(V)
         fast = speed > self.bound(leg)  # the others never bind: |leg speed| <= |V|

@@ -55,6 +55,7 @@ def setup(extra: str = "dev") -> None:
     tools = {"dev": "test tools", "dev,bench": "test tools, codac for the benchmarks"}
     say(
         "installing gough-design and its dependencies (numpy, scipy, shapely, matplotlib, rtoml, "
+        "dask, pyarrow and geopandas for sweep, "
         f"{tools.get(extra, extra)}) into .venv; this takes about a minute ..."
     )
     subprocess.check_call([*pip, "-e", f".[{extra}]"], cwd=ROOT)

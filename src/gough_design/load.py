@@ -27,6 +27,7 @@ from .problem import (
     Robot,
     Segment,
 )
+from .sweep_settings import parse_sweeps
 from .tables import build as _build
 from .tables import count as _count
 from .tables import floats as _floats
@@ -42,12 +43,25 @@ from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
 __all__ = ["load_problem", "parse_problem"]
 
-_TOP = {"format", "title", "robot", "plane", "segment", "box", "constraint", "trajectory", "choose"}
+_TOP = {
+    "format",
+    "title",
+    "robot",
+    "plane",
+    "segment",
+    "box",
+    "constraint",
+    "trajectory",
+    "choose",
+    "sweep",
+}
 _ROBOT = {
     "base_angles_deg",
     "platform_angles_deg",
     "base_dirs",
     "platform_dirs",
+    "base_pairs",
+    "platform_pairs",
     "planes",
     "kind",
     "leg_length",
@@ -191,9 +205,11 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
     >>> parse_problem({"robot": {}})
     Traceback (most recent call last):
     ...
-    gough_design.errors.ProblemError: robot: give base_angles_deg or base_dirs
+    gough_design.errors.ProblemError: robot: give base_angles_deg, base_dirs or base_pairs
     """
     _keys(data, _TOP, "")
+    # [[sweep]] tables: checked here (every key a number of this document), used by `sweep`.
+    parse_sweeps(data)
     fmt = data.get("format", 1)
     if type(fmt) is not int or fmt != 1:
         raise ProblemError("format", f"unknown format {fmt!r}; only 1 exists")
@@ -262,11 +278,18 @@ def _robot(t: Mapping[str, Any]) -> Robot:
 
 
 def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
-    angles_key, dirs_key = f"{which}_angles_deg", f"{which}_dirs"
-    if angles_key in t and dirs_key in t:
-        raise ProblemError(f"{where}.{dirs_key}", f"give {angles_key} or {dirs_key}, not both")
-    if angles_key in t:
+    angles_key, dirs_key, pairs_key = f"{which}_angles_deg", f"{which}_dirs", f"{which}_pairs"
+    given = [k for k in (angles_key, dirs_key, pairs_key) if k in t]
+    if len(given) > 1:
+        raise ProblemError(
+            f"{where}.{given[-1]}",
+            f"give one of {angles_key}, {dirs_key} or {pairs_key}, not {' and '.join(given)}",
+        )
+    if pairs_key in t:
+        angles = _pairs(t[pairs_key], f"{where}.{pairs_key}")
+    elif angles_key in t:
         angles = _numbers(t[angles_key], f"{where}.{angles_key}", length=None)
+    if pairs_key in t or angles_key in t:
         return [[math.cos(math.radians(a)), math.sin(math.radians(a)), 0.0] for a in angles]
     if dirs_key in t:
         rows = _list(t[dirs_key], f"{where}.{dirs_key}")
@@ -279,7 +302,34 @@ def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
                 raise ProblemError(f"{where}.{dirs_key}[{i}]", "zero vector")
             out.append(vec)
         return out
-    raise ProblemError(where, f"give {angles_key} or {dirs_key}")
+    raise ProblemError(where, f"give {angles_key}, {dirs_key} or {pairs_key}")
+
+
+_PAIRS = {"centres_deg", "half_spacing_deg"}
+
+
+def _pairs(value: Any, key: str) -> list[float]:
+    """The joint angles of ``{centres_deg = [...], half_spacing_deg = h}``, in leg order.
+
+    Legs 2k-1 and 2k sit at ``centre_k - h`` and ``centre_k + h``.
+
+    Examples
+    --------
+    >>> _pairs({"centres_deg": [0, 120], "half_spacing_deg": 15}, "robot.base_pairs")
+    [-15.0, 15.0, 105.0, 135.0]
+    >>> _pairs({"centres_deg": [0]}, "robot.base_pairs")
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: robot.base_pairs.half_spacing_deg: missing required key
+    """
+    if not isinstance(value, dict):
+        raise ProblemError(
+            key, "expected a table such as {centres_deg = [0, 120, 240], half_spacing_deg = 15}"
+        )
+    _keys(value, _PAIRS, key)
+    centres = _numbers(_required(value, "centres_deg", key), f"{key}.centres_deg", length=None)
+    h = _number(_required(value, "half_spacing_deg", key), f"{key}.half_spacing_deg")
+    return [a for c in centres for a in (c - h, c + h)]
 
 
 def _plane(t: Mapping[str, Any]) -> DesignPlane:

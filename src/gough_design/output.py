@@ -21,9 +21,9 @@ import math
 import os
 import secrets
 import stat
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
@@ -39,6 +39,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURE_FORMATS",
+    "atomic_file",
     "atomic_write_bytes",
     "check_output_path",
     "ensure_directory",
@@ -224,6 +225,65 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
         os.replace(tmp, target)
         replaced = True
     except OSError as exc:
+        raise _cannot_write(path, exc) from None
+    finally:
+        if not replaced:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+    _fsync_directory(directory)
+
+
+@contextlib.contextmanager
+def atomic_file(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
+    """A binary file to write ``path`` piece by piece, atomically: it appears whole at the end.
+
+    :func:`atomic_write_bytes` for an answer too long to hold in memory (a
+    sweep's tables, streamed row by row): the writes go to a temporary file
+    next to ``path``, renamed over it when the ``with`` block ends without an
+    exception; on an exception (or Ctrl-C) the temporary file is removed and
+    ``path`` keeps its old content.  A device or a pipe is written in place.
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written; the message is one line naming ``path``.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     target = pathlib.Path(d, "rows.csv")
+    ...     with atomic_file(target) as f:
+    ...         _ = f.write(b"a,b\\n")
+    ...         _ = f.write(b"1,2\\n")
+    ...     print(target.read_bytes(), sorted(p.name for p in pathlib.Path(d).iterdir()))
+    b'a,b\\n1,2\\n' ['rows.csv']
+    """
+    path = Path(path)
+    try:
+        target = _write_target(path)
+        if target is None:  # a device, a pipe: written in place
+            with open(path, "wb") as device:
+                yield device
+            return
+        directory = target.parent
+        fd, tmp = _create_temporary(directory, target.name)
+    except OSError as exc:
+        raise _cannot_write(path, exc) from None
+    replaced = False
+    try:
+        with os.fdopen(fd, "wb") as f:
+            try:
+                yield f
+                f.flush()
+                os.fsync(f.fileno())
+            except OSError as exc:
+                raise _cannot_write(path, exc) from None
+        os.replace(tmp, target)
+        replaced = True
+    except OSError as exc:
+        if isinstance(exc, OutputError):
+            raise
         raise _cannot_write(path, exc) from None
     finally:
         if not replaced:

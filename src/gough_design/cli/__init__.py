@@ -10,6 +10,7 @@
     gough-design pave     PROBLEM --eps E -o paving.geojson [--all]
     gough-design tightest PROBLEM --constraint K [--bound max|min] [--json]
     gough-design choose   PROBLEM -o DIR [--nodes N] [--objective SPEC]
+    gough-design sweep    PROBLEM -o DIR [--scheduler ADDRESS] [--workers N] [--resume]
 
 Exit status: 0 on success (``check`` included, whether or not the design is
 feasible: read its ``feasible`` answer), 2 for bad input, a bad option or a
@@ -27,7 +28,8 @@ Layout
 output, tables, the exit statuses and the error handling of :func:`main`);
 one module per engine holds its commands: :mod:`~gough_design.cli.exact`
 (region, check, plot, demo), :mod:`~gough_design.cli.certified` (verify,
-pave), :mod:`~gough_design.cli.choose` (tightest, choose).  The engines never
+pave), :mod:`~gough_design.cli.choose` (tightest, choose), :mod:`~gough_design.cli.sweep`
+(sweep).  The engines never
 import the CLI (``tests/test_imports.py``).
 
 Adding a command
@@ -49,13 +51,18 @@ import argparse
 from collections.abc import Sequence
 
 from .. import __version__
-from . import certified, choose, exact
+from . import certified, choose, exact, sweep
 from .shared import PROG, Command, Parser, run
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The subcommands, in the order ``--help`` lists them.
-COMMANDS: list[Command] = [*exact.COMMANDS, *certified.COMMANDS, *choose.COMMANDS]
+COMMANDS: list[Command] = [
+    *exact.COMMANDS,
+    *certified.COMMANDS,
+    *choose.COMMANDS,
+    *sweep.COMMANDS,
+]
 
 
 def build_parser(commands: Sequence[Command] | None = None) -> argparse.ArgumentParser:

@@ -1,0 +1,162 @@
+"""The ``sweep`` command: one correct region per grid point, on dask.distributed.
+
+::
+
+    gough-design sweep PROBLEM -o DIR [--scheduler ADDRESS] [--workers N] [--resume]
+                       [--tolerance T]
+
+dask, pyarrow and geopandas are imported here, when the command runs: no
+other command's start-up pays for them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import os
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from ..errors import UsageError
+from ..output import check_output_path, significant
+from ..progress import ProgressBar
+from .shared import Command, add_output_argument, add_problem_argument, add_tolerance_argument
+
+__all__ = ["COMMANDS", "local_client"]
+
+
+def _arguments(parser: argparse.ArgumentParser) -> None:
+    add_problem_argument(parser)
+    add_output_argument(
+        parser,
+        metavar="DIR",
+        help="directory for slices.csv, slices.parquet, sweep.png, best.json "
+        "(and slices/, one file per finished grid point)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running dask scheduler (tcp://host:8786); default: a local cluster "
+        "of --workers processes on this machine",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="the local cluster's worker processes, one thread each (default: the machine's cores)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the grid points DIR/slices already holds and compute only the missing ones",
+    )
+    add_tolerance_argument(parser)
+
+
+@contextlib.contextmanager
+def local_client(workers: int) -> Iterator[Any]:
+    """A dask client of a local cluster: ``workers`` processes of one thread, on 127.0.0.1.
+
+    No dashboard (no port beyond the scheduler's and the workers'), logs
+    quiet below errors; the cluster is closed on the way out, whatever
+    happens.
+    """
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(  # type: ignore[no-untyped-call]
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    try:
+        with Client(cluster) as client:  # type: ignore[no-untyped-call]
+            yield client
+    finally:
+        cluster.close()
+
+
+@contextlib.contextmanager
+def _client(args: argparse.Namespace) -> Iterator[Any]:
+    if args.scheduler:
+        from distributed import Client
+
+        try:
+            client = Client(args.scheduler, timeout="20s")  # type: ignore[no-untyped-call]
+        except (OSError, TimeoutError) as exc:
+            raise UsageError("--scheduler", f"cannot reach {args.scheduler}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()  # type: ignore[no-untyped-call]
+        return
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    with local_client(workers) as client:
+        yield client
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        import distributed  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError as exc:
+        raise UsageError(
+            "sweep",
+            f"needs dask.distributed and pyarrow ({exc.name} is missing): "
+            "pip install 'gough-design[sweep]'",
+        ) from None
+    from ..sweep import read_sweep, run_sweep, validate
+
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise UsageError("--workers", "must be between 1 and 1024")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers", "is for the local cluster; --scheduler names another")
+    target = Path(args.output)
+    if target.exists() and not target.is_dir():
+        raise UsageError("--output", f"{target} exists and is not a directory")
+    if target.is_dir():
+        check_output_path(target / "slices.csv")
+    sweep = read_sweep(args.problem)
+    validate(sweep)  # every value of every axis, before any cluster starts
+    from .shared import headless
+
+    headless()
+    with _client(args) as client, ProgressBar("sweep") as bar:
+        summary = run_sweep(
+            sweep, target, tolerance=args.tolerance, client=client, resume=args.resume, progress=bar
+        )
+    best = summary.best
+    if best.get("index") is None:
+        print("gough-design: note: every grid point's region is empty", file=sys.stderr)
+    else:
+        values = ", ".join(f"{k} = {v}" for k, v in best["values"].items())
+        print(
+            f"best: grid point {best['index']} ({values}), margin {significant(best['margin'])}",
+            file=sys.stderr,
+        )
+    reused = f", {summary.reused} found done" if summary.reused else ""
+    print(
+        f"{summary.size} grid points ({summary.computed} computed{reused}); "
+        f"{summary.seconds:.2f} s -> {target}",
+        file=sys.stderr,
+    )
+    return 0
+
+
+#: The sweep command.
+COMMANDS: list[Command] = [
+    Command(
+        "sweep",
+        "correct regions over a grid of [[sweep]] values, on dask.distributed",
+        _arguments,
+        _run,
+        "Compute one correct region per point of the grid the problem's [[sweep]] tables "
+        "define, on a dask.distributed cluster (a local one by default), and write "
+        "slices.csv, slices.parquet, sweep.png and best.json to DIR.",
+    )
+]

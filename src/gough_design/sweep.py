@@ -1,0 +1,623 @@
+"""Sweeps: one correct region per point of a grid over numbers of the problem file.
+
+A problem file with ``[[sweep]]`` tables (:mod:`gough_design.sweep_settings`)
+names numbers of the file and the values each takes; the grid is their
+product.  Grid point ``k``'s problem is the file with those values written in,
+loaded and validated as any file (:meth:`Sweep.problem`), so its *slice* is
+exactly what ``region`` answers on that file.
+
+The engine (:func:`run_sweep`) computes the slices on a dask.distributed
+client (or, without one, in this process), streams each finished slice to
+``DIR/slices/<k>.json`` (written atomically, so a slice file is whole or
+absent), and then assembles the answers from those files, one at a time
+(:func:`assemble`): memory stays bounded whatever the grid size.  A run
+stopped midway resumes (``resume=True``) with the grid points that have no
+slice file.  A worker lost mid-run costs only its tasks: the scheduler runs
+them again, and since a slice is a file named by its grid point, a task that
+ran twice still gives one slice.
+
+The best node of a slice is the centre of the region's largest inscribed
+circle (shapely's ``maximum_inscribed_circle``, found to a thousandth of a
+percent of the rectangle's diagonal); its ``margin`` is that centre's exact
+distance to the region's boundary, the margin ``choose`` gives a node.  The
+best design of the sweep is the grid point and node of the largest margin
+(per-leg planes: a grid point's margin is the smallest over its planes).
+
+dask is imported only by :func:`run_sweep`'s caller (the ``sweep`` command),
+never by this module: no other command pays for it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from .errors import GoughDesignError, ProblemError, UsageError
+from .load import parse_problem, read_toml
+from .output import atomic_file, ensure_directory, write_json
+from .problem import Problem
+from .sweep_settings import Axis, grid_size, grid_values, parse_sweeps, write_values
+
+if TYPE_CHECKING:
+    from .progress import Progress
+
+__all__ = [
+    "Sweep",
+    "assemble",
+    "best_node",
+    "compute_slice",
+    "read_sweep",
+    "run_sweep",
+    "slice_of",
+]
+
+#: The precision of the largest inscribed circle's centre, as a share of the diagonal.
+CIRCLE_PRECISION = 1e-5
+
+
+@dataclass(frozen=True, eq=False)
+class Sweep:
+    """A problem document and its sweep axes.
+
+    Attributes
+    ----------
+    data : mapping
+        The parsed TOML document (with its ``[[sweep]]`` tables).
+    base : str
+        The folder ``[[trajectory]]`` files are relative to (the problem file's).
+    axes : tuple of Axis
+    text : str
+        The file's text (its digest names the sweep in ``DIR/sweep.json``).
+    """
+
+    data: Mapping[str, Any]
+    base: str
+    axes: tuple[Axis, ...]
+    text: str = field(default="", repr=False)
+
+    @property
+    def size(self) -> int:
+        """The number of grid points."""
+        return grid_size(self.axes)
+
+    def values(self, index: int) -> tuple[float | int, ...]:
+        """The swept values of grid point ``index``."""
+        return grid_values(self.axes, index)
+
+    def problem(self, index: int) -> Problem:
+        """Grid point ``index``'s problem: the file with its values written in, validated.
+
+        Raises
+        ------
+        ProblemError
+            Named by the file's key, prefixed with the grid point and its values.
+        """
+        values = self.values(index)
+        try:
+            return parse_problem(write_values(self.data, self.axes, values), self.base)
+        except ProblemError as exc:
+            raise ProblemError(exc.key, f"{exc.message} (at {self.describe(index)})") from None
+
+    def describe(self, index: int) -> str:
+        """``"grid point 3: robot.base_pairs.half_spacing_deg = 20"``."""
+        pairs = ", ".join(
+            f"{a.key} = {v}" for a, v in zip(self.axes, self.values(index), strict=True)
+        )
+        return f"grid point {index}: {pairs}"
+
+    def digest(self, tolerance: float | None) -> str:
+        """What names this sweep in ``DIR/sweep.json``: the file's text and the tolerance."""
+        h = hashlib.sha256(self.text.encode("utf-8"))
+        h.update(repr(tolerance).encode())
+        h.update(repr(self.base).encode())
+        return h.hexdigest()
+
+
+def read_sweep(path: str | Path) -> Sweep:
+    """Read a problem file with ``[[sweep]]`` tables; its problem is validated as written.
+
+    Raises
+    ------
+    ProblemError
+        The file is bad (as for any command), or it has no ``[[sweep]]`` table.
+    """
+    from .load import load_problem  # the file's own errors, worded as every command words them
+
+    path = Path(path)
+    load_problem(path)
+    text = path.read_text(encoding="utf-8")
+    data = read_toml(text)
+    axes = parse_sweeps(data)
+    if not axes:
+        raise ProblemError(
+            "sweep", 'no [[sweep]] table; add one, e.g. key = "constraint.1.max", values = [...]'
+        )
+    return Sweep(data, str(path.parent), axes, text)
+
+
+def validate(sweep: Sweep) -> None:
+    """Load the problem of every value of every axis, the others at their first value.
+
+    Each value is loaded once (the sum of the axes' lengths, not their
+    product), and the grid's last point too, so a value the loader refuses
+    fails here, before any cluster starts.  A refusal that only a
+    combination of values causes (``min`` > ``max`` with both swept) is
+    found when its grid point runs.
+    """
+    strides = [
+        math.prod(len(a.values) for a in sweep.axes[j + 1 :]) for j in range(len(sweep.axes))
+    ]
+    seen: set[int] = set()
+    for j, axis in enumerate(sweep.axes):
+        for k in range(len(axis.values)):
+            index = k * strides[j]  # the other axes at their first value
+            if index not in seen:
+                seen.add(index)
+                sweep.problem(index)
+    if sweep.size - 1 not in seen:
+        sweep.problem(sweep.size - 1)
+
+
+# --- one slice ---------------------------------------------------------------------------
+
+
+def best_node(region: BaseGeometry, diagonal: float) -> tuple[float, float, float] | None:
+    """``(R1, r1, margin)``: the centre of the largest inscribed circle, its distance to the
+    boundary; ``None`` for an empty region.
+
+    Examples
+    --------
+    >>> import shapely
+    >>> R1, r1, margin = best_node(shapely.box(0, 0, 2, 2).difference(shapely.box(0, 0, 1, 1)), 3)
+    >>> round(R1, 3), round(r1, 3), round(margin, 3)
+    (1.414, 1.414, 0.586)
+    """
+    if region.is_empty or region.area == 0:
+        return None
+    circle = shapely.maximum_inscribed_circle(region, CIRCLE_PRECISION * diagonal)
+    x, y = shapely.get_coordinates(circle)[0]
+    margin = float(shapely.distance(shapely.Point(x, y), region.boundary))
+    if not shapely.contains_xy(region, x, y):  # a degenerate sliver: no interior point found
+        return None
+    return float(x), float(y), margin
+
+
+def slice_of(problem: Problem, tolerance: float | None) -> list[dict[str, Any]]:
+    """The records of one grid point: one per design plane (its region as WKB, its best node)."""
+    from .region import correct_region
+
+    regions = correct_region(problem, tolerance)
+    diagonal = problem.plane.diagonal
+    rows: list[dict[str, Any]] = []
+    for key, region in regions.items():
+        node = best_node(region, diagonal)
+        rows.append(
+            {
+                "leg": key,
+                "area": float(region.area),
+                "empty": bool(region.is_empty),
+                "R1": None if node is None else node[0],
+                "r1": None if node is None else node[1],
+                "margin": None if node is None else node[2],
+                "wkb": shapely.to_wkb(region, hex=True),
+            }
+        )
+    return rows
+
+
+def compute_slice(
+    data: Mapping[str, Any],
+    base: str,
+    axes: tuple[Axis, ...],
+    index: int,
+    tolerance: float | None,
+) -> dict[str, Any]:
+    """Grid point ``index``'s slice record, as written to ``DIR/slices/<index>.json``.
+
+    This is the task a worker runs.  Bad input is returned (``"error"``), not
+    raised: the message then reaches the command whole, whatever pickling
+    does to exception types.
+    """
+    sweep = Sweep(data, base, axes)
+    started = time.perf_counter()
+    try:
+        rows = slice_of(sweep.problem(index), tolerance)
+    except GoughDesignError as exc:
+        return {"index": index, "error": str(exc)}
+    return {
+        "index": index,
+        "values": list(sweep.values(index)),
+        "planes": rows,
+        "seconds": time.perf_counter() - started,
+    }
+
+
+def _document(text: str) -> dict[str, Any]:
+    """The parsed document, on a worker (a task, so the scheduler can rebuild it if lost)."""
+    return read_toml(text)
+
+
+def _compute_on_worker(
+    data: Mapping[str, Any], base: str, axes: tuple[Axis, ...], index: int, tol: float | None
+) -> dict[str, Any]:
+    return compute_slice(data, base, axes, index, tol)
+
+
+# --- the run -----------------------------------------------------------------------------
+
+
+@dataclass
+class Summary:
+    """What a run did: grid points in all, computed now, found done, and the seconds taken."""
+
+    size: int
+    computed: int
+    reused: int
+    seconds: float
+    best: dict[str, Any] = field(default_factory=dict)  #: ``best.json``'s content
+
+
+def slice_path(directory: Path, index: int) -> Path:
+    """``DIR/slices/<index>.json``."""
+    return directory / "slices" / f"{index}.json"
+
+
+def _manifest(sweep: Sweep, tolerance: float | None) -> dict[str, Any]:
+    return {
+        "sweep": sweep.digest(tolerance),
+        "size": sweep.size,
+        "axes": [{"key": a.key, "values": list(a.values)} for a in sweep.axes],
+        "tolerance": tolerance,
+    }
+
+
+def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool) -> None:
+    """Create ``DIR/slices``; check (``resume``) or start afresh ``DIR/sweep.json``.
+
+    Raises
+    ------
+    UsageError
+        ``--resume`` on a directory holding another sweep's slices.
+    """
+    manifest = _manifest(sweep, tolerance)
+    path = directory / "sweep.json"
+    if resume and path.exists():
+        try:
+            old = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            old = None
+        if not isinstance(old, dict) or old.get("sweep") != manifest["sweep"]:
+            raise UsageError(
+                "--resume",
+                f"{directory} holds the slices of another sweep (another problem file, "
+                "sweep or --tolerance); run without --resume to start again",
+            )
+    ensure_directory(directory / "slices")
+    if not resume:
+        for old_slice in (directory / "slices").glob("*.json"):
+            old_slice.unlink()
+    write_json(manifest, path)
+
+
+def missing(directory: Path, size: int) -> Iterator[int]:
+    """The grid points without a slice file, in order."""
+    names = {p.name for p in (directory / "slices").glob("*.json")}
+    return (k for k in range(size) if f"{k}.json" not in names)
+
+
+def run_sweep(
+    sweep: Sweep,
+    directory: str | Path,
+    *,
+    tolerance: float | None = None,
+    client: Any = None,
+    resume: bool = False,
+    progress: Progress | None = None,
+    on_slice: Callable[[int], None] | None = None,
+    window: int | None = None,
+    figure: bool = True,
+) -> Summary:
+    """Compute every missing slice into ``DIR/slices``, then :func:`assemble` the answers.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    directory : path
+        Created if missing.
+    tolerance : float, optional
+        As ``region``'s.
+    client : distributed.Client, optional
+        Where the tasks run; ``None``: one after the other in this process.
+    resume : bool
+        Keep the slices already in ``DIR`` (they must be this sweep's) and
+        compute only the missing ones; else start afresh.
+    progress : callable, optional
+        ``progress(share, text)`` as each slice is written.
+    on_slice : callable, optional
+        ``on_slice(count)`` after the count-th slice of this run is written (tests).
+    window : int, optional
+        The most tasks in flight at once (memory bound); default four per
+        worker thread, at least 8.
+    figure : bool
+        Draw ``sweep.png`` (a second or more: tests leave it out).
+
+    Raises
+    ------
+    ProblemError
+        A grid point's problem is bad input (the message names it).
+    """
+    directory = Path(directory)
+    started = time.perf_counter()
+    prepare(directory, sweep, tolerance, resume)
+    todo = list(missing(directory, sweep.size))
+    reused = sweep.size - len(todo)
+    say = progress or (lambda share, text: None)
+    done = 0
+
+    def written(record: dict[str, Any]) -> None:
+        nonlocal done
+        if "error" in record:
+            raise ProblemError("", record["error"])
+        write_json(record, slice_path(directory, int(record["index"])))
+        done += 1
+        say((reused + done) / sweep.size, f"{reused + done}/{sweep.size} grid points")
+        if on_slice is not None:
+            on_slice(done)
+
+    if client is None:
+        for index in todo:
+            written(compute_slice(sweep.data, sweep.base, sweep.axes, index, tolerance))
+    else:
+        _run_distributed(client, sweep, todo, tolerance, written, window)
+    best = assemble(directory, sweep, figure=figure)
+    return Summary(sweep.size, done, reused, time.perf_counter() - started, best)
+
+
+def _run_distributed(
+    client: Any,
+    sweep: Sweep,
+    todo: Sequence[int],
+    tolerance: float | None,
+    written: Callable[[dict[str, Any]], None],
+    window: int | None,
+) -> None:
+    """Submit the grid points a window at a time; write each result as it comes.
+
+    At most ``window`` tasks are in flight, so the scheduler's and this
+    process's memory do not grow with the grid.  A task whose worker is lost
+    is the scheduler's to run again (up to ``distributed.scheduler.
+    allowed-failures`` times); one that still fails ends the run with one line
+    (an ``OSError``: a resource failure, exit status 1).
+    """
+    from distributed import as_completed
+
+    if not todo:
+        return
+    if window is None:
+        threads = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
+        window = max(8, 4 * threads)
+    # The document is a task's result, not scattered data: were every worker holding it
+    # lost, the scheduler would build it again from the task (the file's text).
+    if sweep.text:
+        document = client.submit(_document, sweep.text, pure=False)
+    else:
+        document = client.submit(json.loads, json.dumps(sweep.data), pure=False)
+    queue = iter(todo)
+    index_of: dict[str, int] = {}
+
+    def submit(k: int) -> Any:
+        # pure=False: each grid point one task (dask reruns it after a crash, not us)
+        future = client.submit(
+            _compute_on_worker, document, sweep.base, sweep.axes, k, tolerance, pure=False
+        )
+        index_of[future.key] = k
+        return future
+
+    pending = as_completed([submit(k) for k in _take(queue, window)])  # type: ignore[no-untyped-call]
+    try:
+        for future in pending:
+            k = index_of.pop(future.key)
+            try:
+                record = future.result()
+            except Exception as exc:  # KilledWorker, a lost scheduler, ...
+                raise OSError(
+                    f"the cluster could not compute {sweep.describe(k)}: "
+                    f"{type(exc).__name__}: {exc}"
+                ) from None
+            future.release()
+            written(record)
+            for k in _take(queue, 1):
+                pending.add(submit(k))  # type: ignore[no-untyped-call]
+    finally:
+        if pending.futures:
+            client.cancel(list(pending.futures))
+        document.release()
+
+
+def _take(items: Iterator[int], n: int) -> list[int]:
+    out = []
+    for _ in range(n):
+        try:
+            out.append(next(items))
+        except StopIteration:
+            break
+    return out
+
+
+# --- the answers -------------------------------------------------------------------------
+
+
+def read_slice(directory: Path, index: int) -> dict[str, Any]:
+    """Slice ``index``'s record from its file.
+
+    Raises
+    ------
+    ProblemError
+        The file is missing or not a slice (naming it).
+    """
+    path = slice_path(directory, index)
+    try:
+        record: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ProblemError(str(path), f"cannot read: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise ProblemError(str(path), f"not a slice file: {exc}") from None
+    if record.get("index") != index or "planes" not in record:
+        raise ProblemError(str(path), f"not the slice of grid point {index}")
+    return record
+
+
+def records(directory: Path, size: int) -> Iterator[dict[str, Any]]:
+    """Every slice record, in grid order, one file at a time."""
+    for index in range(size):
+        yield read_slice(directory, index)
+
+
+def _cell(x: Any) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, float):
+        return repr(x)
+    return str(x)
+
+
+#: The columns of ``slices.csv`` after the swept keys.
+COLUMNS = ("leg", "area", "empty", "R1", "r1", "margin")
+
+
+def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str, Any]:
+    """Write ``slices.csv``, ``slices.parquet``, ``best.json`` and ``sweep.png`` from the slices.
+
+    The slices are read one at a time (the figure reads only the few it
+    draws); the tables are streamed to their files.  Returns ``best.json``'s
+    content (its ``index`` is ``None`` if every region is empty).
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    keys = [a.key for a in sweep.axes]
+    header = ["index", *keys, *COLUMNS]
+    schema = pa.schema(
+        [pa.field("index", pa.int64())]
+        + [pa.field(k, pa.float64()) for k in keys]
+        + [
+            pa.field("leg", pa.int64()),
+            pa.field("area", pa.float64()),
+            pa.field("empty", pa.bool_()),
+            pa.field("R1", pa.float64()),
+            pa.field("r1", pa.float64()),
+            pa.field("margin", pa.float64()),
+            pa.field("geometry", pa.binary()),
+        ],
+        metadata={b"geo": json.dumps(_geo_metadata()).encode()},
+    )
+    best: tuple[float, int, list[dict[str, Any]]] | None = None
+    # per grid point, for the figure: its best margin and its areas' sum
+    margins = np.full(sweep.size, np.nan)
+    areas = np.zeros(sweep.size)
+    group = 1024
+    with (
+        atomic_file(directory / "slices.csv") as csv_file,
+        atomic_file(directory / "slices.parquet") as parquet_file,
+    ):
+        csv_file.write((",".join(header) + "\n").encode())
+        writer = pq.ParquetWriter(parquet_file, schema)
+        rows: dict[str, list[Any]] = {name: [] for name in schema.names}
+        for record in records(directory, sweep.size):
+            k = int(record["index"])
+            planes = record["planes"]
+            for plane in planes:
+                cells = [k, *record["values"], *(plane[c] for c in COLUMNS)]
+                csv_file.write((",".join(_cell(c) for c in cells) + "\n").encode())
+                for name, value in zip(header, cells, strict=True):
+                    rows[name].append(value)
+                rows["geometry"].append(bytes.fromhex(plane["wkb"]))
+            node_margins = [p["margin"] for p in planes]
+            areas[k] = sum(p["area"] for p in planes)
+            if all(m is not None for m in node_margins):
+                margin = min(node_margins)
+                margins[k] = margin
+                if best is None or margin > best[0]:
+                    best = (margin, k, planes)
+            if len(rows["index"]) >= group:
+                writer.write_table(pa.table(rows, schema=schema))
+                rows = {name: [] for name in schema.names}
+        if rows["index"]:
+            writer.write_table(pa.table(rows, schema=schema))
+        writer.close()
+    answer = _best(sweep, best)
+    write_json(answer, directory / "best.json")
+    if figure:
+        from .output import save_figure
+        from .sweep_plot import sweep_figure
+
+        figure_ = sweep_figure(sweep, lambda k: read_slice(directory, k), areas, margins, answer)
+        save_figure(figure_, directory / "sweep.png")
+    return answer
+
+
+def _geo_metadata() -> dict[str, Any]:
+    """GeoParquet 1.0's ``geo`` metadata: one WKB column of the design plane, no CRS."""
+    return {
+        "version": "1.0.0",
+        "primary_column": "geometry",
+        "columns": {
+            "geometry": {
+                "encoding": "WKB",
+                "geometry_types": ["Polygon", "MultiPolygon"],
+                # planar (R1, r1) coordinates, not longitudes and latitudes
+                "crs": None,
+            }
+        },
+    }
+
+
+def _best(sweep: Sweep, best: tuple[float, int, list[dict[str, Any]]] | None) -> dict[str, Any]:
+    """``best.json``: the grid point and design of the largest margin, with its check record."""
+    from .evaluate import check
+
+    if best is None:
+        return {
+            "index": None,
+            "note": "no grid point has a design meeting every constraint on every plane",
+        }
+    margin, index, planes = best
+    problem = sweep.problem(index)
+    shared = [p["leg"] for p in planes] == [None]
+    if shared:
+        R1: float | list[float] = planes[0]["R1"]
+        r1: float | list[float] = planes[0]["r1"]
+        design: Any = {"R1": R1, "r1": r1}
+    else:
+        R1 = [p["R1"] for p in planes]
+        r1 = [p["r1"] for p in planes]
+        design = [{"leg": p["leg"], "R1": p["R1"], "r1": p["r1"]} for p in planes]
+    return {
+        "index": index,
+        "values": {a.key: v for a, v in zip(sweep.axes, sweep.values(index), strict=True)},
+        "design": design,
+        "margin": margin,
+        "area": sum(p["area"] for p in planes),
+        "check": check(problem, R1, r1),
+    }
+
+
+def regions_of(directory: Path, indices: Iterable[int]) -> dict[int, list[BaseGeometry]]:
+    """The regions (one per plane) of the given grid points, from their slice files."""
+    out = {}
+    for k in indices:
+        record = read_slice(directory, k)
+        out[k] = [shapely.from_wkb(bytes.fromhex(p["wkb"])) for p in record["planes"]]
+    return out

@@ -1,0 +1,189 @@
+"""The figure of a sweep (``DIR/sweep.png``).
+
+Top: small multiples of the regions over one or two swept parameters (the
+first two with more than one value; the panels' columns are the first, their
+rows the second, at most :data:`MAX_PANELS` values each, evenly picked with
+both ends), every other parameter at the best grid point's value.  Each
+panel marks its slice's best node (a dot); the sweep's best design is a star
+in its panel.  Bottom: the area and the best margin against each swept
+parameter, the others at the best grid point's values (the curves through
+the best design).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .sweep_settings import Axis
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .sweep import Sweep
+
+__all__ = ["MAX_PANELS", "sweep_figure"]
+
+#: The most values of one parameter drawn as panels.
+MAX_PANELS = 6
+_COLOURS = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860")
+
+
+def _picked(n: int, most: int) -> list[int]:
+    """At most ``most`` of ``range(n)``, evenly spread, both ends kept.
+
+    >>> _picked(10, 4), _picked(3, 6)
+    ([0, 3, 6, 9], [0, 1, 2])
+    """
+    if n <= most:
+        return list(range(n))
+    return sorted({round(j * (n - 1) / (most - 1)) for j in range(most)})
+
+
+def _strides(axes: Sequence[Axis]) -> list[int]:
+    return [math.prod(len(a.values) for a in axes[j + 1 :]) for j in range(len(axes))]
+
+
+def _position(axes: Sequence[Axis], index: int) -> list[int]:
+    """The value positions of grid point ``index`` on each axis."""
+    out = []
+    for axis, stride in zip(axes, _strides(axes), strict=True):
+        out.append(index // stride % len(axis.values))
+    return out
+
+
+def sweep_figure(
+    sweep: Sweep,
+    read_slice: Callable[[int], Mapping[str, Any]],
+    areas: NDArray[np.float64],
+    margins: NDArray[np.float64],
+    best: Mapping[str, Any],
+) -> Figure:
+    """The figure: regions over one or two parameters, area and margin along each.
+
+    ``read_slice(k)`` gives grid point k's slice record (only the panels' are read);
+    ``areas`` and ``margins`` hold every grid point's area and best margin (NaN: empty).
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    from .plotting import region_path
+
+    axes = list(sweep.axes)
+    strides = _strides(axes)
+    centre = _position(axes, best["index"]) if best.get("index") is not None else [0] * len(axes)
+    varying = [j for j, a in enumerate(axes) if len(a.values) > 1]
+    shown = varying[:2]
+    cols_at = _picked(len(axes[shown[0]].values), MAX_PANELS) if shown else [0]
+    rows_at = _picked(len(axes[shown[1]].values), MAX_PANELS) if len(shown) > 1 else [0]
+    ncols = max(len(cols_at), len(varying), 1)
+    nrows = len(rows_at)
+    lines = 1 if varying else 0
+    # No constrained layout: with dozens of panels it took most of the figure's seconds.
+    width, height = 2.3 * ncols + 0.9, 2.4 * nrows + 2.4 * lines + 0.7
+    fig = Figure(figsize=(width, height), dpi=100)
+    grid = fig.add_gridspec(
+        nrows + lines,
+        ncols,
+        height_ratios=[1.0] * nrows + [0.9] * lines,
+        left=0.7 / width,
+        right=1 - 0.55 / width,
+        bottom=0.55 / height,
+        top=1 - 0.6 / height,
+        wspace=0.8,
+        hspace=0.55,
+    )
+    plane = sweep.problem(0).plane
+    first = None
+    for r, row_k in enumerate(rows_at):
+        for c, col_k in enumerate(cols_at):
+            pos = list(centre)
+            if shown:
+                pos[shown[0]] = col_k
+            if len(shown) > 1:
+                pos[shown[1]] = row_k
+            index = sum(p * s for p, s in zip(pos, strides, strict=True))
+            ax = fig.add_subplot(grid[r, c], sharex=first, sharey=first)
+            first = first or ax
+            record = read_slice(index)
+            import shapely
+
+            for j, plane_row in enumerate(record["planes"]):
+                region = shapely.from_wkb(bytes.fromhex(plane_row["wkb"]))
+                colour = _COLOURS[j % len(_COLOURS)]
+                if not region.is_empty:
+                    from matplotlib.patches import PathPatch
+
+                    ax.add_patch(
+                        PathPatch(
+                            region_path(region),
+                            facecolor=colour,
+                            alpha=0.45,
+                            edgecolor=colour,
+                            linewidth=0.8,
+                        )
+                    )
+                if plane_row["R1"] is not None:
+                    ax.plot(plane_row["R1"], plane_row["r1"], ".", color="black", markersize=4)
+            if index == best.get("index"):
+                for plane_row in record["planes"]:
+                    ax.plot(
+                        plane_row["R1"],
+                        plane_row["r1"],
+                        "*",
+                        color="crimson",
+                        markersize=13,
+                        markeredgecolor="black",
+                        markeredgewidth=0.6,
+                        zorder=5,
+                    )
+            if all(p["empty"] for p in record["planes"]):
+                ax.text(0.5, 0.5, "empty", transform=ax.transAxes, ha="center", fontsize=8)
+            ax.set_xlim(*plane.R1)
+            ax.set_ylim(*plane.r1)
+            ax.set_aspect("equal", adjustable="box")
+            ax.tick_params(labelsize=6)
+            ax.xaxis.set_major_locator(MaxNLocator(3))
+            ax.yaxis.set_major_locator(MaxNLocator(3))
+            title = [f"{_short(axes[j].key)} = {axes[j].values[pos[j]]:.4g}" for j in shown]
+            mark = " (best: star)" if index == best.get("index") else ""
+            text = "\n".join(title) or "the one grid point"
+            ax.set_title(text + mark, fontsize=7, color="crimson" if mark else "black")
+            if r == nrows - 1:
+                ax.set_xlabel("R1", fontsize=7)
+            if c == 0:
+                ax.set_ylabel("r1", fontsize=7)
+    for c, j in enumerate(varying):
+        ax = fig.add_subplot(grid[nrows, c])
+        xs, area, margin = [], [], []
+        for k, value in enumerate(axes[j].values):
+            pos = list(centre)
+            pos[j] = k
+            index = sum(p * s for p, s in zip(pos, strides, strict=True))
+            xs.append(float(value))
+            area.append(areas[index])
+            margin.append(margins[index])
+        ax.plot(xs, area, "o-", color=_COLOURS[0], markersize=3, label="area")
+        ax.set_ylabel("area", fontsize=7, color=_COLOURS[0])
+        ax.set_xlabel(axes[j].key, fontsize=7)
+        ax.tick_params(labelsize=6)
+        twin = ax.twinx()
+        twin.plot(xs, margin, "s--", color=_COLOURS[1], markersize=3, label="best margin")
+        twin.set_ylabel("best margin", fontsize=7, color=_COLOURS[1])
+        twin.tick_params(labelsize=6)
+        if best.get("index") is not None:
+            ax.axvline(float(axes[j].values[centre[j]]), color="crimson", linewidth=0.8)
+    others = [j for j in range(len(axes)) if j not in shown]
+    fixed = ", ".join(f"{axes[j].key} = {axes[j].values[centre[j]]:.4g}" for j in others)
+    what = f"{sweep.size} grid points" + (f"; panels at {fixed}" if fixed else "")
+    fig.suptitle(f"sweep: {what}", fontsize=8)
+    return fig
+
+
+def _short(key: str) -> str:
+    """A dotted key short enough for a panel's title (``base_pairs.half_spacing_deg``)."""
+    return key if len(key) <= 24 else ".".join(key.split(".")[-2:])

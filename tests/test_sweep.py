@@ -1,0 +1,386 @@
+"""Sweeps: ``[robot] base_pairs``, ``[[sweep]]`` tables and ``gough-design sweep``.
+
+The truth of every slice is ``region`` on a problem file written by the test
+itself (the swept values replaced in the TOML text, not through the
+engine's document), and the best node's margin is checked against a dense
+sample of the region's points and their distances to its boundary.  The
+cluster tests start a local dask cluster on 127.0.0.1 and close it; they
+are slow (worker processes take seconds to start).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import shapely
+from test_cli import assert_one_line_error, files_in, run
+
+from gough_design import load_problem
+from gough_design import sweep as sweep_module
+from gough_design.demo import DEMO_TOML
+from gough_design.errors import ProblemError, UsageError
+from gough_design.load import parse_problem
+from gough_design.region import correct_region
+from gough_design.sweep import read_sweep, run_sweep
+
+# The demo with its joints given as pairs (the same angles: -15, 15, 105, ...).
+PAIRS = DEMO_TOML.replace(
+    "base_angles_deg     = [-15, 15, 105, 135, 225, 255]",
+    "base_pairs = {centres_deg = [0, 120, 240], half_spacing_deg = 15}",
+).replace(
+    "platform_angles_deg = [-45, 45, 75, 165, 195, 285]",
+    "platform_pairs = {centres_deg = [0, 120, 240], half_spacing_deg = 45}",
+)
+assert PAIRS != DEMO_TOML
+
+SPACINGS = (8, 22)
+BOUNDS = (0.30, 0.36)
+SWEEP = (
+    PAIRS
+    + f"""
+[[sweep]]
+key = "robot.base_pairs.half_spacing_deg"
+values = {list(SPACINGS)}
+
+[[sweep]]
+key = "constraint.1.max"
+from = {BOUNDS[0]}
+to = {BOUNDS[1]}
+steps = 2
+"""
+)
+
+
+def written_in(spacing: float, bound: float) -> str:
+    """The problem of one grid point, written by hand: the values replaced in the text."""
+    text = PAIRS.replace("half_spacing_deg = 15", f"half_spacing_deg = {spacing}")
+    return text.replace("max = 0.32", f"max = {bound}")
+
+
+def csv_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+# --- base_pairs ---------------------------------------------------------------------------
+
+
+def test_pairs_place_legs_at_centre_minus_and_plus_the_half_spacing() -> None:
+    import tomllib
+
+    problem = parse_problem(tomllib.loads(PAIRS))
+    angles = np.radians([-15, 15, 105, 135, 225, 255])
+    expected = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(6)])
+    np.testing.assert_allclose(problem.robot.base_dirs, expected, atol=1e-15)
+    angles = np.radians([-45, 45, 75, 165, 195, 285])
+    expected = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(6)])
+    np.testing.assert_allclose(problem.robot.platform_dirs, expected, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("robot", "key"),
+    [
+        (
+            "base_angles_deg = [0, 1]\nbase_pairs = {centres_deg = [0], half_spacing_deg = 1}",
+            "robot.base_pairs",
+        ),
+        ("base_pairs = {centres_deg = [0]}", "robot.base_pairs.half_spacing_deg"),
+        ("base_pairs = {centres_deg = [], half_spacing_deg = 1}", "robot.base_pairs.centres_deg"),
+        ("base_pairs = {centres = [0], half_spacing_deg = 1}", "robot.base_pairs.centres"),
+        ("base_pairs = [0, 1]", "robot.base_pairs"),
+        (
+            "base_pairs = {centres_deg = [0], half_spacing_deg = nan}",
+            "robot.base_pairs.half_spacing_deg",
+        ),
+    ],
+)
+def test_bad_pairs_name_the_key(robot: str, key: str) -> None:
+    import tomllib
+
+    text = DEMO_TOML.replace("base_angles_deg     = [-15, 15, 105, 135, 225, 255]", robot)
+    text = text.replace("[-45, 45, 75, 165, 195, 285]", "[0, 1]")
+    with pytest.raises(ProblemError) as info:
+        parse_problem(tomllib.loads(text))
+    assert info.value.key == key, str(info.value)
+
+
+# --- bad sweeps ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("table", "needles"),
+    [
+        ('key = "robot.base_pairs.half_spacing"\nvalues = [1]', ["sweep[1].key", "half_spacing"]),
+        ('key = "constraint.2.max"\nvalues = [1]', ["sweep[1].key", "index 2 out of range"]),
+        ('key = "constraint.0.max"\nvalues = [1]', ["sweep[1].key", "index 0 out of range"]),
+        ('key = "title"\nvalues = [1]', ["sweep[1].key", "not a number"]),
+        ('key = "segment.1.from"\nvalues = [1]', ["sweep[1].key", "not a number"]),
+        ('key = "segment.x.from"\nvalues = [1]', ["sweep[1].key", "an array"]),
+        ('key = "constraint.1.max"\nvalues = []', ["sweep[1].values"]),
+        ('key = "constraint.1.max"\nfrom = 1\nto = 2', ["sweep[1].steps"]),
+        ('key = "constraint.1.max"\nvalues = [1]\nfrom = 1', ["sweep[1].from"]),
+        ('key = "constraint.1.max"\nvalue = [1]', ["sweep[1].value"]),
+        # a value the loader refuses: a speed bound <= 0 (checked before any cluster starts)
+        ('key = "constraint.1.max"\nvalues = [0.3, -0.1]', ["constraint[1].max", "grid point 1"]),
+        (
+            'key = "robot.base_pairs.half_spacing_deg"\nvalues = [1, inf]',
+            ["sweep[1].values[2]"],
+        ),
+    ],
+)
+def test_bad_sweep_is_one_line_naming_the_key_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], table: str, needles: list[str]
+) -> None:
+    problem = tmp_path / "p.toml"
+    problem.write_text(PAIRS + "\n[[sweep]]\n" + table + "\n")
+    out = tmp_path / "out"
+    status, stdout, err = run(capsys, "sweep", problem, "-o", out)
+    assert status == 2
+    assert_one_line_error(err, *needles)
+    assert not out.exists()
+    assert files_in(tmp_path) == ["p.toml"]
+
+
+def test_a_problem_without_sweep_tables_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    problem = tmp_path / "p.toml"
+    problem.write_text(PAIRS)
+    status, _, err = run(capsys, "sweep", problem, "-o", tmp_path / "out")
+    assert status == 2
+    assert_one_line_error(err, "sweep", "no [[sweep]] table")
+    assert files_in(tmp_path) == ["p.toml"]
+
+
+def test_region_reads_a_sweep_file_as_written(tmp_path: Path) -> None:
+    """Other commands take the file as written; its [[sweep]] tables are checked, not used."""
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    region = correct_region(load_problem(path))[None]
+    truth = correct_region(parse_problem(__import__("tomllib").loads(DEMO_TOML)))[None]
+    assert abs(region.area - truth.area) < 1e-12
+
+
+# --- slices equal region ------------------------------------------------------------------
+
+
+def _distance_sample(region: Any, n: int = 160) -> float:
+    """The largest distance to the boundary over a dense grid of the region's points."""
+    x0, y0, x1, y1 = region.bounds
+    xs, ys = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    pts = np.column_stack([xs.ravel(), ys.ravel()])
+    inside = shapely.contains_xy(region, pts[:, 0], pts[:, 1])
+    d = shapely.distance(shapely.points(pts[inside]), region.boundary)
+    return float(np.max(d))
+
+
+def test_each_slice_is_region_on_the_problem_with_the_values_written_in(tmp_path: Path) -> None:
+    import geopandas
+
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    sweep = read_sweep(path)
+    out = tmp_path / "out"
+    summary = run_sweep(sweep, out)
+    assert (summary.size, summary.computed, summary.reused) == (4, 4, 0)
+    rows = csv_rows(out / "slices.csv")
+    frame = geopandas.read_parquet(out / "slices.parquet")
+    assert len(rows) == len(frame) == 4
+    assert frame.crs is None
+    expected = [(s, b) for s in SPACINGS for b in BOUNDS]  # the last key varies fastest
+    best_margin = -1.0
+    for k, (spacing, bound) in enumerate(expected):
+        one = tmp_path / f"point{k}.toml"
+        one.write_text(written_in(spacing, bound))
+        truth = correct_region(load_problem(one))[None]
+        row = rows[k]
+        assert int(row["index"]) == k
+        assert float(row["robot.base_pairs.half_spacing_deg"]) == spacing
+        assert math.isclose(float(row["constraint.1.max"]), bound, rel_tol=1e-12)
+        geometry = frame.geometry.iloc[k]
+        assert geometry.is_valid
+        assert math.isclose(float(row["area"]), truth.area, rel_tol=1e-9, abs_tol=1e-12)
+        assert math.isclose(frame["area"].iloc[k], truth.area, rel_tol=1e-9, abs_tol=1e-12)
+        assert geometry.symmetric_difference(truth).area < 1e-9
+        assert row["empty"] == ("true" if truth.is_empty else "false")
+        if truth.is_empty:
+            assert row["margin"] == "" and row["R1"] == ""
+            continue
+        # the best node: inside, its margin its distance to the boundary, and no sampled
+        # point of the region lies farther from the boundary (beyond the sample's step)
+        R1, r1, margin = float(row["R1"]), float(row["r1"]), float(row["margin"])
+        assert truth.contains(shapely.Point(R1, r1))
+        assert math.isclose(margin, truth.boundary.distance(shapely.Point(R1, r1)), rel_tol=1e-6)
+        step = math.hypot(*np.subtract(truth.bounds[2:], truth.bounds[:2])) / 159
+        sampled = _distance_sample(truth)
+        assert sampled - step <= margin <= sampled + step
+        best_margin = max(best_margin, margin)
+    best = json.loads((out / "best.json").read_text())
+    assert math.isclose(best["margin"], best_margin, rel_tol=1e-12)
+    k = best["index"]
+    assert best["values"] == {
+        "robot.base_pairs.half_spacing_deg": expected[k][0],
+        "constraint.1.max": pytest.approx(expected[k][1]),
+    }
+    assert best["check"]["feasible"] is True
+    assert best["check"]["design"] == {"R1": best["design"]["R1"], "r1": best["design"]["r1"]}
+    assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# --- resume -------------------------------------------------------------------------------
+
+
+def _counting(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """Count the grid points the engine computes (in this process)."""
+    seen: list[int] = []
+    real = sweep_module.compute_slice
+
+    def counted(*args: Any) -> dict[str, Any]:
+        seen.append(args[3])
+        return real(*args)
+
+    monkeypatch.setattr(sweep_module, "compute_slice", counted)
+    return seen
+
+
+def test_resume_computes_only_the_missing_grid_points(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    sweep = read_sweep(path)
+    out = tmp_path / "out"
+    seen = _counting(monkeypatch)
+
+    def stop(count: int) -> None:
+        if count == 2:
+            raise KeyboardInterrupt  # the run stopped midway (Ctrl-C, a lost machine)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sweep, out, on_slice=stop, figure=False)
+    assert seen == [0, 1]
+    assert sorted(p.name for p in (out / "slices").iterdir()) == ["0.json", "1.json"]
+    assert not (out / "slices.csv").exists()
+    kept = {p.name: p.stat().st_mtime_ns for p in (out / "slices").iterdir()}
+    seen.clear()
+    summary = run_sweep(sweep, out, resume=True, figure=False)
+    assert seen == [2, 3]
+    assert (summary.computed, summary.reused) == (2, 2)
+    assert {n: (out / "slices" / n).stat().st_mtime_ns for n in kept} == kept
+    resumed = (out / "slices.csv").read_text()
+    # the same answers as one run from the start
+    seen.clear()
+    fresh = tmp_path / "fresh"
+    run_sweep(sweep, fresh, figure=False)
+    assert seen == [0, 1, 2, 3]
+    assert (fresh / "slices.csv").read_text() == resumed
+    # nothing missing: nothing computed
+    seen.clear()
+    assert run_sweep(sweep, out, resume=True, figure=False).computed == 0
+    assert seen == []
+
+
+def test_resume_refuses_the_slices_of_another_sweep(tmp_path: Path) -> None:
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / "out"
+    run_sweep(read_sweep(path), out, figure=False)
+    path.write_text(SWEEP.replace("values = [8, 22]", "values = [8, 23]"))
+    with pytest.raises(UsageError, match="another sweep"):
+        run_sweep(read_sweep(path), out, resume=True)
+    with pytest.raises(UsageError, match="another sweep"):
+        run_sweep(read_sweep(path), out, resume=True, tolerance=1e-4)
+
+
+# --- on a cluster -------------------------------------------------------------------------
+
+
+def _children() -> set[int]:
+    """This process's children, less multiprocessing's resource tracker (it lives as long
+    as this process, by design)."""
+    import psutil
+
+    out = set()
+    for child in psutil.Process().children(recursive=True):
+        try:
+            if child.is_running() and "resource_tracker" not in " ".join(child.cmdline()):
+                out.add(child.pid)
+        except psutil.Error:
+            pass
+    return out
+
+
+@pytest.mark.slow
+def test_a_worker_killed_mid_run_costs_only_its_tasks(tmp_path: Path) -> None:
+    from gough_design.cli.sweep import local_client
+
+    spacings = list(range(2, 26, 2))  # 12 x 2 = 24 grid points
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP.replace("values = [8, 22]", f"values = {spacings}"))
+    sweep = read_sweep(path)
+    out = tmp_path / "out"
+    before = _children()
+    killed: list[int] = []
+    with local_client(2) as client:
+
+        def kill(count: int) -> None:
+            if count == 3:
+                pids = client.run(os.getpid)  # worker address -> its process id
+                busy = [a for a, keys in client.processing().items() if keys and a in pids]
+                pid = int(pids[(busy or list(pids))[0]])
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+
+        summary = run_sweep(sweep, out, client=client, on_slice=kill, window=8)
+        assert killed
+        assert killed[0] not in client.run(os.getpid).values()
+    assert summary.computed == sweep.size == 24
+    rows = csv_rows(out / "slices.csv")
+    assert [int(r["index"]) for r in rows] == list(range(24))  # each grid point exactly once
+    assert sorted(int(p.stem) for p in (out / "slices").iterdir()) == list(range(24))
+    # the slices are the engine's in this process
+    alone = tmp_path / "alone"
+    run_sweep(sweep, alone, figure=False)
+    assert (alone / "slices.csv").read_text() == (out / "slices.csv").read_text()
+    deadline = time.monotonic() + 10
+    while _children() - before and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _children() - before  # the cluster's processes are gone
+
+
+@pytest.mark.slow
+def test_the_command_runs_on_a_local_cluster(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import geopandas
+
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / "out"
+    status, stdout, err = run(capsys, "sweep", path, "-o", out, "--workers", "1")
+    assert status == 0, err
+    assert files_in(out) == [
+        "best.json",
+        "slices",
+        "slices.csv",
+        "slices.parquet",
+        "sweep.json",
+        "sweep.png",
+    ]
+    assert "4 grid points (4 computed)" in err
+    alone = tmp_path / "alone"
+    run_sweep(read_sweep(path), alone, figure=False)
+    assert (alone / "slices.csv").read_text() == (out / "slices.csv").read_text()
+    assert len(geopandas.read_parquet(out / "slices.parquet")) == 4
+    status, _, err = run(capsys, "sweep", path, "-o", out, "--workers", "1", "--resume")
+    assert status == 0, err
+    assert "(0 computed, 4 found done)" in err

@@ -29,9 +29,11 @@ never by this module: no other command pays for it.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -42,7 +44,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .errors import GoughDesignError, ProblemError, UsageError
+from .errors import GoughDesignError, OutputError, ProblemError, UsageError
 from .load import parse_problem, read_toml
 from .output import atomic_file, ensure_directory, write_json
 from .problem import Problem
@@ -272,6 +274,26 @@ def slice_path(directory: Path, index: int) -> Path:
     return directory / "slices" / f"{index}.json"
 
 
+def write_slice(directory: Path, record: Mapping[str, Any]) -> None:
+    """Write a slice record to its file: a temporary file renamed over it, not fsync'ed.
+
+    The rename keeps the file whole or absent if this process dies; an
+    fsync per slice (11 ms on a busy disk, 15 % of a demo sweep's time) is
+    left out, since a slice that a power cut empties is found empty by
+    :func:`missing` and computed again on ``--resume``.  The answers built
+    from the slices are written with fsync (:func:`assemble`).
+    """
+    path = slice_path(directory, int(record["index"]))
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(json.dumps(record, allow_nan=False), encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+
+
 def _manifest(sweep: Sweep, tolerance: float | None) -> dict[str, Any]:
     return {
         "sweep": sweep.digest(tolerance),
@@ -310,8 +332,8 @@ def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool
 
 
 def missing(directory: Path, size: int) -> Iterator[int]:
-    """The grid points without a slice file, in order."""
-    names = {p.name for p in (directory / "slices").glob("*.json")}
+    """The grid points without a slice file (or with an empty one), in order."""
+    names = {p.name for p in (directory / "slices").glob("*.json") if p.stat().st_size > 0}
     return (k for k in range(size) if f"{k}.json" not in names)
 
 
@@ -368,7 +390,7 @@ def run_sweep(
         nonlocal done
         if "error" in record:
             raise ProblemError("", record["error"])
-        write_json(record, slice_path(directory, int(record["index"])))
+        write_slice(directory, record)
         done += 1
         say((reused + done) / sweep.size, f"{reused + done}/{sweep.size} grid points")
         if on_slice is not None:

@@ -319,6 +319,36 @@ def _children() -> set[int]:
     return out
 
 
+def _listening() -> set[tuple[str, int]]:
+    """The TCP addresses this process listens on."""
+    import psutil
+
+    return {
+        (c.laddr.ip, c.laddr.port)
+        for c in psutil.Process().net_connections(kind="tcp")
+        if c.status == psutil.CONN_LISTEN
+    }
+
+
+def test_other_commands_do_not_import_dask() -> None:
+    """dask, pyarrow and geopandas load with the sweep command only (start-up time)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from gough_design.cli import main\n"
+        "main(['check', '-', '--R1', '1', '--r1', '1'])\n"
+        "print(sorted(m for m in ('dask', 'distributed', 'pyarrow', 'geopandas', 'pandas') "
+        "if m in sys.modules))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(Path(sweep_module.__file__).parents[1])}
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout + done.stderr
+
+
 @pytest.mark.slow
 def test_a_worker_killed_mid_run_costs_only_its_tasks(tmp_path: Path) -> None:
     from gough_design.cli.sweep import local_client
@@ -329,8 +359,10 @@ def test_a_worker_killed_mid_run_costs_only_its_tasks(tmp_path: Path) -> None:
     sweep = read_sweep(path)
     out = tmp_path / "out"
     before = _children()
+    ports = _listening()
     killed: list[int] = []
     with local_client(2) as client:
+        assert all(ip == "127.0.0.1" for ip, _ in _listening() - ports)  # this machine only
 
         def kill(count: int) -> None:
             if count == 3:
@@ -355,6 +387,7 @@ def test_a_worker_killed_mid_run_costs_only_its_tasks(tmp_path: Path) -> None:
     while _children() - before and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _children() - before  # the cluster's processes are gone
+    assert _listening() <= ports  # and its ports closed
 
 
 @pytest.mark.slow
@@ -381,6 +414,14 @@ def test_the_command_runs_on_a_local_cluster(
     run_sweep(read_sweep(path), alone, figure=False)
     assert (alone / "slices.csv").read_text() == (out / "slices.csv").read_text()
     assert len(geopandas.read_parquet(out / "slices.parquet")) == 4
-    status, _, err = run(capsys, "sweep", path, "-o", out, "--workers", "1", "--resume")
+    # --resume, on a running scheduler this time: two slices gone, two computed
+    from gough_design.cli.sweep import local_client
+
+    (out / "slices" / "1.json").unlink()
+    (out / "slices" / "3.json").unlink()
+    with local_client(1) as client:
+        address = client.scheduler.address
+        status, _, err = run(capsys, "sweep", path, "-o", out, "--scheduler", address, "--resume")
     assert status == 0, err
-    assert "(0 computed, 4 found done)" in err
+    assert "(2 computed, 2 found done)" in err
+    assert (alone / "slices.csv").read_text() == (out / "slices.csv").read_text()

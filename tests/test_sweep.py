@@ -236,6 +236,67 @@ def test_each_slice_is_region_on_the_problem_with_the_values_written_in(tmp_path
     assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_per_leg_planes_give_one_row_per_plane_and_a_design_per_leg(tmp_path: Path) -> None:
+    text = SWEEP.replace("half_spacing_deg = 45}", 'half_spacing_deg = 45}\nplanes = "per_leg"')
+    path = tmp_path / "p.toml"
+    path.write_text(
+        text.replace("steps = 2", "steps = 1").replace(f"to = {BOUNDS[1]}", f"to = {BOUNDS[0]}")
+    )
+    out = tmp_path / "out"
+    summary = run_sweep(read_sweep(path), out, figure=False)
+    rows = csv_rows(out / "slices.csv")
+    assert [(int(r["index"]), int(r["leg"])) for r in rows] == [
+        (k, leg) for k in range(2) for leg in range(1, 7)
+    ]
+    for k, spacing in enumerate(SPACINGS):
+        one = tmp_path / f"point{k}.toml"
+        one.write_text(
+            written_in(spacing, BOUNDS[0]).replace(
+                "half_spacing_deg = 45}", 'half_spacing_deg = 45}\nplanes = "per_leg"'
+            )
+        )
+        truth = correct_region(load_problem(one))
+        for row in rows[6 * k : 6 * k + 6]:
+            region = truth[int(row["leg"])]
+            assert math.isclose(float(row["area"]), region.area, rel_tol=1e-9)
+    best = summary.best
+    k = best["index"]
+    margins = [float(r["margin"]) for r in rows[6 * k : 6 * k + 6]]
+    assert best["margin"] == min(margins)
+    assert [d["leg"] for d in best["design"]] == list(range(1, 7))
+    assert best["check"]["feasible"] is True
+
+
+def test_a_grid_point_refused_mid_run_ends_it_with_the_key_and_the_point(tmp_path: Path) -> None:
+    """min > max only where both swept values meet: found when that grid point runs."""
+    text = (
+        PAIRS
+        + """
+[[constraint]]
+kind = "leg_length"
+min = 0.5
+max = 2.5
+
+[[sweep]]
+key = "constraint.2.min"
+values = [0.5, 2.0, 0.6]
+
+[[sweep]]
+key = "constraint.2.max"
+values = [2.5, 1.5]
+"""
+    )
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    sweep = read_sweep(path)
+    sweep_module.validate(sweep)  # every value alone (and the last point) is fine
+    with pytest.raises(ProblemError) as info:
+        run_sweep(sweep, tmp_path / "out", figure=False)
+    assert "constraint[2]" in str(info.value)
+    assert "grid point 3: constraint.2.min = 2.0, constraint.2.max = 1.5" in str(info.value)
+    assert not (tmp_path / "out" / "slices.csv").exists()
+
+
 # --- resume -------------------------------------------------------------------------------
 
 

@@ -98,6 +98,8 @@ def sweep_figure(
         hspace=0.55,
     )
     plane = sweep.problem(0).plane
+    # a swept [plane] bound: each panel has its own rectangle (loading it is cheap then)
+    own_plane = any(a.key.startswith("plane.") for a in axes)
     first = None
     for r, row_k in enumerate(rows_at):
         for c, col_k in enumerate(cols_at):
@@ -107,7 +109,8 @@ def sweep_figure(
             if len(shown) > 1:
                 pos[shown[1]] = row_k
             index = sum(p * s for p, s in zip(pos, strides, strict=True))
-            ax = fig.add_subplot(grid[r, c], sharex=first, sharey=first)
+            share = None if own_plane else first
+            ax = fig.add_subplot(grid[r, c], sharex=share, sharey=share)
             first = first or ax
             record = read_slice(index)
             import shapely
@@ -143,8 +146,9 @@ def sweep_figure(
                     )
             if all(p["empty"] for p in record["planes"]):
                 ax.text(0.5, 0.5, "empty", transform=ax.transAxes, ha="center", fontsize=8)
-            ax.set_xlim(*plane.R1)
-            ax.set_ylim(*plane.r1)
+            rectangle = sweep.problem(index).plane if own_plane else plane
+            ax.set_xlim(*rectangle.R1)
+            ax.set_ylim(*rectangle.r1)
             ax.set_aspect("equal", adjustable="box")
             ax.tick_params(labelsize=6)
             ax.xaxis.set_major_locator(MaxNLocator(3))

@@ -87,7 +87,7 @@ def _client(args: argparse.Namespace) -> Iterator[Any]:
         from distributed import Client
 
         try:
-            client = Client(args.scheduler, timeout="20s")  # type: ignore[no-untyped-call]
+            client = Client(args.scheduler, timeout="10s")  # type: ignore[no-untyped-call]
         except (OSError, TimeoutError) as exc:
             raise UsageError("--scheduler", f"cannot reach {args.scheduler}: {exc}") from None
         try:

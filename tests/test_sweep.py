@@ -86,6 +86,19 @@ def test_pairs_place_legs_at_centre_minus_and_plus_the_half_spacing() -> None:
     np.testing.assert_allclose(problem.robot.platform_dirs, expected, atol=1e-15)
 
 
+def test_pairs_of_another_count_than_the_base_name_the_platform_pairs() -> None:
+    import tomllib
+
+    text = PAIRS.replace(
+        "centres_deg = [0, 120, 240], half_spacing_deg = 45",
+        "centres_deg = [0, 120], half_spacing_deg = 45",
+    )
+    with pytest.raises(ProblemError) as info:
+        parse_problem(tomllib.loads(text))
+    assert info.value.key == "robot.platform_pairs"
+    assert "4 platform joints for 6 base joints" in info.value.message
+
+
 @pytest.mark.parametrize(
     ("robot", "key"),
     [

@@ -238,7 +238,9 @@ def _robot(t: Mapping[str, Any]) -> Robot:
     base = _dirs(t, "base", "robot")
     platform = _dirs(t, "platform", "robot")
     if len(base) != len(platform):
-        name = "platform_angles_deg" if "platform_angles_deg" in t else "platform_dirs"
+        name = next(
+            (k for k in ("platform_angles_deg", "platform_pairs") if k in t), "platform_dirs"
+        )
         raise ProblemError(
             f"robot.{name}",
             f"{_count(len(platform), 'platform joint')} for {_count(len(base), 'base joint')}; "

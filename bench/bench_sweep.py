@@ -55,6 +55,13 @@ values = [0.30, 0.32, 0.34, 0.36]
 )
 
 
+def _cpu(pid: int) -> float:
+    import psutil
+
+    t = psutil.Process(pid).cpu_times()
+    return float(t.user + t.system)
+
+
 def main() -> None:
     rounds = int(sys.argv[sys.argv.index("--rounds") + 1]) if "--rounds" in sys.argv else 2
     with tempfile.TemporaryDirectory() as d:
@@ -67,18 +74,30 @@ def main() -> None:
         with local_client(2) as client:
             startup = time.perf_counter() - started
             client.run(lambda: __import__("gough_design.sweep"))  # the workers' imports
-            serial, cluster = [], []
+            pids = list(client.run(os.getpid).values())
+            serial, cluster, serial_cpu, worker_cpu, client_cpu = [], [], [], [], []
             for k in range(rounds):
                 for kind in ("serial", "cluster") if k % 2 == 0 else ("cluster", "serial"):
                     out = Path(d, f"{kind}{k}")
                     started = time.perf_counter()
+                    cpu = time.process_time()
                     if kind == "serial":
                         run_sweep(sweep, out, figure=False)
                         serial.append(time.perf_counter() - started)
+                        serial_cpu.append(time.process_time() - cpu)
+                        extra = f"CPU {serial_cpu[-1]:.2f} s"
                     else:
+                        before = [_cpu(p) for p in pids]
                         run_sweep(sweep, out, client=client, figure=False)
                         cluster.append(time.perf_counter() - started)
-                    print(f"round {k + 1} {kind:7s} {time.perf_counter() - started:7.2f} s")
+                        used = [_cpu(p) - b for p, b in zip(pids, before, strict=True)]
+                        worker_cpu.append(max(used))
+                        client_cpu.append(time.process_time() - cpu)
+                        workers = " + ".join(f"{u:.2f}" for u in used)
+                        extra = f"CPU workers {workers} s, client {client_cpu[-1]:.2f} s"
+                    print(
+                        f"round {k + 1} {kind:7s} {time.perf_counter() - started:7.2f} s  {extra}"
+                    )
             same = (
                 Path(d, "serial0", "slices.csv").read_text()
                 == Path(d, "cluster0", "slices.csv").read_text()
@@ -87,6 +106,11 @@ def main() -> None:
     print(f"100-point sweep of the demo, one process:      {one:6.2f} s (median of {rounds})")
     print(f"100-point sweep of the demo, 2-worker cluster: {two:6.2f} s (median of {rounds})")
     print(f"ratio {one / two:.2f}x (target >= 1.7x); cluster start-up {startup:.2f} s (not in it)")
+    one_cpu, busiest = statistics.median(serial_cpu), statistics.median(worker_cpu)
+    print(
+        f"CPU: one process {one_cpu:.2f} s, busiest worker {busiest:.2f} s: "
+        f"{one_cpu / busiest:.2f}x with a core per worker"
+    )
     print(f"same slices.csv from both: {same}")
     print(f"load average (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 

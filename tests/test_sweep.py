@@ -373,6 +373,23 @@ def test_resume_refuses_the_slices_of_another_sweep(tmp_path: Path) -> None:
         run_sweep(read_sweep(path), out, resume=True)
     with pytest.raises(UsageError, match="another sweep"):
         run_sweep(read_sweep(path), out, resume=True, tolerance=1e-4)
+    (out / "sweep.json").unlink()  # slices of no known sweep
+    path.write_text(SWEEP)
+    with pytest.raises(UsageError, match="another sweep"):
+        run_sweep(read_sweep(path), out, resume=True)
+
+
+def test_grid_points_follow_itertools_product() -> None:
+    import itertools
+
+    from gough_design.sweep_settings import Axis, grid_size, grid_values
+
+    axes = [Axis("a", ("a",), (1, 2, 3)), Axis("b", ("b",), (0.5,)), Axis("c", ("c",), (7, 8))]
+    expected = list(itertools.product(*(a.values for a in axes)))
+    assert grid_size(axes) == len(expected) == 6
+    assert [grid_values(axes, k) for k in range(6)] == expected
+    with pytest.raises(IndexError):
+        grid_values(axes, 6)
 
 
 # --- on a cluster -------------------------------------------------------------------------

@@ -118,10 +118,16 @@ class Sweep:
         return f"grid point {index}: {pairs}"
 
     def digest(self, tolerance: float | None) -> str:
-        """What names this sweep in ``DIR/sweep.json``: the file's text and the tolerance."""
+        """What names this sweep in ``DIR/sweep.json``: the file's text, its trajectory
+        files' bytes and the tolerance."""
         h = hashlib.sha256(self.text.encode("utf-8"))
         h.update(repr(tolerance).encode())
         h.update(repr(self.base).encode())
+        for t in self.data.get("trajectory", []):
+            with contextlib.suppress(OSError, TypeError, KeyError):
+                with open(Path(self.base, t["file"]), "rb") as f:
+                    for block in iter(lambda: f.read(1 << 20), b""):
+                        h.update(block)
         return h.hexdigest()
 
 
@@ -313,7 +319,8 @@ def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool
     """
     manifest = _manifest(sweep, tolerance)
     path = directory / "sweep.json"
-    if resume and path.exists():
+    slices = directory / "slices"
+    if resume and slices.is_dir() and any(slices.glob("*.json")):
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
@@ -322,7 +329,7 @@ def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool
             raise UsageError(
                 "--resume",
                 f"{directory} holds the slices of another sweep (another problem file, "
-                "sweep or --tolerance); run without --resume to start again",
+                "trajectory file, sweep or --tolerance); run without --resume to start again",
             )
     ensure_directory(directory / "slices")
     if not resume:

@@ -516,3 +516,31 @@ def test_the_command_runs_on_a_local_cluster(
     assert status == 0, err
     assert "(2 computed, 2 found done)" in err
     assert (alone / "slices.csv").read_text() == (out / "slices.csv").read_text()
+
+
+def test_a_best_margin_set_by_a_cutting_edge_is_warned_of(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The demo's regions run into R1 = 0 (designs at R1 < 0 are correct too)."""
+    from gough_design.cli.sweep import _warn_if_margin_is_the_rectangles
+
+    path = tmp_path / "p.toml"
+    text = SWEEP.replace("values = [8, 22]", "values = [5, 22]")
+    path.write_text(text)
+    out = tmp_path / "out"
+    best = run_sweep(read_sweep(path), out, figure=False).best
+    assert best["design"]["R1"] == best["margin"]  # R1 = 0 is the nearest boundary
+    # designs just across the edge are correct: the rectangle, not the constraints, cuts
+    problem = load_problem(path)
+    from gough_design import check
+
+    assert check(problem, -1e-3, best["design"]["r1"])["feasible"]
+    _warn_if_margin_is_the_rectangles(read_sweep(path), out, best)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "edge R1 = 0" in err and "enlarge" in err
+    # the edge moved out of the way: no warning
+    wide = text.replace("R1 = [0.0, 2.0]", "R1 = [-2.0, 2.0]")
+    path.write_text(wide)
+    best = run_sweep(read_sweep(path), tmp_path / "wide", figure=False).best
+    _warn_if_margin_is_the_rectangles(read_sweep(path), tmp_path / "wide", best)
+    assert capsys.readouterr().err == ""

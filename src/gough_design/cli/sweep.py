@@ -23,7 +23,7 @@ from typing import Any
 from ..errors import UsageError
 from ..output import check_output_path, significant
 from ..progress import ProgressBar
-from .shared import Command, add_output_argument, add_problem_argument, add_tolerance_argument
+from .shared import PROG, Command, add_output_argument, add_problem_argument, add_tolerance_argument
 
 __all__ = ["COMMANDS", "local_client"]
 
@@ -139,6 +139,7 @@ def _run(args: argparse.Namespace) -> int:
             f"best: grid point {best['index']} ({values}), margin {significant(best['margin'])}",
             file=sys.stderr,
         )
+        _warn_if_margin_is_the_rectangles(sweep, target, best)
     reused = f", {summary.reused} found done" if summary.reused else ""
     print(
         f"{summary.size} grid points ({summary.computed} computed{reused}); "
@@ -146,6 +147,40 @@ def _run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     return 0
+
+
+def _warn_if_margin_is_the_rectangles(sweep: Any, target: Path, best: dict[str, Any]) -> None:
+    """One line on stderr if the best design's margin is its distance to an edge that cuts
+    its region (as ``choose`` says it): the best design then depends on ``[plane]``."""
+    import shapely
+
+    from ..edges import cut_edges
+    from ..sweep import read_slice
+
+    index = best["index"]
+    problem = sweep.problem(index)
+    planes = read_slice(target, index)["planes"]
+    regions = {p["leg"]: shapely.from_wkb(bytes.fromhex(p["wkb"])) for p in planes}
+    x0, y0, x1, y1 = problem.plane.bounds
+    at = {f"R1 = {x0:g}": ("R1", x0), f"R1 = {x1:g}": ("R1", x1)}
+    at.update({f"r1 = {y0:g}": ("r1", y0), f"r1 = {y1:g}": ("r1", y1)})
+    margin = float(best["margin"])
+    tol = 1e-9 * problem.plane.diagonal + 1e-9 * abs(margin)
+    by_leg = {p["leg"]: p for p in planes}
+    for key, edges in cut_edges(problem, regions).items():
+        node = by_leg[key]
+        for edge in edges:
+            name, value = at[edge]
+            if abs(abs(node[name] - value) - node["margin"]) <= tol and node["margin"] <= (
+                margin + tol
+            ):
+                print(
+                    f"{PROG}: warning: the best design's margin ({margin:.4g}) is its distance "
+                    f"to the rectangle's edge {edge}, which cuts the region of grid point "
+                    f"{index}: the best design depends on [plane]; enlarge it",
+                    file=sys.stderr,
+                )
+                return
 
 
 #: The sweep command.

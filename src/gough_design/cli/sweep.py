@@ -60,8 +60,10 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 def local_client(workers: int) -> Iterator[Any]:
     """A dask client of a local cluster: ``workers`` processes of one thread, on 127.0.0.1.
 
-    No dashboard (no port beyond the scheduler's and the workers'), logs
-    quiet below errors; the cluster is closed on the way out, whatever
+    No dashboard (no port beyond the scheduler's and the workers'); dask's
+    logs quiet below CRITICAL (a lost worker's recovery logs ERROR lines,
+    "Couldn't gather keys", though nothing is wrong: the sweep itself says
+    when a grid point fails); the cluster is closed on the way out, whatever
     happens.
     """
     from distributed import Client, LocalCluster
@@ -72,7 +74,7 @@ def local_client(workers: int) -> Iterator[Any]:
         processes=True,
         host="127.0.0.1",
         dashboard_address=None,
-        silence_logs=logging.ERROR,
+        silence_logs=logging.CRITICAL,
     )
     try:
         with Client(cluster) as client:  # type: ignore[no-untyped-call]

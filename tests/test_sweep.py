@@ -421,15 +421,17 @@ def _listening() -> set[tuple[str, int]]:
     }
 
 
-def test_other_commands_do_not_import_dask() -> None:
+def test_other_commands_do_not_import_dask(tmp_path: Path) -> None:
     """dask, pyarrow and geopandas load with the sweep command only (start-up time)."""
     import subprocess
     import sys
 
+    problem = tmp_path / "p.toml"
+    problem.write_text(SWEEP)  # a sweep file, even: check reads it as written
     code = (
         "import sys\n"
         "from gough_design.cli import main\n"
-        "main(['check', '-', '--R1', '1', '--r1', '1'])\n"
+        f"assert main(['check', {str(problem)!r}, '--R1', '1.8', '--r1', '0.3']) == 0\n"
         "print(sorted(m for m in ('dask', 'distributed', 'pyarrow', 'geopandas', 'pandas') "
         "if m in sys.modules))\n"
     )

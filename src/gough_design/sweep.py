@@ -35,7 +35,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -54,13 +54,17 @@ if TYPE_CHECKING:
     from .progress import Progress
 
 __all__ = [
+    "Summary",
     "Sweep",
     "assemble",
     "best_node",
     "compute_slice",
+    "read_slice",
     "read_sweep",
     "run_sweep",
     "slice_of",
+    "validate",
+    "write_slice",
 ]
 
 #: The precision of the largest inscribed circle's centre, as a share of the diagonal.
@@ -641,12 +645,3 @@ def _best(sweep: Sweep, best: tuple[float, int, list[dict[str, Any]]] | None) ->
         "area": sum(p["area"] for p in planes),
         "check": check(problem, R1, r1),
     }
-
-
-def regions_of(directory: Path, indices: Iterable[int]) -> dict[int, list[BaseGeometry]]:
-    """The regions (one per plane) of the given grid points, from their slice files."""
-    out = {}
-    for k in indices:
-        record = read_slice(directory, k)
-        out[k] = [shapely.from_wkb(bytes.fromhex(p["wkb"])) for p in record["planes"]]
-    return out

@@ -35,12 +35,11 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
@@ -342,10 +341,31 @@ def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool
     write_json(manifest, path)
 
 
+def _done(path: Path) -> bool:
+    try:
+        return path.stat().st_size > 0
+    except OSError:
+        return False
+
+
 def missing(directory: Path, size: int) -> Iterator[int]:
-    """The grid points without a slice file (or with an empty one), in order."""
-    names = {p.name for p in (directory / "slices").glob("*.json") if p.stat().st_size > 0}
-    return (k for k in range(size) if f"{k}.json" not in names)
+    """The grid points without a slice file (or with an empty one), in order.
+
+    One look-up per grid point as the run asks for the next one: no set of
+    the grid's size is built (a grid may have 10^7 points).
+    """
+    return (k for k in range(size) if not _done(slice_path(directory, k)))
+
+
+def _count_done(directory: Path, size: int) -> int:
+    """How many grid points have a (non-empty) slice file, the directory read as a stream."""
+    count = 0
+    with os.scandir(directory / "slices") as entries:
+        for entry in entries:
+            stem, dot, ext = entry.name.partition(".")
+            if ext == "json" and stem.isdigit() and int(stem) < size and _done(Path(entry.path)):
+                count += 1
+    return count
 
 
 def run_sweep(
@@ -392,8 +412,8 @@ def run_sweep(
     directory = Path(directory)
     started = time.perf_counter()
     prepare(directory, sweep, tolerance, resume)
-    todo = list(missing(directory, sweep.size))
-    reused = sweep.size - len(todo)
+    todo = missing(directory, sweep.size)  # a generator: nothing of the grid's size is held
+    reused = _count_done(directory, sweep.size)
     say = progress or (lambda share, text: None)
     done = 0
 
@@ -419,7 +439,7 @@ def run_sweep(
 def _run_distributed(
     client: Any,
     sweep: Sweep,
-    todo: Sequence[int],
+    todo: Iterator[int],
     tolerance: float | None,
     written: Callable[[dict[str, Any]], None],
     window: int | None,
@@ -434,8 +454,6 @@ def _run_distributed(
     """
     from distributed import as_completed
 
-    if not todo:
-        return
     if window is None:
         threads = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
         window = max(8, 4 * threads)
@@ -445,7 +463,7 @@ def _run_distributed(
         document = client.submit(_document, sweep.text, pure=False)
     else:
         document = client.submit(json.loads, json.dumps(sweep.data), pure=False)
-    queue = iter(todo)
+    queue = todo
     index_of: dict[str, int] = {}
 
     def submit(k: int) -> Any:
@@ -557,9 +575,6 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
         metadata={b"geo": json.dumps(_geo_metadata()).encode()},
     )
     best: tuple[float, int, list[dict[str, Any]]] | None = None
-    # per grid point, for the figure: its best margin and its areas' sum
-    margins = np.full(sweep.size, np.nan)
-    areas = np.zeros(sweep.size)
     group = 1024
     with (
         atomic_file(directory / "slices.csv") as csv_file,
@@ -578,10 +593,8 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
                     rows[name].append(value)
                 rows["geometry"].append(bytes.fromhex(plane["wkb"]))
             node_margins = [p["margin"] for p in planes]
-            areas[k] = sum(p["area"] for p in planes)
             if all(m is not None for m in node_margins):
                 margin = min(node_margins)
-                margins[k] = margin
                 if best is None or margin > best[0]:
                     best = (margin, k, planes)
             if len(rows["index"]) >= group:
@@ -596,7 +609,7 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
         from .output import save_figure
         from .sweep_plot import sweep_figure
 
-        figure_ = sweep_figure(sweep, lambda k: read_slice(directory, k), areas, margins, answer)
+        figure_ = sweep_figure(sweep, lambda k: read_slice(directory, k), answer)
         save_figure(figure_, directory / "sweep.png")
     return answer
 

@@ -16,9 +16,6 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-from numpy.typing import NDArray
-
 from .sweep_settings import Axis
 
 if TYPE_CHECKING:
@@ -59,14 +56,12 @@ def _position(axes: Sequence[Axis], index: int) -> list[int]:
 def sweep_figure(
     sweep: Sweep,
     read_slice: Callable[[int], Mapping[str, Any]],
-    areas: NDArray[np.float64],
-    margins: NDArray[np.float64],
     best: Mapping[str, Any],
 ) -> Figure:
     """The figure: regions over one or two parameters, area and margin along each.
 
-    ``read_slice(k)`` gives grid point k's slice record (only the panels' are read);
-    ``areas`` and ``margins`` hold every grid point's area and best margin (NaN: empty).
+    ``read_slice(k)`` gives grid point k's slice record: only the panels' and the
+    curves' grid points are read (at most 36 and the sum of the axes' lengths).
     """
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
@@ -169,8 +164,10 @@ def sweep_figure(
             pos[j] = k
             index = sum(p * s for p, s in zip(pos, strides, strict=True))
             xs.append(float(value))
-            area.append(areas[index])
-            margin.append(margins[index])
+            planes = read_slice(index)["planes"]
+            area.append(sum(p["area"] for p in planes))
+            margins = [p["margin"] for p in planes]
+            margin.append(math.nan if None in margins else min(margins))
         ax.plot(xs, area, "o-", color=_COLOURS[0], markersize=3, label="area")
         ax.set_ylabel("area", fontsize=7, color=_COLOURS[0])
         ax.set_xlabel(axes[j].key, fontsize=7)

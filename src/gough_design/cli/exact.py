@@ -27,7 +27,7 @@ from typing import Any
 
 from ..argtypes import numbers
 from ..demo import DEMO_TOML, demo_problem
-from ..errors import ProblemError
+from ..errors import ProblemError, UsageError
 from ..evaluate import check
 from ..output import (
     atomic_write_bytes,
@@ -71,21 +71,57 @@ def _region_arguments(parser: argparse.ArgumentParser) -> None:
     add_problem_argument(parser)
     add_output_argument(parser)
     add_tolerance_argument(parser)
+    parser.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="split the workspace into chunks of --moves segments and compute their regions "
+        "on a local dask cluster of N processes (the region is their intersection)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="as --workers, on a running dask scheduler (tcp://host:8786)",
+    )
+    parser.add_argument(
+        "--moves",
+        type=int,
+        metavar="M",
+        help="with --workers or --scheduler: segments per chunk (default 20000)",
+    )
 
 
 def _region(args: argparse.Namespace) -> int:
     if args.output != "-":
         check_output_path(args.output)
+    if args.moves is not None and not (args.workers or args.scheduler):
+        raise UsageError("--moves", "only with --workers or --scheduler")
+    if args.moves is not None and args.moves < 1:
+        raise UsageError("--moves", "must be >= 1")
     problem = load(args)
     started = time.perf_counter()
     with ProgressBar("region") as bar:
-        regions = correct_region(problem, args.tolerance, progress=bar)
+        if args.workers is not None or args.scheduler:
+            regions = _region_in_chunks(problem, args, bar)
+        else:
+            regions = correct_region(problem, args.tolerance, progress=bar)
     elapsed = time.perf_counter() - started
     collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
     where = write_answer(collection, args.output)
     print(f"{_areas(regions, problem)}; {elapsed:.2f} s -> {where}", file=sys.stderr)
     warn_if_cut(problem, regions)
     return 0
+
+
+def _region_in_chunks(problem: Problem, args: argparse.Namespace, bar: Any) -> Any:
+    """``region --workers/--scheduler``: the workspace's chunks on dask.distributed."""
+    from ..split import MOVES, region_in_chunks
+    from .sweep import cluster_client
+
+    with cluster_client(args) as client:
+        return region_in_chunks(
+            problem, args.tolerance, moves=args.moves or MOVES, client=client, progress=bar
+        )
 
 
 def _areas(regions: dict[int | None, Any], problem: Problem) -> str:

@@ -25,7 +25,7 @@ from ..output import check_output_path, significant
 from ..progress import ProgressBar
 from .shared import PROG, Command, add_output_argument, add_problem_argument, add_tolerance_argument
 
-__all__ = ["COMMANDS", "local_client"]
+__all__ = ["COMMANDS", "cluster_client", "local_client"]
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
@@ -84,7 +84,26 @@ def local_client(workers: int) -> Iterator[Any]:
 
 
 @contextlib.contextmanager
-def _client(args: argparse.Namespace) -> Iterator[Any]:
+def cluster_client(args: argparse.Namespace) -> Iterator[Any]:
+    """The client of ``--scheduler``, else of a local cluster of ``--workers`` (default: cores).
+
+    Raises
+    ------
+    UsageError
+        dask.distributed is not installed, ``--workers`` is out of range or
+        given with ``--scheduler``, or the scheduler cannot be reached.
+    """
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise UsageError(
+            "--scheduler" if args.scheduler else "--workers",
+            "needs dask.distributed: pip install 'gough-design[sweep]'",
+        ) from None
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise UsageError("--workers", "must be between 1 and 1024")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers", "is for the local cluster; --scheduler names another")
     if args.scheduler:
         from distributed import Client
 
@@ -128,7 +147,7 @@ def _run(args: argparse.Namespace) -> int:
     from .shared import headless
 
     headless()
-    with _client(args) as client, ProgressBar("sweep") as bar:
+    with cluster_client(args) as client, ProgressBar("sweep") as bar:
         summary = run_sweep(
             sweep, target, tolerance=args.tolerance, client=client, resume=args.resume, progress=bar
         )

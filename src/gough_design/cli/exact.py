@@ -3,6 +3,7 @@
 ::
 
     gough-design region PROBLEM -o region.geojson [--tolerance T]
+                        [--workers N | --scheduler ADDRESS] [--moves M]
     gough-design check  PROBLEM --R1 X --r1 Y [--json]
     gough-design plot   PROBLEM -o figure.png [--conics] [--tolerance T]
     gough-design demo   [-o DIR]

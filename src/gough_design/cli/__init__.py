@@ -2,7 +2,7 @@
 
 ::
 
-    gough-design region   PROBLEM -o region.geojson [--tolerance T]
+    gough-design region   PROBLEM -o region.geojson [--tolerance T] [--workers N | --scheduler A]
     gough-design check    PROBLEM --R1 X --r1 Y [--json]
     gough-design plot     PROBLEM -o figure.png [--conics] [--tolerance T]
     gough-design demo     [-o DIR]

@@ -208,8 +208,6 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
     gough_design.errors.ProblemError: robot: give base_angles_deg, base_dirs or base_pairs
     """
     _keys(data, _TOP, "")
-    # [[sweep]] tables: checked here (every key a number of this document), used by `sweep`.
-    parse_sweeps(data)
     fmt = data.get("format", 1)
     if type(fmt) is not int or fmt != 1:
         raise ProblemError("format", f"unknown format {fmt!r}; only 1 exists")
@@ -227,7 +225,11 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
         for i, t in enumerate(_tables(data, "constraint"), start=1)
     )
     choose = parse_choose(data.get("choose"))
-    return Problem(robot, plane, segments, boxes, constraints, title, choose)
+    problem = Problem(robot, plane, segments, boxes, constraints, title, choose)
+    # [[sweep]] tables: checked (every key a number of this document) once the problem as
+    # written is, so the file's own errors come first; `sweep` uses them.
+    parse_sweeps(data)
+    return problem
 
 
 # --- sections -----------------------------------------------------------------

@@ -28,6 +28,7 @@ from .problem import (
     Robot,
     Segment,
 )
+from .sweep_settings import parse_sweeps
 from .tables import build as _build
 from .tables import count as _count
 from .tables import floats as _floats
@@ -54,12 +55,15 @@ _TOP = {
     "constraint",
     "trajectory",
     "choose",
+    "sweep",
 }
 _ROBOT = {
     "base_angles_deg",
     "platform_angles_deg",
     "base_dirs",
     "platform_dirs",
+    "base_pairs",
+    "platform_pairs",
     "planes",
     "kind",
     "leg_length",
@@ -229,7 +233,7 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
     >>> parse_problem({"robot": {}})
     Traceback (most recent call last):
     ...
-    gough_design.errors.ProblemError: robot: give base_angles_deg or base_dirs
+    gough_design.errors.ProblemError: robot: give base_angles_deg, base_dirs or base_pairs
     """
     _keys(data, _TOP, "")
     fmt = data.get("format", 1)
@@ -252,7 +256,11 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
         for i, t in enumerate(_tables(data, "constraint"), start=1)
     )
     choose = parse_choose(data.get("choose"))
-    return Problem(robot, plane, segments, boxes, constraints, title, choose, units)
+    problem = Problem(robot, plane, segments, boxes, constraints, title, choose, units)
+    # [[sweep]] tables: checked (every key a number of this document) once the problem as
+    # written is, so the file's own errors come first; `sweep` uses them.
+    parse_sweeps(data)
+    return problem
 
 
 # --- sections -----------------------------------------------------------------
@@ -263,7 +271,9 @@ def _robot(t: Mapping[str, Any]) -> Robot:
     base = _dirs(t, "base", "robot")
     platform = _dirs(t, "platform", "robot")
     if len(base) != len(platform):
-        name = "platform_angles_deg" if "platform_angles_deg" in t else "platform_dirs"
+        name = next(
+            (k for k in ("platform_angles_deg", "platform_pairs") if k in t), "platform_dirs"
+        )
         raise ProblemError(
             f"robot.{name}",
             f"{_count(len(platform), 'platform joint')} for {_count(len(base), 'base joint')}; "
@@ -303,12 +313,20 @@ def _robot(t: Mapping[str, Any]) -> Robot:
 
 
 def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
-    angles_key, dirs_key = f"{which}_angles_deg", f"{which}_dirs"
-    if angles_key in t and dirs_key in t:
-        raise ProblemError(f"{where}.{dirs_key}", f"give {angles_key} or {dirs_key}, not both")
-    if angles_key in t:
-        key = f"{where}.{angles_key}"
-        angles = _numbers(t[angles_key], key, length=None)
+    angles_key, dirs_key, pairs_key = f"{which}_angles_deg", f"{which}_dirs", f"{which}_pairs"
+    given = [k for k in (angles_key, dirs_key, pairs_key) if k in t]
+    if len(given) > 1:
+        raise ProblemError(
+            f"{where}.{given[-1]}",
+            f"give one of {angles_key}, {dirs_key} or {pairs_key}, not {' and '.join(given)}",
+        )
+    if pairs_key in t or angles_key in t:
+        if pairs_key in t:
+            key = f"{where}.{pairs_key}"
+            angles = _pairs(t[pairs_key], key)
+        else:
+            key = f"{where}.{angles_key}"
+            angles = _numbers(t[angles_key], key, length=None)
         # Angles obey the magnitude limit as every other number (cos and sin would
         # quietly take 1e308); checked at once, a robot may have many legs.
         big = np.flatnonzero(np.abs(np.asarray(angles, dtype=float)) > MAX_MAGNITUDE)
@@ -326,7 +344,34 @@ def _dirs(t: Mapping[str, Any], which: str, where: str) -> list[list[float]]:
                 raise ProblemError(f"{where}.{dirs_key}[{i}]", "zero vector")
             out.append(vec)
         return out
-    raise ProblemError(where, f"give {angles_key} or {dirs_key}")
+    raise ProblemError(where, f"give {angles_key}, {dirs_key} or {pairs_key}")
+
+
+_PAIRS = {"centres_deg", "half_spacing_deg"}
+
+
+def _pairs(value: Any, key: str) -> list[float]:
+    """The joint angles of ``{centres_deg = [...], half_spacing_deg = h}``, in leg order.
+
+    Legs 2k-1 and 2k sit at ``centre_k - h`` and ``centre_k + h``.
+
+    Examples
+    --------
+    >>> _pairs({"centres_deg": [0, 120], "half_spacing_deg": 15}, "robot.base_pairs")
+    [-15.0, 15.0, 105.0, 135.0]
+    >>> _pairs({"centres_deg": [0]}, "robot.base_pairs")
+    Traceback (most recent call last):
+    ...
+    gough_design.errors.ProblemError: robot.base_pairs.half_spacing_deg: missing required key
+    """
+    if not isinstance(value, dict):
+        raise ProblemError(
+            key, "expected a table such as {centres_deg = [0, 120, 240], half_spacing_deg = 15}"
+        )
+    _keys(value, _PAIRS, key)
+    centres = _numbers(_required(value, "centres_deg", key), f"{key}.centres_deg", length=None)
+    h = _number(_required(value, "half_spacing_deg", key), f"{key}.half_spacing_deg")
+    return [a for c in centres for a in (c - h, c + h)]
 
 
 def _plane(t: Mapping[str, Any]) -> DesignPlane:

@@ -113,90 +113,6 @@ def supports(problem: Problem, j: int) -> str | None:
 # --- the exact pointwise slack --------------------------------------------------------
 
 
-def _stroke_slack(c: Any, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
-    from ..constraints.length import length_range
-
-    lo, hi, _, _ = length_range(problem, leg, R1, r1)
-    out: Array = hi - lo - c.bound(leg)
-    return out
-
-
-def _rays_hit(
-    origin: Array, a: Array, lo: Array, hi: Array
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """``kinematics.rays_meet_box`` with one direction per origin (both ``(N, 3)``)."""
-    tlo = np.full(origin.shape[:-1], -np.inf)
-    thi = np.full(origin.shape[:-1], np.inf)
-    ok = np.ones(origin.shape[:-1], bool)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for j in range(3):
-            aj = a[..., j]
-            zero = aj == 0
-            inside = (origin[..., j] >= lo[j]) & (origin[..., j] <= hi[j])
-            ok &= ~zero | inside
-            t1 = np.where(zero, -np.inf, (lo[j] - origin[..., j]) / np.where(zero, 1, aj))
-            t2 = np.where(zero, np.inf, (hi[j] - origin[..., j]) / np.where(zero, 1, aj))
-            tlo = np.maximum(tlo, np.minimum(t1, t2))
-            thi = np.minimum(thi, np.maximum(t1, t2))
-    ok &= tlo <= thi
-    return ok & (thi >= 0), ok & (tlo <= 0)
-
-
-def _velocity_slack(c: Any, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
-    """Largest |leg speed| minus the bound: translations, path velocities and twists.
-
-    A twist ``(v, omega)`` on a piece of fixed orientation moves B at the
-    constant ``V' = v + r1 omega x w`` (``w = Rot v_i``): the worst speed
-    there is ``|V'|`` times the worst cosine between the leg and ``V'``, the
-    closed forms of a translation with one direction per design.
-    """
-    from ..constraints.cosine import workspace_cos_range
-    from ..constraints.leg_velocity import _path_worst
-    from ..constraints.poses import leg_poses
-    from ..kinematics import box_edges, segment_cos_extremes
-
-    worst = _path_worst(c, problem, leg, R1, r1)
-    V = c.translations
-    if len(V):
-        speed = np.linalg.norm(V, axis=1)
-        gmax, gmin = workspace_cos_range(
-            problem, leg, lambda _: V / speed[:, None], R1, r1, key=("contour", id(c))
-        )
-        worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
-    for tw in c.rotating_twists:
-        v, om = tw[:3], np.radians(tw[3:])
-        for lp in leg_poses(problem, leg):
-            Vp = v[None, :] + r1[:, None] * np.cross(om, lp.w)[None, :]
-            sp = np.linalg.norm(Vp, axis=1)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                a = np.where(sp[:, None] > 0, Vp / np.where(sp > 0, sp, 1.0)[:, None], 0.0)
-            Ap = lp.origin(R1, r1)
-            if lp.piece.kind == "segment":
-                gmax, _, gmin, _ = segment_cos_extremes(
-                    lp.piece.start - Ap, lp.piece.displacement, a
-                )
-            else:
-                lo, hi = lp.piece.start, lp.piece.end
-                starts, disp = box_edges(lo, hi)
-                X0 = starts[:, None, :] - Ap[None]
-                gx, _, gn, _ = segment_cos_extremes(
-                    X0, np.broadcast_to(disp[:, None, :], X0.shape), a[None]
-                )
-                gmax, gmin = gx.max(axis=0), gn.min(axis=0)
-                fwd, back = _rays_hit(Ap, a, lo, hi)
-                gmax = np.where(fwd, 1.0, gmax)
-                gmin = np.where(back, -1.0, gmin)
-            worst = np.maximum(worst, sp * np.maximum(gmax, -gmin))
-    out: Array = worst - c.bound(leg)
-    return out
-
-
-_SLACK: dict[str, Callable[[Any, Problem, int, Array, Array], Array]] = {
-    "leg_stroke": _stroke_slack,
-    "leg_velocity": _velocity_slack,
-}
-
-
 def pointwise_slack(
     problem: Problem,
     key: Key,
@@ -225,9 +141,9 @@ def pointwise_slack(
             for j in js:
                 c = problem.constraints[j]
                 if sel is None:
-                    out = np.maximum(out, _SLACK[c.kind](c, problem, leg, R1, r1))
+                    out = np.maximum(out, c.slack(problem, leg, R1, r1))
                 else:
-                    v = _SLACK[c.kind](c, problem, leg, R1[sel], r1[sel])
+                    v = c.slack(problem, leg, R1[sel], r1[sel])
                     out[sel] = np.maximum(out[sel], v)
     return out
 
@@ -1029,5 +945,5 @@ def worst_values(c: Any, problem: Problem, R1: Array, r1: Array) -> Array:
     out = np.empty((len(R1), legs))
     with np.errstate(invalid="ignore", divide="ignore"):
         for leg in range(legs):
-            out[:, leg] = _SLACK[c.kind](c, problem, leg, R1[:, leg], r1[:, leg]) + c.bound(leg)
+            out[:, leg] = c.slack(problem, leg, R1[:, leg], r1[:, leg]) + c.bound(leg)
     return out

@@ -305,6 +305,14 @@ class Constraint(abc.ABC):
         """
         return None
 
+    def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+        """The exact pointwise slack of ``leg`` at designs (N,): positive where violated.
+
+        What the certified contours root-find along their sample lines; a
+        kind they draw defines it (``leg_stroke``, ``leg_velocity``).
+        """
+        raise NotImplementedError(f"{self.kind!r} has no pointwise slack")
+
     # --- the exact engine --------------------------------------------------------
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:

@@ -205,6 +205,12 @@ class LegStroke(Constraint):
         # check's closed forms are exact; a region's boundary is a quartic.
         return ("kind", NO_REGION_REASON) if drawing else None
 
+    def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+        """The stroke minus its bound at designs (N,): positive where it is violated."""
+        lo, hi, _, _ = length_range(problem, leg, R1, r1)
+        out: Array = hi - lo - self.bound(leg)
+        return out
+
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         """The exact verdict ``stroke <= max`` of one leg at design points (any shape)."""
         R1, r1 = as_points(R1, r1)

@@ -339,10 +339,77 @@ def test_per_leg_nodes_inside_every_legs_region() -> None:
 def test_three_legs_conditioning_is_infinite_and_refused_as_objective() -> None:
     p = fixtures.leg_length()  # three legs: the platform is not fully constrained
     with pytest.raises(Exception, match="infinite at every node"):
-        choose(p, nodes=50)
+        choose(p, nodes=50, objective="conditioning")  # asked for: refused
     c = choose(p, nodes=50, objective="stroke", settings=ChooseSettings(margin_floor=0))
     assert np.isinf(c.columns["conditioning"]).all()
-    assert c.best == int(np.argmin(c.columns["stroke"]))
+    regular = ~c.singular
+    assert c.best == np.flatnonzero(regular)[np.argmin(c.columns["stroke"][regular])]
+
+
+def _jacobian(robot: Robot, R1: float, r1: float, P: np.ndarray, Rot: np.ndarray) -> np.ndarray:
+    """The contract's inverse kinematic Jacobian: rows (n_i, CB_i x n_i), written here."""
+    CB = (Rot @ (r1 * robot.platform_dirs).T).T
+    AB = P + CB - R1 * robot.base_dirs
+    n = AB / np.linalg.norm(AB, axis=1, keepdims=True)
+    return np.hstack([n, np.cross(CB, n)])
+
+
+def _rank_ratios(problem: Problem, R1: float, r1: float, samples: int = 21) -> np.ndarray:
+    """sigma_k / sigma_1 (k = min(legs, 6)) of J at poses along every segment, by numpy SVD."""
+    k = min(problem.robot.legs, 6)
+    out = []
+    for s in problem.segments:
+        for t in np.linspace(0, 1, samples):
+            P = s.start + t * (s.end - s.start)
+            S = np.linalg.svd(_jacobian(problem.robot, R1, r1, P, s.rotation), compute_uv=False)
+            out.append(S[k - 1] / S[0])
+    return np.array(out)
+
+
+THREE_LEGS = """
+[robot]
+base_angles_deg = [0, 120, 240]
+platform_angles_deg = [60, 180, 300]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+[[segment]]
+from = [-0.3, -0.2, 0.8]
+to = [0.3, 0.1, 1.0]
+[[segment]]
+from = [0.3, 0.1, 1.0]
+to = [0.0, 0.3, 1.2]
+euler_deg = [0, 0, 15]
+[[constraint]]
+kind = "leg_length"
+min = 0.9
+max = 2.2
+"""
+
+
+def test_three_legs_default_objective_falls_back_to_the_margin(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 16 item 5: the default objective answers on a three-legged robot, by the
+    margin (the largest distance to the region's boundary, by shapely here), and says so
+    on stderr, in best.json and in the report."""
+    path = tmp_path / "three.toml"
+    path.write_text(THREE_LEGS)
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "200"]) == 0
+    err = capsys.readouterr().err
+    assert "warning" in err and "margin" in err and "conditioning" in err
+    best = json.loads((out / "best.json").read_text())
+    assert best["warnings"] and "margin" in best["warnings"][0]
+    assert best["objective"] == "maximise margin"
+    assert "margin" in (out / "report.html").read_text().split("Warning:")[1][:300]
+    rows = np.loadtxt(out / "nodes.csv", delimiter=",", skiprows=1, usecols=(0, 1))
+    region = correct_region(fixtures.leg_length())[None]
+    margin = shapely.distance(shapely.points(rows), region.boundary)
+    d = best["design"]
+    mine = float(shapely.distance(shapely.Point(d["R1"], d["r1"]), region.boundary))
+    assert mine == pytest.approx(margin.max(), rel=1e-9)
+    assert _rank_ratios(fixtures.leg_length(), d["R1"], d["r1"]).min() > 1e-8
 
 
 @pytest.mark.parametrize("share", [0.25, 0.6, 0.0])

@@ -82,7 +82,10 @@ def test_tightest_length_max_and_min() -> None:
     p = _small()
     R1, r1, speed, longest = _brute(p)
     answer = tightest(p, 2)
-    allowed = speed <= 0.5
+    # Three legs: R1 = r1 = 0 makes every leg the same line (J of rank 1), a singular
+    # robot, and the designs within 1e-3 of the diagonal of it are left out.
+    margin = 1e-3 * p.plane.diagonal
+    allowed = (speed <= 0.5) & ~((R1 < margin) & (r1 < margin))
     assert longest[allowed].min() >= answer["bound"] * (1 - 1e-6)
     assert longest[allowed].min() - answer["bound"] < 2e-2
     p2 = dataclasses.replace(p, constraints=(p.constraints[0], LegLength(min=0.1)))
@@ -163,3 +166,94 @@ def test_tightest_on_a_long_workspace_matches_the_short_one() -> None:
     short, answer = tightest(p, 1), tightest(long, 1)
     assert answer["confirmed"]
     assert abs(answer["bound"] - short["bound"]) <= 1e-6 * short["bound"]
+
+
+SIX = Robot.from_angles([-15, 15, 105, 135, 225, 255], [-45, 45, 75, 165, 195, 285])
+
+
+def _six_on_the_axes(R1=(0.0, 1.5), r1=(0.0, 1.2)) -> Problem:
+    """Issue 16 item 6: the leg-length maximum is smallest at R1 = r1 = 0 (all joints at one
+    point, a singular robot)."""
+    return Problem(
+        SIX,
+        DesignPlane(R1, r1),
+        (
+            Segment([-0.2, 0.1, 1.0], [0.3, -0.1, 1.1]),
+            Segment([0.3, -0.1, 1.1], [0.1, 0.2, 1.0], euler_deg=[5, -3, 10]),
+        ),
+        constraints=(LegLength(max=5.0),),
+    )
+
+
+def _rank_ratio(problem: Problem, R1: float, r1: float, samples: int = 41) -> float:
+    """The smallest sigma_6 / sigma_1 of J = rows (n_i, CB_i x n_i) along the segments,
+    by numpy SVD, from the contract's inverse kinematics."""
+    robot = problem.robot
+    worst = np.inf
+    for s in problem.segments:
+        for t in np.linspace(0, 1, samples):
+            P = s.start + t * (s.end - s.start)
+            CB = (s.rotation @ (r1 * robot.platform_dirs).T).T
+            AB = P + CB - R1 * robot.base_dirs
+            n = AB / np.linalg.norm(AB, axis=1, keepdims=True)
+            S = np.linalg.svd(np.hstack([n, np.cross(CB, n)]), compute_uv=False)
+            worst = min(worst, S[5] / S[0])
+    return worst
+
+
+def test_tightest_never_proposes_a_singular_robot() -> None:
+    p = _six_on_the_axes()
+    assert _rank_ratio(p, 0.0, 0.0) < 1e-12  # the old answer: singular
+    answer = tightest(p, 1)
+    d = answer["design"]
+    assert _rank_ratio(p, d["R1"], d["r1"]) > 1e-8
+    margin = 1e-3 * p.plane.diagonal
+    assert d["R1"] >= margin * (1 - 1e-9) and d["r1"] >= margin * (1 - 1e-9)
+    # The bound: the smallest largest leg length over the designs keeping the margin, by a
+    # grid over them (the largest length on a segment is at an end).
+    R1, r1 = np.meshgrid(np.linspace(margin, 0.05, 201), np.linspace(margin, 0.05, 201))
+    longest = np.zeros(R1.size)
+    for s in p.segments:
+        for P in (s.start, s.end):
+            for u, v in zip(SIX.base_dirs, SIX.platform_dirs, strict=True):
+                AB = P + r1.ravel()[:, None] * (s.rotation @ v) - R1.ravel()[:, None] * u
+                longest = np.maximum(longest, np.linalg.norm(AB, axis=1))
+    assert answer["bound"] <= longest.min() * (1 + 1e-7)
+    assert answer["bound"] >= longest.min() - 1e-5
+    assert answer["confirmed"]
+
+
+def test_tightest_says_so_when_every_design_is_singular(
+    capsys: pytest.CaptureFixture[str], tmp_path
+) -> None:
+    p = _six_on_the_axes(R1=(0.0, 0.001))  # every design within 1e-3 of the diagonal of R1 = 0
+    answer = tightest(p, 1)
+    assert answer["bound"] is None and answer["design"] is None and "singular" in answer["reason"]
+    path = tmp_path / "thin.toml"
+    path.write_text(
+        """
+[robot]
+base_angles_deg = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [-45, 45, 75, 165, 195, 285]
+[plane]
+R1 = [0.0, 0.001]
+r1 = [0.0, 1.2]
+[[segment]]
+from = [-0.2, 0.1, 1.0]
+to = [0.3, -0.1, 1.1]
+[[constraint]]
+kind = "leg_length"
+max = 5.0
+"""
+    )
+    import json
+
+    assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["bound"] is None and out["design"] is None and out["reason"]
+    assert main(["tightest", str(path), "--constraint", "1"]) == 0
+    assert "no design" in capsys.readouterr().out
+    assert main(["choose", str(path), "-o", str(tmp_path / "c")]) == 0
+    said = capsys.readouterr()
+    assert json.loads(said.out)["design"] is None and "singular" in said.err
+    assert not (tmp_path / "c" / "best.json").exists()

@@ -173,9 +173,10 @@ class TightestAnswer(TypedDict):
     constraint: int  #: counted from 1 in file order
     kind: str
     which: str  #: ``"max"`` or ``"min"``
-    bound: float
-    design: dict[str, float] | list[dict[str, float]]
+    bound: float | None  #: ``None``: no design (``reason`` says why)
+    design: dict[str, float] | list[dict[str, float]] | None
     confirmed: bool
+    reason: NotRequired[str]  #: why there is no design, in words
 
 
 class ChooseAnswer(TypedDict):
@@ -183,7 +184,10 @@ class ChooseAnswer(TypedDict):
 
     objective: str
     rule: str  #: the rule that chose the design, in words
-    margin_floor: dict[str, Any]  #: ``share``, ``largest_margin``, ``floor``, ``eligible``
+    #: ``share``, ``largest_margin``, ``floor``, ``eligible``, ``singular`` (nodes excluded)
+    margin_floor: dict[str, Any]
+    #: what the user must know, in words (the default objective's fallback to the margin)
+    warnings: list[str]
     node: int  #: counted from 1, the row of ``nodes.csv``
     nodes: int
     design: dict[str, Any] | list[dict[str, Any]]

@@ -53,8 +53,17 @@ from .evaluate import check
 from .features import per_leg_columns, sampled_features, stroke, worst_ratios
 from .problem import Problem
 from .region import correct_region, require_exact
+from .singular import RANK_RATIO, singular_at_poses, structurally_singular
 
-__all__ = ["Choice", "Objective", "choose", "design_nodes", "parse_objective", "pareto_front"]
+__all__ = [
+    "Choice",
+    "NoDesign",
+    "Objective",
+    "choose",
+    "design_nodes",
+    "parse_objective",
+    "pareto_front",
+]
 
 Array = NDArray[np.float64]
 
@@ -97,6 +106,21 @@ _EMPTY = (
     "the correct region is empty, no design to choose from: `gough-design tightest "
     "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets"
 )
+
+
+class NoDesign(Exception):
+    """An answer, not an error: every node of a non-empty region is a singular robot.
+
+    ``reason`` says why, in words; the command prints it and exits 0.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+#: The default objective (``objective=None``): the smallest worst condition number.
+DEFAULT_OBJECTIVE = "conditioning"
 
 
 def parse_objective(text: str) -> Objective:
@@ -157,8 +181,12 @@ class Choice:
     check: Mapping[str, Any]  #: the chosen design's full check answer
     sampling: str  #: how the sampled features were sampled
     rule: str  #: the rule that chose the design, in words
-    eligible: NDArray[np.bool_]  #: the nodes at or above the margin floor
+    eligible: NDArray[np.bool_]  #: the regular nodes at or above the margin floor
     floor: dict[str, float]  #: ``share``, ``largest_margin``, ``floor`` (= share x largest)
+    #: the nodes where J loses rank at a workspace pose (:mod:`.singular`), never chosen
+    singular: NDArray[np.bool_] = dataclasses.field(default_factory=lambda: np.zeros(0, bool))
+    #: what the user must know about the choice (the objective's fallback), in words
+    warnings: list[str] = dataclasses.field(default_factory=list)
 
     @property
     def shared(self) -> bool:
@@ -286,7 +314,7 @@ def _scaled(values: Array, sense: Sense) -> Array:
 def choose(
     problem: Problem,
     nodes: int = 2000,
-    objective: Objective | str = "conditioning",
+    objective: Objective | str | None = None,
     settings: ChooseSettings | None = None,
     progress: Callable[[float, str], None] | None = None,
     regions: Mapping[int | None, BaseGeometry] | None = None,
@@ -298,9 +326,14 @@ def choose(
     problem : Problem
     nodes : int
         About this many nodes (default 2000).
-    objective : Objective or str
+    objective : Objective or str, optional
         See :func:`parse_objective`; default: the smallest worst condition
-        number.  Whatever the objective, it chooses among the nodes whose
+        number, or, where it is undefined at every regular node (fewer than
+        six legs), the largest margin (:attr:`Choice.warnings` and the rule
+        say so).  Whatever the objective, it never chooses a node where the
+        Jacobian loses rank at a sampled workspace pose or that lies within
+        1e-3 of the diagonal of ``R1 = 0`` or ``r1 = 0`` (:mod:`.singular`):
+        :class:`NoDesign` if every node does.  And it chooses among the nodes whose
         margin is at least ``settings.margin_floor`` (default 0.25) times
         the largest margin among the nodes (about the region's inradius):
         the design keeps a stated distance from the region's boundary
@@ -315,6 +348,8 @@ def choose(
     ------
     ProblemError
         The region is empty, or the objective names a feature not computed.
+    NoDesign
+        Every node is a singular robot (an answer: the command exits 0).
 
     Examples
     --------
@@ -324,6 +359,9 @@ def choose(
     (True, True)
     """
     require_exact(problem, drawing=False)
+    default = objective is None
+    if objective is None:
+        objective = DEFAULT_OBJECTIVE
     if isinstance(objective, str):
         objective = parse_objective(objective)
     if settings is None:
@@ -377,20 +415,59 @@ def choose(
             raise ProblemError(
                 "--objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
             )
+    # Never a singular robot: the nodes where J loses rank at a sampled pose
+    # (the conditioning already says it for six legs or more) or that lie
+    # within the margin of a structural singular set (R1 = 0, r1 = 0).
+    if legs >= 6:
+        singular = ~(columns["conditioning"] < 1.0 / RANK_RATIO)
+    else:
+        singular = singular_at_poses(problem, R1, r1, settings)
+    if list(regions) == [None]:
+        singular |= structurally_singular(problem, R1[:, 0], r1[:, 0])
+    regular = ~singular
+    if not regular.any():
+        raise NoDesign(
+            f"every one of the {len(R1)} nodes of the correct region is a singular robot (its "
+            "Jacobian loses rank at a workspace pose, or it lies within "
+            "1e-3 of the diagonal of R1 = 0 or r1 = 0): no design to propose"
+        )
+    warnings: list[str] = []
+    if default and not np.isfinite(columns["conditioning"][regular]).any():
+        why = (
+            f"{legs} legs: the Jacobian has fewer rows than columns"
+            if legs < 6
+            else "infinite at every regular node"
+        )
+        warnings.append(
+            f"the default objective, minimise conditioning, is undefined here ({why}): "
+            "the design is chosen by the largest margin instead"
+        )
+        objective = parse_objective("margin")
     # The margin floor: a design on the region's boundary is incorrect after
     # any manufacturing error, so the objective only sees nodes some way in.
-    largest = float(np.max(columns["margin"])) if len(R1) else 0.0
+    largest = float(np.max(columns["margin"][regular]))
     floor = settings.margin_floor * largest
-    eligible = columns["margin"] >= floor
+    eligible = regular & (columns["margin"] >= floor)
     count = int(eligible.sum())
+    excluded = (
+        f", none of them singular (J losing rank at a workspace pose: {int(singular.sum())} "
+        "node(s) excluded)"
+        if singular.any()
+        else ""
+    )
     if settings.margin_floor > 0:
         rule = (
             f"{objective.describe()} over the {count} of {len(R1)} nodes whose margin is at "
             f"least {settings.margin_floor:g} x {largest:.4g} (the largest margin, about the "
-            f"region's inradius) = {floor:.4g}"
+            f"region's inradius) = {floor:.4g}{excluded}"
         )
     else:
-        rule = f"{objective.describe()} over all {len(R1)} nodes (no margin floor)"
+        rule = (
+            f"{objective.describe()} over all {count} regular of {len(R1)} nodes "
+            f"(no margin floor){excluded}"
+        )
+    if warnings:
+        rule += " (" + warnings[0] + ")"
     front: NDArray[np.intp] | None = None
     if objective.kind == "pareto":
         a = _scaled(columns[objective.features[0]], objective.senses[0])
@@ -447,6 +524,8 @@ def choose(
         rule,
         eligible,
         {"share": settings.margin_floor, "largest_margin": largest, "floor": floor},
+        singular,
+        warnings,
     )
 
 
@@ -484,7 +563,12 @@ def choice_summary(choice: Choice) -> ChooseAnswer:
     return {
         "objective": choice.objective.describe(),
         "rule": choice.rule,
-        "margin_floor": {**choice.floor, "eligible": int(choice.eligible.sum())},
+        "margin_floor": {
+            **choice.floor,
+            "eligible": int(choice.eligible.sum()),
+            "singular": int(choice.singular.sum()),
+        },
+        "warnings": list(choice.warnings),
         "node": k + 1,
         "nodes": len(choice.R1),
         "design": choice.design(k),

@@ -661,6 +661,7 @@ def html_report(choice: Choice, figures: dict[str, bytes], problem_text: str) ->
         "named.</p>",
         "<h2>Chosen design</h2>",
         f"<p><b>{esc(_design_words(summary['design']))}</b> (node {summary['node']})</p>",
+        "".join(f"<p><b>Warning:</b> {esc(w)}.</p>" for w in choice.warnings),
         f"<p>Rule: {esc(choice.rule)}.</p>",
         f"<table><tr><th>feature</th><th>value</th><th>where</th></tr>{rows}</table>",
         "<h3>Its check (exact, whole workspace)</h3>",

@@ -20,6 +20,17 @@ own other bound included, as written).
 The answer's bound is ``f`` at the design returned, so the design meets every
 constraint with that bound, and no design meets ``bound * (1 - 1e-6)`` (to
 the exact engine's tolerance, here ``1e-7`` of the rectangle's diagonal).
+
+Never a singular robot (:mod:`.singular`).  On a shared plane the designs
+within ``1e-3`` of the diagonal of ``R1 = 0`` or ``r1 = 0`` (where the
+Jacobian loses rank at every pose) are left out of the search and of the
+confirming regions: the bound is the tightest over the designs that keep that
+margin, attained on its edge where the infimum over regular designs would be
+approached at a singular design, not attained.  The design found is then
+tested at the choose step's sampled poses; if the Jacobian loses rank at one,
+the best grid design where it does not is returned instead, unconfirmed.
+Where every design the other constraints leave is singular, the answer has
+``"bound": null``, ``"design": null`` and a ``"reason"``.
 """
 
 from __future__ import annotations
@@ -40,6 +51,7 @@ from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
 from .problem import Problem
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
+from .singular import singular_at_poses, singular_band, structurally_singular
 from .vocabulary import Side
 
 __all__ = ["RELATIVE_ACCURACY", "side_of", "tightest"]
@@ -135,8 +147,10 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
     results = []
     for plane in problem.plane_keys:
         legs = list(problem.legs_of(plane))
+        # Shared plane: the designs near R1 = 0 or r1 = 0 are singular robots (module doc).
+        band = singular_band(problem) if plane is None else shapely.Polygon()
 
-        def g(R1: Array, r1: Array, legs: Sequence[int] = legs) -> Array:
+        def g(R1: Array, r1: Array, legs: Sequence[int] = legs, plane: int | None = plane) -> Array:
             """The worst value to minimise, infinite where another constraint fails."""
             R1m = np.repeat(np.asarray(R1, float)[:, None], legs_all, axis=1)
             r1m = np.repeat(np.asarray(r1, float)[:, None], legs_all, axis=1)
@@ -148,19 +162,44 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
             value = per_leg[:, legs].max(axis=1)
             x0, y0, x1, y1 = problem.plane.bounds
             ok = (R1 >= x0) & (R1 <= x1) & (r1 >= y0) & (r1 <= y1)
+            if plane is None:
+                ok &= ~structurally_singular(problem, R1, r1)
             for w in checks:
                 ok &= np.all(w.ratios(R1m, r1m)[:, legs] <= 1.0, axis=1)
             return np.where(ok, value, np.inf)
 
-        def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
+        def region_at(
+            t: float, plane: int | None = plane, band: BaseGeometry = band
+        ) -> BaseGeometry:
             tightened = dataclasses.replace(problem, constraints=(*rest, c.with_bound(which, t)))
-            return region_of_plane(tightened, plane, confirm)
+            return region_of_plane(tightened, plane, confirm).difference(band)
 
-        def others(plane: int | None = plane) -> BaseGeometry:
-            restricted = dataclasses.replace(problem, constraints=tuple(rest))
-            return region_of_plane(restricted, plane, confirm)
+        def others(plane: int | None = plane, band: BaseGeometry = band) -> BaseGeometry:
+            if rest:
+                restricted = dataclasses.replace(problem, constraints=tuple(rest))
+                region = region_of_plane(restricted, plane, confirm)
+            else:
+                region = shapely.box(*problem.plane.bounds)
+            if not region.is_empty and region.difference(band).is_empty:
+                raise _AllSingular
+            return region.difference(band)
 
-        t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign)
+        try:
+            t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign)
+        except _AllSingular:
+            return {
+                "constraint": constraint,
+                "kind": c.kind,
+                "which": which.value,
+                "bound": None,
+                "design": None,
+                "confirmed": True,
+                "reason": (
+                    "every design the other constraints leave is a singular robot (within "
+                    "1e-3 of the diagonal of R1 = 0 or r1 = 0, where the Jacobian loses "
+                    "rank at every pose)"
+                ),
+            }
         if confirmed:
             # The design must meet the bound by the kinds' own pointwise verdict
             # (path velocities included), not only by the features' closed forms.
@@ -175,6 +214,12 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
     worst = max(range(len(results)), key=lambda k: results[k][0])
     t_best = results[worst][0]
     confirmed = all(r[2] for r in results)
+    if _singular(problem, [r[1] for r in results]):
+        # A singular pose of the sampled workspace (not a structural one): the best
+        # regular design of a grid instead, unconfirmed.
+        results, confirmed = _regular_instead(problem, results, target, which, checks), False
+        worst = max(range(len(results)), key=lambda k: results[k][0])
+        t_best = results[worst][0]
     value = sign * t_best
     design = plane_designs(problem.plane_keys, [r[1] for r in results])
     return {
@@ -185,6 +230,53 @@ def tightest(problem: Problem, constraint: int, bound: Side | str | None = None)
         "design": design,
         "confirmed": bool(confirmed),
     }
+
+
+class _AllSingular(Exception):
+    """Every design the other constraints leave is singular."""
+
+
+def _singular(problem: Problem, xs: Sequence[Array]) -> bool:
+    """Whether the design (one point per plane) loses rank at a sampled workspace pose."""
+    R1 = np.zeros((1, problem.robot.legs))
+    r1 = np.zeros((1, problem.robot.legs))
+    for plane, x in zip(problem.plane_keys, xs, strict=True):
+        legs = list(problem.legs_of(plane))
+        R1[0, legs], r1[0, legs] = x[0], x[1]
+    return bool(singular_at_poses(problem, R1, r1)[0])
+
+
+def _regular_instead(
+    problem: Problem,
+    results: list[tuple[float, Array, bool]],
+    target: WorstCase,
+    which: Side,
+    checks: Sequence[WorstCase],
+) -> list[tuple[float, Array, bool]]:
+    """The plane whose design is the worst gets the best grid design that is regular."""
+    if problem.plane_keys != (None,):
+        return results  # per-leg planes: kept (a sampled singular pose is unusual)
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
+    R1, r1 = gx.ravel(), gy.ravel()
+    legs = problem.robot.legs
+    R1m, r1m = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
+    if isinstance(target.constraint, LegLength):
+        lo, hi = target.lengths(R1m, r1m)
+        value = (hi if which is Side.MAX else -lo).max(axis=1)
+    else:
+        value = target.values(R1m, r1m).max(axis=1)
+    ok = ~structurally_singular(problem, R1, r1)
+    for w in checks:
+        ok &= np.all(w.ratios(R1m, r1m) <= 1.0, axis=1)
+    order = np.flatnonzero(ok)[np.argsort(value[ok])]
+    for start in range(0, len(order), 64):
+        pick = order[start : start + 64]
+        bad = singular_at_poses(problem, R1[pick], r1[pick])
+        if not bad.all():
+            k = int(pick[np.argmin(bad)])
+            return [(float(value[k]), np.array([R1[k], r1[k]]), False)]
+    return results
 
 
 def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:

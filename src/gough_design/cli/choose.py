@@ -82,6 +82,17 @@ def run_tightest(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     answer = tightest(problem, args.constraint, args.bound)
     elapsed = time.perf_counter() - started
+    if answer["bound"] is None or answer["design"] is None:
+        # No design: an answer (exit 0), its reason on stdout.
+        if args.json:
+            sys.stdout.write(json_text(answer))
+        else:
+            print(
+                f"constraint {answer['constraint']} ({answer['kind']}): no design: "
+                f"{answer.get('reason', '')}"
+            )
+        print(f"tightest: {elapsed:.2f} s", file=sys.stderr)
+        return 0
     if args.json:
         sys.stdout.write(json_text(answer))
     else:
@@ -133,11 +144,13 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--objective",
-        default="conditioning",
+        default=None,
         metavar="SPEC",
         help="FEATURE (minimised; margin maximised; 'max:F'/'min:F' to say), "
         "'F1=w1,F2=w2' (weighted sum of features scaled to [0, 1]) or 'pareto:F1,F2' "
-        "(default: conditioning). Every objective chooses among the nodes whose margin is at "
+        "(default: conditioning; the margin where it is undefined, as with fewer than six legs, "
+        "with a warning). No objective chooses a singular robot (J losing rank at a workspace "
+        "pose). Every objective chooses among the nodes whose margin is at "
         "least [choose] margin_floor (default 0.25) x the largest margin, about the region's "
         "inradius; best.json's 'rule' says so",
     )
@@ -150,7 +163,7 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_choose(args: argparse.Namespace) -> int:
     """Write the nodes, the best design, the figures and the report; print the best design."""
-    from ..choose import choose, parse_objective
+    from ..choose import NoDesign, choose, parse_objective
     from ..progress import ProgressBar
     from ..report import write_choice
 
@@ -163,20 +176,28 @@ def run_choose(args: argparse.Namespace) -> int:
         check_output_path(target / "nodes.csv")
     problem = load(args)
     try:
-        objective = parse_objective(args.objective)
+        objective = None if args.objective is None else parse_objective(args.objective)
     except ProblemError as exc:
         raise UsageError("--objective", exc.message) from None
     headless()
     started = time.perf_counter()
-    with ProgressBar("choose") as bar:
-        choice = choose(problem, args.nodes, objective, progress=bar)
+    try:
+        with ProgressBar("choose") as bar:
+            choice = choose(problem, args.nodes, objective, progress=bar)
+    except NoDesign as exc:
+        # An answer, not bad input: no file written, the reason on both streams.
+        print(json.dumps({"design": None, "reason": exc.reason}))
+        print(f"{PROG}: {exc.reason}", file=sys.stderr)
+        return 0
     text = Path(args.problem).read_text(encoding="utf-8")
     names = write_choice(choice, str(target), text, args.units)
     elapsed = time.perf_counter() - started
     warn_if_cut(problem, choice.regions)
     warn_if_margin_is_the_rectangles(problem, choice)
+    for warning in choice.warnings:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     best = choice.design(choice.best)
-    print(json.dumps({"design": best, "objective": objective.describe()}))
+    print(json.dumps({"design": best, "objective": choice.objective.describe()}))
     print(
         f"{len(choice.R1)} nodes, {len(names)} files -> {target}; {elapsed:.2f} s", file=sys.stderr
     )

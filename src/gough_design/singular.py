@@ -71,7 +71,9 @@ def singular_band(problem: Problem) -> BaseGeometry:
     Examples
     --------
     >>> from gough_design import demo_problem
-    >>> singular_band(demo_problem()).is_empty   # the demo's rectangle keeps off R1 = 0, r1 = 0
+    >>> p = demo_problem()   # [0, 2] x [0, 2]: strips along R1 = 0 and r1 = 0
+    >>> m = 1e-3 * p.plane.diagonal
+    >>> bool(abs(singular_band(p).area - (4 * m - m * m)) < 1e-12)
     True
     """
     legs = problem.robot.legs

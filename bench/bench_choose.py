@@ -1,11 +1,20 @@
 """Timings of ``tightest`` and ``choose`` on the demo problem (targets: 1 s and 5 s).
 
-    PYTHONPATH=src python bench/bench_choose.py [--pocket]
+    PYTHONPATH=src python bench/bench_choose.py [--pocket] [--walk [MOVES]]
 
 ``--pocket`` also times ``choose`` on docs/examples/pocket.toml (356 moves,
 3916 sampled poses, 3539 of them distinct) and its sampled features with
 and without the shortcuts (equal poses once, the eigenvalue screen), in the
 same process (CPU and wall time: the machine is shared).
+
+``--walk`` (issue 16 item 8) times ``choose`` with 2000 nodes on a smooth
+random walk of MOVES moves (default 2000; the walk of tests/test_relevance.py,
+a feed on every move, leg_velocity along the path and leg_length), then the
+same with a leg_stroke constraint, the node count asked and got, an empty
+region on the same path (a feed ten times higher), and the exact features
+(stroke and every ratio) pruned against every move at every node (the
+unpruned path, :class:`WorstCase` over all rows) in the same process, with
+their ratio; and the sampled conditioning per node and pose.
 
 Each is run once to warm caches, then timed as the median of a few runs.
 ``choose`` is timed as the computation (region, 2000 nodes, every feature,
@@ -82,5 +91,99 @@ def pocket() -> None:
     print(f"load average {os.getloadavg()[0]:.1f}")
 
 
+def walk_problem(moves: int, speed: float = 0.05, stroke: float | None = None):
+    """The smooth random walk of tests/test_relevance.py with a feed on every move."""
+    import dataclasses
+
+    import numpy as np
+
+    from gough_design import LegLength, LegVelocity, Segment
+    from gough_design.constraints.leg_stroke import LegStroke
+
+    rng = np.random.default_rng(3)
+    lo, hi = np.array([-0.1, -0.1, 1.0]), np.array([0.1, 0.1, 1.1])
+    p = (lo + hi) / 2
+    d = rng.normal(size=3)
+    d /= np.linalg.norm(d)
+    pts = [p]
+    for _ in range(moves):
+        d = d + 0.3 * rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        q = p + 0.01 * d
+        d = np.where((q < lo) | (q > hi), -d, d)
+        p = np.clip(p + 0.01 * d, lo, hi)
+        pts.append(p)
+    t = np.arange(moves)
+    euler = np.stack([3 * np.sin(t / 37), 2 * np.cos(t / 53), 5 * np.sin(t / 71)], axis=1)
+    segments = tuple(Segment(pts[k], pts[k + 1], euler[k], speed=speed) for k in range(moves))
+    constraints: tuple = (
+        LegVelocity(0.32, [[0.0, 0.0, 0.4]]),
+        LegVelocity(0.1, np.zeros((0, 3)), along_path=True),
+        LegLength(min=0.9, max=1.8),
+    )
+    if stroke is not None:
+        constraints += (LegStroke(max=np.array([stroke])),)
+    return dataclasses.replace(demo_problem(), segments=segments, constraints=constraints)
+
+
+def walk(moves: int) -> None:
+    import numpy as np
+
+    from gough_design.choose import design_nodes
+    from gough_design.constraints import LegLength
+    from gough_design.errors import ProblemError
+    from gough_design.features import WorstCase
+    from gough_design.pruned import pruned_lengths, pruned_ratios
+    from gough_design.region import correct_region
+
+    print(f"load average {os.getloadavg()[0]:.1f}")
+    p = walk_problem(moves)
+    region = correct_region(p)[None]
+    pts = design_nodes(region, 2000)
+    x, y = pts[:, 0], pts[:, 1]
+    X, Y = np.repeat(x[:, None], 6, 1), np.repeat(y[:, None], 6, 1)
+    print(f"walk of {moves} moves: region area {region.area:.4f}, {len(pts)} nodes (2000 asked)")
+    for c in (LegLength(max=1.0), *p.constraints):
+        wc = WorstCase(c, p)
+        started = time.perf_counter()
+        fast = (
+            pruned_lengths(wc, x, y)[1]
+            if c.max is not None and c.kind == "leg_length" and c.min is None
+            else pruned_ratios(wc, x, y)
+        )
+        t_fast = time.perf_counter() - started
+        started = time.perf_counter()
+        slow = (
+            wc.lengths(X, Y)[1]
+            if c.kind == "leg_length" and c.min is None
+            else wc.ratios(X, Y).max(axis=1)
+        )
+        t_slow = time.perf_counter() - started
+        name = "stroke lengths" if c.kind == "leg_length" and c.min is None else c.kind
+        print(
+            f"  {name}: pruned {t_fast:.2f} s, every move {t_slow:.2f} s "
+            f"(x{t_slow / t_fast:.1f}), equal: {bool(np.array_equal(fast, slow))}"
+        )
+    for label, problem in (
+        ("choose", p),
+        ("choose with a leg_stroke", walk_problem(moves, stroke=0.5)),
+    ):
+        cpu, wall = time.process_time(), time.perf_counter()
+        c = choose(problem, 2000)
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+        print(f"  {label}: {len(c.R1)} nodes, {wall:.1f} s wall, {cpu:.1f} s CPU (target 20 s)")
+    empty = walk_problem(moves, speed=5.0)
+    wall = time.perf_counter()
+    try:
+        choose(empty, 2000)
+    except ProblemError as exc:
+        assert "empty" in exc.message
+    print(f"  choose on an empty region (feed x100): {time.perf_counter() - wall:.1f} s wall")
+    print(f"load average {os.getloadavg()[0]:.1f}")
+
+
 if __name__ == "__main__":
     main()
+    if "--walk" in sys.argv:
+        k = sys.argv.index("--walk")
+        walk(int(sys.argv[k + 1]) if len(sys.argv) > k + 1 else 2000)

@@ -755,3 +755,126 @@ def test_log_colour_bar_has_three_labelled_ticks(lo: float, hi: float) -> None:
     assert 3 <= len(shown) <= 12, ticks
     for value, text in shown:  # each label reads its tick's value
         assert float(text.replace("−", "-")) == pytest.approx(value, rel=1e-6)
+
+
+def _brute_worst(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> dict[str, np.ndarray]:
+    """Per design (N,) and leg: every move's exact extremes, from the contract's formulas.
+
+    On a segment ``X(lambda) = X0 + lambda d`` (``X0 = P0 + r1 Rot v - R1 u``): the length is
+    largest at an end and smallest at an end or at the foot of the perpendicular; the cosine
+    ``X.a / |X|`` is extreme at an end or where its derivative's numerator, linear in lambda,
+    ``(d.a |X0|^2 - X0.a X0.d) + lambda (d.a X0.d - X0.a |d|^2)``, vanishes.
+    """
+    legs = problem.robot.legs
+    N = len(R1)
+    lo = np.full((N, legs), np.inf)
+    hi = np.full((N, legs), -np.inf)
+    speed = np.zeros((N, legs))
+    c = problem.constraints[0]
+    assert isinstance(c, LegVelocity)
+    dirs = zip(problem.robot.base_dirs, problem.robot.platform_dirs, strict=True)
+    for k, (u, v) in enumerate(dirs):
+        for s in problem.segments:
+            X0 = s.start + r1[:, None] * (s.rotation @ v) - R1[:, None] * u
+            d = s.end - s.start
+            foot = np.clip(-(X0 @ d) / (d @ d), 0, 1)
+            for lam in (np.zeros(N), np.ones(N), foot):
+                L = np.linalg.norm(X0 + lam[:, None] * d, axis=1)
+                lo[:, k] = np.minimum(lo[:, k], L)
+                hi[:, k] = np.maximum(hi[:, k], L)
+            axes = [(a / np.linalg.norm(a), np.linalg.norm(a)) for a in c.velocities]
+            if s.speed:
+                axes.append((d / np.linalg.norm(d), s.speed))
+            for a, scale in axes:
+                x0a, x0d, x0x0, da, dd = X0 @ a, X0 @ d, np.sum(X0 * X0, 1), d @ a, d @ d
+                c0, c1 = da * x0x0 - x0a * x0d, da * x0d - x0a * dd
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    crit = np.where(c1 != 0, -c0 / c1, 0.0)
+                crit = np.where((crit > 0) & (crit < 1), crit, 0.0)
+                for lam in (np.zeros(N), np.ones(N), crit):
+                    X = X0 + lam[:, None] * d
+                    g = (X @ a) / np.linalg.norm(X, axis=1)
+                    speed[:, k] = np.maximum(speed[:, k], scale * np.abs(g))
+    return {"lo": lo, "hi": hi, "speed": speed}
+
+
+def test_pruned_exact_features_are_every_moves_worst() -> None:
+    """Issue 16 item 8: the exact features, computed on the moves proved to be able to set each
+    node's value only, are those of every move: against a brute force over every move written
+    here (to rounding) and the unpruned closed forms over every row (to the bit), at random
+    designs, a grid's nodes and choose's own columns."""
+    from test_relevance import smooth_walk
+
+    from gough_design import JointAngle
+    from gough_design.features import WorstCase
+    from gough_design.pruned import pruned_lengths, pruned_ratios
+
+    n = 300
+    pts, euler = smooth_walk(n, seed=4)
+    speeds = np.where(np.arange(n) % 7 == 0, 0.3, 0.05)
+    p = dataclasses.replace(
+        demo_problem(),
+        segments=tuple(
+            Segment(pts[k], pts[k + 1], euler[k], speed=float(speeds[k])) for k in range(n)
+        ),
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
+            LegLength(min=0.9, max=1.8),
+            JointAngle("platform", [0.1, 0.0, 1.0], 40.0),
+        ),
+    )
+    rng = np.random.default_rng(5)
+    R1, r1 = rng.uniform(0.2, 2.0, 400), rng.uniform(0.05, 2.0, 400)
+    grid = design_nodes(shapely.box(0.2, 0.05, 2.0, 2.0), 400)
+    truth_at = {"random": _brute_worst(p, R1, r1), "grid": _brute_worst(p, *grid.T)}
+    for name, (x, y) in {"random": (R1, r1), "grid": tuple(grid.T)}.items():
+        X, Y = np.repeat(x[:, None], 6, 1), np.repeat(y[:, None], 6, 1)
+        truth = truth_at[name]
+        wl = WorstCase(LegLength(max=1.0), p)
+        lo, hi = pruned_lengths(wl, x, y)
+        np.testing.assert_allclose(lo, truth["lo"], rtol=1e-12)
+        np.testing.assert_allclose(hi, truth["hi"], rtol=1e-12)
+        full = wl.lengths(X, Y)
+        assert np.array_equal(lo, full[0]) and np.array_equal(hi, full[1])
+        speed = pruned_ratios(WorstCase(p.constraints[0], p), x, y)
+        np.testing.assert_allclose(speed, truth["speed"].max(axis=1) / 0.32, rtol=1e-9)
+        for c in p.constraints:
+            wc = WorstCase(c, p)
+            assert np.array_equal(pruned_ratios(wc, x, y), wc.ratios(X, Y).max(axis=1))
+        length = np.maximum(truth["hi"] / 1.8, 0.9 / truth["lo"]).max(axis=1)
+        np.testing.assert_allclose(pruned_ratios(WorstCase(p.constraints[1], p), x, y), length)
+    # A box too (its interior is never pruned), and choose's own columns.
+    boxed = dataclasses.replace(p, boxes=(Box(pts[10] - 0.02, pts[10] + 0.02, [1.0, 2.0, 3.0]),))
+    X, Y = np.repeat(R1[:, None], 6, 1), np.repeat(r1[:, None], 6, 1)
+    for c in (LegLength(max=1.0), *boxed.constraints):
+        wc = WorstCase(c, boxed)
+        assert np.array_equal(pruned_ratios(wc, R1, r1), wc.ratios(X, Y).max(axis=1))
+        assert np.array_equal(pruned_lengths(wc, R1, r1)[0], wc.lengths(X, Y)[0])
+    few = dataclasses.replace(p, constraints=p.constraints[:2])
+    ch = choose(few, nodes=150, objective="stroke")
+    truth = _brute_worst(few, ch.R1[:, 0], ch.r1[:, 0])
+    np.testing.assert_allclose(ch.columns["stroke"], (truth["hi"] - truth["lo"]).max(axis=1))
+    np.testing.assert_allclose(
+        ch.columns["ratio_1_leg_velocity"], truth["speed"].max(axis=1) / 0.32, rtol=1e-9
+    )
+
+
+def test_node_count_as_asked_within_ten_percent() -> None:
+    """Issue 16 item 8: ``--nodes 2000`` gave 2601; the count is within 10 % of the ask."""
+    region = correct_region(demo_problem())[None]
+    shapes = {
+        "demo": region,
+        "disk": shapely.Point(0.3, 0.2).buffer(1.0),
+        "L": shapely.box(0, 0, 2, 1).union(shapely.box(0, 0, 0.3, 3)),
+    }
+    for name, shape in shapes.items():
+        for n in (50, 500, 2000):
+            pts = design_nodes(shape, n)
+            assert 0.9 * n <= len(pts) <= 1.1 * n, (name, n, len(pts))
+            assert shapely.contains_xy(shape, pts[:, 0], pts[:, 1]).all()
+    seen: list[tuple[float, str]] = []
+    c = choose(demo_problem(), nodes=2000, progress=lambda share, text: seen.append((share, text)))
+    assert 1800 <= len(c.R1) <= 2200
+    shares = [s for s, _ in seen]
+    assert shares == sorted(shares) and shares[-1] == 1.0
+    assert any("sampled" in t for _, t in seen) and any("exact" in t for _, t in seen)

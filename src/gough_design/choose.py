@@ -47,11 +47,19 @@ from shapely.geometry.base import BaseGeometry
 
 from .answers import ChooseAnswer
 from .choose_settings import ChooseSettings
-from .constraints import Constraint
+from .constraints import Constraint, LegLength, LegVelocity
 from .errors import ProblemError
 from .evaluate import check
-from .features import per_leg_columns, sampled_features, stroke, worst_ratios
+from .features import (
+    FAST_KINDS,
+    WorstCase,
+    per_leg_columns,
+    sampled_features,
+    stroke,
+    worst_ratios,
+)
 from .problem import Problem
+from .pruned import pruned_lengths, pruned_ratios
 from .region import correct_region, require_exact
 from .singular import RANK_RATIO, singular_at_poses, structurally_singular
 
@@ -202,13 +210,20 @@ class Choice:
         ]  # type: ignore[return-value]
 
 
+def _rotating(c: Constraint) -> bool:
+    """A leg_velocity with a rotating twist: not in :class:`~.features.WorstCase`'s closed forms."""
+    return isinstance(c, LegVelocity) and len(c.rotating_twists) > 0
+
+
 def _drawn_regions(
-    problem: Problem, pointwise: Sequence[Constraint]
+    problem: Problem,
+    pointwise: Sequence[Constraint],
+    progress: Callable[[float, str], None] | None = None,
 ) -> dict[int | None, BaseGeometry]:
     """The exact region of the constraints the exact engine draws (the rectangle if none)."""
     drawn = tuple(c for c in problem.constraints if not any(c is d for d in pointwise))
     if drawn:
-        return correct_region(dataclasses.replace(problem, constraints=drawn))
+        return correct_region(dataclasses.replace(problem, constraints=drawn), progress=progress)
     return {key: shapely.box(*problem.plane.bounds) for key in problem.plane_keys}
 
 
@@ -250,13 +265,15 @@ def _nodes(
 
 
 def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None) -> Array:
-    """About ``n`` nodes of a square grid, all inside the region, (m, 2).
+    """About ``n`` nodes (within 10 % where the region allows) of a square grid inside it.
+
+    (m, 2); the step is searched until the count is within 10 % of ``n``.
 
     Examples
     --------
     >>> import shapely
     >>> pts = design_nodes(shapely.box(0, 0, 2, 1), 200)
-    >>> 150 <= len(pts) <= 260, bool(shapely.contains_xy(shapely.box(0, 0, 2, 1), *pts.T).all())
+    >>> 180 <= len(pts) <= 220, bool(shapely.contains_xy(shapely.box(0, 0, 2, 1), *pts.T).all())
     (True, True)
     >>> design_nodes(shapely.MultiPolygon(), 10).shape
     (0, 2)
@@ -265,17 +282,31 @@ def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | Non
         return np.zeros((0, 2))
     x0, y0, x1, y1 = region.bounds
     area = region.area
-    h = math.sqrt(area / n) if area > 0 else max(x1 - x0, y1 - y0) / max(n, 1)
-    pts = np.zeros((0, 2))
-    for _ in range(6):
+
+    def grid(h: float) -> Array | None:
+        if math.ceil((x1 - x0) / h + 1) * math.ceil((y1 - y0) / h + 1) > 400 * n + 400:
+            return None  # far too fine (a sliver's step): never built
         xs = np.arange(x0 + h / 2, x1, h) if x1 - x0 > h else np.array([(x0 + x1) / 2])
         ys = np.arange(y0 + h / 2, y1, h) if y1 - y0 > h else np.array([(y0 + y1) / 2])
         gx, gy = np.meshgrid(xs, ys)
         cand = np.column_stack([gx.ravel(), gy.ravel()])
-        pts = cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])]
-        if len(pts) >= 0.8 * n or area == 0:
+        inside: Array = cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])]
+        return inside
+
+    h = math.sqrt(area / n) if area > 0 else max(x1 - x0, y1 - y0) / max(n, 1)
+    best = np.zeros((0, 2))
+    # The step giving about n nodes (within 10 %): the count goes as 1 / h^2.
+    for k in range(40):
+        pts = grid(h)
+        if pts is None:
+            h *= 2.0
+            continue
+        if abs(len(pts) - n) < abs(len(best) - n):
+            best = pts
+        if 0.9 * n <= len(pts) <= 1.1 * n or area == 0:
             break
-        h /= math.sqrt(1.3 * n / max(len(pts), 1))
+        h *= math.sqrt(max(len(pts), 0.5) / n) ** (0.5 if k > 10 else 1.0)
+    pts = best
     if not len(pts):
         p = region.representative_point()
         pts = np.array([[p.x, p.y]])
@@ -371,7 +402,11 @@ def choose(
     say(0.0, "region")
     # Kinds with no exact region (leg_stroke) are checked pointwise at the nodes.
     pointwise = [c for c in problem.constraints if c.exact_limit(True) is not None]
-    regions = dict(regions) if regions is not None else _drawn_regions(problem, pointwise)
+    if regions is None:
+        regions = _drawn_regions(
+            problem, pointwise, lambda share, text: say(0.08 * share, f"region: {text}")
+        )
+    regions = dict(regions)
     legs = problem.robot.legs
     if any(g.is_empty for g in regions.values()):
         raise ProblemError("constraint", _EMPTY)
@@ -389,11 +424,26 @@ def choose(
             pick = rng.integers(0, len(pts), nodes)
             R1[:, leg], r1[:, leg] = pts[pick, 0], pts[pick, 1]
             margin = np.minimum(margin, m[pick])
-    say(0.1, "exact features")
+    say(0.09, "exact features")
     columns: dict[str, Array] = {"margin": np.asarray(margin, float)}
-    columns["stroke"] = stroke(problem, R1, r1)
-    for k, c in enumerate(problem.constraints, start=1):
-        columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
+    shared = list(regions) == [None]
+    if shared:
+        # Exact, over only the moves that can be each node's worst (proved: .pruned).
+        x, y = R1[:, 0], r1[:, 0]
+        lo, hi = pruned_lengths(WorstCase(LegLength(max=1.0), problem), x, y)
+        columns["stroke"] = np.asarray(np.max(hi - lo, axis=1), dtype=float)
+        say(0.12, "exact features")
+        for k, c in enumerate(problem.constraints, start=1):
+            if isinstance(c, FAST_KINDS) and not _rotating(c):
+                ratio = pruned_ratios(WorstCase(c, problem), x, y)
+            else:
+                ratio = worst_ratios(c, problem, R1, r1)
+            columns[f"ratio_{k}_{c.kind}"] = ratio
+            say(0.12 + 0.03 * k / len(problem.constraints), "exact features")
+    else:
+        columns["stroke"] = stroke(problem, R1, r1)
+        for k, c in enumerate(problem.constraints, start=1):
+            columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
     columns["base_radius"] = np.abs(R1).max(axis=1)
     columns["platform_radius"] = np.abs(r1).max(axis=1)
     sampled = sampled_features(
@@ -492,7 +542,6 @@ def choose(
             )
         best = int(np.argmin(score))
     say(0.97, "check")
-    shared = list(regions) == [None]
     answer = check(
         problem,
         float(R1[best, 0]) if shared else R1[best].tolist(),

@@ -31,6 +31,7 @@ design-pose pairs.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -149,8 +150,29 @@ class WorstCase:
         return R1[:, leg, None] * u[None] - r1[:, leg, None] * w[None]
 
     def _per_leg(self, values: Array, reduce: np.ufunc, fill: float) -> Array:
+        if self._cuts[-1] >= values.shape[1]:
+            # A subset (:meth:`subset`) whose last legs have no rows: reduceat cannot.
+            return _fold(values, self._leg, self.legs, reduce, fill)
         out = reduce.reduceat(values, self._cuts, axis=1)
         return np.where(self._has[None, :], out, fill)
+
+    def subset(self, keep: NDArray[np.bool_]) -> WorstCase:
+        """The same worst cases over the kept edge rows only (every box's interior kept).
+
+        Each row's value does not depend on the others, so the worst over a
+        subset that holds a design's worst rows is that design's worst, to
+        the bit (:mod:`.pruned` proves which rows those are).
+        """
+        out = copy.copy(self)
+        out._s0, out._d, out._u, out._w, out._a = (
+            x[keep] for x in (self._s0, self._d, self._u, self._w, self._a)
+        )
+        out._scale = self._scale[keep]
+        out._leg = self._leg[keep]
+        out._rows = int(np.count_nonzero(keep))
+        out._cuts = np.searchsorted(out._leg, np.arange(self.legs))
+        out._has = np.isin(np.arange(self.legs), out._leg)
+        return out
 
     def _chunks(self, R1: Array, r1: Array) -> Iterator[tuple[slice, Array, Array]]:
         """Designs in slices of at most ``_ROW_CHUNK`` design-row pairs."""
@@ -261,8 +283,13 @@ def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array)
     """
     R1 = np.asarray(R1, float)
     r1 = np.asarray(r1, float)
-    if isinstance(constraint, FAST_KINDS):
+    rotating = isinstance(constraint, LegVelocity) and len(constraint.rotating_twists) > 0
+    if isinstance(constraint, FAST_KINDS) and not rotating:
         return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
+    vectorised = getattr(constraint, "ratios", None)
+    if callable(vectorised):
+        # A kind's own numpy pass over every design (leg_stroke): (N, legs).
+        return np.asarray(np.max(vectorised(problem, R1, r1), axis=1), dtype=float)
     return np.array(
         [constraint.ratio(constraint.report(problem, R1[j], r1[j])) for j in range(len(R1))],
         dtype=float,

@@ -878,3 +878,24 @@ def test_node_count_as_asked_within_ten_percent() -> None:
     shares = [s for s, _ in seen]
     assert shares == sorted(shares) and shares[-1] == 1.0
     assert any("sampled" in t for _, t in seen) and any("exact" in t for _, t in seen)
+
+
+def test_choose_never_proposes_a_singular_robot() -> None:
+    """Issue 16 item 6: the smallest platform lies on r1 = 0, where every platform joint is at
+    C (J of rank 3 at every pose); the nodes within 1e-3 of the diagonal of it are never
+    chosen, and the design chosen is regular by a numpy SVD of J along the path."""
+    p = Problem(
+        ROBOT,
+        DesignPlane((0.5, 2.0), (0.0, 0.006)),
+        (Segment([-0.2, 0.1, 1.0], [0.3, -0.1, 1.1]),),
+        constraints=(LegLength(max=5.0),),
+    )
+    c = choose(p, nodes=2000, objective="min:platform_radius")
+    margin = 1e-3 * p.plane.diagonal
+    assert (c.r1[:, 0] < margin).any()  # such nodes exist ...
+    assert c.singular[c.r1[:, 0] < margin].all()  # ... are singular ...
+    assert c.r1[c.best, 0] >= margin  # ... and not chosen
+    regular = c.r1[:, 0] >= margin
+    assert c.r1[c.best, 0] == c.r1[regular, 0].min()
+    assert _rank_ratios(p, c.R1[c.best, 0], c.r1[c.best, 0]).min() > 1e-8
+    assert _rank_ratios(p, 1.0, 0.0).max() < 1e-12  # r1 = 0: singular at every pose

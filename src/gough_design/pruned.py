@@ -32,6 +32,7 @@ they are few.  Memory: one cell's rows at a time, and leaves of at most
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -253,18 +254,23 @@ def _walk(
 ) -> None:
     """Down the quadtree of the nodes; ``leaf(nodes, kept rows)`` at each leaf."""
     stack: list[tuple[Index, Index, int]] = [(np.arange(len(R1)), np.arange(rows), 0)]
+    # A leaf is a few nodes close together: about a node's spacing apart on a grid.
+    spacing = math.sqrt(max(np.ptp(R1) * np.ptp(r1), 0.0) / max(len(R1), 1))
     while stack:
         nodes, kept, depth = stack.pop()
         x, y = R1[nodes], r1[nodes]
         x0, x1, y0, y1 = float(x.min()), float(x.max()), float(y.min()), float(y.max())
-        if len(nodes) <= LEAF or depth >= _DEPTH or (x0 == x1 and y0 == y1):
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        rho = float(np.max(np.abs(x - cx) + np.abs(y - cy)))
+        # Every cell tests its parent's rows on its own nodes' box (a leaf too: a few
+        # nodes left in a large cell by a scattered region get their own small box).
+        kept = kept[keep(kept, cx, cy, rho)]
+        small = len(nodes) <= LEAF and rho <= 4 * spacing
+        if small or len(nodes) == 1 or depth >= _DEPTH or (x0 == x1 and y0 == y1):
             mask = np.zeros(rows, bool)
             mask[kept] = True
             leaf(nodes, mask)
             continue
-        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-        rho = float(np.max(np.abs(x - cx) + np.abs(y - cy)))
-        kept = kept[keep(kept, cx, cy, rho)]
         right, up = x > cx, y > cy
         for part in (~right & ~up, right & ~up, ~right & up, right & up):
             if part.any():

@@ -162,16 +162,9 @@ def walk(moves: int) -> None:
         name = "stroke lengths" if c.kind == "leg_length" and c.min is None else c.kind
         print(
             f"  {name}: pruned {t_fast:.2f} s, every move {t_slow:.2f} s "
-            f"(x{t_slow / t_fast:.1f}), equal: {bool(np.array_equal(fast, slow))}"
+            f"(x{t_slow / t_fast:.1f}), equal: {bool(np.array_equal(fast, slow))}",
+            flush=True,
         )
-    for label, problem in (
-        ("choose", p),
-        ("choose with a leg_stroke", walk_problem(moves, stroke=0.5)),
-    ):
-        cpu, wall = time.process_time(), time.perf_counter()
-        c = choose(problem, 2000)
-        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-        print(f"  {label}: {len(c.R1)} nodes, {wall:.1f} s wall, {cpu:.1f} s CPU (target 20 s)")
     empty = walk_problem(moves, speed=5.0)
     wall = time.perf_counter()
     try:
@@ -179,6 +172,19 @@ def walk(moves: int) -> None:
     except ProblemError as exc:
         assert "empty" in exc.message
     print(f"  choose on an empty region (feed x100): {time.perf_counter() - wall:.1f} s wall")
+    for size in sorted({max(moves // 4, 1), moves}):
+        for label, problem in (
+            ("choose", walk_problem(size)),
+            ("choose with a leg_stroke", walk_problem(size, stroke=0.5)),
+        ):
+            cpu, wall = time.process_time(), time.perf_counter()
+            c = choose(problem, 2000)
+            cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+            print(
+                f"  {label}, {size} moves: {len(c.R1)} nodes, {wall:.1f} s wall, {cpu:.1f} s CPU"
+                f" (load average {os.getloadavg()[0]:.1f})",
+                flush=True,
+            )
     print(f"load average {os.getloadavg()[0]:.1f}")
 
 

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from .constraints import JointAngle, LegLength, LegVelocity
 from .features import WorstCase
-from .kinematics import segment_cos_extremes, segment_cos_range, segment_length_extremes
+from .kinematics import segment_cos_extremes, segment_length_extremes
 
 __all__ = ["LEAF", "pruned_lengths", "pruned_ratios"]
 
@@ -70,7 +70,8 @@ def _bounds_at(
         "lmax_hi": lmax + rho,
     }
     if cosines:
-        gmax, gmin = segment_cos_range(X0, d, wc._a[rows])
+        gmax, lam_max, gmin, lam_min = segment_cos_extremes(X0, d, wc._a[rows])
+        out.update(X0=X0, lmin=lmin, gmax=gmax, lam_max=lam_max, gmin=gmin, lam_min=lam_min)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(lmin > 0, rho / np.where(lmin > 0, lmin, 1.0), np.inf)
         turn = np.arcsin(np.minimum(ratio, 1.0))
@@ -124,19 +125,24 @@ def _keep_ratio(wc: WorstCase) -> Callable[[Index, float, float, float], Mask]:
     cosines = not isinstance(wc.constraint, LegLength)
 
     def keep(rows: Index, R1c: float, r1c: float, rho: float) -> Mask:
-        lo, hi = _ratio_intervals(wc, rows, _bounds_at(wc, rows, R1c, r1c, rho, cosines))
+        b = _bounds_at(wc, rows, R1c, r1c, rho, cosines)
+        lo, hi = _ratio_intervals(wc, rows, b)
         floor = float(np.max(lo))
         if not np.isfinite(floor):
             return np.ones(len(rows), bool)
         out = np.asarray(hi >= floor - _SLACK * abs(floor) - 1e-300)
-        if cosines:
-            out &= _keep_cosines_per_leg(wc, rows, R1c, r1c, rho)
+        if cosines and out.sum() > 64 and rho < 0.25 * float(np.min(b["lmin"])):
+            # Then, on the rows left, per leg with the shift (each test alone is sound).
+            left = np.flatnonzero(out)
+            out[left] = _keep_cosines_per_leg(
+                wc, rows[left], {k: v[left] for k, v in b.items()}, rho
+            )
         return out
 
     return keep
 
 
-def _keep_cosines_per_leg(wc: WorstCase, rows: Index, R1c: float, r1c: float, rho: float) -> Mask:
+def _keep_cosines_per_leg(wc: WorstCase, rows: Index, b: dict[str, Array], rho: float) -> Mask:
     """Per leg, the rows that may hold the leg's worst cosine value, with a shift.
 
     A row's value is ``scale * s * g`` at its worst point (``s = +1`` or ``-1``: a speed
@@ -148,10 +154,9 @@ def _keep_cosines_per_leg(wc: WorstCase, rows: Index, R1c: float, r1c: float, rh
     ``|g(X - e) - g(X) + grad g . e| <= 1.5 |e|^2 / (|X| - |e|)^2``.
     """
     c = wc.constraint
-    u, w, a, d = wc._u[rows], wc._w[rows], wc._a[rows], wc._d[rows]
-    X0 = wc._s0[rows] - (R1c * u - r1c * w)
-    gmax, lam_max, gmin, lam_min = segment_cos_extremes(X0, d, a)
-    lmin, _, _, _ = segment_length_extremes(X0, d)
+    w, a, d = wc._w[rows], wc._a[rows], wc._d[rows]
+    X0, lmin = b["X0"], b["lmin"]
+    gmax, lam_max, gmin, lam_min = b["gmax"], b["lam_max"], b["gmin"], b["lam_min"]
     room = lmin - rho
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.where(room > 0, 1.5 * rho * rho / np.where(room > 0, room, 1.0) ** 2, np.inf)
@@ -264,7 +269,9 @@ def _walk(
         rho = float(np.max(np.abs(x - cx) + np.abs(y - cy)))
         # Every cell tests its parent's rows on its own nodes' box (a leaf too: a few
         # nodes left in a large cell by a scattered region get their own small box).
-        kept = kept[keep(kept, cx, cy, rho)]
+        leafy = len(nodes) <= LEAF or len(nodes) == 1
+        if not leafy or len(kept) > 16 * len(nodes):
+            kept = kept[keep(kept, cx, cy, rho)]
         small = len(nodes) <= LEAF and rho <= 4 * spacing
         if small or len(nodes) == 1 or depth >= _DEPTH or (x0 == x1 and y0 == y1):
             mask = np.zeros(rows, bool)

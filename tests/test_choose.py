@@ -899,3 +899,28 @@ def test_choose_never_proposes_a_singular_robot() -> None:
     assert c.r1[c.best, 0] == c.r1[regular, 0].min()
     assert _rank_ratios(p, c.R1[c.best, 0], c.r1[c.best, 0]).min() > 1e-8
     assert _rank_ratios(p, 1.0, 0.0).max() < 1e-12  # r1 = 0: singular at every pose
+
+
+def test_singular_at_poses_against_a_numpy_svd() -> None:
+    """The rank test (with its determinant screen) against the SVD of J from the contract's
+    formulas at every sampled pose, six and three legs, regular and singular designs."""
+    from gough_design.features import sample_poses
+    from gough_design.singular import singular_at_poses
+
+    rng = np.random.default_rng(7)
+    for p in (demo_problem(), fixtures.leg_length()):
+        R1 = np.concatenate([rng.uniform(0.1, 2, 40), [0.0, 1.0, 0.0]])
+        r1 = np.concatenate([rng.uniform(0.1, 2, 40), [0.3, 0.0, 0.0]])
+        poses = sample_poses(p)
+        k = min(p.robot.legs, 6)
+        truth = []
+        for x, y in zip(R1, r1, strict=True):
+            worst = np.inf
+            for P, Rot in zip(poses.P, poses.Rot, strict=True):
+                S = np.linalg.svd(_jacobian(p.robot, x, y, P, Rot), compute_uv=False)
+                worst = min(worst, S[k - 1] / S[0])
+            truth.append(worst < 1e-10)
+        got = singular_at_poses(p, R1, r1)
+        np.testing.assert_array_equal(got, truth)
+        assert got[-1]  # R1 = r1 = 0: one line for every leg
+        assert got[-2] == (p.robot.legs >= 6)  # r1 = 0: lines through C

@@ -146,7 +146,19 @@ def singular_at_poses(
             J, _ = inverse_jacobian_rows(problem, R1m[sl], r1m[sl], poses.P[cols], poses.Rot[cols])
             Js = J * _scaling(settings, r1m[sl])[:, None, None, :]
             finite = np.all(np.isfinite(Js), axis=(-1, -2))
-            S = np.linalg.svd(np.where(finite[..., None, None], Js, 0.0), compute_uv=False)
-            lost = ~finite | ~(S[..., k - 1] > RANK_RATIO * S[..., 0])
+            Js = np.where(finite[..., None, None], Js, 0.0)
+            # A screen: the k x k Gram matrix G has lambda_min / lambda_max >= det G /
+            # trace(G)^k, so det G > 1e-14 trace^k proves sigma_k > 1e-8 sigma_1 (with
+            # room for the determinant's rounding); only the others get an SVD.
+            G = Js @ np.swapaxes(Js, -1, -2) if legs < 6 else np.swapaxes(Js, -1, -2) @ Js
+            trace = np.trace(G, axis1=-2, axis2=-1)
+            sure = finite & (np.linalg.det(G) > 1e-14 * trace**k)
+            lost = ~finite
+            doubt = np.flatnonzero(~sure.ravel() & finite.ravel())
+            if len(doubt):
+                S = np.linalg.svd(Js.reshape(-1, legs, 6)[doubt], compute_uv=False)
+                flat = lost.ravel().copy()
+                flat[doubt] = ~(S[:, k - 1] > RANK_RATIO * S[:, 0])
+                lost = flat.reshape(lost.shape)
             out[sl] |= lost.any(axis=1)
     return out

@@ -12,6 +12,7 @@ import shapely
 from hypothesis import event, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
+from test_relevance import walk_problems
 
 from gough_design import (
     Box,
@@ -924,3 +925,37 @@ def test_singular_at_poses_against_a_numpy_svd() -> None:
         np.testing.assert_array_equal(got, truth)
         assert got[-1]  # R1 = r1 = 0: one line for every leg
         assert got[-2] == (p.robot.legs >= 6)  # r1 = 0: lines through C
+
+
+@given(problem=walk_problems(), data=st.data())
+def test_pruned_features_equal_every_row_on_random_problems(
+    problem: Problem, data: st.DataObject
+) -> None:
+    """pruned.py on random robots, planes, kinds, boxes and walks (test_relevance's
+    problems, with their spikes): to the bit the closed forms over every row, at random
+    designs of the plane and at a grid's nodes."""
+    from gough_design.features import FAST_KINDS, WorstCase
+    from gough_design.pruned import pruned_lengths, pruned_ratios
+
+    x0, y0, x1, y1 = problem.plane.bounds
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    R1 = np.concatenate(
+        [rng.uniform(x0, x1, 80), design_nodes(shapely.box(x0, y0, x1, y1), 80)[:, 0]]
+    )
+    r1 = np.concatenate(
+        [rng.uniform(y0, y1, 80), design_nodes(shapely.box(x0, y0, x1, y1), 80)[:, 1]]
+    )
+    legs = problem.robot.legs
+    X, Y = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
+    for c in (LegLength(max=1.0), *problem.constraints):
+        if not isinstance(c, FAST_KINDS):
+            continue
+        wc = WorstCase(c, problem)
+        with np.errstate(all="ignore"):
+            want = wc.ratios(X, Y).max(axis=1)
+            got = pruned_ratios(wc, R1, r1)
+        np.testing.assert_array_equal(got, want)
+        lo, hi = pruned_lengths(wc, R1, r1)
+        full = wc.lengths(X, Y)
+        np.testing.assert_array_equal(lo, full[0])
+        np.testing.assert_array_equal(hi, full[1])

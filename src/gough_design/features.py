@@ -633,6 +633,10 @@ def _worst_at(
 _SCREEN_SLACK = 1e3 * float(np.finfo(float).eps)
 
 
+#: Every this many distinct poses, a reference whose singular values bound its neighbours'.
+_REFERENCE_STEP = 8
+
+
 def _conditioning_candidates(
     problem: Problem,
     R1m: Array,
@@ -653,28 +657,68 @@ def _conditioning_candidates(
     is a candidate, decomposed as in the full computation, so the value
     and pose are the full computation's.
     """
-    step = max(1, _CHUNK // max(1, len(rows)))
+    G = _REFERENCE_STEP
+    step = max(G, (_CHUNK // max(1, len(rows))) // G * G)
     upper = np.empty((len(rows), len(which)))
     lower = np.empty((len(rows), len(which)))
+    scaling = _scaling(settings, r1m[rows])[:, None, None, :]
+
+    def scaled(cols: NDArray[np.intp]) -> tuple[Array, NDArray[np.bool_]]:
+        J, _ = inverse_jacobian_rows(problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols])
+        Js = J * scaling
+        finite = np.all(np.isfinite(Js), axis=(-1, -2))
+        return np.where(finite[..., None, None], Js, 0.0), finite
+
+    # First every G-th pose (a reference): its singular values, and the largest
+    # condition number among them, a floor of each design's worst.
+    refs = which[::G]
+    s_first = np.empty((len(rows), len(refs)))
+    s_last = np.empty((len(rows), len(refs)))
+    ref_ok = np.empty((len(rows), len(refs)), bool)
+    for a in range(0, len(refs), step):
+        Js, finite = scaled(refs[a : a + step])
+        S = np.linalg.svd(Js, compute_uv=False)
+        s_first[:, a : a + len(Js[0])] = S[..., 0]
+        s_last[:, a : a + len(Js[0])] = S[..., -1]
+        ref_ok[:, a : a + len(Js[0])] = finite & (S[..., -1] > 1e-6 * S[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        floor0 = np.max(np.where(ref_ok, s_first / s_last, 0.0), axis=1) * (1 - 1e-9)
     for a in range(0, len(which), step):
         cols = which[a : a + step]
-        J, _ = inverse_jacobian_rows(problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols])
-        Js = J * _scaling(settings, r1m[rows])[:, None, None, :]
-        finite = np.all(np.isfinite(Js), axis=(-1, -2))
-        Js = np.where(finite[..., None, None], Js, 0.0)
-        lam = np.linalg.eigvalsh(np.matmul(np.swapaxes(Js, -1, -2), Js))
-        d = _SCREEN_SLACK * np.einsum("nmij,nmij->nm", Js, Js)
+        Js, finite = scaled(cols)
+        # Weyl: each singular value moves by at most |Js - Js_ref|_2 <= |Js - Js_ref|_F from
+        # the nearest reference before the pose (a neighbour along the path).
+        k = np.arange(a, a + len(cols)) // G
+        Jr, _ = scaled(refs[np.unique(k)])
+        ref_at = np.searchsorted(np.unique(k), k)
+        diff = Js - Jr[:, ref_at]
+        E = np.sqrt(np.einsum("nmij,nmij->nm", diff, diff)) * (1 + 1e-9) + 1e-300
+        s1, s6 = s_first[:, k], s_last[:, k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            weyl_hi = np.where(ref_ok[:, k] & (s6 > E), (s1 + E) / (s6 - E), np.inf)
+        weyl_hi = weyl_hi * (1 + 1e-9)
+        # The eigenvalue bracket only where the references do not already rule the pose out.
+        doubt = ~(finite & (weyl_hi < floor0[:, None]))
+        hi = np.where(finite, weyl_hi, np.inf)
+        lo = np.zeros_like(hi)
+        sl = slice(a, a + len(cols))
+        if not doubt.any():
+            upper[:, sl] = hi
+            lower[:, sl] = np.where(finite, lo, np.inf)
+            continue
+        Jd = Js[doubt]
+        lam = np.linalg.eigvalsh(np.matmul(np.swapaxes(Jd, -1, -2), Jd))
+        d = _SCREEN_SLACK * np.einsum("kij,kij->k", Jd, Jd)
         grow = np.sqrt(d)
         smax_hi = np.sqrt(lam[..., -1] + d) + grow
         smax_lo = np.sqrt(np.maximum(lam[..., -1] - d, 0.0)) - grow
         smin_hi = np.sqrt(np.maximum(lam[..., 0] + d, 0.0)) + grow
         smin_lo = np.sqrt(np.maximum(lam[..., 0] - d, 0.0)) - grow
         # Certainly regular (smin > 1e-12 smax in the full computation) with room to spare.
-        sure = finite & (smin_lo > 1e-6 * smax_hi)
+        sure = finite[doubt] & (smin_lo > 1e-6 * smax_hi)
         with np.errstate(divide="ignore", invalid="ignore"):
-            hi = np.where(sure, smax_hi / np.where(sure, smin_lo, 1.0), np.inf)
-            lo = np.where(sure, np.maximum(smax_lo, 0.0) / smin_hi, 0.0)
-        sl = slice(a, a + len(cols))
+            hi[doubt] = np.where(sure, smax_hi / np.where(sure, smin_lo, 1.0), np.inf)
+            lo[doubt] = np.where(sure, np.maximum(smax_lo, 0.0) / smin_hi, 0.0)
         upper[:, sl] = hi
         lower[:, sl] = np.where(finite, lo, np.inf)  # a non-finite Jacobian is infinite
     floor = lower.max(axis=1)

@@ -20,10 +20,13 @@ omega)`` (omega about C, in the base frame) to the leg speeds; its row i is
 The conditioning uses the rows ``(n_i, (CB_i x n_i) / L)``.
 
 Each set of equal poses (a path's shared segment ends) is computed once.
-With the conditioning alone, the eigenvalues of ``Js^T Js`` bracket every
-pose's condition number and only the poses that may be a design's worst
-get a singular value decomposition; the values and poses are those of the
-full computation either way (tests compare them exactly).
+With the conditioning alone, every 8th distinct pose is decomposed first:
+its condition number is a floor of the design's worst, and Weyl's bound
+(each singular value moves by at most ``|Js - Js_ref|_F``) from it rules out
+most of the poses that follow it; the eigenvalues of ``Js^T Js`` bracket
+the others' condition numbers, and only the poses that may be a design's
+worst get a singular value decomposition; the values and poses are those
+of the full computation either way (tests compare them exactly).
 
 Memory is bounded: designs go through in chunks of at most ``_CHUNK``
 design-pose pairs.

@@ -425,9 +425,17 @@ def inverse_jacobian_rows(
     CB = r1[:, None, :, None] * w[None]  # (N, M, legs, 3)
     AB = P[None, :, None, :] + CB - R1[:, None, :, None] * u[None, None]
     length = np.linalg.norm(AB, axis=-1, keepdims=True)
+    out = np.empty(AB.shape[:-1] + (6,))
     with np.errstate(invalid="ignore", divide="ignore"):
-        n = AB / length
-    return np.concatenate([n, np.cross(CB, n)], axis=-1), CB
+        n = np.divide(AB, length, out=out[..., :3])
+    # CB x n by components, into the same array (np.cross and a concatenation cost
+    # a third of the call; the products are np.cross's own).
+    a0, a1, a2 = CB[..., 0], CB[..., 1], CB[..., 2]
+    n0, n1, n2 = n[..., 0], n[..., 1], n[..., 2]
+    out[..., 3] = a1 * n2 - a2 * n1
+    out[..., 4] = a2 * n0 - a0 * n2
+    out[..., 5] = a0 * n1 - a1 * n0
+    return out, CB
 
 
 def sampled_features(

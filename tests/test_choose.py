@@ -12,6 +12,7 @@ import shapely
 from hypothesis import event, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
+from test_relevance import walk_problems
 
 from gough_design import (
     Box,
@@ -340,10 +341,77 @@ def test_per_leg_nodes_inside_every_legs_region() -> None:
 def test_three_legs_conditioning_is_infinite_and_refused_as_objective() -> None:
     p = fixtures.leg_length()  # three legs: the platform is not fully constrained
     with pytest.raises(Exception, match="infinite at every node"):
-        choose(p, nodes=50)
+        choose(p, nodes=50, objective="conditioning")  # asked for: refused
     c = choose(p, nodes=50, objective="stroke", settings=ChooseSettings(margin_floor=0))
     assert np.isinf(c.columns["conditioning"]).all()
-    assert c.best == int(np.argmin(c.columns["stroke"]))
+    regular = ~c.singular
+    assert c.best == np.flatnonzero(regular)[np.argmin(c.columns["stroke"][regular])]
+
+
+def _jacobian(robot: Robot, R1: float, r1: float, P: np.ndarray, Rot: np.ndarray) -> np.ndarray:
+    """The contract's inverse kinematic Jacobian: rows (n_i, CB_i x n_i), written here."""
+    CB = (Rot @ (r1 * robot.platform_dirs).T).T
+    AB = P + CB - R1 * robot.base_dirs
+    n = AB / np.linalg.norm(AB, axis=1, keepdims=True)
+    return np.hstack([n, np.cross(CB, n)])
+
+
+def _rank_ratios(problem: Problem, R1: float, r1: float, samples: int = 21) -> np.ndarray:
+    """sigma_k / sigma_1 (k = min(legs, 6)) of J at poses along every segment, by numpy SVD."""
+    k = min(problem.robot.legs, 6)
+    out = []
+    for s in problem.segments:
+        for t in np.linspace(0, 1, samples):
+            P = s.start + t * (s.end - s.start)
+            S = np.linalg.svd(_jacobian(problem.robot, R1, r1, P, s.rotation), compute_uv=False)
+            out.append(S[k - 1] / S[0])
+    return np.array(out)
+
+
+THREE_LEGS = """
+[robot]
+base_angles_deg = [0, 120, 240]
+platform_angles_deg = [60, 180, 300]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+[[segment]]
+from = [-0.3, -0.2, 0.8]
+to = [0.3, 0.1, 1.0]
+[[segment]]
+from = [0.3, 0.1, 1.0]
+to = [0.0, 0.3, 1.2]
+euler_deg = [0, 0, 15]
+[[constraint]]
+kind = "leg_length"
+min = 0.9
+max = 2.2
+"""
+
+
+def test_three_legs_default_objective_falls_back_to_the_margin(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 16 item 5: the default objective answers on a three-legged robot, by the
+    margin (the largest distance to the region's boundary, by shapely here), and says so
+    on stderr, in best.json and in the report."""
+    path = tmp_path / "three.toml"
+    path.write_text(THREE_LEGS)
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "200"]) == 0
+    err = capsys.readouterr().err
+    assert "warning" in err and "margin" in err and "conditioning" in err
+    best = json.loads((out / "best.json").read_text())
+    assert any("largest margin instead" in w for w in best["warnings"])
+    assert best["objective"] == "maximise margin"
+    assert "margin" in (out / "report.html").read_text().split("Warning:")[1][:300]
+    rows = np.loadtxt(out / "nodes.csv", delimiter=",", skiprows=1, usecols=(0, 1))
+    region = correct_region(fixtures.leg_length())[None]
+    margin = shapely.distance(shapely.points(rows), region.boundary)
+    d = best["design"]
+    mine = float(shapely.distance(shapely.Point(d["R1"], d["r1"]), region.boundary))
+    assert mine == pytest.approx(margin.max(), rel=1e-9)
+    assert _rank_ratios(fixtures.leg_length(), d["R1"], d["r1"]).min() > 1e-8
 
 
 @pytest.mark.parametrize("share", [0.25, 0.6, 0.0])
@@ -697,3 +765,206 @@ def test_log_colour_bar_has_three_labelled_ticks(lo: float, hi: float) -> None:
     assert 3 <= len(shown) <= 12, ticks
     for value, text in shown:  # each label reads its tick's value
         assert float(text.replace("−", "-")) == pytest.approx(value, rel=1e-6)
+
+
+def _brute_worst(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> dict[str, np.ndarray]:
+    """Per design (N,) and leg: every move's exact extremes, from the contract's formulas.
+
+    On a segment ``X(lambda) = X0 + lambda d`` (``X0 = P0 + r1 Rot v - R1 u``): the length is
+    largest at an end and smallest at an end or at the foot of the perpendicular; the cosine
+    ``X.a / |X|`` is extreme at an end or where its derivative's numerator, linear in lambda,
+    ``(d.a |X0|^2 - X0.a X0.d) + lambda (d.a X0.d - X0.a |d|^2)``, vanishes.
+    """
+    legs = problem.robot.legs
+    N = len(R1)
+    lo = np.full((N, legs), np.inf)
+    hi = np.full((N, legs), -np.inf)
+    speed = np.zeros((N, legs))
+    c = problem.constraints[0]
+    assert isinstance(c, LegVelocity)
+    dirs = zip(problem.robot.base_dirs, problem.robot.platform_dirs, strict=True)
+    for k, (u, v) in enumerate(dirs):
+        for s in problem.segments:
+            X0 = s.start + r1[:, None] * (s.rotation @ v) - R1[:, None] * u
+            d = s.end - s.start
+            foot = np.clip(-(X0 @ d) / (d @ d), 0, 1)
+            for lam in (np.zeros(N), np.ones(N), foot):
+                L = np.linalg.norm(X0 + lam[:, None] * d, axis=1)
+                lo[:, k] = np.minimum(lo[:, k], L)
+                hi[:, k] = np.maximum(hi[:, k], L)
+            axes = [(a / np.linalg.norm(a), np.linalg.norm(a)) for a in c.velocities]
+            if s.speed:
+                axes.append((d / np.linalg.norm(d), s.speed))
+            for a, scale in axes:
+                x0a, x0d, x0x0, da, dd = X0 @ a, X0 @ d, np.sum(X0 * X0, 1), d @ a, d @ d
+                c0, c1 = da * x0x0 - x0a * x0d, da * x0d - x0a * dd
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    crit = np.where(c1 != 0, -c0 / c1, 0.0)
+                crit = np.where((crit > 0) & (crit < 1), crit, 0.0)
+                for lam in (np.zeros(N), np.ones(N), crit):
+                    X = X0 + lam[:, None] * d
+                    g = (X @ a) / np.linalg.norm(X, axis=1)
+                    speed[:, k] = np.maximum(speed[:, k], scale * np.abs(g))
+    return {"lo": lo, "hi": hi, "speed": speed}
+
+
+def test_pruned_exact_features_are_every_moves_worst() -> None:
+    """Issue 16 item 8: the exact features, computed on the moves proved to be able to set each
+    node's value only, are those of every move: against a brute force over every move written
+    here (to rounding) and the unpruned closed forms over every row (to the bit), at random
+    designs, a grid's nodes and choose's own columns."""
+    from test_relevance import smooth_walk
+
+    from gough_design import JointAngle
+    from gough_design.features import WorstCase
+    from gough_design.pruned import pruned_lengths, pruned_ratios
+
+    n = 300
+    pts, euler = smooth_walk(n, seed=4)
+    speeds = np.where(np.arange(n) % 7 == 0, 0.3, 0.05)
+    p = dataclasses.replace(
+        demo_problem(),
+        segments=tuple(
+            Segment(pts[k], pts[k + 1], euler[k], speed=float(speeds[k])) for k in range(n)
+        ),
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
+            LegLength(min=0.9, max=1.8),
+            JointAngle("platform", [0.1, 0.0, 1.0], 40.0),
+        ),
+    )
+    rng = np.random.default_rng(5)
+    R1, r1 = rng.uniform(0.2, 2.0, 400), rng.uniform(0.05, 2.0, 400)
+    grid = design_nodes(shapely.box(0.2, 0.05, 2.0, 2.0), 400)
+    truth_at = {"random": _brute_worst(p, R1, r1), "grid": _brute_worst(p, *grid.T)}
+    for name, (x, y) in {"random": (R1, r1), "grid": tuple(grid.T)}.items():
+        X, Y = np.repeat(x[:, None], 6, 1), np.repeat(y[:, None], 6, 1)
+        truth = truth_at[name]
+        wl = WorstCase(LegLength(max=1.0), p)
+        lo, hi = pruned_lengths(wl, x, y)
+        np.testing.assert_allclose(lo, truth["lo"], rtol=1e-12)
+        np.testing.assert_allclose(hi, truth["hi"], rtol=1e-12)
+        full = wl.lengths(X, Y)
+        assert np.array_equal(lo, full[0]) and np.array_equal(hi, full[1])
+        speed = pruned_ratios(WorstCase(p.constraints[0], p), x, y)
+        np.testing.assert_allclose(speed, truth["speed"].max(axis=1) / 0.32, rtol=1e-9)
+        for c in p.constraints:
+            wc = WorstCase(c, p)
+            assert np.array_equal(pruned_ratios(wc, x, y), wc.ratios(X, Y).max(axis=1))
+        length = np.maximum(truth["hi"] / 1.8, 0.9 / truth["lo"]).max(axis=1)
+        np.testing.assert_allclose(pruned_ratios(WorstCase(p.constraints[1], p), x, y), length)
+    # A box too (its interior is never pruned), and choose's own columns.
+    boxed = dataclasses.replace(p, boxes=(Box(pts[10] - 0.02, pts[10] + 0.02, [1.0, 2.0, 3.0]),))
+    X, Y = np.repeat(R1[:, None], 6, 1), np.repeat(r1[:, None], 6, 1)
+    for c in (LegLength(max=1.0), *boxed.constraints):
+        wc = WorstCase(c, boxed)
+        assert np.array_equal(pruned_ratios(wc, R1, r1), wc.ratios(X, Y).max(axis=1))
+        assert np.array_equal(pruned_lengths(wc, R1, r1)[0], wc.lengths(X, Y)[0])
+    few = dataclasses.replace(p, constraints=p.constraints[:2])
+    ch = choose(few, nodes=150, objective="stroke")
+    truth = _brute_worst(few, ch.R1[:, 0], ch.r1[:, 0])
+    np.testing.assert_allclose(ch.columns["stroke"], (truth["hi"] - truth["lo"]).max(axis=1))
+    np.testing.assert_allclose(
+        ch.columns["ratio_1_leg_velocity"], truth["speed"].max(axis=1) / 0.32, rtol=1e-9
+    )
+
+
+def test_node_count_as_asked_within_ten_percent() -> None:
+    """Issue 16 item 8: ``--nodes 2000`` gave 2601; the count is within 10 % of the ask."""
+    region = correct_region(demo_problem())[None]
+    shapes = {
+        "demo": region,
+        "disk": shapely.Point(0.3, 0.2).buffer(1.0),
+        "L": shapely.box(0, 0, 2, 1).union(shapely.box(0, 0, 0.3, 3)),
+    }
+    for name, shape in shapes.items():
+        for n in (50, 500, 2000):
+            pts = design_nodes(shape, n)
+            assert 0.9 * n <= len(pts) <= 1.1 * n, (name, n, len(pts))
+            assert shapely.contains_xy(shape, pts[:, 0], pts[:, 1]).all()
+    seen: list[tuple[float, str]] = []
+    c = choose(demo_problem(), nodes=2000, progress=lambda share, text: seen.append((share, text)))
+    assert 1800 <= len(c.R1) <= 2200
+    shares = [s for s, _ in seen]
+    assert shares == sorted(shares) and shares[-1] == 1.0
+    assert any("sampled" in t for _, t in seen) and any("exact" in t for _, t in seen)
+
+
+def test_choose_never_proposes_a_singular_robot() -> None:
+    """Issue 16 item 6: the smallest platform lies on r1 = 0, where every platform joint is at
+    C (J of rank 3 at every pose); the nodes within 1e-3 of the diagonal of it are never
+    chosen, and the design chosen is regular by a numpy SVD of J along the path."""
+    p = Problem(
+        ROBOT,
+        DesignPlane((0.5, 2.0), (0.0, 0.006)),
+        (Segment([-0.2, 0.1, 1.0], [0.3, -0.1, 1.1]),),
+        constraints=(LegLength(max=5.0),),
+    )
+    c = choose(p, nodes=2000, objective="min:platform_radius")
+    margin = 1e-3 * p.plane.diagonal
+    assert (c.r1[:, 0] < margin).any()  # such nodes exist ...
+    assert c.singular[c.r1[:, 0] < margin].all()  # ... are singular ...
+    assert c.r1[c.best, 0] >= margin  # ... and not chosen
+    regular = c.r1[:, 0] >= margin
+    assert c.r1[c.best, 0] == c.r1[regular, 0].min()
+    assert _rank_ratios(p, c.R1[c.best, 0], c.r1[c.best, 0]).min() > 1e-8
+    assert _rank_ratios(p, 1.0, 0.0).max() < 1e-12  # r1 = 0: singular at every pose
+
+
+def test_singular_at_poses_against_a_numpy_svd() -> None:
+    """The rank test (with its determinant screen) against the SVD of J from the contract's
+    formulas at every sampled pose, six and three legs, regular and singular designs."""
+    from gough_design.features import sample_poses
+    from gough_design.singular import singular_at_poses
+
+    rng = np.random.default_rng(7)
+    for p in (demo_problem(), fixtures.leg_length()):
+        R1 = np.concatenate([rng.uniform(0.1, 2, 40), [0.0, 1.0, 0.0]])
+        r1 = np.concatenate([rng.uniform(0.1, 2, 40), [0.3, 0.0, 0.0]])
+        poses = sample_poses(p)
+        k = min(p.robot.legs, 6)
+        truth = []
+        for x, y in zip(R1, r1, strict=True):
+            worst = np.inf
+            for P, Rot in zip(poses.P, poses.Rot, strict=True):
+                S = np.linalg.svd(_jacobian(p.robot, x, y, P, Rot), compute_uv=False)
+                worst = min(worst, S[k - 1] / S[0])
+            truth.append(worst < 1e-10)
+        got = singular_at_poses(p, R1, r1)
+        np.testing.assert_array_equal(got, truth)
+        assert got[-1]  # R1 = r1 = 0: one line for every leg
+        assert got[-2] == (p.robot.legs >= 6)  # r1 = 0: lines through C
+
+
+@given(problem=walk_problems(), data=st.data())
+def test_pruned_features_equal_every_row_on_random_problems(
+    problem: Problem, data: st.DataObject
+) -> None:
+    """pruned.py on random robots, planes, kinds, boxes and walks (test_relevance's
+    problems, with their spikes): to the bit the closed forms over every row, at random
+    designs of the plane and at a grid's nodes."""
+    from gough_design.features import FAST_KINDS, WorstCase
+    from gough_design.pruned import pruned_lengths, pruned_ratios
+
+    x0, y0, x1, y1 = problem.plane.bounds
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    R1 = np.concatenate(
+        [rng.uniform(x0, x1, 80), design_nodes(shapely.box(x0, y0, x1, y1), 80)[:, 0]]
+    )
+    r1 = np.concatenate(
+        [rng.uniform(y0, y1, 80), design_nodes(shapely.box(x0, y0, x1, y1), 80)[:, 1]]
+    )
+    legs = problem.robot.legs
+    X, Y = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
+    for c in (LegLength(max=1.0), *problem.constraints):
+        if not isinstance(c, FAST_KINDS):
+            continue
+        wc = WorstCase(c, problem)
+        with np.errstate(all="ignore"):
+            want = wc.ratios(X, Y).max(axis=1)
+            got = pruned_ratios(wc, R1, r1)
+        np.testing.assert_array_equal(got, want)
+        lo, hi = pruned_lengths(wc, R1, r1)
+        full = wc.lengths(X, Y)
+        np.testing.assert_array_equal(lo, full[0])
+        np.testing.assert_array_equal(hi, full[1])

@@ -196,7 +196,10 @@ class ChooseAnswer(TypedDict):
 
     objective: str
     rule: str  #: the rule that chose the design, in words
-    margin_floor: dict[str, Any]  #: ``share``, ``largest_margin``, ``floor``, ``eligible``
+    #: ``share``, ``largest_margin``, ``floor``, ``eligible``, ``singular`` (nodes excluded)
+    margin_floor: dict[str, Any]
+    #: what the user must know, in words (the default objective's fallback to the margin)
+    warnings: list[str]
     node: int  #: counted from 1, the row of ``nodes.csv``
     nodes: int
     design: dict[str, Any] | list[dict[str, Any]]

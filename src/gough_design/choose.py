@@ -46,14 +46,31 @@ from shapely.geometry.base import BaseGeometry
 
 from .answers import ChooseAnswer
 from .choose_settings import ChooseSettings
-from .constraints import Constraint
+from .constraints import Constraint, LegLength, LegVelocity
 from .errors import ProblemError
 from .evaluate import check
-from .features import per_leg_columns, sampled_features, stroke, worst_ratios
+from .features import (
+    FAST_KINDS,
+    WorstCase,
+    per_leg_columns,
+    sampled_features,
+    stroke,
+    worst_ratios,
+)
 from .problem import Problem
+from .pruned import pruned_lengths, pruned_ratios
 from .region import correct_region, require_exact, require_no_rotation_rates
+from .singular import RANK_RATIO, singular_at_poses, structurally_singular
 
-__all__ = ["Choice", "Objective", "choose", "design_nodes", "parse_objective", "pareto_front"]
+__all__ = [
+    "Choice",
+    "NoDesign",
+    "Objective",
+    "choose",
+    "design_nodes",
+    "parse_objective",
+    "pareto_front",
+]
 
 Array = NDArray[np.float64]
 
@@ -97,6 +114,21 @@ _EMPTY = (
     "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets "
     "with the others as written, or says that the others leave no design"
 )
+
+
+class NoDesign(Exception):
+    """An answer, not an error: every node of a non-empty region is a singular robot.
+
+    ``reason`` says why, in words; the command prints it and exits 0.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+#: The default objective (``objective=None``): the smallest worst condition number.
+DEFAULT_OBJECTIVE = "conditioning"
 
 
 def parse_objective(text: str) -> Objective:
@@ -157,8 +189,12 @@ class Choice:
     check: Mapping[str, Any]  #: the chosen design's full check answer
     sampling: str  #: how the sampled features were sampled
     rule: str  #: the rule that chose the design, in words
-    eligible: NDArray[np.bool_]  #: the nodes at or above the margin floor
+    eligible: NDArray[np.bool_]  #: the regular nodes at or above the margin floor
     floor: dict[str, float]  #: ``share``, ``largest_margin``, ``floor`` (= share x largest)
+    #: the nodes where J loses rank at a workspace pose (:mod:`.singular`), never chosen
+    singular: NDArray[np.bool_] = dataclasses.field(default_factory=lambda: np.zeros(0, bool))
+    #: what the user must know about the choice (the objective's fallback), in words
+    warnings: list[str] = dataclasses.field(default_factory=list)
 
     @property
     def shared(self) -> bool:
@@ -174,13 +210,20 @@ class Choice:
         ]  # type: ignore[return-value]
 
 
+def _rotating(c: Constraint) -> bool:
+    """A leg_velocity with a rotating twist: not in :class:`~.features.WorstCase`'s closed forms."""
+    return isinstance(c, LegVelocity) and len(c.rotating_twists) > 0
+
+
 def _drawn_regions(
-    problem: Problem, pointwise: Sequence[Constraint]
+    problem: Problem,
+    pointwise: Sequence[Constraint],
+    progress: Callable[[float, str], None] | None = None,
 ) -> dict[int | None, BaseGeometry]:
     """The exact region of the constraints the exact engine draws (the rectangle if none)."""
     drawn = tuple(c for c in problem.constraints if not any(c is d for d in pointwise))
     if drawn:
-        return correct_region(dataclasses.replace(problem, constraints=drawn))
+        return correct_region(dataclasses.replace(problem, constraints=drawn), progress=progress)
     return {key: shapely.box(*problem.plane.bounds) for key in problem.plane_keys}
 
 
@@ -224,13 +267,15 @@ def _nodes(
 
 
 def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None) -> Array:
-    """About ``n`` nodes of a square grid, all inside the region, (m, 2).
+    """About ``n`` nodes (within 10 % where the region allows) of a square grid inside it.
+
+    (m, 2); the step is searched until the count is within 10 % of ``n``.
 
     Examples
     --------
     >>> import shapely
     >>> pts = design_nodes(shapely.box(0, 0, 2, 1), 200)
-    >>> 150 <= len(pts) <= 260, bool(shapely.contains_xy(shapely.box(0, 0, 2, 1), *pts.T).all())
+    >>> 180 <= len(pts) <= 220, bool(shapely.contains_xy(shapely.box(0, 0, 2, 1), *pts.T).all())
     (True, True)
     >>> design_nodes(shapely.MultiPolygon(), 10).shape
     (0, 2)
@@ -239,17 +284,31 @@ def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | Non
         return np.zeros((0, 2))
     x0, y0, x1, y1 = region.bounds
     area = region.area
-    h = math.sqrt(area / n) if area > 0 else max(x1 - x0, y1 - y0) / max(n, 1)
-    pts = np.zeros((0, 2))
-    for _ in range(6):
+
+    def grid(h: float) -> Array | None:
+        if math.ceil((x1 - x0) / h + 1) * math.ceil((y1 - y0) / h + 1) > 400 * n + 400:
+            return None  # far too fine (a sliver's step): never built
         xs = np.arange(x0 + h / 2, x1, h) if x1 - x0 > h else np.array([(x0 + x1) / 2])
         ys = np.arange(y0 + h / 2, y1, h) if y1 - y0 > h else np.array([(y0 + y1) / 2])
         gx, gy = np.meshgrid(xs, ys)
         cand = np.column_stack([gx.ravel(), gy.ravel()])
-        pts = cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])]
-        if len(pts) >= 0.8 * n or area == 0:
+        inside: Array = cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])]
+        return inside
+
+    h = math.sqrt(area / n) if area > 0 else max(x1 - x0, y1 - y0) / max(n, 1)
+    best = np.zeros((0, 2))
+    # The step giving about n nodes (within 10 %): the count goes as 1 / h^2.
+    for k in range(40):
+        pts = grid(h)
+        if pts is None:
+            h *= 2.0
+            continue
+        if abs(len(pts) - n) < abs(len(best) - n):
+            best = pts
+        if 0.9 * n <= len(pts) <= 1.1 * n or area == 0:
             break
-        h /= math.sqrt(1.3 * n / max(len(pts), 1))
+        h *= math.sqrt(max(len(pts), 0.5) / n) ** (0.5 if k > 10 else 1.0)
+    pts = best
     if not len(pts):
         p = region.representative_point()
         pts = np.array([[p.x, p.y]])
@@ -288,7 +347,7 @@ def _scaled(values: Array, sense: Sense) -> Array:
 def choose(
     problem: Problem,
     nodes: int = 2000,
-    objective: Objective | str = "conditioning",
+    objective: Objective | str | None = None,
     settings: ChooseSettings | None = None,
     progress: Callable[[float, str], None] | None = None,
     regions: Mapping[int | None, BaseGeometry] | None = None,
@@ -300,9 +359,14 @@ def choose(
     problem : Problem
     nodes : int
         About this many nodes (default 2000).
-    objective : Objective or str
+    objective : Objective or str, optional
         See :func:`parse_objective`; default: the smallest worst condition
-        number.  Whatever the objective, it chooses among the nodes whose
+        number, or, where it is undefined at every regular node (fewer than
+        six legs), the largest margin (:attr:`Choice.warnings` and the rule
+        say so).  Whatever the objective, it never chooses a node where the
+        Jacobian loses rank at a sampled workspace pose or that lies within
+        1e-3 of the diagonal of ``R1 = 0`` or ``r1 = 0`` (:mod:`.singular`):
+        :class:`NoDesign` if every node does.  And it chooses among the nodes whose
         margin is at least ``settings.margin_floor`` (default 0.25) times
         the largest margin among the nodes (about the region's inradius):
         the design keeps a stated distance from the region's boundary
@@ -317,6 +381,8 @@ def choose(
     ------
     ProblemError
         The region is empty, or the objective names a feature not computed.
+    NoDesign
+        Every node is a singular robot (an answer: the command exits 0).
 
     Examples
     --------
@@ -327,6 +393,9 @@ def choose(
     """
     require_exact(problem, drawing=False)
     require_no_rotation_rates(problem)  # the nodes' pointwise checks would not see them
+    default = objective is None
+    if objective is None:
+        objective = DEFAULT_OBJECTIVE
     if isinstance(objective, str):
         objective = parse_objective(objective)
     if settings is None:
@@ -336,7 +405,11 @@ def choose(
     say(0.0, "region")
     # Kinds with no exact region (leg_stroke) are checked pointwise at the nodes.
     pointwise = [c for c in problem.constraints if c.exact_limit(True) is not None]
-    regions = dict(regions) if regions is not None else _drawn_regions(problem, pointwise)
+    if regions is None:
+        regions = _drawn_regions(
+            problem, pointwise, lambda share, text: say(0.08 * share, f"region: {text}")
+        )
+    regions = dict(regions)
     legs = problem.robot.legs
     if any(g.is_empty for g in regions.values()):
         raise ProblemError("constraint", _EMPTY)
@@ -354,11 +427,26 @@ def choose(
             pick = rng.integers(0, len(pts), nodes)
             R1[:, leg], r1[:, leg] = pts[pick, 0], pts[pick, 1]
             margin = np.minimum(margin, m[pick])
-    say(0.1, "exact features")
+    say(0.09, "exact features")
     columns: dict[str, Array] = {"margin": np.asarray(margin, float)}
-    columns["stroke"] = stroke(problem, R1, r1)
-    for k, c in enumerate(problem.constraints, start=1):
-        columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
+    shared = list(regions) == [None]
+    if shared:
+        # Exact, over only the moves that can be each node's worst (proved: .pruned).
+        x, y = R1[:, 0], r1[:, 0]
+        lo, hi = pruned_lengths(WorstCase(LegLength(max=1.0), problem), x, y)
+        columns["stroke"] = np.asarray(np.max(hi - lo, axis=1), dtype=float)
+        say(0.12, "exact features")
+        for k, c in enumerate(problem.constraints, start=1):
+            if isinstance(c, FAST_KINDS) and not _rotating(c):
+                ratio = pruned_ratios(WorstCase(c, problem), x, y)
+            else:
+                ratio = worst_ratios(c, problem, R1, r1)
+            columns[f"ratio_{k}_{c.kind}"] = ratio
+            say(0.12 + 0.03 * k / len(problem.constraints), "exact features")
+    else:
+        columns["stroke"] = stroke(problem, R1, r1)
+        for k, c in enumerate(problem.constraints, start=1):
+            columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
     columns["base_radius"] = np.abs(R1).max(axis=1)
     columns["platform_radius"] = np.abs(r1).max(axis=1)
     sampled = sampled_features(
@@ -380,20 +468,59 @@ def choose(
             raise ProblemError(
                 "--objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
             )
+    # Never a singular robot: the nodes where J loses rank at a sampled pose
+    # (the conditioning already says it for six legs or more) or that lie
+    # within the margin of a structural singular set (R1 = 0, r1 = 0).
+    if legs >= 6:
+        singular = ~(columns["conditioning"] < 1.0 / RANK_RATIO)
+    else:
+        singular = singular_at_poses(problem, R1, r1, settings)
+    if list(regions) == [None]:
+        singular |= structurally_singular(problem, R1[:, 0], r1[:, 0])
+    regular = ~singular
+    if not regular.any():
+        raise NoDesign(
+            f"every one of the {len(R1)} nodes of the correct region is a singular robot (its "
+            "Jacobian loses rank at a workspace pose, or it lies within "
+            "1e-3 of the diagonal of R1 = 0 or r1 = 0): no design to propose"
+        )
+    warnings: list[str] = []
+    if default and not np.isfinite(columns["conditioning"][regular]).any():
+        why = (
+            f"{legs} legs: the Jacobian has fewer rows than columns"
+            if legs < 6
+            else "infinite at every regular node"
+        )
+        warnings.append(
+            f"the default objective, minimise conditioning, is undefined here ({why}): "
+            "the design is chosen by the largest margin instead"
+        )
+        objective = parse_objective("margin")
     # The margin floor: a design on the region's boundary is incorrect after
     # any manufacturing error, so the objective only sees nodes some way in.
-    largest = float(np.max(columns["margin"])) if len(R1) else 0.0
+    largest = float(np.max(columns["margin"][regular]))
     floor = settings.margin_floor * largest
-    eligible = columns["margin"] >= floor
+    eligible = regular & (columns["margin"] >= floor)
     count = int(eligible.sum())
+    excluded = (
+        f", none of them singular (J losing rank at a workspace pose: {int(singular.sum())} "
+        "node(s) excluded)"
+        if singular.any()
+        else ""
+    )
     if settings.margin_floor > 0:
         rule = (
             f"{objective.describe()} over the {count} of {len(R1)} nodes whose margin is at "
             f"least {settings.margin_floor:g} x {largest:.4g} (the largest margin, about the "
-            f"region's inradius) = {floor:.4g}"
+            f"region's inradius) = {floor:.4g}{excluded}"
         )
     else:
-        rule = f"{objective.describe()} over all {len(R1)} nodes (no margin floor)"
+        rule = (
+            f"{objective.describe()} over all {count} regular of {len(R1)} nodes "
+            f"(no margin floor){excluded}"
+        )
+    if warnings:
+        rule += " (" + warnings[0] + ")"
     front: NDArray[np.intp] | None = None
     if objective.kind == "pareto":
         a = _scaled(columns[objective.features[0]], objective.senses[0])
@@ -418,7 +545,6 @@ def choose(
             )
         best = int(np.argmin(score))
     say(0.97, "check")
-    shared = list(regions) == [None]
     answer = check(
         problem,
         float(R1[best, 0]) if shared else R1[best].tolist(),
@@ -450,6 +576,8 @@ def choose(
         rule,
         eligible,
         {"share": settings.margin_floor, "largest_margin": largest, "floor": floor},
+        singular,
+        warnings,
     )
 
 
@@ -487,7 +615,12 @@ def choice_summary(choice: Choice) -> ChooseAnswer:
     return {
         "objective": choice.objective.describe(),
         "rule": choice.rule,
-        "margin_floor": {**choice.floor, "eligible": int(choice.eligible.sum())},
+        "margin_floor": {
+            **choice.floor,
+            "eligible": int(choice.eligible.sum()),
+            "singular": int(choice.singular.sum()),
+        },
+        "warnings": list(choice.warnings),
         "node": k + 1,
         "nodes": len(choice.R1),
         "design": choice.design(k),

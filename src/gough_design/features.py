@@ -20,10 +20,13 @@ omega)`` (omega about C, in the base frame) to the leg speeds; its row i is
 The conditioning uses the rows ``(n_i, (CB_i x n_i) / L)``.
 
 Each set of equal poses (a path's shared segment ends) is computed once.
-With the conditioning alone, the eigenvalues of ``Js^T Js`` bracket every
-pose's condition number and only the poses that may be a design's worst
-get a singular value decomposition; the values and poses are those of the
-full computation either way (tests compare them exactly).
+With the conditioning alone, every 8th distinct pose is decomposed first:
+its condition number is a floor of the design's worst, and Weyl's bound
+(each singular value moves by at most ``|Js - Js_ref|_F``) from it rules out
+most of the poses that follow it; the eigenvalues of ``Js^T Js`` bracket
+the others' condition numbers, and only the poses that may be a design's
+worst get a singular value decomposition; the values and poses are those
+of the full computation either way (tests compare them exactly).
 
 Memory is bounded: designs go through in chunks of at most ``_CHUNK``
 design-pose pairs.
@@ -31,6 +34,7 @@ design-pose pairs.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -151,8 +155,29 @@ class WorstCase:
         return R1[:, leg, None] * u[None] - r1[:, leg, None] * w[None]
 
     def _per_leg(self, values: Array, reduce: np.ufunc, fill: float) -> Array:
+        if self._cuts[-1] >= values.shape[1]:
+            # A subset (:meth:`subset`) whose last legs have no rows: reduceat cannot.
+            return _fold(values, self._leg, self.legs, reduce, fill)
         out = reduce.reduceat(values, self._cuts, axis=1)
         return np.where(self._has[None, :], out, fill)
+
+    def subset(self, keep: NDArray[np.bool_]) -> WorstCase:
+        """The same worst cases over the kept edge rows only (every box's interior kept).
+
+        Each row's value does not depend on the others, so the worst over a
+        subset that holds a design's worst rows is that design's worst, to
+        the bit (:mod:`.pruned` proves which rows those are).
+        """
+        out = copy.copy(self)
+        out._s0, out._d, out._u, out._w, out._a = (
+            x[keep] for x in (self._s0, self._d, self._u, self._w, self._a)
+        )
+        out._scale = self._scale[keep]
+        out._leg = self._leg[keep]
+        out._rows = int(np.count_nonzero(keep))
+        out._cuts = np.searchsorted(out._leg, np.arange(self.legs))
+        out._has = np.isin(np.arange(self.legs), out._leg)
+        return out
 
     def _chunks(self, R1: Array, r1: Array) -> Iterator[tuple[slice, Array, Array]]:
         """Designs in slices of at most ``_ROW_CHUNK`` design-row pairs."""
@@ -263,8 +288,13 @@ def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array)
     """
     R1 = np.asarray(R1, float)
     r1 = np.asarray(r1, float)
-    if isinstance(constraint, FAST_KINDS):
+    rotating = isinstance(constraint, LegVelocity) and len(constraint.rotating_twists) > 0
+    if isinstance(constraint, FAST_KINDS) and not rotating:
         return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
+    vectorised = getattr(constraint, "ratios", None)
+    if callable(vectorised):
+        # A kind's own numpy pass over every design (leg_stroke): (N, legs).
+        return np.asarray(np.max(vectorised(problem, R1, r1), axis=1), dtype=float)
     return np.array(
         [constraint.ratio(constraint.report(problem, R1[j], r1[j])) for j in range(len(R1))],
         dtype=float,
@@ -397,9 +427,17 @@ def inverse_jacobian_rows(
     CB = r1[:, None, :, None] * w[None]  # (N, M, legs, 3)
     AB = P[None, :, None, :] + CB - R1[:, None, :, None] * u[None, None]
     length = np.linalg.norm(AB, axis=-1, keepdims=True)
+    out = np.empty(AB.shape[:-1] + (6,))
     with np.errstate(invalid="ignore", divide="ignore"):
-        n = AB / length
-    return np.concatenate([n, np.cross(CB, n)], axis=-1), CB
+        n = np.divide(AB, length, out=out[..., :3])
+    # CB x n by components, into the same array (np.cross and a concatenation cost
+    # a third of the call; the products are np.cross's own).
+    a0, a1, a2 = CB[..., 0], CB[..., 1], CB[..., 2]
+    n0, n1, n2 = n[..., 0], n[..., 1], n[..., 2]
+    out[..., 3] = a1 * n2 - a2 * n1
+    out[..., 4] = a2 * n0 - a0 * n2
+    out[..., 5] = a0 * n1 - a1 * n0
+    return out, CB
 
 
 def sampled_features(
@@ -608,6 +646,10 @@ def _worst_at(
 _SCREEN_SLACK = 1e3 * float(np.finfo(float).eps)
 
 
+#: Every this many distinct poses, a reference whose singular values bound its neighbours'.
+_REFERENCE_STEP = 8
+
+
 def _conditioning_candidates(
     problem: Problem,
     R1m: Array,
@@ -628,28 +670,68 @@ def _conditioning_candidates(
     is a candidate, decomposed as in the full computation, so the value
     and pose are the full computation's.
     """
-    step = max(1, _CHUNK // max(1, len(rows)))
+    G = _REFERENCE_STEP
+    step = max(G, (_CHUNK // max(1, len(rows))) // G * G)
     upper = np.empty((len(rows), len(which)))
     lower = np.empty((len(rows), len(which)))
+    scaling = _scaling(settings, r1m[rows])[:, None, None, :]
+
+    def scaled(cols: NDArray[np.intp]) -> tuple[Array, NDArray[np.bool_]]:
+        J, _ = inverse_jacobian_rows(problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols])
+        Js = J * scaling
+        finite = np.all(np.isfinite(Js), axis=(-1, -2))
+        return np.where(finite[..., None, None], Js, 0.0), finite
+
+    # First every G-th pose (a reference): its singular values, and the largest
+    # condition number among them, a floor of each design's worst.
+    refs = which[::G]
+    s_first = np.empty((len(rows), len(refs)))
+    s_last = np.empty((len(rows), len(refs)))
+    ref_ok = np.empty((len(rows), len(refs)), bool)
+    for a in range(0, len(refs), step):
+        Js, finite = scaled(refs[a : a + step])
+        S = np.linalg.svd(Js, compute_uv=False)
+        s_first[:, a : a + len(Js[0])] = S[..., 0]
+        s_last[:, a : a + len(Js[0])] = S[..., -1]
+        ref_ok[:, a : a + len(Js[0])] = finite & (S[..., -1] > 1e-6 * S[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        floor0 = np.max(np.where(ref_ok, s_first / s_last, 0.0), axis=1) * (1 - 1e-9)
     for a in range(0, len(which), step):
         cols = which[a : a + step]
-        J, _ = inverse_jacobian_rows(problem, R1m[rows], r1m[rows], poses.P[cols], poses.Rot[cols])
-        Js = J * _scaling(settings, r1m[rows])[:, None, None, :]
-        finite = np.all(np.isfinite(Js), axis=(-1, -2))
-        Js = np.where(finite[..., None, None], Js, 0.0)
-        lam = np.linalg.eigvalsh(np.matmul(np.swapaxes(Js, -1, -2), Js))
-        d = _SCREEN_SLACK * np.einsum("nmij,nmij->nm", Js, Js)
+        Js, finite = scaled(cols)
+        # Weyl: each singular value moves by at most |Js - Js_ref|_2 <= |Js - Js_ref|_F from
+        # the nearest reference before the pose (a neighbour along the path).
+        k = np.arange(a, a + len(cols)) // G
+        Jr, _ = scaled(refs[np.unique(k)])
+        ref_at = np.searchsorted(np.unique(k), k)
+        diff = Js - Jr[:, ref_at]
+        E = np.sqrt(np.einsum("nmij,nmij->nm", diff, diff)) * (1 + 1e-9) + 1e-300
+        s1, s6 = s_first[:, k], s_last[:, k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            weyl_hi = np.where(ref_ok[:, k] & (s6 > E), (s1 + E) / (s6 - E), np.inf)
+        weyl_hi = weyl_hi * (1 + 1e-9)
+        # The eigenvalue bracket only where the references do not already rule the pose out.
+        doubt = ~(finite & (weyl_hi < floor0[:, None]))
+        hi = np.where(finite, weyl_hi, np.inf)
+        lo = np.zeros_like(hi)
+        sl = slice(a, a + len(cols))
+        if not doubt.any():
+            upper[:, sl] = hi
+            lower[:, sl] = np.where(finite, lo, np.inf)
+            continue
+        Jd = Js[doubt]
+        lam = np.linalg.eigvalsh(np.matmul(np.swapaxes(Jd, -1, -2), Jd))
+        d = _SCREEN_SLACK * np.einsum("kij,kij->k", Jd, Jd)
         grow = np.sqrt(d)
         smax_hi = np.sqrt(lam[..., -1] + d) + grow
         smax_lo = np.sqrt(np.maximum(lam[..., -1] - d, 0.0)) - grow
         smin_hi = np.sqrt(np.maximum(lam[..., 0] + d, 0.0)) + grow
         smin_lo = np.sqrt(np.maximum(lam[..., 0] - d, 0.0)) - grow
         # Certainly regular (smin > 1e-12 smax in the full computation) with room to spare.
-        sure = finite & (smin_lo > 1e-6 * smax_hi)
+        sure = finite[doubt] & (smin_lo > 1e-6 * smax_hi)
         with np.errstate(divide="ignore", invalid="ignore"):
-            hi = np.where(sure, smax_hi / np.where(sure, smin_lo, 1.0), np.inf)
-            lo = np.where(sure, np.maximum(smax_lo, 0.0) / smin_hi, 0.0)
-        sl = slice(a, a + len(cols))
+            hi[doubt] = np.where(sure, smax_hi / np.where(sure, smin_lo, 1.0), np.inf)
+            lo[doubt] = np.where(sure, np.maximum(smax_lo, 0.0) / smin_hi, 0.0)
         upper[:, sl] = hi
         lower[:, sl] = np.where(finite, lo, np.inf)  # a non-finite Jacobian is infinite
     floor = lower.max(axis=1)

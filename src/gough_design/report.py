@@ -1113,6 +1113,7 @@ def write_choice(
     writer.writerows([[f"{v:.10g}" if isinstance(v, float) else v for v in r] for r in rows])
     made = made_record(command)
     said = [w.split("warning: ", 1)[-1] for w in warnings]
+    said += [w for w in choice.warnings if w not in said]  # the engine's own (API callers)
     page = html_report(choice, figures, problem_text, units, warnings=said, made=made)
     best: dict[str, Any] = dict(choice_summary(choice))
     best.update({"units": units or "", "warnings": said, "caveats": caveats(choice), "made": made})

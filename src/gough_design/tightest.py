@@ -26,6 +26,17 @@ helps: that is an answer too (``"bound": None``, ``"design": None`` and the
 ``"reason"``), found first, by the exact region of the others in every
 design plane, before any grid is evaluated (on a long path the grid costs
 many such regions).
+
+Never a singular robot (:mod:`.singular`).  On a shared plane the designs
+within ``1e-3`` of the diagonal of ``R1 = 0`` or ``r1 = 0`` (where the
+Jacobian loses rank at every pose) are left out of the search and of the
+confirming regions: the bound is the tightest over the designs that keep that
+margin, attained on its edge where the infimum over regular designs would be
+approached at a singular design, not attained.  The design found is then
+tested at the choose step's sampled poses; if the Jacobian loses rank at one,
+the best grid design where it does not is returned instead, unconfirmed.
+Where every design the other constraints leave is singular, the answer has
+``"bound": null``, ``"design": null`` and a ``"reason"``.
 """
 
 from __future__ import annotations
@@ -46,6 +57,7 @@ from .features import WorstCase
 from .problem import Problem
 from .progress import Progress, part
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
+from .singular import singular_at_poses, singular_band, structurally_singular
 from .vocabulary import Side
 
 __all__ = ["RELATIVE_ACCURACY", "side_of", "tightest"]
@@ -173,8 +185,10 @@ def tightest(
     for k, plane in enumerate(planes):
         legs = list(problem.legs_of(plane))
         share = part(report, k, len(planes), f"leg {plane}" if plane is not None else "")
+        # Shared plane: the designs near R1 = 0 or r1 = 0 are singular robots (module doc).
+        band = singular_band(problem) if plane is None else shapely.Polygon()
 
-        def g(R1: Array, r1: Array, legs: Sequence[int] = legs) -> Array:
+        def g(R1: Array, r1: Array, legs: Sequence[int] = legs, plane: int | None = plane) -> Array:
             """The worst value to minimise, infinite where another constraint fails."""
             R1m = np.repeat(np.asarray(R1, float)[:, None], legs_all, axis=1)
             r1m = np.repeat(np.asarray(r1, float)[:, None], legs_all, axis=1)
@@ -186,22 +200,46 @@ def tightest(
             value = per_leg[:, legs].max(axis=1)
             x0, y0, x1, y1 = problem.plane.bounds
             ok = (R1 >= x0) & (R1 <= x1) & (r1 >= y0) & (r1 <= y1)
+            if plane is None:
+                ok &= ~structurally_singular(problem, R1, r1)
             for w in checks:
                 ok &= np.all(w.ratios(R1m, r1m)[:, legs] <= 1.0, axis=1)
             return np.where(ok, value, np.inf)
 
-        def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
+        def region_at(
+            t: float, plane: int | None = plane, band: BaseGeometry = band
+        ) -> BaseGeometry:
             tightened = dataclasses.replace(problem, constraints=(*rest, c.with_bound(which, t)))
-            return region_of_plane(tightened, plane, confirm)
+            return region_of_plane(tightened, plane, confirm).difference(band)
 
-        def others(plane: int | None = plane) -> BaseGeometry:
-            restricted = dataclasses.replace(problem, constraints=tuple(rest))
-            return region_of_plane(restricted, plane, confirm)
+        def others(plane: int | None = plane, band: BaseGeometry = band) -> BaseGeometry:
+            if rest:
+                restricted = dataclasses.replace(problem, constraints=tuple(rest))
+                region = region_of_plane(restricted, plane, confirm)
+            else:
+                region = shapely.box(*problem.plane.bounds)
+            if not region.is_empty and region.difference(band).is_empty:
+                raise _AllSingular
+            return region.difference(band)
 
         try:
             t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign, share)
         except _NoDesign:
             return _no_design(constraint, c, which, own is not None, plane, exact=False)
+        except _AllSingular:
+            return {
+                "constraint": constraint,
+                "kind": c.kind,
+                "which": which.value,
+                "bound": None,
+                "design": None,
+                "confirmed": True,
+                "reason": (
+                    "every design the other constraints leave is a singular robot (within "
+                    "1e-3 of the diagonal of R1 = 0 or r1 = 0, where the Jacobian loses "
+                    "rank at every pose)"
+                ),
+            }
         if confirmed:
             # The design must meet the bound by the kinds' own pointwise verdict
             # (path velocities included), not only by the features' closed forms.
@@ -216,6 +254,12 @@ def tightest(
     worst = max(range(len(results)), key=lambda k: results[k][0])
     t_best = results[worst][0]
     confirmed = all(r[2] for r in results)
+    if _singular(problem, [r[1] for r in results]):
+        # A singular pose of the sampled workspace (not a structural one): the best
+        # regular design of a grid instead, unconfirmed.
+        results, confirmed = _regular_instead(problem, results, target, which, checks), False
+        worst = max(range(len(results)), key=lambda k: results[k][0])
+        t_best = results[worst][0]
     value = sign * t_best
     design = plane_designs(problem.plane_keys, [r[1] for r in results])
     return {
@@ -295,6 +339,53 @@ class _Worst:
         bounds = np.array([self.c.bound(leg) for leg in range(self.problem.robot.legs)])  # type: ignore[attr-defined]
         out: Array = self.values(R1, r1) / bounds[None]
         return out
+
+
+class _AllSingular(Exception):
+    """Every design the other constraints leave is singular."""
+
+
+def _singular(problem: Problem, xs: Sequence[Array]) -> bool:
+    """Whether the design (one point per plane) loses rank at a sampled workspace pose."""
+    R1 = np.zeros((1, problem.robot.legs))
+    r1 = np.zeros((1, problem.robot.legs))
+    for plane, x in zip(problem.plane_keys, xs, strict=True):
+        legs = list(problem.legs_of(plane))
+        R1[0, legs], r1[0, legs] = x[0], x[1]
+    return bool(singular_at_poses(problem, R1, r1)[0])
+
+
+def _regular_instead(
+    problem: Problem,
+    results: list[tuple[float, Array, bool]],
+    target: _Worst,
+    which: Side,
+    checks: Sequence[_Worst],
+) -> list[tuple[float, Array, bool]]:
+    """The plane whose design is the worst gets the best grid design that is regular."""
+    if problem.plane_keys != (None,):
+        return results  # per-leg planes: kept (a sampled singular pose is unusual)
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
+    R1, r1 = gx.ravel(), gy.ravel()
+    legs = problem.robot.legs
+    R1m, r1m = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
+    if isinstance(target.c, LegLength):
+        lo, hi = target.lengths(R1m, r1m)
+        value = (hi if which is Side.MAX else -lo).max(axis=1)
+    else:
+        value = target.values(R1m, r1m).max(axis=1)
+    ok = ~structurally_singular(problem, R1, r1)
+    for w in checks:
+        ok &= np.all(w.ratios(R1m, r1m) <= 1.0, axis=1)
+    order = np.flatnonzero(ok)[np.argsort(value[ok])]
+    for start in range(0, len(order), 64):
+        pick = order[start : start + 64]
+        bad = singular_at_poses(problem, R1[pick], r1[pick])
+        if not bad.all():
+            k = int(pick[np.argmin(bad)])
+            return [(float(value[k]), np.array([R1[k], r1[k]]), False)]
+    return results
 
 
 def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:

@@ -404,7 +404,8 @@ def test_three_legs_default_objective_falls_back_to_the_margin(
     best = json.loads((out / "best.json").read_text())
     assert any("largest margin instead" in w for w in best["warnings"])
     assert best["objective"] == "maximise margin"
-    assert "margin" in (out / "report.html").read_text().split("Warning:")[1][:300]
+    report = (out / "report.html").read_text()
+    assert "<li class='warning'>" in report and "largest margin instead" in report
     rows = np.loadtxt(out / "nodes.csv", delimiter=",", skiprows=1, usecols=(0, 1))
     region = correct_region(fixtures.leg_length())[None]
     margin = shapely.distance(shapely.points(rows), region.boundary)

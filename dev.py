@@ -34,6 +34,10 @@ LINTERS = (
 )
 
 
+#: pytest-xdist: one test process per core (the suite is CPU-bound and its tests independent).
+PARALLEL = ("-n", "auto")
+
+
 def run(*cmd: str | os.PathLike[str], here: bool = False) -> int:
     """Run a command in the repository (``here``: where the user stands)."""
     return subprocess.call([str(c) for c in cmd], cwd=None if here else ROOT)
@@ -76,11 +80,12 @@ def main(argv: list[str]) -> int:
         return run(PY, "-m", "gough_design", *rest, here=True)
     if job == "test":
         setup()
-        return run(PY, "-m", "pytest", *rest)
+        return run(PY, "-m", "pytest", *PARALLEL, *rest)
     if job in ("test-all", "thorough"):
         setup()
         env = dict(os.environ, HYPOTHESIS_PROFILE="thorough") if job == "thorough" else None
-        return subprocess.call([str(PY), "-m", "pytest", "-m", "", *rest], cwd=ROOT, env=env)
+        cmd = [str(PY), "-m", "pytest", *PARALLEL, "-m", "", *rest]
+        return subprocess.call(cmd, cwd=ROOT, env=env)
     if job == "bench":
         setup("dev,bench")
         status = 0

@@ -242,6 +242,11 @@ class _Curves:
         self._draw([i for i in members if i not in self._drawn], region)
         return [line for i in members for line in self._drawn[i]]
 
+    def conics_of(self, group: int) -> Array:
+        """The distinct conics of group ``group``, (k, 3, 3)."""
+        out: Array = self.conics[self._groups[group]]
+        return out
+
     def _draw(self, new: list[int], region: BaseGeometry) -> None:
         if not new:
             return
@@ -365,10 +370,28 @@ def _cut(
     elem_block = np.repeat(np.arange(len(owner)), n)
     within = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
     vert = vstart[owner][elem_block] + within
-    lam = span_params(data[elem_block], V[vert, 0], V[vert, 1])
+    lam = span_params(data[elem_block], V[vert, 0], V[vert, 1], undefined=np.nan)
     chord = within < n[elem_block] - 1  # elements that start a chord
     a = lam[:-1][chord[:-1]]
-    dp = (lam[1:] - lam[:-1])[chord[:-1]]
+    b = lam[1:][chord[:-1]]
+    undefined = np.isnan(a) | np.isnan(b)
+    if undefined.any():
+        # lambda is undefined at a vertex where a cosine's interior line pair
+        # crosses (A' on the edge's line), yet affine along each line with a
+        # finite limit there: the vertex's value comes from the chord's
+        # inside, else a part cut by a guess of 0.5 may miss its span (the
+        # crossing is at the workspace's scale, the chords at the plane's).
+        k = np.flatnonzero(undefined)
+        v0 = vert[:-1][chord[:-1]][k]
+        rows_k = data[elem_block][:-1][chord[:-1]][k]
+        P = V[v0][None] + np.array([1 / 3, 2 / 3])[:, None, None] * (V[v0 + 1] - V[v0])[None]
+        l1, l2 = (span_params(rows_k, P[i, :, 0], P[i, :, 1], undefined=np.nan) for i in (0, 1))
+        a[k] = np.where(np.isnan(a[k]), 2 * l1 - l2, a[k])
+        b[k] = np.where(np.isnan(b[k]), 2 * l2 - l1, b[k])
+        # Undefined along the whole chord: kept, as span_params keeps it.
+        a = np.where(np.isnan(a), 0.5, a)
+        b = np.where(np.isnan(b), 0.5, b)
+    dp = b - a
     g = (cstart[owner][elem_block] + within)[:-1][chord[:-1]]  # global chord index
     eid = entry[elem_block][:-1][chord[:-1]]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -470,11 +493,14 @@ def _restrict(
     lines: Sequence[Array],
     verdict: Callable[[Array, Array], NDArray[np.bool_]],
     tolerance: float,
+    conics: Array | None = None,
 ) -> BaseGeometry:
     """The part of ``region`` where ``verdict`` holds, its boundary on ``lines``.
 
     ``lines`` hold every boundary of the verdict's set; the faces they cut
     ``region`` into are kept or dropped by the verdict at an interior point.
+    ``conics`` (k, 3, 3), the curves ``lines`` draw, place that point in thin
+    faces (see :func:`_clearest_points`).
     """
     shapely.prepare(region)
     if lines:
@@ -506,20 +532,109 @@ def _restrict(
     # interior point of the face shrunk by twice the tolerance, if any is left.
     points = shapely.points(xy)
     near = ~tiny & (shapely.distance(points, shapely.boundary(faces)) < 3 * tolerance)
+    thin = np.zeros(len(faces), bool)
     if near.any():
         index = np.flatnonzero(near)
         core = shapely.buffer(faces[index], -2 * tolerance, quad_segs=1)
         keep = ~shapely.is_empty(core)
         xy[index[keep]] = shapely.get_coordinates(shapely.point_on_surface(core[keep]))
+        thin[index[~keep]] = True
     if len(curves):
         # Polygonize also returns the faces between the curves and the outside.
         inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny
-        faces, xy = faces[inside], xy[inside]
+        faces, xy, thin = faces[inside], xy[inside], thin[inside]
+    if conics is not None and len(conics) and thin.any():
+        # Thinner than four tolerances everywhere: any point may lie between
+        # a chord and its arc, where the verdict is the other side's.  Such a
+        # face can be long (two curves nearly parallel over a large
+        # rectangle) and reach far from the true boundary, so a wrong verdict
+        # would move the boundary that far: judge it at the point of the face
+        # farthest from the curves themselves (found after the test above,
+        # which such a point, in a corner of the face, could fail by the
+        # noding's round-off).
+        xy[thin] = _clearest_points(faces[thin], xy[thin], conics)
     ok = verdict(xy[:, 0], xy[:, 1])
     if ok.all():
         # Nothing to cut: the region as it was, without the noded vertices.
         return region
     return _as_multipolygon(faces[ok])
+
+
+# Candidate points tried per thin face (see _clearest_points), at most.
+_CANDIDATES = 256
+# Work per chunk of clearance(): conics times points.
+_CHUNK = 1 << 18
+
+
+def clearance(conics: Array, x: Array, y: Array) -> Array:
+    """A lower bound on each point's distance to the nearest of the conics, (k,).
+
+    Along a step of length ``d`` from a point, ``q = x^T Q x`` changes by at
+    most ``|grad q| d + |H| d^2 / 2`` (``H`` the Hessian, ``2 Q[:2, :2]``, of
+    spectral norm ``|H|``); so the curve ``q = 0`` is no nearer than the
+    root ``d = 2 |q| / (|grad q| + sqrt(|grad q|^2 + 2 |H| |q|))``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> circle = np.diag([1.0, 1.0, -1.0])[None]  # the unit circle
+    >>> clearance(circle, np.array([0.0, 3.0]), np.array([0.0, 0.0])).round(3).tolist()
+    [0.5, 1.606]
+    """
+    out = np.full(len(x), np.inf)
+    if not len(conics):
+        return out
+    H = 2 * np.linalg.norm(conics[:, :2, :2], ord=2, axis=(1, 2))[:, None]
+    # Chunks of points: the work is (conics x points).
+    step = max(1, _CHUNK // len(conics))
+    for k in range(0, len(x), step):
+        h = np.stack([x[k : k + step], y[k : k + step], np.ones(len(x[k : k + step]))])
+        Qh = np.einsum("nij,jk->nik", conics, h)
+        q = np.abs(np.einsum("ik,nik->nk", h, Qh))
+        g = 2 * np.hypot(Qh[:, 0], Qh[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            d = np.where(q > 0, 2 * q / (g + np.sqrt(g * g + 2 * H * q)), 0.0)
+        out[k : k + step] = np.min(np.where(np.isnan(d), 0.0, d), axis=0)
+    return out
+
+
+def _clearest_points(faces: NDArray[np.object_], xy: Array, conics: Array) -> Array:
+    """For each face, the candidate point inside it farthest from the conics (a lower bound).
+
+    Candidates: the centres and side midpoints of the face's constrained
+    Delaunay triangles (a thin face's triangles span its width, so the
+    midpoints of their inner sides run along its middle), at most
+    ``_CANDIDATES`` per face, and the given point ``xy``.  Each face's
+    verdict is then the one at a point no chord-arc gap can hold unless the
+    whole face is within that gap.
+    """
+    out = xy.copy()
+    tri, face = shapely.get_parts(shapely.constrained_delaunay_triangles(faces), return_index=True)
+    if not len(tri):
+        return out
+    # At most _CANDIDATES / 4 triangles per face, spread over it.
+    count = np.bincount(face, minlength=len(faces))
+    first = np.r_[0, np.cumsum(count)[:-1]]
+    rank = np.arange(len(tri)) - first[face]
+    cap = _CANDIDATES // 4
+    stride = np.maximum(-(-count // cap), 1)
+    pick = rank % stride[face] == 0
+    tri, face = tri[pick], face[pick]
+    corners = shapely.get_coordinates(shapely.get_exterior_ring(tri)).reshape(-1, 4, 2)[:, :3]
+    mids = 0.5 * (corners + np.roll(corners, -1, axis=1))
+    cand = np.concatenate([corners.mean(axis=1), mids.reshape(-1, 2), xy])
+    owner = np.concatenate([face, np.repeat(face, 3), np.arange(len(faces))])
+    inside = shapely.contains_xy(faces[owner], cand[:, 0], cand[:, 1])
+    cand, owner = cand[inside], owner[inside]
+    if not len(cand):
+        return out
+    c = clearance(conics, cand[:, 0], cand[:, 1])
+    # The best candidate of each face: sort by (face, clearance), take the last.
+    order = np.lexsort((c, owner))
+    last = np.r_[owner[order][1:] != owner[order][:-1], True]
+    best = order[last]
+    out[owner[best]] = cand[best]
+    return out
 
 
 def _most_restrictive(problem: Problem, legs: Sequence[int]) -> int:
@@ -565,7 +680,7 @@ def plane_region(
         lines = curves.of(step, region)
         lines += _separators(pinches[j][k], region, tolerance)
         verdict = partial(c.feasible, problem, legs[k])
-        region = _restrict(region, lines, verdict, tolerance)
+        region = _restrict(region, lines, verdict, tolerance, curves.conics_of(step))
         if region.is_empty:
             return shapely.MultiPolygon()
         if step == 0 and curves.small:

@@ -58,11 +58,12 @@ def span_rows(starts: Array, disp: Array, a: Array | None, u: Array, w: Array) -
     return rows
 
 
-def span_params(rows: Array, R1: Array, r1: Array) -> Array:
+def span_params(rows: Array, R1: Array, r1: Array, undefined: float = 0.5) -> Array:
     """lambda of each condition row (n, 16) at its own design (n,): shape (n,).
 
     Where the critical point is undefined (``c1 = 0``, or a flat edge) the
-    value is 0.5, inside the span: such designs are kept.
+    value is ``undefined``: by default 0.5, inside the span, so that such
+    designs are kept.
     """
     S, d, a, u, w = rows[:, 1:4], rows[:, 4:7], rows[:, 7:10], rows[:, 10:13], rows[:, 13:16]
     X0 = S - R1[:, None] * u + r1[:, None] * w
@@ -83,7 +84,7 @@ def span_params(rows: Array, R1: Array, r1: Array) -> Array:
     noise = 1e-8 * (np.abs(da * x0d) + np.abs(x0a * dd))
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = np.where(rows[:, 0] > 0, np.where(np.abs(c1) > noise, -c0 / c1, np.nan), -x0d / dd)
-    return np.asarray(np.where(np.isfinite(lam), lam, 0.5), dtype=float)
+    return np.asarray(np.where(np.isfinite(lam), lam, undefined), dtype=float)
 
 
 class Carrier(NamedTuple):

@@ -817,6 +817,8 @@ def _sharpen(
         return mask
 
     sharp_idx: list[int] = []
+    prev_idx: list[int] = []
+    next_idx: list[int] = []
     for s0, n in zip(start, sizes, strict=True):
         ring = xy[s0 : s0 + n - 1]  # the last point repeats the first
         if len(ring) < 3:
@@ -826,22 +828,41 @@ def _sharpen(
         cos = np.einsum("ij,ij->i", a, b) / np.maximum(
             np.hypot(*a.T) * np.hypot(*b.T), np.finfo(float).tiny
         )
-        sharp_idx += (s0 + np.flatnonzero(cos > math.cos(math.radians(_SHARP_DEG)))).tolist()
+        at = np.flatnonzero(cos > math.cos(math.radians(_SHARP_DEG)))
+        sharp_idx += (s0 + at).tolist()
+        prev_idx += (s0 + (at - 1) % (n - 1)).tolist()
+        next_idx += (s0 + (at + 1) % (n - 1)).tolist()
     if not sharp_idx:
         return region
     idx = np.array(sharp_idx)
     V = xy[idx]
-    h = np.concatenate([V, np.ones((len(V), 1))], axis=1)
-    q = np.einsum("ki,nij,kj->kn", h, conics, h)
-    g = 2 * np.einsum("nij,kj->kni", conics[:, :2, :], h)
-    dist = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
+
+    def distance(P: Array) -> Array:
+        """First-order distance of points (k, 2) to every conic, (k, n)."""
+        h = np.concatenate([P, np.ones((len(P), 1))], axis=1)
+        q = np.einsum("ki,nij,kj->kn", h, conics, h)
+        g = 2 * np.einsum("nij,kj->kni", conics[:, :2, :], h)
+        out: Array = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
+        return out
+
     moved = xy.copy()
     if len(conics) >= 2:
-        near = np.argsort(dist, axis=1)[:, :2]
+        # Each of the corner's two edges lies on one curve: the one nearest
+        # to both the corner and the edge's middle.  (The two curves nearest
+        # to the corner alone may be others: on a rectangle much larger than
+        # the workspace many curves pass within a few tolerances of it, and
+        # their crossing is another corner.)
+        d0 = distance(V)
+        fit_a = np.maximum(d0, distance(0.5 * (V + xy[np.array(prev_idx)])))
+        fit_b = np.maximum(d0, distance(0.5 * (V + xy[np.array(next_idx)])))
+        rows = np.arange(len(V))
+        ia = np.argmin(fit_a, axis=1)
+        fit_b[rows, ia] = np.inf
+        ib = np.argmin(fit_b, axis=1)
         # On two curves (within the tolerance): Newton for their crossing.
-        on_two = np.take_along_axis(dist, near[:, 1:], axis=1)[:, 0] <= 3 * tolerance
+        on_two = (fit_a[rows, ia] <= 3 * tolerance) & (fit_b[rows, ib] <= 3 * tolerance)
         k = np.flatnonzero(on_two)
-        x = newton_crossings(conics[near[k, 0]], conics[near[k, 1]], V[k], steps=12)
+        x = newton_crossings(conics[ia[k]], conics[ib[k]], V[k], steps=12)
         close = np.hypot(*(x - V[k]).T) < 50 * tolerance  # False where NaN
         # No corner leaves the rectangle, and one on its side stays on it (a
         # corner there may be where a curve meets the side, not two curves).

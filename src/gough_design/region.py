@@ -520,10 +520,15 @@ def _restrict(
     # GEOS may put the "interior" point of a zero-width sliver (between two
     # nearly equal curves) on its edge, outside the region: dropping the face
     # would leave a slit.  A face smaller than a tolerance square is judged
-    # at its centroid and never dropped as outside (at worst it adds that
-    # much area within the tolerance of the boundary).
+    # at its centroid, and dropped as outside only if both that and GEOS's
+    # point are outside the region (a face in a thin hole of the region, a
+    # long one on a large rectangle, must not be added back by a later
+    # step's verdict).
     tiny = shapely.area(faces) <= tolerance**2
+    tiny_in = np.zeros(len(faces), bool)
     if tiny.any():
+        if len(curves):
+            tiny_in[tiny] = shapely.contains_xy(region, xy[tiny, 0], xy[tiny, 1])
         xy[tiny] = shapely.get_coordinates(shapely.centroid(faces[tiny]))
     # A face's verdict is taken at one point, which is only reliable more than
     # the curves' error (the tolerance) from its edges: a long thin face
@@ -541,7 +546,7 @@ def _restrict(
         thin[index[~keep]] = True
     if len(curves):
         # Polygonize also returns the faces between the curves and the outside.
-        inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny
+        inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny_in
         faces, xy, thin = faces[inside], xy[inside], thin[inside]
     if conics is not None and len(conics) and thin.any():
         # Thinner than four tolerances everywhere: any point may lie between

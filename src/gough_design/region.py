@@ -548,17 +548,16 @@ def _restrict(
         # Polygonize also returns the faces between the curves and the outside.
         inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny_in
         faces, xy, thin = faces[inside], xy[inside], thin[inside]
+    ok = verdict(xy[:, 0], xy[:, 1])
     if conics is not None and len(conics) and thin.any():
         # Thinner than four tolerances everywhere: any point may lie between
         # a chord and its arc, where the verdict is the other side's.  Such a
         # face can be long (two curves nearly parallel over a large
         # rectangle) and reach far from the true boundary, so a wrong verdict
-        # would move the boundary that far: judge it at the point of the face
-        # farthest from the curves themselves (found after the test above,
-        # which such a point, in a corner of the face, could fail by the
-        # noding's round-off).
-        xy[thin] = _clearest_points(faces[thin], xy[thin], conics)
-    ok = verdict(xy[:, 0], xy[:, 1])
+        # would move the boundary that far (see _thin_verdicts; after the
+        # test above, which a point in a corner of the face could fail by
+        # the noding's round-off).
+        ok[thin] = _thin_verdicts(faces[thin], ok[thin], conics, verdict, tolerance)
     if ok.all():
         # Nothing to cut: the region as it was, without the noded vertices.
         return region
@@ -582,9 +581,9 @@ def clearance(conics: Array, x: Array, y: Array) -> Array:
     Examples
     --------
     >>> import numpy as np
-    >>> circle = np.diag([1.0, 1.0, -1.0])[None]  # the unit circle
+    >>> circle = np.diag([1.0, 1.0, -1.0])[None]  # the unit circle: distances 1 and 2
     >>> clearance(circle, np.array([0.0, 3.0]), np.array([0.0, 0.0])).round(3).tolist()
-    [0.5, 1.606]
+    [1.0, 1.123]
     """
     out = np.full(len(x), np.inf)
     if not len(conics):
@@ -603,17 +602,26 @@ def clearance(conics: Array, x: Array, y: Array) -> Array:
     return out
 
 
-def _clearest_points(faces: NDArray[np.object_], xy: Array, conics: Array) -> Array:
-    """For each face, the candidate point inside it farthest from the conics (a lower bound).
+def _thin_verdicts(
+    faces: NDArray[np.object_],
+    ok: NDArray[np.bool_],
+    conics: Array,
+    verdict: Callable[[Array, Array], NDArray[np.bool_]],
+    tolerance: float,
+) -> NDArray[np.bool_]:
+    """Verdicts of thin faces (no point two tolerances inside), ``ok`` as judged so far.
 
-    Candidates: the centres and side midpoints of the face's constrained
+    Candidates: the centres and side midpoints of each face's constrained
     Delaunay triangles (a thin face's triangles span its width, so the
     midpoints of their inner sides run along its middle), at most
-    ``_CANDIDATES`` per face, and the given point ``xy``.  Each face's
-    verdict is then the one at a point no chord-arc gap can hold unless the
-    whole face is within that gap.
+    ``_CANDIDATES`` per face.  A candidate farther from every curve than a
+    chord can be from its arc (0.8 tolerance, by :func:`clearance`) has the
+    face's verdict: the farthest one decides.  A face with none lies within
+    that gap of its curves everywhere; its verdict is the one at most of
+    its area (the triangles' centres, weighted by area), so a chord-arc gap
+    at one end of a long face does not decide the whole face.
     """
-    out = xy.copy()
+    out = ok.copy()
     tri, face = shapely.get_parts(shapely.constrained_delaunay_triangles(faces), return_index=True)
     if not len(tri):
         return out
@@ -621,24 +629,31 @@ def _clearest_points(faces: NDArray[np.object_], xy: Array, conics: Array) -> Ar
     count = np.bincount(face, minlength=len(faces))
     first = np.r_[0, np.cumsum(count)[:-1]]
     rank = np.arange(len(tri)) - first[face]
-    cap = _CANDIDATES // 4
-    stride = np.maximum(-(-count // cap), 1)
+    stride = np.maximum(-(-count // (_CANDIDATES // 4)), 1)
     pick = rank % stride[face] == 0
     tri, face = tri[pick], face[pick]
+    area = shapely.area(tri) * stride[face]
     corners = shapely.get_coordinates(shapely.get_exterior_ring(tri)).reshape(-1, 4, 2)[:, :3]
     mids = 0.5 * (corners + np.roll(corners, -1, axis=1))
-    cand = np.concatenate([corners.mean(axis=1), mids.reshape(-1, 2), xy])
-    owner = np.concatenate([face, np.repeat(face, 3), np.arange(len(faces))])
+    cand = np.concatenate([corners.mean(axis=1), mids.reshape(-1, 2)])
+    owner = np.concatenate([face, np.repeat(face, 3)])
+    weight = np.concatenate([area, np.zeros(3 * len(face))])
     inside = shapely.contains_xy(faces[owner], cand[:, 0], cand[:, 1])
-    cand, owner = cand[inside], owner[inside]
+    cand, owner, weight = cand[inside], owner[inside], weight[inside]
     if not len(cand):
         return out
     c = clearance(conics, cand[:, 0], cand[:, 1])
-    # The best candidate of each face: sort by (face, clearance), take the last.
+    v = verdict(cand[:, 0], cand[:, 1])
+    # Area-weighted vote (ties keep the verdict so far) ...
+    yes = np.bincount(owner, weights=np.where(v, weight, 0.0), minlength=len(faces))
+    no = np.bincount(owner, weights=np.where(v, 0.0, weight), minlength=len(faces))
+    out = np.where(yes > no, True, np.where(no > yes, False, out))
+    # ... unless a candidate is clear of every chord-arc gap: the clearest.
     order = np.lexsort((c, owner))
     last = np.r_[owner[order][1:] != owner[order][:-1], True]
     best = order[last]
-    out[owner[best]] = cand[best]
+    clear = c[best] > 0.8 * tolerance
+    out[owner[best[clear]]] = v[best[clear]]
     return out
 
 
@@ -824,6 +839,7 @@ def _sharpen(
     sharp_idx: list[int] = []
     prev_idx: list[int] = []
     next_idx: list[int] = []
+    sharp_cos: list[float] = []
     for s0, n in zip(start, sizes, strict=True):
         ring = xy[s0 : s0 + n - 1]  # the last point repeats the first
         if len(ring) < 3:
@@ -835,6 +851,7 @@ def _sharpen(
         )
         at = np.flatnonzero(cos > math.cos(math.radians(_SHARP_DEG)))
         sharp_idx += (s0 + at).tolist()
+        sharp_cos += cos[at].tolist()
         prev_idx += (s0 + (at - 1) % (n - 1)).tolist()
         next_idx += (s0 + (at + 1) % (n - 1)).tolist()
     if not sharp_idx:
@@ -868,7 +885,12 @@ def _sharpen(
         on_two = (fit_a[rows, ia] <= 3 * tolerance) & (fit_b[rows, ib] <= 3 * tolerance)
         k = np.flatnonzero(on_two)
         x = newton_crossings(conics[ia[k]], conics[ib[k]], V[k], steps=12)
-        close = np.hypot(*(x - V[k]).T) < 50 * tolerance  # False where NaN
+        # Two chords within 0.8 tolerance of their arcs cross within
+        # 0.8 / sin(theta / 2) tolerances of the arcs' crossing (theta the
+        # corner's angle): a corner is moved no farther than twice that.
+        half = np.arccos(np.clip(np.array(sharp_cos)[k], -1.0, 1.0)) / 2
+        limit = np.minimum(50.0, 1.6 / np.maximum(np.sin(half), 1e-3)) * tolerance
+        close = np.hypot(*(x - V[k]).T) < limit  # False where NaN
         # No corner leaves the rectangle, and one on its side stays on it (a
         # corner there may be where a curve meets the side, not two curves).
         close &= (x[:, 0] >= X0) & (x[:, 0] <= X1) & (x[:, 1] >= Y0) & (x[:, 1] <= Y1)

@@ -1,0 +1,241 @@
+"""Regions on design rectangles much larger than the workspace (issue 16 items 1 and 2).
+
+The tolerance is a share of the rectangle's diagonal (1e-6 by default), so
+on a rectangle of diagonal 1e3 to 2e4 around a workspace of size 1 it is
+comparable to the workspace's features.  Each case below is one the audit or
+a hunt over random large-rectangle problems found, with a window where the
+answer's boundary was many tolerances from the true one.
+
+The truth is tests/reference.py's brute-force evaluator: on a grid of
+designs in the window, a design whose reference verdict is the same at it
+and at 12 designs on a circle of radius ``1.2 * tolerance`` around it lies
+farther than the tolerance from the true boundary (the boundary is smooth at
+that scale), so a correct region must hold it exactly when the reference
+finds it feasible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import reference as ref
+import shapely
+
+from gough_design import correct_region
+from gough_design.load import parse_problem, read_toml
+
+ROBOT_ONE_LEG = """
+[robot]
+base_angles_deg = [8.0]
+platform_angles_deg = [80.0]
+"""
+
+
+def problem_of(text: str):
+    return parse_problem(read_toml(text))
+
+
+def far_disagreements(
+    problem, region, tol: float, window: tuple[float, float, float, float], n: int
+) -> tuple[int, list[str]]:
+    """(designs judged, those farther than the tolerance from the truth the region gets wrong)."""
+    x0, y0, x1, y1 = window
+    X, Y = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    X, Y = X.ravel(), Y.ravel()
+    t = 2 * np.pi * np.arange(12) / 12
+    r = 1.2 * tol
+    CX = np.concatenate([X[:, None], X[:, None] + r * np.cos(t)], axis=1)
+    CY = np.concatenate([Y[:, None], Y[:, None] + r * np.sin(t)], axis=1)
+    s = ref.slack(problem, None, CX.ravel(), CY.ravel()).reshape(CX.shape)
+    sure = np.all(s < -1e-9, axis=1) | np.all(s > 1e-9, axis=1)
+    inside = shapely.contains_xy(region, X, Y)
+    wrong = sure & (inside != (s[:, 0] < 0))
+    return int(sure.sum()), [
+        f"({x!r}, {y!r}): region {'in' if i else 'out'}, reference slack {m:.3g}"
+        for x, y, i, m in zip(X[wrong], Y[wrong], inside[wrong], s[wrong, 0], strict=True)
+    ]
+
+
+def assert_window(problem, share, window, n) -> None:
+    tol = (share or 1e-6) * problem.plane.diagonal
+    region = correct_region(problem, None if share is None else tol)[None]
+    judged, wrong = far_disagreements(problem, region, tol, window, n)
+    assert judged >= n * n // 2, f"only {judged} designs far enough from the boundary"
+    assert not wrong, "\n".join(wrong[:10]) + f"\n({len(wrong)} of {judged})"
+
+
+# Issue 16 item 1, the minimal example: a wedge 3 tolerances wide and 11
+# long, between two nearly parallel curves, was judged at its far end,
+# between a chord and its arc; its near end, 0.4 from the true boundary, was
+# left out of the region.
+ISSUE16_ITEM1 = (
+    ROBOT_ONE_LEG
+    + """
+[plane]
+R1 = [-3500.0, 8000.0]
+r1 = [-7000.0, 8500.0]
+[[box]]
+min = [0.5, -0.2, 1.3]
+max = [0.6, 0.2, 1.4]
+euler_deg = [10.0, 10.0, 10.0]
+[[constraint]]
+kind = "joint_angle"
+joint = "base"
+axis = [-0.8, -0.7, -0.15]
+max_deg = 124.0
+"""
+)
+
+
+def test_issue16_item1_thin_face_judged_clear_of_its_curves() -> None:
+    assert_window(problem_of(ISSUE16_ITEM1), None, (0.6, 0.3, 0.8, 1.0), 4)
+
+
+# A random leg_velocity problem (hunt, diagonal 2.8e3): a cosine's interior
+# curve, a line pair crossing at the workspace's scale, was cut by a guess
+# of lambda = 0.5 at the crossing, and a part of the boundary went missing
+# (0.025, 8 tolerances).
+LINE_PAIR_CUT = """
+[robot]
+base_dirs = [
+    [-0.20331221367765118, -0.9791139585204028, 0.0],
+    [-0.1924602770475892, 0.9813047649730257, 0.0],
+    [0.8679304643685969, 0.49668572459948135, 0.0],
+]
+platform_dirs = [
+    [0.9820169992676269, -0.18879251348876536, 0.0],
+    [-0.9204118883914266, -0.39095006804926874, 0.0],
+    [-0.6162726776639159, -0.787532848054573, 0.0],
+]
+[plane]
+R1 = [-252.50694583035437, 1810.4247609516594]
+r1 = [-684.690912196806, 1498.6617055782149]
+[[segment]]
+from = [0.8147780660966633, 0.7772038903527756, 1.9276492346179186]
+to = [0.34018198746830697, 1.0152424755518967, 2.1002493111864067]
+euler_deg = [7.511258429341304, 8.25745127478394, -22.42374650808796]
+[[segment]]
+from = [0.25233222203288563, 0.5741836213721931, 0.6103614550543836]
+to = [0.6733760492472605, 0.20481479878525466, 0.48606752777723816]
+euler_deg = [3.041912813094399, 6.495326629309275, 2.9657165305873434]
+[[constraint]]
+kind = "leg_velocity"
+max = 0.9027258041844941
+velocities = [[-0.6107589649670472, 0.22350279282430155, -0.7596183175201335]]
+"""
+
+
+def test_line_pair_cut_at_its_crossing() -> None:
+    assert_window(problem_of(LINE_PAIR_CUT), None, (-0.83, -0.14, -0.76, -0.06), 8)
+
+
+# A random one-box leg_velocity problem (hunt, diagonal 1.6e3): a sharp tip
+# was moved onto the crossing of the two curves nearest to it, not of the
+# two its edges lie on: 0.011 (8 tolerances) along another curve.
+SHARP_TIP = """
+[robot]
+base_dirs = [
+    [-0.9992110987695517, -0.03971372679244942, 0.0],
+    [-0.9927064046125988, -0.1205570165570091, 0.0],
+    [-0.09537940046498383, 0.9954409927097339, 0.0],
+]
+platform_dirs = [
+    [0.6881039626660894, 0.7256121116431458, 0.0],
+    [0.9915285554780501, 0.12988888971583085, 0.0],
+    [-0.785620095445868, 0.61870919310418, 0.0],
+]
+[plane]
+R1 = [-103.0896155233736, 329.67501694042096]
+r1 = [-1021.8441395830332, 274.7373215290843]
+[[box]]
+min = [0.9655866528942505, 0.7222237582895688, 1.4840008748651927]
+max = [1.1655866528942505, 0.8222237582895687, 1.5340008748651928]
+euler_deg = [20.51365567957918, -4.724810019610047, -28.295609105962768]
+[[constraint]]
+kind = "leg_velocity"
+max = 0.6404690262372825
+velocities = [[0.44226967782260873, 0.5343429897463057, 0.7203298559602158]]
+"""
+
+
+def test_sharp_tip_moves_onto_its_own_curves() -> None:
+    assert_window(problem_of(SHARP_TIP), None, (2.563, -4.634, 2.573, -4.626), 3)
+
+
+# A random two-box leg_velocity problem (hunt, diagonal 2.1e4): faces of area
+# below tolerance^2, long and thin at this scale, were kept as inside the
+# region whatever their position, so the second leg added back the faces of
+# a thin hole the first had cut; the hole then filled as a sliver, leaving an
+# infeasible tendril 0.4 long (64 tolerances from the true boundary).
+TINY_FACES = """
+[robot]
+base_dirs = [
+    [-0.2292716624036455, 0.9733624735003239, 0.0],
+    [-0.7972328544667544, -0.6036719106922162, 0.0],
+]
+platform_dirs = [
+    [0.17214005681133257, -0.9850724850694955, 0.0],
+    [-0.2115488342435838, -0.9773674287238042, 0.0],
+]
+[plane]
+R1 = [-17722.549080237466, 1578.0638761243135]
+r1 = [-223.79933171413896, 8193.59072409847]
+[[box]]
+min = [-0.12550399974098259, -0.03011134604542387, 0.6912158763181505]
+max = [0.07449600025901743, 0.019888653954576133, 0.7412158763181506]
+euler_deg = [28.99813465717053, 17.076591160360778, -11.063790601303612]
+[[box]]
+min = [0.41066740917890754, -0.40163785360350657, 1.637047876026048]
+max = [0.9106674091789075, 0.09836214639649343, 1.7370478760260482]
+euler_deg = [16.955454919687888, 29.2644448136746, 29.174312956814305]
+[[constraint]]
+kind = "leg_velocity"
+max = 0.9370343635684522
+velocities = [[-0.30442762166916604, 0.640965221045539, -0.7046186263326413]]
+"""
+
+
+@pytest.mark.slow
+def test_tiny_faces_outside_the_region_stay_out() -> None:
+    assert_window(problem_of(TINY_FACES), None, (0.40, 0.46, 0.45, 0.51), 2)
+
+
+# A random one-segment one-box joint_angle problem at 1e-2 of the diagonal
+# (hunt, diagonal 5.3e3; drawn at 3.7): a face 0.2 wide and 3500 long, lying
+# within a chord-arc gap everywhere, touches the feasible set at one end.
+# Judged at its point farthest from the curves (there, in the gap) it became
+# a spike of the region 480 from the true boundary; the vote over its area
+# keeps it out.  (A guard of this branch's own change: today's code judges
+# it right.)
+THIN_FACE_VOTE = """
+[robot]
+base_dirs = [[0.6269127703831817, 0.7790894546395067, 0.0]]
+platform_dirs = [[-0.9136754716051433, 0.4064445012386307, 0.0]]
+[plane]
+R1 = [-3043.473389275636, 1672.9234764255789]
+r1 = [-1598.5264918201551, 2076.882664989358]
+[[segment]]
+from = [0.6544865549821268, -0.8364807603294437, 1.9235779285430796]
+to = [0.5523462007701093, -0.8375141033698136, 2.2670388349817943]
+euler_deg = [-4.005374556254811, -21.740209971484205, -16.787741115602955]
+[[box]]
+min = [0.785122239040954, -0.781454795633735, 0.8241301840457456]
+max = [0.985122239040954, -0.7314547956337349, 0.8741301840457456]
+euler_deg = [3.4589005232148438, -20.004345317614405, -10.972108226119005]
+[[constraint]]
+kind = "joint_angle"
+joint = "platform"
+axis = [-0.8701643865228071, 0.2634798884117132, 0.416403997134919]
+max_deg = 69.20672675203707
+"""
+
+
+def test_thin_face_at_a_coarse_tolerance_is_judged_by_most_of_it() -> None:
+    problem = problem_of(THIN_FACE_VOTE)
+    region = correct_region(problem, 1e-2 * problem.plane.diagonal)[None]
+    # Along the face, far from the true boundary (the reference: infeasible
+    # on a circle of radius 1.2 tolerances, 72 of them here).
+    X = np.linspace(-2900.0, -400.0, 6)
+    Y = np.interp(X, [-3043.47, 0.0], [1704.0, 4.06])
+    assert not shapely.contains_xy(region, X, Y).any()
+    assert (ref.slack(problem, None, X, Y) > 0).all()

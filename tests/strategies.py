@@ -122,8 +122,20 @@ def robots(draw: st.DrawFn, *, max_legs: int = 6) -> Robot:
 
 
 @st.composite
-def design_planes(draw: st.DrawFn) -> DesignPlane:
-    """A rectangle of aspect ratio 1 to 1e3 (either way), near or around the origin."""
+def design_planes(draw: st.DrawFn, *, large: bool = False) -> DesignPlane:
+    """A rectangle of aspect ratio 1 to 1e3 (either way), near or around the origin.
+
+    ``large``: sizes 10 to 1e4 (the workspace's is about 1) and aspect ratios
+    up to 10, holding the origin's neighbourhood or anywhere near it, so that
+    the tolerance (a share of the diagonal) is near the workspace's features.
+    """
+    if large:
+        size = 10.0 ** draw(_floats(1.0, 4.0))
+        aspect = 10.0 ** draw(_floats(-1.0, 1.0))
+        w, h = size * math.sqrt(aspect), size / math.sqrt(aspect)
+        x0 = -w * draw(st.one_of(st.just(0.5), _floats(0.0, 1.0)))
+        y0 = -h * draw(st.one_of(st.just(0.5), _floats(0.0, 1.0)))
+        return DesignPlane((x0, x0 + w), (y0, y0 + h))
     size = draw(_floats(0.2, 3.0))
     aspect = 10.0 ** draw(st.one_of(st.just(0.0), _floats(-3.0, 3.0)))
     w, h = size * math.sqrt(aspect), size / math.sqrt(aspect)
@@ -244,10 +256,15 @@ def wide_problems(
     boxes: str = "some",
     kinds: Sequence[str] = KINDS,
     max_constraints: int = 3,
+    large: bool = False,
 ) -> Problem:
-    """A random problem for the exact engine (see the module docstring)."""
+    """A random problem for the exact engine (see the module docstring).
+
+    ``large``: a rectangle up to 1e4 times the workspace's size
+    (:func:`design_planes`).
+    """
     robot = draw(robots(max_legs=max_legs))
-    plane = draw(design_planes())
+    plane = draw(design_planes(large=large))
     segs, bxs = draw(workspace(robot, boxes=boxes))
     cs = draw(constraints(robot.legs, kinds, max_count=max_constraints))
     return Problem(robot, plane, segments=segs, boxes=bxs, constraints=cs)

@@ -119,6 +119,22 @@ def geometry_problems(problem: Problem, region: BaseGeometry, tol: float) -> lis
     return out
 
 
+def near_truth(problem: Problem, key: int | None, x: float, y: float, tol: float) -> bool:
+    """Whether the reference's verdict changes within ``tol`` of a design (16 directions).
+
+    Such a design may be on either side: parts and holes no wider than the
+    tolerance may be left out (only a design far from the region's boundary
+    is judged, but an empty region, or one without that part, has no
+    boundary near it).
+    """
+    x0, y0, x1, y1 = problem.plane.bounds
+    t = 2 * np.pi * np.arange(17) / 16
+    X = np.clip(x + np.r_[0.0, tol * np.cos(t[:16])], x0, x1)
+    Y = np.clip(y + np.r_[0.0, tol * np.sin(t[:16])], y0, y1)
+    s = ref.slack(problem, key, X, Y) <= 0
+    return bool(s.any() and not s.all())
+
+
 def membership_problems(
     problem: Problem,
     key: int | None,
@@ -143,7 +159,7 @@ def membership_problems(
     out = []
     for x, y, ins in zip(R1, r1, inside, strict=True):
         ok, margin = checked(one, float(x), float(y))
-        if abs(margin) > NEAR and ok != ins:
+        if abs(margin) > NEAR and ok != ins and not near_truth(problem, key, x, y, tol):
             out.append(
                 f"plane {key} design ({float(x)!r}, {float(y)!r}): region says "
                 f"{'in' if ins else 'out'}, check says {'feasible' if ok else 'infeasible'} "
@@ -152,7 +168,7 @@ def membership_problems(
     n = reference_points
     margin = ref.slack(problem, key, R1[:n], r1[:n])
     for x, y, ins, m in zip(R1[:n], r1[:n], inside[:n], margin, strict=True):
-        if abs(m) > NEAR and (m <= 0) != ins:
+        if abs(m) > NEAR and (m <= 0) != ins and not near_truth(problem, key, x, y, tol):
             out.append(
                 f"plane {key} design ({float(x)!r}, {float(y)!r}): region says "
                 f"{'in' if ins else 'out'}, reference margin {m:.3e}"
@@ -274,6 +290,29 @@ def test_box_problems(problem: Problem, share: float | None, seed: int) -> None:
 @given(S.wide_problems(boxes="some", max_legs=4), shares, seeds)
 def test_geometry_and_check_membership(problem: Problem, share: float | None, seed: int) -> None:
     problems = judge(problem, share, seed, points=30, reference_points=0, area=False)
+    assert not problems, report(problems)
+
+
+# Issue 16 items 1 and 2: rectangles up to 1e4 times the workspace's size, at
+# the default tolerance and coarse ones (up to 1e-2 of the diagonal).
+large_shares = st.sampled_from((None, None, 1e-4, 1e-3, 1e-2))
+
+
+@pytest.mark.slow
+@heavy
+@given(S.wide_problems(boxes="none", max_legs=4, large=True), large_shares, seeds)
+def test_large_plane_segment_problems(problem: Problem, share: float | None, seed: int) -> None:
+    problems = judge(problem, share, seed, points=30, reference_points=10, cells=16)
+    assert not problems, report(problems)
+
+
+@pytest.mark.slow
+@heavy
+@given(
+    S.wide_problems(boxes="some", max_legs=3, max_constraints=2, large=True), large_shares, seeds
+)
+def test_large_plane_box_problems(problem: Problem, share: float | None, seed: int) -> None:
+    problems = judge(problem, share, seed, points=30, reference_points=3, area=False)
     assert not problems, report(problems)
 
 

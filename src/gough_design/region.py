@@ -21,7 +21,8 @@ every chord is within 0.8 of the tolerance of it (checked at the chord's
 middle parameter); the crossings that noding adds lie on chords, and sharp
 corners are moved onto the exact crossing of their two curves.  Faces are
 judged at a point at least twice the tolerance inside them where they have
-one, and pinch points (where two carriers touch) get a separator.
+one, thinner ones at a point clear of every curve (see ``_thin_verdicts``),
+and pinch points (where two carriers touch) get a separator.
 """
 
 from __future__ import annotations

@@ -239,3 +239,45 @@ def test_thin_face_at_a_coarse_tolerance_is_judged_by_most_of_it() -> None:
     Y = np.interp(X, [-3043.47, 0.0], [1704.0, 4.06])
     assert not shapely.contains_xy(region, X, Y).any()
     assert (ref.slack(problem, None, X, Y) > 0).all()
+
+
+# Issue 16 item 1's leg_length case, on the issue's rectangle (diagonal 1.9e4):
+# a random two-box problem whose region had a vertex 1.5 length units over
+# the bound (relative slack 2.2e-4; the tolerance, 0.019, is 2.8e-6 of it).
+LENGTH_VERTEX = """
+[robot]
+base_dirs = [
+    [0.9445545065636733, -0.3283546621113448, 0.0],
+    [0.37209146934365145, 0.9281960668100693, 0.0],
+]
+platform_dirs = [
+    [0.4298035290334097, 0.9029224365527899, 0.0],
+    [-0.5872220973920114, 0.8094258510416671, 0.0],
+]
+[plane]
+R1 = [-3500.0, 8000.0]
+r1 = [-7000.0, 8500.0]
+[[box]]
+min = [0.0829323234375885, -0.7862974519525201, 0.9611369422653864]
+max = [0.13293232343758848, -0.6862974519525201, 1.0611369422653865]
+euler_deg = [-2.7830326888034094, -1.9112045433659617, 25.651002052339578]
+[[box]]
+min = [-0.48245782115569913, -0.6242195784309241, 1.5387146636763003]
+max = [-0.2824578211556991, -0.12421957843092413, 1.6387146636763004]
+euler_deg = [22.81499999540842, -26.138658244583112, 26.201767495748022]
+[[constraint]]
+kind = "leg_length"
+max = 6899.476004634365
+"""
+
+
+def test_length_region_vertices_lie_on_the_boundary() -> None:
+    problem = problem_of(LENGTH_VERTEX)
+    region = correct_region(problem)[None]
+    xy = shapely.get_coordinates(region)
+    near = np.hypot(xy[:, 0] - 6900.0, xy[:, 1]) < 100.0
+    assert near.sum() >= 5
+    # A vertex within the tolerance of the true boundary exceeds the bound
+    # by at most about the tolerance's share of it.
+    slack = ref.slack(problem, None, xy[near, 0], xy[near, 1])
+    assert slack.max() < 2e-5

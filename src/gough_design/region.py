@@ -21,7 +21,8 @@ every chord is within 0.8 of the tolerance of it (checked at the chord's
 middle parameter); the crossings that noding adds lie on chords, and sharp
 corners are moved onto the exact crossing of their two curves.  Faces are
 judged at a point at least twice the tolerance inside them where they have
-one, and pinch points (where two carriers touch) get a separator.
+one, thinner ones at a point clear of every curve (see ``_thin_verdicts``),
+and pinch points (where two carriers touch) get a separator.
 """
 
 from __future__ import annotations
@@ -321,6 +322,11 @@ class _Curves:
         self._draw([i for i in members if i not in self._drawn], region)
         return [line for i in members for line in self._drawn[i]]
 
+    def conics_of(self, group: int) -> Array:
+        """The distinct conics of group ``group``, (k, 3, 3)."""
+        out: Array = self.conics[self._groups[group]]
+        return out
+
     def _draw(self, new: list[int], region: BaseGeometry) -> None:
         if not new:
             return
@@ -444,10 +450,28 @@ def _cut(
     elem_block = np.repeat(np.arange(len(owner)), n)
     within = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
     vert = vstart[owner][elem_block] + within
-    lam = span_params(data[elem_block], V[vert, 0], V[vert, 1])
+    lam = span_params(data[elem_block], V[vert, 0], V[vert, 1], undefined=np.nan)
     chord = within < n[elem_block] - 1  # elements that start a chord
     a = lam[:-1][chord[:-1]]
-    dp = (lam[1:] - lam[:-1])[chord[:-1]]
+    b = lam[1:][chord[:-1]]
+    undefined = np.isnan(a) | np.isnan(b)
+    if undefined.any():
+        # lambda is undefined at a vertex where a cosine's interior line pair
+        # crosses (A' on the edge's line), yet affine along each line with a
+        # finite limit there: the vertex's value comes from the chord's
+        # inside, else a part cut by a guess of 0.5 may miss its span (the
+        # crossing is at the workspace's scale, the chords at the plane's).
+        k = np.flatnonzero(undefined)
+        v0 = vert[:-1][chord[:-1]][k]
+        rows_k = data[elem_block][:-1][chord[:-1]][k]
+        P = V[v0][None] + np.array([1 / 3, 2 / 3])[:, None, None] * (V[v0 + 1] - V[v0])[None]
+        l1, l2 = (span_params(rows_k, P[i, :, 0], P[i, :, 1], undefined=np.nan) for i in (0, 1))
+        a[k] = np.where(np.isnan(a[k]), 2 * l1 - l2, a[k])
+        b[k] = np.where(np.isnan(b[k]), 2 * l2 - l1, b[k])
+        # Undefined along the whole chord: kept, as span_params keeps it.
+        a = np.where(np.isnan(a), 0.5, a)
+        b = np.where(np.isnan(b), 0.5, b)
+    dp = b - a
     g = (cstart[owner][elem_block] + within)[:-1][chord[:-1]]  # global chord index
     eid = entry[elem_block][:-1][chord[:-1]]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -549,11 +573,14 @@ def _restrict(
     lines: Sequence[Array],
     verdict: Callable[[Array, Array], NDArray[np.bool_]],
     tolerance: float,
+    conics: Array | None = None,
 ) -> BaseGeometry:
     """The part of ``region`` where ``verdict`` holds, its boundary on ``lines``.
 
     ``lines`` hold every boundary of the verdict's set; the faces they cut
     ``region`` into are kept or dropped by the verdict at an interior point.
+    ``conics`` (k, 3, 3), the curves ``lines`` draw, place that point in thin
+    faces (see :func:`_clearest_points`).
     """
     shapely.prepare(region)
     if lines:
@@ -573,10 +600,15 @@ def _restrict(
     # GEOS may put the "interior" point of a zero-width sliver (between two
     # nearly equal curves) on its edge, outside the region: dropping the face
     # would leave a slit.  A face smaller than a tolerance square is judged
-    # at its centroid and never dropped as outside (at worst it adds that
-    # much area within the tolerance of the boundary).
+    # at its centroid, and dropped as outside only if both that and GEOS's
+    # point are outside the region (a face in a thin hole of the region, a
+    # long one on a large rectangle, must not be added back by a later
+    # step's verdict).
     tiny = shapely.area(faces) <= tolerance**2
+    tiny_in = np.zeros(len(faces), bool)
     if tiny.any():
+        if len(curves):
+            tiny_in[tiny] = shapely.contains_xy(region, xy[tiny, 0], xy[tiny, 1])
         xy[tiny] = shapely.get_coordinates(shapely.centroid(faces[tiny]))
     # A face's verdict is taken at one point, which is only reliable more than
     # the curves' error (the tolerance) from its edges: a long thin face
@@ -585,20 +617,124 @@ def _restrict(
     # interior point of the face shrunk by twice the tolerance, if any is left.
     points = shapely.points(xy)
     near = ~tiny & (shapely.distance(points, shapely.boundary(faces)) < 3 * tolerance)
+    thin = np.zeros(len(faces), bool)
     if near.any():
         index = np.flatnonzero(near)
         core = shapely.buffer(faces[index], -2 * tolerance, quad_segs=1)
         keep = ~shapely.is_empty(core)
         xy[index[keep]] = shapely.get_coordinates(shapely.point_on_surface(core[keep]))
+        thin[index[~keep]] = True
     if len(curves):
         # Polygonize also returns the faces between the curves and the outside.
-        inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny
-        faces, xy = faces[inside], xy[inside]
+        inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1]) | tiny_in
+        faces, xy, thin = faces[inside], xy[inside], thin[inside]
     ok = verdict(xy[:, 0], xy[:, 1])
+    if conics is not None and len(conics) and thin.any():
+        # Thinner than four tolerances everywhere: any point may lie between
+        # a chord and its arc, where the verdict is the other side's.  Such a
+        # face can be long (two curves nearly parallel over a large
+        # rectangle) and reach far from the true boundary, so a wrong verdict
+        # would move the boundary that far (see _thin_verdicts; after the
+        # test above, which a point in a corner of the face could fail by
+        # the noding's round-off).
+        ok[thin] = _thin_verdicts(faces[thin], ok[thin], conics, verdict, tolerance)
     if ok.all():
         # Nothing to cut: the region as it was, without the noded vertices.
         return region
     return _as_multipolygon(faces[ok])
+
+
+# Candidate points tried per thin face (see _clearest_points), at most.
+_CANDIDATES = 256
+# Work per chunk of clearance(): conics times points.
+_CHUNK = 1 << 18
+
+
+def clearance(conics: Array, x: Array, y: Array) -> Array:
+    """A lower bound on each point's distance to the nearest of the conics, (k,).
+
+    Along a step of length ``d`` from a point, ``q = x^T Q x`` changes by at
+    most ``|grad q| d + |H| d^2 / 2`` (``H`` the Hessian, ``2 Q[:2, :2]``, of
+    spectral norm ``|H|``); so the curve ``q = 0`` is no nearer than the
+    root ``d = 2 |q| / (|grad q| + sqrt(|grad q|^2 + 2 |H| |q|))``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> circle = np.diag([1.0, 1.0, -1.0])[None]  # the unit circle: distances 1 and 2
+    >>> clearance(circle, np.array([0.0, 3.0]), np.array([0.0, 0.0])).round(3).tolist()
+    [1.0, 1.123]
+    """
+    out = np.full(len(x), np.inf)
+    if not len(conics):
+        return out
+    H = 2 * np.linalg.norm(conics[:, :2, :2], ord=2, axis=(1, 2))[:, None]
+    # Chunks of points: the work is (conics x points).
+    step = max(1, _CHUNK // len(conics))
+    for k in range(0, len(x), step):
+        h = np.stack([x[k : k + step], y[k : k + step], np.ones(len(x[k : k + step]))])
+        Qh = np.einsum("nij,jk->nik", conics, h)
+        q = np.abs(np.einsum("ik,nik->nk", h, Qh))
+        g = 2 * np.hypot(Qh[:, 0], Qh[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            d = np.where(q > 0, 2 * q / (g + np.sqrt(g * g + 2 * H * q)), 0.0)
+        out[k : k + step] = np.min(np.where(np.isnan(d), 0.0, d), axis=0)
+    return out
+
+
+def _thin_verdicts(
+    faces: NDArray[np.object_],
+    ok: NDArray[np.bool_],
+    conics: Array,
+    verdict: Callable[[Array, Array], NDArray[np.bool_]],
+    tolerance: float,
+) -> NDArray[np.bool_]:
+    """Verdicts of thin faces (no point two tolerances inside), ``ok`` as judged so far.
+
+    Candidates: the centres and side midpoints of each face's constrained
+    Delaunay triangles (a thin face's triangles span its width, so the
+    midpoints of their inner sides run along its middle), at most
+    ``_CANDIDATES`` per face.  A candidate farther from every curve than a
+    chord can be from its arc (0.8 tolerance, by :func:`clearance`) has the
+    face's verdict: the farthest one decides.  A face with none lies within
+    that gap of its curves everywhere; its verdict is the one at most of
+    its area (the triangles' centres, weighted by area), so a chord-arc gap
+    at one end of a long face does not decide the whole face.
+    """
+    out = ok.copy()
+    tri, face = shapely.get_parts(shapely.constrained_delaunay_triangles(faces), return_index=True)
+    if not len(tri):
+        return out
+    # At most _CANDIDATES / 4 triangles per face, spread over it.
+    count = np.bincount(face, minlength=len(faces))
+    first = np.r_[0, np.cumsum(count)[:-1]]
+    rank = np.arange(len(tri)) - first[face]
+    stride = np.maximum(-(-count // (_CANDIDATES // 4)), 1)
+    pick = rank % stride[face] == 0
+    tri, face = tri[pick], face[pick]
+    area = shapely.area(tri) * stride[face]
+    corners = shapely.get_coordinates(shapely.get_exterior_ring(tri)).reshape(-1, 4, 2)[:, :3]
+    mids = 0.5 * (corners + np.roll(corners, -1, axis=1))
+    cand = np.concatenate([corners.mean(axis=1), mids.reshape(-1, 2)])
+    owner = np.concatenate([face, np.repeat(face, 3)])
+    weight = np.concatenate([area, np.zeros(3 * len(face))])
+    inside = shapely.contains_xy(faces[owner], cand[:, 0], cand[:, 1])
+    cand, owner, weight = cand[inside], owner[inside], weight[inside]
+    if not len(cand):
+        return out
+    c = clearance(conics, cand[:, 0], cand[:, 1])
+    v = verdict(cand[:, 0], cand[:, 1])
+    # Area-weighted vote (ties keep the verdict so far) ...
+    yes = np.bincount(owner, weights=np.where(v, weight, 0.0), minlength=len(faces))
+    no = np.bincount(owner, weights=np.where(v, 0.0, weight), minlength=len(faces))
+    out = np.where(yes > no, True, np.where(no > yes, False, out))
+    # ... unless a candidate is clear of every chord-arc gap: the clearest.
+    order = np.lexsort((c, owner))
+    last = np.r_[owner[order][1:] != owner[order][:-1], True]
+    best = order[last]
+    clear = c[best] > 0.8 * tolerance
+    out[owner[best[clear]]] = v[best[clear]]
+    return out
 
 
 def _most_restrictive(problem: Problem, legs: Sequence[int]) -> int:
@@ -644,7 +780,7 @@ def plane_region(
         lines = curves.of(step, region)
         lines += _separators(pinches[j][k], region, tolerance)
         verdict = partial(c.feasible, problem, legs[k])
-        region = _restrict(region, lines, verdict, tolerance)
+        region = _restrict(region, lines, verdict, tolerance, curves.conics_of(step))
         if region.is_empty:
             return shapely.MultiPolygon()
         if step == 0 and curves.small:
@@ -781,6 +917,9 @@ def _sharpen(
         return mask
 
     sharp_idx: list[int] = []
+    prev_idx: list[int] = []
+    next_idx: list[int] = []
+    sharp_cos: list[float] = []
     for s0, n in zip(start, sizes, strict=True):
         ring = xy[s0 : s0 + n - 1]  # the last point repeats the first
         if len(ring) < 3:
@@ -790,23 +929,48 @@ def _sharpen(
         cos = np.einsum("ij,ij->i", a, b) / np.maximum(
             np.hypot(*a.T) * np.hypot(*b.T), np.finfo(float).tiny
         )
-        sharp_idx += (s0 + np.flatnonzero(cos > math.cos(math.radians(_SHARP_DEG)))).tolist()
+        at = np.flatnonzero(cos > math.cos(math.radians(_SHARP_DEG)))
+        sharp_idx += (s0 + at).tolist()
+        sharp_cos += cos[at].tolist()
+        prev_idx += (s0 + (at - 1) % (n - 1)).tolist()
+        next_idx += (s0 + (at + 1) % (n - 1)).tolist()
     if not sharp_idx:
         return region
     idx = np.array(sharp_idx)
     V = xy[idx]
-    h = np.concatenate([V, np.ones((len(V), 1))], axis=1)
-    q = np.einsum("ki,nij,kj->kn", h, conics, h)
-    g = 2 * np.einsum("nij,kj->kni", conics[:, :2, :], h)
-    dist = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
+
+    def distance(P: Array) -> Array:
+        """First-order distance of points (k, 2) to every conic, (k, n)."""
+        h = np.concatenate([P, np.ones((len(P), 1))], axis=1)
+        q = np.einsum("ki,nij,kj->kn", h, conics, h)
+        g = 2 * np.einsum("nij,kj->kni", conics[:, :2, :], h)
+        out: Array = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
+        return out
+
     moved = xy.copy()
     if len(conics) >= 2:
-        near = np.argsort(dist, axis=1)[:, :2]
+        # Each of the corner's two edges lies on one curve: the one nearest
+        # to both the corner and the edge's middle.  (The two curves nearest
+        # to the corner alone may be others: on a rectangle much larger than
+        # the workspace many curves pass within a few tolerances of it, and
+        # their crossing is another corner.)
+        d0 = distance(V)
+        fit_a = np.maximum(d0, distance(0.5 * (V + xy[np.array(prev_idx)])))
+        fit_b = np.maximum(d0, distance(0.5 * (V + xy[np.array(next_idx)])))
+        rows = np.arange(len(V))
+        ia = np.argmin(fit_a, axis=1)
+        fit_b[rows, ia] = np.inf
+        ib = np.argmin(fit_b, axis=1)
         # On two curves (within the tolerance): Newton for their crossing.
-        on_two = np.take_along_axis(dist, near[:, 1:], axis=1)[:, 0] <= 3 * tolerance
+        on_two = (fit_a[rows, ia] <= 3 * tolerance) & (fit_b[rows, ib] <= 3 * tolerance)
         k = np.flatnonzero(on_two)
-        x = newton_crossings(conics[near[k, 0]], conics[near[k, 1]], V[k], steps=12)
-        close = np.hypot(*(x - V[k]).T) < 50 * tolerance  # False where NaN
+        x = newton_crossings(conics[ia[k]], conics[ib[k]], V[k], steps=12)
+        # Two chords within 0.8 tolerance of their arcs cross within
+        # 0.8 / sin(theta / 2) tolerances of the arcs' crossing (theta the
+        # corner's angle): a corner is moved no farther than twice that.
+        half = np.arccos(np.clip(np.array(sharp_cos)[k], -1.0, 1.0)) / 2
+        limit = np.minimum(50.0, 1.6 / np.maximum(np.sin(half), 1e-3)) * tolerance
+        close = np.hypot(*(x - V[k]).T) < limit  # False where NaN
         # No corner leaves the rectangle, and one on its side stays on it (a
         # corner there may be where a curve meets the side, not two curves).
         close &= (x[:, 0] >= X0) & (x[:, 0] <= X1) & (x[:, 1] >= Y0) & (x[:, 1] <= Y1)

@@ -211,31 +211,8 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     ...
     gough_design.errors.OutputError: /nonexistent-dir/x.txt: cannot write: No such file or directory
     """
-    path = Path(path)
-    try:
-        target = _write_target(path)
-        if target is None:  # a device, a pipe: written in place
-            _write_directly(path, data)
-            return
-        directory = target.parent
-        fd, tmp = _create_temporary(directory, target.name)
-    except OSError as exc:
-        raise _cannot_write(path, exc) from None
-    replaced = False
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-        replaced = True
-    except OSError as exc:
-        raise _cannot_write(path, exc) from None
-    finally:
-        if not replaced:
-            with contextlib.suppress(OSError):
-                tmp.unlink()
-    _fsync_directory(directory)
+    with atomic_file(path) as f:
+        f.write(data)
 
 
 @contextlib.contextmanager
@@ -312,13 +289,6 @@ def _write_target(path: Path) -> Path | None:
     if stat.S_ISDIR(mode):
         raise IsADirectoryError(errno.EISDIR, "is a directory")
     return target if stat.S_ISREG(mode) else None
-
-
-def _write_directly(path: Path, data: bytes) -> None:
-    """Write to a device or pipe as a shell redirection would."""
-    with open(path, "wb") as f:
-        f.write(data)
-        f.flush()
 
 
 def _create_temporary(directory: Path, name: str) -> tuple[int, Path]:

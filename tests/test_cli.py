@@ -729,7 +729,9 @@ def test_ctrl_c_at_any_moment_exits_130_quietly(tmp_path: Path, launcher: list[s
             # that happens when the signal lands in the interpreter's own
             # teardown, after Python has put the default handler back.
             assert child.returncode in (130, -signal.SIGINT), (delay, child.returncode, stderr)
-            assert stderr == "", (delay, stderr)
+            # Nothing but the demo's own notes (printed before the signal came).
+            said = [line for line in stderr.splitlines() if line]
+            assert all(line.startswith("gough-design: warning: ") for line in said), (delay, stderr)
             # No temporary file left behind, whatever was being written.
             if out.exists():
                 assert not [p.name for p in out.iterdir() if p.name.startswith(".")]

@@ -11,6 +11,7 @@ from the package.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tomllib
@@ -25,7 +26,7 @@ from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 from test_cli import assert_one_line_error, files_in, run
 
-from gough_design import load_problem, parse_problem
+from gough_design import Problem, load_problem, parse_problem
 from gough_design.certify.pave import pave
 from gough_design.certify.verify import verify
 from gough_design.evaluate import check
@@ -473,27 +474,76 @@ def test_cue_example_runs_through_check_and_verify(
     assert proved["lower"] <= speed * (1 + 1e-12) and speed <= proved["upper"] * (1 + 1e-12)
 
 
-@pytest.mark.parametrize("command", ["region", "plot", "tightest", "choose"])
-def test_commands_needing_a_region_refuse_rotation_rates(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str
-) -> None:
+def test_choose_refuses_rotation_rates(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """choose's node features have no omega x CB term: it refuses rather than ignore it."""
     t, xyz, rpy = cue_rows(10, 8)
     path = write_problem(tmp_path, csv_text(t, xyz, rpy))
     before = files_in(tmp_path)
-    args: list[Any] = [command, path]
-    if command == "region":
-        args += ["-o", tmp_path / "r.geojson"]
-    elif command == "plot":
-        args += ["-o", tmp_path / "r.png"]
-    elif command == "tightest":
-        args += ["--constraint", "1"]
-    else:
-        args += ["-o", tmp_path / "chosen"]
-    status, out, err = run(capsys, *args)
+    status, out, err = run(capsys, "choose", path, "-o", tmp_path / "chosen")
     assert status == 2
     assert out == ""
     assert_one_line_error(err, "constraint[1].along_path", "cue.csv:3", "verify")
     assert files_in(tmp_path) == before
+
+
+def _cue_verdict(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> np.ndarray:
+    """Leg lengths and leg speeds under each segment's path twist, sampled densely (201
+    points a segment): rho_dot = n . (v + omega x CB), from the contract's formulas."""
+    u, w = np.asarray(problem.robot.base_dirs), np.asarray(problem.robot.platform_dirs)
+    speed, length = problem.constraints
+    lam = np.linspace(0.0, 1.0, 201)
+    ok = np.ones(R1.shape, bool)
+    for s in problem.segments:
+        C = s.start[None] + lam[:, None] * (s.end - s.start)[None]
+        d = s.end - s.start
+        v = s.velocity if s.velocity is not None else s.speed * d / np.linalg.norm(d)
+        omega = np.radians(s.omega_deg_s if s.omega_deg_s is not None else np.zeros(3))
+        for i in range(len(u)):
+            CB = r1[:, None] * (s.rotation @ w[i])[None, :]
+            X = C[None] + CB[:, None, :] - R1[:, None, None] * u[i][None, None, :]
+            rho = np.linalg.norm(X, axis=2)
+            ok &= (rho.min(axis=1) >= length.min) & (rho.max(axis=1) <= length.max)
+            VB = v[None, :] + np.cross(omega[None, :], CB)
+            leg_speed = np.abs(np.einsum("nlk,nk->nl", X, VB)) / rho
+            ok &= leg_speed.max(axis=1) <= speed.bound(i)
+    return ok
+
+
+def test_region_of_a_turning_path_matches_dense_sampling(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The cue's region (certified contours: its twists are no conics) against a grid."""
+    import shapely
+
+    from gough_design import correct_region
+
+    example = Path(__file__).parent.parent / "docs" / "examples" / "cue.toml"
+    problem = load_problem(example)
+    assert any(s.omega_deg_s is not None for s in problem.segments)
+    region = correct_region(problem)[None]
+    x0, y0, x1, y1 = problem.plane.bounds
+    m = 30
+    gx, gy = np.meshgrid(
+        x0 + (np.arange(m) + 0.5) * (x1 - x0) / m, y0 + (np.arange(m) + 0.5) * (y1 - y0) / m
+    )
+    R1, r1 = gx.ravel(), gy.ravel()
+    truth = _cue_verdict(problem, R1, r1)
+    assert 0.1 < truth.mean() < 0.9  # the constraints cut the plane
+    # The twists matter: without their omega x CB term the verdict differs somewhere.
+    still = dataclasses.replace(
+        problem,
+        segments=tuple(dataclasses.replace(s, omega_deg_s=None) for s in problem.segments),
+    )
+    assert (_cue_verdict(still, R1, r1) != truth).any()
+    inside = shapely.contains_xy(region, R1, r1)
+    differ = np.flatnonzero(inside != truth)
+    if len(differ):  # only within a cell of the boundary (the sampling's own error)
+        dist = shapely.distance(region.boundary, shapely.points(R1[differ], r1[differ]))
+        assert dist.max() <= 0.5 * (x1 - x0) / m
+    status, _, err = run(capsys, "region", example, "-o", tmp_path / "r.geojson")
+    assert status == 0, err
+    feature = json.loads((tmp_path / "r.geojson").read_text())["features"][0]
+    assert feature["properties"]["method"] == "conics + certified contour"  # leg_length
 
 
 def test_a_constraint_twist_is_drawn_by_region_and_checked(
@@ -535,9 +585,8 @@ def test_plot_workspace_draws_the_orientation_along_the_path(
     status, out, err = run(
         capsys, "plot", "--workspace", tmp_path / "cue.toml", "-o", tmp_path / "w.png"
     )
-    assert status == 2
-    assert_one_line_error(err, "--R1", "a path that turns", "give --R1 and --r1")
-    assert not (tmp_path / "w.png").exists()
+    assert status == 0, err  # the default design: a point of the region (certified contours)
+    assert (tmp_path / "w.png").exists()
 
 
 # --- bad input ------------------------------------------------------------------------

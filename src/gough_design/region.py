@@ -101,8 +101,6 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
                 raise UnsupportedError(
                     f"{where}.euler_range_deg: orientation ranges have no exact region{hint}"
                 )
-    if drawing:
-        require_no_path_turns(problem)
     drawn = contour_constraints(problem) if drawing else []
     for j, c in enumerate(problem.constraints, start=1):
         why = c.exact_limit(drawing)
@@ -130,27 +128,6 @@ def require_no_rotation_rates(problem: Problem) -> None:
             f"{key}: {what}; choose's node features do not take rotation rates yet: "
             "use `gough-design region`, `check`, `verify` or `pave`"
         )
-
-
-def require_no_path_turns(problem: Problem) -> None:
-    """Refuse a region of a problem whose path turns (``omega_deg_s`` under ``along_path``).
-
-    A constraint's own rotating twists are drawn by certified contours
-    (:func:`contour_constraints`); a path's twists are not yet, so ``region``,
-    ``plot`` and ``tightest`` refuse them rather than ignore them.
-
-    Raises
-    ------
-    UnsupportedError
-        Naming the constraint's key and the segment that turns.
-    """
-    for j, c in enumerate(problem.constraints, start=1):
-        found = c.path_turn(problem)
-        if found is not None:
-            raise UnsupportedError(
-                f"constraint[{j}].{found[0]}: {found[1]}; a turning path's region is not "
-                "drawn yet: use `gough-design check`, `verify` or `pave`"
-            )
 
 
 def contour_constraints(problem: Problem) -> list[int]:

@@ -319,7 +319,7 @@ class _Worst:
 
     def __init__(self, c: Constraint, problem: Problem) -> None:
         self.c, self.problem = c, problem
-        self.contour = c.exact_limit(True) is not None
+        self.contour = c.exact_limit(True) is not None or c.path_turn(problem) is not None
         self.fast = None if self.contour else WorstCase(c, problem)
 
     def values(self, R1: Array, r1: Array) -> Array:

@@ -92,8 +92,13 @@ class ContourStats:
 
 
 def contour_kinds(problem: Problem) -> list[int]:
-    """Indices of the constraints the conic engine cannot draw (``exact_limit``)."""
-    return [j for j, c in enumerate(problem.constraints) if c.exact_limit(True) is not None]
+    """Indices of the constraints the conic engine cannot draw: a kind's own limit
+    (``exact_limit``) or a path that turns under it (``path_turn``)."""
+    return [
+        j
+        for j, c in enumerate(problem.constraints)
+        if c.exact_limit(True) is not None or c.path_turn(problem) is not None
+    ]
 
 
 def supports(problem: Problem, j: int) -> str | None:

@@ -305,14 +305,6 @@ def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, s
         if bad:
             raise UsageError(option, f"{bad[0]:g} is outside the design rectangle [{lo:g}, {hi:g}]")
         design.append(value)
-    turns = next((t for c in problem.constraints if (t := c.path_turn(problem))), None)
-    if design[0] is None and turns is not None:
-        # The default design is a point of the region, not drawn yet for a path that turns.
-        raise UsageError(
-            "--R1",
-            f"{turns[0]}: {turns[1]}; the default design needs the region, not drawn yet "
-            "for a path that turns: give --R1 and --r1",
-        )
     if args.pose is not None and not 1 <= args.pose <= len(problem.segments):
         raise UsageError(
             "--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}"

@@ -300,8 +300,9 @@ class Constraint(abc.ABC):
     def path_turn(self, problem: Problem) -> tuple[str, str] | None:
         """A rotation rate of the path itself (segments that turn) this constraint checks.
 
-        (key, what turns), or None; a part of :meth:`rotation_rate`.  The
-        certified contours draw a constraint's own twists, not yet a path's.
+        (key, what turns), or None; a part of :meth:`rotation_rate`.  Such a
+        constraint's region is drawn by certified contours, not conics
+        (:func:`gough_design.certify.contour.contour_kinds`).
         """
         return None
 

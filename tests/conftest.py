@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 # The shared helpers (reference.py, fixtures.py) live next to the tests.
@@ -35,3 +37,19 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+@pytest.fixture(autouse=True)
+def _default_sigint() -> Iterator[None]:
+    """Each test starts with Python's own SIGINT handler, whatever an earlier one left.
+
+    Under pytest-xdist a worker runs many files in one process; a test that
+    starts a dask cluster or the CLI's interrupt guard could leave another
+    handler (or SIG_IGN, which child processes inherit) behind, and the
+    Ctrl-C tests would then see a signal ignored.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, signal.default_int_handler)

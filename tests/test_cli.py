@@ -894,3 +894,24 @@ def test_swallowed_interrupt_still_exits_130_quietly(
     assert "Exception ignored" not in stderr and "KeyboardInterrupt" not in stderr
     # In process (not the command line's own process) the caller's handler is back.
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_an_interrupt_turned_into_another_error_still_exits_130_quietly(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A Ctrl-C landing in a C extension's import comes out as an ImportError
+    ("initialization failed"): the run was interrupted all the same, 130 and quiet."""
+    from gough_design import _interrupt
+
+    def interrupted_import(args: object) -> None:
+        _interrupt._state["interrupted"] = True  # what the SIGINT handler records
+        raise ImportError("initialization failed")
+
+    monkeypatch.setattr(exact, "load", interrupted_import)
+    status = main(["check", "problem.toml", "--R1", "1", "--r1", "1"])
+    out, err = capsys.readouterr()
+    assert (status, out, err) == (130, "", "")
+    # The same error without an interrupt is no interrupt: it propagates.
+    monkeypatch.setattr(exact, "load", lambda args: (_ for _ in ()).throw(ImportError("x")))
+    with pytest.raises(ImportError):
+        main(["check", "problem.toml", "--R1", "1", "--r1", "1"])

@@ -393,6 +393,12 @@ def run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) -
             status = _run(parser, argv)
     except KeyboardInterrupt:  # between the command's end and the handler's reset
         return EXIT_INTERRUPTED
+    except Exception:
+        # A Ctrl-C that a C extension turned into another error (an import's
+        # "initialization failed" when the signal lands in a lazy import).
+        if _interrupt.interrupted():
+            return EXIT_INTERRUPTED
+        raise
     return EXIT_INTERRUPTED if _interrupt.interrupted() else status
 
 

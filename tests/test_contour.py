@@ -68,6 +68,23 @@ def _box_lengths(lo: Array, hi: Array, Ap: Array) -> tuple[Array, Array]:
     return near, far
 
 
+def _leg_lengths(problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, Array]:
+    """Shortest and longest length of ``leg`` over the workspace (closed forms above)."""
+    near = np.full(R1.shape, np.inf)
+    far = np.full(R1.shape, -np.inf)
+    for s in problem.segments:
+        u, w = _dirs(problem, leg, s.euler_deg, s.euler_seq)
+        Ap = R1[:, None] * u - r1[:, None] * w
+        n, f = _segment_lengths(np.asarray(s.start), np.asarray(s.end), Ap)
+        near, far = np.minimum(near, n), np.maximum(far, f)
+    for b in problem.boxes:
+        u, w = _dirs(problem, leg, b.euler_deg, b.euler_seq)
+        Ap = R1[:, None] * u - r1[:, None] * w
+        n, f = _box_lengths(np.asarray(b.lo), np.asarray(b.hi), Ap)
+        near, far = np.minimum(near, n), np.maximum(far, f)
+    return near, far
+
+
 def true_stroke_slack(problem: Problem, R1: Array, r1: Array) -> Array:
     """max over legs and stroke constraints of (longest - shortest - bound)."""
     out = np.full(R1.shape, -np.inf)
@@ -75,18 +92,7 @@ def true_stroke_slack(problem: Problem, R1: Array, r1: Array) -> Array:
         if c.kind != "leg_stroke":
             continue
         for leg in range(problem.robot.legs):
-            near = np.full(R1.shape, np.inf)
-            far = np.full(R1.shape, -np.inf)
-            for s in problem.segments:
-                u, w = _dirs(problem, leg, s.euler_deg, s.euler_seq)
-                Ap = R1[:, None] * u - r1[:, None] * w
-                n, f = _segment_lengths(np.asarray(s.start), np.asarray(s.end), Ap)
-                near, far = np.minimum(near, n), np.maximum(far, f)
-            for b in problem.boxes:
-                u, w = _dirs(problem, leg, b.euler_deg, b.euler_seq)
-                Ap = R1[:, None] * u - r1[:, None] * w
-                n, f = _box_lengths(np.asarray(b.lo), np.asarray(b.hi), Ap)
-                near, far = np.minimum(near, n), np.maximum(far, f)
+            near, far = _leg_lengths(problem, leg, R1, r1)
             m = np.atleast_1d(c.max)
             bound = float(m[leg] if m.size > 1 else m[0])
             out = np.maximum(out, far - near - bound)
@@ -100,20 +106,7 @@ def true_length_slack(problem: Problem, R1: Array, r1: Array) -> Array:
         if c.kind != "leg_length":
             continue
         for leg in range(problem.robot.legs):
-            near = np.full(R1.shape, np.inf)
-            far = np.full(R1.shape, -np.inf)
-            for s in problem.segments:
-                u, w = _dirs(problem, leg, s.euler_deg, s.euler_seq)
-                n, f = _segment_lengths(
-                    np.asarray(s.start), np.asarray(s.end), R1[:, None] * u - r1[:, None] * w
-                )
-                near, far = np.minimum(near, n), np.maximum(far, f)
-            for b in problem.boxes:
-                u, w = _dirs(problem, leg, b.euler_deg, b.euler_seq)
-                n, f = _box_lengths(
-                    np.asarray(b.lo), np.asarray(b.hi), R1[:, None] * u - r1[:, None] * w
-                )
-                near, far = np.minimum(near, n), np.maximum(far, f)
+            near, far = _leg_lengths(problem, leg, R1, r1)
             if c.max is not None:
                 out = np.maximum(out, far - c.max)
             if c.min is not None:

@@ -62,7 +62,7 @@ def setup(extra: str = "dev") -> None:
     say(
         "installing gough-design and its dependencies (numpy, scipy, shapely, matplotlib, rtoml, "
         "dask, pyarrow and geopandas for sweep, "
-        f"{tools.get(extra, extra)}) into .venv; this takes a few minutes, once ..."
+        f"{tools.get(extra, extra)}) into .venv; this takes about a minute ..."
     )
     subprocess.check_call([*pip, "-e", f".[{extra}]"], cwd=ROOT)
     STAMP.write_text(want)

@@ -11,6 +11,12 @@ times in a fresh interpreter (the same one as this script):
   target of issue 22: under 200 ms wall;
 * ``python -m gough_design --version``.
 
+With ``--baseline SRC`` (the ``src`` folder of another checkout, e.g. the
+main branch's), ``import gough_design`` and the ``check`` call are also timed
+with that package first on ``PYTHONPATH``: the change against what it
+changes, in the same run.  The calls take turns, one run of each per round,
+so that a burst of load on the shared machine falls on all of them.
+
 Prints the minimum, median and maximum of each (the minimum is the least
 disturbed by other processes on a shared machine), its median over the
 baseline's, the CPU time (user + system) of each, and the load average
@@ -38,19 +44,31 @@ from pathlib import Path
 from gough_design.demo import DEMO_TOML
 
 
-def wall(argv: list[str], runs: int, env: dict[str, str]) -> tuple[list[float], list[float]]:
-    """Wall and CPU seconds (user + system) of ``argv`` in a fresh process, ``runs``
-    times (output discarded).  On a loaded machine the CPU time moves far less."""
-    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)  # warm-up: caches
-    times, cpu = [], []
-    for _ in range(runs):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        started = time.perf_counter()
+def once(argv: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """Wall and CPU seconds (user + system) of ``argv`` in a fresh process (output
+    discarded).  On a loaded machine the CPU time moves far less than the wall time."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    started = time.perf_counter()
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
+    elapsed = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return elapsed, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+
+
+def timed(
+    cases: list[tuple[str, list[str], dict[str, str]]], runs: int
+) -> dict[str, tuple[list[float], list[float]]]:
+    """Each case's wall and CPU seconds over ``runs`` rounds, one run of each per round
+    (after one warm-up run of each: the bytecode caches)."""
+    for _, argv, env in cases:
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
-        times.append(time.perf_counter() - started)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
-    return times, cpu
+    found: dict[str, tuple[list[float], list[float]]] = {label: ([], []) for label, _, _ in cases}
+    for _ in range(runs):
+        for label, argv, env in cases:
+            t, c = once(argv, env)
+            found[label][0].append(t)
+            found[label][1].append(c)
+    return found
 
 
 def slowest_imports(
@@ -79,6 +97,11 @@ def slowest_imports(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=15)
+    parser.add_argument(
+        "--baseline",
+        metavar="SRC",
+        help="also time the import and check with this package folder first on PYTHONPATH",
+    )
     args = parser.parse_args()
     py = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
@@ -86,22 +109,30 @@ def main() -> None:
         env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
         demo = Path(tmp) / "demo.toml"
         demo.write_text(DEMO_TOML, encoding="utf-8")
+        check = [py, "-m", "gough_design", "check", str(demo), "--R1", "1.8", "--r1", "0.3"]
         cases = [
-            ("python -c pass (baseline)", [py, "-c", "pass"]),
-            ("import numpy", [py, "-c", "import numpy"]),
-            ("import gough_design", [py, "-c", "import gough_design"]),
-            ("check demo --R1 1.8 --r1 0.3", [py, "-m", "gough_design", "check", str(demo),
-                                              "--R1", "1.8", "--r1", "0.3"]),
-            ("--version", [py, "-m", "gough_design", "--version"]),
-        ]  # fmt: skip
+            ("python -c pass (baseline)", [py, "-c", "pass"], env),
+            ("import numpy", [py, "-c", "import numpy"], env),
+            ("import gough_design", [py, "-c", "import gough_design"], env),
+            ("check demo --R1 1.8 --r1 0.3", check, env),
+            ("--version", [py, "-m", "gough_design", "--version"], env),
+        ]
+        if args.baseline:
+            old = dict(env, PYTHONPATH=str(Path(args.baseline).resolve()))
+            old["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache-baseline")
+            cases += [
+                ("import gough_design (--baseline)", [py, "-c", "import gough_design"], old),
+                ("check demo (--baseline)", check, old),
+            ]
+            print(f"--baseline: {old['PYTHONPATH']}")
         print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
         print(
             f"{'call':32} {'wall min':>9} {'median':>8} {'max':>8} {'/ baseline':>11}"
             f" {'cpu min':>8} {'median':>8}  (ms)"
         )
         base = None
-        for label, argv in cases:
-            t, cpu = wall(argv, args.runs, env)
+        found = timed(cases, args.runs)
+        for label, (t, cpu) in found.items():
             med = statistics.median(t)
             base = base or med
             print(
@@ -109,9 +140,17 @@ def main() -> None:
                 f" {med / base:10.1f}x {1e3 * min(cpu):8.1f} {1e3 * statistics.median(cpu):8.1f}"
             )
         print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        if args.baseline:
+            for new, old in (
+                ("import gough_design", "import gough_design (--baseline)"),
+                ("check demo --R1 1.8 --r1 0.3", "check demo (--baseline)"),
+            ):
+                n, o = (statistics.median(found[k][1]) for k in (new, old))
+                print(f"{new}: CPU median {1e3 * n:.1f} ms against {1e3 * o:.1f} ms "
+                      f"(--baseline): {o / n:.2f}x")  # fmt: skip
         print("target: check under 200 ms wall")
         print("slowest packages imported by the check call (cumulative ms, one run):")
-        for ms, name in slowest_imports(cases[3][1], env):
+        for ms, name in slowest_imports(check, env):
             print(f"  {ms:8.1f}  {name}")
 
 

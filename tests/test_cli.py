@@ -30,6 +30,7 @@ from test_load import (
 
 import gough_design
 from gough_design import UnsupportedError, cli, load_problem
+from gough_design import region as region_module
 from gough_design.cli import COMMANDS, build_parser, exact, main, shared
 from gough_design.cli.shared import Command
 from gough_design.region import correct_region
@@ -332,7 +333,7 @@ def test_plot_unknown_suffix_fails_before_work(
     def never(*args: Any, **kwargs: Any) -> Any:
         raise AssertionError("computed a region for an unwritable figure")
 
-    monkeypatch.setattr(exact, "correct_region", never)
+    monkeypatch.setattr(region_module, "correct_region", never)
     path = write(tmp_path, problem_text())
     status, _, stderr = run(capsys, "plot", path, "-o", tmp_path / "figure.jpg")
     assert status == 2
@@ -487,7 +488,7 @@ def test_keyboard_interrupt_exits_130_quietly(
     def interrupted(*args: Any, **kwargs: Any) -> Any:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(exact, "correct_region", interrupted)
+    monkeypatch.setattr(region_module, "correct_region", interrupted)
     path = write(tmp_path, problem_text())
     status, stdout, stderr = run(capsys, "region", path, "-o", tmp_path / "r.geojson")
     assert (status, stdout, stderr) == (130, "", "")
@@ -500,7 +501,7 @@ def test_unsupported_problem_is_one_line(
     def unsupported(*args: Any, **kwargs: Any) -> Any:
         raise UnsupportedError("robot: a degenerate robot this version cannot solve\n(sorry)")
 
-    monkeypatch.setattr(exact, "correct_region", unsupported)
+    monkeypatch.setattr(region_module, "correct_region", unsupported)
     path = write(tmp_path, problem_text())
     status, _, stderr = run(capsys, "region", path, "-o", tmp_path / "r.geojson")
     assert status == 2
@@ -624,7 +625,7 @@ def test_resource_failure_is_one_line_exit_1(
     def fail(*args: Any, **kwargs: Any) -> Any:
         raise error("Unable to allocate 56.7 GiB for an array")
 
-    monkeypatch.setattr(exact, "correct_region", fail)
+    monkeypatch.setattr(region_module, "correct_region", fail)
     out = tmp_path / "region.geojson"
     status, stdout, stderr = run(capsys, "region", write(tmp_path, problem_text()), "-o", out)
     assert (status, stdout) == (1, "")
@@ -659,10 +660,10 @@ def test_out_of_memory_as_a_process(tmp_path: Path) -> None:
     code = (
         "import sys\n"
         "from gough_design import cli\n"
-        "from gough_design.cli import exact\n"
+        "from gough_design import region\n"
         "def boom(*a, **k):\n"
         "    raise MemoryError\n"
-        "exact.correct_region = boom\n"
+        "region.correct_region = boom\n"
         f"sys.exit(cli.main(['region', {str(path)!r}, '-o', {str(tmp_path / 'r.geojson')!r}]))\n"
     )
     done = subprocess.run(
@@ -876,14 +877,14 @@ def test_swallowed_interrupt_still_exits_130_quietly(
             assert callable(handler)
             handler(signal.SIGINT, None)
 
-    real = exact.correct_region
+    real = region_module.correct_region
 
     def region_then_interrupt(*args: Any, **kwargs: Any) -> Any:
         Finalised()
         gc.collect()
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(exact, "correct_region", region_then_interrupt)
+    monkeypatch.setattr(region_module, "correct_region", region_then_interrupt)
     # Python's own hook, as in a real process (pytest's would turn it into a warning).
     monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)
     before = signal.getsignal(signal.SIGINT)

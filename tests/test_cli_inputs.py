@@ -12,6 +12,7 @@ import io
 import json
 import math
 import sys
+import tomllib
 import warnings
 from pathlib import Path
 
@@ -413,6 +414,26 @@ def test_region_notes_is_what_the_commands_print() -> None:
     problem = demo_problem()
     [line] = cli_shared.region_notes(problem, correct_region(problem))
     assert line.startswith("gough-design: warning: the region runs into")
+
+
+def test_region_notes_name_the_cut_legs_in_number() -> None:
+    # Per-leg planes: the regions of the legs the rectangle cuts, one leg or several.
+    import shapely
+
+    from gough_design import parse_problem
+
+    problem = parse_problem(
+        tomllib.loads(DEMO_TOML.replace("[robot]\n", '[robot]\nplanes = "per_leg"\n', 1))
+    )
+    inside = shapely.box(0.5, 0.5, 1.5, 1.5)  # clear of the rectangle [0, 2] x [0, 2]
+    edge = shapely.box(1.5, 0.5, 2.0, 1.0)  # along R1 = 2
+    regions = {key: inside for key in problem.plane_keys}
+    [line] = cli_shared.region_notes(problem, {**regions, 3: edge})
+    assert "the region of leg 3 runs into the design rectangle's edge at R1 = 2 " in line
+    assert "(the rectangle, not the constraints, cuts it)" in line
+    [line] = cli_shared.region_notes(problem, {**regions, 2: edge, 5: edge})
+    assert "the regions of legs 2, 5 run into the design rectangle's edge at R1 = 2 " in line
+    assert "(the rectangle, not the constraints, cuts them)" in line
 
 
 def test_pave_refuses_an_eps_that_would_not_fit_in_memory(

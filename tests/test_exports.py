@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
 import gough_design
 
@@ -92,3 +93,26 @@ def test_the_figures_load_at_their_first_use() -> None:
     assert gough_design.region_figure is plotting.figure
     assert gough_design.feature_maps is report.feature_maps
     assert set(gough_design.__all__) <= set(dir(gough_design))
+
+
+def test_check_loads_only_what_it_needs(tmp_path: Path) -> None:
+    # Start-up (issue 22): `check` on a small problem does milliseconds of work;
+    # the region's geometry (shapely), the certified engine, the G-code reader,
+    # choose and the figures are for other commands and must not load with it.
+    import subprocess
+    import sys
+
+    from gough_design.demo import DEMO_TOML
+
+    problem = tmp_path / "demo.toml"
+    problem.write_text(DEMO_TOML, encoding="utf-8")
+    code = (
+        "import sys; from gough_design.cli import main; "
+        f"status = main(['check', {str(problem)!r}, '--R1', '1.8', '--r1', '0.3']); "
+        "print(status, sorted(m for m in sys.modules if m.split('.')[0] in "
+        "{'shapely', 'scipy', 'matplotlib'} or m in {'gough_design.certify', "
+        "'gough_design.gcode', 'gough_design.region', 'gough_design.choose', "
+        "'gough_design.tightest'}))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.splitlines()[-1] == "0 []", done.stdout

@@ -326,7 +326,8 @@ def test_the_walk_sees_the_package(graph: dict[str, list[Edge]]) -> None:
     """The walk finds the modules and their imports, top-level and deferred alike."""
     assert {CLI, f"{CLI}.shared", f"{CLI}.exact", "gough_design.certify.verify"} <= set(graph)
     edges = {(e.importer, e.imported, e.deferred) for es in graph.values() for e in es}
-    assert (f"{CLI}.exact", "gough_design.region", False) in edges  # from ..region import
+    assert (f"{CLI}.exact", "gough_design.output", False) in edges  # from ..output import
+    assert (f"{CLI}.exact", "gough_design.region", True) in edges  # inside _region
     assert (f"{CLI}.exact", f"{CLI}.shared", False) in edges  # from .shared import
     assert (f"{CLI}.shared", "gough_design.edges", True) in edges  # inside warn_if_cut
     assert (CLI, PACKAGE, False) in edges  # from .. import __version__

@@ -424,3 +424,23 @@ def test_plot_units_end_to_end(tmp_path, monkeypatch):
     labels = [t.get_text() for t in drawn[-1].legends[0].get_texts()]
     assert labels == ["leg length in [0.5, 2.3] mm", "leg length in [0.5, 2.5] mm"]
     assert drawn[-1].axes[0].get_ylabel() == "r1 (platform joint radius, mm)"
+
+
+def test_levels_legend_says_when_a_bound_leaves_the_same_region() -> None:
+    # The demo's platform centre stays at z >= 1 above the base joints' plane, so
+    # every leg is at least 1 long: a leg-length minimum of 0.2 or of 0.5 does not
+    # bind, the two levels are one region, and the tighter hides the looser one.
+    from gough_design.plotting import levels_figure
+
+    p = demo_problem()
+    p = dataclasses.replace(p, constraints=(*p.constraints, LegLength(min=0.2, max=50.0)))
+    fig = levels_figure(p, 2, [0.2, 0.5], which="min", tolerance=1e-3)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == [
+        "leg length in [0.5, 50] (the same region as at 0.2)",  # tightest first
+        "leg length in [0.2, 50]",
+    ]
+    # Bounds that bind (the demo's speed limit) keep their plain labels.
+    fig = levels_figure(demo_problem(), 1, [0.32, 0.36], tolerance=1e-3)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["leg velocity ≤ 0.32", "leg velocity ≤ 0.36"]

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from . import relevance
 from .answers import CheckAnswer, CheckRecord, design_record
 from .problem import Problem
-from .region import require_exact
+from .scope import require_exact
 from .values import per_leg
 
 __all__ = ["check"]

@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ProblemError
-from .moves import INCH, Moves
+from .moves import INCH, GcodeWarning, Moves
 
 __all__ = ["MAX_BLOCKS", "MAX_MOVES", "GcodeWarning", "decode", "read_gcode"]
 
@@ -87,10 +87,6 @@ _CANON = re.compile(
     r"(?:N\d+)?(?:G(0?[01](?:\.0?)?)(?![\d.]))?" + "".join(f"(?:{c}{_V})?" for c in "XYZABCF")
 )
 _INDEX = {c: k for k, c in enumerate("XYZABC")}
-
-
-class GcodeWarning(UserWarning):
-    """An assumption made while reading a G-code file (the CLI prints it as a warning)."""
 
 
 def decode(data: bytes) -> str:

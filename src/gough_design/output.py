@@ -24,17 +24,18 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
 
-import shapely
-from shapely.geometry import MultiPolygon, Polygon
-from shapely.geometry.base import BaseGeometry
-from shapely.geometry.polygon import orient
-
 from .errors import OutputError
-from .problem import Problem
-from .region import region_method, resolve_tolerance
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+    from shapely.geometry import Polygon
+    from shapely.geometry.base import BaseGeometry
+
+    from .problem import Problem
+
+# shapely and the region engine are imported by the functions that need them:
+# ``check`` and ``verify`` write JSON through this module and need neither
+# (start-up time, bench/bench_startup.py).
 
 __all__ = [
     "FIGURE_FORMATS",
@@ -64,6 +65,8 @@ def _ring(coords: Any) -> list[list[float]]:
 
 
 def _polygon_coordinates(polygon: Polygon) -> list[list[list[float]]]:
+    from shapely.geometry.polygon import orient
+
     # RFC 7946 section 3.1.6: exterior counter-clockwise, holes clockwise.
     polygon = orient(polygon, sign=1.0)
     return [_ring(polygon.exterior.coords)] + [_ring(h.coords) for h in polygon.interiors]
@@ -83,6 +86,8 @@ def region_geometry(region: BaseGeometry) -> dict[str, Any]:
     >>> region_geometry(shapely.MultiPolygon())
     {'type': 'MultiPolygon', 'coordinates': []}
     """
+    from shapely.geometry import Polygon
+
     if isinstance(region, Polygon) and not region.is_empty:
         return {"type": "Polygon", "coordinates": _polygon_coordinates(region)}
     polygons = _polygons(region)
@@ -91,6 +96,9 @@ def region_geometry(region: BaseGeometry) -> dict[str, Any]:
 
 def _polygons(geometry: BaseGeometry) -> list[Polygon]:
     """The non-empty polygons of a geometry, collections flattened."""
+    import shapely
+    from shapely.geometry import MultiPolygon, Polygon
+
     if isinstance(geometry, Polygon):
         return [] if geometry.is_empty else [geometry]
     if isinstance(geometry, (MultiPolygon, shapely.GeometryCollection)):
@@ -148,6 +156,8 @@ def region_feature_collection(
     >>> fc["features"][0]["geometry"], fc["features"][0]["properties"]["area"]
     ({'type': 'MultiPolygon', 'coordinates': []}, 0.0)
     """
+    from .region import region_method, resolve_tolerance
+
     tol = resolve_tolerance(problem, tolerance)
     method = region_method(problem)
     features = []

@@ -41,7 +41,7 @@ from .constraints import Constraint
 from .output import significant
 from .problem import Problem
 from .progress import Progress
-from .region import contour_constraints, correct_region, design_curves
+from .region import contour_constraints, correct_region, design_curves, resolve_tolerance
 from .units import BOUND_DIMENSION
 from .vocabulary import BoxClass, Side
 
@@ -817,6 +817,13 @@ def binds(own: BaseGeometry, final: BaseGeometry, bounds: Sequence[float]) -> bo
 # --- levels -----------------------------------------------------------------
 
 
+def _same_region(a: BaseGeometry, b: BaseGeometry, tolerance: float) -> bool:
+    """Whether two regions drawn at ``tolerance`` are one: their symmetric difference
+    is no wider than the tolerance on each side of the boundary."""
+    slack = 2.0 * tolerance * max(a.length, b.length)
+    return bool(a.symmetric_difference(b).area <= slack)
+
+
 def levels_figure(
     problem: Problem,
     constraint: int,
@@ -876,6 +883,7 @@ def levels_figure(
     box = problem.plane.bounds
     cmap = colormaps["Blues"]
     handles = []
+    tol = resolve_tolerance(problem, tolerance)
     for j, (_b, changed, region_of) in enumerate(regions):
         shade = cmap(0.2 + 0.7 * j / max(len(regions) - 1, 1))
         for key, ax in zip(problem.plane_keys, axes, strict=True):
@@ -894,12 +902,20 @@ def levels_figure(
                     )
                 )
         empty = all(g.is_empty for g in region_of.values())
+        # A bound that does not bind leaves the looser level's region, which the
+        # tighter one then hides: the legend says so.
+        same = (
+            j > 0
+            and not empty
+            and all(_same_region(region_of[k], regions[j - 1][2][k], tol) for k in region_of)
+        )
+        note = (
+            " (empty)"
+            if empty
+            else (f" (the same region as at {regions[j - 1][0]:g})" if same else "")
+        )
         handles.append(
-            Patch(
-                facecolor=shade,
-                edgecolor="0.15",
-                label=constraint_label(changed, units) + (" (empty)" if empty else ""),
-            )
+            Patch(facecolor=shade, edgecolor="0.15", label=constraint_label(changed, units) + note)
         )
     for ax in axes:
         _draw_frame(ax, box)

@@ -38,10 +38,13 @@ from shapely.geometry.base import BaseGeometry
 
 from .conics import CurveSet, distinct, newton_crossings
 from .errors import ProblemError, UnsupportedError
-from .problem import Box, Problem, RobotKind, Segment
+from .problem import Problem
 from .progress import Progress
 from .progress import part as part_of
 from .relevance import region_of
+
+# Their home is scope.py, which needs no shapely: ``check`` asks require_exact.
+from .scope import contour_constraints, require_exact
 from .spans import Carrier, Span, span_params
 
 __all__ = [
@@ -52,6 +55,7 @@ __all__ = [
     "contour_constraints",
     "region_method",
     "region_of_plane",
+    "require_exact",
     "resolve_tolerance",
     "sliver_width",
     "working_tolerance",
@@ -70,42 +74,6 @@ COARSEST_RELATIVE_TOLERANCE = 1e-3
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
-
-
-def require_exact(problem: Problem, drawing: bool = True) -> None:
-    """Reject what the closed-form (conic) engine cannot solve exactly.
-
-    Raises
-    ------
-    UnsupportedError
-        Orientation ranges and sliding robots: their worst cases are not
-        conics; ``gough-design verify`` and ``gough-design pave`` (the
-        certified engine) solve them.  A kind says what it cannot do
-        (``Constraint.exact_limit``); ``drawing``: a region is asked for
-        (curves needed), else only ``check``.  For a region, the kinds the
-        certified contours draw (:func:`contour_constraints`: ``leg_stroke``,
-        rotating twists) pass.
-    """
-    hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
-    if problem.robot.kind is not RobotKind.GOUGH:
-        raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
-    pieces: tuple[tuple[str, tuple[Segment | Box, ...]], ...] = (
-        ("segment", problem.segments),
-        ("box", problem.boxes),
-    )
-    for kind, items in pieces:
-        for k, piece in enumerate(items, start=1):
-            if piece.euler_range_deg is not None:
-                name = getattr(piece, "name", None)  # a trajectory move: FILE:LINE
-                where = f"{kind}[{k}]" if name is None else f"{name} ({kind}[{k}])"
-                raise UnsupportedError(
-                    f"{where}.euler_range_deg: orientation ranges have no exact region{hint}"
-                )
-    drawn = contour_constraints(problem) if drawing else []
-    for j, c in enumerate(problem.constraints, start=1):
-        why = c.exact_limit(drawing)
-        if why is not None and j - 1 not in drawn:
-            raise UnsupportedError(f"constraint[{j}].{why[0]}: {why[1]}{hint}")
 
 
 def require_no_rotation_rates(problem: Problem) -> None:
@@ -128,17 +96,6 @@ def require_no_rotation_rates(problem: Problem) -> None:
             f"{key}: {what}; choose's node features do not take rotation rates yet: "
             "use `gough-design region`, `check`, `verify` or `pave`"
         )
-
-
-def contour_constraints(problem: Problem) -> list[int]:
-    """Indices of the constraints a region draws with certified contours, not conics.
-
-    Those whose boundary is not a conic (``Constraint.exact_limit``) and that
-    the contour engine takes (:func:`gough_design.certify.contour.supports`).
-    """
-    from .certify.contour import contour_kinds, supports
-
-    return [j for j in contour_kinds(problem) if supports(problem, j) is None]
 
 
 def region_method(problem: Problem) -> str:

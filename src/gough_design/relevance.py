@@ -55,12 +55,13 @@ import math
 import weakref
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import shapely
 from numpy.typing import NDArray
-from shapely.geometry.base import BaseGeometry
 
+# shapely is imported where a region is drawn or tested: ``check`` runs
+# :func:`at_design` only (start-up time, bench/bench_startup.py).
 from .constraints import poses as base
 from .constraints.joint_angle import JointAngle
 from .constraints.leg_length import LegLength
@@ -69,6 +70,9 @@ from .kinematics import segment_cos_range
 from .problem import Box, Joint, Problem, Segment
 from .progress import Progress
 from .workspace import Piece
+
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
 
 __all__ = ["CHUNK", "StackedPieces", "filtered_region", "region_of"]
 
@@ -609,6 +613,8 @@ class _Cover:
     """
 
     def __init__(self, region: BaseGeometry, grow: float) -> None:
+        import shapely
+
         self.region = region
         self.grow = grow
         x0, y0, x1, y1 = region.bounds
@@ -634,6 +640,8 @@ class _Cover:
         state = self._known[key]
         new = state == 0
         if new.any():
+            import shapely
+
             uniq = np.unique(key[new])
             lv = np.searchsorted(self._offset, uniq, side="right") - 1
             rest = uniq - self._offset[lv]
@@ -922,6 +930,8 @@ def _prove(
     cell to its children, down to single pieces.  A group only ever proves:
     violations and the depth limit are a single piece's.
     """
+    import shapely
+
     n = stack.count
     failed = np.zeros(n, bool)
     deep = np.zeros(n, bool)
@@ -1159,6 +1169,8 @@ def filtered_region(
     for why the answer is the engine's answer on the whole workspace.
     ``progress(share, text)`` is told each leg's pass and each engine run.
     """
+    import shapely
+
     say = progress or (lambda share, text: None)
     stack = stacked(problem)
     legs = list(problem.legs_of(key))

@@ -10,6 +10,7 @@ import base64
 import html
 import io
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -341,6 +342,14 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
     left, bottom, top, gap_w, gap_h = 0.7, 0.5, 0.5, 0.25 if choice.shared else 0.1, 0.45
     right_bar = 0.0 if choice.shared else 0.9
     width = left + ncols * (panel_w + bar_w + gap_w) + right_bar
+    # The title wrapped to the figure's width (about 0.6 em a character at 10 pt),
+    # the top margin grown by a line for each line it takes beyond the first.
+    head = (
+        f"{choice.problem.title or 'design'}: features over the design region "
+        f"({len(choice.R1)} nodes; star: chosen design; outline: the region)"
+    )
+    lines = textwrap.wrap(head, width=max(30, int(0.92 * width * 72 / 6.0))) or [head]
+    top += 0.17 * (len(lines) - 1)
     height = bottom + nrows * (panel_h + gap_h) + top
     fig = Figure(figsize=(width, height))
     norms = {name: _norm(name, choice.columns[name]) for name in names}
@@ -391,13 +400,7 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
                 if isinstance(norms[name], LogNorm):
                     _log_ticks(bar)
                 _bar_unit(bar, _bar_label(name, units))
-    title = choice.problem.title or "design"
-    fig.suptitle(
-        f"{title}: features over the design region ({len(choice.R1)} nodes; "
-        "star: chosen design; outline: the region)",
-        fontsize=10,
-        y=1 - 0.18 / height,
-    )
+    fig.suptitle("\n".join(lines), fontsize=10, y=1 - 0.12 / height, va="top")
     return fig
 
 
@@ -987,7 +990,6 @@ def html_report(
         for k, v in summary["features"].items()
     )
     maps = img("maps").replace("<figure>", "<figure style='width:98%'>")
-    area = sum(g.area for g in choice.regions.values())
     square = f" {units}²" if units else ""
     margin = summary["features"].get("margin")
     per_leg = "" if choice.shared else " (the smallest over the legs' planes)"
@@ -1044,15 +1046,24 @@ def html_report(
         "<h3>Features of this design</h3>",
         f"<table><tr><th>feature</th><th>value</th><th>how</th></tr>{rows}</table>",
         "<h2>Region and robot</h2>",
-        f"<p>The correct region: area {esc(sig(area))}{esc(square)} "
-        f"({100 * area / choice.problem.plane.area / len(choice.regions):.1f} % of the "
-        "design rectangle).</p>",
+        _area_sentence(choice, square),
         img("region"),
         img("robot"),
         "<h2>Pareto front</h2>",
         img("pareto"),
         "<h2>Feature maps</h2>",
         maps,
+        *(
+            []
+            if choice.shared
+            else [
+                "<p>Each node is a design of every leg at once; leg k's panels place "
+                "it at leg k's (R1, r1), so neighbouring points of a panel may be "
+                "designs far apart in the other legs' planes, and a feature that "
+                "depends on every leg (the stroke, the speed ratio, the conditioning) "
+                "looks speckled there. The margin is the smallest over the legs.</p>"
+            ]
+        ),
         "<h2>Problem</h2>",
         "<ul>"
         + "".join(f"<li>{esc(line)}</li>" for line in problem_summary(choice.problem, units))
@@ -1061,6 +1072,24 @@ def html_report(
         "</body></html>",
     ]
     return "\n".join(parts)
+
+
+def _area_sentence(choice: Choice, square: str) -> str:
+    """The region's area in words: one plane's, or each leg's (per-leg planes)."""
+    rectangle = choice.problem.plane.area
+    if choice.shared:
+        area = sum(g.area for g in choice.regions.values())
+        return (
+            f"<p>The correct region: area {html.escape(sig(area, 4))}{html.escape(square)} "
+            f"({100 * area / rectangle:.1f} % of the design rectangle).</p>"
+        )
+    areas = [g.area for g in choice.regions.values()]
+    each = ", ".join(f"leg {k} {sig(a, 4)}" for k, a in zip(choice.regions, areas, strict=True))
+    return (
+        f"<p>The correct regions, one per leg's design plane: areas {html.escape(each)}"
+        f"{html.escape(square)} (on average {100 * sum(areas) / len(areas) / rectangle:.1f} % "
+        "of the design rectangle).</p>"
+    )
 
 
 def write_choice(

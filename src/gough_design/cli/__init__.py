@@ -48,6 +48,7 @@ and ``load`` of :mod:`~gough_design.cli.shared` are the shared pieces.
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 
 from .. import __version__
@@ -110,4 +111,18 @@ def main(argv: list[str] | None = None) -> int:
     >>> main(["check", "no-such-file.toml", "--R1", "1", "--r1", "1"])
     2
     """
-    return run(build_parser, argv)
+    return run(lambda: build_parser(_named(sys.argv[1:] if argv is None else argv)), argv)
+
+
+def _named(argv: Sequence[str]) -> list[Command] | None:
+    """The one command ``argv`` names first, else ``None`` (every command).
+
+    Building the sub-parsers of all ten commands costs more than a ``check``
+    on a small problem (argparse looks up its translations for every one);
+    a call naming its command needs that command's alone.  Anything else
+    (``--help``, ``--version``, a misspelt command) gets the whole parser,
+    whose messages list every command.
+    """
+    first = argv[0] if argv else ""
+    found = [command for command in COMMANDS if command.name == first]
+    return found or None

@@ -19,17 +19,16 @@ import argparse
 import json
 import os
 import shlex
-import shutil
 import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+# The engines (region, check, the demo) are imported by the command that runs
+# them: every call imports this module (start-up, bench/bench_startup.py).
 from ..argtypes import numbers
-from ..demo import DEMO_TOML, demo_problem
 from ..errors import ProblemError, UsageError
-from ..evaluate import check
 from ..output import (
     atomic_write_bytes,
     check_output_path,
@@ -43,7 +42,6 @@ from ..output import (
 )
 from ..problem import Problem
 from ..progress import ProgressBar
-from ..region import correct_region
 from . import choose
 from .shared import (
     PROG,
@@ -94,6 +92,8 @@ def _region_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _region(args: argparse.Namespace) -> int:
+    from ..region import correct_region
+
     if args.output != "-":
         check_output_path(args.output)
     if args.moves is not None and not (args.workers or args.scheduler):
@@ -156,6 +156,8 @@ def _check_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> int:
+    from ..evaluate import check
+
     problem = load(args)
     R1, r1 = design(args, problem)
     answer: dict[str, Any] = dict(check(problem, R1, r1))
@@ -311,6 +313,8 @@ def _figure(problem: Problem, regions: dict[int | None, Any] | None, **options: 
 
 
 def _plot(args: argparse.Namespace) -> int:
+    from ..region import correct_region
+
     figure_format(args.output)  # an unknown suffix fails before any work
     check_output_path(args.output)
     problem = load(args)
@@ -357,6 +361,9 @@ def _demo_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from ..demo import DEMO_TOML, demo_problem
+    from ..region import correct_region
+
     directory = Path(args.output)
     problem = demo_problem()
     started = time.perf_counter()
@@ -395,6 +402,8 @@ def runnable_command() -> str:
     script; else the script's path (``.venv/bin/gough-design`` after the quick
     start, which does not put it on ``PATH``); else ``python -m gough_design``.
     """
+    import shutil  # here: only the demo needs it (start-up)
+
     script = Path(sys.executable).with_name(PROG)
     found = shutil.which(PROG)
     if found and (not script.exists() or Path(found).resolve() == script.resolve()):

@@ -30,13 +30,14 @@ from typing import TYPE_CHECKING, Any, NoReturn
 from .. import _interrupt
 from ..argtypes import numbers, positive_number
 from ..errors import GoughDesignError, OutputError, ProblemError, UsageError
-from ..gcode import GcodeWarning
-from ..load import load_problem, read_problem
-from ..output import json_text, write_json
 from ..problem import Planes, Problem
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
+
+# The engines, the readers and the writers are imported by the functions that
+# use them: every command builds the whole parser, and ``check`` should not
+# pay for what ``region`` needs (start-up time, bench/bench_startup.py).
 
 __all__ = [
     "EXIT_ERROR",
@@ -151,12 +152,15 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 def load(args: argparse.Namespace) -> Problem:
     """The problem named by ``args.problem`` (``-``: standard input, read once).
 
-    A reader's assumptions (:class:`~gough_design.gcode.GcodeWarning`) are
+    A reader's assumptions (:class:`~gough_design.moves.GcodeWarning`) are
     printed as one warning line each, only once the problem has loaded: bad
     input stays one line.  A command with a ``--units`` option left out takes
     the problem's ``units`` key instead (``args.units`` becomes it, or stays
     ``None``).
     """
+    from ..load import load_problem, read_problem
+    from ..moves import GcodeWarning
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GcodeWarning)
         if args.problem != STDIN:
@@ -245,6 +249,8 @@ def design_value(values: list[float], problem: Problem, option: str) -> float | 
 
 def write_answer(collection: Mapping[str, Any], output: str) -> str:
     """Write a JSON answer to ``output`` (atomically) or, for ``-``, to stdout; say where."""
+    from ..output import json_text, write_json
+
     if output == "-":
         sys.stdout.write(json_text(collection))
         sys.stdout.flush()
@@ -333,8 +339,12 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
     found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
     at = found[0] if len(found) == 1 else ", ".join(found[:-1]) + " and " + found[-1]
     which = (
-        "the region" if list(cut) == [None] else "the regions of legs " + ", ".join(map(str, cut))
+        "the region"
+        if list(cut) == [None]
+        else ("the region of leg " if len(cut) == 1 else "the regions of legs ")
+        + ", ".join(map(str, cut))
     )
+    verb, it = ("runs", "it") if list(cut) == [None] or len(cut) == 1 else ("run", "them")
     zero = [e for e in found if e.endswith((" = 0", " = -0"))]
     beyond = ""
     if zero:
@@ -347,8 +357,8 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
             "at the opposite angle)"
         )
     return [
-        f"{PROG}: warning: {which} runs into the design rectangle's edge at {at} (the "
-        f"rectangle, not the constraints, cuts it): enlarge [plane]{beyond}"
+        f"{PROG}: warning: {which} {verb} into the design rectangle's edge at {at} (the "
+        f"rectangle, not the constraints, cuts {it}): enlarge [plane]{beyond}"
     ]
 
 

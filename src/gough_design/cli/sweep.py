@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import logging
 import os
 import sys
 from collections.abc import Iterator
@@ -66,6 +65,8 @@ def local_client(workers: int) -> Iterator[Any]:
     when a grid point fails); the cluster is closed on the way out, whatever
     happens.
     """
+    import logging
+
     from distributed import Client, LocalCluster
 
     cluster = LocalCluster(  # type: ignore[no-untyped-call]

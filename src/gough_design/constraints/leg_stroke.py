@@ -106,18 +106,13 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
 from ..answers import CheckRecord, Pose
-from ..certify.bnb import collapse as collapse_poses
-from ..certify.bnb import contributions
-from ..certify.intervals import Interval, down, up
-from ..certify.models import Evaluation, Model
-from ..certify.pave import BOUNDARY, DESIGN, INNER, OUTER, POSE, advance
 from ..errors import ProblemError
 from ..problem import Problem
 from ..values import reals, require_positive
@@ -125,6 +120,12 @@ from ..vocabulary import Family, Transform, Verdict
 from .kind import BoundRow, Constraint, Enclosures, Rows, register
 from .length import length_extremes, length_range
 from .poses import as_points, leg_poses
+
+# The certified engine (interval arithmetic, the branch and bound) is imported
+# by the functions that run it: every kind's module loads with the problem
+# file, and ``check`` never needs it (start-up time, bench/bench_startup.py).
+if TYPE_CHECKING:
+    from ..certify.models import Evaluation, Model
 
 __all__ = ["LegStroke", "LegStrokeCheck"]
 
@@ -316,6 +317,8 @@ class LegStroke(Constraint):
         ``min_length`` and ``verdict``.  ``max`` the bound; ``verdict`` and
         ``ok`` as every kind's.
         """
+        from ..certify.intervals import down, up
+
         legs = [int(name.rsplit("_", 1)[1]) - 1 for name in found.names if name.startswith("max_")]
         per_leg: list[dict[str, Any]] = []
         raw: list[tuple[float, float]] = []
@@ -387,6 +390,9 @@ class LegStroke(Constraint):
         violates the stroke bound, else stay boundary.  ``report(share,
         text)`` is called with the share of the refined area decided so far.
         """
+        from ..certify.models import Model
+        from ..certify.pave import BOUNDARY, INNER, OUTER
+
         work = np.flatnonzero(classes != OUTER)
         if not len(work):
             return boxes, classes
@@ -467,6 +473,8 @@ def _names(leg: int) -> tuple[str, str]:
 
 def _stroke_enclosure(top: tuple[float, float], bottom: tuple[float, float]) -> tuple[float, float]:
     """``[lo(max) - hi(min), hi(max) - lo(min)]``, rounded outward."""
+    from ..certify.intervals import down, up
+
     return float(down(top[0] - bottom[1])), float(up(top[1] - bottom[0]))
 
 
@@ -550,6 +558,8 @@ def _shifted(
     design of the box: the mean-value form in the design variables), and
     the gradient enclosure of ``phi`` (N, 8).  All rounded outward.
     """
+    from ..certify.intervals import Interval, down, up
+
     m = ev.mid
     glo, ghi = ev.grad_lo.copy(), ev.grad_hi.copy()
     shift = Interval(sigma[:, None] * g)  # exact: sigma is +-1
@@ -589,6 +599,8 @@ def _reshift(
     ``g_old``, ``g_new``: (n, legs, 2); ``c_old``, ``c_new``: (n, 2);
     ``boxes``: (n, 4).  Returns (n, legs).
     """
+    from ..certify.intervals import Interval
+
     half = Interval(0.5 * np.stack([boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]], 1))
     half = Interval(half.hi)  # the half-width rounded up (halving is exact)
     move = Interval(c_new) - Interval(c_old)
@@ -623,6 +635,10 @@ def _pave_stroke(
     the index in ``nodes`` each box comes from.  Boxes not ``splittable``
     are never bisected (only their pose boxes are).
     """
+    from ..certify.bnb import collapse as collapse_poses
+    from ..certify.bnb import contributions
+    from ..certify.pave import BOUNDARY, DESIGN, INNER, OUTER, POSE, advance
+
     T = model.targets
     legs = sorted(set(T.leg.tolist()))
     slot_of = np.full(max(legs) + 1, -1, np.int64)

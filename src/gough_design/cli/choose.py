@@ -240,8 +240,10 @@ def warn_if_margin_is_the_rectangles(problem: Problem, choice: Any) -> None:
             axis, value = at[edge]
             coords = choice.R1 if axis == 0 else choice.r1
             if any(abs(abs(coords[choice.best, leg] - value) - margin) <= tol for leg in legs):
+                unit = f" {problem.units}" if problem.units else ""
                 print(
-                    f"{PROG}: warning: the chosen design's margin ({margin:.4g}) is its distance "
+                    f"{PROG}: warning: the chosen design's margin ({margin:.4g}{unit}) is its "
+                    "distance "
                     f"to the rectangle's edge {edge}, which cuts the region: the choice "
                     "depends on [plane]; enlarge it",
                     file=sys.stderr,

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
+import pytest
+
 import gough_design
 
 EXPECTED = [
@@ -116,3 +118,13 @@ def test_check_loads_only_what_it_needs(tmp_path: Path) -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.splitlines()[-1] == "0 []", done.stdout
+
+
+def test_the_package_pickles_by_name() -> None:
+    # A module pickles by name under cloudpickle (dask's client.run returns the
+    # package from a worker's __import__); the package's own module type must too.
+    import pickle
+
+    assert pickle.loads(pickle.dumps(gough_design)) is gough_design
+    cloudpickle = pytest.importorskip("cloudpickle")
+    assert cloudpickle.loads(cloudpickle.dumps(gough_design)) is gough_design

@@ -149,5 +149,13 @@ class _Package(types.ModuleType):
             return
         super().__setattr__(name, value)
 
+    def __reduce__(self) -> tuple[Any, tuple[str]]:
+        # Pickled by name, as cloudpickle pickles a plain module (it dispatches on
+        # the exact type, so this subclass needs saying): dask's client.run returns
+        # the package from a worker's __import__.
+        import importlib
+
+        return importlib.import_module, (self.__name__,)
+
 
 sys.modules[__name__].__class__ = _Package

@@ -53,6 +53,7 @@ from .bnb import collapse, contributions
 from .intervals import Interval, down, up
 from .models import Model, quiet
 from .pave import DESIGN, POSE, advance
+from .pieceslack import Pairs, PieceSlack
 
 __all__ = [
     "ContourStats",
@@ -306,6 +307,8 @@ class _Graph:
     lines: NDArray[np.int64]  #: sample lines across each box (>= 1 interval)
     slope: Array  #: (n, 2) enclosure of d(axis coordinate) / d(other coordinate)
     legs: NDArray[np.bool_]  #: (n, robot legs) the legs whose items are left in the box
+    #: per box and leg of the plane, the pieces whose items are left (the working set)
+    pairs: Pairs
 
 
 def _subdivide(
@@ -316,8 +319,12 @@ def _subdivide(
     stats: ContourStats,
     report: Callable[[float, str], None],
     bounds: tuple[float, float, float, float],
+    is_box_piece: NDArray[np.bool_],
 ) -> tuple[Array, _Graph, Array]:
-    """Inner boxes, graph boxes, small (undecided) boxes of one plane's ``bounds``."""
+    """Inner boxes, graph boxes, small (undecided) boxes of one plane's ``bounds``.
+
+    ``is_box_piece``: per piece of the workspace, whether it is a box.
+    """
     sets, thr = _item_sets(problem, key, which)
     n_groups = len(thr)
     two = np.zeros(n_groups, bool)
@@ -336,7 +343,11 @@ def _subdivide(
     g_lines: list[NDArray[np.int64]] = []
     g_slope: list[Array] = []
     g_legs: list[NDArray[np.bool_]] = []
+    g_pairs: list[Pairs] = []
     n_legs = problem.robot.legs
+    plane_legs = list(problem.legs_of(key))
+    leg_pos = np.full(n_legs, -1, np.int64)
+    leg_pos[plane_legs] = np.arange(len(plane_legs))
     total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
     decided = 0.0
     caps = [max(64, 4 * len(s.model.targets)) for s in sets]
@@ -494,6 +505,25 @@ def _subdivide(
             g_lines.append(lines[graph])
             g_slope.append(slope[graph])
             g_legs.append(live_legs[graph])
+            # The working set of each graph box: the (leg, piece) of its kept items.
+            gi = np.full(N, -1, np.int64)
+            gi[graph] = np.arange(int(graph.sum()))
+            t_box, t_leg, t_pc = [], [], []
+            for s, keep in zip(sets, kept, strict=True):
+                m = keep & graph[s.node]
+                t_box.append(gi[s.node[m]])
+                t_leg.append(leg_pos[s.model.targets.leg[s.tg[m]]])
+                t_pc.append(s.model.targets.piece[s.tg[m]])
+            g_pairs.append(
+                Pairs.build(
+                    int(graph.sum()),
+                    len(plane_legs),
+                    np.concatenate(t_box),
+                    np.concatenate(t_leg),
+                    np.concatenate(t_pc),
+                    is_box_piece,
+                )
+            )
             stats.graph += int(graph.sum())
             decided += area(nodes[graph])
         widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
@@ -542,6 +572,7 @@ def _subdivide(
         cat(g_lines) if g_lines else np.zeros(0, np.int64),
         cat(g_slope) if g_slope else np.zeros((0, 2)),
         cat(g_legs) if g_legs else np.zeros((0, n_legs), bool),
+        Pairs.concatenate(g_pairs, len(plane_legs)),
     )
     return (
         cat(inner) if inner else np.zeros((0, 4)),
@@ -663,7 +694,7 @@ def _side_crossing(
 
 def _graph_polygons(
     g: _Graph,
-    slack: Callable[[Array, Array, NDArray[np.bool_]], Array],
+    slack: Callable[[Array, Array, NDArray[np.int64]], Array],
     tol: float,
     stats: ContourStats,
 ) -> list[BaseGeometry]:
@@ -687,8 +718,7 @@ def _graph_polygons(
     c_lo = np.where(g.axis == 0, g.boxes[:, 0], g.boxes[:, 1])  # the graph's coordinate
     c_hi = np.where(g.axis == 0, g.boxes[:, 2], g.boxes[:, 3])
 
-    def masked(R1: Array, r1: Array, box: NDArray[np.int64]) -> Array:
-        return slack(R1, r1, g.legs[box])
+    masked = slack
 
     def solve(owner: NDArray[np.int64], t: Array) -> Array:
         stats.lines += len(owner)
@@ -874,10 +904,20 @@ def contour_region(
     def slack(R1: Array, r1: Array, legs: NDArray[np.bool_] | None = None) -> Array:
         return pointwise_slack(problem, key, R1, r1, which, legs)
 
+    per_piece = PieceSlack(problem, key, which)
     with quiet():
-        inner, graphs, small = _subdivide(problem, key, which, tolerance, stats, report, bounds)
+        inner, graphs, small = _subdivide(
+            problem, key, which, tolerance, stats, report, bounds, per_piece.is_box
+        )
+
+    def on_box(R1: Array, r1: Array, box: NDArray[np.int64]) -> Array:
+        # Each design on its graph box's working set (docs/derivation.md section 12).
+        if per_piece.complete:
+            return per_piece(R1, r1, box, graphs.pairs)
+        return slack(R1, r1, graphs.legs[box])
+
     pieces: list[BaseGeometry] = list(shapely.box(*inner.T)) if len(inner) else []
-    pieces += _graph_polygons(graphs, slack, tolerance, stats)
+    pieces += _graph_polygons(graphs, on_box, tolerance, stats)
     if len(small):
         centre_ok = slack(0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3]))
         stats.slack_points += len(small)

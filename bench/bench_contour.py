@@ -18,14 +18,30 @@ Against, in the same run:
   pointwise slack written here (closed forms for the stroke: the longest leg
   at an end or a corner, the shortest at the distance to the piece) on a
   400 x 400 block, timed and multiplied by the number of blocks the full grid
-  needs (EXTRAPOLATED too).
+  needs (EXTRAPOLATED too);
+* the contour engine as it was before its working sets
+  (``_contour_baseline.old_path``), one run.
+
+Then issue 18's long path: bench_paths's smooth random walk of 1,500 moves
+(each with its own small orientation) in twists.toml's plane, with a stroke of
+at most 0.25 and twists.toml's leg speed (a velocity and two rotating twists),
+at the default tolerance; each engine in a fresh process (its peak resident
+memory its own; the old one stopped after ``--old-limit`` seconds, default
+900).  ``--quick``: the two examples only.  Wall and CPU time: the machine is
+shared, CPU time is the steadier figure.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+import resource
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +50,12 @@ from gough_design import correct_region, load_problem
 from gough_design.certify import pave
 from gough_design.certify.contour import ContourStats, contour_region, pointwise_slack
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _contour_baseline import old_path  # noqa: E402  (a bench's sibling module)
+
 Array = NDArray[np.float64]
+ROOT = Path(__file__).resolve().parent.parent
+MOVES = 1500
 
 
 def _only(problem, kind):  # type: ignore[no-untyped-def]
@@ -45,12 +66,14 @@ def _only(problem, kind):  # type: ignore[no-untyped-def]
 
 def timed(f, repeat: int = 3):  # type: ignore[no-untyped-def]
     times = []
+    cpus = []
     out = None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = f()
         times.append(time.perf_counter() - t)
-    return out, statistics.median(times), min(times)
+        cpus.append(time.process_time() - c)
+    return out, statistics.median(times), min(times), statistics.median(cpus)
 
 
 def grid_block_time(problem, n: int = 400) -> float:  # type: ignore[no-untyped-def]
@@ -67,10 +90,19 @@ def case(name: str, problem) -> None:  # type: ignore[no-untyped-def]
     tol = 1e-6 * problem.plane.diagonal
     print(f"== {name}: tolerance {tol:.3g}")
     st = ContourStats()
-    region, med, best = timed(lambda: contour_region(problem, None, tol, stats=st), repeat=3)
+    region, med, best, cpu = timed(lambda: contour_region(problem, None, tol, stats=st), repeat=3)
     print(
-        f"certified contour: {med:.2f} s median of 3 (best {best:.2f}); area {region.area:.6f}; "
+        f"certified contour: {med:.2f} s median of 3 (best {best:.2f}), {cpu:.2f} s CPU; "
+        f"area {region.area:.6f}; "
         f"{len(region.geoms) if hasattr(region, 'geoms') else 1} part(s)"
+    )
+    with old_path():
+        old, t_old, _, c_old = timed(lambda: contour_region(problem, None, tol), repeat=1)
+    print(
+        f"  before the working sets: {t_old:.2f} s, {c_old:.2f} s CPU: old / new "
+        f"{t_old / med:.2f}x wall, {c_old / cpu:.2f}x CPU; "
+        f"areas differ by {abs(old.area - region.area):.2g}; target 1 s: "
+        f"{'met' if med < 1 else 'MISSED'} (wall), {'met' if cpu < 1 else 'MISSED'} (CPU)"
     )
     print(
         f"  boxes: inner {st.inner // 3}, outer {st.outer // 3}, graph {st.graph // 3}, "
@@ -98,15 +130,95 @@ def case(name: str, problem) -> None:  # type: ignore[no-untyped-def]
     )
 
 
+def long_path() -> object:
+    """Issue 18's case: a 1,500-move walk with a stroke and twists."""
+    from bench_paths import walk
+
+    from gough_design import Segment
+    from gough_design.constraints.leg_stroke import LegStroke
+
+    twists = load_problem("docs/examples/twists.toml")
+    pts, euler = walk(MOVES)
+    segs = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(MOVES))
+    return dataclasses.replace(
+        twists, segments=segs, constraints=(LegStroke(max=0.25), twists.constraints[0])
+    )
+
+
+def one_long(label: str) -> None:
+    """One run of the long path in this process: a JSON line."""
+    problem = long_path()
+    tol = 1e-6 * problem.plane.diagonal  # type: ignore[attr-defined]
+    st = ContourStats()
+    wall, cpu = time.perf_counter(), time.process_time()
+    if label == "old":
+        with old_path():
+            region = contour_region(problem, None, tol, stats=st)  # type: ignore[arg-type]
+    else:
+        region = contour_region(problem, None, tol, stats=st)  # type: ignore[arg-type]
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    record = {"wall": wall, "cpu": cpu, "peak": peak, "area": region.area, "graph": st.graph}
+    record |= {"evaluations": st.evaluations, "slack_points": st.slack_points, "lines": st.lines}
+    print(json.dumps(record))
+
+
+def long_case(limit: float) -> None:
+    print(f"== {MOVES}-move walk, stroke <= 0.25 and twists.toml's leg speed, default tolerance")
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    got = {}
+    for label in ("new", "old"):
+        try:
+            out = subprocess.run(
+                [sys.executable, __file__, "--one-long", label],
+                env=env,
+                capture_output=True,
+                text=True,
+                timeout=None if label == "new" else limit,
+            )
+        except subprocess.TimeoutExpired:
+            print(f"  before the working sets: stopped after {limit:.0f} s")
+            continue
+        if out.returncode:
+            raise SystemExit(out.stderr)
+        r = got[label] = json.loads(out.stdout.strip().splitlines()[-1])
+        name = "working sets" if label == "new" else "before the working sets"
+        print(
+            f"  {name}: {r['wall']:.2f} s wall, {r['cpu']:.2f} s CPU, peak {r['peak']:.0f} MiB; "
+            f"{r['graph']} graph boxes, {r['lines']} lines, {r['slack_points']} slack points, "
+            f"{r['evaluations']} box evaluations; area {r['area']:.6f}"
+        )
+    new = got["new"]
+    if "old" in got:
+        old = got["old"]
+        print(
+            f"  old / new: {old['wall'] / new['wall']:.1f}x wall, "
+            f"{old['cpu'] / new['cpu']:.1f}x CPU"
+        )
+    print(
+        f"  target (issue 18): 10 s: {'met' if new['wall'] < 10 else 'MISSED'} (wall), "
+        f"{'met' if new['cpu'] < 10 else 'MISSED'} (CPU)"
+    )
+
+
 def main() -> None:
+    if "--one-long" in sys.argv:
+        one_long(sys.argv[sys.argv.index("--one-long") + 1])
+        return
+    limit = 900.0
+    if "--old-limit" in sys.argv:
+        limit = float(sys.argv[sys.argv.index("--old-limit") + 1])
     stroke = load_problem("docs/examples/stroke.toml")
     twists = load_problem("docs/examples/twists.toml")
     case("stroke.toml, leg_stroke alone", _only(stroke, "leg_stroke"))
     case("twists.toml (rotation rates)", twists)
-    _, med, best = timed(lambda: correct_region(stroke), repeat=3)
+    _, med, best, _ = timed(lambda: correct_region(stroke), repeat=3)
     print(
         f"== stroke.toml whole (conics + certified contour): {med:.2f} s median (best {best:.2f})"
     )
+    if "--quick" not in sys.argv:
+        long_case(limit)
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
 
 
 if __name__ == "__main__":

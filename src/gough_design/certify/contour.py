@@ -72,6 +72,10 @@ KINDS = ("leg_stroke", "leg_velocity")
 MAX_LINES = 24
 #: Root accuracy on a sample line, as a share of the tolerance.
 ROOT_SHARE = 1e-3
+#: Each graph box's designs evaluated on its working set (its kept items' legs and
+#: pieces, :mod:`.pieceslack`); False: on every piece, as before the working sets
+#: (``bench/`` times the two in one run).
+WORKING_SET = True
 #: Rounds of the subdivision before giving up (a bound on the work, never reached
 #: on the examples: each round halves the boxes left).
 MAX_ROUNDS = 400
@@ -912,7 +916,7 @@ def contour_region(
 
     def on_box(R1: Array, r1: Array, box: NDArray[np.int64]) -> Array:
         # Each design on its graph box's working set (docs/derivation.md section 12).
-        if per_piece.complete:
+        if per_piece.complete and WORKING_SET:
             return per_piece(R1, r1, box, graphs.pairs)
         return slack(R1, r1, graphs.legs[box])
 

@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gough_design.certify.gradient import Gradient, centered
-from gough_design.certify.intervals import DEG, Interval, cos, sin, sqr, sqrt
+from gough_design.certify.intervals import DEG, Interval, cos, down, sin, sqr, sqrt, up
 
 flint.ctx.prec = 200
 ARB_PI = flint.arb.pi()
@@ -279,3 +279,21 @@ def test_centered_form_is_second_order() -> None:
         vals = [_f_float(t, r) for t, r in zip(ts.ravel(), rs.ravel(), strict=True)]
         excess.append((cen.hi[0] - cen.lo[0]) - (max(vals) - min(vals)))
     assert excess[1] < 0.35 * excess[0] and excess[2] < 0.35 * excess[1]
+
+
+@pytest.mark.parametrize("size", [5, 3000, 200_000])
+def test_outward_steps_are_nextafter(size: int) -> None:
+    """``up`` and ``down`` step to the neighbouring float exactly as np.nextafter does,
+    zeros, infinities, NaN, subnormals and the largest floats included, on arrays small
+    (np.nextafter itself) and large (the step on the bits)."""
+    special = [0.0, -0.0, np.inf, -np.inf, np.nan, 5e-324, -5e-324, 2.2250738585072014e-308]
+    special += [-2.2250738585072014e-308, 1.7976931348623157e308, -1.7976931348623157e308]
+    rng = np.random.default_rng(size)
+    x = rng.standard_normal(size) * 10.0 ** rng.integers(-320, 308, size)
+    x[: len(special)] = special[:size]
+    with np.errstate(over="ignore"):
+        for step, towards in ((up, np.inf), (down, -np.inf)):
+            got, want = step(x), np.nextafter(x, towards)
+            same = (got.view(np.int64) == want.view(np.int64)) | (np.isnan(got) & np.isnan(want))
+            assert same.all(), x[~same][:5]
+            assert step(x[3:4].reshape(())) == np.nextafter(x[3], towards)

@@ -70,6 +70,11 @@ _TRIG_LARGE = 1.0e6
 _PERIOD_SLACK = 1.0e-9
 
 
+#: From this many elements on, :func:`up` and :func:`down` step on the bits (a few
+#: numpy calls: faster than ``np.nextafter`` on large arrays, slower on small ones).
+_BITS_FROM = 2048
+
+
 def down(x: ArrayLike) -> Array:
     """The next float below ``x`` (element-wise): ``np.nextafter(x, -inf)``, bit for bit.
 
@@ -77,7 +82,7 @@ def down(x: ArrayLike) -> Array:
     a scalar; the engine's entry points silence it, ``np.errstate``).
     """
     a = np.asarray(x)
-    if a.ndim == 0 or a.dtype != np.float64:
+    if a.size < _BITS_FROM or a.dtype != np.float64:
         return np.nextafter(x, -_INF)
     # -(next float above -x): 0.0 - x is -x exactly, with -0 turned into +0.
     out = _step_up(0.0 - a)
@@ -88,7 +93,7 @@ def down(x: ArrayLike) -> Array:
 def up(x: ArrayLike) -> Array:
     """The next float above ``x`` (element-wise): ``np.nextafter(x, inf)``, bit for bit."""
     a = np.asarray(x)
-    if a.ndim == 0 or a.dtype != np.float64:
+    if a.size < _BITS_FROM or a.dtype != np.float64:
         return np.nextafter(x, _INF)
     return _step_up(a + 0.0)  # + 0.0: -0 becomes +0, whose next float is the same
 

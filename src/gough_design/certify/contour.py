@@ -76,6 +76,9 @@ ROOT_SHARE = 1e-3
 #: pieces, :mod:`.pieceslack`); False: on every piece, as before the working sets
 #: (``bench/`` times the two in one run).
 WORKING_SET = True
+#: Most items (target, pose box) in the boxes one round evaluates at once (the
+#: memory bound: beyond, the round's boxes are cut into batches).
+ITEM_LIMIT = 1 << 16
 #: Rounds of the subdivision before giving up (a bound on the work, never reached
 #: on the examples: each round halves the boxes left).
 MAX_ROUNDS = 400
@@ -361,9 +364,32 @@ def _subdivide(
     def area(b: Array) -> float:
         return float(np.sum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])))
 
-    while len(nodes):
-        stats.rounds += 1
-        if stats.rounds > MAX_ROUNDS:
+    # Frontiers of boxes (and their items), taken last in, first out; one holding more
+    # than ITEM_LIMIT items is first cut in two by its boxes, which are independent:
+    # a round's memory is bounded whatever the moves times the boxes open.
+    stack = [(0, nodes, F, shift_g, shift_c, closed, [(s.tg, s.lo, s.hi, s.node) for s in sets])]
+    while stack:
+        depth, nodes, F, shift_g, shift_c, closed, items = stack.pop()
+        for s, (tg_, lo_, hi_, nd_) in zip(sets, items, strict=True):
+            s.tg, s.lo, s.hi, s.node = tg_, lo_, hi_, nd_
+        if not len(nodes):
+            continue
+        if sum(len(it[0]) for it in items) > ITEM_LIMIT and len(nodes) > 1:
+            half = np.arange(len(nodes)) < len(nodes) // 2
+            for part in (~half, half):  # the first half is taken first
+                renumber = np.cumsum(part) - 1
+                cut = []
+                for tg_, lo_, hi_, nd_ in items:
+                    m = part[nd_]
+                    cut.append((tg_[m], lo_[m], hi_[m], renumber[nd_[m]]))
+                stack.append(
+                    (depth, nodes[part], F[part], shift_g[part], shift_c[part], closed[part], cut)
+                )
+            stats.extra["frontier_cuts"] = stats.extra.get("frontier_cuts", 0) + 1
+            continue
+        depth += 1
+        stats.rounds = max(stats.rounds, depth)
+        if depth > MAX_ROUNDS:
             raise UnsupportedError(
                 "certified contour: the subdivision did not finish within "
                 f"{MAX_ROUNDS} rounds (a tolerance too fine for this problem?)"
@@ -560,14 +586,18 @@ def _subdivide(
             s.tg, s.lo, s.hi, s.node = step.tg, step.lo, step.hi, step.node
             new_nodes = step
         if new_nodes is None:  # pragma: no cover - there is always one item set
-            break
+            continue
         staying, split = new_nodes.staying, new_nodes.split
         F = np.concatenate([F[staying], np.repeat(F[split], 2, axis=0)])
         shift_g = np.concatenate([shift_g[staying], np.repeat(shift_g[split], 2, axis=0)])
         shift_c = np.concatenate([shift_c[staying], np.repeat(shift_c[split], 2, axis=0)])
         closed = np.concatenate([closed[staying], np.repeat(closed[split], 2, axis=0)])
         nodes = new_nodes.nodes
-        report(min(1.0, decided / total), f"{len(nodes)} boxes open")
+        stack.append(
+            (depth, nodes, F, shift_g, shift_c, closed, [(s.tg, s.lo, s.hi, s.node) for s in sets])
+        )
+        open_boxes = sum(len(f[1]) for f in stack)
+        report(min(1.0, decided / total), f"{open_boxes} boxes open")
     cat = np.concatenate
     graphs = _Graph(
         cat(g_boxes) if g_boxes else np.zeros((0, 4)),

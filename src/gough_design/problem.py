@@ -15,7 +15,7 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Self
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -96,8 +96,14 @@ class Joint(ParamEnum):
 _EULER_AXES = set("xyz")
 
 
+#: The sequences found valid (a path checks the same one 10^5 times).
+_GOOD_SEQS: set[str] = set()
+
+
 def check_euler_seq(seq: str, key: str) -> str:
     """Validate a SciPy Euler sequence: three axes, all lower or all upper case."""
+    if type(seq) is str and seq in _GOOD_SEQS:
+        return seq
     ok = (
         isinstance(seq, str)
         and len(seq) == 3
@@ -112,6 +118,7 @@ def check_euler_seq(seq: str, key: str) -> str:
             f"unknown Euler sequence {seq!r}; expected three of x, y, z "
             "(lower case: extrinsic, upper case: intrinsic), no axis twice in a row",
         )
+    _GOOD_SEQS.add(seq)
     return seq
 
 
@@ -130,14 +137,51 @@ def _euler_range(value: object, key: str) -> Vec | None:
     return arr
 
 
-def _axis_rotation(axis: str, deg: float) -> Vec:
-    """The rotation by ``deg`` degrees about the coordinate axis ``axis`` (x, y or z)."""
+#: A 3 x 3 matrix as rows of entries: floats, or arrays of one entry of many matrices.
+_Rows = tuple[tuple[Any, Any, Any], tuple[Any, Any, Any], tuple[Any, Any, Any]]
+
+
+def _axis_rotation(axis: str, deg: float) -> _Rows:
+    """The rotation by ``deg`` degrees about the coordinate axis ``axis`` (x, y or z), as rows."""
     c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    i = "xyz".index(axis)
-    j, k = (i + 1) % 3, (i + 2) % 3
-    m = np.eye(3)
-    m[j, j], m[j, k], m[k, j], m[k, k] = c, -s, s, c
-    return m
+    return _axis_rows(axis, c, s)
+
+
+def _axis_rows(axis: str, c: Any, s: Any) -> _Rows:
+    """The rotation about ``axis`` of cosine ``c`` and sine ``s`` (floats or arrays)."""
+    if axis == "x":
+        return ((1.0, 0.0, 0.0), (0.0, c, -s), (0.0, s, c))
+    if axis == "y":
+        return ((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c))
+    return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+
+
+def _product(a: _Rows, b: _Rows) -> _Rows:
+    """``a @ b`` of two 3 x 3 matrices given as rows (written out: no loops).
+
+    On floats or on arrays of many matrices' entries alike: the same IEEE
+    operations in the same order, so :func:`rotation_matrices` and
+    :func:`rotation_matrix` give the same bits.
+    """
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b
+    return (
+        (
+            a00 * b00 + a01 * b10 + a02 * b20,
+            a00 * b01 + a01 * b11 + a02 * b21,
+            a00 * b02 + a01 * b12 + a02 * b22,
+        ),
+        (
+            a10 * b00 + a11 * b10 + a12 * b20,
+            a10 * b01 + a11 * b11 + a12 * b21,
+            a10 * b02 + a11 * b12 + a12 * b22,
+        ),
+        (
+            a20 * b00 + a21 * b10 + a22 * b20,
+            a20 * b01 + a21 * b11 + a22 * b21,
+            a20 * b02 + a21 * b12 + a22 * b22,
+        ),
+    )
 
 
 def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
@@ -147,8 +191,10 @@ def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     euler_deg, degrees=True)``: lower case turns about the fixed (extrinsic)
     axes, first angle first, so ``"xyz"`` is ``Rz @ Ry @ Rx``; upper case about
     the turned (intrinsic) axes, ``"XYZ"`` is ``Rx @ Ry @ Rz``.  Written with
-    NumPy because importing ``scipy.spatial`` costs more than every other
-    start-up import together; tests/test_rotation.py compares the two.
+    Python's floats, not SciPy (importing ``scipy.spatial`` costs more than
+    every other start-up import together) nor NumPy (a segment built alone
+    spent 30 us in three ``np.eye`` and two 3 x 3 products; these take 3 us);
+    tests/test_rotation.py compares it with SciPy.
 
     Examples
     --------
@@ -158,14 +204,52 @@ def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     >>> np.round(rotation_matrix([90, 90, 0], "XYZ") @ [0.0, 0.0, 1.0], 12)
     array([ 1., -0.,  0.])
     """
-    angles = np.asarray(euler_deg, dtype=float).reshape(3)
-    turns = [_axis_rotation(a, float(d)) for a, d in zip(euler_seq.lower(), angles, strict=True)]
-    matrix = (
-        turns[2] @ turns[1] @ turns[0] if euler_seq.islower() else turns[0] @ turns[1] @ turns[2]
-    )
+    d0, d1, d2 = np.asarray(euler_deg, dtype=float).reshape(3).tolist()
+    seq = euler_seq.lower()
+    t0, t1, t2 = _axis_rotation(seq[0], d0), _axis_rotation(seq[1], d1), _axis_rotation(seq[2], d2)
+    if euler_seq.islower():
+        matrix = _product(_product(t2, t1), t0)
+    else:
+        matrix = _product(_product(t0, t1), t2)
     # An entry below NEGLIGIBLE (the sine of 1e-308 degrees) is zero: the same rotation to
     # double precision, and nothing downstream divides by a subnormal number.
-    return np.where(np.abs(matrix) < NEGLIGIBLE, 0.0, matrix)
+    return np.array(
+        [[0.0 if abs(x) < NEGLIGIBLE else x for x in row] for row in matrix], dtype=float
+    )
+
+
+def rotation_matrices(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
+    """:func:`rotation_matrix` of each row of ``euler_deg`` (n, 3): (n, 3, 3), the same bits.
+
+    The sines and cosines are Python's (``math``, as :func:`rotation_matrix`;
+    NumPy's may differ in the last bit), the products NumPy's on columns:
+    1.5 us a matrix where one call takes 10.
+
+    Examples
+    --------
+    >>> m = rotation_matrices([[10.0, 20.0, 30.0], [0.0, 0.0, 90.0]], "xyz")
+    >>> bool((m[0] == rotation_matrix([10.0, 20.0, 30.0])).all()), m.shape
+    (True, (2, 3, 3))
+    """
+    ang = np.asarray(euler_deg, dtype=float).reshape(-1, 3)
+    n = len(ang)
+    seq = euler_seq.lower()
+    turns = []
+    for k in range(3):
+        rad = [math.radians(d) for d in ang[:, k].tolist()]
+        c = np.array([math.cos(x) for x in rad], dtype=float)
+        s = np.array([math.sin(x) for x in rad], dtype=float)
+        turns.append(_axis_rows(seq[k], c, s))
+    t0, t1, t2 = turns
+    if euler_seq.islower():
+        matrix = _product(_product(t2, t1), t0)
+    else:
+        matrix = _product(_product(t0, t1), t2)
+    out = np.empty((n, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[:, i, j] = matrix[i][j]  # a constant entry broadcasts
+    return np.where(np.abs(out) < NEGLIGIBLE, 0.0, out)
 
 
 # Many pieces share an orientation (a trajectory has one for all its moves):
@@ -434,7 +518,6 @@ class Segment:
     euler_deg: Vec = field(default_factory=lambda: np.zeros(3))
     euler_seq: str = "xyz"
     euler_range_deg: Vec | None = None
-    rotation: Vec = field(init=False, repr=False)
     name: str | None = None
     speed: float | None = None
     rapid: bool = False
@@ -443,40 +526,55 @@ class Segment:
     orientation: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", vector(self.start, "segment.from"))
-        object.__setattr__(self, "end", vector(self.end, "segment.to"))
-        object.__setattr__(self, "euler_deg", vector(self.euler_deg, "segment.euler_deg"))
+        # Frozen: fields are set through the instance's dict (a path builds 10^5 segments).
+        d = self.__dict__
+        d["start"] = vector(self.start, "segment.from")
+        d["end"] = vector(self.end, "segment.to")
+        d["euler_deg"] = vector(self.euler_deg, "segment.euler_deg")
         check_euler_seq(self.euler_seq, "segment.euler_seq")
         rng = _euler_range(self.euler_range_deg, "segment.euler_range_deg")
-        object.__setattr__(self, "euler_range_deg", rng)
+        d["euler_range_deg"] = rng
         if rng is not None:
             # The nominal orientation of a range is its middle.
-            object.__setattr__(self, "euler_deg", np.asarray(rng.mean(axis=1)))
-        object.__setattr__(self, "rotation", _shared_rotation(self.euler_deg, self.euler_seq))
+            d["euler_deg"] = np.asarray(rng.mean(axis=1))
+        # The rotation is built on first use (:attr:`rotation`), or for many segments
+        # at once (:func:`segment_rotations`): 10^5 segments built one by one
+        # spent most of their time in it.
         if self.name is not None and not isinstance(self.name, str):
             raise ProblemError("segment.name", "expected a string")
         if not isinstance(self.rapid, (bool, np.bool_)):
             raise ProblemError("segment.rapid", "expected true or false")
-        object.__setattr__(self, "rapid", bool(self.rapid))
-        if self.speed is not None:
-            speed = require_nonnegative(
-                float(self.speed), "segment.speed", "a speed cannot be negative"
-            )
-            object.__setattr__(self, "speed", speed)
+        d["rapid"] = bool(self.rapid)
+        speed = self.speed
+        if speed is not None:
+            if not (type(speed) is float and 0.0 <= speed <= MAX_MAGNITUDE):  # else the checks
+                speed = require_nonnegative(
+                    float(speed), "segment.speed", "a speed cannot be negative"
+                )
+            d["speed"] = speed
         if self.omega_deg_s is not None:
             omega = vector(self.omega_deg_s, "segment.omega_deg_s")
             if self.speed is None:
                 raise ProblemError(
                     "segment.omega_deg_s", "a path twist needs a speed (0 for a turn in place)"
                 )
-            object.__setattr__(self, "omega_deg_s", omega if np.any(omega) else None)
+            d["omega_deg_s"] = omega if np.any(omega) else None
         if self.velocity is not None:
             vel = vector(self.velocity, "segment.velocity")
             if self.speed is None:
                 raise ProblemError("segment.velocity", "a path velocity needs a speed")
-            object.__setattr__(self, "velocity", vel)
+            d["velocity"] = vel
         if self.orientation not in (None, "from", "to"):
             raise ProblemError("segment.orientation", 'expected "from", "to" or nothing')
+
+    @property
+    def rotation(self) -> Vec:
+        """The orientation's rotation matrix (read-only; built on first use)."""
+        rot: Vec | None = self.__dict__.get("_rotation")
+        if rot is None:
+            rot = _shared_rotation(self.euler_deg, self.euler_seq)
+            self.__dict__["_rotation"] = rot
+        return rot
 
     @property
     def path_velocity(self) -> Vec | None:
@@ -613,7 +711,7 @@ class Segment:
                 euler_deg=one.euler_deg if a is None else a,
                 euler_seq=one.euler_seq,
                 euler_range_deg=one.euler_range_deg,
-                rotation=one.rotation if r is None else r,
+                _rotation=one.__dict__.get("_rotation") if r is None else r,
                 name=name_list[k],
                 speed=speed_list[k],
                 rapid=rapid_list[k],
@@ -628,6 +726,29 @@ class Segment:
         """``OC`` at parameter ``lambda``."""
         lam = np.asarray(lam, dtype=float)
         return self.start + lam[..., None] * (self.end - self.start)
+
+
+def segment_rotations(segments: Sequence[Segment]) -> Vec:
+    """The rotation of every segment, (n, 3, 3): those not built yet built together.
+
+    Each is what :attr:`Segment.rotation` gives, to the bit
+    (:func:`rotation_matrices`); the segments keep theirs.
+    """
+    out = np.empty((len(segments), 3, 3))
+    missing: dict[str, list[int]] = {}
+    for k, seg in enumerate(segments):
+        rot = seg.__dict__.get("_rotation")
+        if rot is None:
+            missing.setdefault(seg.euler_seq, []).append(k)
+        else:
+            out[k] = rot
+    for seq, ks in missing.items():
+        mats = rotation_matrices([segments[k].euler_deg for k in ks], seq)
+        mats.setflags(write=False)
+        out[ks] = mats
+        for k, m in zip(ks, mats, strict=True):
+            segments[k].__dict__["_rotation"] = m
+    return out
 
 
 def _optional_rows(

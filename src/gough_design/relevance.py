@@ -66,7 +66,7 @@ from .constraints.joint_angle import JointAngle
 from .constraints.leg_length import LegLength
 from .constraints.leg_velocity import LegVelocity
 from .kinematics import segment_cos_range
-from .problem import Box, Joint, Problem, Segment
+from .problem import Box, Joint, Problem, Segment, segment_rotations
 from .progress import Progress
 from .workspace import Piece
 
@@ -179,7 +179,7 @@ def stacked(problem: Problem) -> StackedPieces:
             # Segment.path_velocity, as arrays (one Python call a segment costs 50 us).
             start[:m] = [s.start for s in segs]
             end[:m] = [s.end for s in segs]
-            rot[:m] = [s.rotation for s in segs]
+            rot[:m] = segment_rotations(segs)
             speed = np.array([s.speed or 0.0 for s in segs])
             d = end[:m] - start[:m]
             # The operations of Segment.path_velocity, in its order: the same bits.
@@ -1130,6 +1130,51 @@ def restricted(problem: Problem, stack: StackedPieces, working: dict[int, Index]
     return sub
 
 
+#: Values of r1 across the plane at which :func:`_extremes` takes the hull's vertices.
+_LEVELS = 3
+
+#: Directions (a Fibonacci sphere) in which the first pass also takes each leg's extreme pieces.
+_DIRECTIONS = 128
+
+
+def _sphere(n: int) -> Array:
+    """``n`` unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    t = np.pi * (1 + 5**0.5) * k
+    rr = np.sqrt(1 - z * z)
+    return np.stack([rr * np.cos(t), rr * np.sin(t), z], axis=1)
+
+
+def _extremes(stack: StackedPieces, W: Array, r1: Sequence[float]) -> Index:
+    """The pieces holding an extreme point of a leg's platform joint path, in many directions.
+
+    The joint's points are ``P + r1 w_p`` (``P`` a piece's end or a box's
+    corner) at both ends of the plane's ``r1`` range.  A length's largest
+    value, and the cosines' extremes seen from any base joint, are taken on
+    the convex hull of these points: its vertices are the likely binding
+    pieces, found as the points furthest along :data:`_DIRECTIONS`
+    directions.  Only a seed for the first pass: every other piece is still
+    proved or tested.
+    """
+    dirs = _sphere(_DIRECTIONS).T
+    best = np.full((2 * len(r1), _DIRECTIONS), -np.inf)
+    arg = np.zeros((2 * len(r1), _DIRECTIONS), np.intp)
+    step = max(1, CHUNK // _DIRECTIONS)
+    for a in range(0, stack.count, step):
+        sl = slice(a, min(a + step, stack.count))
+        for k, (ends, r) in enumerate((e, r) for e in (stack.start[sl], stack.end[sl]) for r in r1):
+            proj = (ends + r * W[sl]) @ dirs
+            top = proj.argmax(axis=0)
+            val = proj[top, np.arange(_DIRECTIONS)]
+            better = val > best[k]
+            best[k] = np.where(better, val, best[k])
+            arg[k] = np.where(better, top + a, arg[k])
+    # A path's extreme point ends one segment and starts the next: both, and theirs.
+    near = np.unique(arg)[:, None] + np.arange(-1, 2)
+    return np.unique(np.clip(near, 0, stack.count - 1))
+
+
 def _pass_share(step: int) -> tuple[float, float]:
     """The share of the whole run pass ``step`` reports over (a guess: passes are few).
 
@@ -1185,7 +1230,10 @@ def filtered_region(
                 # On the whole rectangle nearly every piece fails at once:
                 # a sample of the path seeds the working set, the next
                 # passes test every piece.
-                candidates = candidates[:: -(-len(candidates) // _SEED)]
+                candidates = np.union1d(
+                    candidates[:: -(-len(candidates) // _SEED)],
+                    _extremes(stack, W[leg], np.linspace(y0, y1, _LEVELS).tolist()),
+                )
                 sampled = True
             lo, hi = _pass_share(step)
             say(

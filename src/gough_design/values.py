@@ -184,13 +184,47 @@ def row_norms(arr: Vec) -> Vec:
 
 def vector(value: object, key: str, *, nonzero: bool = False, limit: bool = True) -> Vec:
     """Three real numbers (as :func:`reals`), read-only; ``nonzero``: not all zero."""
-    arr = reals(value, key, limit=limit)
+    arr = _plain_vector(value, limit)
+    if arr is None:  # not three plain finite floats: the full checks, and their messages
+        arr = reals(value, key, limit=limit)
     if arr.shape != (3,):
         raise ProblemError(key, f"expected a vector of three numbers, got shape {arr.shape}")
     if nonzero and not np.any(arr):
         raise ProblemError(key, "zero vector")
     arr.setflags(write=False)
     return arr
+
+
+def _plain_vector(value: object, limit: bool) -> Vec | None:
+    """``value`` as :func:`reals` returns it when it is plainly three good floats, else None.
+
+    A float array of shape (3,) (itself, as ``np.asarray`` gives it) or a list
+    or tuple of three Python floats or ints, finite and within the limit: the
+    checks in Python's floats, 1 us where :func:`reals`'s take 15 (a segment
+    built alone checks three vectors; a path has 10^5 segments).
+    """
+    arr: Vec
+    if type(value) is np.ndarray:  # not a subclass: a matrix or masked array takes the checks
+        if value.dtype != np.float64 or value.shape != (3,):
+            return None
+        arr = value
+    elif type(value) is list or type(value) is tuple:
+        if len(value) != 3 or not all(type(x) is float or type(x) is int for x in value):
+            return None
+        try:
+            arr = np.array(value, dtype=float)
+        except OverflowError:
+            return None
+    else:
+        return None
+    top = MAX_MAGNITUDE if limit else _LARGEST
+    x, y, z = arr.tolist()
+    if not (abs(x) <= top and abs(y) <= top and abs(z) <= top):  # NaN fails too
+        return None
+    return arr
+
+
+_LARGEST = float(np.finfo(float).max)
 
 
 def per_leg(value: float | Sequence[float], legs: int, name: str) -> Vec:

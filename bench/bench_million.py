@@ -6,11 +6,11 @@ bench_paths.py's smooth random walk of N moves (default 10^6; the demo's
 robot, a leg-speed bound for a vertical velocity and a leg-length range),
 built in this process one ``Segment`` at a time, its region computed on a
 2-worker local cluster (``gough_design.cli.sweep.local_client``: the
-scheduler runs in this process, each worker in a process of its own under a
-nanny process) in chunks of M moves (default ``split.MOVES``).  Printed: the
+scheduler and the nannies run in this process, each worker in a process of
+its own) in chunks of M moves (default ``split.MOVES``).  Printed: the
 times (walk, building, cluster start-up, region), the area, and the peak
-resident memory (VmHWM) of this process (client and scheduler), of each
-worker and of each nanny, and their sum against the issue's 4 GiB.  The one
+resident memory (VmHWM) of this process (client, scheduler, nannies), of
+each worker (and of a nanny process, if any), and their sum against the issue's 4 GiB.  The one
 process answer is not computed at this size (bench_split.py compares the two
 at 10^4 moves).
 """
@@ -68,7 +68,9 @@ def main() -> None:
     with local_client(2) as client:
         startup = time.perf_counter() - t
         pids = list(client.run(os.getpid).values())
-        nannies = [psutil.Process(p).ppid() for p in pids]
+        # A local cluster's nannies run in this process (the workers are its children);
+        # a nanny process of its own, if any, is counted once.
+        nannies = sorted({psutil.Process(p).ppid() for p in pids} - {os.getpid()})
         t = time.perf_counter()
         region = region_in_chunks(problem, moves=args.chunk, client=client)[None]
         took = time.perf_counter() - t
@@ -77,10 +79,10 @@ def main() -> None:
     me = peak_mib(os.getpid())
     print(f"cluster start-up {startup:.1f} s; region {took:.1f} s; area {region.area:.6f}")
     total = me + sum(workers) + sum(nanny)
+    nanny_words = f" nannies {', '.join(f'{w:.0f}' for w in nanny)} MiB," if nanny else ""
     print(
-        f"peak memory (VmHWM): this process (client + scheduler) {me:.0f} MiB,"
-        f" workers {', '.join(f'{w:.0f}' for w in workers)} MiB,"
-        f" nannies {', '.join(f'{w:.0f}' for w in nanny)} MiB;"
+        f"peak memory (VmHWM): this process (client, scheduler, nannies) {me:.0f} MiB,"
+        f" workers {', '.join(f'{w:.0f}' for w in workers)} MiB,{nanny_words}"
         f" sum {total:.0f} MiB = {total / 1024:.2f} GiB (target < 4 GiB:"
         f" {'met' if total < 4096 else 'MISSED'})"
     )

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from .choose import Choice, choice_summary, pose_text
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
+from .sweep_report import SweepPart, sweep_record, sweep_section
 from .units import quantity_unit
 
 __all__ = [
@@ -955,12 +956,14 @@ def html_report(
     *,
     warnings: Sequence[str] = (),
     made: Mapping[str, str] | None = None,
+    sweep: SweepPart | None = None,
 ) -> str:
     """One self-contained page: the chosen design and its slack, the figures, the problem.
 
     ``units``: the length unit (default: the problem's ``units``); ``warnings``:
     what the command warned of, one sentence each; ``made``: see
-    :func:`made_record`.
+    :func:`made_record`; ``sweep``: the sweep the design was chosen in (a
+    section of its own, :func:`~gough_design.sweep_report.sweep_section`).
     """
     summary = choice_summary(choice)
     esc = html.escape
@@ -1043,6 +1046,7 @@ def html_report(
         f"<ul>{notes}</ul>",
         "<h3>Features of this design</h3>",
         f"<table><tr><th>feature</th><th>value</th><th>how</th></tr>{rows}</table>",
+        *([] if sweep is None else [sweep_section(sweep, units)]),
         "<h2>Region and robot</h2>",
         f"<p>The correct region: area {esc(sig(area))}{esc(square)} "
         f"({100 * area / choice.problem.plane.area / len(choice.regions):.1f} % of the "
@@ -1071,13 +1075,15 @@ def write_choice(
     *,
     warnings: Sequence[str] = (),
     command: str | None = None,
+    sweep: SweepPart | None = None,
 ) -> list[str]:
     """Write nodes.csv, best.json, the figures and report.html into ``directory``.
 
     ``units``: the length unit (default: the problem's ``units``), in the
     figures, the report and best.json.  ``warnings``: the command's warnings,
     one sentence each, and ``command``: its command line, both into
-    report.html and best.json (with the date and the version).
+    report.html and best.json (with the date and the version).  ``sweep``: the
+    sweep the design was chosen in, into both too.
 
     Everything is rendered in memory first; each file is written atomically.
     Returns the names written.
@@ -1114,9 +1120,11 @@ def write_choice(
     made = made_record(command)
     said = [w.split("warning: ", 1)[-1] for w in warnings]
     said += [w for w in choice.warnings if w not in said]  # the engine's own (API callers)
-    page = html_report(choice, figures, problem_text, units, warnings=said, made=made)
+    page = html_report(choice, figures, problem_text, units, warnings=said, made=made, sweep=sweep)
     best: dict[str, Any] = dict(choice_summary(choice))
     best.update({"units": units or "", "warnings": said, "caveats": caveats(choice), "made": made})
+    if sweep is not None:
+        best["sweep"] = sweep_record(sweep)
     out = ensure_directory(directory)
     files = {
         "nodes.csv": buffer.getvalue().encode("utf-8"),

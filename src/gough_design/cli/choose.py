@@ -192,6 +192,18 @@ def run_choose(args: argparse.Namespace) -> int:
         raise UsageError("--objective", exc.message) from None
     headless()
     started = time.perf_counter()
+    from ..sweep_report import has_sweep_tables
+
+    part = None
+    if has_sweep_tables(problem_bytes(args).decode("utf-8")):
+        problem, part = sweep_first(args, target)
+        if part is None:  # every grid point's region is empty: no design, nothing chosen
+            reason = "every grid point's region of the sweep is empty"
+            print(json.dumps({"design": None, "reason": reason}))
+            print(
+                f"{PROG}: {reason} (the sweep's files are in {target / 'sweep'})", file=sys.stderr
+            )
+            return 0
     try:
         with ProgressBar("choose") as bar:
             choice = choose(problem, args.nodes, objective, progress=bar)
@@ -209,7 +221,13 @@ def run_choose(args: argparse.Namespace) -> int:
         print(line, file=sys.stderr)
         said.append(line)
     names = write_choice(
-        choice, str(target), text, args.units, warnings=said, command=command_line(args)
+        choice,
+        str(target),
+        text,
+        args.units,
+        warnings=said,
+        command=command_line(args),
+        sweep=part,
     )
     elapsed = time.perf_counter() - started
     best = choice.design(choice.best)
@@ -218,6 +236,52 @@ def run_choose(args: argparse.Namespace) -> int:
         f"{len(choice.R1)} nodes, {len(names)} files -> {target}; {elapsed:.2f} s", file=sys.stderr
     )
     return 0
+
+
+def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
+    """A file with ``[[sweep]]`` tables: its sweep into ``DIR/sweep``, then the best grid point.
+
+    Computed in this process, the slices already in ``DIR/sweep`` kept when
+    they are this file's (``gough-design sweep PROBLEM -o DIR/sweep`` run
+    first, on a cluster).  Returns the best grid point's problem and the
+    report's part (:class:`~gough_design.sweep_report.SweepPart`), or the
+    problem as written and None when every region is empty.
+    """
+    from ..progress import ProgressBar
+    from ..sweep import read_sweep, run_sweep, validate
+    from ..sweep_report import read_part
+    from .shared import STDIN
+
+    if args.problem == STDIN:
+        raise UsageError("PROBLEM", "a file with [[sweep]] tables is read from a file, not stdin")
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        raise UsageError(
+            "PROBLEM",
+            "a file with [[sweep]] tables needs pyarrow: pip install 'gough-design[sweep]'",
+        ) from None
+    sweep = read_sweep(args.problem)
+    validate(sweep)
+    where = target / "sweep"
+    try:
+        old = json.loads((where / "sweep.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        old = None
+    resume = isinstance(old, dict) and old.get("sweep") == sweep.digest(None)
+    with ProgressBar("sweep") as bar:
+        summary = run_sweep(sweep, where, resume=resume, progress=bar)
+    reused = f", {summary.reused} found done" if summary.reused else ""
+    print(
+        f"sweep: {summary.size} grid points ({summary.computed} computed{reused}) -> {where}",
+        file=sys.stderr,
+    )
+    best = summary.best
+    if best.get("index") is None:
+        return load(args), None
+    values = ", ".join(f"{k} = {v}" for k, v in best["values"].items())
+    print(f"choosing at grid point {best['index']} ({values})", file=sys.stderr)
+    return sweep.problem(int(best["index"])), read_part(target)
 
 
 def warn_if_margin_is_the_rectangles(problem: Problem, choice: Any) -> None:

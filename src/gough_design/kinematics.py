@@ -360,3 +360,11 @@ def box_length_extremes(Ap: Array, lo: Array, hi: Array) -> tuple[Array, Array, 
     far = np.where(np.abs(Ap - lo) > np.abs(Ap - hi), lo, hi)
     lmax = np.sqrt(_dot(far - Ap, far - Ap))
     return lmin, near, lmax, far
+
+
+def point_velocity(vel: Array, turn: Array, r1: Array | float) -> tuple[Array, Array]:
+    """The velocity of B, ``v + r1 (omega x w)``, as unit directions and norms (0: none)."""
+    Vp = vel + np.asarray(r1, float)[..., None] * turn
+    sp = np.sqrt(np.einsum("...i,...i->...", Vp, Vp))
+    safe = np.where(sp > 0, sp, 1.0)
+    return Vp / safe[..., None], sp

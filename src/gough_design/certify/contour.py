@@ -53,7 +53,7 @@ from .bnb import collapse, contributions
 from .intervals import Interval, down, up
 from .models import Model, quiet
 from .pave import DESIGN, POSE, advance
-from .pieceslack import Pairs, PieceSlack
+from .pieceslack import Pairs, PieceSlack, pointwise_slack
 
 __all__ = [
     "ContourStats",
@@ -124,41 +124,6 @@ def supports(problem: Problem, j: int) -> str | None:
 
 
 # --- the exact pointwise slack --------------------------------------------------------
-
-
-def pointwise_slack(
-    problem: Problem,
-    key: Key,
-    R1: Array,
-    r1: Array,
-    which: Sequence[int] | None = None,
-    legs: NDArray[np.bool_] | None = None,
-) -> Array:
-    """The exact slack at designs: the largest, over the constraints ``which`` (default:
-    all) and the plane's legs, of the worst value minus its bound (``<= 0``: met).
-
-    It is what ``check`` computes (the same closed forms), as a number.  With
-    ``legs`` (N, robot legs), each design counts only the legs marked for it
-    (the engine marks the legs whose items are left in a box: the others
-    cannot change the sign there).
-    """
-    R1 = np.asarray(R1, float).ravel()
-    r1 = np.asarray(r1, float).ravel()
-    out = np.full(R1.shape, -np.inf)
-    js = range(len(problem.constraints)) if which is None else which
-    with np.errstate(invalid="ignore", divide="ignore"):
-        for leg in problem.legs_of(key):
-            sel = np.flatnonzero(legs[:, leg]) if legs is not None else None
-            if sel is not None and not len(sel):
-                continue
-            for j in js:
-                c = problem.constraints[j]
-                if sel is None:
-                    out = np.maximum(out, c.slack(problem, leg, R1, r1))
-                else:
-                    v = c.slack(problem, leg, R1[sel], r1[sel])
-                    out[sel] = np.maximum(out[sel], v)
-    return out
 
 
 # --- the subdivision ----------------------------------------------------------------

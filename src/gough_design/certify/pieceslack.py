@@ -26,9 +26,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..constraints.leg_velocity import _path, _point_velocity
-from ..constraints.length import length_range
-from ..kinematics import segment_cos_extremes, segment_cos_range, segment_length_extremes
+from ..kinematics import (
+    point_velocity,
+    segment_cos_extremes,
+    segment_cos_range,
+    segment_length_extremes,
+)
 from ..problem import Problem
 from ..workspace import pieces
 
@@ -123,8 +126,43 @@ class _Velocity:
     speed: Array  #: (k,)
     twists: list[tuple[Array, Array]]  #: rotating twists (v, omega in rad/s)
     path_row: NDArray[np.int64]  #: per piece: its row in the path, -1 if none
-    path: Any  #: the constraint's path (``leg_velocity._path``)
+    path: Any  #: the constraint's path (``LegVelocity.path``)
     turns: bool  #: the path has a twist somewhere (its closed form then takes it)
+
+
+def pointwise_slack(
+    problem: Problem,
+    key: Key,
+    R1: Array,
+    r1: Array,
+    which: Sequence[int] | None = None,
+    legs: NDArray[np.bool_] | None = None,
+) -> Array:
+    """The exact slack at designs: the largest, over the constraints ``which`` (default:
+    all) and the plane's legs, of the worst value minus its bound (``<= 0``: met).
+
+    It is what ``check`` computes (the same closed forms), as a number.  With
+    ``legs`` (N, robot legs), each design counts only the legs marked for it
+    (the engine marks the legs whose items are left in a box: the others
+    cannot change the sign there).
+    """
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    out = np.full(R1.shape, -np.inf)
+    js = range(len(problem.constraints)) if which is None else which
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for leg in problem.legs_of(key):
+            sel = np.flatnonzero(legs[:, leg]) if legs is not None else None
+            if sel is not None and not len(sel):
+                continue
+            for j in js:
+                c = problem.constraints[j]
+                if sel is None:
+                    out = np.maximum(out, c.slack(problem, leg, R1, r1))
+                else:
+                    v = c.slack(problem, leg, R1[sel], r1[sel])
+                    out[sel] = np.maximum(out[sel], v)
+    return out
 
 
 class PieceSlack:
@@ -192,7 +230,7 @@ class PieceSlack:
                 for t in vel.rotating_twists
             ]
             for leg in self.legs:
-                path = _path(c, problem, leg)  # type: ignore[arg-type]
+                path = c.path(problem, leg)  # type: ignore[attr-defined]
                 row = np.full(n, -1, np.int64)
                 for r, lp in enumerate(path.poses):
                     row[index[id(lp.piece)]] = r
@@ -217,8 +255,6 @@ class PieceSlack:
 
     def full(self, R1: Array, r1: Array, legs: NDArray[np.bool_] | None = None) -> Array:
         """The slack on every piece (the kinds' own ``slack``), legs masked per design."""
-        from .contour import pointwise_slack
-
         return pointwise_slack(self.problem, self.key, R1, r1, self.which, legs)
 
     # --- each design on its pieces ---
@@ -318,7 +354,7 @@ class PieceSlack:
             p = v.path
             rr = row[on]
             if v.turns:
-                a, sp = _point_velocity(p.axes[rr] * p.speeds[rr, None], p.turn[rr], r1[on])
+                a, sp = point_velocity(p.axes[rr] * p.speeds[rr, None], p.turn[rr], r1[on])
             else:
                 a, sp = p.axes[rr], p.speeds[rr]
             hi, lo = segment_cos_range(X0[on], d[on], a)
@@ -343,7 +379,7 @@ class PieceSlack:
         for k, (j, kind) in enumerate(zip(self.which, self.kinds, strict=True)):
             c = self.problem.constraints[j]
             if kind == "leg_stroke":
-                low[k], top[k], _, _ = length_range(sub, leg, R1, r1)
+                low[k], top[k] = c.length_range(sub, leg, R1, r1)  # type: ignore[attr-defined]
             else:
                 top[k] = c.slack(sub, leg, R1, r1) + c.bound(leg)  # type: ignore[attr-defined]
         return top, low

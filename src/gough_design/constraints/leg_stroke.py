@@ -206,6 +206,11 @@ class LegStroke(Constraint):
         # check's closed forms are exact; a region's boundary is a quartic.
         return ("kind", NO_REGION_REASON) if drawing else None
 
+    def length_range(self, problem: Problem, leg: int, R1: Array, r1: Array) -> tuple[Array, Array]:
+        """The leg's exact shortest and longest length over the workspace at designs (N,)."""
+        lo, hi, _, _ = length_range(problem, leg, R1, r1)
+        return lo, hi
+
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
         """The stroke minus its bound at designs (N,): positive where it is violated."""
         lo, hi, _, _ = length_range(problem, leg, R1, r1)

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from .. import tables
 from ..answers import LegVelocityCheck, Pose
 from ..errors import ProblemError
-from ..kinematics import segment_cos_extremes, segment_cos_range
+from ..kinematics import point_velocity, segment_cos_extremes, segment_cos_range
 from ..problem import Problem, RobotKind
 from ..spans import Carrier, Pinches
 from ..values import positive_reals, reals, row_norms, unit_rows, vector
@@ -140,14 +140,6 @@ def _find_path(c: LegVelocity, problem: Problem, leg: int, every: bool) -> _Path
     )
 
 
-def _point_velocity(vel: Array, turn: Array, r1: Array | float) -> tuple[Array, Array]:
-    """The velocity of B, ``v + r1 (omega x w)``, as unit directions and norms (0: none)."""
-    Vp = vel + np.asarray(r1, float)[..., None] * turn
-    sp = np.sqrt(np.einsum("...i,...i->...", Vp, Vp))
-    safe = np.where(sp > 0, sp, 1.0)
-    return Vp / safe[..., None], sp
-
-
 _CHUNK = 1 << 18  #: segments x design points evaluated at once (memory bound)
 
 
@@ -166,7 +158,7 @@ def _path_worst(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
         X0 = starts[sl, None, :] - (R1[None, :, None] * u - r1[None, :, None] * w[sl, None, :])
         if turns:
             # A twist: B moves at v + r1 (omega x w), constant along the segment.
-            a, sp = _point_velocity(
+            a, sp = point_velocity(
                 (axes[sl] * speeds[sl, None])[:, None, :], turn[sl, None, :], r1[None, :]
             )
         else:
@@ -209,7 +201,7 @@ def _twist_worst(
                 X0 = starts[sl, None, :] - (
                     R1[None, :, None] * u - r1[None, :, None] * w[sl, None, :]
                 )
-                a, sp = _point_velocity(v, turn[sl, None, :], r1[None, :])
+                a, sp = point_velocity(v, turn[sl, None, :], r1[None, :])
                 gmax, lmax, gmin, lmin = segment_cos_extremes(X0, disp[sl, None, :], a)
                 s = sp * np.maximum(gmax, -gmin)
                 k = np.argmax(s, axis=0)
@@ -219,7 +211,7 @@ def _twist_worst(
                     where = [(segs[i + int(k[0])].piece, float(at), ("twist", j))]
                 worst = np.maximum(worst, best)
         for lp in boxes:
-            a, sp = _point_velocity(v, np.cross(omega, lp.w)[None, :], r1)
+            a, sp = point_velocity(v, np.cross(omega, lp.w)[None, :], r1)
             for n in range(R1.size):
                 gmax, wmax, gmin, wmin = cos_extremes(lp, a[n], R1[n : n + 1], r1[n : n + 1])
                 sn = float(sp[n] * max(gmax[0], -gmin[0]))
@@ -256,7 +248,7 @@ def _worst(
     lps, axes, speeds, starts, disp, w, turn = _path(c, problem, leg, every=R1.size == 1)
     if lps and R1.size == 1:
         X0 = starts - (R1[0] * lps[0].u - r1[0] * w)
-        a, sp = _point_velocity(axes * speeds[:, None], turn, r1[0])
+        a, sp = point_velocity(axes * speeds[:, None], turn, r1[0])
         gmax, lmax, gmin, lmin = segment_cos_extremes(X0, disp, a)
         s = sp * np.maximum(gmax, -gmin)
         i = int(np.argmax(s))
@@ -512,6 +504,10 @@ class LegVelocity(Constraint):
     def pinches(self, problem: Problem, legs: Sequence[int]) -> list[Pinches]:
         items, slot = _items(self, problem, legs)
         return by_group(cos_pinches(items), slot, len(legs))
+
+    def path(self, problem: Problem, leg: int) -> _Path:
+        """The leg on every segment whose path velocity can bind (the engines' pair forms)."""
+        return _path(self, problem, leg)
 
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
         """Largest |leg speed| minus the bound at designs (N,): see :func:`_slack`."""

@@ -1,5 +1,8 @@
 """Test configuration: hypothesis profiles.
 
+The shared helpers (the brute-force reference, hand-made problems, hypothesis
+strategies) are the public package :mod:`gough_design.testing`.
+
 ``default`` keeps the suite fast (a few seconds per property) and
 deterministic: the same examples on every run, so CI cannot turn red on a
 draw nobody can reproduce.  Set ``HYPOTHESIS_PROFILE=thorough`` for a long,
@@ -12,15 +15,10 @@ belong in bench/, not in tests.
 from __future__ import annotations
 
 import os
-import sys
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
-
-# The shared helpers (reference.py, fixtures.py) live next to the tests.
-sys.path.insert(0, str(Path(__file__).parent))
 
 settings.register_profile(
     "default",

@@ -12,12 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 
-import fixtures as fx
 import numpy as np
 import pytest
-import reference as ref
 import shapely
-from fixtures import assert_matches_reference, relative_tol
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -33,6 +30,10 @@ from gough_design import (
     check,
     correct_region,
 )
+from gough_design.testing import problems as fx
+from gough_design.testing import reference as ref
+from gough_design.testing.problems import assert_matches_reference, relative_tol
+from gough_design.testing.strategies import problems as random_problems
 
 
 def edges_only(problem: Problem) -> Problem:
@@ -80,7 +81,7 @@ def test_edges_only_answer_accepts_too_fast_designs() -> None:
     wrong = edge_region.difference(box_region)
     assert wrong.area > 0.02
     assert box_region.difference(edge_region).area <= box_region.length * tol
-    assert_matches_reference(problem, seed=1, points=200, boundary=20)
+    assert_matches_reference(problem, correct_region(problem), seed=1, points=200, boundary=20)
 
 
 def test_edges_only_answer_accepts_too_short_legs() -> None:
@@ -105,7 +106,7 @@ def test_edges_only_answer_accepts_too_short_legs() -> None:
     tol = relative_tol(problem)
     assert edge_region.difference(box_region).area > 0.01
     assert box_region.difference(edge_region).area <= box_region.length * tol
-    assert_matches_reference(problem, seed=2, points=200, boundary=20)
+    assert_matches_reference(problem, correct_region(problem), seed=2, points=200, boundary=20)
 
 
 def test_box_with_joint_angle_bound() -> None:
@@ -113,7 +114,7 @@ def test_box_with_joint_angle_bound() -> None:
     problem = dataclasses.replace(
         base, constraints=(JointAngle("platform", [0.3, 0.0, 1.0], 25.0),)
     )
-    assert_matches_reference(problem, seed=3, points=120, boundary=12)
+    assert_matches_reference(problem, correct_region(problem), seed=3, points=120, boundary=12)
 
 
 @pytest.mark.slow
@@ -126,7 +127,8 @@ def test_flat_boxes_are_the_lower_dimensional_workspaces(flat: tuple[int, ...]) 
     hi = np.array(b.hi, float)
     hi[list(flat)] = np.asarray(b.lo)[list(flat)]
     problem = dataclasses.replace(base, boxes=(Box(b.lo, hi, b.euler_deg, b.euler_seq),))
-    regions = assert_matches_reference(problem, seed=4, points=100, boundary=10)
+    regions = correct_region(problem)
+    assert_matches_reference(problem, regions, seed=4, points=100, boundary=10)
     if len(flat) >= 2:
         seg = dataclasses.replace(
             problem, boxes=(), segments=(Segment(b.lo, hi, b.euler_deg, b.euler_seq),)
@@ -141,11 +143,11 @@ def test_flat_boxes_are_the_lower_dimensional_workspaces(flat: tuple[int, ...]) 
 @pytest.mark.slow
 @settings(max_examples=6, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(
-    fx.problems(kinds=("leg_velocity",), boxes="only", max_legs=2),
+    random_problems(kinds=("leg_velocity",), boxes="only", max_legs=2),
     st.integers(0, 2**32 - 1),
 )
 def test_random_box_velocity_problems_match_reference(problem: Problem, seed: int) -> None:
-    assert_matches_reference(problem, seed, points=60, boundary=8)
+    assert_matches_reference(problem, correct_region(problem), seed, points=60, boundary=8)
 
 
 # A box costs the reference ~1 s per example: no shrinking (minutes), the
@@ -153,11 +155,11 @@ def test_random_box_velocity_problems_match_reference(problem: Problem, seed: in
 @pytest.mark.slow
 @settings(max_examples=6, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(
-    fx.problems(kinds=("leg_length", "joint_angle"), boxes="only", max_legs=2),
+    random_problems(kinds=("leg_length", "joint_angle"), boxes="only", max_legs=2),
     st.integers(0, 2**32 - 1),
 )
 def test_random_box_length_and_angle_problems_match_reference(problem: Problem, seed: int) -> None:
-    assert_matches_reference(problem, seed, points=60, boundary=8)
+    assert_matches_reference(problem, correct_region(problem), seed, points=60, boundary=8)
 
 
 def test_box_length_bound_that_always_holds_gives_the_whole_rectangle() -> None:

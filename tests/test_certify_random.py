@@ -25,7 +25,6 @@ import math
 from typing import Any
 
 import numpy as np
-import reference as ref
 from hypothesis import event, example, given, seed, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -43,6 +42,7 @@ from gough_design import (
 from gough_design.certify import pave, verify
 from gough_design.constraints import RailStroke
 from gough_design.problem import Planes, RobotKind
+from gough_design.testing import reference as ref
 
 # Rounding slack of the sampled values against a bound (relative).
 SLACK = 1e-9

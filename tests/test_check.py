@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-import fixtures as fx
 import numpy as np
 import pytest
-import reference as ref
 import shapely
 from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from gough_design import LegLength, LegVelocity, Problem, check, correct_region
+from gough_design.load import parse_problem
+from gough_design.testing import problems as fx
+from gough_design.testing import reference as ref
+from gough_design.testing.strategies import problems as random_problems
 
 RTOL = 1e-9
 
@@ -155,7 +157,9 @@ _share = st.floats(0.0, 1.0)
 
 
 @given(
-    fx.problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"), _share, _share
+    random_problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
+    _share,
+    _share,
 )
 def test_random_problem_values_match_reference(problem: Problem, s: float, t: float) -> None:
     x0, y0, x1, y1 = problem.plane.bounds
@@ -163,8 +167,45 @@ def test_random_problem_values_match_reference(problem: Problem, s: float, t: fl
 
 
 @given(
-    fx.problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="only"), _share, _share
+    random_problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="only"),
+    _share,
+    _share,
 )
 def test_random_box_problem_values_match_reference(problem: Problem, s: float, t: float) -> None:
     x0, y0, x1, y1 = problem.plane.bounds
     assert_check_matches(problem, x0 + s * (x1 - x0), y0 + t * (y1 - y0))
+
+
+# --- a leg that nearly vanishes ------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("half", "r1"),
+    [
+        ([-0.6317071082430643, 0.9945229996597038, 0.0], 1.1920928955078125e-07),
+        ([-0.648688758794882, 0.7263578446997732, 0.0], 9.313225746154785e-10),
+    ],
+)
+def test_check_finds_the_speed_where_the_leg_nearly_vanishes(half: list[float], r1: float) -> None:
+    """u = v = x, a segment -h -> h through O in the base plane, V = x, R1 = 0.
+
+    The leg vector is ``C(lambda) + r1 x``: at lambda = 1/2 it is ``r1 x``,
+    along V, so the worst speed is exactly 1 (and never above: |V| = 1).
+    check answered 0.99987 and 0.668: the critical point ``-c0 / c1`` was
+    round-off where ``c0`` and ``c1`` cancel.
+    """
+    h = np.array(half)
+    d = {
+        "robot": {"base_dirs": [[1.0, 0.0, 0.0]], "platform_dirs": [[1.0, 0.0, 0.0]]},
+        "plane": {"R1": [0.0, 1.0], "r1": [0.0, 1.0]},
+        "segment": [{"from": (-h).tolist(), "to": h.tolist()}],
+        "constraint": [{"kind": "leg_velocity", "max": 0.5, "velocities": [[1.0, 0.0, 0.0]]}],
+    }
+    problem = parse_problem(d)
+    speed = check(problem, 0.0, r1)["constraints"][0]["max_speed"]
+    assert abs(speed - 1.0) <= 1e-9
+    # The hot path of the region's verdicts says the same.
+    from gough_design.kinematics import segment_cos_range
+
+    hi, lo = segment_cos_range(np.array([-h + [r1, 0.0, 0.0]]), 2 * h, np.array([1.0, 0.0, 0.0]))
+    assert abs(float(hi[0]) - 1.0) <= 1e-9

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import json
 
-import fixtures
 import numpy as np
 import pytest
 import shapely
@@ -31,6 +30,8 @@ from gough_design.cli import main
 from gough_design.demo import DEMO_TOML
 from gough_design.edges import rectangle_cuts
 from gough_design.features import inverse_jacobian_rows, sampled_features, stroke
+from gough_design.testing import problems as fixtures
+from gough_design.testing.strategies import problems as random_problems
 
 ROBOT = Robot.from_angles([-15, 15, 105, 135, 225, 255], [-45, 45, 75, 165, 195, 285])
 
@@ -267,14 +268,13 @@ def test_plot_levels(tmp_path) -> None:
 
 
 @given(
-    problem=fixtures.problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
+    problem=random_problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
     data=st.data(),
 )
 def test_worst_case_agrees_with_the_reference_evaluator(problem: Problem, data: st.DataObject):
     """WorstCase (all legs and pieces stacked) against tests/reference.py's brute force."""
-    import reference as ref
-
     from gough_design.features import WorstCase
+    from gough_design.testing import reference as ref
 
     x0, y0, x1, y1 = problem.plane.bounds
     R1 = data.draw(st.floats(x0, x1))
@@ -453,7 +453,7 @@ def test_margin_floor_key() -> None:
             parse_choose({"margin_floor": bad})
 
 
-_SOME_LEGS = fixtures.problems(kinds=("leg_length",), boxes="some", max_legs=7)
+_SOME_LEGS = random_problems(kinds=("leg_length",), boxes="some", max_legs=7)
 
 
 @given(

@@ -14,7 +14,7 @@ import pytest
 import shapely
 from shapely.geometry import shape
 
-# tests/ is on sys.path (conftest.py, and pytest itself: no __init__.py); the small
+# tests/ is on sys.path (pytest puts it there: it has no __init__.py); the small
 # problems and the bad-input table live in test_load.
 from test_load import (
     ANGLE,

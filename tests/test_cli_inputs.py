@@ -426,3 +426,22 @@ def test_pave_refuses_an_eps_that_would_not_fit_in_memory(
     assert status == 2
     assert_one_line_error(err, "--eps", f"{math.hypot(2, 2) / 1e-9:.3g} boxes")
     assert not out.exists()
+
+
+def test_cli_refuses_a_too_fine_tolerance_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    problem = tmp_path / "p.toml"
+    problem.write_text(
+        "[robot]\nbase_angles_deg = [0]\nplatform_angles_deg = [0]\n"
+        "[plane]\nR1 = [0, 2]\nr1 = [0, 2]\n"
+        "[[segment]]\nfrom = [0, 0, 1]\nto = [0.5, 0, 1]\n"
+        '[[constraint]]\nkind = "leg_length"\nmax = 2\n'
+    )
+    out = tmp_path / "r.geojson"
+    code = main(["region", str(problem), "-o", str(out), "--tolerance", "1e-300"])
+    assert code == 2
+    assert not out.exists()
+    # It names the option, not a key of the file (a new user read it as one).
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("gough-design: error: --tolerance (in plane units)")

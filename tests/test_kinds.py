@@ -6,7 +6,6 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any, Self
 
-import fixtures as fx
 import numpy as np
 import pytest
 
@@ -23,6 +22,7 @@ from gough_design import (
 from gough_design.answers import design_record
 from gough_design.certify import verify
 from gough_design.constraints import KINDS, Constraint, RailStroke, kind
+from gough_design.testing import problems as fx
 from gough_design.values import positive_reals, require_nonnegative, require_positive
 
 

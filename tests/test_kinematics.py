@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import reference as ref
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -22,6 +21,7 @@ from gough_design.kinematics import (
     segment_length_extremes,
 )
 from gough_design.problem import rotation_matrix
+from gough_design.testing import reference as ref
 
 RTOL = 1e-9
 

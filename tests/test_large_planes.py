@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import reference as ref
 import shapely
 
 from gough_design import correct_region
 from gough_design.load import parse_problem, read_toml
+from gough_design.testing import reference as ref
 
 ROBOT_ONE_LEG = """
 [robot]

@@ -18,8 +18,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-import reference as ref
-from fixtures import problems
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -40,6 +38,8 @@ from gough_design import (
 )
 from gough_design.certify import pave, verify
 from gough_design.constraints.leg_stroke import LegStroke
+from gough_design.testing import reference as ref
+from gough_design.testing.strategies import problems
 
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "stroke.toml"
 

@@ -838,3 +838,11 @@ def test_a_long_file_reads_as_with_tomllib(tmp_path: Path) -> None:
         assert a.name == b.name and a.speed == b.speed
         assert np.array_equal(a.start, b.start) and np.array_equal(a.end, b.end)
         assert np.array_equal(a.rotation, b.rotation)
+
+
+def test_huge_plane_is_bad_input() -> None:
+    from gough_design.problem import DesignPlane
+
+    # The plane refuses coordinates the conics could not square (problem.MAX_MAGNITUDE).
+    with pytest.raises(ProblemError, match=r"^plane.R1: .*too large"):
+        DesignPlane((0.0, 1e200), (0.0, 2.0))

@@ -14,7 +14,6 @@ import math
 import numpy as np
 import pytest
 import shapely
-from fixtures import HAND_MADE, problems
 from hypothesis import assume, given, settings
 
 from gough_design import (
@@ -28,6 +27,8 @@ from gough_design import (
 )
 from gough_design.certify import Paving, pave, verify
 from gough_design.region import resolve_tolerance
+from gough_design.testing.problems import HAND_MADE
+from gough_design.testing.strategies import problems
 
 
 def _eps(problem: Problem, parts: int) -> float:

@@ -25,9 +25,7 @@ import math
 
 import numpy as np
 import pytest
-import reference as ref
 import shapely
-import strategies as S
 from hypothesis import Phase, assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry.base import BaseGeometry
@@ -44,6 +42,8 @@ from gough_design import (
     check,
     correct_region,
 )
+from gough_design.testing import reference as ref
+from gough_design.testing import strategies as S
 
 #: Tolerances as a share of the diagonal: None is the default (1e-6).
 SHARES = (None, None, 1e-5, 1e-3, 1e-2)

@@ -12,7 +12,6 @@ import dataclasses
 import math
 from typing import Any
 
-import fixtures as fx
 import numpy as np
 import pytest
 import shapely
@@ -22,6 +21,8 @@ from numpy.typing import NDArray
 
 from gough_design import Box, LegLength, LegVelocity, Problem, Segment, correct_region, relevance
 from gough_design.region import plane_region, resolve_tolerance
+from gough_design.testing import problems as fx
+from gough_design.testing.strategies import problems as random_problems
 
 Array = NDArray[np.float64]
 
@@ -159,7 +160,7 @@ def walk_problems(draw: st.DrawFn) -> Problem:
             ]
         )
     )
-    base = draw(fx.problems(kinds=kinds, boxes="some"))
+    base = draw(random_problems(kinds=kinds, boxes="some"))
     n = draw(st.integers(9, 14))
     pts, euler = smooth_walk(
         n, seed=draw(st.integers(0, 2**16)), step=draw(st.sampled_from([0.01, 0.04]))

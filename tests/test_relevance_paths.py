@@ -13,7 +13,6 @@ import dataclasses
 import math
 from unittest import mock
 
-import fixtures as fx
 import numpy as np
 import pytest
 import shapely
@@ -32,6 +31,8 @@ from test_relevance import (
 
 from gough_design import LegLength, LegVelocity, Problem, Segment, check, correct_region, relevance
 from gough_design.region import plane_region, resolve_tolerance
+from gough_design.testing import problems as fx
+from gough_design.testing.strategies import problems as random_problems
 
 Array = NDArray[np.float64]
 
@@ -123,7 +124,7 @@ def path_problems(draw: st.DrawFn) -> Problem:
     kinds = draw(
         st.sampled_from([("leg_velocity",), ("leg_velocity", "leg_length"), ("leg_velocity",)])
     )
-    base = draw(fx.problems(kinds=kinds, boxes="some"))
+    base = draw(random_problems(kinds=kinds, boxes="some"))
     n = draw(st.integers(9, 16))
     seed = draw(st.integers(0, 2**16))
     pts, euler = smooth_walk(n, seed=seed, step=draw(st.sampled_from([0.01, 0.04])))

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 import pytest
-from fixtures import demo, problems
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -31,6 +30,8 @@ from gough_design import (
     demo_problem,
 )
 from gough_design.certify import verify
+from gough_design.testing.problems import demo
+from gough_design.testing.strategies import problems
 
 # check() computes in floats: its value may sit a few ulps outside a rigorous enclosure.
 ROUNDOFF = 1e-12

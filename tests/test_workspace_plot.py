@@ -11,11 +11,10 @@ from scipy.spatial.transform import Rotation
 
 matplotlib.use("Agg")
 
-from fixtures import per_leg_planes  # noqa: E402
-
 from gough_design import Box, Segment, demo_problem, load_problem  # noqa: E402
 from gough_design.cli import main  # noqa: E402
 from gough_design.plotting import path_runs, workspace_figure  # noqa: E402
+from gough_design.testing.problems import per_leg_planes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

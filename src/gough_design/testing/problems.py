@@ -1,9 +1,9 @@
-"""Shared design problems and hypothesis strategies for the tests.
+"""Hand-made design problems, one feature each, and the tolerance the tests judge with.
 
-Every problem is built through the public API only.  The hand-made ones pin
-one feature each (a degenerate robot, a conic type in the design plane, a
-workspace kind, a constraint kind); :func:`problems` draws random ones,
-degenerate robots included.
+Every problem is built through the public problem classes only.  Each pins
+one feature (a degenerate robot, a conic type in the design plane, a
+workspace kind, a constraint kind); :data:`HAND_MADE` names them all.
+Random problems are :mod:`gough_design.testing.strategies`' business.
 
 Geometry used by several hand-made problems: with ``u = (1, 0, 0)``,
 ``v = (0, 1, 0)`` and no rotation, a point workspace ``C = P`` gives the leg
@@ -15,24 +15,15 @@ of two branches for a horizontal one.
 
 from __future__ import annotations
 
-import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
-import reference as ref
-from hypothesis import strategies as st
 
-from gough_design import (
-    Box,
-    DesignPlane,
-    JointAngle,
-    LegLength,
-    LegVelocity,
-    Problem,
-    Robot,
-    Segment,
-    correct_region,
-    demo_problem,
-)
+from ..constraints import JointAngle, LegLength, LegVelocity
+from ..demo import demo_problem
+from ..problem import Box, DesignPlane, Problem, Robot, Segment
+from . import reference as ref
 
 __all__ = [
     "HAND_MADE",
@@ -52,7 +43,6 @@ __all__ = [
     "parallel_roundoff",
     "per_leg_bounds",
     "per_leg_planes",
-    "problems",
     "several_velocities",
 ]
 
@@ -259,23 +249,26 @@ HAND_MADE = {
 }
 
 
-# --- comparing with the reference -------------------------------------------------------
-
-
 def relative_tol(problem: Problem, share: float = 1e-6) -> float:
+    """The tests' tolerance: ``share`` of the design rectangle's diagonal."""
     return share * problem.plane.diagonal
 
 
 def assert_matches_reference(
-    problem: Problem, seed: int, *, tolerance: float | None = None, **kw: int
-) -> dict:
-    """correct_region agrees with the reference on every design plane.
+    problem: Problem,
+    regions: Mapping[int | None, Any],
+    seed: int,
+    *,
+    tolerance: float | None = None,
+    **kw: int,
+) -> None:
+    """An answer ``regions`` (plane key -> shapely geometry) agrees with the reference.
 
-    ``kw`` go to :func:`reference.region_mismatches` (numbers of points).
-    Returns the regions.
+    ``tolerance``: the one the answer was computed with (default
+    :func:`relative_tol`).  ``kw`` go to :func:`reference.region_mismatches`
+    (numbers of points); ``seed`` seeds its random designs.
     """
     tol = tolerance if tolerance is not None else relative_tol(problem)
-    regions = correct_region(problem, tolerance)
     assert list(regions) == ref.plane_keys(problem)
     rng = np.random.default_rng(seed)
     problems = []
@@ -284,142 +277,3 @@ def assert_matches_reference(
             f"plane {key}: {m}" for m in ref.region_mismatches(problem, key, region, tol, rng, **kw)
         ]
     assert not problems, "\n".join(problems[:12]) + f"\n({len(problems)} disagreements)"
-    return regions
-
-
-# --- random problems -----------------------------------------------------------------
-
-
-def _floats(lo: float, hi: float, **kw: bool) -> st.SearchStrategy[float]:
-    # No subnormal numbers: they get a test of their own (test_region.py).
-    return st.floats(lo, hi, allow_nan=False, allow_subnormal=False, **kw)
-
-
-_coord = _floats(-0.5, 0.5)
-_height = _floats(0.7, 1.4)
-# Angles snap to 0 below 1e-9 degrees: their sines would be subnormal numbers.
-_angle = _floats(0.0, 360.0, exclude_max=True).map(lambda a: 0.0 if a < 1e-9 else a)
-_tilt = _floats(-12.0, 12.0).map(lambda a: 0.0 if abs(a) < 1e-9 else a)
-
-
-@st.composite
-def _orientation(draw: st.DrawFn) -> tuple[list[float], str]:
-    kind = draw(st.sampled_from(["none", "yaw", "any", "unparallel"]))
-    seq = draw(st.sampled_from(["xyz", "ZYX", "zxz"]))
-    if kind == "none":
-        return [0.0, 0.0, 0.0], "xyz"
-    if kind == "yaw":
-        return [0.0, 0.0, draw(_tilt) * 15.0], "xyz"
-    if kind == "unparallel":  # turns the platform direction at 90 degrees onto the base's
-        return [0.0, 0.0, -90.0], "xyz"
-    if seq == "zxz":
-        return [draw(_angle), draw(_tilt), draw(_angle)], seq
-    return [draw(_tilt), draw(_tilt), draw(_tilt)], seq
-
-
-@st.composite
-def _segment(draw: st.DrawFn) -> Segment:
-    start = [draw(_coord), draw(_coord), draw(_height)]
-    if draw(st.integers(0, 9)) == 0:
-        end = list(start)  # a point
-    else:
-        end = [
-            start[0] + draw(_floats(-0.4, 0.4)),
-            start[1] + draw(_floats(-0.4, 0.4)),
-            min(1.5, max(0.6, start[2] + draw(_floats(-0.3, 0.3)))),
-        ]
-    euler, seq = draw(_orientation())
-    return Segment(start, end, euler, seq)
-
-
-@st.composite
-def _velocity(draw: st.DrawFn) -> list[float]:
-    kind = draw(st.sampled_from(["vertical", "horizontal", "any"]))
-    speed = draw(_floats(0.2, 1.0))
-    if kind == "vertical":
-        return [0.0, 0.0, speed]
-    theta = math.radians(draw(_angle))
-    if kind == "horizontal":
-        return [speed * math.cos(theta), speed * math.sin(theta), 0.0]
-    phi = math.radians(draw(_floats(5.0, 175.0)))  # never vertical nor horizontal
-    return [
-        speed * math.sin(phi) * math.cos(theta),
-        speed * math.sin(phi) * math.sin(theta),
-        speed * math.cos(phi),
-    ]
-
-
-@st.composite
-def _box(draw: st.DrawFn) -> Box:
-    lo = [draw(_coord), draw(_coord), draw(_height)]
-    size = [draw(st.sampled_from([0.0, 0.05, 0.2, 0.4])) for _ in range(3)]
-    hi = [lo[0] + size[0], lo[1] + size[1], min(1.5, lo[2] + size[2])]
-    euler, seq = draw(_orientation())
-    return Box(lo, hi, euler, seq)
-
-
-@st.composite
-def problems(
-    draw: st.DrawFn,
-    *,
-    kinds: tuple[str, ...] = ("leg_velocity",),
-    boxes: str = "none",
-    max_legs: int = 3,
-) -> Problem:
-    """A random problem: 1-3 legs, 1-2 segments, constraints of the given kinds.
-
-    ``boxes``: ``"none"``, ``"some"`` (0-1 box besides the segments) or
-    ``"only"`` (one box, no segment); box sides may be zero (flat boxes).
-
-    Degenerate robots are drawn on purpose: platform angles equal to the base
-    angles (parallel directions without rotation), or 90 degrees ahead (made
-    parallel by a -90 degree yaw, up to round-off).  The rectangle keeps
-    |r1| <= 1.6 so that no leg vector vanishes (C is at least 0.6 above the base,
-    tilts are at most 12 degrees).
-    """
-    legs = draw(st.integers(1, max_legs))
-    base = [draw(_angle) for _ in range(legs)]
-    robot_kind = draw(st.sampled_from(["random", "same", "quarter"]))
-    if robot_kind == "same":
-        platform = list(base)
-    elif robot_kind == "quarter":
-        platform = [a + 90.0 for a in base]
-    else:
-        platform = [draw(_angle) for _ in range(legs)]
-    planes = draw(st.sampled_from(["shared", "per_leg"]))
-    robot = Robot.from_angles(base, platform, planes)
-    R1lo = draw(_floats(-1.0, 1.0))
-    r1lo = draw(_floats(-1.0, 0.8))
-    plane = DesignPlane(
-        (R1lo, R1lo + draw(_floats(0.3, 2.0))), (r1lo, min(1.6, r1lo + draw(_floats(0.3, 2.0))))
-    )
-    segments = () if boxes == "only" else tuple(draw(st.lists(_segment(), min_size=1, max_size=2)))
-    box_list = {
-        "none": (),
-        "some": tuple(draw(st.lists(_box(), max_size=1))),
-        "only": (draw(_box()),),
-    }[boxes]
-    constraints = []
-    for kind in kinds:
-        if kind == "leg_velocity":
-            vels = draw(st.lists(_velocity(), min_size=1, max_size=2))
-            slowest = min(float(np.linalg.norm(v)) for v in vels)
-            if draw(st.booleans()):
-                bound: float | list[float] = slowest * draw(_floats(0.3, 0.98))
-            else:
-                bound = [slowest * draw(_floats(0.3, 0.98)) for _ in range(legs)]
-            constraints.append(LegVelocity(bound, vels))
-        elif kind == "leg_length":
-            lo = draw(st.one_of(st.none(), _floats(0.6, 1.3)))
-            hi = draw(st.one_of(st.none(), _floats(1.2, 2.5))) if lo is not None else None
-            if lo is None and hi is None:
-                hi = draw(_floats(1.0, 2.5))
-            if lo is not None and hi is not None and hi < lo:
-                lo, hi = hi, lo
-            constraints.append(LegLength(lo, hi))
-        elif kind == "joint_angle":
-            joint = draw(st.sampled_from(["base", "platform"]))
-            axis = draw(st.sampled_from([[0.0, 0.0, 1.0], [0.2, -0.1, 1.0], [1.0, 0.0, 0.3]]))
-            max_deg = draw(st.sampled_from([20.0, 45.0, 90.0, 110.0, 150.0]))
-            constraints.append(JointAngle(joint, axis, max_deg))
-    return Problem(robot, plane, segments=segments, boxes=box_list, constraints=tuple(constraints))

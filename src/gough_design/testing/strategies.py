@@ -1,10 +1,14 @@
 """Hypothesis strategies for random design problems, and helpers to judge answers.
 
 Reusable by every engine's property tests (exact region, certified pavings,
-later path work).  Built through the public API only.
+path work).  Built through the public problem classes only.  This module
+imports hypothesis (a test dependency).
+
+:func:`problems` draws small ones (1-3 legs, 1-2 segments, a box or not,
+degenerate robots on purpose), the base of most property tests.
 
 :func:`wide_problems` draws far more varied problems than
-:func:`fixtures.problems`: one to six legs given by angles or by 3-D
+:func:`problems`: one to six legs given by angles or by 3-D
 directions, shared or per-leg planes, elongated rectangles (aspect ratios up
 to 1e3) that may hold negative R1 and r1, segments and boxes with degenerate
 ones on purpose (zero-length segments, flat and point boxes, segments through
@@ -25,16 +29,8 @@ from collections.abc import Sequence
 import numpy as np
 from hypothesis import strategies as st
 
-from gough_design import (
-    Box,
-    DesignPlane,
-    JointAngle,
-    LegLength,
-    LegVelocity,
-    Problem,
-    Robot,
-    Segment,
-)
+from ..constraints import JointAngle, LegLength, LegVelocity
+from ..problem import Box, DesignPlane, Problem, Robot, Segment
 
 __all__ = [
     "EULER_SEQS",
@@ -42,6 +38,7 @@ __all__ = [
     "design_planes",
     "euler_orientations",
     "problem_toml",
+    "problems",
     "robots",
     "sliver_parts",
     "unit_vectors",
@@ -61,9 +58,9 @@ EULER_SEQS: tuple[str, ...] = tuple(
 )
 
 
-def _floats(lo: float, hi: float, **kw: bool) -> st.SearchStrategy[float]:
+def _floats(lo: float, hi: float, *, exclude_max: bool = False) -> st.SearchStrategy[float]:
     # No subnormal numbers: they get tests of their own (test_region.py).
-    return st.floats(lo, hi, allow_nan=False, allow_subnormal=False, **kw)
+    return st.floats(lo, hi, allow_nan=False, allow_subnormal=False, exclude_max=exclude_max)
 
 
 def _snap(x: float, eps: float = 1e-9) -> float:
@@ -270,6 +267,141 @@ def wide_problems(
     return Problem(robot, plane, segments=segs, boxes=bxs, constraints=cs)
 
 
+# --- small random problems (1-3 legs, 1-2 segments) --------------------------------
+
+
+_small_coord = _floats(-0.5, 0.5)
+_small_height = _floats(0.7, 1.4)
+# Angles snap to 0 below 1e-9 degrees: their sines would be subnormal numbers.
+_small_angle = _floats(0.0, 360.0, exclude_max=True).map(lambda a: 0.0 if a < 1e-9 else a)
+_small_tilt = _floats(-12.0, 12.0).map(lambda a: 0.0 if abs(a) < 1e-9 else a)
+
+
+@st.composite
+def _small_orientation(draw: st.DrawFn) -> tuple[list[float], str]:
+    kind = draw(st.sampled_from(["none", "yaw", "any", "unparallel"]))
+    seq = draw(st.sampled_from(["xyz", "ZYX", "zxz"]))
+    if kind == "none":
+        return [0.0, 0.0, 0.0], "xyz"
+    if kind == "yaw":
+        return [0.0, 0.0, draw(_small_tilt) * 15.0], "xyz"
+    if kind == "unparallel":  # turns the platform direction at 90 degrees onto the base's
+        return [0.0, 0.0, -90.0], "xyz"
+    if seq == "zxz":
+        return [draw(_small_angle), draw(_small_tilt), draw(_small_angle)], seq
+    return [draw(_small_tilt), draw(_small_tilt), draw(_small_tilt)], seq
+
+
+@st.composite
+def _small_segment(draw: st.DrawFn) -> Segment:
+    start = [draw(_small_coord), draw(_small_coord), draw(_small_height)]
+    if draw(st.integers(0, 9)) == 0:
+        end = list(start)  # a point
+    else:
+        end = [
+            start[0] + draw(_floats(-0.4, 0.4)),
+            start[1] + draw(_floats(-0.4, 0.4)),
+            min(1.5, max(0.6, start[2] + draw(_floats(-0.3, 0.3)))),
+        ]
+    euler, seq = draw(_small_orientation())
+    return Segment(start, end, euler, seq)
+
+
+@st.composite
+def _small_velocity(draw: st.DrawFn) -> list[float]:
+    kind = draw(st.sampled_from(["vertical", "horizontal", "any"]))
+    speed = draw(_floats(0.2, 1.0))
+    if kind == "vertical":
+        return [0.0, 0.0, speed]
+    theta = math.radians(draw(_small_angle))
+    if kind == "horizontal":
+        return [speed * math.cos(theta), speed * math.sin(theta), 0.0]
+    phi = math.radians(draw(_floats(5.0, 175.0)))  # never vertical nor horizontal
+    return [
+        speed * math.sin(phi) * math.cos(theta),
+        speed * math.sin(phi) * math.sin(theta),
+        speed * math.cos(phi),
+    ]
+
+
+@st.composite
+def _small_box(draw: st.DrawFn) -> Box:
+    lo = [draw(_small_coord), draw(_small_coord), draw(_small_height)]
+    size = [draw(st.sampled_from([0.0, 0.05, 0.2, 0.4])) for _ in range(3)]
+    hi = [lo[0] + size[0], lo[1] + size[1], min(1.5, lo[2] + size[2])]
+    euler, seq = draw(_small_orientation())
+    return Box(lo, hi, euler, seq)
+
+
+@st.composite
+def problems(
+    draw: st.DrawFn,
+    *,
+    kinds: tuple[str, ...] = ("leg_velocity",),
+    boxes: str = "none",
+    max_legs: int = 3,
+) -> Problem:
+    """A random problem: 1-3 legs, 1-2 segments, constraints of the given kinds.
+
+    ``boxes``: ``"none"``, ``"some"`` (0-1 box besides the segments) or
+    ``"only"`` (one box, no segment); box sides may be zero (flat boxes).
+
+    Degenerate robots are drawn on purpose: platform angles equal to the base
+    angles (parallel directions without rotation), or 90 degrees ahead (made
+    parallel by a -90 degree yaw, up to round-off).  The rectangle keeps
+    |r1| <= 1.6 so that no leg vector vanishes (C is at least 0.6 above the base,
+    tilts are at most 12 degrees).
+    """
+    legs = draw(st.integers(1, max_legs))
+    base = [draw(_small_angle) for _ in range(legs)]
+    robot_kind = draw(st.sampled_from(["random", "same", "quarter"]))
+    if robot_kind == "same":
+        platform = list(base)
+    elif robot_kind == "quarter":
+        platform = [a + 90.0 for a in base]
+    else:
+        platform = [draw(_small_angle) for _ in range(legs)]
+    planes = draw(st.sampled_from(["shared", "per_leg"]))
+    robot = Robot.from_angles(base, platform, planes)
+    R1lo = draw(_floats(-1.0, 1.0))
+    r1lo = draw(_floats(-1.0, 0.8))
+    plane = DesignPlane(
+        (R1lo, R1lo + draw(_floats(0.3, 2.0))), (r1lo, min(1.6, r1lo + draw(_floats(0.3, 2.0))))
+    )
+    segments = (
+        () if boxes == "only" else tuple(draw(st.lists(_small_segment(), min_size=1, max_size=2)))
+    )
+    box_list = {
+        "none": (),
+        "some": tuple(draw(st.lists(_small_box(), max_size=1))),
+        "only": (draw(_small_box()),),
+    }[boxes]
+    constraints: list[LegVelocity | LegLength | JointAngle] = []
+    for kind in kinds:
+        if kind == "leg_velocity":
+            vels = draw(st.lists(_small_velocity(), min_size=1, max_size=2))
+            slowest = min(float(np.linalg.norm(v)) for v in vels)
+            if draw(st.booleans()):
+                bound: float | list[float] = slowest * draw(_floats(0.3, 0.98))
+            else:
+                bound = [slowest * draw(_floats(0.3, 0.98)) for _ in range(legs)]
+            constraints.append(LegVelocity(bound, vels))
+        elif kind == "leg_length":
+            lo = draw(st.one_of(st.none(), _floats(0.6, 1.3)))
+            hi = draw(st.one_of(st.none(), _floats(1.2, 2.5))) if lo is not None else None
+            if lo is None and hi is None:
+                hi = draw(_floats(1.0, 2.5))
+            if lo is not None and hi is not None and hi < lo:
+                lo, hi = hi, lo
+            constraints.append(LegLength(lo, hi))
+        elif kind == "joint_angle":
+            joint = draw(st.sampled_from(["base", "platform"]))
+            axis = draw(st.sampled_from([[0.0, 0.0, 1.0], [0.2, -0.1, 1.0], [1.0, 0.0, 0.3]]))
+            max_deg = draw(st.sampled_from([20.0, 45.0, 90.0, 110.0, 150.0]))
+            constraints.append(JointAngle(joint, axis, max_deg))
+    return Problem(robot, plane, segments=segments, boxes=box_list, constraints=tuple(constraints))
+
+
 # --- judging an answer ------------------------------------------------------------------
 
 
@@ -371,6 +503,7 @@ def problem_toml(problem: Problem, title: str = "") -> str:
             if c.max is not None:
                 lines.append(f"max = {_num(c.max)}")
         else:
+            assert isinstance(c, JointAngle), f"no problem-file writer for {c.kind}"
             lines.append(f'joint = "{c.joint.value}"')
             lines.append(f"axis = {_vec(c.axis)}")
             lines.append(f"max_deg = {_num(c.max_deg)}")

@@ -96,9 +96,9 @@ def pieces(problem: Any) -> list[Piece]:
     return out
 
 
-def unit(v: Sequence[float]) -> Array:
-    v = np.asarray(v, float)
-    return v / np.linalg.norm(v)
+def unit(v: Sequence[float] | Array) -> Array:
+    w = np.asarray(v, float)
+    return np.asarray(w / np.linalg.norm(w))
 
 
 def joint_dirs(problem: Any, leg: int) -> tuple[Array, Array]:
@@ -132,7 +132,7 @@ def piece_point(piece: Piece, where: Any) -> Array:
 
 
 def _norm(X: Array) -> Array:
-    return np.sqrt(np.einsum("...i,...i->...", X, X))
+    return np.asarray(np.sqrt(np.einsum("...i,...i->...", X, X)))
 
 
 def cosine(a: Array) -> tuple[Callable[[Array], Array], Callable[[Array], Array]]:
@@ -207,8 +207,12 @@ def segment_extremes(
     step = lam[1] - lam[0]
     out = []
     for best, where, sign in ((hi, whi, 1.0), (lo, wlo, -1.0)):
+
+        def signed(t: Array, sign: float = sign) -> Array:
+            return sign * f(X0 + t[:, None] * d)
+
         val, t = _golden(
-            lambda t, sign=sign: sign * f(X0 + t[:, None] * d),
+            signed,
             np.clip(where - step, 0.0, 1.0),
             np.clip(where + step, 0.0, 1.0),
         )
@@ -217,10 +221,10 @@ def segment_extremes(
     return out[0], out[1], out[2], out[3]
 
 
-_BOX_SAMPLE_CACHE: dict[bytes, tuple[Array, Array]] = {}
+_BOX_SAMPLE_CACHE: dict[bytes, tuple[Array, NDArray[np.intp]]] = {}
 
 
-def box_samples(lo: Array, hi: Array) -> tuple[Array, Array]:
+def box_samples(lo: Array, hi: Array) -> tuple[Array, NDArray[np.intp]]:
     """Sample points of a box and where each group starts.
 
     Groups: the 12 edges (dense, corners included), the 6 faces (dense grids)
@@ -249,7 +253,7 @@ def box_samples(lo: Array, hi: Array) -> tuple[Array, Array]:
             t[:, j], t[:, o1], t[:, o2] = side, g1, g2
             groups.append(t)
     groups.append(np.stack(np.meshgrid(vgrid, vgrid, vgrid, indexing="ij"), -1).reshape(-1, 3))
-    starts = np.cumsum([0] + [len(g) for g in groups[:-1]])
+    starts = np.cumsum([0] + [len(g) for g in groups[:-1]]).astype(np.intp)
     out = (lo + np.concatenate(groups) * (hi - lo), starts)
     _BOX_SAMPLE_CACHE[key] = out
     return out
@@ -333,7 +337,8 @@ def piece_extremes(
     return hi, whi, lo, wlo
 
 
-def pose_record(piece: Piece, where: Array) -> dict[str, Any]:
+def pose_record(piece: Piece | None, where: Array) -> dict[str, Any]:
+    assert piece is not None, "no worst pose: every leg vector vanished"
     if piece.kind == "segment":
         return {"segment": piece.number, "lambda": float(where[0])}
     return {"box": piece.number, "point": [float(x) for x in where]}
@@ -543,7 +548,7 @@ def check(problem: Any, R1: Any, r1: Any) -> dict[str, Any]:
 
 
 def speed_at(
-    problem: Any, c: Any, leg: int, R1: float, r1: float, record: dict, velocity: int
+    problem: Any, c: Any, leg: int, R1: float, r1: float, record: dict[str, Any], velocity: int
 ) -> float:
     """``|rho_dot|`` of leg ``leg`` (from 1) at a pose record, velocity (from 1)."""
     piece, where = piece_of(problem, record)
@@ -552,14 +557,14 @@ def speed_at(
     return float(abs(AB @ V) / np.linalg.norm(AB))
 
 
-def length_at(problem: Any, leg: int, R1: float, r1: float, record: dict) -> float:
+def length_at(problem: Any, leg: int, R1: float, r1: float, record: dict[str, Any]) -> float:
     piece, where = piece_of(problem, record)
     return float(
         np.linalg.norm(leg_vector(problem, leg - 1, R1, r1, piece, piece_point(piece, where)))
     )
 
 
-def angle_at(problem: Any, c: Any, leg: int, R1: float, r1: float, record: dict) -> float:
+def angle_at(problem: Any, c: Any, leg: int, R1: float, r1: float, record: dict[str, Any]) -> float:
     piece, where = piece_of(problem, record)
     AB = leg_vector(problem, leg - 1, R1, r1, piece, piece_point(piece, where))
     a = _axis(c, piece)

@@ -1,4 +1,4 @@
-"""Properties of the exact engine over wide random problems (tests/strategies.py).
+"""Properties of the exact engine over wide random problems (gough_design.testing.strategies).
 
 For every drawn problem and tolerance:
 
@@ -6,7 +6,7 @@ For every drawn problem and tolerance:
    no zero-area parts or rings and no slivers (a polygon or hole whose area is
    below tolerance * perimeter, where the rectangle is 20 tolerances wide);
 2. at random designs farther than 3 tolerances from its boundary, membership
-   agrees with ``check`` and with the brute-force reference (tests/reference.py);
+   agrees with ``check`` and with the brute-force reference (gough_design.testing.reference);
    designs whose worst ratio is within 1e-6 of its bound are not judged;
 3. its area agrees with a dense grid of the reference's verdict, up to the
    grid cells the boundary cuts;
@@ -14,8 +14,9 @@ For every drawn problem and tolerance:
 
 The judges return lists of disagreements, so that a hunt script can run them
 over many problems; the tests assert the lists are empty.  Cases of known,
-reported defects are pinned below as ``xfail(strict=False)`` examples; the
-properties themselves stay live.
+reported defects are pinned below as strict ``xfail`` examples (a fix makes
+one pass, which fails the run until it moves to ``FIXED``); the properties
+themselves stay live.
 """
 
 from __future__ import annotations
@@ -522,7 +523,7 @@ def test_coarse_region_keeps_the_part_by_the_rectangles_side() -> None:
     assert not problems, report(problems)
 
 
-@pytest.mark.xfail(strict=False, reason="issue 8: known defects, not fixed yet")
+@pytest.mark.xfail(strict=True, reason="a known defect: once fixed it passes, and moves to FIXED")
 @pytest.mark.parametrize("name", sorted(KNOWN) or ["none"])
 def test_known_defect_examples(name: str) -> None:
     if name == "none":

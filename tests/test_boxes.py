@@ -1,4 +1,4 @@
-"""Box workspaces: the whole volume counts, not only its 12 edges (issue 3).
+"""Box workspaces: the whole volume counts, not only its 12 edges.
 
 A box's worst case can lie inside a face: the leg speed reaches |V| where the
 line through A along V crosses the translated box, and the shortest leg is

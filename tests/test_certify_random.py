@@ -531,7 +531,7 @@ def test_paving_centres(problem: Problem, parts: int) -> None:
 
 
 def test_one_rail_example() -> None:
-    """The issue's one-leg sliding case (item 1), through the same checks."""
+    """The one-leg sliding example (test_sliding.ONE_RAIL), through the same checks."""
     from test_sliding import ONE_RAIL
 
     counts = check_paving_centres(ONE_RAIL, 8)

@@ -1,5 +1,5 @@
 """Bad inputs at the edges of floating point, answers that are not errors, and the CLI's
-rough edges (issue 16 items 4 and 7, issue 22's CLI items), through ``main`` in process.
+rough edges, through ``main`` in process.
 
 Each test's truth is written here: closed forms (a chord count, a leg that cannot reach
 the workspace), the contract's rules (one line, exit 2, no file, no warning), or the same
@@ -53,7 +53,7 @@ def assert_refused(
         assert files_in(tmp_path) == before
 
 
-# --- item 4: angles, planes, chords, CSV numbers ---------------------------------------
+# --- angles, planes, chords, CSV numbers ---------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -281,7 +281,7 @@ def test_extreme_values_answer_or_refuse_in_one_line(
         (tmp_path / "r.geojson").unlink(missing_ok=True)
 
 
-# --- item 7: no design is an answer -------------------------------------------------------
+# --- no design is an answer -------------------------------------------------------------
 
 # Legs at most 0.01 long cannot reach a workspace at height 1 (|AB| >= |z| = 1): no design
 # meets constraint 2, whatever the bound of constraint 1.
@@ -340,7 +340,7 @@ def test_tightest_draws_a_progress_bar_on_a_terminal(
     assert "\rtightest [" in err
 
 
-# --- issue 22: standard input, the check table, warnings that agree -------------------------
+# --- standard input, the check table, warnings that agree ---------------------------------
 
 
 def _stdin(monkeypatch: pytest.MonkeyPatch, text: str) -> None:

@@ -1,4 +1,4 @@
-"""dev.py, the one script of the README's quick start (issue 8, item 12)."""
+"""dev.py, the one script of the README's quick start."""
 
 from __future__ import annotations
 

@@ -66,7 +66,7 @@ def circle(centre, r, a0, sweep, n, first: int, second: int, normal=None):  # no
     return pts
 
 
-# --- item 3 of issue 16 ---------------------------------------------------------------
+# --- arcs in every plane, helices, path control, comments, the program end ------------
 
 
 def test_full_circles_with_only_centre_words() -> None:

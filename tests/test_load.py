@@ -399,7 +399,7 @@ BAD_INPUT: list[tuple[str, str, str]] = [
         problem_text(workspace=SEGMENT + "euler_seq = 3\n"),
         "segment[1].euler_seq",
     ),
-    # nesting too deep for the reader (issue 8, item 8)
+    # nesting too deep for the reader
     (
         "toml-deep-arrays",
         problem_text(top="title = " + "[" * 3000 + "]" * 3000 + "\n"),
@@ -410,7 +410,7 @@ BAD_INPUT: list[tuple[str, str, str]] = [
         problem_text(top="title = " + "{a = " * 3000 + "1" + "}" * 3000 + "\n"),
         "nested too deeply",
     ),
-    # numbers at the edge of floating point (issue 8)
+    # numbers at the edge of floating point
     (
         "integer-beyond-float",
         problem_text(constraints=VELOCITY.replace("max = 0.5", "max = 1" + "0" * 400)),
@@ -622,7 +622,7 @@ def test_constraints_count_from_one_in_keys(tmp_path: Path) -> None:
     assert info.value.key == "constraint[3].min"
 
 
-# --- directions of any magnitude (issue 8, item 5) ---------------------------------------
+# --- directions of any magnitude ---------------------------------------------------------
 
 ONE_LEG = _robot(base_dirs="[[{u}, 0, {u}]]", platform_dirs="[[{v}, {v}, 0]]")
 
@@ -659,7 +659,7 @@ def test_huge_rail_and_axis_directions_normalise() -> None:
     assert np.allclose(angle.axis, [0.0, h, h], rtol=0, atol=1e-15)
 
 
-# --- the API checks types as files do (issue 8, item 10) -----------------------------------
+# --- the API checks types as files do -----------------------------------------------------
 
 
 def _api_cases() -> list[pytest.ParameterSet]:

@@ -324,7 +324,7 @@ def test_failed_rendering_keeps_old_file(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
 
 
-# --- what -o may point at (issue 8, "Writing outputs") --------------------------------------
+# --- what -o may point at --------------------------------------------------------------------
 
 
 def test_symlink_target_is_written_and_link_kept(tmp_path: Path) -> None:

@@ -429,9 +429,9 @@ def test_a_long_path_reports_its_progress() -> None:
 def test_a_long_path_whose_one_binding_move_the_first_sample_skips() -> None:
     """More than 1,024 moves: the first pass tests a sample; the one fast move lies between.
 
-    The audit's case: a single fast plunge among slow moves, path velocity
-    only.  A pass that proved nothing of the unsampled moves must not end
-    the loop with the whole rectangle.
+    A single fast plunge among slow moves, path velocity only.  A pass that
+    proved nothing of the unsampled moves must not end the loop with the whole
+    rectangle.
     """
     n = 1025  # the first pass samples every second move; move 513 is not among them
     pts, euler = smooth_walk(n, seed=11)

@@ -147,7 +147,7 @@ def test_tightest_demo_and_cli(capsys: pytest.CaptureFixture[str], tmp_path) -> 
 
 
 def test_others_empty_is_an_answer_not_an_error() -> None:
-    """No design whatever the bound (issue 16, item 7): bound and design None, a reason.
+    """No design whatever the bound: bound and design None, a reason.
 
     Legs of at most 0.01 cannot reach a workspace at height 1 (the truth, by hand).
     """
@@ -195,8 +195,8 @@ SIX = Robot.from_angles([-15, 15, 105, 135, 225, 255], [-45, 45, 75, 165, 195, 2
 
 
 def _six_on_the_axes(R1=(0.0, 1.5), r1=(0.0, 1.2)) -> Problem:
-    """Issue 16 item 6: the leg-length maximum is smallest at R1 = r1 = 0 (all joints at one
-    point, a singular robot)."""
+    """The leg-length maximum is smallest at R1 = r1 = 0 (all joints at one point, a
+    singular robot)."""
     return Problem(
         SIX,
         DesignPlane(R1, r1),

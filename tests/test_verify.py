@@ -302,7 +302,7 @@ def test_documented_examples(name: str) -> None:
     assert paving.area(None, "inner") > 0 and paving.area(None, "outer") > 0
 
 
-# --- issue 8: unbounded enclosures, one verdict per bound, the derived ratio's width ------
+# --- unbounded enclosures, one verdict per bound, the derived ratio's width --------------
 
 
 def _strict_json(text: str) -> dict:

@@ -188,16 +188,16 @@ FAST_TABLES = 120_000
 def read_toml(text: str) -> dict[str, Any]:
     """A TOML document as Python values: tomllib's answer, read faster when the file is long.
 
-    tomllib, written in Python, takes about 7 s on a file of 10^5
-    ``[[segment]]`` tables (20 MB); rtoml, a TOML 1.0 reader in Rust, takes
-    1.4 s and gives the same values (tested).  So a file over
+    tomllib is written in Python; rtoml, a TOML 1.0 reader in Rust, reads
+    long files several times faster and gives the same values (tested;
+    ``bench/bench_load.py`` measures both).  So a file over
     :data:`FAST_TOML` characters is read with rtoml, and anything rtoml
     refuses is read again with tomllib, so that every error (and every
     verdict on an edge of the format: huge integers, deep nesting) is
     tomllib's.  A byte-order mark, which rtoml skips and tomllib refuses,
-    goes to tomllib directly.  rtoml's speed costs memory (577 MB at its
-    peak for 10^5 tables, tomllib 139 MB), so a file of more than
-    :data:`FAST_TABLES` tables is left to tomllib: memory stays bounded.
+    goes to tomllib directly.  rtoml's speed costs memory (about four times
+    tomllib's per table), so a file of more than :data:`FAST_TABLES` tables
+    is left to tomllib: memory stays bounded.
     """
     if len(text) > FAST_TOML and not text.startswith("\ufeff") and text.count("[[") <= FAST_TABLES:
         try:

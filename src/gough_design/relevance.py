@@ -87,13 +87,12 @@ SMALL = 40
 _ROOT = 8
 _DEPTH = 7
 
-#: From the second pass on, cells start at this level of the quadtree: on
-#: the region of the first pass a random walk's pieces are proved on 0.4 %
-#: of the root cells, 10-45 % at level 1, 70-80 % at 2.  Measured (pairs):
-#: fewer at level 1 than at 0 on a 1500- and a 10^4-segment walk and a
-#: 10^4-move job (-12 %, -20 %, -12 %), more on the pocket program (+23 %,
-#: its groups prove well at level 0); learning the level as a pass goes
-#: doubled the job's pairs (the first pieces do not tell about the rest).
+#: From the second pass on, cells start at this level of the quadtree: a
+#: root cell is rarely small enough to prove a piece on the first pass's
+#: region, so starting one level down saves the (piece, cell) pairs spent on
+#: root cells that only split.  The level is fixed, not learned as a pass
+#: goes: the first pieces of a pass do not tell about the rest.  The pairs
+#: per start level are in CHANGELOG.md (bench/bench_paths.py's problems).
 _START = 1
 
 #: The worst violating piece of each test is picked in each cell of a

@@ -287,8 +287,8 @@ def write_slice(directory: Path, record: Mapping[str, Any]) -> None:
     """Write a slice record to its file: a temporary file renamed over it, not fsync'ed.
 
     The rename keeps the file whole or absent if this process dies; an
-    fsync per slice (11 ms on a busy disk, 15 % of a demo sweep's time) is
-    left out, since a slice that a power cut empties is found empty by
+    fsync per slice (a sizeable share of a small sweep's time on a busy
+    disk) is left out, since a slice that a power cut empties is found empty by
     :func:`missing` and computed again on ``--resume``.  The answers built
     from the slices are written with fsync (:func:`assemble`).
     """

@@ -24,6 +24,13 @@ from gough_design.evaluate import check
 from gough_design.region import correct_region
 from gough_design.trajectory import read_csv, read_gcode
 
+#: Many G-code snippets here leave out G20/G21 (units are not what they test); the
+#: reader then says it read millimetres, a GcodeWarning, which test_gcode.py tests.
+pytestmark = pytest.mark.filterwarnings(
+    r"ignore:.*no G20/G21 before the first move; read in millimetres:"
+    "gough_design.gcode.GcodeWarning"
+)
+
 # --- G-code, by hand ------------------------------------------------------------
 
 

@@ -222,6 +222,8 @@ def segment_extremes(
 
 
 _BOX_SAMPLE_CACHE: dict[bytes, tuple[Array, NDArray[np.intp]]] = {}
+#: Boxes whose samples are kept (about 0.3 MB each; the oldest goes first).
+_BOX_SAMPLE_KEEP = 64
 
 
 def box_samples(lo: Array, hi: Array) -> tuple[Array, NDArray[np.intp]]:
@@ -255,6 +257,8 @@ def box_samples(lo: Array, hi: Array) -> tuple[Array, NDArray[np.intp]]:
     groups.append(np.stack(np.meshgrid(vgrid, vgrid, vgrid, indexing="ij"), -1).reshape(-1, 3))
     starts = np.cumsum([0] + [len(g) for g in groups[:-1]]).astype(np.intp)
     out = (lo + np.concatenate(groups) * (hi - lo), starts)
+    if len(_BOX_SAMPLE_CACHE) >= _BOX_SAMPLE_KEEP:
+        del _BOX_SAMPLE_CACHE[next(iter(_BOX_SAMPLE_CACHE))]
     _BOX_SAMPLE_CACHE[key] = out
     return out
 

@@ -38,6 +38,8 @@ def _axis(c: JointAngle, lp: LegPose) -> Array:
 
 
 def _level(c: JointAngle) -> float:
+    # The carriers' c in c^2 |X|^2 = (X.a)^2, the same conic for g = c and g = -c: so
+    # |cos max_deg|.  The verdicts (feasible, report) compare the signed g, as the contract.
     return 0.0 if c.max_deg == 90 else abs(math.cos(math.radians(c.max_deg)))
 
 

@@ -13,7 +13,7 @@ import shapely
 from matplotlib.figure import Figure
 from shapely.geometry import shape
 
-# tests/ is on sys.path (conftest.py, and pytest itself: no __init__.py); the small
+# tests/ is on sys.path (pytest puts it there: it has no __init__.py); the small
 # problems and the bad-input table live in test_load.
 from test_load import ROBOT, problem_text
 
@@ -324,7 +324,7 @@ def test_failed_rendering_keeps_old_file(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
 
 
-# --- what -o may point at (issue 8, "Writing outputs") --------------------------------------
+# --- what -o may point at --------------------------------------------------------------------
 
 
 def test_symlink_target_is_written_and_link_kept(tmp_path: Path) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import fixtures
 import numpy as np
@@ -969,3 +970,132 @@ def test_pruned_features_equal_every_row_on_random_problems(
         full = wc.lengths(X, Y)
         np.testing.assert_array_equal(lo, full[0])
         np.testing.assert_array_equal(hi, full[1])
+
+
+# --- choose on a path that turns (issue 18) -------------------------------------------
+
+
+def _dense_speed_ratio(
+    problem: Problem, c: LegVelocity, R1: np.ndarray, r1: np.ndarray, *, turn: bool = True
+) -> np.ndarray:
+    """Per shared design, the worst |leg speed| / bound over the segments, sampled densely
+    (401 poses a segment), from the contract's formula rho_dot = n . (v + omega x CB),
+    CB = Rot r1 v_i: the constraint's velocities and twists everywhere, and under
+    along_path each segment's own twist on that segment.  ``turn=False`` drops every
+    omega (what a closed form without omega x CB would see)."""
+    u, w = np.asarray(problem.robot.base_dirs), np.asarray(problem.robot.platform_dirs)
+    lam = np.linspace(0.0, 1.0, 401)
+    twists = [np.concatenate([v, np.zeros(3)]) for v in c.velocities] + list(c.twists)
+    worst = np.zeros(len(R1))
+    for s in problem.segments:
+        d = s.end - s.start
+        C = s.start[None] + lam[:, None] * d[None]
+        here = list(twists)
+        if c.along_path and s.speed is not None:
+            v = s.velocity if s.velocity is not None else s.speed * d / np.linalg.norm(d)
+            om = s.omega_deg_s if s.omega_deg_s is not None else np.zeros(3)
+            here.append(np.concatenate([v, om]))
+        for i in range(len(u)):
+            CB = r1[:, None] * (s.rotation @ w[i])[None, :]
+            X = C[None] + CB[:, None, :] - R1[:, None, None] * u[i][None, None, :]
+            n = X / np.linalg.norm(X, axis=2, keepdims=True)
+            for tw in here:
+                omega = np.radians(tw[3:]) if turn else np.zeros(3)
+                VB = tw[None, :3] + np.cross(omega[None, :], CB)
+                speed = np.abs(np.einsum("nlk,nk->nl", n, VB)).max(axis=1)
+                worst = np.maximum(worst, speed / c.bound(i))
+    return worst
+
+
+TURNING_SEGMENTS = """
+[[segment]]
+from = [-0.1, 0.0, 1.1]
+to = [0.1, 0.05, 1.15]
+euler_deg = [0, 0, 5]
+speed = 0.05
+omega_deg_s = [0, 0, 25]
+
+[[segment]]
+from = [0.1, 0.05, 1.15]
+to = [0.1, -0.1, 1.05]
+euler_deg = [3, -2, 10]
+speed = 0.04
+omega_deg_s = [10, -5, 0]
+
+[[constraint]]
+kind = "leg_velocity"
+max = 0.06
+along_path = true
+twists = [{v = [0.0, 0.0, 0.02], omega_deg_s = [0, 0, 15]}]
+
+[[constraint]]
+kind = "leg_length"
+min = 0.8
+max = 1.8
+"""
+
+
+@pytest.mark.slow
+def test_choose_on_a_turning_cue_against_dense_twists() -> None:
+    """choose takes the cue's path twists: every node's leg-speed ratio is the exact worst
+    of n . (v + omega x CB) (dense sampling below it, within 1e-4 of it), not the ratio
+    without omega x CB; and the chosen design checks feasible."""
+    from gough_design.load import load_problem
+
+    problem = load_problem(Path(__file__).parent.parent / "docs" / "examples" / "cue.toml")
+    assert problem.rotation_rate is not None
+    c = choose(problem, nodes=150)
+    R1, r1 = c.R1[:, 0], c.r1[:, 0]
+    speed = problem.constraints[0]
+    assert isinstance(speed, LegVelocity)
+    got = c.columns["ratio_1_leg_velocity"]
+    dense = _dense_speed_ratio(problem, speed, R1, r1)
+    assert np.all(dense <= got * (1 + 1e-9))
+    np.testing.assert_allclose(got, dense, rtol=1e-4)
+    assert np.all(got <= 1 + 1e-9)  # every node lies in the correct region
+    still = _dense_speed_ratio(problem, speed, R1, r1, turn=False)
+    assert np.max(np.abs(got - still) / got) > 1e-2  # the twists change the feature
+    assert c.check["feasible"]
+
+
+@pytest.mark.slow
+def test_choose_cli_on_turning_segments_writes_the_twists_features(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Segments with omega_deg_s and a constraint's own rotating twist, through the CLI:
+    nodes.csv's ratio against dense sampling, best.json's design and report.html."""
+    from gough_design.load import load_problem
+
+    head = DEMO_TOML.split("[[segment]]")[0]
+    path = tmp_path / "turning.toml"
+    path.write_text(head + TURNING_SEGMENTS)
+    problem = load_problem(path)
+    assert problem.rotation_rate is not None
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "120"]) == 0, (
+        capsys.readouterr().err
+    )
+    assert {"nodes.csv", "best.json", "report.html"} <= {f.name for f in out.iterdir()}
+    lines = (out / "nodes.csv").read_text().splitlines()
+    names = lines[0].split(",")
+    numeric = [k for k, n in enumerate(names) if not n.endswith("_pose")]
+    rows = np.array([[float(line.split(",")[k]) for k in numeric] for line in lines[1:]])
+    col = {names[k]: rows[:, j] for j, k in enumerate(numeric)}
+    speed = problem.constraints[0]
+    assert isinstance(speed, LegVelocity)
+    dense = _dense_speed_ratio(problem, speed, col["R1"], col["r1"])
+    got = col["ratio_1_leg_velocity"]
+    assert np.all(dense <= got * (1 + 1e-9))
+    np.testing.assert_allclose(got, dense, rtol=1e-4)
+    still = _dense_speed_ratio(problem, speed, col["R1"], col["r1"], turn=False)
+    assert np.max(np.abs(got - still) / got) > 1e-2
+    best = json.loads((out / "best.json").read_text())
+    assert best["check"]["feasible"]
+    k = best["node"] - 1
+    assert best["design"]["R1"] == pytest.approx(col["R1"][k], rel=1e-9)  # csv: 10 digits
+    assert best["design"]["r1"] == pytest.approx(col["r1"][k], rel=1e-9)
+    assert best["features"]["ratio_1_leg_velocity"] == pytest.approx(got[k], rel=1e-9)
+    # check's own record at the chosen design is the node's feature
+    assert best["check"]["constraints"][0]["max_ratio"] == pytest.approx(got[k], rel=1e-9)
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") >= 4 and "omega_deg_s" in page

@@ -24,7 +24,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
-from test_cli import assert_one_line_error, files_in, run
+from test_cli import assert_one_line_error, run
 
 from gough_design import Problem, load_problem, parse_problem
 from gough_design.certify.pave import pave
@@ -474,16 +474,16 @@ def test_cue_example_runs_through_check_and_verify(
     assert proved["lower"] <= speed * (1 + 1e-12) and speed <= proved["upper"] * (1 + 1e-12)
 
 
-def test_choose_refuses_rotation_rates(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """choose's node features have no omega x CB term: it refuses rather than ignore it."""
+def test_choose_takes_rotation_rates(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """choose takes a CSV cue's path twists (its features: tests/test_choose.py's dense
+    sampling of n . (v + omega x CB)); it writes its files and exits 0."""
     t, xyz, rpy = cue_rows(10, 8)
-    path = write_problem(tmp_path, csv_text(t, xyz, rpy))
-    before = files_in(tmp_path)
-    status, out, err = run(capsys, "choose", path, "-o", tmp_path / "chosen")
-    assert status == 2
-    assert out == ""
-    assert_one_line_error(err, "constraint[1].along_path", "cue.csv:3", "verify")
-    assert files_in(tmp_path) == before
+    fast = SPEED.replace("max = 0.3", "max = 2.0")  # a bound the cue's twists leave room in
+    path = write_problem(tmp_path, csv_text(t, xyz, rpy), "origin = [0, 0, 1.2]", fast)
+    status, out, err = run(capsys, "choose", path, "-o", tmp_path / "chosen", "--nodes", "60")
+    assert status == 0, err
+    written = {f.name for f in (tmp_path / "chosen").iterdir()}
+    assert {"nodes.csv", "best.json", "report.html"} <= written
 
 
 def _cue_verdict(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> np.ndarray:

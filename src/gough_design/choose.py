@@ -46,7 +46,7 @@ from shapely.geometry.base import BaseGeometry
 
 from .answers import ChooseAnswer
 from .choose_settings import ChooseSettings
-from .constraints import Constraint, LegLength, LegVelocity
+from .constraints import Constraint, LegLength
 from .errors import ProblemError
 from .evaluate import check
 from .features import (
@@ -59,7 +59,7 @@ from .features import (
 )
 from .problem import Problem
 from .pruned import pruned_lengths, pruned_ratios
-from .region import correct_region, require_exact, require_no_rotation_rates
+from .region import correct_region, require_exact
 from .singular import RANK_RATIO, singular_at_poses, structurally_singular
 
 __all__ = [
@@ -210,9 +210,13 @@ class Choice:
         ]  # type: ignore[return-value]
 
 
-def _rotating(c: Constraint) -> bool:
-    """A leg_velocity with a rotating twist: not in :class:`~.features.WorstCase`'s closed forms."""
-    return isinstance(c, LegVelocity) and len(c.rotating_twists) > 0
+def _rotating(c: Constraint, problem: Problem) -> bool:
+    """A constraint checking a rotation rate (a twist that turns, a path that turns).
+
+    :class:`~.features.WorstCase`'s closed forms have no ``omega x CB`` term;
+    :func:`~.features.worst_ratios` takes such a constraint's exact slack.
+    """
+    return c.rotation_rate(problem) is not None
 
 
 def _drawn_regions(
@@ -392,7 +396,6 @@ def choose(
     (True, True)
     """
     require_exact(problem, drawing=False)
-    require_no_rotation_rates(problem)  # the nodes' pointwise checks would not see them
     default = objective is None
     if objective is None:
         objective = DEFAULT_OBJECTIVE
@@ -437,7 +440,7 @@ def choose(
         columns["stroke"] = np.asarray(np.max(hi - lo, axis=1), dtype=float)
         say(0.12, "exact features")
         for k, c in enumerate(problem.constraints, start=1):
-            if isinstance(c, FAST_KINDS) and not _rotating(c):
+            if isinstance(c, FAST_KINDS) and not _rotating(c, problem):
                 ratio = pruned_ratios(WorstCase(c, problem), x, y)
             else:
                 ratio = worst_ratios(c, problem, R1, r1)

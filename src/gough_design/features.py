@@ -288,9 +288,20 @@ def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array)
     """
     R1 = np.asarray(R1, float)
     r1 = np.asarray(r1, float)
-    rotating = isinstance(constraint, LegVelocity) and len(constraint.rotating_twists) > 0
+    # A twist that turns (the constraint's own, or the path's under along_path) adds
+    # omega x CB, which WorstCase's closed forms lack.
+    rotating = constraint.rotation_rate(problem) is not None
     if isinstance(constraint, FAST_KINDS) and not rotating:
         return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
+    if isinstance(constraint, LegVelocity):
+        # The exact slack (largest |n . (v + omega x CB)| minus the bound), every
+        # design at once: the closed forms of check's own record.
+        ratio = np.full(len(R1), -np.inf)
+        for leg in range(problem.robot.legs):
+            bound = constraint.bound(leg)
+            slack = constraint.slack(problem, leg, R1[:, leg], r1[:, leg])
+            ratio = np.maximum(ratio, (slack + bound) / bound)
+        return ratio
     vectorised = getattr(constraint, "ratios", None)
     if callable(vectorised):
         # A kind's own numpy pass over every design (leg_stroke): (N, legs).

@@ -14,7 +14,11 @@ same with a leg_stroke constraint, the node count asked and got, an empty
 region on the same path (a feed ten times higher), and the exact features
 (stroke and every ratio) pruned against every move at every node (the
 unpruned path, :class:`WorstCase` over all rows) in the same process, with
-their ratio; and the sampled conditioning per node and pose.
+their ratio.  On MOVES / 4 moves (on MOVES too with ``--full``: some 200 s of
+CPU) ``choose`` is also run with the conditioning of every node over every
+pose (the code before :class:`~gough_design.features.LazyConditioning`), with
+the CPU ratio, whether the chosen node and the exact values agree, and how far
+below the full values the lower bounds are.
 
 Each is run once to warm caches, then timed as the median of a few runs.
 ``choose`` is timed as the computation (region, 2000 nodes, every feature,
@@ -172,6 +176,10 @@ def walk(moves: int) -> None:
     except ProblemError as exc:
         assert "empty" in exc.message
     print(f"  choose on an empty region (feed x100): {time.perf_counter() - wall:.1f} s wall")
+    import importlib
+
+    choose_module = importlib.import_module("gough_design.choose")
+    lazy_pairs = choose_module.FULL_PAIRS
     for size in sorted({max(moves // 4, 1), moves}):
         for label, problem in (
             ("choose", walk_problem(size)),
@@ -180,11 +188,32 @@ def walk(moves: int) -> None:
             cpu, wall = time.process_time(), time.perf_counter()
             c = choose(problem, 2000)
             cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+            exact = c.conditioning_exact
+            how = "every node exact" if exact is None else f"{int(exact.sum())} nodes exact"
             print(
                 f"  {label}, {size} moves: {len(c.R1)} nodes, {wall:.1f} s wall, {cpu:.1f} s CPU"
-                f" (load average {os.getloadavg()[0]:.1f})",
+                f" (conditioning: {how}; load average {os.getloadavg()[0]:.1f})",
                 flush=True,
             )
+            if label == "choose" and (size < moves or "--full" in sys.argv) and exact is not None:
+                # The old code: the conditioning of every node over every pose.
+                choose_module.FULL_PAIRS = 10**18
+                try:
+                    cpu_f, wall_f = time.process_time(), time.perf_counter()
+                    f = choose(problem, 2000)
+                    cpu_f, wall_f = time.process_time() - cpu_f, time.perf_counter() - wall_f
+                finally:
+                    choose_module.FULL_PAIRS = lazy_pairs
+                low, full = c.columns["conditioning"], f.columns["conditioning"]
+                same = c.best == f.best and bool(np.array_equal(low[exact], full[exact]))
+                below = bool(np.all(low <= full))
+                gap = float(np.max(1 - low / full))
+                print(
+                    f"    every node over every pose: {wall_f:.1f} s wall, {cpu_f:.1f} s CPU "
+                    f"(x{cpu_f / cpu:.1f} CPU); same node and exact values: {same}; lower "
+                    f"bounds below the full values: {below}, largest relative gap {gap:.2e}",
+                    flush=True,
+                )
     print(f"load average {os.getloadavg()[0]:.1f}")
 
 

@@ -1099,3 +1099,120 @@ def test_choose_cli_on_turning_segments_writes_the_twists_features(
     assert best["check"]["constraints"][0]["max_ratio"] == pytest.approx(got[k], rel=1e-9)
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") >= 4 and "omega_deg_s" in page
+
+
+# --- the conditioning on long paths: lower bounds, exact where the choice depends on it ---
+
+
+def _walk(moves: int, seed: int) -> Problem:
+    from test_relevance import smooth_walk
+
+    pts, euler = smooth_walk(moves, seed=seed, step=0.04)
+    segments = tuple(Segment(pts[k], pts[k + 1], 4 * euler[k]) for k in range(moves))
+    return dataclasses.replace(
+        demo_problem(),
+        segments=segments,
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+    )
+
+
+def _brute_conditioning(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> np.ndarray:
+    """(nodes, poses): the condition number of J with rows (n_i, CB_i x n_i / |r1|) at 11
+    equally spaced poses a segment (ends included), by numpy SVD; inf where s6 <= 1e-12 s1."""
+    t = np.linspace(0.0, 1.0, 11)
+    P = np.concatenate([s.start + t[:, None] * (s.end - s.start) for s in problem.segments])
+    Rot = np.concatenate([np.broadcast_to(s.rotation, (11, 3, 3)) for s in problem.segments])
+    u, v = problem.robot.base_dirs, problem.robot.platform_dirs
+    out = []
+    for x, y in zip(R1, r1, strict=True):
+        CB = y * np.einsum("mij,lj->mli", Rot, v)  # (poses, legs, 3)
+        AB = P[:, None, :] + CB - x * u[None]
+        n = AB / np.linalg.norm(AB, axis=2, keepdims=True)
+        J = np.concatenate([n, np.cross(CB, n) / abs(y)], axis=2)
+        S = np.linalg.svd(J, compute_uv=False)
+        out.append(np.where(S[:, -1] > 1e-12 * S[:, 0], S[:, 0] / S[:, -1], np.inf))
+    return np.array(out)
+
+
+def _pose_condition(problem: Problem, R1: float, r1: float, pose: dict) -> float:
+    s = problem.segments[pose["segment"] - 1]
+    J = _jacobian(problem.robot, R1, r1, s.start + pose["lambda"] * (s.end - s.start), s.rotation)
+    J[:, 3:] /= abs(r1)
+    S = np.linalg.svd(J, compute_uv=False)
+    return float(S[0] / S[-1])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("probes", ["default", "poor"])
+def test_long_path_conditioning_lower_bounds_and_exact_choice(
+    monkeypatch: pytest.MonkeyPatch, probes: str
+) -> None:
+    """Above FULL_PAIRS node-pose pairs, choose's conditioning is a lower bound at most nodes
+    and exact where the choice depends on it: against a numpy SVD at every node and pose
+    written here, every value is at most the node's worst and is the condition number at
+    its reported pose; exact nodes equal the worst; the chosen node is the smallest worst
+    among the eligible nodes (the same node as the full computation), and nodes.csv says
+    which values are exact.  "poor": one scout and the first pose the only probe, none
+    added as nodes become exact: the bounds stay loose and the search for the chosen
+    node takes rounds."""
+    import importlib
+
+    from gough_design.features import LazyConditioning
+
+    choose_module = importlib.import_module(
+        "gough_design.choose"
+    )  # the package's choose: a function
+
+    p = _walk(30, seed=5)
+    full = choose(p, nodes=300)
+    assert full.conditioning_exact is None  # 300 x 330 pairs: below FULL_PAIRS
+    full_stroke = choose(p, nodes=300, objective="stroke")
+    monkeypatch.setattr(choose_module, "FULL_PAIRS", 0)
+    if probes == "poor":
+
+        class Poor(LazyConditioning):
+            """One scout, the first pose the only probe, and no probes added later."""
+
+            def __init__(self, *args: object, **kwargs: object) -> None:
+                super().__init__(*args, scouts=1, top=0, spread=1, **kwargs)  # type: ignore[arg-type]
+                self.frozen = True
+
+            def add_probes(self, poses: np.ndarray) -> None:
+                if not getattr(self, "frozen", False):
+                    super().add_probes(poses)
+
+        monkeypatch.setattr(choose_module, "LazyConditioning", Poor)
+    c = choose(p, nodes=300)
+    exact = c.conditioning_exact
+    assert exact is not None and exact[c.best]
+    R1, r1 = c.R1[:, 0], c.r1[:, 0]
+    brute = _brute_conditioning(p, R1, r1).max(axis=1)
+    got = c.columns["conditioning"]
+    assert np.all(got <= brute * (1 + 1e-12))
+    np.testing.assert_allclose(got[exact], brute[exact], rtol=1e-12)
+    for k in np.flatnonzero(np.isfinite(got))[::7]:
+        at = _pose_condition(p, R1[k], r1[k], c.poses["conditioning"][k])
+        assert at == pytest.approx(got[k], rel=1e-12)
+    if probes == "poor":
+        assert np.any(got < brute * (1 - 1e-6))  # the bounds are bounds, not the values
+        assert exact.sum() > 1 + 8  # the search took more than one round of nodes
+    # the choice: the smallest exact worst over the eligible nodes (computed from brute)
+    regular = np.isfinite(brute) & (brute < 1e8) & ~full.singular
+    floor = c.floor["share"] * c.columns["margin"][regular].max()
+    eligible = regular & (c.columns["margin"] >= floor)
+    assert np.array_equal(eligible, full.eligible)
+    assert brute[c.best] <= brute[eligible].min() * (1 + 1e-12)
+    assert c.best == full.best
+    np.testing.assert_allclose(full.columns["conditioning"], brute, rtol=1e-12)
+    from gough_design.choose import nodes_table
+
+    head, rows = nodes_table(c)
+    col = head.index("conditioning_exact")
+    assert [row[col] for row in rows] == exact.astype(int).tolist()
+    assert "lower bound" in c.sampling
+    if probes == "default":
+        # An objective without the conditioning: the chosen node still proved regular.
+        s = choose(p, nodes=300, objective="stroke")
+        assert s.conditioning_exact is not None and s.conditioning_exact[s.best]
+        assert brute[s.best] < 1e8
+        assert s.best == full_stroke.best

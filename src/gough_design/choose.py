@@ -27,7 +27,11 @@ Features at every node (columns of ``nodes.csv``):
     The largest ``|R1|`` and ``|r1|``: the robot's size.
 ``conditioning``, ``accuracy``, ``force``
     Sampled worst cases (:mod:`.features`), each with the pose where it
-    occurs in a ``*_pose`` column.
+    occurs in a ``*_pose`` column.  On a long path (more than
+    :data:`~.features.FULL_PAIRS` node-pose pairs, the conditioning alone)
+    the conditioning is exact where the choice depends on it and a lower
+    bound elsewhere (:class:`~.features.LazyConditioning`; column
+    ``conditioning_exact``).
 """
 
 from __future__ import annotations
@@ -47,12 +51,17 @@ from shapely.geometry.base import BaseGeometry
 from .answers import ChooseAnswer
 from .choose_settings import ChooseSettings
 from .constraints import Constraint, LegLength
+from .constraints.leg_stroke import LegStroke
 from .errors import ProblemError
 from .evaluate import check
 from .features import (
     FAST_KINDS,
+    FULL_PAIRS,
+    LazyConditioning,
     WorstCase,
+    distinct_poses,
     per_leg_columns,
+    sample_poses,
     sampled_features,
     stroke,
     worst_ratios,
@@ -195,6 +204,9 @@ class Choice:
     singular: NDArray[np.bool_] = dataclasses.field(default_factory=lambda: np.zeros(0, bool))
     #: what the user must know about the choice (the objective's fallback), in words
     warnings: list[str] = dataclasses.field(default_factory=list)
+    #: on a long path (:class:`~.features.LazyConditioning`), the nodes whose conditioning
+    #: is over every sampled pose (elsewhere a lower bound); ``None``: every node's is
+    conditioning_exact: NDArray[np.bool_] | None = None
 
     @property
     def shared(self) -> bool:
@@ -237,22 +249,36 @@ def _nodes(
     n: int,
     pointwise: Sequence[Constraint],
     leg: int | None,
-) -> tuple[Array, Array]:
+    lengths: Callable[[Array, Array], tuple[Array, Array]] | None = None,
+) -> tuple[Array, Array, tuple[Array, Array] | None]:
     """About ``n`` nodes inside ``region`` where every pointwise-only kind holds, and margins.
 
     The margin is the distance to the region's boundary; with pointwise-only
     kinds (no exact curve), also to the nearest grid node where one fails: an
     upper bound of the distance to their boundary, within about one grid step.
     ``leg``: the leg of a per-leg plane (``None``: the shared plane, every leg).
+    ``lengths``: on a shared plane, every node's shortest and longest leg
+    lengths (N, legs) (:func:`~.pruned.pruned_lengths`, exact): a leg_stroke's
+    verdict ``longest - shortest <= max`` from them, the kind's own closed
+    forms without a pass over every move at every node; returned for the
+    nodes kept (else ``None``).
     """
     want = n
     pts = design_nodes(region, want)
     ok = np.ones(len(pts), bool)
+    span: tuple[Array, Array] | None = None
     for _ in range(3):
         if not pointwise:
             break
         ok = np.ones(len(pts), bool)
+        span = None
         for c in pointwise:
+            if isinstance(c, LegStroke) and leg is None and lengths is not None:
+                if span is None:
+                    span = lengths(pts[:, 0], pts[:, 1])
+                bounds = np.array([c.bound(k) for k in range(problem.robot.legs)])
+                ok &= np.all(span[1] - span[0] <= bounds[None], axis=1)
+                continue
             for k in range(problem.robot.legs) if leg is None else [leg]:
                 ok &= c.feasible(problem, k, pts[:, 0], pts[:, 1])
         if ok.sum() >= 0.8 * n or not ok.any():
@@ -267,7 +293,8 @@ def _nodes(
 
         near, _ = cKDTree(pts[~ok]).query(pts[ok])
         margin = np.minimum(margin, near)
-    return pts[ok], np.asarray(margin, float)
+    kept = None if span is None else (span[0][ok], span[1][ok])
+    return pts[ok], np.asarray(margin, float), kept
 
 
 def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None) -> Array:
@@ -348,6 +375,45 @@ def _scaled(values: Array, sense: Sense) -> Array:
     return np.where(finite, out, np.inf)
 
 
+#: Nodes made exact together while the lazy conditioning looks for the chosen one.
+_LAZY_BATCH = 8
+
+
+def _lazy_objective(objective: Objective) -> bool:
+    """Whether lower bounds of the conditioning, made exact on demand, give the objective's
+    exact choice: it does not look at the conditioning, or minimises it alone."""
+    if "conditioning" not in objective.features:
+        return True
+    return objective.kind == "single" and objective.senses[0] is Sense.MIN
+
+
+def _pick(
+    objective: Objective, columns: Mapping[str, Array], eligible: NDArray[np.bool_]
+) -> tuple[int, NDArray[np.intp] | None]:
+    """The objective's node among the eligible ones, and the Pareto front if any."""
+    if objective.kind == "pareto":
+        a = _scaled(columns[objective.features[0]], objective.senses[0])
+        b = _scaled(columns[objective.features[1]], objective.senses[1])
+        idx = np.flatnonzero(eligible)
+        front = idx[pareto_front(a[idx], b[idx])]
+        return int(front[np.argmin(np.hypot(a[front], b[front]))]), front
+    score = np.zeros(len(eligible))
+    for f, w, s in zip(objective.features, objective.weights, objective.senses, strict=True):
+        score = score + w * (
+            _scaled(columns[f], s)
+            if objective.kind == "weighted"
+            else (-columns[f] if s is Sense.MAX else columns[f])
+        )
+    score = np.where(np.isnan(score) | ~eligible, np.inf, score)
+    if not np.isfinite(score).any():
+        raise ProblemError(
+            "--objective",
+            f"{objective.describe()}: infinite at every node above the margin floor (a "
+            "singular robot, or fewer than six legs); choose another feature",
+        )
+    return int(np.argmin(score)), None
+
+
 def choose(
     problem: Problem,
     nodes: int = 2000,
@@ -416,8 +482,17 @@ def choose(
     legs = problem.robot.legs
     if any(g.is_empty for g in regions.values()):
         raise ProblemError("constraint", _EMPTY)
+    span: tuple[Array, Array] | None = None
     if list(regions) == [None]:
-        pts, margin = _nodes(problem, regions[None], nodes, pointwise, None)
+        lengths_case = WorstCase(LegLength(max=1.0), problem)
+        pts, margin, span = _nodes(
+            problem,
+            regions[None],
+            nodes,
+            pointwise,
+            None,
+            lambda x, y: pruned_lengths(lengths_case, x, y),
+        )
         R1, r1 = per_leg_columns(problem, pts[:, 0], pts[:, 1])
     else:
         rng = np.random.default_rng(0)
@@ -426,7 +501,7 @@ def choose(
         margin = np.full(nodes, np.inf)
         for key, region in regions.items():
             leg = int(key) - 1  # type: ignore[arg-type]
-            pts, m = _nodes(problem, region, nodes, pointwise, leg)
+            pts, m, _ = _nodes(problem, region, nodes, pointwise, leg)
             pick = rng.integers(0, len(pts), nodes)
             R1[:, leg], r1[:, leg] = pts[pick, 0], pts[pick, 1]
             margin = np.minimum(margin, m[pick])
@@ -436,11 +511,15 @@ def choose(
     if shared:
         # Exact, over only the moves that can be each node's worst (proved: .pruned).
         x, y = R1[:, 0], r1[:, 0]
-        lo, hi = pruned_lengths(WorstCase(LegLength(max=1.0), problem), x, y)
+        lo, hi = span if span is not None else pruned_lengths(lengths_case, x, y)
         columns["stroke"] = np.asarray(np.max(hi - lo, axis=1), dtype=float)
         say(0.12, "exact features")
         for k, c in enumerate(problem.constraints, start=1):
-            if isinstance(c, FAST_KINDS) and not _rotating(c, problem):
+            if isinstance(c, LegStroke):
+                # The kind's own ratio, (longest - shortest) / max, from the exact lengths.
+                bounds = np.array([c.bound(leg) for leg in range(legs)])
+                ratio = np.asarray(np.max((hi - lo) / bounds[None], axis=1), dtype=float)
+            elif isinstance(c, FAST_KINDS) and not _rotating(c, problem):
                 ratio = pruned_ratios(WorstCase(c, problem), x, y)
             else:
                 ratio = worst_ratios(c, problem, R1, r1)
@@ -452,15 +531,26 @@ def choose(
             columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
     columns["base_radius"] = np.abs(R1).max(axis=1)
     columns["platform_radius"] = np.abs(r1).max(axis=1)
-    sampled = sampled_features(
-        problem, R1, r1, settings, progress=lambda s: say(0.15 + 0.8 * s, "sampled features")
-    )
-    poses = sampled["poses"]
-    pose_columns: dict[str, list[dict[str, Any]]] = {}
-    for name in ("conditioning", "accuracy", "force"):
-        if name in sampled:
-            columns[name] = sampled[name]
-            pose_columns[name] = [poses.names[j] for j in sampled[name + "_pose"]]
+    poses = sample_poses(problem, settings)
+    lazy: LazyConditioning | None = None
+    if (
+        legs >= 6
+        and not settings.leg_length_error
+        and not len(settings.wrenches)
+        and _lazy_objective(objective)
+        and len(R1) * len(distinct_poses(poses)) > FULL_PAIRS
+    ):
+        # A long path: the conditioning exact only where the choice depends on it.
+        say(0.15, "sampled features: probes")
+        lazy = LazyConditioning(problem, R1, r1, settings)
+        columns["conditioning"] = lazy.value  # updated in place as nodes become exact
+    else:
+        sampled = sampled_features(
+            problem, R1, r1, settings, progress=lambda s: say(0.15 + 0.8 * s, "sampled features")
+        )
+        for name in ("conditioning", "accuracy", "force"):
+            if name in sampled:
+                columns[name] = sampled[name]
     for f in objective.features:
         if f not in columns:
             hint = ""
@@ -471,40 +561,85 @@ def choose(
             raise ProblemError(
                 "--objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
             )
-    # Never a singular robot: the nodes where J loses rank at a sampled pose
-    # (the conditioning already says it for six legs or more) or that lie
-    # within the margin of a structural singular set (R1 = 0, r1 = 0).
-    if legs >= 6:
-        singular = ~(columns["conditioning"] < 1.0 / RANK_RATIO)
-    else:
-        singular = singular_at_poses(problem, R1, r1, settings)
-    if list(regions) == [None]:
-        singular |= structurally_singular(problem, R1[:, 0], r1[:, 0])
-    regular = ~singular
-    if not regular.any():
-        raise NoDesign(
-            f"every one of the {len(R1)} nodes of the correct region is a singular robot (its "
-            "Jacobian loses rank at a workspace pose, or it lies within "
-            "1e-3 of the diagonal of R1 = 0 or r1 = 0): no design to propose"
-        )
-    warnings: list[str] = []
-    if default and not np.isfinite(columns["conditioning"][regular]).any():
-        why = (
-            f"{legs} legs: the Jacobian has fewer rows than columns"
-            if legs < 6
-            else "infinite at every regular node"
-        )
-        warnings.append(
-            f"the default objective, minimise conditioning, is undefined here ({why}): "
-            "the design is chosen by the largest margin instead"
-        )
-        objective = parse_objective("margin")
-    # The margin floor: a design on the region's boundary is incorrect after
-    # any manufacturing error, so the objective only sees nodes some way in.
-    largest = float(np.max(columns["margin"][regular]))
-    floor = settings.margin_floor * largest
-    eligible = regular & (columns["margin"] >= floor)
+    structural = (
+        structurally_singular(problem, R1[:, 0], r1[:, 0])
+        if shared
+        else np.zeros(len(R1), dtype=bool)
+    )
+    at_poses = None if legs >= 6 else singular_at_poses(problem, R1, r1, settings)
+
+    def singular_now() -> NDArray[np.bool_]:
+        # Never a singular robot: the nodes where J loses rank at a sampled pose
+        # (the conditioning already says it for six legs or more) or that lie
+        # within the margin of a structural singular set (R1 = 0, r1 = 0).  A
+        # lower bound of the conditioning at or above 1 / RANK_RATIO proves it.
+        found = ~(columns["conditioning"] < 1.0 / RANK_RATIO) if at_poses is None else at_poses
+        return np.asarray(found | structural, dtype=bool)
+
+    if lazy is not None:
+        # The margin floor's node (the largest margin among regular nodes) proved regular.
+        while True:
+            regular = ~singular_now()
+            if not regular.any():
+                break
+            top = int(np.argmax(np.where(regular, columns["margin"], -np.inf)))
+            if lazy.exact[top]:
+                break
+            lazy.exact_at(np.array([top]))
+    while True:
+        singular = singular_now()
+        regular = ~singular
+        if not regular.any():
+            raise NoDesign(
+                f"every one of the {len(R1)} nodes of the correct region is a singular robot (its "
+                "Jacobian loses rank at a workspace pose, or it lies within "
+                "1e-3 of the diagonal of R1 = 0 or r1 = 0): no design to propose"
+            )
+        warnings: list[str] = []
+        chosen_by = objective
+        if default and not np.isfinite(columns["conditioning"][regular]).any():
+            why = (
+                f"{legs} legs: the Jacobian has fewer rows than columns"
+                if legs < 6
+                else "infinite at every regular node"
+            )
+            warnings.append(
+                f"the default objective, minimise conditioning, is undefined here ({why}): "
+                "the design is chosen by the largest margin instead"
+            )
+            chosen_by = parse_objective("margin")
+        # The margin floor: a design on the region's boundary is incorrect after
+        # any manufacturing error, so the objective only sees nodes some way in.
+        largest = float(np.max(columns["margin"][regular]))
+        floor = settings.margin_floor * largest
+        eligible = regular & (columns["margin"] >= floor)
+        best, front = _pick(chosen_by, columns, eligible)
+        if lazy is None:
+            break
+        # The chosen node exact; and, when the objective is the conditioning, every
+        # eligible node whose lower bound could beat it (or tie it at a lower index).
+        need = [best] if not lazy.exact[best] else []
+        if "conditioning" in chosen_by.features and not need:
+            v = columns["conditioning"][best]
+            low = columns["conditioning"]
+            doubt = (
+                eligible & ~lazy.exact & ((low < v) | ((low == v) & (np.arange(len(R1)) < best)))
+            )
+            idx = np.flatnonzero(doubt)
+            need = idx[np.argsort(low[idx], kind="stable")[:_LAZY_BATCH]].tolist()
+        if not need:
+            break
+        say(0.15 + 0.8 * float(lazy.exact.mean()), "sampled features: exact where it matters")
+        lazy.exact_at(np.array(need, dtype=np.intp))
+    objective = chosen_by
     count = int(eligible.sum())
+    pose_columns: dict[str, list[dict[str, Any]]] = {}
+    if lazy is not None:
+        pose_columns["conditioning"] = [poses.names[j] for j in lazy.pose]
+    else:
+        for name in ("conditioning", "accuracy", "force"):
+            if name in sampled:
+                pose_columns[name] = [poses.names[j] for j in sampled[name + "_pose"]]
     excluded = (
         f", none of them singular (J losing rank at a workspace pose: {int(singular.sum())} "
         "node(s) excluded)"
@@ -524,29 +659,6 @@ def choose(
         )
     if warnings:
         rule += " (" + warnings[0] + ")"
-    front: NDArray[np.intp] | None = None
-    if objective.kind == "pareto":
-        a = _scaled(columns[objective.features[0]], objective.senses[0])
-        b = _scaled(columns[objective.features[1]], objective.senses[1])
-        idx = np.flatnonzero(eligible)
-        front = idx[pareto_front(a[idx], b[idx])]
-        best = int(front[np.argmin(np.hypot(a[front], b[front]))])
-    else:
-        score = np.zeros(len(R1))
-        for f, w, s in zip(objective.features, objective.weights, objective.senses, strict=True):
-            score = score + w * (
-                _scaled(columns[f], s)
-                if objective.kind == "weighted"
-                else (-columns[f] if s is Sense.MAX else columns[f])
-            )
-        score = np.where(np.isnan(score) | ~eligible, np.inf, score)
-        if not np.isfinite(score).any():
-            raise ProblemError(
-                "--objective",
-                f"{objective.describe()}: infinite at every node above the margin floor (a "
-                "singular robot, or fewer than six legs); choose another feature",
-            )
-        best = int(np.argmin(score))
     say(0.97, "check")
     answer = check(
         problem,
@@ -563,6 +675,13 @@ def choose(
             else "|r1| of the node"
         )
     )
+    if lazy is not None:
+        sampling += (
+            f"; conditioning exact (every pose) at {int(lazy.exact.sum())} of {len(R1)} nodes: "
+            "the chosen one, every node whose lower bound could beat or tie it, and the "
+            "largest margin's; at the others the worst over "
+            f"{len(lazy.probes)} probe poses, a lower bound (column conditioning_exact)"
+        )
     say(1.0, "done")
     return Choice(
         problem,
@@ -581,6 +700,7 @@ def choose(
         {"share": settings.margin_floor, "largest_margin": largest, "floor": floor},
         singular,
         warnings,
+        None if lazy is None else lazy.exact.copy(),
     )
 
 
@@ -594,11 +714,15 @@ def nodes_table(choice: Choice) -> tuple[list[str], list[list[Any]]]:
         head = [f"{n}_{leg}" for leg in range(1, legs + 1) for n in ("R1", "r1")]
         coords = np.stack([choice.R1, choice.r1], axis=2).reshape(len(choice.R1), -1)
     names = ["margin", "stroke"] + [k for k in choice.columns if k not in ("margin", "stroke")]
-    head += names + [f"{k}_pose" for k in choice.poses]
+    exact = choice.conditioning_exact
+    head += names + (["conditioning_exact"] if exact is not None else [])
+    head += [f"{k}_pose" for k in choice.poses]
     rows = []
     for i in range(len(coords)):
         row: list[Any] = [float(v) for v in coords[i]]
         row += [float(choice.columns[n][i]) for n in names]
+        if exact is not None:
+            row.append(int(exact[i]))  # 0: the worst over the probe poses, a lower bound
         row += [pose_text(choice.poses[k][i]) for k in choice.poses]
         rows.append(row)
     return head, rows

@@ -28,6 +28,10 @@ the others' condition numbers, and only the poses that may be a design's
 worst get a singular value decomposition; the values and poses are those
 of the full computation either way (tests compare them exactly).
 
+On a long path, :class:`LazyConditioning` gives every node a lower bound
+(its worst over a few probe poses) and the full computation's worst where
+``choose`` asks for it.
+
 Memory is bounded: designs go through in chunks of at most ``_CHUNK``
 design-pose pairs.
 """
@@ -35,6 +39,7 @@ design-pose pairs.
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -50,6 +55,8 @@ from .values import row_norms, unit_rows
 from .workspace import pieces
 
 __all__ = [
+    "FULL_PAIRS",
+    "LazyConditioning",
     "Poses",
     "WorstCase",
     "worst_ratios",
@@ -747,6 +754,186 @@ def _conditioning_candidates(
         lower[:, sl] = np.where(finite, lo, np.inf)  # a non-finite Jacobian is infinite
     floor = lower.max(axis=1)
     return [which[upper[k] >= floor[k]] for k in range(len(rows))]
+
+
+#: Above this many node-pose pairs, ``choose`` computes the conditioning exactly only
+#: where its choice depends on it (:class:`LazyConditioning`); at or below, everywhere.
+FULL_PAIRS = 2_000_000
+
+
+class LazyConditioning:
+    """The sampled conditioning of many nodes: a proven lower bound at every node, exact on demand.
+
+    A long path has tens of thousands of sampled poses; the worst condition
+    number of every node over every pose is a node-pose product (2,000 nodes
+    x 22,000 poses is 44 million Jacobians), and on a workspace small beside
+    the robot the condition numbers of one node's poses lie within a few per
+    cent of each other, so no perturbation bound rules poses out.  But
+    ``choose`` needs the exact worst only where the choice depends on it.
+
+    * ``scouts`` nodes spread over the nodes (farthest first) get every pose
+      exactly; the ``top`` worst poses of each, and every pose of an even
+      spread of about ``spread`` of them, are the *probes*.
+    * Every node gets the worst over the probes: the condition number the
+      full computation gives at those poses (each pair's value is computed
+      alone, :func:`_pair_features`), so it is at most the node's exact
+      worst: a lower bound (:attr:`value`, with :attr:`exact` false).
+    * :meth:`exact_at` gives nodes the full computation's worst (value and
+      pose, to the bit: the screened SVDs of :func:`sampled_features`) and
+      adds each one's worst pose to the probes of the nodes still bounded.
+
+    Memory: the full computation's chunks (``_CHUNK`` node-pose pairs).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from gough_design import demo_problem
+    >>> p = demo_problem()
+    >>> lazy = LazyConditioning(p, np.array([1.8, 1.5, 1.2]), np.array([0.3, 0.4, 0.5]), scouts=1)
+    >>> full = sampled_features(p, np.array([1.8, 1.5, 1.2]), np.array([0.3, 0.4, 0.5]))
+    >>> bool(np.all(lazy.value <= full["conditioning"])), int(lazy.exact.sum())
+    (True, 1)
+    >>> lazy.exact_at(np.arange(3))
+    >>> bool(np.array_equal(lazy.value, full["conditioning"]))
+    True
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        R1: Array,
+        r1: Array,
+        settings: ChooseSettings | None = None,
+        *,
+        scouts: int = 6,
+        top: int = 16,
+        spread: int = 64,
+    ) -> None:
+        self.problem = problem
+        self.settings = settings or ChooseSettings()
+        self.poses = sample_poses(problem, self.settings)
+        self.which = distinct_poses(self.poses)
+        self.R1m, self.r1m = per_leg_columns(problem, R1, r1)
+        N = len(self.R1m)
+        self.value = np.full(N, -np.inf)  #: the worst condition number found at each node
+        self.pose = np.zeros(N, dtype=int)  #: its pose (an index into :attr:`poses`)
+        self.exact = np.zeros(N, dtype=bool)  #: where :attr:`value` is over every pose
+        self.probes = np.zeros(0, dtype=np.intp)  #: the poses every node has
+        if N == 0:
+            return
+        picks = _spread_nodes(np.column_stack([self.R1m, self.r1m]), scouts)
+        found = []
+        for j in picks:
+            cond = self._every_pose(int(j))
+            k = int(np.argmax(cond))  # ties: the first pose, as in the full computation
+            self.value[j], self.pose[j], self.exact[j] = cond[k], self.which[k], True
+            order = np.argsort(-cond, kind="stable")[:top]
+            found.append(self.which[order])
+        even = self.which[:: max(1, math.ceil(len(self.which) / spread))]
+        self.add_probes(np.concatenate([even, *found]))
+
+    def _every_pose(self, j: int) -> Array:
+        """Node j's condition number at every distinct pose (the full computation's values)."""
+        rows = np.array([j])
+        out = np.empty(len(self.which))
+        for a in range(0, len(self.which), _CHUNK):
+            cols = self.which[a : a + _CHUNK]
+            vals = _pair_features(
+                self.problem,
+                self.R1m[rows],
+                self.r1m[rows],
+                self.poses.P[cols],
+                self.poses.Rot[cols],
+                self.settings,
+                ["conditioning"],
+            )
+            out[a : a + len(cols)] = vals["conditioning"][0]
+        return out
+
+    def add_probes(self, poses: NDArray[np.intp]) -> None:
+        """Raise the bounded nodes' values to their worst over these poses too."""
+        new = np.setdiff1d(np.asarray(poses, dtype=np.intp), self.probes)
+        if not len(new):
+            return
+        self.probes = np.union1d(self.probes, new)
+        rows = np.flatnonzero(~self.exact)
+        for start in range(0, len(rows), 4 * _NODE_BLOCK):
+            block = rows[start : start + 4 * _NODE_BLOCK]
+            out: dict[str, Any] = {
+                "conditioning": np.empty(len(self.R1m)),
+                "conditioning_pose": np.zeros(len(self.R1m), dtype=int),
+            }
+            _worst_at(
+                self.problem,
+                self.R1m,
+                self.r1m,
+                self.poses,
+                self.settings,
+                ["conditioning"],
+                block,
+                new,
+                out,
+            )
+            v, where = out["conditioning"][block], out["conditioning_pose"][block]
+            higher = v > self.value[block]
+            self.value[block] = np.where(higher, v, self.value[block])
+            self.pose[block] = np.where(higher, where, self.pose[block])
+
+    def exact_at(self, nodes: NDArray[np.intp]) -> None:
+        """The full computation's worst at ``nodes``; their worst poses become probes."""
+        rows = np.unique(np.asarray(nodes, dtype=np.intp))
+        rows = rows[~self.exact[rows]]
+        if not len(rows):
+            return
+        out: dict[str, Any] = {
+            "conditioning": np.empty(len(self.R1m)),
+            "conditioning_pose": np.zeros(len(self.R1m), dtype=int),
+        }
+        for start in range(0, len(rows), _NODE_BLOCK):
+            block = rows[start : start + _NODE_BLOCK]
+            cands = _conditioning_candidates(
+                self.problem, self.R1m, self.r1m, self.poses, self.settings, block, self.which
+            )
+            for j, cand in zip(block, cands, strict=True):
+                _worst_at(
+                    self.problem,
+                    self.R1m,
+                    self.r1m,
+                    self.poses,
+                    self.settings,
+                    ["conditioning"],
+                    np.array([j]),
+                    cand,
+                    out,
+                )
+        self.value[rows] = out["conditioning"][rows]
+        self.pose[rows] = out["conditioning_pose"][rows]
+        self.exact[rows] = True
+        worst = self.pose[rows][np.isfinite(self.value[rows])]
+        if (~self.exact).any():
+            self.add_probes(np.unique(worst).astype(np.intp))
+
+
+def _spread_nodes(points: Array, k: int) -> NDArray[np.intp]:
+    """``k`` row indices of ``points`` spread over them: farthest-point order from the first.
+
+    Coordinates are scaled by their ranges first (R1 and r1 may differ in size).
+    """
+    n = len(points)
+    if n == 0 or k < 1:
+        return np.zeros(0, dtype=np.intp)
+    span = np.ptp(points, axis=0)
+    x = (points - points.min(axis=0)) / np.where(span > 0, span, 1.0)
+    first = int(np.argmin(np.einsum("ij,ij->i", x - x.mean(0), x - x.mean(0))))
+    picks = [first]
+    dist = np.einsum("ij,ij->i", x - x[first], x - x[first])
+    for _ in range(min(k, n) - 1):
+        j = int(np.argmax(dist))
+        if dist[j] <= 0:
+            break
+        picks.append(j)
+        dist = np.minimum(dist, np.einsum("ij,ij->i", x - x[j], x - x[j]))
+    return np.array(picks, dtype=np.intp)
 
 
 def _eye_rows(legs: int) -> Array:

@@ -1167,6 +1167,7 @@ def test_long_path_conditioning_lower_bounds_and_exact_choice(
     full = choose(p, nodes=300)
     assert full.conditioning_exact is None  # 300 x 330 pairs: below FULL_PAIRS
     full_stroke = choose(p, nodes=300, objective="stroke")
+    full_front = choose(p, nodes=300, objective="pareto:stroke,margin")
     monkeypatch.setattr(choose_module, "FULL_PAIRS", 0)
     if probes == "poor":
 
@@ -1216,3 +1217,38 @@ def test_long_path_conditioning_lower_bounds_and_exact_choice(
         assert s.conditioning_exact is not None and s.conditioning_exact[s.best]
         assert brute[s.best] < 1e8
         assert s.best == full_stroke.best
+        f = choose(p, nodes=300, objective="pareto:stroke,margin")
+        assert f.front is not None and full_front.front is not None
+        assert f.conditioning_exact is not None and f.conditioning_exact[f.front].all()
+        assert f.best == full_front.best and f.front.tolist() == full_front.front.tolist()
+
+
+@pytest.mark.slow
+def test_long_path_cli_writes_the_exact_column(
+    tmp_path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Through the CLI, the lazy conditioning's files: nodes.csv's conditioning_exact
+    column (1 at best.json's node), best.json's sampling text, report.html's caveat."""
+    import importlib
+
+    monkeypatch.setattr(importlib.import_module("gough_design.choose"), "FULL_PAIRS", 0)
+    p = _walk(12, seed=2)
+    text = DEMO_TOML.split("[[segment]]")[0]
+    for s in p.segments:
+        text += (
+            f"[[segment]]\nfrom = {s.start.tolist()}\nto = {s.end.tolist()}\n"
+            f"euler_deg = {s.euler_deg.tolist()}\n"
+        )
+    text += '[[constraint]]\nkind = "leg_length"\nmin = 0.9\nmax = 1.8\n'
+    path = tmp_path / "walk.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "200"]) == 0
+    lines = (out / "nodes.csv").read_text().splitlines()
+    col = lines[0].split(",").index("conditioning_exact")
+    flags = [int(line.split(",")[col]) for line in lines[1:]]
+    best = json.loads((out / "best.json").read_text())
+    assert flags[best["node"] - 1] == 1 and 0 in flags
+    assert "lower bound" in best["sampling"]
+    assert "lower bound" in (out / "report.html").read_text()
+    capsys.readouterr()

@@ -619,6 +619,10 @@ def choose(
         # The chosen node exact; and, when the objective is the conditioning, every
         # eligible node whose lower bound could beat it (or tie it at a lower index).
         need = [best] if not lazy.exact[best] else []
+        if front is not None:
+            # Every node of the front proved regular: then it is the front over the
+            # regular nodes alone (a singular node off it is dominated by one on it).
+            need += [int(j) for j in front if not lazy.exact[j]]
         if "conditioning" in chosen_by.features and not need:
             v = columns["conditioning"][best]
             low = columns["conditioning"]

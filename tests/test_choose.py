@@ -1077,6 +1077,7 @@ def test_choose_cli_on_turning_segments_writes_the_twists_features(
     )
     assert {"nodes.csv", "best.json", "report.html"} <= {f.name for f in out.iterdir()}
     lines = (out / "nodes.csv").read_text().splitlines()
+    assert 108 <= len(lines) - 1 <= 132  # the node count as asked: the twist is in the region
     names = lines[0].split(",")
     numeric = [k for k, n in enumerate(names) if not n.endswith("_pose")]
     rows = np.array([[float(line.split(",")[k]) for k in numeric] for line in lines[1:]])
@@ -1099,6 +1100,7 @@ def test_choose_cli_on_turning_segments_writes_the_twists_features(
     assert best["check"]["constraints"][0]["max_ratio"] == pytest.approx(got[k], rel=1e-9)
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") >= 4 and "omega_deg_s" in page
+    assert "has no exact region" not in page  # drawn by the certified contours
 
 
 # --- the conditioning on long paths: lower bounds, exact where the choice depends on it ---

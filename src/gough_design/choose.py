@@ -231,6 +231,23 @@ def _rotating(c: Constraint, problem: Problem) -> bool:
     return c.rotation_rate(problem) is not None
 
 
+def pointwise_kinds(problem: Problem) -> list[Constraint]:
+    """The constraints ``choose`` checks at each node instead of drawing them in the region.
+
+    Those the conic engine cannot draw (``exact_limit``), except a twist that
+    turns the platform where the certified contours draw it
+    (:func:`~.certify.contour.supports`): ``leg_stroke`` stays pointwise.
+    """
+    from .certify.contour import supports
+
+    return [
+        c
+        for j, c in enumerate(problem.constraints)
+        if c.exact_limit(True) is not None
+        and not (c.rotation_rate(problem) is not None and supports(problem, j) is None)
+    ]
+
+
 def _drawn_regions(
     problem: Problem,
     pointwise: Sequence[Constraint],
@@ -473,7 +490,7 @@ def choose(
     say = progress or (lambda share, text: None)
     say(0.0, "region")
     # Kinds with no exact region (leg_stroke) are checked pointwise at the nodes.
-    pointwise = [c for c in problem.constraints if c.exact_limit(True) is not None]
+    pointwise = pointwise_kinds(problem)
     if regions is None:
         regions = _drawn_regions(
             problem, pointwise, lambda share, text: say(0.08 * share, f"region: {text}")

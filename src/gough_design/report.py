@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
-from .choose import Choice, choice_summary, pose_text
+from .choose import Choice, choice_summary, pointwise_kinds, pose_text
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
 from .units import quantity_unit
@@ -430,7 +430,7 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
         handles.insert(
             0, Patch(facecolor="0.8", edgecolor="0.2", linewidth=0.7, label="correct region")
         )
-    pointwise = [c for c in choice.problem.constraints if c.exact_limit(True) is not None]
+    pointwise = pointwise_kinds(choice.problem)
     if pointwise:
         # Kinds with no exact region (leg_stroke) hold at the nodes only: the grey
         # region is the other constraints', and says so.
@@ -927,8 +927,7 @@ def caveats(choice: Choice) -> list[str]:
             f"({choice.sampling}), not over the whole workspace; the constraints and the "
             "other features are exact over the whole workspace."
         )
-    pointwise = [c for c in choice.problem.constraints if c.exact_limit(True) is not None]
-    for c in pointwise:
+    for c in pointwise_kinds(choice.problem):
         out.append(
             f"{constraint_label(c)} has no exact region: it is checked at each node, so the "
             "margin is also at most the distance to the nearest node where it fails (within "

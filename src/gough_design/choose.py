@@ -559,11 +559,16 @@ def choose(
     ):
         # A long path: the conditioning exact only where the choice depends on it.
         say(0.15, "sampled features: probes")
-        lazy = LazyConditioning(problem, R1, r1, settings)
+        lazy = LazyConditioning(problem, R1, r1, settings, poses=poses)
         columns["conditioning"] = lazy.value  # updated in place as nodes become exact
     else:
         sampled = sampled_features(
-            problem, R1, r1, settings, progress=lambda s: say(0.15 + 0.8 * s, "sampled features")
+            problem,
+            R1,
+            r1,
+            settings,
+            progress=lambda s: say(0.15 + 0.8 * s, "sampled features"),
+            poses=poses,
         )
         for name in ("conditioning", "accuracy", "force"):
             if name in sampled:

@@ -467,6 +467,7 @@ def sampled_features(
     *,
     dedupe: bool = True,
     screen: bool = True,
+    poses: Poses | None = None,
 ) -> dict[str, Any]:
     """Worst conditioning, positioning error and actuator force at designs.
 
@@ -482,6 +483,8 @@ def sampled_features(
         from the eigenvalues of ``Js^T Js`` (:func:`_conditioning_candidates`)
         and decompose only the poses that may be a design's worst; the
         answer is the same as without (``screen=False``, for tests).
+    poses : Poses, optional
+        :func:`sample_poses` of the problem and settings, if already made.
 
     Returns
     -------
@@ -498,7 +501,7 @@ def sampled_features(
         these are infinite.  ``"poses"``: the :class:`Poses`.
     """
     settings = settings or ChooseSettings()
-    poses = sample_poses(problem, settings)
+    poses = poses if poses is not None else sample_poses(problem, settings)
     R1m, r1m = per_leg_columns(problem, R1, r1)
     N, legs = R1m.shape
     out: dict[str, Any] = {"poses": poses}
@@ -808,10 +811,12 @@ class LazyConditioning:
         scouts: int = 6,
         top: int = 16,
         spread: int = 64,
+        poses: Poses | None = None,
     ) -> None:
         self.problem = problem
         self.settings = settings or ChooseSettings()
-        self.poses = sample_poses(problem, self.settings)
+        #: :func:`sample_poses` (given, if already made)
+        self.poses = poses if poses is not None else sample_poses(problem, self.settings)
         self.which = distinct_poses(self.poses)
         self.R1m, self.r1m = per_leg_columns(problem, R1, r1)
         N = len(self.R1m)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -969,3 +970,287 @@ def test_pruned_features_equal_every_row_on_random_problems(
         full = wc.lengths(X, Y)
         np.testing.assert_array_equal(lo, full[0])
         np.testing.assert_array_equal(hi, full[1])
+
+
+# --- choose on a path that turns (issue 18) -------------------------------------------
+
+
+def _dense_speed_ratio(
+    problem: Problem, c: LegVelocity, R1: np.ndarray, r1: np.ndarray, *, turn: bool = True
+) -> np.ndarray:
+    """Per shared design, the worst |leg speed| / bound over the segments, sampled densely
+    (401 poses a segment), from the contract's formula rho_dot = n . (v + omega x CB),
+    CB = Rot r1 v_i: the constraint's velocities and twists everywhere, and under
+    along_path each segment's own twist on that segment.  ``turn=False`` drops every
+    omega (what a closed form without omega x CB would see)."""
+    u, w = np.asarray(problem.robot.base_dirs), np.asarray(problem.robot.platform_dirs)
+    lam = np.linspace(0.0, 1.0, 401)
+    twists = [np.concatenate([v, np.zeros(3)]) for v in c.velocities] + list(c.twists)
+    worst = np.zeros(len(R1))
+    for s in problem.segments:
+        d = s.end - s.start
+        C = s.start[None] + lam[:, None] * d[None]
+        here = list(twists)
+        if c.along_path and s.speed is not None:
+            v = s.velocity if s.velocity is not None else s.speed * d / np.linalg.norm(d)
+            om = s.omega_deg_s if s.omega_deg_s is not None else np.zeros(3)
+            here.append(np.concatenate([v, om]))
+        for i in range(len(u)):
+            CB = r1[:, None] * (s.rotation @ w[i])[None, :]
+            X = C[None] + CB[:, None, :] - R1[:, None, None] * u[i][None, None, :]
+            n = X / np.linalg.norm(X, axis=2, keepdims=True)
+            for tw in here:
+                omega = np.radians(tw[3:]) if turn else np.zeros(3)
+                VB = tw[None, :3] + np.cross(omega[None, :], CB)
+                speed = np.abs(np.einsum("nlk,nk->nl", n, VB)).max(axis=1)
+                worst = np.maximum(worst, speed / c.bound(i))
+    return worst
+
+
+TURNING_SEGMENTS = """
+[[segment]]
+from = [-0.1, 0.0, 1.1]
+to = [0.1, 0.05, 1.15]
+euler_deg = [0, 0, 5]
+speed = 0.05
+omega_deg_s = [0, 0, 25]
+
+[[segment]]
+from = [0.1, 0.05, 1.15]
+to = [0.1, -0.1, 1.05]
+euler_deg = [3, -2, 10]
+speed = 0.04
+omega_deg_s = [10, -5, 0]
+
+[[constraint]]
+kind = "leg_velocity"
+max = 0.06
+along_path = true
+twists = [{v = [0.0, 0.0, 0.02], omega_deg_s = [0, 0, 15]}]
+
+[[constraint]]
+kind = "leg_length"
+min = 0.8
+max = 1.8
+"""
+
+
+@pytest.mark.slow
+def test_choose_on_a_turning_cue_against_dense_twists() -> None:
+    """choose takes the cue's path twists: every node's leg-speed ratio is the exact worst
+    of n . (v + omega x CB) (dense sampling below it, within 1e-4 of it), not the ratio
+    without omega x CB; and the chosen design checks feasible."""
+    from gough_design.load import load_problem
+
+    problem = load_problem(Path(__file__).parent.parent / "docs" / "examples" / "cue.toml")
+    assert problem.rotation_rate is not None
+    c = choose(problem, nodes=150)
+    R1, r1 = c.R1[:, 0], c.r1[:, 0]
+    speed = problem.constraints[0]
+    assert isinstance(speed, LegVelocity)
+    got = c.columns["ratio_1_leg_velocity"]
+    dense = _dense_speed_ratio(problem, speed, R1, r1)
+    assert np.all(dense <= got * (1 + 1e-9))
+    np.testing.assert_allclose(got, dense, rtol=1e-4)
+    assert np.all(got <= 1 + 1e-9)  # every node lies in the correct region
+    still = _dense_speed_ratio(problem, speed, R1, r1, turn=False)
+    assert np.max(np.abs(got - still) / got) > 1e-2  # the twists change the feature
+    assert c.check["feasible"]
+
+
+@pytest.mark.slow
+def test_choose_cli_on_turning_segments_writes_the_twists_features(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Segments with omega_deg_s and a constraint's own rotating twist, through the CLI:
+    nodes.csv's ratio against dense sampling, best.json's design and report.html."""
+    from gough_design.load import load_problem
+
+    head = DEMO_TOML.split("[[segment]]")[0]
+    path = tmp_path / "turning.toml"
+    path.write_text(head + TURNING_SEGMENTS)
+    problem = load_problem(path)
+    assert problem.rotation_rate is not None
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "120"]) == 0, (
+        capsys.readouterr().err
+    )
+    assert {"nodes.csv", "best.json", "report.html"} <= {f.name for f in out.iterdir()}
+    lines = (out / "nodes.csv").read_text().splitlines()
+    assert 108 <= len(lines) - 1 <= 132  # the node count as asked: the twist is in the region
+    names = lines[0].split(",")
+    numeric = [k for k, n in enumerate(names) if not n.endswith("_pose")]
+    rows = np.array([[float(line.split(",")[k]) for k in numeric] for line in lines[1:]])
+    col = {names[k]: rows[:, j] for j, k in enumerate(numeric)}
+    speed = problem.constraints[0]
+    assert isinstance(speed, LegVelocity)
+    dense = _dense_speed_ratio(problem, speed, col["R1"], col["r1"])
+    got = col["ratio_1_leg_velocity"]
+    assert np.all(dense <= got * (1 + 1e-9))
+    np.testing.assert_allclose(got, dense, rtol=1e-4)
+    still = _dense_speed_ratio(problem, speed, col["R1"], col["r1"], turn=False)
+    assert np.max(np.abs(got - still) / got) > 1e-2
+    best = json.loads((out / "best.json").read_text())
+    assert best["check"]["feasible"]
+    k = best["node"] - 1
+    assert best["design"]["R1"] == pytest.approx(col["R1"][k], rel=1e-9)  # csv: 10 digits
+    assert best["design"]["r1"] == pytest.approx(col["r1"][k], rel=1e-9)
+    assert best["features"]["ratio_1_leg_velocity"] == pytest.approx(got[k], rel=1e-9)
+    # check's own record at the chosen design is the node's feature
+    assert best["check"]["constraints"][0]["max_ratio"] == pytest.approx(got[k], rel=1e-9)
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") >= 4 and "omega_deg_s" in page
+    assert "has no exact region" not in page  # drawn by the certified contours
+
+
+# --- the conditioning on long paths: lower bounds, exact where the choice depends on it ---
+
+
+def _walk(moves: int, seed: int) -> Problem:
+    from test_relevance import smooth_walk
+
+    pts, euler = smooth_walk(moves, seed=seed, step=0.04)
+    segments = tuple(Segment(pts[k], pts[k + 1], 4 * euler[k]) for k in range(moves))
+    return dataclasses.replace(
+        demo_problem(),
+        segments=segments,
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+    )
+
+
+def _brute_conditioning(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> np.ndarray:
+    """(nodes, poses): the condition number of J with rows (n_i, CB_i x n_i / |r1|) at 11
+    equally spaced poses a segment (ends included), by numpy SVD; inf where s6 <= 1e-12 s1."""
+    t = np.linspace(0.0, 1.0, 11)
+    P = np.concatenate([s.start + t[:, None] * (s.end - s.start) for s in problem.segments])
+    Rot = np.concatenate([np.broadcast_to(s.rotation, (11, 3, 3)) for s in problem.segments])
+    u, v = problem.robot.base_dirs, problem.robot.platform_dirs
+    out = []
+    for x, y in zip(R1, r1, strict=True):
+        CB = y * np.einsum("mij,lj->mli", Rot, v)  # (poses, legs, 3)
+        AB = P[:, None, :] + CB - x * u[None]
+        n = AB / np.linalg.norm(AB, axis=2, keepdims=True)
+        J = np.concatenate([n, np.cross(CB, n) / abs(y)], axis=2)
+        S = np.linalg.svd(J, compute_uv=False)
+        out.append(np.where(S[:, -1] > 1e-12 * S[:, 0], S[:, 0] / S[:, -1], np.inf))
+    return np.array(out)
+
+
+def _pose_condition(problem: Problem, R1: float, r1: float, pose: dict) -> float:
+    s = problem.segments[pose["segment"] - 1]
+    J = _jacobian(problem.robot, R1, r1, s.start + pose["lambda"] * (s.end - s.start), s.rotation)
+    J[:, 3:] /= abs(r1)
+    S = np.linalg.svd(J, compute_uv=False)
+    return float(S[0] / S[-1])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("probes", ["default", "poor"])
+def test_long_path_conditioning_lower_bounds_and_exact_choice(
+    monkeypatch: pytest.MonkeyPatch, probes: str
+) -> None:
+    """Above FULL_PAIRS node-pose pairs, choose's conditioning is a lower bound at most nodes
+    and exact where the choice depends on it: against a numpy SVD at every node and pose
+    written here, every value is at most the node's worst and is the condition number at
+    its reported pose; exact nodes equal the worst; the chosen node is the smallest worst
+    among the eligible nodes (the same node as the full computation), and nodes.csv says
+    which values are exact.  "poor": one scout and the first pose the only probe, none
+    added as nodes become exact: the bounds stay loose and the search for the chosen
+    node takes rounds."""
+    import importlib
+
+    from gough_design.features import LazyConditioning
+
+    choose_module = importlib.import_module(
+        "gough_design.choose"
+    )  # the package's choose: a function
+
+    p = _walk(30, seed=5)
+    full = choose(p, nodes=300)
+    assert full.conditioning_exact is None  # 300 x 330 pairs: below FULL_PAIRS
+    full_stroke = choose(p, nodes=300, objective="stroke")
+    full_front = choose(p, nodes=300, objective="pareto:stroke,margin")
+    monkeypatch.setattr(choose_module, "FULL_PAIRS", 0)
+    if probes == "poor":
+
+        class Poor(LazyConditioning):
+            """One scout, the first pose the only probe, and no probes added later."""
+
+            def __init__(self, *args: object, **kwargs: object) -> None:
+                super().__init__(*args, scouts=1, top=0, spread=1, **kwargs)  # type: ignore[arg-type]
+                self.frozen = True
+
+            def add_probes(self, poses: np.ndarray) -> None:
+                if not getattr(self, "frozen", False):
+                    super().add_probes(poses)
+
+        monkeypatch.setattr(choose_module, "LazyConditioning", Poor)
+    c = choose(p, nodes=300)
+    exact = c.conditioning_exact
+    assert exact is not None and exact[c.best]
+    R1, r1 = c.R1[:, 0], c.r1[:, 0]
+    brute = _brute_conditioning(p, R1, r1).max(axis=1)
+    got = c.columns["conditioning"]
+    assert np.all(got <= brute * (1 + 1e-12))
+    np.testing.assert_allclose(got[exact], brute[exact], rtol=1e-12)
+    for k in np.flatnonzero(np.isfinite(got))[::7]:
+        at = _pose_condition(p, R1[k], r1[k], c.poses["conditioning"][k])
+        assert at == pytest.approx(got[k], rel=1e-12)
+    if probes == "poor":
+        assert np.any(got < brute * (1 - 1e-6))  # the bounds are bounds, not the values
+        assert exact.sum() > 1 + 8  # the search took more than one round of nodes
+    # the choice: the smallest exact worst over the eligible nodes (computed from brute)
+    regular = np.isfinite(brute) & (brute < 1e8) & ~full.singular
+    floor = c.floor["share"] * c.columns["margin"][regular].max()
+    eligible = regular & (c.columns["margin"] >= floor)
+    assert np.array_equal(eligible, full.eligible)
+    assert brute[c.best] <= brute[eligible].min() * (1 + 1e-12)
+    assert c.best == full.best
+    np.testing.assert_allclose(full.columns["conditioning"], brute, rtol=1e-12)
+    from gough_design.choose import nodes_table
+
+    head, rows = nodes_table(c)
+    col = head.index("conditioning_exact")
+    assert [row[col] for row in rows] == exact.astype(int).tolist()
+    assert "lower bound" in c.sampling
+    if probes == "default":
+        # An objective without the conditioning: the chosen node still proved regular.
+        s = choose(p, nodes=300, objective="stroke")
+        assert s.conditioning_exact is not None and s.conditioning_exact[s.best]
+        assert brute[s.best] < 1e8
+        assert s.best == full_stroke.best
+        f = choose(p, nodes=300, objective="pareto:stroke,margin")
+        assert f.front is not None and full_front.front is not None
+        assert f.conditioning_exact is not None and f.conditioning_exact[f.front].all()
+        assert f.best == full_front.best and f.front.tolist() == full_front.front.tolist()
+
+
+@pytest.mark.slow
+def test_long_path_cli_writes_the_exact_column(
+    tmp_path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Through the CLI, the lazy conditioning's files: nodes.csv's conditioning_exact
+    column (1 at best.json's node), best.json's sampling text, report.html's caveat."""
+    import importlib
+
+    monkeypatch.setattr(importlib.import_module("gough_design.choose"), "FULL_PAIRS", 0)
+    p = _walk(12, seed=2)
+    text = DEMO_TOML.split("[[segment]]")[0]
+    for s in p.segments:
+        text += (
+            f"[[segment]]\nfrom = {s.start.tolist()}\nto = {s.end.tolist()}\n"
+            f"euler_deg = {s.euler_deg.tolist()}\n"
+        )
+    text += '[[constraint]]\nkind = "leg_length"\nmin = 0.9\nmax = 1.8\n'
+    path = tmp_path / "walk.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "200"]) == 0
+    lines = (out / "nodes.csv").read_text().splitlines()
+    col = lines[0].split(",").index("conditioning_exact")
+    flags = [int(line.split(",")[col]) for line in lines[1:]]
+    best = json.loads((out / "best.json").read_text())
+    assert flags[best["node"] - 1] == 1 and 0 in flags
+    assert "lower bound" in best["sampling"]
+    assert "lower bound" in (out / "report.html").read_text()
+    capsys.readouterr()

@@ -95,3 +95,4 @@ class Family(_Word):
     S_STROKE = "s_stroke"  #: a sliding joint's position on its rail
     S_SPEED = "s_speed"  #: a sliding joint's speed for a translation
     S_TWIST = "s_twist"  #: a sliding joint's speed for a twist
+    CLEARANCE = "clearance"  #: the distance between two points of two legs' axes

@@ -65,8 +65,6 @@ __all__ = [
 Array = NDArray[np.float64]
 Key = int | None
 
-#: Kinds (``kind`` strings) whose non-conic part this engine draws.
-KINDS = ("leg_stroke", "leg_velocity")
 #: Most sample lines across one graph box; beyond, the box is bisected.
 MAX_LINES = 24
 #: Root accuracy on a sample line, as a share of the tolerance.
@@ -106,7 +104,7 @@ def supports(problem: Problem, j: int) -> str | None:
     c = problem.constraints[j]
     if problem.robot.kind is not RobotKind.GOUGH:
         return "robot.kind: certified contours are for Gough robots only"
-    if c.kind not in KINDS:
+    if not type(c).contour:  # the kind's capability (constraints.kind.Constraint.contour)
         return f"constraint[{j + 1}].kind: {c.kind!r} has no certified contour yet"
     for name, items in (("segment", problem.segments), ("box", problem.boxes)):
         for k, piece in enumerate(items, start=1):

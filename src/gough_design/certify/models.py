@@ -32,6 +32,14 @@ With ``w = Rot(a) v`` and ``P`` the position of C:
   cancellation), rail coordinate ``s = e.D -+ sqrt(disc)``, joint velocity
   ``s_dot = AB.V' / (e.AB)`` with ``AB = D - s e``, ``e.AB = +-sqrt(disc)``
   and ``V'`` the velocity of B.
+* Clearance between legs i and j (``leg_clearance``): the squared distance
+  ``|X_i - X_j|^2`` between the points ``X_i = A_i + s AB_i`` and ``X_j = A_j
+  + t AB_j`` of their axes; ``s`` and ``t`` in ``[0, 1]`` take the place of
+  ``a1, a2`` (the kind is for fixed orientations only), so the maximum of
+  ``-|X_i - X_j|^2`` over the pose box is minus the squared distance between
+  the segments ``A_iB_i``, ``A_jB_j``, minimised over the poses.  Squared: a
+  polynomial, whose gradient enclosures stay finite where the legs nearly
+  touch (the norm's derivative is unbounded there).
 """
 
 from __future__ import annotations
@@ -309,6 +317,21 @@ def _slide_speed(c: _Ctx) -> Num:
     return ve + (_dot(D, perp) - s * _dot(e, perp)) / eAB
 
 
+def _clearance(c: _Ctx) -> Num:
+    # X_i - X_j with s = a1, t = a2, grouped so that P (which moves along the
+    # segment) appears once, times s - t: the form without the dependency of
+    # s AB_i - t AB_j, whose natural enclosure stays as wide as P's range.
+    s, t = c.ang[0], c.ang[1]
+    u, u2, w2 = c.vec("u"), c.vec("u2"), c.vec("w2_fixed")
+    si, ti = 1.0 - s, 1.0 - t
+    st = s - t
+    d = tuple(
+        c.R1 * (si * u[k] - ti * u2[k]) + c.r1 * (s * c.w[k] - t * w2[k]) + st * c.P[k]
+        for k in range(3)
+    )
+    return sqr(d[0]) + sqr(d[1]) + sqr(d[2])
+
+
 _FAMILIES: dict[Family, Callable[[_Ctx], Num]] = {
     Family.SPEED: _gough_speed,
     Family.TWIST: _gough_speed,
@@ -319,6 +342,7 @@ _FAMILIES: dict[Family, Callable[[_Ctx], Num]] = {
     Family.S_STROKE: _slide_s,
     Family.S_SPEED: _slide_speed,
     Family.S_TWIST: _slide_speed,
+    Family.CLEARANCE: _clearance,
 }
 
 
@@ -429,6 +453,7 @@ _COLUMNS: dict[str, tuple[Any, int]] = {
     "divisor": (1.0, 1),
     "cap": (np.inf, 1),
     "axis": (0.0, 3),
+    "pair": (0, 1),  #: clearance: the other leg (from 0)
 }
 
 
@@ -502,6 +527,7 @@ class _Builder:
         self._pcs = pcs
         self._j = j
         self.legs = legs
+        self.robot_legs = problem.robot.legs
         self.for_pave = for_pave
         sliding = problem.robot.kind is RobotKind.SLIDING
         self.rails: Array | None = problem.robot.rail_dirs if sliding else None
@@ -617,6 +643,11 @@ def _stack(problem: Problem, rows: _Rows, pcs: Sequence[Piece]) -> tuple[Targets
             Group(_FAMILY_NAMES[f], "box" if is_box else "segment", bool(ranged), seq_names[sq])
         )
     box_lo, box_hi = p_lo[piece], p_hi[piece]
+    pair = col("pair").astype(np.int64)
+    clearance = family == _FAMILY_NAMES.index(Family.CLEARANCE)
+    if clearance.any():  # the points of the two axes, s and t, in the first two angles
+        box_lo[np.ix_(clearance, [5, 6])] = 0.0
+        box_hi[np.ix_(clearance, [5, 6])] = 1.0
     start = p_start[piece]
     omega = Interval(col("omega_deg")) * DEG
     v = robot.platform_dirs[legs] if T else np.zeros((0, 3))
@@ -637,6 +668,10 @@ def _stack(problem: Problem, rows: _Rows, pcs: Sequence[Piece]) -> tuple[Targets
         "axis": axis,
         "axis_turned": axis_turned,
     }
+    if clearance.any():  # else nothing reads them
+        params["pair"] = pair
+        params["u2"] = robot.base_dirs[pair]
+        params["w2_fixed"] = _turn_rows(piece, pair, robot.platform_dirs, p_lo, p_seq, seq_names)
     if robot.kind is RobotKind.SLIDING:
         assert robot.leg_length is not None and robot.rail_dirs is not None
         params["e"] = robot.rail_dirs[legs]

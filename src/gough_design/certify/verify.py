@@ -202,7 +202,8 @@ def _verify(
             seeds = closed_form_seeds(model, sel, lo)
             bounds.update(maximize(model, sel, lo[sel], hi[sel], done, seeds=seeds))
     records = [
-        _record(problem, model, j, c, bounds, reachable) for j, c in enumerate(problem.constraints)
+        _own_record(c, problem, R1v, r1v, eps) or _record(problem, model, j, c, bounds, reachable)
+        for j, c in enumerate(problem.constraints)
     ]
     out: dict[str, Any] = {}
     verdicts = [r["verdict"] for r in records]
@@ -293,10 +294,16 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     pc = model.pieces[int(T.piece[target])]
     rec: dict[str, Any] = {"leg": int(T.leg[target]) + 1}
     rec["pose"] = pc.describe(x[2] if pc.kind == "segment" else x[2:5])
-    rec["euler_deg"] = [float(v) for v in x[5:8]]
+    family = model.groups[int(T.group[target])].family
+    if family == "clearance":  # a1, a2 hold the points s, t of the two axes
+        rec["legs"] = [rec["leg"], int(T.params["pair"][target]) + 1]
+        rec["points"] = [float(x[5]), float(x[6])]
+        angles = pc.euler_deg if pc.euler_deg is not None else np.zeros(3)
+        rec["euler_deg"] = [float(v) for v in angles]
+    else:
+        rec["euler_deg"] = [float(v) for v in x[5:8]]
     rec["euler_seq"] = pc.euler_seq
     m = int(T.motion[target])
-    family = model.groups[int(T.group[target])].family
     if m == PATH and family in ("speed", "s_speed", "twist", "s_twist"):
         rec["velocity"] = "path"  # the segment's path velocity or twist
     elif family in ("speed", "s_speed"):
@@ -381,6 +388,14 @@ class _Found:
 
     def divided(self, name: str, divisor: float) -> tuple[float, float]:
         return derived_ratio(*self.value(name), divisor)
+
+
+def _own_record(
+    c: Constraint, problem: Problem, R1: Array, r1: Array, eps: float | None
+) -> VerifyRecord | None:
+    """The record of a kind that encloses its quantities itself (``certified_record``)."""
+    own = c.certified_record(problem, R1, r1, eps)
+    return None if own is None else cast(VerifyRecord, own)
 
 
 def _record(

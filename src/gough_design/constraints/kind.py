@@ -132,6 +132,8 @@ class Rows(Protocol):
 
     #: The legs (from 0) whose rows are built.
     legs: Sequence[int]
+    #: The robot's number of legs (a kind coupling legs pairs them among all).
+    robot_legs: int
     #: Rows for ``pave`` (thresholds are the bounds, only bounded sides) or ``verify``.
     for_pave: bool
     #: Sliding robots: the rail direction of each leg; Gough robots: ``None``.
@@ -241,6 +243,10 @@ class Constraint(abc.ABC):
     keys: ClassVar[frozenset[str]]
     #: The robot kinds it is defined for.
     robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH})
+    #: Whether the certified contours draw the kind's region: it defines :meth:`slack`
+    #: and its :meth:`certified_rows` for ``pave`` are ``f <= t`` at every pose (or it is
+    #: a stroke).  ``certify.contour`` reads it; a new kind needs no edit there.
+    contour: ClassVar[bool] = False
     #: Whether the class overrides :meth:`refine_paving` (set for every subclass):
     #: ``pave`` calls only those, without importing this module.
     refines_paving: ClassVar[bool] = False
@@ -394,6 +400,16 @@ class Constraint(abc.ABC):
         refinement, share from 0 to 1.  Only overriding kinds are called.
         """
         return boxes, classes
+
+    def certified_record(
+        self, problem: Problem, R1: Array, r1: Array, eps: float | None
+    ) -> dict[str, Any] | None:
+        """The whole ``verify`` record, for a kind whose enclosures are not target rows.
+
+        ``R1``, ``r1``: the design, one per leg; ``eps``: the explicit width,
+        if any.  Default ``None``: :meth:`verify_record` makes the record.
+        """
+        return None
 
     def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
         """Magnitude below which quantity ``name``'s default tolerance is absolute.

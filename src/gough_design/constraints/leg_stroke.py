@@ -106,7 +106,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import Any, ClassVar, Self
 
 import numpy as np
 from numpy.typing import NDArray
@@ -166,6 +166,7 @@ class LegStroke(Constraint):
     """
 
     kind = "leg_stroke"
+    contour: ClassVar[bool] = True
     keys = frozenset({"kind", "max"})
 
     max: Vec

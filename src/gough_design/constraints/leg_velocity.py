@@ -23,7 +23,7 @@ import dataclasses
 import weakref
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Self
+from typing import Any, ClassVar, NamedTuple, Self
 
 import numpy as np
 from numpy.typing import NDArray
@@ -378,6 +378,7 @@ class LegVelocity(Constraint):
     """
 
     kind = "leg_velocity"
+    contour: ClassVar[bool] = True
     keys = frozenset({"kind", "max", "velocities", "twists", "along_path"})
     robots = frozenset({RobotKind.GOUGH, RobotKind.SLIDING})
 

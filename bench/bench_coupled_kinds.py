@@ -1,0 +1,109 @@
+"""Time ``check``, ``verify`` and ``pave`` of the coupled kinds (leg_clearance, conditioning).
+
+Run with ``.venv/bin/python bench/bench_coupled_kinds.py [--moves N]``.  A plain
+script: it prints figures and asserts nothing.
+
+Cases, on the demo's robot and workspace (three segments):
+
+* ``check`` of ``leg_clearance`` alone, of ``conditioning`` alone, against
+  ``check`` of the demo's ``leg_velocity`` in the same run (the baseline: a
+  closed form); the issue's target is 50 ms for each kind;
+* ``verify`` of each;
+* ``pave --eps 0.05`` of each (``region`` does not take them yet);
+* ``check`` of both on a path of N moves (default 1500) along a zig-zag.
+
+Figures are medians of 3 runs (1 for the long ones), wall time on this machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+import tomllib
+
+import numpy as np
+
+from gough_design import check, demo_problem
+from gough_design.certify import pave
+from gough_design.certify.verify import verify
+from gough_design.demo import DEMO_TOML
+from gough_design.load import parse_problem
+
+KINDS = (
+    '[[constraint]]\nkind = "leg_clearance"\nmin = 0.05\n',
+    '[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n',
+)
+
+
+def timed(f, repeat: int = 3):  # type: ignore[no-untyped-def]
+    times = []
+    out = None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = f()
+        times.append(time.perf_counter() - t)
+    return out, statistics.median(times)
+
+
+def with_kind(head: str, table: str):  # type: ignore[no-untyped-def]
+    return parse_problem(tomllib.loads(head + table))
+
+
+def path_head(moves: int) -> str:
+    head = DEMO_TOML.split("[[segment]]")[0]
+    rng = np.random.default_rng(1)
+    pts = np.cumsum(rng.normal(0, 0.01, (moves + 1, 3)), axis=0)
+    pts = np.clip(pts, -0.3, 0.3) + np.array([0.0, 0.0, 1.1])
+    segs = "".join(
+        f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n"
+        for a, b in zip(pts[:-1], pts[1:], strict=True)
+    )
+    return head + segs
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--moves", type=int, default=1500)
+    args = ap.parse_args()
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    base = demo_problem()
+    check(base, 1.8, 0.3)  # warm the imports
+    _, t_base = timed(lambda: check(base, 1.8, 0.3))
+    print(f"baseline: check of the demo's leg_velocity  {1e3 * t_base:8.1f} ms")
+    for table in KINDS:
+        p = with_kind(head, table)
+        kind = p.constraints[0].kind
+        rec, t = timed(lambda p=p: check(dataclasses.replace(p), 1.8, 0.3))
+        c = rec["constraints"][0]
+        value = c.get("min_distance", c.get("max_condition"))
+        print(
+            f"check {kind:14s} {1e3 * t:8.1f} ms  ({t / t_base:5.1f} x baseline; "
+            f"target 50 ms)  value {value}"
+        )
+        v, t = timed(lambda p=p: verify(dataclasses.replace(p), 1.8, 0.3))
+        q = v["constraints"][0]
+        enc = q.get("min_distance", q.get("max_condition"))
+        print(
+            f"verify {kind:13s} {1e3 * t:8.1f} ms  width {enc['width']:.2e}  "
+            f"converged {enc['converged']}"
+        )
+        paving, t = timed(lambda p=p: pave(p, 0.05), repeat=1)
+        areas = {cls: paving.area(None, cls) for cls in ("inner", "boundary", "outer")}
+        print(
+            f"pave  {kind:14s} {t:8.2f} s   inner {areas['inner']:.3f} "
+            f"boundary {areas['boundary']:.3f} outer {areas['outer']:.3f}"
+        )
+    long_head = path_head(args.moves)
+    for table in KINDS:
+        p = with_kind(long_head, table)
+        kind = p.constraints[0].kind
+        rec, t = timed(lambda p=p: check(p, 1.8, 0.3), repeat=1)
+        c = rec["constraints"][0]
+        value = c.get("min_distance", c.get("max_condition"))
+        print(f"check {kind:14s} on {args.moves} moves {t:8.2f} s  value {value}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,231 @@
+"""``kind = "conditioning"``: the robot stays far from singular poses.
+
+The 2-norm condition number ``sigma_max(J) / sigma_min(J)`` of the 6 x 6
+matrix ``J`` with rows ``[n_i, (CB_i x n_i) / length]`` (``n_i = AB_i /
+|AB_i|``, ``CB_i = Rot r1 v_i``; ``length`` makes the two halves of a row
+commensurable) must be at most ``max`` at every pose of the workspace.
+Infinite where ``J`` loses rank.  Six legs, one design plane
+(``planes = "shared"``), fixed orientations.
+
+Everything the kind needs is here, in :class:`Conditioning`; the enclosures
+are :mod:`gough_design.certify.coupled`'s.
+
+No closed form
+--------------
+Along a segment the condition number has no closed-form maximum.  ``check``
+and ``verify`` both run the branch and bound of
+:func:`~gough_design.certify.coupled.worst_condition` on the pose parameter
+(``lambda``, or a box's point): every box of poses gets an enclosure of the
+singular values (the centered form of each entry of J, then Weyl's
+inequality), never sampling.  ``check`` reports the condition number at the
+witness pose (a value reached; the true maximum is within ``1e-6`` relative
+of it), ``verify`` the enclosure to its ``eps``.  ``pave`` refines the
+paving of the other constraints with the same enclosures over boxes of
+designs (:meth:`Conditioning.refine_paving`).
+
+``region``, ``plot`` and ``tightest`` do not take the kind yet (the certified
+contours need a gradient enclosure of the condition number: not done); they
+say so in one line and point to ``pave``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Self, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import tables
+from ..answers import CheckRecord, Pose
+from ..errors import ProblemError
+from ..problem import Problem
+from ..values import real, require_positive
+from ..vocabulary import Verdict
+from .coupling import refuse_unsupported
+from .kind import BoundRow, Constraint, Rows, register
+
+__all__ = ["Conditioning", "ConditioningCheck"]
+
+Array = NDArray[np.float64]
+
+#: Relative width to which ``check`` encloses the largest condition number.
+CHECK_REL = 1e-6
+#: Default relative width of ``verify``'s enclosure (as every kind's default).
+VERIFY_REL = 1e-6
+
+
+class ConditioningCheck(CheckRecord):
+    """``conditioning``: the largest condition number of J and where."""
+
+    max_condition: float | None  #: None (JSON null) where J loses rank
+    singular: bool
+    ratio: float | None  #: max_condition / max; None where singular
+    pose: Pose
+    max: float
+    length: float
+
+
+@register
+@dataclass(frozen=True, eq=False)
+class Conditioning(Constraint):
+    """``cond_2(J) <= max`` at every pose.
+
+    Attributes
+    ----------
+    max : float
+        The largest condition number (>= 1).
+    length : float
+        The characteristic length of J's rotational half (> 0, length units).
+    """
+
+    kind = "conditioning"
+    keys = frozenset({"kind", "max", "length"})
+
+    max: float
+    length: float
+
+    def __post_init__(self) -> None:
+        m = real(self.max, "max")
+        if not m >= 1:
+            raise ProblemError("max", "a condition number is >= 1")
+        require_positive(self.length, "length", "must be > 0")
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
+        m = tables.number(tables.required(table, "max", where), f"{where}.max")
+        length = tables.number(tables.required(table, "length", where), f"{where}.length")
+        return tables.build(lambda: cls(m, length), where)
+
+    def check_problem(self, problem: Problem, where: str) -> None:
+        super().check_problem(problem, where)
+        if problem.robot.legs != 6:
+            raise ProblemError(
+                f"{where}.kind", f"conditioning needs six legs, the robot has {problem.robot.legs}"
+            )
+        refuse_unsupported(problem, self.kind)
+
+    # --- check ---
+
+    def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
+        if drawing:
+            return "kind", "conditioning has no region yet (use pave)"
+        return None
+
+    def worst(self, problem: Problem, R1: Array, r1: Array, rel: float = CHECK_REL) -> Any:
+        """The branch and bound's answer at designs (N,) (:class:`~.coupled.Worst`)."""
+        from ..certify.coupled import worst_condition
+
+        return worst_condition(problem, self.length, R1, r1, rel=rel)
+
+    def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        R1a = np.asarray(R1, float)
+        w = self.worst(problem, R1a.ravel(), np.asarray(r1, float).ravel())
+        out: NDArray[np.bool_] = (w.value <= self.max).reshape(R1a.shape)
+        return out
+
+    def report(self, problem: Problem, R1: Array, r1: Array) -> ConditioningCheck:
+        """The largest condition number at the design (one plane: ``R1[0]``, ``r1[0]``)."""
+        from ..workspace import pieces
+
+        w = self.worst(problem, np.asarray(R1[:1]), np.asarray(r1[:1]))
+        value = float(w.value[0])
+        singular = not math.isfinite(value) or not math.isfinite(float(w.lower[0]))
+        pc = pieces(problem)[int(w.target[0])]
+        x = w.point[0]
+        return {
+            "kind": self.kind,
+            "ok": (not singular) and value <= self.max,
+            "max_condition": None if singular else value,
+            "singular": singular,
+            "ratio": None if singular else value / self.max,  # JSON has no infinity
+            "pose": cast(Pose, pc.describe(x[2] if pc.kind == "segment" else x[2:5])),
+            "max": self.max,
+            "length": self.length,
+        }
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        value = record["max_condition"]
+        ratio = math.inf if value is None else float(value) / self.max
+        return [BoundRow("largest condition number", value, self.max, ratio, None, record["pose"])]
+
+    def bounds_record(self) -> dict[str, Any]:
+        return {"max": self.max, "length": self.length}
+
+    # --- verify ---
+
+    def certified_rows(self, rows: Rows) -> None:
+        """None: the enclosures are :mod:`~gough_design.certify.coupled`'s, not target rows
+        (``verify`` calls :meth:`certified_record`, ``pave`` :meth:`refine_paving`)."""
+
+    def certified_record(
+        self, problem: Problem, R1: Array, r1: Array, eps: float | None
+    ) -> dict[str, Any] | None:
+        """``max_condition``: the enclosure, its witness (pose, value) and verdict."""
+        from ..certify.verify import enclosure
+        from ..workspace import pieces
+
+        rel = VERIFY_REL
+        w = self.worst(problem, np.asarray(R1[:1], float), np.asarray(r1[:1], float), rel=rel)
+        lo, hi = float(w.lower[0]), float(w.upper[0])
+        if eps is not None and math.isfinite(lo):
+            # An explicit width: refine until it holds (relative to the value).
+            rel2 = max(eps / max(lo, 1.0), 1e-15)
+            if rel2 < rel:
+                w = self.worst(
+                    problem, np.asarray(R1[:1], float), np.asarray(r1[:1], float), rel=rel2
+                )
+                lo, hi = float(w.lower[0]), float(w.upper[0])
+        pc = pieces(problem)[int(w.target[0])]
+        x = w.point[0]
+        rec = enclosure(lo, hi)
+        rec["converged"] = bool(w.converged[0])
+        rec["witness"] = {
+            "pose": pc.describe(x[2] if pc.kind == "segment" else x[2:5]),
+            "value": float(w.value[0]) if math.isfinite(float(w.value[0])) else None,
+        }
+        ok: bool | None = True if hi <= self.max else (False if lo > self.max else None)
+        verdict = Verdict.of(ok)
+        rec["verdict"] = verdict
+        out: dict[str, Any] = {"kind": self.kind, "max_condition": rec}
+        out.update(self.bounds_record())
+        out["verdict"] = verdict
+        out["ok"] = verdict.ok
+        return out
+
+    # --- pave ---
+
+    def refine_paving(
+        self,
+        problem: Problem,
+        key: int | None,
+        boxes: Array,
+        classes: NDArray[np.int8],
+        eps: float,
+        report: Callable[[float, str], None],
+        stats: dict[str, Any],
+    ) -> tuple[Array, NDArray[np.int8]]:
+        """Inner and boundary boxes tested over the whole box of designs.
+
+        Per design box D: inner if ``cond <= max`` over every pose box of
+        ``D x W`` (the upper ends of :func:`~.coupled.condition_enclosure`
+        after bisecting the pose boxes up to a cap); outer if at one pose,
+        the lower end over D exceeds ``max``; else bisected down to ``eps``,
+        then boundary.
+        """
+        from ..certify.coupled import classify_designs
+
+        return classify_designs(problem, self.length, self.max, boxes, classes, eps, report, stats)
+
+    def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
+        return 1.0
+
+    def label(self) -> str:
+        return f"condition number <= {self.max:g}"
+
+    def with_max(self, m: float) -> Conditioning:
+        """The constraint with another bound."""
+        return dataclasses.replace(self, max=m)

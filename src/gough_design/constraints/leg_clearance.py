@@ -1,0 +1,383 @@
+"""``kind = "leg_clearance"``: two legs never come closer than ``min``.
+
+The clearance of legs i and j at a pose is the distance between the
+segments ``A_iB_i`` and ``A_jB_j`` (the legs' axes between their joints);
+the constraint asks it to be at least ``min`` for every pair of legs
+(``pairs = "all"``) or every pair of neighbours (leg i and leg i + 1,
+cyclic), at every pose of the workspace.  It couples the legs: one design
+plane for all (``planes = "shared"``), fixed orientations.
+
+Everything the kind needs is here, in :class:`LegClearance`; the engines find
+it by its ``kind`` string.
+
+No closed form
+--------------
+Along a segment of poses the clearance is the minimum over ``(lambda, s, t)``
+of ``|X_i - X_j|``, with ``X_i = A_i + s AB_i`` and ``X_j = A_j + t AB_j``: a
+quartic's square root with no closed-form minimum.  Every engine uses the
+certified engine's family ``clearance`` (:mod:`gough_design.certify.models`),
+``-|X_i - X_j|^2`` over boxes of ``(pose, s, t)``:
+
+* ``check``: the branch and bound of
+  :func:`gough_design.certify.coupled.worst_per_design` to a relative width of
+  ``1e-9``; the record gives the distance at the witness pose (a value
+  reached, within that width of the true minimum), the pair and the pose.
+  Not sampling: every pose is covered by a box whose enclosure is below it.
+* ``verify``: the same family through ``verify``'s branch and bound
+  (quantity ``min_distance``, enclosure and witness).
+* ``pave``: rows ``-|X_i - X_j|^2 <= -min^2`` in ``pave``'s main pass.
+* ``region``, ``plot``, ``tightest``: not yet.  The certified contours could
+  draw it (its ``pave`` rows are of their form, :meth:`LegClearance.slack` is
+  the ``check`` branch and bound at each design), but on the demo their
+  subdivision did not finish in 5 minutes; :attr:`LegClearance.contour` is
+  off until it does, and they say so in one line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import weakref
+from collections.abc import Callable, Collection, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, Self, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import tables
+from ..answers import CheckRecord, Pose
+from ..certify.intervals import Interval, down, up
+from ..errors import ProblemError
+from ..problem import Problem
+from ..values import require_positive
+from ..vocabulary import Family, Side, Transform, Verdict
+from .coupling import refuse_unsupported
+from .kind import BoundRow, Constraint, Limit, Rows, register
+
+__all__ = ["LegClearance", "LegClearanceCheck"]
+
+Array = NDArray[np.float64]
+
+#: The ``pairs`` values.
+PAIRS = ("all", "neighbours")
+#: Relative width to which ``check`` and the slack enclose the smallest distance.
+CHECK_REL = 1e-6
+#: Default relative width of ``verify``'s enclosure (every kind's default).
+VERIFY_REL = 1e-6
+
+
+class LegClearanceCheck(CheckRecord):
+    """``leg_clearance``: the closest pair of legs, where and how close."""
+
+    min_distance: float
+    ratio: float | None  #: min / min_distance (<= 1: met); None where legs touch
+    legs: list[int]
+    pose: Pose
+    points: list[float]  #: where on each axis (0 at A, 1 at B)
+    min: float
+    pairs: str
+
+
+def pair_list(legs: int, pairs: str) -> list[tuple[int, int]]:
+    """The pairs ``(i, j)``, ``i < j`` (from 0) of ``pairs = "all"`` or ``"neighbours"``.
+
+    Examples
+    --------
+    >>> pair_list(4, "neighbours")
+    [(0, 1), (1, 2), (2, 3), (0, 3)]
+    >>> len(pair_list(6, "all"))
+    15
+    """
+    if pairs == "all":
+        return [(i, j) for i in range(legs) for j in range(i + 1, legs)]
+    out = {(min(i, (i + 1) % legs), max(i, (i + 1) % legs)) for i in range(legs) if legs > 1}
+    return sorted(out, key=lambda p: (p[1] - p[0] != 1, p))
+
+
+# Models of one problem, per constraint and first leg (the slack is called often).
+_MODELS: weakref.WeakKeyDictionary[Problem, dict[tuple[int, int | None], Any]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+@register
+@dataclass(frozen=True, eq=False)
+class LegClearance(Constraint):
+    """The distance between every two legs' axes is at least ``min`` at every pose.
+
+    Attributes
+    ----------
+    min : float
+        The smallest clearance (> 0, length units).
+    pairs : str
+        ``"all"`` (every pair ``i < j``) or ``"neighbours"`` (``i``, ``i + 1`` cyclic).
+    """
+
+    kind = "leg_clearance"
+    keys = frozenset({"kind", "min", "pairs"})
+    # The certified contours could take it (its pave rows are f <= t at every pose and
+    # it has a slack), but on the demo the subdivision did not finish in 5 minutes:
+    # off until it is fast enough (region says so in one line).
+    contour: ClassVar[bool] = False
+
+    min: float
+    pairs: str = "all"
+
+    def __post_init__(self) -> None:
+        require_positive(self.min, "min", "the clearance must be > 0")
+        if self.pairs not in PAIRS:
+            raise ProblemError("pairs", f'expected "all" or "neighbours", got {self.pairs!r}')
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
+        lo = tables.number(tables.required(table, "min", where), f"{where}.min")
+        pairs = table.get("pairs", "all")
+        if not isinstance(pairs, str):
+            raise ProblemError(f"{where}.pairs", f"expected a string, got {type(pairs).__name__}")
+        return tables.build(lambda: cls(lo, pairs), where)
+
+    def check_problem(self, problem: Problem, where: str) -> None:
+        super().check_problem(problem, where)
+        refuse_unsupported(problem, self.kind)
+        if problem.robot.legs < 2:
+            raise ProblemError(f"{where}.kind", "leg_clearance needs at least two legs")
+
+    # --- the certified engine ---
+
+    def certified_rows(self, rows: Rows) -> None:
+        """One ``clearance`` row per pair ``(i, j)`` with ``i`` among ``rows.legs``, per piece.
+
+        The objective is ``-|X_i - X_j|^2`` (the quantity ``min_distance``, squared);
+        ``-min^2`` is enclosed in ``[thr_lo, thr_hi]``: proved ``<= thr_lo`` means met,
+        ``> thr_hi`` violated.  Only for ``pave``, the contours and the kind's own
+        branch and bound; ``verify`` calls :meth:`certified_record`.
+        """
+        if not rows.for_pave:  # verify: certified_record encloses it (the same rows)
+            return
+        q = rows.quantity("min_distance", Transform.MIN)
+        square = Interval(self.min).sqr()
+        thr_lo, thr_hi = -float(square.hi), -float(square.lo)
+        n = rows.piece_count
+        wanted = set(rows.legs)
+        for i, j in pair_list(rows.robot_legs, self.pairs):
+            if i in wanted:
+                rows.add(
+                    n,
+                    quantity=q,
+                    family=Family.CLEARANCE,
+                    leg=i,
+                    pair=j,
+                    piece=np.arange(n),
+                    sign=-1.0,
+                    thr_lo=thr_lo,
+                    thr_hi=thr_hi,
+                )
+
+    def certified_record(
+        self, problem: Problem, R1: Array, r1: Array, eps: float | None
+    ) -> dict[str, Any] | None:
+        """``min_distance``: the enclosure by :func:`~.coupled.worst_per_design`, its witness
+        (the pair, the pose, the points on both axes, the value) and the verdict."""
+        from ..certify.coupled import worst_per_design
+        from ..certify.verify import enclosure
+        from ..workspace import pieces
+
+        model = self._model(problem, None)
+        rel = VERIFY_REL if eps is None else max(eps / max(self.min, 1e-300), 1e-15)
+        w = worst_per_design(
+            model,
+            np.asarray(R1[:1], float),
+            np.asarray(r1[:1], float),
+            rel=rel,
+            floor=self.min**2,
+            seed=_closest(problem, model),
+        )
+        # The rows enclose minus the squared distance: back to a distance, outward.
+        sq = Interval(max(-float(w.upper[0]), 0.0), max(-float(w.lower[0]), 0.0)).sqrt()
+        lo, hi = float(down(sq.lo)), float(up(sq.hi))
+        t = int(w.target[0])
+        x = w.point[0]
+        T = model.targets
+        pc = pieces(problem)[int(T.piece[t])]
+        rec = enclosure(max(lo, 0.0), hi)
+        rec["converged"] = bool(w.converged[0])
+        rec["witness"] = {
+            "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
+            "pose": pc.describe(x[2] if pc.kind == "segment" else x[2:5]),
+            "points": [float(x[5]), float(x[6])],
+            "value": math.sqrt(max(-float(w.value[0]), 0.0)),
+        }
+        ok: bool | None = True if lo >= self.min else (False if hi < self.min else None)
+        verdict = Verdict.of(ok)
+        rec["verdict"] = verdict
+        out: dict[str, Any] = {"kind": self.kind, "min_distance": rec}
+        out.update(self.bounds_record())
+        out["verdict"] = verdict
+        out["ok"] = verdict.ok
+        return out
+
+    def limits(self, reported: Collection[str]) -> list[Limit]:
+        return [Limit("min_distance", Side.MIN, self.min)] if "min_distance" in reported else []
+
+    def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
+        return 1e-3 * size
+
+    def bounds_record(self) -> dict[str, Any]:
+        return {"min": self.min, "pairs": self.pairs}
+
+    # --- the pointwise worst case (check, feasible, slack) ---
+
+    def _model(self, problem: Problem, first: int | None) -> Any:
+        from ..certify.models import Model
+
+        per = _MODELS.setdefault(problem, {})
+        key = (id(self), first)
+        if key not in per or per[key][0] is not self:
+            alone = dataclasses.replace(problem, constraints=(self,))
+            legs = range(problem.robot.legs) if first is None else [first]
+            per[key] = (self, Model(alone, legs, for_pave=True))
+        return per[key][1]
+
+    def distances(
+        self, problem: Problem, R1: Array, r1: Array, first: int | None = None
+    ) -> tuple[Array, Any]:
+        """The smallest clearance at designs (N,), and the branch and bound's answer.
+
+        ``first``: only the pairs whose first leg it is (from 0); ``None``: all.
+        Pairs with no row (a leg with no later partner) give ``inf``.
+        """
+        from ..certify.coupled import worst_per_design
+
+        R1 = np.asarray(R1, float).ravel()
+        r1 = np.asarray(r1, float).ravel()
+        model = self._model(problem, first)
+        if not len(model.targets):
+            return np.full(R1.shape, np.inf), None
+        w = worst_per_design(
+            model, R1, r1, rel=CHECK_REL, floor=self.min**2, seed=_closest(problem, model)
+        )
+        return np.sqrt(np.maximum(-w.value, 0.0)), w
+
+    def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+        """``min`` minus the smallest clearance of the pairs whose first leg is ``leg``."""
+        d, _ = self.distances(problem, R1, r1, leg)
+        out: Array = self.min - d
+        return out
+
+    def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
+        # check's branch and bound is exact to its width; the region is the contours'.
+        if drawing:
+            return (
+                "kind",
+                "the leg clearance has no closed-form region (certified contours draw it)",
+            )
+        return None
+
+    def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        R1a = np.asarray(R1, float)
+        out: NDArray[np.bool_] = (
+            self.slack(problem, leg, R1a.ravel(), np.asarray(r1, float).ravel()) <= 0
+        ).reshape(R1a.shape)
+        return out
+
+    def report(self, problem: Problem, R1: Array, r1: Array) -> LegClearanceCheck:
+        """The closest pair at the design (one plane: ``R1[0]``, ``r1[0]``)."""
+        from ..workspace import pieces
+
+        d, w = self.distances(problem, np.asarray(R1[:1]), np.asarray(r1[:1]))
+        model = self._model(problem, None)
+        t = int(w.target[0])
+        x = w.point[0]
+        T = model.targets
+        pc = pieces(problem)[int(T.piece[t])]
+        dist = float(d[0])
+        return {
+            "kind": self.kind,
+            "ok": dist >= self.min,
+            "min_distance": dist,
+            "ratio": self.min / dist if dist > 0 else None,  # JSON has no infinity
+            "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
+            "pose": cast(Pose, pc.describe(x[2] if pc.kind == "segment" else x[2:5])),
+            "points": [float(x[5]), float(x[6])],
+            **self.bounds_record(),  # type: ignore[typeddict-item]
+        }
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        d = float(record["min_distance"])
+        legs = record["legs"]
+        return [
+            BoundRow(
+                "smallest leg clearance (a minimum)",
+                d,
+                self.min,
+                self.min / d if d > 0 else math.inf,
+                legs[0],
+                record["pose"],
+                f"legs {legs[0]} and {legs[1]}",
+            )
+        ]
+
+    # --- tightest ---
+
+    tight_sides = ("min",)
+
+    def with_bound(self, side: str, t: float) -> LegClearance:
+        return dataclasses.replace(self, min=-t)
+
+    def label(self) -> str:
+        return f"leg clearance >= {self.min:g}"
+
+
+def _closest(problem: Problem, model: Any) -> Callable[[NDArray[np.int64], Array], Array]:
+    """The branch and bound's seed: at each item's centre pose, the closest points of the
+    two axes in closed form (a convex quadratic over the unit square: its stationary
+    point if inside, else the best of the four edges' clamped projections)."""
+    from ..workspace import pieces
+
+    pcs = pieces(problem)
+    T = model.targets
+    robot = problem.robot
+    start = np.array([pc.start for pc in pcs]).reshape(-1, 3)
+    end = np.array([pc.end for pc in pcs]).reshape(-1, 3)
+    is_box = np.array([pc.kind == "box" for pc in pcs], bool)
+    rot = np.array([pc.rotation for pc in pcs]).reshape(-1, 3, 3)
+    i_leg, j_leg = T.leg, T.params["pair"]
+    wi = np.einsum("nkl,nl->nk", rot[T.piece], robot.platform_dirs[i_leg])
+    wj = np.einsum("nkl,nl->nk", rot[T.piece], robot.platform_dirs[j_leg])
+
+    def seed(tg: NDArray[np.int64], x: Array) -> Array:
+        pc = T.piece[tg]
+        seg_P = start[pc] + x[:, 2:3] * (end[pc] - start[pc])
+        P = np.where(is_box[pc][:, None], x[:, 2:5], seg_P)
+        R1, r1 = x[:, 0:1], x[:, 1:2]
+        Ai, Aj = R1 * robot.base_dirs[i_leg[tg]], R1 * robot.base_dirs[j_leg[tg]]
+        d1 = P + r1 * wi[tg] - Ai
+        d2 = P + r1 * wj[tg] - Aj
+        r = Ai - Aj
+        a, b, c = (d1 * d1).sum(1), (d1 * d2).sum(1), (d2 * d2).sum(1)
+        e, f = (d1 * r).sum(1), (d2 * r).sum(1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            det = a * c - b * b
+            cands = [
+                ((b * f - c * e) / det, (a * f - b * e) / det),
+                (np.zeros_like(a), np.clip(f / c, 0, 1)),
+                (np.ones_like(a), np.clip((b + f) / c, 0, 1)),
+                (np.clip(-e / a, 0, 1), np.zeros_like(a)),
+                (np.clip((b - e) / a, 0, 1), np.ones_like(a)),
+            ]
+            best = np.full(len(tg), np.inf)
+            s_best, t_best = np.full(len(tg), 0.5), np.full(len(tg), 0.5)
+            for s, t in cands:
+                ok = (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
+                dd = r + s[:, None] * d1 - t[:, None] * d2
+                q = np.where(ok, (dd * dd).sum(1), np.inf)
+                take = q < best
+                best = np.where(take, q, best)
+                s_best = np.where(take, s, s_best)
+                t_best = np.where(take, t, t_best)
+        out = x.copy()
+        out[:, 5], out[:, 6] = s_best, t_best
+        return out
+
+    return seed

@@ -1,0 +1,270 @@
+"""leg_clearance and conditioning: check and verify against dense sampling refined by SciPy.
+
+The truths are computed here: the distance between two segments in closed form
+(a convex quadratic over the unit square), the condition number by numpy's
+``cond``; along each segment of poses, a dense grid of lambda, then a bounded
+scalar minimiser around the best grid points.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.optimize import minimize_scalar
+
+from gough_design import check
+from gough_design.certify.verify import verify
+from gough_design.cli import main
+from gough_design.demo import DEMO_TOML
+from gough_design.load import parse_problem
+from gough_design.problem import Problem
+
+CLEARANCE = '\n[[constraint]]\nkind = "leg_clearance"\nmin = 0.05\n'
+CONDITIONING = '\n[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n'
+
+
+def problem_of(text: str) -> Problem:
+    return parse_problem(tomllib.loads(text))
+
+
+def only(text: str, kind_table: str) -> Problem:
+    """The demo's robot and workspace with one constraint, ``kind_table``."""
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    return problem_of(head + kind_table)
+
+
+# --- independent truths -------------------------------------------------------------
+
+
+def rotation(euler_deg: list[float]) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_euler("xyz", euler_deg, degrees=True).as_matrix()
+
+
+def legs_at(p: Problem, R1: float, r1: float, C: np.ndarray, rot: np.ndarray):
+    u = p.robot.base_dirs
+    w = p.robot.platform_dirs @ rot.T
+    A = R1 * u
+    B = C + r1 * w
+    return A, B, r1 * w
+
+
+def segment_distance(a0, a1, b0, b1) -> float:
+    """min over [0, 1]^2 of |a0 + s (a1 - a0) - b0 - t (b1 - b0)|, in closed form.
+
+    The squared distance is a convex quadratic in (s, t): its minimum over the
+    square is the interior stationary point (if inside) or on an edge, where it
+    is a point against a segment (a clamped projection).
+    """
+    d1, d2, r = a1 - a0, b1 - b0, a0 - b0
+    best = math.inf
+    a, b, c = d1 @ d1, d1 @ d2, d2 @ d2
+    det = a * c - b * b
+    if det > 1e-14 * a * c:
+        s = (b * (d2 @ r) - c * (d1 @ r)) / det
+        t = (a * (d2 @ r) - b * (d1 @ r)) / det
+        if 0 <= s <= 1 and 0 <= t <= 1:
+            e = r + s * d1 - t * d2
+            best = float(e @ e)
+    for p, q0, q1 in ((a0, b0, b1), (a1, b0, b1), (b0, a0, a1), (b1, a0, a1)):
+        d = q1 - q0
+        t = np.clip((p - q0) @ d / (d @ d), 0, 1)
+        e = p - q0 - t * d
+        best = min(best, float(e @ e))
+    return math.sqrt(best)
+
+
+def true_clearance(p: Problem, R1: float, r1: float, pairs: list[tuple[int, int]]) -> float:
+    best = math.inf
+    for seg in p.segments:
+        rot = seg.rotation
+
+        def g(lam: float, seg: Any = seg, rot: Any = rot) -> float:
+            C = seg.start + lam * (seg.end - seg.start)
+            A, B, _ = legs_at(p, R1, r1, C, rot)
+            return min(segment_distance(A[i], B[i], A[j], B[j]) for i, j in pairs)
+
+        grid = np.linspace(0, 1, 201)
+        vals = np.array([g(x) for x in grid])
+        k = int(np.argmin(vals))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        r = minimize_scalar(g, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+        best = min(best, float(vals.min()), float(r.fun), g(0.0), g(1.0))
+    return best
+
+
+def cond_at(p: Problem, R1: float, r1: float, C: np.ndarray, rot: np.ndarray, L: float) -> float:
+    A, B, CB = legs_at(p, R1, r1, C, rot)
+    n = (B - A) / np.linalg.norm(B - A, axis=1)[:, None]
+    J = np.hstack([n, np.cross(CB, n) / L])
+    return float(np.linalg.cond(J))
+
+
+def true_condition(p: Problem, R1: float, r1: float, L: float) -> float:
+    best = 0.0
+    for seg in p.segments:
+        rot = seg.rotation
+
+        def g(lam: float, seg: Any = seg, rot: Any = rot) -> float:
+            return -cond_at(p, R1, r1, seg.start + lam * (seg.end - seg.start), rot, L)
+
+        grid = np.linspace(0, 1, 401)
+        vals = np.array([g(x) for x in grid])
+        k = int(np.argmin(vals))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        r = minimize_scalar(g, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+        best = max(best, -float(vals.min()), -float(r.fun))
+    return best
+
+
+ALL_PAIRS = [(i, j) for i in range(6) for j in range(i + 1, 6)]
+
+
+# --- check and verify on the demo ---------------------------------------------------------
+
+
+@pytest.mark.parametrize(("R1", "r1"), [(1.8, 0.3), (1.2, 0.9), (0.6, 1.5)])
+def test_clearance_check_and_verify_match_sampling(R1: float, r1: float) -> None:
+    p = only(DEMO_TOML, CLEARANCE)
+    truth = true_clearance(p, R1, r1, ALL_PAIRS)
+    rec = check(p, R1, r1)["constraints"][0]
+    # check's value is reached at its pose: never below the truth, and within 1e-6.
+    assert rec["min_distance"] >= truth - 1e-9
+    np.testing.assert_allclose(rec["min_distance"], truth, rtol=2e-6, atol=1e-9)
+    i, j = rec["legs"]
+    seg = p.segments[rec["pose"]["segment"] - 1]
+    C = seg.start + rec["pose"]["lambda"] * (seg.end - seg.start)
+    A, B, _ = legs_at(p, R1, r1, C, seg.rotation)
+    at_pose = segment_distance(A[i - 1], B[i - 1], A[j - 1], B[j - 1])
+    np.testing.assert_allclose(at_pose, rec["min_distance"], rtol=1e-9, atol=1e-12)
+    enc = verify(p, R1, r1)["constraints"][0]["min_distance"]
+    assert enc["lower"] <= truth + 1e-12 and truth <= enc["upper"] + 1e-12
+
+
+@pytest.mark.parametrize(("R1", "r1"), [(1.8, 0.3), (1.2, 0.9), (1.0, 1.0)])
+def test_conditioning_check_and_verify_match_sampling(R1: float, r1: float) -> None:
+    p = only(DEMO_TOML, CONDITIONING)
+    truth = true_condition(p, R1, r1, 0.5)
+    rec = check(p, R1, r1)["constraints"][0]
+    assert rec["max_condition"] <= truth * (1 + 1e-9)
+    np.testing.assert_allclose(rec["max_condition"], truth, rtol=2e-6)
+    enc = verify(p, R1, r1)["constraints"][0]["max_condition"]
+    assert enc["lower"] <= truth * (1 + 1e-12) and truth <= enc["upper"] * (1 + 1e-12)
+
+
+def test_neighbours_are_the_cyclic_pairs() -> None:
+    p = only(DEMO_TOML, CLEARANCE.replace("min = 0.05", 'min = 0.05\npairs = "neighbours"'))
+    pairs = [(i, (i + 1) % 6) for i in range(6)]
+    truth = true_clearance(p, 1.2, 0.9, pairs)
+    rec = check(p, 1.2, 0.9)["constraints"][0]
+    np.testing.assert_allclose(rec["min_distance"], truth, rtol=2e-6, atol=1e-9)
+
+
+def test_a_singular_design_is_reported_singular() -> None:
+    # r1 = 0: every platform joint at C, all the legs meet there: J has rank 3.
+    p = only(DEMO_TOML, CONDITIONING)
+    rec = check(p, 1.0, 0.0)["constraints"][0]
+    assert rec["singular"] and rec["max_condition"] is None and not rec["ok"]
+
+
+# --- properties: close pairs of legs, near-singular poses -----------------------------------
+
+
+@pytest.mark.slow
+@given(
+    spacing=st.floats(0.5, 6.0),
+    R1=st.floats(0.4, 1.6),
+    r1=st.floats(0.2, 1.2),
+    z=st.floats(0.6, 1.4),
+    dx=st.floats(-0.4, 0.4),
+)
+def test_clearance_of_close_pairs(
+    spacing: float, R1: float, r1: float, z: float, dx: float
+) -> None:
+    # Legs in pairs a few degrees apart at the base, crossing over at the platform.
+    base = []
+    plat = []
+    for c in (0, 120, 240):
+        base += [c - spacing, c + spacing]
+        plat += [c + 60 + spacing, c + 60 - spacing]
+    text = (
+        f"[robot]\nbase_angles_deg = {base}\nplatform_angles_deg = {plat}\n"
+        "[plane]\nR1 = [0.0, 2.0]\nr1 = [0.0, 2.0]\n"
+        f"[[segment]]\nfrom = [{dx}, 0.0, {z}]\nto = [{-dx}, 0.1, {z + 0.1}]\n" + CLEARANCE
+    )
+    p = problem_of(text)
+    truth = true_clearance(p, R1, r1, ALL_PAIRS)
+    rec = check(p, R1, r1)["constraints"][0]
+    assert rec["min_distance"] >= truth - 1e-9
+    np.testing.assert_allclose(rec["min_distance"], truth, rtol=1e-5, atol=1e-8)
+
+
+@pytest.mark.slow
+@given(twist=st.floats(0.0, 8.0), R1=st.floats(0.5, 1.5), z=st.floats(0.5, 1.5))
+def test_conditioning_near_singular_poses(twist: float, R1: float, z: float) -> None:
+    # Platform joints straight above the base joints (twist 0: a singular pose family
+    # for r1 = R1) turned by a few degrees.
+    base = [0, 10, 120, 130, 240, 250]
+    plat = [a + twist for a in base]
+    text = (
+        f"[robot]\nbase_angles_deg = {base}\nplatform_angles_deg = {plat}\n"
+        "[plane]\nR1 = [0.0, 2.0]\nr1 = [0.0, 2.0]\n"
+        f"[[segment]]\nfrom = [0.0, 0.0, {z}]\nto = [0.05, 0.0, {z + 0.05}]\n" + CONDITIONING
+    )
+    p = problem_of(text)
+    rec = check(p, R1, R1)["constraints"][0]
+    truth = true_condition(p, R1, R1, 0.5)
+    if rec["singular"]:
+        assert truth > 1e12  # numerically singular along the segment
+    else:
+        assert rec["max_condition"] <= truth * (1 + 1e-9) + 1e-9
+        np.testing.assert_allclose(rec["max_condition"], truth, rtol=1e-5)
+
+
+# --- bad input --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("extra", "robot", "key"),
+    [
+        (CLEARANCE.replace("0.05", "0"), "", "constraint[2].min"),
+        (CLEARANCE.replace("0.05", "-1"), "", "constraint[2].min"),
+        (CLEARANCE + 'pairs = "some"\n', "", "constraint[2].pairs"),
+        (CONDITIONING.replace("50.0", "0.5"), "", "constraint[2].max"),
+        (CONDITIONING.replace("0.5\n", "0\n"), "", "constraint[2].length"),
+        (CLEARANCE, 'planes = "per_leg"\n', "robot.planes"),
+        (CONDITIONING, 'planes = "per_leg"\n', "robot.planes"),
+    ],
+)
+def test_bad_input_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: str, robot: str, key: str
+) -> None:
+    text = DEMO_TOML.replace("[plane]", robot + "\n[plane]") + extra
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    status = main(["check", str(path), "--R1", "1", "--r1", "1"])
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert len(err.splitlines()) == 1 and key in err, err
+
+
+def test_conditioning_needs_six_legs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = (
+        "[robot]\nbase_angles_deg = [0, 72, 144, 216, 288]\n"
+        "platform_angles_deg = [30, 102, 174, 246, 318]\n"
+        "[plane]\nR1 = [0.0, 2.0]\nr1 = [0.0, 2.0]\n"
+        "[[segment]]\nfrom = [0.0, 0.0, 1.0]\nto = [0.1, 0.0, 1.0]\n" + CONDITIONING
+    )
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    status = main(["check", str(path), "--R1", "1", "--r1", "1"])
+    _, err = capsys.readouterr()
+    assert status == 2 and len(err.splitlines()) == 1 and "constraint[1].kind" in err, err

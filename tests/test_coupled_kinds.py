@@ -105,7 +105,7 @@ def cond_at(p: Problem, R1: float, r1: float, C: np.ndarray, rot: np.ndarray, L:
     A, B, CB = legs_at(p, R1, r1, C, rot)
     n = (B - A) / np.linalg.norm(B - A, axis=1)[:, None]
     J = np.hstack([n, np.cross(CB, n) / L])
-    return float(np.linalg.cond(J))
+    return min(float(np.linalg.cond(J)), 1e300)  # inf (rank lost) breaks the minimiser
 
 
 def true_condition(p: Problem, R1: float, r1: float, L: float) -> float:
@@ -268,3 +268,19 @@ def test_conditioning_needs_six_legs(tmp_path: Path, capsys: pytest.CaptureFixtu
     status = main(["check", str(path), "--R1", "1", "--r1", "1"])
     _, err = capsys.readouterr()
     assert status == 2 and len(err.splitlines()) == 1 and "constraint[1].kind" in err, err
+
+
+def test_loses_rank_is_certified() -> None:
+    from gough_design.certify.coupled import loses_rank
+
+    p = only(DEMO_TOML, CONDITIONING)
+    # r1 = 0: every platform joint at C; the truth: numpy's rank at any pose.
+    seg = p.segments[0]
+    C = seg.start
+    A, B, CB = legs_at(p, 1.0, 0.0, C, seg.rotation)
+    n = (B - A) / np.linalg.norm(B - A, axis=1)[:, None]
+    assert np.linalg.matrix_rank(np.hstack([n, np.cross(CB, n)])) < 6
+    assert loses_rank(p, 1.0, 0.0)
+    # The demo's design: far from singular along its workspace (sampled truth below 1e3).
+    assert true_condition(p, 1.8, 0.3, 0.3) < 1e3
+    assert not loses_rank(p, 1.8, 0.3)

@@ -57,7 +57,7 @@ from .features import WorstCase
 from .problem import Problem
 from .progress import Progress, part
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
-from .singular import singular_at_poses, singular_band, structurally_singular
+from .singular import RANK_RATIO, singular_at_poses, singular_band, structurally_singular
 from .vocabulary import Side
 
 __all__ = ["RELATIVE_ACCURACY", "side_of", "tightest"]
@@ -346,13 +346,21 @@ class _AllSingular(Exception):
 
 
 def _singular(problem: Problem, xs: Sequence[Array]) -> bool:
-    """Whether the design (one point per plane) loses rank at a sampled workspace pose."""
+    """Whether the design (one point per plane) loses rank at a sampled workspace pose,
+    or (shared plane) at a pose the certified branch and bound finds between them."""
     R1 = np.zeros((1, problem.robot.legs))
     r1 = np.zeros((1, problem.robot.legs))
     for plane, x in zip(problem.plane_keys, xs, strict=True):
         legs = list(problem.legs_of(plane))
         R1[0, legs], r1[0, legs] = x[0], x[1]
-    return bool(singular_at_poses(problem, R1, r1)[0])
+    if bool(singular_at_poses(problem, R1, r1)[0]):
+        return True
+    if problem.plane_keys != (None,):
+        return False
+    # Between the sampled poses too: a pose where J certainly loses rank (issue 20).
+    from .certify.coupled import loses_rank
+
+    return loses_rank(problem, float(R1[0, 0]), float(r1[0, 0]), RANK_RATIO)
 
 
 def _regular_instead(

@@ -48,6 +48,7 @@ __all__ = [
     "classify_designs",
     "condition_enclosure",
     "jacobian_enclosure",
+    "loses_rank",
     "worst_condition",
     "worst_per_design",
 ]
@@ -596,3 +597,20 @@ def _halve(nodes: Array, parent: NDArray[np.int64]) -> tuple[Array, NDArray[np.i
     a[:, 3] = np.where(wide_R1, nodes[:, 3], mr)
     b[:, 1] = np.where(wide_R1, nodes[:, 1], mr)
     return np.concatenate([a, b]), np.concatenate([parent, parent])
+
+
+def loses_rank(problem: Problem, R1: float, r1: float, ratio: float = 1e-8) -> bool:
+    """Whether J loses rank somewhere in the workspace at the shared design ``(R1, r1)``.
+
+    Proved, not sampled: true when the branch and bound of :func:`worst_condition`
+    finds a pose whose condition number (``sigma_1 / sigma_k``, ``k = min(legs,
+    6)``) is certainly above ``1 / ratio`` (the threshold of
+    :data:`gough_design.singular.RANK_RATIO`), between any sampled poses too.
+    J's rotational half is scaled by ``|r1|`` (a scale changes no rank).  False
+    for workspaces with orientation ranges (not covered here).
+    """
+    if any(pc.euler_range_deg is not None for pc in pieces(problem)):
+        return False
+    length = abs(float(r1)) or 1.0
+    w = worst_condition(problem, length, np.array([float(R1)]), np.array([float(r1)]), rel=1e-3)
+    return bool(w.lower[0] > 1.0 / ratio)

@@ -284,3 +284,22 @@ def test_loses_rank_is_certified() -> None:
     # The demo's design: far from singular along its workspace (sampled truth below 1e3).
     assert true_condition(p, 1.8, 0.3, 0.3) < 1e3
     assert not loses_rank(p, 1.8, 0.3)
+
+
+def test_cli_tables_name_the_pair_and_the_singular_design(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "p.toml"
+    path.write_text(DEMO_TOML + CLEARANCE + CONDITIONING)
+    assert main(["verify", str(path), "--R1", "1.8", "--r1", "0.3"]) == 0
+    out, _ = capsys.readouterr()
+    assert "min_distance" in out and "max_condition" in out and "all legs" in out
+    assert main(["check", str(path), "--R1", "1.0", "--r1", "0.0"]) == 0
+    out, _ = capsys.readouterr()
+    assert "singular (J loses rank)" in out
+    assert main(["check", str(path), "--R1", "1.0", "--r1", "0.0", "--json"]) == 0
+    out, _ = capsys.readouterr()
+    import json
+
+    rec = json.loads(out)["constraints"]
+    assert rec[2]["max_condition"] is None and rec[2]["singular"] is True

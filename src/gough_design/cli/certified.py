@@ -88,10 +88,16 @@ def _witness(w: dict[str, Any]) -> str:
         if "segment" in pose
         else "box {} at ({})".format(pose["box"], ", ".join(f"{v:.6g}" for v in pose["point"]))
     )
-    euler = ", ".join(f"{v:.6g}" for v in w["euler_deg"])
+    euler = ", ".join(f"{v:.6g}" for v in w.get("euler_deg", ()))
     motion = f", velocity {w['velocity']}" if "velocity" in w else ""
     motion += f", twist {w['twist']}" if "twist" in w else ""
-    return f"leg {w['leg']}, {where}, euler ({euler}) deg{motion}"
+    # A pair of legs (leg_clearance), one leg, or all of them (conditioning).
+    if "legs" in w:
+        who = f"legs {w['legs'][0]} and {w['legs'][1]}"
+    else:
+        who = f"leg {w['leg']}" if "leg" in w else "all legs"
+    angles = f", euler ({euler}) deg" if euler else ""
+    return f"{who}, {where}{angles}{motion}"
 
 
 def verify_table(answer: Mapping[str, Any], units: str = "") -> str:

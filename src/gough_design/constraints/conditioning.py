@@ -147,6 +147,18 @@ class Conditioning(Constraint):
             "length": self.length,
         }
 
+    def row(
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
+        if record.get("singular"):
+            worst = f"singular (J loses rank), max {number(self.max)}"
+        else:
+            worst = f"condition {number(record['max_condition'])} (max {number(self.max)})"
+        return worst, "", pose(record.get("pose"))
+
     def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
         value = record["max_condition"]
         ratio = math.inf if value is None else float(value) / self.max
@@ -185,6 +197,8 @@ class Conditioning(Constraint):
         rec["converged"] = bool(w.converged[0])
         rec["witness"] = {
             "pose": pc.describe(x[2] if pc.kind == "segment" else x[2:5]),
+            "euler_deg": [float(v) for v in (pc.euler_deg if pc.euler_deg is not None else [])],
+            "euler_seq": pc.euler_seq,
             "value": float(w.value[0]) if math.isfinite(float(w.value[0])) else None,
         }
         ok: bool | None = True if hi <= self.max else (False if lo > self.max else None)

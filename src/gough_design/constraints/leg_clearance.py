@@ -206,6 +206,8 @@ class LegClearance(Constraint):
             "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
             "pose": pc.describe(x[2] if pc.kind == "segment" else x[2:5]),
             "points": [float(x[5]), float(x[6])],
+            "euler_deg": [float(v) for v in (pc.euler_deg if pc.euler_deg is not None else [])],
+            "euler_seq": pc.euler_seq,
             "value": math.sqrt(max(-float(w.value[0]), 0.0)),
         }
         ok: bool | None = True if lo >= self.min else (False if hi < self.min else None)
@@ -302,6 +304,16 @@ class LegClearance(Constraint):
             "points": [float(x[5]), float(x[6])],
             **self.bounds_record(),  # type: ignore[typeddict-item]
         }
+
+    def row(
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
+        legs = record["legs"]
+        worst = f"distance {number(record['min_distance'])} (min {number(self.min)})"
+        return worst, f"{legs[0]}, {legs[1]}", pose(record.get("pose"))
 
     def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
         d = float(record["min_distance"])

@@ -57,6 +57,8 @@ Array = NDArray[np.float64]
 
 #: The SVD's backward error, relative to ``||Jc||_F`` (a generous ``p(n) eps`` for n = 6).
 SVD_MARGIN = 256 * np.finfo(float).eps
+#: Bisections of every box per round of :func:`worst_per_design`.
+_CUTS = 3
 #: Items (design, target, box) evaluated in one round at most; past it, a design's
 #: enclosure is the one reached (``converged`` false).
 MAX_ITEMS = 200_000
@@ -164,10 +166,17 @@ def worst_per_design(
             tg, owner, lo, hi = tg[keep], owner[keep], lo[keep], hi[keep]
             glo, ghi = ev.grad_lo[keep], ev.grad_hi[keep]
             collapse(lo, hi, glo, ghi, WORKSPACE)
-            if 2 * len(tg) > MAX_ITEMS:
+            if (1 << _CUTS) * len(tg) > MAX_ITEMS:
                 break
+            # Three cuts a round (eight parts): rounds cost numpy's per-call overhead more
+            # than their boxes, and the second cut's gradient is the parent's (valid on
+            # a part).
             T_ = model.targets
-            tg, owner, lo, hi = _bisect(T_.box_lo, T_.box_hi, tg, owner, lo, hi, glo, ghi)
+            for _cut in range(_CUTS):
+                tg, owner, lo, hi, parent = _bisect(
+                    T_.box_lo, T_.box_hi, tg, owner, lo, hi, glo, ghi
+                )
+                glo, ghi = glo[parent], ghi[parent]
         # Designs left open keep U over their boxes left (U was lowered each round).
     if (w_t >= 0).any():
         sel = np.flatnonzero(w_t >= 0)
@@ -185,7 +194,9 @@ def _bisect(
     hi: Array,
     glo: Array,
     ghi: Array,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], Array, Array]:
+) -> tuple[NDArray[np.int64], NDArray[np.int64], Array, Array, NDArray[np.int64]]:
+    """Cut each box in two across its largest contribution; the last array is each new
+    box's row before the cut."""
     c = contributions(lo, hi, glo, ghi, WORKSPACE)
     # An unknown derivative (the norm's at 0) makes every contribution infinite:
     # then the widest variable relative to its target's box is cut, not the first.
@@ -206,6 +217,7 @@ def _bisect(
         np.concatenate([owner, owner[rows]]),
         np.concatenate([lo, lo2]),
         np.concatenate([hi, hi2]),
+        np.concatenate([np.arange(len(tg)), rows]),
     )
 
 

@@ -303,3 +303,16 @@ def test_cli_tables_name_the_pair_and_the_singular_design(
 
     rec = json.loads(out)["constraints"]
     assert rec[2]["max_condition"] is None and rec[2]["singular"] is True
+
+
+@pytest.mark.parametrize("table", [CLEARANCE, CONDITIONING])
+def test_ratios_over_many_designs_match_each_check(table: str) -> None:
+    # The vectorised pass (choose's features) against check one design at a time.
+    p = only(DEMO_TOML, table)
+    c = p.constraints[0]
+    R1 = np.array([0.6, 1.2, 1.8])
+    r1 = np.array([1.5, 0.9, 0.3])
+    many = c.ratios(p, np.repeat(R1[:, None], 6, 1), np.repeat(r1[:, None], 6, 1))
+    one = [c.ratio(check(p, a, b)["constraints"][0]) for a, b in zip(R1, r1, strict=True)]
+    np.testing.assert_allclose(many[:, 0], one, rtol=1e-6)
+    assert np.all(many == many[:, :1])

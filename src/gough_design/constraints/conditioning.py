@@ -122,10 +122,30 @@ class Conditioning(Constraint):
         return worst_condition(problem, self.length, R1, r1, rel=rel)
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        """The robot's verdict, on leg 0 (the others: true; the verdict couples the legs)."""
         R1a = np.asarray(R1, float)
-        w = self.worst(problem, R1a.ravel(), np.asarray(r1, float).ravel())
-        out: NDArray[np.bool_] = (w.value <= self.max).reshape(R1a.shape)
+        if leg != 0:
+            return np.ones(R1a.shape, bool)
+        value = self._values(problem, R1a.ravel(), np.asarray(r1, float).ravel())
+        out: NDArray[np.bool_] = (value <= self.max).reshape(R1a.shape)
         return out
+
+    def _values(self, problem: Problem, R1: Array, r1: Array) -> Array:
+        """The largest condition number at designs (N,), in chunks of designs."""
+        from ..workspace import pieces
+
+        step = max(1, 8192 // max(1, len(pieces(problem))))
+        out = np.empty(len(R1))
+        for a in range(0, len(R1), step):
+            w = self.worst(problem, R1[a : a + step], r1[a : a + step])
+            out[a : a + step] = np.where(np.isinf(w.lower), np.inf, w.value)
+        return out
+
+    def ratios(self, problem: Problem, R1: Array, r1: Array) -> Array:
+        """Per design (N, legs): the largest condition number over ``max``, in every column."""
+        R1 = np.asarray(R1, float)
+        ratio = self._values(problem, R1[:, 0], np.asarray(r1, float)[:, 0]) / self.max
+        return np.repeat(ratio[:, None], R1.shape[1], axis=1)
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> ConditioningCheck:
         """The largest condition number at the design (one plane: ``R1[0]``, ``r1[0]``)."""

@@ -61,6 +61,8 @@ Array = NDArray[np.float64]
 
 #: The ``pairs`` values.
 PAIRS = ("all", "neighbours")
+#: Items (design x target) one branch and bound starts with, at most.
+_DESIGN_ITEMS = 8192
 #: Relative width to which ``check`` and the slack enclose the smallest distance.
 CHECK_REL = 1e-6
 #: Default relative width of ``verify``'s enclosure (every kind's default).
@@ -256,9 +258,21 @@ class LegClearance(Constraint):
         model = self._model(problem, first)
         if not len(model.targets):
             return np.full(R1.shape, np.inf), None
-        w = worst_per_design(
-            model, R1, r1, rel=CHECK_REL, floor=self.min**2, seed=_closest(problem, model)
-        )
+        seed = _closest(problem, model)
+        # Designs in chunks: the branch and bound's items stay within its limit.
+        step = max(1, _DESIGN_ITEMS // len(model.targets))
+        parts = [
+            worst_per_design(
+                model,
+                R1[a : a + step],
+                r1[a : a + step],
+                rel=CHECK_REL,
+                floor=self.min**2,
+                seed=seed,
+            )
+            for a in range(0, len(R1), step)
+        ]
+        w = parts[0] if len(parts) == 1 else _joined(parts)
         return np.sqrt(np.maximum(-w.value, 0.0)), w
 
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
@@ -282,6 +296,15 @@ class LegClearance(Constraint):
             self.slack(problem, leg, R1a.ravel(), np.asarray(r1, float).ravel()) <= 0
         ).reshape(R1a.shape)
         return out
+
+    def ratios(self, problem: Problem, R1: Array, r1: Array) -> Array:
+        """Per design (N, legs): ``min`` over the smallest clearance, in every column
+        (the designs' own, ``R1[:, 0]``, ``r1[:, 0]``: one plane)."""
+        R1 = np.asarray(R1, float)
+        d, _ = self.distances(problem, R1[:, 0], np.asarray(r1, float)[:, 0])
+        with np.errstate(divide="ignore"):
+            ratio = np.where(d > 0, self.min / np.where(d > 0, d, 1.0), np.inf)
+        return np.repeat(ratio[:, None], R1.shape[1], axis=1)
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> LegClearanceCheck:
         """The closest pair at the design (one plane: ``R1[0]``, ``r1[0]``)."""
@@ -393,3 +416,10 @@ def _closest(problem: Problem, model: Any) -> Callable[[NDArray[np.int64], Array
         return out
 
     return seed
+
+
+def _joined(parts: list[Any]) -> Any:
+    """One :class:`~gough_design.certify.coupled.Worst` of several chunks of designs."""
+    from ..certify.coupled import Worst
+
+    return Worst(*(np.concatenate([getattr(w, f) for w in parts]) for f in Worst.__annotations__))

@@ -294,16 +294,10 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     pc = model.pieces[int(T.piece[target])]
     rec: dict[str, Any] = {"leg": int(T.leg[target]) + 1}
     rec["pose"] = pc.describe(x[2] if pc.kind == "segment" else x[2:5])
-    family = model.groups[int(T.group[target])].family
-    if family == "clearance":  # a1, a2 hold the points s, t of the two axes
-        rec["legs"] = [rec["leg"], int(T.params["pair"][target]) + 1]
-        rec["points"] = [float(x[5]), float(x[6])]
-        angles = pc.euler_deg if pc.euler_deg is not None else np.zeros(3)
-        rec["euler_deg"] = [float(v) for v in angles]
-    else:
-        rec["euler_deg"] = [float(v) for v in x[5:8]]
+    rec["euler_deg"] = [float(v) for v in x[5:8]]
     rec["euler_seq"] = pc.euler_seq
     m = int(T.motion[target])
+    family = model.groups[int(T.group[target])].family
     if m == PATH and family in ("speed", "s_speed", "twist", "s_twist"):
         rec["velocity"] = "path"  # the segment's path velocity or twist
     elif family in ("speed", "s_speed"):

@@ -202,7 +202,8 @@ def _verify(
             seeds = closed_form_seeds(model, sel, lo)
             bounds.update(maximize(model, sel, lo[sel], hi[sel], done, seeds=seeds))
     records = [
-        _record(problem, model, j, c, bounds, reachable) for j, c in enumerate(problem.constraints)
+        _own_record(c, problem, R1v, r1v, eps) or _record(problem, model, j, c, bounds, reachable)
+        for j, c in enumerate(problem.constraints)
     ]
     out: dict[str, Any] = {}
     verdicts = [r["verdict"] for r in records]
@@ -381,6 +382,14 @@ class _Found:
 
     def divided(self, name: str, divisor: float) -> tuple[float, float]:
         return derived_ratio(*self.value(name), divisor)
+
+
+def _own_record(
+    c: Constraint, problem: Problem, R1: Array, r1: Array, eps: float | None
+) -> VerifyRecord | None:
+    """The record of a kind that encloses its quantities itself (``certified_record``)."""
+    own = c.certified_record(problem, R1, r1, eps)
+    return None if own is None else cast(VerifyRecord, own)
 
 
 def _record(

@@ -106,7 +106,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Self
+from typing import TYPE_CHECKING, Any, ClassVar, Self
 
 import numpy as np
 from numpy.typing import NDArray
@@ -167,6 +167,7 @@ class LegStroke(Constraint):
     """
 
     kind = "leg_stroke"
+    contour: ClassVar[bool] = True
     keys = frozenset({"kind", "max"})
 
     max: Vec

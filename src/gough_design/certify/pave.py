@@ -45,6 +45,7 @@ from ..problem import Problem
 from ..progress import Progress, part
 from ..vocabulary import BoxClass
 from .bnb import collapse, contributions
+from .contract import BoundaryItems, contract
 from .intervals import Interval, down, up
 from .models import Model, quiet
 
@@ -80,6 +81,9 @@ INNER, BOUNDARY, OUTER = 0, 1, 2
 
 #: Items evaluated in one vectorised batch (bounds the memory).
 CHUNK = 16384
+#: Open items of boundary boxes contracted together (each grows to at most
+#: ``2 ** contract.POSE_SPLITS`` pose pieces: this bounds the contraction's memory).
+CONTRACT_BATCH = 4096
 #: The columns of an item box (``models.NVAR`` variables) that are pose variables.
 POSE = np.arange(2, 8)
 #: The columns that are the design ``(R1, r1)``.
@@ -173,7 +177,9 @@ class Paving(Mapping[Key, list[PavingBox]]):
         }
 
 
-def pave(problem: Problem, eps: float, progress: Progress | None = None) -> Paving:
+def pave(
+    problem: Problem, eps: float, progress: Progress | None = None, *, contracted: bool = True
+) -> Paving:
     """Pave every design plane: inner, boundary and outer boxes.
 
     Parameters
@@ -185,6 +191,10 @@ def pave(problem: Problem, eps: float, progress: Progress | None = None) -> Pavi
     progress : callable, optional
         Called now and then with the share of the plane's area decided so
         far (0 to 1, over all planes) and a short text.
+    contracted : bool, default True
+        Contract the boundary boxes (:mod:`.contract`): cut off their slabs
+        proved inner or outer.  ``False``: every undecided box of width
+        ``eps`` stays whole (what the benches compare against).
 
     Returns
     -------
@@ -222,7 +232,7 @@ def pave(problem: Problem, eps: float, progress: Progress | None = None) -> Pavi
     for n, key in enumerate(keys):
         report = part(progress or (lambda share, text: None), n, len(keys))
         with quiet():
-            planes[key] = _pave_plane(problem, key, float(eps), report, stats)
+            planes[key] = _pave_plane(problem, key, float(eps), report, stats, contracted)
     if progress is not None:
         progress(1.0, "done")
     return Paving(problem, float(eps), planes, stats)
@@ -234,6 +244,7 @@ def _pave_plane(
     eps: float,
     report: Callable[[float, str], None],
     stats: dict[str, Any],
+    contracting: bool = True,
 ) -> PlanePaving:
     # Kinds whose test is not f <= threshold at every pose refine the paving after
     # the main pass (Constraint.refine_paving); each refinement is a share of the progress.
@@ -249,11 +260,28 @@ def _pave_plane(
     done_classes: list[NDArray[np.int8]] = []
     decided = 0.0
     cap = max(64, 4 * len(T))
+    edge: list[BoundaryItems] = []
 
     nodes = np.array([problem.plane.bounds], float)
     item_node = np.zeros(len(T), np.int64)
     tg = np.arange(len(T), dtype=np.int64)
     lo, hi = T.box_lo.copy(), T.box_hi.copy()
+
+    def flush() -> None:
+        # Contract the boundary boxes kept so far (batches bound the contraction's memory).
+        if edge:
+            found = BoundaryItems.concatenate(edge)
+            edge.clear()
+            b, c = contract(
+                model,
+                found,
+                lambda t, a, z: _evaluate(model, t, a, z),
+                POSE,
+                (INNER, BOUNDARY, OUTER),
+                stats,
+            )
+            done_boxes.append(b)
+            done_classes.append(c)
 
     def finish(boxes: Array, cls: int) -> None:
         nonlocal decided
@@ -267,7 +295,7 @@ def _pave_plane(
         stats["peak_items"] = max(stats["peak_items"], len(tg))
         lo[:, 0], hi[:, 0] = nodes[item_node, 0], nodes[item_node, 2]
         lo[:, 1], hi[:, 1] = nodes[item_node, 1], nodes[item_node, 3]
-        ev_hi, out_lo, glo, ghi, mid = _evaluate(model, tg, lo, hi)
+        ev_hi, out_lo, glo, ghi, mid, mid_lo, mid_hi = _evaluate(model, tg, lo, hi)
         stats["evaluations"] += len(tg)
         strict = T.strict[tg]
         thr_lo = T.thr_lo[tg]
@@ -284,6 +312,8 @@ def _pave_plane(
         # What is left: open items of undecided boxes.
         tg, lo, hi = tg[open_], lo[open_], hi[open_]
         item_node, glo, ghi, mid = item_node[open_], glo[open_], ghi[open_], mid[open_]
+        mid_lo, mid_hi = mid_lo[open_], mid_hi[open_]
+        before = (lo.copy(), hi.copy()) if contracting else (lo, hi)
         collapse(lo, hi, glo, ghi, POSE)
         cw = contributions(lo, hi, glo, ghi, POSE)
         cx = np.maximum(contributions(lo, hi, glo, ghi, DESIGN), 0.0).sum(axis=1)
@@ -294,13 +324,36 @@ def _pave_plane(
         small = widths <= eps
         boundary = undecided & ~wants_pose & small
         split_node = undecided & ~wants_pose & ~small
-        finish(nodes[boundary], BOUNDARY)
+        if contracting:
+            # Kept with their open items (as evaluated, before the collapse) for the contraction.
+            at = boundary[item_node]
+            number = np.cumsum(boundary) - 1
+            edge.append(
+                BoundaryItems(
+                    nodes[boundary],
+                    tg[at],
+                    number[item_node[at]],
+                    before[0][at],
+                    before[1][at],
+                    glo[at],
+                    ghi[at],
+                    mid[at],
+                    mid_lo[at],
+                    mid_hi[at],
+                )
+            )
+        else:
+            finish(nodes[boundary], BOUNDARY)
 
         step = advance(
             nodes, tg, lo, hi, glo, ghi, cw, item_node, pose_split, wants_pose, split_node
         )
         nodes, tg, lo, hi, item_node = step.nodes, step.tg, step.lo, step.hi, step.node
         report(decided / total_area, f"{len(nodes)} boxes open, {len(tg)} items")
+        if contracting and sum(len(e.tg) for e in edge) >= CONTRACT_BATCH:
+            flush()
+    if contracting:
+        flush()
     boxes = np.concatenate(done_boxes) if done_boxes else np.zeros((0, 4))
     classes = np.concatenate(done_classes) if done_classes else np.zeros(0, np.int8)
     for k, c in enumerate(refining, start=1):
@@ -312,11 +365,14 @@ def _pave_plane(
 
 def _evaluate(
     model: Model, tg: NDArray[np.int64], lo: Array, hi: Array
-) -> tuple[Array, Array, Array, Array, Array]:
-    """Upper enclosure over the box, lower enclosure at the pose centre over X, gradients."""
+) -> tuple[Array, Array, Array, Array, Array, Array, Array]:
+    """Upper enclosure over the box, lower enclosure at the pose centre over X, gradients,
+    centre, value at the centre."""
     n = len(tg)
     ev_hi = np.empty(n)
     out_lo = np.empty(n)
+    mid_lo = np.empty(n)
+    mid_hi = np.empty(n)
     glo = np.empty((n, 8))
     ghi = np.empty((n, 8))
     mid = np.empty((n, 8))
@@ -325,6 +381,7 @@ def _evaluate(
         ev = model.evaluate(tg[e], lo[e], hi[e])
         ev_hi[e] = ev.hi
         glo[e], ghi[e], mid[e] = ev.grad_lo, ev.grad_hi, ev.mid
+        mid_lo[e], mid_hi[e] = ev.mid_lo, ev.mid_hi
         # f(X, pose centre) in f(centre) + grad_X f . (X - centre): the gradient
         # over X x pose box holds the one over X x {pose centre}.
         acc = Interval(ev.mid_lo, ev.mid_hi)
@@ -332,7 +389,7 @@ def _evaluate(
             dev = Interval(down(lo[e, j] - ev.mid[:, j]), up(hi[e, j] - ev.mid[:, j]))
             acc = acc + Interval(ev.grad_lo[:, j], ev.grad_hi[:, j]) * dev
         out_lo[e] = np.where(np.isnan(acc.lo), -np.inf, acc.lo)
-    return ev_hi, out_lo, glo, ghi, mid
+    return ev_hi, out_lo, glo, ghi, mid, mid_lo, mid_hi
 
 
 def bisect_pose(

@@ -1,22 +1,41 @@
 """``kind = "rail_stroke"``: sliding robots, ``min <= s_i <= max`` for every pose.
 
-``s_i`` is the base joint's coordinate on its rail (seed section 5).  Only
-the certified engine bounds it: the exact (conic) engine solves Gough robots
-only.
+``s_i`` is the base joint's coordinate on its rail (seed section 5).  The
+exact (conic) engine solves Gough robots only; the certified engine bounds
+it (``verify``, ``pave``).  :meth:`RailStroke.slack` is its exact pointwise
+slack on segments with fixed orientations, what the certified contours
+root-find (they do not draw sliding robots yet).
+
+The exact slack on a segment: with ``D(lambda) = D0 + lambda d`` (``D = OB -
+R1 u``), ``a = e.D = a0 + a1 lambda`` and ``q = |e x D|^2 = q0 + 2 q1 lambda
++ q2 lambda^2``, the rail coordinate is ``s = a -+ sqrt(L^2 - q)`` (``low``:
+minus).  The discriminant ``L^2 - q`` is concave in lambda: its minimum is
+at an end, so a segment is reachable iff both ends are.  ``ds/dlambda = 0``
+gives ``a1 sqrt(L^2 - q) = +-(q1 + q2 lambda)``, squared a quadratic,
+``q2 (a1^2 + q2) lambda^2 + 2 q1 (a1^2 + q2) lambda + q1^2 - a1^2 (L^2 - q0) = 0``:
+the extremes of ``s`` are among the ends and its roots in [0, 1].
 """
 
 from __future__ import annotations
 
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
+
+import numpy as np
+from numpy.typing import NDArray
 
 from .. import tables
-from ..problem import RobotKind
+from ..problem import Branch, RobotKind
 from .kind import Constraint, Limit, Rows, register
 from .leg_length import check_range, range_from_table, range_limits, range_rows
 
+if TYPE_CHECKING:
+    from ..problem import Problem
+
 _NAMES = ("min_s", "max_s")
+
+Array = NDArray[np.float64]
 
 
 @register
@@ -47,3 +66,61 @@ class RailStroke(Constraint):
 
     def bounds_record(self) -> dict[str, Any]:
         return {"min": self.min, "max": self.max}
+
+    def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+        """The largest of ``s - max`` and ``min - s`` over the poses (N,); ``+inf``
+        where a pose is out of reach (no real ``s``), so positive where violated.
+
+        Segments with fixed orientations only (boxes are not read); the
+        closed form of the module's docstring.
+        """
+        R1 = np.asarray(R1, float)
+        r1 = np.asarray(r1, float)
+        robot = problem.robot
+        assert robot.rail_dirs is not None and robot.leg_length is not None
+        e = robot.rail_dirs[leg]
+        L2 = float(robot.leg_length[leg]) ** 2
+        u = robot.base_dirs[leg]
+        v = robot.platform_dirs[leg]
+        sign = -1.0 if robot.rail_branch is Branch.LOW else 1.0
+        out = np.full(R1.shape, -np.inf)
+        with np.errstate(invalid="ignore"):
+            for seg in problem.segments:
+                w = seg.rotation @ v
+                # D0 = start + r1 w - R1 u, d = end - start (N, 3) and (3,)
+                D0 = seg.start[None, :] + r1[:, None] * w[None, :] - R1[:, None] * u[None, :]
+                d = seg.end - seg.start
+                c0 = np.cross(e, D0)
+                c1 = np.cross(e, d)
+                a0, a1 = D0 @ e, float(d @ e)
+                q0 = np.einsum("ij,ij->i", c0, c0)
+                q1 = c0 @ c1
+                q2 = float(c1 @ c1)
+                # The critical points: roots of A lam^2 + B lam + C in [0, 1].
+                A = q2 * (a1 * a1 + q2)
+                B = 2.0 * q1 * (a1 * a1 + q2)
+                C = q1 * q1 - a1 * a1 * (L2 - q0)
+                lams = [np.zeros_like(R1), np.ones_like(R1)]
+                if A > 0:
+                    root = np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))
+                    lams += [(-B - root) / (2.0 * A), (-B + root) / (2.0 * A)]
+                elif a1 * a1 + q2 > 0 and q1.any():
+                    lams.append(np.where(B != 0, -C / np.where(B != 0, B, 1.0), 0.0))
+                reach = np.minimum(L2 - q0, L2 - (q0 + 2.0 * q1 + q2)) > 0
+                for lam in lams:
+                    lam = np.clip(np.nan_to_num(lam, nan=0.0), 0.0, 1.0)
+                    disc = L2 - (q0 + 2.0 * q1 * lam + q2 * lam * lam)
+                    s = a0 + a1 * lam + sign * np.sqrt(np.maximum(disc, 0.0))
+                    if self.max is not None:
+                        out = np.maximum(out, s - self.max)
+                    if self.min is not None:
+                        out = np.maximum(out, self.min - s)
+                out = np.where(reach, out, np.inf)
+        return out
+
+    def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
+        """The exact verdict of one leg at designs (any shape): every pose reachable and
+        its rail coordinate within the range (segments, fixed orientations)."""
+        R1a, r1a = np.broadcast_arrays(np.asarray(R1, float), np.asarray(r1, float))
+        ok: NDArray[np.bool_] = self.slack(problem, leg, R1a.ravel(), r1a.ravel()) <= 0
+        return ok.reshape(R1a.shape)

@@ -17,7 +17,7 @@ import pytest
 import reference
 import shapely
 from fixtures import problems
-from hypothesis import given, settings
+from hypothesis import given
 
 from gough_design import Problem, demo_problem
 from gough_design.certify import Paving, pave
@@ -112,7 +112,6 @@ def test_contraction_only_shrinks_the_boundary(name: str) -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=8)
 @given(problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"))
 def test_random_problems(problem: Problem) -> None:
     paving = pave(problem, _eps(problem, 8))

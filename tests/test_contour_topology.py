@@ -65,6 +65,7 @@ class ClosedCurve(Constraint):
     """Test only: ``h(R1, r1) <= 0`` (``sign = -1``: ``h >= 0``), whatever the pose."""
 
     kind: ClassVar[str] = "closed_curve"
+    contour: ClassVar[bool] = False  #: the fixture turns it on (the engine reads the flag)
     keys: ClassVar[frozenset[str]] = frozenset({"kind"})
 
     curve: str = "lemniscate"
@@ -90,7 +91,7 @@ class ClosedCurve(Constraint):
 
 @pytest.fixture
 def engine(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The test kind's families in the certified engine, and the kind in the contour's list."""
+    """The test kind's families in the certified engine, and its contour flag on."""
     families = dict(models._FAMILIES)
     for name, fn in CURVES.items():
         for tag, sign in (("pos", 1.0), ("neg", -1.0)):
@@ -99,7 +100,7 @@ def engine(monkeypatch: pytest.MonkeyPatch) -> None:
             )
     monkeypatch.setattr(models, "_FAMILIES", families)
     monkeypatch.setattr(models, "_FAMILY_NAMES", tuple(families))
-    monkeypatch.setattr(contour, "KINDS", (*contour.KINDS, "closed_curve"))
+    monkeypatch.setattr(ClosedCurve, "contour", True)
 
 
 def _problem(curve: str, sign: float, plane: tuple[list[float], list[float]]) -> Any:
@@ -207,5 +208,5 @@ def test_the_test_kind_stays_out_of_the_engine() -> None:
     """Without the fixture the engine refuses the kind (nothing leaked from the tests)."""
     problem = _problem("cusp", 1.0, ([-0.5, 2.0], [-1.5, 1.5]))
     assert contour.supports(problem, 0) is not None
-    assert "closed_curve" not in contour.KINDS
-    assert demo_problem().constraints[0].kind in contour.KINDS
+    assert not ClosedCurve.contour
+    assert contour.supports(demo_problem(), 0) is None

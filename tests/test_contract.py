@@ -14,15 +14,15 @@ import tomllib
 
 import numpy as np
 import pytest
-import reference
 import shapely
-from fixtures import problems
 from hypothesis import given
 
 from gough_design import Problem, demo_problem
 from gough_design.certify import Paving, pave
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
+from gough_design.testing import reference
+from gough_design.testing.strategies import problems
 
 #: Relative slack allowed for the reference's round-off (its worst values are
 #: accurate to about 1e-12 relative).

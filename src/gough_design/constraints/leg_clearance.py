@@ -47,7 +47,6 @@ from numpy.typing import NDArray
 
 from .. import tables
 from ..answers import CheckRecord, Pose
-from ..certify.intervals import Interval, down, up
 from ..errors import ProblemError
 from ..problem import Problem
 from ..values import require_positive
@@ -157,6 +156,8 @@ class LegClearance(Constraint):
         """
         if not rows.for_pave:  # verify: certified_record encloses it (the same rows)
             return
+        from ..certify.intervals import Interval  # the certified engine: only when it runs
+
         q = rows.quantity("min_distance", Transform.MIN)
         square = Interval(self.min).sqr()
         thr_lo, thr_hi = -float(square.hi), -float(square.lo)
@@ -195,6 +196,8 @@ class LegClearance(Constraint):
             floor=self.min**2,
             seed=_closest(problem, model),
         )
+        from ..certify.intervals import Interval, down, up
+
         # The rows enclose minus the squared distance: back to a distance, outward.
         sq = Interval(max(-float(w.upper[0]), 0.0), max(-float(w.lower[0]), 0.0)).sqrt()
         lo, hi = float(down(sq.lo)), float(up(sq.hi))

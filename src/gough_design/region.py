@@ -17,9 +17,10 @@ projects into the face (:func:`_cut`); they run on past those points to
 cross the separators there.
 
 The error is in plane units.  Every sampled vertex lies on a true curve and
-every chord is within 0.8 of the tolerance of it (checked at the chord's
-middle parameter); the crossings that noding adds lie on chords, and sharp
-corners are moved onto the exact crossing of their two curves.  Faces are
+every chord is within ``CHORD`` (0.3) of the tolerance of it (checked at the
+chord's middle parameter); the crossings that noding adds lie on chords, and
+corners sharper than 150 degrees are moved onto the exact crossing of their
+two curves (or of their curve and the rectangle's side).  Faces are
 judged at a point at least twice the tolerance inside them where they have
 one, thinner ones at a point clear of every curve (see ``_thin_verdicts``),
 and pinch points (where two carriers touch) get a separator.
@@ -60,6 +61,14 @@ __all__ = [
 
 # Up to this many curves a step on average, later steps are drawn in one batch.
 _SMALL_STEP = 24
+
+#: Largest distance between a chord and its arc, as a share of the tolerance.
+#: Well below 1: a corner where two chords cross at an angle theta lies up to
+#: ``CHORD / sin(theta / 2)`` tolerances from the curves' crossing (corners
+#: sharper than ``_SHARP_DEG`` are moved onto it), and a face thinner than two
+#: chord errors between nearly parallel curves may be judged on the wrong
+#: side of one; 0.3 keeps both within the tolerance.
+CHORD = 0.3
 
 #: Default tolerance, as a share of the rectangle's diagonal.
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
@@ -279,7 +288,8 @@ class _Curves:
                 spans.append(span)
         # Every span's rows, conic by conic: the table behind ``_keep``.
         self._rows, self._row_entry, self._row_start, self._row_count = _span_table(self._spans)
-        self._set = CurveSet(self.conics, rectangle.bounds, tolerance)
+        # CurveSet keeps chords within 0.8 of the tolerance it is given.
+        self._set = CurveSet(self.conics, rectangle.bounds, tolerance * CHORD / 0.8)
         self._drawn: dict[int, list[Array]] = {}
         #: Whether the steps have few curves each (see ``plane_region``).
         self.small = bool(self._groups) and np.mean([len(g) for g in self._groups]) <= _SMALL_STEP
@@ -672,7 +682,7 @@ def _thin_verdicts(
     Delaunay triangles (a thin face's triangles span its width, so the
     midpoints of their inner sides run along its middle), at most
     ``_CANDIDATES`` per face.  A candidate farther from every curve than a
-    chord can be from its arc (0.8 tolerance, by :func:`clearance`) has the
+    chord can be from its arc (``CHORD``, by :func:`clearance`) has the
     face's verdict: the farthest one decides.  A face with none lies within
     that gap of its curves everywhere; its verdict is the one at most of
     its area (the triangles' centres, weighted by area), so a chord-arc gap
@@ -709,7 +719,7 @@ def _thin_verdicts(
     order = np.lexsort((c, owner))
     last = np.r_[owner[order][1:] != owner[order][:-1], True]
     best = order[last]
-    clear = c[best] > 0.8 * tolerance
+    clear = c[best] > CHORD * tolerance
     out[owner[best[clear]]] = v[best[clear]]
     return out
 
@@ -852,8 +862,43 @@ def _clip(region: BaseGeometry, bounds: tuple[float, float, float, float]) -> Ba
 
 
 # A corner sharper than this (angle between the two edges, degrees) is moved
-# onto the exact crossing of its two curves.
-_SHARP_DEG = 60.0
+# onto the exact crossing of its two curves: two chords within CHORD of their
+# arcs cross up to CHORD / sin(theta / 2) tolerances from the arcs' crossing,
+# 0.31 tolerances at 150 degrees.
+_SHARP_DEG = 150.0
+
+
+def _side_crossings(Q: Array, V: Array, axis: NDArray[np.intp], at: Array) -> Array:
+    """Crossings of conics ``Q[k]`` with the lines ``x[axis[k]] = at[k]`` nearest ``V[k]``.
+
+    The conic restricted to the line is a quadratic in the other coordinate;
+    its roots are taken in the cancellation-free form, and the one nearer to
+    the corner is returned (NaN where the line misses the conic).
+    """
+    other = 1 - axis
+    rows = np.arange(len(V))
+    h = np.zeros((len(V), 3))
+    h[rows, axis] = at
+    h[:, 2] = 1.0
+    e = np.zeros((len(V), 3))
+    e[rows, other] = 1.0
+    # q(t) = a t^2 + 2 b t + c along h + t e.
+    a = np.einsum("ki,kij,kj->k", e, Q, e)
+    b = np.einsum("ki,kij,kj->k", e, Q, h)
+    c = np.einsum("ki,kij,kj->k", h, Q, h)
+    with np.errstate(all="ignore"):
+        disc = np.sqrt(b * b - a * c)
+        big = -(b + np.copysign(disc, b))
+        t1 = np.where(big != 0, c / big, np.nan)
+        t2 = np.where(a != 0, big / a, np.nan)
+        t0 = V[rows, other]
+        t = np.where(np.abs(t1 - t0) <= np.abs(t2 - t0), t1, np.where(np.isnan(t2), t1, t2))
+        t = np.where(np.isnan(t1), t2, t)
+    out = np.empty_like(V)
+    out[rows, axis] = at
+    out[rows, other] = t
+    out[~np.isfinite(out).all(axis=1)] = np.nan
+    return out
 
 
 def _sharpen(
@@ -865,14 +910,15 @@ def _sharpen(
     """Move sharp corners of the region onto the exact crossing of their curves.
 
     Where two curves cross at an angle theta, their polylines (each within
-    the tolerance of its curve) cross up to ``tolerance / sin(theta / 2)``
-    away from the true crossing, along the wedge: at a sharp tip that is
-    further than the tolerance from the true boundary.  Such a corner lies on
-    two curves (within the tolerance); Newton's method on their two
-    equations finds the true crossing, and the corner moves there.  A
-    corner on a side of the rectangle (``bounds``) may lie on one curve and
-    that side, not on two curves: it moves only along the side, and no
-    corner moves out of the rectangle.
+    ``CHORD`` tolerances of its curve) cross up to ``CHORD / sin(theta / 2)``
+    tolerances away from the true crossing, along the wedge: at a sharp tip
+    that is further than the tolerance from the true boundary.  Such a corner
+    lies on two curves (within a few chord errors); Newton's method on their
+    two equations finds the true crossing, and the corner moves there.  A
+    corner on a side of the rectangle (``bounds``), where one edge runs
+    along the side, lies on one curve and that side: it moves to the exact
+    crossing of the curve with the side.  No corner moves out of the
+    rectangle, and one on a side stays on it.
     """
     if region.is_empty or not len(conics):
         return region
@@ -915,6 +961,7 @@ def _sharpen(
         return region
     idx = np.array(sharp_idx)
     V = xy[idx]
+    prev, after = xy[np.array(prev_idx)], xy[np.array(next_idx)]
 
     def distance(P: Array) -> Array:
         """First-order distance of points (k, 2) to every conic, (k, n)."""
@@ -924,41 +971,111 @@ def _sharpen(
         out: Array = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
         return out
 
-    moved = xy.copy()
+    # Each of the corner's two edges lies on one curve: the one nearest to
+    # both the corner and the edge's middle.  (The two curves nearest to the
+    # corner alone may be others: on a rectangle much larger than the
+    # workspace many curves pass within a few tolerances of it, and their
+    # crossing is another corner.)
+    d0 = distance(V)
+    fit_a = np.maximum(d0, distance(0.5 * (V + prev)))
+    fit_b = np.maximum(d0, distance(0.5 * (V + after)))
+    rows = np.arange(len(V))
+    # Two chords within CHORD tolerances of their arcs cross within
+    # CHORD / sin(theta / 2) tolerances of the arcs' crossing (theta the
+    # corner's angle): a corner is moved no farther than twice that.
+    half = np.arccos(np.clip(np.array(sharp_cos), -1.0, 1.0)) / 2
+    limit = np.minimum(50.0, 2 * CHORD / np.maximum(np.sin(half), 1e-3)) * tolerance
+    near = 3 * tolerance
+    target = np.full_like(V, np.nan)
+    on = side(V)
+    # A corner on one side, one edge along it: the other edge's curve meets the side.
+    along_a = (side(prev) & on) != 0
+    along_b = (side(after) & on) != 0
+    one_side = (on != 0) & (along_a != along_b) & np.isin(on, (1, 2, 4, 8))
+    if one_side.any():
+        k = np.flatnonzero(one_side)
+        fit = np.where(along_a[k, None], fit_b[k], fit_a[k])
+        best = np.argmin(fit, axis=1)
+        ok = fit[np.arange(len(k)), best] <= near
+        k, best = k[ok], best[ok]
+        axis = np.where(np.isin(on[k], (1, 2)), 0, 1).astype(np.intp)
+        line = np.select([on[k] == 1, on[k] == 2, on[k] == 4], [X0, X1, Y0], Y1).astype(float)
+        target[k] = _side_crossings(conics[best], V[k], axis, line)
     if len(conics) >= 2:
-        # Each of the corner's two edges lies on one curve: the one nearest
-        # to both the corner and the edge's middle.  (The two curves nearest
-        # to the corner alone may be others: on a rectangle much larger than
-        # the workspace many curves pass within a few tolerances of it, and
-        # their crossing is another corner.)
-        d0 = distance(V)
-        fit_a = np.maximum(d0, distance(0.5 * (V + xy[np.array(prev_idx)])))
-        fit_b = np.maximum(d0, distance(0.5 * (V + xy[np.array(next_idx)])))
-        rows = np.arange(len(V))
         ia = np.argmin(fit_a, axis=1)
         fit_b[rows, ia] = np.inf
         ib = np.argmin(fit_b, axis=1)
-        # On two curves (within the tolerance): Newton for their crossing.
-        on_two = (fit_a[rows, ia] <= 3 * tolerance) & (fit_b[rows, ib] <= 3 * tolerance)
+        # On two curves (within a few chord errors): Newton for their crossing.
+        on_two = ~one_side & (fit_a[rows, ia] <= near) & (fit_b[rows, ib] <= near)
         k = np.flatnonzero(on_two)
-        x = newton_crossings(conics[ia[k]], conics[ib[k]], V[k], steps=12)
-        # Two chords within 0.8 tolerance of their arcs cross within
-        # 0.8 / sin(theta / 2) tolerances of the arcs' crossing (theta the
-        # corner's angle): a corner is moved no farther than twice that.
-        half = np.arccos(np.clip(np.array(sharp_cos)[k], -1.0, 1.0)) / 2
-        limit = np.minimum(50.0, 1.6 / np.maximum(np.sin(half), 1e-3)) * tolerance
-        close = np.hypot(*(x - V[k]).T) < limit  # False where NaN
-        # No corner leaves the rectangle, and one on its side stays on it (a
-        # corner there may be where a curve meets the side, not two curves).
-        close &= (x[:, 0] >= X0) & (x[:, 0] <= X1) & (x[:, 1] >= Y0) & (x[:, 1] <= Y1)
-        on = side(V[k])
-        close &= (side(np.where(np.isfinite(x), x, 0.0)) & on) == on
-        moved[idx[k[close]]] = x[close]
+        target[k] = newton_crossings(conics[ia[k]], conics[ib[k]], V[k], steps=12)
+    moved = xy.copy()
+    close = np.hypot(*(target - V).T) < limit  # False where NaN
+    # No corner leaves the rectangle, and one on its side stays on it (a
+    # corner there may be where a curve meets the side, not two curves).
+    x = np.where(np.isfinite(target), target, 0.0)
+    close &= (x[:, 0] >= X0) & (x[:, 0] <= X1) & (x[:, 1] >= Y0) & (x[:, 1] <= Y1)
+    close &= (side(x) & on) == on
+    moved[idx[close]] = target[close]
     # Keep rings closed: a ring's last point is its first.
     for s0, n in zip(start, sizes, strict=True):
         moved[s0 + n - 1] = moved[s0]
     out = shapely.set_coordinates(shapely.from_wkb(shapely.to_wkb(region)), moved)
-    return out if out.is_valid else region
+    if out.is_valid:
+        return out
+    # A move that makes a part invalid (a corner pulled across a nearby edge,
+    # or onto another corner) is undone, the other moves kept: GEOS names a
+    # point where the part is invalid, and the moved corners nearest to it
+    # go back, a few at a time.
+    parts = np.asarray(shapely.get_parts(region), dtype=object)
+    count = shapely.get_num_coordinates(parts)
+    first = np.r_[0, np.cumsum(count)[:-1]]
+    was = np.zeros(len(xy), bool)
+    was[idx[close]] = True
+    out_parts = []
+    for part, a, c in zip(parts, first, count, strict=True):
+        coords, changed = moved[a : a + c].copy(), was[a : a + c].copy()
+        new = part
+        for _ in range(_REPAIRS):
+            if not changed.any():
+                new = part
+                break
+            new = shapely.set_coordinates(shapely.from_wkb(shapely.to_wkb(part)), coords)
+            reason = shapely.is_valid_reason(new)
+            if reason == "Valid Geometry":
+                break
+            where = _reason_point(reason)
+            k = np.flatnonzero(changed)
+            if where is None:
+                coords[k], changed[k] = xy[a : a + c][k], False
+                continue
+            gap = np.minimum(np.hypot(*(coords[k] - at).T), np.hypot(*(xy[a : a + c][k] - at).T))
+            back = k[np.argsort(gap)[: max(1, len(k) // 8)]]
+            coords[back], changed[back] = xy[a : a + c][back], False
+            # Rings closed: a ring's last point is its first.
+            ring = shapely.get_rings(part)
+            ends = np.cumsum(shapely.get_num_coordinates(ring))
+            coords[ends - 1] = coords[np.r_[0, ends[:-1]]]
+        else:
+            new = part
+        out_parts.append(new if new.is_valid else part)
+    mixed = out_parts[0] if len(out_parts) == 1 else _as_multipolygon(out_parts)
+    return mixed if mixed.is_valid else region
+
+
+# Rounds of undoing corner moves that leave a part invalid (see _sharpen).
+_REPAIRS = 24
+
+
+def _reason_point(reason: str) -> Array | None:
+    """The point in a GEOS validity reason (``"Self-intersection[x y]"``), if any."""
+    if "[" not in reason or "]" not in reason:
+        return None
+    try:
+        x, y = (float(v) for v in reason[reason.index("[") + 1 : reason.index("]")].split()[:2])
+    except ValueError:
+        return None
+    return np.array([x, y])
 
 
 def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:

@@ -281,3 +281,167 @@ def test_length_region_vertices_lie_on_the_boundary() -> None:
     # by at most about the tolerance's share of it.
     slack = ref.slack(problem, None, xy[near, 0], xy[near, 1])
     assert slack.max() < 2e-5
+
+
+# --- issue 16 item 1: every boundary vertex within one tolerance -----------------------------
+# Found by bench/bench_boundary.py (random problems on large rectangles, each
+# vertex's distance to the true boundary).  The truth is the reference's
+# slack on a circle of exactly one tolerance around each vertex, and along
+# its two edges and their bisector (a sharp wedge is thinner than the
+# circle's spacing): both signs must appear, outside the rectangle counting
+# as infeasible.
+
+
+def assert_vertices_within_tolerance(problem, key, centre, radius: float, least: int = 1) -> None:
+    tol = 1e-6 * problem.plane.diagonal
+    region = correct_region(problem)[key]
+    x0, y0, x1, y1 = problem.plane.bounds
+    t = 2 * np.pi * np.arange(32) / 32
+    circle = np.stack([np.cos(t), np.sin(t)], axis=1)
+    judged, far = 0, []
+    for ring in shapely.get_rings(shapely.get_parts(region)):
+        xy = shapely.get_coordinates(ring)[:-1]
+        for i, v in enumerate(xy):
+            if np.hypot(*(v - centre)) > radius:
+                continue
+            a, b = xy[i - 1] - v, xy[(i + 1) % len(xy)] - v
+            a, b = a / np.hypot(*a), b / np.hypot(*b)
+            bis = (a + b) / max(np.hypot(*(a + b)), 1e-300)
+            dirs = np.concatenate([circle, [a, b, bis, -bis]])
+            P = np.concatenate([v[None], v + tol * dirs])
+            s = ref.slack(problem, key, P[:, 0], P[:, 1])
+            out = (P[:, 0] < x0) | (P[:, 0] > x1) | (P[:, 1] < y0) | (P[:, 1] > y1)
+            feasible = (s <= 0) & ~out
+            judged += 1
+            if feasible.all() or not feasible.any():
+                far.append(f"vertex ({v[0]!r}, {v[1]!r}): reference slack {s[0]:.3g} all around")
+    assert judged >= least, f"only {judged} vertices near {centre}"
+    assert not far, "\n".join(far[:10]) + f"\n({len(far)} of {judged})"
+
+
+# A random four-leg problem (per-leg planes, diagonal 96): a curve meets the
+# rectangle's top side at 0.9 degrees, and the corner where its chord did lay
+# 7 tolerances along the side from the true crossing (now moved onto the
+# crossing of the curve with the side).
+SIDE_CORNER = """
+[robot]
+base_dirs = [
+    [0.0, 0.9999999998504987, -1.729169378528942e-05],
+    [2.9537758591033846e-05, 0.0, -0.9999999995637605],
+    [1.0, 0.0, 0.0],
+    [0.9999999999994327, 1.0652644360314941e-06, 0.0],
+]
+platform_dirs = [
+    [0.999999500000375, 0.000999999500000375, 0.0],
+    [0.720789443634069, 0.19919707178355422, -0.6639149829146401],
+    [0.0, 0.9999999998373392, 1.8036676109086833e-05],
+    [1.0, 0.0, 0.0],
+]
+planes = "per_leg"
+
+[plane]
+R1 = [-46.59487423771899, 46.59487423771899]
+r1 = [-24.79089142716228, 0.00024791139338375956]
+
+[[segment]]
+from = [0.984190403892653, 0.6823771985663982, 0.02]
+to = [0.984190403892653, 0.6823771985663982, 0.02]
+euler_deg = [145.428496687323, 111.56397059092103, -93.24951297247945]
+euler_seq = "YXY"
+
+[[segment]]
+from = [0.0, -0.13647063541355098, 0.2557268016262215]
+to = [0.0, -0.13647063541355098, 1.433704887032854]
+euler_deg = [3.847157843450038, 0.1, 0.0]
+euler_seq = "YXY"
+
+[[segment]]
+from = [0.3156385553795189, 0.0, 1.7160778974625504]
+to = [0.3156385553795189, 0.0, 1.7160778974625504]
+euler_deg = [0.0, 180.0, -90.0]
+euler_seq = "XYX"
+
+[[constraint]]
+kind = "joint_angle"
+joint = "base"
+axis = [0.0, -1.0, 0.0]
+max_deg = 179.0
+
+[[constraint]]
+kind = "joint_angle"
+joint = "base"
+axis = [0.0, 0.0, 1.0]
+max_deg = 163.70584109555097
+
+[[constraint]]
+kind = "leg_velocity"
+max = [1.9300539183986622, 1.7, 1.898017076149416, 1.9801365920637324]
+velocities = [
+    [1.9757245562870704, 0.31066457423442795, 0.0],
+    [2.3045425816538582e-05, 0.0, 1.9999999999999998],
+]
+"""
+
+
+def test_corner_on_a_side_lies_on_the_curves_crossing_with_it() -> None:
+    problem = problem_of(SIDE_CORNER)
+    assert_vertices_within_tolerance(problem, 4, np.array([-44.766, 0.0]), 0.05)
+
+
+# A random three-leg problem (diagonal 22): two curves cross at 62 degrees,
+# just over the old 60-degree limit of the corners moved onto their curves'
+# crossing; the chords' crossing was 1.4 tolerances from the true boundary.
+BLUNT_CORNER = """
+[robot]
+base_dirs = [
+    [0.9999404720042573, 0.010911115795503098, 0.0],
+    [1.0, 0.0, 0.0],
+    [0.9975758464164798, 0.06958757537408441, 0.0],
+]
+platform_dirs = [
+    [-0.9878201967208607, -0.15559967529002156, 0.0],
+    [0.7391749300799703, -0.6735134911353085, 0.0],
+    [-0.9359493908691177, 0.35213454492811075, 0.0],
+]
+planes = "shared"
+
+[plane]
+R1 = [-10.531573392201706, 10.531573392201706]
+r1 = [-3.762242196485752, 3.762242196485752]
+
+[[segment]]
+from = [0.6251732900144016, 0.0, 0.4515894541165062]
+to = [0.4334766635838354, 0.32202497746889436, 0.6960984473823227]
+euler_deg = [0.0, 2.722776985125819, -167.17245730294852]
+euler_seq = "XYX"
+
+[[segment]]
+from = [-0.41298026815550626, 0.06457781335167678, 0.10771833580902168]
+to = [-0.41298026815550626, 0.06457781335167678, 0.10771833580902168]
+euler_deg = [0.1281499916756781, -0.3776952227566168, 4.327129671685109]
+euler_seq = "yzx"
+
+[[segment]]
+from = [-0.21306670753971946, 0.48150803140117326, 0.4515894541165062]
+to = [-0.2130658929276155, 0.48150803140117326, 0.7842828039455442]
+euler_deg = [0.0, 0.0, 0.0]
+euler_seq = "xyz"
+
+[[constraint]]
+kind = "leg_length"
+max = 4.299036970400614
+
+[[constraint]]
+kind = "leg_velocity"
+max = 1.3469235647790117
+velocities = [[1.159046823566796, -0.3914982864106712, 1.416086417644476]]
+
+[[constraint]]
+kind = "leg_length"
+min = 0.9119573963985506
+"""
+
+
+def test_corner_of_two_curves_at_62_degrees_lies_within_the_tolerance() -> None:
+    problem = problem_of(BLUNT_CORNER)
+    assert_vertices_within_tolerance(problem, None, np.array([1.11065, 1.88656]), 1e-3)

@@ -292,9 +292,12 @@ def test_length_region_vertices_lie_on_the_boundary() -> None:
 # as infeasible.
 
 
-def assert_vertices_within_tolerance(problem, key, centre, radius: float, least: int = 1) -> None:
-    tol = 1e-6 * problem.plane.diagonal
-    region = correct_region(problem)[key]
+def assert_vertices_within_tolerance(
+    problem, key, centre, radius: float, least: int = 1, share: float | None = None
+) -> None:
+    tol = (share or 1e-6) * problem.plane.diagonal
+    region = correct_region(problem, None if share is None else tol)[key]
+    assert region.is_valid
     x0, y0, x1, y1 = problem.plane.bounds
     t = 2 * np.pi * np.arange(32) / 32
     circle = np.stack([np.cos(t), np.sin(t)], axis=1)
@@ -445,3 +448,47 @@ min = 0.9119573963985506
 def test_corner_of_two_curves_at_62_degrees_lies_within_the_tolerance() -> None:
     problem = problem_of(BLUNT_CORNER)
     assert_vertices_within_tolerance(problem, None, np.array([1.11065, 1.88656]), 1e-3)
+
+
+# A random one-box joint_angle problem at 1e-2 of the diagonal (bench_boundary.py
+# --share 1e-2): moving its corners onto their curves' crossings made the
+# region invalid (a corner pulled across a nearby edge).  The moves that do
+# so are undone one by one, where GEOS finds the self-intersection (the first
+# version of that repair failed there); the others stay.
+REPAIRED_CORNERS = """
+[robot]
+base_dirs = [
+    [0.8568156467269669, -0.5156228733520744, 0.0],
+    [0.0, 0.9999999999172071, -1.2868012336856308e-05],
+]
+platform_dirs = [[-0.5519944233302602, -0.8338478018273439, 0.0], [-1.0, 0.0, 0.0]]
+planes = "shared"
+
+[plane]
+R1 = [-6.3200144054230565, 6.3200144054230565]
+r1 = [-2.951079879707942, 9.688948931138171]
+
+[[segment]]
+from = [-0.5353110465459049, 0.8517585958938234, 0.8279717711099717]
+to = [-0.5353110465459049, 0.8517585958938234, 0.8279717711099717]
+euler_deg = [0.85, 2.9649758934932935, 0.0]
+euler_seq = "zyz"
+
+[[box]]
+min = [0.27774987127020867, 0.0, 0.0]
+max = [0.32774987127020866, 0.2, 0.2]
+euler_deg = [0.0, 4.5971745788953005, 1.2220657220565592]
+euler_seq = "ZYZ"
+
+[[constraint]]
+kind = "joint_angle"
+joint = "base"
+axis = [-1.0, 0.0, 0.0]
+max_deg = 118.90816485468403
+"""
+
+
+@pytest.mark.slow
+def test_corner_moves_that_cross_an_edge_are_undone_alone() -> None:
+    problem = problem_of(REPAIRED_CORNERS)
+    assert_vertices_within_tolerance(problem, None, np.array([0.18, 0.32]), 0.5, 3, 1e-2)

@@ -1049,7 +1049,9 @@ def _sharpen(
             if where is None:
                 coords[k], changed[k] = xy[a : a + c][k], False
                 continue
-            gap = np.minimum(np.hypot(*(coords[k] - at).T), np.hypot(*(xy[a : a + c][k] - at).T))
+            gap = np.minimum(
+                np.hypot(*(coords[k] - where).T), np.hypot(*(xy[a : a + c][k] - where).T)
+            )
             back = k[np.argsort(gap)[: max(1, len(k) // 8)]]
             coords[back], changed[back] = xy[a : a + c][back], False
             # Rings closed: a ring's last point is its first.

@@ -1,5 +1,5 @@
 """Bad inputs at the edges of floating point, answers that are not errors, and the CLI's
-rough edges (issue 16 items 4 and 7, issue 22's CLI items), through ``main`` in process.
+rough edges, through ``main`` in process.
 
 Each test's truth is written here: closed forms (a chord count, a leg that cannot reach
 the workspace), the contract's rules (one line, exit 2, no file, no warning), or the same
@@ -12,6 +12,7 @@ import io
 import json
 import math
 import sys
+import tomllib
 import warnings
 from pathlib import Path
 
@@ -53,7 +54,7 @@ def assert_refused(
         assert files_in(tmp_path) == before
 
 
-# --- item 4: angles, planes, chords, CSV numbers ---------------------------------------
+# --- angles, planes, chords, CSV numbers ---------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -281,7 +282,7 @@ def test_extreme_values_answer_or_refuse_in_one_line(
         (tmp_path / "r.geojson").unlink(missing_ok=True)
 
 
-# --- item 7: no design is an answer -------------------------------------------------------
+# --- no design is an answer -------------------------------------------------------------
 
 # Legs at most 0.01 long cannot reach a workspace at height 1 (|AB| >= |z| = 1): no design
 # meets constraint 2, whatever the bound of constraint 1.
@@ -340,7 +341,7 @@ def test_tightest_draws_a_progress_bar_on_a_terminal(
     assert "\rtightest [" in err
 
 
-# --- issue 22: standard input, the check table, warnings that agree -------------------------
+# --- standard input, the check table, warnings that agree ---------------------------------
 
 
 def _stdin(monkeypatch: pytest.MonkeyPatch, text: str) -> None:
@@ -415,6 +416,26 @@ def test_region_notes_is_what_the_commands_print() -> None:
     assert line.startswith("gough-design: warning: the region runs into")
 
 
+def test_region_notes_name_the_cut_legs_in_number() -> None:
+    # Per-leg planes: the regions of the legs the rectangle cuts, one leg or several.
+    import shapely
+
+    from gough_design import parse_problem
+
+    problem = parse_problem(
+        tomllib.loads(DEMO_TOML.replace("[robot]\n", '[robot]\nplanes = "per_leg"\n', 1))
+    )
+    inside = shapely.box(0.5, 0.5, 1.5, 1.5)  # clear of the rectangle [0, 2] x [0, 2]
+    edge = shapely.box(1.5, 0.5, 2.0, 1.0)  # along R1 = 2
+    regions = {key: inside for key in problem.plane_keys}
+    [line] = cli_shared.region_notes(problem, {**regions, 3: edge})
+    assert "the region of leg 3 runs into the design rectangle's edge at R1 = 2 " in line
+    assert "(the rectangle, not the constraints, cuts it)" in line
+    [line] = cli_shared.region_notes(problem, {**regions, 2: edge, 5: edge})
+    assert "the regions of legs 2, 5 run into the design rectangle's edge at R1 = 2 " in line
+    assert "(the rectangle, not the constraints, cuts them)" in line
+
+
 def test_pave_refuses_an_eps_that_would_not_fit_in_memory(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -426,3 +447,22 @@ def test_pave_refuses_an_eps_that_would_not_fit_in_memory(
     assert status == 2
     assert_one_line_error(err, "--eps", f"{math.hypot(2, 2) / 1e-9:.3g} boxes")
     assert not out.exists()
+
+
+def test_cli_refuses_a_too_fine_tolerance_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    problem = tmp_path / "p.toml"
+    problem.write_text(
+        "[robot]\nbase_angles_deg = [0]\nplatform_angles_deg = [0]\n"
+        "[plane]\nR1 = [0, 2]\nr1 = [0, 2]\n"
+        "[[segment]]\nfrom = [0, 0, 1]\nto = [0.5, 0, 1]\n"
+        '[[constraint]]\nkind = "leg_length"\nmax = 2\n'
+    )
+    out = tmp_path / "r.geojson"
+    code = main(["region", str(problem), "-o", str(out), "--tolerance", "1e-300"])
+    assert code == 2
+    assert not out.exists()
+    # It names the option, not a key of the file (a new user read it as one).
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("gough-design: error: --tolerance (in plane units)")

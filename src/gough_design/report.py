@@ -10,6 +10,7 @@ import base64
 import html
 import io
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -19,9 +20,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
-from .choose import Choice, choice_summary, pose_text
+from .choose import Choice, choice_summary, pointwise_kinds, pose_text
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
+from .sweep_report import SweepPart, sweep_record, sweep_section
 from .units import quantity_unit
 
 __all__ = [
@@ -341,6 +343,14 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
     left, bottom, top, gap_w, gap_h = 0.7, 0.5, 0.5, 0.25 if choice.shared else 0.1, 0.45
     right_bar = 0.0 if choice.shared else 0.9
     width = left + ncols * (panel_w + bar_w + gap_w) + right_bar
+    # The title wrapped to the figure's width (about 0.6 em a character at 10 pt),
+    # the top margin grown by a line for each line it takes beyond the first.
+    head = (
+        f"{choice.problem.title or 'design'}: features over the design region "
+        f"({len(choice.R1)} nodes; star: chosen design; outline: the region)"
+    )
+    lines = textwrap.wrap(head, width=max(30, int(0.92 * width * 72 / 6.0))) or [head]
+    top += 0.17 * (len(lines) - 1)
     height = bottom + nrows * (panel_h + gap_h) + top
     fig = Figure(figsize=(width, height))
     norms = {name: _norm(name, choice.columns[name]) for name in names}
@@ -391,13 +401,7 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
                 if isinstance(norms[name], LogNorm):
                     _log_ticks(bar)
                 _bar_unit(bar, _bar_label(name, units))
-    title = choice.problem.title or "design"
-    fig.suptitle(
-        f"{title}: features over the design region ({len(choice.R1)} nodes; "
-        "star: chosen design; outline: the region)",
-        fontsize=10,
-        y=1 - 0.18 / height,
-    )
+    fig.suptitle("\n".join(lines), fontsize=10, y=1 - 0.12 / height, va="top")
     return fig
 
 
@@ -430,7 +434,7 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
         handles.insert(
             0, Patch(facecolor="0.8", edgecolor="0.2", linewidth=0.7, label="correct region")
         )
-    pointwise = [c for c in choice.problem.constraints if c.exact_limit(True) is not None]
+    pointwise = pointwise_kinds(choice.problem)
     if pointwise:
         # Kinds with no exact region (leg_stroke) hold at the nodes only: the grey
         # region is the other constraints', and says so.
@@ -927,8 +931,7 @@ def caveats(choice: Choice) -> list[str]:
             f"({choice.sampling}), not over the whole workspace; the constraints and the "
             "other features are exact over the whole workspace."
         )
-    pointwise = [c for c in choice.problem.constraints if c.exact_limit(True) is not None]
-    for c in pointwise:
+    for c in pointwise_kinds(choice.problem):
         out.append(
             f"{constraint_label(c)} has no exact region: it is checked at each node, so the "
             "margin is also at most the distance to the nearest node where it fails (within "
@@ -955,12 +958,14 @@ def html_report(
     *,
     warnings: Sequence[str] = (),
     made: Mapping[str, str] | None = None,
+    sweep: SweepPart | None = None,
 ) -> str:
     """One self-contained page: the chosen design and its slack, the figures, the problem.
 
     ``units``: the length unit (default: the problem's ``units``); ``warnings``:
     what the command warned of, one sentence each; ``made``: see
-    :func:`made_record`.
+    :func:`made_record`; ``sweep``: the sweep the design was chosen in (a
+    section of its own, :func:`~gough_design.sweep_report.sweep_section`).
     """
     summary = choice_summary(choice)
     esc = html.escape
@@ -987,7 +992,6 @@ def html_report(
         for k, v in summary["features"].items()
     )
     maps = img("maps").replace("<figure>", "<figure style='width:98%'>")
-    area = sum(g.area for g in choice.regions.values())
     square = f" {units}²" if units else ""
     margin = summary["features"].get("margin")
     per_leg = "" if choice.shared else " (the smallest over the legs' planes)"
@@ -1043,16 +1047,26 @@ def html_report(
         f"<ul>{notes}</ul>",
         "<h3>Features of this design</h3>",
         f"<table><tr><th>feature</th><th>value</th><th>how</th></tr>{rows}</table>",
+        *([] if sweep is None else [sweep_section(sweep, units)]),
         "<h2>Region and robot</h2>",
-        f"<p>The correct region: area {esc(sig(area))}{esc(square)} "
-        f"({100 * area / choice.problem.plane.area / len(choice.regions):.1f} % of the "
-        "design rectangle).</p>",
+        _area_sentence(choice, square),
         img("region"),
         img("robot"),
         "<h2>Pareto front</h2>",
         img("pareto"),
         "<h2>Feature maps</h2>",
         maps,
+        *(
+            []
+            if choice.shared
+            else [
+                "<p>Each node is a design of every leg at once; leg k's panels place "
+                "it at leg k's (R1, r1), so neighbouring points of a panel may be "
+                "designs far apart in the other legs' planes, and a feature that "
+                "depends on every leg (the stroke, the speed ratio, the conditioning) "
+                "looks speckled there. The margin is the smallest over the legs.</p>"
+            ]
+        ),
         "<h2>Problem</h2>",
         "<ul>"
         + "".join(f"<li>{esc(line)}</li>" for line in problem_summary(choice.problem, units))
@@ -1063,6 +1077,24 @@ def html_report(
     return "\n".join(parts)
 
 
+def _area_sentence(choice: Choice, square: str) -> str:
+    """The region's area in words: one plane's, or each leg's (per-leg planes)."""
+    rectangle = choice.problem.plane.area
+    if choice.shared:
+        area = sum(g.area for g in choice.regions.values())
+        return (
+            f"<p>The correct region: area {html.escape(sig(area, 4))}{html.escape(square)} "
+            f"({100 * area / rectangle:.1f} % of the design rectangle).</p>"
+        )
+    areas = [g.area for g in choice.regions.values()]
+    each = ", ".join(f"leg {k} {sig(a, 4)}" for k, a in zip(choice.regions, areas, strict=True))
+    return (
+        f"<p>The correct regions, one per leg's design plane: areas {html.escape(each)}"
+        f"{html.escape(square)} (on average {100 * sum(areas) / len(areas) / rectangle:.1f} % "
+        "of the design rectangle).</p>"
+    )
+
+
 def write_choice(
     choice: Choice,
     directory: str,
@@ -1071,13 +1103,15 @@ def write_choice(
     *,
     warnings: Sequence[str] = (),
     command: str | None = None,
+    sweep: SweepPart | None = None,
 ) -> list[str]:
     """Write nodes.csv, best.json, the figures and report.html into ``directory``.
 
     ``units``: the length unit (default: the problem's ``units``), in the
     figures, the report and best.json.  ``warnings``: the command's warnings,
     one sentence each, and ``command``: its command line, both into
-    report.html and best.json (with the date and the version).
+    report.html and best.json (with the date and the version).  ``sweep``: the
+    sweep the design was chosen in, into both too.
 
     Everything is rendered in memory first; each file is written atomically.
     Returns the names written.
@@ -1114,9 +1148,11 @@ def write_choice(
     made = made_record(command)
     said = [w.split("warning: ", 1)[-1] for w in warnings]
     said += [w for w in choice.warnings if w not in said]  # the engine's own (API callers)
-    page = html_report(choice, figures, problem_text, units, warnings=said, made=made)
+    page = html_report(choice, figures, problem_text, units, warnings=said, made=made, sweep=sweep)
     best: dict[str, Any] = dict(choice_summary(choice))
     best.update({"units": units or "", "warnings": said, "caveats": caveats(choice), "made": made})
+    if sweep is not None:
+        best["sweep"] = sweep_record(sweep)
     out = ensure_directory(directory)
     files = {
         "nodes.csv": buffer.getvalue().encode("utf-8"),

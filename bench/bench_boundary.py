@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import math
 import pickle
-import sys
 import time
 from pathlib import Path
 
@@ -34,11 +33,9 @@ import numpy as np
 import shapely
 from hypothesis import HealthCheck, Phase, given, settings
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-import strategies as S  # noqa: E402
-
-from gough_design import Problem, correct_region  # noqa: E402
-from gough_design.region import feasible  # noqa: E402
+from gough_design import Problem, correct_region
+from gough_design.region import feasible
+from gough_design.testing import strategies as S
 
 RADII = np.array([0.25, 0.5, 0.75, 0.9, 1.0, 1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, 50.0])
 DIRS = 32

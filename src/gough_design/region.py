@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from .conics import CurveSet, distinct, newton_crossings
-from .errors import ProblemError, UnsupportedError
+from .errors import ProblemError
 from .problem import Problem
 from .progress import Progress
 from .progress import part as part_of
@@ -83,28 +83,6 @@ COARSEST_RELATIVE_TOLERANCE = 1e-3
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
-
-
-def require_no_rotation_rates(problem: Problem) -> None:
-    """Refuse ``choose`` on a problem with rotation rates (:attr:`Problem.rotation_rate`).
-
-    ``choose``'s node features (speed ratios, strokes) are pointwise closed
-    forms without the ``omega x CB`` term; rather than ignore a twist that
-    turns the platform, it refuses.  ``region``, ``check``, ``verify`` and
-    ``pave`` take a constraint's rotating twists.
-
-    Raises
-    ------
-    UnsupportedError
-        Naming the constraint's key and what turns.
-    """
-    found = problem.rotation_rate
-    if found is not None:
-        key, what = found
-        raise UnsupportedError(
-            f"{key}: {what}; choose's node features do not take rotation rates yet: "
-            "use `gough-design region`, `check`, `verify` or `pave`"
-        )
 
 
 def region_method(problem: Problem) -> str:

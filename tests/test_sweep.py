@@ -531,7 +531,9 @@ def test_a_best_margin_set_by_a_cutting_edge_is_warned_of(
     path.write_text(text)
     out = tmp_path / "out"
     best = run_sweep(read_sweep(path), out, figure=False).best
-    assert best["design"]["R1"] == best["margin"]  # R1 = 0 is the nearest boundary
+    # R1 = 0 is the nearest boundary (the margin is a distance to the region's polygon,
+    # whose edge on R1 = 0 may be a rounding off the line)
+    assert best["design"]["R1"] == pytest.approx(best["margin"], rel=1e-12, abs=1e-15)
     # designs just across the edge are correct: the rectangle, not the constraints, cuts
     problem = load_problem(path)
     from gough_design import check

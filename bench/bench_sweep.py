@@ -9,7 +9,9 @@ client) and on a local cluster of 2 worker processes of one thread each,
 in alternating order, ``--rounds`` times (default 2); the figure is left out
 of both (it is the same work on both sides).  Printed: the wall time of each
 run, the medians, their ratio (target >= 1.7x) and the cluster's start-up
-time (not in the ratio: a cluster serves many sweeps), and the load average:
+time (not in the ratio: a cluster serves many sweeps), the CPU of the one
+process, of the busiest worker and of this process on the cluster's side (the
+client and the local scheduler, which runs in it), and the load average:
 the machine is shared, and another process on one of its two cores halves
 what the second worker can give.
 """
@@ -109,7 +111,8 @@ def main() -> None:
     one_cpu, busiest = statistics.median(serial_cpu), statistics.median(worker_cpu)
     print(
         f"CPU: one process {one_cpu:.2f} s, busiest worker {busiest:.2f} s: "
-        f"{one_cpu / busiest:.2f}x with a core per worker"
+        f"{one_cpu / busiest:.2f}x with a core per worker; "
+        f"client (and scheduler) {statistics.median(client_cpu):.2f} s"
     )
     print(f"same slices.csv from both: {same}")
     print(f"load average (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())}")

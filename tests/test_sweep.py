@@ -483,6 +483,100 @@ def test_a_worker_killed_mid_run_costs_only_its_tasks(tmp_path: Path) -> None:
     assert _listening() <= ports  # and its ports closed
 
 
+# A second constraint whose swept min exceeds its max at every odd grid point.
+REFUSED_AT_ODD_POINTS = """
+[[constraint]]
+kind = "leg_length"
+min = 0.5
+max = 2.5
+
+[[sweep]]
+key = "constraint.2.min"
+values = [0.5, 3.0]
+"""
+
+
+def test_batches_cover_the_points_once_shrinking_to_single_points() -> None:
+    """Guided batches: every grid point in one task, none over MAX_BATCH, the last ones single
+    points (the workers finish together), far fewer tasks than points."""
+    for points, threads in [(100, 2), (24, 2), (1, 4), (7, 1), (10_000, 8)]:
+        sizes, remaining = [], points
+        while remaining:
+            sizes.append(sweep_module.batch_size(remaining, threads))
+            remaining -= sizes[-1]
+        assert sum(sizes) == points
+        assert all(1 <= n <= sweep_module.MAX_BATCH for n in sizes)
+        assert sizes == sorted(sizes, reverse=True)
+        assert sizes[-1] == 1
+        # the first share is about half the points spread over the threads
+        assert sizes[0] == min(sweep_module.MAX_BATCH, math.ceil(points / (2 * threads)))
+    assert len(sizes) < 10_000 / 20  # tasks, for 10^4 points
+
+
+def test_a_batch_is_its_slices_and_stops_at_a_bad_grid_point(tmp_path: Path) -> None:
+    text = SWEEP.replace("values = [8, 22]", "values = [8, 22, 12]") + REFUSED_AT_ODD_POINTS
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    sweep = read_sweep(path)
+    args = (sweep.data, sweep.base, sweep.axes)
+    good = sweep_module.compute_batch(*args, [0, 2, 4], None)
+    assert good == [
+        {**sweep_module.compute_slice(*args, k, None), "seconds": r["seconds"]}
+        for k, r in zip([0, 2, 4], good, strict=True)
+    ]
+    # grid point 3 has min = 3.0 > max: the batch ends with its error, 5 is not computed
+    bad = sweep_module.compute_batch(*args, [2, 3, 5], None)
+    assert [r["index"] for r in bad] == [2, 3]
+    assert "error" not in bad[0] and "constraint[2]" in bad[1]["error"]
+    assert "grid point 3:" in bad[1]["error"]
+
+
+@pytest.mark.slow
+def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
+    tmp_path: Path,
+) -> None:
+    from gough_design.cli.sweep import local_client
+
+    spacings = list(range(2, 26, 2))  # 12 x 2 = 24 grid points
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP.replace("values = [8, 22]", f"values = {spacings}"))
+    sweep = read_sweep(path)
+    alone = tmp_path / "alone"
+    run_sweep(sweep, alone, figure=False)
+
+    class Counting:
+        """The client, counting the tasks submitted through it."""
+
+        def __init__(self, client: Any) -> None:
+            self.client, self.tasks = client, 0
+
+        def submit(self, *args: Any, **kwargs: Any) -> Any:
+            self.tasks += 1
+            return self.client.submit(*args, **kwargs)
+
+        def __getattr__(self, name: str) -> Any:
+            return getattr(self.client, name)
+
+    with local_client(2) as client:
+        counting = Counting(client)
+        run_sweep(sweep, tmp_path / "out", client=counting, figure=False)
+        assert 2 <= counting.tasks <= 24 // 2
+        assert (tmp_path / "out" / "slices.csv").read_text() == (alone / "slices.csv").read_text()
+        parsed = client.run(lambda: len(sweep_module._DOCUMENTS))
+        assert sorted(parsed.values()) == [1, 1]  # both workers worked, each parsed once
+        # a document with no text (built in memory) travels as JSON: the same slices
+        bare = sweep_module.Sweep(sweep.data, sweep.base, sweep.axes)
+        run_sweep(bare, tmp_path / "bare", client=client, figure=False)
+        assert (tmp_path / "bare" / "slices.csv").read_text() == (alone / "slices.csv").read_text()
+        # a grid point refused on a worker ends the run with its key and the point
+        bad = tmp_path / "bad.toml"
+        bad.write_text(SWEEP + REFUSED_AT_ODD_POINTS)
+        with pytest.raises(ProblemError) as info:
+            run_sweep(read_sweep(bad), tmp_path / "badout", client=client, figure=False)
+        assert "constraint[2]" in str(info.value) and "grid point 1:" in str(info.value)
+        assert not (tmp_path / "badout" / "slices.csv").exists()
+
+
 @pytest.mark.slow
 def test_the_command_runs_on_a_local_cluster(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -56,7 +56,9 @@ __all__ = [
     "Summary",
     "Sweep",
     "assemble",
+    "batch_size",
     "best_node",
+    "compute_batch",
     "compute_slice",
     "read_slice",
     "read_sweep",
@@ -253,15 +255,79 @@ def compute_slice(
     }
 
 
-def _document(text: str) -> dict[str, Any]:
-    """The parsed document, on a worker (a task, so the scheduler can rebuild it if lost)."""
-    return read_toml(text)
+#: A worker's parsed documents, by the digest of their text: a worker parses a sweep's file
+#: once, whatever the number of its tasks (the last few sweeps' documents are kept).
+_DOCUMENTS: dict[str, dict[str, Any]] = {}
 
 
-def _compute_on_worker(
-    data: Mapping[str, Any], base: str, axes: tuple[Axis, ...], index: int, tol: float | None
-) -> dict[str, Any]:
-    return compute_slice(data, base, axes, index, tol)
+def _document(text: str, is_json: bool = False) -> dict[str, Any]:
+    """The parsed document of ``text`` (TOML, or JSON), parsed once per process."""
+    key = hashlib.sha256(text.encode("utf-8")).hexdigest() + ("j" if is_json else "t")
+    data = _DOCUMENTS.get(key)
+    if data is None:
+        data = json.loads(text) if is_json else read_toml(text)
+        if len(_DOCUMENTS) >= 4:
+            _DOCUMENTS.pop(next(iter(_DOCUMENTS)))
+        _DOCUMENTS[key] = data
+    return data
+
+
+def _batch_on_worker(
+    text: str,
+    is_json: bool,
+    base: str,
+    axes: tuple[Axis, ...],
+    indices: list[int],
+    tolerance: float | None,
+) -> list[dict[str, Any]]:
+    """:func:`compute_batch` on the document of ``text`` (a task: the text, a few kB, travels
+    with it; no task depends on another, so the scheduler hands each to the first free
+    worker)."""
+    return compute_batch(_document(text, is_json), base, axes, indices, tolerance)
+
+
+def compute_batch(
+    data: Mapping[str, Any],
+    base: str,
+    axes: tuple[Axis, ...],
+    indices: list[int],
+    tolerance: float | None,
+) -> list[dict[str, Any]]:
+    """The slice records of a batch of grid points, in order (the task a worker runs).
+
+    A grid point is some tens of milliseconds of work, as much as a dask
+    task's own cost (scheduling, the task's arguments, its result sent back):
+    a task of several grid points pays that cost once.  The batch stops at
+    the first bad grid point, whose record (``"error"``) is the last.
+    """
+    out: list[dict[str, Any]] = []
+    for index in indices:
+        record = compute_slice(data, base, axes, index, tolerance)
+        out.append(record)
+        if "error" in record:
+            break
+    return out
+
+
+#: The most grid points in one task: a lost worker costs at most this many (times its
+#: tasks in flight), and the progress bar moves at least every this many.
+MAX_BATCH = 32
+
+
+def batch_size(remaining: int, threads: int) -> int:
+    """Grid points for the next task: the ``remaining`` points not yet given to a task,
+    shared among twice the worker ``threads``, at most :data:`MAX_BATCH`.
+
+    The batches shrink as the run goes (guided self-scheduling): the first
+    ones are large (a task's cost paid once for many grid points), the last
+    ones a grid point or two, so the workers finish together.
+
+    Examples
+    --------
+    >>> batch_size(100, 2), batch_size(75, 2), batch_size(3, 2), batch_size(10**7, 2)
+    (25, 19, 1, 32)
+    """
+    return max(1, min(MAX_BATCH, math.ceil(remaining / (2 * max(1, threads)))))
 
 
 # --- the run -----------------------------------------------------------------------------
@@ -399,8 +465,9 @@ def run_sweep(
     on_slice : callable, optional
         ``on_slice(count)`` after the count-th slice of this run is written (tests).
     window : int, optional
-        The most tasks in flight at once (memory bound); default four per
-        worker thread, at least 8.
+        The most tasks in flight at once (memory bound: a task is at most
+        :data:`MAX_BATCH` grid points); default four per worker thread, at
+        least 8.
     figure : bool
         Draw ``sweep.png`` (a second or more: tests leave it out).
 
@@ -431,7 +498,7 @@ def run_sweep(
         for index in todo:
             written(compute_slice(sweep.data, sweep.base, sweep.axes, index, tolerance))
     else:
-        _run_distributed(client, sweep, todo, tolerance, written, window)
+        _run_distributed(client, sweep, todo, sweep.size - reused, tolerance, written, window)
     best = assemble(directory, sweep, figure=figure)
     return Summary(sweep.size, done, reused, time.perf_counter() - started, best)
 
@@ -440,11 +507,13 @@ def _run_distributed(
     client: Any,
     sweep: Sweep,
     todo: Iterator[int],
+    count: int,
     tolerance: float | None,
     written: Callable[[dict[str, Any]], None],
     window: int | None,
 ) -> None:
-    """Submit the grid points a window at a time; write each result as it comes.
+    """Submit the ``count`` grid points of ``todo`` in batches (:func:`batch_size`), a window
+    of tasks at a time; write each batch's slices as it comes, one by one.
 
     At most ``window`` tasks are in flight, so the scheduler's and this
     process's memory do not grow with the grid.  A task whose worker is lost
@@ -454,45 +523,59 @@ def _run_distributed(
     """
     from distributed import as_completed
 
+    threads = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
     if window is None:
-        threads = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
         window = max(8, 4 * threads)
-    # The document is a task's result, not scattered data: were every worker holding it
-    # lost, the scheduler would build it again from the task (the file's text).
-    if sweep.text:
-        document = client.submit(_document, sweep.text, pure=False)
-    else:
-        document = client.submit(json.loads, json.dumps(sweep.data), pure=False)
-    queue = todo
-    index_of: dict[str, int] = {}
+    remaining = count  # grid points not yet in a task
+    # Each task carries the file's text, which a worker parses once (_document): no task
+    # depends on another's result, so none waits for a worker holding it, and a lost
+    # worker takes nothing but its own tasks with it.  (A document built in memory, with no
+    # text, travels as JSON.)
+    text, is_json = (sweep.text, False) if sweep.text else (json.dumps(sweep.data), True)
+    batch_of: dict[str, list[int]] = {}
 
-    def submit(k: int) -> Any:
-        # pure=False: each grid point one task (dask reruns it after a crash, not us)
+    def take() -> list[int]:
+        nonlocal remaining
+        batch = _take(todo, batch_size(remaining, threads))
+        remaining -= len(batch)
+        return batch
+
+    def submit(batch: list[int]) -> Any:
+        # pure=False: each batch one task (dask reruns it after a crash, not us)
         future = client.submit(
-            _compute_on_worker, document, sweep.base, sweep.axes, k, tolerance, pure=False
+            _batch_on_worker, text, is_json, sweep.base, sweep.axes, batch, tolerance, pure=False
         )
-        index_of[future.key] = k
+        batch_of[future.key] = batch
         return future
 
-    pending = as_completed([submit(k) for k in _take(queue, window)])  # type: ignore[no-untyped-call]
+    first = []
+    for _ in range(window):
+        batch = take()
+        if not batch:
+            break
+        first.append(submit(batch))
+    pending = as_completed(first)  # type: ignore[no-untyped-call]
     try:
         for future in pending:
-            k = index_of.pop(future.key)
+            batch = batch_of.pop(future.key)
             try:
-                record = future.result()
+                results = future.result()
             except Exception as exc:  # KilledWorker, a lost scheduler, ...
+                where = sweep.describe(batch[0])
+                if len(batch) > 1:
+                    where += f" (and the {len(batch) - 1} other grid points of its task)"
                 raise OSError(
-                    f"the cluster could not compute {sweep.describe(k)}: "
-                    f"{type(exc).__name__}: {exc}"
+                    f"the cluster could not compute {where}: {type(exc).__name__}: {exc}"
                 ) from None
             future.release()
-            written(record)
-            for k in _take(queue, 1):
-                pending.add(submit(k))  # type: ignore[no-untyped-call]
+            for record in results:
+                written(record)
+            batch = take()
+            if batch:
+                pending.add(submit(batch))  # type: ignore[no-untyped-call]
     finally:
         if pending.futures:
             client.cancel(list(pending.futures))
-        document.release()
 
 
 def _take(items: Iterator[int], n: int) -> list[int]:

@@ -535,6 +535,8 @@ def test_a_batch_is_its_slices_and_stops_at_a_bad_grid_point(tmp_path: Path) -> 
 def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
     tmp_path: Path,
 ) -> None:
+    import dask
+
     from gough_design.cli.sweep import local_client
 
     spacings = list(range(2, 26, 2))  # 12 x 2 = 24 grid points
@@ -562,6 +564,9 @@ def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
         run_sweep(sweep, tmp_path / "out", client=counting, figure=False)
         assert 2 <= counting.tasks <= 24 // 2
         assert (tmp_path / "out" / "slices.csv").read_text() == (alone / "slices.csv").read_text()
+        # the local cluster's workers run without the statistical profiler (no dashboard)
+        profiling = client.run(lambda: dask.config.get("distributed.worker.profile.enabled"))
+        assert list(profiling.values()) == [False, False]
         parsed = client.run(lambda: len(sweep_module._DOCUMENTS))
         assert sorted(parsed.values()) == [1, 1]  # both workers worked, each parsed once
         # a document with no text (built in memory) travels as JSON: the same slices

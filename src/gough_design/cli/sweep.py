@@ -59,7 +59,8 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 def local_client(workers: int) -> Iterator[Any]:
     """A dask client of a local cluster: ``workers`` processes of one thread, on 127.0.0.1.
 
-    No dashboard (no port beyond the scheduler's and the workers'); dask's
+    No dashboard (no port beyond the scheduler's and the workers'), nor the
+    periodic work that serves it (:data:`LOCAL_CONFIG`); dask's
     logs quiet below CRITICAL (a lost worker's recovery logs ERROR lines,
     "Couldn't gather keys", though nothing is wrong: the sweep itself says
     when a grid point fails); the cluster is closed on the way out, whatever
@@ -67,21 +68,42 @@ def local_client(workers: int) -> Iterator[Any]:
     """
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(  # type: ignore[no-untyped-call]
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.CRITICAL,
-    )
+    with dask.config.set(LOCAL_CONFIG):  # read as the scheduler, workers and client start
+        cluster = LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+        )
+        try:
+            client = Client(cluster)  # type: ignore[no-untyped-call]
+        except BaseException:
+            cluster.close()
+            raise
     try:
-        with Client(cluster) as client:  # type: ignore[no-untyped-call]
+        with client:
             yield client
     finally:
         cluster.close()
+
+
+#: dask settings of the local cluster: without a dashboard nothing reads the workers'
+#: statistical profiles (a stack sample every 10 ms of the computing thread), and the
+#: event loops' health checks, system monitors and work stealing need not run 10-50 times
+#: a second.  Measured idle: this process (client and scheduler) 0.058 -> 0.010 s of CPU a
+#: second; a 100-point sweep (bench_sweep.py), this process 0.47-0.84 -> 0.25 s.
+LOCAL_CONFIG: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.scheduler.work-stealing-interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 @contextlib.contextmanager

@@ -573,6 +573,13 @@ def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
         bare = sweep_module.Sweep(sweep.data, sweep.base, sweep.axes)
         run_sweep(bare, tmp_path / "bare", client=client, figure=False)
         assert (tmp_path / "bare" / "slices.csv").read_text() == (alone / "slices.csv").read_text()
+        # a long file is parsed once by a task of its own, the batches its dependants
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(sweep_module, "INLINE_TEXT", 100)
+            batches, counting.tasks = counting.tasks, 0
+            run_sweep(sweep, tmp_path / "long", client=counting, figure=False)
+            assert counting.tasks == batches + 1
+        assert (tmp_path / "long" / "slices.csv").read_text() == (alone / "slices.csv").read_text()
         # a grid point refused on a worker ends the run with its key and the point
         bad = tmp_path / "bad.toml"
         bad.write_text(SWEEP + REFUSED_AT_ODD_POINTS)

@@ -272,18 +272,23 @@ def _document(text: str, is_json: bool = False) -> dict[str, Any]:
     return data
 
 
+#: A file's text up to this many characters travels with each task; a longer one is
+#: parsed by a task of its own, whose result (on a worker) the batches depend on.
+INLINE_TEXT = 1 << 16
+
+
 def _batch_on_worker(
-    text: str,
+    document: str | dict[str, Any],
     is_json: bool,
     base: str,
     axes: tuple[Axis, ...],
     indices: list[int],
     tolerance: float | None,
 ) -> list[dict[str, Any]]:
-    """:func:`compute_batch` on the document of ``text`` (a task: the text, a few kB, travels
-    with it; no task depends on another, so the scheduler hands each to the first free
-    worker)."""
-    return compute_batch(_document(text, is_json), base, axes, indices, tolerance)
+    """:func:`compute_batch` on ``document``: the file's text (parsed once per worker), or
+    the parsed document (the result of the task that parsed a long file)."""
+    data = _document(document, is_json) if isinstance(document, str) else document
+    return compute_batch(data, base, axes, indices, tolerance)
 
 
 def compute_batch(
@@ -528,10 +533,16 @@ def _run_distributed(
         window = max(8, 4 * threads)
     remaining = count  # grid points not yet in a task
     # Each task carries the file's text, which a worker parses once (_document): no task
-    # depends on another's result, so none waits for a worker holding it, and a lost
-    # worker takes nothing but its own tasks with it.  (A document built in memory, with no
-    # text, travels as JSON.)
+    # depends on another's result, so none waits for a worker holding it (a dependency
+    # draws tasks to the worker holding it: measured, one worker did twice the other's
+    # work), and a lost worker takes nothing but its own tasks with it.  A long file is
+    # parsed by one task instead, so that its text is not in every task in flight; were
+    # every worker holding its result lost, the scheduler would run that task again.  (A
+    # document built in memory, with no text, travels as JSON.)
     text, is_json = (sweep.text, False) if sweep.text else (json.dumps(sweep.data), True)
+    document: Any = text
+    if len(text) > INLINE_TEXT:
+        document = client.submit(_document, text, is_json, pure=False)
     batch_of: dict[str, list[int]] = {}
 
     def take() -> list[int]:
@@ -543,7 +554,14 @@ def _run_distributed(
     def submit(batch: list[int]) -> Any:
         # pure=False: each batch one task (dask reruns it after a crash, not us)
         future = client.submit(
-            _batch_on_worker, text, is_json, sweep.base, sweep.axes, batch, tolerance, pure=False
+            _batch_on_worker,
+            document,
+            is_json,
+            sweep.base,
+            sweep.axes,
+            batch,
+            tolerance,
+            pure=False,
         )
         batch_of[future.key] = batch
         return future
@@ -576,6 +594,8 @@ def _run_distributed(
     finally:
         if pending.futures:
             client.cancel(list(pending.futures))
+        if document is not text:
+            document.release()
 
 
 def _take(items: Iterator[int], n: int) -> list[int]:

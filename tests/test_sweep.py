@@ -14,6 +14,7 @@ import csv
 import json
 import math
 import os
+import re
 import signal
 import time
 from pathlib import Path
@@ -569,6 +570,10 @@ def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
         assert list(profiling.values()) == [False, False]
         parsed = client.run(lambda: len(sweep_module._DOCUMENTS))
         assert sorted(parsed.values()) == [1, 1]  # both workers worked, each parsed once
+        # nothing missing: no task
+        batches = counting.tasks
+        assert run_sweep(sweep, tmp_path / "out", client=counting, resume=True).computed == 0
+        assert counting.tasks == batches
         # a document with no text (built in memory) travels as JSON: the same slices
         bare = sweep_module.Sweep(sweep.data, sweep.base, sweep.axes)
         run_sweep(bare, tmp_path / "bare", client=client, figure=False)
@@ -585,7 +590,9 @@ def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
         bad.write_text(SWEEP + REFUSED_AT_ODD_POINTS)
         with pytest.raises(ProblemError) as info:
             run_sweep(read_sweep(bad), tmp_path / "badout", client=client, figure=False)
-        assert "constraint[2]" in str(info.value) and "grid point 1:" in str(info.value)
+        # (whichever bad point's task ends first: one of the odd ones)
+        point = re.search(r"\(at grid point (\d+): ", str(info.value))
+        assert "constraint[2]" in str(info.value) and point and int(point[1]) % 2 == 1
         assert not (tmp_path / "badout" / "slices.csv").exists()
 
 

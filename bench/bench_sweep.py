@@ -7,7 +7,8 @@ over 5 base half spacings x 5 platform half spacings x 4 speed bounds: 100
 correct regions.  The same sweep runs in this process (``run_sweep`` without a
 client) and on a local cluster of 2 worker processes of one thread each,
 in alternating order, ``--rounds`` times (default 2); the figure is left out
-of both (it is the same work on both sides).  Printed: the wall time of each
+of both (it is the same work on both sides), and each side runs the sweep
+once before it is timed (imports and caches, on the workers too).  Printed: the wall time of each
 run, the medians, their ratio (target >= 1.7x) and the cluster's start-up
 time (not in the ratio: a cluster serves many sweeps), the CPU of the one
 process, of the busiest worker and of this process on the cluster's side (the
@@ -75,7 +76,8 @@ def main() -> None:
         started = time.perf_counter()
         with local_client(2) as client:
             startup = time.perf_counter() - started
-            client.run(lambda: __import__("gough_design.sweep"))  # the workers' imports
+            # the workers' imports and caches, as the warm run above is this process's
+            run_sweep(sweep, Path(d, "warm-cluster"), client=client, figure=False)
             pids = list(client.run(os.getpid).values())
             serial, cluster, serial_cpu, worker_cpu, client_cpu = [], [], [], [], []
             for k in range(rounds):

@@ -916,3 +916,55 @@ def test_an_interrupt_turned_into_another_error_still_exits_130_quietly(
     monkeypatch.setattr(exact, "load", lambda args: (_ for _ in ()).throw(ImportError("x")))
     with pytest.raises(ImportError):
         main(["check", "problem.toml", "--R1", "1", "--r1", "1"])
+
+
+# --- start-up (issue 22) ------------------------------------------------------------------
+
+_STARTUP = """
+import contextlib, io, sys
+from gough_design.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    for argv in (["--version"], ["--help"], ["check", "--help"]):
+        assert main(argv) == 0, argv
+print(sorted(m for m in sys.modules if m == "numpy" or m.startswith("numpy.")))
+from gough_design.demo import DEMO_TOML
+path = sys.argv[1]
+open(path, "w", encoding="utf-8").write(DEMO_TOML)
+before = set(sys.modules)
+with contextlib.redirect_stdout(io.StringIO()) as out:
+    assert main(["check", path, "--R1", "1.8", "--r1", "0.3"]) == 0
+assert "feasible" in out.getvalue(), out.getvalue()
+print(sorted(set(sys.modules) - before))
+"""
+
+
+def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path: Path) -> None:
+    """A fresh interpreter: ``--version`` and ``--help`` load no NumPy; ``check`` on the
+    demo loads neither the certified engine, nor the region filter, nor the kinds it
+    does not use, nor shapely or shutil (the costs bench/bench_startup.py measured)."""
+    done = subprocess.run(
+        [sys.executable, "-c", _STARTUP, str(tmp_path / "demo.toml")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    numpy_modules, loaded = (eval(line) for line in done.stdout.splitlines())
+    assert numpy_modules == []
+    assert "gough_design.evaluate" in loaded  # the check did run
+    unneeded = [
+        m
+        for m in loaded
+        if m.startswith(("gough_design.certify.", "shapely", "scipy", "matplotlib"))
+        and m != "gough_design.certify.intervals"
+        or m
+        in (
+            "gough_design.relevance",
+            "gough_design.constraints.leg_stroke",
+            "gough_design.constraints.leg_clearance",
+            "gough_design.constraints.conditioning",
+            "gough_design.trajectory",
+            "shutil",
+        )
+    ]
+    assert unneeded == []

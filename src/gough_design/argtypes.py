@@ -6,8 +6,9 @@ import argparse
 import math
 
 from .errors import ProblemError
-from .problem import MAX_MAGNITUDE
-from .values import require_positive
+
+# The limits come from .values at the call: the command line's --help and --version,
+# which build the parser with these types, import no NumPy.
 
 __all__ = ["numbers", "positive_number"]
 
@@ -28,6 +29,8 @@ def positive_number(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    from .values import require_positive
+
     # The files' check; no magnitude limit: a tolerance of 1e308 means "as coarse as allowed".
     try:
         return require_positive(value, "", f"must be a positive number, got {text!r}", limit=False)
@@ -47,6 +50,8 @@ def numbers(text: str) -> list[float]:
     ...
     argparse.ArgumentTypeError: number too large (magnitude above 1e100) in '1e200'
     """
+    from .values import MAX_MAGNITUDE
+
     values = []
     for item in text.split(","):
         try:

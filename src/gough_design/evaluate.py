@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from . import relevance
 from .answers import CheckAnswer, CheckRecord, design_record
 from .problem import Problem
 from .scope import require_exact
 from .values import per_leg
+from .workspace import SMALL
 
 __all__ = ["check"]
 
@@ -49,8 +49,12 @@ def check(
     legs = problem.robot.legs
     R1v = per_leg(R1, legs, "R1")
     r1v = per_leg(r1, legs, "r1")
-    # Many pieces: find the worst ones in blocks, report on those only.
-    problem = relevance.at_design(problem, R1v, r1v)
+    if len(problem.segments) + len(problem.boxes) > SMALL:
+        # Many pieces: find the worst ones in blocks, report on those only.  Imported
+        # here: a few pieces need none of the filter (start-up, bench/bench_startup.py).
+        from . import relevance
+
+        problem = relevance.at_design(problem, R1v, r1v)
     rows: list[CheckRecord] = [c.report(problem, R1v, r1v) for c in problem.constraints]
     for row in rows:
         row["ok"] = bool(row["ok"])

@@ -13,13 +13,14 @@ import re
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from . import constraints as _kinds
 from .choose_settings import parse_choose
-from .constraints import KINDS, Constraint
+from .constraints import Constraint
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
     Box,
@@ -39,8 +40,13 @@ from .tables import numbers as _numbers
 from .tables import required as _required
 from .tables import table as _table
 from .tables import tables as _tables
-from .trajectory import Moves, quat_mul, read_path
 from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
+
+if TYPE_CHECKING:
+    from .trajectory import Moves
+
+# The tool path readers (.trajectory, with csv and the G-code reader) are imported by
+# the [[trajectory]] tables that need them (start-up, bench/bench_startup.py).
 
 __all__ = ["load_problem", "parse_problem", "read_problem"]
 
@@ -553,9 +559,9 @@ def _box(t: Mapping[str, Any], where: str) -> Box:
 def _constraint(t: Mapping[str, Any], where: str, legs: int) -> Constraint:
     """One ``[[constraint]]`` table, read by the class of its ``kind``."""
     kind = _required(t, "kind", where)
-    cls = KINDS.get(kind) if isinstance(kind, str) else None
+    cls = _kinds.find(kind) if isinstance(kind, str) else None
     if cls is None:
-        valid = ", ".join(repr(k) for k in KINDS)
+        valid = ", ".join(repr(k) for k in _kinds.KINDS)
         raise ProblemError(f"{where}.kind", f"unknown kind {kind!r}; expected one of {valid}")
     _keys(t, cls.keys, where)
     return cls.from_table(t, where, legs)
@@ -615,6 +621,8 @@ def _trajectory(t: Mapping[str, Any], where: str, base: Path) -> tuple[Segment, 
             else "no such file"
         )
         raise ProblemError(f"{where}.file", f"cannot read {str(path)!r}: {why}")
+    from .trajectory import read_path
+
     try:
         moves = read_path(
             path,
@@ -718,6 +726,8 @@ def _turning_moves(
     import warnings
 
     from scipy.spatial.transform import Rotation
+
+    from .trajectory import quat_mul
 
     assert moves.start_quat is not None and moves.end_quat is not None
     n = len(moves)

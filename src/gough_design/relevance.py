@@ -69,6 +69,7 @@ from .constraints.leg_velocity import LegVelocity
 from .kinematics import segment_cos_range
 from .problem import Box, Joint, Problem, Segment, segment_rotations
 from .progress import Progress
+from .workspace import SMALL as _SMALL
 from .workspace import Piece
 
 if TYPE_CHECKING:
@@ -83,8 +84,9 @@ Mask = NDArray[np.bool_]
 #: Largest number of (piece, design) pairs evaluated in one numpy pass.
 CHUNK = 1 << 17
 
-#: Up to this many pieces the engine runs on the whole workspace directly.
-SMALL = 40
+#: Up to this many pieces the engine runs on the whole workspace directly (the
+#: workspace's own constant; ``check`` skips this module below it).
+SMALL = _SMALL
 
 #: Cells per side of the quadtree's first level, and how many times a cell
 #: may be split before an undecided piece joins the working set.

@@ -19,7 +19,12 @@ from numpy.typing import NDArray
 from .kinematics import box_edges
 from .problem import Box, Problem, Segment
 
-__all__ = ["Piece", "pieces", "register_pieces"]
+__all__ = ["SMALL", "Piece", "pieces", "register_pieces"]
+
+#: Up to this many pieces the engines run on the whole workspace directly; above,
+#: :mod:`gough_design.relevance` filters it (``check`` does not even import that
+#: module for fewer: start-up, ``bench/bench_startup.py``).
+SMALL = 40
 
 Array = NDArray[np.float64]
 

@@ -120,9 +120,11 @@ def _named(argv: Sequence[str]) -> list[Command] | None:
     Building the sub-parsers of all ten commands costs more than a ``check``
     on a small problem (argparse looks up its translations for every one);
     a call naming its command needs that command's alone.  Anything else
-    (``--help``, ``--version``, a misspelt command) gets the whole parser,
-    whose messages list every command.
+    (``--help``, a misspelt command) gets the whole parser, whose messages
+    list every command; ``--version`` alone needs no command at all.
     """
+    if list(argv) == ["--version"]:
+        return []
     first = argv[0] if argv else ""
     found = [command for command in COMMANDS if command.name == first]
     return found or None

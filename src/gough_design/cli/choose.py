@@ -17,11 +17,10 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import ProblemError, UsageError
 from ..output import check_output_path, json_text
-from ..problem import Problem
 from .shared import (
     PROG,
     Command,
@@ -34,6 +33,9 @@ from .shared import (
     problem_bytes,
     warn_if_cut,
 )
+
+if TYPE_CHECKING:
+    from ..problem import Problem
 
 __all__ = [
     "CHOOSE_HELP",

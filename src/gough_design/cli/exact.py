@@ -23,7 +23,7 @@ import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 # The engines (region, check, the demo) are imported by the command that runs
 # them: every call imports this module (start-up, bench/bench_startup.py).
@@ -40,7 +40,6 @@ from ..output import (
     significant,
     write_json,
 )
-from ..problem import Problem
 from ..progress import ProgressBar
 from . import choose
 from .shared import (
@@ -60,6 +59,9 @@ from .shared import (
     table,
     write_answer,
 )
+
+if TYPE_CHECKING:
+    from ..problem import Problem
 
 __all__ = ["COMMANDS", "check_table", "runnable_command"]
 

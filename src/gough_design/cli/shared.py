@@ -30,10 +30,11 @@ from typing import TYPE_CHECKING, Any, NoReturn
 from .. import _interrupt
 from ..argtypes import numbers, positive_number
 from ..errors import GoughDesignError, OutputError, ProblemError, UsageError
-from ..problem import Planes, Problem
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
+
+    from ..problem import Problem
 
 # The engines, the readers and the writers are imported by the functions that
 # use them: every command builds the whole parser, and ``check`` should not
@@ -83,8 +84,47 @@ class Command:
     description: str = ""  #: shown in ``gough-design NAME --help``; default: help
 
 
+def _columns() -> int:
+    """The terminal's width as :func:`shutil.get_terminal_size` gives it (``COLUMNS``,
+    else standard output's terminal, else 80), without importing :mod:`shutil`."""
+    try:
+        columns = int(os.environ["COLUMNS"])
+    except (KeyError, ValueError):
+        columns = 0
+    if columns <= 0:
+        try:
+            columns = os.get_terminal_size(sys.__stdout__.fileno()).columns  # type: ignore[union-attr]
+        except (AttributeError, ValueError, OSError):
+            columns = 0
+    return columns or 80
+
+
+class _Formatter(argparse.HelpFormatter):
+    """argparse's help formatter, the same width, without importing :mod:`shutil`.
+
+    argparse makes a formatter for every argument added (to check its metavar),
+    and its default one imports :mod:`shutil` (and with it :mod:`bz2`,
+    :mod:`lzma`, ...) for the terminal's width: a cost of every ``check``
+    (start-up, ``bench/bench_startup.py``).
+    """
+
+    def __init__(
+        self,
+        prog: str,
+        indent_increment: int = 2,
+        max_help_position: int = 24,
+        width: int | None = None,
+    ) -> None:
+        width = _columns() - 2 if width is None else width
+        super().__init__(prog, indent_increment, max_help_position, width)
+
+
 class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line, like every other error."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _Formatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_ERROR, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
@@ -233,6 +273,8 @@ def design_value(values: list[float], problem: Problem, option: str) -> float | 
     legs = problem.robot.legs
     if len(values) == 1:
         return values[0]
+    from ..problem import Planes  # at the call: --help and --version import no NumPy
+
     if problem.robot.planes is Planes.SHARED:
         raise UsageError(
             option,

@@ -1,33 +1,110 @@
 """The constraint kinds: one class in one module each, found by :data:`KINDS`.
 
-Every module of this package is imported here; a module defining a kind
-registers its class (:func:`~.kind.register`), so adding a kind is adding
-one module (see ``docs/architecture.md``).  :mod:`.kind` states the
-interface; :mod:`.poses`, :mod:`.cosine`, :mod:`.length` and :mod:`.shared`
-hold the geometry the kinds share.
+A module defining a kind registers its class (:func:`~.kind.register`), so
+adding a kind is adding one module (see ``docs/architecture.md``).  :mod:`.kind`
+states the interface; :mod:`.poses`, :mod:`.cosine`, :mod:`.length` and
+:mod:`.shared` hold the geometry the kinds share.
+
+The four kinds this package names are imported with it; the others at their
+first need (start-up: ``gough-design check`` on a problem of leg speeds must
+not pay for ``leg_stroke``, ``leg_clearance`` and their certified engine;
+``bench/bench_startup.py``).  :func:`find` reads one kind by its ``kind``
+string, importing the module of that name; :data:`KINDS` (the registry, every
+kind) imports every module of the package the first time it is read.
 """
 
 from __future__ import annotations
 
 import importlib
-import pkgutil
+import importlib.util
+from typing import TYPE_CHECKING, Any
 
+from . import kind as _kind
 from .joint_angle import JointAngle
 from .kind import REGISTRY, Constraint
 from .leg_length import LegLength
 from .leg_velocity import LegVelocity
 from .rail_stroke import RailStroke
 
+#: The kinds registered with the package itself: always first in :data:`KINDS`.
+_FIRST = tuple(REGISTRY)
+
+if TYPE_CHECKING:
+    KINDS: dict[str, type[Constraint]]
+
+_discovered = False
+
 
 def _discover() -> None:
-    """Import every module of the package (each kind registers itself)."""
-    for info in pkgutil.iter_modules(__path__):
-        importlib.import_module(f"{__name__}.{info.name}")
+    """Import every module of the package (each kind registers itself), once.
+
+    The registry keeps one order whatever was imported before: this package's
+    own four kinds, then the others by module name (as when every module was
+    imported with the package).
+    """
+    global _discovered
+    if _discovered:
+        return
+    import pkgutil
+
+    names = [info.name for info in pkgutil.iter_modules(__path__)]
+    for name in names:
+        importlib.import_module(f"{__name__}.{name}")
+    rank = {f"{__name__}.{name}": i for i, name in enumerate(names)}
+    registry = _kind.REGISTRY
+    ordered = sorted(
+        registry.items(),
+        key=lambda item: (
+            _FIRST.index(item[0]) if item[0] in _FIRST else len(_FIRST),
+            rank.get(item[1].__module__, len(rank)),
+        ),
+    )
+    registry.clear()
+    registry.update(ordered)
+    _discovered = True
 
 
-_discover()
+def find(kind: str) -> type[Constraint] | None:
+    """The class of ``kind`` (a ``kind`` string of the files), or None if there is none.
 
-#: Every constraint kind by its ``kind`` string (the file's ``[[constraint]]`` tables).
-KINDS: dict[str, type[Constraint]] = REGISTRY
+    A kind not registered yet is looked for in the module of its name first,
+    then in every module of the package.
+    """
+    registry = _kind.REGISTRY
+    found = registry.get(kind)
+    if found is None and not _discovered:
+        if (
+            kind.isidentifier()
+            and not kind.startswith("_")
+            and importlib.util.find_spec(f"{__name__}.{kind}") is not None
+        ):
+            importlib.import_module(f"{__name__}.{kind}")
+            found = registry.get(kind)
+        if found is None:
+            _discover()
+            found = registry.get(kind)
+    return found
 
-__all__ = ["KINDS", "Constraint", "JointAngle", "LegLength", "LegVelocity", "RailStroke"]
+
+# check_problem's message names every kind a robot may use: the registry's whole.
+_kind.complete_registry = _discover
+
+
+def __getattr__(name: str) -> Any:
+    """:data:`KINDS`: every constraint kind by its ``kind`` string (the file's
+    ``[[constraint]]`` tables), every module imported at its first reading."""
+    if name == "KINDS":
+        _discover()
+        return _kind.REGISTRY
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = [
+    "KINDS",
+    "Constraint",
+    "JointAngle",
+    "LegLength",
+    "LegVelocity",
+    "RailStroke",
+    "find",
+]

@@ -3,10 +3,11 @@
 A constraint kind is one class in one module of :mod:`gough_design.constraints`:
 a frozen dataclass (the constraint itself, its values checked in
 ``__post_init__`` with :mod:`gough_design.values`) subclassing
-:class:`Constraint` and decorated with :func:`register`.  The package imports
+:class:`Constraint` and decorated with :func:`register`.  The package finds
 every module it holds, so adding a kind is adding one module; ``load``,
 ``check``, ``region``, ``plot``, ``verify``, ``pave`` and ``tightest`` find it
-through :data:`gough_design.constraints.KINDS`.
+through :func:`gough_design.constraints.find` (a kind by its module's name,
+imported at its first use) and :data:`gough_design.constraints.KINDS` (all).
 
 A kind implements what it can; every part has a default:
 
@@ -56,8 +57,19 @@ __all__ = ["REGISTRY", "Constraint", "Enclosures", "Limit", "Rows", "register"]
 
 Array = NDArray[np.float64]
 
-#: Every registered kind by its ``kind`` string, in the order the modules are imported.
+#: Every registered kind by its ``kind`` string.  Partial until the package has
+#: imported all its modules (:func:`complete_registry`; reading
+#: ``gough_design.constraints.KINDS`` does it).
 REGISTRY: dict[str, type[Constraint]] = {}
+
+
+def _nothing() -> None:
+    """The default of :func:`complete_registry`."""
+
+
+#: Import every kind's module, so that :data:`REGISTRY` holds them all (the package
+#: ``gough_design.constraints`` sets it: this module cannot import the package).
+complete_registry: Callable[[], None] = _nothing
 
 _K = TypeVar("_K", bound="type[Constraint]")
 
@@ -290,6 +302,7 @@ class Constraint(abc.ABC):
             return
         if self.robots == frozenset({RobotKind.SLIDING}):
             raise ProblemError(f"{where}.kind", f'"{self.kind}" is only for kind = "sliding"')
+        complete_registry()
         fits = [k for k, cls in REGISTRY.items() if robot in cls.robots]
         use = f"; use {_either(fits)}" if fits else ""
         raise ProblemError(

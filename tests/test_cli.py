@@ -940,8 +940,9 @@ print(sorted(set(sys.modules) - before))
 
 def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path: Path) -> None:
     """A fresh interpreter: ``--version`` and ``--help`` load no NumPy; ``check`` on the
-    demo loads neither the certified engine, nor the region filter, nor the kinds it
-    does not use, nor shapely or shutil (the costs bench/bench_startup.py measured)."""
+    demo (leg speeds only, 6 segments) loads neither the certified engine, nor the region
+    filter, nor the kinds it does not use, nor shapely, shutil or json (the costs
+    bench/bench_startup.py measured)."""
     done = subprocess.run(
         [sys.executable, "-c", _STARTUP, str(tmp_path / "demo.toml")],
         capture_output=True,
@@ -963,8 +964,12 @@ def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path:
             "gough_design.constraints.leg_stroke",
             "gough_design.constraints.leg_clearance",
             "gough_design.constraints.conditioning",
+            "gough_design.constraints.joint_angle",
+            "gough_design.constraints.leg_length",
+            "gough_design.constraints.rail_stroke",
             "gough_design.trajectory",
             "shutil",
+            "json",
         )
     ]
     assert unneeded == []

@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import errno
 import io
-import json
 import math
 import os
 import stat
@@ -437,6 +436,8 @@ def json_text(obj: Any) -> str:
     ...
     gough_design.errors.OutputError: cannot encode as JSON: Out of range float values ...
     """
+    import json  # at the call: a check printing its table needs none
+
     try:
         return json.dumps(obj, indent=2, allow_nan=False) + "\n"
     except (TypeError, ValueError) as exc:

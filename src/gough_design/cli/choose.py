@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -176,6 +175,8 @@ def choose_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_choose(args: argparse.Namespace) -> int:
     """Write the nodes, the best design, the figures and the report; print the best design."""
+    import json
+
     from ..choose import NoDesign, choose, parse_objective
     from ..progress import ProgressBar
     from ..report import write_choice
@@ -249,6 +250,8 @@ def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
     report's part (:class:`~gough_design.sweep_report.SweepPart`), or the
     problem as written and None when every region is empty.
     """
+    import json
+
     from ..progress import ProgressBar
     from ..sweep import read_sweep, run_sweep, validate
     from ..sweep_report import read_part

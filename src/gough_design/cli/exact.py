@@ -16,7 +16,6 @@ regions (``--levels``) and the workspace (``--workspace``; these two from
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import sys
@@ -283,6 +282,8 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
     """Boxes of a paving file, per plane key, as ``plotting.figure`` takes them."""
+    import json
+
     try:
         document = json.loads(Path(path).read_text(encoding="utf-8"))
         features = document["features"]

@@ -5,10 +5,10 @@ adding a kind is adding one module (see ``docs/architecture.md``).  :mod:`.kind`
 states the interface; :mod:`.poses`, :mod:`.cosine`, :mod:`.length` and
 :mod:`.shared` hold the geometry the kinds share.
 
-The four kinds this package names are imported with it; the others at their
-first need (start-up: ``gough-design check`` on a problem of leg speeds must
-not pay for ``leg_stroke``, ``leg_clearance`` and their certified engine;
-``bench/bench_startup.py``).  :func:`find` reads one kind by its ``kind``
+Each kind's module is imported at its first need, the four this package names
+(``JointAngle``, ...) included (start-up: ``gough-design check`` on a problem
+of leg speeds must not pay for ``leg_stroke``, ``leg_clearance`` and their
+certified engine; ``bench/bench_startup.py``).  :func:`find` reads one kind by its ``kind``
 string, importing the module of that name; :data:`KINDS` (the registry, every
 kind) imports every module of the package the first time it is read.
 """
@@ -20,14 +20,17 @@ import importlib.util
 from typing import TYPE_CHECKING, Any
 
 from . import kind as _kind
-from .joint_angle import JointAngle
-from .kind import REGISTRY, Constraint
-from .leg_length import LegLength
-from .leg_velocity import LegVelocity
-from .rail_stroke import RailStroke
+from .kind import Constraint
 
-#: The kinds registered with the package itself: always first in :data:`KINDS`.
-_FIRST = tuple(REGISTRY)
+if TYPE_CHECKING:
+    from .joint_angle import JointAngle
+    from .leg_length import LegLength
+    from .leg_velocity import LegVelocity
+    from .rail_stroke import RailStroke
+
+#: The kinds this package names: always first in :data:`KINDS`, in this order (the
+#: order of the registry when the package imported them first, kept).
+_FIRST = ("joint_angle", "leg_length", "leg_velocity", "rail_stroke")
 
 if TYPE_CHECKING:
     KINDS: dict[str, type[Constraint]]
@@ -92,11 +95,24 @@ _kind.complete_registry = _discover
 
 def __getattr__(name: str) -> Any:
     """:data:`KINDS`: every constraint kind by its ``kind`` string (the file's
-    ``[[constraint]]`` tables), every module imported at its first reading."""
+    ``[[constraint]]`` tables), every module imported at its first reading; or one of
+    the four kinds the package names, its module imported at its first use."""
+    found: Any
     if name == "KINDS":
         _discover()
         return _kind.REGISTRY
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    if name == "JointAngle":
+        from .joint_angle import JointAngle as found
+    elif name == "LegLength":
+        from .leg_length import LegLength as found
+    elif name == "LegVelocity":
+        from .leg_velocity import LegVelocity as found
+    elif name == "RailStroke":
+        from .rail_stroke import RailStroke as found
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = found
+    return found
 
 
 __all__ = [

@@ -16,14 +16,13 @@ regions (``--levels``) and the workspace (``--workspace``; these two from
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 # The engines (region, check, the demo) are imported by the command that runs
 # them: every call imports this module (start-up, bench/bench_startup.py).
@@ -40,7 +39,6 @@ from ..output import (
     significant,
     write_json,
 )
-from ..problem import Problem
 from ..progress import ProgressBar
 from . import choose
 from .shared import (
@@ -60,6 +58,9 @@ from .shared import (
     table,
     write_answer,
 )
+
+if TYPE_CHECKING:
+    from ..problem import Problem
 
 __all__ = ["COMMANDS", "check_table", "runnable_command"]
 
@@ -281,6 +282,8 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
     """Boxes of a paving file, per plane key, as ``plotting.figure`` takes them."""
+    import json
+
     try:
         document = json.loads(Path(path).read_text(encoding="utf-8"))
         features = document["features"]

@@ -27,7 +27,9 @@ Then issue 18's long path: bench_paths's smooth random walk of 1,500 moves
 at most 0.25 and twists.toml's leg speed (a velocity and two rotating twists),
 at the default tolerance; each engine in a fresh process (its peak resident
 memory its own; the old one stopped after ``--old-limit`` seconds, default
-900).  ``--quick``: the two examples only.  Wall and CPU time: the machine is
+900): today's, today's without the pointwise dominance tests
+(``contour.POINTWISE = False``: only ``hi < G`` drops an item) and the old
+one.  ``--quick``: the two examples only.  Wall and CPU time: the machine is
 shared, CPU time is the steadier figure.
 """
 
@@ -47,7 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gough_design import correct_region, load_problem
-from gough_design.certify import pave
+from gough_design.certify import contour, pave
 from gough_design.certify.contour import ContourStats, contour_region, pointwise_slack
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -155,6 +157,7 @@ def one_long(label: str) -> None:
         with old_path():
             region = contour_region(problem, None, tol, stats=st)  # type: ignore[arg-type]
     else:
+        contour.POINTWISE = label == "new"
         region = contour_region(problem, None, tol, stats=st)  # type: ignore[arg-type]
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -167,14 +170,14 @@ def long_case(limit: float) -> None:
     print(f"== {MOVES}-move walk, stroke <= 0.25 and twists.toml's leg speed, default tolerance")
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     got = {}
-    for label in ("new", "old"):
+    for label in ("new", "first", "old"):
         try:
             out = subprocess.run(
                 [sys.executable, __file__, "--one-long", label],
                 env=env,
                 capture_output=True,
                 text=True,
-                timeout=None if label == "new" else limit,
+                timeout=None if label != "old" else limit,
             )
         except subprocess.TimeoutExpired:
             print(f"  before the working sets: stopped after {limit:.0f} s")
@@ -182,13 +185,23 @@ def long_case(limit: float) -> None:
         if out.returncode:
             raise SystemExit(out.stderr)
         r = got[label] = json.loads(out.stdout.strip().splitlines()[-1])
-        name = "working sets" if label == "new" else "before the working sets"
+        name = {
+            "new": "working sets, pointwise dominance",
+            "first": "working sets, hi < G only (POINTWISE = False)",
+            "old": "before the working sets",
+        }[label]
         print(
             f"  {name}: {r['wall']:.2f} s wall, {r['cpu']:.2f} s CPU, peak {r['peak']:.0f} MiB; "
             f"{r['graph']} graph boxes, {r['lines']} lines, {r['slack_points']} slack points, "
             f"{r['evaluations']} box evaluations; area {r['area']:.6f}"
         )
     new = got["new"]
+    first = got["first"]
+    print(
+        f"  hi < G only / pointwise: {first['wall'] / new['wall']:.1f}x wall, "
+        f"{first['cpu'] / new['cpu']:.1f}x CPU, {first['evaluations'] / new['evaluations']:.1f}x "
+        f"box evaluations; areas differ by {abs(first['area'] - new['area']):.2g}"
+    )
     if "old" in got:
         old = got["old"]
         print(

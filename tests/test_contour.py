@@ -384,3 +384,81 @@ def test_random_stroke_problems(p: Problem) -> None:
     assert_grid(region, truth, p, 61, 0.0, 2 * tol)
     if not region.is_empty:
         assert_boundary(region, truth, p, tol, count=200)
+
+
+# --- the dominance tests of the subdivision -----------------------------------------
+
+
+def _walk_stroke(n: int, seed: int) -> Problem:
+    """A random walk of ``n`` moves, each with its own orientation, and a stroke."""
+    rng = np.random.default_rng(seed)
+    pts = np.cumsum(0.03 * rng.normal(size=(n + 1, 3)), axis=0) + [0.0, 0.0, 1.0]
+    eul = rng.uniform(-8.0, 8.0, size=(n, 3))
+    base = load_problem(EXAMPLES + "twists.toml")
+    segs = tuple(Segment(pts[k], pts[k + 1], eul[k]) for k in range(n))
+    return dataclasses.replace(base, segments=segs, constraints=(LegStroke(max=0.25),))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dropped_stroke_items_are_never_the_longest_or_shortest(seed: int) -> None:
+    """Every item the two dominance tests drop in a design box is, at sampled designs
+    of the box, strictly below the longest leg (side 0) or above the shortest (side 1):
+    the lengths written here (closed forms over each item's part of its segment)."""
+    from gough_design.certify import contour as ct
+
+    rng = np.random.default_rng(100 + seed)
+    p = _walk_stroke(40, seed)
+    sets, thr = ct._item_sets(p, None, [0])
+    (s,) = sets
+    T = s.model.targets
+    # pose boxes: each segment's lambda range cut at a random point (two items each)
+    cut = rng.uniform(0.2, 0.8, size=len(s.tg))
+    tg = np.concatenate([s.tg, s.tg])
+    lo = np.concatenate([s.lo, s.lo])
+    hi = np.concatenate([s.hi, s.hi])
+    hi[: len(s.tg), 2] = cut
+    lo[len(s.tg) :, 2] = cut
+    w = rng.uniform(0.02, 0.4)
+    R0, r0 = rng.uniform(0.0, 2.0 - w, size=2)
+    box = np.array([[R0, r0, R0 + w, r0 + w]])
+    lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1] = R0, R0 + w, r0, r0 + w
+    s.tg, s.lo, s.hi, s.node = tg, lo, hi, np.zeros(len(tg), np.int64)
+    ev = s.model.evaluate(tg, lo, hi)
+    g, sd = s.group[tg], s.side[tg]
+    n_groups = len(thr)
+    flat = g * 2 + sd
+    every = np.ones(len(tg), bool)
+    drop_1 = ct._pointwise_dominated(ev, s, flat, n_groups * 2, every)
+    drop_2 = ct._stroke_dominated(ct._Legs.of(p), s, ev, box, flat, n_groups * 2, every)
+    dropped = drop_1 | drop_2
+    assert drop_2.sum() > 0.2 * len(tg)  # the exact test drops on wide boxes
+    # the truth at 30 x 30 designs of the box
+    RR, rr = np.meshgrid(np.linspace(R0, R0 + w, 30), np.linspace(r0, r0 + w, 30))
+    R1, r1 = RR.ravel(), rr.ravel()
+    longest: dict[int, Array] = {}
+    shortest: dict[int, Array] = {}
+    item_far = np.empty((len(tg), len(R1)))
+    item_near = np.empty((len(tg), len(R1)))
+    for i in range(len(tg)):
+        seg = p.segments[int(T.piece[tg[i]])]
+        leg = int(T.leg[tg[i]])
+        u, wv = _dirs(p, leg, seg.euler_deg, seg.euler_seq)
+        Ap = R1[:, None] * u - r1[:, None] * wv
+        a, b = np.asarray(seg.start), np.asarray(seg.end)
+        P0, P1 = a + lo[i, 2] * (b - a), a + hi[i, 2] * (b - a)
+        item_near[i], item_far[i] = _segment_lengths(P0, P1, Ap)
+    for leg in np.unique(T.leg[tg]):
+        on = T.leg[tg] == leg  # each side's pose boxes cover the moves
+        longest[int(leg)] = item_far[on & (sd == 0)].max(axis=0)
+        shortest[int(leg)] = item_near[on & (sd == 1)].min(axis=0)
+    for i in np.flatnonzero(dropped):
+        leg = int(T.leg[tg[i]])
+        if sd[i] == 0:
+            assert np.all(item_far[i] < longest[leg] - 1e-12), i
+        else:
+            assert np.all(item_near[i] > shortest[leg] + 1e-12), i
+    # and the items kept hold each design's longest and shortest leg
+    for leg in longest:
+        on = (T.leg[tg] == leg) & ~dropped
+        assert np.array_equal(item_far[on & (sd == 0)].max(axis=0), longest[leg])
+        assert np.array_equal(item_near[on & (sd == 1)].min(axis=0), shortest[leg])

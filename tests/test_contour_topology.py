@@ -99,7 +99,7 @@ def engine(monkeypatch: pytest.MonkeyPatch) -> None:
             )
     monkeypatch.setattr(models, "_FAMILIES", families)
     monkeypatch.setattr(models, "_FAMILY_NAMES", tuple(families))
-    monkeypatch.setattr(contour, "KINDS", (*contour.KINDS, "closed_curve"))
+    monkeypatch.setattr(ClosedCurve, "contour", True)  # the kind's capability flag
 
 
 def _problem(curve: str, sign: float, plane: tuple[list[float], list[float]]) -> Any:
@@ -207,5 +207,5 @@ def test_the_test_kind_stays_out_of_the_engine() -> None:
     """Without the fixture the engine refuses the kind (nothing leaked from the tests)."""
     problem = _problem("cusp", 1.0, ([-0.5, 2.0], [-1.5, 1.5]))
     assert contour.supports(problem, 0) is not None
-    assert "closed_curve" not in contour.KINDS
-    assert demo_problem().constraints[0].kind in contour.KINDS
+    assert not ClosedCurve.contour  # the capability flag (contour.KINDS before it)
+    assert type(demo_problem().constraints[0]).contour

@@ -14,8 +14,11 @@ engine (proof in docs/derivation.md, "Certified contours"):
    (at one fixed pose, for every design of ``D``).  ``sum U <= t_g`` closes
    the group on ``D``; ``sum G > t_g`` makes ``D`` outer; all groups closed
    makes ``D`` inner.  An item that cannot reach its group's zero set
-   (``hi + U_other < t_g``) or is dominated (``hi < G`` on its side) is
-   dropped: neither changes the sign of ``h`` anywhere in ``D``.
+   (``hi + U_other < t_g``), is dominated (``hi < G`` on its side) or is
+   below another item of its side at every design of ``D`` (pointwise: a
+   first-order bound of their difference, or for a stroke the exact squared
+   lengths at the box's corners) is dropped: none changes the sign of ``h``
+   anywhere in ``D``.
 2. **Graph boxes.**  The design gradients of the items left are enclosed over
    ``D x pose box``; their hull (summed over sides) encloses every difference
    quotient of ``h`` on ``D``.  Where it excludes zero in one coordinate,
@@ -49,6 +52,7 @@ from shapely.geometry.base import BaseGeometry
 from ..errors import UnsupportedError
 from ..problem import Problem, RobotKind
 from ..progress import Progress
+from ..workspace import pieces as workspace_pieces
 from .bnb import collapse, contributions
 from .intervals import Interval, down, up
 from .models import Model, quiet
@@ -80,6 +84,10 @@ ITEM_LIMIT = 1 << 16
 #: Rounds of the subdivision before giving up (a bound on the work, never reached
 #: on the examples: each round halves the boxes left).
 MAX_ROUNDS = 400
+#: Drop the items below another of their side at every design of their box
+#: (``_pointwise_dominated``, ``_stroke_dominated``); False: only ``hi < G``
+#: (``bench/bench_contour.py`` times both in one run).
+POINTWISE = True
 
 
 @dataclass
@@ -255,6 +263,162 @@ def _no_item_left(
     return out
 
 
+def _pointwise_dominated(
+    ev: Any, s: _ItemSet, flat: NDArray[np.int64], n_keys: int, among: NDArray[np.bool_]
+) -> NDArray[np.bool_]:
+    """Items below another item of their side at every design of the box (a proof).
+
+    Per side (``flat``: node, group and side), the reference ``b`` is the item
+    of ``among`` with the highest value at the box's centre.  For an item ``k``
+    with pose box ``B_k``, ``phi_b(d, c_b) - phi_k(d, p)`` for ``d`` in ``D`` and
+    ``p`` in ``B_k`` is at least ``phi_b(m, c_b) - sup_p phi_k(m, p) + min_d
+    ([g_b] - [g_k]) . (d - m)`` (mean value theorem in ``d`` for each of the two,
+    at fixed poses; ``m`` the design box's centre, ``c_b`` the pose box's,
+    ``[g]`` the design gradients' enclosures over ``D x B``).  Where that is
+    positive ``k`` is strictly below ``b``, so below its side's supremum, at
+    every design and pose: never the argmax (docs/derivation.md, section 12).
+    Unlike ``hi < G`` this compares the two at the same design, so a design
+    gradient common to both cancels: it drops items on boxes wider than the
+    spread of the values.  ``b`` itself is never dropped (its bound is <= 0).
+    """
+    lo, hi, m = s.lo, s.hi, ev.mid
+    shift = s.shift[s.tg]
+    val = down(ev.mid_lo - shift)
+    val_among = np.where(among, val, -np.inf)
+    top = _max_at(n_keys, flat, val_among, -np.inf)
+    ref = np.full(n_keys, -1, np.int64)
+    at_top = among & (val_among >= top[flat]) & np.isfinite(val_among)
+    ref[flat[at_top]] = np.flatnonzero(at_top)
+    b = ref[flat]
+    has = among & (b >= 0)
+    out = np.zeros(len(val), bool)
+    if not has.any():
+        return out
+    k = np.flatnonzero(has)
+    b = b[k]
+    # sup over the item's pose box of its value at the design centre
+    pose = Interval(np.zeros(len(k)))
+    for j in range(2, lo.shape[1]):
+        if np.any(lo[k, j] < hi[k, j]):
+            pose = pose + Interval(ev.grad_lo[k, j], ev.grad_hi[k, j]) * Interval(
+                down(lo[k, j] - m[k, j]), up(hi[k, j] - m[k, j])
+            )
+    bound = Interval(val[b]) - (Interval(up(ev.mid_hi[k] - shift[k])) + pose)
+    for j in (0, 1):
+        dg = Interval(
+            down(ev.grad_lo[b, j] - ev.grad_hi[k, j]), up(ev.grad_hi[b, j] - ev.grad_lo[k, j])
+        )
+        bound = bound + dg * Interval(down(lo[k, j] - m[k, j]), up(hi[k, j] - m[k, j]))
+    with np.errstate(invalid="ignore"):
+        out[k] = bound.lo > 0  # NaN (an unbounded enclosure): not dropped
+    return out
+
+
+@dataclass
+class _Legs:
+    """What a stroke's leg vectors need per segment: ``X = S + lam D - R1 u + r1 w``."""
+
+    start: Array  #: (pieces, 3)
+    disp: Array  #: (pieces, 3)
+    u: Array  #: (robot legs, 3) base directions
+    w: Array  #: (robot legs, pieces, 3) platform directions on each piece
+    segment: NDArray[np.bool_]  #: (pieces,)
+
+    @classmethod
+    def of(cls, problem: Problem) -> _Legs:
+        pcs = workspace_pieces(problem)
+        n = len(pcs)
+        seg = np.array([pc.kind == "segment" for pc in pcs], bool)
+        start = np.array([pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs])
+        disp = np.array([pc.end - pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs])
+        rot = np.array([pc.rotation for pc in pcs]).reshape(n, 3, 3)
+        robot = problem.robot
+        w = np.stack([rot @ np.asarray(v, float) for v in robot.platform_dirs])
+        u = np.array([np.asarray(v, float) for v in robot.base_dirs]).reshape(-1, 3)
+        return cls(start.reshape(n, 3), disp.reshape(n, 3), u, w, seg)
+
+
+#: Relative margin of the exact stroke test against rounding: the squared lengths
+#: are sums of a few products, whose rounding error is below 1e-14 of the size of
+#: the terms (and ``|w|`` is 1 within 1e-15): the margin is 1e-9 of that size.
+STROKE_MARGIN = 1e-9
+
+
+def _stroke_dominated(
+    legs: _Legs,
+    s: _ItemSet,
+    ev: Any,
+    nodes: Array,
+    flat: NDArray[np.int64],
+    n_keys: int,
+    among: NDArray[np.bool_],
+) -> NDArray[np.bool_]:
+    """A stroke's items that are neither the longest (side 0) nor the shortest (side 1)
+    leg anywhere in their design box: a proof with the exact lengths.
+
+    Per side the reference ``b`` is the item of ``among`` with the highest value at
+    the box's centre, taken at its pose box's centre ``c_b`` (a pose of the path, so
+    ``rho_b(d, c_b)`` is at most the side's supremum at every ``d``).  For an item
+    ``k`` on a segment (``X_k = S + lam D - R1 u + r1 w``, ``lam`` in its pose box):
+    ``Delta = |X_b|^2 - |X_k|^2`` is bilinear in ``(R1, r1)`` (the squares cancel,
+    ``|u| = |w| = 1``) and concave in ``lam`` (``-|D|^2 lam^2``), so its minimum over
+    ``D x [lam]`` is at one of the 4 x 2 corners; ``k`` is strictly below ``b`` at every
+    design and pose of its box where that minimum is positive.  Side 1 (the
+    shortest): ``-Delta`` is convex in ``lam`` and bilinear in the design, so its
+    minimum is at a design corner and the clipped vertex in ``lam``.  No enclosure
+    of a gradient enters: the test holds on boxes much wider than the spread of the
+    moves' lengths, where ``hi < G`` and the first-order test cannot drop anything.
+    """
+    T = s.model.targets
+    out = np.zeros(len(s.tg), bool)
+    tg = s.tg
+    pc = T.piece[tg]
+    ok = among & legs.segment[pc] & (T.divisor[tg] == 1.0)
+    if not ok.any():
+        return out
+    val = np.where(ok, ev.mid_lo, -np.inf)
+    top = _max_at(n_keys, flat, val, -np.inf)
+    ref = np.full(n_keys, -1, np.int64)
+    at_top = ok & (val >= top[flat]) & np.isfinite(val)
+    ref[flat[at_top]] = np.flatnonzero(at_top)
+    k = np.flatnonzero(ok & (ref[flat] >= 0))
+    if not len(k):
+        return out
+    b = ref[flat[k]]
+    leg = T.leg[tg[k]]
+    u = legs.u[leg]
+    lam_b = 0.5 * (s.lo[b, 2] + s.hi[b, 2])
+    Ab = legs.start[pc[b]] + lam_b[:, None] * legs.disp[pc[b]]
+    wb = legs.w[leg, pc[b]]
+    Sk, Dk, wk = legs.start[pc[k]], legs.disp[pc[k]], legs.w[leg, pc[k]]
+    lam_lo, lam_hi = s.lo[k, 2], s.hi[k, 2]
+    box = nodes[s.node[k]]
+    side0 = s.side[tg[k]] == 0
+    worst = np.full(len(k), np.inf)
+    # The size of the terms summed (a bound of the rounding error, times 1e-14 or so).
+    scale = 1.0 + np.einsum("ij,ij->i", Ab, Ab) + np.einsum("ij,ij->i", Sk, Sk)
+    scale += np.einsum("ij,ij->i", Dk, Dk) + np.abs(box).max(axis=1) ** 2 * 2.0
+    for R1 in (box[:, 0], box[:, 2]):
+        for r1 in (box[:, 1], box[:, 3]):
+            Xb = Ab - R1[:, None] * u + r1[:, None] * wb
+            X0 = Sk - R1[:, None] * u + r1[:, None] * wk
+            lb = np.einsum("ij,ij->i", Xb, Xb)
+            dd = np.einsum("ij,ij->i", Dk, Dk)
+            xd = np.einsum("ij,ij->i", X0, Dk)
+            x0 = np.einsum("ij,ij->i", X0, X0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                star = np.clip(np.where(dd > 0, -xd / dd, lam_lo), lam_lo, lam_hi)
+            # Side 0's minimum is at an end, side 1's at the vertex; a minimum over
+            # more points is only lower.
+            for lam in (lam_lo, lam_hi, star):
+                lk = x0 + lam * (2.0 * xd + lam * dd)
+                worst = np.minimum(worst, np.where(side0, lb - lk, lk - lb))
+                scale = np.maximum(scale, lb + np.abs(lk))
+    with np.errstate(invalid="ignore"):
+        out[k] = worst > STROKE_MARGIN * scale  # NaN: not dropped
+    return out
+
+
 def _max_at(n: int, idx: NDArray[np.int64], values: Array, init: float) -> Array:
     out = np.full(n, init)
     np.maximum.at(out, idx, values)
@@ -296,6 +460,8 @@ def _subdivide(
     ``is_box_piece``: per piece of the workspace, whether it is a box.
     """
     sets, thr = _item_sets(problem, key, which)
+    is_stroke = [bool(len(s.group)) and bool(np.all(s.group > 0)) for s in sets]
+    geo = _Legs.of(problem)
     n_groups = len(thr)
     two = np.zeros(n_groups, bool)
     two[1:] = True  # stroke groups have two sides; group 0 one (side 1 stays 0)
@@ -427,13 +593,26 @@ def _subdivide(
         counts = np.zeros(N, np.int64)
         live_legs = np.zeros((N, n_legs), bool)
         kept: list[NDArray[np.bool_]] = []
-        for s, (vh, glo, ghi, g, sd, _flat) in zip(sets, evs, strict=True):
+        for si, (s, ev, (vh, glo, ghi, g, sd, flat)) in enumerate(
+            zip(sets, raws, evs, strict=True)
+        ):
             nd = s.node
             other = U[nd, g, 1 - sd]
             with np.errstate(invalid="ignore"):
                 reach = up(vh + other) >= thr[g]
             dominated = vh < G[nd, g, sd]
             keep = alive[nd] & ~closed[nd, g] & reach & ~dominated
+            if POINTWISE:
+                # Never the argmax at any design of the box: dropped, F unchanged (an
+                # argmax is kept or cannot reach, so U over the kept items still bounds
+                # the side wherever h >= 0; docs/derivation.md section 12).
+                below = _pointwise_dominated(ev, s, flat, N * n_groups * 2, keep)
+                stats.extra["pointwise"] = stats.extra.get("pointwise", 0) + int(below.sum())
+                keep &= ~below
+            if POINTWISE and is_stroke[si]:
+                below = _stroke_dominated(geo, s, ev, nodes, flat, N * n_groups * 2, keep)
+                stats.extra["stroke_exact"] = stats.extra.get("stroke_exact", 0) + int(below.sum())
+                keep &= ~below
             # A dominated item raises F (its value stays a bound of its side).
             drop = alive[nd] & dominated & ~closed[nd, g]
             if drop.any():

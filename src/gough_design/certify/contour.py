@@ -356,9 +356,10 @@ def _stroke_dominated(
     """A stroke's items that are neither the longest (side 0) nor the shortest (side 1)
     leg anywhere in their design box: a proof with the exact lengths.
 
-    Per side the reference ``b`` is the item of ``among`` with the highest value at
-    the box's centre, taken at its pose box's centre ``c_b`` (a pose of the path, so
-    ``rho_b(d, c_b)`` is at most the side's supremum at every ``d``).  For an item
+    Per side the references ``b`` are the items of ``among`` with the highest value
+    at the box's centre and at each of its corners (five tries), each taken at its
+    pose box's centre ``c_b`` (a pose of the path, so ``rho_b(d, c_b)`` is at most
+    the side's supremum at every ``d``).  For an item
     ``k`` on a segment (``X_k = S + lam D - R1 u + r1 w``, ``lam`` in its pose box):
     ``Delta = |X_b|^2 - |X_k|^2`` is bilinear in ``(R1, r1)`` (the squares cancel,
     ``|u| = |w| = 1``) and concave in ``lam`` (``-|D|^2 lam^2``), so its minimum over
@@ -376,34 +377,41 @@ def _stroke_dominated(
     ok = among & legs.segment[pc] & (T.divisor[tg] == 1.0)
     if not ok.any():
         return out
-    val = np.where(ok, ev.mid_lo, -np.inf)
-    top = _max_at(n_keys, flat, val, -np.inf)
-    ref = np.full(n_keys, -1, np.int64)
-    at_top = ok & (val >= top[flat]) & np.isfinite(val)
-    ref[flat[at_top]] = np.flatnonzero(at_top)
-    k = np.flatnonzero(ok & (ref[flat] >= 0))
-    if not len(k):
-        return out
-    b = ref[flat[k]]
+    k = np.flatnonzero(ok)
     leg = T.leg[tg[k]]
     u = legs.u[leg]
-    lam_b = 0.5 * (s.lo[b, 2] + s.hi[b, 2])
-    Ab = legs.start[pc[b]] + lam_b[:, None] * legs.disp[pc[b]]
-    wb = legs.w[leg, pc[b]]
-    Sk, Dk, wk = legs.start[pc[k]], legs.disp[pc[k]], legs.w[leg, pc[k]]
-    lam_lo, lam_hi = s.lo[k, 2], s.hi[k, 2]
     box = nodes[s.node[k]]
     side0 = s.side[tg[k]] == 0
-    worst = np.full(len(k), np.inf)
-    # The size of the terms summed (a bound of the rounding error, times 1e-14 or so).
-    scale = 1.0 + np.einsum("ij,ij->i", Ab, Ab) + np.einsum("ij,ij->i", Sk, Sk)
-    scale += np.einsum("ij,ij->i", Dk, Dk) + np.abs(box).max(axis=1) ** 2 * 2.0
-    for R1 in (box[:, 0], box[:, 2]):
-        for r1 in (box[:, 1], box[:, 3]):
+    sign = np.where(side0, 1.0, -1.0)
+    lam_c = 0.5 * (s.lo[k, 2] + s.hi[k, 2])
+    Sk, Dk, wk = legs.start[pc[k]], legs.disp[pc[k]], legs.w[leg, pc[k]]
+    Ak = Sk + lam_c[:, None] * Dk  # each item's pose centre
+    lam_lo, lam_hi = s.lo[k, 2], s.hi[k, 2]
+    corners = [(box[:, i], box[:, j]) for i in (0, 2) for j in (1, 3)]
+    # References: per side, the item highest at the box's centre and at each corner.
+    values = [np.where(ok, ev.mid_lo, -np.inf)]
+    for R1, r1 in corners:
+        v = np.full(len(tg), -np.inf)
+        v[k] = sign * np.linalg.norm(Ak - R1[:, None] * u + r1[:, None] * wk, axis=1)
+        values.append(v)
+    for val in values:
+        top = _max_at(n_keys, flat, val, -np.inf)
+        ref = np.full(n_keys, -1, np.int64)
+        at_top = ok & (val >= top[flat]) & np.isfinite(val)
+        ref[flat[at_top]] = np.flatnonzero(at_top)
+        has = ref[flat[k]] >= 0
+        b = np.searchsorted(k, ref[flat[k]])  # the reference's row among k
+        b = np.where(has, b, 0)
+        Ab, wb = Ak[b], wk[b]
+        worst = np.where(has, np.inf, -np.inf)
+        # The size of the terms summed (a bound of the rounding error, times 1e-14).
+        scale = 1.0 + np.einsum("ij,ij->i", Ab, Ab) + np.einsum("ij,ij->i", Sk, Sk)
+        scale += np.einsum("ij,ij->i", Dk, Dk) + np.abs(box).max(axis=1) ** 2 * 2.0
+        dd = np.einsum("ij,ij->i", Dk, Dk)
+        for R1, r1 in corners:
             Xb = Ab - R1[:, None] * u + r1[:, None] * wb
             X0 = Sk - R1[:, None] * u + r1[:, None] * wk
             lb = np.einsum("ij,ij->i", Xb, Xb)
-            dd = np.einsum("ij,ij->i", Dk, Dk)
             xd = np.einsum("ij,ij->i", X0, Dk)
             x0 = np.einsum("ij,ij->i", X0, X0)
             with np.errstate(invalid="ignore", divide="ignore"):
@@ -414,8 +422,8 @@ def _stroke_dominated(
                 lk = x0 + lam * (2.0 * xd + lam * dd)
                 worst = np.minimum(worst, np.where(side0, lb - lk, lk - lb))
                 scale = np.maximum(scale, lb + np.abs(lk))
-    with np.errstate(invalid="ignore"):
-        out[k] = worst > STROKE_MARGIN * scale  # NaN: not dropped
+        with np.errstate(invalid="ignore"):
+            out[k] |= worst > STROKE_MARGIN * scale  # NaN: not dropped
     return out
 
 

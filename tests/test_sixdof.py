@@ -751,7 +751,7 @@ def test_identity_orientations_from_a_reader_keep_the_plain_path(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """A 3-axis G-code program read by a 5-axis reader (every quaternion the identity)."""
-    import gough_design.load as load
+    import gough_design.trajectory as trajectory
 
     moves = Moves(
         np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]),
@@ -764,7 +764,8 @@ def test_identity_orientations_from_a_reader_keep_the_plain_path(
         np.tile([0.0, 0.0, 0.0, 1.0], (2, 1)),
         np.array([1.0, 0.5]),
     )
-    monkeypatch.setattr(load, "read_path", lambda *args, **kwargs: moves)
+    # load imports the readers when a [[trajectory]] table asks for them
+    monkeypatch.setattr(trajectory, "read_path", lambda *args, **kwargs: moves)
     (tmp_path / "p.ngc").write_text("")
     path = tmp_path / "p.toml"
     path.write_text(

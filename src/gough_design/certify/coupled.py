@@ -87,6 +87,33 @@ def _tolerance(L: Array, U: Array, rel: float, floor: float) -> NDArray[np.bool_
     return out
 
 
+def _bounds(N: int) -> tuple[Array, Array, NDArray[np.int64], Array, Array, NDArray[np.bool_]]:
+    """A branch and bound's state per design: ``L``, ``U``, the witness's target, point
+    and value, and whether it converged."""
+    return (
+        np.full(N, -np.inf),
+        np.full(N, np.inf),
+        np.full(N, -1, np.int64),
+        np.zeros((N, NVAR)),
+        np.full(N, np.nan),
+        np.zeros(N, bool),
+    )
+
+
+def _start_boxes(
+    R1: Array, r1: Array, box_lo: Array, box_hi: Array
+) -> tuple[NDArray[np.int64], NDArray[np.int64], Array, Array]:
+    """Every design's box over every target: ``owner``, ``target``, ``lo``, ``hi`` (the
+    design's two coordinates fixed, the others the target's box)."""
+    N, T = len(R1), len(box_lo)
+    owner = np.repeat(np.arange(N, dtype=np.int64), T)
+    tg = np.tile(np.arange(T, dtype=np.int64), N)
+    lo, hi = box_lo[tg].copy(), box_hi[tg].copy()
+    lo[:, 0] = hi[:, 0] = R1[owner]
+    lo[:, 1] = hi[:, 1] = r1[owner]
+    return owner, tg, lo, hi
+
+
 def worst_per_design(
     model: Model,
     R1: Array,
@@ -112,19 +139,9 @@ def worst_per_design(
     """
     R1 = np.asarray(R1, float).ravel()
     r1 = np.asarray(r1, float).ravel()
-    N, T = len(R1), len(model.targets)
-    L = np.full(N, -np.inf)
-    U = np.full(N, np.inf)
-    w_t = np.full(N, -1, np.int64)
-    w_x = np.zeros((N, NVAR))
-    w_v = np.full(N, np.nan)
-    converged = np.zeros(N, bool)
-    owner = np.repeat(np.arange(N, dtype=np.int64), T)
-    tg = np.tile(np.arange(T, dtype=np.int64), N)
-    lo = model.targets.box_lo[tg].copy()
-    hi = model.targets.box_hi[tg].copy()
-    lo[:, 0] = hi[:, 0] = R1[owner]
-    lo[:, 1] = hi[:, 1] = r1[owner]
+    N = len(R1)
+    L, U, w_t, w_x, w_v, converged = _bounds(N)
+    owner, tg, lo, hi = _start_boxes(R1, r1, model.targets.box_lo, model.targets.box_hi)
     with quiet():
         for _ in range(max_rounds):
             if not len(tg):
@@ -450,20 +467,11 @@ def worst_condition(
     fr = frame(problem)
     R1 = np.asarray(R1, float).ravel()
     r1 = np.asarray(r1, float).ravel()
-    N, T = len(R1), len(fr.start)
+    N = len(R1)
     p_lo, p_hi = _piece_boxes(fr)
     span = np.maximum(p_hi - p_lo, 1e-300)
-    L = np.full(N, -np.inf)
-    U = np.full(N, np.inf)
-    w_t = np.full(N, -1, np.int64)
-    w_x = np.zeros((N, NVAR))
-    w_v = np.full(N, np.nan)
-    converged = np.zeros(N, bool)
-    owner = np.repeat(np.arange(N, dtype=np.int64), T)
-    tg = np.tile(np.arange(T, dtype=np.int64), N)
-    lo, hi = p_lo[tg].copy(), p_hi[tg].copy()
-    lo[:, 0] = hi[:, 0] = R1[owner]
-    lo[:, 1] = hi[:, 1] = r1[owner]
+    L, U, w_t, w_x, w_v, converged = _bounds(N)
+    owner, tg, lo, hi = _start_boxes(R1, r1, p_lo, p_hi)
     for _ in range(max_rounds):
         if not len(tg):
             break

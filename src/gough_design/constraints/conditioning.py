@@ -112,7 +112,7 @@ class Conditioning(Constraint):
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
         if drawing:
-            return "kind", "conditioning has no region yet (use pave)"
+            return "kind", "conditioning has no region yet"
         return None
 
     def worst(self, problem: Problem, R1: Array, r1: Array, rel: float = CHECK_REL) -> Any:

@@ -285,12 +285,10 @@ class LegClearance(Constraint):
         return out
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
-        # check's branch and bound is exact to its width; the region is the contours'.
+        # check's branch and bound is exact to its width; no region is drawn yet (the
+        # contour engine can take the kind, but is far too slow on it: ``contour`` is off).
         if drawing:
-            return (
-                "kind",
-                "the leg clearance has no closed-form region (certified contours draw it)",
-            )
+            return ("kind", "the leg clearance has no region yet")
         return None
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:

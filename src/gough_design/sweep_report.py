@@ -131,7 +131,11 @@ def sweep_section(part: SweepPart, units: str | None = None) -> str:
         data = base64.b64encode(part.figure).decode("ascii")
         lines.append(
             "<figure style='width:98%'><img alt='sweep' "
-            f"src='data:image/png;base64,{data}'></figure>"
+            f"src='data:image/png;base64,{data}'><figcaption>Each panel is one grid point's "
+            "region; its dot is that region's design of the largest margin, and the star "
+            f"marks grid point {index}'s, the sweep's best. The design chosen above is "
+            "chosen inside that grid point's region by the report's objective, so it need "
+            "not sit at the star.</figcaption></figure>"
         )
     head = "".join(f"<th>{esc(h)}</th>" for h in part.header)
     body = []

@@ -80,3 +80,17 @@ def test_only_the_strategies_import_hypothesis() -> None:
         timeout=120,
     )
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_problem_toml_round_trips_titles_with_quotes_and_escapes() -> None:
+    import numpy as np
+
+    from gough_design.load import read_toml
+    from gough_design.testing.problems import demo
+    from gough_design.testing.strategies import problem_toml
+
+    problem = demo()
+    for title in ["plain", 'it\'s "quoted"', "back\\slash", "tab\there\nline", "é ✓"]:
+        data = read_toml(problem_toml(problem, title))
+        assert data["title"] == title
+        assert np.allclose(data["plane"]["R1"], problem.plane.R1)

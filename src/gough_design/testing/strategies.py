@@ -23,6 +23,7 @@ that a failure becomes a reproduction file.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 
@@ -461,7 +462,9 @@ def problem_toml(problem: Problem, title: str = "") -> str:
     r = problem.robot
     lines = ["format = 1"]
     if title:
-        lines.append(f"title = {title!r}".replace("'", '"'))
+        # A JSON string is a TOML basic string: quotes, backslashes and
+        # control characters escaped the same way.
+        lines.append(f"title = {json.dumps(title, ensure_ascii=False)}")
     lines += [
         "",
         "[robot]",

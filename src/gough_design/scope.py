@@ -30,7 +30,11 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
         rotating twists) pass.
     """
     hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
-    if problem.robot.kind is not RobotKind.GOUGH:
+    robot = problem.robot.kind
+    if robot is not RobotKind.GOUGH and (
+        not problem.constraints or any(robot not in c.exact_robots for c in problem.constraints)
+    ):
+        # A sliding robot's kinds that give an exact verdict there (rail_stroke) pass.
         raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
     pieces: tuple[tuple[str, tuple[Segment | Box, ...]], ...] = (
         ("segment", problem.segments),

@@ -118,7 +118,8 @@ def contour_kinds(problem: Problem) -> list[int]:
 def supports(problem: Problem, j: int) -> str | None:
     """Why the contour engine cannot draw constraint ``j`` (a message), or ``None``."""
     c = problem.constraints[j]
-    if problem.robot.kind is not RobotKind.GOUGH:
+    # A kind that draws its own region (``closed_form``) may be on any robot it is for.
+    if problem.robot.kind is not RobotKind.GOUGH and not type(c).closed_form:
         return "robot.kind: certified contours are for Gough robots only"
     if not type(c).contour:  # the kind's capability (constraints.kind.Constraint.contour)
         return f"constraint[{j + 1}].kind: {c.kind!r} has no certified contour yet"
@@ -1084,6 +1085,26 @@ def contour_region(
     rectangle = shapely.box(*bounds)
     if not which:
         return rectangle
+    closed = [j for j in which if type(problem.constraints[j]).closed_form]
+    if closed:
+        # Kinds that draw their own certified region (``Constraint.closed_region``):
+        # intersected with the subdivision's region of the others, over its bounds.
+        legs = list(problem.legs_of(key))
+        region: BaseGeometry = rectangle
+        for j in closed:
+            region = region.intersection(
+                problem.constraints[j].closed_region(problem, legs, bounds, tolerance)
+            )
+            if region.is_empty:
+                return shapely.MultiPolygon()
+        rest = [j for j in which if j not in closed]
+        if rest:
+            region = region.intersection(
+                contour_region(problem, key, tolerance, rest, progress, stats, region.bounds)
+            )
+        elif progress is not None:
+            progress(1.0, "done")
+        return _as_polygons(shapely.make_valid(region))
 
     def slack(R1: Array, r1: Array, legs: NDArray[np.bool_] | None = None) -> Array:
         return pointwise_slack(problem, key, R1, r1, which, legs)
@@ -1114,11 +1135,18 @@ def contour_region(
     region = _without_thin(region, tolerance)
     if progress is not None:
         progress(1.0, "done")
+    return _as_polygons(region)
+
+
+def _as_polygons(region: BaseGeometry) -> BaseGeometry:
+    """A Polygon or MultiPolygon of the region's polygons of positive area."""
     if region.is_empty:
         return shapely.MultiPolygon()
     if region.geom_type == "Polygon":
         return region
-    polys = [p for p in shapely.get_parts(region) if p.geom_type == "Polygon"]
+    polys = [p for p in shapely.get_parts(region) if p.geom_type == "Polygon" and p.area > 0]
+    if not polys:
+        return shapely.MultiPolygon()
     return shapely.MultiPolygon(polys) if len(polys) != 1 else polys[0]
 
 

@@ -259,6 +259,11 @@ class Constraint(abc.ABC):
     #: and its :meth:`certified_rows` for ``pave`` are ``f <= t`` at every pose (or it is
     #: a stroke).  ``certify.contour`` reads it; a new kind needs no edit there.
     contour: ClassVar[bool] = False
+    #: Whether the kind draws its own certified region (:meth:`closed_region`) instead
+    #: of the contour engine's subdivision; such a kind may be on any robot of :attr:`robots`.
+    closed_form: ClassVar[bool] = False
+    #: The robot kinds whose exact verdict (:meth:`feasible`) the kind gives.
+    exact_robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH})
     #: Whether the class overrides :meth:`refine_paving` (set for every subclass):
     #: ``pave`` calls only those, without importing this module.
     refines_paving: ClassVar[bool] = False
@@ -332,6 +337,17 @@ class Constraint(abc.ABC):
         kind they draw defines it (``leg_stroke``, ``leg_velocity``).
         """
         raise NotImplementedError(f"{self.kind!r} has no pointwise slack")
+
+    def closed_region(
+        self,
+        problem: Problem,
+        legs: Sequence[int],
+        bounds: tuple[float, float, float, float],
+        tolerance: float,
+    ) -> Any:
+        """The kind's certified region over ``bounds`` for ``legs`` (a shapely geometry),
+        for a kind with :attr:`closed_form`: the contour engine's promise."""
+        raise UnsupportedError(f"constraint kind {self.kind!r}: no closed-form region")
 
     # --- the exact engine --------------------------------------------------------
 

@@ -1,10 +1,14 @@
 """``kind = "rail_stroke"``: sliding robots, ``min <= s_i <= max`` for every pose.
 
 ``s_i`` is the base joint's coordinate on its rail (seed section 5).  The
-exact (conic) engine solves Gough robots only; the certified engine bounds
-it (``verify``, ``pave``).  :meth:`RailStroke.slack` is its exact pointwise
-slack on segments with fixed orientations, what the certified contours
-root-find (they do not draw sliding robots yet).
+conic engine solves Gough robots only; the certified engine bounds it
+(``verify``, ``pave``).  ``region``, ``plot`` and ``plot --levels`` draw it
+from convex pieces in closed form (:mod:`.rail_region`: a continuous slack
+whose zero set is the whole boundary, reach and stroke, and certified
+polygons of the pieces), through the contour engine's ``closed_form`` hook.
+:meth:`RailStroke.slack` is the exact slack in ``s`` on segments with fixed
+orientations; :meth:`RailStroke.feasible` reads boxes too
+(:func:`.rail_region.rail_slack`).
 
 The exact slack on a segment: with ``D(lambda) = D0 + lambda d`` (``D = OB -
 R1 u``), ``a = e.D = a0 + a1 lambda`` and ``q = |e x D|^2 = q0 + 2 q1 lambda
@@ -18,7 +22,8 @@ the extremes of ``s`` are among the ends and its roots in [0, 1].
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping
+import dataclasses
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Self
 
@@ -28,7 +33,7 @@ from numpy.typing import NDArray
 from .. import tables
 from ..problem import Branch, RobotKind
 from .kind import Constraint, Limit, Rows, register
-from .leg_length import check_range, range_from_table, range_limits, range_rows
+from .leg_length import check_range, range_from_table, range_label, range_limits, range_rows
 
 if TYPE_CHECKING:
     from ..problem import Problem
@@ -46,6 +51,9 @@ class RailStroke(Constraint):
     kind = "rail_stroke"
     keys = frozenset({"kind", "min", "max"})
     robots = frozenset({RobotKind.SLIDING})
+    exact_robots = frozenset({RobotKind.SLIDING})
+    contour = True
+    closed_form = True
 
     min: float | None = None
     max: float | None = None
@@ -120,7 +128,43 @@ class RailStroke(Constraint):
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         """The exact verdict of one leg at designs (any shape): every pose reachable and
-        its rail coordinate within the range (segments, fixed orientations)."""
+        its rail coordinate within the range (segments and boxes, fixed orientations;
+        the continuous slack of :func:`.rail_region.rail_slack`)."""
+        from .rail_region import rail_slack
+
         R1a, r1a = np.broadcast_arrays(np.asarray(R1, float), np.asarray(r1, float))
-        ok: NDArray[np.bool_] = self.slack(problem, leg, R1a.ravel(), r1a.ravel()) <= 0
+        h = rail_slack(problem, leg, self.min, self.max, R1a.ravel(), r1a.ravel())
+        ok: NDArray[np.bool_] = h <= 0
         return ok.reshape(R1a.shape)
+
+    def closed_region(
+        self,
+        problem: Problem,
+        legs: Sequence[int],
+        bounds: tuple[float, float, float, float],
+        tolerance: float,
+    ) -> Any:
+        from .rail_region import rail_region
+
+        return rail_region(problem, legs, self.min, self.max, bounds, tolerance)
+
+    # --- levels (plot --levels): a bound moved, the other kept --------------------
+
+    tight_sides = ("max", "min")
+
+    def default_side(self) -> str:
+        return "max" if self.max is not None else "min"
+
+    def with_bound(self, side: str, t: float) -> RailStroke:
+        if side == "max":
+            return dataclasses.replace(self, max=t)
+        return dataclasses.replace(self, min=-t)
+
+    def remainder(self, side: str) -> RailStroke | None:
+        keep = self.min if side == "max" else self.max
+        if keep is None:
+            return None
+        return RailStroke(min=keep) if side == "max" else RailStroke(max=keep)
+
+    def label(self) -> str:
+        return range_label("rail stroke s", self.min, self.max)

@@ -29,7 +29,10 @@ at the default tolerance; each engine in a fresh process (its peak resident
 memory its own; the old one stopped after ``--old-limit`` seconds, default
 900): today's, today's without the pointwise dominance tests
 (``contour.POINTWISE = False``: only ``hi < G`` drops an item) and the old
-one.  ``--quick``: the two examples only.  Wall and CPU time: the machine is
+one.  Then ``rail_stroke`` (docs/examples/rail.toml) at tolerances 1e-3, 1e-4 and
+1e-6 of the diagonal, each in a fresh process: time, peak memory and the
+boundary points kept (``--rail``: that case alone).  ``--quick``: the
+examples only.  Wall and CPU time: the machine is
 shared, CPU time is the steadier figure.
 """
 
@@ -46,6 +49,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 
 from gough_design import correct_region, load_problem
@@ -214,9 +218,81 @@ def long_case(limit: float) -> None:
     )
 
 
+RAIL_TOLERANCES = (1e-3, 1e-4, 1e-6)
+
+
+def one_rail(share: float) -> None:
+    """docs/examples/rail.toml's region at ``share`` of the diagonal in this process: a
+    JSON line (CPU time, peak memory: Python's allocations and the process's)."""
+    import tracemalloc
+
+    from gough_design.constraints import rail_region
+
+    problem = load_problem("docs/examples/rail.toml")
+    tol = share * problem.plane.diagonal
+    c = problem.constraints[0]
+    stats = rail_region.RailStats()
+    tracemalloc.start()
+    wall, cpu = time.perf_counter(), time.process_time()
+    region = rail_region.rail_region(
+        problem, range(problem.robot.legs), c.min, c.max, problem.plane.bounds, tol, stats
+    )
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    traced = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    vertices = int(shapely.get_num_coordinates(region))
+    record = {"wall": wall, "cpu": cpu, "traced": traced, "peak": peak, "area": region.area}
+    record |= {"sets": stats.sets, "points": stats.points, "rounds": stats.rounds}
+    record |= {"vertices": vertices, "length": region.length, "tol": tol}
+    print(json.dumps(record))
+
+
+def rail_case() -> None:
+    """rail_stroke (issue 18): time, memory and kept points against the tolerance."""
+    print("== rail.toml (rail_stroke, high branch, 2 segments and a box): closed-form pieces")
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    rows = []
+    for share in RAIL_TOLERANCES:
+        out = subprocess.run(
+            [sys.executable, __file__, "--one-rail", str(share)],
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        if out.returncode:
+            raise SystemExit(out.stderr)
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        rows.append(r)
+        print(
+            f"  tolerance {share:g} of the diagonal ({r['tol']:.3g}): {r['wall']:.2f} s wall, "
+            f"{r['cpu']:.2f} s CPU, traced peak {r['traced']:.1f} MiB, process peak "
+            f"{r['peak']:.0f} MiB; {r['sets']} convex sets, {r['points']} boundary points kept "
+            f"(no design box is kept), {r['vertices']} vertices in the answer, "
+            f"{r['rounds']} certificate round(s); area {r['area']:.6f}"
+        )
+    first, last = rows[0], rows[-1]
+    ratio = RAIL_TOLERANCES[0] / RAIL_TOLERANCES[-1]
+    print(
+        f"  1e-3 -> 1e-6 ({ratio:.0f}x finer): points {last['points'] / first['points']:.1f}x, "
+        f"traced memory {last['traced'] / first['traced']:.1f}x, CPU "
+        f"{last['cpu'] / first['cpu']:.1f}x (sqrt of the ratio: {ratio**0.5:.0f}x; the contour "
+        f"engine's small boxes grow as the ratio, {ratio:.0f}x); boundary length "
+        f"{last['length']:.4f}, over the tolerance {last['length'] / last['tol']:.3g} (what "
+        "boxes of the tolerance along it would number)"
+    )
+
+
 def main() -> None:
     if "--one-long" in sys.argv:
         one_long(sys.argv[sys.argv.index("--one-long") + 1])
+        return
+    if "--one-rail" in sys.argv:
+        one_rail(float(sys.argv[sys.argv.index("--one-rail") + 1]))
+        return
+    if "--rail" in sys.argv:
+        rail_case()
+        print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
         return
     limit = 900.0
     if "--old-limit" in sys.argv:
@@ -229,6 +305,7 @@ def main() -> None:
     print(
         f"== stroke.toml whole (conics + certified contour): {med:.2f} s median (best {best:.2f})"
     )
+    rail_case()
     if "--quick" not in sys.argv:
         long_case(limit)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")

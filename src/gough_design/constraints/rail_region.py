@@ -274,6 +274,12 @@ def _ray_hits(
     tmax = np.maximum(np.minimum(tx, ty), 0.0)
     at_max = c + tmax[:, None] * dirs
     inside = s.g(at_max) <= L
+    t = np.where(inside, tmax, _newton(s, L, c, dirs, tmax, width))
+    fail = ~inside & ~(t >= 0)
+    if not fail.any():
+        out0: Array = c + t[:, None] * dirs
+        return out0
+    dirs, tmax, inside = dirs[fail], tmax[fail], inside[fail]
     lo = np.zeros(len(dirs))
     hi = tmax.copy()
     # Halve until the bracket is below ``width`` (the inner point, lo, is always inside).
@@ -286,9 +292,41 @@ def _ray_hits(
         ok = s.g(c + mid[:, None] * dirs) <= L
         lo = np.where(ok, mid, lo)
         hi = np.where(ok, hi, mid)
-    t = np.where(inside, tmax, lo)
+    t[fail] = lo
     out: Array = c + t[:, None] * dirs
     return out
+
+
+def _newton(s: _Dist, L: float, c: Array, dirs: Array, tmax: Array, width: float) -> Array:
+    """The crossing ``g = L`` on each ray by Newton's method from its far end.
+
+    ``g`` is convex along the ray and below ``L`` at ``c``: from beyond the
+    crossing each tangent's zero stays beyond it and the steps shrink
+    quadratically.  Returns a point inside (``g <= L``) within ``width`` of
+    the crossing (a step back by the last step, checked), or ``-1`` where that
+    fails (then bisected).
+    """
+    t = tmax.copy()
+    step = np.full(len(t), np.inf)
+    live = np.ones(len(t), bool)
+    for _ in range(40):
+        if not live.any():
+            break
+        p = c + t[live, None] * dirs[live]
+        val = s.g(p) - L
+        der = np.einsum("ij,ij->i", s.grad(p), dirs[live])
+        with np.errstate(all="ignore"):
+            dt = np.where((val > 0) & (der > 0), val / der, 0.0)
+        dt = np.where(val > 0, dt, 0.0)
+        t[live] -= dt
+        step[live] = dt
+        idx = np.nonzero(live)[0]
+        live[idx[(dt <= width) | ~np.isfinite(dt) | (val <= 0)]] = False
+    back = np.maximum(np.where(np.isfinite(step), step, np.inf), width)
+    t_in = t - 2.0 * back
+    ok = np.isfinite(t_in) & (t_in >= 0)
+    ok[ok] &= s.g(c + t_in[ok, None] * dirs[ok]) <= L
+    return np.where(ok, t_in, -1.0)
 
 
 def _normals(

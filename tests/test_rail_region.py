@@ -1,0 +1,271 @@
+"""``rail_stroke`` regions (sliding robots) against dense sampling written here.
+
+The truth: seed section 5's formulas alone (``D = OB_i - R1 u_i``,
+``s = e.D -+ sqrt((e.D)^2 - |D|^2 + L^2)``, the rotation from SciPy), every
+segment sampled at 1201 values of lambda (401 in the quick tests) and every box at
+9^3 points (its
+corners and faces included): a design is correct when every sampled pose is
+reachable and its ``s`` within the range.  No engine code is used for it.
+
+The answer is judged on a grid of designs: where it and the truth disagree
+the design must lie within a small margin of the answer's boundary (the
+tolerance, plus what sampling can miss); the answer must be GEOS-valid and
+in the rectangle.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from gough_design import correct_region
+from gough_design.cli import main
+from gough_design.load import parse_problem
+
+Array = NDArray[np.float64]
+EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "rail.toml"
+
+TOML = """
+[robot]
+kind = "sliding"
+base_angles_deg     = [0, 120, 240]
+platform_angles_deg = [60, 180, 300]
+leg_length = 1.2
+rail_dirs = [[0, 0, 1], [0, 0, 1], [0.1, 0, 1]]
+rail_branch = "low"
+
+[plane]
+R1 = [0.5, 2.0]
+r1 = [0.0, 1.0]
+
+[[segment]]
+from = [-0.2, -0.1, 1.0]
+to   = [ 0.2,  0.1, 1.1]
+
+[[segment]]
+from = [0.2, 0.1, 1.1]
+to   = [0.0, 0.2, 0.95]
+euler_deg = [5, 0, 10]
+
+[[constraint]]
+kind = "rail_stroke"
+min = 0.0
+max = 0.4
+"""
+
+#: branch -> (min, max): both bounds bind somewhere in the plane (and the reach)
+BOUNDS = {"low": (-0.3, 0.4), "high": (1.4, 2.1)}
+
+
+def _doc(branch: str, box: bool = False) -> dict:
+    d = tomllib.loads(TOML)
+    d["robot"]["rail_branch"] = branch
+    lo, hi = BOUNDS[branch]
+    d["constraint"][0].update({"min": lo, "max": hi})
+    if box:
+        d["box"] = [{"min": [-0.1, -0.1, 0.95], "max": [0.1, 0.05, 1.05], "euler_deg": [0, 3, 0]}]
+    return d
+
+
+def _poses(doc: dict, n: int) -> list[tuple[Array, Array]]:
+    """(positions (k, 3), rotation (3, 3)) of every piece, densely sampled."""
+    out = []
+    lam = np.linspace(0.0, 1.0, n)
+    for seg in doc.get("segment", []):
+        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
+        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
+        out.append((a + lam[:, None] * (b - a), rot.as_matrix()))
+    t = np.linspace(0.0, 1.0, 9)
+    for box in doc.get("box", []):
+        rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
+        lo, hi = np.array(box["min"], float), np.array(box["max"], float)
+        g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
+        out.append((lo + g * (hi - lo), rot.as_matrix()))
+    return out
+
+
+def _truth(doc: dict, R1: Array, r1: Array, n: int = 1201) -> NDArray[np.bool_]:
+    """The sampled verdict at designs (N,), 100 designs at a time (bounded memory)."""
+    robot = doc["robot"]
+    c = doc["constraint"][0]
+    lo, hi = c.get("min", -np.inf), c.get("max", np.inf)
+    legs = len(robot["base_angles_deg"])
+    lengths = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
+    ok = np.ones(R1.shape, bool)
+    poses = _poses(doc, n)
+    for k in range(0, len(R1), 100):
+        R, r = R1[k : k + 100], r1[k : k + 100]
+        good = np.ones(R.shape, bool)
+        for leg in range(legs):
+            a = np.radians(robot["base_angles_deg"][leg])
+            b = np.radians(robot["platform_angles_deg"][leg])
+            u = np.array([np.cos(a), np.sin(a), 0.0])
+            v = np.array([np.cos(b), np.sin(b), 0.0])
+            e = np.array(robot["rail_dirs"][leg], float)
+            e /= np.linalg.norm(e)
+            L = lengths[leg]
+            for P, rot in poses:
+                D = P[None] + r[:, None, None] * (rot @ v) - R[:, None, None] * u
+                eD = D @ e
+                disc = eD**2 - np.einsum("...i,...i->...", D, D) + L**2
+                root = np.sqrt(np.maximum(disc, 0.0))
+                s = eD - root if robot["rail_branch"] == "low" else eD + root
+                good &= np.all((disc >= 0) & (s >= lo) & (s <= hi), axis=1)
+        ok[k : k + 100] = good
+    return ok
+
+
+def _judge(region, doc: dict, n: int, margin: float, samples: int = 1201) -> tuple[int, int]:
+    """Grid designs where answer and truth agree / disagree; every disagreement within
+    ``margin`` of the answer's boundary.  Returns (correct designs, disagreements)."""
+    x0, x1 = doc["plane"]["R1"]
+    y0, y1 = doc["plane"]["r1"]
+    gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    R1, r1 = gx.ravel(), gy.ravel()
+    truth = _truth(doc, R1, r1, samples)
+    answer = shapely.contains_xy(region, R1, r1) if not region.is_empty else np.zeros_like(truth)
+    wrong = np.nonzero(answer != truth)[0]
+    if len(wrong):
+        dist = shapely.distance(region.boundary, shapely.points(R1[wrong], r1[wrong]))
+        assert np.all(dist <= margin), (len(wrong), float(dist.max()))
+    return int(truth.sum()), len(wrong)
+
+
+@pytest.mark.parametrize("branch", sorted(BOUNDS))
+def test_region_against_sampling(branch: str) -> None:
+    doc = _doc(branch)
+    problem = parse_problem(doc)
+    tol = 1e-4 * problem.plane.diagonal
+    region = correct_region(problem, tol)[None]
+    assert region.is_valid and not region.is_empty
+    assert shapely.box(*problem.plane.bounds).buffer(1e-12).contains(region)
+    inside, _ = _judge(region, doc, 41, 3 * tol + 2e-4, samples=401)
+    assert 0 < inside < 41 * 41  # the grid sees both verdicts
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("branch", sorted(BOUNDS))
+def test_region_with_a_box_against_sampling(branch: str) -> None:
+    doc = _doc(branch, box=True)
+    problem = parse_problem(doc)
+    region = correct_region(problem)[None]  # the default tolerance, 1e-6 of the diagonal
+    assert region.is_valid
+    inside, _ = _judge(region, doc, 101, 2e-4)
+    assert 0 < inside < 101 * 101
+
+
+def test_near_the_reach_boundary() -> None:
+    """Along r1 = 0.3 the sampled verdict of a reach-only problem (a stroke range
+    wider than the rail's reach) changes at a design found here by bisection; the
+    answer's boundary passes within the tolerance of it, and designs 3
+    tolerances either side get the sampled verdict."""
+    doc = tomllib.loads(TOML)
+    doc["constraint"][0] = {"kind": "rail_stroke", "min": -3.0, "max": 3.0}
+    problem = parse_problem(doc)
+    r1 = 0.3
+    R1s = np.linspace(0.5, 2.0, 301)
+    verdict = _truth(doc, R1s, np.full(301, r1))
+    assert verdict.any() and not verdict.all()
+    k = int(np.nonzero(verdict[:-1] != verdict[1:])[0][0])
+    a, b = R1s[k], R1s[k + 1]  # verdict(a) != verdict(b)
+    va = verdict[k]
+    for _ in range(40):
+        mid = 0.5 * (a + b)
+        if _truth(doc, np.array([mid]), np.array([r1]))[0] == va:
+            a = mid
+        else:
+            b = mid
+    edge = 0.5 * (a + b)
+    tol = 1e-5 * problem.plane.diagonal
+    region = correct_region(problem, tol)[None]
+    assert region.boundary.distance(shapely.Point(edge, r1)) <= tol + 1e-7
+    side = 1.0 if va else -1.0  # from inside to outside along R1
+    assert region.contains(shapely.Point(edge - side * 3 * tol, r1))
+    assert not region.contains(shapely.Point(edge + side * 3 * tol, r1))
+
+
+def test_cli_region(tmp_path: Path) -> None:
+    out = tmp_path / "r.geojson"
+    assert main(["region", str(EXAMPLE), "-o", str(out), "--tolerance", "1e-3"]) == 0
+    props = json.loads(out.read_text())["features"][0]["properties"]
+    assert props["method"] == "certified contour"
+
+
+@pytest.mark.slow
+def test_cli_plot_and_levels(tmp_path: Path) -> None:
+    png = tmp_path / "r.png"
+    assert main(["plot", str(EXAMPLE), "-o", str(png), "--tolerance", "2e-4"]) == 0
+    assert png.stat().st_size > 0
+    levels = tmp_path / "l.png"
+    args = ["plot", str(EXAMPLE), "-o", str(levels), "--levels", "1:2.0,2.1,2.2"]
+    assert main([*args, "--tolerance", "1e-3"]) == 0
+    assert levels.stat().st_size > 0
+
+
+def test_levels_nest() -> None:
+    """A looser max leaves a larger region, which holds the tighter one."""
+    doc = _doc("high")
+    areas = []
+    for hi in (2.1, 2.3):
+        doc["constraint"][0]["max"] = hi
+        problem = parse_problem(doc)
+        areas.append(correct_region(problem, 1e-4 * problem.plane.diagonal)[None])
+    assert areas[1].buffer(1e-9).contains(areas[0]) and areas[1].area > areas[0].area
+
+
+# --- random problems -----------------------------------------------------------------
+
+
+@st.composite
+def _rail_docs(draw: st.DrawFn) -> dict:
+    """A random sliding robot, one or two segments, a random stroke range."""
+    tilt = draw(st.floats(-0.3, 0.3))
+    branch = draw(st.sampled_from(["low", "high"]))
+    L = draw(st.floats(0.8, 1.6))
+    z = draw(st.floats(0.6, 1.2))
+    segs = []
+    for _ in range(draw(st.integers(1, 2))):
+        a = [draw(st.floats(-0.2, 0.2)), draw(st.floats(-0.2, 0.2)), z + draw(st.floats(-0.1, 0.1))]
+        b = [draw(st.floats(-0.2, 0.2)), draw(st.floats(-0.2, 0.2)), z + draw(st.floats(-0.1, 0.1))]
+        segs.append({"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]})
+    mid = z - 0.5 * L if branch == "low" else z + 0.5 * L
+    lo = mid - draw(st.floats(0.1, 0.6))
+    hi = mid + draw(st.floats(0.1, 0.6))
+    bound = draw(st.sampled_from(["both", "min", "max"]))
+    c: dict = {"kind": "rail_stroke"}
+    if bound != "max":
+        c["min"] = lo
+    if bound != "min":
+        c["max"] = hi
+    return {
+        "robot": {
+            "kind": "sliding",
+            "base_angles_deg": [0, 120, 240],
+            "platform_angles_deg": [60, 180, 300],
+            "leg_length": L,
+            "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
+            "rail_branch": branch,
+        },
+        "plane": {"R1": [0.3, 2.0], "r1": [0.0, 1.2]},
+        "segment": segs,
+        "constraint": [c],
+    }
+
+
+@pytest.mark.slow
+@given(_rail_docs())
+def test_random_rail_regions(doc: dict) -> None:
+    problem = parse_problem(doc)
+    tol = 1e-3 * problem.plane.diagonal
+    region = correct_region(problem, tol)[None]
+    assert region.is_valid
+    _judge(region, doc, 25, 3 * tol + 2e-4, samples=301)

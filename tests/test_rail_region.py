@@ -269,3 +269,34 @@ def test_random_rail_regions(doc: dict) -> None:
     region = correct_region(problem, tol)[None]
     assert region.is_valid
     _judge(region, doc, 25, 3 * tol + 2e-4, samples=301)
+
+
+@pytest.mark.slow
+def test_region_agrees_with_verify() -> None:
+    """Designs of rail.toml (two segments and a box) at least 1e-3 from the answer's
+    boundary: ``verify`` (interval enclosures, another engine) proves each verdict."""
+    from gough_design import load_problem
+    from gough_design.certify import verify
+
+    problem = load_problem(EXAMPLE)
+    region = correct_region(problem, 1e-4 * problem.plane.diagonal)[None]
+    rng = np.random.default_rng(7)
+    seen = {True: 0, False: 0}
+    for R1, r1 in zip(rng.uniform(0.5, 2.0, 400), rng.uniform(0.0, 1.0, 400), strict=True):
+        point = shapely.Point(R1, r1)
+        if region.boundary.distance(point) < 1e-3 or seen[region.contains(point)] >= 4:
+            continue
+        inside = bool(region.contains(point))
+        answer = verify(problem, float(R1), float(r1), eps=1e-6)
+        assert answer["verdict"] == ("feasible" if inside else "infeasible"), (R1, r1)
+        seen[inside] += 1
+    assert seen[True] and seen[False]
+
+
+def test_tightest_and_check_refuse_cleanly(capsys: pytest.CaptureFixture[str]) -> None:
+    """Not done yet: one line, exit status 2, no traceback."""
+    for args in (["tightest", str(EXAMPLE), "--constraint", "1"], ["check", str(EXAMPLE)]):
+        extra = ["--R1", "1", "--r1", "0.3"] if args[0] == "check" else []
+        assert main([*args, *extra]) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and err.count("\n") == 1

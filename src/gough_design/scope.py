@@ -31,11 +31,18 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
     """
     hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
     robot = problem.robot.kind
-    if robot is not RobotKind.GOUGH and (
-        not problem.constraints or any(robot not in c.exact_robots for c in problem.constraints)
-    ):
+    if robot is not RobotKind.GOUGH:
         # A sliding robot's kinds that give an exact verdict there (rail_stroke) pass.
-        raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
+        alien = [j for j, c in enumerate(problem.constraints, 1) if robot not in c.exact_robots]
+        if not problem.constraints:
+            raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
+        if alien:
+            j = alien[0]
+            kind = problem.constraints[j - 1].kind
+            raise UnsupportedError(
+                f"constraint[{j}].kind: the exact engine solves {kind!r} on Gough robots only "
+                f"(on a {robot.value} robot, rail_stroke alone has a region){hint}"
+            )
     pieces: tuple[tuple[str, tuple[Segment | Box, ...]], ...] = (
         ("segment", problem.segments),
         ("box", problem.boxes),

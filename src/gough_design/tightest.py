@@ -54,7 +54,7 @@ from .answers import TightestAnswer, plane_designs
 from .constraints import Constraint, LegLength
 from .errors import ProblemError, UnsupportedError
 from .features import WorstCase
-from .problem import Problem
+from .problem import Problem, RobotKind
 from .progress import Progress, part
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane, require_exact
 from .singular import RANK_RATIO, singular_at_poses, singular_band, structurally_singular
@@ -149,6 +149,12 @@ def tightest(
     (None, None, 'no design meets the other constraints...')
     """
     require_exact(problem)
+    if problem.robot.kind is not RobotKind.GOUGH:
+        # rail_stroke has a region (region, plot) but no worst value to minimise yet.
+        raise UnsupportedError(
+            "robot.kind: tightest solves Gough robots only (a sliding robot's rail_stroke "
+            "has a region, `gough-design region`, not yet a worst case to tighten)"
+        )
     key = f"constraint[{constraint}]"
     if not 1 <= constraint <= len(problem.constraints):
         raise ProblemError(

@@ -93,8 +93,11 @@ def _poses(doc: dict, n: int) -> list[tuple[Array, Array]]:
     return out
 
 
-def _truth(doc: dict, R1: Array, r1: Array, n: int = 1201) -> NDArray[np.bool_]:
-    """The sampled verdict at designs (N,), 100 designs at a time (bounded memory)."""
+def _truth(
+    doc: dict, R1: Array, r1: Array, n: int = 1201, only: int | None = None
+) -> NDArray[np.bool_]:
+    """The sampled verdict at designs (N,), 100 designs at a time (bounded memory);
+    ``only``: one leg (from 0)."""
     robot = doc["robot"]
     c = doc["constraint"][0]
     lo, hi = c.get("min", -np.inf), c.get("max", np.inf)
@@ -105,7 +108,7 @@ def _truth(doc: dict, R1: Array, r1: Array, n: int = 1201) -> NDArray[np.bool_]:
     for k in range(0, len(R1), 100):
         R, r = R1[k : k + 100], r1[k : k + 100]
         good = np.ones(R.shape, bool)
-        for leg in range(legs):
+        for leg in range(legs) if only is None else [only]:
             a = np.radians(robot["base_angles_deg"][leg])
             b = np.radians(robot["platform_angles_deg"][leg])
             u = np.array([np.cos(a), np.sin(a), 0.0])
@@ -124,14 +127,16 @@ def _truth(doc: dict, R1: Array, r1: Array, n: int = 1201) -> NDArray[np.bool_]:
     return ok
 
 
-def _judge(region, doc: dict, n: int, margin: float, samples: int = 1201) -> tuple[int, int]:
+def _judge(
+    region, doc: dict, n: int, margin: float, samples: int = 1201, only: int | None = None
+) -> tuple[int, int]:
     """Grid designs where answer and truth agree / disagree; every disagreement within
     ``margin`` of the answer's boundary.  Returns (correct designs, disagreements)."""
     x0, x1 = doc["plane"]["R1"]
     y0, y1 = doc["plane"]["r1"]
     gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
     R1, r1 = gx.ravel(), gy.ravel()
-    truth = _truth(doc, R1, r1, samples)
+    truth = _truth(doc, R1, r1, samples, only)
     answer = shapely.contains_xy(region, R1, r1) if not region.is_empty else np.zeros_like(truth)
     wrong = np.nonzero(answer != truth)[0]
     if len(wrong):
@@ -150,6 +155,17 @@ def test_region_against_sampling(branch: str) -> None:
     assert shapely.box(*problem.plane.bounds).buffer(1e-12).contains(region)
     inside, _ = _judge(region, doc, 41, 3 * tol + 2e-4, samples=401)
     assert 0 < inside < 41 * 41  # the grid sees both verdicts
+
+
+def test_per_leg_planes_against_sampling() -> None:
+    doc = _doc("high")
+    doc["robot"]["planes"] = "per_leg"
+    problem = parse_problem(doc)
+    tol = 1e-4 * problem.plane.diagonal
+    regions = correct_region(problem, tol)
+    assert sorted(regions) == [1, 2, 3]
+    inside, _ = _judge(regions[3], doc, 41, 3 * tol + 2e-4, samples=401, only=2)
+    assert 0 < inside < 41 * 41
 
 
 @pytest.mark.slow
@@ -227,7 +243,8 @@ def test_levels_nest() -> None:
 
 @st.composite
 def _rail_docs(draw: st.DrawFn) -> dict:
-    """A random sliding robot, one or two segments, a random stroke range."""
+    """A random sliding robot, one or two segments (and a box, half the time), a random
+    stroke range (both bounds or one)."""
     tilt = draw(st.floats(-0.3, 0.3))
     branch = draw(st.sampled_from(["low", "high"]))
     L = draw(st.floats(0.8, 1.6))
@@ -246,7 +263,13 @@ def _rail_docs(draw: st.DrawFn) -> dict:
         c["min"] = lo
     if bound != "min":
         c["max"] = hi
+    boxes = []
+    if draw(st.booleans()):
+        lo = [draw(st.floats(-0.15, 0.0)), draw(st.floats(-0.15, 0.0)), z - 0.05]
+        hi = [lo[0] + draw(st.floats(0.0, 0.15)), lo[1] + draw(st.floats(0.0, 0.15)), z + 0.05]
+        boxes.append({"min": lo, "max": hi, "euler_deg": [draw(st.floats(-5, 5)), 0, 0]})
     return {
+        "box": boxes,
         "robot": {
             "kind": "sliding",
             "base_angles_deg": [0, 120, 240],

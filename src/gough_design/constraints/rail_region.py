@@ -87,7 +87,9 @@ MAX_POINTS = 200_000
 BISECTIONS = 62
 #: Root accuracy along a ray, as a share of ``eps`` (added to each triangle's height).
 ROOT_SHARE = 1e-6
-#: Rounds of halving ``eps`` before the certificate gives up.
+#: Removed sets held before they are subtracted (memory: at most this many polygons).
+CUT_CHUNK = 64
+#: Rounds of quartering ``eps`` before the certificate gives up.
 CERTIFY_ROUNDS = 6
 
 
@@ -529,6 +531,10 @@ def rail_region(
                 if not inner.is_empty:
                     cut_in.append(inner)
                     cut_out.append(outer)
+                if len(cut_out) >= CUT_CHUNK:  # the memory bound: removed a chunk at a time
+                    f_in = f_in.difference(shapely.union_all(cut_out))
+                    f_out = f_out.difference(shapely.union_all(cut_in))
+                    cut_in, cut_out = [], []
             if f_out.is_empty:
                 break
         if f_out.is_empty:

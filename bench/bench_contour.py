@@ -226,6 +226,8 @@ def one_rail(share: float) -> None:
     JSON line (CPU time, peak memory: Python's allocations and the process's)."""
     import tracemalloc
 
+    import scipy.optimize  # noqa: F401  (imported at first use: not timed here)
+
     from gough_design.constraints import rail_region
 
     problem = load_problem("docs/examples/rail.toml")
@@ -270,6 +272,23 @@ def rail_case() -> None:
             f"{r['peak']:.0f} MiB; {r['sets']} convex sets, {r['points']} boundary points kept "
             f"(no design box is kept), {r['vertices']} vertices in the answer, "
             f"{r['rounds']} certificate round(s); area {r['area']:.6f}"
+        )
+    # The baseline in this run: a grid of the exact verdict (rail_slack, the cheapest
+    # exact test there is) with cells of twice the tolerance, extrapolated from a block.
+    problem = load_problem("docs/examples/rail.toml")
+    x0, y0, x1, y1 = problem.plane.bounds
+    X, Y = np.meshgrid(np.linspace(x0, x1, 400), np.linspace(y0, y1, 400))
+    c = problem.constraints[0]
+    cpu = time.process_time()
+    for leg in range(problem.robot.legs):
+        c.feasible(problem, leg, X.ravel(), Y.ravel())
+    block = time.process_time() - cpu
+    for share, r in zip(RAIL_TOLERANCES, rows, strict=True):
+        cells = ((x1 - x0) / (2 * r["tol"])) * ((y1 - y0) / (2 * r["tol"]))
+        grid = block * cells / 400**2
+        print(
+            f"  grid of cells {2 * r['tol']:.3g} at {share:g}: 400 x 400 block {block:.3f} s CPU, "
+            f"EXTRAPOLATED {grid:.3g} s CPU ({grid / r['cpu']:.3g}x the closed-form pieces)"
         )
     first, last = rows[0], rows[-1]
     ratio = RAIL_TOLERANCES[0] / RAIL_TOLERANCES[-1]

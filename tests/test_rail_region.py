@@ -331,3 +331,30 @@ def test_tightest_and_check_refuse_cleanly(
     assert main(["region", str(sliding), "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert "constraint[1].kind" in err and err.count("\n") == 1 and not out.exists()
+
+
+@pytest.mark.slow
+def test_plot_outlines_each_rail_constraint() -> None:
+    """Two rail_stroke constraints (a min, a max): each gets its own outline in the
+    plot, as the other kinds do, and their regions intersect to the problem's."""
+    from matplotlib import pyplot as plt
+
+    from gough_design.plotting import figure
+
+    doc = _doc("high")
+    lo, hi = BOUNDS["high"]
+    doc["constraint"] = [{"kind": "rail_stroke", "min": lo}, {"kind": "rail_stroke", "max": hi}]
+    problem = parse_problem(doc)
+    tol = 1e-4 * problem.plane.diagonal
+    fig = figure(problem, tolerance=tol)
+    outlines = [a for a in fig.axes[0].get_children() if a.get_gid() == "constraint-outline"]
+    assert len(outlines) == 2
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels[1:] == ["rail stroke s ≥ 1.4", "rail stroke s ≤ 2.1"]
+    plt.close(fig)
+    both = correct_region(problem, tol)[None]
+    parts = [
+        correct_region(parse_problem({**doc, "constraint": [c]}), tol)[None]
+        for c in doc["constraint"]
+    ]
+    assert both.symmetric_difference(parts[0].intersection(parts[1])).area < 1e-6

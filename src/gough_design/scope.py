@@ -30,8 +30,19 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
         rotating twists) pass.
     """
     hint = "; use `gough-design verify` or `gough-design pave` (certified engine)"
-    if problem.robot.kind is not RobotKind.GOUGH:
-        raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
+    robot = problem.robot.kind
+    if robot is not RobotKind.GOUGH:
+        # A sliding robot's kinds that give an exact verdict there (rail_stroke) pass.
+        alien = [j for j, c in enumerate(problem.constraints, 1) if robot not in c.exact_robots]
+        if not problem.constraints:
+            raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
+        if alien:
+            j = alien[0]
+            kind = problem.constraints[j - 1].kind
+            raise UnsupportedError(
+                f"constraint[{j}].kind: the exact engine solves {kind!r} on Gough robots only "
+                f"(on a {robot.value} robot, rail_stroke alone has a region){hint}"
+            )
     pieces: tuple[tuple[str, tuple[Segment | Box, ...]], ...] = (
         ("segment", problem.segments),
         ("box", problem.boxes),

@@ -5,7 +5,9 @@ Writes the demo problem to a temporary folder, then times, each ``--runs``
 times in a fresh interpreter (the same one as this script):
 
 * ``python -c pass`` -- the baseline: the interpreter's own start-up;
-* ``python -c 'import numpy'`` -- the floor any command stands on;
+* ``python -c 'import numpy'`` -- the floor any command stands on; and the
+  same with ``OPENBLAS_NUM_THREADS=1``, the import ``check`` makes (without
+  the thread pool OpenBLAS starts when it loads);
 * ``python -c 'import gough_design'`` -- the package's import alone;
 * ``python -m gough_design check demo.toml --R1 1.8 --r1 0.3`` -- the
   target of issue 22: under 200 ms wall;
@@ -109,10 +111,13 @@ def main() -> None:
         env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
         demo = Path(tmp) / "demo.toml"
         demo.write_text(DEMO_TOML, encoding="utf-8")
+        one_thread = dict(env, OPENBLAS_NUM_THREADS="1")
         check = [py, "-m", "gough_design", "check", str(demo), "--R1", "1.8", "--r1", "0.3"]
         cases = [
             ("python -c pass (baseline)", [py, "-c", "pass"], env),
             ("import numpy", [py, "-c", "import numpy"], env),
+            # without the OpenBLAS thread pool, as check imports it (cli.shared)
+            ("import numpy, 1 BLAS thread", [py, "-c", "import numpy"], one_thread),
             ("import gough_design", [py, "-c", "import gough_design"], env),
             ("check demo --R1 1.8 --r1 0.3", check, env),
             ("--version", [py, "-m", "gough_design", "--version"], env),

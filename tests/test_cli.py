@@ -927,32 +927,43 @@ with contextlib.redirect_stdout(io.StringIO()):
     for argv in (["--version"], ["--help"], ["check", "--help"]):
         assert main(argv) == 0, argv
 print(sorted(m for m in sys.modules if m == "numpy" or m.startswith("numpy.")))
-from gough_design.demo import DEMO_TOML
-path = sys.argv[1]
-open(path, "w", encoding="utf-8").write(DEMO_TOML)
+path = sys.argv[1]  # the demo problem (the test writes it: gough_design.demo imports NumPy)
 before = set(sys.modules)
 with contextlib.redirect_stdout(io.StringIO()) as out:
     assert main(["check", path, "--R1", "1.8", "--r1", "0.3"]) == 0
 assert "feasible" in out.getvalue(), out.getvalue()
 print(sorted(set(sys.modules) - before))
+import os
+threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else 1
+print([threads, "OPENBLAS_NUM_THREADS" in os.environ])
 """
 
 
 def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path: Path) -> None:
     """A fresh interpreter: ``--version`` and ``--help`` load no NumPy; ``check`` on the
     demo (leg speeds only, 6 segments) loads neither the certified engine, nor the region
-    filter, nor the kinds it does not use, nor shapely, shutil or json (the costs
+    filter, nor the kinds it does not use, nor shapely, shutil or json, nor pathlib
+    (with urllib and ipaddress), nor the [choose] and [[sweep]] readers; and its NumPy
+    starts no OpenBLAS thread, nor leaves the variable that says so behind (the costs
     bench/bench_startup.py measured)."""
+    from gough_design.demo import DEMO_TOML
+
+    (tmp_path / "demo.toml").write_text(DEMO_TOML, encoding="utf-8")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
     done = subprocess.run(
         [sys.executable, "-c", _STARTUP, str(tmp_path / "demo.toml")],
         capture_output=True,
         text=True,
         timeout=120,
         check=True,
+        env=env,
     )
-    numpy_modules, loaded = (eval(line) for line in done.stdout.splitlines())
+    numpy_modules, loaded, (threads, variable_left) = (
+        eval(line) for line in done.stdout.splitlines()
+    )
     assert numpy_modules == []
     assert "gough_design.evaluate" in loaded  # the check did run
+    assert (threads, variable_left) == (1, False)
     unneeded = [
         m
         for m in loaded
@@ -968,8 +979,13 @@ def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path:
             "gough_design.constraints.leg_length",
             "gough_design.constraints.rail_stroke",
             "gough_design.trajectory",
+            "gough_design.choose_settings",
+            "gough_design.sweep_settings",
             "shutil",
             "json",
+            "pathlib",
+            "urllib.parse",
+            "ipaddress",
         )
     ]
     assert unneeded == []

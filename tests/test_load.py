@@ -846,3 +846,21 @@ def test_huge_plane_is_bad_input() -> None:
     # The plane refuses coordinates the conics could not square (problem.MAX_MAGNITUDE).
     with pytest.raises(ProblemError, match=r"^plane.R1: .*too large"):
         DesignPlane((0.0, 1e200), (0.0, 2.0))
+
+
+def test_path_text_is_pathlibs_spelling() -> None:
+    """load_problem names its file as str(pathlib.Path(file)) did, without pathlib (start-up):
+    the file's name in messages, and the folder of its [[trajectory]] files."""
+    import itertools
+    import os
+    import pathlib
+
+    from gough_design.load import path_text
+
+    parts = ["", "/", "//", "///", ".", "..", "a", "b.toml", " ", ".x"]
+    for n in range(5):
+        for combo in itertools.product(parts, repeat=n):
+            text = "".join(combo)
+            assert path_text(text) == str(pathlib.Path(text)), text
+            assert (os.path.dirname(path_text(text)) or ".") == str(pathlib.Path(text).parent)
+    assert path_text(pathlib.Path("x/./y.toml")) == "x/y.toml"

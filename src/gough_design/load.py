@@ -9,17 +9,16 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import re
 import tomllib
 from collections.abc import Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import constraints as _kinds
-from .choose_settings import parse_choose
 from .constraints import Constraint
 from .errors import ProblemError, TomlSyntaxError
 from .problem import (
@@ -29,7 +28,6 @@ from .problem import (
     Robot,
     Segment,
 )
-from .sweep_settings import parse_sweeps
 from .tables import build as _build
 from .tables import count as _count
 from .tables import floats as _floats
@@ -43,6 +41,8 @@ from .tables import tables as _tables
 from .values import MAX_MAGNITUDE, require_nonnegative, require_positive
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from .trajectory import Moves
 
 # The tool path readers (.trajectory, with csv and the G-code reader) are imported by
@@ -148,12 +148,38 @@ def load_problem(path: str | Path) -> Problem:
     >>> problem.robot.legs, len(problem.segments)
     (1, 1)
     """
-    path = Path(path)
+    name = path_text(path)
     try:
-        raw = path.read_bytes()
+        with open(name, "rb") as file:
+            raw = file.read()
     except OSError as exc:
-        raise ProblemError(str(path), f"cannot read: {exc.strerror or exc}") from None
-    return read_problem(raw, str(path), base=path.parent)
+        raise ProblemError(name, f"cannot read: {exc.strerror or exc}") from None
+    return read_problem(raw, name, base=os.path.dirname(name) or ".")
+
+
+def path_text(path: str | os.PathLike[str]) -> str:
+    """``str(pathlib.Path(path))`` without importing pathlib (some 6 ms of ``check``'s start-up).
+
+    On POSIX, for a ``str``: empty parts and ``.`` parts go, ``..`` stays,
+    a leading ``//`` (not ``///``) is kept, nothing is left as ``.``.
+    Elsewhere, and for anything but text, pathlib itself.
+
+    Examples
+    --------
+    >>> [path_text(p) for p in ("./a//b/", "", "//x/./y", "///z", "a/../b")]
+    ['a/b', '.', '//x/y', '/z', 'a/../b']
+    """
+    text = os.fspath(path)
+    if os.name != "posix" or not isinstance(text, str):
+        from pathlib import Path
+
+        return str(Path(path))
+    if text.startswith("//") and not text.startswith("///"):
+        root = "//"
+    else:
+        root = "/" if text.startswith("/") else ""
+    parts = [part for part in text.split("/") if part and part != "."]
+    return root + "/".join(parts) or "."
 
 
 def read_problem(raw: bytes, name: str, base: str | Path | None = None) -> Problem:
@@ -203,7 +229,9 @@ def read_toml(text: str) -> dict[str, Any]:
     tomllib's.  A byte-order mark, which rtoml skips and tomllib refuses,
     goes to tomllib directly.  rtoml's speed costs memory (about four times
     tomllib's per table), so a file of more than :data:`FAST_TABLES` tables
-    is left to tomllib: memory stays bounded.
+    is left to tomllib: memory stays bounded.  (A short file is tomllib's for
+    start-up too: rtoml imports pathlib, which ``check`` does without, and the
+    two cost more than tomllib's 3.5 ms.)
     """
     if len(text) > FAST_TOML and not text.startswith("\ufeff") and text.count("[[") <= FAST_TABLES:
         try:
@@ -255,17 +283,27 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
     plane = _plane(_table(data, "plane", required=True))
     segments = _segments(_tables(data, "segment"))
     for i, t in enumerate(_tables(data, "trajectory"), start=1):
+        from pathlib import Path
+
         segments += _trajectory(t, f"trajectory[{i}]", Path(base) if base is not None else Path())
     boxes = tuple(_box(t, f"box[{i}]") for i, t in enumerate(_tables(data, "box"), start=1))
     constraints = tuple(
         _constraint(t, f"constraint[{i}]", robot.legs)
         for i, t in enumerate(_tables(data, "constraint"), start=1)
     )
-    choose = parse_choose(data.get("choose"))
+    # The [choose] and [[sweep]] readers are imported by the files that have those tables.
+    choose = None
+    if data.get("choose") is not None:
+        from .choose_settings import parse_choose
+
+        choose = parse_choose(data["choose"])
     problem = Problem(robot, plane, segments, boxes, constraints, title, choose, units)
     # [[sweep]] tables: checked (every key a number of this document) once the problem as
     # written is, so the file's own errors come first; `sweep` uses them.
-    parse_sweeps(data)
+    if "sweep" in data:
+        from .sweep_settings import parse_sweeps
+
+        parse_sweeps(data)
     return problem
 
 

@@ -20,12 +20,13 @@ import math
 import os
 import stat
 from collections.abc import Iterator, Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
 
 from .errors import OutputError
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from matplotlib.figure import Figure
     from shapely.geometry import Polygon
     from shapely.geometry.base import BaseGeometry
@@ -250,6 +251,8 @@ def atomic_file(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     ...     print(target.read_bytes(), sorted(p.name for p in pathlib.Path(d).iterdir()))
     b'a,b\\n1,2\\n' ['rows.csv']
     """
+    from pathlib import Path
+
     path = Path(path)
     try:
         target = _write_target(path)
@@ -290,6 +293,8 @@ def _write_target(path: Path) -> Path | None:
     path that exists and is not a regular file (``/dev/null``, a FIFO, a
     terminal) is written in place: renaming over it would replace the device.
     """
+    from pathlib import Path
+
     target = Path(os.path.realpath(path))
     try:
         mode = os.stat(target).st_mode
@@ -335,6 +340,8 @@ def check_output_path(path: str | os.PathLike[str]) -> None:
     ...
     gough_design.errors.OutputError: ...: cannot write: is a directory
     """
+    from pathlib import Path
+
     path = Path(path)
     try:
         target = _write_target(path)
@@ -378,6 +385,8 @@ def ensure_directory(path: str | os.PathLike[str]) -> Path:
     ...     ensure_directory(pathlib.Path(d, "a", "b")).is_dir()
     True
     """
+    from pathlib import Path
+
     path = Path(path)
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -464,6 +473,8 @@ def write_json(obj: Any, path: str | os.PathLike[str]) -> None:
     ...     json.loads(target.read_text())
     {'feasible': True}
     """
+    from pathlib import Path
+
     path = Path(path)
     try:
         text = json_text(obj)
@@ -489,6 +500,8 @@ def figure_format(path: str | os.PathLike[str]) -> str:
     ...
     gough_design.errors.OutputError: region.jpg: unknown figure format '.jpg'; use .png, ...
     """
+    from pathlib import Path
+
     suffix = Path(path).suffix.lower()
     if suffix not in FIGURE_FORMATS:
         what = f"unknown figure format {suffix!r}" if suffix else "no figure format suffix"

@@ -53,7 +53,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from . import certified, choose, exact, sweep
-from .shared import PROG, Command, Parser, run
+from .shared import PROG, Command, Parser, numpy_without_blas_threads, run
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -111,7 +111,11 @@ def main(argv: list[str] | None = None) -> int:
     >>> main(["check", "no-such-file.toml", "--R1", "1", "--r1", "1"])
     2
     """
-    return run(lambda: build_parser(_named(sys.argv[1:] if argv is None else argv)), argv)
+    named = _named(sys.argv[1:] if argv is None else argv)
+    if named and not named[0].blas_threads:
+        with numpy_without_blas_threads():  # the options' checks import NumPy already
+            return run(lambda: build_parser(named), argv)
+    return run(lambda: build_parser(named), argv)
 
 
 def _named(argv: Sequence[str]) -> list[Command] | None:

@@ -15,7 +15,6 @@ import argparse
 import math
 import sys
 import time
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import ProblemError, UsageError
@@ -34,6 +33,8 @@ from .shared import (
 )
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from ..problem import Problem
 
 __all__ = [
@@ -183,6 +184,8 @@ def run_choose(args: argparse.Namespace) -> int:
 
     if args.nodes < 1 or args.nodes > 10**6:
         raise UsageError("--nodes", "must be between 1 and 1000000")
+    from pathlib import Path
+
     target = Path(args.output)
     if target.exists() and not target.is_dir():
         raise UsageError("--output", f"{target} exists and is not a directory")

@@ -21,7 +21,6 @@ import shlex
 import sys
 import time
 from collections.abc import Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 # The engines (region, check, the demo) are imported by the command that runs
@@ -60,6 +59,8 @@ from .shared import (
 )
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from ..problem import Problem
 
 __all__ = ["COMMANDS", "check_table", "runnable_command"]
@@ -285,6 +286,8 @@ def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
     import json
 
     try:
+        from pathlib import Path
+
         document = json.loads(Path(path).read_text(encoding="utf-8"))
         features = document["features"]
         boxes: dict[int | None, list[Any]] = {key: [] for key in problem.plane_keys}
@@ -364,6 +367,8 @@ def _demo_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from ..demo import DEMO_TOML, demo_problem
     from ..region import correct_region
 
@@ -406,6 +411,7 @@ def runnable_command() -> str:
     start, which does not put it on ``PATH``); else ``python -m gough_design``.
     """
     import shutil  # here: only the demo needs it (start-up)
+    from pathlib import Path
 
     script = Path(sys.executable).with_name(PROG)
     found = shutil.which(PROG)
@@ -442,6 +448,7 @@ COMMANDS: list[Command] = [
         _check,
         "Evaluate one design exactly. Exits 0 whether or not the design is feasible; "
         "the answer says which.",
+        blas_threads=False,  # start-up: its sums are elementwise
     ),
     Command(
         "plot",

@@ -19,12 +19,12 @@ this module; it imports none of them, and no engine module imports the CLI.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from .. import _interrupt
@@ -55,6 +55,7 @@ __all__ = [
     "headless",
     "load",
     "number",
+    "numpy_without_blas_threads",
     "problem_bytes",
     "region_notes",
     "run",
@@ -82,6 +83,9 @@ class Command:
     add_arguments: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace], int]  #: returns the exit status
     description: str = ""  #: shown in ``gough-design NAME --help``; default: help
+    #: False: the command multiplies no large matrices, and runs with NumPy loading
+    #: without the OpenBLAS thread pool (:func:`numpy_without_blas_threads`)
+    blas_threads: bool = True
 
 
 def _columns() -> int:
@@ -206,7 +210,7 @@ def load(args: argparse.Namespace) -> Problem:
         if args.problem != STDIN:
             problem = load_problem(args.problem)
         else:
-            problem = read_problem(problem_bytes(args), STDIN_NAME, base=Path.cwd())
+            problem = read_problem(problem_bytes(args), STDIN_NAME, base=os.getcwd())
     for w in caught:
         if issubclass(w.category, GcodeWarning):
             print(f"{PROG}: warning: {w.message}", file=sys.stderr)
@@ -220,6 +224,8 @@ def load(args: argparse.Namespace) -> Problem:
 def problem_bytes(args: argparse.Namespace) -> bytes:
     """The problem file's bytes; standard input's are kept on ``args`` for a second reader."""
     if args.problem != STDIN:
+        from pathlib import Path
+
         return Path(args.problem).read_bytes()
     raw: bytes | None = getattr(args, "stdin_bytes", None)
     if raw is None:
@@ -423,6 +429,34 @@ def command_line(args: argparse.Namespace) -> str:
     return shlex.join([PROG, *getattr(args, "argv", [])])
 
 
+#: The variable that sizes the thread pool of the OpenBLAS that NumPy's wheels load.
+BLAS_THREADS = "OPENBLAS_NUM_THREADS"
+
+
+@contextlib.contextmanager
+def numpy_without_blas_threads() -> Iterator[None]:
+    """Within: NumPy, when it loads, loads OpenBLAS on one thread (for a command that
+    multiplies no large matrices).
+
+    OpenBLAS starts a thread per core when NumPy loads it, some 40 ms of wall
+    time on two cores (``bench/bench_startup.py``: ``import numpy`` with and
+    without), more than ``check`` on a small problem computes; ``check`` does
+    its sums elementwise and solves nothing larger than 3 x 3, where OpenBLAS
+    runs on one thread anyway.  The variable is read once, when the library
+    loads: it is set for the command's run alone and removed after it.  A
+    user's own setting is left alone, and so is a NumPy already imported (the
+    Python API, the tests), whose threads are there already.
+    """
+    if "numpy" in sys.modules or BLAS_THREADS in os.environ:
+        yield
+        return
+    os.environ[BLAS_THREADS] = "1"
+    try:
+        yield
+    finally:
+        os.environ.pop(BLAS_THREADS, None)
+
+
 def headless() -> None:
     """Select matplotlib's Agg backend: a command line run must work over ssh and in CI."""
     import matplotlib
@@ -497,6 +531,8 @@ def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
     text = str(exc)
     problem = getattr(args, "problem", None)
     problem = STDIN_NAME if problem == STDIN else problem
+    from pathlib import Path  # an error's path: none of check's start-up
+
     names_file = isinstance(exc, ProblemError) and exc.key == str(Path(problem or ""))
     if isinstance(exc, ProblemError) and exc.key == "tolerance":
         # The API's tolerance argument is the command line's option, in plane units.

@@ -16,13 +16,15 @@ import contextlib
 import os
 import sys
 from collections.abc import Iterator
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import UsageError
 from ..output import check_output_path, significant
 from ..progress import ProgressBar
 from .shared import PROG, Command, add_output_argument, add_problem_argument, add_tolerance_argument
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 __all__ = ["COMMANDS", "cluster_client", "local_client"]
 
@@ -160,6 +162,8 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError("--workers", "must be between 1 and 1024")
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers", "is for the local cluster; --scheduler names another")
+    from pathlib import Path
+
     target = Path(args.output)
     if target.exists() and not target.is_dir():
         raise UsageError("--output", f"{target} exists and is not a directory")

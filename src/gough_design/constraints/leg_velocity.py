@@ -223,23 +223,55 @@ def _twist_worst(
     return worst, where
 
 
-def _worst(
+def _translations_worst(
     c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
 ) -> tuple[Array, list[Any]]:
-    """Largest |leg speed| (N,) and, per point, (piece, where, velocity index)."""
+    """:func:`_worst` over the translations alone: (N,), and (piece, where, j) at one point.
+
+    The first (translation, piece) pair, in that order, of the largest speed
+    wins (a NaN never does).  When every piece is a segment, every pair is one
+    call of the closed form (``check`` on the demo makes 36 calls otherwise,
+    each mostly NumPy's per-call overhead: start-up, issue 22).
+    """
     best: Array = np.full(R1.shape, -np.inf)
     where: list[Any] = [None] * R1.size
-    for j, V in enumerate(c.translations):
-        speed = float(row_norms(V[None])[0])
-        axis = unit_rows(V[None])[0][0]
-        for lp in leg_poses(problem, leg):
-            gmax, wmax, gmin, wmin = cos_extremes(lp, axis, R1, r1)
-            s = speed * np.maximum(gmax, -gmin)
+    V = c.translations
+    poses = leg_poses(problem, leg)
+    if not len(V) or not poses:
+        return best, where
+    speeds, axes = row_norms(V), unit_rows(V)[0]
+    if all(lp.piece.kind == "segment" for lp in poses):
+        X0 = np.stack([lp.piece.start - lp.origin(R1, r1) for lp in poses])  # (S, N, 3)
+        d = np.stack([lp.piece.displacement for lp in poses])[:, None, :]  # (S, 1, 3)
+        gmax, lmax, gmin, lmin = segment_cos_extremes(
+            X0[None], d[None], axes[:, None, None, :]
+        )  # each (J, S, N)
+        s = speeds[:, None, None] * np.maximum(gmax, -gmin)
+        flat = np.where(np.isnan(s), -np.inf, s).reshape(-1, R1.size)
+        k = np.argmax(flat, axis=0)  # the first of equal speeds, as the loop below
+        best = np.maximum(best, flat[k, np.arange(R1.size)])
+        if R1.size == 1 and best[0] > -np.inf:
+            j, i = divmod(int(k[0]), len(poses))
+            at = lmax[j, i, 0] if gmax[j, i, 0] >= -gmin[j, i, 0] else lmin[j, i, 0]
+            where = [(poses[i].piece, at, j)]
+        return best, where
+    for j in range(len(V)):
+        for lp in poses:
+            gmax, wmax, gmin, wmin = cos_extremes(lp, axes[j], R1, r1)
+            s = speeds[j] * np.maximum(gmax, -gmin)
             upd = s > best
             best = np.where(upd, s, best)
             if R1.size == 1 and upd[0]:
                 w = wmax if gmax[0] >= -gmin[0] else wmin
                 where = [(lp.piece, w[0], j)]
+    return best, where
+
+
+def _worst(
+    c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
+) -> tuple[Array, list[Any]]:
+    """Largest |leg speed| (N,) and, per point, (piece, where, velocity index)."""
+    best, where = _translations_worst(c, problem, leg, R1, r1)
     tw, tw_where = _twist_worst(c, problem, leg, R1, r1)
     if R1.size == 1 and tw_where[0] is not None and tw[0] > best[0]:
         best, where = tw, tw_where

@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any
 from ..argtypes import positive_number
 from ..errors import UsageError
 from ..output import check_output_path, json_text
-from ..progress import ProgressBar
 from .shared import (
     Command,
     add_design_arguments,
@@ -224,6 +223,8 @@ def run_pave(args: argparse.Namespace) -> int:
             f"({FINEST_PAVING:g} of the diagonal)",
         )
     started = time.perf_counter()
+    from ..progress import ProgressBar
+
     with ProgressBar("pave") as bar:
         paving = pave(problem, args.eps, progress=bar)
     elapsed = time.perf_counter() - started

@@ -38,7 +38,6 @@ from ..output import (
     significant,
     write_json,
 )
-from ..progress import ProgressBar
 from . import choose
 from .shared import (
     PROG,
@@ -104,6 +103,8 @@ def _region(args: argparse.Namespace) -> int:
         raise UsageError("--moves", "must be >= 1")
     problem = load(args)
     started = time.perf_counter()
+    from ..progress import ProgressBar
+
     with ProgressBar("region") as bar:
         if args.workers is not None or args.scheduler:
             regions = _region_in_chunks(problem, args, bar)
@@ -341,6 +342,8 @@ def _plot(args: argparse.Namespace) -> int:
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     started = time.perf_counter()
+    from ..progress import ProgressBar
+
     with ProgressBar("region") as bar:
         regions = correct_region(problem, args.tolerance, progress=bar)
     fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)

@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import UsageError
 from ..output import check_output_path, significant
-from ..progress import ProgressBar
 from .shared import PROG, Command, add_output_argument, add_problem_argument, add_tolerance_argument
 
 if TYPE_CHECKING:
@@ -174,6 +173,8 @@ def _run(args: argparse.Namespace) -> int:
     from .shared import headless
 
     headless()
+    from ..progress import ProgressBar
+
     with cluster_client(args) as client, ProgressBar("sweep") as bar:
         summary = run_sweep(
             sweep, target, tolerance=args.tolerance, client=client, resume=args.resume, progress=bar

@@ -146,14 +146,61 @@ def cell_centres(lo: float, hi: float, n: int) -> Array:
 # --- timing ---------------------------------------------------------------------------
 
 
-def timings(fn: Callable[[], object], runs: int) -> list[float]:
-    fn()  # warm-up: imports, caches
+#: Seconds of untimed runs before each timing (at least one run): the machine's state at
+#: the start of a timing must be the one its runs leave (see :func:`timings`).
+WARM_UP_S = 0.5
+
+
+def warm_up(fn: Callable[[], object], seconds: float = WARM_UP_S) -> None:
+    """Run ``fn`` untimed until ``seconds`` have passed (at least once)."""
+    end = time.perf_counter() + seconds
+    fn()
+    while time.perf_counter() < end:
+        fn()
+
+
+def timings(fn: Callable[[], object], runs: int, cpu: list[float] | None = None) -> list[float]:
+    """Wall seconds of ``runs`` runs of ``fn`` after :func:`warm_up` (CPU seconds into ``cpu``).
+
+    The warm-up runs for a fixed time, not once: the demo's headline used to
+    follow a single untimed run at the start of the process and printed
+    51-53 ms on an idle machine where the tolerance table of the same process,
+    after seconds of work, printed 25 ms for the same call (and a direct
+    timing 24-27 ms).  The call is the same in both places (the default
+    tolerance is the table's 1e-6 row to the bit), and so is the code's
+    state: measured in CPU time, the headline and the table's row agree
+    within 12 % (load 2-3); a fresh ``demo_problem()`` per call gives the same
+    time (no cache keyed by the problem helps); no collection of the oldest
+    generation runs during its runs (0.01 ms of collection per call); its page
+    faults are a few dozen per call.  What is left is the machine's state in
+    the first second of the process, after an idle spell on a shared virtual
+    machine (its clock; not reproduced here, the machine was never idle while
+    this was written).  Hence the fixed warm-up, the default tolerance timed
+    again after the table, and :func:`machine_speed` before the headline and
+    the table, which shows any such drift.
+    """
+    warm_up(fn)
     times = []
     for _ in range(runs):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
         times.append(time.perf_counter() - t)
+        if cpu is not None:
+            cpu.append(time.process_time() - c)
     return times
+
+
+def _fixed_work() -> float:
+    total = 0.0
+    for i in range(100_000):
+        total += i * 0.5
+    return total
+
+
+def machine_speed() -> float:
+    """Median wall seconds of a fixed piece of pure-Python work (7 runs, some 5 ms each):
+    printed next to the timings, it shows the machine's own speed changing during a run."""
+    return statistics.median(timings(_fixed_work, runs=7))
 
 
 def median_time(fn: Callable[[], object], runs: int) -> float:
@@ -204,7 +251,9 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
     )
 
     # The region at the default tolerance (1e-6 of the diagonal).
-    region_times = timings(lambda: gough_design.correct_region(problem), runs=15)
+    speed_first = machine_speed()
+    region_cpu: list[float] = []
+    region_times = timings(lambda: gough_design.correct_region(problem), 15, region_cpu)
     t_region = statistics.median(region_times)
     region = gough_design.correct_region(problem)[None]
     tol = 1e-6 * diag
@@ -238,7 +287,8 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
 
     print(
         f"    correct_region, default tolerance {tol:.3g}: {ms(t_region)}  (median of 15;"
-        f" fastest {ms(min(region_times)).strip()})"
+        f" fastest {ms(min(region_times)).strip()};"
+        f" CPU {ms(statistics.median(region_cpu)).strip()})"
     )
     print(f"      area {region.area:.6f}, {vertices(region)} vertices")
     print(f"    grid {n} x {n}:                     {ms(t_grid)}  (median of 7)")
@@ -282,12 +332,22 @@ def bench(name: str, toml_text: str, seed_seconds: float, seed_figure: str) -> d
         f" (grid error {abs(grid_area - region.area) / region.area:.2%})"
     )
 
+    speed_table = machine_speed()
     print("    time and vertices vs tolerance:")
     print("      tolerance/diag     time   vertices         area")
     for rel in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7):
         t = median_time(lambda rel=rel: gough_design.correct_region(problem, rel * diag), runs=7)
         r = gough_design.correct_region(problem, rel * diag)[None]
         print(f"      {rel:14.0e} {ms(t)} {vertices(r):10d} {r.area:12.7f}")
+    again = median_time(lambda: gough_design.correct_region(problem), runs=15)
+    print(
+        f"    the default tolerance again, after the table: {ms(again).strip()}"
+        f" (headline {ms(t_region).strip()}: {again / t_region:.2f}x)"
+    )
+    print(
+        f"    machine speed (a fixed loop): {ms(speed_first).strip()} before the headline,"
+        f" {ms(speed_table).strip()} before the table ({speed_table / speed_first:.2f}x)"
+    )
     return {"region": t_region, "grid": t_grid, "fine": t_fine, "paired": paired}
 
 

@@ -943,7 +943,8 @@ def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path:
     """A fresh interpreter: ``--version`` and ``--help`` load no NumPy; ``check`` on the
     demo (leg speeds only, 6 segments) loads neither the certified engine, nor the region
     filter, nor the kinds it does not use, nor shapely, shutil or json, nor pathlib
-    (with urllib and ipaddress), nor the [choose] and [[sweep]] readers; and its NumPy
+    (with urllib and ipaddress), nor the [choose] and [[sweep]] readers, nor the tool
+    paths' moves (GcodeWarning is in errors); and its NumPy
     starts no OpenBLAS thread, nor leaves the variable that says so behind (the costs
     bench/bench_startup.py measured)."""
     from gough_design.demo import DEMO_TOML
@@ -979,6 +980,7 @@ def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path:
             "gough_design.constraints.leg_length",
             "gough_design.constraints.rail_stroke",
             "gough_design.trajectory",
+            "gough_design.moves",
             "gough_design.choose_settings",
             "gough_design.sweep_settings",
             "shutil",

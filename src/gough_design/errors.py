@@ -18,6 +18,7 @@ status 130; anything else reaching a user is a bug.
 from __future__ import annotations
 
 __all__ = [
+    "GcodeWarning",
     "GoughDesignError",
     "OutputError",
     "ProblemError",
@@ -71,3 +72,12 @@ class UsageError(GoughDesignError):
         self.option = option
         self.message = message
         super().__init__(f"{option}: {message}")
+
+
+class GcodeWarning(UserWarning):
+    """An assumption made while reading a G-code file (the CLI prints it as a warning).
+
+    Defined here, with the errors, so that the command line catches a reader's
+    warnings without importing any reader (start-up); :mod:`gough_design.moves`
+    and :mod:`gough_design.gcode` export it too.
+    """

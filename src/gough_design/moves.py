@@ -2,9 +2,9 @@
 
 Its own module so that the readers (:mod:`gough_design.trajectory` for CSV,
 :mod:`gough_design.gcode` for G-code) share it without importing each other;
-:class:`GcodeWarning` lives here too, so that the command line can catch a
-reader's warnings without importing the G-code reader (its regular
-expressions take tens of milliseconds to compile) for a problem without one.
+:class:`GcodeWarning` (defined in :mod:`gough_design.errors`, so that the
+command line can catch a reader's warnings without importing any reader) is
+exported here too.
 """
 
 from __future__ import annotations
@@ -14,16 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import GcodeWarning
+
 __all__ = ["INCH", "GcodeWarning", "Moves"]
 
 Array = NDArray[np.float64]
 
 #: Millimetres in an inch (G20 lengths are converted first).
 INCH = 25.4
-
-
-class GcodeWarning(UserWarning):
-    """An assumption made while reading a G-code file (the CLI prints it as a warning)."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from .. import _interrupt
 from ..argtypes import numbers, positive_number
-from ..errors import GoughDesignError, OutputError, ProblemError, UsageError
+from ..errors import GcodeWarning, GoughDesignError, OutputError, ProblemError, UsageError
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -196,14 +196,13 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 def load(args: argparse.Namespace) -> Problem:
     """The problem named by ``args.problem`` (``-``: standard input, read once).
 
-    A reader's assumptions (:class:`~gough_design.moves.GcodeWarning`) are
+    A reader's assumptions (:class:`~gough_design.errors.GcodeWarning`) are
     printed as one warning line each, only once the problem has loaded: bad
     input stays one line.  A command with a ``--units`` option left out takes
     the problem's ``units`` key instead (``args.units`` becomes it, or stays
     ``None``).
     """
     from ..load import load_problem, read_problem
-    from ..moves import GcodeWarning
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GcodeWarning)

@@ -942,7 +942,7 @@ print([threads, "OPENBLAS_NUM_THREADS" in os.environ])
 def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path: Path) -> None:
     """A fresh interpreter: ``--version`` and ``--help`` load no NumPy; ``check`` on the
     demo (leg speeds only, 6 segments) loads neither the certified engine, nor the region
-    filter, nor the kinds it does not use, nor shapely, shutil or json, nor pathlib
+    filter, nor the kinds it does not use, nor shapely, shutil, shlex or json, nor pathlib
     (with urllib and ipaddress), nor the [choose] and [[sweep]] readers, nor the tool
     paths' moves (GcodeWarning is in errors); and its NumPy
     starts no OpenBLAS thread, nor leaves the variable that says so behind (the costs
@@ -984,6 +984,7 @@ def test_help_and_version_import_no_numpy_and_check_no_unneeded_engine(tmp_path:
             "gough_design.choose_settings",
             "gough_design.sweep_settings",
             "shutil",
+            "shlex",
             "json",
             "pathlib",
             "urllib.parse",

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shlex
 import sys
 import time
 from collections.abc import Mapping
@@ -401,6 +400,8 @@ def _demo(args: argparse.Namespace) -> int:
     region = regions[None]
     if not region.is_empty:
         point = region.representative_point()
+        import shlex
+
         command = f"{runnable_command()} check {shlex.quote(str(toml_path))}"
         print(f"try: {command} --R1 {point.x:.3g} --r1 {point.y:.3g}")
     return 0
@@ -413,6 +414,7 @@ def runnable_command() -> str:
     script; else the script's path (``.venv/bin/gough-design`` after the quick
     start, which does not put it on ``PATH``); else ``python -m gough_design``.
     """
+    import shlex
     import shutil  # here: only the demo needs it (start-up)
     from pathlib import Path
 

@@ -267,11 +267,59 @@ def _translations_worst(
     return best, where
 
 
+def _translations_worst_legs(
+    c: LegVelocity, problem: Problem, R1: Sequence[Array], r1: Sequence[Array]
+) -> list[tuple[Array, list[Any]]] | None:
+    """:func:`_translations_worst` of every leg, each at its one design point (``check``),
+    in one call of the closed form; ``None`` unless every leg sees the same number of
+    pieces, all segments (then each leg on its own)."""
+    V = c.translations
+    poses = [leg_poses(problem, leg) for leg in range(problem.robot.legs)]
+    count = len(poses[0]) if poses else 0
+    if (
+        not len(V)
+        or not count
+        or any(len(p) != count for p in poses)
+        or any(lp.piece.kind != "segment" for p in poses for lp in p)
+        or any(np.size(x) != 1 for x in (*R1, *r1))
+    ):
+        return None
+    speeds, axes = row_norms(V), unit_rows(V)[0]
+    starts = zip(poses, R1, r1, strict=True)
+    X0 = np.stack([np.stack([lp.piece.start - lp.origin(R, r) for lp in p]) for p, R, r in starts])
+    # X0: (L, S, 1, 3)
+    d = np.stack([np.stack([lp.piece.displacement for lp in p]) for p in poses])[:, :, None, :]
+    gmax, lmax, gmin, lmin = segment_cos_extremes(
+        X0[None], d[None], axes[:, None, None, None, :]
+    )  # each (J, L, S, 1)
+    s = speeds[:, None, None, None] * np.maximum(gmax, -gmin)
+    out: list[tuple[Array, list[Any]]] = []
+    for leg in range(len(poses)):
+        flat = np.where(np.isnan(s[:, leg]), -np.inf, s[:, leg]).reshape(-1)
+        k = int(np.argmax(flat))  # the first of equal speeds, as _translations_worst
+        best = np.maximum(np.full(1, -np.inf), flat[k : k + 1])
+        where: list[Any] = [None]
+        if best[0] > -np.inf:
+            j, i = divmod(k, count)
+            up = gmax[j, leg, i, 0] >= -gmin[j, leg, i, 0]
+            at = lmax[j, leg, i, 0] if up else lmin[j, leg, i, 0]
+            where = [(poses[leg][i].piece, at, j)]
+        out.append((best, where))
+    return out
+
+
 def _worst(
-    c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
+    c: LegVelocity,
+    problem: Problem,
+    leg: int,
+    R1: Array,
+    r1: Array,
+    translations: tuple[Array, list[Any]] | None = None,
 ) -> tuple[Array, list[Any]]:
-    """Largest |leg speed| (N,) and, per point, (piece, where, velocity index)."""
-    best, where = _translations_worst(c, problem, leg, R1, r1)
+    """Largest |leg speed| (N,) and, per point, (piece, where, velocity index).
+
+    ``translations``: :func:`_translations_worst`'s answer, when computed already."""
+    best, where = translations or _translations_worst(c, problem, leg, R1, r1)
     tw, tw_where = _twist_worst(c, problem, leg, R1, r1)
     if R1.size == 1 and tw_where[0] is not None and tw[0] > best[0]:
         best, where = tw, tw_where
@@ -564,8 +612,10 @@ class LegVelocity(Constraint):
         return np.asarray(worst <= self.bound(leg), dtype=bool)
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> LegVelocityCheck:
+        points = [as_points(R1[leg], r1[leg]) for leg in range(problem.robot.legs)]
+        legs = _translations_worst_legs(self, problem, *zip(*points, strict=True))
         rows = [
-            _worst(self, problem, leg, *as_points(R1[leg], r1[leg]))
+            _worst(self, problem, leg, *points[leg], None if legs is None else legs[leg])
             for leg in range(problem.robot.legs)
         ]
         speeds = [float(speed[0]) for speed, _ in rows]

@@ -17,11 +17,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import shlex
 import sys
 import time
 from collections.abc import Mapping
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 # The engines (region, check, the demo) are imported by the command that runs
@@ -39,7 +37,6 @@ from ..output import (
     significant,
     write_json,
 )
-from ..progress import ProgressBar
 from . import choose
 from .shared import (
     PROG,
@@ -60,6 +57,8 @@ from .shared import (
 )
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from ..problem import Problem
 
 __all__ = ["COMMANDS", "check_table", "runnable_command"]
@@ -103,6 +102,8 @@ def _region(args: argparse.Namespace) -> int:
         raise UsageError("--moves", "must be >= 1")
     problem = load(args)
     started = time.perf_counter()
+    from ..progress import ProgressBar
+
     with ProgressBar("region") as bar:
         if args.workers is not None or args.scheduler:
             regions = _region_in_chunks(problem, args, bar)
@@ -285,6 +286,8 @@ def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
     import json
 
     try:
+        from pathlib import Path
+
         document = json.loads(Path(path).read_text(encoding="utf-8"))
         features = document["features"]
         boxes: dict[int | None, list[Any]] = {key: [] for key in problem.plane_keys}
@@ -338,6 +341,8 @@ def _plot(args: argparse.Namespace) -> int:
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     started = time.perf_counter()
+    from ..progress import ProgressBar
+
     with ProgressBar("region") as bar:
         regions = correct_region(problem, args.tolerance, progress=bar)
     fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
@@ -364,6 +369,8 @@ def _demo_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from ..demo import DEMO_TOML, demo_problem
     from ..region import correct_region
 
@@ -393,6 +400,8 @@ def _demo(args: argparse.Namespace) -> int:
     region = regions[None]
     if not region.is_empty:
         point = region.representative_point()
+        import shlex
+
         command = f"{runnable_command()} check {shlex.quote(str(toml_path))}"
         print(f"try: {command} --R1 {point.x:.3g} --r1 {point.y:.3g}")
     return 0
@@ -405,7 +414,9 @@ def runnable_command() -> str:
     script; else the script's path (``.venv/bin/gough-design`` after the quick
     start, which does not put it on ``PATH``); else ``python -m gough_design``.
     """
+    import shlex
     import shutil  # here: only the demo needs it (start-up)
+    from pathlib import Path
 
     script = Path(sys.executable).with_name(PROG)
     found = shutil.which(PROG)
@@ -442,6 +453,7 @@ COMMANDS: list[Command] = [
         _check,
         "Evaluate one design exactly. Exits 0 whether or not the design is feasible; "
         "the answer says which.",
+        blas_threads=False,  # start-up: its sums are elementwise
     ),
     Command(
         "plot",

@@ -223,23 +223,103 @@ def _twist_worst(
     return worst, where
 
 
-def _worst(
+def _translations_worst(
     c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array
 ) -> tuple[Array, list[Any]]:
-    """Largest |leg speed| (N,) and, per point, (piece, where, velocity index)."""
+    """:func:`_worst` over the translations alone: (N,), and (piece, where, j) at one point.
+
+    The first (translation, piece) pair, in that order, of the largest speed
+    wins (a NaN never does).  When every piece is a segment, every pair is one
+    call of the closed form (``check`` on the demo makes 36 calls otherwise,
+    each mostly NumPy's per-call overhead: start-up, issue 22).
+    """
     best: Array = np.full(R1.shape, -np.inf)
     where: list[Any] = [None] * R1.size
-    for j, V in enumerate(c.translations):
-        speed = float(row_norms(V[None])[0])
-        axis = unit_rows(V[None])[0][0]
-        for lp in leg_poses(problem, leg):
-            gmax, wmax, gmin, wmin = cos_extremes(lp, axis, R1, r1)
-            s = speed * np.maximum(gmax, -gmin)
+    V = c.translations
+    poses = leg_poses(problem, leg)
+    if not len(V) or not poses:
+        return best, where
+    speeds, axes = row_norms(V), unit_rows(V)[0]
+    if all(lp.piece.kind == "segment" for lp in poses):
+        X0 = np.stack([lp.piece.start - lp.origin(R1, r1) for lp in poses])  # (S, N, 3)
+        d = np.stack([lp.piece.displacement for lp in poses])[:, None, :]  # (S, 1, 3)
+        gmax, lmax, gmin, lmin = segment_cos_extremes(
+            X0[None], d[None], axes[:, None, None, :]
+        )  # each (J, S, N)
+        s = speeds[:, None, None] * np.maximum(gmax, -gmin)
+        flat = np.where(np.isnan(s), -np.inf, s).reshape(-1, R1.size)
+        k = np.argmax(flat, axis=0)  # the first of equal speeds, as the loop below
+        best = np.maximum(best, flat[k, np.arange(R1.size)])
+        if R1.size == 1 and best[0] > -np.inf:
+            j, i = divmod(int(k[0]), len(poses))
+            at = lmax[j, i, 0] if gmax[j, i, 0] >= -gmin[j, i, 0] else lmin[j, i, 0]
+            where = [(poses[i].piece, at, j)]
+        return best, where
+    for j in range(len(V)):
+        for lp in poses:
+            gmax, wmax, gmin, wmin = cos_extremes(lp, axes[j], R1, r1)
+            s = speeds[j] * np.maximum(gmax, -gmin)
             upd = s > best
             best = np.where(upd, s, best)
             if R1.size == 1 and upd[0]:
                 w = wmax if gmax[0] >= -gmin[0] else wmin
                 where = [(lp.piece, w[0], j)]
+    return best, where
+
+
+def _translations_worst_legs(
+    c: LegVelocity, problem: Problem, R1: Sequence[Array], r1: Sequence[Array]
+) -> list[tuple[Array, list[Any]]] | None:
+    """:func:`_translations_worst` of every leg, each at its one design point (``check``),
+    in one call of the closed form; ``None`` unless every leg sees the same number of
+    pieces, all segments (then each leg on its own)."""
+    V = c.translations
+    poses = [leg_poses(problem, leg) for leg in range(problem.robot.legs)]
+    count = len(poses[0]) if poses else 0
+    if (
+        not len(V)
+        or not count
+        or any(len(p) != count for p in poses)
+        or any(lp.piece.kind != "segment" for p in poses for lp in p)
+        or any(np.size(x) != 1 for x in (*R1, *r1))
+    ):
+        return None
+    speeds, axes = row_norms(V), unit_rows(V)[0]
+    starts = zip(poses, R1, r1, strict=True)
+    X0 = np.stack([np.stack([lp.piece.start - lp.origin(R, r) for lp in p]) for p, R, r in starts])
+    # X0: (L, S, 1, 3)
+    d = np.stack([np.stack([lp.piece.displacement for lp in p]) for p in poses])[:, :, None, :]
+    gmax, lmax, gmin, lmin = segment_cos_extremes(
+        X0[None], d[None], axes[:, None, None, None, :]
+    )  # each (J, L, S, 1)
+    s = speeds[:, None, None, None] * np.maximum(gmax, -gmin)
+    out: list[tuple[Array, list[Any]]] = []
+    for leg in range(len(poses)):
+        flat = np.where(np.isnan(s[:, leg]), -np.inf, s[:, leg]).reshape(-1)
+        k = int(np.argmax(flat))  # the first of equal speeds, as _translations_worst
+        best = np.maximum(np.full(1, -np.inf), flat[k : k + 1])
+        where: list[Any] = [None]
+        if best[0] > -np.inf:
+            j, i = divmod(k, count)
+            up = gmax[j, leg, i, 0] >= -gmin[j, leg, i, 0]
+            at = lmax[j, leg, i, 0] if up else lmin[j, leg, i, 0]
+            where = [(poses[leg][i].piece, at, j)]
+        out.append((best, where))
+    return out
+
+
+def _worst(
+    c: LegVelocity,
+    problem: Problem,
+    leg: int,
+    R1: Array,
+    r1: Array,
+    translations: tuple[Array, list[Any]] | None = None,
+) -> tuple[Array, list[Any]]:
+    """Largest |leg speed| (N,) and, per point, (piece, where, velocity index).
+
+    ``translations``: :func:`_translations_worst`'s answer, when computed already."""
+    best, where = translations or _translations_worst(c, problem, leg, R1, r1)
     tw, tw_where = _twist_worst(c, problem, leg, R1, r1)
     if R1.size == 1 and tw_where[0] is not None and tw[0] > best[0]:
         best, where = tw, tw_where
@@ -532,8 +612,10 @@ class LegVelocity(Constraint):
         return np.asarray(worst <= self.bound(leg), dtype=bool)
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> LegVelocityCheck:
+        points = [as_points(R1[leg], r1[leg]) for leg in range(problem.robot.legs)]
+        legs = _translations_worst_legs(self, problem, *zip(*points, strict=True))
         rows = [
-            _worst(self, problem, leg, *as_points(R1[leg], r1[leg]))
+            _worst(self, problem, leg, *points[leg], None if legs is None else legs[leg])
             for leg in range(problem.robot.legs)
         ]
         speeds = [float(speed[0]) for speed, _ in rows]

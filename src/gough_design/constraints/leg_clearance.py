@@ -60,8 +60,6 @@ Array = NDArray[np.float64]
 
 #: The ``pairs`` values.
 PAIRS = ("all", "neighbours")
-#: Items (design x target) one branch and bound starts with, at most.
-_DESIGN_ITEMS = 8192
 #: Relative width to which ``check`` and the slack enclose the smallest distance.
 CHECK_REL = 1e-6
 #: Default relative width of ``verify``'s enclosure (every kind's default).
@@ -246,37 +244,35 @@ class LegClearance(Constraint):
             per[key] = (self, Model(alone, legs, for_pave=True))
         return per[key][1]
 
+    def _frame(self, problem: Problem) -> Any:
+        from ..certify.clearance_bnb import clearance_frame
+
+        per = _MODELS.setdefault(problem, {})
+        key = (id(self), -1)
+        if key not in per or per[key][0] is not self:
+            per[key] = (self, clearance_frame(problem, pair_list(problem.robot.legs, self.pairs)))
+        return per[key][1]
+
     def distances(
         self, problem: Problem, R1: Array, r1: Array, first: int | None = None
     ) -> tuple[Array, Any]:
         """The smallest clearance at designs (N,), and the branch and bound's answer.
 
         ``first``: only the pairs whose first leg it is (from 0); ``None``: all.
-        Pairs with no row (a leg with no later partner) give ``inf``.
+        No pair (a leg with no later partner) gives ``inf``.  The branch and bound
+        of :func:`gough_design.certify.clearance_bnb.smallest_clearance` on the pose
+        (the value is reached at its witness, within ``CHECK_REL`` of the smallest).
         """
-        from ..certify.coupled import worst_per_design
+        from ..certify.clearance_bnb import smallest_clearance
 
         R1 = np.asarray(R1, float).ravel()
         r1 = np.asarray(r1, float).ravel()
-        model = self._model(problem, first)
-        if not len(model.targets):
+        fr = self._frame(problem)
+        mask = None if first is None else fr.pairs[:, 0] == first
+        if mask is not None and not mask.any():
             return np.full(R1.shape, np.inf), None
-        seed = _closest(problem, model)
-        # Designs in chunks: the branch and bound's items stay within its limit.
-        step = max(1, _DESIGN_ITEMS // len(model.targets))
-        parts = [
-            worst_per_design(
-                model,
-                R1[a : a + step],
-                r1[a : a + step],
-                rel=CHECK_REL,
-                floor=self.min**2,
-                seed=seed,
-            )
-            for a in range(0, len(R1), step)
-        ]
-        w = parts[0] if len(parts) == 1 else _joined(parts)
-        return np.sqrt(np.maximum(-w.value, 0.0)), w
+        w = smallest_clearance(fr, R1, r1, rel=CHECK_REL, floor=self.min**2, pair_mask=mask)
+        return np.sqrt(np.maximum(w.upper, 0.0)), w
 
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
         """``min`` minus the smallest clearance of the pairs whose first leg is ``leg``."""
@@ -312,20 +308,21 @@ class LegClearance(Constraint):
         from ..workspace import pieces
 
         d, w = self.distances(problem, np.asarray(R1[:1]), np.asarray(r1[:1]))
-        model = self._model(problem, None)
-        t = int(w.target[0])
-        x = w.point[0]
-        T = model.targets
-        pc = pieces(problem)[int(T.piece[t])]
+        fr = self._frame(problem)
+        k = int(w.piece[0])
+        pc = pieces(problem)[k]
+        u = w.u[0]
+        where = u[0] if pc.kind == "segment" else fr.start[k] + fr.M[k] @ u
+        i, j = (int(v) for v in fr.pairs[int(w.pair[0])])
         dist = float(d[0])
         return {
             "kind": self.kind,
             "ok": dist >= self.min,
             "min_distance": dist,
             "ratio": self.min / dist if dist > 0 else None,  # JSON has no infinity
-            "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
-            "pose": cast(Pose, pc.describe(x[2] if pc.kind == "segment" else x[2:5])),
-            "points": [float(x[5]), float(x[6])],
+            "legs": [i + 1, j + 1],
+            "pose": cast(Pose, pc.describe(where)),
+            "points": [float(w.s[0]), float(w.t[0])],
             **self.bounds_record(),  # type: ignore[typeddict-item]
         }
 
@@ -417,10 +414,3 @@ def _closest(problem: Problem, model: Any) -> Callable[[NDArray[np.int64], Array
         return out
 
     return seed
-
-
-def _joined(parts: list[Any]) -> Any:
-    """One :class:`~gough_design.certify.coupled.Worst` of several chunks of designs."""
-    from ..certify.coupled import Worst
-
-    return Worst(*(np.concatenate([getattr(w, f) for w in parts]) for f in Worst.__annotations__))

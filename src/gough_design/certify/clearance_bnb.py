@@ -1,0 +1,408 @@
+"""The smallest leg clearance over a workspace, per design: a branch and bound on the pose.
+
+The clearance of legs ``i`` and ``j`` at a pose is the distance between the
+segments ``A_iB_i`` and ``A_jB_j``; its square is
+
+    g(u) = min over (s, t) in [0, 1]^2 of q(s, t, u),
+    q = |R1 [(1 - s) u_i - (1 - t) u_j] + r1 [s w_i - t w_j] + (s - t) P(u)|^2,
+
+with ``P(u) = start + M u`` the platform's position on a piece (a segment:
+``u`` in [0, 1], ``M`` its displacement; a box: ``u`` in [0, 1]^3, ``M`` the
+diagonal of its sides) and ``w`` the platform directions turned by the piece's
+fixed orientation.  At one pose ``g`` has a closed form (a convex quadratic
+over the unit square: its stationary point if inside, else the best of the
+four edges' clamped projections, :func:`squared_distances`).
+
+No closed form along a piece; the bound used (docs/derivation.md section 13):
+for fixed ``(s, t)``, ``q`` is a quadratic in ``u`` whose Hessian
+``2 (s - t)^2 M^T M`` is at most ``2 diag(|M_k|^2)`` (``|s - t| <= 1``, the
+columns of ``M`` orthogonal), so ``q - sum_k |M_k|^2 (u_k - c_k)^2`` is concave
+in ``u`` for every ``(s, t)``, and so is ``g - sum_k |M_k|^2 (u_k - c_k)^2`` (a
+minimum of concave functions).  A concave function's minimum over a box is at
+a vertex: over a cell of half-widths ``h_k``,
+
+    g >= min over the cell's vertices of g  -  sum_k |M_k|^2 h_k^2
+
+(on a segment, the sharper form: ``g`` is at least the chord of its two end
+values minus ``|M|^2 (u - a)(b - u)``, minimised in closed form).  The bound's
+gap shrinks as the square of the cell: a few rounds of cuts reach a relative
+width of ``1e-6``.  The branch and bound keeps, per design, the smallest value
+reached at a vertex (``upper``: a clearance the design has) and drops a cell
+only when its bound is within the tolerance of it; ``lower`` is the smallest
+bound of the cells dropped and left.
+
+Floats, not intervals: every bound is lowered by a rounding margin of
+``64 eps`` times the square of the problem's scale (the lengths summed).
+``verify`` encloses the clearance with outward rounding instead (the
+``clearance`` family of :mod:`.models`).  Orientation ranges are not covered
+(the kind refuses them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import Problem
+from ..workspace import pieces
+
+__all__ = ["Clearance", "Frame", "clearance_frame", "smallest_clearance", "squared_distances"]
+
+Array = NDArray[np.float64]
+Ints = NDArray[np.int64]
+
+#: Cells a segment starts with, per (design, pair, piece).
+START_CELLS = 8
+#: Parts a segment's cell is cut into per round (a box's: two, across its widest side).
+WAYS = 4
+#: Items (design, pair, piece, cell) one chunk of designs starts with, at most (memory).
+ITEM_LIMIT = 1 << 17
+#: Rounds at most; past them the enclosure reached is returned (``converged`` false).
+MAX_ROUNDS = 60
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The robot and workspace as the branch and bound reads them (fixed orientations)."""
+
+    u: Array  #: (legs, 3) base directions
+    w: Array  #: (pieces, legs, 3) platform directions turned by each piece's rotation
+    start: Array  #: (pieces, 3)
+    M: Array  #: (pieces, 3, 3): P(u) = start + M u (orthogonal columns)
+    col2: Array  #: (pieces, 3): |M_k|^2
+    is_box: NDArray[np.bool_]
+    pairs: Ints  #: (n, 2) leg pairs, from 0
+    scale: float  #: the lengths summed (the rounding margin's scale)
+
+
+def clearance_frame(problem: Problem, pairs: Sequence[tuple[int, int]]) -> Frame:
+    """The per-piece numbers of :func:`smallest_clearance` for ``pairs`` (from 0)."""
+    pcs = pieces(problem)
+    robot = problem.robot
+    rot = np.array([np.asarray(pc.rotation, float) for pc in pcs]).reshape(-1, 3, 3)
+    w = np.einsum("pkl,il->pik", rot, np.asarray(robot.platform_dirs, float))
+    start = np.array([pc.start for pc in pcs], float).reshape(-1, 3)
+    end = np.array([pc.end for pc in pcs], float).reshape(-1, 3)
+    is_box = np.array([pc.kind == "box" for pc in pcs], bool)
+    M = np.zeros((len(pcs), 3, 3))
+    M[~is_box, :, 0] = (end - start)[~is_box]
+    for k in range(3):
+        M[is_box, k, k] = (end - start)[is_box, k]
+    col2 = np.einsum("pkc,pkc->pc", M, M)
+    u = np.asarray(robot.base_dirs, float)
+    reach = float(np.abs(start).max(initial=0.0) + np.abs(end).max(initial=0.0))
+    scale = 1.0 + reach + float(np.abs(u).max(initial=0.0) + np.abs(w).max(initial=0.0))
+    return Frame(u, w, start, M, col2, is_box, np.asarray(pairs, np.int64).reshape(-1, 2), scale)
+
+
+@dataclass
+class Clearance:
+    """Per design: the smallest squared clearance enclosed in ``[lower, upper]``.
+
+    ``upper`` is reached: at pair ``pair`` (an index into the frame's pairs),
+    piece ``piece``, pose parameter ``u`` (N, 3) and points ``s``, ``t`` on the
+    two axes (0 at A, 1 at B).
+    """
+
+    lower: Array
+    upper: Array
+    pair: Ints
+    piece: Ints
+    u: Array
+    s: Array
+    t: Array
+    converged: NDArray[np.bool_]
+
+
+def squared_distances(
+    fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, u: Array
+) -> tuple[Array, Array, Array]:
+    """``(g, s, t)`` per item: the squared distance of the two axes and its closest points.
+
+    ``R1``, ``r1`` per item; ``u`` (n, 3) the pose parameters on the piece.
+    """
+    i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
+    P = fr.start[piece] + np.einsum("nkc,nc->nk", fr.M[piece], u)
+    Ai = R1[:, None] * fr.u[i]
+    Aj = R1[:, None] * fr.u[j]
+    d1 = P + r1[:, None] * fr.w[piece, i] - Ai
+    d2 = P + r1[:, None] * fr.w[piece, j] - Aj
+    r = Ai - Aj
+    a = np.einsum("nk,nk->n", d1, d1)
+    b = np.einsum("nk,nk->n", d1, d2)
+    c = np.einsum("nk,nk->n", d2, d2)
+    e = np.einsum("nk,nk->n", d1, r)
+    f = np.einsum("nk,nk->n", d2, r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        det = a * c - b * b
+        cands = (
+            ((b * f - c * e) / det, (a * f - b * e) / det),
+            (np.zeros_like(a), np.clip(f / c, 0, 1)),
+            (np.ones_like(a), np.clip((b + f) / c, 0, 1)),
+            (np.clip(-e / a, 0, 1), np.zeros_like(a)),
+            (np.clip((b - e) / a, 0, 1), np.ones_like(a)),
+        )
+        best = np.full(len(a), np.inf)
+        s_best = np.zeros(len(a))
+        t_best = np.zeros(len(a))
+        for s, t in cands:
+            ok = (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
+            # |r + s d1 - t d2|^2 expanded: no (n, 3) temporaries per candidate.
+            q = (
+                np.einsum("nk,nk->n", r, r)
+                + s * s * a
+                + t * t * c
+                + 2 * s * e
+                - 2 * t * f
+                - 2 * s * t * b
+            )
+            q = np.where(ok, np.maximum(q, 0.0), np.inf)
+            take = q < best
+            best = np.where(take, q, best)
+            s_best = np.where(take, s, s_best)
+            t_best = np.where(take, t, t_best)
+    # A zero-length axis (A = B): the distance of a point, the closed form's 0/0 edges.
+    bad = ~np.isfinite(best)
+    if bad.any():
+        best[bad] = np.einsum("nk,nk->n", r[bad], r[bad])
+        s_best[bad] = t_best[bad] = 0.0
+    return best, s_best, t_best
+
+
+def _chord_bound(ga: Array, gb: Array, K: Array) -> Array:
+    """``min over t in [0, 1]`` of ``ga + (gb - ga) t - K t (1 - t)`` (K >= 0: convex)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(K > 0, np.clip((K - (gb - ga)) / (2 * K), 0.0, 1.0), 0.0)
+    t = np.where(K > 0, t, np.where(gb < ga, 1.0, 0.0))
+    out: Array = ga + (gb - ga) * t - K * t * (1 - t)
+    return out
+
+
+class _State:
+    """Per design: the incumbent and its witness, the smallest bound dropped."""
+
+    def __init__(self, N: int) -> None:
+        self.upper = np.full(N, np.inf)
+        self.dropped = np.full(N, np.inf)
+        self.pair = np.zeros(N, np.int64)
+        self.piece = np.zeros(N, np.int64)
+        self.u = np.zeros((N, 3))
+        self.s = np.zeros(N)
+        self.t = np.zeros(N)
+
+    def offer(
+        self, owner: Ints, g: Array, pair: Ints, piece: Ints, u: Array, s: Array, t: Array
+    ) -> None:
+        order = np.lexsort((g, owner))
+        first = np.ones(len(order), bool)
+        first[1:] = owner[order][1:] != owner[order][:-1]
+        best = order[first]
+        o = owner[best]
+        better = g[best] < self.upper[o]
+        ob, bb = o[better], best[better]
+        self.upper[ob] = g[bb]
+        self.pair[ob], self.piece[ob] = pair[bb], piece[bb]
+        self.u[ob], self.s[ob], self.t[ob] = u[bb], s[bb], t[bb]
+
+
+def smallest_clearance(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    *,
+    rel: float = 1e-6,
+    floor: float = 1e-12,
+    pair_mask: NDArray[np.bool_] | None = None,
+) -> Clearance:
+    """Enclose the smallest squared clearance over every pair and pose, per design (N,).
+
+    Parameters
+    ----------
+    fr : Frame
+        :func:`clearance_frame` of the problem and pairs.
+    R1, r1 : (N,) designs.
+    rel, floor : a design is done when ``upper - lower <= rel * max(upper, floor)``.
+    pair_mask : which of the frame's pairs count (default: all).
+    """
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    N = len(R1)
+    pairs = np.arange(len(fr.pairs), dtype=np.int64)
+    if pair_mask is not None:
+        pairs = pairs[pair_mask]
+    per = max(1, len(pairs) * len(fr.start) * START_CELLS)
+    step = max(1, ITEM_LIMIT // per)
+    parts = [
+        _chunk(fr, R1[a : a + step], r1[a : a + step], pairs, rel, floor) for a in range(0, N, step)
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    return Clearance(
+        *(np.concatenate([getattr(p, f) for p in parts]) for f in Clearance.__annotations__)
+    )
+
+
+def _chunk(fr: Frame, R1: Array, r1: Array, pairs: Ints, rel: float, floor: float) -> Clearance:
+    N = len(R1)
+    st = _State(N)
+    margin = 64 * np.finfo(float).eps * (fr.scale * (1.0 + np.abs(R1) + np.abs(r1))) ** 2
+    seg = np.flatnonzero(~fr.is_box)
+    box = np.flatnonzero(fr.is_box)
+    lows = []
+    if len(seg) and len(pairs):
+        lows.append(_segments(fr, R1, r1, pairs, seg, st, margin, rel, floor))
+    if len(box) and len(pairs):
+        lows.append(_boxes(fr, R1, r1, pairs, box, st, margin, rel, floor))
+    lower = np.minimum(st.dropped, st.upper)
+    converged = np.ones(N, bool)
+    for low, open_ in lows:
+        lower = np.minimum(lower, low)
+        converged &= ~open_
+    lower = np.maximum(lower, 0.0)
+    converged &= (st.upper - lower) <= rel * np.maximum(st.upper, floor)
+    return Clearance(lower, st.upper, st.pair, st.piece, st.u, st.s, st.t, converged)
+
+
+def _tol(st: _State, rel: float, floor: float) -> Array:
+    out: Array = rel * np.maximum(st.upper, floor)
+    return out
+
+
+def _drop(st: _State, owner: Ints, bound: Array, drop: NDArray[np.bool_]) -> None:
+    np.minimum.at(st.dropped, owner[drop], bound[drop])
+
+
+def _segments(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    pairs: Ints,
+    seg: Ints,
+    st: _State,
+    margin: Array,
+    rel: float,
+    floor: float,
+) -> tuple[Array, NDArray[np.bool_]]:
+    """The segments' cells: end values kept, ``WAYS - 1`` new points per cut."""
+    N = len(R1)
+    n0 = START_CELLS
+    # Every (design, pair, piece), with n0 + 1 points along the segment.
+    owner = np.repeat(np.arange(N, dtype=np.int64), len(pairs) * len(seg))
+    pr = np.tile(np.repeat(pairs, len(seg)), N)
+    pc = np.tile(seg, N * len(pairs))
+    grid = np.linspace(0.0, 1.0, n0 + 1)
+    m = len(owner)
+    o_pts = np.repeat(owner, n0 + 1)
+    p_pts = np.repeat(pr, n0 + 1)
+    k_pts = np.repeat(pc, n0 + 1)
+    lam = np.tile(grid, m)
+    u = np.zeros((len(lam), 3))
+    u[:, 0] = lam
+    g, s, t = squared_distances(fr, R1[o_pts], r1[o_pts], p_pts, k_pts, u)
+    st.offer(o_pts, g, p_pts, k_pts, u, s, t)
+    g = g.reshape(m, n0 + 1)
+    # The cells: (owner, pair, piece, a, b, g(a), g(b)).
+    owner = np.repeat(owner, n0)
+    pr = np.repeat(pr, n0)
+    pc = np.repeat(pc, n0)
+    a = np.tile(grid[:-1], m)
+    b = np.tile(grid[1:], m)
+    ga = g[:, :-1].ravel()
+    gb = g[:, 1:].ravel()
+    K2 = fr.col2[:, 0]
+    open_ = np.zeros(N, bool)
+    low = np.full(N, np.inf)
+    for _ in range(MAX_ROUNDS):
+        bound = _chord_bound(ga, gb, K2[pc] * (b - a) ** 2) - margin[owner]
+        drop = bound >= st.upper[owner] - _tol(st, rel, floor)[owner]
+        _drop(st, owner, bound, drop)
+        keep = ~drop
+        if not keep.any():
+            return low, open_
+        owner, pr, pc, a, b, ga, gb = (x[keep] for x in (owner, pr, pc, a, b, ga, gb))
+        if WAYS * len(owner) > 4 * ITEM_LIMIT:
+            break
+        # Cut each cell into WAYS parts: WAYS - 1 new points.
+        h = (b - a) / WAYS
+        n = len(owner)
+        k = np.arange(1, WAYS)
+        lam = (a[:, None] + h[:, None] * k).ravel()
+        o_pts = np.repeat(owner, WAYS - 1)
+        p_pts = np.repeat(pr, WAYS - 1)
+        k_pts = np.repeat(pc, WAYS - 1)
+        u = np.zeros((len(lam), 3))
+        u[:, 0] = lam
+        gm, s, t = squared_distances(fr, R1[o_pts], r1[o_pts], p_pts, k_pts, u)
+        st.offer(o_pts, gm, p_pts, k_pts, u, s, t)
+        pts = np.concatenate([ga[:, None], gm.reshape(n, WAYS - 1), gb[:, None]], axis=1)
+        edges = np.concatenate([a[:, None], lam.reshape(n, WAYS - 1), b[:, None]], axis=1)
+        owner, pr, pc = (np.repeat(x, WAYS) for x in (owner, pr, pc))
+        a, b = edges[:, :-1].ravel(), edges[:, 1:].ravel()
+        ga, gb = pts[:, :-1].ravel(), pts[:, 1:].ravel()
+    # Out of rounds or memory: the cells left bound the rest.
+    bound = _chord_bound(ga, gb, K2[pc] * (b - a) ** 2) - margin[owner]
+    np.minimum.at(low, owner, bound)
+    open_[owner] = True
+    return low, open_
+
+
+_CORNERS = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], float)
+
+
+def _boxes(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    pairs: Ints,
+    box: Ints,
+    st: _State,
+    margin: Array,
+    rel: float,
+    floor: float,
+) -> tuple[Array, NDArray[np.bool_]]:
+    """The boxes' cells: the 8 vertices evaluated, halved across the widest side."""
+    N = len(R1)
+    owner = np.repeat(np.arange(N, dtype=np.int64), len(pairs) * len(box))
+    pr = np.tile(np.repeat(pairs, len(box)), N)
+    pc = np.tile(box, N * len(pairs))
+    lo = np.zeros((len(owner), 3))
+    hi = np.ones((len(owner), 3))
+    open_ = np.zeros(N, bool)
+    low = np.full(N, np.inf)
+    bound = np.zeros(0)
+    for _ in range(MAX_ROUNDS):
+        n = len(owner)
+        v = (lo[:, None, :] + (hi - lo)[:, None, :] * _CORNERS[None]).reshape(-1, 3)
+        o8, p8, k8 = (np.repeat(x, 8) for x in (owner, pr, pc))
+        g, s, t = squared_distances(fr, R1[o8], r1[o8], p8, k8, v)
+        st.offer(o8, g, p8, k8, v, s, t)
+        half = 0.5 * (hi - lo)
+        bound = (
+            g.reshape(n, 8).min(axis=1)
+            - np.einsum("nc,nc->n", fr.col2[pc], half * half)
+            - margin[owner]
+        )
+        drop = bound >= st.upper[owner] - _tol(st, rel, floor)[owner]
+        _drop(st, owner, bound, drop)
+        keep = ~drop
+        if not keep.any():
+            return low, open_
+        owner, pr, pc, lo, hi = (x[keep] for x in (owner, pr, pc, lo, hi))
+        bound = bound[keep]
+        if 16 * len(owner) > 4 * ITEM_LIMIT:
+            break
+        wide = np.argmax(fr.col2[pc] * (hi - lo) ** 2, axis=1)
+        rows = np.arange(len(owner))
+        cut = 0.5 * (lo[rows, wide] + hi[rows, wide])
+        lo2, hi2 = lo.copy(), hi.copy()
+        hi[rows, wide] = cut
+        lo2[rows, wide] = cut
+        owner, pr, pc = (np.concatenate([x, x]) for x in (owner, pr, pc))
+        lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
+        bound = np.concatenate([bound, bound])
+    np.minimum.at(low, owner, bound)
+    open_[owner] = True
+    return low, open_

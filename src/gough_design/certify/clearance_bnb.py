@@ -119,8 +119,11 @@ class Clearance:
 
 def squared_distances(
     fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, u: Array
-) -> tuple[Array, Array, Array]:
-    """``(g, s, t)`` per item: the squared distance of the two axes and its closest points.
+) -> tuple[Array, Array, Array, Array]:
+    """``(g, s, t, ell)`` per item: the squared distance of the two axes, its closest
+    points, and ``ell`` (n, 4): the tangent plane of ``q(., ., u)`` at ``(s, t)`` at the
+    unit square's vertices :data:`VERTICES` (a minorant of ``q`` there: ``q`` is convex
+    in ``(s, t)``, whatever point the tangent is taken at).
 
     ``R1``, ``r1`` per item; ``u`` (n, 3) the pose parameters on the piece.
     """
@@ -169,7 +172,30 @@ def squared_distances(
     if bad.any():
         best[bad] = np.einsum("nk,nk->n", r[bad], r[bad])
         s_best[bad] = t_best[bad] = 0.0
-    return best, s_best, t_best
+    # dq/ds = 2 e . d1, dq/dt = -2 e . d2 at e = r + s d1 - t d2 (expanded as above).
+    ps = 2 * (e + s_best * a - t_best * b)
+    pt = -2 * (f + s_best * b - t_best * c)
+    ell = (
+        best[:, None]
+        + ps[:, None] * (VERTICES[None, :, 0] - s_best[:, None])
+        + pt[:, None] * (VERTICES[None, :, 1] - t_best[:, None])
+    )
+    ell = np.where(np.isfinite(ell), ell, -np.inf)
+    return best, s_best, t_best, ell
+
+
+#: The unit square's vertices (s, t): the first two with s = t (no pose term in q).
+VERTICES = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+
+
+def _cell_bound(ea: Array, eb: Array, K: Array) -> Array:
+    """A segment cell's bound from its ends' minorants ``ea``, ``eb`` (n, 4) and ``K =
+    |M|^2 h^2``: at a vertex with ``s = t`` the pose term vanishes (the smaller end),
+    else the chord minus ``K theta (1 - theta)``."""
+    same = np.minimum(np.minimum(ea[:, 0], eb[:, 0]), np.minimum(ea[:, 1], eb[:, 1]))
+    cross = np.minimum(_chord_bound(ea[:, 2], eb[:, 2], K), _chord_bound(ea[:, 3], eb[:, 3], K))
+    out: Array = np.minimum(same, cross)
+    return out
 
 
 def _chord_bound(ga: Array, gb: Array, K: Array) -> Array:
@@ -286,7 +312,7 @@ def _segments(
     rel: float,
     floor: float,
 ) -> tuple[Array, NDArray[np.bool_]]:
-    """The segments' cells: end values kept, ``WAYS - 1`` new points per cut."""
+    """The segments' cells: their ends' minorants kept, ``WAYS - 1`` new points per cut."""
     N = len(R1)
     n0 = START_CELLS
     # Every (design, pair, piece), with n0 + 1 points along the segment.
@@ -295,55 +321,57 @@ def _segments(
     pc = np.tile(seg, N * len(pairs))
     grid = np.linspace(0.0, 1.0, n0 + 1)
     m = len(owner)
-    o_pts = np.repeat(owner, n0 + 1)
-    p_pts = np.repeat(pr, n0 + 1)
-    k_pts = np.repeat(pc, n0 + 1)
-    lam = np.tile(grid, m)
-    u = np.zeros((len(lam), 3))
-    u[:, 0] = lam
-    g, s, t = squared_distances(fr, R1[o_pts], r1[o_pts], p_pts, k_pts, u)
+    o_pts, p_pts, k_pts = (np.repeat(x, n0 + 1) for x in (owner, pr, pc))
+    u = np.zeros((m * (n0 + 1), 3))
+    u[:, 0] = np.tile(grid, m)
+    g, s, t, ell = squared_distances(fr, R1[o_pts], r1[o_pts], p_pts, k_pts, u)
     st.offer(o_pts, g, p_pts, k_pts, u, s, t)
-    g = g.reshape(m, n0 + 1)
-    # The cells: (owner, pair, piece, a, b, g(a), g(b)).
-    owner = np.repeat(owner, n0)
-    pr = np.repeat(pr, n0)
-    pc = np.repeat(pc, n0)
+    ell = ell.reshape(m, n0 + 1, 4)
+    # The cells: owner, pair, piece, ends a < b and the ends' minorants ea, eb (n, 4).
+    owner, pr, pc = (np.repeat(x, n0) for x in (owner, pr, pc))
     a = np.tile(grid[:-1], m)
     b = np.tile(grid[1:], m)
-    ga = g[:, :-1].ravel()
-    gb = g[:, 1:].ravel()
+    ea = ell[:, :-1].reshape(-1, 4)
+    eb = ell[:, 1:].reshape(-1, 4)
     K2 = fr.col2[:, 0]
     open_ = np.zeros(N, bool)
     low = np.full(N, np.inf)
+    cap = max(1, 4 * ITEM_LIMIT // WAYS)
     for _ in range(MAX_ROUNDS):
-        bound = _chord_bound(ga, gb, K2[pc] * (b - a) ** 2) - margin[owner]
+        bound = _cell_bound(ea, eb, K2[pc] * (b - a) ** 2) - margin[owner]
         drop = bound >= st.upper[owner] - _tol(st, rel, floor)[owner]
         _drop(st, owner, bound, drop)
         keep = ~drop
         if not keep.any():
             return low, open_
-        owner, pr, pc, a, b, ga, gb = (x[keep] for x in (owner, pr, pc, a, b, ga, gb))
-        if WAYS * len(owner) > 4 * ITEM_LIMIT:
-            break
+        owner, pr, pc, a, b, ea, eb, bound = (x[keep] for x in (owner, pr, pc, a, b, ea, eb, bound))
+        # Memory: past the cap, only the cells furthest below their design's best are cut.
+        cut = np.arange(len(owner))
+        if len(owner) > cap:
+            cut = np.argpartition(bound - st.upper[owner], cap)[:cap]
+        rest = np.ones(len(owner), bool)
+        rest[cut] = False
+        o, pr_c, pc_c, a_c, b_c, ea_c, eb_c = (x[cut] for x in (owner, pr, pc, a, b, ea, eb))
         # Cut each cell into WAYS parts: WAYS - 1 new points.
-        h = (b - a) / WAYS
-        n = len(owner)
-        k = np.arange(1, WAYS)
-        lam = (a[:, None] + h[:, None] * k).ravel()
-        o_pts = np.repeat(owner, WAYS - 1)
-        p_pts = np.repeat(pr, WAYS - 1)
-        k_pts = np.repeat(pc, WAYS - 1)
+        n = len(o)
+        h = (b_c - a_c) / WAYS
+        lam = (a_c[:, None] + h[:, None] * np.arange(1, WAYS)).ravel()
+        o_pts, p_pts, k_pts = (np.repeat(x, WAYS - 1) for x in (o, pr_c, pc_c))
         u = np.zeros((len(lam), 3))
         u[:, 0] = lam
-        gm, s, t = squared_distances(fr, R1[o_pts], r1[o_pts], p_pts, k_pts, u)
-        st.offer(o_pts, gm, p_pts, k_pts, u, s, t)
-        pts = np.concatenate([ga[:, None], gm.reshape(n, WAYS - 1), gb[:, None]], axis=1)
-        edges = np.concatenate([a[:, None], lam.reshape(n, WAYS - 1), b[:, None]], axis=1)
-        owner, pr, pc = (np.repeat(x, WAYS) for x in (owner, pr, pc))
-        a, b = edges[:, :-1].ravel(), edges[:, 1:].ravel()
-        ga, gb = pts[:, :-1].ravel(), pts[:, 1:].ravel()
-    # Out of rounds or memory: the cells left bound the rest.
-    bound = _chord_bound(ga, gb, K2[pc] * (b - a) ** 2) - margin[owner]
+        g, s, t, em = squared_distances(fr, R1[o_pts], r1[o_pts], p_pts, k_pts, u)
+        st.offer(o_pts, g, p_pts, k_pts, u, s, t)
+        ends = np.concatenate([ea_c[:, None], em.reshape(n, WAYS - 1, 4), eb_c[:, None]], axis=1)
+        edges = np.concatenate([a_c[:, None], lam.reshape(n, WAYS - 1), b_c[:, None]], axis=1)
+        owner = np.concatenate([owner[rest], np.repeat(o, WAYS)])
+        pr = np.concatenate([pr[rest], np.repeat(pr_c, WAYS)])
+        pc = np.concatenate([pc[rest], np.repeat(pc_c, WAYS)])
+        a = np.concatenate([a[rest], edges[:, :-1].ravel()])
+        b = np.concatenate([b[rest], edges[:, 1:].ravel()])
+        ea = np.concatenate([ea[rest], ends[:, :-1].reshape(-1, 4)])
+        eb = np.concatenate([eb[rest], ends[:, 1:].reshape(-1, 4)])
+    # Out of rounds: the cells left bound the rest.
+    bound = _cell_bound(ea, eb, K2[pc] * (b - a) ** 2) - margin[owner]
     np.minimum.at(low, owner, bound)
     open_[owner] = True
     return low, open_
@@ -372,34 +400,33 @@ def _boxes(
     hi = np.ones((len(owner), 3))
     open_ = np.zeros(N, bool)
     low = np.full(N, np.inf)
+    cap = max(1, ITEM_LIMIT // 8)
     bound = np.zeros(0)
     for _ in range(MAX_ROUNDS):
         n = len(owner)
         v = (lo[:, None, :] + (hi - lo)[:, None, :] * _CORNERS[None]).reshape(-1, 3)
         o8, p8, k8 = (np.repeat(x, 8) for x in (owner, pr, pc))
-        g, s, t = squared_distances(fr, R1[o8], r1[o8], p8, k8, v)
+        g, s, t, ell = squared_distances(fr, R1[o8], r1[o8], p8, k8, v)
         st.offer(o8, g, p8, k8, v, s, t)
         half = 0.5 * (hi - lo)
-        bound = (
-            g.reshape(n, 8).min(axis=1)
-            - np.einsum("nc,nc->n", fr.col2[pc], half * half)
-            - margin[owner]
-        )
+        phi = np.einsum("nc,nc->n", fr.col2[pc], half * half)
+        ell = ell.reshape(n, 8, 4).min(axis=1)
+        # At the square's vertices with s = t the pose term vanishes; else minus phi.
+        bound = np.minimum(ell[:, :2].min(axis=1), ell[:, 2:].min(axis=1) - phi) - margin[owner]
         drop = bound >= st.upper[owner] - _tol(st, rel, floor)[owner]
         _drop(st, owner, bound, drop)
         keep = ~drop
         if not keep.any():
             return low, open_
-        owner, pr, pc, lo, hi = (x[keep] for x in (owner, pr, pc, lo, hi))
-        bound = bound[keep]
-        if 16 * len(owner) > 4 * ITEM_LIMIT:
+        owner, pr, pc, lo, hi, bound = (x[keep] for x in (owner, pr, pc, lo, hi, bound))
+        if len(owner) > cap:
             break
         wide = np.argmax(fr.col2[pc] * (hi - lo) ** 2, axis=1)
         rows = np.arange(len(owner))
-        cut = 0.5 * (lo[rows, wide] + hi[rows, wide])
+        mid = 0.5 * (lo[rows, wide] + hi[rows, wide])
         lo2, hi2 = lo.copy(), hi.copy()
-        hi[rows, wide] = cut
-        lo2[rows, wide] = cut
+        hi[rows, wide] = mid
+        lo2[rows, wide] = mid
         owner, pr, pc = (np.concatenate([x, x]) for x in (owner, pr, pc))
         lo, hi = np.concatenate([lo, lo2]), np.concatenate([hi, hi2])
         bound = np.concatenate([bound, bound])

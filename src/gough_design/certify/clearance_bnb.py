@@ -336,7 +336,7 @@ def _segments(
     K2 = fr.col2[:, 0]
     open_ = np.zeros(N, bool)
     low = np.full(N, np.inf)
-    cap = max(1, 4 * ITEM_LIMIT // WAYS)
+    cap = 4 * ITEM_LIMIT
     for _ in range(MAX_ROUNDS):
         bound = _cell_bound(ea, eb, K2[pc] * (b - a) ** 2) - margin[owner]
         drop = bound >= st.upper[owner] - _tol(st, rel, floor)[owner]
@@ -345,10 +345,14 @@ def _segments(
         if not keep.any():
             return low, open_
         owner, pr, pc, a, b, ea, eb, bound = (x[keep] for x in (owner, pr, pc, a, b, ea, eb, bound))
-        # Memory: past the cap, only the cells furthest below their design's best are cut.
+        # Memory: the cells stay within ``cap``; near it, only the cells furthest below
+        # their design's best are cut, and at it the branch and bound stops (open).
+        room = (cap - len(owner)) // (WAYS - 1)
+        if room <= 0:
+            break
         cut = np.arange(len(owner))
-        if len(owner) > cap:
-            cut = np.argpartition(bound - st.upper[owner], cap)[:cap]
+        if len(owner) > room:
+            cut = np.argpartition(bound - st.upper[owner], room - 1)[:room]
         rest = np.ones(len(owner), bool)
         rest[cut] = False
         o, pr_c, pc_c, a_c, b_c, ea_c, eb_c = (x[cut] for x in (owner, pr, pc, a, b, ea, eb))

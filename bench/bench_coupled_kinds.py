@@ -12,13 +12,16 @@ Cases, on the demo's robot and workspace (three segments):
 * ``pave --eps 0.05`` of each (``region`` does not take them yet);
 * ``check`` of both on a path of N moves (default 1500) along a zig-zag.
 
-Figures are medians of 3 runs (1 for the long ones), wall time on this machine.
+Figures are medians of 3 runs (1 for the long ones): CPU time of this process
+(``time.process_time``: the machine is shared) with the wall time beside it, and the
+load average printed first; the ratios are against the baseline's CPU time.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import statistics
 import time
 import tomllib
@@ -38,13 +41,19 @@ KINDS = (
 
 
 def timed(f, repeat: int = 3):  # type: ignore[no-untyped-def]
-    times = []
+    """The answer and the median CPU time (the wall time is in ``WALL``)."""
+    times, walls = [], []
     out = None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, w = time.process_time(), time.perf_counter()
         out = f()
-        times.append(time.perf_counter() - t)
+        times.append(time.process_time() - t)
+        walls.append(time.perf_counter() - w)
+    WALL[0] = statistics.median(walls)
     return out, statistics.median(times)
+
+
+WALL = [0.0]
 
 
 def with_kind(head: str, table: str):  # type: ignore[no-untyped-def]
@@ -69,9 +78,12 @@ def main() -> None:
     args = ap.parse_args()
     head = DEMO_TOML.split("[[constraint]]")[0]
     base = demo_problem()
+    print(f"load average {os.getloadavg()[0]:.1f}; CPU times (wall in brackets)")
     check(base, 1.8, 0.3)  # warm the imports
     _, t_base = timed(lambda: check(base, 1.8, 0.3))
-    print(f"baseline: check of the demo's leg_velocity  {1e3 * t_base:8.1f} ms")
+    print(
+        f"baseline: check of the demo's leg_velocity  {1e3 * t_base:8.1f} ms [{1e3 * WALL[0]:.1f}]"
+    )
     for table in KINDS:
         p = with_kind(head, table)
         kind = p.constraints[0].kind
@@ -79,8 +91,8 @@ def main() -> None:
         c = rec["constraints"][0]
         value = c.get("min_distance", c.get("max_condition"))
         print(
-            f"check {kind:14s} {1e3 * t:8.1f} ms  ({t / t_base:5.1f} x baseline; "
-            f"target 50 ms)  value {value}"
+            f"check {kind:14s} {1e3 * t:8.1f} ms [{1e3 * WALL[0]:.1f}] ({t / t_base:5.1f} x "
+            f"baseline; target 50 ms)  value {value}"
         )
         v, t = timed(lambda p=p: verify(dataclasses.replace(p), 1.8, 0.3))
         q = v["constraints"][0]
@@ -96,13 +108,19 @@ def main() -> None:
             f"boundary {areas['boundary']:.3f} outer {areas['outer']:.3f}"
         )
     long_head = path_head(args.moves)
+    long_base = with_kind(long_head, DEMO_TOML[DEMO_TOML.index("[[constraint]]") :])
+    _, t_long = timed(lambda: check(long_base, 1.8, 0.3), repeat=1)
+    print(f"baseline: check of leg_velocity on {args.moves} moves {t_long:8.2f} s")
     for table in KINDS:
         p = with_kind(long_head, table)
         kind = p.constraints[0].kind
         rec, t = timed(lambda p=p: check(p, 1.8, 0.3), repeat=1)
         c = rec["constraints"][0]
         value = c.get("min_distance", c.get("max_condition"))
-        print(f"check {kind:14s} on {args.moves} moves {t:8.2f} s  value {value}")
+        print(
+            f"check {kind:14s} on {args.moves} moves {t:8.2f} s [{WALL[0]:.2f}] "
+            f"({t / t_long:5.1f} x baseline; target 20 s)  value {value}"
+        )
 
 
 if __name__ == "__main__":

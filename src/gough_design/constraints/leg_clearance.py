@@ -14,23 +14,26 @@ No closed form
 --------------
 Along a segment of poses the clearance is the minimum over ``(lambda, s, t)``
 of ``|X_i - X_j|``, with ``X_i = A_i + s AB_i`` and ``X_j = A_j + t AB_j``: a
-quartic's square root with no closed-form minimum.  Every engine uses the
-certified engine's family ``clearance`` (:mod:`gough_design.certify.models`),
-``-|X_i - X_j|^2`` over boxes of ``(pose, s, t)``:
+quartic's square root with no closed-form minimum.  Two certified engines:
 
-* ``check``: the branch and bound of
-  :func:`gough_design.certify.coupled.worst_per_design` to a relative width of
-  ``1e-9``; the record gives the distance at the witness pose (a value
-  reached, within that width of the true minimum), the pair and the pose.
-  Not sampling: every pose is covered by a box whose enclosure is below it.
-* ``verify``: the same family through ``verify``'s branch and bound
-  (quantity ``min_distance``, enclosure and witness).
+* ``check``, the slack and ``ratios`` (``choose``): the branch and bound on the
+  pose alone of :func:`gough_design.certify.clearance_bnb.smallest_clearance`
+  (the closest points in closed form at each pose, a proved bound over each
+  cell of poses) to a relative width of ``1e-6`` of the squared clearance; the
+  record gives the distance at the witness pose (a value reached), the pair,
+  the pose and the points.  Not sampling: every pose lies in a cell whose
+  bound is within the width of the value.
+* ``verify``: the certified engine's family ``clearance``
+  (:mod:`gough_design.certify.models`), ``-|X_i - X_j|^2`` over boxes of
+  ``(pose, s, t)`` in intervals, through
+  :func:`gough_design.certify.coupled.worst_per_design` (quantity
+  ``min_distance``, enclosure and witness).
 * ``pave``: rows ``-|X_i - X_j|^2 <= -min^2`` in ``pave``'s main pass.
 * ``region``, ``plot``, ``tightest``: not yet.  The certified contours could
   draw it (its ``pave`` rows are of their form, :meth:`LegClearance.slack` is
-  the ``check`` branch and bound at each design), but on the demo their
-  subdivision did not finish in 5 minutes; :attr:`LegClearance.contour` is
-  off until it does, and they say so in one line.
+  cheap now), but their subdivision over ``(pose, s, t)`` boxes did not finish
+  on the demo even at a tolerance of 1e-3 (60 s); :attr:`LegClearance.contour`
+  is off, and they say so in one line.
 """
 
 from __future__ import annotations
@@ -116,8 +119,8 @@ class LegClearance(Constraint):
     kind = "leg_clearance"
     keys = frozenset({"kind", "min", "pairs"})
     # The certified contours could take it (its pave rows are f <= t at every pose and
-    # it has a slack), but on the demo the subdivision did not finish in 5 minutes:
-    # off until it is fast enough (region says so in one line).
+    # it has a cheap slack), but their subdivision over (pose, s, t) boxes did not finish
+    # on the demo: off until it is fast enough (region says so in one line).
     contour: ClassVar[bool] = False
 
     min: float

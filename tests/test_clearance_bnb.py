@@ -322,3 +322,30 @@ def test_a_cells_bound_is_below_its_sampled_minimum(text: str, R1: float, r1: fl
                 assert bound <= truth + 1e-12, (k, i, j, a, b, bound, truth)
     if LONG in text:
         assert dips > 0  # the case the pose term is for
+
+
+@pytest.mark.slow
+def test_choose_keeps_nodes_with_the_clearance_and_no_singular_design() -> None:
+    # choose: leg_clearance has no region, so it is judged at each node (the kind's
+    # verdict); the test's own truth at some nodes agrees, and the design chosen is not
+    # singular (J keeps its rank at the sampled poses: numpy's rank, written here).
+    from gough_design.choose import choose
+
+    m = 0.3  # binding on part of the demo's region
+    p = problem_of(DEMO_TOML + clearance(m=m))
+    c = choose(p, nodes=120, objective="base_radius")
+    assert c.check["feasible"]
+    pairs = pairs_of(6, "all")
+    rng = np.random.default_rng(0)
+    for k in rng.choice(len(c.R1), 6, replace=False):
+        truth = truth_segments(p, float(c.R1[k, 0]), float(c.r1[k, 0]), pairs)
+        assert truth >= m * (1 - 1e-6)
+        np.testing.assert_allclose(c.columns["ratio_2_leg_clearance"][k], m / truth, rtol=1e-5)
+    R1, r1 = float(c.R1[c.best, 0]), float(c.r1[c.best, 0])
+    for seg in p.segments:
+        for lam in np.linspace(0.0, 1.0, 11):
+            C = seg.start + lam * (seg.end - seg.start)
+            A, B = legs_at(p, R1, r1, C, seg.rotation)
+            n = (B - A) / np.linalg.norm(B - A, axis=1)[:, None]
+            J = np.hstack([n, np.cross(B - C, n)])
+            assert np.linalg.matrix_rank(J) == 6

@@ -259,7 +259,9 @@ def smallest_clearance(
     pairs = np.arange(len(fr.pairs), dtype=np.int64)
     if pair_mask is not None:
         pairs = pairs[pair_mask]
-    per = max(1, len(pairs) * len(fr.start) * START_CELLS)
+    # Memory: designs in chunks, and within a chunk pieces in groups (_chunk), so that no
+    # array outgrows ITEM_LIMIT items (and the cells' cap) however long the path.
+    per = max(1, len(pairs) * (START_CELLS + 1))
     step = max(1, ITEM_LIMIT // per)
     parts = [
         _chunk(fr, R1[a : a + step], r1[a : a + step], pairs, rel, floor) for a in range(0, N, step)
@@ -278,10 +280,12 @@ def _chunk(fr: Frame, R1: Array, r1: Array, pairs: Ints, rel: float, floor: floa
     seg = np.flatnonzero(~fr.is_box)
     box = np.flatnonzero(fr.is_box)
     lows = []
-    if len(seg) and len(pairs):
-        lows.append(_segments(fr, R1, r1, pairs, seg, st, margin, rel, floor))
-    if len(box) and len(pairs):
-        lows.append(_boxes(fr, R1, r1, pairs, box, st, margin, rel, floor))
+    group = max(1, ITEM_LIMIT // max(1, N * len(pairs) * (START_CELLS + 1)))
+    if len(pairs):
+        for a in range(0, len(seg), group):
+            lows.append(_segments(fr, R1, r1, pairs, seg[a : a + group], st, margin, rel, floor))
+        for a in range(0, len(box), group):
+            lows.append(_boxes(fr, R1, r1, pairs, box[a : a + group], st, margin, rel, floor))
     lower = np.minimum(st.dropped, st.upper)
     converged = np.ones(N, bool)
     for low, open_ in lows:

@@ -170,8 +170,11 @@ def squared_distances(
     # A zero-length axis (A = B): the distance of a point, the closed form's 0/0 edges.
     bad = ~np.isfinite(best)
     if bad.any():
-        best[bad] = np.einsum("nk,nk->n", r[bad], r[bad])
         s_best[bad] = t_best[bad] = 0.0
+    # The value at the points chosen without the expansion's cancellation (legs that
+    # nearly touch: the expanded form's error is eps |d|^2, not eps |e|^2).
+    gap = r + s_best[:, None] * d1 - t_best[:, None] * d2
+    best = np.einsum("nk,nk->n", gap, gap)
     # dq/ds = 2 e . d1, dq/dt = -2 e . d2 at e = r + s d1 - t d2 (expanded as above).
     ps = 2 * (e + s_best * a - t_best * b)
     pt = -2 * (f + s_best * b - t_best * c)

@@ -349,3 +349,67 @@ def test_choose_keeps_nodes_with_the_clearance_and_no_singular_design() -> None:
             n = (B - A) / np.linalg.norm(B - A, axis=1)[:, None]
             J = np.hstack([n, np.cross(B - C, n)])
             assert np.linalg.matrix_rank(J) == 6
+
+
+@given(
+    base=st.lists(st.floats(0.0, 360.0), min_size=3, max_size=3),
+    plat=st.lists(st.floats(0.0, 360.0), min_size=3, max_size=3),
+    start=st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(0.3, 1.5)),
+    end=st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(0.3, 1.5)),
+    yaw=st.floats(-40.0, 40.0),
+    R1=st.floats(0.1, 2.0),
+    r1=st.floats(0.1, 2.0),
+    cell=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)),
+)
+def test_a_random_cells_bound_is_below_its_sampled_minimum(
+    base: list[float],
+    plat: list[float],
+    start: tuple[float, float, float],
+    end: tuple[float, float, float],
+    yaw: float,
+    R1: float,
+    r1: float,
+    cell: tuple[float, float],
+) -> None:
+    # The lemma of the proof on random robots, segments and cells: the bound from a
+    # cell's two ends is below every pair's smallest squared distance in the cell.
+    from gough_design.certify.clearance_bnb import _cell_bound, squared_distances
+
+    text = (
+        f"[robot]\nbase_angles_deg = {base}\nplatform_angles_deg = {plat}\n"
+        "[plane]\nR1 = [0.0, 2.0]\nr1 = [0.0, 2.0]\n"
+        f"[[segment]]\nfrom = {list(start)}\nto = {list(end)}\neuler_deg = [0, 0, {yaw}]\n"
+        + clearance()
+    )
+    p = problem_of(text)
+    seg = p.segments[0]
+    fr = clearance_frame(p, pairs_of(3, "all"))
+    for n, (i, j) in enumerate(fr.pairs):
+
+        def g(lam: float, i: int = int(i), j: int = int(j)) -> float:
+            A, B = legs_at(p, R1, r1, seg.start + lam * (seg.end - seg.start), seg.rotation)
+            return float(axis_distances(A[i : i + 1], B[i : i + 1], A[j : j + 1], B[j : j + 1])[0])
+
+        # A cell around the pair's own sampled minimum (often inside: a dip).
+        grid = np.linspace(0.0, 1.0, 41)
+        centre = grid[int(np.argmin([g(x) for x in grid]))]
+        a = max(centre - 0.3 * cell[0] - 1e-3, 0.0)
+        b = min(centre + 0.3 * cell[1] + 1e-3, 1.0)
+        inner = np.linspace(a, b, 41)
+        vals = [g(x) for x in inner]
+        k = int(np.argmin(vals))
+        r = minimize_scalar(
+            g,
+            bounds=(inner[max(k - 1, 0)], inner[min(k + 1, 40)]),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        truth = min(min(vals), float(r.fun)) ** 2
+        u = np.zeros((2, 3))
+        u[:, 0] = a, b
+        _, _, _, ell = squared_distances(
+            fr, np.full(2, R1), np.full(2, r1), np.full(2, n), np.zeros(2, np.int64), u
+        )
+        K = np.array([fr.col2[0, 0] * (b - a) ** 2])
+        bound = float(_cell_bound(ell[:1], ell[1:], K)[0])
+        assert bound <= truth + 1e-12 * (1 + truth)

@@ -1,0 +1,394 @@
+"""The conditioning's certified worst case, vectorised: a Lipschitz enclosure and its
+branch and bound (the engine of ``check``, ``verify``, ``pave`` and ``region``).
+
+The enclosure (docs/derivation.md section 13)
+----------------------------------------------
+Row ``i`` of ``J`` is ``[n_i, r1 (w_i x n_i) / L]`` with ``AB_i = P + r1 w_i -
+R1 u_i``, ``n_i = AB_i / |AB_i|`` (``u_i`` the base direction, ``w_i = Rot
+v_i`` the turned platform direction: fixed per piece).  ``AB_i`` is affine in
+the box's variables ``x = (P, R1, r1)``; over a box with centre ``c``,
+``|AB_i(x) - AB_i(c)| <= rho = rho_P + rho_R + rho_r`` (the box's half
+widths: ``|lambda half width| |end - start|`` on a segment, the half
+diagonal of a box of positions).  The map ``a -> a / |a|`` has derivative
+``(I - n n^T) / |a|`` of norm ``1 / |a|``, and ``|AB_i| >= m_i = |AB_i(c)| -
+rho`` on the (convex) box, so by the mean value theorem along the segment from
+``c`` to ``x``
+
+    ``|n_i(x) - n_i(c)| <= dn_i = rho / m_i``  (where ``m_i > 0``),
+    ``|m_i(x) - m_i(c)| <= (rho_r + |r1_c| dn_i) / L``,
+
+hence ``||J(x) - J(c)||_2 <= ||J(x) - J(c)||_F <= e = sqrt(sum_i dn_i^2 +
+dm_i^2)``.  ``J(c)`` is computed in floats: its entries are within ``f_i =
+32 eps (|P_c| + |R1_c| + |r1_c| + 1) / |AB_i(c)|`` of the exact ones (three
+products and sums per component, a norm, a division; ``|w_i| = 1`` to 1e-15),
+the rotational half within ``(|r1_c| f_i + 8 eps |r1_c|) / L``.  Its singular
+values are LAPACK's (backward stable: within :data:`~.coupled.SVD_MARGIN`
+``||J_c||_F``).  By Weyl's inequality every singular value of every ``J(x)``
+of the box is within ``delta = e + ||F||_F + SVD_MARGIN ||J_c||_F`` of the
+computed one, so ``cond`` lies in ``[(s_1 - delta) / (s_n + delta), (s_1 +
+delta) / (s_n - delta)]`` (the upper end infinite where ``s_n <= delta``).  The
+bounds are evaluated in floats and widened by a relative ``1e-12`` (far
+above the few roundings of their formulas).  The box's centre (``rho = 0``)
+gives the lower end at a pose: a value reached.
+
+The branch and bound
+--------------------
+On the pose parameter of every piece (``lambda`` on a segment, the position in
+a box), for many designs at once: the pieces start cut in :data:`_FIRST`
+parts (a segment's two ends are its first parts' ends: the incumbent is their
+best at once), each round encloses every box left (one batched SVD), raises
+``L`` (the best lower end at a centre, a value reached), lowers ``U`` (the
+largest upper end over the boxes left), drops the boxes whose upper end is
+below ``L`` and cuts the others in :data:`_WAYS` across their widest
+variable.  No sampling decides anything: ``U`` is an upper bound of the
+condition number at every pose.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import Problem
+from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, _tolerance, frame
+
+__all__ = ["CondEnclosure", "enclose", "worst_condition", "classify_designs"]
+
+Array = NDArray[np.float64]
+
+_EPS = float(np.finfo(float).eps)
+#: Relative widening of every bound computed in floats (covers their own roundings).
+_WIDEN = 1e-12
+#: Parts a piece starts cut into (a segment: 64 sub-segments; a box: 4 x 4 x 4).
+_FIRST = 64
+#: Parts a box left is cut into per round.
+_WAYS = 8
+#: Items (design, box) in one round at most; past it the enclosure reached is returned.
+MAX_ITEMS = 400_000
+#: Past this float condition number at a centre, J has lost rank to rounding: infinite.
+LOST = 0.25 / _EPS
+
+
+class CondEnclosure:
+    """Per item: ``upper`` and ``box_lower`` over the box (every ``J`` of it has its
+    condition number between them), ``lower`` at its centre, the float ``centre``."""
+
+    __slots__ = ("box_lower", "centre", "lower", "upper")
+
+    def __init__(self, lower: Array, upper: Array, box_lower: Array, centre: Array) -> None:
+        self.lower, self.upper, self.box_lower, self.centre = lower, upper, box_lower, centre
+
+
+def _positions(fr: _Frame, piece: NDArray[np.int64], t: Array) -> Array:
+    """Positions (N, 3) at pose parameters ``t`` (N, 3): ``start + t0 (end - start)`` on a
+    segment, ``t`` itself in a box."""
+    seg = fr.start[piece] + t[:, :1] * (fr.end[piece] - fr.start[piece])
+    return np.where(fr.is_box[piece][:, None], t, seg)
+
+
+def enclose(
+    fr: _Frame,
+    piece: NDArray[np.int64],
+    design: Array,
+    t_lo: Array,
+    t_hi: Array,
+    length: float,
+    design_rad: Array | None = None,
+) -> CondEnclosure:
+    """Enclose ``cond_2(J)`` over item boxes (see the module).
+
+    ``design`` (N, 2) the centres ``(R1, r1)``, ``design_rad`` (N, 2) their
+    half widths (None: thin); ``t_lo``, ``t_hi`` (N, 3) the pose parameters'
+    box (a segment uses column 0 only, the others equal).
+    """
+    N = len(piece)
+    tc = 0.5 * (t_lo + t_hi)
+    th = 0.5 * (t_hi - t_lo)
+    Pc = _positions(fr, piece, tc)
+    seg_len = np.linalg.norm(fr.end[piece] - fr.start[piece], axis=1)
+    rho_P = np.where(fr.is_box[piece], np.sqrt(np.sum(th * th, axis=1)), th[:, 0] * seg_len)
+    R1, r1 = design[:, 0], design[:, 1]
+    if design_rad is None:
+        rho_R = rho_r = np.zeros(N)
+    else:
+        rho_R, rho_r = design_rad[:, 0], design_rad[:, 1]
+    rho = (rho_P + rho_R + rho_r) * (1 + _WIDEN)
+    w = fr.w_lo[piece] * 0.5 + fr.w_hi[piece] * 0.5  # (N, legs, 3)
+    AB = Pc[:, None, :] + r1[:, None, None] * w - R1[:, None, None] * fr.u[None]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a = np.sqrt(np.sum(AB * AB, axis=2))  # (N, legs)
+        n = AB / a[..., None]
+        m = r1[:, None, None] * np.cross(w, n) / length
+        J = np.concatenate([n, m], axis=2)
+        finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(a > 0, axis=1)
+        J = np.where(finite[:, None, None], J, 0.0)
+        s = np.linalg.svd(J, compute_uv=False)
+        s1, sn = s[:, 0], s[:, -1]
+        scale = np.abs(Pc).sum(axis=1) + np.abs(R1) + np.abs(r1) + 1.0
+        f = 32 * _EPS * scale[:, None] / a  # (N, legs): each entry of n
+        fm = (np.abs(r1)[:, None] * f + 8 * _EPS * np.abs(r1)[:, None]) / length
+        float_err = np.sqrt(3 * np.sum(f * f + fm * fm, axis=1))
+        frob = np.sqrt(np.sum(J * J, axis=(1, 2)))
+        d0 = (float_err + SVD_MARGIN * frob) * (1 + _WIDEN) + 1e-300
+        mlow = a - rho[:, None]
+        dn = np.where(mlow > 0, rho[:, None] / mlow, np.inf)
+        dm = (rho_r[:, None] + np.abs(r1)[:, None] * dn) / length
+        e = np.sqrt(np.sum(dn * dn + dm * dm, axis=1))
+        delta = (e + d0) * (1 + _WIDEN)
+        upper = np.where(sn > delta, (s1 + delta) / (sn - delta) * (1 + _WIDEN), np.inf)
+        lower = np.maximum((s1 - d0) / (sn + d0) * (1 - _WIDEN), 1.0)
+        box_lower = np.maximum((s1 - delta) / (sn + delta) * (1 - _WIDEN), 1.0)
+        centre = np.where(sn > 0, s1 / sn, np.inf)
+    upper = np.where(finite & ~np.isnan(upper), upper, np.inf)
+    lower = np.where(finite & ~np.isnan(lower), lower, -np.inf)
+    box_lower = np.where(finite & ~np.isnan(box_lower), box_lower, 1.0)
+    centre = np.where(finite, centre, np.nan)
+    return CondEnclosure(lower, upper, box_lower, centre)
+
+
+def _start(fr: _Frame, first: int) -> tuple[NDArray[np.int64], Array, Array]:
+    """Every piece cut in ``first`` parts: ``piece``, ``t_lo``, ``t_hi`` (one row a part)."""
+    pieces, los, his = [], [], []
+    k3 = max(1, round(first ** (1 / 3)))
+    for p in range(len(fr.start)):
+        if fr.is_box[p]:
+            g = [np.linspace(fr.start[p, k], fr.end[p, k], k3 + 1) for k in range(3)]
+            ii = np.stack(np.meshgrid(*[np.arange(k3)] * 3, indexing="ij"), -1).reshape(-1, 3)
+            lo = np.stack([g[k][ii[:, k]] for k in range(3)], 1)
+            hi = np.stack([g[k][ii[:, k] + 1] for k in range(3)], 1)
+        else:
+            e = np.linspace(0.0, 1.0, first + 1)
+            lo = np.zeros((first, 3))
+            hi = np.zeros((first, 3))
+            lo[:, 0], hi[:, 0] = e[:-1], e[1:]
+        pieces.append(np.full(len(lo), p, np.int64))
+        los.append(lo)
+        his.append(hi)
+    return np.concatenate(pieces), np.concatenate(los), np.concatenate(his)
+
+
+def _cut(
+    fr: _Frame, piece: NDArray[np.int64], lo: Array, hi: Array, ways: int
+) -> tuple[NDArray[np.int64], Array, Array, NDArray[np.int64]]:
+    """Each box cut in ``ways`` equal parts across its widest variable (relative to its
+    piece); the last array is each part's row before the cut."""
+    span = np.where(fr.is_box[piece][:, None], fr.end[piece] - fr.start[piece], 1.0)
+    span = np.maximum(span, 1e-300)
+    rel = (hi - lo) / span
+    rel[~fr.is_box[piece], 1:] = -1.0
+    j = np.argmax(rel, axis=1)
+    rows = np.arange(len(piece))
+    a, b = lo[rows, j], hi[rows, j]
+    parent = np.tile(rows, ways)
+    jj = np.tile(j, ways)
+    k = np.repeat(np.arange(ways), len(piece))
+    nlo, nhi = lo[parent].copy(), hi[parent].copy()
+    aa, bb = a[parent], b[parent]
+    cut_lo = np.where(k == 0, aa, aa + (bb - aa) * (k / ways))
+    cut_hi = np.where(k == ways - 1, bb, aa + (bb - aa) * ((k + 1) / ways))
+    nlo[np.arange(len(parent)), jj] = cut_lo
+    nhi[np.arange(len(parent)), jj] = cut_hi
+    return piece[parent], nlo, nhi, parent
+
+
+def _best_per_owner(
+    owner: NDArray[np.int64], value: Array
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """``(owners, rows)``: each owner's row of largest ``value``."""
+    order = np.lexsort((value, owner))
+    last = np.ones(len(order), bool)
+    last[:-1] = owner[order][1:] != owner[order][:-1]
+    best = order[last]
+    return owner[best], best
+
+
+def worst_condition(
+    problem: Problem,
+    length: float,
+    R1: Array,
+    r1: Array,
+    *,
+    rel: float = 1e-7,
+    max_rounds: int = 200,
+) -> Worst:
+    """Enclose the largest condition number of J over the workspace, per design (N,).
+
+    The branch and bound of the module.  ``upper`` is infinite where a
+    singular pose cannot be excluded (``lower`` infinite: a pose where J has
+    lost rank to rounding, the float condition number over :data:`LOST`).
+    The witness ``target`` is the piece (from 0), ``point`` (N, 8) the pose
+    (``R1, r1, lambda`` or ``R1, r1, x, y, z``).
+    """
+    fr = frame(problem)
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    N = len(R1)
+    L, U, w_t, w_x, w_v, converged = _bounds(N)
+    p0, lo0, hi0 = _start(fr, _FIRST)
+    T = len(p0)
+    owner = np.repeat(np.arange(N, dtype=np.int64), T)
+    piece = np.tile(p0, N)
+    lo, hi = np.tile(lo0, (N, 1)), np.tile(hi0, (N, 1))
+    design = np.stack([R1, r1], 1)
+    for _ in range(max_rounds):
+        if not len(piece):
+            break
+        enc = enclose(fr, piece, design[owner], lo, hi, length)
+        low = np.where(enc.centre > LOST, np.inf, enc.lower)
+        o, b = _best_per_owner(owner, low)
+        better = low[b] > L[o]
+        ob, bb = o[better], b[better]
+        L[ob], w_t[ob], w_v[ob] = low[bb], piece[bb], enc.centre[bb]
+        w_x[ob, 0], w_x[ob, 1] = R1[ob], r1[ob]
+        w_x[ob, 2:5] = 0.5 * (lo[bb] + hi[bb])
+        seg = ~fr.is_box[piece[bb]]
+        w_x[ob[seg], 3:5] = 0.0
+        U_now = np.full(N, -np.inf)
+        np.maximum.at(U_now, owner, enc.upper)
+        live = np.unique(owner)
+        U[live] = np.minimum(U[live], U_now[live])
+        done = _tolerance(L, U, rel, 1.0) | np.isinf(L)
+        converged |= done
+        keep = ~done[owner] & (enc.upper >= L[owner])
+        if not keep.any() or _WAYS * int(keep.sum()) > MAX_ITEMS:
+            break
+        piece, lo, hi, parent = _cut(fr, piece[keep], lo[keep], hi[keep], _WAYS)
+        owner = owner[keep][parent]
+    return Worst(L, np.maximum(U, L), w_t, w_x, w_v, converged)
+
+
+def classify_designs(
+    problem: Problem,
+    length: float,
+    bound: float,
+    boxes: Array,
+    classes: NDArray[np.int8],
+    eps: float,
+    report: Callable[[float, str], None],
+    stats: dict[str, Any],
+) -> tuple[Array, NDArray[np.int8]]:
+    """``pave``'s refinement by ``cond(J) <= bound`` (``Conditioning.refine_paving``).
+
+    ``boxes`` (n, 4) ``[R1 lo, r1 lo, R1 hi, r1 hi]``.  Outer boxes stay outer;
+    the others go through :func:`decide_boxes`: inner boxes become inner
+    (proved), outer, or boundary (undecided at ``eps``); boundary boxes become
+    outer or stay boundary (they are never proved inner: the others' verdict).
+    """
+    from .pave import BOUNDARY, INNER, OUTER
+
+    keep_boxes = [boxes[classes == OUTER]]
+    keep_classes = [classes[classes == OUTER]]
+    nodes = boxes[classes != OUTER].copy()
+    origin = classes[classes != OUTER].copy()
+    code, out, src = decide_boxes(problem, length, bound, nodes, eps, stats, origin == BOUNDARY)
+    o = origin[src]
+    cls = np.where(code < 0, OUTER, np.where((code > 0) & (o == INNER), INNER, BOUNDARY))
+    keep_boxes.append(out)
+    keep_classes.append(cls.astype(np.int8))
+    report(1.0, "conditioning")
+    return np.concatenate(keep_boxes), np.concatenate(keep_classes)
+
+
+def decide_boxes(
+    problem: Problem,
+    length: float,
+    bound: float,
+    nodes: Array,
+    eps: float,
+    stats: dict[str, Any],
+    no_inner: NDArray[np.bool_] | None = None,
+) -> tuple[NDArray[np.int8], Array, NDArray[np.int64]]:
+    """Quadtree on design boxes ``nodes`` (n, 4): ``(code, boxes, source)`` per final
+    box: code +1 where ``cond <= bound`` is proved on the whole box, -1 where
+    ``cond > bound`` is proved at every design of the box, 0 for boxes left
+    undecided at side ``<= eps`` (at once for ``no_inner`` nodes where they are not
+    outer: only outer is worth proving there); ``source`` the node it came from.
+
+    Per design box: items are pose boxes; an item whose upper end over the
+    design box is ``<= bound`` is dropped (proved); the box is proved when none
+    is left.  It is outer when at one item's centre pose the lower end over the
+    whole design box exceeds ``bound``.  Else the items left are cut in two (up
+    to ``cap`` per design box), or past the cap the design box is halved across
+    its longer side (fresh items).
+    """
+    fr = frame(problem)
+    p0, lo0, hi0 = _start(fr, 8)
+    T = len(p0)
+    cap = max(64, 8 * T)
+    flag = np.zeros(len(nodes), bool) if no_inner is None else no_inner.copy()
+    source = np.arange(len(nodes), dtype=np.int64)
+    out_boxes: list[Array] = []
+    out_codes: list[NDArray[np.int8]] = []
+    out_src: list[NDArray[np.int64]] = []
+
+    def fresh(n0: int, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64], Array, Array]:
+        return (
+            np.repeat(np.arange(n0, n0 + n, dtype=np.int64), T),
+            np.tile(p0, n),
+            np.tile(lo0, (n, 1)),
+            np.tile(hi0, (n, 1)),
+        )
+
+    owner, piece, lo, hi = fresh(0, len(nodes))
+    rounds = 0
+    while len(nodes):
+        rounds += 1
+        stats["conditioning_rounds"] = stats.get("conditioning_rounds", 0) + 1
+        n = len(nodes)
+        dc = 0.5 * (nodes[:, :2] + nodes[:, 2:])
+        dr = 0.5 * (nodes[:, 2:] - nodes[:, :2])
+        enc = enclose(fr, piece, dc[owner], lo, hi, length, dr[owner])
+        tc = 0.5 * (lo + hi)
+        at = enclose(fr, piece, dc[owner], tc, tc, length, dr[owner])
+        outer = np.zeros(n, bool)
+        outer[owner[at.box_lower > bound]] = True
+        open_item = enc.upper > bound
+        count = np.bincount(owner[open_item], minlength=n)
+        proved = (count == 0) & ~outer
+        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
+        undecided = ~outer & ~proved
+        give_up = undecided & (flag | (widths <= eps) | (rounds > 400))
+        pose_split = undecided & ~give_up & (count < cap)
+        design_split = undecided & ~give_up & ~pose_split
+        for sel, code in ((outer, -1), (proved, 1), (give_up, 0)):
+            out_boxes.append(nodes[sel])
+            out_codes.append(np.full(int(sel.sum()), code, np.int8))
+            out_src.append(source[sel])
+        item_on = pose_split[owner] & open_item
+        i_piece, i_lo, i_hi, parent = _cut(fr, piece[item_on], lo[item_on], hi[item_on], 2)
+        i_owner = owner[item_on][parent]
+        stay = np.flatnonzero(pose_split)
+        halves, hp = _halve(nodes[design_split], np.flatnonzero(design_split))
+        renumber = np.full(n, -1, np.int64)
+        renumber[stay] = np.arange(len(stay))
+        h_owner, h_piece, h_lo, h_hi = fresh(len(stay), len(halves))
+        nodes = np.concatenate([nodes[stay], halves])
+        flag = np.concatenate([flag[stay], flag[hp]])
+        source = np.concatenate([source[stay], source[hp]])
+        owner = np.concatenate([renumber[i_owner], h_owner])
+        piece = np.concatenate([i_piece, h_piece])
+        lo, hi = np.concatenate([i_lo, h_lo]), np.concatenate([i_hi, h_hi])
+        if len(piece) > MAX_ITEMS:  # the memory bound: the rest is left undecided
+            out_boxes.append(nodes)
+            out_codes.append(np.zeros(len(nodes), np.int8))
+            out_src.append(source)
+            break
+    if not out_boxes:
+        return np.zeros(0, np.int8), np.zeros((0, 4)), np.zeros(0, np.int64)
+    return np.concatenate(out_codes), np.concatenate(out_boxes), np.concatenate(out_src)
+
+
+def _halve(nodes: Array, parent: NDArray[np.int64]) -> tuple[Array, NDArray[np.int64]]:
+    """Each box cut across its longer side: the two halves, and each half's parent."""
+    wide_R1 = (nodes[:, 2] - nodes[:, 0]) >= (nodes[:, 3] - nodes[:, 1])
+    a, b = nodes.copy(), nodes.copy()
+    mR = 0.5 * (nodes[:, 0] + nodes[:, 2])
+    mr = 0.5 * (nodes[:, 1] + nodes[:, 3])
+    a[:, 2] = np.where(wide_R1, mR, nodes[:, 2])
+    b[:, 0] = np.where(wide_R1, mR, nodes[:, 0])
+    a[:, 3] = np.where(wide_R1, nodes[:, 3], mr)
+    b[:, 1] = np.where(wide_R1, nodes[:, 1], mr)
+    return np.concatenate([a, b]), np.concatenate([parent, parent])

@@ -55,7 +55,14 @@ from numpy.typing import NDArray
 from ..problem import Problem
 from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, _tolerance, frame
 
-__all__ = ["CondEnclosure", "enclose", "worst_condition", "classify_designs"]
+__all__ = [
+    "CondEnclosure",
+    "classify_designs",
+    "decide_boxes",
+    "enclose",
+    "gradient_enclosure",
+    "worst_condition",
+]
 
 Array = NDArray[np.float64]
 
@@ -213,10 +220,13 @@ def worst_condition(
     *,
     rel: float = 1e-7,
     max_rounds: int = 200,
+    decide: float | None = None,
 ) -> Worst:
     """Enclose the largest condition number of J over the workspace, per design (N,).
 
-    The branch and bound of the module.  ``upper`` is infinite where a
+    The branch and bound of the module.  With ``decide``, a design is done as
+    soon as its enclosure is on one side of it (``lower > decide`` or ``upper <=
+    decide``): a verdict, not a value (``feasible``).  ``upper`` is infinite where a
     singular pose cannot be excluded (``lower`` infinite: a pose where J has
     lost rank to rounding, the float condition number over :data:`LOST`).
     The witness ``target`` is the piece (from 0), ``point`` (N, 8) the pose
@@ -251,6 +261,8 @@ def worst_condition(
         live = np.unique(owner)
         U[live] = np.minimum(U[live], U_now[live])
         done = _tolerance(L, U, rel, 1.0) | np.isinf(L)
+        if decide is not None:
+            done |= (L > decide) | (U <= decide)
         converged |= done
         keep = ~done[owner] & (enc.upper >= L[owner])
         if not keep.any() or _WAYS * int(keep.sum()) > MAX_ITEMS:
@@ -394,7 +406,7 @@ def _halve(nodes: Array, parent: NDArray[np.int64]) -> tuple[Array, NDArray[np.i
     return np.concatenate([a, b]), np.concatenate([parent, parent])
 
 
-# --- the region: certified contours of cond(J) <= bound -------------------------------
+# --- the design gradient (for certified contours: not wired into region yet) ----------
 
 
 def _rows(
@@ -411,7 +423,8 @@ def _rows(
     n = AB / a[..., None]
 
     def perp(b: Array) -> Array:  # (I - n n^T) b / |a|
-        return (b - n * np.sum(n * b, axis=2, keepdims=True)) / a[..., None]
+        out: Array = (b - n * np.sum(n * b, axis=2, keepdims=True)) / a[..., None]
+        return out
 
     nR = perp(-u)
     nr = perp(w)
@@ -535,266 +548,3 @@ def gradient_enclosure(
             out_hi[:, k] = np.where(good, ghi + pad, np.inf)
     lo[sel], hi[sel] = out_lo, out_hi
     return lo, hi
-
-
-#: Precision of the slack on the sample lines (relative to max(cond, 1)): its sign is
-#: right wherever ``|cond - bound|`` exceeds it, far below a root's accuracy.
-_LINE_REL = 1e-11
-
-
-def line_slack(problem: Problem, length: float, bound: float, R1: Array, r1: Array) -> Array:
-    """``cond - bound`` at designs (the branch and bound's value to :data:`_LINE_REL`)."""
-    R1 = np.asarray(R1, float).ravel()
-    r1 = np.asarray(r1, float).ravel()
-    out = np.empty(len(R1))
-    step = 4096
-    for a in range(0, len(R1), step):
-        w = worst_condition(problem, length, R1[a : a + step], r1[a : a + step], rel=_LINE_REL)
-        v = np.where(np.isinf(w.lower), np.inf, 0.5 * (w.lower + w.upper))
-        out[a : a + step] = v - bound
-    return out
-
-
-def _mean_value(
-    fr: _Frame,
-    piece: NDArray[np.int64],
-    design: Array,
-    rad: Array,
-    lo: Array,
-    hi: Array,
-    length: float,
-) -> tuple[CondEnclosure, CondEnclosure, Array, Array]:
-    """Over items ``D x P``: the Lipschitz enclosure (:func:`enclose`), the one at
-    the design box's centre (thin design), and the gradient enclosure of ``log cond``
-    over ``D x P``.  By the mean value theorem in the design, ``log cond(d, p) <= log
-    upper(d_c, P) + sum_j max |g_j| r_j`` (and ``>=`` the lower ends minus it):
-    the caller takes the tighter of the two."""
-    enc = enclose(fr, piece, design, lo, hi, length, rad)
-    thin = enclose(fr, piece, design, lo, hi, length)
-    glo, ghi = gradient_enclosure(fr, piece, design, rad, lo, hi, length)
-    return enc, thin, glo, ghi
-
-
-def _spread(glo: Array, ghi: Array, rad: Array) -> Array:
-    """``sum_j max |g_j| r_j`` (rounded up; infinite where a gradient is)."""
-    with np.errstate(invalid="ignore"):
-        g = np.maximum(np.abs(glo), np.abs(ghi))
-        out: Array = np.sum(g * rad, axis=1) * (1 + 1e-12)
-    return np.where(np.isnan(out), np.inf, out)
-
-
-def contour_region(
-    problem: Problem,
-    length: float,
-    bound: float,
-    bounds: tuple[float, float, float, float],
-    tolerance: float,
-    report: Callable[[float, str], None] | None = None,
-    stats: Any = None,
-) -> Any:
-    """The designs of ``bounds`` with ``cond_2(J) <= bound`` at every pose: certified
-    contours (docs/derivation.md section 13), every boundary point within ``tolerance``.
-
-    A quadtree of design boxes ``D``, each with items (pose boxes).  Per round:
-    ``G`` (the largest lower end over ``D`` at an item's centre pose) and each
-    item's upper end over ``D x`` its box; ``G > bound``: outer; every upper end
-    ``<= bound``: inner; the items whose upper end is below ``G`` or ``bound`` are
-    dropped (they change no sign of ``max cond - bound`` in ``D``).  The
-    gradient hull of ``log cond`` over the items left (:func:`gradient_enclosure`)
-    encloses every difference quotient of the worst case on ``D``; where it
-    excludes 0 in one coordinate ``D`` is a *graph box* and its boundary is
-    drawn by the contour engine's sample lines (:func:`.contour._graph_polygons`,
-    the exact root of :func:`line_slack`).  Boxes where the hull contains 0 in
-    both coordinates (a gradient not bounded away from 0: near a crossing of
-    the worst pose, a repeated singular value or a singular design) are cut, the
-    pose boxes first while they dominate the enclosure's radius, down to a side
-    of half the tolerance: there the box is judged by the slack at its centre
-    (its error within its diagonal).
-    """
-    import shapely
-
-    from .contour import MAX_LINES, ContourStats, _Graph, _graph_polygons, _without_thin
-    from .pieceslack import Pairs
-
-    stats = stats if stats is not None else ContourStats()
-    say = report if report is not None else (lambda s, t: None)
-    fr = frame(problem)
-    p0, lo0, hi0 = _start(fr, _FIRST)
-    T = len(p0)
-    cap = max(256, 8 * T)
-    chord = 0.5 * tolerance
-    small_side = 0.5 * tolerance
-    x0, y0, x1, y1 = bounds
-    k = 4
-    gx, gy = np.linspace(x0, x1, k + 1), np.linspace(y0, y1, k + 1)
-    ii, jj = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
-    ii, jj = ii.ravel(), jj.ravel()
-    nodes = np.stack([gx[ii], gy[jj], gx[ii + 1], gy[jj + 1]], 1)
-    owner = np.repeat(np.arange(len(nodes), dtype=np.int64), T)
-    piece = np.tile(p0, len(nodes))
-    lo, hi = np.tile(lo0, (len(nodes), 1)), np.tile(hi0, (len(nodes), 1))
-    inner: list[Array] = []
-    small: list[Array] = []
-    g_boxes: list[Array] = []
-    g_axis: list[NDArray[np.int64]] = []
-    g_inc: list[NDArray[np.bool_]] = []
-    g_lines: list[NDArray[np.int64]] = []
-    g_slope: list[Array] = []
-    total = (x1 - x0) * (y1 - y0)
-    decided = 0.0
-    rounds = 0
-    seg_len = np.linalg.norm(fr.end - fr.start, axis=1)
-    while len(nodes):
-        rounds += 1
-        stats.rounds += 1
-        N = len(nodes)
-        dc = 0.5 * (nodes[:, :2] + nodes[:, 2:])
-        dr = 0.5 * (nodes[:, 2:] - nodes[:, :2])
-        stats.evaluations += len(piece)
-        enc, thin, glo_all, ghi_all = _mean_value(fr, piece, dc[owner], dr[owner], lo, hi, length)
-        spread = _spread(glo_all, ghi_all, dr[owner])
-        with np.errstate(over="ignore", invalid="ignore"):
-            mv_up = thin.upper * np.exp(spread) * (1 + 1e-12)
-        upper = np.minimum(enc.upper, np.where(np.isnan(mv_up), np.inf, mv_up))
-        # G: at each node's item of largest centre value, the lower end over D (the
-        # Lipschitz one, or the centre pose's lower end less the gradient's spread).
-        cv = np.where(np.isnan(enc.centre), -np.inf, enc.centre)
-        o_b, b = _best_per_owner(owner, cv)
-        tc = 0.5 * (lo[b] + hi[b])
-        at = enclose(fr, piece[b], dc[o_b], tc, tc, length, dr[o_b])
-        at0 = enclose(fr, piece[b], dc[o_b], tc, tc, length)
-        with np.errstate(over="ignore", invalid="ignore"):
-            mv_lo = at0.lower * np.exp(-spread[b]) * (1 - 1e-12)
-        G = np.full(N, -np.inf)
-        G[o_b] = np.maximum(at.box_lower, np.where(np.isnan(mv_lo), -np.inf, mv_lo))
-        outer = G > bound
-        kept = (upper > bound) & (upper >= G[owner]) & ~outer[owner]
-        count = np.bincount(owner[kept], minlength=N)
-        proved = (count == 0) & ~outer
-        stats.inner += int(proved.sum())
-        stats.outer += int(outer.sum())
-        if proved.any():
-            inner.append(nodes[proved])
-        widths = dr.max(axis=1) * 2
-        area = (nodes[:, 2] - nodes[:, 0]) * (nodes[:, 3] - nodes[:, 1])
-        decided += float(area[proved | outer].sum())
-        undecided = ~outer & ~proved
-        # The gradient hull over the items left.
-        ki = np.flatnonzero(kept)
-        glo, ghi = glo_all[ki], ghi_all[ki]
-        hull_lo = np.full((N, 2), np.inf)
-        hull_hi = np.full((N, 2), -np.inf)
-        for c in (0, 1):
-            np.minimum.at(hull_lo[:, c], owner[ki], glo[:, c])
-            np.maximum.at(hull_hi[:, c], owner[ki], ghi[:, c])
-        graph = np.zeros(N, bool)
-        axis = np.zeros(N, np.int64)
-        inc = np.zeros(N, bool)
-        lines = np.zeros(N, np.int64)
-        fewest = np.full(N, np.inf)
-        slope = np.zeros((N, 2))
-        for c in (0, 1):
-            pos = hull_lo[:, c] > 0
-            neg = hull_hi[:, c] < 0
-            mono = undecided & (pos | neg)
-            if not mono.any():
-                continue
-            o = 1 - c
-            with np.errstate(invalid="ignore", divide="ignore"):
-                a_lo = np.where(pos, hull_lo[:, c], -hull_hi[:, c])
-                a_hi = np.where(pos, hull_hi[:, c], -hull_lo[:, c])
-                b_lo = np.where(pos, hull_lo[:, o], -hull_hi[:, o])
-                b_hi = np.where(pos, hull_hi[:, o], -hull_lo[:, o])
-                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
-                s_lo = -cands.max(axis=0)
-                s_hi = -cands.min(axis=0)
-                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
-                extent = nodes[:, 2 + o] - nodes[:, o]
-                need = np.ceil(width * extent / (4.0 * chord))
-            ok = mono & (need <= MAX_LINES) & (need < fewest)
-            fewest = np.where(ok, need, fewest)
-            graph |= ok
-            axis[ok] = c
-            inc[ok] = pos[ok]
-            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
-            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
-        if graph.any():
-            g_boxes.append(nodes[graph])
-            g_axis.append(axis[graph])
-            g_inc.append(inc[graph])
-            g_lines.append(lines[graph])
-            g_slope.append(slope[graph])
-            stats.graph += int(graph.sum())
-            decided += float(area[graph].sum())
-        rest = undecided & ~graph
-        tiny = rest & (widths <= small_side)
-        if tiny.any():
-            small.append(nodes[tiny])
-            stats.small += int(tiny.sum())
-            decided += float(area[tiny].sum())
-        go = rest & ~tiny
-        if rounds > 400:  # a bound on the work, never reached on the examples
-            small.append(nodes[go])
-            break
-        # Pose boxes first while their radius dominates the design box's.
-        th = 0.5 * (hi - lo)
-        rho_P = np.where(
-            fr.is_box[piece], np.sqrt(np.sum(th * th, axis=1)), th[:, 0] * seg_len[piece]
-        )
-        big = np.zeros(N)
-        np.maximum.at(big, owner[ki], rho_P[ki])
-        pose_split = go & (big > dr.sum(axis=1)) & (count < cap)
-        design_split = go & ~pose_split
-        # Items of pose-split nodes: the kept ones cut in two; of design-split nodes:
-        # the kept ones, copied to both halves (an item dropped over D is dropped over a part).
-        cut_on = kept & pose_split[owner]
-        c_piece, c_lo, c_hi, parent = _cut(fr, piece[cut_on], lo[cut_on], hi[cut_on], 2)
-        c_owner = owner[cut_on][parent]
-        stay = np.flatnonzero(pose_split)
-        split = np.flatnonzero(design_split)
-        halves, hp = _halve(nodes[split], split)
-        renumber = np.full(N, -1, np.int64)
-        renumber[stay] = np.arange(len(stay))
-        half_of = np.full(N, -1, np.int64)
-        half_of[split] = np.arange(len(split))
-        copy_on = kept & design_split[owner]
-        d_owner = half_of[owner[copy_on]]
-        m = len(split)
-        nodes = np.concatenate([nodes[stay], halves])
-        owner = np.concatenate([renumber[c_owner], len(stay) + d_owner, len(stay) + m + d_owner])
-        piece = np.concatenate([c_piece, piece[copy_on], piece[copy_on]])
-        lo = np.concatenate([c_lo, lo[copy_on], lo[copy_on]])
-        hi = np.concatenate([c_hi, hi[copy_on], hi[copy_on]])
-        del hp
-        say(min(1.0, decided / total), f"{len(nodes)} boxes open")
-
-    def slack(R1: Array, r1: Array, box: NDArray[np.int64]) -> Array:
-        return line_slack(problem, length, bound, R1, r1)
-
-    cat = np.concatenate
-    n_legs = problem.robot.legs
-    graphs = _Graph(
-        cat(g_boxes) if g_boxes else np.zeros((0, 4)),
-        cat(g_axis) if g_axis else np.zeros(0, np.int64),
-        cat(g_inc) if g_inc else np.zeros(0, bool),
-        cat(g_lines) if g_lines else np.zeros(0, np.int64),
-        cat(g_slope) if g_slope else np.zeros((0, 2)),
-        np.ones((len(cat(g_boxes)) if g_boxes else 0, n_legs), bool),
-        Pairs.concatenate([], n_legs),
-    )
-    pieces: list[Any] = list(shapely.box(*cat(inner).T)) if inner else []
-    pieces += _graph_polygons(graphs, slack, tolerance, stats)
-    if small:
-        sm = cat(small)
-        ok_c = line_slack(
-            problem, length, bound, 0.5 * (sm[:, 0] + sm[:, 2]), 0.5 * (sm[:, 1] + sm[:, 3])
-        )
-        stats.slack_points += len(sm)
-        keep = sm[ok_c <= 0]
-        pieces += list(shapely.box(*keep.T)) if len(keep) else []
-    rectangle = shapely.box(*bounds)
-    if not pieces:
-        return shapely.MultiPolygon()
-    region = shapely.union_all(pieces)
-    region = shapely.make_valid(region.intersection(rectangle))
-    return _without_thin(region, tolerance)

@@ -126,8 +126,27 @@ class Conditioning(Constraint):
         R1a = np.asarray(R1, float)
         if leg != 0:
             return np.ones(R1a.shape, bool)
-        value = self._values(problem, R1a.ravel(), np.asarray(r1, float).ravel())
-        out: NDArray[np.bool_] = (value <= self.max).reshape(R1a.shape)
+        from ..certify.conditioning_bnb import worst_condition
+        from ..workspace import pieces
+
+        R1f, r1f = R1a.ravel(), np.asarray(r1, float).ravel()
+        step = max(1, 8192 // max(1, len(pieces(problem))))
+        ok = np.empty(len(R1f), bool)
+        for a in range(0, len(R1f), step):
+            # A verdict only: each design stops once its enclosure is on one side of max.
+            w = worst_condition(
+                problem,
+                self.length,
+                R1f[a : a + step],
+                r1f[a : a + step],
+                rel=CHECK_REL,
+                decide=self.max,
+            )
+            value = np.where(
+                w.upper <= self.max, w.upper, np.where(np.isinf(w.lower), np.inf, w.value)
+            )
+            ok[a : a + step] = value <= self.max
+        out: NDArray[np.bool_] = ok.reshape(R1a.shape)
         return out
 
     def _values(self, problem: Problem, R1: Array, r1: Array) -> Array:

@@ -13,6 +13,8 @@ Cases, on the demo's robot and workspace (three segments):
 * ``check`` of both on a path of N moves (default 1500) along a zig-zag.
 
 Figures are medians of 3 runs (1 for the long ones), wall time on this machine.
+``--conditioning`` prints the conditioning's figures alone, in CPU time
+(:func:`conditioning_figures`).
 """
 
 from __future__ import annotations
@@ -105,5 +107,71 @@ def main() -> None:
         print(f"check {kind:14s} on {args.moves} moves {t:8.2f} s  value {value}")
 
 
+def cpu(f, repeat: int = 3):  # type: ignore[no-untyped-def]
+    """Median CPU time (process_time) of ``f`` over ``repeat`` runs, and its result."""
+    times = []
+    out = None
+    for _ in range(repeat):
+        t = time.process_time()
+        out = f()
+        times.append(time.process_time() - t)
+    return out, statistics.median(times)
+
+
+def conditioning_figures(moves: int) -> None:
+    """The conditioning's figures in CPU time (the machine is shared), against the
+    demo's leg_velocity check in the same run: check (target 50 ms), verify, pave,
+    check on a path of ``moves`` moves, and the verdict mode of choose's grid."""
+    import os
+
+    from gough_design.certify.conditioning_bnb import worst_condition
+
+    print(f"-- conditioning (CPU time; load average {os.getloadavg()[0]:.1f})")
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    base = demo_problem()
+    check(base, 1.8, 0.3)
+    _, t_base = cpu(lambda: check(base, 1.8, 0.3), 5)
+    print(f"baseline: check of the demo's leg_velocity  {1e3 * t_base:8.1f} ms CPU")
+    p = with_kind(head, KINDS[1])
+    rec, t = cpu(lambda: check(dataclasses.replace(p), 1.8, 0.3), 5)
+    c = rec["constraints"][0]
+    print(
+        f"check conditioning       {1e3 * t:8.1f} ms CPU ({t / t_base:5.2f} x baseline; "
+        f"target 50 ms)  value {c['max_condition']:.9g} at {c['pose']}"
+    )
+    v, t = cpu(lambda: verify(dataclasses.replace(p), 1.8, 0.3))
+    enc = v["constraints"][0]["max_condition"]
+    print(f"verify conditioning      {1e3 * t:8.1f} ms CPU  width {enc['width']:.2e}")
+    paving, t = cpu(lambda: pave(p, 0.05), 1)
+    areas = {cls: paving.area(None, cls) for cls in ("inner", "boundary", "outer")}
+    print(
+        f"pave conditioning        {t:8.2f} s CPU   inner {areas['inner']:.3f} "
+        f"boundary {areas['boundary']:.3f} outer {areas['outer']:.3f}"
+    )
+    rng = np.random.default_rng(0)
+    R1, r1 = rng.uniform(0.01, 2, 500), rng.uniform(0.01, 2, 500)
+    _, t_val = cpu(lambda: worst_condition(p, 0.5, R1, r1, rel=1e-6), 1)
+    _, t_dec = cpu(lambda: worst_condition(p, 0.5, R1, r1, decide=50.0), 1)
+    print(
+        f"500 designs: values {t_val:6.2f} s CPU, verdicts {t_dec:6.2f} s CPU "
+        f"({t_val / max(t_dec, 1e-9):4.1f} x faster: choose's feasible)"
+    )
+    long = with_kind(path_head(moves), KINDS[1])
+    rec, t = cpu(lambda: check(long, 1.8, 0.3), 1)
+    c = rec["constraints"][0]
+    print(
+        f"check conditioning on {moves} moves {t:8.2f} s CPU (target 20 s for region; "
+        f"region does not take the kind yet)  value {c['max_condition']:.9g}"
+    )
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if "--conditioning" in sys.argv:
+        sys.argv.remove("--conditioning")
+        ap = argparse.ArgumentParser()
+        ap.add_argument("--moves", type=int, default=1500)
+        conditioning_figures(ap.parse_args().moves)
+    else:
+        main()

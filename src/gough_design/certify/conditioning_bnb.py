@@ -1,5 +1,6 @@
 """The conditioning's certified worst case, vectorised: a Lipschitz enclosure and its
-branch and bound (the engine of ``check``, ``verify``, ``pave`` and ``region``).
+branch and bound (the engine of ``check``, ``verify`` and ``choose``'s verdicts;
+``pave`` keeps :mod:`.coupled`'s interval enclosures, tighter over boxes of designs).
 
 The enclosure (docs/derivation.md section 13)
 ----------------------------------------------
@@ -46,9 +47,6 @@ condition number at every pose.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -57,8 +55,6 @@ from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, _tolerance, frame
 
 __all__ = [
     "CondEnclosure",
-    "classify_designs",
-    "decide_boxes",
     "enclose",
     "gradient_enclosure",
     "worst_condition",
@@ -270,140 +266,6 @@ def worst_condition(
         piece, lo, hi, parent = _cut(fr, piece[keep], lo[keep], hi[keep], _WAYS)
         owner = owner[keep][parent]
     return Worst(L, np.maximum(U, L), w_t, w_x, w_v, converged)
-
-
-def classify_designs(
-    problem: Problem,
-    length: float,
-    bound: float,
-    boxes: Array,
-    classes: NDArray[np.int8],
-    eps: float,
-    report: Callable[[float, str], None],
-    stats: dict[str, Any],
-) -> tuple[Array, NDArray[np.int8]]:
-    """``pave``'s refinement by ``cond(J) <= bound`` (``Conditioning.refine_paving``).
-
-    ``boxes`` (n, 4) ``[R1 lo, r1 lo, R1 hi, r1 hi]``.  Outer boxes stay outer;
-    the others go through :func:`decide_boxes`: inner boxes become inner
-    (proved), outer, or boundary (undecided at ``eps``); boundary boxes become
-    outer or stay boundary (they are never proved inner: the others' verdict).
-    """
-    from .pave import BOUNDARY, INNER, OUTER
-
-    keep_boxes = [boxes[classes == OUTER]]
-    keep_classes = [classes[classes == OUTER]]
-    nodes = boxes[classes != OUTER].copy()
-    origin = classes[classes != OUTER].copy()
-    code, out, src = decide_boxes(problem, length, bound, nodes, eps, stats, origin == BOUNDARY)
-    o = origin[src]
-    cls = np.where(code < 0, OUTER, np.where((code > 0) & (o == INNER), INNER, BOUNDARY))
-    keep_boxes.append(out)
-    keep_classes.append(cls.astype(np.int8))
-    report(1.0, "conditioning")
-    return np.concatenate(keep_boxes), np.concatenate(keep_classes)
-
-
-def decide_boxes(
-    problem: Problem,
-    length: float,
-    bound: float,
-    nodes: Array,
-    eps: float,
-    stats: dict[str, Any],
-    no_inner: NDArray[np.bool_] | None = None,
-) -> tuple[NDArray[np.int8], Array, NDArray[np.int64]]:
-    """Quadtree on design boxes ``nodes`` (n, 4): ``(code, boxes, source)`` per final
-    box: code +1 where ``cond <= bound`` is proved on the whole box, -1 where
-    ``cond > bound`` is proved at every design of the box, 0 for boxes left
-    undecided at side ``<= eps`` (at once for ``no_inner`` nodes where they are not
-    outer: only outer is worth proving there); ``source`` the node it came from.
-
-    Per design box: items are pose boxes; an item whose upper end over the
-    design box is ``<= bound`` is dropped (proved); the box is proved when none
-    is left.  It is outer when at one item's centre pose the lower end over the
-    whole design box exceeds ``bound``.  Else the items left are cut in two (up
-    to ``cap`` per design box), or past the cap the design box is halved across
-    its longer side (fresh items).
-    """
-    fr = frame(problem)
-    p0, lo0, hi0 = _start(fr, 8)
-    T = len(p0)
-    cap = max(64, 8 * T)
-    flag = np.zeros(len(nodes), bool) if no_inner is None else no_inner.copy()
-    source = np.arange(len(nodes), dtype=np.int64)
-    out_boxes: list[Array] = []
-    out_codes: list[NDArray[np.int8]] = []
-    out_src: list[NDArray[np.int64]] = []
-
-    def fresh(n0: int, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64], Array, Array]:
-        return (
-            np.repeat(np.arange(n0, n0 + n, dtype=np.int64), T),
-            np.tile(p0, n),
-            np.tile(lo0, (n, 1)),
-            np.tile(hi0, (n, 1)),
-        )
-
-    owner, piece, lo, hi = fresh(0, len(nodes))
-    rounds = 0
-    while len(nodes):
-        rounds += 1
-        stats["conditioning_rounds"] = stats.get("conditioning_rounds", 0) + 1
-        n = len(nodes)
-        dc = 0.5 * (nodes[:, :2] + nodes[:, 2:])
-        dr = 0.5 * (nodes[:, 2:] - nodes[:, :2])
-        enc = enclose(fr, piece, dc[owner], lo, hi, length, dr[owner])
-        tc = 0.5 * (lo + hi)
-        at = enclose(fr, piece, dc[owner], tc, tc, length, dr[owner])
-        outer = np.zeros(n, bool)
-        outer[owner[at.box_lower > bound]] = True
-        open_item = enc.upper > bound
-        count = np.bincount(owner[open_item], minlength=n)
-        proved = (count == 0) & ~outer
-        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
-        undecided = ~outer & ~proved
-        give_up = undecided & (flag | (widths <= eps) | (rounds > 400))
-        pose_split = undecided & ~give_up & (count < cap)
-        design_split = undecided & ~give_up & ~pose_split
-        for sel, code in ((outer, -1), (proved, 1), (give_up, 0)):
-            out_boxes.append(nodes[sel])
-            out_codes.append(np.full(int(sel.sum()), code, np.int8))
-            out_src.append(source[sel])
-        item_on = pose_split[owner] & open_item
-        i_piece, i_lo, i_hi, parent = _cut(fr, piece[item_on], lo[item_on], hi[item_on], 2)
-        i_owner = owner[item_on][parent]
-        stay = np.flatnonzero(pose_split)
-        halves, hp = _halve(nodes[design_split], np.flatnonzero(design_split))
-        renumber = np.full(n, -1, np.int64)
-        renumber[stay] = np.arange(len(stay))
-        h_owner, h_piece, h_lo, h_hi = fresh(len(stay), len(halves))
-        nodes = np.concatenate([nodes[stay], halves])
-        flag = np.concatenate([flag[stay], flag[hp]])
-        source = np.concatenate([source[stay], source[hp]])
-        owner = np.concatenate([renumber[i_owner], h_owner])
-        piece = np.concatenate([i_piece, h_piece])
-        lo, hi = np.concatenate([i_lo, h_lo]), np.concatenate([i_hi, h_hi])
-        if len(piece) > MAX_ITEMS:  # the memory bound: the rest is left undecided
-            out_boxes.append(nodes)
-            out_codes.append(np.zeros(len(nodes), np.int8))
-            out_src.append(source)
-            break
-    if not out_boxes:
-        return np.zeros(0, np.int8), np.zeros((0, 4)), np.zeros(0, np.int64)
-    return np.concatenate(out_codes), np.concatenate(out_boxes), np.concatenate(out_src)
-
-
-def _halve(nodes: Array, parent: NDArray[np.int64]) -> tuple[Array, NDArray[np.int64]]:
-    """Each box cut across its longer side: the two halves, and each half's parent."""
-    wide_R1 = (nodes[:, 2] - nodes[:, 0]) >= (nodes[:, 3] - nodes[:, 1])
-    a, b = nodes.copy(), nodes.copy()
-    mR = 0.5 * (nodes[:, 0] + nodes[:, 2])
-    mr = 0.5 * (nodes[:, 1] + nodes[:, 3])
-    a[:, 2] = np.where(wide_R1, mR, nodes[:, 2])
-    b[:, 0] = np.where(wide_R1, mR, nodes[:, 0])
-    a[:, 3] = np.where(wide_R1, nodes[:, 3], mr)
-    b[:, 1] = np.where(wide_R1, nodes[:, 1], mr)
-    return np.concatenate([a, b]), np.concatenate([parent, parent])
 
 
 # --- the design gradient (for certified contours: not wired into region yet) ----------

@@ -18,10 +18,10 @@ and ``pave`` many):
   ``||E||_2 <= ||rad||_F`` of the midpoint matrix's.  The midpoint matrix's
   singular values are LAPACK's (backward stable: the exact ones of a matrix
   within ``p(n) eps ||Jc||``); that error is added as the margin
-  :data:`SVD_MARGIN` ``* ||Jc||_F``.  (The interval reference: ``check``,
-  ``verify`` and ``pave`` run the faster Lipschitz enclosure of
-  :mod:`.conditioning_bnb` through :func:`worst_condition` and
-  :func:`classify_designs`.)
+  :data:`SVD_MARGIN` ``* ||Jc||_F``.  ``pave`` refines with it
+  (:func:`classify_designs`: the centered form is tight over boxes of designs);
+  ``check`` and ``verify`` run the faster Lipschitz enclosure of
+  :mod:`.conditioning_bnb` through :func:`worst_condition`.
 
 Proof of both branch and bounds (docs/derivation.md, "Coupled kinds"): the
 lower bound ``L`` is a value reached at a pose (an enclosure's lower end at
@@ -419,6 +419,16 @@ def worst_condition(
     return run(problem, length, R1, r1, rel=rel, max_rounds=max_rounds)
 
 
+def _piece_boxes(fr: _Frame) -> tuple[Array, Array]:
+    n = len(fr.start)
+    lo = np.zeros((n, NVAR))
+    hi = np.zeros((n, NVAR))
+    hi[~fr.is_box, 2] = 1.0
+    lo[fr.is_box, 2:5] = fr.start[fr.is_box]
+    hi[fr.is_box, 2:5] = fr.end[fr.is_box]
+    return lo, hi
+
+
 def classify_designs(
     problem: Problem,
     length: float,
@@ -429,11 +439,108 @@ def classify_designs(
     report: Callable[[float, str], None],
     stats: dict[str, Any],
 ) -> tuple[Array, NDArray[np.int8]]:
-    """``pave``'s refinement by ``cond(J) <= bound``:
-    :func:`gough_design.certify.conditioning_bnb.classify_designs`."""
-    from .conditioning_bnb import classify_designs as run
+    """``pave``'s refinement by ``cond(J) <= bound`` (see ``Conditioning.refine_paving``).
 
-    return run(problem, length, bound, boxes, classes, eps, report, stats)
+    ``boxes`` (n, 4) ``[R1 lo, r1 lo, R1 hi, r1 hi]``.  Outer boxes stay outer.
+    A box of designs D is *proved* when every pose box left has an upper end
+    ``<= bound`` over D (the others are dropped as they pass), and *outer*
+    when the enclosure at one pose box's centre, over all of D, has its lower
+    end above ``bound``.  Inner boxes become inner (proved), outer, or are
+    bisected while wider than ``eps`` (then boundary); boundary boxes become
+    outer or stay boundary.  Pose boxes are bisected first, up to
+    ``_POSE_CAP`` per box of designs.
+    """
+    from .pave import BOUNDARY, INNER, OUTER
+
+    fr = frame(problem)
+    p_lo, p_hi = _piece_boxes(fr)
+    span = np.maximum(p_hi - p_lo, 1e-300)
+    T = len(fr.start)
+    cap = max(64, 8 * T)
+    keep_boxes = [boxes[classes == OUTER]]
+    keep_classes = [classes[classes == OUTER]]
+    nodes = boxes[classes != OUTER].copy()
+    origin = classes[classes != OUTER].copy()
+    total = max(len(nodes), 1)
+
+    def fresh(nd: Array) -> tuple[NDArray[np.int64], NDArray[np.int64], Array, Array]:
+        owner = np.repeat(np.arange(len(nd), dtype=np.int64), T)
+        tg = np.tile(np.arange(T, dtype=np.int64), len(nd))
+        lo, hi = p_lo[tg].copy(), p_hi[tg].copy()
+        return owner, tg, lo, hi
+
+    owner, tg, lo, hi = fresh(nodes)
+    rounds = 0
+    while len(nodes):
+        rounds += 1
+        stats["conditioning_rounds"] = stats.get("conditioning_rounds", 0) + 1
+        n = len(nodes)
+        lo[:, 0], hi[:, 0] = nodes[owner, 0], nodes[owner, 2]
+        lo[:, 1], hi[:, 1] = nodes[owner, 1], nodes[owner, 3]
+        Jc, rad = jacobian_enclosure(fr, tg, lo, hi, length)
+        _, upper, _ = condition_enclosure(Jc, rad)
+        mid = 0.5 * (lo + hi)
+        mid[:, :2] = lo[:, :2]
+        mhi = mid.copy()
+        mhi[:, :2] = hi[:, :2]
+        Jm, rm = jacobian_enclosure(fr, tg, mid, mhi, length)
+        lower, _, _ = condition_enclosure(Jm, rm)
+        outer = np.zeros(n, bool)
+        outer[owner[lower > bound]] = True
+        open_item = upper > bound
+        count = np.bincount(owner[open_item], minlength=n)
+        proved = (count == 0) & ~outer
+        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
+        undecided = ~outer & ~proved
+        # A boundary box of the others cannot become inner: only outer is worth proving.
+        give_up = undecided & ((origin == BOUNDARY) | (widths <= eps) | (rounds > 400))
+        pose_split = undecided & ~give_up & (count < cap)
+        design_split = undecided & ~give_up & ~pose_split
+        for sel, cls in ((outer, OUTER), (give_up, BOUNDARY)):
+            keep_boxes.append(nodes[sel])
+            keep_classes.append(np.full(int(sel.sum()), cls, np.int8))
+        keep_boxes.append(nodes[proved])
+        keep_classes.append(np.where(origin[proved] == INNER, INNER, BOUNDARY).astype(np.int8))
+        # Next round: pose boxes of the pose-split nodes (bisected), fresh items for halves.
+        item_on = pose_split[owner] & open_item
+        i_tg, i_owner, i_lo, i_hi = tg[item_on], owner[item_on], lo[item_on], hi[item_on]
+        rel_w = (i_hi[:, 2:5] - i_lo[:, 2:5]) / span[i_tg, 2:5]
+        j = 2 + np.argmax(rel_w, axis=1)
+        rows = np.flatnonzero(rel_w[np.arange(len(i_tg)), j - 2] > 0)
+        jr = j[rows]
+        cut = 0.5 * (i_lo[rows, jr] + i_hi[rows, jr])
+        lo2, hi2 = i_lo[rows].copy(), i_hi[rows].copy()
+        i_hi[rows, jr] = cut
+        lo2[np.arange(len(rows)), jr] = cut
+        i_tg = np.concatenate([i_tg, i_tg[rows]])
+        i_owner = np.concatenate([i_owner, i_owner[rows]])
+        i_lo, i_hi = np.concatenate([i_lo, lo2]), np.concatenate([i_hi, hi2])
+        stay = np.flatnonzero(pose_split)
+        halves, parent = _halve(nodes[design_split], np.flatnonzero(design_split))
+        renumber = np.full(n, -1, np.int64)
+        renumber[stay] = np.arange(len(stay))
+        h_owner, h_tg, h_lo, h_hi = fresh(halves)
+        nodes = np.concatenate([nodes[stay], halves])
+        origin = np.concatenate([origin[stay], origin[parent]])
+        owner = np.concatenate([renumber[i_owner], h_owner + len(stay)])
+        tg = np.concatenate([i_tg, h_tg])
+        lo, hi = np.concatenate([i_lo, h_lo]), np.concatenate([i_hi, h_hi])
+        done_share = sum(len(b) for b in keep_boxes[1:]) / (total + len(nodes))
+        report(min(done_share, 1.0), "conditioning")
+    return np.concatenate(keep_boxes), np.concatenate(keep_classes)
+
+
+def _halve(nodes: Array, parent: NDArray[np.int64]) -> tuple[Array, NDArray[np.int64]]:
+    """Each box cut across its longer side: the two halves, and each half's parent."""
+    wide_R1 = (nodes[:, 2] - nodes[:, 0]) >= (nodes[:, 3] - nodes[:, 1])
+    a, b = nodes.copy(), nodes.copy()
+    mR = 0.5 * (nodes[:, 0] + nodes[:, 2])
+    mr = 0.5 * (nodes[:, 1] + nodes[:, 3])
+    a[:, 2] = np.where(wide_R1, mR, nodes[:, 2])
+    b[:, 0] = np.where(wide_R1, mR, nodes[:, 0])
+    a[:, 3] = np.where(wide_R1, nodes[:, 3], mr)
+    b[:, 1] = np.where(wide_R1, nodes[:, 1], mr)
+    return np.concatenate([a, b]), np.concatenate([parent, parent])
 
 
 def loses_rank(problem: Problem, R1: float, r1: float, ratio: float = 1e-8) -> bool:

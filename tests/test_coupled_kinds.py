@@ -271,7 +271,7 @@ def test_conditioning_needs_six_legs(tmp_path: Path, capsys: pytest.CaptureFixtu
 
 
 def test_loses_rank_is_certified() -> None:
-    from gough_design.certify.coupled import loses_rank
+    from gough_design.certify.conditioning_bnb import loses_rank
 
     p = only(DEMO_TOML, CONDITIONING)
     # r1 = 0: every platform joint at C; the truth: numpy's rank at any pose.

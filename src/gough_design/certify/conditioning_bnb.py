@@ -51,12 +51,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..problem import Problem
+from ..workspace import pieces
 from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, _tolerance, frame
 
 __all__ = [
     "CondEnclosure",
     "enclose",
     "gradient_enclosure",
+    "loses_rank",
     "worst_condition",
 ]
 
@@ -154,7 +156,7 @@ def enclose(
 
 def _start(fr: _Frame, first: int) -> tuple[NDArray[np.int64], Array, Array]:
     """Every piece cut in ``first`` parts: ``piece``, ``t_lo``, ``t_hi`` (one row a part)."""
-    pieces, los, his = [], [], []
+    parts, los, his = [], [], []
     k3 = max(1, round(first ** (1 / 3)))
     for p in range(len(fr.start)):
         if fr.is_box[p]:
@@ -167,10 +169,10 @@ def _start(fr: _Frame, first: int) -> tuple[NDArray[np.int64], Array, Array]:
             lo = np.zeros((first, 3))
             hi = np.zeros((first, 3))
             lo[:, 0], hi[:, 0] = e[:-1], e[1:]
-        pieces.append(np.full(len(lo), p, np.int64))
+        parts.append(np.full(len(lo), p, np.int64))
         los.append(lo)
         his.append(hi)
-    return np.concatenate(pieces), np.concatenate(los), np.concatenate(his)
+    return np.concatenate(parts), np.concatenate(los), np.concatenate(his)
 
 
 def _cut(
@@ -410,3 +412,20 @@ def gradient_enclosure(
             out_hi[:, k] = np.where(good, ghi + pad, np.inf)
     lo[sel], hi[sel] = out_lo, out_hi
     return lo, hi
+
+
+def loses_rank(problem: Problem, R1: float, r1: float, ratio: float = 1e-8) -> bool:
+    """Whether J loses rank somewhere in the workspace at the shared design ``(R1, r1)``.
+
+    Proved, not sampled: true when the branch and bound of :func:`worst_condition`
+    finds a pose whose condition number (``sigma_1 / sigma_k``, ``k = min(legs,
+    6)``) is certainly above ``1 / ratio`` (the threshold of
+    :data:`gough_design.singular.RANK_RATIO`), between any sampled poses too.
+    J's rotational half is scaled by ``|r1|`` (a scale changes no rank).  False
+    for workspaces with orientation ranges (not covered here).
+    """
+    if any(pc.euler_range_deg is not None for pc in pieces(problem)):
+        return False
+    length = abs(float(r1)) or 1.0
+    w = worst_condition(problem, length, np.array([float(R1)]), np.array([float(r1)]), rel=1e-3)
+    return bool(w.lower[0] > 1.0 / ratio)

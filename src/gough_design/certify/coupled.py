@@ -20,8 +20,8 @@ and ``pave`` many):
   within ``p(n) eps ||Jc||``); that error is added as the margin
   :data:`SVD_MARGIN` ``* ||Jc||_F``.  ``pave`` refines with it
   (:func:`classify_designs`: the centered form is tight over boxes of designs);
-  ``check`` and ``verify`` run the faster Lipschitz enclosure of
-  :mod:`.conditioning_bnb` through :func:`worst_condition`.
+  ``check``, ``verify`` and ``tightest``'s rank test run the faster Lipschitz
+  enclosure of :mod:`.conditioning_bnb` (``worst_condition``, ``loses_rank``).
 
 Proof of both branch and bounds (docs/derivation.md, "Coupled kinds"): the
 lower bound ``L`` is a value reached at a pose (an enclosure's lower end at
@@ -51,8 +51,6 @@ __all__ = [
     "classify_designs",
     "condition_enclosure",
     "jacobian_enclosure",
-    "loses_rank",
-    "worst_condition",
     "worst_per_design",
 ]
 
@@ -400,25 +398,6 @@ def condition_enclosure(Jc: Array, rad: Array) -> tuple[Array, Array, Array]:
     return lower, upper, centre
 
 
-def worst_condition(
-    problem: Problem,
-    length: float,
-    R1: Array,
-    r1: Array,
-    *,
-    rel: float = 1e-7,
-    max_rounds: int = 200,
-) -> Worst:
-    """Enclose the largest condition number of J over the workspace, per design (N,).
-
-    :func:`gough_design.certify.conditioning_bnb.worst_condition` (a Lipschitz
-    enclosure in floats and Weyl's inequality, one batched SVD a round).
-    """
-    from .conditioning_bnb import worst_condition as run
-
-    return run(problem, length, R1, r1, rel=rel, max_rounds=max_rounds)
-
-
 def _piece_boxes(fr: _Frame) -> tuple[Array, Array]:
     n = len(fr.start)
     lo = np.zeros((n, NVAR))
@@ -541,20 +520,3 @@ def _halve(nodes: Array, parent: NDArray[np.int64]) -> tuple[Array, NDArray[np.i
     a[:, 3] = np.where(wide_R1, nodes[:, 3], mr)
     b[:, 1] = np.where(wide_R1, nodes[:, 1], mr)
     return np.concatenate([a, b]), np.concatenate([parent, parent])
-
-
-def loses_rank(problem: Problem, R1: float, r1: float, ratio: float = 1e-8) -> bool:
-    """Whether J loses rank somewhere in the workspace at the shared design ``(R1, r1)``.
-
-    Proved, not sampled: true when the branch and bound of :func:`worst_condition`
-    finds a pose whose condition number (``sigma_1 / sigma_k``, ``k = min(legs,
-    6)``) is certainly above ``1 / ratio`` (the threshold of
-    :data:`gough_design.singular.RANK_RATIO`), between any sampled poses too.
-    J's rotational half is scaled by ``|r1|`` (a scale changes no rank).  False
-    for workspaces with orientation ranges (not covered here).
-    """
-    if any(pc.euler_range_deg is not None for pc in pieces(problem)):
-        return False
-    length = abs(float(r1)) or 1.0
-    w = worst_condition(problem, length, np.array([float(R1)]), np.array([float(r1)]), rel=1e-3)
-    return bool(w.lower[0] > 1.0 / ratio)

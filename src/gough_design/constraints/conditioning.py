@@ -14,18 +14,22 @@ No closed form
 --------------
 Along a segment the condition number has no closed-form maximum.  ``check``
 and ``verify`` both run the branch and bound of
-:func:`~gough_design.certify.coupled.worst_condition` on the pose parameter
-(``lambda``, or a box's point): every box of poses gets an enclosure of the
-singular values (the centered form of each entry of J, then Weyl's
-inequality), never sampling.  ``check`` reports the condition number at the
-witness pose (a value reached; the true maximum is within ``1e-6`` relative
-of it), ``verify`` the enclosure to its ``eps``.  ``pave`` refines the
-paving of the other constraints with the same enclosures over boxes of
-designs (:meth:`Conditioning.refine_paving`).
+:func:`~gough_design.certify.conditioning_bnb.worst_condition` on the pose
+parameter (``lambda``, or a box's point): every box of poses gets an
+enclosure of the singular values (a Lipschitz bound of J over the box, then
+Weyl's inequality), never sampling; :meth:`Conditioning.feasible` (``choose``'s
+nodes) stops each design once its enclosure is on one side of ``max``.
+``check`` reports the condition number at the witness pose (a value
+reached; the true maximum is within ``1e-6`` relative of it), ``verify`` the
+enclosure to its ``eps``.  ``pave`` refines the paving of the other
+constraints with :mod:`~gough_design.certify.coupled`'s interval enclosures
+over boxes of designs (:meth:`Conditioning.refine_paving`).
 
-``region``, ``plot`` and ``tightest`` do not take the kind yet (the certified
-contours need a gradient enclosure of the condition number: not done); they
-say so in one line and point to ``pave``.
+``region``, ``plot`` and ``tightest`` do not take the kind yet: the certified
+contours need enclosures tight over boxes of designs, and the design gradient
+of :func:`~gough_design.certify.conditioning_bnb.gradient_enclosure` with
+the first-order enclosures was too slow on the demo (docs/derivation.md
+section 13); they say so in one line and point to ``pave``.
 """
 
 from __future__ import annotations
@@ -117,7 +121,7 @@ class Conditioning(Constraint):
 
     def worst(self, problem: Problem, R1: Array, r1: Array, rel: float = CHECK_REL) -> Any:
         """The branch and bound's answer at designs (N,) (:class:`~.coupled.Worst`)."""
-        from ..certify.coupled import worst_condition
+        from ..certify.conditioning_bnb import worst_condition
 
         return worst_condition(problem, self.length, R1, r1, rel=rel)
 

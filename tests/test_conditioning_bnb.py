@@ -185,3 +185,22 @@ def test_gradient_enclosure_holds_finite_differences(
         slack = 1e-5 * (1 + abs(gR) + abs(gr))  # the differences' own error
         assert glo[0, 0] - slack <= gR <= ghi[0, 0] + slack
         assert glo[0, 1] - slack <= gr <= ghi[0, 1] + slack
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("objective", ["conditioning", "stroke"])
+def test_choose_with_a_conditioning_constraint_picks_a_regular_design_meeting_it(
+    objective: str,
+) -> None:
+    from gough_design.choose import choose
+
+    # The demo's leg speed and a conditioning bound of 8: the designs near r1 = 0 and
+    # R1 = 0 (singular) and many others are out.
+    head = DEMO_TOML
+    p = parse_problem(tomllib.loads(head + CONDITIONING.replace("50.0", "8.0")))
+    c = choose(p, nodes=60, objective=objective)
+    R1, r1 = float(c.R1[c.best, 0]), float(c.r1[c.best, 0])
+    assert not bool(c.singular[c.best]) if len(c.singular) else True
+    truth = sampled_max(p, R1, r1)
+    assert math.isfinite(truth) and truth < 1e8  # not singular at any sampled pose
+    assert truth <= 8.0 * (1 + 1e-6)  # the constraint holds at the chosen design

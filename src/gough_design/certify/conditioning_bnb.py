@@ -73,6 +73,8 @@ _FIRST = 64
 _WAYS = 8
 #: Items (design, box) in one round at most; past it the enclosure reached is returned.
 MAX_ITEMS = 400_000
+#: Items (design, part) at the start of one chunk of :func:`worst_condition` at most.
+START_ITEMS = 1 << 16
 #: Past this float condition number at a centre, J has lost rank to rounding: infinite.
 LOST = 0.25 / _EPS
 
@@ -233,9 +235,41 @@ def worst_condition(
     fr = frame(problem)
     R1 = np.asarray(R1, float).ravel()
     r1 = np.asarray(r1, float).ravel()
+    # The memory bound: at most START_ITEMS items (design, part) at the start (fewer
+    # parts per piece on long paths), the designs in chunks.
+    n_pieces = len(fr.start)
+    first = int(min(_FIRST, max(1, START_ITEMS // max(1, n_pieces))))
+    p0, lo0, hi0 = _start(fr, first)
+    per = max(1, START_ITEMS // len(p0))
+    if len(R1) > per:
+        parts = [
+            _worst(
+                fr, R1[a : a + per], r1[a : a + per], p0, lo0, hi0, length, rel, max_rounds, decide
+            )
+            for a in range(0, len(R1), per)
+        ]
+        return Worst(*(np.concatenate([getattr(w, f) for w in parts]) for f in _FIELDS))
+    return _worst(fr, R1, r1, p0, lo0, hi0, length, rel, max_rounds, decide)
+
+
+_FIELDS = ("lower", "upper", "target", "point", "value", "converged")
+
+
+def _worst(
+    fr: _Frame,
+    R1: Array,
+    r1: Array,
+    p0: NDArray[np.int64],
+    lo0: Array,
+    hi0: Array,
+    length: float,
+    rel: float,
+    max_rounds: int,
+    decide: float | None,
+) -> Worst:
+    """:func:`worst_condition` on one chunk of designs, from the parts ``p0, lo0, hi0``."""
     N = len(R1)
     L, U, w_t, w_x, w_v, converged = _bounds(N)
-    p0, lo0, hi0 = _start(fr, _FIRST)
     T = len(p0)
     owner = np.repeat(np.arange(N, dtype=np.int64), T)
     piece = np.tile(p0, N)

@@ -18,7 +18,10 @@ and ``pave`` many):
   ``||E||_2 <= ||rad||_F`` of the midpoint matrix's.  The midpoint matrix's
   singular values are LAPACK's (backward stable: the exact ones of a matrix
   within ``p(n) eps ||Jc||``); that error is added as the margin
-  :data:`SVD_MARGIN` ``* ||Jc||_F``.  :func:`worst_condition` maximises it.
+  :data:`SVD_MARGIN` ``* ||Jc||_F``.  ``pave`` refines with it
+  (:func:`classify_designs`: the centered form is tight over boxes of designs);
+  ``check``, ``verify`` and ``tightest``'s rank test run the faster Lipschitz
+  enclosure of :mod:`.conditioning_bnb` (``worst_condition``, ``loses_rank``).
 
 Proof of both branch and bounds (docs/derivation.md, "Coupled kinds"): the
 lower bound ``L`` is a value reached at a pose (an enclosure's lower end at
@@ -48,8 +51,6 @@ __all__ = [
     "classify_designs",
     "condition_enclosure",
     "jacobian_enclosure",
-    "loses_rank",
-    "worst_condition",
     "worst_per_design",
 ]
 
@@ -407,104 +408,6 @@ def _piece_boxes(fr: _Frame) -> tuple[Array, Array]:
     return lo, hi
 
 
-#: Parts a pose box is cut into per round (the enclosure converges linearly: fewer,
-#: wider rounds cost less than many small ones, whose time is numpy's per-call overhead).
-_WAYS = 8
-
-
-def _split(
-    tg: NDArray[np.int64],
-    owner: NDArray[np.int64],
-    lo: Array,
-    hi: Array,
-    span: Array,
-    ways: int,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], Array, Array]:
-    """Cut each box into ``ways`` equal parts across its widest position variable
-    (relative to its piece's box ``span``); thin boxes stay as they are."""
-    rel_w = (hi[:, 2:5] - lo[:, 2:5]) / span[tg, 2:5]
-    j = 2 + np.argmax(rel_w, axis=1)
-    wide = rel_w[np.arange(len(tg)), j - 2] > 0
-    thin = np.flatnonzero(~wide)
-    rows = np.flatnonzero(wide)
-    jr = j[rows]
-    a, b = lo[rows, jr], hi[rows, jr]
-    parts_lo, parts_hi = [lo[thin]], [hi[thin]]
-    for k in range(ways):
-        plo, phi = lo[rows].copy(), hi[rows].copy()
-        cut_lo = a + (b - a) * (k / ways) if k else a
-        cut_hi = a + (b - a) * ((k + 1) / ways) if k < ways - 1 else b
-        plo[np.arange(len(rows)), jr] = cut_lo
-        phi[np.arange(len(rows)), jr] = cut_hi
-        parts_lo.append(plo)
-        parts_hi.append(phi)
-    return (
-        np.concatenate([tg[thin]] + [tg[rows]] * ways),
-        np.concatenate([owner[thin]] + [owner[rows]] * ways),
-        np.concatenate(parts_lo),
-        np.concatenate(parts_hi),
-    )
-
-
-def worst_condition(
-    problem: Problem,
-    length: float,
-    R1: Array,
-    r1: Array,
-    *,
-    rel: float = 1e-7,
-    max_rounds: int = 200,
-) -> Worst:
-    """Enclose the largest condition number of J over the workspace, per design (N,).
-
-    Branch and bound on the pose boxes of every piece (bisected across their
-    widest position variable, relative to the piece), with
-    :func:`condition_enclosure` over each box and at its centre.  ``upper`` is
-    infinite where a singular pose cannot be excluded (``lower`` infinite:
-    a pose where J has lost rank to rounding, the float condition number
-    over ``1 / (4 eps)``).  The witness ``target`` is the piece (from 0).
-    """
-    fr = frame(problem)
-    R1 = np.asarray(R1, float).ravel()
-    r1 = np.asarray(r1, float).ravel()
-    N = len(R1)
-    p_lo, p_hi = _piece_boxes(fr)
-    span = np.maximum(p_hi - p_lo, 1e-300)
-    L, U, w_t, w_x, w_v, converged = _bounds(N)
-    owner, tg, lo, hi = _start_boxes(R1, r1, p_lo, p_hi)
-    for _ in range(max_rounds):
-        if not len(tg):
-            break
-        Jc, rad = jacobian_enclosure(fr, tg, lo, hi, length)
-        _, upper, _ = condition_enclosure(Jc, rad)
-        mid = 0.5 * (lo + hi)
-        Jm, rm = jacobian_enclosure(fr, tg, mid, mid, length)
-        low, _, centre = condition_enclosure(Jm, rm)
-        # A float condition number past 1 / (4 eps) is a lost rank: infinite.
-        low = np.where(centre > 0.25 / np.finfo(float).eps, np.inf, low)
-        order = np.lexsort((low, owner))
-        last = np.ones(len(order), bool)
-        last[:-1] = owner[order][1:] != owner[order][:-1]
-        best = order[last]
-        o = owner[best]
-        better = low[best] > L[o]
-        ob, bb = o[better], best[better]
-        L[ob], w_t[ob], w_x[ob], w_v[ob] = low[bb], tg[bb], mid[bb], centre[bb]
-        U_now = np.full(N, -np.inf)
-        np.maximum.at(U_now, owner, upper)
-        live = np.unique(owner)
-        U[live] = np.minimum(U[live], U_now[live])
-        with np.errstate(invalid="ignore"):
-            done = _tolerance(L, U, rel, 1.0) | np.isinf(L)
-        converged |= done
-        keep = ~done[owner] & (upper >= L[owner])
-        if not keep.any() or _WAYS * int(keep.sum()) > MAX_ITEMS:
-            break
-        tg, owner, lo, hi = tg[keep], owner[keep], lo[keep], hi[keep]
-        tg, owner, lo, hi = _split(tg, owner, lo, hi, span, _WAYS)
-    return Worst(L, np.maximum(U, L), w_t, w_x, w_v, converged)
-
-
 def classify_designs(
     problem: Problem,
     length: float,
@@ -617,20 +520,3 @@ def _halve(nodes: Array, parent: NDArray[np.int64]) -> tuple[Array, NDArray[np.i
     a[:, 3] = np.where(wide_R1, nodes[:, 3], mr)
     b[:, 1] = np.where(wide_R1, nodes[:, 1], mr)
     return np.concatenate([a, b]), np.concatenate([parent, parent])
-
-
-def loses_rank(problem: Problem, R1: float, r1: float, ratio: float = 1e-8) -> bool:
-    """Whether J loses rank somewhere in the workspace at the shared design ``(R1, r1)``.
-
-    Proved, not sampled: true when the branch and bound of :func:`worst_condition`
-    finds a pose whose condition number (``sigma_1 / sigma_k``, ``k = min(legs,
-    6)``) is certainly above ``1 / ratio`` (the threshold of
-    :data:`gough_design.singular.RANK_RATIO`), between any sampled poses too.
-    J's rotational half is scaled by ``|r1|`` (a scale changes no rank).  False
-    for workspaces with orientation ranges (not covered here).
-    """
-    if any(pc.euler_range_deg is not None for pc in pieces(problem)):
-        return False
-    length = abs(float(r1)) or 1.0
-    w = worst_condition(problem, length, np.array([float(R1)]), np.array([float(r1)]), rel=1e-3)
-    return bool(w.lower[0] > 1.0 / ratio)

@@ -1,0 +1,465 @@
+"""The conditioning's certified worst case, vectorised: a Lipschitz enclosure and its
+branch and bound (the engine of ``check``, ``verify`` and ``choose``'s verdicts;
+``pave`` keeps :mod:`.coupled`'s interval enclosures, tighter over boxes of designs).
+
+The enclosure (docs/derivation.md section 13)
+----------------------------------------------
+Row ``i`` of ``J`` is ``[n_i, r1 (w_i x n_i) / L]`` with ``AB_i = P + r1 w_i -
+R1 u_i``, ``n_i = AB_i / |AB_i|`` (``u_i`` the base direction, ``w_i = Rot
+v_i`` the turned platform direction: fixed per piece).  ``AB_i`` is affine in
+the box's variables ``x = (P, R1, r1)``; over a box with centre ``c``,
+``|AB_i(x) - AB_i(c)| <= rho = rho_P + rho_R + rho_r`` (the box's half
+widths: ``|lambda half width| |end - start|`` on a segment, the half
+diagonal of a box of positions).  The map ``a -> a / |a|`` has derivative
+``(I - n n^T) / |a|`` of norm ``1 / |a|``, and ``|AB_i| >= m_i = |AB_i(c)| -
+rho`` on the (convex) box, so by the mean value theorem along the segment from
+``c`` to ``x``
+
+    ``|n_i(x) - n_i(c)| <= dn_i = rho / m_i``  (where ``m_i > 0``),
+    ``|m_i(x) - m_i(c)| <= (rho_r + |r1_c| dn_i) / L``,
+
+hence ``||J(x) - J(c)||_2 <= ||J(x) - J(c)||_F <= e = sqrt(sum_i dn_i^2 +
+dm_i^2)``.  ``J(c)`` is computed in floats: its entries are within ``f_i =
+32 eps (|P_c| + |R1_c| + |r1_c| + 1) / |AB_i(c)|`` of the exact ones (three
+products and sums per component, a norm, a division; ``|w_i| = 1`` to 1e-15),
+the rotational half within ``(|r1_c| f_i + 8 eps |r1_c|) / L``.  Its singular
+values are LAPACK's (backward stable: within :data:`~.coupled.SVD_MARGIN`
+``||J_c||_F``).  By Weyl's inequality every singular value of every ``J(x)``
+of the box is within ``delta = e + ||F||_F + SVD_MARGIN ||J_c||_F`` of the
+computed one, so ``cond`` lies in ``[(s_1 - delta) / (s_n + delta), (s_1 +
+delta) / (s_n - delta)]`` (the upper end infinite where ``s_n <= delta``).  The
+bounds are evaluated in floats and widened by a relative ``1e-12`` (far
+above the few roundings of their formulas).  The box's centre (``rho = 0``)
+gives the lower end at a pose: a value reached.
+
+The branch and bound
+--------------------
+On the pose parameter of every piece (``lambda`` on a segment, the position in
+a box), for many designs at once: the pieces start cut in :data:`_FIRST`
+parts (a segment's two ends are its first parts' ends: the incumbent is their
+best at once), each round encloses every box left (one batched SVD), raises
+``L`` (the best lower end at a centre, a value reached), lowers ``U`` (the
+largest upper end over the boxes left), drops the boxes whose upper end is
+below ``L`` and cuts the others in :data:`_WAYS` across their widest
+variable.  No sampling decides anything: ``U`` is an upper bound of the
+condition number at every pose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..problem import Problem
+from ..workspace import pieces
+from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, _tolerance, frame
+
+__all__ = [
+    "CondEnclosure",
+    "enclose",
+    "gradient_enclosure",
+    "loses_rank",
+    "worst_condition",
+]
+
+Array = NDArray[np.float64]
+
+_EPS = float(np.finfo(float).eps)
+#: Relative widening of every bound computed in floats (covers their own roundings).
+_WIDEN = 1e-12
+#: Parts a piece starts cut into (a segment: 64 sub-segments; a box: 4 x 4 x 4).
+_FIRST = 64
+#: Parts a box left is cut into per round.
+_WAYS = 8
+#: Items (design, box) in one round at most; past it the enclosure reached is returned.
+MAX_ITEMS = 400_000
+#: Items (design, part) at the start of one chunk of :func:`worst_condition` at most.
+START_ITEMS = 1 << 16
+#: Past this float condition number at a centre, J has lost rank to rounding: infinite.
+LOST = 0.25 / _EPS
+
+
+class CondEnclosure:
+    """Per item: ``upper`` and ``box_lower`` over the box (every ``J`` of it has its
+    condition number between them), ``lower`` at its centre, the float ``centre``."""
+
+    __slots__ = ("box_lower", "centre", "lower", "upper")
+
+    def __init__(self, lower: Array, upper: Array, box_lower: Array, centre: Array) -> None:
+        self.lower, self.upper, self.box_lower, self.centre = lower, upper, box_lower, centre
+
+
+def _positions(fr: _Frame, piece: NDArray[np.int64], t: Array) -> Array:
+    """Positions (N, 3) at pose parameters ``t`` (N, 3): ``start + t0 (end - start)`` on a
+    segment, ``t`` itself in a box."""
+    seg = fr.start[piece] + t[:, :1] * (fr.end[piece] - fr.start[piece])
+    return np.where(fr.is_box[piece][:, None], t, seg)
+
+
+def enclose(
+    fr: _Frame,
+    piece: NDArray[np.int64],
+    design: Array,
+    t_lo: Array,
+    t_hi: Array,
+    length: float,
+    design_rad: Array | None = None,
+) -> CondEnclosure:
+    """Enclose ``cond_2(J)`` over item boxes (see the module).
+
+    ``design`` (N, 2) the centres ``(R1, r1)``, ``design_rad`` (N, 2) their
+    half widths (None: thin); ``t_lo``, ``t_hi`` (N, 3) the pose parameters'
+    box (a segment uses column 0 only, the others equal).
+    """
+    N = len(piece)
+    tc = 0.5 * (t_lo + t_hi)
+    th = 0.5 * (t_hi - t_lo)
+    Pc = _positions(fr, piece, tc)
+    seg_len = np.linalg.norm(fr.end[piece] - fr.start[piece], axis=1)
+    rho_P = np.where(fr.is_box[piece], np.sqrt(np.sum(th * th, axis=1)), th[:, 0] * seg_len)
+    R1, r1 = design[:, 0], design[:, 1]
+    if design_rad is None:
+        rho_R = rho_r = np.zeros(N)
+    else:
+        rho_R, rho_r = design_rad[:, 0], design_rad[:, 1]
+    rho = (rho_P + rho_R + rho_r) * (1 + _WIDEN)
+    w = fr.w_lo[piece] * 0.5 + fr.w_hi[piece] * 0.5  # (N, legs, 3)
+    AB = Pc[:, None, :] + r1[:, None, None] * w - R1[:, None, None] * fr.u[None]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a = np.sqrt(np.sum(AB * AB, axis=2))  # (N, legs)
+        n = AB / a[..., None]
+        m = r1[:, None, None] * np.cross(w, n) / length
+        J = np.concatenate([n, m], axis=2)
+        finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(a > 0, axis=1)
+        J = np.where(finite[:, None, None], J, 0.0)
+        s = np.linalg.svd(J, compute_uv=False)
+        s1, sn = s[:, 0], s[:, -1]
+        scale = np.abs(Pc).sum(axis=1) + np.abs(R1) + np.abs(r1) + 1.0
+        f = 32 * _EPS * scale[:, None] / a  # (N, legs): each entry of n
+        fm = (np.abs(r1)[:, None] * f + 8 * _EPS * np.abs(r1)[:, None]) / length
+        float_err = np.sqrt(3 * np.sum(f * f + fm * fm, axis=1))
+        frob = np.sqrt(np.sum(J * J, axis=(1, 2)))
+        d0 = (float_err + SVD_MARGIN * frob) * (1 + _WIDEN) + 1e-300
+        mlow = a - rho[:, None]
+        dn = np.where(mlow > 0, rho[:, None] / mlow, np.inf)
+        dm = (rho_r[:, None] + np.abs(r1)[:, None] * dn) / length
+        e = np.sqrt(np.sum(dn * dn + dm * dm, axis=1))
+        delta = (e + d0) * (1 + _WIDEN)
+        upper = np.where(sn > delta, (s1 + delta) / (sn - delta) * (1 + _WIDEN), np.inf)
+        lower = np.maximum((s1 - d0) / (sn + d0) * (1 - _WIDEN), 1.0)
+        box_lower = np.maximum((s1 - delta) / (sn + delta) * (1 - _WIDEN), 1.0)
+        centre = np.where(sn > 0, s1 / sn, np.inf)
+    upper = np.where(finite & ~np.isnan(upper), upper, np.inf)
+    lower = np.where(finite & ~np.isnan(lower), lower, -np.inf)
+    box_lower = np.where(finite & ~np.isnan(box_lower), box_lower, 1.0)
+    centre = np.where(finite, centre, np.nan)
+    return CondEnclosure(lower, upper, box_lower, centre)
+
+
+def _start(fr: _Frame, first: int) -> tuple[NDArray[np.int64], Array, Array]:
+    """Every piece cut in ``first`` parts: ``piece``, ``t_lo``, ``t_hi`` (one row a part)."""
+    parts, los, his = [], [], []
+    k3 = max(1, round(first ** (1 / 3)))
+    for p in range(len(fr.start)):
+        if fr.is_box[p]:
+            g = [np.linspace(fr.start[p, k], fr.end[p, k], k3 + 1) for k in range(3)]
+            ii = np.stack(np.meshgrid(*[np.arange(k3)] * 3, indexing="ij"), -1).reshape(-1, 3)
+            lo = np.stack([g[k][ii[:, k]] for k in range(3)], 1)
+            hi = np.stack([g[k][ii[:, k] + 1] for k in range(3)], 1)
+        else:
+            e = np.linspace(0.0, 1.0, first + 1)
+            lo = np.zeros((first, 3))
+            hi = np.zeros((first, 3))
+            lo[:, 0], hi[:, 0] = e[:-1], e[1:]
+        parts.append(np.full(len(lo), p, np.int64))
+        los.append(lo)
+        his.append(hi)
+    return np.concatenate(parts), np.concatenate(los), np.concatenate(his)
+
+
+def _cut(
+    fr: _Frame, piece: NDArray[np.int64], lo: Array, hi: Array, ways: int
+) -> tuple[NDArray[np.int64], Array, Array, NDArray[np.int64]]:
+    """Each box cut in ``ways`` equal parts across its widest variable (relative to its
+    piece); the last array is each part's row before the cut."""
+    span = np.where(fr.is_box[piece][:, None], fr.end[piece] - fr.start[piece], 1.0)
+    span = np.maximum(span, 1e-300)
+    rel = (hi - lo) / span
+    rel[~fr.is_box[piece], 1:] = -1.0
+    j = np.argmax(rel, axis=1)
+    rows = np.arange(len(piece))
+    a, b = lo[rows, j], hi[rows, j]
+    parent = np.tile(rows, ways)
+    jj = np.tile(j, ways)
+    k = np.repeat(np.arange(ways), len(piece))
+    nlo, nhi = lo[parent].copy(), hi[parent].copy()
+    aa, bb = a[parent], b[parent]
+    cut_lo = np.where(k == 0, aa, aa + (bb - aa) * (k / ways))
+    cut_hi = np.where(k == ways - 1, bb, aa + (bb - aa) * ((k + 1) / ways))
+    nlo[np.arange(len(parent)), jj] = cut_lo
+    nhi[np.arange(len(parent)), jj] = cut_hi
+    return piece[parent], nlo, nhi, parent
+
+
+def _best_per_owner(
+    owner: NDArray[np.int64], value: Array
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """``(owners, rows)``: each owner's row of largest ``value``."""
+    order = np.lexsort((value, owner))
+    last = np.ones(len(order), bool)
+    last[:-1] = owner[order][1:] != owner[order][:-1]
+    best = order[last]
+    return owner[best], best
+
+
+def worst_condition(
+    problem: Problem,
+    length: float,
+    R1: Array,
+    r1: Array,
+    *,
+    rel: float = 1e-7,
+    max_rounds: int = 200,
+    decide: float | None = None,
+) -> Worst:
+    """Enclose the largest condition number of J over the workspace, per design (N,).
+
+    The branch and bound of the module.  With ``decide``, a design is done as
+    soon as its enclosure is on one side of it (``lower > decide`` or ``upper <=
+    decide``): a verdict, not a value (``feasible``).  ``upper`` is infinite where a
+    singular pose cannot be excluded (``lower`` infinite: a pose where J has
+    lost rank to rounding, the float condition number over :data:`LOST`).
+    The witness ``target`` is the piece (from 0), ``point`` (N, 8) the pose
+    (``R1, r1, lambda`` or ``R1, r1, x, y, z``).
+    """
+    fr = frame(problem)
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    # The memory bound: at most START_ITEMS items (design, part) at the start (fewer
+    # parts per piece on long paths), the designs in chunks.
+    n_pieces = len(fr.start)
+    first = int(min(_FIRST, max(1, START_ITEMS // max(1, n_pieces))))
+    p0, lo0, hi0 = _start(fr, first)
+    per = max(1, START_ITEMS // len(p0))
+    if len(R1) > per:
+        parts = [
+            _worst(
+                fr, R1[a : a + per], r1[a : a + per], p0, lo0, hi0, length, rel, max_rounds, decide
+            )
+            for a in range(0, len(R1), per)
+        ]
+        return Worst(*(np.concatenate([getattr(w, f) for w in parts]) for f in _FIELDS))
+    return _worst(fr, R1, r1, p0, lo0, hi0, length, rel, max_rounds, decide)
+
+
+_FIELDS = ("lower", "upper", "target", "point", "value", "converged")
+
+
+def _worst(
+    fr: _Frame,
+    R1: Array,
+    r1: Array,
+    p0: NDArray[np.int64],
+    lo0: Array,
+    hi0: Array,
+    length: float,
+    rel: float,
+    max_rounds: int,
+    decide: float | None,
+) -> Worst:
+    """:func:`worst_condition` on one chunk of designs, from the parts ``p0, lo0, hi0``."""
+    N = len(R1)
+    L, U, w_t, w_x, w_v, converged = _bounds(N)
+    T = len(p0)
+    owner = np.repeat(np.arange(N, dtype=np.int64), T)
+    piece = np.tile(p0, N)
+    lo, hi = np.tile(lo0, (N, 1)), np.tile(hi0, (N, 1))
+    design = np.stack([R1, r1], 1)
+    for _ in range(max_rounds):
+        if not len(piece):
+            break
+        enc = enclose(fr, piece, design[owner], lo, hi, length)
+        low = np.where(enc.centre > LOST, np.inf, enc.lower)
+        o, b = _best_per_owner(owner, low)
+        better = low[b] > L[o]
+        ob, bb = o[better], b[better]
+        L[ob], w_t[ob], w_v[ob] = low[bb], piece[bb], enc.centre[bb]
+        w_x[ob, 0], w_x[ob, 1] = R1[ob], r1[ob]
+        w_x[ob, 2:5] = 0.5 * (lo[bb] + hi[bb])
+        seg = ~fr.is_box[piece[bb]]
+        w_x[ob[seg], 3:5] = 0.0
+        U_now = np.full(N, -np.inf)
+        np.maximum.at(U_now, owner, enc.upper)
+        live = np.unique(owner)
+        U[live] = np.minimum(U[live], U_now[live])
+        done = _tolerance(L, U, rel, 1.0) | np.isinf(L)
+        if decide is not None:
+            done |= (L > decide) | (U <= decide)
+        converged |= done
+        keep = ~done[owner] & (enc.upper >= L[owner])
+        if not keep.any() or _WAYS * int(keep.sum()) > MAX_ITEMS:
+            break
+        piece, lo, hi, parent = _cut(fr, piece[keep], lo[keep], hi[keep], _WAYS)
+        owner = owner[keep][parent]
+    return Worst(L, np.maximum(U, L), w_t, w_x, w_v, converged)
+
+
+# --- the design gradient (for certified contours: not wired into region yet) ----------
+
+
+def _rows(
+    fr: _Frame, piece: NDArray[np.int64], design: Array, t: Array, length: float
+) -> tuple[Array, Array, Array, Array, Array]:
+    """At points: ``J`` (N, legs, 6), ``dJ/dR1``, ``dJ/dr1`` (N, legs, 6), ``|AB_i|``
+    (N, legs) and the scale of the float error (N,)."""
+    P = _positions(fr, piece, t)
+    R1, r1 = design[:, 0], design[:, 1]
+    w = fr.w_lo[piece] * 0.5 + fr.w_hi[piece] * 0.5
+    u = np.broadcast_to(fr.u[None], w.shape)
+    AB = P[:, None, :] + r1[:, None, None] * w - R1[:, None, None] * u
+    a = np.sqrt(np.sum(AB * AB, axis=2))
+    n = AB / a[..., None]
+
+    def perp(b: Array) -> Array:  # (I - n n^T) b / |a|
+        out: Array = (b - n * np.sum(n * b, axis=2, keepdims=True)) / a[..., None]
+        return out
+
+    nR = perp(-u)
+    nr = perp(w)
+    rr = r1[:, None, None]
+    J = np.concatenate([n, rr * np.cross(w, n) / length], axis=2)
+    JR = np.concatenate([nR, rr * np.cross(w, nR) / length], axis=2)
+    Jr = np.concatenate([nr, (np.cross(w, n) + rr * np.cross(w, nr)) / length], axis=2)
+    scale = np.abs(P).sum(axis=1) + np.abs(R1) + np.abs(r1) + 1.0
+    return J, JR, Jr, a, scale
+
+
+def gradient_enclosure(
+    fr: _Frame,
+    piece: NDArray[np.int64],
+    design: Array,
+    design_rad: Array,
+    t_lo: Array,
+    t_hi: Array,
+    length: float,
+) -> tuple[Array, Array]:
+    """``(lo, hi)`` (N, 2): every ``d log cond_2(J) / d(R1, r1)`` over the item boxes
+    (docs/derivation.md section 13; infinite where a gap or a leg's length is not
+    bounded away from 0 on the box).
+
+    With ``A = J^T J``, ``lambda_k`` its eigenvalues (``sigma_k^2``), ``v_k`` their
+    vectors: ``d lambda_k = v_k^T M v_k``, ``M = dJ^T J + J^T dJ``, and ``d log
+    cond = (d lambda_1 / lambda_1 - d lambda_n / lambda_n) / 2``.  Over the box,
+    ``||J - J_c|| <= delta`` (:func:`enclose`'s), ``||dJ - dJ_c|| <= delta'`` (the
+    map ``a -> (I - n n^T) b / |a|`` has derivative at most ``6 / |a|^2``), so
+    ``||A - A_c|| <= eta = delta (2 s_1 + delta)``, ``||M - M_c|| <= mu = 2
+    (delta' ||J_c|| + ||dJ_c|| delta + delta' delta)``; the eigenvalues move by
+    ``eta`` (Weyl) and the vectors by ``sin theta <= eta / (gap_k - eta)`` (the
+    residual bound: the other eigenvalues are ``gap_k - eta`` away), whence
+    ``|v^T M v - v_c^T M_c v_c| <= mu + 2 s (||M_c v_c|| + mu) + 2 s^2 (||M_c|| +
+    mu)``.
+    """
+    N = len(piece)
+    tc = 0.5 * (t_lo + t_hi)
+    th = 0.5 * (t_hi - t_lo)
+    seg_len = np.linalg.norm(fr.end[piece] - fr.start[piece], axis=1)
+    rho_P = np.where(fr.is_box[piece], np.sqrt(np.sum(th * th, axis=1)), th[:, 0] * seg_len)
+    rho_R, rho_r = design_rad[:, 0], design_rad[:, 1]
+    rho = (rho_P + rho_R + rho_r) * (1 + _WIDEN)
+    r1c = np.abs(design[:, 1])[:, None]
+    lo = np.full((N, 2), -np.inf)
+    hi = np.full((N, 2), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        J, JR, Jr, a, scale = _rows(fr, piece, design, tc, length)
+        finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(a > 0, axis=1)
+        finite &= np.all(np.isfinite(JR), axis=(1, 2)) & np.all(np.isfinite(Jr), axis=(1, 2))
+        if not finite.any():
+            return lo, hi
+        sel = np.flatnonzero(finite)
+        J, JR, Jr, a, scale = J[sel], JR[sel], Jr[sel], a[sel], scale[sel]
+        rho, r1c, rho_r = rho[sel], r1c[sel], rho_r[sel][:, None]
+        _, s, Vt = np.linalg.svd(J)
+        lam = s * s
+        frob = np.sqrt(np.sum(J * J, axis=(1, 2)))
+        f = 32 * _EPS * scale[:, None] / a
+        fm = (r1c * f + 8 * _EPS * r1c) / length
+        float_err = np.sqrt(3 * np.sum(f * f + fm * fm, axis=1)) + SVD_MARGIN * frob
+        m = a - rho[:, None]
+        ok = np.all(m > 0, axis=1)
+        dn = rho[:, None] / m
+        e = np.sqrt(np.sum(dn * dn + ((rho_r + r1c * dn) / length) ** 2, axis=1))
+        delta = (e + float_err) * (1 + _WIDEN)
+        # The derivative's variation over the box, per design coordinate.
+        d2 = 6 * rho[:, None] / (m * m)
+        dR = np.sqrt(np.sum(d2 * d2 + ((rho_r / m + r1c * d2) / length) ** 2, axis=1))
+        dr = np.sqrt(np.sum(d2 * d2 + ((dn + rho_r / m + r1c * d2) / length) ** 2, axis=1))
+        g_err = 64 * _EPS * scale[:, None] / (a * a)
+        g_float = np.sqrt(6 * np.sum(g_err * g_err * (1 + (1 + r1c) ** 2 / length**2), axis=1))
+        s1 = s[:, 0]
+        eta = delta * (2 * s1 + delta) * (1 + _WIDEN)
+        l1_lo, l1_hi = lam[:, 0] - eta, lam[:, 0] + eta
+        ln_lo, ln_hi = lam[:, -1] - eta, lam[:, -1] + eta
+        ok &= ln_lo > 0
+        normJ = s1
+        nv = lam.shape[1]
+        out_lo = np.full((len(sel), 2), -np.inf)
+        out_hi = np.full((len(sel), 2), np.inf)
+        for k, (dJ, dvar) in enumerate(((JR, dR), (Jr, dr))):
+            dvar = (dvar + g_float) * (1 + _WIDEN)
+            Mc = np.swapaxes(dJ, 1, 2) @ J
+            Mc = Mc + np.swapaxes(Mc, 1, 2)
+            normdJ = np.sqrt(np.sum(dJ * dJ, axis=(1, 2)))  # >= the 2-norm
+            mu = 2 * (dvar * normJ + normdJ * delta + dvar * delta) * (1 + _WIDEN)
+            normM = np.sqrt(np.sum(Mc * Mc, axis=(1, 2))) * (1 + 1e-10) + 1e-300
+            parts = []
+            for top in (True, False):
+                # The extreme eigenvector at any point of the box lies within sin <= eta /
+                # (gap_j - eta) of the span S of the centre's j extreme vectors (gap_j:
+                # to the (j+1)-th); there v^T M v is within the eigenvalues of S^T M S,
+                # widened by mu + 2 sin (1 + sin) (||M_c|| + mu).  Each j gives an
+                # enclosure: their intersection is one.
+                e_lo = np.full(len(sel), -np.inf)
+                e_hi = np.full(len(sel), np.inf)
+                for j in range(1, min(4, nv)):
+                    if top:
+                        S = np.swapaxes(Vt[:, :j, :], 1, 2)
+                        gap = lam[:, 0] - lam[:, j]
+                    else:
+                        S = np.swapaxes(Vt[:, nv - j :, :], 1, 2)
+                        gap = lam[:, nv - 1 - j] - lam[:, -1]
+                    sn_ = np.where(gap > 2 * eta, eta / (gap - eta), np.inf) + 1e-13
+                    ev = np.linalg.eigvalsh(np.swapaxes(S, 1, 2) @ Mc @ S)
+                    r = mu + 2 * sn_ * (1 + sn_) * (normM + mu)
+                    r = r * (1 + 1e-9) + 1e-13 * (normM + 1.0)  # the centre's float error
+                    e_lo = np.maximum(e_lo, ev[:, 0] - r)
+                    e_hi = np.minimum(e_hi, ev[:, -1] + r)
+                parts.append((e_lo, e_hi))
+            (a_lo, a_hi), (b_lo, b_hi) = parts
+            # d log cond = (d l1 / l1 - d ln / ln) / 2, in interval arithmetic.
+            t1 = np.stack([a_lo / l1_lo, a_lo / l1_hi, a_hi / l1_lo, a_hi / l1_hi])
+            t2 = np.stack([b_lo / ln_lo, b_lo / ln_hi, b_hi / ln_lo, b_hi / ln_hi])
+            glo = 0.5 * (t1.min(axis=0) - t2.max(axis=0))
+            ghi = 0.5 * (t1.max(axis=0) - t2.min(axis=0))
+            pad = 1e-12 * (np.abs(glo) + np.abs(ghi)) + 1e-300
+            good = ok & np.isfinite(glo) & np.isfinite(ghi)
+            out_lo[:, k] = np.where(good, glo - pad, -np.inf)
+            out_hi[:, k] = np.where(good, ghi + pad, np.inf)
+    lo[sel], hi[sel] = out_lo, out_hi
+    return lo, hi
+
+
+def loses_rank(problem: Problem, R1: float, r1: float, ratio: float = 1e-8) -> bool:
+    """Whether J loses rank somewhere in the workspace at the shared design ``(R1, r1)``.
+
+    Proved, not sampled: true when the branch and bound of :func:`worst_condition`
+    finds a pose whose condition number (``sigma_1 / sigma_k``, ``k = min(legs,
+    6)``) is certainly above ``1 / ratio`` (the threshold of
+    :data:`gough_design.singular.RANK_RATIO`), between any sampled poses too.
+    J's rotational half is scaled by ``|r1|`` (a scale changes no rank).  False
+    for workspaces with orientation ranges (not covered here).
+    """
+    if any(pc.euler_range_deg is not None for pc in pieces(problem)):
+        return False
+    length = abs(float(r1)) or 1.0
+    w = worst_condition(problem, length, np.array([float(R1)]), np.array([float(r1)]), rel=1e-3)
+    return bool(w.lower[0] > 1.0 / ratio)

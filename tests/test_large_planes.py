@@ -16,11 +16,13 @@ finds it feasible.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import shapely
 
-from gough_design import correct_region
+from gough_design import Box, DesignPlane, JointAngle, Problem, Robot, correct_region
 from gough_design.load import parse_problem, read_toml
 from gough_design.testing import reference as ref
 
@@ -492,3 +494,41 @@ max_deg = 118.90816485468403
 def test_corner_moves_that_cross_an_edge_are_undone_alone() -> None:
     problem = problem_of(REPAIRED_CORNERS)
     assert_vertices_within_tolerance(problem, None, np.array([0.18, 0.32]), 0.5, 3, 1e-2)
+
+
+# A random two-box joint_angle problem (the random-region property of issue 16
+# item 2's shape, at 1e-2 of the diagonal): u = v on every leg, and the second
+# box's edges along x, leg 1's u; such an edge's interior curve is a constant
+# conic (N = X0 x d does not depend on the design), whose gradient vanishes
+# everywhere: _sharpen's first-order distance to it overflowed, a
+# RuntimeWarning (an error in the test run, noise on the command line).
+CONSTANT_CONIC = Problem(
+    Robot(
+        np.array([[1.0, 0.0, 0.0], [-0.17382234, 0.98477703, 0.0], [0.92665763, 0.37590643, 0.0]]),
+        np.array([[1.0, 0.0, 0.0], [-0.17382234, 0.98477703, 0.0], [0.92665763, 0.37590643, 0.0]]),
+    ),
+    DesignPlane((-20.00613163292892, 20.00613163292892), (-5.354650820887682, 5.354650820887682)),
+    boxes=(
+        Box([-0.63432949, 0.0, 1.9], [0.36567051, 1e-6, 2.9], [180.0, 0.0, -90.0], "XZX"),
+        Box([0.0, -0.05135572, 1.1], [0.05, -0.05135572, 1.3], [0.0, 0.0, 0.0], "yxy"),
+    ),
+    constraints=(JointAngle("base", [1.0, 0.0, 0.0], 108.05903445286518),),
+)
+
+
+def test_a_constant_conic_is_far_from_every_corner() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        region = correct_region(CONSTANT_CONIC, 1e-2 * CONSTANT_CONIC.plane.diagonal)[None]
+    assert region.area > 0
+
+
+@pytest.mark.slow
+def test_a_constant_conic_region_against_the_reference() -> None:
+    tol = 1e-2 * CONSTANT_CONIC.plane.diagonal
+    region = correct_region(CONSTANT_CONIC, tol)[None]
+    x0, y0, x1, y1 = CONSTANT_CONIC.plane.bounds
+    window = (x0 + 2 * tol, y0 + 2 * tol, x1 - 2 * tol, y1 - 2 * tol)
+    judged, wrong = far_disagreements(CONSTANT_CONIC, region, tol, window, 6)
+    assert judged >= 10, judged
+    assert not wrong, "\n".join(wrong)

@@ -145,11 +145,26 @@ def membership_problems(
     *,
     points: int = 40,
     reference_points: int = 12,
+    local: bool = False,
 ) -> list[str]:
-    """Property 2: membership against ``check`` and the reference, far from the boundary."""
+    """Property 2: membership against ``check`` and the reference, far from the boundary.
+
+    ``local``: half the designs are drawn near the answer and the workspace's
+    scale (the box around the region and [-4, 4]^2, within the rectangle), the
+    other half over the rectangle: on a rectangle 1e4 times the workspace's
+    size a uniform draw would hardly ever come near a small region.
+    """
     x0, y0, x1, y1 = problem.plane.bounds
     R1 = rng.uniform(x0, x1, 4 * points)
     r1 = rng.uniform(y0, y1, 4 * points)
+    if local:
+        a0, b0, a1, b1 = (-4.0, -4.0, 4.0, 4.0) if region.is_empty else region.bounds
+        pad = 5 * tol
+        a0, b0 = max(x0, min(a0, -4.0) - pad), max(y0, min(b0, -4.0) - pad)
+        a1, b1 = min(x1, max(a1, 4.0) + pad), min(y1, max(b1, 4.0) + pad)
+        half = 2 * points
+        # Interleaved, so that the first points (those the reference judges) mix both.
+        R1[::2], r1[::2] = rng.uniform(a0, a1, half), rng.uniform(b0, b1, half)
     if not region.is_empty:
         far = shapely.distance(region.boundary, shapely.points(R1, r1)) > FAR * tol
         R1, r1 = R1[far][:points], r1[far][:points]
@@ -235,8 +250,11 @@ def judge(
     reference_points: int = 12,
     area: bool = True,
     cells: int = 24,
+    local: bool = False,
 ) -> list[str]:
-    """Every property at once; the disagreements (empty: none)."""
+    """Every property at once; the disagreements (empty: none).
+
+    ``local``: membership also near the region (see :func:`membership_problems`)."""
     tol = tolerance_of(problem, share)
     regions = correct_region(problem, None if share is None else tol)
     out = []
@@ -249,7 +267,14 @@ def judge(
     for key, region in regions.items():
         out += [f"plane {key}: {m}" for m in geometry_problems(problem, region, tol)]
         out += membership_problems(
-            problem, key, region, tol, rng, points=points, reference_points=reference_points
+            problem,
+            key,
+            region,
+            tol,
+            rng,
+            points=points,
+            reference_points=reference_points,
+            local=local,
         )
         if area:
             out += area_problems(problem, key, region, tol, cells=cells)
@@ -304,17 +329,44 @@ large_shares = st.sampled_from((None, None, 1e-4, 1e-3, 1e-2))
 @heavy
 @given(S.wide_problems(boxes="none", max_legs=4, large=True), large_shares, seeds)
 def test_large_plane_segment_problems(problem: Problem, share: float | None, seed: int) -> None:
-    problems = judge(problem, share, seed, points=30, reference_points=10, cells=16)
+    problems = judge(problem, share, seed, points=30, reference_points=10, cells=16, local=True)
     assert not problems, report(problems)
 
 
 @pytest.mark.slow
 @heavy
 @given(
-    S.wide_problems(boxes="some", max_legs=3, max_constraints=2, large=True), large_shares, seeds
+    S.wide_problems(boxes="some", max_legs=3, max_constraints=2, large=True, max_boxes=2),
+    large_shares,
+    seeds,
 )
 def test_large_plane_box_problems(problem: Problem, share: float | None, seed: int) -> None:
-    problems = judge(problem, share, seed, points=30, reference_points=3, area=False)
+    problems = judge(problem, share, seed, points=30, reference_points=3, area=False, local=True)
+    assert not problems, report(problems)
+
+
+# Issue 16 item 2's shape ("two boxes, joint_angle, large rectangle, tolerance 1e-2"):
+# two boxes, one or two joint_angle constraints (sometimes another kind besides),
+# rectangles 10 to 1e4 times the workspace's size, mostly coarse tolerances.
+coarse_shares = st.sampled_from((1e-2, 1e-2, 3e-3, 1e-3, None))
+two_box_angle_problems = S.wide_problems(
+    boxes="only",
+    min_boxes=2,
+    max_boxes=2,
+    max_legs=4,
+    max_constraints=2,
+    large=True,
+    kinds=("joint_angle", "joint_angle", "joint_angle", "leg_length", "leg_velocity"),
+).filter(lambda p: any(isinstance(c, JointAngle) for c in p.constraints))
+
+
+@pytest.mark.slow
+@heavy
+@given(two_box_angle_problems, coarse_shares, seeds)
+def test_large_plane_two_box_joint_angle_problems(
+    problem: Problem, share: float | None, seed: int
+) -> None:
+    problems = judge(problem, share, seed, points=30, reference_points=3, area=False, local=True)
     assert not problems, report(problems)
 
 

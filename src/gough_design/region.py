@@ -903,7 +903,12 @@ def _sharpen(
         h = np.concatenate([P, np.ones((len(P), 1))], axis=1)
         q = np.einsum("ki,nij,kj->kn", h, conics, h)
         g = 2 * np.einsum("nij,kj->kni", conics[:, :2, :], h)
-        out: Array = np.abs(q) / np.maximum(np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny)
+        # Where a conic's gradient vanishes off the curve (a centre) the distance
+        # overflows to infinity: that conic is not near, as it should be.
+        with np.errstate(over="ignore"):
+            out: Array = np.abs(q) / np.maximum(
+                np.hypot(g[..., 0], g[..., 1]), np.finfo(float).tiny
+            )
         return out
 
     # Each of the corner's two edges lies on one curve: the one nearest to

@@ -189,10 +189,18 @@ def _box(draw: st.DrawFn) -> Box:
 
 @st.composite
 def workspace(
-    draw: st.DrawFn, robot: Robot, *, boxes: str = "some"
+    draw: st.DrawFn, robot: Robot, *, boxes: str = "some", max_boxes: int = 1, min_boxes: int = 1
 ) -> tuple[tuple[Segment, ...], tuple[Box, ...]]:
-    """Segments and boxes: ``boxes`` is ``"none"``, ``"some"`` or ``"only"``."""
-    n_box = {"none": 0, "some": draw(st.integers(0, 1)), "only": 1}[boxes]
+    """Segments and boxes: ``boxes`` is ``"none"``, ``"some"`` (0 to ``max_boxes`` boxes
+    besides segments) or ``"only"`` (``min_boxes`` to ``max_boxes`` boxes, no segment)."""
+    # Drawn whatever ``boxes`` is, as it always was: the examples of max_boxes=1 stay the same.
+    some = draw(st.integers(0, max_boxes))
+    if boxes == "none":
+        n_box = 0
+    elif boxes == "some":
+        n_box = some
+    else:
+        n_box = draw(st.integers(min_boxes, max_boxes)) if max_boxes > min_boxes else max_boxes
     n_seg = 0 if boxes == "only" else draw(st.integers(1 if n_box == 0 else 0, 3))
     segs = tuple(draw(_segment(robot)) for _ in range(n_seg))
     return segs, tuple(draw(_box()) for _ in range(n_box))
@@ -254,15 +262,18 @@ def wide_problems(
     kinds: Sequence[str] = KINDS,
     max_constraints: int = 3,
     large: bool = False,
+    max_boxes: int = 1,
+    min_boxes: int = 1,
 ) -> Problem:
     """A random problem for the exact engine (see the module docstring).
 
     ``large``: a rectangle up to 1e4 times the workspace's size
-    (:func:`design_planes`).
+    (:func:`design_planes`).  ``max_boxes``, ``min_boxes``: how many boxes
+    (:func:`workspace`).  ``kinds`` may repeat a kind to draw it more often.
     """
     robot = draw(robots(max_legs=max_legs))
     plane = draw(design_planes(large=large))
-    segs, bxs = draw(workspace(robot, boxes=boxes))
+    segs, bxs = draw(workspace(robot, boxes=boxes, max_boxes=max_boxes, min_boxes=min_boxes))
     cs = draw(constraints(robot.legs, kinds, max_count=max_constraints))
     return Problem(robot, plane, segments=segs, boxes=bxs, constraints=cs)
 

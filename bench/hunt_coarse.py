@@ -43,6 +43,7 @@ import sys
 
 import numpy as np
 import shapely
+from scipy import ndimage
 
 sys.path.insert(0, os.path.dirname(__file__))
 
@@ -264,6 +265,32 @@ def judge(problem, key, region, tol, rng) -> dict:
     # answer's boundary, and in no part or hole the promise lets the answer leave out.
     gxy = np.column_stack([X.ravel(), Y.ravel()])
     gin = shapely.contains_xy(region, gxy[:, 0], gxy[:, 1])
+    # Every grid design where the answer is wrong: how far from both boundaries
+    # (the true one by a distance transform of the grid's verdicts: the nearest
+    # design of the other verdict, less half a cell; outside the rectangle is
+    # infeasible, beyond the grid's window unknown, so the window's edge caps it).
+    hx, hy = (lb[2] - lb[0]) / n, (lb[3] - lb[1]) / n
+    grid = G.reshape(n, n)
+    pad = np.pad(grid, 1, constant_values=False)
+    dt = np.where(
+        pad,
+        ndimage.distance_transform_edt(pad, sampling=(hy, hx)),
+        ndimage.distance_transform_edt(~pad, sampling=(hy, hx)),
+    )[1:-1, 1:-1].ravel() - 0.5 * math.hypot(hx, hy)
+    x0, y0, x1, y1 = problem.plane.bounds
+    edge = np.full(len(gxy), np.inf)
+    for k, (at, side) in enumerate(((lb[0], x0), (lb[1], y0), (lb[2], x1), (lb[3], y1))):
+        if at != side:  # the window ends inside the rectangle
+            edge = np.minimum(edge, np.abs(gxy[:, k % 2] - at))
+    off = np.flatnonzero(gin != G)
+    off_by = 0.0
+    if len(off):
+        da = (
+            np.full(len(off), np.inf)
+            if region.is_empty
+            else shapely.distance(boundary, shapely.points(gxy[off]))
+        )
+        off_by = float(np.max(np.minimum(np.minimum(da, dt[off]), edge[off])) / tol)
     odd = np.flatnonzero(gin != G)
     if len(odd):
         if not region.is_empty:
@@ -295,6 +322,7 @@ def judge(problem, key, region, tol, rng) -> dict:
         "boundary": worst,
         "outside": outside_truth,
         "cell": math.sqrt(cell),
+        "off_by": off_by,
     }
 
 
@@ -303,17 +331,22 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--shares", type=float, nargs="*", default=[1e-2, 3e-3, 1e-3])
+    ap.add_argument("--only", type=int, nargs="*", default=None, help="these draws only")
     ap.add_argument("--small", type=float, default=0.0, help="share of small-region draws")
     ap.add_argument("--save", default=None, help="write failing problems as TOML here")
     args = ap.parse_args()
-    rng = np.random.default_rng(args.seed)
+    rng = np.random.default_rng(args.seed)  # the judges' draws
     failures = 0
     interesting = 0
     start = cpu()
     worst_ratio = 0.0
+    worst_grid = 0.0  # wrong grid designs: farthest from both boundaries, in tolerances
     closest: list[tuple[float, str]] = []
     for n in range(args.count):
-        problem = draw(rng, args.small)
+        if args.only is not None and n not in args.only:
+            continue
+        # Each problem from its own stream: --only reruns one as it was drawn.
+        problem = draw(np.random.default_rng([args.seed, n]), args.small)
         share = float(args.shares[n % len(args.shares)])
         tol = share * problem.plane.diagonal
         t0 = cpu()
@@ -334,8 +367,14 @@ def main() -> None:
             band = tol * r["perimeter"] if r["perimeter"] > 0 else math.pi * tol * tol
             # Grid error: cells the answer's boundary cuts (half a cell each side).
             grid_err = r["cell"] * max(r["perimeter"], 0.0)
-            bad = r["wrong_count"] > 0 or r["ref_bad"] > 0 or r["boundary"] > 1.0
+            bad = (
+                r["wrong_count"] > 0
+                or r["ref_bad"] > 0
+                or r["boundary"] > 1.0
+                or r["off_by"] > 1.0 + 2 * r["cell"] / tol
+            )
             worst_ratio = max(worst_ratio, r["boundary"])
+            worst_grid = max(worst_grid, r["off_by"])
             if not trivial:
                 closest.append(
                     (
@@ -352,7 +391,8 @@ def main() -> None:
                 f"grid {r['grid_area']:10.4g} "
                 f"diff {diff:9.3g} (tol*perim {band:9.3g}, grid err {grid_err:8.2g}) "
                 f"boundary/tol {r['boundary']:5.2f} wrong {r['wrong_count']}/{r['judged']} "
-                f"ref-bad {r['ref_bad']} out {r['outside']} ({took:.2f} s){flag}",
+                f"ref-bad {r['ref_bad']} out {r['outside']} wrong-grid/tol {r['off_by']:.2f} "
+                f"({took:.2f} s){flag}",
                 flush=True,
             )
             for w in r["wrong"]:
@@ -370,7 +410,8 @@ def main() -> None:
         print(f"  {ratio:.3f}  {text}")
     print(
         f"{args.count} problems (seed {args.seed}), {interesting} non-trivial planes, "
-        f"{failures} failing; worst boundary/tol {worst_ratio:.2f}; CPU {cpu() - start:.0f} s, "
+        f"{failures} failing; worst boundary/tol {worst_ratio:.2f}, worst wrong grid design "
+        f"{worst_grid:.2f} tol from both boundaries; CPU {cpu() - start:.0f} s, "
         f"load {os.getloadavg()[0]:.1f}"
     )
 

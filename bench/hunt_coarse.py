@@ -40,6 +40,7 @@ import math
 import os
 import resource
 import sys
+import warnings
 
 import numpy as np
 import shapely
@@ -351,7 +352,9 @@ def main() -> None:
         tol = share * problem.plane.diagonal
         t0 = cpu()
         try:
-            regions = correct_region(problem, tol)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # a warning is a finding, as in the tests
+                regions = correct_region(problem, tol)
         except Exception as e:  # a crash is a finding too
             print(f"#{n:4d} CRASH {type(e).__name__}: {e}", flush=True)
             failures += 1

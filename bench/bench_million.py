@@ -72,7 +72,20 @@ def main() -> None:
         # a nanny process of its own, if any, is counted once.
         nannies = sorted({psutil.Process(p).ppid() for p in pids} - {os.getpid()})
         t = time.perf_counter()
-        region = region_in_chunks(problem, moves=args.chunk, client=client)[None]
+        start = time.perf_counter()
+
+        def progress(share: float, text: str) -> None:
+            # One line per chunk folded in: how far a long run got, and its rate.
+            if text.endswith("chunks"):
+                done = int(text.split("/")[0])
+                spent = time.perf_counter() - start
+                print(
+                    f"  {text} at {spent:.0f} s ({spent / done:.1f} s a chunk),"
+                    f" load {os.getloadavg()[0]:.1f}",
+                    flush=True,
+                )
+
+        region = region_in_chunks(problem, moves=args.chunk, client=client, progress=progress)[None]
         took = time.perf_counter() - t
         workers = [peak_mib(p) for p in pids]
         nanny = [peak_mib(p) for p in nannies]

@@ -516,10 +516,14 @@ def _proved(
     directional = v.mid is not None and v.half is not None
     if directional:
         assert v.mid is not None and v.half is not None
+        # Dot products with e = mid / |mid| as mid's over |mid|: no (n, 3) array
+        # per test (rounding moves them by ulps, far inside the 1e-12 added).
         ym = np.sqrt(np.einsum("ij,ij->i", v.mid, v.mid))
-        e = v.mid / np.where(ym > 0, ym, 1.0)[:, None]
-        eu = np.abs(e @ u) + 1e-12
-        ew = np.abs(np.einsum("ij,ij->i", e, w)) + 1e-12
+        inv = 1.0 / np.where(ym > 0, ym, 1.0)
+        e_u = (v.mid @ u) * inv
+        e_w = np.einsum("ij,ij->i", v.mid, w) * inv
+        eu = np.abs(e_u) + 1e-12
+        ew = np.abs(e_w) + 1e-12
         spread = v.half / safe * (1 + 1e-12) + 1e-15
         move = np.minimum(hx * (eu + spread) + hy * (ew + spread), rho)
         second = rho * rho / (2 * safe)
@@ -540,12 +544,18 @@ def _proved(
         down = turn_lo - alpha * (np.sqrt(np.maximum(0.0, 1 - turn_lo * turn_lo)) + alpha)
         if directional:
             assert v.mid is not None and v.half is not None
-            a = t.axis[p] if t.axis.ndim == 2 else np.broadcast_to(t.axis, v.mid.shape)
-            gm = np.einsum("ij,ij->i", a, e)
-            grad = (a - gm[:, None] * e) / np.where(ym > 0, ym, 1.0)[:, None]
+            # grad g = (a - g_m e) / |mid|, dotted with u and w.
+            a_u: float | Array
+            if t.axis.ndim == 2:
+                a = t.axis[p]
+                gm = np.einsum("ij,ij->i", a, v.mid) * inv
+                a_u, a_w = a @ u, np.einsum("ij,ij->i", a, w)
+            else:
+                gm = (v.mid @ t.axis) * inv
+                a_u, a_w = float(t.axis @ u), w @ t.axis
             tau = 3 * v.half / (safe * safe) * (1 + 1e-12) + 1e-15
-            lin = hx * (np.abs(grad @ u) + 1e-12 + tau) + hy * (
-                np.abs(np.einsum("ij,ij->i", grad, w)) + 1e-12 + tau
+            lin = hx * (np.abs((a_u - gm * e_u) * inv) + 1e-12 + tau) + hy * (
+                np.abs((a_w - gm * e_w) * inv) + 1e-12 + tau
             )
             with np.errstate(divide="ignore", invalid="ignore"):
                 rest = np.where(ok, 1.5 * rho * rho / (safe - rho) ** 2, np.inf)
@@ -719,6 +729,14 @@ class _Tier:
     grow: Array  #: (g,) every member's leg vector lies within this of the chord's
     tests: list[Test]  #: the tests shared by the members, and the per-piece ones as cones
     below: int  #: nodes of the tier below (tier 1: the members)
+    radius: Array  #: (g,) every member's points lie within this of the chord
+    dw: Array  #: (g,) the largest ``|w_p - w_g|`` of a member
+    slack: float  #: added to ``grow`` for rounding
+
+    def grow_at(self, p: Index, r1max: Array) -> Array:
+        """``grow`` of groups ``p`` on cells where ``|r1| <= r1max`` (at most :attr:`grow`)."""
+        got: Array = (self.radius[p] + r1max * self.dw[p]) * (1 + 1e-12) + self.slack
+        return np.minimum(got, self.grow[p])
 
     @property
     def count(self) -> int:
@@ -737,6 +755,9 @@ _SPLIT = 1.0
 
 #: Groups split cells down to this level at most (then their children take them).
 _GROUP_DEPTH = 4
+
+#: A leg whose candidates hold this share of the segments uses the pass's shared groups.
+_SHARED = 0.9
 
 
 def _point_segment(q: Array, a: Array, b: Array) -> Array:
@@ -839,8 +860,72 @@ def _members(v: _Values, grow: Array, scale: Array) -> _Values:
     return _Values(v.lmin - grow, v.lmax + grow, cos, v.mid, half)
 
 
+def _shape(
+    S: Array, E: Array, A: Array, B: Array, lo: Array, hi: Array, starts: Index, gid: Index
+) -> tuple[Array, Array, Array]:
+    """Each group's chord (a segment or a point) and the largest distance of a member's end to it.
+
+    Three candidates, the nearest kept: the segment ``[A, B]`` (the first
+    start to the last end); the line through ``A`` and ``B`` moved sideways
+    to the middle of the ends' offsets from it (half the sagitta of a bent
+    run), cut to the ends' projections on it, so that an end's distance to
+    it is its distance to the line; the middle ``M`` of the members'
+    bounding box, a point.  The distance to a convex set is convex along a
+    segment, so a member's points lie within the largest distance of its
+    ends.
+    """
+    d = B - A
+    L = np.sqrt(np.einsum("ij,ij->i", d, d))
+    dn = np.where((L > 0)[:, None], d / np.where(L > 0, L, 1.0)[:, None], np.array([1.0, 0, 0]))
+    dg = dn[gid]
+    qs, qe = S - A[gid], E - A[gid]
+    ts, te = np.einsum("ij,ij->i", qs, dg), np.einsum("ij,ij->i", qe, dg)
+    ps, pe = qs - ts[:, None] * dg, qe - te[:, None] * dg
+    # The segment [A, B]: the offset from the line, and how far past an end.
+    Lg = L[gid]
+    out_s = np.maximum(np.maximum(-ts, ts - Lg), 0.0)
+    out_e = np.maximum(np.maximum(-te, te - Lg), 0.0)
+    chord = np.sqrt(
+        np.maximum(
+            np.einsum("ij,ij->i", ps, ps) + out_s * out_s,
+            np.einsum("ij,ij->i", pe, pe) + out_e * out_e,
+        )
+    )
+    chord = np.maximum.reduceat(chord, starts)
+    # The line moved to the middle of the offsets (projected back across it).
+    mid = (
+        np.minimum.reduceat(np.minimum(ps, pe), starts, axis=0)
+        + np.maximum.reduceat(np.maximum(ps, pe), starts, axis=0)
+    ) / 2
+    mid = mid - np.einsum("ij,ij->i", mid, dn)[:, None] * dn
+    ms = ps - mid[gid]
+    me = pe - mid[gid]
+    line = np.sqrt(np.maximum(np.einsum("ij,ij->i", ms, ms), np.einsum("ij,ij->i", me, me)))
+    line = np.maximum.reduceat(line, starts)
+    tlo = np.minimum.reduceat(np.minimum(ts, te), starts)
+    thi = np.maximum.reduceat(np.maximum(ts, te), starts)
+    C = A + mid
+    LA, LB = C + tlo[:, None] * dn, C + thi[:, None] * dn
+    # The middle of the bounding box.
+    M = (np.minimum.reduceat(lo, starts, axis=0) + np.maximum.reduceat(hi, starts, axis=0)) / 2
+    dS, dE = S - M[gid], E - M[gid]
+    reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", dS, dS), np.einsum("ij,ij->i", dE, dE)))
+    reach = np.maximum.reduceat(reach, starts)
+    radius = np.minimum(np.minimum(chord, line), reach)
+    use_line = (line <= chord) & (line <= reach)
+    use_point = ~use_line & (reach < chord)
+    start = np.where(use_point[:, None], M, np.where(use_line[:, None], LA, A))
+    end = np.where(use_point[:, None], M, np.where(use_line[:, None], LB, B))
+    return start, end, radius
+
+
 def _tree(
-    stack: StackedPieces, W: Array, tests: Sequence[Test], members: Index, cover: _Cover
+    stack: StackedPieces,
+    W: Array,
+    tests: Sequence[Test],
+    members: Index,
+    cover: _Cover,
+    shapes: list[tuple[int, Array, Array, Array]] | None = None,
 ) -> list[_Tier]:
     """Tiers of groups over ``members`` (candidate segments in file order): a tree of balls.
 
@@ -863,47 +948,55 @@ def _tree(
     m = len(members)
     if m <= _GROUP:
         return []
-    S, E, Wm = stack.start[members], stack.end[members], W[members]
-    lo_all, hi_all = np.minimum(S, E), np.maximum(S, E)
+    if shapes is None:
+        shapes = _shapes(stack, members)
+    Wm = W[members]
     r1max = max(abs(cover.y0), abs(cover.y0 + _ROOT * cover.wy))
     shared = [t for t in tests if isinstance(t, _Length) or t.axis.ndim == 1]
     per_piece = [t for t in tests if isinstance(t, _Cos) and t.axis.ndim == 2]
     tiers: list[_Tier] = []
-    span, below = _GROUP, m
-    while True:
+    below = m
+    for span, start, end, radius in shapes:
         starts = np.arange(0, m, span)
         g = len(starts)
         gid = np.arange(m) // span
-        last = np.minimum(starts + span, m) - 1
-        A, B = S[starts], E[last]
-        chord = np.maximum(_point_segment(S, A[gid], B[gid]), _point_segment(E, A[gid], B[gid]))
-        chord = np.maximum.reduceat(chord, starts)
-        M = (
-            np.minimum.reduceat(lo_all, starts, axis=0)
-            + np.maximum.reduceat(hi_all, starts, axis=0)
-        ) / 2
-        dS, dE = S - M[gid], E - M[gid]
-        reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", dS, dS), np.einsum("ij,ij->i", dE, dE)))
-        reach = np.maximum.reduceat(reach, starts)
-        point = reach < chord
-        start = np.where(point[:, None], M, A)
-        end = np.where(point[:, None], M, B)
-        radius = np.minimum(reach, chord)
         counts = np.diff(np.r_[starts, m])
         Wg = np.add.reduceat(Wm, starts, axis=0) / counts[:, None]
         dW = Wm - Wg[gid]
         dw = np.maximum.reduceat(np.sqrt(np.einsum("ij,ij->i", dW, dW)), starts)
-        grow = (radius + r1max * dw) * (1 + 1e-12) + 1e-14 * (1 + stack.scale + r1max)
+        slack = 1e-14 * (1 + stack.scale + r1max)
+        grow = (radius + r1max * dw) * (1 + 1e-12) + slack
         gtests: list[Test] = list(shared)
         for t in per_piece:
             assert isinstance(t, _Cos)
             axis, level = _cone(t, t.axis[members], np.asarray(t.level_at(members)), starts, gid)
             gtests.append(dataclasses.replace(t, axis=axis, level=level, speed=0.0))
         gstack = StackedPieces(start, end, np.broadcast_to(np.eye(3), (g, 3, 3)), g, stack.scale)
-        tiers.append(_Tier(gstack, Wg, grow, gtests, below))
-        if g <= 1:
-            return tiers
-        span, below = span * _GROUP, g
+        tiers.append(_Tier(gstack, Wg, grow, gtests, below, radius, dw, slack))
+        below = g
+    return tiers
+
+
+def _shapes(stack: StackedPieces, members: Index) -> list[tuple[int, Array, Array, Array]]:
+    """The tiers' groups over ``members`` as :func:`_tree` builds them, less what a leg changes.
+
+    Per tier: the span of its runs, each group's chord (start, end) and the
+    largest distance of a member's points to it (:func:`_shape`).  The same
+    for every leg: built once per pass and shared by the legs.
+    """
+    m = len(members)
+    S, E = stack.start[members], stack.end[members]
+    lo_all, hi_all = np.minimum(S, E), np.maximum(S, E)
+    out: list[tuple[int, Array, Array, Array]] = []
+    span = _GROUP
+    while True:
+        starts = np.arange(0, m, span)
+        gid = np.arange(m) // span
+        last = np.minimum(starts + span, m) - 1
+        out.append((span, *_shape(S, E, S[starts], E[last], lo_all, hi_all, starts, gid)))
+        if len(starts) <= 1:
+            return out
+        span *= _GROUP
 
 
 def _prove(
@@ -918,6 +1011,7 @@ def _prove(
     tree: bool = False,
     depth: int = _DEPTH,
     start: int = 0,
+    shapes: Callable[[], list[tuple[int, Array, Array, Array]]] | None = None,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
@@ -951,7 +1045,16 @@ def _prove(
     tiers: list[_Tier] = []
     if tree and len(candidates) > _GROUPS_FROM:
         members = candidates[candidates < stack.segments]
-        tiers = _tree(stack, W, tests, members, cover)
+        if shapes is not None and len(members) >= _SHARED * stack.segments:
+            # The pass's groups over every segment, shared by the legs: the
+            # segments not candidates here are in the groups (a group then
+            # proves them too: harmless) but failed from the start, so no
+            # single one is tested, recorded or proved.
+            failed[np.setdiff1d(np.arange(stack.segments), members)] = True
+            members = np.arange(stack.segments)
+            tiers = _tree(stack, W, tests, members, cover, shapes())
+        else:
+            tiers = _tree(stack, W, tests, members, cover)
     # candidates are sorted and unique: the loose ones are the boxes after the segments.
     loose = candidates[candidates >= stack.segments] if tiers else candidates
 
@@ -996,7 +1099,8 @@ def _prove(
             T = tiers[cells.tier - 1]
             w = T.W[p]
             rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
-            grow = T.grow[p]
+            # |r1| over the cell, not the whole plane: the members' w_p spread counts less.
+            grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
             scale = stack.scale + Apn + planes_scale
             v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
             ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
@@ -1237,6 +1341,7 @@ def filtered_region(
         added = False
         sampled = False  # a pass that tested only a sample proves nothing of the rest
         cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
+        shapes = functools.cache(lambda: _shapes(stack, np.arange(stack.segments)))
         for k, leg in enumerate(legs):
             if not len(open_[leg]) or not tests[leg]:
                 open_[leg] = np.zeros(0, np.intp)
@@ -1267,6 +1372,7 @@ def filtered_region(
                 planes_scale,
                 tree=step > 1,
                 start=_START if step > 1 else 0,
+                shapes=shapes,
             )
             # Few violators left: take them all (extra pieces are harmless;
             # one per pass would cost one engine run each).

@@ -37,7 +37,11 @@ on a small *working set* ``S`` of pieces per leg, and every other piece is
    with ``rho + grow`` proves the group's tests for every member; per-piece
    axes (path velocities, platform joint angles) are bounded by a cone of
    axes (:func:`_cone`).  A group never decides a violation: where it is not
-   proved, the cell passes to its children, down to single pieces.
+   proved, the cell passes to its children, down to single pieces.  A
+   group's chord is the nearest of three shapes (:func:`_shape`), its
+   ``grow`` takes ``|r1|`` over the cell (:meth:`_Tier.grow_at`), and the
+   shapes are built once per pass for all legs (:func:`_shapes`);
+   docs/derivation.md section 11 has the proofs.
 
 Every array over (pieces x cells) or (pieces x designs) is built in chunks
 of at most :data:`CHUNK` pairs, so memory does not grow with the product of

@@ -17,34 +17,9 @@ from scipy.spatial.transform import Rotation
 from gough_design import Problem
 from gough_design.constraints import RailStroke
 from gough_design.load import parse_problem
+from gough_design.testing.problems import SLIDING_RAIL_TOML
 
-TOML = """
-[robot]
-kind = "sliding"
-base_angles_deg     = [0, 120, 240]
-platform_angles_deg = [60, 180, 300]
-leg_length = 1.2
-rail_dirs = [[0, 0, 1], [0, 0, 1], [0.1, 0, 1]]
-rail_branch = "low"
-
-[plane]
-R1 = [0.5, 2.0]
-r1 = [0.0, 1.0]
-
-[[segment]]
-from = [-0.2, -0.1, 1.0]
-to   = [ 0.2,  0.1, 1.1]
-
-[[segment]]
-from = [0.2, 0.1, 1.1]
-to   = [0.0, 0.2, 0.95]
-euler_deg = [5, 0, 10]
-
-[[constraint]]
-kind = "rail_stroke"
-min = 0.0
-max = 0.4
-"""
+TOML = SLIDING_RAIL_TOML
 
 #: branch -> (min, max): both bounds bind somewhere in the plane
 BOUNDS = {"low": (0.0, 0.4), "high": (1.5, 2.1)}

@@ -27,6 +27,7 @@ from . import reference as ref
 
 __all__ = [
     "HAND_MADE",
+    "SLIDING_RAIL_TOML",
     "assert_matches_reference",
     "relative_tol",
     "boxes_velocity",
@@ -45,6 +46,36 @@ __all__ = [
     "per_leg_planes",
     "several_velocities",
 ]
+
+#: A sliding robot (seed section 5): three legs of length 1.2 on rails (one tilted), the low
+#: branch, two segments (the second turned) and a rail stroke in [0, 0.4]; as a problem file.
+SLIDING_RAIL_TOML = """
+[robot]
+kind = "sliding"
+base_angles_deg     = [0, 120, 240]
+platform_angles_deg = [60, 180, 300]
+leg_length = 1.2
+rail_dirs = [[0, 0, 1], [0, 0, 1], [0.1, 0, 1]]
+rail_branch = "low"
+
+[plane]
+R1 = [0.5, 2.0]
+r1 = [0.0, 1.0]
+
+[[segment]]
+from = [-0.2, -0.1, 1.0]
+to   = [ 0.2,  0.1, 1.1]
+
+[[segment]]
+from = [0.2, 0.1, 1.1]
+to   = [0.0, 0.2, 0.95]
+euler_deg = [5, 0, 10]
+
+[[constraint]]
+kind = "rail_stroke"
+min = 0.0
+max = 0.4
+"""
 
 SQUARE = DesignPlane((0.0, 2.0), (0.0, 2.0))
 X_Y_ROBOT = Robot.from_angles([0.0], [90.0])  # u = x, v = y

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from typing import Any
 
 import numpy as np
 import pytest
@@ -157,6 +158,21 @@ def witness_distance(p: Problem, fr, w, R1: float, r1: float) -> float:
 
 
 DESIGNS = [(1.8, 0.3), (1.2, 0.9), (0.6, 1.5), (0.15, 1.9), (1.9, 0.1), (1.0, 1.0)]
+
+
+def _refined_min(g: Any, a: float, b: float, n: int = 41) -> tuple[list[float], float]:
+    """``g`` at ``n`` points of ``[a, b]``, and its least value there refined by SciPy's
+    bounded minimiser between the best sample's neighbours."""
+    inner = np.linspace(a, b, n)
+    vals = [g(x) for x in inner]
+    m = int(np.argmin(vals))
+    r = minimize_scalar(
+        g,
+        bounds=(inner[max(m - 1, 0)], inner[min(m + 1, n - 1)]),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    return vals, min(min(vals), float(r.fun))
 
 
 @pytest.mark.parametrize("which", ["all", "neighbours"])
@@ -301,16 +317,8 @@ def test_a_cells_bound_is_below_its_sampled_minimum(text: str, R1: float, r1: fl
             centre = grid[int(np.argmin([g(x) for x in grid]))]
             for width in (0.05, 0.3, 1.0):
                 a, b = max(centre - width / 2, 0.0), min(centre + width / 2, 1.0)
-                inner = np.linspace(a, b, 41)
-                vals = [g(x) for x in inner]
-                m = int(np.argmin(vals))
-                r = minimize_scalar(
-                    g,
-                    bounds=(inner[max(m - 1, 0)], inner[min(m + 1, 40)]),
-                    method="bounded",
-                    options={"xatol": 1e-12},
-                )
-                truth = min(min(vals), float(r.fun)) ** 2
+                vals, least = _refined_min(g, a, b)
+                truth = least**2
                 dips += truth < 0.999 * min(vals[0], vals[-1]) ** 2
                 u = np.zeros((2, 3))
                 u[:, 0] = a, b
@@ -395,16 +403,8 @@ def test_a_random_cells_bound_is_below_its_sampled_minimum(
         centre = grid[int(np.argmin([g(x) for x in grid]))]
         a = max(centre - 0.3 * cell[0] - 1e-3, 0.0)
         b = min(centre + 0.3 * cell[1] + 1e-3, 1.0)
-        inner = np.linspace(a, b, 41)
-        vals = [g(x) for x in inner]
-        k = int(np.argmin(vals))
-        r = minimize_scalar(
-            g,
-            bounds=(inner[max(k - 1, 0)], inner[min(k + 1, 40)]),
-            method="bounded",
-            options={"xatol": 1e-12},
-        )
-        truth = min(min(vals), float(r.fun)) ** 2
+        _, least = _refined_min(g, a, b)
+        truth = least**2
         u = np.zeros((2, 3))
         u[:, 0] = a, b
         _, _, _, ell = squared_distances(

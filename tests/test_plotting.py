@@ -13,6 +13,7 @@ import dataclasses
 import subprocess
 import sys
 import tomllib
+from typing import Any
 
 import numpy as np
 import pytest
@@ -444,3 +445,34 @@ def test_levels_legend_says_when_a_bound_leaves_the_same_region() -> None:
     fig = levels_figure(demo_problem(), 1, [0.32, 0.36], tolerance=1e-3)
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["leg velocity ≤ 0.32", "leg velocity ≤ 0.36"]
+
+
+def test_a_role_has_one_colour_in_every_figure() -> None:
+    # The legs, the platform joints and the chosen design: the same colour in the
+    # workspace view, the report's robot view and the report's region figure,
+    # all from gough_design.style.
+    from matplotlib.colors import to_hex
+
+    from gough_design import choose, demo_problem, style
+    from gough_design.plotting import workspace_figure
+    from gough_design.report import region_with_nodes, robot_figure
+
+    def colours(fig: Any) -> set[str]:
+        out = set()
+        for ax in fig.axes:
+            for line in ax.get_lines():
+                out.add(to_hex(line.get_color()))
+                out.add(to_hex(line.get_markerfacecolor()))
+            for coll in ax.collections:
+                for rgba in (*coll.get_edgecolor(), *coll.get_facecolor()):
+                    out.add(to_hex(rgba))
+        return out
+
+    p = demo_problem()
+    c = choose(p, nodes=40)
+    ws = colours(workspace_figure(p, 1.0, 0.5))
+    robot = colours(robot_figure(c, {"segment": 1, "lambda": 0.0}))
+    region = colours(region_with_nodes(c))
+    leg, joint, chosen = (to_hex(x) for x in (style.LEG, style.PLATFORM_JOINT, style.CHOSEN))
+    assert {leg, joint} <= ws and {leg, joint} <= robot, (ws, robot)
+    assert chosen in region and to_hex(style.NODE) in region, region

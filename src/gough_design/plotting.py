@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 from shapely.geometry.polygon import orient
 
+from . import style
 from .conics import polylines
 from .constraints import Constraint
 from .output import significant
@@ -66,9 +67,7 @@ PavingBox = tuple[tuple[float, float, float, float], str]
 #: The classes a paving box may have.
 PAVING_CLASSES = tuple(BoxClass)
 
-# Okabe & Ito's palette: distinguishable with every common colour-vision
-# deficiency, and in greyscale print.
-_PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#56B4E9", "#E69F00", "#000000")
+_PALETTE = style.PALETTE
 _REGION_FACE = "#BDBDBD"
 _REGION_EDGE = "#333333"
 _PAVING_FACE = {"inner": _REGION_FACE, "boundary": "#E69F00", "outer": "#F2F2F2"}
@@ -940,11 +939,11 @@ def levels_figure(
 
 _SPEED_CMAP = "viridis"
 _NO_SPEED_COLOUR = "0.55"
-_BOX_COLOUR = "#CC79A7"
+_BOX_COLOUR = style.BOX
 _BASE_COLOUR = "0.25"
-_PLATFORM_COLOUR = "#D55E00"
-_LEG_COLOUR = "#0072B2"
-_PATH_COLOUR = "#009E73"
+_PLATFORM_COLOUR = style.PLATFORM_JOINT
+_LEG_COLOUR = style.LEG
+_PATH_COLOUR = style.PATH
 # Rapid (G0) moves: thinner dashes in the speed's colour over a dark edge, so a
 # rapid move never reads as a cut at the same speed.
 #: The platform frame's x, y, z axes along a path that turns (red, green, blue).

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
+from . import style
 from .choose import Choice, choice_summary, pointwise_kinds, pose_text
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
@@ -192,7 +193,7 @@ def _chosen(ax: Any, x: float, y: float) -> None:
         [y],
         marker="*",
         markersize=16,
-        color="#D55E00",
+        color=style.CHOSEN,
         markeredgecolor="black",
         linestyle="none",
         label="chosen design",
@@ -292,7 +293,7 @@ def _draw_feature(ax: Any, choice: Choice, name: str, leg: int, key: int | None,
         [y[choice.best]],
         marker="*",
         markersize=11,
-        color="#D55E00",
+        color=style.CHOSEN,
         markeredgecolor="black",
         markeredgewidth=0.6,
         linestyle="none",
@@ -423,7 +424,7 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
         leg = 0 if choice.shared else k
         x, y = choice.R1[:, leg], choice.r1[:, leg]
         ax.plot(x[low], y[low], ".", markersize=1.2, color="0.55", zorder=3.5)
-        ax.plot(x[~low], y[~low], ".", markersize=1.2, color="#0072B2", zorder=3.5)
+        ax.plot(x[~low], y[~low], ".", markersize=1.2, color=style.NODE, zorder=3.5)
         _chosen(ax, x[choice.best], y[choice.best])
     handles: list[Any] = []
     for old in list(fig.legends):
@@ -459,11 +460,11 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
     floor = choice.floor
     dot: dict[str, Any] = {"marker": "o", "linestyle": "none", "markersize": 4}
     handles += [
-        Line2D([], [], color="#0072B2", **dot,
+        Line2D([], [], color=style.NODE, **dot,
                label=f"nodes chosen among: margin >= {floor['floor']:.3g} "
                f"({floor['share']:g} x the largest, {floor['largest_margin']:.3g})"),
         Line2D([], [], color="0.55", **dot, label="nodes below the margin floor"),
-        Line2D([], [], marker="*", markersize=12, color="#D55E00", markeredgecolor="black",
+        Line2D([], [], marker="*", markersize=12, color=style.CHOSEN, markeredgecolor="black",
                linestyle="none", label="chosen design: " + choice.objective.describe()),
     ]  # fmt: skip
     if not low.any():
@@ -501,7 +502,7 @@ def pareto_figure(choice: Choice, a: str, b: str, units: str | None = None) -> F
     if (~ok).any():
         ax.plot(x[~ok], y[~ok], ".", color="0.8", markersize=3, label="below the margin floor")
     ax.plot(x[ok], y[ok], ".", color="0.45", markersize=3, label="nodes above the margin floor")
-    ax.plot(x[front], y[front], "-o", color="#0072B2", markersize=3, label="Pareto front")
+    ax.plot(x[front], y[front], "-o", color=style.NODE, markersize=3, label="Pareto front")
     _chosen(ax, x[choice.best], y[choice.best])
     floor = choice.floor["floor"]
     if floor > 0 and "margin" in (a, b):
@@ -544,13 +545,13 @@ def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None)
     ax: Any = fig.add_axes((0.0, 0.0, 0.95, 0.93), projection="3d")
     for ring, colour, name in (
         (A, "0.3", "base joints A_i"),
-        (B, "#D55E00", "platform joints B_i"),
+        (B, style.PLATFORM_JOINT, "platform joints B_i"),
     ):
         closed = np.vstack([ring, ring[:1]])
         ax.plot(*closed.T, color=colour, linewidth=1.2)
         ax.scatter(*ring.T, color=colour, s=20, label=name)
     for i in range(len(A)):
-        ax.plot(*np.stack([A[i], B[i]]).T, color="#0072B2", linewidth=2.2)
+        ax.plot(*np.stack([A[i], B[i]]).T, color=style.LEG, linewidth=2.2)
         ax.text(*((A[i] + B[i]) / 2), str(i + 1), fontsize=8)
     if p.segments:
         from mpl_toolkits.mplot3d.art3d import Line3DCollection
@@ -559,11 +560,11 @@ def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None)
         ends = np.array([s.end for s in p.segments])
         lines, _ = path_runs(starts, ends, np.zeros(len(starts)))
         ax.add_collection3d(
-            Line3DCollection(lines, colors="#009E73", linestyles="--", linewidths=1, gid="path")
+            Line3DCollection(lines, colors=style.PATH, linestyles="--", linewidths=1, gid="path")
         )
-    ax.plot([], [], color="#0072B2", linewidth=2.2, label="legs")
+    ax.plot([], [], color=style.LEG, linewidth=2.2, label="legs")
     if p.segments:
-        ax.plot([], [], color="#009E73", linestyle="--", linewidth=1, label="segments")
+        ax.plot([], [], color=style.PATH, linestyle="--", linewidth=1, label="segments")
     ax.scatter(*C, color="black", marker="x", s=30, label="platform centre C")
     pts = np.vstack([A, B, C[None], *([starts, ends] if p.segments else [])])
     equal_aspect_3d(ax, pts)  # one length is one length on every axis

@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+from . import style
 from .sweep_settings import Axis
 
 if TYPE_CHECKING:
@@ -27,7 +28,7 @@ __all__ = ["MAX_PANELS", "sweep_figure"]
 
 #: The most values of one parameter drawn as panels.
 MAX_PANELS = 6
-_COLOURS = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860")
+_COLOURS = style.PALETTE
 
 
 def _picked(n: int, most: int) -> list[int]:
@@ -133,7 +134,7 @@ def sweep_figure(
                         plane_row["R1"],
                         plane_row["r1"],
                         "*",
-                        color="crimson",
+                        color=style.CHOSEN,
                         markersize=13,
                         markeredgecolor="black",
                         markeredgewidth=0.6,
@@ -151,7 +152,7 @@ def sweep_figure(
             title = [f"{_short(axes[j].key)} = {axes[j].values[pos[j]]:.4g}" for j in shown]
             mark = " (best: star)" if index == best.get("index") else ""
             text = "\n".join(title) or "the one grid point"
-            ax.set_title(text + mark, fontsize=7, color="crimson" if mark else "black")
+            ax.set_title(text + mark, fontsize=7, color=style.CHOSEN if mark else "black")
             if r == nrows - 1:
                 ax.set_xlabel("R1", fontsize=7)
             if c == 0:
@@ -177,7 +178,7 @@ def sweep_figure(
         twin.set_ylabel("best margin", fontsize=7, color=_COLOURS[1])
         twin.tick_params(labelsize=6)
         if best.get("index") is not None:
-            ax.axvline(float(axes[j].values[centre[j]]), color="crimson", linewidth=0.8)
+            ax.axvline(float(axes[j].values[centre[j]]), color=style.CHOSEN, linewidth=0.8)
     others = [j for j in range(len(axes)) if j not in shown]
     fixed = ", ".join(f"{axes[j].key} = {axes[j].values[centre[j]]:.4g}" for j in others)
     what = f"{sweep.size} grid points" + (f"; panels at {fixed}" if fixed else "")

@@ -174,8 +174,8 @@ def sweep_figure(
         ax.set_xlabel(axes[j].key, fontsize=7)
         ax.tick_params(labelsize=6)
         twin = ax.twinx()
-        twin.plot(xs, margin, "s--", color=_COLOURS[1], markersize=3, label="best margin")
-        twin.set_ylabel("best margin", fontsize=7, color=_COLOURS[1])
+        twin.plot(xs, margin, "s--", color=_COLOURS[2], markersize=3, label="best margin")
+        twin.set_ylabel("best margin", fontsize=7, color=_COLOURS[2])
         twin.tick_params(labelsize=6)
         if best.get("index") is not None:
             ax.axvline(float(axes[j].values[centre[j]]), color=style.CHOSEN, linewidth=0.8)

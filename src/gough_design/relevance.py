@@ -1257,6 +1257,13 @@ _LEVELS = 3
 _DIRECTIONS = 128
 
 
+#: Pieces per product of :func:`_extremes`: OpenBLAS runs a (128, 3) x (3, 512)
+#: product or larger on threads, 2x the CPU time for the same bits (each entry
+#: is a sum of 3 products); 448 took the least CPU (0.07 s a leg at 10^5 moves,
+#: 0.14 s with 1024).
+_BLAS_COLUMNS = 448
+
+
 def _sphere(n: int) -> Array:
     """``n`` unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
     k = np.arange(n) + 0.5
@@ -1280,7 +1287,7 @@ def _extremes(stack: StackedPieces, W: Array, r1: Sequence[float]) -> Index:
     dirs = _sphere(_DIRECTIONS)
     best = np.full((2 * len(r1), _DIRECTIONS), -np.inf)
     arg = np.zeros((2 * len(r1), _DIRECTIONS), np.intp)
-    step = max(1, CHUNK // _DIRECTIONS)
+    step = max(1, min(CHUNK // _DIRECTIONS, _BLAS_COLUMNS))
     rows = np.arange(_DIRECTIONS)
     for a in range(0, stack.count, step):
         sl = slice(a, min(a + step, stack.count))

@@ -593,7 +593,12 @@ class _Cells:
         return len(self.node)
 
     def take(self, keep: Mask | Index) -> _Cells:
-        return _Cells(self.level[keep], self.ix[keep], self.iy[keep], self.node[keep], self.tier)
+        # A mask as indices first: numpy's boolean indexing of a random mask
+        # costs 8x ``flatnonzero`` and ``take`` (branch misses), four times here.
+        i = np.flatnonzero(keep) if keep.dtype == np.bool_ else keep
+        return _Cells(
+            self.level.take(i), self.ix.take(i), self.iy.take(i), self.node.take(i), self.tier
+        )
 
     @staticmethod
     def join(batches: Sequence[_Cells]) -> _Cells:
@@ -640,6 +645,7 @@ class _Cover:
         sides = _ROOT << np.arange(_DEPTH + 1, dtype=np.int64)
         self._offset = np.r_[0, np.cumsum(sides * sides)].astype(np.int64)
         self._known = np.zeros(int(self._offset[-1]), np.int8)  # 0 not asked, 1 meets, 2 misses
+        self._slot: NDArray[np.intp] | None = None  # scratch for :meth:`meets`
 
     def geometry(
         self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]
@@ -653,11 +659,18 @@ class _Cover:
     def meets(self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]) -> Mask:
         key = self._offset[level] + ix * (_ROOT << level) + iy
         state = self._known[key]
-        new = state == 0
-        if new.any():
+        new = np.flatnonzero(state == 0)
+        if len(new):
             import shapely
 
-            uniq = np.unique(key[new])
+            # The distinct keys, in no order (np.unique sorts): each key
+            # writes its position, and the position that stuck is kept.
+            fresh = key.take(new)
+            if self._slot is None:
+                self._slot = np.empty(len(self._known), np.intp)
+            at = np.arange(len(fresh))
+            self._slot[fresh] = at
+            uniq = fresh[self._slot[fresh] == at]
             lv = np.searchsorted(self._offset, uniq, side="right") - 1
             rest = uniq - self._offset[lv]
             side = _ROOT << lv
@@ -1054,7 +1067,9 @@ def _prove(
             # segments not candidates here are in the groups (a group then
             # proves them too: harmless) but failed from the start, so no
             # single one is tested, recorded or proved.
-            failed[np.setdiff1d(np.arange(stack.segments), members)] = True
+            # (np.setdiff1d as a mask: its sorts took 0.05 s a run at 3e4 moves.)
+            failed[: stack.segments] = True
+            failed[members] = False
             members = np.arange(stack.segments)
             tiers = _tree(stack, W, tests, members, cover, shapes())
         else:
@@ -1108,29 +1123,29 @@ def _prove(
             scale = stack.scale + Apn + planes_scale
             v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
             ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
-            rest = ~ok
-            if not rest.any():
+            undone = np.flatnonzero(~ok)
+            if not len(undone):
                 continue
-            cells, rho0, grow = cells.take(rest), rho0[rest], grow[rest]
+            cells, rho0, grow = cells.take(undone), rho0[undone], grow[undone]
             # A cell is split only where the group is proved at its centre
             # alone (a cell of size zero): else no finer cell can prove it
             # there (a member binds, or a cone is too wide) and the children
             # take the cell.
             at_centre = _Values(
-                v.lmin[rest],
-                v.lmax[rest],
-                [None if c is None else (c[0][rest], c[1][rest]) for c in v.cos],
+                v.lmin[undone],
+                v.lmax[undone],
+                [None if c is None else (c[0][undone], c[1][undone]) for c in v.cos],
             )
             zero = np.zeros(len(cells))
             point = _proved(
                 T.tests,
                 at_centre,
                 zero,
-                scale[rest],
+                scale[undone],
                 zero,
                 zero,
                 u,
-                w[rest],
+                w[undone],
                 cells.node,
             )
             finer = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow) & point
@@ -1145,12 +1160,12 @@ def _prove(
                 child = (np.repeat(down.node, _GROUP) * _GROUP + np.tile(r, len(down))).astype(
                     np.intp
                 )
-                keep = child < T.below
+                keep = np.flatnonzero(child < T.below)
                 kids = _Cells(
-                    np.repeat(down.level, _GROUP)[keep],
-                    np.repeat(down.ix, _GROUP)[keep],
-                    np.repeat(down.iy, _GROUP)[keep],
-                    child[keep] if cells.tier > 1 else members[child[keep]],
+                    np.repeat(down.level, _GROUP).take(keep),
+                    np.repeat(down.ix, _GROUP).take(keep),
+                    np.repeat(down.iy, _GROUP).take(keep),
+                    child.take(keep) if cells.tier > 1 else members[child.take(keep)],
                     cells.tier - 1,
                 )
                 queue.push(kids)

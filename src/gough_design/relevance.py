@@ -388,7 +388,7 @@ def _segment_values(
     """
     G = stack.columns.take(p, axis=1)  # one gather: starts and directions, row by row
     S, D = G[:3], G[3:]
-    Wp = W.T.take(p, axis=1)
+    Wp = W.take(p, axis=0).T  # rows, then a view: 1.7x faster than W.T.take(p, axis=1)
     X = [S[i] - R1 * u[i] + r1 * Wp[i] for i in range(3)]
     xx = X[0] * X[0] + X[1] * X[1] + X[2] * X[2]
     xd = X[0] * D[0] + X[1] * D[1] + X[2] * D[2]
@@ -551,7 +551,7 @@ def _proved(
             # grad g = (a - g_m e) / |mid|, dotted with u and w.
             a_u: float | Array
             if t.axis.ndim == 2:
-                a = t.axis[p]
+                a = t.axis.take(p, axis=0)
                 gm = np.einsum("ij,ij->i", a, v.mid) * inv
                 a_u, a_w = a @ u, np.einsum("ij,ij->i", a, w)
             else:
@@ -817,16 +817,15 @@ def _cone(t: _Cos, axis: Array, level: Array, starts: Index, gid: Index) -> tupl
     has = first < m
     a = axis
     if t.two_sided:
-        ref = a[np.minimum(first, m - 1)][gid]
+        ref = a[np.minimum(first, m - 1)].take(gid, axis=0)
         a = np.where((np.einsum("ij,ij->i", a, ref) < 0)[:, None], -a, a)
     ag = np.add.reduceat(np.where(active[:, None], a, 0.0), starts, axis=0)
     norm = np.sqrt(np.einsum("ij,ij->i", ag, ag))
     ok = has & (norm > 1e-6)
     ag = np.where(ok[:, None], ag / np.where(ok, norm, 1.0)[:, None], np.array([0.0, 0.0, 1.0]))
-    cross = np.cross(a, ag[gid])
-    beta_p = np.arctan2(
-        np.sqrt(np.einsum("ij,ij->i", cross, cross)), np.einsum("ij,ij->i", a, ag[gid])
-    )
+    agg = ag.take(gid, axis=0)
+    cross = np.cross(a, agg)
+    beta_p = np.arctan2(np.sqrt(np.einsum("ij,ij->i", cross, cross)), np.einsum("ij,ij->i", a, agg))
     beta = np.maximum.reduceat(np.where(active, beta_p, 0.0), starts) * (1 + 1e-12) + 1e-12
     if t.two_sided:
         theta_p = np.arccos(np.clip(np.where(active, lev, 0.0), -1.0, 1.0)) * (1 - 1e-12)
@@ -894,8 +893,9 @@ def _shape(
     d = B - A
     L = np.sqrt(np.einsum("ij,ij->i", d, d))
     dn = np.where((L > 0)[:, None], d / np.where(L > 0, L, 1.0)[:, None], np.array([1.0, 0, 0]))
-    dg = dn[gid]
-    qs, qe = S - A[gid], E - A[gid]
+    dg = dn.take(gid, axis=0)
+    Ag = A.take(gid, axis=0)  # take, not A[gid]: 4x faster on (n, 3)
+    qs, qe = S - Ag, E - Ag
     ts, te = np.einsum("ij,ij->i", qs, dg), np.einsum("ij,ij->i", qe, dg)
     ps, pe = qs - ts[:, None] * dg, qe - te[:, None] * dg
     # The segment [A, B]: the offset from the line, and how far past an end.
@@ -915,8 +915,9 @@ def _shape(
         + np.maximum.reduceat(np.maximum(ps, pe), starts, axis=0)
     ) / 2
     mid = mid - np.einsum("ij,ij->i", mid, dn)[:, None] * dn
-    ms = ps - mid[gid]
-    me = pe - mid[gid]
+    midg = mid.take(gid, axis=0)
+    ms = ps - midg
+    me = pe - midg
     line = np.sqrt(np.maximum(np.einsum("ij,ij->i", ms, ms), np.einsum("ij,ij->i", me, me)))
     line = np.maximum.reduceat(line, starts)
     tlo = np.minimum.reduceat(np.minimum(ts, te), starts)
@@ -925,7 +926,8 @@ def _shape(
     LA, LB = C + tlo[:, None] * dn, C + thi[:, None] * dn
     # The middle of the bounding box.
     M = (np.minimum.reduceat(lo, starts, axis=0) + np.maximum.reduceat(hi, starts, axis=0)) / 2
-    dS, dE = S - M[gid], E - M[gid]
+    Mg = M.take(gid, axis=0)
+    dS, dE = S - Mg, E - Mg
     reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", dS, dS), np.einsum("ij,ij->i", dE, dE)))
     reach = np.maximum.reduceat(reach, starts)
     radius = np.minimum(np.minimum(chord, line), reach)
@@ -967,7 +969,7 @@ def _tree(
         return []
     if shapes is None:
         shapes = _shapes(stack, members)
-    Wm = W[members]
+    Wm = W.take(members, axis=0)
     r1max = max(abs(cover.y0), abs(cover.y0 + _ROOT * cover.wy))
     shared = [t for t in tests if isinstance(t, _Length) or t.axis.ndim == 1]
     per_piece = [t for t in tests if isinstance(t, _Cos) and t.axis.ndim == 2]
@@ -979,7 +981,7 @@ def _tree(
         gid = np.arange(m) // span
         counts = np.diff(np.r_[starts, m])
         Wg = np.add.reduceat(Wm, starts, axis=0) / counts[:, None]
-        dW = Wm - Wg[gid]
+        dW = Wm - Wg.take(gid, axis=0)
         dw = np.maximum.reduceat(np.sqrt(np.einsum("ij,ij->i", dW, dW)), starts)
         slack = 1e-14 * (1 + stack.scale + r1max)
         grow = (radius + r1max * dw) * (1 + 1e-12) + slack
@@ -1002,7 +1004,7 @@ def _shapes(stack: StackedPieces, members: Index) -> list[tuple[int, Array, Arra
     for every leg: built once per pass and shared by the legs.
     """
     m = len(members)
-    S, E = stack.start[members], stack.end[members]
+    S, E = stack.start.take(members, axis=0), stack.end.take(members, axis=0)
     lo_all, hi_all = np.minimum(S, E), np.maximum(S, E)
     out: list[tuple[int, Array, Array, Array]] = []
     span = _GROUP
@@ -1116,7 +1118,7 @@ def _prove(
         Apn = np.abs(cx) + np.abs(cy)
         if cells.tier:
             T = tiers[cells.tier - 1]
-            w = T.W[p]
+            w = T.W.take(p, axis=0)  # numpy's W[p] on (n, 3) costs 4x take
             rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
             # |r1| over the cell, not the whole plane: the members' w_p spread counts less.
             grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
@@ -1145,7 +1147,7 @@ def _prove(
                 zero,
                 zero,
                 u,
-                w[undone],
+                w.take(undone, axis=0),
                 cells.node,
             )
             finer = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow) & point
@@ -1171,7 +1173,7 @@ def _prove(
                 queue.push(kids)
             continue
         v = _values(stack, W, u, tests, p, cx, cy)
-        w = W[p]
+        w = W.take(p, axis=0)
         uw = np.abs(w @ u)
         rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
         ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)

@@ -388,7 +388,7 @@ def _segment_values(
     """
     G = stack.columns.take(p, axis=1)  # one gather: starts and directions, row by row
     S, D = G[:3], G[3:]
-    Wp = W.T.take(p, axis=1)
+    Wp = W.take(p, axis=0).T  # rows, then a view: 1.7x faster than W.T.take(p, axis=1)
     X = [S[i] - R1 * u[i] + r1 * Wp[i] for i in range(3)]
     xx = X[0] * X[0] + X[1] * X[1] + X[2] * X[2]
     xd = X[0] * D[0] + X[1] * D[1] + X[2] * D[2]
@@ -551,7 +551,7 @@ def _proved(
             # grad g = (a - g_m e) / |mid|, dotted with u and w.
             a_u: float | Array
             if t.axis.ndim == 2:
-                a = t.axis[p]
+                a = t.axis.take(p, axis=0)
                 gm = np.einsum("ij,ij->i", a, v.mid) * inv
                 a_u, a_w = a @ u, np.einsum("ij,ij->i", a, w)
             else:
@@ -593,7 +593,12 @@ class _Cells:
         return len(self.node)
 
     def take(self, keep: Mask | Index) -> _Cells:
-        return _Cells(self.level[keep], self.ix[keep], self.iy[keep], self.node[keep], self.tier)
+        # A mask as indices first: numpy's boolean indexing of a random mask
+        # costs 8x ``flatnonzero`` and ``take`` (branch misses), four times here.
+        i = np.flatnonzero(keep) if keep.dtype == np.bool_ else keep
+        return _Cells(
+            self.level.take(i), self.ix.take(i), self.iy.take(i), self.node.take(i), self.tier
+        )
 
     @staticmethod
     def join(batches: Sequence[_Cells]) -> _Cells:
@@ -640,6 +645,7 @@ class _Cover:
         sides = _ROOT << np.arange(_DEPTH + 1, dtype=np.int64)
         self._offset = np.r_[0, np.cumsum(sides * sides)].astype(np.int64)
         self._known = np.zeros(int(self._offset[-1]), np.int8)  # 0 not asked, 1 meets, 2 misses
+        self._slot: NDArray[np.intp] | None = None  # scratch for :meth:`meets`
 
     def geometry(
         self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]
@@ -653,11 +659,18 @@ class _Cover:
     def meets(self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]) -> Mask:
         key = self._offset[level] + ix * (_ROOT << level) + iy
         state = self._known[key]
-        new = state == 0
-        if new.any():
+        new = np.flatnonzero(state == 0)
+        if len(new):
             import shapely
 
-            uniq = np.unique(key[new])
+            # The distinct keys, in no order (np.unique sorts): each key
+            # writes its position, and the position that stuck is kept.
+            fresh = key.take(new)
+            if self._slot is None:
+                self._slot = np.empty(len(self._known), np.intp)
+            at = np.arange(len(fresh))
+            self._slot[fresh] = at
+            uniq = fresh[self._slot[fresh] == at]
             lv = np.searchsorted(self._offset, uniq, side="right") - 1
             rest = uniq - self._offset[lv]
             side = _ROOT << lv
@@ -804,16 +817,15 @@ def _cone(t: _Cos, axis: Array, level: Array, starts: Index, gid: Index) -> tupl
     has = first < m
     a = axis
     if t.two_sided:
-        ref = a[np.minimum(first, m - 1)][gid]
+        ref = a[np.minimum(first, m - 1)].take(gid, axis=0)
         a = np.where((np.einsum("ij,ij->i", a, ref) < 0)[:, None], -a, a)
     ag = np.add.reduceat(np.where(active[:, None], a, 0.0), starts, axis=0)
     norm = np.sqrt(np.einsum("ij,ij->i", ag, ag))
     ok = has & (norm > 1e-6)
     ag = np.where(ok[:, None], ag / np.where(ok, norm, 1.0)[:, None], np.array([0.0, 0.0, 1.0]))
-    cross = np.cross(a, ag[gid])
-    beta_p = np.arctan2(
-        np.sqrt(np.einsum("ij,ij->i", cross, cross)), np.einsum("ij,ij->i", a, ag[gid])
-    )
+    agg = ag.take(gid, axis=0)
+    cross = np.cross(a, agg)
+    beta_p = np.arctan2(np.sqrt(np.einsum("ij,ij->i", cross, cross)), np.einsum("ij,ij->i", a, agg))
     beta = np.maximum.reduceat(np.where(active, beta_p, 0.0), starts) * (1 + 1e-12) + 1e-12
     if t.two_sided:
         theta_p = np.arccos(np.clip(np.where(active, lev, 0.0), -1.0, 1.0)) * (1 - 1e-12)
@@ -881,8 +893,9 @@ def _shape(
     d = B - A
     L = np.sqrt(np.einsum("ij,ij->i", d, d))
     dn = np.where((L > 0)[:, None], d / np.where(L > 0, L, 1.0)[:, None], np.array([1.0, 0, 0]))
-    dg = dn[gid]
-    qs, qe = S - A[gid], E - A[gid]
+    dg = dn.take(gid, axis=0)
+    Ag = A.take(gid, axis=0)  # take, not A[gid]: 4x faster on (n, 3)
+    qs, qe = S - Ag, E - Ag
     ts, te = np.einsum("ij,ij->i", qs, dg), np.einsum("ij,ij->i", qe, dg)
     ps, pe = qs - ts[:, None] * dg, qe - te[:, None] * dg
     # The segment [A, B]: the offset from the line, and how far past an end.
@@ -902,8 +915,9 @@ def _shape(
         + np.maximum.reduceat(np.maximum(ps, pe), starts, axis=0)
     ) / 2
     mid = mid - np.einsum("ij,ij->i", mid, dn)[:, None] * dn
-    ms = ps - mid[gid]
-    me = pe - mid[gid]
+    midg = mid.take(gid, axis=0)
+    ms = ps - midg
+    me = pe - midg
     line = np.sqrt(np.maximum(np.einsum("ij,ij->i", ms, ms), np.einsum("ij,ij->i", me, me)))
     line = np.maximum.reduceat(line, starts)
     tlo = np.minimum.reduceat(np.minimum(ts, te), starts)
@@ -912,7 +926,8 @@ def _shape(
     LA, LB = C + tlo[:, None] * dn, C + thi[:, None] * dn
     # The middle of the bounding box.
     M = (np.minimum.reduceat(lo, starts, axis=0) + np.maximum.reduceat(hi, starts, axis=0)) / 2
-    dS, dE = S - M[gid], E - M[gid]
+    Mg = M.take(gid, axis=0)
+    dS, dE = S - Mg, E - Mg
     reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", dS, dS), np.einsum("ij,ij->i", dE, dE)))
     reach = np.maximum.reduceat(reach, starts)
     radius = np.minimum(np.minimum(chord, line), reach)
@@ -954,7 +969,7 @@ def _tree(
         return []
     if shapes is None:
         shapes = _shapes(stack, members)
-    Wm = W[members]
+    Wm = W.take(members, axis=0)
     r1max = max(abs(cover.y0), abs(cover.y0 + _ROOT * cover.wy))
     shared = [t for t in tests if isinstance(t, _Length) or t.axis.ndim == 1]
     per_piece = [t for t in tests if isinstance(t, _Cos) and t.axis.ndim == 2]
@@ -966,7 +981,7 @@ def _tree(
         gid = np.arange(m) // span
         counts = np.diff(np.r_[starts, m])
         Wg = np.add.reduceat(Wm, starts, axis=0) / counts[:, None]
-        dW = Wm - Wg[gid]
+        dW = Wm - Wg.take(gid, axis=0)
         dw = np.maximum.reduceat(np.sqrt(np.einsum("ij,ij->i", dW, dW)), starts)
         slack = 1e-14 * (1 + stack.scale + r1max)
         grow = (radius + r1max * dw) * (1 + 1e-12) + slack
@@ -989,7 +1004,7 @@ def _shapes(stack: StackedPieces, members: Index) -> list[tuple[int, Array, Arra
     for every leg: built once per pass and shared by the legs.
     """
     m = len(members)
-    S, E = stack.start[members], stack.end[members]
+    S, E = stack.start.take(members, axis=0), stack.end.take(members, axis=0)
     lo_all, hi_all = np.minimum(S, E), np.maximum(S, E)
     out: list[tuple[int, Array, Array, Array]] = []
     span = _GROUP
@@ -1054,7 +1069,9 @@ def _prove(
             # segments not candidates here are in the groups (a group then
             # proves them too: harmless) but failed from the start, so no
             # single one is tested, recorded or proved.
-            failed[np.setdiff1d(np.arange(stack.segments), members)] = True
+            # (np.setdiff1d as a mask: its sorts took 0.05 s a run at 3e4 moves.)
+            failed[: stack.segments] = True
+            failed[members] = False
             members = np.arange(stack.segments)
             tiers = _tree(stack, W, tests, members, cover, shapes())
         else:
@@ -1101,36 +1118,36 @@ def _prove(
         Apn = np.abs(cx) + np.abs(cy)
         if cells.tier:
             T = tiers[cells.tier - 1]
-            w = T.W[p]
+            w = T.W.take(p, axis=0)  # numpy's W[p] on (n, 3) costs 4x take
             rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
             # |r1| over the cell, not the whole plane: the members' w_p spread counts less.
             grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
             scale = stack.scale + Apn + planes_scale
             v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
             ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
-            rest = ~ok
-            if not rest.any():
+            undone = np.flatnonzero(~ok)
+            if not len(undone):
                 continue
-            cells, rho0, grow = cells.take(rest), rho0[rest], grow[rest]
+            cells, rho0, grow = cells.take(undone), rho0[undone], grow[undone]
             # A cell is split only where the group is proved at its centre
             # alone (a cell of size zero): else no finer cell can prove it
             # there (a member binds, or a cone is too wide) and the children
             # take the cell.
             at_centre = _Values(
-                v.lmin[rest],
-                v.lmax[rest],
-                [None if c is None else (c[0][rest], c[1][rest]) for c in v.cos],
+                v.lmin[undone],
+                v.lmax[undone],
+                [None if c is None else (c[0][undone], c[1][undone]) for c in v.cos],
             )
             zero = np.zeros(len(cells))
             point = _proved(
                 T.tests,
                 at_centre,
                 zero,
-                scale[rest],
+                scale[undone],
                 zero,
                 zero,
                 u,
-                w[rest],
+                w.take(undone, axis=0),
                 cells.node,
             )
             finer = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow) & point
@@ -1145,18 +1162,18 @@ def _prove(
                 child = (np.repeat(down.node, _GROUP) * _GROUP + np.tile(r, len(down))).astype(
                     np.intp
                 )
-                keep = child < T.below
+                keep = np.flatnonzero(child < T.below)
                 kids = _Cells(
-                    np.repeat(down.level, _GROUP)[keep],
-                    np.repeat(down.ix, _GROUP)[keep],
-                    np.repeat(down.iy, _GROUP)[keep],
-                    child[keep] if cells.tier > 1 else members[child[keep]],
+                    np.repeat(down.level, _GROUP).take(keep),
+                    np.repeat(down.ix, _GROUP).take(keep),
+                    np.repeat(down.iy, _GROUP).take(keep),
+                    child.take(keep) if cells.tier > 1 else members[child.take(keep)],
                     cells.tier - 1,
                 )
                 queue.push(kids)
             continue
         v = _values(stack, W, u, tests, p, cx, cy)
-        w = W[p]
+        w = W.take(p, axis=0)
         uw = np.abs(w @ u)
         rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
         ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
@@ -1257,6 +1274,13 @@ _LEVELS = 3
 _DIRECTIONS = 128
 
 
+#: Pieces per product of :func:`_extremes`: OpenBLAS runs a (128, 3) x (3, 512)
+#: product or larger on threads, 2x the CPU time for the same bits (each entry
+#: is a sum of 3 products); 448 took the least CPU (0.07 s a leg at 10^5 moves,
+#: 0.14 s with 1024).
+_BLAS_COLUMNS = 448
+
+
 def _sphere(n: int) -> Array:
     """``n`` unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
     k = np.arange(n) + 0.5
@@ -1280,7 +1304,7 @@ def _extremes(stack: StackedPieces, W: Array, r1: Sequence[float]) -> Index:
     dirs = _sphere(_DIRECTIONS)
     best = np.full((2 * len(r1), _DIRECTIONS), -np.inf)
     arg = np.zeros((2 * len(r1), _DIRECTIONS), np.intp)
-    step = max(1, CHUNK // _DIRECTIONS)
+    step = max(1, min(CHUNK // _DIRECTIONS, _BLAS_COLUMNS))
     rows = np.arange(_DIRECTIONS)
     for a in range(0, stack.count, step):
         sl = slice(a, min(a + step, stack.count))

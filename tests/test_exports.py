@@ -22,6 +22,7 @@ EXPECTED = [
     "Planes",
     "Problem",
     "ProblemError",
+    "Region",
     "Robot",
     "Segment",
     "UnsupportedError",

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from .plotting import figure as region_figure
     from .plotting import levels_figure, workspace_figure
     from .problem import Box, DesignPlane, Joint, Planes, Problem, Robot, Segment
-    from .region import correct_region
+    from .region import Region, correct_region
     from .report import feature_maps, pareto_figure, robot_figure, write_choice
     from .tightest import tightest
 
@@ -49,6 +49,7 @@ __all__ = [
     "Planes",
     "Problem",
     "ProblemError",
+    "Region",
     "Robot",
     "Segment",
     "UnsupportedError",
@@ -81,6 +82,7 @@ _HOME: dict[str, tuple[str, str]] = {
     "tightest": ("tightest", "tightest"),
     "check": ("evaluate", "check"),
     "correct_region": ("region", "correct_region"),
+    "Region": ("region", "Region"),
     "demo_problem": ("demo", "demo_problem"),
     "load_problem": ("load", "load_problem"),
     "parse_problem": ("load", "parse_problem"),

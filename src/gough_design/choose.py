@@ -187,7 +187,7 @@ class Choice:
     """The answer of :func:`choose`."""
 
     problem: Problem
-    regions: dict[int | None, BaseGeometry]
+    regions: Mapping[int | None, BaseGeometry]
     R1: Array  #: (N, legs) nodes
     r1: Array
     columns: dict[str, Array]  #: feature name -> (N,) values
@@ -252,7 +252,7 @@ def _drawn_regions(
     problem: Problem,
     pointwise: Sequence[Constraint],
     progress: Callable[[float, str], None] | None = None,
-) -> dict[int | None, BaseGeometry]:
+) -> Mapping[int | None, BaseGeometry]:
     """The exact region of the constraints the exact engine draws (the rectangle if none)."""
     drawn = tuple(c for c in problem.constraints if not any(c is d for d in pointwise))
     if drawn:

@@ -117,14 +117,16 @@ def region_feature_collection(
     Parameters
     ----------
     regions : mapping
-        What :func:`~gough_design.correct_region` returns: ``None`` (shared
-        plane) or leg number (from 1) -> shapely Polygon or MultiPolygon.
+        What :func:`~gough_design.correct_region` returns (a
+        :class:`~gough_design.region.Region`: its ``tolerance`` and ``method``
+        are recorded), or any mapping ``None`` (shared plane) or leg number
+        (from 1) -> shapely Polygon or MultiPolygon.
     problem : Problem
         The problem the regions answer; its title and rectangle go into the
         properties.
     tolerance : float, optional
-        The tolerance the regions were computed with (``None``: the default);
-        recorded in plane units.
+        The tolerance the regions were computed with, recorded in plane
+        units; ``None``: the ``Region``'s, or for a plain mapping the default.
 
     Returns
     -------
@@ -156,10 +158,13 @@ def region_feature_collection(
     >>> fc["features"][0]["geometry"], fc["features"][0]["properties"]["area"]
     ({'type': 'MultiPolygon', 'coordinates': []}, 0.0)
     """
-    from .region import region_method, resolve_tolerance
+    from .region import Region, region_method, resolve_tolerance
 
-    tol = resolve_tolerance(problem, tolerance)
-    method = region_method(problem)
+    if isinstance(regions, Region) and tolerance is None:
+        # What correct_region resolved and decided, once.
+        tol, method = regions.tolerance, regions.method
+    else:
+        tol, method = resolve_tolerance(problem, tolerance), region_method(problem)
     features = []
     for key, region in regions.items():
         geometry = region_geometry(region)

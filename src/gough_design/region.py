@@ -29,7 +29,7 @@ and pinch points (where two carriers touch) get a separator.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from functools import partial
 
 import numpy as np
@@ -50,6 +50,7 @@ from .spans import Carrier, Span, span_params
 
 __all__ = [
     "DEFAULT_RELATIVE_TOLERANCE",
+    "Region",
     "correct_region",
     "design_curves",
     "feasible",
@@ -1042,9 +1043,89 @@ def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:
     return shapely.MultiPolygon(list(shapely.get_parts(merged)))
 
 
+class Region(Mapping[int | None, BaseGeometry]):
+    """The answer of :func:`correct_region`: a read-only mapping plane -> region, with its facts.
+
+    As a mapping it is what ``correct_region`` always returned: ``None`` (a
+    shared plane) or the leg number (from 1) -> shapely Polygon or
+    MultiPolygon, in the problem's plane order; ``region[None]``, ``keys()``,
+    ``items()``, ``len`` and ``==`` with a dict work as on a dict.  It also
+    carries what the answer was computed with, so that writers (GeoJSON, the
+    command line) need not work it out again:
+
+    Attributes
+    ----------
+    problem : Problem
+        The problem the regions answer.
+    tolerance : float
+        The tolerance asked, resolved once (:func:`resolve_tolerance`: the
+        default is 1e-6 of the rectangle's diagonal), in plane units.
+    working_tolerance : float
+        The tolerance the region was drawn and judged at
+        (:func:`working_tolerance`): ``tolerance`` unless that is coarser
+        than 1e-3 of the rectangle's short side.
+    method : str
+        ``"conics"``, ``"certified contour"`` or ``"conics + certified
+        contour"`` (:func:`region_method`).
+    cuts : dict
+        Plane -> the design rectangle's edges (``"R1 = 2"``) that cut its
+        region, for the planes the rectangle rather than the constraints cuts
+        (:func:`~gough_design.edges.cut_edges`); computed on first use, once.
+
+    Examples
+    --------
+    >>> from gough_design import correct_region, demo_problem
+    >>> region = correct_region(demo_problem())
+    >>> list(region), region.method, region.tolerance == 1e-6 * demo_problem().plane.diagonal
+    ([None], 'conics', True)
+    >>> region.cuts
+    {None: ('R1 = 0', 'R1 = 2', 'r1 = 0', 'r1 = 2')}
+    """
+
+    def __init__(
+        self,
+        planes: Mapping[int | None, BaseGeometry],
+        problem: Problem,
+        *,
+        tolerance: float,
+        working_tolerance: float | None = None,
+        method: str | None = None,
+    ) -> None:
+        self._planes: dict[int | None, BaseGeometry] = dict(planes)
+        self.problem = problem
+        self.tolerance = float(tolerance)
+        self.working_tolerance = (
+            self.tolerance if working_tolerance is None else float(working_tolerance)
+        )
+        self.method = region_method(problem) if method is None else method
+        self._cuts: dict[int | None, tuple[str, ...]] | None = None
+
+    def __getitem__(self, key: int | None) -> BaseGeometry:
+        return self._planes[key]
+
+    def __iter__(self) -> Iterator[int | None]:
+        return iter(self._planes)
+
+    def __len__(self) -> int:
+        return len(self._planes)
+
+    def __repr__(self) -> str:
+        planes = ", ".join(f"{k!r}: <{g.geom_type}>" for k, g in self._planes.items())
+        return f"Region({{{planes}}}, tolerance={self.tolerance!r}, method={self.method!r})"
+
+    @property
+    def cuts(self) -> dict[int | None, tuple[str, ...]]:
+        """Plane -> the rectangle's edges that cut its region (planes not cut left out)."""
+        if self._cuts is None:
+            from .edges import cut_edges  # edges needs this module's ``feasible``
+
+            self._cuts = {k: tuple(v) for k, v in cut_edges(self.problem, self).items()}
+        return dict(self._cuts)
+
+
 def correct_region(
     problem: Problem, tolerance: float | None = None, progress: Progress | None = None
-) -> dict[int | None, BaseGeometry]:
+) -> Region:
     """The correct region of every design plane.
 
     Parameters
@@ -1059,10 +1140,12 @@ def correct_region(
 
     Returns
     -------
-    dict
-        ``None`` -> region for a shared plane, or leg number (from 1) ->
-        region for per-leg planes; each a shapely Polygon or MultiPolygon
-        (empty MultiPolygon when no design is correct).
+    Region
+        A mapping: ``None`` -> region for a shared plane, or leg number (from
+        1) -> region for per-leg planes; each a shapely Polygon or
+        MultiPolygon (empty MultiPolygon when no design is correct).  It
+        carries the tolerance, the method and the rectangle's cuts
+        (:class:`Region`).
 
     Examples
     --------
@@ -1080,15 +1163,22 @@ def correct_region(
     True
     """
     require_exact(problem)
+    asked = resolve_tolerance(problem, tolerance)
     keys = problem.plane_keys
     out: dict[int | None, BaseGeometry] = {}
     for n, key in enumerate(keys):
         label = "" if key is None else f"leg {key}"
         report = None if progress is None else part_of(progress, n, len(keys), label)
-        out[key] = region_of_plane(problem, key, tolerance, report)
+        out[key] = region_of_plane(problem, key, asked, report)
     if progress is not None:
         progress(1.0, "done")
-    return out
+    return Region(
+        out,
+        problem,
+        tolerance=asked,
+        working_tolerance=working_tolerance(problem, asked),
+        method=region_method(problem),
+    )
 
 
 def region_of_plane(

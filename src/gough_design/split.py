@@ -23,7 +23,7 @@ dropped by the chunks' polygons, not by a verdict at a sample point.
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import shapely
@@ -32,13 +32,16 @@ from shapely.geometry.base import BaseGeometry
 from .problem import Problem
 from .progress import Progress
 from .region import (  # the region's own finish
+    Region,
     _as_multipolygon,
     _clip,
     _without_slivers,
     correct_region,
+    region_method,
     require_exact,
     resolve_tolerance,
     sliver_width,
+    working_tolerance,
 )
 
 __all__ = ["MOVES", "chunk_problems", "region_in_chunks"]
@@ -79,7 +82,7 @@ def _polygonal(geometry: BaseGeometry) -> BaseGeometry:
     return _as_multipolygon(parts) if parts else shapely.MultiPolygon()
 
 
-def _regions_of(part: Problem, tolerance: float | None) -> dict[int | None, BaseGeometry]:
+def _regions_of(part: Problem, tolerance: float | None) -> Region:
     return correct_region(part, tolerance)
 
 
@@ -91,7 +94,7 @@ def region_in_chunks(
     client: Any = None,
     progress: Progress | None = None,
     window: int | None = None,
-) -> dict[int | None, BaseGeometry]:
+) -> Region:
     """The correct region of every plane, the workspace computed in chunks of ``moves``.
 
     Parameters
@@ -124,7 +127,7 @@ def region_in_chunks(
     acc: dict[int | None, BaseGeometry] = {}
     done = 0
 
-    def fold(regions: dict[int | None, BaseGeometry]) -> None:
+    def fold(regions: Mapping[int | None, BaseGeometry]) -> None:
         nonlocal done
         for key in keys:
             region = regions[key]
@@ -145,14 +148,20 @@ def region_in_chunks(
         _run(client, parts, tolerance, fold, empty, window)
     say(1.0, "done")
     width = max(sliver_width(problem, asked), asked)
-    return {key: _without_slivers(_clip(acc[key], problem.plane.bounds), width) for key in keys}
+    return Region(
+        {key: _without_slivers(_clip(acc[key], problem.plane.bounds), width) for key in keys},
+        problem,
+        tolerance=asked,
+        working_tolerance=working_tolerance(problem, asked),
+        method=region_method(problem),
+    )
 
 
 def _run(
     client: Any,
     parts: Iterator[Problem],
     tolerance: float | None,
-    fold: Callable[[dict[int | None, BaseGeometry]], None],
+    fold: Callable[[Mapping[int | None, BaseGeometry]], None],
     empty: Callable[[], bool],
     window: int | None,
 ) -> None:

@@ -110,7 +110,7 @@ def _region(args: argparse.Namespace) -> int:
         else:
             regions = correct_region(problem, args.tolerance, progress=bar)
     elapsed = time.perf_counter() - started
-    collection = region_feature_collection(regions, problem, tolerance=args.tolerance)
+    collection = region_feature_collection(regions, problem)
     # Everything that can fail runs before the answer is written.
     summary, notes = _areas(regions, problem), region_notes(problem, regions)
     where = write_answer(collection, args.output)
@@ -135,7 +135,7 @@ def _print_notes(notes: list[str]) -> None:
         print(line, file=sys.stderr)
 
 
-def _areas(regions: dict[int | None, Any], problem: Problem, units: str | None = None) -> str:
+def _areas(regions: Mapping[int | None, Any], problem: Problem, units: str | None = None) -> str:
     """``"area 0.634 m² (15.8 % of the rectangle)"``, or per leg (units: default the problem's)."""
     rectangle = problem.plane.area
     units = units or problem.units
@@ -311,7 +311,7 @@ def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
     return boxes
 
 
-def _figure(problem: Problem, regions: dict[int | None, Any] | None, **options: Any) -> Any:
+def _figure(problem: Problem, regions: Mapping[int | None, Any] | None, **options: Any) -> Any:
     headless()
     from ..plotting import figure
 

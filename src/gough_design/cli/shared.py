@@ -369,8 +369,6 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
     these same lines; ``region``, ``plot`` and ``demo`` compute them before
     any file is written.
     """
-    from ..edges import cut_edges
-
     if all(region.is_empty for region in regions.values()):
         count = len(problem.constraints)
         which = "1" if count == 1 else f"1 to {count}"
@@ -380,7 +378,7 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
             "some design meets with the others as written, or says that the others leave no "
             "design; `check` at a design names the binding move"
         ]
-    cut = cut_edges(problem, regions)
+    cut = _cuts(problem, regions)
     if not cut:
         return []
     found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
@@ -407,6 +405,19 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
         f"{PROG}: warning: {which} {verb} into the design rectangle's edge at {at} (the "
         f"rectangle, not the constraints, cuts {it}): enlarge [plane]{beyond}"
     ]
+
+
+def _cuts(
+    problem: Problem, regions: Mapping[int | None, BaseGeometry]
+) -> Mapping[int | None, Sequence[str]]:
+    """The rectangle's edges that cut each region: the Region's own, computed once."""
+    from ..region import Region
+
+    if isinstance(regions, Region) and regions.problem is problem:
+        return regions.cuts
+    from ..edges import cut_edges
+
+    return cut_edges(problem, regions)
 
 
 def printed(say: Callable[[], None]) -> list[str]:

@@ -52,7 +52,7 @@ from .answers import ChooseAnswer
 from .choose_settings import ChooseSettings
 from .constraints import Constraint, LegLength
 from .constraints.leg_stroke import LegStroke
-from .errors import ProblemError
+from .errors import ArgumentError, ProblemError
 from .evaluate import check
 from .features import (
     FAST_KINDS,
@@ -160,7 +160,7 @@ def parse_objective(text: str) -> Objective:
     if text.startswith("pareto:"):
         names = [t.strip() for t in text[len("pareto:") :].split(",")]
         if len(names) != 2 or not all(names):
-            raise ProblemError("--objective", "pareto: takes two features, 'pareto:A,B'")
+            raise ArgumentError("objective", "pareto: takes two features, 'pareto:A,B'")
         parsed = [sense(n) for n in names]
         return Objective("pareto", tuple(p[0] for p in parsed), (), tuple(p[1] for p in parsed))
     if "=" in text:
@@ -170,9 +170,9 @@ def parse_objective(text: str) -> Objective:
             try:
                 weight = float(w)
             except ValueError:
-                raise ProblemError("--objective", f"weight of {name!r} is not a number") from None
+                raise ArgumentError("objective", f"weight of {name!r} is not a number") from None
             if not math.isfinite(weight) or weight < 0:
-                raise ProblemError("--objective", f"weight of {name!r} must be >= 0")
+                raise ArgumentError("objective", f"weight of {name!r} must be >= 0")
             f, s = sense(name.strip())
             feats.append(f)
             weights.append(weight)
@@ -423,8 +423,8 @@ def _pick(
         )
     score = np.where(np.isnan(score) | ~eligible, np.inf, score)
     if not np.isfinite(score).any():
-        raise ProblemError(
-            "--objective",
+        raise ArgumentError(
+            "objective",
             f"{objective.describe()}: infinite at every node above the margin floor (a "
             "singular robot, or fewer than six legs); choose another feature",
         )
@@ -467,7 +467,8 @@ def choose(
     Raises
     ------
     ProblemError
-        The region is empty, or the objective names a feature not computed.
+        The region is empty; an :class:`~gough_design.errors.ArgumentError`
+        (``field`` ``"objective"``) if the objective names a feature not computed.
     NoDesign
         Every node is a singular robot (an answer: the command exits 0).
 
@@ -580,8 +581,8 @@ def choose(
                 hint = " (give [choose] leg_length_error)"
             elif f == "force":
                 hint = " (give [choose] wrenches)"
-            raise ProblemError(
-                "--objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
+            raise ArgumentError(
+                "objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
             )
     structural = (
         structurally_singular(problem, R1[:, 0], r1[:, 0])

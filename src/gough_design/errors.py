@@ -4,7 +4,8 @@
 
     GoughDesignError
     ├── ProblemError          a problem file or Problem value is invalid
-    │   └── TomlSyntaxError   the file is not valid TOML
+    │   ├── TomlSyntaxError   the file is not valid TOML
+    │   └── ArgumentError     a function's argument is wrong (``field`` names it)
     ├── UnsupportedError      valid input that this version cannot solve
     ├── OutputError           an output file cannot be written
     └── UsageError            a command-line option's value is wrong for this problem
@@ -18,6 +19,7 @@ status 130; anything else reaching a user is a bug.
 from __future__ import annotations
 
 __all__ = [
+    "ArgumentError",
     "GcodeWarning",
     "GoughDesignError",
     "OutputError",
@@ -43,6 +45,48 @@ class ProblemError(GoughDesignError, ValueError):
 
 class TomlSyntaxError(ProblemError):
     """The problem file is not valid TOML; the message names the line."""
+
+
+class ArgumentError(ProblemError):
+    """A function's argument is wrong for this problem: ``field`` names the parameter.
+
+    The message names the parameter (``objective: ...``, or after the key of
+    the constraint it concerns, ``constraint[1]: bound='min': ...``); the
+    command line names its option instead (:meth:`text`, the option given by
+    ``gough_design.cli.shared.OPTIONS``), so its one-line messages read
+    ``--objective: ...`` and ``constraint[1]: --bound min: ...``.
+
+    Examples
+    --------
+    >>> exc = ArgumentError("bound", "a leg_velocity constraint has a maximum only",
+    ...                     key="constraint[1]", value="min")
+    >>> str(exc)
+    "constraint[1]: bound='min': a leg_velocity constraint has a maximum only"
+    >>> exc.field, exc.text("--bound")
+    ('bound', 'constraint[1]: --bound min: a leg_velocity constraint has a maximum only')
+    >>> ArgumentError("objective", "unknown feature 'x'").text("--objective")
+    "--objective: unknown feature 'x'"
+    """
+
+    def __init__(
+        self, field: str, message: str, *, key: str = "", value: str | None = None
+    ) -> None:
+        self.field = field
+        self.value = value
+        self.detail = message
+        self._keyed = bool(key)
+        if key:
+            super().__init__(key, self._named(f"{field}={value!r}" if value else field))
+        else:
+            super().__init__(field if value is None else f"{field}={value!r}", message)
+
+    def _named(self, head: str) -> str:
+        return f"{head}: {self.detail}"
+
+    def text(self, name: str) -> str:
+        """The whole message with the parameter called ``name`` (a command-line option)."""
+        head = name if self.value is None else f"{name} {self.value}"
+        return f"{self.key}: {self._named(head)}" if self._keyed else self._named(head)
 
 
 class UnsupportedError(GoughDesignError):

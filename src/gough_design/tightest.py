@@ -52,7 +52,7 @@ from shapely.geometry.base import BaseGeometry
 
 from .answers import TightestAnswer, plane_designs
 from .constraints import Constraint, LegLength
-from .errors import ProblemError, UnsupportedError
+from .errors import ArgumentError, UnsupportedError
 from .features import WorstCase
 from .problem import Problem, RobotKind
 from .progress import Progress, part
@@ -86,7 +86,9 @@ def side_of(c: Constraint, bound: Side | str | None, key: str) -> Side:
         b = Side(c.default_side())
     if b.value not in (sides or ("max",)):
         only = {"max": "maximum", "min": "minimum"}[sides[0] if sides else "max"]
-        raise ProblemError(key, f"--bound {b.value}: a {c.kind} constraint has a {only} only")
+        raise ArgumentError(
+            "bound", f"a {c.kind} constraint has a {only} only", key=key, value=b.value
+        )
     if not sides:
         raise UnsupportedError(f"{key}: tightest does not handle {c.kind!r}")
     return b
@@ -129,7 +131,9 @@ def tightest(
     Raises
     ------
     ProblemError
-        No constraint ``K``, or a bound the kind does not have.
+        An :class:`~gough_design.errors.ArgumentError` naming the parameter
+        (``field``): no constraint ``K`` (``"constraint"``), or a bound the
+        kind does not have (``"bound"``).
 
     Examples
     --------
@@ -157,8 +161,8 @@ def tightest(
         )
     key = f"constraint[{constraint}]"
     if not 1 <= constraint <= len(problem.constraints):
-        raise ProblemError(
-            "--constraint",
+        raise ArgumentError(
+            "constraint",
             f"no constraint {constraint}; the problem has {len(problem.constraints)}",
         )
     c = problem.constraints[constraint - 1]

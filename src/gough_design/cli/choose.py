@@ -17,7 +17,7 @@ import sys
 import time
 from typing import TYPE_CHECKING, Any
 
-from ..errors import ProblemError, UsageError
+from ..errors import ArgumentError, ProblemError, UsageError
 from ..output import check_output_path, json_text
 from .shared import (
     PROG,
@@ -27,6 +27,7 @@ from .shared import (
     design_value,
     headless,
     load,
+    option_text,
     printed,
     problem_bytes,
     warn_if_cut,
@@ -353,6 +354,8 @@ def levels_figure(
     k, which, bounds = parse_levels(spec, problem)
     try:
         fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance, units=units)
+    except ArgumentError as exc:  # a bound the kind lacks: in the command line's words
+        raise UsageError("--levels", option_text(exc)) from None
     except ProblemError as exc:
         raise UsageError("--levels", f"{exc.key}: {exc.message}") from None
     return fig, f"constraint {k} at {len(bounds)} bounds"

@@ -29,7 +29,14 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from .. import _interrupt
 from ..argtypes import numbers, positive_number
-from ..errors import GcodeWarning, GoughDesignError, OutputError, ProblemError, UsageError
+from ..errors import (
+    ArgumentError,
+    GcodeWarning,
+    GoughDesignError,
+    OutputError,
+    ProblemError,
+    UsageError,
+)
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -536,9 +543,22 @@ def _run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) 
         return EXIT_RESOURCE
 
 
+#: The option of each engine parameter an :class:`~gough_design.errors.ArgumentError` names.
+OPTIONS = {"objective": "--objective", "bound": "--bound", "constraint": "--constraint"}
+
+
+def option_text(exc: ArgumentError) -> str:
+    """An engine's argument error in the command line's words: its option, not its parameter.
+
+    >>> option_text(ArgumentError("objective", "unknown feature 'x'"))
+    "--objective: unknown feature 'x'"
+    """
+    return exc.text(OPTIONS.get(exc.field, exc.field))
+
+
 def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
     """``"<file>: <key>: <message>"`` on one line."""
-    text = str(exc)
+    text = option_text(exc) if isinstance(exc, ArgumentError) else str(exc)
     problem = getattr(args, "problem", None)
     problem = STDIN_NAME if problem == STDIN else problem
     from pathlib import Path  # an error's path: none of check's start-up

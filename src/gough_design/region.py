@@ -42,7 +42,7 @@ from .errors import ProblemError
 from .problem import Problem
 from .progress import Progress
 from .progress import part as part_of
-from .relevance import region_of
+from .relevance import at_design, region_of
 
 # Their home is scope.py, which needs no shapely: ``check`` asks require_exact.
 from .scope import contour_constraints, require_exact
@@ -1043,6 +1043,72 @@ def _as_multipolygon(faces: Iterable[BaseGeometry]) -> BaseGeometry:
     return shapely.MultiPolygon(list(shapely.get_parts(merged)))
 
 
+# Boundary pieces shorter than this share of the diagonal are corners, not edges.
+_CUT_LENGTH = 1e-6
+# How far outside the rectangle the region is probed, as a share of the diagonal.
+_CUT_PROBE = 1e-4
+
+
+def _cut_edges(
+    problem: Problem, regions: Mapping[int | None, BaseGeometry]
+) -> dict[int | None, tuple[str, ...]]:
+    """The rectangle's edges that cut each region (:func:`gough_design.edges.cut_edges`).
+
+    Here, next to :class:`Region` (whose ``cuts`` it computes), since it
+    needs :func:`feasible`.
+    """
+
+    x0, y0, x1, y1 = problem.plane.bounds
+    diagonal = problem.plane.diagonal
+    step = _CUT_PROBE * diagonal
+    # Each edge on its own (a boundary part running round a corner is two parts),
+    # with the way out of the rectangle across it.
+    sides = (
+        (f"R1 = {x0:g}", ((x0, y0), (x0, y1)), (-step, 0.0)),
+        (f"R1 = {x1:g}", ((x1, y0), (x1, y1)), (step, 0.0)),
+        (f"r1 = {y0:g}", ((x0, y0), (x1, y0)), (0.0, -step)),
+        (f"r1 = {y1:g}", ((x0, y1), (x1, y1)), (0.0, step)),
+    )
+    out: dict[int | None, tuple[str, ...]] = {}
+    for key, region in regions.items():
+        if region.is_empty:
+            continue
+        legs = problem.legs_of(key)
+        edges: list[str] = []
+        for name, ends, (dx, dy) in sides:
+            edge = shapely.LineString(ends)
+            shared = shapely.intersection(region.boundary, edge.buffer(1e-9 * diagonal))
+            parts = [
+                g
+                for g in shapely.get_parts(shapely.line_merge(shapely.intersection(shared, edge)))
+                if g.geom_type == "LineString" and g.length > _CUT_LENGTH * diagonal
+            ]
+            if not parts:
+                # Fall back on the buffered overlap (noding may split it finely).
+                parts = [
+                    g
+                    for g in shapely.get_parts(shared)
+                    if g.geom_type in ("LineString", "Polygon")
+                    and g.length > 2 * _CUT_LENGTH * diagonal
+                ]
+            for g in parts:
+                mid = (
+                    g.interpolate(0.5, normalized=True)
+                    if g.geom_type == "LineString"
+                    else g.centroid
+                )
+                qx, qy = mid.x + dx, mid.y + dy
+                # A long workspace: the probe's worst pieces only (the same verdict).
+                R1, r1 = np.full(problem.robot.legs, qx), np.full(problem.robot.legs, qy)
+                seen = at_design(problem, R1, r1)
+                if feasible(seen, legs, np.array([qx]), np.array([qy]))[0]:
+                    edges.append(name)
+                    break
+        if edges:
+            out[key] = tuple(edges)
+    return out
+
+
 class Region(Mapping[int | None, BaseGeometry]):
     """The answer of :func:`correct_region`: a read-only mapping plane -> region, with its facts.
 
@@ -1117,9 +1183,7 @@ class Region(Mapping[int | None, BaseGeometry]):
     def cuts(self) -> dict[int | None, tuple[str, ...]]:
         """Plane -> the rectangle's edges that cut its region (planes not cut left out)."""
         if self._cuts is None:
-            from .edges import cut_edges  # edges needs this module's ``feasible``
-
-            self._cuts = {k: tuple(v) for k, v in cut_edges(self.problem, self).items()}
+            self._cuts = _cut_edges(self.problem, self)
         return dict(self._cuts)
 
 

@@ -160,7 +160,7 @@ def region_feature_collection(
     """
     from .region import Region, region_method, resolve_tolerance
 
-    if isinstance(regions, Region) and tolerance is None:
+    if isinstance(regions, Region) and regions.problem is problem and tolerance is None:
         # What correct_region resolved and decided, once.
         tol, method = regions.tolerance, regions.method
     else:

@@ -1057,7 +1057,6 @@ def _cut_edges(
     Here, next to :class:`Region` (whose ``cuts`` it computes), since it
     needs :func:`feasible`.
     """
-
     x0, y0, x1, y1 = problem.plane.bounds
     diagonal = problem.plane.diagonal
     step = _CUT_PROBE * diagonal

@@ -29,7 +29,14 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from .. import _interrupt
 from ..argtypes import numbers, positive_number
-from ..errors import GcodeWarning, GoughDesignError, OutputError, ProblemError, UsageError
+from ..errors import (
+    ArgumentError,
+    GcodeWarning,
+    GoughDesignError,
+    OutputError,
+    ProblemError,
+    UsageError,
+)
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -369,8 +376,6 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
     these same lines; ``region``, ``plot`` and ``demo`` compute them before
     any file is written.
     """
-    from ..edges import cut_edges
-
     if all(region.is_empty for region in regions.values()):
         count = len(problem.constraints)
         which = "1" if count == 1 else f"1 to {count}"
@@ -380,7 +385,7 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
             "some design meets with the others as written, or says that the others leave no "
             "design; `check` at a design names the binding move"
         ]
-    cut = cut_edges(problem, regions)
+    cut = _cuts(problem, regions)
     if not cut:
         return []
     found = list(dict.fromkeys(e for edges in cut.values() for e in edges))  # R1, then r1
@@ -407,6 +412,19 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
         f"{PROG}: warning: {which} {verb} into the design rectangle's edge at {at} (the "
         f"rectangle, not the constraints, cuts {it}): enlarge [plane]{beyond}"
     ]
+
+
+def _cuts(
+    problem: Problem, regions: Mapping[int | None, BaseGeometry]
+) -> Mapping[int | None, Sequence[str]]:
+    """The rectangle's edges that cut each region: the Region's own, computed once."""
+    from ..region import Region
+
+    if isinstance(regions, Region) and regions.problem is problem:
+        return regions.cuts
+    from ..edges import cut_edges
+
+    return cut_edges(problem, regions)
 
 
 def printed(say: Callable[[], None]) -> list[str]:
@@ -525,9 +543,22 @@ def _run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) 
         return EXIT_RESOURCE
 
 
+#: The option of each engine parameter an :class:`~gough_design.errors.ArgumentError` names.
+OPTIONS = {"objective": "--objective", "bound": "--bound", "constraint": "--constraint"}
+
+
+def option_text(exc: ArgumentError) -> str:
+    """An engine's argument error in the command line's words: its option, not its parameter.
+
+    >>> option_text(ArgumentError("objective", "unknown feature 'x'"))
+    "--objective: unknown feature 'x'"
+    """
+    return exc.text(OPTIONS.get(exc.field, exc.field))
+
+
 def _message(exc: GoughDesignError, args: argparse.Namespace) -> str:
     """``"<file>: <key>: <message>"`` on one line."""
-    text = str(exc)
+    text = option_text(exc) if isinstance(exc, ArgumentError) else str(exc)
     problem = getattr(args, "problem", None)
     problem = STDIN_NAME if problem == STDIN else problem
     from pathlib import Path  # an error's path: none of check's start-up

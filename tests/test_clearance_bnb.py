@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import tomllib
-from typing import Any
 
 import numpy as np
 import pytest
@@ -29,6 +28,7 @@ from gough_design.certify.clearance_bnb import clearance_frame, smallest_clearan
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
+from gough_design.testing.reference import refined_min
 
 HEAD = DEMO_TOML.split("[[segment]]")[0]
 SEGMENTS = "[[segment]]" + DEMO_TOML.split("[[segment]]", 1)[1].split("[[constraint]]")[0]
@@ -158,21 +158,6 @@ def witness_distance(p: Problem, fr, w, R1: float, r1: float) -> float:
 
 
 DESIGNS = [(1.8, 0.3), (1.2, 0.9), (0.6, 1.5), (0.15, 1.9), (1.9, 0.1), (1.0, 1.0)]
-
-
-def _refined_min(g: Any, a: float, b: float, n: int = 41) -> tuple[list[float], float]:
-    """``g`` at ``n`` points of ``[a, b]``, and its least value there refined by SciPy's
-    bounded minimiser between the best sample's neighbours."""
-    inner = np.linspace(a, b, n)
-    vals = [g(x) for x in inner]
-    m = int(np.argmin(vals))
-    r = minimize_scalar(
-        g,
-        bounds=(inner[max(m - 1, 0)], inner[min(m + 1, n - 1)]),
-        method="bounded",
-        options={"xatol": 1e-12},
-    )
-    return vals, min(min(vals), float(r.fun))
 
 
 @pytest.mark.parametrize("which", ["all", "neighbours"])
@@ -317,7 +302,7 @@ def test_a_cells_bound_is_below_its_sampled_minimum(text: str, R1: float, r1: fl
             centre = grid[int(np.argmin([g(x) for x in grid]))]
             for width in (0.05, 0.3, 1.0):
                 a, b = max(centre - width / 2, 0.0), min(centre + width / 2, 1.0)
-                vals, least = _refined_min(g, a, b)
+                vals, least = refined_min(g, a, b)
                 truth = least**2
                 dips += truth < 0.999 * min(vals[0], vals[-1]) ** 2
                 u = np.zeros((2, 3))
@@ -403,7 +388,7 @@ def test_a_random_cells_bound_is_below_its_sampled_minimum(
         centre = grid[int(np.argmin([g(x) for x in grid]))]
         a = max(centre - 0.3 * cell[0] - 1e-3, 0.0)
         b = min(centre + 0.3 * cell[1] + 1e-3, 1.0)
-        _, least = _refined_min(g, a, b)
+        _, least = refined_min(g, a, b)
         truth = least**2
         u = np.zeros((2, 3))
         u[:, 0] = a, b

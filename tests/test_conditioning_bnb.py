@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import minimize_scalar
 
 from gough_design.certify.conditioning_bnb import gradient_enclosure, worst_condition
 from gough_design.certify.coupled import frame
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
+from gough_design.testing.reference import refined_min
 
 LENGTH = 0.5
 CONDITIONING = f'\n[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = {LENGTH}\n'
@@ -57,12 +57,7 @@ def sampled_max(p: Problem, R1: float, r1: float) -> float:
         def g(lam: float, seg: Any = seg) -> float:
             return -cond_at(p, R1, r1, seg.start + lam * (seg.end - seg.start), seg.rotation)
 
-        grid = np.linspace(0, 1, 801)
-        vals = np.array([g(x) for x in grid])
-        k = int(np.argmin(vals))
-        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-        r = minimize_scalar(g, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-        best = max(best, -float(vals.min()), -float(r.fun))
+        best = max(best, -refined_min(g, n=801)[1])
     return best
 
 

@@ -25,6 +25,7 @@ from gough_design.cli import main
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
+from gough_design.testing.reference import refined_min
 
 CLEARANCE = '\n[[constraint]]\nkind = "leg_clearance"\nmin = 0.05\n'
 CONDITIONING = '\n[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n'
@@ -116,12 +117,7 @@ def true_condition(p: Problem, R1: float, r1: float, L: float) -> float:
         def g(lam: float, seg: Any = seg, rot: Any = rot) -> float:
             return -cond_at(p, R1, r1, seg.start + lam * (seg.end - seg.start), rot, L)
 
-        grid = np.linspace(0, 1, 401)
-        vals = np.array([g(x) for x in grid])
-        k = int(np.argmin(vals))
-        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-        r = minimize_scalar(g, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-        best = max(best, -float(vals.min()), -float(r.fun))
+        best = max(best, -refined_min(g, n=401)[1])
     return best
 
 

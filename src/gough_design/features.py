@@ -864,10 +864,7 @@ class LazyConditioning:
         rows = np.flatnonzero(~self.exact)
         for start in range(0, len(rows), 4 * _NODE_BLOCK):
             block = rows[start : start + 4 * _NODE_BLOCK]
-            out: dict[str, Any] = {
-                "conditioning": np.empty(len(self.R1m)),
-                "conditioning_pose": np.zeros(len(self.R1m), dtype=int),
-            }
+            out = self._columns()
             _worst_at(
                 self.problem,
                 self.R1m,
@@ -884,16 +881,20 @@ class LazyConditioning:
             self.value[block] = np.where(higher, v, self.value[block])
             self.pose[block] = np.where(higher, where, self.pose[block])
 
+    def _columns(self) -> dict[str, Any]:
+        """The columns :func:`_worst_at` fills: a value and a pose per node."""
+        return {
+            "conditioning": np.empty(len(self.R1m)),
+            "conditioning_pose": np.zeros(len(self.R1m), dtype=int),
+        }
+
     def exact_at(self, nodes: NDArray[np.intp]) -> None:
         """The full computation's worst at ``nodes``; their worst poses become probes."""
         rows = np.unique(np.asarray(nodes, dtype=np.intp))
         rows = rows[~self.exact[rows]]
         if not len(rows):
             return
-        out: dict[str, Any] = {
-            "conditioning": np.empty(len(self.R1m)),
-            "conditioning_pose": np.zeros(len(self.R1m), dtype=int),
-        }
+        out = self._columns()
         for start in range(0, len(rows), _NODE_BLOCK):
             block = rows[start : start + _NODE_BLOCK]
             cands = _conditioning_candidates(

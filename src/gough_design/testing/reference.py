@@ -182,6 +182,30 @@ def _golden(f: Callable[[Array], Array], a: Array, b: Array) -> tuple[Array, Arr
     return f(t), t
 
 
+def refined_min(
+    g: Callable[[float], float], a: float = 0.0, b: float = 1.0, n: int = 41
+) -> tuple[list[float], float]:
+    """``g`` at ``n`` equally spaced points of ``[a, b]``, and its least value: the best
+    sample's, or SciPy's bounded minimiser between that sample's neighbours if lower.
+
+    A scalar function of the pose parameter (a distance, a condition number
+    negated) sampled, then refined: the tests' truth for a worst case along a
+    segment.
+    """
+    from scipy.optimize import minimize_scalar
+
+    inner = np.linspace(a, b, n)
+    vals = [float(g(x)) for x in inner]
+    m = int(np.argmin(vals))
+    r = minimize_scalar(
+        g,
+        bounds=(inner[max(m - 1, 0)], inner[min(m + 1, n - 1)]),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    return vals, min(min(vals), float(r.fun))
+
+
 def segment_extremes(
     f: Callable[[Array], Array], X0: Array, d: Array
 ) -> tuple[Array, Array, Array, Array]:

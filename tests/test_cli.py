@@ -765,7 +765,7 @@ def test_region_onto_a_device_leaves_the_device(
 ) -> None:
     import stat
 
-    from test_output import _null_device
+    from test_io_atomic import _null_device
 
     device = _null_device(tmp_path)
     before = os.stat(device)

@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ProblemError
+from .io.fmt import number
 from .moves import INCH, GcodeWarning, Moves
 
 __all__ = ["MAX_BLOCKS", "MAX_MOVES", "GcodeWarning", "decode", "read_gcode"]
@@ -287,7 +288,7 @@ def _index(v: float) -> int:
 
 
 def _fmt(v: float) -> str:
-    return f"{v:.6g}"
+    return number(v, 6)
 
 
 class _Line:

@@ -22,6 +22,9 @@ from numpy.typing import NDArray
 
 from . import style
 from .choose import Choice, choice_summary, pointwise_kinds, pose_text
+from .io.fmt import number, significant
+from .io.fmt import pose as fmt_pose
+from .io.table import Column, Table
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
 from .sweep_report import SweepPart, sweep_record, sweep_section
@@ -594,22 +597,13 @@ def _num(v: float | None) -> str:
 
 def sig(x: float | None, digits: int = 3) -> str:
     """``x`` to ``digits`` significant digits as a reader wants it: no exponent for
-    everyday sizes, no trailing zeros, the integer part whole.
+    everyday sizes, no trailing zeros, the integer part whole (the report's
+    :func:`~gough_design.io.fmt.significant`).
 
     >>> sig(0.719995), sig(48.137), sig(0.0360), sig(1173.49), sig(2.5e-7), sig(None)
     ('0.72', '48.1', '0.036', '1173', '2.5e-07', 'infinite')
     """
-    if x is None or not math.isfinite(x):
-        return "infinite"
-    if x == 0:
-        return "0"
-    magnitude = math.floor(math.log10(abs(x)))
-    if magnitude >= digits - 1:
-        return f"{x:.0f}" if magnitude < 9 else f"{x:.{digits}g}"
-    if magnitude < -4:
-        return f"{x:.{digits}g}"
-    text = f"{x:.{digits - 1 - magnitude}f}"
-    return text.rstrip("0").rstrip(".") if "." in text else text
+    return significant(x, digits, trim=True, infinite="infinite")
 
 
 def _with(x: float | None, unit: str, digits: int = 3) -> str:
@@ -640,17 +634,16 @@ def pose_words(pose: Mapping[str, Any], problem: Any = None) -> str:
     >>> pose_words({"box": 1, "point": [0.1, 0.0, 1.0]}, None)
     'box 1 at (0.1, 0, 1)'
     """
-    if "segment" in pose:
+    if "segment" in pose and pose.get("name") is None and problem is not None:
         k = int(pose["segment"])
-        name = pose.get("name")
-        if name is None and problem is not None and 1 <= k <= len(problem.segments):
-            name = getattr(problem.segments[k - 1], "name", None)
-        t = float(pose.get("lambda", 0.0))
-        at = "at its start" if t == 0 else "at its end" if t == 1 else f"{100 * t:.0f} % along"
-        return f"{name} (segment {k}), {at}" if name else f"segment {k}, {at}"
-    if "box" in pose:
-        return f"box {pose['box']} at ({', '.join(sig(float(v)) for v in pose['point'])})"
-    return ", ".join(f"{k} {v}" for k, v in pose.items())
+        name = (
+            getattr(problem.segments[k - 1], "name", None)
+            if 1 <= k <= len(problem.segments)
+            else None
+        )
+        if name is not None:
+            pose = {**pose, "name": name}
+    return fmt_pose(pose, sig, style="words")
 
 
 def _pose_words(pose: Any) -> str:
@@ -674,7 +667,7 @@ def _where(b: Any) -> str:
 
 def _g(v: Any) -> str:
     if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return "infinite" if v == math.inf else f"{v:.6g}"
+        return "infinite" if v == math.inf else number(v, 6)
     return str(v)
 
 
@@ -732,16 +725,17 @@ def check_rows(problem: Any, check: Mapping[str, Any]) -> list[dict[str, str]]:
     return rows
 
 
+#: The report's check table: a row per bound (:func:`check_rows`).
+CHECK_COLUMNS = tuple(
+    Column(key)
+    for key in ("constraint", "kind", "quantity", "worst", "bound", "ratio", "ok", "witness")
+)
+
+
 def check_table(rows: list[dict[str, str]]) -> str:
     """:func:`check_rows` as an HTML table (escaped); a violated bound's row is marked."""
-    esc = html.escape
-    head = ("constraint", "kind", "quantity", "worst", "bound", "ratio", "ok", "witness")
-    out = ["<table class='check'><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr>"]
-    for r in rows:
-        mark = " class='violated'" if r["ok"] != "yes" else ""
-        out.append(f"<tr{mark}>" + "".join(f"<td>{esc(r[h])}</td>" for h in head) + "</tr>")
-    out.append("</table>")
-    return "".join(out)
+    marked = [r["ok"] != "yes" for r in rows]
+    return Table(CHECK_COLUMNS, rows, marked).html()
 
 
 #: The problem file shown in the report, at most this many lines (a trajectory of
@@ -816,17 +810,22 @@ def _percent(ratio: float) -> str:
     return f"{100 * ratio:.1f} %"
 
 
+#: The report's slack table: a row per bound (:func:`slack_rows`), its headings in words.
+SLACK_COLUMNS = (
+    Column("constraint"),
+    Column("quantity"),
+    Column("worst"),
+    Column("limit"),
+    Column("used", "share of the limit"),
+    Column("spare", "to spare"),
+    Column("ok", "met"),
+    Column("where", "where the worst is"),
+)
+
+
 def _slack_table(rows: list[dict[str, str]]) -> str:
-    esc = html.escape
-    head = ("constraint", "quantity", "worst", "limit", "used", "spare", "ok", "where")
-    words = ("constraint", "quantity", "worst", "limit", "share of the limit", "to spare",
-             "met", "where the worst is")  # fmt: skip
-    out = ["<table class='check'><tr>" + "".join(f"<th>{h}</th>" for h in words) + "</tr>"]
-    for r in rows:
-        mark = " class='violated'" if r["ok"] != "yes" else ""
-        out.append(f"<tr{mark}>" + "".join(f"<td>{esc(r[h])}</td>" for h in head) + "</tr>")
-    out.append("</table>")
-    return "".join(out)
+    marked = [r["ok"] != "yes" for r in rows]
+    return Table(SLACK_COLUMNS, rows, marked).html()
 
 
 def _span(values: Array) -> str:
@@ -1096,6 +1095,11 @@ def _area_sentence(choice: Choice, square: str) -> str:
     )
 
 
+def _node_cell(v: Any) -> str:
+    """A ``nodes.csv`` cell: a float to 10 significant digits, anything else as it is."""
+    return f"{v:.10g}" if isinstance(v, float) else str(v)
+
+
 def write_choice(
     choice: Choice,
     directory: str,
@@ -1117,11 +1121,10 @@ def write_choice(
     Everything is rendered in memory first; each file is written atomically.
     Returns the names written.
     """
-    import csv
     from pathlib import Path
 
     from .choose import nodes_table
-    from .output import atomic_write_bytes, ensure_directory, json_text
+    from .io.atomic import atomic_write_bytes, ensure_directory, json_text
 
     units = units or choice.problem.units or None
     figures: dict[str, bytes] = {}
@@ -1142,10 +1145,10 @@ def write_choice(
     figures["pareto"] = png(pareto_figure(choice, a, b, units))
     figures["maps"] = png(feature_maps(choice, units))
     head, rows = nodes_table(choice)
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(head)
-    writer.writerows([[f"{v:.10g}" if isinstance(v, float) else v for v in r] for r in rows])
+    nodes = Table(
+        [Column(name, format=_node_cell) for name in head],
+        [dict(zip(head, r, strict=True)) for r in rows],
+    )
     made = made_record(command)
     said = [w.split("warning: ", 1)[-1] for w in warnings]
     said += [w for w in choice.warnings if w not in said]  # the engine's own (API callers)
@@ -1156,7 +1159,7 @@ def write_choice(
         best["sweep"] = sweep_record(sweep)
     out = ensure_directory(directory)
     files = {
-        "nodes.csv": buffer.getvalue().encode("utf-8"),
+        "nodes.csv": nodes.csv().encode("utf-8"),
         "best.json": json_text(best).encode("utf-8"),
         "report.html": page.encode("utf-8"),
     }

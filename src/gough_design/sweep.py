@@ -44,8 +44,8 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from .errors import GoughDesignError, OutputError, ProblemError, UsageError
+from .io.atomic import atomic_file, ensure_directory, write_json
 from .load import parse_problem, read_toml
-from .output import atomic_file, ensure_directory, write_json
 from .problem import Problem
 from .sweep_settings import Axis, grid_size, grid_values, parse_sweeps, write_values
 

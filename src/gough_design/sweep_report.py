@@ -22,6 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .io.fmt import number
+from .io.table import Column, Table
+
 __all__ = [
     "MAX_ROWS",
     "SweepPart",
@@ -99,8 +102,9 @@ def sweep_record(part: SweepPart) -> dict[str, Any]:
 
 
 def _cell(text: str) -> str:
+    """A slices.csv cell as the report shows it: a number to 4 digits, a text as it is."""
     try:
-        return f"{float(text):.4g}"
+        return number(float(text))
     except ValueError:
         return text
 
@@ -137,11 +141,13 @@ def sweep_section(part: SweepPart, units: str | None = None) -> str:
             "chosen inside that grid point's region by the report's objective, so it need "
             "not sit at the star.</figcaption></figure>"
         )
-    head = "".join(f"<th>{esc(h)}</th>" for h in part.header)
-    body = []
-    for row in part.rows:
-        mark = " class='best'" if index is not None and row[0] == str(index) else ""
-        body.append(f"<tr{mark}>" + "".join(f"<td>{esc(_cell(c))}</td>" for c in row) + "</tr>")
+    # Columns by position: a row of slices.csv is its header's cells in order.
+    columns = [Column(str(j), h, format=_cell) for j, h in enumerate(part.header)]
+    table = Table(
+        columns,
+        [{str(j): c for j, c in enumerate(row)} for row in part.rows],
+        [index is not None and row[0] == str(index) for row in part.rows],
+    )
     shown = len({r[0] for r in part.rows})
     more = (
         f" The first {shown} of {part.size} grid points (and the best); all are in "
@@ -153,6 +159,6 @@ def sweep_section(part: SweepPart, units: str | None = None) -> str:
         f"<p>Each grid point's region, its best node and margin (the chosen grid point "
         f"highlighted).{more}</p>",
         "<style>tr.best td{background:#e2f5e2;font-weight:bold}</style>",
-        f"<table class='sweep'><tr>{head}</tr>{''.join(body)}</table>",
+        table.html("sweep", "best"),
     ]
     return "\n".join(lines)

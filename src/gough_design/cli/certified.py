@@ -16,7 +16,9 @@ from typing import TYPE_CHECKING, Any
 
 from ..argtypes import positive_number
 from ..errors import UsageError
-from ..output import check_output_path, json_text
+from ..io.atomic import check_output_path, json_text
+from ..io.fmt import number, pose
+from ..io.table import Column, Table
 from .shared import (
     Command,
     add_design_arguments,
@@ -25,8 +27,6 @@ from .shared import (
     add_problem_argument,
     design,
     load,
-    number,
-    table,
     write_answer,
 )
 
@@ -78,16 +78,14 @@ def run_verify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _six(x: float) -> str:
+    """A witness's numbers: six significant digits."""
+    return number(x, 6)
+
+
 def _witness(w: dict[str, Any]) -> str:
-    pose = w["pose"]
-    name = f" ({pose['name']})" if pose.get("name") is not None else ""
-    where = (
-        f"segment {pose['segment']}{name}, lambda {pose['lambda']:.6g}"
-        + (f", at its {pose['orientation']} orientation" if "orientation" in pose else "")
-        if "segment" in pose
-        else "box {} at ({})".format(pose["box"], ", ".join(f"{v:.6g}" for v in pose["point"]))
-    )
-    euler = ", ".join(f"{v:.6g}" for v in w.get("euler_deg", ()))
+    where = pose(w["pose"], _six)
+    euler = ", ".join(_six(v) for v in w.get("euler_deg", ()))
     motion = f", velocity {w['velocity']}" if "velocity" in w else ""
     motion += f", twist {w['twist']}" if "twist" in w else ""
     # A pair of legs (leg_clearance), one leg, or all of them (conditioning).
@@ -97,6 +95,11 @@ def _witness(w: dict[str, Any]) -> str:
         who = f"leg {w['leg']}" if "leg" in w else "all legs"
     angles = f", euler ({euler}) deg" if euler else ""
     return f"{who}, {where}{angles}{motion}"
+
+
+#: The ``verify`` table's columns.
+VERIFY_KEYS = ("#", "kind", "verdict", "quantity", "lower", "upper", "width", "witness")
+VERIFY_COLUMNS = tuple(Column(key, align="r" if key == "#" else "l") for key in VERIFY_KEYS)
 
 
 def verify_table(answer: Mapping[str, Any], units: str = "") -> str:
@@ -122,7 +125,7 @@ def verify_table(answer: Mapping[str, Any], units: str = "") -> str:
     }[verdict]
     u = f" {units}" if units else ""
     lines = [f"design R1 = {d['R1']}{u}, r1 = {d['r1']}{u}: {words}"]
-    rows = [("#", "kind", "verdict", "quantity", "lower", "upper", "width", "witness")]
+    rows: list[tuple[str, ...]] = []
     records: list[tuple[Any, dict[str, Any]]] = list(enumerate(answer["constraints"], start=1))
     if "reachability" in answer:
         records.append(
@@ -162,7 +165,8 @@ def verify_table(answer: Mapping[str, Any], units: str = "") -> str:
             )
             label = ""
     said = [f"lengths in {units}, speeds in {units}/s, angles in degrees"] if units else []
-    return "\n".join([*lines, *table(rows), *said]) + "\n"
+    table = Table(VERIFY_COLUMNS, [dict(zip(VERIFY_KEYS, r, strict=True)) for r in rows])
+    return "\n".join([*lines, *table.text(), *said]) + "\n"
 
 
 #: Finest ``pave --eps``, as a share of the rectangle's diagonal: memory is bounded

@@ -25,18 +25,18 @@ from typing import TYPE_CHECKING, Any
 # The engines (region, check, the demo) are imported by the command that runs
 # them: every call imports this module (start-up, bench/bench_startup.py).
 from ..argtypes import numbers
-from ..errors import ProblemError, UsageError
-from ..output import (
+from ..errors import UsageError
+from ..io.atomic import (
     atomic_write_bytes,
     check_output_path,
     ensure_directory,
-    figure_format,
     json_text,
-    region_feature_collection,
-    save_figure,
-    significant,
     write_json,
 )
+from ..io.fmt import number, pose, significant
+from ..io.geojson import region_feature_collection
+from ..io.table import Column, Table
+from ..output import figure_format, save_figure
 from . import choose
 from .shared import (
     PROG,
@@ -50,15 +50,14 @@ from .shared import (
     design,
     headless,
     load,
-    number,
     region_notes,
-    table,
     write_answer,
 )
 
 if TYPE_CHECKING:
     from pathlib import Path
 
+    from ..answers import Pose
     from ..problem import Problem
 
 __all__ = ["COMMANDS", "check_table", "runnable_command"]
@@ -170,35 +169,29 @@ def _check(args: argparse.Namespace) -> int:
     return 0
 
 
-def _number(x: float) -> str:
-    # the check table's numbers (_pose and _row's own name for shared.number)
-    return number(x)
+#: The ``check`` table's columns.
+CHECK_COLUMNS = (
+    Column("#", align="r"),
+    Column("kind"),
+    Column("ok"),
+    Column("worst"),
+    Column("leg"),
+    Column("pose"),
+)
 
 
-def _pose(pose: dict[str, Any] | None) -> str:
-    if not pose:
-        return ""
-    if "segment" in pose:
-        named = f" ({pose['name']})" if "name" in pose else ""
-        turned = f", at its {pose['orientation']} orientation" if "orientation" in pose else ""
-        return f"segment {pose['segment']}{named}, lambda {_number(pose['lambda'])}{turned}"
-    if "box" in pose:
-        point = ", ".join(_number(v) for v in pose["point"])
-        return f"box {pose['box']} at ({point})"
-    return ", ".join(f"{k} {v}" for k, v in pose.items())
-
-
-def _row(row: dict[str, Any], constraint: Any) -> tuple[str, str, str]:
-    """(worst value, leg, pose) of one ``check`` record, in words (the kind's ``row``)."""
-    cells: tuple[str, str, str] = constraint.row(row, _number, _pose)
-    return cells
+def _pose(record: Pose | None) -> str:
+    return pose(record, number)
 
 
 def check_table(answer: Mapping[str, Any], problem: Problem, units: str | None = None) -> str:
     """The ``check`` answer as a short table: one row per constraint.
 
-    ``units``: the problem's length unit (default: its ``units`` key), said
-    after the design and below the table.
+    The worst value, leg and pose of each record are the kind's own words
+    (its ``row``), with the table's number (:func:`~gough_design.io.fmt.number`)
+    and pose (:func:`~gough_design.io.fmt.pose`) formatters.  ``units``: the
+    problem's length unit (default: its ``units`` key), said after the design
+    and below the table.
 
     Examples
     --------
@@ -216,14 +209,17 @@ def check_table(answer: Mapping[str, Any], problem: Problem, units: str | None =
     lines = [
         f"design R1 = {_values(design['R1'])}{unit}, r1 = {_values(design['r1'])}{unit}: {verdict}"
     ]
-    rows = [("#", "kind", "ok", "worst", "leg", "pose")]
+    rows = []
     for i, (row, constraint) in enumerate(
         zip(answer["constraints"], problem.constraints, strict=True), 1
     ):
-        worst, leg, pose = _row(row, constraint)
-        rows.append((str(i), row["kind"], "yes" if row["ok"] else "NO", worst, leg, pose))
+        worst, leg, where = constraint.row(row, number, _pose)
+        ok = "yes" if row["ok"] else "NO"
+        rows.append(
+            {"#": i, "kind": row["kind"], "ok": ok, "worst": worst, "leg": leg, "pose": where}
+        )
     said = [f"lengths in {units}, speeds in {units}/s, angles in degrees"] if units else []
-    return "\n".join([*lines, *table(rows), *said]) + "\n"
+    return "\n".join([*lines, *Table(CHECK_COLUMNS, rows).text(), *said]) + "\n"
 
 
 def _values(value: float | list[float]) -> str:
@@ -281,36 +277,6 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
     add_tolerance_argument(parser)
 
 
-def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
-    """Boxes of a paving file, per plane key, as ``plotting.figure`` takes them."""
-    import json
-
-    try:
-        from pathlib import Path
-
-        document = json.loads(Path(path).read_text(encoding="utf-8"))
-        features = document["features"]
-        boxes: dict[int | None, list[Any]] = {key: [] for key in problem.plane_keys}
-        for feature in features:
-            props = feature["properties"]
-            ring = feature["geometry"]["coordinates"][0]
-            xs = [float(p[0]) for p in ring]
-            ys = [float(p[1]) for p in ring]
-            key = props["leg"]
-            if key not in boxes:
-                raise ProblemError(
-                    path, f"a box of leg {key!r}, which this problem has no plane for"
-                )
-            boxes[key].append(((min(xs), min(ys), max(xs), max(ys)), str(props["class"])))
-    except OSError as exc:
-        raise ProblemError(path, f"cannot read: {exc.strerror or exc}") from None
-    except (ValueError, KeyError, IndexError, TypeError) as exc:
-        raise ProblemError(
-            path, f"not a paving written by 'pave' ({type(exc).__name__}: {exc})"
-        ) from None
-    return boxes
-
-
 def _figure(problem: Problem, regions: Mapping[int | None, Any] | None, **options: Any) -> Any:
     headless()
     from ..plotting import figure
@@ -325,7 +291,9 @@ def _plot(args: argparse.Namespace) -> int:
     check_output_path(args.output)
     problem = load(args)
     if args.paving:
-        paving = _read_paving(args.paving, problem)
+        from ..io.geojson import read_paving
+
+        paving = read_paving(args.paving, problem)
         save_figure(_figure(problem, None, paving=paving, units=args.units), args.output)
         count = sum(len(b) for b in paving.values())
         print(f"{count} boxes -> {args.output}", file=sys.stderr)

@@ -6,8 +6,8 @@
   :func:`add_tolerance_argument`, :func:`add_design_arguments`, read back with
   :func:`load` and :func:`design`);
 * the output: :func:`write_answer` (a file, atomically, or standard output),
-  :func:`table` (the fixed-width tables of ``check`` and ``verify``),
-  :func:`number`, :func:`region_notes` (:func:`warn_if_cut`), :func:`headless`;
+  :func:`region_notes` (:func:`warn_if_cut`), :func:`headless` (the tables
+  and numbers are :mod:`gough_design.io`'s);
 * the exit statuses and :func:`run`, which turns every error into one line on
   stderr and an exit status.
 
@@ -61,12 +61,10 @@ __all__ = [
     "design_value",
     "headless",
     "load",
-    "number",
     "numpy_without_blas_threads",
     "problem_bytes",
     "region_notes",
     "run",
-    "table",
     "warn_if_cut",
     "write_answer",
 ]
@@ -303,7 +301,7 @@ def design_value(values: list[float], problem: Problem, option: str) -> float | 
 
 def write_answer(collection: Mapping[str, Any], output: str) -> str:
     """Write a JSON answer to ``output`` (atomically) or, for ``-``, to stdout; say where."""
-    from ..output import json_text, write_json
+    from ..io.atomic import json_text, write_json
 
     if output == "-":
         sys.stdout.write(json_text(collection))
@@ -311,44 +309,6 @@ def write_answer(collection: Mapping[str, Any], output: str) -> str:
         return "standard output"
     write_json(collection, output)
     return output
-
-
-def number(x: float | None, digits: int = 4, infinite: str = "-") -> str:
-    """``x`` to ``digits`` significant digits; ``None`` (an infinite or absent end) is ``infinite``.
-
-    Examples
-    --------
-    >>> number(2 / 3), number(2 / 3, 10), number(None), number(None, infinite="-inf")
-    ('0.6667', '0.6666666667', '-', '-inf')
-    """
-    return infinite if x is None else f"{x:.{digits}g}"
-
-
-def table(rows: Sequence[Sequence[str]], align: str = "") -> list[str]:
-    """The lines of a fixed-width table; ``rows[0]`` is the header.
-
-    Each column is as wide as its widest cell; ``align`` gives one letter per
-    column, ``r`` (right) or ``l`` (left), by default ``r`` for the first
-    (the row number) and ``l`` for the others.  Every line is indented by two
-    spaces, the columns are two spaces apart, and trailing spaces are dropped.
-
-    Examples
-    --------
-    >>> print("\\n".join(table([("#", "kind", "ok"), ("1", "leg_length", "yes"), ("12", "-", "")])))
-       #  kind        ok
-       1  leg_length  yes
-      12  -
-    """
-    count = len(rows[0])
-    align = align or "r" + "l" * (count - 1)
-    widths = [max(len(r[j]) for r in rows) for j in range(count)]
-    lines = []
-    for r in rows:
-        cells = [
-            c.rjust(w) if a == "r" else c.ljust(w) for c, w, a in zip(r, widths, align, strict=True)
-        ]
-        lines.append(("  " + "  ".join(cells)).rstrip())
-    return lines
 
 
 def warn_if_cut(

@@ -19,7 +19,8 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 from ..errors import UsageError
-from ..output import check_output_path, significant
+from ..io.atomic import check_output_path
+from ..io.fmt import significant
 from .shared import PROG, Command, add_output_argument, add_problem_argument, add_tolerance_argument
 
 if TYPE_CHECKING:

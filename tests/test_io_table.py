@@ -166,3 +166,13 @@ def test_three_renderings_hold_the_same_cells(shape: Any, data: st.DataObject) -
     expected = [[c.strip(" ") if c.strip(" ") else "" for c in r] for r in [keys, *cells]]
     got = [[c.strip(" ") for c in r] for r in text_cells(lines, widths, aligns)]
     assert got == expected
+
+
+def test_rows_in_column_order_are_the_same_table() -> None:
+    by_key = Table(COLUMNS, ROWS, marked=[True, False])
+    in_order = Table(COLUMNS, [[r[c.key] for c in COLUMNS] for r in ROWS], marked=[True, False])
+    assert in_order.text() == by_key.text()
+    assert in_order.html() == by_key.html() and in_order.csv() == by_key.csv()
+    # a short row gets empty cells, a long one is cut to the columns
+    ragged = Table([Column("a"), Column("b")], [["1"], ["2", "3", "4"]])
+    assert list(csv.reader(io.StringIO(ragged.csv()))) == [["a", "b"], ["1", ""], ["2", "3"]]

@@ -1145,10 +1145,7 @@ def write_choice(
     figures["pareto"] = png(pareto_figure(choice, a, b, units))
     figures["maps"] = png(feature_maps(choice, units))
     head, rows = nodes_table(choice)
-    nodes = Table(
-        [Column(name, format=_node_cell) for name in head],
-        [dict(zip(head, r, strict=True)) for r in rows],
-    )
+    nodes = Table([Column(name, format=_node_cell) for name in head], rows)
     made = made_record(command)
     said = [w.split("warning: ", 1)[-1] for w in warnings]
     said += [w for w in choice.warnings if w not in said]  # the engine's own (API callers)

@@ -141,11 +141,11 @@ def sweep_section(part: SweepPart, units: str | None = None) -> str:
             "chosen inside that grid point's region by the report's objective, so it need "
             "not sit at the star.</figcaption></figure>"
         )
-    # Columns by position: a row of slices.csv is its header's cells in order.
+    # A row of slices.csv is its header's cells in order.
     columns = [Column(str(j), h, format=_cell) for j, h in enumerate(part.header)]
     table = Table(
         columns,
-        [{str(j): c for j, c in enumerate(row)} for row in part.rows],
+        part.rows,
         [index is not None and row[0] == str(index) for row in part.rows],
     )
     shown = len({r[0] for r in part.rows})

@@ -66,6 +66,11 @@ class Column:
         return (self.format or str)(value)
 
 
+def _cut(row: Sequence[Any], n: int) -> Sequence[Any]:
+    """A row of values in column order, made ``n`` long: empty cells added, extra ones cut."""
+    return row if len(row) == n else [*row[:n], *[""] * (n - len(row))]
+
+
 @dataclass(frozen=True)
 class Table:
     """Rows under named columns, rendered as text, HTML or CSV.
@@ -74,8 +79,9 @@ class Table:
     ----------
     columns : sequence of Column
         In the order shown.
-    rows : sequence of mapping
-        Each row: column key -> value (keys not in ``columns`` are ignored).
+    rows : sequence of mapping or of sequence
+        Each row: column key -> value (keys not in ``columns`` are ignored, a
+        missing one is an empty cell), or the values in column order.
     marked : sequence of bool
         One per row, or empty for none: a marked row is drawn as such (HTML:
         ``class='violated'``).
@@ -103,7 +109,7 @@ class Table:
     """
 
     columns: Sequence[Column]
-    rows: Sequence[Mapping[str, Any]]
+    rows: Sequence[Mapping[str, Any] | Sequence[Any]]
     marked: Sequence[bool] = field(default=())
 
     def __post_init__(self) -> None:
@@ -112,7 +118,16 @@ class Table:
 
     def cells(self) -> list[list[str]]:
         """Every row's cells as text, in column order (no header)."""
-        return [[c.cell(row.get(c.key, "")) for c in self.columns] for row in self.rows]
+        keys = [c.key for c in self.columns]
+        formats = [c.format or str for c in self.columns]
+        pairs = list(zip(keys, formats, strict=True))
+        n = len(formats)
+        return [
+            [f(row.get(k, "")) for k, f in pairs]
+            if isinstance(row, Mapping)
+            else [f(v) for f, v in zip(formats, _cut(row, n), strict=True)]
+            for row in self.rows
+        ]
 
     def _marks(self) -> Sequence[bool]:
         return self.marked or [False] * len(self.rows)

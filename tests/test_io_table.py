@@ -163,8 +163,9 @@ def test_three_renderings_hold_the_same_cells(shape: Any, data: st.DataObject) -
     assert len(lines) == 1 + len(cells)
     assert all(line == line.rstrip() for line in lines)
     widths = [max(len(r[j]) for r in [keys, *cells]) for j in range(len(keys))]
-    expected = [[c.strip(" ") if c.strip(" ") else "" for c in r] for r in [keys, *cells]]
-    got = [[c.strip(" ") for c in r] for r in text_cells(lines, widths, aligns)]
+    # (padding is spaces; a line's trailing whitespace, any, is dropped: compare stripped)
+    expected = [[c.strip() for c in r] for r in [keys, *cells]]
+    got = [[c.strip() for c in r] for r in text_cells(lines, widths, aligns)]
     assert got == expected
 
 

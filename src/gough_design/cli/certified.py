@@ -150,7 +150,7 @@ def verify_table(answer: Mapping[str, Any], units: str = "") -> str:
             # A quantity's own verdict (a length's minimum and maximum each have
             # one); "-" for a quantity without a bound of its own.
             verdict = q.get("verdict", rec["verdict"] if len(names) == 1 else "-")
-            width = "unbounded" if q["width"] is None else f"{q['width']:.2g}"
+            width = number(q["width"], 2, infinite="unbounded")
             rows.append(
                 (
                     label,
@@ -201,9 +201,9 @@ def pave_summary(paving: Paving) -> str:
     for key in paving:
         inner = paving.area(key, "inner")
         text = (
-            f"inner {inner:.4g}{square} ({100 * inner / rectangle:.1f} %), "
-            f"boundary {paving.area(key, 'boundary'):.4g}{square}, "
-            f"outer {paving.area(key, 'outer'):.4g}{square}; "
+            f"inner {number(inner)}{square} ({100 * inner / rectangle:.1f} %), "
+            f"boundary {number(paving.area(key, 'boundary'))}{square}, "
+            f"outer {number(paving.area(key, 'outer'))}{square}; "
             f"{len(paving[key])} boxes"
         )
         parts.append(text if key is None else f"leg {key}: {text}")

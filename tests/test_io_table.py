@@ -118,7 +118,7 @@ def test_csv_rendering_quotes_what_it_must() -> None:
 
 def test_a_missing_key_is_an_empty_cell_and_extra_keys_are_ignored() -> None:
     table = Table([Column("a"), Column("b")], [{"a": 1, "z": "not shown"}, {"b": "x"}])
-    assert table.cells() == [["1", ""], ["", "x"]]
+    assert table.cells() == [("1", ""), ("", "x")]
     assert "not shown" not in table.html() + table.csv() + "".join(table.text())
 
 

@@ -116,18 +116,24 @@ class Table:
         if self.marked and len(self.marked) != len(self.rows):
             raise ValueError(f"{len(self.marked)} marks for {len(self.rows)} rows")
 
-    def cells(self) -> list[list[str]]:
+    def cells(self) -> list[tuple[str, ...]]:
         """Every row's cells as text, in column order (no header)."""
         keys = [c.key for c in self.columns]
         formats = [c.format or str for c in self.columns]
-        pairs = list(zip(keys, formats, strict=True))
-        n = len(formats)
-        return [
-            [f(row.get(k, "")) for k, f in pairs]
-            if isinstance(row, Mapping)
-            else [f(v) for f, v in zip(formats, _cut(row, n), strict=True)]
+        n = len(keys)
+        if not self.rows or not n:
+            return [() for _ in self.rows]
+        by_key = [row for row in self.rows if isinstance(row, Mapping)]
+        if len(by_key) == len(self.rows):
+            pairs = list(zip(keys, formats, strict=True))
+            return [tuple([f(row.get(k, "")) for k, f in pairs]) for row in by_key]
+        ordered = [
+            [row.get(k, "") for k in keys] if isinstance(row, Mapping) else _cut(row, n)
             for row in self.rows
         ]
+        # Column by column: one map per column, not a Python call per cell.
+        columns = zip(formats, zip(*ordered, strict=True), strict=True)
+        return list(zip(*[list(map(f, values)) for f, values in columns], strict=True))
 
     def _marks(self) -> Sequence[bool]:
         return self.marked or [False] * len(self.rows)
@@ -139,7 +145,7 @@ class Table:
         every line is indented by two spaces, the columns are two spaces
         apart, and trailing spaces are dropped.
         """
-        lines = [[c.title for c in self.columns], *self.cells()]
+        lines = [tuple(c.title for c in self.columns), *self.cells()]
         widths = [max(len(r[j]) for r in lines) for j in range(len(self.columns))]
         out = []
         for r in lines:

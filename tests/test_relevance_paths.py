@@ -174,9 +174,8 @@ def test_a_working_set_without_speeds_is_its_global_velocities() -> None:
     )
     slow = [k for k, s in enumerate(problem.segments) if not s.speed][:3]
     assert slow
-    stack = relevance.stacked(problem)
     legs = range(problem.robot.legs)
-    sub = relevance.restricted(problem, stack, {leg: np.array(slow) for leg in legs})
+    sub = relevance.restricted(problem, {leg: np.array(slow) for leg in legs})
     tol = resolve_tolerance(problem, None)
     got = plane_region(sub, None, tol)
     # The same pieces with the global velocity only, built as a plain problem.

@@ -52,11 +52,9 @@ numpy's cost is per call more than per pair.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import functools
 import math
-import weakref
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -66,15 +64,14 @@ from numpy.typing import NDArray
 
 # shapely is imported where a region is drawn or tested: ``check`` runs
 # :func:`at_design` only (start-up time, bench/bench_startup.py).
-from .constraints import poses as base
 from .constraints.joint_angle import JointAngle
 from .constraints.leg_length import LegLength
 from .constraints.leg_velocity import LegVelocity
 from .kinematics import segment_cos_range
-from .problem import Box, Joint, Problem, Segment, segment_rotations
+from .problem import Joint, Problem
 from .progress import Progress
 from .workspace import SMALL as _SMALL
-from .workspace import Piece
+from .workspace import StackedPieces
 
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
@@ -116,108 +113,9 @@ _SEED = 1024
 _EPS = float(np.finfo(float).eps)
 
 
-@dataclass(frozen=True, eq=False)
-class StackedPieces:
-    """Every piece of a problem's workspace as arrays: segments first, then boxes.
-
-    ``start``/``end`` are a segment's ends or a box's min and max corners;
-    ``rotation`` the piece's orientation.
-    """
-
-    start: Array  #: (n, 3)
-    end: Array  #: (n, 3)
-    rotation: Array  #: (n, 3, 3)
-    segments: int  #: the first ``segments`` pieces are segments
-    scale: float  #: largest coordinate magnitude of any piece (for rounding margins)
-    #: (n, 3) each segment's path velocity (zero: none, and every box), for ``along_path``
-    velocity: Array | None = None
-    names: tuple[str | None, ...] = ()  #: each segment's name
-    #: (n, 3) each segment's path angular velocity, deg/s (zero: none), or None for none at all
-    omega: Array | None = None
-    orientations: tuple[str | None, ...] = ()  #: each segment's orientation end, if a turning move
-
-    @property
-    def count(self) -> int:
-        return len(self.start)
-
-    @functools.cached_property
-    def columns(self) -> Array:
-        """(6, n): the starts' three coordinates, then the directions' (``end - start``)."""
-        return np.ascontiguousarray(np.concatenate([self.start.T, (self.end - self.start).T]))
-
-    def piece(self, i: int) -> Piece:
-        """The piece ``i`` (numbered as in the file)."""
-        if i < self.segments:
-            vel = None
-            if self.velocity is not None and self.velocity[i].any():
-                vel = self.velocity[i].copy()
-            name = self.names[i] if self.names else None
-            omega = None
-            if self.omega is not None and self.omega[i].any():
-                omega = self.omega[i].copy()
-            return Piece(
-                "segment",
-                i + 1,
-                self.rotation[i],
-                self.start[i],
-                self.end[i],
-                name,
-                vel,
-                omega_deg_s=omega,
-                orientation=self.orientations[i] if self.orientations else None,
-            )
-        return Piece("box", i - self.segments + 1, self.rotation[i], self.start[i], self.end[i])
-
-
-_STACKS: weakref.WeakKeyDictionary[Problem, StackedPieces] = weakref.WeakKeyDictionary()
-
-
 def stacked(problem: Problem) -> StackedPieces:
-    """The problem's pieces as arrays (built once per problem)."""
-    got = _STACKS.get(problem)
-    if got is None:
-        segs = [s for s in problem.segments if isinstance(s, Segment)]
-        boxes = [b for b in problem.boxes if isinstance(b, Box)]
-        n, m = len(segs) + len(boxes), len(segs)
-        start = np.empty((n, 3))
-        end = np.empty((n, 3))
-        rot = np.empty((n, 3, 3))
-        vel = np.zeros((n, 3))
-        omega = np.zeros((n, 3))
-        if m:
-            # Segment.path_velocity, as arrays (one Python call a segment costs 50 us).
-            start[:m] = [s.start for s in segs]
-            end[:m] = [s.end for s in segs]
-            rot[:m] = segment_rotations(segs)
-            speed = np.array([s.speed or 0.0 for s in segs])
-            d = end[:m] - start[:m]
-            # The operations of Segment.path_velocity, in its order: the same bits.
-            length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
-            moving = (speed > 0) & (length > 0) & np.isfinite(length)
-            safe = np.where(moving, length, 1.0)
-            vel[:m] = np.where(moving[:, None], speed[:, None] * d / safe[:, None], 0.0)
-            given = [k for k, s in enumerate(segs) if s.velocity is not None]
-            if given:
-                vel[given] = [segs[k].velocity for k in given]
-            turning = [k for k, s in enumerate(segs) if s.omega_deg_s is not None]
-            if turning:
-                omega[turning] = [segs[k].omega_deg_s for k in turning]
-        for k, b in enumerate(boxes, start=m):
-            start[k], end[k], rot[k] = b.lo, b.hi, b.rotation
-        scale = float(max(np.abs(start).max(initial=0.0), np.abs(end).max(initial=0.0)))
-        names = tuple(s.name for s in segs)
-        got = _STACKS[problem] = StackedPieces(
-            start,
-            end,
-            rot,
-            len(segs),
-            scale,
-            vel if vel.any() else None,
-            names,
-            omega if omega.any() else None,
-            tuple(s.orientation for s in segs),
-        )
-    return got
+    """The problem's pieces as arrays (``problem.workspace.stacked``)."""
+    return problem.workspace.stacked
 
 
 # --- the constraints of one leg, as per-piece tests ------------------------------------
@@ -1240,31 +1138,14 @@ def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index
 # --- the sub-problem on a working set ----------------------------------------------------
 
 
-def restricted(problem: Problem, stack: StackedPieces, working: dict[int, Index]) -> Problem:
+def restricted(problem: Problem, working: dict[int, Index]) -> Problem:
     """The problem on each leg's working set: a new problem whose legs see only their pieces.
 
-    Its pieces keep their numbers in the original file (and their names and
-    path velocities).  The sub-problem is not validated again: the problem
-    was, and a working set may hold no segment with a speed, where a
-    ``leg_velocity`` with ``along_path`` is just its global velocities
-    (a problem read from a file with no speed at all is refused).
+    ``working[leg]`` indexes the pieces of :func:`stacked`; they keep their
+    numbers in the original file (and their names and path velocities).
+    The sub-problem is not validated again (``Problem.on``).
     """
-    union = np.unique(np.concatenate([np.asarray(s, np.intp) for s in working.values()]))
-    segs = tuple(problem.segments[i] for i in union if i < stack.segments)
-    boxes = tuple(problem.boxes[i - stack.segments] for i in union if i >= stack.segments)
-    sub = copy.copy(problem)  # a new identity: the caches keyed by problem start empty
-    object.__setattr__(sub, "segments", segs)
-    object.__setattr__(sub, "boxes", boxes)
-    made: dict[int, Piece] = {int(i): stack.piece(int(i)) for i in union}
-    poses: dict[int, tuple[base.LegPose, ...]] = {}
-    for leg, chosen in working.items():
-        u = problem.robot.base_dirs[leg]
-        v = problem.robot.platform_dirs[leg]
-        poses[leg] = tuple(
-            base.LegPose(leg, made[int(i)], u, made[int(i)].rotation @ v) for i in np.sort(chosen)
-        )
-    base.register_poses(sub, poses, tuple(made[int(i)] for i in union))
-    return sub
+    return problem.on(problem.workspace.subset(working))
 
 
 #: Values of r1 across the plane at which :func:`_extremes` takes the hull's vertices.
@@ -1429,7 +1310,7 @@ def filtered_region(
             f"pass {step}: the exact region of {sum(len(s) for s in working.values())}"
             " (leg, piece) pairs",
         )
-        region = engine(restricted(problem, stack, working), key, tolerance)
+        region = engine(restricted(problem, working), key, tolerance)
         if region.is_empty:
             return region
 
@@ -1458,7 +1339,7 @@ def at_design(problem: Problem, R1: Array, r1: Array) -> Problem:
     """
     if len(problem.segments) + len(problem.boxes) <= SMALL or not supported(problem, True):
         return problem
-    return restricted(problem, stacked(problem), worst_pieces(problem, R1, r1))
+    return restricted(problem, worst_pieces(problem, R1, r1))
 
 
 def _speed_test(Vp: Array, j: int) -> _Cos:

@@ -22,7 +22,6 @@ dropped by the chunks' polygons, not by a verdict at a sample point.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
@@ -70,10 +69,8 @@ def chunk_problems(problem: Problem, moves: int = MOVES) -> Iterator[Problem]:
         yield problem
         return
     for start in range(0, len(segments), moves):
-        part = copy.copy(problem)
-        object.__setattr__(part, "segments", segments[start : start + moves])
-        object.__setattr__(part, "boxes", problem.boxes if start == 0 else ())
-        yield part
+        boxes = problem.boxes if start == 0 else ()
+        yield problem.on(problem.workspace.part(segments[start : start + moves], boxes))
 
 
 def _polygonal(geometry: BaseGeometry) -> BaseGeometry:

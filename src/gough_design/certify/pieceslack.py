@@ -18,7 +18,6 @@ value is the kinds' own (a test compares them).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -247,9 +246,7 @@ class PieceSlack:
         self.complete = "other" not in self.kinds
         self._box_problem: Problem | None = None
         if self.is_box.any():
-            sub = copy.copy(problem)  # a new identity: the caches keyed by problem start empty
-            object.__setattr__(sub, "segments", ())
-            self._box_problem = sub
+            self._box_problem = problem.on(problem.workspace.part((), problem.boxes))
 
     # --- every piece ---
 

@@ -8,7 +8,6 @@ points (:func:`cos_pinches`) and pointwise extremes (:func:`cos_extremes`,
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -197,9 +196,6 @@ class _CosPlan:
     boxes: tuple[tuple[LegPose, Array], ...]  #: box poses and their (k, 3) directions
 
 
-_PLANS: weakref.WeakKeyDictionary[Problem, dict[object, _CosPlan]] = weakref.WeakKeyDictionary()
-
-
 def _cos_plan(problem: Problem, leg: int, axes: Callable[[Piece], Array]) -> _CosPlan:
     lps = leg_poses(problem, leg)
     A = [np.atleast_2d(axes(lp.piece)) for lp in lps]
@@ -233,10 +229,12 @@ def workspace_cos_range(
     With a ``key`` (the same axes each time), the stacked edges are kept
     with the problem.  Returns ``gmax, gmin`` of shape (k, N).
     """
-    plans = _PLANS.setdefault(problem, {}) if key is not None else {}
-    plan = plans.get((leg, key))
-    if plan is None:
-        plan = plans[(leg, key)] = _cos_plan(problem, leg, axes)
+    if key is None:
+        plan = _cos_plan(problem, leg, axes)
+    else:
+        plan = problem.workspace.memo(
+            ("cosine.plan", leg, key), lambda: _cos_plan(problem, leg, axes)
+        )
     edges, k = plan.starts.shape[0], plan.axis.shape[1]
     if edges * k * len(R1) <= _CHUNK:
         # Shapes (edge, direction, point, 3).

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import weakref
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Self, cast
@@ -95,12 +94,6 @@ def pair_list(legs: int, pairs: str) -> list[tuple[int, int]]:
         return [(i, j) for i in range(legs) for j in range(i + 1, legs)]
     out = {(min(i, (i + 1) % legs), max(i, (i + 1) % legs)) for i in range(legs) if legs > 1}
     return sorted(out, key=lambda p: (p[1] - p[0] != 1, p))
-
-
-# Models of one problem, per constraint and first leg (the slack is called often).
-_MODELS: weakref.WeakKeyDictionary[Problem, dict[tuple[int, int | None], Any]] = (
-    weakref.WeakKeyDictionary()
-)
 
 
 @register
@@ -239,22 +232,21 @@ class LegClearance(Constraint):
     def _model(self, problem: Problem, first: int | None) -> Any:
         from ..certify.models import Model
 
-        per = _MODELS.setdefault(problem, {})
-        key = (id(self), first)
-        if key not in per or per[key][0] is not self:
+        def build() -> Any:
             alone = dataclasses.replace(problem, constraints=(self,))
             legs = range(problem.robot.legs) if first is None else [first]
-            per[key] = (self, Model(alone, legs, for_pave=True))
-        return per[key][1]
+            return Model(alone, legs, for_pave=True)
+
+        # Built once per constraint and first leg (the slack is called often).
+        return problem.workspace.memo(("leg_clearance.model", self, first), build)
 
     def _frame(self, problem: Problem) -> Any:
         from ..certify.clearance_bnb import clearance_frame
 
-        per = _MODELS.setdefault(problem, {})
-        key = (id(self), -1)
-        if key not in per or per[key][0] is not self:
-            per[key] = (self, clearance_frame(problem, pair_list(problem.robot.legs, self.pairs)))
-        return per[key][1]
+        return problem.workspace.memo(
+            ("leg_clearance.frame", self),
+            lambda: clearance_frame(problem, pair_list(problem.robot.legs, self.pairs)),
+        )
 
     def distances(
         self, problem: Problem, R1: Array, r1: Array, first: int | None = None

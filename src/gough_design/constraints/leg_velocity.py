@@ -20,7 +20,6 @@ region refuse these (:meth:`LegVelocity.rotation_rate`).
 from __future__ import annotations
 
 import dataclasses
-import weakref
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple, Self
@@ -90,11 +89,6 @@ _EMPTY = _Path(
     np.zeros((0, 3)),
 )
 
-# A problem is immutable: each (constraint, leg)'s path poses are found once.
-_PATHS: weakref.WeakKeyDictionary[Problem, dict[tuple[int, int, bool], _Path]] = (
-    weakref.WeakKeyDictionary()
-)
-
 
 def _path(c: LegVelocity, problem: Problem, leg: int, every: bool = False) -> _Path:
     """The leg on every segment whose path velocity can bind (faster than the bound).
@@ -103,11 +97,10 @@ def _path(c: LegVelocity, problem: Problem, leg: int, every: bool = False) -> _P
     """
     if not c.along_path:
         return _EMPTY
-    cache = _PATHS.setdefault(problem, {})
-    key = (id(c), leg, every)
-    if key not in cache:
-        cache[key] = _find_path(c, problem, leg, every)
-    return cache[key]
+    # Found once per (constraint, leg), kept with the problem's workspace.
+    return problem.workspace.memo(
+        ("leg_velocity.path", c, leg, every), lambda: _find_path(c, problem, leg, every)
+    )
 
 
 def _find_path(c: LegVelocity, problem: Problem, leg: int, every: bool) -> _Path:
@@ -394,7 +387,7 @@ def _slack(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> 
     if len(V):
         speed = np.linalg.norm(V, axis=1)
         gmax, gmin = workspace_cos_range(
-            problem, leg, lambda _: V / speed[:, None], R1, r1, key=("slack", id(c))
+            problem, leg, lambda _: V / speed[:, None], R1, r1, key=("slack", c)
         )
         worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
     for tw in c.rotating_twists:

@@ -20,18 +20,34 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, TypeVar, cast
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import box_edges
+from .kinematics import (
+    box_cos_extremes,
+    box_edges,
+    box_length_extremes,
+    rays_meet_box,
+    segment_cos_extremes,
+    segment_length_extremes,
+)
 from .rotations import segment_rotations
 
 if TYPE_CHECKING:
     from .problem import Box, Problem, Robot, Segment
 
-__all__ = ["SMALL", "LegPose", "Piece", "StackedPieces", "Workspace", "pieces"]
+__all__ = [
+    "SMALL",
+    "BoxPiece",
+    "LegPose",
+    "Piece",
+    "SegmentPiece",
+    "StackedPieces",
+    "Workspace",
+    "pieces",
+]
 
 #: Up to this many pieces the engines run on the whole workspace directly; above,
 #: :mod:`gough_design.relevance` filters it (``check`` does not even import that
@@ -40,6 +56,7 @@ SMALL = 40
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
+Mask = NDArray[np.bool_]
 T = TypeVar("T")
 
 _MISSING = object()
@@ -47,7 +64,13 @@ _MISSING = object()
 
 @dataclass(frozen=True, eq=False)
 class Piece:
-    """One segment or box of the workspace, with its orientation.
+    """One element of the workspace at its orientation: the protocol every element follows.
+
+    A subclass is one kind of element (:class:`SegmentPiece`,
+    :class:`BoxPiece`) with its closed forms: its edges and corners, the
+    extremes over it of a leg's cosine with an axis and of a leg's length,
+    what its interior adds to the cosine's, and how a pose in it is named
+    (:meth:`describe`).  The engines ask a piece these, never its class.
 
     The Euler angles (``euler_seq``, ``euler_deg``, ``euler_range_deg``) are
     the file's; a piece built from arrays of rotations alone (a restricted
@@ -55,7 +78,12 @@ class Piece:
     its ``rotation`` is known, which is all the exact engine reads.
     """
 
-    kind: str  #: "segment" or "box"
+    #: The element's name in answers and messages (``describe``'s key, "segment 3").
+    kind: ClassVar[str]
+    #: Whether a pose is a point of the piece's volume (three coordinates, a box)
+    #: rather than a parameter along a line (one, ``lambda``, a segment).
+    solid: ClassVar[bool]
+
     number: int  #: counted from 1 within its kind, as in the file
     rotation: Array  #: the nominal orientation ``Rot`` (3, 3)
     start: Array  #: segment: OC at lambda = 0; box: min corner
@@ -90,10 +118,7 @@ class Piece:
 
     @cached_property
     def _edge_arrays(self) -> tuple[Array, Array]:
-        if self.kind == "segment":
-            starts, disp = self.start[None, :], self.displacement[None, :]
-        else:
-            starts, disp = box_edges(self.start, self.end)
+        starts, disp = self._edges()
         return _frozen(starts), _frozen(disp)
 
     @cached_property
@@ -109,21 +134,110 @@ class Piece:
 
     @cached_property
     def _corners(self) -> Array:
-        if self.kind == "segment":
-            return _frozen(np.stack([self.start, self.end]))
-        bits = ((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1
-        return _frozen(np.where(bits, self.end, self.start))
+        return _frozen(self._corner_points())
+
+    # --- what each element says of itself ---
+
+    def _edges(self) -> tuple[Array, Array]:
+        """(e, 3) starts and displacements of the straight edges bounding the piece."""
+        raise NotImplementedError
+
+    def _corner_points(self) -> Array:
+        """(k, 3) the ends of its edges, each once."""
+        raise NotImplementedError
 
     def describe(self, where: Array | float) -> dict[str, object]:
-        """The contract's pose record: segment number and lambda, or box and point."""
-        if self.kind == "segment":
-            record: dict[str, object] = {"segment": self.number, "lambda": float(where)}
-            if self.name is not None:
-                record["name"] = self.name
-            if self.orientation is not None:
-                record["orientation"] = self.orientation
-            return record
+        """The contract's pose record of the pose ``where`` (a :meth:`where_of` value)."""
+        raise NotImplementedError
+
+    def where_of(self, x: Array) -> Array | float:
+        """The pose within the piece from a certified variable vector ``(R1, r1, ...)``."""
+        raise NotImplementedError
+
+    def cos_extremes(self, Ap: Array, a: Array) -> tuple[Array, Any, Array, Any]:
+        """``gmax, where_max, gmin, where_min`` of ``(P - A').a / |P - A'|`` over the piece.
+
+        ``Ap`` (N, 3) are the points ``A'`` of N designs; *where* is a
+        :meth:`describe` value per design.
+        """
+        raise NotImplementedError
+
+    def length_extremes(self, Ap: Array) -> tuple[Array, Any, Array, Any]:
+        """``lmin, where_min, lmax, where_max`` of ``|P - A'|`` over the piece."""
+        raise NotImplementedError
+
+    def cos_interior(self, Ap: Array, a: Array) -> tuple[Mask, Mask] | None:
+        """Where the cosine reaches +1 and -1 inside the piece (not on an edge), or None.
+
+        Two (N,) masks: the designs whose ray ``A' + t a`` (``-a``) meets the
+        piece; None for a piece that is all edges.
+        """
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentPiece(Piece):
+    """A segment of the path: ``OC = start + lambda (end - start)``, lambda in [0, 1]."""
+
+    kind: ClassVar[str] = "segment"
+    solid: ClassVar[bool] = False
+
+    def _edges(self) -> tuple[Array, Array]:
+        return self.start[None, :], self.displacement[None, :]
+
+    def _corner_points(self) -> Array:
+        return np.stack([self.start, self.end])
+
+    def describe(self, where: Array | float) -> dict[str, object]:
+        record: dict[str, object] = {"segment": self.number, "lambda": float(where)}
+        if self.name is not None:
+            record["name"] = self.name
+        if self.orientation is not None:
+            record["orientation"] = self.orientation
+        return record
+
+    def where_of(self, x: Array) -> Array | float:
+        return float(x[2])
+
+    def cos_extremes(self, Ap: Array, a: Array) -> tuple[Array, Any, Array, Any]:
+        return segment_cos_extremes(self.start - Ap, self.displacement, a)
+
+    def length_extremes(self, Ap: Array) -> tuple[Array, Any, Array, Any]:
+        return segment_length_extremes(self.start - Ap, self.displacement)
+
+    def cos_interior(self, Ap: Array, a: Array) -> tuple[Mask, Mask] | None:
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class BoxPiece(Piece):
+    """An axis-aligned box of positions ``start <= OC <= end``: 12 edges, 6 faces."""
+
+    kind: ClassVar[str] = "box"
+    solid: ClassVar[bool] = True
+
+    def _edges(self) -> tuple[Array, Array]:
+        return box_edges(self.start, self.end)
+
+    def _corner_points(self) -> Array:
+        bits = ((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1
+        out: Array = np.where(bits, self.end, self.start)
+        return out
+
+    def describe(self, where: Array | float) -> dict[str, object]:
         return {"box": self.number, "point": [float(v) for v in np.ravel(where)]}
+
+    def where_of(self, x: Array) -> Array | float:
+        return x[2:5]
+
+    def cos_extremes(self, Ap: Array, a: Array) -> tuple[Array, Any, Array, Any]:
+        return box_cos_extremes(Ap, self.start, self.end, a)
+
+    def length_extremes(self, Ap: Array) -> tuple[Array, Any, Array, Any]:
+        return box_length_extremes(Ap, self.start, self.end)
+
+    def cos_interior(self, Ap: Array, a: Array) -> tuple[Mask, Mask] | None:
+        return rays_meet_box(Ap, a, self.start, self.end)
 
 
 def _frozen(a: Array) -> Array:
@@ -193,8 +307,7 @@ class StackedPieces:
             omega = None
             if self.omega is not None and self.omega[i].any():
                 omega = self.omega[i].copy()
-            return Piece(
-                "segment",
+            return SegmentPiece(
                 i + 1,
                 self.rotation[i],
                 self.start[i],
@@ -204,7 +317,7 @@ class StackedPieces:
                 omega_deg_s=omega,
                 orientation=self.orientations[i] if self.orientations else None,
             )
-        return Piece("box", i - self.segments + 1, self.rotation[i], self.start[i], self.end[i])
+        return BoxPiece(i - self.segments + 1, self.rotation[i], self.start[i], self.end[i])
 
 
 @dataclass(frozen=True, eq=False)
@@ -312,9 +425,8 @@ class Workspace:
 
 
 def _pieces(segments: tuple[Segment, ...], boxes: tuple[Box, ...]) -> list[Piece]:
-    out = [
-        Piece(
-            "segment",
+    out: list[Piece] = [
+        SegmentPiece(
             k,
             s.rotation,
             s.start,
@@ -331,8 +443,7 @@ def _pieces(segments: tuple[Segment, ...], boxes: tuple[Box, ...]) -> list[Piece
         for k, s in enumerate(segments, start=1)
     ]
     out += [
-        Piece(
-            "box",
+        BoxPiece(
             k,
             b.rotation,
             b.lo,

@@ -86,7 +86,7 @@ def clearance_frame(problem: Problem, pairs: Sequence[tuple[int, int]]) -> Frame
     w = np.einsum("pkl,il->pik", rot, np.asarray(robot.platform_dirs, float))
     start = np.array([pc.start for pc in pcs], float).reshape(-1, 3)
     end = np.array([pc.end for pc in pcs], float).reshape(-1, 3)
-    is_box = np.array([pc.kind == "box" for pc in pcs], bool)
+    is_box = np.array([pc.solid for pc in pcs], bool)
     M = np.zeros((len(pcs), 3, 3))
     M[~is_box, :, 0] = (end - start)[~is_box]
     for k in range(3):

@@ -329,9 +329,9 @@ class _Legs:
     def of(cls, problem: Problem) -> _Legs:
         pcs = workspace_pieces(problem)
         n = len(pcs)
-        seg = np.array([pc.kind == "segment" for pc in pcs], bool)
-        start = np.array([pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs])
-        disp = np.array([pc.end - pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs])
+        seg = np.array([not pc.solid for pc in pcs], bool)
+        start = np.array([pc.start if not pc.solid else np.zeros(3) for pc in pcs])
+        disp = np.array([pc.end - pc.start if not pc.solid else np.zeros(3) for pc in pcs])
         rot = np.array([pc.rotation for pc in pcs]).reshape(n, 3, 3)
         robot = problem.robot
         w = np.stack([rot @ np.asarray(v, float) for v in robot.platform_dirs])

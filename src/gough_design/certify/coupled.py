@@ -267,7 +267,7 @@ def frame(problem: Problem) -> _Frame:
         w + 1e-15,
         np.array([pc.start for pc in pcs], float).reshape(-1, 3),
         np.array([pc.end for pc in pcs], float).reshape(-1, 3),
-        np.array([pc.kind == "box" for pc in pcs], bool),
+        np.array([pc.solid for pc in pcs], bool),
     )
 
 

@@ -393,7 +393,7 @@ def path_velocity(along_path: bool, pc: Piece) -> Array | None:
     ``speed * (to - from) / |to - from|``: one more velocity, on that
     segment only.
     """
-    if not along_path or pc.kind != "segment":
+    if not along_path or pc.solid:
         return None
     return pc.velocity
 
@@ -404,7 +404,7 @@ def path_twist(along_path: bool, pc: Piece) -> tuple[Array, Array] | None:
     A segment that turns (``omega_deg_s``) moves B at ``v + omega x CB``; a
     turn in place has ``v = 0``.
     """
-    if not along_path or pc.kind != "segment" or not pc.moves:
+    if not along_path or pc.solid or not pc.moves:
         return None
     zero = np.zeros(3)
     v = zero if pc.velocity is None else np.asarray(pc.velocity, float)
@@ -420,7 +420,7 @@ def _piece_box(pc: Piece) -> tuple[Array, Array]:
     """
     lo = np.zeros(NVAR)
     hi = np.zeros(NVAR)
-    if pc.kind == "segment":
+    if not pc.solid:
         hi[2] = 1.0
     else:
         lo[2:5] = pc.start
@@ -619,11 +619,11 @@ def _stack(problem: Problem, rows: _Rows, pcs: Sequence[Piece]) -> tuple[Targets
     p_lo = np.array([b[0] for b in pboxes]).reshape(n, NVAR)
     p_hi = np.array([b[1] for b in pboxes]).reshape(n, NVAR)
     zero = np.zeros(3)
-    p_start = np.array([pc.start if pc.kind == "segment" else zero for pc in pcs]).reshape(n, 3)
-    p_end = np.array([pc.end if pc.kind == "segment" else zero for pc in pcs]).reshape(n, 3)
+    p_start = np.array([pc.start if not pc.solid else zero for pc in pcs]).reshape(n, 3)
+    p_end = np.array([pc.end if not pc.solid else zero for pc in pcs]).reshape(n, 3)
     seq_names = sorted({pc.euler_seq for pc in pcs})
     p_seq = np.array([seq_names.index(pc.euler_seq) for pc in pcs], np.int64)
-    p_box = np.array([pc.kind == "box" for pc in pcs], np.int64)
+    p_box = np.array([pc.solid for pc in pcs], np.int64)
     p_ranged = np.array([pc.euler_range_deg is not None for pc in pcs], np.int64)
 
     # Groups (family, kind of piece, orientation range, sequence), in order of appearance.

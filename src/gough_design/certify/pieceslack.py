@@ -199,12 +199,10 @@ class PieceSlack:
         self.which = list(which)
         self.pieces = pieces(problem)
         pcs = self.pieces
-        self.is_box = np.array([pc.kind != "segment" for pc in pcs], bool)
+        self.is_box = np.array([pc.solid for pc in pcs], bool)
         n = len(pcs)
-        self.starts = np.array([pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs])
-        self.disp = np.array(
-            [pc.end - pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs]
-        )
+        self.starts = np.array([pc.start if not pc.solid else np.zeros(3) for pc in pcs])
+        self.disp = np.array([pc.end - pc.start if not pc.solid else np.zeros(3) for pc in pcs])
         self.starts = self.starts.reshape(n, 3)
         self.disp = self.disp.reshape(n, 3)
         robot = problem.robot

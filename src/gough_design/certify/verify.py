@@ -253,7 +253,7 @@ def closed_form_seeds(
     if not len(t):
         return t, np.zeros((0, lo.shape[1]))
     family = np.array([g.family for g in model.groups])[T.group[t]]
-    segs = [pc for pc in model.pieces if pc.kind == "segment"]  # pieces begin with them
+    segs = [pc for pc in model.pieces if not pc.solid]  # pieces begin with them
     piece = T.piece[t]
     rot = np.stack([s.rotation for s in segs])[piece]
     start = np.stack([s.start for s in segs])[piece]
@@ -293,7 +293,7 @@ def _pose(model: Model, target: int, x: Array) -> dict[str, Any]:
     T = model.targets
     pc = model.pieces[int(T.piece[target])]
     rec: dict[str, Any] = {"leg": int(T.leg[target]) + 1}
-    rec["pose"] = pc.describe(x[2] if pc.kind == "segment" else x[2:5])
+    rec["pose"] = pc.describe(pc.where_of(x))
     rec["euler_deg"] = [float(v) for v in x[5:8]]
     rec["euler_seq"] = pc.euler_seq
     m = int(T.motion[target])

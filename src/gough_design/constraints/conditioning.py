@@ -185,7 +185,7 @@ class Conditioning(Constraint):
             "max_condition": None if singular else value,
             "singular": singular,
             "ratio": None if singular else value / self.max,  # JSON has no infinity
-            "pose": cast(Pose, pc.describe(x[2] if pc.kind == "segment" else x[2:5])),
+            "pose": cast(Pose, pc.describe(pc.where_of(x))),
             "max": self.max,
             "length": self.length,
         }
@@ -239,7 +239,7 @@ class Conditioning(Constraint):
         rec = enclosure(lo, hi)
         rec["converged"] = bool(w.converged[0])
         rec["witness"] = {
-            "pose": pc.describe(x[2] if pc.kind == "segment" else x[2:5]),
+            "pose": pc.describe(pc.where_of(x)),
             "euler_deg": [float(v) for v in (pc.euler_deg if pc.euler_deg is not None else [])],
             "euler_seq": pc.euler_seq,
             "value": float(w.value[0]) if math.isfinite(float(w.value[0])) else None,

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import box_cos_extremes, rays_meet_box, segment_cos_extremes, segment_cos_range
+from ..kinematics import segment_cos_range
 from ..problem import Problem
 from ..spans import Carrier, Span, span_rows
 from ..workspace import Piece
@@ -178,10 +178,7 @@ def cos_extremes(lp: LegPose, a: Array, R1: Array, r1: Array) -> tuple[Array, An
     Returns ``gmax, where_max, gmin, where_min``; *where* is lambda (N,) on a
     segment, the point of the box (N, 3) on a box.
     """
-    Ap = lp.origin(R1, r1)
-    if lp.piece.kind == "segment":
-        return segment_cos_extremes(lp.piece.start - Ap, lp.piece.displacement, a)
-    return box_cos_extremes(Ap, lp.piece.start, lp.piece.end, a)
+    return lp.piece.cos_extremes(lp.origin(R1, r1), a)
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,7 +190,8 @@ class _CosPlan:
     disp: Array  #: (E, 1, 1, 3)
     w: Array  #: (E, 1, 1, 3) the platform direction on the edge's piece
     axis: Array  #: (E, k, 1, 3)
-    boxes: tuple[tuple[LegPose, Array], ...]  #: box poses and their (k, 3) directions
+    #: the poses on pieces with an interior (a box) and their (k, 3) directions
+    solids: tuple[tuple[LegPose, Array], ...]
 
 
 def _cos_plan(problem: Problem, leg: int, axes: Callable[[Piece], Array]) -> _CosPlan:
@@ -208,7 +206,7 @@ def _cos_plan(problem: Problem, leg: int, axes: Callable[[Piece], Array]) -> _Co
         disp=np.concatenate([e[1] for e in edges])[:, None, None, :],
         w=W[:, None, None, :],
         axis=np.repeat(np.array(A), count, axis=0)[:, :, None, :],
-        boxes=tuple((lp, a) for lp, a in zip(lps, A, strict=True) if lp.piece.kind == "box"),
+        solids=tuple((lp, a) for lp, a in zip(lps, A, strict=True) if lp.piece.solid),
     )
 
 
@@ -257,11 +255,10 @@ def workspace_cos_range(
                 hi, lo = segment_cos_range(X0, plan.disp[e0:e1], plan.axis[e0:e1])
                 gmax[:, n0:n1] = np.maximum(gmax[:, n0:n1], hi.max(axis=0))
                 gmin[:, n0:n1] = np.minimum(gmin[:, n0:n1], lo.min(axis=0))
-    for lp, a in plan.boxes:
+    for lp, a in plan.solids:
         Ap = lp.origin(R1, r1)
-        box = lp.piece.start, lp.piece.end
         for j in range(len(a)):
-            up, down = rays_meet_box(Ap, a[j], *box)
+            up, down = lp.piece.cos_interior(Ap, a[j]) or (False, False)
             gmax[j] = np.where(up, 1.0, gmax[j])
             gmin[j] = np.where(down, -1.0, gmin[j])
     return gmax, gmin

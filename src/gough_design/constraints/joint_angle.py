@@ -142,7 +142,7 @@ class JointAngle(Constraint):
             out[k] += curves
         if self.max_deg > 90:
             for (lp, _, _), k in zip(items, slot, strict=True):
-                if lp.piece.kind == "box":
+                if lp.piece.solid:
                     out[k] += face_planes(lp)
         return out
 

@@ -203,7 +203,7 @@ class LegClearance(Constraint):
         rec["converged"] = bool(w.converged[0])
         rec["witness"] = {
             "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
-            "pose": pc.describe(x[2] if pc.kind == "segment" else x[2:5]),
+            "pose": pc.describe(pc.where_of(x)),
             "points": [float(x[5]), float(x[6])],
             "euler_deg": [float(v) for v in (pc.euler_deg if pc.euler_deg is not None else [])],
             "euler_seq": pc.euler_seq,
@@ -307,7 +307,7 @@ class LegClearance(Constraint):
         k = int(w.piece[0])
         pc = pieces(problem)[k]
         u = w.u[0]
-        where = u[0] if pc.kind == "segment" else fr.start[k] + fr.M[k] @ u
+        where = u[0] if not pc.solid else fr.start[k] + fr.M[k] @ u
         i, j = (int(v) for v in fr.pairs[int(w.pair[0])])
         dist = float(d[0])
         return {
@@ -368,7 +368,7 @@ def _closest(problem: Problem, model: Any) -> Callable[[NDArray[np.int64], Array
     robot = problem.robot
     start = np.array([pc.start for pc in pcs]).reshape(-1, 3)
     end = np.array([pc.end for pc in pcs]).reshape(-1, 3)
-    is_box = np.array([pc.kind == "box" for pc in pcs], bool)
+    is_box = np.array([pc.solid for pc in pcs], bool)
     rot = np.array([pc.rotation for pc in pcs]).reshape(-1, 3, 3)
     i_leg, j_leg = T.leg, T.params["pair"]
     wi = np.einsum("nkl,nl->nk", rot[T.piece], robot.platform_dirs[i_leg])

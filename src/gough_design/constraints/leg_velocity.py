@@ -35,6 +35,7 @@ from ..problem import Problem, RobotKind
 from ..spans import Carrier, Pinches
 from ..values import positive_reals, reals, row_norms, unit_rows, vector
 from ..vocabulary import Side
+from ..workspace import SegmentPiece
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
@@ -177,8 +178,9 @@ def _twist_worst(
     if not rotating:
         return worst, where
     lps = leg_poses(problem, leg)
-    segs = [lp for lp in lps if lp.piece.kind == "segment"]
-    boxes = [lp for lp in lps if lp.piece.kind != "segment"]
+    # Straight segments together in one closed form; any other piece by its own.
+    segs = [lp for lp in lps if isinstance(lp.piece, SegmentPiece)]
+    boxes = [lp for lp in lps if not isinstance(lp.piece, SegmentPiece)]
     u = lps[0].u
     if segs:
         starts = np.array([lp.piece.start for lp in segs])
@@ -233,7 +235,7 @@ def _translations_worst(
     if not len(V) or not poses:
         return best, where
     speeds, axes = row_norms(V), unit_rows(V)[0]
-    if all(lp.piece.kind == "segment" for lp in poses):
+    if all(isinstance(lp.piece, SegmentPiece) for lp in poses):
         X0 = np.stack([lp.piece.start - lp.origin(R1, r1) for lp in poses])  # (S, N, 3)
         d = np.stack([lp.piece.displacement for lp in poses])[:, None, :]  # (S, 1, 3)
         gmax, lmax, gmin, lmin = segment_cos_extremes(
@@ -273,7 +275,7 @@ def _translations_worst_legs(
         not len(V)
         or not count
         or any(len(p) != count for p in poses)
-        or any(lp.piece.kind != "segment" for p in poses for lp in p)
+        or any(not isinstance(lp.piece, SegmentPiece) for p in poses for lp in p)
         or any(np.size(x) != 1 for x in (*R1, *r1))
     ):
         return None
@@ -380,7 +382,6 @@ def _slack(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> 
     there is ``|V'|`` times the worst cosine between the leg and ``V'``, the
     closed forms of a translation with one direction per design.
     """
-    from ..kinematics import box_edges
 
     worst = _path_worst(c, problem, leg, R1, r1)
     V = c.translations
@@ -398,13 +399,14 @@ def _slack(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> 
             with np.errstate(invalid="ignore", divide="ignore"):
                 a = np.where(sp[:, None] > 0, Vp / np.where(sp > 0, sp, 1.0)[:, None], 0.0)
             Ap = lp.origin(R1, r1)
-            if lp.piece.kind == "segment":
+            if isinstance(lp.piece, SegmentPiece):
                 gmax, _, gmin, _ = segment_cos_extremes(
                     lp.piece.start - Ap, lp.piece.displacement, a
                 )
             else:
+                # A box: its edges, and where the rays from A' along +-a meet it.
                 lo, hi = lp.piece.start, lp.piece.end
-                starts, disp = box_edges(lo, hi)
+                starts, disp = lp.piece.edge_arrays()
                 X0 = starts[:, None, :] - Ap[None]
                 gx, _, gn, _ = segment_cos_extremes(
                     X0, np.broadcast_to(disp[:, None, :], X0.shape), a[None]

@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import box_length_extremes, segment_length_extremes
 from ..problem import Problem
 from ..spans import Carrier, Span, span_rows
 from .poses import LegPose, leg_poses
@@ -101,7 +100,7 @@ def face_pinches(items: Sequence[tuple[LegPose, float]]) -> Owned:
     """
     rows = []  # item, face line (alpha, beta, value), border line (alpha, beta, bound)
     for i, (lp, length) in enumerate(items):
-        if lp.piece.kind != "box":
+        if not lp.piece.solid:
             continue
         lo, hi, u, w = lp.piece.start, lp.piece.end, lp.u, lp.w
         for j in range(3):
@@ -155,17 +154,14 @@ def length_carriers(items: Sequence[tuple[LegPose, float, bool]]) -> list[list[C
     groups = zip(split_rows(feet, eo, len(low)), split_rows(rows, eo, len(low)), strict=True)
     for k, (Qs, R) in zip(low, groups, strict=True):
         out[k] += [Carrier(Q, Span(R[e : e + 1])) for e, Q in enumerate(Qs)]
-        if lps[k].piece.kind == "box":
+        if lps[k].piece.solid:
             out[k] += face_lines(lps[k], float(lengths[k]))
     return out
 
 
 def length_extremes(lp: LegPose, R1: Array, r1: Array) -> tuple[Array, Any, Array, Any]:
     """``lmin, where_min, lmax, where_max`` of ``|AB|`` over the piece."""
-    Ap = lp.origin(R1, r1)
-    if lp.piece.kind == "segment":
-        return segment_length_extremes(lp.piece.start - Ap, lp.piece.displacement)
-    return box_length_extremes(Ap, lp.piece.start, lp.piece.end)
+    return lp.piece.length_extremes(lp.origin(R1, r1))
 
 
 def length_range(

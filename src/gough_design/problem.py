@@ -409,8 +409,8 @@ class Segment:
             # The nominal orientation of a range is its middle.
             d["euler_deg"] = np.asarray(rng.mean(axis=1))
         # The rotation is built on first use (:attr:`rotation`), or for many segments
-        # at once (:func:`segment_rotations`): 10^5 segments built one by one
-        # spent most of their time in it.
+        # at once (``rotations.segment_rotations``): building it here would be most
+        # of the cost of a segment.
         if self.name is not None and not isinstance(self.name, str):
             raise ProblemError("segment.name", "expected a string")
         if not isinstance(self.rapid, (bool, np.bool_)):

@@ -78,9 +78,9 @@ def rotation_matrix(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     axes, first angle first, so ``"xyz"`` is ``Rz @ Ry @ Rx``; upper case about
     the turned (intrinsic) axes, ``"XYZ"`` is ``Rx @ Ry @ Rz``.  Written with
     Python's floats, not SciPy (importing ``scipy.spatial`` costs more than
-    every other start-up import together) nor NumPy (a segment built alone
-    spent 30 us in three ``np.eye`` and two 3 x 3 products; these take 3 us);
-    tests/test_rotation.py compares it with SciPy.
+    every other start-up import together) nor NumPy (NumPy's per-call cost on
+    3 x 3 products is ten times these few float operations: one rotation per
+    segment built alone); tests/test_rotation.py compares it with SciPy.
 
     Examples
     --------
@@ -108,8 +108,8 @@ def rotation_matrices(euler_deg: ArrayLike, euler_seq: str = "xyz") -> Vec:
     """:func:`rotation_matrix` of each row of ``euler_deg`` (n, 3): (n, 3, 3), the same bits.
 
     The sines and cosines are Python's (``math``, as :func:`rotation_matrix`;
-    NumPy's may differ in the last bit), the products NumPy's on columns:
-    1.5 us a matrix where one call takes 10.
+    NumPy's may differ in the last bit), the products NumPy's on columns, so
+    the cost per matrix is a small share of one :func:`rotation_matrix` call.
 
     Examples
     --------

@@ -465,7 +465,7 @@ def _stacked(segs: tuple[Segment, ...], boxes: tuple[Box, ...]) -> StackedPieces
     vel = np.zeros((n, 3))
     omega = np.zeros((n, 3))
     if m:
-        # Segment.path_velocity, as arrays (one Python call a segment costs 50 us).
+        # Segment.path_velocity, as arrays: one Python call per segment is the cost here.
         start[:m] = [s.start for s in segs]
         end[:m] = [s.end for s in segs]
         rot[:m] = segment_rotations(segs)

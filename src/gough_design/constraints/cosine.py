@@ -225,7 +225,7 @@ def workspace_cos_range(
     hot path of face classification); inside a box's faces ``g`` is critical
     only where ``P - A'`` is parallel to ``+-a``, which the ray tests add.
     With a ``key`` (the same axes each time), the stacked edges are kept
-    with the problem.  Returns ``gmax, gmin`` of shape (k, N).
+    in the problem's workspace (``Workspace.memo``).  Returns ``gmax, gmin`` of shape (k, N).
     """
     if key is None:
         plan = _cos_plan(problem, leg, axes)
@@ -258,7 +258,10 @@ def workspace_cos_range(
     for lp, a in plan.solids:
         Ap = lp.origin(R1, r1)
         for j in range(len(a)):
-            up, down = lp.piece.cos_interior(Ap, a[j]) or (False, False)
+            met = lp.piece.cos_interior(Ap, a[j])
+            if met is None:
+                continue
+            up, down = met
             gmax[j] = np.where(up, 1.0, gmax[j])
             gmin[j] = np.where(down, -1.0, gmin[j])
     return gmax, gmin

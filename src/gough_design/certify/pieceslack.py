@@ -18,7 +18,6 @@ value is the kinds' own (a test compares them).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -200,12 +199,10 @@ class PieceSlack:
         self.which = list(which)
         self.pieces = pieces(problem)
         pcs = self.pieces
-        self.is_box = np.array([pc.kind != "segment" for pc in pcs], bool)
+        self.is_box = np.array([pc.solid for pc in pcs], bool)
         n = len(pcs)
-        self.starts = np.array([pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs])
-        self.disp = np.array(
-            [pc.end - pc.start if pc.kind == "segment" else np.zeros(3) for pc in pcs]
-        )
+        self.starts = np.array([pc.start if not pc.solid else np.zeros(3) for pc in pcs])
+        self.disp = np.array([pc.end - pc.start if not pc.solid else np.zeros(3) for pc in pcs])
         self.starts = self.starts.reshape(n, 3)
         self.disp = self.disp.reshape(n, 3)
         robot = problem.robot
@@ -247,9 +244,7 @@ class PieceSlack:
         self.complete = "other" not in self.kinds
         self._box_problem: Problem | None = None
         if self.is_box.any():
-            sub = copy.copy(problem)  # a new identity: the caches keyed by problem start empty
-            object.__setattr__(sub, "segments", ())
-            self._box_problem = sub
+            self._box_problem = problem.on(problem.workspace.part((), problem.boxes))
 
     # --- every piece ---
 

@@ -28,7 +28,7 @@ from test_cli import assert_one_line_error, files_in, run
 from gough_design import load_problem
 from gough_design import sweep as sweep_module
 from gough_design.demo import DEMO_TOML
-from gough_design.errors import ProblemError, UsageError
+from gough_design.errors import ArgumentError, ProblemError
 from gough_design.load import parse_problem
 from gough_design.region import correct_region
 from gough_design.sweep import read_sweep, run_sweep
@@ -370,14 +370,45 @@ def test_resume_refuses_the_slices_of_another_sweep(tmp_path: Path) -> None:
     out = tmp_path / "out"
     run_sweep(read_sweep(path), out, figure=False)
     path.write_text(SWEEP.replace("values = [8, 22]", "values = [8, 23]"))
-    with pytest.raises(UsageError, match="another sweep"):
+    with pytest.raises(ArgumentError, match="another sweep") as raised:
         run_sweep(read_sweep(path), out, resume=True)
-    with pytest.raises(UsageError, match="another sweep"):
+    # An API error names the parameter, not the command line's option.
+    assert raised.value.field == "resume" and "--" not in str(raised.value)
+    with pytest.raises(ArgumentError, match="another sweep"):
         run_sweep(read_sweep(path), out, resume=True, tolerance=1e-4)
     (out / "sweep.json").unlink()  # slices of no known sweep
     path.write_text(SWEEP)
-    with pytest.raises(UsageError, match="another sweep"):
+    with pytest.raises(ArgumentError, match="another sweep"):
         run_sweep(read_sweep(path), out, resume=True)
+
+
+def test_resume_of_another_sweep_names_the_option_on_the_command_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The command line says the engine's refusal in its own words: ``--resume``."""
+    import contextlib
+
+    from gough_design.cli import sweep as cli_sweep
+
+    @contextlib.contextmanager
+    def in_process(args: object):  # type: ignore[no-untyped-def]
+        yield None  # no cluster: the slices computed in this process
+
+    monkeypatch.setattr(cli_sweep, "cluster_client", in_process)
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / "out"
+    run_sweep(read_sweep(path), out, figure=False)
+    path.write_text(SWEEP.replace("values = [8, 22]", "values = [8, 23]"))
+    before = sorted(p.name for p in (out / "slices").iterdir())
+    status, _, err = run(capsys, "sweep", path, "-o", out, "--resume")
+    assert status == 2
+    assert_one_line_error(
+        err,
+        f"--resume: {out} holds the slices of another sweep",
+        "--tolerance); run without --resume to start again",
+    )
+    assert sorted(p.name for p in (out / "slices").iterdir()) == before
 
 
 def test_grid_points_follow_itertools_product() -> None:

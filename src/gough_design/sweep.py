@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from .errors import GoughDesignError, OutputError, ProblemError, UsageError
+from .errors import ArgumentError, GoughDesignError, OutputError, ProblemError
 from .load import parse_problem, read_toml
 from .output import atomic_file, ensure_directory, write_json
 from .problem import Problem
@@ -360,7 +360,7 @@ def write_slice(directory: Path, record: Mapping[str, Any]) -> None:
     The rename keeps the file whole or absent if this process dies; an
     fsync per slice (a sizeable share of a small sweep's time on a busy
     disk) is left out, since a slice that a power cut empties is found empty by
-    :func:`missing` and computed again on ``--resume``.  The answers built
+    :func:`missing` and computed again on resuming (``resume=True``).  The answers built
     from the slices are written with fsync (:func:`assemble`).
     """
     path = slice_path(directory, int(record["index"]))
@@ -388,8 +388,9 @@ def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool
 
     Raises
     ------
-    UsageError
-        ``--resume`` on a directory holding another sweep's slices.
+    ArgumentError
+        ``field`` ``"resume"``: ``resume`` on a directory holding another
+        sweep's slices.
     """
     manifest = _manifest(sweep, tolerance)
     path = directory / "sweep.json"
@@ -400,10 +401,10 @@ def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool
         except (OSError, ValueError):
             old = None
         if not isinstance(old, dict) or old.get("sweep") != manifest["sweep"]:
-            raise UsageError(
-                "--resume",
+            raise ArgumentError(
+                "resume",
                 f"{directory} holds the slices of another sweep (another problem file, "
-                "trajectory file, sweep or --tolerance); run without --resume to start again",
+                "trajectory file, sweep or tolerance); start afresh (resume=False)",
             )
     ensure_directory(directory / "slices")
     if not resume:
@@ -480,6 +481,9 @@ def run_sweep(
     ------
     ProblemError
         A grid point's problem is bad input (the message names it).
+    ArgumentError
+        ``field`` ``"resume"``: ``resume`` on a directory holding another
+        sweep's slices.
     """
     directory = Path(directory)
     started = time.perf_counter()

@@ -18,7 +18,7 @@ import sys
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
-from ..errors import UsageError
+from ..errors import ArgumentError, UsageError
 from ..output import check_output_path, significant
 from .shared import PROG, Command, add_output_argument, add_problem_argument, add_tolerance_argument
 
@@ -175,10 +175,24 @@ def _run(args: argparse.Namespace) -> int:
     headless()
     from ..progress import ProgressBar
 
-    with cluster_client(args) as client, ProgressBar("sweep") as bar:
-        summary = run_sweep(
-            sweep, target, tolerance=args.tolerance, client=client, resume=args.resume, progress=bar
-        )
+    try:
+        with cluster_client(args) as client, ProgressBar("sweep") as bar:
+            summary = run_sweep(
+                sweep,
+                target,
+                tolerance=args.tolerance,
+                client=client,
+                resume=args.resume,
+                progress=bar,
+            )
+    except ArgumentError as exc:
+        if exc.field != "resume":
+            raise
+        raise UsageError(
+            "--resume",
+            f"{target} holds the slices of another sweep (another problem file, "
+            "trajectory file, sweep or --tolerance); run without --resume to start again",
+        ) from None
     best = summary.best
     if best.get("index") is None:
         print("gough-design: note: every grid point's region is empty", file=sys.stderr)

@@ -178,7 +178,7 @@ def walk(moves: int) -> None:
     print(f"  choose on an empty region (feed x100): {time.perf_counter() - wall:.1f} s wall")
     import importlib
 
-    choose_module = importlib.import_module("gough_design.choose")
+    choose_module = importlib.import_module("gough_design.choose.search")
     lazy_pairs = choose_module.FULL_PAIRS
     for size in sorted({max(moves // 4, 1), moves}):
         for label, problem in (

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from . import style
 from .choose import Choice, choice_summary, pointwise_kinds, pose_text
+from .choose.feature import FEATURES, feature_named
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
 from .sweep_report import SweepPart, sweep_record, sweep_section
@@ -41,41 +42,6 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-_UNITS = {
-    "margin": "plane units",
-    "stroke": "length units",
-    "base_radius": "length units",
-    "platform_radius": "length units",
-    "conditioning": "condition number",
-    "accuracy": "length units",
-    "force": "force units",
-}
-#: The features measured in the problem's length unit (``choose --units``).
-_LENGTHS = frozenset({"margin", "stroke", "base_radius", "platform_radius", "accuracy"})
-
-
-_LOG = frozenset({"conditioning", "accuracy", "force"})
-
-#: What each map shows, as its title (a constraint's ratio is named from its column).
-_TITLES = {
-    "margin": "margin: distance to the region's boundary",
-    "stroke": "stroke: largest max - min leg length",
-    "base_radius": "size: base joint radius |R1|",
-    "platform_radius": "size: platform joint radius |r1|",
-    "conditioning": "worst condition number (sampled)",
-    "accuracy": "worst position error (sampled)",
-    "force": "worst actuator force (sampled)",
-}
-
-#: A constraint kind in words, for a ``ratio_K_KIND`` feature.
-_KIND_WORDS = {
-    "leg_velocity": "leg speed",
-    "leg_length": "leg length",
-    "joint_angle": "joint angle",
-    "leg_stroke": "leg stroke",
-    "rail_stroke": "rail stroke",
-}
-
 
 def _title(name: str) -> str:
     """A feature in words: ``ratio_2_leg_length`` -> ``constraint 2 (leg length): worst / limit``.
@@ -83,10 +49,20 @@ def _title(name: str) -> str:
     >>> _title("ratio_1_leg_velocity"), _title("margin")
     ('constraint 1 (leg speed): worst / limit', "margin: distance to the region's boundary")
     """
-    if name.startswith("ratio_"):
-        k, _, kind = name[len("ratio_") :].partition("_")
-        return f"constraint {k} ({_KIND_WORDS.get(kind, kind.replace('_', ' '))}): worst / limit"
-    return _TITLES.get(name, name.replace("_", " "))
+    f = feature_named(name)
+    return f.title if f is not None else name.replace("_", " ")
+
+
+def _is_length(name: str) -> bool:
+    """Whether a feature is measured in the problem's length unit (``choose --units``)."""
+    f = feature_named(name)
+    return f is not None and f.length
+
+
+def _is_log(name: str) -> bool:
+    """Whether a feature is drawn on a log scale where it spans a decade or more."""
+    f = feature_named(name)
+    return f is not None and f.log
 
 
 #: Resolution of the PNG figures: sharp on screen and in print at their size.
@@ -95,21 +71,16 @@ DPI = 120
 
 def _unit(name: str, units: str | None = None) -> str:
     """A feature's unit: the problem's length unit when given, else the generic words."""
-    if units and name in _LENGTHS:
+    if units and _is_length(name):
         return units
-    return _UNITS.get(name, "ratio to the bound" if name.startswith("ratio_") else "")
+    f = feature_named(name)
+    return f.unit if f is not None else ""
 
 
-#: A feature in an axis label: short (the figure's title says the rest).
-_SHORT = {
-    "margin": "margin",
-    "stroke": "stroke",
-    "base_radius": "base radius |R1|",
-    "platform_radius": "platform radius |r1|",
-    "conditioning": "worst condition number",
-    "accuracy": "worst position error",
-    "force": "worst actuator force",
-}
+def _short(name: str) -> str:
+    """A feature in an axis label: short (the figure's title says the rest)."""
+    f = FEATURES.get(name)
+    return f.short if f is not None else name
 
 
 def _label(name: str, units: str | None = None) -> str:
@@ -121,17 +92,15 @@ def _label(name: str, units: str | None = None) -> str:
     if name.startswith("ratio_"):
         return _title(name)
     unit = _unit(name, units)
-    words = _SHORT.get(name, name.replace("_", " "))
+    f = FEATURES.get(name)
+    words = f.short if f is not None else name.replace("_", " ")
     return f"{words} ({unit})" if unit and name != "conditioning" else words
 
 
 def _row_words(name: str) -> str:
     """A row of per-leg maps, in a few words: ``constraint 1 (leg speed)``, ``base radius``."""
-    if name.startswith("ratio_"):
-        return _title(name).split(":")[0]
-    return {"base_radius": "base radius", "platform_radius": "platform radius"}.get(
-        name, name.replace("_", " ")
-    )
+    f = feature_named(name)
+    return f.row_words if f is not None else name.replace("_", " ")
 
 
 def _bar_unit(bar: Any, text: str) -> None:
@@ -244,7 +213,7 @@ def _norm(name: str, values: Array) -> Any:
         return Normalize(0.0, 1.0)
     lo, hi = float(finite.min()), float(finite.max())
     # Near a singularity these features blow up: a log scale keeps the rest readable.
-    if name in _LOG and lo > 0 and hi > 10 * lo:
+    if _is_log(name) and lo > 0 and hi > 10 * lo:
         return LogNorm(lo, hi)
     if hi <= lo:
         lo, hi = lo - 0.5 * (abs(lo) or 1.0), hi + 0.5 * (abs(hi) or 1.0)
@@ -487,18 +456,18 @@ def pareto_figure(choice: Choice, a: str, b: str, units: str | None = None) -> F
 
     ``units``: the problem's length unit, in the axis label of a length.
     """
-    from .choose import Sense, _scaled, pareto_front
+    from .choose.feature import Sense, default_sense
+    from .choose.objective import pareto_front, scaled
 
     # A fixed layout: constrained layout would draw the figure twice.
     fig = Figure(figsize=(6.0, 4.6))
     ax = fig.add_axes((0.13, 0.11, 0.84, 0.78))
     x, y = choice.columns[a], choice.columns[b]
-    senses = dict(zip(choice.objective.features, choice.objective.senses, strict=False))
-    sa = senses.get(a, Sense.MAX if a == "margin" else Sense.MIN)
-    sb = senses.get(b, Sense.MAX if b == "margin" else Sense.MIN)
+    sa = choice.objective.sense_of(a) or default_sense(a)
+    sb = choice.objective.sense_of(b) or default_sense(b)
     ok = choice.eligible
     idx = np.flatnonzero(ok)
-    front = idx[pareto_front(_scaled(x, sa)[idx], _scaled(y, sb)[idx])]
+    front = idx[pareto_front(scaled(x, sa)[idx], scaled(y, sb)[idx])]
     if (~ok).any():
         ax.plot(x[~ok], y[~ok], ".", color="0.8", markersize=3, label="below the margin floor")
     ax.plot(x[ok], y[ok], ".", color="0.45", markersize=3, label="nodes above the margin floor")
@@ -512,12 +481,11 @@ def pareto_figure(choice: Choice, a: str, b: str, units: str | None = None) -> F
     ax.set_ylabel(_label(b, units) + (", larger is better" if sb is Sense.MAX else ""))
     for name, values, set_scale in ((a, x, ax.set_xscale), (b, y, ax.set_yscale)):
         finite = values[np.isfinite(values)]
-        if name in _LOG and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
+        if _is_log(name) and finite.size and finite.min() > 0 and finite.max() > 10 * finite.min():
             set_scale("log")
     ax.legend(fontsize=8)
     ax.set_title(
-        f"{_SHORT.get(a, a)} against {_SHORT.get(b, b)}\n(Pareto front of the nodes above the "
-        "margin floor)",
+        f"{_short(a)} against {_short(b)}\n(Pareto front of the nodes above the margin floor)",
         fontsize=10,
     )
     return fig
@@ -979,7 +947,7 @@ def html_report(
         return f'<figure><img alt="{esc(name)}" src="data:image/png;base64,{data}"></figure>'
 
     def value(name: str, v: float | None) -> str:
-        unit = units if (units and name in _LENGTHS) else ""
+        unit = units if (units and _is_length(name)) else ""
         return "infinite (singular)" if v is None else _with(v, unit)
 
     rows = "".join(

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 from ..errors import ArgumentError, ProblemError, UsageError
 from ..output import check_output_path, json_text
 from .shared import (
+    OPTIONS,
     PROG,
     Command,
     add_problem_argument,
@@ -195,8 +196,8 @@ def run_choose(args: argparse.Namespace) -> int:
     problem = load(args)
     try:
         objective = None if args.objective is None else parse_objective(args.objective)
-    except ProblemError as exc:
-        raise UsageError("--objective", exc.message) from None
+    except ArgumentError as exc:  # the engine names its parameter, the command line its option
+        raise UsageError(OPTIONS[exc.field], exc.detail) from None
     headless()
     started = time.perf_counter()
     from ..sweep_report import has_sweep_tables

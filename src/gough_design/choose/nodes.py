@@ -1,0 +1,247 @@
+"""The nodes ``choose`` chooses among: a grid over the design region, and their margins.
+
+A shared plane: a square grid over the region's bounds whose step gives
+about ``nodes`` points inside the region (nodes outside are dropped).
+Per-leg planes: such a grid in every leg's region, and node j takes, for
+every leg, a point of that leg's grid drawn at random (seeded, so runs
+repeat): the product of the grids is too large to enumerate.
+
+The constraints the exact engine cannot draw (:func:`pointwise_kinds`) are
+checked at the grid's nodes instead; the nodes where one fails are dropped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from ..choose_settings import ChooseSettings
+from ..constraints import Constraint, LegLength
+from ..constraints.leg_stroke import LegStroke
+from ..errors import ProblemError
+from ..features import WorstCase, per_leg_columns
+from ..problem import Problem
+from ..pruned import pruned_lengths
+from ..region import correct_region
+
+__all__ = ["EMPTY", "NodeSet", "design_nodes", "drawn_regions", "node_set", "pointwise_kinds"]
+
+Array = NDArray[np.float64]
+
+#: Why ``choose`` has nothing to choose from, and where to look next.
+EMPTY = (
+    "the correct region is empty, no design to choose from: `gough-design tightest "
+    "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets "
+    "with the others as written, or says that the others leave no design"
+)
+
+
+@dataclass
+class NodeSet:
+    """The nodes of a choice and what every feature reads (:mod:`.feature`).
+
+    ``R1``, ``r1``: (N, legs) the nodes' designs (on a shared plane every
+    column is the same); ``margin``: (N,) each node's distance to the
+    region's boundary (per-leg: the smallest over legs).  ``sampled``: the
+    sampled features' columns (filled by the search once they are computed).
+    """
+
+    problem: Problem
+    settings: ChooseSettings
+    R1: Array
+    r1: Array
+    margin: Array
+    shared: bool
+    #: every node's shortest and longest leg lengths (N, legs), when already known
+    span: tuple[Array, Array] | None = None
+    sampled: dict[str, Array] = field(default_factory=dict)
+
+    def lengths(self) -> tuple[Array, Array]:
+        """On a shared plane, every node's shortest and longest leg lengths (N, legs).
+
+        Exact, over only the moves that can be each node's worst (proved:
+        :mod:`gough_design.pruned`); computed once.
+        """
+        if self.span is None:
+            case = WorstCase(LegLength(max=1.0), self.problem)
+            self.span = pruned_lengths(case, self.R1[:, 0], self.r1[:, 0])
+        return self.span
+
+
+def pointwise_kinds(problem: Problem) -> list[Constraint]:
+    """The constraints ``choose`` checks at each node instead of drawing them in the region.
+
+    Those the conic engine cannot draw (``exact_limit``), except a twist that
+    turns the platform where the certified contours draw it
+    (:func:`~gough_design.certify.contour.supports`): ``leg_stroke`` stays pointwise.
+    """
+    from ..certify.contour import supports
+
+    return [
+        c
+        for j, c in enumerate(problem.constraints)
+        if c.exact_limit(True) is not None
+        and not (c.rotation_rate(problem) is not None and supports(problem, j) is None)
+    ]
+
+
+def drawn_regions(
+    problem: Problem,
+    pointwise: Sequence[Constraint],
+    progress: Callable[[float, str], None] | None = None,
+) -> Mapping[int | None, BaseGeometry]:
+    """The exact region of the constraints the exact engine draws (the rectangle if none)."""
+    drawn = tuple(c for c in problem.constraints if not any(c is d for d in pointwise))
+    if drawn:
+        return correct_region(dataclasses.replace(problem, constraints=drawn), progress=progress)
+    return {key: shapely.box(*problem.plane.bounds) for key in problem.plane_keys}
+
+
+def node_set(
+    problem: Problem,
+    regions: Mapping[int | None, BaseGeometry],
+    nodes: int,
+    pointwise: Sequence[Constraint],
+    settings: ChooseSettings,
+) -> NodeSet:
+    """About ``nodes`` nodes in the regions where every pointwise-only kind holds.
+
+    Raises :class:`~gough_design.errors.ProblemError` if a region is empty or
+    no node meets the pointwise kinds.
+    """
+    if any(g.is_empty for g in regions.values()):
+        raise ProblemError("constraint", EMPTY)
+    legs = problem.robot.legs
+    if list(regions) == [None]:
+        lengths_case = WorstCase(LegLength(max=1.0), problem)
+        pts, margin, span = _grid_nodes(
+            problem,
+            regions[None],
+            nodes,
+            pointwise,
+            None,
+            lambda x, y: pruned_lengths(lengths_case, x, y),
+        )
+        R1, r1 = per_leg_columns(problem, pts[:, 0], pts[:, 1])
+        return NodeSet(problem, settings, R1, r1, np.asarray(margin, float), True, span)
+    rng = np.random.default_rng(0)
+    R1 = np.zeros((nodes, legs))
+    r1 = np.zeros((nodes, legs))
+    margin = np.full(nodes, np.inf)
+    for key, region in regions.items():
+        leg = int(key) - 1  # type: ignore[arg-type]
+        pts, m, _ = _grid_nodes(problem, region, nodes, pointwise, leg)
+        pick = rng.integers(0, len(pts), nodes)
+        R1[:, leg], r1[:, leg] = pts[pick, 0], pts[pick, 1]
+        margin = np.minimum(margin, m[pick])
+    return NodeSet(problem, settings, R1, r1, np.asarray(margin, float), False)
+
+
+def _grid_nodes(
+    problem: Problem,
+    region: BaseGeometry,
+    n: int,
+    pointwise: Sequence[Constraint],
+    leg: int | None,
+    lengths: Callable[[Array, Array], tuple[Array, Array]] | None = None,
+) -> tuple[Array, Array, tuple[Array, Array] | None]:
+    """About ``n`` nodes inside ``region`` where every pointwise-only kind holds, and margins.
+
+    The margin is the distance to the region's boundary; with pointwise-only
+    kinds (no exact curve), also to the nearest grid node where one fails: an
+    upper bound of the distance to their boundary, within about one grid step.
+    ``leg``: the leg of a per-leg plane (``None``: the shared plane, every leg).
+    ``lengths``: on a shared plane, every node's shortest and longest leg
+    lengths (N, legs) (:func:`~gough_design.pruned.pruned_lengths`, exact): a
+    leg_stroke's verdict ``longest - shortest <= max`` from them, the kind's
+    own closed forms without a pass over every move at every node; returned
+    for the nodes kept (else ``None``).
+    """
+    want = n
+    pts = design_nodes(region, want)
+    ok = np.ones(len(pts), bool)
+    span: tuple[Array, Array] | None = None
+    for _ in range(3):
+        if not pointwise:
+            break
+        ok = np.ones(len(pts), bool)
+        span = None
+        for c in pointwise:
+            if isinstance(c, LegStroke) and leg is None and lengths is not None:
+                if span is None:
+                    span = lengths(pts[:, 0], pts[:, 1])
+                bounds = np.array([c.bound(k) for k in range(problem.robot.legs)])
+                ok &= np.all(span[1] - span[0] <= bounds[None], axis=1)
+                continue
+            for k in range(problem.robot.legs) if leg is None else [leg]:
+                ok &= c.feasible(problem, k, pts[:, 0], pts[:, 1])
+        if ok.sum() >= 0.8 * n or not ok.any():
+            break
+        want = int(min(want * 1.3 * n / max(int(ok.sum()), 1), 50 * n))
+        pts = design_nodes(region, want)
+    if not ok.any():
+        raise ProblemError("constraint", EMPTY)
+    margin = shapely.distance(shapely.points(pts[ok]), region.boundary)
+    if not ok.all():
+        from scipy.spatial import cKDTree  # at the call: scipy.spatial is slow to import
+
+        near, _ = cKDTree(pts[~ok]).query(pts[ok])
+        margin = np.minimum(margin, near)
+    kept = None if span is None else (span[0][ok], span[1][ok])
+    return pts[ok], np.asarray(margin, float), kept
+
+
+def design_nodes(region: BaseGeometry, n: int, *, rng: np.random.Generator | None = None) -> Array:
+    """About ``n`` nodes (within 10 % where the region allows) of a square grid inside it.
+
+    (m, 2); the step is searched until the count is within 10 % of ``n``.
+
+    Examples
+    --------
+    >>> import shapely
+    >>> pts = design_nodes(shapely.box(0, 0, 2, 1), 200)
+    >>> 180 <= len(pts) <= 220, bool(shapely.contains_xy(shapely.box(0, 0, 2, 1), *pts.T).all())
+    (True, True)
+    >>> design_nodes(shapely.MultiPolygon(), 10).shape
+    (0, 2)
+    """
+    if region.is_empty or n < 1:
+        return np.zeros((0, 2))
+    x0, y0, x1, y1 = region.bounds
+    area = region.area
+
+    def grid(h: float) -> Array | None:
+        if math.ceil((x1 - x0) / h + 1) * math.ceil((y1 - y0) / h + 1) > 400 * n + 400:
+            return None  # far too fine (a sliver's step): never built
+        xs = np.arange(x0 + h / 2, x1, h) if x1 - x0 > h else np.array([(x0 + x1) / 2])
+        ys = np.arange(y0 + h / 2, y1, h) if y1 - y0 > h else np.array([(y0 + y1) / 2])
+        gx, gy = np.meshgrid(xs, ys)
+        cand = np.column_stack([gx.ravel(), gy.ravel()])
+        inside: Array = cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])]
+        return inside
+
+    h = math.sqrt(area / n) if area > 0 else max(x1 - x0, y1 - y0) / max(n, 1)
+    best = np.zeros((0, 2))
+    # The step giving about n nodes (within 10 %): the count goes as 1 / h^2.
+    for k in range(40):
+        pts = grid(h)
+        if pts is None:
+            h *= 2.0
+            continue
+        if abs(len(pts) - n) < abs(len(best) - n):
+            best = pts
+        if 0.9 * n <= len(pts) <= 1.1 * n or area == 0:
+            break
+        h *= math.sqrt(max(len(pts), 0.5) / n) ** (0.5 if k > 10 else 1.0)
+    pts = best
+    if not len(pts):
+        p = region.representative_point()
+        pts = np.array([[p.x, p.y]])
+    return pts

@@ -62,6 +62,9 @@ class NodeSet:
     #: every node's shortest and longest leg lengths (N, legs), when already known
     span: tuple[Array, Array] | None = None
     sampled: dict[str, Array] = field(default_factory=dict)
+    #: the closed forms of every leg's length over the workspace (built once: on a long
+    #: path they take a share of a second)
+    length_case: WorstCase | None = None
 
     def lengths(self) -> tuple[Array, Array]:
         """On a shared plane, every node's shortest and longest leg lengths (N, legs).
@@ -70,8 +73,9 @@ class NodeSet:
         :mod:`gough_design.pruned`); computed once.
         """
         if self.span is None:
-            case = WorstCase(LegLength(max=1.0), self.problem)
-            self.span = pruned_lengths(case, self.R1[:, 0], self.r1[:, 0])
+            if self.length_case is None:
+                self.length_case = WorstCase(LegLength(max=1.0), self.problem)
+            self.span = pruned_lengths(self.length_case, self.R1[:, 0], self.r1[:, 0])
         return self.span
 
 
@@ -130,7 +134,16 @@ def node_set(
             lambda x, y: pruned_lengths(lengths_case, x, y),
         )
         R1, r1 = per_leg_columns(problem, pts[:, 0], pts[:, 1])
-        return NodeSet(problem, settings, R1, r1, np.asarray(margin, float), True, span)
+        return NodeSet(
+            problem,
+            settings,
+            R1,
+            r1,
+            np.asarray(margin, float),
+            True,
+            span,
+            length_case=lengths_case,
+        )
     rng = np.random.default_rng(0)
     R1 = np.zeros((nodes, legs))
     r1 = np.zeros((nodes, legs))

@@ -544,7 +544,12 @@ def _run(parser: Callable[[], argparse.ArgumentParser], argv: list[str] | None) 
 
 
 #: The option of each engine parameter an :class:`~gough_design.errors.ArgumentError` names.
-OPTIONS = {"objective": "--objective", "bound": "--bound", "constraint": "--constraint"}
+OPTIONS = {
+    "objective": "--objective",
+    "bound": "--bound",
+    "constraint": "--constraint",
+    "resume": "--resume",
+}
 
 
 def option_text(exc: ArgumentError) -> str:

@@ -20,7 +20,14 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import ArgumentError, UsageError
 from ..output import check_output_path, significant
-from .shared import PROG, Command, add_output_argument, add_problem_argument, add_tolerance_argument
+from .shared import (
+    OPTIONS,
+    PROG,
+    Command,
+    add_output_argument,
+    add_problem_argument,
+    add_tolerance_argument,
+)
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -189,7 +196,7 @@ def _run(args: argparse.Namespace) -> int:
         if exc.field != "resume":
             raise
         raise UsageError(
-            "--resume",
+            OPTIONS[exc.field],
             f"{target} holds the slices of another sweep (another problem file, "
             "trajectory file, sweep or --tolerance); run without --resume to start again",
         ) from None

@@ -18,6 +18,7 @@ from gough_design import (
     Problem,
     Robot,
     Segment,
+    correct_region,
     demo_problem,
 )
 from gough_design.choose import choose
@@ -268,3 +269,19 @@ def test_long_path_conditioning_lower_bounds_and_exact_choice(
         assert f.front is not None and full_front.front is not None
         assert f.conditioning_exact is not None and f.conditioning_exact[f.front].all()
         assert f.best == full_front.best and f.front.tolist() == full_front.front.tolist()
+
+
+def test_an_empty_region_is_refused_in_the_apis_words() -> None:
+    """No design to choose from: an EmptyRegion (a ProblemError) that points at tightest()
+    and names no command-line option (the command line words it itself: test_choose_cli)."""
+    from gough_design.choose import EmptyRegion
+    from gough_design.errors import ProblemError
+
+    tight = dataclasses.replace(
+        demo_problem(), constraints=(LegVelocity(max=0.01, velocities=[[0.0, 0.0, 0.3]]),)
+    )
+    assert correct_region(tight)[None].is_empty  # by the exact engine: nothing to choose
+    with pytest.raises(EmptyRegion) as raised:
+        choose(tight, nodes=50)
+    assert isinstance(raised.value, ProblemError) and raised.value.key == "constraint"
+    assert "tightest(problem, k)" in str(raised.value) and "--" not in str(raised.value)

@@ -46,7 +46,7 @@ from __future__ import annotations
 
 from .answer import Choice, NoDesign, choice_summary, nodes_table, pose_text
 from .feature import FEATURES, Feature, Sense, feature_named, problem_features
-from .nodes import design_nodes, pointwise_kinds
+from .nodes import EmptyRegion, design_nodes, pointwise_kinds
 from .objective import (
     DEFAULT_OBJECTIVE,
     Objective,
@@ -63,6 +63,7 @@ __all__ = [
     "DEFAULT_OBJECTIVE",
     "FEATURES",
     "Choice",
+    "EmptyRegion",
     "Feature",
     "NoDesign",
     "Objective",

@@ -31,16 +31,26 @@ from ..problem import Problem
 from ..pruned import pruned_lengths
 from ..region import correct_region
 
-__all__ = ["EMPTY", "NodeSet", "design_nodes", "drawn_regions", "node_set", "pointwise_kinds"]
+__all__ = ["EmptyRegion", "NodeSet", "design_nodes", "drawn_regions", "node_set", "pointwise_kinds"]
 
 Array = NDArray[np.float64]
 
-#: Why ``choose`` has nothing to choose from, and where to look next.
-EMPTY = (
-    "the correct region is empty, no design to choose from: `gough-design tightest "
-    "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets "
-    "with the others as written, or says that the others leave no design"
-)
+
+class EmptyRegion(ProblemError):
+    """The correct region is empty: ``choose`` has no design to choose from.
+
+    A :class:`~gough_design.errors.ProblemError` (key ``constraint``) whose
+    message says where to look next, in the API's words (the command line
+    says it in its own).
+    """
+
+    def __init__(self) -> None:
+        super().__init__(
+            "constraint",
+            "the correct region is empty, no design to choose from: tightest(problem, k) gives "
+            "the smallest bound of each constraint k that some design meets with the others as "
+            "written, or says that the others leave no design",
+        )
 
 
 @dataclass
@@ -117,11 +127,11 @@ def node_set(
 ) -> NodeSet:
     """About ``nodes`` nodes in the regions where every pointwise-only kind holds.
 
-    Raises :class:`~gough_design.errors.ProblemError` if a region is empty or
-    no node meets the pointwise kinds.
+    Raises :class:`EmptyRegion` if a region is empty or no node meets the
+    pointwise kinds.
     """
     if any(g.is_empty for g in regions.values()):
-        raise ProblemError("constraint", EMPTY)
+        raise EmptyRegion
     legs = problem.robot.legs
     if list(regions) == [None]:
         lengths_case = WorstCase(LegLength(max=1.0), problem)
@@ -200,7 +210,7 @@ def _grid_nodes(
         want = int(min(want * 1.3 * n / max(int(ok.sum()), 1), 50 * n))
         pts = design_nodes(region, want)
     if not ok.any():
-        raise ProblemError("constraint", EMPTY)
+        raise EmptyRegion
     margin = shapely.distance(shapely.points(pts[ok]), region.boundary)
     if not ok.all():
         from scipy.spatial import cKDTree  # at the call: scipy.spatial is slow to import

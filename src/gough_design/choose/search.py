@@ -92,8 +92,9 @@ def choose(
     Raises
     ------
     ProblemError
-        The region is empty; an :class:`~gough_design.errors.ArgumentError`
-        (``field`` ``"objective"``) if the objective names a feature not computed.
+        :class:`~gough_design.choose.EmptyRegion` if the region is empty; an
+        :class:`~gough_design.errors.ArgumentError` (``field``
+        ``"objective"``) if the objective names a feature not computed.
     NoDesign
         Every node is a singular robot (an answer: the command exits 0).
 

@@ -58,6 +58,14 @@ CHOOSE_HELP = (
 )
 
 
+#: Why ``choose`` has nothing to choose from, and where to look next.
+EMPTY_REGION = (
+    "the correct region is empty, no design to choose from: `gough-design tightest "
+    "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets "
+    "with the others as written, or says that the others leave no design"
+)
+
+
 def tightest_arguments(parser: argparse.ArgumentParser) -> None:
     """``PROBLEM --constraint K [--bound max|min] [--json]``."""
     add_problem_argument(parser)
@@ -180,7 +188,7 @@ def run_choose(args: argparse.Namespace) -> int:
     """Write the nodes, the best design, the figures and the report; print the best design."""
     import json
 
-    from ..choose import NoDesign, choose, parse_objective
+    from ..choose import EmptyRegion, NoDesign, choose, parse_objective
     from ..progress import ProgressBar
     from ..report import write_choice
 
@@ -220,6 +228,8 @@ def run_choose(args: argparse.Namespace) -> int:
         print(json.dumps({"design": None, "reason": exc.reason}))
         print(f"{PROG}: {exc.reason}", file=sys.stderr)
         return 0
+    except EmptyRegion:  # where to look next, in the command line's words
+        raise ProblemError("constraint", EMPTY_REGION) from None
     text = problem_bytes(args).decode("utf-8")
     said: list[str] = []  # the warnings, on stderr and into report.html and best.json
     warn_if_cut(problem, choice.regions, said)

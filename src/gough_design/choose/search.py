@@ -185,8 +185,8 @@ def _exact_columns(at: NodeSet, features: list[Feature], say: Progress) -> dict[
         if f.sampled:
             continue
         values = f.compute(at)
-        assert values is not None  # an exact feature is always computed
-        columns[f.name] = values
+        if values is not None:  # None: the problem does not give what it needs
+            columns[f.name] = values
         if f.name == "stroke":
             say(0.12, "exact features")
         elif f.name.startswith("ratio_"):

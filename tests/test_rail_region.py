@@ -294,12 +294,11 @@ def test_region_agrees_with_verify() -> None:
 def test_tightest_and_check_refuse_cleanly(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    """Not done yet: one line, exit status 2, no traceback."""
-    for args in (["tightest", str(EXAMPLE), "--constraint", "1"], ["check", str(EXAMPLE)]):
-        extra = ["--R1", "1", "--r1", "0.3"] if args[0] == "check" else []
-        assert main([*args, *extra]) == 2
-        err = capsys.readouterr().err
-        assert "Traceback" not in err and err.count("\n") == 1
+    """Not done yet: one line, exit status 2, no traceback (``check``:
+    tests/test_rail_check.py)."""
+    assert main(["tightest", str(EXAMPLE), "--constraint", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.count("\n") == 1
     # A rail speed (leg_velocity) on a sliding robot has no region: named, one line.
     sliding = EXAMPLE.parent / "sliding.toml"
     out = tmp_path / "r.geojson"

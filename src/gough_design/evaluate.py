@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from .answers import CheckAnswer, CheckRecord, design_record
-from .problem import Problem
+from .problem import Problem, RobotKind
 from .scope import require_exact
 from .values import per_leg
 from .workspace import SMALL
@@ -49,7 +49,10 @@ def check(
     legs = problem.robot.legs
     R1v = per_leg(R1, legs, "R1")
     r1v = per_leg(r1, legs, "r1")
-    if len(problem.segments) + len(problem.boxes) > SMALL:
+    # The filter's bounds are Gough leg lengths; a sliding robot's rail_stroke is
+    # vectorised over the pieces in chunks (constraints/rail_check.py) and needs none.
+    gough = problem.robot.kind is RobotKind.GOUGH
+    if gough and len(problem.segments) + len(problem.boxes) > SMALL:
         # Many pieces: find the worst ones in blocks, report on those only.  Imported
         # here: a few pieces need none of the filter (start-up, bench/bench_startup.py).
         from . import relevance

@@ -23,7 +23,8 @@ the extremes of ``s`` are among the ends and its roots in [0, 1].
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Collection, Mapping, Sequence
+import math
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Self
 
@@ -32,10 +33,11 @@ from numpy.typing import NDArray
 
 from .. import tables
 from ..problem import Branch, RobotKind
-from .kind import Constraint, Limit, Rows, register
+from .kind import BoundRow, Constraint, Limit, Rows, register
 from .leg_length import check_range, range_from_table, range_label, range_limits, range_rows
 
 if TYPE_CHECKING:
+    from ..answers import CheckRecord, Pose
     from ..problem import Problem
 
 _NAMES = ("min_s", "max_s")
@@ -136,6 +138,132 @@ class RailStroke(Constraint):
         h = rail_slack(problem, leg, self.min, self.max, R1a.ravel(), r1a.ravel())
         ok: NDArray[np.bool_] = h <= 0
         return ok.reshape(R1a.shape)
+
+    def report(self, problem: Problem, R1: Array, r1: Array) -> CheckRecord:
+        """The ``check`` record: the smallest and largest ``s`` over legs and poses and
+        where, and the reach (the smallest discriminant ``L^2 - |e x D|^2``, where).
+
+        Exact (:func:`.rail_check.rail_worst`: corners, and the least root of a
+        convex function along the rail).  A pose out of reach is a violation:
+        ``reachable`` is false and ``min_s``, ``max_s`` (and their legs and
+        poses) are ``None``, as ``verify`` gives no enclosure then.
+        """
+        from .rail_check import rail_worst
+
+        legs = problem.robot.legs
+        worst = [
+            rail_worst(problem, leg, np.array([R1[leg]], float), np.array([r1[leg]], float))
+            for leg in range(legs)
+        ]
+        discs = [float(w.min_disc[0]) for w in worst]
+        kd = int(np.argmin(discs))
+        reach = discs[kd] >= 0
+        record: dict[str, Any] = {"kind": self.kind}
+        if reach:
+            mins = [float(w.min_s[0]) for w in worst]
+            maxs = [float(w.max_s[0]) for w in worst]
+            kmin, kmax = int(np.argmin(mins)), int(np.argmax(maxs))
+            ok = (self.min is None or mins[kmin] >= self.min) and (
+                self.max is None or maxs[kmax] <= self.max
+            )
+            record |= {
+                "ok": bool(ok),
+                "min_s": mins[kmin],
+                "max_s": maxs[kmax],
+                "min_leg": kmin + 1,
+                "min_pose": worst[kmin].pose(problem, kmin, "min"),
+                "max_leg": kmax + 1,
+                "max_pose": worst[kmax].pose(problem, kmax, "max"),
+            }
+        else:
+            record |= {
+                "ok": False,
+                "min_s": None,
+                "max_s": None,
+                "min_leg": None,
+                "min_pose": None,
+                "max_leg": None,
+                "max_pose": None,
+            }
+        record |= {
+            "reachable": bool(reach),
+            "min_discriminant": discs[kd],
+            "discriminant_leg": kd + 1,
+            "discriminant_pose": worst[kd].pose(problem, kd, "disc"),
+            **self.bounds_record(),
+        }
+        out: CheckRecord = record  # type: ignore[assignment]
+        return out
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        """One row per bound; the ratio is ``1 + (s - max) / w`` (``1 + (min - s) / w``),
+        ``w`` the stroke ``max - min`` if both bounds are given, else the bound's
+        magnitude (1 for a bound of 0): ``s`` may be negative or zero, so its
+        quotient with the bound means nothing.  Infinite for a pose out of reach."""
+        if not record["reachable"]:
+            row = BoundRow(
+                "reach (smallest discriminant)",
+                float(record["min_discriminant"]),
+                0.0,
+                math.inf,
+                record["discriminant_leg"],
+                record["discriminant_pose"],
+            )
+            return [row]
+        scale = self._ratio_scale()
+        rows = []
+        if self.max is not None:
+            hi = float(record["max_s"])
+            rows.append(
+                BoundRow(
+                    "largest rail coordinate s",
+                    hi,
+                    self.max,
+                    1.0 + (hi - self.max) / scale,
+                    record["max_leg"],
+                    record["max_pose"],
+                )
+            )
+        if self.min is not None:
+            lo = float(record["min_s"])
+            rows.append(
+                BoundRow(
+                    "smallest rail coordinate s (a minimum)",
+                    lo,
+                    self.min,
+                    1.0 + (self.min - lo) / scale,
+                    record["min_leg"],
+                    record["min_pose"],
+                )
+            )
+        return rows
+
+    def _ratio_scale(self) -> float:
+        if self.min is not None and self.max is not None and self.max > self.min:
+            return self.max - self.min
+        bound = self.max if self.max is not None else self.min
+        return abs(bound) if bound else 1.0
+
+    def row(
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
+        if not record["reachable"]:
+            worst = f"out of reach (discriminant {number(record['min_discriminant'])})"
+            return worst, str(record["discriminant_leg"]), pose(record["discriminant_pose"])
+        lo, hi = record["min_s"], record["max_s"]
+        allowed = " .. ".join("-" if b is None else number(b) for b in (self.min, self.max))
+        worst = f"s {number(lo)} .. {number(hi)} (allowed {allowed})"
+        low_margin = math.inf if self.min is None else lo - self.min
+        high_margin = math.inf if self.max is None else self.max - hi
+        side = "min" if low_margin < high_margin else "max"
+        if self.min is not None and self.max is not None:
+            legs = f"{record['min_leg']} (min), {record['max_leg']} (max)"
+            where = f"min: {pose(record['min_pose'])}; max: {pose(record['max_pose'])}"
+            return worst, legs, where
+        return worst, f"{record[f'{side}_leg']} ({side})", pose(record[f"{side}_pose"])
 
     def closed_region(
         self,

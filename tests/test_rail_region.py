@@ -291,14 +291,11 @@ def test_region_agrees_with_verify() -> None:
     assert seen[True] and seen[False]
 
 
-def test_tightest_and_check_refuse_cleanly(
+def test_a_rail_speed_is_refused_cleanly(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    """Not done yet: one line, exit status 2, no traceback (``check``:
-    tests/test_rail_check.py)."""
-    assert main(["tightest", str(EXAMPLE), "--constraint", "1"]) == 2
-    err = capsys.readouterr().err
-    assert "Traceback" not in err and err.count("\n") == 1
+    """One line, exit status 2, no traceback (``check`` and ``tightest`` on
+    rail_stroke: tests/test_rail_check.py, tests/test_rail_tightest.py)."""
     # A rail speed (leg_velocity) on a sliding robot has no region: named, one line.
     sliding = EXAMPLE.parent / "sliding.toml"
     out = tmp_path / "r.geojson"

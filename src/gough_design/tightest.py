@@ -153,12 +153,6 @@ def tightest(
     (None, None, 'no design meets the other constraints...')
     """
     require_exact(problem)
-    if problem.robot.kind is not RobotKind.GOUGH:
-        # rail_stroke has a region (region, plot) but no worst value to minimise yet.
-        raise UnsupportedError(
-            "robot.kind: tightest solves Gough robots only (a sliding robot's rail_stroke "
-            "has a region, `gough-design region`, not yet a worst case to tighten)"
-        )
     key = f"constraint[{constraint}]"
     if not 1 <= constraint <= len(problem.constraints):
         raise ArgumentError(
@@ -172,6 +166,11 @@ def tightest(
     if own is not None:
         rest.append(own)
     sign = 1.0 if which is Side.MAX else -1.0
+    if problem.robot.kind is not RobotKind.GOUGH:
+        # A rail coordinate may be negative or zero: its own worst values and steps.
+        from .rail_tightest import sliding_tightest
+
+        return sliding_tightest(problem, constraint, c, which, rest, own is not None, progress)
 
     target = _Worst(c, problem)
     checks = [_Worst(d, problem) for d in rest]
@@ -431,9 +430,12 @@ def _minimise(
     key: str,
     sign: float,
     progress: Progress,
+    step: Callable[[float], float] | None = None,
 ) -> tuple[float, Array, bool]:
     """``(min g, argmin, confirmed)`` over the rectangle for one design plane.
 
+    ``step(t)``: the bound just below ``t`` that must be infeasible (default: a
+    relative step, for a positive ``g``; given, any finite ``g`` is valid).
     Raises :class:`_NoDesign` where no point of the others' region meets them.
     """
     x0, y0, x1, y1 = problem.plane.bounds
@@ -460,8 +462,8 @@ def _minimise(
 
     for round in range(_ROUNDS):
         progress(0.7 + 0.3 * (1 - 0.5**round), "confirming with the exact engine")
-        t = _step(best_t)
-        if not _valid(t, sign):
+        t = _step(best_t) if step is None else step(best_t)
+        if not (_valid(t, sign) if step is None else math.isfinite(t)):
             return best_t, best_x, False
         region = region_at(t)
         if region.is_empty:

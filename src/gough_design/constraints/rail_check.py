@@ -19,8 +19,8 @@ one.  Hence over a piece (a convex set of ``P``):
   end or a corner;
 * the low branch's *smallest* ``s`` is the least ``t`` with
   ``dist(t e - c, piece) <= L``: ``h(t) = dist(t e - c, piece)^2`` is convex
-  and C^1 in ``t``, and from a ``t0`` left of the set (``t0 < min e.(P + c) -
-  L``) Newton's iterates on ``h(t) = L^2`` rise monotonically to that least
+  and C^1 in ``t``, and from ``t0 = min e.(P + c) - L`` (no pose reaches a
+  lower ``t``) Newton's iterates on ``h(t) = L^2`` rise monotonically to that least
   root (each tangent lies below the convex ``h``), where the nearest point of
   the piece is the pose.  The high branch's *largest* ``s`` is the same with
   ``-e``, negated (``s_high(e) = -s_low(-e)``).
@@ -44,7 +44,7 @@ from .poses import LegPose, leg_poses
 if TYPE_CHECKING:
     from ..problem import Problem
 
-__all__ = ["CHUNK", "RailWorst", "rail_worst"]
+__all__ = ["CHUNK", "RailLeg", "RailWorst", "rail_worst"]
 
 Array = NDArray[np.float64]
 
@@ -144,7 +144,8 @@ def _least_root(g: _Group, c: Array, e: Array, L2: float, L: float) -> tuple[Arr
     """Per (design, piece): the least ``t`` with ``dist(t e - c, piece) <= L``, the
     nearest point there and its lambda (module docstring: Newton from the left)."""
     V = g.corners()[None] + c[:, :, None, :]  # D at the corners (n, P, k, 3)
-    t = (V @ e).min(axis=2) - 1.5 * L
+    # Left of every pose's reach: for t below it each |P + c - t e| >= e.(P + c) - t > L.
+    t = (V @ e).min(axis=2) - L
     scale = np.abs(t) + L
     live = np.ones(t.shape, bool)
     for _ in range(NEWTON_STEPS):
@@ -199,6 +200,68 @@ def _chunk_worst(
     return dmin, dpoint, dlam, s_corner, cpoint, clam, s_root, near, lam
 
 
+class RailLeg:
+    """One sliding leg's geometry over the workspace, stacked once: :meth:`worst`
+    evaluates any number of designs (``tightest`` calls it many times)."""
+
+    def __init__(self, problem: Problem, leg: int) -> None:
+        robot = problem.robot
+        assert robot.rail_dirs is not None and robot.leg_length is not None
+        e = np.asarray(robot.rail_dirs[leg], float)
+        self.e = e / np.linalg.norm(e)
+        self.L = float(robot.leg_length[leg])
+        self.u = np.asarray(robot.base_dirs[leg], float)
+        self.sign = -1.0 if robot.rail_branch is Branch.LOW else 1.0
+        self.groups = []
+        for group in _groups(leg_poses(problem, leg)):
+            for a in range(0, len(group.index), CHUNK):
+                self.groups.append(
+                    _Group(
+                        group.index[a : a + CHUNK],
+                        group.box,
+                        group.W[a : a + CHUNK],
+                        group.lo[a : a + CHUNK],
+                        group.hi[a : a + CHUNK],
+                    )
+                )
+
+    def worst(self, R1: Array, r1: Array) -> RailWorst:
+        """:func:`rail_worst` of this leg."""
+        R1 = np.ravel(np.asarray(R1, float))
+        r1 = np.ravel(np.asarray(r1, float))
+        n = len(R1)
+        inf = np.full(n, np.inf)
+        best: dict[str, list[Any]] = {
+            "disc": [inf.copy(), np.zeros(n, np.int64), np.zeros((n, 3)), np.full(n, np.nan)],
+            "min": [inf.copy(), np.zeros(n, np.int64), np.zeros((n, 3)), np.full(n, np.nan)],
+            "max": [-inf, np.zeros(n, np.int64), np.zeros((n, 3)), np.full(n, np.nan)],
+        }
+        for g in self.groups:
+            step = max(1, CHUNK // len(g.index))
+            for b in range(0, n, step):
+                rows = slice(b, b + step)
+                out = _chunk_worst(g, self.e, self.u, self.L, self.sign, R1[rows], r1[rows])
+                for name, (value, point, lam), lower in (
+                    ("disc", out[0:3], True),
+                    ("min", out[3:6], True),
+                    ("max", out[6:9], False),
+                ):
+                    filled = np.where(np.isnan(value), np.inf if lower else -np.inf, value)
+                    k = np.argmin(filled, axis=1) if lower else np.argmax(filled, axis=1)
+                    ar = np.arange(len(k))
+                    v = filled[ar, k]
+                    cur = best[name]
+                    better = v < cur[0][rows] if lower else v > cur[0][rows]
+                    cur[0][rows] = np.where(better, v, cur[0][rows])
+                    cur[1][rows] = np.where(better, g.index[k], cur[1][rows])
+                    cur[2][rows] = np.where(better[:, None], point[ar, k], cur[2][rows])
+                    cur[3][rows] = np.where(better, lam[ar, k], cur[3][rows])
+        reach = best["disc"][0] >= 0
+        for name in ("min", "max"):
+            best[name][0] = np.where(reach, best[name][0], np.nan)
+        return RailWorst(*best["disc"], *best["min"], *best["max"])
+
+
 def rail_worst(problem: Problem, leg: int, R1: Array, r1: Array) -> RailWorst:
     """The exact extremes of leg ``leg``'s rail coordinate over the workspace at designs (N,).
 
@@ -216,52 +279,4 @@ def rail_worst(problem: Problem, leg: int, R1: Array, r1: Array) -> RailWorst:
     >>> bool(w.reachable[0]), bool(w.min_s[0] <= w.max_s[0])
     (True, True)
     """
-    R1 = np.ravel(np.asarray(R1, float))
-    r1 = np.ravel(np.asarray(r1, float))
-    robot = problem.robot
-    assert robot.rail_dirs is not None and robot.leg_length is not None
-    e = np.asarray(robot.rail_dirs[leg], float)
-    e = e / np.linalg.norm(e)
-    L = float(robot.leg_length[leg])
-    u = np.asarray(robot.base_dirs[leg], float)
-    sign = -1.0 if robot.rail_branch is Branch.LOW else 1.0
-    poses = leg_poses(problem, leg)
-    n = len(R1)
-    inf = np.full(n, np.inf)
-    best: dict[str, list[Any]] = {
-        "disc": [inf.copy(), np.zeros(n, np.int64), np.zeros((n, 3)), np.full(n, np.nan)],
-        "min": [inf.copy(), np.zeros(n, np.int64), np.zeros((n, 3)), np.full(n, np.nan)],
-        "max": [-inf, np.zeros(n, np.int64), np.zeros((n, 3)), np.full(n, np.nan)],
-    }
-    for group in _groups(poses):
-        for a in range(0, len(group.index), CHUNK):
-            g = _Group(
-                group.index[a : a + CHUNK],
-                group.box,
-                group.W[a : a + CHUNK],
-                group.lo[a : a + CHUNK],
-                group.hi[a : a + CHUNK],
-            )
-            step = max(1, CHUNK // len(g.index))
-            for b in range(0, n, step):
-                rows = slice(b, b + step)
-                out = _chunk_worst(g, e, u, L, sign, R1[rows], r1[rows])
-                for name, (value, point, lam), lower in (
-                    ("disc", out[0:3], True),
-                    ("min", out[3:6], True),
-                    ("max", out[6:9], False),
-                ):
-                    filled = np.where(np.isnan(value), np.inf if lower else -np.inf, value)
-                    k = np.argmin(filled, axis=1) if lower else np.argmax(filled, axis=1)
-                    ar = np.arange(len(k))
-                    v = filled[ar, k]
-                    cur = best[name]
-                    better = v < cur[0][rows] if lower else v > cur[0][rows]
-                    cur[0][rows] = np.where(better, v, cur[0][rows])
-                    cur[1][rows] = np.where(better, g.index[k], cur[1][rows])
-                    cur[2][rows] = np.where(better[:, None], point[ar, k], cur[2][rows])
-                    cur[3][rows] = np.where(better, lam[ar, k], cur[3][rows])
-    reach = best["disc"][0] >= 0
-    for name in ("min", "max"):
-        best[name][0] = np.where(reach, best[name][0], np.nan)
-    return RailWorst(*best["disc"], *best["min"], *best["max"])
+    return RailLeg(problem, leg).worst(R1, r1)

@@ -1,0 +1,208 @@
+"""``tightest`` on a sliding robot: the tightest ``rail_stroke`` bound any design allows.
+
+The smallest maximum of ``s`` (the largest minimum) for which the correct
+region of the other constraints and the constraint's other bound is not
+empty is the minimum over that region of the worst value ``f``: the largest
+``s`` over legs and poses (minus the smallest), infinite where a pose is out
+of reach.  :func:`~gough_design.constraints.rail_check.rail_worst` gives
+``f`` exactly at any design, and the verdict of every other ``rail_stroke``
+(they share the extremes of ``s``).  The search is :mod:`gough_design.tightest`'s
+(a grid, Nelder-Mead from the best points, then the certified region of
+:mod:`gough_design.constraints.rail_region` with the bound moved past the
+answer must be empty, else the search restarts from points of it) with one
+change: the step past the answer is ``1e-6 * max(|b|, L)`` (``L`` the longest
+leg), absolute near zero, because a rail coordinate may be negative or zero.
+
+Sliding robots have no singular-design margin here (the Gough robot's
+``R1 = 0`` / ``r1 = 0`` lines are no singularity of a sliding one).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from .answers import TightestAnswer, plane_designs
+from .constraints.rail_check import RailLeg
+from .errors import ProblemError, UnsupportedError
+from .progress import Progress, part
+from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane
+from .tightest import (
+    _CONFIRM_TOLERANCE,
+    RELATIVE_ACCURACY,
+    _meets,
+    _minimise,
+    _no_design,
+    _NoDesign,
+)
+from .vocabulary import Side
+
+if TYPE_CHECKING:
+    from .constraints import Constraint
+    from .problem import Problem
+
+__all__ = ["sliding_tightest"]
+
+Array = NDArray[np.float64]
+
+
+def sliding_tightest(
+    problem: Problem,
+    constraint: int,
+    c: Constraint,
+    which: Side,
+    rest: Sequence[Constraint],
+    own: bool,
+    progress: Progress | None = None,
+) -> TightestAnswer:
+    """:func:`gough_design.tightest.tightest` for a sliding robot (module docstring).
+
+    ``c`` is constraint ``constraint`` (a ``rail_stroke``), ``which`` its bound
+    to tighten, ``rest`` the other constraints with ``c``'s other bound
+    (``own``: whether it has one).
+
+    Examples
+    --------
+    One leg whose rail coordinate must stay below 0.4: the tightest maximum
+    any design of the plane allows is below zero (``s`` is a coordinate):
+
+    >>> import tomllib
+    >>> from gough_design.load import parse_problem
+    >>> from gough_design.tightest import tightest
+    >>> problem = parse_problem(tomllib.loads('''
+    ... [robot]
+    ... kind = "sliding"
+    ... base_angles_deg = [0]
+    ... platform_angles_deg = [60]
+    ... leg_length = 1.2
+    ... rail_dirs = [[0, 0, 1]]
+    ... rail_branch = "low"
+    ... [plane]
+    ... R1 = [0.5, 2.0]
+    ... r1 = [0.0, 1.0]
+    ... [[segment]]
+    ... from = [-0.2, -0.1, 1.0]
+    ... to = [0.2, 0.1, 1.1]
+    ... [[constraint]]
+    ... kind = "rail_stroke"
+    ... max = 0.4
+    ... '''))
+    >>> answer = tightest(problem, 1)
+    >>> answer["which"], round(answer["bound"], 4), answer["confirmed"]
+    ('max', -0.0454, True)
+    """
+    from .constraints.rail_stroke import RailStroke
+
+    key = f"constraint[{constraint}]"
+    if not isinstance(c, RailStroke):
+        raise UnsupportedError(f"{key}.kind: on a sliding robot tightest handles rail_stroke")
+    for j, d in enumerate(problem.constraints, 1):
+        if not isinstance(d, RailStroke):
+            raise UnsupportedError(
+                f"constraint[{j}].kind: on a sliding robot tightest takes rail_stroke only"
+            )
+    strokes = [d for d in rest if isinstance(d, RailStroke)]
+    robot = problem.robot
+    assert robot.leg_length is not None
+    scale = float(np.max(robot.leg_length))
+    sign = 1.0 if which is Side.MAX else -1.0
+    confirm = max(
+        _CONFIRM_TOLERANCE * problem.plane.diagonal,
+        FINEST_RELATIVE_TOLERANCE * plane_size(problem),
+    )
+    report = progress if progress is not None else (lambda share, text: None)
+
+    def step(t: float) -> float:
+        return t - RELATIVE_ACCURACY * max(abs(t), scale)
+
+    if rest:
+        restricted = dataclasses.replace(problem, constraints=tuple(rest))
+        for plane in problem.plane_keys:
+            report(0.0, "the other constraints' region")
+            if region_of_plane(restricted, plane, confirm).is_empty:
+                return _no_design(constraint, c, which, own, plane)
+    results = []
+    coarse: list[float] = []  # the coarser tolerances a confirming region needed
+    planes = problem.plane_keys
+    for k, plane in enumerate(planes):
+        legs = list(problem.legs_of(plane))
+        share = part(report, k, len(planes), f"leg {plane}" if plane is not None else "")
+
+        rails = [RailLeg(problem, leg) for leg in legs]
+
+        def g(R1: Array, r1: Array, rails: Sequence[RailLeg] = rails) -> Array:
+            """The worst value to minimise, infinite out of reach or where another fails."""
+            R1 = np.asarray(R1, float)
+            r1 = np.asarray(r1, float)
+            x0, y0, x1, y1 = problem.plane.bounds
+            ok = (R1 >= x0) & (R1 <= x1) & (r1 >= y0) & (r1 <= y1)
+            value = np.full(R1.shape, -np.inf)
+            with np.errstate(invalid="ignore"):
+                for rail in rails:
+                    w = rail.worst(R1, r1)
+                    ok &= w.reachable
+                    value = np.maximum(value, w.max_s if which is Side.MAX else -w.min_s)
+                    for d in strokes:
+                        if d.min is not None:
+                            ok &= w.min_s >= d.min
+                        if d.max is not None:
+                            ok &= w.max_s <= d.max
+            out: Array = np.where(ok, value, np.inf)
+            return out
+
+        def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
+            try:
+                tight = c.with_bound(which.value, t)
+            except ProblemError:  # the bound moved past the other one: nothing left
+                return shapely.Polygon()
+            tightened = dataclasses.replace(problem, constraints=(*rest, tight))
+            tol = confirm
+            while True:
+                try:
+                    return region_of_plane(tightened, plane, tol)
+                except UnsupportedError:
+                    # Too many boundary points at this tolerance (a nearly degenerate
+                    # convex piece): a coarser one, and the answer is not confirmed.
+                    tol *= 10
+                    coarse.append(tol)
+                    if tol > 1e-3 * problem.plane.diagonal:
+                        raise
+
+        def others(plane: int | None = plane) -> BaseGeometry:
+            if rest:
+                restricted = dataclasses.replace(problem, constraints=tuple(rest))
+                return region_of_plane(restricted, plane, confirm)
+            return shapely.box(*problem.plane.bounds)
+
+        try:
+            t_best, x_best, confirmed = _minimise(
+                problem, g, region_at, others, key, sign, share, step=step
+            )
+        except _NoDesign:
+            return _no_design(constraint, c, which, own, plane, exact=False)
+        confirmed = confirmed and not coarse
+        if confirmed:
+            # The design meets the bound by the kinds' own verdict (the continuous
+            # slack of rail_region, another computation than rail_worst's).
+            loose = t_best + RELATIVE_ACCURACY * max(abs(t_best), scale)
+            tightened = dataclasses.replace(
+                problem, constraints=(*rest, c.with_bound(which.value, loose))
+            )
+            confirmed = _meets(tightened, legs, x_best)
+        results.append((t_best, x_best, confirmed))
+    worst = max(range(len(results)), key=lambda k: results[k][0])
+    return {
+        "constraint": constraint,
+        "kind": c.kind,
+        "which": which.value,
+        "bound": float(sign * results[worst][0]),
+        "design": plane_designs(planes, [r[1] for r in results]),
+        "confirmed": bool(all(r[2] for r in results)),
+        "reason": None,
+    }

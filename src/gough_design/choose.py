@@ -70,6 +70,7 @@ from .problem import Problem
 from .pruned import pruned_lengths, pruned_ratios
 from .region import correct_region, require_exact
 from .singular import RANK_RATIO, singular_at_poses, structurally_singular
+from .sliding_features import exact_columns, is_sliding
 
 __all__ = [
     "Choice",
@@ -245,6 +246,8 @@ def pointwise_kinds(problem: Problem) -> list[Constraint]:
         for j, c in enumerate(problem.constraints)
         if c.exact_limit(True) is not None
         and not (c.rotation_rate(problem) is not None and supports(problem, j) is None)
+        # a kind drawing its own certified region (rail_stroke) is drawn, not sampled
+        and not (type(c).closed_form and supports(problem, j) is None)
     ]
 
 
@@ -501,6 +504,7 @@ def choose(
     if any(g.is_empty for g in regions.values()):
         raise ProblemError("constraint", _EMPTY)
     span: tuple[Array, Array] | None = None
+    sliding = is_sliding(problem)  # its own features: sliding_features.py
     if list(regions) == [None]:
         lengths_case = WorstCase(LegLength(max=1.0), problem)
         pts, margin, span = _nodes(
@@ -526,7 +530,11 @@ def choose(
     say(0.09, "exact features")
     columns: dict[str, Array] = {"margin": np.asarray(margin, float)}
     shared = list(regions) == [None]
-    if shared:
+    if sliding:
+        columns.update(exact_columns(problem, R1, r1))
+        for k, c in enumerate(problem.constraints, start=1):
+            columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
+    elif shared:
         # Exact, over only the moves that can be each node's worst (proved: .pruned).
         x, y = R1[:, 0], r1[:, 0]
         lo, hi = span if span is not None else pruned_lengths(lengths_case, x, y)
@@ -552,7 +560,8 @@ def choose(
     poses = sample_poses(problem, settings)
     lazy: LazyConditioning | None = None
     if (
-        legs >= 6
+        not sliding
+        and legs >= 6
         and not settings.leg_length_error
         and not len(settings.wrenches)
         and _lazy_objective(objective)
@@ -562,6 +571,8 @@ def choose(
         say(0.15, "sampled features: probes")
         lazy = LazyConditioning(problem, R1, r1, settings, poses=poses)
         columns["conditioning"] = lazy.value  # updated in place as nodes become exact
+    elif sliding:
+        sampled = {}  # the Gough Jacobian's features: absent (sliding_features.GOUGH_ONLY)
     else:
         sampled = sampled_features(
             problem,
@@ -575,9 +586,11 @@ def choose(
             if name in sampled:
                 columns[name] = sampled[name]
     for f in objective.features:
-        if f not in columns:
+        if f not in columns and not (default and sliding):  # the default: the margin instead
             hint = ""
-            if f == "accuracy":
+            if sliding and f in ("conditioning", "accuracy", "force"):
+                hint = " (a Gough-robot feature, not computed on a sliding robot)"
+            elif f == "accuracy":
                 hint = " (give [choose] leg_length_error)"
             elif f == "force":
                 hint = " (give [choose] wrenches)"
@@ -586,10 +599,13 @@ def choose(
             )
     structural = (
         structurally_singular(problem, R1[:, 0], r1[:, 0])
-        if shared
+        if shared and not sliding
         else np.zeros(len(R1), dtype=bool)
     )
-    at_poses = None if legs >= 6 else singular_at_poses(problem, R1, r1, settings)
+    if sliding:  # singular where a pose is at the edge of reach (e . AB = 0)
+        at_poses: NDArray[np.bool_] | None = ~(columns["reach"] > 0)
+    else:
+        at_poses = None if legs >= 6 else singular_at_poses(problem, R1, r1, settings)
 
     def singular_now() -> NDArray[np.bool_]:
         # Never a singular robot: the nodes where J loses rank at a sampled pose
@@ -620,9 +636,11 @@ def choose(
             )
         warnings: list[str] = []
         chosen_by = objective
-        if default and not np.isfinite(columns["conditioning"][regular]).any():
+        if default and (sliding or not np.isfinite(columns["conditioning"][regular]).any()):
             why = (
-                f"{legs} legs: the Jacobian has fewer rows than columns"
+                "a Gough-robot feature, not computed on a sliding robot"
+                if sliding
+                else f"{legs} legs: the Jacobian has fewer rows than columns"
                 if legs < 6
                 else "infinite at every regular node"
             )

@@ -24,6 +24,7 @@ from . import style
 from .choose import Choice, choice_summary, pointwise_kinds, pose_text
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
+from .sliding_features import absent_note, is_sliding
 from .sweep_report import SweepPart, sweep_record, sweep_section
 from .units import quantity_unit
 
@@ -932,6 +933,8 @@ def caveats(choice: Choice) -> list[str]:
             f"({choice.sampling}), not over the whole workspace; the constraints and the "
             "other features are exact over the whole workspace."
         )
+    if is_sliding(choice.problem):
+        out.append(absent_note())
     for c in pointwise_kinds(choice.problem):
         out.append(
             f"{constraint_label(c)} has no exact region: it is checked at each node, so the "

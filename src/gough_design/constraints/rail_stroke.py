@@ -238,6 +238,27 @@ class RailStroke(Constraint):
             )
         return rows
 
+    def ratios(self, problem: Problem, R1: Array, r1: Array) -> Array:
+        """Per design and leg (N, legs) the worst ratio of :meth:`bound_rows` (``choose``'s
+        ``ratio_K_rail_stroke``), infinite where a pose is out of reach; ``R1``, ``r1``
+        are (N, legs)."""
+        from .rail_check import RailLeg
+
+        R1 = np.asarray(R1, float)
+        r1 = np.asarray(r1, float)
+        w = self._ratio_scale()
+        out = np.empty(R1.shape)
+        with np.errstate(invalid="ignore"):
+            for leg in range(problem.robot.legs):
+                worst = RailLeg(problem, leg).worst(R1[:, leg], r1[:, leg])
+                ratio = np.full(len(R1), -np.inf)
+                if self.max is not None:
+                    ratio = np.maximum(ratio, 1.0 + (worst.max_s - self.max) / w)
+                if self.min is not None:
+                    ratio = np.maximum(ratio, 1.0 + (self.min - worst.min_s) / w)
+                out[:, leg] = np.where(worst.reachable, ratio, np.inf)
+        return out
+
     def _ratio_scale(self) -> float:
         if self.min is not None and self.max is not None and self.max > self.min:
             return self.max - self.min

@@ -124,3 +124,28 @@ def test_cli_choose(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     best = json.loads((out / "best.json").read_text())
     assert any("sliding robot" in c for c in best["caveats"])
     assert best["check"]["feasible"] is True
+
+
+def test_the_robot_figure_puts_the_base_joints_on_their_rails() -> None:
+    """choose's robot.png: each A_i on its rail through R1 u_i, at the leg's length from B_i."""
+    from gough_design.sliding_features import base_joints
+
+    doc = tomllib.loads(EXAMPLE.read_text())
+    problem = parse_problem(doc)
+    R1, r1 = np.full(3, 0.97), np.full(3, 0.54)
+    seg = doc["segment"][1]
+    C = np.array(seg["from"], float)
+    Rot = Rotation.from_euler("xyz", seg["euler_deg"], degrees=True).as_matrix()
+    A = base_joints(problem, R1, r1, C, Rot)
+    for i in range(3):
+        a, b = (
+            np.radians(doc["robot"]["base_angles_deg"][i]),
+            np.radians(doc["robot"]["platform_angles_deg"][i]),
+        )
+        u = np.array([np.cos(a), np.sin(a), 0.0])
+        B = C + Rot @ (0.54 * np.array([np.cos(b), np.sin(b), 0.0]))
+        off = A[i] - 0.97 * u
+        e = np.array(doc["robot"]["rail_dirs"][i], float)
+        np.testing.assert_allclose(np.cross(off, e), 0.0, atol=1e-12)
+        assert off @ e > 0  # the high branch: above
+        np.testing.assert_allclose(np.linalg.norm(A[i] - B), 1.2, rtol=1e-12)

@@ -24,7 +24,7 @@ from . import style
 from .choose import Choice, choice_summary, pointwise_kinds, pose_text
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
-from .sliding_features import absent_note, is_sliding
+from .sliding_features import absent_note, base_joints, figure_pose, is_sliding
 from .sweep_report import SweepPart, sweep_record, sweep_section
 from .units import quantity_unit
 
@@ -541,6 +541,8 @@ def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None)
         C = np.asarray(pose["point"], float)
         Rot = box.rotation
     A = R1[:, None] * p.robot.base_dirs
+    if is_sliding(p):  # the base joints ride on their rails: A = R1 u + s e
+        A = base_joints(p, R1, r1, C, Rot)
     B = C + (Rot @ (r1[:, None] * p.robot.platform_dirs).T).T
     fig = Figure(figsize=(6.0, 5.4))
     ax: Any = fig.add_axes((0.0, 0.0, 0.95, 0.93), projection="3d")
@@ -575,7 +577,8 @@ def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None)
     ax.set_ylabel(f"y{unit}", fontsize=9)
     ax.set_zlabel(f"z{unit}", fontsize=9, labelpad=0)
     ax.legend(fontsize=8, loc="upper left")
-    ax.set_title("chosen robot at its worst-conditioned pose:\n" + pose_words(pose, p), fontsize=10)
+    at = "the pose nearest the edge of reach" if is_sliding(p) else "its worst-conditioned pose"
+    ax.set_title(f"chosen robot at {at}:\n" + pose_words(pose, p), fontsize=10)
     return fig
 
 
@@ -1130,6 +1133,8 @@ def write_choice(
     figures: dict[str, bytes] = {}
     figures["region"] = png(region_with_nodes(choice, units), tight=True)
     worst_pose = next(iter(choice.poses.values()))[choice.best] if choice.poses else None
+    if is_sliding(choice.problem):
+        worst_pose = figure_pose(dict(choice.check))
     if worst_pose is None:
         worst_pose = (
             {"segment": 1, "lambda": 0.0}

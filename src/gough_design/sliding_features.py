@@ -80,3 +80,30 @@ def exact_columns(problem: Problem, R1: Array, r1: Array) -> dict[str, Array]:
         stroke = np.maximum(stroke, travel)
         reach = np.minimum(reach, w.min_disc)
     return {"stroke": stroke, "reach": reach}
+
+
+def base_joints(problem: Problem, R1: Array, r1: Array, C: Array, Rot: Array) -> Array:
+    """The base joints ``A_i = R1_i u_i + s_i e_i`` (legs, 3) at one pose (``choose``'s
+    robot figure); ``s_i`` on the robot's branch (the vertex ``e.D`` out of reach)."""
+    robot = problem.robot
+    assert robot.rail_dirs is not None and robot.leg_length is not None
+    e = robot.rail_dirs / np.linalg.norm(robot.rail_dirs, axis=1)[:, None]
+    u, v = robot.base_dirs, robot.platform_dirs
+    D = C + (Rot @ (np.asarray(r1, float)[:, None] * v).T).T - np.asarray(R1, float)[:, None] * u
+    a = np.einsum("ij,ij->i", e, D)
+    cross = np.cross(e, D)
+    disc = robot.leg_length**2 - np.einsum("ij,ij->i", cross, cross)
+    sign = 1.0 if robot.rail_branch.value == "high" else -1.0
+    s = a + sign * np.sqrt(np.maximum(disc, 0.0))
+    out: Array = np.asarray(R1, float)[:, None] * u + s[:, None] * e
+    return out
+
+
+def figure_pose(check: dict[str, object]) -> dict[str, object] | None:
+    """The pose ``choose`` draws the chosen sliding robot at: the nearest the edge of
+    reach (its ``check`` record's ``discriminant_pose``), or ``None``."""
+    for record in check.get("constraints", []):  # type: ignore[attr-defined]
+        if record.get("kind") == "rail_stroke":
+            pose: dict[str, object] | None = record.get("discriminant_pose")
+            return pose
+    return None

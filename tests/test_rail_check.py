@@ -255,3 +255,21 @@ def test_check_agrees_with_verify(case: tuple[dict, float, float]) -> None:
             assert record["ok"] == (answer["verdict"] == "feasible")
     else:
         assert not record["ok"] and answer["verdict"] == "infeasible"
+
+
+def test_extremes_without_poses_are_the_same_numbers() -> None:
+    """RailLeg.extremes (tightest's and choose's fast path) gives worst()'s numbers."""
+    from gough_design.constraints.rail_check import RailLeg
+
+    for branch in ("low", "high"):
+        problem = parse_problem(_doc(branch, box=True))
+        rng = np.random.default_rng(3)
+        R1, r1 = rng.uniform(0.0, 2.0, 300), rng.uniform(0.0, 1.0, 300)
+        for leg in range(3):
+            rail = RailLeg(problem, leg)
+            w = rail.worst(R1, r1)
+            disc, lo, hi = rail.extremes(R1, r1)
+            np.testing.assert_array_equal(disc, w.min_disc)
+            np.testing.assert_array_equal(lo, w.min_s)
+            np.testing.assert_array_equal(hi, w.max_s)
+            assert w.reachable.any() and not w.reachable.all()

@@ -122,10 +122,22 @@ def sliding_tightest(
         return t - RELATIVE_ACCURACY * max(abs(t), scale)
 
     if rest:
+        # A design of a 64 x 64 grid meeting the others (exact, cheap here) proves
+        # their region not empty; only without one is it computed (a region costs
+        # hundreds of grid passes at the confirming tolerance).
         restricted = dataclasses.replace(problem, constraints=tuple(rest))
+        x0, y0, x1, y1 = problem.plane.bounds
+        gx, gy = np.meshgrid(np.linspace(x0, x1, 64), np.linspace(y0, y1, 64))
         for plane in problem.plane_keys:
             report(0.0, "the other constraints' region")
-            if region_of_plane(restricted, plane, confirm).is_empty:
+            met = np.ones(gx.size, bool)
+            with np.errstate(invalid="ignore"):
+                for leg in problem.legs_of(plane):
+                    disc, lo, hi = RailLeg(problem, leg).extremes(gx.ravel(), gy.ravel())
+                    met &= disc >= 0
+                    for d in strokes:
+                        met &= (d.min is None or lo >= d.min) & (d.max is None or hi <= d.max)
+            if not met.any() and region_of_plane(restricted, plane, confirm).is_empty:
                 return _no_design(constraint, c, which, own, plane)
     results = []
     coarse: list[float] = []  # the coarser tolerances a confirming region needed
@@ -145,14 +157,14 @@ def sliding_tightest(
             value = np.full(R1.shape, -np.inf)
             with np.errstate(invalid="ignore"):
                 for rail in rails:
-                    w = rail.worst(R1, r1)
-                    ok &= w.reachable
-                    value = np.maximum(value, w.max_s if which is Side.MAX else -w.min_s)
+                    disc, lo, hi = rail.extremes(R1, r1)
+                    ok &= disc >= 0
+                    value = np.maximum(value, hi if which is Side.MAX else -lo)
                     for d in strokes:
                         if d.min is not None:
-                            ok &= w.min_s >= d.min
+                            ok &= lo >= d.min
                         if d.max is not None:
-                            ok &= w.max_s <= d.max
+                            ok &= hi <= d.max
             out: Array = np.where(ok, value, np.inf)
             return out
 

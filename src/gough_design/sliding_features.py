@@ -75,10 +75,9 @@ def exact_columns(problem: Problem, R1: Array, r1: Array) -> dict[str, Array]:
     stroke = np.full(len(R1), -np.inf)
     reach = np.full(len(R1), np.inf)
     for leg in range(problem.robot.legs):
-        w = RailLeg(problem, leg).worst(R1[:, leg], r1[:, leg])
-        travel = np.where(w.reachable, w.max_s - w.min_s, np.inf)
-        stroke = np.maximum(stroke, travel)
-        reach = np.minimum(reach, w.min_disc)
+        disc, lo, hi = RailLeg(problem, leg).extremes(R1[:, leg], r1[:, leg])
+        stroke = np.maximum(stroke, np.where(disc >= 0, hi - lo, np.inf))
+        reach = np.minimum(reach, disc)
     return {"stroke": stroke, "reach": reach}
 
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -104,6 +105,10 @@ class _Group:
 
     def corners(self) -> Array:
         """(P, k, 3): a segment's two ends, a box's eight corners."""
+        return self._corners
+
+    @cached_property
+    def _corners(self) -> Array:
         if not self.box:
             return np.stack([self.lo, self.hi], axis=1)
         bits = ((np.arange(8)[:, None] >> np.arange(3)) & 1) == 1  # (8, 3)
@@ -224,6 +229,36 @@ class RailLeg:
                         group.hi[a : a + CHUNK],
                     )
                 )
+
+    def extremes(self, R1: Array, r1: Array) -> tuple[Array, Array, Array]:
+        """``(min_disc, min_s, max_s)`` at designs (N,), as :meth:`worst` gives them
+        (NaN ``s`` out of reach), without the poses: ``tightest``'s inner loop."""
+        R1 = np.ravel(np.asarray(R1, float))
+        r1 = np.ravel(np.asarray(r1, float))
+        n = len(R1)
+        dmin, smin, smax = np.full(n, np.inf), np.full(n, np.inf), np.full(n, -np.inf)
+        L2 = self.L * self.L
+        e, sign = self.e, self.sign
+        ee = e if sign < 0 else -e
+        for g in self.groups:
+            step = max(1, CHUNK // len(g.index))
+            corners = g.corners()
+            for b in range(0, n, step):
+                rows = slice(b, b + step)
+                c = r1[rows, None, None] * g.W[None] - R1[rows, None, None] * self.u
+                D = corners[None] + c[:, :, None, :]
+                cross = np.cross(e, D)
+                disc = L2 - np.einsum("...i,...i->...", cross, cross)
+                s = (D @ e) + sign * np.sqrt(np.maximum(disc, 0.0))
+                t, _, _ = _least_root(g, c, ee, L2, self.L)
+                corner = s.max(axis=2) if sign < 0 else s.min(axis=2)
+                root = t if sign < 0 else -t
+                lo, hi = (root, corner) if sign < 0 else (corner, root)
+                dmin[rows] = np.minimum(dmin[rows], disc.min(axis=(1, 2)))
+                smin[rows] = np.minimum(smin[rows], lo.min(axis=1))
+                smax[rows] = np.maximum(smax[rows], hi.max(axis=1))
+        reach = dmin >= 0
+        return dmin, np.where(reach, smin, np.nan), np.where(reach, smax, np.nan)
 
     def worst(self, R1: Array, r1: Array) -> RailWorst:
         """:func:`rail_worst` of this leg."""

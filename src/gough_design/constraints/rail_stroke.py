@@ -250,13 +250,13 @@ class RailStroke(Constraint):
         out = np.empty(R1.shape)
         with np.errstate(invalid="ignore"):
             for leg in range(problem.robot.legs):
-                worst = RailLeg(problem, leg).worst(R1[:, leg], r1[:, leg])
+                disc, lo, hi = RailLeg(problem, leg).extremes(R1[:, leg], r1[:, leg])
                 ratio = np.full(len(R1), -np.inf)
                 if self.max is not None:
-                    ratio = np.maximum(ratio, 1.0 + (worst.max_s - self.max) / w)
+                    ratio = np.maximum(ratio, 1.0 + (hi - self.max) / w)
                 if self.min is not None:
-                    ratio = np.maximum(ratio, 1.0 + (self.min - worst.min_s) / w)
-                out[:, leg] = np.where(worst.reachable, ratio, np.inf)
+                    ratio = np.maximum(ratio, 1.0 + (self.min - lo) / w)
+                out[:, leg] = np.where(disc >= 0, ratio, np.inf)
         return out
 
     def _ratio_scale(self) -> float:

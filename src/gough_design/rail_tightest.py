@@ -20,8 +20,8 @@ Sliding robots have no singular-design margin here (the Gough robot's
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import shapely
@@ -33,23 +33,30 @@ from .constraints.rail_check import RailLeg
 from .errors import ProblemError, UnsupportedError
 from .progress import Progress, part
 from .region import FINEST_RELATIVE_TOLERANCE, plane_size, region_of_plane
-from .tightest import (
-    _CONFIRM_TOLERANCE,
-    RELATIVE_ACCURACY,
-    _meets,
-    _minimise,
-    _no_design,
-    _NoDesign,
-)
 from .vocabulary import Side
 
 if TYPE_CHECKING:
     from .constraints import Constraint
     from .problem import Problem
 
-__all__ = ["sliding_tightest"]
+__all__ = ["Search", "sliding_tightest"]
 
 Array = NDArray[np.float64]
+
+
+class Search(NamedTuple):
+    """What :mod:`gough_design.tightest` lends its caller here: its search and answers.
+
+    Passed in, not imported: ``tightest`` calls this module, so importing it
+    back would be a cycle (tests/test_imports.py).
+    """
+
+    minimise: Callable[..., tuple[float, Array, bool]]  #: ``tightest._minimise``
+    no_design: Callable[..., TightestAnswer]  #: ``tightest._no_design``
+    NoDesign: type[Exception]  #: ``tightest._NoDesign``
+    meets: Callable[[Any, Sequence[int], Array], bool]  #: ``tightest._meets``
+    relative_accuracy: float  #: ``tightest.RELATIVE_ACCURACY``
+    confirm_tolerance: float  #: ``tightest._CONFIRM_TOLERANCE``
 
 
 def sliding_tightest(
@@ -59,13 +66,14 @@ def sliding_tightest(
     which: Side,
     rest: Sequence[Constraint],
     own: bool,
+    search: Search,
     progress: Progress | None = None,
 ) -> TightestAnswer:
     """:func:`gough_design.tightest.tightest` for a sliding robot (module docstring).
 
     ``c`` is constraint ``constraint`` (a ``rail_stroke``), ``which`` its bound
     to tighten, ``rest`` the other constraints with ``c``'s other bound
-    (``own``: whether it has one).
+    (``own``: whether it has one); ``search``: ``tightest``'s helpers.
 
     Examples
     --------
@@ -113,13 +121,13 @@ def sliding_tightest(
     scale = float(np.max(robot.leg_length))
     sign = 1.0 if which is Side.MAX else -1.0
     confirm = max(
-        _CONFIRM_TOLERANCE * problem.plane.diagonal,
+        search.confirm_tolerance * problem.plane.diagonal,
         FINEST_RELATIVE_TOLERANCE * plane_size(problem),
     )
     report = progress if progress is not None else (lambda share, text: None)
 
     def step(t: float) -> float:
-        return t - RELATIVE_ACCURACY * max(abs(t), scale)
+        return t - search.relative_accuracy * max(abs(t), scale)
 
     if rest:
         # A design of a 64 x 64 grid meeting the others (exact, cheap here) proves
@@ -138,7 +146,7 @@ def sliding_tightest(
                     for d in strokes:
                         met &= (d.min is None or lo >= d.min) & (d.max is None or hi <= d.max)
             if not met.any() and region_of_plane(restricted, plane, confirm).is_empty:
-                return _no_design(constraint, c, which, own, plane)
+                return search.no_design(constraint, c, which, own, plane)
     results = []
     coarse: list[float] = []  # the coarser tolerances a confirming region needed
     planes = problem.plane_keys
@@ -193,20 +201,20 @@ def sliding_tightest(
             return shapely.box(*problem.plane.bounds)
 
         try:
-            t_best, x_best, confirmed = _minimise(
+            t_best, x_best, confirmed = search.minimise(
                 problem, g, region_at, others, key, sign, share, step=step
             )
-        except _NoDesign:
-            return _no_design(constraint, c, which, own, plane, exact=False)
+        except search.NoDesign:
+            return search.no_design(constraint, c, which, own, plane, exact=False)
         confirmed = confirmed and not coarse
         if confirmed:
             # The design meets the bound by the kinds' own verdict (the continuous
             # slack of rail_region, another computation than rail_worst's).
-            loose = t_best + RELATIVE_ACCURACY * max(abs(t_best), scale)
+            loose = t_best + search.relative_accuracy * max(abs(t_best), scale)
             tightened = dataclasses.replace(
                 problem, constraints=(*rest, c.with_bound(which.value, loose))
             )
-            confirmed = _meets(tightened, legs, x_best)
+            confirmed = search.meets(tightened, legs, x_best)
         results.append((t_best, x_best, confirmed))
     worst = max(range(len(results)), key=lambda k: results[k][0])
     return {

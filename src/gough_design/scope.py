@@ -41,7 +41,8 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
             kind = problem.constraints[j - 1].kind
             raise UnsupportedError(
                 f"constraint[{j}].kind: the exact engine solves {kind!r} on Gough robots only "
-                f"(on a {robot.value} robot, rail_stroke alone has a region){hint}"
+                f"(on a {robot.value} robot, rail_stroke alone has an exact worst case and "
+                f"a region){hint}"
             )
     pieces: tuple[tuple[str, tuple[Segment | Box, ...]], ...] = (
         ("segment", problem.segments),

@@ -168,9 +168,14 @@ def tightest(
     sign = 1.0 if which is Side.MAX else -1.0
     if problem.robot.kind is not RobotKind.GOUGH:
         # A rail coordinate may be negative or zero: its own worst values and steps.
-        from .rail_tightest import sliding_tightest
+        from .rail_tightest import Search, sliding_tightest
 
-        return sliding_tightest(problem, constraint, c, which, rest, own is not None, progress)
+        search = Search(
+            _minimise, _no_design, _NoDesign, _meets, RELATIVE_ACCURACY, _CONFIRM_TOLERANCE
+        )
+        return sliding_tightest(
+            problem, constraint, c, which, rest, own is not None, search, progress
+        )
 
     target = _Worst(c, problem)
     checks = [_Worst(d, problem) for d in rest]

@@ -184,11 +184,11 @@ def test_cli_text_and_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert "out of reach" in capsys.readouterr().out
 
 
-def test_a_rail_speed_is_refused_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
-    sliding = EXAMPLE.parent / "sliding.toml"
+def test_an_orientation_range_is_refused_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    sliding = EXAMPLE.parent / "sliding.toml"  # its segment turns over a range
     assert main(["check", str(sliding), "--R1", "1", "--r1", "0.3"]) == 2
     err = capsys.readouterr().err
-    assert "constraint[1].kind" in err and err.count("\n") == 1 and "Traceback" not in err
+    assert "segment[1].euler_range_deg" in err and err.count("\n") == 1 and "Traceback" not in err
 
 
 # --- against verify ------------------------------------------------------------------

@@ -70,7 +70,7 @@ from .problem import Problem
 from .pruned import pruned_lengths, pruned_ratios
 from .region import correct_region, require_exact
 from .singular import RANK_RATIO, singular_at_poses, structurally_singular
-from .sliding_features import exact_columns, is_sliding
+from .sliding_features import exact_columns, is_sliding, ratio_column
 
 __all__ = [
     "Choice",
@@ -241,10 +241,13 @@ def pointwise_kinds(problem: Problem) -> list[Constraint]:
     """
     from .certify.contour import supports
 
+    robot = problem.robot.kind
     return [
         c
         for j, c in enumerate(problem.constraints)
-        if c.exact_limit(True) is not None
+        # a kind check takes on this robot but no region draws (a rail speed)
+        if robot not in c.exact_robots
+        or c.exact_limit(True) is not None
         and not (c.rotation_rate(problem) is not None and supports(problem, j) is None)
         # a kind drawing its own certified region (rail_stroke) is drawn, not sampled
         and not (type(c).closed_form and supports(problem, j) is None)
@@ -533,7 +536,7 @@ def choose(
     if sliding:
         columns.update(exact_columns(problem, R1, r1))
         for k, c in enumerate(problem.constraints, start=1):
-            columns[f"ratio_{k}_{c.kind}"] = worst_ratios(c, problem, R1, r1)
+            columns[f"ratio_{k}_{c.kind}"] = ratio_column(c, problem, R1, r1)
     elif shared:
         # Exact, over only the moves that can be each node's worst (proved: .pruned).
         x, y = R1[:, 0], r1[:, 0]

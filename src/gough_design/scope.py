@@ -33,7 +33,13 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
     robot = problem.robot.kind
     if robot is not RobotKind.GOUGH:
         # A sliding robot's kinds that give an exact verdict there (rail_stroke) pass.
-        alien = [j for j, c in enumerate(problem.constraints, 1) if robot not in c.exact_robots]
+        # check (no drawing) also takes the kinds whose record it gives there (a rail speed).
+        alien = [
+            j
+            for j, c in enumerate(problem.constraints, 1)
+            if robot not in c.exact_robots
+            and (drawing or robot not in getattr(c, "check_robots", frozenset()))
+        ]
         if not problem.constraints:
             raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
         if alien:

@@ -20,7 +20,7 @@ robot's: they are left out (:data:`GOUGH_ONLY`), and the output says so.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -106,3 +106,25 @@ def figure_pose(check: dict[str, object]) -> dict[str, object] | None:
             pose: dict[str, object] | None = record.get("discriminant_pose")
             return pose
     return None
+
+
+def ratio_column(c: Any, problem: Problem, R1: Array, r1: Array) -> Array:
+    """A constraint's worst ratio per node (N,) on a sliding robot; ``R1``, ``r1`` (N, legs).
+
+    A rail speed (``leg_velocity``) from its exact ``check`` worst case at each
+    node (:mod:`.constraints.rail_speed`; infinite out of reach), the others
+    from their own vectorised ratios (:func:`.features.worst_ratios`).
+    """
+    from .features import worst_ratios
+
+    if c.kind != "leg_velocity":
+        return worst_ratios(c, problem, R1, r1)
+    from .constraints.rail_speed import rail_speed_worst
+
+    out = np.full(len(R1), -np.inf)
+    for leg in range(problem.robot.legs):
+        bound = c.bound(leg)
+        for j in range(len(R1)):
+            speed = rail_speed_worst(c, problem, leg, float(R1[j, leg]), float(r1[j, leg]))[0]
+            out[j] = max(out[j], speed / bound if np.isfinite(speed) else np.inf)
+    return out

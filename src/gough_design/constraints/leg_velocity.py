@@ -453,6 +453,8 @@ class LegVelocity(Constraint):
     contour: ClassVar[bool] = True
     keys = frozenset({"kind", "max", "velocities", "twists", "along_path"})
     robots = frozenset({RobotKind.GOUGH, RobotKind.SLIDING})
+    #: ``check`` takes a rail speed too (:mod:`.rail_speed`); a region does not (``scope``).
+    check_robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH, RobotKind.SLIDING})
 
     max: Vec
     velocities: Vec = field(default_factory=lambda: np.zeros((0, 3)))
@@ -596,6 +598,14 @@ class LegVelocity(Constraint):
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         R1, r1 = as_points(R1, r1)
+        if problem.robot.kind is RobotKind.SLIDING:  # the rail speed, design by design
+            from .rail_speed import rail_speed_worst
+
+            worst = np.array(
+                [rail_speed_worst(self, problem, leg, x, y)[0] for x, y in zip(R1, r1, strict=True)]
+            )
+            ok: NDArray[np.bool_] = worst <= self.bound(leg)  # NaN (out of reach): False
+            return ok
         if len(self.rotating_twists):
             # The closed forms of a translation with one direction per design.
             return np.asarray(_slack(self, problem, leg, R1, r1) <= 0, dtype=bool)
@@ -612,6 +622,11 @@ class LegVelocity(Constraint):
         return np.asarray(worst <= self.bound(leg), dtype=bool)
 
     def report(self, problem: Problem, R1: Array, r1: Array) -> LegVelocityCheck:
+        if problem.robot.kind is RobotKind.SLIDING:
+            from .rail_speed import rail_speed_report
+
+            out: LegVelocityCheck = rail_speed_report(self, problem, R1, r1)  # type: ignore[assignment]
+            return out
         points = [as_points(R1[leg], r1[leg]) for leg in range(problem.robot.legs)]
         legs = _translations_worst_legs(self, problem, *zip(*points, strict=True))
         rows = [
@@ -710,6 +725,8 @@ class LegVelocity(Constraint):
         pose: Callable[[Pose | None], str],
     ) -> tuple[str, str, str]:
         bound = self.bound(record["leg"] - 1)
+        if record.get("reachable") is False:  # a sliding robot's pose out of reach
+            return "rail speed: pose out of reach", str(record["leg"]), pose(record["pose"])
         worst = (
             f"speed {number(record['max_speed'])} "
             f"(ratio {number(record['max_ratio'])}, max {number(bound)})"

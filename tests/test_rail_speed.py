@@ -1,0 +1,244 @@
+"""``check`` of a rail speed (``leg_velocity`` on a sliding robot) against dense sampling.
+
+The truth is written here: ``s`` from seed section 5's formula, ``AB = D - s e``
+and the rail speed ``|AB . V / (e . AB)|`` (docs/certified.md), ``V`` the
+platform joint's velocity (``v + omega x CB`` for a twist), SciPy's rotation;
+segments sampled at 20001 values of lambda, boxes at 41^3 points.  The
+segment of the seed's claim has its largest rail speed inside (tests/
+test_sliding.py), where the closed form must find it.  Then against
+``verify`` on random problems.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from gough_design import check
+from gough_design.cli import main
+from gough_design.load import parse_problem
+
+EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "sliding.toml"
+
+#: The seed-claim leg of tests/test_sliding.py: L = 1, rail e ~ (-2, -1, -1) through
+#: (0.1, 0, 0) (R1 = 0.1, u = x), r1 = 0, C from (-0.3, 0.4, 0.6) to (0.1, -0.1, 1.0).
+CLAIM = """
+[robot]
+kind = "sliding"
+base_dirs = [[1, 0, 0]]
+platform_dirs = [[1, 0, 0]]
+leg_length = 1.0
+rail_dirs = [[-2, -1, -1]]
+rail_branch = "low"
+[plane]
+R1 = [0.0, 0.2]
+r1 = [-0.1, 0.1]
+[[segment]]
+from = [-0.3, 0.4, 0.6]
+to = [0.1, -0.1, 1.0]
+[[constraint]]
+kind = "leg_velocity"
+max = 0.3
+velocities = [[-1, -2, -2]]
+"""
+
+
+def _speeds(doc: dict, R1: float, r1: float, n: int = 20001, m: int = 41) -> tuple[float, float]:
+    """(largest sampled rail speed over legs, poses and motions, smallest discriminant)."""
+    robot = doc["robot"]
+    c = doc["constraint"][0]
+    legs = len(robot.get("base_dirs", robot.get("base_angles_deg", [])))
+    L = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
+    pieces = []
+    lam = np.linspace(0.0, 1.0, n)
+    for seg in doc.get("segment", []):
+        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
+        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
+        pieces.append((a + lam[:, None] * (b - a), rot.as_matrix()))
+    t = np.linspace(0.0, 1.0, m)
+    for box in doc.get("box", []):
+        rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
+        lo, hi = np.array(box["min"], float), np.array(box["max"], float)
+        g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
+        pieces.append((lo + g * (hi - lo), rot.as_matrix()))
+    worst, reach = 0.0, np.inf
+    for leg in range(legs):
+        if "base_dirs" in robot:
+            u = np.array(robot["base_dirs"][leg], float)
+            v = np.array(robot["platform_dirs"][leg], float)
+        else:
+            a = np.radians(robot["base_angles_deg"][leg])
+            b = np.radians(robot["platform_angles_deg"][leg])
+            u = np.array([np.cos(a), np.sin(a), 0.0])
+            v = np.array([np.cos(b), np.sin(b), 0.0])
+        u, v = u / np.linalg.norm(u), v / np.linalg.norm(v)
+        e = np.array(robot["rail_dirs"][leg], float)
+        e /= np.linalg.norm(e)
+        for P, rot in pieces:
+            CB = r1 * (rot @ v)
+            D = P + CB - R1 * u
+            eD = D @ e
+            disc = eD**2 - np.einsum("ij,ij->i", D, D) + L[leg] ** 2
+            reach = min(reach, float(disc.min()))
+            root = np.sqrt(np.maximum(disc, 0.0))
+            s = eD - root if robot["rail_branch"] == "low" else eD + root
+            AB = D - s[:, None] * e
+            motions = [np.array(V, float) for V in c.get("velocities", [])]
+            for tw in c.get("twists", []):
+                omega = np.radians(np.array(tw.get("omega_deg_s", [0, 0, 0]), float))
+                motions.append(np.array(tw.get("v", [0, 0, 0]), float) + np.cross(omega, CB))
+            inside = disc > 0  # out of reach (a violation found above): no speed
+            for V in motions:
+                if inside.any():
+                    speed = np.abs(AB[inside] @ V / (AB[inside] @ e))
+                    worst = max(worst, float(np.max(speed)))
+    return worst, reach
+
+
+def _assert_matches(doc: dict, R1: float, r1: float, tol: float = 1e-6) -> dict:
+    record = check(parse_problem(doc), R1, r1)["constraints"][0]
+    worst, reach = _speeds(doc, R1, r1)
+    assert record["reachable"] == (reach >= 0)
+    if reach < 0:
+        assert record["ok"] is False and record["max_speed"] is None
+        return record
+    assert worst - 1e-12 <= record["max_speed"] <= worst + tol, (record["max_speed"], worst)
+    bound = doc["constraint"][0]["max"]
+    assert record["ok"] == (record["max_speed"] <= bound)
+    return record
+
+
+def test_the_seed_claim_segment() -> None:
+    """The largest rail speed is inside the segment (lambda about 0.6), not at an end."""
+    doc = tomllib.loads(CLAIM)
+    record = _assert_matches(doc, 0.1, 0.0)
+    assert 0.55 < record["pose"]["lambda"] < 0.65 and record["max_speed"] > 0.5
+    assert record["ok"] is False
+
+
+def _rail_doc(branch: str) -> dict:
+    doc = tomllib.loads(EXAMPLE.read_text())
+    doc["robot"]["rail_branch"] = branch
+    seg = doc["segment"][0]
+    seg.pop("euler_range_deg")
+    seg["euler_deg"] = [2, -1, 5]
+    doc["constraint"] = [doc["constraint"][0]]
+    if branch == "high":
+        doc["segment"][0]["from"][2] -= 2.0
+        doc["segment"][0]["to"][2] -= 2.0
+        doc["box"][0]["min"][2] -= 2.0
+        doc["box"][0]["max"][2] -= 2.0
+    return doc
+
+
+@pytest.mark.parametrize("branch", ["low", "high"])
+@pytest.mark.parametrize("design", [(1.0, 0.3), (0.9, 0.5), (1.2, 0.2)])
+def test_segments_boxes_and_twists(branch: str, design: tuple[float, float]) -> None:
+    """sliding.toml (a translation, a twist that turns, a box) at fixed orientations."""
+    _assert_matches(_rail_doc(branch), *design)
+
+
+def test_cli_table_and_out_of_reach(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    import json
+
+    path = tmp_path / "claim.toml"
+    path.write_text(CLAIM, encoding="utf-8")
+    assert main(["check", str(path), "--R1", "0.1", "--r1", "0", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)["constraints"][0]
+    assert rec["kind"] == "leg_velocity" and rec["velocity"] == 1 and rec["leg"] == 1
+    assert main(["check", str(path), "--R1", "0.1", "--r1", "0"]) == 0
+    assert "speed" in capsys.readouterr().out
+    # far from the rail: every pose out of reach
+    assert main(["check", str(path), "--R1", "2.5", "--r1", "0"]) == 0
+    assert "out of reach" in capsys.readouterr().out
+
+
+# --- against verify ----------------------------------------------------------------------
+
+
+@st.composite
+def _docs(draw: st.DrawFn) -> tuple[dict, float, float]:
+    """A random three-leg sliding robot, a segment (and a box, half the time), a
+    translation and a twist, and a design."""
+    tilt = draw(st.floats(-0.3, 0.3))
+    z = draw(st.floats(0.6, 1.2))
+    L = draw(st.floats(0.9, 1.6))
+    a = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
+    b = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
+    doc: dict = {
+        "robot": {
+            "kind": "sliding",
+            "base_angles_deg": [0, 120, 240],
+            "platform_angles_deg": [60, 180, 300],
+            "leg_length": L,
+            "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
+            "rail_branch": draw(st.sampled_from(["low", "high"])),
+        },
+        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
+        "segment": [{"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]}],
+        "box": [],
+        "constraint": [
+            {
+                "kind": "leg_velocity",
+                "max": draw(st.floats(0.1, 1.0)),
+                "velocities": [[draw(st.floats(0.05, 0.3)), draw(st.floats(-0.3, 0.3)), 0.1]],
+                "twists": [
+                    {"v": [0.0, 0.0, 0.1], "omega_deg_s": [0.0, 0.0, draw(st.floats(-20, 20))]}
+                ],
+            }
+        ],
+    }
+    if draw(st.booleans()):
+        lo = [draw(st.floats(-0.2, 0.0)), draw(st.floats(-0.2, 0.0)), z - 0.05]
+        hi = [lo[0] + draw(st.floats(0.0, 0.2)), lo[1] + draw(st.floats(0.0, 0.2)), z + 0.05]
+        doc["box"].append({"min": lo, "max": hi})
+    return doc, draw(st.floats(0.2, 1.2)), draw(st.floats(0.0, 0.8))
+
+
+@given(_docs())
+def test_check_agrees_with_verify(case: tuple[dict, float, float]) -> None:
+    from gough_design.certify import verify
+
+    doc, R1, r1 = case
+    problem = parse_problem(doc)
+    record = check(problem, R1, r1)["constraints"][0]
+    answer = verify(problem, R1, r1, eps=1e-9)
+    reach = answer["reachability"]
+    if reach["lower"] < 0 < reach["upper"]:
+        return
+    assert record["reachable"] == (reach["lower"] >= 0)
+    if not record["reachable"]:
+        assert not record["ok"] and answer["verdict"] == "infeasible"
+        return
+    q = answer["constraints"][0]["max_speed"]
+    if q["unbounded"]:
+        return  # near the edge of reach: verify's enclosure is infinite on one side
+    assert q["lower"] - 1e-9 <= record["max_speed"] <= q["upper"] + 1e-9
+    if answer["verdict"] != "undecided":
+        assert record["ok"] == (answer["verdict"] == "feasible")
+
+
+@pytest.mark.slow
+def test_choose_checks_the_rail_speed_at_the_nodes() -> None:
+    """choose on a sliding robot with a rail speed and a rail stroke: the speed is
+    checked at each node (no region draws it); the chosen design and the ratio column
+    against the sampled rail speed."""
+    from gough_design.choose import choose
+
+    doc = _rail_doc("low")
+    doc["constraint"].append({"kind": "rail_stroke", "min": -0.5, "max": 1.0})
+    c = choose(parse_problem(doc), nodes=200)
+    assert c.check["feasible"]
+    k = c.best
+    worst, reach = _speeds(doc, float(c.R1[k, 0]), float(c.r1[k, 0]))
+    assert reach > 0 and worst <= doc["constraint"][0]["max"] + 1e-9
+    for j in np.linspace(0, len(c.R1) - 1, 4).astype(int):
+        worst, _ = _speeds(doc, float(c.R1[j, 0]), float(c.r1[j, 0]))
+        ratio = c.columns["ratio_1_leg_velocity"][j]
+        assert worst / 0.6 - 1e-12 <= ratio <= worst / 0.6 + 1e-6

@@ -242,3 +242,20 @@ def test_choose_checks_the_rail_speed_at_the_nodes() -> None:
         worst, _ = _speeds(doc, float(c.R1[j, 0]), float(c.r1[j, 0]))
         ratio = c.columns["ratio_1_leg_velocity"][j]
         assert worst / 0.6 - 1e-12 <= ratio <= worst / 0.6 + 1e-6
+
+
+@pytest.mark.parametrize("branch", ["low", "high"])
+def test_every_design_at_once_gives_the_same_numbers(branch: str) -> None:
+    """rail_speed_values (choose's nodes, the pointwise verdict) is rail_speed_worst's
+    number at each design (a translation, a twist, a box; some out of reach)."""
+    from gough_design.constraints.rail_speed import rail_speed_values, rail_speed_worst
+
+    problem = parse_problem(_rail_doc(branch))
+    c = problem.constraints[0]
+    rng = np.random.default_rng(5)
+    R1, r1 = rng.uniform(0.5, 1.5, 60), rng.uniform(0.0, 0.8, 60)
+    for leg in range(3):
+        many = rail_speed_values(c, problem, leg, R1, r1)
+        one = [rail_speed_worst(c, problem, leg, x, y)[0] for x, y in zip(R1, r1, strict=True)]
+        np.testing.assert_allclose(many, one, rtol=1e-13, atol=0)
+        assert np.isnan(many).any() and not np.isnan(many).all()

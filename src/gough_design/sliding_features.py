@@ -119,12 +119,10 @@ def ratio_column(c: Any, problem: Problem, R1: Array, r1: Array) -> Array:
 
     if c.kind != "leg_velocity":
         return worst_ratios(c, problem, R1, r1)
-    from .constraints.rail_speed import rail_speed_worst
+    from .constraints.rail_speed import rail_speed_values
 
     out = np.full(len(R1), -np.inf)
     for leg in range(problem.robot.legs):
-        bound = c.bound(leg)
-        for j in range(len(R1)):
-            speed = rail_speed_worst(c, problem, leg, float(R1[j, leg]), float(r1[j, leg]))[0]
-            out[j] = max(out[j], speed / bound if np.isfinite(speed) else np.inf)
+        speed = rail_speed_values(c, problem, leg, R1[:, leg], r1[:, leg])
+        out = np.maximum(out, np.where(np.isnan(speed), np.inf, speed / c.bound(leg)))
     return out

@@ -599,12 +599,10 @@ class LegVelocity(Constraint):
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         R1, r1 = as_points(R1, r1)
         if problem.robot.kind is RobotKind.SLIDING:  # the rail speed, design by design
-            from .rail_speed import rail_speed_worst
+            from .rail_speed import rail_speed_values
 
-            worst = np.array(
-                [rail_speed_worst(self, problem, leg, x, y)[0] for x, y in zip(R1, r1, strict=True)]
-            )
-            ok: NDArray[np.bool_] = worst <= self.bound(leg)  # NaN (out of reach): False
+            speeds = rail_speed_values(self, problem, leg, R1, r1)
+            ok: NDArray[np.bool_] = speeds <= self.bound(leg)  # NaN (out of reach): False
             return ok
         if len(self.rotating_twists):
             # The closed forms of a translation with one direction per design.

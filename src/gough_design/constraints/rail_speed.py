@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from ..problem import Problem
     from .leg_velocity import LegVelocity
 
-__all__ = ["rail_speed_report", "rail_speed_worst"]
+__all__ = ["rail_speed_report", "rail_speed_values", "rail_speed_worst"]
 
 Array = NDArray[np.float64]
 
@@ -163,3 +163,68 @@ def rail_speed_report(c: LegVelocity, problem: Problem, R1: Array, r1: Array) ->
     if isinstance(label, tuple):
         record["twist"] = label[1] + 1
     return record
+
+
+def rail_speed_values(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+    """The largest ``|s_dot|`` of one leg at designs (N,), NaN where a pose is out of
+    reach: :func:`rail_speed_worst`'s number, every design at once (``choose``'s nodes).
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from gough_design.load import parse_problem
+    >>> from gough_design.testing.problems import SLIDING_RAIL_TOML
+    >>> from gough_design.constraints.leg_velocity import LegVelocity
+    >>> p = parse_problem(tomllib.loads(SLIDING_RAIL_TOML))
+    >>> c = LegVelocity(1.0, velocities=[[0.1, 0.0, 0.0]])
+    >>> v = rail_speed_values(c, p, 0, np.array([1.0, 1.0]), np.array([0.3, 0.9]))
+    >>> bool(v[0] == rail_speed_worst(c, p, 0, 1.0, 0.3)[0]), bool(np.isnan(v[1]))
+    (True, True)
+    """
+    robot = problem.robot
+    assert robot.rail_dirs is not None and robot.leg_length is not None
+    e = np.asarray(robot.rail_dirs[leg], float)
+    e = e / np.linalg.norm(e)
+    L2 = float(robot.leg_length[leg]) ** 2
+    sigma = 1.0 if robot.rail_branch is Branch.HIGH else -1.0
+    u = np.asarray(robot.base_dirs[leg], float)
+    R1 = np.ravel(np.asarray(R1, float))
+    r1 = np.ravel(np.asarray(r1, float))
+    worst = np.full(len(R1), -np.inf)
+    reach = np.full(len(R1), np.inf)
+    for lp in leg_poses(problem, leg):
+        piece = lp.piece
+        starts, disp = piece.edge_arrays()
+        dp = disp - np.outer(disp @ e, e)  # (E, 3)
+        q2 = np.einsum("ij,ij->i", dp, dp)
+        c0 = r1[:, None] * lp.w - R1[:, None] * u  # (N, 3)
+        D0 = starts[None] + c0[:, None, :]  # (N, E, 3)
+        P0 = D0 - (D0 @ e)[..., None] * e
+        q0 = np.einsum("nei,nei->ne", P0, P0)
+        q1 = np.einsum("nei,ei->ne", P0, dp)
+        reach = np.minimum(reach, np.minimum(L2 - q0, L2 - q0 - 2 * q1 - q2).min(axis=1))
+        # the motions: constant on the piece, CB = r1 w per design
+        cb = r1[:, None] * lp.w  # (N, 3)
+        motions = [np.broadcast_to(V, (len(R1), 3)) for V in c.translations]
+        for t in c.rotating_twists:
+            motions.append(t[:3] + np.cross(np.radians(t[3:]), cb))
+        if c.along_path and piece.kind == "segment" and piece.moves:
+            v = piece.velocity if piece.velocity is not None else np.zeros(3)
+            if piece.omega_deg_s is not None:
+                motions.append(v + np.cross(np.radians(piece.omega_deg_s), cb))
+            else:
+                motions.append(np.broadcast_to(np.asarray(v, float), (len(R1), 3)))
+        for V in motions:
+            a = np.einsum("nei,ni->ne", P0, V)
+            b = V @ dp.T  # (N, E)
+            num0 = b * (L2 - q0) + a * q1
+            den = a * q2 - b * q1
+            with np.errstate(divide="ignore", invalid="ignore"):
+                star = np.where(den != 0, -num0 / den, 0.0)
+                for lam in (0.0, 1.0, np.clip(star, 0.0, 1.0)):
+                    Q = L2 - q0 - 2 * q1 * lam - q2 * lam**2
+                    sdot = (V @ e)[:, None] - sigma * (a + b * lam) / np.sqrt(Q)
+                    speed = np.abs(np.where(Q > 0, sdot, np.inf))
+                    worst = np.maximum(worst, speed.max(axis=1))
+    out: Array = np.where(reach >= 0, worst, np.nan)
+    return out

@@ -52,7 +52,7 @@ velocities = [[-1, -2, -2]]
 def _speeds(doc: dict, R1: float, r1: float, n: int = 20001, m: int = 41) -> tuple[float, float]:
     """(largest sampled rail speed over legs, poses and motions, smallest discriminant)."""
     robot = doc["robot"]
-    c = doc["constraint"][0]
+    c = next(c for c in doc["constraint"] if c["kind"] == "leg_velocity")
     legs = len(robot.get("base_dirs", robot.get("base_angles_deg", [])))
     L = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
     pieces = []

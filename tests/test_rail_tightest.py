@@ -174,8 +174,47 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
     answer = json.loads(capsys.readouterr().out)
     assert answer["kind"] == "rail_stroke" and answer["confirmed"] is True
-    # a rail speed (leg_velocity) on a sliding robot: one line naming the key
+    # orientation ranges (sliding.toml): one line naming the key
     sliding = EXAMPLE.parent / "sliding.toml"
     assert main(["tightest", str(sliding), "--constraint", "1"]) == 2
     err = capsys.readouterr().err
-    assert "constraint[1].kind" in err and err.count("\n") == 1 and "Traceback" not in err
+    assert "segment[1].euler_range_deg" in err and err.count("\n") == 1
+    assert "Traceback" not in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", [1, 2])
+def test_with_a_rail_speed(k: int) -> None:
+    """A rail speed (no region: checked at each design) beside the rail stroke:
+    tightest of either, against a grid brute force of the sampled rail coordinate
+    and rail speed (tests/test_rail_speed.py's sampler); unconfirmed where the
+    rail speed binds (the confirming region leaves it out), and the design meets
+    every constraint by check."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_rail_speed import _speeds
+
+    doc = tomllib.loads(EXAMPLE.read_text())
+    doc.pop("box")
+    doc["constraint"] = [
+        {"kind": "rail_stroke", "min": 1.4, "max": 2.1},
+        {"kind": "leg_velocity", "max": 0.5, "velocities": [[0.2, 0.1, 0.0]]},
+    ]
+    problem = parse_problem(doc)
+    answer = tightest(problem, k)
+    assert answer["confirmed"] is False  # the rail speed binds: nothing proves the bound
+    d = answer["design"]
+    assert check(problem, d["R1"], d["r1"])["feasible"]
+    b = answer["bound"]
+    R1, r1, cell = _grid(doc, 31)
+    lo, hi, ok = _extremes(doc, R1, r1, n=401)
+    speed = np.array([_speeds(doc, x, y, n=401)[0] for x, y in zip(R1, r1, strict=True)])
+    if k == 1:
+        ok &= (lo >= 1.4 - 1e-9) & (speed <= 0.5 + 1e-9)
+        best = float(hi[ok].min())
+    else:
+        ok &= (lo >= 1.4 - 1e-9) & (hi <= 2.1 + 1e-9)
+        best = float(speed[ok].min())
+    # no grid design beats the answer by more than sampling misses
+    assert b <= best + 1e-5, (b, best)

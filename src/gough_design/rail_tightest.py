@@ -13,6 +13,12 @@ answer must be empty, else the search restarts from points of it) with one
 change: the step past the answer is ``1e-6 * max(|b|, L)`` (``L`` the longest
 leg), absolute near zero, because a rail coordinate may be negative or zero.
 
+A rail speed (``leg_velocity``, as constraint K or another) has no region: it
+is checked at each design (:func:`~gough_design.constraints.rail_speed.rail_speed_values`)
+and left out of the confirming regions, which are then larger than the true
+ones: empty, they still prove the bound; not empty, the answer is
+unconfirmed (``"confirmed": false``).
+
 Sliding robots have no singular-design margin here (the Gough robot's
 ``R1 = 0`` / ``r1 = 0`` lines are no singularity of a sliding one).
 """
@@ -105,17 +111,24 @@ def sliding_tightest(
     >>> answer["which"], round(answer["bound"], 4), answer["confirmed"]
     ('max', -0.0454, True)
     """
+    from .constraints.leg_velocity import LegVelocity
+    from .constraints.rail_speed import rail_speed_values
     from .constraints.rail_stroke import RailStroke
 
     key = f"constraint[{constraint}]"
-    if not isinstance(c, RailStroke):
-        raise UnsupportedError(f"{key}.kind: on a sliding robot tightest handles rail_stroke")
     for j, d in enumerate(problem.constraints, 1):
-        if not isinstance(d, RailStroke):
+        if not isinstance(d, RailStroke | LegVelocity):
             raise UnsupportedError(
-                f"constraint[{j}].kind: on a sliding robot tightest takes rail_stroke only"
+                f"constraint[{j}].kind: on a sliding robot tightest takes rail_stroke and "
+                "leg_velocity (the rail speed)"
             )
     strokes = [d for d in rest if isinstance(d, RailStroke)]
+    speeds = [d for d in rest if isinstance(d, LegVelocity)]
+    # What a region draws: the rail strokes.  A rail speed has no region: it is
+    # checked at each design, and the confirming regions leave it out (a larger
+    # region: empty, it still proves the bound; not empty, the answer is unconfirmed).
+    drawn = tuple(strokes)
+    speed_target = isinstance(c, LegVelocity)
     robot = problem.robot
     assert robot.leg_length is not None
     scale = float(np.max(robot.leg_length))
@@ -127,26 +140,43 @@ def sliding_tightest(
     report = progress if progress is not None else (lambda share, text: None)
 
     def step(t: float) -> float:
+        if speed_target:  # a speed: positive, the relative step of tightest
+            return t - search.relative_accuracy * abs(t)
         return t - search.relative_accuracy * max(abs(t), scale)
+
+    def meets_others(R1: Array, r1: Array, legs: Sequence[int], rails: Sequence[RailLeg]) -> Any:
+        """(ok (N,), per leg (min_disc, min_s, max_s)) of the other constraints, exactly."""
+        ok = np.ones(np.shape(R1), bool)
+        values = []
+        with np.errstate(invalid="ignore"):
+            for leg, rail in zip(legs, rails, strict=True):
+                disc, lo, hi = rail.extremes(R1, r1)
+                values.append((disc, lo, hi))
+                ok &= disc >= 0
+                for d in strokes:
+                    ok &= (d.min is None or lo >= d.min) & (d.max is None or hi <= d.max)
+                for v in speeds:
+                    ok &= rail_speed_values(v, problem, leg, R1, r1) <= v.bound(leg)
+        return ok, values
 
     if rest:
         # A design of a 64 x 64 grid meeting the others (exact, cheap here) proves
         # their region not empty; only without one is it computed (a region costs
         # hundreds of grid passes at the confirming tolerance).
-        restricted = dataclasses.replace(problem, constraints=tuple(rest))
         x0, y0, x1, y1 = problem.plane.bounds
         gx, gy = np.meshgrid(np.linspace(x0, x1, 64), np.linspace(y0, y1, 64))
         for plane in problem.plane_keys:
             report(0.0, "the other constraints' region")
-            met = np.ones(gx.size, bool)
-            with np.errstate(invalid="ignore"):
-                for leg in problem.legs_of(plane):
-                    disc, lo, hi = RailLeg(problem, leg).extremes(gx.ravel(), gy.ravel())
-                    met &= disc >= 0
-                    for d in strokes:
-                        met &= (d.min is None or lo >= d.min) & (d.max is None or hi <= d.max)
-            if not met.any() and region_of_plane(restricted, plane, confirm).is_empty:
-                return search.no_design(constraint, c, which, own, plane)
+            legs = list(problem.legs_of(plane))
+            met, _ = meets_others(
+                gx.ravel(), gy.ravel(), legs, [RailLeg(problem, leg) for leg in legs]
+            )
+            if met.any():
+                continue
+            restricted = dataclasses.replace(problem, constraints=drawn)
+            if not drawn or not region_of_plane(restricted, plane, confirm).is_empty:
+                continue
+            return search.no_design(constraint, c, which, own, plane)
     results = []
     coarse: list[float] = []  # the coarser tolerances a confirming region needed
     planes = problem.plane_keys
@@ -156,24 +186,24 @@ def sliding_tightest(
 
         rails = [RailLeg(problem, leg) for leg in legs]
 
-        def g(R1: Array, r1: Array, rails: Sequence[RailLeg] = rails) -> Array:
+        def g(
+            R1: Array, r1: Array, legs: Sequence[int] = legs, rails: Sequence[RailLeg] = rails
+        ) -> Array:
             """The worst value to minimise, infinite out of reach or where another fails."""
             R1 = np.asarray(R1, float)
             r1 = np.asarray(r1, float)
             x0, y0, x1, y1 = problem.plane.bounds
-            ok = (R1 >= x0) & (R1 <= x1) & (r1 >= y0) & (r1 <= y1)
+            inside = (R1 >= x0) & (R1 <= x1) & (r1 >= y0) & (r1 <= y1)
+            ok, values = meets_others(R1, r1, legs, rails)
             value = np.full(R1.shape, -np.inf)
             with np.errstate(invalid="ignore"):
-                for rail in rails:
-                    disc, lo, hi = rail.extremes(R1, r1)
-                    ok &= disc >= 0
-                    value = np.maximum(value, hi if which is Side.MAX else -lo)
-                    for d in strokes:
-                        if d.min is not None:
-                            ok &= lo >= d.min
-                        if d.max is not None:
-                            ok &= hi <= d.max
-            out: Array = np.where(ok, value, np.inf)
+                for leg, (disc, lo, hi) in zip(legs, values, strict=True):
+                    if speed_target:
+                        v = rail_speed_values(c, problem, leg, R1, r1)  # type: ignore[arg-type]
+                    else:
+                        v = hi if which is Side.MAX else -lo
+                    value = np.maximum(value, np.where(disc >= 0, v, np.inf))
+            out: Array = np.where(inside & ok & ~np.isnan(value), value, np.inf)
             return out
 
         def region_at(t: float, plane: int | None = plane) -> BaseGeometry:
@@ -181,7 +211,10 @@ def sliding_tightest(
                 tight = c.with_bound(which.value, t)
             except ProblemError:  # the bound moved past the other one: nothing left
                 return shapely.Polygon()
-            tightened = dataclasses.replace(problem, constraints=(*rest, tight))
+            kept = drawn if speed_target else (*drawn, tight)
+            tightened = dataclasses.replace(problem, constraints=kept)
+            if not kept:
+                return shapely.box(*problem.plane.bounds)
             tol = confirm
             while True:
                 try:
@@ -195,8 +228,8 @@ def sliding_tightest(
                         raise
 
         def others(plane: int | None = plane) -> BaseGeometry:
-            if rest:
-                restricted = dataclasses.replace(problem, constraints=tuple(rest))
+            if drawn:
+                restricted = dataclasses.replace(problem, constraints=drawn)
                 return region_of_plane(restricted, plane, confirm)
             return shapely.box(*problem.plane.bounds)
 
@@ -210,7 +243,9 @@ def sliding_tightest(
         if confirmed:
             # The design meets the bound by the kinds' own verdict (the continuous
             # slack of rail_region, another computation than rail_worst's).
-            loose = t_best + search.relative_accuracy * max(abs(t_best), scale)
+            loose = t_best + search.relative_accuracy * (
+                abs(t_best) if speed_target else max(abs(t_best), scale)
+            )
             tightened = dataclasses.replace(
                 problem, constraints=(*rest, c.with_bound(which.value, loose))
             )

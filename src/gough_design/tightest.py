@@ -152,7 +152,8 @@ def tightest(
     >>> answer["bound"], answer["design"], answer["reason"]  # doctest: +ELLIPSIS
     (None, None, 'no design meets the other constraints...')
     """
-    require_exact(problem)
+    # A sliding robot's rail speed has a pointwise worst case, no region: rail_tightest.
+    require_exact(problem, drawing=problem.robot.kind is RobotKind.GOUGH)
     key = f"constraint[{constraint}]"
     if not 1 <= constraint <= len(problem.constraints):
         raise ArgumentError(
@@ -478,6 +479,10 @@ def _minimise(
             return best_t, best_x, False
         vals = g(pts[:, 0], pts[:, 1])
         order = np.argsort(vals)[:3]
+        if not np.isfinite(vals[order]).any():
+            # A region larger than g's finite set (a sliding robot's, without its rail
+            # speed: rail_tightest) with no point where g is: unconfirmed.
+            return best_t, best_x, False
         t_new, x_new = _refine(g, pts[order][np.isfinite(vals[order])], problem)
         if not t_new < best_t:
             # A region thinner than the engine can place a point in: as good as empty.

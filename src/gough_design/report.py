@@ -50,6 +50,7 @@ _UNITS = {
     "conditioning": "condition number",
     "accuracy": "length units",
     "force": "force units",
+    "reach": "squared length units",  # a sliding robot's (sliding_features.py)
 }
 #: The features measured in the problem's length unit (``choose --units``).
 _LENGTHS = frozenset({"margin", "stroke", "base_radius", "platform_radius", "accuracy"})
@@ -66,6 +67,7 @@ _TITLES = {
     "conditioning": "worst condition number (sampled)",
     "accuracy": "worst position error (sampled)",
     "force": "worst actuator force (sampled)",
+    "reach": "reach: smallest L^2 - |e x D|^2 (0 at the edge of reach)",
 }
 
 #: A constraint kind in words, for a ``ratio_K_KIND`` feature.
@@ -110,6 +112,7 @@ _SHORT = {
     "conditioning": "worst condition number",
     "accuracy": "worst position error",
     "force": "worst actuator force",
+    "reach": "reach",
 }
 
 

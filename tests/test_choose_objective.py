@@ -139,7 +139,10 @@ def test_every_column_of_choose_is_a_registered_feature() -> None:
         assert feature is not None and feature.name == name and feature.unit, name
         assert name in head
     assert feature_named("margin").sense is Sense.MAX  # type: ignore[union-attr]
-    assert all(f.sense is Sense.MIN for name, f in FEATURES.items() if name != "margin")
+    assert feature_named("reach").sense is Sense.MAX  # type: ignore[union-attr]
+    assert all(
+        f.sense is Sense.MIN for name, f in FEATURES.items() if name not in ("margin", "reach")
+    )
     assert feature_named("nope") is None
 
 

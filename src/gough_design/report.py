@@ -28,6 +28,7 @@ from .io.fmt import pose as fmt_pose
 from .io.table import Column, Table
 from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
 from .plotting import figure as region_figure
+from .sliding_features import absent_note, base_joints, figure_pose, is_sliding
 from .sweep_report import SweepPart, sweep_record, sweep_section
 from .units import quantity_unit
 
@@ -511,6 +512,8 @@ def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None)
         C = np.asarray(pose["point"], float)
         Rot = box.rotation
     A = R1[:, None] * p.robot.base_dirs
+    if is_sliding(p):  # the base joints ride on their rails: A = R1 u + s e
+        A = base_joints(p, R1, r1, C, Rot)
     B = C + (Rot @ (r1[:, None] * p.robot.platform_dirs).T).T
     fig = Figure(figsize=(6.0, 5.4))
     ax: Any = fig.add_axes((0.0, 0.0, 0.95, 0.93), projection="3d")
@@ -545,7 +548,8 @@ def robot_figure(choice: Choice, pose: dict[str, Any], units: str | None = None)
     ax.set_ylabel(f"y{unit}", fontsize=9)
     ax.set_zlabel(f"z{unit}", fontsize=9, labelpad=0)
     ax.legend(fontsize=8, loc="upper left")
-    ax.set_title("chosen robot at its worst-conditioned pose:\n" + pose_words(pose, p), fontsize=10)
+    at = "the pose nearest the edge of reach" if is_sliding(p) else "its worst-conditioned pose"
+    ax.set_title(f"chosen robot at {at}:\n" + pose_words(pose, p), fontsize=10)
     return fig
 
 
@@ -899,6 +903,8 @@ def caveats(choice: Choice) -> list[str]:
             f"({choice.sampling}), not over the whole workspace; the constraints and the "
             "other features are exact over the whole workspace."
         )
+    if is_sliding(choice.problem):
+        out.append(absent_note())
     for c in pointwise_kinds(choice.problem):
         out.append(
             f"{constraint_label(c)} has no exact region: it is checked at each node, so the "
@@ -1098,6 +1104,8 @@ def write_choice(
     figures: dict[str, bytes] = {}
     figures["region"] = png(region_with_nodes(choice, units), tight=True)
     worst_pose = next(iter(choice.poses.values()))[choice.best] if choice.poses else None
+    if is_sliding(choice.problem):
+        worst_pose = figure_pose(dict(choice.check))
     if worst_pose is None:
         worst_pose = (
             {"segment": 1, "lambda": 0.0}

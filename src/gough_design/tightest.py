@@ -152,13 +152,8 @@ def tightest(
     >>> answer["bound"], answer["design"], answer["reason"]  # doctest: +ELLIPSIS
     (None, None, 'no design meets the other constraints...')
     """
-    require_exact(problem)
-    if problem.robot.kind is not RobotKind.GOUGH:
-        # rail_stroke has a region (region, plot) but no worst value to minimise yet.
-        raise UnsupportedError(
-            "robot.kind: tightest solves Gough robots only (a sliding robot's rail_stroke "
-            "has a region, `gough-design region`, not yet a worst case to tighten)"
-        )
+    # A sliding robot's rail speed has a pointwise worst case, no region: rail_tightest.
+    require_exact(problem, drawing=problem.robot.kind is RobotKind.GOUGH)
     key = f"constraint[{constraint}]"
     if not 1 <= constraint <= len(problem.constraints):
         raise ArgumentError(
@@ -172,6 +167,16 @@ def tightest(
     if own is not None:
         rest.append(own)
     sign = 1.0 if which is Side.MAX else -1.0
+    if problem.robot.kind is not RobotKind.GOUGH:
+        # A rail coordinate may be negative or zero: its own worst values and steps.
+        from .rail_tightest import Search, sliding_tightest
+
+        search = Search(
+            _minimise, _no_design, _NoDesign, _meets, RELATIVE_ACCURACY, _CONFIRM_TOLERANCE
+        )
+        return sliding_tightest(
+            problem, constraint, c, which, rest, own is not None, search, progress
+        )
 
     target = _Worst(c, problem)
     checks = [_Worst(d, problem) for d in rest]
@@ -431,9 +436,12 @@ def _minimise(
     key: str,
     sign: float,
     progress: Progress,
+    step: Callable[[float], float] | None = None,
 ) -> tuple[float, Array, bool]:
     """``(min g, argmin, confirmed)`` over the rectangle for one design plane.
 
+    ``step(t)``: the bound just below ``t`` that must be infeasible (default: a
+    relative step, for a positive ``g``; given, any finite ``g`` is valid).
     Raises :class:`_NoDesign` where no point of the others' region meets them.
     """
     x0, y0, x1, y1 = problem.plane.bounds
@@ -460,8 +468,8 @@ def _minimise(
 
     for round in range(_ROUNDS):
         progress(0.7 + 0.3 * (1 - 0.5**round), "confirming with the exact engine")
-        t = _step(best_t)
-        if not _valid(t, sign):
+        t = _step(best_t) if step is None else step(best_t)
+        if not (_valid(t, sign) if step is None else math.isfinite(t)):
             return best_t, best_x, False
         region = region_at(t)
         if region.is_empty:
@@ -471,6 +479,10 @@ def _minimise(
             return best_t, best_x, False
         vals = g(pts[:, 0], pts[:, 1])
         order = np.argsort(vals)[:3]
+        if not np.isfinite(vals[order]).any():
+            # A region larger than g's finite set (a sliding robot's, without its rail
+            # speed: rail_tightest) with no point where g is: unconfirmed.
+            return best_t, best_x, False
         t_new, x_new = _refine(g, pts[order][np.isfinite(vals[order])], problem)
         if not t_new < best_t:
             # A region thinner than the engine can place a point in: as good as empty.

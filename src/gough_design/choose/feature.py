@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from ..constraints.leg_stroke import LegStroke
 from ..features import FAST_KINDS, WorstCase, stroke, worst_ratios
 from ..pruned import pruned_ratios
+from ..sliding_features import ratio_column
 
 if TYPE_CHECKING:
     from ..constraints import Constraint
@@ -110,10 +111,16 @@ def _margin(nodes: NodeSet) -> Array:
 
 
 def _stroke(nodes: NodeSet) -> Array:
+    if nodes.sliding:  # the rail travel max s - min s
+        return nodes.rail_columns()["stroke"]
     if nodes.shared:
         lo, hi = nodes.lengths()
         return np.asarray(np.max(hi - lo, axis=1), dtype=float)
     return stroke(nodes.problem, nodes.R1, nodes.r1)
+
+
+def _reach(nodes: NodeSet) -> Array | None:
+    return nodes.rail_columns()["reach"] if nodes.sliding else None
 
 
 def _base_radius(nodes: NodeSet) -> Array:
@@ -153,6 +160,15 @@ FEATURES: dict[str, Feature] = {
             "stroke",
             _stroke,
             length=True,
+        ),
+        Feature(
+            "reach",
+            Sense.MAX,
+            "squared length units",
+            "reach: smallest L^2 - |e x D|^2 (0 at the edge of reach)",
+            "reach",
+            _reach,
+            needs="a sliding robot",
         ),
         Feature(
             "base_radius",
@@ -245,6 +261,8 @@ def constraint_ratio(nodes: NodeSet, c: Constraint) -> Array:
     exact leg lengths.
     """
     problem, R1, r1 = nodes.problem, nodes.R1, nodes.r1
+    if nodes.sliding:
+        return ratio_column(c, problem, R1, r1)
     if not nodes.shared:
         return worst_ratios(c, problem, R1, r1)
     x, y = R1[:, 0], r1[:, 0]
@@ -276,8 +294,10 @@ def ratio_feature(k: int, constraint: Constraint) -> Feature:
     )
 
 
-def problem_features(constraints: tuple[Constraint, ...]) -> list[Feature]:
+def problem_features(constraints: tuple[Constraint, ...], sliding: bool = False) -> list[Feature]:
     """Every feature of a problem with these constraints, in column order.
+
+    ``reach`` only on a sliding robot (``sliding``), after ``stroke``.
 
     Examples
     --------
@@ -288,9 +308,9 @@ def problem_features(constraints: tuple[Constraint, ...]) -> list[Feature]:
     >>> names[4:]
     ['platform_radius', 'conditioning', 'accuracy', 'force']
     """
-    fixed = list(FEATURES.values())
+    fixed = [f for f in FEATURES.values() if f.name != "reach"]
     ratios = [ratio_feature(k, c) for k, c in enumerate(constraints, start=1)]
-    return fixed[:2] + ratios + fixed[2:]
+    return fixed[:2] + [FEATURES["reach"]] * sliding + ratios + fixed[2:]
 
 
 def feature_named(name: str) -> Feature | None:

@@ -30,6 +30,7 @@ from ..features import WorstCase, per_leg_columns
 from ..problem import Problem
 from ..pruned import pruned_lengths
 from ..region import correct_region
+from ..sliding_features import exact_columns, is_sliding
 
 __all__ = ["EmptyRegion", "NodeSet", "design_nodes", "drawn_regions", "node_set", "pointwise_kinds"]
 
@@ -75,6 +76,19 @@ class NodeSet:
     #: the closed forms of every leg's length over the workspace (built once: on a long
     #: path they take a share of a second)
     length_case: WorstCase | None = None
+    #: a sliding robot's ``stroke`` and ``reach`` columns (:mod:`gough_design.sliding_features`)
+    rail: dict[str, Array] | None = None
+
+    @property
+    def sliding(self) -> bool:
+        """Whether the robot is a sliding one (its own features: ``sliding_features``)."""
+        return is_sliding(self.problem)
+
+    def rail_columns(self) -> dict[str, Array]:
+        """A sliding robot's exact ``stroke`` (rail travel) and ``reach``; computed once."""
+        if self.rail is None:
+            self.rail = exact_columns(self.problem, self.R1, self.r1)
+        return self.rail
 
     def lengths(self) -> tuple[Array, Array]:
         """On a shared plane, every node's shortest and longest leg lengths (N, legs).
@@ -98,11 +112,16 @@ def pointwise_kinds(problem: Problem) -> list[Constraint]:
     """
     from ..certify.contour import supports
 
+    robot = problem.robot.kind
     return [
         c
         for j, c in enumerate(problem.constraints)
-        if c.exact_limit(True) is not None
+        # a kind check takes on this robot but no region draws (a rail speed)
+        if robot not in c.exact_robots
+        or c.exact_limit(True) is not None
         and not (c.rotation_rate(problem) is not None and supports(problem, j) is None)
+        # a kind drawing its own certified region (rail_stroke) is drawn, not sampled
+        and not (type(c).closed_form and supports(problem, j) is None)
     ]
 
 

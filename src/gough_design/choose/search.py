@@ -36,6 +36,7 @@ from ..features import (
 from ..problem import Problem
 from ..region import require_exact
 from ..singular import RANK_RATIO, singular_at_poses, structurally_singular
+from ..sliding_features import GOUGH_ONLY, is_sliding
 from .answer import Choice, NoDesign, rule_text, sampling_text
 from .feature import FEATURES, Feature, problem_features
 from .nodes import NodeSet, drawn_regions, node_set, pointwise_kinds
@@ -121,7 +122,8 @@ def choose(
         )
     regions = dict(regions)
     at = node_set(problem, regions, nodes, pointwise, settings)
-    features = problem_features(problem.constraints)
+    sliding = is_sliding(problem)  # its own features: sliding_features.py
+    features = problem_features(problem.constraints, sliding)
     say(0.09, "exact features")
     columns = _exact_columns(at, features, say)
     poses = sample_poses(problem, settings)
@@ -131,7 +133,7 @@ def choose(
             values = f.compute(at)
             if values is not None:
                 columns[f.name] = values
-    _require_features(goal, columns)
+    _require_features(goal, columns, skip=default and sliding)
     found = _decide(at, columns, goal, default, lazy, say)
     say(0.97, "check")
     R1, r1 = at.R1, at.r1
@@ -198,6 +200,9 @@ def _exact_columns(at: NodeSet, features: list[Feature], say: Progress) -> dict[
 def _sample(at: NodeSet, goal: Objective, poses: Poses, say: Progress) -> LazyConditioning | None:
     """Fill ``at.sampled``; on a long path, the lazy conditioning (else ``None``)."""
     problem, settings, R1, r1 = at.problem, at.settings, at.R1, at.r1
+    if at.sliding:
+        at.sampled = {}  # the Gough Jacobian's features: absent (sliding_features.GOUGH_ONLY)
+        return None
     if (
         problem.robot.legs >= 6
         and not settings.leg_length_error
@@ -234,12 +239,17 @@ def _pose_columns(
     }
 
 
-def _require_features(goal: Objective, columns: Mapping[str, Array]) -> None:
+def _require_features(goal: Objective, columns: Mapping[str, Array], skip: bool = False) -> None:
     """An :class:`~gough_design.errors.ArgumentError` if the objective reads a feature not
-    computed, with what the problem file must give where that is why."""
+    computed, with what the problem file must give where that is why.  ``skip``: the
+    default objective on a sliding robot (the margin chooses instead)."""
+    if skip:
+        return
     for f in goal.features:
         if f not in columns:
             needs = FEATURES[f].needs if f in FEATURES else ""
+            if f in GOUGH_ONLY and "conditioning" not in columns:
+                needs = "a Gough-robot feature, not computed on a sliding robot"
             hint = f" ({needs})" if needs else ""
             raise ArgumentError(
                 "objective", f"unknown feature {f!r}{hint}; known: " + ", ".join(columns)
@@ -277,10 +287,14 @@ def _decide(
     legs = problem.robot.legs
     structural = (
         structurally_singular(problem, R1[:, 0], r1[:, 0])
-        if at.shared
+        if at.shared and not at.sliding
         else np.zeros(len(R1), dtype=bool)
     )
-    at_poses = None if legs >= 6 else singular_at_poses(problem, R1, r1, settings)
+    at_poses: NDArray[np.bool_] | None
+    if at.sliding:  # singular where a pose is at the edge of reach (e . AB = 0)
+        at_poses = ~(columns["reach"] > 0)
+    else:
+        at_poses = None if legs >= 6 else singular_at_poses(problem, R1, r1, settings)
 
     def singular_now() -> NDArray[np.bool_]:
         # Never a singular robot: the nodes where J loses rank at a sampled pose
@@ -303,9 +317,11 @@ def _decide(
             )
         warnings: list[str] = []
         chosen_by = goal
-        if default and not np.isfinite(columns["conditioning"][regular]).any():
+        if default and (at.sliding or not np.isfinite(columns["conditioning"][regular]).any()):
             why = (
-                f"{legs} legs: the Jacobian has fewer rows than columns"
+                "a Gough-robot feature, not computed on a sliding robot"
+                if at.sliding
+                else f"{legs} legs: the Jacobian has fewer rows than columns"
                 if legs < 6
                 else "infinite at every regular node"
             )

@@ -945,7 +945,7 @@ def test_pruned_features_equal_every_row_on_random_problems(
     """pruned.py on random robots, planes, kinds, boxes and walks (test_relevance's
     problems, with their spikes): to the bit the closed forms over every row, at random
     designs of the plane and at a grid's nodes."""
-    from gough_design.features import FAST_KINDS, WorstCase
+    from gough_design.features import WorstCase
     from gough_design.pruned import pruned_lengths, pruned_ratios
 
     x0, y0, x1, y1 = problem.plane.bounds
@@ -959,9 +959,9 @@ def test_pruned_features_equal_every_row_on_random_problems(
     legs = problem.robot.legs
     X, Y = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
     for c in (LegLength(max=1.0), *problem.constraints):
-        if not isinstance(c, FAST_KINDS):
+        wc = WorstCase.of(c, problem)
+        if wc is None:
             continue
-        wc = WorstCase(c, problem)
         with np.errstate(all="ignore"):
             want = wc.ratios(X, Y).max(axis=1)
             got = pruned_ratios(wc, R1, r1)

@@ -55,7 +55,6 @@ from .constraints.leg_stroke import LegStroke
 from .errors import ArgumentError, ProblemError
 from .evaluate import check
 from .features import (
-    FAST_KINDS,
     FULL_PAIRS,
     LazyConditioning,
     WorstCase,
@@ -537,8 +536,8 @@ def choose(
                 # The kind's own ratio, (longest - shortest) / max, from the exact lengths.
                 bounds = np.array([c.bound(leg) for leg in range(legs)])
                 ratio = np.asarray(np.max((hi - lo) / bounds[None], axis=1), dtype=float)
-            elif isinstance(c, FAST_KINDS) and not _rotating(c, problem):
-                ratio = pruned_ratios(WorstCase(c, problem), x, y)
+            elif not _rotating(c, problem) and (fast := WorstCase.of(c, problem)) is not None:
+                ratio = pruned_ratios(fast, x, y)
             else:
                 ratio = worst_ratios(c, problem, R1, r1)
             columns[f"ratio_{k}_{c.kind}"] = ratio

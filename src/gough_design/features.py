@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,11 +48,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .choose_settings import ChooseSettings
-from .constraints import Constraint, JointAngle, LegLength, LegVelocity
+from .constraints import Constraint, LegLength
+from .constraints.fast import CosineAtLevel, FastTest, LengthInRange, LinearSpeed
 from .kinematics import segment_cos_range, segment_length_extremes
-from .problem import Joint, Problem
+from .problem import Problem
 from .values import row_norms, unit_rows
-from .workspace import pieces
+from .workspace import Piece, pieces
 
 __all__ = [
     "FULL_PAIRS",
@@ -74,6 +75,43 @@ _CHUNK = 16384
 _ROW_CHUNK = 1 << 17
 
 
+class _NoFamily(Exception):
+    """A constraint's fast tests are not of one family :class:`WorstCase` takes."""
+
+
+def _family(t: FastTest) -> str:
+    if isinstance(t, LengthInRange):
+        return "length"
+    if isinstance(t, CosineAtLevel):
+        return "angle"
+    return "turning" if t.omega is not None else "speed"
+
+
+@dataclass(frozen=True)
+class _PieceArrays:
+    """The pieces of :func:`~.workspace.pieces` as the arrays a kind's fast tests read."""
+
+    count: int
+    rotation: Array
+    velocity: Array | None
+    omega: Array | None
+
+    @staticmethod
+    def of(every: Sequence[Piece]) -> _PieceArrays:
+        def column(values: list[Array | None]) -> Array | None:
+            if all(v is None for v in values):
+                return None
+            return np.array([np.zeros(3) if v is None else v for v in values], dtype=float)
+
+        rotation = np.array([p.rotation for p in every], dtype=float).reshape(-1, 3, 3)
+        return _PieceArrays(
+            len(every),
+            rotation,
+            column([p.velocity if p.kind == "segment" else None for p in every]),
+            column([p.omega_deg_s if p.kind == "segment" else None for p in every]),
+        )
+
+
 class WorstCase:
     """Exact worst values of one constraint, every leg and piece in one numpy pass.
 
@@ -86,9 +124,17 @@ class WorstCase:
     :mod:`.constraints.leg_velocity`).  Designs go through in chunks of at
     most ``_ROW_CHUNK`` design-row pairs.
 
+    The rows come from the constraint's fast tests (``Constraint.fast_tests``,
+    :mod:`.constraints.fast`): a kind whose tests are all speeds
+    (:class:`~.constraints.fast.LinearSpeed` translations), all angles
+    (:class:`~.constraints.fast.CosineAtLevel`) or all lengths
+    (:class:`~.constraints.fast.LengthInRange`) is taken; :meth:`of` says
+    which constraints are.  :attr:`family` names which.
+
     Parameters
     ----------
-    constraint : LegVelocity, JointAngle or LegLength
+    constraint : Constraint
+        A constraint whose kind gives fast tests of one family (:meth:`of`).
     problem : Problem
 
     Examples
@@ -101,43 +147,82 @@ class WorstCase:
     0.9365
     """
 
+    #: What :meth:`values` gives: the largest leg speed, joint angle (degrees) or leg length.
+    family: str
+    #: Per leg: the speed bound (``"speed"``), else 1.
+    bounds: Array
+    #: The largest angle (``"angle"``).
+    max_deg: float = 180.0
+    #: The length range (``"length"``).
+    length_range: tuple[float | None, float | None] = (None, None)
+
+    @staticmethod
+    def of(constraint: Constraint, problem: Problem) -> WorstCase | None:
+        """The worst cases of ``constraint``, or None where its kind has no closed forms here
+        (no fast tests, a speed that turns with ``r1``, or tests of two families)."""
+        if not constraint.has_fast_tests:
+            return None
+        try:
+            return WorstCase(constraint, problem)
+        except _NoFamily:
+            return None
+
     def __init__(self, constraint: Constraint, problem: Problem) -> None:
         self.constraint = constraint
         self.legs = problem.robot.legs
         rows: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
         boxes: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
-        if isinstance(constraint, LegVelocity):
-            V = constraint.translations
-            # Scale-safe: a velocity of 1e-308 has no square (values.row_norms).
-            dirs = list(zip(unit_rows(V)[0], row_norms(V).tolist(), strict=True))
+        every = pieces(problem)
+        arrays = _PieceArrays.of(every)
+        families: set[str] = set()
+        self.bounds = np.ones(self.legs)
         for leg in range(self.legs):
+            tests = constraint.fast_tests(leg, arrays)
+            families.update(_family(t) for t in tests)
+            shared = [t for t in tests if isinstance(t, LinearSpeed) and not t.per_piece]
+            speeds: list[tuple[Array, float] | None] = [None] * len(tests)
+            if shared:
+                self.bounds[leg] = shared[0].bound
+                V = np.array([t.velocity for t in shared])
+                # Scale-safe: a velocity of 1e-308 has no square (values.row_norms).
+                dirs = iter(zip(unit_rows(V)[0], row_norms(V).tolist(), strict=True))
+                speeds = [
+                    next(dirs) if isinstance(t, LinearSpeed) and not t.per_piece else None
+                    for t in tests
+                ]
+            for t in tests:
+                if isinstance(t, CosineAtLevel):
+                    self.max_deg = t.max_deg
+                elif isinstance(t, LengthInRange):
+                    self.length_range = (t.lo, t.hi)
+                elif t.per_piece:
+                    self.bounds[leg] = t.bound
             u = problem.robot.base_dirs[leg]
-            for piece in pieces(problem):
+            for k, piece in enumerate(every):
                 w = piece.rotation @ problem.robot.platform_dirs[leg]
-                if isinstance(constraint, LegVelocity):
-                    axes = dirs
-                elif isinstance(constraint, JointAngle):
-                    axis = (
-                        constraint.axis
-                        if constraint.joint is Joint.BASE
-                        else piece.rotation @ constraint.axis
-                    )
-                    axes = [(axis, 1.0)]
-                else:
-                    axes = [(np.zeros(3), 1.0)]
                 starts, disp = piece.edge_arrays()
-                for a, scale in axes:
+                for t, speed in zip(tests, speeds, strict=True):
+                    if isinstance(t, LinearSpeed) and t.per_piece:
+                        # A path velocity, on its segment only.
+                        vel = t.velocity[k]
+                        if piece.kind == "segment" and vel.any():
+                            v = float(np.linalg.norm(vel))
+                            if v > 0:
+                                rows.append((starts[0], disp[0], u, w, vel / v, v, leg))
+                        continue
+                    if speed is not None:
+                        a, scale = speed
+                    elif isinstance(t, CosineAtLevel):
+                        a, scale = t.axis_of(piece.rotation), 1.0
+                    else:
+                        a, scale = np.zeros(3), 1.0
                     for s0, d in zip(starts, disp, strict=True):
                         rows.append((s0, d, u, w, a, scale, leg))
                     if piece.kind == "box":
                         boxes.append((piece.start, piece.end, u, w, a, scale, leg))
-                if isinstance(constraint, LegVelocity) and constraint.along_path:
-                    # The segment's path velocity, on that segment only.
-                    vel = piece.velocity
-                    if piece.kind == "segment" and vel is not None:
-                        speed = float(np.linalg.norm(vel))
-                        if speed > 0:
-                            rows.append((starts[0], disp[0], u, w, vel / speed, speed, leg))
+        if len(families) > 1 or "turning" in families:
+            raise _NoFamily(f"{constraint.kind!r}: fast tests {sorted(families)}")
+        self.family = families.pop() if families else "speed"  # no test: every value 0
         order = sorted(range(len(rows)), key=lambda k: rows[k][6])
         rows = [rows[k] for k in order]
         self._rows = len(rows)
@@ -204,12 +289,11 @@ class WorstCase:
         return out
 
     def _values(self, R1: Array, r1: Array) -> Array:
-        c = self.constraint
         if not self._rows:
             # Only path velocities and no moving segment: no leg ever moves.
             return np.zeros((len(R1), self.legs))
         X0 = self._s0[None] - self._origins(R1, r1, self._leg, self._u, self._w)
-        if isinstance(c, LegLength):
+        if self.family == "length":
             return self._lengths(R1, r1)[1]
         gmax, gmin = segment_cos_range(X0, self._d[None], self._a[None])
         if self._boxes:
@@ -218,7 +302,7 @@ class WorstCase:
             # A box's rows follow its edges' rows only in leg order: fold by leg.
             bmax = np.where(up, 1.0, -np.inf)
             bmin = np.where(down, -1.0, np.inf)
-        if isinstance(c, LegVelocity):
+        if self.family == "speed":
             value = self._scale[None] * np.maximum(gmax, -gmin)
             out = self._per_leg(value, np.maximum, -np.inf)
             if self._boxes:
@@ -255,35 +339,30 @@ class WorstCase:
 
     def ratios(self, R1: Array, r1: Array) -> Array:
         """Per design and leg: the worst value over the bound (<= 1: met)."""
-        c = self.constraint
-        if isinstance(c, LegVelocity):
-            bounds = np.array([c.bound(leg) for leg in range(self.legs)])
-            ratio: Array = self.values(R1, r1) / bounds[None]
+        if self.family == "speed":
+            ratio: Array = self.values(R1, r1) / self.bounds[None]
             return ratio
-        if isinstance(c, JointAngle):
-            return self.values(R1, r1) / c.max_deg
-        assert isinstance(c, LegLength)
+        if self.family == "angle":
+            return self.values(R1, r1) / self.max_deg
         lo, hi = self.lengths(R1, r1)
+        least, most = self.length_range
         ratio = np.zeros_like(lo)
-        if c.max is not None:
-            ratio = np.maximum(ratio, hi / c.max)
-        if c.min is not None:
+        if most is not None:
+            ratio = np.maximum(ratio, hi / most)
+        if least is not None:
             with np.errstate(divide="ignore"):
-                ratio = np.maximum(ratio, np.where(lo > 0, c.min / np.where(lo > 0, lo, 1), np.inf))
+                ratio = np.maximum(ratio, np.where(lo > 0, least / np.where(lo > 0, lo, 1), np.inf))
         return ratio
-
-
-#: The kinds :class:`WorstCase` computes in one numpy pass; others go through their records.
-FAST_KINDS = (LegVelocity, JointAngle, LegLength)
 
 
 def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array) -> Array:
     """Per design (N,), a constraint's worst ratio to its bound over the workspace, exactly.
 
-    ``R1``, ``r1`` are (N, legs).  The kinds of :data:`FAST_KINDS` take
-    :class:`WorstCase`'s one numpy pass; any other kind its own ``check``
-    record at each design (``Constraint.ratio``), so that a new kind needs no
-    edit here.
+    ``R1``, ``r1`` are (N, legs).  A kind whose fast tests :class:`WorstCase`
+    takes (:meth:`WorstCase.of`) takes its one numpy pass; a speed that turns
+    (a twist, a turning path), the kind's exact slack at every design at once
+    (:meth:`Constraint.slack`); any other kind its own ``check`` record at each
+    design (``Constraint.ratio``), so that a new kind needs no edit here.
 
     Examples
     --------
@@ -298,14 +377,15 @@ def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array)
     # A twist that turns (the constraint's own, or the path's under along_path) adds
     # omega x CB, which WorstCase's closed forms lack.
     rotating = constraint.rotation_rate(problem) is not None
-    if isinstance(constraint, FAST_KINDS) and not rotating:
-        return np.asarray(WorstCase(constraint, problem).ratios(R1, r1).max(axis=1), dtype=float)
-    if isinstance(constraint, LegVelocity):
-        # The exact slack (largest |n . (v + omega x CB)| minus the bound), every
-        # design at once: the closed forms of check's own record.
+    fast = None if rotating else WorstCase.of(constraint, problem)
+    if fast is not None:
+        return np.asarray(fast.ratios(R1, r1).max(axis=1), dtype=float)
+    bounds = _speed_bounds(constraint, problem) if rotating else None
+    if bounds is not None:
+        # Speeds that turn with r1: the kind's exact slack (largest |n . (v + omega x CB)|
+        # minus the bound), every design at once: the closed forms of check's own record.
         ratio = np.full(len(R1), -np.inf)
-        for leg in range(problem.robot.legs):
-            bound = constraint.bound(leg)
+        for leg, bound in enumerate(bounds):
             slack = constraint.slack(problem, leg, R1[:, leg], r1[:, leg])
             ratio = np.maximum(ratio, (slack + bound) / bound)
         return ratio
@@ -317,6 +397,20 @@ def worst_ratios(constraint: Constraint, problem: Problem, R1: Array, r1: Array)
         [constraint.ratio(constraint.report(problem, R1[j], r1[j])) for j in range(len(R1))],
         dtype=float,
     )
+
+
+def _speed_bounds(constraint: Constraint, problem: Problem) -> list[float] | None:
+    """Each leg's bound, for a kind whose fast tests are all speeds and that has a slack."""
+    if not constraint.has_fast_tests or type(constraint).slack is Constraint.slack:
+        return None
+    arrays = _PieceArrays.of(pieces(problem))
+    bounds: list[float] = []
+    for leg in range(problem.robot.legs):
+        tests = constraint.fast_tests(leg, arrays)
+        if not tests or not all(isinstance(t, LinearSpeed) for t in tests):
+            return None
+        bounds.append(next(t.bound for t in tests if isinstance(t, LinearSpeed)))
+    return bounds
 
 
 def _fold(values: Array, leg: Array, legs: int, reduce: np.ufunc, fill: float) -> Array:

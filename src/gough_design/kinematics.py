@@ -40,6 +40,7 @@ __all__ = [
     "ray_meets_box",
     "rays_meet_box",
     "segment_cos_extremes",
+    "segment_cos_candidates",
     "segment_cos_range",
     "segment_length_extremes",
 ]
@@ -143,6 +144,32 @@ def segment_cos_extremes(X0: Array, d: Array, a: Array) -> tuple[Array, Array, A
     )
 
 
+def segment_cos_candidates(
+    x0a: Array, x0x0: Array, x0d: Array, da: Array, dd: Array, x1x1: Array
+) -> tuple[Array, Array, Array]:
+    """``g(lambda) = X(lambda).a / |X(lambda)|`` at a segment's ends and its critical point.
+
+    ``X(lambda) = X0 + lambda d`` on [0, 1]; the arguments are the dot products
+    ``X0.a``, ``X0.X0``, ``X0.d``, ``d.a``, ``d.d`` and ``|X0 + d|^2``.  The
+    critical point solves ``c0 + lambda c1 = 0`` (``c0 = d.a X0.X0 - X0.a X0.d``,
+    ``c1 = d.a X0.d - X0.a d.d``); where it is not inside (0, 1), ``g(0)`` stands
+    for it.  The cosine closed form of :func:`segment_cos_range` and of the
+    region's filter (``relevance``), one array per coordinate there.  Returns
+    ``(g(0), g(1), g at the critical point)``.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g0 = np.where(x0x0 > 0, x0a / np.sqrt(x0x0), 0.0)
+        g1 = np.where(x1x1 > 0, (x0a + da) / np.sqrt(x1x1), 0.0)
+        c0 = da * x0x0 - x0a * x0d
+        c1 = da * x0d - x0a * dd
+        lam = np.where(c1 != 0, -c0 / c1, -1.0)
+        inside = (lam > 0) & (lam < 1)
+        lam = np.where(inside, lam, 0.0)
+        xsxs = x0x0 + lam * (2 * x0d + lam * dd)
+        gs = np.where(inside & (xsxs > 0), (x0a + lam * da) / np.sqrt(xsxs), g0)
+    return g0, g1, gs
+
+
 def segment_cos_range(X0: Array, d: Array, a: Array) -> tuple[Array, Array]:
     """Max and min of ``g(lambda)`` on [0, 1], as :func:`segment_cos_extremes`, without where.
 
@@ -162,16 +189,9 @@ def segment_cos_range(X0: Array, d: Array, a: Array) -> tuple[Array, Array]:
     da = _dot(d, a)
     dd = _dot(d, d)
     with np.errstate(divide="ignore", invalid="ignore"):
-        g0 = np.where(x0x0 > 0, x0a / np.sqrt(x0x0), 0.0)
         x1x1 = x0x0 + 2 * x0d + dd
-        g1 = np.where(x1x1 > 0, (x0a + da) / np.sqrt(x1x1), 0.0)
-        c0 = da * x0x0 - x0a * x0d
-        c1 = da * x0d - x0a * dd
-        lam = np.where(c1 != 0, -c0 / c1, -1.0)
-        inside = (lam > 0) & (lam < 1)
-        lam = np.where(inside, lam, 0.0)
-        xsxs = x0x0 + lam * (2 * x0d + lam * dd)
-        gs = np.where(inside & (xsxs > 0), (x0a + lam * da) / np.sqrt(xsxs), g0)
+    g0, g1, gs = segment_cos_candidates(x0a, x0x0, x0d, da, dd, x1x1)
+    with np.errstate(divide="ignore", invalid="ignore"):
         # Where the line passes close to the origin c0 and c1 cancel: those
         # (few) take the closed form about the closest point (_critical).
         near = (dd > 0) & (x0x0 * dd - x0d * x0d <= 1e-6 * x0x0 * dd)

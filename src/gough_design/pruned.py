@@ -38,7 +38,6 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from .constraints import JointAngle, LegLength, LegVelocity
 from .features import WorstCase
 from .kinematics import segment_cos_extremes, segment_length_extremes
 
@@ -94,35 +93,34 @@ def _bounds_at(
 
 def _ratio_intervals(wc: WorstCase, rows: Index, b: dict[str, Array]) -> tuple[Array, Array]:
     """Per row, an interval of its ratio to the constraint's bound over the cell."""
-    c = wc.constraint
     leg = wc._leg[rows]
-    if isinstance(c, LegVelocity):
-        bound = np.array([c.bound(k) for k in range(wc.legs)])[leg]
+    if wc.family == "speed":
+        bound = wc.bounds[leg]
         scale = wc._scale[rows] / bound
         lo = scale * np.maximum(b["gmax_lo"], -b["gmin_hi"])
         hi = scale * np.maximum(b["gmax_hi"], -b["gmin_lo"])
         return lo, hi
-    if isinstance(c, JointAngle):
-        lo = np.degrees(np.arccos(np.clip(b["gmin_hi"], -1.0, 1.0))) / c.max_deg
-        hi = np.degrees(np.arccos(np.clip(b["gmin_lo"], -1.0, 1.0))) / c.max_deg
+    if wc.family == "angle":
+        lo = np.degrees(np.arccos(np.clip(b["gmin_hi"], -1.0, 1.0))) / wc.max_deg
+        hi = np.degrees(np.arccos(np.clip(b["gmin_lo"], -1.0, 1.0))) / wc.max_deg
         return lo, hi
-    assert isinstance(c, LegLength)
+    least, most = wc.length_range
     lo = np.zeros(len(rows))
     hi = np.zeros(len(rows))
-    if c.max is not None:
-        lo = np.maximum(lo, b["lmax_lo"] / c.max)
-        hi = np.maximum(hi, b["lmax_hi"] / c.max)
-    if c.min is not None:
+    if most is not None:
+        lo = np.maximum(lo, b["lmax_lo"] / most)
+        hi = np.maximum(hi, b["lmax_hi"] / most)
+    if least is not None:
         with np.errstate(divide="ignore"):
             low = b["lmin_lo"]
-            hi = np.maximum(hi, np.where(low > 0, c.min / np.where(low > 0, low, 1.0), np.inf))
+            hi = np.maximum(hi, np.where(low > 0, least / np.where(low > 0, low, 1.0), np.inf))
             high = b["lmin_hi"]
-            lo = np.maximum(lo, np.where(high > 0, c.min / np.where(high > 0, high, 1.0), np.inf))
+            lo = np.maximum(lo, np.where(high > 0, least / np.where(high > 0, high, 1.0), np.inf))
     return lo, hi
 
 
 def _keep_ratio(wc: WorstCase) -> Callable[[Index, float, float, float], Mask]:
-    cosines = not isinstance(wc.constraint, LegLength)
+    cosines = wc.family != "length"
 
     def keep(rows: Index, R1c: float, r1c: float, rho: float) -> Mask:
         b = _bounds_at(wc, rows, R1c, r1c, rho, cosines)
@@ -153,7 +151,6 @@ def _keep_cosines_per_leg(wc: WorstCase, rows: Index, b: dict[str, Array], rho: 
     Lipschitz with constant ``3 / |X|^2`` (``|D^2 n| <= 3 / |X|^2``), so
     ``|g(X - e) - g(X) + grad g . e| <= 1.5 |e|^2 / (|X| - |e|)^2``.
     """
-    c = wc.constraint
     w, a, d = wc._w[rows], wc._a[rows], wc._d[rows]
     X0, lmin = b["X0"], b["lmin"]
     gmax, lam_max, gmin, lam_min = b["gmax"], b["lam_max"], b["gmin"], b["lam_min"]
@@ -161,10 +158,11 @@ def _keep_cosines_per_leg(wc: WorstCase, rows: Index, b: dict[str, Array], rho: 
     with np.errstate(divide="ignore", invalid="ignore"):
         q = np.where(room > 0, 1.5 * rho * rho / np.where(room > 0, room, 1.0) ** 2, np.inf)
         along = np.where(lmin > 0, 3 * np.linalg.norm(d, axis=1) / lmin**2, np.inf)
-    sides = [(1.0, gmax, lam_max), (-1.0, gmin, lam_min)] if isinstance(c, LegVelocity) else []
-    if isinstance(c, JointAngle):
+    speed = wc.family == "speed"
+    sides = [(1.0, gmax, lam_max), (-1.0, gmin, lam_min)] if speed else []
+    if wc.family == "angle":
         sides = [(-1.0, gmin, lam_min)]
-    scale = wc._scale[rows] if isinstance(c, LegVelocity) else np.ones(len(rows))
+    scale = wc._scale[rows] if speed else np.ones(len(rows))
     values, grads, exact, where = [], [], [], []
     for sign, g_side, lam in sides:
         X = X0 + lam[:, None] * d
@@ -301,7 +299,7 @@ def pruned_ratios(wc: WorstCase, R1: Array, r1: Array) -> Array:
 
     # Leg lengths: per leg, the rows of the longest and the shortest (the exact
     # per-leg extremes, so the exact ratio); other kinds: the rows of the worst ratio.
-    keep = _keep_lengths(wc) if isinstance(wc.constraint, LegLength) else _keep_ratio(wc)
+    keep = _keep_lengths(wc) if wc.family == "length" else _keep_ratio(wc)
     _walk(R1, r1, wc._rows, keep, leaf)
     return out
 

@@ -67,11 +67,9 @@ from numpy.typing import NDArray
 # shapely is imported where a region is drawn or tested: ``check`` runs
 # :func:`at_design` only (start-up time, bench/bench_startup.py).
 from .constraints import poses as base
-from .constraints.joint_angle import JointAngle
-from .constraints.leg_length import LegLength
-from .constraints.leg_velocity import LegVelocity
-from .kinematics import segment_cos_range
-from .problem import Box, Joint, Problem, Segment, segment_rotations
+from .constraints.fast import CosineAtLevel, FastTest, LengthInRange, LinearSpeed
+from .kinematics import segment_cos_candidates, segment_cos_range
+from .problem import Box, Problem, Segment, segment_rotations
 from .progress import Progress
 from .workspace import SMALL as _SMALL
 from .workspace import Piece
@@ -259,43 +257,46 @@ Test = _Cos | _Length
 
 
 def supported(problem: Problem, pointwise: bool = False) -> bool:
-    """Whether the filter knows every constraint of the problem (path velocities too).
+    """Whether every constraint of the problem gives fast tests (``Constraint.fast_tests``).
 
-    ``pointwise``: for :func:`worst_pieces` at one design, which knows twists
-    too (the region's filter does not: its bounds are for translations).
+    ``pointwise``: for :func:`worst_pieces` at one design, which takes turning
+    speeds too (the region's filter does not: its bounds are for translations).
     """
     if not pointwise and problem.has_rotation_rates:
         return False
-    return all(isinstance(c, (LegVelocity, LegLength, JointAngle)) for c in problem.constraints)
+    return all(c.has_fast_tests for c in problem.constraints)
 
 
 def _tests(problem: Problem, leg: int, stack: StackedPieces) -> list[Test]:
+    """The region filter's tests of one leg: the constraints' fast tests that can fail."""
     out: list[Test] = []
     for j, c in enumerate(problem.constraints):
-        if isinstance(c, LegVelocity):
-            V = c.translations
-            for vel in V:
-                speed = float(np.linalg.norm(vel))
-                if speed > c.bound(leg):
-                    out.append(
-                        _Cos(vel / speed, c.bound(leg) / speed, True, j, speed, c.bound(leg))
-                    )
-            path = _path_test(c, j, leg, stack)
-            if path is not None:
-                out.append(path)
-        elif isinstance(c, LegLength):
-            out.append(_Length(c.min, c.max, j))
-        elif isinstance(c, JointAngle) and c.max_deg < 180:
-            axis = (
-                c.axis if c.joint is Joint.BASE else np.einsum("nij,j->ni", stack.rotation, c.axis)
-            )
-            level = 0.0 if c.max_deg == 90 else math.cos(math.radians(c.max_deg))
-            out.append(_Cos(axis, level, False, j, max_deg=c.max_deg))
+        for t in c.fast_tests(leg, stack):
+            test = _region_test(t, j, stack)
+            if test is not None:
+                out.append(test)
     return out
 
 
-def _path_test(c: LegVelocity, j: int, leg: int, stack: StackedPieces) -> _Cos | None:
-    """``along_path``: each segment's own velocity, as one per-piece test (None: none binds).
+def _region_test(t: FastTest, j: int, stack: StackedPieces) -> Test | None:
+    """One fast test as the filter's, or None where it holds everywhere."""
+    if isinstance(t, LengthInRange):
+        return _Length(t.lo, t.hi, j)
+    if isinstance(t, CosineAtLevel):
+        if t.max_deg >= 180:
+            return None
+        return _Cos(t.axes(stack.rotation), t.level, False, j, max_deg=t.max_deg)
+    assert t.omega is None, "the region's filter takes no turning speed (supported)"
+    if t.per_piece:
+        return _path_test(t, j)
+    speed = float(np.linalg.norm(t.velocity))
+    if speed > t.bound:
+        return _Cos(t.velocity / speed, t.bound / speed, True, j, speed, t.bound)
+    return None  # |leg speed| <= |V| <= bound everywhere
+
+
+def _path_test(t: LinearSpeed, j: int) -> _Cos | None:
+    """A velocity per piece (``along_path``) as one per-piece test (None: none binds).
 
     On a segment with a path velocity faster than the leg's bound the test is
     the engine's: ``speed_p |g_p| <= bound`` with ``g_p`` the cosine of the
@@ -303,15 +304,13 @@ def _path_test(c: LegVelocity, j: int, leg: int, stack: StackedPieces) -> _Cos |
     slow to bind: ``|leg speed| <= speed``) the level is infinite and the
     speed zero, so the test always holds.
     """
-    if not c.along_path or stack.velocity is None:
-        return None
-    bound = c.bound(leg)
-    speed = np.sqrt(np.einsum("ij,ij->i", stack.velocity, stack.velocity))
+    bound = t.bound
+    speed = np.sqrt(np.einsum("ij,ij->i", t.velocity, t.velocity))
     fast = speed > bound
     if not fast.any():
         return None
     safe = np.where(fast, speed, 1.0)
-    axis = np.where(fast[:, None], stack.velocity / safe[:, None], np.array([0.0, 0.0, 1.0]))
+    axis = np.where(fast[:, None], t.velocity / safe[:, None], np.array([0.0, 0.0, 1.0]))
     level = np.where(fast, bound / safe, np.inf)
     return _Cos(axis, level, True, j, np.where(fast, speed, 0.0), bound)
 
@@ -380,10 +379,11 @@ def _segment_values(
 ) -> tuple[Array, Array, list[tuple[Array, Array] | None], Array, Array]:
     """:func:`_values` on segments: the closed forms of ``kinematics`` written out per component.
 
-    The same formulas as :func:`~gough_design.kinematics.segment_cos_range` and
-    :func:`~gough_design.kinematics.segment_length_extremes` (ends, the
-    critical point ``-c0 / c1``, the foot ``-X0.d / d.d``), on one array per
-    coordinate: the hot loop of the proof.  Also the leg vector to the
+    The cosines are :func:`~gough_design.kinematics.segment_cos_candidates`
+    (ends and the critical point ``-c0 / c1``, as ``segment_cos_range``), the
+    lengths the formulas of :func:`~gough_design.kinematics.segment_length_extremes`
+    (the foot ``-X0.d / d.d``), on one array per coordinate: the hot loop of
+    the proof.  Also the leg vector to the
     segment's middle and its half length (for :func:`_proved`).
     """
     G = stack.columns.take(p, axis=1)  # one gather: starts and directions, row by row
@@ -406,16 +406,7 @@ def _segment_values(
         a = t.axis if t.axis.ndim == 1 else t.axis.T.take(p, axis=1)
         xa = X[0] * a[0] + X[1] * a[1] + X[2] * a[2]
         da = D[0] * a[0] + D[1] * a[1] + D[2] * a[2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            g0 = np.where(xx > 0, xa / np.sqrt(xx), 0.0)
-            g1 = np.where(x1x1 > 0, (xa + da) / np.sqrt(x1x1), 0.0)
-            c0 = da * xx - xa * xd
-            c1 = da * xd - xa * dd
-            lam = np.where(c1 != 0, -c0 / c1, -1.0)
-            inside = (lam > 0) & (lam < 1)
-            lam = np.where(inside, lam, 0.0)
-            xsxs = xx + lam * (2 * xd + lam * dd)
-            gs = np.where(inside & (xsxs > 0), (xa + lam * da) / np.sqrt(xsxs), g0)
+        g0, g1, gs = segment_cos_candidates(xa, xx, xd, da, dd, x1x1)
         cos.append((np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)))
     mid = np.stack([X[i] + 0.5 * D[i] for i in range(3)], axis=1)
     half = np.sqrt(dd) / 2 * (1 + 1e-12)
@@ -1486,27 +1477,17 @@ def worst_pieces(problem: Problem, R1: Array, r1: Array) -> dict[int, Index]:
         W = np.einsum("nij,j->ni", stack.rotation, robot.platform_dirs[leg])
         tests: list[Test] = [_Length(None, None, -1)]
         for j, c in enumerate(problem.constraints):
-            if isinstance(c, LegVelocity):
-                for vel in c.translations:
-                    speed = float(np.linalg.norm(vel))
-                    tests.append(_Cos(vel / speed, 1.0, True, j, speed))
-                # A twist at this design moves B at v + r1 (omega x w), per piece.
-                for tw in c.rotating_twists:
-                    Vp = tw[:3] + r1[leg] * np.cross(np.radians(tw[3:]), W)
-                    tests.append(_speed_test(Vp, j))
-                if c.along_path and (stack.velocity is not None or stack.omega is not None):
-                    # Every segment's own path twist (check reports them all).
-                    Vp = np.zeros((stack.count, 3)) if stack.velocity is None else stack.velocity
-                    if stack.omega is not None:
-                        Vp = Vp + r1[leg] * np.cross(np.radians(stack.omega), W)
-                    tests.append(_speed_test(Vp, j))
-            elif isinstance(c, JointAngle):
-                axis = (
-                    c.axis
-                    if c.joint is Joint.BASE
-                    else np.einsum("nij,j->ni", stack.rotation, c.axis)
-                )
-                tests.append(_Cos(axis, 1.0, False, j))
+            for f in c.fast_tests(leg, stack):
+                if isinstance(f, LinearSpeed):
+                    if f.per_piece or f.omega is not None:
+                        # A twist at this design moves B at v + r1 (omega x w), per piece.
+                        tests.append(_speed_test(np.asarray(f.at(r1[leg], W)), j))
+                    else:
+                        speed = float(np.linalg.norm(f.velocity))
+                        tests.append(_Cos(f.velocity / speed, 1.0, True, j, speed))
+                elif isinstance(f, CosineAtLevel):
+                    tests.append(_Cos(f.axes(stack.rotation), 1.0, False, j))
+                # Lengths: every leg's shortest and longest pieces are kept (the first test).
         columns: list[list[Array]] = [[] for _ in range(2 * len(tests))]
         for a in range(0, stack.count, CHUNK):
             p = np.arange(a, min(a + CHUNK, stack.count))

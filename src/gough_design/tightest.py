@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from .answers import TightestAnswer, plane_designs
-from .constraints import Constraint, LegLength
+from .constraints import Constraint
 from .errors import ArgumentError, UnsupportedError
 from .features import WorstCase
 from .problem import Problem, RobotKind
@@ -202,7 +202,7 @@ def tightest(
             """The worst value to minimise, infinite where another constraint fails."""
             R1m = np.repeat(np.asarray(R1, float)[:, None], legs_all, axis=1)
             r1m = np.repeat(np.asarray(r1, float)[:, None], legs_all, axis=1)
-            if isinstance(c, LegLength):
+            if target.lengthwise:
                 lo, hi = target.lengths(R1m, r1m)
                 per_leg = hi if which is Side.MAX else -lo
             else:
@@ -330,7 +330,9 @@ class _Worst:
     def __init__(self, c: Constraint, problem: Problem) -> None:
         self.c, self.problem = c, problem
         self.contour = c.exact_limit(True) is not None or c.path_turn(problem) is not None
-        self.fast = None if self.contour else WorstCase(c, problem)
+        self.fast = None if self.contour else WorstCase.of(c, problem)
+        #: Whether the worst values are leg lengths (both sides: ``lengths``).
+        self.lengthwise = self.fast is not None and self.fast.family == "length"
 
     def values(self, R1: Array, r1: Array) -> Array:
         if self.fast is not None:
@@ -388,7 +390,7 @@ def _regular_instead(
     R1, r1 = gx.ravel(), gy.ravel()
     legs = problem.robot.legs
     R1m, r1m = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
-    if isinstance(target.c, LegLength):
+    if target.lengthwise:
         lo, hi = target.lengths(R1m, r1m)
         value = (hi if which is Side.MAX else -lo).max(axis=1)
     else:

@@ -9,7 +9,6 @@ base frame, or in the platform frame and turned by the pose's rotation.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Self
@@ -26,6 +25,7 @@ from ..values import real, unit_rows, vector
 from ..vocabulary import Side
 from ..workspace import Piece
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
+from .fast import CosineAtLevel, FastTest, Pieces
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group, face_planes
@@ -34,13 +34,14 @@ Array = NDArray[np.float64]
 
 
 def _axis(c: JointAngle, lp: LegPose) -> Array:
-    return c.axis if c.joint is Joint.BASE else lp.piece.rotation @ c.axis
+    return c.cosine.axis_of(lp.piece.rotation)
 
 
 def _level(c: JointAngle) -> float:
     # The carriers' c in c^2 |X|^2 = (X.a)^2, the same conic for g = c and g = -c: so
-    # |cos max_deg|.  The verdicts (feasible, report) compare the signed g, as the contract.
-    return 0.0 if c.max_deg == 90 else abs(math.cos(math.radians(c.max_deg)))
+    # |cos max_deg|.  The verdicts (feasible, report, the fast paths' CosineAtLevel)
+    # compare the signed g, as the contract: 120 degrees allows g >= -0.5.
+    return abs(c.cosine.level)
 
 
 def _items(c: JointAngle, problem: Problem, legs: Sequence[int]) -> tuple[list[CosItem], list[int]]:
@@ -107,6 +108,13 @@ class JointAngle(Constraint):
         if not 0 < deg <= 180:
             raise ProblemError("max_deg", f"must be in (0, 180], got {deg}")
         object.__setattr__(self, "max_deg", deg)
+        # The axis at a pose (base frame, or turned with the platform) and the signed
+        # threshold, in one place: the engines and the fast paths read this test.
+        test = CosineAtLevel(axis, deg, self.joint is Joint.PLATFORM)
+        object.__setattr__(self, "cosine", test)
+
+    #: The constraint as a fast-path test (set in ``__post_init__``).
+    cosine: CosineAtLevel = dataclasses.field(init=False, repr=False, compare=False)
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
@@ -153,12 +161,14 @@ class JointAngle(Constraint):
         items, slot = _items(self, problem, legs)
         return by_group(cos_pinches(items), slot, len(legs))
 
+    def fast_tests(self, leg: int, pieces: Pieces) -> list[FastTest]:
+        return [self.cosine]
+
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         R1, r1 = as_points(R1, r1)
-        axis = self.axis if self.joint is Joint.BASE else None
 
         def axes(piece: Piece) -> Array:
-            return (axis if axis is not None else piece.rotation @ self.axis)[None, :]
+            return self.cosine.axis_of(piece.rotation)[None, :]
 
         _, gmin = workspace_cos_range(problem, leg, axes, R1, r1, key=self)
         return np.asarray(_degrees(gmin[0]) <= self.max_deg, dtype=bool)

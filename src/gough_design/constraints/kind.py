@@ -26,6 +26,11 @@ A kind implements what it can; every part has a default:
   record (:meth:`~Constraint.verify_record`, from an :class:`Enclosures`
   view), and :meth:`~Constraint.refine_paving` for a test ``pave``'s main
   pass cannot express;
+* the fast paths (the region's filter on long workspaces, ``check``'s worst
+  pieces, ``choose``'s and ``tightest``'s numpy passes):
+  :meth:`~Constraint.fast_tests`, the kind's tests in the shapes of
+  :mod:`gough_design.constraints.fast`; a kind without them is evaluated
+  on every piece;
 * ``tightest``: :attr:`~Constraint.tight_sides`, :meth:`~Constraint.with_bound`,
   :meth:`~Constraint.remainder`;
 * presentation: :meth:`~Constraint.label` (plots), :meth:`~Constraint.row`
@@ -52,6 +57,7 @@ if TYPE_CHECKING:
     from ..answers import CheckRecord, Pose
     from ..problem import Problem
     from ..spans import Carrier, Pinches
+    from .fast import FastTest, Pieces
 
 __all__ = ["REGISTRY", "Constraint", "Enclosures", "Limit", "Rows", "register"]
 
@@ -267,10 +273,14 @@ class Constraint(abc.ABC):
     #: Whether the class overrides :meth:`refine_paving` (set for every subclass):
     #: ``pave`` calls only those, without importing this module.
     refines_paving: ClassVar[bool] = False
+    #: Whether the class overrides :meth:`fast_tests` (set for every subclass): the fast
+    #: paths take a problem only when every constraint's kind does.
+    has_fast_tests: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls.refines_paving = cls.refine_paving is not Constraint.refine_paving
+        cls.has_fast_tests = cls.fast_tests is not Constraint.fast_tests
 
     # --- the file ----------------------------------------------------------------
 
@@ -506,6 +516,24 @@ class Constraint(abc.ABC):
     def bounds_record(self) -> dict[str, Any]:
         """The constraint's bounds as ``check`` and ``verify`` report them (same keys)."""
         return {}
+
+    # --- the fast paths ----------------------------------------------------------
+
+    def fast_tests(self, leg: int, pieces: Pieces) -> list[FastTest]:
+        """The constraint on leg ``leg`` (from 0) as tests of closed-form shapes.
+
+        The constraint holds at a design iff every test holds at every point
+        of every piece (:mod:`gough_design.constraints.fast`); every quantity
+        the kind's ``check`` record reports is one test (a velocity that can
+        never exceed its bound too: the fast paths drop what cannot bind).
+        ``pieces``: the workspace's pieces as arrays (per-piece axes and path
+        velocities come from them).  The engines' verdicts stay the kind's
+        own (:meth:`feasible`, :meth:`report`); the tests must give the same.
+
+        Default: none, and :attr:`has_fast_tests` false: no fast path, every
+        piece goes to the exact engine and ``choose`` reads :meth:`report`.
+        """
+        return []
 
     # --- tightening (``tightest``) ------------------------------------------------
 

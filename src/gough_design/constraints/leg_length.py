@@ -24,6 +24,7 @@ from ..problem import Problem
 from ..spans import Carrier, Pinches
 from ..values import real
 from ..vocabulary import Side
+from .fast import FastTest, LengthInRange, Pieces
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .length import face_pinches, length_carriers, length_pinches, length_range
 from .poses import LegPose, as_points, leg_poses
@@ -107,6 +108,9 @@ class LegLength(Constraint):
     def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
         lo, hi = range_from_table(table, where)
         return tables.build(lambda: cls(lo, hi), where)
+
+    def fast_tests(self, leg: int, pieces: Pieces) -> list[FastTest]:
+        return [LengthInRange(self.min, self.max)]
 
     def carriers(self, problem: Problem, legs: Sequence[int]) -> list[list[Carrier]]:
         items: list[tuple[LegPose, float, bool]] = []

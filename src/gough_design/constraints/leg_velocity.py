@@ -37,6 +37,7 @@ from ..spans import Carrier, Pinches
 from ..values import positive_reals, reals, row_norms, unit_rows, vector
 from ..vocabulary import Side
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
+from .fast import FastTest, LinearSpeed, Pieces
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group
@@ -567,6 +568,17 @@ class LegVelocity(Constraint):
                     name = f"segment[{k}]" if seg.name is None else f"{seg.name} (segment[{k}])"
                     return "along_path", f"the path turns at {name}"
         return None
+
+    def fast_tests(self, leg: int, pieces: Pieces) -> list[FastTest]:
+        """One speed test per velocity and twist, then the path's own (per piece)."""
+        bound = self.bound(leg)
+        out: list[FastTest] = [LinearSpeed(vel, bound) for vel in self.translations]
+        out += [LinearSpeed(tw[:3], bound, np.radians(tw[3:])) for tw in self.rotating_twists]
+        if self.along_path and (pieces.velocity is not None or pieces.omega is not None):
+            V = np.zeros((pieces.count, 3)) if pieces.velocity is None else pieces.velocity
+            omega = None if pieces.omega is None else np.radians(pieces.omega)
+            out.append(LinearSpeed(V, bound, omega))
+        return out
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
         # check's worst case is exact for twists too (B moves at a constant velocity

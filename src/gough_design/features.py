@@ -39,6 +39,7 @@ design-pose pairs.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -75,6 +76,10 @@ _CHUNK = 16384
 _ROW_CHUNK = 1 << 17
 
 
+#: How a test gives :class:`WorstCase` its rows' axes.
+_FIXED, _TURNED, _PATH = 0, 1, 2
+
+
 class _NoFamily(Exception):
     """A constraint's fast tests are not of one family :class:`WorstCase` takes."""
 
@@ -87,29 +92,34 @@ def _family(t: FastTest) -> str:
     return "turning" if t.omega is not None else "speed"
 
 
-@dataclass(frozen=True)
 class _PieceArrays:
-    """The pieces of :func:`~.workspace.pieces` as the arrays a kind's fast tests read."""
+    """The pieces of :func:`~.workspace.pieces` as the arrays a kind's fast tests read,
+    each built at its first reading (most kinds read none)."""
 
-    count: int
-    rotation: Array
-    velocity: Array | None
-    omega: Array | None
+    def __init__(self, every: Sequence[Piece]) -> None:
+        self._every = every
+
+    @property
+    def count(self) -> int:
+        return len(self._every)
+
+    @functools.cached_property
+    def rotation(self) -> Array:
+        return np.array([p.rotation for p in self._every], dtype=float).reshape(-1, 3, 3)
+
+    @functools.cached_property
+    def velocity(self) -> Array | None:
+        return self._column([p.velocity if p.kind == "segment" else None for p in self._every])
+
+    @functools.cached_property
+    def omega(self) -> Array | None:
+        return self._column([p.omega_deg_s if p.kind == "segment" else None for p in self._every])
 
     @staticmethod
-    def of(every: Sequence[Piece]) -> _PieceArrays:
-        def column(values: list[Array | None]) -> Array | None:
-            if all(v is None for v in values):
-                return None
-            return np.array([np.zeros(3) if v is None else v for v in values], dtype=float)
-
-        rotation = np.array([p.rotation for p in every], dtype=float).reshape(-1, 3, 3)
-        return _PieceArrays(
-            len(every),
-            rotation,
-            column([p.velocity if p.kind == "segment" else None for p in every]),
-            column([p.omega_deg_s if p.kind == "segment" else None for p in every]),
-        )
+    def _column(values: list[Array | None]) -> Array | None:
+        if all(v is None for v in values):
+            return None
+        return np.array([np.zeros(3) if v is None else v for v in values], dtype=float)
 
 
 class WorstCase:
@@ -173,12 +183,14 @@ class WorstCase:
         rows: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
         boxes: list[tuple[Array, Array, Array, Array, Array, float, int]] = []
         every = pieces(problem)
-        arrays = _PieceArrays.of(every)
-        families: set[str] = set()
+        arrays = _PieceArrays(every)
+        per_leg = [constraint.fast_tests(leg, arrays) for leg in range(self.legs)]
+        families = {_family(t) for tests in per_leg for t in tests}
+        if len(families) > 1 or "turning" in families:
+            raise _NoFamily(f"{constraint.kind!r}: fast tests {sorted(families)}")
+        self.family = families.pop() if families else "speed"  # no test: every value 0
         self.bounds = np.ones(self.legs)
-        for leg in range(self.legs):
-            tests = constraint.fast_tests(leg, arrays)
-            families.update(_family(t) for t in tests)
+        for leg, tests in enumerate(per_leg):
             shared = [t for t in tests if isinstance(t, LinearSpeed) and not t.per_piece]
             speeds: list[tuple[Array, float] | None] = [None] * len(tests)
             if shared:
@@ -190,39 +202,40 @@ class WorstCase:
                     next(dirs) if isinstance(t, LinearSpeed) and not t.per_piece else None
                     for t in tests
                 ]
-            for t in tests:
-                if isinstance(t, CosineAtLevel):
+            # Per test: a fixed (axis, scale), a per-piece axis or a path velocity.
+            plan: list[tuple[int, Any]] = []
+            for t, speed in zip(tests, speeds, strict=True):
+                if speed is not None:
+                    plan.append((_FIXED, speed))
+                elif isinstance(t, CosineAtLevel):
                     self.max_deg = t.max_deg
+                    plan.append((_TURNED, t) if t.platform else (_FIXED, (t.axis, 1.0)))
                 elif isinstance(t, LengthInRange):
                     self.length_range = (t.lo, t.hi)
-                elif t.per_piece:
+                    plan.append((_FIXED, (np.zeros(3), 1.0)))
+                else:
                     self.bounds[leg] = t.bound
+                    plan.append((_PATH, t.velocity))
             u = problem.robot.base_dirs[leg]
+            v_leg = problem.robot.platform_dirs[leg]
             for k, piece in enumerate(every):
-                w = piece.rotation @ problem.robot.platform_dirs[leg]
+                w = piece.rotation @ v_leg
                 starts, disp = piece.edge_arrays()
-                for t, speed in zip(tests, speeds, strict=True):
-                    if isinstance(t, LinearSpeed) and t.per_piece:
+                box = piece.kind == "box"
+                for how, what in plan:
+                    if how == _PATH:
                         # A path velocity, on its segment only.
-                        vel = t.velocity[k]
-                        if piece.kind == "segment" and vel.any():
+                        vel = what[k]
+                        if not box and vel.any():
                             v = float(np.linalg.norm(vel))
                             if v > 0:
                                 rows.append((starts[0], disp[0], u, w, vel / v, v, leg))
                         continue
-                    if speed is not None:
-                        a, scale = speed
-                    elif isinstance(t, CosineAtLevel):
-                        a, scale = t.axis_of(piece.rotation), 1.0
-                    else:
-                        a, scale = np.zeros(3), 1.0
+                    a, scale = what if how == _FIXED else (what.axis_of(piece.rotation), 1.0)
                     for s0, d in zip(starts, disp, strict=True):
                         rows.append((s0, d, u, w, a, scale, leg))
-                    if piece.kind == "box":
+                    if box:
                         boxes.append((piece.start, piece.end, u, w, a, scale, leg))
-        if len(families) > 1 or "turning" in families:
-            raise _NoFamily(f"{constraint.kind!r}: fast tests {sorted(families)}")
-        self.family = families.pop() if families else "speed"  # no test: every value 0
         order = sorted(range(len(rows)), key=lambda k: rows[k][6])
         rows = [rows[k] for k in order]
         self._rows = len(rows)
@@ -403,7 +416,7 @@ def _speed_bounds(constraint: Constraint, problem: Problem) -> list[float] | Non
     """Each leg's bound, for a kind whose fast tests are all speeds and that has a slack."""
     if not constraint.has_fast_tests or type(constraint).slack is Constraint.slack:
         return None
-    arrays = _PieceArrays.of(pieces(problem))
+    arrays = _PieceArrays(pieces(problem))
     bounds: list[float] = []
     for leg in range(problem.robot.legs):
         tests = constraint.fast_tests(leg, arrays)

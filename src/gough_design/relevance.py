@@ -388,7 +388,7 @@ def _segment_values(
     """
     G = stack.columns.take(p, axis=1)  # one gather: starts and directions, row by row
     S, D = G[:3], G[3:]
-    Wp = W.take(p, axis=0).T  # rows, then a view: 1.7x faster than W.T.take(p, axis=1)
+    Wp = W.take(p, axis=0).T  # rows, then a view (cheaper than W.T.take(p, axis=1))
     X = [S[i] - R1 * u[i] + r1 * Wp[i] for i in range(3)]
     xx = X[0] * X[0] + X[1] * X[1] + X[2] * X[2]
     xd = X[0] * D[0] + X[1] * D[1] + X[2] * D[2]

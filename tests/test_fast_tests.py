@@ -59,11 +59,11 @@ def _path(n: int = 60) -> list[tuple[list[float], list[float], list[float]]]:
 PATH = _path()
 
 
-def _problem(*constraints: Constraint) -> Problem:
+def _problem(*constraints: Constraint, segments: tuple[Segment, ...] | None = None) -> Problem:
     return Problem(
         Robot(np.array(BASE), np.array(PLATFORM)),
         DesignPlane(*PLANE),
-        segments=tuple(Segment(s, e, eu) for s, e, eu in PATH),
+        segments=segments or tuple(Segment(s, e, eu) for s, e, eu in PATH),
         constraints=constraints,
     )
 
@@ -266,3 +266,110 @@ def test_joint_angle_above_90_is_the_signed_cosine_on_a_long_path(
     assert not wrong.size, [(R1[i], r1[i], widest[i]) for i in wrong[:5]]
     assert np.any(judged & truth) and np.any(judged & ~truth)
     assert np.any(inside & (widest > 60.0) & (widest < 119.0))  # |cos| would refuse these
+
+
+# --- the package's kinds: their fast tests give their own verdicts ----------------------
+
+
+class _Arrays:
+    """The pieces as Pieces arrays, built here from the path's numbers (SciPy's rotations)."""
+
+    def __init__(self, speeds: list[float] | None) -> None:
+        self.count = len(PATH)
+        self.rotation = np.array(
+            [Rotation.from_euler("xyz", eu, degrees=True).as_matrix() for _, _, eu in PATH]
+        )
+        self.velocity = None
+        self.omega = None
+        if speeds is not None:
+            d = np.array([np.subtract(e, s) for s, e, _ in PATH])
+            self.velocity = np.asarray(speeds)[:, None] * d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def _shape_verdict(
+    arrays: _Arrays, tests: Sequence[FastTest], leg: int, R1: Array, r1: Array
+) -> Array:
+    """Per design (N,): the largest relative violation of the tests over ``leg``'s sampled
+    poses (<= 0: every test holds), each test evaluated from its own definition."""
+    from gough_design.constraints.fast import LinearSpeed
+
+    lam = np.linspace(0.0, 1.0, 201)
+    u, v = np.asarray(BASE[leg]), np.asarray(PLATFORM[leg])
+    worst = np.full(R1.shape, -np.inf)
+    for k, (start, end, _) in enumerate(PATH):
+        rot = arrays.rotation[k]
+        w = rot @ v
+        C = np.asarray(start) + lam[:, None] * (np.asarray(end) - np.asarray(start))
+        AB = C[None] + r1[:, None, None] * w[None, None] - R1[:, None, None] * u[None, None]
+        L = np.linalg.norm(AB, axis=2)
+        for t in tests:
+            if isinstance(t, LengthInRange):
+                if t.hi is not None:
+                    worst = np.maximum(worst, (L - t.hi).max(axis=1) / t.hi)
+                if t.lo is not None:
+                    worst = np.maximum(worst, (t.lo - L).max(axis=1) / t.lo)
+            elif isinstance(t, CosineAtLevel):
+                a = rot @ t.axis if t.platform else t.axis
+                deg = np.degrees(np.arccos(np.clip((AB @ a) / L, -1.0, 1.0)))
+                worst = np.maximum(worst, (deg - t.max_deg).max(axis=1) / 180)
+            else:
+                assert isinstance(t, LinearSpeed)
+                V = t.velocity[k] if t.per_piece else t.velocity
+                V = np.broadcast_to(V, (len(R1), 3))
+                if t.omega is not None:
+                    om = t.omega[k] if np.ndim(t.omega) == 2 else t.omega
+                    V = V + r1[:, None] * np.cross(om, w)[None]
+                speed = np.abs(np.einsum("nsi,ni->ns", AB, V)) / L
+                worst = np.maximum(worst, (speed.max(axis=1) - t.bound) / t.bound)
+    return worst
+
+
+_ARRAYS = _Arrays([0.3 + 0.1 * math.sin(k) for k in range(len(PATH))])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "c",
+    [
+        pytest.param(LegLength(1.0, 1.7), id="leg_length"),
+        pytest.param(JointAngle("base", [0.2, 0.1, 1.0], 50.0), id="joint_angle-base"),
+        pytest.param(JointAngle("platform", [0.3, 1.0, 0.4], 120.0), id="joint_angle-platform"),
+        pytest.param("velocity", id="leg_velocity"),
+        pytest.param("along_path", id="leg_velocity-along_path"),
+        pytest.param("twist", id="leg_velocity-twist"),
+    ],
+)
+def test_the_kinds_fast_tests_give_their_own_verdicts(c: Any) -> None:
+    """Each kind's fast tests, evaluated here from the shapes' definitions over sampled
+    poses, decide what the kind's own exact verdict (``feasible``) decides."""
+    from gough_design import LegVelocity
+
+    segments = None
+    if not isinstance(c, Constraint):
+        speeds = _ARRAYS.velocity
+        assert speeds is not None
+        if c == "velocity":
+            c = LegVelocity(0.2, [[0.3, 0.1, 0.0], [0.0, 0.2, 0.1]])
+        elif c == "along_path":
+            c = LegVelocity(0.3, [[0.05, 0.0, 0.1]], along_path=True)
+            norms = np.linalg.norm(speeds, axis=1)
+            segments = tuple(
+                Segment(s, e, eu, speed=float(n)) for (s, e, eu), n in zip(PATH, norms, strict=True)
+            )
+        else:
+            c = LegVelocity(0.25, twists=[[0.1, 0.0, 0.2, 0.0, 8.0, 20.0]])
+    problem = _problem(c, segments=segments)
+    arrays = _ARRAYS if segments is not None else _Arrays(None)
+    R1, r1 = _grid(11)
+    judged_any = [0, 0]
+    for leg in range(3):
+        tests = c.fast_tests(leg, arrays)  # type: ignore[arg-type]
+        assert tests, c
+        violation = _shape_verdict(arrays, tests, leg, R1, r1)
+        judged = np.abs(violation) > 1e-3
+        got = c.feasible(problem, leg, R1, r1)
+        want = violation <= 0
+        assert np.array_equal(got[judged], want[judged]), (c, leg)
+        judged_any[0] += int(np.sum(judged & want))
+        judged_any[1] += int(np.sum(judged & ~want))
+    assert judged_any[0] > 0 and judged_any[1] > 0, judged_any  # both verdicts occur

@@ -2,8 +2,9 @@
 
 A module defining a kind registers its class (:func:`~.kind.register`), so
 adding a kind is adding one module (see ``docs/architecture.md``).  :mod:`.kind`
-states the interface; :mod:`.poses`, :mod:`.cosine`, :mod:`.length` and
-:mod:`.shared` hold the geometry the kinds share.
+states the interface, :mod:`.fast` the shapes of the tests a kind gives the fast
+paths; :mod:`.poses`, :mod:`.cosine`, :mod:`.length` and :mod:`.shared` hold the
+geometry the kinds share.
 
 Each kind's module is imported at its first need, the four this package names
 (``JointAngle``, ...) included (start-up: ``gough-design check`` on a problem

@@ -373,3 +373,36 @@ def test_the_kinds_fast_tests_give_their_own_verdicts(c: Any) -> None:
         judged_any[0] += int(np.sum(judged & want))
         judged_any[1] += int(np.sum(judged & ~want))
     assert judged_any[0] > 0 and judged_any[1] > 0, judged_any  # both verdicts occur
+
+
+# --- the fast paths read shapes, not kinds ----------------------------------------------
+
+#: The modules of the fast paths: none asks a constraint which kind it is.
+FAST_PATHS = ("relevance", "features", "pruned", "tightest")
+
+
+@pytest.mark.parametrize("name", FAST_PATHS)
+def test_the_fast_paths_ask_no_constraint_its_kind(name: str) -> None:
+    """No ``isinstance`` against a kind's class (every class of the registry), and no
+    import of a kind's module, in the modules of the fast paths (parsed with ast)."""
+    import ast
+    import importlib.util
+    from pathlib import Path
+
+    from gough_design.constraints import KINDS
+
+    kinds = {cls.__name__ for cls in KINDS.values()} | {"Constraint"}
+    modules = {cls.__module__ for cls in KINDS.values()}
+    spec = importlib.util.find_spec(f"gough_design.{name}")
+    assert spec is not None and spec.origin is not None
+    tree = ast.parse(Path(spec.origin).read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "isinstance":
+            types = node.args[1]
+            names = types.elts if isinstance(types, ast.Tuple) else [types]
+            asked = {getattr(n, "id", getattr(n, "attr", None)) for n in names}
+            assert not asked & kinds, f"{name}.py:{node.lineno} asks the kind: {asked & kinds}"
+        if isinstance(node, ast.ImportFrom) and node.module:
+            module = node.module.lstrip(".")
+            full = f"gough_design.{module}" if node.level else module
+            assert full not in modules, f"{name}.py:{node.lineno} imports the kind module {full}"

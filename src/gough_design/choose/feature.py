@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..constraints.leg_stroke import LegStroke
-from ..features import FAST_KINDS, WorstCase, stroke, worst_ratios
+from ..features import WorstCase, stroke, worst_ratios
 from ..pruned import pruned_ratios
 from ..sliding_features import ratio_column
 
@@ -271,8 +271,8 @@ def constraint_ratio(nodes: NodeSet, c: Constraint) -> Array:
         lo, hi = nodes.lengths()
         bounds = np.array([c.bound(leg) for leg in range(problem.robot.legs)])
         return np.asarray(np.max((hi - lo) / bounds[None], axis=1), dtype=float)
-    if isinstance(c, FAST_KINDS) and not _rotating(c, problem):
-        return pruned_ratios(WorstCase(c, problem), x, y)
+    if not _rotating(c, problem) and (fast := WorstCase.of(c, problem)) is not None:
+        return pruned_ratios(fast, x, y)
     return worst_ratios(c, problem, R1, r1)
 
 

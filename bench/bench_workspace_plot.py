@@ -21,7 +21,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 
 from gough_design import Segment, demo_problem, load_problem  # noqa: E402
-from gough_design.plotting import workspace_figure  # noqa: E402
+from gough_design.figures.workspace import workspace_figure  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

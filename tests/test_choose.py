@@ -243,7 +243,7 @@ def _path_area(path) -> float:
 def test_plot_levels(tmp_path) -> None:
     import dataclasses
 
-    from gough_design.plotting import levels_figure
+    from gough_design.figures.levels import levels_figure
 
     p = demo_problem()
     bounds = [0.32, 0.3, 0.4]

@@ -273,7 +273,7 @@ def test_plot_draws_a_paving_written_by_pave(
     assert status == 0, stderr
     boxes = json.loads(paving.read_text())["features"]
     seen: dict[str, Any] = {}
-    from gough_design import plotting
+    from gough_design.figures import region as plotting
 
     real = plotting.figure
     monkeypatch.setattr(
@@ -308,7 +308,7 @@ def test_plot_calls_figure_with_regions_and_options(
 ) -> None:
     import matplotlib
 
-    from gough_design import plotting
+    from gough_design.figures import region as plotting
 
     seen: dict[str, Any] = {}
     real = plotting.figure

@@ -91,9 +91,10 @@ def test_import_loads_neither_matplotlib_nor_scipy() -> None:
 
 
 def test_the_figures_load_at_their_first_use() -> None:
-    from gough_design import plotting, report
+    from gough_design import report
+    from gough_design.figures import region
 
-    assert gough_design.region_figure is plotting.figure
+    assert gough_design.region_figure is region.figure
     assert gough_design.feature_maps is report.feature_maps
     assert set(gough_design.__all__) <= set(dir(gough_design))
 

@@ -314,7 +314,7 @@ def test_plot_outlines_each_rail_constraint() -> None:
     plot, as the other kinds do, and their regions intersect to the problem's."""
     from matplotlib import pyplot as plt
 
-    from gough_design.plotting import figure
+    from gough_design.figures.region import figure
 
     doc = _doc("high")
     lo, hi = BOUNDS["high"]

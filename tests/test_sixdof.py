@@ -563,7 +563,7 @@ def test_a_constraint_twist_is_drawn_by_region_and_checked(
 def test_plot_workspace_draws_the_orientation_along_the_path(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from gough_design.plotting import workspace_figure
+    from gough_design.figures.workspace import workspace_figure
 
     t, xyz, rpy = cue_rows(30, 9)
     problem = load_problem(write_problem(tmp_path, csv_text(t, xyz, rpy)))

@@ -203,7 +203,7 @@ def test_a_constraint_that_holds_everywhere_says_it_does_not_bind() -> None:
 
 
 def test_conics_beyond_the_limit_are_thinned_and_counted(monkeypatch: pytest.MonkeyPatch) -> None:
-    from gough_design import plotting
+    from gough_design.figures import region as plotting
 
     p = demo_problem()
     regions = correct_region(p)

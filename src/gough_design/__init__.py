@@ -28,9 +28,10 @@ if TYPE_CHECKING:
     from .demo import demo_problem
     from .errors import GoughDesignError, OutputError, ProblemError, UnsupportedError
     from .evaluate import check
+    from .figures.levels import levels_figure
+    from .figures.region import figure as region_figure
+    from .figures.workspace import workspace_figure
     from .load import load_problem, parse_problem
-    from .plotting import figure as region_figure
-    from .plotting import levels_figure, workspace_figure
     from .problem import Box, DesignPlane, Joint, Planes, Problem, Robot, Segment
     from .region import Region, correct_region
     from .report import feature_maps, pareto_figure, robot_figure, write_choice
@@ -86,9 +87,9 @@ _HOME: dict[str, tuple[str, str]] = {
     "demo_problem": ("demo", "demo_problem"),
     "load_problem": ("load", "load_problem"),
     "parse_problem": ("load", "parse_problem"),
-    "region_figure": ("plotting", "figure"),
-    "levels_figure": ("plotting", "levels_figure"),
-    "workspace_figure": ("plotting", "workspace_figure"),
+    "region_figure": ("figures.region", "figure"),
+    "levels_figure": ("figures.levels", "levels_figure"),
+    "workspace_figure": ("figures.workspace", "workspace_figure"),
     **{n: ("report", n) for n in ("feature_maps", "pareto_figure", "robot_figure")},
     "write_choice": ("report", "write_choice"),
 }
@@ -128,8 +129,12 @@ def __getattr__(name: str) -> Any:
         from . import demo as module
     elif home == "load":
         from . import load as module
-    elif home == "plotting":
-        from . import plotting as module
+    elif home == "figures.region":
+        from .figures import region as module
+    elif home == "figures.levels":
+        from .figures import levels as module
+    elif home == "figures.workspace":
+        from .figures import workspace as module
     else:
         from . import report as module
     found = getattr(module, attribute)

@@ -20,10 +20,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
 from numpy.typing import NDArray
 
-from . import style
 from .choose import Choice, choice_summary, pointwise_kinds, pose_text
-from .plotting import constraint_label, equal_aspect_3d, path_runs, region_path
-from .plotting import figure as region_figure
+from .figures import style
+from .figures.plane import region_path
+from .figures.region import figure as region_figure
+from .figures.style import constraint_label
+from .figures.workspace import equal_aspect_3d, path_runs
 from .sweep_report import SweepPart, sweep_record, sweep_section
 from .units import quantity_unit
 
@@ -89,10 +91,6 @@ def _title(name: str) -> str:
     return _TITLES.get(name, name.replace("_", " "))
 
 
-#: Resolution of the PNG figures: sharp on screen and in print at their size.
-DPI = 120
-
-
 def _unit(name: str, units: str | None = None) -> str:
     """A feature's unit: the problem's length unit when given, else the generic words."""
     if units and name in _LENGTHS:
@@ -149,13 +147,6 @@ def _bar_label(name: str, units: str | None = None) -> str:
     return "worst / limit" if name.startswith("ratio_") else unit
 
 
-def _axis_labels(units: str | None, short: bool = False) -> tuple[str, str]:
-    """The design plane's axis labels, with the length unit if given."""
-    unit = f", {units}" if units else ""
-    platform = "platform radius" if short else "platform joint radius"
-    return f"R1 (base joint radius{unit})", f"r1 ({platform}{unit})"
-
-
 def _log_ticks(bar: Any) -> None:
     """At least three labelled ticks on a log colour bar.
 
@@ -177,12 +168,12 @@ def _frame(
     ax: Any, choice: Choice, key: int | None, *, labels: bool = True, units: str | None = None
 ) -> None:
     x0, y0, x1, y1 = choice.problem.plane.bounds
-    mx, my = 0.03 * (x1 - x0), 0.03 * (y1 - y0)
+    mx, my = style.MARGIN * (x1 - x0), style.MARGIN * (y1 - y0)
     ax.set_xlim(x0 - mx, x1 + mx)
     ax.set_ylim(y0 - my, y1 + my)
     ax.set_aspect("equal", adjustable="box")
     if labels:
-        xlabel, ylabel = _axis_labels(units)
+        xlabel, ylabel = style.axis_labels(units)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
 
@@ -369,7 +360,7 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
         last_row = row == nrows - 1 or (choice.shared and row * ncols + col + ncols >= len(names))
         # Ticks on the outer edges only: the panels share one rectangle, and
         # every tick is a costly artist.
-        xlabel, ylabel = _axis_labels(units)
+        xlabel, ylabel = style.axis_labels(units)
         if last_row:
             ax.set_xlabel(xlabel, fontsize=8, labelpad=1)
         else:
@@ -392,7 +383,7 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
             if row == 0:
                 ax.set_title(f"leg {key}", fontsize=9, pad=3, y=1.0)
             if col == 0:
-                words = f"{_row_words(name)}\n{_axis_labels(units, short=True)[1]}"
+                words = f"{_row_words(name)}\n{style.axis_labels(units, short=True)[1]}"
                 ax.set_ylabel(words, fontsize=8, labelpad=1)
             if col == ncols - 1:
                 cax = fig.add_axes(((x + panel_w + 0.12) / width, (y + 0.1 * panel_h) / height,
@@ -407,12 +398,12 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
 
 
 def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
-    """The design region (plotting's figure, every constraint outlined), nodes, the choice.
+    """The design region (the region figure, every constraint outlined), nodes, the choice.
 
-    One legend names every mark: plotting's (each constraint's own region
+    One legend names every mark: the region figure's (each constraint's own region
     when there are several, the correct region), the nodes the objective
     chose among, those below the margin floor, and the chosen design.
-    ``units``: the problem's length unit, as :func:`~gough_design.plotting.figure`
+    ``units``: the problem's length unit, as :func:`~gough_design.figures.region.figure`
     takes it (axis labels, area, the constraints' bounds).
     """
     from matplotlib.lines import Line2D
@@ -584,7 +575,7 @@ def png(fig: Figure, *, tight: bool = False) -> bytes:
     buffer = io.BytesIO()
     # Fast zlib: the figures are mostly flat colour, the files barely grow.
     extra: dict[str, Any] = {"bbox_inches": "tight", "pad_inches": 0.08} if tight else {}
-    fig.savefig(buffer, format="png", dpi=DPI, pil_kwargs={"compress_level": 1}, **extra)
+    fig.savefig(buffer, format="png", dpi=style.DPI, pil_kwargs={"compress_level": 1}, **extra)
     return buffer.getvalue()
 
 

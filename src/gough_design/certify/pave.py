@@ -109,7 +109,7 @@ class Paving(Mapping[Key, list[PavingBox]]):
     A mapping: plane key (``None`` for a shared plane, else the leg number
     from 1) -> list of ``((R1_lo, r1_lo, R1_hi, r1_hi), cls)``, ``cls`` in
     ``"inner"``, ``"boundary"``, ``"outer"``; what
-    ``plotting.figure(problem, paving=...)`` draws.
+    ``figures.region.figure(problem, paving=...)`` draws.
     """
 
     problem: Problem

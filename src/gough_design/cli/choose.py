@@ -349,7 +349,7 @@ def levels_figure(
 ) -> tuple[Any, str]:
     """The figure of ``plot --levels`` and a one-line summary."""
     headless()
-    from ..plotting import levels_figure as draw
+    from ..figures.levels import levels_figure as draw
 
     k, which, bounds = parse_levels(spec, problem)
     try:
@@ -364,7 +364,7 @@ def levels_figure(
 def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, str]:
     """The figure of ``plot --workspace`` and a one-line summary; option errors name the option."""
     headless()
-    from ..plotting import workspace_figure as draw
+    from ..figures.workspace import workspace_figure as draw
 
     if (args.R1 is None) != (args.r1 is None):
         raise UsageError(

@@ -282,7 +282,7 @@ def _plot_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
-    """Boxes of a paving file, per plane key, as ``plotting.figure`` takes them."""
+    """Boxes of a paving file, per plane key, as ``figures.region.figure`` takes them."""
     import json
 
     try:
@@ -313,7 +313,7 @@ def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
 
 def _figure(problem: Problem, regions: Mapping[int | None, Any] | None, **options: Any) -> Any:
     headless()
-    from ..plotting import figure
+    from ..figures.region import figure
 
     return figure(problem, regions=regions, **options)
 

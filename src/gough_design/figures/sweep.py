@@ -16,13 +16,13 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+from ..sweep_settings import Axis
 from . import style
-from .sweep_settings import Axis
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .sweep import Sweep
+    from ..sweep import Sweep
 
 __all__ = ["MAX_PANELS", "sweep_figure"]
 
@@ -67,7 +67,7 @@ def sweep_figure(
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
-    from .plotting import region_path
+    from .plane import region_path
 
     axes = list(sweep.axes)
     strides = _strides(axes)

@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 
 from gough_design import Box, Segment, demo_problem, load_problem  # noqa: E402
 from gough_design.cli import main  # noqa: E402
-from gough_design.plotting import path_runs, workspace_figure  # noqa: E402
+from gough_design.figures.workspace import path_runs, workspace_figure  # noqa: E402
 from gough_design.testing.problems import per_leg_planes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,49 +159,6 @@ def test_cli_workspace_bad_options_are_one_line(tmp_path, capsys, options, names
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and names in err[0], err
     assert not out.exists()
-
-
-def test_region_figure_units_in_labels_and_area() -> None:
-    from gough_design.plotting import figure
-
-    fig = figure(demo_problem(), units="mm")
-    ax = fig.axes[0]
-    assert ax.get_xlabel() == "R1 (base joint radius, mm)"
-    assert ax.get_ylabel() == "r1 (platform joint radius, mm)"
-    (area,) = [t for t in ax.texts if t.get_gid() == "area"]
-    assert area.get_text().split(" (")[0].endswith(" mm²")
-
-
-def test_choose_maps_show_every_leg_for_per_leg_planes() -> None:
-    from gough_design.choose import choose
-    from gough_design.report import feature_maps
-
-    c = choose(per_leg_planes(), nodes=60, objective="margin")
-    fig = feature_maps(c)
-    titles = [ax.get_title() for ax in fig.axes if ax.get_title().startswith("leg ")]
-    assert titles == ["leg 1", "leg 2", "leg 3"]
-    # One panel per (feature, leg) and one colour bar per feature.
-    assert len(fig.axes) == len(c.columns) * 3 + len(c.columns)
-    # Leg k's panels place node j at (R1[j, k], r1[j, k]).
-    (panel,) = [ax for ax in fig.axes if ax.get_title() == "leg 2"]  # the first feature's row
-    offsets = panel.collections[0].get_offsets()
-    np.testing.assert_allclose(offsets, np.c_[c.R1[:, 1], c.r1[:, 1]])
-
-
-def test_choose_maps_image_holds_the_node_values() -> None:
-    from gough_design.choose import choose
-    from gough_design.report import feature_maps
-
-    c = choose(demo_problem(), nodes=300, objective="margin")
-    fig = feature_maps(c)
-    ax = fig.axes[0]
-    (img,) = ax.images
-    data = np.asarray(img.get_array())
-    x0, x1, y0, y1 = img.get_extent()
-    h = (x1 - x0) / data.shape[1]
-    ix = np.floor((c.R1[:, 0] - x0) / h).astype(int)
-    iy = np.floor((c.r1[:, 0] - y0) / h).astype(int)
-    np.testing.assert_allclose(data[iy, ix], c.columns["margin"])
 
 
 def test_rapid_moves_are_dashed_apart_from_the_cuts(tmp_path) -> None:

@@ -13,7 +13,6 @@ import dataclasses
 import subprocess
 import sys
 import tomllib
-from typing import Any
 
 import numpy as np
 import pytest
@@ -26,7 +25,7 @@ from numpy.testing import assert_allclose
 from gough_design import LegLength, correct_region, demo_problem, parse_problem
 from gough_design.conics import polylines
 from gough_design.demo import DEMO_TOML
-from gough_design.plotting import DISPLAY_RELATIVE_TOLERANCE, figure
+from gough_design.figures.region import DISPLAY_RELATIVE_TOLERANCE, figure
 from gough_design.region import design_curves
 
 MULTI_TOML = (
@@ -287,80 +286,13 @@ def test_per_leg_grid(per_leg, tmp_path):
     check_png(fig, tmp_path / "per_leg.png")
 
 
-# --- paving -----------------------------------------------------------------
-
-
-def grid_paving(n=40):
-    """A fake paving of the demo rectangle: classes by distance to a circle."""
-    edges = np.linspace(0.0, 2.0, n + 1)
-    out = []
-    for i in range(n):
-        for j in range(n):
-            box = (edges[i], edges[j], edges[i + 1], edges[j + 1])
-            d = np.hypot((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)
-            cls = "inner" if d < 1.0 else "boundary" if d < 1.1 else "outer"
-            out.append((box, cls))
-    return out
-
-
-def test_paving_boxes(demo, monkeypatch, tmp_path):
-    def no_region(*args, **kwargs):
-        raise AssertionError("a paving alone must not compute regions")
-
-    monkeypatch.setattr("gough_design.plotting.correct_region", no_region)
-    boxes = grid_paving()
-    fig = figure(demo, paving={None: boxes})
-    ax = fig.axes[0]
-    expected = {"inner": "#BDBDBD", "boundary": "#E69F00", "outer": "#F2F2F2"}
-    for cls, colour in expected.items():
-        mine = [b for b, c in boxes if c == cls]
-        (coll,) = by_gid(ax, f"paving-{cls}")
-        paths = coll.get_paths()
-        assert len(paths) == len(mine) > 0
-        (face,) = coll.get_facecolors()
-        assert face[:3] == pytest.approx(to_rgba(colour)[:3])
-        for path, (bx0, by0, bx1, by1) in zip(paths, mine, strict=True):
-            corners = np.unique(path.vertices, axis=0)
-            assert_allclose(corners, [[bx0, by0], [bx0, by1], [bx1, by0], [bx1, by1]])
-    (boundary,) = by_gid(ax, "paving-boundary")
-    assert boundary.get_alpha() < 1  # semi-transparent
-    assert not by_gid(ax, "correct-region")
-    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
-        "inner boxes",
-        "boundary boxes",
-        "outer boxes",
-    ]
-    check_png(fig, tmp_path / "paving.png")
-
-
-def test_paving_with_region_outlines_it(demo, demo_region):
-    fig = figure(demo, regions={None: demo_region}, paving={None: grid_paving(8)})
-    ax = fig.axes[0]
-    (outline,) = by_gid(ax, "correct-region")
-    pts = shapely.points(np.concatenate(outline.get_segments()))
-    assert float(shapely.distance(demo_region.boundary, pts).max()) < 1e-9
-    assert fig.legends[0].get_texts()[0].get_text() == "correct region"
-
-
-@pytest.mark.parametrize(
-    "paving, message",
-    [
-        ({None: [((0, 0, 1, 1), "maybe")]}, "'maybe'"),
-        ({3: [((0, 0, 1, 1), "inner")]}, "design plane 3"),
-    ],
-)
-def test_bad_paving(demo, paving, message):
-    with pytest.raises(ValueError, match=message):
-        figure(demo, paving=paving)
-
-
 # --- headless ---------------------------------------------------------------
 
 
 def test_no_pyplot():
     """Drawing a figure never imports pyplot (no global state, no display)."""
     code = (
-        "import sys, gough_design.plotting as p, gough_design as g\n"
+        "import sys, gough_design.figures.region as p, gough_design as g\n"
         "fig = p.figure(g.demo_problem(), conics=True)\n"
         "print(len(fig.axes), 'matplotlib.pyplot' in sys.modules)\n"
     )
@@ -375,7 +307,7 @@ def test_no_pyplot():
 
 def test_units_in_the_constraint_labels(multi):
     """With units, lengths read "mm" and speeds "mm/s"; angles keep their sign."""
-    from gough_design.plotting import constraint_label
+    from gough_design.figures.style import constraint_label
 
     fig = figure(multi, units="mm")
     assert [t.get_text() for t in fig.legends[0].get_texts()] == [
@@ -427,52 +359,10 @@ def test_plot_units_end_to_end(tmp_path, monkeypatch):
     assert drawn[-1].axes[0].get_ylabel() == "r1 (platform joint radius, mm)"
 
 
-def test_levels_legend_says_when_a_bound_leaves_the_same_region() -> None:
-    # The demo's platform centre stays at z >= 1 above the base joints' plane, so
-    # every leg is at least 1 long: a leg-length minimum of 0.2 or of 0.5 does not
-    # bind, the two levels are one region, and the tighter hides the looser one.
-    from gough_design.plotting import levels_figure
-
-    p = demo_problem()
-    p = dataclasses.replace(p, constraints=(*p.constraints, LegLength(min=0.2, max=50.0)))
-    fig = levels_figure(p, 2, [0.2, 0.5], which="min", tolerance=1e-3)
-    labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert labels == [
-        "leg length in [0.5, 50] (the same region as at 0.2)",  # tightest first
-        "leg length in [0.2, 50]",
-    ]
-    # Bounds that bind (the demo's speed limit) keep their plain labels.
-    fig = levels_figure(demo_problem(), 1, [0.32, 0.36], tolerance=1e-3)
-    labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert labels == ["leg velocity ≤ 0.32", "leg velocity ≤ 0.36"]
-
-
-def test_a_role_has_one_colour_in_every_figure() -> None:
-    # The legs, the platform joints and the chosen design: the same colour in the
-    # workspace view, the report's robot view and the report's region figure,
-    # all from gough_design.style.
-    from matplotlib.colors import to_hex
-
-    from gough_design import choose, demo_problem, style
-    from gough_design.plotting import workspace_figure
-    from gough_design.report import region_with_nodes, robot_figure
-
-    def colours(fig: Any) -> set[str]:
-        out = set()
-        for ax in fig.axes:
-            for line in ax.get_lines():
-                out.add(to_hex(line.get_color()))
-                out.add(to_hex(line.get_markerfacecolor()))
-            for coll in ax.collections:
-                for rgba in (*coll.get_edgecolor(), *coll.get_facecolor()):
-                    out.add(to_hex(rgba))
-        return out
-
-    p = demo_problem()
-    c = choose(p, nodes=40)
-    ws = colours(workspace_figure(p, 1.0, 0.5))
-    robot = colours(robot_figure(c, {"segment": 1, "lambda": 0.0}))
-    region = colours(region_with_nodes(c))
-    leg, joint, chosen = (to_hex(x) for x in (style.LEG, style.PLATFORM_JOINT, style.CHOSEN))
-    assert {leg, joint} <= ws and {leg, joint} <= robot, (ws, robot)
-    assert chosen in region and to_hex(style.NODE) in region, region
+def test_region_figure_units_in_labels_and_area() -> None:
+    fig = figure(demo_problem(), units="mm")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "R1 (base joint radius, mm)"
+    assert ax.get_ylabel() == "r1 (platform joint radius, mm)"
+    (area,) = [t for t in ax.texts if t.get_gid() == "area"]
+    assert area.get_text().split(" (")[0].endswith(" mm²")

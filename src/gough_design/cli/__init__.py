@@ -29,8 +29,9 @@ output, tables, the exit statuses and the error handling of :func:`main`);
 one module per engine holds its commands: :mod:`~gough_design.cli.exact`
 (region, check, plot, demo), :mod:`~gough_design.cli.certified` (verify,
 pave), :mod:`~gough_design.cli.choose` (tightest, choose), :mod:`~gough_design.cli.sweep`
-(sweep).  The engines never
-import the CLI (``tests/test_imports.py``).
+(sweep); :mod:`~gough_design.cli.plot` holds ``plot``'s options and the
+figures they ask for.  The engines never import the CLI
+(``tests/test_imports.py``).
 
 Adding a command
 ----------------

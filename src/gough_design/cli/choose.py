@@ -1,33 +1,27 @@
-"""The choose step's commands: ``tightest``, ``choose``, and ``plot --levels/--workspace``.
+"""The choose step's commands: ``tightest`` and ``choose``.
 
 ::
 
     gough-design tightest PROBLEM --constraint K [--bound max|min] [--json]
     gough-design choose   PROBLEM -o DIR [--nodes N] [--objective SPEC] [--units NAME]
-
-:func:`levels_figure` and :func:`workspace_figure` are the figures ``plot``
-(:mod:`gough_design.cli.exact`) draws for ``--levels`` and ``--workspace``.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from typing import TYPE_CHECKING, Any
 
-from ..errors import ArgumentError, ProblemError, UsageError
+from ..errors import ProblemError, UsageError
 from ..output import check_output_path, json_text
 from .shared import (
     PROG,
     Command,
     add_problem_argument,
     command_line,
-    design_value,
     headless,
     load,
-    option_text,
     printed,
     problem_bytes,
     warn_if_cut,
@@ -43,12 +37,9 @@ __all__ = [
     "COMMANDS",
     "TIGHTEST_HELP",
     "choose_arguments",
-    "levels_figure",
-    "parse_levels",
     "run_choose",
     "run_tightest",
     "tightest_arguments",
-    "workspace_figure",
 ]
 
 TIGHTEST_HELP = "the smallest bound of one constraint any design allows, and that design"
@@ -322,76 +313,6 @@ def warn_if_margin_is_the_rectangles(problem: Problem, choice: Any) -> None:
                     file=sys.stderr,
                 )
                 return
-
-
-def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
-    """``"K:b1,b2"`` or ``"K:min:b1,b2"`` -> (K, which, bounds)."""
-    parts = text.split(":")
-    try:
-        k = int(parts[0])
-        which = parts[1] if len(parts) == 3 else ""
-        bounds = [float(b) for b in parts[-1].split(",")]
-    except (ValueError, IndexError):
-        raise UsageError("--levels", f"expected K:b1,b2,... got {text!r}") from None
-    if len(parts) not in (2, 3) or which not in ("", "min", "max"):
-        raise UsageError("--levels", f"expected K:b1,b2,... or K:min:b1,... got {text!r}")
-    if not all(math.isfinite(b) for b in bounds):
-        raise UsageError("--levels", f"NaN or infinite bound in {text!r}")
-    if not 1 <= k <= len(problem.constraints):
-        raise UsageError(
-            "--levels", f"no constraint {k}; the problem has {len(problem.constraints)}"
-        )
-    return k, which, bounds
-
-
-def levels_figure(
-    problem: Problem, spec: str, tolerance: float | None, units: str | None = None
-) -> tuple[Any, str]:
-    """The figure of ``plot --levels`` and a one-line summary."""
-    headless()
-    from ..figures.levels import levels_figure as draw
-
-    k, which, bounds = parse_levels(spec, problem)
-    try:
-        fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance, units=units)
-    except ArgumentError as exc:  # a bound the kind lacks: in the command line's words
-        raise UsageError("--levels", option_text(exc)) from None
-    except ProblemError as exc:
-        raise UsageError("--levels", f"{exc.key}: {exc.message}") from None
-    return fig, f"constraint {k} at {len(bounds)} bounds"
-
-
-def workspace_figure(problem: Problem, args: argparse.Namespace) -> tuple[Any, str]:
-    """The figure of ``plot --workspace`` and a one-line summary; option errors name the option."""
-    headless()
-    from ..figures.workspace import workspace_figure as draw
-
-    if (args.R1 is None) != (args.r1 is None):
-        raise UsageError(
-            "--R1" if args.R1 is None else "--r1", "give both --R1 and --r1, or neither"
-        )
-    design: list[Any] = []
-    for option, values in (("--R1", args.R1), ("--r1", args.r1)):
-        if values is None:
-            design.append(None)
-            continue
-        value = design_value(values, problem, option)
-        x0, y0, x1, y1 = problem.plane.bounds
-        lo, hi = (x0, x1) if option == "--R1" else (y0, y1)
-        bad = [v for v in values if not (lo <= v <= hi)]
-        if bad:
-            raise UsageError(option, f"{bad[0]:g} is outside the design rectangle [{lo:g}, {hi:g}]")
-        design.append(value)
-    if args.pose is not None and not 1 <= args.pose <= len(problem.segments):
-        raise UsageError(
-            "--pose", f"no segment {args.pose}; the problem has {len(problem.segments)}"
-        )
-    from ..progress import ProgressBar
-
-    with ProgressBar("region") as bar:  # the default design is inside the region
-        fig = draw(problem, design[0], design[1], pose=args.pose, units=args.units, progress=bar)
-    n = len(problem.segments) + len(problem.boxes)
-    return fig, f"workspace: {n} pieces"
 
 
 #: The choose step's subcommands, in the order ``--help`` lists them.

@@ -9,8 +9,8 @@
     gough-design demo   [-o DIR]
 
 ``plot`` also draws a paving (``--paving``, written by ``pave``), nested
-regions (``--levels``) and the workspace (``--workspace``; these two from
-:mod:`gough_design.cli.choose`).
+regions (``--levels``) and the workspace (``--workspace``): its options and
+their figures are :mod:`gough_design.cli.plot`'s.
 """
 
 from __future__ import annotations
@@ -24,8 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 # The engines (region, check, the demo) are imported by the command that runs
 # them: every call imports this module (start-up, bench/bench_startup.py).
-from ..argtypes import numbers
-from ..errors import ProblemError, UsageError
+from ..errors import UsageError
 from ..output import (
     atomic_write_bytes,
     check_output_path,
@@ -37,7 +36,7 @@ from ..output import (
     significant,
     write_json,
 )
-from . import choose
+from . import plot
 from .shared import (
     PROG,
     Command,
@@ -48,7 +47,6 @@ from .shared import (
     add_tolerance_argument,
     add_units_argument,
     design,
-    headless,
     load,
     number,
     region_notes,
@@ -236,88 +234,6 @@ def _values(value: float | list[float]) -> str:
 # --- plot ---------------------------------------------------------------------------
 
 
-def _plot_arguments(parser: argparse.ArgumentParser) -> None:
-    add_problem_argument(parser)
-    add_output_argument(parser, help="figure file: .png, .svg or .pdf")
-    parser.add_argument(
-        "--conics", action="store_true", help="also draw the curves the region is built from"
-    )
-    parser.add_argument(
-        "--paving",
-        metavar="FILE",
-        help="draw this paving (GeoJSON written by 'pave') instead of the exact region: "
-        "inner boxes grey, boundary boxes orange",
-    )
-    parser.add_argument(
-        "--levels",
-        metavar="K:B1,B2,...",
-        help="draw the nested exact regions of constraint K at each bound B "
-        "(leg_length: K:min:B1,... for its minimum), every other constraint as written",
-    )
-    parser.add_argument(
-        "--workspace",
-        action="store_true",
-        help="draw the workspace in 3D instead: the path (coloured by speed), the boxes "
-        "and the robot at one pose for the design --R1/--r1 (default: inside the region)",
-    )
-    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
-        parser.add_argument(
-            f"--{name}",
-            type=numbers,
-            metavar="X[,X...]",
-            help=f"--workspace: the design's {what} (one number, or one per leg)",
-        )
-    parser.add_argument(
-        "--pose",
-        type=int,
-        metavar="K",
-        help="--workspace: draw the robot at the start of segment K (default 1)",
-    )
-    parser.add_argument(
-        "--units",
-        metavar="NAME",
-        help="the problem's length unit, for the axis labels and the area (e.g. mm)",
-    )
-    add_tolerance_argument(parser)
-
-
-def _read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
-    """Boxes of a paving file, per plane key, as ``figures.region.figure`` takes them."""
-    import json
-
-    try:
-        from pathlib import Path
-
-        document = json.loads(Path(path).read_text(encoding="utf-8"))
-        features = document["features"]
-        boxes: dict[int | None, list[Any]] = {key: [] for key in problem.plane_keys}
-        for feature in features:
-            props = feature["properties"]
-            ring = feature["geometry"]["coordinates"][0]
-            xs = [float(p[0]) for p in ring]
-            ys = [float(p[1]) for p in ring]
-            key = props["leg"]
-            if key not in boxes:
-                raise ProblemError(
-                    path, f"a box of leg {key!r}, which this problem has no plane for"
-                )
-            boxes[key].append(((min(xs), min(ys), max(xs), max(ys)), str(props["class"])))
-    except OSError as exc:
-        raise ProblemError(path, f"cannot read: {exc.strerror or exc}") from None
-    except (ValueError, KeyError, IndexError, TypeError) as exc:
-        raise ProblemError(
-            path, f"not a paving written by 'pave' ({type(exc).__name__}: {exc})"
-        ) from None
-    return boxes
-
-
-def _figure(problem: Problem, regions: Mapping[int | None, Any] | None, **options: Any) -> Any:
-    headless()
-    from ..figures.region import figure
-
-    return figure(problem, regions=regions, **options)
-
-
 def _plot(args: argparse.Namespace) -> int:
     from ..region import correct_region
 
@@ -325,18 +241,18 @@ def _plot(args: argparse.Namespace) -> int:
     check_output_path(args.output)
     problem = load(args)
     if args.paving:
-        paving = _read_paving(args.paving, problem)
-        save_figure(_figure(problem, None, paving=paving, units=args.units), args.output)
+        paving = plot.read_paving(args.paving, problem)
+        save_figure(plot.region_figure(problem, None, paving=paving, units=args.units), args.output)
         count = sum(len(b) for b in paving.values())
         print(f"{count} boxes -> {args.output}", file=sys.stderr)
         return 0
     if args.workspace:
-        fig, what = choose.workspace_figure(problem, args)
+        fig, what = plot.workspace_figure(problem, args)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     if args.levels:
-        fig, what = choose.levels_figure(problem, args.levels, args.tolerance, args.units)
+        fig, what = plot.levels_figure(problem, args.levels, args.tolerance, args.units)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
@@ -345,7 +261,9 @@ def _plot(args: argparse.Namespace) -> int:
 
     with ProgressBar("region") as bar:
         regions = correct_region(problem, args.tolerance, progress=bar)
-    fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
+    fig = plot.region_figure(
+        problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units
+    )
     elapsed = time.perf_counter() - started
     summary, notes = _areas(regions, problem, args.units), region_notes(problem, regions)
     save_figure(fig, args.output)
@@ -379,7 +297,7 @@ def _demo(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     regions = correct_region(problem)
     elapsed = time.perf_counter() - started  # the region alone, not the figure
-    fig = _figure(problem, regions, conics=True)
+    fig = plot.region_figure(problem, regions, conics=True)
     collection = region_feature_collection(regions, problem)
     # The same lines as `region` on demo.toml, computed before any file is written.
     summary, notes = _areas(regions, problem), region_notes(problem, regions)
@@ -458,7 +376,7 @@ COMMANDS: list[Command] = [
     Command(
         "plot",
         "draw the correct region (and with --conics its curves) to .png, .svg or .pdf",
-        _plot_arguments,
+        plot.plot_arguments,
         _plot,
     ),
     Command(

@@ -61,3 +61,19 @@ def test_the_plane_has_the_same_labels_and_margin_in_every_figure() -> None:
         assert ax.get_xlabel() == "R1 (base joint radius, mm)"
         assert ax.get_ylabel() == "r1 (platform joint radius, mm)"
         assert (ax.get_xlim(), ax.get_ylim()) == limits
+
+
+def test_the_reports_legend_shows_the_region_as_drawn() -> None:
+    # One constraint: the region figure draws no legend of its own, and the
+    # report's legend adds the region's swatch: it is the colour the region's
+    # patch is drawn in, face and edge.
+    from matplotlib.colors import to_hex
+
+    from gough_design import choose, demo_problem
+    from gough_design.report import region_with_nodes
+
+    fig = region_with_nodes(choose(demo_problem(), nodes=40))
+    (drawn,) = [p for p in fig.axes[0].patches if p.get_gid() == "correct-region"]
+    (swatch,) = [h for h in fig.legends[0].legend_handles if h.get_label() == "correct region"]
+    assert to_hex(swatch.get_facecolor()) == to_hex(drawn.get_facecolor())
+    assert to_hex(swatch.get_edgecolor()) == to_hex(drawn.get_edgecolor())

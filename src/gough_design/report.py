@@ -414,7 +414,7 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
     for k, ax in enumerate(fig.axes):
         leg = 0 if choice.shared else k
         x, y = choice.R1[:, leg], choice.r1[:, leg]
-        ax.plot(x[low], y[low], ".", markersize=1.2, color="0.55", zorder=3.5)
+        ax.plot(x[low], y[low], ".", markersize=1.2, color=style.BELOW_FLOOR, zorder=3.5)
         ax.plot(x[~low], y[~low], ".", markersize=1.2, color=style.NODE, zorder=3.5)
         _chosen(ax, x[choice.best], y[choice.best])
     handles: list[Any] = []
@@ -424,7 +424,13 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
     labels = [h.get_label() for h in handles]
     if not any(str(t).startswith("correct region") for t in labels):
         handles.insert(
-            0, Patch(facecolor="0.8", edgecolor="0.2", linewidth=0.7, label="correct region")
+            0,
+            Patch(
+                facecolor=style.REGION_FACE,
+                edgecolor=style.REGION_EDGE,
+                linewidth=0.8,
+                label="correct region",
+            ),
         )
     pointwise = pointwise_kinds(choice.problem)
     if pointwise:
@@ -454,7 +460,7 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
         Line2D([], [], color=style.NODE, **dot,
                label=f"nodes chosen among: margin >= {floor['floor']:.3g} "
                f"({floor['share']:g} x the largest, {floor['largest_margin']:.3g})"),
-        Line2D([], [], color="0.55", **dot, label="nodes below the margin floor"),
+        Line2D([], [], color=style.BELOW_FLOOR, **dot, label="nodes below the margin floor"),
         Line2D([], [], marker="*", markersize=12, color=style.CHOSEN, markeredgecolor="black",
                linestyle="none", label="chosen design: " + choice.objective.describe()),
     ]  # fmt: skip

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BASE_JOINT",
+    "BELOW_FLOOR",
     "BLACK",
     "BLUE",
     "BOX",
@@ -92,6 +93,8 @@ BOX = PINK
 CHOSEN = VERMILION
 #: The nodes a design is chosen among.
 NODE = BLUE
+#: The nodes below the margin floor, which no objective chooses.
+BELOW_FLOOR = "0.55"
 
 #: The correct region: filled grey, as the seed paper's figures 5, 6 and 8.
 REGION_FACE = "#BDBDBD"

@@ -6,10 +6,10 @@
                       [--paving FILE | --levels K:B1,B2,... | --workspace [--R1 X --r1 Y]]
 
 The figures themselves are :mod:`gough_design.figures`'s; here a bad option
-value becomes a :class:`~gough_design.errors.UsageError` naming the option,
-and a paving file's contents a :class:`~gough_design.errors.ProblemError`
-naming the file.  ``plot`` itself (the region, the files, the summary line)
-is :mod:`gough_design.cli.exact`'s.
+value becomes a :class:`~gough_design.errors.UsageError` naming the option.
+``plot`` itself (the region, the files, the summary line) is
+:mod:`gough_design.cli.exact`'s; a paving file is read by
+:func:`gough_design.io.geojson.read_paving`.
 """
 
 from __future__ import annotations
@@ -37,7 +37,6 @@ __all__ = [
     "levels_figure",
     "parse_levels",
     "plot_arguments",
-    "read_paving",
     "region_figure",
     "workspace_figure",
 ]
@@ -87,36 +86,6 @@ def plot_arguments(parser: argparse.ArgumentParser) -> None:
         help="the problem's length unit, for the axis labels and the area (e.g. mm)",
     )
     add_tolerance_argument(parser)
-
-
-def read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
-    """Boxes of a paving file, per plane key, as ``figures.region.figure`` takes them."""
-    import json
-
-    try:
-        from pathlib import Path
-
-        document = json.loads(Path(path).read_text(encoding="utf-8"))
-        features = document["features"]
-        boxes: dict[int | None, list[Any]] = {key: [] for key in problem.plane_keys}
-        for feature in features:
-            props = feature["properties"]
-            ring = feature["geometry"]["coordinates"][0]
-            xs = [float(p[0]) for p in ring]
-            ys = [float(p[1]) for p in ring]
-            key = props["leg"]
-            if key not in boxes:
-                raise ProblemError(
-                    path, f"a box of leg {key!r}, which this problem has no plane for"
-                )
-            boxes[key].append(((min(xs), min(ys), max(xs), max(ys)), str(props["class"])))
-    except OSError as exc:
-        raise ProblemError(path, f"cannot read: {exc.strerror or exc}") from None
-    except (ValueError, KeyError, IndexError, TypeError) as exc:
-        raise ProblemError(
-            path, f"not a paving written by 'pave' ({type(exc).__name__}: {exc})"
-        ) from None
-    return boxes
 
 
 def region_figure(

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import weakref
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Self, cast
@@ -95,12 +94,6 @@ def pair_list(legs: int, pairs: str) -> list[tuple[int, int]]:
         return [(i, j) for i in range(legs) for j in range(i + 1, legs)]
     out = {(min(i, (i + 1) % legs), max(i, (i + 1) % legs)) for i in range(legs) if legs > 1}
     return sorted(out, key=lambda p: (p[1] - p[0] != 1, p))
-
-
-# Models of one problem, per constraint and first leg (the slack is called often).
-_MODELS: weakref.WeakKeyDictionary[Problem, dict[tuple[int, int | None], Any]] = (
-    weakref.WeakKeyDictionary()
-)
 
 
 @register
@@ -210,7 +203,7 @@ class LegClearance(Constraint):
         rec["converged"] = bool(w.converged[0])
         rec["witness"] = {
             "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
-            "pose": pc.describe(x[2] if pc.kind == "segment" else x[2:5]),
+            "pose": pc.describe(pc.where_of(x)),
             "points": [float(x[5]), float(x[6])],
             "euler_deg": [float(v) for v in (pc.euler_deg if pc.euler_deg is not None else [])],
             "euler_seq": pc.euler_seq,
@@ -239,22 +232,21 @@ class LegClearance(Constraint):
     def _model(self, problem: Problem, first: int | None) -> Any:
         from ..certify.models import Model
 
-        per = _MODELS.setdefault(problem, {})
-        key = (id(self), first)
-        if key not in per or per[key][0] is not self:
+        def build() -> Any:
             alone = dataclasses.replace(problem, constraints=(self,))
             legs = range(problem.robot.legs) if first is None else [first]
-            per[key] = (self, Model(alone, legs, for_pave=True))
-        return per[key][1]
+            return Model(alone, legs, for_pave=True)
+
+        # Built once per constraint and first leg (the slack is called often).
+        return problem.workspace.memo(("leg_clearance.model", self, first), build)
 
     def _frame(self, problem: Problem) -> Any:
         from ..certify.clearance_bnb import clearance_frame
 
-        per = _MODELS.setdefault(problem, {})
-        key = (id(self), -1)
-        if key not in per or per[key][0] is not self:
-            per[key] = (self, clearance_frame(problem, pair_list(problem.robot.legs, self.pairs)))
-        return per[key][1]
+        return problem.workspace.memo(
+            ("leg_clearance.frame", self),
+            lambda: clearance_frame(problem, pair_list(problem.robot.legs, self.pairs)),
+        )
 
     def distances(
         self, problem: Problem, R1: Array, r1: Array, first: int | None = None
@@ -315,7 +307,7 @@ class LegClearance(Constraint):
         k = int(w.piece[0])
         pc = pieces(problem)[k]
         u = w.u[0]
-        where = u[0] if pc.kind == "segment" else fr.start[k] + fr.M[k] @ u
+        where = u[0] if not pc.solid else fr.start[k] + fr.M[k] @ u
         i, j = (int(v) for v in fr.pairs[int(w.pair[0])])
         dist = float(d[0])
         return {
@@ -376,7 +368,7 @@ def _closest(problem: Problem, model: Any) -> Callable[[NDArray[np.int64], Array
     robot = problem.robot
     start = np.array([pc.start for pc in pcs]).reshape(-1, 3)
     end = np.array([pc.end for pc in pcs]).reshape(-1, 3)
-    is_box = np.array([pc.kind == "box" for pc in pcs], bool)
+    is_box = np.array([pc.solid for pc in pcs], bool)
     rot = np.array([pc.rotation for pc in pcs]).reshape(-1, 3, 3)
     i_leg, j_leg = T.leg, T.params["pair"]
     wi = np.einsum("nkl,nl->nk", rot[T.piece], robot.platform_dirs[i_leg])

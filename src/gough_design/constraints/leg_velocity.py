@@ -20,7 +20,6 @@ region refuse these (:meth:`LegVelocity.rotation_rate`).
 from __future__ import annotations
 
 import dataclasses
-import weakref
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple, Self
@@ -36,6 +35,7 @@ from ..problem import Problem, RobotKind
 from ..spans import Carrier, Pinches
 from ..values import positive_reals, reals, row_norms, unit_rows, vector
 from ..vocabulary import Side
+from ..workspace import SegmentPiece
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
@@ -90,11 +90,6 @@ _EMPTY = _Path(
     np.zeros((0, 3)),
 )
 
-# A problem is immutable: each (constraint, leg)'s path poses are found once.
-_PATHS: weakref.WeakKeyDictionary[Problem, dict[tuple[int, int, bool], _Path]] = (
-    weakref.WeakKeyDictionary()
-)
-
 
 def _path(c: LegVelocity, problem: Problem, leg: int, every: bool = False) -> _Path:
     """The leg on every segment whose path velocity can bind (faster than the bound).
@@ -103,11 +98,10 @@ def _path(c: LegVelocity, problem: Problem, leg: int, every: bool = False) -> _P
     """
     if not c.along_path:
         return _EMPTY
-    cache = _PATHS.setdefault(problem, {})
-    key = (id(c), leg, every)
-    if key not in cache:
-        cache[key] = _find_path(c, problem, leg, every)
-    return cache[key]
+    # Found once per (constraint, leg), kept with the problem's workspace.
+    return problem.workspace.memo(
+        ("leg_velocity.path", c, leg, every), lambda: _find_path(c, problem, leg, every)
+    )
 
 
 def _find_path(c: LegVelocity, problem: Problem, leg: int, every: bool) -> _Path:
@@ -184,8 +178,9 @@ def _twist_worst(
     if not rotating:
         return worst, where
     lps = leg_poses(problem, leg)
-    segs = [lp for lp in lps if lp.piece.kind == "segment"]
-    boxes = [lp for lp in lps if lp.piece.kind != "segment"]
+    # Straight segments together in one closed form; any other piece by its own.
+    segs = [lp for lp in lps if isinstance(lp.piece, SegmentPiece)]
+    boxes = [lp for lp in lps if not isinstance(lp.piece, SegmentPiece)]
     u = lps[0].u
     if segs:
         starts = np.array([lp.piece.start for lp in segs])
@@ -240,7 +235,7 @@ def _translations_worst(
     if not len(V) or not poses:
         return best, where
     speeds, axes = row_norms(V), unit_rows(V)[0]
-    if all(lp.piece.kind == "segment" for lp in poses):
+    if all(isinstance(lp.piece, SegmentPiece) for lp in poses):
         X0 = np.stack([lp.piece.start - lp.origin(R1, r1) for lp in poses])  # (S, N, 3)
         d = np.stack([lp.piece.displacement for lp in poses])[:, None, :]  # (S, 1, 3)
         gmax, lmax, gmin, lmin = segment_cos_extremes(
@@ -280,7 +275,7 @@ def _translations_worst_legs(
         not len(V)
         or not count
         or any(len(p) != count for p in poses)
-        or any(lp.piece.kind != "segment" for p in poses for lp in p)
+        or any(not isinstance(lp.piece, SegmentPiece) for p in poses for lp in p)
         or any(np.size(x) != 1 for x in (*R1, *r1))
     ):
         return None
@@ -387,14 +382,13 @@ def _slack(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> 
     there is ``|V'|`` times the worst cosine between the leg and ``V'``, the
     closed forms of a translation with one direction per design.
     """
-    from ..kinematics import box_edges
 
     worst = _path_worst(c, problem, leg, R1, r1)
     V = c.translations
     if len(V):
         speed = np.linalg.norm(V, axis=1)
         gmax, gmin = workspace_cos_range(
-            problem, leg, lambda _: V / speed[:, None], R1, r1, key=("slack", id(c))
+            problem, leg, lambda _: V / speed[:, None], R1, r1, key=("slack", c)
         )
         worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
     for tw in c.rotating_twists:
@@ -405,13 +399,14 @@ def _slack(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> 
             with np.errstate(invalid="ignore", divide="ignore"):
                 a = np.where(sp[:, None] > 0, Vp / np.where(sp > 0, sp, 1.0)[:, None], 0.0)
             Ap = lp.origin(R1, r1)
-            if lp.piece.kind == "segment":
+            if isinstance(lp.piece, SegmentPiece):
                 gmax, _, gmin, _ = segment_cos_extremes(
                     lp.piece.start - Ap, lp.piece.displacement, a
                 )
             else:
+                # A box: its edges, and where the rays from A' along +-a meet it.
                 lo, hi = lp.piece.start, lp.piece.end
-                starts, disp = box_edges(lo, hi)
+                starts, disp = lp.piece.edge_arrays()
                 X0 = starts[:, None, :] - Ap[None]
                 gx, _, gn, _ = segment_cos_extremes(
                     X0, np.broadcast_to(disp[:, None, :], X0.shape), a[None]

@@ -17,7 +17,7 @@ from matplotlib.collections import PolyCollection
 from matplotlib.patches import Patch
 from shapely.geometry.base import BaseGeometry
 
-from ..output import significant
+from ..io.fmt import significant
 from ..vocabulary import BoxClass
 from . import style
 from .plane import Array, Key

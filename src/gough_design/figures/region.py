@@ -33,7 +33,7 @@ from matplotlib.patches import Patch, PathPatch
 from shapely.geometry.base import BaseGeometry
 
 from ..conics import polylines
-from ..output import significant
+from ..io.fmt import significant
 from ..problem import Problem
 from ..region import contour_constraints, correct_region, design_curves
 from . import style

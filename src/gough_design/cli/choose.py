@@ -13,9 +13,10 @@ import sys
 import time
 from typing import TYPE_CHECKING, Any
 
-from ..errors import ProblemError, UsageError
+from ..errors import ArgumentError, ProblemError, UsageError
 from ..output import check_output_path, json_text
 from .shared import (
+    OPTIONS,
     PROG,
     Command,
     add_problem_argument,
@@ -45,6 +46,14 @@ __all__ = [
 TIGHTEST_HELP = "the smallest bound of one constraint any design allows, and that design"
 CHOOSE_HELP = (
     "choose one design in the region: features on a grid of designs, the best by an objective"
+)
+
+
+#: Why ``choose`` has nothing to choose from, and where to look next.
+EMPTY_REGION = (
+    "the correct region is empty, no design to choose from: `gough-design tightest "
+    "PROBLEM --constraint K` gives the smallest bound of each constraint K that some design meets "
+    "with the others as written, or says that the others leave no design"
 )
 
 
@@ -170,7 +179,7 @@ def run_choose(args: argparse.Namespace) -> int:
     """Write the nodes, the best design, the figures and the report; print the best design."""
     import json
 
-    from ..choose import NoDesign, choose, parse_objective
+    from ..choose import EmptyRegion, NoDesign, choose, parse_objective
     from ..progress import ProgressBar
     from ..report import write_choice
 
@@ -186,8 +195,8 @@ def run_choose(args: argparse.Namespace) -> int:
     problem = load(args)
     try:
         objective = None if args.objective is None else parse_objective(args.objective)
-    except ProblemError as exc:
-        raise UsageError("--objective", exc.message) from None
+    except ArgumentError as exc:  # the engine names its parameter, the command line its option
+        raise UsageError(OPTIONS[exc.field], exc.detail) from None
     headless()
     started = time.perf_counter()
     from ..sweep_report import has_sweep_tables
@@ -210,6 +219,8 @@ def run_choose(args: argparse.Namespace) -> int:
         print(json.dumps({"design": None, "reason": exc.reason}))
         print(f"{PROG}: {exc.reason}", file=sys.stderr)
         return 0
+    except EmptyRegion:  # where to look next, in the command line's words
+        raise ProblemError("constraint", EMPTY_REGION) from None
     text = problem_bytes(args).decode("utf-8")
     said: list[str] = []  # the warnings, on stderr and into report.html and best.json
     warn_if_cut(problem, choice.regions, said)

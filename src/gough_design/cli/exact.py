@@ -9,8 +9,8 @@
     gough-design demo   [-o DIR]
 
 ``plot`` also draws a paving (``--paving``, written by ``pave``), nested
-regions (``--levels``) and the workspace (``--workspace``; these two from
-:mod:`gough_design.cli.choose`).
+regions (``--levels``) and the workspace (``--workspace``): its options and
+their figures are :mod:`gough_design.cli.plot`'s.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from typing import TYPE_CHECKING, Any
 
 # The engines (region, check, the demo) are imported by the command that runs
 # them: every call imports this module (start-up, bench/bench_startup.py).
-from ..argtypes import numbers
 from ..errors import UsageError
 from ..io.atomic import (
     atomic_write_bytes,
@@ -37,7 +36,7 @@ from ..io.fmt import number, pose, significant
 from ..io.geojson import region_feature_collection
 from ..io.table import Column, Table
 from ..output import figure_format, save_figure
-from . import choose
+from . import plot
 from .shared import (
     PROG,
     Command,
@@ -48,7 +47,6 @@ from .shared import (
     add_tolerance_argument,
     add_units_argument,
     design,
-    headless,
     load,
     region_notes,
     write_answer,
@@ -232,58 +230,6 @@ def _values(value: float | list[float]) -> str:
 # --- plot ---------------------------------------------------------------------------
 
 
-def _plot_arguments(parser: argparse.ArgumentParser) -> None:
-    add_problem_argument(parser)
-    add_output_argument(parser, help="figure file: .png, .svg or .pdf")
-    parser.add_argument(
-        "--conics", action="store_true", help="also draw the curves the region is built from"
-    )
-    parser.add_argument(
-        "--paving",
-        metavar="FILE",
-        help="draw this paving (GeoJSON written by 'pave') instead of the exact region: "
-        "inner boxes grey, boundary boxes orange",
-    )
-    parser.add_argument(
-        "--levels",
-        metavar="K:B1,B2,...",
-        help="draw the nested exact regions of constraint K at each bound B "
-        "(leg_length: K:min:B1,... for its minimum), every other constraint as written",
-    )
-    parser.add_argument(
-        "--workspace",
-        action="store_true",
-        help="draw the workspace in 3D instead: the path (coloured by speed), the boxes "
-        "and the robot at one pose for the design --R1/--r1 (default: inside the region)",
-    )
-    for name, what in (("R1", "base joint radius"), ("r1", "platform joint radius")):
-        parser.add_argument(
-            f"--{name}",
-            type=numbers,
-            metavar="X[,X...]",
-            help=f"--workspace: the design's {what} (one number, or one per leg)",
-        )
-    parser.add_argument(
-        "--pose",
-        type=int,
-        metavar="K",
-        help="--workspace: draw the robot at the start of segment K (default 1)",
-    )
-    parser.add_argument(
-        "--units",
-        metavar="NAME",
-        help="the problem's length unit, for the axis labels and the area (e.g. mm)",
-    )
-    add_tolerance_argument(parser)
-
-
-def _figure(problem: Problem, regions: Mapping[int | None, Any] | None, **options: Any) -> Any:
-    headless()
-    from ..plotting import figure
-
-    return figure(problem, regions=regions, **options)
-
-
 def _plot(args: argparse.Namespace) -> int:
     from ..region import correct_region
 
@@ -294,17 +240,17 @@ def _plot(args: argparse.Namespace) -> int:
         from ..io.geojson import read_paving
 
         paving = read_paving(args.paving, problem)
-        save_figure(_figure(problem, None, paving=paving, units=args.units), args.output)
+        save_figure(plot.region_figure(problem, None, paving=paving, units=args.units), args.output)
         count = sum(len(b) for b in paving.values())
         print(f"{count} boxes -> {args.output}", file=sys.stderr)
         return 0
     if args.workspace:
-        fig, what = choose.workspace_figure(problem, args)
+        fig, what = plot.workspace_figure(problem, args)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
     if args.levels:
-        fig, what = choose.levels_figure(problem, args.levels, args.tolerance, args.units)
+        fig, what = plot.levels_figure(problem, args.levels, args.tolerance, args.units)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
@@ -313,7 +259,9 @@ def _plot(args: argparse.Namespace) -> int:
 
     with ProgressBar("region") as bar:
         regions = correct_region(problem, args.tolerance, progress=bar)
-    fig = _figure(problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units)
+    fig = plot.region_figure(
+        problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units
+    )
     elapsed = time.perf_counter() - started
     summary, notes = _areas(regions, problem, args.units), region_notes(problem, regions)
     save_figure(fig, args.output)
@@ -347,7 +295,7 @@ def _demo(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     regions = correct_region(problem)
     elapsed = time.perf_counter() - started  # the region alone, not the figure
-    fig = _figure(problem, regions, conics=True)
+    fig = plot.region_figure(problem, regions, conics=True)
     collection = region_feature_collection(regions, problem)
     # The same lines as `region` on demo.toml, computed before any file is written.
     summary, notes = _areas(regions, problem), region_notes(problem, regions)
@@ -426,7 +374,7 @@ COMMANDS: list[Command] = [
     Command(
         "plot",
         "draw the correct region (and with --conics its curves) to .png, .svg or .pdf",
-        _plot_arguments,
+        plot.plot_arguments,
         _plot,
     ),
     Command(

@@ -231,7 +231,7 @@ def read_paving(path: str, problem: Problem) -> dict[int | None, list[Any]]:
     -------
     dict
         Plane key -> list of ``((R1_lo, r1_lo, R1_hi, r1_hi), cls)``, what
-        ``plotting.figure(problem, paving=...)`` draws.
+        ``figures.region.figure(problem, paving=...)`` draws.
 
     Raises
     ------

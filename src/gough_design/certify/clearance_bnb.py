@@ -49,7 +49,14 @@ from numpy.typing import NDArray
 from ..problem import Problem
 from ..workspace import pieces
 
-__all__ = ["Clearance", "Frame", "clearance_frame", "smallest_clearance", "squared_distances"]
+__all__ = [
+    "Clearance",
+    "Frame",
+    "clearance_frame",
+    "smallest_clearance",
+    "smallest_of_items",
+    "squared_distances",
+]
 
 Array = NDArray[np.float64]
 Ints = NDArray[np.int64]
@@ -276,6 +283,51 @@ def smallest_clearance(
     )
 
 
+def smallest_of_items(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    pair: Ints,
+    piece: Ints,
+    *,
+    rel: float = 1e-6,
+    floor: float = 1e-12,
+) -> Clearance:
+    """:func:`smallest_clearance` over explicit items: design ``R1[owner]``, ``r1[owner]``
+    against the frame's pair ``pair`` on piece ``piece`` (each design its own list).
+
+    A design with no item gets ``lower = upper = inf``.  Memory: the items in chunks of
+    at most ``ITEM_LIMIT // (START_CELLS + 1)``, whole designs per chunk.
+    """
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    N = len(R1)
+    order = np.argsort(owner, kind="stable")
+    owner, pair, piece = owner[order], pair[order], piece[order]
+    st = _State(N)
+    lower = np.full(N, np.inf)
+    open_ = np.zeros(N, bool)
+    margin = 64 * np.finfo(float).eps * (fr.scale * (1.0 + np.abs(R1) + np.abs(r1))) ** 2
+    step = max(1, ITEM_LIMIT // (START_CELLS + 1))
+    a = 0
+    while a < len(owner):
+        b = min(len(owner), a + step)
+        # Whole designs per chunk (the incumbent is per design).
+        b = int(np.searchsorted(owner, owner[b - 1], side="right"))
+        o, p, k = owner[a:b], pair[a:b], piece[a:b]
+        box = fr.is_box[k]
+        for sel, run in ((~box, _segment_items), (box, _box_items)):
+            if sel.any():
+                low, op = run(fr, R1, r1, o[sel], p[sel], k[sel], st, margin, rel, floor)
+                lower = np.minimum(lower, low)
+                open_ |= op
+        a = b
+    lower = np.maximum(np.minimum(lower, np.minimum(st.dropped, st.upper)), 0.0)
+    converged = ~open_ & ((st.upper - lower) <= rel * np.maximum(st.upper, floor))
+    return Clearance(lower, st.upper, st.pair, st.piece, st.u, st.s, st.t, converged)
+
+
 def _chunk(fr: Frame, R1: Array, r1: Array, pairs: Ints, rel: float, floor: float) -> Clearance:
     N = len(R1)
     st = _State(N)
@@ -321,11 +373,28 @@ def _segments(
 ) -> tuple[Array, NDArray[np.bool_]]:
     """The segments' cells: their ends' minorants kept, ``WAYS - 1`` new points per cut."""
     N = len(R1)
-    n0 = START_CELLS
-    # Every (design, pair, piece), with n0 + 1 points along the segment.
+    # Every (design, pair, piece).
     owner = np.repeat(np.arange(N, dtype=np.int64), len(pairs) * len(seg))
     pr = np.tile(np.repeat(pairs, len(seg)), N)
     pc = np.tile(seg, N * len(pairs))
+    return _segment_items(fr, R1, r1, owner, pr, pc, st, margin, rel, floor)
+
+
+def _segment_items(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    pr: Ints,
+    pc: Ints,
+    st: _State,
+    margin: Array,
+    rel: float,
+    floor: float,
+) -> tuple[Array, NDArray[np.bool_]]:
+    """:func:`_segments` on explicit items (design ``owner``, pair ``pr``, segment ``pc``)."""
+    N = len(R1)
+    n0 = START_CELLS
     grid = np.linspace(0.0, 1.0, n0 + 1)
     m = len(owner)
     o_pts, p_pts, k_pts = (np.repeat(x, n0 + 1) for x in (owner, pr, pc))
@@ -407,6 +476,23 @@ def _boxes(
     owner = np.repeat(np.arange(N, dtype=np.int64), len(pairs) * len(box))
     pr = np.tile(np.repeat(pairs, len(box)), N)
     pc = np.tile(box, N * len(pairs))
+    return _box_items(fr, R1, r1, owner, pr, pc, st, margin, rel, floor)
+
+
+def _box_items(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    pr: Ints,
+    pc: Ints,
+    st: _State,
+    margin: Array,
+    rel: float,
+    floor: float,
+) -> tuple[Array, NDArray[np.bool_]]:
+    """:func:`_boxes` on explicit items (design ``owner``, pair ``pr``, box ``pc``)."""
+    N = len(R1)
     lo = np.zeros((len(owner), 3))
     hi = np.ones((len(owner), 3))
     open_ = np.zeros(N, bool)

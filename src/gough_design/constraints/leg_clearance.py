@@ -29,11 +29,14 @@ quartic's square root with no closed-form minimum.  Two certified engines:
   :func:`gough_design.certify.coupled.worst_per_design` (quantity
   ``min_distance``, enclosure and witness).
 * ``pave``: rows ``-|X_i - X_j|^2 <= -min^2`` in ``pave``'s main pass.
-* ``region``, ``plot``, ``tightest``: not yet.  The certified contours could
-  draw it (its ``pave`` rows are of their form, :meth:`LegClearance.slack` is
-  cheap now), but their subdivision over ``(pose, s, t)`` boxes did not finish
-  on the demo even at a tolerance of 1e-3 (60 s); :attr:`LegClearance.contour`
-  is off, and they say so in one line.
+* ``region``, ``plot``, ``tightest``: the kind draws its own certified region
+  (:attr:`LegClearance.closed_form`, :meth:`LegClearance.closed_region`): the
+  subdivision of :mod:`gough_design.certify.clearance_region` on the design
+  plane, with items over the pose only (the closest points of the two axes in
+  closed form), a joint concavity bound, a gradient enclosure from the
+  closest points' drift, and the pose-free joint-joint distances (A_i A_j,
+  B_i B_j) as exact items.  The generic contour engine's subdivision over
+  ``(pose, s, t)`` boxes did not finish on the demo even at 1e-3 (60 s).
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import weakref
-from collections.abc import Callable, Collection, Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Self, cast
 
@@ -118,10 +121,10 @@ class LegClearance(Constraint):
 
     kind = "leg_clearance"
     keys = frozenset({"kind", "min", "pairs"})
-    # The certified contours could take it (its pave rows are f <= t at every pose and
-    # it has a cheap slack), but their subdivision over (pose, s, t) boxes did not finish
-    # on the demo: off until it is fast enough (region says so in one line).
-    contour: ClassVar[bool] = False
+    # The region: its own certified subdivision (certify/clearance_region.py), through
+    # the contour engine's closed_form hook (not the generic (pose, s, t) subdivision).
+    contour: ClassVar[bool] = True
+    closed_form: ClassVar[bool] = True
 
     min: float
     pairs: str = "all"
@@ -284,11 +287,31 @@ class LegClearance(Constraint):
         return out
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
-        # check's branch and bound is exact to its width; no region is drawn yet (the
-        # contour engine can take the kind, but is far too slow on it: ``contour`` is off).
+        # check's branch and bound is exact to its width; a region is not made of conics:
+        # the certified contours draw it (closed_region).
         if drawing:
-            return ("kind", "the leg clearance has no region yet")
+            return ("kind", "the leg clearance's region is not made of conics")
         return None
+
+    def closed_region(
+        self,
+        problem: Problem,
+        legs: Sequence[int],
+        bounds: tuple[float, float, float, float],
+        tolerance: float,
+    ) -> Any:
+        """The designs of ``bounds`` whose legs stay ``min`` apart at every pose, every
+        boundary point within ``tolerance`` of the true one
+        (:func:`gough_design.certify.clearance_region.clearance_region`)."""
+        from ..certify.clearance_region import clearance_region
+
+        pairs = pair_list(problem.robot.legs, self.pairs)
+        return clearance_region(problem, self.min, pairs, bounds, tolerance)
+
+    def bound(self, leg: int) -> float:
+        """Minus ``min``: :meth:`slack` plus it is the worst value ``tightest`` minimises
+        (minus the smallest clearance; :meth:`with_bound` sets ``min = -t``)."""
+        return -self.min
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:
         R1a = np.asarray(R1, float)

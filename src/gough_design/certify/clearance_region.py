@@ -1,0 +1,647 @@
+"""The correct region of ``leg_clearance``: a certified subdivision of the design plane.
+
+The region is ``{d : h(d) <= 0}`` with ``h = min^2 - G(d)^2``, ``G(d)`` the
+smallest distance between two legs' axes over the pairs and the poses.  Its
+square is a minimum over *items* (a pair, a piece, a cell ``U`` of its pose
+parameters) of ``g(d, u) = min over (s, t) in [0, 1]^2 of q``, with
+
+    q(s, t; x) = |v|^2,  v = R1 alpha + r1 beta + (s - t) P(u),
+    alpha = (1 - s) u_i - (1 - t) u_j,  beta = s w_i - t w_j,
+
+``x = (R1, r1, u)`` and ``P(u) = start + M u`` (docs/derivation.md, "The
+leg-clearance region").  Three facts, each proved there:
+
+1. **Joint concavity.**  For fixed ``(s, t)``, ``q`` is a convex quadratic
+   in ``x`` with Hessian ``2 J^T J``, ``J = [alpha, beta, (s - t) M]``, and
+   ``J^T J <= diag(lambda)`` with ``lambda_k = n_k sum_l n_l`` (``n_k``
+   bounds ``|J_k|`` over the square; Cauchy-Schwarz).  So ``g - sum_k
+   lambda_k (x_k - c_k)^2`` is concave (a minimum of concave functions) and
+   over a cell ``D x U`` of half-widths ``h``, ``g >= min over its vertices of
+   g - sum_k lambda_k h_k^2``: an item proved ``>= min^2`` on ``D`` cannot
+   change the sign of ``h`` there and is dropped; ``D`` with no item left is
+   inner.  At the centre's closest points ``theta = (s0, t0, u0)``, ``q`` is
+   convex in ``d``: its largest value over ``D`` is at a corner, and where it
+   is below ``min^2`` every design of ``D`` is infeasible (outer).
+2. **Gradients.**  ``q`` is strictly convex in ``(s, t)`` (modulus ``mu >= 2
+   |d1 x d2|^2 / (|d1|^2 + |d2|^2)``, ``d1``, ``d2`` the legs), so the
+   minimiser ``z*(x)`` is unique and ``g`` is C^1 with ``grad_d g = 2 [alpha
+   . v, beta . v]`` at ``z*`` (Danskin).  From the variational inequalities
+   at ``x`` and at the centre ``x0``, ``|z*(x) - z0| <= (|grad_z q(z0; x) -
+   grad_z q(z0; x0)| + r0) / mu`` (``r0``: the centre's projected residual,
+   the round-off of its closed form), and the bilinear ``alpha . v``,
+   ``beta . v`` are enclosed over the cell by their first-order expansion.
+   The difference quotients of ``h`` on ``D`` lie in the hull of the kept
+   items' ``-grad_d g``: where it excludes zero in one coordinate, ``h`` is
+   strictly monotone along it and the boundary is a graph, drawn by
+   :mod:`.contour`'s sample lines (exact roots of the pointwise slack, chords
+   within the tolerance).
+3. **The pointwise slack** on a graph box is ``min^2`` minus the branch and
+   bound of :mod:`.clearance_bnb` over the box's kept (pair, piece) items (the
+   others are ``>= min^2`` on the box: the same sign), to a relative width of
+   :data:`REL`.
+
+Boxes whose gradient hull holds zero in both coordinates are cut down to a
+side of half the tolerance and judged at their centre.  Floats, not
+intervals: every bound is widened by ``64 eps`` times the square of the
+problem's scale (as :mod:`.clearance_bnb`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, cast
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from ..errors import UnsupportedError
+from ..problem import Problem
+from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
+from .contour import (
+    MAX_LINES,
+    ContourStats,
+    _as_polygons,
+    _Graph,
+    _graph_polygons,
+    _without_thin,
+)
+
+__all__ = ["REL", "clearance_region", "clearance_slack"]
+
+Array = NDArray[np.float64]
+Ints = NDArray[np.int64]
+
+#: Relative width of the pointwise squared clearance on the sample lines.
+REL = 1e-9
+#: Items (node, pair, piece, pose cell) one batch holds at most (the memory bound).
+ITEM_LIMIT = 1 << 15
+#: Merge the cells of one (node, pair, piece) none of which was dropped (:func:`_merge`).
+MERGE = False
+#: A pose cell is cut for the gradient where its share of the drift exceeds HEAVY times
+#: the design box's.
+HEAVY = 1.0
+#: Depth of the quadtree at most (each level halves the boxes).
+MAX_DEPTH = 60
+
+_SQ = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])  # design corners
+_CUBE = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], float)
+
+
+@dataclass
+class _Items:
+    node: Ints
+    pair: Ints
+    piece: Ints
+    lo: Array  #: (n, 3) pose cell
+    hi: Array
+
+    def take(self, sel: Any) -> _Items:
+        return _Items(self.node[sel], self.pair[sel], self.piece[sel], self.lo[sel], self.hi[sel])
+
+    def __len__(self) -> int:
+        return len(self.node)
+
+
+class _Norms:
+    """Per (pair, piece): the bounds ``n_k`` of ``|J_k|`` over the unit square."""
+
+    def __init__(self, fr: Frame) -> None:
+        i, j = fr.pairs[:, 0], fr.pairs[:, 1]
+        u = fr.u
+        nu = np.linalg.norm(u, axis=1)
+        self.n_alpha = np.maximum(np.linalg.norm(u[i] - u[j], axis=1), np.maximum(nu[i], nu[j]))
+        w = fr.w  # (pieces, legs, 3)
+        nw = np.linalg.norm(w, axis=2)
+        self.n_beta = np.maximum(
+            np.linalg.norm(w[:, i] - w[:, j], axis=2), np.maximum(nw[:, i], nw[:, j])
+        )  # (pieces, pairs)
+        self.n_M = np.sqrt(fr.col2)  # (pieces, 3)
+        self.nu, self.nw = nu, nw
+
+    def lam(self, pair: Ints, piece: Ints) -> Array:
+        """(n, 5) the concavity weights ``lambda`` of (R1, r1, u1, u2, u3)."""
+        n = np.column_stack(
+            [self.n_alpha[pair], self.n_beta[piece, pair], self.n_M[piece]]
+        )  # (n, 5)
+        out: Array = n * n.sum(axis=1, keepdims=True)
+        return out
+
+
+def _weights(
+    norms: _Norms,
+    it: _Items,
+    s0: Array,
+    t0: Array,
+    dS: Array,
+    dT: Array,
+    ui: Array,
+    uj: Array,
+    wi: Array,
+    wj: Array,
+) -> Array:
+    """(n, 5) the concavity weights ``lambda`` of (R1, r1, u1, u2, u3) over the square
+    ``Z`` of ``(s, t)`` within ``dS``, ``dT`` of the centre's minimiser: every minimiser over
+    the cell lies in ``Z``, so ``g = min over Z of q`` there, and ``|alpha|``,
+    ``|beta|``, ``|s - t|`` (convex in ``(s, t)``) are bounded at ``Z``'s corners."""
+    s_lo, s_hi = np.maximum(s0 - dS, 0.0), np.minimum(s0 + dS, 1.0)
+    t_lo, t_hi = np.maximum(t0 - dT, 0.0), np.minimum(t0 + dT, 1.0)
+    na = np.zeros(len(s0))
+    nb = np.zeros(len(s0))
+    nst = np.zeros(len(s0))
+    for s, t in ((s_lo, t_lo), (s_hi, t_lo), (s_lo, t_hi), (s_hi, t_hi)):
+        a = (1 - s)[:, None] * ui - (1 - t)[:, None] * uj
+        b = s[:, None] * wi - t[:, None] * wj
+        na = np.maximum(na, np.linalg.norm(a, axis=1))
+        nb = np.maximum(nb, np.linalg.norm(b, axis=1))
+        nst = np.maximum(nst, np.abs(s - t))
+    # Round-off: the norms at the corners are computed in floats.
+    n = np.column_stack([na, nb, nst[:, None] * norms.n_M[it.piece]]) * (1 + 1e-12)
+    out: Array = n * n.sum(axis=1, keepdims=True)
+    return out
+
+
+def _margin(fr: Frame, nodes: Array) -> Array:
+    big = np.maximum(np.abs(nodes[:, [0, 2]]).max(axis=1), np.abs(nodes[:, [1, 3]]).max(axis=1))
+    out: Array = 64 * np.finfo(float).eps * (fr.scale * (1.0 + 2.0 * big)) ** 2
+    return out
+
+
+def _general_bounds(
+    fr: Frame, norms: _Norms, nodes: Array, it: _Items
+) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_]]:
+    """Per item: ``lower`` (g over the cell), ``upper`` (a bound of G^2 at every design of
+    the node), the enclosure ``[glo, ghi]`` (n, 2) of ``grad_d g`` over the cell, and
+    the concavity weights (n, 5) of :func:`_weights`, and whether the pose cell is what
+    widens the gradient most."""
+    n = len(it)
+    box = nodes[it.node]
+    cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
+    hR, hr = 0.5 * (box[:, 2] - box[:, 0]), 0.5 * (box[:, 3] - box[:, 1])
+    uc = 0.5 * (it.lo + it.hi)
+    hu = 0.5 * (it.hi - it.lo)
+    margin = _margin(fr, nodes)[it.node]
+    is_box = fr.is_box[it.piece]
+    # 1. the centre's closest points; q at them over the node's corners.
+    g0, s0, t0, _ = squared_distances(fr, cR, cr, it.pair, it.piece, uc)
+    i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
+    ui, uj = fr.u[i], fr.u[j]
+    wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
+    P = fr.start[it.piece] + np.einsum("nkc,nc->nk", fr.M[it.piece], uc)
+    alpha = (1 - s0)[:, None] * ui - (1 - t0)[:, None] * uj
+    beta = s0[:, None] * wi - t0[:, None] * wj
+    v0 = cR[:, None] * alpha + cr[:, None] * beta + (s0 - t0)[:, None] * P
+    upper = np.full(n, -np.inf)
+    for a, b in ((-1, -1), (1, -1), (-1, 1), (1, 1)):
+        vc = v0 + (a * hR)[:, None] * alpha + (b * hr)[:, None] * beta
+        upper = np.maximum(upper, np.einsum("nk,nk->n", vc, vc))
+    upper = upper + margin
+    # 2-3. the gradient: the minimiser's drift over the cell, then alpha.v and beta.v.
+    d1 = P + cr[:, None] * wi - cR[:, None] * ui
+    d2 = P + cr[:, None] * wj - cR[:, None] * uj
+    nd1, nd2 = np.linalg.norm(d1, axis=1), np.linalg.norm(d2, axis=1)
+    mh = (norms.n_M[it.piece] * hu).sum(axis=1)
+    dl1 = norms.nu[i] * hR + norms.nw[it.piece, i] * hr + mh
+    dl2 = norms.nu[j] * hR + norms.nw[it.piece, j] * hr + mh
+    na, nb, nv = (np.linalg.norm(x, axis=1) for x in (alpha, beta, v0))
+    dv = na * hR + nb * hr + np.abs(s0 - t0) * mh
+    e1 = dl1 * nv + nd1 * dv + dl1 * dv
+    e2 = dl2 * nv + nd2 * dv + dl2 * dv
+    # The centre's projected residual (round-off of the closed form's minimiser).
+    gs = 2 * np.einsum("nk,nk->n", d1, v0)
+    gt = -2 * np.einsum("nk,nk->n", d2, v0)
+    rs = np.where(s0 <= 0, np.maximum(-gs, 0), np.where(s0 >= 1, np.maximum(gs, 0), np.abs(gs)))
+    rt = np.where(t0 <= 0, np.maximum(-gt, 0), np.where(t0 >= 1, np.maximum(gt, 0), np.abs(gt)))
+    kappa = np.linalg.norm(np.cross(d1, d2), axis=1) - (dl1 * nd2 + nd1 * dl2 + dl1 * dl2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = 2 * np.maximum(kappa, 0) ** 2 / ((nd1 + dl1) ** 2 + (nd2 + dl2) ** 2)
+        rho = (2 * np.hypot(e1, e2) + np.hypot(rs, rt) + margin) / mu
+    # Both minimisers lie in the unit square: a drift of at most 1 per coordinate.
+    ds = np.where(mu > 0, np.minimum(rho, 1.0), 1.0)
+    # A coordinate at a side of the square stays there when q's partial derivative
+    # along it points out of the square at every (s, t) within the drift and every x
+    # of the cell (the minimiser's optimality condition forbids leaving the side).
+    dS, dT = ds.copy(), ds.copy()
+    # At a vertex of the square, convexity: the vertex is the minimiser wherever both
+    # partial derivatives point out of the square (no drift at all).
+    at_s, at_t = (s0 == 0) | (s0 == 1), (t0 == 0) | (t0 == 1)
+    ps0 = 2 * (dl1 * nv + nd1 * dv + dl1 * dv) + margin
+    pt0 = 2 * (dl2 * nv + nd2 * dv + dl2 * dv) + margin
+    out_s = np.where(s0 == 0, gs - ps0 > 0, gs + ps0 < 0)
+    out_t = np.where(t0 == 0, gt - pt0 > 0, gt + pt0 < 0)
+    vertex = at_s & at_t & out_s & out_t
+    dS[vertex] = 0.0
+    dT[vertex] = 0.0
+    dV = dv + dS * (nd1 + dl1) + dT * (nd2 + dl2)
+    for _ in range(2):
+        part_s = 2 * (dl1 * nv + nd1 * dV + dl1 * dV) + margin
+        part_t = 2 * (dl2 * nv + nd2 * dV + dl2 * dV) + margin
+        pin_s = ((s0 == 0) & (gs - part_s > 0)) | ((s0 == 1) & (gs + part_s < 0))
+        pin_t = ((t0 == 0) & (gt - part_t > 0)) | ((t0 == 1) & (gt + part_t < 0))
+        dS = np.where(pin_s, 0.0, dS)
+        dT = np.where(pin_t, 0.0, dT)
+        dV = dv + dS * (nd1 + dl1) + dT * (nd2 + dl2)
+    da = norms.nu[i] * dS + norms.nu[j] * dT
+    db = norms.nw[it.piece, i] * dS + norms.nw[it.piece, j] * dT
+    # 4. the vertices' smallest g, minus the concavity gap.
+    vmin = np.full(n, np.inf)
+    for sel, corners in ((~is_box, _CUBE[:2]), (is_box, _CUBE)):
+        idx = np.flatnonzero(sel)
+        if not len(idx):
+            continue
+        nc = len(corners) * 4
+        o = np.repeat(idx, nc)
+        dc = np.tile(np.repeat(_SQ, len(corners), axis=0), (len(idx), 1))
+        pc_ = np.tile(np.tile(corners, (4, 1)), (len(idx), 1))
+        R1 = box[o, 0] + dc[:, 0] * (box[o, 2] - box[o, 0])
+        r1 = box[o, 1] + dc[:, 1] * (box[o, 3] - box[o, 1])
+        u = it.lo[o] + pc_ * (it.hi[o] - it.lo[o])
+        g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
+        vmin[idx] = g.reshape(len(idx), nc).min(axis=1)
+    lam = _weights(norms, it, s0, t0, dS, dT, ui, uj, wi, wj)
+    h2 = np.column_stack([hR, hr, hu]) ** 2
+    lower = vmin - (lam * h2).sum(axis=1) - margin
+    grad = np.empty((n, 2, 2))  # (item, lo/hi, coordinate)
+    for k, (x, dx) in enumerate(((alpha, da), (beta, db))):
+        mid = 2 * np.einsum("nk,nk->n", x, v0)
+        rad = 2 * (dx * nv + np.linalg.norm(x, axis=1) * dV + dx * dV) + margin
+        grad[:, 0, k] = mid - rad
+        grad[:, 1, k] = mid + rad
+    del g0
+    # The pose's share of the minimiser's drift outweighs the design's: the gradient
+    # needs a finer pose cell.
+    heavy = ((dS > 0) | (dT > 0)) & (mh > HEAVY * (norms.nu[i] * hR + norms.nw[it.piece, i] * hr))
+    # Pinned at a vertex with s = t: the item is the pair's AA (s = t = 0) or BB (1)
+    # distance on the whole cell, which an axis item of the node carries exactly.
+    same = vertex & (s0 == t0)
+    return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same
+
+
+#: The pose-free items of every pair: its base joints (AA) and platform joints (BB).
+AA, BB = -1, -2
+
+
+def _bounds(
+    fr: Frame, norms: _Norms, nodes: Array, it: _Items
+) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_]]:
+    """:func:`_general_bounds` for the items on a piece; exact for the axis items
+    (``piece`` :data:`AA`: ``g = R1^2 |u_i - u_j|^2``; :data:`BB`: ``r1^2 |w_i - w_j|^2``,
+    the same on every piece: a rotation keeps the distance)."""
+    n = len(it)
+    lower, upper = np.empty(n), np.empty(n)
+    glo, ghi = np.empty((n, 2)), np.empty((n, 2))
+    lam = np.zeros((n, 5))
+    heavy = np.zeros(n, bool)
+    same = np.zeros(n, bool)
+    gen = it.piece >= 0
+    if gen.any():
+        out = _general_bounds(fr, norms, nodes, it.take(gen))
+        lower[gen], upper[gen], glo[gen], ghi[gen], lam[gen], heavy[gen], same[gen] = out
+    ax = np.flatnonzero(~gen)
+    if len(ax):
+        i, j = fr.pairs[it.pair[ax], 0], fr.pairs[it.pair[ax], 1]
+        bb = it.piece[ax] == BB
+        c2 = np.where(
+            bb,
+            np.einsum("nk,nk->n", fr.w[0, i] - fr.w[0, j], fr.w[0, i] - fr.w[0, j]),
+            np.einsum("nk,nk->n", fr.u[i] - fr.u[j], fr.u[i] - fr.u[j]),
+        )
+        box = nodes[it.node[ax]]
+        lo_x = np.where(bb, box[:, 1], box[:, 0])
+        hi_x = np.where(bb, box[:, 3], box[:, 2])
+        a_lo = np.where(lo_x > 0, lo_x, np.where(hi_x < 0, -hi_x, 0.0))
+        a_hi = np.maximum(np.abs(lo_x), np.abs(hi_x))
+        margin = _margin(fr, nodes)[it.node[ax]]
+        lower[ax] = a_lo**2 * c2 - margin
+        upper[ax] = a_hi**2 * c2 + margin
+        k = bb.astype(np.int64)
+        glo[ax] = 0.0
+        ghi[ax] = 0.0
+        glo[ax, k] = 2 * lo_x * c2 - margin
+        ghi[ax, k] = 2 * hi_x * c2 + margin
+    return lower, upper, glo, ghi, lam, heavy, same
+
+
+@dataclass
+class _Found:
+    inner: list[Array]
+    small: list[Array]
+    graph: list[tuple[Array, Ints, NDArray[np.bool_], Ints, Array]]
+    #: per batch of graph boxes: each box's number of (pair, piece) keys, the keys
+    keys: list[tuple[Ints, Ints]]
+
+
+def _subdivide(
+    fr: Frame,
+    m2: float,
+    bounds: tuple[float, float, float, float],
+    tol: float,
+    stats: ContourStats,
+) -> _Found:
+    norms = _Norms(fr)
+    found = _Found([], [], [], [])
+    small_side = 0.5 * tol
+    chord = 0.5 * tol
+    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
+    root = np.array([bounds], float)
+    pr = np.repeat(np.arange(n_pairs, dtype=np.int64), n_pieces)
+    pc = np.tile(np.arange(n_pieces, dtype=np.int64), n_pairs)
+    lo = np.zeros((len(pr), 3))
+    hi = np.zeros((len(pr), 3))
+    hi[:, 0] = 1.0
+    hi[fr.is_box[pc]] = 1.0
+    axis_pr = np.repeat(np.arange(n_pairs, dtype=np.int64), 2)
+    axis_pc = np.tile(np.array([AA, BB], np.int64), n_pairs)
+    pr = np.concatenate([pr, axis_pr])
+    pc = np.concatenate([pc, axis_pc])
+    lo = np.concatenate([lo, np.zeros((2 * n_pairs, 3))])
+    hi = np.concatenate([hi, np.zeros((2 * n_pairs, 3))])
+    stack: list[tuple[Array, _Items, int]] = [
+        (root, _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi), 0)
+    ]
+    while stack:
+        nodes, it, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise UnsupportedError(
+                "leg_clearance: the region's subdivision went deeper than "
+                f"{MAX_DEPTH} levels (a tolerance too fine for this problem?)"
+            )
+        stats.rounds += 1
+        N = len(nodes)
+        stats.evaluations += len(it)
+        lower, upper, glo, ghi, lam, heavy, same = _bounds(fr, norms, nodes, it)
+        node_upper = np.full(N, np.inf)
+        np.minimum.at(node_upper, it.node, upper)
+        outer = node_upper < m2
+        keep = (lower < m2) & ~outer[it.node] & ~same
+        group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
+        before = np.unique(group, return_counts=True)
+        it, glo, ghi, lam = it.take(keep), glo[keep], ghi[keep], lam[keep]
+        lower, heavy = lower[keep], heavy[keep]
+        if MERGE:
+            it, glo, ghi, lam = _merge(it, glo, ghi, lam, group[keep], before)
+        count = np.bincount(it.node, minlength=N)
+        inner = (count == 0) & ~outer
+        stats.outer += int(outer.sum())
+        stats.inner += int(inner.sum())
+        if inner.any():
+            found.inner.append(nodes[inner])
+        open_ = ~inner & ~outer
+        if not open_.any():
+            continue
+        # The hull of h's gradient (h = m^2 - g: minus g's) over each node's items.
+        hlo = np.full((N, 2), np.inf)
+        hhi = np.full((N, 2), -np.inf)
+        for k in (0, 1):
+            np.minimum.at(hlo[:, k], it.node, -ghi[:, k])
+            np.maximum.at(hhi[:, k], it.node, -glo[:, k])
+        graph = np.zeros(N, bool)
+        axis = np.zeros(N, np.int64)
+        inc = np.zeros(N, bool)
+        lines = np.zeros(N, np.int64)
+        fewest = np.full(N, np.inf)
+        slope = np.zeros((N, 2))
+        for c in (0, 1):
+            pos = hlo[:, c] > 0
+            neg = hhi[:, c] < 0
+            mono = open_ & (pos | neg)
+            if not mono.any():
+                continue
+            o = 1 - c
+            with np.errstate(invalid="ignore", divide="ignore"):
+                a_lo = np.where(pos, hlo[:, c], -hhi[:, c])
+                a_hi = np.where(pos, hhi[:, c], -hlo[:, c])
+                b_lo = np.where(pos, hlo[:, o], -hhi[:, o])
+                b_hi = np.where(pos, hhi[:, o], -hlo[:, o])
+                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
+                s_lo = -cands.max(axis=0)
+                s_hi = -cands.min(axis=0)
+                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
+                extent = nodes[:, 2 + o] - nodes[:, o]
+                need = np.ceil(width * extent / (4.0 * chord))
+            ok = mono & (need <= MAX_LINES) & (need < fewest)
+            fewest = np.where(ok, need, fewest)
+            graph |= ok
+            axis[ok] = c
+            inc[ok] = pos[ok]
+            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
+            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
+        if graph.any():
+            stats.graph += int(graph.sum())
+            found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
+            # Each graph box's working set: the distinct (pair, piece) of its items.
+            g_index = np.full(N, -1, np.int64)
+            g_index[graph] = np.arange(int(graph.sum()))
+            g_items = it.take(graph[it.node])
+            n_keys = n_pairs * n_pieces
+            piece = np.maximum(g_items.piece, 0)  # an axis item: its pair on any piece
+            both = np.unique(g_index[g_items.node] * n_keys + g_items.pair * n_pieces + piece)
+            found.keys.append(
+                (np.bincount(both // n_keys, minlength=int(graph.sum())), both % n_keys)
+            )
+        rest = open_ & ~graph
+        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
+        tiny = rest & (widths <= small_side)
+        if tiny.any():
+            found.small.append(nodes[tiny])
+            stats.small += int(tiny.sum())
+        cut = rest & ~tiny
+        if not cut.any():
+            continue
+        # Four children per node cut; each inherits its parent's items, whose pose cells
+        # are halved where their concavity gap outweighs the children's design gap.
+        sel = np.flatnonzero(cut)
+        new_index = np.full(N, -1, np.int64)
+        new_index[sel] = np.arange(len(sel))
+        going = cut[it.node]
+        it, lam, lower, heavy = it.take(going), lam[going], lower[going], heavy[going]
+        parent = nodes[sel]
+        xm = 0.5 * (parent[:, 0] + parent[:, 2])
+        ym = 0.5 * (parent[:, 1] + parent[:, 3])
+        kids = np.stack(
+            [
+                np.column_stack([parent[:, 0], parent[:, 1], xm, ym]),
+                np.column_stack([xm, parent[:, 1], parent[:, 2], ym]),
+                np.column_stack([parent[:, 0], ym, xm, parent[:, 3]]),
+                np.column_stack([xm, ym, parent[:, 2], parent[:, 3]]),
+            ],
+            axis=1,
+        ).reshape(-1, 4)
+        box = nodes[it.node]
+        hd = 0.25 * (box[:, 2:] - box[:, :2]) ** 2 / 4  # the children's half-widths squared
+        design_gap = (lam[:, :2] * hd).sum(axis=1)
+        hu2 = (0.5 * (it.hi - it.lo)) ** 2 * lam[:, 2:]
+        widest = np.argmax(hu2, axis=1)
+        # Only where the pose's share of the gap keeps the item from being dropped.
+        pose_gap = hu2.sum(axis=1)
+        split = ((hu2.max(axis=1) > design_gap) & (lower + pose_gap >= m2)) | heavy
+        rows = np.flatnonzero(split)
+        mid = 0.5 * (it.lo[rows, widest[rows]] + it.hi[rows, widest[rows]])
+        a, b = it.take(np.arange(len(it))), it.take(rows)
+        a.lo, a.hi = a.lo.copy(), a.hi.copy()
+        a.hi[rows, widest[rows]] = mid
+        b.lo = b.lo.copy()
+        b.lo[np.arange(len(rows)), widest[rows]] = mid
+        halves = _Items(
+            np.concatenate([a.node, b.node]),
+            np.concatenate([a.pair, b.pair]),
+            np.concatenate([a.piece, b.piece]),
+            np.concatenate([a.lo, b.lo]),
+            np.concatenate([a.hi, b.hi]),
+        )
+        base = 4 * new_index[halves.node]
+        child = _Items(
+            (base[:, None] + np.arange(4)).ravel(),
+            np.repeat(halves.pair, 4),
+            np.repeat(halves.piece, 4),
+            np.repeat(halves.lo, 4, axis=0),
+            np.repeat(halves.hi, 4, axis=0),
+        )
+        # Batches of at most ITEM_LIMIT items (whole nodes each, a node's items may
+        # exceed it alone): the memory bound, depth first.
+        order = np.argsort(child.node, kind="stable")
+        child = child.take(order)
+        starts = np.searchsorted(child.node, np.arange(len(kids) + 1))
+        batch = starts[:-1] // ITEM_LIMIT
+        cuts = np.flatnonzero(np.diff(batch)) + 1
+        for a0, b0 in zip(
+            np.concatenate([[0], cuts]), np.concatenate([cuts, [len(kids)]]), strict=True
+        ):
+            part = child.take(slice(starts[a0], starts[b0]))
+            part.node = part.node - a0
+            stack.append((kids[a0:b0], part, depth + 1))
+    return found
+
+
+def _merge(
+    it: _Items,
+    glo: Array,
+    ghi: Array,
+    lam: Array,
+    group: Ints,
+    before: tuple[Ints, Ints],
+) -> tuple[_Items, Array, Array, Array]:
+    """The cells of one (node, pair, piece) kept whole (none dropped) in one item, their
+    hull: the refinement did not pay.  Valid: a cell's item is the minimum over its
+    poses, and poses added back were proved ``>= min^2`` on the node or an ancestor."""
+    keys, inv, after = np.unique(group, return_inverse=True, return_counts=True)
+    if not len(keys):
+        return it, glo, ghi, lam
+    was = before[1][np.searchsorted(before[0], keys)]
+    whole = (after == was) & (after > 1)
+    if not whole.any():
+        return it, glo, ghi, lam
+    merged = whole[inv]
+    n_g = len(keys)
+    lo = np.full((n_g, 3), np.inf)
+    hi = np.full((n_g, 3), -np.inf)
+    gl = np.full((n_g, 2), np.inf)
+    gh = np.full((n_g, 2), -np.inf)
+    lm = np.zeros((n_g, lam.shape[1]))
+    for k in range(3):
+        np.minimum.at(lo[:, k], inv[merged], it.lo[merged, k])
+        np.maximum.at(hi[:, k], inv[merged], it.hi[merged, k])
+    for k in range(2):
+        np.minimum.at(gl[:, k], inv[merged], glo[merged, k])
+        np.maximum.at(gh[:, k], inv[merged], ghi[merged, k])
+    for k in range(lam.shape[1]):
+        np.maximum.at(lm[:, k], inv[merged], lam[merged, k])
+    first = np.zeros(n_g, np.int64)
+    first[inv[::-1]] = np.arange(len(inv))[::-1]  # each group's first item
+    g = np.flatnonzero(whole)
+    rep = first[g]
+    one = _Items(it.node[rep], it.pair[rep], it.piece[rep], lo[g], hi[g])
+    rest = ~merged
+    out = _Items(
+        np.concatenate([it.node[rest], one.node]),
+        np.concatenate([it.pair[rest], one.pair]),
+        np.concatenate([it.piece[rest], one.piece]),
+        np.concatenate([it.lo[rest], one.lo]),
+        np.concatenate([it.hi[rest], one.hi]),
+    )
+    return (
+        out,
+        np.concatenate([glo[rest], gl[g]]),
+        np.concatenate([ghi[rest], gh[g]]),
+        np.concatenate([lam[rest], lm[g]]),
+    )
+
+
+def clearance_slack(fr: Frame, m2: float, R1: Array, r1: Array) -> Array:
+    """``min^2`` minus the squared clearance at designs (N,), over every pair and piece."""
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    N = len(R1)
+    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
+    owner = np.repeat(np.arange(N, dtype=np.int64), n_pairs * n_pieces)
+    pair = np.tile(np.repeat(np.arange(n_pairs, dtype=np.int64), n_pieces), N)
+    piece = np.tile(np.arange(n_pieces, dtype=np.int64), N * n_pairs)
+    w = smallest_of_items(fr, R1, r1, owner, pair, piece, rel=REL, floor=m2)
+    out: Array = m2 - w.upper
+    return out
+
+
+def clearance_region(
+    problem: Problem,
+    minimum: float,
+    pairs: list[tuple[int, int]],
+    bounds: tuple[float, float, float, float],
+    tolerance: float,
+    stats: ContourStats | None = None,
+) -> BaseGeometry:
+    """The designs of ``bounds`` whose legs ``pairs`` stay ``minimum`` apart at every pose.
+
+    Every boundary point within ``tolerance`` of the true boundary (the module's
+    proof); parts and holes of inradius below a quarter of it are left out.
+    """
+    stats = stats if stats is not None else ContourStats()
+    rectangle = shapely.box(*bounds)
+    if not pairs:
+        return rectangle
+    fr = clearance_frame(problem, pairs)
+    m2 = float(minimum) ** 2
+    found = _subdivide(fr, m2, bounds, tolerance, stats)
+    polys: list[BaseGeometry] = []
+    for boxes in found.inner:
+        polys += list(shapely.box(*boxes.T))
+    if found.graph:
+        g_boxes = np.concatenate([g[0] for g in found.graph])
+        n_pieces = len(fr.is_box)
+        counts = np.concatenate([k[0] for k in found.keys])
+        flat = np.concatenate([k[1] for k in found.keys])
+        first = np.cumsum(counts) - counts
+        graph = _Graph(
+            g_boxes,
+            np.concatenate([g[1] for g in found.graph]),
+            np.concatenate([g[2] for g in found.graph]),
+            np.concatenate([g[3] for g in found.graph]),
+            np.concatenate([g[4] for g in found.graph]),
+            np.zeros((len(g_boxes), 0), bool),
+            cast(Any, None),
+        )
+
+        def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
+            c = counts[owner]
+            who = np.repeat(np.arange(len(owner), dtype=np.int64), c)
+            at = np.repeat(first[owner] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
+            k = flat[at]
+            w = smallest_of_items(fr, R1, r1, who, k // n_pieces, k % n_pieces, rel=REL, floor=m2)
+            out: Array = m2 - w.upper
+            return out
+
+        polys += _graph_polygons(graph, on_box, tolerance, stats)
+    if found.small:
+        small = np.concatenate(found.small)
+        h = clearance_slack(
+            fr, m2, 0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3])
+        )
+        stats.slack_points += len(small)
+        keep = small[h <= 0]
+        polys += list(shapely.box(*keep.T)) if len(keep) else []
+    if not polys:
+        return shapely.MultiPolygon()
+    region = shapely.union_all(polys)
+    region = shapely.make_valid(region.intersection(rectangle))
+    region = _without_thin(region, tolerance)
+    return _as_polygons(region)

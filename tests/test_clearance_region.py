@@ -1,0 +1,286 @@
+"""The leg-clearance region against an exact verdict written here.
+
+The truth, independent of the package: the distance between two legs' axes
+in closed form (the two lines' stationary point if it lies in the unit square,
+else the four ends against the other segment), the smallest over the pairs,
+at a dense grid of poses along each segment and then refined by a vectorised
+golden-section search about the best grid pose; a box of poses by a grid of
+positions.  The region must agree with it at a grid of designs except within
+twice the tolerance of the truth's boundary, every vertex of its boundary must
+lie within the tolerance of the truth's boundary, and it must be valid, inside
+the rectangle, with ``method = "certified contour"``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.typing import NDArray
+
+from gough_design import correct_region, tightest
+from gough_design.demo import DEMO_TOML
+from gough_design.load import parse_problem
+from gough_design.problem import Problem
+
+Array = NDArray[np.float64]
+
+ROBOT = DEMO_TOML.split("[plane]")[0]
+SEGMENT = "[[segment]]\nfrom = [-0.3, -0.2, 1.0]\nto = [0.3, -0.2, 1.1]\n"
+
+
+def problem_of(text: str) -> Problem:
+    return parse_problem(tomllib.loads(text))
+
+
+def clearance(m: float, pairs: str = "all") -> str:
+    return f'\n[[constraint]]\nkind = "leg_clearance"\nmin = {m}\npairs = "{pairs}"\n'
+
+
+def plane(R1: tuple[float, float], r1: tuple[float, float]) -> str:
+    return f"[plane]\nR1 = [{R1[0]}, {R1[1]}]\nr1 = [{r1[0]}, {r1[1]}]\n"
+
+
+def pair_list(legs: int, which: str) -> list[tuple[int, int]]:
+    if which == "all":
+        return [(i, j) for i in range(legs) for j in range(i + 1, legs)]
+    return sorted({(min(i, (i + 1) % legs), max(i, (i + 1) % legs)) for i in range(legs)})
+
+
+# --- the truth ------------------------------------------------------------------------
+
+
+def _point_segment(p: Array, q0: Array, q1: Array) -> Array:
+    d = q1 - q0
+    t = np.clip(np.einsum("...k,...k->...", p - q0, d) / np.einsum("...k,...k->...", d, d), 0, 1)
+    out: Array = np.linalg.norm(p - q0 - t[..., None] * d, axis=-1)
+    return out
+
+
+def _axes(a0: Array, a1: Array, b0: Array, b1: Array) -> Array:
+    """Distances between the segments a0 a1 and b0 b1 (broadcast over leading axes)."""
+    u, v, w = a1 - a0, b1 - b0, a0 - b0
+    dot = lambda x, y: np.einsum("...k,...k->...", x, y)  # noqa: E731
+    uu, uv, vv, uw, vw = dot(u, u), dot(u, v), dot(v, v), dot(u, w), dot(v, w)
+    den = uu * vv - uv * uv
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (uv * vw - vv * uw) / den
+        t = (uu * vw - uv * uw) / den
+    inside = (den > 1e-14 * uu * vv) & (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
+    s, t = np.where(inside, s, 0.0), np.where(inside, t, 0.0)
+    gap = np.linalg.norm(w + s[..., None] * u - t[..., None] * v, axis=-1)
+    out: Array = np.minimum.reduce(
+        [
+            np.where(inside, gap, np.inf),
+            _point_segment(a0, b0, b1),
+            _point_segment(a1, b0, b1),
+            _point_segment(b0, a0, a1),
+            _point_segment(b1, a0, a1),
+        ]
+    )
+    return out
+
+
+def _at(p: Problem, R1: Array, r1: Array, C: Array, rot: Array, pairs: Array) -> Array:
+    """(N,) the smallest clearance at designs (N,) and centres C (N, 3)."""
+    u = np.asarray(p.robot.base_dirs, float)
+    w = np.asarray(p.robot.platform_dirs, float) @ np.asarray(rot, float).T
+    A = R1[:, None, None] * u[None]
+    B = C[:, None, :] + r1[:, None, None] * w[None]
+    i, j = pairs[:, 0], pairs[:, 1]
+    d: Array = _axes(A[:, i], B[:, i], A[:, j], B[:, j]).min(axis=1)
+    return d
+
+
+def true_clearance(p: Problem, R1: Array, r1: Array, pairs: list[tuple[int, int]]) -> Array:
+    """The smallest clearance over the workspace, per design: segments by a grid of 81
+    poses and a golden-section search about the best; boxes by a 9^3 grid of centres."""
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    pr = np.asarray(pairs, np.int64)
+    best = np.full(len(R1), np.inf)
+    for seg in p.segments:
+        P0, P1 = np.asarray(seg.start, float), np.asarray(seg.end, float)
+
+        def f(lam: Array, P0: Array = P0, P1: Array = P1, rot: Array = seg.rotation) -> Array:
+            return _at(p, R1, r1, P0 + lam[:, None] * (P1 - P0), rot, pr)
+
+        grid = np.linspace(0.0, 1.0, 81)
+        vals = np.stack([f(np.full(len(R1), x)) for x in grid], axis=1)
+        k = np.argmin(vals, axis=1)
+        a, b = grid[np.maximum(k - 1, 0)], grid[np.minimum(k + 1, 80)]
+        g = (np.sqrt(5) - 1) / 2
+        for _ in range(40):
+            c, d = b - g * (b - a), a + g * (b - a)
+            left = f(c) < f(d)
+            a, b = np.where(left, a, c), np.where(left, d, b)
+        best = np.minimum.reduce([best, vals.min(axis=1), f(0.5 * (a + b))])
+    for box in p.boxes:
+        lo, hi = np.asarray(box.lo, float), np.asarray(box.hi, float)
+        axes = [np.linspace(lo[k], hi[k], 9) for k in range(3)]
+        for C in np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T:
+            best = np.minimum(best, _at(p, R1, r1, np.tile(C, (len(R1), 1)), box.rotation, pr))
+    return best
+
+
+def slack_of(p: Problem) -> object:
+    c = p.constraints[0]
+    pairs = pair_list(p.robot.legs, c.pairs)  # type: ignore[attr-defined]
+
+    def truth(R1: Array, r1: Array) -> Array:
+        out: Array = c.min - true_clearance(p, R1, r1, pairs)  # type: ignore[attr-defined]
+        return out
+
+    return truth
+
+
+def _contains(region: shapely.Geometry, X: Array, Y: Array) -> NDArray[np.bool_]:
+    return np.asarray(shapely.contains_xy(region, X, Y) | shapely.intersects_xy(region, X, Y))
+
+
+def assert_promise(region, p: Problem, tol: float, n: int, count: int = 120) -> None:  # type: ignore[no-untyped-def]
+    """Valid, inside the rectangle; at an n x n grid the truth's verdict except within
+    2 tol of its boundary; every vertex inside the rectangle within tol of it."""
+    truth = slack_of(p)
+    assert region.is_valid, shapely.is_valid_reason(region)
+    rect = shapely.box(*p.plane.bounds)
+    assert region.difference(rect).area <= 1e-12 * rect.area
+    x0, y0, x1, y1 = p.plane.bounds
+    X, Y = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    X, Y = X.ravel(), Y.ravel()
+    ok = truth(X, Y) <= 0  # type: ignore[operator]
+    bad = np.flatnonzero(ok != _contains(region, X, Y))
+    ang = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    if len(bad):
+        PX = X[bad, None] + 2 * tol * np.cos(ang)[None]
+        PY = Y[bad, None] + 2 * tol * np.sin(ang)[None]
+        s = truth(PX.ravel(), PY.ravel()).reshape(PX.shape)  # type: ignore[operator]
+        near = (s.min(axis=1) <= 0) & (s.max(axis=1) >= 0)
+        assert near.all(), (X[bad][~near][:3], Y[bad][~near][:3])
+    pts = shapely.get_coordinates(region.boundary)
+    inside = (pts[:, 0] > x0 + tol) & (pts[:, 0] < x1 - tol)
+    inside &= (pts[:, 1] > y0 + tol) & (pts[:, 1] < y1 - tol)
+    pts = pts[inside]
+    pts = pts[np.linspace(0, len(pts) - 1, min(len(pts), count)).astype(int)]
+    PX = np.concatenate([pts[:, :1], pts[:, :1] + tol * np.cos(ang)[None]], axis=1)
+    PY = np.concatenate([pts[:, 1:], pts[:, 1:] + tol * np.sin(ang)[None]], axis=1)
+    s = truth(PX.ravel(), PY.ravel()).reshape(PX.shape)  # type: ignore[operator]
+    far = ~((s.min(axis=1) <= 0) & (s.max(axis=1) >= 0))
+    assert not far.any(), pts[far][:3]
+
+
+# --- the tests ------------------------------------------------------------------------
+
+
+def test_small_corner_against_the_truth() -> None:
+    # The default suite's case: a small part of the same corner, coarse.
+    p = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + SEGMENT + clearance(0.05))
+    tol = 4e-3
+    region = correct_region(p, tol)
+    assert region.method == "certified contour"
+    assert 0 < region[None].area < 0.0036
+    assert_promise(region[None], p, tol, 13, count=40)
+
+
+@pytest.mark.slow
+def test_corner_of_the_demo_robot_against_the_truth() -> None:
+    # The corner where the base pairs (A_i A_j: R1 = const), the platform pairs (B_i B_j:
+    # r1 = const) and a joint against the other leg's axis meet.
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + SEGMENT + clearance(0.05))
+    tol = 2e-3
+    region = correct_region(p, tol)
+    assert region.method == "certified contour"
+    assert 0 < region[None].area < 0.0625
+    assert_promise(region[None], p, tol, 21)
+
+
+@pytest.mark.slow
+def test_demo_workspace_against_the_truth() -> None:
+    p = problem_of(DEMO_TOML.split("[[constraint]]")[0] + clearance(0.05))
+    tol = 1e-3
+    region = correct_region(p, tol)[None]
+    assert_promise(region, p, tol, 61)
+
+
+@pytest.mark.slow
+def test_boxes_against_the_truth() -> None:
+    boxes = (
+        "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n"
+        "[[box]]\nmin = [-0.2, 0.0, 1.2]\nmax = [0.0, 0.2, 1.3]\neuler_deg = [0, 0, 15]\n"
+    )
+    p = problem_of(ROBOT + plane((0.05, 0.6), (0.05, 0.6)) + boxes + clearance(0.08, "neighbours"))
+    tol = 5e-3
+    region = correct_region(p, tol)[None]
+    assert_promise(region, p, tol, 31)
+
+
+@pytest.mark.slow
+def test_mixed_with_a_conic_kind_is_the_intersection() -> None:
+    # leg_clearance (its own region) with leg_length (conics): the answer is the
+    # intersection of the two regions drawn alone.
+    base = ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + SEGMENT
+    length = '\n[[constraint]]\nkind = "leg_length"\nmax = 1.13\n'
+    tol = 2e-3
+    both = correct_region(problem_of(base + clearance(0.05) + length), tol)
+    assert both.method == "conics + certified contour"
+    alone = correct_region(problem_of(base + clearance(0.05)), tol)[None]
+    lengths = correct_region(problem_of(base + length), tol)[None]
+    meet = alone.intersection(lengths)
+    assert both[None].symmetric_difference(meet).area < 4 * tol * (meet.length + 1e-9)
+
+
+@pytest.mark.slow
+@settings(max_examples=6, deadline=None)
+@given(
+    spacing=st.floats(1.0, 8.0),
+    z=st.floats(0.6, 1.4),
+    dx=st.floats(-0.4, 0.4),
+    m=st.floats(0.02, 0.1),
+)
+def test_close_pairs_of_legs(spacing: float, z: float, dx: float, m: float) -> None:
+    # Legs in pairs a few degrees apart at the base, crossing over at the platform: the
+    # closest points inside both axes, at a pose inside the segment.
+    base, plat = [], []
+    for c in (0, 120, 240):
+        base += [c - spacing, c + spacing]
+        plat += [c + 60 + spacing, c + 60 - spacing]
+    text = (
+        f"[robot]\nbase_angles_deg = {base}\nplatform_angles_deg = {plat}\n"
+        + plane((0.2, 1.2), (0.2, 1.2))
+        + f"[[segment]]\nfrom = [{dx}, 0.0, {z}]\nto = [{-dx}, 0.1, {z + 0.1}]\n"
+        + clearance(m, "neighbours")
+    )
+    p = problem_of(text)
+    tol = 1e-2
+    assert_promise(correct_region(p, tol)[None], p, tol, 25)
+
+
+@pytest.mark.slow
+def test_tightest_is_the_largest_clearance_a_design_allows() -> None:
+    # The largest min any design of the rectangle allows: the truth's largest clearance
+    # over a grid refined by the test's own search is at most the answer (within the
+    # confirmation's 1e-6), and the design returned has that clearance.
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + SEGMENT + clearance(0.05))
+    answer = tightest(p, 1)
+    assert answer["which"] == "min" and answer["confirmed"]
+    d = answer["design"]
+    at = float(true_clearance(p, np.array([d["R1"]]), np.array([d["r1"]]), pair_list(6, "all"))[0])
+    assert abs(at - answer["bound"]) <= 1e-6 * at
+    g = np.linspace(0.05, 0.3, 11)
+    X, Y = np.meshgrid(g, g)
+    best = float(true_clearance(p, X.ravel(), Y.ravel(), pair_list(6, "all")).max())
+    assert best <= answer["bound"] * (1 + 1e-6)
+
+
+@pytest.mark.slow
+def test_region_of_a_tighter_minimum_is_inside() -> None:
+    base = ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + SEGMENT
+    tol = 2e-3
+    loose = correct_region(problem_of(base + clearance(0.04)), tol)[None]
+    tight = correct_region(problem_of(base + clearance(0.06)), tol)[None]
+    assert tight.difference(loose.buffer(2 * tol)).area == 0.0
+    assert tight.area < loose.area

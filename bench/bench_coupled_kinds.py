@@ -10,7 +10,10 @@ Cases, on the demo's robot and workspace (three segments):
   closed form); the issue's target is 50 ms for each kind;
 * ``verify`` of each;
 * ``pave --eps 0.05`` of each (``region`` does not take them yet);
-* ``check`` of both on a path of N moves (default 1500) along a zig-zag.
+* ``check`` of both on a path of N moves (default 1500) along a zig-zag;
+* ``--region``: the leg clearance's region on the demo at 1e-2, 1e-3 and the
+  default tolerance, and on the path at 1e-2, against the demo's leg_velocity
+  region in the same run (:func:`region_figures`).
 
 Figures are medians of 3 runs (1 for the long ones): CPU time of this process
 (``time.process_time``: the machine is shared) with the wall time beside it, and the
@@ -183,10 +186,66 @@ def conditioning_figures(moves: int) -> None:
     )
 
 
+def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -> None:
+    """The leg clearance's region (certify/clearance_region.py) in CPU time, against
+    the demo's leg_velocity region (conics) in the same run: the demo at each of
+    ``tolerances`` (None: the default, 1e-6 of the diagonal), then a path of ``moves``
+    moves at ``path_tolerance``.  Targets: 2 s on the demo, 20 s on 1,500 moves."""
+    from gough_design import correct_region
+    from gough_design.certify.clearance_region import clearance_region
+    from gough_design.certify.contour import ContourStats
+    from gough_design.constraints.leg_clearance import pair_list
+
+    print(f"-- leg_clearance region (CPU time; load average {os.getloadavg()[0]:.1f})")
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    base = demo_problem()
+    correct_region(base)
+    _, t_base = cpu(lambda: correct_region(base), 3)
+    print(f"baseline: region of the demo's leg_velocity  {t_base:8.3f} s CPU")
+    p = with_kind(head, KINDS[0])
+    for tol in tolerances:
+        asked = tol if tol > 0 else 1e-6 * p.plane.diagonal
+        st = ContourStats()
+        r, t = cpu(
+            lambda asked=asked, st=st: clearance_region(
+                p, 0.05, pair_list(6, "all"), p.plane.bounds, asked, st
+            ),
+            1,
+        )
+        print(
+            f"region leg_clearance tol {asked:.1e} {t:8.2f} s CPU ({t / t_base:7.1f} x "
+            f"baseline; target 2 s)  area {r.area:.6f} valid {r.is_valid}  "
+            f"items {st.evaluations} graph {st.graph} small {st.small} "
+            f"slack points {st.slack_points}  load {os.getloadavg()[0]:.1f}"
+        )
+    if moves:
+        long = with_kind(path_head(moves), KINDS[0])
+        st = ContourStats()
+        r, t = cpu(
+            lambda: clearance_region(
+                long, 0.05, pair_list(6, "all"), long.plane.bounds, path_tolerance, st
+            ),
+            1,
+        )
+        print(
+            f"region leg_clearance on {moves} moves, tol {path_tolerance:.1e} {t:8.2f} s CPU "
+            f"(target 20 s)  area {r.area:.6f}  items {st.evaluations}  "
+            f"load {os.getloadavg()[0]:.1f}"
+        )
+
+
 if __name__ == "__main__":
     import sys
 
-    if "--conditioning" in sys.argv:
+    if "--region" in sys.argv:
+        sys.argv.remove("--region")
+        ap = argparse.ArgumentParser()
+        ap.add_argument("--moves", type=int, default=1500)
+        ap.add_argument("--tolerances", type=float, nargs="*", default=[1e-2, 1e-3, 0.0])
+        ap.add_argument("--path-tolerance", type=float, default=1e-2)
+        a = ap.parse_args()
+        region_figures(a.moves, a.tolerances, a.path_tolerance)
+    elif "--conditioning" in sys.argv:
         sys.argv.remove("--conditioning")
         ap = argparse.ArgumentParser()
         ap.add_argument("--moves", type=int, default=1500)

@@ -262,10 +262,18 @@ def _general_bounds(
     lam = _weights(norms, it, s0, t0, dS, dT, ui, uj, wi, wj)
     h2 = np.column_stack([hR, hr, hu]) ** 2
     lower = vmin - (lam * h2).sum(axis=1) - margin
+    # The closest-point vector itself, v* = the point of the parallelogram {v(z, x)} nearest
+    # the origin, moves by at most sqrt(delta (|a| + |b|)) when the parallelogram moves by
+    # delta (Hausdorff; the two projections' optimality conditions), often far less than
+    # the drift bound's change of v over every z within the drift.
+    delta = (norms.n_alpha[it.pair] * hR + norms.n_beta[it.piece, it.pair] * hr + mh) * (
+        1 + 1e-12
+    ) + margin
+    dVstar = np.minimum(dV, np.sqrt(delta * (2 * nv + delta)) * (1 + 1e-12) + margin)
     grad = np.empty((n, 2, 2))  # (item, lo/hi, coordinate)
     for k, (x, dx) in enumerate(((alpha, da), (beta, db))):
         mid = 2 * np.einsum("nk,nk->n", x, v0)
-        rad = 2 * (dx * nv + np.linalg.norm(x, axis=1) * dV + dx * dV) + margin
+        rad = 2 * (dx * nv + np.linalg.norm(x, axis=1) * dVstar + dx * dVstar) + margin
         grad[:, 0, k] = mid - rad
         grad[:, 1, k] = mid + rad
     del g0

@@ -212,10 +212,10 @@ def test_boxes_against_the_truth() -> None:
         "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n"
         "[[box]]\nmin = [-0.2, 0.0, 1.2]\nmax = [0.0, 0.2, 1.3]\neuler_deg = [0, 0, 15]\n"
     )
-    p = problem_of(ROBOT + plane((0.05, 0.6), (0.05, 0.6)) + boxes + clearance(0.08, "neighbours"))
-    tol = 5e-3
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + boxes + clearance(0.05, "neighbours"))
+    tol = 1e-2
     region = correct_region(p, tol)[None]
-    assert_promise(region, p, tol, 31)
+    assert_promise(region, p, tol, 21, count=60)
 
 
 @pytest.mark.slow

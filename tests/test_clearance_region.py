@@ -206,16 +206,15 @@ def test_demo_workspace_against_the_truth() -> None:
     assert_promise(region, p, tol, 61)
 
 
-@pytest.mark.slow
-def test_boxes_against_the_truth() -> None:
-    boxes = (
-        "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n"
-        "[[box]]\nmin = [-0.2, 0.0, 1.2]\nmax = [0.0, 0.2, 1.3]\neuler_deg = [0, 0, 15]\n"
-    )
-    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + boxes + clearance(0.05, "neighbours"))
-    tol = 1e-2
-    region = correct_region(p, tol)[None]
-    assert_promise(region, p, tol, 21, count=60)
+def test_boxes_are_refused_in_one_line() -> None:
+    # A box of poses: not drawn yet (too slow), said in one line.
+    from gough_design.errors import UnsupportedError
+
+    box = "[[box]]\nmin = [-0.05, -0.05, 0.95]\nmax = [0.05, 0.05, 1.05]\n"
+    p = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + box + clearance(0.05))
+    with pytest.raises(UnsupportedError, match=r"^box\[1\]: ") as err:
+        correct_region(p, 1e-2)
+    assert "\n" not in str(err.value)
 
 
 @pytest.mark.slow

@@ -304,7 +304,15 @@ class LegClearance(Constraint):
         boundary point within ``tolerance`` of the true one
         (:func:`gough_design.certify.clearance_region.clearance_region`)."""
         from ..certify.clearance_region import clearance_region
+        from ..errors import UnsupportedError
 
+        if problem.boxes:
+            # Measured: a single small box did not finish in 400 s at 1e-2 (3-D pose
+            # cells, 32 vertices an item): refused until it is fast enough.
+            raise UnsupportedError(
+                "box[1]: the leg clearance's region is drawn on segments of poses only yet "
+                "(`gough-design check`, `verify` and `pave` take boxes)"
+            )
         pairs = pair_list(problem.robot.legs, self.pairs)
         return clearance_region(problem, self.min, pairs, bounds, tolerance)
 

@@ -378,7 +378,17 @@ def test_the_kinds_fast_tests_give_their_own_verdicts(c: Any) -> None:
 # --- the fast paths read shapes, not kinds ----------------------------------------------
 
 #: The modules of the fast paths: none asks a constraint which kind it is.
-FAST_PATHS = ("relevance", "features", "pruned", "tightest")
+FAST_PATHS = (
+    "relevance",
+    "features",
+    "pruned",
+    "tightest",
+    "choose.nodes",
+    "choose.feature",
+    "choose.search",
+    "choose.objective",
+    "choose.answer",
+)
 
 
 @pytest.mark.parametrize("name", FAST_PATHS)

@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..constraints.leg_stroke import LegStroke
 from ..features import WorstCase, stroke, worst_ratios
 from ..pruned import pruned_ratios
 from ..sliding_features import ratio_column
@@ -266,10 +265,10 @@ def constraint_ratio(nodes: NodeSet, c: Constraint) -> Array:
     if not nodes.shared:
         return worst_ratios(c, problem, R1, r1)
     x, y = R1[:, 0], r1[:, 0]
-    if isinstance(c, LegStroke):
+    bounds = c.spread_bounds(problem)
+    if bounds is not None:
         # The kind's own ratio, (longest - shortest) / max, from the exact lengths.
         lo, hi = nodes.lengths()
-        bounds = np.array([c.bound(leg) for leg in range(problem.robot.legs)])
         return np.asarray(np.max((hi - lo) / bounds[None], axis=1), dtype=float)
     if not _rotating(c, problem) and (fast := WorstCase.of(c, problem)) is not None:
         return pruned_ratios(fast, x, y)

@@ -24,7 +24,6 @@ from shapely.geometry.base import BaseGeometry
 
 from ..choose_settings import ChooseSettings
 from ..constraints import Constraint, LegLength
-from ..constraints.leg_stroke import LegStroke
 from ..errors import ProblemError
 from ..features import WorstCase, per_leg_columns
 from ..problem import Problem
@@ -216,10 +215,10 @@ def _grid_nodes(
         ok = np.ones(len(pts), bool)
         span = None
         for c in pointwise:
-            if isinstance(c, LegStroke) and leg is None and lengths is not None:
+            bounds = c.spread_bounds(problem)
+            if bounds is not None and leg is None and lengths is not None:
                 if span is None:
                     span = lengths(pts[:, 0], pts[:, 1])
-                bounds = np.array([c.bound(k) for k in range(problem.robot.legs)])
                 ok &= np.all(span[1] - span[0] <= bounds[None], axis=1)
                 continue
             for k in range(problem.robot.legs) if leg is None else [leg]:

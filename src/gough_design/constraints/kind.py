@@ -535,6 +535,14 @@ class Constraint(abc.ABC):
         """
         return []
 
+    def spread_bounds(self, problem: Problem) -> Array | None:
+        """Per leg (legs,), the bound on the spread of the leg's length over the
+        workspace (longest minus shortest) if that is the whole constraint, else
+        ``None`` (default).  ``choose`` then judges it from its nodes' exact
+        shortest and longest lengths (:mod:`gough_design.pruned`) instead of
+        the kind's own verdicts."""
+        return None
+
     # --- tightening (``tightest``) ------------------------------------------------
 
     #: The bounds ``tightest`` can tighten (``"max"``, ``"min"``), the default first; empty:

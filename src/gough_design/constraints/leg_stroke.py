@@ -185,6 +185,11 @@ class LegStroke(Constraint):
         """The stroke bound of leg ``leg`` (counted from 0)."""
         return float(self.max[leg] if self.max.size > 1 else self.max[0])
 
+    def spread_bounds(self, problem: Problem) -> Array:
+        """Every leg's stroke bound (legs,): the constraint is the spread of each
+        leg's length over the workspace."""
+        return np.array([self.bound(leg) for leg in range(problem.robot.legs)])
+
     # --- the file ---
 
     @classmethod

@@ -295,7 +295,7 @@ def test_mixed_is_the_intersection() -> None:
 
 
 def test_geojson_method() -> None:
-    from gough_design.output import region_feature_collection
+    from gough_design.io.geojson import region_feature_collection
 
     p = load_problem(EXAMPLES + "stroke.toml")
     regions = correct_region(p, 1e-3)

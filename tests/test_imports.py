@@ -7,7 +7,7 @@ the module graph, wherever it stands:
 * at the top of the module, or **inside a function** (a deferred import is
   still a dependency: it only hides a cycle until the function runs);
 * absolute (``import gough_design.region``, ``from gough_design import cli``)
-  or relative (``from ..output import json_text``, ``from . import choose``).
+  or relative (``from ..io.atomic import json_text``, ``from . import choose``).
 
 ``from P import n`` is an edge to the module ``P.n`` when there is one, else
 to ``P`` itself (``n`` is a name defined in ``P``).  Importing ``P.n`` also
@@ -326,7 +326,7 @@ def test_the_walk_sees_the_package(graph: dict[str, list[Edge]]) -> None:
     """The walk finds the modules and their imports, top-level and deferred alike."""
     assert {CLI, f"{CLI}.shared", f"{CLI}.exact", "gough_design.certify.verify"} <= set(graph)
     edges = {(e.importer, e.imported, e.deferred) for es in graph.values() for e in es}
-    assert (f"{CLI}.exact", "gough_design.output", False) in edges  # from ..output import
+    assert (f"{CLI}.exact", "gough_design.figures.save", False) in edges  # from ..figures.save
     assert (f"{CLI}.exact", "gough_design.region", True) in edges  # inside _region
     assert (f"{CLI}.exact", f"{CLI}.shared", False) in edges  # from .shared import
     assert (f"{CLI}.shared", "gough_design.edges", True) in edges  # inside warn_if_cut

@@ -263,13 +263,3 @@ def test_failed_stream_leaves_no_partial_file(tmp_path: Path, failure: BaseExcep
         f.write(b"x")
         raise failure
     assert [p.name for p in tmp_path.iterdir()] == ["rows.csv"]
-
-
-def test_output_keeps_the_names_at_their_former_path() -> None:
-    """``gough_design.output`` re-exports io's names: the same objects, not copies."""
-    from gough_design import output
-    from gough_design.io import atomic, fmt, geojson
-
-    for module in (atomic, fmt, geojson):
-        for name in set(module.__all__) & set(output.__all__):
-            assert getattr(output, name) is getattr(module, name), name

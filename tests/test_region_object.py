@@ -25,7 +25,7 @@ from gough_design.cli import main
 from gough_design.constraints import KINDS
 from gough_design.demo import DEMO_TOML
 from gough_design.errors import ArgumentError
-from gough_design.output import region_feature_collection
+from gough_design.io.geojson import region_feature_collection
 from gough_design.problem import DesignPlane, Problem
 from gough_design.testing import reference
 from gough_design.tightest import tightest

@@ -713,8 +713,8 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
     answer = _best(sweep, best)
     write_json(answer, directory / "best.json")
     if figure:
+        from .figures.save import save_figure
         from .figures.sweep import sweep_figure
-        from .output import save_figure
 
         figure_ = sweep_figure(sweep, lambda k: read_slice(directory, k), answer)
         save_figure(figure_, directory / "sweep.png")

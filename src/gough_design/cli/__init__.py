@@ -19,7 +19,7 @@ written), 1 for a resource failure (out of memory, recursion too deep, a system
 error: one line on stderr), 130 when interrupted (quietly, at any moment).
 
 Every answer is computed before any file is written, and each file is written
-atomically (:mod:`gough_design.output`), so a failure never leaves a partial
+atomically (:mod:`gough_design.io.atomic`), so a failure never leaves a partial
 file.
 
 Layout

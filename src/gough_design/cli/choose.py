@@ -14,7 +14,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from ..errors import ArgumentError, ProblemError, UsageError
-from ..output import check_output_path, json_text
+from ..io.atomic import check_output_path, json_text
 from .shared import (
     OPTIONS,
     PROG,

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 # The engines (region, check, the demo) are imported by the command that runs
 # them: every call imports this module (start-up, bench/bench_startup.py).
 from ..errors import UsageError
+from ..figures.save import figure_format, save_figure
 from ..io.atomic import (
     atomic_write_bytes,
     check_output_path,
@@ -35,7 +36,6 @@ from ..io.atomic import (
 from ..io.fmt import number, pose, significant
 from ..io.geojson import region_feature_collection
 from ..io.table import Column, Table
-from ..output import figure_format, save_figure
 from . import plot
 from .shared import (
     PROG,

@@ -13,7 +13,7 @@
 
 ``choose``'s figures are :mod:`gough_design.report`'s, in the same style.
 Each figure is a bare :class:`matplotlib.figure.Figure` (no pyplot state);
-the command line saves it (:func:`gough_design.output.save_figure`).
+the command line saves it (:func:`gough_design.figures.save.save_figure`).
 Importing this package imports no matplotlib: each module does.
 
 To add a figure: a module here with one public function returning a

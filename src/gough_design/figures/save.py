@@ -1,9 +1,8 @@
-"""Figures written to files; and, at their former path, the names of :mod:`gough_design.io`.
+"""Figures written to files: the format from the path's suffix, whole or not at all.
 
 A figure is rendered in memory, then written by
-:func:`~gough_design.io.atomic.atomic_write_bytes` (whole, or not at all).
-The other names here are :mod:`gough_design.io`'s (atomic files, JSON,
-GeoJSON, numbers), imported from there: new code imports them from there.
+:func:`~gough_design.io.atomic.atomic_write_bytes`, so a rendering or writing
+failure leaves no partial file.  Importing this module imports no matplotlib.
 """
 
 from __future__ import annotations
@@ -12,35 +11,13 @@ import io
 import os
 from typing import TYPE_CHECKING
 
-from .errors import OutputError
-from .io.atomic import (
-    atomic_file,
-    atomic_write_bytes,
-    check_output_path,
-    ensure_directory,
-    json_text,
-    write_json,
-)
-from .io.fmt import significant
-from .io.geojson import region_feature_collection, region_geometry
+from ..errors import OutputError
+from ..io.atomic import atomic_write_bytes
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = [
-    "FIGURE_FORMATS",
-    "atomic_file",
-    "atomic_write_bytes",
-    "check_output_path",
-    "ensure_directory",
-    "figure_format",
-    "json_text",
-    "region_feature_collection",
-    "region_geometry",
-    "save_figure",
-    "significant",
-    "write_json",
-]
+__all__ = ["FIGURE_FORMATS", "figure_format", "save_figure"]
 
 #: Figure file suffixes and the matplotlib format each one selects.
 FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}

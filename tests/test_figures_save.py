@@ -9,7 +9,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from gough_design import OutputError
-from gough_design.output import figure_format, save_figure
+from gough_design.figures.save import figure_format, save_figure
 
 
 def line_figure() -> Figure:

@@ -115,3 +115,19 @@ def test_pose_numbers_are_the_callers() -> None:
     assert six == "segment 1, lambda 0.333333"
     with pytest.raises(ValueError, match="table, words, compact"):
         pose(BOX, style="prose")
+
+
+@given(
+    st.integers(1, 10**6),
+    st.floats(0, 1),
+    st.lists(st.floats(-1e6, 1e6, allow_subnormal=False), min_size=3, max_size=3),
+)
+def test_nodes_csv_pose_cells_are_the_compact_pose(k: int, t: float, point: list[float]) -> None:
+    """``nodes.csv``'s pose cells (``choose``'s ``pose_text``): the compact style, the
+    numbers written ``:.6g`` as the contract's example cells are."""
+    from gough_design.choose import pose_text
+
+    x, y, z = point
+    assert pose_text({"segment": k, "lambda": t}) == f"segment {k} lambda {t:.6g}"
+    cell = pose_text({"box": k, "point": point})
+    assert cell == f"box {k} point ({x:.6g} {y:.6g} {z:.6g})"

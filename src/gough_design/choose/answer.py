@@ -19,6 +19,8 @@ from shapely.geometry.base import BaseGeometry
 
 from ..answers import ChooseAnswer
 from ..choose_settings import ChooseSettings
+from ..io.fmt import number
+from ..io.fmt import pose as fmt_pose
 from ..problem import Problem
 from .objective import Objective
 
@@ -110,12 +112,21 @@ def nodes_table(choice: Choice) -> tuple[list[str], list[list[Any]]]:
     return head, rows
 
 
+def _cell_number(x: float | None) -> str:
+    """A number in a pose cell: 6 significant digits."""
+    return number(x, 6)
+
+
 def pose_text(pose: Mapping[str, Any]) -> str:
-    """``"segment 2 lambda 0.35"`` or ``"box 1 point (x y z)"``."""
-    if "segment" in pose:
-        return f"segment {pose['segment']} lambda {pose['lambda']:.6g}"
-    x, y, z = pose["point"]
-    return f"box {pose['box']} point ({x:.6g} {y:.6g} {z:.6g})"
+    """A pose in a ``nodes.csv`` cell: :func:`~gough_design.io.fmt.pose`'s compact
+    style, its numbers to 6 significant digits.
+
+    Examples
+    --------
+    >>> pose_text({"segment": 2, "lambda": 0.35}), pose_text({"box": 1, "point": [0.1, 0, 1]})
+    ('segment 2 lambda 0.35', 'box 1 point (0.1 0 1)')
+    """
+    return fmt_pose(pose, _cell_number, style="compact")
 
 
 def choice_summary(choice: Choice) -> ChooseAnswer:

@@ -109,11 +109,11 @@ class _PieceArrays:
 
     @functools.cached_property
     def velocity(self) -> Array | None:
-        return self._column([p.velocity if p.kind == "segment" else None for p in self._every])
+        return self._column([None if p.solid else p.velocity for p in self._every])
 
     @functools.cached_property
     def omega(self) -> Array | None:
-        return self._column([p.omega_deg_s if p.kind == "segment" else None for p in self._every])
+        return self._column([None if p.solid else p.omega_deg_s for p in self._every])
 
     @staticmethod
     def _column(values: list[Array | None]) -> Array | None:
@@ -221,7 +221,7 @@ class WorstCase:
             for k, piece in enumerate(every):
                 w = piece.rotation @ v_leg
                 starts, disp = piece.edge_arrays()
-                box = piece.kind == "box"
+                box = piece.solid  # a volume: its interior is tested too
                 for how, what in plan:
                     if how == _PATH:
                         # A path velocity, on its segment only.
@@ -515,11 +515,11 @@ def sample_poses(problem: Problem, settings: ChooseSettings | None = None) -> Po
     R: list[Array] = []
     names: list[dict[str, Any]] = []
     for piece in pieces(problem):
-        if piece.kind == "segment":
+        if not piece.solid:  # a line: samples of lambda
             lam = np.linspace(0.0, 1.0, settings.segment_samples)
             pts = piece.start + lam[:, None] * piece.displacement
             names += [piece.describe(float(t)) for t in lam]
-        else:
+        else:  # a volume: a grid of points
             t = np.linspace(0.0, 1.0, settings.box_samples)
             grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
             pts = piece.start + grid * (piece.end - piece.start)

@@ -588,7 +588,7 @@ def test_subprocess(tmp_path: Path, launcher: list[str]) -> None:
     assert not out.exists()
 
 
-# --- resource failures and Ctrl-C (issue 8, items 9 and "Ctrl-C") -----------------------------
+# --- resource failures and Ctrl-C: one line, exit status 1 (130 interrupted), no partial file --
 
 LAUNCHERS = [
     pytest.param(
@@ -742,7 +742,7 @@ def test_ctrl_c_at_any_moment_exits_130_quietly(tmp_path: Path, launcher: list[s
     assert interrupted >= len(delays) // 2
 
 
-# --- where -o points (issue 8, "Writing outputs") ----------------------------------------------
+# --- where -o points: a bad path is one line, exit status 2, nothing written -------------------
 
 
 def test_region_onto_a_symlink_writes_its_target(
@@ -827,7 +827,7 @@ def test_edge_inputs_as_a_process(tmp_path: Path, name: str, text: str | None, n
     assert files_in(tmp_path) == ["problem.toml"]
 
 
-# --- the demo's suggestion works as printed (issue 8, item 12) ---------------------------------
+# --- the demo's suggestion works as printed ---------------------------------------------------
 
 
 @pytest.mark.parametrize("on_path", [False, True], ids=["quick-start", "script-on-path"])
@@ -918,7 +918,7 @@ def test_an_interrupt_turned_into_another_error_still_exits_130_quietly(
         main(["check", "problem.toml", "--R1", "1", "--r1", "1"])
 
 
-# --- start-up (issue 22) ------------------------------------------------------------------
+# --- start-up: what --help, --version and check import (bench/bench_startup.py) -----------
 
 _STARTUP = """
 import contextlib, io, sys

@@ -100,7 +100,7 @@ def test_the_figures_load_at_their_first_use() -> None:
 
 
 def test_check_loads_only_what_it_needs(tmp_path: Path) -> None:
-    # Start-up (issue 22): `check` on a small problem does milliseconds of work;
+    # Start-up (bench/bench_startup.py): `check` on a small problem does milliseconds of work;
     # the region's geometry (shapely), the certified engine, the G-code reader,
     # choose and the figures are for other commands and must not load with it.
     import subprocess

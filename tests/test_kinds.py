@@ -1,4 +1,4 @@
-"""The constraint kinds' registry and interface (issue 11): one class per kind, found by name."""
+"""The constraint kinds' registry and interface: one class per kind, found by name."""
 
 from __future__ import annotations
 

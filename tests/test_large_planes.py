@@ -1,4 +1,4 @@
-"""Regions on design rectangles much larger than the workspace (issue 16 items 1 and 2).
+"""Regions on design rectangles much larger than the workspace: every vertex within a tolerance.
 
 The tolerance is a share of the rectangle's diagonal (1e-6 by default), so
 on a rectangle of diagonal 1e3 to 2e4 around a workspace of size 1 it is
@@ -66,7 +66,7 @@ def assert_window(problem, share, window, n) -> None:
     assert not wrong, "\n".join(wrong[:10]) + f"\n({len(wrong)} of {judged})"
 
 
-# Issue 16 item 1, the minimal example: a wedge 3 tolerances wide and 11
+# The minimal example: a wedge 3 tolerances wide and 11
 # long, between two nearly parallel curves, was judged at its far end,
 # between a chord and its arc; its near end, 0.4 from the true boundary, was
 # left out of the region.
@@ -89,7 +89,7 @@ max_deg = 124.0
 )
 
 
-def test_issue16_item1_thin_face_judged_clear_of_its_curves() -> None:
+def test_thin_face_judged_clear_of_its_curves() -> None:
     assert_window(problem_of(ISSUE16_ITEM1), None, (0.6, 0.3, 0.8, 1.0), 4)
 
 
@@ -243,7 +243,7 @@ def test_thin_face_at_a_coarse_tolerance_is_judged_by_most_of_it() -> None:
     assert (ref.slack(problem, None, X, Y) > 0).all()
 
 
-# Issue 16 item 1's leg_length case, on the issue's rectangle (diagonal 1.9e4):
+# A leg_length case on a rectangle of diagonal 1.9e4:
 # a random two-box problem whose region had a vertex 1.5 length units over
 # the bound (relative slack 2.2e-4; the tolerance, 0.019, is 2.8e-6 of it).
 LENGTH_VERTEX = """
@@ -285,7 +285,7 @@ def test_length_region_vertices_lie_on_the_boundary() -> None:
     assert slack.max() < 2e-5
 
 
-# --- issue 16 item 1: every boundary vertex within one tolerance -----------------------------
+# --- every boundary vertex within one tolerance ----------------------------------------------
 # Found by bench/bench_boundary.py (random problems on large rectangles, each
 # vertex's distance to the true boundary).  The truth is the reference's
 # slack on a circle of exactly one tolerance around each vertex, and along
@@ -496,8 +496,8 @@ def test_corner_moves_that_cross_an_edge_are_undone_alone() -> None:
     assert_vertices_within_tolerance(problem, None, np.array([0.18, 0.32]), 0.5, 3, 1e-2)
 
 
-# A random two-box joint_angle problem (the random-region property of issue 16
-# item 2's shape, at 1e-2 of the diagonal): u = v on every leg, and the second
+# A random two-box joint_angle problem (test_random_region.py's two-box
+# joint_angle property, at 1e-2 of the diagonal): u = v on every leg, and the second
 # box's edges along x, leg 1's u; such an edge's interior curve is a constant
 # conic (N = X0 x d does not depend on the design), whose gradient vanishes
 # everywhere: _sharpen's first-order distance to it overflowed, a

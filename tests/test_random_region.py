@@ -320,8 +320,8 @@ def test_geometry_and_check_membership(problem: Problem, share: float | None, se
     assert not problems, report(problems)
 
 
-# Issue 16 items 1 and 2: rectangles up to 1e4 times the workspace's size, at
-# the default tolerance and coarse ones (up to 1e-2 of the diagonal).
+# Rectangles up to 1e4 times the workspace's size, at the default tolerance
+# and coarse ones (up to 1e-2 of the diagonal): the region stays right.
 large_shares = st.sampled_from((None, None, 1e-4, 1e-3, 1e-2))
 
 
@@ -345,8 +345,7 @@ def test_large_plane_box_problems(problem: Problem, share: float | None, seed: i
     assert not problems, report(problems)
 
 
-# Issue 16 item 2's shape ("two boxes, joint_angle, large rectangle, tolerance 1e-2"):
-# two boxes, one or two joint_angle constraints (sometimes another kind besides),
+# Two boxes, one or two joint_angle constraints (sometimes another kind besides),
 # rectangles 10 to 1e4 times the workspace's size, mostly coarse tolerances.
 coarse_shares = st.sampled_from((1e-2, 1e-2, 3e-3, 1e-3, None))
 two_box_angle_problems = S.wide_problems(
@@ -386,11 +385,11 @@ def test_check_values_match_reference(problem: Problem, s: float, t: float) -> N
     assert_check_matches(problem, R1, r1)
 
 
-# --- known, reported defects (issue 8), kept as examples ----------------------------------
+# --- defects once found, kept as examples the engine must answer right -------------------
 
 
-def issue8_zxz_long_segment() -> Problem:
-    """Issue 8 item 2: one leg, a long segment at ZXZ Euler angles, wrong region."""
+def zxz_long_segment() -> Problem:
+    """One leg, a long segment at ZXZ Euler angles: the region was wrong."""
     a = -29.92649333650151
     return Problem(
         Robot.from_angles([a], [a]),
@@ -407,8 +406,8 @@ def issue8_zxz_long_segment() -> Problem:
     )
 
 
-def issue8_leaves_rectangle() -> Problem:
-    """Issue 8 item 3: a small box, the answer reaches R1 = -0.0015 below the rectangle."""
+def leaves_rectangle() -> Problem:
+    """A small box: the answer reached R1 = -0.0015, below the rectangle."""
     return Problem(
         Robot.from_angles([-11.771936269720996], [29.968466366414944]),
         DesignPlane((0.0, 1.4930396914387765), (0.0, 50.0)),
@@ -493,8 +492,8 @@ def one_pose_two_legs_coarse() -> Problem:
     0.0016 from the rectangle's left side, which is exact in the answer;
     every other part of the boundary is 0.48 away.  Cause: a corner on that
     side was sharpened onto a crossing outside the rectangle and the face
-    clipped away (fixed with issue 8 item 3: side corners move along the
-    side only, clipping comes last).
+    clipped away (the rule now: side corners move along the side only,
+    clipping comes last).
     """
     return Problem(
         Robot(
@@ -529,15 +528,15 @@ def one_pose_two_legs_coarse() -> Problem:
 
 # Defects the suite found, fixed in the exact engine: kept as regression examples.
 FIXED = {
-    "zxz_long_segment": (issue8_zxz_long_segment, None),
-    "leaves_rectangle": (issue8_leaves_rectangle, None),
-    "leaves_rectangle_coarse": (issue8_leaves_rectangle, 1e-2),
+    "zxz_long_segment": (zxz_long_segment, None),
+    "leaves_rectangle": (leaves_rectangle, None),
+    "leaves_rectangle_coarse": (leaves_rectangle, 1e-2),
     "angle_120_box_too_small": (
         lambda: angle_over_box_holding_a_zero_leg(120.0, [0, 0, 1.0]),
         None,
     ),
     "angle_174_box_empty": (lambda: angle_over_box_holding_a_zero_leg(174.25, [0, 0, 1.0]), None),
-    "angle_150_box_too_large_issue8_item4": (
+    "angle_150_box_too_large": (
         lambda: angle_over_box_holding_a_zero_leg(150.0, [1.0, 0, 0]),
         None,
     ),

@@ -1,4 +1,4 @@
-"""Issue 21's shortcuts in the proof by blocks of consecutive moves (relevance.py).
+"""The shortcuts in the proof by blocks of consecutive moves (relevance.py).
 
 Three shortcuts, each tested against the answer without it:
 

@@ -1,4 +1,4 @@
-"""Six-degree-of-freedom paths: orientation along a path and its twist (issue 19).
+"""Six-degree-of-freedom paths: orientation along a path and its twist.
 
 Every expected value is computed here with SciPy (``Rotation``) and numpy from
 the contract's formulas ("Orientation along a path", "Twists at a pose"):

@@ -190,7 +190,7 @@ def test_pave_agrees_with_verify_and_sampling() -> None:
     assert seen["inner"] and seen["outer"]
 
 
-# --- a rail's speed is not bounded by |V| (issue 8, item 1) -------------------------------
+# --- a rail's speed is not bounded by |V| ---------------------------------------------------
 
 # One leg, u = v = (1, 0, 0), no rotation, C = (0, 0, 1), rail e = (0, 0, 1), "low" branch:
 # D = (r1 - R1, 0, 1), disc = 1 - d^2 with d = r1 - R1, AB = (d, 0, sqrt(1 - d^2)), and

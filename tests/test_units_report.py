@@ -1,4 +1,4 @@
-"""Issue 22: the problem's ``units`` key, the report an engineer would send, the figures.
+"""The problem's ``units`` key, the report an engineer would send, the figures.
 
 Truths: the units are the file's (or the option's) string, said wherever a
 length is; the report's slack comes from the check record written by

@@ -374,7 +374,7 @@ def _singular(problem: Problem, xs: Sequence[Array]) -> bool:
         return True
     if problem.plane_keys != (None,):
         return False
-    # Between the sampled poses too: a pose where J certainly loses rank (issue 20).
+    # Between the sampled poses too: the certified search for a pose where J loses rank.
     from .certify.conditioning_bnb import loses_rank
 
     return loses_rank(problem, float(R1[0, 0]), float(r1[0, 0]), RANK_RATIO)

@@ -227,7 +227,8 @@ def _translations_worst(
     The first (translation, piece) pair, in that order, of the largest speed
     wins (a NaN never does).  When every piece is a segment, every pair is one
     call of the closed form (``check`` on the demo makes 36 calls otherwise,
-    each mostly NumPy's per-call overhead: start-up, issue 22).
+    each mostly NumPy's per-call overhead, which is most of its start-up:
+    bench/bench_startup.py).
     """
     best: Array = np.full(R1.shape, -np.inf)
     where: list[Any] = [None] * R1.size

@@ -38,6 +38,8 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from ._types import Array
+
 __all__ = [
     "CurveSet",
     "crossings",
@@ -49,7 +51,6 @@ __all__ = [
     "quadratic_form",
 ]
 
-Array = NDArray[np.float64]
 # Parameter intervals of pieces being drawn: the piece (a row of the piece
 # table), the interval's ends s0 and s1, and its end points p0 and p1, (k, 2).
 Intervals = tuple[NDArray[np.intp], Array, Array, Array, Array]

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._types import Array
 from .choose_settings import ChooseSettings
 from .constraints import Constraint, LegLength
 from .constraints.fast import CosineAtLevel, FastTest, LengthInRange, LinearSpeed
@@ -68,7 +69,6 @@ __all__ = [
     "stroke",
 ]
 
-Array = NDArray[np.float64]
 
 #: Largest number of design-pose pairs held at once by the sampled features.
 _CHUNK = 16384

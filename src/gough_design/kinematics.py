@@ -32,6 +32,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ._types import Array
+
 __all__ = [
     "box_cos_extremes",
     "box_edges",
@@ -44,8 +46,6 @@ __all__ = [
     "segment_cos_range",
     "segment_length_extremes",
 ]
-
-Array = NDArray[np.float64]
 
 
 def leg_matrix(u: Array, w: Array, P: Array) -> Array:

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ._types import Array
 from .errors import GcodeWarning
 
 __all__ = ["INCH", "GcodeWarning", "Moves"]
 
-Array = NDArray[np.float64]
 
 #: Millimetres in an inch (G20 lengths are converted first).
 INCH = 25.4

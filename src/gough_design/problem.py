@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Self
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._types import Vec
 from .errors import ProblemError
 from .rotations import rotation_matrix, shared_rotation
 from .values import (
@@ -52,8 +53,6 @@ __all__ = [
     "rotation_matrix",
     "unit_rows",
 ]
-
-Vec = NDArray[np.float64]
 
 
 class ParamEnum(enum.Enum):

@@ -36,16 +36,13 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._types import Array, Index, Mask
 from .features import WorstCase
 from .kinematics import segment_cos_extremes, segment_length_extremes
 
 __all__ = ["LEAF", "pruned_lengths", "pruned_ratios"]
 
-Array = NDArray[np.float64]
-Index = NDArray[np.intp]
-Mask = NDArray[np.bool_]
 
 #: Nodes computed together at a leaf of the quadtree.
 LEAF = 12

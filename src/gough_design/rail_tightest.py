@@ -31,9 +31,9 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from ._types import Array
 from .answers import TightestAnswer, plane_designs
 from .constraints.rail_check import RailLeg
 from .errors import ProblemError, UnsupportedError
@@ -46,8 +46,6 @@ if TYPE_CHECKING:
     from .problem import Problem
 
 __all__ = ["Search", "sliding_tightest"]
-
-Array = NDArray[np.float64]
 
 
 class Search(NamedTuple):

@@ -37,6 +37,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from ._types import Array, Mask
 from .conics import CurveSet, distinct, newton_crossings
 from .errors import ProblemError
 from .problem import Problem
@@ -81,9 +82,6 @@ DEFAULT_RELATIVE_TOLERANCE = 1e-6
 FINEST_RELATIVE_TOLERANCE = 1e-9
 #: Coarsest tolerance the region is drawn at, as a share of the rectangle's short side.
 COARSEST_RELATIVE_TOLERANCE = 1e-3
-
-Array = NDArray[np.float64]
-Mask = NDArray[np.bool_]
 
 
 def region_method(problem: Problem) -> str:

@@ -62,6 +62,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ._types import Array, Index, Mask
+
 # shapely is imported where a region is drawn or tested: ``check`` runs
 # :func:`at_design` only (start-up time, bench/bench_startup.py).
 from .constraints.fast import CosineAtLevel, FastTest, LengthInRange, LinearSpeed
@@ -76,9 +78,6 @@ if TYPE_CHECKING:
 
 __all__ = ["CHUNK", "StackedPieces", "filtered_region", "region_of"]
 
-Array = NDArray[np.float64]
-Index = NDArray[np.intp]
-Mask = NDArray[np.bool_]
 
 #: Largest number of (piece, design) pairs evaluated in one numpy pass.
 CHUNK = 1 << 17

@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.patches import PathPatch
-from numpy.typing import NDArray
 
+from ._types import Array
 from .choose import Choice, choice_summary, pointwise_kinds, pose_text
 from .choose.feature import FEATURES, feature_named
 from .figures import style
@@ -45,8 +45,6 @@ __all__ = [
     "robot_figure",
     "write_choice",
 ]
-
-Array = NDArray[np.float64]
 
 
 def _title(name: str) -> str:

@@ -11,16 +11,15 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from ._types import Vec
 from .values import NEGLIGIBLE
 
 if TYPE_CHECKING:
     from .problem import Segment
 
 __all__ = ["rotation_matrices", "rotation_matrix", "segment_rotations", "shared_rotation"]
-
-Vec = NDArray[np.float64]
 
 
 #: A 3 x 3 matrix as rows of entries: floats, or arrays of one entry of many matrices.

@@ -35,6 +35,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from ._types import Array
 from .choose_settings import ChooseSettings
 from .problem import Problem
 
@@ -46,7 +47,6 @@ __all__ = [
     "structurally_singular",
 ]
 
-Array = NDArray[np.float64]
 
 #: ``J`` loses rank where ``sigma_k <= RANK_RATIO * sigma_1`` (condition number above 1e8).
 RANK_RATIO = 1e-8

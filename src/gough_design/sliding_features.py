@@ -23,8 +23,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._types import Array
 from .problem import RobotKind
 
 if TYPE_CHECKING:
@@ -32,7 +32,6 @@ if TYPE_CHECKING:
 
 __all__ = ["GOUGH_ONLY", "absent_note", "exact_columns", "is_sliding"]
 
-Array = NDArray[np.float64]
 
 #: The node features left out on a sliding robot (the Gough Jacobian's).
 GOUGH_ONLY = ("conditioning", "accuracy", "force")

@@ -12,11 +12,10 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+
+from ._types import Array
 
 __all__ = ["Carrier", "Pinches", "Span", "span_params", "span_rows"]
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

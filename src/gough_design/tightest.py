@@ -47,9 +47,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from ._types import Array
 from .answers import TightestAnswer, plane_designs
 from .constraints import Constraint
 from .errors import ArgumentError, UnsupportedError
@@ -62,7 +62,6 @@ from .vocabulary import Side
 
 __all__ = ["RELATIVE_ACCURACY", "side_of", "tightest"]
 
-Array = NDArray[np.float64]
 
 #: The answer's bound is certified to this relative accuracy.
 RELATIVE_ACCURACY = 1e-6

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ._types import Array
 from .errors import ProblemError
 from .moves import Moves
 from .values import MAX_MAGNITUDE
@@ -39,7 +40,6 @@ __all__ = [
     "read_path",
 ]
 
-Array = NDArray[np.float64]
 
 GCODE_SUFFIXES = (".ngc", ".nc", ".gcode", ".tap")
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._types import Vec
 from .errors import ProblemError
 
 __all__ = [
@@ -42,7 +42,6 @@ __all__ = [
     "vector",
 ]
 
-Vec = NDArray[np.float64]
 
 #: Largest magnitude of a length, speed or angle (every number but a direction's
 #: components, which are normalised): a product of four such numbers stays finite.

@@ -23,8 +23,8 @@ from functools import cached_property
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar, cast
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._types import Array, Index, Mask
 from .kinematics import (
     box_cos_extremes,
     box_edges,
@@ -54,9 +54,6 @@ __all__ = [
 #: module for fewer: start-up, ``bench/bench_startup.py``).
 SMALL = 40
 
-Array = NDArray[np.float64]
-Index = NDArray[np.intp]
-Mask = NDArray[np.bool_]
 T = TypeVar("T")
 
 _MISSING = object()

@@ -27,11 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from .models import NVAR, Model
 
 __all__ = ["Bound", "maximize"]
 
-Array = NDArray[np.float64]
 Tolerance = Callable[[int, float, float], bool]
 
 #: Workspace variables (position, angles): the ones verify refines.

@@ -46,13 +46,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array, Ints
 from ..problem import Problem
 from ..workspace import pieces
 
 __all__ = ["Clearance", "Frame", "clearance_frame", "smallest_clearance", "squared_distances"]
 
-Array = NDArray[np.float64]
-Ints = NDArray[np.int64]
 
 #: Cells a segment starts with, per (design, pair, piece).
 START_CELLS = 8

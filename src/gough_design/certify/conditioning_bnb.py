@@ -50,6 +50,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..problem import Problem
 from ..workspace import pieces
 from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, _tolerance, frame
@@ -62,7 +63,6 @@ __all__ = [
     "worst_condition",
 ]
 
-Array = NDArray[np.float64]
 
 _EPS = float(np.finfo(float).eps)
 #: Relative widening of every bound computed in floats (covers their own roundings).

@@ -49,6 +49,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array, Key
 from ..errors import UnsupportedError
 from ..problem import Problem, RobotKind
 from ..progress import Progress
@@ -67,8 +68,6 @@ __all__ = [
     "supports",
 ]
 
-Array = NDArray[np.float64]
-Key = int | None
 
 #: Most sample lines across one graph box; beyond, the box is bisected.
 MAX_LINES = 24

@@ -40,13 +40,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from .bnb import collapse
 from .intervals import Interval, down, up
 from .models import Model
 
 __all__ = ["BoundaryItems", "contract"]
 
-Array = NDArray[np.float64]
 
 #: Bisection steps on a slab's share of its side (resolution 2**-STEPS).
 STEPS = 10

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..problem import Problem
 from ..workspace import Piece, pieces
 from .bnb import WORKSPACE, collapse, contributions
@@ -54,7 +55,6 @@ __all__ = [
     "worst_per_design",
 ]
 
-Array = NDArray[np.float64]
 
 #: The SVD's backward error, relative to ``||Jc||_F`` (a generous ``p(n) eps`` for n = 6).
 SVD_MARGIN = 256 * np.finfo(float).eps

@@ -29,13 +29,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import Array
 from .intervals import Interval
 
 __all__ = ["Gradient", "centered"]
-
-Array = NDArray[np.float64]
 
 
 def _is_const(x: Any) -> bool:

@@ -47,6 +47,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._types import Array
+
 __all__ = [
     "DEG",
     "Interval",
@@ -57,8 +59,6 @@ __all__ = [
     "sqrt",
     "up",
 ]
-
-Array = NDArray[np.float64]
 
 
 _INF = np.inf

@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..problem import (
     Branch,
     Problem,
@@ -74,7 +75,6 @@ __all__ = [
     "path_velocity",
 ]
 
-Array = NDArray[np.float64]
 Num = Any  # float array, Interval or Gradient
 
 #: Number of variables of an item box: R1, r1, t1, t2, t3, a1, a2, a3.

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array, Key
 from ..answers import PavingCollection, PavingFeature
 from ..errors import ProblemError
 from ..problem import Problem
@@ -70,8 +71,6 @@ __all__ = [
     "split_nodes",
 ]
 
-Array = NDArray[np.float64]
-Key = int | None
 PavingBox = tuple[tuple[float, float, float, float], str]
 
 #: Box classes, in the order of their codes.

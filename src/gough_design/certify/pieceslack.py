@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array, Key
 from ..kinematics import (
     point_velocity,
     segment_cos_extremes,
@@ -36,8 +37,6 @@ from ..workspace import pieces
 
 __all__ = ["PAIR_CHUNK", "PieceSlack", "Pairs"]
 
-Array = NDArray[np.float64]
-Key = int | None
 
 #: (design, piece) pairs evaluated at once: bounds the temporaries' memory.
 PAIR_CHUNK = 1 << 16

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..answers import VerifyAnswer, VerifyRecord, design_record
 from ..errors import ProblemError
 from ..kinematics import segment_cos_extremes, segment_length_extremes
@@ -36,8 +37,6 @@ __all__ = ["DEFAULT_RELATIVE_EPS", "verify"]
 DEFAULT_RELATIVE_EPS = 1e-6
 # Below this magnitude the default (relative) width is taken as absolute.
 _TINY = 1e-12
-
-Array = NDArray[np.float64]
 
 
 def reported(q: Quantity, L: float, U: float) -> tuple[float, float]:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array
 from ..answers import ChooseAnswer
 from ..choose_settings import ChooseSettings
 from ..io.fmt import number
@@ -33,8 +34,6 @@ __all__ = [
     "rule_text",
     "sampling_text",
 ]
-
-Array = NDArray[np.float64]
 
 
 class NoDesign(Exception):

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import Array
 from ..constraints.leg_stroke import LegStroke
 from ..features import WorstCase, stroke, worst_ratios
 from ..pruned import pruned_ratios
@@ -44,8 +44,6 @@ __all__ = [
     "problem_features",
     "ratio_feature",
 ]
-
-Array = NDArray[np.float64]
 
 
 class Sense(enum.Enum):

@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array
 from ..choose_settings import ChooseSettings
 from ..constraints import Constraint, LegLength
 from ..constraints.leg_stroke import LegStroke
@@ -33,8 +33,6 @@ from ..region import correct_region
 from ..sliding_features import exact_columns, is_sliding
 
 __all__ = ["EmptyRegion", "NodeSet", "design_nodes", "drawn_regions", "node_set", "pointwise_kinds"]
-
-Array = NDArray[np.float64]
 
 
 class EmptyRegion(ProblemError):

@@ -21,6 +21,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..errors import ArgumentError
 from .feature import Sense, default_sense
 
@@ -35,8 +36,6 @@ __all__ = [
     "pareto_front",
     "scaled",
 ]
-
-Array = NDArray[np.float64]
 
 
 #: The default objective (``objective=None``): the smallest worst condition number.

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array
 from ..choose_settings import ChooseSettings
 from ..errors import ArgumentError
 from ..evaluate import check
@@ -44,7 +45,6 @@ from .objective import DEFAULT_OBJECTIVE, Objective, parse_objective
 
 __all__ = ["choose"]
 
-Array = NDArray[np.float64]
 Progress = Callable[[float, str], None]
 
 #: Nodes made exact together while the lazy conditioning looks for the chosen one.

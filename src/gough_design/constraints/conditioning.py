@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array
 from ..answers import CheckRecord, Pose
 from ..errors import ProblemError
 from ..problem import Problem
@@ -54,7 +55,6 @@ from .kind import BoundRow, Constraint, Rows, register
 
 __all__ = ["Conditioning", "ConditioningCheck"]
 
-Array = NDArray[np.float64]
 
 #: Relative width to which ``check`` encloses the largest condition number.
 CHECK_REL = 1e-6

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..kinematics import segment_cos_range
 from ..problem import Problem
 from ..spans import Carrier, Span, span_rows
@@ -35,7 +36,6 @@ from .shared import (
 
 __all__ = ["CosItem", "cos_carriers", "cos_extremes", "cos_pinches", "workspace_cos_range"]
 
-Array = NDArray[np.float64]
 
 #: Largest number of (edge, direction, point) triples in one block of face classification.
 _CHUNK = 1 << 18

@@ -29,11 +29,10 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+
+from .._types import Array
 
 __all__ = ["CosineAtLevel", "FastTest", "LengthInRange", "LinearSpeed", "Pieces"]
-
-Array = NDArray[np.float64]
 
 
 class Pieces(Protocol):

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array
 from ..answers import JointAngleCheck, Pose
 from ..errors import ProblemError
 from ..problem import Joint, Problem
@@ -29,8 +30,6 @@ from .fast import CosineAtLevel, FastTest, Pieces
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group, face_planes
-
-Array = NDArray[np.float64]
 
 
 def _axis(c: JointAngle, lp: LegPose) -> Array:

@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, Protocol, Self, Typ
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..answers import verdict
 from ..errors import ProblemError, UnsupportedError
 from ..problem import RobotKind
@@ -61,7 +62,6 @@ if TYPE_CHECKING:
 
 __all__ = ["REGISTRY", "Constraint", "Enclosures", "Limit", "Rows", "register"]
 
-Array = NDArray[np.float64]
 
 #: Every registered kind by its ``kind`` string.  Partial until the package has
 #: imported all its modules (:func:`complete_registry`; reading

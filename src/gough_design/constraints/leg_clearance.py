@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array
 from ..answers import CheckRecord, Pose
 from ..errors import ProblemError
 from ..problem import Problem
@@ -58,7 +59,6 @@ from .kind import BoundRow, Constraint, Limit, Rows, register
 
 __all__ = ["LegClearance", "LegClearanceCheck"]
 
-Array = NDArray[np.float64]
 
 #: The ``pairs`` values.
 PAIRS = ("all", "neighbours")

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array
 from ..answers import LegLengthCheck, Pose
 from ..errors import ProblemError
 from ..problem import Problem
@@ -29,8 +30,6 @@ from .kind import BoundRow, Constraint, Limit, Rows, register
 from .length import face_pinches, length_carriers, length_pinches, length_range
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group, join_owned
-
-Array = NDArray[np.float64]
 
 
 def check_range(bounds: Any, nonnegative: str | None) -> None:

@@ -112,6 +112,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array, Vec
 from ..answers import CheckRecord, Pose
 from ..errors import ProblemError
 from ..problem import Problem
@@ -129,8 +130,6 @@ if TYPE_CHECKING:
 
 __all__ = ["LegStroke", "LegStrokeCheck"]
 
-Array = NDArray[np.float64]
-Vec = NDArray[np.float64]
 
 #: Why ``region`` and ``plot`` refuse the kind (the docs say it too); the exact
 #: engine appends its hint to use ``verify`` or ``pave``.

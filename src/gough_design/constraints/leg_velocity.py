@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array, Vec
 from ..answers import LegVelocityCheck, Pose
 from ..errors import ProblemError
 from ..kinematics import point_velocity, segment_cos_extremes, segment_cos_range
@@ -41,9 +42,6 @@ from .fast import FastTest, LinearSpeed, Pieces
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group
-
-Array = NDArray[np.float64]
-Vec = NDArray[np.float64]
 
 
 def _items(

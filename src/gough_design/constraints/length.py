@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..problem import Problem
 from ..spans import Carrier, Span, span_rows
 from .poses import LegPose, leg_poses
@@ -30,8 +31,6 @@ from .shared import (
 )
 
 __all__ = ["face_pinches", "length_carriers", "length_extremes", "length_pinches"]
-
-Array = NDArray[np.float64]
 
 
 def length_pinches(items: Sequence[tuple[LegPose, float]]) -> Owned:

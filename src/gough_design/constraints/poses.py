@@ -5,16 +5,14 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import Array
 from ..workspace import LegPose
 
 if TYPE_CHECKING:
     from ..problem import Problem
 
 __all__ = ["LegPose", "as_points", "leg_poses"]
-
-Array = NDArray[np.float64]
 
 
 def leg_poses(problem: Problem, leg: int) -> tuple[LegPose, ...]:

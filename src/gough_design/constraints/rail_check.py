@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..problem import Branch
 from .poses import LegPose, leg_poses
 
@@ -47,7 +48,6 @@ if TYPE_CHECKING:
 
 __all__ = ["CHUNK", "RailLeg", "RailWorst", "rail_worst"]
 
-Array = NDArray[np.float64]
 
 #: Most (design, piece) pairs evaluated at once (each holds 8 corners of 3 numbers).
 CHUNK = 1 << 15

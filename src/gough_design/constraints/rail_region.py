@@ -68,6 +68,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array
 from ..errors import UnsupportedError
 from ..problem import Branch
 from .poses import leg_poses
@@ -77,7 +78,6 @@ if TYPE_CHECKING:
 
 __all__ = ["rail_region", "rail_slack"]
 
-Array = NDArray[np.float64]
 
 #: Rays a convex set starts with (then added where a triangle is too high).
 START_RAYS = 64

@@ -28,8 +28,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import Array
 from ..problem import Branch
 from .poses import leg_poses
 
@@ -38,8 +38,6 @@ if TYPE_CHECKING:
     from .leg_velocity import LegVelocity
 
 __all__ = ["rail_speed_report", "rail_speed_values", "rail_speed_worst"]
-
-Array = NDArray[np.float64]
 
 
 def _motions(c: LegVelocity, piece: Any, cb: Array) -> list[tuple[Array, Any]]:

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array
 from ..problem import Branch, RobotKind
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .leg_length import check_range, range_from_table, range_label, range_limits, range_rows
@@ -41,8 +42,6 @@ if TYPE_CHECKING:
     from ..problem import Problem
 
 _NAMES = ("min_s", "max_s")
-
-Array = NDArray[np.float64]
 
 
 @register

@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..spans import Carrier, Pinches, Span, span_rows
 from .poses import LegPose
 
 __all__ = ["Owned", "by_group", "face_planes", "join_owned", "linear_conic"]
 
-Array = NDArray[np.float64]
 
 E3 = np.array([0.0, 0.0, 1.0])
 

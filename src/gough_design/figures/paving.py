@@ -17,10 +17,10 @@ from matplotlib.collections import PolyCollection
 from matplotlib.patches import Patch
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array, Key
 from ..io.fmt import significant
 from ..vocabulary import BoxClass
 from . import style
-from .plane import Array, Key
 
 __all__ = ["PAVING_CLASSES", "PavingBox", "area_label", "check_paving", "draw_paving", "handles"]
 

@@ -24,12 +24,11 @@ from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 from shapely.geometry.polygon import orient
 
+from .._types import Array
 from ..problem import Problem
 from . import style
 
 __all__ = [
-    "Array",
-    "Key",
     "curved_boundary",
     "draw_frame",
     "draw_lines",
@@ -37,10 +36,6 @@ __all__ = [
     "polygons",
     "region_path",
 ]
-
-Array = NDArray[np.float64]
-#: A design plane's key: None for a shared plane, else the leg from 1.
-Key = int | None
 
 
 def layout(

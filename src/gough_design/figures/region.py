@@ -32,6 +32,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, PathPatch
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array, Key
 from ..conics import polylines
 from ..io.fmt import significant
 from ..problem import Problem
@@ -40,8 +41,6 @@ from . import style
 from .paving import PavingBox, area_label, check_paving, draw_paving
 from .paving import handles as paving_handles
 from .plane import (
-    Array,
-    Key,
     curved_boundary,
     draw_frame,
     draw_lines,

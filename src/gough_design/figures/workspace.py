@@ -20,11 +20,11 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 from numpy.typing import NDArray
 
+from .._types import Array
 from ..problem import Problem
 from ..progress import Progress
 from ..region import correct_region
 from . import style
-from .plane import Array
 
 __all__ = [
     "default_design",

@@ -118,6 +118,23 @@ def test_plot_levels(tmp_path) -> None:
     assert not (tmp_path / "m.png").exists()
 
 
+def test_levels_at_a_bound_the_kind_lacks_names_the_level(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--levels 1:min:...`` on a leg speed (a maximum only): one line naming the
+    ``--levels`` value, not ``tightest``'s ``--bound``; exit status 2, no file."""
+    path = tmp_path / "demo.toml"
+    path.write_text(DEMO_TOML)
+    out = tmp_path / "m.png"
+    capsys.readouterr()
+    assert main(["plot", str(path), "--levels", "1:min:0.3", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "gough-design: error: --levels: 1:min: a leg_velocity constraint has a maximum only"
+    ]
+    assert not out.exists()
+
+
 def test_region_and_plot_warn_once_on_stderr(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "demo.toml"
     path.write_text(DEMO_TOML)

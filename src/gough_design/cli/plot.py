@@ -128,7 +128,9 @@ def levels_figure(
     k, which, bounds = parse_levels(spec, problem)
     try:
         fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance, units=units)
-    except ArgumentError as exc:  # a bound the kind lacks: in the command line's words
+    except ArgumentError as exc:
+        if exc.field == "bound":  # a bound the kind lacks: the level that asked for it
+            raise UsageError("--levels", f"{k}:{which}: {exc.detail}") from None
         raise UsageError("--levels", option_text(exc)) from None
     except ProblemError as exc:
         raise UsageError("--levels", f"{exc.key}: {exc.message}") from None

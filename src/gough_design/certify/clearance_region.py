@@ -56,6 +56,7 @@ import shapely
 from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
+from .._types import Array, Ints
 from ..errors import UnsupportedError
 from ..problem import Problem
 from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
@@ -70,8 +71,6 @@ from .contour import (
 
 __all__ = ["REL", "clearance_region", "clearance_slack"]
 
-Array = NDArray[np.float64]
-Ints = NDArray[np.int64]
 
 #: Relative width of the pointwise squared clearance on the sample lines.
 REL = 1e-9

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import tables
+from .._types import Array, Vec
 from ..answers import LegVelocityCheck, Pose
 from ..errors import ProblemError
 from ..kinematics import point_velocity, segment_cos_extremes, segment_cos_range
@@ -41,9 +42,6 @@ from .fast import FastTest, LinearSpeed, Pieces
 from .kind import BoundRow, Constraint, Limit, Rows, register
 from .poses import LegPose, as_points, leg_poses
 from .shared import by_group
-
-Array = NDArray[np.float64]
-Vec = NDArray[np.float64]
 
 
 def _items(
@@ -227,7 +225,8 @@ def _translations_worst(
     The first (translation, piece) pair, in that order, of the largest speed
     wins (a NaN never does).  When every piece is a segment, every pair is one
     call of the closed form (``check`` on the demo makes 36 calls otherwise,
-    each mostly NumPy's per-call overhead: start-up, issue 22).
+    each mostly NumPy's per-call overhead, which is most of its start-up:
+    bench/bench_startup.py).
     """
     best: Array = np.full(R1.shape, -np.inf)
     where: list[Any] = [None] * R1.size

@@ -291,17 +291,18 @@ def test_region_agrees_with_verify() -> None:
     assert seen[True] and seen[False]
 
 
-def test_a_rail_speed_is_refused_cleanly(
+def test_an_orientation_range_is_refused_cleanly(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
     """One line, exit status 2, no traceback (``check`` and ``tightest`` on
     rail_stroke: tests/test_rail_check.py, tests/test_rail_tightest.py)."""
-    # A rail speed (leg_velocity) on a sliding robot has no region: named, one line.
+    # sliding.toml: a rail speed (which has a region now: tests/test_rail_speed_region.py)
+    # on a segment with an orientation range, which has none: named, one line.
     sliding = EXAMPLE.parent / "sliding.toml"
     out = tmp_path / "r.geojson"
     assert main(["region", str(sliding), "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "constraint[1].kind" in err and err.count("\n") == 1 and not out.exists()
+    assert "segment[1].euler_range_deg" in err and err.count("\n") == 1 and not out.exists()
 
 
 @pytest.mark.slow

@@ -33,12 +33,16 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
     robot = problem.robot.kind
     if robot is not RobotKind.GOUGH:
         # A sliding robot's kinds that give an exact verdict there (rail_stroke) pass.
-        # check (no drawing) also takes the kinds whose record it gives there (a rail speed).
+        # check (no drawing) also takes the kinds whose record it gives there (a rail
+        # speed), and a region those the contours' subdivision draws there (the same).
         alien = [
             j
             for j, c in enumerate(problem.constraints, 1)
             if robot not in c.exact_robots
-            and (drawing or robot not in getattr(c, "check_robots", frozenset()))
+            and (
+                robot not in getattr(c, "check_robots", frozenset())
+                or (drawing and robot not in type(c).contour_robots)
+            )
         ]
         if not problem.constraints:
             raise UnsupportedError(f"robot.kind: the exact engine solves Gough robots only{hint}")
@@ -47,8 +51,8 @@ def require_exact(problem: Problem, drawing: bool = True) -> None:
             kind = problem.constraints[j - 1].kind
             raise UnsupportedError(
                 f"constraint[{j}].kind: the exact engine solves {kind!r} on Gough robots only "
-                f"(on a {robot.value} robot, rail_stroke alone has an exact worst case and "
-                f"a region){hint}"
+                f"(on a {robot.value} robot, rail_stroke and the rail speed, leg_velocity, have an "
+                f"exact worst case and a region){hint}"
             )
     pieces: tuple[tuple[str, tuple[Segment | Box, ...]], ...] = (
         ("segment", problem.segments),

@@ -88,6 +88,11 @@ MAX_ROUNDS = 400
 #: (``_pointwise_dominated``, ``_stroke_dominated``); False: only ``hi < G``
 #: (``bench/bench_contour.py`` times both in one run).
 POINTWISE = True
+#: Split the pose boxes of an item whose pose and design contributions are both
+#: unbounded (a sliding leg whose pose box holds the edge of reach for some design:
+#: the rail speed has no bound there); False: the design box, as before
+#: (``bench/bench_rail_speed_region.py`` counts the small boxes of both in one run).
+SPLIT_UNBOUNDED_POSE = True
 
 
 @dataclass
@@ -108,21 +113,27 @@ class ContourStats:
 def contour_kinds(problem: Problem) -> list[int]:
     """Indices of the constraints the conic engine cannot draw: a kind's own limit
     (``exact_limit``) or a path that turns under it (``path_turn``)."""
+    gough = problem.robot.kind is RobotKind.GOUGH  # the conics are a Gough robot's
     return [
         j
         for j, c in enumerate(problem.constraints)
-        if c.exact_limit(True) is not None or c.path_turn(problem) is not None
+        if not gough or c.exact_limit(True) is not None or c.path_turn(problem) is not None
     ]
 
 
 def supports(problem: Problem, j: int) -> str | None:
     """Why the contour engine cannot draw constraint ``j`` (a message), or ``None``."""
     c = problem.constraints[j]
-    # A kind that draws its own region (``closed_form``) may be on any robot it is for.
-    if problem.robot.kind is not RobotKind.GOUGH and not type(c).closed_form:
-        return "robot.kind: certified contours are for Gough robots only"
+    # A kind that draws its own region (``closed_form``) may be on any robot it is for;
+    # the subdivision takes the robots of the kind's ``contour_robots``.
     if not type(c).contour:  # the kind's capability (constraints.kind.Constraint.contour)
         return f"constraint[{j + 1}].kind: {c.kind!r} has no certified contour yet"
+    robot = problem.robot.kind
+    if not type(c).closed_form and robot not in type(c).contour_robots:
+        return (
+            f"constraint[{j + 1}].kind: {c.kind!r} has no certified contour on a "
+            f"{robot.value} robot yet"
+        )
     for name, items in (("segment", problem.segments), ("box", problem.boxes)):
         for k, piece in enumerate(items, start=1):
             if getattr(piece, "euler_range_deg", None) is not None:
@@ -720,7 +731,12 @@ def _subdivide(
             collapse(lo, hi, gl, gh, POSE)
             cw = contributions(lo, hi, gl, gh, POSE)
             cx = np.maximum(contributions(lo, hi, gl, gh, DESIGN), 0.0).sum(axis=1)
-            ps = (cw.max(axis=1, initial=-np.inf) > cx) & (counts[s.node[sel]] < cap)
+            top = cw.max(axis=1, initial=-np.inf)
+            # Both unbounded (a sliding leg's pose box holding the edge of reach for
+            # some design of the box, where the rail speed has no bound): split the
+            # pose, which separates the poses out of reach from those in it.
+            both_inf = np.isinf(top) & np.isinf(cx) if SPLIT_UNBOUNDED_POSE else False
+            ps = ((top > cx) | both_inf) & (counts[s.node[sel]] < cap)
             wants_pose |= np.bincount(s.node[sel][ps], minlength=N) > 0
             splits.append((sel, lo, hi, gl, gh, cw, ps))
         tiny = undecided & ~wants_pose & (widths <= small_side)

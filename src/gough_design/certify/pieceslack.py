@@ -31,7 +31,7 @@ from ..kinematics import (
     segment_cos_range,
     segment_length_extremes,
 )
-from ..problem import Problem
+from ..problem import Problem, RobotKind
 from ..workspace import pieces
 
 __all__ = ["PAIR_CHUNK", "PieceSlack", "Pairs"]
@@ -216,6 +216,8 @@ class PieceSlack:
         for j in self.which:
             c = problem.constraints[j]
             kind = c.kind if c.kind in ("leg_velocity", "leg_stroke") else "other"
+            if problem.robot.kind is not RobotKind.GOUGH:  # a rail speed: its own slack
+                kind = "other"
             self.kinds.append(kind)
             if kind != "leg_velocity":
                 continue

@@ -265,6 +265,9 @@ class Constraint(abc.ABC):
     #: and its :meth:`certified_rows` for ``pave`` are ``f <= t`` at every pose (or it is
     #: a stroke).  ``certify.contour`` reads it; a new kind needs no edit there.
     contour: ClassVar[bool] = False
+    #: The robot kinds on which the contour engine's subdivision draws it (with
+    #: :attr:`contour`); a :attr:`closed_form` kind may be on any robot of :attr:`robots`.
+    contour_robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH})
     #: Whether the kind draws its own certified region (:meth:`closed_region`) instead
     #: of the contour engine's subdivision; such a kind may be on any robot of :attr:`robots`.
     closed_form: ClassVar[bool] = False

@@ -449,8 +449,10 @@ class LegVelocity(Constraint):
     contour: ClassVar[bool] = True
     keys = frozenset({"kind", "max", "velocities", "twists", "along_path"})
     robots = frozenset({RobotKind.GOUGH, RobotKind.SLIDING})
-    #: ``check`` takes a rail speed too (:mod:`.rail_speed`); a region does not (``scope``).
+    #: ``check`` takes a rail speed too (:mod:`.rail_speed`), and so does ``region``: the
+    #: certified contours' subdivision with the rail speed's slack and interval model.
     check_robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH, RobotKind.SLIDING})
+    contour_robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH, RobotKind.SLIDING})
 
     max: Vec
     velocities: Vec = field(default_factory=lambda: np.zeros((0, 3)))
@@ -600,7 +602,18 @@ class LegVelocity(Constraint):
         return _path(self, problem, leg)
 
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
-        """Largest |leg speed| minus the bound at designs (N,): see :func:`_slack`."""
+        """Largest |leg speed| minus the bound at designs (N,): see :func:`_slack`.
+
+        On a sliding robot the largest rail speed (:func:`.rail_speed.rail_speed_values`)
+        minus the bound, ``+inf`` where a pose is out of reach (a violation).
+        """
+        if problem.robot.kind is RobotKind.SLIDING:
+            from .rail_speed import rail_speed_values
+
+            R1, r1 = as_points(R1, r1)
+            speeds = rail_speed_values(self, problem, leg, R1, r1)
+            out: Array = np.where(np.isnan(speeds), np.inf, speeds) - self.bound(leg)
+            return out
         return _slack(self, problem, leg, R1, r1)
 
     def feasible(self, problem: Problem, leg: int, R1: Array, r1: Array) -> NDArray[np.bool_]:

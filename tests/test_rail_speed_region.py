@@ -1,0 +1,228 @@
+"""The rail speed's region (``leg_velocity`` on a sliding robot) against dense sampling.
+
+The truth is written here from seed section 5's geometry alone: at a pose
+(position ``P``, rotation from SciPy) the platform joint is ``B = P + r1 Rot v``,
+the rail coordinate ``s`` the root of ``|B - R1 u - s e| = L`` on the robot's
+branch, the base joint ``A = R1 u + s e``, and the rail speed
+``s_dot = AB . V' / (e . AB)`` (``V'`` the platform joint's velocity: a
+translation ``V``, or ``v + omega x (B - P)`` for a twist).  A design is
+correct when every sampled pose is reachable and every ``|s_dot|`` is at most
+the bound.  Segments are sampled at many values of lambda, boxes on their
+edges (where the extremes are) and on a grid.  No package code computes the
+truth.
+
+The answer is judged on a grid of designs: where it and the truth disagree,
+the design must lie within a small margin of the answer's boundary (the
+tolerance plus what sampling can miss).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from gough_design import correct_region
+from gough_design.cli import main
+from gough_design.load import parse_problem
+from gough_design.testing.problems import SLIDING_RAIL_TOML
+
+Array = NDArray[np.float64]
+EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "rail.toml"
+
+SPEED = {"kind": "leg_velocity", "max": 0.5, "velocities": [[0.0, 0.0, 0.3], [0.2, 0.1, 0.0]]}
+
+
+def _rail_doc(stroke: bool = True, **speed: object) -> dict:
+    """docs/examples/rail.toml with a rail speed (and its rail_stroke unless ``stroke``
+    is false)."""
+    d = tomllib.loads(EXAMPLE.read_text())
+    c = {**SPEED, **speed}
+    d["constraint"] = ([d["constraint"][0]] if stroke else []) + [c]
+    return d
+
+
+def _poses(doc: dict, n: int) -> list[tuple[Array, Array]]:
+    """(positions (k, 3), rotation (3, 3)) of every piece, densely sampled: segments at
+    ``n`` values of lambda, boxes on their 12 edges (``n`` points each) and a 9^3 grid."""
+    out = []
+    lam = np.linspace(0.0, 1.0, n)
+    for seg in doc.get("segment", []):
+        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
+        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
+        out.append((a + lam[:, None] * (b - a), rot.as_matrix()))
+    t = np.linspace(0.0, 1.0, 9)
+    for box in doc.get("box", []):
+        rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
+        lo, hi = np.array(box["min"], float), np.array(box["max"], float)
+        g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
+        pts = [g]
+        for axis in range(3):
+            others = [k for k in range(3) if k != axis]
+            for c0 in (0.0, 1.0):
+                for c1 in (0.0, 1.0):
+                    e = np.zeros((n, 3))
+                    e[:, axis] = lam
+                    e[:, others[0]], e[:, others[1]] = c0, c1
+                    pts.append(e)
+        out.append((lo + np.concatenate(pts) * (hi - lo), rot.as_matrix()))
+    return out
+
+
+def _truth(doc: dict, R1: Array, r1: Array, n: int) -> NDArray[np.bool_]:
+    """The sampled verdict of every constraint of ``doc`` at designs (N,), 50 at a time."""
+    robot = doc["robot"]
+    legs = len(robot["base_angles_deg"])
+    lengths = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
+    high = robot["rail_branch"] == "high"
+    poses = _poses(doc, n)
+    ok = np.ones(R1.shape, bool)
+    for k in range(0, len(R1), 50):
+        R, r = R1[k : k + 50, None], r1[k : k + 50, None]
+        good = np.ones(len(R), bool)
+        for leg in range(legs):
+            a = np.radians(robot["base_angles_deg"][leg])
+            b = np.radians(robot["platform_angles_deg"][leg])
+            u = np.array([np.cos(a), np.sin(a), 0.0])
+            v = np.array([np.cos(b), np.sin(b), 0.0])
+            e = np.array(robot["rail_dirs"][leg], float)
+            e /= np.linalg.norm(e)
+            L = lengths[leg]
+            for P, rot in poses:
+                w = rot @ v
+                B = P[None] + r[..., None] * w  # (m, k, 3)
+                D = B - R[..., None] * u
+                eD = D @ e
+                disc = eD**2 - np.einsum("...i,...i->...", D, D) + L**2
+                root = np.sqrt(np.maximum(disc, 0.0))
+                s = eD + root if high else eD - root
+                good &= np.all(disc >= 0, axis=1)
+                A = R[..., None] * u + s[..., None] * e
+                AB = B - A
+                eAB = AB @ e
+                for c in doc["constraint"]:
+                    if c["kind"] == "rail_stroke":
+                        lo, hi = c.get("min", -np.inf), c.get("max", np.inf)
+                        good &= np.all((s >= lo) & (s <= hi), axis=1)
+                        continue
+                    vels = c["velocities"]
+                    motions = [np.broadcast_to(np.array(V, float), B.shape) for V in vels]
+                    for tw in c.get("twists", []):
+                        om = np.radians(np.array(tw["omega_deg_s"], float))
+                        motions.append(np.array(tw["v"], float) + np.cross(om, r[..., None] * w))
+                    for Vp in motions:
+                        with np.errstate(divide="ignore", invalid="ignore"):
+                            sdot = np.einsum("...i,...i->...", AB, Vp) / eAB
+                        good &= np.all(np.abs(np.where(disc > 0, sdot, np.inf)) <= c["max"], axis=1)
+        ok[k : k + 50] = good
+    return ok
+
+
+def _judge(region, doc: dict, n: int, margin: float, samples: int) -> tuple[int, int]:
+    """Grid designs the truth accepts, and disagreements (each within ``margin`` of the
+    answer's boundary)."""
+    x0, x1 = doc["plane"]["R1"]
+    y0, y1 = doc["plane"]["r1"]
+    gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    R1, r1 = gx.ravel(), gy.ravel()
+    truth = _truth(doc, R1, r1, samples)
+    answer = shapely.intersects_xy(region, R1, r1) if not region.is_empty else np.zeros_like(truth)
+    wrong = np.nonzero(answer != truth)[0]
+    if len(wrong):
+        dist = shapely.distance(region.boundary, shapely.points(R1[wrong], r1[wrong]))
+        assert np.all(dist <= margin), (len(wrong), float(dist.max()))
+    return int(truth.sum()), len(wrong)
+
+
+def _check_shape(region, problem) -> None:
+    assert region.is_valid and not region.is_empty
+    assert shapely.box(*problem.plane.bounds).buffer(1e-12).contains(region)
+
+
+def test_rail_speed_region_quick() -> None:
+    """rail.toml with a rail speed and its rail_stroke, on a coarse grid."""
+    doc = _rail_doc(True)
+    problem = parse_problem(doc)
+    answer = correct_region(problem, 1e-3 * problem.plane.diagonal)
+    assert answer.method == "certified contour"
+    region = answer[None]
+    _check_shape(region, problem)
+    inside, wrong = _judge(region, doc, 15, 6e-3, 151)
+    assert inside > 3 and wrong <= 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stroke", [True, False])
+def test_rail_speed_region_against_sampling(stroke: bool) -> None:
+    """rail.toml with a rail speed, with and without its rail_stroke (then the reach
+    alone bounds the speed's region)."""
+    doc = _rail_doc(stroke)
+    problem = parse_problem(doc)
+    answer = correct_region(problem, 1e-4 * problem.plane.diagonal)
+    assert answer.method == "certified contour"
+    region = answer[None]
+    _check_shape(region, problem)
+    inside, wrong = _judge(region, doc, 41, 4e-3, 401)
+    assert inside > 10 and wrong <= 6
+
+
+@pytest.mark.slow
+def test_rail_speed_region_with_a_twist_low_branch() -> None:
+    """The testing package's low-branch robot (a tilted rail, a turned segment), a
+    translation and a rotating twist: the rail speed alone."""
+    doc = tomllib.loads(SLIDING_RAIL_TOML)
+    doc["constraint"] = [
+        {
+            "kind": "leg_velocity",
+            "max": 0.4,
+            "velocities": [[0.1, 0.0, 0.1]],
+            "twists": [{"v": [0.0, 0.05, 0.0], "omega_deg_s": [0.0, 0.0, 10.0]}],
+        }
+    ]
+    problem = parse_problem(doc)
+    region = correct_region(problem, 1e-4 * problem.plane.diagonal)[None]
+    _check_shape(region, problem)
+    inside, wrong = _judge(region, doc, 41, 4e-3, 401)
+    assert inside > 10 and wrong <= 6
+
+
+@pytest.mark.slow
+def test_the_speed_region_is_inside_the_reach_and_meets_the_stroke() -> None:
+    """With rail_stroke the region is the stroke's region and the speed's intersected
+    (each drawn alone), and the speed's region lies in the reach region (a rail_stroke
+    whose max no reachable pose passes is reach alone)."""
+    doc = _rail_doc(True)
+    problem = parse_problem(doc)
+    tol = 1e-4 * problem.plane.diagonal
+    both = correct_region(problem, tol)[None]
+    speed = correct_region(parse_problem(_rail_doc(False)), tol)[None]
+    stroke_doc = tomllib.loads(EXAMPLE.read_text())
+    stroke = correct_region(parse_problem(stroke_doc), tol)[None]
+    assert both.symmetric_difference(speed.intersection(stroke)).area < 1e-6
+    reach_doc = {**stroke_doc, "constraint": [{"kind": "rail_stroke", "max": 1e3}]}
+    reach = correct_region(parse_problem(reach_doc), tol)[None]
+    assert speed.difference(reach.buffer(tol)).is_empty
+
+
+@pytest.mark.slow
+def test_cli_region_and_plot(tmp_path: Path) -> None:
+    import json
+
+    path = tmp_path / "p.toml"
+    text = EXAMPLE.read_text() + (
+        '\n[[constraint]]\nkind = "leg_velocity"\nmax = 0.5\n'
+        "velocities = [[0.0, 0.0, 0.3], [0.2, 0.1, 0.0]]\n"
+    )
+    path.write_text(text)
+    out = tmp_path / "r.geojson"
+    assert main(["region", str(path), "-o", str(out), "--tolerance", "1e-3"]) == 0
+    data = json.loads(out.read_text())
+    assert "certified contour" in json.dumps(data)
+    png = tmp_path / "r.png"
+    assert main(["plot", str(path), "-o", str(png), "--tolerance", "1e-3"]) == 0
+    assert png.stat().st_size > 0

@@ -10,6 +10,8 @@ docs/derivation.md section 14) and the rail speed alone (reach as its only
 other bound).  Then the contour engine's pose-split rule for unbounded
 enclosures (``certify.contour.SPLIT_UNBOUNDED_POSE``) on and off at 1e-3 of the
 diagonal: its small boxes (decided at the tolerance, one by one) and CPU time.
+Last ``tightest`` of each constraint of rail.toml + the rail speed (its
+confirming regions now draw the rail speed: ``confirmed`` true where it binds).
 CPU time (the machine is shared) and wall time, with the load average.
 """
 
@@ -25,6 +27,7 @@ from gough_design import correct_region
 from gough_design.certify import contour
 from gough_design.certify.contour import ContourStats, contour_region
 from gough_design.load import parse_problem
+from gough_design.tightest import tightest
 
 RAIL = Path(__file__).resolve().parent.parent / "docs" / "examples" / "rail.toml"
 SPEED = {"kind": "leg_velocity", "max": 0.5, "velocities": [[0.0, 0.0, 0.3], [0.2, 0.1, 0.0]]}
@@ -76,6 +79,13 @@ def main() -> None:
             f"{st.evaluations} item evaluations; area {g.area:.6f}"
         )
     contour.SPLIT_UNBOUNDED_POSE = True
+    both = _problem(True, True)
+    for k, side in ((1, "max"), (1, "min"), (2, "max")):
+        answer, cpu, wall = timed(lambda k=k, side=side: tightest(both, k, side))
+        print(
+            f"tightest --constraint {k} --bound {side}: {answer['bound']:.9g} confirmed "
+            f"{answer['confirmed']}, {cpu:.2f} s CPU ({wall:.2f} wall)"
+        )
     print(f"load average {os.getloadavg()[0]:.1f}")
 
 

@@ -185,11 +185,10 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("k", [1, 2])
 def test_with_a_rail_speed(k: int) -> None:
-    """A rail speed (no region: checked at each design) beside the rail stroke:
-    tightest of either, against a grid brute force of the sampled rail coordinate
-    and rail speed (tests/test_rail_speed.py's sampler); unconfirmed where the
-    rail speed binds (the confirming region leaves it out), and the design meets
-    every constraint by check."""
+    """A rail speed (checked at each design, drawn in the confirming regions)
+    beside the rail stroke: tightest of either, against a grid brute force of the
+    sampled rail coordinate and rail speed (tests/test_rail_speed.py's sampler);
+    confirmed, and the design meets every constraint by check."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).parent))
@@ -203,7 +202,7 @@ def test_with_a_rail_speed(k: int) -> None:
     ]
     problem = parse_problem(doc)
     answer = tightest(problem, k)
-    assert answer["confirmed"] is False  # the rail speed binds: nothing proves the bound
+    assert answer["confirmed"] is True  # the regions with the rail speed prove the bound
     d = answer["design"]
     assert check(problem, d["R1"], d["r1"])["feasible"]
     b = answer["bound"]

@@ -13,11 +13,10 @@ answer must be empty, else the search restarts from points of it) with one
 change: the step past the answer is ``1e-6 * max(|b|, L)`` (``L`` the longest
 leg), absolute near zero, because a rail coordinate may be negative or zero.
 
-A rail speed (``leg_velocity``, as constraint K or another) has no region: it
-is checked at each design (:func:`~gough_design.constraints.rail_speed.rail_speed_values`)
-and left out of the confirming regions, which are then larger than the true
-ones: empty, they still prove the bound; not empty, the answer is
-unconfirmed (``"confirmed": false``).
+A rail speed (``leg_velocity``, as constraint K or another) is checked at each
+design (:func:`~gough_design.constraints.rail_speed.rail_speed_values`) and
+drawn in the confirming regions by the certified contours (docs/derivation.md
+section 16), as the rail strokes are.
 
 Sliding robots have no singular-design margin here (the Gough robot's
 ``R1 = 0`` / ``r1 = 0`` lines are no singularity of a sliding one).
@@ -124,10 +123,9 @@ def sliding_tightest(
             )
     strokes = [d for d in rest if isinstance(d, RailStroke)]
     speeds = [d for d in rest if isinstance(d, LegVelocity)]
-    # What a region draws: the rail strokes.  A rail speed has no region: it is
-    # checked at each design, and the confirming regions leave it out (a larger
-    # region: empty, it still proves the bound; not empty, the answer is unconfirmed).
-    drawn = tuple(strokes)
+    # What a region draws: the rail strokes and the rail speeds (certified contours,
+    # docs/derivation.md section 16); each is also checked at each design.
+    drawn = (*strokes, *speeds)
     speed_target = isinstance(c, LegVelocity)
     robot = problem.robot
     assert robot.leg_length is not None
@@ -211,7 +209,7 @@ def sliding_tightest(
                 tight = c.with_bound(which.value, t)
             except ProblemError:  # the bound moved past the other one: nothing left
                 return shapely.Polygon()
-            kept = drawn if speed_target else (*drawn, tight)
+            kept = (*drawn, tight)
             tightened = dataclasses.replace(problem, constraints=kept)
             if not kept:
                 return shapely.box(*problem.plane.bounds)

@@ -152,7 +152,7 @@ def tightest(
     >>> answer["bound"], answer["design"], answer["reason"]  # doctest: +ELLIPSIS
     (None, None, 'no design meets the other constraints...')
     """
-    # A sliding robot's rail speed has a pointwise worst case, no region: rail_tightest.
+    # A sliding robot: rail_tightest (its confirming regions draw the rail speed too).
     require_exact(problem, drawing=problem.robot.kind is RobotKind.GOUGH)
     key = f"constraint[{constraint}]"
     if not 1 <= constraint <= len(problem.constraints):

@@ -74,8 +74,9 @@ def _poses(doc: dict, n: int) -> list[tuple[Array, Array]]:
     return out
 
 
-def _truth(doc: dict, R1: Array, r1: Array, n: int) -> NDArray[np.bool_]:
-    """The sampled verdict of every constraint of ``doc`` at designs (N,), 50 at a time."""
+def _truth(doc: dict, R1: Array, r1: Array, n: int, only: int | None = None) -> NDArray[np.bool_]:
+    """The sampled verdict of every constraint of ``doc`` at designs (N,), 50 at a time;
+    ``only``: one leg (from 0)."""
     robot = doc["robot"]
     legs = len(robot["base_angles_deg"])
     lengths = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
@@ -85,7 +86,7 @@ def _truth(doc: dict, R1: Array, r1: Array, n: int) -> NDArray[np.bool_]:
     for k in range(0, len(R1), 50):
         R, r = R1[k : k + 50, None], r1[k : k + 50, None]
         good = np.ones(len(R), bool)
-        for leg in range(legs):
+        for leg in range(legs) if only is None else [only]:
             a = np.radians(robot["base_angles_deg"][leg])
             b = np.radians(robot["platform_angles_deg"][leg])
             u = np.array([np.cos(a), np.sin(a), 0.0])
@@ -123,14 +124,16 @@ def _truth(doc: dict, R1: Array, r1: Array, n: int) -> NDArray[np.bool_]:
     return ok
 
 
-def _judge(region, doc: dict, n: int, margin: float, samples: int) -> tuple[int, int]:
+def _judge(
+    region, doc: dict, n: int, margin: float, samples: int, only: int | None = None
+) -> tuple[int, int]:
     """Grid designs the truth accepts, and disagreements (each within ``margin`` of the
     answer's boundary)."""
     x0, x1 = doc["plane"]["R1"]
     y0, y1 = doc["plane"]["r1"]
     gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
     R1, r1 = gx.ravel(), gy.ravel()
-    truth = _truth(doc, R1, r1, samples)
+    truth = _truth(doc, R1, r1, samples, only)
     answer = shapely.intersects_xy(region, R1, r1) if not region.is_empty else np.zeros_like(truth)
     wrong = np.nonzero(answer != truth)[0]
     if len(wrong):
@@ -189,6 +192,21 @@ def test_rail_speed_region_with_a_twist_low_branch() -> None:
     _check_shape(region, problem)
     inside, wrong = _judge(region, doc, 41, 4e-3, 401)
     assert inside > 10 and wrong <= 6
+
+
+@pytest.mark.slow
+def test_per_leg_planes() -> None:
+    """Per-leg planes: leg 3's region of the rail speed and the stroke, its leg alone
+    sampled."""
+    doc = _rail_doc(True)
+    doc["robot"]["planes"] = "per_leg"
+    problem = parse_problem(doc)
+    regions = correct_region(problem, 1e-4 * problem.plane.diagonal)
+    assert sorted(regions) == [1, 2, 3]
+    for key in (1, 3):
+        _check_shape(regions[key], problem)
+        inside, wrong = _judge(regions[key], doc, 41, 4e-3, 401, only=key - 1)
+        assert 10 < inside < 41 * 41 and wrong <= 6
 
 
 @pytest.mark.slow

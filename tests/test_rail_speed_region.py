@@ -47,15 +47,17 @@ def _rail_doc(stroke: bool = True, **speed: object) -> dict:
     return d
 
 
-def _poses(doc: dict, n: int) -> list[tuple[Array, Array]]:
-    """(positions (k, 3), rotation (3, 3)) of every piece, densely sampled: segments at
+def _poses(doc: dict, n: int) -> list[tuple[Array, Array, Array | None]]:
+    """(positions (k, 3), rotation (3, 3), path velocity or None) of every piece, densely
+    sampled: segments at
     ``n`` values of lambda, boxes on their 12 edges (``n`` points each) and a 9^3 grid."""
     out = []
     lam = np.linspace(0.0, 1.0, n)
     for seg in doc.get("segment", []):
         rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
         a, b = np.array(seg["from"], float), np.array(seg["to"], float)
-        out.append((a + lam[:, None] * (b - a), rot.as_matrix()))
+        path = None if "speed" not in seg else seg["speed"] * (b - a) / np.linalg.norm(b - a)
+        out.append((a + lam[:, None] * (b - a), rot.as_matrix(), path))
     t = np.linspace(0.0, 1.0, 9)
     for box in doc.get("box", []):
         rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
@@ -70,7 +72,7 @@ def _poses(doc: dict, n: int) -> list[tuple[Array, Array]]:
                     e[:, axis] = lam
                     e[:, others[0]], e[:, others[1]] = c0, c1
                     pts.append(e)
-        out.append((lo + np.concatenate(pts) * (hi - lo), rot.as_matrix()))
+        out.append((lo + np.concatenate(pts) * (hi - lo), rot.as_matrix(), None))
     return out
 
 
@@ -94,7 +96,7 @@ def _truth(doc: dict, R1: Array, r1: Array, n: int, only: int | None = None) -> 
             e = np.array(robot["rail_dirs"][leg], float)
             e /= np.linalg.norm(e)
             L = lengths[leg]
-            for P, rot in poses:
+            for P, rot, path in poses:
                 w = rot @ v
                 B = P[None] + r[..., None] * w  # (m, k, 3)
                 D = B - R[..., None] * u
@@ -111,8 +113,10 @@ def _truth(doc: dict, R1: Array, r1: Array, n: int, only: int | None = None) -> 
                         lo, hi = c.get("min", -np.inf), c.get("max", np.inf)
                         good &= np.all((s >= lo) & (s <= hi), axis=1)
                         continue
-                    vels = c["velocities"]
+                    vels = c.get("velocities", [])
                     motions = [np.broadcast_to(np.array(V, float), B.shape) for V in vels]
+                    if c.get("along_path") and path is not None:
+                        motions.append(np.broadcast_to(path, B.shape))
                     for tw in c.get("twists", []):
                         om = np.radians(np.array(tw["omega_deg_s"], float))
                         motions.append(np.array(tw["v"], float) + np.cross(om, r[..., None] * w))
@@ -192,6 +196,20 @@ def test_rail_speed_region_with_a_twist_low_branch() -> None:
     _check_shape(region, problem)
     inside, wrong = _judge(region, doc, 41, 4e-3, 401)
     assert inside > 10 and wrong <= 6
+
+
+@pytest.mark.slow
+def test_rail_speed_along_the_path() -> None:
+    """A path velocity (``along_path``, a segment's ``speed``) as the only motion."""
+    doc = _rail_doc(False, along_path=True, max=0.5)
+    del doc["constraint"][0]["velocities"]
+    doc["segment"][0]["speed"] = 0.3
+    doc["segment"][1]["speed"] = 0.2
+    problem = parse_problem(doc)
+    region = correct_region(problem, 1e-4 * problem.plane.diagonal)[None]
+    _check_shape(region, problem)
+    inside, wrong = _judge(region, doc, 41, 4e-3, 401)
+    assert 10 < inside < 41 * 41 and wrong <= 6
 
 
 @pytest.mark.slow

@@ -155,9 +155,9 @@ def spied(monkeypatch: pytest.MonkeyPatch) -> dict[str, list[Any]]:
     seen: dict[str, list[Any]] = {"working": [], "worst": []}
     restricted, worst = relevance.restricted, relevance.worst_pieces
 
-    def spy_restricted(problem: Problem, stack: Any, working: dict[int, Any]) -> Problem:
+    def spy_restricted(problem: Problem, working: dict[int, Any]) -> Problem:
         seen["working"].append({leg: len(s) for leg, s in working.items()})
-        return restricted(problem, stack, working)
+        return restricted(problem, working)
 
     def spy_worst(problem: Problem, R1: Array, r1: Array) -> dict[int, Any]:
         out = worst(problem, R1, r1)

@@ -567,8 +567,14 @@ class _Cover:
             # The cell grown by a square of half side ``grow`` holds the cell
             # grown by a disc of that radius: a superset of the cells wanted.
             g = self.grow
-            boxes = shapely.box(cx - hx - g, cy - hy - g, cx + hx + g, cy + hy + g)
-            hit = shapely.intersects(boxes, self.region)
+            # A box whose centre lies in the region meets it: a point test
+            # (a tenth of the cost) first, the boxes only for the others.
+            hit = shapely.contains_xy(self.region, cx, cy)
+            out = np.flatnonzero(~hit)
+            if len(out):
+                ox, oy, ow, oh = cx[out], cy[out], hx[out], hy[out]
+                boxes = shapely.box(ox - ow - g, oy - oh - g, ox + ow + g, oy + oh + g)
+                hit[out] = shapely.intersects(boxes, self.region)
             self._known[uniq] = np.where(hit, 1, 2)
             state = self._known[key]
         hits: Mask = state == 1
@@ -1061,12 +1067,7 @@ def _prove(
                 )
                 queue.push(kids)
             continue
-        v = _values(stack, W, u, tests, p, cx, cy)
-        w = W.take(p, axis=0)
-        uw = np.abs(w @ u)
-        rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
-        ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
-        score, which = _violation(tests, v, p)
+        ok, score, which = _leaves(stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes_scale)
         bad = (score > 0) & ~ok
         if bad.any():
             ib = np.flatnonzero(bad)
@@ -1111,6 +1112,66 @@ def _prove(
     return proved, none, np.zeros(0), np.zeros(0, np.int64), none, np.flatnonzero(deep)
 
 
+#: Pairs per numpy pass of :func:`_leaves`: at 8e4 pairs (pass 1's batches)
+#: the temporaries (some thirty arrays) leave the cache, and the values and
+#: bounds cost 2.5x and 1.6x the CPU per pair of batches of 2e3 to 2e4
+#: (bench/bench_onepass.py).  A power of two: every slice but the last
+#: starts at a multiple of it, so numpy's and BLAS's kernels see each row at
+#: the same alignment as in one pass.
+_SLICE = 1 << 14
+
+
+def _leaves(
+    stack: StackedPieces,
+    W: Array,
+    u: Array,
+    tests: Sequence[Test],
+    p: Index,
+    cx: Array,
+    cy: Array,
+    hx: Array,
+    hy: Array,
+    Apn: Array,
+    planes_scale: float,
+) -> tuple[Mask, Array, NDArray[np.intp]]:
+    """For pairs of single pieces and cells: proved on the cell, violation and test at the centre.
+
+    Pair by pair, in slices of at most :data:`_SLICE` pairs: every value is
+    computed row by row (elementwise operations, dot products of one row), so
+    the slices give the bits of one pass over the whole batch.
+    """
+    n = len(p)
+    if n > _SLICE:
+        parts = [
+            _leaves(
+                stack,
+                W,
+                u,
+                tests,
+                p[a : a + _SLICE],
+                cx[a : a + _SLICE],
+                cy[a : a + _SLICE],
+                hx[a : a + _SLICE],
+                hy[a : a + _SLICE],
+                Apn[a : a + _SLICE],
+                planes_scale,
+            )
+            for a in range(0, n, _SLICE)
+        ]
+        return (
+            np.concatenate([q[0] for q in parts]),
+            np.concatenate([q[1] for q in parts]),
+            np.concatenate([q[2] for q in parts]),
+        )
+    v = _values(stack, W, u, tests, p, cx, cy)
+    w = W.take(p, axis=0)
+    uw = np.abs(w @ u)
+    rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
+    ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
+    score, which = _violation(tests, v, p)
+    return ok, score, which
+
+
 #: When a pass finds at most this many violating pieces for a leg, all join.
 _ALL = 32
 
@@ -1119,11 +1180,17 @@ def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index
     """The worst violating piece per (root cell, test)."""
     if not len(p):
         return np.zeros(0, np.intp)
+    # The first of the highest scores per key, as a stable sort by (key,
+    # -score) would put first, without the sort (np.lexsort took 8 ms a leg
+    # on pass 1's 4e4 records): keys are few (64 cells x the tests).
     key = top * 1024 + which
-    order = np.lexsort((-score, key))
-    key = key[order]
-    first = np.r_[True, key[1:] != key[:-1]]
-    return np.unique(p[order][first])
+    size = int(key.max()) + 1
+    best = np.full(size, -np.inf)
+    np.maximum.at(best, key, score)
+    top_ = np.flatnonzero(score == best[key])
+    first = np.full(size, len(p), np.intp)
+    np.minimum.at(first, key[top_], top_)
+    return np.unique(p[first[first < len(p)]])
 
 
 # --- the sub-problem on a working set ----------------------------------------------------

@@ -1,0 +1,130 @@
+"""Issue 21's last speed-ups of the proof (relevance.py), each against the answer without it.
+
+- :func:`relevance._pick` keeps, per (cell, test), the first of the highest
+  scores without sorting: checked against a loop written here;
+- :meth:`relevance._Cover.meets` takes a cell whose centre lies in the
+  region as meeting it before testing boxes: checked against every grown
+  cell box intersected with the region by shapely, the boxes built here;
+- :func:`relevance._leaves` evaluates large batches in slices: checked to
+  give the bits of one pass over the batch, on segments and boxes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import pytest
+import shapely
+from numpy.typing import NDArray
+from test_relevance import smooth_walk
+
+from gough_design import Box, Segment, relevance
+from gough_design.testing import problems as fx
+
+Array = NDArray[np.float64]
+
+
+def pick_by_loop(p: Any, score: Any, top: Any, which: Any) -> list[int]:
+    """Per (cell, test) the first record with the highest score; their pieces, sorted."""
+    best: dict[tuple[int, int], int] = {}
+    for k in range(len(p)):
+        key = (int(top[k]), int(which[k]))
+        if key not in best or score[k] > score[best[key]]:
+            best[key] = k
+    return sorted({int(p[k]) for k in best.values()})
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pick_keeps_the_first_highest_score_per_cell_and_test(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 3000))
+    p = rng.integers(0, 500, n).astype(np.intp)
+    # Few distinct scores: many ties, where the first record must win.
+    score = rng.integers(1, 6, n) / 7.0 if seed % 2 else rng.uniform(1e-9, 2.0, n)
+    top = rng.integers(0, relevance._PICK**2, n).astype(np.int64)
+    which = rng.integers(0, 3, n).astype(np.intp)
+    got = relevance._pick(p, score, top, which)
+    assert got.tolist() == pick_by_loop(p, score, top, which)
+    assert relevance._pick(p[:0], score[:0], top[:0], which[:0]).tolist() == []
+
+
+def test_cover_meets_what_its_grown_boxes_intersect() -> None:
+    """Cells of levels 0 to 4, and a batch with repeats, on a region with a hole and a spike."""
+    outer = [
+        (0.0, 0.0),
+        (1.0, 0.05),
+        (0.95, 0.4),
+        (0.5, 0.42),
+        (0.52, 0.9),
+        (0.49, 0.9),
+        (0.0, 0.6),
+    ]
+    hole = [(0.2, 0.1), (0.6, 0.12), (0.55, 0.3), (0.25, 0.3)]
+    region = shapely.Polygon(outer, [hole])
+    grow = 1e-3
+    cover = relevance._Cover(region, grow)
+    x0, y0, x1, y1 = region.bounds
+    wx = (x1 - x0 + 2 * grow) / relevance._ROOT
+    wy = (y1 - y0 + 2 * grow) / relevance._ROOT
+    hits = 0
+    for level in range(5):
+        side = relevance._ROOT << level
+        ix, iy = np.meshgrid(np.arange(side), np.arange(side), indexing="ij")
+        ix, iy = ix.ravel(), iy.ravel()
+        lv = np.full(len(ix), level, np.int64)
+        hx, hy = wx / (1 << level) / 2, wy / (1 << level) / 2
+        cx, cy = x0 - grow + (2 * ix + 1) * hx, y0 - grow + (2 * iy + 1) * hy
+        boxes = shapely.box(cx - hx - grow, cy - hy - grow, cx + hx + grow, cy + hy + grow)
+        want = shapely.intersects(boxes, region)
+        got = cover.meets(lv, ix, iy)
+        assert (got == want).all(), level
+        assert (cover.meets(lv[::-1], ix[::-1], iy[::-1]) == want[::-1]).all()  # known now
+        hits += int(want.sum())
+        assert 0 < want.sum() < len(want)
+    assert hits
+    # A batch of new cells with repeats, on a fresh cover.
+    cover = relevance._Cover(region, grow)
+    rng = np.random.default_rng(1)
+    lv = rng.integers(0, 5, 4000).astype(np.int64)
+    ix = rng.integers(0, relevance._ROOT << lv)
+    iy = rng.integers(0, relevance._ROOT << lv)
+    hx, hy = wx / (1 << lv) / 2, wy / (1 << lv) / 2
+    cx, cy = x0 - grow + (2 * ix + 1) * hx, y0 - grow + (2 * iy + 1) * hy
+    boxes = shapely.box(cx - hx - grow, cy - hy - grow, cx + hx + grow, cy + hy + grow)
+    assert (cover.meets(lv, ix, iy) == shapely.intersects(boxes, region)).all()
+
+
+def test_leaves_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random (piece, cell) pairs on a walk with boxes: sliced and whole, bit for bit."""
+    problem = fx.demo()
+    pts, euler = smooth_walk(400, seed=3)
+    segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(400))
+    boxes = tuple(Box(pts[k] - 0.01, pts[k] + 0.02, euler[k]) for k in range(0, 400, 40))
+    problem = dataclasses.replace(problem, segments=segments, boxes=boxes)
+    stack = relevance.stacked(problem)
+    x0, y0, x1, y1 = problem.plane.bounds
+    rng = np.random.default_rng(2)
+    m = 5000
+    p = np.sort(rng.integers(0, stack.count, m)).astype(np.intp)
+    hx = (x1 - x0) * rng.uniform(0.001, 0.1, m)
+    hy = (y1 - y0) * rng.uniform(0.001, 0.1, m)
+    cx = rng.uniform(x0, x1, m)
+    cy = rng.uniform(y0, y1, m)
+    Apn = np.abs(cx) + np.abs(cy)
+    planes = max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
+    for leg in range(problem.robot.legs):
+        u = problem.robot.base_dirs[leg]
+        W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
+        tests = relevance._tests(problem, leg, stack)
+        args = (stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes)
+        monkeypatch.setattr(relevance, "_SLICE", 1 << 30)
+        whole = relevance._leaves(*args)
+        monkeypatch.setattr(relevance, "_SLICE", 64)
+        sliced = relevance._leaves(*args)
+        for a, b in zip(whole, sliced, strict=True):
+            assert a.dtype == b.dtype
+            assert a.tobytes() == b.tobytes(), leg
+        ok, score, _ = whole
+        assert ok.any() and (~ok).any() and (score > 0).any()

@@ -128,3 +128,44 @@ def test_leaves_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPa
             assert a.tobytes() == b.tobytes(), leg
         ok, score, _ = whole
         assert ok.any() and (~ok).any() and (score > 0).any()
+
+
+def test_groups_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random (group, cell) pairs on the tree's first tiers: sliced and whole, bit for bit."""
+    problem = fx.demo()
+    pts, euler = smooth_walk(600, seed=4)
+    segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(600))
+    problem = dataclasses.replace(problem, segments=segments)
+    stack = relevance.stacked(problem)
+    x0, y0, x1, y1 = problem.plane.bounds
+    cover = relevance._Cover(shapely.box(x0, y0, x1, y1), 1e-6)
+    rng = np.random.default_rng(5)
+    m = 3000
+    hx = (x1 - x0) * rng.uniform(0.001, 0.05, m)
+    hy = (y1 - y0) * rng.uniform(0.001, 0.05, m)
+    cx = rng.uniform(x0, x1, m)
+    cy = rng.uniform(y0, y1, m)
+    scale = stack.scale + np.abs(cx) + np.abs(cy) + max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
+    seen = [0, 0]
+    for leg in (0, 3):
+        u = problem.robot.base_dirs[leg]
+        W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
+        tests = relevance._tests(problem, leg, stack)
+        tiers = relevance._tree(stack, W, tests, np.arange(stack.count), cover)
+        for T in tiers[:2]:
+            p = np.sort(rng.integers(0, T.count, m)).astype(np.intp)
+            w = T.W.take(p, axis=0)
+            rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
+            grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
+            args = (T, u, p, cx, cy, hx, hy, w, rho0, grow, scale)
+            monkeypatch.setattr(relevance, "_SLICE", 1 << 30)
+            whole = relevance._groups(*args)
+            monkeypatch.setattr(relevance, "_SLICE", 64)
+            sliced = relevance._groups(*args)
+            for a, b in zip(whole, sliced, strict=True):
+                assert a.dtype == b.dtype
+                assert a.tobytes() == b.tobytes(), leg
+            undone, point = whole
+            seen[0] += len(undone)
+            seen[1] += int(point.sum())
+    assert 0 < seen[1] < seen[0] < 2 * 2 * m  # some proved, some split, some passed down

@@ -47,7 +47,9 @@ Every array over (pieces x cells) or (pieces x designs) is built in chunks
 of at most :data:`CHUNK` pairs, so memory does not grow with the product of
 the two sizes; the cells waiting to be proved are bounded too
 (:class:`_Queue`), and drawn in batches as large as a chunk allows, since
-numpy's cost is per call more than per pair.
+numpy's cost is per call more than per pair.  Single pieces' batches are
+then evaluated in slices (:data:`_SLICE`), whose temporaries stay in the
+cache, with the same bits as one pass.
 """
 
 from __future__ import annotations
@@ -1018,33 +1020,10 @@ def _prove(
             # |r1| over the cell, not the whole plane: the members' w_p spread counts less.
             grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
             scale = stack.scale + Apn + planes_scale
-            v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
-            ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
-            undone = np.flatnonzero(~ok)
+            undone, point = _groups(T, u, p, cx, cy, hx, hy, w, rho0, grow, scale)
             if not len(undone):
                 continue
             cells, rho0, grow = cells.take(undone), rho0[undone], grow[undone]
-            # A cell is split only where the group is proved at its centre
-            # alone (a cell of size zero): else no finer cell can prove it
-            # there (a member binds, or a cone is too wide) and the children
-            # take the cell.
-            at_centre = _Values(
-                v.lmin[undone],
-                v.lmax[undone],
-                [None if c is None else (c[0][undone], c[1][undone]) for c in v.cos],
-            )
-            zero = np.zeros(len(cells))
-            point = _proved(
-                T.tests,
-                at_centre,
-                zero,
-                scale[undone],
-                zero,
-                zero,
-                u,
-                w.take(undone, axis=0),
-                cells.node,
-            )
             finer = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow) & point
             if finer.any():
                 kids = cells.take(finer).split()
@@ -1170,6 +1149,56 @@ def _leaves(
     ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
     score, which = _violation(tests, v, p)
     return ok, score, which
+
+
+def _groups(
+    T: _Tier,
+    u: Array,
+    p: Index,
+    cx: Array,
+    cy: Array,
+    hx: Array,
+    hy: Array,
+    w: Array,
+    rho0: Array,
+    grow: Array,
+    scale: Array,
+) -> tuple[Index, Mask]:
+    """For pairs of groups and cells: the pairs not proved, and whether each is at the centre.
+
+    A cell is split only where the group is proved at its centre alone (a
+    cell of size zero): else no finer cell can prove it there (a member
+    binds, or a cone is too wide) and the children take the cell.  In
+    slices of :data:`_SLICE` pairs, as :func:`_leaves`, with the same bits.
+    """
+    n = len(p)
+    if n > _SLICE:
+        cut = range(0, n, _SLICE)
+        parts = []
+        for a in cut:
+            s = slice(a, a + _SLICE)
+            parts.append(
+                _groups(T, u, p[s], cx[s], cy[s], hx[s], hy[s], w[s], rho0[s], grow[s], scale[s])
+            )
+        return (
+            np.concatenate([a + q[0] for a, q in zip(cut, parts, strict=True)]),
+            np.concatenate([q[1] for q in parts]),
+        )
+    v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
+    ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
+    undone = np.flatnonzero(~ok)
+    if not len(undone):
+        return undone, np.zeros(0, bool)
+    at_centre = _Values(
+        v.lmin[undone],
+        v.lmax[undone],
+        [None if c is None else (c[0][undone], c[1][undone]) for c in v.cos],
+    )
+    zero = np.zeros(len(undone))
+    point = _proved(
+        T.tests, at_centre, zero, scale[undone], zero, zero, u, w.take(undone, axis=0), p[undone]
+    )
+    return undone, point
 
 
 #: When a pass finds at most this many violating pieces for a leg, all join.

@@ -47,7 +47,9 @@ Every array over (pieces x cells) or (pieces x designs) is built in chunks
 of at most :data:`CHUNK` pairs, so memory does not grow with the product of
 the two sizes; the cells waiting to be proved are bounded too
 (:class:`_Queue`), and drawn in batches as large as a chunk allows, since
-numpy's cost is per call more than per pair.
+numpy's cost is per call more than per pair.  Single pieces' batches are
+then evaluated in slices (:data:`_SLICE`), whose temporaries stay in the
+cache, with the same bits as one pass.
 """
 
 from __future__ import annotations
@@ -566,8 +568,14 @@ class _Cover:
             # The cell grown by a square of half side ``grow`` holds the cell
             # grown by a disc of that radius: a superset of the cells wanted.
             g = self.grow
-            boxes = shapely.box(cx - hx - g, cy - hy - g, cx + hx + g, cy + hy + g)
-            hit = shapely.intersects(boxes, self.region)
+            # A box whose centre lies in the region meets it: a point test
+            # (a tenth of the cost) first, the boxes only for the others.
+            hit = shapely.contains_xy(self.region, cx, cy)
+            out = np.flatnonzero(~hit)
+            if len(out):
+                ox, oy, ow, oh = cx[out], cy[out], hx[out], hy[out]
+                boxes = shapely.box(ox - ow - g, oy - oh - g, ox + ow + g, oy + oh + g)
+                hit[out] = shapely.intersects(boxes, self.region)
             self._known[uniq] = np.where(hit, 1, 2)
             state = self._known[key]
         hits: Mask = state == 1
@@ -1011,33 +1019,10 @@ def _prove(
             # |r1| over the cell, not the whole plane: the members' w_p spread counts less.
             grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
             scale = stack.scale + Apn + planes_scale
-            v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
-            ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
-            undone = np.flatnonzero(~ok)
+            undone, point = _groups(T, u, p, cx, cy, hx, hy, w, rho0, grow, scale)
             if not len(undone):
                 continue
             cells, rho0, grow = cells.take(undone), rho0[undone], grow[undone]
-            # A cell is split only where the group is proved at its centre
-            # alone (a cell of size zero): else no finer cell can prove it
-            # there (a member binds, or a cone is too wide) and the children
-            # take the cell.
-            at_centre = _Values(
-                v.lmin[undone],
-                v.lmax[undone],
-                [None if c is None else (c[0][undone], c[1][undone]) for c in v.cos],
-            )
-            zero = np.zeros(len(cells))
-            point = _proved(
-                T.tests,
-                at_centre,
-                zero,
-                scale[undone],
-                zero,
-                zero,
-                u,
-                w.take(undone, axis=0),
-                cells.node,
-            )
             finer = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow) & point
             if finer.any():
                 kids = cells.take(finer).split()
@@ -1060,12 +1045,7 @@ def _prove(
                 )
                 queue.push(kids)
             continue
-        v = _values(stack, W, u, tests, p, cx, cy)
-        w = W.take(p, axis=0)
-        uw = np.abs(w @ u)
-        rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
-        ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
-        score, which = _violation(tests, v, p)
+        ok, score, which = _leaves(stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes_scale)
         bad = (score > 0) & ~ok
         if bad.any():
             ib = np.flatnonzero(bad)
@@ -1110,6 +1090,116 @@ def _prove(
     return proved, none, np.zeros(0), np.zeros(0, np.int64), none, np.flatnonzero(deep)
 
 
+#: Pairs per numpy pass of :func:`_leaves`: at 8e4 pairs (pass 1's batches)
+#: the temporaries (some thirty arrays) leave the cache, and the values and
+#: bounds cost 2.5x and 1.6x the CPU per pair of batches of 2e3 to 2e4
+#: (bench/bench_onepass.py).  A power of two: every slice but the last
+#: starts at a multiple of it, so numpy's and BLAS's kernels see each row at
+#: the same alignment as in one pass.
+_SLICE = 1 << 14
+
+
+def _leaves(
+    stack: StackedPieces,
+    W: Array,
+    u: Array,
+    tests: Sequence[Test],
+    p: Index,
+    cx: Array,
+    cy: Array,
+    hx: Array,
+    hy: Array,
+    Apn: Array,
+    planes_scale: float,
+) -> tuple[Mask, Array, NDArray[np.intp]]:
+    """For pairs of single pieces and cells: proved on the cell, violation and test at the centre.
+
+    Pair by pair, in slices of at most :data:`_SLICE` pairs: every value is
+    computed row by row (elementwise operations, dot products of one row), so
+    the slices give the bits of one pass over the whole batch.
+    """
+    n = len(p)
+    if n > _SLICE:
+        parts = [
+            _leaves(
+                stack,
+                W,
+                u,
+                tests,
+                p[a : a + _SLICE],
+                cx[a : a + _SLICE],
+                cy[a : a + _SLICE],
+                hx[a : a + _SLICE],
+                hy[a : a + _SLICE],
+                Apn[a : a + _SLICE],
+                planes_scale,
+            )
+            for a in range(0, n, _SLICE)
+        ]
+        return (
+            np.concatenate([q[0] for q in parts]),
+            np.concatenate([q[1] for q in parts]),
+            np.concatenate([q[2] for q in parts]),
+        )
+    v = _values(stack, W, u, tests, p, cx, cy)
+    w = W.take(p, axis=0)
+    uw = np.abs(w @ u)
+    rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
+    ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
+    score, which = _violation(tests, v, p)
+    return ok, score, which
+
+
+def _groups(
+    T: _Tier,
+    u: Array,
+    p: Index,
+    cx: Array,
+    cy: Array,
+    hx: Array,
+    hy: Array,
+    w: Array,
+    rho0: Array,
+    grow: Array,
+    scale: Array,
+) -> tuple[Index, Mask]:
+    """For pairs of groups and cells: the pairs not proved, and whether each is at the centre.
+
+    A cell is split only where the group is proved at its centre alone (a
+    cell of size zero): else no finer cell can prove it there (a member
+    binds, or a cone is too wide) and the children take the cell.  In
+    slices of :data:`_SLICE` pairs, as :func:`_leaves`, with the same bits.
+    """
+    n = len(p)
+    if n > _SLICE:
+        cut = range(0, n, _SLICE)
+        parts = []
+        for a in cut:
+            s = slice(a, a + _SLICE)
+            parts.append(
+                _groups(T, u, p[s], cx[s], cy[s], hx[s], hy[s], w[s], rho0[s], grow[s], scale[s])
+            )
+        return (
+            np.concatenate([a + q[0] for a, q in zip(cut, parts, strict=True)]),
+            np.concatenate([q[1] for q in parts]),
+        )
+    v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
+    ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
+    undone = np.flatnonzero(~ok)
+    if not len(undone):
+        return undone, np.zeros(0, bool)
+    at_centre = _Values(
+        v.lmin[undone],
+        v.lmax[undone],
+        [None if c is None else (c[0][undone], c[1][undone]) for c in v.cos],
+    )
+    zero = np.zeros(len(undone))
+    point = _proved(
+        T.tests, at_centre, zero, scale[undone], zero, zero, u, w.take(undone, axis=0), p[undone]
+    )
+    return undone, point
+
+
 #: When a pass finds at most this many violating pieces for a leg, all join.
 _ALL = 32
 
@@ -1118,11 +1208,17 @@ def _pick(p: Index, score: Array, top: NDArray[np.int64], which: Index) -> Index
     """The worst violating piece per (root cell, test)."""
     if not len(p):
         return np.zeros(0, np.intp)
+    # The first of the highest scores per key, as a stable sort by (key,
+    # -score) would put first, without the sort (np.lexsort took 8 ms a leg
+    # on pass 1's 4e4 records): keys are few (64 cells x the tests).
     key = top * 1024 + which
-    order = np.lexsort((-score, key))
-    key = key[order]
-    first = np.r_[True, key[1:] != key[:-1]]
-    return np.unique(p[order][first])
+    size = int(key.max()) + 1
+    best = np.full(size, -np.inf)
+    np.maximum.at(best, key, score)
+    top_ = np.flatnonzero(score == best[key])
+    first = np.full(size, len(p), np.intp)
+    np.minimum.at(first, key[top_], top_)
+    return np.unique(p[first[first < len(p)]])
 
 
 # --- the sub-problem on a working set ----------------------------------------------------

@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis import given
-from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from gough_design import check
 from gough_design.cli import main
 from gough_design.load import parse_problem
+from gough_design.testing.strategies import sliding_speed_problems
 
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "sliding.toml"
 
@@ -162,46 +162,7 @@ def test_cli_table_and_out_of_reach(capsys: pytest.CaptureFixture[str], tmp_path
 # --- against verify ----------------------------------------------------------------------
 
 
-@st.composite
-def _docs(draw: st.DrawFn) -> tuple[dict, float, float]:
-    """A random three-leg sliding robot, a segment (and a box, half the time), a
-    translation and a twist, and a design."""
-    tilt = draw(st.floats(-0.3, 0.3))
-    z = draw(st.floats(0.6, 1.2))
-    L = draw(st.floats(0.9, 1.6))
-    a = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
-    b = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
-    doc: dict = {
-        "robot": {
-            "kind": "sliding",
-            "base_angles_deg": [0, 120, 240],
-            "platform_angles_deg": [60, 180, 300],
-            "leg_length": L,
-            "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
-            "rail_branch": draw(st.sampled_from(["low", "high"])),
-        },
-        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
-        "segment": [{"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]}],
-        "box": [],
-        "constraint": [
-            {
-                "kind": "leg_velocity",
-                "max": draw(st.floats(0.1, 1.0)),
-                "velocities": [[draw(st.floats(0.05, 0.3)), draw(st.floats(-0.3, 0.3)), 0.1]],
-                "twists": [
-                    {"v": [0.0, 0.0, 0.1], "omega_deg_s": [0.0, 0.0, draw(st.floats(-20, 20))]}
-                ],
-            }
-        ],
-    }
-    if draw(st.booleans()):
-        lo = [draw(st.floats(-0.2, 0.0)), draw(st.floats(-0.2, 0.0)), z - 0.05]
-        hi = [lo[0] + draw(st.floats(0.0, 0.2)), lo[1] + draw(st.floats(0.0, 0.2)), z + 0.05]
-        doc["box"].append({"min": lo, "max": hi})
-    return doc, draw(st.floats(0.2, 1.2)), draw(st.floats(0.0, 0.8))
-
-
-@given(_docs())
+@given(sliding_speed_problems())
 def test_check_agrees_with_verify(case: tuple[dict, float, float]) -> None:
     from gough_design.certify import verify
 

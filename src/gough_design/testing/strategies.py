@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from hypothesis import strategies as st
@@ -41,6 +42,7 @@ __all__ = [
     "problem_toml",
     "problems",
     "robots",
+    "sliding_speed_problems",
     "sliver_parts",
     "unit_vectors",
     "wide_problems",
@@ -522,3 +524,42 @@ def problem_toml(problem: Problem, title: str = "") -> str:
             lines.append(f"axis = {_vec(c.axis)}")
             lines.append(f"max_deg = {_num(c.max_deg)}")
     return "\n".join(lines) + "\n"
+
+
+@st.composite
+def sliding_speed_problems(draw: st.DrawFn) -> tuple[dict[str, Any], float, float]:
+    """A random three-leg sliding robot (problem-file tables), a segment (and a box, half
+    the time), a rail speed with a translation and a twist, and a design ``(R1, r1)``."""
+    tilt = draw(st.floats(-0.3, 0.3))
+    z = draw(st.floats(0.6, 1.2))
+    L = draw(st.floats(0.9, 1.6))
+    a = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
+    b = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
+    doc: dict[str, Any] = {
+        "robot": {
+            "kind": "sliding",
+            "base_angles_deg": [0, 120, 240],
+            "platform_angles_deg": [60, 180, 300],
+            "leg_length": L,
+            "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
+            "rail_branch": draw(st.sampled_from(["low", "high"])),
+        },
+        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
+        "segment": [{"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]}],
+        "box": [],
+        "constraint": [
+            {
+                "kind": "leg_velocity",
+                "max": draw(st.floats(0.1, 1.0)),
+                "velocities": [[draw(st.floats(0.05, 0.3)), draw(st.floats(-0.3, 0.3)), 0.1]],
+                "twists": [
+                    {"v": [0.0, 0.0, 0.1], "omega_deg_s": [0.0, 0.0, draw(st.floats(-20, 20))]}
+                ],
+            }
+        ],
+    }
+    if draw(st.booleans()):
+        lo = [draw(st.floats(-0.2, 0.0)), draw(st.floats(-0.2, 0.0)), z - 0.05]
+        hi = [lo[0] + draw(st.floats(0.0, 0.2)), lo[1] + draw(st.floats(0.0, 0.2)), z + 0.05]
+        doc["box"].append({"min": lo, "max": hi})
+    return doc, draw(st.floats(0.2, 1.2)), draw(st.floats(0.0, 0.8))

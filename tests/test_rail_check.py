@@ -1,8 +1,9 @@
 """``check`` on sliding robots: the exact extremes of ``rail_stroke`` against dense sampling.
 
-The truth is written here: seed section 5's formulas (``D = OB_i - R1 u_i``,
+The truth: seed section 5's formulas (``D = OB_i - R1 u_i``,
 ``s = e.D -+ sqrt((e.D)^2 - |D|^2 + L^2)``), SciPy's rotation, every segment
-sampled at 20001 values of lambda and every box at 41^3 points.  Sampling
+sampled at 20001 values of lambda and every box at 41^3 points
+(:mod:`gough_design.testing.sliding`, which imports no module of the package).  Sampling
 finds an extreme from inside (a sampled minimum is at least the true one):
 the exact answer must be at most the sampled minimum (at least the sampled
 maximum) and within the sampling's reach of it, and the value recomputed
@@ -23,15 +24,20 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from gough_design import check
 from gough_design.cli import main
 from gough_design.load import parse_problem
 from gough_design.testing.problems import SLIDING_RAIL_TOML
+from gough_design.testing.sliding import (
+    leg_frame,
+    leg_lengths,
+    rail_coordinate,
+    rotation,
+    s_extremes,
+)
+from gough_design.testing.strategies import sliding_stroke_problems
 
-Array = NDArray[np.float64]
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "rail.toml"
 
 
@@ -56,73 +62,28 @@ def _doc(branch: str, *, box: bool) -> dict:
     return d
 
 
-def _sampled(doc: dict, R1: float, r1: float, n: int = 20001, m: int = 41) -> list[dict]:
-    """Per leg: the sampled min and max of s, the smallest discriminant, over every pose."""
-    robot = doc["robot"]
-    legs = len(robot["base_angles_deg"])
-    L = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
-    pieces = []
-    lam = np.linspace(0.0, 1.0, n)
-    for seg in doc.get("segment", []):
-        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
-        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
-        pieces.append((a + lam[:, None] * (b - a), rot.as_matrix()))
-    t = np.linspace(0.0, 1.0, m)
-    for box in doc.get("box", []):
-        rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
-        lo, hi = np.array(box["min"], float), np.array(box["max"], float)
-        g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
-        pieces.append((lo + g * (hi - lo), rot.as_matrix()))
-    out = []
-    for leg in range(legs):
-        a = np.radians(robot["base_angles_deg"][leg])
-        b = np.radians(robot["platform_angles_deg"][leg])
-        u = np.array([np.cos(a), np.sin(a), 0.0])
-        v = np.array([np.cos(b), np.sin(b), 0.0])
-        e = np.array(robot["rail_dirs"][leg], float)
-        e /= np.linalg.norm(e)
-        s_all, d_all = [], []
-        for P, rot in pieces:
-            D = P + r1 * (rot @ v) - R1 * u
-            eD = D @ e
-            disc = eD**2 - np.einsum("ij,ij->i", D, D) + L[leg] ** 2
-            root = np.sqrt(np.maximum(disc, 0.0))
-            s_all.append(eD - root if robot["rail_branch"] == "low" else eD + root)
-            d_all.append(disc)
-        s, disc = np.concatenate(s_all), np.concatenate(d_all)
-        out.append({"min": s.min(), "max": s.max(), "disc": disc.min()})
-    return out
-
-
 def _s_at(doc: dict, leg: int, R1: float, r1: float, pose: dict) -> float:
     """s of one leg at one pose record, from the formulas above."""
     robot = doc["robot"]
     if "segment" in pose:
         seg = doc["segment"][pose["segment"] - 1]
         a, b = np.array(seg["from"], float), np.array(seg["to"], float)
-        C, euler = a + pose["lambda"] * (b - a), seg.get("euler_deg", [0, 0, 0])
+        C, piece = a + pose["lambda"] * (b - a), seg
     else:
-        box = doc["box"][pose["box"] - 1]
-        C, euler = np.array(pose["point"], float), box.get("euler_deg", [0, 0, 0])
-        assert np.all(C >= np.array(box["min"]) - 1e-12) and np.all(
-            C <= np.array(box["max"]) + 1e-12
+        piece = doc["box"][pose["box"] - 1]
+        C = np.array(pose["point"], float)
+        assert np.all(C >= np.array(piece["min"]) - 1e-12) and np.all(
+            C <= np.array(piece["max"]) + 1e-12
         )
-    rot = Rotation.from_euler("xyz", euler, degrees=True).as_matrix()
-    a = np.radians(robot["base_angles_deg"][leg])
-    b = np.radians(robot["platform_angles_deg"][leg])
-    u = np.array([np.cos(a), np.sin(a), 0.0])
-    v = np.array([np.cos(b), np.sin(b), 0.0])
-    e = np.array(robot["rail_dirs"][leg], float)
-    e /= np.linalg.norm(e)
-    L = np.broadcast_to(np.asarray(robot["leg_length"], float), (3,))[leg]
-    D = C + r1 * (rot @ v) - R1 * u
-    root = np.sqrt(max(float((D @ e) ** 2 - D @ D + L**2), 0.0))
-    return float(D @ e - root if robot["rail_branch"] == "low" else D @ e + root)
+    u, v, e = leg_frame(robot, leg)
+    D = C + r1 * (rotation(piece) @ v) - R1 * u
+    s, _ = rail_coordinate(D, e, leg_lengths(robot)[leg], robot["rail_branch"])
+    return float(s)
 
 
 def _assert_matches(doc: dict, R1: float, r1: float, tol: float = 2e-6) -> dict:
     record = check(parse_problem(doc), R1, r1)["constraints"][0]
-    truth = _sampled(doc, R1, r1)
+    truth = s_extremes(doc, R1, r1, 20001, 41)
     disc = min(t["disc"] for t in truth)
     assert record["min_discriminant"] <= disc + 1e-12
     assert record["reachable"] == (disc >= 0)
@@ -194,46 +155,17 @@ def test_an_orientation_range_is_refused_in_one_line(capsys: pytest.CaptureFixtu
 # --- against verify ------------------------------------------------------------------
 
 
-@st.composite
-def _rail_docs(draw: st.DrawFn) -> tuple[dict, float, float]:
-    """A random sliding robot, one or two segments (and a box, half the time), a random
-    stroke range, and a design."""
-    tilt = draw(st.floats(-0.3, 0.3))
-    branch = draw(st.sampled_from(["low", "high"]))
-    L = draw(st.floats(0.8, 1.6))
-    z = draw(st.floats(0.6, 1.2))
-    segs = []
-    for _ in range(draw(st.integers(1, 2))):
-        a = [draw(st.floats(-0.4, 0.4)), draw(st.floats(-0.4, 0.4)), z + draw(st.floats(-0.1, 0.1))]
-        b = [draw(st.floats(-0.4, 0.4)), draw(st.floats(-0.4, 0.4)), z + draw(st.floats(-0.1, 0.1))]
-        segs.append({"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]})
-    # s is about z -+ 0.9 L here: ranges around it, some holding every pose's s
-    mid = z - 0.9 * L if branch == "low" else z + 0.9 * L
-    c = {"kind": "rail_stroke", "min": mid - draw(st.floats(0.0, 0.6))}
-    c["max"] = mid + draw(st.floats(0.0, 0.6))
-    boxes = []
-    if draw(st.booleans()):
-        lo = [draw(st.floats(-0.3, 0.0)), draw(st.floats(-0.3, 0.0)), z - 0.05]
-        hi = [lo[0] + draw(st.floats(0.0, 0.3)), lo[1] + draw(st.floats(0.0, 0.3)), z + 0.05]
-        boxes.append({"min": lo, "max": hi, "euler_deg": [draw(st.floats(-5, 5)), 0, 0]})
-    doc = {
-        "box": boxes,
-        "robot": {
-            "kind": "sliding",
-            "base_angles_deg": [0, 120, 240],
-            "platform_angles_deg": [60, 180, 300],
-            "leg_length": L,
-            "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
-            "rail_branch": branch,
-        },
-        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
-        "segment": segs,
-        "constraint": [c],
-    }
-    return doc, draw(st.floats(0.0, 1.2)), draw(st.floats(0.0, 0.8))
+#: A random sliding robot, one or two segments (and a box, half the time), a random
+#: stroke range (s is about z -+ 0.9 L here: ranges around it, some holding every
+#: pose's s), and a design.
+RAIL_CASES = st.tuples(
+    sliding_stroke_problems(spread=0.4, box=0.3, share=0.9, least=0.0),
+    st.floats(0.0, 1.2),
+    st.floats(0.0, 0.8),
+)
 
 
-@given(_rail_docs())
+@given(RAIL_CASES)
 def test_check_agrees_with_verify(case: tuple[dict, float, float]) -> None:
     from gough_design.certify import verify
 

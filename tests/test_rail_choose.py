@@ -1,8 +1,9 @@
-"""``choose`` on a sliding robot (``rail_stroke``) against dense sampling written here.
+"""``choose`` on a sliding robot (``rail_stroke``) against dense sampling.
 
 The truth: seed section 5's formulas (``s = e.D -+ sqrt((e.D)^2 - |D|^2 +
 L^2)``), SciPy's rotation, each segment sampled at 2001 values of lambda
-and each box at 21^3 points.  The chosen design's disc of radius ``margin``
+and each box at 21^3 points (:mod:`gough_design.testing.sliding`, no package
+code).  The chosen design's disc of radius ``margin``
 (a little less) must hold only sampled-feasible designs, and a little more
 than the margin away some design must fail (the margin is the distance to
 the boundary, not a loose lower bound); the node features ``stroke`` (rail
@@ -18,56 +19,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from gough_design.choose import choose
 from gough_design.cli import main
 from gough_design.errors import ProblemError
 from gough_design.load import parse_problem
+from gough_design.testing.sliding import s_extremes
 
-Array = NDArray[np.float64]
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "rail.toml"
 
 
 def _sampled(doc: dict, R1: float, r1: float) -> tuple[bool, float, float]:
     """(every pose in reach and every s in range, largest rail travel, smallest discriminant)."""
-    robot = doc["robot"]
-    legs = len(robot["base_angles_deg"])
-    L = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
-    pieces = []
-    lam = np.linspace(0.0, 1.0, 2001)
-    for seg in doc.get("segment", []):
-        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
-        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
-        pieces.append((a + lam[:, None] * (b - a), rot.as_matrix()))
-    t = np.linspace(0.0, 1.0, 21)
-    for box in doc.get("box", []):
-        rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
-        lo, hi = np.array(box["min"], float), np.array(box["max"], float)
-        g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
-        pieces.append((lo + g * (hi - lo), rot.as_matrix()))
     ok, travel, reach = True, -np.inf, np.inf
-    for leg in range(legs):
-        a = np.radians(robot["base_angles_deg"][leg])
-        b = np.radians(robot["platform_angles_deg"][leg])
-        u = np.array([np.cos(a), np.sin(a), 0.0])
-        v = np.array([np.cos(b), np.sin(b), 0.0])
-        e = np.array(robot["rail_dirs"][leg], float)
-        e /= np.linalg.norm(e)
-        s_all, d_all = [], []
-        for P, rot in pieces:
-            D = P + r1 * (rot @ v) - R1 * u
-            eD = D @ e
-            disc = eD**2 - np.einsum("ij,ij->i", D, D) + L[leg] ** 2
-            root = np.sqrt(np.maximum(disc, 0.0))
-            s_all.append(eD - root if robot["rail_branch"] == "low" else eD + root)
-            d_all.append(disc)
-        s, disc = np.concatenate(s_all), np.concatenate(d_all)
+    for leg in s_extremes(doc, R1, r1, 2001, 21):
         for c in doc["constraint"]:
-            ok &= bool(c.get("min", -np.inf) <= s.min() and s.max() <= c.get("max", np.inf))
-        ok &= bool(disc.min() >= 0)
-        travel, reach = max(travel, float(s.max() - s.min())), min(reach, float(disc.min()))
+            ok &= bool(c.get("min", -np.inf) <= leg["min"] and leg["max"] <= c.get("max", np.inf))
+        ok &= bool(leg["disc"] >= 0)
+        travel, reach = max(travel, leg["max"] - leg["min"]), min(reach, leg["disc"])
     return ok, travel, reach
 
 

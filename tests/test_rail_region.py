@@ -1,11 +1,12 @@
-"""``rail_stroke`` regions (sliding robots) against dense sampling written here.
+"""``rail_stroke`` regions (sliding robots) against dense sampling.
 
 The truth: seed section 5's formulas alone (``D = OB_i - R1 u_i``,
 ``s = e.D -+ sqrt((e.D)^2 - |D|^2 + L^2)``, the rotation from SciPy), every
 segment sampled at 1201 values of lambda (401 in the quick tests) and every box at
 9^3 points (its
 corners and faces included): a design is correct when every sampled pose is
-reachable and its ``s`` within the range.  No engine code is used for it.
+reachable and its ``s`` within the range.  No engine code is used for it
+(:mod:`gough_design.testing.sliding` imports no module of the package).
 
 The answer is judged on a grid of designs: where it and the truth disagree
 the design must lie within a small margin of the answer's boundary (the
@@ -23,14 +24,20 @@ import numpy as np
 import pytest
 import shapely
 from hypothesis import given
-from hypothesis import strategies as st
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from gough_design import correct_region
 from gough_design.cli import main
 from gough_design.load import parse_problem
 from gough_design.testing.problems import SLIDING_RAIL_TOML
+from gough_design.testing.sliding import (
+    grid_disagreements,
+    leg_frame,
+    leg_lengths,
+    piece_samples,
+    rail_coordinate,
+)
+from gough_design.testing.strategies import sliding_stroke_problems
 
 Array = NDArray[np.float64]
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "rail.toml"
@@ -51,23 +58,6 @@ def _doc(branch: str, box: bool = False) -> dict:
     return d
 
 
-def _poses(doc: dict, n: int) -> list[tuple[Array, Array]]:
-    """(positions (k, 3), rotation (3, 3)) of every piece, densely sampled."""
-    out = []
-    lam = np.linspace(0.0, 1.0, n)
-    for seg in doc.get("segment", []):
-        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
-        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
-        out.append((a + lam[:, None] * (b - a), rot.as_matrix()))
-    t = np.linspace(0.0, 1.0, 9)
-    for box in doc.get("box", []):
-        rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
-        lo, hi = np.array(box["min"], float), np.array(box["max"], float)
-        g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
-        out.append((lo + g * (hi - lo), rot.as_matrix()))
-    return out
-
-
 def _truth(
     doc: dict, R1: Array, r1: Array, n: int = 1201, only: int | None = None
 ) -> NDArray[np.bool_]:
@@ -76,27 +66,17 @@ def _truth(
     robot = doc["robot"]
     c = doc["constraint"][0]
     lo, hi = c.get("min", -np.inf), c.get("max", np.inf)
-    legs = len(robot["base_angles_deg"])
-    lengths = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
+    lengths = leg_lengths(robot)
     ok = np.ones(R1.shape, bool)
-    poses = _poses(doc, n)
+    poses = piece_samples(doc, n, 9)
     for k in range(0, len(R1), 100):
         R, r = R1[k : k + 100], r1[k : k + 100]
         good = np.ones(R.shape, bool)
-        for leg in range(legs) if only is None else [only]:
-            a = np.radians(robot["base_angles_deg"][leg])
-            b = np.radians(robot["platform_angles_deg"][leg])
-            u = np.array([np.cos(a), np.sin(a), 0.0])
-            v = np.array([np.cos(b), np.sin(b), 0.0])
-            e = np.array(robot["rail_dirs"][leg], float)
-            e /= np.linalg.norm(e)
-            L = lengths[leg]
+        for leg in range(len(lengths)) if only is None else [only]:
+            u, v, e = leg_frame(robot, leg)
             for P, rot in poses:
                 D = P[None] + r[:, None, None] * (rot @ v) - R[:, None, None] * u
-                eD = D @ e
-                disc = eD**2 - np.einsum("...i,...i->...", D, D) + L**2
-                root = np.sqrt(np.maximum(disc, 0.0))
-                s = eD - root if robot["rail_branch"] == "low" else eD + root
+                s, disc = rail_coordinate(D, e, lengths[leg], robot["rail_branch"])
                 good &= np.all((disc >= 0) & (s >= lo) & (s <= hi), axis=1)
         ok[k : k + 100] = good
     return ok
@@ -107,17 +87,11 @@ def _judge(
 ) -> tuple[int, int]:
     """Grid designs where answer and truth agree / disagree; every disagreement within
     ``margin`` of the answer's boundary.  Returns (correct designs, disagreements)."""
-    x0, x1 = doc["plane"]["R1"]
-    y0, y1 = doc["plane"]["r1"]
-    gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
-    R1, r1 = gx.ravel(), gy.ravel()
-    truth = _truth(doc, R1, r1, samples, only)
-    answer = shapely.contains_xy(region, R1, r1) if not region.is_empty else np.zeros_like(truth)
-    wrong = np.nonzero(answer != truth)[0]
-    if len(wrong):
-        dist = shapely.distance(region.boundary, shapely.points(R1[wrong], r1[wrong]))
-        assert np.all(dist <= margin), (len(wrong), float(dist.max()))
-    return int(truth.sum()), len(wrong)
+
+    def truth(R1: Array, r1: Array) -> NDArray[np.bool_]:
+        return _truth(doc, R1, r1, samples, only)
+
+    return grid_disagreements(region, doc, truth, n, margin)
 
 
 @pytest.mark.parametrize("branch", sorted(BOUNDS))
@@ -216,51 +190,15 @@ def test_levels_nest() -> None:
 # --- random problems -----------------------------------------------------------------
 
 
-@st.composite
-def _rail_docs(draw: st.DrawFn) -> dict:
-    """A random sliding robot, one or two segments (and a box, half the time), a random
-    stroke range (both bounds or one)."""
-    tilt = draw(st.floats(-0.3, 0.3))
-    branch = draw(st.sampled_from(["low", "high"]))
-    L = draw(st.floats(0.8, 1.6))
-    z = draw(st.floats(0.6, 1.2))
-    segs = []
-    for _ in range(draw(st.integers(1, 2))):
-        a = [draw(st.floats(-0.2, 0.2)), draw(st.floats(-0.2, 0.2)), z + draw(st.floats(-0.1, 0.1))]
-        b = [draw(st.floats(-0.2, 0.2)), draw(st.floats(-0.2, 0.2)), z + draw(st.floats(-0.1, 0.1))]
-        segs.append({"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]})
-    mid = z - 0.5 * L if branch == "low" else z + 0.5 * L
-    lo = mid - draw(st.floats(0.1, 0.6))
-    hi = mid + draw(st.floats(0.1, 0.6))
-    bound = draw(st.sampled_from(["both", "min", "max"]))
-    c: dict = {"kind": "rail_stroke"}
-    if bound != "max":
-        c["min"] = lo
-    if bound != "min":
-        c["max"] = hi
-    boxes = []
-    if draw(st.booleans()):
-        lo = [draw(st.floats(-0.15, 0.0)), draw(st.floats(-0.15, 0.0)), z - 0.05]
-        hi = [lo[0] + draw(st.floats(0.0, 0.15)), lo[1] + draw(st.floats(0.0, 0.15)), z + 0.05]
-        boxes.append({"min": lo, "max": hi, "euler_deg": [draw(st.floats(-5, 5)), 0, 0]})
-    return {
-        "box": boxes,
-        "robot": {
-            "kind": "sliding",
-            "base_angles_deg": [0, 120, 240],
-            "platform_angles_deg": [60, 180, 300],
-            "leg_length": L,
-            "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
-            "rail_branch": branch,
-        },
-        "plane": {"R1": [0.3, 2.0], "r1": [0.0, 1.2]},
-        "segment": segs,
-        "constraint": [c],
-    }
+#: A random sliding robot, one or two segments (and a box, half the time), a random
+#: stroke range (both bounds or one).
+RAIL_DOCS = sliding_stroke_problems(
+    spread=0.2, box=0.15, share=0.5, least=0.1, one_sided=True, plane_R1=(0.3, 2.0)
+)
 
 
 @pytest.mark.slow
-@given(_rail_docs())
+@given(RAIL_DOCS)
 def test_random_rail_regions(doc: dict) -> None:
     problem = parse_problem(doc)
     tol = 1e-3 * problem.plane.diagonal

@@ -1,9 +1,10 @@
 """``check`` of a rail speed (``leg_velocity`` on a sliding robot) against dense sampling.
 
-The truth is written here: ``s`` from seed section 5's formula, ``AB = D - s e``
-and the rail speed ``|AB . V / (e . AB)|`` (docs/certified.md), ``V`` the
-platform joint's velocity (``v + omega x CB`` for a twist), SciPy's rotation;
-segments sampled at 20001 values of lambda, boxes at 41^3 points.  The
+The truth (:func:`gough_design.testing.sliding.rail_speeds`, no package code):
+``s`` from seed section 5's formula, ``AB = D - s e`` and the rail speed
+``|AB . V / (e . AB)|`` (docs/certified.md), ``V`` the platform joint's
+velocity (``v + omega x CB`` for a twist), SciPy's rotation; segments sampled
+at 20001 values of lambda, boxes at 41^3 points.  The
 segment of the seed's claim has its largest rail speed inside (tests/
 test_sliding.py), where the closed form must find it.  Then against
 ``verify`` on random problems.
@@ -17,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis import given
-from scipy.spatial.transform import Rotation
 
 from gough_design import check
 from gough_design.cli import main
 from gough_design.load import parse_problem
+from gough_design.testing.sliding import rail_speeds
 from gough_design.testing.strategies import sliding_speed_problems
 
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "sliding.toml"
@@ -49,61 +50,9 @@ velocities = [[-1, -2, -2]]
 """
 
 
-def _speeds(doc: dict, R1: float, r1: float, n: int = 20001, m: int = 41) -> tuple[float, float]:
-    """(largest sampled rail speed over legs, poses and motions, smallest discriminant)."""
-    robot = doc["robot"]
-    c = next(c for c in doc["constraint"] if c["kind"] == "leg_velocity")
-    legs = len(robot.get("base_dirs", robot.get("base_angles_deg", [])))
-    L = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
-    pieces = []
-    lam = np.linspace(0.0, 1.0, n)
-    for seg in doc.get("segment", []):
-        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
-        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
-        pieces.append((a + lam[:, None] * (b - a), rot.as_matrix()))
-    t = np.linspace(0.0, 1.0, m)
-    for box in doc.get("box", []):
-        rot = Rotation.from_euler("xyz", box.get("euler_deg", [0, 0, 0]), degrees=True)
-        lo, hi = np.array(box["min"], float), np.array(box["max"], float)
-        g = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
-        pieces.append((lo + g * (hi - lo), rot.as_matrix()))
-    worst, reach = 0.0, np.inf
-    for leg in range(legs):
-        if "base_dirs" in robot:
-            u = np.array(robot["base_dirs"][leg], float)
-            v = np.array(robot["platform_dirs"][leg], float)
-        else:
-            a = np.radians(robot["base_angles_deg"][leg])
-            b = np.radians(robot["platform_angles_deg"][leg])
-            u = np.array([np.cos(a), np.sin(a), 0.0])
-            v = np.array([np.cos(b), np.sin(b), 0.0])
-        u, v = u / np.linalg.norm(u), v / np.linalg.norm(v)
-        e = np.array(robot["rail_dirs"][leg], float)
-        e /= np.linalg.norm(e)
-        for P, rot in pieces:
-            CB = r1 * (rot @ v)
-            D = P + CB - R1 * u
-            eD = D @ e
-            disc = eD**2 - np.einsum("ij,ij->i", D, D) + L[leg] ** 2
-            reach = min(reach, float(disc.min()))
-            root = np.sqrt(np.maximum(disc, 0.0))
-            s = eD - root if robot["rail_branch"] == "low" else eD + root
-            AB = D - s[:, None] * e
-            motions = [np.array(V, float) for V in c.get("velocities", [])]
-            for tw in c.get("twists", []):
-                omega = np.radians(np.array(tw.get("omega_deg_s", [0, 0, 0]), float))
-                motions.append(np.array(tw.get("v", [0, 0, 0]), float) + np.cross(omega, CB))
-            inside = disc > 0  # out of reach (a violation found above): no speed
-            for V in motions:
-                if inside.any():
-                    speed = np.abs(AB[inside] @ V / (AB[inside] @ e))
-                    worst = max(worst, float(np.max(speed)))
-    return worst, reach
-
-
 def _assert_matches(doc: dict, R1: float, r1: float, tol: float = 1e-6) -> dict:
     record = check(parse_problem(doc), R1, r1)["constraints"][0]
-    worst, reach = _speeds(doc, R1, r1)
+    worst, reach = rail_speeds(doc, R1, r1)
     assert record["reachable"] == (reach >= 0)
     if reach < 0:
         assert record["ok"] is False and record["max_speed"] is None
@@ -197,10 +146,10 @@ def test_choose_checks_the_rail_speed_at_the_nodes() -> None:
     c = choose(parse_problem(doc), nodes=200)
     assert c.check["feasible"]
     k = c.best
-    worst, reach = _speeds(doc, float(c.R1[k, 0]), float(c.r1[k, 0]))
+    worst, reach = rail_speeds(doc, float(c.R1[k, 0]), float(c.r1[k, 0]))
     assert reach > 0 and worst <= doc["constraint"][0]["max"] + 1e-9
     for j in np.linspace(0, len(c.R1) - 1, 4).astype(int):
-        worst, _ = _speeds(doc, float(c.R1[j, 0]), float(c.r1[j, 0]))
+        worst, _ = rail_speeds(doc, float(c.R1[j, 0]), float(c.r1[j, 0]))
         ratio = c.columns["ratio_1_leg_velocity"][j]
         assert worst / 0.6 - 1e-12 <= ratio <= worst / 0.6 + 1e-6
 

@@ -1,9 +1,10 @@
 """``rail_stroke`` (sliding robots): the exact pointwise slack on segments.
 
-The truth is computed here by dense sampling with the formulas of seed
+The truth is computed by dense sampling with the formulas of seed
 section 5 (``D = OB_i - R1 u_i``, ``s = e.D -+ sqrt((e.D)^2 - |D|^2 + L^2)``),
 the rotation from SciPy: the verdict of a design is "every sampled pose
-reachable and its ``s`` within the range".  No engine code is used for it.
+reachable and its ``s`` within the range".  No engine code is used for it
+(:mod:`gough_design.testing.sliding` imports no module of the package).
 """
 
 from __future__ import annotations
@@ -12,12 +13,12 @@ import tomllib
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from gough_design import Problem
 from gough_design.constraints import RailStroke
 from gough_design.load import parse_problem
 from gough_design.testing.problems import SLIDING_RAIL_TOML
+from gough_design.testing.sliding import leg_frame, piece_samples, rail_coordinate
 
 TOML = SLIDING_RAIL_TOML
 
@@ -43,31 +44,19 @@ def _sampled(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> tuple[np.ndarr
 
 
 def _sampled_block(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> tuple[np.ndarray, ...]:
-    d = tomllib.loads(TOML)["robot"]
+    doc = tomllib.loads(TOML)
+    d = doc["robot"]
     c = problem.constraints[0]
     assert isinstance(c, RailStroke)
     branch = problem.robot.rail_branch.value
-    lam = np.linspace(0.0, 1.0, 4001)
     disc_min = np.full(R1.shape, np.inf)
     margin = np.full(R1.shape, -np.inf)
     for leg in range(3):
-        a = np.radians(d["base_angles_deg"][leg])
-        b = np.radians(d["platform_angles_deg"][leg])
-        u = np.array([np.cos(a), np.sin(a), 0.0])
-        v = np.array([np.cos(b), np.sin(b), 0.0])
-        e = np.array(d["rail_dirs"][leg], float)
-        e /= np.linalg.norm(e)
-        L = d["leg_length"]
-        for seg in tomllib.loads(TOML)["segment"]:
-            rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
-            w = rot.apply(v)
-            P = np.array(seg["from"]) + lam[:, None] * (np.array(seg["to"]) - seg["from"])
+        u, v, e = leg_frame(d, leg)
+        for P, rot in piece_samples(doc, 4001, 9):  # the segments (TOML has no box)
             # D (designs, poses, 3)
-            D = P[None] + r1[:, None, None] * w - R1[:, None, None] * u
-            eD = D @ e
-            disc = eD**2 - np.einsum("...i,...i->...", D, D) + L**2
-            root = np.sqrt(np.maximum(disc, 0.0))
-            s = eD - root if branch == "low" else eD + root
+            D = P[None] + r1[:, None, None] * (rot @ v) - R1[:, None, None] * u
+            s, disc = rail_coordinate(D, e, d["leg_length"], branch)
             disc_min = np.minimum(disc_min, disc.min(axis=1))
             margin = np.maximum(margin, np.maximum(s.max(axis=1) - c.max, c.min - s.min(axis=1)))
     return disc_min, margin

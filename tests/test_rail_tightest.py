@@ -1,7 +1,8 @@
-"""``tightest`` on sliding robots (``rail_stroke``) against a brute force written here.
+"""``tightest`` on sliding robots (``rail_stroke``) against a brute force.
 
 The truth: seed section 5's formulas (``s = e.D -+ sqrt((e.D)^2 - |D|^2 +
-L^2)``), SciPy's rotation, each segment sampled at 1001 values of lambda, on
+L^2)``, :mod:`gough_design.testing.sliding`: no package code), SciPy's rotation,
+each segment sampled at 1001 values of lambda, on
 a grid of designs over the plane: the sampled largest ``s`` (smallest, for a
 minimum) of every design that reaches every pose and meets the other
 bounds.  A sampled extreme is at most the true one, and the grid misses
@@ -20,11 +21,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from gough_design import check
 from gough_design.cli import main
 from gough_design.load import parse_problem
+from gough_design.testing.sliding import (
+    design_grid,
+    leg_frame,
+    leg_lengths,
+    piece_samples,
+    rail_coordinate,
+    rail_speeds,
+)
 from gough_design.tightest import tightest
 
 Array = NDArray[np.float64]
@@ -52,32 +60,20 @@ max = 0.4
 
 def _extremes(doc: dict, R1: Array, r1: Array, n: int = 1001) -> tuple[Array, Array, Array]:
     """Per design (N,): the sampled min and max of s over legs and poses, and whether
-    every sampled pose is in reach."""
+    every sampled pose is in reach (the docs here have segments only)."""
     robot = doc["robot"]
-    legs = len(robot["base_angles_deg"])
-    L = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
-    lam = np.linspace(0.0, 1.0, n)
+    lengths = leg_lengths(robot)
     lo = np.full(R1.shape, np.inf)
     hi = np.full(R1.shape, -np.inf)
     reach = np.ones(R1.shape, bool)
-    for seg in doc["segment"]:
-        rot = Rotation.from_euler("xyz", seg.get("euler_deg", [0, 0, 0]), degrees=True)
-        a, b = np.array(seg["from"], float), np.array(seg["to"], float)
-        P = a + lam[:, None] * (b - a)
-        for leg in range(legs):
-            ua = np.radians(robot["base_angles_deg"][leg])
-            va = np.radians(robot["platform_angles_deg"][leg])
-            u = np.array([np.cos(ua), np.sin(ua), 0.0])
-            w = rot.as_matrix() @ np.array([np.cos(va), np.sin(va), 0.0])
-            e = np.array(robot["rail_dirs"][leg], float)
-            e /= np.linalg.norm(e)
+    for P, rot in piece_samples(doc, n, 9):
+        for leg in range(len(lengths)):
+            u, v, e = leg_frame(robot, leg)
+            w = rot @ v
             for k in range(0, len(R1), 200):  # bounded memory: 200 designs at a time
                 sl = slice(k, k + 200)
                 D = P[None] + r1[sl, None, None] * w - R1[sl, None, None] * u
-                eD = D @ e
-                disc = eD**2 - np.einsum("...i,...i->...", D, D) + L[leg] ** 2
-                root = np.sqrt(np.maximum(disc, 0.0))
-                s = eD - root if robot["rail_branch"] == "low" else eD + root
+                s, disc = rail_coordinate(D, e, lengths[leg], robot["rail_branch"])
                 reach[sl] &= np.all(disc >= 0, axis=1)
                 lo[sl] = np.minimum(lo[sl], s.min(axis=1))
                 hi[sl] = np.maximum(hi[sl], s.max(axis=1))
@@ -87,8 +83,8 @@ def _extremes(doc: dict, R1: Array, r1: Array, n: int = 1001) -> tuple[Array, Ar
 def _grid(doc: dict, n: int) -> tuple[Array, Array, float]:
     x0, x1 = doc["plane"]["R1"]
     y0, y1 = doc["plane"]["r1"]
-    gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
-    return gx.ravel(), gy.ravel(), float(np.hypot((x1 - x0) / (n - 1), (y1 - y0) / (n - 1)))
+    R1, r1 = design_grid(doc, n)
+    return R1, r1, float(np.hypot((x1 - x0) / (n - 1), (y1 - y0) / (n - 1)))
 
 
 def _judge(doc: dict, k: int, side: str, n: int, lipschitz: float) -> dict:
@@ -187,13 +183,8 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 def test_with_a_rail_speed(k: int) -> None:
     """A rail speed (checked at each design, drawn in the confirming regions)
     beside the rail stroke: tightest of either, against a grid brute force of the
-    sampled rail coordinate and rail speed (tests/test_rail_speed.py's sampler);
+    sampled rail coordinate and rail speed (gough_design.testing.sliding.rail_speeds);
     confirmed, and the design meets every constraint by check."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_rail_speed import _speeds
-
     doc = tomllib.loads(EXAMPLE.read_text())
     doc.pop("box")
     doc["constraint"] = [
@@ -208,7 +199,7 @@ def test_with_a_rail_speed(k: int) -> None:
     b = answer["bound"]
     R1, r1, cell = _grid(doc, 31)
     lo, hi, ok = _extremes(doc, R1, r1, n=401)
-    speed = np.array([_speeds(doc, x, y, n=401)[0] for x, y in zip(R1, r1, strict=True)])
+    speed = np.array([rail_speeds(doc, x, y, n=401)[0] for x, y in zip(R1, r1, strict=True)])
     if k == 1:
         ok &= (lo >= 1.4 - 1e-9) & (speed <= 0.5 + 1e-9)
         best = float(hi[ok].min())

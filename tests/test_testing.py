@@ -1,9 +1,10 @@
 """``gough_design.testing``: the shared test helpers stay independent of what they judge.
 
-The reference evaluator is the truth of many tests, so it imports no module
-of the package; the hand-made problems and the strategies build problems
-from the input classes only (``problem``, the kinds' classes, the demo's
-file); hypothesis, a test dependency, is imported by ``strategies`` alone.
+The reference evaluator (and the sliding robots' sampler, ``sliding``) is the
+truth of many tests, so it imports no module of the package; the hand-made
+problems and the strategies build problems from the input classes only
+(``problem``, the kinds' classes, the demo's file); hypothesis, a test
+dependency, is imported by ``strategies`` alone.
 The imports are read with :mod:`ast` (function-level ones included).
 """
 
@@ -14,6 +15,8 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 import gough_design.testing
 
@@ -52,9 +55,10 @@ def test_imported_resolves_relative_imports() -> None:
     assert "gough_design.problem" in got and "gough_design.testing.reference" in got
 
 
-def test_the_reference_imports_no_module_of_the_package() -> None:
-    ours = {m for m in imported(HERE / "reference.py") if m.split(".")[0] == "gough_design"}
-    assert not ours
+@pytest.mark.parametrize("name", ["reference.py", "sliding.py"])
+def test_the_reference_imports_no_module_of_the_package(name: str) -> None:
+    ours = {m for m in imported(HERE / name) if m.split(".")[0] == "gough_design"}
+    assert not ours, (name, ours)
 
 
 def test_problems_and_strategies_import_only_the_input_model() -> None:
@@ -68,7 +72,7 @@ def test_only_the_strategies_import_hypothesis() -> None:
     code = (
         "import sys\n"
         "import gough_design.testing, gough_design.testing.problems\n"
-        "import gough_design.testing.reference\n"
+        "import gough_design.testing.reference, gough_design.testing.sliding\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'hypothesis'))\n"
     )
     out = subprocess.run(

@@ -19,6 +19,10 @@ fixed orientations, pure translation velocities).
 
 :func:`problem_toml` writes a drawn problem as a problem file (format 1), so
 that a failure becomes a reproduction file.
+
+:func:`sliding_stroke_problems` and :func:`sliding_speed_problems` draw sliding
+robots (seed section 5) with a rail stroke or a rail speed, as problem-file
+tables (their truth: :mod:`gough_design.testing.sliding`).
 """
 
 from __future__ import annotations
@@ -526,6 +530,69 @@ def problem_toml(problem: Problem, title: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+def sliding_robot_table(L: float, tilt: float, branch: str) -> dict[str, Any]:
+    """The ``[robot]`` table of the random sliding robots: three legs of length ``L`` at
+    0, 120, 240 degrees (platform 60, 180, 300), rails 1 and 2 tilted by ``tilt`` (in x,
+    in y), rail 3 vertical, on ``branch``."""
+    return {
+        "kind": "sliding",
+        "base_angles_deg": [0, 120, 240],
+        "platform_angles_deg": [60, 180, 300],
+        "leg_length": L,
+        "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
+        "rail_branch": branch,
+    }
+
+
+@st.composite
+def sliding_stroke_problems(
+    draw: st.DrawFn,
+    *,
+    spread: float,
+    box: float,
+    share: float,
+    least: float,
+    one_sided: bool = False,
+    plane_R1: tuple[float, float] = (0.0, 2.0),
+) -> dict[str, Any]:
+    """A random three-leg sliding robot (problem-file tables, :func:`sliding_robot_table`),
+    one or two segments within ``spread`` of the axis (and a box of sides up to ``box``,
+    half the time) about a height ``z``, and a random ``rail_stroke`` range about
+    ``z -+ share L`` (the branch's ``s`` there), each end ``least`` to 0.6 away;
+    ``one_sided``: both bounds, the min or the max alone.  The plane: ``plane_R1`` x
+    [0, 1.2]."""
+    tilt = draw(st.floats(-0.3, 0.3))
+    branch = draw(st.sampled_from(["low", "high"]))
+    L = draw(st.floats(0.8, 1.6))
+    z = draw(st.floats(0.6, 1.2))
+    segs = []
+    for _ in range(draw(st.integers(1, 2))):
+        a = [draw(st.floats(-spread, spread)) for _ in range(2)] + [z + draw(st.floats(-0.1, 0.1))]
+        b = [draw(st.floats(-spread, spread)) for _ in range(2)] + [z + draw(st.floats(-0.1, 0.1))]
+        segs.append({"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]})
+    mid = z - share * L if branch == "low" else z + share * L
+    lo = mid - draw(st.floats(least, 0.6))
+    hi = mid + draw(st.floats(least, 0.6))
+    bound = draw(st.sampled_from(["both", "min", "max"])) if one_sided else "both"
+    c: dict[str, Any] = {"kind": "rail_stroke"}
+    if bound != "max":
+        c["min"] = lo
+    if bound != "min":
+        c["max"] = hi
+    boxes = []
+    if draw(st.booleans()):
+        low = [draw(st.floats(-box, 0.0)), draw(st.floats(-box, 0.0)), z - 0.05]
+        high = [low[0] + draw(st.floats(0.0, box)), low[1] + draw(st.floats(0.0, box)), z + 0.05]
+        boxes.append({"min": low, "max": high, "euler_deg": [draw(st.floats(-5, 5)), 0, 0]})
+    return {
+        "box": boxes,
+        "robot": sliding_robot_table(L, tilt, branch),
+        "plane": {"R1": list(plane_R1), "r1": [0.0, 1.2]},
+        "segment": segs,
+        "constraint": [c],
+    }
+
+
 @st.composite
 def sliding_speed_problems(draw: st.DrawFn) -> tuple[dict[str, Any], float, float]:
     """A random three-leg sliding robot (problem-file tables), a segment (and a box, half
@@ -535,15 +602,9 @@ def sliding_speed_problems(draw: st.DrawFn) -> tuple[dict[str, Any], float, floa
     L = draw(st.floats(0.9, 1.6))
     a = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
     b = [draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3)), z + draw(st.floats(-0.1, 0.1))]
+    branch = draw(st.sampled_from(["low", "high"]))
     doc: dict[str, Any] = {
-        "robot": {
-            "kind": "sliding",
-            "base_angles_deg": [0, 120, 240],
-            "platform_angles_deg": [60, 180, 300],
-            "leg_length": L,
-            "rail_dirs": [[tilt, 0, 1], [0, tilt, 1], [0, 0, 1]],
-            "rail_branch": draw(st.sampled_from(["low", "high"])),
-        },
+        "robot": sliding_robot_table(L, tilt, branch),
         "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
         "segment": [{"from": a, "to": b, "euler_deg": [0, 0, draw(st.floats(-15, 15))]}],
         "box": [],

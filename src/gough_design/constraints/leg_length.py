@@ -8,11 +8,12 @@ a segment, or the distance from ``A' = R1 u - r1 w`` to the box.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import math
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import Any, ClassVar, Self, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,26 +88,130 @@ def range_rows(
         rows.each_pose(q, family, 1.0, (m, m))
 
 
-@register
 @dataclass(frozen=True)
-class LegLength(Constraint):
-    """``min <= rho_i <= max`` for every pose; either bound may be ``None``."""
+class RangeConstraint(Constraint):
+    """A kind bounding one quantity of each leg at every pose by an optional ``min`` and
+    ``max`` (``leg_length``, ``rail_stroke``): what they share, from the problem file's
+    table to ``check``'s record, row and bound rows and ``tightest``'s sides.
 
-    kind = "leg_length"
-    keys = frozenset({"kind", "min", "max"})
+    A subclass names the record's smallest and largest value (:attr:`names`), the
+    quantity in ``check``'s table (:attr:`word`) and in its bound rows
+    (:attr:`bound_labels`), and a bound row's ratio (:meth:`bound_ratio`).
+    """
+
+    #: The ``check`` record's keys of the smallest and the largest value.
+    names: ClassVar[tuple[str, str]]
+    #: The quantity in ``check``'s table: ``word lo .. hi (allowed min .. max)``.
+    word: ClassVar[str]
+    #: The bound rows' quantities: the smallest value's (a minimum), the largest's.
+    bound_labels: ClassVar[tuple[str, str]]
 
     min: float | None = None
     max: float | None = None
-
-    def __post_init__(self) -> None:
-        check_range(self, "a leg length")
-        if self.max == 0:
-            raise ProblemError("max", "max must be > 0")
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
         lo, hi = range_from_table(table, where)
         return tables.build(lambda: cls(lo, hi), where)
+
+    def limits(self, reported: Collection[str]) -> list[Limit]:
+        return range_limits(self.min, self.max, self.names, reported)
+
+    def bounds_record(self) -> dict[str, Any]:
+        return {"min": self.min, "max": self.max}
+
+    def extremes_record(
+        self, mins: Sequence[float], maxs: Sequence[float], pose: Callable[[int, str], object]
+    ) -> dict[str, Any]:
+        """``check``'s ``ok``, smallest and largest value, and their legs (from 1) and poses,
+        from each leg's smallest and largest value; ``pose(leg, side)`` (leg from 0, side
+        ``"min"`` or ``"max"``): the pose record of that leg's extreme."""
+        kmin, kmax = int(np.argmin(mins)), int(np.argmax(maxs))
+        ok = (self.min is None or mins[kmin] >= self.min) and (
+            self.max is None or maxs[kmax] <= self.max
+        )
+        return {
+            "ok": bool(ok),
+            self.names[0]: mins[kmin],
+            self.names[1]: maxs[kmax],
+            "min_leg": kmin + 1,
+            "min_pose": pose(kmin, "min"),
+            "max_leg": kmax + 1,
+            "max_pose": pose(kmax, "max"),
+        }
+
+    @abc.abstractmethod
+    def bound_ratio(self, side: str, value: float, bound: float) -> float:
+        """A bound row's ratio: the worst ``value`` on ``side`` (``"min"``, ``"max"``)
+        against its ``bound``, <= 1 when met."""
+
+    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
+        rows = []
+        for side, bound, name, quantity in (
+            ("max", self.max, self.names[1], self.bound_labels[1]),
+            ("min", self.min, self.names[0], self.bound_labels[0]),
+        ):
+            if bound is not None:
+                value = float(record[name])
+                ratio = self.bound_ratio(side, value, bound)
+                leg, pose = record[f"{side}_leg"], record[f"{side}_pose"]
+                rows.append(BoundRow(quantity, value, bound, ratio, leg, pose))
+        return rows
+
+    # --- levels (plot --levels) and tightest: a bound moved, the other kept ---------
+
+    tight_sides = ("max", "min")
+
+    def default_side(self) -> str:
+        return "max" if self.max is not None else "min"
+
+    def with_bound(self, side: str, t: float) -> Self:
+        if side == "max":
+            return dataclasses.replace(self, max=t)
+        return dataclasses.replace(self, min=-t)
+
+    def remainder(self, side: str) -> Self | None:
+        keep = self.min if side == "max" else self.max
+        if keep is None:
+            return None
+        return type(self)(min=keep) if side == "max" else type(self)(max=keep)
+
+    def row(
+        self,
+        record: Mapping[str, Any],
+        number: Callable[[float], str],
+        pose: Callable[[Pose | None], str],
+    ) -> tuple[str, str, str]:
+        lo, hi = record[self.names[0]], record[self.names[1]]
+        allowed = " .. ".join("-" if b is None else number(b) for b in (self.min, self.max))
+        # The side with the smaller margin is the one that binds.
+        low_margin = math.inf if self.min is None else lo - self.min
+        high_margin = math.inf if self.max is None else self.max - hi
+        side = "min" if low_margin < high_margin else "max"
+        worst = f"{self.word} {number(lo)} .. {number(hi)} (allowed {allowed})"
+        if self.min is not None and self.max is not None:
+            # A range: either end may bind, so both legs and poses are shown.
+            legs = f"{record['min_leg']} (min), {record['max_leg']} (max)"
+            where = f"min: {pose(record['min_pose'])}; max: {pose(record['max_pose'])}"
+            return worst, legs, where
+        return worst, f"{record[f'{side}_leg']} ({side})", pose(record[f"{side}_pose"])
+
+
+@register
+@dataclass(frozen=True)
+class LegLength(RangeConstraint):
+    """``min <= rho_i <= max`` for every pose; either bound may be ``None``."""
+
+    kind = "leg_length"
+    keys = frozenset({"kind", "min", "max"})
+    names = ("min_length", "max_length")
+    word = "length"
+    bound_labels = ("smallest leg length (a minimum)", "largest leg length")
+
+    def __post_init__(self) -> None:
+        check_range(self, "a leg length")
+        if self.max == 0:
+            raise ProblemError("max", "max must be > 0")
 
     def fast_tests(self, leg: int, pieces: Pieces) -> list[FastTest]:
         return [LengthInRange(self.min, self.max)]
@@ -149,100 +254,24 @@ class LegLength(Constraint):
             length_range(problem, leg, *as_points(R1[leg], r1[leg]))
             for leg in range(problem.robot.legs)
         ]
+
+        def pose(leg: int, side: str) -> dict[str, object]:
+            piece, where = rows[leg][2 if side == "min" else 3][0]
+            described: dict[str, object] = piece.describe(where)
+            return described
+
         mins = [float(r[0][0]) for r in rows]
         maxs = [float(r[1][0]) for r in rows]
-        kmin, kmax = int(np.argmin(mins)), int(np.argmax(maxs))
-        ok = (self.min is None or mins[kmin] >= self.min) and (
-            self.max is None or maxs[kmax] <= self.max
-        )
-        pmin, wmin = rows[kmin][2][0]
-        pmax, wmax = rows[kmax][3][0]
-        return {
-            "kind": self.kind,
-            "ok": bool(ok),
-            "min_length": mins[kmin],
-            "max_length": maxs[kmax],
-            "min_leg": kmin + 1,
-            "min_pose": pmin.describe(wmin),
-            "max_leg": kmax + 1,
-            "max_pose": pmax.describe(wmax),
-            "min": self.min,
-            "max": self.max,
-        }
+        record = {"kind": self.kind, **self.extremes_record(mins, maxs, pose)}
+        return cast(LegLengthCheck, record | self.bounds_record())
 
     def certified_rows(self, rows: Rows) -> None:
-        range_rows(rows, self.min, self.max, "length", ("min_length", "max_length"))
+        range_rows(rows, self.min, self.max, "length", self.names)
 
-    def limits(self, reported: Collection[str]) -> list[Limit]:
-        return range_limits(self.min, self.max, ("min_length", "max_length"), reported)
-
-    def bound_rows(self, record: Mapping[str, Any]) -> list[BoundRow]:
-        rows = []
-        if self.max is not None:
-            hi = float(record["max_length"])
-            rows.append(
-                BoundRow(
-                    "largest leg length",
-                    hi,
-                    self.max,
-                    hi / self.max,
-                    record["max_leg"],
-                    record["max_pose"],
-                )
-            )
-        if self.min is not None:
-            lo = float(record["min_length"])
-            ratio = self.min / lo if lo > 0 else math.inf
-            rows.append(
-                BoundRow(
-                    "smallest leg length (a minimum)",
-                    lo,
-                    self.min,
-                    ratio,
-                    record["min_leg"],
-                    record["min_pose"],
-                )
-            )
-        return rows
-
-    def bounds_record(self) -> dict[str, Any]:
-        return {"min": self.min, "max": self.max}
-
-    tight_sides = ("max", "min")
-
-    def default_side(self) -> str:
-        return "max" if self.max is not None else "min"
-
-    def with_bound(self, side: str, t: float) -> LegLength:
+    def bound_ratio(self, side: str, value: float, bound: float) -> float:
         if side == "max":
-            return dataclasses.replace(self, max=t)
-        return dataclasses.replace(self, min=-t)
-
-    def remainder(self, side: str) -> LegLength | None:
-        keep = self.min if side == "max" else self.max
-        if keep is None:
-            return None
-        return LegLength(min=keep) if side == "max" else LegLength(max=keep)
+            return value / bound
+        return bound / value if value > 0 else math.inf
 
     def label(self) -> str:
         return range_label("leg length", self.min, self.max)
-
-    def row(
-        self,
-        record: Mapping[str, Any],
-        number: Callable[[float], str],
-        pose: Callable[[Pose | None], str],
-    ) -> tuple[str, str, str]:
-        lo, hi = record["min_length"], record["max_length"]
-        allowed = " .. ".join("-" if b is None else number(b) for b in (self.min, self.max))
-        # The side with the smaller margin is the one that binds.
-        low_margin = math.inf if self.min is None else lo - self.min
-        high_margin = math.inf if self.max is None else self.max - hi
-        side = "min" if low_margin < high_margin else "max"
-        worst = f"length {number(lo)} .. {number(hi)} (allowed {allowed})"
-        if self.min is not None and self.max is not None:
-            # A range: either end may bind, so both legs and poses are shown.
-            legs = f"{record['min_leg']} (min), {record['max_leg']} (max)"
-            where = f"min: {pose(record['min_pose'])}; max: {pose(record['max_pose'])}"
-            return worst, legs, where
-        return worst, f"{record[f'{side}_leg']} ({side})", pose(record[f"{side}_pose"])

@@ -22,31 +22,27 @@ the extremes of ``s`` are among the ends and its roots in [0, 1].
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Self
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import tables
 from .._types import Array
 from ..problem import Branch, RobotKind
-from .kind import BoundRow, Constraint, Limit, Rows, register
-from .leg_length import check_range, range_from_table, range_label, range_limits, range_rows
+from .kind import BoundRow, Rows, register
+from .leg_length import RangeConstraint, check_range, range_label, range_rows
 
 if TYPE_CHECKING:
     from ..answers import CheckRecord, Pose
     from ..problem import Problem
 
-_NAMES = ("min_s", "max_s")
-
 
 @register
 @dataclass(frozen=True)
-class RailStroke(Constraint):
+class RailStroke(RangeConstraint):
     """Sliding robots: ``min <= s_i <= max`` for every pose; either may be ``None``."""
 
     kind = "rail_stroke"
@@ -55,26 +51,15 @@ class RailStroke(Constraint):
     exact_robots = frozenset({RobotKind.SLIDING})
     contour = True
     closed_form = True
-
-    min: float | None = None
-    max: float | None = None
+    names = ("min_s", "max_s")
+    word = "s"
+    bound_labels = ("smallest rail coordinate s (a minimum)", "largest rail coordinate s")
 
     def __post_init__(self) -> None:
         check_range(self, None)
 
-    @classmethod
-    def from_table(cls, table: Mapping[str, Any], where: str, legs: int) -> Self:
-        lo, hi = range_from_table(table, where)
-        return tables.build(lambda: cls(lo, hi), where)
-
     def certified_rows(self, rows: Rows) -> None:
-        range_rows(rows, self.min, self.max, "s_stroke", _NAMES)
-
-    def limits(self, reported: Collection[str]) -> list[Limit]:
-        return range_limits(self.min, self.max, _NAMES, reported)
-
-    def bounds_record(self) -> dict[str, Any]:
-        return {"min": self.min, "max": self.max}
+        range_rows(rows, self.min, self.max, "s_stroke", self.names)
 
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
         """The largest of ``s - max`` and ``min - s`` over the poses (N,); ``+inf``
@@ -161,19 +146,9 @@ class RailStroke(Constraint):
         if reach:
             mins = [float(w.min_s[0]) for w in worst]
             maxs = [float(w.max_s[0]) for w in worst]
-            kmin, kmax = int(np.argmin(mins)), int(np.argmax(maxs))
-            ok = (self.min is None or mins[kmin] >= self.min) and (
-                self.max is None or maxs[kmax] <= self.max
+            record |= self.extremes_record(
+                mins, maxs, lambda leg, side: worst[leg].pose(problem, leg, side)
             )
-            record |= {
-                "ok": bool(ok),
-                "min_s": mins[kmin],
-                "max_s": maxs[kmax],
-                "min_leg": kmin + 1,
-                "min_pose": worst[kmin].pose(problem, kmin, "min"),
-                "max_leg": kmax + 1,
-                "max_pose": worst[kmax].pose(problem, kmax, "max"),
-            }
         else:
             record |= {
                 "ok": False,
@@ -209,33 +184,11 @@ class RailStroke(Constraint):
                 record["discriminant_pose"],
             )
             return [row]
-        scale = self._ratio_scale()
-        rows = []
-        if self.max is not None:
-            hi = float(record["max_s"])
-            rows.append(
-                BoundRow(
-                    "largest rail coordinate s",
-                    hi,
-                    self.max,
-                    1.0 + (hi - self.max) / scale,
-                    record["max_leg"],
-                    record["max_pose"],
-                )
-            )
-        if self.min is not None:
-            lo = float(record["min_s"])
-            rows.append(
-                BoundRow(
-                    "smallest rail coordinate s (a minimum)",
-                    lo,
-                    self.min,
-                    1.0 + (self.min - lo) / scale,
-                    record["min_leg"],
-                    record["min_pose"],
-                )
-            )
-        return rows
+        return super().bound_rows(record)
+
+    def bound_ratio(self, side: str, value: float, bound: float) -> float:
+        gap = value - bound if side == "max" else bound - value
+        return 1.0 + gap / self._ratio_scale()
 
     def ratios(self, problem: Problem, R1: Array, r1: Array) -> Array:
         """Per design and leg (N, legs) the worst ratio of :meth:`bound_rows` (``choose``'s
@@ -273,17 +226,7 @@ class RailStroke(Constraint):
         if not record["reachable"]:
             worst = f"out of reach (discriminant {number(record['min_discriminant'])})"
             return worst, str(record["discriminant_leg"]), pose(record["discriminant_pose"])
-        lo, hi = record["min_s"], record["max_s"]
-        allowed = " .. ".join("-" if b is None else number(b) for b in (self.min, self.max))
-        worst = f"s {number(lo)} .. {number(hi)} (allowed {allowed})"
-        low_margin = math.inf if self.min is None else lo - self.min
-        high_margin = math.inf if self.max is None else self.max - hi
-        side = "min" if low_margin < high_margin else "max"
-        if self.min is not None and self.max is not None:
-            legs = f"{record['min_leg']} (min), {record['max_leg']} (max)"
-            where = f"min: {pose(record['min_pose'])}; max: {pose(record['max_pose'])}"
-            return worst, legs, where
-        return worst, f"{record[f'{side}_leg']} ({side})", pose(record[f"{side}_pose"])
+        return super().row(record, number, pose)
 
     def closed_region(
         self,
@@ -295,24 +238,6 @@ class RailStroke(Constraint):
         from .rail_region import rail_region
 
         return rail_region(problem, legs, self.min, self.max, bounds, tolerance)
-
-    # --- levels (plot --levels): a bound moved, the other kept --------------------
-
-    tight_sides = ("max", "min")
-
-    def default_side(self) -> str:
-        return "max" if self.max is not None else "min"
-
-    def with_bound(self, side: str, t: float) -> RailStroke:
-        if side == "max":
-            return dataclasses.replace(self, max=t)
-        return dataclasses.replace(self, min=-t)
-
-    def remainder(self, side: str) -> RailStroke | None:
-        keep = self.min if side == "max" else self.max
-        if keep is None:
-            return None
-        return RailStroke(min=keep) if side == "max" else RailStroke(max=keep)
 
     def label(self) -> str:
         return range_label("rail stroke s", self.min, self.max)

@@ -356,7 +356,9 @@ def test_check_on_a_cue_equals_check_on_its_segment_tables(tmp_path: Path, rows:
         assert speed <= truth * (1 + 1e-6)
 
 
-def test_check_is_exact_on_a_twisting_segment_and_verify_encloses_it(tmp_path: Path) -> None:
+def twisting_segment() -> dict[str, Any]:
+    """One segment (a :func:`segment_tables` entry) turning at a constant rate while it
+    moves at 0.4 along itself."""
     seg = {
         "start": np.array([-0.2, 0.1, 0.9]),
         "end": np.array([0.3, -0.1, 1.1]),
@@ -365,6 +367,11 @@ def test_check_is_exact_on_a_twisting_segment_and_verify_encloses_it(tmp_path: P
         "name": "twisting",
     }
     seg["v"] = 0.4 * (seg["end"] - seg["start"]) / np.linalg.norm(seg["end"] - seg["start"])
+    return seg
+
+
+def test_check_is_exact_on_a_twisting_segment_and_verify_encloses_it(tmp_path: Path) -> None:
+    seg = twisting_segment()
     path = tmp_path / "p.toml"
     path.write_text(ROBOT + segment_tables([seg]) + SPEED)
     problem = load_problem(path)
@@ -426,14 +433,7 @@ twists = [{v = [0.2, 0.1, 0.0], omega_deg_s = [0.0, 10.0, 30.0]}]
 
 
 def test_pave_encloses_the_region_with_a_path_twist(tmp_path: Path) -> None:
-    seg = {
-        "start": np.array([-0.2, 0.1, 0.9]),
-        "end": np.array([0.3, -0.1, 1.1]),
-        "rotation": Rotation.from_euler("xyz", [5, -10, 20], degrees=True).as_matrix(),
-        "omega": np.radians([20.0, -35.0, 50.0]),
-        "name": "twisting",
-    }
-    seg["v"] = 0.4 * (seg["end"] - seg["start"]) / np.linalg.norm(seg["end"] - seg["start"])
+    seg = twisting_segment()
     path = tmp_path / "p.toml"
     path.write_text(ROBOT + segment_tables([seg]) + SPEED.replace("max = 0.3", "max = 0.6"))
     problem = load_problem(path)

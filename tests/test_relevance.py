@@ -316,3 +316,99 @@ def test_the_rectangle_cut_warning_on_a_long_path() -> None:
     assert grid_verdict(whole, np.array([mid.x + 1e-3]), np.array([mid.y]))[0]
     cut = dataclasses.replace(whole, plane=DesignPlane((-3.0, mid.x), (-3.0, 3.0)))
     assert rectangle_cuts(cut, correct_region(cut)) == [None]
+
+
+# --- the first engine run drawn coarse -----------------------------------------------------
+
+
+def _engine_spy(calls: list[tuple[float, int]]) -> Any:
+    """``plane_region``, recording each run's tolerance and number of segments."""
+
+    def engine(p: Problem, key: int | None, t: float) -> shapely.Geometry:
+        calls.append((t, len(p.segments)))
+        return plane_region(p, key, t)
+
+    return engine
+
+
+@pytest.mark.slow
+def test_the_first_run_is_drawn_coarse_and_the_answer_at_the_tolerance() -> None:
+    """The run after the first pass bounds the next pass only; the answer is drawn fine."""
+    n = 60
+    pts, euler = smooth_walk(n, seed=1)
+    problem = dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+    )
+    tol = resolve_tolerance(problem, None)
+    calls: list[tuple[float, int]] = []
+    filtered = relevance.filtered_region(problem, None, tol, _engine_spy(calls))
+    x0, y0, x1, y1 = problem.plane.bounds
+    assert len(calls) >= 2
+    assert calls[0][0] == min(10 * tol, 1e-3 * min(x1 - x0, y1 - y0)) > tol
+    assert all(t == tol for t, _ in calls[1:])
+    # The truth: the engine on every piece, and a grid of exact pointwise verdicts.
+    _same(filtered, plane_region(problem, None, tol), tol)
+    R1, r1 = cell_centres(problem, 100)
+    assert_matches_grid(problem, filtered, R1, r1, grid_verdict(problem, R1, r1), tol)
+
+
+def test_a_pass_that_adds_nothing_after_the_coarse_run_draws_the_answer_again(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """One long segment and 24 pieces of its middle half: only it binds, found in the first pass.
+
+    Every pose of a sub-segment is a pose of the long one (same orientation),
+    and a leg's length is convex along a segment, so the sub-segments' longest
+    legs are strictly shorter: the second pass proves them all, adds nothing,
+    and the answer, the long segment's region, is drawn again at the tolerance.
+    """
+    a, b = np.array([-0.1, -0.05, 1.0]), np.array([0.12, 0.08, 1.1])
+    rng = np.random.default_rng(4)
+    segments = [Segment(a, b)]
+    for _ in range(24):
+        s, e = np.sort(rng.uniform(0.25, 0.75, 2))
+        segments.append(Segment(a + s * (b - a), a + e * (b - a)))
+    problem = dataclasses.replace(
+        fx.demo(), segments=tuple(segments), constraints=(LegLength(max=1.3),)
+    )
+    tol = resolve_tolerance(problem, None)
+    calls: list[tuple[float, int]] = []
+    sets: list[dict[int, list[int]]] = []
+    restricted = relevance.restricted
+
+    def spy(p: Problem, working: dict[int, Any]) -> Problem:
+        sets.append({leg: list(w) for leg, w in working.items()})
+        return restricted(p, working)
+
+    monkeypatch.setattr(relevance, "restricted", spy)
+    filtered = relevance.filtered_region(problem, None, tol, _engine_spy(calls))
+    assert [t for t, _ in calls] == [calls[0][0], tol] and calls[0][0] > tol
+    assert len(sets) == 2 and sets[0] == sets[1]  # the same working sets, drawn twice
+    assert all(0 in w for w in sets[0].values())  # the long segment, for every leg
+    alone = dataclasses.replace(problem, segments=(segments[0],))
+    _same(filtered, plane_region(alone, None, tol), tol)
+    R1, r1 = cell_centres(problem, 60)
+    assert_matches_grid(problem, filtered, R1, r1, grid_verdict(problem, R1, r1), tol)
+
+
+def test_an_empty_coarse_run_is_drawn_again_at_the_tolerance() -> None:
+    """A coarse run leaves out parts thinner than its tolerance: empty, it is drawn again."""
+    n = 30
+    pts, euler = smooth_walk(n, seed=2)
+    problem = dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
+        constraints=(LegLength(min=0.9, max=1.8),),
+    )
+    tol = resolve_tolerance(problem, None)
+    calls: list[tuple[float, int]] = []
+
+    def engine(p: Problem, key: int | None, t: float) -> shapely.Geometry:
+        calls.append((t, len(p.segments)))
+        return shapely.MultiPolygon() if t > tol else plane_region(p, key, t)
+
+    filtered = relevance.filtered_region(problem, None, tol, engine)
+    assert calls[0][0] > tol and calls[1] == (tol, calls[0][1])
+    _same(filtered, plane_region(problem, None, tol), tol)

@@ -31,6 +31,9 @@ on a small *working set* ``S`` of pieces per leg, and every other piece is
    cost time).
 3. Repeat until a pass adds nothing; the answer is ``R(S)``.  A piece proved
    in one pass stays proved: ``S`` only grows, so ``R(S)`` only shrinks.
+   The run after the first pass (on the whole rectangle) is never the
+   answer, so it is drawn at a coarser tolerance (:data:`_COARSE`) and its
+   cover grown by as much.
 4. From the second pass on, runs of consecutive segments are proved together
    first, as a tree of groups (:func:`_tree`): every leg vector of a group
    lies within ``grow`` of a leg vector of its chord, so the turning bound
@@ -107,6 +110,14 @@ _PICK = 8
 
 #: Pieces sampled along the workspace for the first pass, on the whole rectangle.
 _SEED = 1024
+
+#: The engine's first run (after the first pass, on the whole rectangle) is
+#: never the answer: the second pass tests every piece still open on its
+#: region.  It only bounds that pass, so it draws at this multiple of the
+#: tolerance (capped at 1e-3 of the plane's shorter side), and the pass's
+#: cover grows by as much (docs/derivation.md section 11).  A tenth of the
+#: bench walks' first run's CPU, the same working sets (CHANGELOG.md).
+_COARSE = 10.0
 
 
 _EPS = float(np.finfo(float).eps)
@@ -1330,12 +1341,14 @@ def filtered_region(
     working: dict[int, Index] = {leg: np.zeros(0, np.intp) for leg in legs}
     open_: dict[int, Index] = {leg: np.arange(stack.count) for leg in legs}
     region: BaseGeometry = shapely.box(x0, y0, x1, y1)
+    drawn = tolerance  # the tolerance ``region`` was drawn at
+    coarse = max(tolerance, min(_COARSE * tolerance, 1e-3 * min(x1 - x0, y1 - y0)))
     step = 0
     while True:
         step += 1
         added = False
         sampled = False  # a pass that tested only a sample proves nothing of the rest
-        cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
+        cover = _Cover(region, 2 * drawn)  # one region per pass: its cells' answers shared
         shapes = functools.cache(lambda: _shapes(stack, np.arange(stack.segments)))
         for k, leg in enumerate(legs):
             if not len(open_[leg]) or not tests[leg]:
@@ -1386,6 +1399,8 @@ def filtered_region(
         if not added:
             if sampled:
                 continue  # the next pass tests every piece still open
+            if drawn > tolerance:  # every piece proved on the coarse region: draw the answer
+                return engine(restricted(problem, working), key, tolerance)
             return region
         for leg in legs:
             if not len(working[leg]):
@@ -1396,7 +1411,14 @@ def filtered_region(
             f"pass {step}: the exact region of {sum(len(s) for s in working.values())}"
             " (leg, piece) pairs",
         )
-        region = engine(restricted(problem, working), key, tolerance)
+        # After the first pass (on the whole rectangle) the next one tests
+        # every open piece: this region only bounds it, drawn coarse.
+        drawn = coarse if step == 1 else tolerance
+        region = engine(restricted(problem, working), key, drawn)
+        if region.is_empty and drawn > tolerance:
+            # Parts thinner than the coarse tolerance are left out: draw again.
+            drawn = tolerance
+            region = engine(restricted(problem, working), key, drawn)
         if region.is_empty:
             return region
 

@@ -6,7 +6,10 @@
   region as meeting it before testing boxes: checked against every grown
   cell box intersected with the region by shapely, the boxes built here;
 - :func:`relevance._leaves` evaluates large batches in slices: checked to
-  give the bits of one pass over the batch, on segments and boxes.
+  give the bits of one pass over the batch, on segments and boxes;
+- :func:`relevance._extremes` takes the furthest pieces at ``r1 = 0`` once
+  for all legs: checked against every point projected on every direction
+  by a loop over the directions written here.
 """
 
 from __future__ import annotations
@@ -169,3 +172,34 @@ def test_groups_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPa
             seen[0] += len(undone)
             seen[1] += int(point.sum())
     assert 0 < seen[1] < seen[0] < 2 * 2 * m  # some proved, some split, some passed down
+
+
+def extremes_by_loop(stack: Any, W: Array, r1: list[float], dirs: Array) -> list[int]:
+    """Per point set and direction the first furthest piece, with its neighbours, sorted."""
+    n = stack.count
+    found: set[int] = set()
+    for ends in (stack.start, stack.end):
+        for r in r1:
+            points = ends + r * W
+            for d in dirs:
+                k = int(np.argmax(points @ d))
+                found.update(min(max(k + j, 0), n - 1) for j in (-1, 0, 1))
+    return sorted(found)
+
+
+@pytest.mark.parametrize("levels", [[0.0, 1.0, 2.0], [-0.5, 0.0, 0.5], [0.2, 0.9, 1.6]])
+def test_extremes_share_the_pieces_at_r1_zero_between_legs(levels: list[float]) -> None:
+    n = 3000
+    pts, euler = smooth_walk(n, seed=8)
+    problem = dataclasses.replace(
+        fx.demo(), segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n))
+    )
+    stack = relevance.stacked(problem)
+    dirs = relevance._sphere(relevance._DIRECTIONS)
+    shared: dict[int, Any] = {}
+    for leg in range(problem.robot.legs):
+        W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
+        got = relevance._extremes(stack, W, levels, shared)
+        assert got.tolist() == extremes_by_loop(stack, W, levels, dirs)
+        assert np.array_equal(got, relevance._extremes(stack, W, levels))
+    assert sorted(shared) == ([0, 1] if 0.0 in levels else [])

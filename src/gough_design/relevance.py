@@ -1268,7 +1268,9 @@ def _sphere(n: int) -> Array:
     return np.stack([rr * np.cos(t), rr * np.sin(t), z], axis=1)
 
 
-def _extremes(stack: StackedPieces, W: Array, r1: Sequence[float]) -> Index:
+def _extremes(
+    stack: StackedPieces, W: Array, r1: Sequence[float], shared: dict[int, Index] | None = None
+) -> Index:
     """The pieces holding an extreme point of a leg's platform joint path, in many directions.
 
     The joint's points are ``P + r1 w_p`` (``P`` a piece's end or a box's
@@ -1278,22 +1280,38 @@ def _extremes(stack: StackedPieces, W: Array, r1: Sequence[float]) -> Index:
     pieces, found as the points furthest along :data:`_DIRECTIONS`
     directions.  Only a seed for the first pass: every other piece is still
     proved or tested.
+
+    At ``r1 = 0`` the points are the pieces' own (``P + 0 w_p`` is ``P`` to
+    the bit), the same for every leg: ``shared`` (one dict for the legs)
+    keeps their furthest pieces, per end, from the first leg.
     """
     dirs = _sphere(_DIRECTIONS)
-    best = np.full((2 * len(r1), _DIRECTIONS), -np.inf)
-    arg = np.zeros((2 * len(r1), _DIRECTIONS), np.intp)
+    sets = [(e, r) for e in (0, 1) for r in r1]
+    known = {k: shared[e] for k, (e, r) in enumerate(sets) if r == 0 and shared and e in shared}
+    todo = [k for k in range(len(sets)) if k not in known]
+    best = np.full((len(sets), _DIRECTIONS), -np.inf)
+    arg = np.zeros((len(sets), _DIRECTIONS), np.intp)
     step = max(1, min(CHUNK // _DIRECTIONS, _BLAS_COLUMNS))
     rows = np.arange(_DIRECTIONS)
     for a in range(0, stack.count, step):
         sl = slice(a, min(a + step, stack.count))
-        for k, (ends, r) in enumerate((e, r) for e in (stack.start[sl], stack.end[sl]) for r in r1):
+        ends = (stack.start[sl], stack.end[sl])
+        for k in todo:
+            e, r = sets[k]
             # (directions, pieces): the arg max runs along rows (along columns it was 5x slower).
-            proj = dirs @ (ends + r * W[sl]).T
+            proj = dirs @ (ends[e] + r * W[sl]).T
             top = proj.argmax(axis=1)
             val = proj[rows, top]
             better = val > best[k]
             best[k] = np.where(better, val, best[k])
             arg[k] = np.where(better, top + a, arg[k])
+    for k, got in known.items():
+        arg[k] = got
+    if shared is not None:
+        for k in todo:
+            e, r = sets[k]
+            if r == 0:
+                shared[e] = arg[k].copy()
     # A path's extreme point ends one segment and starts the next: both, and theirs.
     near = np.unique(arg)[:, None] + np.arange(-1, 2)
     return np.unique(np.clip(near, 0, stack.count - 1))
@@ -1340,6 +1358,7 @@ def filtered_region(
     tests = {leg: _tests(problem, leg, stack) for leg in legs}
     working: dict[int, Index] = {leg: np.zeros(0, np.intp) for leg in legs}
     open_: dict[int, Index] = {leg: np.arange(stack.count) for leg in legs}
+    origin: dict[int, Index] = {}  # _extremes at r1 = 0, the same for every leg
     region: BaseGeometry = shapely.box(x0, y0, x1, y1)
     drawn = tolerance  # the tolerance ``region`` was drawn at
     coarse = max(tolerance, min(_COARSE * tolerance, 1e-3 * min(x1 - x0, y1 - y0)))
@@ -1361,7 +1380,7 @@ def filtered_region(
                 # passes test every piece.
                 candidates = np.union1d(
                     candidates[:: -(-len(candidates) // _SEED)],
-                    _extremes(stack, W[leg], np.linspace(y0, y1, _LEVELS).tolist()),
+                    _extremes(stack, W[leg], np.linspace(y0, y1, _LEVELS).tolist(), origin),
                 )
                 sampled = True
             lo, hi = _pass_share(step)

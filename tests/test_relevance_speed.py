@@ -9,7 +9,11 @@
   give the bits of one pass over the batch, on segments and boxes;
 - :func:`relevance._extremes` takes the furthest pieces at ``r1 = 0`` once
   for all legs: checked against every point projected on every direction
-  by a loop over the directions written here.
+  by a loop over the directions written here;
+- the first pass's ``lazy`` proof bounds only the pieces left open by the
+  violations: a pair proved on its cell is never violated at its centre
+  (checked on random pairs of every kind of test), and the pass's outputs
+  are those of the full computation, bit for bit.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import shapely
 from numpy.typing import NDArray
 from test_relevance import smooth_walk
 
-from gough_design import Box, Segment, relevance
+from gough_design import Box, JointAngle, LegLength, LegVelocity, Segment, relevance
 from gough_design.testing import problems as fx
 
 Array = NDArray[np.float64]
@@ -203,3 +207,72 @@ def test_extremes_share_the_pieces_at_r1_zero_between_legs(levels: list[float]) 
         assert got.tolist() == extremes_by_loop(stack, W, levels, dirs)
         assert np.array_equal(got, relevance._extremes(stack, W, levels))
     assert sorted(shared) == ([0, 1] if 0.0 in levels else [])
+
+
+def _every_kind(n: int, seed: int) -> Any:
+    """A walk with boxes, a path velocity, a leg speed, lengths and both joints' angles."""
+    pts, euler = smooth_walk(n, seed=seed)
+    speeds = 0.25 + 0.08 * np.sin(np.arange(n) / 29.0) * np.cos(np.arange(n) / 113.0)
+    segments = tuple(
+        Segment(pts[k], pts[k + 1], euler[k], speed=float(speeds[k])) for k in range(n)
+    )
+    boxes = tuple(Box(pts[k] - 0.01, pts[k] + 0.02, euler[k]) for k in range(0, n, 40))
+    return dataclasses.replace(
+        fx.demo(),
+        segments=segments,
+        boxes=boxes,
+        constraints=(
+            LegVelocity(0.32, [[0.0, 0.0, 0.4]], along_path=True),
+            LegLength(min=0.9, max=1.8),
+            JointAngle("platform", [0.3, 0.0, 1.0], 70.0),
+            JointAngle("base", [0.0, 0.1, 1.0], 65.0),
+        ),
+    )
+
+
+def test_a_pair_proved_on_its_cell_is_not_violated_at_its_centre() -> None:
+    problem = _every_kind(300, seed=6)
+    stack = relevance.stacked(problem)
+    x0, y0, x1, y1 = problem.plane.bounds
+    rng = np.random.default_rng(7)
+    m = 20000
+    p = np.sort(rng.integers(0, stack.count, m)).astype(np.intp)
+    h = 10.0 ** rng.uniform(-9, -1, m)
+    cx, cy = rng.uniform(x0, x1, m), rng.uniform(y0, y1, m)
+    planes = max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
+    seen = np.zeros(3, int)
+    for leg in range(problem.robot.legs):
+        u = problem.robot.base_dirs[leg]
+        W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
+        tests = relevance._tests(problem, leg, stack)
+        assert len(tests) == 5  # speed, path velocity, lengths, two angles
+        ok, score, _ = relevance._leaves(
+            stack, W, u, tests, p, cx, cy, h, h, np.abs(cx) + np.abs(cy), planes
+        )
+        assert not (ok & (score > 0)).any()
+        seen += [ok.sum(), (score > 0).sum(), (~ok & (score <= 0)).sum()]
+    assert (seen > 0).all()  # proved, violated, and undecided pairs
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_lazy_first_pass_gives_the_full_pass(seed: int) -> None:
+    """On the whole rectangle (the first pass), and on a disc where some pieces are proved."""
+    problem = _every_kind(160, seed=seed)
+    stack = relevance.stacked(problem)
+    x0, y0, x1, y1 = problem.plane.bounds
+    planes = max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
+    proved = 0
+    for region in (shapely.box(x0, y0, x1, y1), shapely.Point(1.1, 0.4).buffer(0.05)):
+        cover = relevance._Cover(region, 1e-6)
+        for leg in range(problem.robot.legs):
+            u = problem.robot.base_dirs[leg]
+            W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
+            tests = relevance._tests(problem, leg, stack)
+            args = (stack, leg, u, W, tests, np.arange(stack.count), cover, planes)
+            full = relevance._prove(*args)
+            lazy = relevance._prove(*args, lazy=True)
+            for a, b in zip(full, lazy, strict=True):
+                assert a.dtype == b.dtype
+                assert a.tobytes() == b.tobytes(), leg
+            proved += len(full[0])
+    assert proved > 0  # the bounds of open pieces were computed, and some proved

@@ -938,6 +938,7 @@ def _prove(
     depth: int = _DEPTH,
     start: int = 0,
     shapes: Callable[[], list[tuple[int, Array, Array, Array]]] | None = None,
+    lazy: bool = False,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
@@ -950,6 +951,15 @@ def _prove(
     splits the cell (while the cell is the coarser of the two) or passes the
     cell to its children, down to single pieces.  A group only ever proves:
     violations and the depth limit are a single piece's.
+
+    ``lazy`` (the first pass, on the whole rectangle, where nearly every
+    piece is violated at some centre): single pieces' bounds over their
+    cells are computed only for the pieces not failed by the batch's
+    violations.  A pair proved on its cell is never violated at its centre
+    (every bound of :func:`_proved` is the value at the centre moved outward
+    by at least ``1e-12``, far beyond the rounding of :func:`_violation`'s
+    comparisons), so the violations, and the bounds of the others, are
+    those of the full computation.
     """
     import shapely
 
@@ -1056,8 +1066,13 @@ def _prove(
                 )
                 queue.push(kids)
             continue
-        ok, score, which = _leaves(stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes_scale)
-        bad = (score > 0) & ~ok
+        if lazy:
+            held: Mask | None = None
+            score, which = _scores(stack, W, u, tests, p, cx, cy)
+            bad = score > 0
+        else:
+            held, score, which = _leaves(stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes_scale)
+            bad = (score > 0) & ~held
         if bad.any():
             ib = np.flatnonzero(bad)
             inside = shapely.contains_xy(cover.region, cx[ib], cy[ib])
@@ -1071,7 +1086,25 @@ def _prove(
                 gy = cells.iy[ib] * _PICK // side
                 rec_t.append(gx * _PICK + gy)
                 rec_w.append(which[ib])
-        rest = ~ok & ~failed[p]
+        if held is None:
+            # The bounds of the pairs whose piece is still open (lazy).
+            held = np.zeros(len(p), bool)
+            need = np.flatnonzero(~failed[p])
+            if len(need):
+                held[need] = _leaves(
+                    stack,
+                    W,
+                    u,
+                    tests,
+                    p[need],
+                    cx[need],
+                    cy[need],
+                    hx[need],
+                    hy[need],
+                    Apn[need],
+                    planes_scale,
+                )[0]
+        rest = ~held & ~failed[p]
         if not rest.any():
             continue
         cells = cells.take(rest)
@@ -1159,6 +1192,26 @@ def _leaves(
     ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
     score, which = _violation(tests, v, p)
     return ok, score, which
+
+
+def _scores(
+    stack: StackedPieces,
+    W: Array,
+    u: Array,
+    tests: Sequence[Test],
+    p: Index,
+    cx: Array,
+    cy: Array,
+) -> tuple[Array, NDArray[np.intp]]:
+    """:func:`_leaves`' violation and test at the centres, without the bounds over the cells."""
+    n = len(p)
+    if n > _SLICE:
+        parts = [
+            _scores(stack, W, u, tests, p[a : a + _SLICE], cx[a : a + _SLICE], cy[a : a + _SLICE])
+            for a in range(0, n, _SLICE)
+        ]
+        return np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
+    return _violation(tests, _values(stack, W, u, tests, p, cx, cy), p)
 
 
 def _groups(
@@ -1400,6 +1453,7 @@ def filtered_region(
                 tree=step > 1,
                 start=_START if step > 1 else 0,
                 shapes=shapes,
+                lazy=step == 1,
             )
             # Few violators left: take them all (extra pieces are harmless;
             # one per pass would cost one engine run each).

@@ -8,7 +8,8 @@
 - :func:`relevance._leaves` evaluates large batches in slices: checked to
   give the bits of one pass over the batch, on segments and boxes;
 - :func:`relevance._extremes` takes the furthest pieces at ``r1 = 0`` once
-  for all legs: checked against every point projected on every direction
+  for all legs, and on long workspaces rules out blocks of pieces by their
+  bounding boxes: checked against every point projected on every direction
   by a loop over the directions written here;
 - the first pass's ``lazy`` proof bounds only the pieces left open by the
   violations: a pair proved on its cell is never violated at its centre
@@ -191,8 +192,14 @@ def extremes_by_loop(stack: Any, W: Array, r1: list[float], dirs: Array) -> list
     return sorted(found)
 
 
+@pytest.mark.parametrize("prune", [False, True])
 @pytest.mark.parametrize("levels", [[0.0, 1.0, 2.0], [-0.5, 0.0, 0.5], [0.2, 0.9, 1.6]])
-def test_extremes_share_the_pieces_at_r1_zero_between_legs(levels: list[float]) -> None:
+def test_extremes_share_the_pieces_at_r1_zero_between_legs(
+    levels: list[float], prune: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With and without the blocks' bounds (:func:`relevance._furthest`)."""
+    if prune:
+        monkeypatch.setattr(relevance, "_PRUNE_FROM", 0)
     n = 3000
     pts, euler = smooth_walk(n, seed=8)
     problem = dataclasses.replace(

@@ -1321,6 +1321,61 @@ def _sphere(n: int) -> Array:
     return np.stack([rr * np.cos(t), rr * np.sin(t), z], axis=1)
 
 
+#: From this many pieces on, :func:`_extremes` bounds blocks of
+#: :data:`_EXTREME_BLOCK` consecutive pieces first (:func:`_furthest`); below,
+#: one product over every piece costs less (bench_paths's walk: 0.09 against
+#: 0.05-0.07 s for six legs at 10^4 moves, 0.32 against 0.49 s at 10^5).
+_PRUNE_FROM = 1 << 15
+_EXTREME_BLOCK = 16
+
+
+def _products(X: Array, dirs: Array) -> Array:
+    """``X @ dirs.T``, (points, directions), in products of at most :data:`_BLAS_COLUMNS` points."""
+    step = max(1, min(CHUNK // len(dirs), _BLAS_COLUMNS))
+    out = np.empty((len(X), len(dirs)))
+    for a in range(0, len(X), step):
+        np.matmul(X[a : a + step], dirs.T, out=out[a : a + step])
+    return out
+
+
+def _furthest(dirs: Array, Q: Array, scale: float) -> Index:
+    """Per direction, the first of the points ``Q`` furthest along it (``|Q| <= scale``).
+
+    ``Q`` is cut into blocks of :data:`_EXTREME_BLOCK` consecutive points;
+    along a direction ``d`` no point of a block goes further than its
+    bounding box's corner ``sum_j max(d_j lo_j, d_j hi_j)``, so a block whose
+    corner falls short of some block's middle point by more than the
+    rounding of a dot product holds no furthest point; only the points of the
+    others are evaluated, and the smallest index of the largest value kept.
+    """
+    n = len(Q)
+    B = _EXTREME_BLOCK
+    starts = np.arange(0, n, B)
+    lo = np.minimum.reduceat(Q, starts, axis=0)
+    hi = np.maximum.reduceat(Q, starts, axis=0)
+    reach = _products(hi, np.maximum(dirs, 0.0))
+    reach += _products(lo, np.minimum(dirs, 0.0))  # (blocks, directions)
+    probe = np.minimum(starts + B // 2, n - 1)
+    floor = _products(Q.take(probe, axis=0), dirs).max(axis=0)
+    floor -= 64 * _EPS * (1.0 + scale)
+    b_of, d_of = np.divmod(np.flatnonzero(reach >= floor), len(dirs))
+    order = np.argsort(d_of, kind="stable")  # by direction, then block
+    b_of, d_of = b_of[order], d_of[order]
+    size = np.minimum(starts[b_of] + B, n) - starts[b_of]
+    pair = np.repeat(np.arange(len(b_of)), size)
+    piece = np.repeat(starts[b_of], size) + (
+        np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)
+    )
+    d_pair = d_of.take(pair)
+    value = np.einsum("ij,ij->i", Q.take(piece, axis=0), dirs.take(d_pair, axis=0))
+    # Every direction keeps the block of its middle point's best: each has a run.
+    run = np.flatnonzero(np.r_[True, d_pair[1:] != d_pair[:-1]])
+    best = np.maximum.reduceat(value, run)
+    at = np.where(value == np.repeat(best, np.diff(np.r_[run, len(value)])), piece, n)
+    out: Index = np.minimum.reduceat(at, run)
+    return out
+
+
 def _extremes(
     stack: StackedPieces, W: Array, r1: Sequence[float], shared: dict[int, Index] | None = None
 ) -> Index:
@@ -1346,10 +1401,17 @@ def _extremes(
     arg = np.zeros((len(sets), _DIRECTIONS), np.intp)
     step = max(1, min(CHUNK // _DIRECTIONS, _BLAS_COLUMNS))
     rows = np.arange(_DIRECTIONS)
-    for a in range(0, stack.count, step):
+    if stack.count >= _PRUNE_FROM:
+        for k in todo:
+            e, r = sets[k]
+            arg[k] = _furthest(dirs, (stack.start, stack.end)[e] + r * W, stack.scale + abs(r))
+        todo_chunks: list[int] = []
+    else:
+        todo_chunks = todo
+    for a in range(0, stack.count, step) if todo_chunks else ():
         sl = slice(a, min(a + step, stack.count))
         ends = (stack.start[sl], stack.end[sl])
-        for k in todo:
+        for k in todo_chunks:
             e, r = sets[k]
             # (directions, pieces): the arg max runs along rows (along columns it was 5x slower).
             proj = dirs @ (ends[e] + r * W[sl]).T

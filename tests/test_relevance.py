@@ -412,3 +412,45 @@ def test_an_empty_coarse_run_is_drawn_again_at_the_tolerance() -> None:
     filtered = relevance.filtered_region(problem, None, tol, engine)
     assert calls[0][0] > tol and calls[1] == (tol, calls[0][1])
     _same(filtered, plane_region(problem, None, tol), tol)
+
+
+@pytest.mark.slow
+def test_a_part_the_coarse_run_left_out_is_proved_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The coarse run drops thin parts; where the fine one draws outside its cover, all is tested.
+
+    Here the coarse run loses the half of its region right of its middle (as
+    if it were a thin part): the pass after it proves nothing there, so the
+    next pass must test every piece on the fine region.
+    """
+    n = 60
+    pts, euler = smooth_walk(n, seed=2)
+    problem = dataclasses.replace(
+        fx.demo(),
+        segments=tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(n)),
+        constraints=(LegVelocity(0.32, [[0.0, 0.0, 0.4]]), LegLength(min=0.9, max=1.8)),
+    )
+    tol = resolve_tolerance(problem, None)
+    events: list[tuple[str, int]] = []
+
+    def engine(p: Problem, key: int | None, t: float) -> shapely.Geometry:
+        events.append(("engine", int(t > tol)))
+        got = plane_region(p, key, t)
+        if t > tol:
+            x0, y0, x1, y1 = got.bounds
+            got = got.intersection(shapely.box(x0, y0, (x0 + x1) / 2, y1))
+        return got
+
+    prove = relevance._prove
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        events.append(("prove", len(args[5])))
+        return prove(*args, **kwargs)
+
+    monkeypatch.setattr(relevance, "_prove", spy)
+    filtered = relevance.filtered_region(problem, None, tol, engine)
+    runs = [k for k, e in enumerate(events) if e[0] == "engine"]
+    assert events[runs[0]] == ("engine", 1) and len(runs) >= 2
+    # After the first fine run, a pass tests (nearly) every piece again.
+    after = [size for kind, size in events[runs[1] :] if kind == "prove"]
+    assert after and max(after) > n // 2
+    _same(filtered, plane_region(problem, None, tol), tol)

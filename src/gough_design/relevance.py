@@ -31,9 +31,9 @@ on a small *working set* ``S`` of pieces per leg, and every other piece is
    cost time).
 3. Repeat until a pass adds nothing; the answer is ``R(S)``.  A piece proved
    in one pass stays proved: ``S`` only grows, so ``R(S)`` only shrinks.
-   The run after the first pass (on the whole rectangle) is never the
-   answer, so it is drawn at a coarser tolerance (:data:`_COARSE`) and its
-   cover grown by as much.
+   The run after the first pass (on the whole rectangle) only bounds the
+   second pass, so it is drawn at a coarser tolerance (:data:`_COARSE`) and
+   its cover grown by as much; the answer is always drawn at the tolerance.
 4. From the second pass on, runs of consecutive segments are proved together
    first, as a tree of groups (:func:`_tree`): every leg vector of a group
    lies within ``grow`` of a leg vector of its chord, so the turning bound
@@ -111,12 +111,13 @@ _PICK = 8
 #: Pieces sampled along the workspace for the first pass, on the whole rectangle.
 _SEED = 1024
 
-#: The engine's first run (after the first pass, on the whole rectangle) is
-#: never the answer: the second pass tests every piece still open on its
-#: region.  It only bounds that pass, so it draws at this multiple of the
-#: tolerance (capped at 1e-3 of the plane's shorter side), and the pass's
-#: cover grows by as much (docs/derivation.md section 11).  A tenth of the
-#: bench walks' first run's CPU, the same working sets (CHANGELOG.md).
+#: The engine's first run (after the first pass, on the whole rectangle)
+#: bounds the second pass, which tests every piece still open on its region;
+#: it is the answer only if that pass adds nothing, and is then drawn again.
+#: So it draws at this multiple of the tolerance (capped at 1e-3 of the
+#: plane's shorter side), and the pass's cover grows by as much
+#: (docs/derivation.md section 11): the bench walks' first run costs a
+#: quarter less CPU, with the same working sets (CHANGELOG.md).
 _COARSE = 10.0
 
 
@@ -1477,6 +1478,28 @@ def filtered_region(
     region: BaseGeometry = shapely.box(x0, y0, x1, y1)
     drawn = tolerance  # the tolerance ``region`` was drawn at
     coarse = max(tolerance, min(_COARSE * tolerance, 1e-3 * min(x1 - x0, y1 - y0)))
+    bound: BaseGeometry | None = None  # the coarse region the last pass proved on
+
+    def reopen_unless_covered(fine: BaseGeometry) -> None:
+        """Test every piece again where ``fine`` leaves the coarse region's cover.
+
+        The coarse run leaves out parts thinner than its tolerance; the
+        fine one may draw them, where no piece was proved.  In the cover:
+        within ``2 coarse - tolerance`` of the coarse region (a polygonal
+        buffer, inside the exact one), the cells grown by ``2 coarse``
+        hold the true region (within ``tolerance`` of ``fine``).
+        """
+        nonlocal bound
+        if bound is None:
+            return
+        grown = shapely.buffer(bound, 2 * coarse - tolerance, quad_segs=2)
+        bound = None
+        if not shapely.within(fine, grown):
+            for leg in legs:
+                keep = np.ones(stack.count, bool)
+                keep[working[leg]] = False
+                open_[leg] = np.flatnonzero(keep)
+
     step = 0
     while True:
         step += 1
@@ -1535,7 +1558,12 @@ def filtered_region(
             if sampled:
                 continue  # the next pass tests every piece still open
             if drawn > tolerance:  # every piece proved on the coarse region: draw the answer
-                return engine(restricted(problem, working), key, tolerance)
+                region, drawn = engine(restricted(problem, working), key, tolerance), tolerance
+                if region.is_empty:
+                    return region
+                reopen_unless_covered(region)
+                if any(len(o) for o in open_.values()):
+                    continue  # a part outside the coarse cover: every piece is tested there
             return region
         for leg in legs:
             if not len(working[leg]):
@@ -1556,6 +1584,10 @@ def filtered_region(
             region = engine(restricted(problem, working), key, drawn)
         if region.is_empty:
             return region
+        if drawn > tolerance:
+            bound = region
+        else:
+            reopen_unless_covered(region)
 
 
 def region_of(

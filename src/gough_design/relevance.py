@@ -31,6 +31,9 @@ on a small *working set* ``S`` of pieces per leg, and every other piece is
    cost time).
 3. Repeat until a pass adds nothing; the answer is ``R(S)``.  A piece proved
    in one pass stays proved: ``S`` only grows, so ``R(S)`` only shrinks.
+   The run after the first pass (on the whole rectangle) only bounds the
+   second pass, so it is drawn at a coarser tolerance (:data:`_COARSE`) and
+   its cover grown by as much; the answer is always drawn at the tolerance.
 4. From the second pass on, runs of consecutive segments are proved together
    first, as a tree of groups (:func:`_tree`): every leg vector of a group
    lies within ``grow`` of a leg vector of its chord, so the turning bound
@@ -107,6 +110,15 @@ _PICK = 8
 
 #: Pieces sampled along the workspace for the first pass, on the whole rectangle.
 _SEED = 1024
+
+#: The engine's first run (after the first pass, on the whole rectangle)
+#: bounds the second pass, which tests every piece still open on its region;
+#: it is the answer only if that pass adds nothing, and is then drawn again.
+#: So it draws at this multiple of the tolerance (capped at 1e-3 of the
+#: plane's shorter side), and the pass's cover grows by as much
+#: (docs/derivation.md section 11): the bench walks' first run costs a
+#: quarter less CPU, with the same working sets (CHANGELOG.md).
+_COARSE = 10.0
 
 
 _EPS = float(np.finfo(float).eps)
@@ -927,6 +939,7 @@ def _prove(
     depth: int = _DEPTH,
     start: int = 0,
     shapes: Callable[[], list[tuple[int, Array, Array, Array]]] | None = None,
+    lazy: bool = False,
 ) -> tuple[Index, Index, Array, NDArray[np.int64], Index, Index]:
     """One pass for one leg: which candidates fail, and where.
 
@@ -939,6 +952,15 @@ def _prove(
     splits the cell (while the cell is the coarser of the two) or passes the
     cell to its children, down to single pieces.  A group only ever proves:
     violations and the depth limit are a single piece's.
+
+    ``lazy`` (the first pass, on the whole rectangle, where nearly every
+    piece is violated at some centre): single pieces' bounds over their
+    cells are computed only for the pieces not failed by the batch's
+    violations.  A pair proved on its cell is never violated at its centre
+    (every bound of :func:`_proved` is the value at the centre moved outward
+    by at least ``1e-12``, far beyond the rounding of :func:`_violation`'s
+    comparisons), so the violations, and the bounds of the others, are
+    those of the full computation.
     """
     import shapely
 
@@ -1045,8 +1067,13 @@ def _prove(
                 )
                 queue.push(kids)
             continue
-        ok, score, which = _leaves(stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes_scale)
-        bad = (score > 0) & ~ok
+        if lazy:
+            held: Mask | None = None
+            score, which = _scores(stack, W, u, tests, p, cx, cy)
+            bad = score > 0
+        else:
+            held, score, which = _leaves(stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes_scale)
+            bad = (score > 0) & ~held
         if bad.any():
             ib = np.flatnonzero(bad)
             inside = shapely.contains_xy(cover.region, cx[ib], cy[ib])
@@ -1060,7 +1087,25 @@ def _prove(
                 gy = cells.iy[ib] * _PICK // side
                 rec_t.append(gx * _PICK + gy)
                 rec_w.append(which[ib])
-        rest = ~ok & ~failed[p]
+        if held is None:
+            # The bounds of the pairs whose piece is still open (lazy).
+            held = np.zeros(len(p), bool)
+            need = np.flatnonzero(~failed[p])
+            if len(need):
+                held[need] = _leaves(
+                    stack,
+                    W,
+                    u,
+                    tests,
+                    p[need],
+                    cx[need],
+                    cy[need],
+                    hx[need],
+                    hy[need],
+                    Apn[need],
+                    planes_scale,
+                )[0]
+        rest = ~held & ~failed[p]
         if not rest.any():
             continue
         cells = cells.take(rest)
@@ -1148,6 +1193,26 @@ def _leaves(
     ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
     score, which = _violation(tests, v, p)
     return ok, score, which
+
+
+def _scores(
+    stack: StackedPieces,
+    W: Array,
+    u: Array,
+    tests: Sequence[Test],
+    p: Index,
+    cx: Array,
+    cy: Array,
+) -> tuple[Array, NDArray[np.intp]]:
+    """:func:`_leaves`' violation and test at the centres, without the bounds over the cells."""
+    n = len(p)
+    if n > _SLICE:
+        parts = [
+            _scores(stack, W, u, tests, p[a : a + _SLICE], cx[a : a + _SLICE], cy[a : a + _SLICE])
+            for a in range(0, n, _SLICE)
+        ]
+        return np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
+    return _violation(tests, _values(stack, W, u, tests, p, cx, cy), p)
 
 
 def _groups(
@@ -1257,7 +1322,64 @@ def _sphere(n: int) -> Array:
     return np.stack([rr * np.cos(t), rr * np.sin(t), z], axis=1)
 
 
-def _extremes(stack: StackedPieces, W: Array, r1: Sequence[float]) -> Index:
+#: From this many pieces on, :func:`_extremes` bounds blocks of
+#: :data:`_EXTREME_BLOCK` consecutive pieces first (:func:`_furthest`); below,
+#: one product over every piece costs less (bench_paths's walk: 0.09 against
+#: 0.05-0.07 s for six legs at 10^4 moves, 0.32 against 0.49 s at 10^5).
+_PRUNE_FROM = 1 << 15
+_EXTREME_BLOCK = 16
+
+
+def _products(X: Array, dirs: Array) -> Array:
+    """``X @ dirs.T``, (points, directions), in products of at most :data:`_BLAS_COLUMNS` points."""
+    step = max(1, min(CHUNK // len(dirs), _BLAS_COLUMNS))
+    out = np.empty((len(X), len(dirs)))
+    for a in range(0, len(X), step):
+        np.matmul(X[a : a + step], dirs.T, out=out[a : a + step])
+    return out
+
+
+def _furthest(dirs: Array, Q: Array, scale: float) -> Index:
+    """Per direction, the first of the points ``Q`` furthest along it (``|Q| <= scale``).
+
+    ``Q`` is cut into blocks of :data:`_EXTREME_BLOCK` consecutive points;
+    along a direction ``d`` no point of a block goes further than its
+    bounding box's corner ``sum_j max(d_j lo_j, d_j hi_j)``, so a block whose
+    corner falls short of some block's middle point by more than the
+    rounding of a dot product holds no furthest point; only the points of the
+    others are evaluated, and the smallest index of the largest value kept.
+    """
+    n = len(Q)
+    B = _EXTREME_BLOCK
+    starts = np.arange(0, n, B)
+    lo = np.minimum.reduceat(Q, starts, axis=0)
+    hi = np.maximum.reduceat(Q, starts, axis=0)
+    reach = _products(hi, np.maximum(dirs, 0.0))
+    reach += _products(lo, np.minimum(dirs, 0.0))  # (blocks, directions)
+    probe = np.minimum(starts + B // 2, n - 1)
+    floor = _products(Q.take(probe, axis=0), dirs).max(axis=0)
+    floor -= 64 * _EPS * (1.0 + scale)
+    b_of, d_of = np.divmod(np.flatnonzero(reach >= floor), len(dirs))
+    order = np.argsort(d_of, kind="stable")  # by direction, then block
+    b_of, d_of = b_of[order], d_of[order]
+    size = np.minimum(starts[b_of] + B, n) - starts[b_of]
+    pair = np.repeat(np.arange(len(b_of)), size)
+    piece = np.repeat(starts[b_of], size) + (
+        np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)
+    )
+    d_pair = d_of.take(pair)
+    value = np.einsum("ij,ij->i", Q.take(piece, axis=0), dirs.take(d_pair, axis=0))
+    # Every direction keeps the block of its middle point's best: each has a run.
+    run = np.flatnonzero(np.r_[True, d_pair[1:] != d_pair[:-1]])
+    best = np.maximum.reduceat(value, run)
+    at = np.where(value == np.repeat(best, np.diff(np.r_[run, len(value)])), piece, n)
+    out: Index = np.minimum.reduceat(at, run)
+    return out
+
+
+def _extremes(
+    stack: StackedPieces, W: Array, r1: Sequence[float], shared: dict[int, Index] | None = None
+) -> Index:
     """The pieces holding an extreme point of a leg's platform joint path, in many directions.
 
     The joint's points are ``P + r1 w_p`` (``P`` a piece's end or a box's
@@ -1267,22 +1389,45 @@ def _extremes(stack: StackedPieces, W: Array, r1: Sequence[float]) -> Index:
     pieces, found as the points furthest along :data:`_DIRECTIONS`
     directions.  Only a seed for the first pass: every other piece is still
     proved or tested.
+
+    At ``r1 = 0`` the points are the pieces' own (``P + 0 w_p`` is ``P`` to
+    the bit), the same for every leg: ``shared`` (one dict for the legs)
+    keeps their furthest pieces, per end, from the first leg.
     """
     dirs = _sphere(_DIRECTIONS)
-    best = np.full((2 * len(r1), _DIRECTIONS), -np.inf)
-    arg = np.zeros((2 * len(r1), _DIRECTIONS), np.intp)
+    sets = [(e, r) for e in (0, 1) for r in r1]
+    known = {k: shared[e] for k, (e, r) in enumerate(sets) if r == 0 and shared and e in shared}
+    todo = [k for k in range(len(sets)) if k not in known]
+    best = np.full((len(sets), _DIRECTIONS), -np.inf)
+    arg = np.zeros((len(sets), _DIRECTIONS), np.intp)
     step = max(1, min(CHUNK // _DIRECTIONS, _BLAS_COLUMNS))
     rows = np.arange(_DIRECTIONS)
-    for a in range(0, stack.count, step):
+    if stack.count >= _PRUNE_FROM:
+        for k in todo:
+            e, r = sets[k]
+            arg[k] = _furthest(dirs, (stack.start, stack.end)[e] + r * W, stack.scale + abs(r))
+        todo_chunks: list[int] = []
+    else:
+        todo_chunks = todo
+    for a in range(0, stack.count, step) if todo_chunks else ():
         sl = slice(a, min(a + step, stack.count))
-        for k, (ends, r) in enumerate((e, r) for e in (stack.start[sl], stack.end[sl]) for r in r1):
+        ends = (stack.start[sl], stack.end[sl])
+        for k in todo_chunks:
+            e, r = sets[k]
             # (directions, pieces): the arg max runs along rows (along columns it was 5x slower).
-            proj = dirs @ (ends + r * W[sl]).T
+            proj = dirs @ (ends[e] + r * W[sl]).T
             top = proj.argmax(axis=1)
             val = proj[rows, top]
             better = val > best[k]
             best[k] = np.where(better, val, best[k])
             arg[k] = np.where(better, top + a, arg[k])
+    for k, got in known.items():
+        arg[k] = got
+    if shared is not None:
+        for k in todo:
+            e, r = sets[k]
+            if r == 0:
+                shared[e] = arg[k].copy()
     # A path's extreme point ends one segment and starts the next: both, and theirs.
     near = np.unique(arg)[:, None] + np.arange(-1, 2)
     return np.unique(np.clip(near, 0, stack.count - 1))
@@ -1329,13 +1474,38 @@ def filtered_region(
     tests = {leg: _tests(problem, leg, stack) for leg in legs}
     working: dict[int, Index] = {leg: np.zeros(0, np.intp) for leg in legs}
     open_: dict[int, Index] = {leg: np.arange(stack.count) for leg in legs}
+    origin: dict[int, Index] = {}  # _extremes at r1 = 0, the same for every leg
     region: BaseGeometry = shapely.box(x0, y0, x1, y1)
+    drawn = tolerance  # the tolerance ``region`` was drawn at
+    coarse = max(tolerance, min(_COARSE * tolerance, 1e-3 * min(x1 - x0, y1 - y0)))
+    bound: BaseGeometry | None = None  # the coarse region the last pass proved on
+
+    def reopen_unless_covered(fine: BaseGeometry) -> None:
+        """Test every piece again where ``fine`` leaves the coarse region's cover.
+
+        The coarse run leaves out parts thinner than its tolerance; the
+        fine one may draw them, where no piece was proved.  In the cover:
+        within ``2 coarse - tolerance`` of the coarse region (a polygonal
+        buffer, inside the exact one), the cells grown by ``2 coarse``
+        hold the true region (within ``tolerance`` of ``fine``).
+        """
+        nonlocal bound
+        if bound is None:
+            return
+        grown = shapely.buffer(bound, 2 * coarse - tolerance, quad_segs=2)
+        bound = None
+        if not shapely.within(fine, grown):
+            for leg in legs:
+                keep = np.ones(stack.count, bool)
+                keep[working[leg]] = False
+                open_[leg] = np.flatnonzero(keep)
+
     step = 0
     while True:
         step += 1
         added = False
         sampled = False  # a pass that tested only a sample proves nothing of the rest
-        cover = _Cover(region, 2 * tolerance)  # one region per pass: its cells' answers shared
+        cover = _Cover(region, 2 * drawn)  # one region per pass: its cells' answers shared
         shapes = functools.cache(lambda: _shapes(stack, np.arange(stack.segments)))
         for k, leg in enumerate(legs):
             if not len(open_[leg]) or not tests[leg]:
@@ -1348,7 +1518,7 @@ def filtered_region(
                 # passes test every piece.
                 candidates = np.union1d(
                     candidates[:: -(-len(candidates) // _SEED)],
-                    _extremes(stack, W[leg], np.linspace(y0, y1, _LEVELS).tolist()),
+                    _extremes(stack, W[leg], np.linspace(y0, y1, _LEVELS).tolist(), origin),
                 )
                 sampled = True
             lo, hi = _pass_share(step)
@@ -1368,6 +1538,7 @@ def filtered_region(
                 tree=step > 1,
                 start=_START if step > 1 else 0,
                 shapes=shapes,
+                lazy=step == 1,
             )
             # Few violators left: take them all (extra pieces are harmless;
             # one per pass would cost one engine run each).
@@ -1386,6 +1557,13 @@ def filtered_region(
         if not added:
             if sampled:
                 continue  # the next pass tests every piece still open
+            if drawn > tolerance:  # every piece proved on the coarse region: draw the answer
+                region, drawn = engine(restricted(problem, working), key, tolerance), tolerance
+                if region.is_empty:
+                    return region
+                reopen_unless_covered(region)
+                if any(len(o) for o in open_.values()):
+                    continue  # a part outside the coarse cover: every piece is tested there
             return region
         for leg in legs:
             if not len(working[leg]):
@@ -1396,9 +1574,20 @@ def filtered_region(
             f"pass {step}: the exact region of {sum(len(s) for s in working.values())}"
             " (leg, piece) pairs",
         )
-        region = engine(restricted(problem, working), key, tolerance)
+        # After the first pass (on the whole rectangle) the next one tests
+        # every open piece: this region only bounds it, drawn coarse.
+        drawn = coarse if step == 1 else tolerance
+        region = engine(restricted(problem, working), key, drawn)
+        if region.is_empty and drawn > tolerance:
+            # Parts thinner than the coarse tolerance are left out: draw again.
+            drawn = tolerance
+            region = engine(restricted(problem, working), key, drawn)
         if region.is_empty:
             return region
+        if drawn > tolerance:
+            bound = region
+        else:
+            reopen_unless_covered(region)
 
 
 def region_of(

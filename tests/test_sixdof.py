@@ -828,3 +828,74 @@ def test_check_on_a_long_cue_with_a_constraint_twist_against_sampling(tmp_path: 
         truth = max(sampled_speed(moves, R1, r1), sampled_speed(turned, R1, r1))
         assert truth <= record["max_speed"] * (1 + 1e-12)
         assert record["max_speed"] <= truth * (1 + 1e-6)
+
+
+def test_twist_speeds_and_leg_lengths_batched_in_chunks_match_sampling(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The segments' batched extremes (chunks of pieces x designs) against dense sampling.
+
+    A chunk limit far below the path's size makes every chunk boundary fall inside it,
+    the last chunk a short one.
+    """
+    from gough_design.constraints import leg_velocity, poses
+    from gough_design.constraints.length import length_range
+
+    monkeypatch.setattr(poses, "CHUNK", 12)  # 5 designs: chunks of 2 of the 13 segments
+    rng = np.random.default_rng(21)
+    points = rng.uniform([-0.3, -0.3, 0.8], [0.3, 0.3, 1.2], (14, 3))
+    eulers = rng.uniform(-20.0, 20.0, (13, 3))
+    v, omega = np.array([0.05, 0.0, 0.02]), np.array([10.0, 0.0, 40.0])
+    tables = "".join(
+        f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\neuler_deg = {e.tolist()}\n"
+        for a, b, e in zip(points[:-1], points[1:], eulers, strict=True)
+    )
+    twist = (
+        '[[constraint]]\nkind = "leg_velocity"\nmax = 0.3\n'
+        f"twists = [{{v = {v.tolist()}, omega_deg_s = {omega.tolist()}}}]\n"
+    )
+    problem = parse_problem(tomllib.loads(ROBOT + tables + twist))
+    c = problem.constraints[0]
+    segs = [
+        {
+            "start": a,
+            "end": b,
+            "rotation": Rotation.from_euler("xyz", e, degrees=True).as_matrix(),
+            "v": v,
+            "omega": np.radians(omega),
+        }
+        for a, b, e in zip(points[:-1], points[1:], eulers, strict=True)
+    ]
+    R1, r1 = rng.uniform(0.5, 2.0, 5), rng.uniform(0.2, 1.0, 5)
+    worst = np.max([leg_velocity._slack(c, problem, leg, R1, r1) for leg in range(6)], axis=0)
+    lam = np.linspace(0.0, 1.0, 4001)[:, None]
+    for k in range(5):
+        truth = sampled_speed(segs, float(R1[k]), float(r1[k]))
+        got = worst[k] + 0.3
+        assert truth <= got * (1 + 1e-12)
+        assert got <= truth * (1 + 1e-5)
+        for leg in range(6):
+            lengths = np.concatenate(
+                [
+                    np.linalg.norm(
+                        s["start"]
+                        + lam * (s["end"] - s["start"])
+                        + r1[k] * (s["rotation"] @ V[leg])
+                        - R1[k] * U[leg],
+                        axis=1,
+                    )
+                    for s in segs
+                ]
+            )
+            lo, hi, where_lo, where_hi = length_range(problem, leg, R1[k : k + 1], r1[k : k + 1])
+            assert hi[0] == pytest.approx(lengths.max(), rel=1e-14)  # at an end: sampled
+            assert lengths.min() - 1e-6 <= lo[0] <= lengths.min() * (1 + 1e-14)
+            # The named piece and lambda give the extreme.
+            for (piece, t), value in ((where_lo[0], lo[0]), (where_hi[0], hi[0])):
+                P = piece.start + t * (piece.end - piece.start)
+                AB = P + r1[k] * (piece.rotation @ V[leg]) - R1[k] * U[leg]
+                assert np.linalg.norm(AB) == pytest.approx(value, rel=1e-12)
+        # Many designs at once give the same extremes as one at a time.
+        many = length_range(problem, 2, R1, r1)
+        one = length_range(problem, 2, R1[k : k + 1], r1[k : k + 1])
+        assert many[0][k] == one[0][0] and many[1][k] == one[1][0]

@@ -40,7 +40,7 @@ from ..workspace import SegmentPiece
 from .cosine import CosItem, cos_carriers, cos_extremes, cos_pinches, workspace_cos_range
 from .fast import FastTest, LinearSpeed, Pieces
 from .kind import BoundRow, Constraint, Limit, Rows, register
-from .poses import LegPose, as_points, leg_poses
+from .poses import LegPose, as_points, leg_poses, segment_arrays
 from .shared import by_group
 
 
@@ -391,30 +391,46 @@ def _slack(c: LegVelocity, problem: Problem, leg: int, R1: Array, r1: Array) -> 
             problem, leg, lambda _: V / speed[:, None], R1, r1, key=("slack", c)
         )
         worst = np.maximum(worst, np.max(speed[:, None] * np.maximum(gmax, -gmin), axis=0))
+    if not len(c.rotating_twists):
+        return worst - c.bound(leg)
+    poses = leg_poses(problem, leg)
+    seg = segment_arrays(problem, leg)
+    u = problem.robot.base_dirs[leg]
     for tw in c.rotating_twists:
         v, om = tw[:3], np.radians(tw[3:])
-        for lp in leg_poses(problem, leg):
+        # The segments, in chunks of pieces x designs: a box's arithmetic, one axis more.
+        for k in seg.chunks(len(R1)):
+            wk = seg.w[k]
+            Vp = v + r1[None, :, None] * np.cross(om, wk)[:, None, :]
+            sp = np.linalg.norm(Vp, axis=2)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                a = np.where(sp[..., None] > 0, Vp / np.where(sp > 0, sp, 1.0)[..., None], 0.0)
+            Ap = R1[None, :, None] * u - r1[None, :, None] * wk[:, None, :]
+            gmax, _, gmin, _ = segment_cos_extremes(
+                seg.start[k, None, :] - Ap,
+                np.broadcast_to(seg.displacement[k, None, :], Ap.shape),
+                a,
+            )
+            worst = np.maximum(worst, np.max(sp * np.maximum(gmax, -gmin), axis=0))
+        for lp in poses:
+            if isinstance(lp.piece, SegmentPiece):
+                continue
             Vp = v[None, :] + r1[:, None] * np.cross(om, lp.w)[None, :]
             sp = np.linalg.norm(Vp, axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
                 a = np.where(sp[:, None] > 0, Vp / np.where(sp > 0, sp, 1.0)[:, None], 0.0)
             Ap = lp.origin(R1, r1)
-            if isinstance(lp.piece, SegmentPiece):
-                gmax, _, gmin, _ = segment_cos_extremes(
-                    lp.piece.start - Ap, lp.piece.displacement, a
-                )
-            else:
-                # A box: its edges, and where the rays from A' along +-a meet it.
-                lo, hi = lp.piece.start, lp.piece.end
-                starts, disp = lp.piece.edge_arrays()
-                X0 = starts[:, None, :] - Ap[None]
-                gx, _, gn, _ = segment_cos_extremes(
-                    X0, np.broadcast_to(disp[:, None, :], X0.shape), a[None]
-                )
-                gmax, gmin = gx.max(axis=0), gn.min(axis=0)
-                fwd, back = _rays_hit(Ap, a, lo, hi)
-                gmax = np.where(fwd, 1.0, gmax)
-                gmin = np.where(back, -1.0, gmin)
+            # A box: its edges, and where the rays from A' along +-a meet it.
+            lo, hi = lp.piece.start, lp.piece.end
+            edges, along = lp.piece.edge_arrays()
+            X0 = edges[:, None, :] - Ap[None]
+            gx, _, gn, _ = segment_cos_extremes(
+                X0, np.broadcast_to(along[:, None, :], X0.shape), a[None]
+            )
+            gmax, gmin = gx.max(axis=0), gn.min(axis=0)
+            fwd, back = _rays_hit(Ap, a, lo, hi)
+            gmax = np.where(fwd, 1.0, gmax)
+            gmin = np.where(back, -1.0, gmin)
             worst = np.maximum(worst, sp * np.maximum(gmax, -gmin))
     out: Array = worst - c.bound(leg)
     return out

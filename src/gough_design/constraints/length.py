@@ -13,9 +13,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._types import Array
+from ..kinematics import segment_length_extremes
 from ..problem import Problem
 from ..spans import Carrier, Span, span_rows
-from .poses import LegPose, leg_poses
+from ..workspace import SegmentPiece
+from .poses import LegPose, leg_poses, segment_arrays
 from .shared import (
     E3,
     Owned,
@@ -171,19 +173,46 @@ def length_range(
     Returns ``lo, hi, where_lo, where_hi``; the *where* lists hold, for one
     design (N = 1), the ``(piece, where)`` of the shortest and longest leg
     (``where``: lambda on a segment, the point of a box), else ``[None]``.
-    One piece at a time: memory grows with N only.
+    The segments in batches of at most ``poses.CHUNK`` pieces x designs, the boxes
+    one at a time: memory grows with N only.
     """
+    poses = leg_poses(problem, leg)
     lo = np.full(R1.shape, np.inf)
     hi = np.full(R1.shape, -np.inf)
-    wlo: list[Any] = [None]
-    whi: list[Any] = [None]
-    for lp in leg_poses(problem, leg):
+    one = R1.size == 1
+    # With one design, each piece's extremes and where, to name the first piece reaching them.
+    lows, highs = np.full(len(poses), np.inf), np.full(len(poses), -np.inf)
+    at_low: list[Any] = [None] * len(poses)
+    at_high: list[Any] = [None] * len(poses)
+    seg = segment_arrays(problem, leg)
+    u = problem.robot.base_dirs[leg]
+    for k in seg.chunks(R1.size):  # the segments batched: the memory bound of CHUNK
+        Ap = R1[None, :, None] * u - r1[None, :, None] * seg.w[k][:, None, :]
+        X0 = seg.start[k, None, :] - Ap
+        lmin, where_min, lmax, where_max = segment_length_extremes(
+            X0, np.broadcast_to(seg.displacement[k, None, :], X0.shape)
+        )
+        lo = np.minimum(lo, lmin.min(axis=0))
+        hi = np.maximum(hi, lmax.max(axis=0))
+        if one:
+            idx = seg.position[k]
+            lows[idx], highs[idx] = lmin[:, 0], lmax[:, 0]
+            for j, i in enumerate(idx):
+                at_low[i], at_high[i] = where_min[j, 0], where_max[j, 0]
+    for i, lp in enumerate(poses):
+        if isinstance(lp.piece, SegmentPiece):
+            continue
         lmin, where_min, lmax, where_max = length_extremes(lp, R1, r1)
-        if R1.size == 1:
-            if lmin[0] < lo[0]:
-                wlo = [(lp.piece, where_min[0])]
-            if lmax[0] > hi[0]:
-                whi = [(lp.piece, where_max[0])]
         lo = np.minimum(lo, lmin)
         hi = np.maximum(hi, lmax)
+        if one:
+            lows[i], highs[i], at_low[i], at_high[i] = lmin[0], lmax[0], where_min[0], where_max[0]
+    wlo: list[Any] = [None]
+    whi: list[Any] = [None]
+    if one and len(poses):
+        i, j = int(np.argmin(lows)), int(np.argmax(highs))  # the first piece reaching each
+        if lows[i] < np.inf:
+            wlo = [(poses[i].piece, at_low[i])]
+        if highs[j] > -np.inf:
+            whi = [(poses[j].piece, at_high[j])]
     return lo, hi, wlo, whi

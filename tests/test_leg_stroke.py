@@ -621,9 +621,9 @@ def test_tightest_takes_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     ids=["shared", "per_leg_planes"],
 )
 def test_choose_keeps_the_nodes_where_the_stroke_holds(make: Any) -> None:
-    """choose: the stroke has no exact region, so it is checked at each node; every node
-    meets it by the reference's closed forms, and the margin is at most the distance to
-    the nearest grid node where it fails (here the reference's own verdict on a grid)."""
+    """choose: the stroke is drawn in the region (certified contours); every node meets it
+    by the reference's closed forms, and the margin is at most the distance to the nearest
+    grid node where it fails (here the reference's own verdict on a grid)."""
     from gough_design.choose import choose
 
     p = dataclasses.replace(make(), constraints=(*make().constraints, LegLength(max=2.2)))
@@ -649,11 +649,9 @@ def test_choose_keeps_the_nodes_where_the_stroke_holds(make: Any) -> None:
         bad = np.column_stack([gx, gy])[fails]
         nodes = np.column_stack([c.R1[:, 0], c.r1[:, 0]])
         nearest = np.min(np.linalg.norm(nodes[:, None] - bad[None], axis=2), axis=1)
-        # Within a grid step: the test's, or choose's own (its nodes' spacing).
-        d = np.linalg.norm(nodes[:, None] - nodes[None], axis=2)
-        np.fill_diagonal(d, np.inf)
-        step = max(2.0 / 80, float(np.median(d.min(axis=1))))
-        assert (c.columns["margin"] <= nearest + 1.5 * step).all()
+        # The margin is the distance to the drawn region's boundary, stroke included:
+        # never beyond a design where the stroke fails (to the region's tolerance).
+        assert (c.columns["margin"] <= nearest + 1e-6 * 2.0 * np.sqrt(2)).all()
 
 
 def test_python_api_bound_count() -> None:

@@ -135,10 +135,10 @@ def test_check_agrees_with_verify(case: tuple[dict, float, float]) -> None:
 
 
 @pytest.mark.slow
-def test_choose_checks_the_rail_speed_at_the_nodes() -> None:
-    """choose on a sliding robot with a rail speed and a rail stroke: the speed is
-    checked at each node (no region draws it); the chosen design and the ratio column
-    against the sampled rail speed."""
+def test_choose_takes_the_rail_speed() -> None:
+    """choose on a sliding robot with a rail speed and a rail stroke (both drawn in the
+    region by the certified contours): the chosen design and the ratio column against
+    the sampled rail speed."""
     from gough_design.choose import choose
 
     doc = _rail_doc("low")

@@ -405,7 +405,7 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
         )
     pointwise = pointwise_kinds(choice.problem)
     if pointwise:
-        # Kinds with no exact region (leg_stroke) hold at the nodes only: the grey
+        # Kinds no region draws hold at the nodes only: the grey
         # region is the other constraints', and says so.
         for h in handles:
             if str(h.get_label()).startswith("correct region"):

@@ -103,22 +103,16 @@ class NodeSet:
 def pointwise_kinds(problem: Problem) -> list[Constraint]:
     """The constraints ``choose`` checks at each node instead of drawing them in the region.
 
-    Those the conic engine cannot draw (``exact_limit``), except a twist that
-    turns the platform where the certified contours draw it
-    (:func:`~gough_design.certify.contour.supports`): ``leg_stroke`` stays pointwise.
+    Those :func:`~gough_design.region.correct_region` cannot draw: not conic
+    (:func:`~gough_design.certify.contour.contour_kinds`) and refused by the
+    certified contours (:func:`~gough_design.certify.contour.supports`, e.g. an
+    orientation range).  Every other kind is in the drawn region, so a node's
+    margin is its distance to the boundary of every constraint.
     """
-    from ..certify.contour import supports
+    from ..certify.contour import contour_kinds, supports
 
-    robot = problem.robot.kind
     return [
-        c
-        for j, c in enumerate(problem.constraints)
-        # a kind check takes on this robot but no region draws (a rail speed)
-        if robot not in c.exact_robots
-        or c.exact_limit(True) is not None
-        and not (c.rotation_rate(problem) is not None and supports(problem, j) is None)
-        # a kind drawing its own certified region (rail_stroke) is drawn, not sampled
-        and not (type(c).closed_form and supports(problem, j) is None)
+        problem.constraints[j] for j in contour_kinds(problem) if supports(problem, j) is not None
     ]
 
 

@@ -78,8 +78,8 @@ def choose(
         nodes whose margin is at least ``settings.margin_floor`` (default
         0.25) times the largest margin among the nodes (about the region's
         inradius): the design keeps a stated distance from the region's
-        boundary (:attr:`Choice.rule` says it in words).  A kind with no
-        exact region (``leg_stroke``) is checked at the nodes by its exact
+        boundary (:attr:`Choice.rule` says it in words).  A kind no region
+        draws (:func:`pointwise_kinds`) is checked at the nodes by its exact
         pointwise verdict; the margin is then also at most the distance to
         the nearest grid node where it fails (within about one grid step).
     settings : ChooseSettings, optional
@@ -114,7 +114,7 @@ def choose(
     settings = _settings(problem, settings)
     say: Progress = progress or (lambda share, text: None)
     say(0.0, "region")
-    # Kinds with no exact region (leg_stroke) are checked pointwise at the nodes.
+    # Kinds no region draws (orientation ranges) are checked pointwise at the nodes.
     pointwise = pointwise_kinds(problem)
     if regions is None:
         regions = drawn_regions(

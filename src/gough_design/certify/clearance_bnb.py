@@ -68,6 +68,9 @@ WAYS = 4
 ITEM_LIMIT = 1 << 17
 #: Rounds at most; past them the enclosure reached is returned (``converged`` false).
 MAX_ROUNDS = 60
+#: With a ``target`` (:func:`smallest_of_items`): a design is done once its enclosure's
+#: width is at most this share of its distance to the target.
+TARGET_SHARE = 0.1
 
 
 @dataclass(frozen=True)
@@ -145,36 +148,21 @@ def squared_distances(
     c = np.einsum("nk,nk->n", d2, d2)
     e = np.einsum("nk,nk->n", d1, r)
     f = np.einsum("nk,nk->n", d2, r)
+    # The convex quadratic's minimiser over the unit square (Ericson, Real-Time Collision
+    # Detection 5.1.9; docs/derivation.md): the lines' closest points with s clamped,
+    # then t, then s again on the side of the square t was clamped to.
     with np.errstate(divide="ignore", invalid="ignore"):
         det = a * c - b * b
-        cands = (
-            ((b * f - c * e) / det, (a * f - b * e) / det),
-            (np.zeros_like(a), np.clip(f / c, 0, 1)),
-            (np.ones_like(a), np.clip((b + f) / c, 0, 1)),
-            (np.clip(-e / a, 0, 1), np.zeros_like(a)),
-            (np.clip((b - e) / a, 0, 1), np.ones_like(a)),
-        )
-        best = np.full(len(a), np.inf)
-        s_best = np.zeros(len(a))
-        t_best = np.zeros(len(a))
-        for s, t in cands:
-            ok = (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
-            # |r + s d1 - t d2|^2 expanded: no (n, 3) temporaries per candidate.
-            q = (
-                np.einsum("nk,nk->n", r, r)
-                + s * s * a
-                + t * t * c
-                + 2 * s * e
-                - 2 * t * f
-                - 2 * s * t * b
-            )
-            q = np.where(ok, np.maximum(q, 0.0), np.inf)
-            take = q < best
-            best = np.where(take, q, best)
-            s_best = np.where(take, s, s_best)
-            t_best = np.where(take, t, t_best)
-    # A zero-length axis (A = B): the distance of a point, the closed form's 0/0 edges.
-    bad = ~np.isfinite(best)
+        s_best = np.where(det > 0, np.clip((b * f - c * e) / det, 0.0, 1.0), 0.0)
+        t_free = (b * s_best + f) / c
+        t_best = np.clip(t_free, 0.0, 1.0)
+        s_side = np.clip((b * t_best - e) / a, 0.0, 1.0)
+        s_best = np.where((t_free < 0) | (t_free > 1), s_side, s_best)
+        # A zero-length axis (A = B): the distance of a point to the other axis.
+        point_i, point_j = ~(a > 0), ~(c > 0)
+        s_best = np.where(point_i, 0.0, np.where(point_j, np.clip(-e / a, 0.0, 1.0), s_best))
+        t_best = np.where(point_j, 0.0, np.where(point_i, np.clip(f / c, 0.0, 1.0), t_best))
+    bad = ~(np.isfinite(s_best) & np.isfinite(t_best))
     if bad.any():
         s_best[bad] = t_best[bad] = 0.0
     # The value at the points chosen without the expansion's cancellation (legs that
@@ -217,9 +205,12 @@ def _chord_bound(ga: Array, gb: Array, K: Array) -> Array:
 
 
 class _State:
-    """Per design: the incumbent and its witness, the smallest bound dropped."""
+    """Per design: the incumbent and its witness, the smallest bound dropped; the
+    absolute width ``width`` and the ``target`` of :func:`smallest_of_items`."""
 
-    def __init__(self, N: int) -> None:
+    def __init__(self, N: int, width: Array | None = None, target: float | None = None) -> None:
+        self.width = np.zeros(N) if width is None else width
+        self.target = target
         self.upper = np.full(N, np.inf)
         self.dropped = np.full(N, np.inf)
         self.pair = np.zeros(N, np.int64)
@@ -292,9 +283,31 @@ def smallest_of_items(
     *,
     rel: float = 1e-6,
     floor: float = 1e-12,
+    width: Array | None = None,
+    target: float | None = None,
+    cells: tuple[Array, Array] | None = None,
+    prior: Array | None = None,
+    seed: Array | None = None,
 ) -> Clearance:
     """:func:`smallest_clearance` over explicit items: design ``R1[owner]``, ``r1[owner]``
     against the frame's pair ``pair`` on piece ``piece`` (each design its own list).
+
+    ``cells``: each item's cell of pose parameters ``(lo, hi)`` (n, 3), the only poses
+    it stands for (default: the whole piece); a segment's cell starts whole, not in
+    :data:`START_CELLS` (the cells of :mod:`.clearance_region` are small already).
+    ``prior``: a lower bound of each item's squared clearance known beforehand (n,):
+    each design's item of the smallest is evaluated first, at its cell's centre or at
+    its ``seed`` (n, 3) pose parameters if given (an incumbent), and the items whose
+    prior is within the width of it are dropped before any other evaluation
+    (:mod:`.clearance_region`'s bounds over a design box, the same for every design of
+    the box).
+
+    A design is done when ``upper - lower`` is at most the largest of ``rel * max(upper,
+    floor)``, its ``width`` (N,) if given, and ``TARGET_SHARE * |target - upper|`` if a
+    ``target`` is given (then ``upper - target`` has the sign of the true value's and
+    is within that share of it: what a root finder on ``target`` minus the clearance
+    needs away from the root).  Each term changes by less than ``upper`` does, so a
+    cell dropped against an earlier, larger ``upper`` still keeps the final width.
 
     A design with no item gets ``lower = upper = inf``.  Memory: the items in chunks of
     at most ``ITEM_LIMIT // (START_CELLS + 1)``, whole designs per chunk.
@@ -304,7 +317,29 @@ def smallest_of_items(
     N = len(R1)
     order = np.argsort(owner, kind="stable")
     owner, pair, piece = owner[order], pair[order], piece[order]
-    st = _State(N)
+    lo_all = hi_all = None
+    if cells is not None:
+        lo_all = np.asarray(cells[0], float).reshape(-1, 3)[order]
+        hi_all = np.asarray(cells[1], float).reshape(-1, 3)[order]
+    st = _State(N, None if width is None else np.asarray(width, float).ravel(), target)
+    if prior is not None and len(owner):
+        prior = np.asarray(prior, float).ravel()[order]
+        best = np.lexsort((prior, owner))
+        head = np.ones(len(best), bool)
+        head[1:] = owner[best][1:] != owner[best][:-1]
+        f = best[head]
+        uc = np.full((len(f), 3), 0.5)
+        if seed is not None:
+            uc = np.asarray(seed, float).reshape(-1, 3)[order][f]
+        elif lo_all is not None and hi_all is not None:
+            uc = 0.5 * (lo_all[f] + hi_all[f])
+        g, s_, t_, _ = squared_distances(fr, R1[owner[f]], r1[owner[f]], pair[f], piece[f], uc)
+        st.offer(owner[f], g, pair[f], piece[f], uc, s_, t_)
+        drop = prior >= st.upper[owner] - _tol(st, rel, floor)[owner]
+        _drop(st, owner, prior, drop)
+        owner, pair, piece = owner[~drop], pair[~drop], piece[~drop]
+        if lo_all is not None and hi_all is not None:
+            lo_all, hi_all = lo_all[~drop], hi_all[~drop]
     lower = np.full(N, np.inf)
     open_ = np.zeros(N, bool)
     margin = 64 * np.finfo(float).eps * (fr.scale * (1.0 + np.abs(R1) + np.abs(r1))) ** 2
@@ -318,12 +353,16 @@ def smallest_of_items(
         box = fr.is_box[k]
         for sel, run in ((~box, _segment_items), (box, _box_items)):
             if sel.any():
-                low, op = run(fr, R1, r1, o[sel], p[sel], k[sel], st, margin, rel, floor)
+                span = None
+                if lo_all is not None and hi_all is not None:
+                    span = (lo_all[a:b][sel], hi_all[a:b][sel])
+                low, op = run(fr, R1, r1, o[sel], p[sel], k[sel], st, margin, rel, floor, span)
                 lower = np.minimum(lower, low)
                 open_ |= op
         a = b
     lower = np.maximum(np.minimum(lower, np.minimum(st.dropped, st.upper)), 0.0)
-    converged = ~open_ & ((st.upper - lower) <= rel * np.maximum(st.upper, floor))
+    with np.errstate(invalid="ignore"):  # a design with no item: inf - inf
+        converged = ~open_ & ((st.upper - lower) <= _tol(st, rel, floor))
     return Clearance(lower, st.upper, st.pair, st.piece, st.u, st.s, st.t, converged)
 
 
@@ -351,7 +390,11 @@ def _chunk(fr: Frame, R1: Array, r1: Array, pairs: Ints, rel: float, floor: floa
 
 
 def _tol(st: _State, rel: float, floor: float) -> Array:
-    out: Array = rel * np.maximum(st.upper, floor)
+    out: Array = np.maximum(rel * np.maximum(st.upper, floor), st.width)
+    if st.target is not None:
+        with np.errstate(invalid="ignore"):
+            share = TARGET_SHARE * np.abs(st.target - st.upper)
+        out = np.maximum(out, np.where(np.isfinite(share), share, 0.0))
     return out
 
 
@@ -390,22 +433,30 @@ def _segment_items(
     margin: Array,
     rel: float,
     floor: float,
+    span: tuple[Array, Array] | None = None,
 ) -> tuple[Array, NDArray[np.bool_]]:
-    """:func:`_segments` on explicit items (design ``owner``, pair ``pr``, segment ``pc``)."""
+    """:func:`_segments` on explicit items (design ``owner``, pair ``pr``, segment ``pc``),
+    each on the whole segment (:data:`START_CELLS` cells) or on its cell of ``span``."""
     N = len(R1)
-    n0 = START_CELLS
-    grid = np.linspace(0.0, 1.0, n0 + 1)
     m = len(owner)
+    n0 = START_CELLS if span is None else 1
+    unit = np.linspace(0.0, 1.0, n0 + 1)
+    if span is None:
+        grid = np.tile(unit, m)
+    else:
+        u_lo, u_hi = span[0][:, 0], span[1][:, 0]
+        grid = (u_lo[:, None] + (u_hi - u_lo)[:, None] * unit).ravel()
     o_pts, p_pts, k_pts = (np.repeat(x, n0 + 1) for x in (owner, pr, pc))
     u = np.zeros((m * (n0 + 1), 3))
-    u[:, 0] = np.tile(grid, m)
+    u[:, 0] = grid
     g, s, t, ell = squared_distances(fr, R1[o_pts], r1[o_pts], p_pts, k_pts, u)
     st.offer(o_pts, g, p_pts, k_pts, u, s, t)
     ell = ell.reshape(m, n0 + 1, 4)
     # The cells: owner, pair, piece, ends a < b and the ends' minorants ea, eb (n, 4).
     owner, pr, pc = (np.repeat(x, n0) for x in (owner, pr, pc))
-    a = np.tile(grid[:-1], m)
-    b = np.tile(grid[1:], m)
+    grid = grid.reshape(m, n0 + 1)
+    a = grid[:, :-1].ravel()
+    b = grid[:, 1:].ravel()
     ea = ell[:, :-1].reshape(-1, 4)
     eb = ell[:, 1:].reshape(-1, 4)
     K2 = fr.col2[:, 0]
@@ -489,11 +540,16 @@ def _box_items(
     margin: Array,
     rel: float,
     floor: float,
+    span: tuple[Array, Array] | None = None,
 ) -> tuple[Array, NDArray[np.bool_]]:
-    """:func:`_boxes` on explicit items (design ``owner``, pair ``pr``, box ``pc``)."""
+    """:func:`_boxes` on explicit items (design ``owner``, pair ``pr``, box ``pc``), each
+    on the whole box or on its cell of ``span``."""
     N = len(R1)
-    lo = np.zeros((len(owner), 3))
-    hi = np.ones((len(owner), 3))
+    if span is None:
+        lo = np.zeros((len(owner), 3))
+        hi = np.ones((len(owner), 3))
+    else:
+        lo, hi = span[0].copy(), span[1].copy()
     open_ = np.zeros(N, bool)
     low = np.full(N, np.inf)
     cap = max(1, ITEM_LIMIT // 8)

@@ -72,8 +72,11 @@ from .contour import (
 __all__ = ["REL", "clearance_region", "clearance_slack"]
 
 
-#: Relative width of the pointwise squared clearance on the sample lines.
+#: Relative width of the pointwise squared clearance on the sample lines, at least.
 REL = 1e-9
+#: The share of the tolerance a root on a sample line may move by the pointwise slack's
+#: width (the rest: the chords' half and the roots' bracket, :mod:`.contour`).
+WIDTH_SHARE = 0.05
 #: Items (node, pair, piece, pose cell) one batch holds at most (the memory bound).
 ITEM_LIMIT = 1 << 15
 #: Merge the cells of one (node, pair, piece) none of which was dropped (:func:`_merge`).
@@ -83,6 +86,9 @@ MERGE = False
 HEAVY = 1.0
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
+#: The pointwise slack of a graph box searches its kept pose cells only (each proved
+#: ``>= min^2`` elsewhere on the box); False: the whole piece of each kept (pair, piece).
+CELLS = False
 
 _SQ = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])  # design corners
 _CUBE = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], float)
@@ -281,8 +287,53 @@ def _general_bounds(
     heavy = ((dS > 0) | (dT > 0)) & (mh > HEAVY * (norms.nu[i] * hR + norms.nw[it.piece, i] * hr))
     # Pinned at a vertex with s = t: the item is the pair's AA (s = t = 0) or BB (1)
     # distance on the whole cell, which an axis item of the node carries exactly.
-    same = vertex & (s0 == t0)
+    same = (vertex & (s0 == t0)) | _pinned(fr, box, it, uc, hu, hR, hr, margin)
     return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same
+
+
+def _pinned(
+    fr: Frame,
+    box: Array,
+    it: _Items,
+    uc: Array,
+    hu: Array,
+    hR: Array,
+    hr: Array,
+    margin: Array,
+) -> NDArray[np.bool_]:
+    """Whether the closest points are the joints ``A_i``, ``A_j`` (or ``B_i``, ``B_j``)
+    at every ``x`` of the item's cell, by the exact range of the partial derivatives
+    at that vertex of the square.
+
+    At ``(s, t) = (0, 0)``, ``v = R1 (u_i - u_j)`` and ``dq/ds = 2 R1 d1 . du``,
+    ``dq/dt = -2 R1 d2 . du`` (``du = u_i - u_j``, ``d1``, ``d2`` the legs): with
+    ``R1 >= 0`` on the cell and ``d1 . du >= 0 >= d2 . du`` (affine in ``x``: exact
+    ranges over the cell from its centre and half-widths), ``q`` (convex in ``(s, t)``)
+    cannot decrease into the square from the vertex, which is its minimiser.  At
+    ``(1, 1)``, ``v = r1 (w_i - w_j)``: ``r1 >= 0`` and ``d1 . dw <= 0 <= d2 . dw``.
+    """
+    i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
+    cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
+    P = fr.start[it.piece] + np.einsum("nkc,nc->nk", fr.M[it.piece], uc)
+    out = np.zeros(len(it), bool)
+    for axis, lo_side in ((fr.u[i] - fr.u[j], box[:, 0]), (None, box[:, 1])):
+        dv = fr.w[it.piece, i] - fr.w[it.piece, j] if axis is None else axis
+        ends = []
+        for leg in (i, j):
+            ul, wl = fr.u[leg], fr.w[it.piece, leg]
+            c = np.einsum("nk,nk->n", P + cr[:, None] * wl - cR[:, None] * ul, dv)
+            rad = (
+                np.abs(np.einsum("nk,nk->n", ul, dv)) * hR
+                + np.abs(np.einsum("nk,nk->n", wl, dv)) * hr
+                + (np.abs(np.einsum("nkc,nk->nc", fr.M[it.piece], dv)) * hu).sum(axis=1)
+            ) * (1 + 1e-12) + margin
+            ends.append((c - rad, c + rad))
+        (lo1, hi1), (lo2, hi2) = ends
+        if axis is None:
+            out |= (lo_side >= 0) & (hi1 <= 0) & (lo2 >= 0)
+        else:
+            out |= (lo_side >= 0) & (lo1 >= 0) & (hi2 <= 0)
+    return out
 
 
 #: The pose-free items of every pair: its base joints (AA) and platform joints (BB).
@@ -335,8 +386,12 @@ class _Found:
     inner: list[Array]
     small: list[Array]
     graph: list[tuple[Array, Ints, NDArray[np.bool_], Ints, Array]]
-    #: per batch of graph boxes: each box's number of (pair, piece) keys, the keys
-    keys: list[tuple[Ints, Ints]]
+    #: per batch of graph boxes: each box's number of keys, the keys (a (pair, piece)
+    #: ``pair * pieces + piece``; an axis item ``pairs * pieces + 2 * pair + (0 AA, 1 BB)``)
+    #: their pose cells (lo, hi) and the lower bounds of their squared clearance there
+    keys: list[tuple[Ints, Ints, Array, Array, Array]]
+    #: per batch of graph boxes: a lower bound of ``|dh / d axis|`` over each box
+    rate: list[Array]
 
 
 def _subdivide(
@@ -347,7 +402,7 @@ def _subdivide(
     stats: ContourStats,
 ) -> _Found:
     norms = _Norms(fr)
-    found = _Found([], [], [], [])
+    found = _Found([], [], [], [], [])
     small_side = 0.5 * tol
     chord = 0.5 * tol
     n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
@@ -409,6 +464,7 @@ def _subdivide(
         lines = np.zeros(N, np.int64)
         fewest = np.full(N, np.inf)
         slope = np.zeros((N, 2))
+        rate = np.zeros(N)
         for c in (0, 1):
             pos = hlo[:, c] > 0
             neg = hhi[:, c] < 0
@@ -434,19 +490,39 @@ def _subdivide(
             inc[ok] = pos[ok]
             lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
             slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
+            rate[ok] = a_lo[ok]
         if graph.any():
             stats.graph += int(graph.sum())
             found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
-            # Each graph box's working set: the distinct (pair, piece) of its items.
+            found.rate.append(rate[graph])
+            # Each graph box's working set: its kept items (their pose cells; or the
+            # distinct (pair, piece) of them), the axis items apart (closed forms).
+            n_graph = int(graph.sum())
             g_index = np.full(N, -1, np.int64)
-            g_index[graph] = np.arange(int(graph.sum()))
+            g_index[graph] = np.arange(n_graph)
             g_items = it.take(graph[it.node])
-            n_keys = n_pairs * n_pieces
-            piece = np.maximum(g_items.piece, 0)  # an axis item: its pair on any piece
-            both = np.unique(g_index[g_items.node] * n_keys + g_items.pair * n_pieces + piece)
-            found.keys.append(
-                (np.bincount(both // n_keys, minlength=int(graph.sum())), both % n_keys)
+            order_g = np.argsort(g_index[g_items.node], kind="stable")
+            g_items = g_items.take(order_g)
+            key = np.where(
+                g_items.piece >= 0,
+                g_items.pair * n_pieces + g_items.piece,
+                n_pairs * n_pieces + 2 * g_items.pair + (g_items.piece == BB),
             )
+            owner = g_index[g_items.node]
+            lo, hi = g_items.lo, g_items.hi
+            low_g = lower[graph[it.node]][order_g]
+            if not CELLS:
+                # Per (box, key): the smallest lower bound of its cells, and that
+                # cell's centre (where the branch and bound starts its incumbent).
+                n_keys = n_pairs * (n_pieces + 2)
+                code = owner * n_keys + key
+                first = np.lexsort((low_g, code))
+                head = np.ones(len(first), bool)
+                head[1:] = code[first][1:] != code[first][:-1]
+                f = first[head]
+                owner, key, low_g = owner[f], key[f], low_g[f]
+                lo = hi = 0.5 * (lo[f] + hi[f])
+            found.keys.append((np.bincount(owner, minlength=n_graph), key, lo, hi, low_g))
         rest = open_ & ~graph
         widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
         tiny = rest & (widths <= small_side)
@@ -576,7 +652,9 @@ def _merge(
 
 
 def clearance_slack(fr: Frame, m2: float, R1: Array, r1: Array) -> Array:
-    """``min^2`` minus the squared clearance at designs (N,), over every pair and piece."""
+    """``min^2`` minus the squared clearance at designs (N,), over every pair and piece:
+    its sign, and its value to a tenth of it or :data:`REL` of ``min^2`` (the branch
+    and bound's ``target``)."""
     R1 = np.asarray(R1, float).ravel()
     r1 = np.asarray(r1, float).ravel()
     N = len(R1)
@@ -584,8 +662,60 @@ def clearance_slack(fr: Frame, m2: float, R1: Array, r1: Array) -> Array:
     owner = np.repeat(np.arange(N, dtype=np.int64), n_pairs * n_pieces)
     pair = np.tile(np.repeat(np.arange(n_pairs, dtype=np.int64), n_pieces), N)
     piece = np.tile(np.arange(n_pieces, dtype=np.int64), N * n_pairs)
-    w = smallest_of_items(fr, R1, r1, owner, pair, piece, rel=REL, floor=m2)
+    w = smallest_of_items(fr, R1, r1, owner, pair, piece, rel=REL, floor=m2, target=m2)
     out: Array = m2 - w.upper
+    return out
+
+
+def _on_keys(
+    fr: Frame,
+    m2: float,
+    R1: Array,
+    r1: Array,
+    who: Ints,
+    key: Ints,
+    width: Array,
+    span: tuple[Array, Array, Array],
+) -> Array:
+    """``min^2`` minus the smallest squared clearance of each design ``(R1, r1)`` (N,)
+    over its keys (``who`` the design of each key, ``key`` as in :class:`_Found`): the
+    (pair, piece) keys by the branch and bound, to ``width`` (N,) or a tenth of the
+    slack (its ``target``), with ``span`` (lo, hi and a lower bound of the item there,
+    :func:`smallest_of_items`'s ``prior``): with :data:`CELLS`, each item on its pose
+    cell; else on its whole piece, ``lo`` the incumbent's start), the
+    axis keys in closed form (exact: ``R1^2 |u_i - u_j|^2``, ``r1^2 |w_i - w_j|^2``).
+    A design with no (pair, piece) key makes no call."""
+    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
+    best = np.full(len(R1), np.inf)
+    ax = key >= n_pairs * n_pieces
+    if ax.any():
+        a = key[ax] - n_pairs * n_pieces
+        pr, bb = a // 2, (a % 2) == 1
+        i, j = fr.pairs[pr, 0], fr.pairs[pr, 1]
+        du, dw = fr.u[i] - fr.u[j], fr.w[0, i] - fr.w[0, j]
+        c2 = np.where(bb, np.einsum("nk,nk->n", dw, dw), np.einsum("nk,nk->n", du, du))
+        x = np.where(bb, r1[who[ax]], R1[who[ax]])
+        np.minimum.at(best, who[ax], x * x * c2)
+    gen = ~ax
+    if gen.any():
+        k = key[gen]
+        w = smallest_of_items(
+            fr,
+            R1,
+            r1,
+            who[gen],
+            k // n_pieces,
+            k % n_pieces,
+            rel=REL,
+            floor=m2,
+            width=width,
+            target=m2,
+            cells=(span[0][gen], span[1][gen]) if CELLS else None,
+            prior=span[2][gen],
+            seed=None if CELLS else span[0][gen],
+        )
+        best = np.minimum(best, w.upper)
+    out: Array = m2 - best
     return out
 
 
@@ -614,10 +744,16 @@ def clearance_region(
         polys += list(shapely.box(*boxes.T))
     if found.graph:
         g_boxes = np.concatenate([g[0] for g in found.graph])
-        n_pieces = len(fr.is_box)
         counts = np.concatenate([k[0] for k in found.keys])
         flat = np.concatenate([k[1] for k in found.keys])
+        flat_lo = np.concatenate([k[2] for k in found.keys])
+        flat_hi = np.concatenate([k[3] for k in found.keys])
+        flat_low = np.concatenate([k[4] for k in found.keys])
         first = np.cumsum(counts) - counts
+        # The width the roots need: a slack within ``rate * WIDTH_SHARE * tolerance`` of
+        # the true one moves a root by at most that share of the tolerance (the graph
+        # box's |dh / d axis| is at least ``rate``; docs/derivation.md).
+        width = np.concatenate(found.rate) * (WIDTH_SHARE * tolerance)
         graph = _Graph(
             g_boxes,
             np.concatenate([g[1] for g in found.graph]),
@@ -632,10 +768,8 @@ def clearance_region(
             c = counts[owner]
             who = np.repeat(np.arange(len(owner), dtype=np.int64), c)
             at = np.repeat(first[owner] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
-            k = flat[at]
-            w = smallest_of_items(fr, R1, r1, who, k // n_pieces, k % n_pieces, rel=REL, floor=m2)
-            out: Array = m2 - w.upper
-            return out
+            span = (flat_lo[at], flat_hi[at], flat_low[at])
+            return _on_keys(fr, m2, R1, r1, who, flat[at], width[owner], span)
 
         polys += _graph_polygons(graph, on_box, tolerance, stats)
     if found.small:

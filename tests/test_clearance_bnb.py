@@ -398,3 +398,92 @@ def test_a_random_cells_bound_is_below_its_sampled_minimum(
         K = np.array([fr.col2[0, 0] * (b - a) ** 2])
         bound = float(_cell_bound(ell[:1], ell[1:], K)[0])
         assert bound <= truth + 1e-12 * (1 + truth)
+
+
+# --- the region's pointwise slack (certify/clearance_region.py) -----------------------
+
+
+def test_closest_points_are_the_closed_form_of_the_test() -> None:
+    # squared_distances (Ericson's clamping order) against the test's own closed form
+    # (stationary point or the four ends against the other segment), on random designs,
+    # pieces and poses, zero radii (a leg from the centre, coincident joints) included.
+    from gough_design.certify.clearance_bnb import squared_distances
+    from gough_design.workspace import pieces
+
+    p = problem_of(HEAD + SEGMENTS + clearance())
+    fr = clearance_frame(p, pairs_of(6, "all"))
+    pcs = pieces(p)
+    rng = np.random.default_rng(7)
+    n = 3000
+    R1, r1 = rng.uniform(-0.3, 2.0, n), rng.uniform(-0.3, 2.0, n)
+    R1[:300], r1[300:600] = 0.0, 0.0
+    pair = rng.integers(0, len(fr.pairs), n)
+    piece = rng.integers(0, len(pcs), n)
+    u = np.zeros((n, 3))
+    u[:, 0] = rng.choice([0.0, 1.0, 0.5], n) * (np.arange(n) % 2) + rng.uniform(0, 1, n) * (
+        1 - np.arange(n) % 2
+    )
+    g, s, t, _ = squared_distances(fr, R1, r1, pair, piece, u)
+    truth = np.empty(n)
+    for k in range(n):
+        pc = pcs[piece[k]]
+        A, B = legs_at(p, R1[k], r1[k], pc.start + u[k, 0] * (pc.end - pc.start), pc.rotation)
+        i, j = fr.pairs[pair[k]]
+        truth[k] = axis_distances(A[i : i + 1], B[i : i + 1], A[j : j + 1], B[j : j + 1])[0]
+    np.testing.assert_allclose(g, truth**2, rtol=1e-9, atol=1e-13)
+    assert ((s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)).all()
+
+
+def test_a_width_and_a_target_keep_the_enclosure() -> None:
+    # The region's slack asks for an absolute width per design and, away from the
+    # target, a tenth of the distance to it: the sampled truth stays inside, the width
+    # asked is met, and the side of the target is the truth's.
+    from gough_design.certify.clearance_bnb import TARGET_SHARE, smallest_of_items
+
+    p = problem_of(DEMO_TOML + clearance())
+    fr = clearance_frame(p, pairs_of(6, "all"))
+    m2 = 0.05**2
+    designs = [(0.0965, 0.5), (0.0975, 0.5), (0.3, 0.099), (0.3, 0.1035), (1.2, 0.9)]
+    R1 = np.array([d[0] for d in designs])
+    r1 = np.array([d[1] for d in designs])
+    width = np.full(len(R1), 1e-9)
+    n_pairs, n_pieces = len(fr.pairs), len(p.segments)
+    owner = np.repeat(np.arange(len(R1)), n_pairs * n_pieces)
+    pair = np.tile(np.repeat(np.arange(n_pairs), n_pieces), len(R1))
+    piece = np.tile(np.arange(n_pieces), len(R1) * n_pairs)
+    w = smallest_of_items(
+        fr, R1, r1, owner, pair, piece, rel=1e-12, floor=m2, width=width, target=m2
+    )
+    assert w.converged.all()
+    for k, (a, b) in enumerate(designs):
+        truth = truth_segments(p, a, b, pairs_of(6, "all")) ** 2
+        assert w.lower[k] - 1e-12 <= truth <= w.upper[k] + 1e-12, (k, w.lower[k], truth)
+        allowed = max(width[k], TARGET_SHARE * abs(m2 - w.upper[k]), 1e-12 * m2)
+        assert w.upper[k] - w.lower[k] <= allowed * (1 + 1e-9)
+        if abs(truth - m2) > 2 * width[k]:
+            assert (w.upper[k] < m2) == (truth < m2)
+
+
+def test_a_prior_bound_drops_items_and_keeps_the_enclosure() -> None:
+    # A lower bound known beforehand per item (here: the test's own per-pair truth
+    # lowered by 1%): items far above the incumbent are dropped unevaluated, and the
+    # enclosure still holds the sampled truth.
+    from gough_design.certify.clearance_bnb import smallest_of_items
+
+    p = problem_of(DEMO_TOML + clearance())
+    pairs = pairs_of(6, "all")
+    fr = clearance_frame(p, pairs)
+    R1, r1 = np.array([0.3]), np.array([0.6])
+    n_pairs, n_pieces = len(fr.pairs), len(p.segments)
+    pair = np.repeat(np.arange(n_pairs), n_pieces)
+    piece = np.tile(np.arange(n_pieces), n_pairs)
+    truths = {}
+    for n, (i, j) in enumerate(pairs):
+        truths[n] = truth_segments(p, 0.3, 0.6, [(i, j)]) ** 2
+    prior = np.array([0.99 * truths[int(n)] for n in pair])
+    owner = np.zeros(len(pair), np.int64)
+    w = smallest_of_items(fr, R1, r1, owner, pair, piece, rel=1e-9, floor=0.05**2, prior=prior)
+    truth = min(truths.values())
+    assert w.converged[0]
+    assert w.lower[0] - 1e-12 <= truth <= w.upper[0] + 1e-12
+    np.testing.assert_allclose(w.upper[0], truth, rtol=1e-6)

@@ -283,3 +283,65 @@ def test_region_of_a_tighter_minimum_is_inside() -> None:
     tight = correct_region(problem_of(base + clearance(0.06)), tol)[None]
     assert tight.difference(loose.buffer(2 * tol)).area == 0.0
     assert tight.area < loose.area
+
+
+def test_pinned_items_are_the_joints_distance_at_sampled_points() -> None:
+    # clearance_region._pinned: where it says the closest points of a pair are its base
+    # (or platform) joints over a cell of designs and poses, the test's own segment
+    # distance at sampled points of the cell is that joints' distance.
+    from gough_design.certify.clearance_bnb import clearance_frame
+    from gough_design.certify.clearance_region import _Items, _margin, _pinned
+    from gough_design.workspace import pieces
+
+    p = problem_of(DEMO_TOML + clearance(0.05))
+    pairs = pair_list(6, "all")
+    fr = clearance_frame(p, pairs)
+    pcs = pieces(p)
+    rng = np.random.default_rng(11)
+    n = 4000
+    lo_d = rng.uniform(0.0, 1.2, (n, 2))
+    nodes = np.column_stack([lo_d, lo_d + rng.choice([0.004, 0.03, 0.2], (n, 1))])
+    pose_lo = rng.uniform(0, 1, n) * rng.choice([0.0, 1.0], n)
+    pose_hi = np.minimum(pose_lo + rng.choice([1 / 64, 1 / 8, 1.0], n), 1.0)
+    it = _Items(
+        np.arange(n),
+        rng.integers(0, len(pairs), n),
+        rng.integers(0, len(pcs), n),
+        np.column_stack([pose_lo, np.zeros((n, 2))]),
+        np.column_stack([pose_hi, np.zeros((n, 2))]),
+    )
+    hR, hr = 0.5 * (nodes[:, 2] - nodes[:, 0]), 0.5 * (nodes[:, 3] - nodes[:, 1])
+    uc, hu = 0.5 * (it.lo + it.hi), 0.5 * (it.hi - it.lo)
+    pinned = _pinned(fr, nodes, it, uc, hu, hR, hr, _margin(fr, nodes))
+    assert 100 < pinned.sum() < n  # both answers occur
+    w0 = np.asarray(p.robot.platform_dirs, float)
+    for k in np.flatnonzero(pinned)[:300]:
+        pc = pcs[it.piece[k]]
+        i, j = pairs[it.pair[k]]
+        x = rng.uniform(0, 1, (12, 3))
+        R1 = nodes[k, 0] + x[:, 0] * (nodes[k, 2] - nodes[k, 0])
+        r1 = nodes[k, 1] + x[:, 1] * (nodes[k, 3] - nodes[k, 1])
+        lam = it.lo[k, 0] + x[:, 2] * (it.hi[k, 0] - it.lo[k, 0])
+        C = pc.start + lam[:, None] * (pc.end - pc.start)
+        w = w0 @ np.asarray(pc.rotation, float).T
+        u = np.asarray(p.robot.base_dirs, float)
+        A = R1[:, None, None] * u[None]
+        B = C[:, None, :] + r1[:, None, None] * w[None]
+        d = _axes(A[:, i], B[:, i], A[:, j], B[:, j])
+        joints = np.minimum(
+            np.linalg.norm(A[:, i] - A[:, j], axis=1), np.linalg.norm(B[:, i] - B[:, j], axis=1)
+        )
+        np.testing.assert_allclose(d, joints, rtol=1e-9, atol=1e-12)
+
+
+def test_the_progress_line_of_the_subdivision_and_the_lines() -> None:
+    # A region of the kind reports its progress: shares from 0 to 1 in order, the
+    # subdivision's open boxes, then the sample lines drawn.
+    p = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + SEGMENT + clearance(0.05))
+    seen: list[tuple[float, str]] = []
+    correct_region(p, 4e-3, progress=lambda share, text: seen.append((share, text)))
+    shares = [s for s, _ in seen]
+    assert all(0.0 <= s <= 1.0 for s in shares) and shares[-1] == 1.0
+    assert all(b >= a for a, b in zip(shares, shares[1:], strict=False))
+    assert any("design boxes open" in t for _, t in seen)
+    assert any("sample lines" in t for _, t in seen)

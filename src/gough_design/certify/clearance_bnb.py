@@ -40,7 +40,7 @@ Floats, not intervals: every bound is lowered by a rounding margin of
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -376,9 +376,15 @@ def _chunk(fr: Frame, R1: Array, r1: Array, pairs: Ints, rel: float, floor: floa
     group = max(1, ITEM_LIMIT // max(1, N * len(pairs) * (START_CELLS + 1)))
     if len(pairs):
         for a in range(0, len(seg), group):
-            lows.append(_segments(fr, R1, r1, pairs, seg[a : a + group], st, margin, rel, floor))
+            lows.append(
+                _every(
+                    _segment_items, fr, R1, r1, pairs, seg[a : a + group], st, margin, rel, floor
+                )
+            )
         for a in range(0, len(box), group):
-            lows.append(_boxes(fr, R1, r1, pairs, box[a : a + group], st, margin, rel, floor))
+            lows.append(
+                _every(_box_items, fr, R1, r1, pairs, box[a : a + group], st, margin, rel, floor)
+            )
     lower = np.minimum(st.dropped, st.upper)
     converged = np.ones(N, bool)
     for low, open_ in lows:
@@ -402,24 +408,25 @@ def _drop(st: _State, owner: Ints, bound: Array, drop: NDArray[np.bool_]) -> Non
     np.minimum.at(st.dropped, owner[drop], bound[drop])
 
 
-def _segments(
+def _every(
+    run: Callable[..., tuple[Array, NDArray[np.bool_]]],
     fr: Frame,
     R1: Array,
     r1: Array,
     pairs: Ints,
-    seg: Ints,
+    pcs: Ints,
     st: _State,
     margin: Array,
     rel: float,
     floor: float,
 ) -> tuple[Array, NDArray[np.bool_]]:
-    """The segments' cells: their ends' minorants kept, ``WAYS - 1`` new points per cut."""
+    """``run`` (:func:`_segment_items` or :func:`_box_items`) on every (design, pair,
+    piece of ``pcs``)."""
     N = len(R1)
-    # Every (design, pair, piece).
-    owner = np.repeat(np.arange(N, dtype=np.int64), len(pairs) * len(seg))
-    pr = np.tile(np.repeat(pairs, len(seg)), N)
-    pc = np.tile(seg, N * len(pairs))
-    return _segment_items(fr, R1, r1, owner, pr, pc, st, margin, rel, floor)
+    owner = np.repeat(np.arange(N, dtype=np.int64), len(pairs) * len(pcs))
+    pr = np.tile(np.repeat(pairs, len(pcs)), N)
+    pc = np.tile(pcs, N * len(pairs))
+    return run(fr, R1, r1, owner, pr, pc, st, margin, rel, floor)
 
 
 def _segment_items(
@@ -435,8 +442,9 @@ def _segment_items(
     floor: float,
     span: tuple[Array, Array] | None = None,
 ) -> tuple[Array, NDArray[np.bool_]]:
-    """:func:`_segments` on explicit items (design ``owner``, pair ``pr``, segment ``pc``),
-    each on the whole segment (:data:`START_CELLS` cells) or on its cell of ``span``."""
+    """The segments' cells (design ``owner``, pair ``pr``, segment ``pc``), each on the
+    whole segment (:data:`START_CELLS` cells) or on its cell of ``span``: their ends'
+    minorants kept, ``WAYS - 1`` new points per cut."""
     N = len(R1)
     m = len(owner)
     n0 = START_CELLS if span is None else 1
@@ -510,25 +518,6 @@ def _segment_items(
 _CORNERS = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], float)
 
 
-def _boxes(
-    fr: Frame,
-    R1: Array,
-    r1: Array,
-    pairs: Ints,
-    box: Ints,
-    st: _State,
-    margin: Array,
-    rel: float,
-    floor: float,
-) -> tuple[Array, NDArray[np.bool_]]:
-    """The boxes' cells: the 8 vertices evaluated, halved across the widest side."""
-    N = len(R1)
-    owner = np.repeat(np.arange(N, dtype=np.int64), len(pairs) * len(box))
-    pr = np.tile(np.repeat(pairs, len(box)), N)
-    pc = np.tile(box, N * len(pairs))
-    return _box_items(fr, R1, r1, owner, pr, pc, st, margin, rel, floor)
-
-
 def _box_items(
     fr: Frame,
     R1: Array,
@@ -542,8 +531,8 @@ def _box_items(
     floor: float,
     span: tuple[Array, Array] | None = None,
 ) -> tuple[Array, NDArray[np.bool_]]:
-    """:func:`_boxes` on explicit items (design ``owner``, pair ``pr``, box ``pc``), each
-    on the whole box or on its cell of ``span``."""
+    """The boxes' cells (design ``owner``, pair ``pr``, box ``pc``), each on the whole box
+    or on its cell of ``span``: the 8 vertices evaluated, halved across the widest side."""
     N = len(R1)
     if span is None:
         lo = np.zeros((len(owner), 3))

@@ -59,6 +59,7 @@ from shapely.geometry.base import BaseGeometry
 from .._types import Array, Ints
 from ..errors import UnsupportedError
 from ..problem import Problem
+from ..progress import Progress
 from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
 from .contour import (
     MAX_LINES,
@@ -74,6 +75,10 @@ __all__ = ["REL", "clearance_region", "clearance_slack"]
 
 #: Relative width of the pointwise squared clearance on the sample lines, at least.
 REL = 1e-9
+#: The progress line's share of the subdivision (the rest: the sample lines).
+SUBDIVISION_SHARE = 0.4
+#: Graph boxes whose sample lines one call of the contour engine draws at most.
+GRAPH_BATCH = 256
 #: The share of the tolerance a root on a sample line may move by the pointwise slack's
 #: width (the rest: the chords' half and the roots' bracket, :mod:`.contour`).
 WIDTH_SHARE = 0.05
@@ -400,7 +405,10 @@ def _subdivide(
     bounds: tuple[float, float, float, float],
     tol: float,
     stats: ContourStats,
+    progress: Progress | None = None,
 ) -> _Found:
+    """The quadtree (the module's steps 1-2); ``progress(share, text)``: the share of
+    the rectangle's area decided (inner, outer, graph or small boxes)."""
     norms = _Norms(fr)
     found = _Found([], [], [], [], [])
     small_side = 0.5 * tol
@@ -422,6 +430,8 @@ def _subdivide(
     stack: list[tuple[Array, _Items, int]] = [
         (root, _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi), 0)
     ]
+    total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
+    decided = 0.0
     while stack:
         nodes, it, depth = stack.pop()
         if depth > MAX_DEPTH:
@@ -450,6 +460,8 @@ def _subdivide(
         if inner.any():
             found.inner.append(nodes[inner])
         open_ = ~inner & ~outer
+        if progress is not None:
+            decided += _area(nodes[~open_])
         if not open_.any():
             continue
         # The hull of h's gradient (h = m^2 - g: minus g's) over each node's items.
@@ -530,6 +542,10 @@ def _subdivide(
             found.small.append(nodes[tiny])
             stats.small += int(tiny.sum())
         cut = rest & ~tiny
+        if progress is not None:
+            decided += _area(nodes[open_ & ~cut])
+            open_now = sum(len(f[0]) for f in stack) + 4 * int(cut.sum())
+            progress(min(1.0, decided / total), f"{open_now} design boxes open")
         if not cut.any():
             continue
         # Four children per node cut; each inherits its parent's items, whose pose cells
@@ -595,6 +611,10 @@ def _subdivide(
             part.node = part.node - a0
             stack.append((kids[a0:b0], part, depth + 1))
     return found
+
+
+def _area(b: Array) -> float:
+    return float(np.sum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])))
 
 
 def _merge(
@@ -726,11 +746,14 @@ def clearance_region(
     bounds: tuple[float, float, float, float],
     tolerance: float,
     stats: ContourStats | None = None,
+    progress: Progress | None = None,
 ) -> BaseGeometry:
     """The designs of ``bounds`` whose legs ``pairs`` stay ``minimum`` apart at every pose.
 
     Every boundary point within ``tolerance`` of the true boundary (the module's
     proof); parts and holes of inradius below a quarter of it are left out.
+    ``progress(share, text)``: the subdivision (:data:`SUBDIVISION_SHARE` of the work),
+    then the graph boxes' sample lines, in batches of :data:`GRAPH_BATCH` boxes.
     """
     stats = stats if stats is not None else ContourStats()
     rectangle = shapely.box(*bounds)
@@ -738,7 +761,14 @@ def clearance_region(
         return rectangle
     fr = clearance_frame(problem, pairs)
     m2 = float(minimum) ** 2
-    found = _subdivide(fr, m2, bounds, tolerance, stats)
+    first_part: Progress | None = None
+    if progress is not None:
+        report = progress
+
+        def first_part(share: float, text: str) -> None:
+            report(SUBDIVISION_SHARE * share, text)
+
+    found = _subdivide(fr, m2, bounds, tolerance, stats, first_part)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))
@@ -771,7 +801,30 @@ def clearance_region(
             span = (flat_lo[at], flat_hi[at], flat_low[at])
             return _on_keys(fr, m2, R1, r1, who, flat[at], width[owner], span)
 
-        polys += _graph_polygons(graph, on_box, tolerance, stats)
+        n_lines = int(graph.lines.sum())
+        done = 0
+        for a in range(0, len(g_boxes), GRAPH_BATCH):
+            # A batch of graph boxes (its own _Graph, boxes renumbered from 0): the
+            # memory of one round of roots, and a progress line between batches.
+            b = min(len(g_boxes), a + GRAPH_BATCH)
+            batch = _Graph(
+                graph.boxes[a:b],
+                graph.axis[a:b],
+                graph.increasing[a:b],
+                graph.lines[a:b],
+                graph.slope[a:b],
+                graph.legs[a:b],
+                graph.pairs,
+            )
+
+            def on_batch(R1: Array, r1: Array, owner: Ints, a: int = a) -> Array:
+                return on_box(R1, r1, owner + a)
+
+            polys += _graph_polygons(batch, on_batch, tolerance, stats)
+            done += int(graph.lines[a:b].sum())
+            if progress is not None:
+                share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / max(n_lines, 1)
+                progress(share, f"boundary: {done} of {n_lines} sample lines")
     if found.small:
         small = np.concatenate(found.small)
         h = clearance_slack(
@@ -785,4 +838,6 @@ def clearance_region(
     region = shapely.union_all(polys)
     region = shapely.make_valid(region.intersection(rectangle))
     region = _without_thin(region, tolerance)
+    if progress is not None:
+        progress(1.0, "done")
     return _as_polygons(region)

@@ -53,6 +53,7 @@ from .._types import Array, Key
 from ..errors import UnsupportedError
 from ..problem import Problem, RobotKind
 from ..progress import Progress
+from ..progress import part as progress_part
 from ..workspace import pieces as workspace_pieces
 from .bnb import collapse, contributions
 from .intervals import Interval, down, up
@@ -1106,16 +1107,19 @@ def contour_region(
         # intersected with the subdivision's region of the others, over its bounds.
         legs = list(problem.legs_of(key))
         region: BaseGeometry = rectangle
-        for j in closed:
+        rest = [j for j in which if j not in closed]
+        parts = len(closed) + (1 if rest else 0)
+        for n, j in enumerate(closed):
+            sub = None if progress is None else progress_part(progress, n, parts)
             region = region.intersection(
-                problem.constraints[j].closed_region(problem, legs, bounds, tolerance)
+                problem.constraints[j].closed_region(problem, legs, bounds, tolerance, sub)
             )
             if region.is_empty:
                 return shapely.MultiPolygon()
-        rest = [j for j in which if j not in closed]
         if rest:
+            last = None if progress is None else progress_part(progress, parts - 1, parts)
             region = region.intersection(
-                contour_region(problem, key, tolerance, rest, progress, stats, region.bounds)
+                contour_region(problem, key, tolerance, rest, last, stats, region.bounds)
             )
         elif progress is not None:
             progress(1.0, "done")

@@ -357,9 +357,11 @@ class Constraint(abc.ABC):
         legs: Sequence[int],
         bounds: tuple[float, float, float, float],
         tolerance: float,
+        progress: Any = None,
     ) -> Any:
         """The kind's certified region over ``bounds`` for ``legs`` (a shapely geometry),
-        for a kind with :attr:`closed_form`: the contour engine's promise."""
+        for a kind with :attr:`closed_form`: the contour engine's promise.
+        ``progress``: ``progress(share, text)`` or ``None`` (a kind may ignore it)."""
         raise UnsupportedError(f"constraint kind {self.kind!r}: no closed-form region")
 
     # --- the exact engine --------------------------------------------------------

@@ -291,6 +291,7 @@ class LegClearance(Constraint):
         legs: Sequence[int],
         bounds: tuple[float, float, float, float],
         tolerance: float,
+        progress: Any = None,
     ) -> Any:
         """The designs of ``bounds`` whose legs stay ``min`` apart at every pose, every
         boundary point within ``tolerance`` of the true one
@@ -306,7 +307,7 @@ class LegClearance(Constraint):
                 "(`gough-design check`, `verify` and `pave` take boxes)"
             )
         pairs = pair_list(problem.robot.legs, self.pairs)
-        return clearance_region(problem, self.min, pairs, bounds, tolerance)
+        return clearance_region(problem, self.min, pairs, bounds, tolerance, progress=progress)
 
     def bound(self, leg: int) -> float:
         """Minus ``min``: :meth:`slack` plus it is the worst value ``tightest`` minimises

@@ -291,6 +291,7 @@ class RailStroke(Constraint):
         legs: Sequence[int],
         bounds: tuple[float, float, float, float],
         tolerance: float,
+        progress: Any = None,
     ) -> Any:
         from .rail_region import rail_region
 

@@ -48,6 +48,7 @@ problem's scale (as :mod:`.clearance_bnb`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -62,10 +63,10 @@ from ..problem import Problem
 from ..progress import Progress
 from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
 from .contour import (
-    MAX_LINES,
     ContourStats,
     _as_polygons,
     _Graph,
+    _graph_axes,
     _graph_polygons,
     _without_thin,
 )
@@ -397,6 +398,8 @@ class _Found:
     keys: list[tuple[Ints, Ints, Array, Array, Array]]
     #: per batch of graph boxes: a lower bound of ``|dh / d axis|`` over each box
     rate: list[Array]
+    #: per batch of small boxes: their working sets, as ``keys``
+    small_keys: list[tuple[Ints, Ints, Array, Array, Array]]
 
 
 def _subdivide(
@@ -410,7 +413,7 @@ def _subdivide(
     """The quadtree (the module's steps 1-2); ``progress(share, text)``: the share of
     the rectangle's area decided (inner, outer, graph or small boxes)."""
     norms = _Norms(fr)
-    found = _Found([], [], [], [], [])
+    found = _Found([], [], [], [], [], [])
     small_side = 0.5 * tol
     chord = 0.5 * tol
     n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
@@ -470,76 +473,18 @@ def _subdivide(
         for k in (0, 1):
             np.minimum.at(hlo[:, k], it.node, -ghi[:, k])
             np.maximum.at(hhi[:, k], it.node, -glo[:, k])
-        graph = np.zeros(N, bool)
-        axis = np.zeros(N, np.int64)
-        inc = np.zeros(N, bool)
-        lines = np.zeros(N, np.int64)
-        fewest = np.full(N, np.inf)
-        slope = np.zeros((N, 2))
-        rate = np.zeros(N)
-        for c in (0, 1):
-            pos = hlo[:, c] > 0
-            neg = hhi[:, c] < 0
-            mono = open_ & (pos | neg)
-            if not mono.any():
-                continue
-            o = 1 - c
-            with np.errstate(invalid="ignore", divide="ignore"):
-                a_lo = np.where(pos, hlo[:, c], -hhi[:, c])
-                a_hi = np.where(pos, hhi[:, c], -hlo[:, c])
-                b_lo = np.where(pos, hlo[:, o], -hhi[:, o])
-                b_hi = np.where(pos, hhi[:, o], -hlo[:, o])
-                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
-                s_lo = -cands.max(axis=0)
-                s_hi = -cands.min(axis=0)
-                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
-                extent = nodes[:, 2 + o] - nodes[:, o]
-                need = np.ceil(width * extent / (4.0 * chord))
-            ok = mono & (need <= MAX_LINES) & (need < fewest)
-            fewest = np.where(ok, need, fewest)
-            graph |= ok
-            axis[ok] = c
-            inc[ok] = pos[ok]
-            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
-            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
-            rate[ok] = a_lo[ok]
+        graph, axis, inc, lines, slope, rate = _graph_axes(hlo, hhi, nodes, open_, chord)
         if graph.any():
             stats.graph += int(graph.sum())
             found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
             found.rate.append(rate[graph])
-            # Each graph box's working set: its kept items (their pose cells; or the
-            # distinct (pair, piece) of them), the axis items apart (closed forms).
-            n_graph = int(graph.sum())
-            g_index = np.full(N, -1, np.int64)
-            g_index[graph] = np.arange(n_graph)
-            g_items = it.take(graph[it.node])
-            order_g = np.argsort(g_index[g_items.node], kind="stable")
-            g_items = g_items.take(order_g)
-            key = np.where(
-                g_items.piece >= 0,
-                g_items.pair * n_pieces + g_items.piece,
-                n_pairs * n_pieces + 2 * g_items.pair + (g_items.piece == BB),
-            )
-            owner = g_index[g_items.node]
-            lo, hi = g_items.lo, g_items.hi
-            low_g = lower[graph[it.node]][order_g]
-            if not CELLS:
-                # Per (box, key): the smallest lower bound of its cells, and that
-                # cell's centre (where the branch and bound starts its incumbent).
-                n_keys = n_pairs * (n_pieces + 2)
-                code = owner * n_keys + key
-                first = np.lexsort((low_g, code))
-                head = np.ones(len(first), bool)
-                head[1:] = code[first][1:] != code[first][:-1]
-                f = first[head]
-                owner, key, low_g = owner[f], key[f], low_g[f]
-                lo = hi = 0.5 * (lo[f] + hi[f])
-            found.keys.append((np.bincount(owner, minlength=n_graph), key, lo, hi, low_g))
+            found.keys.append(_working_set(it, lower, graph, n_pairs, n_pieces))
         rest = open_ & ~graph
         widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
         tiny = rest & (widths <= small_side)
         if tiny.any():
             found.small.append(nodes[tiny])
+            found.small_keys.append(_working_set(it, lower, tiny, n_pairs, n_pieces))
             stats.small += int(tiny.sum())
         cut = rest & ~tiny
         if progress is not None:
@@ -611,6 +556,64 @@ def _subdivide(
             part.node = part.node - a0
             stack.append((kids[a0:b0], part, depth + 1))
     return found
+
+
+def _working_set(
+    it: _Items, lower: Array, sel: NDArray[np.bool_], n_pairs: int, n_pieces: int
+) -> tuple[Ints, Ints, Array, Array, Array]:
+    """The working set of the nodes ``sel``: their kept items (the others are ``>=
+    min^2`` on them), each node's count and, per item, its key (:class:`_Found`), its
+    pose cell and its lower bound over the node; with :data:`CELLS` false, one item per
+    (node, key): the smallest lower bound of its cells and that cell's centre (where the
+    branch and bound starts its incumbent)."""
+    n_sel = int(sel.sum())
+    index = np.full(len(sel), -1, np.int64)
+    index[sel] = np.arange(n_sel)
+    mine = sel[it.node]
+    items = it.take(mine)
+    order = np.argsort(index[items.node], kind="stable")
+    items = items.take(order)
+    key = np.where(
+        items.piece >= 0,
+        items.pair * n_pieces + items.piece,
+        n_pairs * n_pieces + 2 * items.pair + (items.piece == BB),
+    )
+    owner = index[items.node]
+    lo, hi = items.lo, items.hi
+    low = lower[mine][order]
+    if not CELLS:
+        n_keys = n_pairs * (n_pieces + 2)
+        code = owner * n_keys + key
+        first = np.lexsort((low, code))
+        head = np.ones(len(first), bool)
+        head[1:] = code[first][1:] != code[first][:-1]
+        f = first[head]
+        owner, key, low = owner[f], key[f], low[f]
+        lo = hi = 0.5 * (lo[f] + hi[f])
+    return np.bincount(owner, minlength=n_sel), key, lo, hi, low
+
+
+def _on_boxes(
+    fr: Frame, m2: float, keys: list[tuple[Ints, Ints, Array, Array, Array]], width: Array
+) -> Callable[[Array, Array, Ints], Array]:
+    """``on_box(R1, r1, owner)``: the slack of designs on their boxes' working sets
+    (``keys``, batches of :func:`_working_set` in the boxes' order), to ``width`` (per
+    box)."""
+    counts = np.concatenate([k[0] for k in keys])
+    flat = np.concatenate([k[1] for k in keys])
+    flat_lo = np.concatenate([k[2] for k in keys])
+    flat_hi = np.concatenate([k[3] for k in keys])
+    flat_low = np.concatenate([k[4] for k in keys])
+    first = np.cumsum(counts) - counts
+
+    def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
+        c = counts[owner]
+        who = np.repeat(np.arange(len(owner), dtype=np.int64), c)
+        at = np.repeat(first[owner] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
+        span = (flat_lo[at], flat_hi[at], flat_low[at])
+        return _on_keys(fr, m2, R1, r1, who, flat[at], width[owner], span)
+
+    return on_box
 
 
 def _area(b: Array) -> float:
@@ -774,16 +777,11 @@ def clearance_region(
         polys += list(shapely.box(*boxes.T))
     if found.graph:
         g_boxes = np.concatenate([g[0] for g in found.graph])
-        counts = np.concatenate([k[0] for k in found.keys])
-        flat = np.concatenate([k[1] for k in found.keys])
-        flat_lo = np.concatenate([k[2] for k in found.keys])
-        flat_hi = np.concatenate([k[3] for k in found.keys])
-        flat_low = np.concatenate([k[4] for k in found.keys])
-        first = np.cumsum(counts) - counts
         # The width the roots need: a slack within ``rate * WIDTH_SHARE * tolerance`` of
         # the true one moves a root by at most that share of the tolerance (the graph
         # box's |dh / d axis| is at least ``rate``; docs/derivation.md).
         width = np.concatenate(found.rate) * (WIDTH_SHARE * tolerance)
+        on_box = _on_boxes(fr, m2, found.keys, width)
         graph = _Graph(
             g_boxes,
             np.concatenate([g[1] for g in found.graph]),
@@ -793,13 +791,6 @@ def clearance_region(
             np.zeros((len(g_boxes), 0), bool),
             cast(Any, None),
         )
-
-        def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
-            c = counts[owner]
-            who = np.repeat(np.arange(len(owner), dtype=np.int64), c)
-            at = np.repeat(first[owner] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
-            span = (flat_lo[at], flat_hi[at], flat_low[at])
-            return _on_keys(fr, m2, R1, r1, who, flat[at], width[owner], span)
 
         n_lines = int(graph.lines.sum())
         done = 0
@@ -826,9 +817,13 @@ def clearance_region(
                 share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / max(n_lines, 1)
                 progress(share, f"boundary: {done} of {n_lines} sample lines")
     if found.small:
+        # Judged at the centre, on the box's working set: the sign alone (the target).
         small = np.concatenate(found.small)
-        h = clearance_slack(
-            fr, m2, 0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3])
+        on_small = _on_boxes(fr, m2, found.small_keys, np.zeros(len(small)))
+        h = on_small(
+            0.5 * (small[:, 0] + small[:, 2]),
+            0.5 * (small[:, 1] + small[:, 3]),
+            np.arange(len(small), dtype=np.int64),
         )
         stats.slack_points += len(small)
         keep = small[h <= 0]

@@ -658,38 +658,7 @@ def _subdivide(
         for c in (0, 1):
             hull[0, :, c] = np.where(live, sum_lo[..., c], np.inf).min(axis=1)
             hull[1, :, c] = np.where(live, sum_hi[..., c], -np.inf).max(axis=1)
-        graph = np.zeros(N, bool)
-        axis = np.zeros(N, np.int64)
-        inc = np.zeros(N, bool)
-        lines = np.zeros(N, np.int64)
-        fewest = np.full(N, np.inf)
-        slope = np.zeros((N, 2))
-        for c in (0, 1):
-            pos = hull[0, :, c] > 0
-            neg = hull[1, :, c] < 0
-            mono = alive & (pos | neg)
-            if not mono.any():
-                continue
-            o = 1 - c
-            with np.errstate(invalid="ignore", divide="ignore"):
-                # slope of the graph: d(coord c)/d(coord o) = -h_o / h_c
-                a_lo = np.where(pos, hull[0, :, c], -hull[1, :, c])
-                a_hi = np.where(pos, hull[1, :, c], -hull[0, :, c])
-                b_lo = np.where(pos, hull[0, :, o], -hull[1, :, o])
-                b_hi = np.where(pos, hull[1, :, o], -hull[0, :, o])
-                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
-                s_lo = -cands.max(axis=0)
-                s_hi = -cands.min(axis=0)
-                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
-                extent = nodes[:, 2 + o] - nodes[:, o]
-                need = np.ceil(width * extent / (4.0 * chord))
-            ok = mono & (need <= MAX_LINES) & (need < fewest)
-            fewest = np.where(ok, need, fewest)
-            graph |= ok
-            axis[ok] = c
-            inc[ok] = pos[ok]
-            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
-            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
+        graph, axis, inc, lines, slope, _ = _graph_axes(hull[0], hull[1], nodes, alive, chord)
         if graph.any():
             g_boxes.append(nodes[graph])
             g_axis.append(axis[graph])
@@ -780,6 +749,59 @@ def _subdivide(
         graphs,
         cat(small) if small else np.zeros((0, 4)),
     )
+
+
+def _graph_axes(
+    hlo: Array, hhi: Array, nodes: Array, alive: NDArray[np.bool_], chord: float
+) -> tuple[
+    NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64], Array, Array
+]:
+    """Which of the boxes ``nodes`` (N, 4) ``alive`` are graphs of the boundary, from the
+    hull ``[hlo, hhi]`` (N, 2) of ``h``'s difference quotients: where it excludes 0 in
+    coordinate ``c``, ``h`` is strictly monotone along it and the boundary is a graph
+    over the other coordinate, with slopes ``d c / d other`` in ``[s_lo, s_hi]``; the
+    axis kept is the one needing the fewest sample lines (at most :data:`MAX_LINES`)
+    for chords within ``chord``.
+
+    Returns ``graph``, ``axis``, ``increasing``, ``lines``, ``slope`` (N, 2) and
+    ``rate`` (a lower bound of ``|dh / d axis|`` on the box).
+    """
+    N = len(nodes)
+    graph = np.zeros(N, bool)
+    axis = np.zeros(N, np.int64)
+    inc = np.zeros(N, bool)
+    lines = np.zeros(N, np.int64)
+    fewest = np.full(N, np.inf)
+    slope = np.zeros((N, 2))
+    rate = np.zeros(N)
+    for c in (0, 1):
+        pos = hlo[:, c] > 0
+        neg = hhi[:, c] < 0
+        mono = alive & (pos | neg)
+        if not mono.any():
+            continue
+        o = 1 - c
+        with np.errstate(invalid="ignore", divide="ignore"):
+            # slope of the graph: d(coord c)/d(coord o) = -h_o / h_c
+            a_lo = np.where(pos, hlo[:, c], -hhi[:, c])
+            a_hi = np.where(pos, hhi[:, c], -hlo[:, c])
+            b_lo = np.where(pos, hlo[:, o], -hhi[:, o])
+            b_hi = np.where(pos, hhi[:, o], -hlo[:, o])
+            cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
+            s_lo = -cands.max(axis=0)
+            s_hi = -cands.min(axis=0)
+            width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
+            extent = nodes[:, 2 + o] - nodes[:, o]
+            need = np.ceil(width * extent / (4.0 * chord))
+        ok = mono & (need <= MAX_LINES) & (need < fewest)
+        fewest = np.where(ok, need, fewest)
+        graph |= ok
+        axis[ok] = c
+        inc[ok] = pos[ok]
+        lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
+        slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
+        rate[ok] = a_lo[ok]
+    return graph, axis, inc, lines, slope, rate
 
 
 # --- the curves -------------------------------------------------------------------

@@ -37,8 +37,11 @@ leg-clearance region").  Three facts, each proved there:
    within the tolerance).
 3. **The pointwise slack** on a graph box is ``min^2`` minus the branch and
    bound of :mod:`.clearance_bnb` over the box's kept (pair, piece) items (the
-   others are ``>= min^2`` on the box: the same sign), to a relative width of
-   :data:`REL`.
+   others are ``>= min^2`` on the box: the same sign), the axis items in closed
+   form, to the width its roots need (``rate * WIDTH_SHARE * tolerance``, the
+   box's ``|dh / d axis| >= rate``; at least :data:`REL` of ``min^2``) or a
+   tenth of the slack (its sign), the subdivision's bounds over the box as
+   priors (:func:`_on_keys`).
 
 Boxes whose gradient hull holds zero in both coordinates are cut down to a
 side of half the tolerance and judged at their centre.  Floats, not

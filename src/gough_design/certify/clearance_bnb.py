@@ -287,7 +287,6 @@ def smallest_of_items(
     target: float | None = None,
     cells: tuple[Array, Array] | None = None,
     prior: Array | None = None,
-    seed: Array | None = None,
 ) -> Clearance:
     """:func:`smallest_clearance` over explicit items: design ``R1[owner]``, ``r1[owner]``
     against the frame's pair ``pair`` on piece ``piece`` (each design its own list).
@@ -296,8 +295,8 @@ def smallest_of_items(
     it stands for (default: the whole piece); a segment's cell starts whole, not in
     :data:`START_CELLS` (the cells of :mod:`.clearance_region` are small already).
     ``prior``: a lower bound of each item's squared clearance known beforehand (n,):
-    each design's item of the smallest is evaluated first, at its cell's centre or at
-    its ``seed`` (n, 3) pose parameters if given (an incumbent), and the items whose
+    each design's item of the smallest is evaluated first, at its cell's centre (an
+    incumbent), and the items whose
     prior is within the width of it are dropped before any other evaluation
     (:mod:`.clearance_region`'s bounds over a design box, the same for every design of
     the box).
@@ -329,9 +328,7 @@ def smallest_of_items(
         head[1:] = owner[best][1:] != owner[best][:-1]
         f = best[head]
         uc = np.full((len(f), 3), 0.5)
-        if seed is not None:
-            uc = np.asarray(seed, float).reshape(-1, 3)[order][f]
-        elif lo_all is not None and hi_all is not None:
+        if lo_all is not None and hi_all is not None:
             uc = 0.5 * (lo_all[f] + hi_all[f])
         g, s_, t_, _ = squared_distances(fr, R1[owner[f]], r1[owner[f]], pair[f], piece[f], uc)
         st.offer(owner[f], g, pair[f], piece[f], uc, s_, t_)

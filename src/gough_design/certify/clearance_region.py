@@ -95,8 +95,9 @@ MERGE = False
 HEAVY = 1.0
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
-#: The pointwise slack of a graph box searches its kept pose cells only (each proved
-#: ``>= min^2`` elsewhere on the box); False: the whole piece of each kept (pair, piece).
+#: The pointwise slack of a box searches each of its kept pose cells apart; False: per
+#: kept (pair, piece), the hull of its kept cells (the poses outside are proved ``>=
+#: min^2`` on the box; measured faster on the demo: fewer items a design).
 CELLS = False
 
 _SQ = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])  # design corners
@@ -567,8 +568,7 @@ def _working_set(
     """The working set of the nodes ``sel``: their kept items (the others are ``>=
     min^2`` on them), each node's count and, per item, its key (:class:`_Found`), its
     pose cell and its lower bound over the node; with :data:`CELLS` false, one item per
-    (node, key): the smallest lower bound of its cells and that cell's centre (where the
-    branch and bound starts its incumbent)."""
+    (node, key): the hull of its cells and their smallest lower bound."""
     n_sel = int(sel.sum())
     index = np.full(len(sel), -1, np.int64)
     index[sel] = np.arange(n_sel)
@@ -591,8 +591,14 @@ def _working_set(
         head = np.ones(len(first), bool)
         head[1:] = code[first][1:] != code[first][:-1]
         f = first[head]
+        group = np.cumsum(head) - 1  # each item's (node, key), in the order of first
+        lo_h = np.full((len(f), 3), np.inf)
+        hi_h = np.full((len(f), 3), -np.inf)
+        for k in range(3):
+            np.minimum.at(lo_h[:, k], group, lo[first, k])
+            np.maximum.at(hi_h[:, k], group, hi[first, k])
         owner, key, low = owner[f], key[f], low[f]
-        lo = hi = 0.5 * (lo[f] + hi[f])
+        lo, hi = lo_h, hi_h
     return np.bincount(owner, minlength=n_sel), key, lo, hi, low
 
 
@@ -707,8 +713,7 @@ def _on_keys(
     over its keys (``who`` the design of each key, ``key`` as in :class:`_Found`): the
     (pair, piece) keys by the branch and bound, to ``width`` (N,) or a tenth of the
     slack (its ``target``), with ``span`` (lo, hi and a lower bound of the item there,
-    :func:`smallest_of_items`'s ``prior``): with :data:`CELLS`, each item on its pose
-    cell; else on its whole piece, ``lo`` the incumbent's start), the
+    :func:`smallest_of_items`'s ``prior``): each item on its pose cell only, the
     axis keys in closed form (exact: ``R1^2 |u_i - u_j|^2``, ``r1^2 |w_i - w_j|^2``).
     A design with no (pair, piece) key makes no call."""
     n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
@@ -736,9 +741,8 @@ def _on_keys(
             floor=m2,
             width=width,
             target=m2,
-            cells=(span[0][gen], span[1][gen]) if CELLS else None,
+            cells=(span[0][gen], span[1][gen]),
             prior=span[2][gen],
-            seed=None if CELLS else span[0][gen],
         )
         best = np.minimum(best, w.upper)
     out: Array = m2 - best

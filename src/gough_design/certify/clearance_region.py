@@ -37,8 +37,11 @@ leg-clearance region").  Three facts, each proved there:
    within the tolerance).
 3. **The pointwise slack** on a graph box is ``min^2`` minus the branch and
    bound of :mod:`.clearance_bnb` over the box's kept (pair, piece) items (the
-   others are ``>= min^2`` on the box: the same sign), to a relative width of
-   :data:`REL`.
+   others are ``>= min^2`` on the box: the same sign), the axis items in closed
+   form, to the width its roots need (``rate * WIDTH_SHARE * tolerance``, the
+   box's ``|dh / d axis| >= rate``; at least :data:`REL` of ``min^2``) or a
+   tenth of the slack (its sign), the subdivision's bounds over the box as
+   priors (:func:`_on_keys`).
 
 Boxes whose gradient hull holds zero in both coordinates are cut down to a
 side of half the tolerance and judged at their centre.  Floats, not
@@ -48,6 +51,7 @@ problem's scale (as :mod:`.clearance_bnb`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -59,12 +63,13 @@ from shapely.geometry.base import BaseGeometry
 from .._types import Array, Ints
 from ..errors import UnsupportedError
 from ..problem import Problem
+from ..progress import Progress
 from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
 from .contour import (
-    MAX_LINES,
     ContourStats,
     _as_polygons,
     _Graph,
+    _graph_axes,
     _graph_polygons,
     _without_thin,
 )
@@ -72,8 +77,15 @@ from .contour import (
 __all__ = ["REL", "clearance_region", "clearance_slack"]
 
 
-#: Relative width of the pointwise squared clearance on the sample lines.
+#: Relative width of the pointwise squared clearance on the sample lines, at least.
 REL = 1e-9
+#: The progress line's share of the subdivision (the rest: the sample lines).
+SUBDIVISION_SHARE = 0.4
+#: Graph boxes whose sample lines one call of the contour engine draws at most.
+GRAPH_BATCH = 256
+#: The share of the tolerance a root on a sample line may move by the pointwise slack's
+#: width (the rest: the chords' half and the roots' bracket, :mod:`.contour`).
+WIDTH_SHARE = 0.05
 #: Items (node, pair, piece, pose cell) one batch holds at most (the memory bound).
 ITEM_LIMIT = 1 << 15
 #: Merge the cells of one (node, pair, piece) none of which was dropped (:func:`_merge`).
@@ -83,6 +95,10 @@ MERGE = False
 HEAVY = 1.0
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
+#: The pointwise slack of a box searches each of its kept pose cells apart; False: per
+#: kept (pair, piece), the hull of its kept cells (the poses outside are proved ``>=
+#: min^2`` on the box; measured faster on the demo: fewer items a design).
+CELLS = False
 
 _SQ = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])  # design corners
 _CUBE = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], float)
@@ -281,8 +297,53 @@ def _general_bounds(
     heavy = ((dS > 0) | (dT > 0)) & (mh > HEAVY * (norms.nu[i] * hR + norms.nw[it.piece, i] * hr))
     # Pinned at a vertex with s = t: the item is the pair's AA (s = t = 0) or BB (1)
     # distance on the whole cell, which an axis item of the node carries exactly.
-    same = vertex & (s0 == t0)
+    same = (vertex & (s0 == t0)) | _pinned(fr, box, it, uc, hu, hR, hr, margin)
     return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same
+
+
+def _pinned(
+    fr: Frame,
+    box: Array,
+    it: _Items,
+    uc: Array,
+    hu: Array,
+    hR: Array,
+    hr: Array,
+    margin: Array,
+) -> NDArray[np.bool_]:
+    """Whether the closest points are the joints ``A_i``, ``A_j`` (or ``B_i``, ``B_j``)
+    at every ``x`` of the item's cell, by the exact range of the partial derivatives
+    at that vertex of the square.
+
+    At ``(s, t) = (0, 0)``, ``v = R1 (u_i - u_j)`` and ``dq/ds = 2 R1 d1 . du``,
+    ``dq/dt = -2 R1 d2 . du`` (``du = u_i - u_j``, ``d1``, ``d2`` the legs): with
+    ``R1 >= 0`` on the cell and ``d1 . du >= 0 >= d2 . du`` (affine in ``x``: exact
+    ranges over the cell from its centre and half-widths), ``q`` (convex in ``(s, t)``)
+    cannot decrease into the square from the vertex, which is its minimiser.  At
+    ``(1, 1)``, ``v = r1 (w_i - w_j)``: ``r1 >= 0`` and ``d1 . dw <= 0 <= d2 . dw``.
+    """
+    i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
+    cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
+    P = fr.start[it.piece] + np.einsum("nkc,nc->nk", fr.M[it.piece], uc)
+    out = np.zeros(len(it), bool)
+    for axis, lo_side in ((fr.u[i] - fr.u[j], box[:, 0]), (None, box[:, 1])):
+        dv = fr.w[it.piece, i] - fr.w[it.piece, j] if axis is None else axis
+        ends = []
+        for leg in (i, j):
+            ul, wl = fr.u[leg], fr.w[it.piece, leg]
+            c = np.einsum("nk,nk->n", P + cr[:, None] * wl - cR[:, None] * ul, dv)
+            rad = (
+                np.abs(np.einsum("nk,nk->n", ul, dv)) * hR
+                + np.abs(np.einsum("nk,nk->n", wl, dv)) * hr
+                + (np.abs(np.einsum("nkc,nk->nc", fr.M[it.piece], dv)) * hu).sum(axis=1)
+            ) * (1 + 1e-12) + margin
+            ends.append((c - rad, c + rad))
+        (lo1, hi1), (lo2, hi2) = ends
+        if axis is None:
+            out |= (lo_side >= 0) & (hi1 <= 0) & (lo2 >= 0)
+        else:
+            out |= (lo_side >= 0) & (lo1 >= 0) & (hi2 <= 0)
+    return out
 
 
 #: The pose-free items of every pair: its base joints (AA) and platform joints (BB).
@@ -335,8 +396,14 @@ class _Found:
     inner: list[Array]
     small: list[Array]
     graph: list[tuple[Array, Ints, NDArray[np.bool_], Ints, Array]]
-    #: per batch of graph boxes: each box's number of (pair, piece) keys, the keys
-    keys: list[tuple[Ints, Ints]]
+    #: per batch of graph boxes: each box's number of keys, the keys (a (pair, piece)
+    #: ``pair * pieces + piece``; an axis item ``pairs * pieces + 2 * pair + (0 AA, 1 BB)``)
+    #: their pose cells (lo, hi) and the lower bounds of their squared clearance there
+    keys: list[tuple[Ints, Ints, Array, Array, Array]]
+    #: per batch of graph boxes: a lower bound of ``|dh / d axis|`` over each box
+    rate: list[Array]
+    #: per batch of small boxes: their working sets, as ``keys``
+    small_keys: list[tuple[Ints, Ints, Array, Array, Array]]
 
 
 def _subdivide(
@@ -345,9 +412,12 @@ def _subdivide(
     bounds: tuple[float, float, float, float],
     tol: float,
     stats: ContourStats,
+    progress: Progress | None = None,
 ) -> _Found:
+    """The quadtree (the module's steps 1-2); ``progress(share, text)``: the share of
+    the rectangle's area decided (inner, outer, graph or small boxes)."""
     norms = _Norms(fr)
-    found = _Found([], [], [], [])
+    found = _Found([], [], [], [], [], [])
     small_side = 0.5 * tol
     chord = 0.5 * tol
     n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
@@ -367,6 +437,8 @@ def _subdivide(
     stack: list[tuple[Array, _Items, int]] = [
         (root, _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi), 0)
     ]
+    total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
+    decided = 0.0
     while stack:
         nodes, it, depth = stack.pop()
         if depth > MAX_DEPTH:
@@ -395,6 +467,8 @@ def _subdivide(
         if inner.any():
             found.inner.append(nodes[inner])
         open_ = ~inner & ~outer
+        if progress is not None:
+            decided += _area(nodes[~open_])
         if not open_.any():
             continue
         # The hull of h's gradient (h = m^2 - g: minus g's) over each node's items.
@@ -403,57 +477,24 @@ def _subdivide(
         for k in (0, 1):
             np.minimum.at(hlo[:, k], it.node, -ghi[:, k])
             np.maximum.at(hhi[:, k], it.node, -glo[:, k])
-        graph = np.zeros(N, bool)
-        axis = np.zeros(N, np.int64)
-        inc = np.zeros(N, bool)
-        lines = np.zeros(N, np.int64)
-        fewest = np.full(N, np.inf)
-        slope = np.zeros((N, 2))
-        for c in (0, 1):
-            pos = hlo[:, c] > 0
-            neg = hhi[:, c] < 0
-            mono = open_ & (pos | neg)
-            if not mono.any():
-                continue
-            o = 1 - c
-            with np.errstate(invalid="ignore", divide="ignore"):
-                a_lo = np.where(pos, hlo[:, c], -hhi[:, c])
-                a_hi = np.where(pos, hhi[:, c], -hlo[:, c])
-                b_lo = np.where(pos, hlo[:, o], -hhi[:, o])
-                b_hi = np.where(pos, hhi[:, o], -hlo[:, o])
-                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
-                s_lo = -cands.max(axis=0)
-                s_hi = -cands.min(axis=0)
-                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
-                extent = nodes[:, 2 + o] - nodes[:, o]
-                need = np.ceil(width * extent / (4.0 * chord))
-            ok = mono & (need <= MAX_LINES) & (need < fewest)
-            fewest = np.where(ok, need, fewest)
-            graph |= ok
-            axis[ok] = c
-            inc[ok] = pos[ok]
-            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
-            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
+        graph, axis, inc, lines, slope, rate = _graph_axes(hlo, hhi, nodes, open_, chord)
         if graph.any():
             stats.graph += int(graph.sum())
             found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
-            # Each graph box's working set: the distinct (pair, piece) of its items.
-            g_index = np.full(N, -1, np.int64)
-            g_index[graph] = np.arange(int(graph.sum()))
-            g_items = it.take(graph[it.node])
-            n_keys = n_pairs * n_pieces
-            piece = np.maximum(g_items.piece, 0)  # an axis item: its pair on any piece
-            both = np.unique(g_index[g_items.node] * n_keys + g_items.pair * n_pieces + piece)
-            found.keys.append(
-                (np.bincount(both // n_keys, minlength=int(graph.sum())), both % n_keys)
-            )
+            found.rate.append(rate[graph])
+            found.keys.append(_working_set(it, lower, graph, n_pairs, n_pieces))
         rest = open_ & ~graph
         widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
         tiny = rest & (widths <= small_side)
         if tiny.any():
             found.small.append(nodes[tiny])
+            found.small_keys.append(_working_set(it, lower, tiny, n_pairs, n_pieces))
             stats.small += int(tiny.sum())
         cut = rest & ~tiny
+        if progress is not None:
+            decided += _area(nodes[open_ & ~cut])
+            open_now = sum(len(f[0]) for f in stack) + 4 * int(cut.sum())
+            progress(min(1.0, decided / total), f"{open_now} design boxes open")
         if not cut.any():
             continue
         # Four children per node cut; each inherits its parent's items, whose pose cells
@@ -521,6 +562,73 @@ def _subdivide(
     return found
 
 
+def _working_set(
+    it: _Items, lower: Array, sel: NDArray[np.bool_], n_pairs: int, n_pieces: int
+) -> tuple[Ints, Ints, Array, Array, Array]:
+    """The working set of the nodes ``sel``: their kept items (the others are ``>=
+    min^2`` on them), each node's count and, per item, its key (:class:`_Found`), its
+    pose cell and its lower bound over the node; with :data:`CELLS` false, one item per
+    (node, key): the hull of its cells and their smallest lower bound."""
+    n_sel = int(sel.sum())
+    index = np.full(len(sel), -1, np.int64)
+    index[sel] = np.arange(n_sel)
+    mine = sel[it.node]
+    items = it.take(mine)
+    order = np.argsort(index[items.node], kind="stable")
+    items = items.take(order)
+    key = np.where(
+        items.piece >= 0,
+        items.pair * n_pieces + items.piece,
+        n_pairs * n_pieces + 2 * items.pair + (items.piece == BB),
+    )
+    owner = index[items.node]
+    lo, hi = items.lo, items.hi
+    low = lower[mine][order]
+    if not CELLS:
+        n_keys = n_pairs * (n_pieces + 2)
+        code = owner * n_keys + key
+        first = np.lexsort((low, code))
+        head = np.ones(len(first), bool)
+        head[1:] = code[first][1:] != code[first][:-1]
+        f = first[head]
+        group = np.cumsum(head) - 1  # each item's (node, key), in the order of first
+        lo_h = np.full((len(f), 3), np.inf)
+        hi_h = np.full((len(f), 3), -np.inf)
+        for k in range(3):
+            np.minimum.at(lo_h[:, k], group, lo[first, k])
+            np.maximum.at(hi_h[:, k], group, hi[first, k])
+        owner, key, low = owner[f], key[f], low[f]
+        lo, hi = lo_h, hi_h
+    return np.bincount(owner, minlength=n_sel), key, lo, hi, low
+
+
+def _on_boxes(
+    fr: Frame, m2: float, keys: list[tuple[Ints, Ints, Array, Array, Array]], width: Array
+) -> Callable[[Array, Array, Ints], Array]:
+    """``on_box(R1, r1, owner)``: the slack of designs on their boxes' working sets
+    (``keys``, batches of :func:`_working_set` in the boxes' order), to ``width`` (per
+    box)."""
+    counts = np.concatenate([k[0] for k in keys])
+    flat = np.concatenate([k[1] for k in keys])
+    flat_lo = np.concatenate([k[2] for k in keys])
+    flat_hi = np.concatenate([k[3] for k in keys])
+    flat_low = np.concatenate([k[4] for k in keys])
+    first = np.cumsum(counts) - counts
+
+    def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
+        c = counts[owner]
+        who = np.repeat(np.arange(len(owner), dtype=np.int64), c)
+        at = np.repeat(first[owner] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
+        span = (flat_lo[at], flat_hi[at], flat_low[at])
+        return _on_keys(fr, m2, R1, r1, who, flat[at], width[owner], span)
+
+    return on_box
+
+
+def _area(b: Array) -> float:
+    return float(np.sum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])))
+
+
 def _merge(
     it: _Items,
     glo: Array,
@@ -576,7 +684,9 @@ def _merge(
 
 
 def clearance_slack(fr: Frame, m2: float, R1: Array, r1: Array) -> Array:
-    """``min^2`` minus the squared clearance at designs (N,), over every pair and piece."""
+    """``min^2`` minus the squared clearance at designs (N,), over every pair and piece:
+    its sign, and its value to a tenth of it or :data:`REL` of ``min^2`` (the branch
+    and bound's ``target``)."""
     R1 = np.asarray(R1, float).ravel()
     r1 = np.asarray(r1, float).ravel()
     N = len(R1)
@@ -584,8 +694,58 @@ def clearance_slack(fr: Frame, m2: float, R1: Array, r1: Array) -> Array:
     owner = np.repeat(np.arange(N, dtype=np.int64), n_pairs * n_pieces)
     pair = np.tile(np.repeat(np.arange(n_pairs, dtype=np.int64), n_pieces), N)
     piece = np.tile(np.arange(n_pieces, dtype=np.int64), N * n_pairs)
-    w = smallest_of_items(fr, R1, r1, owner, pair, piece, rel=REL, floor=m2)
+    w = smallest_of_items(fr, R1, r1, owner, pair, piece, rel=REL, floor=m2, target=m2)
     out: Array = m2 - w.upper
+    return out
+
+
+def _on_keys(
+    fr: Frame,
+    m2: float,
+    R1: Array,
+    r1: Array,
+    who: Ints,
+    key: Ints,
+    width: Array,
+    span: tuple[Array, Array, Array],
+) -> Array:
+    """``min^2`` minus the smallest squared clearance of each design ``(R1, r1)`` (N,)
+    over its keys (``who`` the design of each key, ``key`` as in :class:`_Found`): the
+    (pair, piece) keys by the branch and bound, to ``width`` (N,) or a tenth of the
+    slack (its ``target``), with ``span`` (lo, hi and a lower bound of the item there,
+    :func:`smallest_of_items`'s ``prior``): each item on its pose cell only, the
+    axis keys in closed form (exact: ``R1^2 |u_i - u_j|^2``, ``r1^2 |w_i - w_j|^2``).
+    A design with no (pair, piece) key makes no call."""
+    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
+    best = np.full(len(R1), np.inf)
+    ax = key >= n_pairs * n_pieces
+    if ax.any():
+        a = key[ax] - n_pairs * n_pieces
+        pr, bb = a // 2, (a % 2) == 1
+        i, j = fr.pairs[pr, 0], fr.pairs[pr, 1]
+        du, dw = fr.u[i] - fr.u[j], fr.w[0, i] - fr.w[0, j]
+        c2 = np.where(bb, np.einsum("nk,nk->n", dw, dw), np.einsum("nk,nk->n", du, du))
+        x = np.where(bb, r1[who[ax]], R1[who[ax]])
+        np.minimum.at(best, who[ax], x * x * c2)
+    gen = ~ax
+    if gen.any():
+        k = key[gen]
+        w = smallest_of_items(
+            fr,
+            R1,
+            r1,
+            who[gen],
+            k // n_pieces,
+            k % n_pieces,
+            rel=REL,
+            floor=m2,
+            width=width,
+            target=m2,
+            cells=(span[0][gen], span[1][gen]),
+            prior=span[2][gen],
+        )
+        best = np.minimum(best, w.upper)
+    out: Array = m2 - best
     return out
 
 
@@ -596,11 +756,14 @@ def clearance_region(
     bounds: tuple[float, float, float, float],
     tolerance: float,
     stats: ContourStats | None = None,
+    progress: Progress | None = None,
 ) -> BaseGeometry:
     """The designs of ``bounds`` whose legs ``pairs`` stay ``minimum`` apart at every pose.
 
     Every boundary point within ``tolerance`` of the true boundary (the module's
     proof); parts and holes of inradius below a quarter of it are left out.
+    ``progress(share, text)``: the subdivision (:data:`SUBDIVISION_SHARE` of the work),
+    then the graph boxes' sample lines, in batches of :data:`GRAPH_BATCH` boxes.
     """
     stats = stats if stats is not None else ContourStats()
     rectangle = shapely.box(*bounds)
@@ -608,16 +771,24 @@ def clearance_region(
         return rectangle
     fr = clearance_frame(problem, pairs)
     m2 = float(minimum) ** 2
-    found = _subdivide(fr, m2, bounds, tolerance, stats)
+    first_part: Progress | None = None
+    if progress is not None:
+        report = progress
+
+        def first_part(share: float, text: str) -> None:
+            report(SUBDIVISION_SHARE * share, text)
+
+    found = _subdivide(fr, m2, bounds, tolerance, stats, first_part)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))
     if found.graph:
         g_boxes = np.concatenate([g[0] for g in found.graph])
-        n_pieces = len(fr.is_box)
-        counts = np.concatenate([k[0] for k in found.keys])
-        flat = np.concatenate([k[1] for k in found.keys])
-        first = np.cumsum(counts) - counts
+        # The width the roots need: a slack within ``rate * WIDTH_SHARE * tolerance`` of
+        # the true one moves a root by at most that share of the tolerance (the graph
+        # box's |dh / d axis| is at least ``rate``; docs/derivation.md).
+        width = np.concatenate(found.rate) * (WIDTH_SHARE * tolerance)
+        on_box = _on_boxes(fr, m2, found.keys, width)
         graph = _Graph(
             g_boxes,
             np.concatenate([g[1] for g in found.graph]),
@@ -628,20 +799,38 @@ def clearance_region(
             cast(Any, None),
         )
 
-        def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
-            c = counts[owner]
-            who = np.repeat(np.arange(len(owner), dtype=np.int64), c)
-            at = np.repeat(first[owner] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
-            k = flat[at]
-            w = smallest_of_items(fr, R1, r1, who, k // n_pieces, k % n_pieces, rel=REL, floor=m2)
-            out: Array = m2 - w.upper
-            return out
+        n_lines = int(graph.lines.sum())
+        done = 0
+        for a in range(0, len(g_boxes), GRAPH_BATCH):
+            # A batch of graph boxes (its own _Graph, boxes renumbered from 0): the
+            # memory of one round of roots, and a progress line between batches.
+            b = min(len(g_boxes), a + GRAPH_BATCH)
+            batch = _Graph(
+                graph.boxes[a:b],
+                graph.axis[a:b],
+                graph.increasing[a:b],
+                graph.lines[a:b],
+                graph.slope[a:b],
+                graph.legs[a:b],
+                graph.pairs,
+            )
 
-        polys += _graph_polygons(graph, on_box, tolerance, stats)
+            def on_batch(R1: Array, r1: Array, owner: Ints, a: int = a) -> Array:
+                return on_box(R1, r1, owner + a)
+
+            polys += _graph_polygons(batch, on_batch, tolerance, stats)
+            done += int(graph.lines[a:b].sum())
+            if progress is not None:
+                share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / max(n_lines, 1)
+                progress(share, f"boundary: {done} of {n_lines} sample lines")
     if found.small:
+        # Judged at the centre, on the box's working set: the sign alone (the target).
         small = np.concatenate(found.small)
-        h = clearance_slack(
-            fr, m2, 0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3])
+        on_small = _on_boxes(fr, m2, found.small_keys, np.zeros(len(small)))
+        h = on_small(
+            0.5 * (small[:, 0] + small[:, 2]),
+            0.5 * (small[:, 1] + small[:, 3]),
+            np.arange(len(small), dtype=np.int64),
         )
         stats.slack_points += len(small)
         keep = small[h <= 0]
@@ -651,4 +840,6 @@ def clearance_region(
     region = shapely.union_all(polys)
     region = shapely.make_valid(region.intersection(rectangle))
     region = _without_thin(region, tolerance)
+    if progress is not None:
+        progress(1.0, "done")
     return _as_polygons(region)

@@ -234,6 +234,7 @@ class RailStroke(RangeConstraint):
         legs: Sequence[int],
         bounds: tuple[float, float, float, float],
         tolerance: float,
+        progress: Any = None,
     ) -> Any:
         from .rail_region import rail_region
 

@@ -23,6 +23,9 @@ that a failure becomes a reproduction file.
 :func:`sliding_stroke_problems` and :func:`sliding_speed_problems` draw sliding
 robots (seed section 5) with a rail stroke or a rail speed, as problem-file
 tables (their truth: :mod:`gough_design.testing.sliding`).
+
+:func:`twists` draws platform twists ``(v, omega)`` for a ``leg_velocity``
+(pure rotations, pure translations, large rates, omega along an axis).
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ __all__ = [
     "robots",
     "sliding_speed_problems",
     "sliver_parts",
+    "twists",
     "unit_vectors",
     "wide_problems",
     "workspace",
@@ -217,6 +221,34 @@ def workspace(
 def _velocity(draw: st.DrawFn) -> list[float]:
     speed = draw(_floats(0.1, 2.0))
     return [speed * x for x in draw(unit_vectors())]
+
+
+@st.composite
+def _twist(draw: st.DrawFn) -> list[float]:
+    kind = draw(st.sampled_from(["both", "rotation", "translation", "large", "axis"]))
+    v = [0.0, 0.0, 0.0]
+    omega = [0.0, 0.0, 0.0]
+    if kind != "rotation":
+        v = [draw(_floats(0.05, 1.0)) * x for x in draw(unit_vectors())]
+    if kind == "axis":  # omega along a coordinate axis, v any or none
+        omega[draw(st.integers(0, 2))] = draw(st.sampled_from([1.0, -1.0])) * draw(
+            _floats(1.0, 60.0)
+        )
+        if draw(st.booleans()):
+            v = [0.0, 0.0, 0.0]
+    elif kind != "translation":
+        # degrees per second: up to 60 (about 1 rad/s), or up to 2000 for "large"
+        rate = draw(_floats(1.0, 2000.0 if kind == "large" else 60.0))
+        omega = [rate * x for x in draw(unit_vectors())]
+    return [*v, *omega]
+
+
+@st.composite
+def twists(draw: st.DrawFn, *, max_count: int = 3) -> list[list[float]]:
+    """One to ``max_count`` twists ``[vx, vy, vz, wx, wy, wz]`` (omega in degrees per second,
+    as in a problem file): v and omega both, a pure rotation (v = 0), a pure translation
+    (omega = 0), large rates (up to 2000 deg/s) or omega along a coordinate axis."""
+    return draw(st.lists(_twist(), min_size=1, max_size=max_count))
 
 
 KINDS = ("leg_velocity", "leg_length", "joint_angle")

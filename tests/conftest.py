@@ -32,6 +32,10 @@ settings.register_profile(
     "thorough",
     deadline=None,
     max_examples=300,
+    # Said outright: a profile registered after "default" inherits its settings
+    # (hypothesis 6.177 builds on the loaded default), derandomize=True included,
+    # which made every thorough run the same 300 examples.
+    derandomize=False,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))

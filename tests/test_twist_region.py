@@ -27,7 +27,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 from scipy.optimize import minimize, minimize_scalar
@@ -325,3 +325,47 @@ def test_the_truth_is_not_the_samples() -> None:
     vn = float(np.linalg.norm(v))
     assert sampled < vn * (1 - 1e-6)
     assert math.isclose(refined, vn, rel_tol=1e-12)
+
+
+@pytest.mark.slow
+@settings(max_examples=8)
+@given(twist_problems())
+def test_the_sampling_error_is_inside_the_refined_band(p: Problem) -> None:
+    """The truth refines every sample within 2e-3 |V'| (segments) or 1e-2 |V'| (boxes) of
+    the bound and trusts the others: the samples must be that close to the largest speed.
+    Checked against denser samples (4097 per segment, 81 x 81 per box face) at 5 x 5
+    designs."""
+    x0, y0, x1, y1 = p.plane.bounds
+    X, Y = (g.ravel() for g in np.meshgrid(np.linspace(x0, x1, 5), np.linspace(y0, y1, 5)))
+    c = p.constraints[0]
+    assert isinstance(c, LegVelocity)
+    fine_lam = np.linspace(0.0, 1.0, 4097)
+    g = np.linspace(0.0, 1.0, 81)
+    a, b = (x.ravel() for x in np.meshgrid(g, g))
+    fine_faces = []
+    for k in range(3):
+        for side in (0.0, 1.0):
+            t = np.empty((len(a), 3))
+            t[:, k], t[:, (k + 1) % 3], t[:, (k + 2) % 3] = side, a, b
+            fine_faces.append(t)
+    fine_box = np.concatenate(fine_faces)
+    for leg in range(p.robot.legs):
+        for kind, P0, d, euler, seq in _pieces(p):
+            u, w = _dirs(p, leg, euler, seq)
+            Ap = X[:, None] * u - Y[:, None] * w
+            coarse = P0 + (LAM[:, None] * d if kind == "segment" else FACES * d)
+            fine = P0 + (fine_lam[:, None] * d if kind == "segment" else fine_box * d)
+            share = 2e-3 if kind == "segment" else 1e-2
+            for v, om in _motions(c):
+                Vp = v[None] + Y[:, None] * np.cross(om, w)[None]
+                for i in range(len(X)):
+                    lo = _speed(coarse - Ap[i], Vp[i]).max()
+                    hi = _speed(fine - Ap[i], Vp[i]).max()
+                    assert hi - lo <= 0.25 * share * np.linalg.norm(Vp[i]) + 1e-15, (
+                        kind,
+                        leg,
+                        X[i],
+                        Y[i],
+                        lo,
+                        hi,
+                    )

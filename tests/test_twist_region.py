@@ -209,7 +209,10 @@ def twist_problems(draw: st.DrawFn) -> Problem:
     translation, its bound a quantile of the sampled worst speeds at 5 x 5 designs (so the
     region is mostly neither empty nor everything); or the degenerate "flat" draw: a pure
     translation ``v`` with a box, bound ``|v|`` exactly: wherever the line through A'
-    along v meets the box the worst speed equals the bound, on an open set of designs.
+    along v meets the box the worst speed equals the bound, on an open set of designs (a
+    twist without omega: the exact engine takes it; the same with a rotation about the
+    leg's platform direction goes to the contours and costs minutes at 1e-3 of the
+    diagonal on aac163a, bench/bench_flat_twist.py, so it is left out here).
     The rectangle holds R1 or r1 = 0 on an edge or inside, often."""
     legs = draw(st.integers(1, 3))
     base = [draw(_fl(0.0, 359.0)) for _ in range(legs)]

@@ -193,7 +193,13 @@ def tightest(
         restricted = dataclasses.replace(problem, constraints=tuple(rest))
         for plane in planes:
             report(0.0, "the other constraints' region")
-            if region_of_plane(restricted, plane, confirm).is_empty:
+            try:
+                empty = region_of_plane(restricted, plane, confirm).is_empty
+            except UnsupportedError:
+                # A kind whose region is not drawn at this tolerance yet (conditioning):
+                # no proof of emptiness; the grid below finds the others' designs.
+                empty = False
+            if empty:
                 return _no_design(constraint, c, which, own is not None, plane)
     results = []
     for k, plane in enumerate(planes):
@@ -472,7 +478,12 @@ def _minimise(
         t = _step(best_t) if step is None else step(best_t)
         if not (_valid(t, sign) if step is None else math.isfinite(t)):
             return best_t, best_x, False
-        region = region_at(t)
+        try:
+            region = region_at(t)
+        except UnsupportedError:
+            # A kind whose region is not drawn at the confirming tolerance yet
+            # (conditioning): the refined minimum, unconfirmed.
+            return best_t, best_x, False
         if region.is_empty:
             return best_t, best_x, True
         pts = _points_in(region, problem)

@@ -60,7 +60,11 @@ __all__ = [
     "enclose",
     "gradient_enclosure",
     "loses_rank",
+    "ItemBounds",
+    "item_bounds",
+    "sv_gradient_enclosure",
     "worst_condition",
+    "worst_of_items",
 ]
 
 
@@ -269,11 +273,62 @@ def _worst(
 ) -> Worst:
     """:func:`worst_condition` on one chunk of designs, from the parts ``p0, lo0, hi0``."""
     N = len(R1)
-    L, U, w_t, w_x, w_v, converged = _bounds(N)
     T = len(p0)
     owner = np.repeat(np.arange(N, dtype=np.int64), T)
     piece = np.tile(p0, N)
     lo, hi = np.tile(lo0, (N, 1)), np.tile(hi0, (N, 1))
+    return _search(fr, R1, r1, owner, piece, lo, hi, length, rel, max_rounds, decide)
+
+
+def worst_of_items(
+    fr: _Frame,
+    R1: Array,
+    r1: Array,
+    owner: NDArray[np.int64],
+    piece: NDArray[np.int64],
+    lo: Array,
+    hi: Array,
+    length: float,
+    *,
+    rel: float = 1e-7,
+    max_rounds: int = 200,
+    decide: float | None = None,
+) -> Worst:
+    """:func:`worst_condition` per design (N,) over only its own pose boxes: the rows
+    ``owner == k`` of ``piece``, ``lo``, ``hi`` are design ``k``'s (a working set;
+    ``target`` and ``point`` as there).  A design with no row gets ``(-inf, inf)``."""
+    return _search(
+        fr,
+        np.asarray(R1, float),
+        np.asarray(r1, float),
+        np.asarray(owner, np.int64),
+        np.asarray(piece, np.int64),
+        np.asarray(lo, float),
+        np.asarray(hi, float),
+        length,
+        rel,
+        max_rounds,
+        decide,
+    )
+
+
+def _search(
+    fr: _Frame,
+    R1: Array,
+    r1: Array,
+    owner: NDArray[np.int64],
+    piece: NDArray[np.int64],
+    lo: Array,
+    hi: Array,
+    length: float,
+    rel: float,
+    max_rounds: int,
+    decide: float | None,
+) -> Worst:
+    """The branch and bound from the item boxes ``owner`` (a design), ``piece``,
+    ``lo``, ``hi``."""
+    N = len(R1)
+    L, U, w_t, w_x, w_v, converged = _bounds(N)
     design = np.stack([R1, r1], 1)
     for _ in range(max_rounds):
         if not len(piece):
@@ -463,3 +518,166 @@ def loses_rank(problem: Problem, R1: float, r1: float, ratio: float = 1e-8) -> b
     length = abs(float(r1)) or 1.0
     w = worst_condition(problem, length, np.array([float(R1)]), np.array([float(r1)]), rel=1e-3)
     return bool(w.lower[0] > 1.0 / ratio)
+
+
+def sv_gradient_enclosure(
+    fr: _Frame,
+    piece: NDArray[np.int64],
+    design: Array,
+    design_rad: Array,
+    t_lo: Array,
+    t_hi: Array,
+    length: float,
+) -> tuple[Array, Array]:
+    """``(lo, hi)`` (N, 2): every ``d log cond_2(J) / d(R1, r1)`` over the item boxes
+    (:func:`item_bounds`'s ``glo``, ``ghi``)."""
+    b = item_bounds(fr, piece, design, design_rad, t_lo, t_hi, length)
+    return b.glo, b.ghi
+
+
+class ItemBounds:
+    """Per item box ``D x B`` (design box ``D``, pose box ``B``), from one SVD at its
+    centre ``(c, p_c)``: ``upper`` over ``D x B``; ``upper_thin`` over ``{c} x B``;
+    ``lower_pose`` over ``D x {p_c}``; ``centre`` the float condition number at the
+    centre and ``centre_lower`` a lower bound of the exact one; ``glo``, ``ghi`` (N, 2)
+    the design gradient of ``log cond`` over ``D x B`` (infinite where not proved)."""
+
+    __slots__ = ("centre", "centre_lower", "ghi", "glo", "lower_pose", "upper", "upper_thin")
+
+    def __init__(self, **kw: Array) -> None:
+        for k, v in kw.items():
+            setattr(self, k, v)
+
+    upper: Array
+    upper_thin: Array
+    lower_pose: Array
+    centre: Array
+    centre_lower: Array
+    glo: Array
+    ghi: Array
+
+
+def item_bounds(
+    fr: _Frame,
+    piece: NDArray[np.int64],
+    design: Array,
+    design_rad: Array,
+    t_lo: Array,
+    t_hi: Array,
+    length: float,
+) -> ItemBounds:
+    """:func:`enclose`'s bounds over ``D x B``, ``{c} x B`` and ``D x {p_c}`` and the
+    gradient enclosure, all from one SVD of ``J`` at the item's centre.
+
+    The enclosures are :func:`enclose`'s (the same ``e``, float error and Weyl
+    bound, only the radii differ).  The gradient (docs/derivation.md, "The
+    conditioning's region"): over the box ``||J - J_c|| <= delta`` (as
+    :func:`enclose`), ``||dJ - dJ_c|| <= delta'`` (as :func:`gradient_enclosure`).
+    Weyl: every singular value is within ``delta`` of the centre's.  Where ``gap =
+    s_{n-1} - s_n > 2 delta`` and ``s_n > 2 delta``, ``sigma_n`` is simple and
+    positive on the box, so differentiable, with ``d sigma_n = u^T dJ v``.  In the
+    Jordan-Wielandt matrix ``[[0, J], [J^T, 0]]`` (eigenvalues ``+-sigma_k``,
+    eigenvectors ``z = (u, +-v) / sqrt 2``) the Davis-Kahan theorem bounds the turn
+    of ``z``: ``sin theta <= zeta = delta / min(gap - delta, 2 s_n - delta)``, so
+    ``|z - z_c| <= sqrt 2 zeta`` and, with ``K = [[0, dJ], [dJ^T, 0]]`` (``u^T dJ v
+    = z^T K z``), ``|u^T dJ v - u_c^T dJ_c v_c| <= delta' + 2 sqrt 2 zeta ||dJ_c||``.
+    The same for ``sigma_1`` (``gap = s_1 - s_2``).  Then ``d log cond = d sigma_1
+    / sigma_1 - d sigma_n / sigma_n`` in interval arithmetic over ``sigma_k`` in
+    ``[s_k - delta, s_k + delta]``.
+    """
+    N = len(piece)
+    tc = 0.5 * (t_lo + t_hi)
+    th = 0.5 * (t_hi - t_lo)
+    seg_len = np.linalg.norm(fr.end[piece] - fr.start[piece], axis=1)
+    rho_P = np.where(fr.is_box[piece], np.sqrt(np.sum(th * th, axis=1)), th[:, 0] * seg_len)
+    rho_R, rho_r = design_rad[:, 0], design_rad[:, 1]
+    inf = np.full(N, np.inf)
+    out = ItemBounds(
+        upper=inf.copy(),
+        upper_thin=inf.copy(),
+        lower_pose=np.ones(N),
+        centre=np.full(N, np.nan),
+        centre_lower=np.full(N, -np.inf),
+        glo=np.full((N, 2), -np.inf),
+        ghi=np.full((N, 2), np.inf),
+    )
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        J, JR, Jr, a, scale = _rows(fr, piece, design, tc, length)
+        finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(a > 0, axis=1)
+        finite &= np.all(np.isfinite(JR), axis=(1, 2)) & np.all(np.isfinite(Jr), axis=(1, 2))
+        if not finite.any():
+            return out
+        sel = np.flatnonzero(finite)
+        J, JR, Jr, a, scale = J[sel], JR[sel], Jr[sel], a[sel], scale[sel]
+        r1c = np.abs(design[sel, 1])[:, None]
+        rP, rR, rr = rho_P[sel], rho_R[sel], rho_r[sel]
+        U, s, Vt = np.linalg.svd(J)
+        frob = np.sqrt(np.sum(J * J, axis=(1, 2)))
+        f = 32 * _EPS * scale[:, None] / a
+        fm = (r1c * f + 8 * _EPS * r1c) / length
+        d0 = (np.sqrt(3 * np.sum(f * f + fm * fm, axis=1)) + SVD_MARGIN * frob) * (1 + _WIDEN)
+        d0 = d0 + 1e-300
+        s1, s2, sm, sn = s[:, 0], s[:, 1], s[:, -2], s[:, -1]
+
+        def spread(rho: Array, rho_d: Array) -> tuple[Array, Array]:
+            rho = rho * (1 + _WIDEN)
+            m = a - rho[:, None]
+            dn = np.where(m > 0, rho[:, None] / m, np.inf)
+            e = np.sqrt(np.sum(dn * dn + ((rho_d[:, None] + r1c * dn) / length) ** 2, axis=1))
+            return (e + d0) * (1 + _WIDEN), m
+
+        def upper(delta: Array) -> Array:
+            up = np.where(sn > delta, (s1 + delta) / (sn - delta) * (1 + _WIDEN), np.inf)
+            return np.where(np.isnan(up), np.inf, up)
+
+        zero = np.zeros(len(sel))
+        delta, m = spread(rP + rR + rr, rr)
+        out.upper[sel] = upper(delta)
+        out.upper_thin[sel] = upper(spread(rP, zero)[0])
+        d_pose = spread(rR + rr, rr)[0]
+        low = np.maximum((s1 - d_pose) / (sn + d_pose) * (1 - _WIDEN), 1.0)
+        out.lower_pose[sel] = np.where(np.isnan(low), 1.0, low)
+        out.centre[sel] = np.where(sn > 0, s1 / sn, np.inf)
+        c_low = np.maximum((s1 - d0) / (sn + d0) * (1 - _WIDEN), 1.0)
+        out.centre_lower[sel] = np.where(np.isnan(c_low), -np.inf, c_low)
+        # The gradient over D x B.
+        ok = np.all(m > 0, axis=1)
+        rho = (rP + rR + rr) * (1 + _WIDEN)
+        rho_r_ = rr[:, None]
+        dn = rho[:, None] / m
+        d2 = 6 * rho[:, None] / (m * m)
+        dR = np.sqrt(np.sum(d2 * d2 + ((rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
+        dr = np.sqrt(np.sum(d2 * d2 + ((dn + rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
+        g_err = 64 * _EPS * scale[:, None] / (a * a)
+        g_float = np.sqrt(6 * np.sum(g_err * g_err * (1 + (1 + r1c) ** 2 / length**2), axis=1))
+        gap1 = s1 - s2
+        gapn = sm - sn
+        ok &= (gap1 > 2 * delta) & (gapn > 2 * delta) & (sn > 2 * delta)
+        zeta1 = delta / (gap1 - delta)
+        zetan = delta / np.minimum(gapn - delta, 2 * sn - delta)
+        s1_lo, s1_hi = s1 - delta, s1 + delta
+        sn_lo, sn_hi = sn - delta, sn + delta
+        u1, v1 = U[:, :, 0], Vt[:, 0, :]
+        un, vn = U[:, :, -1], Vt[:, -1, :]
+        out_lo = np.full((len(sel), 2), -np.inf)
+        out_hi = np.full((len(sel), 2), np.inf)
+        for k, (dJ, dvar) in enumerate(((JR, dR), (Jr, dr))):
+            dvar = (dvar + g_float) * (1 + _WIDEN)
+            normdJ = np.sqrt(np.sum(dJ * dJ, axis=(1, 2))) * (1 + 1e-10)  # >= the 2-norm
+            c1 = np.einsum("ni,nij,nj->n", u1, dJ, v1)
+            cn = np.einsum("ni,nij,nj->n", un, dJ, vn)
+            # The centre's vectors are LAPACK's (orthonormal to ~1e-15): 1e-10 covers it.
+            r1_ = dvar + 2 * np.sqrt(2) * zeta1 * normdJ + 1e-10 * (normdJ + 1e-300)
+            rn_ = dvar + 2 * np.sqrt(2) * zetan * normdJ + 1e-10 * (normdJ + 1e-300)
+            a_lo, a_hi = c1 - r1_, c1 + r1_
+            b_lo, b_hi = cn - rn_, cn + rn_
+            t1 = np.stack([a_lo / s1_lo, a_lo / s1_hi, a_hi / s1_lo, a_hi / s1_hi])
+            t2 = np.stack([b_lo / sn_lo, b_lo / sn_hi, b_hi / sn_lo, b_hi / sn_hi])
+            glo = t1.min(axis=0) - t2.max(axis=0)
+            ghi = t1.max(axis=0) - t2.min(axis=0)
+            pad = 1e-12 * (np.abs(glo) + np.abs(ghi)) + 1e-300
+            good = ok & np.isfinite(glo) & np.isfinite(ghi)
+            out_lo[:, k] = np.where(good, glo - pad, -np.inf)
+            out_hi[:, k] = np.where(good, ghi + pad, np.inf)
+        out.glo[sel], out.ghi[sel] = out_lo, out_hi
+    return out

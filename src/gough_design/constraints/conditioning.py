@@ -25,20 +25,22 @@ enclosure to its ``eps``.  ``pave`` refines the paving of the other
 constraints with :mod:`~gough_design.certify.coupled`'s interval enclosures
 over boxes of designs (:meth:`Conditioning.refine_paving`).
 
-``region``, ``plot`` and ``tightest`` do not take the kind yet: the certified
-contours need enclosures tight over boxes of designs, and the design gradient
-of :func:`~gough_design.certify.conditioning_bnb.gradient_enclosure` with
-the first-order enclosures was too slow on the demo (docs/derivation.md
-section 13); they say so in one line and point to ``pave``.
+``region``, ``plot`` and ``tightest`` draw the kind's region with its own
+certified subdivision (:mod:`~gough_design.certify.conditioning_region`, through the
+contour engine's ``closed_form`` hook, :meth:`Conditioning.closed_region`): inner
+and outer design boxes proved with the Lipschitz enclosure and its mean-value
+form, graph boxes from the singular values' design gradient, small boxes judged
+at their centre (docs/derivation.md, "The conditioning's region").  The region
+is on the shared plane (the condition number is the robot's, not a leg's).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Self, cast
+from typing import Any, ClassVar, Self, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,6 +62,8 @@ __all__ = ["Conditioning", "ConditioningCheck"]
 CHECK_REL = 1e-6
 #: Default relative width of ``verify``'s enclosure (as every kind's default).
 VERIFY_REL = 1e-6
+#: The finest tolerance of the region, relative to the design rectangle's diagonal.
+FINEST_TOLERANCE = 1e-2
 
 
 class ConditioningCheck(CheckRecord):
@@ -88,6 +92,10 @@ class Conditioning(Constraint):
 
     kind = "conditioning"
     keys = frozenset({"kind", "max", "length"})
+    # The region: its own certified subdivision (certify/conditioning_region.py), through
+    # the contour engine's closed_form hook.
+    contour: ClassVar[bool] = True
+    closed_form: ClassVar[bool] = True
 
     max: float
     length: float
@@ -115,9 +123,54 @@ class Conditioning(Constraint):
     # --- check ---
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:
+        # check's branch and bound is exact to its width; a region is not made of conics:
+        # the certified contours draw it (closed_region).
         if drawing:
-            return "kind", "conditioning has no region yet"
+            return "kind", "the conditioning's region is not made of conics"
         return None
+
+    def closed_region(
+        self,
+        problem: Problem,
+        legs: Sequence[int],
+        bounds: tuple[float, float, float, float],
+        tolerance: float,
+    ) -> Any:
+        """The designs of ``bounds`` whose condition number stays at most ``max`` at every
+        pose, every boundary point within ``tolerance`` of the true one
+        (:func:`gough_design.certify.conditioning_region.conditioning_region`)."""
+        from ..certify.conditioning_region import conditioning_region
+        from ..errors import UnsupportedError
+
+        finest = FINEST_TOLERANCE * problem.plane.diagonal
+        if tolerance < finest:
+            # Measured (bench/bench_coupled_kinds.py --region): the subdivision's cost
+            # grows about as tolerance^-2.5 (its boxes fill a band about the curve);
+            # on the demo 5 s CPU at 0.1, 20 s at 0.05, 90 s at 0.03.
+            raise UnsupportedError(
+                f"--tolerance: the conditioning's region is drawn at tolerances of at least "
+                f"{finest:.3g} ({FINEST_TOLERANCE:g} of the design rectangle's diagonal) yet; "
+                f"{tolerance:.3g} asked (`gough-design check`, `verify` and `pave` take any)"
+            )
+        return conditioning_region(problem, self.length, self.max, bounds, tolerance)
+
+    def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
+        """The largest condition number over the workspace minus ``max`` (every leg: the
+        robot's; infinite where J loses rank)."""
+        R1f = np.asarray(R1, float).ravel()
+        r1f = np.asarray(r1, float).ravel()
+        # Every leg asks for the same values (the robot's): the last designs' are kept.
+        cache: dict[str, Any] = problem.workspace.memo(("conditioning.slack", self), dict)
+        key = (R1f.tobytes(), r1f.tobytes())
+        if cache.get("key") != key:
+            cache["key"] = key
+            cache["values"] = self._values(problem, R1f, r1f)
+        out: Array = np.asarray(cache["values"]) - self.max
+        return out
+
+    def bound(self, leg: int) -> float:
+        """``max``: :meth:`slack` plus it is the worst value ``tightest`` minimises."""
+        return self.max
 
     def worst(self, problem: Problem, R1: Array, r1: Array, rel: float = CHECK_REL) -> Any:
         """The branch and bound's answer at designs (N,) (:class:`~.coupled.Worst`)."""
@@ -279,6 +332,13 @@ class Conditioning(Constraint):
 
     def verify_floor(self, name: str, problem: Problem, r1: Array, size: float) -> float:
         return 1.0
+
+    # --- tightest ---
+
+    tight_sides = ("max",)
+
+    def with_bound(self, side: str, t: float) -> Conditioning:
+        return dataclasses.replace(self, max=t)
 
     def label(self) -> str:
         return f"condition number <= {self.max:g}"

@@ -110,7 +110,12 @@ CONIC_COLOUR, CONIC_WIDTH, CONIC_ALPHA = "0.1", 0.4, 0.6
 #: Another constraint's own region, outlined (the seed's figure 9 draws the
 #: workspace's, leg length, dashed): the line's width and its dashes by kind.
 OUTLINE_WIDTH = 1.6
-KIND_STYLE = {"leg_velocity": "-", "leg_length": (0, (5, 2.5)), "joint_angle": (0, (6, 2, 1.5, 2))}
+KIND_STYLE = {
+    "leg_velocity": "-",
+    "leg_length": (0, (5, 2.5)),
+    "joint_angle": (0, (6, 2, 1.5, 2)),
+    "conditioning": (0, (1.2, 1.8)),  # dotted: the robot's, not a leg's
+}
 #: The nested regions of ``plot --levels``: shades of one colour map, dark edges.
 LEVEL_CMAP = "Blues"
 LEVEL_EDGE = "0.15"

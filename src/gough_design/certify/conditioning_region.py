@@ -1,0 +1,416 @@
+"""The correct region of ``conditioning``: a certified subdivision of the design plane.
+
+The region is ``{d : h(d) <= 0}`` with ``h = log W(d) - log max``, ``W(d)``
+the largest condition number of ``J`` over the workspace at the shared design
+``d = (R1, r1)`` (docs/derivation.md, "The conditioning's region").  Per design
+box ``D`` the subdivision keeps *items*: a piece and a cell ``B`` of its pose
+parameter (``lambda`` on a segment, the position in a box), standing for
+``f(d, p) = log cond_2(J(d, p))``, ``p`` in ``B``.  Each item gets, from
+:mod:`.conditioning_bnb`:
+
+* ``hi >= sup_{D x B} f``: the smaller of the Lipschitz enclosure over the
+  whole box ``D x B`` (:func:`~.conditioning_bnb.enclose` with the design's
+  half widths) and the *mean-value form* ``log U(c, B) + sum_k |g_k| r_k``
+  (``U(c, B)`` the enclosure over ``B`` at ``D``'s centre ``c``, ``[g]`` the
+  design gradient's enclosure over ``D x B``, :func:`~.conditioning_bnb.
+  gradient_enclosure`, ``r`` the half widths of ``D``): the mean value theorem
+  in ``d`` at each fixed pose;
+* ``lo <= f(d, p_B)`` at the centre ``p_B`` of ``B``, for every ``d`` of ``D``:
+  the larger of the Lipschitz enclosure's lower end over ``D x B`` and ``log
+  cond(c, p_B) - sum_k |g_k| r_k`` (the value at the centre, enclosed);
+* ``[g]`` itself.
+
+Per box: ``G = max lo`` (at every design of ``D``, one pose reaches it);
+``G > log max`` proves ``D`` outer.  Items with ``hi < G`` (never the argmax)
+or ``hi < log max`` (wherever they are the argmax, ``h < 0``) are dropped;
+no item left proves ``D`` inner.  Where the hull ``H`` of the kept items'
+``[g]`` excludes 0 in one coordinate, ``h`` is strictly monotone along it on
+``D`` and the boundary is a graph (docs/derivation.md section 12): drawn by
+:mod:`.contour`'s sample lines, the roots of the pointwise slack on the box's
+kept items (the working set: where ``h >= 0`` its argmax item is kept, so the
+slack over the kept items has the sign of ``h``), with
+:func:`~.conditioning_bnb.worst_of_items` to a relative width of :data:`REL`.
+Where a gradient enclosure is infinite (the extreme singular values not
+separated from the others by more than the box's perturbation, or ``J`` not
+bounded away from rank loss) the box is not a graph box: it is cut, down to
+a side of half the tolerance, and then judged at its centre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry.base import BaseGeometry
+
+from .._types import Array, Ints
+from ..errors import UnsupportedError
+from ..problem import Problem
+from .conditioning_bnb import (
+    LOST,
+    _cut,
+    _start,
+    item_bounds,
+    worst_condition,
+    worst_of_items,
+)
+from .contour import MAX_LINES, ContourStats, _as_polygons, _Graph, _graph_polygons, _without_thin
+from .coupled import _Frame, frame
+
+__all__ = ["REL", "conditioning_region"]
+
+
+#: Relative width of the pointwise worst condition number on the sample lines.
+REL = 1e-10
+#: Items (node, piece, pose cell) one batch holds at most (the memory bound).
+ITEM_LIMIT = 1 << 15
+#: Designs on sample lines per call of the pointwise branch and bound, at most.
+LINE_CHUNK = 512
+#: Depth of the quadtree at most (each level halves the boxes).
+MAX_DEPTH = 60
+#: Parts a segment starts cut into at the root box (a box of positions: 2 x 2 x 2).
+FIRST = 8
+#: A pose cell is halved while its pose half width is above this share of the design
+#: box's (and its pose share of the enclosure's gap is the larger).
+POSE_FLOOR = 1e-2
+#: Where the gradient is not enclosed, a pose cell is halved while its half width
+#: (length units) is above this share of the design box's half widths summed.
+POSE_SHARE = 1.0
+#: Relative widening of the logarithms computed in floats.
+_WIDEN = 1e-12
+
+
+@dataclass
+class _Items:
+    node: Ints
+    piece: Ints
+    lo: Array  #: (n, 3) pose cell
+    hi: Array
+
+    def take(self, sel: Any) -> _Items:
+        return _Items(self.node[sel], self.piece[sel], self.lo[sel], self.hi[sel])
+
+    def __len__(self) -> int:
+        return len(self.node)
+
+
+@dataclass
+class _Found:
+    inner: list[Array] = field(default_factory=list)
+    small: list[Array] = field(default_factory=list)
+    graph: list[tuple[Array, Ints, NDArray[np.bool_], Ints, Array]] = field(default_factory=list)
+    #: per batch of graph boxes: each box's kept items (counts, then the items)
+    items: list[tuple[Ints, _Items]] = field(default_factory=list)
+
+
+def _log(x: Array) -> Array:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out: Array = np.where(x > 0, np.log(np.where(x > 0, x, 1.0)), -np.inf)
+    return np.where(np.isnan(x), np.nan, out)
+
+
+def _pose_radius(fr: _Frame, it: _Items) -> Array:
+    """Each item's pose cell half width in length units (as :func:`enclose`'s ``rho_P``)."""
+    th = 0.5 * (it.hi - it.lo)
+    seg_len = np.linalg.norm(fr.end[it.piece] - fr.start[it.piece], axis=1)
+    out: Array = np.where(fr.is_box[it.piece], np.sqrt(np.sum(th * th, axis=1)), th[:, 0] * seg_len)
+    return out
+
+
+def _bounds(
+    fr: _Frame, nodes: Array, it: _Items, length: float
+) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """Per item: ``hi``, ``lo`` (module), the gradient enclosure ``glo``, ``ghi`` (n, 2)
+    of ``log cond``, and the pose's and the design's shares of the gap."""
+    box = nodes[it.node]
+    dc = 0.5 * (box[:, :2] + box[:, 2:])
+    dr = 0.5 * (box[:, 2:] - box[:, :2])
+    b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length)
+    glo, ghi = b.glo, b.ghi
+    with np.errstate(invalid="ignore", over="ignore"):
+        gabs = np.maximum(np.abs(glo), np.abs(ghi))
+        spread = np.sum(gabs * dr, axis=1) * (1 + _WIDEN)
+        spread = np.where(np.isfinite(spread), spread, np.inf)
+        u_whole = _log(b.upper)
+        u_thin = _log(b.upper_thin)
+        centre = np.where(b.centre > LOST, np.inf, b.centre_lower)
+        l_centre = _log(centre)
+        mean_hi = np.where(np.isfinite(spread), u_thin + spread, np.inf)
+        hi = np.minimum(u_whole, mean_hi)
+        hi = np.where(np.isnan(hi), np.inf, hi)
+        hi = hi + _WIDEN * (1.0 + np.abs(np.where(np.isfinite(hi), hi, 0.0)))
+        mean_lo = np.where(np.isfinite(spread), l_centre - spread, -np.inf)
+        lo = np.maximum(_log(b.lower_pose), np.where(np.isnan(mean_lo), -np.inf, mean_lo))
+        lo = lo - _WIDEN * (1.0 + np.abs(np.where(np.isfinite(lo), lo, 0.0)))
+        pose_gap = u_thin - l_centre
+        pose_gap = np.where(np.isnan(pose_gap), np.inf, pose_gap)
+    return hi, lo, glo, ghi, pose_gap, 2 * spread
+
+
+def _subdivide(
+    fr: _Frame,
+    log_max: float,
+    bounds: tuple[float, float, float, float],
+    tol: float,
+    length: float,
+    stats: ContourStats,
+) -> _Found:
+    found = _Found()
+    small_side = 0.5 * tol
+    chord = 0.5 * tol
+    piece, lo, hi = _start(fr, FIRST)
+    root = np.array([bounds], float)
+    stack: list[tuple[Array, _Items, int]] = [
+        (root, _Items(np.zeros(len(piece), np.int64), piece, lo, hi), 0)
+    ]
+    while stack:
+        nodes, it, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise UnsupportedError(
+                "conditioning: the region's subdivision went deeper than "
+                f"{MAX_DEPTH} levels (a tolerance too fine for this problem?)"
+            )
+        stats.rounds += 1
+        N = len(nodes)
+        stats.evaluations += len(it)
+        up, low, glo, ghi, pose_gap, design_gap = _bounds(fr, nodes, it, length)
+        G = np.full(N, -np.inf)
+        np.maximum.at(G, it.node, low)
+        outer = G > log_max
+        keep = ~outer[it.node] & (up >= log_max) & (up >= G[it.node])
+        it, up, glo, ghi = it.take(keep), up[keep], glo[keep], ghi[keep]
+        pose_gap, design_gap = pose_gap[keep], design_gap[keep]
+        count = np.bincount(it.node, minlength=N)
+        inner = (count == 0) & ~outer
+        stats.outer += int(outer.sum())
+        stats.inner += int(inner.sum())
+        if inner.any():
+            found.inner.append(nodes[inner])
+        open_ = ~inner & ~outer
+        if not open_.any():
+            continue
+        # The hull of h's gradient over each node's kept items.
+        hlo = np.full((N, 2), np.inf)
+        hhi = np.full((N, 2), -np.inf)
+        for k in (0, 1):
+            np.minimum.at(hlo[:, k], it.node, glo[:, k])
+            np.maximum.at(hhi[:, k], it.node, ghi[:, k])
+        graph = np.zeros(N, bool)
+        axis = np.zeros(N, np.int64)
+        inc = np.zeros(N, bool)
+        lines = np.zeros(N, np.int64)
+        fewest = np.full(N, np.inf)
+        slope = np.zeros((N, 2))
+        for c in (0, 1):
+            pos = hlo[:, c] > 0
+            neg = hhi[:, c] < 0
+            mono = open_ & (pos | neg) & np.all(np.isfinite(hlo), 1) & np.all(np.isfinite(hhi), 1)
+            if not mono.any():
+                continue
+            o = 1 - c
+            with np.errstate(invalid="ignore", divide="ignore"):
+                a_lo = np.where(pos, hlo[:, c], -hhi[:, c])
+                a_hi = np.where(pos, hhi[:, c], -hlo[:, c])
+                b_lo = np.where(pos, hlo[:, o], -hhi[:, o])
+                b_hi = np.where(pos, hhi[:, o], -hlo[:, o])
+                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
+                s_lo = -cands.max(axis=0)
+                s_hi = -cands.min(axis=0)
+                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
+                extent = nodes[:, 2 + o] - nodes[:, o]
+                need = np.ceil(width * extent / (4.0 * chord))
+            ok = mono & (need <= MAX_LINES) & (need < fewest)
+            fewest = np.where(ok, need, fewest)
+            graph |= ok
+            axis[ok] = c
+            inc[ok] = pos[ok]
+            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
+            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
+        if graph.any():
+            stats.graph += int(graph.sum())
+            found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
+            g_index = np.full(N, -1, np.int64)
+            g_index[graph] = np.arange(int(graph.sum()))
+            g_items = it.take(graph[it.node])
+            g_items.node = g_index[g_items.node]
+            order = np.argsort(g_items.node, kind="stable")
+            g_items = g_items.take(order)
+            found.items.append((np.bincount(g_items.node, minlength=int(graph.sum())), g_items))
+        rest = open_ & ~graph
+        if not rest.any():
+            continue
+        going = rest[it.node]
+        it, pose_gap, design_gap = it.take(going), pose_gap[going], design_gap[going]
+        # A pose cell is halved where its share of the gap is the larger (down to a
+        # share of the design box's size); a node none of whose cells is halved is cut
+        # in four, the children inheriting its items, or is small.
+        box = nodes[it.node]
+        rho_d = 0.5 * np.sum(box[:, 2:] - box[:, :2], axis=1)
+        rho_p = _pose_radius(fr, it)
+        heavy = (pose_gap > design_gap) | (np.isinf(design_gap) & (rho_p > POSE_SHARE * rho_d))
+        heavy &= rho_p > POSE_FLOOR * rho_d
+        node_heavy = np.zeros(N, bool)
+        node_heavy[it.node[heavy]] = True
+        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
+        tiny = rest & ~node_heavy & (widths <= small_side)
+        if tiny.any():
+            found.small.append(nodes[tiny])
+            stats.small += int(tiny.sum())
+        stay = rest & node_heavy
+        split = rest & ~node_heavy & ~tiny
+        if stay.any():
+            sel = np.flatnonzero(stay)
+            index = np.full(N, -1, np.int64)
+            index[sel] = np.arange(len(sel))
+            mine = stay[it.node]
+            a = it.take(mine & ~heavy)
+            b = it.take(mine & heavy)
+            pc, blo, bhi, row = _cut(fr, b.piece, b.lo, b.hi, 2)
+            halves = _Items(
+                np.concatenate([a.node, b.node[row]]),
+                np.concatenate([a.piece, pc]),
+                np.concatenate([a.lo, blo]),
+                np.concatenate([a.hi, bhi]),
+            )
+            halves.node = index[halves.node]
+            _push(stack, nodes[sel], halves, depth)
+        if split.any():
+            sel = np.flatnonzero(split)
+            index = np.full(N, -1, np.int64)
+            index[sel] = np.arange(len(sel))
+            mine = it.take(split[it.node])
+            parent = nodes[sel]
+            xm = 0.5 * (parent[:, 0] + parent[:, 2])
+            ym = 0.5 * (parent[:, 1] + parent[:, 3])
+            kids = np.stack(
+                [
+                    np.column_stack([parent[:, 0], parent[:, 1], xm, ym]),
+                    np.column_stack([xm, parent[:, 1], parent[:, 2], ym]),
+                    np.column_stack([parent[:, 0], ym, xm, parent[:, 3]]),
+                    np.column_stack([xm, ym, parent[:, 2], parent[:, 3]]),
+                ],
+                axis=1,
+            ).reshape(-1, 4)
+            base = 4 * index[mine.node]
+            child = _Items(
+                (base[:, None] + np.arange(4)).ravel(),
+                np.repeat(mine.piece, 4),
+                np.repeat(mine.lo, 4, axis=0),
+                np.repeat(mine.hi, 4, axis=0),
+            )
+            _push(stack, kids, child, depth + 1)
+    return found
+
+
+def _push(stack: list[tuple[Array, _Items, int]], nodes: Array, it: _Items, depth: int) -> None:
+    """Push ``nodes`` and their items in batches of at most :data:`ITEM_LIMIT` items
+    (whole nodes each): the memory bound, depth first."""
+    order = np.argsort(it.node, kind="stable")
+    it = it.take(order)
+    starts = np.searchsorted(it.node, np.arange(len(nodes) + 1))
+    batch = starts[:-1] // ITEM_LIMIT
+    cuts = np.flatnonzero(np.diff(batch)) + 1
+    for a0, b0 in zip(
+        np.concatenate([[0], cuts]), np.concatenate([cuts, [len(nodes)]]), strict=True
+    ):
+        part = it.take(slice(starts[a0], starts[b0]))
+        part.node = part.node - a0
+        stack.append((nodes[a0:b0], part, depth))
+
+
+def _verdicts(problem: Problem, length: float, bound: float, R1: Array, r1: Array) -> Array:
+    """At designs (N,): the slack's sign at each, ``<= 0`` where every pose's condition
+    number is at most ``bound`` (the full branch and bound, a verdict)."""
+    w = worst_condition(problem, length, R1, r1, rel=REL, decide=bound)
+    value = np.where(w.upper <= bound, w.upper, np.where(np.isinf(w.lower), np.inf, w.value))
+    out: Array = np.where(value <= bound, -1.0, 1.0)
+    return out
+
+
+def conditioning_region(
+    problem: Problem,
+    length: float,
+    bound: float,
+    bounds: tuple[float, float, float, float],
+    tolerance: float,
+    stats: ContourStats | None = None,
+) -> BaseGeometry:
+    """The designs of ``bounds`` whose condition number stays at most ``bound`` at every
+    pose (the shared plane), every boundary point within ``tolerance`` of the true
+    boundary (the module's proof); parts and holes of inradius below a quarter of it
+    are left out."""
+    stats = stats if stats is not None else ContourStats()
+    rectangle = shapely.box(*bounds)
+    fr = frame(problem)
+    log_max = float(np.log(bound))
+    found = _subdivide(fr, log_max, bounds, tolerance, length, stats)
+    polys: list[BaseGeometry] = []
+    for boxes in found.inner:
+        polys += list(shapely.box(*boxes.T))
+    if found.graph:
+        g_boxes = np.concatenate([g[0] for g in found.graph])
+        counts = np.concatenate([k[0] for k in found.items])
+        items = [k[1] for k in found.items]
+        flat = _Items(
+            np.concatenate([k.node for k in items]),
+            np.concatenate([k.piece for k in items]),
+            np.concatenate([k.lo for k in items]),
+            np.concatenate([k.hi for k in items]),
+        )
+        first = np.cumsum(counts) - counts
+        graph = _Graph(
+            g_boxes,
+            np.concatenate([g[1] for g in found.graph]),
+            np.concatenate([g[2] for g in found.graph]),
+            np.concatenate([g[3] for g in found.graph]),
+            np.concatenate([g[4] for g in found.graph]),
+            np.zeros((len(g_boxes), 0), bool),
+            None,  # type: ignore[arg-type]
+        )
+        unconverged = [0]
+
+        def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
+            out = np.empty(len(owner))
+            for a in range(0, len(owner), LINE_CHUNK):
+                own = owner[a : a + LINE_CHUNK]
+                c = counts[own]
+                who = np.repeat(np.arange(len(own), dtype=np.int64), c)
+                at = np.repeat(first[own] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
+                w = worst_of_items(
+                    fr,
+                    R1[a : a + LINE_CHUNK],
+                    r1[a : a + LINE_CHUNK],
+                    who,
+                    flat.piece[at],
+                    flat.lo[at],
+                    flat.hi[at],
+                    length,
+                    rel=REL,
+                )
+                unconverged[0] += int((~w.converged).sum())
+                out[a : a + LINE_CHUNK] = _log(w.lower) - log_max
+            return out
+
+        polys += _graph_polygons(graph, on_box, tolerance, stats)
+        stats.extra["unconverged"] = unconverged[0]
+    if found.small:
+        small = np.concatenate(found.small)
+        h = _verdicts(
+            problem,
+            length,
+            bound,
+            0.5 * (small[:, 0] + small[:, 2]),
+            0.5 * (small[:, 1] + small[:, 3]),
+        )
+        stats.slack_points += len(small)
+        keep = small[h <= 0]
+        polys += list(shapely.box(*keep.T)) if len(keep) else []
+    if not polys:
+        return shapely.MultiPolygon()
+    region = shapely.union_all(polys)
+    region = shapely.make_valid(region.intersection(rectangle))
+    region = _without_thin(region, tolerance)
+    return _as_polygons(region)

@@ -1,0 +1,272 @@
+"""The conditioning's region (certify/conditioning_region.py) against independent truths.
+
+The truth is written here: J built from the contract's definition (rows ``[n_i,
+(CB_i x n_i) / length]``, ``CB_i = Rot r1 v_i`` with ``Rot`` rebuilt from the Euler
+angles by SciPy, :mod:`gough_design.testing.reference`), its condition number by
+``numpy.linalg.svd``, on a dense grid of lambda along each segment, the best sample
+refined by ``scipy.optimize.minimize_scalar``.  Designs farther than the tolerance
+from the region's boundary must have the region's verdict.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from typing import Any
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize_scalar
+
+from gough_design import correct_region
+from gough_design.certify.conditioning_bnb import item_bounds
+from gough_design.certify.conditioning_region import conditioning_region
+from gough_design.certify.coupled import frame
+from gough_design.demo import DEMO_TOML
+from gough_design.errors import UnsupportedError
+from gough_design.load import parse_problem
+from gough_design.problem import Problem
+from gough_design.testing import reference
+from gough_design.tightest import tightest
+
+LENGTH = 0.5
+
+
+def conditioning(bound: float) -> str:
+    return f'\n[[constraint]]\nkind = "conditioning"\nmax = {bound}\nlength = {LENGTH}\n'
+
+
+def demo_with(
+    plane: str | None = None, bound: float | None = 50.0, velocity: bool = False
+) -> Problem:
+    """The demo's robot and segments, its plane replaced, with the conditioning (unless
+    ``bound`` is None) and the demo's leg_velocity (if ``velocity``)."""
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    if plane is not None:
+        head = head.replace("R1 = [0.0, 2.0]\nr1 = [0.0, 2.0]", plane)
+    tail = DEMO_TOML[DEMO_TOML.index("[[constraint]]") :] if velocity else ""
+    return parse_problem(tomllib.loads(head + tail + (conditioning(bound) if bound else "")))
+
+
+# --- the truth ---------------------------------------------------------------------
+
+
+def conds(p: Problem, R1: float, r1: float, piece: reference.Piece, lam: Any) -> Any:
+    """cond_2(J) at the design, at positions ``lam`` (K,) of a segment (numpy SVD)."""
+    lam = np.atleast_1d(np.asarray(lam, float))
+    C = reference.piece_point(piece, lam)  # (K, 3)
+    rows = []
+    for leg in range(p.robot.legs):
+        u, v = reference.joint_dirs(p, leg)
+        CB = r1 * (piece.rot @ v)
+        AB = C + CB - R1 * u
+        n = AB / np.linalg.norm(AB, axis=1)[:, None]
+        rows.append(np.hstack([n, np.cross(CB, n) / LENGTH]))
+    J = np.stack(rows, axis=1)  # (K, 6, 6)
+    s = np.linalg.svd(J, compute_uv=False)
+    with np.errstate(divide="ignore"):
+        return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+
+
+def true_worst(p: Problem, R1: float, r1: float, samples: int = 1201) -> float:
+    """The largest condition number over the segments: dense, then refined."""
+    best = 0.0
+    for piece in reference.pieces(p):
+        lam = np.linspace(0.0, 1.0, samples)
+        c = conds(p, R1, r1, piece, lam)
+        k = int(np.argmax(c))
+        best = max(best, float(c[k]))
+        if not math.isfinite(best):
+            return math.inf
+        res = minimize_scalar(
+            lambda x, piece=piece: -float(conds(p, R1, r1, piece, x)[0]),
+            bounds=(lam[max(k - 1, 0)], lam[min(k + 1, samples - 1)]),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        best = max(best, -float(res.fun))
+    return best
+
+
+def disagreements(
+    p: Problem, region: Any, bound: float, tol: float, n: int = 9
+) -> list[tuple[float, float, float]]:
+    """Grid designs farther than ``tol`` from the region's boundary whose verdict
+    differs from the truth's: (R1, r1, true worst)."""
+    x0, y0, x1, y1 = p.plane.bounds
+    edge = region.boundary
+    bad = []
+    for R1 in np.linspace(x0, x1, n + 2)[1:-1]:
+        for r1 in np.linspace(y0, y1, n + 2)[1:-1]:
+            pt = shapely.Point(R1, r1)
+            if not edge.is_empty and edge.distance(pt) <= tol:
+                continue
+            w = true_worst(p, float(R1), float(r1))
+            if (w <= bound) != region.covers(pt):
+                bad.append((float(R1), float(r1), w))
+    return bad
+
+
+# --- the enclosures ----------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_item_bounds_hold_at_points_of_the_boxes() -> None:
+    """Every bound of ``item_bounds`` holds at random points of its box, and the
+    gradient enclosure holds the central finite differences of ``log cond``."""
+    p = demo_with()
+    fr = frame(p)
+    pcs = reference.pieces(p)
+    rng = np.random.default_rng(7)
+    n_items = 120
+    piece = rng.integers(0, len(pcs), n_items)
+    design = np.column_stack([rng.uniform(0.1, 2.0, n_items), rng.uniform(0.1, 2.0, n_items)])
+    rad = 10 ** rng.uniform(-5, -1.5, (n_items, 1)) * np.ones((1, 2))
+    t = rng.uniform(0.05, 0.95, n_items)
+    th = 10 ** rng.uniform(-5, -1.5, n_items)
+    lo = np.zeros((n_items, 3))
+    hi = np.zeros((n_items, 3))
+    lo[:, 0], hi[:, 0] = t - th, t + th
+    b = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
+    finite_grads = 0
+    h = 1e-7
+    for k in range(n_items):
+        pc = pcs[int(piece[k])]
+        c = float(conds(p, design[k, 0], design[k, 1], pc, t[k])[0])
+        assert b.centre_lower[k] <= c * (1 + 1e-9)
+        assert b.upper_thin[k] >= c * (1 - 1e-9)
+        for _ in range(4):
+            d = design[k] + rng.uniform(-1, 1, 2) * rad[k]
+            lam = t[k] + rng.uniform(-1, 1) * th[k]
+            v = float(conds(p, d[0], d[1], pc, lam)[0])
+            assert v <= b.upper[k] * (1 + 1e-9)
+            at_centre = float(conds(p, d[0], d[1], pc, t[k])[0])
+            assert at_centre >= b.lower_pose[k] * (1 - 1e-9)
+            at_c = float(conds(p, design[k, 0], design[k, 1], pc, lam)[0])
+            assert at_c <= b.upper_thin[k] * (1 + 1e-9)
+            if np.all(np.isfinite(b.glo[k])):
+                for j in (0, 1):
+                    e = np.zeros(2)
+                    e[j] = h
+                    up = float(conds(p, *(d + e), pc, lam)[0])
+                    dn = float(conds(p, *(d - e), pc, lam)[0])
+                    g = (math.log(up) - math.log(dn)) / (2 * h)
+                    slack = 1e-5 * (1 + abs(g))
+                    assert b.glo[k, j] - slack <= g <= b.ghi[k, j] + slack
+        finite_grads += bool(np.all(np.isfinite(b.glo[k])))
+    assert finite_grads > 10  # the gradient is enclosed on the small boxes
+
+
+# --- the region --------------------------------------------------------------------
+
+NEAR = "R1 = [0.15, 0.3]\nr1 = [1.2, 1.8]"  # the cond = 50 curve crosses it, r1 ~ 1.46
+
+
+@pytest.mark.slow
+def test_region_matches_dense_sampling_away_from_its_boundary() -> None:
+    p = demo_with(NEAR)
+    tol = 4e-2
+    region = conditioning_region(p, LENGTH, 50.0, p.plane.bounds, tol)
+    assert region.is_valid
+    assert 0 < region.area < p.plane.area  # the curve crosses the rectangle
+    assert disagreements(p, region, 50.0, tol) == []
+
+
+@pytest.mark.slow
+def test_a_tighter_max_gives_a_subset() -> None:
+    p = demo_with(NEAR)
+    tol = 4e-2
+    loose = conditioning_region(p, LENGTH, 50.0, p.plane.bounds, tol)
+    tight = conditioning_region(p, LENGTH, 40.0, p.plane.bounds, tol)
+    assert tight.area < loose.area
+    # Each within tol of its true boundary: the tighter one inside the looser's buffer.
+    assert tight.difference(loose.buffer(2 * tol)).area == 0.0
+
+
+def test_region_refuses_tolerances_below_its_floor() -> None:
+    # Through correct_region the working tolerance is at most 1e-3 of the short side:
+    # the kind's floor (1e-2 of the diagonal) refuses it in one line, before any work.
+    p = demo_with()
+    with pytest.raises(UnsupportedError, match=r"^--tolerance: the conditioning's region"):
+        correct_region(p, tolerance=0.05)
+
+
+@pytest.mark.slow
+def test_region_mixed_with_the_demos_leg_velocity_is_the_intersection(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # A plane where the velocity's boundary crosses and cond <= 20 holds everywhere
+    # (4 to 8 by the truth below): the mixed region is the velocity's, the conditioning's
+    # subdivision proving its part inner.
+    from gough_design.constraints import conditioning as kind
+
+    monkeypatch.setattr(kind, "FINEST_TOLERANCE", 0.0)
+    plane = "R1 = [1.6, 2.0]\nr1 = [0.25, 0.65]"
+    p = demo_with(plane, bound=20.0, velocity=True)
+    tol = 1e-2
+    region = correct_region(p, tolerance=tol)[None]
+    assert region.is_valid
+    x0, y0, x1, y1 = p.plane.bounds
+    edge = region.boundary
+    velocity_only = demo_with(plane, bound=None, velocity=True)
+    seen = set()
+    for R1 in np.linspace(x0, x1, 7)[1:-1]:
+        for r1 in np.linspace(y0, y1, 7)[1:-1]:
+            pt = shapely.Point(R1, r1)
+            if not edge.is_empty and edge.distance(pt) <= tol:
+                continue
+            speed_ok = bool(
+                reference.feasible(velocity_only, None, np.array([R1]), np.array([r1]))[0]
+            )
+            cond_ok = true_worst(p, float(R1), float(r1)) <= 20.0
+            assert region.covers(pt) == (speed_ok and cond_ok), (R1, r1)
+            seen.add(speed_ok)
+    assert seen == {True, False}  # the velocity's boundary crosses the plane
+
+
+@pytest.mark.slow
+def test_tightest_on_the_conditioning_is_a_regular_design() -> None:
+    p = demo_with()
+    answer = tightest(p, 1)
+    assert answer["kind"] == "conditioning" and answer["which"] == "max"
+    d = answer["design"]
+    truth = true_worst(p, d["R1"], d["r1"])
+    assert math.isfinite(truth)  # never a singular design
+    # The bound is the worst condition number at the design (the exact engine's).
+    np.testing.assert_allclose(answer["bound"], truth, rtol=1e-5)
+    # No design of a coarse grid does better (the truth's own search).
+    best = min(
+        true_worst(p, float(a), float(b), samples=201)
+        for a in np.linspace(0.2, 2.0, 7)
+        for b in np.linspace(0.2, 2.0, 7)
+    )
+    assert answer["bound"] <= best * (1 + 1e-6)
+    # Unconfirmed: the region is not drawn at the confirming tolerance yet.
+    assert answer["confirmed"] is False
+
+
+# --- near singular poses -----------------------------------------------------------
+
+
+@pytest.mark.slow
+@settings(deadline=None)
+@given(twist=st.floats(0.5, 4.0), z=st.floats(0.3, 1.2), bound=st.floats(200.0, 2000.0))
+def test_region_near_singular_poses(twist: float, z: float, bound: float) -> None:
+    # Platform joints straight above the base joints turned by a few degrees: J is
+    # nearly singular where r1 = R1 (legs nearly parallel in pairs), the cond = max curve
+    # a thin band about the diagonal.
+    base = [0, 10, 120, 130, 240, 250]
+    plat = [a + twist for a in base]
+    text = (
+        f"[robot]\nbase_angles_deg = {base}\nplatform_angles_deg = {plat}\n"
+        "[plane]\nR1 = [0.6, 1.0]\nr1 = [0.6, 1.0]\n"
+        f"[[segment]]\nfrom = [0.0, 0.0, {z}]\nto = [0.05, 0.0, {z + 0.05}]\n" + conditioning(bound)
+    )
+    p = parse_problem(tomllib.loads(text))
+    tol = 2e-2
+    region = conditioning_region(p, LENGTH, bound, p.plane.bounds, tol)
+    assert region.is_valid
+    assert disagreements(p, region, bound, tol, n=4) == []

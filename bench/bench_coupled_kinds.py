@@ -13,7 +13,10 @@ Cases, on the demo's robot and workspace (three segments):
 * ``check`` of both on a path of N moves (default 1500) along a zig-zag;
 * ``--region``: the leg clearance's region on the demo at 1e-2, 1e-3 and the
   default tolerance, and on the path at 1e-2, against the demo's leg_velocity
-  region in the same run (:func:`region_figures`).
+  region in the same run (:func:`region_figures`);
+* ``--region-conditioning [--tolerances T ...]``: the conditioning's region on the
+  demo (default at 0.1 and 0.05), against the same baseline
+  (:func:`conditioning_region_figures`).
 
 Figures are medians of 3 runs (1 for the long ones): CPU time of this process
 (``time.process_time``: the machine is shared) with the wall time beside it, and the
@@ -181,8 +184,8 @@ def conditioning_figures(moves: int) -> None:
     rec, t = cpu(lambda: check(long, 1.8, 0.3), 1)
     c = rec["constraints"][0]
     print(
-        f"check conditioning on {moves} moves {t:8.2f} s CPU (target 20 s for region; "
-        f"region does not take the kind yet)  value {c['max_condition']:.9g}"
+        f"check conditioning on {moves} moves {t:8.2f} s CPU (target 20 s for region)  "
+        f"value {c['max_condition']:.9g}"
     )
 
 
@@ -234,10 +237,45 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
         )
 
 
+def conditioning_region_figures(tolerances: list[float]) -> None:
+    """The conditioning's region (certify/conditioning_region.py) on the demo in CPU time,
+    at each of ``tolerances``, against the demo's leg_velocity region (conics) in the
+    same run.  Target: 2 s for ``region`` with both coupled kinds on the demo."""
+    from gough_design import correct_region
+    from gough_design.certify.conditioning_region import conditioning_region
+    from gough_design.certify.contour import ContourStats
+
+    print(f"-- conditioning region (CPU time; load average {os.getloadavg()[0]:.1f})")
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    base = demo_problem()
+    correct_region(base)
+    _, t_base = cpu(lambda: correct_region(base), 3)
+    print(f"baseline: region of the demo's leg_velocity  {t_base:8.3f} s CPU")
+    p = with_kind(head, KINDS[1])
+    c = p.constraints[0]
+    for tol in tolerances:
+        st = ContourStats()
+        r, t = cpu(
+            lambda tol=tol, st=st: conditioning_region(p, c.length, c.max, p.plane.bounds, tol, st),
+            1,
+        )
+        print(
+            f"region conditioning tol {tol:.1e} {t:8.2f} s CPU ({t / t_base:7.1f} x "
+            f"baseline; target 2 s)  area {r.area:.6f} valid {r.is_valid}  "
+            f"items {st.evaluations} inner {st.inner} outer {st.outer} graph {st.graph} "
+            f"small {st.small}  load {os.getloadavg()[0]:.1f}"
+        )
+
+
 if __name__ == "__main__":
     import sys
 
-    if "--region" in sys.argv:
+    if "--region-conditioning" in sys.argv:
+        sys.argv.remove("--region-conditioning")
+        ap = argparse.ArgumentParser()
+        ap.add_argument("--tolerances", type=float, nargs="*", default=[0.1, 0.05])
+        conditioning_region_figures(ap.parse_args().tolerances)
+    elif "--region" in sys.argv:
         sys.argv.remove("--region")
         ap = argparse.ArgumentParser()
         ap.add_argument("--moves", type=int, default=1500)

@@ -359,7 +359,7 @@ def _search(
     return Worst(L, np.maximum(U, L), w_t, w_x, w_v, converged)
 
 
-# --- the design gradient (for certified contours: not wired into region yet) ----------
+# --- the design gradient (the region: item_bounds' singular-value form) ---------------
 
 
 def _rows(

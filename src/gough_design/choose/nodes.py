@@ -118,7 +118,7 @@ def pointwise_kinds(problem: Problem) -> list[Constraint]:
         or c.exact_limit(True) is not None
         and not (c.rotation_rate(problem) is not None and supports(problem, j) is None)
         # a kind drawing its own certified region (rail_stroke) is drawn, not sampled
-        and not (type(c).closed_form and supports(problem, j) is None)
+        and not (type(c).closed_form and type(c).drawn_in_choose and supports(problem, j) is None)
     ]
 
 

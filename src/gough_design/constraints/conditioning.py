@@ -25,13 +25,16 @@ enclosure to its ``eps``.  ``pave`` refines the paving of the other
 constraints with :mod:`~gough_design.certify.coupled`'s interval enclosures
 over boxes of designs (:meth:`Conditioning.refine_paving`).
 
-``region``, ``plot`` and ``tightest`` draw the kind's region with its own
-certified subdivision (:mod:`~gough_design.certify.conditioning_region`, through the
-contour engine's ``closed_form`` hook, :meth:`Conditioning.closed_region`): inner
-and outer design boxes proved with the Lipschitz enclosure and its mean-value
-form, graph boxes from the singular values' design gradient, small boxes judged
-at their centre (docs/derivation.md, "The conditioning's region").  The region
-is on the shared plane (the condition number is the robot's, not a leg's).
+The region has its own certified subdivision
+(:mod:`~gough_design.certify.conditioning_region`, through the contour engine's
+``closed_form`` hook, :meth:`Conditioning.closed_region`): inner and outer design
+boxes proved with the Lipschitz enclosure and its mean-value form, graph boxes
+from the singular values' design gradient, small boxes judged at their centre
+(docs/derivation.md, "The conditioning's region"), on the shared plane (the
+condition number is the robot's, not a leg's).  It is slow: ``region`` and
+``plot`` refuse the kind below :data:`FINEST_TOLERANCE` of the diagonal (their
+working tolerance always is, yet).  ``tightest`` minimises :meth:`slack` (the
+branch and bound) and answers unconfirmed.
 """
 
 from __future__ import annotations
@@ -96,6 +99,8 @@ class Conditioning(Constraint):
     # the contour engine's closed_form hook.
     contour: ClassVar[bool] = True
     closed_form: ClassVar[bool] = True
+    # choose checks it at each node (its verdicts), its region being too slow yet.
+    drawn_in_choose: ClassVar[bool] = False
 
     max: float
     length: float
@@ -149,8 +154,9 @@ class Conditioning(Constraint):
             # on the demo 5 s CPU at 0.1, 20 s at 0.05, 90 s at 0.03.
             raise UnsupportedError(
                 f"--tolerance: the conditioning's region is drawn at tolerances of at least "
-                f"{finest:.3g} ({FINEST_TOLERANCE:g} of the design rectangle's diagonal) yet; "
-                f"{tolerance:.3g} asked (`gough-design check`, `verify` and `pave` take any)"
+                f"{finest:.3g} ({FINEST_TOLERANCE:g} of the design rectangle's diagonal) yet, "
+                f"this one at {tolerance:.3g} (`gough-design check`, `verify`, `pave` and "
+                "`tightest` take the kind)"
             )
         return conditioning_region(problem, self.length, self.max, bounds, tolerance)
 

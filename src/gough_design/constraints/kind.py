@@ -271,6 +271,10 @@ class Constraint(abc.ABC):
     #: Whether the kind draws its own certified region (:meth:`closed_region`) instead
     #: of the contour engine's subdivision; such a kind may be on any robot of :attr:`robots`.
     closed_form: ClassVar[bool] = False
+    #: Whether ``choose`` draws a :attr:`closed_form` kind's region (else it checks the
+    #: kind at each node, as the kinds no region draws): false where the region is too
+    #: slow at ``choose``'s tolerance (``conditioning``).
+    drawn_in_choose: ClassVar[bool] = True
     #: The robot kinds whose exact verdict (:meth:`feasible`) the kind gives.
     exact_robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH})
     #: Whether the class overrides :meth:`refine_paving` (set for every subclass):

@@ -69,6 +69,8 @@ REL = 1e-10
 ITEM_LIMIT = 1 << 15
 #: Designs on sample lines per call of the pointwise branch and bound, at most.
 LINE_CHUNK = 512
+#: Small boxes judged over their own kept items (else over the whole workspace).
+SMALL_WORKING_SET = True
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
 #: Parts a segment starts cut into at the root box (a box of positions: 2 x 2 x 2).
@@ -101,6 +103,8 @@ class _Items:
 class _Found:
     inner: list[Array] = field(default_factory=list)
     small: list[Array] = field(default_factory=list)
+    #: per batch of small boxes: each box's kept items (counts, then the items)
+    small_items: list[tuple[Ints, _Items]] = field(default_factory=list)
     graph: list[tuple[Array, Ints, NDArray[np.bool_], Ints, Array]] = field(default_factory=list)
     #: per batch of graph boxes: each box's kept items (counts, then the items)
     items: list[tuple[Ints, _Items]] = field(default_factory=list)
@@ -232,13 +236,7 @@ def _subdivide(
         if graph.any():
             stats.graph += int(graph.sum())
             found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
-            g_index = np.full(N, -1, np.int64)
-            g_index[graph] = np.arange(int(graph.sum()))
-            g_items = it.take(graph[it.node])
-            g_items.node = g_index[g_items.node]
-            order = np.argsort(g_items.node, kind="stable")
-            g_items = g_items.take(order)
-            found.items.append((np.bincount(g_items.node, minlength=int(graph.sum())), g_items))
+            found.items.append(_own_items(it, graph))
         rest = open_ & ~graph
         if not rest.any():
             continue
@@ -259,6 +257,7 @@ def _subdivide(
         if tiny.any():
             found.small.append(nodes[tiny])
             stats.small += int(tiny.sum())
+            found.small_items.append(_own_items(it, tiny))
         stay = rest & node_heavy
         split = rest & ~node_heavy & ~tiny
         if stay.any():
@@ -303,6 +302,67 @@ def _subdivide(
             )
             _push(stack, kids, child, depth + 1)
     return found
+
+
+def _own_items(it: _Items, which: NDArray[np.bool_]) -> tuple[Ints, _Items]:
+    """The items of the nodes ``which``, renumbered among them and sorted: each
+    node's number of items, and the items."""
+    index = np.full(len(which), -1, np.int64)
+    index[which] = np.arange(int(which.sum()))
+    own = it.take(which[it.node])
+    own.node = index[own.node]
+    own = own.take(np.argsort(own.node, kind="stable"))
+    return np.bincount(own.node, minlength=int(which.sum())), own
+
+
+def _flat(parts: list[tuple[Ints, _Items]]) -> tuple[Ints, Ints, _Items]:
+    """Batches of :func:`_own_items` joined: counts, first rows and items."""
+    counts = np.concatenate([k[0] for k in parts])
+    items = [k[1] for k in parts]
+    flat = _Items(
+        np.concatenate([k.node for k in items]),
+        np.concatenate([k.piece for k in items]),
+        np.concatenate([k.lo for k in items]),
+        np.concatenate([k.hi for k in items]),
+    )
+    return counts, np.cumsum(counts) - counts, flat
+
+
+def _of_boxes(
+    fr: _Frame,
+    length: float,
+    counts: Ints,
+    first: Ints,
+    flat: _Items,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    decide: float | None,
+) -> Any:
+    """The branch and bound at designs ``R1, r1`` over their boxes' (``owner``) kept
+    items, in chunks of :data:`LINE_CHUNK` designs: the enclosures (lower, upper, value,
+    converged), each (N,)."""
+    out = [np.empty(len(owner)) for _ in range(3)] + [np.empty(len(owner), bool)]
+    for a in range(0, len(owner), LINE_CHUNK):
+        own = owner[a : a + LINE_CHUNK]
+        c = counts[own]
+        who = np.repeat(np.arange(len(own), dtype=np.int64), c)
+        at = np.repeat(first[own] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
+        w = worst_of_items(
+            fr,
+            R1[a : a + LINE_CHUNK],
+            r1[a : a + LINE_CHUNK],
+            who,
+            flat.piece[at],
+            flat.lo[at],
+            flat.hi[at],
+            length,
+            rel=REL,
+            decide=decide,
+        )
+        for k, v in enumerate((w.lower, w.upper, w.value, w.converged)):
+            out[k][a : a + LINE_CHUNK] = v
+    return out
 
 
 def _push(stack: list[tuple[Array, _Items, int]], nodes: Array, it: _Items, depth: int) -> None:
@@ -352,15 +412,7 @@ def conditioning_region(
         polys += list(shapely.box(*boxes.T))
     if found.graph:
         g_boxes = np.concatenate([g[0] for g in found.graph])
-        counts = np.concatenate([k[0] for k in found.items])
-        items = [k[1] for k in found.items]
-        flat = _Items(
-            np.concatenate([k.node for k in items]),
-            np.concatenate([k.piece for k in items]),
-            np.concatenate([k.lo for k in items]),
-            np.concatenate([k.hi for k in items]),
-        )
-        first = np.cumsum(counts) - counts
+        counts, first, flat = _flat(found.items)
         graph = _Graph(
             g_boxes,
             np.concatenate([g[1] for g in found.graph]),
@@ -373,38 +425,35 @@ def conditioning_region(
         unconverged = [0]
 
         def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
-            out = np.empty(len(owner))
-            for a in range(0, len(owner), LINE_CHUNK):
-                own = owner[a : a + LINE_CHUNK]
-                c = counts[own]
-                who = np.repeat(np.arange(len(own), dtype=np.int64), c)
-                at = np.repeat(first[own] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
-                w = worst_of_items(
-                    fr,
-                    R1[a : a + LINE_CHUNK],
-                    r1[a : a + LINE_CHUNK],
-                    who,
-                    flat.piece[at],
-                    flat.lo[at],
-                    flat.hi[at],
-                    length,
-                    rel=REL,
-                )
-                unconverged[0] += int((~w.converged).sum())
-                out[a : a + LINE_CHUNK] = _log(w.lower) - log_max
+            lower, _, _, converged = _of_boxes(fr, length, counts, first, flat, R1, r1, owner, None)
+            unconverged[0] += int((~converged).sum())
+            out: Array = _log(lower) - log_max
             return out
 
         polys += _graph_polygons(graph, on_box, tolerance, stats)
         stats.extra["unconverged"] = unconverged[0]
     if found.small:
         small = np.concatenate(found.small)
-        h = _verdicts(
-            problem,
-            length,
-            bound,
-            0.5 * (small[:, 0] + small[:, 2]),
-            0.5 * (small[:, 1] + small[:, 3]),
-        )
+        R1c, r1c = 0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3])
+        if SMALL_WORKING_SET:
+            # The centre's verdict over the box's kept items (the working set: where h >= 0
+            # the argmax item is kept, so the sign is h's).
+            s_counts, s_first, s_flat = _flat(found.small_items)
+            lower, upper, value, _ = _of_boxes(
+                fr,
+                length,
+                s_counts,
+                s_first,
+                s_flat,
+                R1c,
+                r1c,
+                np.arange(len(small), dtype=np.int64),
+                bound,
+            )
+            value = np.where(upper <= bound, upper, np.where(np.isinf(lower), np.inf, value))
+            h = np.where(value <= bound, -1.0, 1.0)
+        else:
+            h = _verdicts(problem, length, bound, R1c, r1c)
         stats.slack_points += len(small)
         keep = small[h <= 0]
         polys += list(shapely.box(*keep.T)) if len(keep) else []

@@ -634,8 +634,37 @@ def item_bounds(
         delta, m = spread(rP + rR + rr, rr)
         out.upper[sel] = upper(delta)
         out.upper_thin[sel] = upper(spread(rP, zero)[0])
-        d_pose = spread(rR + rr, rr)[0]
-        low = np.maximum((s1 - d_pose) / (sn + d_pose) * (1 - _WIDEN), 1.0)
+        d_pose, m_pose = spread(rR + rr, rr)
+        # sigma_n(J(d)) <= |J(d) v_n| for the centre's vector v_n: by the mean value
+        # theorem along [c, d], at most s_n + d0 + sum_k r_k sup_D |dJ_k v_n|, with
+        # |dJ_k v_n| <= |dJ_k(c) v_n| + delta'_k (over D x {p_B}): the true slope of
+        # sigma_n, far below Weyl's ||J - J_c|| where J nears rank loss.
+        rho_p = (rR + rr) * (1 + _WIDEN)
+        ok_p = np.all(m_pose > 0, axis=1)
+        dn_p = rho_p[:, None] / m_pose
+        d2_p = 6 * rho_p[:, None] / (m_pose * m_pose)
+        vn = Vt[:, -1, :]
+        sn_up = sn + d0
+        for rad, dJ, dvar in (
+            (
+                rR,
+                JR,
+                np.sqrt(np.sum(d2_p**2 + ((rr[:, None] / m_pose + r1c * d2_p) / length) ** 2, 1)),
+            ),
+            (
+                rr,
+                Jr,
+                np.sqrt(
+                    np.sum(d2_p**2 + ((dn_p + rr[:, None] / m_pose + r1c * d2_p) / length) ** 2, 1)
+                ),
+            ),
+        ):
+            g_err = 64 * _EPS * scale[:, None] / (a * a)
+            g_fl = np.sqrt(6 * np.sum(g_err * g_err * (1 + (1 + r1c) ** 2 / length**2), axis=1))
+            slope = np.linalg.norm(np.einsum("nij,nj->ni", dJ, vn), axis=1) * (1 + 1e-10)
+            sn_up = sn_up + rad * (slope + (dvar + g_fl) * (1 + _WIDEN) + 1e-12)
+        sn_up = np.where(ok_p, sn_up * (1 + _WIDEN), np.inf)
+        low = np.maximum((s1 - d_pose) / np.minimum(sn + d_pose, sn_up) * (1 - _WIDEN), 1.0)
         out.lower_pose[sel] = np.where(np.isnan(low), 1.0, low)
         out.centre[sel] = np.where(sn > 0, s1 / sn, np.inf)
         c_low = np.maximum((s1 - d0) / (sn + d0) * (1 - _WIDEN), 1.0)

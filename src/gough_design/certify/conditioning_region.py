@@ -5,19 +5,19 @@ the largest condition number of ``J`` over the workspace at the shared design
 ``d = (R1, r1)`` (docs/derivation.md, "The conditioning's region").  Per design
 box ``D`` the subdivision keeps *items*: a piece and a cell ``B`` of its pose
 parameter (``lambda`` on a segment, the position in a box), standing for
-``f(d, p) = log cond_2(J(d, p))``, ``p`` in ``B``.  Each item gets, from
-:mod:`.conditioning_bnb`:
+``f(d, p) = log cond_2(J(d, p))``, ``p`` in ``B``.  Each item gets, from one SVD
+at its centre (:func:`~.conditioning_bnb.item_bounds`):
 
 * ``hi >= sup_{D x B} f``: the smaller of the Lipschitz enclosure over the
-  whole box ``D x B`` (:func:`~.conditioning_bnb.enclose` with the design's
+  whole box ``D x B`` (as :func:`~.conditioning_bnb.enclose`, with the design's
   half widths) and the *mean-value form* ``log U(c, B) + sum_k |g_k| r_k``
   (``U(c, B)`` the enclosure over ``B`` at ``D``'s centre ``c``, ``[g]`` the
-  design gradient's enclosure over ``D x B``, :func:`~.conditioning_bnb.
-  gradient_enclosure`, ``r`` the half widths of ``D``): the mean value theorem
-  in ``d`` at each fixed pose;
+  design gradient's enclosure over ``D x B`` from the singular values, ``r``
+  the half widths of ``D``): the mean value theorem in ``d`` at each fixed pose;
 * ``lo <= f(d, p_B)`` at the centre ``p_B`` of ``B``, for every ``d`` of ``D``:
-  the larger of the Lipschitz enclosure's lower end over ``D x B`` and ``log
-  cond(c, p_B) - sum_k |g_k| r_k`` (the value at the centre, enclosed);
+  the larger of the enclosure's lower end over ``D x {p_B}`` (``sigma_n``
+  bounded by ``|J(d) v_n|``) and ``log cond(c, p_B) - sum_k |g_k| r_k`` (the
+  value at the centre, enclosed);
 * ``[g]`` itself.
 
 Per box: ``G = max lo`` (at every design of ``D``, one pose reaches it);

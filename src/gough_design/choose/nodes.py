@@ -112,7 +112,10 @@ def pointwise_kinds(problem: Problem) -> list[Constraint]:
     from ..certify.contour import contour_kinds, supports
 
     return [
-        problem.constraints[j] for j in contour_kinds(problem) if supports(problem, j) is not None
+        problem.constraints[j]
+        for j in contour_kinds(problem)
+        # drawn_in_choose: a kind whose region choose's tolerance would refuse (conditioning)
+        if supports(problem, j) is not None or not type(problem.constraints[j]).drawn_in_choose
     ]
 
 

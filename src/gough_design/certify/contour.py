@@ -87,6 +87,13 @@ MAX_ROUNDS = 400
 #: (``_pointwise_dominated``, ``_stroke_dominated``); False: only ``hi < G``
 #: (``bench/bench_contour.py`` times both in one run).
 POINTWISE = True
+#: The round-off scale of a bound, relative: an item whose enclosure over its box lies
+#: within ``[t - delta, t + delta]`` of its bound ``t`` (``delta = FLAT_ROUNDOFF |t|``)
+#: meets its constraint with equality to round-off at every design of the box (a
+#: slack that vanishes on an open set: a velocity along a rail at the bound), and
+#: is decided met there instead of subdividing a box whose sign no subdivision can
+#: settle (``_flat_items``, docs/derivation.md section 12).  0: off, as before.
+FLAT_ROUNDOFF = 2.0**-40
 #: Split the pose boxes of an item whose pose and design contributions are both
 #: unbounded (a sliding leg whose pose box holds the edge of reach for some design:
 #: the rail speed has no bound there); False: the design box, as before
@@ -438,6 +445,26 @@ def _stroke_dominated(
     return out
 
 
+def _flat_items(ev: Any, s: _ItemSet, vh: Array) -> NDArray[np.bool_]:
+    """Items of a ``f <= t`` group whose value is within round-off of their bound over
+    their whole box: ``-delta <= lo`` and ``hi <= delta`` (``vh``: the upper bound of
+    ``f - t``, ``ev.lo``: the lower bound of ``f``; ``delta = FLAT_ROUNDOFF |t|``).
+
+    Both bounds are rigorous, so on the box ``|f - t| <= delta``: the constraint holds
+    there to within ``delta`` of its bound, the round-off of the bound itself, and the
+    item is decided met (docs/derivation.md section 12, "Flat items").  Only an item whose
+    enclosure is that narrow qualifies: one whose value changes over the box by more
+    than ``2 delta`` never does, so the rule leaves every other answer as it was.
+    """
+    shift = s.shift[s.tg]
+    delta = FLAT_ROUNDOFF * np.abs(shift)
+    with np.errstate(invalid="ignore"):
+        out: NDArray[np.bool_] = (
+            (s.group[s.tg] == 0) & (vh <= delta) & (down(ev.lo - shift) >= -delta) & (delta > 0)
+        )
+    return out
+
+
 def _max_at(n: int, idx: NDArray[np.int64], values: Array, init: float) -> Array:
     out = np.full(n, init)
     np.maximum.at(out, idx, values)
@@ -584,6 +611,12 @@ def _subdivide(
             )
             vh = up(vh - s.shift[s.tg])
             vl = down(vl - s.shift[s.tg])
+            met = _flat_items(ev, s, vh)
+            if met.any():
+                # Met on the whole box to round-off: out of every test, as a closed item.
+                vh = np.where(met, -np.inf, vh)
+                vl = np.where(met, -np.inf, vl)
+                stats.extra["flat"] = stats.extra.get("flat", 0) + int(met.sum())
             flat = (s.node * n_groups + g) * 2 + sd
             U = np.maximum(U, _max_at(N * n_groups * 2, flat, vh, -np.inf).reshape(U.shape))
             G = np.maximum(G, _max_at(N * n_groups * 2, flat, vl, -np.inf).reshape(G.shape))
@@ -1141,7 +1174,9 @@ def contour_region(
     if len(small):
         centre_ok = slack(0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3]))
         stats.slack_points += len(small)
-        keep = small[centre_ok <= 0]
+        # Met to the bounds' round-off (as ``_flat_items``): a slack that vanishes on an open
+        # set is 0 there up to a few ulps of either sign.
+        keep = small[centre_ok <= _round_off(problem, which)]
         pieces += list(shapely.box(*keep.T)) if len(keep) else []
     if not pieces:
         return shapely.MultiPolygon()
@@ -1151,6 +1186,18 @@ def contour_region(
     if progress is not None:
         progress(1.0, "done")
     return _as_polygons(region)
+
+
+def _round_off(problem: Problem, which: Sequence[int]) -> float:
+    """``FLAT_ROUNDOFF`` times the largest bound of the constraints ``which`` (of a
+    ``f <= t`` kind: a stroke's slack has no such flat case)."""
+    bounds = [0.0]
+    for j in which:
+        c = problem.constraints[j]
+        if c.kind != "leg_stroke" and hasattr(c, "bound"):
+            legs = problem.legs_of(None)
+            bounds += [abs(float(c.bound(leg))) for leg in legs]
+    return FLAT_ROUNDOFF * max(bounds)
 
 
 def _as_polygons(region: BaseGeometry) -> BaseGeometry:

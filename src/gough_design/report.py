@@ -47,14 +47,29 @@ __all__ = [
 ]
 
 
-def _title(name: str) -> str:
+#: What a feature's map shows on a sliding robot, where the words differ: the rail
+#: coordinates' travel and the rail speed instead of the legs' lengths and speeds.
+_SLIDING_TITLES = {"stroke": "stroke: largest rail travel max s - min s"}
+
+
+def _title(name: str, sliding: bool = False) -> str:
     """A feature in words: ``ratio_2_leg_length`` -> ``constraint 2 (leg length): worst / limit``.
+
+    ``sliding``: the robot is a sliding one (its stroke is the rail travel, its
+    ``leg_velocity`` the rail speed).
 
     >>> _title("ratio_1_leg_velocity"), _title("margin")
     ('constraint 1 (leg speed): worst / limit', "margin: distance to the region's boundary")
+    >>> _title("stroke", sliding=True), _title("ratio_1_leg_velocity", sliding=True)
+    ('stroke: largest rail travel max s - min s', 'constraint 1 (rail speed): worst / limit')
     """
+    if sliding and name in _SLIDING_TITLES:
+        return _SLIDING_TITLES[name]
     f = feature_named(name)
-    return f.title if f is not None else name.replace("_", " ")
+    title = f.title if f is not None else name.replace("_", " ")
+    if sliding and name.startswith("ratio_") and name.endswith("_leg_velocity"):
+        title = title.replace("(leg speed)", "(rail speed)")
+    return title
 
 
 def _is_length(name: str) -> bool:
@@ -341,7 +356,7 @@ def _maps(choice: Choice, names: list[str], units: str | None = None) -> Figure:
         else:
             ax.set_yticks([])
         if choice.shared:
-            ax.set_title(_title(name), fontsize=8.5, pad=3, y=1.0)
+            ax.set_title(_title(name, is_sliding(choice.problem)), fontsize=8.5, pad=3, y=1.0)
             cax = fig.add_axes(((x + panel_w + 0.08) / width, (y + 0.1 * panel_h) / height,
                                 0.1 / width, 0.8 * panel_h / height))  # fmt: skip
             bar = fig.colorbar(art, cax=cax)
@@ -410,18 +425,18 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
         for h in handles:
             if str(h.get_label()).startswith("correct region"):
                 h.set_label("exact region of the other constraints")
+        without = constraint_label(pointwise[0], sliding=is_sliding(choice.problem))
         for ax in fig.axes:
             for t in ax.texts:
                 if t.get_text().startswith("area"):
-                    t.set_text(
-                        t.get_text() + " (without " + pointwise[0].label().split(" ≤")[0] + ")"
-                    )
+                    t.set_text(f"{t.get_text()} (without {without.split(' ≤')[0]})")
         handles += [
             Line2D(
                 [],
                 [],
                 linestyle="none",
-                label=f"{constraint_label(c, units)}: checked at each node (no exact region)",
+                label=f"{constraint_label(c, units, is_sliding(choice.problem))}: checked at "
+                "each node (no exact region)",
             )
             for c in pointwise
         ]
@@ -734,7 +749,7 @@ def slack_rows(
             bounds = c.bound_rows(r)
         except UnsupportedError:
             bounds = []
-        label = f"{k}: {constraint_label(c, units)}"
+        label = f"{k}: {constraint_label(c, units, is_sliding(problem))}"
         if not bounds or any(b.worst is None or b.bound is None for b in bounds):
             ratio = max((b.ratio for b in bounds), default=math.nan)
             rows.append(
@@ -745,6 +760,9 @@ def slack_rows(
             continue
         for b in bounds:
             unit = quantity_unit(c.kind, b.quantity, units)
+            quantity = b.quantity.replace(" (deg)", "").replace(" (a minimum)", "")
+            if is_sliding(problem) and c.kind == "leg_velocity":
+                quantity = quantity.replace("leg speed", "rail speed")  # what it bounds there
             minimum = "minimum" in b.quantity
             spare = (b.worst - b.bound) if minimum else (b.bound - b.worst)
             where = ", ".join(
@@ -759,7 +777,7 @@ def slack_rows(
             rows.append(
                 {
                     "constraint": label,
-                    "quantity": b.quantity.replace(" (deg)", "").replace(" (a minimum)", ""),
+                    "quantity": quantity,
                     "worst": _with(b.worst, unit),
                     "limit": ("min " if minimum else "max ") + _with(b.bound, unit),
                     "used": _percent(b.ratio),
@@ -868,7 +886,7 @@ def problem_summary(problem: Any, units: str | None = None) -> list[str]:
         f"workspace: {'; '.join(pieces)}; the platform centre C within {extent}{u}; {orientation}"
     )
     for k, c in enumerate(problem.constraints, 1):
-        lines.append(f"constraint {k}: {constraint_label(c, units)}")
+        lines.append(f"constraint {k}: {constraint_label(c, units, is_sliding(problem))}")
     return lines
 
 
@@ -902,7 +920,8 @@ def caveats(choice: Choice) -> list[str]:
         out.append(absent_note())
     for c in pointwise_kinds(choice.problem):
         out.append(
-            f"{constraint_label(c)} has no exact region: it is checked at each node, so the "
+            f"{constraint_label(c, sliding=is_sliding(choice.problem))} has no exact region: "
+            "it is checked at each node, so the "
             "margin is also at most the distance to the nearest node where it fails (within "
             "about one grid step)."
         )
@@ -951,7 +970,7 @@ def html_report(
         return "infinite (singular)" if v is None else _with(v, unit)
 
     rows = "".join(
-        f"<tr><th>{esc(_title(k))}</th><td>{esc(value(k, v))}</td><td>"
+        f"<tr><th>{esc(_title(k, is_sliding(choice.problem)))}</th><td>{esc(value(k, v))}</td><td>"
         + (
             esc(f"worst at {pose_words(summary['poses'][k], choice.problem)} (sampled)")
             if k in summary["poses"]

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, PathPatch
 from shapely.geometry.base import BaseGeometry
 
-from ..problem import Problem
+from ..problem import Problem, RobotKind
 from ..region import correct_region, resolve_tolerance
 from ..vocabulary import Side
 from . import style
@@ -126,7 +126,8 @@ def levels_figure(
             Patch(
                 facecolor=shade,
                 edgecolor=style.LEVEL_EDGE,
-                label=constraint_label(changed, units) + note,
+                label=constraint_label(changed, units, problem.robot.kind is RobotKind.SLIDING)
+                + note,
             )
         )
     for ax in axes:

@@ -35,7 +35,7 @@ from shapely.geometry.base import BaseGeometry
 from .._types import Array, Key
 from ..conics import polylines
 from ..io.fmt import significant
-from ..problem import Problem
+from ..problem import Problem, RobotKind
 from ..region import contour_constraints, correct_region, design_curves
 from . import style
 from .paving import PavingBox, area_label, check_paving, draw_paving
@@ -363,7 +363,7 @@ def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> l
         return []
     return [
         _Overlay(
-            constraint_label(c, units),
+            constraint_label(c, units, problem.robot.kind is RobotKind.SLIDING),
             style.PALETTE[j % len(style.PALETTE)],
             style.KIND_STYLE.get(c.kind, "-"),
             correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance),

@@ -151,7 +151,7 @@ def axis_labels(units: str | None = None, short: bool = False) -> tuple[str, str
 _BOUND_TOKEN = re.compile(r"\]|\d(?:[\d.]|[eE][-+]?)*")
 
 
-def constraint_label(c: Constraint, units: str | None = None) -> str:
+def constraint_label(c: Constraint, units: str | None = None, sliding: bool = False) -> str:
     """A short legend label for a constraint, in the problem file's words.
 
     Parameters
@@ -161,6 +161,9 @@ def constraint_label(c: Constraint, units: str | None = None) -> str:
         The problem's length unit (``"mm"``): written after the bound of a
         length (``mm``) or a speed (``mm/s``).  Angles keep their degree sign;
         other kinds are left as they are.
+    sliding : bool
+        The robot is a sliding one: a ``leg_velocity`` bounds the rail speed
+        (how fast each base joint runs along its rail), and says so.
 
     Examples
     --------
@@ -171,8 +174,12 @@ def constraint_label(c: Constraint, units: str | None = None) -> str:
     'leg length in [600, 1400] mm'
     >>> constraint_label(LegVelocity(max=8, along_path=True), "mm")
     'leg velocity ≤ 8 mm/s along the path'
+    >>> constraint_label(LegVelocity(max=0.5, velocities=[[0, 0, 0.1]]), "m", sliding=True)
+    'rail speed ≤ 0.5 m/s'
     """
     label = c.label()
+    if sliding and c.kind == "leg_velocity" and label.startswith("leg velocity"):
+        label = "rail speed" + label[len("leg velocity") :]
     dimension = BOUND_DIMENSION.get(c.kind)
     if not units or dimension is None:
         return label

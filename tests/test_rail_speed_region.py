@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from hypothesis import example, given
+from hypothesis import strategies as st
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
@@ -31,6 +33,7 @@ from gough_design import correct_region
 from gough_design.cli import main
 from gough_design.load import parse_problem
 from gough_design.testing.problems import SLIDING_RAIL_TOML
+from gough_design.testing.strategies import sliding_speed_problems
 
 Array = NDArray[np.float64]
 EXAMPLE = Path(__file__).parents[1] / "docs" / "examples" / "rail.toml"
@@ -76,9 +79,12 @@ def _poses(doc: dict, n: int) -> list[tuple[Array, Array, Array | None]]:
     return out
 
 
-def _truth(doc: dict, R1: Array, r1: Array, n: int, only: int | None = None) -> NDArray[np.bool_]:
+def _truth(
+    doc: dict, R1: Array, r1: Array, n: int, only: int | None = None, rel: float = 0.0
+) -> NDArray[np.bool_]:
     """The sampled verdict of every constraint of ``doc`` at designs (N,), 50 at a time;
-    ``only``: one leg (from 0)."""
+    ``only``: one leg (from 0); ``rel``: a speed within ``rel`` of its bound (relative)
+    is at it (a motion along parallel rails at the bound: equality to round-off)."""
     robot = doc["robot"]
     legs = len(robot["base_angles_deg"])
     lengths = np.broadcast_to(np.asarray(robot["leg_length"], float), (legs,))
@@ -123,25 +129,50 @@ def _truth(doc: dict, R1: Array, r1: Array, n: int, only: int | None = None) -> 
                     for Vp in motions:
                         with np.errstate(divide="ignore", invalid="ignore"):
                             sdot = np.einsum("...i,...i->...", AB, Vp) / eAB
-                        good &= np.all(np.abs(np.where(disc > 0, sdot, np.inf)) <= c["max"], axis=1)
+                        speed = np.abs(np.where(disc > 0, sdot, np.inf))
+                        good &= np.all(speed <= c["max"] * (1.0 + rel), axis=1)
         ok[k : k + 50] = good
     return ok
 
 
 def _judge(
-    region, doc: dict, n: int, margin: float, samples: int, only: int | None = None
+    region,
+    doc: dict,
+    n: int,
+    margin: float,
+    samples: int,
+    only: int | None = None,
+    rel: float = 0.0,
+    ring: bool = False,
 ) -> tuple[int, int]:
     """Grid designs the truth accepts, and disagreements (each within ``margin`` of the
-    answer's boundary)."""
+    answer's boundary).  With ``ring``, a disagreement may instead be within ``margin``
+    of the truth's own boundary (a design on a ring about it, of radius ``margin`` or
+    half, where the sampled verdict differs): an empty answer has no boundary, and a
+    part of the truth thinner than the tolerance may be left out."""
     x0, x1 = doc["plane"]["R1"]
     y0, y1 = doc["plane"]["r1"]
     gx, gy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
     R1, r1 = gx.ravel(), gy.ravel()
-    truth = _truth(doc, R1, r1, samples, only)
+    truth = _truth(doc, R1, r1, samples, only, rel)
     answer = shapely.intersects_xy(region, R1, r1) if not region.is_empty else np.zeros_like(truth)
     wrong = np.nonzero(answer != truth)[0]
     if len(wrong):
-        dist = shapely.distance(region.boundary, shapely.points(R1[wrong], r1[wrong]))
+        dist = (
+            shapely.distance(region.boundary, shapely.points(R1[wrong], r1[wrong]))
+            if not region.is_empty
+            else np.full(len(wrong), np.inf)
+        )
+        far = wrong[dist > margin]
+        if ring and len(far):
+            angle = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+            radius = np.repeat([0.5 * margin, margin], len(angle))
+            dx, dy = radius * np.cos(np.tile(angle, 2)), radius * np.sin(np.tile(angle, 2))
+            x = np.clip(R1[far, None] + dx, x0, x1).ravel()
+            y = np.clip(r1[far, None] + dy, y0, y1).ravel()
+            near = _truth(doc, x, y, samples, only, rel).reshape(len(far), -1)
+            changes = np.any(near != truth[far, None], axis=1)
+            dist[dist > margin] = np.where(changes, margin, np.inf)
         assert np.all(dist <= margin), (len(wrong), float(dist.max()))
     return int(truth.sum()), len(wrong)
 
@@ -262,3 +293,144 @@ def test_cli_region_and_plot(tmp_path: Path) -> None:
     png = tmp_path / "r.png"
     assert main(["plot", str(path), "-o", str(png), "--tolerance", "1e-3"]) == 0
     assert png.stat().st_size > 0
+
+
+# --- random sliding robots ----------------------------------------------------------------
+
+
+def _flat_case(doc: dict, rails: str, motion: str) -> dict:
+    """``doc`` made degenerate: parallel rails (``vertical`` or ``tilted``) and a motion
+    along them at the bound (``both``: the translation and the twist, so the rail speed
+    is the bound at every reachable design; ``twist``: the twist alone, the translation
+    as drawn; ``still``: a twist that does not turn, the bound as drawn)."""
+    e = np.array([0.0, 0.0, 1.0]) if rails == "vertical" else np.array([0.3, 0.0, 1.0])
+    doc["robot"]["rail_dirs"] = [e.tolist()] * 3
+    c = doc["constraint"][0]
+    along = (0.1 * e / np.linalg.norm(e)).tolist()
+    if motion == "still":
+        c["twists"] = [{"v": along, "omega_deg_s": [0.0, 0.0, 0.0]}]
+        return doc
+    c["max"] = 0.1
+    c["twists"] = [{"v": along, "omega_deg_s": [0.0, 0.0, 0.0]}]
+    if motion == "both":
+        c["velocities"] = [along]
+    return doc
+
+
+@st.composite
+def _speed_docs(draw: st.DrawFn) -> dict:
+    """``sliding_speed_problems``' robots, a fifth of them made degenerate (``_flat_case``)."""
+    doc = draw(sliding_speed_problems())[0]
+    if draw(st.integers(0, 4)) == 0:
+        rails = draw(st.sampled_from(["vertical", "tilted"]))
+        doc = _flat_case(doc, rails, draw(st.sampled_from(["both", "twist", "still"])))
+    return doc
+
+
+def _first_draw() -> dict:
+    """The property's first draw once (vertical rails, one pose, the twist along the rails
+    at the bound): its rail speed is the bound at every design."""
+    return {
+        "robot": {
+            "kind": "sliding",
+            "base_angles_deg": [0, 120, 240],
+            "platform_angles_deg": [60, 180, 300],
+            "leg_length": 0.9,
+            "rail_dirs": [[0.0, 0, 1], [0, 0.0, 1], [0, 0, 1]],
+            "rail_branch": "low",
+        },
+        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
+        "segment": [{"from": [0.0, 0.0, 0.6], "to": [0.0, 0.0, 0.6], "euler_deg": [0, 0, 0.0]}],
+        "box": [],
+        "constraint": [
+            {
+                "kind": "leg_velocity",
+                "max": 0.1,
+                "velocities": [[0.05, 0.0, 0.1]],
+                "twists": [{"v": [0.0, 0.0, 0.1], "omega_deg_s": [0.0, 0.0, 0.0]}],
+            }
+        ],
+    }
+
+
+#: The truth's round-off of a bound (relative): a speed of a motion along parallel rails
+#: is the bound to a few ulps, either side.
+ROUND_OFF = 1e-9
+
+
+@pytest.mark.slow
+@given(_speed_docs())
+@example(_first_draw())
+@example(_flat_case(_first_draw(), "vertical", "both"))
+@example(_flat_case(_first_draw(), "tilted", "both"))
+@example(_flat_case(_first_draw(), "vertical", "still"))
+def test_random_rail_speed_regions(doc: dict) -> None:
+    """Random three-leg sliding robots with a rail speed (a translation and a twist),
+    degenerate ones among them: the contour engine's region at 1e-2 of the diagonal
+    against the sampled truth on a 12 x 12 grid.  A design where the two disagree lies
+    within three tolerances (and what 151 samples per segment can miss) of the answer's
+    boundary or of the truth's (``_judge``'s ring).  The engine is called at that
+    tolerance (``correct_region`` would draw at 1e-3 of the short side, ten times
+    finer and as many times slower)."""
+    from gough_design.certify.contour import contour_region
+
+    problem = parse_problem(doc)
+    tol = 1e-2 * problem.plane.diagonal
+    region = contour_region(problem, None, tol)
+    assert region.is_valid
+    if not region.is_empty:
+        assert shapely.box(*problem.plane.bounds).buffer(1e-12).contains(region)
+    _judge(region, doc, 12, 3 * tol + 2e-3, 151, rel=ROUND_OFF, ring=True)
+
+
+@pytest.mark.slow
+def test_a_rail_speed_at_its_bound_everywhere() -> None:
+    """Vertical rails and every motion along them at the bound: the rail speed is the
+    bound at every reachable design, so the region is the reach region (the reach's
+    closed form, ``rail_stroke`` with a max no pose passes: another engine), to the
+    tolerance; the subdivision decides the flat boxes whole (no small box inside)."""
+    from gough_design.certify.contour import ContourStats, contour_region
+
+    doc = _flat_case(_first_draw(), "vertical", "both")
+    problem = parse_problem(doc)
+    tol = 1e-2 * problem.plane.diagonal
+    stats = ContourStats()
+    region = contour_region(problem, None, tol, stats=stats)
+    reach_doc = {**doc, "constraint": [{"kind": "rail_stroke", "max": 1e3}]}
+    reach = correct_region(parse_problem(reach_doc), tol)[None]
+    assert region.is_valid and not region.is_empty
+    assert region.difference(reach.buffer(2 * tol)).is_empty
+    assert reach.difference(region.buffer(2 * tol)).is_empty
+    assert stats.extra["flat"] > 0
+    # Small boxes only along the edge of reach (length about that of the reach
+    # region's boundary over half the tolerance), none in the flat interior.
+    assert stats.small <= 2 * reach.boundary.length / (0.5 * tol)
+
+
+@pytest.mark.slow
+def test_the_legend_says_rail_speed() -> None:
+    """On a sliding robot the plot's legend names a ``leg_velocity`` the rail speed
+    (what it bounds: the base joints' speed along their rails)."""
+    from gough_design.figures.region import figure
+
+    problem = parse_problem(_rail_doc(True))
+    fig = figure(problem, tolerance=1e-3 * problem.plane.diagonal)
+    (legend,) = fig.legends
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert any(t.startswith("rail speed ≤ 0.5") for t in texts), texts
+    assert not any("leg velocity" in t for t in texts), texts
+
+
+def test_the_report_says_rail_speed_and_rail_travel() -> None:
+    """The report's words on a sliding robot: its slack table's quantity and the
+    stroke map's title (the rail travel, not a leg's max - min length)."""
+    from gough_design import check
+    from gough_design.report import _title, slack_rows
+
+    problem = parse_problem(_rail_doc(True))
+    rows = slack_rows(problem, check(problem, 0.9, 0.1))
+    speed = [r for r in rows if r["constraint"].startswith("2:")]
+    assert speed and all(r["quantity"] == "rail speed" for r in speed), speed
+    assert speed[0]["constraint"] == "2: rail speed ≤ 0.5"
+    assert "rail travel" in _title("stroke", sliding=True)
+    assert "leg length" in _title("stroke")

@@ -127,7 +127,9 @@ def _truth(
                         om = np.radians(np.array(tw["omega_deg_s"], float))
                         motions.append(np.array(tw["v"], float) + np.cross(om, r[..., None] * w))
                     for Vp in motions:
-                        with np.errstate(divide="ignore", invalid="ignore"):
+                        # over: e.AB of a subnormal size (a rail tilted by 5e-324): the
+                        # speed is then infinite, a violation, as at the edge of reach.
+                        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                             sdot = np.einsum("...i,...i->...", AB, Vp) / eAB
                         speed = np.abs(np.where(disc > 0, sdot, np.inf))
                         good &= np.all(speed <= c["max"] * (1.0 + rel), axis=1)
@@ -353,6 +355,18 @@ def _first_draw() -> dict:
     }
 
 
+def _subnormal_tilt() -> dict:
+    """The thorough profile's find: rails tilted by 5e-324, where the truth's ``e . AB``
+    overflowed a division (the speed is infinite there: a violation)."""
+    doc = _first_draw()
+    doc["robot"]["leg_length"] = 1.4
+    doc["robot"]["rail_dirs"] = [[-5e-324, 0, 1], [0, -5e-324, 1], [0, 0, 1]]
+    z = 1.192532109804056
+    doc["segment"] = [{"from": [0.0, 0.0, z], "to": [0.0, 0.0, z], "euler_deg": [0, 0, 0.0]}]
+    doc["constraint"][0]["velocities"] = [[0.1, 0.05, 0.1]]
+    return doc
+
+
 #: The truth's round-off of a bound (relative): a speed of a motion along parallel rails
 #: is the bound to a few ulps, either side.
 ROUND_OFF = 1e-9
@@ -364,6 +378,7 @@ ROUND_OFF = 1e-9
 @example(_flat_case(_first_draw(), "vertical", "both"))
 @example(_flat_case(_first_draw(), "tilted", "both"))
 @example(_flat_case(_first_draw(), "vertical", "still"))
+@example(_subnormal_tilt())
 def test_random_rail_speed_regions(doc: dict) -> None:
     """Random three-leg sliding robots with a rail speed (a translation and a twist),
     degenerate ones among them: the contour engine's region at 1e-2 of the diagonal

@@ -367,6 +367,18 @@ def _subnormal_tilt() -> dict:
     return doc
 
 
+def _flat_and_binding() -> dict:
+    """The thorough profile's second find: the twist at the bound everywhere and a
+    translation that binds; the graph boxes' roots saw the flat twist's exact 0 as
+    violated and the answer was empty (the truth's region about 0.11)."""
+    doc = _first_draw()
+    doc["robot"]["leg_length"] = 1.0
+    doc["robot"]["rail_branch"] = "high"
+    doc["segment"] = [{"from": [0.25, 0.0, 1.0], "to": [0.25, 0.0, 1.0], "euler_deg": [0, 0, 0]}]
+    doc["constraint"][0]["velocities"] = [[0.25, 0.0, 0.1]]
+    return doc
+
+
 #: The truth's round-off of a bound (relative): a speed of a motion along parallel rails
 #: is the bound to a few ulps, either side.
 ROUND_OFF = 1e-9
@@ -379,6 +391,7 @@ ROUND_OFF = 1e-9
 @example(_flat_case(_first_draw(), "tilted", "both"))
 @example(_flat_case(_first_draw(), "vertical", "still"))
 @example(_subnormal_tilt())
+@example(_flat_and_binding())
 def test_random_rail_speed_regions(doc: dict) -> None:
     """Random three-leg sliding robots with a rail speed (a translation and a twist),
     degenerate ones among them: the contour engine's region at 1e-2 of the diagonal

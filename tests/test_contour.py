@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -462,3 +463,57 @@ def test_dropped_stroke_items_are_never_the_longest_or_shortest(seed: int) -> No
         on = (T.leg[tg] == leg) & ~dropped
         assert np.array_equal(item_far[on & (sd == 0)].max(axis=0), longest[leg])
         assert np.array_equal(item_near[on & (sd == 1)].min(axis=0), shortest[leg])
+
+
+FLAT_SPEED = """
+[robot]
+base_angles_deg     = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [-45, 45, 75, 165, 195, 285]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+[[segment]]
+from = [-0.3, -0.2, 1.0]
+to   = [ 0.3, -0.2, 1.1]
+[[segment]]
+from = [ 0.3, -0.2, 1.1]
+to   = [ 0.3,  0.3, 1.2]
+euler_deg = [0, 0, 10]
+[[box]]
+min = [-0.1, -0.1, 1.0]
+max = [ 0.1,  0.1, 1.1]
+[[constraint]]
+kind = "leg_stroke"
+max = 0.3
+[[constraint]]
+kind = "leg_velocity"
+max = {max}
+velocities = [[0.0, 0.0, 0.3]]
+twists = [
+  {{v = [0.2, 0.1, 0.0], omega_deg_s = [0.0, 0.0, 30.0]}},
+  {{omega_deg_s = [10.0, -10.0, 0.0]}},
+]
+"""
+
+
+@pytest.mark.slow
+def test_a_speed_met_with_equality_on_an_open_set_is_kept(tmp_path: Path) -> None:
+    """A leg can be vertical in the box for an open set of designs: there the heave's leg
+    speed is |V| = max exactly (slack 0 to round-off), beside the stroke's boundary.
+
+    The truth is continuity: raising the bound by 1e-7 relative adds only the designs
+    whose speed lies in (0.3, 0.3000001], a band about the speed's own curve, so the two
+    regions differ by far less than their size.  Reading the exact 0 as violated (the
+    graph boxes' root finders take f >= 0 as out) dropped a staircase of 1.8 % of the
+    region, up to 255 tolerances deep (a reviewer's case, 2026-12-24).
+    """
+    regions = []
+    for bound in ("0.3", "0.3000001"):
+        path = tmp_path / f"flat{bound}.toml"
+        path.write_text(FLAT_SPEED.format(max=bound))
+        regions.append(correct_region(load_problem(path))[None])
+    at, above = regions
+    tol = 1e-6 * math.hypot(2.0, 2.0)
+    assert at.area > 0.01
+    assert at.difference(above.buffer(2 * tol)).is_empty  # a higher bound: a superset
+    assert above.area - at.area < 1e-3 * above.area

@@ -1184,16 +1184,16 @@ def contour_region(
         return pointwise_slack(problem, key, R1, r1, which, legs)
 
     per_piece = PieceSlack(problem, key, which)
-    flat_before = stats.extra.get("flat", 0)
     with quiet():
         inner, graphs, small = _subdivide(
             problem, key, which, tolerance, stats, report, bounds, per_piece.is_box
         )
-    # Where flat items were decided met, the pointwise slack is met to the same
-    # round-off: the lines' roots and sides see a value within delta of 0 (a flat
-    # item's, a few ulps either side) as met, else a box where a flat item was
-    # dropped would find no design below 0.  No flat item: the slack as it is.
-    delta = _round_off(problem, which) if stats.extra.get("flat", 0) > flat_before else None
+    # The pointwise slack is met to the bounds' round-off, as a flat item is: the lines'
+    # roots and sides see a value within delta of 0 (a slack that vanishes on an open
+    # set of designs, a few ulps either side) as met.  Else a box where the slack is 0
+    # over a part of its lines reads that part as violated (the root finders take
+    # f >= 0 as out), by round-off: a staircase of dropped designs.
+    delta = _round_off(problem, which)
 
     def on_box(R1: Array, r1: Array, box: NDArray[np.int64]) -> Array:
         # Each design on its graph box's working set (docs/derivation.md section 12).
@@ -1201,7 +1201,7 @@ def contour_region(
             out = per_piece(R1, r1, box, graphs.pairs)
         else:
             out = slack(R1, r1, graphs.legs[box])
-        if delta is not None:
+        if delta > 0:
             out = np.where(out <= delta, np.minimum(out, 0.0) - delta, out)
         return out
 

@@ -72,6 +72,7 @@ from .contour import (
     _graph_axes,
     _graph_polygons,
     _without_thin,
+    quarters,
 )
 
 __all__ = ["REL", "clearance_region", "clearance_slack"]
@@ -504,18 +505,7 @@ def _subdivide(
         new_index[sel] = np.arange(len(sel))
         going = cut[it.node]
         it, lam, lower, heavy = it.take(going), lam[going], lower[going], heavy[going]
-        parent = nodes[sel]
-        xm = 0.5 * (parent[:, 0] + parent[:, 2])
-        ym = 0.5 * (parent[:, 1] + parent[:, 3])
-        kids = np.stack(
-            [
-                np.column_stack([parent[:, 0], parent[:, 1], xm, ym]),
-                np.column_stack([xm, parent[:, 1], parent[:, 2], ym]),
-                np.column_stack([parent[:, 0], ym, xm, parent[:, 3]]),
-                np.column_stack([xm, ym, parent[:, 2], parent[:, 3]]),
-            ],
-            axis=1,
-        ).reshape(-1, 4)
+        kids = quarters(nodes[sel])
         box = nodes[it.node]
         hd = 0.25 * (box[:, 2:] - box[:, :2]) ** 2 / 4  # the children's half-widths squared
         design_gap = (lam[:, :2] * hd).sum(axis=1)

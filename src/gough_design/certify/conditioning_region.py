@@ -57,7 +57,15 @@ from .conditioning_bnb import (
     worst_condition,
     worst_of_items,
 )
-from .contour import MAX_LINES, ContourStats, _as_polygons, _Graph, _graph_polygons, _without_thin
+from .contour import (
+    MAX_LINES,
+    ContourStats,
+    _as_polygons,
+    _Graph,
+    _graph_polygons,
+    _without_thin,
+    quarters,
+)
 from .coupled import _Frame, frame
 
 __all__ = ["REL", "conditioning_region"]
@@ -281,18 +289,7 @@ def _subdivide(
             index = np.full(N, -1, np.int64)
             index[sel] = np.arange(len(sel))
             mine = it.take(split[it.node])
-            parent = nodes[sel]
-            xm = 0.5 * (parent[:, 0] + parent[:, 2])
-            ym = 0.5 * (parent[:, 1] + parent[:, 3])
-            kids = np.stack(
-                [
-                    np.column_stack([parent[:, 0], parent[:, 1], xm, ym]),
-                    np.column_stack([xm, parent[:, 1], parent[:, 2], ym]),
-                    np.column_stack([parent[:, 0], ym, xm, parent[:, 3]]),
-                    np.column_stack([xm, ym, parent[:, 2], parent[:, 3]]),
-                ],
-                axis=1,
-            ).reshape(-1, 4)
+            kids = quarters(nodes[sel])
             base = 4 * index[mine.node]
             child = _Items(
                 (base[:, None] + np.arange(4)).ravel(),

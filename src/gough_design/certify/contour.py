@@ -840,6 +840,23 @@ def _graph_axes(
 # --- the curves -------------------------------------------------------------------
 
 
+def quarters(boxes: Array) -> Array:
+    """Each box ``(x0, y0, x1, y1)`` of ``boxes`` (N, 4) cut in four at its centre: (4N, 4),
+    a box's four children in a row (lower left, lower right, upper left, upper right)."""
+    x0, y0, x1, y1 = boxes.T
+    xm, ym = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    out: Array = np.stack(
+        [
+            np.column_stack([x0, y0, xm, ym]),
+            np.column_stack([xm, y0, x1, ym]),
+            np.column_stack([x0, ym, xm, y1]),
+            np.column_stack([xm, ym, x1, y1]),
+        ],
+        axis=1,
+    ).reshape(-1, 4)
+    return out
+
+
 def _roots(
     slack: Callable[[Array, Array, NDArray[np.int64]], Array],
     owner: NDArray[np.int64],

@@ -156,8 +156,9 @@ class Conditioning(Constraint):
             raise UnsupportedError(
                 f"--tolerance: the conditioning's region is drawn at tolerances of at least "
                 f"{finest:.3g} ({FINEST_TOLERANCE:g} of the design rectangle's diagonal) yet, "
-                f"this one at {tolerance:.3g} (`gough-design check`, `verify`, `pave` and "
-                "`tightest` take the kind)"
+                f"and a region is drawn at {tolerance:.3g} or finer (1e-3 of the rectangle's "
+                "shorter side at most, whatever --tolerance asks); `gough-design check`, "
+                "`verify`, `pave` and `tightest` take the kind"
             )
         return conditioning_region(problem, self.length, self.max, bounds, tolerance)
 

@@ -333,6 +333,7 @@ def _brute_worst(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> dict[str, 
     return {"lo": lo, "hi": hi, "speed": speed}
 
 
+@pytest.mark.slow
 def test_pruned_exact_features_are_every_moves_worst() -> None:
     """The exact features, computed on the moves proved to be able to set each
     node's value only, are those of every move: against a brute force over every move written

@@ -464,6 +464,7 @@ def test_a_width_and_a_target_keep_the_enclosure() -> None:
             assert (w.upper[k] < m2) == (truth < m2)
 
 
+@pytest.mark.slow
 def test_a_prior_bound_drops_items_and_keeps_the_enclosure() -> None:
     # A lower bound known beforehand per item (here: the test's own per-pair truth
     # lowered by 1%): items far above the incumbent are dropped unevaluated, and the

@@ -509,6 +509,7 @@ def _cue_verdict(problem: Problem, R1: np.ndarray, r1: np.ndarray) -> np.ndarray
     return ok
 
 
+@pytest.mark.slow
 def test_region_of_a_turning_path_matches_dense_sampling(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

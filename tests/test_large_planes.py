@@ -273,6 +273,7 @@ max = 6899.476004634365
 """
 
 
+@pytest.mark.slow
 def test_length_region_vertices_lie_on_the_boundary() -> None:
     problem = problem_of(LENGTH_VERTEX)
     region = correct_region(problem)[None]

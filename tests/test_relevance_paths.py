@@ -425,6 +425,7 @@ def test_a_long_path_reports_its_progress() -> None:
     _same(region[None], correct_region(problem)[None], resolve_tolerance(problem, None))
 
 
+@pytest.mark.slow
 def test_a_long_path_whose_one_binding_move_the_first_sample_skips() -> None:
     """More than 1,024 moves: the first pass tests a sample; the one fast move lies between.
 

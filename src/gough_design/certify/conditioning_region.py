@@ -58,10 +58,10 @@ from .conditioning_bnb import (
     worst_of_items,
 )
 from .contour import (
-    MAX_LINES,
     ContourStats,
     _as_polygons,
     _Graph,
+    _graph_axes,
     _graph_polygons,
     _without_thin,
     quarters,
@@ -210,37 +210,8 @@ def _subdivide(
         for k in (0, 1):
             np.minimum.at(hlo[:, k], it.node, glo[:, k])
             np.maximum.at(hhi[:, k], it.node, ghi[:, k])
-        graph = np.zeros(N, bool)
-        axis = np.zeros(N, np.int64)
-        inc = np.zeros(N, bool)
-        lines = np.zeros(N, np.int64)
-        fewest = np.full(N, np.inf)
-        slope = np.zeros((N, 2))
-        for c in (0, 1):
-            pos = hlo[:, c] > 0
-            neg = hhi[:, c] < 0
-            mono = open_ & (pos | neg) & np.all(np.isfinite(hlo), 1) & np.all(np.isfinite(hhi), 1)
-            if not mono.any():
-                continue
-            o = 1 - c
-            with np.errstate(invalid="ignore", divide="ignore"):
-                a_lo = np.where(pos, hlo[:, c], -hhi[:, c])
-                a_hi = np.where(pos, hhi[:, c], -hlo[:, c])
-                b_lo = np.where(pos, hlo[:, o], -hhi[:, o])
-                b_hi = np.where(pos, hhi[:, o], -hlo[:, o])
-                cands = np.stack([b_lo / a_lo, b_lo / a_hi, b_hi / a_lo, b_hi / a_hi])
-                s_lo = -cands.max(axis=0)
-                s_hi = -cands.min(axis=0)
-                width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
-                extent = nodes[:, 2 + o] - nodes[:, o]
-                need = np.ceil(width * extent / (4.0 * chord))
-            ok = mono & (need <= MAX_LINES) & (need < fewest)
-            fewest = np.where(ok, need, fewest)
-            graph |= ok
-            axis[ok] = c
-            inc[ok] = pos[ok]
-            lines[ok] = np.maximum(need[ok], 1).astype(np.int64)
-            slope[ok, 0], slope[ok, 1] = s_lo[ok], s_hi[ok]
+        finite = np.all(np.isfinite(hlo), 1) & np.all(np.isfinite(hhi), 1)
+        graph, axis, inc, lines, slope, _ = _graph_axes(hlo, hhi, nodes, open_ & finite, chord)
         if graph.any():
             stats.graph += int(graph.sum())
             found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))

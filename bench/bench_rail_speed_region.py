@@ -43,6 +43,7 @@ from gough_design import correct_region
 from gough_design.certify import contour
 from gough_design.certify.contour import ContourStats, contour_region
 from gough_design.load import parse_problem
+from gough_design.testing.sliding import flat_rail_doc
 from gough_design.tightest import tightest
 
 RAIL = Path(__file__).resolve().parent.parent / "docs" / "examples" / "rail.toml"
@@ -65,36 +66,10 @@ def sha(g) -> str:  # type: ignore[no-untyped-def]
     return hashlib.sha256(shapely.to_wkb(g)).hexdigest()[:12]
 
 
-def _first_draw() -> dict:  # type: ignore[type-arg]
-    """tests/test_rail_speed_region.py's first draw: vertical rails, one pose, the twist
-    along the rails at the bound, a translation that is not."""
-    return {
-        "robot": {
-            "kind": "sliding",
-            "base_angles_deg": [0, 120, 240],
-            "platform_angles_deg": [60, 180, 300],
-            "leg_length": 0.9,
-            "rail_dirs": [[0.0, 0, 1], [0, 0.0, 1], [0, 0, 1]],
-            "rail_branch": "low",
-        },
-        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
-        "segment": [{"from": [0.0, 0.0, 0.6], "to": [0.0, 0.0, 0.6], "euler_deg": [0, 0, 0.0]}],
-        "box": [],
-        "constraint": [
-            {
-                "kind": "leg_velocity",
-                "max": 0.1,
-                "velocities": [[0.05, 0.0, 0.1]],
-                "twists": [{"v": [0.0, 0.0, 0.1], "omega_deg_s": [0.0, 0.0, 0.0]}],
-            }
-        ],
-    }
-
-
 def _along(rail: list[float]) -> dict:  # type: ignore[type-arg]
     """The first draw with parallel rails along ``rail`` and both motions along them at
     the bound: the rail speed is the bound at every reachable design."""
-    doc = _first_draw()
+    doc = flat_rail_doc()
     e = np.array(rail, float)
     v = (0.1 * e / np.linalg.norm(e)).tolist()
     doc["robot"]["rail_dirs"] = [list(rail)] * 3
@@ -105,7 +80,7 @@ def _along(rail: list[float]) -> dict:  # type: ignore[type-arg]
 
 def degenerate(all_off: bool) -> None:
     cases = [
-        ("first draw (twist at the bound, translation not)", _first_draw()),
+        ("first draw (twist at the bound, translation not)", flat_rail_doc()),
         ("vertical rails, both motions along them", _along([0.0, 0.0, 1.0])),
         ("tilted rails, both motions along them", _along([0.3, 0.0, 1.0])),
     ]

@@ -33,6 +33,7 @@ from gough_design import correct_region
 from gough_design.cli import main
 from gough_design.load import parse_problem
 from gough_design.testing.problems import SLIDING_RAIL_TOML
+from gough_design.testing.sliding import flat_rail_doc
 from gough_design.testing.strategies import sliding_speed_problems
 
 Array = NDArray[np.float64]
@@ -329,36 +330,10 @@ def _speed_docs(draw: st.DrawFn) -> dict:
     return doc
 
 
-def _first_draw() -> dict:
-    """The property's first draw once (vertical rails, one pose, the twist along the rails
-    at the bound): its rail speed is the bound at every design."""
-    return {
-        "robot": {
-            "kind": "sliding",
-            "base_angles_deg": [0, 120, 240],
-            "platform_angles_deg": [60, 180, 300],
-            "leg_length": 0.9,
-            "rail_dirs": [[0.0, 0, 1], [0, 0.0, 1], [0, 0, 1]],
-            "rail_branch": "low",
-        },
-        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
-        "segment": [{"from": [0.0, 0.0, 0.6], "to": [0.0, 0.0, 0.6], "euler_deg": [0, 0, 0.0]}],
-        "box": [],
-        "constraint": [
-            {
-                "kind": "leg_velocity",
-                "max": 0.1,
-                "velocities": [[0.05, 0.0, 0.1]],
-                "twists": [{"v": [0.0, 0.0, 0.1], "omega_deg_s": [0.0, 0.0, 0.0]}],
-            }
-        ],
-    }
-
-
 def _subnormal_tilt() -> dict:
     """The thorough profile's find: rails tilted by 5e-324, where the truth's ``e . AB``
     overflowed a division (the speed is infinite there: a violation)."""
-    doc = _first_draw()
+    doc = flat_rail_doc()
     doc["robot"]["leg_length"] = 1.4
     doc["robot"]["rail_dirs"] = [[-5e-324, 0, 1], [0, -5e-324, 1], [0, 0, 1]]
     z = 1.192532109804056
@@ -371,7 +346,7 @@ def _flat_and_binding() -> dict:
     """The thorough profile's second find: the twist at the bound everywhere and a
     translation that binds; the graph boxes' roots saw the flat twist's exact 0 as
     violated and the answer was empty (the truth's region about 0.11)."""
-    doc = _first_draw()
+    doc = flat_rail_doc()
     doc["robot"]["leg_length"] = 1.0
     doc["robot"]["rail_branch"] = "high"
     doc["segment"] = [{"from": [0.25, 0.0, 1.0], "to": [0.25, 0.0, 1.0], "euler_deg": [0, 0, 0]}]
@@ -386,10 +361,10 @@ ROUND_OFF = 1e-9
 
 @pytest.mark.slow
 @given(_speed_docs())
-@example(_first_draw())
-@example(_flat_case(_first_draw(), "vertical", "both"))
-@example(_flat_case(_first_draw(), "tilted", "both"))
-@example(_flat_case(_first_draw(), "vertical", "still"))
+@example(flat_rail_doc())
+@example(_flat_case(flat_rail_doc(), "vertical", "both"))
+@example(_flat_case(flat_rail_doc(), "tilted", "both"))
+@example(_flat_case(flat_rail_doc(), "vertical", "still"))
 @example(_subnormal_tilt())
 @example(_flat_and_binding())
 def test_random_rail_speed_regions(doc: dict) -> None:
@@ -419,7 +394,7 @@ def test_a_rail_speed_at_its_bound_everywhere() -> None:
     tolerance; the subdivision decides the flat boxes whole (no small box inside)."""
     from gough_design.certify.contour import ContourStats, contour_region
 
-    doc = _flat_case(_first_draw(), "vertical", "both")
+    doc = _flat_case(flat_rail_doc(), "vertical", "both")
     problem = parse_problem(doc)
     tol = 1e-2 * problem.plane.diagonal
     stats = ContourStats()

@@ -28,6 +28,7 @@ from scipy.spatial.transform import Rotation
 Array = NDArray[np.float64]
 
 __all__ = [
+    "flat_rail_doc",
     "design_grid",
     "grid_disagreements",
     "leg_frame",
@@ -38,6 +39,33 @@ __all__ = [
     "rotation",
     "s_extremes",
 ]
+
+
+def flat_rail_doc() -> dict[str, Any]:
+    """A sliding robot whose rail speed is its bound at every design: three vertical
+    rails, one pose, the twist along the rails at the bound (``max`` 0.1), beside a
+    translation that is not (the rail speed property's first draw; its bench's too)."""
+    return {
+        "robot": {
+            "kind": "sliding",
+            "base_angles_deg": [0, 120, 240],
+            "platform_angles_deg": [60, 180, 300],
+            "leg_length": 0.9,
+            "rail_dirs": [[0.0, 0, 1], [0, 0.0, 1], [0, 0, 1]],
+            "rail_branch": "low",
+        },
+        "plane": {"R1": [0.0, 2.0], "r1": [0.0, 1.2]},
+        "segment": [{"from": [0.0, 0.0, 0.6], "to": [0.0, 0.0, 0.6], "euler_deg": [0, 0, 0.0]}],
+        "box": [],
+        "constraint": [
+            {
+                "kind": "leg_velocity",
+                "max": 0.1,
+                "velocities": [[0.05, 0.0, 0.1]],
+                "twists": [{"v": [0.0, 0.0, 0.1], "omega_deg_s": [0.0, 0.0, 0.0]}],
+            }
+        ],
+    }
 
 
 def rotation(table: Mapping[str, Any]) -> Array:

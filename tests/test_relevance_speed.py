@@ -14,7 +14,13 @@
 - the first pass's ``lazy`` proof bounds only the pieces left open by the
   violations: a pair proved on its cell is never violated at its centre
   (checked on random pairs of every kind of test), and the pass's outputs
-  are those of the full computation, bit for bit.
+  are those of the full computation, bit for bit;
+- :func:`relevance._dot` sums the coordinates' products in ``np.einsum``'s
+  order: checked against einsum, bit for bit;
+- a cover of a rectangle (the first pass's) tests points and boxes by
+  comparisons: checked against shapely's predicates on the polygon;
+- :func:`relevance._groups` asks the centre only of the pairs whose cell
+  may split: checked against asking every pair.
 """
 
 from __future__ import annotations
@@ -283,3 +289,101 @@ def test_the_lazy_first_pass_gives_the_full_pass(seed: int) -> None:
                 assert a.tobytes() == b.tobytes(), leg
             proved += len(full[0])
     assert proved > 0  # the bounds of open pieces were computed, and some proved
+
+
+def test_dot_gives_einsums_bits() -> None:
+    """:func:`relevance._dot` on columns against ``np.einsum("ij,ij->i")`` on rows, bit for bit.
+
+    Magnitudes from 1e-8 to 1e8 and both signs, so that the order of the sums shows.
+    """
+    rng = np.random.default_rng(11)
+    for n in (1, 7, 1000, 40001):
+        a = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-8, 8, (n, 3))
+        b = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-8, 8, (n, 3))
+        want = np.einsum("ij,ij->i", a, b)
+        got = relevance._dot([a[:, 0], a[:, 1], a[:, 2]], [b[:, 0], b[:, 1], b[:, 2]])
+        assert got.tobytes() == want.tobytes(), n
+        cols = [np.ascontiguousarray(a[:, i]) for i in range(3)]
+        assert relevance._dot(cols, cols).tobytes() == np.einsum("ij,ij->i", a, a).tobytes()
+
+
+def test_is_rectangle() -> None:
+    assert relevance._is_rectangle(shapely.box(-1.0, 0.5, 2.0, 3.0))
+    assert relevance._is_rectangle(shapely.Polygon([(2, 3), (2, 0.5), (-1, 0.5), (-1, 3)]))
+    assert not relevance._is_rectangle(shapely.Polygon([(0, 0), (1, 0), (1, 1)]))
+    assert not relevance._is_rectangle(shapely.Polygon([(0, 0), (2, 1), (1, 3), (-1, 2)]))
+    assert not relevance._is_rectangle(
+        shapely.Polygon([(0, 0), (4, 0), (4, 4), (0, 4)], [[(1, 1), (2, 1), (2, 2), (1, 2)]])
+    )
+    assert not relevance._is_rectangle(shapely.Polygon([(0, 0), (1, 0), (2, 0), (2, 1), (0, 1)]))
+    assert not relevance._is_rectangle(shapely.MultiPolygon([shapely.box(0, 0, 1, 1)]))
+
+
+def test_cover_of_a_rectangle_contains_and_meets_as_shapely() -> None:
+    """The first pass's rectangle: comparisons, against shapely's predicates on the polygon.
+
+    Points inside, outside, on the edges and at the corners; and every cell of
+    levels 0 to 3 of the cover against its grown box intersected with the polygon.
+    """
+    region = shapely.box(0.1, -0.4, 1.9, 0.6)
+    cover = relevance._Cover(region, 1e-3)
+    assert cover.rect == region.bounds
+    x0, y0, x1, y1 = region.bounds
+    rng = np.random.default_rng(12)
+    x = np.r_[rng.uniform(-0.5, 2.5, 3000), [x0, x1, x0, x1, x0, 1.0, x1, 1.0, 1.0]]
+    y = np.r_[rng.uniform(-1.0, 1.0, 3000), [y0, y0, y1, y1, 0.0, y0, 0.0, y1, 0.0]]
+    want = shapely.contains_xy(region, x, y)
+    assert (cover.contains(x, y) == want).all()
+    assert want.any() and (~want).any()
+    # The grid spans the bounds grown by ``grow`` and the boxes are grown by as
+    # much, so every cell meets a rectangle: the comparisons must say so too.
+    grow = 0.3
+    cover = relevance._Cover(region, grow)
+    wx, wy = (x1 - x0 + 2 * grow) / relevance._ROOT, (y1 - y0 + 2 * grow) / relevance._ROOT
+    for level in range(4):
+        side = relevance._ROOT << level
+        ix, iy = np.meshgrid(np.arange(side), np.arange(side), indexing="ij")
+        ix, iy = ix.ravel(), iy.ravel()
+        hx, hy = wx / (1 << level) / 2, wy / (1 << level) / 2
+        cx, cy = x0 - grow + (2 * ix + 1) * hx, y0 - grow + (2 * iy + 1) * hy
+        boxes = shapely.box(cx - hx - grow, cy - hy - grow, cx + hx + grow, cy + hy + grow)
+        got = cover.meets(np.full(len(ix), level, np.int64), ix, iy)
+        assert (got == shapely.intersects(boxes, region)).all(), level
+
+
+def test_groups_ask_the_centre_only_where_a_cell_may_split() -> None:
+    """``split`` given: the same pairs left, and where ``split`` holds the same verdicts at the
+    centre as without it (bit for bit); elsewhere False."""
+    problem = fx.demo()
+    pts, euler = smooth_walk(600, seed=4)
+    segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(600))
+    problem = dataclasses.replace(problem, segments=segments)
+    stack = relevance.stacked(problem)
+    x0, y0, x1, y1 = problem.plane.bounds
+    cover = relevance._Cover(shapely.box(x0, y0, x1, y1), 1e-6)
+    rng = np.random.default_rng(13)
+    m = 3000
+    hx = (x1 - x0) * rng.uniform(0.001, 0.05, m)
+    hy = (y1 - y0) * rng.uniform(0.001, 0.05, m)
+    cx = rng.uniform(x0, x1, m)
+    cy = rng.uniform(y0, y1, m)
+    scale = stack.scale + np.abs(cx) + np.abs(cy) + max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
+    asked = 0
+    for leg in (1, 4):
+        u = problem.robot.base_dirs[leg]
+        W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
+        tests = relevance._tests(problem, leg, stack)
+        for T in relevance._tree(stack, W, tests, np.arange(stack.count), cover)[:2]:
+            p = np.sort(rng.integers(0, T.count, m)).astype(np.intp)
+            w = T.W.take(p, axis=0)
+            rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
+            grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
+            args = (T, u, p, cx, cy, hx, hy, w, rho0, grow, scale)
+            undone, point = relevance._groups(*args)
+            split = rng.random(m) < 0.5
+            undone2, point2 = relevance._groups(*args, split)
+            assert undone2.tobytes() == undone.tobytes()
+            where = split[undone]
+            assert (point2[where] == point[where]).all() and not point2[~where].any()
+            asked += int(point[where].sum())
+    assert asked  # some pairs proved at the centre were asked

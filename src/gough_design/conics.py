@@ -501,10 +501,12 @@ class CurveSet:
             return out
         pts = self.frame.centre + self.frame.scale * pts
         cuts = np.flatnonzero(run[1:] != run[:-1]) + 1
-        owner = slot[self.owner[run_piece]]
-        for r, line in zip(run[np.r_[0, cuts]], np.split(pts, cuts), strict=True):
-            if len(line) >= 2:
-                out[owner[r]].append(line)
+        owner = slot[self.owner[run_piece]].tolist()
+        # Slices of the points, run by run (what np.split gives, at a third of its cost).
+        starts, ends = np.r_[0, cuts].tolist(), np.r_[cuts, len(pts)].tolist()
+        for r, a, b in zip(run[starts].tolist(), starts, ends, strict=True):
+            if b - a >= 2:
+                out[owner[r]].append(pts[a:b])
         return out
 
     def _near(self, p0: Array, p1: Array, within: BaseGeometry) -> NDArray[np.bool_]:

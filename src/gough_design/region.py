@@ -508,7 +508,9 @@ def _restrict(
         coords = np.concatenate(lines)
         index = np.repeat(np.arange(len(lines)), [len(line) for line in lines])
         curves = shapely.linestrings(coords, indices=index)
-        curves = curves[shapely.intersects(curves, region)]
+        # The prepared region first: shapely uses a prepared geometry only as
+        # the first argument (the predicate is symmetric).
+        curves = curves[shapely.intersects(region, curves)]
     else:
         curves = np.array([], dtype=object)
     if len(curves) == 0:

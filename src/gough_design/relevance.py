@@ -273,6 +273,23 @@ def _box_lengths(Ap: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
     return np.sqrt(np.einsum("ij,ij->i", near, near)), np.sqrt(np.einsum("ij,ij->i", far, far))
 
 
+def _dot(a: Sequence[Array], b: Sequence[Array]) -> Array:
+    """Row-by-row dot products of 3-vectors given per coordinate: ``np.einsum("ij,ij->i")``'s bits.
+
+    einsum sums a row in two accumulators, the even and the odd coordinates:
+    ``(a0 b0 + a2 b2) + a1 b1`` (tests/test_relevance_speed.py checks the bits),
+    here as three products and two sums over whole columns, a sixth of
+    einsum's time on (16384, 3) arrays, whose inner loop runs once per row.
+    """
+    out: Array = (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
+    return out
+
+
+def _columns(x: Array) -> list[Array]:
+    """The three columns of an (n, 3) array (views)."""
+    return [x[:, 0], x[:, 1], x[:, 2]]
+
+
 @dataclass
 class _Values:
     """Exact extremes at the pairs' designs: lengths, and per cosine test gmax and gmin."""
@@ -283,23 +300,35 @@ class _Values:
     #: From ``A'`` at the design to the middle of the piece, and the piece's half size.
     mid: Array | None = None
     half: Array | None = None
+    #: ``mid``'s columns, as computed (contiguous), or None: views of ``mid``.
+    mid_columns: list[Array] | None = None
 
 
 def _segment_values(
-    stack: StackedPieces, W: Array, u: Array, tests: Sequence[Test], p: Index, R1: Array, r1: Array
-) -> tuple[Array, Array, list[tuple[Array, Array] | None], Array, Array]:
+    stack: StackedPieces,
+    W: Array,
+    u: Array,
+    tests: Sequence[Test],
+    p: Index,
+    R1: Array,
+    r1: Array,
+    w: Array | None = None,
+    directional: bool = True,
+) -> _Values:
     """:func:`_values` on segments: the closed forms of ``kinematics`` written out per component.
 
     The cosines are :func:`~gough_design.kinematics.segment_cos_candidates`
     (ends and the critical point ``-c0 / c1``, as ``segment_cos_range``), the
     lengths the formulas of :func:`~gough_design.kinematics.segment_length_extremes`
     (the foot ``-X0.d / d.d``), on one array per coordinate: the hot loop of
-    the proof.  Also the leg vector to the
-    segment's middle and its half length (for :func:`_proved`).
+    the proof.  Also (``directional``) the leg vector to the segment's middle
+    and its half length (for :func:`_proved`; not for the violations
+    alone).  ``w``: ``W.take(p, axis=0)``, if the caller has it.
     """
     G = stack.columns.take(p, axis=1)  # one gather: starts and directions, row by row
     S, D = G[:3], G[3:]
-    Wp = W.take(p, axis=0).T  # rows, then a view (cheaper than W.T.take(p, axis=1))
+    # rows, then a view (cheaper than W.T.take(p, axis=1))
+    Wp = (W.take(p, axis=0) if w is None else w).T
     X = [S[i] - R1 * u[i] + r1 * Wp[i] for i in range(3)]
     xx = X[0] * X[0] + X[1] * X[1] + X[2] * X[2]
     xd = X[0] * D[0] + X[1] * D[1] + X[2] * D[2]
@@ -319,18 +348,31 @@ def _segment_values(
         da = D[0] * a[0] + D[1] * a[1] + D[2] * a[2]
         g0, g1, gs = segment_cos_candidates(xa, xx, xd, da, dd, x1x1)
         cos.append((np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)))
-    mid = np.stack([X[i] + 0.5 * D[i] for i in range(3)], axis=1)
+    if not directional:
+        return _Values(lmin, lmax, cos)
+    parts = [X[i] + 0.5 * D[i] for i in range(3)]
     half = np.sqrt(dd) / 2 * (1 + 1e-12)
-    return lmin, lmax, cos, mid, half
+    return _Values(lmin, lmax, cos, np.stack(parts, axis=1), half, parts)
 
 
 def _values(
-    stack: StackedPieces, W: Array, u: Array, tests: Sequence[Test], p: Index, R1: Array, r1: Array
+    stack: StackedPieces,
+    W: Array,
+    u: Array,
+    tests: Sequence[Test],
+    p: Index,
+    R1: Array,
+    r1: Array,
+    w: Array | None = None,
+    directional: bool = True,
 ) -> _Values:
-    """Exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``)."""
+    """Exact extremes of piece ``p[k]`` at design ``(R1[k], r1[k])``, for a leg (``u``, ``W``).
+
+    ``w`` and ``directional``: see :func:`_segment_values` (segments only).
+    """
     seg = p < stack.segments
     if seg.all():
-        return _Values(*_segment_values(stack, W, u, tests, p, R1, r1))
+        return _segment_values(stack, W, u, tests, p, R1, r1, w, directional)
     start, end = stack.start[p], stack.end[p]
     mid = (start + end) / 2 - (R1[:, None] * u - r1[:, None] * W[p])
     half = np.sqrt(np.einsum("ij,ij->i", end - start, end - start)) / 2 * (1 + 1e-12)
@@ -341,9 +383,9 @@ def _values(
         cos.append((np.empty(len(p)), np.empty(len(p))) if isinstance(t, _Cos) else None)
     s, b = np.flatnonzero(seg), np.flatnonzero(~seg)
     if len(s):
-        lo_, hi_, cs, _, _ = _segment_values(stack, W, u, tests, p[s], R1[s], r1[s])
-        lmin[s], lmax[s] = lo_, hi_
-        for out, got in zip(cos, cs, strict=True):
+        sv = _segment_values(stack, W, u, tests, p[s], R1[s], r1[s], directional=False)
+        lmin[s], lmax[s] = sv.lmin, sv.lmax
+        for out, got in zip(cos, sv.cos, strict=True):
             if out is not None and got is not None:
                 out[0][s], out[1][s] = got
     if len(b):
@@ -424,10 +466,12 @@ def _proved(
         assert v.mid is not None and v.half is not None
         # Dot products with e = mid / |mid| as mid's over |mid|: no (n, 3) array
         # per test (rounding moves them by ulps, far inside the 1e-12 added).
-        ym = np.sqrt(np.einsum("ij,ij->i", v.mid, v.mid))
+        m = v.mid_columns or _columns(v.mid)
+        wc = _columns(w)
+        ym = np.sqrt(_dot(m, m))
         inv = 1.0 / np.where(ym > 0, ym, 1.0)
         e_u = (v.mid @ u) * inv
-        e_w = np.einsum("ij,ij->i", v.mid, w) * inv
+        e_w = _dot(m, wc) * inv
         eu = np.abs(e_u) + 1e-12
         ew = np.abs(e_w) + 1e-12
         spread = v.half / safe * (1 + 1e-12) + 1e-15
@@ -454,8 +498,9 @@ def _proved(
             a_u: float | Array
             if t.axis.ndim == 2:
                 a = t.axis.take(p, axis=0)
-                gm = np.einsum("ij,ij->i", a, v.mid) * inv
-                a_u, a_w = a @ u, np.einsum("ij,ij->i", a, w)
+                ac = _columns(a)
+                gm = _dot(ac, m) * inv
+                a_u, a_w = a @ u, _dot(ac, wc)
             else:
                 gm = (v.mid @ t.axis) * inv
                 a_u, a_w = float(t.axis @ u), w @ t.axis
@@ -527,6 +572,20 @@ class _Cells:
         )
 
 
+def _is_rectangle(region: BaseGeometry) -> bool:
+    """Whether ``region`` is a polygon whose four corners are its bounding box's."""
+    import shapely
+
+    if region.geom_type != "Polygon" or shapely.get_num_interior_rings(region):
+        return False
+    xy = shapely.get_coordinates(region)
+    if len(xy) != 5:
+        return False
+    x0, y0, x1, y1 = region.bounds
+    corners = {(float(x), float(y)) for x, y in xy[:4]}
+    return corners == {(x0, y0), (x0, y1), (x1, y0), (x1, y1)}
+
+
 class _Cover:
     """The quadtree over a bounding box, and which cells meet the (grown) region.
 
@@ -544,10 +603,24 @@ class _Cover:
         self.wx = max(x1 - x0 + 2 * grow, 1e-300) / _ROOT
         self.wy = max(y1 - y0 + 2 * grow, 1e-300) / _ROOT
         shapely.prepare(region)
+        #: The region's bounds when it is that rectangle (the first pass's):
+        #: its point and box tests are then comparisons (:meth:`contains`).
+        self.rect = (x0, y0, x1, y1) if _is_rectangle(region) else None
         sides = _ROOT << np.arange(_DEPTH + 1, dtype=np.int64)
         self._offset = np.r_[0, np.cumsum(sides * sides)].astype(np.int64)
         self._known = np.zeros(int(self._offset[-1]), np.int8)  # 0 not asked, 1 meets, 2 misses
         self._slot: NDArray[np.intp] | None = None  # scratch for :meth:`meets`
+
+    def contains(self, x: Array, y: Array) -> Mask:
+        """``shapely.contains_xy(region, x, y)``: inside, not on the boundary."""
+        if self.rect is None:
+            import shapely
+
+            got: Mask = shapely.contains_xy(self.region, x, y)
+            return got
+        x0, y0, x1, y1 = self.rect
+        inside: Mask = (x > x0) & (x < x1) & (y > y0) & (y < y1)
+        return inside
 
     def geometry(
         self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]
@@ -582,12 +655,25 @@ class _Cover:
             g = self.grow
             # A box whose centre lies in the region meets it: a point test
             # (a tenth of the cost) first, the boxes only for the others.
-            hit = shapely.contains_xy(self.region, cx, cy)
+            hit = self.contains(cx, cy)
             out = np.flatnonzero(~hit)
-            if len(out):
+            if len(out) and self.rect is not None:
+                # Closed boxes meet the rectangle where their ranges overlap.
+                ox, oy, ow, oh = cx[out], cy[out], hx[out], hy[out]
+                x0, y0, x1, y1 = self.rect
+                hit[out] = (
+                    (ox - ow - g <= x1)
+                    & (ox + ow + g >= x0)
+                    & (oy - oh - g <= y1)
+                    & (oy + oh + g >= y0)
+                )
+            elif len(out):
                 ox, oy, ow, oh = cx[out], cy[out], hx[out], hy[out]
                 boxes = shapely.box(ox - ow - g, oy - oh - g, ox + ow + g, oy + oh + g)
-                hit[out] = shapely.intersects(boxes, self.region)
+                # The region first: shapely uses a prepared geometry only as the
+                # first argument (the boxes first cost 18x, each box scanning
+                # the region's edges); the predicate is symmetric.
+                hit[out] = shapely.intersects(self.region, boxes)
             self._known[uniq] = np.where(hit, 1, 2)
             state = self._known[key]
         hits: Mask = state == 1
@@ -781,7 +867,7 @@ def _members(v: _Values, grow: Array, scale: Array) -> _Values:
             (np.where(far, np.minimum(up, 1.0), 1.0), np.where(far, np.maximum(down, -1.0), -1.0))
         )
     half = None if v.half is None else v.half + grow
-    return _Values(v.lmin - grow, v.lmax + grow, cos, v.mid, half)
+    return _Values(v.lmin - grow, v.lmax + grow, cos, v.mid, half, v.mid_columns)
 
 
 def _shape(
@@ -962,8 +1048,6 @@ def _prove(
     comparisons), so the violations, and the bounds of the others, are
     those of the full computation.
     """
-    import shapely
-
     n = stack.count
     failed = np.zeros(n, bool)
     deep = np.zeros(n, bool)
@@ -1041,11 +1125,12 @@ def _prove(
             # |r1| over the cell, not the whole plane: the members' w_p spread counts less.
             grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
             scale = stack.scale + Apn + planes_scale
-            undone, point = _groups(T, u, p, cx, cy, hx, hy, w, rho0, grow, scale)
+            split = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow)
+            undone, point = _groups(T, u, p, cx, cy, hx, hy, w, rho0, grow, scale, split)
             if not len(undone):
                 continue
-            cells, rho0, grow = cells.take(undone), rho0[undone], grow[undone]
-            finer = (cells.level < min(depth, _GROUP_DEPTH)) & (rho0 > _SPLIT * grow) & point
+            cells = cells.take(undone)
+            finer = split[undone] & point
             if finer.any():
                 kids = cells.take(finer).split()
                 kids = kids.take(cover.meets(kids.level, kids.ix, kids.iy))
@@ -1076,15 +1161,15 @@ def _prove(
             bad = (score > 0) & ~held
         if bad.any():
             ib = np.flatnonzero(bad)
-            inside = shapely.contains_xy(cover.region, cx[ib], cy[ib])
+            inside = cover.contains(cx[ib], cy[ib])
             ib = ib[inside]
             if len(ib):
                 failed[p[ib]] = True
                 rec_p.append(p[ib])
                 rec_s.append(score[ib])
-                side = _ROOT << cells.level[ib]
-                gx = cells.ix[ib] * _PICK // side
-                gy = cells.iy[ib] * _PICK // side
+                sides = _ROOT << cells.level[ib]
+                gx = cells.ix[ib] * _PICK // sides
+                gy = cells.iy[ib] * _PICK // sides
                 rec_t.append(gx * _PICK + gy)
                 rec_w.append(which[ib])
         if held is None:
@@ -1186,8 +1271,8 @@ def _leaves(
             np.concatenate([q[1] for q in parts]),
             np.concatenate([q[2] for q in parts]),
         )
-    v = _values(stack, W, u, tests, p, cx, cy)
     w = W.take(p, axis=0)
+    v = _values(stack, W, u, tests, p, cx, cy, w)
     uw = np.abs(w @ u)
     rho = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * uw) * (1 + 1e-12)
     ok = _proved(tests, v, rho, stack.scale + Apn + planes_scale, hx, hy, u, w, p)
@@ -1212,7 +1297,7 @@ def _scores(
             for a in range(0, n, _SLICE)
         ]
         return np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts])
-    return _violation(tests, _values(stack, W, u, tests, p, cx, cy), p)
+    return _violation(tests, _values(stack, W, u, tests, p, cx, cy, directional=False), p)
 
 
 def _groups(
@@ -1227,6 +1312,7 @@ def _groups(
     rho0: Array,
     grow: Array,
     scale: Array,
+    split: Mask | None = None,
 ) -> tuple[Index, Mask]:
     """For pairs of groups and cells: the pairs not proved, and whether each is at the centre.
 
@@ -1234,6 +1320,8 @@ def _groups(
     cell of size zero): else no finer cell can prove it there (a member
     binds, or a cone is too wide) and the children take the cell.  In
     slices of :data:`_SLICE` pairs, as :func:`_leaves`, with the same bits.
+    ``split``: the pairs whose cell :func:`_prove` may split (its other
+    conditions); the centre is asked only for those (False for the others).
     """
     n = len(p)
     if n > _SLICE:
@@ -1242,26 +1330,41 @@ def _groups(
         for a in cut:
             s = slice(a, a + _SLICE)
             parts.append(
-                _groups(T, u, p[s], cx[s], cy[s], hx[s], hy[s], w[s], rho0[s], grow[s], scale[s])
+                _groups(
+                    T,
+                    u,
+                    p[s],
+                    cx[s],
+                    cy[s],
+                    hx[s],
+                    hy[s],
+                    w[s],
+                    rho0[s],
+                    grow[s],
+                    scale[s],
+                    None if split is None else split[s],
+                )
             )
         return (
             np.concatenate([a + q[0] for a, q in zip(cut, parts, strict=True)]),
             np.concatenate([q[1] for q in parts]),
         )
-    v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy), grow, scale)
+    v = _members(_values(T.stack, T.W, u, T.tests, p, cx, cy, w), grow, scale)
     ok = _proved(T.tests, v, rho0, scale, hx, hy, u, w, p)
     undone = np.flatnonzero(~ok)
-    if not len(undone):
-        return undone, np.zeros(0, bool)
-    at_centre = _Values(
-        v.lmin[undone],
-        v.lmax[undone],
-        [None if c is None else (c[0][undone], c[1][undone]) for c in v.cos],
-    )
-    zero = np.zeros(len(undone))
-    point = _proved(
-        T.tests, at_centre, zero, scale[undone], zero, zero, u, w.take(undone, axis=0), p[undone]
-    )
+    point = np.zeros(len(undone), bool)
+    at = np.arange(len(undone)) if split is None else np.flatnonzero(split.take(undone))
+    if len(at):
+        ask = undone.take(at)
+        at_centre = _Values(
+            v.lmin.take(ask),
+            v.lmax.take(ask),
+            [None if c is None else (c[0].take(ask), c[1].take(ask)) for c in v.cos],
+        )
+        zero = np.zeros(len(ask))
+        point[at] = _proved(
+            T.tests, at_centre, zero, scale.take(ask), zero, zero, u, w.take(ask, axis=0), p[ask]
+        )
     return undone, point
 
 

@@ -615,10 +615,12 @@ def _runs(
 
 def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
     d = b - a
-    L2 = np.einsum("ij,ij->i", d, d)
+    q = p - a
+    # Row dot products of 2-vectors as einsum sums them (its bits), a sixth of its time.
+    L2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(np.where(L2 > 0, np.einsum("ij,ij->i", p - a, d) / L2, 0.0), 0.0, 1.0)
-    return np.asarray(np.hypot(*(p - a - t[:, None] * d).T), dtype=float)
+        t = np.clip(np.where(L2 > 0, (q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / L2, 0.0), 0.0, 1.0)
+    return np.asarray(np.hypot(*(q - t[:, None] * d).T), dtype=float)
 
 
 def _gradient(Q: Array, xy: Array) -> Array:

@@ -562,14 +562,18 @@ class _Cells:
 
     def split(self) -> _Cells:
         """Each cell's four children (same nodes)."""
-        n = len(self)
         return _Cells(
             np.repeat(self.level + 1, 4),
-            np.repeat(2 * self.ix, 4) + np.tile(np.array([0, 1, 0, 1], np.int64), n),
-            np.repeat(2 * self.iy, 4) + np.tile(np.array([0, 0, 1, 1], np.int64), n),
+            (2 * self.ix[:, None] + _KIDS_X).ravel(),  # np.tile's values, without its copies
+            (2 * self.iy[:, None] + _KIDS_Y).ravel(),
             np.repeat(self.node, 4),
             self.tier,
         )
+
+
+#: The offsets of a cell's four children in the level below.
+_KIDS_X = np.array([0, 1, 0, 1], np.int64)
+_KIDS_Y = np.array([0, 0, 1, 1], np.int64)
 
 
 def _is_rectangle(region: BaseGeometry) -> bool:
@@ -607,6 +611,9 @@ class _Cover:
         #: its point and box tests are then comparisons (:meth:`contains`).
         self.rect = (x0, y0, x1, y1) if _is_rectangle(region) else None
         sides = _ROOT << np.arange(_DEPTH + 1, dtype=np.int64)
+        # Half sides of the cells per level (what ``wx * f / 2``, f = 2^-level, gives).
+        f = 1.0 / (1 << np.arange(_DEPTH + 1, dtype=np.int64)).astype(float)
+        self._hx, self._hy = self.wx * f / 2, self.wy * f / 2
         self._offset = np.r_[0, np.cumsum(sides * sides)].astype(np.int64)
         self._known = np.zeros(int(self._offset[-1]), np.int8)  # 0 not asked, 1 meets, 2 misses
         self._slot: NDArray[np.intp] | None = None  # scratch for :meth:`meets`
@@ -625,8 +632,7 @@ class _Cover:
     def geometry(
         self, level: NDArray[np.int64], ix: NDArray[np.int64], iy: NDArray[np.int64]
     ) -> tuple[Array, Array, Array, Array]:
-        f = 1.0 / (1 << level).astype(float)
-        hx, hy = self.wx * f / 2, self.wy * f / 2
+        hx, hy = self._hx.take(level), self._hy.take(level)
         cx = self.x0 + (2 * ix + 1) * hx
         cy = self.y0 + (2 * iy + 1) * hy
         return cx, cy, hx, hy

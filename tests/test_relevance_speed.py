@@ -387,3 +387,64 @@ def test_groups_ask_the_centre_only_where_a_cell_may_split() -> None:
             assert (point2[where] == point[where]).all() and not point2[~where].any()
             asked += int(point[where].sum())
     assert asked  # some pairs proved at the centre were asked
+
+
+def test_in_place_formulas_give_the_plain_formulas_bits() -> None:
+    """:func:`relevance._widen`, :func:`relevance._alpha`, :func:`relevance._sum3` against the
+    formulas written plainly here (fresh arrays), bit for bit, on cosines near +-1 and beyond,
+    ratios beyond 1 and infinite, and coordinates of mixed magnitudes."""
+    rng = np.random.default_rng(14)
+    n = 20000
+    g = np.r_[rng.uniform(-1.2, 1.2, n), [-1.0, 1.0, 0.0, -0.0, 1 - 1e-16]]
+    alpha = np.r_[rng.uniform(0.0, 0.3, n), [0.0, 1e-15, 0.5, 1.0, 2.0]]
+    up = g + alpha * (np.sqrt(np.maximum(0.0, 1 - g * g)) + alpha)
+    down = g - alpha * (np.sqrt(np.maximum(0.0, 1 - g * g)) + alpha)
+    assert relevance._widen(g, alpha, 1.0).tobytes() == up.tobytes()
+    assert relevance._widen(g, alpha, -1.0).tobytes() == down.tobytes()
+    ratio = np.r_[rng.uniform(0.0, 1.5, n), [0.0, 1.0, np.inf, 1e-300]]
+    plain = np.arcsin(np.minimum(ratio, 1.0)) * (1 + 1e-12) + 1e-15
+    assert relevance._alpha(ratio).tobytes() == plain.tobytes()
+    a = rng.normal(size=(3, n)) * 10.0 ** rng.uniform(-6, 6, (3, n))
+    b = rng.normal(size=(3, n)) * 10.0 ** rng.uniform(-6, 6, (3, n))
+    assert relevance._sum3(a, b).tobytes() == (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).tobytes()
+    axis = np.array([0.3, -0.2, 0.9])
+    want = a[0] * axis[0] + a[1] * axis[1] + a[2] * axis[2]
+    assert relevance._sum3(a, axis).tobytes() == want.tobytes()
+
+
+def test_segment_values_against_kinematics() -> None:
+    """The proof's closed forms written per coordinate, against ``kinematics``' own functions
+    on (n, 3) arrays (another implementation of the same formulas), within rounding."""
+    from gough_design.kinematics import segment_cos_range, segment_length_extremes
+
+    problem = fx.demo()
+    pts, euler = smooth_walk(300, seed=9)
+    segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(300))
+    problem = dataclasses.replace(problem, segments=segments)
+    stack = relevance.stacked(problem)
+    rng = np.random.default_rng(15)
+    m = 4000
+    p = rng.integers(0, stack.count, m).astype(np.intp)
+    R1, r1 = rng.uniform(0.0, 2.0, m), rng.uniform(-1.0, 1.0, m)
+    leg = 2
+    u = problem.robot.base_dirs[leg]
+    W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
+    tests = relevance._tests(problem, leg, stack)
+    v = relevance._values(stack, W, u, tests, p, R1, r1)
+    X0 = stack.start[p] - R1[:, None] * u + r1[:, None] * W[p]
+    d = stack.end[p] - stack.start[p]
+    lmin, _, lmax, _ = segment_length_extremes(X0, d)
+    assert np.allclose(v.lmin, lmin, rtol=1e-12, atol=1e-12)
+    assert np.allclose(v.lmax, lmax, rtol=1e-12, atol=1e-12)
+    assert v.mid is not None and v.half is not None
+    assert np.allclose(v.mid, X0 + 0.5 * d, rtol=0, atol=1e-14)
+    assert np.allclose(v.half, np.linalg.norm(d, axis=1) / 2, rtol=1e-11, atol=0)
+    seen = 0
+    for t, cv in zip(tests, v.cos, strict=True):
+        if isinstance(t, relevance._Cos):
+            assert cv is not None
+            gmax, gmin = segment_cos_range(X0, d, t.axis)
+            assert np.allclose(cv[0], gmax, rtol=0, atol=1e-9)
+            assert np.allclose(cv[1], gmin, rtol=0, atol=1e-9)
+            seen += 1
+    assert seen

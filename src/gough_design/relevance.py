@@ -329,30 +329,85 @@ def _segment_values(
     S, D = G[:3], G[3:]
     # rows, then a view (cheaper than W.T.take(p, axis=1))
     Wp = (W.take(p, axis=0) if w is None else w).T
-    X = [S[i] - R1 * u[i] + r1 * Wp[i] for i in range(3)]
-    xx = X[0] * X[0] + X[1] * X[1] + X[2] * X[2]
-    xd = X[0] * D[0] + X[1] * D[1] + X[2] * D[2]
-    dd = D[0] * D[0] + D[1] * D[1] + D[2] * D[2]
-    x1x1 = xx + 2 * xd + dd
+    # Written with in-place operations (see :func:`_widen`): the operations and
+    # their order are those of the formulas in the comments, so are the bits.
+    X = []
+    for i in range(3):  # S - R1 u + r1 W
+        x = R1 * u[i]
+        np.subtract(S[i], x, out=x)
+        x += r1 * Wp[i]
+        X.append(x)
+    xx, xd, dd = _sum3(X, X), _sum3(X, D), _sum3(D, D)  # X.X, X.d, d.d
+    xd2 = 2 * xd
+    x1x1 = xx + xd2  # xx + 2 xd + dd
+    x1x1 += dd
     with np.errstate(divide="ignore", invalid="ignore"):
-        foot = np.clip(np.where(dd > 0, -xd / dd, 0.0), 0.0, 1.0)
-    lmin = np.sqrt(np.maximum(xx + foot * (2 * xd + foot * dd), 0.0))
-    lmax = np.sqrt(np.maximum(xx, x1x1))
+        foot = np.negative(xd)  # clip(where(dd > 0, -xd / dd, 0), 0, 1)
+        foot /= dd
+    foot = np.where(dd > 0, foot, 0.0)
+    np.clip(foot, 0.0, 1.0, out=foot)
+    lmin = foot * dd  # sqrt(max(xx + foot (2 xd + foot dd), 0))
+    lmin += xd2
+    lmin *= foot
+    lmin += xx
+    np.maximum(lmin, 0.0, out=lmin)
+    np.sqrt(lmin, out=lmin)
+    lmax = np.maximum(xx, x1x1)
+    np.sqrt(lmax, out=lmax)
     cos: list[tuple[Array, Array] | None] = []
     for t in tests:
         if not isinstance(t, _Cos):
             cos.append(None)
             continue
         a = t.axis if t.axis.ndim == 1 else t.axis.T.take(p, axis=1)
-        xa = X[0] * a[0] + X[1] * a[1] + X[2] * a[2]
-        da = D[0] * a[0] + D[1] * a[1] + D[2] * a[2]
+        xa, da = _sum3(X, a), _sum3(D, a)
         g0, g1, gs = segment_cos_candidates(xa, xx, xd, da, dd, x1x1)
-        cos.append((np.maximum(np.maximum(g0, g1), gs), np.minimum(np.minimum(g0, g1), gs)))
+        gmax = np.maximum(g0, g1)
+        np.maximum(gmax, gs, out=gmax)
+        np.minimum(g0, g1, out=g0)
+        np.minimum(g0, gs, out=g0)
+        cos.append((gmax, g0))
     if not directional:
         return _Values(lmin, lmax, cos)
-    parts = [X[i] + 0.5 * D[i] for i in range(3)]
-    half = np.sqrt(dd) / 2 * (1 + 1e-12)
+    parts = []
+    for i in range(3):  # X + 0.5 d
+        m = 0.5 * D[i]
+        m += X[i]
+        parts.append(m)
+    half = np.sqrt(dd)  # sqrt(dd) / 2 (1 + 1e-12)
+    half /= 2
+    half *= 1 + 1e-12
     return _Values(lmin, lmax, cos, np.stack(parts, axis=1), half, parts)
+
+
+def _sum3(a: Sequence[Array] | Array, b: Sequence[Array] | Array) -> Array:
+    """``a0 b0 + a1 b1 + a2 b2`` (left to right), one temporary."""
+    out: Array = a[0] * b[0]
+    t = a[1] * b[1]
+    out += t
+    np.multiply(a[2], b[2], out=t)
+    out += t
+    return out
+
+
+def _widen(g: Array, alpha: Array, sign: float) -> Array:
+    """``g + sign alpha (sqrt(max(0, 1 - g^2)) + alpha)``: the turning bound, in place.
+
+    ``sign`` 1 or -1; the operations and their order are the formula's (products
+    and sums commute in floating point), each on one temporary: a chain of
+    NumPy operations on fresh arrays of the batches' size runs out of the cache.
+    """
+    t = g * g
+    np.subtract(1, t, out=t)
+    np.maximum(0.0, t, out=t)
+    np.sqrt(t, out=t)
+    t += alpha
+    t *= alpha
+    if sign > 0:
+        t += g
+    else:
+        np.subtract(g, t, out=t)
+    return t
 
 
 def _values(
@@ -453,14 +508,16 @@ def _proved(
     with ``|e_P . D| <= hx (|e.u| + s) + hy (|e.w| + s)``, ``s = half / delta``,
     and the same with ``grad g`` and ``3 half / delta^2``.
     """
+    # In-place operations (see :func:`_widen`), each formula in a comment.
     ml = 64 * _EPS * scale  # rounding of a length at the centre
     delta = v.lmin - ml
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(delta > rho, rho / delta, np.inf)
     ok = np.isfinite(ratio)
-    alpha = np.arcsin(np.minimum(ratio, 1.0)) * (1 + 1e-12) + 1e-15
+    alpha = _alpha(ratio)
     safe = np.where(ok, delta, 1.0)
-    mg = 1e-12 + 64 * _EPS * scale / safe  # rounding of a cosine
+    mg = ml / safe  # 1e-12 + 64 eps scale / safe: rounding of a cosine
+    mg += 1e-12
     directional = v.mid is not None and v.half is not None
     if directional:
         assert v.mid is not None and v.half is not None
@@ -468,55 +525,111 @@ def _proved(
         # per test (rounding moves them by ulps, far inside the 1e-12 added).
         m = v.mid_columns or _columns(v.mid)
         wc = _columns(w)
-        ym = np.sqrt(_dot(m, m))
-        inv = 1.0 / np.where(ym > 0, ym, 1.0)
-        e_u = (v.mid @ u) * inv
-        e_w = _dot(m, wc) * inv
-        eu = np.abs(e_u) + 1e-12
-        ew = np.abs(e_w) + 1e-12
-        spread = v.half / safe * (1 + 1e-12) + 1e-15
-        move = np.minimum(hx * (eu + spread) + hy * (ew + spread), rho)
-        second = rho * rho / (2 * safe)
+        ym = _dot(m, m)
+        np.sqrt(ym, out=ym)
+        inv = np.where(ym > 0, ym, 1.0)  # 1 / where(ym > 0, ym, 1)
+        np.divide(1.0, inv, out=inv)
+        e_u = v.mid @ u
+        e_u *= inv
+        e_w = _dot(m, wc)
+        e_w *= inv
+        spread = v.half / safe  # half / safe (1 + 1e-12) + 1e-15
+        spread *= 1 + 1e-12
+        spread += 1e-15
+        move = np.abs(e_u)  # min(hx (|e_u| + 1e-12 + spread) + hy (...), rho)
+        move += 1e-12
+        move += spread
+        move *= hx
+        t = np.abs(e_w)
+        t += 1e-12
+        t += spread
+        t *= hy
+        move += t
+        np.minimum(move, rho, out=move)
+        second = rho * rho  # rho^2 / (2 safe)
+        second /= 2 * safe
+        tau = 3 * v.half  # 3 half / safe^2 (1 + 1e-12) + 1e-15
+        tau /= safe * safe
+        tau *= 1 + 1e-12
+        tau += 1e-15
     else:
         move, second = rho, rho * 0.0
-    for t, cv in zip(tests, v.cos, strict=True):
-        if isinstance(t, _Length):
-            if t.lo is not None:
-                ok &= v.lmin - move - ml >= t.lo
-            if t.hi is not None:
-                ok &= v.lmax + move + second + ml <= t.hi
+    for t_, cv in zip(tests, v.cos, strict=True):
+        if isinstance(t_, _Length):
+            if t_.lo is not None:
+                x = v.lmin - move  # lmin - move - ml
+                x -= ml
+                ok &= x >= t_.lo
+            if t_.hi is not None:
+                x = v.lmax + move  # lmax + move + second + ml
+                x += second
+                x += ml
+                ok &= x <= t_.hi
             continue
         assert cv is not None
         gmax, gmin = cv
-        turn_hi = np.minimum(gmax + mg, 1.0)
-        turn_lo = np.maximum(gmin - mg, -1.0)
-        up = turn_hi + alpha * (np.sqrt(np.maximum(0.0, 1 - turn_hi * turn_hi)) + alpha)
-        down = turn_lo - alpha * (np.sqrt(np.maximum(0.0, 1 - turn_lo * turn_lo)) + alpha)
+        hi = gmax + mg
+        lo = gmin - mg
+        up = _widen(np.minimum(hi, 1.0), alpha, 1.0)
+        down = _widen(np.maximum(lo, -1.0), alpha, -1.0)
         if directional:
             assert v.mid is not None and v.half is not None
             # grad g = (a - g_m e) / |mid|, dotted with u and w.
             a_u: float | Array
-            if t.axis.ndim == 2:
-                a = t.axis.take(p, axis=0)
+            if t_.axis.ndim == 2:
+                a = t_.axis.take(p, axis=0)
                 ac = _columns(a)
-                gm = _dot(ac, m) * inv
+                gm = _dot(ac, m)
                 a_u, a_w = a @ u, _dot(ac, wc)
             else:
-                gm = (v.mid @ t.axis) * inv
-                a_u, a_w = float(t.axis @ u), w @ t.axis
-            tau = 3 * v.half / (safe * safe) * (1 + 1e-12) + 1e-15
-            lin = hx * (np.abs((a_u - gm * e_u) * inv) + 1e-12 + tau) + hy * (
-                np.abs((a_w - gm * e_w) * inv) + 1e-12 + tau
-            )
+                gm = v.mid @ t_.axis
+                a_u, a_w = float(t_.axis @ u), w @ t_.axis
+            gm *= inv
+            # lin = hx (|(a_u - gm e_u) inv| + 1e-12 + tau) + hy (the same with w)
+            lin = gm * e_u
+            np.subtract(a_u, lin, out=lin)
+            lin *= inv
+            np.abs(lin, out=lin)
+            lin += 1e-12
+            lin += tau
+            lin *= hx
+            x = gm * e_w
+            np.subtract(a_w, x, out=x)
+            x *= inv
+            np.abs(x, out=x)
+            x += 1e-12
+            x += tau
+            x *= hy
+            lin += x
             with np.errstate(divide="ignore", invalid="ignore"):
-                rest = np.where(ok, 1.5 * rho * rho / (safe - rho) ** 2, np.inf)
-            up = np.minimum(up, gmax + mg + lin + rest)
-            down = np.maximum(down, gmin - mg - lin - rest)
-        level = t.level_at(p)
-        if t.two_sided:
-            ok &= up + mg <= level
-        ok &= down - mg >= (-level if t.two_sided else level)
+                x = 1.5 * rho  # where(ok, 1.5 rho rho / (safe - rho)^2, inf)
+                x *= rho
+                d = safe - rho
+                d *= d
+                x /= d
+            rest = np.where(ok, x, np.inf)
+            hi += lin  # min(up, gmax + mg + lin + rest)
+            hi += rest
+            np.minimum(up, hi, out=up)
+            lo -= lin  # max(down, gmin - mg - lin - rest)
+            lo -= rest
+            np.maximum(down, lo, out=down)
+        level = t_.level_at(p)
+        if t_.two_sided:
+            up += mg
+            ok &= up <= level
+        down -= mg
+        ok &= down >= (-level if t_.two_sided else level)
     return ok
+
+
+def _alpha(ratio: Array) -> Array:
+    """``asin(min(ratio, 1)) (1 + 1e-12) + 1e-15``: the turning angle, widened, in place."""
+    a = np.minimum(ratio, 1.0)
+    np.arcsin(a, out=a)
+    a *= 1 + 1e-12
+    a += 1e-15
+    return a
 
 
 # --- the proof pass ---------------------------------------------------------------------
@@ -856,22 +969,20 @@ def _members(v: _Values, grow: Array, scale: Array) -> _Values:
     """
     ml = 64 * _EPS * scale
     delta = v.lmin - ml
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(delta > grow, grow / delta, 1.0)
-    alpha = np.arcsin(np.minimum(ratio, 1.0)) * (1 + 1e-12) + 1e-15
     far = delta > grow
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(far, grow / delta, 1.0)
+    alpha = _alpha(ratio)
     cos: list[tuple[Array, Array] | None] = []
     for c in v.cos:
         if c is None:
             cos.append(None)
             continue
-        hi = np.minimum(c[0], 1.0)
-        lo = np.maximum(c[1], -1.0)
-        up = hi + alpha * (np.sqrt(np.maximum(0.0, 1 - hi * hi)) + alpha)
-        down = lo - alpha * (np.sqrt(np.maximum(0.0, 1 - lo * lo)) + alpha)
-        cos.append(
-            (np.where(far, np.minimum(up, 1.0), 1.0), np.where(far, np.maximum(down, -1.0), -1.0))
-        )
+        up = _widen(np.minimum(c[0], 1.0), alpha, 1.0)
+        down = _widen(np.maximum(c[1], -1.0), alpha, -1.0)
+        np.minimum(up, 1.0, out=up)
+        np.maximum(down, -1.0, out=down)
+        cos.append((np.where(far, up, 1.0), np.where(far, down, -1.0)))
     half = None if v.half is None else v.half + grow
     return _Values(v.lmin - grow, v.lmax + grow, cos, v.mid, half, v.mid_columns)
 

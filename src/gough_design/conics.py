@@ -501,10 +501,12 @@ class CurveSet:
             return out
         pts = self.frame.centre + self.frame.scale * pts
         cuts = np.flatnonzero(run[1:] != run[:-1]) + 1
-        owner = slot[self.owner[run_piece]]
-        for r, line in zip(run[np.r_[0, cuts]], np.split(pts, cuts), strict=True):
-            if len(line) >= 2:
-                out[owner[r]].append(line)
+        owner = slot[self.owner[run_piece]].tolist()
+        # Slices of the points, run by run (what np.split gives, at a third of its cost).
+        starts, ends = np.r_[0, cuts].tolist(), np.r_[cuts, len(pts)].tolist()
+        for r, a, b in zip(run[starts].tolist(), starts, ends, strict=True):
+            if b - a >= 2:
+                out[owner[r]].append(pts[a:b])
         return out
 
     def _near(self, p0: Array, p1: Array, within: BaseGeometry) -> NDArray[np.bool_]:
@@ -613,10 +615,12 @@ def _runs(
 
 def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
     d = b - a
-    L2 = np.einsum("ij,ij->i", d, d)
+    q = p - a
+    # Row dot products of 2-vectors as einsum sums them (its bits), a sixth of its time.
+    L2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(np.where(L2 > 0, np.einsum("ij,ij->i", p - a, d) / L2, 0.0), 0.0, 1.0)
-    return np.asarray(np.hypot(*(p - a - t[:, None] * d).T), dtype=float)
+        t = np.clip(np.where(L2 > 0, (q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / L2, 0.0), 0.0, 1.0)
+    return np.asarray(np.hypot(*(q - t[:, None] * d).T), dtype=float)
 
 
 def _gradient(Q: Array, xy: Array) -> Array:

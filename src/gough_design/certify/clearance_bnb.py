@@ -1,4 +1,11 @@
-"""The smallest leg clearance over a workspace, per design: a branch and bound on the pose.
+"""The smallest leg clearance over a workspace, per design: exact by convexity, with a
+branch and bound on the pose as the fallback.
+
+:func:`smallest_clearance` and :func:`smallest_of_items` take the exact value of
+:mod:`.clearance_qp` (per pair and piece, the distance from the origin to two
+convex hulls: the value reached and a dual lower bound); a design whose
+enclosure is wider than asked (round-off in degenerate geometry) is enclosed
+again by the branch and bound below (:func:`bnb_clearance`, :func:`bnb_of_items`).
 
 The clearance of legs ``i`` and ``j`` at a pose is the distance between the
 segments ``A_iB_i`` and ``A_jB_j``; its square is
@@ -49,10 +56,13 @@ from numpy.typing import NDArray
 from .._types import Array, Ints
 from ..problem import Problem
 from ..workspace import pieces
+from .clearance_qp import piece_clearance
 
 __all__ = [
     "Clearance",
     "Frame",
+    "bnb_clearance",
+    "bnb_of_items",
     "clearance_frame",
     "smallest_clearance",
     "smallest_of_items",
@@ -245,6 +255,100 @@ def smallest_clearance(
 ) -> Clearance:
     """Enclose the smallest squared clearance over every pair and pose, per design (N,).
 
+    Exact by convexity (:func:`.clearance_qp.piece_clearance`: two convex hulls per
+    pair and piece, the value reached and a dual lower bound); a design whose
+    enclosure is wider than asked (round-off in degenerate geometry) is enclosed
+    again by the branch and bound on the pose (:func:`bnb_clearance`).
+
+    Parameters
+    ----------
+    fr : Frame
+        :func:`clearance_frame` of the problem and pairs.
+    R1, r1 : (N,) designs.
+    rel, floor : a design is done when ``upper - lower <= rel * max(upper, floor)``.
+    pair_mask : which of the frame's pairs count (default: all).
+    """
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    N = len(R1)
+    pairs = np.arange(len(fr.pairs), dtype=np.int64)
+    if pair_mask is not None:
+        pairs = pairs[pair_mask]
+    n_pieces = len(fr.is_box)
+    per = max(1, len(pairs) * n_pieces)
+    step = max(1, ITEM_LIMIT // per)
+    out = Clearance(
+        np.full(N, np.inf),
+        np.full(N, np.inf),
+        np.zeros(N, np.int64),
+        np.zeros(N, np.int64),
+        np.zeros((N, 3)),
+        np.zeros(N),
+        np.zeros(N),
+        np.ones(N, bool),
+    )
+    if not len(pairs) or not n_pieces:
+        return out
+    for a in range(0, N, step):
+        b = min(N, a + step)
+        n = b - a
+        owner = np.repeat(np.arange(a, b, dtype=np.int64), per)
+        pair = np.tile(np.repeat(pairs, n_pieces), n)
+        piece = np.tile(np.arange(n_pieces, dtype=np.int64), n * len(pairs))
+        _exact_into(fr, R1, r1, owner, pair, piece, None, out)
+    out.lower = np.maximum(out.lower, 0.0)  # the dual bounds carry their margin
+    wide = np.flatnonzero(~((out.upper - out.lower) <= rel * np.maximum(out.upper, floor)))
+    if len(wide):
+        again = bnb_clearance(fr, R1[wide], r1[wide], rel=rel, floor=floor, pair_mask=pair_mask)
+        for f in Clearance.__annotations__:
+            getattr(out, f)[wide] = getattr(again, f)
+    out.converged = (out.upper - out.lower) <= rel * np.maximum(out.upper, floor)
+    return out
+
+
+def _exact_into(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    pair: Ints,
+    piece: Ints,
+    cells: tuple[Array, Array] | None,
+    out: Clearance,
+) -> None:
+    """The exact value of each item (design ``owner``, ``pair``, ``piece``, on its cell),
+    folded into ``out`` per design: the smallest reached (and its witness) and the
+    smallest lower bound (the dual bounds carry their rounding margin)."""
+    lo = hi = None
+    if cells is not None:
+        lo, hi = cells
+    e = piece_clearance(
+        fr.u, fr.w, fr.start, fr.M, fr.is_box, fr.pairs, R1[owner], r1[owner], pair, piece, lo, hi
+    )
+    np.minimum.at(out.lower, owner, e.lower)
+    order = np.lexsort((e.upper, owner))
+    first = np.ones(len(order), bool)
+    first[1:] = owner[order][1:] != owner[order][:-1]
+    best = order[first]
+    o = owner[best]
+    better = e.upper[best] < out.upper[o]
+    ob, bb = o[better], best[better]
+    out.upper[ob] = e.upper[bb]
+    out.pair[ob], out.piece[ob] = pair[bb], piece[bb]
+    out.u[ob], out.s[ob], out.t[ob] = e.u[bb], e.s[bb], e.t[bb]
+
+
+def bnb_clearance(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    *,
+    rel: float = 1e-6,
+    floor: float = 1e-12,
+    pair_mask: NDArray[np.bool_] | None = None,
+) -> Clearance:
+    """The branch and bound on the pose of :func:`smallest_clearance` (its fallback).
+
     Parameters
     ----------
     fr : Frame
@@ -289,7 +393,107 @@ def smallest_of_items(
     prior: Array | None = None,
 ) -> Clearance:
     """:func:`smallest_clearance` over explicit items: design ``R1[owner]``, ``r1[owner]``
-    against the frame's pair ``pair`` on piece ``piece`` (each design its own list).
+    against the frame's pair ``pair`` on piece ``piece`` (each design its own list),
+    each on its cell of pose parameters ``cells`` (default: the whole piece).
+
+    Exact by convexity (:func:`.clearance_qp.piece_clearance`); ``prior`` (a lower
+    bound of each item known beforehand, n,): each design's item of the smallest is
+    evaluated first and the items whose prior is within the width of it are dropped
+    unevaluated.  A design whose enclosure is wider than the width asked (round-off
+    in degenerate geometry) is enclosed again by the branch and bound on the pose
+    (:func:`bnb_of_items`, the same arguments).  The width: the largest of ``rel *
+    max(upper, floor)``, ``width`` (N,) and ``TARGET_SHARE * |target - upper|``.
+
+    A design with no item gets ``lower = upper = inf``.
+    """
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    N = len(R1)
+    owner = np.asarray(owner, np.int64)
+    lo_all = hi_all = None
+    if cells is not None:
+        lo_all = np.asarray(cells[0], float).reshape(-1, 3)
+        hi_all = np.asarray(cells[1], float).reshape(-1, 3)
+    out = Clearance(
+        np.full(N, np.inf),
+        np.full(N, np.inf),
+        np.zeros(N, np.int64),
+        np.zeros(N, np.int64),
+        np.zeros((N, 3)),
+        np.zeros(N),
+        np.zeros(N),
+        np.ones(N, bool),
+    )
+    st = _State(N, None if width is None else np.asarray(width, float).ravel(), target)
+    live = np.arange(len(owner))
+    dropped = np.full(N, np.inf)
+    if prior is not None and len(owner):
+        prior = np.asarray(prior, float).ravel()
+        best = np.lexsort((prior, owner))
+        head = np.ones(len(best), bool)
+        head[1:] = owner[best][1:] != owner[best][:-1]
+        f = best[head]
+        span = None if lo_all is None or hi_all is None else (lo_all[f], hi_all[f])
+        _exact_into(fr, R1, r1, owner[f], pair[f], piece[f], span, out)
+        st.upper = out.upper
+        drop = prior >= out.upper[owner] - _tol(st, rel, floor)[owner]
+        drop[f] = False
+        np.minimum.at(dropped, owner[drop], prior[drop])
+        live = np.flatnonzero(~drop)
+        live = live[~np.isin(live, f)]
+    for a in range(0, len(live), ITEM_LIMIT):
+        sel = live[a : a + ITEM_LIMIT]
+        span = None if lo_all is None or hi_all is None else (lo_all[sel], hi_all[sel])
+        _exact_into(fr, R1, r1, owner[sel], pair[sel], piece[sel], span, out)
+    st.upper = out.upper
+    out.lower = np.maximum(np.minimum(out.lower, dropped), 0.0)
+    tol = _tol(st, rel, floor)
+    with np.errstate(invalid="ignore"):  # a design with no item: inf - inf
+        wide = ~((out.upper - out.lower) <= tol) & np.isfinite(out.upper)
+    if wide.any():
+        mine = wide[owner]
+        idx = np.flatnonzero(wide)
+        renum = np.full(N, -1, np.int64)
+        renum[idx] = np.arange(len(idx))
+        again = bnb_of_items(
+            fr,
+            R1[idx],
+            r1[idx],
+            renum[owner[mine]],
+            pair[mine],
+            piece[mine],
+            rel=rel,
+            floor=floor,
+            width=None if width is None else np.asarray(width, float).ravel()[idx],
+            target=target,
+            cells=None if lo_all is None or hi_all is None else (lo_all[mine], hi_all[mine]),
+        )
+        for name in Clearance.__annotations__:
+            getattr(out, name)[idx] = getattr(again, name)
+        st.upper = out.upper
+        tol = _tol(st, rel, floor)
+    with np.errstate(invalid="ignore"):
+        out.converged = (out.upper - out.lower) <= tol
+    return out
+
+
+def bnb_of_items(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    pair: Ints,
+    piece: Ints,
+    *,
+    rel: float = 1e-6,
+    floor: float = 1e-12,
+    width: Array | None = None,
+    target: float | None = None,
+    cells: tuple[Array, Array] | None = None,
+    prior: Array | None = None,
+) -> Clearance:
+    """The branch and bound of :func:`smallest_of_items` (its fallback): design
+    ``R1[owner]``, ``r1[owner]`` against the frame's pair ``pair`` on piece ``piece``.
 
     ``cells``: each item's cell of pose parameters ``(lo, hi)`` (n, 3), the only poses
     it stands for (default: the whole piece); a segment's cell starts whole, not in

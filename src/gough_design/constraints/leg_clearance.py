@@ -16,13 +16,16 @@ Along a segment of poses the clearance is the minimum over ``(lambda, s, t)``
 of ``|X_i - X_j|``, with ``X_i = A_i + s AB_i`` and ``X_j = A_j + t AB_j``: a
 quartic's square root with no closed-form minimum.  Two certified engines:
 
-* ``check``, the slack and ``ratios`` (``choose``): the branch and bound on the
-  pose alone of :func:`gough_design.certify.clearance_bnb.smallest_clearance`
-  (the closest points in closed form at each pose, a proved bound over each
-  cell of poses) to a relative width of ``1e-6`` of the squared clearance; the
-  record gives the distance at the witness pose (a value reached), the pair,
-  the pose and the points.  Not sampling: every pose lies in a cell whose
-  bound is within the width of the value.
+* ``check``, the slack and ``ratios`` (``choose``): exact by convexity,
+  :func:`gough_design.certify.clearance_bnb.smallest_clearance`: at a fixed
+  orientation the pose enters ``X_i - X_j`` once, times ``s - t``, so over a
+  piece the vectors ``X_i - X_j`` fill two convex hulls of a few points
+  (:mod:`gough_design.certify.clearance_qp`) and the smallest distance is the
+  origin's to the nearer, found by enumerating the hulls' faces, with a dual
+  lower bound (the branch and bound on the pose where round-off leaves the
+  enclosure wider than ``1e-6`` of the squared clearance); the record gives
+  the distance at the witness pose (a value reached), the pair, the pose and
+  the points.
 * ``verify``: the certified engine's family ``clearance``
   (:mod:`gough_design.certify.models`), ``-|X_i - X_j|^2`` over boxes of
   ``(pose, s, t)`` in intervals, through

@@ -1,0 +1,375 @@
+"""The smallest leg clearance over a piece of poses, exactly: two convex programs.
+
+At a fixed orientation the platform's position enters the difference of two points
+of the legs once, times ``s - t`` (docs/derivation.md section 13, "The clearance
+over a piece, exactly"):
+
+    X_i - X_j = (1 - s) A_i + s B_i(P) - (1 - t) A_j - t B_j(P),
+
+and over ``s >= t`` with ``P`` in a cell of poses (a sub-segment, a sub-box) the set
+of these vectors is the convex hull of the pose-free ``A_i - A_j``, ``B_i - B_j``
+and ``B_i(P_c) - A_j`` at the cell's corners ``P_c`` (``s = 1``, ``t = 0``);
+over ``s <= t`` alike with ``A_i - B_j(P_c)``.  So the squared clearance of a
+pair over the cell is the squared distance from the origin to the nearer of two
+convex hulls of 4 points (a segment's cell) or 10 (a box's), with no branch and
+bound: the minimiser lies in the relative interior of the hull of an affinely
+independent subset of the points (Caratheodory within the face it lies on), so
+the least-squares point of every subset of at most four points, kept where its
+barycentric weights are non-negative, finds it.
+
+The value returned is reached (a feasible point's, computed from its weights);
+the lower bound is the dual one: with ``n`` the vector to the best point of a hull,
+every point of the hull has ``n . v >= min_k n . V_k`` (a linear function's minimum
+over a hull is at a point), so ``|v| >= min_k n . V_k / |n|`` and the squared
+distance is at least its square where positive (the dot products lowered by a
+rounding margin of ``32 eps max_k |V_k|``).  At
+the true minimiser the two agree (the hull lies beyond its supporting plane).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._types import Array, Ints
+
+__all__ = ["Exact", "hull_distances", "piece_clearance", "segment_sides", "side_distances"]
+
+#: Items one chunk holds at most (segments; boxes a tenth: 700 subsets an item).
+CHUNK = 1 << 14
+#: The cube's corners (a box's cell), as pose parameters in [0, 1]^3.
+CUBE = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], float)
+
+
+@dataclass(frozen=True)
+class _Table:
+    """The subsets of the points (rows of indices, by size) and the hulls."""
+
+    by_size: tuple[Ints, ...]  #: (S_m, m) for m = 1..4
+    hulls: tuple[Ints, Ints]  #: the points of the hull s >= t, of s <= t
+
+
+def _table(corners: int, faces: bool) -> _Table:
+    """Points: 0 ``A_i - A_j``, 1 ``B_i - B_j``, then ``B_i(P_c) - A_j`` for the
+    ``corners`` corners, then ``A_i - B_j(P_c)``.
+
+    ``faces``: only the subsets whose corners lie on one face of the cell (a box's),
+    and the origin's tetrahedra left out.  A face of the hull of ``A_i - A_j``,
+    ``B_i - B_j`` and a box meets the box in a face of the box (a supporting
+    plane's), so a minimiser away from the origin lies in the hull of such a subset;
+    the origin inside the hull shows as a dual bound of zero
+    (:func:`piece_clearance` then takes the whole table)."""
+    plus = [0, 1, *range(2, 2 + corners)]
+    minus = [0, 1, *range(2 + corners, 2 + 2 * corners)]
+    out = []
+    for m in range(1, 5):
+        subsets = set(combinations(plus, m)) | set(combinations(minus, m))
+        if faces:
+            subsets = {c for c in subsets if _on_a_face(c, corners) and m < 4 or _axis(c)}
+        out.append(np.array(sorted(subsets), np.int64).reshape(-1, m))
+    return _Table(tuple(out), (np.array(plus), np.array(minus)))
+
+
+def _axis(subset: tuple[int, ...]) -> bool:
+    return all(k < 2 for k in subset)
+
+
+def _on_a_face(subset: tuple[int, ...], corners: int) -> bool:
+    """Whether the corners of ``subset`` (at most three) lie on one face of the cube."""
+    cs = [(k - 2) % corners for k in subset if k >= 2]
+    if len(cs) > 3:
+        return False
+    if len(cs) <= 1:
+        return True
+    pts = CUBE[cs]
+    return bool(np.any(np.all(pts == pts[0], axis=0)))
+
+
+_TABLES = {2: _table(2, False), 8: _table(8, False)}
+_FACES = _table(8, True)
+
+
+@dataclass
+class Exact:
+    """Per item: the squared distance ``upper`` (reached), a lower bound, and the
+    closest points: ``s``, ``t`` on the two axes and the pose parameter ``u`` (n, 3)."""
+
+    upper: Array
+    lower: Array
+    s: Array
+    t: Array
+    u: Array
+
+
+def hull_distances(V: Array, table: _Table) -> tuple[Array, Array, Array, Ints]:
+    """The squared distance from the origin to the nearer of the two hulls of ``V``
+    (n, K, 3): ``(value, lower, theta, side)``, the nearer hull's value reached, the
+    smaller of the two dual bounds, the nearer hull's barycentric weights (n, K) and
+    which hull (0: ``s >= t``, 1: ``s <= t``)."""
+    best, low, theta = side_distances(V, table)
+    rows = np.arange(len(V))
+    side = np.argmin(best, axis=1)
+    return best[rows, side], low.min(axis=1), theta[rows, side], side
+
+
+def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
+    """Each hull's squared distance from the origin, reached (n, 2), its dual lower
+    bound (n, 2) and the best point's barycentric weights (n, 2, K)."""
+    n, K, _ = V.shape
+    best = np.full((n, 2), np.inf)
+    theta = np.zeros((n, 2, K))
+    masks = np.zeros((2, K), bool)
+    for h in (0, 1):
+        masks[h, table.hulls[h]] = True
+    rows = np.arange(n)
+    for m, idx in enumerate(table.by_size, start=1):
+        if not len(idx):
+            continue
+        P = V[:, idx]  # (n, S, m, 3)
+        w = _weights(P)  # (n, S, m), nan where infeasible
+        ok = np.all(w >= 0, axis=2)
+        v = np.einsum("nsm,nsmk->nsk", np.where(ok[..., None], w, 0.0), P)
+        val = np.where(ok, np.einsum("nsk,nsk->ns", v, v), np.inf)
+        for h in (0, 1):
+            inside = masks[h][idx].all(axis=1)  # the subsets of hull h
+            if not inside.any():
+                continue
+            sub = np.flatnonzero(inside)
+            k = np.argmin(val[:, sub], axis=1)
+            vk = val[rows, sub[k]]
+            take = vk < best[:, h]
+            if take.any():
+                r = rows[take]
+                best[r, h] = vk[take]
+                theta[r, h] = 0.0
+                pick = sub[k[take]]
+                for c in range(m):
+                    theta[r, h, idx[pick, c]] = w[r, pick, c]
+    # The dual bound of each hull at its best point.
+    vstar = np.einsum("nhk,nkc->nhc", theta, V)
+    norm = np.linalg.norm(vstar, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = np.where(norm[..., None] > 0, vstar / norm[..., None], 0.0)
+    proj = np.einsum("nhc,nkc->nhk", unit, V)
+    proj = np.where(masks[None], proj, np.inf)
+    # For any vector n != 0, |v| >= min_k n . V_k / |n| over the hull; the float dot
+    # products and norm err by a few eps |V_k| (margin: 32 eps max_k |V_k|).
+    size = np.sqrt(np.einsum("nkc,nkc->nk", V, V).max(axis=1))
+    unit_norm = np.linalg.norm(unit, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reach = proj.min(axis=2) / unit_norm - 32 * np.finfo(float).eps * size[:, None]
+    low = np.where(norm > 0, np.maximum(reach, 0.0) ** 2, 0.0)
+    return best, low, theta
+
+
+def _weights(P: Array) -> Array:
+    """The barycentric weights (..., m) of the point of the affine hull of the ``m``
+    points ``P`` (..., m, 3) nearest the origin; nan where the points are affinely
+    dependent (a lower subset then holds the minimiser)."""
+    m = P.shape[-2]
+    if m == 1:
+        return np.ones(P.shape[:-1])
+    p0 = P[..., 0, :]
+    E = P[..., 1:, :] - p0[..., None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if m == 2:
+            e = E[..., 0, :]
+            ee = np.einsum("...k,...k->...", e, e)
+            c = -np.einsum("...k,...k->...", p0, e) / ee
+            c = np.where(ee > 0, c, np.nan)
+            return np.stack([1 - c, c], axis=-1)
+        if m == 3:
+            e1, e2 = E[..., 0, :], E[..., 1, :]
+            a = np.einsum("...k,...k->...", e1, e1)
+            b = np.einsum("...k,...k->...", e1, e2)
+            d = np.einsum("...k,...k->...", e2, e2)
+            f1 = -np.einsum("...k,...k->...", p0, e1)
+            f2 = -np.einsum("...k,...k->...", p0, e2)
+            det = a * d - b * b
+            c1 = (f1 * d - f2 * b) / det
+            c2 = (f2 * a - f1 * b) / det
+            bad = ~(det > 0)
+            c1 = np.where(bad, np.nan, c1)
+            c2 = np.where(bad, np.nan, c2)
+            return np.stack([1 - c1 - c2, c1, c2], axis=-1)
+        # m == 4: the origin itself, where it lies in the tetrahedron.
+        e1, e2, e3 = E[..., 0, :], E[..., 1, :], E[..., 2, :]
+        cr = np.cross(e2, e3)
+        det = np.einsum("...k,...k->...", e1, cr)
+        c1 = -np.einsum("...k,...k->...", p0, cr) / det
+        c2 = -np.einsum("...k,...k->...", e1, np.cross(p0, e3)) / det
+        c3 = -np.einsum("...k,...k->...", e1, np.cross(e2, p0)) / det
+        bad = ~(det != 0)
+        out = np.stack([1 - c1 - c2 - c3, c1, c2, c3], axis=-1)
+        return np.where(bad[..., None], np.nan, out)
+
+
+def piece_clearance(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    is_box: NDArray[np.bool_],
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+    lo: Array | None = None,
+    hi: Array | None = None,
+) -> Exact:
+    """The smallest squared clearance of each item: design ``(R1, r1)`` (n,), the
+    frame's pair ``pair`` on piece ``piece``, over the cell ``[lo, hi]`` (n, 3) of its
+    pose parameters (default: the whole piece; a segment reads the first column).
+
+    ``u`` (legs, 3) the base directions, ``w`` (pieces, legs, 3) the platform
+    directions turned, ``start`` (pieces, 3) and ``M`` (pieces, 3, 3): ``P = start +
+    M y`` (as :class:`~.clearance_bnb.Frame`).
+
+    Examples
+    --------
+    Two legs crossing at right angles one unit apart (a one-pose segment):
+
+    >>> import numpy as np
+    >>> u = np.array([[1.0, 0, 0], [-1.0, 0, 0]])
+    >>> w = np.array([[[0.0, 0, 0], [0, 0, 0]]])
+    >>> e = piece_clearance(u, w, np.zeros((1, 3)), np.zeros((1, 3, 3)),
+    ...     np.array([False]), np.array([[0, 1]]), np.array([1.0]), np.array([0.0]),
+    ...     np.array([0]), np.array([0]))
+    >>> float(e.upper[0])
+    0.0
+    """
+    R1 = np.asarray(R1, float).ravel()
+    r1 = np.asarray(r1, float).ravel()
+    n = len(R1)
+    if lo is None or hi is None:
+        lo = np.zeros((n, 3))
+        hi = np.ones((n, 3))
+    out = Exact(np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3)))
+    box = is_box[piece]
+    for sel_box, corners, chunk in ((False, 2, CHUNK), (True, 8, CHUNK // 16)):
+        idx = np.flatnonzero(box == sel_box)
+        for a in range(0, len(idx), chunk):
+            part = idx[a : a + chunk]
+            _part(u, w, start, M, pairs, R1, r1, pair, piece, lo, hi, part, corners, out)
+    return out
+
+
+def _part(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+    lo: Array,
+    hi: Array,
+    part: Ints,
+    corners: int,
+    out: Exact,
+) -> None:
+    pr, pc = pair[part], piece[part]
+    i, j = pairs[pr, 0], pairs[pr, 1]
+    R, r = R1[part][:, None], r1[part][:, None]
+    Ai, Aj = R * u[i], R * u[j]
+    if corners == 2:
+        y = np.zeros((len(part), 2, 3))
+        y[:, 0, 0] = lo[part, 0]
+        y[:, 1, 0] = hi[part, 0]
+    else:
+        y = lo[part][:, None] + (hi[part] - lo[part])[:, None] * CUBE[None]
+    P = start[pc][:, None] + np.einsum("nkc,nqc->nqk", M[pc], y)  # (n, corners, 3)
+    Bi = P + (r * w[pc, i])[:, None]
+    Bj = P + (r * w[pc, j])[:, None]
+    V = np.concatenate(
+        [
+            (Ai - Aj)[:, None],
+            (r * (w[pc, i] - w[pc, j]))[:, None],
+            Bi - Aj[:, None],
+            Ai[:, None] - Bj,
+        ],
+        axis=1,
+    )
+    if corners == 2:
+        value, lower, theta, side = hull_distances(V, _TABLES[2])
+    else:
+        value, lower, theta, side = hull_distances(V, _FACES)
+        big = np.einsum("nkc,nkc->nk", V, V).max(axis=1)
+        again = np.flatnonzero(lower < value - 1e-9 * value - 1e-12 * big)
+        if len(again):  # the origin inside a hull (or round-off): every subset
+            got = hull_distances(V[again], _TABLES[8])
+            for mine, redone in zip((value, lower, theta, side), got, strict=True):
+                mine[again] = redone
+    lam_plus = theta[:, 2 : 2 + corners].sum(axis=1)
+    lam_minus = theta[:, 2 + corners :].sum(axis=1)
+    lam = np.where(side == 0, lam_plus, lam_minus)
+    weights = np.where((side == 0)[:, None], theta[:, 2 : 2 + corners], theta[:, 2 + corners :])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yy = np.einsum("nq,nqc->nc", weights, y) / lam[:, None]
+    centre = 0.5 * (lo[part] + hi[part])
+    yy = np.where(lam[:, None] > 0, np.clip(yy, lo[part], hi[part]), centre)
+    if corners == 2:
+        yy[:, 1:] = 0.0
+    bb = theta[:, 1]
+    out.upper[part] = value
+    out.lower[part] = lower
+    out.s[part] = np.where(side == 0, bb + lam, bb)
+    out.t[part] = np.where(side == 0, bb, bb + lam)
+    out.u[part] = yy
+
+
+def segment_vertices(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+) -> Array:
+    """The six points (n, 6, 3) of a pair's two hulls on a whole segment: ``A_i - A_j``,
+    ``B_i - B_j``, ``B_i(P_0) - A_j``, ``B_i(P_1) - A_j``, ``A_i - B_j(P_0)``,
+    ``A_i - B_j(P_1)`` (the ends ``P_0``, ``P_1``)."""
+    i, j = pairs[pair, 0], pairs[pair, 1]
+    R, r = np.asarray(R1, float)[:, None], np.asarray(r1, float)[:, None]
+    Ai, Aj = R * u[i], R * u[j]
+    P0 = start[piece]
+    P1 = P0 + M[piece][:, :, 0]
+    wi, wj = r * w[piece, i], r * w[piece, j]
+    out: Array = np.stack(
+        [Ai - Aj, wi - wj, P0 + wi - Aj, P1 + wi - Aj, Ai - P0 - wj, Ai - P1 - wj], axis=1
+    )
+    return out
+
+
+def segment_sides(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+) -> tuple[Array, Array, Array, Array]:
+    """On whole segments: each hull's squared distance reached (n, 2), its dual lower
+    bound (n, 2), the best point's weights (n, 2, 6) over :func:`segment_vertices`,
+    and those points (n, 6, 3); in chunks of :data:`CHUNK` items."""
+    n = len(pair)
+    best = np.empty((n, 2))
+    low = np.empty((n, 2))
+    theta = np.empty((n, 2, 6))
+    V = segment_vertices(u, w, start, M, pairs, R1, r1, pair, piece)
+    for a in range(0, n, CHUNK):
+        b = min(n, a + CHUNK)
+        best[a:b], low[a:b], theta[a:b] = side_distances(V[a:b], _TABLES[2])
+    return best, low, theta, V

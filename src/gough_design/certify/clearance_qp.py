@@ -117,8 +117,13 @@ def hull_distances(V: Array, table: _Table) -> tuple[Array, Array, Array, Ints]:
 
 def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
     """Each hull's squared distance from the origin, reached (n, 2), its dual lower
-    bound (n, 2) and the best point's barycentric weights (n, 2, K)."""
+    bound (n, 2) and the best point's barycentric weights (n, 2, K).
+
+    The subsets' least-squares points are solved from the points' Gram matrix (the
+    candidates' values there lose ``eps |V|^2`` to cancellation: they only choose);
+    the value returned is the chosen point's, computed from its weights."""
     n, K, _ = V.shape
+    G = V @ V.transpose(0, 2, 1)  # (n, K, K)
     best = np.full((n, 2), np.inf)
     theta = np.zeros((n, 2, K))
     masks = np.zeros((2, K), bool)
@@ -128,11 +133,7 @@ def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
     for m, idx in enumerate(table.by_size, start=1):
         if not len(idx):
             continue
-        P = V[:, idx]  # (n, S, m, 3)
-        w = _weights(P)  # (n, S, m), nan where infeasible
-        ok = np.all(w >= 0, axis=2)
-        v = np.einsum("nsm,nsmk->nsk", np.where(ok[..., None], w, 0.0), P)
-        val = np.where(ok, np.einsum("nsk,nsk->ns", v, v), np.inf)
+        w, val = _gram_weights(G, idx)  # (n, S, m), (n, S): inf where infeasible
         for h in (0, 1):
             inside = masks[h][idx].all(axis=1)  # the subsets of hull h
             if not inside.any():
@@ -148,63 +149,78 @@ def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
                 pick = sub[k[take]]
                 for c in range(m):
                     theta[r, h, idx[pick, c]] = w[r, pick, c]
-    # The dual bound of each hull at its best point.
-    vstar = np.einsum("nhk,nkc->nhc", theta, V)
-    norm = np.linalg.norm(vstar, axis=2)
+    # The value at the chosen weights, and the dual bound of each hull there.
+    vstar = theta @ V  # (n, 2, 3)
+    best = np.sum(vstar * vstar, axis=2)
+    norm = np.sqrt(best)
     with np.errstate(divide="ignore", invalid="ignore"):
         unit = np.where(norm[..., None] > 0, vstar / norm[..., None], 0.0)
-    proj = np.einsum("nhc,nkc->nhk", unit, V)
+    proj = unit @ V.transpose(0, 2, 1)  # (n, 2, K)
     proj = np.where(masks[None], proj, np.inf)
     # For any vector n != 0, |v| >= min_k n . V_k / |n| over the hull; the float dot
     # products and norm err by a few eps |V_k| (margin: 32 eps max_k |V_k|).
-    size = np.sqrt(np.einsum("nkc,nkc->nk", V, V).max(axis=1))
-    unit_norm = np.linalg.norm(unit, axis=2)
+    size = np.sqrt(np.diagonal(G, axis1=1, axis2=2).max(axis=1))
+    unit_norm = np.sqrt(np.sum(unit * unit, axis=2))
     with np.errstate(divide="ignore", invalid="ignore"):
         reach = proj.min(axis=2) / unit_norm - 32 * np.finfo(float).eps * size[:, None]
     low = np.where(norm > 0, np.maximum(reach, 0.0) ** 2, 0.0)
     return best, low, theta
 
 
-def _weights(P: Array) -> Array:
-    """The barycentric weights (..., m) of the point of the affine hull of the ``m``
-    points ``P`` (..., m, 3) nearest the origin; nan where the points are affinely
-    dependent (a lower subset then holds the minimiser)."""
-    m = P.shape[-2]
+def _gram_weights(G: Array, idx: Ints) -> tuple[Array, Array]:
+    """For each subset ``idx`` (S, m) of the points of Gram matrix ``G`` (n, K, K): the
+    barycentric weights (n, S, m) of the point of its affine hull nearest the origin
+    and its squared norm (n, S), ``inf`` where a weight is negative or the points are
+    affinely dependent (a lower subset then holds the minimiser)."""
+    n = len(G)
+    S, m = idx.shape
     if m == 1:
-        return np.ones(P.shape[:-1])
-    p0 = P[..., 0, :]
-    E = P[..., 1:, :] - p0[..., None, :]
+        a = idx[:, 0]
+        return np.ones((n, S, 1)), G[:, a, a]
+
+    def g(p: int, q: int) -> Array:
+        out: Array = G[:, idx[:, p], idx[:, q]]
+        return out
+
+    Gaa = g(0, 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         if m == 2:
-            e = E[..., 0, :]
-            ee = np.einsum("...k,...k->...", e, e)
-            c = -np.einsum("...k,...k->...", p0, e) / ee
-            c = np.where(ee > 0, c, np.nan)
-            return np.stack([1 - c, c], axis=-1)
+            Gab, Gbb = g(0, 1), g(1, 1)
+            ee = Gbb - 2 * Gab + Gaa
+            f = Gaa - Gab
+            c = f / ee
+            w = np.stack([1 - c, c], axis=-1)
+            val = Gaa - c * f
+            ok = (ee > 0) & (c >= 0) & (c <= 1)
+            return w, np.where(ok, val, np.inf)
+        # Edges from the first point: E^T E c = f, f_k = -p0 . e_k.
+        E = [[g(p, q) - g(0, p) - g(0, q) + Gaa for q in range(1, m)] for p in range(1, m)]
+        f_ = [Gaa - g(0, p) for p in range(1, m)]
         if m == 3:
-            e1, e2 = E[..., 0, :], E[..., 1, :]
-            a = np.einsum("...k,...k->...", e1, e1)
-            b = np.einsum("...k,...k->...", e1, e2)
-            d = np.einsum("...k,...k->...", e2, e2)
-            f1 = -np.einsum("...k,...k->...", p0, e1)
-            f2 = -np.einsum("...k,...k->...", p0, e2)
-            det = a * d - b * b
-            c1 = (f1 * d - f2 * b) / det
-            c2 = (f2 * a - f1 * b) / det
-            bad = ~(det > 0)
-            c1 = np.where(bad, np.nan, c1)
-            c2 = np.where(bad, np.nan, c2)
-            return np.stack([1 - c1 - c2, c1, c2], axis=-1)
-        # m == 4: the origin itself, where it lies in the tetrahedron.
-        e1, e2, e3 = E[..., 0, :], E[..., 1, :], E[..., 2, :]
-        cr = np.cross(e2, e3)
-        det = np.einsum("...k,...k->...", e1, cr)
-        c1 = -np.einsum("...k,...k->...", p0, cr) / det
-        c2 = -np.einsum("...k,...k->...", e1, np.cross(p0, e3)) / det
-        c3 = -np.einsum("...k,...k->...", e1, np.cross(e2, p0)) / det
-        bad = ~(det != 0)
-        out = np.stack([1 - c1 - c2 - c3, c1, c2, c3], axis=-1)
-        return np.where(bad[..., None], np.nan, out)
+            a_, b_, d_ = E[0][0], E[0][1], E[1][1]
+            det = a_ * d_ - b_ * b_
+            c1 = (f_[0] * d_ - f_[1] * b_) / det
+            c2 = (f_[1] * a_ - f_[0] * b_) / det
+            cs = [c1, c2]
+        else:
+            a_, b_, c_ = E[0][0], E[0][1], E[0][2]
+            d_, e_, f2 = E[1][1], E[1][2], E[2][2]
+            adj = [
+                [d_ * f2 - e_ * e_, c_ * e_ - b_ * f2, b_ * e_ - c_ * d_],
+                [c_ * e_ - b_ * f2, a_ * f2 - c_ * c_, b_ * c_ - a_ * e_],
+                [b_ * e_ - c_ * d_, b_ * c_ - a_ * e_, a_ * d_ - b_ * b_],
+            ]
+            det = a_ * adj[0][0] + b_ * adj[0][1] + c_ * adj[0][2]
+            cs = [
+                (adj[r][0] * f_[0] + adj[r][1] * f_[1] + adj[r][2] * f_[2]) / det for r in range(3)
+            ]
+        first = 1 - sum(cs)
+        w = np.stack([first, *cs], axis=-1)
+        ok = (det > 0) & np.all(w >= 0, axis=-1)
+        val = Gaa - sum(c * fk for c, fk in zip(cs, f_, strict=True))
+        if m == 4:
+            val = np.zeros_like(Gaa)  # the origin itself, inside the tetrahedron
+        return w, np.where(ok, np.maximum(val, 0.0), np.inf)
 
 
 def piece_clearance(

@@ -65,6 +65,7 @@ from ..errors import UnsupportedError
 from ..problem import Problem
 from ..progress import Progress
 from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
+from .clearance_qp import segment_sides
 from .contour import (
     ContourStats,
     _as_polygons,
@@ -552,6 +553,364 @@ def _subdivide(
     return found
 
 
+class _SideNorms:
+    """Per pair and hull (0: ``s >= t``, 1: ``s <= t``): the bounds ``n_alpha``,
+    ``n_beta`` of ``|alpha|``, ``|beta|`` over the hull's points (pairs, 2), and the
+    joints' direction norms of each pair's legs."""
+
+    def __init__(self, fr: Frame) -> None:
+        i, j = fr.pairs[:, 0], fr.pairs[:, 1]
+        u, w = fr.u, fr.w[0] if len(fr.w) else np.zeros((len(fr.u), 3))
+        nu = np.linalg.norm(u, axis=1)
+        nw = np.linalg.norm(w, axis=1)  # a rotation keeps the norms: any piece's
+        du = np.linalg.norm(u[i] - u[j], axis=1)
+        dw = np.linalg.norm(w[i] - w[j], axis=1)
+        # The hull s >= t: A_i - A_j (alpha = u_i - u_j, beta = 0), B_i - B_j (0,
+        # w_i - w_j), B_i(P) - A_j (-u_j, w_i); s <= t: A_i - B_j(P) (u_i, -w_j).
+        self.alpha = np.column_stack([np.maximum(du, nu[j]), np.maximum(du, nu[i])])
+        self.beta = np.column_stack([np.maximum(dw, nw[i]), np.maximum(dw, nw[j])])
+        self.nu_i, self.nu_j = nu[i], nu[j]
+        self.nw_i, self.nw_j = nw[i], nw[j]
+
+
+def _hull_bounds(
+    fr: Frame, sn: _SideNorms, nodes: Array, it: _Items, m2: float
+) -> tuple[Array, Array, Array, Array, Array]:
+    """Per item (a pair on a whole segment) and hull (n, 2): ``lower`` (its smallest
+    squared clearance over the node, step 1 of :func:`_subdivide_hulls`), ``upper``
+    (at most that at every design of the node), and the enclosure ``[glo, ghi]`` (n, 2,
+    2) of its gradient in ``(R1, r1)`` over the node (infinite where not proved)."""
+    n = len(it)
+    box = nodes[it.node]
+    cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
+    hR, hr = 0.5 * (box[:, 2] - box[:, 0]), 0.5 * (box[:, 3] - box[:, 1])
+    margin = _margin(fr, nodes)[it.node]
+    # The hulls at the centre, exactly (clearance_qp); their points at the corners.
+    best0, low0, theta0, V0 = segment_sides(
+        fr.u, fr.w, fr.start, fr.M, fr.pairs, cR, cr, it.pair, it.piece
+    )
+    A, B = _coefficients(fr, it)  # V_k = R1 A_k + r1 B_k + C_k
+    # 1. the dual bound, held over the node: with n0 the centre's best point of a hull,
+    # every point v of the hull at a design d has n0 . v >= min_k n0 . V_k(d), affine
+    # in d: at least its centre value minus |n0 . A_k| hR + |n0 . B_k| hr.
+    v0 = theta0 @ V0  # (n, 2, 3)
+    nv = np.sqrt(np.sum(v0 * v0, axis=2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        n0 = np.where(nv[..., None] > 0, v0 / nv[..., None], 0.0)
+    at0 = n0 @ V0.transpose(0, 2, 1)  # (n, 2, 6)
+    slope = (
+        np.abs(n0 @ A.transpose(0, 2, 1)) * hR[:, None, None]
+        + np.abs(n0 @ B.transpose(0, 2, 1)) * hr[:, None, None]
+    )
+    size = (
+        np.sqrt(np.sum(V0 * V0, axis=2)).max(axis=1)
+        + np.sqrt(np.sum(A * A, axis=2)).max(axis=1) * hR
+        + np.sqrt(np.sum(B * B, axis=2)).max(axis=1) * hr
+    )
+    reach = np.full((n, 2), np.inf)
+    for h, pts in enumerate(_HULLS):
+        reach[:, h] = (at0[:, h, pts] - slope[:, h, pts] * (1 + 1e-12)).min(axis=1)
+    n0_norm = np.sqrt(np.sum(n0 * n0, axis=2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reach = reach / n0_norm - 32 * np.finfo(float).eps * size[:, None]
+    lower = np.where(nv > 0, np.maximum(reach, 0.0) ** 2, 0.0) - margin[:, None]
+    # Where that leaves a hull below min^2, the sharper bound by concavity in the
+    # design: g - sum lambda_k (d_k - c_k)^2 is concave on the node (lambda from
+    # the bounds of |alpha|, |beta| over the hull), so g is at least its smallest
+    # exact value at the node's corners (their dual bounds) minus sum lambda_k h_k^2.
+    nA, nB = sn.alpha[it.pair], sn.beta[it.pair]  # (n, 2)
+    doubt = np.flatnonzero((lower < m2).any(axis=1))
+    if len(doubt):
+        bx = box[doubt]
+        R = np.concatenate([bx[:, 0] + c[0] * (bx[:, 2] - bx[:, 0]) for c in _SQ])
+        r = np.concatenate([bx[:, 1] + c[1] * (bx[:, 3] - bx[:, 1]) for c in _SQ])
+        pr, pc = np.tile(it.pair[doubt], 4), np.tile(it.piece[doubt], 4)
+        _, low_c, _, _ = segment_sides(fr.u, fr.w, fr.start, fr.M, fr.pairs, R, r, pr, pc)
+        a_, b_ = nA[doubt], nB[doubt]
+        hR2, hr2 = (hR[doubt] ** 2)[:, None], (hr[doubt] ** 2)[:, None]
+        gap = (a_ * (a_ + b_) * hR2 + b_ * (a_ + b_) * hr2) * (1 + 1e-12)
+        sharp = low_c.reshape(4, len(doubt), 2).min(axis=0) - gap - margin[doubt, None]
+        lower[doubt] = np.maximum(lower[doubt], sharp)
+    # 2. the centre's best point, held: q is convex in the design, largest at a corner.
+    upper = np.zeros((n, 2))
+    for c in _SQ:
+        dR = (2 * c[0] - 1) * hR
+        dr = (2 * c[1] - 1) * hr
+        vc = v0 + dR[:, None, None] * (theta0 @ A) + dr[:, None, None] * (theta0 @ B)
+        upper = np.maximum(upper, np.sum(vc * vc, axis=2))
+    upper = upper + margin[:, None]
+    # 3. the gradient: the minimiser z = (s, t, mu) of |L z + c|^2 over each hull's
+    # polytope drifts by at most Dz over the node (strong convexity, sigma_min(L)).
+    L0 = np.stack([V0[:, 2] - V0[:, 0], V0[:, 1] - V0[:, 2], V0[:, 3] - V0[:, 2]], axis=2)
+    sv = np.linalg.svd(L0, compute_uv=False)
+    L_max = sv[:, 0] * (1 + 1e-12)
+    sigma0 = sv[:, -1] - 16 * np.finfo(float).eps * sv[:, 0]
+    i_n, j_n = sn.nu_i[it.pair], sn.nu_j[it.pair]
+    iw, jw = sn.nw_i[it.pair], sn.nw_j[it.pair]
+    dL = np.hypot(i_n * hR + iw * hr, j_n * hR + jw * hr) * (1 + 1e-12)
+    dv = (nA * hR[:, None] + nB * hr[:, None]) * (1 + 1e-12)  # (n, 2)
+    eps_ = np.maximum(best0 - low0, 0.0) + margin[:, None]
+    # In the norm |L0 z|, q(., d) is strongly convex with modulus 2 (1 - kappa)^2,
+    # kappa = |Delta L| / sigma_0; the variational inequalities at d and at the centre
+    # bound |L0 (z_d - z0)| by the dual norm of the gradients' change, |L0^-T g| <=
+    # 2 (|Delta L| (|v0| + dv) / sigma_0 + dv), plus the centre's own gap sqrt(eps).
+    kappa = np.where(sigma0 > 0, dL / np.where(sigma0 > 0, sigma0, 1.0), np.inf)
+    good = kappa < 1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        moved = (
+            np.sqrt(eps_)
+            + (dL[:, None] * (nv + dv) / sigma0[:, None] + dv) / ((1 - kappa) ** 2)[:, None]
+        )
+        Dz = moved / sigma0[:, None]
+    moved = np.where(good[:, None], moved * (1 + 1e-12), np.inf)
+    Dz = np.where(good[:, None], Dz * (1 + 1e-12), np.inf)
+    Dz1 = np.minimum(Dz, 1.0)  # s and t stay in [0, 1]
+    rho = dv + np.minimum(moved, L_max[:, None] * np.sqrt(3.0))
+    bb = theta0[:, :, 1]
+    lam_plus = theta0[:, 0, 2] + theta0[:, 0, 3]
+    lam_minus = theta0[:, 1, 4] + theta0[:, 1, 5]
+    s0 = np.column_stack([bb[:, 0] + lam_plus, bb[:, 1]])
+    t0 = np.column_stack([bb[:, 0], bb[:, 1] + lam_minus])
+    i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
+    ui, uj = fr.u[i][:, None], fr.u[j][:, None]
+    wi, wj = fr.w[it.piece, i][:, None], fr.w[it.piece, j][:, None]
+    alpha = (1 - s0)[..., None] * ui - (1 - t0)[..., None] * uj
+    beta = s0[..., None] * wi - t0[..., None] * wj
+    glo = np.empty((n, 2, 2))
+    ghi = np.empty((n, 2, 2))
+    for k, (x, dx) in enumerate(
+        ((alpha, (i_n + j_n)[:, None] * Dz1), (beta, (iw + jw)[:, None] * Dz1))
+    ):
+        mid = 2 * np.einsum("nhc,nhc->nh", x, v0)
+        nx = np.linalg.norm(x, axis=2)
+        rad = 2 * (dx * nv + nx * rho + dx * rho) * (1 + 1e-12) + margin[:, None]
+        glo[:, :, k] = np.where(np.isfinite(rad), mid - rad, -np.inf)
+        ghi[:, :, k] = np.where(np.isfinite(rad), mid + rad, np.inf)
+    _pin_vertices(fr, it, V0, theta0, hR, hr, margin, glo, ghi)
+    return lower, upper, glo, ghi, best0
+
+
+def _coefficients(fr: Frame, it: _Items) -> tuple[Array, Array]:
+    """The points of :func:`~.clearance_qp.segment_vertices` as ``V_k = R1 A_k + r1 B_k
+    + C_k``: ``A``, ``B`` (n, 6, 3)."""
+    i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
+    ui, uj = fr.u[i], fr.u[j]
+    wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
+    zero = np.zeros_like(ui)
+    A = np.stack([ui - uj, zero, -uj, -uj, ui, ui], axis=1)
+    B = np.stack([zero, wi - wj, wi, wi, -wj, -wj], axis=1)
+    return A, B
+
+
+#: The points of each hull among segment_vertices' six.
+_HULLS = (np.array([0, 1, 2, 3]), np.array([0, 1, 4, 5]))
+
+
+def _pin_vertices(
+    fr: Frame,
+    it: _Items,
+    V0: Array,
+    theta0: Array,
+    hR: Array,
+    hr: Array,
+    margin: Array,
+    glo: Array,
+    ghi: Array,
+) -> None:
+    """Where a hull's best point at the centre is one of its points ``V_k`` and stays
+    its minimiser over the node, the exact gradient range (in place).
+
+    ``V_k`` minimises ``|v|^2`` over the hull iff ``phi_l = V_k . (V_l - V_k) >= 0``
+    for its other points (the convex function cannot decrease along an edge), and
+    ``phi_l`` is a quadratic in the design: at least its centre value minus its
+    gradient's and its second-order term's largest change over the node.  Strictly
+    positive: ``V_k`` is the unique minimiser, and ``grad g = 2 [a_k . V_k, b_k .
+    V_k]`` (``V_k = R1 a_k + r1 b_k + c_k``), affine in the design: exact at the
+    corners.
+    """
+    n = len(it)
+    A, B = _coefficients(fr, it)
+    nA = np.linalg.norm(A, axis=2)
+    nB = np.linalg.norm(B, axis=2)
+    rows = np.arange(n)
+    for h, pts in enumerate(_HULLS):
+        th = theta0[:, h][:, pts]
+        k_local = np.argmax(th, axis=1)
+        at_vertex = th[rows, k_local] == 1.0
+        if not at_vertex.any():
+            continue
+        k = pts[k_local]
+        Vk, ak, bk = V0[rows, k], A[rows, k], B[rows, k]
+        pinned = at_vertex.copy()
+        for ell in pts:
+            other = k != ell
+            d = V0[:, ell] - Vk
+            e, f = A[:, ell] - ak, B[:, ell] - bk
+            phi = np.einsum("nc,nc->n", Vk, d)
+            dR = np.einsum("nc,nc->n", ak, d) + np.einsum("nc,nc->n", Vk, e)
+            dr = np.einsum("nc,nc->n", bk, d) + np.einsum("nc,nc->n", Vk, f)
+            second = (nA[rows, k] * hR + nB[rows, k] * hr) * (
+                np.linalg.norm(e, axis=1) * hR + np.linalg.norm(f, axis=1) * hr
+            )
+            low = phi - (np.abs(dR) * hR + np.abs(dr) * hr + second) * (1 + 1e-12) - margin
+            pinned &= ~other | (low > 0)
+        if not pinned.any():
+            continue
+        p = np.flatnonzero(pinned)
+        for c, x in enumerate((ak, bk)):
+            mid = 2 * np.einsum("nc,nc->n", x[p], Vk[p])
+            rad = (
+                2
+                * (
+                    np.abs(np.einsum("nc,nc->n", x[p], ak[p])) * hR[p]
+                    + np.abs(np.einsum("nc,nc->n", x[p], bk[p])) * hr[p]
+                )
+                * (1 + 1e-12)
+                + margin[p]
+            )
+            glo[p, h, c] = mid - rad
+            ghi[p, h, c] = mid + rad
+
+
+def _subdivide_hulls(
+    fr: Frame,
+    m2: float,
+    bounds: tuple[float, float, float, float],
+    tol: float,
+    stats: ContourStats,
+    progress: Progress | None = None,
+) -> _Found:
+    """The quadtree on segments of poses, each (pair, segment) one item with no pose
+    cell (docs/derivation.md section 13, "The leg-clearance region by convexity").
+
+    Each item's squared clearance is ``min(g_+, g_-)``, ``g_h`` the squared distance
+    from the origin to a convex hull ``H_h(d)`` of points ``V_k(d) = R1 a_k + r1 b_k
+    + c_k`` (:mod:`.clearance_qp`), equivalently the minimum of ``q(z; d) = |L z +
+    c|^2`` over a fixed polytope of ``z = (s, t, mu)``, ``L = [a1, a2, D]``.
+
+    1. *Lower bounds.*  With ``n0`` the centre's best point of a hull, every point
+       of ``H_h(d)`` has ``n0 . v >= min_k n0 . V_k(d)``, affine in ``d``: over the
+       node at least its centre value minus ``|n0 . a_k| hR + |n0 . b_k| hr``, so
+       ``g_h`` is at least its square where positive (no program solved at the
+       corners).  Where that stays below ``min^2``, the sharper concavity bound:
+       ``g_h - sum_k lambda_k (d_k - c_k)^2`` is concave (``lambda = n (n_alpha +
+       n_beta)``, ``n`` the bounds of ``|alpha|``, ``|beta|`` over the hull's
+       points), at least its smallest exact value at the corners.
+    2. *Upper bounds.*  ``q`` at the centre's best point is convex in ``d``: at most
+       its largest corner value on the node (outer where below ``min^2``).
+    3. *Gradients.*  ``q(., d)`` is strongly convex in the norm ``|L0 z|`` with
+       modulus ``2 (1 - kappa)^2``, ``kappa = |Delta L| / sigma_min(L0) < 1``; the
+       variational inequalities at ``d`` and at the centre bound the minimiser's
+       drift ``|L0 (z_d - z0)| <= sqrt(eps) + (|Delta L| (|v0| + dv) / sigma_0 +
+       dv) / (1 - kappa)^2`` (``eps`` the centre's dual gap, ``dv`` the points'
+       largest move), and Danskin gives ``grad g_h = 2 [alpha . v, beta . v]`` at
+       the minimiser, enclosed from the drift.
+    4. *Pinned points.*  Where the centre's best point is a point ``V_k`` of the
+       hull that stays its minimiser over the node (``V_k . (V_l - V_k) > 0`` for
+       the others, a quadratic in ``d`` bounded below), the gradient ``2 [a_k .
+       V_k, b_k . V_k]`` is affine in ``d``: exact (the joints' distances, whatever
+       ``sigma_min(L0)``).
+    """
+    sn = _SideNorms(fr)
+    found = _Found([], [], [], [], [], [])
+    small_side = 0.5 * tol
+    chord = 0.5 * tol
+    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
+    root = np.array([bounds], float)
+    pr = np.repeat(np.arange(n_pairs, dtype=np.int64), n_pieces)
+    pc = np.tile(np.arange(n_pieces, dtype=np.int64), n_pairs)
+    lo = np.zeros((len(pr), 3))
+    hi = np.zeros((len(pr), 3))
+    hi[:, 0] = 1.0
+    stack: list[tuple[Array, _Items, int]] = [
+        (root, _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi), 0)
+    ]
+    total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
+    decided = 0.0
+    while stack:
+        nodes, it, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise UnsupportedError(
+                "leg_clearance: the region's subdivision went deeper than "
+                f"{MAX_DEPTH} levels (a tolerance too fine for this problem?)"
+            )
+        stats.rounds += 1
+        N = len(nodes)
+        stats.evaluations += len(it)
+        side_lower, side_upper, side_glo, side_ghi, _ = _hull_bounds(fr, sn, nodes, it, m2)
+        lower = side_lower.min(axis=1)
+        upper = side_upper.min(axis=1)
+        node_upper = np.full(N, np.inf)
+        np.minimum.at(node_upper, it.node, upper)
+        outer = node_upper < m2
+        keep = (lower < m2) & ~outer[it.node]
+        it, lower = it.take(keep), lower[keep]
+        active = side_lower[keep] < m2  # (n, 2): the hulls that may reach below min^2
+        glo = np.where(active[..., None], side_glo[keep], np.inf).min(axis=1)
+        ghi = np.where(active[..., None], side_ghi[keep], -np.inf).max(axis=1)
+        count = np.bincount(it.node, minlength=N)
+        inner = (count == 0) & ~outer
+        stats.outer += int(outer.sum())
+        stats.inner += int(inner.sum())
+        if inner.any():
+            found.inner.append(nodes[inner])
+        open_ = ~inner & ~outer
+        if progress is not None:
+            decided += _area(nodes[~open_])
+        if not open_.any():
+            continue
+        hlo = np.full((N, 2), np.inf)
+        hhi = np.full((N, 2), -np.inf)
+        for k in (0, 1):
+            np.minimum.at(hlo[:, k], it.node, -ghi[:, k])
+            np.maximum.at(hhi[:, k], it.node, -glo[:, k])
+        graph, axis, inc, lines, slope, rate = _graph_axes(hlo, hhi, nodes, open_, chord)
+        if graph.any():
+            stats.graph += int(graph.sum())
+            found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
+            found.rate.append(rate[graph])
+            found.keys.append(_working_set(it, lower, graph, n_pairs, n_pieces))
+        rest = open_ & ~graph
+        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
+        tiny = rest & (widths <= small_side)
+        if tiny.any():
+            found.small.append(nodes[tiny])
+            found.small_keys.append(_working_set(it, lower, tiny, n_pairs, n_pieces))
+            stats.small += int(tiny.sum())
+        cut = rest & ~tiny
+        if progress is not None:
+            decided += _area(nodes[open_ & ~cut])
+            open_now = sum(len(f[0]) for f in stack) + 4 * int(cut.sum())
+            progress(min(1.0, decided / total), f"{open_now} design boxes open")
+        if not cut.any():
+            continue
+        sel = np.flatnonzero(cut)
+        new_index = np.full(N, -1, np.int64)
+        new_index[sel] = np.arange(len(sel))
+        it = it.take(cut[it.node])
+        kids = quarters(nodes[sel])
+        base = 4 * new_index[it.node]
+        child = _Items(
+            (base[:, None] + np.arange(4)).ravel(),
+            np.repeat(it.pair, 4),
+            np.repeat(it.piece, 4),
+            np.repeat(it.lo, 4, axis=0),
+            np.repeat(it.hi, 4, axis=0),
+        )
+        # Batches of at most ITEM_LIMIT items (whole nodes each): the memory bound.
+        child = child.take(np.argsort(child.node, kind="stable"))
+        starts = np.searchsorted(child.node, np.arange(len(kids) + 1))
+        batch = starts[:-1] // ITEM_LIMIT
+        cuts = np.flatnonzero(np.diff(batch)) + 1
+        for a0, b0 in zip(
+            np.concatenate([[0], cuts]), np.concatenate([cuts, [len(kids)]]), strict=True
+        ):
+            part = child.take(slice(starts[a0], starts[b0]))
+            part.node = part.node - a0
+            stack.append((kids[a0:b0], part, depth + 1))
+    return found
+
+
 def _working_set(
     it: _Items, lower: Array, sel: NDArray[np.bool_], n_pairs: int, n_pieces: int
 ) -> tuple[Ints, Ints, Array, Array, Array]:
@@ -768,7 +1127,10 @@ def clearance_region(
         def first_part(share: float, text: str) -> None:
             report(SUBDIVISION_SHARE * share, text)
 
-    found = _subdivide(fr, m2, bounds, tolerance, stats, first_part)
+    if fr.is_box.any():
+        found = _subdivide(fr, m2, bounds, tolerance, stats, first_part)
+    else:
+        found = _subdivide_hulls(fr, m2, bounds, tolerance, stats, first_part)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))

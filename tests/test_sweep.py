@@ -281,11 +281,7 @@ def test_per_leg_planes_give_one_row_per_plane_and_a_design_per_leg(tmp_path: Pa
     assert best["check"]["feasible"] is True
 
 
-def test_a_grid_point_refused_mid_run_ends_it_with_the_key_and_the_point(tmp_path: Path) -> None:
-    """min > max only where both swept values meet: found when that grid point runs."""
-    text = (
-        PAIRS
-        + """
+COMBINATION = """
 [[constraint]]
 kind = "leg_length"
 min = 0.5
@@ -299,16 +295,138 @@ values = [0.5, 2.0, 0.6]
 key = "constraint.2.max"
 values = [2.5, 1.5]
 """
-    )
+
+
+def _snapshot(directory: Path) -> dict[str, tuple[int, bytes]]:
+    """Every file under ``directory``: its mtime and bytes."""
+    return {
+        str(p.relative_to(directory)): (p.stat().st_mtime_ns, p.read_bytes())
+        for p in sorted(directory.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_a_grid_point_refused_by_a_combination_is_found_before_anything_is_written(
+    tmp_path: Path,
+) -> None:
+    """min > max only where both swept values meet: every grid point is loaded first."""
     path = tmp_path / "p.toml"
-    path.write_text(text)
+    path.write_text(PAIRS + COMBINATION)
     sweep = read_sweep(path)
-    sweep_module.validate(sweep)  # every value alone (and the last point) is fine
     with pytest.raises(ProblemError) as info:
-        run_sweep(sweep, tmp_path / "out", figure=False)
+        sweep_module.validate(sweep)
     assert "constraint[2]" in str(info.value)
     assert "grid point 3: constraint.2.min = 2.0, constraint.2.max = 1.5" in str(info.value)
-    assert not (tmp_path / "out" / "slices.csv").exists()
+    with pytest.raises(ProblemError, match="grid point 3:"):
+        run_sweep(sweep, tmp_path / "out", figure=False)
+    assert not (tmp_path / "out").exists()
+    # beyond the full check's limit, the combinations of one table's axes are still loaded
+    path.write_text(SWEEP + COMBINATION)  # 24 grid points, the combinations of one table 6
+    with pytest.raises(ProblemError, match="constraint.2.min = 2.0, constraint.2.max = 1.5"):
+        sweep_module.validate(read_sweep(path), limit=10)
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_refused_sweep_leaves_the_directory_as_it_was(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], existing: bool
+) -> None:
+    """The reviewer's combo_mid.toml: into a DIR holding a whole sweep, and into a fresh one."""
+    good = tmp_path / "good.toml"
+    good.write_text(SWEEP)
+    out = tmp_path / "out"
+    if existing:
+        run_sweep(read_sweep(good), out, figure=False)
+    before = _snapshot(out) if existing else None
+    bad = tmp_path / "bad.toml"
+    bad.write_text(PAIRS + COMBINATION)
+    status, stdout, err = run(capsys, "sweep", bad, "-o", out)
+    assert status == 2 and stdout == ""
+    assert_one_line_error(err, "constraint[2].max", "grid point 3:")
+    if existing:
+        assert _snapshot(out) == before
+    else:
+        assert not out.exists()
+
+
+def test_a_grid_point_refused_mid_run_removes_the_runs_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A grid too large to load whole beforehand (here: a limit of one point): the refusal
+    found as its grid point runs leaves no partial answer, and no DIR it created."""
+    monkeypatch.setattr(sweep_module, "FULL_VALIDATION", 1)
+    path = tmp_path / "p.toml"
+    path.write_text(PAIRS + COMBINATION)
+    sweep = read_sweep(path)
+    sweep_module.validate(sweep)  # every value alone, and the last point, are fine
+    with pytest.raises(ProblemError, match="grid point 3: constraint.2.min = 2.0"):
+        run_sweep(sweep, tmp_path / "out", figure=False)
+    assert not (tmp_path / "out").exists()
+
+
+# --- paths: the problem's folder, absolutely ------------------------------------------------
+
+WALK = "x,y,z,speed\n0,0,0,0.05\n0.1,0,0,0.05\n0.1,0.1,0.05,0.05\n"
+ON_A_WALK = SWEEP.replace(
+    "[[constraint]]",
+    '[[trajectory]]\nfile = "walk.csv"\norigin = [0, 0, 1.0]\n\n[[constraint]]',
+    1,
+)
+
+
+def test_a_relative_trajectory_is_read_by_a_worker_in_another_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What is shipped to a worker names the problem's folder absolutely (review 21, 1)."""
+    folder = tmp_path / "design"
+    folder.mkdir()
+    (folder / "walk.csv").write_text(WALK)
+    (folder / "p.toml").write_text(ON_A_WALK)
+    monkeypatch.chdir(folder)
+    sweep = read_sweep("p.toml")  # spelled relative to the client's folder
+    assert Path(sweep.base).is_absolute() and Path(sweep.base) == folder.resolve()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # the worker's folder
+    record = sweep_module.compute_slice(sweep.data, sweep.base, sweep.axes, 0, None)
+    assert "error" not in record, record
+    # the truth: region on the grid point's file, written out by hand, read from its folder
+    text = (
+        ON_A_WALK.split("[[sweep]]")[0]
+        .replace("max = 0.32", f"max = {BOUNDS[0]}")
+        .replace("half_spacing_deg = 15", f"half_spacing_deg = {SPACINGS[0]}")
+    )
+    (folder / "point0.toml").write_text(text)
+    truth = correct_region(load_problem(folder / "point0.toml"))[None]
+    assert record["planes"][0]["area"] == pytest.approx(truth.area, rel=1e-12, abs=1e-15)
+
+
+def test_resume_accepts_the_same_file_spelled_another_way(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``sweep p.toml`` then ``sweep /abs/p.toml --resume``: one sweep (review 21, 2)."""
+    folder = tmp_path / "design"
+    folder.mkdir()
+    (folder / "walk.csv").write_text(WALK)
+    (folder / "p.toml").write_text(ON_A_WALK)
+    monkeypatch.chdir(folder)
+    out = tmp_path / "out"
+    seen = _counting(monkeypatch)
+
+    def stop(count: int) -> None:
+        if count == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(read_sweep("p.toml"), out, on_slice=stop, figure=False)
+    seen.clear()
+    for spelling in (folder / "p.toml", Path("../design/./p.toml")):
+        summary = run_sweep(read_sweep(spelling), out, resume=True, figure=False)
+        assert summary.reused + summary.computed == 4
+    assert seen == [2, 3]
+    # another trajectory file's bytes: another sweep
+    (folder / "walk.csv").write_text(WALK.replace("0.1,0.1", "0.1,0.12"))
+    with pytest.raises(ArgumentError, match="another sweep"):
+        run_sweep(read_sweep("p.toml"), out, resume=True, figure=False)
 
 
 # --- resume -------------------------------------------------------------------------------
@@ -692,3 +810,74 @@ def test_a_best_margin_set_by_a_cutting_edge_is_warned_of(
     best = run_sweep(read_sweep(path), tmp_path / "wide", figure=False).best
     _warn_if_margin_is_the_rectangles(read_sweep(path), tmp_path / "wide", best)
     assert capsys.readouterr().err == ""
+
+
+# --- the command line's inputs ----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "address", ["localhost", "tcp://127.0.0.1:notaport", "http://127.0.0.1:8786", "tcp://h:70000"]
+)
+@pytest.mark.parametrize("command", ["sweep", "region"])
+def test_a_malformed_scheduler_address_is_one_line_naming_the_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], address: str, command: str
+) -> None:
+    """Review 21, 5: a 53-line traceback and exit 1 before."""
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / ("out" if command == "sweep" else "r.geojson")
+    status, stdout, err = run(capsys, command, path, "-o", out, "--scheduler", address)
+    assert status == 2 and stdout == ""
+    assert_one_line_error(err, "--scheduler", repr(address), "tcp://HOST:PORT")
+    assert files_in(tmp_path) == ["p.toml"]
+
+
+def test_the_sweep_of_standard_input_reads_its_paths_from_the_working_directory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Review 21, 6: ``sweep - -o DIR < p.toml`` as --help says; the same slices as the file."""
+    import contextlib
+    import io
+
+    from gough_design.cli import sweep as cli_sweep
+
+    @contextlib.contextmanager
+    def in_process(args: object):  # type: ignore[no-untyped-def]
+        yield None  # no cluster: the slices computed in this process
+
+    monkeypatch.setattr(cli_sweep, "cluster_client", in_process)
+    (tmp_path / "walk.csv").write_text(WALK)
+    (tmp_path / "p.toml").write_text(ON_A_WALK)
+    monkeypatch.chdir(tmp_path)
+    run_sweep(read_sweep("p.toml"), tmp_path / "file", figure=False)
+    monkeypatch.setattr("sys.stdin", io.TextIOWrapper(io.BytesIO(ON_A_WALK.encode())))
+    status, _, err = run(capsys, "sweep", "-", "-o", "piped")
+    assert status == 0, err
+    assert (tmp_path / "piped" / "slices.csv").read_text() == (
+        tmp_path / "file" / "slices.csv"
+    ).read_text()
+
+
+@pytest.mark.slow
+def test_a_cluster_whose_workers_run_in_another_folder_reads_relative_trajectories(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Review 21, 1, on a real cluster: its worker processes moved to another folder."""
+    from gough_design.cli.sweep import local_client
+
+    folder = tmp_path / "design"
+    folder.mkdir()
+    (folder / "walk.csv").write_text(WALK)
+    (folder / "p.toml").write_text(ON_A_WALK)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(folder)
+    sweep = read_sweep("p.toml")
+    run_sweep(sweep, tmp_path / "alone", figure=False)
+    with local_client(2) as client:
+        client.run(os.chdir, str(elsewhere))
+        assert set(client.run(os.getcwd).values()) == {str(elsewhere)}
+        run_sweep(sweep, tmp_path / "out", client=client, figure=False)
+    assert (tmp_path / "out" / "slices.csv").read_text() == (
+        tmp_path / "alone" / "slices.csv"
+    ).read_text()

@@ -256,11 +256,21 @@ def _long_integer(raw: bytes, exc: ValueError) -> str:
     return f"line {line}: number too large ({match.end() - match.start()} digits)"
 
 
-def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Problem:
+def parse_problem(
+    data: Mapping[str, Any],
+    base: str | Path | None = None,
+    *,
+    memo: dict[Any, Any] | None = None,
+) -> Problem:
     """Validate a problem given as a mapping (the parsed TOML document).
 
     ``base`` is the folder that ``[[trajectory]]`` files are relative to
-    (the problem file's; default: the working directory).
+    (the problem file's; default: the working directory).  ``memo``, a dict
+    kept across calls on documents that share tables (a sweep's grid points:
+    :func:`gough_design.sweep_settings.write_values` copies only the tables
+    it changes), reuses the moves of a ``[[segment]]`` list or a
+    ``[[trajectory]]`` table already read, the very same object, instead of
+    reading its file again.
 
     Examples
     --------
@@ -281,11 +291,17 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
         raise ProblemError("units", 'expected a string, the length unit (e.g. "mm")')
     robot = _robot(_table(data, "robot", required=True))
     plane = _plane(_table(data, "plane", required=True))
-    segments = _segments(_tables(data, "segment"))
+    segments = _memoised(memo, _tables(data, "segment"), None, _segments)
     for i, t in enumerate(_tables(data, "trajectory"), start=1):
         from pathlib import Path
 
-        segments += _trajectory(t, f"trajectory[{i}]", Path(base) if base is not None else Path())
+        folder = Path(base) if base is not None else Path()
+        segments += _memoised(
+            memo,
+            t,
+            folder,
+            lambda t, i=i, folder=folder: _trajectory(t, f"trajectory[{i}]", folder),
+        )
     boxes = tuple(_box(t, f"box[{i}]") for i, t in enumerate(_tables(data, "box"), start=1))
     constraints = tuple(
         _constraint(t, f"constraint[{i}]", robot.legs)
@@ -305,6 +321,26 @@ def parse_problem(data: Mapping[str, Any], base: str | Path | None = None) -> Pr
 
         parse_sweeps(data)
     return problem
+
+
+def _memoised(memo: dict[Any, Any] | None, table: Any, base: Any, read: Any) -> Any:
+    """``read(table)``, or its answer kept in ``memo`` for this very ``table`` object."""
+    if memo is None or not table:
+        return read(table)
+    key = (id(table), str(base))
+    kept = memo.pop(key, None)
+    if kept is not None and kept[0] is table:  # the object itself, not a reused id
+        memo[key] = kept  # the most recently used last
+        return kept[1]
+    answer = read(table)
+    if len(memo) >= _MEMO:  # tables a sweep changes are new at every grid point
+        memo.pop(next(iter(memo)))
+    memo[key] = (table, answer)  # the table is held, so its id is not reused meanwhile
+    return answer
+
+
+#: The most tables a ``memo`` keeps (the least recently used go first).
+_MEMO = 64
 
 
 # --- sections -----------------------------------------------------------------

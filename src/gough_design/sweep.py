@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -81,7 +82,9 @@ class Sweep:
     data : mapping
         The parsed TOML document (with its ``[[sweep]]`` tables).
     base : str
-        The folder ``[[trajectory]]`` files are relative to (the problem file's).
+        The folder ``[[trajectory]]`` files are relative to: the problem
+        file's, as an absolute path (:func:`read_sweep`), so that a worker
+        started in another folder reads the same files.
     axes : tuple of Axis
     text : str
         The file's text (its digest names the sweep in ``DIR/sweep.json``).
@@ -101,8 +104,11 @@ class Sweep:
         """The swept values of grid point ``index``."""
         return grid_values(self.axes, index)
 
-    def problem(self, index: int) -> Problem:
+    def problem(self, index: int, memo: dict[Any, Any] | None = None) -> Problem:
         """Grid point ``index``'s problem: the file with its values written in, validated.
+
+        ``memo``: a dict kept across calls, in which the moves of the
+        tables no axis changes are read once (:func:`~gough_design.load.parse_problem`).
 
         Raises
         ------
@@ -111,7 +117,7 @@ class Sweep:
         """
         values = self.values(index)
         try:
-            return parse_problem(write_values(self.data, self.axes, values), self.base)
+            return parse_problem(write_values(self.data, self.axes, values), self.base, memo=memo)
         except ProblemError as exc:
             raise ProblemError(exc.key, f"{exc.message} (at {self.describe(index)})") from None
 
@@ -123,62 +129,111 @@ class Sweep:
         return f"grid point {index}: {pairs}"
 
     def digest(self, tolerance: float | None) -> str:
-        """What names this sweep in ``DIR/sweep.json``: the file's text, its trajectory
-        files' bytes and the tolerance."""
+        """What names this sweep in ``DIR/sweep.json``: what it computes (the file's text,
+        its trajectory files' bytes and the tolerance), not where the files are nor how
+        their paths were spelled."""
         h = hashlib.sha256(self.text.encode("utf-8"))
         h.update(repr(tolerance).encode())
-        h.update(repr(self.base).encode())
         for t in self.data.get("trajectory", []):
             with contextlib.suppress(OSError, TypeError, KeyError):
                 with open(Path(self.base, t["file"]), "rb") as f:
+                    h.update(f"\0file {os.fstat(f.fileno()).st_size}\0".encode())
                     for block in iter(lambda: f.read(1 << 20), b""):
                         h.update(block)
         return h.hexdigest()
 
 
-def read_sweep(path: str | Path) -> Sweep:
+def read_sweep(path: str | Path, raw: bytes | None = None) -> Sweep:
     """Read a problem file with ``[[sweep]]`` tables; its problem is validated as written.
+
+    ``raw``: the file's bytes, already read (standard input: ``path`` is then
+    its name in messages, and trajectory files are relative to the working
+    directory).  The folder trajectory files are relative to is made
+    absolute here, once: the grid points' problems are loaded by workers
+    that may run in another folder.
 
     Raises
     ------
     ProblemError
         The file is bad (as for any command), or it has no ``[[sweep]]`` table.
     """
-    from .load import load_problem  # the file's own errors, worded as every command words them
+    from .load import load_problem, read_problem  # the file's own errors, as every command's
 
-    path = Path(path)
-    load_problem(path)
-    text = path.read_text(encoding="utf-8")
+    if raw is None:
+        path = Path(path)
+        load_problem(path)
+        text = path.read_text(encoding="utf-8")
+        base = path.parent.resolve()
+    else:
+        base = Path.cwd()
+        read_problem(raw, str(path), base=base)
+        text = raw.decode("utf-8")
     data = read_toml(text)
     axes = parse_sweeps(data)
     if not axes:
         raise ProblemError(
             "sweep", 'no [[sweep]] table; add one, e.g. key = "constraint.1.max", values = [...]'
         )
-    return Sweep(data, str(path.parent), axes, text)
+    return Sweep(data, str(base), axes, text)
 
 
-def validate(sweep: Sweep) -> None:
-    """Load the problem of every value of every axis, the others at their first value.
+#: Grids of up to this many points have every grid point's problem loaded before a run
+#: starts (about 0.4 ms of CPU a point once the moves are read: bench/bench_sweep.py).
+FULL_VALIDATION = 100_000
 
-    Each value is loaded once (the sum of the axes' lengths, not their
-    product), and the grid's last point too, so a value the loader refuses
-    fails here, before any cluster starts.  A refusal that only a
-    combination of values causes (``min`` > ``max`` with both swept) is
-    found when its grid point runs.
+
+def validate(sweep: Sweep, *, limit: int | None = None) -> None:
+    """Load the problem of every grid point, before anything is written or any cluster starts.
+
+    The moves of the tables no axis changes (``[[segment]]`` lists,
+    ``[[trajectory]]`` files) are read once (a ``memo``,
+    :meth:`Sweep.problem`): what is left is some 0.4 ms a grid point.  A grid
+    of more than ``limit`` points (default :data:`FULL_VALIDATION`) loads
+    instead every value of every axis (the others at their first value), the
+    grid's last point, and every combination of the values of axes in one
+    table (``constraint.2.min`` with ``constraint.2.max``: where ``min`` >
+    ``max`` is caught); a refusal that only values of two tables cause
+    together is then found when its grid point runs.
     """
+    limit = FULL_VALIDATION if limit is None else limit
+    memo: dict[Any, Any] = {}
+    if sweep.size <= limit:
+        for index in range(sweep.size):
+            sweep.problem(index, memo)
+        return
     strides = [
         math.prod(len(a.values) for a in sweep.axes[j + 1 :]) for j in range(len(sweep.axes))
     ]
     seen: set[int] = set()
+
+    def check(index: int) -> None:
+        if index not in seen:
+            seen.add(index)
+            sweep.problem(index, memo)
+
     for j, axis in enumerate(sweep.axes):
         for k in range(len(axis.values)):
-            index = k * strides[j]  # the other axes at their first value
-            if index not in seen:
-                seen.add(index)
-                sweep.problem(index)
-    if sweep.size - 1 not in seen:
-        sweep.problem(sweep.size - 1)
+            check(k * strides[j])  # the other axes at their first value
+    check(sweep.size - 1)
+    groups: dict[tuple[str | int, ...], list[int]] = {}
+    for j, axis in enumerate(sweep.axes):
+        groups.setdefault(_table_of(axis.path), []).append(j)
+    for members in groups.values():
+        if len(members) < 2:
+            continue
+        counts = [len(sweep.axes[j].values) for j in members]
+        if math.prod(counts) > limit:
+            continue  # (a table of several long axes: its combinations found as they run)
+        for ks in itertools.product(*(range(n) for n in counts)):
+            check(sum(k * strides[j] for k, j in zip(ks, members, strict=True)))
+
+
+def _table_of(path: tuple[str | int, ...]) -> tuple[str | int, ...]:
+    """The table a swept number is in: ``("constraint", 1)``, ``("robot",)``, ``("plane",)``."""
+    for n, step in enumerate(path):
+        if isinstance(step, int):
+            return path[: n + 1]
+    return path[:1]
 
 
 # --- one slice ---------------------------------------------------------------------------
@@ -383,8 +438,16 @@ def _manifest(sweep: Sweep, tolerance: float | None) -> dict[str, Any]:
     }
 
 
-def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool) -> None:
+#: The answers assembled from a sweep's slices (a run that starts afresh removes them first,
+#: so that DIR never holds the answers of one sweep beside the slices of another).
+ANSWERS = ("slices.csv", "slices.parquet", "best.json", "sweep.png", "sweep.svg")
+
+
+def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool) -> int:
     """Create ``DIR/slices``; check (``resume``) or start afresh ``DIR/sweep.json``.
+
+    Starting afresh removes the slices and answers of an earlier sweep in
+    ``DIR``; returns how many slices were removed.
 
     Raises
     ------
@@ -407,10 +470,16 @@ def prepare(directory: Path, sweep: Sweep, tolerance: float | None, resume: bool
                 "trajectory file, sweep or tolerance); start afresh (resume=False)",
             )
     ensure_directory(directory / "slices")
+    removed = 0
     if not resume:
+        for name in ANSWERS:
+            with contextlib.suppress(FileNotFoundError):
+                (directory / name).unlink()
         for old_slice in (directory / "slices").glob("*.json"):
             old_slice.unlink()
+            removed += 1
     write_json(manifest, path)
+    return removed
 
 
 def _done(path: Path) -> bool:
@@ -451,6 +520,8 @@ def run_sweep(
     on_slice: Callable[[int], None] | None = None,
     window: int | None = None,
     figure: bool = True,
+    validated: bool = False,
+    note: Callable[[str], None] | None = None,
 ) -> Summary:
     """Compute every missing slice into ``DIR/slices``, then :func:`assemble` the answers.
 
@@ -475,7 +546,20 @@ def run_sweep(
         :data:`MAX_BATCH` grid points); default four per worker thread, at
         least 8.
     figure : bool
-        Draw ``sweep.png`` (a second or more: tests leave it out).
+        Draw ``sweep.png`` and ``sweep.svg`` (a second or more: tests leave them out).
+    validated : bool
+        :func:`validate` was called on ``sweep`` already (the command line
+        does, before it starts a cluster); else it is called here, before
+        ``DIR`` is touched.
+    note : callable, optional
+        ``note(text)``: what the run discards (the slices of an earlier sweep).
+
+    Nothing is written in ``DIR`` before every grid point's problem has
+    loaded (:func:`validate`); a run that starts afresh then removes what
+    ``DIR`` holds of an earlier sweep.  Should a grid point be refused
+    mid-run all the same (a grid beyond :data:`FULL_VALIDATION` points), the
+    run's slices and ``sweep.json`` are removed (``DIR`` itself if the run
+    created it).
 
     Raises
     ------
@@ -487,7 +571,12 @@ def run_sweep(
     """
     directory = Path(directory)
     started = time.perf_counter()
-    prepare(directory, sweep, tolerance, resume)
+    if not validated:
+        validate(sweep)
+    fresh = not directory.exists()
+    removed = prepare(directory, sweep, tolerance, resume)
+    if removed and note is not None:
+        note(f"removed the {removed} slices of an earlier sweep in {directory} (no --resume)")
     todo = missing(directory, sweep.size)  # a generator: nothing of the grid's size is held
     reused = _count_done(directory, sweep.size)
     say = progress or (lambda share, text: None)
@@ -503,13 +592,29 @@ def run_sweep(
         if on_slice is not None:
             on_slice(done)
 
-    if client is None:
-        for index in todo:
-            written(compute_slice(sweep.data, sweep.base, sweep.axes, index, tolerance))
-    else:
-        _run_distributed(client, sweep, todo, sweep.size - reused, tolerance, written, window)
+    try:
+        if client is None:
+            for index in todo:
+                written(compute_slice(sweep.data, sweep.base, sweep.axes, index, tolerance))
+        else:
+            _run_distributed(client, sweep, todo, sweep.size - reused, tolerance, written, window)
+    except ProblemError:  # this sweep cannot finish: none of its files is worth keeping
+        _remove_run(directory, fresh)
+        raise
     best = assemble(directory, sweep, figure=figure)
     return Summary(sweep.size, done, reused, time.perf_counter() - started, best)
+
+
+def _remove_run(directory: Path, fresh: bool) -> None:
+    """Remove a refused run's slices and ``sweep.json`` (and ``DIR``, had the run created it)."""
+    for done in (directory / "slices").glob("*.json"):
+        with contextlib.suppress(OSError):
+            done.unlink()
+    for path in (directory / "slices", directory / "sweep.json", directory):
+        if path == directory and not fresh:
+            break
+        with contextlib.suppress(OSError):  # only if empty: nothing but this run's files goes
+            path.rmdir() if path.is_dir() else path.unlink()
 
 
 def _run_distributed(

@@ -33,7 +33,7 @@ from .shared import (
 if TYPE_CHECKING:
     from pathlib import Path
 
-__all__ = ["COMMANDS", "cluster_client", "local_client"]
+__all__ = ["COMMANDS", "check_address", "cluster_client", "local_client"]
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,7 +68,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 def local_client(workers: int) -> Iterator[Any]:
     """A dask client of a local cluster: ``workers`` processes of one thread, on 127.0.0.1.
 
-    No dashboard (no port beyond the scheduler's and the workers'), nor the
+    No dashboard (the scheduler's HTTP routes on a free port of 127.0.0.1), nor the
     periodic work that serves it (:data:`LOCAL_CONFIG`); dask's
     logs quiet below CRITICAL (a lost worker's recovery logs ERROR lines,
     "Couldn't gather keys", though nothing is wrong: the sweep itself says
@@ -87,6 +87,10 @@ def local_client(workers: int) -> Iterator[Any]:
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            # The scheduler serves its HTTP routes (health, metrics) even without a
+            # dashboard, on port 8787 unless told: on a port of the system's choosing,
+            # no "Port 8787 is already in use" warning when another cluster holds it.
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.CRITICAL,
         )
         try:
@@ -139,6 +143,7 @@ def cluster_client(args: argparse.Namespace) -> Iterator[Any]:
     if args.scheduler:
         from distributed import Client
 
+        check_address(args.scheduler)
         try:
             client = Client(args.scheduler, timeout="10s")  # type: ignore[no-untyped-call]
         except (OSError, TimeoutError) as exc:
@@ -151,6 +156,30 @@ def cluster_client(args: argparse.Namespace) -> Iterator[Any]:
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     with local_client(workers) as client:
         yield client
+
+
+def check_address(address: str) -> None:
+    """Refuse (one line) an address dask cannot parse, before a client is made of it.
+
+    Raises
+    ------
+    UsageError
+        ``--scheduler``: no port, a port that is not a number or out of
+        range, an unknown scheme.
+    """
+    from distributed.comm.addressing import get_address_host_port
+
+    try:
+        _, port = get_address_host_port(address)
+    except (ValueError, TypeError) as exc:
+        raise UsageError(
+            "--scheduler",
+            f"{address!r} is not a scheduler address ({exc}); expected tcp://HOST:PORT",
+        ) from None
+    if not 0 < port < 65536:
+        raise UsageError(
+            "--scheduler", f"{address!r}: port {port} out of range; expected tcp://HOST:PORT"
+        )
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -176,8 +205,13 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError("--output", f"{target} exists and is not a directory")
     if target.is_dir():
         check_output_path(target / "slices.csv")
-    sweep = read_sweep(args.problem)
-    validate(sweep)  # every value of every axis, before any cluster starts
+    from .shared import STDIN, STDIN_NAME, problem_bytes
+
+    if args.problem == STDIN:  # trajectory files then relative to the working directory
+        sweep = read_sweep(STDIN_NAME, problem_bytes(args))
+    else:
+        sweep = read_sweep(args.problem)
+    validate(sweep)  # every grid point, before any cluster starts or DIR is touched
     from .shared import headless
 
     headless()
@@ -192,6 +226,8 @@ def _run(args: argparse.Namespace) -> int:
                 client=client,
                 resume=args.resume,
                 progress=bar,
+                validated=True,
+                note=lambda text: print(f"{PROG}: note: {text}", file=sys.stderr),
             )
     except ArgumentError as exc:
         if exc.field != "resume":

@@ -881,3 +881,105 @@ def test_a_cluster_whose_workers_run_in_another_folder_reads_relative_trajectori
     assert (tmp_path / "out" / "slices.csv").read_text() == (
         tmp_path / "alone" / "slices.csv"
     ).read_text()
+
+
+# --- the best grid point is never a singular robot ---------------------------------------
+
+#: Base and platform pairs of one half-spacing (10 deg): the natural symmetric choice, whose
+#: J is singular at every pose (review 21, 4); 5 and 15 deg are regular.
+SYMMETRIC = """
+[robot]
+base_pairs = {centres_deg = [0, 120, 240], half_spacing_deg = 10}
+platform_pairs = {centres_deg = [60, 180, 300], half_spacing_deg = 10}
+
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+
+[[segment]]
+from = [-0.1, -0.05, 1.0]
+to = [0.1, 0.05, 1.05]
+
+[[segment]]
+from = [0.1, 0.05, 1.05]
+to = [0.0, 0.15, 0.95]
+
+[[constraint]]
+kind = "leg_length"
+min = 0.5
+max = 2.0
+
+[[sweep]]
+key = "robot.base_pairs.half_spacing_deg"
+values = VALUES
+"""
+
+
+def _rank_ratio(robot: Any, R1: float, r1: float, segments: Any) -> float:
+    """The smallest sigma_6 / sigma_1 of J = rows (n_i, CB_i x n_i) along the segments, by
+    numpy's SVD (the contract's formulas, written here)."""
+    worst = np.inf
+    for s in segments:
+        for t in np.linspace(0, 1, 7):
+            P = s.start + t * (s.end - s.start)
+            CB = (s.rotation @ (r1 * robot.platform_dirs).T).T
+            AB = P + CB - R1 * robot.base_dirs
+            n = AB / np.linalg.norm(AB, axis=1, keepdims=True)
+            S = np.linalg.svd(np.hstack([n, np.cross(CB, n)]), compute_uv=False)
+            worst = min(worst, S[5] / S[0])
+    return float(worst)
+
+
+def test_the_best_grid_point_is_never_a_singular_robot(tmp_path: Path) -> None:
+    path = tmp_path / "p.toml"
+    path.write_text(SYMMETRIC.replace("VALUES", "[5, 10, 15]"))
+    out = tmp_path / "out"
+    sweep = read_sweep(path)
+    run_sweep(sweep, out, figure=False)
+    rows = csv_rows(out / "slices.csv")
+    margins = [float(r["margin"]) for r in rows]
+    assert int(np.argmax(margins)) == 1  # 10 deg has the largest margin ...
+    ratios = []
+    for r in rows:  # ... and is singular: the truth from numpy, at each grid point's node
+        spacing = r["robot.base_pairs.half_spacing_deg"]
+        one = tmp_path / f"at{spacing}.toml"
+        one.write_text(
+            SYMMETRIC.split("[[sweep]]")[0].replace(
+                "half_spacing_deg = 10}\nplatform", f"half_spacing_deg = {spacing}}}\nplatform"
+            )
+        )
+        p = load_problem(one)
+        ratios.append(_rank_ratio(p.robot, float(r["R1"]), float(r["r1"]), p.segments))
+    assert ratios[1] < 1e-12 and min(ratios[0], ratios[2]) > 1e-4, ratios
+    best = json.loads((out / "best.json").read_text())
+    regular = [k for k in range(3) if ratios[k] > 1e-8]
+    assert best["index"] == max(regular, key=lambda k: margins[k])
+    assert best["singular"] == [1]
+    warning = sweep_module.singular_warning(sweep, best)
+    assert warning is not None and "singular robot" in warning
+    assert warning.startswith("grid point 1: robot.base_pairs.half_spacing_deg = 10:")
+
+
+@pytest.mark.slow
+def test_choose_on_a_sweep_falls_back_to_the_best_regular_grid_point(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Review 21, 4: ``choose tr2.toml`` (10 and 15 deg) answered 'no design to propose'."""
+    path = tmp_path / "p.toml"
+    path.write_text(SYMMETRIC.replace("VALUES", "[10, 15]"))
+    out = tmp_path / "ch"
+    status, stdout, err = run(capsys, "choose", path, "-o", out, "--nodes", "200")
+    assert status == 0, err
+    design = json.loads(stdout)["design"]
+    assert design is not None, err
+    best = json.loads((out / "best.json").read_text())
+    assert best["sweep"]["index"] == 1
+    p = load_problem(path)  # 10 deg as written; the chosen design on 15 deg's robot:
+    fifteen = tmp_path / "fifteen.toml"
+    fifteen.write_text(
+        SYMMETRIC.split("[[sweep]]")[0].replace(
+            "half_spacing_deg = 10}\nplatform", "half_spacing_deg = 15}\nplatform"
+        )
+    )
+    p = load_problem(fifteen)
+    assert _rank_ratio(p.robot, design["R1"], design["r1"], p.segments) > 1e-8

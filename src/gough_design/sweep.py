@@ -64,6 +64,8 @@ __all__ = [
     "read_slice",
     "read_sweep",
     "run_sweep",
+    "singular_design",
+    "singular_warning",
     "slice_of",
     "validate",
     "write_slice",
@@ -787,6 +789,7 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
         metadata={b"geo": json.dumps(_geo_metadata()).encode()},
     )
     best: tuple[float, int, list[dict[str, Any]]] | None = None
+    singular: list[int] = []  # grid points of a larger margin whose design is singular
     group = 1024
     with (
         atomic_file(directory / "slices.csv") as csv_file,
@@ -808,14 +811,18 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
             if all(m is not None for m in node_margins):
                 margin = min(node_margins)
                 if best is None or margin > best[0]:
-                    best = (margin, k, planes)
+                    # only a grid point that would be the best is tested: a few, not all
+                    if singular_design(sweep.problem(k), planes):
+                        singular.append(k)
+                    else:
+                        best = (margin, k, planes)
             if len(rows["index"]) >= group:
                 writer.write_table(pa.table(rows, schema=schema))
                 rows = {name: [] for name in schema.names}
         if rows["index"]:
             writer.write_table(pa.table(rows, schema=schema))
         writer.close()
-    answer = _best(sweep, best)
+    answer = _best(sweep, best, singular)
     write_json(answer, directory / "best.json")
     if figure:
         from .figures.save import save_figure
@@ -842,15 +849,70 @@ def _geo_metadata() -> dict[str, Any]:
     }
 
 
-def _best(sweep: Sweep, best: tuple[float, int, list[dict[str, Any]]] | None) -> dict[str, Any]:
-    """``best.json``: the grid point and design of the largest margin, with its check record."""
+def singular_design(problem: Problem, planes: list[dict[str, Any]]) -> bool:
+    """Whether a slice's best design is a singular robot, by the test ``choose`` and
+    ``tightest`` apply (:mod:`gough_design.singular`): ``J`` losing rank at a sampled
+    workspace pose, or (shared plane) a design within the margin of ``R1 = 0`` or ``r1 = 0``.
+
+    An architecturally singular robot (base and platform pairs of one half-spacing, whose
+    ``J`` is singular at every pose) is found by the first.
+    """
+    import numpy as np
+
+    from .singular import singular_at_poses, structurally_singular
+
+    legs = problem.robot.legs
+    R1 = np.zeros((1, legs))
+    r1 = np.zeros((1, legs))
+    for plane in planes:
+        where = slice(None) if plane["leg"] is None else plane["leg"] - 1
+        R1[0, where], r1[0, where] = plane["R1"], plane["r1"]
+    if [p["leg"] for p in planes] == [None] and bool(
+        structurally_singular(problem, R1[:, 0], r1[:, 0])[0]
+    ):
+        return True
+    from .choose_settings import ChooseSettings
+
+    settings = problem.choose if isinstance(problem.choose, ChooseSettings) else None
+    return bool(singular_at_poses(problem, R1, r1, settings)[0])
+
+
+def singular_warning(sweep: Sweep, best: Mapping[str, Any]) -> str | None:
+    """The warning naming the grid points ``best.json`` passed over as singular, if any.
+
+    At most five are named with their values (the rest counted).
+    """
+    passed = list(best.get("singular") or [])
+    if not passed:
+        return None
+    named = "; ".join(sweep.describe(k) for k in passed[:5])
+    more = f" and {len(passed) - 5} more" if len(passed) > 5 else ""
+    s = "s" if len(passed) > 1 else ""
+    return (
+        f"{named}{more}: the design of largest margin is a singular robot (its Jacobian "
+        f"loses rank at a workspace pose), passed over for the best grid point{s}"
+    )
+
+
+def _best(
+    sweep: Sweep,
+    best: tuple[float, int, list[dict[str, Any]]] | None,
+    singular: list[int] | None = None,
+) -> dict[str, Any]:
+    """``best.json``: the grid point and design of the largest margin among those whose
+    design is regular, with its check record (``singular``: the grid points of a larger
+    margin passed over, their design a singular robot)."""
     from .evaluate import check
 
+    passed = {"singular": list(singular)} if singular else {}
     if best is None:
-        return {
-            "index": None,
-            "note": "no grid point has a design meeting every constraint on every plane",
-        }
+        note = (
+            "every grid point's best design is a singular robot (its Jacobian loses rank "
+            "at a workspace pose)"
+            if singular
+            else "no grid point has a design meeting every constraint on every plane"
+        )
+        return {"index": None, "note": note, **passed}
     margin, index, planes = best
     problem = sweep.problem(index)
     shared = [p["leg"] for p in planes] == [None]
@@ -869,4 +931,5 @@ def _best(sweep: Sweep, best: tuple[float, int, list[dict[str, Any]]] | None) ->
         "margin": margin,
         "area": sum(p["area"] for p in planes),
         "check": check(problem, R1, r1),
+        **passed,
     }

@@ -205,7 +205,11 @@ def run_choose(args: argparse.Namespace) -> int:
     if has_sweep_tables(problem_bytes(args).decode("utf-8")):
         problem, part = sweep_first(args, target)
         if part is None:  # every grid point's region is empty: no design, nothing chosen
-            reason = "every grid point's region of the sweep is empty"
+            reason = (
+                "every grid point's best design of the sweep is a singular robot"
+                if sweep_has_singular(target)
+                else "every grid point's region of the sweep is empty"
+            )
             print(json.dumps({"design": None, "reason": reason}))
             print(
                 f"{PROG}: {reason} (the sweep's files are in {target / 'sweep'})", file=sys.stderr
@@ -259,7 +263,7 @@ def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
     import json
 
     from ..progress import ProgressBar
-    from ..sweep import read_sweep, run_sweep, validate
+    from ..sweep import read_sweep, run_sweep, singular_warning, validate
     from ..sweep_report import read_part
     from .shared import STDIN
 
@@ -288,11 +292,24 @@ def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
         file=sys.stderr,
     )
     best = summary.best
+    warning = singular_warning(sweep, best)
+    if warning is not None:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if best.get("index") is None:
         return load(args), None
     values = ", ".join(f"{k} = {v}" for k, v in best["values"].items())
     print(f"choosing at grid point {best['index']} ({values})", file=sys.stderr)
     return sweep.problem(int(best["index"])), read_part(target)
+
+
+def sweep_has_singular(target: Path) -> bool:
+    """Whether the sweep's best.json in ``DIR/sweep`` passed over singular grid points."""
+    import json
+
+    try:
+        return bool(json.loads((target / "sweep" / "best.json").read_text()).get("singular"))
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def warn_if_margin_is_the_rectangles(problem: Problem, choice: Any) -> None:

@@ -192,7 +192,7 @@ def _run(args: argparse.Namespace) -> int:
             f"needs dask.distributed and pyarrow ({exc.name} is missing): "
             "pip install 'gough-design[sweep]'",
         ) from None
-    from ..sweep import read_sweep, run_sweep, validate
+    from ..sweep import read_sweep, run_sweep, singular_warning, validate
 
     if args.workers is not None and not 1 <= args.workers <= 1024:
         raise UsageError("--workers", "must be between 1 and 1024")
@@ -238,8 +238,11 @@ def _run(args: argparse.Namespace) -> int:
             "trajectory file, sweep or --tolerance); run without --resume to start again",
         ) from None
     best = summary.best
+    warning = singular_warning(sweep, best)
+    if warning is not None:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if best.get("index") is None:
-        print("gough-design: note: every grid point's region is empty", file=sys.stderr)
+        print(f"{PROG}: note: {best['note']}", file=sys.stderr)
     else:
         values = ", ".join(f"{k} = {v}" for k, v in best["values"].items())
         print(

@@ -983,3 +983,35 @@ def test_choose_on_a_sweep_falls_back_to_the_best_regular_grid_point(
     )
     p = load_problem(fifteen)
     assert _rank_ratio(p.robot, design["R1"], design["r1"], p.segments) > 1e-8
+
+
+def test_a_corrupt_slice_on_resume_is_one_line_and_nothing_after_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Review 21, 8: the right line, then 'Exception ignored in ParquetWriter.__del__'."""
+    import contextlib
+    import gc
+    import sys
+
+    from gough_design.cli import sweep as cli_sweep
+
+    @contextlib.contextmanager
+    def in_process(args: object):  # type: ignore[no-untyped-def]
+        yield None
+
+    monkeypatch.setattr(cli_sweep, "cluster_client", in_process)
+    ignored: list[Any] = []
+    monkeypatch.setattr(sys, "unraisablehook", ignored.append)
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / "out"
+    run_sweep(read_sweep(path), out, figure=False)
+    (out / "slices" / "2.json").write_text('{"index": 2, "plan')
+    before = _snapshot(out)
+    status, _, err = run(capsys, "sweep", path, "-o", out, "--resume")
+    gc.collect()
+    assert status == 2
+    assert_one_line_error(err, "2.json", "not a slice file")
+    assert ignored == []
+    # the answers of the whole sweep kept (sweep.json rewritten, the same), no temporary file
+    assert {k: v[1] for k, v in _snapshot(out).items()} == {k: v[1] for k, v in before.items()}

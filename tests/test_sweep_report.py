@@ -112,3 +112,28 @@ def test_a_sweep_section_is_left_out_without_sweep_tables() -> None:
 
     assert has_sweep_tables(SWEEP)
     assert not has_sweep_tables(SWEEP.replace("[[sweep]]", "# [[sweep]]"))
+
+
+@pytest.mark.slow
+def test_choose_with_no_design_leaves_no_earlier_choice_beside_its_sweep(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Review 21, 9: DIR/sweep replaced, the earlier problem's best.json and report kept."""
+    from gough_design.cli.choose import CHOICE_FILES
+
+    out = tmp_path / "out"
+    (tmp_path / "good.toml").write_text(SWEEP)
+    status, _, err = run(capsys, "choose", tmp_path / "good.toml", "-o", out, "--nodes", "100")
+    assert status == 0, err
+    assert sorted(p.name for p in out.iterdir()) == sorted([*CHOICE_FILES, "sweep"])
+    # every grid point's region empty: a leg speed no design meets
+    empty = SWEEP.replace(f"from = {BOUNDS[0]}\nto = {BOUNDS[1]}", "from = 0.001\nto = 0.002")
+    assert empty != SWEEP
+    (tmp_path / "empty.toml").write_text(empty)
+    status, stdout, err = run(capsys, "choose", tmp_path / "empty.toml", "-o", out)
+    assert status == 0, err
+    assert json.loads(stdout)["design"] is None
+    assert sorted(p.name for p in out.iterdir()) == ["sweep"]
+    assert "removed the earlier choice's" in err
+    sweep_best = json.loads((out / "sweep" / "best.json").read_text())
+    assert sweep_best["index"] is None

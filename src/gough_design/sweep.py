@@ -794,9 +794,13 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
     with (
         atomic_file(directory / "slices.csv") as csv_file,
         atomic_file(directory / "slices.parquet") as parquet_file,
+        contextlib.ExitStack() as stack,
     ):
         csv_file.write((",".join(header) + "\n").encode())
         writer = pq.ParquetWriter(parquet_file, schema)
+        # closed here whatever happens, while its file is open: left to the garbage collector
+        # after an error, it would write to the closed file (a traceback after the one line)
+        stack.callback(writer.close)
         rows: dict[str, list[Any]] = {name: [] for name in schema.names}
         for record in records(directory, sweep.size):
             k = int(record["index"])
@@ -821,7 +825,6 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
                 rows = {name: [] for name in schema.names}
         if rows["index"]:
             writer.write_table(pa.table(rows, schema=schema))
-        writer.close()
     answer = _best(sweep, best, singular)
     write_json(answer, directory / "best.json")
     if figure:

@@ -13,7 +13,7 @@ import sys
 import time
 from typing import TYPE_CHECKING, Any
 
-from ..errors import ArgumentError, ProblemError, UsageError
+from ..errors import ArgumentError, OutputError, ProblemError, UsageError
 from ..io.atomic import check_output_path, json_text
 from .shared import (
     OPTIONS,
@@ -214,6 +214,7 @@ def run_choose(args: argparse.Namespace) -> int:
             print(
                 f"{PROG}: {reason} (the sweep's files are in {target / 'sweep'})", file=sys.stderr
             )
+            _remove_earlier_choice(target)
             return 0
     try:
         with ProgressBar("choose") as bar:
@@ -222,6 +223,8 @@ def run_choose(args: argparse.Namespace) -> int:
         # An answer, not bad input: no file written, the reason on both streams.
         print(json.dumps({"design": None, "reason": exc.reason}))
         print(f"{PROG}: {exc.reason}", file=sys.stderr)
+        if part is not None:  # DIR/sweep is this file's now: no earlier choice beside it
+            _remove_earlier_choice(target)
         return 0
     except EmptyRegion:  # where to look next, in the command line's words
         raise ProblemError("constraint", EMPTY_REGION) from None
@@ -300,6 +303,37 @@ def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
     values = ", ".join(f"{k} = {v}" for k, v in best["values"].items())
     print(f"choosing at grid point {best['index']} ({values})", file=sys.stderr)
     return sweep.problem(int(best["index"])), read_part(target)
+
+
+#: The files of a choice in DIR (report.write_choice's names; a test keeps them in step).
+CHOICE_FILES = (
+    "nodes.csv",
+    "best.json",
+    "report.html",
+    "region.png",
+    "robot.png",
+    "pareto.png",
+    "maps.png",
+)
+
+
+def _remove_earlier_choice(target: Path) -> None:
+    """Remove an earlier choice's files from DIR, whose sweep this run replaced: DIR holds
+    one consistent set (this file's sweep, and no design), with one note line if any went."""
+    removed = []
+    for name in CHOICE_FILES:
+        try:
+            (target / name).unlink()
+        except FileNotFoundError:
+            continue
+        except OSError as exc:
+            raise OutputError(f"{target / name}: cannot remove: {exc.strerror or exc}") from None
+        removed.append(name)
+    if removed:
+        print(
+            f"{PROG}: note: removed the earlier choice's {', '.join(removed)} from {target}",
+            file=sys.stderr,
+        )
 
 
 def sweep_has_singular(target: Path) -> bool:

@@ -281,11 +281,7 @@ def test_per_leg_planes_give_one_row_per_plane_and_a_design_per_leg(tmp_path: Pa
     assert best["check"]["feasible"] is True
 
 
-def test_a_grid_point_refused_mid_run_ends_it_with_the_key_and_the_point(tmp_path: Path) -> None:
-    """min > max only where both swept values meet: found when that grid point runs."""
-    text = (
-        PAIRS
-        + """
+COMBINATION = """
 [[constraint]]
 kind = "leg_length"
 min = 0.5
@@ -299,16 +295,138 @@ values = [0.5, 2.0, 0.6]
 key = "constraint.2.max"
 values = [2.5, 1.5]
 """
-    )
+
+
+def _snapshot(directory: Path) -> dict[str, tuple[int, bytes]]:
+    """Every file under ``directory``: its mtime and bytes."""
+    return {
+        str(p.relative_to(directory)): (p.stat().st_mtime_ns, p.read_bytes())
+        for p in sorted(directory.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_a_grid_point_refused_by_a_combination_is_found_before_anything_is_written(
+    tmp_path: Path,
+) -> None:
+    """min > max only where both swept values meet: every grid point is loaded first."""
     path = tmp_path / "p.toml"
-    path.write_text(text)
+    path.write_text(PAIRS + COMBINATION)
     sweep = read_sweep(path)
-    sweep_module.validate(sweep)  # every value alone (and the last point) is fine
     with pytest.raises(ProblemError) as info:
-        run_sweep(sweep, tmp_path / "out", figure=False)
+        sweep_module.validate(sweep)
     assert "constraint[2]" in str(info.value)
     assert "grid point 3: constraint.2.min = 2.0, constraint.2.max = 1.5" in str(info.value)
-    assert not (tmp_path / "out" / "slices.csv").exists()
+    with pytest.raises(ProblemError, match="grid point 3:"):
+        run_sweep(sweep, tmp_path / "out", figure=False)
+    assert not (tmp_path / "out").exists()
+    # beyond the full check's limit, the combinations of one table's axes are still loaded
+    path.write_text(SWEEP + COMBINATION)  # 24 grid points, the combinations of one table 6
+    with pytest.raises(ProblemError, match="constraint.2.min = 2.0, constraint.2.max = 1.5"):
+        sweep_module.validate(read_sweep(path), limit=10)
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_refused_sweep_leaves_the_directory_as_it_was(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], existing: bool
+) -> None:
+    """The reviewer's combo_mid.toml: into a DIR holding a whole sweep, and into a fresh one."""
+    good = tmp_path / "good.toml"
+    good.write_text(SWEEP)
+    out = tmp_path / "out"
+    if existing:
+        run_sweep(read_sweep(good), out, figure=False)
+    before = _snapshot(out) if existing else None
+    bad = tmp_path / "bad.toml"
+    bad.write_text(PAIRS + COMBINATION)
+    status, stdout, err = run(capsys, "sweep", bad, "-o", out)
+    assert status == 2 and stdout == ""
+    assert_one_line_error(err, "constraint[2].max", "grid point 3:")
+    if existing:
+        assert _snapshot(out) == before
+    else:
+        assert not out.exists()
+
+
+def test_a_grid_point_refused_mid_run_removes_the_runs_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A grid too large to load whole beforehand (here: a limit of one point): the refusal
+    found as its grid point runs leaves no partial answer, and no DIR it created."""
+    monkeypatch.setattr(sweep_module, "FULL_VALIDATION", 1)
+    path = tmp_path / "p.toml"
+    path.write_text(PAIRS + COMBINATION)
+    sweep = read_sweep(path)
+    sweep_module.validate(sweep)  # every value alone, and the last point, are fine
+    with pytest.raises(ProblemError, match="grid point 3: constraint.2.min = 2.0"):
+        run_sweep(sweep, tmp_path / "out", figure=False)
+    assert not (tmp_path / "out").exists()
+
+
+# --- paths: the problem's folder, absolutely ------------------------------------------------
+
+WALK = "x,y,z,speed\n0,0,0,0.05\n0.1,0,0,0.05\n0.1,0.1,0.05,0.05\n"
+ON_A_WALK = SWEEP.replace(
+    "[[constraint]]",
+    '[[trajectory]]\nfile = "walk.csv"\norigin = [0, 0, 1.0]\n\n[[constraint]]',
+    1,
+)
+
+
+def test_a_relative_trajectory_is_read_by_a_worker_in_another_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What is shipped to a worker names the problem's folder absolutely (review 21, 1)."""
+    folder = tmp_path / "design"
+    folder.mkdir()
+    (folder / "walk.csv").write_text(WALK)
+    (folder / "p.toml").write_text(ON_A_WALK)
+    monkeypatch.chdir(folder)
+    sweep = read_sweep("p.toml")  # spelled relative to the client's folder
+    assert Path(sweep.base).is_absolute() and Path(sweep.base) == folder.resolve()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # the worker's folder
+    record = sweep_module.compute_slice(sweep.data, sweep.base, sweep.axes, 0, None)
+    assert "error" not in record, record
+    # the truth: region on the grid point's file, written out by hand, read from its folder
+    text = (
+        ON_A_WALK.split("[[sweep]]")[0]
+        .replace("max = 0.32", f"max = {BOUNDS[0]}")
+        .replace("half_spacing_deg = 15", f"half_spacing_deg = {SPACINGS[0]}")
+    )
+    (folder / "point0.toml").write_text(text)
+    truth = correct_region(load_problem(folder / "point0.toml"))[None]
+    assert record["planes"][0]["area"] == pytest.approx(truth.area, rel=1e-12, abs=1e-15)
+
+
+def test_resume_accepts_the_same_file_spelled_another_way(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``sweep p.toml`` then ``sweep /abs/p.toml --resume``: one sweep (review 21, 2)."""
+    folder = tmp_path / "design"
+    folder.mkdir()
+    (folder / "walk.csv").write_text(WALK)
+    (folder / "p.toml").write_text(ON_A_WALK)
+    monkeypatch.chdir(folder)
+    out = tmp_path / "out"
+    seen = _counting(monkeypatch)
+
+    def stop(count: int) -> None:
+        if count == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(read_sweep("p.toml"), out, on_slice=stop, figure=False)
+    seen.clear()
+    for spelling in (folder / "p.toml", Path("../design/./p.toml")):
+        summary = run_sweep(read_sweep(spelling), out, resume=True, figure=False)
+        assert summary.reused + summary.computed == 4
+    assert seen == [2, 3]
+    # another trajectory file's bytes: another sweep
+    (folder / "walk.csv").write_text(WALK.replace("0.1,0.1", "0.1,0.12"))
+    with pytest.raises(ArgumentError, match="another sweep"):
+        run_sweep(read_sweep("p.toml"), out, resume=True, figure=False)
 
 
 # --- resume -------------------------------------------------------------------------------
@@ -692,3 +810,208 @@ def test_a_best_margin_set_by_a_cutting_edge_is_warned_of(
     best = run_sweep(read_sweep(path), tmp_path / "wide", figure=False).best
     _warn_if_margin_is_the_rectangles(read_sweep(path), tmp_path / "wide", best)
     assert capsys.readouterr().err == ""
+
+
+# --- the command line's inputs ----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "address", ["localhost", "tcp://127.0.0.1:notaport", "http://127.0.0.1:8786", "tcp://h:70000"]
+)
+@pytest.mark.parametrize("command", ["sweep", "region"])
+def test_a_malformed_scheduler_address_is_one_line_naming_the_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], address: str, command: str
+) -> None:
+    """Review 21, 5: a 53-line traceback and exit 1 before."""
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / ("out" if command == "sweep" else "r.geojson")
+    status, stdout, err = run(capsys, command, path, "-o", out, "--scheduler", address)
+    assert status == 2 and stdout == ""
+    assert_one_line_error(err, "--scheduler", repr(address), "tcp://HOST:PORT")
+    assert files_in(tmp_path) == ["p.toml"]
+
+
+def test_the_sweep_of_standard_input_reads_its_paths_from_the_working_directory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Review 21, 6: ``sweep - -o DIR < p.toml`` as --help says; the same slices as the file."""
+    import contextlib
+    import io
+
+    from gough_design.cli import sweep as cli_sweep
+
+    @contextlib.contextmanager
+    def in_process(args: object):  # type: ignore[no-untyped-def]
+        yield None  # no cluster: the slices computed in this process
+
+    monkeypatch.setattr(cli_sweep, "cluster_client", in_process)
+    (tmp_path / "walk.csv").write_text(WALK)
+    (tmp_path / "p.toml").write_text(ON_A_WALK)
+    monkeypatch.chdir(tmp_path)
+    run_sweep(read_sweep("p.toml"), tmp_path / "file", figure=False)
+    monkeypatch.setattr("sys.stdin", io.TextIOWrapper(io.BytesIO(ON_A_WALK.encode())))
+    status, _, err = run(capsys, "sweep", "-", "-o", "piped")
+    assert status == 0, err
+    assert (tmp_path / "piped" / "slices.csv").read_text() == (
+        tmp_path / "file" / "slices.csv"
+    ).read_text()
+
+
+@pytest.mark.slow
+def test_a_cluster_whose_workers_run_in_another_folder_reads_relative_trajectories(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Review 21, 1, on a real cluster: its worker processes moved to another folder."""
+    from gough_design.cli.sweep import local_client
+
+    folder = tmp_path / "design"
+    folder.mkdir()
+    (folder / "walk.csv").write_text(WALK)
+    (folder / "p.toml").write_text(ON_A_WALK)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(folder)
+    sweep = read_sweep("p.toml")
+    run_sweep(sweep, tmp_path / "alone", figure=False)
+    with local_client(2) as client:
+        client.run(os.chdir, str(elsewhere))
+        assert set(client.run(os.getcwd).values()) == {str(elsewhere)}
+        run_sweep(sweep, tmp_path / "out", client=client, figure=False)
+    assert (tmp_path / "out" / "slices.csv").read_text() == (
+        tmp_path / "alone" / "slices.csv"
+    ).read_text()
+
+
+# --- the best grid point is never a singular robot ---------------------------------------
+
+#: Base and platform pairs of one half-spacing (10 deg): the natural symmetric choice, whose
+#: J is singular at every pose (review 21, 4); 5 and 15 deg are regular.
+SYMMETRIC = """
+[robot]
+base_pairs = {centres_deg = [0, 120, 240], half_spacing_deg = 10}
+platform_pairs = {centres_deg = [60, 180, 300], half_spacing_deg = 10}
+
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+
+[[segment]]
+from = [-0.1, -0.05, 1.0]
+to = [0.1, 0.05, 1.05]
+
+[[segment]]
+from = [0.1, 0.05, 1.05]
+to = [0.0, 0.15, 0.95]
+
+[[constraint]]
+kind = "leg_length"
+min = 0.5
+max = 2.0
+
+[[sweep]]
+key = "robot.base_pairs.half_spacing_deg"
+values = VALUES
+"""
+
+
+def _rank_ratio(robot: Any, R1: float, r1: float, segments: Any) -> float:
+    """The smallest sigma_6 / sigma_1 of J = rows (n_i, CB_i x n_i) along the segments, by
+    numpy's SVD (the contract's formulas, written here)."""
+    worst = np.inf
+    for s in segments:
+        for t in np.linspace(0, 1, 7):
+            P = s.start + t * (s.end - s.start)
+            CB = (s.rotation @ (r1 * robot.platform_dirs).T).T
+            AB = P + CB - R1 * robot.base_dirs
+            n = AB / np.linalg.norm(AB, axis=1, keepdims=True)
+            S = np.linalg.svd(np.hstack([n, np.cross(CB, n)]), compute_uv=False)
+            worst = min(worst, S[5] / S[0])
+    return float(worst)
+
+
+def test_the_best_grid_point_is_never_a_singular_robot(tmp_path: Path) -> None:
+    path = tmp_path / "p.toml"
+    path.write_text(SYMMETRIC.replace("VALUES", "[5, 10, 15]"))
+    out = tmp_path / "out"
+    sweep = read_sweep(path)
+    run_sweep(sweep, out, figure=False)
+    rows = csv_rows(out / "slices.csv")
+    margins = [float(r["margin"]) for r in rows]
+    assert int(np.argmax(margins)) == 1  # 10 deg has the largest margin ...
+    ratios = []
+    for r in rows:  # ... and is singular: the truth from numpy, at each grid point's node
+        spacing = r["robot.base_pairs.half_spacing_deg"]
+        one = tmp_path / f"at{spacing}.toml"
+        one.write_text(
+            SYMMETRIC.split("[[sweep]]")[0].replace(
+                "half_spacing_deg = 10}\nplatform", f"half_spacing_deg = {spacing}}}\nplatform"
+            )
+        )
+        p = load_problem(one)
+        ratios.append(_rank_ratio(p.robot, float(r["R1"]), float(r["r1"]), p.segments))
+    assert ratios[1] < 1e-12 and min(ratios[0], ratios[2]) > 1e-4, ratios
+    best = json.loads((out / "best.json").read_text())
+    regular = [k for k in range(3) if ratios[k] > 1e-8]
+    assert best["index"] == max(regular, key=lambda k: margins[k])
+    assert best["singular"] == [1]
+    warning = sweep_module.singular_warning(sweep, best)
+    assert warning is not None and "singular robot" in warning
+    assert warning.startswith("grid point 1: robot.base_pairs.half_spacing_deg = 10:")
+
+
+@pytest.mark.slow
+def test_choose_on_a_sweep_falls_back_to_the_best_regular_grid_point(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Review 21, 4: ``choose tr2.toml`` (10 and 15 deg) answered 'no design to propose'."""
+    path = tmp_path / "p.toml"
+    path.write_text(SYMMETRIC.replace("VALUES", "[10, 15]"))
+    out = tmp_path / "ch"
+    status, stdout, err = run(capsys, "choose", path, "-o", out, "--nodes", "200")
+    assert status == 0, err
+    design = json.loads(stdout)["design"]
+    assert design is not None, err
+    best = json.loads((out / "best.json").read_text())
+    assert best["sweep"]["index"] == 1
+    p = load_problem(path)  # 10 deg as written; the chosen design on 15 deg's robot:
+    fifteen = tmp_path / "fifteen.toml"
+    fifteen.write_text(
+        SYMMETRIC.split("[[sweep]]")[0].replace(
+            "half_spacing_deg = 10}\nplatform", "half_spacing_deg = 15}\nplatform"
+        )
+    )
+    p = load_problem(fifteen)
+    assert _rank_ratio(p.robot, design["R1"], design["r1"], p.segments) > 1e-8
+
+
+def test_a_corrupt_slice_on_resume_is_one_line_and_nothing_after_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Review 21, 8: the right line, then 'Exception ignored in ParquetWriter.__del__'."""
+    import contextlib
+    import gc
+    import sys
+
+    from gough_design.cli import sweep as cli_sweep
+
+    @contextlib.contextmanager
+    def in_process(args: object):  # type: ignore[no-untyped-def]
+        yield None
+
+    monkeypatch.setattr(cli_sweep, "cluster_client", in_process)
+    ignored: list[Any] = []
+    monkeypatch.setattr(sys, "unraisablehook", ignored.append)
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP)
+    out = tmp_path / "out"
+    run_sweep(read_sweep(path), out, figure=False)
+    (out / "slices" / "2.json").write_text('{"index": 2, "plan')
+    before = _snapshot(out)
+    status, _, err = run(capsys, "sweep", path, "-o", out, "--resume")
+    gc.collect()
+    assert status == 2
+    assert_one_line_error(err, "2.json", "not a slice file")
+    assert ignored == []
+    # the answers of the whole sweep kept (sweep.json rewritten, the same), no temporary file
+    assert {k: v[1] for k, v in _snapshot(out).items()} == {k: v[1] for k, v in before.items()}

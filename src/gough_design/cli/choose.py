@@ -13,7 +13,7 @@ import sys
 import time
 from typing import TYPE_CHECKING, Any
 
-from ..errors import ArgumentError, ProblemError, UsageError
+from ..errors import ArgumentError, OutputError, ProblemError, UsageError
 from ..io.atomic import check_output_path, json_text
 from .shared import (
     OPTIONS,
@@ -205,11 +205,16 @@ def run_choose(args: argparse.Namespace) -> int:
     if has_sweep_tables(problem_bytes(args).decode("utf-8")):
         problem, part = sweep_first(args, target)
         if part is None:  # every grid point's region is empty: no design, nothing chosen
-            reason = "every grid point's region of the sweep is empty"
+            reason = (
+                "every grid point's best design of the sweep is a singular robot"
+                if sweep_has_singular(target)
+                else "every grid point's region of the sweep is empty"
+            )
             print(json.dumps({"design": None, "reason": reason}))
             print(
                 f"{PROG}: {reason} (the sweep's files are in {target / 'sweep'})", file=sys.stderr
             )
+            _remove_earlier_choice(target)
             return 0
     try:
         with ProgressBar("choose") as bar:
@@ -218,6 +223,8 @@ def run_choose(args: argparse.Namespace) -> int:
         # An answer, not bad input: no file written, the reason on both streams.
         print(json.dumps({"design": None, "reason": exc.reason}))
         print(f"{PROG}: {exc.reason}", file=sys.stderr)
+        if part is not None:  # DIR/sweep is this file's now: no earlier choice beside it
+            _remove_earlier_choice(target)
         return 0
     except EmptyRegion:  # where to look next, in the command line's words
         raise ProblemError("constraint", EMPTY_REGION) from None
@@ -259,7 +266,7 @@ def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
     import json
 
     from ..progress import ProgressBar
-    from ..sweep import read_sweep, run_sweep, validate
+    from ..sweep import read_sweep, run_sweep, singular_warning, validate
     from ..sweep_report import read_part
     from .shared import STDIN
 
@@ -288,11 +295,55 @@ def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
         file=sys.stderr,
     )
     best = summary.best
+    warning = singular_warning(sweep, best)
+    if warning is not None:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
     if best.get("index") is None:
         return load(args), None
     values = ", ".join(f"{k} = {v}" for k, v in best["values"].items())
     print(f"choosing at grid point {best['index']} ({values})", file=sys.stderr)
     return sweep.problem(int(best["index"])), read_part(target)
+
+
+#: The files of a choice in DIR (report.write_choice's names; a test keeps them in step).
+CHOICE_FILES = (
+    "nodes.csv",
+    "best.json",
+    "report.html",
+    "region.png",
+    "robot.png",
+    "pareto.png",
+    "maps.png",
+)
+
+
+def _remove_earlier_choice(target: Path) -> None:
+    """Remove an earlier choice's files from DIR, whose sweep this run replaced: DIR holds
+    one consistent set (this file's sweep, and no design), with one note line if any went."""
+    removed = []
+    for name in CHOICE_FILES:
+        try:
+            (target / name).unlink()
+        except FileNotFoundError:
+            continue
+        except OSError as exc:
+            raise OutputError(f"{target / name}: cannot remove: {exc.strerror or exc}") from None
+        removed.append(name)
+    if removed:
+        print(
+            f"{PROG}: note: removed the earlier choice's {', '.join(removed)} from {target}",
+            file=sys.stderr,
+        )
+
+
+def sweep_has_singular(target: Path) -> bool:
+    """Whether the sweep's best.json in ``DIR/sweep`` passed over singular grid points."""
+    import json
+
+    try:
+        return bool(json.loads((target / "sweep" / "best.json").read_text()).get("singular"))
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def warn_if_margin_is_the_rectangles(problem: Problem, choice: Any) -> None:

@@ -270,3 +270,103 @@ def test_region_near_singular_poses(twist: float, z: float, bound: float) -> Non
     region = conditioning_region(p, LENGTH, bound, p.plane.bounds, tol)
     assert region.is_valid
     assert disagreements(p, region, bound, tol, n=4) == []
+
+
+# --- clusters of singular values (a symmetric hexapod) -----------------------------
+
+SYMMETRIC = (
+    "[robot]\nbase_angles_deg = [-15, 15, 105, 135, 225, 255]\n"
+    "platform_angles_deg = [-45, 45, 75, 165, 195, 285]\n"
+    "[plane]\nR1 = [0.2, 2.0]\nr1 = [0.2, 2.0]\n"
+    # On the axis of the three-fold symmetry: J's singular values come in pairs.
+    "[[segment]]\nfrom = [0.0, 0.0, 0.9]\nto = [0.0, 0.0, 1.2]\n"
+    # Off the axis by a little: nearly double.
+    "[[segment]]\nfrom = [0.0, 0.0, 1.0]\nto = [0.01, 0.005, 1.0]\n"
+)
+
+
+def test_cluster_gradient_holds_finite_differences_at_double_singular_values() -> None:
+    """At the symmetric hexapod's neutral poses sigma_5 = sigma_6 (numpy's SVD says so
+    here): no simple singular value, yet ``item_bounds`` encloses the design gradient
+    of ``log cond`` through the cluster's subspace; central finite differences of the
+    numpy-SVD condition number at random points of random boxes lie in it."""
+    p = parse_problem(tomllib.loads(SYMMETRIC + conditioning(50.0)))
+    fr = frame(p)
+    pcs = reference.pieces(p)
+    rng = np.random.default_rng(11)
+    n_items = 24
+    piece = rng.integers(0, len(pcs), n_items)
+    design = np.column_stack([rng.uniform(0.3, 1.9, n_items), rng.uniform(0.3, 1.9, n_items)])
+    rad = 10 ** rng.uniform(-5, -2.5, (n_items, 1)) * np.ones((1, 2))
+    t = rng.uniform(0.05, 0.95, n_items)
+    th = 10 ** rng.uniform(-5, -2.5, n_items)
+    lo = np.zeros((n_items, 3))
+    hi = np.zeros((n_items, 3))
+    lo[:, 0], hi[:, 0] = t - th, t + th
+    b = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
+    h = 1e-7
+    double = finite = 0
+    for k in range(n_items):
+        pc = pcs[int(piece[k])]
+        if pc.number == 1:  # on the axis: check the pair is there (the test's own SVD)
+            C = reference.piece_point(pc, np.array([t[k]]))[0]
+            rows = []
+            for leg in range(6):
+                u, v = reference.joint_dirs(p, leg)
+                CB = design[k, 1] * (pc.rot @ v)
+                AB = C + CB - design[k, 0] * u
+                n = AB / np.linalg.norm(AB)
+                rows.append(np.hstack([n, np.cross(CB, n) / LENGTH]))
+            s = np.linalg.svd(np.array(rows), compute_uv=False)
+            double += bool(abs(s[4] - s[5]) <= 1e-9 * s[0])
+        if not np.all(np.isfinite(b.glo[k])):
+            continue
+        finite += 1
+        # The box's corners (where the centre's vectors are farthest) and a random point.
+        corners = [(sx, sy, sl) for sx in (-1, 1) for sy in (-1, 1) for sl in (-1, 1)]
+        for sx, sy, sl in corners[:: 1 + k % 2] + [tuple(rng.uniform(-1, 1, 3))]:
+            d = design[k] + np.array([sx, sy]) * rad[k]
+            lam = t[k] + sl * th[k]
+            for j in (0, 1):
+                e = np.zeros(2)
+                e[j] = h
+                up = float(conds(p, *(d + e), pc, lam)[0])
+                dn = float(conds(p, *(d - e), pc, lam)[0])
+                g = (math.log(up) - math.log(dn)) / (2 * h)
+                slack = 1e-5 * (1 + abs(g))
+                assert b.glo[k, j] - slack <= g <= b.ghi[k, j] + slack, (k, j, g)
+    assert double > 4  # the pairs are there
+    assert finite > n_items // 2  # and the cluster encloses the gradient on most boxes
+
+
+def test_cluster_gradient_is_tight_on_the_demo_curve() -> None:
+    """Near the demo's cond = 50 curve (sigma_5, sigma_6 about 0.01 apart) a design box
+    of half width 1e-3 with a pose cell of 1e-3 gets a gradient enclosure that excludes
+    0 along R1 and holds the finite differences of the test's own SVD."""
+    p = demo_with()
+    fr = frame(p)
+    pcs = reference.pieces(p)
+    seg = 2  # the third segment's start carries the worst pose there
+    pc = pcs[seg]
+    seg_len = float(np.linalg.norm(pc.hi - pc.lo))
+    th = 1e-3 / seg_len
+    lo = np.array([[0.0, 0.0, 0.0]])
+    hi = np.array([[2 * th, 0.0, 0.0]])
+    b = item_bounds(
+        fr, np.array([seg]), np.array([[0.2, 1.46]]), np.full((1, 2), 1e-3), lo, hi, LENGTH
+    )
+    assert b.ghi[0, 0] < 0  # proved decreasing in R1
+    rng = np.random.default_rng(3)
+    h = 1e-7
+    corners = [(sx, sy, sl) for sx in (-1, 1) for sy in (-1, 1) for sl in (0, 2)]
+    for sx, sy, sl in corners + [(*rng.uniform(-1, 1, 2), rng.uniform(0, 2)) for _ in range(4)]:
+        d = np.array([0.2 + sx * 1e-3, 1.46 + sy * 1e-3])
+        lam = sl * th
+        for j in (0, 1):
+            e = np.zeros(2)
+            e[j] = h
+            g = (
+                math.log(float(conds(p, *(d + e), pc, lam)[0]))
+                - math.log(float(conds(p, *(d - e), pc, lam)[0]))
+            ) / (2 * h)
+            assert b.glo[0, j] - 1e-5 <= g <= b.ghi[0, j] + 1e-5

@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 from .._types import Array
 from ..problem import Problem
 from ..workspace import pieces
-from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, _tolerance, frame
+from .coupled import SVD_MARGIN, Worst, _bounds, _Frame, frame
 
 __all__ = [
     "CondEnclosure",
@@ -290,13 +290,14 @@ def worst_of_items(
     hi: Array,
     length: float,
     *,
-    rel: float = 1e-7,
+    rel: float | Array = 1e-7,
     max_rounds: int = 200,
     decide: float | None = None,
 ) -> Worst:
     """:func:`worst_condition` per design (N,) over only its own pose boxes: the rows
     ``owner == k`` of ``piece``, ``lo``, ``hi`` are design ``k``'s (a working set;
-    ``target`` and ``point`` as there).  A design with no row gets ``(-inf, inf)``."""
+    ``target`` and ``point`` as there); ``rel`` a width or one per design.  A design
+    with no row gets ``(-inf, inf)``."""
     return _search(
         fr,
         np.asarray(R1, float),
@@ -321,7 +322,7 @@ def _search(
     lo: Array,
     hi: Array,
     length: float,
-    rel: float,
+    rel: float | Array,
     max_rounds: int,
     decide: float | None,
 ) -> Worst:
@@ -347,7 +348,9 @@ def _search(
         np.maximum.at(U_now, owner, enc.upper)
         live = np.unique(owner)
         U[live] = np.minimum(U[live], U_now[live])
-        done = _tolerance(L, U, rel, 1.0) | np.isinf(L)
+        with np.errstate(invalid="ignore"):
+            # _tolerance's test, with one width per design allowed.
+            done = ((U - L) <= rel * np.maximum(np.abs(L), 1.0)) | np.isinf(L)
         if decide is not None:
             done |= (L > decide) | (U <= decide)
         converged |= done
@@ -542,7 +545,18 @@ class ItemBounds:
     centre and ``centre_lower`` a lower bound of the exact one; ``glo``, ``ghi`` (N, 2)
     the design gradient of ``log cond`` over ``D x B`` (infinite where not proved)."""
 
-    __slots__ = ("centre", "centre_lower", "ghi", "glo", "lower_pose", "upper", "upper_thin")
+    __slots__ = (
+        "centre",
+        "centre_lower",
+        "centre_upper",
+        "ghi",
+        "glo",
+        "lower_pose",
+        "phi",
+        "plo",
+        "upper",
+        "upper_thin",
+    )
 
     def __init__(self, **kw: Array) -> None:
         for k, v in kw.items():
@@ -553,8 +567,11 @@ class ItemBounds:
     lower_pose: Array
     centre: Array
     centre_lower: Array
+    centre_upper: Array
     glo: Array
     ghi: Array
+    plo: Array
+    phi: Array
 
 
 def item_bounds(
@@ -565,9 +582,14 @@ def item_bounds(
     t_lo: Array,
     t_hi: Array,
     length: float,
+    pose_gradient: bool = False,
+    pose_only: bool = False,
 ) -> ItemBounds:
     """:func:`enclose`'s bounds over ``D x B``, ``{c} x B`` and ``D x {p_c}`` and the
-    gradient enclosure, all from one SVD of ``J`` at the item's centre.
+    gradient enclosure, all from one SVD of ``J`` at the item's centre; with
+    ``pose_gradient``, ``plo``, ``phi`` (N, 3) enclose ``d log cond / d t_k`` over ``D
+    x B`` too (the pose coordinates of :func:`_pose_derivatives`; else infinite), and
+    with ``pose_only`` not the design gradient (``glo``, ``ghi`` left infinite).
 
     The enclosures are :func:`enclose`'s (the same ``e``, float error and Weyl
     bound, only the radii differ).  The gradient (docs/derivation.md, "The
@@ -598,17 +620,23 @@ def item_bounds(
         lower_pose=np.ones(N),
         centre=np.full(N, np.nan),
         centre_lower=np.full(N, -np.inf),
+        centre_upper=np.full(N, np.inf),
         glo=np.full((N, 2), -np.inf),
         ghi=np.full((N, 2), np.inf),
+        plo=np.full((N, 3), -np.inf),
+        phi=np.full((N, 3), np.inf),
     )
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         J, JR, Jr, a, scale = _rows(fr, piece, design, tc, length)
+        Jp, rp = _pose_derivatives(fr, piece, design, tc, th, length)
         finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(a > 0, axis=1)
         finite &= np.all(np.isfinite(JR), axis=(1, 2)) & np.all(np.isfinite(Jr), axis=(1, 2))
+        finite &= np.all(np.isfinite(Jp), axis=(1, 2, 3))
         if not finite.any():
             return out
         sel = np.flatnonzero(finite)
         J, JR, Jr, a, scale = J[sel], JR[sel], Jr[sel], a[sel], scale[sel]
+        Jp, rp = Jp[sel], rp[sel]
         r1c = np.abs(design[sel, 1])[:, None]
         rP, rR, rr = rho_P[sel], rho_R[sel], rho_r[sel]
         U, s, Vt = np.linalg.svd(J)
@@ -617,13 +645,30 @@ def item_bounds(
         fm = (r1c * f + 8 * _EPS * r1c) / length
         d0 = (np.sqrt(3 * np.sum(f * f + fm * fm, axis=1)) + SVD_MARGIN * frob) * (1 + _WIDEN)
         d0 = d0 + 1e-300
-        s1, s2, sm, sn = s[:, 0], s[:, 1], s[:, -2], s[:, -1]
+        s1, sn = s[:, 0], s[:, -1]
+        g_err = 64 * _EPS * scale[:, None] / (a * a)
+        g_float = np.sqrt(6 * np.sum(g_err * g_err * (1 + (1 + r1c) ** 2 / length**2), axis=1))
+        # The first-order form: J(x) - J_c = sum_k dx_k dJ_k(c) + a remainder (docs/
+        # derivation.md, "The conditioning's region": first order), the derivatives
+        # along R1, r1 and the pose coordinates with their radii.
+        derivs = [JR, Jr] + [Jp[:, k] for k in range(Jp.shape[1])]
+        frobs = [np.sqrt(np.sum(D * D, axis=(1, 2))) * (1 + 1e-10) + g_float for D in derivs]
 
-        def spread(rho: Array, rho_d: Array) -> tuple[Array, Array]:
+        def remainder(rho: Array, rho_d: Array) -> Array:
+            rho = rho * (1 + _WIDEN)
+            m = a - rho[:, None]
+            rn = np.where(m > 0, _HESS * 0.5 * rho[:, None] ** 2 / (m * m), np.inf)
+            rm = (rho_d[:, None] * rho[:, None] / m + (r1c + rho_d[:, None]) * rn) / length
+            out_: Array = np.sqrt(np.sum(rn * rn + rm * rm, axis=1))
+            return out_
+
+        def spread(rho: Array, rho_d: Array, radii: list[Array]) -> tuple[Array, Array]:
             rho = rho * (1 + _WIDEN)
             m = a - rho[:, None]
             dn = np.where(m > 0, rho[:, None] / m, np.inf)
             e = np.sqrt(np.sum(dn * dn + ((rho_d[:, None] + r1c * dn) / length) ** 2, axis=1))
+            first = sum(r * fk for r, fk in zip(radii, frobs, strict=True)) + remainder(rho, rho_d)
+            e = np.minimum(e, first)
             return (e + d0) * (1 + _WIDEN), m
 
         def upper(delta: Array) -> Array:
@@ -631,10 +676,12 @@ def item_bounds(
             return np.where(np.isnan(up), np.inf, up)
 
         zero = np.zeros(len(sel))
-        delta, m = spread(rP + rR + rr, rr)
+        pose_r = [rp[:, k] for k in range(rp.shape[1])]
+        radii = [rR, rr] + pose_r
+        delta, m = spread(rP + rR + rr, rr, radii)
         out.upper[sel] = upper(delta)
-        out.upper_thin[sel] = upper(spread(rP, zero)[0])
-        d_pose, m_pose = spread(rR + rr, rr)
+        out.upper_thin[sel] = upper(spread(rP, zero, [zero, zero] + pose_r)[0])
+        d_pose, m_pose = spread(rR + rr, rr, [rR, rr] + [zero] * len(pose_r))
         # sigma_n(J(d)) <= |J(d) v_n| for the centre's vector v_n: by the mean value
         # theorem along [c, d], at most s_n + d0 + sum_k r_k sup_D |dJ_k v_n|, with
         # |dJ_k v_n| <= |dJ_k(c) v_n| + delta'_k (over D x {p_B}): the true slope of
@@ -642,7 +689,7 @@ def item_bounds(
         rho_p = (rR + rr) * (1 + _WIDEN)
         ok_p = np.all(m_pose > 0, axis=1)
         dn_p = rho_p[:, None] / m_pose
-        d2_p = 6 * rho_p[:, None] / (m_pose * m_pose)
+        d2_p = _HESS * rho_p[:, None] / (m_pose * m_pose)
         vn = Vt[:, -1, :]
         sn_up = sn + d0
         for rad, dJ, dvar in (
@@ -659,47 +706,46 @@ def item_bounds(
                 ),
             ),
         ):
-            g_err = 64 * _EPS * scale[:, None] / (a * a)
-            g_fl = np.sqrt(6 * np.sum(g_err * g_err * (1 + (1 + r1c) ** 2 / length**2), axis=1))
             slope = np.linalg.norm(np.einsum("nij,nj->ni", dJ, vn), axis=1) * (1 + 1e-10)
-            sn_up = sn_up + rad * (slope + (dvar + g_fl) * (1 + _WIDEN) + 1e-12)
+            sn_up = sn_up + rad * (slope + (dvar + g_float) * (1 + _WIDEN) + 1e-12)
         sn_up = np.where(ok_p, sn_up * (1 + _WIDEN), np.inf)
         low = np.maximum((s1 - d_pose) / np.minimum(sn + d_pose, sn_up) * (1 - _WIDEN), 1.0)
         out.lower_pose[sel] = np.where(np.isnan(low), 1.0, low)
         out.centre[sel] = np.where(sn > 0, s1 / sn, np.inf)
         c_low = np.maximum((s1 - d0) / (sn + d0) * (1 - _WIDEN), 1.0)
         out.centre_lower[sel] = np.where(np.isnan(c_low), -np.inf, c_low)
+        c_up = np.where(sn > d0, (s1 + d0) / (sn - d0) * (1 + _WIDEN), np.inf)
+        out.centre_upper[sel] = np.where(np.isnan(c_up), np.inf, c_up)
         # The gradient over D x B.
         ok = np.all(m > 0, axis=1)
         rho = (rP + rR + rr) * (1 + _WIDEN)
         rho_r_ = rr[:, None]
         dn = rho[:, None] / m
-        d2 = 6 * rho[:, None] / (m * m)
+        d2 = _HESS * rho[:, None] / (m * m)
         dR = np.sqrt(np.sum(d2 * d2 + ((rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
         dr = np.sqrt(np.sum(d2 * d2 + ((dn + rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
-        g_err = 64 * _EPS * scale[:, None] / (a * a)
-        g_float = np.sqrt(6 * np.sum(g_err * g_err * (1 + (1 + r1c) ** 2 / length**2), axis=1))
-        gap1 = s1 - s2
-        gapn = sm - sn
-        ok &= (gap1 > 2 * delta) & (gapn > 2 * delta) & (sn > 2 * delta)
-        zeta1 = delta / (gap1 - delta)
-        zetan = delta / np.minimum(gapn - delta, 2 * sn - delta)
+        rem = remainder(rP + rR + rr, rr) + d0
+        first = _FirstOrder(derivs, radii, rem, delta)
+        ok &= sn > 2 * delta
         s1_lo, s1_hi = s1 - delta, s1 + delta
         sn_lo, sn_hi = sn - delta, sn + delta
-        u1, v1 = U[:, :, 0], Vt[:, 0, :]
-        un, vn = U[:, :, -1], Vt[:, -1, :]
-        out_lo = np.full((len(sel), 2), -np.inf)
-        out_hi = np.full((len(sel), 2), np.inf)
-        for k, (dJ, dvar) in enumerate(((JR, dR), (Jr, dr))):
+        axes = [] if pose_only else [(JR, dR), (Jr, dr)]
+        if pose_gradient:
+            # d J / d t_k = DN[b_k] (and its rotational half), b_k the pose direction
+            # (a segment's end - start, a box's unit axis): it varies by HESS rho |b_k|
+            # / m^2 per leg over the box, as the design's derivatives.
+            blen = np.where(fr.is_box[piece[sel]], 1.0, seg_len[sel])[:, None]
+            d2p = d2 * blen
+            dP = np.sqrt(np.sum(d2p * d2p + ((rho_r_ * blen / m + r1c * d2p) / length) ** 2, 1))
+            n_pose = 3 if fr.is_box[piece[sel]].any() else 1
+            axes += [(Jp[:, k], dP) for k in range(n_pose)]
+        out_lo = np.full((len(sel), len(axes)), -np.inf)
+        out_hi = np.full((len(sel), len(axes)), np.inf)
+        for k, (dJ, dvar) in enumerate(axes):
             dvar = (dvar + g_float) * (1 + _WIDEN)
             normdJ = np.sqrt(np.sum(dJ * dJ, axis=(1, 2))) * (1 + 1e-10)  # >= the 2-norm
-            c1 = np.einsum("ni,nij,nj->n", u1, dJ, v1)
-            cn = np.einsum("ni,nij,nj->n", un, dJ, vn)
-            # The centre's vectors are LAPACK's (orthonormal to ~1e-15): 1e-10 covers it.
-            r1_ = dvar + 2 * np.sqrt(2) * zeta1 * normdJ + 1e-10 * (normdJ + 1e-300)
-            rn_ = dvar + 2 * np.sqrt(2) * zetan * normdJ + 1e-10 * (normdJ + 1e-300)
-            a_lo, a_hi = c1 - r1_, c1 + r1_
-            b_lo, b_hi = cn - rn_, cn + rn_
+            a_lo, a_hi = _cluster_slope(U, s, Vt, dJ, first, dvar, normdJ, True)
+            b_lo, b_hi = _cluster_slope(U, s, Vt, dJ, first, dvar, normdJ, False)
             t1 = np.stack([a_lo / s1_lo, a_lo / s1_hi, a_hi / s1_lo, a_hi / s1_hi])
             t2 = np.stack([b_lo / sn_lo, b_lo / sn_hi, b_hi / sn_lo, b_hi / sn_hi])
             glo = t1.min(axis=0) - t2.max(axis=0)
@@ -708,5 +754,135 @@ def item_bounds(
             good = ok & np.isfinite(glo) & np.isfinite(ghi)
             out_lo[:, k] = np.where(good, glo - pad, -np.inf)
             out_hi[:, k] = np.where(good, ghi + pad, np.inf)
-        out.glo[sel], out.ghi[sel] = out_lo, out_hi
+        nd = 0 if pose_only else 2
+        if not pose_only:
+            out.glo[sel], out.ghi[sel] = out_lo[:, :2], out_hi[:, :2]
+        if pose_gradient:
+            k_p = len(axes) - nd
+            out.plo[sel, :k_p], out.phi[sel, :k_p] = out_lo[:, nd:], out_hi[:, nd:]
+            # A segment's other two pose coordinates do not move it.
+            out.plo[sel, k_p:], out.phi[sel, k_p:] = 0.0, 0.0
     return out
+
+
+#: Largest cluster of singular values whose subspace the gradient enclosure uses.
+CLUSTER = 3
+#: A bound of the second derivative of ``a -> a / |a|`` times ``|a|^2`` (as a bilinear
+#: map: ``2 / sqrt 3`` at most; ``sqrt 2`` by Cauchy-Schwarz, docs/derivation.md).
+_HESS = 1.5
+
+
+def _pose_derivatives(
+    fr: _Frame, piece: NDArray[np.int64], design: Array, tc: Array, th: Array, length: float
+) -> tuple[Array, Array]:
+    """``dJ / dt_k`` (N, 3, legs, 6) at the pose centres ``tc`` along the pose
+    coordinates and their radii (N, 3): a segment's ``lambda`` (the others 0), a box's
+    ``x, y, z``."""
+    P = _positions(fr, piece, tc)
+    R1, r1 = design[:, 0], design[:, 1]
+    w = fr.w_lo[piece] * 0.5 + fr.w_hi[piece] * 0.5
+    AB = P[:, None, :] + r1[:, None, None] * w - R1[:, None, None] * fr.u[None]
+    a = np.sqrt(np.sum(AB * AB, axis=2))
+    n = AB / a[..., None]
+    box = fr.is_box[piece]
+    dirs = np.zeros((len(piece), 3, 3))
+    dirs[:, 0] = np.where(box[:, None], [1.0, 0.0, 0.0], fr.end[piece] - fr.start[piece])
+    dirs[:, 1] = np.where(box[:, None], [0.0, 1.0, 0.0], 0.0)
+    dirs[:, 2] = np.where(box[:, None], [0.0, 0.0, 1.0], 0.0)
+    radii = np.where(box[:, None], th, np.column_stack([th[:, 0], th[:, 0] * 0, th[:, 0] * 0]))
+    b = dirs[:, :, None, :]  # (N, 3, 1, 3)
+    nn = n[:, None]
+    dn = (b - nn * np.sum(nn * b, axis=3, keepdims=True)) / a[:, None, :, None]
+    dm = r1[:, None, None, None] * np.cross(w[:, None], dn) / length
+    return np.concatenate([dn, dm], axis=3), np.abs(radii)
+
+
+class _FirstOrder:
+    """The box's first-order form of ``J - J_c``: the centre's derivatives ``derivs``
+    (each (N, legs, 6)), their radii, the remainder's bound ``rem`` (float error
+    included) and Weyl's ``delta`` (a bound of ``||J - J_c||`` over the box)."""
+
+    def __init__(self, derivs: list[Array], radii: list[Array], rem: Array, delta: Array):
+        self.D = np.stack(derivs, axis=1)  # (N, K, legs, 6)
+        self.r = np.stack(radii, axis=1)  # (N, K)
+        self.rem, self.delta = rem, delta
+        self._memo: dict[tuple[bool, int], Array] = {}
+
+    def residual(self, UC: Array, VC: Array, key: tuple[bool, int]) -> Array:
+        """A bound of ``||(H - H_c) Z_c||`` over the box, ``Z_c = [U_C; V_C] / sqrt 2``:
+        ``sqrt((||E V_C||^2 + ||E^T U_C||^2) / 2)``, ``E = J - J_c`` (``key`` names the
+        cluster: computed once)."""
+        if key in self._memo:
+            return self._memo[key]
+        ev = np.sqrt(np.sum((self.D @ VC[:, None]) ** 2, axis=(2, 3)))
+        eu = np.sqrt(np.sum((np.swapaxes(self.D, 2, 3) @ UC[:, None]) ** 2, axis=(2, 3)))
+        ev = self.rem + np.sum(self.r * ev, axis=1) * (1 + 1e-10)
+        eu = self.rem + np.sum(self.r * eu, axis=1) * (1 + 1e-10)
+        out: Array = np.minimum(np.sqrt(0.5 * (ev * ev + eu * eu)) * (1 + _WIDEN), self.delta)
+        self._memo[key] = out
+        return out
+
+
+def _cluster_slope(
+    U: Array,
+    s: Array,
+    Vt: Array,
+    dJ: Array,
+    first: _FirstOrder,
+    dvar: Array,
+    normdJ: Array,
+    top: bool,
+) -> tuple[Array, Array]:
+    """``(lo, hi)`` (N,): every one-sided derivative of ``sigma_1`` (``top``) or
+    ``sigma_n`` along one design coordinate at every point of the box, from the
+    centre's SVD ``U, s, Vt`` of ``J_c`` (``||J - J_c|| <= delta`` and ``||dJ -
+    dJ_c|| <= dvar`` over the box, ``dJ`` the centre's derivative).
+
+    For each cluster ``C`` of the ``m`` extreme singular values (``m`` up to
+    :data:`CLUSTER`) separated from the rest by more than ``2 delta`` (Weyl: the
+    box's singular values of ``C`` stay apart from the others), the derivative is
+    ``z^T K z`` for a unit ``z`` of the cluster's eigenspace ``Z(x)`` of the
+    Jordan-Wielandt matrix (``K = [[0, dJ], [dJ^T, 0]]``); Davis-Kahan's sin-theta
+    theorem puts ``Z(x)`` within ``zeta = ||(H - H_c) Z_c|| / g`` of the centre's
+    ``Z_c``, so the derivative lies in the numerical range ``[q_lo, q_hi]`` of
+    ``Z_c^T K_c Z_c = sym(U_C^T dJ V_C)`` widened by ``dvar + 2 zeta kappa + zeta^2
+    (||dJ_c|| + max |q|)``, ``kappa = ||(I - Z_c Z_c^T) K_c Z_c||`` (docs/derivation.md,
+    "The conditioning's region": clusters).  The clusters give one enclosure each:
+    their intersection is returned (infinite where none is separated).
+    """
+    delta = first.delta
+    N, nv = s.shape
+    lo = np.full(N, -np.inf)
+    hi = np.full(N, np.inf)
+    for m in range(1, min(CLUSTER, nv - 1) + 1):
+        if top:
+            idx = np.arange(m)
+            gap = s[:, m - 1] - s[:, m]
+            g = gap - delta
+        else:
+            idx = np.arange(nv - m, nv)
+            gap = s[:, nv - m - 1] - s[:, nv - m]
+            g = np.minimum(gap - delta, 2 * s[:, -1] - delta)
+        sep = (gap > 2 * delta) & (g > 0)
+        if not sep.any():
+            continue
+        UC = U[:, :, idx]  # (N, legs, m)
+        VC = np.swapaxes(Vt[:, idx, :], 1, 2)  # (N, 6, m)
+        resid = first.residual(UC, VC, (top, m))
+        sep &= g > resid
+        zeta = np.where(sep, resid / np.where(sep, g, 1.0), np.inf)
+        W = np.swapaxes(UC, 1, 2) @ dJ @ VC
+        Ws = 0.5 * (W + np.swapaxes(W, 1, 2))
+        ev = np.linalg.eigvalsh(Ws)
+        # K_c Z_c off Z_c: [dJ V_C - U_C Ws; dJ^T U_C - V_C Ws] / sqrt 2.
+        top_ = dJ @ VC - UC @ Ws
+        bot_ = np.swapaxes(dJ, 1, 2) @ UC - VC @ Ws
+        kappa = np.sqrt(0.5 * (np.sum(top_**2, axis=(1, 2)) + np.sum(bot_**2, axis=(1, 2))))
+        qmax = np.maximum(np.abs(ev[:, 0]), np.abs(ev[:, -1]))
+        # The centre's vectors are LAPACK's (orthonormal to ~1e-15) and the m x m
+        # eigenvalues floats: 1e-10 ||dJ_c|| covers both.
+        r = dvar + 2 * zeta * kappa * (1 + 1e-10) + zeta * zeta * (normdJ + qmax)
+        r = r * (1 + _WIDEN) + 1e-10 * (normdJ + 1e-300)
+        lo = np.where(sep, np.maximum(lo, ev[:, 0] - r), lo)
+        hi = np.where(sep, np.minimum(hi, ev[:, -1] + r), hi)
+    return lo, hi

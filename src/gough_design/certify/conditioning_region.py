@@ -53,11 +53,13 @@ from .conditioning_bnb import (
     LOST,
     _cut,
     _start,
+    enclose,
     item_bounds,
     worst_condition,
     worst_of_items,
 )
 from .contour import (
+    ROOT_SHARE,
     ContourStats,
     _as_polygons,
     _Graph,
@@ -73,6 +75,12 @@ __all__ = ["REL", "conditioning_region"]
 
 #: Relative width of the pointwise worst condition number on the sample lines.
 REL = 1e-10
+#: Largest relative width of the pointwise worst condition number on a graph box's lines.
+MAX_REL = 1e-4
+#: The graph boxes' lines use :func:`_line_worst` (the pose's mean-value form).
+MEAN_VALUE_LINES = True
+#: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
+MAX_LINE_ITEMS = 400_000
 #: Items (node, piece, pose cell) one batch holds at most (the memory bound).
 ITEM_LIMIT = 1 << 15
 #: Designs on sample lines per call of the pointwise branch and bound, at most.
@@ -113,7 +121,9 @@ class _Found:
     small: list[Array] = field(default_factory=list)
     #: per batch of small boxes: each box's kept items (counts, then the items)
     small_items: list[tuple[Ints, _Items]] = field(default_factory=list)
-    graph: list[tuple[Array, Ints, NDArray[np.bool_], Ints, Array]] = field(default_factory=list)
+    graph: list[tuple[Array, Ints, NDArray[np.bool_], Ints, Array, Array]] = field(
+        default_factory=list
+    )
     #: per batch of graph boxes: each box's kept items (counts, then the items)
     items: list[tuple[Ints, _Items]] = field(default_factory=list)
 
@@ -211,10 +221,12 @@ def _subdivide(
             np.minimum.at(hlo[:, k], it.node, glo[:, k])
             np.maximum.at(hhi[:, k], it.node, ghi[:, k])
         finite = np.all(np.isfinite(hlo), 1) & np.all(np.isfinite(hhi), 1)
-        graph, axis, inc, lines, slope, _ = _graph_axes(hlo, hhi, nodes, open_ & finite, chord)
+        graph, axis, inc, lines, slope, rate = _graph_axes(hlo, hhi, nodes, open_ & finite, chord)
         if graph.any():
             stats.graph += int(graph.sum())
-            found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
+            found.graph.append(
+                (nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph], rate[graph])
+            )
             found.items.append(_own_items(it, graph))
         rest = open_ & ~graph
         if not rest.any():
@@ -306,31 +318,139 @@ def _of_boxes(
     r1: Array,
     owner: Ints,
     decide: float | None,
+    rel: float | Array = REL,
 ) -> Any:
     """The branch and bound at designs ``R1, r1`` over their boxes' (``owner``) kept
     items, in chunks of :data:`LINE_CHUNK` designs: the enclosures (lower, upper, value,
     converged), each (N,)."""
     out = [np.empty(len(owner)) for _ in range(3)] + [np.empty(len(owner), bool)]
+    rel_of = np.broadcast_to(np.asarray(rel, float), (len(counts),))
     for a in range(0, len(owner), LINE_CHUNK):
         own = owner[a : a + LINE_CHUNK]
         c = counts[own]
         who = np.repeat(np.arange(len(own), dtype=np.int64), c)
         at = np.repeat(first[own] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
-        w = worst_of_items(
-            fr,
-            R1[a : a + LINE_CHUNK],
-            r1[a : a + LINE_CHUNK],
-            who,
-            flat.piece[at],
-            flat.lo[at],
-            flat.hi[at],
-            length,
-            rel=REL,
-            decide=decide,
-        )
-        for k, v in enumerate((w.lower, w.upper, w.value, w.converged)):
+        if MEAN_VALUE_LINES and decide is None:
+            res = _line_worst(
+                fr,
+                R1[a : a + LINE_CHUNK],
+                r1[a : a + LINE_CHUNK],
+                who,
+                flat.piece[at],
+                flat.lo[at],
+                flat.hi[at],
+                length,
+                rel_of[own],
+            )
+        else:
+            w = worst_of_items(
+                fr,
+                R1[a : a + LINE_CHUNK],
+                r1[a : a + LINE_CHUNK],
+                who,
+                flat.piece[at],
+                flat.lo[at],
+                flat.hi[at],
+                length,
+                rel=rel_of[own],
+                decide=decide,
+            )
+            res = (w.lower, w.upper, w.value, w.converged)
+        for k, v in enumerate(res):
             out[k][a : a + LINE_CHUNK] = v
     return out
+
+
+def _line_worst(
+    fr: _Frame,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    piece: Ints,
+    lo: Array,
+    hi: Array,
+    length: float,
+    rel: Array,
+    max_rounds: int = 200,
+) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """The largest condition number per design (N,) over its own pose cells (the rows
+    ``owner == k``), to the relative width ``rel`` (N,): ``lower``, ``upper``, the
+    value (``lower``) and whether it converged.
+
+    A branch and bound on the pose cells with :func:`~.conditioning_bnb.item_bounds`
+    at thin designs: each cell's upper end is the smaller of the Lipschitz
+    enclosure and the pose's mean-value form ``cond_up(p_B) exp(sum_k |g_k| t_k)``
+    (``[g]`` the enclosure of ``d log cond / d t_k`` over the cell, ``t_k`` its half
+    widths), second order about an interior maximum; a segment's cell whose
+    ``[g]`` excludes 0 has its maximum at one end and is replaced by that end (a
+    thin cell, whose bounds are the float value's).  The lower end is the best
+    centre's value enclosed from below: a value reached.
+    """
+    N = len(R1)
+    L = np.full(N, -np.inf)
+    U = np.full(N, np.inf)
+    converged = np.zeros(N, bool)
+    design = np.stack([R1, r1], 1)
+    zero = np.zeros((1, 2))
+    # First the cheap Lipschitz enclosure at the designs: the cells it proves below
+    # another's centre value are dropped before any gradient.
+    if len(piece):
+        enc = enclose(fr, piece, design[owner], lo, hi, length)
+        first = np.full(N, -np.inf)
+        np.maximum.at(first, owner, np.where(enc.centre > LOST, np.inf, enc.lower))
+        keep = enc.upper >= first[owner]
+        owner, piece, lo, hi = owner[keep], piece[keep], lo[keep], hi[keep]
+    for _ in range(max_rounds):
+        if not len(piece):
+            break
+        b = item_bounds(
+            fr,
+            piece,
+            design[owner],
+            np.broadcast_to(zero, (len(piece), 2)),
+            lo,
+            hi,
+            length,
+            pose_gradient=True,
+            pose_only=True,
+        )
+        low = np.where(b.centre > LOST, np.inf, b.centre_lower)
+        th = 0.5 * (hi - lo)
+        with np.errstate(invalid="ignore", over="ignore"):
+            g = np.maximum(np.abs(b.plo), np.abs(b.phi))
+            spread = np.sum(np.where(th > 0, g * th, 0.0), axis=1) * (1 + _WIDEN)
+            mv = b.centre_upper * np.exp(spread) * (1 + _WIDEN)
+        up = np.minimum(b.upper, np.where(np.isnan(mv), np.inf, mv))
+        np.maximum.at(L, owner, low)
+        U_now = np.full(N, -np.inf)
+        np.maximum.at(U_now, owner, up)
+        live = np.unique(owner)
+        U[live] = np.minimum(U[live], U_now[live])
+        with np.errstate(invalid="ignore"):
+            done = ((U - L) <= rel * np.maximum(np.abs(L), 1.0)) | np.isinf(L)
+        converged |= done
+        keep = ~done[owner] & (up >= L[owner])
+        if not keep.any() or 2 * int(keep.sum()) > MAX_LINE_ITEMS:
+            break
+        owner, piece, lo, hi = owner[keep], piece[keep], lo[keep], hi[keep]
+        plo, phi, th = b.plo[keep], b.phi[keep], th[keep]
+        thin = ~np.any(th > 0, axis=1)
+        # A segment's monotone cell: its maximum is at one end.
+        seg = ~fr.is_box[piece] & ~thin
+        rise = seg & (plo[:, 0] > 0)
+        fall = seg & (phi[:, 0] < 0)
+        lo = lo.copy()
+        hi = hi.copy()
+        lo[rise, 0] = hi[rise, 0]
+        hi[fall, 0] = lo[fall, 0]
+        still = thin | rise | fall
+        cut = ~still
+        pc, clo, chi, row = _cut(fr, piece[cut], lo[cut], hi[cut], 2)
+        owner = np.concatenate([owner[still], owner[cut][row]])
+        piece = np.concatenate([piece[still], pc])
+        lo = np.concatenate([lo[still], clo])
+        hi = np.concatenate([hi[still], chi])
+    return L, np.maximum(U, L), L, converged
 
 
 def _push(stack: list[tuple[Array, _Items, int]], nodes: Array, it: _Items, depth: int) -> None:
@@ -391,9 +511,15 @@ def conditioning_region(
             None,  # type: ignore[arg-type]
         )
         unconverged = [0]
+        # The root's error from the slack's relative width: at most width / rate (the
+        # rate a lower bound of |dh / d axis| on the box), kept to the roots' own share.
+        rate = np.concatenate([g[5] for g in found.graph])
+        rel = np.clip(ROOT_SHARE * tolerance * rate, REL, MAX_REL)
 
         def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
-            lower, _, _, converged = _of_boxes(fr, length, counts, first, flat, R1, r1, owner, None)
+            lower, _, _, converged = _of_boxes(
+                fr, length, counts, first, flat, R1, r1, owner, None, rel
+            )
             unconverged[0] += int((~converged).sum())
             out: Array = _log(lower) - log_max
             return out

@@ -371,16 +371,18 @@ def _refine(
     point is computed once.  Returns the accepted intervals, unordered.
     """
     out: list[Intervals] = []
+    # Masks as indices first: NumPy's boolean indexing costs 4x flatnonzero and take.
     for _ in range(60):
         if piece.size == 0:
             break
-        pm = _points(table[piece], 0.5 * (s0 + s1))
+        pm = _points(table.take(piece, axis=0), 0.5 * (s0 + s1))
         dev = _distance_to_chord(pm, p0, p1)
         # Intervals this short in the parameter are round-off, not curve.
         bad = (dev > tol) & (s1 - s0 > 1e-12)
-        good = ~bad
-        out.append((piece[good], s0[good], s1[good], p0[good], p1[good]))
-        piece, s0, s1, p0, p1, dev = piece[bad], s0[bad], s1[bad], p0[bad], p1[bad], dev[bad]
+        ig, ib = np.flatnonzero(~bad), np.flatnonzero(bad)
+        out.append((piece.take(ig), s0.take(ig), s1.take(ig), p0.take(ig, 0), p1.take(ig, 0)))
+        piece, s0, s1, dev = piece.take(ib), s0.take(ib), s1.take(ib), dev.take(ib)
+        p0, p1 = p0.take(ib, axis=0), p1.take(ib, axis=0)
         if piece.size == 0:
             break
         # For a smooth arc the deviation falls as the step squared: split into
@@ -393,12 +395,14 @@ def _refine(
         new_s0 = s0[rep] + k * h
         new_s1 = np.where(last, s1[rep], s0[rep] + (k + 1) * h)
         new_p1 = np.empty((rep.size, 2))
-        new_p1[last] = p1
-        new_p1[~last] = _points(table[piece[rep[~last]]], new_s1[~last])
+        il, inner = np.flatnonzero(last), np.flatnonzero(~last)
+        new_p1[il] = p1
+        new_p1[inner] = _points(table.take(piece.take(rep.take(inner)), axis=0), new_s1[inner])
         new_p0 = np.empty((rep.size, 2))
         first = k == 0
-        new_p0[first] = p0
-        new_p0[~first] = new_p1[np.flatnonzero(~first) - 1]
+        ifirst, later = np.flatnonzero(first), np.flatnonzero(~first)
+        new_p0[ifirst] = p0
+        new_p0[later] = new_p1[later - 1]
         piece, s0, s1, p0, p1 = piece[rep], new_s0, new_s1, new_p0, new_p1
     out.append((piece, s0, s1, p0, p1))
     piece, s0, s1, p0, p1 = (np.concatenate(col) for col in zip(*out, strict=True))
@@ -485,16 +489,23 @@ class CurveSet:
         slot = np.full(self.count, -1)
         slot[np.asarray(which)] = np.arange(len(which))
         piece, s0, s1, p0, p1 = self.intervals
-        mask = slot[self.owner[piece]] >= 0
+        # The chosen intervals as indices (boolean indexing costs 4x take).
+        sel = np.flatnonzero(slot[self.owner[piece]] >= 0)
         if within is not None and self.coarse:
-            mask[mask] = self._near(p0[mask], p1[mask], within)
+            sel = sel[self._near(p0.take(sel, axis=0), p1.take(sel, axis=0), within)]
         if keep is not None and self.coarse:
-            P0 = self.frame.centre + self.frame.scale * p0[mask]
-            P1 = self.frame.centre + self.frame.scale * p1[mask]
+            P0 = self.frame.centre + self.frame.scale * p0.take(sel, axis=0)
+            P1 = self.frame.centre + self.frame.scale * p1.take(sel, axis=0)
             deviation = 2 * _COARSE * self.frame.scale  # twice: the midpoint test is not a bound
-            mask[mask] = keep(self.owner[piece[mask]], P0, P1, deviation)
+            sel = sel[keep(self.owner[piece.take(sel)], P0, P1, deviation)]
         accepted = _refine(
-            self.table, self.tol, piece[mask], s0[mask], s1[mask], p0[mask], p1[mask]
+            self.table,
+            self.tol,
+            piece.take(sel),
+            s0.take(sel),
+            s1.take(sel),
+            p0.take(sel, axis=0),
+            p1.take(sel, axis=0),
         )
         run, pts, run_piece = _runs(*accepted)
         if not len(run):

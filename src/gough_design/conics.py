@@ -207,17 +207,29 @@ def _branch_e1(
     ``l1`` is small), branch +1 is ``c / -(g1 + s sqrt D)``, with ``s`` the sign
     of ``g1``; both are free of cancellation and continuous in ``e2``.
     """
-    c = (l2 * e2 + 2 * g2) * e2 + f
-    D = np.maximum(g1 * g1 - l1 * c, 0.0)
+    # In place, each formula's operations in its order (the same bits).
+    c = l2 * e2  # (l2 e2 + 2 g2) e2 + f
+    c += 2 * g2
+    c *= e2
+    c += f
+    D = g1 * g1  # max(g1^2 - l1 c, 0)
+    D -= l1 * c
+    np.maximum(D, 0.0, out=D)
     s = np.where(g1 >= 0, 1.0, -1.0)
-    q = -(g1 + s * np.sqrt(D))
+    np.sqrt(D, out=D)
+    D *= s  # s sqrt(D), in q and in plain
+    q = g1 + D  # -(g1 + s sqrt(D))
+    np.negative(q, out=q)
     with np.errstate(divide="ignore", invalid="ignore"):
         far = q / l1
         # c / q loses nothing to cancellation unless q itself is round-off
         # (g1 and D both ~0, at a point conic); then the plain formula is exact
         # enough.
-        plain = (-g1 + s * np.sqrt(D)) / l1
-        near = np.where(np.abs(q) > 1e-8 * np.abs(l1), c / q, plain)
+        plain = np.negative(g1)  # (-g1 + s sqrt(D)) / l1
+        plain += D
+        plain /= l1
+        c /= q
+        near = np.where(np.abs(q) > 1e-8 * np.abs(l1), c, plain)
     out: Array = np.where(branch < 0, far, near)
     return out
 
@@ -325,7 +337,10 @@ def _edge_crossings(N: Array, e2: Array, hx: float, hy: float) -> Array:
 
 def _points(rows: Array, s: Array) -> Array:
     """Disc-frame points of pieces ``rows`` (m, 14) at parameters ``s`` in [0, 1]."""
-    a, b, mode = rows[:, _A], rows[:, _B], rows[:, _MODE]
+    # The columns as contiguous rows (one copy): every column below is read
+    # whole several times, and a column of (m, 14) strides over two cache lines.
+    rows = np.ascontiguousarray(rows.T)
+    a, b, mode = rows[_A], rows[_B], rows[_MODE]
     # Turning points get e2 = r + h s^2 so that sqrt(D) is smooth in s.
     e2 = a + (b - a) * s
     turn = np.flatnonzero((mode >= 1) & (mode <= 3))
@@ -343,17 +358,22 @@ def _points(rows: Array, s: Array) -> Array:
     # Pieces of a branch that meet at a cut must share the end point bit for
     # bit, or the arrangement sees a gap there.
     e2 = np.where(s == 0, a, np.where(s == 1, b, e2))
-    l1, g1 = rows[:, _L1], rows[:, _G1]
-    e1 = _branch_e1(l1, rows[:, _L2], g1, rows[:, _G2], rows[:, _F], e2, rows[:, _BRANCH])
+    l1, g1 = rows[_L1], rows[_G1]
+    e1 = _branch_e1(l1, rows[_L2], g1, rows[_G2], rows[_F], e2, rows[_BRANCH])
     if turn.size:
         # Both branches reach a turning point at e1 = -g1/l1: make them meet exactly.
         mt, st = mode[turn], s[turn]
         at_turn = (mt != 2) & (st == 0) | (mt != 1) & (st == 1)
         e1[turn[at_turn]] = -g1[turn[at_turn]] / l1[turn[at_turn]]
     e1 = np.where(mode == 4, 1.0, e1)
-    x = e1 * rows[:, _E1X] + e2 * rows[:, _E2X]
-    y = e1 * rows[:, _E1Y] + e2 * rows[:, _E2Y]
-    return np.stack([x, y], axis=1)
+    out = np.empty((len(e1), 2))
+    x = e1 * rows[_E1X]  # e1 e1x + e2 e2x, and the same for y
+    x += e2 * rows[_E2X]
+    out[:, 0] = x
+    np.multiply(e1, rows[_E1Y], out=x)
+    x += e2 * rows[_E2Y]
+    out[:, 1] = x
+    return out
 
 
 def _refine(

@@ -391,7 +391,7 @@ def _refine(
     point is computed once.  Returns the accepted intervals, unordered.
     """
     out: list[Intervals] = []
-    # Masks as indices first: NumPy's boolean indexing costs 4x flatnonzero and take.
+    # Masks as indices first: NumPy's boolean indexing costs more than flatnonzero and take.
     for _ in range(60):
         if piece.size == 0:
             break
@@ -509,7 +509,7 @@ class CurveSet:
         slot = np.full(self.count, -1)
         slot[np.asarray(which)] = np.arange(len(which))
         piece, s0, s1, p0, p1 = self.intervals
-        # The chosen intervals as indices (boolean indexing costs 4x take).
+        # The chosen intervals as indices (boolean indexing costs more than take).
         sel = np.flatnonzero(slot[self.owner[piece]] >= 0)
         if within is not None and self.coarse:
             sel = sel[self._near(p0.take(sel, axis=0), p1.take(sel, axis=0), within)]
@@ -533,7 +533,7 @@ class CurveSet:
         pts = self.frame.centre + self.frame.scale * pts
         cuts = np.flatnonzero(run[1:] != run[:-1]) + 1
         owner = slot[self.owner[run_piece]].tolist()
-        # Slices of the points, run by run (what np.split gives, at a third of its cost).
+        # Slices of the points, run by run: what np.split gives, without its overhead.
         starts, ends = np.r_[0, cuts].tolist(), np.r_[cuts, len(pts)].tolist()
         for r, a, b in zip(run[starts].tolist(), starts, ends, strict=True):
             if b - a >= 2:
@@ -647,7 +647,7 @@ def _runs(
 def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
     d = b - a
     q = p - a
-    # Row dot products of 2-vectors as einsum sums them (its bits), a sixth of its time.
+    # Row dot products of 2-vectors as einsum sums them (its bits), without its per-row loop.
     L2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.clip(np.where(L2 > 0, (q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / L2, 0.0), 0.0, 1.0)

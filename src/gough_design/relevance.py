@@ -278,8 +278,8 @@ def _dot(a: Sequence[Array], b: Sequence[Array]) -> Array:
 
     einsum sums a row in two accumulators, the even and the odd coordinates:
     ``(a0 b0 + a2 b2) + a1 b1`` (tests/test_relevance_speed.py checks the bits),
-    here as three products and two sums over whole columns, a sixth of
-    einsum's time on (16384, 3) arrays, whose inner loop runs once per row.
+    here as three products and two sums over whole columns: einsum's inner
+    loop runs once per row, far slower on (n, 3) arrays (CHANGELOG.md).
     """
     out: Array = (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
     return out
@@ -395,8 +395,7 @@ def _widen(g: Array, alpha: Array, sign: float) -> Array:
 
     ``sign`` 1 or -1; the operations and their order are the formula's (products
     and sums commute in floating point), on one temporary: each fresh array
-    costs an allocation and cache misses (a chain of nine operations on 2^14
-    doubles: 5.3 ns an element on fresh arrays, 4.3 in place, this machine).
+    of a batch's size costs an allocation and cache misses (CHANGELOG.md).
     """
     t = g * g
     np.subtract(1, t, out=t)

@@ -207,17 +207,29 @@ def _branch_e1(
     ``l1`` is small), branch +1 is ``c / -(g1 + s sqrt D)``, with ``s`` the sign
     of ``g1``; both are free of cancellation and continuous in ``e2``.
     """
-    c = (l2 * e2 + 2 * g2) * e2 + f
-    D = np.maximum(g1 * g1 - l1 * c, 0.0)
+    # In place, each formula's operations in its order (the same bits).
+    c = l2 * e2  # (l2 e2 + 2 g2) e2 + f
+    c += 2 * g2
+    c *= e2
+    c += f
+    D = g1 * g1  # max(g1^2 - l1 c, 0)
+    D -= l1 * c
+    np.maximum(D, 0.0, out=D)
     s = np.where(g1 >= 0, 1.0, -1.0)
-    q = -(g1 + s * np.sqrt(D))
+    np.sqrt(D, out=D)
+    D *= s  # s sqrt(D), in q and in plain
+    q = g1 + D  # -(g1 + s sqrt(D))
+    np.negative(q, out=q)
     with np.errstate(divide="ignore", invalid="ignore"):
         far = q / l1
         # c / q loses nothing to cancellation unless q itself is round-off
         # (g1 and D both ~0, at a point conic); then the plain formula is exact
         # enough.
-        plain = (-g1 + s * np.sqrt(D)) / l1
-        near = np.where(np.abs(q) > 1e-8 * np.abs(l1), c / q, plain)
+        plain = np.negative(g1)  # (-g1 + s sqrt(D)) / l1
+        plain += D
+        plain /= l1
+        c /= q
+        near = np.where(np.abs(q) > 1e-8 * np.abs(l1), c, plain)
     out: Array = np.where(branch < 0, far, near)
     return out
 
@@ -325,7 +337,10 @@ def _edge_crossings(N: Array, e2: Array, hx: float, hy: float) -> Array:
 
 def _points(rows: Array, s: Array) -> Array:
     """Disc-frame points of pieces ``rows`` (m, 14) at parameters ``s`` in [0, 1]."""
-    a, b, mode = rows[:, _A], rows[:, _B], rows[:, _MODE]
+    # The columns as contiguous rows (one copy): every column below is read
+    # whole several times, and a column of (m, 14) strides over two cache lines.
+    rows = np.ascontiguousarray(rows.T)
+    a, b, mode = rows[_A], rows[_B], rows[_MODE]
     # Turning points get e2 = r + h s^2 so that sqrt(D) is smooth in s.
     e2 = a + (b - a) * s
     turn = np.flatnonzero((mode >= 1) & (mode <= 3))
@@ -343,17 +358,22 @@ def _points(rows: Array, s: Array) -> Array:
     # Pieces of a branch that meet at a cut must share the end point bit for
     # bit, or the arrangement sees a gap there.
     e2 = np.where(s == 0, a, np.where(s == 1, b, e2))
-    l1, g1 = rows[:, _L1], rows[:, _G1]
-    e1 = _branch_e1(l1, rows[:, _L2], g1, rows[:, _G2], rows[:, _F], e2, rows[:, _BRANCH])
+    l1, g1 = rows[_L1], rows[_G1]
+    e1 = _branch_e1(l1, rows[_L2], g1, rows[_G2], rows[_F], e2, rows[_BRANCH])
     if turn.size:
         # Both branches reach a turning point at e1 = -g1/l1: make them meet exactly.
         mt, st = mode[turn], s[turn]
         at_turn = (mt != 2) & (st == 0) | (mt != 1) & (st == 1)
         e1[turn[at_turn]] = -g1[turn[at_turn]] / l1[turn[at_turn]]
     e1 = np.where(mode == 4, 1.0, e1)
-    x = e1 * rows[:, _E1X] + e2 * rows[:, _E2X]
-    y = e1 * rows[:, _E1Y] + e2 * rows[:, _E2Y]
-    return np.stack([x, y], axis=1)
+    out = np.empty((len(e1), 2))
+    x = e1 * rows[_E1X]  # e1 e1x + e2 e2x, and the same for y
+    x += e2 * rows[_E2X]
+    out[:, 0] = x
+    np.multiply(e1, rows[_E1Y], out=x)
+    x += e2 * rows[_E2Y]
+    out[:, 1] = x
+    return out
 
 
 def _refine(
@@ -371,16 +391,18 @@ def _refine(
     point is computed once.  Returns the accepted intervals, unordered.
     """
     out: list[Intervals] = []
+    # Masks as indices first: NumPy's boolean indexing costs more than flatnonzero and take.
     for _ in range(60):
         if piece.size == 0:
             break
-        pm = _points(table[piece], 0.5 * (s0 + s1))
+        pm = _points(table.take(piece, axis=0), 0.5 * (s0 + s1))
         dev = _distance_to_chord(pm, p0, p1)
         # Intervals this short in the parameter are round-off, not curve.
         bad = (dev > tol) & (s1 - s0 > 1e-12)
-        good = ~bad
-        out.append((piece[good], s0[good], s1[good], p0[good], p1[good]))
-        piece, s0, s1, p0, p1, dev = piece[bad], s0[bad], s1[bad], p0[bad], p1[bad], dev[bad]
+        ig, ib = np.flatnonzero(~bad), np.flatnonzero(bad)
+        out.append((piece.take(ig), s0.take(ig), s1.take(ig), p0.take(ig, 0), p1.take(ig, 0)))
+        piece, s0, s1, dev = piece.take(ib), s0.take(ib), s1.take(ib), dev.take(ib)
+        p0, p1 = p0.take(ib, axis=0), p1.take(ib, axis=0)
         if piece.size == 0:
             break
         # For a smooth arc the deviation falls as the step squared: split into
@@ -393,12 +415,14 @@ def _refine(
         new_s0 = s0[rep] + k * h
         new_s1 = np.where(last, s1[rep], s0[rep] + (k + 1) * h)
         new_p1 = np.empty((rep.size, 2))
-        new_p1[last] = p1
-        new_p1[~last] = _points(table[piece[rep[~last]]], new_s1[~last])
+        il, inner = np.flatnonzero(last), np.flatnonzero(~last)
+        new_p1[il] = p1
+        new_p1[inner] = _points(table.take(piece.take(rep.take(inner)), axis=0), new_s1[inner])
         new_p0 = np.empty((rep.size, 2))
         first = k == 0
-        new_p0[first] = p0
-        new_p0[~first] = new_p1[np.flatnonzero(~first) - 1]
+        ifirst, later = np.flatnonzero(first), np.flatnonzero(~first)
+        new_p0[ifirst] = p0
+        new_p0[later] = new_p1[later - 1]
         piece, s0, s1, p0, p1 = piece[rep], new_s0, new_s1, new_p0, new_p1
     out.append((piece, s0, s1, p0, p1))
     piece, s0, s1, p0, p1 = (np.concatenate(col) for col in zip(*out, strict=True))
@@ -485,16 +509,23 @@ class CurveSet:
         slot = np.full(self.count, -1)
         slot[np.asarray(which)] = np.arange(len(which))
         piece, s0, s1, p0, p1 = self.intervals
-        mask = slot[self.owner[piece]] >= 0
+        # The chosen intervals as indices (boolean indexing costs more than take).
+        sel = np.flatnonzero(slot[self.owner[piece]] >= 0)
         if within is not None and self.coarse:
-            mask[mask] = self._near(p0[mask], p1[mask], within)
+            sel = sel[self._near(p0.take(sel, axis=0), p1.take(sel, axis=0), within)]
         if keep is not None and self.coarse:
-            P0 = self.frame.centre + self.frame.scale * p0[mask]
-            P1 = self.frame.centre + self.frame.scale * p1[mask]
+            P0 = self.frame.centre + self.frame.scale * p0.take(sel, axis=0)
+            P1 = self.frame.centre + self.frame.scale * p1.take(sel, axis=0)
             deviation = 2 * _COARSE * self.frame.scale  # twice: the midpoint test is not a bound
-            mask[mask] = keep(self.owner[piece[mask]], P0, P1, deviation)
+            sel = sel[keep(self.owner[piece.take(sel)], P0, P1, deviation)]
         accepted = _refine(
-            self.table, self.tol, piece[mask], s0[mask], s1[mask], p0[mask], p1[mask]
+            self.table,
+            self.tol,
+            piece.take(sel),
+            s0.take(sel),
+            s1.take(sel),
+            p0.take(sel, axis=0),
+            p1.take(sel, axis=0),
         )
         run, pts, run_piece = _runs(*accepted)
         if not len(run):
@@ -502,7 +533,7 @@ class CurveSet:
         pts = self.frame.centre + self.frame.scale * pts
         cuts = np.flatnonzero(run[1:] != run[:-1]) + 1
         owner = slot[self.owner[run_piece]].tolist()
-        # Slices of the points, run by run (what np.split gives, at a third of its cost).
+        # Slices of the points, run by run: what np.split gives, without its overhead.
         starts, ends = np.r_[0, cuts].tolist(), np.r_[cuts, len(pts)].tolist()
         for r, a, b in zip(run[starts].tolist(), starts, ends, strict=True):
             if b - a >= 2:
@@ -616,7 +647,7 @@ def _runs(
 def _distance_to_chord(p: Array, a: Array, b: Array) -> Array:
     d = b - a
     q = p - a
-    # Row dot products of 2-vectors as einsum sums them (its bits), a sixth of its time.
+    # Row dot products of 2-vectors as einsum sums them (its bits), without its per-row loop.
     L2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.clip(np.where(L2 > 0, (q[:, 0] * d[:, 0] + q[:, 1] * d[:, 1]) / L2, 0.0), 0.0, 1.0)

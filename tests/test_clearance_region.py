@@ -207,13 +207,14 @@ def test_demo_workspace_against_the_truth() -> None:
 
 
 def test_boxes_are_refused_in_one_line() -> None:
-    # A box of poses: not drawn yet (too slow), said in one line.
+    # A box of poses below the finest tolerance drawn for boxes (too slow), said in one
+    # line; at 1e-2 it is drawn (tests/test_clearance_region_boxes.py).
     from gough_design.errors import UnsupportedError
 
     box = "[[box]]\nmin = [-0.05, -0.05, 0.95]\nmax = [0.05, 0.05, 1.05]\n"
     p = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + box + clearance(0.05))
     with pytest.raises(UnsupportedError, match=r"^box\[1\]: ") as err:
-        correct_region(p, 1e-2)
+        correct_region(p, 1e-6)
     assert "\n" not in str(err.value)
 
 

@@ -36,7 +36,15 @@ from numpy.typing import NDArray
 
 from .._types import Array, Ints
 
-__all__ = ["Exact", "hull_distances", "piece_clearance", "segment_sides", "side_distances"]
+__all__ = [
+    "box_sides",
+    "box_vertices",
+    "Exact",
+    "hull_distances",
+    "piece_clearance",
+    "segment_sides",
+    "side_distances",
+]
 
 #: Items one chunk holds at most (segments; boxes a tenth: 700 subsets an item).
 CHUNK = 1 << 14
@@ -388,4 +396,67 @@ def segment_sides(
     for a in range(0, n, CHUNK):
         b = min(n, a + CHUNK)
         best[a:b], low[a:b], theta[a:b] = side_distances(V[a:b], _TABLES[2])
+    return best, low, theta, V
+
+
+def box_vertices(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+) -> Array:
+    """The 18 points (n, 18, 3) of a pair's two hulls on a whole box: ``A_i - A_j``,
+    ``B_i - B_j``, ``B_i(P_c) - A_j`` at the 8 corners :data:`CUBE`, ``A_i - B_j(P_c)``."""
+    i, j = pairs[pair, 0], pairs[pair, 1]
+    R, r = np.asarray(R1, float)[:, None], np.asarray(r1, float)[:, None]
+    Ai, Aj = R * u[i], R * u[j]
+    P = start[piece][:, None] + np.einsum("nkc,qc->nqk", M[piece], CUBE)  # (n, 8, 3)
+    wi, wj = r * w[piece, i], r * w[piece, j]
+    out: Array = np.concatenate(
+        [
+            (Ai - Aj)[:, None],
+            (wi - wj)[:, None],
+            P + (wi - Aj)[:, None],
+            (Ai - wj)[:, None] - P,
+        ],
+        axis=1,
+    )
+    return out
+
+
+def box_sides(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+) -> tuple[Array, Array, Array, Array]:
+    """:func:`segment_sides` on whole boxes: the weights (n, 2, 18) over
+    :func:`box_vertices`; the faces' subsets first, every subset where a hull's dual
+    bound shows the origin may be inside it (or round-off)."""
+    n = len(pair)
+    best = np.empty((n, 2))
+    low = np.empty((n, 2))
+    theta = np.empty((n, 2, 18))
+    V = box_vertices(u, w, start, M, pairs, R1, r1, pair, piece)
+    step = max(1, CHUNK // 16)
+    for a in range(0, n, step):
+        b = min(n, a + step)
+        Vp = V[a:b]
+        bp, lp, tp = side_distances(Vp, _FACES)
+        big = np.einsum("nkc,nkc->nk", Vp, Vp).max(axis=1)
+        again = np.flatnonzero((lp < bp - 1e-9 * bp - 1e-12 * big[:, None]).any(axis=1))
+        if len(again):
+            got = side_distances(Vp[again], _TABLES[8])
+            bp[again], lp[again], tp[again] = got
+        best[a:b], low[a:b], theta[a:b] = bp, lp, tp
     return best, low, theta, V

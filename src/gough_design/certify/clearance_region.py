@@ -65,7 +65,7 @@ from ..errors import UnsupportedError
 from ..problem import Problem
 from ..progress import Progress
 from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
-from .clearance_qp import segment_sides
+from .clearance_qp import box_sides, segment_sides
 from .contour import (
     ContourStats,
     _as_polygons,
@@ -575,8 +575,24 @@ class _SideNorms:
 
 def _hull_bounds(
     fr: Frame, sn: _SideNorms, nodes: Array, it: _Items, m2: float
-) -> tuple[Array, Array, Array, Array, Array]:
-    """Per item (a pair on a whole segment) and hull (n, 2): ``lower`` (its smallest
+) -> tuple[Array, Array, Array, Array]:
+    """:func:`_piece_bounds` of the items on segments and of those on boxes."""
+    n = len(it)
+    lower, upper = np.empty((n, 2)), np.empty((n, 2))
+    glo, ghi = np.empty((n, 2, 2)), np.empty((n, 2, 2))
+    on_box = fr.is_box[it.piece]
+    for sel, corners in ((~on_box, 2), (on_box, 8)):
+        if sel.any():
+            out = _piece_bounds(fr, sn, nodes, it.take(sel), m2, corners)
+            lower[sel], upper[sel], glo[sel], ghi[sel] = out
+    return lower, upper, glo, ghi
+
+
+def _piece_bounds(
+    fr: Frame, sn: _SideNorms, nodes: Array, it: _Items, m2: float, corners: int
+) -> tuple[Array, Array, Array, Array]:
+    """Per item (a pair on a whole segment, ``corners = 2``, or box, 8) and hull (n,
+    2): ``lower`` (its smallest
     squared clearance over the node, step 1 of :func:`_subdivide_hulls`), ``upper``
     (at most that at every design of the node), and the enclosure ``[glo, ghi]`` (n, 2,
     2) of its gradient in ``(R1, r1)`` over the node (infinite where not proved)."""
@@ -586,10 +602,10 @@ def _hull_bounds(
     hR, hr = 0.5 * (box[:, 2] - box[:, 0]), 0.5 * (box[:, 3] - box[:, 1])
     margin = _margin(fr, nodes)[it.node]
     # The hulls at the centre, exactly (clearance_qp); their points at the corners.
-    best0, low0, theta0, V0 = segment_sides(
-        fr.u, fr.w, fr.start, fr.M, fr.pairs, cR, cr, it.pair, it.piece
-    )
-    A, B = _coefficients(fr, it)  # V_k = R1 A_k + r1 B_k + C_k
+    sides = segment_sides if corners == 2 else box_sides
+    hulls = _hulls(corners)
+    best0, low0, theta0, V0 = sides(fr.u, fr.w, fr.start, fr.M, fr.pairs, cR, cr, it.pair, it.piece)
+    A, B = _coefficients(fr, it, corners)  # V_k = R1 A_k + r1 B_k + C_k
     # 1. the dual bound, held over the node: with n0 the centre's best point of a hull,
     # every point v of the hull at a design d has n0 . v >= min_k n0 . V_k(d), affine
     # in d: at least its centre value minus |n0 . A_k| hR + |n0 . B_k| hr.
@@ -608,7 +624,7 @@ def _hull_bounds(
         + np.sqrt(np.sum(B * B, axis=2)).max(axis=1) * hr
     )
     reach = np.full((n, 2), np.inf)
-    for h, pts in enumerate(_HULLS):
+    for h, pts in enumerate(hulls):
         reach[:, h] = (at0[:, h, pts] - slope[:, h, pts] * (1 + 1e-12)).min(axis=1)
     n0_norm = np.sqrt(np.sum(n0 * n0, axis=2))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -625,7 +641,7 @@ def _hull_bounds(
         R = np.concatenate([bx[:, 0] + c[0] * (bx[:, 2] - bx[:, 0]) for c in _SQ])
         r = np.concatenate([bx[:, 1] + c[1] * (bx[:, 3] - bx[:, 1]) for c in _SQ])
         pr, pc = np.tile(it.pair[doubt], 4), np.tile(it.piece[doubt], 4)
-        _, low_c, _, _ = segment_sides(fr.u, fr.w, fr.start, fr.M, fr.pairs, R, r, pr, pc)
+        _, low_c, _, _ = sides(fr.u, fr.w, fr.start, fr.M, fr.pairs, R, r, pr, pc)
         a_, b_ = nA[doubt], nB[doubt]
         hR2, hr2 = (hR[doubt] ** 2)[:, None], (hr[doubt] ** 2)[:, None]
         gap = (a_ * (a_ + b_) * hR2 + b_ * (a_ + b_) * hr2) * (1 + 1e-12)
@@ -639,6 +655,34 @@ def _hull_bounds(
         vc = v0 + dR[:, None, None] * (theta0 @ A) + dr[:, None, None] * (theta0 @ B)
         upper = np.maximum(upper, np.sum(vc * vc, axis=2))
     upper = upper + margin[:, None]
+    glo = np.full((n, 2, 2), -np.inf)
+    ghi = np.full((n, 2, 2), np.inf)
+    if corners == 2:
+        _drift_gradients(fr, sn, it, V0, theta0, v0, nv, best0, low0, hR, hr, margin, glo, ghi)
+    else:
+        _pin_box_faces(it, V0, theta0, v0, nv, A, B, hR, hr, margin, glo, ghi)
+    _pin_vertices(V0, theta0, A, B, hulls, hR, hr, margin, glo, ghi)
+    return lower, upper, glo, ghi
+
+
+def _drift_gradients(
+    fr: Frame,
+    sn: _SideNorms,
+    it: _Items,
+    V0: Array,
+    theta0: Array,
+    v0: Array,
+    nv: Array,
+    best0: Array,
+    low0: Array,
+    hR: Array,
+    hr: Array,
+    margin: Array,
+    glo: Array,
+    ghi: Array,
+) -> None:
+    """Step 3 of :func:`_subdivide_hulls` on segments (in place)."""
+    nA, nB = sn.alpha[it.pair], sn.beta[it.pair]
     # 3. the gradient: the minimiser z = (s, t, mu) of |L z + c|^2 over each hull's
     # polytope drifts by at most Dz over the node (strong convexity, sigma_min(L)).
     L0 = np.stack([V0[:, 2] - V0[:, 0], V0[:, 1] - V0[:, 2], V0[:, 3] - V0[:, 2]], axis=2)
@@ -676,8 +720,6 @@ def _hull_bounds(
     wi, wj = fr.w[it.piece, i][:, None], fr.w[it.piece, j][:, None]
     alpha = (1 - s0)[..., None] * ui - (1 - t0)[..., None] * uj
     beta = s0[..., None] * wi - t0[..., None] * wj
-    glo = np.empty((n, 2, 2))
-    ghi = np.empty((n, 2, 2))
     for k, (x, dx) in enumerate(
         ((alpha, (i_n + j_n)[:, None] * Dz1), (beta, (iw + jw)[:, None] * Dz1))
     ):
@@ -686,31 +728,93 @@ def _hull_bounds(
         rad = 2 * (dx * nv + nx * rho + dx * rho) * (1 + 1e-12) + margin[:, None]
         glo[:, :, k] = np.where(np.isfinite(rad), mid - rad, -np.inf)
         ghi[:, :, k] = np.where(np.isfinite(rad), mid + rad, np.inf)
-    _pin_vertices(fr, it, V0, theta0, hR, hr, margin, glo, ghi)
-    return lower, upper, glo, ghi, best0
 
 
-def _coefficients(fr: Frame, it: _Items) -> tuple[Array, Array]:
-    """The points of :func:`~.clearance_qp.segment_vertices` as ``V_k = R1 A_k + r1 B_k
-    + C_k``: ``A``, ``B`` (n, 6, 3)."""
+def _coefficients(fr: Frame, it: _Items, corners: int) -> tuple[Array, Array]:
+    """The points of :func:`~.clearance_qp.segment_vertices` (``corners = 2``) or
+    :func:`~.clearance_qp.box_vertices` (8) as ``V_k = R1 A_k + r1 B_k + C_k``:
+    ``A``, ``B`` (n, 2 + 2 corners, 3)."""
     i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
     ui, uj = fr.u[i], fr.u[j]
     wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
     zero = np.zeros_like(ui)
-    A = np.stack([ui - uj, zero, -uj, -uj, ui, ui], axis=1)
-    B = np.stack([zero, wi - wj, wi, wi, -wj, -wj], axis=1)
+    A = np.stack([ui - uj, zero, *([-uj] * corners), *([ui] * corners)], axis=1)
+    B = np.stack([zero, wi - wj, *([wi] * corners), *([-wj] * corners)], axis=1)
     return A, B
 
 
-#: The points of each hull among segment_vertices' six.
-_HULLS = (np.array([0, 1, 2, 3]), np.array([0, 1, 4, 5]))
+def _hulls(corners: int) -> tuple[Ints, Ints]:
+    """The points of each hull (``s >= t``, ``s <= t``) among the ``2 + 2 corners``."""
+    return (
+        np.array([0, 1, *range(2, 2 + corners)]),
+        np.array([0, 1, *range(2 + corners, 2 + 2 * corners)]),
+    )
 
 
-def _pin_vertices(
-    fr: Frame,
+def _pin_box_faces(
     it: _Items,
     V0: Array,
     theta0: Array,
+    v0: Array,
+    nv: Array,
+    A: Array,
+    B: Array,
+    hR: Array,
+    hr: Array,
+    margin: Array,
+    glo: Array,
+    ghi: Array,
+) -> None:
+    """On a box: where a hull's best point lies on its box of corners (``s = 1``,
+    ``t = 0`` on the hull ``s >= t``: the platform joint ``B_i`` against the base
+    joint ``A_j`` over the box of positions; ``A_i - B_j`` alike) and stays there
+    over the node, the gradient (in place).
+
+    The corners share ``a_c``, ``b_c``: the box moves by the translation ``R1 a_c +
+    r1 b_c``, and the nearest point of a translated convex set moves by at most the
+    translation (``I - proj`` is non-expansive), ``|dv| <= delta = |a_c| hR + |b_c|
+    hr``.  It is the hull's minimiser while ``A_i - A_j`` and ``B_i - B_j`` stay
+    strictly beyond its supporting plane, ``V . v* > |v*|^2`` (bounded below from the
+    centre's values and the moves); then ``grad g = 2 [a_c . v*, b_c . v*]``.
+    """
+    K = V0.shape[1]
+    c = (K - 2) // 2
+    for h, first in ((0, 2), (1, 2 + c)):
+        on_box = (theta0[:, h, 0] == 0) & (theta0[:, h, 1] == 0) & (nv[:, h] > 0)
+        if not on_box.any():
+            continue
+        ac, bc = A[:, first], B[:, first]
+        delta = (np.linalg.norm(ac, axis=1) * hR + np.linalg.norm(bc, axis=1) * hr) * (1 + 1e-12)
+        vh, nvh = v0[:, h], nv[:, h]
+        ok = on_box.copy()
+        for k in (0, 1):
+            Vk = V0[:, k]
+            dVk = np.linalg.norm(A[:, k], axis=1) * hR + np.linalg.norm(B[:, k], axis=1) * hr
+            phi = np.einsum("nc,nc->n", Vk, vh) - nvh * nvh
+            loss = (
+                dVk * nvh
+                + np.linalg.norm(Vk, axis=1) * delta
+                + dVk * delta
+                + 2 * nvh * delta
+                + delta * delta
+            ) * (1 + 1e-12)
+            ok &= phi - loss - margin > 0
+        if not ok.any():
+            continue
+        p = np.flatnonzero(ok)
+        for col, x in enumerate((ac, bc)):
+            mid = 2 * np.einsum("nc,nc->n", x[p], vh[p])
+            rad = 2 * np.linalg.norm(x[p], axis=1) * delta[p] * (1 + 1e-12) + margin[p]
+            glo[p, h, col] = mid - rad
+            ghi[p, h, col] = mid + rad
+
+
+def _pin_vertices(
+    V0: Array,
+    theta0: Array,
+    A: Array,
+    B: Array,
+    hulls: tuple[Ints, Ints],
     hR: Array,
     hr: Array,
     margin: Array,
@@ -728,12 +832,11 @@ def _pin_vertices(
     V_k]`` (``V_k = R1 a_k + r1 b_k + c_k``), affine in the design: exact at the
     corners.
     """
-    n = len(it)
-    A, B = _coefficients(fr, it)
+    n = len(V0)
     nA = np.linalg.norm(A, axis=2)
     nB = np.linalg.norm(B, axis=2)
     rows = np.arange(n)
-    for h, pts in enumerate(_HULLS):
+    for h, pts in enumerate(hulls):
         th = theta0[:, h][:, pts]
         k_local = np.argmax(th, axis=1)
         at_vertex = th[rows, k_local] == 1.0
@@ -837,7 +940,7 @@ def _subdivide_hulls(
         stats.rounds += 1
         N = len(nodes)
         stats.evaluations += len(it)
-        side_lower, side_upper, side_glo, side_ghi, _ = _hull_bounds(fr, sn, nodes, it, m2)
+        side_lower, side_upper, side_glo, side_ghi = _hull_bounds(fr, sn, nodes, it, m2)
         lower = side_lower.min(axis=1)
         upper = side_upper.min(axis=1)
         node_upper = np.full(N, np.inf)
@@ -1127,10 +1230,7 @@ def clearance_region(
         def first_part(share: float, text: str) -> None:
             report(SUBDIVISION_SHARE * share, text)
 
-    if fr.is_box.any():
-        found = _subdivide(fr, m2, bounds, tolerance, stats, first_part)
-    else:
-        found = _subdivide_hulls(fr, m2, bounds, tolerance, stats, first_part)
+    found = _subdivide_hulls(fr, m2, bounds, tolerance, stats, first_part)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))

@@ -72,6 +72,9 @@ PAIRS = ("all", "neighbours")
 CHECK_REL = 1e-6
 #: Default relative width of ``verify``'s enclosure (every kind's default).
 VERIFY_REL = 1e-6
+#: With a box of poses, the region's finest tolerance, in units of the design
+#: rectangle's diagonal (the cost grows as 1 / tolerance below it).
+BOX_FINEST_TOLERANCE = 1e-4
 
 
 class LegClearanceCheck(CheckRecord):
@@ -302,12 +305,18 @@ class LegClearance(Constraint):
         from ..certify.clearance_region import clearance_region
         from ..errors import UnsupportedError
 
-        if problem.boxes:
-            # Measured: a single small box did not finish in 400 s at 1e-2 (3-D pose
-            # cells, 32 vertices an item): refused until it is fast enough.
+        finest = BOX_FINEST_TOLERANCE * problem.plane.diagonal
+        if problem.boxes and tolerance < finest:
+            # Measured (certify/clearance_region.py's hulls, the demo's robot and one
+            # box): 0.9 s CPU at 1e-2, 1.9 s at 1e-3, 11 s at 1e-4; where the closest
+            # points are a joint against the other leg's axis inside a box of positions
+            # the gradient is not enclosed yet, and those boxes are cut down to half the
+            # tolerance (their count grows as 1 / tolerance).
             raise UnsupportedError(
-                "box[1]: the leg clearance's region is drawn on segments of poses only yet "
-                "(`gough-design check`, `verify` and `pave` take boxes)"
+                f"box[1]: the leg clearance's region on boxes of poses is drawn at "
+                f"tolerances of at least {finest:.3g} ({BOX_FINEST_TOLERANCE:g} of the design "
+                f"rectangle's diagonal) yet, and a region is drawn at {tolerance:.3g} or "
+                "finer (--tolerance); `gough-design check`, `verify` and `pave` take boxes"
             )
         pairs = pair_list(problem.robot.legs, self.pairs)
         return clearance_region(problem, self.min, pairs, bounds, tolerance, progress=progress)

@@ -1,5 +1,11 @@
 """The correct region of ``leg_clearance``: a certified subdivision of the design plane.
 
+Two subdivisions.  :func:`_subdivide_hulls` (boxes of poses, and workspaces of at
+most :data:`HULL_PIECES` segments): one item per (pair, piece), the pose eliminated
+by convexity (:mod:`.clearance_qp`; its docstring and docs/derivation.md section
+13, "The leg-clearance region by convexity").  :func:`_subdivide` (longer paths of
+segments), items with pose cells, the steps below.
+
 The region is ``{d : h(d) <= 0}`` with ``h = min^2 - G(d)^2``, ``G(d)`` the
 smallest distance between two legs' axes over the pairs and the poses.  Its
 square is a minimum over *items* (a pair, a piece, a cell ``U`` of its pose
@@ -95,6 +101,13 @@ MERGE = False
 #: A pose cell is cut for the gradient where its share of the drift exceeds HEAVY times
 #: the design box's.
 HEAVY = 1.0
+#: Workspaces of segments with at most this many pieces take the hulls' subdivision
+#: (:func:`_subdivide_hulls`), longer paths the pose cells' (:func:`_subdivide`).
+#: Measured at 1e-2 on random walks of 0.01-long moves (load 6): 10 moves 1.2 s CPU
+#: with the hulls, 0.3 s with pose cells; 100 moves 9.4 and 2.0 s (short segments:
+#: the pose cells' bounds are tight at once, the hulls' items cost 3 times more);
+#: the demo's three long segments at the default tolerance 1.1 s and 6 s.
+HULL_PIECES = 8
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
 #: The pointwise slack of a box searches each of its kept pose cells apart; False: per
@@ -1230,7 +1243,10 @@ def clearance_region(
         def first_part(share: float, text: str) -> None:
             report(SUBDIVISION_SHARE * share, text)
 
-    found = _subdivide_hulls(fr, m2, bounds, tolerance, stats, first_part)
+    if fr.is_box.any() or len(fr.is_box) <= HULL_PIECES:
+        found = _subdivide_hulls(fr, m2, bounds, tolerance, stats, first_part)
+    else:
+        found = _subdivide(fr, m2, bounds, tolerance, stats, first_part)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))

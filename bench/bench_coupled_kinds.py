@@ -12,8 +12,9 @@ Cases, on the demo's robot and workspace (three segments):
 * ``pave --eps 0.05`` of each (``region`` does not take them yet);
 * ``check`` of both on a path of N moves (default 1500) along a zig-zag;
 * ``--region``: the leg clearance's region on the demo at 1e-2, 1e-3 and the
-  default tolerance, and on the path at 1e-2, against the demo's leg_velocity
-  region in the same run (:func:`region_figures`);
+  default tolerance, on the demo joined with a box of poses at 1e-2 and 1e-3,
+  and on the path at 1e-2, against the demo's leg_velocity region in the same run
+  (:func:`region_figures`);
 * ``--region-conditioning [--tolerances T ...]``: the conditioning's region on the
   demo (default at 0.1 and 0.05), against the same baseline
   (:func:`conditioning_region_figures`).
@@ -220,6 +221,22 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
             f"baseline; target 2 s)  area {r.area:.6f} valid {r.is_valid}  "
             f"items {st.evaluations} graph {st.graph} small {st.small} "
             f"slack points {st.slack_points}  load {os.getloadavg()[0]:.1f}"
+        )
+    # The demo joined with a box of poses (drawn at tolerances of at least 1e-4 of the
+    # diagonal).
+    boxed = with_kind(head + "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n", KINDS[0])
+    for tol in (1e-2, 1e-3):
+        st = ContourStats()
+        r, t = cpu(
+            lambda tol=tol, st=st: clearance_region(
+                boxed, 0.05, pair_list(6, "all"), boxed.plane.bounds, tol, st
+            ),
+            1,
+        )
+        print(
+            f"region leg_clearance, demo + a box, tol {tol:.1e} {t:8.2f} s CPU  area {r.area:.6f} "
+            f"valid {r.is_valid}  items {st.evaluations} graph {st.graph} small {st.small}  "
+            f"load {os.getloadavg()[0]:.1f}"
         )
     if moves:
         long = with_kind(path_head(moves), KINDS[0])

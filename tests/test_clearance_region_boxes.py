@@ -26,7 +26,8 @@ from gough_design.load import parse_problem
 from gough_design.region import correct_region
 
 ROBOT = DEMO_TOML.split("[plane]")[0]
-BOX = "[[box]]\nmin = [-0.1, -0.1, 0.95]\nmax = [0.1, 0.05, 1.05]\neuler_deg = [0, 0, 10]\n"
+BOX_LO, BOX_HI, TURN = [0.0, 0.1, 1.0], [0.3, 0.4, 1.3], 20.0
+BOX = f"[[box]]\nmin = {BOX_LO}\nmax = {BOX_HI}\neuler_deg = [0, 0, {TURN}]\n"
 
 
 def seg_seg2(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
@@ -64,9 +65,9 @@ def joints(R1: float, r1: float, P: np.ndarray):  # type: ignore[no-untyped-def]
 
 def _dirs() -> tuple[np.ndarray, np.ndarray]:
     # The robot's joint directions, the platform's turned by the box's euler_deg
-    # [0, 0, 10] (a turn of 10 degrees about z, written here).
+    # [0, 0, TURN] (a turn about z, written here).
     p = parse_problem(tomllib.loads(DEMO_TOML))
-    c, s = np.cos(np.radians(10.0)), np.sin(np.radians(10.0))
+    c, s = np.cos(np.radians(TURN)), np.sin(np.radians(TURN))
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return np.asarray(p.robot.base_dirs, float), np.asarray(p.robot.platform_dirs, float) @ rot.T
 
@@ -77,7 +78,7 @@ CL = '[[constraint]]\nkind = "leg_clearance"\nmin = 0.05\n'
 
 def clearance_truth(R1: float, r1: float) -> float:
     """The smallest clearance over the box, sampled and refined (a value reached)."""
-    lo, hi = np.array([-0.1, -0.1, 0.95]), np.array([0.1, 0.05, 1.05])
+    lo, hi = np.array(BOX_LO), np.array(BOX_HI)
     g = np.linspace(0, 1, 9)
     y = np.array(np.meshgrid(g, g, g)).reshape(3, -1).T
     P = lo + y * (hi - lo)
@@ -108,15 +109,33 @@ def clearance_truth(R1: float, r1: float) -> float:
 
 @pytest.mark.slow
 def test_a_box_region_against_verdicts_on_a_grid() -> None:
-    bounds = (0.06, 0.06, 0.2, 0.2)
-    text = ROBOT + "[plane]\nR1 = [0.06, 0.2]\nr1 = [0.06, 0.2]\n" + BOX + CL
-    tol = 2e-3
+    # A strip across the boundary where two platform joints bind over the whole box
+    # (r1 about 0.1): the region must hold the designs sampled feasible and leave out
+    # those sampled infeasible, within its tolerance.
+    bounds = (0.3, 0.05, 0.7, 0.15)
+    text = ROBOT + "[plane]\nR1 = [0.3, 0.7]\nr1 = [0.05, 0.15]\n" + BOX + CL
+    tol = 5e-4
     region = correct_region(parse_problem(tomllib.loads(text)), tol)[None]
-    assert region.is_valid and 0 < region.area < (bounds[2] - bounds[0]) ** 2
+    area = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
+    assert region.is_valid and 0 < region.area < area
     inner = region.buffer(-tol)
     outer = region.buffer(tol)
+    # Designs on both sides of the region's boundary, 4 tolerances away from it,
+    # along lines of constant R1 (where a boundary crossing is), and random ones.
+    designs = []
+    for R1 in np.linspace(0.32, 0.68, 7):
+        line = shapely.LineString([(R1, bounds[1]), (R1, bounds[3])])
+        cut = line.intersection(region.boundary)
+        for q in getattr(cut, "geoms", [cut]):
+            if q.is_empty or q.geom_type != "Point":
+                continue
+            if bounds[1] + 0.01 < q.y < bounds[3] - 0.01:
+                designs += [(R1, q.y - 4 * tol), (R1, q.y + 4 * tol)]
+    assert len(designs) >= 8
     rng = np.random.default_rng(3)
-    designs = rng.uniform(bounds[0], bounds[2], (40, 2))
+    designs += list(
+        zip(rng.uniform(bounds[0], bounds[2], 8), rng.uniform(bounds[1], bounds[3], 8), strict=True)
+    )
     both = 0
     for R1, r1 in designs:
         d = clearance_truth(R1, r1)
@@ -141,3 +160,22 @@ def test_a_box_is_drawn_at_a_coarse_tolerance() -> None:
     assert not region.contains(shapely.Point(0.02, 1.0))  # base joints 0.01 apart
     d = clearance_truth(1.0, 1.0)
     assert (d > 0.06) == region.contains(shapely.Point(1.0, 1.0))
+
+
+def test_the_sample_lines_of_a_box_read_the_whole_box() -> None:
+    # A box's items stand for every position of the box: the working sets that the
+    # sample lines and the small boxes read carry the whole cube of pose parameters
+    # (an item with the first side alone, as a segment's, read an edge of the box:
+    # its region was larger than the true one by up to 1e-3 at a tolerance of 2e-3).
+    from gough_design.certify.clearance_region import _subdivide_hulls, clearance_frame
+    from gough_design.certify.contour import ContourStats
+
+    text = ROBOT + "[plane]\nR1 = [0.3, 0.7]\nr1 = [0.05, 0.15]\n" + BOX + CL
+    p = parse_problem(tomllib.loads(text))
+    fr = clearance_frame(p, [(i, j) for i in range(6) for j in range(i + 1, 6)])
+    found = _subdivide_hulls(fr, 0.05**2, (0.3, 0.05, 0.7, 0.15), 1e-2, ContourStats())
+    keys = found.keys + found.small_keys
+    assert keys
+    for _, _, lo, hi, _ in keys:
+        np.testing.assert_array_equal(lo, 0.0)
+        np.testing.assert_array_equal(hi, 1.0)

@@ -938,6 +938,7 @@ def _subdivide_hulls(
     lo = np.zeros((len(pr), 3))
     hi = np.zeros((len(pr), 3))
     hi[:, 0] = 1.0
+    hi[fr.is_box[pc]] = 1.0  # a box's cell: the whole box
     stack: list[tuple[Array, _Items, int]] = [
         (root, _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi), 0)
     ]

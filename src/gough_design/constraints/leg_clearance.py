@@ -304,8 +304,13 @@ class LegClearance(Constraint):
         (:func:`gough_design.certify.clearance_region.clearance_region`)."""
         from ..certify.clearance_region import clearance_region
         from ..errors import UnsupportedError
+        from ..region import working_tolerance
 
-        finest = BOX_FINEST_TOLERANCE * problem.plane.diagonal
+        # Never finer than the tolerance every region is drawn at (1e-3 of the
+        # rectangle's shorter side): a thin rectangle is not refused whatever is asked.
+        finest = min(
+            BOX_FINEST_TOLERANCE * problem.plane.diagonal, working_tolerance(problem, math.inf)
+        )
         if problem.boxes and tolerance < finest:
             # Measured (certify/clearance_region.py's hulls, the demo's robot and one
             # box): 0.9 s CPU at 1e-2, 1.9 s at 1e-3, 11 s at 1e-4; where the closest
@@ -315,8 +320,9 @@ class LegClearance(Constraint):
             raise UnsupportedError(
                 f"box[1]: the leg clearance's region on boxes of poses is drawn at "
                 f"tolerances of at least {finest:.3g} ({BOX_FINEST_TOLERANCE:g} of the design "
-                f"rectangle's diagonal) yet, and a region is drawn at {tolerance:.3g} or "
-                "finer (--tolerance); `gough-design check`, `verify` and `pave` take boxes"
+                f"rectangle's diagonal, or 1e-3 of its shorter side) yet, and a region is drawn "
+                f"at {tolerance:.3g} or finer (--tolerance); `gough-design check`, `verify` and "
+                "`pave` take boxes"
             )
         pairs = pair_list(problem.robot.legs, self.pairs)
         return clearance_region(problem, self.min, pairs, bounds, tolerance, progress=progress)

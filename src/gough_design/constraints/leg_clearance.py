@@ -304,13 +304,15 @@ class LegClearance(Constraint):
         (:func:`gough_design.certify.clearance_region.clearance_region`)."""
         from ..certify.clearance_region import clearance_region
         from ..errors import UnsupportedError
-        from ..region import working_tolerance
 
         # Never finer than the tolerance every region is drawn at (1e-3 of the
-        # rectangle's shorter side): a thin rectangle is not refused whatever is asked.
-        finest = min(
-            BOX_FINEST_TOLERANCE * problem.plane.diagonal, working_tolerance(problem, math.inf)
-        )
+        # rectangle's shorter side, region.working_tolerance, written here: the kind
+        # does not import the region module): a thin rectangle is not refused whatever
+        # is asked.
+        x0, y0, x1, y1 = problem.plane.bounds
+        diagonal = problem.plane.diagonal
+        drawn_at = 1e-3 * max(min(x1 - x0, y1 - y0), 1e-3 * diagonal)
+        finest = min(BOX_FINEST_TOLERANCE * diagonal, drawn_at)
         if problem.boxes and tolerance < finest:
             # Measured (certify/clearance_region.py's hulls, the demo's robot and one
             # box): 0.9 s CPU at 1e-2, 1.9 s at 1e-3, 11 s at 1e-4; where the closest

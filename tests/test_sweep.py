@@ -701,9 +701,12 @@ def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
 
         def __init__(self, client: Any) -> None:
             self.client, self.tasks = client, 0
+            self.batches: list[list[int]] = []
 
         def submit(self, *args: Any, **kwargs: Any) -> Any:
             self.tasks += 1
+            if args[0] is sweep_module._batch_on_worker:
+                self.batches.append(list(args[5]))
             return self.client.submit(*args, **kwargs)
 
         def __getattr__(self, name: str) -> Any:
@@ -713,6 +716,9 @@ def test_on_a_cluster_tasks_are_batches_and_each_worker_parses_the_file_once(
         counting = Counting(client)
         run_sweep(sweep, tmp_path / "out", client=counting, figure=False)
         assert 2 <= counting.tasks <= 24 // 2
+        # each worker thread's first task is one grid point: the progress bar moves early
+        assert [len(b) for b in counting.batches[:3]] == [1, 1, 6]
+        assert sorted(k for b in counting.batches for k in b) == list(range(24))
         assert (tmp_path / "out" / "slices.csv").read_text() == (alone / "slices.csv").read_text()
         # the local cluster's workers run without the statistical profiler (no dashboard)
         profiling = client.run(lambda: dask.config.get("distributed.worker.profile.enabled"))
@@ -763,6 +769,7 @@ def test_the_command_runs_on_a_local_cluster(
         "slices.parquet",
         "sweep.json",
         "sweep.png",
+        "sweep.svg",
     ]
     assert "4 grid points (4 computed)" in err
     alone = tmp_path / "alone"
@@ -1015,3 +1022,73 @@ def test_a_corrupt_slice_on_resume_is_one_line_and_nothing_after_it(
     assert ignored == []
     # the answers of the whole sweep kept (sweep.json rewritten, the same), no temporary file
     assert {k: v[1] for k, v in _snapshot(out).items()} == {k: v[1] for k, v in before.items()}
+
+
+# --- the answers' shape -----------------------------------------------------------------
+
+
+def test_grid_values_are_the_decimals_meant_and_integers_stay_integers(tmp_path: Path) -> None:
+    """from/to/steps without float noise (0.36, not 0.36000000000000004) in every answer,
+    integer axes int64 in the parquet file, no empty ``leg`` column for a shared plane."""
+    from decimal import Decimal
+
+    import pyarrow.parquet as pq
+
+    text = SWEEP.replace("steps = 2", "steps = 4")
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    sweep = read_sweep(path)
+    lo, hi = Decimal(str(BOUNDS[0])), Decimal(str(BOUNDS[1]))
+    meant = [float(lo + (hi - lo) * k / 3) for k in range(4)]  # exact decimal arithmetic
+    assert meant == [0.3, 0.32, 0.34, 0.36]
+    assert list(sweep.axes[1].values) == meant
+    out = tmp_path / "out"
+    removed: list[str] = []
+    run_sweep(sweep, out, figure=False)
+    for name in ("slices.csv", "best.json", "sweep.json"):
+        written = (out / name).read_text()
+        assert "0000000" not in written and "9999999" not in written, name
+    rows = csv_rows(out / "slices.csv")
+    assert [r["constraint.1.max"] for r in rows[:4]] == ["0.3", "0.32", "0.34", "0.36"]
+    assert "leg" not in rows[0]
+    table = pq.read_table(out / "slices.parquet")
+    assert str(table.schema.field("robot.base_pairs.half_spacing_deg").type) == "int64"
+    assert str(table.schema.field("constraint.1.max").type) == "double"
+    assert "leg" not in table.schema.names
+    assert table.column("robot.base_pairs.half_spacing_deg").to_pylist()[::4] == list(SPACINGS)
+    # a run without --resume says, in one note, that it removes a complete set of slices
+    run_sweep(sweep, out, figure=False, note=removed.append)
+    assert removed == [f"removed the 8 slices of an earlier sweep in {out} (no --resume)"]
+    removed.clear()
+    run_sweep(sweep, out, figure=False, note=removed.append, resume=True)
+    assert removed == []
+
+
+@pytest.mark.slow
+def test_a_local_cluster_says_nothing_when_another_holds_the_dashboard_port() -> None:
+    """Review 21, polish: dask's 4-line 'Port 8787 is already in use' warning, gone."""
+    import socket
+    import warnings
+
+    from gough_design.cli.sweep import local_client
+
+    holder = socket.socket()
+    try:
+        try:
+            holder.bind(("", 8787))  # as another cluster's dashboard does
+            holder.listen()
+        except OSError:
+            pass  # held already by another process of this machine
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with local_client(1) as client:
+                assert client.submit(sum, [1, 2]).result() == 3
+                # the scheduler's HTTP routes on a free port of 127.0.0.1, whoever holds 8787
+                server = client.cluster.scheduler.http_server
+                assert (server.address, server.port != 8787) == ("127.0.0.1", True)
+                # ... asked for a free port, not 8787 (whose refusal dask warns of)
+                options = client.cluster.scheduler_spec["options"]
+                assert options["dashboard_address"] == "127.0.0.1:0"
+        assert [str(w.message) for w in caught if "in use" in str(w.message)] == []
+    finally:
+        holder.close()

@@ -79,6 +79,7 @@ def test_choose_on_a_sweep_file_chooses_at_the_grid_point_of_the_largest_margin(
         "slices.parquet",
         "sweep.json",
         "sweep.png",
+        "sweep.svg",
     ]
     page = (tmp_path / "out" / "report.html").read_text()
     assert page.count("<h2>Sweep</h2>") == 1
@@ -119,13 +120,13 @@ def test_choose_with_no_design_leaves_no_earlier_choice_beside_its_sweep(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Review 21, 9: DIR/sweep replaced, the earlier problem's best.json and report kept."""
-    from gough_design.cli.choose import CHOICE_FILES
-
+    choice_files = ["best.json", "maps.png", "nodes.csv", "pareto.png", "region.png"]
+    choice_files += ["report.html", "robot.png"]
     out = tmp_path / "out"
     (tmp_path / "good.toml").write_text(SWEEP)
     status, _, err = run(capsys, "choose", tmp_path / "good.toml", "-o", out, "--nodes", "100")
     assert status == 0, err
-    assert sorted(p.name for p in out.iterdir()) == sorted([*CHOICE_FILES, "sweep"])
+    assert sorted(p.name for p in out.iterdir()) == sorted([*choice_files, "sweep"])
     # every grid point's region empty: a leg speed no design meets
     empty = SWEEP.replace(f"from = {BOUNDS[0]}\nto = {BOUNDS[1]}", "from = 0.001\nto = 0.002")
     assert empty != SWEEP
@@ -137,3 +138,6 @@ def test_choose_with_no_design_leaves_no_earlier_choice_beside_its_sweep(
     assert "removed the earlier choice's" in err
     sweep_best = json.loads((out / "sweep" / "best.json").read_text())
     assert sweep_best["index"] is None
+    from gough_design.cli.choose import CHOICE_FILES  # the names the command removes
+
+    assert sorted(CHOICE_FILES) == sorted(choice_files)

@@ -656,10 +656,16 @@ def _run_distributed(
         document = client.submit(_document, text, is_json, pure=False)
     batch_of: dict[str, list[int]] = {}
 
+    started = 0  # tasks submitted
+
     def take() -> list[int]:
-        nonlocal remaining
-        batch = _take(todo, batch_size(remaining, threads))
+        nonlocal remaining, started
+        # One grid point in each worker thread's first task: the progress bar moves after
+        # one grid point's time, not after a first batch's (some 5-30 points).
+        size = 1 if started < threads else batch_size(remaining, threads)
+        batch = _take(todo, size)
         remaining -= len(batch)
+        started += 1
         return batch
 
     def submit(batch: list[int]) -> Any:
@@ -773,12 +779,18 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
     import pyarrow.parquet as pq
 
     keys = [a.key for a in sweep.axes]
-    header = ["index", *keys, *COLUMNS]
+    # a shared plane has no leg: no column of empty cells
+    columns = COLUMNS if sweep.problem(0).plane_keys != (None,) else COLUMNS[1:]
+    header = ["index", *keys, *columns]
+    integer = [all(type(v) is int for v in a.values) for a in sweep.axes]  # kept integers
     schema = pa.schema(
         [pa.field("index", pa.int64())]
-        + [pa.field(k, pa.float64()) for k in keys]
         + [
-            pa.field("leg", pa.int64()),
+            pa.field(k, pa.int64() if whole else pa.float64())
+            for k, whole in zip(keys, integer, strict=True)
+        ]
+        + ([pa.field("leg", pa.int64())] if columns is COLUMNS else [])
+        + [
             pa.field("area", pa.float64()),
             pa.field("empty", pa.bool_()),
             pa.field("R1", pa.float64()),
@@ -806,7 +818,7 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
             k = int(record["index"])
             planes = record["planes"]
             for plane in planes:
-                cells = [k, *record["values"], *(plane[c] for c in COLUMNS)]
+                cells = [k, *record["values"], *(plane[c] for c in columns)]
                 csv_file.write((",".join(_cell(c) for c in cells) + "\n").encode())
                 for name, value in zip(header, cells, strict=True):
                     rows[name].append(value)
@@ -833,6 +845,7 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
 
         figure_ = sweep_figure(sweep, lambda k: read_slice(directory, k), answer)
         save_figure(figure_, directory / "sweep.png")
+        save_figure(figure_, directory / "sweep.svg")  # the vector copy, for print
     return answer
 
 

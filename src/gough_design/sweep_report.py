@@ -123,7 +123,8 @@ def sweep_section(part: SweepPart, units: str | None = None) -> str:
     margin, area = f"{best.get('margin') or 0:.4g}", f"{best.get('area') or 0:.4g}"
     lines = [
         "<h2>Sweep</h2>",
-        f"<p>The problem file sweeps {len(values)} parameter(s) over {part.size} grid points "
+        f"<p>The problem file sweeps {len(values)} "
+        f"parameter{'' if len(values) == 1 else 's'} over {part.size} grid points "
         f"(the files of <code>gough-design sweep</code> are in <code>{esc(where)}</code>). "
         f"The design above was chosen on grid point <b>{index}</b> ({esc(said)}): the grid "
         f"point whose region has the largest margin, {esc(margin)}{esc(u)} (region area "

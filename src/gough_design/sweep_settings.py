@@ -74,7 +74,7 @@ def parse_sweeps(data: Mapping[str, Any]) -> tuple[Axis, ...]:
     >>> doc = {"constraint": [{"kind": "leg_velocity", "max": 0.3}],
     ...        "sweep": [{"key": "constraint.1.max", "from": 0.2, "to": 0.4, "steps": 3}]}
     >>> parse_sweeps(doc)[0].values
-    (0.2, 0.30000000000000004, 0.4)
+    (0.2, 0.3, 0.4)
     >>> parse_sweeps({"constraint": [{"max": 0.3}], "sweep": [{"key": "constraint.2.max",
     ...                                                    "values": [1]}]})
     Traceback (most recent call last):
@@ -126,7 +126,30 @@ def _values(t: Mapping[str, Any], where: str) -> list[float]:
         raise ProblemError(f"{where}.steps", "1 step from one value to another; give steps >= 2")
     if steps > MAX_GRID:
         raise ProblemError(f"{where}.steps", f"at most {MAX_GRID}")
-    return [float(v) for v in np.linspace(lo, hi, steps)]
+    return _grid(lo, hi, steps)
+
+
+def _grid(lo: float, hi: float, steps: int) -> list[float]:
+    """``steps`` values from ``lo`` to ``hi`` evenly, without float noise.
+
+    ``lo + (hi - lo) * k / (steps - 1)``, rounded to 12 significant digits
+    (the decimal a designer meant: ``0.36``, not ``0.36000000000000004``), unless
+    rounding would make two values equal (steps finer than that); the ends are
+    ``lo`` and ``hi`` exactly.
+
+    >>> _grid(0.2, 0.4, 3), _grid(1.0, 1.0 + 1e-13, 3)[1] > 1.0, _grid(5, 5, 1)
+    ([0.2, 0.3, 0.4], True, [5.0])
+    """
+    if steps == 1:
+        return [float(lo)]
+    exact = [lo + (hi - lo) * k / (steps - 1) for k in range(steps)]
+    exact[0], exact[-1] = lo, hi
+    rounded = [float(f"{v:.12g}") for v in exact]
+    rounded[0], rounded[-1] = lo, hi
+    steps_of = np.diff(rounded)
+    if (np.all(steps_of > 0) or np.all(steps_of < 0)) if lo != hi else True:
+        return [float(v) for v in rounded]
+    return [float(v) for v in exact]
 
 
 def resolve(data: Any, key: str, where: str) -> tuple[tuple[str | int, ...], float | int]:

@@ -1,4 +1,4 @@
-"""The figure of a sweep (``DIR/sweep.png``).
+"""The figure of a sweep (``DIR/sweep.png``, and ``DIR/sweep.svg`` its vector copy).
 
 Top: small multiples of the regions over one or two swept parameters (the
 first two with more than one value; the panels' columns are the first, their
@@ -24,10 +24,15 @@ if TYPE_CHECKING:
 
     from ..sweep import Sweep
 
-__all__ = ["MAX_PANELS", "sweep_figure"]
+__all__ = ["DPI", "MAX_PANELS", "PANEL", "sweep_figure"]
 
 #: The most values of one parameter drawn as panels.
 MAX_PANELS = 6
+#: A panel's side, in inches.
+PANEL = 2.0
+#: The resolution of ``sweep.png``: enough to print the figure at its size (``sweep.svg``,
+#: written beside it, is the vector copy).
+DPI = 200
 _COLOURS = style.PALETTE
 
 
@@ -80,18 +85,26 @@ def sweep_figure(
     nrows = len(rows_at)
     lines = 1 if varying else 0
     # No constrained layout: with dozens of panels it took most of the figure's seconds.
-    width, height = 2.3 * ncols + 0.9, 2.4 * nrows + 2.4 * lines + 0.7
-    fig = Figure(figsize=(width, height), dpi=100)
+    # Square cells of PANEL inches (the panels are square, aspect equal, so a cell of
+    # another shape is white space), gaps just wide enough for the tick labels and the
+    # curves' right-hand axis, just tall enough for two title lines and the R1 label.
+    gap_w, gap_h = 1.0, 0.62
+    left, right, bottom, top = 0.6, 0.45, 0.5, 0.7
+    curve = 0.85 * PANEL if lines else 0.0
+    width = left + ncols * PANEL + (ncols - 1) * gap_w + right
+    height = bottom + nrows * PANEL + curve + (nrows - 1 + lines) * gap_h + top
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    cell_h = (nrows * PANEL + curve) / (nrows + lines)
     grid = fig.add_gridspec(
         nrows + lines,
         ncols,
-        height_ratios=[1.0] * nrows + [0.9] * lines,
-        left=0.7 / width,
-        right=1 - 0.55 / width,
-        bottom=0.55 / height,
-        top=1 - 0.6 / height,
-        wspace=0.8,
-        hspace=0.55,
+        height_ratios=[1.0] * nrows + [0.85] * lines,
+        left=left / width,
+        right=1 - right / width,
+        bottom=bottom / height,
+        top=1 - top / height,
+        wspace=gap_w / PANEL,
+        hspace=gap_h / cell_h,
     )
     plane = sweep.problem(0).plane
     # a swept [plane] bound: each panel has its own rectangle (loading it is cheap then)
@@ -149,10 +162,10 @@ def sweep_figure(
             ax.tick_params(labelsize=6)
             ax.xaxis.set_major_locator(MaxNLocator(3))
             ax.yaxis.set_major_locator(MaxNLocator(3))
-            title = [f"{_short(axes[j].key)} = {axes[j].values[pos[j]]:.4g}" for j in shown]
+            title = [f"{axes[j].key} = {axes[j].values[pos[j]]:.4g}" for j in shown]
             mark = " (best: star)" if index == best.get("index") else ""
             text = "\n".join(title) or "the one grid point"
-            ax.set_title(text + mark, fontsize=7, color=style.CHOSEN if mark else "black")
+            ax.set_title(text + mark, fontsize=6.5, color=style.CHOSEN if mark else "black", pad=3)
             if r == nrows - 1:
                 ax.set_xlabel("R1", fontsize=7)
             if c == 0:
@@ -182,10 +195,5 @@ def sweep_figure(
     others = [j for j in range(len(axes)) if j not in shown]
     fixed = ", ".join(f"{axes[j].key} = {axes[j].values[centre[j]]:.4g}" for j in others)
     what = f"{sweep.size} grid points" + (f"; panels at {fixed}" if fixed else "")
-    fig.suptitle(f"sweep: {what}", fontsize=8)
+    fig.suptitle(f"sweep: {what}", fontsize=8, y=1 - 0.15 / height, va="top")
     return fig
-
-
-def _short(key: str) -> str:
-    """A dotted key short enough for a panel's title (``base_pairs.half_spacing_deg``)."""
-    return key if len(key) <= 24 else ".".join(key.split(".")[-2:])

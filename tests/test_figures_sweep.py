@@ -69,3 +69,14 @@ def test_panels_and_curves_are_the_slices(tmp_path: Path) -> None:
         want = [slices[k]["planes"][0]["area"] for k in through]
         np.testing.assert_allclose(area.get_ydata(), want, rtol=1e-12)
     assert sorted(set(read)) == [0, 1, 2, 3]
+
+
+def test_a_singular_grid_point_says_so_in_its_title(tmp_path: Path) -> None:
+    path = tmp_path / "sweep.toml"
+    path.write_text(SWEEP, encoding="utf-8")
+    slices = _slices()
+    fig = sweep_figure(read_sweep(path), slices.__getitem__, {"index": 1, "singular": [3]})
+    titles = {ax.get_title() for ax in fig.axes if ax.patches}
+    assert [t for t in titles if "singular robot" in t] == [
+        "robot.base_pairs.half_spacing_deg = 22\nconstraint.1.max = 0.36 (singular robot)"
+    ]

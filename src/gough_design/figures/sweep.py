@@ -5,9 +5,10 @@ first two with more than one value; the panels' columns are the first, their
 rows the second, at most :data:`MAX_PANELS` values each, evenly picked with
 both ends), every other parameter at the best grid point's value.  Each
 panel marks its slice's best node (a dot); the sweep's best design is a star
-in its panel.  Bottom: the area and the best margin against each swept
-parameter, the others at the best grid point's values (the curves through
-the best design).
+in its panel; a grid point whose best design is a singular robot (passed
+over for the best, ``best.json``'s ``singular``) says so in its title.
+Bottom: the area and the best margin against each swept parameter, the
+others at the best grid point's values (the curves through the best design).
 """
 
 from __future__ import annotations
@@ -164,8 +165,10 @@ def sweep_figure(
             ax.yaxis.set_major_locator(MaxNLocator(3))
             title = [f"{axes[j].key} = {axes[j].values[pos[j]]:.4g}" for j in shown]
             mark = " (best: star)" if index == best.get("index") else ""
+            passed = " (singular robot)" if index in (best.get("singular") or ()) else ""
             text = "\n".join(title) or "the one grid point"
-            ax.set_title(text + mark, fontsize=6.5, color=style.CHOSEN if mark else "black", pad=3)
+            colour = style.CHOSEN if mark else "black"
+            ax.set_title(text + mark + passed, fontsize=6.5, color=colour, pad=3)
             if r == nrows - 1:
                 ax.set_xlabel("R1", fontsize=7)
             if c == 0:

@@ -141,3 +141,15 @@ def test_choose_with_no_design_leaves_no_earlier_choice_beside_its_sweep(
     from gough_design.cli.choose import CHOICE_FILES  # the names the command removes
 
     assert sorted(CHOICE_FILES) == sorted(choice_files)
+
+
+@pytest.mark.parametrize(("count", "word"), [(1, "1 parameter over"), (2, "2 parameters over")])
+def test_the_sweep_section_counts_its_parameters_in_words(count: int, word: str) -> None:
+    from gough_design.sweep_report import SweepPart, sweep_section
+
+    values = {"robot.base_pairs.half_spacing_deg": 8, "constraint.1.max": 0.3}
+    best = {"index": 0, "values": dict(list(values.items())[:count]), "margin": 0.1}
+    header = ["index", *list(values)[:count], "area", "empty", "R1", "r1", "margin"]
+    part = SweepPart(best, 4, "sweep", header, [["0", *["1"] * (len(header) - 1)]])
+    page = sweep_section(part)
+    assert word in page and "parameter(s)" not in page

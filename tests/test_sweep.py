@@ -1092,3 +1092,18 @@ def test_a_local_cluster_says_nothing_when_another_holds_the_dashboard_port() ->
         assert [str(w.message) for w in caught if "in use" in str(w.message)] == []
     finally:
         holder.close()
+
+
+@pytest.mark.slow
+def test_the_local_clusters_workers_keep_glibcs_dynamic_mmap_threshold() -> None:
+    """dask's nanny sets MALLOC_TRIM_THRESHOLD_ in its workers, which turns off glibc's
+    dynamic mmap threshold: a 20,000-move region then took 11.3 s of CPU on a worker
+    against 5.3 s in this process (CHANGELOG).  The local cluster's workers go without it,
+    one BLAS/OpenMP thread each still."""
+    from gough_design.cli.sweep import local_client
+
+    def environment() -> tuple[str | None, str | None]:
+        return os.environ.get("MALLOC_TRIM_THRESHOLD_"), os.environ.get("OMP_NUM_THREADS")
+
+    with local_client(1) as client:
+        assert list(client.run(environment).values()) == [(None, "1")]

@@ -110,12 +110,21 @@ def local_client(workers: int) -> Iterator[Any]:
 #: event loops' health checks, system monitors and work stealing need not run 10-50 times
 #: a second.  Measured idle: this process (client and scheduler) 0.058 -> 0.010 s of CPU a
 #: second; a 100-point sweep (bench_sweep.py), this process 0.47-0.84 -> 0.25 s.
+#: The workers' environment is dask's without ``MALLOC_TRIM_THRESHOLD_=65536``: set at all,
+#: it turns off glibc's dynamic mmap threshold, so every array over 128 KiB the engine
+#: makes is a fresh mmap (page faults), and a region costs twice the CPU on a worker
+#: (CHANGELOG; bench/bench_split.py).  The thread counts stay one per worker process.
 LOCAL_CONFIG: dict[str, Any] = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.scheduler.work-stealing-interval": "1s",
     "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.nanny.pre-spawn-environ": {
+        "OMP_NUM_THREADS": 1,
+        "MKL_NUM_THREADS": 1,
+        "OPENBLAS_NUM_THREADS": 1,
+    },
 }
 
 

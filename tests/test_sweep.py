@@ -1058,7 +1058,7 @@ def test_grid_values_are_the_decimals_meant_and_integers_stay_integers(tmp_path:
     assert table.column("robot.base_pairs.half_spacing_deg").to_pylist()[::4] == list(SPACINGS)
     # a run without --resume says, in one note, that it removes a complete set of slices
     run_sweep(sweep, out, figure=False, note=removed.append)
-    assert removed == [f"removed the 8 slices of an earlier sweep in {out} (no --resume)"]
+    assert removed == [f"removed the 8 slices of an earlier sweep in {out}"]
     removed.clear()
     run_sweep(sweep, out, figure=False, note=removed.append, resume=True)
     assert removed == []

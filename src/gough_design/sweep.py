@@ -180,7 +180,7 @@ def read_sweep(path: str | Path, raw: bytes | None = None) -> Sweep:
 
 
 #: Grids of up to this many points have every grid point's problem loaded before a run
-#: starts (about 0.4 ms of CPU a point once the moves are read: bench/bench_sweep.py).
+#: starts (a fraction of a percent of the sweep's CPU: bench/bench_sweep_validate.py).
 FULL_VALIDATION = 100_000
 
 
@@ -189,7 +189,7 @@ def validate(sweep: Sweep, *, limit: int | None = None) -> None:
 
     The moves of the tables no axis changes (``[[segment]]`` lists,
     ``[[trajectory]]`` files) are read once (a ``memo``,
-    :meth:`Sweep.problem`): what is left is some 0.4 ms a grid point.  A grid
+    :meth:`Sweep.problem`): what is left is the tables a grid point changes.  A grid
     of more than ``limit`` points (default :data:`FULL_VALIDATION`) loads
     instead every value of every axis (the others at their first value), the
     grid's last point, and every combination of the values of axes in one
@@ -578,7 +578,7 @@ def run_sweep(
     fresh = not directory.exists()
     removed = prepare(directory, sweep, tolerance, resume)
     if removed and note is not None:
-        note(f"removed the {removed} slices of an earlier sweep in {directory} (no --resume)")
+        note(f"removed the {removed} slices of an earlier sweep in {directory}")
     todo = missing(directory, sweep.size)  # a generator: nothing of the grid's size is held
     reused = _count_done(directory, sweep.size)
     say = progress or (lambda share, text: None)

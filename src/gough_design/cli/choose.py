@@ -288,7 +288,14 @@ def sweep_first(args: argparse.Namespace, target: Path) -> tuple[Problem, Any]:
         old = None
     resume = isinstance(old, dict) and old.get("sweep") == sweep.digest(None)
     with ProgressBar("sweep") as bar:
-        summary = run_sweep(sweep, where, resume=resume, progress=bar)
+        summary = run_sweep(
+            sweep,
+            where,
+            resume=resume,
+            progress=bar,
+            validated=True,
+            note=lambda text: print(f"{PROG}: note: {text}", file=sys.stderr),
+        )
     reused = f", {summary.reused} found done" if summary.reused else ""
     print(
         f"sweep: {summary.size} grid points ({summary.computed} computed{reused}) -> {where}",

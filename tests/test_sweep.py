@@ -839,6 +839,22 @@ def test_a_malformed_scheduler_address_is_one_line_naming_the_option(
     assert files_in(tmp_path) == ["p.toml"]
 
 
+def test_a_sweep_read_from_bytes_has_its_paths_from_the_working_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What ``sweep -`` reads: the bytes, the folder the current directory (absolute)."""
+    (tmp_path / "walk.csv").write_text(WALK)
+    monkeypatch.chdir(tmp_path)
+    sweep = read_sweep("<stdin>", ON_A_WALK.encode())
+    assert sweep.base == str(tmp_path.resolve()) and sweep.size == 4
+    (tmp_path / "p.toml").write_text(ON_A_WALK)
+    assert sweep.digest(None) == read_sweep("p.toml").digest(None)
+    with pytest.raises(ProblemError, match="walk.csv"):
+        monkeypatch.chdir(tmp_path.parent)
+        read_sweep("<stdin>", ON_A_WALK.encode())
+
+
+@pytest.mark.slow
 def test_the_sweep_of_standard_input_reads_its_paths_from_the_working_directory(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -853,6 +869,9 @@ def test_the_sweep_of_standard_input_reads_its_paths_from_the_working_directory(
         yield None  # no cluster: the slices computed in this process
 
     monkeypatch.setattr(cli_sweep, "cluster_client", in_process)
+    # the figure (a second or two) is not what this test is about
+    monkeypatch.setattr("gough_design.figures.sweep.sweep_figure", lambda *args: None)
+    monkeypatch.setattr("gough_design.figures.save.save_figure", lambda *args: None)
     (tmp_path / "walk.csv").write_text(WALK)
     (tmp_path / "p.toml").write_text(ON_A_WALK)
     monkeypatch.chdir(tmp_path)
@@ -1107,3 +1126,14 @@ def test_the_local_clusters_workers_keep_glibcs_dynamic_mmap_threshold() -> None
 
     with local_client(1) as client:
         assert list(client.run(environment).values()) == [(None, "1")]
+
+
+def test_loading_a_large_grid_tells_its_progress(tmp_path: Path) -> None:
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP.replace("steps = 2", "steps = 300"))  # 600 grid points
+    told: list[tuple[float, str]] = []
+    sweep_module.validate(read_sweep(path), progress=lambda share, text: told.append((share, text)))
+    assert told == [
+        (256 / 600, "loaded 256/600 grid points"),
+        (512 / 600, "loaded 512/600 grid points"),
+    ]

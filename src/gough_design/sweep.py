@@ -184,7 +184,7 @@ def read_sweep(path: str | Path, raw: bytes | None = None) -> Sweep:
 FULL_VALIDATION = 100_000
 
 
-def validate(sweep: Sweep, *, limit: int | None = None) -> None:
+def validate(sweep: Sweep, *, limit: int | None = None, progress: Progress | None = None) -> None:
     """Load the problem of every grid point, before anything is written or any cluster starts.
 
     The moves of the tables no axis changes (``[[segment]]`` lists,
@@ -195,13 +195,16 @@ def validate(sweep: Sweep, *, limit: int | None = None) -> None:
     grid's last point, and every combination of the values of axes in one
     table (``constraint.2.min`` with ``constraint.2.max``: where ``min`` >
     ``max`` is caught); a refusal that only values of two tables cause
-    together is then found when its grid point runs.
+    together is then found when its grid point runs.  ``progress(share,
+    text)`` is told every 256 grid points.
     """
     limit = FULL_VALIDATION if limit is None else limit
     memo: dict[Any, Any] = {}
     if sweep.size <= limit:
         for index in range(sweep.size):
             sweep.problem(index, memo)
+            if progress is not None and index % 256 == 255:
+                progress((index + 1) / sweep.size, f"loaded {index + 1}/{sweep.size} grid points")
         return
     strides = [
         math.prod(len(a.values) for a in sweep.axes[j + 1 :]) for j in range(len(sweep.axes))

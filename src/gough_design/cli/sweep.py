@@ -220,11 +220,13 @@ def _run(args: argparse.Namespace) -> int:
         sweep = read_sweep(STDIN_NAME, problem_bytes(args))
     else:
         sweep = read_sweep(args.problem)
-    validate(sweep)  # every grid point, before any cluster starts or DIR is touched
+    from ..progress import ProgressBar
+
+    with ProgressBar("load") as bar:  # a large grid takes a while
+        validate(sweep, progress=bar)  # every grid point, before a cluster starts or DIR is touched
     from .shared import headless
 
     headless()
-    from ..progress import ProgressBar
 
     try:
         with cluster_client(args) as client, ProgressBar("sweep") as bar:

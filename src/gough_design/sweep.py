@@ -180,28 +180,31 @@ def read_sweep(path: str | Path, raw: bytes | None = None) -> Sweep:
 
 
 #: Grids of up to this many points have every grid point's problem loaded before a run
-#: starts (about 0.4 ms of CPU a point once the moves are read: bench/bench_sweep.py).
+#: starts (a fraction of a percent of the sweep's CPU: bench/bench_sweep_validate.py).
 FULL_VALIDATION = 100_000
 
 
-def validate(sweep: Sweep, *, limit: int | None = None) -> None:
+def validate(sweep: Sweep, *, limit: int | None = None, progress: Progress | None = None) -> None:
     """Load the problem of every grid point, before anything is written or any cluster starts.
 
     The moves of the tables no axis changes (``[[segment]]`` lists,
     ``[[trajectory]]`` files) are read once (a ``memo``,
-    :meth:`Sweep.problem`): what is left is some 0.4 ms a grid point.  A grid
+    :meth:`Sweep.problem`): what is left is the tables a grid point changes.  A grid
     of more than ``limit`` points (default :data:`FULL_VALIDATION`) loads
     instead every value of every axis (the others at their first value), the
     grid's last point, and every combination of the values of axes in one
     table (``constraint.2.min`` with ``constraint.2.max``: where ``min`` >
     ``max`` is caught); a refusal that only values of two tables cause
-    together is then found when its grid point runs.
+    together is then found when its grid point runs.  ``progress(share,
+    text)`` is told every 256 grid points.
     """
     limit = FULL_VALIDATION if limit is None else limit
     memo: dict[Any, Any] = {}
     if sweep.size <= limit:
         for index in range(sweep.size):
             sweep.problem(index, memo)
+            if progress is not None and index % 256 == 255:
+                progress((index + 1) / sweep.size, f"loaded {index + 1}/{sweep.size} grid points")
         return
     strides = [
         math.prod(len(a.values) for a in sweep.axes[j + 1 :]) for j in range(len(sweep.axes))
@@ -578,7 +581,7 @@ def run_sweep(
     fresh = not directory.exists()
     removed = prepare(directory, sweep, tolerance, resume)
     if removed and note is not None:
-        note(f"removed the {removed} slices of an earlier sweep in {directory} (no --resume)")
+        note(f"removed the {removed} slices of an earlier sweep in {directory}")
     todo = missing(directory, sweep.size)  # a generator: nothing of the grid's size is held
     reused = _count_done(directory, sweep.size)
     say = progress or (lambda share, text: None)
@@ -656,10 +659,16 @@ def _run_distributed(
         document = client.submit(_document, text, is_json, pure=False)
     batch_of: dict[str, list[int]] = {}
 
+    started = 0  # tasks submitted
+
     def take() -> list[int]:
-        nonlocal remaining
-        batch = _take(todo, batch_size(remaining, threads))
+        nonlocal remaining, started
+        # One grid point in each worker thread's first task: the progress bar moves after
+        # one grid point's time, not after a first batch's (some 5-30 points).
+        size = 1 if started < threads else batch_size(remaining, threads)
+        batch = _take(todo, size)
         remaining -= len(batch)
+        started += 1
         return batch
 
     def submit(batch: list[int]) -> Any:
@@ -773,12 +782,18 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
     import pyarrow.parquet as pq
 
     keys = [a.key for a in sweep.axes]
-    header = ["index", *keys, *COLUMNS]
+    # a shared plane has no leg: no column of empty cells
+    columns = COLUMNS if sweep.problem(0).plane_keys != (None,) else COLUMNS[1:]
+    header = ["index", *keys, *columns]
+    integer = [all(type(v) is int for v in a.values) for a in sweep.axes]  # kept integers
     schema = pa.schema(
         [pa.field("index", pa.int64())]
-        + [pa.field(k, pa.float64()) for k in keys]
         + [
-            pa.field("leg", pa.int64()),
+            pa.field(k, pa.int64() if whole else pa.float64())
+            for k, whole in zip(keys, integer, strict=True)
+        ]
+        + ([pa.field("leg", pa.int64())] if columns is COLUMNS else [])
+        + [
             pa.field("area", pa.float64()),
             pa.field("empty", pa.bool_()),
             pa.field("R1", pa.float64()),
@@ -806,7 +821,7 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
             k = int(record["index"])
             planes = record["planes"]
             for plane in planes:
-                cells = [k, *record["values"], *(plane[c] for c in COLUMNS)]
+                cells = [k, *record["values"], *(plane[c] for c in columns)]
                 csv_file.write((",".join(_cell(c) for c in cells) + "\n").encode())
                 for name, value in zip(header, cells, strict=True):
                     rows[name].append(value)
@@ -833,6 +848,7 @@ def assemble(directory: Path, sweep: Sweep, *, figure: bool = True) -> dict[str,
 
         figure_ = sweep_figure(sweep, lambda k: read_slice(directory, k), answer)
         save_figure(figure_, directory / "sweep.png")
+        save_figure(figure_, directory / "sweep.svg")  # the vector copy, for print
     return answer
 
 

@@ -651,7 +651,11 @@ def item_bounds(
         # The first-order form: J(x) - J_c = sum_k dx_k dJ_k(c) + a remainder (docs/
         # derivation.md, "The conditioning's region": first order), the derivatives
         # along R1, r1 and the pose coordinates with their radii.
-        derivs = [JR, Jr] + [Jp[:, k] for k in range(Jp.shape[1])]
+        # A segment moves along one pose coordinate: the others (radius 0) are left out
+        # where no item is a box's.
+        n_pose = Jp.shape[1] if fr.is_box[piece[sel]].any() else 1
+        Jp, rp = Jp[:, :n_pose], rp[:, :n_pose]
+        derivs = [JR, Jr] + [Jp[:, k] for k in range(n_pose)]
         frobs = [np.sqrt(np.sum(D * D, axis=(1, 2))) * (1 + 1e-10) + g_float for D in derivs]
 
         def remainder(rho: Array, rho_d: Array) -> Array:
@@ -725,7 +729,7 @@ def item_bounds(
         dR = np.sqrt(np.sum(d2 * d2 + ((rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
         dr = np.sqrt(np.sum(d2 * d2 + ((dn + rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
         rem = remainder(rP + rR + rr, rr) + d0
-        first = _FirstOrder(derivs, radii, rem, delta)
+        first = _FirstOrder(derivs, radii, rem, delta, U, Vt)
         ok &= sn > 2 * delta
         s1_lo, s1_hi = s1 - delta, s1 + delta
         sn_lo, sn_hi = sn - delta, sn + delta
@@ -737,15 +741,15 @@ def item_bounds(
             blen = np.where(fr.is_box[piece[sel]], 1.0, seg_len[sel])[:, None]
             d2p = d2 * blen
             dP = np.sqrt(np.sum(d2p * d2p + ((rho_r_ * blen / m + r1c * d2p) / length) ** 2, 1))
-            n_pose = 3 if fr.is_box[piece[sel]].any() else 1
             axes += [(Jp[:, k], dP) for k in range(n_pose)]
         out_lo = np.full((len(sel), len(axes)), -np.inf)
         out_hi = np.full((len(sel), len(axes)), np.inf)
         for k, (dJ, dvar) in enumerate(axes):
             dvar = (dvar + g_float) * (1 + _WIDEN)
             normdJ = np.sqrt(np.sum(dJ * dJ, axis=(1, 2))) * (1 + 1e-10)  # >= the 2-norm
-            a_lo, a_hi = _cluster_slope(U, s, Vt, dJ, first, dvar, normdJ, True)
-            b_lo, b_hi = _cluster_slope(U, s, Vt, dJ, first, dvar, normdJ, False)
+            kd = k + (2 if pose_only else 0)  # its place in first's derivatives
+            a_lo, a_hi = _cluster_slope(s, first, kd, dvar, normdJ, True)
+            b_lo, b_hi = _cluster_slope(s, first, kd, dvar, normdJ, False)
             t1 = np.stack([a_lo / s1_lo, a_lo / s1_hi, a_hi / s1_lo, a_hi / s1_hi])
             t2 = np.stack([b_lo / sn_lo, b_lo / sn_hi, b_hi / sn_lo, b_hi / sn_hi])
             glo = t1.min(axis=0) - t2.max(axis=0)
@@ -800,22 +804,38 @@ def _pose_derivatives(
 class _FirstOrder:
     """The box's first-order form of ``J - J_c``: the centre's derivatives ``derivs``
     (each (N, legs, 6)), their radii, the remainder's bound ``rem`` (float error
-    included) and Weyl's ``delta`` (a bound of ``||J - J_c||`` over the box)."""
+    included) and Weyl's ``delta`` (a bound of ``||J - J_c||`` over the box); with the
+    centre's SVD ``U, Vt``, the products every cluster reads: ``|D_k v_j|^2``,
+    ``|D_k^T u_j|^2`` and ``U^T D_k V``."""
 
-    def __init__(self, derivs: list[Array], radii: list[Array], rem: Array, delta: Array):
-        self.D = np.stack(derivs, axis=1)  # (N, K, legs, 6)
+    def __init__(
+        self,
+        derivs: list[Array],
+        radii: list[Array],
+        rem: Array,
+        delta: Array,
+        U: Array,
+        Vt: Array,
+    ):
+        D = np.stack(derivs, axis=1)  # (N, K, legs, 6)
         self.r = np.stack(radii, axis=1)  # (N, K)
         self.rem, self.delta = rem, delta
-        self._memo: dict[tuple[bool, int], Array] = {}
+        DV = D @ np.swapaxes(Vt, 1, 2)[:, None]  # (N, K, legs, 6): D_k v_j in column j
+        self.W = np.swapaxes(U, 1, 2)[:, None] @ DV  # U^T D_k V
+        self.col2 = np.sum(DV * DV, axis=2)  # (N, K, 6): |D_k v_j|^2
+        UD = np.swapaxes(U, 1, 2)[:, None] @ D  # u_j^T D_k in row j
+        self.row2 = np.sum(UD * UD, axis=3)  # (N, K, legs): |D_k^T u_j|^2
+        self._memo: dict[tuple[int, ...], Array] = {}
 
-    def residual(self, UC: Array, VC: Array, key: tuple[bool, int]) -> Array:
-        """A bound of ``||(H - H_c) Z_c||`` over the box, ``Z_c = [U_C; V_C] / sqrt 2``:
-        ``sqrt((||E V_C||^2 + ||E^T U_C||^2) / 2)``, ``E = J - J_c`` (``key`` names the
-        cluster: computed once)."""
+    def residual(self, idx: NDArray[np.int64]) -> Array:
+        """A bound of ``||(H - H_c) Z_c||`` over the box for the cluster ``idx``, ``Z_c
+        = [U_C; V_C] / sqrt 2``: ``sqrt((||E V_C||^2 + ||E^T U_C||^2) / 2)``, ``E = J -
+        J_c``, each norm at most ``rem + sum_k r_k ||D_k V_C||_F`` (computed once)."""
+        key = tuple(int(i) for i in idx)
         if key in self._memo:
             return self._memo[key]
-        ev = np.sqrt(np.sum((self.D @ VC[:, None]) ** 2, axis=(2, 3)))
-        eu = np.sqrt(np.sum((np.swapaxes(self.D, 2, 3) @ UC[:, None]) ** 2, axis=(2, 3)))
+        ev = np.sqrt(np.sum(self.col2[:, :, idx], axis=2))
+        eu = np.sqrt(np.sum(self.row2[:, :, idx], axis=2))
         ev = self.rem + np.sum(self.r * ev, axis=1) * (1 + 1e-10)
         eu = self.rem + np.sum(self.r * eu, axis=1) * (1 + 1e-10)
         out: Array = np.minimum(np.sqrt(0.5 * (ev * ev + eu * eu)) * (1 + _WIDEN), self.delta)
@@ -823,20 +843,32 @@ class _FirstOrder:
         return out
 
 
+def _sym_range(W: Array) -> tuple[Array, Array, Array]:
+    """The symmetric part ``Ws`` of ``W`` (N, m, m) and its extreme eigenvalues."""
+    Ws = 0.5 * (W + np.swapaxes(W, 1, 2))
+    m = W.shape[1]
+    if m == 1:
+        return Ws, Ws[:, 0, 0], Ws[:, 0, 0]
+    if m == 2:
+        mid = 0.5 * (Ws[:, 0, 0] + Ws[:, 1, 1])
+        rad = np.hypot(0.5 * (Ws[:, 0, 0] - Ws[:, 1, 1]), Ws[:, 0, 1])
+        return Ws, mid - rad, mid + rad
+    ev = np.linalg.eigvalsh(Ws)
+    return Ws, ev[:, 0], ev[:, -1]
+
+
 def _cluster_slope(
-    U: Array,
     s: Array,
-    Vt: Array,
-    dJ: Array,
     first: _FirstOrder,
+    k: int,
     dvar: Array,
     normdJ: Array,
     top: bool,
 ) -> tuple[Array, Array]:
     """``(lo, hi)`` (N,): every one-sided derivative of ``sigma_1`` (``top``) or
-    ``sigma_n`` along one design coordinate at every point of the box, from the
-    centre's SVD ``U, s, Vt`` of ``J_c`` (``||J - J_c|| <= delta`` and ``||dJ -
-    dJ_c|| <= dvar`` over the box, ``dJ`` the centre's derivative).
+    ``sigma_n`` along the box's coordinate ``k`` (``first``'s derivative ``D_k``) at
+    every point of the box, from the centre's SVD (``s``; its vectors in ``first``),
+    ``||J - J_c|| <= delta`` and ``||D_k - D_k(c)|| <= dvar`` over the box.
 
     For each cluster ``C`` of the ``m`` extreme singular values (``m`` up to
     :data:`CLUSTER`) separated from the rest by more than ``2 delta`` (Weyl: the
@@ -847,13 +879,14 @@ def _cluster_slope(
     ``Z_c``, so the derivative lies in the numerical range ``[q_lo, q_hi]`` of
     ``Z_c^T K_c Z_c = sym(U_C^T dJ V_C)`` widened by ``dvar + 2 zeta kappa + zeta^2
     (||dJ_c|| + max |q|)``, ``kappa = ||(I - Z_c Z_c^T) K_c Z_c||`` (docs/derivation.md,
-    "The conditioning's region": clusters).  The clusters give one enclosure each:
-    their intersection is returned (infinite where none is separated).
+    "The conditioning's region", 2b).  The clusters give one enclosure each: their
+    intersection is returned (infinite where none is separated).
     """
     delta = first.delta
     N, nv = s.shape
     lo = np.full(N, -np.inf)
     hi = np.full(N, np.inf)
+    Wk = first.W[:, k]
     for m in range(1, min(CLUSTER, nv - 1) + 1):
         if top:
             idx = np.arange(m)
@@ -866,23 +899,25 @@ def _cluster_slope(
         sep = (gap > 2 * delta) & (g > 0)
         if not sep.any():
             continue
-        UC = U[:, :, idx]  # (N, legs, m)
-        VC = np.swapaxes(Vt[:, idx, :], 1, 2)  # (N, 6, m)
-        resid = first.residual(UC, VC, (top, m))
-        sep &= g > resid
-        zeta = np.where(sep, resid / np.where(sep, g, 1.0), np.inf)
-        W = np.swapaxes(UC, 1, 2) @ dJ @ VC
-        Ws = 0.5 * (W + np.swapaxes(W, 1, 2))
-        ev = np.linalg.eigvalsh(Ws)
-        # K_c Z_c off Z_c: [dJ V_C - U_C Ws; dJ^T U_C - V_C Ws] / sqrt 2.
-        top_ = dJ @ VC - UC @ Ws
-        bot_ = np.swapaxes(dJ, 1, 2) @ UC - VC @ Ws
-        kappa = np.sqrt(0.5 * (np.sum(top_**2, axis=(1, 2)) + np.sum(bot_**2, axis=(1, 2))))
-        qmax = np.maximum(np.abs(ev[:, 0]), np.abs(ev[:, -1]))
+        resid = first.residual(idx)
+        rows = np.flatnonzero(sep & (g > resid))
+        if not len(rows):
+            continue
+        zeta = resid[rows] / g[rows]
+        Ws, q_lo, q_hi = _sym_range(Wk[rows][:, idx][:, :, idx])
+        # ||K_c Z_c||^2 = (||dJ V_C||^2 + ||dJ^T U_C||^2) / 2, of which ||Ws||_F^2 lies
+        # in Z_c (Pythagoras); the rest is kappa^2 (its cancellation: 1e-7 ||dJ||).
+        c2 = first.col2[rows, k][:, idx]
+        r2 = first.row2[rows, k][:, idx]
+        kz2 = 0.5 * (np.sum(c2, axis=1) + np.sum(r2, axis=1))
+        nd = normdJ[rows]
+        kappa = np.sqrt(np.maximum(kz2 - np.sum(Ws * Ws, axis=(1, 2)), 0.0))
+        kappa = kappa * (1 + 1e-10) + 1e-7 * nd
+        qmax = np.maximum(np.abs(q_lo), np.abs(q_hi))
         # The centre's vectors are LAPACK's (orthonormal to ~1e-15) and the m x m
         # eigenvalues floats: 1e-10 ||dJ_c|| covers both.
-        r = dvar + 2 * zeta * kappa * (1 + 1e-10) + zeta * zeta * (normdJ + qmax)
-        r = r * (1 + _WIDEN) + 1e-10 * (normdJ + 1e-300)
-        lo = np.where(sep, np.maximum(lo, ev[:, 0] - r), lo)
-        hi = np.where(sep, np.minimum(hi, ev[:, -1] + r), hi)
+        r = dvar[rows] + 2 * zeta * kappa + zeta * zeta * (nd + qmax)
+        r = r * (1 + _WIDEN) + 1e-10 * (nd + 1e-300)
+        lo[rows] = np.maximum(lo[rows], q_lo - r)
+        hi[rows] = np.minimum(hi[rows], q_hi + r)
     return lo, hi

@@ -370,3 +370,23 @@ def test_cluster_gradient_is_tight_on_the_demo_curve() -> None:
                 - math.log(float(conds(p, *(d - e), pc, lam)[0]))
             ) / (2 * h)
             assert b.glo[0, j] - 1e-5 <= g <= b.ghi[0, j] + 1e-5
+
+
+@pytest.mark.slow
+def test_region_at_1e_3_matches_exact_verdicts_and_draws_graph_boxes() -> None:
+    """At a tolerance of 1e-3 on a small square about the demo's curve (where sigma_5
+    and sigma_6 are nearly double) the boundary is drawn by graph boxes (the cluster
+    gradient), and every grid design farther than the tolerance from it has the
+    verdict of the test's own worst condition number (dense sampling refined by
+    minimize_scalar)."""
+    from gough_design.certify.contour import ContourStats
+
+    p = demo_with("R1 = [0.185, 0.215]\nr1 = [1.445, 1.475]")
+    tol = 1e-3
+    st = ContourStats()
+    region = conditioning_region(p, LENGTH, 50.0, p.plane.bounds, tol, st)
+    assert region.is_valid
+    assert 0 < region.area < p.plane.area
+    assert st.graph > 0 and st.small == 0
+    assert st.extra["unconverged"] == 0
+    assert disagreements(p, region, 50.0, tol, n=7) == []

@@ -853,8 +853,10 @@ def _sym_range(W: Array) -> tuple[Array, Array, Array]:
         mid = 0.5 * (Ws[:, 0, 0] + Ws[:, 1, 1])
         rad = np.hypot(0.5 * (Ws[:, 0, 0] - Ws[:, 1, 1]), Ws[:, 0, 1])
         return Ws, mid - rad, mid + rad
-    ev = np.linalg.eigvalsh(Ws)
-    return Ws, ev[:, 0], ev[:, -1]
+    ev = np.asarray(np.linalg.eigvalsh(Ws), float)
+    lo_: Array = ev[:, 0]
+    hi_: Array = ev[:, -1]
+    return Ws, lo_, hi_
 
 
 def _cluster_slope(

@@ -53,7 +53,6 @@ from .conditioning_bnb import (
     LOST,
     _cut,
     _start,
-    enclose,
     item_bounds,
     worst_condition,
     worst_of_items,
@@ -384,7 +383,9 @@ def _line_worst(
     widths), second order about an interior maximum; a segment's cell whose
     ``[g]`` excludes 0 has its maximum at one end and is replaced by that end (a
     thin cell, whose bounds are the float value's).  The lower end is the best
-    centre's value enclosed from below: a value reached.
+    centre's value enclosed from below: a value reached.  (A first pass of the
+    cheap Lipschitz enclosure alone dropped almost no cell on the demo's graph
+    boxes and cost a fifth of the lines' time: left out.)
     """
     N = len(R1)
     L = np.full(N, -np.inf)
@@ -392,14 +393,6 @@ def _line_worst(
     converged = np.zeros(N, bool)
     design = np.stack([R1, r1], 1)
     zero = np.zeros((1, 2))
-    # First the cheap Lipschitz enclosure at the designs: the cells it proves below
-    # another's centre value are dropped before any gradient.
-    if len(piece):
-        enc = enclose(fr, piece, design[owner], lo, hi, length)
-        first = np.full(N, -np.inf)
-        np.maximum.at(first, owner, np.where(enc.centre > LOST, np.inf, enc.lower))
-        keep = enc.upper >= first[owner]
-        owner, piece, lo, hi = owner[keep], piece[keep], lo[keep], hi[keep]
     for _ in range(max_rounds):
         if not len(piece):
             break

@@ -14,9 +14,9 @@ Cases, on the demo's robot and workspace (three segments):
 * ``--region``: the leg clearance's region on the demo at 1e-2, 1e-3 and the
   default tolerance, and on the path at 1e-2, against the demo's leg_velocity
   region in the same run (:func:`region_figures`);
-* ``--region-conditioning [--tolerances T ...]``: the conditioning's region on the
-  demo (default at 0.1 and 0.05), against the same baseline
-  (:func:`conditioning_region_figures`).
+* ``--region-conditioning [--tolerances T ...] [--near]``: the conditioning's region
+  on the demo (default at 0.1 and 0.05; ``--near``: on a part of its plane across
+  the curve), against the same baseline (:func:`conditioning_region_figures`).
 
 Figures are medians of 3 runs (1 for the long ones): CPU time of this process
 (``time.process_time``: the machine is shared) with the wall time beside it, and the
@@ -237,10 +237,16 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
         )
 
 
-def conditioning_region_figures(tolerances: list[float]) -> None:
+#: ``--near``: a part of the demo's plane across its cond = 50 curve (where sigma_5 and
+#: sigma_6 are nearly double), for tolerances the whole plane takes minutes at.
+NEAR = "R1 = [0.15, 0.3]\nr1 = [1.2, 1.8]"
+
+
+def conditioning_region_figures(tolerances: list[float], near: bool = False) -> None:
     """The conditioning's region (certify/conditioning_region.py) on the demo in CPU time,
     at each of ``tolerances``, against the demo's leg_velocity region (conics) in the
-    same run.  Target: 2 s for ``region`` with both coupled kinds on the demo."""
+    same run.  Target: 2 s for ``region`` with both coupled kinds on the demo.  With
+    ``near``, on :data:`NEAR`'s part of the plane."""
     from gough_design import correct_region
     from gough_design.certify.conditioning_region import conditioning_region
     from gough_design.certify.contour import ContourStats
@@ -251,6 +257,9 @@ def conditioning_region_figures(tolerances: list[float]) -> None:
     correct_region(base)
     _, t_base = cpu(lambda: correct_region(base), 3)
     print(f"baseline: region of the demo's leg_velocity  {t_base:8.3f} s CPU")
+    if near:
+        head = head.replace("R1 = [0.0, 2.0]\nr1 = [0.0, 2.0]", NEAR)
+        print(f"plane {NEAR!r}")
     p = with_kind(head, KINDS[1])
     c = p.constraints[0]
     for tol in tolerances:
@@ -274,7 +283,9 @@ if __name__ == "__main__":
         sys.argv.remove("--region-conditioning")
         ap = argparse.ArgumentParser()
         ap.add_argument("--tolerances", type=float, nargs="*", default=[0.1, 0.05])
-        conditioning_region_figures(ap.parse_args().tolerances)
+        ap.add_argument("--near", action="store_true", help="the plane NEAR, not the demo's")
+        a = ap.parse_args()
+        conditioning_region_figures(a.tolerances, a.near)
     elif "--region" in sys.argv:
         sys.argv.remove("--region")
         ap = argparse.ArgumentParser()

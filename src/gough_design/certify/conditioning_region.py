@@ -78,6 +78,9 @@ REL = 1e-10
 MAX_REL = 1e-4
 #: The graph boxes' lines use :func:`_line_worst` (the pose's mean-value form).
 MEAN_VALUE_LINES = True
+#: Rounds of halving a graph box's pose cells (and dropping those proved never the
+#: argmax over the box) before its lines.
+GRAPH_PRUNE = 1
 #: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
 MAX_LINE_ITEMS = 400_000
 #: Items (node, piece, pose cell) one batch holds at most (the memory bound).
@@ -226,7 +229,14 @@ def _subdivide(
             found.graph.append(
                 (nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph], rate[graph])
             )
-            found.items.append(_own_items(it, graph))
+            if GRAPH_PRUNE:
+                cnt, own = _own_items(it, graph)
+                own = _prune_graph_items(fr, nodes[graph], own, log_max, length, GRAPH_PRUNE)
+                own = own.take(np.argsort(own.node, kind="stable"))
+                cnt = np.bincount(own.node, minlength=int(graph.sum()))
+                found.items.append((cnt, own))
+            else:
+                found.items.append(_own_items(it, graph))
         rest = open_ & ~graph
         if not rest.any():
             continue
@@ -281,6 +291,38 @@ def _subdivide(
             )
             _push(stack, kids, child, depth + 1)
     return found
+
+
+def _prune_graph_items(
+    fr: _Frame, nodes: Array, it: _Items, log_max: float, length: float, rounds: int
+) -> _Items:
+    """The graph boxes' kept items, their pose cells halved ``rounds`` times, each time
+    keeping those whose upper end over ``D x B`` is at least ``G`` and ``log max`` (the
+    working set's rule), the upper end the smaller of :func:`_bounds`'s and the
+    mean-value form in the design and the pose together: ``log cond_up(c, p_B) + sum_k
+    |g_k| r_k + sum_j |g_j| t_j`` (``[g]`` over ``D x B``, docs/derivation.md)."""
+    for _ in range(rounds):
+        if not len(it):
+            break
+        pc, clo, chi, row = _cut(fr, it.piece, it.lo, it.hi, 2)
+        it = _Items(it.node[row], pc, clo, chi)
+        box = nodes[it.node]
+        dc = 0.5 * (box[:, :2] + box[:, 2:])
+        dr = 0.5 * (box[:, 2:] - box[:, :2])
+        b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length, pose_gradient=True)
+        th = 0.5 * (it.hi - it.lo)
+        with np.errstate(invalid="ignore", over="ignore"):
+            gd = np.sum(np.maximum(np.abs(b.glo), np.abs(b.ghi)) * dr, axis=1)
+            gp = np.maximum(np.abs(b.plo), np.abs(b.phi))
+            gp = np.sum(np.where(th > 0, gp * th, 0.0), axis=1)
+            mv = _log(b.centre_upper) + (gd + gp) * (1 + _WIDEN)
+            up = np.minimum(_log(b.upper), np.where(np.isnan(mv), np.inf, mv))
+            up = up + _WIDEN * (1.0 + np.abs(np.where(np.isfinite(up), up, 0.0)))
+        _, low, _, _, _, _ = _bounds(fr, nodes, it, length)
+        G = np.full(len(nodes), -np.inf)
+        np.maximum.at(G, it.node, low)
+        it = it.take((up >= log_max) & (up >= G[it.node]))
+    return it
 
 
 def _own_items(it: _Items, which: NDArray[np.bool_]) -> tuple[Ints, _Items]:

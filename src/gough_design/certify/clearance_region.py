@@ -421,37 +421,50 @@ class _Found:
     small_keys: list[tuple[Ints, Ints, Array, Array, Array]]
 
 
-def _subdivide(
-    fr: Frame,
-    m2: float,
-    bounds: tuple[float, float, float, float],
-    tol: float,
-    stats: ContourStats,
-    progress: Progress | None = None,
-) -> _Found:
-    """The quadtree (the module's steps 1-2); ``progress(share, text)``: the share of
-    the rectangle's area decided (inner, outer, graph or small boxes)."""
-    norms = _Norms(fr)
-    found = _Found([], [], [], [], [], [])
-    small_side = 0.5 * tol
-    chord = 0.5 * tol
+def _piece_items(fr: Frame) -> tuple[Ints, Ints, Array, Array]:
+    """One item per (pair, piece): its pair, piece and pose cell (a segment's ``lambda``
+    in [0, 1]; a box's cell the whole box)."""
     n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
-    root = np.array([bounds], float)
     pr = np.repeat(np.arange(n_pairs, dtype=np.int64), n_pieces)
     pc = np.tile(np.arange(n_pieces, dtype=np.int64), n_pairs)
     lo = np.zeros((len(pr), 3))
     hi = np.zeros((len(pr), 3))
     hi[:, 0] = 1.0
     hi[fr.is_box[pc]] = 1.0
-    axis_pr = np.repeat(np.arange(n_pairs, dtype=np.int64), 2)
-    axis_pc = np.tile(np.array([AA, BB], np.int64), n_pairs)
-    pr = np.concatenate([pr, axis_pr])
-    pc = np.concatenate([pc, axis_pc])
-    lo = np.concatenate([lo, np.zeros((2 * n_pairs, 3))])
-    hi = np.concatenate([hi, np.zeros((2 * n_pairs, 3))])
-    stack: list[tuple[Array, _Items, int]] = [
-        (root, _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi), 0)
-    ]
+    return pr, pc, lo, hi
+
+
+#: ``prune(nodes, items) -> (items, lower, glo, ghi, outer, extra)``: the items kept
+#: (those that may reach below ``min^2`` on their node, on nodes not outer), their
+#: lower bounds and gradient bounds of ``g``, the nodes proved outer, and what the
+#: engine's ``split`` needs of the kept items.
+_Prune = Callable[[Array, "_Items"], tuple["_Items", Array, Array, Array, NDArray[np.bool_], Any]]
+#: ``split(nodes, items, lower, going, extra) -> items``: the items of the nodes cut
+#: (``going``), in their parent's numbering, that the four children inherit.
+_Split = Callable[[Array, "_Items", Array, NDArray[np.bool_], Any], "_Items"]
+
+
+def _quadtree(
+    fr: Frame,
+    items: _Items,
+    bounds: tuple[float, float, float, float],
+    tol: float,
+    stats: ContourStats,
+    progress: Progress | None,
+    prune: _Prune,
+    split: _Split,
+) -> _Found:
+    """The quadtree both engines share (the module's steps 1-2): the stack, the depth
+    guard, the per-round counters, the inner, graph and small box decisions and the
+    batches of children; ``prune`` bounds each node's items, ``split`` hands the
+    items of the nodes cut to their children.  ``progress(share, text)``: the share
+    of the rectangle's area decided (inner, outer, graph or small boxes)."""
+    found = _Found([], [], [], [], [], [])
+    small_side = 0.5 * tol
+    chord = 0.5 * tol
+    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
+    root = np.array([bounds], float)
+    stack: list[tuple[Array, _Items, int]] = [(root, items, 0)]
     total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
     decided = 0.0
     while stack:
@@ -464,17 +477,7 @@ def _subdivide(
         stats.rounds += 1
         N = len(nodes)
         stats.evaluations += len(it)
-        lower, upper, glo, ghi, lam, heavy, same = _bounds(fr, norms, nodes, it)
-        node_upper = np.full(N, np.inf)
-        np.minimum.at(node_upper, it.node, upper)
-        outer = node_upper < m2
-        keep = (lower < m2) & ~outer[it.node] & ~same
-        group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
-        before = np.unique(group, return_counts=True)
-        it, glo, ghi, lam = it.take(keep), glo[keep], ghi[keep], lam[keep]
-        lower, heavy = lower[keep], heavy[keep]
-        if MERGE:
-            it, glo, ghi, lam = _merge(it, glo, ghi, lam, group[keep], before)
+        it, lower, glo, ghi, outer, extra = prune(nodes, it)
         count = np.bincount(it.node, minlength=N)
         inner = (count == 0) & ~outer
         stats.outer += int(outer.sum())
@@ -512,36 +515,12 @@ def _subdivide(
             progress(min(1.0, decided / total), f"{open_now} design boxes open")
         if not cut.any():
             continue
-        # Four children per node cut; each inherits its parent's items, whose pose cells
-        # are halved where their concavity gap outweighs the children's design gap.
+        # Four children per node cut; each inherits its parent's items (``split``).
         sel = np.flatnonzero(cut)
         new_index = np.full(N, -1, np.int64)
         new_index[sel] = np.arange(len(sel))
-        going = cut[it.node]
-        it, lam, lower, heavy = it.take(going), lam[going], lower[going], heavy[going]
+        halves = split(nodes, it, lower, cut[it.node], extra)
         kids = quarters(nodes[sel])
-        box = nodes[it.node]
-        hd = 0.25 * (box[:, 2:] - box[:, :2]) ** 2 / 4  # the children's half-widths squared
-        design_gap = (lam[:, :2] * hd).sum(axis=1)
-        hu2 = (0.5 * (it.hi - it.lo)) ** 2 * lam[:, 2:]
-        widest = np.argmax(hu2, axis=1)
-        # Only where the pose's share of the gap keeps the item from being dropped.
-        pose_gap = hu2.sum(axis=1)
-        split = ((hu2.max(axis=1) > design_gap) & (lower + pose_gap >= m2)) | heavy
-        rows = np.flatnonzero(split)
-        mid = 0.5 * (it.lo[rows, widest[rows]] + it.hi[rows, widest[rows]])
-        a, b = it.take(np.arange(len(it))), it.take(rows)
-        a.lo, a.hi = a.lo.copy(), a.hi.copy()
-        a.hi[rows, widest[rows]] = mid
-        b.lo = b.lo.copy()
-        b.lo[np.arange(len(rows)), widest[rows]] = mid
-        halves = _Items(
-            np.concatenate([a.node, b.node]),
-            np.concatenate([a.pair, b.pair]),
-            np.concatenate([a.piece, b.piece]),
-            np.concatenate([a.lo, b.lo]),
-            np.concatenate([a.hi, b.hi]),
-        )
         base = 4 * new_index[halves.node]
         child = _Items(
             (base[:, None] + np.arange(4)).ravel(),
@@ -564,6 +543,78 @@ def _subdivide(
             part.node = part.node - a0
             stack.append((kids[a0:b0], part, depth + 1))
     return found
+
+
+def _subdivide(
+    fr: Frame,
+    m2: float,
+    bounds: tuple[float, float, float, float],
+    tol: float,
+    stats: ContourStats,
+    progress: Progress | None = None,
+) -> _Found:
+    """The quadtree (the module's steps 1-2) on pose cells: :func:`_quadtree` with
+    :func:`_bounds`; ``progress(share, text)``: the share of the rectangle's area
+    decided (inner, outer, graph or small boxes)."""
+    norms = _Norms(fr)
+    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
+    pr, pc, lo, hi = _piece_items(fr)
+    axis_pr = np.repeat(np.arange(n_pairs, dtype=np.int64), 2)
+    axis_pc = np.tile(np.array([AA, BB], np.int64), n_pairs)
+    pr = np.concatenate([pr, axis_pr])
+    pc = np.concatenate([pc, axis_pc])
+    lo = np.concatenate([lo, np.zeros((2 * n_pairs, 3))])
+    hi = np.concatenate([hi, np.zeros((2 * n_pairs, 3))])
+
+    def prune(
+        nodes: Array, it: _Items
+    ) -> tuple[_Items, Array, Array, Array, NDArray[np.bool_], Any]:
+        N = len(nodes)
+        lower, upper, glo, ghi, lam, heavy, same = _bounds(fr, norms, nodes, it)
+        node_upper = np.full(N, np.inf)
+        np.minimum.at(node_upper, it.node, upper)
+        outer = node_upper < m2
+        keep = (lower < m2) & ~outer[it.node] & ~same
+        group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
+        before = np.unique(group, return_counts=True)
+        it, glo, ghi, lam = it.take(keep), glo[keep], ghi[keep], lam[keep]
+        lower, heavy = lower[keep], heavy[keep]
+        if MERGE:
+            it, glo, ghi, lam = _merge(it, glo, ghi, lam, group[keep], before)
+        return it, lower, glo, ghi, outer, (lam, heavy)
+
+    def split(
+        nodes: Array, it: _Items, lower: Array, going: NDArray[np.bool_], extra: Any
+    ) -> _Items:
+        # The items' pose cells are halved where their concavity gap outweighs the
+        # children's design gap.
+        lam, heavy = extra
+        it, lam, lower, heavy = it.take(going), lam[going], lower[going], heavy[going]
+        box = nodes[it.node]
+        hd = 0.25 * (box[:, 2:] - box[:, :2]) ** 2 / 4  # the children's half-widths squared
+        design_gap = (lam[:, :2] * hd).sum(axis=1)
+        hu2 = (0.5 * (it.hi - it.lo)) ** 2 * lam[:, 2:]
+        widest = np.argmax(hu2, axis=1)
+        # Only where the pose's share of the gap keeps the item from being dropped.
+        pose_gap = hu2.sum(axis=1)
+        halve = ((hu2.max(axis=1) > design_gap) & (lower + pose_gap >= m2)) | heavy
+        rows = np.flatnonzero(halve)
+        mid = 0.5 * (it.lo[rows, widest[rows]] + it.hi[rows, widest[rows]])
+        a, b = it.take(np.arange(len(it))), it.take(rows)
+        a.lo, a.hi = a.lo.copy(), a.hi.copy()
+        a.hi[rows, widest[rows]] = mid
+        b.lo = b.lo.copy()
+        b.lo[np.arange(len(rows)), widest[rows]] = mid
+        return _Items(
+            np.concatenate([a.node, b.node]),
+            np.concatenate([a.pair, b.pair]),
+            np.concatenate([a.piece, b.piece]),
+            np.concatenate([a.lo, b.lo]),
+            np.concatenate([a.hi, b.hi]),
+        )
+
+    items = _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi)
+    return _quadtree(fr, items, bounds, tol, stats, progress, prune, split)
 
 
 class _SideNorms:
@@ -928,32 +979,11 @@ def _subdivide_hulls(
        ``sigma_min(L0)``).
     """
     sn = _SideNorms(fr)
-    found = _Found([], [], [], [], [], [])
-    small_side = 0.5 * tol
-    chord = 0.5 * tol
-    n_pairs, n_pieces = len(fr.pairs), len(fr.is_box)
-    root = np.array([bounds], float)
-    pr = np.repeat(np.arange(n_pairs, dtype=np.int64), n_pieces)
-    pc = np.tile(np.arange(n_pieces, dtype=np.int64), n_pairs)
-    lo = np.zeros((len(pr), 3))
-    hi = np.zeros((len(pr), 3))
-    hi[:, 0] = 1.0
-    hi[fr.is_box[pc]] = 1.0  # a box's cell: the whole box
-    stack: list[tuple[Array, _Items, int]] = [
-        (root, _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi), 0)
-    ]
-    total = (bounds[2] - bounds[0]) * (bounds[3] - bounds[1])
-    decided = 0.0
-    while stack:
-        nodes, it, depth = stack.pop()
-        if depth > MAX_DEPTH:
-            raise UnsupportedError(
-                "leg_clearance: the region's subdivision went deeper than "
-                f"{MAX_DEPTH} levels (a tolerance too fine for this problem?)"
-            )
-        stats.rounds += 1
+
+    def prune(
+        nodes: Array, it: _Items
+    ) -> tuple[_Items, Array, Array, Array, NDArray[np.bool_], Any]:
         N = len(nodes)
-        stats.evaluations += len(it)
         side_lower, side_upper, side_glo, side_ghi = _hull_bounds(fr, sn, nodes, it, m2)
         lower = side_lower.min(axis=1)
         upper = side_upper.min(axis=1)
@@ -965,67 +995,16 @@ def _subdivide_hulls(
         active = side_lower[keep] < m2  # (n, 2): the hulls that may reach below min^2
         glo = np.where(active[..., None], side_glo[keep], np.inf).min(axis=1)
         ghi = np.where(active[..., None], side_ghi[keep], -np.inf).max(axis=1)
-        count = np.bincount(it.node, minlength=N)
-        inner = (count == 0) & ~outer
-        stats.outer += int(outer.sum())
-        stats.inner += int(inner.sum())
-        if inner.any():
-            found.inner.append(nodes[inner])
-        open_ = ~inner & ~outer
-        if progress is not None:
-            decided += _area(nodes[~open_])
-        if not open_.any():
-            continue
-        hlo = np.full((N, 2), np.inf)
-        hhi = np.full((N, 2), -np.inf)
-        for k in (0, 1):
-            np.minimum.at(hlo[:, k], it.node, -ghi[:, k])
-            np.maximum.at(hhi[:, k], it.node, -glo[:, k])
-        graph, axis, inc, lines, slope, rate = _graph_axes(hlo, hhi, nodes, open_, chord)
-        if graph.any():
-            stats.graph += int(graph.sum())
-            found.graph.append((nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph]))
-            found.rate.append(rate[graph])
-            found.keys.append(_working_set(it, lower, graph, n_pairs, n_pieces))
-        rest = open_ & ~graph
-        widths = np.maximum(nodes[:, 2] - nodes[:, 0], nodes[:, 3] - nodes[:, 1])
-        tiny = rest & (widths <= small_side)
-        if tiny.any():
-            found.small.append(nodes[tiny])
-            found.small_keys.append(_working_set(it, lower, tiny, n_pairs, n_pieces))
-            stats.small += int(tiny.sum())
-        cut = rest & ~tiny
-        if progress is not None:
-            decided += _area(nodes[open_ & ~cut])
-            open_now = sum(len(f[0]) for f in stack) + 4 * int(cut.sum())
-            progress(min(1.0, decided / total), f"{open_now} design boxes open")
-        if not cut.any():
-            continue
-        sel = np.flatnonzero(cut)
-        new_index = np.full(N, -1, np.int64)
-        new_index[sel] = np.arange(len(sel))
-        it = it.take(cut[it.node])
-        kids = quarters(nodes[sel])
-        base = 4 * new_index[it.node]
-        child = _Items(
-            (base[:, None] + np.arange(4)).ravel(),
-            np.repeat(it.pair, 4),
-            np.repeat(it.piece, 4),
-            np.repeat(it.lo, 4, axis=0),
-            np.repeat(it.hi, 4, axis=0),
-        )
-        # Batches of at most ITEM_LIMIT items (whole nodes each): the memory bound.
-        child = child.take(np.argsort(child.node, kind="stable"))
-        starts = np.searchsorted(child.node, np.arange(len(kids) + 1))
-        batch = starts[:-1] // ITEM_LIMIT
-        cuts = np.flatnonzero(np.diff(batch)) + 1
-        for a0, b0 in zip(
-            np.concatenate([[0], cuts]), np.concatenate([cuts, [len(kids)]]), strict=True
-        ):
-            part = child.take(slice(starts[a0], starts[b0]))
-            part.node = part.node - a0
-            stack.append((kids[a0:b0], part, depth + 1))
-    return found
+        return it, lower, glo, ghi, outer, None
+
+    def split(
+        nodes: Array, it: _Items, lower: Array, going: NDArray[np.bool_], extra: Any
+    ) -> _Items:
+        return it.take(going)  # no pose cell to halve
+
+    pr, pc, lo, hi = _piece_items(fr)
+    items = _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi)
+    return _quadtree(fr, items, bounds, tol, stats, progress, prune, split)
 
 
 def _working_set(

@@ -37,12 +37,11 @@ from numpy.typing import NDArray
 from .._types import Array, Ints
 
 __all__ = [
-    "box_sides",
-    "box_vertices",
     "Exact",
     "hull_distances",
+    "hull_sides",
+    "hull_vertices",
     "piece_clearance",
-    "segment_sides",
     "side_distances",
 ]
 
@@ -348,7 +347,8 @@ def _part(
     out.u[part] = yy
 
 
-def segment_vertices(
+def hull_vertices(
+    corners: int,
     u: Array,
     w: Array,
     start: Array,
@@ -359,104 +359,66 @@ def segment_vertices(
     pair: Ints,
     piece: Ints,
 ) -> Array:
-    """The six points (n, 6, 3) of a pair's two hulls on a whole segment: ``A_i - A_j``,
-    ``B_i - B_j``, ``B_i(P_0) - A_j``, ``B_i(P_1) - A_j``, ``A_i - B_j(P_0)``,
-    ``A_i - B_j(P_1)`` (the ends ``P_0``, ``P_1``)."""
+    """The points of a pair's two hulls on a whole segment (``corners = 2``: six, (n,
+    6, 3): ``A_i - A_j``, ``B_i - B_j``, ``B_i(P_0) - A_j``, ``B_i(P_1) - A_j``, ``A_i -
+    B_j(P_0)``, ``A_i - B_j(P_1)``, the ends ``P_0``, ``P_1``) or box (8: 18, (n, 18,
+    3): ``A_i - A_j``, ``B_i - B_j``, ``B_i(P_c) - A_j`` at the 8 corners
+    :data:`CUBE`, ``A_i - B_j(P_c)``)."""
     i, j = pairs[pair, 0], pairs[pair, 1]
     R, r = np.asarray(R1, float)[:, None], np.asarray(r1, float)[:, None]
     Ai, Aj = R * u[i], R * u[j]
-    P0 = start[piece]
-    P1 = P0 + M[piece][:, :, 0]
     wi, wj = r * w[piece, i], r * w[piece, j]
-    out: Array = np.stack(
-        [Ai - Aj, wi - wj, P0 + wi - Aj, P1 + wi - Aj, Ai - P0 - wj, Ai - P1 - wj], axis=1
-    )
+    out: Array
+    if corners == 2:
+        P0 = start[piece]
+        P1 = P0 + M[piece][:, :, 0]
+        out = np.stack(
+            [Ai - Aj, wi - wj, P0 + wi - Aj, P1 + wi - Aj, Ai - P0 - wj, Ai - P1 - wj], axis=1
+        )
+    else:
+        P = start[piece][:, None] + np.einsum("nkc,qc->nqk", M[piece], CUBE)  # (n, 8, 3)
+        out = np.concatenate(
+            [
+                (Ai - Aj)[:, None],
+                (wi - wj)[:, None],
+                P + (wi - Aj)[:, None],
+                (Ai - wj)[:, None] - P,
+            ],
+            axis=1,
+        )
     return out
 
 
-def segment_sides(
-    u: Array,
-    w: Array,
-    start: Array,
-    M: Array,
-    pairs: Ints,
-    R1: Array,
-    r1: Array,
-    pair: Ints,
-    piece: Ints,
-) -> tuple[Array, Array, Array, Array]:
-    """On whole segments: each hull's squared distance reached (n, 2), its dual lower
-    bound (n, 2), the best point's weights (n, 2, 6) over :func:`segment_vertices`,
-    and those points (n, 6, 3); in chunks of :data:`CHUNK` items."""
-    n = len(pair)
+def _segment_solve(V: Array) -> tuple[Array, Array, Array]:
+    return side_distances(V, _TABLES[2])
+
+
+def _box_solve(V: Array) -> tuple[Array, Array, Array]:
+    """The faces' subsets first, every subset where a hull's dual bound shows the
+    origin may be inside it (or round-off)."""
+    bp, lp, tp = side_distances(V, _FACES)
+    big = np.einsum("nkc,nkc->nk", V, V).max(axis=1)
+    again = np.flatnonzero((lp < bp - 1e-9 * bp - 1e-12 * big[:, None]).any(axis=1))
+    if len(again):
+        got = side_distances(V[again], _TABLES[8])
+        bp[again], lp[again], tp[again] = got
+    return bp, lp, tp
+
+
+def hull_sides(V: Array) -> tuple[Array, Array, Array]:
+    """Of the points ``V`` (n, k, 3) of :func:`hull_vertices` on whole segments (k =
+    6) or boxes (k = 18): each hull's squared distance reached (n, 2), its dual lower
+    bound (n, 2) and the best point's weights (n, 2, k); in chunks of :data:`CHUNK`
+    items (a sixteenth of that on boxes: :func:`_box_solve`)."""
+    if V.shape[1] == 6:
+        solve, step = _segment_solve, CHUNK
+    else:
+        solve, step = _box_solve, max(1, CHUNK // 16)
+    n = len(V)
     best = np.empty((n, 2))
     low = np.empty((n, 2))
-    theta = np.empty((n, 2, 6))
-    V = segment_vertices(u, w, start, M, pairs, R1, r1, pair, piece)
-    for a in range(0, n, CHUNK):
-        b = min(n, a + CHUNK)
-        best[a:b], low[a:b], theta[a:b] = side_distances(V[a:b], _TABLES[2])
-    return best, low, theta, V
-
-
-def box_vertices(
-    u: Array,
-    w: Array,
-    start: Array,
-    M: Array,
-    pairs: Ints,
-    R1: Array,
-    r1: Array,
-    pair: Ints,
-    piece: Ints,
-) -> Array:
-    """The 18 points (n, 18, 3) of a pair's two hulls on a whole box: ``A_i - A_j``,
-    ``B_i - B_j``, ``B_i(P_c) - A_j`` at the 8 corners :data:`CUBE`, ``A_i - B_j(P_c)``."""
-    i, j = pairs[pair, 0], pairs[pair, 1]
-    R, r = np.asarray(R1, float)[:, None], np.asarray(r1, float)[:, None]
-    Ai, Aj = R * u[i], R * u[j]
-    P = start[piece][:, None] + np.einsum("nkc,qc->nqk", M[piece], CUBE)  # (n, 8, 3)
-    wi, wj = r * w[piece, i], r * w[piece, j]
-    out: Array = np.concatenate(
-        [
-            (Ai - Aj)[:, None],
-            (wi - wj)[:, None],
-            P + (wi - Aj)[:, None],
-            (Ai - wj)[:, None] - P,
-        ],
-        axis=1,
-    )
-    return out
-
-
-def box_sides(
-    u: Array,
-    w: Array,
-    start: Array,
-    M: Array,
-    pairs: Ints,
-    R1: Array,
-    r1: Array,
-    pair: Ints,
-    piece: Ints,
-) -> tuple[Array, Array, Array, Array]:
-    """:func:`segment_sides` on whole boxes: the weights (n, 2, 18) over
-    :func:`box_vertices`; the faces' subsets first, every subset where a hull's dual
-    bound shows the origin may be inside it (or round-off)."""
-    n = len(pair)
-    best = np.empty((n, 2))
-    low = np.empty((n, 2))
-    theta = np.empty((n, 2, 18))
-    V = box_vertices(u, w, start, M, pairs, R1, r1, pair, piece)
-    step = max(1, CHUNK // 16)
+    theta = np.empty((n, 2, V.shape[1]))
     for a in range(0, n, step):
         b = min(n, a + step)
-        Vp = V[a:b]
-        bp, lp, tp = side_distances(Vp, _FACES)
-        big = np.einsum("nkc,nkc->nk", Vp, Vp).max(axis=1)
-        again = np.flatnonzero((lp < bp - 1e-9 * bp - 1e-12 * big[:, None]).any(axis=1))
-        if len(again):
-            got = side_distances(Vp[again], _TABLES[8])
-            bp[again], lp[again], tp[again] = got
-        best[a:b], low[a:b], theta[a:b] = bp, lp, tp
-    return best, low, theta, V
+        best[a:b], low[a:b], theta[a:b] = solve(V[a:b])
+    return best, low, theta

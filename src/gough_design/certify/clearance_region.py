@@ -71,7 +71,7 @@ from ..errors import UnsupportedError
 from ..problem import Problem
 from ..progress import Progress
 from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
-from .clearance_qp import box_sides, segment_sides
+from .clearance_qp import hull_sides, hull_vertices
 from .contour import (
     ContourStats,
     _as_polygons,
@@ -666,9 +666,9 @@ def _piece_bounds(
     hR, hr = 0.5 * (box[:, 2] - box[:, 0]), 0.5 * (box[:, 3] - box[:, 1])
     margin = _margin(fr, nodes)[it.node]
     # The hulls at the centre, exactly (clearance_qp); their points at the corners.
-    sides = segment_sides if corners == 2 else box_sides
     hulls = _hulls(corners)
-    best0, low0, theta0, V0 = sides(fr.u, fr.w, fr.start, fr.M, fr.pairs, cR, cr, it.pair, it.piece)
+    V0 = hull_vertices(corners, fr.u, fr.w, fr.start, fr.M, fr.pairs, cR, cr, it.pair, it.piece)
+    best0, low0, theta0 = hull_sides(V0)
     A, B = _coefficients(fr, it, corners)  # V_k = R1 A_k + r1 B_k + C_k
     # 1. the dual bound, held over the node: with n0 the centre's best point of a hull,
     # every point v of the hull at a design d has n0 . v >= min_k n0 . V_k(d), affine
@@ -705,7 +705,9 @@ def _piece_bounds(
         R = np.concatenate([bx[:, 0] + c[0] * (bx[:, 2] - bx[:, 0]) for c in _SQ])
         r = np.concatenate([bx[:, 1] + c[1] * (bx[:, 3] - bx[:, 1]) for c in _SQ])
         pr, pc = np.tile(it.pair[doubt], 4), np.tile(it.piece[doubt], 4)
-        _, low_c, _, _ = sides(fr.u, fr.w, fr.start, fr.M, fr.pairs, R, r, pr, pc)
+        _, low_c, _ = hull_sides(
+            hull_vertices(corners, fr.u, fr.w, fr.start, fr.M, fr.pairs, R, r, pr, pc)
+        )
         a_, b_ = nA[doubt], nB[doubt]
         hR2, hr2 = (hR[doubt] ** 2)[:, None], (hr[doubt] ** 2)[:, None]
         gap = (a_ * (a_ + b_) * hR2 + b_ * (a_ + b_) * hr2) * (1 + 1e-12)
@@ -795,8 +797,8 @@ def _drift_gradients(
 
 
 def _coefficients(fr: Frame, it: _Items, corners: int) -> tuple[Array, Array]:
-    """The points of :func:`~.clearance_qp.segment_vertices` (``corners = 2``) or
-    :func:`~.clearance_qp.box_vertices` (8) as ``V_k = R1 A_k + r1 B_k + C_k``:
+    """The points of :func:`~.clearance_qp.hull_vertices` (``corners = 2`` or 8) as
+    ``V_k = R1 A_k + r1 B_k + C_k``:
     ``A``, ``B`` (n, 2 + 2 corners, 3)."""
     i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
     ui, uj = fr.u[i], fr.u[j]

@@ -135,6 +135,37 @@ class Clearance:
     t: Array
     converged: NDArray[np.bool_]
 
+    @classmethod
+    def blank(cls, N: int) -> Clearance:
+        """``N`` designs with no item evaluated yet: ``lower = upper = inf``."""
+        return cls(
+            np.full(N, np.inf),
+            np.full(N, np.inf),
+            np.zeros(N, np.int64),
+            np.zeros(N, np.int64),
+            np.zeros((N, 3)),
+            np.zeros(N),
+            np.zeros(N),
+            np.ones(N, bool),
+        )
+
+
+def _designs(
+    fr: Frame, R1: Array, r1: Array, pair_mask: NDArray[np.bool_] | None
+) -> tuple[Array, Array, Ints]:
+    """The designs as flat arrays and the indices of the frame's pairs that count."""
+    pairs = np.arange(len(fr.pairs), dtype=np.int64)
+    if pair_mask is not None:
+        pairs = pairs[pair_mask]
+    return np.asarray(R1, float).ravel(), np.asarray(r1, float).ravel(), pairs
+
+
+def _cells(cells: tuple[Array, Array] | None) -> tuple[Array | None, Array | None]:
+    """The items' pose cells ``(lo, hi)`` as (n, 3) arrays (None: the whole pieces)."""
+    if cells is None:
+        return None, None
+    return np.asarray(cells[0], float).reshape(-1, 3), np.asarray(cells[1], float).reshape(-1, 3)
+
 
 def squared_distances(
     fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, u: Array
@@ -232,16 +263,38 @@ class _State:
     def offer(
         self, owner: Ints, g: Array, pair: Ints, piece: Ints, u: Array, s: Array, t: Array
     ) -> None:
-        order = np.lexsort((g, owner))
-        first = np.ones(len(order), bool)
-        first[1:] = owner[order][1:] != owner[order][:-1]
-        best = order[first]
-        o = owner[best]
-        better = g[best] < self.upper[o]
-        ob, bb = o[better], best[better]
-        self.upper[ob] = g[bb]
-        self.pair[ob], self.piece[ob] = pair[bb], piece[bb]
-        self.u[ob], self.s[ob], self.t[ob] = u[bb], s[bb], t[bb]
+        _fold(self, owner, g, pair, piece, u, s, t)
+
+
+def _smallest_per(key: Array, owner: Ints) -> Ints:
+    """Per owner present, the index of its item of the smallest ``key`` (owners in
+    increasing order; the first such item on ties)."""
+    order = np.lexsort((key, owner))
+    first = np.ones(len(order), bool)
+    first[1:] = owner[order][1:] != owner[order][:-1]
+    out: Ints = order[first]
+    return out
+
+
+def _fold(
+    into: _State | Clearance,
+    owner: Ints,
+    g: Array,
+    pair: Ints,
+    piece: Ints,
+    u: Array,
+    s: Array,
+    t: Array,
+) -> None:
+    """Fold the values ``g`` reached (and their witnesses) into ``into`` per design
+    ``owner``: each design's smallest, where below its ``upper``."""
+    best = _smallest_per(g, owner)
+    o = owner[best]
+    better = g[best] < into.upper[o]
+    ob, bb = o[better], best[better]
+    into.upper[ob] = g[bb]
+    into.pair[ob], into.piece[ob] = pair[bb], piece[bb]
+    into.u[ob], into.s[ob], into.t[ob] = u[bb], s[bb], t[bb]
 
 
 def smallest_clearance(
@@ -268,25 +321,12 @@ def smallest_clearance(
     rel, floor : a design is done when ``upper - lower <= rel * max(upper, floor)``.
     pair_mask : which of the frame's pairs count (default: all).
     """
-    R1 = np.asarray(R1, float).ravel()
-    r1 = np.asarray(r1, float).ravel()
+    R1, r1, pairs = _designs(fr, R1, r1, pair_mask)
     N = len(R1)
-    pairs = np.arange(len(fr.pairs), dtype=np.int64)
-    if pair_mask is not None:
-        pairs = pairs[pair_mask]
     n_pieces = len(fr.is_box)
     per = max(1, len(pairs) * n_pieces)
     step = max(1, ITEM_LIMIT // per)
-    out = Clearance(
-        np.full(N, np.inf),
-        np.full(N, np.inf),
-        np.zeros(N, np.int64),
-        np.zeros(N, np.int64),
-        np.zeros((N, 3)),
-        np.zeros(N),
-        np.zeros(N),
-        np.ones(N, bool),
-    )
+    out = Clearance.blank(N)
     if not len(pairs) or not n_pieces:
         return out
     for a in range(0, N, step):
@@ -326,16 +366,7 @@ def _exact_into(
         fr.u, fr.w, fr.start, fr.M, fr.is_box, fr.pairs, R1[owner], r1[owner], pair, piece, lo, hi
     )
     np.minimum.at(out.lower, owner, e.lower)
-    order = np.lexsort((e.upper, owner))
-    first = np.ones(len(order), bool)
-    first[1:] = owner[order][1:] != owner[order][:-1]
-    best = order[first]
-    o = owner[best]
-    better = e.upper[best] < out.upper[o]
-    ob, bb = o[better], best[better]
-    out.upper[ob] = e.upper[bb]
-    out.pair[ob], out.piece[ob] = pair[bb], piece[bb]
-    out.u[ob], out.s[ob], out.t[ob] = e.u[bb], e.s[bb], e.t[bb]
+    _fold(out, owner, e.upper, pair, piece, e.u, e.s, e.t)
 
 
 def bnb_clearance(
@@ -347,22 +378,10 @@ def bnb_clearance(
     floor: float = 1e-12,
     pair_mask: NDArray[np.bool_] | None = None,
 ) -> Clearance:
-    """The branch and bound on the pose of :func:`smallest_clearance` (its fallback).
-
-    Parameters
-    ----------
-    fr : Frame
-        :func:`clearance_frame` of the problem and pairs.
-    R1, r1 : (N,) designs.
-    rel, floor : a design is done when ``upper - lower <= rel * max(upper, floor)``.
-    pair_mask : which of the frame's pairs count (default: all).
-    """
-    R1 = np.asarray(R1, float).ravel()
-    r1 = np.asarray(r1, float).ravel()
+    """The branch and bound on the pose of :func:`smallest_clearance` (its fallback),
+    with its parameters."""
+    R1, r1, pairs = _designs(fr, R1, r1, pair_mask)
     N = len(R1)
-    pairs = np.arange(len(fr.pairs), dtype=np.int64)
-    if pair_mask is not None:
-        pairs = pairs[pair_mask]
     # Memory: designs in chunks, and within a chunk pieces in groups (_chunk), so that no
     # array outgrows ITEM_LIMIT items (and the cells' cap) however long the path.
     per = max(1, len(pairs) * (START_CELLS + 1))
@@ -410,29 +429,14 @@ def smallest_of_items(
     r1 = np.asarray(r1, float).ravel()
     N = len(R1)
     owner = np.asarray(owner, np.int64)
-    lo_all = hi_all = None
-    if cells is not None:
-        lo_all = np.asarray(cells[0], float).reshape(-1, 3)
-        hi_all = np.asarray(cells[1], float).reshape(-1, 3)
-    out = Clearance(
-        np.full(N, np.inf),
-        np.full(N, np.inf),
-        np.zeros(N, np.int64),
-        np.zeros(N, np.int64),
-        np.zeros((N, 3)),
-        np.zeros(N),
-        np.zeros(N),
-        np.ones(N, bool),
-    )
+    lo_all, hi_all = _cells(cells)
+    out = Clearance.blank(N)
     st = _State(N, None if width is None else np.asarray(width, float).ravel(), target)
     live = np.arange(len(owner))
     dropped = np.full(N, np.inf)
     if prior is not None and len(owner):
         prior = np.asarray(prior, float).ravel()
-        best = np.lexsort((prior, owner))
-        head = np.ones(len(best), bool)
-        head[1:] = owner[best][1:] != owner[best][:-1]
-        f = best[head]
+        f = _smallest_per(prior, owner)
         span = None if lo_all is None or hi_all is None else (lo_all[f], hi_all[f])
         _exact_into(fr, R1, r1, owner[f], pair[f], piece[f], span, out)
         st.upper = out.upper
@@ -520,17 +524,13 @@ def bnb_of_items(
     N = len(R1)
     order = np.argsort(owner, kind="stable")
     owner, pair, piece = owner[order], pair[order], piece[order]
-    lo_all = hi_all = None
-    if cells is not None:
-        lo_all = np.asarray(cells[0], float).reshape(-1, 3)[order]
-        hi_all = np.asarray(cells[1], float).reshape(-1, 3)[order]
+    lo_all, hi_all = _cells(cells)
+    if lo_all is not None and hi_all is not None:
+        lo_all, hi_all = lo_all[order], hi_all[order]
     st = _State(N, None if width is None else np.asarray(width, float).ravel(), target)
     if prior is not None and len(owner):
         prior = np.asarray(prior, float).ravel()[order]
-        best = np.lexsort((prior, owner))
-        head = np.ones(len(best), bool)
-        head[1:] = owner[best][1:] != owner[best][:-1]
-        f = best[head]
+        f = _smallest_per(prior, owner)
         uc = np.full((len(f), 3), 0.5)
         if lo_all is not None and hi_all is not None:
             uc = 0.5 * (lo_all[f] + hi_all[f])

@@ -26,6 +26,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -144,8 +145,15 @@ def test_leaves_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPa
         assert ok.any() and (~ok).any() and (score > 0).any()
 
 
-def test_groups_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Random (group, cell) pairs on the tree's first tiers: sliced and whole, bit for bit."""
+GROUP_PAIRS = 3000
+
+
+def group_pairs(
+    seed: int, legs: tuple[int, ...]
+) -> Iterator[tuple[int, np.random.Generator, tuple[Any, ...]]]:
+    """The demo on a 600-move walk: per leg of ``legs`` and tier of the tree's first two,
+    :data:`GROUP_PAIRS` random (group, cell) pairs, as the arguments of
+    ``relevance._groups``; with the leg and the generator (drawn from in order)."""
     problem = fx.demo()
     pts, euler = smooth_walk(600, seed=4)
     segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(600))
@@ -153,36 +161,41 @@ def test_groups_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPa
     stack = relevance.stacked(problem)
     x0, y0, x1, y1 = problem.plane.bounds
     cover = relevance._Cover(shapely.box(x0, y0, x1, y1), 1e-6)
-    rng = np.random.default_rng(5)
-    m = 3000
+    rng = np.random.default_rng(seed)
+    m = GROUP_PAIRS
     hx = (x1 - x0) * rng.uniform(0.001, 0.05, m)
     hy = (y1 - y0) * rng.uniform(0.001, 0.05, m)
     cx = rng.uniform(x0, x1, m)
     cy = rng.uniform(y0, y1, m)
     scale = stack.scale + np.abs(cx) + np.abs(cy) + max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
-    seen = [0, 0]
-    for leg in (0, 3):
+    for leg in legs:
         u = problem.robot.base_dirs[leg]
         W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
         tests = relevance._tests(problem, leg, stack)
-        tiers = relevance._tree(stack, W, tests, np.arange(stack.count), cover)
-        for T in tiers[:2]:
+        for T in relevance._tree(stack, W, tests, np.arange(stack.count), cover)[:2]:
             p = np.sort(rng.integers(0, T.count, m)).astype(np.intp)
             w = T.W.take(p, axis=0)
             rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
             grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
             args = (T, u, p, cx, cy, hx, hy, w, rho0, grow, scale)
-            monkeypatch.setattr(relevance, "_SLICE", 1 << 30)
-            whole = relevance._groups(*args)
-            monkeypatch.setattr(relevance, "_SLICE", 64)
-            sliced = relevance._groups(*args)
-            for a, b in zip(whole, sliced, strict=True):
-                assert a.dtype == b.dtype
-                assert a.tobytes() == b.tobytes(), leg
-            undone, point = whole
-            seen[0] += len(undone)
-            seen[1] += int(point.sum())
-    assert 0 < seen[1] < seen[0] < 2 * 2 * m  # some proved, some split, some passed down
+            yield leg, rng, args
+
+
+def test_groups_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random (group, cell) pairs on the tree's first tiers: sliced and whole, bit for bit."""
+    seen = [0, 0]
+    for leg, _, args in group_pairs(5, (0, 3)):
+        monkeypatch.setattr(relevance, "_SLICE", 1 << 30)
+        whole = relevance._groups(*args)
+        monkeypatch.setattr(relevance, "_SLICE", 64)
+        sliced = relevance._groups(*args)
+        for a, b in zip(whole, sliced, strict=True):
+            assert a.dtype == b.dtype
+            assert a.tobytes() == b.tobytes(), leg
+        undone, point = whole
+        seen[0] += len(undone)
+        seen[1] += int(point.sum())
+    assert 0 < seen[1] < seen[0] < 2 * 2 * GROUP_PAIRS  # some proved, some split, some passed down
 
 
 def extremes_by_loop(stack: Any, W: Array, r1: list[float], dirs: Array) -> list[int]:
@@ -354,38 +367,15 @@ def test_cover_of_a_rectangle_contains_and_meets_as_shapely() -> None:
 def test_groups_ask_the_centre_only_where_a_cell_may_split() -> None:
     """``split`` given: the same pairs left, and where ``split`` holds the same verdicts at the
     centre as without it (bit for bit); elsewhere False."""
-    problem = fx.demo()
-    pts, euler = smooth_walk(600, seed=4)
-    segments = tuple(Segment(pts[k], pts[k + 1], euler[k]) for k in range(600))
-    problem = dataclasses.replace(problem, segments=segments)
-    stack = relevance.stacked(problem)
-    x0, y0, x1, y1 = problem.plane.bounds
-    cover = relevance._Cover(shapely.box(x0, y0, x1, y1), 1e-6)
-    rng = np.random.default_rng(13)
-    m = 3000
-    hx = (x1 - x0) * rng.uniform(0.001, 0.05, m)
-    hy = (y1 - y0) * rng.uniform(0.001, 0.05, m)
-    cx = rng.uniform(x0, x1, m)
-    cy = rng.uniform(y0, y1, m)
-    scale = stack.scale + np.abs(cx) + np.abs(cy) + max(abs(x0), abs(x1)) + max(abs(y0), abs(y1))
     asked = 0
-    for leg in (1, 4):
-        u = problem.robot.base_dirs[leg]
-        W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
-        tests = relevance._tests(problem, leg, stack)
-        for T in relevance._tree(stack, W, tests, np.arange(stack.count), cover)[:2]:
-            p = np.sort(rng.integers(0, T.count, m)).astype(np.intp)
-            w = T.W.take(p, axis=0)
-            rho0 = np.sqrt(hx * hx + hy * hy + 2 * hx * hy * np.abs(w @ u)) * (1 + 1e-12)
-            grow = T.grow_at(p, (np.abs(cy) + hy) * (1 + 1e-12))
-            args = (T, u, p, cx, cy, hx, hy, w, rho0, grow, scale)
-            undone, point = relevance._groups(*args)
-            split = rng.random(m) < 0.5
-            undone2, point2 = relevance._groups(*args, split)
-            assert undone2.tobytes() == undone.tobytes()
-            where = split[undone]
-            assert (point2[where] == point[where]).all() and not point2[~where].any()
-            asked += int(point[where].sum())
+    for _, rng, args in group_pairs(13, (1, 4)):
+        undone, point = relevance._groups(*args)
+        split = rng.random(GROUP_PAIRS) < 0.5
+        undone2, point2 = relevance._groups(*args, split)
+        assert undone2.tobytes() == undone.tobytes()
+        where = split[undone]
+        assert (point2[where] == point[where]).all() and not point2[~where].any()
+        asked += int(point[where].sum())
     assert asked  # some pairs proved at the centre were asked
 
 

@@ -373,14 +373,20 @@ ON_A_WALK = SWEEP.replace(
 )
 
 
-def test_a_relative_trajectory_is_read_by_a_worker_in_another_folder(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """What is shipped to a worker names the problem's folder absolutely (review 21, 1)."""
+def on_a_walk(tmp_path: Path) -> Path:
+    """A folder ``design`` holding ``p.toml`` (:data:`ON_A_WALK`) and its ``walk.csv``."""
     folder = tmp_path / "design"
     folder.mkdir()
     (folder / "walk.csv").write_text(WALK)
     (folder / "p.toml").write_text(ON_A_WALK)
+    return folder
+
+
+def test_a_relative_trajectory_is_read_by_a_worker_in_another_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What is shipped to a worker names the problem's folder absolutely (review 21, 1)."""
+    folder = on_a_walk(tmp_path)
     monkeypatch.chdir(folder)
     sweep = read_sweep("p.toml")  # spelled relative to the client's folder
     assert Path(sweep.base).is_absolute() and Path(sweep.base) == folder.resolve()
@@ -404,10 +410,7 @@ def test_resume_accepts_the_same_file_spelled_another_way(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """``sweep p.toml`` then ``sweep /abs/p.toml --resume``: one sweep (review 21, 2)."""
-    folder = tmp_path / "design"
-    folder.mkdir()
-    (folder / "walk.csv").write_text(WALK)
-    (folder / "p.toml").write_text(ON_A_WALK)
+    folder = on_a_walk(tmp_path)
     monkeypatch.chdir(folder)
     out = tmp_path / "out"
     seen = _counting(monkeypatch)
@@ -865,10 +868,7 @@ def test_a_cluster_whose_workers_run_in_another_folder_reads_relative_trajectori
     """Review 21, 1, on a real cluster: its worker processes moved to another folder."""
     from gough_design.cli.sweep import local_client
 
-    folder = tmp_path / "design"
-    folder.mkdir()
-    (folder / "walk.csv").write_text(WALK)
-    (folder / "p.toml").write_text(ON_A_WALK)
+    folder = on_a_walk(tmp_path)
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     monkeypatch.chdir(folder)

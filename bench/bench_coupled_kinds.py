@@ -200,6 +200,17 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
     from gough_design.certify.contour import ContourStats
     from gough_design.constraints.leg_clearance import pair_list
 
+    def clearance_run(problem, tol):  # type: ignore[no-untyped-def]
+        """The region of ``min = 0.05`` over every pair, its CPU time (one run), its stats."""
+        st = ContourStats()
+        r, t = cpu(
+            lambda: clearance_region(
+                problem, 0.05, pair_list(6, "all"), problem.plane.bounds, tol, st
+            ),
+            1,
+        )
+        return r, t, st
+
     print(f"-- leg_clearance region (CPU time; load average {os.getloadavg()[0]:.1f})")
     head = DEMO_TOML.split("[[constraint]]")[0]
     base = demo_problem()
@@ -209,13 +220,7 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
     p = with_kind(head, KINDS[0])
     for tol in tolerances:
         asked = tol if tol > 0 else 1e-6 * p.plane.diagonal
-        st = ContourStats()
-        r, t = cpu(
-            lambda asked=asked, st=st: clearance_region(
-                p, 0.05, pair_list(6, "all"), p.plane.bounds, asked, st
-            ),
-            1,
-        )
+        r, t, st = clearance_run(p, asked)
         print(
             f"region leg_clearance tol {asked:.1e} {t:8.2f} s CPU ({t / t_base:7.1f} x "
             f"baseline; target 2 s)  area {r.area:.6f} valid {r.is_valid}  "
@@ -226,13 +231,7 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
     # diagonal).
     boxed = with_kind(head + "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n", KINDS[0])
     for tol in (1e-2, 1e-3):
-        st = ContourStats()
-        r, t = cpu(
-            lambda tol=tol, st=st: clearance_region(
-                boxed, 0.05, pair_list(6, "all"), boxed.plane.bounds, tol, st
-            ),
-            1,
-        )
+        r, t, st = clearance_run(boxed, tol)
         print(
             f"region leg_clearance, demo + a box, tol {tol:.1e} {t:8.2f} s CPU  area {r.area:.6f} "
             f"valid {r.is_valid}  items {st.evaluations} graph {st.graph} small {st.small}  "
@@ -240,13 +239,7 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
         )
     if moves:
         long = with_kind(path_head(moves), KINDS[0])
-        st = ContourStats()
-        r, t = cpu(
-            lambda: clearance_region(
-                long, 0.05, pair_list(6, "all"), long.plane.bounds, path_tolerance, st
-            ),
-            1,
-        )
+        r, t, st = clearance_run(long, path_tolerance)
         print(
             f"region leg_clearance on {moves} moves, tol {path_tolerance:.1e} {t:8.2f} s CPU "
             f"(target 20 s)  area {r.area:.6f}  items {st.evaluations}  "

@@ -545,6 +545,14 @@ def _quadtree(
     return found
 
 
+def _outer(N: int, node: Ints, upper: Array, m2: float) -> NDArray[np.bool_]:
+    """The nodes (of ``N``) proved outer: an item's upper bound below ``min^2``."""
+    node_upper = np.full(N, np.inf)
+    np.minimum.at(node_upper, node, upper)
+    out: NDArray[np.bool_] = node_upper < m2
+    return out
+
+
 def _subdivide(
     fr: Frame,
     m2: float,
@@ -569,11 +577,8 @@ def _subdivide(
     def prune(
         nodes: Array, it: _Items
     ) -> tuple[_Items, Array, Array, Array, NDArray[np.bool_], Any]:
-        N = len(nodes)
         lower, upper, glo, ghi, lam, heavy, same = _bounds(fr, norms, nodes, it)
-        node_upper = np.full(N, np.inf)
-        np.minimum.at(node_upper, it.node, upper)
-        outer = node_upper < m2
+        outer = _outer(len(nodes), it.node, upper, m2)
         keep = (lower < m2) & ~outer[it.node] & ~same
         group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
         before = np.unique(group, return_counts=True)
@@ -985,13 +990,9 @@ def _subdivide_hulls(
     def prune(
         nodes: Array, it: _Items
     ) -> tuple[_Items, Array, Array, Array, NDArray[np.bool_], Any]:
-        N = len(nodes)
         side_lower, side_upper, side_glo, side_ghi = _hull_bounds(fr, sn, nodes, it, m2)
         lower = side_lower.min(axis=1)
-        upper = side_upper.min(axis=1)
-        node_upper = np.full(N, np.inf)
-        np.minimum.at(node_upper, it.node, upper)
-        outer = node_upper < m2
+        outer = _outer(len(nodes), it.node, side_upper.min(axis=1), m2)
         keep = (lower < m2) & ~outer[it.node]
         it, lower = it.take(keep), lower[keep]
         active = side_lower[keep] < m2  # (n, 2): the hulls that may reach below min^2

@@ -111,6 +111,21 @@ def test_cover_meets_what_its_grown_boxes_intersect() -> None:
     assert (cover.meets(lv, ix, iy) == shapely.intersects(boxes, region)).all()
 
 
+def whole_as_sliced(
+    monkeypatch: pytest.MonkeyPatch, f: Any, args: tuple[Any, ...], leg: int
+) -> Any:
+    """``f(*args)`` in one slice and in slices of 64 rows: the same arrays, bit for bit
+    (asserted); the first."""
+    monkeypatch.setattr(relevance, "_SLICE", 1 << 30)
+    whole = f(*args)
+    monkeypatch.setattr(relevance, "_SLICE", 64)
+    sliced = f(*args)
+    for a, b in zip(whole, sliced, strict=True):
+        assert a.dtype == b.dtype
+        assert a.tobytes() == b.tobytes(), leg
+    return whole
+
+
 def test_leaves_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPatch) -> None:
     """Random (piece, cell) pairs on a walk with boxes: sliced and whole, bit for bit."""
     problem = fx.demo()
@@ -134,13 +149,7 @@ def test_leaves_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPa
         W = np.einsum("nij,j->ni", stack.rotation, problem.robot.platform_dirs[leg])
         tests = relevance._tests(problem, leg, stack)
         args = (stack, W, u, tests, p, cx, cy, hx, hy, Apn, planes)
-        monkeypatch.setattr(relevance, "_SLICE", 1 << 30)
-        whole = relevance._leaves(*args)
-        monkeypatch.setattr(relevance, "_SLICE", 64)
-        sliced = relevance._leaves(*args)
-        for a, b in zip(whole, sliced, strict=True):
-            assert a.dtype == b.dtype
-            assert a.tobytes() == b.tobytes(), leg
+        whole = whole_as_sliced(monkeypatch, relevance._leaves, args, leg)
         ok, score, _ = whole
         assert ok.any() and (~ok).any() and (score > 0).any()
 
@@ -185,13 +194,7 @@ def test_groups_in_slices_give_the_bits_of_one_pass(monkeypatch: pytest.MonkeyPa
     """Random (group, cell) pairs on the tree's first tiers: sliced and whole, bit for bit."""
     seen = [0, 0]
     for leg, _, args in group_pairs(5, (0, 3)):
-        monkeypatch.setattr(relevance, "_SLICE", 1 << 30)
-        whole = relevance._groups(*args)
-        monkeypatch.setattr(relevance, "_SLICE", 64)
-        sliced = relevance._groups(*args)
-        for a, b in zip(whole, sliced, strict=True):
-            assert a.dtype == b.dtype
-            assert a.tobytes() == b.tobytes(), leg
+        whole = whole_as_sliced(monkeypatch, relevance._groups, args, leg)
         undone, point = whole
         seen[0] += len(undone)
         seen[1] += int(point.sum())

@@ -113,6 +113,23 @@ def disagreements(
 # --- the enclosures ----------------------------------------------------------------
 
 
+def _random_item_boxes(
+    p: Any, rng: np.random.Generator, n_items: int, span: tuple[float, float], largest: float
+) -> tuple[Any, ...]:
+    """Random item boxes of ``p``: pieces, designs in ``span``^2, design and pose half
+    widths 10^-5 to 10^largest about pose parameters t in [0.05, 0.95] (segments):
+    ``(piece, design, rad, lo, hi, t, th)``, drawn from ``rng``."""
+    piece = rng.integers(0, len(reference.pieces(p)), n_items)
+    design = np.column_stack([rng.uniform(*span, n_items), rng.uniform(*span, n_items)])
+    rad = 10 ** rng.uniform(-5, largest, (n_items, 1)) * np.ones((1, 2))
+    t = rng.uniform(0.05, 0.95, n_items)
+    th = 10 ** rng.uniform(-5, largest, n_items)
+    lo = np.zeros((n_items, 3))
+    hi = np.zeros((n_items, 3))
+    lo[:, 0], hi[:, 0] = t - th, t + th
+    return piece, design, rad, lo, hi, t, th
+
+
 @pytest.mark.slow
 def test_item_bounds_hold_at_points_of_the_boxes() -> None:
     """Every bound of ``item_bounds`` holds at random points of its box, and the
@@ -120,16 +137,8 @@ def test_item_bounds_hold_at_points_of_the_boxes() -> None:
     p = demo_with()
     fr = frame(p)
     pcs = reference.pieces(p)
-    rng = np.random.default_rng(7)
-    n_items = 120
-    piece = rng.integers(0, len(pcs), n_items)
-    design = np.column_stack([rng.uniform(0.1, 2.0, n_items), rng.uniform(0.1, 2.0, n_items)])
-    rad = 10 ** rng.uniform(-5, -1.5, (n_items, 1)) * np.ones((1, 2))
-    t = rng.uniform(0.05, 0.95, n_items)
-    th = 10 ** rng.uniform(-5, -1.5, n_items)
-    lo = np.zeros((n_items, 3))
-    hi = np.zeros((n_items, 3))
-    lo[:, 0], hi[:, 0] = t - th, t + th
+    rng, n_items = np.random.default_rng(7), 120
+    piece, design, rad, lo, hi, t, th = _random_item_boxes(p, rng, n_items, (0.1, 2.0), -1.5)
     b = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
     finite_grads = 0
     h = 1e-7
@@ -293,16 +302,8 @@ def test_cluster_gradient_holds_finite_differences_at_double_singular_values() -
     p = parse_problem(tomllib.loads(SYMMETRIC + conditioning(50.0)))
     fr = frame(p)
     pcs = reference.pieces(p)
-    rng = np.random.default_rng(11)
-    n_items = 24
-    piece = rng.integers(0, len(pcs), n_items)
-    design = np.column_stack([rng.uniform(0.3, 1.9, n_items), rng.uniform(0.3, 1.9, n_items)])
-    rad = 10 ** rng.uniform(-5, -2.5, (n_items, 1)) * np.ones((1, 2))
-    t = rng.uniform(0.05, 0.95, n_items)
-    th = 10 ** rng.uniform(-5, -2.5, n_items)
-    lo = np.zeros((n_items, 3))
-    hi = np.zeros((n_items, 3))
-    lo[:, 0], hi[:, 0] = t - th, t + th
+    rng, n_items = np.random.default_rng(11), 24
+    piece, design, rad, lo, hi, t, th = _random_item_boxes(p, rng, n_items, (0.3, 1.9), -2.5)
     b = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
     h = 1e-7
     double = finite = 0

@@ -371,31 +371,21 @@ def _of_boxes(
         c = counts[own]
         who = np.repeat(np.arange(len(own), dtype=np.int64), c)
         at = np.repeat(first[own] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))
+        # The chunk's designs and their items, as both pointwise solves take them.
+        items = (
+            fr,
+            R1[a : a + LINE_CHUNK],
+            r1[a : a + LINE_CHUNK],
+            who,
+            flat.piece[at],
+            flat.lo[at],
+            flat.hi[at],
+            length,
+        )
         if MEAN_VALUE_LINES and decide is None:
-            res = _line_worst(
-                fr,
-                R1[a : a + LINE_CHUNK],
-                r1[a : a + LINE_CHUNK],
-                who,
-                flat.piece[at],
-                flat.lo[at],
-                flat.hi[at],
-                length,
-                rel_of[own],
-            )
+            res = _line_worst(*items, rel_of[own])
         else:
-            w = worst_of_items(
-                fr,
-                R1[a : a + LINE_CHUNK],
-                r1[a : a + LINE_CHUNK],
-                who,
-                flat.piece[at],
-                flat.lo[at],
-                flat.hi[at],
-                length,
-                rel=rel_of[own],
-                decide=decide,
-            )
+            w = worst_of_items(*items, rel=rel_of[own], decide=decide)
             res = (w.lower, w.upper, w.value, w.converged)
         for k, v in enumerate(res):
             out[k][a : a + LINE_CHUNK] = v

@@ -13,6 +13,7 @@ the rectangle, with ``method = "certified contour"``.
 
 from __future__ import annotations
 
+import math
 import tomllib
 
 import numpy as np
@@ -216,6 +217,9 @@ def test_boxes_are_refused_in_one_line() -> None:
     with pytest.raises(UnsupportedError, match=r"^box\[1\]: ") as err:
         correct_region(p, 1e-6)
     assert "\n" not in str(err.value)
+    # It says what to pass: the finest tolerance drawn, 1e-4 of this plane's diagonal.
+    finest = 1e-4 * math.hypot(0.06, 0.06)
+    assert f"pass --tolerance {finest:.3g} or coarser" in str(err.value)
 
 
 @pytest.mark.slow

@@ -322,9 +322,9 @@ class LegClearance(Constraint):
             raise UnsupportedError(
                 f"box[1]: the leg clearance's region on boxes of poses is drawn at "
                 f"tolerances of at least {finest:.3g} ({BOX_FINEST_TOLERANCE:g} of the design "
-                f"rectangle's diagonal, or 1e-3 of its shorter side) yet, and a region is drawn "
-                f"at {tolerance:.3g} or finer (--tolerance); `gough-design check`, `verify` and "
-                "`pave` take boxes"
+                f"rectangle's diagonal, or 1e-3 of its shorter side) yet, and this one asks "
+                f"{tolerance:.3g}: pass --tolerance {finest:.3g} or coarser "
+                "(`gough-design check`, `verify` and `pave` take boxes at any tolerance)"
             )
         pairs = pair_list(problem.robot.legs, self.pairs)
         return clearance_region(problem, self.min, pairs, bounds, tolerance, progress=progress)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 
@@ -242,6 +242,9 @@ def test_a_cell_of_poses_is_its_sub_segment() -> None:
 
 
 @pytest.mark.slow
+# The thorough profile's find: a segment 2.2e-16 long; the subset of its two end
+# points (a rounding apart) read below the minimum and was chosen, 1.3e-4 above it.
+@example(spacing=2.0, base=0.0, twist=1.0, R1=0.875, r1=1.0, dx=2.220446049250313e-16, dz=0.0)
 @given(
     spacing=st.floats(0.5, 8.0),
     base=st.floats(0.0, 360.0),

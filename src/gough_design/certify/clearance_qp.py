@@ -99,6 +99,12 @@ _TABLES = {2: _table(2, False), 8: _table(8, False)}
 _FACES = _table(8, True)
 
 
+#: A subset's points are dependent where an edge's squared length or its Gram
+#: determinant is below this share of the points' largest squared norm (times its
+#: minors): 64 eps, above the few roundings of the Gram entries.
+_DEPENDENT = 64 * float(np.finfo(float).eps)
+
+
 @dataclass
 class Exact:
     """Per item: the squared distance ``upper`` (reached), a lower bound, and the
@@ -198,7 +204,7 @@ def _gram_weights(G: Array, idx: Ints) -> tuple[Array, Array]:
             c = f / ee
             w = np.stack([1 - c, c], axis=-1)
             val = Gaa - c * f
-            ok = (ee > 0) & (c >= 0) & (c <= 1)
+            ok = (ee > _DEPENDENT * np.maximum(Gaa, Gbb)) & (c >= 0) & (c <= 1)
             return w, np.where(ok, val, np.inf)
         # Edges from the first point: E^T E c = f, f_k = -p0 . e_k.
         E = [[g(p, q) - g(0, p) - g(0, q) + Gaa for q in range(1, m)] for p in range(1, m)]
@@ -223,7 +229,18 @@ def _gram_weights(G: Array, idx: Ints) -> tuple[Array, Array]:
             ]
         first = 1 - sum(cs)
         w = np.stack([first, *cs], axis=-1)
-        ok = (det > 0) & np.all(w >= 0, axis=-1)
+        # Dependent to rounding, not only exactly: the edges' Gram entries err by a few
+        # eps times the points' largest squared norm, so an edge that short, or a
+        # determinant that small against its minors, is noise (a lower subset holds
+        # the minimiser; the dual bound stays a bound whichever is chosen).
+        big = np.maximum.reduce([g(p, p) for p in range(m)])
+        noise = _DEPENDENT * big
+        minors = (
+            (a_ + d_) if m == 3 else (np.abs(adj[0][0]) + np.abs(adj[1][1]) + np.abs(adj[2][2]))
+        )
+        ok = (det > noise * minors) & np.all(w >= 0, axis=-1)
+        for p in range(m - 1):
+            ok &= E[p][p] > noise
         val = Gaa - sum(c * fk for c, fk in zip(cs, f_, strict=True))
         if m == 4:
             val = np.zeros_like(Gaa)  # the origin itself, inside the tetrahedron

@@ -20,6 +20,13 @@ but not attained there.  We keep a margin: a design within
 :data:`SINGULAR_MARGIN` of the rectangle's diagonal of such a line (of the
 point, for two or three legs) counts as singular.
 
+*Certified (six legs).*  At a fixed orientation ``det J`` times the legs' lengths is a
+polynomial of degree at most 6 in each pose coordinate: its Bernstein coefficients
+prove it has no root on a piece (regular) or two values of opposite signs prove one
+(singular); a piece neither is subdivided, and one still undecided at the floor counts
+as singular (:func:`gough_design.rank.det_sign_test`, docs/derivation.md).  Between any poses, not
+sampled.
+
 *Numerical.*  At the sampled poses of the choose step
 (:func:`~.features.sample_poses`), ``J`` loses rank where its k-th singular
 value is at most :data:`RANK_RATIO` times the largest (a condition number
@@ -45,6 +52,7 @@ __all__ = [
     "singular_band",
     "singular_at_poses",
     "structurally_singular",
+    "det_singular",
 ]
 
 
@@ -161,4 +169,22 @@ def singular_at_poses(
                 flat[doubt] = ~(S[:, k - 1] > RANK_RATIO * S[:, 0])
                 lost = flat.reshape(lost.shape)
             out[sl] |= lost.any(axis=1)
+    if legs == 6:
+        out |= det_singular(problem, R1m, r1m)
+    return out
+
+
+def det_singular(problem: Problem, R1: Array, r1: Array) -> NDArray[np.bool_]:
+    """Per six-legged design (N,): ``J`` loses rank at a pose of a fixed-orientation piece,
+    or that cannot be excluded (:func:`gough_design.rank.det_sign_test`'s ``SINGULAR``
+    or ``UNDECIDED``: conservative, never proposed).  False for a sliding robot (its
+    rows are not these) and on pieces with orientation ranges (the sampled test's)."""
+    from .rank import REGULAR, det_sign_test
+    from .sliding_features import is_sliding
+
+    R1a = np.asarray(R1, float)
+    if problem.robot.legs != 6 or is_sliding(problem):
+        return np.zeros(len(R1a), bool)
+    verdict = det_sign_test(problem, R1a, np.asarray(r1, float))[0]
+    out: NDArray[np.bool_] = verdict != REGULAR
     return out

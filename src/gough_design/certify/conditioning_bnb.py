@@ -334,18 +334,17 @@ def _search(
     for _ in range(max_rounds):
         if not len(piece):
             break
-        enc = enclose(fr, piece, design[owner], lo, hi, length)
-        low = np.where(enc.centre > LOST, np.inf, enc.lower)
+        low, centre, up, plo, phi = _pose_bounds(fr, piece, design[owner], lo, hi, length)
         o, b = _best_per_owner(owner, low)
         better = low[b] > L[o]
         ob, bb = o[better], b[better]
-        L[ob], w_t[ob], w_v[ob] = low[bb], piece[bb], enc.centre[bb]
+        L[ob], w_t[ob], w_v[ob] = low[bb], piece[bb], centre[bb]
         w_x[ob, 0], w_x[ob, 1] = R1[ob], r1[ob]
         w_x[ob, 2:5] = 0.5 * (lo[bb] + hi[bb])
         seg = ~fr.is_box[piece[bb]]
         w_x[ob[seg], 3:5] = 0.0
         U_now = np.full(N, -np.inf)
-        np.maximum.at(U_now, owner, enc.upper)
+        np.maximum.at(U_now, owner, up)
         live = np.unique(owner)
         U[live] = np.minimum(U[live], U_now[live])
         with np.errstate(invalid="ignore"):
@@ -354,12 +353,72 @@ def _search(
         if decide is not None:
             done |= (L > decide) | (U <= decide)
         converged |= done
-        keep = ~done[owner] & (enc.upper >= L[owner])
-        if not keep.any() or _WAYS * int(keep.sum()) > MAX_ITEMS:
+        keep = ~done[owner] & (up >= L[owner])
+        if not keep.any():
             break
-        piece, lo, hi, parent = _cut(fr, piece[keep], lo[keep], hi[keep], _WAYS)
-        owner = owner[keep][parent]
+        owner, piece, lo, hi = owner[keep], piece[keep], lo[keep].copy(), hi[keep].copy()
+        plo, phi = plo[keep], phi[keep]
+        # A monotone coordinate: the box's maximum is on its face at the rising end (the
+        # same supremum, one dimension fewer: a maximum at a corner or a segment's end
+        # becomes a thin box, its centre that very pose).
+        moving = hi > lo
+        moving[~fr.is_box[piece], 1:] = False
+        rise, fall = moving & (plo > 0), moving & (phi < 0)
+        lo[rise] = hi[rise]
+        hi[fall] = lo[fall]
+        thin = ~np.any(hi > lo, axis=1)
+        cut = ~thin
+        if _WAYS * int(cut.sum()) + int(thin.sum()) > MAX_ITEMS:
+            break
+        pc, clo, chi, parent = _cut(fr, piece[cut], lo[cut], hi[cut], _WAYS)
+        owner = np.concatenate([owner[thin], owner[cut][parent]])
+        piece = np.concatenate([piece[thin], pc])
+        lo = np.concatenate([lo[thin], clo])
+        hi = np.concatenate([hi[thin], chi])
     return Worst(L, np.maximum(U, L), w_t, w_x, w_v, converged)
+
+
+#: Items one call of :func:`item_bounds` takes in :func:`_pose_bounds` (its memory).
+_BOUNDS_CHUNK = 1 << 15
+
+
+def _pose_bounds(
+    fr: _Frame, piece: NDArray[np.int64], design: Array, lo: Array, hi: Array, length: float
+) -> tuple[Array, Array, Array, Array, Array]:
+    """Per item at a thin design: the centre's lower end (a value reached; infinite past
+    :data:`LOST`), its float value, the upper end over the pose box (the smaller of
+    :func:`enclose`'s Lipschitz form and the mean-value form ``cond_up(p_c) exp(sum_k
+    |g_k| t_k)``, ``[g_k]`` :func:`item_bounds`' enclosure of ``d log cond / d t_k`` over
+    the box, ``t_k`` its half widths: second order about a maximum, where the
+    Lipschitz form's first order leaves ``rho^(-k/2)`` boxes of a ``k``-dimensional
+    flat maximum above the incumbent) and ``plo``, ``phi`` (N, 3)."""
+    n = len(piece)
+    low, centre, up = np.empty(n), np.empty(n), np.empty(n)
+    plo, phi = np.empty((n, 3)), np.empty((n, 3))
+    for a in range(0, n, _BOUNDS_CHUNK):
+        sl = slice(a, min(n, a + _BOUNDS_CHUNK))
+        m = sl.stop - a
+        b = item_bounds(
+            fr,
+            piece[sl],
+            design[sl],
+            np.zeros((m, 2)),
+            lo[sl],
+            hi[sl],
+            length,
+            pose_gradient=True,
+            pose_only=True,
+        )
+        th = 0.5 * (hi[sl] - lo[sl])
+        with np.errstate(invalid="ignore", over="ignore"):
+            g = np.maximum(np.abs(b.plo), np.abs(b.phi))
+            spread = np.sum(np.where(th > 0, g * th, 0.0), axis=1) * (1 + _WIDEN)
+            mv = b.centre_upper * np.exp(spread) * (1 + _WIDEN)
+        up[sl] = np.minimum(b.upper_thin, np.where(np.isnan(mv), np.inf, mv))
+        low[sl] = np.where(b.centre > LOST, np.inf, b.centre_lower)
+        centre[sl] = b.centre
+        plo[sl], phi[sl] = b.plo, b.phi
+    return low, centre, up, plo, phi
 
 
 # --- the design gradient (the region: item_bounds' singular-value form) ---------------

@@ -36,7 +36,7 @@ from ..features import (
 )
 from ..problem import Problem
 from ..region import require_exact
-from ..singular import RANK_RATIO, singular_at_poses, structurally_singular
+from ..singular import RANK_RATIO, det_singular, singular_at_poses, structurally_singular
 from ..sliding_features import GOUGH_ONLY, is_sliding
 from .answer import Choice, NoDesign, rule_text, sampling_text
 from .feature import FEATURES, Feature, problem_features
@@ -294,14 +294,25 @@ def _decide(
     if at.sliding:  # singular where a pose is at the edge of reach (e . AB = 0)
         at_poses = ~(columns["reach"] > 0)
     else:
-        at_poses = None if legs >= 6 else singular_at_poses(problem, R1, r1, settings)
+        # Six legs: the certified sign of det J (between the sampled poses too).
+        at_poses = (
+            det_singular(problem, R1, r1)
+            if legs == 6
+            else None
+            if legs > 6
+            else singular_at_poses(problem, R1, r1, settings)
+        )
+    by_condition = legs >= 6 and not at.sliding
 
     def singular_now() -> NDArray[np.bool_]:
-        # Never a singular robot: the nodes where J loses rank at a sampled pose
-        # (the conditioning already says it for six legs or more) or that lie
-        # within the margin of a structural singular set (R1 = 0, r1 = 0).  A
-        # lower bound of the conditioning at or above 1 / RANK_RATIO proves it.
-        found = ~(columns["conditioning"] < 1.0 / RANK_RATIO) if at_poses is None else at_poses
+        # Never a singular robot: the nodes where J loses rank at a workspace pose
+        # (six legs: the sign of det J, certified, and the conditioning's sampled
+        # value; fewer: at a sampled pose) or that lie within the margin of a
+        # structural singular set (R1 = 0, r1 = 0).  A lower bound of the
+        # conditioning at or above 1 / RANK_RATIO proves it.
+        found = np.zeros(len(R1), bool) if at_poses is None else at_poses
+        if by_condition:
+            found = found | ~(columns["conditioning"] < 1.0 / RANK_RATIO)
         return np.asarray(found | structural, dtype=bool)
 
     if lazy is not None:

@@ -61,6 +61,21 @@ from .kind import BoundRow, Constraint, Rows, register
 __all__ = ["Conditioning", "ConditioningCheck"]
 
 
+def _det_root(problem: Problem, R1: Array, r1: Array) -> tuple[int, Array] | None:
+    """Where a root of ``det J`` on a workspace piece is proved at the design (the piece
+    from 0 and the witness point ``R1, r1, lambda`` or ``R1, r1, x, y, z``), or None
+    (:func:`gough_design.rank.det_sign_test`)."""
+    from ..rank import SINGULAR, det_sign_test
+
+    R1f, r1f = np.asarray(R1, float)[:1], np.asarray(r1, float)[:1]
+    verdict, _, piece, at = det_sign_test(problem, R1f, r1f)
+    if verdict[0] != SINGULAR:
+        return None
+    x = np.zeros(8)
+    x[0], x[1], x[2:5] = R1f[0], r1f[0], at[0]
+    return int(piece[0]), x
+
+
 #: Relative width to which ``check`` encloses the largest condition number.
 CHECK_REL = 1e-6
 #: Default relative width of ``verify``'s enclosure (as every kind's default).
@@ -74,6 +89,10 @@ class ConditioningCheck(CheckRecord):
 
     max_condition: float | None  #: None (JSON null) where J loses rank
     singular: bool
+    #: false where the branch and bound stopped at its cap: ``max_condition`` is then
+    #: a value reached, the maximum may be higher, and ``ok`` holds only if its upper
+    #: end is at most ``max``
+    converged: bool
     ratio: float | None  #: max_condition / max; None where singular
     pose: Pose
     max: float
@@ -207,10 +226,12 @@ class Conditioning(Constraint):
                 rel=CHECK_REL,
                 decide=self.max,
             )
-            value = np.where(
-                w.upper <= self.max, w.upper, np.where(np.isinf(w.lower), np.inf, w.value)
+            # Feasible from the enclosure only: its upper end at most max, or the search
+            # converged (the value within CHECK_REL of the maximum) and its value is;
+            # never from the lower end of a search stopped at its cap.
+            ok[a : a + step] = (w.upper <= self.max) | (
+                w.converged & np.isfinite(w.lower) & (w.value <= self.max)
             )
-            ok[a : a + step] = value <= self.max
         out: NDArray[np.bool_] = ok.reshape(R1a.shape)
         return out
 
@@ -235,16 +256,35 @@ class Conditioning(Constraint):
         """The largest condition number at the design (one plane: ``R1[0]``, ``r1[0]``)."""
         from ..workspace import pieces
 
+        # A root of det J first (a few ms): J loses rank there, the value is infinite.
+        root = _det_root(problem, R1[:1], r1[:1])
+        if root is not None:
+            pc = pieces(problem)[root[0]]
+            return {
+                "kind": self.kind,
+                "ok": False,
+                "max_condition": None,
+                "singular": True,
+                "converged": True,
+                "ratio": None,
+                "pose": cast(Pose, pc.describe(pc.where_of(root[1]))),
+                "max": self.max,
+                "length": self.length,
+            }
         w = self.worst(problem, np.asarray(R1[:1]), np.asarray(r1[:1]))
         value = float(w.value[0])
+        upper = float(w.upper[0])
         singular = not math.isfinite(value) or not math.isfinite(float(w.lower[0]))
+        converged = bool(w.converged[0]) or singular
         pc = pieces(problem)[int(w.target[0])]
         x = w.point[0]
+        ok = not singular and (upper <= self.max or (converged and value <= self.max))
         return {
             "kind": self.kind,
-            "ok": (not singular) and value <= self.max,
+            "ok": ok,
             "max_condition": None if singular else value,
             "singular": singular,
+            "converged": converged,
             "ratio": None if singular else value / self.max,  # JSON has no infinity
             "pose": cast(Pose, pc.describe(pc.where_of(x))),
             "max": self.max,
@@ -259,6 +299,11 @@ class Conditioning(Constraint):
     ) -> tuple[str, str, str]:
         if record.get("singular"):
             worst = f"singular (J loses rank), max {number(self.max)}"
+        elif not record.get("converged", True):
+            worst = (
+                f"condition at least {number(record['max_condition'])} (not converged; "
+                f"max {number(self.max)})"
+            )
         else:
             worst = f"condition {number(record['max_condition'])} (max {number(self.max)})"
         return worst, "", pose(record.get("pose"))
@@ -297,7 +342,17 @@ class Conditioning(Constraint):
                 lo, hi = float(w.lower[0]), float(w.upper[0])
         pc = pieces(problem)[int(w.target[0])]
         x = w.point[0]
+        singular = math.isinf(lo)
+        if singular:
+            # J has lost rank at the witness (to rounding): the value is infinite and
+            # the certified lower end at that pose bounds it from below (finite: JSON).
+            lo = self._lower_at(problem, int(w.target[0]), x)
+        elif not math.isfinite(hi):
+            singular = _det_root(problem, np.asarray(R1[:1]), np.asarray(r1[:1])) is not None
+        if singular:
+            hi = math.inf
         rec = enclosure(lo, hi)
+        rec["singular"] = singular
         rec["converged"] = bool(w.converged[0])
         rec["witness"] = {
             "pose": pc.describe(pc.where_of(x)),
@@ -306,6 +361,8 @@ class Conditioning(Constraint):
             "value": float(w.value[0]) if math.isfinite(float(w.value[0])) else None,
         }
         ok: bool | None = True if hi <= self.max else (False if lo > self.max else None)
+        if singular:
+            ok = False  # infinite where J loses rank
         verdict = Verdict.of(ok)
         rec["verdict"] = verdict
         out: dict[str, Any] = {"kind": self.kind, "max_condition": rec}
@@ -313,6 +370,18 @@ class Conditioning(Constraint):
         out["verdict"] = verdict
         out["ok"] = verdict.ok
         return out
+
+    def _lower_at(self, problem: Problem, piece: int, x: Array) -> float:
+        """The certified lower end of the condition number at the pose ``x`` (the witness
+        ``R1, r1, lambda`` or ``R1, r1, x, y, z``) of ``piece``."""
+        from ..certify.conditioning_bnb import enclose
+        from ..certify.coupled import frame
+
+        t = np.asarray(x[2:5], float)[None]
+        enc = enclose(
+            frame(problem), np.array([piece]), np.asarray(x[None, :2], float), t, t, self.length
+        )
+        return float(max(enc.lower[0], 1.0))
 
     # --- pave ---
 

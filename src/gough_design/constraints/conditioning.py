@@ -256,8 +256,15 @@ class Conditioning(Constraint):
         """The largest condition number at the design (one plane: ``R1[0]``, ``r1[0]``)."""
         from ..workspace import pieces
 
-        # A root of det J first (a few ms): J loses rank there, the value is infinite.
-        root = _det_root(problem, R1[:1], r1[:1])
+        # A root of det J (a few ms) proves J loses rank: the value is infinite.  First
+        # where a box is (the branch and bound about a singular surface in a box runs to
+        # its cap: seconds), else only where the enclosure's upper end is infinite (a
+        # finite one proves J regular).
+        has_box = any(pc.solid for pc in pieces(problem))
+        root = _det_root(problem, R1[:1], r1[:1]) if has_box else None
+        w = None if root is not None else self.worst(problem, R1[:1], r1[:1])
+        if w is not None and not math.isfinite(float(w.upper[0])) and not has_box:
+            root = _det_root(problem, R1[:1], r1[:1])
         if root is not None:
             pc = pieces(problem)[root[0]]
             return {
@@ -271,7 +278,7 @@ class Conditioning(Constraint):
                 "max": self.max,
                 "length": self.length,
             }
-        w = self.worst(problem, np.asarray(R1[:1]), np.asarray(r1[:1]))
+        assert w is not None
         value = float(w.value[0])
         upper = float(w.upper[0])
         singular = not math.isfinite(value) or not math.isfinite(float(w.lower[0]))

@@ -334,7 +334,9 @@ def _search(
     for _ in range(max_rounds):
         if not len(piece):
             break
-        low, centre, up, plo, phi = _pose_bounds(fr, piece, design[owner], lo, hi, length)
+        enc = enclose(fr, piece, design[owner], lo, hi, length)
+        low = np.where(enc.centre > LOST, np.inf, enc.lower)
+        centre, up = enc.centre, enc.upper.copy()
         o, b = _best_per_owner(owner, low)
         better = low[b] > L[o]
         ob, bb = o[better], b[better]
@@ -343,6 +345,19 @@ def _search(
         w_x[ob, 2:5] = 0.5 * (lo[bb] + hi[bb])
         seg = ~fr.is_box[piece[bb]]
         w_x[ob[seg], 3:5] = 0.0
+        # The boxes the cheap enclosure leaves (above the incumbent, and above decide
+        # where there is one) get the mean-value form and the pose gradient.
+        need = (up >= L[owner]) & np.isfinite(L[owner])
+        if decide is not None:
+            need &= up > decide
+        plo = np.full((len(piece), 3), -np.inf)
+        phi = np.full((len(piece), 3), np.inf)
+        if need.any():
+            ix = np.flatnonzero(need)
+            up_mv, plo[ix], phi[ix] = _pose_bounds(
+                fr, piece[ix], design[owner[ix]], lo[ix], hi[ix], length
+            )
+            up[ix] = np.minimum(up[ix], up_mv)
         U_now = np.full(N, -np.inf)
         np.maximum.at(U_now, owner, up)
         live = np.unique(owner)
@@ -384,16 +399,15 @@ _BOUNDS_CHUNK = 1 << 15
 
 def _pose_bounds(
     fr: _Frame, piece: NDArray[np.int64], design: Array, lo: Array, hi: Array, length: float
-) -> tuple[Array, Array, Array, Array, Array]:
-    """Per item at a thin design: the centre's lower end (a value reached; infinite past
-    :data:`LOST`), its float value, the upper end over the pose box (the smaller of
-    :func:`enclose`'s Lipschitz form and the mean-value form ``cond_up(p_c) exp(sum_k
-    |g_k| t_k)``, ``[g_k]`` :func:`item_bounds`' enclosure of ``d log cond / d t_k`` over
-    the box, ``t_k`` its half widths: second order about a maximum, where the
-    Lipschitz form's first order leaves ``rho^(-k/2)`` boxes of a ``k``-dimensional
-    flat maximum above the incumbent) and ``plo``, ``phi`` (N, 3)."""
+) -> tuple[Array, Array, Array]:
+    """Per item at a thin design: an upper end over the pose box (the smaller of the
+    first-order form and the mean-value form ``cond_up(p_c) exp(sum_k |g_k| t_k)``,
+    ``[g_k]`` :func:`item_bounds`' enclosure of ``d log cond / d t_k`` over the box,
+    ``t_k`` its half widths: second order about a maximum, where the Lipschitz form's
+    first order leaves ``rho^(-k/2)`` boxes of a ``k``-dimensional flat maximum above
+    the incumbent) and ``plo``, ``phi`` (N, 3)."""
     n = len(piece)
-    low, centre, up = np.empty(n), np.empty(n), np.empty(n)
+    up = np.empty(n)
     plo, phi = np.empty((n, 3)), np.empty((n, 3))
     for a in range(0, n, _BOUNDS_CHUNK):
         sl = slice(a, min(n, a + _BOUNDS_CHUNK))
@@ -415,10 +429,8 @@ def _pose_bounds(
             spread = np.sum(np.where(th > 0, g * th, 0.0), axis=1) * (1 + _WIDEN)
             mv = b.centre_upper * np.exp(spread) * (1 + _WIDEN)
         up[sl] = np.minimum(b.upper_thin, np.where(np.isnan(mv), np.inf, mv))
-        low[sl] = np.where(b.centre > LOST, np.inf, b.centre_lower)
-        centre[sl] = b.centre
         plo[sl], phi[sl] = b.plo, b.phi
-    return low, centre, up, plo, phi
+    return up, plo, phi
 
 
 # --- the design gradient (the region: item_bounds' singular-value form) ---------------

@@ -312,3 +312,35 @@ def test_ratios_over_many_designs_match_each_check(table: str) -> None:
     one = [c.ratio(check(p, a, b)["constraints"][0]) for a, b in zip(R1, r1, strict=True)]
     np.testing.assert_allclose(many[:, 0], one, rtol=1e-6)
     assert np.all(many == many[:, :1])
+
+
+def test_tightest_judges_a_clearance_among_the_others_as_met_where_it_is() -> None:
+    # tightest's judge of the other constraints (``_Worst.ratios <= 1``) against the
+    # clearance computed here: leg_clearance's values are -distance over a bound -min, so
+    # their quotient read a met clearance as broken (every design refused).
+    from gough_design.tightest import _Worst
+
+    p = only(DEMO_TOML, '\n[[constraint]]\nkind = "leg_clearance"\nmin = 0.2\n')
+    R1 = np.array([1.8, 1.2, 0.6, 0.3, 2.0, 1.0])
+    r1 = np.array([0.3, 0.9, 1.5, 0.2, 0.586, 0.1])
+    truth = np.array([true_clearance(p, a, b, ALL_PAIRS) for a, b in zip(R1, r1, strict=True)])
+    assert (truth >= 0.2).any() and (truth < 0.2).any()  # both verdicts are tried
+    judged = _Worst(p.constraints[0], p).ratios(
+        np.repeat(R1[:, None], 6, 1), np.repeat(r1[:, None], 6, 1)
+    )
+    np.testing.assert_array_equal(np.all(judged <= 1.0, axis=1), truth >= 0.2)
+
+
+@pytest.mark.slow
+def test_tightest_with_a_clearance_that_does_not_bind_is_the_tightest_without_it() -> None:
+    from gough_design import demo_problem
+    from gough_design.tightest import tightest
+
+    alone = tightest(demo_problem(), 1)
+    d = alone["design"]
+    # Where the clearance holds at the design tightest finds without it (computed here),
+    # the bound cannot change with it among the others.
+    assert true_clearance(only(DEMO_TOML, CLEARANCE), d["R1"], d["r1"], ALL_PAIRS) > 0.05
+    with_it = tightest(problem_of(DEMO_TOML + CLEARANCE), 1)
+    assert with_it["bound"] is not None
+    np.testing.assert_allclose(with_it["bound"], alone["bound"], rtol=1e-9)

@@ -358,6 +358,14 @@ class _Worst:
     def ratios(self, R1: Array, r1: Array) -> Array:
         if self.fast is not None:
             return self.fast.ratios(R1, r1)
+        own = getattr(self.c, "ratios", None)
+        if own is not None:
+            # The kind's own (leg_stroke, leg_clearance, conditioning): worst over bound
+            # for an upper bound, bound over worst for a lower one (leg_clearance's
+            # values are -distance over a bound -min: their quotient would read a met
+            # clearance as broken).
+            mine: Array = own(self.problem, R1, r1)
+            return mine
         bounds = np.array([self.c.bound(leg) for leg in range(self.problem.robot.legs)])  # type: ignore[attr-defined]
         out: Array = self.values(R1, r1) / bounds[None]
         return out

@@ -280,3 +280,55 @@ max = 5.0
     said = capsys.readouterr()
     assert json.loads(said.out)["design"] is None and "singular" in said.err
     assert not (tmp_path / "c" / "best.json").exists()
+
+
+PARALLEL = """
+[robot]
+base_angles_deg     = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [-15, 15, 105, 135, 225, 255]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+[[segment]]
+from = [-0.3, -0.2, 1.0]
+to   = [ 0.3, -0.2, 1.1]
+"""
+
+
+@pytest.mark.parametrize(
+    "table",
+    [
+        '[[constraint]]\nkind = "leg_velocity"\nmax = 0.32\n'
+        "velocities = [[0.0, 0.0, 0.4], [0.3, 0.2, 0.0]]\n",
+        '[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n',
+    ],
+)
+def test_tightest_proposes_nothing_where_every_design_is_singular(
+    table: str, capsys: pytest.CaptureFixture[str], tmp_path
+) -> None:
+    # Joints at the same angles on both circles and no rotation: at every design and pose
+    # each leg's line lies in the plane through the z axis at its angle, so the six lines
+    # meet the axis and J has rank < 6.  Checked here on random designs and poses.
+    import json
+    import tomllib
+
+    from gough_design.load import parse_problem
+
+    p = parse_problem(tomllib.loads(PARALLEL + table))
+    rng = np.random.default_rng(3)
+    seg = p.segments[0]
+    for R1, r1, lam in rng.uniform([0.05, 0.05, 0], [2, 2, 1], (20, 3)):
+        C = seg.start + lam * (seg.end - seg.start)
+        AB = C + r1 * p.robot.platform_dirs - R1 * p.robot.base_dirs
+        n = AB / np.linalg.norm(AB, axis=1)[:, None]
+        J = np.hstack([n, np.cross(r1 * p.robot.platform_dirs, n)])
+        sv = np.linalg.svd(J, compute_uv=False)
+        assert sv[-1] < 1e-12 * sv[0]
+    answer = tightest(p, 1)
+    assert answer["bound"] is None and answer["design"] is None
+    assert "singular" in answer["reason"] and "slivers" not in answer["reason"]
+    path = tmp_path / "parallel.toml"
+    path.write_text(PARALLEL + table)
+    assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["design"] is None and "singular" in out["reason"]

@@ -47,6 +47,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 from shapely.geometry.base import BaseGeometry
 
 from ._types import Array
@@ -245,21 +246,19 @@ def tightest(
         try:
             t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign, share)
         except _NoDesign:
+            if plane is None and not _regular_grid(problem, checks).any():
+                # No design is finite because every one the others leave loses rank
+                # (the conditioning's value is infinite there): say that, not "slivers".
+                return _all_singular(constraint, c, which, _SINGULAR_GRID, confirmed=False)
             return _no_design(constraint, c, which, own is not None, plane, exact=False)
         except _AllSingular:
-            return {
-                "constraint": constraint,
-                "kind": c.kind,
-                "which": which.value,
-                "bound": None,
-                "design": None,
-                "confirmed": True,
-                "reason": (
-                    "every design the other constraints leave is a singular robot (within "
-                    "1e-3 of the diagonal of R1 = 0 or r1 = 0, where the Jacobian loses "
-                    "rank at every pose)"
-                ),
-            }
+            return _all_singular(
+                constraint,
+                c,
+                which,
+                "within 1e-3 of the diagonal of R1 = 0 or r1 = 0, where the Jacobian loses "
+                "rank at every pose",
+            )
         if confirmed:
             # The design must meet the bound by the kinds' own pointwise verdict
             # (path velocities included), not only by the features' closed forms.
@@ -277,7 +276,10 @@ def tightest(
     if _singular(problem, [r[1] for r in results]):
         # A singular pose of the sampled workspace (not a structural one): the best
         # regular design of a grid instead, unconfirmed.
-        results, confirmed = _regular_instead(problem, results, target, which, checks), False
+        regular = _regular_instead(problem, results, target, which, checks)
+        if regular is None:
+            return _all_singular(constraint, c, which, _SINGULAR_GRID, confirmed=False)
+        results, confirmed = regular, False
         worst = max(range(len(results)), key=lambda k: results[k][0])
         t_best = results[worst][0]
     value = sign * t_best
@@ -291,6 +293,45 @@ def tightest(
         "confirmed": bool(confirmed),
         "reason": None,
     }
+
+
+#: Why no design is proposed where every grid design the others leave loses rank.
+_SINGULAR_GRID = (
+    f"J loses rank at a workspace pose at every one of a {_GRID} x {_GRID} grid over the rectangle"
+)
+
+
+def _all_singular(
+    constraint: int, c: Constraint, which: Side, why: str, *, confirmed: bool = True
+) -> TightestAnswer:
+    """The answer when every design the others leave is a singular robot."""
+    return {
+        "constraint": constraint,
+        "kind": c.kind,
+        "which": which.value,
+        "bound": None,
+        "design": None,
+        "confirmed": confirmed,
+        "reason": f"every design the other constraints leave is a singular robot ({why})",
+    }
+
+
+def _regular_grid(problem: Problem, checks: Sequence[_Worst]) -> NDArray[np.bool_]:
+    """Per design of the rectangle's grid, whether it meets the others and is regular
+    (no structural singular set, no rank lost at a sampled pose)."""
+    x0, y0, x1, y1 = problem.plane.bounds
+    gx, gy = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
+    R1, r1 = gx.ravel(), gy.ravel()
+    legs = problem.robot.legs
+    R1m, r1m = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
+    ok = ~structurally_singular(problem, R1, r1)
+    for w in checks:
+        ok &= np.all(w.ratios(R1m, r1m) <= 1.0, axis=1)
+    pick = np.flatnonzero(ok)
+    for start in range(0, len(pick), _CHUNK):
+        part_ = pick[start : start + _CHUNK]
+        ok[part_] &= ~singular_at_poses(problem, R1[part_], r1[part_])
+    return ok
 
 
 class _NoDesign(Exception):
@@ -399,8 +440,9 @@ def _regular_instead(
     target: _Worst,
     which: Side,
     checks: Sequence[_Worst],
-) -> list[tuple[float, Array, bool]]:
-    """The plane whose design is the worst gets the best grid design that is regular."""
+) -> list[tuple[float, Array, bool]] | None:
+    """The plane whose design is the worst gets the best grid design that is regular
+    (None: every grid design the others leave is singular)."""
     if problem.plane_keys != (None,):
         return results  # per-leg planes: kept (a sampled singular pose is unusual)
     x0, y0, x1, y1 = problem.plane.bounds
@@ -423,7 +465,7 @@ def _regular_instead(
         if not bad.all():
             k = int(pick[np.argmin(bad)])
             return [(float(value[k]), np.array([R1[k], r1[k]]), False)]
-    return results
+    return None
 
 
 def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:

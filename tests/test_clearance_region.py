@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from gough_design import correct_region, tightest
+from gough_design.cli import main
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
@@ -220,6 +222,32 @@ def test_boxes_are_refused_in_one_line() -> None:
     # It says what to pass: the finest tolerance drawn, 1e-4 of this plane's diagonal.
     finest = 1e-4 * math.hypot(0.06, 0.06)
     assert f"pass --tolerance {finest:.3g} or coarser" in str(err.value)
+
+
+def test_boxes_without_a_tolerance_are_drawn_at_the_finest_they_take(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Asked without a tolerance (region, plot, choose, sweep), the region is drawn at the
+    # box's finest, 1e-4 of the diagonal, and says so; the same region as asked at it.
+    box = "[[box]]\nmin = [-0.05, -0.05, 0.95]\nmax = [0.05, 0.05, 1.05]\n"
+    text = ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + box + clearance(0.05)
+    p = problem_of(text)
+    finest = 1e-4 * math.hypot(0.06, 0.06)
+    region = correct_region(p)
+    assert region.tolerance == pytest.approx(finest, rel=1e-12)
+    asked = correct_region(p, finest)[None]
+    assert region[None].symmetric_difference(asked).area <= 1e-12
+    assert_promise(region[None], p, finest, 11)
+    path = tmp_path / "box.toml"
+    path.write_text(text)
+    assert main(["region", str(path), "-o", str(tmp_path / "r.geojson")]) == 0
+    err = capsys.readouterr().err
+    assert f"drawn at a tolerance of {finest:.3g}, the finest constraint 1 (leg_clearance)" in err
+    assert (tmp_path / "r.geojson").exists()
+    # Asked finer by hand, it is still refused in one line (above).
+    finer = ["region", str(path), "-o", str(tmp_path / "s.geojson"), "--tolerance", "1e-6"]
+    assert main(finer) == 2
+    assert not (tmp_path / "s.geojson").exists()
 
 
 @pytest.mark.slow

@@ -344,3 +344,41 @@ def test_tightest_with_a_clearance_that_does_not_bind_is_the_tightest_without_it
     with_it = tightest(problem_of(DEMO_TOML + CLEARANCE), 1)
     assert with_it["bound"] is not None
     np.testing.assert_allclose(with_it["bound"], alone["bound"], rtol=1e-9)
+
+
+@pytest.mark.slow
+def test_choose_writes_its_files_with_a_conditioning_constraint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The figure outlined each constraint's own region, and the conditioning's is
+    # refused: choose wrote nothing (exit 2).  Now it is checked at each node, as the
+    # legend says, and the design meets it (its condition number computed here).
+    import json
+
+    path = tmp_path / "p.toml"
+    path.write_text(DEMO_TOML + CONDITIONING)
+    out = tmp_path / "c"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "60"]) == 0
+    d = json.loads(capsys.readouterr().out)["design"]
+    assert {f.name for f in out.iterdir()} >= {"best.json", "region.png", "report.html"}
+    assert true_condition(only(DEMO_TOML, CONDITIONING), d["R1"], d["r1"], 0.5) <= 50.0
+
+
+@pytest.mark.slow
+def test_choose_takes_a_clearance_on_a_box_of_poses(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Its region is drawn at the box's finest tolerance when none is given (it was
+    # refused, and choose has no --tolerance to pass).
+    import json
+
+    path = tmp_path / "p.toml"
+    path.write_text(
+        DEMO_TOML + "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n" + CLEARANCE
+    )
+    out = tmp_path / "c"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "60"]) == 0
+    d = json.loads(capsys.readouterr().out)["design"]
+    assert (out / "best.json").exists()
+    # (on its segments, computed here; the box's truth: tests/test_clearance_region.py)
+    assert true_clearance(only(DEMO_TOML, CLEARANCE), d["R1"], d["r1"], ALL_PAIRS) >= 0.05

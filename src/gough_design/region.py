@@ -51,6 +51,8 @@ from .spans import Carrier, Span, span_params
 
 __all__ = [
     "DEFAULT_RELATIVE_TOLERANCE",
+    "default_tolerance",
+    "raised_default",
     "Region",
     "correct_region",
     "design_curves",
@@ -117,7 +119,7 @@ def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
         Any coarser tolerance is honoured (see :func:`working_tolerance`).
     """
     if tolerance is None:
-        return DEFAULT_RELATIVE_TOLERANCE * problem.plane.diagonal
+        return default_tolerance(problem)
     if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
         raise ProblemError("tolerance", f"must be a positive number, got {tolerance!r}")
     finest = FINEST_RELATIVE_TOLERANCE * plane_size(problem)
@@ -129,6 +131,49 @@ def resolve_tolerance(problem: Problem, tolerance: float | None) -> float:
             "diagonal and its largest coordinate)",
         )
     return float(tolerance)
+
+
+def default_tolerance(problem: Problem) -> float:
+    """The tolerance of a region asked without one: 1e-6 of the diagonal, or the
+    coarsest of the constraints' finest tolerances where that is coarser
+    (:meth:`~gough_design.constraints.kind.Constraint.finest_tolerance`: the leg
+    clearance on boxes of poses).  :func:`raised_default` says why.
+
+    Examples
+    --------
+    >>> from gough_design import demo_problem
+    >>> default_tolerance(demo_problem()) == 1e-6 * demo_problem().plane.diagonal
+    True
+    """
+    raised = _raised(problem)
+    base = DEFAULT_RELATIVE_TOLERANCE * problem.plane.diagonal
+    return max(base, raised[0]) if raised is not None else base
+
+
+def _raised(problem: Problem) -> tuple[float, int] | None:
+    """The coarsest finest tolerance of the constraints and its constraint (from 1)."""
+    floors = [
+        (t, j + 1)
+        for j, c in enumerate(problem.constraints)
+        if (t := c.finest_tolerance(problem)) is not None
+    ]
+    return max(floors) if floors else None
+
+
+def raised_default(problem: Problem) -> str | None:
+    """A note where :func:`default_tolerance` is coarser than 1e-6 of the diagonal
+    (the command line prints it when no ``--tolerance`` was given), else ``None``."""
+    raised = _raised(problem)
+    base = DEFAULT_RELATIVE_TOLERANCE * problem.plane.diagonal
+    if raised is None or raised[0] <= base:
+        return None
+    t, j = raised
+    kind = problem.constraints[j - 1].kind
+    return (
+        f"drawn at a tolerance of {t:.3g}, the finest constraint {j} ({kind}) takes on this "
+        f"workspace (the default, {DEFAULT_RELATIVE_TOLERANCE:g} of the diagonal, is finer); "
+        "--tolerance sets it"
+    )
 
 
 def working_tolerance(problem: Problem, tolerance: float) -> float:

@@ -336,6 +336,23 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
     these same lines; ``region``, ``plot`` and ``demo`` compute them before
     any file is written.
     """
+    raised = _raised_note(problem, regions)
+    return raised + _region_lines(problem, regions)
+
+
+def _raised_note(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> list[str]:
+    """A line where the region was drawn coarser than the default for one of its kinds
+    (:func:`gough_design.region.raised_default`), not for a tolerance the user gave."""
+    from ..region import default_tolerance, raised_default
+
+    said = raised_default(problem)
+    tolerance = getattr(regions, "tolerance", None)
+    if said is None or tolerance is None or tolerance != default_tolerance(problem):
+        return []
+    return [f"{PROG}: note: {said}"]
+
+
+def _region_lines(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> list[str]:
     if all(region.is_empty for region in regions.values()):
         count = len(problem.constraints)
         which = "1" if count == 1 else f"1 to {count}"

@@ -368,6 +368,14 @@ class Constraint(abc.ABC):
         ``progress``: ``progress(share, text)`` or ``None`` (a kind may ignore it)."""
         raise UnsupportedError(f"constraint kind {self.kind!r}: no closed-form region")
 
+    def finest_tolerance(self, problem: Problem) -> float | None:
+        """The finest tolerance (plane units) the kind's region is drawn at on
+        ``problem``, or ``None`` (any).  A region asked without a tolerance is drawn at
+        the coarsest of the default and these; one asked finer is refused by
+        :meth:`closed_region` in one line."""
+        del problem
+        return None
+
     # --- the exact engine --------------------------------------------------------
 
     def exact_limit(self, drawing: bool = True) -> tuple[str, str] | None:

@@ -291,6 +291,19 @@ class LegClearance(Constraint):
             return ("kind", "the leg clearance's region is not made of conics")
         return None
 
+    def finest_tolerance(self, problem: Problem) -> float | None:
+        """With a box of poses, :data:`BOX_FINEST_TOLERANCE` of the rectangle's diagonal
+        (never finer than the tolerance every region is drawn at, 1e-3 of the
+        rectangle's shorter side, region.working_tolerance, written here: the kind does
+        not import the region module; a thin rectangle is not refused whatever is
+        asked); on segments alone, any."""
+        if not problem.boxes:
+            return None
+        x0, y0, x1, y1 = problem.plane.bounds
+        diagonal = problem.plane.diagonal
+        drawn_at = 1e-3 * max(min(x1 - x0, y1 - y0), 1e-3 * diagonal)
+        return min(BOX_FINEST_TOLERANCE * diagonal, drawn_at)
+
     def closed_region(
         self,
         problem: Problem,
@@ -305,15 +318,8 @@ class LegClearance(Constraint):
         from ..certify.clearance_region import clearance_region
         from ..errors import UnsupportedError
 
-        # Never finer than the tolerance every region is drawn at (1e-3 of the
-        # rectangle's shorter side, region.working_tolerance, written here: the kind
-        # does not import the region module): a thin rectangle is not refused whatever
-        # is asked.
-        x0, y0, x1, y1 = problem.plane.bounds
-        diagonal = problem.plane.diagonal
-        drawn_at = 1e-3 * max(min(x1 - x0, y1 - y0), 1e-3 * diagonal)
-        finest = min(BOX_FINEST_TOLERANCE * diagonal, drawn_at)
-        if problem.boxes and tolerance < finest:
+        finest = self.finest_tolerance(problem)
+        if finest is not None and tolerance < finest:
             # Measured (certify/clearance_region.py's hulls, the demo's robot and one
             # box): 0.9 s CPU at 1e-2, 1.9 s at 1e-3, 11 s at 1e-4; where the closest
             # points are a joint against the other leg's axis inside a box of positions

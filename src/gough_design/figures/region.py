@@ -34,6 +34,7 @@ from shapely.geometry.base import BaseGeometry
 
 from .._types import Array, Key
 from ..conics import polylines
+from ..errors import UnsupportedError
 from ..io.fmt import significant
 from ..problem import Problem, RobotKind
 from ..region import contour_constraints, correct_region, design_curves
@@ -359,19 +360,29 @@ class _Overlay:
 
 
 def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> list[_Overlay]:
+    """Each constraint's own region, styled, when there are several.  A kind with
+    neither conics nor a certified contour has no outline, nor has one whose region is
+    refused at this tolerance (``conditioning``: ``choose`` checks it at each node and
+    draws the others' region)."""
     if len(problem.constraints) < 2:
         return []
-    return [
-        _Overlay(
-            constraint_label(c, units, problem.robot.kind is RobotKind.SLIDING),
-            style.PALETTE[j % len(style.PALETTE)],
-            style.KIND_STYLE.get(c.kind, "-"),
-            correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance),
+    out = []
+    for j, c in enumerate(problem.constraints):
+        if c.exact_limit(True) is not None and not _contoured(problem, j):
+            continue
+        try:
+            own = correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance)
+        except UnsupportedError:
+            continue
+        out.append(
+            _Overlay(
+                constraint_label(c, units, problem.robot.kind is RobotKind.SLIDING),
+                style.PALETTE[j % len(style.PALETTE)],
+                style.KIND_STYLE.get(c.kind, "-"),
+                own,
+            )
         )
-        for j, c in enumerate(problem.constraints)
-        # a kind with neither conics nor a certified contour has no outline
-        if c.exact_limit(True) is None or _contoured(problem, j)
-    ]
+    return out
 
 
 def _contoured(problem: Problem, j: int) -> bool:

@@ -263,3 +263,70 @@ def test_legs_in_close_pairs(
     w = circle([base + twist, base + twist + spacing])
     start, M = segment([-0.2, 0.1, 1.0], [-0.2 + dx, 0.1, 1.0 + dz])
     agree(geometry(u, w, start, M), R1, r1)
+
+
+# --- the whole segment's kernel (six points, two tetrahedra) -----------------------------
+
+
+def hull_min_norm(P: np.ndarray) -> float:
+    """The squared distance from the origin to the convex hull of the rows of ``P``:
+    SciPy's SLSQP on the simplex of weights, from every vertex and the centroid."""
+    k = len(P)
+
+    def f(w: np.ndarray) -> float:
+        v = w @ P
+        return float(v @ v)
+
+    def grad(w: np.ndarray) -> np.ndarray:
+        return 2.0 * P @ (w @ P)
+
+    cons = [{"type": "eq", "fun": lambda w: np.sum(w) - 1.0, "jac": lambda w: np.ones(k)}]
+    best = float(np.min(np.einsum("kc,kc->k", P, P)))
+    for w0 in [*np.eye(k), np.full(k, 1.0 / k)]:
+        res = minimize(
+            f,
+            w0,
+            jac=grad,
+            method="SLSQP",
+            bounds=[(0.0, 1.0)] * k,
+            constraints=cons,
+            options={"ftol": 1e-15, "maxiter": 500},
+        )
+        w = np.clip(res.x, 0.0, None)
+        w /= w.sum()
+        best = min(best, f(w))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_segment_kernel_against_slsqp(seed: int) -> None:
+    # Six points as hull_vertices lays them out (hulls 0 1 2 3 and 0 1 4 5), random,
+    # with degenerate rows: repeated points, a point at the origin, collinear points,
+    # and a hull holding the origin.
+    from gough_design.certify.clearance_qp import _TABLES, side_distances
+
+    rng = np.random.default_rng(seed)
+    V = rng.normal(size=(40, 6, 3))
+    V[0, 3] = V[0, 2]
+    V[1, 1] = V[1, 0]
+    V[2, 1] = 0.0
+    V[3, 2] = 0.5 * (V[3, 0] + V[3, 1])
+    V[4, 4:] = V[4, 0] + np.outer([1.0, 2.0], V[4, 1] - V[4, 0])
+    V[5, 3] = -(V[5, 0] + V[5, 1] + V[5, 2])  # the centroid of hull 0 at the origin
+    V[6] *= 1e-3
+    V[7, :, 2] = 0.0  # flat: every point in one plane
+    best, low, theta = side_distances(V, _TABLES[2])
+    hulls = ((0, 1, 2, 3), (0, 1, 4, 5))
+    for n in range(len(V)):
+        big = float(np.max(np.einsum("kc,kc->k", V[n], V[n])))
+        atol = 1e-12 * big
+        for h, pts in enumerate(hulls):
+            truth = hull_min_norm(V[n, list(pts)])
+            w = theta[n, h]
+            assert np.all(w >= -1e-12) and abs(w.sum() - 1.0) < 1e-9
+            assert np.all(w[[k for k in range(6) if k not in pts]] == 0.0)
+            v = w @ V[n]
+            np.testing.assert_allclose(best[n, h], v @ v, rtol=1e-12, atol=atol)  # reached
+            assert best[n, h] <= truth * (1 + 1e-7) + atol  # the minimum
+            assert 0.0 <= low[n, h] <= truth + atol  # a lower bound
+            assert best[n, h] - low[n, h] <= 1e-8 * best[n, h] + atol  # exact to round-off

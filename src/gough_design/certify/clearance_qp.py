@@ -28,6 +28,7 @@ the true minimiser the two agree (the hull lies beyond its supporting plane).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -135,6 +136,13 @@ def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
     The subsets' least-squares points are solved from the points' Gram matrix (the
     candidates' values there lose ``eps |V|^2`` to cancellation: they only choose);
     the value returned is the chosen point's, computed from its weights."""
+    if table is _TABLES[2]:
+        return _segment_sides(V)
+    return _gram_sides(V, table)
+
+
+def _gram_sides(V: Array, table: _Table) -> tuple[Array, Array, Array]:
+    """:func:`side_distances` from the points' Gram matrix, on every subset of ``table``."""
     n, K, _ = V.shape
     G = V @ V.transpose(0, 2, 1)  # (n, K, K)
     best = np.full((n, 2), np.inf)
@@ -178,6 +186,148 @@ def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
         reach = proj.min(axis=2) / unit_norm - 32 * np.finfo(float).eps * size[:, None]
     low = np.where(norm > 0, np.maximum(reach, 0.0) ** 2, 0.0)
     return best, low, theta
+
+
+#: A whole segment's two hulls (:func:`hull_vertices`' order): ``s >= t`` and ``s <= t``.
+_SEGMENT_HULLS = ((0, 1, 2, 3), (0, 1, 4, 5))
+#: Each hull's subsets but the whole tetrahedron, in the order of :func:`side_distances`
+#: (by size, then sorted): the first of the smallest is chosen alike.
+_SEGMENT_SUBSETS = tuple(
+    tuple(c for m in range(1, 4) for c in combinations(pts, m)) for pts in _SEGMENT_HULLS
+)
+
+
+def _segment_sides(V: Array) -> tuple[Array, Array, Array]:
+    """:func:`side_distances` on a whole segment's six points (n, 6, 3): the same
+    subsets, formulas and choice as its Gram path, on the points' coordinates laid out
+    one array per coordinate (6, 3, n): no gathers, the Gram entries a hull needs
+    only, and the subsets the two hulls share (``A_i - A_j``, ``B_i - B_j``, their
+    edge) solved once.
+
+    The tetrahedra are left out: the origin inside one shows as a dual bound below
+    the value (no plane through the best point of the faces separates the hull from
+    the origin), and those items, with any whose dual bound is not within round-off
+    of the value, are solved again on every subset by the Gram path."""
+    n = len(V)
+    X = np.ascontiguousarray(V.transpose(1, 2, 0))  # (6, 3, n)
+    gram: dict[tuple[int, int], Array] = {}
+
+    def g(a: int, b: int) -> Array:
+        key = (a, b) if a <= b else (b, a)
+        out = gram.get(key)
+        if out is None:
+            xa, xb = X[key[0]], X[key[1]]
+            out = xa[0] * xb[0] + xa[1] * xb[1] + xa[2] * xb[2]
+            gram[key] = out
+        return out
+
+    solved: dict[tuple[int, ...], tuple[Array, list[Array]]] = {}
+    best = np.empty((n, 2))
+    low = np.empty((n, 2))
+    theta = np.zeros((n, 2, 6))
+    eps = float(np.finfo(float).eps)
+    big = g(0, 0)
+    for k in range(1, 6):
+        big = np.maximum(big, g(k, k))
+    size = np.sqrt(big)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for h, pts in enumerate(_SEGMENT_HULLS):
+            subsets = _SEGMENT_SUBSETS[h]
+            for c in subsets:
+                if c not in solved:
+                    solved[c] = _subset_weights(g, c)
+            # The first subset of the smallest value (a vertex's is always finite).
+            value = solved[subsets[0]][0].copy()
+            wts = {p: np.zeros(n) for p in pts}
+            wts[pts[0]][:] = 1.0
+            for c in subsets[1:]:
+                v, w = solved[c]
+                lt = v < value
+                np.copyto(value, v, where=lt)
+                for p in pts:
+                    if p in c:
+                        np.copyto(wts[p], w[c.index(p)], where=lt)
+                    else:
+                        np.copyto(wts[p], 0.0, where=lt)
+            vs = [wts[pts[0]] * X[pts[0], d] for d in range(3)]
+            for p in pts[1:]:
+                for d in range(3):
+                    vs[d] = vs[d] + wts[p] * X[p, d]
+            b2 = vs[0] * vs[0] + vs[1] * vs[1] + vs[2] * vs[2]
+            norm = np.sqrt(b2)
+            pos = norm > 0
+            unit = [np.where(pos, x / norm, 0.0) for x in vs]
+            proj = unit[0] * X[pts[0], 0] + unit[1] * X[pts[0], 1] + unit[2] * X[pts[0], 2]
+            for p in pts[1:]:
+                proj = np.minimum(proj, unit[0] * X[p, 0] + unit[1] * X[p, 1] + unit[2] * X[p, 2])
+            unit_norm = np.sqrt(unit[0] * unit[0] + unit[1] * unit[1] + unit[2] * unit[2])
+            reach = proj / unit_norm - 32 * eps * size
+            best[:, h] = b2
+            low[:, h] = np.where(pos, np.maximum(reach, 0.0) ** 2, 0.0)
+            for p in pts:
+                theta[:, h, p] = wts[p]
+    again = np.flatnonzero((low < best - 1e-9 * best - 1e-12 * big[:, None]).any(axis=1))
+    if len(again):
+        got = _gram_sides(V[again], _TABLES[2])
+        best[again], low[again], theta[again] = got
+    return best, low, theta
+
+
+def _subset_weights(
+    g: Callable[[int, int], Array], c: tuple[int, ...]
+) -> tuple[Array, list[Array]]:
+    """:func:`_gram_weights` of one subset ``c`` of points, from their Gram entries
+    ``g(a, b)`` (n,): the squared norm of the affine hull's point nearest the origin
+    (``inf`` where a weight is negative or the points are dependent to rounding) and
+    its barycentric weights, one array per point of ``c``."""
+    m = len(c)
+    Gaa = g(c[0], c[0])
+    if m == 1:
+        return Gaa, [np.ones_like(Gaa)]
+    if m == 2:
+        Gab, Gbb = g(c[0], c[1]), g(c[1], c[1])
+        ee = Gbb - 2 * Gab + Gaa
+        f = Gaa - Gab
+        t = f / ee
+        val = Gaa - t * f
+        ok = (ee > _DEPENDENT * np.maximum(Gaa, Gbb)) & (t >= 0) & (t <= 1)
+        return np.where(ok, val, np.inf), [1 - t, t]
+    g0 = [g(c[0], c[p]) for p in range(m)]
+    E = [[g(c[p], c[q]) - g0[p] - g0[q] + Gaa for q in range(1, m)] for p in range(1, m)]
+    f_ = [Gaa - g0[p] for p in range(1, m)]
+    if m == 3:
+        a_, b_, d_ = E[0][0], E[0][1], E[1][1]
+        det = a_ * d_ - b_ * b_
+        cs = [(f_[0] * d_ - f_[1] * b_) / det, (f_[1] * a_ - f_[0] * b_) / det]
+        minors = a_ + d_
+    else:
+        a_, b_, c_ = E[0][0], E[0][1], E[0][2]
+        d_, e_, f2 = E[1][1], E[1][2], E[2][2]
+        adj = [
+            [d_ * f2 - e_ * e_, c_ * e_ - b_ * f2, b_ * e_ - c_ * d_],
+            [c_ * e_ - b_ * f2, a_ * f2 - c_ * c_, b_ * c_ - a_ * e_],
+            [b_ * e_ - c_ * d_, b_ * c_ - a_ * e_, a_ * d_ - b_ * b_],
+        ]
+        det = a_ * adj[0][0] + b_ * adj[0][1] + c_ * adj[0][2]
+        cs = [(adj[r][0] * f_[0] + adj[r][1] * f_[1] + adj[r][2] * f_[2]) / det for r in range(3)]
+        minors = np.abs(adj[0][0]) + np.abs(adj[1][1]) + np.abs(adj[2][2])
+    total = cs[0]
+    for x in cs[1:]:
+        total = total + x
+    w: list[Array] = [1 - total, *cs]
+    noise = _DEPENDENT * np.maximum.reduce([g(p, p) for p in c])
+    ok = det > noise * minors
+    for x in w:
+        ok &= x >= 0
+    for p in range(m - 1):
+        ok &= E[p][p] > noise
+    if m == 4:
+        return np.where(ok, 0.0, np.inf), w  # the origin itself, inside the tetrahedron
+    drop = cs[0] * f_[0]
+    for x, fk in zip(cs[1:], f_[1:], strict=True):
+        drop = drop + x * fk
+    val = Gaa - drop
+    return np.where(ok, np.maximum(val, 0.0), np.inf), w
 
 
 def _gram_weights(G: Array, idx: Ints) -> tuple[Array, Array]:

@@ -227,6 +227,27 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
             f"items {st.evaluations} graph {st.graph} small {st.small} "
             f"slack points {st.slack_points}  load {os.getloadavg()[0]:.1f}"
         )
+    # The sample lines' knobs (clearance_region.PREDICT, GRAPH_BATCH) at the default
+    # tolerance, against every line solved from its box's sides in batches of 256 boxes
+    # (as before them), in turns (ABBA).
+    from gough_design.certify import clearance_region as cr
+
+    default = 1e-6 * p.plane.diagonal
+    knobs = {"PREDICT 0, GRAPH_BATCH 256": (0, 256), "now": (cr.PREDICT, cr.GRAPH_BATCH)}
+    saved = cr.PREDICT, cr.GRAPH_BATCH
+    times: dict[str, list[float]] = {k: [] for k in knobs}
+    for order in (list(knobs), list(knobs)[::-1]):
+        for name in order:
+            cr.PREDICT, cr.GRAPH_BATCH = knobs[name]
+            r, t, st = clearance_run(p, default)
+            times[name].append(t)
+            print(
+                f"  sample lines, {name:26s} {t:6.2f} s CPU  area {r.area:.12f}  "
+                f"lines {st.lines} slack points {st.slack_points}  load {os.getloadavg()[0]:.1f}"
+            )
+    cr.PREDICT, cr.GRAPH_BATCH = saved
+    t_old, t_now = (min(times[k]) for k in knobs)
+    print(f"  sample lines' knobs: now / before {t_now / t_old:.3f} (best of 2 each)")
     # The demo joined with a box of poses (drawn at tolerances of at least 1e-4 of the
     # diagonal).
     boxed = with_kind(head + "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n", KINDS[0])

@@ -89,11 +89,18 @@ __all__ = ["REL", "clearance_region", "clearance_slack"]
 REL = 1e-9
 #: The progress line's share of the subdivision (the rest: the sample lines).
 SUBDIVISION_SHARE = 0.4
-#: Graph boxes whose sample lines one call of the contour engine draws at most.
-GRAPH_BATCH = 256
+#: Graph boxes whose sample lines one call of the contour engine draws at most (1024:
+#: 0.95 times the CPU of 256 on the demo at the default tolerance, fewer and larger
+#: calls of the slack), and (line, working-set key) items at most (the memory bound).
+GRAPH_BATCH = 1024
+GRAPH_ITEMS = 1 << 16
 #: The share of the tolerance a root on a sample line may move by the pointwise slack's
 #: width (the rest: the chords' half and the roots' bracket, :mod:`.contour`).
 WIDTH_SHARE = 0.05
+#: The sample lines' coarse step: the lines ``0, PREDICT, 2 PREDICT, ...`` of a graph box
+#: are solved from its sides, the others first tried at their neighbours' interpolation
+#: (:func:`.contour._predicted_roots`; 0: every line from the sides).
+PREDICT = 8
 #: Items (node, pair, piece, pose cell) one batch holds at most (the memory bound).
 ITEM_LIMIT = 1 << 15
 #: Merge the cells of one (node, pair, piece) none of which was dropped (:func:`_merge`).
@@ -1252,10 +1259,17 @@ def clearance_region(
 
         n_lines = int(graph.lines.sum())
         done = 0
-        for a in range(0, len(g_boxes), GRAPH_BATCH):
+        # Batches of at most GRAPH_BATCH boxes and GRAPH_ITEMS (line, key) items (a line's
+        # slack point reads every key of its box's working set).
+        keys = np.concatenate([k[0] for k in found.keys])
+        weight = np.cumsum((graph.lines + 1) * np.maximum(keys, 1))
+        a = 0
+        while a < len(g_boxes):
             # A batch of graph boxes (its own _Graph, boxes renumbered from 0): the
             # memory of one round of roots, and a progress line between batches.
-            b = min(len(g_boxes), a + GRAPH_BATCH)
+            before = weight[a - 1] if a else 0
+            fits = int(np.searchsorted(weight, before + GRAPH_ITEMS, side="right"))
+            b = min(len(g_boxes), a + GRAPH_BATCH, max(fits, a + 1))
             batch = _Graph(
                 graph.boxes[a:b],
                 graph.axis[a:b],
@@ -1269,11 +1283,12 @@ def clearance_region(
             def on_batch(R1: Array, r1: Array, owner: Ints, a: int = a) -> Array:
                 return on_box(R1, r1, owner + a)
 
-            polys += _graph_polygons(batch, on_batch, tolerance, stats)
+            polys += _graph_polygons(batch, on_batch, tolerance, stats, PREDICT)
             done += int(graph.lines[a:b].sum())
             if progress is not None:
                 share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / max(n_lines, 1)
                 progress(share, f"boundary: {done} of {n_lines} sample lines")
+            a = b
     if found.small:
         # Judged at the centre, on the box's working set: the sign alone (the target).
         small = np.concatenate(found.small)

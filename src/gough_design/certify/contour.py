@@ -929,6 +929,92 @@ def _roots(
     return root
 
 
+def _predicted_roots(
+    slack: Callable[[Array, Array, NDArray[np.int64]], Array],
+    owner: NDArray[np.int64],
+    a: Array,
+    b: Array,
+    t: Array,
+    axis: NDArray[np.int64],
+    inc: NDArray[np.bool_],
+    accuracy: float,
+    stats: ContourStats,
+    step: int,
+) -> Array:
+    """:func:`_roots` on the sample lines of graph boxes (``owner`` in runs, each box's
+    lines in order of ``t``), most of them from their neighbours' roots.
+
+    The lines ``k = 0, step, 2 step, ...`` and each box's last one are solved by
+    :func:`_roots`; then, halving the step, each line between two solved lines whose
+    roots are inside the box is tried at two points ``accuracy / 2`` either side of
+    the roots' linear interpolation: where the slack changes sign between them (the
+    root is there: the slack is monotone along the line, the same test as
+    :func:`_roots`'), the root is their secant's point, within ``accuracy`` of any
+    point of the bracket (:func:`_roots` stops at a bracket that wide).  The lines
+    missed, or next to a root at a side of the box, are solved by :func:`_roots`.
+    The neighbours only guess: every root kept is bracketed by the slack's own signs.
+    ``stats.extra``: ``guesses`` (lines tried), ``guesses_missed`` (then solved).
+    """
+    n = len(owner)
+    root = np.full(n, np.nan)
+    if not n:
+        return root
+    head = np.ones(n, bool)
+    head[1:] = owner[1:] != owner[:-1]
+    first = np.flatnonzero(head)
+    run = np.diff(np.append(first, n))
+    start = np.repeat(first, run)
+    k = np.arange(n) - start
+    last = np.repeat(run - 1, run)
+    solved = (k % step == 0) | (k == last)
+
+    def full(sel: NDArray[np.intp]) -> None:
+        root[sel] = _roots(
+            slack, owner[sel], a[sel], b[sel], t[sel], axis[sel], inc[sel], accuracy, stats
+        )
+
+    full(np.flatnonzero(solved))
+    d = 0.5 * accuracy
+    s = step // 2
+    while s >= 1:
+        mine = np.flatnonzero(~solved & (k % (2 * s) == s))
+        stats.extra["guesses"] = stats.extra.get("guesses", 0) + len(mine)
+        left = mine - s
+        right = start[mine] + np.minimum(k[mine] + s, last[mine])
+        rl, rr = root[left], root[right]
+        am, bm = a[mine], b[mine]
+        inside = (rl > am) & (rl < bm) & (rr > am) & (rr < bm)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            guess = rl + (rr - rl) * (t[mine] - t[left]) / (t[right] - t[left])
+        xm, xp = guess - d, guess + d
+        inside &= np.isfinite(guess) & (xm > am) & (xp < bm)
+        try_ = mine[inside]
+        xm, xp = xm[inside], xp[inside]
+        if len(try_):
+            x = np.concatenate([xm, xp])
+            both = np.concatenate([try_, try_])
+            R1 = np.where(axis[both] == 0, x, t[both])
+            r1 = np.where(axis[both] == 0, t[both], x)
+            stats.slack_points += len(both)
+            f = slack(R1, r1, owner[both])
+            fm, fp = f[: len(try_)], f[len(try_) :]
+            up = inc[try_]
+            hit = np.where(up, (fm < 0) & ~(fp < 0), (fm > 0) & ~(fp > 0))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                x = xm - fm * (xp - xm) / (fp - fm)
+            x = np.where(np.isfinite(x), np.clip(x, xm, xp), 0.5 * (xm + xp))
+            root[try_[hit]] = x[hit]
+            miss = np.concatenate([mine[~inside], try_[~hit]])
+        else:
+            miss = mine
+        if len(miss):
+            stats.extra["guesses_missed"] = stats.extra.get("guesses_missed", 0) + len(miss)
+            full(np.sort(miss))
+        solved[mine] = True
+        s //= 2
+    return root
+
+
 def _side_crossing(
     slack: Callable[[Array, Array, NDArray[np.int64]], Array],
     owner: NDArray[np.int64],
@@ -970,6 +1056,7 @@ def _graph_polygons(
     slack: Callable[[Array, Array, NDArray[np.int64]], Array],
     tol: float,
     stats: ContourStats,
+    predict: int = 0,
 ) -> list[BaseGeometry]:
     """The feasible polygon of every graph box (empty ones left out).
 
@@ -981,6 +1068,10 @@ def _graph_polygons(
     from each one stay inside the box over the chord.  A chord failing that is
     cut into more chords, bounded with the slopes ``[s_lo, s_hi]`` and ``0``
     (the clamped curve's slope along the box's side), which always holds.
+
+    ``predict``: 0, every line's root by :func:`_roots`; else the coarse step of
+    :func:`_predicted_roots` (the other lines tried at their neighbours' interpolation
+    first: two slack points a line where it holds the root, instead of six or so).
     """
     if not len(g.boxes):
         return []
@@ -995,6 +1086,19 @@ def _graph_polygons(
 
     def solve(owner: NDArray[np.int64], t: Array) -> Array:
         stats.lines += len(owner)
+        if predict:
+            return _predicted_roots(
+                masked,
+                owner,
+                c_lo[owner],
+                c_hi[owner],
+                t,
+                g.axis[owner],
+                g.increasing[owner],
+                acc,
+                stats,
+                predict,
+            )
         return _roots(
             masked,
             owner,

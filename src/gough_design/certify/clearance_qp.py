@@ -197,21 +197,27 @@ _SEGMENT_HULLS = ((0, 1, 2, 3), (0, 1, 4, 5))
 _SEGMENT_SUBSETS = tuple(
     tuple(c for m in range(1, 3) for c in combinations(pts, m)) for pts in _SEGMENT_HULLS
 )
+#: The same with the triangles: the items the points and edges leave (a path whose
+#: legs come closest away from the joints), before the Gram path.
+_SEGMENT_FACES = tuple(
+    tuple(c for m in range(1, 4) for c in combinations(pts, m)) for pts in _SEGMENT_HULLS
+)
 
 
-def _segment_sides(V: Array) -> tuple[Array, Array, Array]:
+def _segment_sides(V: Array, faces: bool = False) -> tuple[Array, Array, Array]:
     """:func:`side_distances` on a whole segment's six points (n, 6, 3): the same
     subsets, formulas and choice as its Gram path, on the points' coordinates laid out
     one array per coordinate (6, 3, n): no gathers, the Gram entries a hull needs
     only, and the subsets the two hulls share (``A_i - A_j``, ``B_i - B_j``, their
     edge) solved once.
 
-    The points and edges only (:data:`_SEGMENT_SUBSETS`): a best point on a face,
-    or the origin inside the tetrahedron, shows as a dual bound below the value (the
-    plane through the best point of the edges does not separate the hull from the
-    origin), and those items, with any whose dual bound is not within ``1e-9`` of
-    the value (or round-off), are solved again on every subset by the Gram path.
-    Where the bound is within that, the value is the minimum to that share."""
+    The points and edges only (:data:`_SEGMENT_SUBSETS`; ``faces``: the triangles
+    too, :data:`_SEGMENT_FACES`): a best point on a face, or the origin inside the
+    tetrahedron, shows as a dual bound below the value (the plane through the best
+    point of the edges does not separate the hull from the origin), and those items,
+    with any whose dual bound is not within ``1e-9`` of the value (or round-off), are
+    solved again with the triangles, then on every subset by the Gram path.  Where
+    the bound is within that, the value is the minimum to that share."""
     n = len(V)
     X = np.ascontiguousarray(V.transpose(1, 2, 0))  # (6, 3, n)
     gram: dict[tuple[int, int], Array] = {}
@@ -236,7 +242,7 @@ def _segment_sides(V: Array) -> tuple[Array, Array, Array]:
     size = np.sqrt(big)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for h, pts in enumerate(_SEGMENT_HULLS):
-            subsets = _SEGMENT_SUBSETS[h]
+            subsets = (_SEGMENT_FACES if faces else _SEGMENT_SUBSETS)[h]
             for c in subsets:
                 if c not in solved:
                     solved[c] = _subset_weights(g, c)
@@ -272,7 +278,7 @@ def _segment_sides(V: Array) -> tuple[Array, Array, Array]:
                 theta[:, h, p] = wts[p]
     again = np.flatnonzero((low < best - 1e-9 * best - 1e-12 * big[:, None]).any(axis=1))
     if len(again):
-        got = _gram_sides(V[again], _TABLES[2])
+        got = _gram_sides(V[again], _TABLES[2]) if faces else _segment_sides(V[again], True)
         best[again], low[again], theta[again] = got
     return best, low, theta
 

@@ -218,8 +218,13 @@ def _segment_sides(V: Array, faces: bool = False) -> tuple[Array, Array, Array]:
     with any whose dual bound is not within ``1e-9`` of the value (or round-off), are
     solved again with the triangles, then on every subset by the Gram path.  Where
     the bound is within that, the value is the minimum to that share."""
-    n = len(V)
-    X = np.ascontiguousarray(V.transpose(1, 2, 0))  # (6, 3, n)
+    return _segment_coordinates(np.ascontiguousarray(V.transpose(1, 2, 0)), faces)
+
+
+def _segment_coordinates(X: Array, faces: bool = False) -> tuple[Array, Array, Array]:
+    """:func:`_segment_sides` of the points laid out one array per coordinate, ``X``
+    (6, 3, n)."""
+    n = X.shape[2]
     gram: dict[tuple[int, int], Array] = {}
 
     def g(a: int, b: int) -> Array:
@@ -278,7 +283,8 @@ def _segment_sides(V: Array, faces: bool = False) -> tuple[Array, Array, Array]:
                 theta[:, h, p] = wts[p]
     again = np.flatnonzero((low < best - 1e-9 * best - 1e-12 * big[:, None]).any(axis=1))
     if len(again):
-        got = _gram_sides(V[again], _TABLES[2]) if faces else _segment_sides(V[again], True)
+        V = X.transpose(2, 0, 1)[again]  # (m, 6, 3)
+        got = _gram_sides(V, _TABLES[2]) if faces else _segment_sides(V, True)
         best[again], low[again], theta[again] = got
     return best, low, theta
 
@@ -474,6 +480,9 @@ def _part(
     corners: int,
     out: Exact,
 ) -> None:
+    if corners == 2:
+        _segment_part(u, w, start, M, pairs, R1, r1, pair, piece, lo, hi, part, out)
+        return
     pr, pc = pair[part], piece[part]
     i, j = pairs[pr, 0], pairs[pr, 1]
     R, r = R1[part][:, None], r1[part][:, None]
@@ -522,6 +531,59 @@ def _part(
     out.s[part] = np.where(side == 0, bb + lam, bb)
     out.t[part] = np.where(side == 0, bb, bb + lam)
     out.u[part] = yy
+
+
+def _segment_part(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+    lo: Array,
+    hi: Array,
+    part: Ints,
+    out: Exact,
+) -> None:
+    """:func:`_part` on segments' cells: the same points, values and witnesses, the
+    points built one array per coordinate for :func:`_segment_coordinates`."""
+    pr, pc = pair[part], piece[part]
+    i, j = pairs[pr, 0], pairs[pr, 1]
+    R, r = R1[part], r1[part]
+    a, b = lo[part, 0], hi[part, 0]
+    ui, uj = u[i].T, u[j].T  # (3, n)
+    wi, wj = w[pc, i].T, w[pc, j].T
+    s0, m = start[pc].T, M[pc, :, 0].T
+    Ai, Aj = R * ui, R * uj
+    rwi, rwj = r * wi, r * wj
+    P0, P1 = s0 + m * a, s0 + m * b
+    X = np.empty((6, 3, len(part)))
+    X[0] = Ai - Aj
+    X[1] = r * (wi - wj)
+    X[2] = P0 + rwi - Aj
+    X[3] = P1 + rwi - Aj
+    X[4] = Ai - (P0 + rwj)
+    X[5] = Ai - (P1 + rwj)
+    best, low, theta = _segment_coordinates(X)
+    # The nearer hull (the first on ties, as hull_distances), its weights and witness.
+    minus = best[:, 1] < best[:, 0]
+    th = np.where(minus[:, None], theta[:, 1], theta[:, 0])  # (n, 6)
+    lam = np.where(minus, th[:, 4] + th[:, 5], th[:, 2] + th[:, 3])
+    w0 = np.where(minus, th[:, 4], th[:, 2])
+    w1 = np.where(minus, th[:, 5], th[:, 3])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yy = (w0 * a + w1 * b) / lam
+    yy = np.where(lam > 0, np.clip(yy, a, b), 0.5 * (a + b))
+    bb = th[:, 1]
+    out.upper[part] = np.where(minus, best[:, 1], best[:, 0])
+    out.lower[part] = np.minimum(low[:, 0], low[:, 1])
+    out.s[part] = np.where(minus, bb, bb + lam)
+    out.t[part] = np.where(minus, bb + lam, bb)
+    out.u[part, 0] = yy
+    out.u[part, 1:] = 0.0
 
 
 def hull_vertices(

@@ -330,3 +330,40 @@ def test_segment_kernel_against_slsqp(seed: int) -> None:
             assert best[n, h] <= truth * (1 + 1e-7) + atol  # the minimum
             assert 0.0 <= low[n, h] <= truth + atol  # a lower bound
             assert best[n, h] - low[n, h] <= 1e-8 * best[n, h] + atol  # exact to round-off
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_box_kernel_against_slsqp(seed: int) -> None:
+    # A box's 18 points as hull_vertices lays them out (hulls 0 1 2..9 and 0 1 10..17:
+    # the two axis points, then the 8 corners of a box of points), random, with
+    # degenerate rows: a flat box (corners in pairs), a box of one point, a hull
+    # holding the origin, and points near the origin.
+    from gough_design.certify.clearance_qp import CUBE, hull_sides
+
+    rng = np.random.default_rng(50 + seed)
+    n = 16
+    V = np.empty((n, 18, 3))
+    V[:, :2] = rng.normal(size=(n, 2, 3))
+    for h in range(2):
+        corner = rng.normal(size=(n, 3))
+        sides = rng.uniform(0.0, 1.0, (n, 3))
+        V[:, 2 + 8 * h : 10 + 8 * h] = corner[:, None] + sides[:, None] * CUBE[None]
+    V[0, 2:10] = V[0, 2:10] * [1.0, 1.0, 0.0]  # flat
+    V[1, 10:18] = V[1, 10]  # one point
+    V[2, 2:10] -= V[2, 2:10].mean(axis=0)  # the origin inside the box of hull 0
+    V[3] *= 1e-3
+    best, low, theta = hull_sides(V)
+    hulls = ((0, 1, *range(2, 10)), (0, 1, *range(10, 18)))
+    for k in range(n):
+        big = float(np.max(np.einsum("kc,kc->k", V[k], V[k])))
+        atol = 1e-12 * big
+        for h, pts in enumerate(hulls):
+            truth = hull_min_norm(V[k, list(pts)])
+            w = theta[k, h]
+            assert np.all(w >= -1e-12) and abs(w.sum() - 1.0) < 1e-9
+            assert np.all(w[[q for q in range(18) if q not in pts]] == 0.0)
+            v = w @ V[k]
+            np.testing.assert_allclose(best[k, h], v @ v, rtol=1e-12, atol=atol)  # reached
+            assert best[k, h] <= truth * (1 + 1e-7) + atol  # the minimum
+            assert 0.0 <= low[k, h] <= truth + atol  # a lower bound
+            assert best[k, h] - low[k, h] <= 1e-8 * best[k, h] + atol  # exact to round-off

@@ -138,6 +138,8 @@ def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
     the value returned is the chosen point's, computed from its weights."""
     if table is _TABLES[2]:
         return _segment_sides(V)
+    if table is _FACES:
+        return _box_sides(V)
     return _gram_sides(V, table)
 
 
@@ -205,26 +207,70 @@ _SEGMENT_FACES = tuple(
 
 
 def _segment_sides(V: Array, faces: bool = False) -> tuple[Array, Array, Array]:
-    """:func:`side_distances` on a whole segment's six points (n, 6, 3): the same
-    subsets, formulas and choice as its Gram path, on the points' coordinates laid out
-    one array per coordinate (6, 3, n): no gathers, the Gram entries a hull needs
-    only, and the subsets the two hulls share (``A_i - A_j``, ``B_i - B_j``, their
-    edge) solved once.
-
-    The points and edges only (:data:`_SEGMENT_SUBSETS`; ``faces``: the triangles
-    too, :data:`_SEGMENT_FACES`): a best point on a face, or the origin inside the
-    tetrahedron, shows as a dual bound below the value (the plane through the best
-    point of the edges does not separate the hull from the origin), and those items,
-    with any whose dual bound is not within ``1e-9`` of the value (or round-off), are
-    solved again with the triangles, then on every subset by the Gram path.  Where
-    the bound is within that, the value is the minimum to that share."""
+    """:func:`side_distances` on a whole segment's six points (n, 6, 3), by
+    :func:`_coordinate_sides`: the points and edges (:data:`_SEGMENT_SUBSETS`;
+    ``faces``: the triangles too, :data:`_SEGMENT_FACES`), the items they leave
+    again with the triangles, then on every subset by the Gram path."""
     return _segment_coordinates(np.ascontiguousarray(V.transpose(1, 2, 0)), faces)
 
 
 def _segment_coordinates(X: Array, faces: bool = False) -> tuple[Array, Array, Array]:
     """:func:`_segment_sides` of the points laid out one array per coordinate, ``X``
     (6, 3, n)."""
-    n = X.shape[2]
+    best, low, theta, again = _coordinate_sides(
+        X, _SEGMENT_HULLS, _SEGMENT_FACES if faces else _SEGMENT_SUBSETS
+    )
+    if len(again):
+        V = X.transpose(2, 0, 1)[again]  # (m, 6, 3)
+        got = _gram_sides(V, _TABLES[2]) if faces else _segment_sides(V, True)
+        best[again], low[again], theta[again] = got
+    return best, low, theta
+
+
+#: A box's two hulls of :func:`hull_vertices`' 18 points, and each hull's points and
+#: edges of :data:`_FACES` (the edges on a face of the cube of poses).
+_BOX_HULLS = ((0, 1, *range(2, 10)), (0, 1, *range(10, 18)))
+_BOX_SUBSETS = tuple(
+    tuple(
+        tuple(int(k) for k in c)
+        for m in (0, 1)
+        for c in _FACES.by_size[m]
+        if all(int(k) in pts for k in c)
+    )
+    for pts in _BOX_HULLS
+)
+
+
+def _box_sides(V: Array) -> tuple[Array, Array, Array]:
+    """:func:`side_distances` on a box's 18 points (n, 18, 3) with the faces' table
+    :data:`_FACES`: the points and edges by :func:`_coordinate_sides` (on the demo and
+    a box of poses, 98.6% of the hulls' best points), the items they leave by the Gram
+    path on the faces' table (whose callers take every subset where the dual bound
+    shows the origin may be inside a hull)."""
+    best, low, theta, again = _coordinate_sides(
+        np.ascontiguousarray(V.transpose(1, 2, 0)), _BOX_HULLS, _BOX_SUBSETS
+    )
+    if len(again):
+        best[again], low[again], theta[again] = _gram_sides(V[again], _FACES)
+    return best, low, theta
+
+
+def _coordinate_sides(
+    X: Array,
+    hulls: tuple[tuple[int, ...], ...],
+    subsets: tuple[tuple[tuple[int, ...], ...], ...],
+) -> tuple[Array, Array, Array, Ints]:
+    """:func:`side_distances` of the points ``X`` laid out one array per coordinate
+    (K, 3, n) over each hull's ``subsets`` only (each hull's points first, then in the
+    order of :func:`side_distances`: by size, then sorted; the first of the smallest
+    is chosen alike): the same formulas on the Gram entries a hull needs (no
+    gathers), the subsets the two hulls share solved once.  Also the items whose
+    dual bound is not within ``1e-9`` of the value (or round-off) in a hull: those
+    whose best point lies in no subset given (or the origin inside a hull, then the
+    plane through the best point found does not separate the hull from the origin),
+    for the caller to solve again.  Elsewhere the value is the minimum to that share.
+    """
+    K, _, n = X.shape
     gram: dict[tuple[int, int], Array] = {}
 
     def g(a: int, b: int) -> Array:
@@ -239,35 +285,37 @@ def _segment_coordinates(X: Array, faces: bool = False) -> tuple[Array, Array, A
     solved: dict[tuple[int, ...], tuple[Array, list[Array]]] = {}
     best = np.empty((n, 2))
     low = np.empty((n, 2))
-    theta = np.zeros((n, 2, 6))
+    theta = np.zeros((n, 2, K))
     eps = float(np.finfo(float).eps)
     big = g(0, 0)
-    for k in range(1, 6):
+    for k in range(1, K):
         big = np.maximum(big, g(k, k))
     size = np.sqrt(big)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for h, pts in enumerate(_SEGMENT_HULLS):
-            subsets = (_SEGMENT_FACES if faces else _SEGMENT_SUBSETS)[h]
-            for c in subsets:
+        for h, pts in enumerate(hulls):
+            subs = subsets[h]
+            for c in subs:
                 if c not in solved:
                     solved[c] = _subset_weights(g, c)
-            # The first subset of the smallest value (a vertex's is always finite).
-            value = solved[subsets[0]][0].copy()
-            wts = {p: np.zeros(n) for p in pts}
-            wts[pts[0]][:] = 1.0
-            for c in subsets[1:]:
-                v, w = solved[c]
+            # The first subset of the smallest value (a point's is always finite).
+            value = solved[subs[0]][0].copy()
+            pick = np.zeros(n, np.int64)
+            for q, c in enumerate(subs[1:], start=1):
+                v = solved[c][0]
                 lt = v < value
                 np.copyto(value, v, where=lt)
-                for p in pts:
-                    if p in c:
-                        np.copyto(wts[p], w[c.index(p)], where=lt)
-                    else:
-                        np.copyto(wts[p], 0.0, where=lt)
-            vs = [wts[pts[0]] * X[pts[0], d] for d in range(3)]
-            for p in pts[1:]:
+                np.copyto(pick, q, where=lt)
+            th = theta[:, h]
+            for q, c in enumerate(subs):
+                rows = np.flatnonzero(pick == q)
+                if len(rows):
+                    for p, wp in zip(c, solved[c][1], strict=True):
+                        th[rows, p] = wp[rows]
+            cols = [th[:, p] for p in pts]
+            vs = [cols[0] * X[pts[0], d] for d in range(3)]
+            for wp, p in zip(cols[1:], pts[1:], strict=True):
                 for d in range(3):
-                    vs[d] = vs[d] + wts[p] * X[p, d]
+                    vs[d] = vs[d] + wp * X[p, d]
             b2 = vs[0] * vs[0] + vs[1] * vs[1] + vs[2] * vs[2]
             norm = np.sqrt(b2)
             pos = norm > 0
@@ -279,14 +327,8 @@ def _segment_coordinates(X: Array, faces: bool = False) -> tuple[Array, Array, A
             reach = proj / unit_norm - 32 * eps * size
             best[:, h] = b2
             low[:, h] = np.where(pos, np.maximum(reach, 0.0) ** 2, 0.0)
-            for p in pts:
-                theta[:, h, p] = wts[p]
     again = np.flatnonzero((low < best - 1e-9 * best - 1e-12 * big[:, None]).any(axis=1))
-    if len(again):
-        V = X.transpose(2, 0, 1)[again]  # (m, 6, 3)
-        got = _gram_sides(V, _TABLES[2]) if faces else _segment_sides(V, True)
-        best[again], low[again], theta[again] = got
-    return best, low, theta
+    return best, low, theta, again
 
 
 def _subset_weights(

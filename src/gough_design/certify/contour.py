@@ -74,6 +74,10 @@ __all__ = [
 MAX_LINES = 24
 #: Root accuracy on a sample line, as a share of the tolerance.
 ROOT_SHARE = 1e-3
+#: The sample lines' coarse step in :func:`contour_region`: 0, every line's root from
+#: its box's sides; else the lines between every ``PREDICT``-th are first tried at
+#: their neighbours' interpolation (:func:`_predicted_roots`).
+PREDICT = 0
 #: Each graph box's designs evaluated on its working set (its kept items' legs and
 #: pieces, :mod:`.pieceslack`); False: on every piece, as before the working sets
 #: (``bench/`` times the two in one run).
@@ -1327,7 +1331,7 @@ def contour_region(
         return out
 
     pieces: list[BaseGeometry] = list(shapely.box(*inner.T)) if len(inner) else []
-    pieces += _graph_polygons(graphs, on_box, tolerance, stats)
+    pieces += _graph_polygons(graphs, on_box, tolerance, stats, PREDICT)
     if len(small):
         centre_ok = slack(0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3]))
         stats.slack_points += len(small)

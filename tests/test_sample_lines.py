@@ -148,3 +148,31 @@ def test_random_curves(
     got, plain, want, _, _ = run(phi, per_box, 3, 1, increasing, step, acc, width)
     assert np.all(np.abs(got - want) <= acc)
     assert np.all(np.abs(plain - want) <= acc)
+    owner, a, b, t = lines(3, per_box, width)
+    ax = np.ones(len(owner), np.int64)
+    inc = np.full(len(owner), increasing)
+    near = _roots(slack_of(phi, 1, increasing), owner, a, b, t, ax, inc, acc, ContourStats(), True)
+    assert np.all(np.abs(near - want) <= acc)
+
+
+@pytest.mark.parametrize("width", [1.0, 1e-3])
+def test_the_local_secant(width: float) -> None:
+    # _roots' local estimate (the secant of the last pair about the estimate) against
+    # Illinois' from the bracket's ends: the same roots to the accuracy, in fewer slack
+    # points on a curved slack (its first secant from the ends is far off).
+    def phi(t: np.ndarray, box: np.ndarray) -> np.ndarray:
+        return 0.5 + 0.3 * np.sin(3.0 * t / width)
+
+    def slack(R1: np.ndarray, r1: np.ndarray, owner: NDArray[np.int64]) -> np.ndarray:
+        return np.exp(6.0 * R1) - np.exp(6.0 * phi(r1, owner))  # curved along the line
+
+    owner, a, b, t = lines(4, 25, width)
+    ax = np.zeros(len(owner), np.int64)
+    inc = np.ones(len(owner), bool)
+    want = truth(phi, owner, a, b, t)
+    acc = 1e-10
+    plain, near = ContourStats(), ContourStats()
+    r0 = _roots(slack, owner, a, b, t, ax, inc, acc, plain)
+    r1 = _roots(slack, owner, a, b, t, ax, inc, acc, near, True)
+    assert np.all(np.abs(r0 - want) <= acc) and np.all(np.abs(r1 - want) <= acc)
+    assert near.slack_points < plain.slack_points

@@ -78,6 +78,9 @@ ROOT_SHARE = 1e-3
 #: its box's sides; else the lines between every ``PREDICT``-th are first tried at
 #: their neighbours' interpolation (:func:`_predicted_roots`).
 PREDICT = 0
+#: The sample lines :func:`_predicted_roots` solves from the sides take the local secant
+#: of :func:`_roots` (``local``).
+LOCAL = True
 #: Each graph box's designs evaluated on its working set (its kept items' legs and
 #: pieces, :mod:`.pieceslack`); False: on every piece, as before the working sets
 #: (``bench/`` times the two in one run).
@@ -871,9 +874,16 @@ def _roots(
     inc: NDArray[np.bool_],
     accuracy: float,
     stats: ContourStats,
+    local: bool = False,
 ) -> Array:
     """On each line (coordinate ``axis`` from ``a`` to ``b``, the other one ``t``), the
     end of the feasible part: the root of the monotone slack, or an end.
+
+    ``local``: the next estimate is the secant of the last two points about the
+    estimate (a slope measured ``0.8 accuracy`` wide, near the root: Newton's step,
+    nearly), where it falls strictly inside the bracket, instead of Illinois' from
+    the bracket's ends; every sixth step still bisects, and the bracket still holds
+    the change of sign.
 
     For an increasing slack the feasible part is ``[a, root]`` (``root = a``: none;
     ``b``: all); for a decreasing one ``[root, b]``.  Bisection to ``accuracy``.
@@ -898,12 +908,16 @@ def _roots(
     flo, fhi = fa.copy(), fb.copy()
     side = np.zeros(len(a), np.int8)  # which end was kept last: -1 lo, +1 hi
     act = np.flatnonzero(sign_change)
+    near = np.full(len(a), np.nan)  # local: the last pair's secant estimate
     step = 0
     while len(act):
         step += 1
         l, h, fl, fh = lo[act], hi[act], flo[act], fhi[act]
         with np.errstate(invalid="ignore", divide="ignore"):
             x = h - fh * (h - l) / (fh - fl)
+        if local:
+            xn = near[act]
+            x = np.where(np.isfinite(xn) & (xn > l) & (xn < h), xn, x)
         w = h - l
         bad = ~np.isfinite(x) | (x <= l) | (x >= h) | (step % 6 == 0)
         x = np.where(bad, 0.5 * (l + h), x)
@@ -914,6 +928,9 @@ def _roots(
         xp = np.clip(x + d, l, h)
         both = at(np.concatenate([xm, xp]), np.concatenate([act, act]))
         fm, fp = both[: len(act)], both[len(act) :]
+        if local:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                near[act] = xm - fm * (xp - xm) / (fp - fm)
         up_m = np.where(inc[act], fm < 0, fm > 0)  # the change is above xm
         up_p = np.where(inc[act], fp < 0, fp > 0)
         kept = side[act]
@@ -974,7 +991,16 @@ def _predicted_roots(
 
     def full(sel: NDArray[np.intp]) -> None:
         root[sel] = _roots(
-            slack, owner[sel], a[sel], b[sel], t[sel], axis[sel], inc[sel], accuracy, stats
+            slack,
+            owner[sel],
+            a[sel],
+            b[sel],
+            t[sel],
+            axis[sel],
+            inc[sel],
+            accuracy,
+            stats,
+            LOCAL,
         )
 
     full(np.flatnonzero(solved))

@@ -350,3 +350,23 @@ def test_the_progress_line_of_the_subdivision_and_the_lines() -> None:
     assert all(b >= a for a, b in zip(shares, shares[1:], strict=False))
     assert any("design boxes open" in t for _, t in seen)
     assert any("sample lines" in t for _, t in seen)
+
+
+@pytest.mark.slow
+def test_sample_lines_guessed_in_small_batches_keep_the_promise(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The sample lines' guesses from their neighbours (PREDICT) at a tolerance where a
+    # box has many lines, its graph boxes in batches of a few boxes and items: the
+    # region keeps the promise against the truth computed here.
+    from gough_design.certify import clearance_region as cr
+    from gough_design.certify.contour import ContourStats
+
+    monkeypatch.setattr(cr, "GRAPH_BATCH", 16)
+    monkeypatch.setattr(cr, "GRAPH_ITEMS", 200)
+    p = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + SEGMENT + clearance(0.05))
+    tol = 2e-4
+    st = ContourStats()
+    region = cr.clearance_region(p, 0.05, pair_list(6, "all"), p.plane.bounds, tol, st)
+    assert st.extra.get("guesses", 0) > 0.3 * st.lines
+    assert_promise(region, p, tol, 9, count=24)

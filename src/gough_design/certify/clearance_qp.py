@@ -28,6 +28,7 @@ the true minimiser the two agree (the hull lies beyond its supporting plane).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -135,6 +136,15 @@ def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
     The subsets' least-squares points are solved from the points' Gram matrix (the
     candidates' values there lose ``eps |V|^2`` to cancellation: they only choose);
     the value returned is the chosen point's, computed from its weights."""
+    if table is _TABLES[2]:
+        return _segment_sides(V)
+    if table is _FACES:
+        return _box_sides(V)
+    return _gram_sides(V, table)
+
+
+def _gram_sides(V: Array, table: _Table) -> tuple[Array, Array, Array]:
+    """:func:`side_distances` from the points' Gram matrix, on every subset of ``table``."""
     n, K, _ = V.shape
     G = V @ V.transpose(0, 2, 1)  # (n, K, K)
     best = np.full((n, 2), np.inf)
@@ -178,6 +188,204 @@ def side_distances(V: Array, table: _Table) -> tuple[Array, Array, Array]:
         reach = proj.min(axis=2) / unit_norm - 32 * np.finfo(float).eps * size[:, None]
     low = np.where(norm > 0, np.maximum(reach, 0.0) ** 2, 0.0)
     return best, low, theta
+
+
+#: A whole segment's two hulls (:func:`hull_vertices`' order): ``s >= t`` and ``s <= t``.
+_SEGMENT_HULLS = ((0, 1, 2, 3), (0, 1, 4, 5))
+#: Each hull's points and edges, in the order of :func:`side_distances` (by size, then
+#: sorted): the first of the smallest is chosen alike.  The closest points of two legs
+#: are mostly a joint's (on the demo at the default tolerance 99.5% of the hulls' best
+#: points are a point or on an edge); the rest are found by the Gram path.
+_SEGMENT_SUBSETS = tuple(
+    tuple(c for m in range(1, 3) for c in combinations(pts, m)) for pts in _SEGMENT_HULLS
+)
+#: The same with the triangles: the items the points and edges leave (a path whose
+#: legs come closest away from the joints), before the Gram path.
+_SEGMENT_FACES = tuple(
+    tuple(c for m in range(1, 4) for c in combinations(pts, m)) for pts in _SEGMENT_HULLS
+)
+
+
+def _segment_sides(V: Array, faces: bool = False) -> tuple[Array, Array, Array]:
+    """:func:`side_distances` on a whole segment's six points (n, 6, 3), by
+    :func:`_coordinate_sides`: the points and edges (:data:`_SEGMENT_SUBSETS`;
+    ``faces``: the triangles too, :data:`_SEGMENT_FACES`), the items they leave
+    again with the triangles, then on every subset by the Gram path."""
+    return _segment_coordinates(np.ascontiguousarray(V.transpose(1, 2, 0)), faces)
+
+
+def _segment_coordinates(X: Array, faces: bool = False) -> tuple[Array, Array, Array]:
+    """:func:`_segment_sides` of the points laid out one array per coordinate, ``X``
+    (6, 3, n)."""
+    best, low, theta, again = _coordinate_sides(
+        X, _SEGMENT_HULLS, _SEGMENT_FACES if faces else _SEGMENT_SUBSETS
+    )
+    if len(again):
+        V = X.transpose(2, 0, 1)[again]  # (m, 6, 3)
+        got = _gram_sides(V, _TABLES[2]) if faces else _segment_sides(V, True)
+        best[again], low[again], theta[again] = got
+    return best, low, theta
+
+
+#: A box's two hulls of :func:`hull_vertices`' 18 points, and each hull's points and
+#: edges of :data:`_FACES` (the edges on a face of the cube of poses).
+_BOX_HULLS = ((0, 1, *range(2, 10)), (0, 1, *range(10, 18)))
+_BOX_SUBSETS = tuple(
+    tuple(
+        tuple(int(k) for k in c)
+        for m in (0, 1)
+        for c in _FACES.by_size[m]
+        if all(int(k) in pts for k in c)
+    )
+    for pts in _BOX_HULLS
+)
+
+
+def _box_sides(V: Array) -> tuple[Array, Array, Array]:
+    """:func:`side_distances` on a box's 18 points (n, 18, 3) with the faces' table
+    :data:`_FACES`: the points and edges by :func:`_coordinate_sides` (on the demo and
+    a box of poses, 98.6% of the hulls' best points), the items they leave by the Gram
+    path on the faces' table (whose callers take every subset where the dual bound
+    shows the origin may be inside a hull)."""
+    best, low, theta, again = _coordinate_sides(
+        np.ascontiguousarray(V.transpose(1, 2, 0)), _BOX_HULLS, _BOX_SUBSETS
+    )
+    if len(again):
+        best[again], low[again], theta[again] = _gram_sides(V[again], _FACES)
+    return best, low, theta
+
+
+def _coordinate_sides(
+    X: Array,
+    hulls: tuple[tuple[int, ...], ...],
+    subsets: tuple[tuple[tuple[int, ...], ...], ...],
+) -> tuple[Array, Array, Array, Ints]:
+    """:func:`side_distances` of the points ``X`` laid out one array per coordinate
+    (K, 3, n) over each hull's ``subsets`` only (each hull's points first, then in the
+    order of :func:`side_distances`: by size, then sorted; the first of the smallest
+    is chosen alike): the same formulas on the Gram entries a hull needs (no
+    gathers), the subsets the two hulls share solved once.  Also the items whose
+    dual bound is not within ``1e-9`` of the value (or round-off) in a hull: those
+    whose best point lies in no subset given (or the origin inside a hull, then the
+    plane through the best point found does not separate the hull from the origin),
+    for the caller to solve again.  Elsewhere the value is the minimum to that share.
+    """
+    K, _, n = X.shape
+    gram: dict[tuple[int, int], Array] = {}
+
+    def g(a: int, b: int) -> Array:
+        key = (a, b) if a <= b else (b, a)
+        out = gram.get(key)
+        if out is None:
+            xa, xb = X[key[0]], X[key[1]]
+            out = xa[0] * xb[0] + xa[1] * xb[1] + xa[2] * xb[2]
+            gram[key] = out
+        return out
+
+    solved: dict[tuple[int, ...], tuple[Array, list[Array]]] = {}
+    best = np.empty((n, 2))
+    low = np.empty((n, 2))
+    theta = np.zeros((n, 2, K))
+    eps = float(np.finfo(float).eps)
+    big = g(0, 0)
+    for k in range(1, K):
+        big = np.maximum(big, g(k, k))
+    size = np.sqrt(big)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for h, pts in enumerate(hulls):
+            subs = subsets[h]
+            for c in subs:
+                if c not in solved:
+                    solved[c] = _subset_weights(g, c)
+            # The first subset of the smallest value (a point's is always finite).
+            value = solved[subs[0]][0].copy()
+            pick = np.zeros(n, np.int64)
+            for q, c in enumerate(subs[1:], start=1):
+                v = solved[c][0]
+                lt = v < value
+                np.copyto(value, v, where=lt)
+                np.copyto(pick, q, where=lt)
+            th = theta[:, h]
+            for q, c in enumerate(subs):
+                rows = np.flatnonzero(pick == q)
+                if len(rows):
+                    for p, wp in zip(c, solved[c][1], strict=True):
+                        th[rows, p] = wp[rows]
+            cols = [th[:, p] for p in pts]
+            vs = [cols[0] * X[pts[0], d] for d in range(3)]
+            for wp, p in zip(cols[1:], pts[1:], strict=True):
+                for d in range(3):
+                    vs[d] = vs[d] + wp * X[p, d]
+            b2 = vs[0] * vs[0] + vs[1] * vs[1] + vs[2] * vs[2]
+            norm = np.sqrt(b2)
+            pos = norm > 0
+            unit = [np.where(pos, x / norm, 0.0) for x in vs]
+            proj = unit[0] * X[pts[0], 0] + unit[1] * X[pts[0], 1] + unit[2] * X[pts[0], 2]
+            for p in pts[1:]:
+                proj = np.minimum(proj, unit[0] * X[p, 0] + unit[1] * X[p, 1] + unit[2] * X[p, 2])
+            unit_norm = np.sqrt(unit[0] * unit[0] + unit[1] * unit[1] + unit[2] * unit[2])
+            reach = proj / unit_norm - 32 * eps * size
+            best[:, h] = b2
+            low[:, h] = np.where(pos, np.maximum(reach, 0.0) ** 2, 0.0)
+    again = np.flatnonzero((low < best - 1e-9 * best - 1e-12 * big[:, None]).any(axis=1))
+    return best, low, theta, again
+
+
+def _subset_weights(
+    g: Callable[[int, int], Array], c: tuple[int, ...]
+) -> tuple[Array, list[Array]]:
+    """:func:`_gram_weights` of one subset ``c`` of points, from their Gram entries
+    ``g(a, b)`` (n,): the squared norm of the affine hull's point nearest the origin
+    (``inf`` where a weight is negative or the points are dependent to rounding) and
+    its barycentric weights, one array per point of ``c``."""
+    m = len(c)
+    Gaa = g(c[0], c[0])
+    if m == 1:
+        return Gaa, [np.ones_like(Gaa)]
+    if m == 2:
+        Gab, Gbb = g(c[0], c[1]), g(c[1], c[1])
+        ee = Gbb - 2 * Gab + Gaa
+        f = Gaa - Gab
+        t = f / ee
+        val = Gaa - t * f
+        ok = (ee > _DEPENDENT * np.maximum(Gaa, Gbb)) & (t >= 0) & (t <= 1)
+        return np.where(ok, val, np.inf), [1 - t, t]
+    g0 = [g(c[0], c[p]) for p in range(m)]
+    E = [[g(c[p], c[q]) - g0[p] - g0[q] + Gaa for q in range(1, m)] for p in range(1, m)]
+    f_ = [Gaa - g0[p] for p in range(1, m)]
+    if m == 3:
+        a_, b_, d_ = E[0][0], E[0][1], E[1][1]
+        det = a_ * d_ - b_ * b_
+        cs = [(f_[0] * d_ - f_[1] * b_) / det, (f_[1] * a_ - f_[0] * b_) / det]
+        minors = a_ + d_
+    else:
+        a_, b_, c_ = E[0][0], E[0][1], E[0][2]
+        d_, e_, f2 = E[1][1], E[1][2], E[2][2]
+        adj = [
+            [d_ * f2 - e_ * e_, c_ * e_ - b_ * f2, b_ * e_ - c_ * d_],
+            [c_ * e_ - b_ * f2, a_ * f2 - c_ * c_, b_ * c_ - a_ * e_],
+            [b_ * e_ - c_ * d_, b_ * c_ - a_ * e_, a_ * d_ - b_ * b_],
+        ]
+        det = a_ * adj[0][0] + b_ * adj[0][1] + c_ * adj[0][2]
+        cs = [(adj[r][0] * f_[0] + adj[r][1] * f_[1] + adj[r][2] * f_[2]) / det for r in range(3)]
+        minors = np.abs(adj[0][0]) + np.abs(adj[1][1]) + np.abs(adj[2][2])
+    total = cs[0]
+    for x in cs[1:]:
+        total = total + x
+    w: list[Array] = [1 - total, *cs]
+    noise = _DEPENDENT * np.maximum.reduce([g(p, p) for p in c])
+    ok = det > noise * minors
+    for x in w:
+        ok &= x >= 0
+    for p in range(m - 1):
+        ok &= E[p][p] > noise
+    if m == 4:
+        return np.where(ok, 0.0, np.inf), w  # the origin itself, inside the tetrahedron
+    drop = cs[0] * f_[0]
+    for x, fk in zip(cs[1:], f_[1:], strict=True):
+        drop = drop + x * fk
+    val = Gaa - drop
+    return np.where(ok, np.maximum(val, 0.0), np.inf), w
 
 
 def _gram_weights(G: Array, idx: Ints) -> tuple[Array, Array]:
@@ -314,6 +522,9 @@ def _part(
     corners: int,
     out: Exact,
 ) -> None:
+    if corners == 2:
+        _segment_part(u, w, start, M, pairs, R1, r1, pair, piece, lo, hi, part, out)
+        return
     pr, pc = pair[part], piece[part]
     i, j = pairs[pr, 0], pairs[pr, 1]
     R, r = R1[part][:, None], r1[part][:, None]
@@ -362,6 +573,59 @@ def _part(
     out.s[part] = np.where(side == 0, bb + lam, bb)
     out.t[part] = np.where(side == 0, bb, bb + lam)
     out.u[part] = yy
+
+
+def _segment_part(
+    u: Array,
+    w: Array,
+    start: Array,
+    M: Array,
+    pairs: Ints,
+    R1: Array,
+    r1: Array,
+    pair: Ints,
+    piece: Ints,
+    lo: Array,
+    hi: Array,
+    part: Ints,
+    out: Exact,
+) -> None:
+    """:func:`_part` on segments' cells: the same points, values and witnesses, the
+    points built one array per coordinate for :func:`_segment_coordinates`."""
+    pr, pc = pair[part], piece[part]
+    i, j = pairs[pr, 0], pairs[pr, 1]
+    R, r = R1[part], r1[part]
+    a, b = lo[part, 0], hi[part, 0]
+    ui, uj = u[i].T, u[j].T  # (3, n)
+    wi, wj = w[pc, i].T, w[pc, j].T
+    s0, m = start[pc].T, M[pc, :, 0].T
+    Ai, Aj = R * ui, R * uj
+    rwi, rwj = r * wi, r * wj
+    P0, P1 = s0 + m * a, s0 + m * b
+    X = np.empty((6, 3, len(part)))
+    X[0] = Ai - Aj
+    X[1] = r * (wi - wj)
+    X[2] = P0 + rwi - Aj
+    X[3] = P1 + rwi - Aj
+    X[4] = Ai - (P0 + rwj)
+    X[5] = Ai - (P1 + rwj)
+    best, low, theta = _segment_coordinates(X)
+    # The nearer hull (the first on ties, as hull_distances), its weights and witness.
+    minus = best[:, 1] < best[:, 0]
+    th = np.where(minus[:, None], theta[:, 1], theta[:, 0])  # (n, 6)
+    lam = np.where(minus, th[:, 4] + th[:, 5], th[:, 2] + th[:, 3])
+    w0 = np.where(minus, th[:, 4], th[:, 2])
+    w1 = np.where(minus, th[:, 5], th[:, 3])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yy = (w0 * a + w1 * b) / lam
+    yy = np.where(lam > 0, np.clip(yy, a, b), 0.5 * (a + b))
+    bb = th[:, 1]
+    out.upper[part] = np.where(minus, best[:, 1], best[:, 0])
+    out.lower[part] = np.minimum(low[:, 0], low[:, 1])
+    out.s[part] = np.where(minus, bb, bb + lam)
+    out.t[part] = np.where(minus, bb + lam, bb)
+    out.u[part, 0] = yy
+    out.u[part, 1:] = 0.0
 
 
 def hull_vertices(

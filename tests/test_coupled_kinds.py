@@ -382,3 +382,32 @@ def test_choose_takes_a_clearance_on_a_box_of_poses(
     assert (out / "best.json").exists()
     # (on its segments, computed here; the box's truth: tests/test_clearance_region.py)
     assert true_clearance(only(DEMO_TOML, CLEARANCE), d["R1"], d["r1"], ALL_PAIRS) >= 0.05
+
+
+def test_legs_that_cross_to_round_off_have_no_ratio() -> None:
+    # A segment of poses through the pose where legs 1 and 2 cross (found by the
+    # reviewer): the distance there is round-off (1e-15), and its ratio min / distance
+    # would be a number of round-off (1e13); it is null, as where the legs touch exactly.
+    text = (
+        """
+[robot]
+base_angles_deg     = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [10, -20, 130, 100, 250, 220]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+[[segment]]
+from = [0.47668313489978414, -0.4234610716238917, 0.34824184189419066]
+to   = [0.6766831348997842, -0.32346107162389165, 0.5482418418941907]
+euler_deg = [40, 0, 0]
+"""
+        + CLEARANCE
+    )
+    p = problem_of(text)
+    truth = true_clearance(p, 1.0, 0.5, ALL_PAIRS)
+    assert truth < 1e-9  # the legs cross (computed here)
+    rec = check(p, 1.0, 0.5)["constraints"][0]
+    assert rec["min_distance"] < 1e-9 and rec["ratio"] is None and not rec["ok"]
+    # Far from touching, the ratio is min / distance.
+    far = check(only(DEMO_TOML, CLEARANCE), 1.8, 0.3)["constraints"][0]
+    assert far["ratio"] == pytest.approx(0.05 / far["min_distance"], rel=1e-15)

@@ -97,7 +97,7 @@ def test_absolute_eps() -> None:
     answer = verify(demo(), 1.0, 0.7, eps=1e-3)
     q = answer["constraints"][0]["max_speed"]
     assert q["upper"] - q["lower"] <= 1e-3
-    assert answer["eps"] == 1e-3
+    assert answer["eps"] == {"absolute": 1e-3}
 
 
 @pytest.mark.parametrize("eps", [0.0, -1.0, math.nan, math.inf])

@@ -130,7 +130,11 @@ def _bar_label(name: str, units: str | None = None) -> str:
     """A colour bar's label: the unit alone (the panel's title says what is shown), so
     that the labels of two rows of panels cannot run into each other."""
     unit = _unit(name, units)
-    return "worst / limit" if name.startswith("ratio_") else unit
+    if not name.startswith("ratio_"):
+        return unit
+    from .choose.feature import quotient
+
+    return quotient(name.split("_", 2)[2])
 
 
 def _log_ticks(bar: Any) -> None:

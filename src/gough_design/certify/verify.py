@@ -217,7 +217,8 @@ def _verify(
         "verdict": verdict,
         "feasible": verdict.ok,
         "design": design_record(R1v, r1v),
-        "eps": eps if eps is not None else {"relative": DEFAULT_RELATIVE_EPS},
+        # One shape either way: {"relative": 1e-06} by default, {"absolute": EPS} asked.
+        "eps": {"absolute": eps} if eps is not None else {"relative": DEFAULT_RELATIVE_EPS},
         "constraints": records,
     }
     head.update(out)

@@ -237,7 +237,21 @@ _KIND_WORDS = {
 
 
 def _ratio_words(k: str, kind: str) -> str:
-    return f"constraint {k} ({_KIND_WORDS.get(kind, kind.replace('_', ' '))}): worst / limit"
+    return f"constraint {k} ({_KIND_WORDS.get(kind, kind.replace('_', ' '))}): {quotient(kind)}"
+
+
+def quotient(kind: str) -> str:
+    """What a ``ratio_K_KIND`` feature divides: the worst over the limit, or for a kind
+    bounded from below (``leg_clearance``) the limit over the worst (<= 1: met, both).
+
+    >>> quotient("leg_velocity"), quotient("leg_clearance")
+    ('worst / limit', 'limit / worst')
+    """
+    from ..constraints import find
+
+    cls = find(kind)
+    lower = cls is not None and cls.tight_sides == ("min",)
+    return "limit / worst" if lower else "worst / limit"
 
 
 def _rotating(c: Constraint, problem: Problem) -> bool:

@@ -209,7 +209,10 @@ class LegClearance(Constraint):
         T = model.targets
         pc = pieces(problem)[int(T.piece[t])]
         rec = enclosure(max(lo, 0.0), hi)
-        rec["converged"] = bool(w.converged[0])
+        # The search's width is on the squared distance (relative: the distance's is at
+        # most that, about half); the record's eps is the distance's.
+        wanted = VERIFY_REL * hi if eps is None else eps
+        rec["converged"] = bool(w.converged[0]) or hi - lo <= wanted
         rec["witness"] = {
             "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
             "pose": pc.describe(pc.where_of(x)),
@@ -368,11 +371,16 @@ class LegClearance(Constraint):
         where = u[0] if not pc.solid else fr.start[k] + fr.M[k] @ u
         i, j = (int(v) for v in fr.pairs[int(w.pair[0])])
         dist = float(d[0])
+        # Legs that touch to round-off: the squared distance is computed within 64 eps
+        # of the problem's squared scale (certify/clearance_bnb.py), so a distance below
+        # its square root is no distance (its ratio would be a number of round-off).
+        design = 1.0 + abs(float(np.asarray(R1).flat[0])) + abs(float(np.asarray(r1).flat[0]))
+        touch = math.sqrt(64 * np.finfo(float).eps) * fr.scale * design
         return {
             "kind": self.kind,
             "ok": dist >= self.min,
             "min_distance": dist,
-            "ratio": self.min / dist if dist > 0 else None,  # JSON has no infinity
+            "ratio": self.min / dist if dist > touch else None,  # JSON has no infinity
             "legs": [i + 1, j + 1],
             "pose": cast(Pose, pc.describe(where)),
             "points": [float(w.s[0]), float(w.t[0])],

@@ -332,3 +332,63 @@ def test_tightest_proposes_nothing_where_every_design_is_singular(
     assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["design"] is None and "singular" in out["reason"]
+
+
+@pytest.mark.slow
+def test_tightest_warns_of_a_nearly_singular_design(
+    capsys: pytest.CaptureFixture[str], tmp_path
+) -> None:
+    # The smallest leg speed of this task is met with every joint near one point (the
+    # reviewer's case: R1 = 0.0029, r1 = 0.0028, regular but with legs 1e-18 apart): the
+    # design is proposed, with a warning; its condition number computed here.
+    from scipy.spatial.transform import Rotation
+
+    text = """
+[robot]
+base_angles_deg     = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [10, -20, 130, 100, 250, 220]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+[[box]]
+min = [0.3, -0.5, 0.3]
+max = [0.7, -0.3, 0.5]
+euler_deg = [40, 0, 0]
+[[constraint]]
+kind = "leg_velocity"
+max = 0.5
+velocities = [[0.0, 0.0, 0.4], [0.3, 0.2, 0.0]]
+"""
+    path = tmp_path / "near.toml"
+    path.write_text(text)
+    import json
+
+    assert main(["tightest", str(path), "--constraint", "1", "--json"]) == 0
+    said = capsys.readouterr()
+    d = json.loads(said.out)["design"]
+    assert "nearly singular" in said.err
+    import tomllib
+
+    from gough_design.load import parse_problem
+
+    p = parse_problem(tomllib.loads(text))
+    rot = Rotation.from_euler("xyz", [40, 0, 0], degrees=True).as_matrix()
+    worst = 0.0
+    for C in np.stack(
+        np.meshgrid(
+            *[np.linspace(a, b, 5) for a, b in zip([0.3, -0.5, 0.3], [0.7, -0.3, 0.5], strict=True)]
+        ),
+        -1,
+    ).reshape(-1, 3):
+        CB = d["r1"] * p.robot.platform_dirs @ rot.T
+        AB = C + CB - d["R1"] * p.robot.base_dirs
+        n = AB / np.linalg.norm(AB, axis=1)[:, None]
+        worst = max(worst, np.linalg.cond(np.hstack([n, np.cross(CB, n) / d["r1"]])))
+    assert worst >= 1e3
+    # A regular design of the demo gets no such warning.
+    demo = tmp_path / "demo.toml"
+    from gough_design.demo import DEMO_TOML
+
+    demo.write_text(DEMO_TOML)
+    assert main(["tightest", str(demo), "--constraint", "1"]) == 0
+    assert "nearly singular" not in capsys.readouterr().err

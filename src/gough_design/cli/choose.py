@@ -136,7 +136,40 @@ def run_tightest(args: argparse.Namespace) -> int:
             "a larger [plane] may allow a tighter bound",
             file=sys.stderr,
         )
+    if isinstance(d, dict):
+        _warn_if_nearly_singular(problem, d["R1"], d["r1"])
     return 0
+
+
+#: ``tightest`` warns where its design's condition number reaches this on the workspace.
+NEARLY_SINGULAR = 1e3
+
+
+def _warn_if_nearly_singular(problem: Any, R1: float, r1: float) -> None:
+    """A warning line where a shared plane's design is regular but nearly singular (its
+    condition number, with the characteristic length ``|r1|`` as ``choose`` takes it, at
+    least :data:`NEARLY_SINGULAR`) and no ``conditioning`` constraint bounds it: the
+    smallest bound is often met by joints gathered near one point."""
+    if problem.robot.legs != 6 or any(c.kind == "conditioning" for c in problem.constraints):
+        return
+    import numpy as np
+
+    from ..constraints.conditioning import Conditioning
+
+    length = abs(r1) if r1 else 1.0
+    rec = Conditioning(max=NEARLY_SINGULAR, length=length).report(
+        problem, np.array([[R1] * 6]), np.array([[r1] * 6])
+    )
+    value = rec["max_condition"]
+    if value is not None and value < NEARLY_SINGULAR:
+        return
+    said = "infinite" if value is None else f"{value:.3g}"
+    print(
+        f"{PROG}: warning: the design is nearly singular: its condition number reaches "
+        f"{said} on the workspace (length |r1|); a [[constraint]] kind = \"conditioning\" "
+        "(and kind = \"leg_clearance\") keeps the design away from singular robots",
+        file=sys.stderr,
+    )
 
 
 def choose_arguments(parser: argparse.ArgumentParser) -> None:

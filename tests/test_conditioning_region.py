@@ -169,6 +169,86 @@ def test_item_bounds_hold_at_points_of_the_boxes() -> None:
     assert finite_grads > 10  # the gradient is enclosed on the small boxes
 
 
+def cond_points(p: Problem, R1: Any, r1: Any, piece: reference.Piece, where: Any) -> Any:
+    """cond_2(J) at designs ``R1, r1`` (K,) and points ``where`` of a piece (K,) lambdas
+    of a segment or (K, 3) positions in a box (numpy SVD, the contract's rows)."""
+    C = reference.piece_point(piece, where)
+    R1 = np.asarray(R1, float)[:, None]
+    r1 = np.asarray(r1, float)[:, None]
+    rows = []
+    for leg in range(p.robot.legs):
+        u, v = reference.joint_dirs(p, leg)
+        CB = r1 * (piece.rot @ v)
+        AB = C + CB - R1 * u
+        n = AB / np.linalg.norm(AB, axis=1)[:, None]
+        rows.append(np.hstack([n, np.cross(CB, n) / LENGTH]))
+    s = np.linalg.svd(np.stack(rows, axis=1), compute_uv=False)
+    return s[:, 0] / s[:, -1]
+
+
+@pytest.mark.parametrize("workspace", ["segments", "box"])
+def test_vertex_upper_holds_at_the_corners_and_points_of_its_boxes(
+    workspace: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``item_bounds``' upper ends with the first-order form's vertex bound (docs/
+    derivation.md, "The conditioning's region", 2d) hold the condition number at every
+    corner and at random points of each item box ``D x B`` (``upper``) and of ``{c} x B``
+    (``upper_thin``), on the demo's segments and on a box of positions; and the bound is
+    not idle: on boxes of half width 0.01 to 0.1 it is finite where Weyl's is not, or
+    smaller, on most items."""
+    import gough_design.certify.conditioning_bnb as cb
+
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    if workspace == "box":
+        head = (
+            head.split("[[segment]]")[0]
+            + "[[box]]\nmin = [-0.2, -0.1, 0.9]\nmax = [0.2, 0.1, 1.2]\n"
+        )
+    p = parse_problem(tomllib.loads(head + conditioning(50.0)))
+    fr = frame(p)
+    pcs = reference.pieces(p)
+    rng, n = np.random.default_rng(11), 150
+    piece = rng.integers(0, len(pcs), n)
+    design = rng.uniform(0.15, 1.9, (n, 2))
+    rad = 10 ** rng.uniform(-2, -1, (n, 2))
+    lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
+    for k in range(n):
+        pc = pcs[int(piece[k])]
+        if pc.kind == "segment":
+            a, b = sorted(rng.uniform(0, 1, 2))
+            lo[k, 0], hi[k, 0] = a, b
+        else:
+            c = rng.uniform(pc.lo, pc.hi)
+            h = rng.uniform(0.005, 0.05, 3)
+            lo[k], hi[k] = np.maximum(c - h, pc.lo), np.minimum(c + h, pc.hi)
+    b = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
+    monkeypatch.setattr(cb, "VERTEX_UPPER", False)
+    weyl = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
+    sharper = 0
+    for k in range(n):
+        pc = pcs[int(piece[k])]
+        box = pc.kind == "box"
+        dims = 3 if box else 1
+        # The corners of D x B, then random points of it.
+        signs = (
+            np.array(np.meshgrid(*[[-1.0, 1.0]] * (2 + dims), indexing="ij"))
+            .reshape(2 + dims, -1)
+            .T
+        )
+        u = np.vstack([signs, rng.uniform(-1, 1, (60, 2 + dims))])
+        d = design[k] + u[:, :2] * rad[k]
+        mid, half = 0.5 * (lo[k] + hi[k]), 0.5 * (hi[k] - lo[k])
+        where = mid + u[:, 2:] * half[:dims] if box else mid[0] + u[:, 2] * half[0]
+        v = cond_points(p, d[:, 0], d[:, 1], pc, where)
+        assert v.max() <= b.upper[k] * (1 + 1e-9), k
+        centre = np.broadcast_to(design[k], d.shape)
+        v = cond_points(p, centre[:, 0], centre[:, 1], pc, where)
+        assert v.max() <= b.upper_thin[k] * (1 + 1e-9), k
+        assert b.upper[k] <= weyl.upper[k] and b.upper_thin[k] <= weyl.upper_thin[k]
+        sharper += bool(b.upper[k] < weyl.upper[k])
+    assert sharper > n // 2
+
+
 # --- the region --------------------------------------------------------------------
 
 NEAR = "R1 = [0.15, 0.3]\nr1 = [1.2, 1.8]"  # the cond = 50 curve crosses it, r1 ~ 1.46

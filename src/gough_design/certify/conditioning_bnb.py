@@ -47,6 +47,8 @@ condition number at every pose.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -584,12 +586,15 @@ def item_bounds(
     length: float,
     pose_gradient: bool = False,
     pose_only: bool = False,
+    sharpen_above: float = 0.0,
 ) -> ItemBounds:
     """:func:`enclose`'s bounds over ``D x B``, ``{c} x B`` and ``D x {p_c}`` and the
     gradient enclosure, all from one SVD of ``J`` at the item's centre; with
     ``pose_gradient``, ``plo``, ``phi`` (N, 3) enclose ``d log cond / d t_k`` over ``D
     x B`` too (the pose coordinates of :func:`_pose_derivatives`; else infinite), and
-    with ``pose_only`` not the design gradient (``glo``, ``ghi`` left infinite).
+    with ``pose_only`` not the design gradient (``glo``, ``ghi`` left infinite);
+    ``upper`` and ``upper_thin`` take :func:`_vertex_upper`'s bound too where the Weyl
+    bound is above ``sharpen_above`` (the callers' use: a bound below it is decided).
 
     The enclosures are :func:`enclose`'s (the same ``e``, float error and Weyl
     bound, only the radii differ).  The gradient (docs/derivation.md, "The
@@ -683,8 +688,32 @@ def item_bounds(
         pose_r = [rp[:, k] for k in range(rp.shape[1])]
         radii = [rR, rr] + pose_r
         delta, m = spread(rP + rR + rr, rr, radii)
-        out.upper[sel] = upper(delta)
-        out.upper_thin[sel] = upper(spread(rP, zero, [zero, zero] + pose_r)[0])
+        raw = [np.sqrt(np.sum(D * D, axis=(1, 2))) * (1 + 1e-10) for D in derivs]
+        up_whole = upper(delta)
+        up_thin = upper(spread(rP, zero, [zero, zero] + pose_r)[0])
+        if VERTEX_UPPER:
+            # The first-order form's vertex bound (docs/derivation.md, "The conditioning's
+            # region", 2d), over R1, r1 and the pose's first coordinate, where Weyl's is
+            # above ``sharpen_above``.
+            for up, radii_v, rho_d, rho_all in (
+                (up_whole, radii, rr, rP + rR + rr),
+                (up_thin, [zero, zero] + pose_r, zero, rP),
+            ):
+                rows = np.flatnonzero(up > sharpen_above)
+                if len(rows):
+                    vert = _vertex_upper(
+                        J[rows],
+                        frob[rows],
+                        [D[rows] for D in derivs],
+                        [nk[rows] for nk in raw],
+                        g_float[rows],
+                        [r[rows] for r in radii_v],
+                        3,
+                        (remainder(rho_all, rho_d) + d0)[rows],
+                    )
+                    up[rows] = np.minimum(up[rows], vert)
+        out.upper[sel] = up_whole
+        out.upper_thin[sel] = up_thin
         d_pose, m_pose = spread(rR + rr, rr, [rR, rr] + [zero] * len(pose_r))
         # sigma_n(J(d)) <= |J(d) v_n| for the centre's vector v_n: by the mean value
         # theorem along [c, d], at most s_n + d0 + sum_k r_k sup_D |dJ_k v_n|, with
@@ -771,6 +800,72 @@ def item_bounds(
 
 #: Largest cluster of singular values whose subspace the gradient enclosure uses.
 CLUSTER = 3
+#: ``upper`` and ``upper_thin`` also take :func:`_vertex_upper`'s bound (the smaller).
+VERTEX_UPPER = True
+
+
+def _vertex_upper(
+    J: Array,
+    frob: Array,
+    derivs: list[Array],
+    norms: list[Array],
+    g_float: Array,
+    radii: list[Array],
+    n_vert: int,
+    rest: Array,
+) -> Array:
+    """An upper bound (N,) of ``cond_2(J)`` over the item boxes from the first-order form
+    ``J(x) = J_lin(dx) + R'``, ``J_lin = J_c + sum_k dx_k D_k`` (the float centre ``J``
+    and derivatives ``derivs``, ``|dx_k| <= radii[k]``; ``||R'|| <= eps``: ``rest``, the
+    remainder and ``J_c``'s float error, plus the derivatives' float error ``g_float``
+    and the coordinates past the first ``n_vert``, Weyl's way).
+
+    ``J_lin^T J_lin = A + sum_k dx_k S_k + E^T E`` (``A = J_c^T J_c``, ``S_k = J_c^T D_k
+    + D_k^T J_c``, ``E = sum_k dx_k D_k``) and ``E^T E >= 0``, so ``sigma_n(J_lin)^2 >=
+    lambda_min(A + sum_k dx_k S_k)``: a concave function of ``dx`` (a minimum of linear
+    ones), whose minimum over the box is at a vertex; ``sigma_1(J_lin)^2 <=
+    lambda_max(A + sum_k dx_k S_k) + ||E||^2``, convex, its maximum at a vertex.  Then
+    Weyl for ``R'``: ``cond <= (sigma_1(J_lin) + eps) / (sigma_n(J_lin) - eps)``.
+    The vertices' matrices and eigenvalues are floats: within ``512 eps (||J_c||_F +
+    sum_k r_k ||D_k||_F)^2`` (their products, sums and LAPACK's backward error).
+    Coordinates whose radii are all zero are left out (their vertices coincide).
+    """
+    N = len(J)
+    eps = rest.copy()
+    lin = np.zeros(N)
+    for k, (r, nk) in enumerate(zip(radii, norms, strict=True)):
+        r = r * (1 + 1e-10)
+        eps = eps + r * g_float
+        if k < n_vert:
+            lin = lin + r * nk
+        else:
+            eps = eps + r * nk
+    JT = np.swapaxes(J, 1, 2)
+    A = JT @ J
+    moving = [
+        (r * (1 + 1e-10), S + np.swapaxes(S, 1, 2))
+        for r, S in ((radii[k], JT @ derivs[k]) for k in range(min(n_vert, len(radii))))
+        if np.any(r > 0)
+    ]
+    lmin = np.full(N, np.inf)
+    lmax = np.full(N, -np.inf)
+    for signs in itertools.product((-1.0, 1.0), repeat=len(moving)):
+        M = A.copy()
+        for sg, (r, S) in zip(signs, moving, strict=True):
+            M += (sg * r)[:, None, None] * S
+        ev = np.linalg.eigvalsh(M)
+        lmin = np.minimum(lmin, ev[:, 0])
+        lmax = np.maximum(lmax, ev[:, -1])
+    with np.errstate(invalid="ignore", over="ignore"):
+        margin = 512 * _EPS * (frob + lin) ** 2
+        eps = eps * (1 + _WIDEN)
+        sn_lo = np.sqrt(np.maximum(lmin - margin, 0.0)) * (1 - _WIDEN) - eps
+        s1_hi = np.sqrt(lmax + margin + lin * lin) * (1 + _WIDEN) + eps
+        up = np.where(sn_lo > 0, s1_hi / sn_lo * (1 + _WIDEN), np.inf)
+    out: Array = np.where(np.isnan(up), np.inf, up)
+    return out
+
+
 #: A bound of the second derivative of ``a -> a / |a|`` times ``|a|^2`` (as a bilinear
 #: map: ``2 / sqrt 3`` at most; ``sqrt 2`` by Cauchy-Schwarz, docs/derivation.md).
 _HESS = 1.5

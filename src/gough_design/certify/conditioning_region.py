@@ -145,14 +145,14 @@ def _pose_radius(fr: _Frame, it: _Items) -> Array:
 
 
 def _bounds(
-    fr: _Frame, nodes: Array, it: _Items, length: float
+    fr: _Frame, nodes: Array, it: _Items, length: float, sharpen_above: float = 0.0
 ) -> tuple[Array, Array, Array, Array, Array, Array]:
     """Per item: ``hi``, ``lo`` (module), the gradient enclosure ``glo``, ``ghi`` (n, 2)
     of ``log cond``, and the pose's and the design's shares of the gap."""
     box = nodes[it.node]
     dc = 0.5 * (box[:, :2] + box[:, 2:])
     dr = 0.5 * (box[:, 2:] - box[:, :2])
-    b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length)
+    b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length, sharpen_above=sharpen_above)
     glo, ghi = b.glo, b.ghi
     with np.errstate(invalid="ignore", over="ignore"):
         gabs = np.maximum(np.abs(glo), np.abs(ghi))
@@ -183,6 +183,8 @@ def _subdivide(
     stats: ContourStats,
 ) -> _Found:
     found = _Found()
+    # An item whose upper end is below max is dropped whatever its sharper bound.
+    bound = float(np.exp(log_max))
     small_side = 0.5 * tol
     chord = 0.5 * tol
     piece, lo, hi = _start(fr, FIRST)
@@ -200,7 +202,7 @@ def _subdivide(
         stats.rounds += 1
         N = len(nodes)
         stats.evaluations += len(it)
-        up, low, glo, ghi, pose_gap, design_gap = _bounds(fr, nodes, it, length)
+        up, low, glo, ghi, pose_gap, design_gap = _bounds(fr, nodes, it, length, bound)
         G = np.full(N, -np.inf)
         np.maximum.at(G, it.node, low)
         outer = G > log_max

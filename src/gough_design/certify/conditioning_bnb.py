@@ -586,7 +586,7 @@ def item_bounds(
     length: float,
     pose_gradient: bool = False,
     pose_only: bool = False,
-    sharpen_above: float = 0.0,
+    sharpen_above: float | Array = 0.0,
 ) -> ItemBounds:
     """:func:`enclose`'s bounds over ``D x B``, ``{c} x B`` and ``D x {p_c}`` and the
     gradient enclosure, all from one SVD of ``J`` at the item's centre; with
@@ -594,7 +594,9 @@ def item_bounds(
     x B`` too (the pose coordinates of :func:`_pose_derivatives`; else infinite), and
     with ``pose_only`` not the design gradient (``glo``, ``ghi`` left infinite);
     ``upper`` and ``upper_thin`` take :func:`_vertex_upper`'s bound too where the Weyl
-    bound is above ``sharpen_above`` (the callers' use: a bound below it is decided).
+    bound is above ``sharpen_above`` and the centre's condition number below it (one
+    value or one per item, 0 for every item; the callers' use: a bound below it is
+    decided, and none is below the centre's value).
 
     The enclosures are :func:`enclose`'s (the same ``e``, float error and Weyl
     bound, only the radii differ).  The gradient (docs/derivation.md, "The
@@ -691,29 +693,31 @@ def item_bounds(
         raw = [np.sqrt(np.sum(D * D, axis=(1, 2))) * (1 + 1e-10) for D in derivs]
         up_whole = upper(delta)
         up_thin = upper(spread(rP, zero, [zero, zero] + pose_r)[0])
-        if VERTEX_UPPER:
+        above = np.broadcast_to(np.asarray(sharpen_above, float), (N,))[sel]
+        thin_design = not (np.any(rR > 0) or np.any(rr > 0))
+
+        def sharpen(up: Array, radii_v: list[Array], rho_d: Array, rho_all: Array) -> None:
             # The first-order form's vertex bound (docs/derivation.md, "The conditioning's
             # region", 2d), over R1, r1 and the pose's first coordinate, where Weyl's is
-            # above ``sharpen_above``.
-            for up, radii_v, rho_d, rho_all in (
-                (up_whole, radii, rr, rP + rR + rr),
-                (up_thin, [zero, zero] + pose_r, zero, rP),
-            ):
-                rows = np.flatnonzero(up > sharpen_above)
-                if len(rows):
-                    vert = _vertex_upper(
-                        J[rows],
-                        frob[rows],
-                        [D[rows] for D in derivs],
-                        [nk[rows] for nk in raw],
-                        g_float[rows],
-                        [r[rows] for r in radii_v],
-                        3,
-                        (remainder(rho_all, rho_d) + d0)[rows],
-                    )
-                    up[rows] = np.minimum(up[rows], vert)
+            # above ``sharpen_above`` and the centre's value below it (else no upper end
+            # is); in place.
+            rows = np.flatnonzero((up > above) & ((above <= 0) | (s1 < above * sn)))
+            if VERTEX_UPPER and len(rows):
+                vert = _vertex_upper(
+                    J[rows],
+                    frob[rows],
+                    [D[rows] for D in derivs],
+                    [nk[rows] for nk in raw],
+                    g_float[rows],
+                    [r[rows] for r in radii_v],
+                    3,
+                    (remainder(rho_all, rho_d) + d0)[rows],
+                )
+                up[rows] = np.minimum(up[rows], vert)
+
+        if not thin_design:
+            sharpen(up_whole, radii, rr, rP + rR + rr)
         out.upper[sel] = up_whole
-        out.upper_thin[sel] = up_thin
         d_pose, m_pose = spread(rR + rr, rr, [rR, rr] + [zero] * len(pose_r))
         # sigma_n(J(d)) <= |J(d) v_n| for the centre's vector v_n: by the mean value
         # theorem along [c, d], at most s_n + d0 + sum_k r_k sup_D |dJ_k v_n|, with
@@ -790,6 +794,14 @@ def item_bounds(
         nd = 0 if pose_only else 2
         if not pose_only:
             out.glo[sel], out.ghi[sel] = out_lo[:, :2], out_hi[:, :2]
+        # upper_thin serves the mean-value form (and the pose's share of the gap): only
+        # where the design gradient is enclosed (every row when there is no design box).
+        if not pose_only:
+            above = np.where(np.all(np.isfinite(out_lo[:, :2]), axis=1), above, np.inf)
+        sharpen(up_thin, [zero, zero] + pose_r, zero, rP)
+        out.upper_thin[sel] = up_thin
+        if thin_design:
+            out.upper[sel] = np.minimum(up_whole, up_thin)
         if pose_gradient:
             k_p = len(axes) - nd
             out.plo[sel, :k_p], out.phi[sel, :k_p] = out_lo[:, nd:], out_hi[:, nd:]

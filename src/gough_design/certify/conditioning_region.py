@@ -51,8 +51,10 @@ from ..errors import UnsupportedError
 from ..problem import Problem
 from .conditioning_bnb import (
     LOST,
+    ItemBounds,
     _cut,
     _start,
+    enclose,
     item_bounds,
     worst_condition,
     worst_of_items,
@@ -81,6 +83,8 @@ MEAN_VALUE_LINES = True
 #: Rounds of halving a graph box's pose cells (and dropping those proved never the
 #: argmax over the box) before its lines.
 GRAPH_PRUNE = 1
+#: The lines' cells take :func:`~.conditioning_bnb.item_bounds`' vertex bound too.
+LINE_VERTEX = False
 #: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
 MAX_LINE_ITEMS = 400_000
 #: Items (node, piece, pose cell) one batch holds at most (the memory bound).
@@ -128,6 +132,8 @@ class _Found:
     )
     #: per batch of graph boxes: each box's kept items (counts, then the items)
     items: list[tuple[Ints, _Items]] = field(default_factory=list)
+    #: per batch of graph boxes: each kept item's upper end of ``log cond`` over ``D x B``
+    caps: list[Array] = field(default_factory=list)
 
 
 def _log(x: Array) -> Array:
@@ -153,6 +159,12 @@ def _bounds(
     dc = 0.5 * (box[:, :2] + box[:, 2:])
     dr = 0.5 * (box[:, 2:] - box[:, :2])
     b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length, sharpen_above=sharpen_above)
+    return _of_bounds(b, dr)
+
+
+def _of_bounds(b: ItemBounds, dr: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """:func:`_bounds` from the items' :class:`~.conditioning_bnb.ItemBounds` ``b`` and
+    their design boxes' half widths ``dr``."""
     glo, ghi = b.glo, b.ghi
     with np.errstate(invalid="ignore", over="ignore"):
         gabs = np.maximum(np.abs(glo), np.abs(ghi))
@@ -233,12 +245,16 @@ def _subdivide(
             )
             if GRAPH_PRUNE:
                 cnt, own = _own_items(it, graph)
-                own = _prune_graph_items(fr, nodes[graph], own, log_max, length, GRAPH_PRUNE)
-                own = own.take(np.argsort(own.node, kind="stable"))
+                own, cap = _prune_graph_items(fr, nodes[graph], own, log_max, length, GRAPH_PRUNE)
+                order = np.argsort(own.node, kind="stable")
+                own, cap = own.take(order), cap[order]
                 cnt = np.bincount(own.node, minlength=int(graph.sum()))
                 found.items.append((cnt, own))
+                found.caps.append(cap)
             else:
-                found.items.append(_own_items(it, graph))
+                cnt, own = _own_items(it, graph)
+                found.items.append((cnt, own))
+                found.caps.append(np.full(len(own), np.inf))
         rest = open_ & ~graph
         if not rest.any():
             continue
@@ -297,12 +313,15 @@ def _subdivide(
 
 def _prune_graph_items(
     fr: _Frame, nodes: Array, it: _Items, log_max: float, length: float, rounds: int
-) -> _Items:
+) -> tuple[_Items, Array]:
     """The graph boxes' kept items, their pose cells halved ``rounds`` times, each time
     keeping those whose upper end over ``D x B`` is at least ``G`` and ``log max`` (the
     working set's rule), the upper end the smaller of :func:`_bounds`'s and the
     mean-value form in the design and the pose together: ``log cond_up(c, p_B) + sum_k
-    |g_k| r_k + sum_j |g_j| t_j`` (``[g]`` over ``D x B``, docs/derivation.md)."""
+    |g_k| r_k + sum_j |g_j| t_j`` (``[g]`` over ``D x B``, docs/derivation.md); with
+    each kept item's upper end (its cap on the lines, :func:`_line_worst`)."""
+    bound = float(np.exp(log_max))
+    cap = np.full(len(it), np.inf)
     for _ in range(rounds):
         if not len(it):
             break
@@ -311,7 +330,9 @@ def _prune_graph_items(
         box = nodes[it.node]
         dc = 0.5 * (box[:, :2] + box[:, 2:])
         dr = 0.5 * (box[:, 2:] - box[:, :2])
-        b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length, pose_gradient=True)
+        b = item_bounds(
+            fr, it.piece, dc, dr, it.lo, it.hi, length, pose_gradient=True, sharpen_above=bound
+        )
         th = 0.5 * (it.hi - it.lo)
         with np.errstate(invalid="ignore", over="ignore"):
             gd = np.sum(np.maximum(np.abs(b.glo), np.abs(b.ghi)) * dr, axis=1)
@@ -320,11 +341,12 @@ def _prune_graph_items(
             mv = _log(b.centre_upper) + (gd + gp) * (1 + _WIDEN)
             up = np.minimum(_log(b.upper), np.where(np.isnan(mv), np.inf, mv))
             up = up + _WIDEN * (1.0 + np.abs(np.where(np.isfinite(up), up, 0.0)))
-        _, low, _, _, _, _ = _bounds(fr, nodes, it, length)
+        _, low, _, _, _, _ = _of_bounds(b, dr)
         G = np.full(len(nodes), -np.inf)
         np.maximum.at(G, it.node, low)
-        it = it.take((up >= log_max) & (up >= G[it.node]))
-    return it
+        kept = (up >= log_max) & (up >= G[it.node])
+        it, cap = it.take(kept), up[kept]
+    return it, cap
 
 
 def _own_items(it: _Items, which: NDArray[np.bool_]) -> tuple[Ints, _Items]:
@@ -362,10 +384,12 @@ def _of_boxes(
     owner: Ints,
     decide: float | None,
     rel: float | Array = REL,
+    cap: Array | None = None,
 ) -> Any:
     """The branch and bound at designs ``R1, r1`` over their boxes' (``owner``) kept
     items, in chunks of :data:`LINE_CHUNK` designs: the enclosures (lower, upper, value,
-    converged), each (N,)."""
+    converged), each (N,); ``cap`` (flat's rows) each item's upper end of ``log cond``
+    over its box (:func:`_line_worst`'s first pass)."""
     out = [np.empty(len(owner)) for _ in range(3)] + [np.empty(len(owner), bool)]
     rel_of = np.broadcast_to(np.asarray(rel, float), (len(counts),))
     for a in range(0, len(owner), LINE_CHUNK):
@@ -385,7 +409,7 @@ def _of_boxes(
             length,
         )
         if MEAN_VALUE_LINES and decide is None:
-            res = _line_worst(*items, rel_of[own])
+            res = _line_worst(*items, rel_of[own], cap=None if cap is None else cap[at])
         else:
             w = worst_of_items(*items, rel=rel_of[own], decide=decide)
             res = (w.lower, w.upper, w.value, w.converged)
@@ -405,6 +429,7 @@ def _line_worst(
     length: float,
     rel: Array,
     max_rounds: int = 200,
+    cap: Array | None = None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
     """The largest condition number per design (N,) over its own pose cells (the rows
     ``owner == k``), to the relative width ``rel`` (N,): ``lower``, ``upper``, the
@@ -420,6 +445,14 @@ def _line_worst(
     centre's value enclosed from below: a value reached.  (A first pass of the
     cheap Lipschitz enclosure alone dropped almost no cell on the demo's graph
     boxes and cost a fifth of the lines' time: left out.)
+
+    With ``cap`` (each cell's upper end of ``log cond`` over its design box ``D x B``,
+    valid at every design of ``D``), a first pass takes each cell's condition number
+    at its centre (:func:`~.conditioning_bnb.enclose` at the thin design: one SVD
+    without vectors, its lower end a value reached) and drops the cells whose cap (or
+    Lipschitz upper end) is below their design's best: never the argmax.  On the
+    demo's graph boxes most cells go there, for a sixth of the branch and bound's
+    price per cell.
     """
     N = len(R1)
     L = np.full(N, -np.inf)
@@ -427,6 +460,15 @@ def _line_worst(
     converged = np.zeros(N, bool)
     design = np.stack([R1, r1], 1)
     zero = np.zeros((1, 2))
+    if cap is not None and len(piece):
+        enc = enclose(fr, piece, design[owner], lo, hi, length)
+        low = np.where(enc.centre > LOST, np.inf, enc.lower)
+        np.maximum.at(L, owner, low)
+        with np.errstate(over="ignore"):
+            up0 = np.minimum(np.exp(cap) * (1 + _WIDEN), enc.upper)
+        # The best cell keeps itself: its cap and upper end are at least its lower end.
+        keep = up0 >= L[owner]
+        owner, piece, lo, hi = owner[keep], piece[keep], lo[keep], hi[keep]
     for _ in range(max_rounds):
         if not len(piece):
             break
@@ -440,6 +482,8 @@ def _line_worst(
             length,
             pose_gradient=True,
             pose_only=True,
+            # A cell whose upper end is below its design's value reached is dropped.
+            sharpen_above=L[owner] if LINE_VERTEX else np.inf,
         )
         low = np.where(b.centre > LOST, np.inf, b.centre_lower)
         th = 0.5 * (hi - lo)
@@ -528,6 +572,7 @@ def conditioning_region(
     if found.graph:
         g_boxes = np.concatenate([g[0] for g in found.graph])
         counts, first, flat = _flat(found.items)
+        caps = np.concatenate(found.caps)
         graph = _Graph(
             g_boxes,
             np.concatenate([g[1] for g in found.graph]),
@@ -545,7 +590,7 @@ def conditioning_region(
 
         def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
             lower, _, _, converged = _of_boxes(
-                fr, length, counts, first, flat, R1, r1, owner, None, rel
+                fr, length, counts, first, flat, R1, r1, owner, None, rel, caps
             )
             unconverged[0] += int((~converged).sum())
             out: Array = _log(lower) - log_max

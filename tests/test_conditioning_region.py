@@ -276,11 +276,77 @@ def test_a_tighter_max_gives_a_subset() -> None:
 
 
 def test_region_refuses_tolerances_below_its_floor() -> None:
-    # Through correct_region the working tolerance is at most 1e-3 of the short side:
-    # the kind's floor (1e-2 of the diagonal) refuses it in one line, before any work.
+    # The default tolerance (1e-6 of the diagonal) is below the kind's floor (1e-3 of
+    # the rectangle's shorter side, the coarsest tolerance region draws at): refused in
+    # one line, before any work, saying what to pass.
     p = demo_with()
-    with pytest.raises(UnsupportedError, match=r"^--tolerance: the conditioning's region"):
-        correct_region(p, tolerance=0.05)
+    with pytest.raises(UnsupportedError, match=r"^--tolerance: the conditioning's region") as err:
+        correct_region(p)
+    assert "\n" not in str(err.value)
+    assert "pass --tolerance 0.002 or coarser" in str(err.value)
+
+
+def test_region_cli_refusals_are_one_line_exit_2_and_write_nothing(
+    tmp_path: Any, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``region`` below the floor, and past the work cap (MAX_WORK made tiny): one line
+    on standard error, exit status 2, no traceback, no output file."""
+    import gough_design.certify.conditioning_region as engine
+    from gough_design.cli import main
+
+    path = tmp_path / "p.toml"
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    path.write_text(head.replace("R1 = [0.0, 2.0]\nr1 = [0.0, 2.0]", NEAR) + conditioning(50.0))
+    out = tmp_path / "r.geojson"
+    status = main(["region", str(path), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert status == 2 and len(err.splitlines()) == 1, err
+    assert "pass --tolerance 0.00015 or coarser" in err and "Traceback" not in err
+    assert not out.exists()
+    monkeypatch.setattr(engine, "MAX_WORK", 500)
+    status = main(["region", str(path), "-o", str(out), "--tolerance", "1"])
+    err = capsys.readouterr().err
+    assert status == 2 and len(err.splitlines()) == 1, err
+    assert "conditioning: the region stopped after" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def _boundary_points(region: Any, bounds: tuple[float, ...], tol: float, n: int) -> Any:
+    """About ``n`` points of the region's boundary, farther than ``2 tol`` from the
+    rectangle's sides (where the region's edge is the rectangle's)."""
+    x0, y0, x1, y1 = bounds
+    edge = region.boundary
+    pts = [edge.interpolate(f, normalized=True) for f in np.linspace(0, 1, 8 * n)]
+    inner = [
+        (q.x, q.y)
+        for q in pts
+        if x0 + 2 * tol < q.x < x1 - 2 * tol and y0 + 2 * tol < q.y < y1 - 2 * tol
+    ]
+    return inner[:: max(1, len(inner) // n)]
+
+
+@pytest.mark.slow
+def test_region_at_the_working_tolerance_keeps_its_promise() -> None:
+    """Through ``correct_region`` at the coarsest working tolerance (1e-3 of the shorter
+    side) on a part of the demo's plane across its curve: every grid design farther
+    than the tolerance from the boundary has the truth's verdict, and every boundary
+    point has, within the tolerance, designs on both sides of ``max`` by the truth
+    (the test's own worst condition number: dense sampling refined by
+    minimize_scalar)."""
+    p = demo_with(NEAR)
+    answer = correct_region(p, tolerance=1.0)
+    tol = answer.working_tolerance
+    assert tol == pytest.approx(1e-3 * 0.15)
+    region = answer[None]
+    assert region.is_valid and 0 < region.area < p.plane.area
+    assert disagreements(p, region, 50.0, tol, n=4) == []
+    pts = _boundary_points(region, p.plane.bounds, tol, 8)
+    assert len(pts) >= 6
+    for x, y in pts:
+        # The curve is steep in R1 here (h rises as R1 falls): its two sides along R1.
+        left = true_worst(p, x - 0.99 * tol, y)
+        right = true_worst(p, x + 0.99 * tol, y)
+        assert left >= 50.0 >= right, (x, y, left, right)
 
 
 @pytest.mark.slow

@@ -10,7 +10,9 @@ at its centre (:func:`~.conditioning_bnb.item_bounds`):
 
 * ``hi >= sup_{D x B} f``: the smaller of the Lipschitz enclosure over the
   whole box ``D x B`` (as :func:`~.conditioning_bnb.enclose`, with the design's
-  half widths) and the *mean-value form* ``log U(c, B) + sum_k |g_k| r_k``
+  half widths; or sharper, the first-order form's bound at the box's vertices,
+  :func:`~.conditioning_bnb._vertex_upper`) and the *mean-value form*
+  ``log U(c, B) + sum_k |g_k| r_k``
   (``U(c, B)`` the enclosure over ``B`` at ``D``'s centre ``c``, ``[g]`` the
   design gradient's enclosure over ``D x B`` from the singular values, ``r``
   the half widths of ``D``): the mean value theorem in ``d`` at each fixed pose;
@@ -34,6 +36,17 @@ Where a gradient enclosure is infinite (the extreme singular values not
 separated from the others by more than the box's perturbation, or ``J`` not
 bounded away from rank loss) the box is not a graph box: it is cut, down to
 a side of half the tolerance, and then judged at its centre.
+
+On the lines, each design's branch and bound over its box's pose cells starts
+with one SVD without vectors per cell (a value reached) and drops the cells
+whose upper end over the whole graph box, kept from its pruning, is below it.
+The work is capped at :data:`MAX_WORK` evaluations of item boxes (one line
+past it: the time is bounded); ``progress`` reports the subdivision by the area
+decided, then the lines.  Measured on the demo (``max = 50``, ``length = 0.5``,
+``bench/bench_coupled_kinds.py --region-conditioning``; CPU at load 4-5): about
+90 s at a tolerance of 2e-3 (0.64 M items, 1676 graph boxes, 1.4 M cells on
+the lines; 285 s the night before), 3.5 s on the plane ``R1 = [0.15, 0.3], r1 =
+[1.2, 1.8]`` at 2e-3 (26.7 s before).
 """
 
 from __future__ import annotations
@@ -49,6 +62,7 @@ from shapely.geometry.base import BaseGeometry
 from .._types import Array, Ints
 from ..errors import UnsupportedError
 from ..problem import Problem
+from ..progress import Progress
 from .conditioning_bnb import (
     LOST,
     ItemBounds,
@@ -105,6 +119,27 @@ POSE_FLOOR = 1e-2
 POSE_SHARE = 1.0
 #: Relative widening of the logarithms computed in floats.
 _WIDEN = 1e-12
+#: Evaluations of item boxes (the subdivision's items and the lines' pose cells) one
+#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 2.1
+#: million, 90 s of CPU): the time is bounded.
+MAX_WORK = 6_000_000
+#: The progress line's share of the subdivision (the rest: the sample lines).
+SUBDIVISION_SHARE = 0.45
+#: Graph boxes drawn per batch (a progress line between batches).
+GRAPH_BATCH = 256
+
+
+def _too_much(work: int) -> UnsupportedError:
+    return UnsupportedError(
+        f"conditioning: the region stopped after {work:,} evaluations of pose cells "
+        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 2.1 million, 90 s of CPU): "
+        "draw it on a smaller design rectangle ([plane] R1, r1) or a workspace of fewer "
+        "pieces, or use `gough-design check`, `verify` or `pave`"
+    )
+
+
+def _area(b: Array) -> float:
+    return float(np.sum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])))
 
 
 @dataclass
@@ -193,8 +228,11 @@ def _subdivide(
     tol: float,
     length: float,
     stats: ContourStats,
+    progress: Progress | None = None,
 ) -> _Found:
     found = _Found()
+    total = max((bounds[2] - bounds[0]) * (bounds[3] - bounds[1]), 1e-300)
+    decided = 0.0
     # An item whose upper end is below max is dropped whatever its sharper bound.
     bound = float(np.exp(log_max))
     small_side = 0.5 * tol
@@ -214,6 +252,8 @@ def _subdivide(
         stats.rounds += 1
         N = len(nodes)
         stats.evaluations += len(it)
+        if stats.evaluations > MAX_WORK:
+            raise _too_much(stats.evaluations)
         up, low, glo, ghi, pose_gap, design_gap = _bounds(fr, nodes, it, length, bound)
         G = np.full(N, -np.inf)
         np.maximum.at(G, it.node, low)
@@ -228,6 +268,7 @@ def _subdivide(
         if inner.any():
             found.inner.append(nodes[inner])
         open_ = ~inner & ~outer
+        decided += _area(nodes[~open_])
         if not open_.any():
             continue
         # The hull of h's gradient over each node's kept items.
@@ -256,6 +297,7 @@ def _subdivide(
                 found.items.append((cnt, own))
                 found.caps.append(np.full(len(own), np.inf))
         rest = open_ & ~graph
+        decided += _area(nodes[graph])
         if not rest.any():
             continue
         going = rest[it.node]
@@ -278,6 +320,13 @@ def _subdivide(
             found.small_items.append(_own_items(it, tiny))
         stay = rest & node_heavy
         split = rest & ~node_heavy & ~tiny
+        decided += _area(nodes[tiny])
+        if progress is not None:
+            progress(
+                SUBDIVISION_SHARE * min(1.0, decided / total),
+                f"{sum(len(f[0]) for f in stack) + int(stay.sum()) + 4 * int(split.sum())} "
+                "design boxes open",
+            )
         if stay.any():
             sel = np.flatnonzero(stay)
             index = np.full(N, -1, np.int64)
@@ -385,11 +434,13 @@ def _of_boxes(
     decide: float | None,
     rel: float | Array = REL,
     cap: Array | None = None,
+    work: list[int] | None = None,
 ) -> Any:
     """The branch and bound at designs ``R1, r1`` over their boxes' (``owner``) kept
     items, in chunks of :data:`LINE_CHUNK` designs: the enclosures (lower, upper, value,
     converged), each (N,); ``cap`` (flat's rows) each item's upper end of ``log cond``
-    over its box (:func:`_line_worst`'s first pass)."""
+    over its box (:func:`_line_worst`'s first pass); ``work[0]`` counts the lines'
+    pose cells evaluated."""
     out = [np.empty(len(owner)) for _ in range(3)] + [np.empty(len(owner), bool)]
     rel_of = np.broadcast_to(np.asarray(rel, float), (len(counts),))
     for a in range(0, len(owner), LINE_CHUNK):
@@ -409,7 +460,7 @@ def _of_boxes(
             length,
         )
         if MEAN_VALUE_LINES and decide is None:
-            res = _line_worst(*items, rel_of[own], cap=None if cap is None else cap[at])
+            res = _line_worst(*items, rel_of[own], cap=None if cap is None else cap[at], work=work)
         else:
             w = worst_of_items(*items, rel=rel_of[own], decide=decide)
             res = (w.lower, w.upper, w.value, w.converged)
@@ -430,6 +481,7 @@ def _line_worst(
     rel: Array,
     max_rounds: int = 200,
     cap: Array | None = None,
+    work: list[int] | None = None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
     """The largest condition number per design (N,) over its own pose cells (the rows
     ``owner == k``), to the relative width ``rel`` (N,): ``lower``, ``upper``, the
@@ -472,6 +524,8 @@ def _line_worst(
     for _ in range(max_rounds):
         if not len(piece):
             break
+        if work is not None:
+            work[0] += len(piece)
         b = item_bounds(
             fr,
             piece,
@@ -556,16 +610,20 @@ def conditioning_region(
     bounds: tuple[float, float, float, float],
     tolerance: float,
     stats: ContourStats | None = None,
+    progress: Progress | None = None,
 ) -> BaseGeometry:
     """The designs of ``bounds`` whose condition number stays at most ``bound`` at every
     pose (the shared plane), every boundary point within ``tolerance`` of the true
     boundary (the module's proof); parts and holes of inradius below a quarter of it
-    are left out."""
+    are left out.  ``progress(share, text)``: the subdivision (:data:`SUBDIVISION_SHARE`
+    of the work, by the area decided), then the graph boxes' sample lines, in batches
+    of :data:`GRAPH_BATCH` boxes.  Past :data:`MAX_WORK` evaluations of item boxes,
+    :class:`~gough_design.errors.UnsupportedError` (one line)."""
     stats = stats if stats is not None else ContourStats()
     rectangle = shapely.box(*bounds)
     fr = frame(problem)
     log_max = float(np.log(bound))
-    found = _subdivide(fr, log_max, bounds, tolerance, length, stats)
+    found = _subdivide(fr, log_max, bounds, tolerance, length, stats, progress)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))
@@ -588,16 +646,44 @@ def conditioning_region(
         rate = np.concatenate([g[5] for g in found.graph])
         rel = np.clip(ROOT_SHARE * tolerance * rate, REL, MAX_REL)
 
+        work = [stats.evaluations]
+
         def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
             lower, _, _, converged = _of_boxes(
-                fr, length, counts, first, flat, R1, r1, owner, None, rel, caps
+                fr, length, counts, first, flat, R1, r1, owner, None, rel, caps, work
             )
+            if work[0] > MAX_WORK:
+                raise _too_much(work[0])
             unconverged[0] += int((~converged).sum())
             out: Array = _log(lower) - log_max
             return out
 
-        polys += _graph_polygons(graph, on_box, tolerance, stats)
+        n_lines = max(int(graph.lines.sum()), 1)
+        done = 0
+        for a in range(0, len(g_boxes), GRAPH_BATCH):
+            # A batch of graph boxes (its own _Graph, boxes renumbered from 0): a
+            # progress line between batches.
+            b = min(len(g_boxes), a + GRAPH_BATCH)
+            batch = _Graph(
+                graph.boxes[a:b],
+                graph.axis[a:b],
+                graph.increasing[a:b],
+                graph.lines[a:b],
+                graph.slope[a:b],
+                graph.legs[a:b],
+                graph.pairs,
+            )
+
+            def on_batch(R1: Array, r1: Array, owner: Ints, a: int = a) -> Array:
+                return on_box(R1, r1, owner + a)
+
+            polys += _graph_polygons(batch, on_batch, tolerance, stats)
+            done += int(graph.lines[a:b].sum())
+            if progress is not None:
+                share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / n_lines
+                progress(share, f"boundary: {done} of {n_lines} sample lines")
         stats.extra["unconverged"] = unconverged[0]
+        stats.extra["line_cells"] = work[0] - stats.evaluations
     if found.small:
         small = np.concatenate(found.small)
         R1c, r1c = 0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3])
@@ -628,4 +714,6 @@ def conditioning_region(
     region = shapely.union_all(polys)
     region = shapely.make_valid(region.intersection(rectangle))
     region = _without_thin(region, tolerance)
+    if progress is not None:
+        progress(1.0, "done")
     return _as_polygons(region)

@@ -32,9 +32,13 @@ boxes proved with the Lipschitz enclosure and its mean-value form, graph boxes
 from the singular values' design gradient, small boxes judged at their centre
 (docs/derivation.md, "The conditioning's region"), on the shared plane (the
 condition number is the robot's, not a leg's).  It is slow: ``region`` and
-``plot`` refuse the kind below :data:`FINEST_TOLERANCE` of the diagonal (their
-working tolerance always is, yet).  ``tightest`` minimises :meth:`slack` (the
-branch and bound) and answers unconfirmed.
+``plot`` draw the kind at tolerances down to :data:`FINEST_TOLERANCE` of the
+rectangle's shorter side (the coarsest they work at, e.g. ``--tolerance
+0.002`` on the demo: about 90 s of CPU, with a progress bar) and refuse finer
+ones in one line (the default, 1e-6 of the diagonal, is); the subdivision's
+work is capped (:data:`~gough_design.certify.conditioning_region.MAX_WORK`).
+``tightest`` minimises :meth:`slack` (the branch and bound) and answers
+unconfirmed (its confirming regions are finer).
 """
 
 from __future__ import annotations
@@ -65,8 +69,9 @@ __all__ = ["Conditioning", "ConditioningCheck"]
 CHECK_REL = 1e-6
 #: Default relative width of ``verify``'s enclosure (as every kind's default).
 VERIFY_REL = 1e-6
-#: The finest tolerance of the region, relative to the design rectangle's diagonal.
-FINEST_TOLERANCE = 1e-2
+#: The finest tolerance of the region, relative to the design rectangle's shorter side
+#: (the coarsest one ``region`` draws at: 1e-3 of it, region.working_tolerance).
+FINEST_TOLERANCE = 1e-3
 
 
 class ConditioningCheck(CheckRecord):
@@ -148,19 +153,27 @@ class Conditioning(Constraint):
         from ..certify.conditioning_region import conditioning_region
         from ..errors import UnsupportedError
 
-        finest = FINEST_TOLERANCE * problem.plane.diagonal
-        if tolerance < finest:
-            # Measured (bench/bench_coupled_kinds.py --region): the subdivision's cost
-            # grows about as tolerance^-2.5 (its boxes fill a band about the curve);
-            # on the demo 5 s CPU at 0.1, 20 s at 0.05, 90 s at 0.03.
+        # The coarsest tolerance a region is drawn at (1e-3 of the rectangle's shorter
+        # side, region.working_tolerance, written here: the kind does not import the
+        # region module): finer is out of reach yet.
+        x0, y0, x1, y1 = problem.plane.bounds
+        short = max(min(x1 - x0, y1 - y0), 1e-3 * problem.plane.diagonal)
+        finest = FINEST_TOLERANCE * short
+        if tolerance < finest * (1 - 1e-9):
+            # Measured (bench/bench_coupled_kinds.py --region-conditioning, the demo):
+            # about 90 s of CPU at 2e-3 (1e-3 of its shorter side), the graph boxes'
+            # count growing about as tolerance^-1/2 and their sample lines' as
+            # tolerance^-1: hours at the default 1e-6 of the diagonal.
             raise UnsupportedError(
                 f"--tolerance: the conditioning's region is drawn at tolerances of at least "
-                f"{finest:.3g} ({FINEST_TOLERANCE:g} of the design rectangle's diagonal) yet, "
-                f"and a region is drawn at {tolerance:.3g} or finer (1e-3 of the rectangle's "
-                "shorter side at most, whatever --tolerance asks); `gough-design check`, "
-                "`verify`, `pave` and `tightest` take the kind"
+                f"{finest:.3g} ({FINEST_TOLERANCE:g} of the design rectangle's shorter side) "
+                f"yet, and this one asks {tolerance:.3g}: pass --tolerance {finest:.3g} or "
+                "coarser (`gough-design check`, `verify`, `pave` and `tightest` take the "
+                "kind at any tolerance)"
             )
-        return conditioning_region(problem, self.length, self.max, bounds, tolerance)
+        return conditioning_region(
+            problem, self.length, self.max, bounds, tolerance, progress=progress
+        )
 
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:
         """The largest condition number over the workspace minus ``max`` (every leg: the

@@ -411,7 +411,9 @@ def gradient_enclosure(
     vectors: ``d lambda_k = v_k^T M v_k``, ``M = dJ^T J + J^T dJ``, and ``d log
     cond = (d lambda_1 / lambda_1 - d lambda_n / lambda_n) / 2``.  Over the box,
     ``||J - J_c|| <= delta`` (:func:`enclose`'s), ``||dJ - dJ_c|| <= delta'`` (the
-    map ``a -> (I - n n^T) b / |a|`` has derivative at most ``6 / |a|^2``), so
+    map ``a -> (I - n n^T) b / |a|`` has derivative at most :data:`_HESS` ``/ |a|^2``
+    for a unit ``b``: ``D^2 N(a)``'s norm, ``2 / sqrt 3`` at most, docs/derivation.md
+    section 13, 2c; it was ``6``), so
     ``||A - A_c|| <= eta = delta (2 s_1 + delta)``, ``||M - M_c|| <= mu = 2
     (delta' ||J_c|| + ||dJ_c|| delta + delta' delta)``; the eigenvalues move by
     ``eta`` (Weyl) and the vectors by ``sin theta <= eta / (gap_k - eta)`` (the
@@ -450,7 +452,7 @@ def gradient_enclosure(
         e = np.sqrt(np.sum(dn * dn + ((rho_r + r1c * dn) / length) ** 2, axis=1))
         delta = (e + float_err) * (1 + _WIDEN)
         # The derivative's variation over the box, per design coordinate.
-        d2 = 6 * rho[:, None] / (m * m)
+        d2 = _HESS * rho[:, None] / (m * m)
         dR = np.sqrt(np.sum(d2 * d2 + ((rho_r / m + r1c * d2) / length) ** 2, axis=1))
         dr = np.sqrt(np.sum(d2 * d2 + ((dn + rho_r / m + r1c * d2) / length) ** 2, axis=1))
         g_err = 64 * _EPS * scale[:, None] / (a * a)

@@ -332,9 +332,15 @@ def test_region_at_the_working_tolerance_keeps_its_promise() -> None:
     than the tolerance from the boundary has the truth's verdict, and every boundary
     point has, within the tolerance, designs on both sides of ``max`` by the truth
     (the test's own worst condition number: dense sampling refined by
-    minimize_scalar)."""
+    minimize_scalar), and its progress reported."""
     p = demo_with(NEAR)
-    answer = correct_region(p, tolerance=1.0)
+    seen: list[tuple[float, str]] = []
+    answer = correct_region(p, tolerance=1.0, progress=lambda s, t: seen.append((s, t)))
+    # The progress: the subdivision, then the lines, never backwards, to the end.
+    shares = [s for s, _ in seen]
+    assert shares == sorted(shares) and shares[-1] == 1.0
+    assert any("design boxes open" in t for _, t in seen)
+    assert any("sample lines" in t for _, t in seen)
     tol = answer.working_tolerance
     assert tol == pytest.approx(1e-3 * 0.15)
     region = answer[None]

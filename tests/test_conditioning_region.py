@@ -276,14 +276,18 @@ def test_a_tighter_max_gives_a_subset() -> None:
 
 
 def test_region_refuses_tolerances_below_its_floor() -> None:
-    # The default tolerance (1e-6 of the diagonal) is below the kind's floor (1e-3 of
-    # the rectangle's shorter side, the coarsest tolerance region draws at): refused in
-    # one line, before any work, saying what to pass.
+    # A tolerance below the kind's floor (1e-3 of the rectangle's shorter side, the
+    # coarsest tolerance region draws at) is refused in one line, before any work,
+    # saying what to pass; asked without one, the region is drawn at the floor.
+    from gough_design.region import default_tolerance, raised_default
+
     p = demo_with()
     with pytest.raises(UnsupportedError, match=r"^--tolerance: the conditioning's region") as err:
-        correct_region(p)
+        correct_region(p, tolerance=1e-3)
     assert "\n" not in str(err.value)
     assert "pass --tolerance 0.002 or coarser" in str(err.value)
+    assert default_tolerance(p) == pytest.approx(2e-3)
+    assert "(conditioning)" in (raised_default(p) or "")
 
 
 def test_region_cli_refusals_are_one_line_exit_2_and_write_nothing(
@@ -298,13 +302,13 @@ def test_region_cli_refusals_are_one_line_exit_2_and_write_nothing(
     head = DEMO_TOML.split("[[constraint]]")[0]
     path.write_text(head.replace("R1 = [0.0, 2.0]\nr1 = [0.0, 2.0]", NEAR) + conditioning(50.0))
     out = tmp_path / "r.geojson"
-    status = main(["region", str(path), "-o", str(out)])
+    status = main(["region", str(path), "-o", str(out), "--tolerance", "1e-4"])
     err = capsys.readouterr().err
     assert status == 2 and len(err.splitlines()) == 1, err
     assert "pass --tolerance 0.00015 or coarser" in err and "Traceback" not in err
     assert not out.exists()
     monkeypatch.setattr(engine, "MAX_WORK", 500)
-    status = main(["region", str(path), "-o", str(out), "--tolerance", "1"])
+    status = main(["region", str(path), "-o", str(out)])
     err = capsys.readouterr().err
     assert status == 2 and len(err.splitlines()) == 1, err
     assert "conditioning: the region stopped after" in err and "Traceback" not in err
@@ -327,15 +331,16 @@ def _boundary_points(region: Any, bounds: tuple[float, ...], tol: float, n: int)
 
 @pytest.mark.slow
 def test_region_at_the_working_tolerance_keeps_its_promise() -> None:
-    """Through ``correct_region`` at the coarsest working tolerance (1e-3 of the shorter
-    side) on a part of the demo's plane across its curve: every grid design farther
+    """Through ``correct_region`` asked without a tolerance (drawn at the kind's floor,
+    the coarsest working tolerance: 1e-3 of the shorter side) on a part of the demo's
+    plane across its curve: every grid design farther
     than the tolerance from the boundary has the truth's verdict, and every boundary
     point has, within the tolerance, designs on both sides of ``max`` by the truth
     (the test's own worst condition number: dense sampling refined by
     minimize_scalar), and its progress reported."""
     p = demo_with(NEAR)
     seen: list[tuple[float, str]] = []
-    answer = correct_region(p, tolerance=1.0, progress=lambda s, t: seen.append((s, t)))
+    answer = correct_region(p, progress=lambda s, t: seen.append((s, t)))
     # The progress: the subdivision, then the lines, never backwards, to the end.
     shares = [s for s, _ in seen]
     assert shares == sorted(shares) and shares[-1] == 1.0

@@ -33,10 +33,11 @@ from the singular values' design gradient, small boxes judged at their centre
 (docs/derivation.md, "The conditioning's region"), on the shared plane (the
 condition number is the robot's, not a leg's).  It is slow: ``region`` and
 ``plot`` draw the kind at tolerances down to :data:`FINEST_TOLERANCE` of the
-rectangle's shorter side (the coarsest they work at, e.g. ``--tolerance
-0.002`` on the demo: about 90 s of CPU, with a progress bar) and refuse finer
-ones in one line (the default, 1e-6 of the diagonal, is); the subdivision's
-work is capped (:data:`~gough_design.certify.conditioning_region.MAX_WORK`).
+rectangle's shorter side (the coarsest they work at, 0.002 on the demo: about
+90 s of CPU, with a progress bar; asked without a tolerance, a region is drawn
+there, :meth:`Conditioning.finest_tolerance`, with a note) and refuse finer ones
+in one line; the subdivision's work is capped
+(:data:`~gough_design.certify.conditioning_region.MAX_WORK`).
 ``tightest`` minimises :meth:`slack` (the branch and bound) and answers
 unconfirmed (its confirming regions are finer).
 """
@@ -139,6 +140,15 @@ class Conditioning(Constraint):
             return "kind", "the conditioning's region is not made of conics"
         return None
 
+    def finest_tolerance(self, problem: Problem) -> float:
+        """:data:`FINEST_TOLERANCE` of the rectangle's shorter side: the coarsest
+        tolerance a region is drawn at (1e-3 of it, region.working_tolerance, written
+        here: the kind does not import the region module); finer is out of reach yet, and
+        a region asked without a tolerance is drawn there."""
+        x0, y0, x1, y1 = problem.plane.bounds
+        short = max(min(x1 - x0, y1 - y0), 1e-3 * problem.plane.diagonal)
+        return FINEST_TOLERANCE * short
+
     def closed_region(
         self,
         problem: Problem,
@@ -153,12 +163,7 @@ class Conditioning(Constraint):
         from ..certify.conditioning_region import conditioning_region
         from ..errors import UnsupportedError
 
-        # The coarsest tolerance a region is drawn at (1e-3 of the rectangle's shorter
-        # side, region.working_tolerance, written here: the kind does not import the
-        # region module): finer is out of reach yet.
-        x0, y0, x1, y1 = problem.plane.bounds
-        short = max(min(x1 - x0, y1 - y0), 1e-3 * problem.plane.diagonal)
-        finest = FINEST_TOLERANCE * short
+        finest = self.finest_tolerance(problem)
         if tolerance < finest * (1 - 1e-9):
             # Measured (bench/bench_coupled_kinds.py --region-conditioning, the demo):
             # about 90 s of CPU at 2e-3 (1e-3 of its shorter side), the graph boxes'

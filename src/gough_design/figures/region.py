@@ -362,13 +362,16 @@ class _Overlay:
 def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> list[_Overlay]:
     """Each constraint's own region, styled, when there are several.  A kind with
     neither conics nor a certified contour has no outline, nor has one whose region is
-    refused at this tolerance (``conditioning``: ``choose`` checks it at each node and
-    draws the others' region)."""
+    refused at this tolerance, nor one too slow to draw twice (``drawn_in_choose``
+    false: ``conditioning``, whose region takes minutes; ``choose`` checks it at each
+    node and draws the others' region)."""
     if len(problem.constraints) < 2:
         return []
     out = []
     for j, c in enumerate(problem.constraints):
         if c.exact_limit(True) is not None and not _contoured(problem, j):
+            continue
+        if not type(c).drawn_in_choose:
             continue
         try:
             own = correct_region(dataclasses.replace(problem, constraints=(c,)), tolerance)

@@ -10,7 +10,9 @@ at its centre (:func:`~.conditioning_bnb.item_bounds`):
 
 * ``hi >= sup_{D x B} f``: the smaller of the Lipschitz enclosure over the
   whole box ``D x B`` (as :func:`~.conditioning_bnb.enclose`, with the design's
-  half widths) and the *mean-value form* ``log U(c, B) + sum_k |g_k| r_k``
+  half widths; or sharper, the first-order form's bound at the box's vertices,
+  :func:`~.conditioning_bnb._vertex_upper`) and the *mean-value form*
+  ``log U(c, B) + sum_k |g_k| r_k``
   (``U(c, B)`` the enclosure over ``B`` at ``D``'s centre ``c``, ``[g]`` the
   design gradient's enclosure over ``D x B`` from the singular values, ``r``
   the half widths of ``D``): the mean value theorem in ``d`` at each fixed pose;
@@ -34,6 +36,17 @@ Where a gradient enclosure is infinite (the extreme singular values not
 separated from the others by more than the box's perturbation, or ``J`` not
 bounded away from rank loss) the box is not a graph box: it is cut, down to
 a side of half the tolerance, and then judged at its centre.
+
+On the lines, each design's branch and bound over its box's pose cells starts
+with one SVD without vectors per cell (a value reached) and drops the cells
+whose upper end over the whole graph box, kept from its pruning, is below it.
+The work is capped at :data:`MAX_WORK` evaluations of item boxes (one line
+past it: the time is bounded); ``progress`` reports the subdivision by the area
+decided, then the lines.  Measured on the demo (``max = 50``, ``length = 0.5``,
+``bench/bench_coupled_kinds.py --region-conditioning``; CPU at load 4-5): about
+90 s at a tolerance of 2e-3 (0.64 M items, 1676 graph boxes, 1.4 M cells on
+the lines; 285 s the night before), 3.5 s on the plane ``R1 = [0.15, 0.3], r1 =
+[1.2, 1.8]`` at 2e-3 (26.7 s before).
 """
 
 from __future__ import annotations
@@ -49,10 +62,13 @@ from shapely.geometry.base import BaseGeometry
 from .._types import Array, Ints
 from ..errors import UnsupportedError
 from ..problem import Problem
+from ..progress import Progress
 from .conditioning_bnb import (
     LOST,
+    ItemBounds,
     _cut,
     _start,
+    enclose,
     item_bounds,
     worst_condition,
     worst_of_items,
@@ -81,6 +97,8 @@ MEAN_VALUE_LINES = True
 #: Rounds of halving a graph box's pose cells (and dropping those proved never the
 #: argmax over the box) before its lines.
 GRAPH_PRUNE = 1
+#: The lines' cells take :func:`~.conditioning_bnb.item_bounds`' vertex bound too.
+LINE_VERTEX = False
 #: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
 MAX_LINE_ITEMS = 400_000
 #: Items (node, piece, pose cell) one batch holds at most (the memory bound).
@@ -101,6 +119,27 @@ POSE_FLOOR = 1e-2
 POSE_SHARE = 1.0
 #: Relative widening of the logarithms computed in floats.
 _WIDEN = 1e-12
+#: Evaluations of item boxes (the subdivision's items and the lines' pose cells) one
+#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 2.1
+#: million, 90 s of CPU): the time is bounded.
+MAX_WORK = 6_000_000
+#: The progress line's share of the subdivision (the rest: the sample lines).
+SUBDIVISION_SHARE = 0.45
+#: Graph boxes drawn per batch (a progress line between batches).
+GRAPH_BATCH = 256
+
+
+def _too_much(work: int) -> UnsupportedError:
+    return UnsupportedError(
+        f"conditioning: the region stopped after {work:,} evaluations of pose cells "
+        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 2.1 million, 90 s of CPU): "
+        "draw it on a smaller design rectangle ([plane] R1, r1) or a workspace of fewer "
+        "pieces, or use `gough-design check`, `verify` or `pave`"
+    )
+
+
+def _area(b: Array) -> float:
+    return float(np.sum((b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])))
 
 
 @dataclass
@@ -128,6 +167,8 @@ class _Found:
     )
     #: per batch of graph boxes: each box's kept items (counts, then the items)
     items: list[tuple[Ints, _Items]] = field(default_factory=list)
+    #: per batch of graph boxes: each kept item's upper end of ``log cond`` over ``D x B``
+    caps: list[Array] = field(default_factory=list)
 
 
 def _log(x: Array) -> Array:
@@ -145,14 +186,20 @@ def _pose_radius(fr: _Frame, it: _Items) -> Array:
 
 
 def _bounds(
-    fr: _Frame, nodes: Array, it: _Items, length: float
+    fr: _Frame, nodes: Array, it: _Items, length: float, sharpen_above: float = 0.0
 ) -> tuple[Array, Array, Array, Array, Array, Array]:
     """Per item: ``hi``, ``lo`` (module), the gradient enclosure ``glo``, ``ghi`` (n, 2)
     of ``log cond``, and the pose's and the design's shares of the gap."""
     box = nodes[it.node]
     dc = 0.5 * (box[:, :2] + box[:, 2:])
     dr = 0.5 * (box[:, 2:] - box[:, :2])
-    b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length)
+    b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length, sharpen_above=sharpen_above)
+    return _of_bounds(b, dr)
+
+
+def _of_bounds(b: ItemBounds, dr: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """:func:`_bounds` from the items' :class:`~.conditioning_bnb.ItemBounds` ``b`` and
+    their design boxes' half widths ``dr``."""
     glo, ghi = b.glo, b.ghi
     with np.errstate(invalid="ignore", over="ignore"):
         gabs = np.maximum(np.abs(glo), np.abs(ghi))
@@ -181,8 +228,13 @@ def _subdivide(
     tol: float,
     length: float,
     stats: ContourStats,
+    progress: Progress | None = None,
 ) -> _Found:
     found = _Found()
+    total = max((bounds[2] - bounds[0]) * (bounds[3] - bounds[1]), 1e-300)
+    decided = 0.0
+    # An item whose upper end is below max is dropped whatever its sharper bound.
+    bound = float(np.exp(log_max))
     small_side = 0.5 * tol
     chord = 0.5 * tol
     piece, lo, hi = _start(fr, FIRST)
@@ -200,7 +252,9 @@ def _subdivide(
         stats.rounds += 1
         N = len(nodes)
         stats.evaluations += len(it)
-        up, low, glo, ghi, pose_gap, design_gap = _bounds(fr, nodes, it, length)
+        if stats.evaluations > MAX_WORK:
+            raise _too_much(stats.evaluations)
+        up, low, glo, ghi, pose_gap, design_gap = _bounds(fr, nodes, it, length, bound)
         G = np.full(N, -np.inf)
         np.maximum.at(G, it.node, low)
         outer = G > log_max
@@ -214,6 +268,7 @@ def _subdivide(
         if inner.any():
             found.inner.append(nodes[inner])
         open_ = ~inner & ~outer
+        decided += _area(nodes[~open_])
         if not open_.any():
             continue
         # The hull of h's gradient over each node's kept items.
@@ -231,13 +286,18 @@ def _subdivide(
             )
             if GRAPH_PRUNE:
                 cnt, own = _own_items(it, graph)
-                own = _prune_graph_items(fr, nodes[graph], own, log_max, length, GRAPH_PRUNE)
-                own = own.take(np.argsort(own.node, kind="stable"))
+                own, cap = _prune_graph_items(fr, nodes[graph], own, log_max, length, GRAPH_PRUNE)
+                order = np.argsort(own.node, kind="stable")
+                own, cap = own.take(order), cap[order]
                 cnt = np.bincount(own.node, minlength=int(graph.sum()))
                 found.items.append((cnt, own))
+                found.caps.append(cap)
             else:
-                found.items.append(_own_items(it, graph))
+                cnt, own = _own_items(it, graph)
+                found.items.append((cnt, own))
+                found.caps.append(np.full(len(own), np.inf))
         rest = open_ & ~graph
+        decided += _area(nodes[graph])
         if not rest.any():
             continue
         going = rest[it.node]
@@ -260,6 +320,13 @@ def _subdivide(
             found.small_items.append(_own_items(it, tiny))
         stay = rest & node_heavy
         split = rest & ~node_heavy & ~tiny
+        decided += _area(nodes[tiny])
+        if progress is not None:
+            progress(
+                SUBDIVISION_SHARE * min(1.0, decided / total),
+                f"{sum(len(f[0]) for f in stack) + int(stay.sum()) + 4 * int(split.sum())} "
+                "design boxes open",
+            )
         if stay.any():
             sel = np.flatnonzero(stay)
             index = np.full(N, -1, np.int64)
@@ -295,12 +362,15 @@ def _subdivide(
 
 def _prune_graph_items(
     fr: _Frame, nodes: Array, it: _Items, log_max: float, length: float, rounds: int
-) -> _Items:
+) -> tuple[_Items, Array]:
     """The graph boxes' kept items, their pose cells halved ``rounds`` times, each time
     keeping those whose upper end over ``D x B`` is at least ``G`` and ``log max`` (the
     working set's rule), the upper end the smaller of :func:`_bounds`'s and the
     mean-value form in the design and the pose together: ``log cond_up(c, p_B) + sum_k
-    |g_k| r_k + sum_j |g_j| t_j`` (``[g]`` over ``D x B``, docs/derivation.md)."""
+    |g_k| r_k + sum_j |g_j| t_j`` (``[g]`` over ``D x B``, docs/derivation.md); with
+    each kept item's upper end (its cap on the lines, :func:`_line_worst`)."""
+    bound = float(np.exp(log_max))
+    cap = np.full(len(it), np.inf)
     for _ in range(rounds):
         if not len(it):
             break
@@ -309,7 +379,9 @@ def _prune_graph_items(
         box = nodes[it.node]
         dc = 0.5 * (box[:, :2] + box[:, 2:])
         dr = 0.5 * (box[:, 2:] - box[:, :2])
-        b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length, pose_gradient=True)
+        b = item_bounds(
+            fr, it.piece, dc, dr, it.lo, it.hi, length, pose_gradient=True, sharpen_above=bound
+        )
         th = 0.5 * (it.hi - it.lo)
         with np.errstate(invalid="ignore", over="ignore"):
             gd = np.sum(np.maximum(np.abs(b.glo), np.abs(b.ghi)) * dr, axis=1)
@@ -318,11 +390,12 @@ def _prune_graph_items(
             mv = _log(b.centre_upper) + (gd + gp) * (1 + _WIDEN)
             up = np.minimum(_log(b.upper), np.where(np.isnan(mv), np.inf, mv))
             up = up + _WIDEN * (1.0 + np.abs(np.where(np.isfinite(up), up, 0.0)))
-        _, low, _, _, _, _ = _bounds(fr, nodes, it, length)
+        _, low, _, _, _, _ = _of_bounds(b, dr)
         G = np.full(len(nodes), -np.inf)
         np.maximum.at(G, it.node, low)
-        it = it.take((up >= log_max) & (up >= G[it.node]))
-    return it
+        kept = (up >= log_max) & (up >= G[it.node])
+        it, cap = it.take(kept), up[kept]
+    return it, cap
 
 
 def _own_items(it: _Items, which: NDArray[np.bool_]) -> tuple[Ints, _Items]:
@@ -360,10 +433,14 @@ def _of_boxes(
     owner: Ints,
     decide: float | None,
     rel: float | Array = REL,
+    cap: Array | None = None,
+    work: list[int] | None = None,
 ) -> Any:
     """The branch and bound at designs ``R1, r1`` over their boxes' (``owner``) kept
     items, in chunks of :data:`LINE_CHUNK` designs: the enclosures (lower, upper, value,
-    converged), each (N,)."""
+    converged), each (N,); ``cap`` (flat's rows) each item's upper end of ``log cond``
+    over its box (:func:`_line_worst`'s first pass); ``work[0]`` counts the lines'
+    pose cells evaluated."""
     out = [np.empty(len(owner)) for _ in range(3)] + [np.empty(len(owner), bool)]
     rel_of = np.broadcast_to(np.asarray(rel, float), (len(counts),))
     for a in range(0, len(owner), LINE_CHUNK):
@@ -383,7 +460,7 @@ def _of_boxes(
             length,
         )
         if MEAN_VALUE_LINES and decide is None:
-            res = _line_worst(*items, rel_of[own])
+            res = _line_worst(*items, rel_of[own], cap=None if cap is None else cap[at], work=work)
         else:
             w = worst_of_items(*items, rel=rel_of[own], decide=decide)
             res = (w.lower, w.upper, w.value, w.converged)
@@ -403,6 +480,8 @@ def _line_worst(
     length: float,
     rel: Array,
     max_rounds: int = 200,
+    cap: Array | None = None,
+    work: list[int] | None = None,
 ) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
     """The largest condition number per design (N,) over its own pose cells (the rows
     ``owner == k``), to the relative width ``rel`` (N,): ``lower``, ``upper``, the
@@ -418,6 +497,14 @@ def _line_worst(
     centre's value enclosed from below: a value reached.  (A first pass of the
     cheap Lipschitz enclosure alone dropped almost no cell on the demo's graph
     boxes and cost a fifth of the lines' time: left out.)
+
+    With ``cap`` (each cell's upper end of ``log cond`` over its design box ``D x B``,
+    valid at every design of ``D``), a first pass takes each cell's condition number
+    at its centre (:func:`~.conditioning_bnb.enclose` at the thin design: one SVD
+    without vectors, its lower end a value reached) and drops the cells whose cap (or
+    Lipschitz upper end) is below their design's best: never the argmax.  On the
+    demo's graph boxes most cells go there, for a sixth of the branch and bound's
+    price per cell.
     """
     N = len(R1)
     L = np.full(N, -np.inf)
@@ -425,9 +512,20 @@ def _line_worst(
     converged = np.zeros(N, bool)
     design = np.stack([R1, r1], 1)
     zero = np.zeros((1, 2))
+    if cap is not None and len(piece):
+        enc = enclose(fr, piece, design[owner], lo, hi, length)
+        low = np.where(enc.centre > LOST, np.inf, enc.lower)
+        np.maximum.at(L, owner, low)
+        with np.errstate(over="ignore"):
+            up0 = np.minimum(np.exp(cap) * (1 + _WIDEN), enc.upper)
+        # The best cell keeps itself: its cap and upper end are at least its lower end.
+        keep = up0 >= L[owner]
+        owner, piece, lo, hi = owner[keep], piece[keep], lo[keep], hi[keep]
     for _ in range(max_rounds):
         if not len(piece):
             break
+        if work is not None:
+            work[0] += len(piece)
         b = item_bounds(
             fr,
             piece,
@@ -438,6 +536,8 @@ def _line_worst(
             length,
             pose_gradient=True,
             pose_only=True,
+            # A cell whose upper end is below its design's value reached is dropped.
+            sharpen_above=L[owner] if LINE_VERTEX else np.inf,
         )
         low = np.where(b.centre > LOST, np.inf, b.centre_lower)
         th = 0.5 * (hi - lo)
@@ -510,22 +610,27 @@ def conditioning_region(
     bounds: tuple[float, float, float, float],
     tolerance: float,
     stats: ContourStats | None = None,
+    progress: Progress | None = None,
 ) -> BaseGeometry:
     """The designs of ``bounds`` whose condition number stays at most ``bound`` at every
     pose (the shared plane), every boundary point within ``tolerance`` of the true
     boundary (the module's proof); parts and holes of inradius below a quarter of it
-    are left out."""
+    are left out.  ``progress(share, text)``: the subdivision (:data:`SUBDIVISION_SHARE`
+    of the work, by the area decided), then the graph boxes' sample lines, in batches
+    of :data:`GRAPH_BATCH` boxes.  Past :data:`MAX_WORK` evaluations of item boxes,
+    :class:`~gough_design.errors.UnsupportedError` (one line)."""
     stats = stats if stats is not None else ContourStats()
     rectangle = shapely.box(*bounds)
     fr = frame(problem)
     log_max = float(np.log(bound))
-    found = _subdivide(fr, log_max, bounds, tolerance, length, stats)
+    found = _subdivide(fr, log_max, bounds, tolerance, length, stats, progress)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))
     if found.graph:
         g_boxes = np.concatenate([g[0] for g in found.graph])
         counts, first, flat = _flat(found.items)
+        caps = np.concatenate(found.caps)
         graph = _Graph(
             g_boxes,
             np.concatenate([g[1] for g in found.graph]),
@@ -541,16 +646,44 @@ def conditioning_region(
         rate = np.concatenate([g[5] for g in found.graph])
         rel = np.clip(ROOT_SHARE * tolerance * rate, REL, MAX_REL)
 
+        work = [stats.evaluations]
+
         def on_box(R1: Array, r1: Array, owner: Ints) -> Array:
             lower, _, _, converged = _of_boxes(
-                fr, length, counts, first, flat, R1, r1, owner, None, rel
+                fr, length, counts, first, flat, R1, r1, owner, None, rel, caps, work
             )
+            if work[0] > MAX_WORK:
+                raise _too_much(work[0])
             unconverged[0] += int((~converged).sum())
             out: Array = _log(lower) - log_max
             return out
 
-        polys += _graph_polygons(graph, on_box, tolerance, stats)
+        n_lines = max(int(graph.lines.sum()), 1)
+        done = 0
+        for a in range(0, len(g_boxes), GRAPH_BATCH):
+            # A batch of graph boxes (its own _Graph, boxes renumbered from 0): a
+            # progress line between batches.
+            b = min(len(g_boxes), a + GRAPH_BATCH)
+            batch = _Graph(
+                graph.boxes[a:b],
+                graph.axis[a:b],
+                graph.increasing[a:b],
+                graph.lines[a:b],
+                graph.slope[a:b],
+                graph.legs[a:b],
+                graph.pairs,
+            )
+
+            def on_batch(R1: Array, r1: Array, owner: Ints, a: int = a) -> Array:
+                return on_box(R1, r1, owner + a)
+
+            polys += _graph_polygons(batch, on_batch, tolerance, stats)
+            done += int(graph.lines[a:b].sum())
+            if progress is not None:
+                share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / n_lines
+                progress(share, f"boundary: {done} of {n_lines} sample lines")
         stats.extra["unconverged"] = unconverged[0]
+        stats.extra["line_cells"] = work[0] - stats.evaluations
     if found.small:
         small = np.concatenate(found.small)
         R1c, r1c = 0.5 * (small[:, 0] + small[:, 2]), 0.5 * (small[:, 1] + small[:, 3])
@@ -581,4 +714,6 @@ def conditioning_region(
     region = shapely.union_all(polys)
     region = shapely.make_valid(region.intersection(rectangle))
     region = _without_thin(region, tolerance)
+    if progress is not None:
+        progress(1.0, "done")
     return _as_polygons(region)

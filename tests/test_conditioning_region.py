@@ -169,6 +169,86 @@ def test_item_bounds_hold_at_points_of_the_boxes() -> None:
     assert finite_grads > 10  # the gradient is enclosed on the small boxes
 
 
+def cond_points(p: Problem, R1: Any, r1: Any, piece: reference.Piece, where: Any) -> Any:
+    """cond_2(J) at designs ``R1, r1`` (K,) and points ``where`` of a piece (K,) lambdas
+    of a segment or (K, 3) positions in a box (numpy SVD, the contract's rows)."""
+    C = reference.piece_point(piece, where)
+    R1 = np.asarray(R1, float)[:, None]
+    r1 = np.asarray(r1, float)[:, None]
+    rows = []
+    for leg in range(p.robot.legs):
+        u, v = reference.joint_dirs(p, leg)
+        CB = r1 * (piece.rot @ v)
+        AB = C + CB - R1 * u
+        n = AB / np.linalg.norm(AB, axis=1)[:, None]
+        rows.append(np.hstack([n, np.cross(CB, n) / LENGTH]))
+    s = np.linalg.svd(np.stack(rows, axis=1), compute_uv=False)
+    return s[:, 0] / s[:, -1]
+
+
+@pytest.mark.parametrize("workspace", ["segments", "box"])
+def test_vertex_upper_holds_at_the_corners_and_points_of_its_boxes(
+    workspace: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``item_bounds``' upper ends with the first-order form's vertex bound (docs/
+    derivation.md, "The conditioning's region", 2d) hold the condition number at every
+    corner and at random points of each item box ``D x B`` (``upper``) and of ``{c} x B``
+    (``upper_thin``), on the demo's segments and on a box of positions; and the bound is
+    not idle: on boxes of half width 0.01 to 0.1 it is finite where Weyl's is not, or
+    smaller, on most items."""
+    import gough_design.certify.conditioning_bnb as cb
+
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    if workspace == "box":
+        head = (
+            head.split("[[segment]]")[0]
+            + "[[box]]\nmin = [-0.2, -0.1, 0.9]\nmax = [0.2, 0.1, 1.2]\n"
+        )
+    p = parse_problem(tomllib.loads(head + conditioning(50.0)))
+    fr = frame(p)
+    pcs = reference.pieces(p)
+    rng, n = np.random.default_rng(11), 150
+    piece = rng.integers(0, len(pcs), n)
+    design = rng.uniform(0.15, 1.9, (n, 2))
+    rad = 10 ** rng.uniform(-2, -1, (n, 2))
+    lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
+    for k in range(n):
+        pc = pcs[int(piece[k])]
+        if pc.kind == "segment":
+            a, b = sorted(rng.uniform(0, 1, 2))
+            lo[k, 0], hi[k, 0] = a, b
+        else:
+            c = rng.uniform(pc.lo, pc.hi)
+            h = rng.uniform(0.005, 0.05, 3)
+            lo[k], hi[k] = np.maximum(c - h, pc.lo), np.minimum(c + h, pc.hi)
+    b = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
+    monkeypatch.setattr(cb, "VERTEX_UPPER", False)
+    weyl = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
+    sharper = 0
+    for k in range(n):
+        pc = pcs[int(piece[k])]
+        box = pc.kind == "box"
+        dims = 3 if box else 1
+        # The corners of D x B, then random points of it.
+        signs = (
+            np.array(np.meshgrid(*[[-1.0, 1.0]] * (2 + dims), indexing="ij"))
+            .reshape(2 + dims, -1)
+            .T
+        )
+        u = np.vstack([signs, rng.uniform(-1, 1, (60, 2 + dims))])
+        d = design[k] + u[:, :2] * rad[k]
+        mid, half = 0.5 * (lo[k] + hi[k]), 0.5 * (hi[k] - lo[k])
+        where = mid + u[:, 2:] * half[:dims] if box else mid[0] + u[:, 2] * half[0]
+        v = cond_points(p, d[:, 0], d[:, 1], pc, where)
+        assert v.max() <= b.upper[k] * (1 + 1e-9), k
+        centre = np.broadcast_to(design[k], d.shape)
+        v = cond_points(p, centre[:, 0], centre[:, 1], pc, where)
+        assert v.max() <= b.upper_thin[k] * (1 + 1e-9), k
+        assert b.upper[k] <= weyl.upper[k] and b.upper_thin[k] <= weyl.upper_thin[k]
+        sharper += bool(b.upper[k] < weyl.upper[k])
+    assert sharper > n // 2
+
+
 # --- the region --------------------------------------------------------------------
 
 NEAR = "R1 = [0.15, 0.3]\nr1 = [1.2, 1.8]"  # the cond = 50 curve crosses it, r1 ~ 1.46
@@ -196,11 +276,88 @@ def test_a_tighter_max_gives_a_subset() -> None:
 
 
 def test_region_refuses_tolerances_below_its_floor() -> None:
-    # Through correct_region the working tolerance is at most 1e-3 of the short side:
-    # the kind's floor (1e-2 of the diagonal) refuses it in one line, before any work.
+    # A tolerance below the kind's floor (1e-3 of the rectangle's shorter side, the
+    # coarsest tolerance region draws at) is refused in one line, before any work,
+    # saying what to pass; asked without one, the region is drawn at the floor.
+    from gough_design.region import default_tolerance, raised_default
+
     p = demo_with()
-    with pytest.raises(UnsupportedError, match=r"^--tolerance: the conditioning's region"):
-        correct_region(p, tolerance=0.05)
+    with pytest.raises(UnsupportedError, match=r"^--tolerance: the conditioning's region") as err:
+        correct_region(p, tolerance=1e-3)
+    assert "\n" not in str(err.value)
+    assert "pass --tolerance 0.002 or coarser" in str(err.value)
+    assert default_tolerance(p) == pytest.approx(2e-3)
+    assert "(conditioning)" in (raised_default(p) or "")
+
+
+def test_region_cli_refusals_are_one_line_exit_2_and_write_nothing(
+    tmp_path: Any, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``region`` below the floor, and past the work cap (MAX_WORK made tiny): one line
+    on standard error, exit status 2, no traceback, no output file."""
+    import gough_design.certify.conditioning_region as engine
+    from gough_design.cli import main
+
+    path = tmp_path / "p.toml"
+    head = DEMO_TOML.split("[[constraint]]")[0]
+    path.write_text(head.replace("R1 = [0.0, 2.0]\nr1 = [0.0, 2.0]", NEAR) + conditioning(50.0))
+    out = tmp_path / "r.geojson"
+    status = main(["region", str(path), "-o", str(out), "--tolerance", "1e-4"])
+    err = capsys.readouterr().err
+    assert status == 2 and len(err.splitlines()) == 1, err
+    assert "pass --tolerance 0.00015 or coarser" in err and "Traceback" not in err
+    assert not out.exists()
+    monkeypatch.setattr(engine, "MAX_WORK", 500)
+    status = main(["region", str(path), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert status == 2 and len(err.splitlines()) == 1, err
+    assert "conditioning: the region stopped after" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def _boundary_points(region: Any, bounds: tuple[float, ...], tol: float, n: int) -> Any:
+    """About ``n`` points of the region's boundary, farther than ``2 tol`` from the
+    rectangle's sides (where the region's edge is the rectangle's)."""
+    x0, y0, x1, y1 = bounds
+    edge = region.boundary
+    pts = [edge.interpolate(f, normalized=True) for f in np.linspace(0, 1, 8 * n)]
+    inner = [
+        (q.x, q.y)
+        for q in pts
+        if x0 + 2 * tol < q.x < x1 - 2 * tol and y0 + 2 * tol < q.y < y1 - 2 * tol
+    ]
+    return inner[:: max(1, len(inner) // n)]
+
+
+@pytest.mark.slow
+def test_region_at_the_working_tolerance_keeps_its_promise() -> None:
+    """Through ``correct_region`` asked without a tolerance (drawn at the kind's floor,
+    the coarsest working tolerance: 1e-3 of the shorter side) on a part of the demo's
+    plane across its curve: every grid design farther
+    than the tolerance from the boundary has the truth's verdict, and every boundary
+    point has, within the tolerance, designs on both sides of ``max`` by the truth
+    (the test's own worst condition number: dense sampling refined by
+    minimize_scalar), and its progress reported."""
+    p = demo_with(NEAR)
+    seen: list[tuple[float, str]] = []
+    answer = correct_region(p, progress=lambda s, t: seen.append((s, t)))
+    # The progress: the subdivision, then the lines, never backwards, to the end.
+    shares = [s for s, _ in seen]
+    assert shares == sorted(shares) and shares[-1] == 1.0
+    assert any("design boxes open" in t for _, t in seen)
+    assert any("sample lines" in t for _, t in seen)
+    tol = answer.working_tolerance
+    assert tol == pytest.approx(1e-3 * 0.15)
+    region = answer[None]
+    assert region.is_valid and 0 < region.area < p.plane.area
+    assert disagreements(p, region, 50.0, tol, n=4) == []
+    pts = _boundary_points(region, p.plane.bounds, tol, 8)
+    assert len(pts) >= 6
+    for x, y in pts:
+        # The curve is steep in R1 here (h rises as R1 falls): its two sides along R1.
+        left = true_worst(p, x - 0.99 * tol, y)
+        right = true_worst(p, x + 0.99 * tol, y)
+        assert left >= 50.0 >= right, (x, y, left, right)
 
 
 @pytest.mark.slow

@@ -312,3 +312,102 @@ def test_ratios_over_many_designs_match_each_check(table: str) -> None:
     one = [c.ratio(check(p, a, b)["constraints"][0]) for a, b in zip(R1, r1, strict=True)]
     np.testing.assert_allclose(many[:, 0], one, rtol=1e-6)
     assert np.all(many == many[:, :1])
+
+
+def test_tightest_judges_a_clearance_among_the_others_as_met_where_it_is() -> None:
+    # tightest's judge of the other constraints (``_Worst.ratios <= 1``) against the
+    # clearance computed here: leg_clearance's values are -distance over a bound -min, so
+    # their quotient read a met clearance as broken (every design refused).
+    from gough_design.tightest import _Worst
+
+    p = only(DEMO_TOML, '\n[[constraint]]\nkind = "leg_clearance"\nmin = 0.2\n')
+    R1 = np.array([1.8, 1.2, 0.6, 0.3, 2.0, 1.0])
+    r1 = np.array([0.3, 0.9, 1.5, 0.2, 0.586, 0.1])
+    truth = np.array([true_clearance(p, a, b, ALL_PAIRS) for a, b in zip(R1, r1, strict=True)])
+    assert (truth >= 0.2).any() and (truth < 0.2).any()  # both verdicts are tried
+    judged = _Worst(p.constraints[0], p).ratios(
+        np.repeat(R1[:, None], 6, 1), np.repeat(r1[:, None], 6, 1)
+    )
+    np.testing.assert_array_equal(np.all(judged <= 1.0, axis=1), truth >= 0.2)
+
+
+@pytest.mark.slow
+def test_tightest_with_a_clearance_that_does_not_bind_is_the_tightest_without_it() -> None:
+    from gough_design import demo_problem
+    from gough_design.tightest import tightest
+
+    alone = tightest(demo_problem(), 1)
+    d = alone["design"]
+    # Where the clearance holds at the design tightest finds without it (computed here),
+    # the bound cannot change with it among the others.
+    assert true_clearance(only(DEMO_TOML, CLEARANCE), d["R1"], d["r1"], ALL_PAIRS) > 0.05
+    with_it = tightest(problem_of(DEMO_TOML + CLEARANCE), 1)
+    assert with_it["bound"] is not None
+    np.testing.assert_allclose(with_it["bound"], alone["bound"], rtol=1e-9)
+
+
+@pytest.mark.slow
+def test_choose_writes_its_files_with_a_conditioning_constraint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The figure outlined each constraint's own region, and the conditioning's is
+    # refused: choose wrote nothing (exit 2).  Now it is checked at each node, as the
+    # legend says, and the design meets it (its condition number computed here).
+    import json
+
+    path = tmp_path / "p.toml"
+    path.write_text(DEMO_TOML + CONDITIONING)
+    out = tmp_path / "c"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "60"]) == 0
+    d = json.loads(capsys.readouterr().out)["design"]
+    assert {f.name for f in out.iterdir()} >= {"best.json", "region.png", "report.html"}
+    assert true_condition(only(DEMO_TOML, CONDITIONING), d["R1"], d["r1"], 0.5) <= 50.0
+
+
+@pytest.mark.slow
+def test_choose_takes_a_clearance_on_a_box_of_poses(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Its region is drawn at the box's finest tolerance when none is given (it was
+    # refused, and choose has no --tolerance to pass).
+    import json
+
+    path = tmp_path / "p.toml"
+    path.write_text(
+        DEMO_TOML + "[[box]]\nmin = [-0.1, -0.1, 0.9]\nmax = [0.1, 0.1, 1.1]\n" + CLEARANCE
+    )
+    out = tmp_path / "c"
+    assert main(["choose", str(path), "-o", str(out), "--nodes", "60"]) == 0
+    d = json.loads(capsys.readouterr().out)["design"]
+    assert (out / "best.json").exists()
+    # (on its segments, computed here; the box's truth: tests/test_clearance_region.py)
+    assert true_clearance(only(DEMO_TOML, CLEARANCE), d["R1"], d["r1"], ALL_PAIRS) >= 0.05
+
+
+def test_legs_that_cross_to_round_off_have_no_ratio() -> None:
+    # A segment of poses through the pose where legs 1 and 2 cross (found by the
+    # reviewer): the distance there is round-off (1e-15), and its ratio min / distance
+    # would be a number of round-off (1e13); it is null, as where the legs touch exactly.
+    text = (
+        """
+[robot]
+base_angles_deg     = [-15, 15, 105, 135, 225, 255]
+platform_angles_deg = [10, -20, 130, 100, 250, 220]
+[plane]
+R1 = [0.0, 2.0]
+r1 = [0.0, 2.0]
+[[segment]]
+from = [0.47668313489978414, -0.4234610716238917, 0.34824184189419066]
+to   = [0.6766831348997842, -0.32346107162389165, 0.5482418418941907]
+euler_deg = [40, 0, 0]
+"""
+        + CLEARANCE
+    )
+    p = problem_of(text)
+    truth = true_clearance(p, 1.0, 0.5, ALL_PAIRS)
+    assert truth < 1e-9  # the legs cross (computed here)
+    rec = check(p, 1.0, 0.5)["constraints"][0]
+    assert rec["min_distance"] < 1e-9 and rec["ratio"] is None and not rec["ok"]
+    # Far from touching, the ratio is min / distance.
+    far = check(only(DEMO_TOML, CLEARANCE), 1.8, 0.3)["constraints"][0]
+    assert far["ratio"] == pytest.approx(0.05 / far["min_distance"], rel=1e-15)

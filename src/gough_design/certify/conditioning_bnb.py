@@ -47,6 +47,8 @@ condition number at every pose.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -480,7 +482,9 @@ def gradient_enclosure(
     vectors: ``d lambda_k = v_k^T M v_k``, ``M = dJ^T J + J^T dJ``, and ``d log
     cond = (d lambda_1 / lambda_1 - d lambda_n / lambda_n) / 2``.  Over the box,
     ``||J - J_c|| <= delta`` (:func:`enclose`'s), ``||dJ - dJ_c|| <= delta'`` (the
-    map ``a -> (I - n n^T) b / |a|`` has derivative at most ``6 / |a|^2``), so
+    map ``a -> (I - n n^T) b / |a|`` has derivative at most :data:`_HESS` ``/ |a|^2``
+    for a unit ``b``: ``D^2 N(a)``'s norm, ``2 / sqrt 3`` at most, docs/derivation.md
+    section 13, 2c; it was ``6``), so
     ``||A - A_c|| <= eta = delta (2 s_1 + delta)``, ``||M - M_c|| <= mu = 2
     (delta' ||J_c|| + ||dJ_c|| delta + delta' delta)``; the eigenvalues move by
     ``eta`` (Weyl) and the vectors by ``sin theta <= eta / (gap_k - eta)`` (the
@@ -519,7 +523,7 @@ def gradient_enclosure(
         e = np.sqrt(np.sum(dn * dn + ((rho_r + r1c * dn) / length) ** 2, axis=1))
         delta = (e + float_err) * (1 + _WIDEN)
         # The derivative's variation over the box, per design coordinate.
-        d2 = 6 * rho[:, None] / (m * m)
+        d2 = _HESS * rho[:, None] / (m * m)
         dR = np.sqrt(np.sum(d2 * d2 + ((rho_r / m + r1c * d2) / length) ** 2, axis=1))
         dr = np.sqrt(np.sum(d2 * d2 + ((dn + rho_r / m + r1c * d2) / length) ** 2, axis=1))
         g_err = 64 * _EPS * scale[:, None] / (a * a)
@@ -655,12 +659,17 @@ def item_bounds(
     length: float,
     pose_gradient: bool = False,
     pose_only: bool = False,
+    sharpen_above: float | Array = 0.0,
 ) -> ItemBounds:
     """:func:`enclose`'s bounds over ``D x B``, ``{c} x B`` and ``D x {p_c}`` and the
     gradient enclosure, all from one SVD of ``J`` at the item's centre; with
     ``pose_gradient``, ``plo``, ``phi`` (N, 3) enclose ``d log cond / d t_k`` over ``D
     x B`` too (the pose coordinates of :func:`_pose_derivatives`; else infinite), and
-    with ``pose_only`` not the design gradient (``glo``, ``ghi`` left infinite).
+    with ``pose_only`` not the design gradient (``glo``, ``ghi`` left infinite);
+    ``upper`` and ``upper_thin`` take :func:`_vertex_upper`'s bound too where the Weyl
+    bound is above ``sharpen_above`` and the centre's condition number below it (one
+    value or one per item, 0 for every item; the callers' use: a bound below it is
+    decided, and none is below the centre's value).
 
     The enclosures are :func:`enclose`'s (the same ``e``, float error and Weyl
     bound, only the radii differ).  The gradient (docs/derivation.md, "The
@@ -754,8 +763,34 @@ def item_bounds(
         pose_r = [rp[:, k] for k in range(rp.shape[1])]
         radii = [rR, rr] + pose_r
         delta, m = spread(rP + rR + rr, rr, radii)
-        out.upper[sel] = upper(delta)
-        out.upper_thin[sel] = upper(spread(rP, zero, [zero, zero] + pose_r)[0])
+        raw = [np.sqrt(np.sum(D * D, axis=(1, 2))) * (1 + 1e-10) for D in derivs]
+        up_whole = upper(delta)
+        up_thin = upper(spread(rP, zero, [zero, zero] + pose_r)[0])
+        above = np.broadcast_to(np.asarray(sharpen_above, float), (N,))[sel]
+        thin_design = not (np.any(rR > 0) or np.any(rr > 0))
+
+        def sharpen(up: Array, radii_v: list[Array], rho_d: Array, rho_all: Array) -> None:
+            # The first-order form's vertex bound (docs/derivation.md, "The conditioning's
+            # region", 2d), over R1, r1 and the pose's first coordinate, where Weyl's is
+            # above ``sharpen_above`` and the centre's value below it (else no upper end
+            # is); in place.
+            rows = np.flatnonzero((up > above) & ((above <= 0) | (s1 < above * sn)))
+            if VERTEX_UPPER and len(rows):
+                vert = _vertex_upper(
+                    J[rows],
+                    frob[rows],
+                    [D[rows] for D in derivs],
+                    [nk[rows] for nk in raw],
+                    g_float[rows],
+                    [r[rows] for r in radii_v],
+                    3,
+                    (remainder(rho_all, rho_d) + d0)[rows],
+                )
+                up[rows] = np.minimum(up[rows], vert)
+
+        if not thin_design:
+            sharpen(up_whole, radii, rr, rP + rR + rr)
+        out.upper[sel] = up_whole
         d_pose, m_pose = spread(rR + rr, rr, [rR, rr] + [zero] * len(pose_r))
         # sigma_n(J(d)) <= |J(d) v_n| for the centre's vector v_n: by the mean value
         # theorem along [c, d], at most s_n + d0 + sum_k r_k sup_D |dJ_k v_n|, with
@@ -832,6 +867,14 @@ def item_bounds(
         nd = 0 if pose_only else 2
         if not pose_only:
             out.glo[sel], out.ghi[sel] = out_lo[:, :2], out_hi[:, :2]
+        # upper_thin serves the mean-value form (and the pose's share of the gap): only
+        # where the design gradient is enclosed (every row when there is no design box).
+        if not pose_only:
+            above = np.where(np.all(np.isfinite(out_lo[:, :2]), axis=1), above, np.inf)
+        sharpen(up_thin, [zero, zero] + pose_r, zero, rP)
+        out.upper_thin[sel] = up_thin
+        if thin_design:
+            out.upper[sel] = np.minimum(up_whole, up_thin)
         if pose_gradient:
             k_p = len(axes) - nd
             out.plo[sel, :k_p], out.phi[sel, :k_p] = out_lo[:, nd:], out_hi[:, nd:]
@@ -842,6 +885,72 @@ def item_bounds(
 
 #: Largest cluster of singular values whose subspace the gradient enclosure uses.
 CLUSTER = 3
+#: ``upper`` and ``upper_thin`` also take :func:`_vertex_upper`'s bound (the smaller).
+VERTEX_UPPER = True
+
+
+def _vertex_upper(
+    J: Array,
+    frob: Array,
+    derivs: list[Array],
+    norms: list[Array],
+    g_float: Array,
+    radii: list[Array],
+    n_vert: int,
+    rest: Array,
+) -> Array:
+    """An upper bound (N,) of ``cond_2(J)`` over the item boxes from the first-order form
+    ``J(x) = J_lin(dx) + R'``, ``J_lin = J_c + sum_k dx_k D_k`` (the float centre ``J``
+    and derivatives ``derivs``, ``|dx_k| <= radii[k]``; ``||R'|| <= eps``: ``rest``, the
+    remainder and ``J_c``'s float error, plus the derivatives' float error ``g_float``
+    and the coordinates past the first ``n_vert``, Weyl's way).
+
+    ``J_lin^T J_lin = A + sum_k dx_k S_k + E^T E`` (``A = J_c^T J_c``, ``S_k = J_c^T D_k
+    + D_k^T J_c``, ``E = sum_k dx_k D_k``) and ``E^T E >= 0``, so ``sigma_n(J_lin)^2 >=
+    lambda_min(A + sum_k dx_k S_k)``: a concave function of ``dx`` (a minimum of linear
+    ones), whose minimum over the box is at a vertex; ``sigma_1(J_lin)^2 <=
+    lambda_max(A + sum_k dx_k S_k) + ||E||^2``, convex, its maximum at a vertex.  Then
+    Weyl for ``R'``: ``cond <= (sigma_1(J_lin) + eps) / (sigma_n(J_lin) - eps)``.
+    The vertices' matrices and eigenvalues are floats: within ``512 eps (||J_c||_F +
+    sum_k r_k ||D_k||_F)^2`` (their products, sums and LAPACK's backward error).
+    Coordinates whose radii are all zero are left out (their vertices coincide).
+    """
+    N = len(J)
+    eps = rest.copy()
+    lin = np.zeros(N)
+    for k, (r, nk) in enumerate(zip(radii, norms, strict=True)):
+        r = r * (1 + 1e-10)
+        eps = eps + r * g_float
+        if k < n_vert:
+            lin = lin + r * nk
+        else:
+            eps = eps + r * nk
+    JT = np.swapaxes(J, 1, 2)
+    A = JT @ J
+    moving = [
+        (r * (1 + 1e-10), S + np.swapaxes(S, 1, 2))
+        for r, S in ((radii[k], JT @ derivs[k]) for k in range(min(n_vert, len(radii))))
+        if np.any(r > 0)
+    ]
+    lmin = np.full(N, np.inf)
+    lmax = np.full(N, -np.inf)
+    for signs in itertools.product((-1.0, 1.0), repeat=len(moving)):
+        M = A.copy()
+        for sg, (r, S) in zip(signs, moving, strict=True):
+            M += (sg * r)[:, None, None] * S
+        ev = np.linalg.eigvalsh(M)
+        lmin = np.minimum(lmin, ev[:, 0])
+        lmax = np.maximum(lmax, ev[:, -1])
+    with np.errstate(invalid="ignore", over="ignore"):
+        margin = 512 * _EPS * (frob + lin) ** 2
+        eps = eps * (1 + _WIDEN)
+        sn_lo = np.sqrt(np.maximum(lmin - margin, 0.0)) * (1 - _WIDEN) - eps
+        s1_hi = np.sqrt(lmax + margin + lin * lin) * (1 + _WIDEN) + eps
+        up = np.where(sn_lo > 0, s1_hi / sn_lo * (1 + _WIDEN), np.inf)
+    out: Array = np.where(np.isnan(up), np.inf, up)
+    return out
+
+
 #: A bound of the second derivative of ``a -> a / |a|`` times ``|a|^2`` (as a bilinear
 #: map: ``2 / sqrt 3`` at most; ``sqrt 2`` by Cauchy-Schwarz, docs/derivation.md).
 _HESS = 1.5

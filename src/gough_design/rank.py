@@ -39,6 +39,10 @@ _POINTS = 1 << 16
 _CELLS = 1 << 17
 
 SINGULAR, REGULAR, UNDECIDED = 1, 0, -1
+#: A cell whose every grid value is within its rounding of 0 (det J vanishing to
+#: rounding there, as where J has rank < 6 at every pose): undecided at once, not
+#: subdivided to the floor.
+_DEAD = -2
 
 #: The 64 row sets of six legs (which rows at a segment cell's far end), their sizes'
 #: indicator (64, 7) and the binomials C(6, k).
@@ -63,8 +67,9 @@ def det_sign_test(
     at the 7 (7^3) grid points give the tensor Bernstein coefficients: all of one
     strict sign (past their round-off) proves ``det M != 0`` on the cell (the convex
     hull property); two values of strict opposite signs prove a root between (the
-    intermediate value theorem on the convex cell); else the cell is halved (every
-    axis) down to :data:`_FLOOR`, then undecided.
+    intermediate value theorem on the convex cell); every value within its rounding of
+    0: undecided at once (``det J`` vanishes to rounding there); else the cell is
+    halved (every axis) down to :data:`_FLOOR`, then undecided.
 
     Returns ``(verdict, covered, piece, at)``: :data:`SINGULAR` (a root proved),
     :data:`REGULAR` (none on any fixed-orientation piece) or :data:`UNDECIDED`; whether
@@ -106,7 +111,8 @@ def det_sign_test(
         else:
             lo, hi = start[piece].copy(), end[piece].copy()
         for depth in range(_FLOOR[dim] + 1):
-            live = verdict[owner] != SINGULAR
+            # A design proved singular, or undecided (counted singular), is done.
+            live = verdict[owner] == REGULAR
             owner, piece, lo, hi = owner[live], piece[live], lo[live], hi[live]
             if not len(owner):
                 break
@@ -115,6 +121,8 @@ def det_sign_test(
             where[owner[hit]] = np.asarray(ks)[piece[hit]]
             at[owner[hit], :dim] = near[hit]
             np.maximum.at(verdict, owner[out == SINGULAR], SINGULAR)
+            dead = np.unique(owner[out == _DEAD])
+            verdict[dead] = np.where(verdict[dead] == SINGULAR, SINGULAR, UNDECIDED)
             left = out == UNDECIDED
             if not left.any():
                 break
@@ -192,13 +200,18 @@ def _classify(
             # Exactly, by multilinearity in the rows (each (1 - t) r_i(0) + t r_i(1)):
             # b_k = sum over the row sets S of size k of det(rows of S at 1, the others
             # at 0) / C(6, k); each within its own Hadamard share, no transform.
-            ends = M[:, [0, -1]]  # (n, 2, legs, 6)
-            mixed = ends[:, _SUBSETS, np.arange(6)[None, :]]  # (n, 64, legs, 6)
-            with np.errstate(invalid="ignore", over="ignore"):
-                dm, em = _det(mixed)
-            coef = (dm @ _BY_SIZE) / _SIZES
-            cerr = np.max(em, axis=1) * (1 + 1e-9) + 1e-14 * np.max(np.abs(dm), axis=1)
-            finite &= np.all(np.isfinite(dm), axis=1)
+            # Only where the values show one strict sign (else singular or dead already).
+            todo = np.flatnonzero(finite & (pos ^ neg))
+            coef = np.zeros((len(o), _DEG + 1))
+            cerr = np.full(len(o), np.inf)
+            if len(todo):
+                ends = M[todo][:, [0, -1]]  # (k, 2, legs, 6)
+                mixed = ends[:, _SUBSETS, np.arange(6)[None, :]]  # (k, 64, legs, 6)
+                with np.errstate(invalid="ignore", over="ignore"):
+                    dm, em = _det(mixed)
+                coef[todo] = (dm @ _BY_SIZE) / _SIZES
+                cerr[todo] = np.max(em, axis=1) * (1 + 1e-9) + 1e-14 * np.max(np.abs(dm), axis=1)
+                finite[todo] &= np.all(np.isfinite(dm), axis=1)
         else:
             coef = val.reshape((len(o),) + (_DEG + 1,) * dim)
             for ax in range(dim):
@@ -211,6 +224,7 @@ def _classify(
         strict = np.all(coef > cerr[:, None], axis=1) | np.all(coef < -cerr[:, None], axis=1)
         res = np.full(len(o), UNDECIDED, np.int8)
         res[strict & finite] = REGULAR
+        res[finite & ~pos & ~neg] = _DEAD
         res[pos & neg & finite] = SINGULAR
         out[sl] = res
         k = np.argmin(np.where(np.isnan(val), np.inf, np.abs(val)), axis=1)

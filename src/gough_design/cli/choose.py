@@ -166,8 +166,8 @@ def _warn_if_nearly_singular(problem: Any, R1: float, r1: float) -> None:
     said = "infinite" if value is None else f"{value:.3g}"
     print(
         f"{PROG}: warning: the design is nearly singular: its condition number reaches "
-        f"{said} on the workspace (length |r1|); a [[constraint]] kind = \"conditioning\" "
-        "(and kind = \"leg_clearance\") keeps the design away from singular robots",
+        f'{said} on the workspace (length |r1|); a [[constraint]] kind = "conditioning" '
+        '(and kind = "leg_clearance") keeps the design away from singular robots',
         file=sys.stderr,
     )
 

@@ -147,18 +147,48 @@ def _halve(
     return np.repeat(owner, c), np.repeat(piece, c), nlo, nhi
 
 
-def _det(M: Array) -> tuple[Array, Array]:
+def _det(M: Array, precise: bool = True) -> tuple[Array, Array]:
     """``det M`` of the 6 x 6 matrices ``M`` (..., 6, 6) and a bound of its error
-    (:data:`_DET_ERR`; non-finite matrices give NaN)."""
+    (:data:`_DET_ERR`; non-finite matrices give NaN): from the singular values
+    (``precise``, one SVD each) or from ``s_i <= ||M||_F`` (cheap, larger)."""
     ok = np.all(np.isfinite(M), axis=(-1, -2))
     Mf = np.where(ok[..., None, None], M, 0.0)
     val = np.linalg.det(Mf)
-    sv = np.linalg.svd(Mf, compute_uv=False)
-    err = _DET_ERR * sv[..., 0] * np.prod(sv[..., :5], axis=-1)
+    if precise:
+        sv = np.linalg.svd(Mf, compute_uv=False)
+        err = _DET_ERR * sv[..., 0] * np.prod(sv[..., :5], axis=-1)
+    else:
+        err = _DET_ERR * np.sum(Mf * Mf, axis=(-1, -2)) ** 3
     return np.where(ok, val, np.nan), np.where(ok, err, np.nan)
 
 
 def _classify(
+    dim: int,
+    owner: NDArray[np.int64],
+    piece: NDArray[np.int64],
+    lo: Array,
+    hi: Array,
+    start: Array,
+    end: Array,
+    w: Array,
+    u: Array,
+    R1m: Array,
+    r1m: Array,
+) -> tuple[NDArray[np.int8], Array]:
+    """:func:`_classify_with` with the cheap error bounds first, then the precise ones
+    (an SVD per determinant) on the cells the cheap ones leave undecided."""
+    args = (start, end, w, u, R1m, r1m)
+    out, near = _classify_with(False, dim, owner, piece, lo, hi, *args)
+    again = np.flatnonzero((out == UNDECIDED) | (out == _DEAD))
+    if len(again):
+        out[again], near[again] = _classify_with(
+            True, dim, owner[again], piece[again], lo[again], hi[again], *args
+        )
+    return out, near
+
+
+def _classify_with(
+    precise: bool,
     dim: int,
     owner: NDArray[np.int64],
     piece: NDArray[np.int64],
@@ -192,7 +222,7 @@ def _classify(
         d = P[:, :, None, :] + (c - A)[:, None]  # (n, m, legs, 3)
         M = np.concatenate([d, np.cross(c[:, None], d)], axis=3)
         with np.errstate(invalid="ignore", over="ignore"):
-            val, err = _det(M)  # (n, m)
+            val, err = _det(M, precise)  # (n, m)
         finite = np.all(np.isfinite(val), axis=1) & np.all(np.isfinite(err), axis=1)
         pos = np.any(val > err, axis=1)
         neg = np.any(val < -err, axis=1)
@@ -208,7 +238,7 @@ def _classify(
                 ends = M[todo][:, [0, -1]]  # (k, 2, legs, 6)
                 mixed = ends[:, _SUBSETS, np.arange(6)[None, :]]  # (k, 64, legs, 6)
                 with np.errstate(invalid="ignore", over="ignore"):
-                    dm, em = _det(mixed)
+                    dm, em = _det(mixed, precise)
                 coef[todo] = (dm @ _BY_SIZE) / _SIZES
                 cerr[todo] = np.max(em, axis=1) * (1 + 1e-9) + 1e-14 * np.max(np.abs(dm), axis=1)
                 finite[todo] &= np.all(np.isfinite(dm), axis=1)

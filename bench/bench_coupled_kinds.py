@@ -13,7 +13,7 @@ Cases, on the demo's robot and workspace (three segments):
 * ``check`` of both on a path of N moves (default 1500) along a zig-zag;
 * ``--region``: the leg clearance's region on the demo at 1e-2, 1e-3 and the
   default tolerance, on the demo joined with a box of poses at 1e-2 and 1e-3,
-  and on the path at 1e-2, against the demo's leg_velocity region in the same run
+  and on the path at 1e-2 and the default, against the demo's leg_velocity region in the same run
   (:func:`region_figures`);
 * ``--region-conditioning [--tolerances T ...] [--near]``: the conditioning's region
   on the demo (default at 0.1 and 0.05; ``--near``: on a part of its plane across
@@ -190,11 +190,12 @@ def conditioning_figures(moves: int) -> None:
     )
 
 
-def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -> None:
+def region_figures(moves: int, tolerances: list[float], path_tolerances: list[float]) -> None:
     """The leg clearance's region (certify/clearance_region.py) in CPU time, against
     the demo's leg_velocity region (conics) in the same run: the demo at each of
-    ``tolerances`` (None: the default, 1e-6 of the diagonal), then a path of ``moves``
-    moves at ``path_tolerance``.  Targets: 2 s on the demo, 20 s on 1,500 moves."""
+    ``tolerances`` (0: the default, 1e-6 of the diagonal), then a path of ``moves``
+    moves at each of ``path_tolerances`` (0 alike).  Targets: 2 s on the demo, 20 s on
+    1,500 moves (at the default tolerance)."""
     from gough_design import correct_region
     from gough_design.certify.clearance_region import clearance_region
     from gough_design.certify.contour import ContourStats
@@ -239,12 +240,15 @@ def region_figures(moves: int, tolerances: list[float], path_tolerance: float) -
         )
     if moves:
         long = with_kind(path_head(moves), KINDS[0])
-        r, t, st = clearance_run(long, path_tolerance)
-        print(
-            f"region leg_clearance on {moves} moves, tol {path_tolerance:.1e} {t:8.2f} s CPU "
-            f"(target 20 s)  area {r.area:.6f}  items {st.evaluations}  "
-            f"load {os.getloadavg()[0]:.1f}"
-        )
+        for tol in path_tolerances:
+            asked = tol if tol > 0 else 1e-6 * long.plane.diagonal
+            r, t, st = clearance_run(long, asked)
+            print(
+                f"region leg_clearance on {moves} moves, tol {asked:.1e} {t:8.2f} s CPU "
+                f"(target 20 s)  area {r.area:.9f}  items {st.evaluations}  "
+                f"graph {st.graph} slack points {st.slack_points}  "
+                f"load {os.getloadavg()[0]:.1f}"
+            )
 
 
 #: ``--near``: a part of the demo's plane across its cond = 50 curve (where sigma_5 and
@@ -301,9 +305,9 @@ if __name__ == "__main__":
         ap = argparse.ArgumentParser()
         ap.add_argument("--moves", type=int, default=1500)
         ap.add_argument("--tolerances", type=float, nargs="*", default=[1e-2, 1e-3, 0.0])
-        ap.add_argument("--path-tolerance", type=float, default=1e-2)
+        ap.add_argument("--path-tolerances", type=float, nargs="*", default=[1e-2, 0.0])
         a = ap.parse_args()
-        region_figures(a.moves, a.tolerances, a.path_tolerance)
+        region_figures(a.moves, a.tolerances, a.path_tolerances)
     elif "--conditioning" in sys.argv:
         sys.argv.remove("--conditioning")
         ap = argparse.ArgumentParser()

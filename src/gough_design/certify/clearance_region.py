@@ -50,7 +50,11 @@ leg-clearance region").  Three facts, each proved there:
    priors (:func:`_on_keys`).
 
 Boxes whose gradient hull holds zero in both coordinates are cut down to a
-side of half the tolerance and judged at their centre.  Floats, not
+side of half the tolerance and judged at their centre.  A node cut hands its items'
+values at its children's corners down (the four share 9 design points:
+:func:`_child_vertices`), and an item whose step-1 bound on a child, from those
+values and the parent's weights, is ``>= min^2`` is not handed to that child
+(:func:`_child_lower`; docs/derivation.md section 13, step 7).  Floats, not
 intervals: every bound is widened by ``64 eps`` times the square of the
 problem's scale (as :mod:`.clearance_bnb`).
 """
@@ -108,6 +112,8 @@ HEAVY = 1.0
 #: the pose cells' bounds are tight at once, the hulls' items cost 3 times more);
 #: the demo's three long segments at the default tolerance 1.1 s and 6 s.
 HULL_PIECES = 8
+#: Evaluate the children's vertex values once per parent item (:func:`_child_vertices`).
+SHARE_VERTICES = True
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
 #: The pointwise slack of a box searches each of its kept pose cells apart; False: per
@@ -126,9 +132,16 @@ class _Items:
     piece: Ints
     lo: Array  #: (n, 3) pose cell
     hi: Array
+    #: (n, 4, 2) or None: ``g`` at the node's design corners (:data:`_SQ`) and the pose
+    #: cell's two ends (items on segments; NaN where not known yet): computed once per
+    #: parent for its four children (:func:`_child_vertices`), which share 9 corners.
+    vert: Array | None = None
 
     def take(self, sel: Any) -> _Items:
-        return _Items(self.node[sel], self.pair[sel], self.piece[sel], self.lo[sel], self.hi[sel])
+        vert = None if self.vert is None else self.vert[sel]
+        return _Items(
+            self.node[sel], self.pair[sel], self.piece[sel], self.lo[sel], self.hi[sel], vert
+        )
 
     def __len__(self) -> int:
         return len(self.node)
@@ -200,11 +213,13 @@ def _margin(fr: Frame, nodes: Array) -> Array:
 
 def _general_bounds(
     fr: Frame, norms: _Norms, nodes: Array, it: _Items
-) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_]]:
+) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_], Array]:
     """Per item: ``lower`` (g over the cell), ``upper`` (a bound of G^2 at every design of
     the node), the enclosure ``[glo, ghi]`` (n, 2) of ``grad_d g`` over the cell, and
-    the concavity weights (n, 5) of :func:`_weights`, and whether the pose cell is what
-    widens the gradient most."""
+    the concavity weights (n, 5) of :func:`_weights`, whether the pose cell is what
+    widens the gradient most, whether the item is its pair's axis item on the cell,
+    and ``g`` at the cell's vertices (:attr:`_Items.vert`; NaN on boxes).
+    ``it.vert``'s known values are taken, not computed again."""
     n = len(it)
     box = nodes[it.node]
     cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
@@ -276,7 +291,9 @@ def _general_bounds(
     db = norms.nw[it.piece, i] * dS + norms.nw[it.piece, j] * dT
     # 4. the vertices' smallest g, minus the concavity gap.
     vmin = np.full(n, np.inf)
-    for sel, corners in ((~is_box, _CUBE[:2]), (is_box, _CUBE)):
+    vert = np.full((n, 4, 2), np.nan) if it.vert is None else it.vert.copy()
+    known = ~is_box & ~np.isnan(vert).any(axis=(1, 2))
+    for sel, corners in ((~is_box & ~known, _CUBE[:2]), (is_box, _CUBE)):
         idx = np.flatnonzero(sel)
         if not len(idx):
             continue
@@ -284,11 +301,16 @@ def _general_bounds(
         o = np.repeat(idx, nc)
         dc = np.tile(np.repeat(_SQ, len(corners), axis=0), (len(idx), 1))
         pc_ = np.tile(np.tile(corners, (4, 1)), (len(idx), 1))
-        R1 = box[o, 0] + dc[:, 0] * (box[o, 2] - box[o, 0])
-        r1 = box[o, 1] + dc[:, 1] * (box[o, 3] - box[o, 1])
-        u = it.lo[o] + pc_ * (it.hi[o] - it.lo[o])
+        # The corners themselves (not lo + 1 * (hi - lo), which may round off them).
+        R1 = np.where(dc[:, 0] > 0, box[o, 2], box[o, 0])
+        r1 = np.where(dc[:, 1] > 0, box[o, 3], box[o, 1])
+        u = np.where(pc_ > 0, it.hi[o], it.lo[o])
         g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
         vmin[idx] = g.reshape(len(idx), nc).min(axis=1)
+        if len(corners) == 2:
+            vert[idx] = g.reshape(len(idx), 4, 2)
+    if known.any():
+        vmin[known] = vert[known].min(axis=(1, 2))
     lam = _weights(norms, it, s0, t0, dS, dT, ui, uj, wi, wj)
     h2 = np.column_stack([hR, hr, hu]) ** 2
     lower = vmin - (lam * h2).sum(axis=1) - margin
@@ -306,14 +328,14 @@ def _general_bounds(
         rad = 2 * (dx * nv + np.linalg.norm(x, axis=1) * dVstar + dx * dVstar) + margin
         grad[:, 0, k] = mid - rad
         grad[:, 1, k] = mid + rad
-    del g0
     # The pose's share of the minimiser's drift outweighs the design's: the gradient
     # needs a finer pose cell.
     heavy = ((dS > 0) | (dT > 0)) & (mh > HEAVY * (norms.nu[i] * hR + norms.nw[it.piece, i] * hr))
     # Pinned at a vertex with s = t: the item is the pair's AA (s = t = 0) or BB (1)
     # distance on the whole cell, which an axis item of the node carries exactly.
     same = (vertex & (s0 == t0)) | _pinned(fr, box, it, uc, hu, hR, hr, margin)
-    return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same
+    del g0
+    return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same, vert
 
 
 def _pinned(
@@ -367,7 +389,7 @@ AA, BB = -1, -2
 
 def _bounds(
     fr: Frame, norms: _Norms, nodes: Array, it: _Items
-) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_]]:
+) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_], Array]:
     """:func:`_general_bounds` for the items on a piece; exact for the axis items
     (``piece`` :data:`AA`: ``g = R1^2 |u_i - u_j|^2``; :data:`BB`: ``r1^2 |w_i - w_j|^2``,
     the same on every piece: a rotation keeps the distance)."""
@@ -377,10 +399,12 @@ def _bounds(
     lam = np.zeros((n, 5))
     heavy = np.zeros(n, bool)
     same = np.zeros(n, bool)
+    vert = np.full((n, 4, 2), np.nan)
     gen = it.piece >= 0
     if gen.any():
         out = _general_bounds(fr, norms, nodes, it.take(gen))
-        lower[gen], upper[gen], glo[gen], ghi[gen], lam[gen], heavy[gen], same[gen] = out
+        lower[gen], upper[gen], glo[gen], ghi[gen], lam[gen], heavy[gen], same[gen] = out[:7]
+        vert[gen] = out[7]
     ax = np.flatnonzero(~gen)
     if len(ax):
         i, j = fr.pairs[it.pair[ax], 0], fr.pairs[it.pair[ax], 1]
@@ -403,7 +427,7 @@ def _bounds(
         ghi[ax] = 0.0
         glo[ax, k] = 2 * lo_x * c2 - margin
         ghi[ax, k] = 2 * hi_x * c2 + margin
-    return lower, upper, glo, ghi, lam, heavy, same
+    return lower, upper, glo, ghi, lam, heavy, same, vert
 
 
 @dataclass
@@ -439,9 +463,14 @@ def _piece_items(fr: Frame) -> tuple[Ints, Ints, Array, Array]:
 #: lower bounds and gradient bounds of ``g``, the nodes proved outer, and what the
 #: engine's ``split`` needs of the kept items.
 _Prune = Callable[[Array, "_Items"], tuple["_Items", Array, Array, Array, NDArray[np.bool_], Any]]
-#: ``split(nodes, items, lower, going, extra) -> items``: the items of the nodes cut
-#: (``going``), in their parent's numbering, that the four children inherit.
-_Split = Callable[[Array, "_Items", Array, NDArray[np.bool_], Any], "_Items"]
+#: ``split(nodes, items, lower, going, extra) -> (items, live)``: the items of the nodes
+#: cut (``going``), in their parent's numbering, that the four children inherit, and
+#: ``live`` (n, 4) or None: which of the four children each may reach below ``min^2``
+#: in (the others are proved ``>= min^2`` there and not handed down).
+_Split = Callable[
+    [Array, "_Items", Array, NDArray[np.bool_], Any],
+    tuple["_Items", NDArray[np.bool_] | None],
+]
 
 
 def _quadtree(
@@ -519,7 +548,7 @@ def _quadtree(
         sel = np.flatnonzero(cut)
         new_index = np.full(N, -1, np.int64)
         new_index[sel] = np.arange(len(sel))
-        halves = split(nodes, it, lower, cut[it.node], extra)
+        halves, live = split(nodes, it, lower, cut[it.node], extra)
         kids = quarters(nodes[sel])
         base = 4 * new_index[halves.node]
         child = _Items(
@@ -528,7 +557,11 @@ def _quadtree(
             np.repeat(halves.piece, 4),
             np.repeat(halves.lo, 4, axis=0),
             np.repeat(halves.hi, 4, axis=0),
+            # ``split``'s per child values (n, 4 children, ...): in the children's order.
+            None if halves.vert is None else halves.vert.reshape(-1, *halves.vert.shape[2:]),
         )
+        if live is not None:
+            child = child.take(live.ravel())
         # Batches of at most ITEM_LIMIT items (whole nodes each, a node's items may
         # exceed it alone): the memory bound, depth first.
         order = np.argsort(child.node, kind="stable")
@@ -543,6 +576,104 @@ def _quadtree(
             part.node = part.node - a0
             stack.append((kids[a0:b0], part, depth + 1))
     return found
+
+
+def _child_vertices(
+    fr: Frame,
+    nodes: Array,
+    it: _Items,
+    vert: Array,
+    rows: Ints,
+    widest: Ints,
+    mid: Array,
+) -> Array:
+    """``g`` at the design corners and pose ends of the four children of each item
+    (:attr:`_Items.vert`, (n + len(rows), 4 children, 4, 2), NaN where not known), the
+    items ``it`` of the nodes cut (``vert`` their values at the node's corners) followed
+    by the upper halves of the pose cells ``rows`` halved at ``mid`` along ``widest``
+    (the first halves keep their row, with ``hi = mid``; :func:`_subdivide`'s split).
+
+    The four children (:func:`~.contour.quarters`) share the 3 x 3 grid of the node's
+    corners, edge midpoints and centre: the node's 4 corners are known, the other 5
+    points are evaluated once for the four children (and, for a cell halved, the 9 at
+    its midpoint), instead of 16 corners a pose end in the children.  The midpoints are
+    the children's corners to the bit (``0.5 * (x0 + x1)``, as ``quarters``)."""
+    n = len(it)
+    box = nodes[it.node]
+    X = np.stack([box[:, 0], 0.5 * (box[:, 0] + box[:, 2]), box[:, 2]], axis=1)
+    Y = np.stack([box[:, 1], 0.5 * (box[:, 1] + box[:, 3]), box[:, 3]], axis=1)
+    grid = np.full((n, 3, 3, 3), np.nan)  # (item, gx, gy, pose end: lo, mid, hi)
+    for c in range(4):
+        bx, by = c & 1, c >> 1
+        grid[:, 2 * bx, 2 * by, 0] = vert[:, c, 0]
+        grid[:, 2 * bx, 2 * by, 2] = vert[:, c, 1]
+    seg = (it.piece >= 0) & ~fr.is_box[np.maximum(it.piece, 0)] & ~np.isnan(vert).any(axis=(1, 2))
+    halved = np.zeros(n, bool)
+    halved[rows] = True
+    ok_half = np.zeros(n, bool)
+    ok_half[rows] = widest == 0
+    mid_of = np.zeros(n)
+    mid_of[rows] = mid
+    # A segment's cell is halved along its one parameter; any other cut: not shared.
+    seg &= ~halved | ok_half
+    odd = [(gx, gy) for gx in range(3) for gy in range(3) if gx % 2 or gy % 2]
+    jobs: list[tuple[Ints, int, int, int]] = []
+    idx = np.flatnonzero(seg)
+    for gx, gy in odd:
+        for e in (0, 2):
+            jobs.append((idx, gx, gy, e))
+    idx_h = np.flatnonzero(seg & halved)
+    for gx in range(3):
+        for gy in range(3):
+            jobs.append((idx_h, gx, gy, 1))
+    if jobs:
+        o = np.concatenate([j[0] for j in jobs])
+        R1 = np.concatenate([X[j[0], j[1]] for j in jobs])
+        r1 = np.concatenate([Y[j[0], j[2]] for j in jobs])
+        u = it.lo[o].copy()
+        ends = np.concatenate([np.full(len(j[0]), j[3]) for j in jobs])
+        u[ends == 2, 0] = it.hi[o[ends == 2], 0]
+        u[ends == 1, 0] = mid_of[o[ends == 1]]
+        if len(o):
+            g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
+            at = 0
+            for j in jobs:
+                k = len(j[0])
+                grid[j[0], j[1], j[2], j[3]] = g[at : at + k]
+                at += k
+    grid[~seg] = np.nan
+    out = np.full((n + len(rows), 4, 4, 2), np.nan)
+    lo_end = np.zeros(n, np.int64)
+    hi_end = np.where(halved, 1, 2)
+    for child in range(4):
+        cx, cy = child & 1, child >> 1
+        for c in range(4):
+            gx, gy = cx + (c & 1), cy + (c >> 1)
+            cell = grid[:, gx, gy]  # (n, 3)
+            rr = np.arange(n)
+            out[:n, child, c, 0] = cell[rr, lo_end]
+            out[:n, child, c, 1] = cell[rr, hi_end]
+            out[n:, child, c, 0] = cell[rows, 1]
+            out[n:, child, c, 1] = cell[rows, 2]
+    return out
+
+
+def _child_lower(fr: Frame, nodes: Array, it: _Items, lam: Array) -> Array:
+    """(n, 4) step 1's lower bound of each item over each of its node's four children,
+    from :func:`_child_vertices`' values (``it.vert``, per child) and the parent's
+    concavity weights ``lam`` (n, 5); NaN where a vertex value is not known.
+
+    Valid on a child: its cell lies in the parent's, where every minimiser lies in the
+    square ``Z`` the weights were taken over, so ``g - sum_k lam_k (x_k - c_k)^2`` is
+    concave there too (any centre ``c``: the child's), at least its smallest value at the
+    child's vertices; with the children's half-widths (a quarter of the node's sides, the
+    pose cell's own) and the parent's margin (at least the child's)."""
+    assert it.vert is not None
+    box = nodes[it.node]
+    h2 = np.column_stack([(0.25 * (box[:, 2:] - box[:, :2])) ** 2, (0.5 * (it.hi - it.lo)) ** 2])
+    gap = (lam * h2).sum(axis=1) * (1 + 1e-12) + _margin(fr, nodes)[it.node]
+    out: Array = it.vert.min(axis=(2, 3)) - gap[:, None]
+    return out
 
 
 def _outer(N: int, node: Ints, upper: Array, m2: float) -> NDArray[np.bool_]:
@@ -577,24 +708,27 @@ def _subdivide(
     def prune(
         nodes: Array, it: _Items
     ) -> tuple[_Items, Array, Array, Array, NDArray[np.bool_], Any]:
-        lower, upper, glo, ghi, lam, heavy, same = _bounds(fr, norms, nodes, it)
+        lower, upper, glo, ghi, lam, heavy, same, vert = _bounds(fr, norms, nodes, it)
         outer = _outer(len(nodes), it.node, upper, m2)
         keep = (lower < m2) & ~outer[it.node] & ~same
         group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
         before = np.unique(group, return_counts=True)
         it, glo, ghi, lam = it.take(keep), glo[keep], ghi[keep], lam[keep]
-        lower, heavy = lower[keep], heavy[keep]
+        lower, heavy, vert = lower[keep], heavy[keep], vert[keep]
         if MERGE:
             it, glo, ghi, lam = _merge(it, glo, ghi, lam, group[keep], before)
-        return it, lower, glo, ghi, outer, (lam, heavy)
+            vert = np.full((len(it), 4, 2), np.nan)
+        it.vert = None
+        return it, lower, glo, ghi, outer, (lam, heavy, vert)
 
     def split(
         nodes: Array, it: _Items, lower: Array, going: NDArray[np.bool_], extra: Any
-    ) -> _Items:
+    ) -> tuple[_Items, NDArray[np.bool_] | None]:
         # The items' pose cells are halved where their concavity gap outweighs the
         # children's design gap.
-        lam, heavy = extra
+        lam, heavy, vert = extra
         it, lam, lower, heavy = it.take(going), lam[going], lower[going], heavy[going]
+        vert = vert[going]
         box = nodes[it.node]
         hd = 0.25 * (box[:, 2:] - box[:, :2]) ** 2 / 4  # the children's half-widths squared
         design_gap = (lam[:, :2] * hd).sum(axis=1)
@@ -610,13 +744,19 @@ def _subdivide(
         a.hi[rows, widest[rows]] = mid
         b.lo = b.lo.copy()
         b.lo[np.arange(len(rows)), widest[rows]] = mid
-        return _Items(
+        out = _Items(
             np.concatenate([a.node, b.node]),
             np.concatenate([a.pair, b.pair]),
             np.concatenate([a.piece, b.piece]),
             np.concatenate([a.lo, b.lo]),
             np.concatenate([a.hi, b.hi]),
         )
+        if not SHARE_VERTICES:
+            return out, None
+        out.vert = _child_vertices(fr, nodes, it, vert, rows, widest[rows], mid)
+        low = _child_lower(fr, nodes, out, np.concatenate([lam, lam[rows]]))
+        with np.errstate(invalid="ignore"):
+            return out, ~(low >= m2)  # NaN (not known): kept
 
     items = _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi)
     return _quadtree(fr, items, bounds, tol, stats, progress, prune, split)
@@ -1002,8 +1142,8 @@ def _subdivide_hulls(
 
     def split(
         nodes: Array, it: _Items, lower: Array, going: NDArray[np.bool_], extra: Any
-    ) -> _Items:
-        return it.take(going)  # no pose cell to halve
+    ) -> tuple[_Items, NDArray[np.bool_] | None]:
+        return it.take(going), None  # no pose cell to halve
 
     pr, pc, lo, hi = _piece_items(fr)
     items = _Items(np.zeros(len(pr), np.int64), pr, pc, lo, hi)

@@ -1,0 +1,189 @@
+"""The leg-clearance region on long paths (the pose cells' subdivision, more than
+``HULL_PIECES`` segments) against the truth written in tests/test_clearance_region.py
+(closed-form segment distances at a dense grid of poses refined by golden section),
+and the subdivision's shared vertices and look-ahead against the test's own distances.
+
+The truth never comes from the package: ``_axes`` is the test's closed form of the
+distance between two segments, evaluated at sampled designs and poses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_clearance_region import (
+    ROBOT,
+    _axes,
+    assert_promise,
+    clearance,
+    pair_list,
+    plane,
+    problem_of,
+)
+
+from gough_design import correct_region
+from gough_design._types import Array
+from gough_design.certify import clearance_region as cr
+from gough_design.certify.clearance_bnb import clearance_frame
+from gough_design.problem import Problem
+from gough_design.workspace import pieces
+
+
+def walk(moves: int, seed: int, step: float = 0.03) -> str:
+    """A random walk of ``moves`` segments about z = 1.05 (as bench/'s long paths)."""
+    rng = np.random.default_rng(seed)
+    pts = np.cumsum(rng.normal(0, step, (moves + 1, 3)), axis=0)
+    pts = np.clip(pts, -0.25, 0.25) + np.array([0.0, 0.0, 1.05])
+    return "".join(
+        f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n"
+        for a, b in zip(pts[:-1], pts[1:], strict=True)
+    )
+
+
+def _true_g(p: Problem, pair: Array, piece: Array, R1: Array, r1: Array, lam: Array) -> Array:
+    """The test's squared distance of pairs' axes at designs and pose parameters: ``pair``
+    (n, 2), ``piece`` (n,), ``R1``, ``r1``, ``lam`` (n, k): (n, k)."""
+    pcs = pieces(p)
+    start = np.array([pcs[k].start for k in piece], float)[:, None]
+    end = np.array([pcs[k].end for k in piece], float)[:, None]
+    rot = np.array([pcs[k].rotation for k in piece], float)
+    C = start + lam[..., None] * (end - start)
+    u = np.asarray(p.robot.base_dirs, float)
+    w = np.einsum("lk,nck->nlc", np.asarray(p.robot.platform_dirs, float), rot)
+    rows = np.arange(len(piece))
+    i, j = pair[:, 0], pair[:, 1]
+    A_i, A_j = R1[..., None] * u[i][:, None], R1[..., None] * u[j][:, None]
+    B_i = C + r1[..., None] * w[rows, i][:, None]
+    B_j = C + r1[..., None] * w[rows, j][:, None]
+    out: Array = _axes(A_i, B_i, A_j, B_j) ** 2
+    return out
+
+
+def _random_items(
+    p: Problem, n: int, seed: int, sides: tuple[float, ...] = (0.002, 0.02, 0.2)
+) -> tuple[cr._Items, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    n_pairs, n_pieces = 15, len(pieces(p))
+    lo_d = rng.uniform(0.05, 1.0, (n, 2))
+    nodes = np.column_stack([lo_d, lo_d + rng.choice(sides, (n, 1))])
+    pose_lo = rng.uniform(0, 1, n) * rng.choice([0.0, 1.0], n)
+    pose_hi = np.minimum(pose_lo + rng.choice([1 / 16, 1 / 2, 1.0], n), 1.0)
+    it = cr._Items(
+        np.arange(n),
+        rng.integers(0, n_pairs, n),
+        rng.integers(0, n_pieces, n),
+        np.column_stack([pose_lo, np.zeros((n, 2))]),
+        np.column_stack([pose_hi, np.zeros((n, 2))]),
+    )
+    return it, nodes
+
+
+def test_shared_vertices_are_the_childrens_distances() -> None:
+    # _child_vertices: the values handed to the four children (with the pose cells
+    # halved or not) are the test's own squared distances at each child's design
+    # corners and pose ends.
+    p = problem_of(ROBOT + plane((0.0, 1.2), (0.0, 1.2)) + walk(12, 3) + clearance(0.05))
+    fr = clearance_frame(p, pair_list(6, "all"))
+    norms = cr._Norms(fr)
+    it, nodes = _random_items(p, 200, 5)
+    *_, vert = cr._bounds(fr, norms, nodes, it)
+    rows = np.flatnonzero(np.random.default_rng(1).uniform(size=len(it)) < 0.5)
+    mid = 0.5 * (it.lo[rows, 0] + it.hi[rows, 0])
+    a = it.take(np.arange(len(it)))
+    a.hi = a.hi.copy()
+    a.hi[rows, 0] = mid
+    out = cr._child_vertices(fr, nodes, it, vert, rows, np.zeros(len(rows), np.int64), mid)
+    kids = cr.quarters(nodes)
+    pairs = pair_list(6, "all")
+    lo = np.concatenate([a.lo[:, 0], mid])
+    hi = np.concatenate([a.hi[:, 0], it.hi[rows, 0]])
+    owner = np.concatenate([np.arange(len(it)), rows])
+    pr = np.asarray(pairs)[it.pair[owner]]
+    R1 = np.empty((len(owner), 4, 4, 2))
+    r1 = np.empty_like(R1)
+    lam = np.empty_like(R1)
+    for child in range(4):
+        b = kids[4 * owner + child]
+        for c in range(4):
+            R1[:, child, c] = (b[:, 2] if c & 1 else b[:, 0])[:, None]
+            r1[:, child, c] = (b[:, 3] if c >> 1 else b[:, 1])[:, None]
+            lam[:, child, c, 0], lam[:, child, c, 1] = lo, hi
+    n = len(owner)
+    want = _true_g(
+        p, pr, it.piece[owner], R1.reshape(n, -1), r1.reshape(n, -1), lam.reshape(n, -1)
+    ).reshape(out.shape)
+    assert np.isfinite(out).all()
+    np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-12)
+
+
+def test_look_ahead_is_below_the_sampled_distance_on_each_child() -> None:
+    # _child_lower: the lower bound each child inherits (from which items are dropped
+    # before the child evaluates them) is at most the test's squared distance at
+    # designs and poses sampled in the child's cell (its corners included).
+    p = problem_of(ROBOT + plane((0.0, 1.2), (0.0, 1.2)) + walk(12, 4, 0.2) + clearance(0.05))
+    fr = clearance_frame(p, pair_list(6, "all"))
+    norms = cr._Norms(fr)
+    it, nodes = _random_items(p, 400, 6, (0.02, 0.2, 0.8))
+    _, _, _, _, lam, _, _, vert = cr._bounds(fr, norms, nodes, it)
+    rows = np.zeros(0, np.int64)
+    out = cr._Items(it.node, it.pair, it.piece, it.lo, it.hi)
+    out.vert = cr._child_vertices(fr, nodes, it, vert, rows, rows, np.zeros(0))
+    low = cr._child_lower(fr, nodes, out, lam)
+    assert np.isfinite(low).all()
+    kids = cr.quarters(nodes)
+    pairs = np.asarray(pair_list(6, "all"))
+    rng = np.random.default_rng(2)
+    n = len(it)
+    # A grid of the child's cell (its vertices included: the bound's own values) and
+    # random points: 3 x 3 designs times 9 poses, and 20 more.
+    g3, g9 = np.linspace(0, 1, 3), np.linspace(0, 1, 9)
+    grid = np.array(np.meshgrid(g3, g3, g9, indexing="ij")).reshape(3, -1).T
+    x = np.concatenate([np.broadcast_to(grid, (n, 4, 81, 3)), rng.uniform(0, 1, (n, 4, 20, 3))], 2)
+    b = kids.reshape(n, 4, 1, 4)
+    R1 = b[..., 0] + x[..., 0] * (b[..., 2] - b[..., 0])
+    r1 = b[..., 1] + x[..., 1] * (b[..., 3] - b[..., 1])
+    lam = it.lo[:, 0, None, None] + x[..., 2] * (it.hi[:, 0] - it.lo[:, 0])[:, None, None]
+    vals = _true_g(
+        p, pairs[it.pair], it.piece, R1.reshape(n, -1), r1.reshape(n, -1), lam.reshape(n, -1)
+    ).reshape(n, 4, -1)
+    smallest = vals.min(axis=2)
+    assert (low <= smallest + 1e-12).all(), np.argwhere(low > smallest + 1e-12)[:3]
+    tight = int((low > 0.5 * smallest).sum())
+    assert tight > 200  # the bound is not vacuous
+
+
+@pytest.mark.slow
+def test_long_path_against_the_truth() -> None:
+    # 10 moves (the pose cells' subdivision) on the corner of the demo robot where the
+    # base pairs, the platform pairs and a joint against the other leg's axis meet.
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + walk(10, 7) + clearance(0.05))
+    assert len(pieces(p)) > cr.HULL_PIECES
+    tol = 2e-3
+    region = correct_region(p, tol)
+    assert region.method == "certified contour"
+    assert 0 < region[None].area < 0.0625
+    assert_promise(region[None], p, tol, 13, count=40)
+
+
+def test_shared_vertices_change_no_answer(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The subdivision with the children's vertices shared and looked ahead, against the
+    # same subdivision evaluating every child's items itself: the same region, fewer
+    # items evaluated.
+    from gough_design.certify.contour import ContourStats
+
+    p = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + walk(10, 8) + clearance(0.05))
+    assert len(pieces(p)) > cr.HULL_PIECES
+    tol = 4e-3
+    pairs = pair_list(6, "all")
+
+    def region(stats: ContourStats) -> object:
+        return cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol, stats)
+
+    st_on, st_off = ContourStats(), ContourStats()
+    on = region(st_on)
+    monkeypatch.setattr(cr, "SHARE_VERTICES", False)
+    off = region(st_off)
+    assert on.area > 0  # type: ignore[attr-defined]
+    assert abs(on.area - off.area) <= 1e-9 * off.area  # type: ignore[attr-defined]
+    assert on.symmetric_difference(off).area <= 1e-9 * off.area  # type: ignore[attr-defined]
+    assert st_on.evaluations < st_off.evaluations

@@ -488,3 +488,103 @@ def test_a_prior_bound_drops_items_and_keeps_the_enclosure() -> None:
     assert w.converged[0]
     assert w.lower[0] - 1e-12 <= truth <= w.upper[0] + 1e-12
     np.testing.assert_allclose(w.upper[0], truth, rtol=1e-6)
+
+
+def test_ends_first_keeps_the_enclosure_of_cells_and_skips_programs(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # smallest_of_items on pose cells (the region's sample lines): each item is first
+    # bounded from its cell's two ends (_ends_first). With and without that stage the
+    # enclosure holds the test's truth (every item's cell sampled and refined by
+    # minimize_scalar), and with it fewer of the hulls' programs are solved.
+    import gough_design.certify.clearance_bnb as cb
+    from gough_design.workspace import pieces
+
+    rng = np.random.default_rng(4)
+    pts = np.cumsum(rng.normal(0, 0.3, (13, 3)), axis=0) * [1, 1, 0.3] + [0.0, 0.0, 1.0]
+    segs = "".join(
+        f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n"
+        for a, b in zip(pts[:-1], pts[1:], strict=True)
+    )
+    p = problem_of(HEAD + segs + clearance())
+    pairs = pairs_of(6, "all")
+    fr = clearance_frame(p, pairs)
+    pcs = pieces(p)
+    designs = [(0.0965, 0.5), (0.3, 0.0972), (0.2, 0.25), (1.2, 0.9)]
+    R1 = np.array([d[0] for d in designs])
+    r1 = np.array([d[1] for d in designs])
+    n_items = 16
+    owner = np.repeat(np.arange(len(R1)), n_items)
+    pair = rng.integers(0, len(pairs), len(owner))
+    piece = rng.integers(0, len(pcs), len(owner))
+    lo = np.zeros((len(owner), 3))
+    hi = np.zeros((len(owner), 3))
+    lo[:, 0] = rng.uniform(0, 0.8, len(owner)) * rng.choice([0.0, 1.0], len(owner))
+    hi[:, 0] = np.minimum(lo[:, 0] + rng.choice([1 / 8, 1 / 2, 1.0], len(owner)), 1.0)
+    truth = np.full(len(R1), np.inf)
+    for k in range(len(owner)):
+        i, j = pairs[pair[k]]
+        pc = pcs[piece[k]]
+        d = designs[owner[k]]
+
+        def g(lam: float, pc=pc, d=d, i=i, j=j) -> float:
+            A, B = legs_at(p, d[0], d[1], pc.start + lam * (pc.end - pc.start), pc.rotation)
+            return float(axis_distances(A[i : i + 1], B[i : i + 1], A[j : j + 1], B[j : j + 1])[0])
+
+        _, least = refined_min(g, lo[k, 0], hi[k, 0])
+        truth[owner[k]] = min(truth[owner[k]], least**2)
+    m2 = 0.05**2
+    solved: list[int] = []
+    real = cb.piece_clearance
+
+    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        solved.append(len(args[6]))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cb, "piece_clearance", counted)
+    counts = []
+    for on in (True, False):
+        monkeypatch.setattr(cb, "ENDS_FIRST", on)
+        solved.clear()
+        w = cb.smallest_of_items(
+            fr, R1, r1, owner, pair, piece, rel=1e-9, floor=m2, target=m2, cells=(lo, hi)
+        )
+        counts.append(sum(solved))
+        assert w.converged.all()
+        assert (w.lower - 1e-12 <= truth).all(), (w.lower, truth)
+        assert (truth <= w.upper + 1e-12).all(), (w.upper, truth)
+        assert ((w.upper < m2) == (truth < m2)).all()
+    assert counts[0] < counts[1], counts
+
+
+def test_segment_values_are_the_closed_form_of_the_test() -> None:
+    # segment_values (the region's vertex values): the test's own segment distance at
+    # random designs and poses of a long path's segments, and squared_distances' g to the
+    # bit.
+    from gough_design.certify.clearance_bnb import segment_values, squared_distances
+    from gough_design.workspace import pieces
+
+    rng = np.random.default_rng(9)
+    pts = np.cumsum(rng.normal(0, 0.2, (21, 3)), axis=0) * [1, 1, 0.3] + [0.0, 0.0, 1.0]
+    segs = "".join(
+        f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n"
+        for a, b in zip(pts[:-1], pts[1:], strict=True)
+    )
+    p = problem_of(HEAD + segs + clearance())
+    fr = clearance_frame(p, pairs_of(6, "all"))
+    pcs = pieces(p)
+    n = 400
+    R1, r1 = rng.uniform(0, 2, n), rng.uniform(0, 2, n)
+    pair, piece = rng.integers(0, 15, n), rng.integers(0, len(pcs), n)
+    lam = rng.uniform(0, 1, n) * rng.choice([0.0, 1.0, 1.0], n)
+    g = segment_values(fr, R1, r1, pair, piece, lam)
+    u = np.zeros((n, 3))
+    u[:, 0] = lam
+    assert np.array_equal(g, squared_distances(fr, R1, r1, pair, piece, u)[0])
+    truth = np.empty(n)
+    for k in range(n):
+        pc = pcs[piece[k]]
+        A, B = legs_at(p, R1[k], r1[k], pc.start + lam[k] * (pc.end - pc.start), pc.rotation)
+        i, j = fr.pairs[pair[k]]
+        truth[k] = axis_distances(A[i : i + 1], B[i : i + 1], A[j : j + 1], B[j : j + 1])[0]
+    np.testing.assert_allclose(g, truth**2, rtol=1e-9, atol=1e-13)

@@ -81,6 +81,9 @@ MAX_ROUNDS = 60
 #: With a ``target`` (:func:`smallest_of_items`): a design is done once its enclosure's
 #: width is at most this share of its distance to the target.
 TARGET_SHARE = 0.1
+#: :func:`smallest_of_items` bounds each item on a segment cell from its ends before
+#: solving the hulls' program (:func:`_ends_first`).
+ENDS_FIRST = True
 
 
 @dataclass(frozen=True)
@@ -220,6 +223,41 @@ def squared_distances(
     )
     ell = np.where(np.isfinite(ell), ell, -np.inf)
     return best, s_best, t_best, ell
+
+
+def segment_values(fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, lam: Array) -> Array:
+    """The squared distances ``g`` of :func:`squared_distances` alone, on segments
+    (``lam`` (n,) the pose parameter): the same arithmetic, to the bit (``P = start +
+    lam M_0``: the other columns' products are zeros), without the tangent planes."""
+    i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
+    P = fr.start[piece] + fr.M[piece, :, 0] * lam[:, None]
+    ui, uj = fr.u[i], fr.u[j]
+    Ai = R1[:, None] * ui
+    Aj = R1[:, None] * uj
+    d1 = P + r1[:, None] * fr.w[piece, i] - Ai
+    d2 = P + r1[:, None] * fr.w[piece, j] - Aj
+    r = Ai - Aj
+    a = np.einsum("nk,nk->n", d1, d1)
+    b = np.einsum("nk,nk->n", d1, d2)
+    c = np.einsum("nk,nk->n", d2, d2)
+    e = np.einsum("nk,nk->n", d1, r)
+    f = np.einsum("nk,nk->n", d2, r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        det = a * c - b * b
+        s_best = np.where(det > 0, np.clip((b * f - c * e) / det, 0.0, 1.0), 0.0)
+        t_free = (b * s_best + f) / c
+        t_best = np.clip(t_free, 0.0, 1.0)
+        s_side = np.clip((b * t_best - e) / a, 0.0, 1.0)
+        s_best = np.where((t_free < 0) | (t_free > 1), s_side, s_best)
+        point_i, point_j = ~(a > 0), ~(c > 0)
+        s_best = np.where(point_i, 0.0, np.where(point_j, np.clip(-e / a, 0.0, 1.0), s_best))
+        t_best = np.where(point_j, 0.0, np.where(point_i, np.clip(f / c, 0.0, 1.0), t_best))
+    bad = ~(np.isfinite(s_best) & np.isfinite(t_best))
+    if bad.any():
+        s_best[bad] = t_best[bad] = 0.0
+    gap = r + s_best[:, None] * d1 - t_best[:, None] * d2
+    out: Array = np.einsum("nk,nk->n", gap, gap)
+    return out
 
 
 #: The unit square's vertices (s, t): the first two with s = t (no pose term in q).
@@ -445,6 +483,10 @@ def smallest_of_items(
         np.minimum.at(dropped, owner[drop], prior[drop])
         live = np.flatnonzero(~drop)
         live = live[~np.isin(live, f)]
+    if ENDS_FIRST and lo_all is not None and hi_all is not None and len(live):
+        live = _ends_first(
+            fr, R1, r1, owner, pair, piece, (lo_all, hi_all), live, out, st, dropped, rel, floor
+        )
     for a in range(0, len(live), ITEM_LIMIT):
         sel = live[a : a + ITEM_LIMIT]
         span = None if lo_all is None or hi_all is None else (lo_all[sel], hi_all[sel])
@@ -479,6 +521,58 @@ def smallest_of_items(
     with np.errstate(invalid="ignore"):
         out.converged = (out.upper - out.lower) <= tol
     return out
+
+
+def _ends_first(
+    fr: Frame,
+    R1: Array,
+    r1: Array,
+    owner: Ints,
+    pair: Ints,
+    piece: Ints,
+    cells: tuple[Array, Array],
+    live: Ints,
+    out: Clearance,
+    st: _State,
+    dropped: Array,
+    rel: float,
+    floor: float,
+) -> Ints:
+    """The items ``live`` of :func:`smallest_of_items` left for the exact programs: each
+    item on a segment is first evaluated at its cell's two ends (values reached, folded
+    into ``out``) and bounded on its cell by their tangent planes (the branch and bound's
+    cell bound, :func:`_cell_bound`: docs/derivation.md section 13, "the pose alone");
+    an item whose bound is within the width of its design's best is dropped (its bound
+    folded into ``dropped``), as the prior drops one.  Two closest-point solves an item
+    instead of the hulls' program, which most items near a tie never need."""
+    on_seg = ~fr.is_box[piece[live]]
+    seg, rest = live[on_seg], live[~on_seg]
+    if not len(seg):
+        return live
+    lo, hi = cells
+    margin = 64 * np.finfo(float).eps * (fr.scale * (1.0 + np.abs(R1) + np.abs(r1))) ** 2
+    K2 = fr.col2[:, 0]
+    bound = np.empty(len(seg))
+    step = max(1, ITEM_LIMIT // 2)
+    for a in range(0, len(seg), step):
+        sel = seg[a : a + step]
+        rep = np.repeat(sel, 2)
+        u = np.zeros((len(rep), 3))
+        u[0::2, 0] = lo[sel, 0]
+        u[1::2, 0] = hi[sel, 0]
+        o = owner[rep]
+        g, s_, t_, ell = squared_distances(fr, R1[o], r1[o], pair[rep], piece[rep], u)
+        _fold(out, o, g, pair[rep], piece[rep], u, s_, t_)
+        ell = ell.reshape(len(sel), 2, 4)
+        width2 = (hi[sel, 0] - lo[sel, 0]) ** 2
+        bound[a : a + len(sel)] = (
+            _cell_bound(ell[:, 0], ell[:, 1], K2[piece[sel]] * width2) - margin[owner[sel]]
+        )
+    st.upper = out.upper
+    drop = bound >= out.upper[owner[seg]] - _tol(st, rel, floor)[owner[seg]]
+    np.minimum.at(dropped, owner[seg][drop], bound[drop])
+    kept: Ints = np.sort(np.concatenate([seg[~drop], rest]))
+    return kept
 
 
 def bnb_of_items(

@@ -74,7 +74,13 @@ from .._types import Array, Ints
 from ..errors import UnsupportedError
 from ..problem import Problem
 from ..progress import Progress
-from .clearance_bnb import Frame, clearance_frame, smallest_of_items, squared_distances
+from .clearance_bnb import (
+    Frame,
+    clearance_frame,
+    segment_values,
+    smallest_of_items,
+    squared_distances,
+)
 from .clearance_qp import hull_sides, hull_vertices
 from .contour import (
     ContourStats,
@@ -305,10 +311,12 @@ def _general_bounds(
         R1 = np.where(dc[:, 0] > 0, box[o, 2], box[o, 0])
         r1 = np.where(dc[:, 1] > 0, box[o, 3], box[o, 1])
         u = np.where(pc_ > 0, it.hi[o], it.lo[o])
-        g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
-        vmin[idx] = g.reshape(len(idx), nc).min(axis=1)
         if len(corners) == 2:
+            g = segment_values(fr, R1, r1, it.pair[o], it.piece[o], u[:, 0])
             vert[idx] = g.reshape(len(idx), 4, 2)
+        else:
+            g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
+        vmin[idx] = g.reshape(len(idx), nc).min(axis=1)
     if known.any():
         vmin[known] = vert[known].min(axis=(1, 2))
     lam = _weights(norms, it, s0, t0, dS, dT, ui, uj, wi, wj)
@@ -635,7 +643,7 @@ def _child_vertices(
         u[ends == 2, 0] = it.hi[o[ends == 2], 0]
         u[ends == 1, 0] = mid_of[o[ends == 1]]
         if len(o):
-            g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
+            g = segment_values(fr, R1, r1, it.pair[o], it.piece[o], u[:, 0])
             at = 0
             for j in jobs:
                 k = len(j[0])

@@ -501,7 +501,7 @@ def test_ends_first_keeps_the_enclosure_of_cells_and_skips_programs(
     from gough_design.workspace import pieces
 
     rng = np.random.default_rng(4)
-    pts = np.cumsum(rng.normal(0, 0.3, (13, 3)), axis=0) * [1, 1, 0.3] + [0.0, 0.0, 1.0]
+    pts = np.cumsum(rng.normal(0, 0.02, (13, 3)), axis=0) + [0.0, 0.0, 1.0]
     segs = "".join(
         f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n"
         for a, b in zip(pts[:-1], pts[1:], strict=True)

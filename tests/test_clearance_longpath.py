@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_clearance_region import (
     ROBOT,
     _axes,
@@ -150,6 +152,63 @@ def test_look_ahead_is_below_the_sampled_distance_on_each_child() -> None:
     assert (low <= smallest + 1e-12).all(), np.argwhere(low > smallest + 1e-12)[:3]
     tight = int((low > 0.5 * smallest).sum())
     assert tight > 200  # the bound is not vacuous
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    spacing=st.floats(1.0, 30.0),
+    seed=st.integers(0, 2**16),
+    step=st.floats(0.005, 0.3),
+    side=st.sampled_from([0.004, 0.05, 0.4]),
+    halve=st.booleans(),
+)
+def test_look_ahead_on_close_pairs_of_legs(
+    spacing: float, seed: int, step: float, side: float, halve: bool
+) -> None:
+    # The look-ahead's bound on robots whose legs come in close pairs (a few degrees
+    # apart at the base, crossing over at the platform: closest points inside both axes,
+    # nearly parallel legs), random walks, with the pose cells halved or not: at most
+    # the test's squared distance on a grid of each child's cell.
+    base, plat = [], []
+    for c in (0, 120, 240):
+        base += [c - spacing, c + spacing]
+        plat += [c + 60 + spacing, c + 60 - spacing]
+    robot = f"[robot]\nbase_angles_deg = {base}\nplatform_angles_deg = {plat}\n"
+    p = problem_of(robot + plane((0.0, 1.5), (0.0, 1.5)) + walk(9, seed, step) + clearance(0.05))
+    pairs = np.asarray(pair_list(6, "all"))
+    fr = clearance_frame(p, [tuple(x) for x in pairs.tolist()])
+    it, nodes = _random_items(p, 60, seed, (side,))
+    _, _, _, _, lam, _, _, vert = cr._bounds(fr, cr._Norms(fr), nodes, it)
+    rows = np.arange(0, len(it), 2) if halve else np.zeros(0, np.int64)
+    mid = 0.5 * (it.lo[rows, 0] + it.hi[rows, 0])
+    hi = it.hi.copy()
+    hi[rows, 0] = mid
+    lo_b = it.lo[rows].copy()
+    lo_b[:, 0] = mid
+    out = cr._Items(
+        np.concatenate([it.node, it.node[rows]]),
+        np.concatenate([it.pair, it.pair[rows]]),
+        np.concatenate([it.piece, it.piece[rows]]),
+        np.concatenate([it.lo, lo_b]),
+        np.concatenate([hi, it.hi[rows]]),
+    )
+    out.vert = cr._child_vertices(fr, nodes, it, vert, rows, np.zeros(len(rows), np.int64), mid)
+    low = cr._child_lower(fr, nodes, out, np.concatenate([lam, lam[rows]]))
+    n = len(out)
+    g3, g9 = np.linspace(0, 1, 3), np.linspace(0, 1, 9)
+    grid = np.array(np.meshgrid(g3, g3, g9, indexing="ij")).reshape(3, -1).T
+    b = cr.quarters(nodes)[4 * out.node[:, None] + np.arange(4)][:, :, None, :]
+    R1 = b[..., 0] + grid[None, None, :, 0] * (b[..., 2] - b[..., 0])
+    r1 = b[..., 1] + grid[None, None, :, 1] * (b[..., 3] - b[..., 1])
+    lam_u = out.lo[:, 0, None, None] + grid[None, None, :, 2] * (out.hi - out.lo)[:, 0, None, None]
+    lam_u = np.broadcast_to(lam_u, R1.shape)
+    vals = _true_g(
+        p, pairs[out.pair], out.piece, R1.reshape(n, -1), r1.reshape(n, -1), lam_u.reshape(n, -1)
+    ).reshape(n, 4, -1)
+    smallest = vals.min(axis=2)
+    known = np.isfinite(low)
+    assert known.all()
+    assert (low <= smallest + 1e-12 * (1 + smallest)).all(), np.argwhere(low > smallest)[:3]
 
 
 @pytest.mark.slow

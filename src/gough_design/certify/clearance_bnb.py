@@ -544,14 +544,19 @@ def _ends_first(
     cell bound, :func:`_cell_bound`: docs/derivation.md section 13, "the pose alone");
     an item whose bound is within the width of its design's best is dropped (its bound
     folded into ``dropped``), as the prior drops one.  Two closest-point solves an item
-    instead of the hulls' program, which most items near a tie never need."""
-    on_seg = ~fr.is_box[piece[live]]
+    instead of the hulls' program, which most items near a tie never need.  Only the
+    cells whose pose term ``|M|^2 (b - a)^2`` is at most ``floor`` (short moves)."""
+    lo, hi = cells
+    K2 = fr.col2[:, 0]
+    # Only short cells: the bound's pose term |M|^2 (b - a)^2 / 4 at most a quarter of
+    # the floor (min^2 on the region's lines), else it rarely drops a key (the demo's
+    # long segments: 12% slower with every cell).
+    pose_term = K2[piece[live]] * (hi[live, 0] - lo[live, 0]) ** 2
+    on_seg = ~fr.is_box[piece[live]] & (pose_term <= floor)
     seg, rest = live[on_seg], live[~on_seg]
     if not len(seg):
         return live
-    lo, hi = cells
     margin = 64 * np.finfo(float).eps * (fr.scale * (1.0 + np.abs(R1) + np.abs(r1))) ** 2
-    K2 = fr.col2[:, 0]
     bound = np.empty(len(seg))
     step = max(1, ITEM_LIMIT // 2)
     for a in range(0, len(seg), step):

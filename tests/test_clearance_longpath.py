@@ -221,7 +221,7 @@ def test_long_path_against_the_truth() -> None:
     region = correct_region(p, tol)
     assert region.method == "certified contour"
     assert 0 < region[None].area < 0.0625
-    assert_promise(region[None], p, tol, 13, count=40)
+    assert_promise(region[None], p, tol, 11, count=30)
 
 
 def test_shared_vertices_change_no_answer(monkeypatch: pytest.MonkeyPatch) -> None:

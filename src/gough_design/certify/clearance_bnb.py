@@ -6,6 +6,9 @@ branch and bound on the pose as the fallback.
 convex hulls: the value reached and a dual lower bound); a design whose
 enclosure is wider than asked (round-off in degenerate geometry) is enclosed
 again by the branch and bound below (:func:`bnb_clearance`, :func:`bnb_of_items`).
+On short pose cells (the region's sample lines on long paths) :func:`smallest_of_items`
+bounds each item from its cell's ends first and solves the program only for the
+items that bound leaves within reach (:func:`_ends_first`).
 
 The clearance of legs ``i`` and ``j`` at a pose is the distance between the
 segments ``A_iB_i`` and ``A_jB_j``; its square is
@@ -64,6 +67,7 @@ __all__ = [
     "bnb_clearance",
     "bnb_of_items",
     "clearance_frame",
+    "segment_values",
     "smallest_clearance",
     "smallest_of_items",
     "squared_distances",

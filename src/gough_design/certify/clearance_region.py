@@ -218,13 +218,14 @@ def _margin(fr: Frame, nodes: Array) -> Array:
 
 
 def _general_bounds(
-    fr: Frame, norms: _Norms, nodes: Array, it: _Items
+    fr: Frame, norms: _Norms, nodes: Array, it: _Items, m2: float = np.inf
 ) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_], Array]:
     """Per item: ``lower`` (g over the cell), ``upper`` (a bound of G^2 at every design of
     the node), the enclosure ``[glo, ghi]`` (n, 2) of ``grad_d g`` over the cell, and
     the concavity weights (n, 5) of :func:`_weights`, whether the pose cell is what
     widens the gradient most, whether the item is its pair's axis item on the cell,
-    and ``g`` at the cell's vertices (:attr:`_Items.vert`; NaN on boxes).
+    and ``g`` at the cell's vertices (:attr:`_Items.vert`; NaN on boxes).  The axis
+    test only where ``lower < m2`` (elsewhere False: such items are dropped anyway).
     ``it.vert``'s known values are taken, not computed again."""
     n = len(it)
     box = nodes[it.node]
@@ -341,7 +342,12 @@ def _general_bounds(
     heavy = ((dS > 0) | (dT > 0)) & (mh > HEAVY * (norms.nu[i] * hR + norms.nw[it.piece, i] * hr))
     # Pinned at a vertex with s = t: the item is the pair's AA (s = t = 0) or BB (1)
     # distance on the whole cell, which an axis item of the node carries exactly.
-    same = (vertex & (s0 == t0)) | _pinned(fr, box, it, uc, hu, hR, hr, margin)
+    # Only where it matters: an item with lower >= min^2 is dropped whatever it is.
+    same = np.zeros(n, bool)
+    r = np.flatnonzero(lower < m2)
+    if len(r):
+        pinned = _pinned(fr, box[r], it.take(r), uc[r], hu[r], hR[r], hr[r], margin[r])
+        same[r] = (vertex[r] & (s0[r] == t0[r])) | pinned
     del g0
     return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same, vert
 
@@ -396,7 +402,7 @@ AA, BB = -1, -2
 
 
 def _bounds(
-    fr: Frame, norms: _Norms, nodes: Array, it: _Items
+    fr: Frame, norms: _Norms, nodes: Array, it: _Items, m2: float = np.inf
 ) -> tuple[Array, Array, Array, Array, Array, NDArray[np.bool_], NDArray[np.bool_], Array]:
     """:func:`_general_bounds` for the items on a piece; exact for the axis items
     (``piece`` :data:`AA`: ``g = R1^2 |u_i - u_j|^2``; :data:`BB`: ``r1^2 |w_i - w_j|^2``,
@@ -410,7 +416,7 @@ def _bounds(
     vert = np.full((n, 4, 2), np.nan)
     gen = it.piece >= 0
     if gen.any():
-        out = _general_bounds(fr, norms, nodes, it.take(gen))
+        out = _general_bounds(fr, norms, nodes, it.take(gen), m2)
         lower[gen], upper[gen], glo[gen], ghi[gen], lam[gen], heavy[gen], same[gen] = out[:7]
         vert[gen] = out[7]
     ax = np.flatnonzero(~gen)
@@ -716,7 +722,7 @@ def _subdivide(
     def prune(
         nodes: Array, it: _Items
     ) -> tuple[_Items, Array, Array, Array, NDArray[np.bool_], Any]:
-        lower, upper, glo, ghi, lam, heavy, same, vert = _bounds(fr, norms, nodes, it)
+        lower, upper, glo, ghi, lam, heavy, same, vert = _bounds(fr, norms, nodes, it, m2)
         outer = _outer(len(nodes), it.node, upper, m2)
         keep = (lower < m2) & ~outer[it.node] & ~same
         group = (it.node * n_pairs + it.pair) * n_pieces + it.piece

@@ -209,7 +209,10 @@ class LegClearance(Constraint):
         T = model.targets
         pc = pieces(problem)[int(T.piece[t])]
         rec = enclosure(max(lo, 0.0), hi)
-        rec["converged"] = bool(w.converged[0])
+        # The search's width is on the squared distance (relative: the distance's is at
+        # most that, about half); the record's eps is the distance's.
+        wanted = VERIFY_REL * hi if eps is None else eps
+        rec["converged"] = bool(w.converged[0]) or hi - lo <= wanted
         rec["witness"] = {
             "legs": [int(T.leg[t]) + 1, int(T.params["pair"][t]) + 1],
             "pose": pc.describe(pc.where_of(x)),
@@ -291,6 +294,19 @@ class LegClearance(Constraint):
             return ("kind", "the leg clearance's region is not made of conics")
         return None
 
+    def finest_tolerance(self, problem: Problem) -> float | None:
+        """With a box of poses, :data:`BOX_FINEST_TOLERANCE` of the rectangle's diagonal
+        (never finer than the tolerance every region is drawn at, 1e-3 of the
+        rectangle's shorter side, region.working_tolerance, written here: the kind does
+        not import the region module; a thin rectangle is not refused whatever is
+        asked); on segments alone, any."""
+        if not problem.boxes:
+            return None
+        x0, y0, x1, y1 = problem.plane.bounds
+        diagonal = problem.plane.diagonal
+        drawn_at = 1e-3 * max(min(x1 - x0, y1 - y0), 1e-3 * diagonal)
+        return min(BOX_FINEST_TOLERANCE * diagonal, drawn_at)
+
     def closed_region(
         self,
         problem: Problem,
@@ -305,15 +321,8 @@ class LegClearance(Constraint):
         from ..certify.clearance_region import clearance_region
         from ..errors import UnsupportedError
 
-        # Never finer than the tolerance every region is drawn at (1e-3 of the
-        # rectangle's shorter side, region.working_tolerance, written here: the kind
-        # does not import the region module): a thin rectangle is not refused whatever
-        # is asked.
-        x0, y0, x1, y1 = problem.plane.bounds
-        diagonal = problem.plane.diagonal
-        drawn_at = 1e-3 * max(min(x1 - x0, y1 - y0), 1e-3 * diagonal)
-        finest = min(BOX_FINEST_TOLERANCE * diagonal, drawn_at)
-        if problem.boxes and tolerance < finest:
+        finest = self.finest_tolerance(problem)
+        if finest is not None and tolerance < finest:
             # Measured (certify/clearance_region.py's hulls, the demo's robot and one
             # box): 0.9 s CPU at 1e-2, 1.9 s at 1e-3, 11 s at 1e-4; where the closest
             # points are a joint against the other leg's axis inside a box of positions
@@ -362,11 +371,16 @@ class LegClearance(Constraint):
         where = u[0] if not pc.solid else fr.start[k] + fr.M[k] @ u
         i, j = (int(v) for v in fr.pairs[int(w.pair[0])])
         dist = float(d[0])
+        # Legs that touch to round-off: the squared distance is computed within 64 eps
+        # of the problem's squared scale (certify/clearance_bnb.py), so a distance below
+        # its square root is no distance (its ratio would be a number of round-off).
+        design = 1.0 + abs(float(np.asarray(R1).flat[0])) + abs(float(np.asarray(r1).flat[0]))
+        touch = math.sqrt(64 * np.finfo(float).eps) * fr.scale * design
         return {
             "kind": self.kind,
             "ok": dist >= self.min,
             "min_distance": dist,
-            "ratio": self.min / dist if dist > 0 else None,  # JSON has no infinity
+            "ratio": self.min / dist if dist > touch else None,  # JSON has no infinity
             "legs": [i + 1, j + 1],
             "pose": cast(Pose, pc.describe(where)),
             "points": [float(w.s[0]), float(w.t[0])],

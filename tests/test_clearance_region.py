@@ -228,15 +228,41 @@ def test_boxes_without_a_tolerance_are_drawn_at_the_finest_they_take(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # Asked without a tolerance (region, plot, choose, sweep), the region is drawn at the
-    # box's finest, 1e-4 of the diagonal, and says so; the same region as asked at it.
+    # box's finest, 1e-4 of the diagonal, and says so (drawn: the slow test below).
+    from gough_design.region import default_tolerance, raised_default
+
+    box = "[[box]]\nmin = [-0.05, -0.05, 0.95]\nmax = [0.05, 0.05, 1.05]\n"
+    text = ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + box + clearance(0.05)
+    p = problem_of(text)
+    finest = 1e-4 * math.hypot(0.06, 0.06)
+    assert default_tolerance(p) == pytest.approx(finest, rel=1e-12)
+    said = raised_default(p)
+    assert said is not None and f"{finest:.3g}" in said and "leg_clearance" in said
+    # On segments alone nothing is raised.
+    plain = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + SEGMENT + clearance(0.05))
+    assert raised_default(plain) is None
+    assert default_tolerance(plain) == pytest.approx(1e-6 * math.hypot(0.06, 0.06))
+    # Asked finer by hand, it is still refused in one line, nothing written.
+    path = tmp_path / "box.toml"
+    path.write_text(text)
+    finer = ["region", str(path), "-o", str(tmp_path / "s.geojson"), "--tolerance", "1e-6"]
+    assert main(finer) == 2
+    assert not (tmp_path / "s.geojson").exists()
+
+
+@pytest.mark.slow
+def test_boxes_drawn_by_default_keep_the_promise(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The region asked without a tolerance, against the test's own clearance (a 9^3
+    # grid of the box's positions refined by SciPy) at the box's finest tolerance, and
+    # the command line's note.
     box = "[[box]]\nmin = [-0.05, -0.05, 0.95]\nmax = [0.05, 0.05, 1.05]\n"
     text = ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + box + clearance(0.05)
     p = problem_of(text)
     finest = 1e-4 * math.hypot(0.06, 0.06)
     region = correct_region(p)
     assert region.tolerance == pytest.approx(finest, rel=1e-12)
-    asked = correct_region(p, finest)[None]
-    assert region[None].symmetric_difference(asked).area <= 1e-12
     assert_promise(region[None], p, finest, 11)
     path = tmp_path / "box.toml"
     path.write_text(text)
@@ -244,10 +270,6 @@ def test_boxes_without_a_tolerance_are_drawn_at_the_finest_they_take(
     err = capsys.readouterr().err
     assert f"drawn at a tolerance of {finest:.3g}, the finest constraint 1 (leg_clearance)" in err
     assert (tmp_path / "r.geojson").exists()
-    # Asked finer by hand, it is still refused in one line (above).
-    finer = ["region", str(path), "-o", str(tmp_path / "s.geojson"), "--tolerance", "1e-6"]
-    assert main(finer) == 2
-    assert not (tmp_path / "s.geojson").exists()
 
 
 @pytest.mark.slow

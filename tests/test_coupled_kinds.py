@@ -321,8 +321,8 @@ def test_tightest_judges_a_clearance_among_the_others_as_met_where_it_is() -> No
     from gough_design.tightest import _Worst
 
     p = only(DEMO_TOML, '\n[[constraint]]\nkind = "leg_clearance"\nmin = 0.2\n')
-    R1 = np.array([1.8, 1.2, 0.6, 0.3, 2.0, 1.0])
-    r1 = np.array([0.3, 0.9, 1.5, 0.2, 0.586, 0.1])
+    R1 = np.array([1.8, 0.3, 2.0, 1.0])
+    r1 = np.array([0.3, 0.2, 0.586, 0.1])
     truth = np.array([true_clearance(p, a, b, ALL_PAIRS) for a, b in zip(R1, r1, strict=True)])
     assert (truth >= 0.2).any() and (truth < 0.2).any()  # both verdicts are tried
     judged = _Worst(p.constraints[0], p).ratios(

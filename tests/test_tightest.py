@@ -300,7 +300,10 @@ to   = [ 0.3, -0.2, 1.1]
     [
         '[[constraint]]\nkind = "leg_velocity"\nmax = 0.32\n'
         "velocities = [[0.0, 0.0, 0.4], [0.3, 0.2, 0.0]]\n",
-        '[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n',
+        pytest.param(
+            '[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n',
+            marks=pytest.mark.slow,
+        ),
     ],
 )
 def test_tightest_proposes_nothing_where_every_design_is_singular(

@@ -20,6 +20,7 @@ from gough_design import check
 from gough_design.certify.conditioning_bnb import worst_condition
 from gough_design.certify.verify import verify
 from gough_design.load import parse_problem
+from gough_design.testing.problems import robot_head
 
 LENGTH = 0.5
 
@@ -48,13 +49,9 @@ length = 0.5
 """
 FLIP_DESIGN = (1.7798444599691603, 1.1419474753553192)
 
-BOX = """
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [10, -20, 130, 100, 250, 220]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
+BOX = (
+    robot_head()
+    + """
 [[box]]
 min = [0.3, -0.5, 0.3]
 max = [0.7, -0.3, 0.5]
@@ -64,14 +61,11 @@ kind = "conditioning"
 max = 50
 length = 0.5
 """
+)
 
-COND = """
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [-45, 45, 75, 165, 195, 285]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
+COND = (
+    robot_head((-45, 45, 75, 165, 195, 285))
+    + """
 [[segment]]
 from = [-0.3, -0.2, 1.0]
 to   = [ 0.3, -0.2, 1.1]
@@ -84,6 +78,7 @@ kind = "conditioning"
 max = 50.0
 length = 0.5
 """
+)
 
 
 def robot(text: str) -> tuple[Any, Any, list[tuple[str, Any, Any, Any]]]:

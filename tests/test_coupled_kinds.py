@@ -25,6 +25,7 @@ from gough_design.cli import main
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
+from gough_design.testing.problems import robot_head
 from gough_design.testing.reference import refined_min
 
 CLEARANCE = '\n[[constraint]]\nkind = "leg_clearance"\nmin = 0.05\n'
@@ -389,13 +390,8 @@ def test_legs_that_cross_to_round_off_have_no_ratio() -> None:
     # reviewer): the distance there is round-off (1e-15), and its ratio min / distance
     # would be a number of round-off (1e13); it is null, as where the legs touch exactly.
     text = (
-        """
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [10, -20, 130, 100, 250, 220]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
+        robot_head()
+        + """
 [[segment]]
 from = [0.47668313489978414, -0.4234610716238917, 0.34824184189419066]
 to   = [0.6766831348997842, -0.32346107162389165, 0.5482418418941907]

@@ -17,14 +17,11 @@ from scipy.spatial.transform import Rotation
 
 from gough_design.load import parse_problem
 from gough_design.rank import REGULAR, SINGULAR, UNDECIDED, det_sign_test
+from gough_design.testing.problems import robot_head
 
-SGV = """
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [10, -20, 130, 100, 250, 220]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
+SGV = (
+    robot_head()
+    + """
 [[segment]]
 from = [0.3, -0.5, 0.3]
 to = [0.3, -0.3, 0.3]
@@ -34,6 +31,7 @@ kind = "leg_velocity"
 max = 0.5
 velocities = [[0.0, 0.0, 0.4]]
 """
+)
 
 
 def dets(text: str, R1: float, r1: float, n_seg: int = 2001, n_box: int = 17) -> list[Any]:

@@ -20,6 +20,7 @@ from gough_design import (
     demo_problem,
 )
 from gough_design.cli import main
+from gough_design.testing.problems import robot_head
 from gough_design.tightest import tightest
 
 
@@ -282,17 +283,14 @@ max = 5.0
     assert not (tmp_path / "c" / "best.json").exists()
 
 
-PARALLEL = """
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [-15, 15, 105, 135, 225, 255]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
+PARALLEL = (
+    robot_head((-15, 15, 105, 135, 225, 255))
+    + """
 [[segment]]
 from = [-0.3, -0.2, 1.0]
 to   = [ 0.3, -0.2, 1.1]
 """
+)
 
 
 @pytest.mark.parametrize(
@@ -346,13 +344,9 @@ def test_tightest_warns_of_a_nearly_singular_design(
     # design is proposed, with a warning; its condition number computed here.
     from scipy.spatial.transform import Rotation
 
-    text = """
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [10, -20, 130, 100, 250, 220]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
+    text = (
+        robot_head()
+        + """
 [[box]]
 min = [0.3, -0.5, 0.3]
 max = [0.7, -0.3, 0.5]
@@ -362,6 +356,7 @@ kind = "leg_velocity"
 max = 0.5
 velocities = [[0.0, 0.0, 0.4], [0.3, 0.2, 0.0]]
 """
+    )
     path = tmp_path / "near.toml"
     path.write_text(text)
     import json

@@ -29,6 +29,7 @@ __all__ = [
     "HAND_MADE",
     "SLIDING_RAIL_TOML",
     "assert_matches_reference",
+    "robot_head",
     "relative_tol",
     "boxes_velocity",
     "boxes_length",
@@ -46,6 +47,29 @@ __all__ = [
     "per_leg_planes",
     "several_velocities",
 ]
+
+#: The platform angles of a robot whose legs cross at some poses (a reviewer's: legs 1 and 2
+#: meet near C = (0.5767, -0.3735, 0.4482) at R1 = 1, r1 = 0.5, a 40-degree roll).
+CROSSING_PLATFORM = (10, -20, 130, 100, 250, 220)
+
+
+def robot_head(platform_angles_deg: tuple[float, ...] = CROSSING_PLATFORM) -> str:
+    """A problem file's ``[robot]`` and ``[plane]`` tables: the demo's base angles, these
+    platform angles (default :data:`CROSSING_PLATFORM`), R1 and r1 from 0 to 2.
+
+    >>> from gough_design.load import parse_problem
+    >>> import tomllib
+    >>> rest = {"segment": [{"from": [0, 0, 1], "to": [0, 0, 1.1]}],
+    ...         "constraint": [{"kind": "leg_length", "max": 2.0}]}
+    >>> parse_problem(tomllib.loads(robot_head()) | rest).robot.legs
+    6
+    """
+    angles = ", ".join(f"{a:g}" for a in platform_angles_deg)
+    return (
+        "\n[robot]\nbase_angles_deg     = [-15, 15, 105, 135, 225, 255]\n"
+        f"platform_angles_deg = [{angles}]\n[plane]\nR1 = [0.0, 2.0]\nr1 = [0.0, 2.0]\n"
+    )
+
 
 #: A sliding robot (seed section 5): three legs of length 1.2 on rails (one tilted), the low
 #: branch, two segments (the second turned) and a rail stroke in [0, 0.4]; as a problem file.

@@ -366,3 +366,23 @@ def test_region_figure_units_in_labels_and_area() -> None:
     assert ax.get_ylabel() == "r1 (platform joint radius, mm)"
     (area,) = [t for t in ax.texts if t.get_gid() == "area"]
     assert area.get_text().split(" (")[0].endswith(" mm²")
+
+
+def test_a_kind_too_slow_to_outline_is_named_in_the_legend() -> None:
+    # The conditioning bounds the region but gets no outline of its own (drawing it
+    # alone would double minutes of work): the legend says so, so that the region's
+    # edge it makes is accounted for.
+    import dataclasses
+
+    from gough_design import demo_problem
+    from gough_design.constraints.conditioning import Conditioning
+    from gough_design.figures.region import NOT_OUTLINED, figure
+
+    base = demo_problem()
+    p = dataclasses.replace(
+        base, constraints=(*base.constraints, Conditioning(max=50.0, length=0.5))
+    )
+    regions = {None: correct_region(base)[None]}  # a stand-in: the legend is the point
+    labels = [t.get_text() for t in figure(p, regions=regions).legends[0].get_texts()]
+    assert "condition number <= 50" + NOT_OUTLINED in labels
+    assert any(label.startswith("leg velocity") for label in labels)

@@ -424,6 +424,10 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
         )
     pointwise = pointwise_kinds(choice.problem)
     if pointwise:
+        from .figures.region import NOT_OUTLINED
+
+        # choose checks them at its nodes: they are not in its region at all.
+        handles = [h for h in handles if not str(h.get_label()).endswith(NOT_OUTLINED)]
         # Kinds no region draws hold at the nodes only: the grey
         # region is the other constraints', and says so.
         for h in handles:

@@ -359,6 +359,10 @@ class _Overlay:
     regions: Mapping[Key, BaseGeometry]
 
 
+#: A legend entry's end for a constraint of the region drawn without its own outline.
+NOT_OUTLINED = ": in the region, not outlined (its own region is slow to draw)"
+
+
 def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> list[_Overlay]:
     """Each constraint's own region, styled, when there are several.  A kind with
     neither conics nor a certified contour has no outline, nor has one whose region is
@@ -453,6 +457,19 @@ def _legend_handles(
                 label=o.label + empty(o.regions) + (" (does not bind)" if idle else ""),
             )
         )
+    if regions is not None and len(problem.constraints) > 1:
+        # The kinds too slow to draw twice bound the region with no outline of their own.
+        handles += [
+            Line2D(
+                [],
+                [],
+                linestyle="none",
+                label=constraint_label(c, None, problem.robot.kind is RobotKind.SLIDING)
+                + NOT_OUTLINED,
+            )
+            for c in problem.constraints
+            if not type(c).drawn_in_choose
+        ]
     # The region and the curves drawn over it are two kinds of mark already.
     if (handles or conics) and regions is not None:
         label = "correct region" + empty(regions)

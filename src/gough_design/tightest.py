@@ -318,7 +318,20 @@ def _all_singular(
 
 def _regular_grid(problem: Problem, checks: Sequence[_Worst]) -> NDArray[np.bool_]:
     """Per design of the rectangle's grid, whether it meets the others and is regular
-    (no structural singular set, no rank lost at a sampled pose)."""
+    (no structural singular set, no rank lost at a workspace pose)."""
+    R1, r1, _, _, ok = _others_on_grid(problem, checks)
+    pick = np.flatnonzero(ok)
+    for start in range(0, len(pick), _CHUNK):
+        part_ = pick[start : start + _CHUNK]
+        ok[part_] &= ~singular_at_poses(problem, R1[part_], r1[part_])
+    return ok
+
+
+def _others_on_grid(
+    problem: Problem, checks: Sequence[_Worst]
+) -> tuple[Array, Array, Array, Array, NDArray[np.bool_]]:
+    """The rectangle's _GRID x _GRID designs ``(R1, r1)``, as one column per leg, and
+    whether each meets the other constraints away from the structural singular sets."""
     x0, y0, x1, y1 = problem.plane.bounds
     gx, gy = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
     R1, r1 = gx.ravel(), gy.ravel()
@@ -327,11 +340,7 @@ def _regular_grid(problem: Problem, checks: Sequence[_Worst]) -> NDArray[np.bool
     ok = ~structurally_singular(problem, R1, r1)
     for w in checks:
         ok &= np.all(w.ratios(R1m, r1m) <= 1.0, axis=1)
-    pick = np.flatnonzero(ok)
-    for start in range(0, len(pick), _CHUNK):
-        part_ = pick[start : start + _CHUNK]
-        ok[part_] &= ~singular_at_poses(problem, R1[part_], r1[part_])
-    return ok
+    return R1, r1, R1m, r1m, ok
 
 
 class _NoDesign(Exception):
@@ -445,19 +454,12 @@ def _regular_instead(
     (None: every grid design the others leave is singular)."""
     if problem.plane_keys != (None,):
         return results  # per-leg planes: kept (a sampled singular pose is unusual)
-    x0, y0, x1, y1 = problem.plane.bounds
-    gx, gy = np.meshgrid(np.linspace(x0, x1, _GRID), np.linspace(y0, y1, _GRID))
-    R1, r1 = gx.ravel(), gy.ravel()
-    legs = problem.robot.legs
-    R1m, r1m = np.repeat(R1[:, None], legs, 1), np.repeat(r1[:, None], legs, 1)
+    R1, r1, R1m, r1m, ok = _others_on_grid(problem, checks)
     if target.lengthwise:
         lo, hi = target.lengths(R1m, r1m)
         value = (hi if which is Side.MAX else -lo).max(axis=1)
     else:
         value = target.values(R1m, r1m).max(axis=1)
-    ok = ~structurally_singular(problem, R1, r1)
-    for w in checks:
-        ok &= np.all(w.ratios(R1m, r1m) <= 1.0, axis=1)
     order = np.flatnonzero(ok)[np.argsort(value[ok])]
     for start in range(0, len(order), 64):
         pick = order[start : start + 64]

@@ -184,8 +184,35 @@ def squared_distances(
 
     ``R1``, ``r1`` per item; ``u`` (n, 3) the pose parameters on the piece.
     """
-    i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
     P = fr.start[piece] + np.einsum("nkc,nc->nk", fr.M[piece], u)
+    best, s_best, t_best, (a, b, c, e, f) = _closest(fr, R1, r1, pair, piece, P)
+    # dq/ds = 2 e . d1, dq/dt = -2 e . d2 at e = r + s d1 - t d2 (expanded as above).
+    ps = 2 * (e + s_best * a - t_best * b)
+    pt = -2 * (f + s_best * b - t_best * c)
+    ell = (
+        best[:, None]
+        + ps[:, None] * (VERTICES[None, :, 0] - s_best[:, None])
+        + pt[:, None] * (VERTICES[None, :, 1] - t_best[:, None])
+    )
+    ell = np.where(np.isfinite(ell), ell, -np.inf)
+    return best, s_best, t_best, ell
+
+
+def segment_values(fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, lam: Array) -> Array:
+    """The squared distances ``g`` of :func:`squared_distances` alone, on segments
+    (``lam`` (n,) the pose parameter): the same arithmetic, to the bit (``P = start +
+    lam M_0``: the other columns' products are zeros), without the tangent planes."""
+    P = fr.start[piece] + fr.M[piece, :, 0] * lam[:, None]
+    return _closest(fr, R1, r1, pair, piece, P)[0]
+
+
+def _closest(
+    fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, P: Array
+) -> tuple[Array, Array, Array, tuple[Array, Array, Array, Array, Array]]:
+    """``(g, s, t, (a, b, c, e, f))`` per item at platform centres ``P`` (n, 3): the
+    squared distance of the two axes, its closest points, and the quadratic's
+    coefficients (``q = a s^2 - 2 b s t + c t^2 + 2 e s - 2 f t + |r|^2``)."""
+    i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
     Ai = R1[:, None] * fr.u[i]
     Aj = R1[:, None] * fr.u[j]
     d1 = P + r1[:, None] * fr.w[piece, i] - Ai
@@ -216,52 +243,8 @@ def squared_distances(
     # The value at the points chosen without the expansion's cancellation (legs that
     # nearly touch: the expanded form's error is eps |d|^2, not eps |e|^2).
     gap = r + s_best[:, None] * d1 - t_best[:, None] * d2
-    best = np.einsum("nk,nk->n", gap, gap)
-    # dq/ds = 2 e . d1, dq/dt = -2 e . d2 at e = r + s d1 - t d2 (expanded as above).
-    ps = 2 * (e + s_best * a - t_best * b)
-    pt = -2 * (f + s_best * b - t_best * c)
-    ell = (
-        best[:, None]
-        + ps[:, None] * (VERTICES[None, :, 0] - s_best[:, None])
-        + pt[:, None] * (VERTICES[None, :, 1] - t_best[:, None])
-    )
-    ell = np.where(np.isfinite(ell), ell, -np.inf)
-    return best, s_best, t_best, ell
-
-
-def segment_values(fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, lam: Array) -> Array:
-    """The squared distances ``g`` of :func:`squared_distances` alone, on segments
-    (``lam`` (n,) the pose parameter): the same arithmetic, to the bit (``P = start +
-    lam M_0``: the other columns' products are zeros), without the tangent planes."""
-    i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
-    P = fr.start[piece] + fr.M[piece, :, 0] * lam[:, None]
-    ui, uj = fr.u[i], fr.u[j]
-    Ai = R1[:, None] * ui
-    Aj = R1[:, None] * uj
-    d1 = P + r1[:, None] * fr.w[piece, i] - Ai
-    d2 = P + r1[:, None] * fr.w[piece, j] - Aj
-    r = Ai - Aj
-    a = np.einsum("nk,nk->n", d1, d1)
-    b = np.einsum("nk,nk->n", d1, d2)
-    c = np.einsum("nk,nk->n", d2, d2)
-    e = np.einsum("nk,nk->n", d1, r)
-    f = np.einsum("nk,nk->n", d2, r)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        det = a * c - b * b
-        s_best = np.where(det > 0, np.clip((b * f - c * e) / det, 0.0, 1.0), 0.0)
-        t_free = (b * s_best + f) / c
-        t_best = np.clip(t_free, 0.0, 1.0)
-        s_side = np.clip((b * t_best - e) / a, 0.0, 1.0)
-        s_best = np.where((t_free < 0) | (t_free > 1), s_side, s_best)
-        point_i, point_j = ~(a > 0), ~(c > 0)
-        s_best = np.where(point_i, 0.0, np.where(point_j, np.clip(-e / a, 0.0, 1.0), s_best))
-        t_best = np.where(point_j, 0.0, np.where(point_i, np.clip(f / c, 0.0, 1.0), t_best))
-    bad = ~(np.isfinite(s_best) & np.isfinite(t_best))
-    if bad.any():
-        s_best[bad] = t_best[bad] = 0.0
-    gap = r + s_best[:, None] * d1 - t_best[:, None] * d2
-    out: Array = np.einsum("nk,nk->n", gap, gap)
-    return out
+    best: Array = np.einsum("nk,nk->n", gap, gap)
+    return best, s_best, t_best, (a, b, c, e, f)
 
 
 #: The unit square's vertices (s, t): the first two with s = t (no pose term in q).

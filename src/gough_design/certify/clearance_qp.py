@@ -529,12 +529,8 @@ def _part(
     i, j = pairs[pr, 0], pairs[pr, 1]
     R, r = R1[part][:, None], r1[part][:, None]
     Ai, Aj = R * u[i], R * u[j]
-    if corners == 2:
-        y = np.zeros((len(part), 2, 3))
-        y[:, 0, 0] = lo[part, 0]
-        y[:, 1, 0] = hi[part, 0]
-    else:
-        y = lo[part][:, None] + (hi[part] - lo[part])[:, None] * CUBE[None]
+    # Boxes of positions (segments took _segment_part above): the cell's 8 corners.
+    y = lo[part][:, None] + (hi[part] - lo[part])[:, None] * CUBE[None]
     P = start[pc][:, None] + np.einsum("nkc,nqc->nqk", M[pc], y)  # (n, corners, 3)
     Bi = P + (r * w[pc, i])[:, None]
     Bj = P + (r * w[pc, j])[:, None]
@@ -547,16 +543,13 @@ def _part(
         ],
         axis=1,
     )
-    if corners == 2:
-        value, lower, theta, side = hull_distances(V, _TABLES[2])
-    else:
-        value, lower, theta, side = hull_distances(V, _FACES)
-        big = np.einsum("nkc,nkc->nk", V, V).max(axis=1)
-        again = np.flatnonzero(lower < value - 1e-9 * value - 1e-12 * big)
-        if len(again):  # the origin inside a hull (or round-off): every subset
-            got = hull_distances(V[again], _TABLES[8])
-            for mine, redone in zip((value, lower, theta, side), got, strict=True):
-                mine[again] = redone
+    value, lower, theta, side = hull_distances(V, _FACES)
+    big = np.einsum("nkc,nkc->nk", V, V).max(axis=1)
+    again = np.flatnonzero(lower < value - 1e-9 * value - 1e-12 * big)
+    if len(again):  # the origin inside a hull (or round-off): every subset
+        got = hull_distances(V[again], _TABLES[8])
+        for mine, redone in zip((value, lower, theta, side), got, strict=True):
+            mine[again] = redone
     lam_plus = theta[:, 2 : 2 + corners].sum(axis=1)
     lam_minus = theta[:, 2 + corners :].sum(axis=1)
     lam = np.where(side == 0, lam_plus, lam_minus)
@@ -565,8 +558,6 @@ def _part(
         yy = np.einsum("nq,nqc->nc", weights, y) / lam[:, None]
     centre = 0.5 * (lo[part] + hi[part])
     yy = np.where(lam[:, None] > 0, np.clip(yy, lo[part], hi[part]), centre)
-    if corners == 2:
-        yy[:, 1:] = 0.0
     bb = theta[:, 1]
     out.upper[part] = value
     out.lower[part] = lower

@@ -203,12 +203,14 @@ def _classify_with(
 ) -> tuple[NDArray[np.int8], Array]:
     """Per cell: :data:`SINGULAR`, :data:`REGULAR` or :data:`UNDECIDED` (see
     :func:`det_sign_test`) and its grid point of smallest ``|det M|`` (its parameters),
-    in chunks of at most :data:`_POINTS` grid points."""
+    in chunks of at most :data:`_POINTS` grid points (and row-mixed matrices)."""
     m = (_DEG + 1) ** dim
     grid = np.stack(np.meshgrid(*[_GRID] * dim, indexing="ij"), -1).reshape(m, dim)
     out = np.empty(len(owner), np.int8)
     near = np.empty((len(owner), dim))
-    step = max(1, _POINTS // m)
+    # A segment's cell also builds its 64 row-mixed matrices (its Bernstein coefficients
+    # below): the chunk holds _POINTS matrices of either kind.
+    step = max(1, _POINTS // (max(m, len(_SUBSETS)) if dim == 1 else m))
     for a in range(0, len(owner), step):
         sl = slice(a, min(len(owner), a + step))
         o, p = owner[sl], piece[sl]

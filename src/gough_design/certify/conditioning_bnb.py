@@ -207,6 +207,37 @@ def _cut(
     return piece[parent], nlo, nhi, parent
 
 
+def _cut_all(
+    fr: _Frame, piece: NDArray[np.int64], lo: Array, hi: Array
+) -> tuple[NDArray[np.int64], Array, Array, NDArray[np.int64]]:
+    """Each segment's cell cut in :data:`_WAYS` (as :func:`_cut`), each box of
+    positions halved along every coordinate it spans (up to 8 children: the bounds
+    are first order in the box's largest width, so one-way slabs would not sharpen
+    them); the last array is each part's row before the cut."""
+    box = fr.is_box[piece]
+    rows = np.arange(len(piece))
+    sp, slo, shi, spar = _cut(fr, piece[~box], lo[~box], hi[~box], _WAYS)
+    parts = [(sp, slo, shi, rows[~box][spar])]
+    bp, blo, bhi, bpar = piece[box], lo[box].copy(), hi[box].copy(), rows[box]
+    for k in range(3):
+        wide = bhi[:, k] > blo[:, k]
+        mid = 0.5 * (blo[wide, k] + bhi[wide, k])
+        lo2, hi2 = blo[wide].copy(), bhi[wide].copy()
+        hi2[:, k] = mid
+        blo[wide, k] = mid
+        bp = np.concatenate([bp, bp[wide]])
+        bpar = np.concatenate([bpar, bpar[wide]])
+        blo = np.concatenate([blo, lo2])
+        bhi = np.concatenate([bhi, hi2])
+    parts.append((bp, blo, bhi, bpar))
+    return (
+        np.concatenate([q[0] for q in parts]),
+        np.concatenate([q[1] for q in parts]),
+        np.concatenate([q[2] for q in parts]),
+        np.concatenate([q[3] for q in parts]),
+    )
+
+
 def _best_per_owner(
     owner: NDArray[np.int64], value: Array
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -329,37 +360,54 @@ def _search(
     decide: float | None,
 ) -> Worst:
     """The branch and bound from the item boxes ``owner`` (a design), ``piece``,
-    ``lo``, ``hi``."""
+    ``lo``, ``hi``.
+
+    Each box is bounded once (its bounds kept while it waits).  A round cuts every
+    box left, or, past :data:`CUT_BUDGET` of them, best first: the boxes of largest
+    upper end relative to their design's incumbent (and each design's
+    :data:`CUT_EACH` best), the others waiting with their bounds.  Close to a
+    singular pose the bounds are first order only on small boxes and a 3-D box's
+    boxes would multiply by :data:`_WAYS` a round; best first, the incumbent
+    reaches the maximum (a corner, once its box is thin) while few boxes are cut,
+    and then prunes the waiting ones."""
     N = len(R1)
     L, U, w_t, w_x, w_v, converged = _bounds(N)
     design = np.stack([R1, r1], 1)
+    n = len(piece)
+    # The cached bounds of each box (nan: not bounded yet).
+    up = np.full(n, np.nan)
+    cv = np.full(n, -np.inf)  # the centre's value reached
+    plo = np.full((n, 3), -np.inf)
+    phi = np.full((n, 3), np.inf)
     for _ in range(max_rounds):
         if not len(piece):
             break
-        enc = enclose(fr, piece, design[owner], lo, hi, length)
-        low = np.where(enc.centre > LOST, np.inf, enc.lower)
-        centre, up = enc.centre, enc.upper.copy()
-        o, b = _best_per_owner(owner, low)
-        better = low[b] > L[o]
-        ob, bb = o[better], b[better]
-        L[ob], w_t[ob], w_v[ob] = low[bb], piece[bb], centre[bb]
-        w_x[ob, 0], w_x[ob, 1] = R1[ob], r1[ob]
-        w_x[ob, 2:5] = 0.5 * (lo[bb] + hi[bb])
-        seg = ~fr.is_box[piece[bb]]
-        w_x[ob[seg], 3:5] = 0.0
-        # The boxes the cheap enclosure leaves (above the incumbent, and above decide
-        # where there is one) get the mean-value form and the pose gradient.
-        need = (up >= L[owner]) & np.isfinite(L[owner])
-        if decide is not None:
-            need &= up > decide
-        plo = np.full((len(piece), 3), -np.inf)
-        phi = np.full((len(piece), 3), np.inf)
-        if need.any():
-            ix = np.flatnonzero(need)
-            up_mv, plo[ix], phi[ix] = _pose_bounds(
-                fr, piece[ix], design[owner[ix]], lo[ix], hi[ix], length
-            )
-            up[ix] = np.minimum(up[ix], up_mv)
+        new = np.flatnonzero(np.isnan(up))
+        if len(new):
+            enc = enclose(fr, piece[new], design[owner[new]], lo[new], hi[new], length)
+            low = np.where(enc.centre > LOST, np.inf, enc.lower)
+            centre, up_new = enc.centre, enc.upper.copy()
+            o, bb = _best_per_owner(owner[new], low)
+            better = low[bb] > L[o]
+            ob, bb = o[better], bb[better]
+            L[ob], w_t[ob], w_v[ob] = low[bb], piece[new][bb], centre[bb]
+            w_x[ob, 0], w_x[ob, 1] = R1[ob], r1[ob]
+            w_x[ob, 2:5] = 0.5 * (lo[new][bb] + hi[new][bb])
+            seg = ~fr.is_box[piece[new][bb]]
+            w_x[ob[seg], 3:5] = 0.0
+            # The boxes the cheap enclosure leaves (above the incumbent, and above
+            # decide where there is one) get the mean-value form and the pose gradient.
+            need = (up_new >= L[owner[new]]) & np.isfinite(L[owner[new]])
+            if decide is not None:
+                need &= up_new > decide
+            if need.any():
+                ix = new[need]
+                up_mv, plo[ix], phi[ix] = _pose_bounds(
+                    fr, piece[ix], design[owner[ix]], lo[ix], hi[ix], length
+                )
+                up_new[need] = np.minimum(up_new[need], up_mv)
+            up[new] = up_new
+            cv[new] = low
         U_now = np.full(N, -np.inf)
         np.maximum.at(U_now, owner, up)
         live = np.unique(owner)
@@ -374,7 +422,7 @@ def _search(
         if not keep.any():
             break
         owner, piece, lo, hi = owner[keep], piece[keep], lo[keep].copy(), hi[keep].copy()
-        plo, phi = plo[keep], phi[keep]
+        up, cv, plo, phi = up[keep], cv[keep], plo[keep], phi[keep]
         # A monotone coordinate: the box's maximum is on its face at the rising end (the
         # same supremum, one dimension fewer: a maximum at a corner or a segment's end
         # becomes a thin box, its centre that very pose).
@@ -383,16 +431,60 @@ def _search(
         rise, fall = moving & (plo > 0), moving & (phi < 0)
         lo[rise] = hi[rise]
         hi[fall] = lo[fall]
+        moved = np.any(rise | fall, axis=1)
+        up[moved] = np.nan
+        plo[moved], phi[moved] = -np.inf, np.inf
         thin = ~np.any(hi > lo, axis=1)
         cut = ~thin
-        if _WAYS * int(cut.sum()) + int(thin.sum()) > MAX_ITEMS:
+        wait = np.zeros(len(piece), bool)
+        if int(cut.sum()) > CUT_BUDGET:
+            wait = cut & ~_best_first(owner, up, cv, L, cut)
+            cut &= ~wait
+        stay = thin | wait
+        if _WAYS * int(cut.sum()) + int(stay.sum()) > MAX_ITEMS:
             break
-        pc, clo, chi, parent = _cut(fr, piece[cut], lo[cut], hi[cut], _WAYS)
-        owner = np.concatenate([owner[thin], owner[cut][parent]])
-        piece = np.concatenate([piece[thin], pc])
-        lo = np.concatenate([lo[thin], clo])
-        hi = np.concatenate([hi[thin], chi])
+        pc, clo, chi, parent = _cut_all(fr, piece[cut], lo[cut], hi[cut])
+        m = len(pc)
+        owner = np.concatenate([owner[stay], owner[cut][parent]])
+        piece = np.concatenate([piece[stay], pc])
+        lo = np.concatenate([lo[stay], clo])
+        hi = np.concatenate([hi[stay], chi])
+        up = np.concatenate([up[stay], np.full(m, np.nan)])
+        cv = np.concatenate([cv[stay], np.full(m, -np.inf)])
+        plo = np.concatenate([plo[stay], np.full((m, 3), -np.inf)])
+        phi = np.concatenate([phi[stay], np.full((m, 3), np.inf)])
     return Worst(L, np.maximum(U, L), w_t, w_x, w_v, converged)
+
+
+#: Boxes one round of :func:`_search` cuts at most (past it: best first).
+CUT_BUDGET = 1 << 12
+#: Boxes of each design cut every round whatever the budget (its best first).
+CUT_EACH = 4
+
+
+def _best_first(
+    owner: NDArray[np.int64], up: Array, cv: Array, L: Array, cut: NDArray[np.bool_]
+) -> NDArray[np.bool_]:
+    """Which of the boxes ``cut`` a round of :func:`_search` cuts now: half the
+    :data:`CUT_BUDGET` of largest upper end ``up`` and half of largest centre value
+    ``cv`` (where the incumbent rises), each relative to their design's incumbent,
+    and each design's :data:`CUT_EACH` largest of both (a box not yet bounded,
+    ``nan``, first)."""
+    idx = np.flatnonzero(cut)
+    Lo = L[owner[idx]]
+    scale = np.maximum(np.abs(Lo), 1.0)
+    chosen = np.zeros(len(owner), bool)
+    for v in (up[idx], cv[idx]):
+        with np.errstate(invalid="ignore", over="ignore"):
+            score = (v - Lo) / scale
+        score = np.where(np.isnan(score), np.inf, score)
+        chosen[idx[np.argsort(-score, kind="stable")[: CUT_BUDGET // 2]]] = True
+        # Each design's best few: sorted by design, then score, descending.
+        order = np.lexsort((-score, owner[idx]))
+        o = owner[idx][order]
+        rank = np.arange(len(o)) - np.searchsorted(o, o, side="left")
+        chosen[idx[order[rank < CUT_EACH]]] = True
+    return chosen
 
 
 #: Items one call of :func:`item_bounds` takes in :func:`_pose_bounds` (its memory).
@@ -424,6 +516,7 @@ def _pose_bounds(
             length,
             pose_gradient=True,
             pose_only=True,
+            cluster=True,
         )
         th = 0.5 * (hi[sl] - lo[sl])
         with np.errstate(invalid="ignore", over="ignore"):
@@ -660,6 +753,7 @@ def item_bounds(
     pose_gradient: bool = False,
     pose_only: bool = False,
     sharpen_above: float | Array = 0.0,
+    cluster: bool = False,
 ) -> ItemBounds:
     """:func:`enclose`'s bounds over ``D x B``, ``{c} x B`` and ``D x {p_c}`` and the
     gradient enclosure, all from one SVD of ``J`` at the item's centre; with
@@ -669,7 +763,9 @@ def item_bounds(
     ``upper`` and ``upper_thin`` take :func:`_vertex_upper`'s bound too where the Weyl
     bound is above ``sharpen_above`` and the centre's condition number below it (one
     value or one per item, 0 for every item; the callers' use: a bound below it is
-    decided, and none is below the centre's value).
+    decided, and none is below the centre's value); with ``cluster``, that bound
+    takes :func:`_cluster_lower`'s too (the check's pose boxes: sharp close to a
+    singular pose, where the region's design boxes gain little from it for its price).
 
     The enclosures are :func:`enclose`'s (the same ``e``, float error and Weyl
     bound, only the radii differ).  The gradient (docs/derivation.md, "The
@@ -785,6 +881,7 @@ def item_bounds(
                     [r[rows] for r in radii_v],
                     3,
                     (remainder(rho_all, rho_d) + d0)[rows],
+                    (U[rows], s[rows], Vt[rows]) if cluster else None,
                 )
                 up[rows] = np.minimum(up[rows], vert)
 
@@ -898,6 +995,7 @@ def _vertex_upper(
     radii: list[Array],
     n_vert: int,
     rest: Array,
+    svd: tuple[Array, Array, Array] | None = None,
 ) -> Array:
     """An upper bound (N,) of ``cond_2(J)`` over the item boxes from the first-order form
     ``J(x) = J_lin(dx) + R'``, ``J_lin = J_c + sum_k dx_k D_k`` (the float centre ``J``
@@ -914,24 +1012,32 @@ def _vertex_upper(
     The vertices' matrices and eigenvalues are floats: within ``512 eps (||J_c||_F +
     sum_k r_k ||D_k||_F)^2`` (their products, sums and LAPACK's backward error).
     Coordinates whose radii are all zero are left out (their vertices coincide).
+    With the centre's float ``svd`` (``U, s, Vt``) of a square ``J`` (six legs),
+    ``sigma_n(J_lin)`` is also bounded from below by :func:`_cluster_lower` (the larger
+    bound kept).
     """
     N = len(J)
     eps = rest.copy()
     lin = np.zeros(N)
+    # The vertices span the n_vert coordinates that move the most (largest mean r_k
+    # ||D_k||_F over the items; a coordinate with every radius 0 never).
+    weight = [
+        float(np.mean(r * nk)) if np.any(r > 0) else -1.0
+        for r, nk in zip(radii, norms, strict=True)
+    ]
+    order = sorted(range(len(radii)), key=lambda k: -weight[k])
+    chosen = [k for k in order[:n_vert] if weight[k] >= 0]
     for k, (r, nk) in enumerate(zip(radii, norms, strict=True)):
         r = r * (1 + 1e-10)
         eps = eps + r * g_float
-        if k < n_vert:
+        if k in chosen:
             lin = lin + r * nk
         else:
             eps = eps + r * nk
     JT = np.swapaxes(J, 1, 2)
     A = JT @ J
-    moving = [
-        (r * (1 + 1e-10), S + np.swapaxes(S, 1, 2))
-        for r, S in ((radii[k], JT @ derivs[k]) for k in range(min(n_vert, len(radii))))
-        if np.any(r > 0)
-    ]
+    moving = [(radii[k] * (1 + 1e-10), JT @ derivs[k]) for k in sorted(chosen)]
+    moving = [(r, S + np.swapaxes(S, 1, 2)) for r, S in moving]
     lmin = np.full(N, np.inf)
     lmax = np.full(N, -np.inf)
     for signs in itertools.product((-1.0, 1.0), repeat=len(moving)):
@@ -945,10 +1051,147 @@ def _vertex_upper(
         margin = 512 * _EPS * (frob + lin) ** 2
         eps = eps * (1 + _WIDEN)
         sn_lo = np.sqrt(np.maximum(lmin - margin, 0.0)) * (1 - _WIDEN) - eps
+        if svd is not None and J.shape[1] == J.shape[2]:
+            chosen_r = [radii[k] for k in sorted(chosen)]
+            chosen_d = [derivs[k] for k in sorted(chosen)]
+            others = [k for k in range(len(radii)) if k not in chosen and np.any(radii[k] > 0)]
+            cl = _cluster_lower(
+                J,
+                frob,
+                svd,
+                chosen_d,
+                chosen_r,
+                [derivs[k] for k in others],
+                [radii[k] for k in others],
+            )
+            g_eps = rest + sum(r * (1 + 1e-10) * g_float for r in radii)
+            sn_lo = np.maximum(sn_lo, cl * (1 - _WIDEN) - g_eps * (1 + _WIDEN))
         s1_hi = np.sqrt(lmax + margin + lin * lin) * (1 + _WIDEN) + eps
         up = np.where(sn_lo > 0, s1_hi / sn_lo * (1 + _WIDEN), np.inf)
     out: Array = np.where(np.isnan(up), np.inf, up)
     return out
+
+
+def _sym_lmin(M: Array) -> Array:
+    """The least eigenvalue of each symmetric ``M`` (N, c, c), ``c`` 1 to 3 (floats)."""
+    c = M.shape[1]
+    if c == 1:
+        return M[:, 0, 0]
+    if c == 2:
+        mid = 0.5 * (M[:, 0, 0] + M[:, 1, 1])
+        out: Array = mid - np.hypot(0.5 * (M[:, 0, 0] - M[:, 1, 1]), M[:, 0, 1])
+        return out
+    low: Array = np.asarray(np.linalg.eigvalsh(M), float)[:, 0]
+    return low
+
+
+def _cluster_lower(
+    J: Array,
+    frob: Array,
+    svd: tuple[Array, Array, Array],
+    derivs: list[Array],
+    radii: list[Array],
+    other_derivs: list[Array],
+    other_radii: list[Array],
+) -> Array:
+    """A lower bound (N,) of ``sigma_n(J_lin)`` over the box, ``J_lin = J + sum_k dx_k
+    D_k`` (``derivs`` with ``|dx_k| <= radii[k]``, the vertices' coordinates, and
+    ``other_derivs``, ``other_radii``), sharp where the smallest singular values are
+    small: near a singular pose, where :func:`_vertex_upper`'s dropped ``E^T E`` is
+    of the order of ``sigma_n^2`` itself.
+
+    In the centre's singular bases, ``M = U^T J_lin V = diag(s) + F + sum_k dx_k W_k``
+    (``F = U^T J V - diag(s)``, ``W_k = U^T D_k V``), cut into the first ``n - c``
+    indices (``A = M_BB``) and the last ``c`` (``D = M_CC``; ``B = M_BC``, ``C =
+    M_CB``), for ``c = 1, 2, 3`` (the best kept).  With ``a <= sigma_min(A)`` (Weyl:
+    ``s_{n-c} - ||F|| - sum_k r_k ||W_k,BB||``), ``b >= ||B||``, ``g >= ||C||`` (the
+    same way) and the Schur complement ``S = D - C A^{-1} B``, ``sigma_min(S) >=
+    sigma_min(D) - g b / a``, and the block inverse, with ``X = A^{-1} B`` and ``Y =
+    C A^{-1}`` (``||X|| <= beta = b / a``, ``||Y|| <= gamma = g / a``),
+    ``M^{-1} = diag(A^{-1}, S^{-1}) + [[X S^{-1} Y, -X S^{-1}], [-S^{-1} Y, 0]]``,
+    gives ``||M^{-1}|| <= max(1 / a, 1 / sigma_min(S)) + (beta gamma + beta + gamma) /
+    sigma_min(S)`` (a block matrix's norm is at most the sum of its blocks').
+    ``sigma_min(D)``: ``lambda_min(G^T G + sum_k dx_k (G^T W_k,CC + W_k,CC^T G))``,
+    ``G = diag(s_C)``, is concave in ``dx`` (its least value at a vertex of the
+    vertices' coordinates) and below ``sigma_min(G + sum_k dx_k W_k,CC)^2`` (the
+    dropped ``E^T E >= 0``); then Weyl for ``F_CC`` and the other coordinates.  Last,
+    ``U``, ``V`` are orthogonal to within ``o_U = ||U^T U - I||_F`` (and ``o_V``):
+    ``sigma_n(J_lin) >= sigma_min(M) / sqrt((1 + o_U) (1 + o_V))``.  Products in
+    floats: ``64 eps`` times the norms involved.  Zero where no ``c`` gives a bound.
+    """
+    U, s, Vt = svd
+    N, n = s.shape
+    V = np.swapaxes(Vt, 1, 2)
+    UT = np.swapaxes(U, 1, 2)
+    eye = np.eye(n)
+    o_u = np.sqrt(np.sum((UT @ U - eye) ** 2, axis=(1, 2))) + 64 * _EPS
+    o_v = np.sqrt(np.sum((Vt @ V - eye) ** 2, axis=(1, 2))) + 64 * _EPS
+    grow = (1 + o_u) * (1 + o_v)
+    F = UT @ J @ V
+    F[:, np.arange(n), np.arange(n)] -= s
+    f0 = np.sqrt(np.sum(F * F, axis=(1, 2))) + 64 * _EPS * frob * grow
+    Ws = [UT @ D @ V for D in derivs]
+    Wo = [UT @ D @ V for D in other_derivs]
+    w_err = [64 * _EPS * np.sqrt(np.sum(D * D, axis=(1, 2))) * grow for D in derivs + other_derivs]
+    rr = [r * (1 + 1e-10) for r in radii + other_radii]
+    best = np.zeros(N)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        for c in (1, 2, 3):
+            b_, c_ = slice(0, n - c), slice(n - c, n)
+
+            def block(W: Array, rows: slice, cols: slice) -> Array:
+                out_: Array = np.sqrt(np.sum(W[:, rows, cols] ** 2, axis=(1, 2)))
+                return out_
+
+            spread_bb = sum(
+                r * (block(W, b_, b_) + e) for r, W, e in zip(rr, Ws + Wo, w_err, strict=True)
+            )
+            spread_bc = sum(
+                r * (block(W, b_, c_) + e) for r, W, e in zip(rr, Ws + Wo, w_err, strict=True)
+            )
+            spread_cb = sum(
+                r * (block(W, c_, b_) + e) for r, W, e in zip(rr, Ws + Wo, w_err, strict=True)
+            )
+            a = s[:, n - c - 1] - f0 - spread_bb
+            bb = f0 + spread_bc
+            gg = f0 + spread_cb
+            G = np.zeros((N, c, c))
+            G[:, np.arange(c), np.arange(c)] = s[:, c_]
+            Sk = []
+            for r, W in zip(radii, Ws, strict=True):
+                if np.any(r > 0):
+                    GW = G @ W[:, c_, c_]
+                    Sk.append((r * (1 + 1e-10), GW + np.swapaxes(GW, 1, 2)))
+            lmin = np.full(N, np.inf)
+            for signs in itertools.product((-1.0, 1.0), repeat=len(Sk)):
+                Mv = G @ G
+                for sg, (r, S) in zip(signs, Sk, strict=True):
+                    Mv = Mv + (sg * r)[:, None, None] * S
+                lmin = np.minimum(lmin, _sym_lmin(Mv))
+            lin = sum(
+                (
+                    r * np.sqrt(np.sum(W[:, c_, c_] ** 2, axis=(1, 2)))
+                    for r, W in zip(radii, Ws, strict=True)
+                ),
+                np.zeros(N),
+            )
+            margin = 512 * _EPS * (s[:, n - c] + lin) ** 2
+            d_min = np.sqrt(np.maximum(lmin - margin, 0.0)) * (1 - _WIDEN)
+            weyl = f0 + sum(
+                r * e for r, e in zip(rr[: len(radii)], w_err[: len(radii)], strict=True)
+            )
+            weyl = weyl + sum(
+                r * (block(W, c_, c_) + e)
+                for r, W, e in zip(rr[len(radii) :], Wo, w_err[len(radii) :], strict=True)
+            )
+            d_min = d_min - weyl * (1 + _WIDEN)
+            schur = d_min - gg * bb / a * (1 + _WIDEN)
+            beta, gamma = bb / a, gg / a
+            inv = np.maximum(1 / a, 1 / schur) + (beta * gamma + beta + gamma) / schur
+            ok = (a > 0) & (schur > 0) & np.isfinite(inv)
+            low = np.where(ok, 1 / (inv * (1 + _WIDEN)) / np.sqrt(grow), 0.0)
+            best = np.maximum(best, np.where(np.isnan(low), 0.0, low))
+    return best
 
 
 #: A bound of the second derivative of ``a -> a / |a|`` times ``|a|^2`` (as a bilinear

@@ -468,9 +468,11 @@ def _best_first(
     """Which of the boxes ``cut`` a round of :func:`_search` cuts now: half the
     :data:`CUT_BUDGET` of largest upper end ``up`` and half of largest centre value
     ``cv`` (where the incumbent rises), each relative to their design's incumbent,
-    and each design's :data:`CUT_EACH` largest of both (a box not yet bounded,
-    ``nan``, first)."""
+    and each design's largest of both, its share of the budget (at least
+    :data:`CUT_EACH`; a box not yet bounded, ``nan``, first)."""
     idx = np.flatnonzero(cut)
+    # Each design's share of the budget, at least CUT_EACH.
+    each = max(CUT_EACH, CUT_BUDGET // max(1, len(np.unique(owner[idx]))))
     Lo = L[owner[idx]]
     scale = np.maximum(np.abs(Lo), 1.0)
     chosen = np.zeros(len(owner), bool)
@@ -483,7 +485,7 @@ def _best_first(
         order = np.lexsort((-score, owner[idx]))
         o = owner[idx][order]
         rank = np.arange(len(o)) - np.searchsorted(o, o, side="left")
-        chosen[idx[order[rank < CUT_EACH]]] = True
+        chosen[idx[order[rank < each]]] = True
     return chosen
 
 
@@ -1019,14 +1021,7 @@ def _vertex_upper(
     N = len(J)
     eps = rest.copy()
     lin = np.zeros(N)
-    # The vertices span the n_vert coordinates that move the most (largest mean r_k
-    # ||D_k||_F over the items; a coordinate with every radius 0 never).
-    weight = [
-        float(np.mean(r * nk)) if np.any(r > 0) else -1.0
-        for r, nk in zip(radii, norms, strict=True)
-    ]
-    order = sorted(range(len(radii)), key=lambda k: -weight[k])
-    chosen = [k for k in order[:n_vert] if weight[k] >= 0]
+    chosen = _movers(radii, norms, n_vert)
     for k, (r, nk) in enumerate(zip(radii, norms, strict=True)):
         r = r * (1 + 1e-10)
         eps = eps + r * g_float
@@ -1070,6 +1065,18 @@ def _vertex_upper(
         up = np.where(sn_lo > 0, s1_hi / sn_lo * (1 + _WIDEN), np.inf)
     out: Array = np.where(np.isnan(up), np.inf, up)
     return out
+
+
+def _movers(radii: list[Array], norms: list[Array], n_vert: int) -> list[int]:
+    """The (at most) ``n_vert`` coordinates that move ``J`` the most (largest mean
+    ``r_k ||D_k||_F`` over the items; a coordinate with every radius 0 never): the
+    vertex forms' coordinates."""
+    weight = [
+        float(np.mean(r * nk)) if np.any(r > 0) else -1.0
+        for r, nk in zip(radii, norms, strict=True)
+    ]
+    order = sorted(range(len(radii)), key=lambda k: -weight[k])
+    return [k for k in order[:n_vert] if weight[k] >= 0]
 
 
 def _sym_lmin(M: Array) -> Array:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_clearance_region import (
@@ -246,3 +247,88 @@ def test_shared_vertices_change_no_answer(monkeypatch: pytest.MonkeyPatch) -> No
     assert abs(on.area - off.area) <= 1e-9 * off.area  # type: ignore[attr-defined]
     assert on.symmetric_difference(off).area <= 1e-9 * off.area  # type: ignore[attr-defined]
     assert st_on.evaluations < st_off.evaluations
+
+
+def pressed(moves: int, seed: int) -> str:
+    """A walk of large steps clipped to a small box: most moves pressed against its faces,
+    edges and corners (repeated along axis-parallel lines, zero-length at a corner),
+    then a move repeated backwards and a point on another move."""
+    rng = np.random.default_rng(seed)
+    pts = np.cumsum(rng.normal(0, 0.08, (moves + 1, 3)), axis=0)
+    pts = np.clip(pts, -0.05, 0.05) + np.array([0.0, 0.0, 1.05])
+    segs = list(zip(pts[:-1], pts[1:], strict=True))
+    segs.append((pts[3], pts[2]))
+    segs.append((pts[5], pts[5]))
+    return "".join(f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n" for a, b in segs)
+
+
+def _off(points: Array, starts: Array, ends: Array) -> Array:
+    """The test's distance of each point (n, 3) to the nearest of the segments."""
+    d = ends - starts  # (m, 3)
+    rel = points[:, None] - starts[None]
+    dd = np.einsum("mk,mk->m", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dd > 0, np.einsum("nmk,mk->nm", rel, d) / dd, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    out: Array = np.linalg.norm(rel - t[..., None] * d[None], axis=2).min(axis=1)
+    return out
+
+
+def test_union_of_pieces_keeps_every_pose_and_no_other() -> None:
+    # _union_of_pieces: fewer segments, the same platform orientation, and the same
+    # union of poses: every point sampled on the problem's moves lies on a segment of
+    # the reduced frame and every point sampled on those lies on a move (the test's own
+    # point-to-segment distances).
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + pressed(60, 4) + clearance(0.05))
+    fr = clearance_frame(p, pair_list(6, "all"))
+    red = cr._union_of_pieces(fr)
+    pcs = pieces(p)
+    n = len(pcs)
+    assert len(red.is_box) < 0.7 * n
+    starts = np.array([pc.start for pc in pcs], float)
+    ends = np.array([pc.end for pc in pcs], float)
+    r_start, r_end = red.start, red.start + red.M[:, :, 0]
+    assert (red.M[:, :, 1:] == 0).all()
+    lam = np.linspace(0.0, 1.0, 17)
+    on_moves = (starts[:, None] + lam[None, :, None] * (ends - starts)[:, None]).reshape(-1, 3)
+    on_red = (r_start[:, None] + lam[None, :, None] * (r_end - r_start)[:, None]).reshape(-1, 3)
+    assert _off(on_moves, r_start, r_end).max() <= 1e-12
+    assert _off(on_red, starts, ends).max() <= 1e-12
+    np.testing.assert_array_equal(red.w, np.broadcast_to(fr.w[0], red.w.shape))
+    assert red.scale == fr.scale
+    np.testing.assert_allclose(red.col2[:, 0], np.sum((r_end - r_start) ** 2, axis=1))
+
+
+def _pressed_problem() -> Problem:
+    return problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + pressed(20, 0) + clearance(0.05))
+
+
+def test_union_of_pieces_changes_the_region_within_the_tolerance(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The region on a pressed walk with its pieces reduced (22 moves to 13, still the
+    # pose cells' subdivision) against the region on every move: within the tolerance
+    # of each other (each is within it of the true boundary).
+    p = _pressed_problem()
+    pairs = pair_list(6, "all")
+    fr = clearance_frame(p, pairs)
+    assert cr.HULL_PIECES < len(cr._union_of_pieces(fr).is_box) < len(fr.is_box)
+    tol = 4e-3
+    on = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    monkeypatch.setattr(cr, "UNION_PIECES", False)
+    off = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    assert 0 < on.area < 0.0625  # type: ignore[attr-defined]
+    assert shapely.hausdorff_distance(on.boundary, off.boundary) <= 2 * tol  # type: ignore[attr-defined]
+    assert abs(on.area - off.area) <= 2 * tol * off.length  # type: ignore[attr-defined]
+
+
+@pytest.mark.slow
+def test_union_of_pieces_against_the_truth() -> None:
+    # The region on the pressed walk (its pieces reduced) keeps the promise against the
+    # truth on the problem's own moves.
+    p = _pressed_problem()
+    tol = 2e-3
+    region = correct_region(p, tol)
+    assert region.method == "certified contour"
+    assert 0 < region[None].area < 0.0625
+    assert_promise(region[None], p, tol, 11, count=30)

@@ -61,8 +61,9 @@ problem's scale (as :mod:`.clearance_bnb`).
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, cast
 
 import numpy as np
@@ -127,6 +128,9 @@ HEAVY = 1.0
 HULL_PIECES = 8
 #: Evaluate the children's vertex values once per parent item (:func:`_child_vertices`).
 SHARE_VERTICES = True
+#: Reduce the segments to fewer of the same union of poses first (:func:`_union_of_pieces`:
+#: repeated moves along one axis-parallel line, equal segments, points on other pieces).
+UNION_PIECES = True
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
 #: The pointwise slack of a box searches each of its kept pose cells apart; False: per
@@ -1292,6 +1296,100 @@ def _merge(
     )
 
 
+def _union_of_pieces(fr: Frame) -> Frame:
+    """The frame with its segments reduced to fewer of the same union of poses: the
+    region reads the workspace only through ``G(d)``, the smallest clearance over every
+    pose, and a pose repeated on two pieces counts once.  Exact float tests alone, per
+    platform orientation (the rows of ``w`` equal to the bit):
+
+    * segments along one axis-parallel line (two coordinates equal at both ends, to the
+      bit: a path pressed against a face, edge or corner of its clipping box, a tool
+      going back and forth along a rail) are replaced by the union of their intervals
+      on the line (each a segment from its smallest to its largest coordinate);
+    * a segment equal to another (the same two ends, in either order) is left out;
+    * a point (a zero-length segment) equal to an end of a segment kept, or on one of
+      the lines' intervals, is left out.
+
+    Boxes of poses are kept as they are.  The rounding margin's scale is the frame's (a
+    union has no larger coordinates than its pieces)."""
+    seg = np.flatnonzero(~fr.is_box)
+    if len(seg) < 2:
+        return fr
+    end = fr.start + fr.M[:, :, 0]
+    same = (fr.start == end).sum(axis=1)  # coordinates equal at both ends
+    keep: list[int] = [int(k) for k in np.flatnonzero(fr.is_box)]
+    made: list[tuple[int, Array, Array]] = []  # (piece whose w it takes, start, end)
+    groups: dict[bytes, list[int]] = {}
+    for k in seg.tolist():
+        groups.setdefault(fr.w[k].tobytes(), []).append(k)
+    for members in groups.values():
+        # Per axis-parallel line (axis, the other two coordinates): its intervals.
+        lines: dict[tuple[int, float, float], list[tuple[float, float]]] = {}
+        points: list[int] = []
+        seen: set[tuple[tuple[float, ...], tuple[float, ...]]] = set()
+        ends: set[tuple[float, ...]] = set()
+        for k in members:
+            a, b = tuple(fr.start[k].tolist()), tuple(end[k].tolist())
+            if same[k] == 3:
+                points.append(k)
+            elif same[k] == 2:
+                ax = next(c for c in range(3) if a[c] != b[c])
+                o1, o2 = (c for c in range(3) if c != ax)
+                iv = (min(a[ax], b[ax]), max(a[ax], b[ax]))
+                lines.setdefault((ax, a[o1], a[o2]), []).append(iv)
+            elif (min(a, b), max(a, b)) not in seen:
+                seen.add((min(a, b), max(a, b)))
+                ends |= {a, b}
+                keep.append(k)
+        unions: dict[tuple[int, float, float], tuple[list[float], list[float]]] = {}
+        for key, ivs in lines.items():
+            ivs.sort()
+            lo_s: list[float] = []
+            hi_s: list[float] = []
+            for lo, hi in ivs:
+                if hi_s and lo <= hi_s[-1]:
+                    hi_s[-1] = max(hi_s[-1], hi)
+                else:
+                    lo_s.append(lo)
+                    hi_s.append(hi)
+            unions[key] = (lo_s, hi_s)
+            ax, f1, f2 = key
+            o1, o2 = (c for c in range(3) if c != ax)
+            for lo, hi in zip(lo_s, hi_s, strict=True):
+                pa, pb = np.empty(3), np.empty(3)
+                pa[o1] = pb[o1] = f1
+                pa[o2] = pb[o2] = f2
+                pa[ax], pb[ax] = lo, hi
+                made.append((members[0], pa, pb))
+                ends |= {tuple(pa.tolist()), tuple(pb.tolist())}
+        for k in points:
+            q = tuple(fr.start[k].tolist())
+            if q in ends:
+                continue
+            on_line = False
+            for ax in range(3):
+                o1, o2 = (c for c in range(3) if c != ax)
+                if (ax, q[o1], q[o2]) in unions:
+                    lo_s, hi_s = unions[(ax, q[o1], q[o2])]
+                    at = bisect.bisect_right(lo_s, q[ax]) - 1
+                    on_line |= at >= 0 and q[ax] <= hi_s[at]
+            if not on_line:
+                ends.add(q)
+                keep.append(k)
+    if len(keep) + len(made) >= len(fr.is_box):
+        return fr
+    keep.sort()
+    idx = np.array(keep + [m[0] for m in made], np.int64)
+    new_start = np.array([m[1] for m in made], float).reshape(-1, 3)
+    start = np.concatenate([fr.start[keep].reshape(-1, 3), new_start])
+    M = fr.M[idx].copy()
+    for n, (_, pa, pb) in enumerate(made):
+        M[len(keep) + n] = 0.0
+        M[len(keep) + n, :, 0] = pb - pa
+    col2 = np.einsum("pkc,pkc->pc", M, M)
+    return replace(fr, w=fr.w[idx], start=start, M=M, col2=col2, is_box=fr.is_box[idx])
+
+
 def clearance_slack(fr: Frame, m2: float, R1: Array, r1: Array) -> Array:
     """``min^2`` minus the squared clearance at designs (N,), over every pair and piece:
     its sign, and its value to a tenth of it or :data:`REL` of ``min^2`` (the branch
@@ -1379,6 +1477,8 @@ def clearance_region(
     if not pairs:
         return rectangle
     fr = clearance_frame(problem, pairs)
+    if UNION_PIECES:
+        fr = _union_of_pieces(fr)
     m2 = float(minimum) ** 2
     first_part: Progress | None = None
     if progress is not None:

@@ -51,7 +51,7 @@ Floats, not intervals: every bound is lowered by a rounding margin of
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -102,6 +102,18 @@ class Frame:
     is_box: NDArray[np.bool_]
     pairs: Ints  #: (n, 2) leg pairs, from 0
     scale: float  #: the lengths summed (the rounding margin's scale)
+    #: ``u`` (3, legs), ``w`` (3, pieces, legs), ``start`` (3, pieces) and ``M_0`` (3,
+    #: pieces) coordinate first: :func:`_closest`'s gathers contiguous per coordinate.
+    columns: tuple[Array, Array, Array, Array] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        cols = (
+            np.ascontiguousarray(self.u.T),
+            np.ascontiguousarray(self.w.transpose(2, 0, 1)),
+            np.ascontiguousarray(self.start.T),
+            np.ascontiguousarray(self.M[:, :, 0].T),
+        )
+        object.__setattr__(self, "columns", cols)
 
 
 def clearance_frame(problem: Problem, pairs: Sequence[tuple[int, int]]) -> Frame:
@@ -185,7 +197,7 @@ def squared_distances(
     ``R1``, ``r1`` per item; ``u`` (n, 3) the pose parameters on the piece.
     """
     P = fr.start[piece] + np.einsum("nkc,nc->nk", fr.M[piece], u)
-    best, s_best, t_best, (a, b, c, e, f) = _closest(fr, R1, r1, pair, piece, P)
+    best, s_best, t_best, (a, b, c, e, f) = _closest(fr, R1, r1, pair, piece, P.T)
     # dq/ds = 2 e . d1, dq/dt = -2 e . d2 at e = r + s d1 - t d2 (expanded as above).
     ps = 2 * (e + s_best * a - t_best * b)
     pt = -2 * (f + s_best * b - t_best * c)
@@ -202,49 +214,67 @@ def segment_values(fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, lam
     """The squared distances ``g`` of :func:`squared_distances` alone, on segments
     (``lam`` (n,) the pose parameter): the same arithmetic, to the bit (``P = start +
     lam M_0``: the other columns' products are zeros), without the tangent planes."""
-    P = fr.start[piece] + fr.M[piece, :, 0] * lam[:, None]
+    start, M0 = fr.columns[2:]
+    P = [start[k][piece] + M0[k][piece] * lam for k in range(3)]
     return _closest(fr, R1, r1, pair, piece, P)[0]
 
 
 def _closest(
-    fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, P: Array
+    fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, P: Array | list[Array]
 ) -> tuple[Array, Array, Array, tuple[Array, Array, Array, Array, Array]]:
-    """``(g, s, t, (a, b, c, e, f))`` per item at platform centres ``P`` (n, 3): the
-    squared distance of the two axes, its closest points, and the quadratic's
-    coefficients (``q = a s^2 - 2 b s t + c t^2 + 2 e s - 2 f t + |r|^2``)."""
+    """``(g, s, t, (a, b, c, e, f))`` per item at platform centres ``P`` (3, n), one array
+    per coordinate: the squared distance of the two axes, its closest points, and the
+    quadratic's coefficients (``q = a s^2 - 2 b s t + c t^2 + 2 e s - 2 f t + |r|^2``).
+    Coordinate by coordinate (contiguous arrays; the dot products as two sums of three
+    products, in the order of the coordinates)."""
     i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
-    Ai = R1[:, None] * fr.u[i]
-    Aj = R1[:, None] * fr.u[j]
-    d1 = P + r1[:, None] * fr.w[piece, i] - Ai
-    d2 = P + r1[:, None] * fr.w[piece, j] - Aj
-    r = Ai - Aj
-    a = np.einsum("nk,nk->n", d1, d1)
-    b = np.einsum("nk,nk->n", d1, d2)
-    c = np.einsum("nk,nk->n", d2, d2)
-    e = np.einsum("nk,nk->n", d1, r)
-    f = np.einsum("nk,nk->n", d2, r)
+    u, w = fr.columns[:2]
+    d1, d2, r = [], [], []
+    for k in range(3):
+        Ai = R1 * u[k][i]
+        Aj = R1 * u[k][j]
+        wk = w[k]
+        d1.append(P[k] + r1 * wk[piece, i] - Ai)
+        d2.append(P[k] + r1 * wk[piece, j] - Aj)
+        r.append(Ai - Aj)
+
+    def dot(x: list[Array], y: list[Array]) -> Array:
+        out: Array = x[0] * y[0]
+        out += x[1] * y[1]
+        out += x[2] * y[2]
+        return out
+
+    a, b, c, e, f = dot(d1, d1), dot(d1, d2), dot(d2, d2), dot(d1, r), dot(d2, r)
     # The convex quadratic's minimiser over the unit square (Ericson, Real-Time Collision
     # Detection 5.1.9; docs/derivation.md): the lines' closest points with s clamped,
     # then t, then s again on the side of the square t was clamped to.
     with np.errstate(divide="ignore", invalid="ignore"):
         det = a * c - b * b
-        s_best = np.where(det > 0, np.clip((b * f - c * e) / det, 0.0, 1.0), 0.0)
+        s_best = np.where(det > 0, _unit((b * f - c * e) / det), 0.0)
         t_free = (b * s_best + f) / c
-        t_best = np.clip(t_free, 0.0, 1.0)
-        s_side = np.clip((b * t_best - e) / a, 0.0, 1.0)
-        s_best = np.where((t_free < 0) | (t_free > 1), s_side, s_best)
+        t_best = _unit(t_free)
+        off = (t_free < 0) | (t_free > 1)
+        if off.any():
+            s_best = np.where(off, _unit((b * t_best - e) / a), s_best)
         # A zero-length axis (A = B): the distance of a point to the other axis.
         point_i, point_j = ~(a > 0), ~(c > 0)
-        s_best = np.where(point_i, 0.0, np.where(point_j, np.clip(-e / a, 0.0, 1.0), s_best))
-        t_best = np.where(point_j, 0.0, np.where(point_i, np.clip(f / c, 0.0, 1.0), t_best))
+        if point_i.any() or point_j.any():
+            s_best = np.where(point_i, 0.0, np.where(point_j, _unit(-e / a), s_best))
+            t_best = np.where(point_j, 0.0, np.where(point_i, _unit(f / c), t_best))
     bad = ~(np.isfinite(s_best) & np.isfinite(t_best))
     if bad.any():
         s_best[bad] = t_best[bad] = 0.0
     # The value at the points chosen without the expansion's cancellation (legs that
     # nearly touch: the expanded form's error is eps |d|^2, not eps |e|^2).
-    gap = r + s_best[:, None] * d1 - t_best[:, None] * d2
-    best: Array = np.einsum("nk,nk->n", gap, gap)
+    gap = [r[k] + s_best * d1[k] - t_best * d2[k] for k in range(3)]
+    best = dot(gap, gap)
     return best, s_best, t_best, (a, b, c, e, f)
+
+
+def _unit(x: Array) -> Array:
+    """``x`` clamped to [0, 1] (NaN stays NaN, as ``np.clip``)."""
+    out: Array = np.minimum(np.maximum(x, 0.0), 1.0)
+    return out
 
 
 #: The unit square's vertices (s, t): the first two with s = t (no pose term in q).
@@ -294,6 +324,20 @@ class _State:
 def _smallest_per(key: Array, owner: Ints) -> Ints:
     """Per owner present, the index of its item of the smallest ``key`` (owners in
     increasing order; the first such item on ties)."""
+    n = len(owner)
+    if n and not np.isnan(key).any():
+        step = owner[1:] != owner[:-1]
+        if n == 1 or (owner[1:] >= owner[:-1]).all():
+            # Owners sorted (the region's lines, a design's keys together): each run's
+            # smallest by a reduction, its first item holding it; no sort.
+            starts = np.concatenate([[0], np.flatnonzero(step) + 1])
+            low = np.minimum.reduceat(key, starts)
+            run = np.cumsum(np.concatenate([[False], step]))
+            hit = np.flatnonzero(key == low[run])
+            firsts = np.ones(len(hit), bool)
+            firsts[1:] = run[hit][1:] != run[hit][:-1]
+            fast: Ints = hit[firsts]
+            return fast
     order = np.lexsort((key, owner))
     first = np.ones(len(order), bool)
     first[1:] = owner[order][1:] != owner[order][:-1]

@@ -207,18 +207,38 @@ def _weights(
     ``|beta|``, ``|s - t|`` (convex in ``(s, t)``) are bounded at ``Z``'s corners."""
     s_lo, s_hi = np.maximum(s0 - dS, 0.0), np.minimum(s0 + dS, 1.0)
     t_lo, t_hi = np.maximum(t0 - dT, 0.0), np.minimum(t0 + dT, 1.0)
-    na = np.zeros(len(s0))
-    nb = np.zeros(len(s0))
+    # |alpha|^2 and |beta|^2 from the directions' dot products (quadratic forms in (s,
+    # t)), each widened by the expansion's rounding: at most 8 eps (|x_i| + |x_j|)^2.
+    eps = np.finfo(float).eps
+    uu_i, uu_j, u_ij = _dot(ui, ui), _dot(uj, uj), _dot(ui, uj)
+    ww_i, ww_j, w_ij = _dot(wi, wi), _dot(wj, wj), _dot(wi, wj)
+    slack_a = 8 * eps * (np.sqrt(uu_i) + np.sqrt(uu_j)) ** 2
+    slack_b = 8 * eps * (np.sqrt(ww_i) + np.sqrt(ww_j)) ** 2
+    na2 = np.zeros(len(s0))
+    nb2 = np.zeros(len(s0))
     nst = np.zeros(len(s0))
     for s, t in ((s_lo, t_lo), (s_hi, t_lo), (s_lo, t_hi), (s_hi, t_hi)):
-        a = (1 - s)[:, None] * ui - (1 - t)[:, None] * uj
-        b = s[:, None] * wi - t[:, None] * wj
-        na = np.maximum(na, np.linalg.norm(a, axis=1))
-        nb = np.maximum(nb, np.linalg.norm(b, axis=1))
+        a, b = 1 - s, 1 - t
+        na2 = np.maximum(na2, a * a * uu_i - 2 * a * b * u_ij + b * b * uu_j)
+        nb2 = np.maximum(nb2, s * s * ww_i - 2 * s * t * w_ij + t * t * ww_j)
         nst = np.maximum(nst, np.abs(s - t))
+    na = np.sqrt(na2 + slack_a)
+    nb = np.sqrt(nb2 + slack_b)
     # Round-off: the norms at the corners are computed in floats.
     n = np.column_stack([na, nb, nst[:, None] * norms.n_M[it.piece]]) * (1 + 1e-12)
     out: Array = n * n.sum(axis=1, keepdims=True)
+    return out
+
+
+def _dot(x: Array, y: Array) -> Array:
+    """Row by row ``x . y`` of (n, 3) arrays."""
+    out: Array = np.einsum("nk,nk->n", x, y)
+    return out
+
+
+def _norm(x: Array) -> Array:
+    """Row by row ``|x|`` of an (n, 3) array."""
+    out: Array = np.sqrt(np.einsum("nk,nk->n", x, x))
     return out
 
 
@@ -251,7 +271,7 @@ def _general_bounds(
     i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
     ui, uj = fr.u[i], fr.u[j]
     wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
-    P = fr.start[it.piece] + np.einsum("nkc,nc->nk", fr.M[it.piece], uc)
+    P = _centres(fr, it.piece, uc, not is_box.any())
     alpha = (1 - s0)[:, None] * ui - (1 - t0)[:, None] * uj
     beta = s0[:, None] * wi - t0[:, None] * wj
     v0 = cR[:, None] * alpha + cr[:, None] * beta + (s0 - t0)[:, None] * P
@@ -263,11 +283,11 @@ def _general_bounds(
     # 2-3. the gradient: the minimiser's drift over the cell, then alpha.v and beta.v.
     d1 = P + cr[:, None] * wi - cR[:, None] * ui
     d2 = P + cr[:, None] * wj - cR[:, None] * uj
-    nd1, nd2 = np.linalg.norm(d1, axis=1), np.linalg.norm(d2, axis=1)
+    nd1, nd2 = _norm(d1), _norm(d2)
     mh = (norms.n_M[it.piece] * hu).sum(axis=1)
     dl1 = norms.nu[i] * hR + norms.nw[it.piece, i] * hr + mh
     dl2 = norms.nu[j] * hR + norms.nw[it.piece, j] * hr + mh
-    na, nb, nv = (np.linalg.norm(x, axis=1) for x in (alpha, beta, v0))
+    na, nb, nv = (_norm(x) for x in (alpha, beta, v0))
     dv = na * hR + nb * hr + np.abs(s0 - t0) * mh
     e1 = dl1 * nv + nd1 * dv + dl1 * dv
     e2 = dl2 * nv + nd2 * dv + dl2 * dv
@@ -276,7 +296,7 @@ def _general_bounds(
     gt = -2 * np.einsum("nk,nk->n", d2, v0)
     rs = np.where(s0 <= 0, np.maximum(-gs, 0), np.where(s0 >= 1, np.maximum(gs, 0), np.abs(gs)))
     rt = np.where(t0 <= 0, np.maximum(-gt, 0), np.where(t0 >= 1, np.maximum(gt, 0), np.abs(gt)))
-    kappa = np.linalg.norm(np.cross(d1, d2), axis=1) - (dl1 * nd2 + nd1 * dl2 + dl1 * dl2)
+    kappa = _norm(np.cross(d1, d2)) - (dl1 * nd2 + nd1 * dl2 + dl1 * dl2)
     with np.errstate(divide="ignore", invalid="ignore"):
         mu = 2 * np.maximum(kappa, 0) ** 2 / ((nd1 + dl1) ** 2 + (nd2 + dl2) ** 2)
         rho = (2 * np.hypot(e1, e2) + np.hypot(rs, rt) + margin) / mu
@@ -345,7 +365,7 @@ def _general_bounds(
     grad = np.empty((n, 2, 2))  # (item, lo/hi, coordinate)
     for k, (x, dx) in enumerate(((alpha, da), (beta, db))):
         mid = 2 * np.einsum("nk,nk->n", x, v0)
-        rad = 2 * (dx * nv + np.linalg.norm(x, axis=1) * dVstar + dx * dVstar) + margin
+        rad = 2 * (dx * nv + _norm(x) * dVstar + dx * dVstar) + margin
         grad[:, 0, k] = mid - rad
         grad[:, 1, k] = mid + rad
     # The pose's share of the minimiser's drift outweighs the design's: the gradient
@@ -357,7 +377,9 @@ def _general_bounds(
     same = np.zeros(n, bool)
     r = np.flatnonzero(lower < m2)
     if len(r):
-        pinned = _pinned(fr, box[r], it.take(r), uc[r], hu[r], hR[r], hr[r], margin[r])
+        sub = _Items(it.node[r], it.pair[r], it.piece[r], it.lo[r], it.hi[r])
+        legs = (ui[r], uj[r], wi[r], wj[r], d1[r], d2[r])
+        pinned = _pinned(fr, box[r], sub, uc[r], hu[r], hR[r], hr[r], margin[r], legs)
         same[r] = (vertex[r] & (s0[r] == t0[r])) | pinned
     del g0
     return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same, vert
@@ -372,6 +394,7 @@ def _pinned(
     hR: Array,
     hr: Array,
     margin: Array,
+    legs: tuple[Array, Array, Array, Array, Array, Array] | None = None,
 ) -> NDArray[np.bool_]:
     """Whether the closest points are the joints ``A_i``, ``A_j`` (or ``B_i``, ``B_j``)
     at every ``x`` of the item's cell, by the exact range of the partial derivatives
@@ -384,27 +407,50 @@ def _pinned(
     cannot decrease into the square from the vertex, which is its minimiser.  At
     ``(1, 1)``, ``v = r1 (w_i - w_j)``: ``r1 >= 0`` and ``d1 . dw <= 0 <= d2 . dw``.
     """
-    i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
-    cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
-    P = fr.start[it.piece] + np.einsum("nkc,nc->nk", fr.M[it.piece], uc)
+    segments = not fr.is_box[it.piece].any()
+    if legs is None:
+        i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
+        cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
+        ui, uj = fr.u[i], fr.u[j]
+        wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
+        P = _centres(fr, it.piece, uc, segments)
+        d1 = P + cr[:, None] * wi - cR[:, None] * ui
+        d2 = P + cr[:, None] * wj - cR[:, None] * uj
+    else:
+        ui, uj, wi, wj, d1, d2 = legs
     out = np.zeros(len(it), bool)
-    for axis, lo_side in ((fr.u[i] - fr.u[j], box[:, 0]), (None, box[:, 1])):
-        dv = fr.w[it.piece, i] - fr.w[it.piece, j] if axis is None else axis
+    for dv, lo_side, bb in ((ui - uj, box[:, 0], False), (wi - wj, box[:, 1], True)):
+        # The pose's share of the range, the same for both legs: |M^T dv| . hu (on
+        # segments M's one column).
+        if segments:
+            pose = np.abs(np.einsum("nk,nk->n", fr.M[it.piece, :, 0], dv)) * hu[:, 0]
+        else:
+            pose = (np.abs(np.einsum("nkc,nk->nc", fr.M[it.piece], dv)) * hu).sum(axis=1)
         ends = []
-        for leg in (i, j):
-            ul, wl = fr.u[leg], fr.w[it.piece, leg]
-            c = np.einsum("nk,nk->n", P + cr[:, None] * wl - cR[:, None] * ul, dv)
+        for ul, wl, d in ((ui, wi, d1), (uj, wj, d2)):
+            c = np.einsum("nk,nk->n", d, dv)
             rad = (
                 np.abs(np.einsum("nk,nk->n", ul, dv)) * hR
                 + np.abs(np.einsum("nk,nk->n", wl, dv)) * hr
-                + (np.abs(np.einsum("nkc,nk->nc", fr.M[it.piece], dv)) * hu).sum(axis=1)
+                + pose
             ) * (1 + 1e-12) + margin
             ends.append((c - rad, c + rad))
         (lo1, hi1), (lo2, hi2) = ends
-        if axis is None:
+        if bb:
             out |= (lo_side >= 0) & (hi1 <= 0) & (lo2 >= 0)
         else:
             out |= (lo_side >= 0) & (lo1 >= 0) & (hi2 <= 0)
+    return out
+
+
+def _centres(fr: Frame, piece: Ints, u: Array, segments: bool) -> Array:
+    """(n, 3) the platform centres ``P(u) = start + M u`` of the items (``segments``:
+    every piece a segment, ``M``'s one column alone: the same values, the other
+    columns' products being zeros)."""
+    if segments:
+        out: Array = fr.start[piece] + fr.M[piece, :, 0] * u[:, :1]
+    else:
+        out = fr.start[piece] + np.einsum("nkc,nc->nk", fr.M[piece], u)
     return out
 
 

@@ -561,7 +561,11 @@ def test_segment_values_are_the_closed_form_of_the_test() -> None:
     # segment_values (the region's vertex values): the test's own segment distance at
     # random designs and poses of a long path's segments, and squared_distances' g to the
     # bit.
-    from gough_design.certify.clearance_bnb import segment_values, squared_distances
+    from gough_design.certify.clearance_bnb import (
+        segment_grid,
+        segment_values,
+        squared_distances,
+    )
     from gough_design.workspace import pieces
 
     rng = np.random.default_rng(9)
@@ -588,3 +592,20 @@ def test_segment_values_are_the_closed_form_of_the_test() -> None:
         i, j = fr.pairs[pair[k]]
         truth[k] = axis_distances(A[i : i + 1], B[i : i + 1], A[j : j + 1], B[j : j + 1])[0]
     np.testing.assert_allclose(g, truth**2, rtol=1e-9, atol=1e-13)
+    # segment_grid (the children's vertex values): the same items at 3 designs and poses
+    # each, to the bit of segment_values at the same points (the truth above).
+    m = n // 4
+    cols = rng.integers(0, n, (m, 3))  # other items' designs and poses, these items' legs
+    cols[:, 0] = np.arange(m)
+    grid = segment_grid(fr, R1[cols], r1[cols], pair[:m], piece[:m], lam[cols])
+    assert grid.shape == (m, 3)
+    flat = segment_values(
+        fr,
+        R1[cols].ravel(),
+        r1[cols].ravel(),
+        np.repeat(pair[:m], 3),
+        np.repeat(piece[:m], 3),
+        lam[cols].ravel(),
+    )
+    assert np.array_equal(grid.ravel(), flat)
+    np.testing.assert_allclose(grid[:, 0], truth[:m] ** 2, rtol=1e-9, atol=1e-13)

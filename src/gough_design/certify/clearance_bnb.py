@@ -67,6 +67,7 @@ __all__ = [
     "bnb_clearance",
     "bnb_of_items",
     "clearance_frame",
+    "segment_grid",
     "segment_values",
     "smallest_clearance",
     "smallest_of_items",
@@ -219,6 +220,22 @@ def segment_values(fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, lam
     return _closest(fr, R1, r1, pair, piece, P)[0]
 
 
+def segment_grid(fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, lam: Array) -> Array:
+    """:func:`segment_values` of each item (n,) at several designs and pose parameters
+    ``R1``, ``r1``, ``lam`` (n, m): (n, m), each item's directions and piece gathered
+    once (the same arithmetic as :func:`segment_values`, to the bit)."""
+    i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
+    u, w, start, M0 = fr.columns
+    legs = (
+        [u[k][i][:, None] for k in range(3)],
+        [u[k][j][:, None] for k in range(3)],
+        [w[k][piece, i][:, None] for k in range(3)],
+        [w[k][piece, j][:, None] for k in range(3)],
+    )
+    P = [start[k][piece][:, None] + M0[k][piece][:, None] * lam for k in range(3)]
+    return _closest_of(legs, R1, r1, P)[0]
+
+
 def _closest(
     fr: Frame, R1: Array, r1: Array, pair: Ints, piece: Ints, P: Array | list[Array]
 ) -> tuple[Array, Array, Array, tuple[Array, Array, Array, Array, Array]]:
@@ -229,13 +246,30 @@ def _closest(
     products, in the order of the coordinates)."""
     i, j = fr.pairs[pair, 0], fr.pairs[pair, 1]
     u, w = fr.columns[:2]
+    legs = (
+        [u[k][i] for k in range(3)],
+        [u[k][j] for k in range(3)],
+        [w[k][piece, i] for k in range(3)],
+        [w[k][piece, j] for k in range(3)],
+    )
+    return _closest_of(legs, R1, r1, P)
+
+
+def _closest_of(
+    legs: tuple[list[Array], list[Array], list[Array], list[Array]],
+    R1: Array,
+    r1: Array,
+    P: Array | list[Array],
+) -> tuple[Array, Array, Array, tuple[Array, Array, Array, Array, Array]]:
+    """:func:`_closest` on the legs' directions ``u_i``, ``u_j``, ``w_i``, ``w_j`` gathered
+    already (per coordinate, broadcasting against ``R1``, ``r1`` and ``P``'s arrays)."""
+    ui, uj, wi, wj = legs
     d1, d2, r = [], [], []
     for k in range(3):
-        Ai = R1 * u[k][i]
-        Aj = R1 * u[k][j]
-        wk = w[k]
-        d1.append(P[k] + r1 * wk[piece, i] - Ai)
-        d2.append(P[k] + r1 * wk[piece, j] - Aj)
+        Ai = R1 * ui[k]
+        Aj = R1 * uj[k]
+        d1.append(P[k] + r1 * wi[k] - Ai)
+        d2.append(P[k] + r1 * wj[k] - Aj)
         r.append(Ai - Aj)
 
     def dot(x: list[Array], y: list[Array]) -> Array:

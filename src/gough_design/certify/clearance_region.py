@@ -78,6 +78,7 @@ from ..progress import Progress
 from .clearance_bnb import (
     Frame,
     clearance_frame,
+    segment_grid,
     segment_values,
     smallest_of_items,
     squared_distances,
@@ -687,45 +688,32 @@ def _child_vertices(
     mid_of[rows] = mid
     # A segment's cell is halved along its one parameter; any other cut: not shared.
     seg &= ~halved | ok_half
+    # The 5 new points of the 3 x 3 grid at both pose ends, and for a cell halved the 9
+    # at its midpoint: each item's directions gathered once (segment_grid).
     odd = [(gx, gy) for gx in range(3) for gy in range(3) if gx % 2 or gy % 2]
-    jobs: list[tuple[Ints, int, int, int]] = []
+    gx = np.array([p[0] for p in odd for _ in (0, 2)])
+    gy = np.array([p[1] for p in odd for _ in (0, 2)])
+    ge = np.array([e for _ in odd for e in (0, 2)])
     idx = np.flatnonzero(seg)
-    for gx, gy in odd:
-        for e in (0, 2):
-            jobs.append((idx, gx, gy, e))
+    if len(idx):
+        lam = np.where(ge[None] == 0, it.lo[idx, :1], it.hi[idx, :1])
+        g = segment_grid(fr, X[idx][:, gx], Y[idx][:, gy], it.pair[idx], it.piece[idx], lam)
+        grid[idx[:, None], gx[None], gy[None], ge[None]] = g
     idx_h = np.flatnonzero(seg & halved)
-    for gx in range(3):
-        for gy in range(3):
-            jobs.append((idx_h, gx, gy, 1))
-    if jobs:
-        o = np.concatenate([j[0] for j in jobs])
-        R1 = np.concatenate([X[j[0], j[1]] for j in jobs])
-        r1 = np.concatenate([Y[j[0], j[2]] for j in jobs])
-        u = it.lo[o].copy()
-        ends = np.concatenate([np.full(len(j[0]), j[3]) for j in jobs])
-        u[ends == 2, 0] = it.hi[o[ends == 2], 0]
-        u[ends == 1, 0] = mid_of[o[ends == 1]]
-        if len(o):
-            g = segment_values(fr, R1, r1, it.pair[o], it.piece[o], u[:, 0])
-            at = 0
-            for j in jobs:
-                k = len(j[0])
-                grid[j[0], j[1], j[2], j[3]] = g[at : at + k]
-                at += k
+    if len(idx_h):
+        hx = np.repeat(np.arange(3), 3)
+        hy = np.tile(np.arange(3), 3)
+        lam = np.broadcast_to(mid_of[idx_h, None], (len(idx_h), 9))
+        g = segment_grid(fr, X[idx_h][:, hx], Y[idx_h][:, hy], it.pair[idx_h], it.piece[idx_h], lam)
+        grid[idx_h[:, None], hx[None], hy[None], 1] = g
     grid[~seg] = np.nan
-    out = np.full((n + len(rows), 4, 4, 2), np.nan)
-    lo_end = np.zeros(n, np.int64)
-    hi_end = np.where(halved, 1, 2)
-    for child in range(4):
-        cx, cy = child & 1, child >> 1
-        for c in range(4):
-            gx, gy = cx + (c & 1), cy + (c >> 1)
-            cell = grid[:, gx, gy]  # (n, 3)
-            rr = np.arange(n)
-            out[:n, child, c, 0] = cell[rr, lo_end]
-            out[:n, child, c, 1] = cell[rr, hi_end]
-            out[n:, child, c, 0] = cell[rows, 1]
-            out[n:, child, c, 1] = cell[rows, 2]
+    # Each child's corner c at the grid point (cx + (c & 1), cy + (c >> 1)).
+    child, corner = np.arange(4)[:, None], np.arange(4)[None, :]
+    cells = grid[:, (child & 1) + (corner & 1), (child >> 1) + (corner >> 1)]  # (n, 4, 4, 3)
+    out = np.empty((n + len(rows), 4, 4, 2))
+    out[:n, :, :, 0] = cells[..., 0]
+    out[:n, :, :, 1] = np.where(halved[:, None, None], cells[..., 1], cells[..., 2])
+    out[n:] = cells[rows][..., 1:]
     return out
 
 

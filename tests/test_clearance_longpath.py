@@ -27,7 +27,7 @@ from test_clearance_region import (
 from gough_design import correct_region
 from gough_design._types import Array
 from gough_design.certify import clearance_region as cr
-from gough_design.certify.clearance_bnb import clearance_frame
+from gough_design.certify.clearance_bnb import Frame, clearance_frame
 from gough_design.problem import Problem
 from gough_design.workspace import pieces
 
@@ -249,16 +249,23 @@ def test_shared_vertices_change_no_answer(monkeypatch: pytest.MonkeyPatch) -> No
     assert st_on.evaluations < st_off.evaluations
 
 
-def pressed(moves: int, seed: int) -> str:
+def pressed(moves: int, seed: int, step: float = 0.08, half: float = 0.05) -> str:
     """A walk of large steps clipped to a small box: most moves pressed against its faces,
     edges and corners (repeated along axis-parallel lines, zero-length at a corner),
     then a move repeated backwards and a point on another move."""
     rng = np.random.default_rng(seed)
-    pts = np.cumsum(rng.normal(0, 0.08, (moves + 1, 3)), axis=0)
-    pts = np.clip(pts, -0.05, 0.05) + np.array([0.0, 0.0, 1.05])
+    pts = np.cumsum(rng.normal(0, step, (moves + 1, 3)), axis=0)
+    pts = np.clip(pts, -half, half) + np.array([0.0, 0.0, 1.05])
     segs = list(zip(pts[:-1], pts[1:], strict=True))
     segs.append((pts[3], pts[2]))
     segs.append((pts[5], pts[5]))
+    # A point inside a move along an axis-parallel line (if any), and one off every move.
+    for a, b in segs:
+        if (a == b).sum() == 2:
+            segs.append((0.5 * (a + b), 0.5 * (a + b)))
+            break
+    far = pts[0] + np.array([0.0, 0.0, 2.5 * half + 0.01])
+    segs.append((far, far))
     return "".join(f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n" for a, b in segs)
 
 
@@ -280,11 +287,33 @@ def test_union_of_pieces_keeps_every_pose_and_no_other() -> None:
     # the reduced frame and every point sampled on those lies on a move (the test's own
     # point-to-segment distances).
     p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + pressed(60, 4) + clearance(0.05))
+    red = _assert_same_poses(p)
+    assert len(red.is_box) < 0.7 * len(pieces(p))
+
+
+@given(
+    moves=st.integers(5, 40),
+    seed=st.integers(0, 2**16),
+    step=st.floats(0.002, 0.2),
+    half=st.sampled_from([0.003, 0.02, 0.1, 1.0]),
+)
+def test_union_of_pieces_keeps_the_poses_of_any_pressed_walk(
+    moves: int, seed: int, step: float, half: float
+) -> None:
+    # Walks of any step against boxes of any size (none pressed, some, nearly all moves
+    # at a corner): the reduced frame's poses are the moves' (the test's distances).
+    p = problem_of(
+        ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + pressed(moves, seed, step, half) + clearance(0.05)
+    )
+    red = _assert_same_poses(p)
+    assert len(red.is_box) <= len(pieces(p))
+
+
+def _assert_same_poses(p: Problem) -> Frame:
+    """The reduced frame of ``p``, its poses checked against the moves' both ways."""
     fr = clearance_frame(p, pair_list(6, "all"))
     red = cr._union_of_pieces(fr)
     pcs = pieces(p)
-    n = len(pcs)
-    assert len(red.is_box) < 0.7 * n
     starts = np.array([pc.start for pc in pcs], float)
     ends = np.array([pc.end for pc in pcs], float)
     r_start, r_end = red.start, red.start + red.M[:, :, 0]
@@ -297,6 +326,7 @@ def test_union_of_pieces_keeps_every_pose_and_no_other() -> None:
     np.testing.assert_array_equal(red.w, np.broadcast_to(fr.w[0], red.w.shape))
     assert red.scale == fr.scale
     np.testing.assert_allclose(red.col2[:, 0], np.sum((r_end - r_start) ** 2, axis=1))
+    return red
 
 
 def _pressed_problem() -> Problem:
@@ -306,7 +336,7 @@ def _pressed_problem() -> Problem:
 def test_union_of_pieces_changes_the_region_within_the_tolerance(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    # The region on a pressed walk with its pieces reduced (22 moves to 13, still the
+    # The region on a pressed walk with its pieces reduced (24 pieces to 14, still the
     # pose cells' subdivision) against the region on every move: within the tolerance
     # of each other (each is within it of the true boundary).
     p = _pressed_problem()

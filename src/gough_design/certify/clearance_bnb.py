@@ -197,8 +197,13 @@ def squared_distances(
 
     ``R1``, ``r1`` per item; ``u`` (n, 3) the pose parameters on the piece.
     """
-    P = fr.start[piece] + np.einsum("nkc,nc->nk", fr.M[piece], u)
-    best, s_best, t_best, (a, b, c, e, f) = _closest(fr, R1, r1, pair, piece, P.T)
+    if fr.is_box[piece].any():
+        P = (fr.start[piece] + np.einsum("nkc,nc->nk", fr.M[piece], u)).T
+    else:
+        # Segments: M's one column (the same values: the other products are zeros).
+        start, M0 = fr.columns[2:]
+        P = np.stack([start[k][piece] + M0[k][piece] * u[:, 0] for k in range(3)])
+    best, s_best, t_best, (a, b, c, e, f) = _closest(fr, R1, r1, pair, piece, P)
     # dq/ds = 2 e . d1, dq/dt = -2 e . d2 at e = r + s d1 - t d2 (expanded as above).
     ps = 2 * (e + s_best * a - t_best * b)
     pt = -2 * (f + s_best * b - t_best * c)

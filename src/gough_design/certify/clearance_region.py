@@ -77,6 +77,7 @@ from ..problem import Problem
 from ..progress import Progress
 from .clearance_bnb import (
     Frame,
+    _closest,
     clearance_frame,
     segment_grid,
     segment_values,
@@ -268,11 +269,11 @@ def _general_bounds(
     margin = _margin(fr, nodes)[it.node]
     is_box = fr.is_box[it.piece]
     # 1. the centre's closest points; q at them over the node's corners.
-    g0, s0, t0, _ = squared_distances(fr, cR, cr, it.pair, it.piece, uc)
+    P = _centres(fr, it.piece, uc, not is_box.any())
+    g0, s0, t0, _ = _closest(fr, cR, cr, it.pair, it.piece, P.T)
     i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
     ui, uj = fr.u[i], fr.u[j]
     wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
-    P = _centres(fr, it.piece, uc, not is_box.any())
     alpha = (1 - s0)[:, None] * ui - (1 - t0)[:, None] * uj
     beta = s0[:, None] * wi - t0[:, None] * wj
     v0 = cR[:, None] * alpha + cr[:, None] * beta + (s0 - t0)[:, None] * P
@@ -376,8 +377,12 @@ def _general_bounds(
     # distance on the whole cell, which an axis item of the node carries exactly.
     # Only where it matters: an item with lower >= min^2 is dropped whatever it is.
     same = np.zeros(n, bool)
-    r = np.flatnonzero(lower < m2)
-    if len(r):
+    low = lower < m2
+    r = np.flatnonzero(low)
+    if 2 * len(r) > n:  # most items: on all of them (no copies), then masked
+        pinned = _pinned(fr, box, it, uc, hu, hR, hr, margin, (ui, uj, wi, wj, d1, d2))
+        same = low & ((vertex & (s0 == t0)) | pinned)
+    elif len(r):
         sub = _Items(it.node[r], it.pair[r], it.piece[r], it.lo[r], it.hi[r])
         legs = (ui[r], uj[r], wi[r], wj[r], d1[r], d2[r])
         pinned = _pinned(fr, box[r], sub, uc[r], hu[r], hR[r], hr[r], margin[r], legs)

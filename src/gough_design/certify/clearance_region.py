@@ -628,21 +628,21 @@ def _quadtree(
         halves, live = split(nodes, it, lower, cut[it.node], extra)
         kids = quarters(nodes[sel])
         base = 4 * new_index[halves.node]
-        child = _Items(
-            (base[:, None] + np.arange(4)).ravel(),
-            np.repeat(halves.pair, 4),
-            np.repeat(halves.piece, 4),
-            np.repeat(halves.lo, 4, axis=0),
-            np.repeat(halves.hi, 4, axis=0),
+        # Each item handed to each of the four children it may reach below min^2 in
+        # (``live``), in the children's order: one gather of the halves' arrays.
+        node4 = (base[:, None] + np.arange(4)).ravel()
+        pick = np.arange(len(node4)) if live is None else np.flatnonzero(live.ravel())
+        pick = pick[np.argsort(node4[pick], kind="stable")]
+        src = pick // 4
+        vert = None
+        if halves.vert is not None:
             # ``split``'s per child values (n, 4 children, ...): in the children's order.
-            None if halves.vert is None else halves.vert.reshape(-1, *halves.vert.shape[2:]),
+            vert = halves.vert.reshape(-1, *halves.vert.shape[2:])[pick]
+        child = _Items(
+            node4[pick], halves.pair[src], halves.piece[src], halves.lo[src], halves.hi[src], vert
         )
-        if live is not None:
-            child = child.take(live.ravel())
         # Batches of at most ITEM_LIMIT items (whole nodes each, a node's items may
         # exceed it alone): the memory bound, depth first.
-        order = np.argsort(child.node, kind="stable")
-        child = child.take(order)
         starts = np.searchsorted(child.node, np.arange(len(kids) + 1))
         batch = starts[:-1] // ITEM_LIMIT
         cuts = np.flatnonzero(np.diff(batch)) + 1
@@ -803,17 +803,18 @@ def _subdivide(
         halve = ((hu2.max(axis=1) > design_gap) & (lower + pose_gap >= m2)) | heavy
         rows = np.flatnonzero(halve)
         mid = 0.5 * (it.lo[rows, widest[rows]] + it.hi[rows, widest[rows]])
-        a, b = it.take(np.arange(len(it))), it.take(rows)
-        a.lo, a.hi = a.lo.copy(), a.hi.copy()
-        a.hi[rows, widest[rows]] = mid
-        b.lo = b.lo.copy()
-        b.lo[np.arange(len(rows)), widest[rows]] = mid
+        # The items, then the upper halves of the cells ``rows`` (the first halves keep
+        # their row, with ``hi = mid``).
+        lo = np.concatenate([it.lo, it.lo[rows]])
+        hi = np.concatenate([it.hi, it.hi[rows]])
+        hi[rows, widest[rows]] = mid
+        lo[len(it) + np.arange(len(rows)), widest[rows]] = mid
         out = _Items(
-            np.concatenate([a.node, b.node]),
-            np.concatenate([a.pair, b.pair]),
-            np.concatenate([a.piece, b.piece]),
-            np.concatenate([a.lo, b.lo]),
-            np.concatenate([a.hi, b.hi]),
+            np.concatenate([it.node, it.node[rows]]),
+            np.concatenate([it.pair, it.pair[rows]]),
+            np.concatenate([it.piece, it.piece[rows]]),
+            lo,
+            hi,
         )
         if not SHARE_VERTICES:
             return out, None

@@ -13,7 +13,9 @@ Cases, on the demo's robot and workspace (three segments):
 * ``check`` of both on a path of N moves (default 1500) along a zig-zag;
 * ``--region``: the leg clearance's region on the demo at 1e-2, 1e-3 and the
   default tolerance, on the demo joined with a box of poses at 1e-2 and 1e-3,
-  and on the path at 1e-2 and the default, against the demo's leg_velocity region in the same run
+  and on the path at 1e-2 and the default (and at the default with every move its own
+  piece: ``clearance_region.UNION_PIECES`` off), against the demo's leg_velocity region in
+  the same run
   (:func:`region_figures`);
 * ``--region-conditioning [--tolerances T ...] [--near]``: the conditioning's region
   on the demo (default at 0.1 and 0.05; ``--near``: on a part of its plane across
@@ -260,7 +262,15 @@ def region_figures(moves: int, tolerances: list[float], path_tolerances: list[fl
             f"load {os.getloadavg()[0]:.1f}"
         )
     if moves:
+        from gough_design.certify.clearance_bnb import clearance_frame
+
         long = with_kind(path_head(moves), KINDS[0])
+        fr = clearance_frame(long, pair_list(6, "all"))
+        print(
+            f"  the walk's {len(fr.is_box)} moves: {len(cr._union_of_pieces(fr).is_box)} pieces "
+            "of the same poses (clearance_region._union_of_pieces: the walk is clipped to "
+            "its cube, moves along its edges repeat)"
+        )
         for tol in path_tolerances:
             asked = tol if tol > 0 else 1e-6 * long.plane.diagonal
             r, t, st = clearance_run(long, asked)
@@ -270,6 +280,18 @@ def region_figures(moves: int, tolerances: list[float], path_tolerances: list[fl
                 f"graph {st.graph} slack points {st.slack_points}  "
                 f"load {os.getloadavg()[0]:.1f}"
             )
+        # Every move its own piece (UNION_PIECES off): what a path that never repeats a
+        # move gets, at the default tolerance.
+        cr.UNION_PIECES = False
+        try:
+            asked = 1e-6 * long.plane.diagonal
+            r, t, st = clearance_run(long, asked)
+            print(
+                f"  without the union of pieces, tol {asked:.1e} {t:8.2f} s CPU  "
+                f"area {r.area:.9f}  items {st.evaluations}  load {os.getloadavg()[0]:.1f}"
+            )
+        finally:
+            cr.UNION_PIECES = True
 
 
 #: ``--near``: a part of the demo's plane across its cond = 50 curve (where sigma_5 and

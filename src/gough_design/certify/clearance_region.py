@@ -4,7 +4,11 @@ Two subdivisions.  :func:`_subdivide_hulls` (boxes of poses, and workspaces of a
 most :data:`HULL_PIECES` segments): one item per (pair, piece), the pose eliminated
 by convexity (:mod:`.clearance_qp`; its docstring and docs/derivation.md section
 13, "The leg-clearance region by convexity").  :func:`_subdivide` (longer paths of
-segments), items with pose cells, the steps below.
+segments), items with pose cells, the steps below.  Both read the workspace through a
+frame whose segments are first reduced to fewer of the same union of poses
+(:func:`_union_of_pieces`: moves repeated along one axis-parallel line merged, equal
+moves and points on other moves left out; the region depends on the poses alone, not
+on how a path visits them).
 
 The region is ``{d : h(d) <= 0}`` with ``h = min^2 - G(d)^2``, ``G(d)`` the
 smallest distance between two legs' axes over the pairs and the poses.  Its

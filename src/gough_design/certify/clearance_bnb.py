@@ -292,7 +292,7 @@ def _closest_of(
         s_best = np.where(det > 0, _unit((b * f - c * e) / det), 0.0)
         t_free = (b * s_best + f) / c
         t_best = _unit(t_free)
-        off = (t_free < 0) | (t_free > 1)
+        off = t_best != t_free  # clamped (NaN where c is not > 0: overridden below)
         if off.any():
             s_best = np.where(off, _unit((b * t_best - e) / a), s_best)
         # A zero-length axis (A = B): the distance of a point to the other axis.
@@ -300,9 +300,10 @@ def _closest_of(
         if point_i.any() or point_j.any():
             s_best = np.where(point_i, 0.0, np.where(point_j, _unit(-e / a), s_best))
             t_best = np.where(point_j, 0.0, np.where(point_i, _unit(f / c), t_best))
-    bad = ~(np.isfinite(s_best) & np.isfinite(t_best))
-    if bad.any():
-        s_best[bad] = t_best[bad] = 0.0
+            # Only here can the points be NaN (a and c > 0 leave them finite).
+            bad = ~(np.isfinite(s_best) & np.isfinite(t_best))
+            if bad.any():
+                s_best[bad] = t_best[bad] = 0.0
     # The value at the points chosen without the expansion's cancellation (legs that
     # nearly touch: the expanded form's error is eps |d|^2, not eps |e|^2).
     gap = [r[k] + s_best * d1[k] - t_best * d2[k] for k in range(3)]

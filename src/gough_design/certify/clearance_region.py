@@ -231,7 +231,10 @@ def _weights(
     na = np.sqrt(na2 + slack_a)
     nb = np.sqrt(nb2 + slack_b)
     # Round-off: the norms at the corners are computed in floats.
-    n = np.column_stack([na, nb, nst[:, None] * norms.n_M[it.piece]]) * (1 + 1e-12)
+    n = np.empty((len(s0), 5))
+    n[:, 0], n[:, 1] = na, nb
+    n[:, 2:] = nst[:, None] * norms.n_M[it.piece]
+    n *= 1 + 1e-12
     out: Array = n * n.sum(axis=1, keepdims=True)
     return out
 
@@ -355,7 +358,9 @@ def _general_bounds(
         else:
             g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
         vmin[idx] = g.reshape(len(idx), nc).min(axis=1)
-    if known.any():
+    if known.all():
+        vmin = vert.reshape(n, -1).min(axis=1)
+    elif known.any():
         vmin[known] = vert[known].min(axis=(1, 2))
     lam = _weights(norms, it, s0, t0, dS, dT, ui, uj, wi, wj)
     h2 = np.column_stack([hR, hr, hu]) ** 2

@@ -784,14 +784,16 @@ def _subdivide(
         lower, upper, glo, ghi, lam, heavy, same, vert = _bounds(fr, norms, nodes, it, m2)
         outer = _outer(len(nodes), it.node, upper, m2)
         keep = (lower < m2) & ~outer[it.node] & ~same
-        group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
-        before = np.unique(group, return_counts=True)
+        if MERGE:
+            group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
+            before = np.unique(group, return_counts=True)
+        # The values handed down are in ``vert`` (the bounds' copy): not taken again.
+        it = _Items(it.node, it.pair, it.piece, it.lo, it.hi)
         it, glo, ghi, lam = it.take(keep), glo[keep], ghi[keep], lam[keep]
         lower, heavy, vert = lower[keep], heavy[keep], vert[keep]
         if MERGE:
             it, glo, ghi, lam = _merge(it, glo, ghi, lam, group[keep], before)
             vert = np.full((len(it), 4, 2), np.nan)
-        it.vert = None
         return it, lower, glo, ghi, outer, (lam, heavy, vert)
 
     def split(

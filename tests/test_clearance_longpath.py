@@ -362,3 +362,78 @@ def test_union_of_pieces_against_the_truth() -> None:
     assert region.method == "certified contour"
     assert 0 < region[None].area < 0.0625
     assert_promise(region[None], p, tol, 11, count=30)
+
+
+def test_union_of_pieces_per_orientation_and_boxes_kept() -> None:
+    # The same moves at two platform orientations are different poses: each orientation
+    # is reduced apart (the same count each), a box of poses is kept as it is, and each
+    # orientation's poses are its moves' (the test's distances).
+    walk_text = pressed(30, 2)
+    turned = walk_text.replace("\n[[segment]]", "\neuler_deg = [0, 0, 10]\n[[segment]]")
+    turned += "euler_deg = [0, 0, 10]\n"
+    box = "[[box]]\nmin = [-0.05, -0.05, 1.0]\nmax = [0.05, 0.05, 1.1]\neuler_deg = [0, 0, 5]\n"
+    p = problem_of(
+        ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + walk_text + turned + box + clearance(0.05)
+    )
+    fr = clearance_frame(p, pair_list(6, "all"))
+    red = cr._union_of_pieces(fr)
+    pcs = pieces(p)
+    solid = [k for k, pc in enumerate(pcs) if pc.solid]
+    assert len(solid) == 1 and red.is_box.sum() == 1
+    b = int(np.flatnonzero(red.is_box)[0])
+    np.testing.assert_array_equal(red.start[b], fr.start[solid[0]])
+    np.testing.assert_array_equal(red.M[b], fr.M[solid[0]])
+    np.testing.assert_array_equal(red.w[b], fr.w[solid[0]])
+    counts = []
+    for turn in (0.0, 10.0):
+        mine = [
+            k
+            for k, pc in enumerate(pcs)
+            if not pc.solid and np.allclose(np.asarray(pc.rotation, float), _yaw(turn), atol=1e-12)
+        ]
+        w_of = fr.w[mine[0]]
+        assert all(np.array_equal(fr.w[k], w_of) for k in mine)
+        kept = [
+            k
+            for k in range(len(red.is_box))
+            if not red.is_box[k] and np.array_equal(red.w[k], w_of)
+        ]
+        starts = np.array([pcs[k].start for k in mine], float)
+        ends = np.array([pcs[k].end for k in mine], float)
+        r_start, r_end = red.start[kept], red.start[kept] + red.M[kept, :, 0]
+        lam = np.linspace(0.0, 1.0, 17)
+        on_moves = (starts[:, None] + lam[None, :, None] * (ends - starts)[:, None]).reshape(-1, 3)
+        on_red = (r_start[:, None] + lam[None, :, None] * (r_end - r_start)[:, None]).reshape(-1, 3)
+        assert _off(on_moves, r_start, r_end).max() <= 1e-12
+        assert _off(on_red, starts, ends).max() <= 1e-12
+        assert len(kept) < len(mine)
+        counts.append(len(kept))
+    assert counts[0] == counts[1]
+    assert len(red.is_box) == 1 + sum(counts)
+
+
+def _yaw(deg: float) -> Array:
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    out: Array = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return out
+
+
+def test_union_of_pieces_down_to_the_hulls(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Moves back and forth along one rail and a point on it: one piece, so the hulls'
+    # subdivision (HULL_PIECES) instead of the pose cells'; the region within the
+    # tolerance of the one on every move.
+    rail = "".join(
+        f"[[segment]]\nfrom = [{a}, 0.02, 1.05]\nto = [{b}, 0.02, 1.05]\n"
+        for a, b in [(-0.05, 0.03), (0.03, -0.01), (-0.01, 0.05), (0.05, 0.0), (0.0, 0.0)] * 3
+    )
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + rail + clearance(0.05))
+    pairs = pair_list(6, "all")
+    fr = clearance_frame(p, pairs)
+    assert len(fr.is_box) > cr.HULL_PIECES
+    assert len(cr._union_of_pieces(fr).is_box) == 1
+    tol = 4e-3
+    on = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    monkeypatch.setattr(cr, "UNION_PIECES", False)
+    off = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    assert 0 < on.area < 0.0625  # type: ignore[attr-defined]
+    assert shapely.hausdorff_distance(on.boundary, off.boundary) <= 2 * tol  # type: ignore[attr-defined]

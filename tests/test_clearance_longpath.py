@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_clearance_region import (
@@ -26,7 +27,7 @@ from test_clearance_region import (
 from gough_design import correct_region
 from gough_design._types import Array
 from gough_design.certify import clearance_region as cr
-from gough_design.certify.clearance_bnb import clearance_frame
+from gough_design.certify.clearance_bnb import Frame, clearance_frame
 from gough_design.problem import Problem
 from gough_design.workspace import pieces
 
@@ -246,3 +247,193 @@ def test_shared_vertices_change_no_answer(monkeypatch: pytest.MonkeyPatch) -> No
     assert abs(on.area - off.area) <= 1e-9 * off.area  # type: ignore[attr-defined]
     assert on.symmetric_difference(off).area <= 1e-9 * off.area  # type: ignore[attr-defined]
     assert st_on.evaluations < st_off.evaluations
+
+
+def pressed(moves: int, seed: int, step: float = 0.08, half: float = 0.05) -> str:
+    """A walk of large steps clipped to a small box: most moves pressed against its faces,
+    edges and corners (repeated along axis-parallel lines, zero-length at a corner),
+    then a move repeated backwards and a point on another move."""
+    rng = np.random.default_rng(seed)
+    pts = np.cumsum(rng.normal(0, step, (moves + 1, 3)), axis=0)
+    pts = np.clip(pts, -half, half) + np.array([0.0, 0.0, 1.05])
+    segs = list(zip(pts[:-1], pts[1:], strict=True))
+    segs.append((pts[3], pts[2]))
+    segs.append((pts[5], pts[5]))
+    # A point inside a move along an axis-parallel line (if any), and one off every move.
+    for a, b in segs:
+        if (a == b).sum() == 2:
+            segs.append((0.5 * (a + b), 0.5 * (a + b)))
+            break
+    far = pts[0] + np.array([0.0, 0.0, 2.5 * half + 0.01])
+    segs.append((far, far))
+    return "".join(f"[[segment]]\nfrom = {a.tolist()}\nto = {b.tolist()}\n" for a, b in segs)
+
+
+def _off(points: Array, starts: Array, ends: Array) -> Array:
+    """The test's distance of each point (n, 3) to the nearest of the segments."""
+    d = ends - starts  # (m, 3)
+    rel = points[:, None] - starts[None]
+    dd = np.einsum("mk,mk->m", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dd > 0, np.einsum("nmk,mk->nm", rel, d) / dd, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    out: Array = np.linalg.norm(rel - t[..., None] * d[None], axis=2).min(axis=1)
+    return out
+
+
+def test_union_of_pieces_keeps_every_pose_and_no_other() -> None:
+    # _union_of_pieces: fewer segments, the same platform orientation, and the same
+    # union of poses: every point sampled on the problem's moves lies on a segment of
+    # the reduced frame and every point sampled on those lies on a move (the test's own
+    # point-to-segment distances).
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + pressed(60, 4) + clearance(0.05))
+    red = _assert_same_poses(p)
+    assert len(red.is_box) < 0.7 * len(pieces(p))
+
+
+@given(
+    moves=st.integers(5, 40),
+    seed=st.integers(0, 2**16),
+    step=st.floats(0.002, 0.2),
+    half=st.sampled_from([0.003, 0.02, 0.1, 1.0]),
+)
+def test_union_of_pieces_keeps_the_poses_of_any_pressed_walk(
+    moves: int, seed: int, step: float, half: float
+) -> None:
+    # Walks of any step against boxes of any size (none pressed, some, nearly all moves
+    # at a corner): the reduced frame's poses are the moves' (the test's distances).
+    p = problem_of(
+        ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + pressed(moves, seed, step, half) + clearance(0.05)
+    )
+    red = _assert_same_poses(p)
+    assert len(red.is_box) <= len(pieces(p))
+
+
+def _assert_same_poses(p: Problem) -> Frame:
+    """The reduced frame of ``p``, its poses checked against the moves' both ways."""
+    fr = clearance_frame(p, pair_list(6, "all"))
+    red = cr._union_of_pieces(fr)
+    pcs = pieces(p)
+    starts = np.array([pc.start for pc in pcs], float)
+    ends = np.array([pc.end for pc in pcs], float)
+    r_start, r_end = red.start, red.start + red.M[:, :, 0]
+    assert (red.M[:, :, 1:] == 0).all()
+    lam = np.linspace(0.0, 1.0, 17)
+    on_moves = (starts[:, None] + lam[None, :, None] * (ends - starts)[:, None]).reshape(-1, 3)
+    on_red = (r_start[:, None] + lam[None, :, None] * (r_end - r_start)[:, None]).reshape(-1, 3)
+    assert _off(on_moves, r_start, r_end).max() <= 1e-12
+    assert _off(on_red, starts, ends).max() <= 1e-12
+    np.testing.assert_array_equal(red.w, np.broadcast_to(fr.w[0], red.w.shape))
+    assert red.scale == fr.scale
+    np.testing.assert_allclose(red.col2[:, 0], np.sum((r_end - r_start) ** 2, axis=1))
+    return red
+
+
+def _pressed_problem() -> Problem:
+    return problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + pressed(20, 0) + clearance(0.05))
+
+
+def test_union_of_pieces_changes_the_region_within_the_tolerance(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The region on a pressed walk with its pieces reduced (24 pieces to 14, still the
+    # pose cells' subdivision) against the region on every move: within the tolerance
+    # of each other (each is within it of the true boundary).
+    p = _pressed_problem()
+    pairs = pair_list(6, "all")
+    fr = clearance_frame(p, pairs)
+    assert cr.HULL_PIECES < len(cr._union_of_pieces(fr).is_box) < len(fr.is_box)
+    tol = 4e-3
+    on = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    monkeypatch.setattr(cr, "UNION_PIECES", False)
+    off = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    assert 0 < on.area < 0.0625  # type: ignore[attr-defined]
+    assert shapely.hausdorff_distance(on.boundary, off.boundary) <= 2 * tol  # type: ignore[attr-defined]
+    assert abs(on.area - off.area) <= 2 * tol * off.length  # type: ignore[attr-defined]
+
+
+@pytest.mark.slow
+def test_union_of_pieces_against_the_truth() -> None:
+    # The region on the pressed walk (its pieces reduced) keeps the promise against the
+    # truth on the problem's own moves.
+    p = _pressed_problem()
+    tol = 2e-3
+    region = correct_region(p, tol)
+    assert region.method == "certified contour"
+    assert 0 < region[None].area < 0.0625
+    assert_promise(region[None], p, tol, 11, count=30)
+
+
+def test_union_of_pieces_per_orientation_and_boxes_kept() -> None:
+    # The same moves at two platform orientations are different poses: each orientation
+    # is reduced apart (the same count each), a box of poses is kept as it is, and each
+    # orientation's poses are its moves' (the test's distances).
+    walk_text = pressed(30, 2)
+    turned = walk_text.replace("\n[[segment]]", "\neuler_deg = [0, 0, 10]\n[[segment]]")
+    turned += "euler_deg = [0, 0, 10]\n"
+    box = "[[box]]\nmin = [-0.05, -0.05, 1.0]\nmax = [0.05, 0.05, 1.1]\neuler_deg = [0, 0, 5]\n"
+    p = problem_of(
+        ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + walk_text + turned + box + clearance(0.05)
+    )
+    fr = clearance_frame(p, pair_list(6, "all"))
+    red = cr._union_of_pieces(fr)
+    pcs = pieces(p)
+    solid = [k for k, pc in enumerate(pcs) if pc.solid]
+    assert len(solid) == 1 and red.is_box.sum() == 1
+    b = int(np.flatnonzero(red.is_box)[0])
+    np.testing.assert_array_equal(red.start[b], fr.start[solid[0]])
+    np.testing.assert_array_equal(red.M[b], fr.M[solid[0]])
+    np.testing.assert_array_equal(red.w[b], fr.w[solid[0]])
+    counts = []
+    for turn in (0.0, 10.0):
+        mine = [
+            k
+            for k, pc in enumerate(pcs)
+            if not pc.solid and np.allclose(np.asarray(pc.rotation, float), _yaw(turn), atol=1e-12)
+        ]
+        w_of = fr.w[mine[0]]
+        assert all(np.array_equal(fr.w[k], w_of) for k in mine)
+        kept = [
+            k
+            for k in range(len(red.is_box))
+            if not red.is_box[k] and np.array_equal(red.w[k], w_of)
+        ]
+        starts = np.array([pcs[k].start for k in mine], float)
+        ends = np.array([pcs[k].end for k in mine], float)
+        r_start, r_end = red.start[kept], red.start[kept] + red.M[kept, :, 0]
+        lam = np.linspace(0.0, 1.0, 17)
+        on_moves = (starts[:, None] + lam[None, :, None] * (ends - starts)[:, None]).reshape(-1, 3)
+        on_red = (r_start[:, None] + lam[None, :, None] * (r_end - r_start)[:, None]).reshape(-1, 3)
+        assert _off(on_moves, r_start, r_end).max() <= 1e-12
+        assert _off(on_red, starts, ends).max() <= 1e-12
+        assert len(kept) < len(mine)
+        counts.append(len(kept))
+    assert counts[0] == counts[1]
+    assert len(red.is_box) == 1 + sum(counts)
+
+
+def _yaw(deg: float) -> Array:
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    out: Array = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return out
+
+
+def test_union_of_pieces_down_to_the_hulls(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Moves back and forth along one rail and a point on it: one piece, so the hulls'
+    # subdivision (HULL_PIECES) instead of the pose cells'; the region within the
+    # tolerance of the one on every move.
+    rail = "".join(
+        f"[[segment]]\nfrom = [{a}, 0.02, 1.05]\nto = [{b}, 0.02, 1.05]\n"
+        for a, b in [(-0.05, 0.03), (0.03, -0.01), (-0.01, 0.05), (0.05, 0.0), (0.0, 0.0)] * 3
+    )
+    p = problem_of(ROBOT + plane((0.05, 0.3), (0.05, 0.3)) + rail + clearance(0.05))
+    pairs = pair_list(6, "all")
+    fr = clearance_frame(p, pairs)
+    assert len(fr.is_box) > cr.HULL_PIECES
+    assert len(cr._union_of_pieces(fr).is_box) == 1
+    tol = 4e-3
+    on = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    monkeypatch.setattr(cr, "UNION_PIECES", False)
+    off = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
+    assert 0 < on.area < 0.0625  # type: ignore[attr-defined]
+    assert shapely.hausdorff_distance(on.boundary, off.boundary) <= 2 * tol  # type: ignore[attr-defined]

@@ -4,7 +4,11 @@ Two subdivisions.  :func:`_subdivide_hulls` (boxes of poses, and workspaces of a
 most :data:`HULL_PIECES` segments): one item per (pair, piece), the pose eliminated
 by convexity (:mod:`.clearance_qp`; its docstring and docs/derivation.md section
 13, "The leg-clearance region by convexity").  :func:`_subdivide` (longer paths of
-segments), items with pose cells, the steps below.
+segments), items with pose cells, the steps below.  Both read the workspace through a
+frame whose segments are first reduced to fewer of the same union of poses
+(:func:`_union_of_pieces`: moves repeated along one axis-parallel line merged, equal
+moves and points on other moves left out; the region depends on the poses alone, not
+on how a path visits them).
 
 The region is ``{d : h(d) <= 0}`` with ``h = min^2 - G(d)^2``, ``G(d)`` the
 smallest distance between two legs' axes over the pairs and the poses.  Its
@@ -61,8 +65,9 @@ problem's scale (as :mod:`.clearance_bnb`).
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, cast
 
 import numpy as np
@@ -76,7 +81,9 @@ from ..problem import Problem
 from ..progress import Progress
 from .clearance_bnb import (
     Frame,
+    _closest,
     clearance_frame,
+    segment_grid,
     segment_values,
     smallest_of_items,
     squared_distances,
@@ -127,6 +134,9 @@ HEAVY = 1.0
 HULL_PIECES = 8
 #: Evaluate the children's vertex values once per parent item (:func:`_child_vertices`).
 SHARE_VERTICES = True
+#: Reduce the segments to fewer of the same union of poses first (:func:`_union_of_pieces`:
+#: repeated moves along one axis-parallel line, equal segments, points on other pieces).
+UNION_PIECES = True
 #: Depth of the quadtree at most (each level halves the boxes).
 MAX_DEPTH = 60
 #: The pointwise slack of a box searches each of its kept pose cells apart; False: per
@@ -203,18 +213,41 @@ def _weights(
     ``|beta|``, ``|s - t|`` (convex in ``(s, t)``) are bounded at ``Z``'s corners."""
     s_lo, s_hi = np.maximum(s0 - dS, 0.0), np.minimum(s0 + dS, 1.0)
     t_lo, t_hi = np.maximum(t0 - dT, 0.0), np.minimum(t0 + dT, 1.0)
-    na = np.zeros(len(s0))
-    nb = np.zeros(len(s0))
+    # |alpha|^2 and |beta|^2 from the directions' dot products (quadratic forms in (s,
+    # t)), each widened by the expansion's rounding: at most 8 eps (|x_i| + |x_j|)^2.
+    eps = np.finfo(float).eps
+    uu_i, uu_j, u_ij = _dot(ui, ui), _dot(uj, uj), _dot(ui, uj)
+    ww_i, ww_j, w_ij = _dot(wi, wi), _dot(wj, wj), _dot(wi, wj)
+    slack_a = 8 * eps * (np.sqrt(uu_i) + np.sqrt(uu_j)) ** 2
+    slack_b = 8 * eps * (np.sqrt(ww_i) + np.sqrt(ww_j)) ** 2
+    na2 = np.zeros(len(s0))
+    nb2 = np.zeros(len(s0))
     nst = np.zeros(len(s0))
     for s, t in ((s_lo, t_lo), (s_hi, t_lo), (s_lo, t_hi), (s_hi, t_hi)):
-        a = (1 - s)[:, None] * ui - (1 - t)[:, None] * uj
-        b = s[:, None] * wi - t[:, None] * wj
-        na = np.maximum(na, np.linalg.norm(a, axis=1))
-        nb = np.maximum(nb, np.linalg.norm(b, axis=1))
+        a, b = 1 - s, 1 - t
+        na2 = np.maximum(na2, a * a * uu_i - 2 * a * b * u_ij + b * b * uu_j)
+        nb2 = np.maximum(nb2, s * s * ww_i - 2 * s * t * w_ij + t * t * ww_j)
         nst = np.maximum(nst, np.abs(s - t))
+    na = np.sqrt(na2 + slack_a)
+    nb = np.sqrt(nb2 + slack_b)
     # Round-off: the norms at the corners are computed in floats.
-    n = np.column_stack([na, nb, nst[:, None] * norms.n_M[it.piece]]) * (1 + 1e-12)
+    n = np.empty((len(s0), 5))
+    n[:, 0], n[:, 1] = na, nb
+    n[:, 2:] = nst[:, None] * norms.n_M[it.piece]
+    n *= 1 + 1e-12
     out: Array = n * n.sum(axis=1, keepdims=True)
+    return out
+
+
+def _dot(x: Array, y: Array) -> Array:
+    """Row by row ``x . y`` of (n, 3) arrays."""
+    out: Array = np.einsum("nk,nk->n", x, y)
+    return out
+
+
+def _norm(x: Array) -> Array:
+    """Row by row ``|x|`` of an (n, 3) array."""
+    out: Array = np.sqrt(np.einsum("nk,nk->n", x, x))
     return out
 
 
@@ -243,11 +276,11 @@ def _general_bounds(
     margin = _margin(fr, nodes)[it.node]
     is_box = fr.is_box[it.piece]
     # 1. the centre's closest points; q at them over the node's corners.
-    g0, s0, t0, _ = squared_distances(fr, cR, cr, it.pair, it.piece, uc)
+    P = _centres(fr, it.piece, uc, not is_box.any())
+    g0, s0, t0, _ = _closest(fr, cR, cr, it.pair, it.piece, P.T)
     i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
     ui, uj = fr.u[i], fr.u[j]
     wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
-    P = fr.start[it.piece] + np.einsum("nkc,nc->nk", fr.M[it.piece], uc)
     alpha = (1 - s0)[:, None] * ui - (1 - t0)[:, None] * uj
     beta = s0[:, None] * wi - t0[:, None] * wj
     v0 = cR[:, None] * alpha + cr[:, None] * beta + (s0 - t0)[:, None] * P
@@ -259,11 +292,11 @@ def _general_bounds(
     # 2-3. the gradient: the minimiser's drift over the cell, then alpha.v and beta.v.
     d1 = P + cr[:, None] * wi - cR[:, None] * ui
     d2 = P + cr[:, None] * wj - cR[:, None] * uj
-    nd1, nd2 = np.linalg.norm(d1, axis=1), np.linalg.norm(d2, axis=1)
+    nd1, nd2 = _norm(d1), _norm(d2)
     mh = (norms.n_M[it.piece] * hu).sum(axis=1)
     dl1 = norms.nu[i] * hR + norms.nw[it.piece, i] * hr + mh
     dl2 = norms.nu[j] * hR + norms.nw[it.piece, j] * hr + mh
-    na, nb, nv = (np.linalg.norm(x, axis=1) for x in (alpha, beta, v0))
+    na, nb, nv = (_norm(x) for x in (alpha, beta, v0))
     dv = na * hR + nb * hr + np.abs(s0 - t0) * mh
     e1 = dl1 * nv + nd1 * dv + dl1 * dv
     e2 = dl2 * nv + nd2 * dv + dl2 * dv
@@ -272,7 +305,7 @@ def _general_bounds(
     gt = -2 * np.einsum("nk,nk->n", d2, v0)
     rs = np.where(s0 <= 0, np.maximum(-gs, 0), np.where(s0 >= 1, np.maximum(gs, 0), np.abs(gs)))
     rt = np.where(t0 <= 0, np.maximum(-gt, 0), np.where(t0 >= 1, np.maximum(gt, 0), np.abs(gt)))
-    kappa = np.linalg.norm(np.cross(d1, d2), axis=1) - (dl1 * nd2 + nd1 * dl2 + dl1 * dl2)
+    kappa = _norm(np.cross(d1, d2)) - (dl1 * nd2 + nd1 * dl2 + dl1 * dl2)
     with np.errstate(divide="ignore", invalid="ignore"):
         mu = 2 * np.maximum(kappa, 0) ** 2 / ((nd1 + dl1) ** 2 + (nd2 + dl2) ** 2)
         rho = (2 * np.hypot(e1, e2) + np.hypot(rs, rt) + margin) / mu
@@ -325,7 +358,9 @@ def _general_bounds(
         else:
             g, *_ = squared_distances(fr, R1, r1, it.pair[o], it.piece[o], u)
         vmin[idx] = g.reshape(len(idx), nc).min(axis=1)
-    if known.any():
+    if known.all():
+        vmin = vert.reshape(n, -1).min(axis=1)
+    elif known.any():
         vmin[known] = vert[known].min(axis=(1, 2))
     lam = _weights(norms, it, s0, t0, dS, dT, ui, uj, wi, wj)
     h2 = np.column_stack([hR, hr, hu]) ** 2
@@ -341,7 +376,7 @@ def _general_bounds(
     grad = np.empty((n, 2, 2))  # (item, lo/hi, coordinate)
     for k, (x, dx) in enumerate(((alpha, da), (beta, db))):
         mid = 2 * np.einsum("nk,nk->n", x, v0)
-        rad = 2 * (dx * nv + np.linalg.norm(x, axis=1) * dVstar + dx * dVstar) + margin
+        rad = 2 * (dx * nv + _norm(x) * dVstar + dx * dVstar) + margin
         grad[:, 0, k] = mid - rad
         grad[:, 1, k] = mid + rad
     # The pose's share of the minimiser's drift outweighs the design's: the gradient
@@ -351,9 +386,15 @@ def _general_bounds(
     # distance on the whole cell, which an axis item of the node carries exactly.
     # Only where it matters: an item with lower >= min^2 is dropped whatever it is.
     same = np.zeros(n, bool)
-    r = np.flatnonzero(lower < m2)
-    if len(r):
-        pinned = _pinned(fr, box[r], it.take(r), uc[r], hu[r], hR[r], hr[r], margin[r])
+    low = lower < m2
+    r = np.flatnonzero(low)
+    if 2 * len(r) > n:  # most items: on all of them (no copies), then masked
+        pinned = _pinned(fr, box, it, uc, hu, hR, hr, margin, (ui, uj, wi, wj, d1, d2))
+        same = low & ((vertex & (s0 == t0)) | pinned)
+    elif len(r):
+        sub = _Items(it.node[r], it.pair[r], it.piece[r], it.lo[r], it.hi[r])
+        legs = (ui[r], uj[r], wi[r], wj[r], d1[r], d2[r])
+        pinned = _pinned(fr, box[r], sub, uc[r], hu[r], hR[r], hr[r], margin[r], legs)
         same[r] = (vertex[r] & (s0[r] == t0[r])) | pinned
     del g0
     return lower, upper, grad[:, 0], grad[:, 1], lam, heavy, same, vert
@@ -368,6 +409,7 @@ def _pinned(
     hR: Array,
     hr: Array,
     margin: Array,
+    legs: tuple[Array, Array, Array, Array, Array, Array] | None = None,
 ) -> NDArray[np.bool_]:
     """Whether the closest points are the joints ``A_i``, ``A_j`` (or ``B_i``, ``B_j``)
     at every ``x`` of the item's cell, by the exact range of the partial derivatives
@@ -380,27 +422,50 @@ def _pinned(
     cannot decrease into the square from the vertex, which is its minimiser.  At
     ``(1, 1)``, ``v = r1 (w_i - w_j)``: ``r1 >= 0`` and ``d1 . dw <= 0 <= d2 . dw``.
     """
-    i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
-    cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
-    P = fr.start[it.piece] + np.einsum("nkc,nc->nk", fr.M[it.piece], uc)
+    segments = not fr.is_box[it.piece].any()
+    if legs is None:
+        i, j = fr.pairs[it.pair, 0], fr.pairs[it.pair, 1]
+        cR, cr = 0.5 * (box[:, 0] + box[:, 2]), 0.5 * (box[:, 1] + box[:, 3])
+        ui, uj = fr.u[i], fr.u[j]
+        wi, wj = fr.w[it.piece, i], fr.w[it.piece, j]
+        P = _centres(fr, it.piece, uc, segments)
+        d1 = P + cr[:, None] * wi - cR[:, None] * ui
+        d2 = P + cr[:, None] * wj - cR[:, None] * uj
+    else:
+        ui, uj, wi, wj, d1, d2 = legs
     out = np.zeros(len(it), bool)
-    for axis, lo_side in ((fr.u[i] - fr.u[j], box[:, 0]), (None, box[:, 1])):
-        dv = fr.w[it.piece, i] - fr.w[it.piece, j] if axis is None else axis
+    for dv, lo_side, bb in ((ui - uj, box[:, 0], False), (wi - wj, box[:, 1], True)):
+        # The pose's share of the range, the same for both legs: |M^T dv| . hu (on
+        # segments M's one column).
+        if segments:
+            pose = np.abs(np.einsum("nk,nk->n", fr.M[it.piece, :, 0], dv)) * hu[:, 0]
+        else:
+            pose = (np.abs(np.einsum("nkc,nk->nc", fr.M[it.piece], dv)) * hu).sum(axis=1)
         ends = []
-        for leg in (i, j):
-            ul, wl = fr.u[leg], fr.w[it.piece, leg]
-            c = np.einsum("nk,nk->n", P + cr[:, None] * wl - cR[:, None] * ul, dv)
+        for ul, wl, d in ((ui, wi, d1), (uj, wj, d2)):
+            c = np.einsum("nk,nk->n", d, dv)
             rad = (
                 np.abs(np.einsum("nk,nk->n", ul, dv)) * hR
                 + np.abs(np.einsum("nk,nk->n", wl, dv)) * hr
-                + (np.abs(np.einsum("nkc,nk->nc", fr.M[it.piece], dv)) * hu).sum(axis=1)
+                + pose
             ) * (1 + 1e-12) + margin
             ends.append((c - rad, c + rad))
         (lo1, hi1), (lo2, hi2) = ends
-        if axis is None:
+        if bb:
             out |= (lo_side >= 0) & (hi1 <= 0) & (lo2 >= 0)
         else:
             out |= (lo_side >= 0) & (lo1 >= 0) & (hi2 <= 0)
+    return out
+
+
+def _centres(fr: Frame, piece: Ints, u: Array, segments: bool) -> Array:
+    """(n, 3) the platform centres ``P(u) = start + M u`` of the items (``segments``:
+    every piece a segment, ``M``'s one column alone: the same values, the other
+    columns' products being zeros)."""
+    if segments:
+        out: Array = fr.start[piece] + fr.M[piece, :, 0] * u[:, :1]
+    else:
+        out = fr.start[piece] + np.einsum("nkc,nc->nk", fr.M[piece], u)
     return out
 
 
@@ -572,21 +637,21 @@ def _quadtree(
         halves, live = split(nodes, it, lower, cut[it.node], extra)
         kids = quarters(nodes[sel])
         base = 4 * new_index[halves.node]
-        child = _Items(
-            (base[:, None] + np.arange(4)).ravel(),
-            np.repeat(halves.pair, 4),
-            np.repeat(halves.piece, 4),
-            np.repeat(halves.lo, 4, axis=0),
-            np.repeat(halves.hi, 4, axis=0),
+        # Each item handed to each of the four children it may reach below min^2 in
+        # (``live``), in the children's order: one gather of the halves' arrays.
+        node4 = (base[:, None] + np.arange(4)).ravel()
+        pick = np.arange(len(node4)) if live is None else np.flatnonzero(live.ravel())
+        pick = pick[np.argsort(node4[pick], kind="stable")]
+        src = pick // 4
+        vert = None
+        if halves.vert is not None:
             # ``split``'s per child values (n, 4 children, ...): in the children's order.
-            None if halves.vert is None else halves.vert.reshape(-1, *halves.vert.shape[2:]),
+            vert = halves.vert.reshape(-1, *halves.vert.shape[2:])[pick]
+        child = _Items(
+            node4[pick], halves.pair[src], halves.piece[src], halves.lo[src], halves.hi[src], vert
         )
-        if live is not None:
-            child = child.take(live.ravel())
         # Batches of at most ITEM_LIMIT items (whole nodes each, a node's items may
         # exceed it alone): the memory bound, depth first.
-        order = np.argsort(child.node, kind="stable")
-        child = child.take(order)
         starts = np.searchsorted(child.node, np.arange(len(kids) + 1))
         batch = starts[:-1] // ITEM_LIMIT
         cuts = np.flatnonzero(np.diff(batch)) + 1
@@ -637,45 +702,32 @@ def _child_vertices(
     mid_of[rows] = mid
     # A segment's cell is halved along its one parameter; any other cut: not shared.
     seg &= ~halved | ok_half
+    # The 5 new points of the 3 x 3 grid at both pose ends, and for a cell halved the 9
+    # at its midpoint: each item's directions gathered once (segment_grid).
     odd = [(gx, gy) for gx in range(3) for gy in range(3) if gx % 2 or gy % 2]
-    jobs: list[tuple[Ints, int, int, int]] = []
+    gx = np.array([p[0] for p in odd for _ in (0, 2)])
+    gy = np.array([p[1] for p in odd for _ in (0, 2)])
+    ge = np.array([e for _ in odd for e in (0, 2)])
     idx = np.flatnonzero(seg)
-    for gx, gy in odd:
-        for e in (0, 2):
-            jobs.append((idx, gx, gy, e))
+    if len(idx):
+        lam = np.where(ge[None] == 0, it.lo[idx, :1], it.hi[idx, :1])
+        g = segment_grid(fr, X[idx][:, gx], Y[idx][:, gy], it.pair[idx], it.piece[idx], lam)
+        grid[idx[:, None], gx[None], gy[None], ge[None]] = g
     idx_h = np.flatnonzero(seg & halved)
-    for gx in range(3):
-        for gy in range(3):
-            jobs.append((idx_h, gx, gy, 1))
-    if jobs:
-        o = np.concatenate([j[0] for j in jobs])
-        R1 = np.concatenate([X[j[0], j[1]] for j in jobs])
-        r1 = np.concatenate([Y[j[0], j[2]] for j in jobs])
-        u = it.lo[o].copy()
-        ends = np.concatenate([np.full(len(j[0]), j[3]) for j in jobs])
-        u[ends == 2, 0] = it.hi[o[ends == 2], 0]
-        u[ends == 1, 0] = mid_of[o[ends == 1]]
-        if len(o):
-            g = segment_values(fr, R1, r1, it.pair[o], it.piece[o], u[:, 0])
-            at = 0
-            for j in jobs:
-                k = len(j[0])
-                grid[j[0], j[1], j[2], j[3]] = g[at : at + k]
-                at += k
+    if len(idx_h):
+        hx = np.repeat(np.arange(3), 3)
+        hy = np.tile(np.arange(3), 3)
+        lam = np.broadcast_to(mid_of[idx_h, None], (len(idx_h), 9))
+        g = segment_grid(fr, X[idx_h][:, hx], Y[idx_h][:, hy], it.pair[idx_h], it.piece[idx_h], lam)
+        grid[idx_h[:, None], hx[None], hy[None], 1] = g
     grid[~seg] = np.nan
-    out = np.full((n + len(rows), 4, 4, 2), np.nan)
-    lo_end = np.zeros(n, np.int64)
-    hi_end = np.where(halved, 1, 2)
-    for child in range(4):
-        cx, cy = child & 1, child >> 1
-        for c in range(4):
-            gx, gy = cx + (c & 1), cy + (c >> 1)
-            cell = grid[:, gx, gy]  # (n, 3)
-            rr = np.arange(n)
-            out[:n, child, c, 0] = cell[rr, lo_end]
-            out[:n, child, c, 1] = cell[rr, hi_end]
-            out[n:, child, c, 0] = cell[rows, 1]
-            out[n:, child, c, 1] = cell[rows, 2]
+    # Each child's corner c at the grid point (cx + (c & 1), cy + (c >> 1)).
+    child, corner = np.arange(4)[:, None], np.arange(4)[None, :]
+    cells = grid[:, (child & 1) + (corner & 1), (child >> 1) + (corner >> 1)]  # (n, 4, 4, 3)
+    out = np.empty((n + len(rows), 4, 4, 2))
+    out[:n, :, :, 0] = cells[..., 0]
+    out[:n, :, :, 1] = np.where(halved[:, None, None], cells[..., 1], cells[..., 2])
+    out[n:] = cells[rows][..., 1:]
     return out
 
 
@@ -732,14 +784,16 @@ def _subdivide(
         lower, upper, glo, ghi, lam, heavy, same, vert = _bounds(fr, norms, nodes, it, m2)
         outer = _outer(len(nodes), it.node, upper, m2)
         keep = (lower < m2) & ~outer[it.node] & ~same
-        group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
-        before = np.unique(group, return_counts=True)
+        if MERGE:
+            group = (it.node * n_pairs + it.pair) * n_pieces + it.piece
+            before = np.unique(group, return_counts=True)
+        # The values handed down are in ``vert`` (the bounds' copy): not taken again.
+        it = _Items(it.node, it.pair, it.piece, it.lo, it.hi)
         it, glo, ghi, lam = it.take(keep), glo[keep], ghi[keep], lam[keep]
         lower, heavy, vert = lower[keep], heavy[keep], vert[keep]
         if MERGE:
             it, glo, ghi, lam = _merge(it, glo, ghi, lam, group[keep], before)
             vert = np.full((len(it), 4, 2), np.nan)
-        it.vert = None
         return it, lower, glo, ghi, outer, (lam, heavy, vert)
 
     def split(
@@ -760,17 +814,18 @@ def _subdivide(
         halve = ((hu2.max(axis=1) > design_gap) & (lower + pose_gap >= m2)) | heavy
         rows = np.flatnonzero(halve)
         mid = 0.5 * (it.lo[rows, widest[rows]] + it.hi[rows, widest[rows]])
-        a, b = it.take(np.arange(len(it))), it.take(rows)
-        a.lo, a.hi = a.lo.copy(), a.hi.copy()
-        a.hi[rows, widest[rows]] = mid
-        b.lo = b.lo.copy()
-        b.lo[np.arange(len(rows)), widest[rows]] = mid
+        # The items, then the upper halves of the cells ``rows`` (the first halves keep
+        # their row, with ``hi = mid``).
+        lo = np.concatenate([it.lo, it.lo[rows]])
+        hi = np.concatenate([it.hi, it.hi[rows]])
+        hi[rows, widest[rows]] = mid
+        lo[len(it) + np.arange(len(rows)), widest[rows]] = mid
         out = _Items(
-            np.concatenate([a.node, b.node]),
-            np.concatenate([a.pair, b.pair]),
-            np.concatenate([a.piece, b.piece]),
-            np.concatenate([a.lo, b.lo]),
-            np.concatenate([a.hi, b.hi]),
+            np.concatenate([it.node, it.node[rows]]),
+            np.concatenate([it.pair, it.pair[rows]]),
+            np.concatenate([it.piece, it.piece[rows]]),
+            lo,
+            hi,
         )
         if not SHARE_VERTICES:
             return out, None
@@ -1292,6 +1347,103 @@ def _merge(
     )
 
 
+def _union_of_pieces(fr: Frame) -> Frame:
+    """The frame with its segments reduced to fewer of the same union of poses: the
+    region reads the workspace only through ``G(d)``, the smallest clearance over every
+    pose, and a pose repeated on two pieces counts once.  Exact float tests alone, per
+    platform orientation (the rows of ``w`` equal to the bit):
+
+    * segments along one axis-parallel line (two coordinates equal at both ends, to the
+      bit: a path pressed against a face, edge or corner of its clipping box, a tool
+      going back and forth along a rail) are replaced by the union of their intervals
+      on the line (each a segment from its smallest to its largest coordinate);
+    * a segment equal to another (the same two ends, in either order) is left out;
+    * a point (a zero-length segment) equal to an end of a segment kept, or on one of
+      the lines' intervals, is left out.
+
+    The ends are the frame's (``start + M_0``, the poses the engines read).  Boxes of
+    poses are kept as they are.  The rounding margin's scale is the frame's (a union has
+    no larger coordinates than its pieces).  One pass over the pieces (a set and a dict
+    of lines; a point looked up by bisection on its line's intervals): linear in the
+    pieces, 0.5 s on 10^5 moves."""
+    seg = np.flatnonzero(~fr.is_box)
+    if len(seg) < 2:
+        return fr
+    end = fr.start + fr.M[:, :, 0]
+    same = (fr.start == end).sum(axis=1)  # coordinates equal at both ends
+    keep: list[int] = [int(k) for k in np.flatnonzero(fr.is_box)]
+    made: list[tuple[int, Array, Array]] = []  # (piece whose w it takes, start, end)
+    groups: dict[bytes, list[int]] = {}
+    for k in seg.tolist():
+        groups.setdefault(fr.w[k].tobytes(), []).append(k)
+    for members in groups.values():
+        # Per axis-parallel line (axis, the other two coordinates): its intervals.
+        lines: dict[tuple[int, float, float], list[tuple[float, float]]] = {}
+        points: list[int] = []
+        seen: set[tuple[tuple[float, ...], tuple[float, ...]]] = set()
+        ends: set[tuple[float, ...]] = set()
+        for k in members:
+            a, b = tuple(fr.start[k].tolist()), tuple(end[k].tolist())
+            if same[k] == 3:
+                points.append(k)
+            elif same[k] == 2:
+                ax = next(c for c in range(3) if a[c] != b[c])
+                o1, o2 = (c for c in range(3) if c != ax)
+                iv = (min(a[ax], b[ax]), max(a[ax], b[ax]))
+                lines.setdefault((ax, a[o1], a[o2]), []).append(iv)
+            elif (min(a, b), max(a, b)) not in seen:
+                seen.add((min(a, b), max(a, b)))
+                ends |= {a, b}
+                keep.append(k)
+        unions: dict[tuple[int, float, float], tuple[list[float], list[float]]] = {}
+        for key, ivs in lines.items():
+            ivs.sort()
+            lo_s: list[float] = []
+            hi_s: list[float] = []
+            for lo, hi in ivs:
+                if hi_s and lo <= hi_s[-1]:
+                    hi_s[-1] = max(hi_s[-1], hi)
+                else:
+                    lo_s.append(lo)
+                    hi_s.append(hi)
+            unions[key] = (lo_s, hi_s)
+            ax, f1, f2 = key
+            o1, o2 = (c for c in range(3) if c != ax)
+            for lo, hi in zip(lo_s, hi_s, strict=True):
+                pa, pb = np.empty(3), np.empty(3)
+                pa[o1] = pb[o1] = f1
+                pa[o2] = pb[o2] = f2
+                pa[ax], pb[ax] = lo, hi
+                made.append((members[0], pa, pb))
+                ends |= {tuple(pa.tolist()), tuple(pb.tolist())}
+        for k in points:
+            q = tuple(fr.start[k].tolist())
+            if q in ends:
+                continue
+            on_line = False
+            for ax in range(3):
+                o1, o2 = (c for c in range(3) if c != ax)
+                if (ax, q[o1], q[o2]) in unions:
+                    lo_s, hi_s = unions[(ax, q[o1], q[o2])]
+                    at = bisect.bisect_right(lo_s, q[ax]) - 1
+                    on_line |= at >= 0 and q[ax] <= hi_s[at]
+            if not on_line:
+                ends.add(q)
+                keep.append(k)
+    if len(keep) + len(made) >= len(fr.is_box):
+        return fr
+    keep.sort()
+    idx = np.array(keep + [m[0] for m in made], np.int64)
+    new_start = np.array([m[1] for m in made], float).reshape(-1, 3)
+    start = np.concatenate([fr.start[keep].reshape(-1, 3), new_start])
+    M = fr.M[idx].copy()
+    for n, (_, pa, pb) in enumerate(made):
+        M[len(keep) + n] = 0.0
+        M[len(keep) + n, :, 0] = pb - pa
+    col2 = np.einsum("pkc,pkc->pc", M, M)
+    return replace(fr, w=fr.w[idx], start=start, M=M, col2=col2, is_box=fr.is_box[idx])
+
+
 def clearance_slack(fr: Frame, m2: float, R1: Array, r1: Array) -> Array:
     """``min^2`` minus the squared clearance at designs (N,), over every pair and piece:
     its sign, and its value to a tenth of it or :data:`REL` of ``min^2`` (the branch
@@ -1379,6 +1531,8 @@ def clearance_region(
     if not pairs:
         return rectangle
     fr = clearance_frame(problem, pairs)
+    if UNION_PIECES:
+        fr = _union_of_pieces(fr)
     m2 = float(minimum) ** 2
     first_part: Progress | None = None
     if progress is not None:

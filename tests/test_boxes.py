@@ -84,6 +84,7 @@ def test_edges_only_answer_accepts_too_fast_designs() -> None:
     assert_matches_reference(problem, correct_region(problem), seed=1, points=200, boundary=20)
 
 
+@pytest.mark.slow
 def test_edges_only_answer_accepts_too_short_legs() -> None:
     problem = fx.boxes_length()
     edges = edges_only(problem)

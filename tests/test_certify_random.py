@@ -25,6 +25,7 @@ import math
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import event, example, given, seed, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -521,6 +522,7 @@ _DEFAULT_SEED = seed(3) if _PROFILE <= 12 else (lambda f: f)
 @given(certified_problems(), st.sampled_from([4, 6]))
 @example(EQUALITY_ON_A_RAIL, 4)
 @example(PLUNGE_EXAMPLE, 6)
+@pytest.mark.slow
 def test_paving_centres(problem: Problem, parts: int) -> None:
     counts = check_paving_centres(problem, parts)
     event(f"{problem.robot.kind.value}, {problem.robot.planes.value} planes")

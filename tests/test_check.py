@@ -161,6 +161,7 @@ _share = st.floats(0.0, 1.0)
     _share,
     _share,
 )
+@pytest.mark.slow
 def test_random_problem_values_match_reference(problem: Problem, s: float, t: float) -> None:
     x0, y0, x1, y1 = problem.plane.bounds
     assert_check_matches(problem, x0 + s * (x1 - x0), y0 + t * (y1 - y0))

@@ -155,6 +155,7 @@ def test_region_and_plot_warn_once_on_stderr(tmp_path, capsys: pytest.CaptureFix
     assert "warning" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_three_legs_default_objective_falls_back_to_the_margin(
     tmp_path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import shapely
 
 from gough_design import (
@@ -63,6 +64,7 @@ def test_per_leg_nodes_inside_every_legs_region() -> None:
     assert c.check["feasible"]
 
 
+@pytest.mark.slow
 def test_node_count_as_asked_within_ten_percent() -> None:
     """The node count is within 10 % of the ask (``--nodes 2000``)."""
     region = correct_region(demo_problem())[None]

@@ -105,6 +105,7 @@ def test_margin_floor_key() -> None:
             parse_choose({"margin_floor": bad})
 
 
+@pytest.mark.slow
 def test_choose_never_proposes_a_singular_robot() -> None:
     """The smallest platform lies on r1 = 0, where every platform joint is at
     C (J of rank 3 at every pose); the nodes within 1e-3 of the diagonal of it are never

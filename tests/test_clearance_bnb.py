@@ -278,6 +278,7 @@ LONG = (
         pytest.param(HEAD + LONG, 1.5, 1.5, marks=pytest.mark.slow),
     ],
 )
+@pytest.mark.slow
 def test_a_cells_bound_is_below_its_sampled_minimum(text: str, R1: float, r1: float) -> None:
     # The heart of the proof: over a cell [a, b] of a segment, the bound from the two
     # ends (concavity after the pose term, tangent planes in (s, t)) is below the
@@ -434,6 +435,7 @@ def test_closest_points_are_the_closed_form_of_the_test() -> None:
     assert ((s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)).all()
 
 
+@pytest.mark.slow
 def test_a_width_and_a_target_keep_the_enclosure() -> None:
     # The region's slack asks for an absolute width per design and, away from the
     # target, a tenth of the distance to it: the sampled truth stays inside, the width

@@ -684,6 +684,7 @@ def _loading(pid: int) -> bool:
 
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("launcher", LAUNCHERS)
+@pytest.mark.slow
 def test_ctrl_c_at_any_moment_exits_130_quietly(tmp_path: Path, launcher: list[str]) -> None:
     """SIGINT during the imports, the computation and the writing: 130, no traceback.
 

@@ -430,6 +430,7 @@ TIGHT = [
 
 
 @pytest.mark.parametrize("name", cases(TIGHT, KNOWN_TIGHT_BUGS))
+@pytest.mark.slow
 def test_polylines_at_a_tight_tolerance(name: str) -> None:
     # 1e-9 of the diagonal: a user may ask for it (correct_region's tolerance).
     Q, bounds, known = CASES[name]

@@ -308,6 +308,7 @@ def test_geojson_method() -> None:
     assert fc["features"][0]["properties"]["method"] == "conics"
 
 
+@pytest.mark.slow
 def test_per_leg_planes() -> None:
     p = _only(load_problem(EXAMPLES + "stroke.toml"), "leg_stroke")
     robot = dataclasses.replace(p.robot, planes="per_leg")

@@ -129,6 +129,7 @@ ALL_PAIRS = [(i, j) for i in range(6) for j in range(i + 1, 6)]
 
 
 @pytest.mark.parametrize(("R1", "r1"), [(1.8, 0.3), (1.2, 0.9), (0.6, 1.5)])
+@pytest.mark.slow
 def test_clearance_check_and_verify_match_sampling(R1: float, r1: float) -> None:
     p = only(DEMO_TOML, CLEARANCE)
     truth = true_clearance(p, R1, r1, ALL_PAIRS)
@@ -315,6 +316,7 @@ def test_ratios_over_many_designs_match_each_check(table: str) -> None:
     assert np.all(many == many[:, :1])
 
 
+@pytest.mark.slow
 def test_tightest_judges_a_clearance_among_the_others_as_met_where_it_is() -> None:
     # tightest's judge of the other constraints (``_Worst.ratios <= 1``) against the
     # clearance computed here: leg_clearance's values are -distance over a bound -min, so

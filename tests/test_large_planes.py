@@ -160,6 +160,7 @@ velocities = [[0.44226967782260873, 0.5343429897463057, 0.7203298559602158]]
 """
 
 
+@pytest.mark.slow
 def test_sharp_tip_moves_onto_its_own_curves() -> None:
     assert_window(problem_of(SHARP_TIP), None, (2.563, -4.634, 2.573, -4.626), 3)
 

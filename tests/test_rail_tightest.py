@@ -121,6 +121,7 @@ def _judge(doc: dict, k: int, side: str, n: int, lipschitz: float) -> dict:
     return answer
 
 
+@pytest.mark.slow
 def test_one_leg_max() -> None:
     """A negative tightest maximum: the step past it is absolute near zero."""
     doc = tomllib.loads(ONE_LEG)

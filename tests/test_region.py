@@ -217,11 +217,13 @@ def test_random_joint_angle_problems_match_reference(problem: Problem, seed: int
 
 
 @given(random_problems(kinds=("leg_velocity", "leg_length", "joint_angle")), seeds)
+@pytest.mark.slow
 def test_random_mixed_problems_match_reference(problem: Problem, seed: int) -> None:
     assert_matches_reference(problem, correct_region(problem), seed)
 
 
 @given(random_problems(kinds=("leg_velocity",)), seeds, st.sampled_from([1e-4, 1e-3]))
+@pytest.mark.slow
 def test_coarse_tolerance_is_honoured(problem: Problem, seed: int, share: float) -> None:
     tol = share * problem.plane.diagonal
     assert_matches_reference(problem, correct_region(problem, tol), seed, tolerance=tol)

@@ -186,6 +186,7 @@ def _same(a: shapely.Geometry, b: shapely.Geometry, tol: float) -> None:
 
 
 @given(walk_problems())
+@pytest.mark.slow
 def test_filtered_region_equals_the_engine_on_every_piece(problem: Problem) -> None:
     tol = resolve_tolerance(problem, 1e-5 * problem.plane.diagonal)
     for key in problem.plane_keys:
@@ -194,6 +195,7 @@ def test_filtered_region_equals_the_engine_on_every_piece(problem: Problem) -> N
         _same(filtered, whole, tol)
 
 
+@pytest.mark.slow
 def test_a_spike_binding_in_a_tiny_corner_is_kept() -> None:
     """A segment pokes just past a long walk's far corner: it binds only in a sliver."""
     n = 60
@@ -247,6 +249,7 @@ def test_feasible_in_blocks_matches_the_brute_force_verdict(monkeypatch) -> None
     np.testing.assert_array_equal(got, truth)
 
 
+@pytest.mark.slow
 def test_check_on_many_pieces_reports_what_the_whole_loop_reports(monkeypatch) -> None:
     """``check`` finds the worst pieces in blocks first; its answer is unchanged, numbers too."""
     from gough_design import JointAngle, check

@@ -32,6 +32,7 @@ def test_chunks_cover_the_workspace_once_in_order() -> None:
     assert [len(p.boxes) for p in parts] == [len(problem.boxes), 0, 0, 0]
 
 
+@pytest.mark.slow
 def test_the_chunked_region_is_the_region_within_the_tolerance() -> None:
     problem = walk_150()
     tol = resolve_tolerance(problem, None)

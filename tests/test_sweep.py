@@ -197,6 +197,7 @@ def _distance_sample(region: Any, n: int = 160) -> float:
     return float(np.max(d))
 
 
+@pytest.mark.slow
 def test_each_slice_is_region_on_the_problem_with_the_values_written_in(tmp_path: Path) -> None:
     import geopandas
 

@@ -174,6 +174,7 @@ def test_per_leg_planes_without_room_answer_no_design_naming_the_leg() -> None:
     assert "for leg 1" in (answer["reason"] or "")
 
 
+@pytest.mark.slow
 def test_tightest_on_a_long_workspace_matches_the_short_one() -> None:
     """The confirming regions go through correct_region's path (working set of pieces).
 
@@ -247,6 +248,7 @@ def test_tightest_never_proposes_a_singular_robot() -> None:
     assert answer["confirmed"]
 
 
+@pytest.mark.slow
 def test_tightest_says_so_when_every_design_is_singular(
     capsys: pytest.CaptureFixture[str], tmp_path
 ) -> None:
@@ -304,6 +306,7 @@ to   = [ 0.3, -0.2, 1.1]
         ),
     ],
 )
+@pytest.mark.slow
 def test_tightest_proposes_nothing_where_every_design_is_singular(
     table: str, capsys: pytest.CaptureFixture[str], tmp_path
 ) -> None:

@@ -257,9 +257,13 @@ def test_an_empty_region_points_at_tightest(tmp_path, capsys: pytest.CaptureFixt
     err = capsys.readouterr().err
     assert "area 0 " in err and "no design meets every constraint" in err
     assert "tightest PROBLEM --constraint K" in err and "enlarge" not in err
-    assert main(["choose", str(path), "-o", str(tmp_path / "c")]) == 2
-    err = capsys.readouterr().err.strip()
+    # An answer, not bad input (as where every node is singular): exit 0, no file.
+    assert main(["choose", str(path), "-o", str(tmp_path / "c")]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["design"] is None
+    err = captured.err.strip()
     assert "\n" not in err and "tightest" in err and "empty" in err
+    assert not (tmp_path / "c").exists()
 
 
 @pytest.mark.slow

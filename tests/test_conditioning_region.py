@@ -309,8 +309,11 @@ def test_region_cli_refusals_are_one_line_exit_2_and_write_nothing(
     assert not out.exists()
     monkeypatch.setattr(engine, "MAX_WORK", 500)
     status = main(["region", str(path), "-o", str(out)])
-    err = capsys.readouterr().err
-    assert status == 2 and len(err.splitlines()) == 1, err
+    # The notes printed as the work started (its cost), then the error in one line.
+    lines = capsys.readouterr().err.splitlines()
+    assert lines and all(line.startswith("gough-design: note: ") for line in lines[:-1])
+    err = lines[-1]
+    assert status == 2 and err.startswith("gough-design: error: "), lines
     assert "conditioning: the region stopped after" in err and "Traceback" not in err
     assert not out.exists()
 

@@ -384,5 +384,5 @@ def test_a_kind_too_slow_to_outline_is_named_in_the_legend() -> None:
     )
     regions = {None: correct_region(base)[None]}  # a stand-in: the legend is the point
     labels = [t.get_text() for t in figure(p, regions=regions).legends[0].get_texts()]
-    assert "condition number <= 50" + NOT_OUTLINED in labels
+    assert "condition number ≤ 50" + NOT_OUTLINED in labels
     assert any(label.startswith("leg velocity") for label in labels)

@@ -189,6 +189,8 @@ class TightestAnswer(TypedDict):
     design: dict[str, float] | list[dict[str, float]] | None
     confirmed: bool
     reason: str | None  #: why there is no design, in words; ``None`` when there is one
+    #: Why an unconfirmed bound is not confirmed, in words (only where ``confirmed`` is false).
+    note: NotRequired[str]
 
 
 class ChooseAnswer(TypedDict):

@@ -54,7 +54,7 @@ class Search(NamedTuple):
     back would be a cycle (tests/test_imports.py).
     """
 
-    minimise: Callable[..., tuple[float, Array, bool]]  #: ``tightest._minimise``
+    minimise: Callable[..., tuple[float, Array, bool, str | None]]  #: ``tightest._minimise``
     no_design: Callable[..., TightestAnswer]  #: ``tightest._no_design``
     NoDesign: type[Exception]  #: ``tightest._NoDesign``
     meets: Callable[[Any, Sequence[int], Array], bool]  #: ``tightest._meets``
@@ -230,7 +230,7 @@ def sliding_tightest(
             return shapely.box(*problem.plane.bounds)
 
         try:
-            t_best, x_best, confirmed = search.minimise(
+            t_best, x_best, confirmed, _ = search.minimise(
                 problem, g, region_at, others, key, sign, share, step=step
             )
         except search.NoDesign:

@@ -444,7 +444,8 @@ def region_with_nodes(choice: Choice, units: str | None = None) -> Figure:
                 [],
                 linestyle="none",
                 label=f"{constraint_label(c, units, is_sliding(choice.problem))}: checked at "
-                "each node (no exact region)",
+                "each node, not drawn"
+                + (" (its region: `gough-design region`)" if c.kind == "conditioning" else ""),
             )
             for c in pointwise
         ]
@@ -928,8 +929,14 @@ def caveats(choice: Choice) -> list[str]:
         out.append(absent_note())
     for c in pointwise_kinds(choice.problem):
         out.append(
-            f"{constraint_label(c, sliding=is_sliding(choice.problem))} has no exact region: "
-            "it is checked at each node, so the "
+            f"{constraint_label(c, sliding=is_sliding(choice.problem))} is not drawn in the "
+            "region above"
+            + (
+                " (its certified region takes minutes: `gough-design region` draws it)"
+                if c.kind == "conditioning"
+                else " (no exact region)"
+            )
+            + ": it is checked at each node, so the "
             "margin is also at most the distance to the nearest node where it fails (within "
             "about one grid step)."
         )
@@ -1076,10 +1083,13 @@ def html_report(
 def _area_sentence(choice: Choice, square: str) -> str:
     """The region's area in words: one plane's, or each leg's (per-leg planes)."""
     rectangle = choice.problem.plane.area
+    apart = [constraint_label(c) for c in pointwise_kinds(choice.problem)]
+    without = f", without {' and '.join(apart)} (checked at each node)" if apart else ""
     if choice.shared:
         area = sum(g.area for g in choice.regions.values())
         return (
-            f"<p>The correct region: area {html.escape(sig(area, 4))}{html.escape(square)} "
+            f"<p>The correct region{html.escape(without)}: area "
+            f"{html.escape(sig(area, 4))}{html.escape(square)} "
             f"({100 * area / rectangle:.1f} % of the design rectangle).</p>"
         )
     areas = [g.area for g in choice.regions.values()]

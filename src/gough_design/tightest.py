@@ -203,6 +203,7 @@ def tightest(
             if empty:
                 return _no_design(constraint, c, which, own is not None, plane)
     results = []
+    notes: list[str] = []  # why a plane's answer is not confirmed
     for k, plane in enumerate(planes):
         legs = list(problem.legs_of(plane))
         share = part(report, k, len(planes), f"leg {plane}" if plane is not None else "")
@@ -244,7 +245,9 @@ def tightest(
             return region.difference(band)
 
         try:
-            t_best, x_best, confirmed = _minimise(problem, g, region_at, others, key, sign, share)
+            t_best, x_best, confirmed, why = _minimise(
+                problem, g, region_at, others, key, sign, share
+            )
         except _NoDesign:
             if plane is None and not _regular_grid(problem, checks).any():
                 # No design is finite because every one the others leave loses rank
@@ -268,6 +271,10 @@ def tightest(
                 problem, constraints=(*rest, c.with_bound(which, t_loose))
             )
             confirmed = _meets(tightened, legs, x_best)
+            if not confirmed:
+                why = "the design found fails a constraint by the kinds' pointwise verdict"
+        if why is not None:
+            notes.append(why if plane is None else f"leg {plane}: {why}")
         results.append((t_best, x_best, confirmed))
 
     worst = max(range(len(results)), key=lambda k: results[k][0])
@@ -280,11 +287,15 @@ def tightest(
         if regular is None:
             return _all_singular(constraint, c, which, _SINGULAR_GRID, confirmed=False)
         results, confirmed = regular, False
+        notes.append(
+            "the best design found loses rank at a workspace pose: the best regular "
+            "design of a grid instead"
+        )
         worst = max(range(len(results)), key=lambda k: results[k][0])
         t_best = results[worst][0]
     value = sign * t_best
     design = plane_designs(problem.plane_keys, [r[1] for r in results])
-    return {
+    answer: TightestAnswer = {
         "constraint": constraint,
         "kind": c.kind,
         "which": which.value,
@@ -293,6 +304,9 @@ def tightest(
         "confirmed": bool(confirmed),
         "reason": None,
     }
+    if not confirmed:
+        answer["note"] = "; ".join(notes) or "not confirmed by the exact engine"
+    return answer
 
 
 #: Why no design is proposed where every grid design the others leave loses rank.
@@ -478,6 +492,10 @@ def _meets(problem: Problem, legs: Sequence[int], x: Array) -> bool:
     )
 
 
+#: A best value within this share of the plane's diagonal of 0 is not confirmed.
+_ZERO = 1e-9
+
+
 def _step(t: float) -> float:
     """The bound just below ``t`` that must be infeasible."""
     return t - RELATIVE_ACCURACY * abs(t)
@@ -496,8 +514,9 @@ def _minimise(
     sign: float,
     progress: Progress,
     step: Callable[[float], float] | None = None,
-) -> tuple[float, Array, bool]:
-    """``(min g, argmin, confirmed)`` over the rectangle for one design plane.
+) -> tuple[float, Array, bool, str | None]:
+    """``(min g, argmin, confirmed, why)`` over the rectangle for one design plane
+    (``why``: in words, why it is not confirmed; ``None`` when it is).
 
     ``step(t)``: the bound just below ``t`` that must be infeasible (default: a
     relative step, for a positive ``g``; given, any finite ``g`` is valid).
@@ -524,35 +543,50 @@ def _minimise(
     order = np.argsort(values)[:4]
     starts = np.column_stack([R1[order], r1[order]])[np.isfinite(values[order])]
     best_t, best_x = _refine(g, starts, problem)
+    if step is None and abs(best_t) <= _ZERO * problem.plane.diagonal:
+        # No relative step moves off 0, and the region at a bound within a hair of 0
+        # is the whole plane on its boundary (two legs that touch at every design:
+        # the clearance's subdivision would go on for minutes): said, not confirmed.
+        return (
+            best_t,
+            best_x,
+            False,
+            f"the best value found is 0 (within {_ZERO:g} of the plane's diagonal): no "
+            "tighter bound to confirm (leg_clearance: two legs touch at every design found)",
+        )
 
     for round in range(_ROUNDS):
         progress(0.7 + 0.3 * (1 - 0.5**round), "confirming with the exact engine")
         t = _step(best_t) if step is None else step(best_t)
         if not (_valid(t, sign) if step is None else math.isfinite(t)):
-            return best_t, best_x, False
+            return best_t, best_x, False, f"no valid bound tighter than {sign * best_t:g}"
         try:
             region = region_at(t)
-        except UnsupportedError:
+        except UnsupportedError as e:
             # A kind whose region is not drawn at the confirming tolerance yet
             # (conditioning): the refined minimum, unconfirmed.
-            return best_t, best_x, False
+            return best_t, best_x, False, f"the exact engine cannot confirm it: {e}"
         if region.is_empty:
-            return best_t, best_x, True
+            return best_t, best_x, True, None
         pts = _points_in(region, problem)
+        thin = (
+            "the exact region at a slightly tighter bound is not empty but too thin for "
+            "a better design to be found in it"
+        )
         if not len(pts):
-            return best_t, best_x, False
+            return best_t, best_x, False, thin
         vals = g(pts[:, 0], pts[:, 1])
         order = np.argsort(vals)[:3]
         if not np.isfinite(vals[order]).any():
             # A region larger than g's finite set (a sliding robot's, without its rail
             # speed: rail_tightest) with no point where g is: unconfirmed.
-            return best_t, best_x, False
+            return best_t, best_x, False, thin
         t_new, x_new = _refine(g, pts[order][np.isfinite(vals[order])], problem)
         if not t_new < best_t:
             # A region thinner than the engine can place a point in: as good as empty.
-            return best_t, best_x, False
+            return best_t, best_x, False, thin
         best_t, best_x = t_new, x_new
-    return best_t, best_x, False
+    return best_t, best_x, False, f"still improving after {_ROUNDS} rounds of the exact engine"
 
 
 def _refine(

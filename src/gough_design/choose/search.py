@@ -15,7 +15,7 @@ each round making exact the nodes that could change it, until none could.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -172,10 +172,22 @@ def choose(
 
 
 def _settings(problem: Problem, settings: ChooseSettings | None) -> ChooseSettings:
-    """The settings given, else the problem's ``[choose]`` table, else the defaults."""
+    """The settings given, else the problem's ``[choose]`` table, else the defaults;
+    without a ``characteristic_length``, the first ``conditioning`` constraint's
+    ``length`` (so that the conditioning objective and the constraint's
+    ``max_condition`` are one number), else the node's ``|r1|``."""
     if settings is None:
         settings = problem.choose if isinstance(problem.choose, ChooseSettings) else None
-    return settings or ChooseSettings()
+    settings = settings or ChooseSettings()
+    if settings.characteristic_length is None:
+        lengths = [
+            float(c.length)  # type: ignore[attr-defined]
+            for c in problem.constraints
+            if c.kind == "conditioning"
+        ]
+        if lengths:
+            settings = replace(settings, characteristic_length=lengths[0])
+    return settings
 
 
 def _exact_columns(at: NodeSet, features: list[Feature], say: Progress) -> dict[str, Array]:

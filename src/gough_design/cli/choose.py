@@ -13,7 +13,7 @@ import sys
 import time
 from typing import TYPE_CHECKING, Any
 
-from ..errors import ArgumentError, OutputError, ProblemError, UsageError
+from ..errors import ArgumentError, OutputError, UsageError
 from ..io.atomic import check_output_path, json_text
 from .shared import (
     OPTIONS,
@@ -95,8 +95,10 @@ def run_tightest(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - started
     units = problem.units
     d = answer["design"]
+    warnings = _tightest_warnings(problem, d)
     if args.json:
-        sys.stdout.write(json_text({**answer, "units": units} if units else answer))
+        out: dict[str, Any] = {**answer, "units": units} if units else {**answer}
+        sys.stdout.write(json_text({**out, "warnings": warnings}))
     elif d is None or answer["bound"] is None:
         print(
             f"constraint {answer['constraint']} ({answer['kind']}): no design: {answer['reason']}"
@@ -121,9 +123,20 @@ def run_tightest(args: argparse.Namespace) -> int:
             f"{answer['bound']:.9g}{unit}{note}"
         )
         print(f"  attained at {where}")
+        if "note" in answer:
+            print(f"  not confirmed: {answer['note']}")
     print(f"tightest: {elapsed:.2f} s", file=sys.stderr)
+    for w in warnings:
+        print(f"{PROG}: warning: {w}", file=sys.stderr)
+    return 0
+
+
+def _tightest_warnings(problem: Any, d: Any) -> list[str]:
+    """The warnings about ``tightest``'s design ``d`` (on the stderr of the text form,
+    in the ``"warnings"`` list of ``--json``): on the rectangle's edge, nearly singular."""
     if d is None:
-        return 0
+        return []
+    out = []
     designs = d if isinstance(d, list) else [d]
     x0, y0, x1, y1 = problem.plane.bounds
     scale = 1e-9 * problem.plane.diagonal
@@ -131,27 +144,28 @@ def run_tightest(args: argparse.Namespace) -> int:
         min(abs(d["R1"] - x0), abs(d["R1"] - x1), abs(d["r1"] - y0), abs(d["r1"] - y1)) <= scale
         for d in designs
     ):
-        print(
-            f"{PROG}: warning: the design lies on the design rectangle's edge: "
-            "a larger [plane] may allow a tighter bound",
-            file=sys.stderr,
+        out.append(
+            "the design lies on the design rectangle's edge: "
+            "a larger [plane] may allow a tighter bound"
         )
     if isinstance(d, dict):
-        _warn_if_nearly_singular(problem, d["R1"], d["r1"])
-    return 0
+        near = _nearly_singular(problem, d["R1"], d["r1"])
+        if near is not None:
+            out.append(near)
+    return out
 
 
 #: ``tightest`` warns where its design's condition number reaches this on the workspace.
 NEARLY_SINGULAR = 1e3
 
 
-def _warn_if_nearly_singular(problem: Any, R1: float, r1: float) -> None:
-    """A warning line where a shared plane's design is regular but nearly singular (its
+def _nearly_singular(problem: Any, R1: float, r1: float) -> str | None:
+    """The warning where a shared plane's design is regular but nearly singular (its
     condition number, with the characteristic length ``|r1|`` as ``choose`` takes it, at
     least :data:`NEARLY_SINGULAR`) and no ``conditioning`` constraint bounds it: the
     smallest bound is often met by joints gathered near one point."""
     if problem.robot.legs != 6 or any(c.kind == "conditioning" for c in problem.constraints):
-        return
+        return None
     import numpy as np
 
     from ..constraints.conditioning import Conditioning
@@ -162,13 +176,12 @@ def _warn_if_nearly_singular(problem: Any, R1: float, r1: float) -> None:
     )
     value = rec["max_condition"]
     if value is not None and value < NEARLY_SINGULAR:
-        return
+        return None
     said = "infinite" if value is None else f"{value:.3g}"
-    print(
-        f"{PROG}: warning: the design is nearly singular: its condition number reaches "
+    return (
+        f"the design is nearly singular: its condition number reaches "
         f'{said} on the workspace (length |r1|); a [[constraint]] kind = "conditioning" '
-        '(and kind = "leg_clearance") keeps the design away from singular robots',
-        file=sys.stderr,
+        '(and kind = "leg_clearance") keeps the design away from singular robots'
     )
 
 
@@ -252,15 +265,15 @@ def run_choose(args: argparse.Namespace) -> int:
     try:
         with ProgressBar("choose") as bar:
             choice = choose(problem, args.nodes, objective, progress=bar)
-    except NoDesign as exc:
-        # An answer, not bad input: no file written, the reason on both streams.
-        print(json.dumps({"design": None, "reason": exc.reason}))
-        print(f"{PROG}: {exc.reason}", file=sys.stderr)
+    except (NoDesign, EmptyRegion) as exc:
+        # An answer, not bad input: no file written, the reason on both streams (an
+        # empty region says where to look next, in the command line's words).
+        reason = EMPTY_REGION if isinstance(exc, EmptyRegion) else exc.reason
+        print(json.dumps({"design": None, "reason": reason}))
+        print(f"{PROG}: {reason}", file=sys.stderr)
         if part is not None:  # DIR/sweep is this file's now: no earlier choice beside it
             _remove_earlier_choice(target)
         return 0
-    except EmptyRegion:  # where to look next, in the command line's words
-        raise ProblemError("constraint", EMPTY_REGION) from None
     text = problem_bytes(args).decode("utf-8")
     said: list[str] = []  # the warnings, on stderr and into report.html and best.json
     warn_if_cut(problem, choice.regions, said)

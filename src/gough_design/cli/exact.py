@@ -46,8 +46,10 @@ from .shared import (
     add_problem_argument,
     add_tolerance_argument,
     add_units_argument,
+    announcing,
     design,
     load,
+    notes_up_front,
     region_notes,
     write_answer,
 )
@@ -101,18 +103,19 @@ def _region(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     from ..progress import ProgressBar
 
+    early = notes_up_front(problem, args.tolerance)
     with ProgressBar("region") as bar:
         if args.workers is not None or args.scheduler:
-            regions = _region_in_chunks(problem, args, bar)
+            regions = _region_in_chunks(problem, args, announcing(early, bar))
         else:
-            regions = correct_region(problem, args.tolerance, progress=bar)
+            regions = correct_region(problem, args.tolerance, progress=announcing(early, bar))
     elapsed = time.perf_counter() - started
     collection = region_feature_collection(regions, problem)
     # Everything that can fail runs before the answer is written.
     summary, notes = _areas(regions, problem), region_notes(problem, regions)
     where = write_answer(collection, args.output)
     print(f"{summary}; {elapsed:.2f} s -> {where}", file=sys.stderr)
-    _print_notes(notes)
+    _print_notes([n for n in notes if n not in early])
     return 0
 
 
@@ -164,7 +167,60 @@ def _check(args: argparse.Namespace) -> int:
         answer["units"] = args.units
     text = check_table(answer, problem, args.units)
     sys.stdout.write(json_text(answer) if args.json else text)
+    _warn_if_singular(problem, R1, r1)
     return 0
+
+
+def _warn_if_singular(problem: Problem, R1: float | list[float], r1: float | list[float]) -> None:
+    """A warning line where ``J`` of a six-legged design loses rank at a vertex of the
+    workspace (a segment's end, a box's corner, at a fixed orientation) and no
+    ``conditioning`` constraint says so in the table: the other kinds' verdicts hold
+    there, but the robot is singular.  NumPy only (``check`` loads no other engine)."""
+    from ..problem import RobotKind
+
+    robot = problem.robot
+    if (
+        robot.legs != 6
+        or robot.kind is not RobotKind.GOUGH
+        or any(c.kind == "conditioning" for c in problem.constraints)
+    ):
+        return
+    import numpy as np
+
+    points, turns = [], []
+    for seg in problem.segments:
+        fixed = seg.euler_range_deg is None and seg.omega_deg_s is None
+        if fixed and seg.orientation is None:
+            points += [seg.start, seg.end]
+            turns += [seg.rotation, seg.rotation]
+    for box in problem.boxes:
+        if box.euler_range_deg is None:
+            lo, hi = box.lo, box.hi
+            for k in range(8):
+                points.append(np.where([(k >> i) & 1 for i in range(3)], hi, lo))
+                turns.append(box.rotation)
+    if not points:
+        return
+    PR = np.unique(np.concatenate([np.array(points), np.array(turns).reshape(-1, 9)], 1), axis=0)
+    P, Rot = PR[:, :3], PR[:, 3:].reshape(-1, 3, 3)
+    Rm = np.broadcast_to(np.asarray(R1, float), (6,))
+    rm = np.broadcast_to(np.asarray(r1, float), (6,))
+    A = Rm[:, None] * robot.base_dirs  # (6, 3)
+    for a in range(0, len(P), 4096):  # in chunks: memory bounded on a long path
+        CB = np.einsum("nij,lj->nli", Rot[a : a + 4096], robot.platform_dirs) * rm[None, :, None]
+        AB = P[a : a + 4096, None, :] + CB - A[None]
+        n = AB / np.linalg.norm(AB, axis=2, keepdims=True)
+        J = np.concatenate([n, np.cross(CB, n) / max(float(np.max(rm)), 1e-300)], axis=2)
+        J = np.where(np.isfinite(J), J, 0.0)
+        s = np.linalg.svd(J, compute_uv=False)
+        if np.any(~(s[:, -1] > 1e-8 * s[:, 0])):
+            print(
+                f"{PROG}: warning: J loses rank at a vertex of the workspace for this design "
+                '(a singular robot); a [[constraint]] kind = "conditioning" bounds how close '
+                "to singular it may come",
+                file=sys.stderr,
+            )
+            return
 
 
 #: The ``check`` table's columns.
@@ -249,7 +305,9 @@ def _plot(args: argparse.Namespace) -> int:
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0
+    early = notes_up_front(problem, args.tolerance)
     if args.levels:
+        announcing(early, lambda share, text: None)(0.0)  # no progress: said now
         fig, what = plot.levels_figure(problem, args.levels, args.tolerance, args.units)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
@@ -258,7 +316,7 @@ def _plot(args: argparse.Namespace) -> int:
     from ..progress import ProgressBar
 
     with ProgressBar("region") as bar:
-        regions = correct_region(problem, args.tolerance, progress=bar)
+        regions = correct_region(problem, args.tolerance, progress=announcing(early, bar))
     fig = plot.region_figure(
         problem, regions, conics=args.conics, tolerance=args.tolerance, units=args.units
     )
@@ -266,7 +324,7 @@ def _plot(args: argparse.Namespace) -> int:
     summary, notes = _areas(regions, problem, args.units), region_notes(problem, regions)
     save_figure(fig, args.output)
     print(f"{summary}; {elapsed:.2f} s -> {args.output}", file=sys.stderr)
-    _print_notes(notes)
+    _print_notes([n for n in notes if n not in early])
     return 0
 
 

@@ -63,6 +63,8 @@ __all__ = [
     "load",
     "numpy_without_blas_threads",
     "problem_bytes",
+    "announcing",
+    "notes_up_front",
     "region_notes",
     "run",
     "warn_if_cut",
@@ -181,7 +183,8 @@ def add_tolerance_argument(parser: argparse.ArgumentParser) -> None:
         type=positive_number,
         metavar="T",
         help="largest distance, in plane units, between the computed and the true "
-        "boundary (default: 1e-6 of the design rectangle's diagonal)",
+        "boundary (default: 1e-6 of the design rectangle's diagonal, coarser where a kind "
+        "needs it: conditioning 1e-3 of the shorter side; a note says so before the work)",
     )
 
 
@@ -338,6 +341,40 @@ def region_notes(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -
     """
     raised = _raised_note(problem, regions)
     return raised + _region_lines(problem, regions)
+
+
+def notes_up_front(problem: Problem, tolerance: float | None) -> list[str]:
+    """The notes a user should read before waiting for a region: the default tolerance
+    raised for a kind (:func:`gough_design.region.raised_default`, when no
+    ``--tolerance`` was given) and the conditioning's cost (:func:`announcing` prints
+    them as the work starts; :func:`region_notes` repeats the first after it: leave it
+    out then)."""
+    from ..region import raised_default
+
+    lines = []
+    said = raised_default(problem) if tolerance is None else None
+    if said is not None:
+        lines.append(f"{PROG}: note: {said}")
+    if any(c.kind == "conditioning" for c in problem.constraints):
+        lines.append(
+            f"{PROG}: note: the conditioning's region is slow to certify (about 90 s of CPU "
+            "on the demo at its default tolerance; on a terminal a progress bar shows it); "
+            "`check`, `verify` and `pave` answer at a design in milliseconds to seconds"
+        )
+    return lines
+
+
+def announcing(lines: list[str], bar: Any) -> Any:
+    """``bar``, printing ``lines`` on standard error at its first call: as the work starts,
+    after the input's checks (a refusal stays one line)."""
+    pending = list(lines)
+
+    def progress(share: float, text: str = "") -> None:
+        while pending:
+            print(pending.pop(0), file=sys.stderr, flush=True)
+        bar(share, text)
+
+    return progress
 
 
 def _raised_note(problem: Problem, regions: Mapping[int | None, BaseGeometry]) -> list[str]:

@@ -443,7 +443,7 @@ class Conditioning(Constraint):
         return dataclasses.replace(self, max=t)
 
     def label(self) -> str:
-        return f"condition number <= {self.max:g}"
+        return f"condition number ≤ {self.max:g}"
 
     def with_max(self, m: float) -> Conditioning:
         """The constraint with another bound."""

@@ -420,7 +420,7 @@ class LegClearance(Constraint):
         return dataclasses.replace(self, min=-t)
 
     def label(self) -> str:
-        return f"leg clearance >= {self.min:g}"
+        return f"leg clearance ≥ {self.min:g}"
 
 
 def _closest(problem: Problem, model: Any) -> Callable[[NDArray[np.int64], Array], Array]:

@@ -14,41 +14,23 @@ import numpy as np
 import pytest
 
 from gough_design.cli import main
+from gough_design.demo import DEMO_TOML
 
-#: Legs 1 and 2 mirror each other about the plane y = -0.001 at every design and pose of
-#: the segment: base joints at -15 and 15 degrees, platform joints at 15 and -15.
-CROSSING = """title = "legs 1 and 2 cross"
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [15, -15, 75, 165, 195, 285]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
-[[segment]]
-from = [0.0, 0.0, 1.0]
-to   = [0.3, 0.0, 1.1]
-[[constraint]]
-kind = "leg_clearance"
-min = 0.05
-"""
+#: Legs 1 and 2 mirror each other about the plane y = 0 at every design and pose of the
+#: segment: base joints at -15 and 15 degrees (the demo's), platform joints at 15 and -15.
+CROSSING = (
+    DEMO_TOML.split("[[segment]]")[0].replace("= [-45, 45, 75,", "= [15, -15, 75,")
+    + "[[segment]]\nfrom = [0.0, 0.0, 1.0]\nto = [0.3, 0.0, 1.1]\n\n"
+    + '[[constraint]]\nkind = "leg_clearance"\nmin = 0.05\n'
+)
 
-#: The demo robot with its platform turned 90 degrees about z.
-TURNED = """title = "platform turned 90 deg about z"
-[robot]
-base_angles_deg     = [-15, 15, 105, 135, 225, 255]
-platform_angles_deg = [-45, 45, 75, 165, 195, 285]
-[plane]
-R1 = [0.0, 2.0]
-r1 = [0.0, 2.0]
-[[segment]]
-from = [-0.3, -0.2, 1.0]
-to   = [ 0.3, -0.2, 1.1]
-euler_deg = [0, 0, 90]
-[[constraint]]
-kind = "leg_velocity"
-max = 0.32
-velocities = [[0.0, 0.0, 0.4], [0.3, 0.2, 0.0]]
-"""
+#: The demo robot on its first segment, its platform turned 90 degrees about z.
+TURNED = (
+    DEMO_TOML.split("[[segment]]")[0]
+    + "[[segment]]\nfrom = [-0.3, -0.2, 1.0]\nto = [0.3, -0.2, 1.1]\neuler_deg = [0, 0, 90]\n\n"
+    + "[[constraint]]"
+    + DEMO_TOML.split("[[constraint]]", 1)[1]
+)
 
 
 def _unit(deg: float) -> np.ndarray:
@@ -136,7 +118,6 @@ def test_choose_takes_the_conditioning_constraints_length() -> None:
     conditioning objective is the constraint's condition number (its length), not the
     one with the node's |r1|: best.json shows one number."""
     from gough_design.choose import choose
-    from gough_design.demo import DEMO_TOML
     from gough_design.load import read_problem
 
     text = DEMO_TOML + '\n[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n'

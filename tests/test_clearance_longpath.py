@@ -9,6 +9,8 @@ distance between two segments, evaluated at sampled designs and poses.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 import shapely
@@ -344,11 +346,7 @@ def test_union_of_pieces_changes_the_region_within_the_tolerance(
     fr = clearance_frame(p, pairs)
     assert cr.HULL_PIECES < len(cr._union_of_pieces(fr).is_box) < len(fr.is_box)
     tol = 4e-3
-    on = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
-    monkeypatch.setattr(cr, "UNION_PIECES", False)
-    off = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
-    assert 0 < on.area < 0.0625  # type: ignore[attr-defined]
-    assert shapely.hausdorff_distance(on.boundary, off.boundary) <= 2 * tol  # type: ignore[attr-defined]
+    on, off = _with_and_without_union(p, pairs, monkeypatch, tol)
     assert abs(on.area - off.area) <= 2 * tol * off.length  # type: ignore[attr-defined]
 
 
@@ -431,9 +429,17 @@ def test_union_of_pieces_down_to_the_hulls(monkeypatch: pytest.MonkeyPatch) -> N
     fr = clearance_frame(p, pairs)
     assert len(fr.is_box) > cr.HULL_PIECES
     assert len(cr._union_of_pieces(fr).is_box) == 1
-    tol = 4e-3
+    _with_and_without_union(p, pairs, monkeypatch, 4e-3)
+
+
+def _with_and_without_union(
+    p: Any, pairs: Any, monkeypatch: pytest.MonkeyPatch, tol: float
+) -> tuple[Any, Any]:
+    """The region with its pieces reduced and on every move, within ``2 tol`` of each
+    other in Hausdorff distance (each is within ``tol`` of the true boundary)."""
     on = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
     monkeypatch.setattr(cr, "UNION_PIECES", False)
     off = cr.clearance_region(p, 0.05, pairs, p.plane.bounds, tol)
-    assert 0 < on.area < 0.0625  # type: ignore[attr-defined]
-    assert shapely.hausdorff_distance(on.boundary, off.boundary) <= 2 * tol  # type: ignore[attr-defined]
+    assert 0 < on.area < 0.0625
+    assert shapely.hausdorff_distance(on.boundary, off.boundary) <= 2 * tol
+    return on, off

@@ -540,6 +540,7 @@ def test_one_rail_example() -> None:
     assert counts["inner"] and counts["outer"]
 
 
+@pytest.mark.slow
 def test_planes_per_leg_use_one_leg() -> None:
     robot = Robot.from_angles([0, 120], [30, 150], Planes.PER_LEG)
     problem = Problem(

@@ -179,6 +179,7 @@ def assert_promise(region, p: Problem, tol: float, n: int, count: int = 120) -> 
 # --- the tests ------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_small_corner_against_the_truth() -> None:
     # The default suite's case: a small part of the same corner, coarse.
     p = problem_of(ROBOT + plane((0.07, 0.13), (0.07, 0.13)) + SEGMENT + clearance(0.05))

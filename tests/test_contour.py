@@ -277,6 +277,7 @@ def test_twists_matter() -> None:
     assert with_twists.difference(without).area < 1e-3 * with_twists.area
 
 
+@pytest.mark.slow
 def test_mixed_is_the_intersection() -> None:
     """leg_length (conics) and leg_stroke (contours): the answer is their intersection,
     and agrees with the closed forms of both."""

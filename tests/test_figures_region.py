@@ -270,6 +270,7 @@ def test_constraint_legend_marks_an_empty_region(multi):
 # --- per-leg planes -----------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_per_leg_grid(per_leg, tmp_path):
     regions = correct_region(per_leg)
     fig = figure(per_leg, regions=regions, conics=True)

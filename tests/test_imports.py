@@ -337,6 +337,7 @@ def test_the_walk_sees_the_package(graph: dict[str, list[Edge]]) -> None:
     assert kinds and kinds <= {e.imported for e in graph["gough_design.constraints"]}
 
 
+@pytest.mark.slow
 def test_no_import_the_walk_cannot_see() -> None:
     """``importlib.import_module`` or ``__import__`` of a computed name would escape the walk."""
     dynamic = []

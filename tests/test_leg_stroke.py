@@ -515,6 +515,7 @@ def _stroke_problems(draw: st.DrawFn) -> Problem:
 
 @settings(max_examples=max(4, settings().max_examples // 2))
 @given(_stroke_problems(), st.floats(0.05, 0.95), st.floats(0.05, 0.95))
+@pytest.mark.slow
 def test_random_problems(problem: Problem, fx: float, fy: float) -> None:
     (x0, x1), (y0, y1) = problem.plane.R1, problem.plane.r1
     R1, r1 = x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)

@@ -164,6 +164,7 @@ def test_hidden_move_binds(kind: str) -> None:
 
 
 @pytest.mark.parametrize("kind", ["leg_velocity", "leg_stroke"])
+@pytest.mark.slow
 def test_long_path_region_against_exact_grid(kind: str) -> None:
     p = long_path((kind,))
     tol = 3e-3

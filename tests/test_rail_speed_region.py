@@ -185,6 +185,7 @@ def _check_shape(region, problem) -> None:
     assert shapely.box(*problem.plane.bounds).buffer(1e-12).contains(region)
 
 
+@pytest.mark.slow
 def test_rail_speed_region_quick() -> None:
     """rail.toml with a rail speed and its rail_stroke, on a coarse grid."""
     doc = _rail_doc(True)

@@ -165,6 +165,7 @@ def test_no_design(capsys: pytest.CaptureFixture[str]) -> None:
     assert answer["bound"] is None and answer["design"] is None and "no design" in answer["reason"]
 
 
+@pytest.mark.slow
 def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "one.toml"
     path.write_text(ONE_LEG, encoding="utf-8")

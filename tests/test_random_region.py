@@ -306,6 +306,7 @@ def test_segment_problems(problem: Problem, share: float | None, seed: int) -> N
 
 @heavy
 @given(S.wide_problems(boxes="only", max_legs=3, max_constraints=2), shares, seeds)
+@pytest.mark.slow
 def test_box_problems(problem: Problem, share: float | None, seed: int) -> None:
     # The reference maximises over a box by sampling and SLSQP, one design at a
     # time: few reference designs, and check's verdict for the rest.

@@ -343,6 +343,7 @@ def test_sharpened_corner_stays_in_the_rectangle() -> None:
 
 
 @pytest.mark.parametrize("tolerance", [0.01, 0.05, 0.3, 1e308])
+@pytest.mark.slow
 def test_coarse_tolerance_on_the_demo_keeps_its_promise(
     tolerance: float,
 ) -> None:

@@ -65,6 +65,7 @@ def test_tolerance_default_and_asked() -> None:
     assert {f["properties"]["tolerance"] for f in fc["features"]} == {0.01}
 
 
+@pytest.mark.slow
 def test_method_per_kind() -> None:
     p = demo_problem()  # leg_velocity of a translating platform: conics
     stroke = KINDS["leg_stroke"](max=0.5)  # no conic boundary: certified contours
@@ -150,6 +151,7 @@ def test_argument_errors_name_the_parameter() -> None:
     assert str(other.value) == "objective: pareto: takes two features, 'pareto:A,B'"
 
 
+@pytest.mark.slow
 def test_cli_messages_name_the_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "demo.toml"
     path.write_text(DEMO_TOML)

@@ -228,6 +228,7 @@ def test_small_workspaces_bypass_the_filter() -> None:
     assert calls == [len(problem.segments)]
 
 
+@pytest.mark.slow
 def test_feasible_in_blocks_matches_the_brute_force_verdict(monkeypatch) -> None:
     """Face classification over many edges and points runs in blocks, with the same verdicts."""
     from gough_design.constraints import cosine as base
@@ -286,6 +287,7 @@ def walk_150() -> Problem:
     )
 
 
+@pytest.mark.slow
 def test_one_designs_worst_pieces_give_the_whole_verdict() -> None:
     """``at_design``: the pointwise verdict on the design's worst pieces is the brute force's."""
     from gough_design.region import feasible

@@ -155,6 +155,7 @@ def path_problems(draw: st.DrawFn) -> Problem:
 
 
 @given(path_problems())
+@pytest.mark.slow
 def test_filtered_region_with_path_velocities_equals_the_engine_on_every_piece(
     problem: Problem,
 ) -> None:

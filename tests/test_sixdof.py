@@ -432,6 +432,7 @@ twists = [{v = [0.2, 0.1, 0.0], omega_deg_s = [0.0, 10.0, 30.0]}]
         assert record["velocity"] == "twist" and record["twist"] == 1
 
 
+@pytest.mark.slow
 def test_pave_encloses_the_region_with_a_path_twist(tmp_path: Path) -> None:
     seg = twisting_segment()
     path = tmp_path / "p.toml"
@@ -474,6 +475,7 @@ def test_cue_example_runs_through_check_and_verify(
     assert proved["lower"] <= speed * (1 + 1e-12) and speed <= proved["upper"] * (1 + 1e-12)
 
 
+@pytest.mark.slow
 def test_choose_takes_rotation_rates(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """choose takes a CSV cue's path twists (its features: tests/test_choose.py's dense
     sampling of n . (v + omega x CB)); it writes its files and exits 0."""
@@ -561,6 +563,7 @@ def test_a_constraint_twist_is_drawn_by_region_and_checked(
     assert status == 0, err
 
 
+@pytest.mark.slow
 def test_plot_workspace_draws_the_orientation_along_the_path(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -808,6 +811,7 @@ def test_feasible_at_many_designs_agrees_with_check_under_rotation_rates(tmp_pat
     assert ok.any() and not ok.all()
 
 
+@pytest.mark.slow
 def test_check_on_a_long_cue_with_a_constraint_twist_against_sampling(tmp_path: Path) -> None:
     """More pieces than check's filter skips: the filter must keep the worst under twists."""
     t, xyz, rpy = cue_rows(60, 16)

@@ -169,6 +169,7 @@ def test_unreachable_design() -> None:
     assert disc < 0
 
 
+@pytest.mark.slow
 def test_pave_agrees_with_verify_and_sampling() -> None:
     problem = load_problem(EXAMPLE)
     paving = pave(problem, 1.5 / 16)

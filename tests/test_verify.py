@@ -314,6 +314,7 @@ def _strict_json(text: str) -> dict:
     return json.loads(text, parse_constant=refuse)
 
 
+@pytest.mark.slow
 def test_unbounded_enclosure_in_json(capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """Item 7: 1.4e-9 from where a leg cannot reach, the rail speed's enclosure has no top.
 

@@ -116,6 +116,7 @@ def test_pickling_leaves_out_a_built_workspace_and_keeps_a_subset() -> None:
     assert [lp.piece.number for lp in back.workspace.leg_poses(0)] == [1, 1]
 
 
+@pytest.mark.slow
 def test_no_module_keeps_a_cache_keyed_on_problems() -> None:
     """Derived data lives with the workspace: no WeakKeyDictionary, no register_* channel."""
     found = []

@@ -360,7 +360,7 @@ class _Overlay:
 
 
 #: A legend entry's end for a constraint of the region drawn without its own outline.
-NOT_OUTLINED = ": in the region, not outlined (its own region is slow to draw)"
+NOT_OUTLINED = ": the region's edges no outline follows (slow to draw)"
 
 
 def _overlays(problem: Problem, tolerance: float | None, units: str | None) -> list[_Overlay]:

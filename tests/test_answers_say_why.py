@@ -15,11 +15,12 @@ import pytest
 
 from gough_design.cli import main
 from gough_design.demo import DEMO_TOML
+from gough_design.testing.problems import robot_head
 
 #: Legs 1 and 2 mirror each other about the plane y = 0 at every design and pose of the
 #: segment: base joints at -15 and 15 degrees (the demo's), platform joints at 15 and -15.
 CROSSING = (
-    DEMO_TOML.split("[[segment]]")[0].replace("= [-45, 45, 75,", "= [15, -15, 75,")
+    robot_head((15, -15, 75, 165, 195, 285))
     + "[[segment]]\nfrom = [0.0, 0.0, 1.0]\nto = [0.3, 0.0, 1.1]\n\n"
     + '[[constraint]]\nkind = "leg_clearance"\nmin = 0.05\n'
 )

@@ -212,7 +212,11 @@ def _warn_if_singular(problem: Problem, R1: float | list[float], r1: float | lis
         n = AB / np.linalg.norm(AB, axis=2, keepdims=True)
         J = np.concatenate([n, np.cross(CB, n) / max(float(np.max(rm)), 1e-300)], axis=2)
         J = np.where(np.isfinite(J), J, 0.0)
-        s = np.linalg.svd(J, compute_uv=False)
+        # |det J| = prod sigma_k <= sigma_6 sigma_1^5 and sigma_1 <= ||J||_F: where
+        # |det J| > 2e-8 ||J||_F^6, sigma_6 > 1e-8 sigma_1 (an SVD only for the others).
+        frob = np.sqrt(np.sum(J * J, axis=(1, 2)))
+        doubt = ~(np.abs(np.linalg.det(J)) > 2e-8 * frob**6)
+        s = np.linalg.svd(J[doubt], compute_uv=False)
         if np.any(~(s[:, -1] > 1e-8 * s[:, 0])):
             print(
                 f"{PROG}: warning: J loses rank at a vertex of the workspace for this design "

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 from gough_design.cli import main
 from gough_design.demo import DEMO_TOML
@@ -67,17 +69,19 @@ def test_tightest_says_why_where_two_legs_touch_at_every_design(
     assert answer["warnings"] == []
 
 
-def _sigma_ratio(R1: float, r1: float, yaw_deg: float) -> float:
-    """sigma_6 / sigma_1 of J at the segment's start, from the contract's rows."""
-    C = np.array([-0.3, -0.2, 1.0])
+def _sigma_ratio(R1: float, r1: float, yaw_deg: float, C: np.ndarray | None = None) -> float:
+    """sigma_6 / sigma_1 of J at the platform centre ``C`` (default: the segment's start),
+    from the contract's rows (the rotational block divided by ``max(r1, tiny)``, as check
+    scales it: a ratio of the rank test, not the robot's conditioning)."""
+    C = np.array([-0.3, -0.2, 1.0]) if C is None else C
     rows = []
     for a, b in zip([-15, 15, 105, 135, 225, 255], [-45, 45, 75, 165, 195, 285], strict=True):
         A = R1 * _unit(a)
         CB = r1 * _unit(b + yaw_deg)
         n = (C + CB - A) / np.linalg.norm(C + CB - A)
-        rows.append(np.concatenate([n, np.cross(CB, n)]))
+        rows.append(np.concatenate([n, np.cross(CB, n) / max(r1, 1e-300)]))
     s = np.linalg.svd(np.array(rows), compute_uv=False)
-    return float(s[-1] / s[0])
+    return float(s[-1] / s[0]) if s[0] > 0 else 0.0
 
 
 def test_check_warns_where_the_design_is_singular(
@@ -131,3 +135,31 @@ def test_choose_takes_the_conditioning_constraints_length() -> None:
     assert abs(r1 - 0.5) > 0.05 and abs(truth - other) > 1e-3 * truth  # the two differ
     assert value == pytest.approx(truth, rel=2e-3)
     assert value <= c.check["constraints"][-1]["max_condition"] * (1 + 1e-9)
+
+
+@given(
+    st.one_of(st.just(0.0), st.floats(0.0, 2.0)),
+    st.one_of(st.just(0.0), st.floats(0.0, 2.0)),
+    st.sampled_from([0.0, 90.0, 45.0]),
+)
+def test_check_warns_exactly_where_the_vertices_lose_rank(R1: float, r1: float, yaw: float) -> None:
+    """Random designs (0 included) and turns: the warning against the SVD of J at the
+    segment's two ends written in the test (draws within a factor 10 of the threshold
+    1e-8 left out)."""
+    import contextlib
+    import io
+
+    from gough_design.cli.exact import _warn_if_singular
+    from gough_design.load import read_problem
+
+    ratios = []
+    for C in (np.array([-0.3, -0.2, 1.0]), np.array([0.3, -0.2, 1.1])):
+        ratios.append(_sigma_ratio(R1, r1, yaw, C))
+    worst = min(ratios)
+    assume(not (1e-9 <= worst <= 1e-7))
+    text = TURNED.replace("euler_deg = [0, 0, 90]", f"euler_deg = [0, 0, {yaw:g}]")
+    problem = read_problem(text.encode(), "turned")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        _warn_if_singular(problem, R1, r1)
+    assert ("loses rank" in err.getvalue()) == (worst < 1e-8)

@@ -163,3 +163,19 @@ def test_check_warns_exactly_where_the_vertices_lose_rank(R1: float, r1: float, 
     with contextlib.redirect_stderr(err):
         _warn_if_singular(problem, R1, r1)
     assert ("loses rank" in err.getvalue()) == (worst < 1e-8)
+
+
+def test_a_bad_levels_spec_stays_one_line_with_the_notes_up_front(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The conditioning's notes are said as the work starts, after the input's checks:
+    a bad ``--levels`` is one line, exit 2, no file."""
+    path = tmp_path / "c.toml"
+    path.write_text(
+        DEMO_TOML + '\n[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = 0.5\n'
+    )
+    out = tmp_path / "levels.png"
+    assert main(["plot", str(path), "--levels", "10,20,50", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--levels" in err and "note" not in err
+    assert not out.exists()

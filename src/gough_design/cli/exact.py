@@ -311,8 +311,7 @@ def _plot(args: argparse.Namespace) -> int:
         return 0
     early = notes_up_front(problem, args.tolerance)
     if args.levels:
-        announcing(early, lambda share, text: None)(0.0)  # no progress: said now
-        fig, what = plot.levels_figure(problem, args.levels, args.tolerance, args.units)
+        fig, what = plot.levels_figure(problem, args.levels, args.tolerance, args.units, early)
         save_figure(fig, args.output)
         print(f"{what} -> {args.output}", file=sys.stderr)
         return 0

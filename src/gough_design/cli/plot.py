@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Mapping
+import sys
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from ..argtypes import numbers
@@ -119,13 +120,20 @@ def parse_levels(text: str, problem: Problem) -> tuple[int, str, list[float]]:
 
 
 def levels_figure(
-    problem: Problem, spec: str, tolerance: float | None, units: str | None = None
+    problem: Problem,
+    spec: str,
+    tolerance: float | None,
+    units: str | None = None,
+    notes: Sequence[str] = (),
 ) -> tuple[Any, str]:
-    """The figure of ``plot --levels`` and a one-line summary."""
+    """The figure of ``plot --levels`` and a one-line summary; ``notes`` go to standard
+    error once ``spec`` is read (a bad one stays a one-line error)."""
     headless()
     from ..figures.levels import levels_figure as draw
 
     k, which, bounds = parse_levels(spec, problem)
+    for line in notes:
+        print(line, file=sys.stderr, flush=True)
     try:
         fig = draw(problem, k, bounds, which=which or None, tolerance=tolerance, units=units)
     except ArgumentError as exc:

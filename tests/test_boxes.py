@@ -110,6 +110,7 @@ def test_edges_only_answer_accepts_too_short_legs() -> None:
     assert_matches_reference(problem, correct_region(problem), seed=2, points=200, boundary=20)
 
 
+@pytest.mark.slow
 def test_box_with_joint_angle_bound() -> None:
     base = fx.box_face_trap()
     problem = dataclasses.replace(

@@ -119,6 +119,7 @@ def test_plunge_feed_is_not_applied_elsewhere() -> None:
     assert verify(everywhere, *found)["verdict"] == "infeasible"
 
 
+@pytest.mark.slow
 def test_pave_inner_centres_feasible_by_sampling() -> None:
     problem = plunge_problem()
     paving = pave(problem, 2.0 / 16)

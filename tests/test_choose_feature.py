@@ -140,6 +140,7 @@ def test_stroke_by_dense_sampling() -> None:
     problem=random_problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
     data=st.data(),
 )
+@pytest.mark.slow
 def test_worst_case_agrees_with_the_reference_evaluator(problem: Problem, data: st.DataObject):
     """WorstCase (all legs and pieces stacked) against tests/reference.py's brute force."""
     from gough_design.features import WorstCase
@@ -396,6 +397,7 @@ def test_pruned_exact_features_are_every_moves_worst() -> None:
 
 
 @given(problem=walk_problems(), data=st.data())
+@pytest.mark.slow
 def test_pruned_features_equal_every_row_on_random_problems(
     problem: Problem, data: st.DataObject
 ) -> None:

@@ -355,6 +355,7 @@ def test_choose_keeps_nodes_with_the_clearance_and_no_singular_design() -> None:
     r1=st.floats(0.1, 2.0),
     cell=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)),
 )
+@pytest.mark.slow
 def test_a_random_cells_bound_is_below_its_sampled_minimum(
     base: list[float],
     plat: list[float],
@@ -492,6 +493,7 @@ def test_a_prior_bound_drops_items_and_keeps_the_enclosure() -> None:
     np.testing.assert_allclose(w.upper[0], truth, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_ends_first_keeps_the_enclosure_of_cells_and_skips_programs(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

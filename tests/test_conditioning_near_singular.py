@@ -93,6 +93,7 @@ def near_singular(rng: np.random.Generator, tiny: float) -> np.ndarray:
     n_vert=st.integers(1, 3),
     n_other=st.integers(0, 2),
 )
+@pytest.mark.slow
 def test_cluster_lower_is_below_the_least_singular_value_on_the_box(
     seed: int, tiny: float, rad: float, n_vert: int, n_other: int
 ) -> None:

@@ -290,6 +290,7 @@ def test_per_leg_grid(per_leg, tmp_path):
 # --- headless ---------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_no_pyplot():
     """Drawing a figure never imports pyplot (no global state, no display)."""
     code = (

@@ -198,6 +198,7 @@ def test_check_is_exact(make: Any, design: tuple[float, float]) -> None:
     assert math.isclose(top - bottom, rec["max_stroke"], rel_tol=1e-9, abs_tol=1e-12)
 
 
+@pytest.mark.slow
 def test_feasible_is_vectorised() -> None:
     problem = _box_problem(0.3)
     c = problem.constraints[0]
@@ -442,6 +443,7 @@ def test_pave_boxes_and_per_leg_planes() -> None:
     _assert_paving(_segments_problem(0.45, TRIPOD_PER_LEG), 1 / 16)
 
 
+@pytest.mark.slow
 def test_pave_orientation_range() -> None:
     _assert_paving(_range_problem(0.25), 1 / 16, points=2, n_lam=257, n_ang=65)
 

@@ -190,6 +190,7 @@ def test_check_reports_the_sampled_worst_speed_leg_and_pose() -> None:
         assert at[0] == pytest.approx(got, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_region_over_a_box_is_the_sampled_one_faces_included() -> None:
     # V along x: the line through a base joint along V crosses the box's
     # faces for some designs, where the worst pose is not on an edge.

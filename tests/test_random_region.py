@@ -316,6 +316,7 @@ def test_box_problems(problem: Problem, share: float | None, seed: int) -> None:
 
 @heavy
 @given(S.wide_problems(boxes="some", max_legs=4), shares, seeds)
+@pytest.mark.slow
 def test_geometry_and_check_membership(problem: Problem, share: float | None, seed: int) -> None:
     problems = judge(problem, share, seed, points=30, reference_points=0, area=False)
     assert not problems, report(problems)
@@ -586,6 +587,7 @@ def test_known_defect_examples(name: str) -> None:
     assert not problems, report(problems)
 
 
+@pytest.mark.slow
 def test_a_band_thinner_than_a_cell_along_its_diagonal() -> None:
     """Found by the thorough profile: the reference grid must see such a band cut its cells.
 

@@ -333,6 +333,7 @@ def _inside_rectangle(problem: Any, region: Any) -> None:
     assert X0 <= x0 and Y0 <= y0 and x1 <= X1 and y1 <= Y1, (region.bounds, problem.plane.bounds)
 
 
+@pytest.mark.slow
 def test_sharpened_corner_stays_in_the_rectangle() -> None:
     # A corner where a curve meets the rectangle's edge at a sharp angle was
     # moved onto the crossing of two curves outside it (R1 = -0.0015).

@@ -359,6 +359,7 @@ def test_the_first_run_is_drawn_coarse_and_the_answer_at_the_tolerance() -> None
     assert_matches_grid(problem, filtered, R1, r1, grid_verdict(problem, R1, r1), tol)
 
 
+@pytest.mark.slow
 def test_a_pass_that_adds_nothing_after_the_coarse_run_draws_the_answer_again(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

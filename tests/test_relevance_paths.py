@@ -227,6 +227,7 @@ def test_check_with_path_velocities_reports_what_the_whole_loop_reports(monkeypa
     st.sampled_from([0.0, 1.0, 1e9]),
     st.sampled_from([relevance.CHUNK, 40]),
 )
+@pytest.mark.slow
 def test_groups_of_segments_prove_only_what_holds(
     problem: Problem, size: int, split: float, chunk: int
 ) -> None:
@@ -413,6 +414,7 @@ def test_waiting_cells_stay_within_the_queues_bound() -> None:
     assert most <= bound
 
 
+@pytest.mark.slow
 def test_a_long_path_reports_its_progress() -> None:
     """``correct_region(progress=...)``: shares rise from 0 to 1, each pass and leg named."""
     problem = feed_walk(300)

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from gough_design import demo_problem
 from gough_design.testing.problems import per_leg_planes
 
 
+@pytest.mark.slow
 def test_choose_maps_show_every_leg_for_per_leg_planes() -> None:
     from gough_design.choose import choose
     from gough_design.report import feature_maps

@@ -56,6 +56,13 @@ def demo_with(
 
 def conds(p: Problem, R1: float, r1: float, piece: reference.Piece, lam: Any) -> Any:
     """cond_2(J) at the design, at positions ``lam`` (K,) of a segment (numpy SVD)."""
+    s = svals(p, R1, r1, piece, lam)
+    with np.errstate(divide="ignore"):
+        return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+
+
+def svals(p: Problem, R1: float, r1: float, piece: reference.Piece, lam: Any) -> Any:
+    """J's singular values (K, 6) at the design, at positions ``lam`` (K,) of a segment."""
     lam = np.atleast_1d(np.asarray(lam, float))
     C = reference.piece_point(piece, lam)  # (K, 3)
     rows = []
@@ -66,9 +73,7 @@ def conds(p: Problem, R1: float, r1: float, piece: reference.Piece, lam: Any) ->
         n = AB / np.linalg.norm(AB, axis=1)[:, None]
         rows.append(np.hstack([n, np.cross(CB, n) / LENGTH]))
     J = np.stack(rows, axis=1)  # (K, 6, 6)
-    s = np.linalg.svd(J, compute_uv=False)
-    with np.errstate(divide="ignore"):
-        return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    return np.linalg.svd(J, compute_uv=False)
 
 
 def true_worst(p: Problem, R1: float, r1: float, samples: int = 1201) -> float:
@@ -498,6 +503,78 @@ def test_cluster_gradient_holds_finite_differences_at_double_singular_values() -
                 assert b.glo[k, j] - slack <= g <= b.ghi[k, j] + slack, (k, j, g)
     assert double > 4  # the pairs are there
     assert finite > n_items // 2  # and the cluster encloses the gradient on most boxes
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    symmetric=st.booleans(),
+    size=st.floats(-3.5, -1.2),
+)
+def test_singular_value_brackets_hold_at_points_of_the_boxes(
+    seed: int, symmetric: bool, size: float
+) -> None:
+    """``item_bounds``' brackets of sigma_1 and sigma_n over each item box ``D x B``
+    (Weyl's and the gaps' own, docs/derivation.md, "The conditioning's region", 2b'),
+    and its upper end of cond, hold the test's own SVD at the corners and at random
+    points of random boxes: about the demo's cond = 50 curve (sigma_4..6 a cluster
+    far below sigma_3) and at the symmetric hexapod's double singular values."""
+    p = parse_problem(tomllib.loads(SYMMETRIC + conditioning(50.0))) if symmetric else demo_with()
+    fr = frame(p)
+    pcs = reference.pieces(p)
+    rng, n = np.random.default_rng(seed), 12
+    piece = rng.integers(0, len(pcs), n)
+    span = ((0.3, 1.9), (0.3, 1.9)) if symmetric else ((0.1, 0.45), (0.05, 2.0))
+    design = np.column_stack([rng.uniform(*span[0], n), rng.uniform(*span[1], n)])
+    rad = 10.0 ** (size + rng.uniform(-0.3, 0.3, (n, 2)))
+    t = rng.uniform(0.0, 1.0, n)
+    th = 10.0 ** rng.uniform(-4.0, -1.0, n)
+    lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
+    lo[:, 0], hi[:, 0] = np.clip(t - th, 0.0, 1.0), np.clip(t + th, 0.0, 1.0)
+    b = item_bounds(fr, piece, design, rad, lo, hi, LENGTH)
+    corners = np.array([(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    for k in range(n):
+        u = np.vstack([corners, rng.uniform(-1, 1, (8, 3))])
+        mid, half = 0.5 * (lo[k, 0] + hi[k, 0]), 0.5 * (hi[k, 0] - lo[k, 0])
+        for R1, r1, lam in zip(
+            design[k, 0] + u[:, 0] * rad[k, 0],
+            design[k, 1] + u[:, 1] * rad[k, 1],
+            mid + u[:, 2] * half,
+            strict=True,
+        ):
+            s = svals(p, R1, r1, pcs[int(piece[k])], [lam])[0]
+            s1_lo, s1_hi, sn_lo, sn_hi = b.sigma[k]
+            assert s1_lo * (1 - 1e-9) <= s[0] <= s1_hi * (1 + 1e-9), (k, s, b.sigma[k])
+            assert sn_lo * (1 - 1e-9) - 1e-12 <= s[-1] <= sn_hi * (1 + 1e-9), (k, s, b.sigma[k])
+            assert s[0] / s[-1] <= b.upper[k] * (1 + 1e-9)
+
+
+def test_cluster_gradient_is_tight_on_a_wider_box() -> None:
+    """On the demo's curve at ``(0.1336, 1)`` (sigma_4..6 = 0.20, 0.072, 0.066 far below
+    sigma_3 = 2.0) a design box of half width 0.0078 with a pose cell of 1/32 of the
+    third segment from its start: Weyl's bound of ``||J - J_c||`` (about 0.07) exceeds
+    sigma_6, so only each gap's own bound (2b') encloses the gradient; it excludes 0
+    along R1 and holds the test's own finite differences."""
+    p = demo_with()
+    fr = frame(p)
+    pc = reference.pieces(p)[2]
+    lo, hi = np.zeros((1, 3)), np.zeros((1, 3))
+    hi[0, 0] = 1.0 / 32
+    c, w = np.array([0.1336, 1.0]), 0.0078
+    b = item_bounds(fr, np.array([2]), c[None], np.full((1, 2), w), lo, hi, LENGTH)
+    assert b.ghi[0, 0] < 0
+    rng, h = np.random.default_rng(5), 1e-7
+    for _ in range(12):
+        d = c + rng.choice([-1.0, 1.0], 2) * w if rng.random() < 0.5 else c + rng.uniform(-w, w, 2)
+        lam = rng.uniform(0.0, 1.0 / 32)
+        for j in (0, 1):
+            e = np.zeros(2)
+            e[j] = h
+            g = (
+                math.log(float(conds(p, *(d + e), pc, lam)[0]))
+                - math.log(float(conds(p, *(d - e), pc, lam)[0]))
+            ) / (2 * h)
+            assert b.glo[0, j] - 1e-5 <= g <= b.ghi[0, j] + 1e-5
 
 
 def test_cluster_gradient_is_tight_on_the_demo_curve() -> None:

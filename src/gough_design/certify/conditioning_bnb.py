@@ -713,7 +713,9 @@ class ItemBounds:
     centre ``(c, p_c)``: ``upper`` over ``D x B``; ``upper_thin`` over ``{c} x B``;
     ``lower_pose`` over ``D x {p_c}``; ``centre`` the float condition number at the
     centre and ``centre_lower`` a lower bound of the exact one; ``glo``, ``ghi`` (N, 2)
-    the design gradient of ``log cond`` over ``D x B`` (infinite where not proved)."""
+    the design gradient of ``log cond`` over ``D x B`` (infinite where not proved);
+    ``sigma`` (N, 4) brackets ``sigma_1`` and ``sigma_n`` over ``D x B``: ``[s1_lo, s1_hi,
+    sn_lo, sn_hi]`` (Weyl's and :meth:`_FirstOrder.separation`'s)."""
 
     __slots__ = (
         "centre",
@@ -724,6 +726,7 @@ class ItemBounds:
         "lower_pose",
         "phi",
         "plo",
+        "sigma",
         "upper",
         "upper_thin",
     )
@@ -742,6 +745,7 @@ class ItemBounds:
     ghi: Array
     plo: Array
     phi: Array
+    sigma: Array
 
 
 def item_bounds(
@@ -803,6 +807,7 @@ def item_bounds(
         ghi=np.full((N, 2), np.inf),
         plo=np.full((N, 3), -np.inf),
         phi=np.full((N, 3), np.inf),
+        sigma=np.tile([0.0, np.inf, 0.0, np.inf], (N, 1)),
     )
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         J, JR, Jr, a, scale = _rows(fr, piece, design, tc, length)
@@ -863,6 +868,19 @@ def item_bounds(
         delta, m = spread(rP + rR + rr, rr, radii)
         raw = [np.sqrt(np.sum(D * D, axis=(1, 2))) * (1 + 1e-10) for D in derivs]
         up_whole = upper(delta)
+        # The brackets of sigma_1 and sigma_n over D x B (2b': first order, any cluster),
+        # and their upper end of cond: before the vertex bound, which it often spares.
+        first = _FirstOrder(derivs, radii, remainder(rP + rR + rr, rr) + d0, delta, U, Vt)
+        s1_lo, s1_hi = s1 - delta, s1 + delta
+        sn_lo, sn_hi = sn - delta, sn + delta
+        for m_c in range(1, min(CLUSTER, s.shape[1] - 1) + 1):
+            _, _, lo_c, hi_c = first.separation(s, m_c, True)
+            s1_lo, s1_hi = np.maximum(s1_lo, lo_c), np.minimum(s1_hi, hi_c)
+            _, _, lo_c, hi_c = first.separation(s, m_c, False)
+            sn_lo, sn_hi = np.maximum(sn_lo, lo_c), np.minimum(sn_hi, hi_c)
+        out.sigma[sel] = np.stack([s1_lo, s1_hi, sn_lo, sn_hi], axis=1)
+        up_sep = np.where(sn_lo > 0, s1_hi / np.where(sn_lo > 0, sn_lo, 1.0) * (1 + _WIDEN), np.inf)
+        up_whole = np.minimum(up_whole, np.where(np.isnan(up_sep), np.inf, up_sep))
         up_thin = upper(spread(rP, zero, [zero, zero] + pose_r)[0])
         above = np.broadcast_to(np.asarray(sharpen_above, float), (N,))[sel]
         thin_design = not (np.any(rR > 0) or np.any(rr > 0))
@@ -933,11 +951,7 @@ def item_bounds(
         d2 = _HESS * rho[:, None] / (m * m)
         dR = np.sqrt(np.sum(d2 * d2 + ((rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
         dr = np.sqrt(np.sum(d2 * d2 + ((dn + rho_r_ / m + r1c * d2) / length) ** 2, axis=1))
-        rem = remainder(rP + rR + rr, rr) + d0
-        first = _FirstOrder(derivs, radii, rem, delta, U, Vt)
-        ok &= sn > 2 * delta
-        s1_lo, s1_hi = s1 - delta, s1 + delta
-        sn_lo, sn_hi = sn - delta, sn + delta
+        ok &= sn_lo > 0
         axes = [] if pose_only else [(JR, dR), (Jr, dr)]
         if pose_gradient:
             # d J / d t_k = DN[b_k] (and its rotational half), b_k the pose direction
@@ -1256,6 +1270,104 @@ class _FirstOrder:
         UD = np.swapaxes(U, 1, 2)[:, None] @ D  # u_j^T D_k in row j
         self.row2 = np.sum(UD * UD, axis=3)  # (N, K, legs): |D_k^T u_j|^2
         self._memo: dict[tuple[int, ...], Array] = {}
+        self._memo_sep: dict[bool, tuple[Array, Array, Array, Array]] = {}
+
+    def separation(self, s: Array, m: int, top: bool) -> tuple[Array, Array, Array, Array]:
+        """The gaps' own bound of the turn of the cluster of the ``m`` extreme singular
+        values (docs/derivation.md, "The conditioning's region", 2b'): ``(zeta, t_max,
+        theta_lo, theta_hi)``, each (N,) but ``t_max`` (N, 2n), where over the box every
+        unit eigenvector ``z`` of the Jordan-Wielandt matrix ``H(x)`` for ``theta =
+        sigma_n(x)`` (``sigma_1(x)`` where ``top``) has ``|Z_perp^T z| <= zeta`` and
+        ``|z_j^T z| <= t_max[:, j]`` along the centre's other eigenvectors ``z_j`` (the
+        positive ``+s_j``, then the negative ``-s_j``; 0 for the cluster's own), and
+        ``theta`` lies in ``[theta_lo, theta_hi]``; ``zeta`` infinite where not proved.
+
+        For each ``z_j`` (eigenvalue ``mu_j`` of ``H_c``): ``(theta - mu_j) z_j^T z =
+        z_j^T F z`` (``F = H(x) - H_c``), and ``|z_j^T F z| <= a_j + b_j zeta`` with
+        ``a_j >= ||z_j^T F Z_c||``, ``b_j >= ||F z_j||`` from the first-order form (the
+        entries of ``U^T D_k V`` weighted by the radii, plus ``rem``); with ``g_j <=
+        |theta - mu_j|`` (``theta`` first bracketed by ``|J(x) v|`` about the centre's
+        vector ``v``), ``zeta <= A + B zeta`` (Minkowski; ``A``, ``B`` the root sums of
+        squares of ``a_j / g_j``, ``b_j / g_j``), so ``zeta <= A / (1 - B)`` where ``B <
+        1``.  Then the Rayleigh quotient ``theta = z^T H(x) z``, ``z = Z_c y + Z_perp
+        t``, brackets ``theta`` again to first order: ``F``'s cluster block and terms
+        of second order.  Every ``m`` up to :data:`CLUSTER` at once (memoised)."""
+        if top not in self._memo_sep:
+            self._memo_sep[top] = self._separations(s, top)
+        zeta, t_max, th_lo, th_hi = self._memo_sep[top]
+        return zeta[:, m - 1], t_max[:, m - 1], th_lo[:, m - 1], th_hi[:, m - 1]
+
+    def _separations(self, s: Array, top: bool) -> tuple[Array, Array, Array, Array]:
+        """:meth:`separation` for every cluster size, stacked on axis 1."""
+        N, n = s.shape
+        M = min(CLUSTER, n - 1)
+        r = self.r * (1 + 1e-10)  # (N, K)
+        rem = self.rem
+        W = self.W if top else self.W[:, :, ::-1, ::-1]  # the cluster's end first
+        sv = s if top else s[:, ::-1]
+        WT = np.swapaxes(W, 2, 3)
+        # z_j^T K_k z_c = (W_k[j, c] + sign_j W_k[c, j]) / 2 for a positive z_c; the
+        # cluster's columns are the first m: running sums of squares over them.
+        cS = np.cumsum((0.5 * (W + WT))[..., :M] ** 2, axis=3)  # (N, K, n, M)
+        cA = np.cumsum((0.5 * (W - WT))[..., :M] ** 2, axis=3)
+        a_pos = np.einsum("nk,nkjm->nmj", r, np.sqrt(cS)) + rem[:, None, None]
+        a_neg = np.einsum("nk,nkjm->nmj", r, np.sqrt(cA)) + rem[:, None, None]
+        kz = np.sqrt(0.5 * (self.col2 + self.row2))  # (N, K, n): ||K_k z_j||
+        if not top:
+            kz = kz[:, :, ::-1]
+        b = np.einsum("nk,nkj->nj", r, kz) + rem[:, None]
+        col = np.sqrt(self.col2[:, :, 0 if top else n - 1])
+        move = np.einsum("nk,nk->n", r, col) * (1 + 1e-10) + rem
+        if top:
+            th_lo = np.maximum(sv[:, 0] - move, sv[:, 0] - self.delta)
+            th_hi = sv[:, 0] + self.delta
+            g_pos = th_lo[:, None] - sv
+        else:
+            th_lo = np.maximum(sv[:, 0] - self.delta, 0.0)
+            th_hi = np.minimum(sv[:, 0] + move, sv[:, 0] + self.delta)
+            g_pos = sv - th_hi[:, None]
+        g_neg = np.maximum(th_lo, 0.0)[:, None] + sv
+        own = np.arange(n)[None, :] < np.arange(1, M + 1)[:, None]  # (M, n): j in C
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gp = np.where(own[None], np.inf, g_pos[:, None, :] * (1 - 1e-12))  # (N, M, n)
+            gn = (g_neg * (1 - 1e-12))[:, None, :]
+            ok = np.all(own[None] | (gp > 0), axis=2) & np.all(gn > 0, axis=2)
+            gp = np.where(gp > 0, gp, np.inf)
+            gn = np.where(gn > 0, gn, np.inf)
+            A = np.sqrt(np.sum((a_pos / gp) ** 2, axis=2) + np.sum((a_neg / gn) ** 2, axis=2))
+            bb = b[:, None, :]
+            B = np.sqrt(np.sum((bb / gp) ** 2, axis=2) + np.sum((bb / gn) ** 2, axis=2))
+            A, B = A * (1 + 1e-10), B * (1 + 1e-10)
+            ok &= B < 1
+            zeta = np.where(
+                ok, np.minimum(A / np.where(ok, 1 - B, 1.0) * (1 + _WIDEN), 1.0), np.inf
+            )
+            z1 = np.minimum(zeta, 1.0)[:, :, None]
+            t_pos = np.where(own[None], 0.0, (a_pos + bb * z1) / gp)
+            t_neg = (a_neg + bb * z1) / gn
+            t_max = np.where(ok[:, :, None], np.concatenate([t_pos, t_neg], axis=2), np.inf)
+            # The Rayleigh quotient: theta = y^T (L_C + F_CC) y + 2 y^T F_Cp t + t^T H_p t.
+            blk = np.cumsum(cS[:, :, :M, :], axis=2)  # sums over the m x m corner
+            fro = np.sqrt(blk[:, :, np.arange(M), np.arange(M)])  # (N, K, M)
+            fcc = np.einsum("nk,nkm->nm", r, fro) + rem[:, None]
+            a_all = np.concatenate([np.where(own[None], 0.0, a_pos), a_neg], axis=2)
+            cross = 2 * np.sum(a_all * t_max, axis=2)
+            z2 = np.minimum(zeta, 1.0) ** 2
+            big = (s[:, 0] + self.delta)[:, None]  # ||H(x)||
+            lead = sv[:, :1] + (fcc if top else -fcc)
+            if top:
+                bound = (lead + cross + z2 * big) * (1 + _WIDEN)
+                hi_m = np.where(ok, np.minimum(th_hi[:, None], bound), th_hi[:, None])
+                lo_m = np.broadcast_to(th_lo[:, None], (N, M))
+            else:
+                lead = np.where(lead >= 0, (1 - z2) * lead, lead)
+                bound = (lead - cross - z2 * big) * (1 - _WIDEN)
+                lo_m = np.where(ok, np.maximum(th_lo[:, None], bound), th_lo[:, None])
+                hi_m = np.broadcast_to(th_hi[:, None], (N, M))
+        if not top:
+            # Back to the centre's order: positive j = n-1 ... 0 were reversed.
+            t_max = np.concatenate([t_max[:, :, n - 1 :: -1], t_max[:, :, : n - 1 : -1]], axis=2)
+        return zeta, t_max, lo_m, hi_m
 
     def residual(self, idx: NDArray[np.int64]) -> Array:
         """A bound of ``||(H - H_c) Z_c||`` over the box for the cluster ``idx``, ``Z_c
@@ -1329,13 +1441,18 @@ def _cluster_slope(
             gap = s[:, nv - m - 1] - s[:, nv - m]
             g = np.minimum(gap - delta, 2 * s[:, -1] - delta)
         sep = (gap > 2 * delta) & (g > 0)
-        if not sep.any():
-            continue
-        resid = first.residual(idx)
-        rows = np.flatnonzero(sep & (g > resid))
+        zeta_all = np.full(N, np.inf)
+        if sep.any():
+            resid = first.residual(idx)
+            old = sep & (g > resid)
+            zeta_all[old] = resid[old] / g[old]
+        # The gaps' own bound (each of the centre's other eigenvalues its own gap).
+        z_new, t_max, _, _ = first.separation(s, m, top)
+        zeta_all = np.minimum(zeta_all, z_new)
+        rows = np.flatnonzero(np.isfinite(zeta_all))
         if not len(rows):
             continue
-        zeta = resid[rows] / g[rows]
+        zeta = zeta_all[rows]
         Ws, q_lo, q_hi = _sym_range(Wk[rows][:, idx][:, :, idx])
         # ||K_c Z_c||^2 = (||dJ V_C||^2 + ||dJ^T U_C||^2) / 2, of which ||Ws||_F^2 lies
         # in Z_c (Pythagoras); the rest is kappa^2 (its cancellation: 1e-7 ||dJ||).
@@ -1346,9 +1463,20 @@ def _cluster_slope(
         kappa = np.sqrt(np.maximum(kz2 - np.sum(Ws * Ws, axis=(1, 2)), 0.0))
         kappa = kappa * (1 + 1e-10) + 1e-7 * nd
         qmax = np.maximum(np.abs(q_lo), np.abs(q_hi))
+        # 2 y^T P t: at most 2 zeta kappa, and 2 sum_j ||P_j|| |t_j| (each z_j's own).
+        # (t_max is 0 on the cluster's own positive z_j.)
+        Wr = Wk[rows]
+        p_pos = 0.5 * (Wr[:, :, idx] + np.swapaxes(Wr[:, idx], 1, 2))
+        p_neg = 0.5 * (Wr[:, :, idx] - np.swapaxes(Wr[:, idx], 1, 2))
+        p_j = np.concatenate(
+            [np.sqrt(np.sum(p_pos**2, axis=2)), np.sqrt(np.sum(p_neg**2, axis=2))], axis=1
+        )
+        with np.errstate(invalid="ignore"):
+            each = 2 * np.sum(p_j * (1 + 1e-10) * t_max[rows], axis=1)
+        cross = np.minimum(2 * zeta * kappa, np.where(np.isnan(each), np.inf, each))
         # The centre's vectors are LAPACK's (orthonormal to ~1e-15) and the m x m
         # eigenvalues floats: 1e-10 ||dJ_c|| covers both.
-        r = dvar[rows] + 2 * zeta * kappa + zeta * zeta * (nd + qmax)
+        r = dvar[rows] + cross + zeta * zeta * (nd + qmax)
         r = r * (1 + _WIDEN) + 1e-10 * (nd + 1e-300)
         lo[rows] = np.maximum(lo[rows], q_lo - r)
         hi[rows] = np.minimum(hi[rows], q_hi + r)

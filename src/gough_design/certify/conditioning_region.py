@@ -74,7 +74,6 @@ from .conditioning_bnb import (
     worst_of_items,
 )
 from .contour import (
-    ROOT_SHARE,
     ContourStats,
     _as_polygons,
     _Graph,
@@ -90,13 +89,19 @@ __all__ = ["REL", "conditioning_region"]
 
 #: Relative width of the pointwise worst condition number on the sample lines.
 REL = 1e-10
+#: The sample lines' roots' accuracy, as a share of the tolerance, and as much again for
+#: the slack's own width (``rel = ROOT_SHARE tol rate``): with the chords' 0.5, the
+#: boundary drawn is within 0.9 tolerance of the true one (docs/derivation.md).
+ROOT_SHARE = 0.2
 #: Largest relative width of the pointwise worst condition number on a graph box's lines.
-MAX_REL = 1e-4
+MAX_REL = 1e-2
 #: The graph boxes' lines use :func:`_line_worst` (the pose's mean-value form).
 MEAN_VALUE_LINES = True
 #: Rounds of halving a graph box's pose cells (and dropping those proved never the
 #: argmax over the box) before its lines.
 GRAPH_PRUNE = 1
+#: The graph boxes' monotone segment cells become their upper ends (thin cells).
+MONOTONE_CELLS = True
 #: The lines' cells take :func:`~.conditioning_bnb.item_bounds`' vertex bound too.
 LINE_VERTEX = False
 #: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
@@ -374,8 +379,19 @@ def _prune_graph_items(
     for _ in range(rounds):
         if not len(it):
             break
-        pc, clo, chi, row = _cut(fr, it.piece, it.lo, it.hi, 2)
-        it = _Items(it.node[row], pc, clo, chi)
+        thin = ~np.any(it.hi > it.lo, axis=1)
+        if thin.all():
+            break
+        # A thin cell (a segment's end, from a monotone cell) is kept as it is.
+        a = it.take(thin)
+        b = it.take(~thin)
+        pc, clo, chi, row = _cut(fr, b.piece, b.lo, b.hi, 2)
+        it = _Items(
+            np.concatenate([a.node, b.node[row]]),
+            np.concatenate([a.piece, pc]),
+            np.concatenate([a.lo, clo]),
+            np.concatenate([a.hi, chi]),
+        )
         box = nodes[it.node]
         dc = 0.5 * (box[:, :2] + box[:, 2:])
         dr = 0.5 * (box[:, 2:] - box[:, :2])
@@ -394,6 +410,15 @@ def _prune_graph_items(
         G = np.full(len(nodes), -np.inf)
         np.maximum.at(G, it.node, low)
         kept = (up >= log_max) & (up >= G[it.node])
+        if MONOTONE_CELLS:
+            # A segment's cell whose pose gradient over D x B excludes 0 has its maximum
+            # at one end at every design of D: the cell becomes that end (thin).
+            seg = ~fr.is_box[it.piece] & np.any(it.hi > it.lo, axis=1)
+            rise = seg & (b.plo[:, 0] > 0)
+            fall = seg & (b.phi[:, 0] < 0)
+            it.lo, it.hi = it.lo.copy(), it.hi.copy()
+            it.lo[rise, 0] = it.hi[rise, 0]
+            it.hi[fall, 0] = it.lo[fall, 0]
         it, cap = it.take(kept), up[kept]
     return it, cap
 
@@ -677,7 +702,7 @@ def conditioning_region(
             def on_batch(R1: Array, r1: Array, owner: Ints, a: int = a) -> Array:
                 return on_box(R1, r1, owner + a)
 
-            polys += _graph_polygons(batch, on_batch, tolerance, stats)
+            polys += _graph_polygons(batch, on_batch, tolerance, stats, root_share=ROOT_SHARE)
             done += int(graph.lines[a:b].sum())
             if progress is not None:
                 share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / n_lines

@@ -1087,6 +1087,7 @@ def _graph_polygons(
     tol: float,
     stats: ContourStats,
     predict: int = 0,
+    root_share: float = ROOT_SHARE,
 ) -> list[BaseGeometry]:
     """The feasible polygon of every graph box (empty ones left out).
 
@@ -1099,13 +1100,15 @@ def _graph_polygons(
     cut into more chords, bounded with the slopes ``[s_lo, s_hi]`` and ``0``
     (the clamped curve's slope along the box's side), which always holds.
 
+    ``root_share``: the roots' accuracy as a share of ``tol`` (the chords take 0.5).
+
     ``predict``: 0, every line's root by :func:`_roots`; else the coarse step of
     :func:`_predicted_roots` (the other lines tried at their neighbours' interpolation
     first: two slack points a line where it holds the root, instead of six or so).
     """
     if not len(g.boxes):
         return []
-    acc = ROOT_SHARE * tol
+    acc = root_share * tol
     n_box = len(g.boxes)
     o_lo = np.where(g.axis == 1, g.boxes[:, 0], g.boxes[:, 1])  # the other coordinate
     o_hi = np.where(g.axis == 1, g.boxes[:, 2], g.boxes[:, 3])

@@ -998,6 +998,8 @@ def item_bounds(
 
 #: Largest cluster of singular values whose subspace the gradient enclosure uses.
 CLUSTER = 3
+#: Rounds of :meth:`_FirstOrder.separation`'s bounds of the turn along each eigenvector.
+SEPARATION_ROUNDS = 6
 #: ``upper`` and ``upper_thin`` also take :func:`_vertex_upper`'s bound (the smaller).
 VERTEX_UPPER = True
 
@@ -1283,14 +1285,15 @@ class _FirstOrder:
         ``theta`` lies in ``[theta_lo, theta_hi]``; ``zeta`` infinite where not proved.
 
         For each ``z_j`` (eigenvalue ``mu_j`` of ``H_c``): ``(theta - mu_j) z_j^T z =
-        z_j^T F z`` (``F = H(x) - H_c``), and ``|z_j^T F z| <= a_j + b_j zeta`` with
-        ``a_j >= ||z_j^T F Z_c||``, ``b_j >= ||F z_j||`` from the first-order form (the
-        entries of ``U^T D_k V`` weighted by the radii, plus ``rem``); with ``g_j <=
-        |theta - mu_j|`` (``theta`` first bracketed by ``|J(x) v|`` about the centre's
-        vector ``v``), ``zeta <= A + B zeta`` (Minkowski; ``A``, ``B`` the root sums of
-        squares of ``a_j / g_j``, ``b_j / g_j``), so ``zeta <= A / (1 - B)`` where ``B <
-        1``.  Then the Rayleigh quotient ``theta = z^T H(x) z``, ``z = Z_c y + Z_perp
-        t``, brackets ``theta`` again to first order: ``F``'s cluster block and terms
+        z_j^T F z`` (``F = H(x) - H_c``), and with ``z = Z_c y + Z_perp t``, ``|z_j^T F
+        z| <= a_j + sum_i f_ji |t_i| + rem |t|``: ``a_j >= ||z_j^T F Z_c||``, ``f_ji >=
+        |z_j^T F_1 z_i|`` for the first-order part ``F_1`` (the entries of ``U^T D_k V``
+        weighted by the radii), ``rem`` the remainder's.  With ``g_j <= |theta -
+        mu_j|`` (``theta`` first bracketed by ``|J(x) v|`` about the centre's vector
+        ``v``, in the centre's bases), ``|t_j| <= (a_j + sum_i f_ji |t_i| + rem |t|) /
+        g_j``: from ``|t_i| <= 1`` every round of that map keeps bounds that hold
+        (:data:`SEPARATION_ROUNDS`).  Then the Rayleigh quotient ``theta = z^T H(x) z``
+        brackets ``theta`` again to first order: ``F``'s cluster block and terms
         of second order.  Every ``m`` up to :data:`CLUSTER` at once (memoised)."""
         if top not in self._memo_sep:
             self._memo_sep[top] = self._separations(s, top)
@@ -1302,68 +1305,77 @@ class _FirstOrder:
         N, n = s.shape
         M = min(CLUSTER, n - 1)
         r = self.r * (1 + 1e-10)  # (N, K)
-        rem = self.rem
+        rem, delta = self.rem, self.delta
         W = self.W if top else self.W[:, :, ::-1, ::-1]  # the cluster's end first
         sv = s if top else s[:, ::-1]
         WT = np.swapaxes(W, 2, 3)
-        # z_j^T K_k z_c = (W_k[j, c] + sign_j W_k[c, j]) / 2 for a positive z_c; the
-        # cluster's columns are the first m: running sums of squares over them.
-        cS = np.cumsum((0.5 * (W + WT))[..., :M] ** 2, axis=3)  # (N, K, n, M)
-        cA = np.cumsum((0.5 * (W - WT))[..., :M] ** 2, axis=3)
+        S, A = 0.5 * (W + WT), 0.5 * (W - WT)
+        # Couplings under F's first-order part, z_i^T (sum_k dx_k K_k) z_j: |S_k| between
+        # eigenvectors of one sign, |A_k| between opposite signs (rows: +s_0..+s_{n-1},
+        # then -s_0..-s_{n-1}).
+        fS = np.einsum("nk,nkij->nij", r, np.abs(S))
+        fA = np.einsum("nk,nkij->nij", r, np.abs(A))
+        F = np.concatenate(
+            [np.concatenate([fS, fA], axis=2), np.concatenate([fA, fS], axis=2)], axis=1
+        )
+        cS = np.cumsum(S[..., :M] ** 2, axis=3)  # running sums over the cluster's columns
+        cA = np.cumsum(A[..., :M] ** 2, axis=3)
         a_pos = np.einsum("nk,nkjm->nmj", r, np.sqrt(cS)) + rem[:, None, None]
         a_neg = np.einsum("nk,nkjm->nmj", r, np.sqrt(cA)) + rem[:, None, None]
-        kz = np.sqrt(0.5 * (self.col2 + self.row2))  # (N, K, n): ||K_k z_j||
-        if not top:
-            kz = kz[:, :, ::-1]
-        b = np.einsum("nk,nkj->nj", r, kz) + rem[:, None]
-        col = np.sqrt(self.col2[:, :, 0 if top else n - 1])
-        move = np.einsum("nk,nk->n", r, col) * (1 + 1e-10) + rem
+        # theta's first bracket, from U^T J(x) v_0 = (s_0 + sum dx_k W_k[0, 0]) e_0 + sum
+        # dx_k W_k[1:, 0] + U^T R' v_0 (the mean value theorem about the centre).
+        w00 = np.einsum("nk,nk->n", r, np.abs(W[:, :, 0, 0]))
+        off = np.einsum("nk,nk->n", r, np.sqrt(np.sum(W[:, :, 1:, 0] ** 2, axis=2)))
         if top:
-            th_lo = np.maximum(sv[:, 0] - move, sv[:, 0] - self.delta)
-            th_hi = sv[:, 0] + self.delta
+            th_lo = np.maximum(sv[:, 0] - w00 - rem, sv[:, 0] - delta)
+            th_hi = sv[:, 0] + delta
             g_pos = th_lo[:, None] - sv
         else:
-            th_lo = np.maximum(sv[:, 0] - self.delta, 0.0)
-            th_hi = np.minimum(sv[:, 0] + move, sv[:, 0] + self.delta)
+            th_lo = np.maximum(sv[:, 0] - delta, 0.0)
+            first = np.sqrt((sv[:, 0] + w00) ** 2 + off**2) + rem
+            th_hi = np.minimum(first * (1 + 1e-12), sv[:, 0] + delta)
             g_pos = sv - th_hi[:, None]
         g_neg = np.maximum(th_lo, 0.0)[:, None] + sv
-        own = np.arange(n)[None, :] < np.arange(1, M + 1)[:, None]  # (M, n): j in C
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gp = np.where(own[None], np.inf, g_pos[:, None, :] * (1 - 1e-12))  # (N, M, n)
-            gn = (g_neg * (1 - 1e-12))[:, None, :]
-            ok = np.all(own[None] | (gp > 0), axis=2) & np.all(gn > 0, axis=2)
-            gp = np.where(gp > 0, gp, np.inf)
-            gn = np.where(gn > 0, gn, np.inf)
-            A = np.sqrt(np.sum((a_pos / gp) ** 2, axis=2) + np.sum((a_neg / gn) ** 2, axis=2))
-            bb = b[:, None, :]
-            B = np.sqrt(np.sum((bb / gp) ** 2, axis=2) + np.sum((bb / gn) ** 2, axis=2))
-            A, B = A * (1 + 1e-10), B * (1 + 1e-10)
-            ok &= B < 1
-            zeta = np.where(
-                ok, np.minimum(A / np.where(ok, 1 - B, 1.0) * (1 + _WIDEN), 1.0), np.inf
-            )
-            z1 = np.minimum(zeta, 1.0)[:, :, None]
-            t_pos = np.where(own[None], 0.0, (a_pos + bb * z1) / gp)
-            t_neg = (a_neg + bb * z1) / gn
-            t_max = np.where(ok[:, :, None], np.concatenate([t_pos, t_neg], axis=2), np.inf)
-            # The Rayleigh quotient: theta = y^T (L_C + F_CC) y + 2 y^T F_Cp t + t^T H_p t.
-            blk = np.cumsum(cS[:, :, :M, :], axis=2)  # sums over the m x m corner
-            fro = np.sqrt(blk[:, :, np.arange(M), np.arange(M)])  # (N, K, M)
-            fcc = np.einsum("nk,nkm->nm", r, fro) + rem[:, None]
-            a_all = np.concatenate([np.where(own[None], 0.0, a_pos), a_neg], axis=2)
-            cross = 2 * np.sum(a_all * t_max, axis=2)
-            z2 = np.minimum(zeta, 1.0) ** 2
-            big = (s[:, 0] + self.delta)[:, None]  # ||H(x)||
-            lead = sv[:, :1] + (fcc if top else -fcc)
-            if top:
-                bound = (lead + cross + z2 * big) * (1 + _WIDEN)
-                hi_m = np.where(ok, np.minimum(th_hi[:, None], bound), th_hi[:, None])
-                lo_m = np.broadcast_to(th_lo[:, None], (N, M))
-            else:
-                lead = np.where(lead >= 0, (1 - z2) * lead, lead)
-                bound = (lead - cross - z2 * big) * (1 - _WIDEN)
-                lo_m = np.where(ok, np.maximum(th_lo[:, None], bound), th_lo[:, None])
-                hi_m = np.broadcast_to(th_hi[:, None], (N, M))
+        zeta = np.full((N, M), np.inf)
+        t_max = np.full((N, M, 2 * n), np.inf)
+        lo_m = np.repeat(th_lo[:, None], M, axis=1)
+        hi_m = np.repeat(th_hi[:, None], M, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for m in range(1, M + 1):
+                rest = np.concatenate([np.arange(m, n), n + np.arange(n)])
+                g = np.concatenate([g_pos[:, m:], g_neg], axis=1) * (1 - 1e-12)
+                ok = np.all(g > 0, axis=1)
+                gs = np.where(g > 0, g, np.inf)
+                a = np.concatenate([a_pos[:, m - 1, m:], a_neg[:, m - 1]], axis=1)
+                Fo = F[:, rest][:, :, rest]
+                # |t_j| <= (a_j + sum_i F_ji |t_i| + rem |t|) / g_j: from |t| <= 1, each
+                # round's bounds hold when the last round's do (F >= 0).
+                t = np.ones_like(a)
+                for _ in range(SEPARATION_ROUNDS):
+                    z = np.minimum(np.sqrt(np.sum(t * t, axis=1)), 1.0)
+                    step = (a + np.einsum("nij,nj->ni", Fo, t) + (rem * z)[:, None]) / gs
+                    t = np.minimum(t, step * (1 + 1e-12))
+                z = np.sqrt(np.sum(t * t, axis=1)) * (1 + 1e-12)
+                good = ok & (z < 1)
+                zeta[:, m - 1] = np.where(good, z, np.inf)
+                full = np.zeros((N, 2 * n))
+                full[:, rest] = t
+                t_max[:, m - 1] = np.where(good[:, None], full, np.inf)
+                # The Rayleigh quotient theta = y^T (L_C + F_CC) y + 2 y^T F_Cp t + t^T H_p t.
+                blk = np.sum(cS[:, :, :m, m - 1], axis=2)  # ||sym(W_k)[C, C]||_F^2
+                fcc = np.einsum("nk,nk->n", r, np.sqrt(blk)) + rem
+                cross = 2 * np.sum(a * t, axis=1)
+                z2 = np.minimum(z, 1.0) ** 2
+                neg_t2 = np.sum(sv * t[:, n - m :] ** 2, axis=1)  # the negative ones
+                pos_t2 = np.sum(sv[:, m:] * t[:, : n - m] ** 2, axis=1)
+                if top:
+                    bound = (sv[:, 0] + fcc + cross + pos_t2 + delta * z2) * (1 + _WIDEN)
+                    hi_m[:, m - 1] = np.where(good, np.minimum(th_hi, bound), th_hi)
+                else:
+                    lead = sv[:, 0] - fcc
+                    lead = np.where(lead >= 0, (1 - z2) * lead, lead)
+                    bound = (lead - cross - neg_t2 - delta * z2) * (1 - _WIDEN)
+                    lo_m[:, m - 1] = np.where(good, np.maximum(th_lo, bound), th_lo)
         if not top:
             # Back to the centre's order: positive j = n-1 ... 0 were reversed.
             t_max = np.concatenate([t_max[:, :, n - 1 :: -1], t_max[:, :, : n - 1 : -1]], axis=2)

@@ -100,6 +100,11 @@ MEAN_VALUE_LINES = True
 #: Rounds of halving a graph box's pose cells (and dropping those proved never the
 #: argmax over the box) before its lines.
 GRAPH_PRUNE = 1
+#: The sample lines' coarse step (:func:`~.contour._predicted_roots`: the lines between
+#: every ``PREDICT``-th first tried at their neighbours' interpolation); 0: none.
+PREDICT = 8
+#: Pose cells a graph box keeps at most (more: the box is cut, its lines would cost more).
+GRAPH_ITEMS = 32
 #: The graph boxes' monotone segment cells become their upper ends (thin cells).
 MONOTONE_CELLS = True
 #: The lines' cells take :func:`~.conditioning_bnb.item_bounds`' vertex bound too.
@@ -283,24 +288,40 @@ def _subdivide(
             np.minimum.at(hlo[:, k], it.node, glo[:, k])
             np.maximum.at(hhi[:, k], it.node, ghi[:, k])
         finite = np.all(np.isfinite(hlo), 1) & np.all(np.isfinite(hhi), 1)
-        graph, axis, inc, lines, slope, rate = _graph_axes(hlo, hhi, nodes, open_ & finite, chord)
+        # A graph box keeps at most GRAPH_ITEMS pose cells (its lines' work: else cut).
+        few = count <= GRAPH_ITEMS
+        graph, axis, inc, lines, slope, rate = _graph_axes(
+            hlo, hhi, nodes, open_ & finite & few, chord
+        )
         if graph.any():
-            stats.graph += int(graph.sum())
-            found.graph.append(
-                (nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph], rate[graph])
-            )
             if GRAPH_PRUNE:
                 cnt, own = _own_items(it, graph)
                 own, cap = _prune_graph_items(fr, nodes[graph], own, log_max, length, GRAPH_PRUNE)
+                # A graph box left with no item has h < 0 at every design: inner (its
+                # argmax item, which reaches G, was dropped below max).
+                g_idx = np.flatnonzero(graph)
+                empty = np.bincount(own.node, minlength=len(g_idx)) == 0
+                if empty.any():
+                    found.inner.append(nodes[g_idx[empty]])
+                    stats.inner += int(empty.sum())
+                    renumber = np.cumsum(~empty) - 1
+                    own.node = renumber[own.node]
+                    graph = graph.copy()
+                    graph[g_idx[empty]] = False
                 order = np.argsort(own.node, kind="stable")
                 own, cap = own.take(order), cap[order]
                 cnt = np.bincount(own.node, minlength=int(graph.sum()))
-                found.items.append((cnt, own))
-                found.caps.append(cap)
             else:
                 cnt, own = _own_items(it, graph)
+                cap = np.full(len(own), np.inf)
+            if graph.any():
+                stats.graph += int(graph.sum())
+                found.graph.append(
+                    (nodes[graph], axis[graph], inc[graph], lines[graph], slope[graph], rate[graph])
+                )
                 found.items.append((cnt, own))
-                found.caps.append(np.full(len(own), np.inf))
+                found.caps.append(cap)
+            decided += _area(nodes[g_idx[empty]]) if GRAPH_PRUNE and empty.any() else 0.0
         rest = open_ & ~graph
         decided += _area(nodes[graph])
         if not rest.any():
@@ -702,7 +723,9 @@ def conditioning_region(
             def on_batch(R1: Array, r1: Array, owner: Ints, a: int = a) -> Array:
                 return on_box(R1, r1, owner + a)
 
-            polys += _graph_polygons(batch, on_batch, tolerance, stats, root_share=ROOT_SHARE)
+            polys += _graph_polygons(
+                batch, on_batch, tolerance, stats, PREDICT, root_share=ROOT_SHARE
+            )
             done += int(graph.lines[a:b].sum())
             if progress is not None:
                 share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / n_lines

@@ -1306,6 +1306,17 @@ class _FirstOrder:
         M = min(CLUSTER, n - 1)
         r = self.r * (1 + 1e-10)  # (N, K)
         rem, delta = self.rem, self.delta
+        if self.W.shape[2] != self.W.shape[3]:
+            # Not six legs (the objective's robots): J is not square, H(x) has other
+            # zero eigenvalues; Weyl's brackets alone.
+            lo = np.maximum(s[:, 0 if top else -1] - delta, 0.0)
+            hi = s[:, 0 if top else -1] + delta
+            return (
+                np.full((N, M), np.inf),
+                np.full((N, M, 2 * n), np.inf),
+                np.repeat(lo[:, None], M, axis=1),
+                np.repeat(hi[:, None], M, axis=1),
+            )
         W = self.W if top else self.W[:, :, ::-1, ::-1]  # the cluster's end first
         sv = s if top else s[:, ::-1]
         WT = np.swapaxes(W, 2, 3)
@@ -1477,15 +1488,17 @@ def _cluster_slope(
         qmax = np.maximum(np.abs(q_lo), np.abs(q_hi))
         # 2 y^T P t: at most 2 zeta kappa, and 2 sum_j ||P_j|| |t_j| (each z_j's own).
         # (t_max is 0 on the cluster's own positive z_j.)
-        Wr = Wk[rows]
-        p_pos = 0.5 * (Wr[:, :, idx] + np.swapaxes(Wr[:, idx], 1, 2))
-        p_neg = 0.5 * (Wr[:, :, idx] - np.swapaxes(Wr[:, idx], 1, 2))
-        p_j = np.concatenate(
-            [np.sqrt(np.sum(p_pos**2, axis=2)), np.sqrt(np.sum(p_neg**2, axis=2))], axis=1
-        )
-        with np.errstate(invalid="ignore"):
-            each = 2 * np.sum(p_j * (1 + 1e-10) * t_max[rows], axis=1)
-        cross = np.minimum(2 * zeta * kappa, np.where(np.isnan(each), np.inf, each))
+        cross = 2 * zeta * kappa
+        if Wk.shape[1] == Wk.shape[2]:  # six legs: separation's t_max is there
+            Wr = Wk[rows]
+            p_pos = 0.5 * (Wr[:, :, idx] + np.swapaxes(Wr[:, idx], 1, 2))
+            p_neg = 0.5 * (Wr[:, :, idx] - np.swapaxes(Wr[:, idx], 1, 2))
+            p_j = np.concatenate(
+                [np.sqrt(np.sum(p_pos**2, axis=2)), np.sqrt(np.sum(p_neg**2, axis=2))], axis=1
+            )
+            with np.errstate(invalid="ignore"):
+                each = 2 * np.sum(p_j * (1 + 1e-10) * t_max[rows], axis=1)
+            cross = np.minimum(cross, np.where(np.isnan(each), np.inf, each))
         # The centre's vectors are LAPACK's (orthonormal to ~1e-15) and the m x m
         # eigenvalues floats: 1e-10 ||dJ_c|| covers both.
         r = dvar[rows] + cross + zeta * zeta * (nd + qmax)

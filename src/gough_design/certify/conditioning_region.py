@@ -404,14 +404,14 @@ def _prune_graph_items(
         if thin.all():
             break
         # A thin cell (a segment's end, from a monotone cell) is kept as it is.
-        a = it.take(thin)
-        b = it.take(~thin)
-        pc, clo, chi, row = _cut(fr, b.piece, b.lo, b.hi, 2)
+        ends = it.take(thin)
+        wide = it.take(~thin)
+        pc, clo, chi, row = _cut(fr, wide.piece, wide.lo, wide.hi, 2)
         it = _Items(
-            np.concatenate([a.node, b.node[row]]),
-            np.concatenate([a.piece, pc]),
-            np.concatenate([a.lo, clo]),
-            np.concatenate([a.hi, chi]),
+            np.concatenate([ends.node, wide.node[row]]),
+            np.concatenate([ends.piece, pc]),
+            np.concatenate([ends.lo, clo]),
+            np.concatenate([ends.hi, chi]),
         )
         box = nodes[it.node]
         dc = 0.5 * (box[:, :2] + box[:, 2:])

@@ -505,7 +505,7 @@ def test_cluster_gradient_holds_finite_differences_at_double_singular_values() -
     assert finite > n_items // 2  # and the cluster encloses the gradient on most boxes
 
 
-@settings(max_examples=40, deadline=None)
+@settings(deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
     symmetric=st.booleans(),

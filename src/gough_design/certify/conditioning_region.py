@@ -43,10 +43,10 @@ whose upper end over the whole graph box, kept from its pruning, is below it.
 The work is capped at :data:`MAX_WORK` evaluations of item boxes (one line
 past it: the time is bounded); ``progress`` reports the subdivision by the area
 decided, then the lines.  Measured on the demo (``max = 50``, ``length = 0.5``,
-``bench/bench_coupled_kinds.py --region-conditioning``; CPU at load 4-5): about
-90 s at a tolerance of 2e-3 (0.64 M items, 1676 graph boxes, 1.4 M cells on
-the lines; 285 s the night before), 3.5 s on the plane ``R1 = [0.15, 0.3], r1 =
-[1.2, 1.8]`` at 2e-3 (26.7 s before).
+``bench/ab.py`` against 489681f, ABBA at load 1.4-3.1): 70 s at a tolerance of
+2e-3 (0.40 M items, 1012 graph boxes, 0.16 M cells on the lines), 161 s before
+each gap got its own bound (docs/derivation.md, 2b'); 3.5 s on the plane ``R1 =
+[0.15, 0.3], r1 = [1.2, 1.8]`` at 2e-3 before it.
 """
 
 from __future__ import annotations
@@ -130,8 +130,8 @@ POSE_SHARE = 1.0
 #: Relative widening of the logarithms computed in floats.
 _WIDEN = 1e-12
 #: Evaluations of item boxes (the subdivision's items and the lines' pose cells) one
-#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 2.1
-#: million, 90 s of CPU): the time is bounded.
+#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 0.6
+#: million, 70 s of CPU): the time is bounded.
 MAX_WORK = 6_000_000
 #: The progress line's share of the subdivision (the rest: the sample lines).
 SUBDIVISION_SHARE = 0.45
@@ -142,7 +142,7 @@ GRAPH_BATCH = 256
 def _too_much(work: int) -> UnsupportedError:
     return UnsupportedError(
         f"conditioning: the region stopped after {work:,} evaluations of pose cells "
-        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 2.1 million, 90 s of CPU): "
+        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 0.6 million, 70 s of CPU): "
         "draw it on a smaller design rectangle ([plane] R1, r1) or a workspace of fewer "
         "pieces, or use `gough-design check`, `verify` or `pave`"
     )

@@ -76,6 +76,20 @@ def svals(p: Problem, R1: float, r1: float, piece: reference.Piece, lam: Any) ->
     return np.linalg.svd(J, compute_uv=False)
 
 
+def log_cond_gradient(
+    p: Problem, piece: reference.Piece, d: Any, lam: float, h: float
+) -> list[float]:
+    """Central differences of ``log cond_2(J)`` along ``R1`` and ``r1`` at design ``d``."""
+    out = []
+    for j in (0, 1):
+        e = np.zeros(2)
+        e[j] = h
+        up = math.log(float(conds(p, *(d + e), piece, lam)[0]))
+        down = math.log(float(conds(p, *(d - e), piece, lam)[0]))
+        out.append((up - down) / (2 * h))
+    return out
+
+
 def true_worst(p: Problem, R1: float, r1: float, samples: int = 1201) -> float:
     """The largest condition number over the segments: dense, then refined."""
     best = 0.0
@@ -567,13 +581,7 @@ def test_cluster_gradient_is_tight_on_a_wider_box() -> None:
     for _ in range(12):
         d = c + rng.choice([-1.0, 1.0], 2) * w if rng.random() < 0.5 else c + rng.uniform(-w, w, 2)
         lam = rng.uniform(0.0, 1.0 / 32)
-        for j in (0, 1):
-            e = np.zeros(2)
-            e[j] = h
-            g = (
-                math.log(float(conds(p, *(d + e), pc, lam)[0]))
-                - math.log(float(conds(p, *(d - e), pc, lam)[0]))
-            ) / (2 * h)
+        for j, g in enumerate(log_cond_gradient(p, pc, d, lam, h)):
             assert b.glo[0, j] - 1e-5 <= g <= b.ghi[0, j] + 1e-5
 
 
@@ -600,13 +608,7 @@ def test_cluster_gradient_is_tight_on_the_demo_curve() -> None:
     for sx, sy, sl in corners + [(*rng.uniform(-1, 1, 2), rng.uniform(0, 2)) for _ in range(4)]:
         d = np.array([0.2 + sx * 1e-3, 1.46 + sy * 1e-3])
         lam = sl * th
-        for j in (0, 1):
-            e = np.zeros(2)
-            e[j] = h
-            g = (
-                math.log(float(conds(p, *(d + e), pc, lam)[0]))
-                - math.log(float(conds(p, *(d - e), pc, lam)[0]))
-            ) / (2 * h)
+        for j, g in enumerate(log_cond_gradient(p, pc, d, lam, h)):
             assert b.glo[0, j] - 1e-5 <= g <= b.ghi[0, j] + 1e-5
 
 

@@ -358,15 +358,7 @@ def _subdivide(
             index = np.full(N, -1, np.int64)
             index[sel] = np.arange(len(sel))
             mine = stay[it.node]
-            a = it.take(mine & ~heavy)
-            b = it.take(mine & heavy)
-            pc, blo, bhi, row = _cut(fr, b.piece, b.lo, b.hi, 2)
-            halves = _Items(
-                np.concatenate([a.node, b.node[row]]),
-                np.concatenate([a.piece, pc]),
-                np.concatenate([a.lo, blo]),
-                np.concatenate([a.hi, bhi]),
-            )
+            halves = _halve_some(fr, it.take(mine), heavy[mine])
             halves.node = index[halves.node]
             _push(stack, nodes[sel], halves, depth)
         if split.any():
@@ -384,6 +376,18 @@ def _subdivide(
             )
             _push(stack, kids, child, depth + 1)
     return found
+
+
+def _halve_some(fr: _Frame, it: _Items, which: NDArray[np.bool_]) -> _Items:
+    """The items ``it`` with the pose cells ``which`` halved (the others kept first)."""
+    kept, cut = it.take(~which), it.take(which)
+    pc, clo, chi, row = _cut(fr, cut.piece, cut.lo, cut.hi, 2)
+    return _Items(
+        np.concatenate([kept.node, cut.node[row]]),
+        np.concatenate([kept.piece, pc]),
+        np.concatenate([kept.lo, clo]),
+        np.concatenate([kept.hi, chi]),
+    )
 
 
 def _prune_graph_items(
@@ -404,15 +408,7 @@ def _prune_graph_items(
         if thin.all():
             break
         # A thin cell (a segment's end, from a monotone cell) is kept as it is.
-        ends = it.take(thin)
-        wide = it.take(~thin)
-        pc, clo, chi, row = _cut(fr, wide.piece, wide.lo, wide.hi, 2)
-        it = _Items(
-            np.concatenate([ends.node, wide.node[row]]),
-            np.concatenate([ends.piece, pc]),
-            np.concatenate([ends.lo, clo]),
-            np.concatenate([ends.hi, chi]),
-        )
+        it = _halve_some(fr, it, ~thin)
         box = nodes[it.node]
         dc = 0.5 * (box[:, :2] + box[:, 2:])
         dr = 0.5 * (box[:, 2:] - box[:, :2])

@@ -103,6 +103,10 @@ GRAPH_PRUNE = 1
 #: The sample lines' coarse step (:func:`~.contour._predicted_roots`: the lines between
 #: every ``PREDICT``-th first tried at their neighbours' interpolation); 0: none.
 PREDICT = 8
+#: Sample lines across one graph box at most (more: the box is cut; its children's
+#: slopes are narrower, so their lines fewer in all: 24, the other kinds', took twice
+#: the lines on the demo and 1.8 times the time on ``R1 = [0.15, 0.3], r1 = [1.2, 1.8]``).
+MAX_LINES = 8
 #: Pose cells a graph box keeps at most (more: the box is cut, its lines would cost more).
 GRAPH_ITEMS = 32
 #: The graph boxes' monotone segment cells become their upper ends (thin cells).
@@ -291,7 +295,7 @@ def _subdivide(
         # A graph box keeps at most GRAPH_ITEMS pose cells (its lines' work: else cut).
         few = count <= GRAPH_ITEMS
         graph, axis, inc, lines, slope, rate = _graph_axes(
-            hlo, hhi, nodes, open_ & finite & few, chord
+            hlo, hhi, nodes, open_ & finite & few, chord, MAX_LINES
         )
         if graph.any():
             if GRAPH_PRUNE:

@@ -792,7 +792,12 @@ def _subdivide(
 
 
 def _graph_axes(
-    hlo: Array, hhi: Array, nodes: Array, alive: NDArray[np.bool_], chord: float
+    hlo: Array,
+    hhi: Array,
+    nodes: Array,
+    alive: NDArray[np.bool_],
+    chord: float,
+    max_lines: int = MAX_LINES,
 ) -> tuple[
     NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64], Array, Array
 ]:
@@ -800,7 +805,7 @@ def _graph_axes(
     hull ``[hlo, hhi]`` (N, 2) of ``h``'s difference quotients: where it excludes 0 in
     coordinate ``c``, ``h`` is strictly monotone along it and the boundary is a graph
     over the other coordinate, with slopes ``d c / d other`` in ``[s_lo, s_hi]``; the
-    axis kept is the one needing the fewest sample lines (at most :data:`MAX_LINES`)
+    axis kept is the one needing the fewest sample lines (at most ``max_lines``)
     for chords within ``chord``.
 
     Returns ``graph``, ``axis``, ``increasing``, ``lines``, ``slope`` (N, 2) and
@@ -833,7 +838,7 @@ def _graph_axes(
             width = np.where(np.isfinite(s_hi - s_lo), s_hi - s_lo, np.inf)
             extent = nodes[:, 2 + o] - nodes[:, o]
             need = np.ceil(width * extent / (4.0 * chord))
-        ok = mono & (need <= MAX_LINES) & (need < fewest)
+        ok = mono & (need <= max_lines) & (need < fewest)
         fewest = np.where(ok, need, fewest)
         graph |= ok
         axis[ok] = c

@@ -630,3 +630,77 @@ def test_region_at_1e_3_matches_exact_verdicts_and_draws_graph_boxes() -> None:
     assert st.graph > 0 and st.small == 0
     assert st.extra["unconverged"] == 0
     assert disagreements(p, region, 50.0, tol, n=7) == []
+
+
+def _dominance_holds(p: Problem, node: Any, cells: int, rng: np.random.Generator) -> int:
+    """``conditioning_region._dominance_bound`` on the design box ``node`` (every
+    segment in ``cells`` pose cells) against the test's own SVD: for every item ``a``,
+    ``f(d, p) - f(d, p_b)`` (``f = log cond``, ``p_b`` the reference's centre) at the
+    box's corners and random designs, at the cell's ends and random points, is at
+    most the bound.  Returns how many items the bound drops."""
+    from gough_design.certify import conditioning_region as CR
+    from gough_design.certify.conditioning_bnb import _start
+
+    fr = frame(p)
+    pcs = reference.pieces(p)
+    piece, lo, hi = _start(fr, cells)
+    it = CR._Items(np.zeros(len(piece), np.int64), piece, lo, hi)
+    box = np.array([node], float)
+    _, _, glo, ghi, _, _, u_thin, l_centre = CR._bounds(fr, box, it, LENGTH)
+    half = 0.5 * (box[0, 2:] - box[0, :2])
+    dr = np.tile(half, (len(piece), 1))
+    bound, ref = CR._dominance_bound(it.node, 1, u_thin, l_centre, glo, ghi, dr)
+    rows = np.flatnonzero(np.isfinite(bound))
+    if not len(rows):
+        return 0
+    b = int(ref[rows[0]])
+    assert np.all(ref[rows] == b)
+    mid = 0.5 * (box[0, :2] + box[0, 2:])
+    corners = np.array([(x, y) for x in (-1, 1) for y in (-1, 1)], float)
+    for u in np.vstack([corners, rng.uniform(-1, 1, (4, 2))]):
+        R1, r1 = mid + u * half
+        at_ref = math.log(
+            float(conds(p, R1, r1, pcs[int(piece[b])], 0.5 * (lo[b, 0] + hi[b, 0]))[0])
+        )
+        for q in np.unique(piece[rows]):
+            mine = rows[piece[rows] == q]
+            lam = lo[mine, 0][:, None] + (hi[mine, 0] - lo[mine, 0])[:, None] * np.concatenate(
+                [[0.0, 1.0], rng.uniform(0, 1, 4)]
+            )
+            f = np.log(conds(p, R1, r1, pcs[int(q)], lam.ravel())).reshape(lam.shape)
+            worst = np.max(f, axis=1) - at_ref
+            assert np.all(worst <= bound[mine] + 1e-9), (node, R1, r1, worst - bound[mine])
+    return int(np.sum(CR._dominated(it.node, 1, u_thin, l_centre, glo, ghi, dr)))
+
+
+def test_dominance_drops_items_on_the_flat_curve_and_only_those_below() -> None:
+    """On the ``r1 ~ 0.04`` curve (``cond ~ 1 / r1`` at every pose: the separate
+    spreads are wide, their difference is not) a third of the pose cells are proved
+    below another, and the bound holds the test's own SVD."""
+    dropped = _dominance_holds(
+        demo_with(), [0.9961, 0.0391, 1.0039, 0.0469], 16, np.random.default_rng(3)
+    )
+    assert dropped >= 8
+
+
+@settings(deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    where=st.sampled_from(["flat", "R1", "anywhere"]),
+    size=st.floats(-3.5, -1.0),
+    cells=st.sampled_from([4, 16, 64]),
+)
+def test_dominance_holds_against_sampling(seed: int, where: str, size: float, cells: int) -> None:
+    """Random design boxes (on the demo's flat ``r1 ~ 0.04`` curve, on its ``R1 ~ 0.1 -
+    0.27`` curve, anywhere in its plane) of half width ``10^size``: what dominance
+    the dominance bound holds at every sampled design and pose."""
+    rng = np.random.default_rng(seed)
+    h = 10.0**size
+    if where == "flat":
+        c = (rng.uniform(0.3, 1.9), rng.uniform(0.03, 0.06))
+    elif where == "R1":
+        c = (rng.uniform(0.1, 0.27), rng.uniform(0.2, 1.9))
+    else:
+        c = (rng.uniform(0.05, 1.9), rng.uniform(0.05, 1.9))
+    h = min(h, 0.9 * c[1])
+    _dominance_holds(demo_with(), [c[0] - h, c[1] - h, c[0] + h, c[1] + h], cells, rng)

@@ -1319,24 +1319,30 @@ class _FirstOrder:
             )
         W = self.W if top else self.W[:, :, ::-1, ::-1]  # the cluster's end first
         sv = s if top else s[:, ::-1]
+        K = W.shape[1]
         WT = np.swapaxes(W, 2, 3)
         S, A = 0.5 * (W + WT), 0.5 * (W - WT)
         # Couplings under F's first-order part, z_i^T (sum_k dx_k K_k) z_j: |S_k| between
         # eigenvectors of one sign, |A_k| between opposite signs (rows: +s_0..+s_{n-1},
-        # then -s_0..-s_{n-1}).
-        fS = np.einsum("nk,nkij->nij", r, np.abs(S))
-        fA = np.einsum("nk,nkij->nij", r, np.abs(A))
-        F = np.concatenate(
-            [np.concatenate([fS, fA], axis=2), np.concatenate([fA, fS], axis=2)], axis=1
-        )
+        # then -s_0..-s_{n-1}); sums over the box's coordinates k as (1, K) products.
+        rr = r[:, None, :]
+        fS = (rr @ np.abs(S).reshape(N, K, n * n)).reshape(N, n, n)
+        fA = (rr @ np.abs(A).reshape(N, K, n * n)).reshape(N, n, n)
+        F = np.empty((N, 2 * n, 2 * n))
+        F[:, :n, :n] = fS
+        F[:, n:, n:] = fS
+        F[:, :n, n:] = fA
+        F[:, n:, :n] = fA
         cS = np.cumsum(S[..., :M] ** 2, axis=3)  # running sums over the cluster's columns
         cA = np.cumsum(A[..., :M] ** 2, axis=3)
-        a_pos = np.einsum("nk,nkjm->nmj", r, np.sqrt(cS)) + rem[:, None, None]
-        a_neg = np.einsum("nk,nkjm->nmj", r, np.sqrt(cA)) + rem[:, None, None]
+        a_pos = (rr @ np.sqrt(cS).reshape(N, K, n * M)).reshape(N, n, M)
+        a_neg = (rr @ np.sqrt(cA).reshape(N, K, n * M)).reshape(N, n, M)
+        a_pos = np.swapaxes(a_pos, 1, 2) + rem[:, None, None]  # (N, M, n)
+        a_neg = np.swapaxes(a_neg, 1, 2) + rem[:, None, None]
         # theta's first bracket, from U^T J(x) v_0 = (s_0 + sum dx_k W_k[0, 0]) e_0 + sum
         # dx_k W_k[1:, 0] + U^T R' v_0 (the mean value theorem about the centre).
-        w00 = np.einsum("nk,nk->n", r, np.abs(W[:, :, 0, 0]))
-        off = np.einsum("nk,nk->n", r, np.sqrt(np.sum(W[:, :, 1:, 0] ** 2, axis=2)))
+        w00 = np.sum(r * np.abs(W[:, :, 0, 0]), axis=1)
+        off = np.sum(r * np.sqrt(np.sum(W[:, :, 1:, 0] ** 2, axis=2)), axis=1)
         if top:
             th_lo = np.maximum(sv[:, 0] - w00 - rem, sv[:, 0] - delta)
             th_hi = sv[:, 0] + delta
@@ -1351,30 +1357,34 @@ class _FirstOrder:
         t_max = np.full((N, M, 2 * n), np.inf)
         lo_m = np.repeat(th_lo[:, None], M, axis=1)
         hi_m = np.repeat(th_hi[:, None], M, axis=1)
+        g_all = np.concatenate([g_pos, g_neg], axis=1) * (1 - 1e-12)  # (N, 2n)
+        a_all = np.concatenate([a_pos, a_neg], axis=2)  # (N, M, 2n)
+        rem_c = rem[:, None]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            pos_all = g_all > 0
             for m in range(1, M + 1):
-                rest = np.concatenate([np.arange(m, n), n + np.arange(n)])
-                g = np.concatenate([g_pos[:, m:], g_neg], axis=1) * (1 - 1e-12)
-                ok = np.all(g > 0, axis=1)
-                gs = np.where(g > 0, g, np.inf)
-                a = np.concatenate([a_pos[:, m - 1, m:], a_neg[:, m - 1]], axis=1)
-                Fo = F[:, rest][:, :, rest]
+                # The other eigenvectors: +s_m .. +s_{n-1}, then -s_0 .. -s_{n-1} (the
+                # rows and columns m .. 2n-1 of F).
+                ok = np.all(pos_all[:, m:], axis=1)
+                a = a_all[:, m - 1, m:]
+                gs = g_all[:, m:]
+                Fo = F[:, m:, m:]
                 # |t_j| <= (a_j + sum_i F_ji |t_i| + rem |t|) / g_j: from |t| <= 1, each
                 # round's bounds hold when the last round's do (F >= 0).
                 t = np.ones_like(a)
                 for _ in range(SEPARATION_ROUNDS):
                     z = np.minimum(np.sqrt(np.sum(t * t, axis=1)), 1.0)
-                    step = (a + np.einsum("nij,nj->ni", Fo, t) + (rem * z)[:, None]) / gs
+                    step = (a + (Fo @ t[:, :, None])[:, :, 0] + rem_c * z[:, None]) / gs
                     t = np.minimum(t, step * (1 + 1e-12))
                 z = np.sqrt(np.sum(t * t, axis=1)) * (1 + 1e-12)
                 good = ok & (z < 1)
                 zeta[:, m - 1] = np.where(good, z, np.inf)
                 full = np.zeros((N, 2 * n))
-                full[:, rest] = t
+                full[:, m:] = t
                 t_max[:, m - 1] = np.where(good[:, None], full, np.inf)
                 # The Rayleigh quotient theta = y^T (L_C + F_CC) y + 2 y^T F_Cp t + t^T H_p t.
                 blk = np.sum(cS[:, :, :m, m - 1], axis=2)  # ||sym(W_k)[C, C]||_F^2
-                fcc = np.einsum("nk,nk->n", r, np.sqrt(blk)) + rem
+                fcc = np.sum(r * np.sqrt(blk), axis=1) + rem
                 cross = 2 * np.sum(a * t, axis=1)
                 z2 = np.minimum(z, 1.0) ** 2
                 neg_t2 = np.sum(sv * t[:, n - m :] ** 2, axis=1)  # the negative ones

@@ -111,6 +111,8 @@ MAX_LINES = 8
 GRAPH_ITEMS = 32
 #: The graph boxes' monotone segment cells become their upper ends (thin cells).
 MONOTONE_CELLS = True
+#: Drop the items proved below another of their node (:func:`_dominated`).
+DOMINANCE = True
 #: The lines' cells take :func:`~.conditioning_bnb.item_bounds`' vertex bound too.
 LINE_VERTEX = False
 #: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
@@ -201,9 +203,10 @@ def _pose_radius(fr: _Frame, it: _Items) -> Array:
 
 def _bounds(
     fr: _Frame, nodes: Array, it: _Items, length: float, sharpen_above: float = 0.0
-) -> tuple[Array, Array, Array, Array, Array, Array]:
+) -> tuple[Array, Array, Array, Array, Array, Array, Array, Array]:
     """Per item: ``hi``, ``lo`` (module), the gradient enclosure ``glo``, ``ghi`` (n, 2)
-    of ``log cond``, and the pose's and the design's shares of the gap."""
+    of ``log cond``, the pose's and the design's shares of the gap, and the upper end
+    of ``log cond`` over ``{c} x B`` and its lower end at ``(c, p_B)``."""
     box = nodes[it.node]
     dc = 0.5 * (box[:, :2] + box[:, 2:])
     dr = 0.5 * (box[:, 2:] - box[:, :2])
@@ -211,7 +214,9 @@ def _bounds(
     return _of_bounds(b, dr)
 
 
-def _of_bounds(b: ItemBounds, dr: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
+def _of_bounds(
+    b: ItemBounds, dr: Array
+) -> tuple[Array, Array, Array, Array, Array, Array, Array, Array]:
     """:func:`_bounds` from the items' :class:`~.conditioning_bnb.ItemBounds` ``b`` and
     their design boxes' half widths ``dr``."""
     glo, ghi = b.glo, b.ghi
@@ -232,7 +237,55 @@ def _of_bounds(b: ItemBounds, dr: Array) -> tuple[Array, Array, Array, Array, Ar
         lo = lo - _WIDEN * (1.0 + np.abs(np.where(np.isfinite(lo), lo, 0.0)))
         pose_gap = u_thin - l_centre
         pose_gap = np.where(np.isnan(pose_gap), np.inf, pose_gap)
-    return hi, lo, glo, ghi, pose_gap, 2 * spread
+    return hi, lo, glo, ghi, pose_gap, 2 * spread, u_thin, l_centre
+
+
+def _dominance_bound(
+    node: Ints, N: int, u_thin: Array, l_centre: Array, glo: Array, ghi: Array, dr: Array
+) -> tuple[Array, Ints]:
+    """Per item ``a``: an upper end of ``f(d, p) - f(d, p_b)`` over ``d`` in its node's
+    box ``D`` and ``p`` in its cell ``B_a``, and the reference ``b`` (its row; -1 and
+    an infinite bound where there is none): docs/derivation.md, "The conditioning's
+    region", dominance.
+
+    Per node the reference is the item of largest ``l_centre`` (a lower end of
+    ``f(c, p_b)``) with a finite gradient enclosure.  By the mean value theorem in
+    the design at each fixed pose, ``f(d, p) - f(d, p_b) <= u_thin_a - l_centre_b +
+    sum_k max |[g_a]_k - [g_b]_k| r_k`` (``[g_a]`` over ``D x B_a``, ``[g_b]`` over
+    ``D x B_b``, which holds ``D x {p_b}``).  The difference of the gradients cancels
+    what they share (on the ``r1 ~ 0.04`` curve ``cond ~ 1 / r1`` at every pose),
+    where the separate spreads add."""
+    bound = np.full(len(node), np.inf)
+    ref = np.full(len(node), -1, np.int64)
+    finite = np.all(np.isfinite(glo), axis=1) & np.all(np.isfinite(ghi), axis=1)
+    finite &= np.isfinite(l_centre) & np.isfinite(u_thin)
+    if not finite.any():
+        return bound, ref
+    cand = np.flatnonzero(finite)
+    best = np.full(N, -np.inf)
+    np.maximum.at(best, node[cand], l_centre[cand])
+    is_best = cand[l_centre[cand] == best[node[cand]]]
+    of_node = np.full(N, -1, np.int64)
+    of_node[node[is_best]] = is_best  # one of the ties: any does
+    b = of_node[node[cand]]
+    a, b = cand[b >= 0], b[b >= 0]
+    with np.errstate(invalid="ignore", over="ignore"):
+        diff = np.maximum(np.abs(ghi[a] - glo[b]), np.abs(glo[a] - ghi[b]))
+        up = u_thin[a] - l_centre[b] + np.sum(diff * dr[a], axis=1) * (1 + _WIDEN)
+        up = up + _WIDEN * (1.0 + np.abs(u_thin[a]) + np.abs(l_centre[b]))
+    bound[a] = np.where(np.isnan(up), np.inf, up)
+    ref[a] = b
+    return bound, ref
+
+
+def _dominated(
+    node: Ints, N: int, u_thin: Array, l_centre: Array, glo: Array, ghi: Array, dr: Array
+) -> NDArray[np.bool_]:
+    """The items proved strictly below their node's reference at every design of its
+    box (:func:`_dominance_bound` negative): never the argmax."""
+    bound, ref = _dominance_bound(node, N, u_thin, l_centre, glo, ghi, dr)
+    out: NDArray[np.bool_] = (bound < 0) & (ref != np.arange(len(node)))
+    return out
 
 
 def _subdivide(
@@ -268,11 +321,29 @@ def _subdivide(
         stats.evaluations += len(it)
         if stats.evaluations > MAX_WORK:
             raise _too_much(stats.evaluations)
-        up, low, glo, ghi, pose_gap, design_gap = _bounds(fr, nodes, it, length, bound)
+        up, low, glo, ghi, pose_gap, design_gap, u_thin, l_centre = _bounds(
+            fr, nodes, it, length, bound
+        )
         G = np.full(N, -np.inf)
         np.maximum.at(G, it.node, low)
         outer = G > log_max
         keep = ~outer[it.node] & (up >= log_max) & (up >= G[it.node])
+        if DOMINANCE and keep.any():
+            kk = np.flatnonzero(keep)
+            box = nodes[it.node[kk]]
+            keep[
+                kk[
+                    _dominated(
+                        it.node[kk],
+                        N,
+                        u_thin[kk],
+                        l_centre[kk],
+                        glo[kk],
+                        ghi[kk],
+                        0.5 * (box[:, 2:] - box[:, :2]),
+                    )
+                ]
+            ] = False
         it, up, glo, ghi = it.take(keep), up[keep], glo[keep], ghi[keep]
         pose_gap, design_gap = pose_gap[keep], design_gap[keep]
         count = np.bincount(it.node, minlength=N)
@@ -427,7 +498,7 @@ def _prune_graph_items(
             mv = _log(b.centre_upper) + (gd + gp) * (1 + _WIDEN)
             up = np.minimum(_log(b.upper), np.where(np.isnan(mv), np.inf, mv))
             up = up + _WIDEN * (1.0 + np.abs(np.where(np.isfinite(up), up, 0.0)))
-        _, low, _, _, _, _ = _of_bounds(b, dr)
+        _, low, *_ = _of_bounds(b, dr)
         G = np.full(len(nodes), -np.inf)
         np.maximum.at(G, it.node, low)
         kept = (up >= log_max) & (up >= G[it.node])

@@ -704,3 +704,30 @@ def test_dominance_holds_against_sampling(seed: int, where: str, size: float, ce
         c = (rng.uniform(0.05, 1.9), rng.uniform(0.05, 1.9))
     h = min(h, 0.9 * c[1])
     _dominance_holds(demo_with(), [c[0] - h, c[1] - h, c[0] + h, c[1] + h], cells, rng)
+
+
+@pytest.mark.slow
+def test_look_ahead_evaluates_fewer_items_for_the_same_region(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Each node's most promising item first (``conditioning_region._look_ahead``): a
+    node it proves outer, and the items its ``G`` leaves below, are never evaluated.
+    On a part of the demo's plane across the curve the region is the one drawn
+    without it (their difference within the tolerance of both boundaries) from fewer
+    item evaluations."""
+    from gough_design.certify import conditioning_region as CR
+    from gough_design.certify.contour import ContourStats
+
+    p = demo_with("R1 = [0.15, 0.3]\nr1 = [1.2, 1.5]")
+    tol = 0.005
+    out = {}
+    for on in (True, False):
+        monkeypatch.setattr(CR, "LOOK_AHEAD", on)
+        st_ = ContourStats()
+        out[on] = (conditioning_region(p, LENGTH, 50.0, p.plane.bounds, tol, st_), st_.evaluations)
+    (a, n_on), (b, n_off) = out[True], out[False]
+    assert n_on < 0.9 * n_off, (n_on, n_off)
+    diff = shapely.symmetric_difference(a, b)
+    band = shapely.union(a.boundary, b.boundary).buffer(tol)
+    assert shapely.difference(diff, band).area < 1e-9
+    assert abs(a.area - b.area) < 0.05 * a.area

@@ -113,6 +113,8 @@ GRAPH_ITEMS = 32
 MONOTONE_CELLS = True
 #: Drop the items proved below another of their node (:func:`_dominated`).
 DOMINANCE = True
+#: Evaluate each node's most promising item first (:func:`_look_ahead`).
+LOOK_AHEAD = True
 #: The lines' cells take :func:`~.conditioning_bnb.item_bounds`' vertex bound too.
 LINE_VERTEX = False
 #: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
@@ -164,9 +166,12 @@ class _Items:
     piece: Ints
     lo: Array  #: (n, 3) pose cell
     hi: Array
+    #: (n, 2): each item's ``hi`` and ``lo`` at its parent (the look-ahead), or None
+    prior: Array | None = None
 
     def take(self, sel: Any) -> _Items:
-        return _Items(self.node[sel], self.piece[sel], self.lo[sel], self.hi[sel])
+        prior = None if self.prior is None else self.prior[sel]
+        return _Items(self.node[sel], self.piece[sel], self.lo[sel], self.hi[sel], prior)
 
     def __len__(self) -> int:
         return len(self.node)
@@ -318,11 +323,10 @@ def _subdivide(
             )
         stats.rounds += 1
         N = len(nodes)
-        stats.evaluations += len(it)
-        if stats.evaluations > MAX_WORK:
-            raise _too_much(stats.evaluations)
-        up, low, glo, ghi, pose_gap, design_gap, u_thin, l_centre = _bounds(
-            fr, nodes, it, length, bound
+        if stats.evaluations + len(it) > MAX_WORK:
+            raise _too_much(stats.evaluations + len(it))
+        it, (up, low, glo, ghi, pose_gap, design_gap, u_thin, l_centre) = _look_ahead(
+            fr, nodes, it, length, bound, log_max, stats
         )
         G = np.full(N, -np.inf)
         np.maximum.at(G, it.node, low)
@@ -346,6 +350,7 @@ def _subdivide(
             ] = False
         it, up, glo, ghi = it.take(keep), up[keep], glo[keep], ghi[keep]
         pose_gap, design_gap = pose_gap[keep], design_gap[keep]
+        it.prior = np.column_stack([up, low[keep]])
         count = np.bincount(it.node, minlength=N)
         inner = (count == 0) & ~outer
         stats.outer += int(outer.sum())
@@ -448,20 +453,62 @@ def _subdivide(
                 np.repeat(mine.piece, 4),
                 np.repeat(mine.lo, 4, axis=0),
                 np.repeat(mine.hi, 4, axis=0),
+                None if mine.prior is None else np.repeat(mine.prior, 4, axis=0),
             )
             _push(stack, kids, child, depth + 1)
     return found
+
+
+def _look_ahead(
+    fr: _Frame,
+    nodes: Array,
+    it: _Items,
+    length: float,
+    bound: float,
+    log_max: float,
+    stats: ContourStats,
+) -> tuple[_Items, tuple[Array, ...]]:
+    """:func:`_bounds` of the items ``it`` that can matter, and those items: first, per
+    node, the item of largest ``lo`` at its parent (``it.prior``); a node whose ``G``
+    from it exceeds ``log max`` is outer, its other items never evaluated; elsewhere an
+    item whose parent's ``hi`` (an upper end over the parent's box and cell, so over
+    its own) is below that ``G`` is never the argmax and is dropped unevaluated (the
+    working set's rule).  Counts the evaluations in ``stats``."""
+    if not LOOK_AHEAD or it.prior is None or not len(it):
+        stats.evaluations += len(it)
+        return it, _bounds(fr, nodes, it, length, bound)
+    N = len(nodes)
+    order = np.lexsort((-it.prior[:, 1], it.node))
+    head = order[np.r_[True, np.diff(it.node[order]) != 0]]
+    one = _bounds(fr, nodes, it.take(head), length, bound)
+    G1 = np.full(N, -np.inf)
+    np.maximum.at(G1, it.node[head], one[1])
+    rest = np.ones(len(it), bool)
+    rest[head] = False
+    rest &= ~(G1 > log_max)[it.node] & (it.prior[:, 0] >= G1[it.node])
+    more = np.flatnonzero(rest)
+    if not len(more):
+        stats.evaluations += len(head)
+        return it.take(head), one
+    two = _bounds(fr, nodes, it.take(more), length, bound)
+    rows = np.concatenate([head, more])
+    stats.evaluations += len(rows)
+    return it.take(rows), tuple(np.concatenate([a, b]) for a, b in zip(one, two, strict=True))
 
 
 def _halve_some(fr: _Frame, it: _Items, which: NDArray[np.bool_]) -> _Items:
     """The items ``it`` with the pose cells ``which`` halved (the others kept first)."""
     kept, cut = it.take(~which), it.take(which)
     pc, clo, chi, row = _cut(fr, cut.piece, cut.lo, cut.hi, 2)
+    prior = None
+    if kept.prior is not None and cut.prior is not None:
+        prior = np.concatenate([kept.prior, cut.prior[row]])
     return _Items(
         np.concatenate([kept.node, cut.node[row]]),
         np.concatenate([kept.piece, pc]),
         np.concatenate([kept.lo, clo]),
         np.concatenate([kept.hi, chi]),
+        prior,
     )
 
 

@@ -24,8 +24,12 @@ at its centre (:func:`~.conditioning_bnb.item_bounds`):
 
 Per box: ``G = max lo`` (at every design of ``D``, one pose reaches it);
 ``G > log max`` proves ``D`` outer.  Items with ``hi < G`` (never the argmax)
-or ``hi < log max`` (wherever they are the argmax, ``h < 0``) are dropped;
-no item left proves ``D`` inner.  Where the hull ``H`` of the kept items'
+or ``hi < log max`` (wherever they are the argmax, ``h < 0``) are dropped, and
+so are those proved below the box's reference item at every design by the
+difference of their gradients (:func:`_dominance_bound`); no item left proves
+``D`` inner.  A child box first evaluates its parent's most promising item
+(:func:`_look_ahead`): a box it proves outer, and the items whose parent's ``hi``
+is below its ``G``, are not evaluated.  Where the hull ``H`` of the kept items'
 ``[g]`` excludes 0 in one coordinate, ``h`` is strictly monotone along it on
 ``D`` and the boundary is a graph (docs/derivation.md section 12): drawn by
 :mod:`.contour`'s sample lines, the roots of the pointwise slack on the box's
@@ -43,10 +47,10 @@ whose upper end over the whole graph box, kept from its pruning, is below it.
 The work is capped at :data:`MAX_WORK` evaluations of item boxes (one line
 past it: the time is bounded); ``progress`` reports the subdivision by the area
 decided, then the lines.  Measured on the demo (``max = 50``, ``length = 0.5``,
-``bench/ab.py`` against 489681f, ABBA at load 1.4-3.1): 70 s at a tolerance of
-2e-3 (0.40 M items, 1012 graph boxes, 0.16 M cells on the lines), 161 s before
-each gap got its own bound (docs/derivation.md, 2b'); 3.5 s on the plane ``R1 =
-[0.15, 0.3], r1 = [1.2, 1.8]`` at 2e-3 before it.
+``bench/ab.py`` against b3b70ac, ABBA at load 1.5-1.9): 48 s at a tolerance of
+2e-3 (0.20 M items, 971 graph boxes, 0.14 M cells on the lines), 81 s before
+dominance and the look-ahead, 161 s before each gap got its own bound
+(docs/derivation.md, 2b').
 """
 
 from __future__ import annotations
@@ -138,8 +142,8 @@ POSE_SHARE = 1.0
 #: Relative widening of the logarithms computed in floats.
 _WIDEN = 1e-12
 #: Evaluations of item boxes (the subdivision's items and the lines' pose cells) one
-#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 0.6
-#: million, 70 s of CPU): the time is bounded.
+#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 0.35
+#: million, 45 s of CPU): the time is bounded.
 MAX_WORK = 6_000_000
 #: The progress line's share of the subdivision (the rest: the sample lines).
 SUBDIVISION_SHARE = 0.45
@@ -150,7 +154,7 @@ GRAPH_BATCH = 256
 def _too_much(work: int) -> UnsupportedError:
     return UnsupportedError(
         f"conditioning: the region stopped after {work:,} evaluations of pose cells "
-        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 0.6 million, 70 s of CPU): "
+        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 0.35 million, 45 s of CPU): "
         "draw it on a smaller design rectangle ([plane] R1, r1) or a workspace of fewer "
         "pieces, or use `gough-design check`, `verify` or `pave`"
     )

@@ -357,7 +357,7 @@ def notes_up_front(problem: Problem, tolerance: float | None) -> list[str]:
         lines.append(f"{PROG}: note: {said}")
     if any(c.kind == "conditioning" for c in problem.constraints):
         lines.append(
-            f"{PROG}: note: the conditioning's region is slow to certify (about 70 s of CPU "
+            f"{PROG}: note: the conditioning's region is slow to certify (about 45 s of CPU "
             "on the demo at its default tolerance; on a terminal a progress bar shows it); "
             "`check`, `verify` and `pave` answer at a design in milliseconds to seconds"
         )

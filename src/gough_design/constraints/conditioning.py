@@ -34,7 +34,7 @@ from the singular values' design gradient, small boxes judged at their centre
 condition number is the robot's, not a leg's).  It is slow: ``region`` and
 ``plot`` draw the kind at tolerances down to :data:`FINEST_TOLERANCE` of the
 rectangle's shorter side (the coarsest they work at, 0.002 on the demo: about
-70 s of CPU, with a progress bar; asked without a tolerance, a region is drawn
+45 s of CPU, with a progress bar; asked without a tolerance, a region is drawn
 there, :meth:`Conditioning.finest_tolerance`, with a note) and refuse finer ones
 in one line; the subdivision's work is capped
 (:data:`~gough_design.certify.conditioning_region.MAX_WORK`).
@@ -185,7 +185,7 @@ class Conditioning(Constraint):
         finest = self.finest_tolerance(problem)
         if tolerance < finest * (1 - 1e-9):
             # Measured (bench/bench_coupled_kinds.py --region-conditioning, the demo):
-            # about 70 s of CPU at 2e-3 (1e-3 of its shorter side), the graph boxes'
+            # about 45 s of CPU at 2e-3 (1e-3 of its shorter side), the graph boxes'
             # count growing about as tolerance^-1/2 and their sample lines' as
             # tolerance^-1: hours at the default 1e-6 of the diagonal.
             raise UnsupportedError(

@@ -338,20 +338,9 @@ def _subdivide(
         keep = ~outer[it.node] & (up >= log_max) & (up >= G[it.node])
         if DOMINANCE and keep.any():
             kk = np.flatnonzero(keep)
-            box = nodes[it.node[kk]]
-            keep[
-                kk[
-                    _dominated(
-                        it.node[kk],
-                        N,
-                        u_thin[kk],
-                        l_centre[kk],
-                        glo[kk],
-                        ghi[kk],
-                        0.5 * (box[:, 2:] - box[:, :2]),
-                    )
-                ]
-            ] = False
+            half = 0.5 * (nodes[it.node[kk], 2:] - nodes[it.node[kk], :2])
+            below = _dominated(it.node[kk], N, u_thin[kk], l_centre[kk], glo[kk], ghi[kk], half)
+            keep[kk[below]] = False
         it, up, glo, ghi = it.take(keep), up[keep], glo[keep], ghi[keep]
         pose_gap, design_gap = pose_gap[keep], design_gap[keep]
         it.prior = np.column_stack([up, low[keep]])

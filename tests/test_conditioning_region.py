@@ -692,8 +692,8 @@ def test_dominance_drops_items_on_the_flat_curve_and_only_those_below() -> None:
 )
 def test_dominance_holds_against_sampling(seed: int, where: str, size: float, cells: int) -> None:
     """Random design boxes (on the demo's flat ``r1 ~ 0.04`` curve, on its ``R1 ~ 0.1 -
-    0.27`` curve, anywhere in its plane) of half width ``10^size``: what dominance
-    the dominance bound holds at every sampled design and pose."""
+    0.27`` curve, anywhere in its plane) of half width ``10^size``: the dominance
+    bound holds at every sampled design and pose."""
     rng = np.random.default_rng(seed)
     h = 10.0**size
     if where == "flat":

@@ -731,3 +731,27 @@ def test_look_ahead_evaluates_fewer_items_for_the_same_region(
     band = shapely.union(a.boundary, b.boundary).buffer(tol)
     assert shapely.difference(diff, band).area < 1e-9
     assert abs(a.area - b.area) < 0.05 * a.area
+
+
+@pytest.mark.slow
+def test_known_bounds_are_kept_for_the_same_region(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A node whose pose cells are halved keeps its box, so its items not halved keep
+    their bounds (``conditioning_region._evaluate``): the same decisions, so the same
+    region, boxes and lines, from fewer evaluations.  Across the ``r1 ~ 0.04`` curve,
+    where cells are halved in place."""
+    from gough_design.certify import conditioning_region as CR
+    from gough_design.certify.contour import ContourStats
+
+    p = demo_with("R1 = [0.9, 1.0]\nr1 = [0.0, 0.1]")
+    out = {}
+    for on in (True, False):
+        monkeypatch.setattr(CR, "KEEP_KNOWN", on)
+        st_ = ContourStats()
+        region = conditioning_region(p, LENGTH, 50.0, p.plane.bounds, 0.01, st_)
+        out[on] = (region, st_)
+    (a, s_on), (b, s_off) = out[True], out[False]
+    assert s_on.evaluations < 0.95 * s_off.evaluations, (s_on.evaluations, s_off.evaluations)
+    for name in ("inner", "outer", "graph", "small", "lines", "slack_points"):
+        assert getattr(s_on, name) == getattr(s_off, name), name
+    assert a.area > 0.0
+    assert shapely.symmetric_difference(a, b).area <= 1e-12 * a.area

@@ -119,6 +119,9 @@ MONOTONE_CELLS = True
 DOMINANCE = True
 #: Evaluate each node's most promising item first (:func:`_look_ahead`).
 LOOK_AHEAD = True
+#: A node whose pose cells are halved keeps the bounds of its items not halved
+#: (:func:`_evaluate`).
+KEEP_KNOWN = True
 #: The lines' cells take :func:`~.conditioning_bnb.item_bounds`' vertex bound too.
 LINE_VERTEX = False
 #: Pose cells of one call of :func:`_line_worst` at most (past it: unconverged).
@@ -172,10 +175,14 @@ class _Items:
     hi: Array
     #: (n, 2): each item's ``hi`` and ``lo`` at its parent (the look-ahead), or None
     prior: Array | None = None
+    #: (n, 10): each item's :func:`_bounds` where already evaluated on its own node and
+    #: cell (:func:`_pack`; NaN rows: not yet), or None
+    known: Array | None = None
 
     def take(self, sel: Any) -> _Items:
         prior = None if self.prior is None else self.prior[sel]
-        return _Items(self.node[sel], self.piece[sel], self.lo[sel], self.hi[sel], prior)
+        known = None if self.known is None else self.known[sel]
+        return _Items(self.node[sel], self.piece[sel], self.lo[sel], self.hi[sel], prior, known)
 
     def __len__(self) -> int:
         return len(self.node)
@@ -221,6 +228,35 @@ def _bounds(
     dr = 0.5 * (box[:, 2:] - box[:, :2])
     b = item_bounds(fr, it.piece, dc, dr, it.lo, it.hi, length, sharpen_above=sharpen_above)
     return _of_bounds(b, dr)
+
+
+def _pack(bounds: tuple[Array, ...]) -> Array:
+    """:func:`_bounds`' eight results as the columns of one (n, 10) array."""
+    hi, lo, glo, ghi, pose_gap, design_gap, u_thin, l_centre = bounds
+    return np.column_stack([hi, lo, glo, ghi, pose_gap, design_gap, u_thin, l_centre])
+
+
+def _unpack(known: Array) -> tuple[Array, Array, Array, Array, Array, Array, Array, Array]:
+    """:func:`_pack`'s inverse."""
+    k = known
+    return k[:, 0], k[:, 1], k[:, 2:4], k[:, 4:6], k[:, 6], k[:, 7], k[:, 8], k[:, 9]
+
+
+def _evaluate(
+    fr: _Frame, nodes: Array, it: _Items, length: float, bound: float, stats: ContourStats
+) -> tuple[Array, Array, Array, Array, Array, Array, Array, Array]:
+    """:func:`_bounds` of the items ``it``, taken from ``it.known`` where it holds them
+    (a node whose pose cells were halved keeps its box: its items not halved have the
+    same bounds as before), the others evaluated and counted in ``stats``."""
+    if not KEEP_KNOWN or it.known is None:
+        stats.evaluations += len(it)
+        return _bounds(fr, nodes, it, length, bound)
+    new = np.isnan(it.known[:, 0])
+    out = it.known.copy()
+    if new.any():
+        out[new] = _pack(_bounds(fr, nodes, it.take(new), length, bound))
+        stats.evaluations += int(new.sum())
+    return _unpack(out)
 
 
 def _of_bounds(
@@ -332,6 +368,7 @@ def _subdivide(
         it, (up, low, glo, ghi, pose_gap, design_gap, u_thin, l_centre) = _look_ahead(
             fr, nodes, it, length, bound, log_max, stats
         )
+        it.known = _pack((up, low, glo, ghi, pose_gap, design_gap, u_thin, l_centre))
         G = np.full(N, -np.inf)
         np.maximum.at(G, it.node, low)
         outer = G > log_max
@@ -447,6 +484,7 @@ def _subdivide(
                 np.repeat(mine.lo, 4, axis=0),
                 np.repeat(mine.hi, 4, axis=0),
                 None if mine.prior is None else np.repeat(mine.prior, 4, axis=0),
+                None,  # a child's box is new: no bound is known
             )
             _push(stack, kids, child, depth + 1)
     return found
@@ -468,12 +506,11 @@ def _look_ahead(
     its own) is below that ``G`` is never the argmax and is dropped unevaluated (the
     working set's rule).  Counts the evaluations in ``stats``."""
     if not LOOK_AHEAD or it.prior is None or not len(it):
-        stats.evaluations += len(it)
-        return it, _bounds(fr, nodes, it, length, bound)
+        return it, _evaluate(fr, nodes, it, length, bound, stats)
     N = len(nodes)
     order = np.lexsort((-it.prior[:, 1], it.node))
     head = order[np.r_[True, np.diff(it.node[order]) != 0]]
-    one = _bounds(fr, nodes, it.take(head), length, bound)
+    one = _evaluate(fr, nodes, it.take(head), length, bound, stats)
     G1 = np.full(N, -np.inf)
     np.maximum.at(G1, it.node[head], one[1])
     rest = np.ones(len(it), bool)
@@ -481,11 +518,9 @@ def _look_ahead(
     rest &= ~(G1 > log_max)[it.node] & (it.prior[:, 0] >= G1[it.node])
     more = np.flatnonzero(rest)
     if not len(more):
-        stats.evaluations += len(head)
         return it.take(head), one
-    two = _bounds(fr, nodes, it.take(more), length, bound)
+    two = _evaluate(fr, nodes, it.take(more), length, bound, stats)
     rows = np.concatenate([head, more])
-    stats.evaluations += len(rows)
     return it.take(rows), tuple(np.concatenate([a, b]) for a, b in zip(one, two, strict=True))
 
 
@@ -493,15 +528,19 @@ def _halve_some(fr: _Frame, it: _Items, which: NDArray[np.bool_]) -> _Items:
     """The items ``it`` with the pose cells ``which`` halved (the others kept first)."""
     kept, cut = it.take(~which), it.take(which)
     pc, clo, chi, row = _cut(fr, cut.piece, cut.lo, cut.hi, 2)
-    prior = None
+    prior = known = None
     if kept.prior is not None and cut.prior is not None:
         prior = np.concatenate([kept.prior, cut.prior[row]])
+    if kept.known is not None:
+        # The halves are new cells: their bounds are not known.
+        known = np.concatenate([kept.known, np.full((len(row), kept.known.shape[1]), np.nan)])
     return _Items(
         np.concatenate([kept.node, cut.node[row]]),
         np.concatenate([kept.piece, pc]),
         np.concatenate([kept.lo, clo]),
         np.concatenate([kept.hi, chi]),
         prior,
+        known,
     )
 
 
@@ -561,7 +600,7 @@ def _own_items(it: _Items, which: NDArray[np.bool_]) -> tuple[Ints, _Items]:
     index = np.full(len(which), -1, np.int64)
     index[which] = np.arange(int(which.sum()))
     own = it.take(which[it.node])
-    own.node = index[own.node]
+    own.node, own.known = index[own.node], None  # not needed past the subdivision
     own = own.take(np.argsort(own.node, kind="stable"))
     return np.bincount(own.node, minlength=int(which.sum())), own
 

@@ -755,3 +755,52 @@ def test_known_bounds_are_kept_for_the_same_region(monkeypatch: pytest.MonkeyPat
         assert getattr(s_on, name) == getattr(s_off, name), name
     assert a.area > 0.0
     assert shapely.symmetric_difference(a, b).area <= 1e-12 * a.area
+
+
+@pytest.mark.slow
+def test_region_mixed_is_drawn_only_where_the_velocity_leaves_designs(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Across the velocity's boundary and the ``r1 ~ 0.04`` curve: the conditioning's
+    subdivision leaves out the boxes farther than the tolerance from the velocity's
+    region (``conditioning_region``'s ``mask``), and the answer is the same as the one
+    drawn over the whole plane, and the truth's at points off both boundaries."""
+    import gough_design.region as region_module
+    from gough_design.certify.contour import ContourStats
+    from gough_design.constraints import conditioning as kind
+
+    monkeypatch.setattr(kind, "FINEST_TOLERANCE", 0.0)
+    # Drawn at the tolerance asked (not 1e-3 of the short side): the test's time.
+    monkeypatch.setattr(region_module, "working_tolerance", lambda problem, t: t)
+    plane = "R1 = [1.2, 1.4]\nr1 = [0.0, 0.2]"
+    p = demo_with(plane, velocity=True)
+    tol = 1e-2
+    region = correct_region(p, tolerance=tol)[None]
+    assert region.is_valid and region.area > 0
+    velocity = correct_region(demo_with(plane, bound=None, velocity=True), tolerance=tol)[None]
+    whole, masked = ContourStats(), ContourStats()
+    c = p.constraints[-1]
+    plain = conditioning_region(p, c.length, c.max, p.plane.bounds, tol, whole)
+    cut = conditioning_region(p, c.length, c.max, p.plane.bounds, tol, masked, mask=velocity)
+    assert masked.extra["masked"] > 0
+    assert masked.evaluations < whole.evaluations, (masked.evaluations, whole.evaluations)
+    assert masked.graph < whole.graph
+    # The same answer inside the velocity's region (the mask).
+    inside = shapely.symmetric_difference(plain.intersection(velocity), cut.intersection(velocity))
+    assert inside.area <= 1e-9
+    x0, y0, x1, y1 = p.plane.bounds
+    edge = region.boundary
+    velocity_only = demo_with(plane, bound=None, velocity=True)
+    seen = set()
+    for R1 in np.linspace(x0, x1, 7)[1:-1]:
+        for r1 in (0.02, 0.07, 0.12, 0.17):  # the curve r1 ~ 0.04 between the first two
+            pt = shapely.Point(R1, r1)
+            if not edge.is_empty and edge.distance(pt) <= tol:
+                continue
+            speed_ok = bool(
+                reference.feasible(velocity_only, None, np.array([R1]), np.array([r1]))[0]
+            )
+            cond_ok = true_worst(p, float(R1), float(r1)) <= 50.0
+            assert region.covers(pt) == (speed_ok and cond_ok), (R1, r1)
+            seen.add((speed_ok, cond_ok))
+    assert seen == {(True, True), (True, False), (False, True), (False, False)}

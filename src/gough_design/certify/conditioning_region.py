@@ -341,7 +341,10 @@ def _subdivide(
     length: float,
     stats: ContourStats,
     progress: Progress | None = None,
+    near: BaseGeometry | None = None,
 ) -> _Found:
+    """The quadtree over ``bounds`` (the module); with ``near`` (prepared), the boxes
+    that miss it are left out undecided."""
     found = _Found()
     total = max((bounds[2] - bounds[0]) * (bounds[3] - bounds[1]), 1e-300)
     decided = 0.0
@@ -361,6 +364,14 @@ def _subdivide(
                 "conditioning: the region's subdivision went deeper than "
                 f"{MAX_DEPTH} levels (a tolerance too fine for this problem?)"
             )
+        if near is not None:
+            hit = shapely.intersects(near, shapely.box(*nodes.T))
+            if not hit.all():
+                decided += _area(nodes[~hit])
+                stats.extra["masked"] = stats.extra.get("masked", 0) + int((~hit).sum())
+                if not hit.any():
+                    continue
+                nodes, it = nodes[hit], _only(it, hit)
         stats.rounds += 1
         N = len(nodes)
         if stats.evaluations + len(it) > MAX_WORK:
@@ -594,13 +605,20 @@ def _prune_graph_items(
     return it, cap
 
 
-def _own_items(it: _Items, which: NDArray[np.bool_]) -> tuple[Ints, _Items]:
-    """The items of the nodes ``which``, renumbered among them and sorted: each
-    node's number of items, and the items."""
+def _only(it: _Items, which: NDArray[np.bool_]) -> _Items:
+    """The items of the nodes ``which``, renumbered among them."""
     index = np.full(len(which), -1, np.int64)
     index[which] = np.arange(int(which.sum()))
     own = it.take(which[it.node])
-    own.node, own.known = index[own.node], None  # not needed past the subdivision
+    own.node = index[own.node]
+    return own
+
+
+def _own_items(it: _Items, which: NDArray[np.bool_]) -> tuple[Ints, _Items]:
+    """The items of the nodes ``which``, renumbered among them and sorted: each
+    node's number of items, and the items."""
+    own = _only(it, which)
+    own.known = None  # not needed past the subdivision
     own = own.take(np.argsort(own.node, kind="stable"))
     return np.bincount(own.node, minlength=int(which.sum())), own
 
@@ -807,6 +825,7 @@ def conditioning_region(
     tolerance: float,
     stats: ContourStats | None = None,
     progress: Progress | None = None,
+    mask: BaseGeometry | None = None,
 ) -> BaseGeometry:
     """The designs of ``bounds`` whose condition number stays at most ``bound`` at every
     pose (the shared plane), every boundary point within ``tolerance`` of the true
@@ -814,12 +833,22 @@ def conditioning_region(
     are left out.  ``progress(share, text)``: the subdivision (:data:`SUBDIVISION_SHARE`
     of the work, by the area decided), then the graph boxes' sample lines, in batches
     of :data:`GRAPH_BATCH` boxes.  Past :data:`MAX_WORK` evaluations of item boxes,
-    :class:`~gough_design.errors.UnsupportedError` (one line)."""
+    :class:`~gough_design.errors.UnsupportedError` (one line).
+
+    With ``mask`` (a shapely geometry the caller intersects the answer with: the
+    region of the other constraints), the design boxes farther than ``tolerance``
+    from it are left out undecided (``stats.extra["masked"]`` counts them): the
+    answer is the region inside ``mask``'s ``tolerance`` neighbourhood, with the
+    same promise there."""
     stats = stats if stats is not None else ContourStats()
     rectangle = shapely.box(*bounds)
     fr = frame(problem)
     log_max = float(np.log(bound))
-    found = _subdivide(fr, log_max, bounds, tolerance, length, stats, progress)
+    near = None
+    if mask is not None:
+        near = shapely.buffer(mask, tolerance)
+        shapely.prepare(near)
+    found = _subdivide(fr, log_max, bounds, tolerance, length, stats, progress, near)
     polys: list[BaseGeometry] = []
     for boxes in found.inner:
         polys += list(shapely.box(*boxes.T))

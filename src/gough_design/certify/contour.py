@@ -1265,6 +1265,7 @@ def contour_region(
     progress: Progress | None = None,
     stats: ContourStats | None = None,
     within: tuple[float, float, float, float] | None = None,
+    mask: BaseGeometry | None = None,
 ) -> BaseGeometry:
     """The correct region of plane ``key`` for the constraints ``which`` (default: all).
 
@@ -1280,6 +1281,11 @@ def contour_region(
     within : (R1_lo, r1_lo, R1_hi, r1_hi), optional
         Only this part of the rectangle is drawn (the region outside it is
         left out): a mixed problem's conic region's bounding box.
+    mask : shapely geometry, optional
+        The caller intersects the answer with it (a mixed problem's conic region):
+        the :attr:`~gough_design.constraints.kind.Constraint.closed_form` kinds are
+        drawn, cheapest first, only where it and the kinds before leave designs
+        (``closed_region``'s ``mask``), so the answer is right inside ``mask`` only.
 
     Returns
     -------
@@ -1323,10 +1329,18 @@ def contour_region(
         region: BaseGeometry = rectangle
         rest = [j for j in which if j not in closed]
         parts = len(closed) + (1 if rest else 0)
+        closed.sort(key=lambda j: type(problem.constraints[j]).region_cost)
         for n, j in enumerate(closed):
             sub = None if progress is None else progress_part(progress, n, parts)
+            # Each kind is needed only where the answer can be: inside the mask and
+            # the regions of the kinds before it.
+            where = region if mask is None else region.intersection(mask)
+            if where.is_empty:
+                return shapely.MultiPolygon()
             region = region.intersection(
-                problem.constraints[j].closed_region(problem, legs, bounds, tolerance, sub)
+                problem.constraints[j].closed_region(
+                    problem, legs, bounds, tolerance, sub, mask=where
+                )
             )
             if region.is_empty:
                 return shapely.MultiPolygon()
@@ -1433,7 +1447,15 @@ def mixed_region(
         region = conic(dataclasses.replace(problem, constraints=rest), first)
         if region.is_empty:
             return shapely.MultiPolygon()
-    contour = contour_region(problem, key, tolerance, list(drawn), second, within=region.bounds)
+    contour = contour_region(
+        problem,
+        key,
+        tolerance,
+        list(drawn),
+        second,
+        within=region.bounds,
+        mask=region if rest else None,
+    )
     out = shapely.make_valid(region.intersection(contour))
     polys = [p for p in shapely.get_parts(out) if p.geom_type == "Polygon" and p.area > 0]
     if progress is not None:

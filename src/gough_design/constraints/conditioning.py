@@ -126,6 +126,8 @@ class Conditioning(Constraint):
     closed_form: ClassVar[bool] = True
     # choose checks it at each node (its verdicts), its region being too slow yet.
     drawn_in_choose: ClassVar[bool] = False
+    # Drawn after the other closed-form kinds, where their region leaves designs.
+    region_cost: ClassVar[int] = 1
 
     max: float
     length: float
@@ -175,6 +177,7 @@ class Conditioning(Constraint):
         bounds: tuple[float, float, float, float],
         tolerance: float,
         progress: Any = None,
+        mask: Any = None,
     ) -> Any:
         """The designs of ``bounds`` whose condition number stays at most ``max`` at every
         pose, every boundary point within ``tolerance`` of the true one
@@ -196,7 +199,7 @@ class Conditioning(Constraint):
                 "kind at any tolerance)"
             )
         return conditioning_region(
-            problem, self.length, self.max, bounds, tolerance, progress=progress
+            problem, self.length, self.max, bounds, tolerance, progress=progress, mask=mask
         )
 
     def slack(self, problem: Problem, leg: int, R1: Array, r1: Array) -> Array:

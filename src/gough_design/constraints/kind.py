@@ -275,6 +275,10 @@ class Constraint(abc.ABC):
     #: kind at each node, as the kinds no region draws): false where the region is too
     #: slow at ``choose``'s tolerance (``conditioning``).
     drawn_in_choose: ClassVar[bool] = True
+    #: The order :func:`~gough_design.certify.contour.contour_region` draws the
+    #: :attr:`closed_form` kinds in (the cheapest first): each later kind is drawn only
+    #: where the region so far leaves designs (its ``mask``).
+    region_cost: ClassVar[int] = 0
     #: The robot kinds whose exact verdict (:meth:`feasible`) the kind gives.
     exact_robots: ClassVar[frozenset[RobotKind]] = frozenset({RobotKind.GOUGH})
     #: Whether the class overrides :meth:`refine_paving` (set for every subclass):
@@ -362,10 +366,14 @@ class Constraint(abc.ABC):
         bounds: tuple[float, float, float, float],
         tolerance: float,
         progress: Any = None,
+        mask: Any = None,
     ) -> Any:
         """The kind's certified region over ``bounds`` for ``legs`` (a shapely geometry),
         for a kind with :attr:`closed_form`: the contour engine's promise.
-        ``progress``: ``progress(share, text)`` or ``None`` (a kind may ignore it)."""
+        ``progress``: ``progress(share, text)`` or ``None`` (a kind may ignore it).
+        ``mask``: a shapely geometry or ``None``; the caller intersects the answer with
+        it, so designs farther than ``tolerance`` from it may be judged either way (a
+        kind may ignore it)."""
         raise UnsupportedError(f"constraint kind {self.kind!r}: no closed-form region")
 
     def finest_tolerance(self, problem: Problem) -> float | None:

@@ -314,6 +314,7 @@ class LegClearance(Constraint):
         bounds: tuple[float, float, float, float],
         tolerance: float,
         progress: Any = None,
+        mask: Any = None,
     ) -> Any:
         """The designs of ``bounds`` whose legs stay ``min`` apart at every pose, every
         boundary point within ``tolerance`` of the true one
@@ -321,6 +322,7 @@ class LegClearance(Constraint):
         from ..certify.clearance_region import clearance_region
         from ..errors import UnsupportedError
 
+        del mask  # drawn over the whole of ``bounds`` (2 s or less on the demo: measured)
         finest = self.finest_tolerance(problem)
         if finest is not None and tolerance < finest:
             # Measured (certify/clearance_region.py's hulls, the demo's robot and one

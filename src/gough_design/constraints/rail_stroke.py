@@ -235,9 +235,11 @@ class RailStroke(RangeConstraint):
         bounds: tuple[float, float, float, float],
         tolerance: float,
         progress: Any = None,
+        mask: Any = None,
     ) -> Any:
         from .rail_region import rail_region
 
+        del mask  # drawn over the whole of ``bounds`` (closed form, fast)
         return rail_region(problem, legs, self.min, self.max, bounds, tolerance)
 
     def label(self) -> str:

@@ -17,6 +17,9 @@ Cases, on the demo's robot and workspace (three segments):
   piece: ``clearance_region.UNION_PIECES`` off), against the demo's leg_velocity region in
   the same run
   (:func:`region_figures`);
+* ``--region-mixed [--moves N]``: ``region`` as the command line draws it, the demo
+  with the conditioning and with both kinds, drawn where the demo's leg_velocity
+  leaves designs and over the whole plane (:func:`mixed_region_figures`);
 * ``--region-conditioning [--tolerances T ...] [--near]``: the conditioning's region
   on the demo (default at 0.1 and 0.05; ``--near``: on a part of its plane across
   the curve), against the same baseline (:func:`conditioning_region_figures`).
@@ -333,8 +336,66 @@ def conditioning_region_figures(tolerances: list[float], near: bool = False) -> 
         )
 
 
+def mixed_region_figures(moves: int) -> None:
+    """``region`` as the command line draws it (:func:`gough_design.correct_region`, its
+    default tolerance): the demo with the conditioning, and with both coupled kinds,
+    each drawn where the demo's leg_velocity leaves designs (``closed_region``'s mask)
+    and, in the same run, over the whole plane (the mask ignored: as before it);
+    with ``moves``, the bench's walk with the demo's leg_velocity and both kinds.
+    Target: 2 s with both on the demo, 20 s on 1,500 moves."""
+    from gough_design import correct_region
+    from gough_design.constraints.conditioning import Conditioning
+
+    print(f"-- region, mixed (CPU time; load average {os.getloadavg()[0]:.1f})")
+    base = demo_problem()
+    correct_region(base)
+    _, t_base = cpu(lambda: correct_region(base), 3)
+    print(f"baseline: region of the demo's leg_velocity  {t_base:8.3f} s CPU")
+    masked = Conditioning.closed_region
+
+    def whole(self, *a, mask=None, **k):  # type: ignore[no-untyped-def]
+        del mask
+        return masked(self, *a, **k)
+
+    cases = {"conditioning": KINDS[1], "both kinds": KINDS[0] + KINDS[1]}
+    for name, tables in cases.items():
+        p = parse_problem(tomllib.loads(DEMO_TOML + tables))
+        for label, method in (("masked", masked), ("whole plane", whole)):
+            Conditioning.closed_region = method  # type: ignore[method-assign]
+            try:
+                r, t = cpu(lambda p=p: correct_region(p)[None], 1)
+            finally:
+                Conditioning.closed_region = masked  # type: ignore[method-assign]
+            print(
+                f"region demo + {name:12s} {label:11s} {t:8.2f} s CPU ({t / t_base:7.1f} x "
+                f"baseline; target 2 s with both)  area {r.area:.6f}  "
+                f"load {os.getloadavg()[0]:.1f}"
+            )
+    if moves:
+        long = parse_problem(
+            tomllib.loads(
+                path_head(moves)
+                + DEMO_TOML[DEMO_TOML.index("[[constraint]]") :]
+                + KINDS[0]
+                + KINDS[1]
+            )
+        )
+        r, t = cpu(lambda: correct_region(long)[None], 1)
+        print(
+            f"region walk of {moves} moves + both kinds {t:8.2f} s CPU (target 20 s)  "
+            f"area {r.area:.6f}  load {os.getloadavg()[0]:.1f}"
+        )
+
+
 if __name__ == "__main__":
     import sys
+
+    if "--region-mixed" in sys.argv:
+        sys.argv.remove("--region-mixed")
+        ap = argparse.ArgumentParser()
+        ap.add_argument("--moves", type=int, default=0)
+        mixed_region_figures(ap.parse_args().moves)
+        sys.exit(0)
 
     if "--region-conditioning" in sys.argv:
         sys.argv.remove("--region-conditioning")

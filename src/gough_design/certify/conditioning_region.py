@@ -50,7 +50,11 @@ decided, then the lines.  Measured on the demo (``max = 50``, ``length = 0.5``,
 ``bench/ab.py`` against b3b70ac, ABBA at load 1.5-1.9): 48 s at a tolerance of
 2e-3 (0.20 M items, 971 graph boxes, 0.14 M cells on the lines), 81 s before
 dominance and the look-ahead, 161 s before each gap got its own bound
-(docs/derivation.md, 2b').
+(docs/derivation.md, 2b'); 0.18 M items since a node whose cells are halved keeps
+its other items' bounds (:func:`_evaluate`).  In a mixed problem the contour engine
+passes the region of the other constraints as ``mask``: the boxes farther than the
+tolerance from it are left out, and ``region`` of the demo (its leg velocity and
+this kind) takes 11 s (``bench_coupled_kinds.py --region-mixed``).
 """
 
 from __future__ import annotations

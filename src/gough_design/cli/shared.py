@@ -357,8 +357,9 @@ def notes_up_front(problem: Problem, tolerance: float | None) -> list[str]:
         lines.append(f"{PROG}: note: {said}")
     if any(c.kind == "conditioning" for c in problem.constraints):
         lines.append(
-            f"{PROG}: note: the conditioning's region is slow to certify (about 45 s of CPU "
-            "on the demo at its default tolerance; on a terminal a progress bar shows it); "
+            f"{PROG}: note: the conditioning's region is slow to certify (about 11 s of CPU "
+            "on the demo at its default tolerance, 45 s where no other constraint bounds "
+            "the designs; on a terminal a progress bar shows it); "
             "`check`, `verify` and `pave` answer at a design in milliseconds to seconds"
         )
     return lines

@@ -34,7 +34,9 @@ from the singular values' design gradient, small boxes judged at their centre
 condition number is the robot's, not a leg's).  It is slow: ``region`` and
 ``plot`` draw the kind at tolerances down to :data:`FINEST_TOLERANCE` of the
 rectangle's shorter side (the coarsest they work at, 0.002 on the demo: about
-45 s of CPU, with a progress bar; asked without a tolerance, a region is drawn
+11 s of CPU with the demo's leg velocity, the kind being drawn only where the other
+constraints leave designs, 45 s alone over the whole plane, with a progress bar;
+asked without a tolerance, a region is drawn
 there, :meth:`Conditioning.finest_tolerance`, with a note) and refuse finer ones
 in one line; the subdivision's work is capped
 (:data:`~gough_design.certify.conditioning_region.MAX_WORK`).

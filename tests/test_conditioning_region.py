@@ -333,7 +333,7 @@ def test_region_cli_refusals_are_one_line_exit_2_and_write_nothing(
     assert lines and all(line.startswith("gough-design: note: ") for line in lines[:-1])
     err = lines[-1]
     assert status == 2 and err.startswith("gough-design: error: "), lines
-    assert "conditioning: the region stopped after" in err and "Traceback" not in err
+    assert "conditioning: the region stopped at" in err and "Traceback" not in err
     assert not out.exists()
 
 

@@ -149,8 +149,8 @@ POSE_SHARE = 1.0
 #: Relative widening of the logarithms computed in floats.
 _WIDEN = 1e-12
 #: Evaluations of item boxes (the subdivision's items and the lines' pose cells) one
-#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 0.35
-#: million, 45 s of CPU): the time is bounded.
+#: region takes at most; past it, one line refuses (the demo's at 2e-3 takes about 0.3
+#: million, 40 s of CPU): the time is bounded.
 MAX_WORK = 6_000_000
 #: The progress line's share of the subdivision (the rest: the sample lines).
 SUBDIVISION_SHARE = 0.45
@@ -160,11 +160,16 @@ GRAPH_BATCH = 256
 
 def _too_much(work: int) -> UnsupportedError:
     return UnsupportedError(
-        f"conditioning: the region stopped after {work:,} evaluations of pose cells "
-        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 0.35 million, 45 s of CPU): "
+        f"conditioning: the region stopped at {work:,} evaluations of pose cells "
+        f"(at most {MAX_WORK:,}; the demo's at 2e-3 takes about 0.3 million, 40 s of CPU): "
         "draw it on a smaller design rectangle ([plane] R1, r1) or a workspace of fewer "
         "pieces, or use `gough-design check`, `verify` or `pave`"
     )
+
+
+def _work(work: int) -> str:
+    """The work so far against its cap, for the progress line (the cap refuses)."""
+    return f"{work / 1e6:.2f} M of at most {MAX_WORK / 1e6:g} M evaluations"
 
 
 def _area(b: Array) -> float:
@@ -476,7 +481,7 @@ def _subdivide(
             progress(
                 SUBDIVISION_SHARE * min(1.0, decided / total),
                 f"{sum(len(f[0]) for f in stack) + int(stay.sum()) + 4 * int(split.sum())} "
-                "design boxes open",
+                f"design boxes open, {_work(stats.evaluations)}",
             )
         if stay.any():
             sel = np.flatnonzero(stay)
@@ -912,7 +917,7 @@ def conditioning_region(
             done += int(graph.lines[a:b].sum())
             if progress is not None:
                 share = SUBDIVISION_SHARE + (1 - SUBDIVISION_SHARE) * done / n_lines
-                progress(share, f"boundary: {done} of {n_lines} sample lines")
+                progress(share, f"boundary: {done} of {n_lines} sample lines, {_work(work[0])}")
         stats.extra["unconverged"] = unconverged[0]
         stats.extra["line_cells"] = work[0] - stats.evaluations
     if found.small:

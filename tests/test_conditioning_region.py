@@ -804,3 +804,47 @@ def test_region_mixed_is_drawn_only_where_the_velocity_leaves_designs(
             assert region.covers(pt) == (speed_ok and cond_ok), (R1, r1)
             seen.add((speed_ok, cond_ok))
     assert seen == {(True, True), (True, False), (False, True), (False, False)}
+
+
+@pytest.mark.slow
+@settings(deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    where=st.sampled_from(["flat", "R1", "anywhere"]),
+    size=st.floats(0.05, 0.3),
+    shape=st.sampled_from(["triangle", "disk", "sliver"]),
+)
+def test_a_mask_changes_nothing_inside_it(seed: int, where: str, size: float, shape: str) -> None:
+    """Random parts of the demo's plane (across its two curves, or anywhere) and random
+    masks (a triangle, a disk, a sliver narrower than the tolerance): inside the mask
+    the region drawn with it is the one drawn without it, to the tolerance of their
+    boundaries (``conditioning_region``'s ``mask``: only boxes farther than the
+    tolerance from it are left out)."""
+    rng = np.random.default_rng(seed)
+    if where == "flat":
+        c = (rng.uniform(0.3, 1.8), 0.04 + rng.uniform(-0.5, 0.5) * size)
+    elif where == "R1":
+        c = (0.2 + rng.uniform(-0.5, 0.5) * size, rng.uniform(0.3, 1.8))
+    else:
+        c = (rng.uniform(0.2, 1.8), rng.uniform(0.2, 1.8))
+    x0, y0 = max(c[0] - size / 2, 0.0), max(c[1] - size / 2, 0.0)
+    bounds = (x0, y0, x0 + size, y0 + size)
+    tol = size / 50
+    rect = shapely.box(*bounds)
+    if shape == "triangle":
+        mask = shapely.Polygon(rng.uniform(bounds[:2], bounds[2:], (3, 2))).buffer(0)
+    elif shape == "disk":
+        mask = shapely.Point(rng.uniform(bounds[:2], bounds[2:])).buffer(rng.uniform(0.1, 0.5) * size)
+    else:
+        a, b = rng.uniform(bounds[:2], bounds[2:], (2, 2))
+        mask = shapely.LineString([a, b]).buffer(0.2 * tol)
+    p = demo_with()
+    plain = conditioning_region(p, LENGTH, 50.0, bounds, tol)
+    cut = conditioning_region(p, LENGTH, 50.0, bounds, tol, mask=mask)
+    a_in, b_in = plain.intersection(mask), cut.intersection(mask)
+    diff = shapely.symmetric_difference(a_in, b_in)
+    band = shapely.union(plain.boundary, cut.boundary).buffer(tol)
+    assert shapely.difference(diff, band).area <= 1e-9 * rect.area, (bounds, mask.wkt)
+    # Nothing of the mask's neighbourhood is left undecided: the answer there is as
+    # large as without the mask.
+    assert abs(a_in.area - b_in.area) <= 4 * tol * max(mask.length, tol), (a_in.area, b_in.area)

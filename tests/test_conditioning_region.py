@@ -382,6 +382,31 @@ def test_region_at_the_working_tolerance_keeps_its_promise() -> None:
         assert left >= 50.0 >= right, (x, y, left, right)
 
 
+def _mixed_verdicts_hold(
+    p: Problem, plane: str, region: Any, tol: float, bound: float, rows: Any
+) -> set[tuple[bool, bool]]:
+    """At the points of a grid (5 columns over the plane's ``R1``, ``rows`` of ``r1``)
+    farther than ``tol`` from the region's boundary: the region holds the point exactly
+    where the velocity's reference and the conditioning's truth (``<= bound``) both do.
+    Returns the pairs of verdicts seen."""
+    x0, _, x1, _ = p.plane.bounds
+    edge = region.boundary
+    velocity_only = demo_with(plane, bound=None, velocity=True)
+    seen = set()
+    for R1 in np.linspace(x0, x1, 7)[1:-1]:
+        for r1 in rows:
+            pt = shapely.Point(R1, r1)
+            if not edge.is_empty and edge.distance(pt) <= tol:
+                continue
+            speed_ok = bool(
+                reference.feasible(velocity_only, None, np.array([R1]), np.array([r1]))[0]
+            )
+            cond_ok = true_worst(p, float(R1), float(r1)) <= bound
+            assert region.covers(pt) == (speed_ok and cond_ok), (R1, r1)
+            seen.add((speed_ok, cond_ok))
+    return seen
+
+
 @pytest.mark.slow
 def test_region_mixed_with_the_demos_leg_velocity_is_the_intersection(
     monkeypatch: pytest.MonkeyPatch,
@@ -398,21 +423,9 @@ def test_region_mixed_with_the_demos_leg_velocity_is_the_intersection(
     region = correct_region(p, tolerance=tol)[None]
     assert region.is_valid
     x0, y0, x1, y1 = p.plane.bounds
-    edge = region.boundary
-    velocity_only = demo_with(plane, bound=None, velocity=True)
-    seen = set()
-    for R1 in np.linspace(x0, x1, 7)[1:-1]:
-        for r1 in np.linspace(y0, y1, 7)[1:-1]:
-            pt = shapely.Point(R1, r1)
-            if not edge.is_empty and edge.distance(pt) <= tol:
-                continue
-            speed_ok = bool(
-                reference.feasible(velocity_only, None, np.array([R1]), np.array([r1]))[0]
-            )
-            cond_ok = true_worst(p, float(R1), float(r1)) <= 20.0
-            assert region.covers(pt) == (speed_ok and cond_ok), (R1, r1)
-            seen.add(speed_ok)
-    assert seen == {True, False}  # the velocity's boundary crosses the plane
+    grid = np.linspace(y0, y1, 7)[1:-1]
+    seen = _mixed_verdicts_hold(p, plane, region, tol, 20.0, grid)
+    assert {speed for speed, _ in seen} == {True, False}  # the velocity's boundary crosses
 
 
 @pytest.mark.slow
@@ -788,21 +801,8 @@ def test_region_mixed_is_drawn_only_where_the_velocity_leaves_designs(
     # The same answer inside the velocity's region (the mask).
     inside = shapely.symmetric_difference(plain.intersection(velocity), cut.intersection(velocity))
     assert inside.area <= 1e-9
-    x0, y0, x1, y1 = p.plane.bounds
-    edge = region.boundary
-    velocity_only = demo_with(plane, bound=None, velocity=True)
-    seen = set()
-    for R1 in np.linspace(x0, x1, 7)[1:-1]:
-        for r1 in (0.02, 0.07, 0.12, 0.17):  # the curve r1 ~ 0.04 between the first two
-            pt = shapely.Point(R1, r1)
-            if not edge.is_empty and edge.distance(pt) <= tol:
-                continue
-            speed_ok = bool(
-                reference.feasible(velocity_only, None, np.array([R1]), np.array([r1]))[0]
-            )
-            cond_ok = true_worst(p, float(R1), float(r1)) <= 50.0
-            assert region.covers(pt) == (speed_ok and cond_ok), (R1, r1)
-            seen.add((speed_ok, cond_ok))
+    # The curve r1 ~ 0.04 between the first two rows.
+    seen = _mixed_verdicts_hold(p, plane, region, tol, 50.0, np.array([0.02, 0.07, 0.12, 0.17]))
     assert seen == {(True, True), (True, False), (False, True), (False, False)}
 
 
@@ -834,7 +834,9 @@ def test_a_mask_changes_nothing_inside_it(seed: int, where: str, size: float, sh
     if shape == "triangle":
         mask = shapely.Polygon(rng.uniform(bounds[:2], bounds[2:], (3, 2))).buffer(0)
     elif shape == "disk":
-        mask = shapely.Point(rng.uniform(bounds[:2], bounds[2:])).buffer(rng.uniform(0.1, 0.5) * size)
+        mask = shapely.Point(rng.uniform(bounds[:2], bounds[2:])).buffer(
+            rng.uniform(0.1, 0.5) * size
+        )
     else:
         a, b = rng.uniform(bounds[:2], bounds[2:], (2, 2))
         mask = shapely.LineString([a, b]).buffer(0.2 * tol)

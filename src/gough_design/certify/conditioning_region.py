@@ -355,7 +355,21 @@ def _subdivide(
     """The quadtree over ``bounds`` (the module); with ``near`` (prepared), the boxes
     that miss it are left out undecided."""
     found = _Found()
+
+    def area(b: Array) -> float:
+        # The area of boxes (N, 4) drawn: inside ``near`` where there is one.
+        if near is None or not len(b):
+            return _area(b)
+        boxes = shapely.box(*b.T)
+        inside = shapely.contains(near, boxes)
+        cut = shapely.area(shapely.intersection(near, boxes[~inside]))
+        return _area(b[inside]) + float(np.sum(cut))
+
     total = max((bounds[2] - bounds[0]) * (bounds[3] - bounds[1]), 1e-300)
+    if near is not None:
+        # The progress is the share decided of the area drawn: the mask's part (a box
+        # left out counts its part inside it, none in all).
+        total = max(shapely.intersection(near, shapely.box(*bounds)).area, 1e-300)
     decided = 0.0
     # An item whose upper end is below max is dropped whatever its sharper bound.
     bound = float(np.exp(log_max))
@@ -376,7 +390,7 @@ def _subdivide(
         if near is not None:
             hit = shapely.intersects(near, shapely.box(*nodes.T))
             if not hit.all():
-                decided += _area(nodes[~hit])
+                # Boxes left out miss the mask's neighbourhood: none of the area drawn.
                 stats.extra["masked"] = stats.extra.get("masked", 0) + int((~hit).sum())
                 if not hit.any():
                     continue
@@ -408,7 +422,7 @@ def _subdivide(
         if inner.any():
             found.inner.append(nodes[inner])
         open_ = ~inner & ~outer
-        decided += _area(nodes[~open_])
+        decided += area(nodes[~open_])
         if not open_.any():
             continue
         # The hull of h's gradient over each node's kept items.
@@ -451,9 +465,9 @@ def _subdivide(
                 )
                 found.items.append((cnt, own))
                 found.caps.append(cap)
-            decided += _area(nodes[g_idx[empty]]) if GRAPH_PRUNE and empty.any() else 0.0
+            decided += area(nodes[g_idx[empty]]) if GRAPH_PRUNE and empty.any() else 0.0
         rest = open_ & ~graph
-        decided += _area(nodes[graph])
+        decided += area(nodes[graph])
         if not rest.any():
             continue
         going = rest[it.node]
@@ -476,7 +490,7 @@ def _subdivide(
             found.small_items.append(_own_items(it, tiny))
         stay = rest & node_heavy
         split = rest & ~node_heavy & ~tiny
-        decided += _area(nodes[tiny])
+        decided += area(nodes[tiny])
         if progress is not None:
             progress(
                 SUBDIVISION_SHARE * min(1.0, decided / total),

@@ -33,6 +33,7 @@ from gough_design import (
 from gough_design.testing import problems as fx
 from gough_design.testing import reference as ref
 from gough_design.testing.problems import assert_matches_reference, relative_tol
+from gough_design.testing.strategies import examples
 from gough_design.testing.strategies import problems as random_problems
 
 
@@ -143,7 +144,7 @@ def test_flat_boxes_are_the_lower_dimensional_workspaces(flat: tuple[int, ...]) 
 # A box costs the reference ~1 s per example: no shrinking (minutes), the
 # failing example is reported as found.
 @pytest.mark.slow
-@settings(max_examples=6, phases=[Phase.explicit, Phase.reuse, Phase.generate])
+@settings(max_examples=examples(6), phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(
     random_problems(kinds=("leg_velocity",), boxes="only", max_legs=2),
     st.integers(0, 2**32 - 1),
@@ -155,7 +156,7 @@ def test_random_box_velocity_problems_match_reference(problem: Problem, seed: in
 # A box costs the reference ~1 s per example: no shrinking (minutes), the
 # failing example is reported as found.
 @pytest.mark.slow
-@settings(max_examples=6, phases=[Phase.explicit, Phase.reuse, Phase.generate])
+@settings(max_examples=examples(6), phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(
     random_problems(kinds=("leg_length", "joint_angle"), boxes="only", max_legs=2),
     st.integers(0, 2**32 - 1),

@@ -31,6 +31,7 @@ from gough_design._types import Array
 from gough_design.certify import clearance_region as cr
 from gough_design.certify.clearance_bnb import Frame, clearance_frame
 from gough_design.problem import Problem
+from gough_design.testing.strategies import examples
 from gough_design.workspace import pieces
 
 
@@ -157,7 +158,7 @@ def test_look_ahead_is_below_the_sampled_distance_on_each_child() -> None:
     assert tight > 200  # the bound is not vacuous
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=examples(12), deadline=None)
 @given(
     spacing=st.floats(1.0, 30.0),
     seed=st.integers(0, 2**16),

@@ -29,6 +29,7 @@ from gough_design.cli import main
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
+from gough_design.testing.strategies import examples
 
 Array = NDArray[np.float64]
 
@@ -289,7 +290,7 @@ def test_mixed_with_a_conic_kind_is_the_intersection() -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=examples(6), deadline=None)
 @given(
     spacing=st.floats(1.0, 8.0),
     z=st.floats(0.6, 1.4),

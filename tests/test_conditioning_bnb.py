@@ -24,6 +24,7 @@ from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
 from gough_design.testing.reference import refined_min
+from gough_design.testing.strategies import examples
 
 LENGTH = 0.5
 CONDITIONING = f'\n[[constraint]]\nkind = "conditioning"\nmax = 50.0\nlength = {LENGTH}\n'
@@ -139,7 +140,7 @@ def test_a_verdict_stops_early_and_agrees_with_the_value() -> None:
     assert sure.mean() > 0.9
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(
     R1=st.floats(0.2, 2.0),
     r1=st.floats(0.05, 2.0),

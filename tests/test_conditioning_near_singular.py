@@ -33,6 +33,7 @@ from gough_design.certify.coupled import frame
 from gough_design.demo import DEMO_TOML
 from gough_design.load import parse_problem
 from gough_design.problem import Problem
+from gough_design.testing.strategies import examples
 
 LENGTH = 0.5
 
@@ -85,7 +86,7 @@ def near_singular(rng: np.random.Generator, tiny: float) -> np.ndarray:
     return out
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
     tiny=st.sampled_from([1e-1, 1e-2, 1e-3]),
@@ -147,7 +148,7 @@ def test_cut_all_tiles_boxes_and_segments() -> None:
         assert len(np.unique(centres, axis=0)) == int(mine.sum())
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=examples(50), deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(1, 6))
 def test_best_first_keeps_each_designs_best(seed: int, designs: int) -> None:
     rng = np.random.default_rng(seed)

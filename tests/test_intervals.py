@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from gough_design.certify.gradient import Gradient, centered
 from gough_design.certify.intervals import DEG, Interval, cos, down, sin, sqr, sqrt, up
+from gough_design.testing.strategies import examples
 
 flint.ctx.prec = 200
 ARB_PI = flint.arb.pi()
@@ -88,7 +89,7 @@ def corners(a: Interval, b: Interval, op) -> list[list[flint.arb]]:  # type: ign
     ]
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(boxes(finite, 4), boxes(finite, 4))
 def test_add_sub_mul(a: Interval, b: Interval) -> None:
     n = min(a.shape[0], b.shape[0])
@@ -98,7 +99,7 @@ def test_add_sub_mul(a: Interval, b: Interval) -> None:
     _check(a * b, corners(a, b, lambda x, y: x * y))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(boxes(finite, 4), boxes(finite, 4))
 def test_div(a: Interval, b: Interval) -> None:
     n = min(a.shape[0], b.shape[0])
@@ -111,7 +112,7 @@ def test_div(a: Interval, b: Interval) -> None:
             _check(q[i : i + 1], corners(a[i : i + 1], b[i : i + 1], lambda x, y: x / y))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(boxes(finite), st.floats(min_value=-1e3, max_value=1e3, allow_nan=False))
 def test_scalar_operands(a: Interval, c: float) -> None:
     """Floats mixed in are exact values, on either side."""
@@ -124,7 +125,7 @@ def test_scalar_operands(a: Interval, c: float) -> None:
         _check(res, [[op(arb(a.lo[i])), op(arb(a.hi[i]))] for i in range(a.shape[0])])
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(boxes(finite))
 def test_sqr(a: Interval) -> None:
     cands = []
@@ -137,7 +138,7 @@ def test_sqr(a: Interval) -> None:
     _check(sqr(a), cands)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(boxes(st.floats(min_value=0.0, max_value=1e12, allow_nan=False)))
 def test_sqrt(a: Interval) -> None:
     _check(sqrt(a), [[arb(a.lo[i]).sqrt(), arb(a.hi[i]).sqrt()] for i in range(a.shape[0])])
@@ -164,7 +165,7 @@ def _trig_candidates(lo: float, hi: float, fn: str) -> list[flint.arb]:
     return out
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(boxes(small))
 def test_sin_cos(a: Interval) -> None:
     for fn, res in (("sin", sin(a)), ("cos", cos(a))):
@@ -231,7 +232,7 @@ def _f_float(t: float, r: float) -> float:
     return float(ab @ [0.6, 0.8, 0.0] / np.linalg.norm(ab))
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(
     st.floats(-3, 3),
     st.floats(0, 0.5),

@@ -28,7 +28,7 @@ from gough_design import (
 from gough_design.certify import Paving, pave, verify
 from gough_design.region import resolve_tolerance
 from gough_design.testing.problems import HAND_MADE
-from gough_design.testing.strategies import problems
+from gough_design.testing.strategies import examples, problems
 
 
 def _eps(problem: Problem, parts: int) -> float:
@@ -66,7 +66,7 @@ def test_hand_made_problems(name: str) -> None:
     _assert_brackets(problem, pave(problem, _eps(problem, 16)))
 
 
-@settings(max_examples=10)
+@settings(max_examples=examples(10))
 @given(problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"))
 def test_random_problems(problem: Problem) -> None:
     # correct_region misses a strip along an edge at a tiny non-zero bound such as

@@ -36,7 +36,7 @@ from scipy.spatial.transform import Rotation
 from gough_design import correct_region
 from gough_design.constraints import LegVelocity
 from gough_design.problem import Box, DesignPlane, Problem, Robot, Segment
-from gough_design.testing.strategies import twists
+from gough_design.testing.strategies import examples, twists
 
 Array = NDArray[np.float64]
 
@@ -331,7 +331,7 @@ def test_the_truth_is_not_the_samples() -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=8)
+@settings(max_examples=examples(8))
 @given(twist_problems())
 def test_the_sampling_error_is_inside_the_refined_band(p: Problem) -> None:
     """The truth refines every sample within 2e-3 |V'| (segments) or 1e-2 |V'| (boxes) of

@@ -31,7 +31,7 @@ from gough_design import (
 )
 from gough_design.certify import verify
 from gough_design.testing.problems import demo
-from gough_design.testing.strategies import problems
+from gough_design.testing.strategies import examples, problems
 
 # check() computes in floats: its value may sit a few ulps outside a rigorous enclosure.
 ROUNDOFF = 1e-12
@@ -47,7 +47,7 @@ def _narrow(q: dict, floor: float = 1e-3) -> bool:
     return q["upper"] - q["lower"] <= 1e-6 * max(abs(q["lower"]), abs(q["upper"]), floor)
 
 
-@settings(max_examples=25)
+@settings(max_examples=examples(25))
 @given(
     problems(kinds=("leg_velocity", "leg_length", "joint_angle"), boxes="some"),
     st.floats(0, 1),

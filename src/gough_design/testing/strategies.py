@@ -36,6 +36,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from hypothesis import settings
 from hypothesis import strategies as st
 
 from ..constraints import JointAngle, LegLength, LegVelocity
@@ -656,3 +657,15 @@ def sliding_speed_problems(draw: st.DrawFn) -> tuple[dict[str, Any], float, floa
         hi = [lo[0] + draw(st.floats(0.0, 0.2)), lo[1] + draw(st.floats(0.0, 0.2)), z + 0.05]
         doc["box"].append({"min": lo, "max": hi})
     return doc, draw(st.floats(0.2, 1.2)), draw(st.floats(0.0, 0.8))
+
+
+#: The default profile's examples per test (tests/conftest.py).
+DEFAULT_EXAMPLES = 12
+
+
+def examples(n: int) -> int:
+    """``max_examples`` for a test that takes ``n`` under the default profile: ``n``
+    there, and at least the loaded profile's count under a larger one (the thorough
+    profile's 300), which a fixed ``max_examples`` would override."""
+    loaded = settings().max_examples
+    return n if loaded <= DEFAULT_EXAMPLES else max(n, loaded)
